@@ -1,0 +1,105 @@
+# SPDX-License-Identifier: MIT
+# havtune: the only build entry. `make`, `make run`, `make check`, `make bench`, `make install`.
+#
+# Layout: dsp/*.c -> build/libhavdsp.a (pure computation); clients/common/*.c -> build/libhavcli.a
+# (file I/O shared by the tools); clients/<prog>.c -> build/bin/<prog>; tests/test_<mod>.c ->
+# build/tests/test_<mod> (Criterion), with tests/support/*.c linked into each.
+
+PREFIX       ?= /usr/local
+DESTDIR      ?=
+BUILD        ?= build
+OPTIMIZATION ?= -O2
+CC           ?= cc
+PYTHON       ?= /usr/bin/python3
+
+WARN   = -std=c11 -Wall -Wextra -Wconversion -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+ifneq ($(CI),)
+WARN  += -Werror
+endif
+PKGS      = fftw3 sndfile inih
+PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
+CPPFLAGS += -D_GNU_SOURCE -Idsp -Iclients/common -I$(BUILD)/gen
+CFLAGS   ?= $(OPTIMIZATION) -g
+CFLAGS   += $(WARN) $(PKG_CFLAGS) -MMD -MP -pthread
+LDLIBS   += $(PKG_LIBS) -lm -pthread
+
+DSP_SRC  := $(wildcard dsp/*.c)
+CLI_SRC  := $(wildcard clients/common/*.c)
+PROG_SRC := $(wildcard clients/*.c)
+TEST_SRC := $(wildcard tests/test_*.c)
+SUP_SRC  := $(wildcard tests/support/*.c)
+
+DSP_OBJ  := $(DSP_SRC:%.c=$(BUILD)/obj/%.o)
+CLI_OBJ  := $(CLI_SRC:%.c=$(BUILD)/obj/%.o)
+SUP_OBJ  := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
+PROGS    := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%)
+TESTS    := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+LIBDSP   := $(BUILD)/libhavdsp.a
+LIBCLI   := $(BUILD)/libhavcli.a
+
+# Tests count the allocations made by our own objects (tests/support/alloc_count.c).
+TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
+
+.PHONY: all deps run check unit integ bench install uninstall asan clean demo
+all: $(PROGS) $(TESTS)
+
+deps:
+	@scripts/deps.sh
+
+$(BUILD)/obj/%.o: %.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+$(LIBDSP): $(DSP_OBJ)
+	@mkdir -p $(@D)
+	$(AR) rcs $@ $^
+$(LIBCLI): $(CLI_OBJ)
+	@mkdir -p $(@D)
+	$(AR) rcs $@ $^
+
+$(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(LIBCLI) $(LIBDSP)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(LIBCLI) $(LIBDSP)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(LDLIBS) -lcriterion -o $@
+
+# `make run`: until the daemon lands, replay the project's own demo recording.
+DEMO := $(BUILD)/demo/drill-demo.wav
+demo: $(DEMO)
+$(DEMO): $(BUILD)/bin/havgen
+	@mkdir -p $(@D)
+	$(BUILD)/bin/havgen --seed 7 --duration 60 --fs 10000 --out $@
+
+run: deps
+	@$(MAKE) --no-print-directory all $(DEMO)
+	$(BUILD)/bin/havreplay --range 2000 --exposure-time 2.5h $(DEMO)
+
+check: deps
+	@$(MAKE) --no-print-directory all
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) tests/run.sh
+
+unit: all
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) tests/run.sh --unit
+
+bench: deps
+	@$(MAKE) --no-print-directory all
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) bench/run.sh
+
+asan:
+	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined" \
+		LDFLAGS="-fsanitize=address,undefined" check
+
+install: $(PROGS)
+	install -d $(DESTDIR)$(PREFIX)/bin
+	install -m 0755 $(PROGS) $(DESTDIR)$(PREFIX)/bin/
+
+uninstall:
+	rm -f $(PROGS:$(BUILD)/bin/%=$(DESTDIR)$(PREFIX)/bin/%)
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Idempotent dependency step shared by `make run`, `make check` and `make bench`:
+# installs the missing Debian packages when run as root, otherwise says what to install.
+set -eu
+pkgs="build-essential pkg-config libfftw3-dev cyclonedds-dev cyclonedds-tools libsndfile1-dev
+libinih-dev libsystemd-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
+python3-scipy python3-numpy tmux systemd"
+missing=""
+for p in $pkgs; do
+	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing="$missing $p"
+done
+[ -z "$missing" ] && exit 0
+if [ "$(id -u)" -ne 0 ]; then
+	echo "deps: missing Debian packages:$missing" >&2
+	echo "deps: run as root: apt-get update && apt-get install -y$missing" >&2
+	exit 1
+fi
+echo "deps: installing$missing"
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -q
+apt-get install -y -q --no-install-recommends $missing

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Runs every Criterion unit-test binary in $BUILD/tests and every integration script in
+# tests/integ, and ends with one "check: N passed, N failed" line. Exit 1 if anything failed.
+set -u
+cd "$(dirname "$0")/.."
+BUILD=${BUILD:-build}
+export PYTHON=${PYTHON:-/usr/bin/python3} BUILD
+export HAV_BIN="$PWD/$BUILD/bin"
+# Loopback-only DDS for anything that starts a participant; a unique tag per run.
+export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$PWD/dds/loopback.xml}
+export HAV_DDS_TAG=${HAV_DDS_TAG:-check-$$-$(date +%s%N)}
+pass=0 fail=0 failed=""
+log=$(mktemp -d /tmp/havcheck.XXXXXX)
+if [ "${1:-}" != "--integ" ]; then
+	for t in "$BUILD"/tests/test_*; do
+		[ -x "$t" ] || continue
+		name=$(basename "$t")
+		"$t" --jobs 2 >"$log/$name.log" 2>&1; rc=$?
+		syn=$(grep -a 'Synthesis' "$log/$name.log" | tail -n 1)
+		np=$(sed -n 's/.*Passing: \([0-9]*\).*/\1/p' <<<"$syn"); np=${np:-0}
+		nf=$(sed -n 's/.*Failing: \([0-9]*\).*Crashing: \([0-9]*\).*/\1 \2/p' <<<"$syn")
+		nf=$(( ${nf% *} + ${nf#* } )) 2>/dev/null || nf=1
+		[ -n "$syn" ] || nf=1
+		if [ "$rc" -ne 0 ] && [ "$nf" -eq 0 ]; then nf=1; fi
+		pass=$((pass + np)); fail=$((fail + nf))
+		printf '%-28s %s\n' "$name" "${syn#*Synthesis: }"
+		if [ "$nf" -ne 0 ]; then failed="$failed $name"; grep -a -E 'FAIL|Assertion|CRASH|signal|Warning' "$log/$name.log" | head -n 20; fi
+	done
+fi
+if [ "${1:-}" != "--unit" ]; then
+	for s in tests/integ/*.sh; do
+		[ -f "$s" ] || continue
+		name=$(basename "$s" .sh)
+		if timeout 300 bash "$s" >"$log/$name.log" 2>&1; then
+			pass=$((pass + 1)); printf '%-28s ok\n' "$name"
+		else
+			fail=$((fail + 1)); failed="$failed $name"; printf '%-28s FAILED\n' "$name"; tail -n 20 "$log/$name.log"
+		fi
+	done
+fi
+[ -z "$failed" ] || echo "failed:$failed (logs in $log)"
+echo "check: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]
