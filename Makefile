@@ -28,6 +28,7 @@ DSP_SRC  := $(wildcard dsp/*.c)
 CLI_SRC  := $(wildcard clients/common/*.c)
 PROG_SRC := $(wildcard clients/*.c)
 TEST_SRC := $(wildcard tests/test_*.c)
+BENCH_SRC:= $(wildcard bench/bench_*.c)
 SUP_SRC  := $(wildcard tests/support/*.c)
 
 DSP_OBJ  := $(DSP_SRC:%.c=$(BUILD)/obj/%.o)
@@ -35,6 +36,7 @@ CLI_OBJ  := $(CLI_SRC:%.c=$(BUILD)/obj/%.o)
 SUP_OBJ  := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
 PROGS    := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%)
 TESTS    := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+BENCHES  := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIBDSP   := $(BUILD)/libhavdsp.a
 LIBCLI   := $(BUILD)/libhavcli.a
 
@@ -42,7 +44,7 @@ LIBCLI   := $(BUILD)/libhavcli.a
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
 .PHONY: all deps run check unit integ bench install uninstall asan clean demo
-all: $(PROGS) $(TESTS)
+all: $(PROGS) $(TESTS) $(BENCHES)
 
 deps:
 	@scripts/deps.sh
@@ -65,6 +67,10 @@ $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(LIBCLI) $(LIBDSP)
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(LIBCLI) $(LIBDSP)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(LDLIBS) -lcriterion -o $@
+
+$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(LIBCLI) $(LIBDSP)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
 # `make run`: until the daemon lands, replay the project's own demo recording.
 DEMO := $(BUILD)/demo/drill-demo.wav
