@@ -6,11 +6,8 @@
 #include <stddef.h>
 #include <sys/types.h>
 
-/** Channel slots of a frame, in this order: handle x,y,z then drill body x,y,z. */
-enum hav_channel {
-	HAV_CH_X = 0, HAV_CH_Y, HAV_CH_Z, HAV_CH_BODY_X, HAV_CH_BODY_Y, HAV_CH_BODY_Z,
-	HAV_CH_COUNT
-};
+#include "frame.h" /* enum hav_channel: the slots of a frame */
+
 
 /** Name of a channel slot as used in CSV headers and --channels ("x" ... "body_z"). */
 const char *hav_channel_name(int ch);

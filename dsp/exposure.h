@@ -1,0 +1,79 @@
+// SPDX-License-Identifier: MIT
+// ISO 5349-1 daily exposure: per-axis a_hw, a_hv, running r.m.s., A(8), points, Dy, EAV/ELV.
+#ifndef HAV_EXPOSURE_H
+#define HAV_EXPOSURE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define HAV_T0_S   28800.0 /**< reference duration T0 = 8 h (ISO 5349-1 §5.2), s */
+#define HAV_EAV    2.5     /**< exposure action value, A(8) m/s^2 (Directive 2002/44/EC) */
+#define HAV_ELV    5.0     /**< exposure limit value, A(8) m/s^2 (Directive 2002/44/EC) */
+
+/** Where a daily exposure stands against the Directive's values. */
+enum hav_exposure_status { HAV_BELOW_EAV = 0, HAV_ABOVE_EAV = 1, HAV_ABOVE_ELV = 2 };
+
+/**
+ * What an exposure accumulator holds: enough to restore it exactly (persistence).
+ * Sums are compensated (Kahan) so that an 8-h shift at 50 kHz loses no precision.
+ */
+typedef struct hav_exposure_state {
+	double sum_sq[3];      /**< sum of a_w^2 over included samples, per axis, (m/s^2)^2 */
+	double sum_sq_c[3];    /**< compensation terms of sum_sq */
+	uint64_t n_included;   /**< samples counted in the dose */
+	uint64_t n_excluded;   /**< samples excluded (invalid spans) */
+	double run_ms[3];      /**< running mean square per axis (exponential, tau 1 s) */
+	double run_ahv_max;    /**< maximum of the running vector r.m.s. so far, m/s^2 */
+} hav_exposure_state;
+
+/** A summary of an accumulator (see hav_exposure_result). */
+typedef struct hav_exposure_result {
+	double ahw[3];         /**< a_hw per axis over the included time, m/s^2 r.m.s. */
+	double ahv;            /**< vibration total value sqrt(sum a_hw^2), m/s^2 */
+	double included_s;     /**< time counted in the dose, s */
+	double excluded_s;     /**< time excluded from it (invalid spans), s */
+	double energy;         /**< E = integral of (awx^2+awy^2+awz^2) dt over included, m^2/s^3 */
+	double run_ahv;        /**< running (1 s) vector r.m.s. now, m/s^2 */
+	double run_ahv_max;    /**< its maximum, m/s^2 */
+} hav_exposure_result;
+
+typedef struct hav_exposure hav_exposure;
+
+/** @param fs_hz sample rate, Hz (> 0). NULL + errno EINVAL/ENOMEM. */
+hav_exposure *hav_exposure_create(double fs_hz);
+/** Forget everything (a new day). */
+void hav_exposure_reset(hav_exposure *e);
+/**
+ * Accumulate n frames of weighted acceleration; no allocation.
+ * @param aw        n frames of 3 floats (x,y,z), m/s^2 weighted; NULL axes not allowed
+ * @param n         frames, any count
+ * @param included  1: counted in the dose; 0: an excluded span (time is still tracked)
+ */
+void hav_exposure_execute(hav_exposure *e, const float *aw, size_t n, int included);
+/** Summary of what has been accumulated. */
+void hav_exposure_get(const hav_exposure *e, hav_exposure_result *out);
+/** Export the accumulator (for persistence). */
+void hav_exposure_save(const hav_exposure *e, hav_exposure_state *out);
+/** Restore an exported accumulator; -EINVAL when the state is not finite/non-negative. */
+int hav_exposure_load(hav_exposure *e, const hav_exposure_state *in);
+/** Free (NULL-safe). */
+void hav_exposure_destroy(hav_exposure *e);
+
+/** A(8) = a_hv sqrt(T/T0) (ISO 5349-1 eq. 2). ahv m/s^2 >= 0, t_s exposure time s >= 0. */
+double hav_a8(double ahv, double t_s);
+/** A(8) of several operations sqrt((1/T0) sum ahv_i^2 T_i) (ISO 5349-1 eq. 3); n >= 0. */
+double hav_a8_combine(const double *ahv, const double *t_s, size_t n);
+/** A(8) from accumulated energy E (m^2/s^3): sqrt(E/T0). */
+double hav_a8_from_energy(double energy);
+/** HSE exposure points 100 (A(8)/2.5)^2. */
+double hav_points(double a8);
+/** Time for a_hv to reach a daily A(8) limit (EAV or ELV): T0 (limit/ahv)^2, s; inf if 0. */
+double hav_time_to_limit(double ahv, double limit);
+/** ISO 5349-1 Annex C: years to 10 % finger blanching Dy = 31.8 A(8)^-1.06; inf if 0. */
+double hav_dy_years(double a8);
+/** Status of a daily A(8) against EAV and ELV. */
+enum hav_exposure_status hav_exposure_status_of(double a8);
+/** "below_eav", "above_eav" or "above_elv". */
+const char *hav_exposure_status_name(enum hav_exposure_status s);
+
+#endif

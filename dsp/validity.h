@@ -1,0 +1,45 @@
+// SPDX-License-Identifier: MIT
+// Signal validity (ISO 5349-2 §6, ISO 8041-1): non-finite, overload, clipping, underload, DC shift.
+#ifndef HAV_VALIDITY_H
+#define HAV_VALIDITY_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/** Validity flags of a span (bit set). */
+enum hav_validity_flag {
+	HAV_FLAG_NONFINITE = 1u << 0, /**< NaN or infinity in a sample */
+	HAV_FLAG_OVERLOAD  = 1u << 1, /**< |a| >= declared full scale */
+	HAV_FLAG_CLIPPING  = 1u << 2, /**< a plateau of identical samples at the signal's peak */
+	HAV_FLAG_UNDERLOAD = 1u << 3, /**< signal below the range's resolution (80 dB under FS) */
+	HAV_FLAG_DC_SHIFT  = 1u << 4, /**< baseline offset no orientation change can explain */
+	HAV_FLAG_GUARD     = 1u << 5, /**< settling of the weighting after an invalid span */
+};
+#define HAV_FLAG_COUNT 6
+/** Name of flag bit i (0..HAV_FLAG_COUNT-1): "nonfinite", "overload", ... */
+const char *hav_validity_flag_name(int bit);
+
+typedef struct hav_validity hav_validity;
+
+/**
+ * @param fs_hz     sample rate, Hz (> 0)
+ * @param nch       channels per frame, 1..8
+ * @param range     declared sensor full scale, m/s^2 (> 0), or 0 when unknown (no overload or
+ *                  underload check then)
+ * NULL + errno EINVAL/ENOMEM.
+ */
+hav_validity *hav_validity_create(double fs_hz, int nch, double range);
+void hav_validity_reset(hav_validity *v);
+/**
+ * Examine one span of raw (unweighted) frames and sanitise it in place: non-finite samples are
+ * replaced by the channel's last finite value so that downstream filters stay finite.
+ * @param frames   n frames of nch floats, m/s^2, modified in place
+ * @param n        frames in the span (> 0)
+ * @param active   per-channel mask (bit c: channel c is present), 0 = all
+ * @return the span's flags (enum hav_validity_flag); HAV_FLAG_GUARD marks a span right after an
+ *         invalid one, excluded while the weighting settles
+ */
+unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned active);
+void hav_validity_destroy(hav_validity *v);
+
+#endif
