@@ -11,6 +11,7 @@ typedef struct hav_json {
 	FILE *f;
 	int depth;
 	int count[HAV_JSON_MAX_DEPTH]; /* members written at each level */
+	char close[HAV_JSON_MAX_DEPTH]; /* '}' or ']' for each open level */
 } hav_json;
 
 /** Start writing to f (nothing is written yet). */

@@ -1,0 +1,82 @@
+// SPDX-License-Identifier: MIT
+// Command-line helpers: strict number and duration parsing with one-line messages.
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+
+int hav_cli_double(const char *s, const char *what, double lo, double hi, double *out,
+		   char *err, size_t errlen)
+{
+	char *end;
+	double v;
+
+	if (!s || !*s) {
+		snprintf(err, errlen, "%s: missing value (expected a number)", what);
+		return -EINVAL;
+	}
+	errno = 0;
+	v = strtod(s, &end);
+	if (*end || errno == ERANGE || !isfinite(v)) {
+		snprintf(err, errlen, "%s: \"%s\" is not a finite number", what, s);
+		return -EINVAL;
+	}
+	if (v < lo || v > hi) {
+		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", what, s, lo, hi);
+		return -EINVAL;
+	}
+	*out = v;
+	return 0;
+}
+
+int hav_cli_long(const char *s, const char *what, long lo, long hi, long *out, char *err,
+		 size_t errlen)
+{
+	char *end;
+	long v;
+
+	if (!s || !*s) {
+		snprintf(err, errlen, "%s: missing value (expected an integer)", what);
+		return -EINVAL;
+	}
+	errno = 0;
+	v = strtol(s, &end, 10);
+	if (*end || errno == ERANGE) {
+		snprintf(err, errlen, "%s: \"%s\" is not an integer", what, s);
+		return -EINVAL;
+	}
+	if (v < lo || v > hi) {
+		snprintf(err, errlen, "%s: %s is out of range (expected %ld to %ld)", what, s, lo, hi);
+		return -EINVAL;
+	}
+	*out = v;
+	return 0;
+}
+
+int hav_cli_duration(const char *s, const char *what, double *out_s, char *err, size_t errlen)
+{
+	char *end;
+	double v, mul = 1.0;
+
+	if (!s || !*s)
+		goto bad;
+	errno = 0;
+	v = strtod(s, &end);
+	if (end == s || errno == ERANGE || !isfinite(v) || v < 0)
+		goto bad;
+	if (!strcmp(end, "h"))
+		mul = 3600.0;
+	else if (!strcmp(end, "m") || !strcmp(end, "min"))
+		mul = 60.0;
+	else if (strcmp(end, "s") && *end)
+		goto bad;
+	*out_s = v * mul;
+	return 0;
+bad:
+	snprintf(err, errlen, "%s: \"%s\" is not a duration (expected e.g. 2.5h, 90m, 3600s)",
+		 what, s ? s : "");
+	return -EINVAL;
+}
