@@ -15,7 +15,8 @@
  *   impacts  impact k happens at Phi = k + e_k, e_k ~ N(0, (jitter/sqrt 2)^2) cycles, drawn
  *            independently per cycle: cycle-to-cycle period jitter of relative r.m.s. `jitter`
  *            around a phase that does not random-walk, so f_s is what a tracker should follow.
- *            f_inst = 1 / (duration of the current cycle) = f_s (1 - (e_{k+1} - e_k)).
+ *            f_inst = f_s dphi/dPhi = f_s (1 - (e_{k+1} - e_k)), the rate of the jittered
+ *            phase (about 1 / the duration of the current cycle).
  *   periodic sum over h of harm_amp[h-1] * level * sin(2 pi h phi + theta_h), phi the jittered
  *            phase (phi passes k at the impact k); level = min(f_s / f_op_hz, 1.5), so the
  *            amplitude grows through the start-up ramp and is zero while stopped.
@@ -112,8 +113,8 @@ void hav_drill_reset(hav_drill *d);
 /**
  * Generate the next n frames; block-size invariant; no allocation.
  * @param acc       3 n doubles, interleaved x,y,z drill-body acceleration, m/s² (not NULL)
- * @param f_inst    n doubles, instantaneous operating frequency (1 / current cycle), Hz, 0 while
- *                  stopped; may be NULL
+ * @param f_inst    n doubles, instantaneous operating frequency (rate of the jittered phase),
+ *                  Hz, 0 while stopped; may be NULL
  * @param f_smooth  n doubles, smoothed operating frequency (profile with wander, no jitter), Hz,
  *                  0 while stopped; may be NULL
  * @param n         number of frames, any

@@ -1,0 +1,358 @@
+// SPDX-License-Identifier: MIT
+// Seeded, deterministic percussive rock-drill excitation (PHYSICS.md §4): implementation.
+#include "drill.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RING_SLOTS 32
+#define TWO_PI 6.283185307179586476925286766559
+
+typedef struct ring_mode {
+	double re, im;   /* complex state; Im is the output */
+	double cr, ci;   /* per-sample rotation times decay */
+	double g[3];     /* per-axis amplitude, m/s² */
+	long left;       /* samples until negligible */
+} ring_mode;
+
+struct hav_drill {
+	hav_drill_profile p;
+	uint64_t s[4];          /* xoshiro256** state */
+	double spare;           /* Box-Muller spare normal */
+	int have_spare;
+	uint64_t n;             /* frames generated */
+	double Phi;             /* smooth phase, cycles */
+	long knot;              /* floor(Phi) */
+	double e_cur, e_next;   /* timing offsets at knots `knot`, `knot + 1`, cycles */
+	long last_impact;       /* floor of the jittered phase at the previous frame */
+	uint64_t impacts;
+	double dc_val, dc_decay;
+	int dc_armed;
+	double hc[3][HAV_DRILL_MAX_HARM], hs[3][HAV_DRILL_MAX_HARM]; /* cos/sin of harmonic phases */
+	int n_harm;             /* highest nonzero harmonic */
+	ring_mode ring[RING_SLOTS];
+	int ring_next;
+	double ring_decay;      /* exp(-1 / (tau fs)) */
+	long ring_life;
+};
+
+static uint64_t splitmix64(uint64_t *x)
+{
+	uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
+	z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+	z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+	return z ^ (z >> 31);
+}
+
+static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+static uint64_t xoshiro(uint64_t s[4])
+{
+	uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
+	s[2] ^= s[0];
+	s[3] ^= s[1];
+	s[1] ^= s[2];
+	s[0] ^= s[3];
+	s[2] ^= t;
+	s[3] = rotl(s[3], 45);
+	return r;
+}
+
+/* uniform in (0, 1) */
+static double uni(hav_drill *d) { return ((double)(xoshiro(d->s) >> 11) + 0.5) * 0x1.0p-53; }
+
+static double gauss(hav_drill *d)
+{
+	if (d->have_spare) {
+		d->have_spare = 0;
+		return d->spare;
+	}
+	double u = uni(d), v = uni(d), r = sqrt(-2.0 * log(u));
+	d->spare = r * sin(TWO_PI * v);
+	d->have_spare = 1;
+	return r * cos(TWO_PI * v);
+}
+
+void hav_drill_profile_default(hav_drill_profile *p, double fs_hz, uint64_t seed)
+{
+	static const double h[] = {50, 16, 8, 5, 3, 2, 1.5, 1};
+	if (!p)
+		return;
+	memset(p, 0, sizeof *p);
+	p->fs_hz = fs_hz;
+	p->seed = seed;
+	p->f_op_hz = 33.0; /* thesis §2.3: S215 and S25 at about 33 Hz */
+	p->collar_ratio = 0.7;
+	p->collar_end_s = 0.5;
+	p->wander_period_s = 20.0;
+	p->jitter = 0.02;
+	for (size_t i = 0; i < sizeof h / sizeof h[0]; i++)
+		p->harm_amp[i] = h[i]; /* thesis fig. 2.6: ~50 m/s² at the fundamental in Z */
+	p->axis_gain[0] = 0.4;
+	p->axis_gain[1] = 0.3;
+	p->axis_gain[2] = 1.0;
+	p->ring_modes = 3;
+	p->ring_amp = 500.0; /* thesis §2.3: much more energy at the higher frequencies */
+	p->ring_f_lo_hz = 600.0;
+	p->ring_f_hi_hz = fs_hz > 6667.0 ? 3000.0 : 0.45 * fs_hz;
+	if (p->ring_f_hi_hz < p->ring_f_lo_hz)
+		p->ring_f_lo_hz = 0.5 * p->ring_f_hi_hz;
+	p->ring_tau_s = 0.0015;
+	p->amp_jitter = 0.2;
+	p->noise_rms = 0.5;
+	p->dc_t_s = -1.0;
+	p->dc_amp = 0.0;
+	p->dc_tau_s = 0.5;
+}
+
+/* Wander phases come from the seed without touching the sample stream, so that
+ * hav_drill_profile_f needs only the profile. */
+static void wander_phases(const hav_drill_profile *p, double *a, double *b)
+{
+	uint64_t x = p->seed ^ 0x5eed0fd411111111ull;
+	*a = TWO_PI * (double)(splitmix64(&x) >> 11) * 0x1.0p-53;
+	*b = TWO_PI * (double)(splitmix64(&x) >> 11) * 0x1.0p-53;
+}
+
+static double run_ratio(const hav_drill_profile *p, double t)
+{
+	double r = 1.0, ts = -1.0;
+	for (int i = 0; i < p->n_steps; i++)
+		if (p->steps[i].t_s <= t && p->steps[i].t_s >= ts) {
+			ts = p->steps[i].t_s;
+			r = p->steps[i].ratio;
+		}
+	return r;
+}
+
+static double profile_f(const hav_drill_profile *p, double wa, double wb, double t)
+{
+	if ((p->stop_s > 0.0 && t >= p->stop_s) || t < p->idle_s)
+		return 0.0;
+	double t1 = p->idle_s + p->ramp_s, t2 = t1 + p->collar_s, ratio;
+	if (t < t2 + (p->collar_s > 0.0 ? p->collar_end_s : 0.0) && p->collar_s > 0.0) {
+		if (t < t2)
+			ratio = p->collar_ratio;
+		else
+			ratio = p->collar_ratio +
+				(run_ratio(p, t) - p->collar_ratio) * (t - t2) / p->collar_end_s;
+	} else {
+		ratio = run_ratio(p, t);
+	}
+	if (t < t1)
+		ratio *= (t - p->idle_s) / p->ramp_s;
+	double w = 0.0;
+	if (p->wander > 0.0)
+		w = p->wander * (0.7 * sin(TWO_PI * t / p->wander_period_s + wa) +
+				 0.3 * sin(TWO_PI * 1.618034 * t / p->wander_period_s + wb));
+	return p->f_op_hz * ratio * (1.0 + w);
+}
+
+double hav_drill_profile_f(const hav_drill_profile *p, double t_s)
+{
+	if (!p)
+		return NAN;
+	double wa, wb;
+	wander_phases(p, &wa, &wb);
+	return profile_f(p, wa, wb, t_s);
+}
+
+static int in(double v, double lo, double hi) { return isfinite(v) && v >= lo && v <= hi; }
+
+static int profile_ok(const hav_drill_profile *p)
+{
+	if (!in(p->fs_hz, 200.0, 1e6) || !in(p->f_op_hz, 1.0, 500.0) || !in(p->idle_s, 0, 1e9) ||
+	    !in(p->ramp_s, 0, 1e9) || !in(p->collar_s, 0, 1e9) || !in(p->collar_end_s, 0, 1e9) ||
+	    !isfinite(p->stop_s) || p->n_steps < 0 || p->n_steps > HAV_DRILL_MAX_STEPS ||
+	    !in(p->wander, 0, 0.3) || !in(p->jitter, 0, 0.1) || p->ring_modes < 0 ||
+	    p->ring_modes > 4 || !in(p->ring_amp, 0, 1e7) || !in(p->amp_jitter, 0, 1) ||
+	    !in(p->noise_rms, 0, 1e7) || !isfinite(p->dc_t_s) || !isfinite(p->dc_amp))
+		return 0;
+	if (p->collar_s > 0.0 && !in(p->collar_ratio, 0.2, 1.0))
+		return 0;
+	if (p->wander > 0.0 && !in(p->wander_period_s, 0.1, 1e9))
+		return 0;
+	for (int i = 0; i < p->n_steps; i++)
+		if (!in(p->steps[i].t_s, 0, 1e9) || !in(p->steps[i].ratio, 0.2, 3.0))
+			return 0;
+	for (int i = 0; i < HAV_DRILL_MAX_HARM; i++)
+		if (!in(p->harm_amp[i], 0, 1e7))
+			return 0;
+	for (int i = 0; i < 3; i++)
+		if (!in(p->axis_gain[i], 0, 1e3))
+			return 0;
+	if (p->ring_modes > 0 &&
+	    (!(p->ring_f_lo_hz > 0.0) || !in(p->ring_f_hi_hz, p->ring_f_lo_hz, 0.45 * p->fs_hz) ||
+	     !in(p->ring_tau_s, 1e-5, 10.0)))
+		return 0;
+	if (p->dc_t_s >= 0.0 && !in(p->dc_tau_s, 1e-4, 1e6))
+		return 0;
+	return 1;
+}
+
+/* Timing offset of one impact, cycles; clipped so that the jittered phase stays monotone. */
+static double draw_e(hav_drill *d)
+{
+	double e = d->p.jitter / sqrt(2.0) * gauss(d);
+	return e > 0.2 ? 0.2 : e < -0.2 ? -0.2 : e;
+}
+
+void hav_drill_reset(hav_drill *d)
+{
+	if (!d)
+		return;
+	uint64_t x = d->p.seed;
+	for (int i = 0; i < 4; i++)
+		d->s[i] = splitmix64(&x);
+	d->have_spare = 0;
+	d->spare = 0.0;
+	d->n = 0;
+	d->Phi = 0.0;
+	d->knot = 0;
+	d->impacts = 0;
+	d->dc_val = 0.0;
+	d->dc_armed = d->p.dc_t_s >= 0.0;
+	memset(d->ring, 0, sizeof d->ring);
+	d->ring_next = 0;
+	for (int a = 0; a < 3; a++)
+		for (int h = 0; h < HAV_DRILL_MAX_HARM; h++) {
+			double th = TWO_PI * uni(d);
+			d->hc[a][h] = cos(th);
+			d->hs[a][h] = sin(th);
+		}
+	/* The first impact happens when the drill first moves (phi crosses 0 from below). */
+	d->e_cur = 0.0;
+	d->e_next = draw_e(d);
+	d->last_impact = -1;
+}
+
+hav_drill *hav_drill_create(const hav_drill_profile *p)
+{
+	if (!p || !profile_ok(p)) {
+		errno = EINVAL;
+		return NULL;
+	}
+	hav_drill *d = calloc(1, sizeof *d);
+	if (!d) {
+		errno = ENOMEM;
+		return NULL;
+	}
+	d->p = *p;
+	d->n_harm = 0;
+	for (int h = 0; h < HAV_DRILL_MAX_HARM; h++)
+		if (p->harm_amp[h] > 0.0)
+			d->n_harm = h + 1;
+	d->dc_decay = p->dc_t_s >= 0.0 ? exp(-1.0 / (p->dc_tau_s * p->fs_hz)) : 0.0;
+	if (p->ring_modes > 0) {
+		d->ring_decay = exp(-1.0 / (p->ring_tau_s * p->fs_hz));
+		d->ring_life = (long)ceil(p->ring_tau_s * p->fs_hz * log(1e6));
+	}
+	hav_drill_reset(d);
+	return d;
+}
+
+static void impact(hav_drill *d, double level, double t)
+{
+	const hav_drill_profile *p = &d->p;
+	d->impacts++;
+	if (d->dc_armed && t >= p->dc_t_s) {
+		d->dc_armed = 0;
+		d->dc_val = p->dc_amp;
+	}
+	for (int m = 0; m < p->ring_modes; m++) {
+		ring_mode *r = &d->ring[d->ring_next];
+		d->ring_next = (d->ring_next + 1) % RING_SLOTS;
+		double f = p->ring_f_lo_hz + (p->ring_f_hi_hz - p->ring_f_lo_hz) * uni(d);
+		double a = p->ring_amp * level * (1.0 + p->amp_jitter * gauss(d));
+		double w = TWO_PI * f / p->fs_hz;
+		r->cr = d->ring_decay * cos(w);
+		r->ci = d->ring_decay * sin(w);
+		r->re = 1.0; /* starts at zero displacement-like phase: output sin */
+		r->im = 0.0;
+		for (int ax = 0; ax < 3; ax++)
+			r->g[ax] = a * p->axis_gain[ax] * (uni(d) < 0.5 ? -1.0 : 1.0);
+		r->left = d->ring_life;
+	}
+}
+
+void hav_drill_execute(hav_drill *d, double *acc, double *f_inst, double *f_smooth, size_t n)
+{
+	if (!d || !acc)
+		return;
+	const hav_drill_profile *p = &d->p;
+	double wa, wb;
+	wander_phases(p, &wa, &wb);
+	for (size_t i = 0; i < n; i++, d->n++) {
+		double t = (double)d->n / p->fs_hz;
+		double fs = profile_f(p, wa, wb, t);
+		double level = fs / p->f_op_hz;
+		if (level > 1.5)
+			level = 1.5;
+		/* jittered phase phi = Phi - e(Phi), e linear between knots */
+		double slope = d->e_next - d->e_cur;
+		double u = d->Phi - (double)d->knot;
+		double phi = d->Phi - (d->e_cur + slope * u);
+		double fi = fs > 0.0 ? fs * (1.0 - slope) : 0.0;
+		long k = (long)floor(phi);
+		if (fs > 0.0 && k > d->last_impact) {
+			d->last_impact = k;
+			impact(d, level, t);
+		}
+		double out[3] = {0.0, 0.0, 0.0};
+		if (level > 0.0 && d->n_harm > 0) {
+			double x = TWO_PI * (phi - (double)k), c1 = cos(x), s1 = sin(x);
+			double ch = c1, sh = s1;
+			for (int h = 0; h < d->n_harm; h++) {
+				double ah = p->harm_amp[h] * level;
+				if (ah != 0.0)
+					for (int ax = 0; ax < 3; ax++)
+						out[ax] += ah * p->axis_gain[ax] *
+							   (sh * d->hc[ax][h] + ch * d->hs[ax][h]);
+				double cn = ch * c1 - sh * s1;
+				sh = sh * c1 + ch * s1;
+				ch = cn;
+			}
+		}
+		for (int m = 0; m < RING_SLOTS; m++) {
+			ring_mode *r = &d->ring[m];
+			if (r->left <= 0)
+				continue;
+			for (int ax = 0; ax < 3; ax++)
+				out[ax] += r->g[ax] * r->im;
+			double re = r->re * r->cr - r->im * r->ci;
+			r->im = r->re * r->ci + r->im * r->cr;
+			r->re = re;
+			r->left--;
+		}
+		if (d->dc_val != 0.0) {
+			out[HAV_DRILL_WORKING_AXIS] += d->dc_val;
+			d->dc_val *= d->dc_decay;
+			if (fabs(d->dc_val) < 1e-9 * (fabs(p->dc_amp) + 1e-300))
+				d->dc_val = 0.0;
+		}
+		if (p->noise_rms > 0.0)
+			for (int ax = 0; ax < 3; ax++)
+				out[ax] += p->noise_rms * gauss(d);
+		acc[3 * i + 0] = out[0];
+		acc[3 * i + 1] = out[1];
+		acc[3 * i + 2] = out[2];
+		if (f_inst)
+			f_inst[i] = fi;
+		if (f_smooth)
+			f_smooth[i] = fs;
+		/* advance the smooth phase; a new knot draws the next impact's timing offset */
+		d->Phi += fs / p->fs_hz;
+		while (d->Phi >= (double)(d->knot + 1)) {
+			d->knot++;
+			d->e_cur = d->e_next;
+			d->e_next = draw_e(d);
+		}
+	}
+}
+
+double hav_drill_time(const hav_drill *d) { return d ? (double)d->n / d->p.fs_hz : NAN; }
+uint64_t hav_drill_impacts(const hav_drill *d) { return d ? d->impacts : 0; }
+const hav_drill_profile *hav_drill_get_profile(const hav_drill *d) { return d ? &d->p : NULL; }
+void hav_drill_destroy(hav_drill *d) { free(d); }
