@@ -75,9 +75,9 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(LIBCLI) $(LIBDSP)
 # `make run`: until the daemon lands, replay the project's own demo recording.
 DEMO := $(BUILD)/demo/drill-demo.wav
 demo: $(DEMO)
-$(DEMO): $(BUILD)/bin/havgen
+$(DEMO): tests/support/gen_recording.py
 	@mkdir -p $(@D)
-	$(BUILD)/bin/havgen --seed 7 --duration 60 --fs 10000 --out $@
+	$(PYTHON) tests/support/gen_recording.py --seed 7 --duration 60 --fs 10000 --out $@
 
 run: deps
 	@$(MAKE) --no-print-directory all $(DEMO)
@@ -109,3 +109,40 @@ clean:
 	rm -rf $(BUILD)
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
+
+# --- havd (daemon/, idl/): idlc output in $(BUILD)/gen; CycloneDDS and libsystemd only here ---
+IDL_SRC    := $(wildcard idl/*.idl)
+GEN_C      := $(IDL_SRC:idl/%.idl=$(BUILD)/gen/%.c)
+GEN_H      := $(GEN_C:.c=.h)
+GEN_OBJ    := $(GEN_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen/%.o)
+HAVD_SRC   := $(filter-out daemon/havd.c,$(wildcard daemon/*.c))
+HAVD_OBJ   := $(HAVD_SRC:%.c=$(BUILD)/obj/%.o)
+LIBHAVD    := $(BUILD)/libhavd.a
+HAVD       := $(BUILD)/bin/havd
+HAVD_TESTS := $(BUILD)/tests/test_shm $(BUILD)/tests/test_journal $(BUILD)/tests/test_config
+HAVD_TOOLS := $(BUILD)/tests/havfeed
+DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS libsystemd 2>/dev/null)
+DDS_LIBS   := $(shell pkg-config --libs CycloneDDS libsystemd 2>/dev/null)
+HAVD_LIBS   = $(LIBHAVD) $(LIBCLI) $(LIBDSP) $(DDS_LIBS)
+HAVD_USERS := $(HAVD_OBJ) $(BUILD)/obj/daemon/havd.o $(BUILD)/obj/clients/havctl.o \
+	      $(HAVD_TESTS:$(BUILD)/tests/%=$(BUILD)/obj/tests/%.o) $(BUILD)/obj/tests/integ/havfeed.o
+all: $(HAVD) $(HAVD_TOOLS)
+$(HAVD_USERS): CPPFLAGS += -Idaemon $(DDS_CFLAGS)
+$(HAVD_USERS): | $(GEN_H)
+$(BUILD)/gen/%.c $(BUILD)/gen/%.h: idl/%.idl
+	@mkdir -p $(@D)
+	idlc -x final -o $(BUILD)/gen $<
+$(BUILD)/obj/gen/%.o: $(BUILD)/gen/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(DDS_CFLAGS) $(CFLAGS) -c $< -o $@
+$(LIBHAVD): $(HAVD_OBJ) $(GEN_OBJ)
+	@mkdir -p $(@D)
+	$(AR) rcs $@ $^
+$(HAVD): $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(LIBCLI) $(LIBDSP)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) $(HAVD_LIBS) -o $@
+$(BUILD)/bin/havctl $(HAVD_TESTS): $(LIBHAVD)
+$(BUILD)/bin/havctl $(HAVD_TESTS): LDLIBS += $(HAVD_LIBS)
+$(HAVD_TOOLS): $(BUILD)/obj/tests/integ/havfeed.o $(LIBCLI) $(LIBDSP)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@

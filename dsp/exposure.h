@@ -23,6 +23,8 @@ typedef struct hav_exposure_state {
 	uint64_t n_included;   /**< samples counted in the dose */
 	uint64_t n_excluded;   /**< samples excluded (invalid spans) */
 	double run_ms[3];      /**< running mean square per axis (exponential, tau 1 s) */
+	double run_acc[3];     /**< squares of the current running-r.m.s. sub-block */
+	uint32_t run_fill;     /**< samples in the current sub-block */
 	double run_ahv_max;    /**< maximum of the running vector r.m.s. so far, m/s^2 */
 } hav_exposure_state;
 
@@ -48,8 +50,11 @@ void hav_exposure_reset(hav_exposure *e);
  * @param aw        n frames of 3 floats (x,y,z), m/s^2 weighted; NULL axes not allowed
  * @param n         frames, any count
  * @param included  1: counted in the dose; 0: an excluded span (time is still tracked)
+ * @param span_sq   if not NULL, receives the sum of a_w^2 of these n frames per axis (whether
+ *                  included or not), (m/s^2)^2
  */
-void hav_exposure_execute(hav_exposure *e, const float *aw, size_t n, int included);
+void hav_exposure_execute(hav_exposure *e, const float *aw, size_t n, int included,
+			  double span_sq[3]);
 /** Summary of what has been accumulated. */
 void hav_exposure_get(const hav_exposure *e, hav_exposure_result *out);
 /** Export the accumulator (for persistence). */

@@ -39,6 +39,18 @@ void hav_wh_filter_reset(hav_wh_filter *f);
 void hav_wh_filter_execute(hav_wh_filter *f, const float *in, float *out, size_t n);
 /** As execute, in double precision. */
 void hav_wh_filter_execute_d(hav_wh_filter *f, const double *in, double *out, size_t n);
+/**
+ * Weight three channels at once (the handle's x, y, z), interleaved in frames: the fast path
+ * of the pipeline (three filters' recurrences overlap). Same result as three execute calls.
+ * @param f           three filters designed for the same fs
+ * @param in          n frames, channel k at in[i*in_stride + k], m/s^2
+ * @param in_stride   floats per input frame, >= 3
+ * @param out         n frames, weighted channel k at out[i*out_stride + k]; may equal in
+ * @param out_stride  floats per output frame, >= 3
+ * @return 0, or -EINVAL (NULL filter, different fs, bad stride)
+ */
+int hav_wh_filter_execute3(hav_wh_filter *const f[3], const float *in, size_t in_stride,
+			   float *out, size_t out_stride, size_t n);
 /** Complex response of the digital filter at f_hz (0 <= f_hz <= fs/2). */
 double complex hav_wh_filter_response(const hav_wh_filter *f, double f_hz);
 /** Coefficients of section k (0..2): b[3], a[3] with a[0] = 1. 0 or -EINVAL. */

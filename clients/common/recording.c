@@ -496,7 +496,14 @@ static ssize_t sf_read_(hav_recording *r, float *frames, size_t n)
 	size_t k = 0;
 	int nc = r->sf_channels;
 	float sc = (float)r->scale;
+	int identity = nc == HAV_CH_COUNT && sc == 1.0f;
 
+	for (int c = 0; identity && c < nc; c++)
+		identity = r->sf_map[c] == c;
+	if (identity) {
+		sf_count_t got = sf_readf_float(r->sf, frames, (sf_count_t)n);
+		return got > 0 ? (ssize_t)got : 0;
+	}
 	while (k < n) {
 		size_t want = n - k < r->sf_buf_frames ? n - k : r->sf_buf_frames;
 		sf_count_t got = sf_readf_float(r->sf, r->sf_buf, (sf_count_t)want);

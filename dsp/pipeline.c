@@ -1,0 +1,196 @@
+// SPDX-License-Identifier: MIT
+// The measurement pipeline shared by havd and havreplay, processed in fixed spans.
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "pipeline.h"
+#include "wh_filter.h"
+
+struct hav_pipeline {
+	hav_pipeline_config cfg;
+	size_t span_len;           /* frames per span */
+	float *span;               /* span_len frames of HAV_CH_COUNT floats */
+	size_t fill;
+	float *tmp;                /* one channel of a span */
+	float *aw;                 /* span_len frames of weighted x,y,z */
+	hav_wh_filter *wh[3];      /* per handle axis; NULL when the axis is absent */
+	hav_validity *valid;
+	hav_exposure *exp;
+	uint64_t index;
+	uint64_t frames_done;
+	double flag_s[HAV_FLAG_COUNT];
+	unsigned flags_seen;
+};
+
+void hav_pipeline_config_default(hav_pipeline_config *c, double fs_hz)
+{
+	memset(c, 0, sizeof *c);
+	c->fs_hz = fs_hz;
+	c->present = (1u << HAV_CH_COUNT) - 1;
+	c->span_s = 0.1;
+}
+
+hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
+{
+	hav_pipeline *p;
+
+	if (!c || !isfinite(c->fs_hz) || c->fs_hz < HAV_WH_FS_MIN || !isfinite(c->range) ||
+	    c->range < 0 || !(c->present & HAV_MASK_HANDLE) ||
+	    (c->present & ~((1u << HAV_CH_COUNT) - 1)) || !(c->span_s >= 0.01 && c->span_s <= 1)) {
+		errno = EINVAL;
+		return NULL;
+	}
+	p = calloc(1, sizeof *p);
+	if (!p)
+		goto nomem;
+	p->cfg = *c;
+	p->span_len = (size_t)lround(c->span_s * c->fs_hz);
+	p->span = calloc(p->span_len * HAV_CH_COUNT, sizeof(float));
+	p->tmp = calloc(p->span_len, sizeof(float));
+	p->aw = calloc(p->span_len * 3, sizeof(float));
+	if (!p->span || !p->tmp || !p->aw)
+		goto nomem;
+	for (int a = 0; a < 3; a++)
+		if ((c->present & (1u << a)) && !(p->wh[a] = hav_wh_filter_create(c->fs_hz)))
+			goto nomem;
+	p->valid = hav_validity_create(c->fs_hz, HAV_CH_COUNT, c->range);
+	p->exp = hav_exposure_create(c->fs_hz);
+	if (!p->valid || !p->exp)
+		goto nomem;
+	return p;
+nomem:
+	hav_pipeline_destroy(p);
+	errno = ENOMEM;
+	return NULL;
+}
+
+const hav_pipeline_config *hav_pipeline_config_get(const hav_pipeline *p)
+{
+	return &p->cfg;
+}
+
+int hav_pipeline_band_limited(const hav_pipeline *p)
+{
+	for (int a = 0; a < 3; a++)
+		if (p->wh[a])
+			return hav_wh_filter_band_limited(p->wh[a]);
+	return 0;
+}
+
+void hav_pipeline_reset(hav_pipeline *p)
+{
+	for (int a = 0; a < 3; a++)
+		hav_wh_filter_reset(p->wh[a]);
+	hav_validity_reset(p->valid);
+	hav_exposure_reset(p->exp);
+	p->fill = 0;
+	p->index = 0;
+	p->frames_done = 0;
+	memset(p->flag_s, 0, sizeof p->flag_s);
+	p->flags_seen = 0;
+}
+
+static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
+{
+	const double fs = p->cfg.fs_hz;
+	unsigned flags = hav_validity_execute(p->valid, p->span, n,
+					      p->cfg.present & HAV_MASK_HANDLE);
+	double ms[3];
+
+	if (p->wh[0] && p->wh[1] && p->wh[2]) {
+		hav_wh_filter_execute3(p->wh, p->span, HAV_CH_COUNT, p->aw, 3, n);
+	} else {
+		for (int a = 0; a < 3; a++) {
+			for (size_t i = 0; i < n; i++)
+				p->tmp[i] = p->span[i * HAV_CH_COUNT + (size_t)a];
+			if (p->wh[a])
+				hav_wh_filter_execute(p->wh[a], p->tmp, p->tmp, n);
+			else
+				memset(p->tmp, 0, n * sizeof *p->tmp);
+			for (size_t i = 0; i < n; i++)
+				p->aw[3 * i + (size_t)a] = p->tmp[i];
+		}
+	}
+	hav_exposure_execute(p->exp, p->aw, n, flags == 0, ms);
+
+	double span_s = (double)n / fs;
+	for (int b = 0; b < HAV_FLAG_COUNT; b++)
+		if (flags & (1u << b))
+			p->flag_s[b] += span_s;
+	p->flags_seen |= flags;
+	p->frames_done += n;
+	if (out) {
+		out->index = p->index;
+		out->t_end_s = (double)p->frames_done / fs;
+		out->span_s = span_s;
+		out->flags = flags;
+		for (int a = 0; a < 3; a++)
+			out->span_ahw[a] = sqrt(ms[a] / (double)n);
+		out->span_ahv = sqrt((ms[0] + ms[1] + ms[2]) / (double)n);
+		hav_exposure_get(p->exp, &out->exposure);
+	}
+	p->index++;
+}
+
+size_t hav_pipeline_execute(hav_pipeline *p, const float *frames, size_t n,
+			    hav_pipeline_block *out, size_t max_out)
+{
+	size_t written = 0;
+
+	while (n) {
+		size_t k = p->span_len - p->fill;
+		if (k > n)
+			k = n;
+		memcpy(p->span + p->fill * HAV_CH_COUNT, frames, k * HAV_CH_COUNT * sizeof(float));
+		p->fill += k;
+		frames += k * HAV_CH_COUNT;
+		n -= k;
+		if (p->fill == p->span_len) {
+			process_span(p, p->fill, written < max_out ? &out[written] : NULL);
+			if (written < max_out)
+				written++;
+			p->fill = 0;
+		}
+	}
+	return written;
+}
+
+size_t hav_pipeline_flush(hav_pipeline *p, hav_pipeline_block *out)
+{
+	if (!p->fill)
+		return 0;
+	process_span(p, p->fill, out);
+	p->fill = 0;
+	return out ? 1 : 0;
+}
+
+hav_exposure *hav_pipeline_exposure(hav_pipeline *p)
+{
+	return p->exp;
+}
+
+void hav_pipeline_flag_seconds(const hav_pipeline *p, double secs[HAV_FLAG_COUNT])
+{
+	memcpy(secs, p->flag_s, sizeof p->flag_s);
+}
+
+unsigned hav_pipeline_flags_seen(const hav_pipeline *p)
+{
+	return p->flags_seen;
+}
+
+void hav_pipeline_destroy(hav_pipeline *p)
+{
+	if (!p)
+		return;
+	for (int a = 0; a < 3; a++)
+		hav_wh_filter_destroy(p->wh[a]);
+	hav_validity_destroy(p->valid);
+	hav_exposure_destroy(p->exp);
+	free(p->span);
+	free(p->tmp);
+	free(p->aw);
+	free(p);
+}

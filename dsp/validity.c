@@ -1,0 +1,233 @@
+// SPDX-License-Identifier: MIT
+// Signal validity per span: non-finite, overload, clipping, underload, DC shift (ISO 5349-2 §6).
+//
+// DC shift (PHYSICS.md §2): a piezo accelerometer hit by percussive shocks can jump to a
+// baseline offset that decays over seconds. Two signs of it, both on the unweighted signal:
+// (1) the baseline (10 ms means, low-passed, tau 0.3 s) leaves +-1.5 g, which no orientation
+// change can do (gravity moves any one axis by at most 1 g from zero); (2) the energy below
+// 5 Hz (sub-block means band-passed 0.3-5 Hz) exceeds both 1 g r.m.s. and twice the broadband
+// vibration r.m.s. A 1 g orientation step meets neither: its baseline stays within 1 g and its
+// band-passed step response peaks below 1 g r.m.s.
+#include <errno.h>
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "validity.h"
+
+#define MAX_CH        8
+#define G             9.80665
+#define DC_LIMIT      (1.5 * G)   /* baseline no orientation change reaches, m/s^2 */
+#define LF_FLOOR      (1.0 * G)   /* LF r.m.s. floor for the energy criterion, m/s^2 */
+#define LF_RATIO      2.0         /* "far above" the broadband vibration */
+#define SUB_HZ        100.0       /* sub-block rate of the DC analysis */
+#define UNDER_DB      80.0        /* underload: AC peak this far below full scale */
+#define CLIP_FRACTION 0.5         /* a plateau at >= this fraction of the peak so far */
+#define GUARD_S       0.2         /* Wh settles (Hh at 6.3 Hz, Q 0.71: 1 % in ~0.17 s) */
+
+static const char *const flag_names[HAV_FLAG_COUNT] = {
+	"nonfinite", "overload", "clipping", "underload", "dc_shift", "settling",
+};
+
+const char *hav_validity_flag_name(int bit)
+{
+	return bit >= 0 && bit < HAV_FLAG_COUNT ? flag_names[bit] : "?";
+}
+
+struct chan {
+	float last;           /* last finite value */
+	float peak;           /* max |x| so far */
+	float run_val;        /* value of the current plateau */
+	long run_len;
+	double sub_sum;       /* current 10 ms sub-block */
+	long sub_n;
+	double base;          /* baseline (LP of sub-block means) */
+	double lp5a, lp5b;    /* 2-pole LP at 5 Hz of sub-block means */
+	double lp03;          /* 1-pole LP at 0.3 Hz */
+	double lf_ms;         /* mean square of the 0.3-5 Hz band */
+	double ac_ms;         /* mean square of the broadband vibration, per span */
+	int primed;
+};
+
+struct hav_validity {
+	double fs;
+	int nch;
+	double range;
+	long sub_len;
+	long clip_run;
+	long guard_len, guard_left;
+	double a_base, a_lp5, a_lp03, a_lf, a_ac_per_s;
+	struct chan ch[MAX_CH];
+};
+
+hav_validity *hav_validity_create(double fs_hz, int nch, double range)
+{
+	hav_validity *v;
+	double sub_fs;
+
+	if (!isfinite(fs_hz) || fs_hz < 200 || nch < 1 || nch > MAX_CH || !isfinite(range) ||
+	    range < 0) {
+		errno = EINVAL;
+		return NULL;
+	}
+	v = calloc(1, sizeof *v);
+	if (!v) {
+		errno = ENOMEM;
+		return NULL;
+	}
+	v->fs = fs_hz;
+	v->nch = nch;
+	v->range = range;
+	v->sub_len = lround(fs_hz / SUB_HZ);
+	sub_fs = fs_hz / (double)v->sub_len;
+	v->clip_run = lround(fmax(5.0, 2e-4 * fs_hz));
+	v->guard_len = lround(GUARD_S * fs_hz);
+	v->a_base = -expm1(-1.0 / (0.3 * sub_fs));
+	v->a_lp5 = -expm1(-2 * M_PI * 5.0 / sub_fs);
+	v->a_lp03 = -expm1(-2 * M_PI * 0.3 / sub_fs);
+	v->a_lf = -expm1(-1.0 / (0.5 * sub_fs));
+	v->a_ac_per_s = 1.0 / 0.5; /* span-wise averaging, tau 0.5 s */
+	hav_validity_reset(v);
+	return v;
+}
+
+void hav_validity_reset(hav_validity *v)
+{
+	if (!v)
+		return;
+	memset(v->ch, 0, sizeof v->ch);
+	v->guard_left = 0;
+}
+
+static void sub_block_done(hav_validity *v, struct chan *c)
+{
+	double m = c->sub_sum / (double)c->sub_n;
+	if (!c->primed) {
+		/* start at the first mean: a DC-coupled sensor's gravity is not a transient */
+		c->base = c->lp5a = c->lp5b = c->lp03 = m;
+		c->primed = 1;
+	}
+	c->base += v->a_base * (m - c->base);
+	c->lp5a += v->a_lp5 * (m - c->lp5a);
+	c->lp5b += v->a_lp5 * (c->lp5a - c->lp5b);
+	c->lp03 += v->a_lp03 * (m - c->lp03);
+	double band = c->lp5b - c->lp03;
+	c->lf_ms += v->a_lf * (band * band - c->lf_ms);
+	c->sub_sum = 0;
+	c->sub_n = 0;
+}
+
+unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned active)
+{
+	unsigned flags = 0;
+	const int nc = v->nch;
+	const float range = (float)v->range;
+
+	if (!n)
+		return 0;
+	if (!active)
+		active = (1u << nc) - 1;
+	for (int k = 0; k < nc; k++) {
+		struct chan *c = &v->ch[k];
+		double sum = 0, sum2 = 0;
+		float lo = INFINITY, hi = -INFINITY, amax = 0, plat = 0;
+		float last = c->last, run_val = c->run_val;
+		long run_len = c->run_len;
+		const long clip_run = v->clip_run;
+		unsigned f = 0;
+		float *col = frames + k;
+		const size_t st = (size_t)nc;
+
+		if (!(active & (1u << k)))
+			continue;
+		/* Sequential pass, compares only: sanitise non-finite samples, find plateaus. */
+		for (size_t i = 0; i < n; i++) {
+			float x = col[i * st];
+			if (!(fabsf(x) <= FLT_MAX)) {
+				f |= HAV_FLAG_NONFINITE;
+				col[i * st] = x = last;
+			}
+			last = x;
+			if (x == run_val) {
+				if (++run_len >= clip_run && fabsf(x) > plat)
+					plat = fabsf(x);
+			} else {
+				run_val = x;
+				run_len = 1;
+			}
+		}
+		/* Arithmetic pass in 10 ms sub-blocks, four independent accumulators each. */
+		for (size_t i = 0; i < n;) {
+			size_t m = (size_t)(v->sub_len - c->sub_n);
+			double s4[4] = { 0, 0, 0, 0 }, q4[4] = { 0, 0, 0, 0 }, ssum;
+			float lo4[4] = { lo, lo, lo, lo }, hi4[4] = { hi, hi, hi, hi };
+			float am4[4] = { amax, amax, amax, amax };
+			if (m > n - i)
+				m = n - i;
+			size_t e = i + m, j = 0;
+			for (; i + 4 <= e; i += 4)
+				for (j = 0; j < 4; j++) {
+					float x = col[(i + j) * st], ax = fabsf(x);
+					s4[j] += x;
+					q4[j] += (double)x * x;
+					lo4[j] = x < lo4[j] ? x : lo4[j];
+					hi4[j] = x > hi4[j] ? x : hi4[j];
+					am4[j] = ax > am4[j] ? ax : am4[j];
+				}
+			for (; i < e; i++) {
+				float x = col[i * st], ax = fabsf(x);
+				s4[0] += x;
+				q4[0] += (double)x * x;
+				lo4[0] = x < lo4[0] ? x : lo4[0];
+				hi4[0] = x > hi4[0] ? x : hi4[0];
+				am4[0] = ax > am4[0] ? ax : am4[0];
+			}
+			ssum = (s4[0] + s4[1]) + (s4[2] + s4[3]);
+			sum2 += (q4[0] + q4[1]) + (q4[2] + q4[3]);
+			for (j = 0; j < 4; j++) {
+				lo = lo4[j] < lo ? lo4[j] : lo;
+				hi = hi4[j] > hi ? hi4[j] : hi;
+				amax = am4[j] > amax ? am4[j] : amax;
+			}
+			sum += ssum;
+			c->sub_sum += ssum;
+			c->sub_n += (long)m;
+			if (c->sub_n == v->sub_len)
+				sub_block_done(v, c);
+		}
+		c->last = last;
+		c->run_val = run_val;
+		c->run_len = run_len;
+		if (range > 0 && amax >= range)
+			f |= HAV_FLAG_OVERLOAD;
+		if (amax > c->peak)
+			c->peak = amax;
+		if (plat > 0 && plat >= CLIP_FRACTION * c->peak)
+			f |= HAV_FLAG_CLIPPING;
+		double mean = sum / (double)n;
+		double var = fmax(sum2 / (double)n - mean * mean, 0);
+		double span_s = (double)n / v->fs;
+		double a_ac = -expm1(-span_s * v->a_ac_per_s);
+		c->ac_ms = c->ac_ms > 0 ? c->ac_ms + a_ac * (var - c->ac_ms) : var;
+		if (range > 0 && fmax(hi - mean, mean - lo) < v->range * pow(10, -UNDER_DB / 20))
+			f |= HAV_FLAG_UNDERLOAD;
+		if (c->primed && (fabs(c->base) > DC_LIMIT ||
+				  (c->lf_ms > LF_FLOOR * LF_FLOOR &&
+				   c->lf_ms > LF_RATIO * LF_RATIO * c->ac_ms)))
+			f |= HAV_FLAG_DC_SHIFT;
+		flags |= f;
+	}
+	if (flags) {
+		v->guard_left = v->guard_len;
+	} else if (v->guard_left > 0) {
+		flags = HAV_FLAG_GUARD;
+		v->guard_left -= (long)n;
+	}
+	return flags;
+}
+
+void hav_validity_destroy(hav_validity *v)
+{
+	free(v);
+}

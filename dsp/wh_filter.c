@@ -1,0 +1,450 @@
+// SPDX-License-Identifier: MIT
+// ISO 5349-1 Wh weighting: three magnitude-matched second-order sections in double precision.
+//
+// Design (PHYSICS.md §1): each analog section's poles map exactly, z = exp(sT); each
+// numerator is fitted at create time so that |B|^2/|A|^2 matches the analog |H|^2. With the
+// basis phi0 = cos^2(w/2), phi1 = sin^2(w/2), phi2 = 4 phi0 phi1 (Vicanek, "Matched second
+// order digital filters", 2016) |B|^2 = B0 phi0 + B1 phi1 + B2 phi2 is linear in (B0, B1, B2),
+// so the fit is a linear least-squares problem, made minimax by Lawson reweighting; B is then
+// factored into a minimum-phase b. The high-pass keeps its exact double zero at z = 1 and
+// fits a gain only; the transition section is fitted against the residual of the other two,
+// so it also absorbs their errors. In-band (6-1300 Hz) points weigh 100x the rest of the
+// grid (1 Hz .. 0.45 fs), which keeps the response inside the ISO 8041-1 mask out of band.
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "wh_filter.h"
+
+/* ISO 8041-1:2017 Table 3 (Wh) */
+#define WH_F1 6.309573444801933   /* 10^0.8 Hz */
+#define WH_F2 1258.925411794167   /* 10^3.1 Hz */
+#define WH_F3 15.915494309189533  /* 100/(2 pi) Hz */
+#define WH_F4 15.915494309189533
+#define WH_Q1 0.7071067811865476
+#define WH_Q2 0.7071067811865476
+#define WH_Q4 0.64
+
+#define FIT_POINTS 400
+#define FIT_ITERS  40
+#define BAND_LO    6.0
+#define BAND_HI    1300.0
+#define OUT_WEIGHT 0.01
+
+struct hav_wh_filter {
+	double fs;
+	double b[3][3], a[3][3];
+	double s[3][2];          /* transposed direct form II state per section */
+	int band_limited;
+};
+
+static double complex hh(double complex s)
+{
+	double w1 = 2 * M_PI * WH_F1;
+	return s * s / (s * s + w1 * s / WH_Q1 + w1 * w1);
+}
+
+static double complex hl(double complex s)
+{
+	double w2 = 2 * M_PI * WH_F2;
+	return w2 * w2 / (s * s + w2 * s / WH_Q2 + w2 * w2);
+}
+
+static double complex ht(double complex s)
+{
+	double w3 = 2 * M_PI * WH_F3, w4 = 2 * M_PI * WH_F4;
+	return (1 + s / w3) / (1 + s / (WH_Q4 * w4) + (s / w4) * (s / w4));
+}
+
+double complex hav_wh_analog(double f_hz)
+{
+	double complex s = I * 2 * M_PI * f_hz;
+	return hh(s) * hl(s) * ht(s);
+}
+
+double hav_wh_analog_mag(double f_hz)
+{
+	return cabs(hav_wh_analog(f_hz));
+}
+
+/* Matched-z denominator of s^2 + (w0/Q) s + w0^2 (Q > 1/2: complex pole pair). */
+static void poles(double f0, double q, double fs, double a[3])
+{
+	double w0 = 2 * M_PI * f0, sigma = -w0 / (2 * q), wd = w0 * sqrt(1 - 1 / (4 * q * q));
+	double r = exp(sigma / fs);
+	a[0] = 1;
+	a[1] = -2 * r * cos(wd / fs);
+	a[2] = r * r;
+}
+
+static double complex sec_resp(const double b[3], const double a[3], double w)
+{
+	double complex z1 = cexp(-I * w), z2 = z1 * z1;
+	return (b[0] + b[1] * z1 + b[2] * z2) / (a[0] + a[1] * z1 + a[2] * z2);
+}
+
+static double a_mag2(const double a[3], double w)
+{
+	double complex z1 = cexp(-I * w);
+	return creal((a[0] + a[1] * z1 + a[2] * z1 * z1) * conj(a[0] + a[1] * z1 + a[2] * z1 * z1));
+}
+
+/* Least squares min |M x - y| for an n x 3 matrix by Householder QR (the columns span many
+ * decades at high fs, so the normal equations would lose the answer). M, y are overwritten. */
+static int lsq3(double *M, double *y, int n, double x[3])
+{
+	for (int k = 0; k < 3; k++) {
+		double norm = 0, alpha, vtv = 0;
+		for (int i = k; i < n; i++)
+			norm += M[i * 3 + k] * M[i * 3 + k];
+		norm = sqrt(norm);
+		if (norm == 0)
+			return -EDOM;
+		alpha = M[k * 3 + k] > 0 ? -norm : norm;
+		M[k * 3 + k] -= alpha;               /* v = column - alpha e_k, stored in place */
+		for (int i = k; i < n; i++)
+			vtv += M[i * 3 + k] * M[i * 3 + k];
+		for (int j = k + 1; j < 3; j++) {
+			double d = 0;
+			for (int i = k; i < n; i++)
+				d += M[i * 3 + k] * M[i * 3 + j];
+			d = 2 * d / vtv;
+			for (int i = k; i < n; i++)
+				M[i * 3 + j] -= d * M[i * 3 + k];
+		}
+		{
+			double d = 0;
+			for (int i = k; i < n; i++)
+				d += M[i * 3 + k] * y[i];
+			d = 2 * d / vtv;
+			for (int i = k; i < n; i++)
+				y[i] -= d * M[i * 3 + k];
+		}
+		M[k * 3 + k] = alpha;                /* R's diagonal */
+	}
+	for (int k = 2; k >= 0; k--) {
+		double s = y[k];
+		for (int j = k + 1; j < 3; j++)
+			s -= M[k * 3 + j] * x[j];
+		x[k] = s / M[k * 3 + k];
+	}
+	return 0;
+}
+
+struct fit_grid {
+	int n;
+	double w[FIT_POINTS];      /* rad/sample */
+	double f[FIT_POINTS];      /* Hz */
+	double wt[FIT_POINTS];     /* tolerance weight */
+};
+
+/* Fit B = (B0, B1, B2) so that |B|^2/|A|^2 ~ target (minimax in relative error). */
+static int fit_b(const struct fit_grid *g, const double *target2, const double a[3], double B[3])
+{
+	double *Mw = malloc(sizeof(double) * 3 * FIT_POINTS);
+	double row[FIT_POINTS][3], lw[FIT_POINTS], y[FIT_POINTS];
+	int rc = 0;
+
+	if (!Mw)
+		return -ENOMEM;
+	for (int i = 0; i < g->n; i++) {
+		double p1 = sin(g->w[i] / 2), p0;
+		p1 *= p1;
+		p0 = 1 - p1;
+		double tgt = target2[i] * a_mag2(a, g->w[i]);
+		row[i][0] = g->wt[i] * p0 / tgt;
+		row[i][1] = g->wt[i] * p1 / tgt;
+		row[i][2] = g->wt[i] * 4 * p0 * p1 / tgt;
+		lw[i] = 1.0 / g->n;
+	}
+	for (int it = 0; it < FIT_ITERS; it++) {
+		double sum = 0;
+		for (int i = 0; i < g->n; i++) {
+			double s = sqrt(lw[i]);
+			for (int k = 0; k < 3; k++)
+				Mw[i * 3 + k] = row[i][k] * s;
+			y[i] = g->wt[i] * s;
+		}
+		if ((rc = lsq3(Mw, y, g->n, B)))
+			break;
+		for (int i = 0; i < g->n; i++) {
+			double r = row[i][0] * B[0] + row[i][1] * B[1] + row[i][2] * B[2] - g->wt[i];
+			lw[i] *= fabs(r) + 1e-15;
+			sum += lw[i];
+		}
+		for (int i = 0; i < g->n; i++)
+			lw[i] /= sum;
+	}
+	free(Mw);
+	return rc;
+}
+
+/* Spectral factor of |B|^2 = B0 phi0 + B1 phi1 + B2 phi2: among the sign choices, the b whose
+ * zeros lie innermost (minimum phase, as the analog Wh is). */
+static void factor_b(const double B[3], double b[3])
+{
+	double B0 = fmax(B[0], 0), B1 = fmax(B[1], 0), best = INFINITY;
+	for (int s1 = 1; s1 >= -1; s1 -= 2) {
+		double r0 = sqrt(B0), r1 = s1 * sqrt(B1), W = (r0 + r1) / 2;
+		double D = fmax(W * W + B[2], 0);
+		for (int s2 = 1; s2 >= -1; s2 -= 2) {
+			double c[3], rmax;
+			c[0] = (W + s2 * sqrt(D)) / 2;
+			if (fabs(c[0]) < 1e-300)
+				continue;
+			c[1] = (r0 - r1) / 2;
+			c[2] = -B[2] / (4 * c[0]);
+			/* zeros of c0 + c1 z^-1 + c2 z^-2 */
+			double disc = c[1] * c[1] - 4 * c[0] * c[2];
+			if (disc >= 0) {
+				double q = -0.5 * (c[1] + copysign(sqrt(disc), c[1]));
+				double z1 = q / c[0], z2 = q != 0 ? c[2] / q : 0;
+				rmax = fmax(fabs(z1), fabs(z2));
+			} else {
+				rmax = sqrt(c[2] / c[0]);
+			}
+			if (rmax < best) {
+				best = rmax;
+				memcpy(b, c, sizeof c);
+			}
+		}
+	}
+}
+
+hav_wh_filter *hav_wh_filter_create(double fs_hz)
+{
+	hav_wh_filter *f;
+	struct fit_grid *g;
+	double *t2;
+	double top, num = 0, den = 0;
+
+	if (!isfinite(fs_hz) || fs_hz < HAV_WH_FS_MIN || fs_hz > 1e7) {
+		errno = EINVAL;
+		return NULL;
+	}
+	f = calloc(1, sizeof *f);
+	g = malloc(sizeof *g);
+	t2 = malloc(sizeof(double) * FIT_POINTS);
+	if (!f || !g || !t2)
+		goto nomem;
+	f->fs = fs_hz;
+	f->band_limited = fs_hz < HAV_WH_FS_FULL;
+
+	top = 0.45 * fs_hz;
+	g->n = FIT_POINTS;
+	for (int i = 0; i < g->n; i++) {
+		g->f[i] = exp(log(1.0) + (log(top) - log(1.0)) * i / (g->n - 1));
+		g->w[i] = 2 * M_PI * g->f[i] / fs_hz;
+		g->wt[i] = g->f[i] >= BAND_LO && g->f[i] <= BAND_HI ? 1.0 : OUT_WEIGHT;
+	}
+
+	/* Hh: exact double zero at z = 1, gain by least squares over the band. */
+	poles(WH_F1, WH_Q1, fs_hz, f->a[0]);
+	for (int i = 0; i < g->n; i++) {
+		if (g->wt[i] < 1)
+			continue;
+		double p1 = sin(g->w[i] / 2);
+		double basis = 16 * p1 * p1 * p1 * p1;
+		double tgt = pow(cabs(hh(I * 2 * M_PI * g->f[i])), 2) * a_mag2(f->a[0], g->w[i]);
+		num += basis / tgt;
+		den += (basis / tgt) * (basis / tgt);
+	}
+	{
+		double gain = sqrt(num / den);
+		f->b[0][0] = gain;
+		f->b[0][1] = -2 * gain;
+		f->b[0][2] = gain;
+	}
+
+	/* Hl, then Ht against the residual of Hh*Hl. */
+	double B[3];
+	poles(WH_F2, WH_Q2, fs_hz, f->a[1]);
+	for (int i = 0; i < g->n; i++)
+		t2[i] = pow(cabs(hl(I * 2 * M_PI * g->f[i])), 2);
+	if (fit_b(g, t2, f->a[1], B))
+		goto nomem;
+	factor_b(B, f->b[1]);
+
+	poles(WH_F4, WH_Q4, fs_hz, f->a[2]);
+	for (int i = 0; i < g->n; i++) {
+		double complex d = sec_resp(f->b[0], f->a[0], g->w[i]) *
+				   sec_resp(f->b[1], f->a[1], g->w[i]);
+		t2[i] = pow(hav_wh_analog_mag(g->f[i]), 2) / pow(cabs(d), 2);
+	}
+	if (fit_b(g, t2, f->a[2], B))
+		goto nomem;
+	factor_b(B, f->b[2]);
+
+	free(g);
+	free(t2);
+	return f;
+nomem:
+	free(f);
+	free(g);
+	free(t2);
+	errno = ENOMEM;
+	return NULL;
+}
+
+int hav_wh_filter_band_limited(const hav_wh_filter *f)
+{
+	return f ? f->band_limited : 0;
+}
+
+double hav_wh_filter_fs(const hav_wh_filter *f)
+{
+	return f ? f->fs : 0;
+}
+
+void hav_wh_filter_reset(hav_wh_filter *f)
+{
+	if (f)
+		memset(f->s, 0, sizeof f->s);
+}
+
+/* Flush state that decayed into the denormal range (PipeWire SPA practice, per block). */
+static void flush_denormals(hav_wh_filter *f)
+{
+	for (int k = 0; k < 3; k++)
+		for (int j = 0; j < 2; j++)
+			if (fabs(f->s[k][j]) < 1e-200)
+				f->s[k][j] = 0;
+}
+
+/* One sample through the three sections, transposed direct form II. Writing all three in one
+ * loop lets the out-of-order core overlap section k of sample i+1 with section k+1 of sample
+ * i: the loop runs at the rate of the slowest recurrence, not the sum of the three. */
+#define WH_STEP(C, S, x, y)                                                                    \
+	do {                                                                                   \
+		double v_ = (x), u_;                                                           \
+		u_ = C[0][0] * v_ + S[0][0];                                                   \
+		S[0][0] = C[0][1] * v_ - C[0][3] * u_ + S[0][1];                               \
+		S[0][1] = C[0][2] * v_ - C[0][4] * u_;                                         \
+		v_ = C[1][0] * u_ + S[1][0];                                                   \
+		S[1][0] = C[1][1] * u_ - C[1][3] * v_ + S[1][1];                               \
+		S[1][1] = C[1][2] * u_ - C[1][4] * v_;                                         \
+		u_ = C[2][0] * v_ + S[2][0];                                                   \
+		S[2][0] = C[2][1] * v_ - C[2][3] * u_ + S[2][1];                               \
+		S[2][1] = C[2][2] * v_ - C[2][4] * u_;                                         \
+		(y) = u_;                                                                      \
+	} while (0)
+
+static void load_coef(const hav_wh_filter *f, double c[3][5])
+{
+	for (int k = 0; k < 3; k++) {
+		c[k][0] = f->b[k][0];
+		c[k][1] = f->b[k][1];
+		c[k][2] = f->b[k][2];
+		c[k][3] = f->a[k][1];
+		c[k][4] = f->a[k][2];
+	}
+}
+
+void hav_wh_filter_execute_d(hav_wh_filter *f, const double *in, double *out, size_t n)
+{
+	double c[3][5], s[3][2];
+	load_coef(f, c);
+	memcpy(s, f->s, sizeof s);
+	for (size_t i = 0; i < n; i++)
+		WH_STEP(c, s, in[i], out[i]);
+	memcpy(f->s, s, sizeof s);
+	flush_denormals(f);
+}
+
+void hav_wh_filter_execute(hav_wh_filter *f, const float *in, float *out, size_t n)
+{
+	double c[3][5], s[3][2], y;
+	load_coef(f, c);
+	memcpy(s, f->s, sizeof s);
+	for (size_t i = 0; i < n; i++) {
+		WH_STEP(c, s, (double)in[i], y);
+		out[i] = (float)y;
+	}
+	memcpy(f->s, s, sizeof s);
+	flush_denormals(f);
+}
+
+/* The three handle axes in the lanes of one vector (lane 3 idle): one instruction stream
+ * for three filters. ISO C mode keeps a*b+c uncontracted, so every lane computes exactly
+ * what the scalar path computes and the clones agree bit for bit. */
+typedef double wh_v4d __attribute__((vector_size(32)));
+
+__attribute__((target_clones("avx2", "default")))
+static void wh_loop3(const double c[3][5], wh_v4d st[3][2], const float *in, size_t in_stride,
+		     float *out, size_t out_stride, size_t n)
+{
+	wh_v4d s00 = st[0][0], s01 = st[0][1], s10 = st[1][0], s11 = st[1][1];
+	wh_v4d s20 = st[2][0], s21 = st[2][1];
+	const double b00 = c[0][0], b01 = c[0][1], b02 = c[0][2], a01 = c[0][3], a02 = c[0][4];
+	const double b10 = c[1][0], b11 = c[1][1], b12 = c[1][2], a11 = c[1][3], a12 = c[1][4];
+	const double b20 = c[2][0], b21 = c[2][1], b22 = c[2][2], a21 = c[2][3], a22 = c[2][4];
+
+	for (size_t i = 0; i < n; i++) {
+		const float *x = in + i * in_stride;
+		float *y = out + i * out_stride;
+		wh_v4d v = { x[0], x[1], x[2], 0.0 }, u;
+		u = b00 * v + s00;
+		s00 = b01 * v - a01 * u + s01;
+		s01 = b02 * v - a02 * u;
+		v = b10 * u + s10;
+		s10 = b11 * u - a11 * v + s11;
+		s11 = b12 * u - a12 * v;
+		u = b20 * v + s20;
+		s20 = b21 * v - a21 * u + s21;
+		s21 = b22 * v - a22 * u;
+		y[0] = (float)u[0];
+		y[1] = (float)u[1];
+		y[2] = (float)u[2];
+	}
+	st[0][0] = s00;
+	st[0][1] = s01;
+	st[1][0] = s10;
+	st[1][1] = s11;
+	st[2][0] = s20;
+	st[2][1] = s21;
+}
+
+int hav_wh_filter_execute3(hav_wh_filter *const f[3], const float *in, size_t in_stride,
+			   float *out, size_t out_stride, size_t n)
+{
+	double c[3][5];
+	wh_v4d st[3][2];
+
+	if (!f || !f[0] || !f[1] || !f[2] || f[0]->fs != f[1]->fs || f[0]->fs != f[2]->fs ||
+	    (n && (!in || !out || in_stride < 3 || out_stride < 3)))
+		return -EINVAL;
+	load_coef(f[0], c);
+	for (int k = 0; k < 3; k++)
+		for (int j = 0; j < 2; j++)
+			st[k][j] = (wh_v4d){ f[0]->s[k][j], f[1]->s[k][j], f[2]->s[k][j], 0.0 };
+	wh_loop3(c, st, in, in_stride, out, out_stride, n);
+	for (int ch = 0; ch < 3; ch++) {
+		for (int k = 0; k < 3; k++)
+			for (int j = 0; j < 2; j++)
+				f[ch]->s[k][j] = st[k][j][ch];
+		flush_denormals(f[ch]);
+	}
+	return 0;
+}
+
+double complex hav_wh_filter_response(const hav_wh_filter *f, double f_hz)
+{
+	double w = 2 * M_PI * f_hz / f->fs;
+	return sec_resp(f->b[0], f->a[0], w) * sec_resp(f->b[1], f->a[1], w) *
+	       sec_resp(f->b[2], f->a[2], w);
+}
+
+int hav_wh_filter_section(const hav_wh_filter *f, int k, double b[3], double a[3])
+{
+	if (!f || k < 0 || k > 2 || !b || !a)
+		return -EINVAL;
+	memcpy(b, f->b[k], sizeof f->b[k]);
+	memcpy(a, f->a[k], sizeof f->a[k]);
+	return 0;
+}
+
+void hav_wh_filter_destroy(hav_wh_filter *f)
+{
+	free(f);
+}
