@@ -10,23 +10,42 @@
 #define RING_SLOTS 32
 #define TWO_PI 6.283185307179586476925286766559
 
+/* A structural mode rung by an impact. Its displacement x[n] = Im z[n], z[n] = (r e^(i theta))^n,
+ * starts at rest and decays to rest; the acceleration is the second difference of x, so it
+ * carries the impact's velocity jump and has no content at 0 Hz (it rises as f^2 below the
+ * mode): the drill body does not drift. */
 typedef struct ring_mode {
-	double re, im;   /* complex state; Im is the output */
+	double re, im;   /* complex state z[n] */
+	double x_prev;   /* x[n-1] */
 	double cr, ci;   /* per-sample rotation times decay */
-	double g[3];     /* per-axis amplitude, m/s² */
+	double g[3];     /* per-axis gain: acceleration amplitude / (2 (1 - cos theta)), m/s² */
 	long left;       /* samples until negligible */
 } ring_mode;
 
+typedef struct engine_out {
+	double phi;   /* jittered phase, cycles */
+	double fi;    /* f_inst, Hz */
+	double fp;    /* profile frequency, Hz */
+} engine_out;
+
 struct hav_drill {
 	hav_drill_profile p;
-	uint64_t s[4];          /* xoshiro256** state */
-	double spare;           /* Box-Muller spare normal */
-	int have_spare;
+	uint64_t s[4];          /* xoshiro256** state: ringing, noise, phases */
+	uint64_t sc[4];         /* xoshiro256** state: cycle schedule */
+	double spare, spare_c;  /* Box-Muller spare normals */
+	int have_spare, have_spare_c;
+	double wa, wb;          /* wander phases */
+	/* cycle engine, running B - 1 frames ahead of the output */
+	size_t B;               /* half-length of the triangular kernel, frames, >= 1 */
+	uint64_t m;             /* frames made by the engine */
+	double phi, mult;       /* jittered phase; current cycle's rate multiplier */
+	long cycle;             /* floor(phi) of the current cycle */
+	engine_out *eo;         /* ring of the last B engine frames */
+	double *b1;             /* ring of the last B first-stage box means */
+	double s1, s2;          /* running sums of the two box stages */
+	/* output stage */
 	uint64_t n;             /* frames generated */
-	double Phi;             /* smooth phase, cycles */
-	long knot;              /* floor(Phi) */
-	double e_cur, e_next;   /* timing offsets at knots `knot`, `knot + 1`, cycles */
-	long last_impact;       /* floor of the jittered phase at the previous frame */
+	long last_impact;       /* cycle of the previous impact */
 	uint64_t impacts;
 	double dc_val, dc_decay;
 	int dc_armed;
@@ -61,19 +80,22 @@ static uint64_t xoshiro(uint64_t s[4])
 }
 
 /* uniform in (0, 1) */
-static double uni(hav_drill *d) { return ((double)(xoshiro(d->s) >> 11) + 0.5) * 0x1.0p-53; }
+static double uni_s(uint64_t st[4]) { return ((double)(xoshiro(st) >> 11) + 0.5) * 0x1.0p-53; }
+static double uni(hav_drill *d) { return uni_s(d->s); }
 
-static double gauss(hav_drill *d)
+static double gauss_s(uint64_t st[4], double *spare, int *have)
 {
-	if (d->have_spare) {
-		d->have_spare = 0;
-		return d->spare;
+	if (*have) {
+		*have = 0;
+		return *spare;
 	}
-	double u = uni(d), v = uni(d), r = sqrt(-2.0 * log(u));
-	d->spare = r * sin(TWO_PI * v);
-	d->have_spare = 1;
+	double u = uni_s(st), v = uni_s(st), r = sqrt(-2.0 * log(u));
+	*spare = r * sin(TWO_PI * v);
+	*have = 1;
 	return r * cos(TWO_PI * v);
 }
+
+static double gauss(hav_drill *d) { return gauss_s(d->s, &d->spare, &d->have_spare); }
 
 void hav_drill_profile_default(hav_drill_profile *p, double fs_hz, uint64_t seed)
 {
@@ -88,13 +110,14 @@ void hav_drill_profile_default(hav_drill_profile *p, double fs_hz, uint64_t seed
 	p->collar_end_s = 0.5;
 	p->wander_period_s = 20.0;
 	p->jitter = 0.02;
+	p->smooth_s = 0.18;
 	for (size_t i = 0; i < sizeof h / sizeof h[0]; i++)
 		p->harm_amp[i] = h[i]; /* thesis fig. 2.6: ~50 m/s² at the fundamental in Z */
 	p->axis_gain[0] = 0.4;
 	p->axis_gain[1] = 0.3;
 	p->axis_gain[2] = 1.0;
 	p->ring_modes = 3;
-	p->ring_amp = 500.0; /* thesis §2.3: much more energy at the higher frequencies */
+	p->ring_amp = 450.0; /* thesis §2.3: much more energy at the higher frequencies */
 	p->ring_f_lo_hz = 600.0;
 	p->ring_f_hi_hz = fs_hz > 6667.0 ? 3000.0 : 0.45 * fs_hz;
 	if (p->ring_f_hi_hz < p->ring_f_lo_hz)
@@ -166,7 +189,7 @@ static int profile_ok(const hav_drill_profile *p)
 	if (!in(p->fs_hz, 200.0, 1e6) || !in(p->f_op_hz, 1.0, 500.0) || !in(p->idle_s, 0, 1e9) ||
 	    !in(p->ramp_s, 0, 1e9) || !in(p->collar_s, 0, 1e9) || !in(p->collar_end_s, 0, 1e9) ||
 	    !isfinite(p->stop_s) || p->n_steps < 0 || p->n_steps > HAV_DRILL_MAX_STEPS ||
-	    !in(p->wander, 0, 0.3) || !in(p->jitter, 0, 0.1) || p->ring_modes < 0 ||
+	    !in(p->wander, 0, 0.3) || !in(p->jitter, 0, 0.1) || !in(p->smooth_s, 0, 2) || p->ring_modes < 0 ||
 	    p->ring_modes > 4 || !in(p->ring_amp, 0, 1e7) || !in(p->amp_jitter, 0, 1) ||
 	    !in(p->noise_rms, 0, 1e7) || !isfinite(p->dc_t_s) || !isfinite(p->dc_amp))
 		return 0;
@@ -192,11 +215,36 @@ static int profile_ok(const hav_drill_profile *p)
 	return 1;
 }
 
-/* Timing offset of one impact, cycles; clipped so that the jittered phase stays monotone. */
-static double draw_e(hav_drill *d)
+/* Rate multiplier of one percussion cycle (period jitter, PHYSICS.md §4). */
+static double draw_mult(hav_drill *d)
 {
-	double e = d->p.jitter / sqrt(2.0) * gauss(d);
-	return e > 0.2 ? 0.2 : e < -0.2 ? -0.2 : e;
+	double g = gauss_s(d->sc, &d->spare_c, &d->have_spare_c);
+	g = g > 3.0 ? 3.0 : g < -3.0 ? -3.0 : g;
+	return 1.0 + d->p.jitter * g;
+}
+
+/* One engine frame: the cycle schedule and the two box-mean stages of the f_smooth kernel. */
+static void engine_step(hav_drill *d)
+{
+	const hav_drill_profile *p = &d->p;
+	double t = (double)d->m / p->fs_hz;
+	double fp = profile_f(p, d->wa, d->wb, t);
+	double fi = fp * d->mult;
+	size_t slot = (size_t)(d->m % d->B);
+	engine_out *e = &d->eo[slot];
+	d->s1 += fi - e->fi;
+	double b = d->s1 / (double)d->B;
+	d->s2 += b - d->b1[slot];
+	d->b1[slot] = b;
+	e->phi = d->phi;
+	e->fi = fi;
+	e->fp = fp;
+	d->m++;
+	d->phi += fi / p->fs_hz;
+	while ((double)(d->cycle + 1) <= d->phi) {
+		d->cycle++;
+		d->mult = draw_mult(d);
+	}
 }
 
 void hav_drill_reset(hav_drill *d)
@@ -206,12 +254,14 @@ void hav_drill_reset(hav_drill *d)
 	uint64_t x = d->p.seed;
 	for (int i = 0; i < 4; i++)
 		d->s[i] = splitmix64(&x);
-	d->have_spare = 0;
-	d->spare = 0.0;
+	for (int i = 0; i < 4; i++)
+		d->sc[i] = splitmix64(&x);
+	d->have_spare = d->have_spare_c = 0;
+	d->spare = d->spare_c = 0.0;
+	wander_phases(&d->p, &d->wa, &d->wb);
 	d->n = 0;
-	d->Phi = 0.0;
-	d->knot = 0;
 	d->impacts = 0;
+	d->last_impact = -1;
 	d->dc_val = 0.0;
 	d->dc_armed = d->p.dc_t_s >= 0.0;
 	memset(d->ring, 0, sizeof d->ring);
@@ -222,10 +272,15 @@ void hav_drill_reset(hav_drill *d)
 			d->hc[a][h] = cos(th);
 			d->hs[a][h] = sin(th);
 		}
-	/* The first impact happens when the drill first moves (phi crosses 0 from below). */
-	d->e_cur = 0.0;
-	d->e_next = draw_e(d);
-	d->last_impact = -1;
+	memset(d->eo, 0, d->B * sizeof *d->eo);
+	memset(d->b1, 0, d->B * sizeof *d->b1);
+	d->s1 = d->s2 = 0.0;
+	d->m = 0;
+	d->phi = 0.0;
+	d->cycle = 0;
+	d->mult = draw_mult(d);
+	for (size_t i = 0; i + 1 < d->B; i++)
+		engine_step(d);
 }
 
 hav_drill *hav_drill_create(const hav_drill_profile *p)
@@ -240,6 +295,16 @@ hav_drill *hav_drill_create(const hav_drill_profile *p)
 		return NULL;
 	}
 	d->p = *p;
+	d->B = (size_t)lround(0.5 * p->smooth_s * p->fs_hz);
+	if (d->B < 1)
+		d->B = 1;
+	d->eo = calloc(d->B, sizeof *d->eo);
+	d->b1 = calloc(d->B, sizeof *d->b1);
+	if (!d->eo || !d->b1) {
+		hav_drill_destroy(d);
+		errno = ENOMEM;
+		return NULL;
+	}
 	d->n_harm = 0;
 	for (int h = 0; h < HAV_DRILL_MAX_HARM; h++)
 		if (p->harm_amp[h] > 0.0)
@@ -269,10 +334,12 @@ static void impact(hav_drill *d, double level, double t)
 		double w = TWO_PI * f / p->fs_hz;
 		r->cr = d->ring_decay * cos(w);
 		r->ci = d->ring_decay * sin(w);
-		r->re = 1.0; /* starts at zero displacement-like phase: output sin */
+		r->re = 1.0;
 		r->im = 0.0;
+		r->x_prev = 0.0;
+		double norm = 1.0 / (2.0 * (1.0 - cos(w)));
 		for (int ax = 0; ax < 3; ax++)
-			r->g[ax] = a * p->axis_gain[ax] * (uni(d) < 0.5 ? -1.0 : 1.0);
+			r->g[ax] = a * norm * p->axis_gain[ax] * (uni(d) < 0.5 ? -1.0 : 1.0);
 		r->left = d->ring_life;
 	}
 }
@@ -282,21 +349,17 @@ void hav_drill_execute(hav_drill *d, double *acc, double *f_inst, double *f_smoo
 	if (!d || !acc)
 		return;
 	const hav_drill_profile *p = &d->p;
-	double wa, wb;
-	wander_phases(p, &wa, &wb);
 	for (size_t i = 0; i < n; i++, d->n++) {
+		engine_step(d);
+		/* the output frame is the oldest in the ring: B - 1 frames behind the engine */
+		const engine_out *e = &d->eo[(size_t)(d->m % d->B)];
 		double t = (double)d->n / p->fs_hz;
-		double fs = profile_f(p, wa, wb, t);
-		double level = fs / p->f_op_hz;
+		double fp = e->fp, phi = e->phi, fi = e->fi;
+		double level = fp / p->f_op_hz;
 		if (level > 1.5)
 			level = 1.5;
-		/* jittered phase phi = Phi - e(Phi), e linear between knots */
-		double slope = d->e_next - d->e_cur;
-		double u = d->Phi - (double)d->knot;
-		double phi = d->Phi - (d->e_cur + slope * u);
-		double fi = fs > 0.0 ? fs * (1.0 - slope) : 0.0;
 		long k = (long)floor(phi);
-		if (fs > 0.0 && k > d->last_impact) {
+		if (fp > 0.0 && k > d->last_impact) {
 			d->last_impact = k;
 			impact(d, level, t);
 		}
@@ -319,11 +382,14 @@ void hav_drill_execute(hav_drill *d, double *acc, double *f_inst, double *f_smoo
 			ring_mode *r = &d->ring[m];
 			if (r->left <= 0)
 				continue;
-			for (int ax = 0; ax < 3; ax++)
-				out[ax] += r->g[ax] * r->im;
 			double re = r->re * r->cr - r->im * r->ci;
-			r->im = r->re * r->ci + r->im * r->cr;
+			double im = r->re * r->ci + r->im * r->cr;
+			double a2 = im - 2.0 * r->im + r->x_prev;
+			for (int ax = 0; ax < 3; ax++)
+				out[ax] += r->g[ax] * a2;
+			r->x_prev = r->im;
 			r->re = re;
+			r->im = im;
 			r->left--;
 		}
 		if (d->dc_val != 0.0) {
@@ -341,18 +407,18 @@ void hav_drill_execute(hav_drill *d, double *acc, double *f_inst, double *f_smoo
 		if (f_inst)
 			f_inst[i] = fi;
 		if (f_smooth)
-			f_smooth[i] = fs;
-		/* advance the smooth phase; a new knot draws the next impact's timing offset */
-		d->Phi += fs / p->fs_hz;
-		while (d->Phi >= (double)(d->knot + 1)) {
-			d->knot++;
-			d->e_cur = d->e_next;
-			d->e_next = draw_e(d);
-		}
+			f_smooth[i] = d->s2 / (double)d->B;
 	}
 }
 
 double hav_drill_time(const hav_drill *d) { return d ? (double)d->n / d->p.fs_hz : NAN; }
 uint64_t hav_drill_impacts(const hav_drill *d) { return d ? d->impacts : 0; }
 const hav_drill_profile *hav_drill_get_profile(const hav_drill *d) { return d ? &d->p : NULL; }
-void hav_drill_destroy(hav_drill *d) { free(d); }
+void hav_drill_destroy(hav_drill *d)
+{
+	if (!d)
+		return;
+	free(d->eo);
+	free(d->b1);
+	free(d);
+}

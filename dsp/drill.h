@@ -10,15 +10,19 @@
  * Model (PHYSICS.md §4; thesis §2.3, figs 2.4-2.7: Boart Longyear S215/S25, ~33 Hz, ~50 m/s²
  * at the fundamental in Z, a visible second harmonic, most energy far higher):
  *
- *   f_s(t)   smoothed operating frequency = profile(t) (idle, start-up ramp, collaring, run,
- *            steps, stop) x (1 + slow wander); the phase Phi(t) = integral of f_s dt, cycles.
- *   impacts  impact k happens at Phi = k + e_k, e_k ~ N(0, (jitter/sqrt 2)^2) cycles, drawn
- *            independently per cycle: cycle-to-cycle period jitter of relative r.m.s. `jitter`
- *            around a phase that does not random-walk, so f_s is what a tracker should follow.
- *            f_inst = f_s dphi/dPhi = f_s (1 - (e_{k+1} - e_k)), the rate of the jittered
- *            phase (about 1 / the duration of the current cycle).
+ *   f_p(t)   profile frequency (idle, start-up ramp, collaring, run, steps, stop) x (1 + slow
+ *            wander): the drill's mean rate, no jitter (hav_drill_profile_f).
+ *   cycles   each percussion cycle k runs at f_inst = f_p(t) (1 + jitter g_k), g_k ~ N(0,1)
+ *            clipped to +-3, drawn independently per cycle: cycle-to-cycle period jitter of
+ *            relative r.m.s. `jitter`. The phase phi = integral of f_inst dt (cycles) therefore
+ *            random-walks about the profile, as a real piston does; impact k is at phi = k.
+ *   f_smooth the true frequency a short-time analysis can know: f_inst averaged with a centred
+ *            triangular kernel of full length smooth_s (the generator runs smooth_s/2 ahead to
+ *            produce it). A triangle of 0.69 W has the second moment of the Hann^2 energy
+ *            weighting of a Hann window of length W, so smooth_s = 0.18 s matches 256 ms
+ *            analysis windows. Frames before t = 0 count as stopped.
  *   periodic sum over h of harm_amp[h-1] * level * sin(2 pi h phi + theta_h), phi the jittered
- *            phase (phi passes k at the impact k); level = min(f_s / f_op_hz, 1.5), so the
+ *            phase (phi passes k at the impact k); level = min(f_p / f_op_hz, 1.5), so the
  *            amplitude grows through the start-up ramp and is zero while stopped.
  *   ringing  at each impact, ring_modes decaying sinusoids (structural modes of the drill body)
  *            with frequencies uniform in [ring_f_lo_hz, ring_f_hi_hz], onset amplitude ring_amp
@@ -31,8 +35,9 @@
  * basicentric Z of fig. 2.1); axis_gain scales the x and y components (each axis has its own
  * random harmonic phases and mode signs). Output frames are interleaved x,y,z.
  *
- * Everything is drawn from one xoshiro256** stream seeded by `seed`: the same profile and seed
- * give bit-identical output whatever the block sizes passed to hav_drill_execute.
+ * Everything is drawn from two xoshiro256** streams seeded by `seed` (one for the cycle
+ * schedule, one for the rest): the same profile and seed give bit-identical output whatever
+ * the block sizes passed to hav_drill_execute.
  */
 
 /** Number of harmonics of the impact train the profile can carry. */
@@ -65,6 +70,7 @@ typedef struct hav_drill_profile {
 	double wander;      /**< slow wander amplitude, fraction of f, 0..0.3 (typ. 0.10) */
 	double wander_period_s; /**< period of the main wander component, s, >= 0.1 */
 	double jitter;      /**< cycle-to-cycle period jitter, relative r.m.s., 0..0.1 (typ. 0.02) */
+	double smooth_s;    /**< full length of the f_smooth kernel, s, 0..2 (0: f_smooth = f_inst) */
 	/* periodic part (working axis) */
 	double harm_amp[HAV_DRILL_MAX_HARM]; /**< peak amplitude of harmonic h = i+1, m/s², >= 0 */
 	double axis_gain[3]; /**< gain of each axis relative to the working axis, >= 0 (z = 1) */
@@ -83,9 +89,9 @@ typedef struct hav_drill_profile {
 } hav_drill_profile;
 
 /**
- * Fill p with a steady S215-like drill: f_op 33 Hz, 2 % jitter, harmonics 50, 16, 8, 5, 3, 2,
- * 1.5, 1 m/s² (z), axis gains x 0.4, y 0.3, three ringing modes per impact of 500 m/s² in
- * 600-3000 Hz with 1.5 ms decay (about 95 m/s² r.m.s. above 500 Hz), noise 0.5 m/s², no idle,
+ * Fill p with a steady S215-like drill: f_op 33 Hz, 2 % jitter, smooth_s 0.18 s, harmonics 50, 16, 8, 5, 3, 2,
+ * 1.5, 1 m/s² (z), axis gains x 0.4, y 0.3, three ringing modes per impact of 450 m/s² in
+ * 600-3000 Hz with 1.5 ms decay (about 100 m/s² r.m.s. above 500 Hz), noise 0.5 m/s², no idle,
  * ramp, collaring, wander, steps, stop or DC shift.
  * @param p      profile to fill (not NULL)
  * @param fs_hz  sample rate, Hz, 200..1e6
@@ -94,8 +100,8 @@ typedef struct hav_drill_profile {
 void hav_drill_profile_default(hav_drill_profile *p, double fs_hz, uint64_t seed);
 
 /**
- * Smoothed operating frequency of the profile at time t (no jitter): what the generator's
- * f_smooth output gives at that time. NaN if p is NULL.
+ * Profile frequency f_p at time t: the drill's mean rate with wander, without cycle jitter.
+ * NaN if p is NULL.
  * @param t_s  time, s, >= 0
  */
 double hav_drill_profile_f(const hav_drill_profile *p, double t_s);
@@ -113,10 +119,9 @@ void hav_drill_reset(hav_drill *d);
 /**
  * Generate the next n frames; block-size invariant; no allocation.
  * @param acc       3 n doubles, interleaved x,y,z drill-body acceleration, m/s² (not NULL)
- * @param f_inst    n doubles, instantaneous operating frequency (rate of the jittered phase),
- *                  Hz, 0 while stopped; may be NULL
- * @param f_smooth  n doubles, smoothed operating frequency (profile with wander, no jitter), Hz,
- *                  0 while stopped; may be NULL
+ * @param f_inst    n doubles, instantaneous operating frequency of the current cycle, Hz, 0
+ *                  while stopped; may be NULL
+ * @param f_smooth  n doubles, f_inst smoothed over smooth_s (centred), Hz; may be NULL
  * @param n         number of frames, any
  */
 void hav_drill_execute(hav_drill *d, double *acc, double *f_inst, double *f_smooth, size_t n);
