@@ -19,7 +19,7 @@ endif
 PKGS      = fftw3 sndfile inih
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
-CPPFLAGS += -D_GNU_SOURCE -Idsp -Iclients/common -I$(BUILD)/gen
+CPPFLAGS += -D_GNU_SOURCE -Idsp -Iclients/common -Itests/support -I$(BUILD)/gen
 CFLAGS   ?= $(OPTIMIZATION) -g
 CFLAGS   += $(WARN) $(PKG_CFLAGS) -MMD -MP -pthread
 LDLIBS   += $(PKG_LIBS) -lm -pthread

@@ -47,7 +47,8 @@ struct chan {
 	double lp03;          /* 1-pole LP at 0.3 Hz */
 	double lf_ms;         /* mean square of the 0.3-5 Hz band */
 	double ac_ms;         /* mean square of the broadband vibration, per span */
-	int primed;
+	int primed;           /* baseline started */
+	int judged;           /* DC shift judged from the second span on */
 };
 
 struct hav_validity {
@@ -81,7 +82,8 @@ hav_validity *hav_validity_create(double fs_hz, int nch, double range)
 	v->range = range;
 	v->sub_len = lround(fs_hz / SUB_HZ);
 	sub_fs = fs_hz / (double)v->sub_len;
-	v->clip_run = lround(fmax(5.0, 2e-4 * fs_hz));
+	/* 3 equal samples at 10 kHz; 15 at 50 kHz, where a slow 16-bit signal may repeat 2-3 */
+	v->clip_run = lround(fmax(3.0, 3e-4 * fs_hz));
 	v->guard_len = lround(GUARD_S * fs_hz);
 	v->a_base = -expm1(-1.0 / (0.3 * sub_fs));
 	v->a_lp5 = -expm1(-2 * M_PI * 5.0 / sub_fs);
@@ -103,11 +105,6 @@ void hav_validity_reset(hav_validity *v)
 static void sub_block_done(hav_validity *v, struct chan *c)
 {
 	double m = c->sub_sum / (double)c->sub_n;
-	if (!c->primed) {
-		/* start at the first mean: a DC-coupled sensor's gravity is not a transient */
-		c->base = c->lp5a = c->lp5b = c->lp03 = m;
-		c->primed = 1;
-	}
 	c->base += v->a_base * (m - c->base);
 	c->lp5a += v->a_lp5 * (m - c->lp5a);
 	c->lp5b += v->a_lp5 * (c->lp5a - c->lp5b);
@@ -121,6 +118,7 @@ static void sub_block_done(hav_validity *v, struct chan *c)
 unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned active)
 {
 	unsigned flags = 0;
+	int n_active = 0, n_under = 0;
 	const int nc = v->nch;
 	const float range = (float)v->range;
 
@@ -206,18 +204,33 @@ unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned
 		if (plat > 0 && plat >= CLIP_FRACTION * c->peak)
 			f |= HAV_FLAG_CLIPPING;
 		double mean = sum / (double)n;
+		if (!c->primed) {
+			/* Start the baseline at the first span's mean: a DC-coupled sensor's gravity is
+			 * not a transient, and a whole span averages the percussion out (3 cycles at
+			 * 33 Hz leave < 6 m/s^2 of a 50 m/s^2 fundamental; a 10 ms mean would not). */
+			c->base = c->lp5a = c->lp5b = c->lp03 = mean;
+			c->lf_ms = 0;
+			c->primed = 1;
+			c->ac_ms = 0;
+		}
 		double var = fmax(sum2 / (double)n - mean * mean, 0);
 		double span_s = (double)n / v->fs;
 		double a_ac = -expm1(-span_s * v->a_ac_per_s);
 		c->ac_ms = c->ac_ms > 0 ? c->ac_ms + a_ac * (var - c->ac_ms) : var;
+		n_active++;
 		if (range > 0 && fmax(hi - mean, mean - lo) < v->range * pow(10, -UNDER_DB / 20))
-			f |= HAV_FLAG_UNDERLOAD;
-		if (c->primed && (fabs(c->base) > DC_LIMIT ||
+			n_under++;
+		if (c->judged && (fabs(c->base) > DC_LIMIT ||
 				  (c->lf_ms > LF_FLOOR * LF_FLOOR &&
 				   c->lf_ms > LF_RATIO * LF_RATIO * c->ac_ms)))
 			f |= HAV_FLAG_DC_SHIFT;
+		c->judged = 1;
 		flags |= f;
 	}
+	/* Underload voids the span only when every axis is below resolution: a quiet axis beside
+	 * loud ones adds nothing measurable to a_hv. */
+	if (n_active && n_under == n_active)
+		flags |= HAV_FLAG_UNDERLOAD;
 	if (flags) {
 		v->guard_left = v->guard_len;
 	} else if (v->guard_left > 0) {

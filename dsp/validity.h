@@ -11,7 +11,7 @@ enum hav_validity_flag {
 	HAV_FLAG_NONFINITE = 1u << 0, /**< NaN or infinity in a sample */
 	HAV_FLAG_OVERLOAD  = 1u << 1, /**< |a| >= declared full scale */
 	HAV_FLAG_CLIPPING  = 1u << 2, /**< a plateau of identical samples at the signal's peak */
-	HAV_FLAG_UNDERLOAD = 1u << 3, /**< signal below the range's resolution (80 dB under FS) */
+	HAV_FLAG_UNDERLOAD = 1u << 3, /**< every axis below the range's resolution (80 dB under FS) */
 	HAV_FLAG_DC_SHIFT  = 1u << 4, /**< baseline offset no orientation change can explain */
 	HAV_FLAG_GUARD     = 1u << 5, /**< settling of the weighting after an invalid span */
 };

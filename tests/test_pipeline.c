@@ -1,0 +1,190 @@
+// SPDX-License-Identifier: MIT
+// Tests of dsp/pipeline: the validate -> Wh -> exposure chain end to end, in spans.
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <criterion/criterion.h>
+
+#include "alloc_count.h"
+#include "check.h"
+#include "drill.h"
+#include "pipeline.h"
+
+static float *drill_frames(double fs, size_t n, uint64_t seed)
+{
+	hav_drill_profile p;
+	hav_drill_profile_default(&p, fs, seed);
+	hav_drill *d = hav_drill_create(&p);
+	double *acc = malloc(3 * n * sizeof *acc);
+	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
+	hav_drill_execute(d, acc, NULL, NULL, n);
+	for (size_t i = 0; i < n; i++)
+		for (int a = 0; a < 3; a++) {
+			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(0.3 * acc[3 * i + (size_t)a]);
+			fr[i * HAV_CH_COUNT + 3 + (size_t)a] = (float)acc[3 * i + (size_t)a];
+		}
+	hav_drill_destroy(d);
+	free(acc);
+	return fr;
+}
+
+static hav_pipeline *make(double fs, unsigned present, double range)
+{
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, fs);
+	c.present = present;
+	c.range = range;
+	hav_pipeline *p = hav_pipeline_create(&c);
+	cr_assert_not_null(p);
+	return p;
+}
+
+Test(pipeline, check_value_through_the_chain)
+{
+	const double fs = 10000;
+	const size_t n = 200000;
+	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
+	for (size_t i = 0; i < n; i++)
+		fr[i * HAV_CH_COUNT + 2] = (float)(10 * sqrt(2.0) * sin(500.0 * (double)i / fs));
+	hav_pipeline *p = make(fs, HAV_MASK_HANDLE, 100);
+	static hav_pipeline_block b[200];
+	cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 200), 200u);
+	hav_exposure_result r;
+	hav_exposure_get(hav_pipeline_exposure(p), &r);
+	HAV_CHECK_REL(r.ahw[2], 2.020, 0.005);
+	HAV_CHECK_DELTA(r.ahw[0], 0.0, 0.0);
+	HAV_CHECK_REL(r.included_s, 20.0, 1e-12);
+	HAV_CHECK_REL(b[199].t_end_s, 20.0, 1e-12);
+	HAV_CHECK_REL(b[150].span_ahw[2], 2.020, 0.005);
+	cr_assert_eq(b[150].index, 150u);
+	cr_assert_eq(hav_pipeline_flags_seen(p), 0u);
+	hav_pipeline_destroy(p);
+	free(fr);
+}
+
+Test(pipeline, block_size_invariant)
+{
+	const double fs = 7161.458;
+	const size_t n = 60000;
+	float *fr = drill_frames(fs, n, 2);
+	hav_pipeline *a = make(fs, 0x3f, 0), *b = make(fs, 0x3f, 0);
+	hav_pipeline_block blk[16];
+	hav_pipeline_execute(a, fr, n, NULL, 0);
+	hav_pipeline_flush(a, blk);
+	srand(3);
+	for (size_t i = 0, k; i < n; i += k) {
+		k = i == 0 ? 251 : 1 + (size_t)rand() % 1500;
+		if (k > n - i)
+			k = n - i;
+		hav_pipeline_execute(b, fr + i * HAV_CH_COUNT, k, blk, 16);
+	}
+	hav_pipeline_flush(b, blk);
+	hav_exposure_result ra, rb;
+	hav_exposure_get(hav_pipeline_exposure(a), &ra);
+	hav_exposure_get(hav_pipeline_exposure(b), &rb);
+	cr_assert_eq(memcmp(&ra, &rb, sizeof ra), 0, "chunked feeding changed the result");
+	cr_assert_gt(ra.ahv, 1.0, "the drill signal weighs in");
+	hav_pipeline_destroy(a);
+	hav_pipeline_destroy(b);
+	free(fr);
+}
+
+Test(pipeline, execute_allocates_nothing)
+{
+	const size_t n = 50000;
+	float *fr = drill_frames(10000, n, 4);
+	fr[777 * HAV_CH_COUNT] = NAN;
+	hav_pipeline *p = make(10000, 0x3f, 1000);
+	hav_pipeline_block blk[64];
+	long before = hav_test_alloc_count();
+	hav_pipeline_execute(p, fr, n - 37, blk, 64);
+	hav_pipeline_flush(p, blk);
+	hav_pipeline_reset(p);
+	cr_assert_eq(hav_test_alloc_count(), before);
+	hav_pipeline_destroy(p);
+	free(fr);
+}
+
+Test(pipeline, invalid_spans_are_excluded_and_timed)
+{
+	const double fs = 10000;
+	const size_t n = 100000;
+	float *fr = drill_frames(fs, n, 5), *clean = malloc(n * HAV_CH_COUNT * sizeof *clean);
+	memcpy(clean, fr, n * HAV_CH_COUNT * sizeof *clean);
+	fr[45678 * HAV_CH_COUNT + 1] = NAN;         /* span 45 */
+	hav_pipeline *p = make(fs, 0x3f, 0), *q = make(fs, 0x3f, 0);
+	hav_pipeline_execute(p, fr, n, NULL, 0);
+	hav_pipeline_execute(q, clean, n, NULL, 0);
+	hav_exposure_result r, rc;
+	hav_exposure_get(hav_pipeline_exposure(p), &r);
+	hav_exposure_get(hav_pipeline_exposure(q), &rc);
+	double secs[HAV_FLAG_COUNT];
+	hav_pipeline_flag_seconds(p, secs);
+	HAV_CHECK_REL(secs[0], 0.1, 1e-9, "non-finite span");
+	HAV_CHECK_REL(secs[5], 0.2, 1e-9, "settling after it");
+	HAV_CHECK_REL(r.excluded_s, 0.3, 1e-9);
+	HAV_CHECK_REL(r.included_s, 9.7, 1e-9);
+	cr_assert_eq(hav_pipeline_flags_seen(p), HAV_FLAG_NONFINITE | HAV_FLAG_GUARD);
+	/* the dose of the other 9.7 s is the clean run's, within the drill's span-to-span spread */
+	for (int a = 0; a < 3; a++)
+		HAV_CHECK_REL(r.ahw[a], rc.ahw[a], 0.02);
+	hav_pipeline_destroy(p);
+	hav_pipeline_destroy(q);
+	free(fr);
+	free(clean);
+}
+
+Test(pipeline, absent_axes_read_zero_and_do_not_disturb_others)
+{
+	const size_t n = 40000;
+	float *fr = drill_frames(10000, n, 6);
+	hav_pipeline *all = make(10000, 0x3f, 0), *xz = make(10000, 0x05, 0);
+	hav_pipeline_execute(all, fr, n, NULL, 0);
+	hav_pipeline_execute(xz, fr, n, NULL, 0);
+	hav_exposure_result a, b;
+	hav_exposure_get(hav_pipeline_exposure(all), &a);
+	hav_exposure_get(hav_pipeline_exposure(xz), &b);
+	HAV_CHECK_REL(b.ahw[0], a.ahw[0], 1e-6);
+	HAV_CHECK_DELTA(b.ahw[1], 0.0, 0.0);
+	HAV_CHECK_REL(b.ahw[2], a.ahw[2], 1e-6);
+	hav_pipeline_destroy(all);
+	hav_pipeline_destroy(xz);
+	free(fr);
+}
+
+Test(pipeline, band_limited_below_5_kHz)
+{
+	hav_pipeline *p = make(4000, 0x3f, 0), *q = make(5000, 0x3f, 0);
+	cr_assert_eq(hav_pipeline_band_limited(p), 1);
+	cr_assert_eq(hav_pipeline_band_limited(q), 0);
+	hav_pipeline_destroy(p);
+	hav_pipeline_destroy(q);
+}
+
+Test(pipeline, bad_config)
+{
+	hav_pipeline_config c;
+	cr_assert_null(hav_pipeline_create(NULL));
+	hav_pipeline_config_default(&c, 999);
+	errno = 0;
+	cr_assert_null(hav_pipeline_create(&c));
+	cr_assert_eq(errno, EINVAL);
+	hav_pipeline_config_default(&c, 10000);
+	c.present = HAV_MASK_BODY;
+	cr_assert_null(hav_pipeline_create(&c), "no handle axis");
+	c.present = 0x40;
+	cr_assert_null(hav_pipeline_create(&c), "unknown channel bit");
+	hav_pipeline_config_default(&c, 10000);
+	c.span_s = 0.001;
+	cr_assert_null(hav_pipeline_create(&c));
+	c.span_s = 2;
+	cr_assert_null(hav_pipeline_create(&c));
+	hav_pipeline_config_default(&c, 10000);
+	c.range = -3;
+	cr_assert_null(hav_pipeline_create(&c));
+	c.range = NAN;
+	cr_assert_null(hav_pipeline_create(&c));
+	hav_pipeline_destroy(NULL);
+}

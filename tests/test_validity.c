@@ -1,0 +1,226 @@
+// SPDX-License-Identifier: MIT
+// Tests of dsp/validity: every flag raised when its fault is present and silent when absent.
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <criterion/criterion.h>
+
+#include "alloc_count.h"
+#include "check.h"
+#include "drill.h"
+#include "frame.h"
+#include "validity.h"
+
+#define FS    10000.0
+#define SPAN  1000            /* 0.1 s */
+#define G     9.80665
+
+/* n frames of six channels: the S215-like drill (hav_drill defaults) on the handle x,y,z,
+ * scaled by gain; body channels zero. */
+static float *drill_frames(size_t n, double gain, uint64_t seed)
+{
+	hav_drill_profile p;
+	hav_drill_profile_default(&p, FS, seed);
+	hav_drill *d = hav_drill_create(&p);
+	double *acc = malloc(3 * n * sizeof *acc);
+	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
+	cr_assert(d && acc && fr);
+	hav_drill_execute(d, acc, NULL, NULL, n);
+	for (size_t i = 0; i < n; i++)
+		for (int a = 0; a < 3; a++)
+			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(gain * acc[3 * i + (size_t)a]);
+	hav_drill_destroy(d);
+	free(acc);
+	return fr;
+}
+
+static float peak_of(const float *fr, size_t n)
+{
+	float pk = 0;
+	for (size_t i = 0; i < n * HAV_CH_COUNT; i++)
+		pk = fmaxf(pk, fabsf(fr[i]));
+	return pk;
+}
+
+/* Run every span; flags[k] of span k. Returns the union. */
+static unsigned run(hav_validity *v, float *fr, size_t n, unsigned *flags)
+{
+	unsigned all = 0;
+	for (size_t k = 0; k * SPAN < n; k++) {
+		unsigned f = hav_validity_execute(v, fr + k * SPAN * HAV_CH_COUNT, SPAN,
+						  HAV_MASK_HANDLE);
+		if (flags)
+			flags[k] = f;
+		all |= f;
+	}
+	return all;
+}
+
+Test(validity, clean_drill_signal_raises_nothing)
+{
+	size_t n = 100000;
+	float *fr = drill_frames(n, 1.0, 1);
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 4.0 * peak_of(fr, n));
+	cr_assert_eq(run(v, fr, n, NULL), 0u);
+	hav_validity_destroy(v);
+	free(fr);
+}
+
+Test(validity, nonfinite_flagged_sanitised_and_guarded)
+{
+	size_t n = 30000;
+	float *fr = drill_frames(n, 1.0, 2);
+	unsigned flags[30];
+	fr[12345 * HAV_CH_COUNT + 2] = NAN;
+	fr[12346 * HAV_CH_COUNT + 0] = INFINITY;
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+	run(v, fr, n, flags);
+	for (int k = 0; k < 30; k++) {
+		unsigned want = k == 12 ? HAV_FLAG_NONFINITE : (k == 13 || k == 14) ? HAV_FLAG_GUARD : 0;
+		cr_assert_eq(flags[k], want, "span %d: flags %#x, expected %#x", k, flags[k], want);
+	}
+	for (size_t i = 0; i < n * HAV_CH_COUNT; i++)
+		cr_assert(isfinite(fr[i]), "sample %zu left non-finite", i);
+	cr_assert_eq(fr[12345 * HAV_CH_COUNT + 2], fr[12344 * HAV_CH_COUNT + 2], "held last value");
+	hav_validity_destroy(v);
+	free(fr);
+}
+
+Test(validity, overload_at_declared_range)
+{
+	size_t n = 20000;
+	float *fr = drill_frames(n, 1.0, 3), pk = peak_of(fr, n);
+	float *copy = malloc(n * HAV_CH_COUNT * sizeof *copy);
+	memcpy(copy, fr, n * HAV_CH_COUNT * sizeof *copy);
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0.8 * pk);
+	cr_assert(run(v, fr, n, NULL) & HAV_FLAG_OVERLOAD, "peak %.1f over range %.1f", pk, 0.8 * pk);
+	hav_validity_destroy(v);
+	v = hav_validity_create(FS, HAV_CH_COUNT, 1.25 * pk);
+	cr_assert_eq(run(v, copy, n, NULL) & HAV_FLAG_OVERLOAD, 0u);
+	hav_validity_destroy(v);
+	free(fr);
+	free(copy);
+}
+
+Test(validity, clipping_plateau_without_declared_range)
+{
+	size_t n = 20000;
+	float *fr = drill_frames(n, 1.0, 4), pk = peak_of(fr, n), lim = 0.3f * pk;
+	float *copy = malloc(n * HAV_CH_COUNT * sizeof *copy);
+	memcpy(copy, fr, n * HAV_CH_COUNT * sizeof *copy);
+	for (size_t i = 0; i < n * HAV_CH_COUNT; i++)
+		fr[i] = fminf(fmaxf(fr[i], -lim), lim);          /* a saturated front end */
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+	cr_assert(run(v, fr, n, NULL) & HAV_FLAG_CLIPPING);
+	hav_validity_reset(v);
+	cr_assert_eq(run(v, copy, n, NULL) & HAV_FLAG_CLIPPING, 0u);
+	hav_validity_destroy(v);
+	free(fr);
+	free(copy);
+}
+
+Test(validity, underload_far_below_full_scale)
+{
+	size_t n = 20000;
+	float *fr = drill_frames(n, 1e-5, 5);   /* ~1e-3 m/s^2 on a 2000 m/s^2 sensor */
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 2000);
+	cr_assert(run(v, fr, n, NULL) & HAV_FLAG_UNDERLOAD);
+	free(fr);
+	fr = drill_frames(n, 1.0, 5);
+	hav_validity_reset(v);
+	cr_assert_eq(run(v, fr, n, NULL) & HAV_FLAG_UNDERLOAD, 0u);
+	/* one dead axis beside two loud ones adds nothing measurable: not an underload */
+	free(fr);
+	fr = drill_frames(n, 1.0, 5);
+	for (size_t i = 0; i < n; i++)
+		fr[i * HAV_CH_COUNT + 1] = 0.0f;
+	hav_validity_reset(v);
+	cr_assert_eq(run(v, fr, n, NULL) & HAV_FLAG_UNDERLOAD, 0u);
+	hav_validity_destroy(v);
+	free(fr);
+}
+
+/* A post-impact piezo baseline offset: 60 m/s^2 decaying with tau 2 s from t = 3 s on z. */
+Test(validity, dc_shift_after_impact_is_flagged)
+{
+	size_t n = 80000;
+	float *fr = drill_frames(n, 1.0, 6);
+	unsigned flags[80];
+	for (size_t i = 30000; i < n; i++)
+		fr[i * HAV_CH_COUNT + 2] += (float)(60.0 * exp(-((double)i / FS - 3.0) / 2.0));
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+	run(v, fr, n, flags);
+	for (int k = 0; k < 30; k++)
+		cr_assert_eq(flags[k], 0u, "span %d before the shift flagged %#x", k, flags[k]);
+	for (int k = 31; k < 50; k++)
+		cr_assert(flags[k] & HAV_FLAG_DC_SHIFT, "span %d (%.1f s) during the shift: %#x", k,
+			  k * 0.1, flags[k]);
+	hav_validity_destroy(v);
+	free(fr);
+}
+
+/* A DC-coupled sensor turned through 90 degrees: gravity moves from z to x in 0.2 s. */
+static void orientation_step(float *fr, size_t n)
+{
+	for (size_t i = 0; i < n; i++) {
+		double t = (double)i / FS, u = fmin(fmax((t - 3.0) / 0.2, 0), 1);
+		fr[i * HAV_CH_COUNT + 0] += (float)(G * u);
+		fr[i * HAV_CH_COUNT + 2] += (float)(G * (1 - u));
+	}
+}
+
+Test(validity, one_g_orientation_change_is_not_a_dc_shift)
+{
+	size_t n = 80000;
+	float *fr = drill_frames(n, 1.0, 7);
+	orientation_step(fr, n);
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+	cr_assert_eq(run(v, fr, n, NULL), 0u, "a 1 g orientation change was flagged");
+	free(fr);
+	/* and with the drill stopped (sensor noise only), where nothing masks the step */
+	fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
+	srand(8);
+	for (size_t i = 0; i < n * 3; i++)
+		fr[(i / 3) * HAV_CH_COUNT + i % 3] = (float)(rand() / (double)RAND_MAX - 0.5);
+	orientation_step(fr, n);
+	hav_validity_reset(v);
+	cr_assert_eq(run(v, fr, n, NULL), 0u, "a 1 g orientation change (idle) was flagged");
+	hav_validity_destroy(v);
+	free(fr);
+}
+
+Test(validity, execute_allocates_nothing)
+{
+	size_t n = 20000;
+	float *fr = drill_frames(n, 1.0, 9);
+	fr[500] = NAN;
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 100);
+	long before = hav_test_alloc_count();
+	run(v, fr, n, NULL);
+	cr_assert_eq(hav_test_alloc_count(), before);
+	hav_validity_destroy(v);
+	free(fr);
+}
+
+Test(validity, flag_names_and_bad_arguments)
+{
+	cr_assert_str_eq(hav_validity_flag_name(0), "nonfinite");
+	cr_assert_str_eq(hav_validity_flag_name(4), "dc_shift");
+	cr_assert_str_eq(hav_validity_flag_name(HAV_FLAG_COUNT), "?");
+	cr_assert_null(hav_validity_create(0, 3, 0));
+	cr_assert_null(hav_validity_create(NAN, 3, 0));
+	cr_assert_null(hav_validity_create(FS, 0, 0));
+	cr_assert_null(hav_validity_create(FS, 9, 0));
+	errno = 0;
+	cr_assert_null(hav_validity_create(FS, 3, -1));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert_null(hav_validity_create(FS, 3, NAN));
+	hav_validity *v = hav_validity_create(FS, 3, 0);
+	float x[3] = { 0 };
+	cr_assert_eq(hav_validity_execute(v, x, 0, 0), 0u, "an empty span has no flags");
+	hav_validity_destroy(v);
+	hav_validity_destroy(NULL);
+	hav_validity_reset(NULL);
+}
