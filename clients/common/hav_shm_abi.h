@@ -1,0 +1,128 @@
+// SPDX-License-Identifier: MIT
+// Shared-memory ABI between producers (acquisition drivers, havreplay --to-daemon) and havd.
+#ifndef HAV_SHM_ABI_H
+#define HAV_SHM_ABI_H
+
+/*
+ * One producer = one device = one sealed memfd holding
+ *
+ *   offset 0                      struct hav_shm_header  (geometry; written once by the producer
+ *                                                         before attach, copied by havd at attach)
+ *   offset HAV_SHM_PROD_OFFSET    struct hav_shm_prod    (cache line written only by the producer)
+ *   offset HAV_SHM_CONS_OFFSET    struct hav_shm_cons    (cache line written only by havd)
+ *   offset HAV_SHM_RING_OFFSET    struct hav_shm_frame[capacity]
+ *
+ * Indices are free-running 64-bit frame counts: frame i lives in slot i & (capacity - 1).
+ * The producer writes frames [write_idx, ...), then stores write_idx with release; havd loads it
+ * with acquire, reads the frames, then stores read_idx with release. The producer never waits:
+ * when write_idx - read_idx == capacity the frame is dropped and counted in prod.dropped.
+ * havd trusts nothing in the mapping: it keeps its own read index, rejects a write index that
+ * moves backwards or more than capacity ahead, checks each frame's seq against its index and
+ * copies the header privately at attach.
+ *
+ * Set-up: the producer connects a SOCK_SEQPACKET Unix socket to $HAV_RUNTIME_DIR/producer.sock
+ * and sends one struct hav_shm_hello with the memfd (sealed F_SEAL_SHRINK | F_SEAL_GROW |
+ * F_SEAL_SEAL) in SCM_RIGHTS; havd answers one struct hav_shm_reply. The connection then stays
+ * open for the life of the stream: its hang-up tells each side that the other has gone. A clean
+ * detach sends HAV_SHM_MSG_BYE first, so havd can tell a detach from a crash.
+ */
+
+#include <stdalign.h>
+#include <stdatomic.h>
+#include <stdint.h>
+
+#define HAV_SHM_MAGIC       UINT64_C(0x3130524853564148) /**< "HAVSHR01" little endian */
+#define HAV_SHM_VERSION     1u
+#define HAV_SHM_CACHELINE   64
+#define HAV_SHM_DEVICE_MAX  64        /**< device id bytes including the NUL */
+#define HAV_SHM_CAP_MIN     256u      /**< smallest ring, frames (power of two) */
+#define HAV_SHM_CAP_MAX     (1u << 22) /**< largest ring, frames (power of two) */
+#define HAV_SHM_FS_MIN      1000.0    /**< accepted sample rates, Hz */
+#define HAV_SHM_FS_MAX      100000.0
+#define HAV_SHM_RANGE_MAX   1.0e6     /**< largest declared full scale, m/s^2 */
+/** A sample whose magnitude exceeds this is treated as non-finite (flagged, excluded), m/s^2. */
+#define HAV_SHM_ABS_MAX     1.0e6f
+#define HAV_SHM_SOCKET_NAME "producer.sock"
+
+/** Frame flags (set by the producer). */
+enum hav_shm_frame_flag {
+	HAV_SHM_FRAME_GAP   = 1u << 0, /**< frames were lost before this one (acquisition overrun) */
+	HAV_SHM_FRAME_FAULT = 1u << 1, /**< the sensor reported a fault: samples are not valid */
+};
+
+/** One frame: 48 bytes. Slots are those of frame.h (handle x,y,z, body x,y,z), m/s^2. */
+typedef struct hav_shm_frame {
+	uint64_t t_ns;   /**< sample time, ns, CLOCK_MONOTONIC of the producer's host (or 0) */
+	uint64_t seq;    /**< must equal the frame's free-running index */
+	uint32_t flags;  /**< enum hav_shm_frame_flag */
+	float a[6];      /**< acceleration per slot, m/s^2; absent slots are ignored */
+	uint32_t reserved;
+} hav_shm_frame;
+
+/** Immutable geometry, written before attach. */
+typedef struct hav_shm_header {
+	uint64_t magic;          /**< HAV_SHM_MAGIC */
+	uint32_t version;        /**< HAV_SHM_VERSION */
+	uint32_t header_size;    /**< sizeof(hav_shm_header) */
+	uint32_t frame_size;     /**< sizeof(hav_shm_frame) */
+	uint32_t capacity;       /**< frames in the ring, power of two, CAP_MIN..CAP_MAX */
+	uint64_t ring_offset;    /**< HAV_SHM_RING_OFFSET */
+	uint64_t total_size;     /**< ring_offset + capacity * frame_size, bytes */
+	double fs_hz;            /**< sample rate, Hz, FS_MIN..FS_MAX */
+	double range;            /**< declared sensor full scale, m/s^2, 0 (unknown)..RANGE_MAX */
+	uint32_t present;        /**< mask of present slots (bit = enum hav_channel), 1..0x3f */
+	int8_t channel_map[6];   /**< sensor channel feeding each slot, -1 when absent (information) */
+	uint8_t reserved0[2];
+	char device_id[HAV_SHM_DEVICE_MAX]; /**< NUL-terminated, [A-Za-z0-9._-], 1..63 chars */
+	uint64_t producer_start_ns; /**< CLOCK_MONOTONIC when the producer created the ring, ns */
+	uint8_t reserved[56];
+} hav_shm_header;
+
+/** Written only by the producer. */
+typedef struct hav_shm_prod {
+	alignas(HAV_SHM_CACHELINE) _Atomic uint64_t write_idx; /**< frames published */
+	_Atomic uint64_t dropped;      /**< frames dropped because the ring was full */
+	_Atomic uint64_t heartbeat_ns; /**< CLOCK_MONOTONIC at the producer's last write, ns */
+} hav_shm_prod;
+
+/** Written only by havd. */
+typedef struct hav_shm_cons {
+	alignas(HAV_SHM_CACHELINE) _Atomic uint64_t read_idx; /**< frames consumed */
+	_Atomic uint64_t heartbeat_ns; /**< CLOCK_MONOTONIC at havd's last pass over the ring, ns */
+	_Atomic uint32_t state;        /**< enum hav_shm_cons_state */
+} hav_shm_cons;
+
+/** What havd says about a stream in cons.state. */
+enum hav_shm_cons_state { HAV_SHM_CONS_NONE = 0, HAV_SHM_CONS_ATTACHED = 1, HAV_SHM_CONS_REJECTED = 2 };
+
+#define HAV_SHM_PROD_OFFSET 256u
+#define HAV_SHM_CONS_OFFSET 320u
+#define HAV_SHM_RING_OFFSET 384u
+
+_Static_assert(sizeof(hav_shm_frame) == 48, "frame ABI");
+_Static_assert(sizeof(hav_shm_header) <= HAV_SHM_PROD_OFFSET, "header ABI");
+_Static_assert(sizeof(hav_shm_prod) == HAV_SHM_CACHELINE, "prod line");
+_Static_assert(sizeof(hav_shm_cons) == HAV_SHM_CACHELINE, "cons line");
+
+/** Socket messages (SOCK_SEQPACKET, one struct per message). */
+enum hav_shm_msg { HAV_SHM_MSG_HELLO = 1, HAV_SHM_MSG_REPLY = 2, HAV_SHM_MSG_BYE = 3 };
+
+/** Producer -> havd, with the memfd in SCM_RIGHTS. */
+typedef struct hav_shm_hello {
+	uint32_t magic;    /**< (uint32_t)HAV_SHM_MAGIC */
+	uint32_t type;     /**< HAV_SHM_MSG_HELLO or HAV_SHM_MSG_BYE */
+	uint32_t version;  /**< HAV_SHM_VERSION */
+	uint32_t reserved;
+	uint64_t size;     /**< memfd size, bytes */
+} hav_shm_hello;
+
+/** havd -> producer. */
+typedef struct hav_shm_reply {
+	uint32_t magic;    /**< (uint32_t)HAV_SHM_MAGIC */
+	uint32_t type;     /**< HAV_SHM_MSG_REPLY */
+	int32_t status;    /**< 0 accepted, or a negative errno */
+	uint32_t slot;     /**< havd's stream number (information) */
+	char message[112]; /**< one line: why it was refused, or "attached" */
+} hav_shm_reply;
+
+#endif

@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: MIT
+// havd configuration: defaults, INI file (libinih), environment and command-line overrides.
+#ifndef HAV_CONFIG_H
+#define HAV_CONFIG_H
+
+#include <stddef.h>
+
+/** When the daemon's own device runs on its simulation. */
+enum hav_sim_mode { HAV_SIM_AUTO = 0, HAV_SIM_OFF = 1, HAV_SIM_FORCE = 2 };
+
+/** Every setting (docs/daemon.md lists the INI keys; "R" = reloaded on SIGHUP). */
+typedef struct hav_config {
+	/* [daemon] */
+	char device_id[64];      /**< id of the daemon's own (simulated) device */
+	char state_dir[256];     /**< dose journal directory */
+	char runtime_dir[256];   /**< producer socket directory */
+	int log_level;           /**< R: enum hav_log_level */
+	int sim;                 /**< enum hav_sim_mode */
+	/* [dds] */
+	int dds_domain;          /**< 0..232, or -1 for CycloneDDS's default */
+	char topic_prefix[32];   /**< prefix of every topic name, e.g. "havtune/" */
+	/* [rt] */
+	int rt_priority;         /**< SCHED_FIFO priority 1..99; 0 = do not ask for it */
+	double rt_period_ms;     /**< RT loop period, ms, 0.2..20 */
+	int rt_cpu;              /**< CPU to pin the RT thread to, or -1 */
+	int lock_memory;         /**< mlockall when permitted */
+	/* [pipeline] */
+	double span_s;           /**< processing block, s, 0.01..1 */
+	/* [ingest] */
+	unsigned max_producers;  /**< 1..64 */
+	unsigned socket_mode;    /**< octal file mode of producer.sock */
+	/* [dose] */
+	double flush_interval_s; /**< R: journal fsync interval, s, 0.05..1 */
+	int rollover_min;        /**< R: day rollover, minutes after local midnight, 0..1439 */
+	/* [sim] */
+	double sim_fs_hz;        /**< simulated sample rate, Hz, 1000..50000 */
+	double sim_amplitude;    /**< R: simulated handle acceleration peak, m/s^2, 0..1000 */
+	double sim_f_op_hz;      /**< R: simulated percussion frequency, Hz, 5..200 */
+	/* [absorber] */
+	char mode[16];           /**< initial mode: off | passive | adaptive | manual */
+	double pressure_pa;      /**< initial manual pressure, Pa, 0..1e7 */
+	/* [status] */
+	double status_interval_s;/**< R: status publication interval, s, 0.1..10 */
+	/* [test] */
+	int test_hooks;          /**< enable the SIGUSR2 RT-stall hook (tests only) */
+} hav_config;
+
+/** Built-in defaults, then HAV_STATE_DIR / HAV_RUNTIME_DIR from the environment. */
+void hav_config_default(hav_config *c);
+
+/**
+ * Read an INI file over c (keys not in the file keep their value).
+ * @param path  file name
+ * @param err   receives "FILE:LINE: key: problem (expected ...)" on failure
+ * @return 0, -EINVAL (bad content: exit 2), -errno (cannot read: also exit 2 with err set)
+ */
+int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen);
+
+/**
+ * Set one key as the file would (also used by tests).
+ * @param section  "daemon", "dds", ...
+ * @param key      key name
+ * @param value    text value
+ * @param err      receives "key: problem (expected ...)"
+ * @return 0 or -EINVAL
+ */
+int hav_config_set(hav_config *c, const char *section, const char *key, const char *value,
+		   char *err, size_t errlen);
+
+/** Copy the reloadable settings (marked R) from src into dst. */
+void hav_config_apply_reloadable(hav_config *dst, const hav_config *src);
+
+/** "off", "passive", "adaptive", "manual": 1 when mode is one of them. */
+int hav_config_mode_ok(const char *mode);
+
+#endif

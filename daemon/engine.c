@@ -1,0 +1,335 @@
+// SPDX-License-Identifier: MIT
+// havd real-time engine (see engine.h). The RT loop below must stay real-time safe: no
+// allocation, no logging, no locks shared with other threads, no DDS.
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <sched.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/eventfd.h>
+#include <sys/mman.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "engine.h"
+
+static pthread_t hav_rt_thread;
+
+static uint64_t hav_mono_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (uint64_t)ts.tv_sec * UINT64_C(1000000000) + (uint64_t)ts.tv_nsec;
+}
+
+void hav_sim_init(hav_sim *s, double fs_hz, double amplitude, double f_op_hz, uint64_t seed)
+{
+	memset(s, 0, sizeof *s);
+	s->fs_hz = fs_hz;
+	s->amplitude = amplitude;
+	s->f_op_hz = f_op_hz;
+	s->rng = seed | 1u;
+	s->since_impact = 1.0;
+}
+
+static double hav_sim_noise(hav_sim *s)
+{
+	/* xorshift64*: deterministic, no library state */
+	s->rng ^= s->rng >> 12;
+	s->rng ^= s->rng << 25;
+	s->rng ^= s->rng >> 27;
+	return (double)((s->rng * UINT64_C(2685821657736338717)) >> 11) * (1.0 / 9007199254740992.0) -
+	       0.5;
+}
+
+/*
+ * The fallback simulation (used until the digital twin lands): a percussive drill as a train of
+ * impacts at f_op, each ringing the tool at 180 Hz (body) and 90 Hz (handle, through the
+ * isolator) with a 6-ms decay, plus the f_op fundamental and a little broadband noise. The
+ * handle sees about a third of the body's acceleration.
+ */
+void hav_sim_generate(hav_sim *s, float *frames, size_t n)
+{
+	const double dt = 1.0 / s->fs_hz, two_pi = 6.283185307179586;
+
+	for (size_t k = 0; k < n; k++) {
+		double t = (double)s->n * dt, env, ring_b, ring_h, fund;
+
+		s->phase += s->f_op_hz * dt;
+		s->since_impact += dt;
+		if (s->phase >= 1.0) {
+			s->phase -= 1.0;
+			s->since_impact = 0.0;
+		}
+		env = exp(-s->since_impact / 0.006);
+		ring_b = env * sin(two_pi * 180.0 * s->since_impact);
+		ring_h = env * sin(two_pi * 90.0 * s->since_impact);
+		fund = sin(two_pi * s->f_op_hz * t);
+		float *f = frames + HAV_CH_COUNT * k;
+		double a = s->amplitude;
+		f[HAV_CH_X] = (float)(a * (0.9 * ring_h + 0.25 * fund) + 0.02 * a * hav_sim_noise(s));
+		f[HAV_CH_Y] = (float)(a * (0.4 * ring_h + 0.10 * fund) + 0.02 * a * hav_sim_noise(s));
+		f[HAV_CH_Z] = (float)(a * (0.6 * ring_h + 0.15 * fund) + 0.02 * a * hav_sim_noise(s));
+		f[HAV_CH_BODY_X] = (float)(3.0 * a * (0.9 * ring_b + 0.3 * fund));
+		f[HAV_CH_BODY_Y] = (float)(3.0 * a * (0.3 * ring_b + 0.1 * fund));
+		f[HAV_CH_BODY_Z] = (float)(3.0 * a * (0.5 * ring_b + 0.2 * fund));
+		s->n++;
+	}
+}
+
+hav_engine *hav_engine_create(double period_ms)
+{
+	hav_engine *e;
+
+	if (!(period_ms >= 0.2 && period_ms <= 20.0)) {
+		errno = EINVAL;
+		return NULL;
+	}
+	e = calloc(1, sizeof *e);
+	if (!e)
+		return NULL;
+	e->period_ms = period_ms;
+	e->wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+	if (e->wake_fd < 0) {
+		int err = errno;
+		free(e);
+		errno = err;
+		return NULL;
+	}
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++)
+		e->slot[i].s.sock = -1;
+	return e;
+}
+
+static int hav_push(hav_engine *e, const hav_slot *sl, uint32_t idx, const hav_pipeline_block *b,
+		    uint64_t t_last_ns, uint64_t now)
+{
+	uint64_t head = atomic_load_explicit(&e->res_head, memory_order_relaxed);
+	uint64_t tail = atomic_load_explicit(&e->res_tail, memory_order_acquire);
+	hav_result *r;
+
+	if (head - tail >= HAV_RESULT_RING) {
+		atomic_fetch_add_explicit(&e->res_dropped, 1, memory_order_relaxed);
+		return 0;
+	}
+	r = &e->res[head & (HAV_RESULT_RING - 1)];
+	memcpy(r->device_id, sl->device_id, sizeof r->device_id);
+	r->slot = idx;
+	r->is_sim = (uint32_t)sl->is_sim;
+	r->gen = sl->gen;
+	r->b = *b;
+	hav_exposure_save(hav_pipeline_exposure(sl->pl), &r->st);
+	r->flags_seen = hav_pipeline_flags_seen(sl->pl);
+	r->t_last_ns = t_last_ns;
+	r->t_done_ns = now;
+	atomic_store_explicit(&e->res_head, head + 1, memory_order_release);
+	return 1;
+}
+
+int hav_engine_pop(hav_engine *e, hav_result *out)
+{
+	uint64_t tail = atomic_load_explicit(&e->res_tail, memory_order_relaxed);
+	uint64_t head = atomic_load_explicit(&e->res_head, memory_order_acquire);
+
+	if (tail == head)
+		return 0;
+	*out = e->res[tail & (HAV_RESULT_RING - 1)];
+	atomic_store_explicit(&e->res_tail, tail + 1, memory_order_release);
+	return 1;
+}
+
+/* Feed n frames of e->buf through a slot's pipeline and push the spans it completes. */
+static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint64_t t_last_ns)
+{
+	size_t nb = hav_pipeline_execute(sl->pl, e->buf, n, e->blocks, 16);
+	uint64_t now = nb ? hav_mono_ns() : 0;
+	int pushed = 0;
+
+	for (size_t k = 0; k < nb; k++)
+		pushed += hav_push(e, sl, idx, &e->blocks[k], t_last_ns, now);
+	atomic_fetch_add_explicit(&sl->frames, n, memory_order_relaxed);
+	return pushed;
+}
+
+static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
+{
+	int pushed = 0;
+
+	if (atomic_exchange_explicit(&sl->reset_req, 0, memory_order_acq_rel))
+		hav_exposure_reset(hav_pipeline_exposure(sl->pl));
+	if (sl->is_sim) {
+		/* Generate what is due by the clock, in chunks of the private buffer. */
+		uint64_t due = (uint64_t)((double)(now - sl->sim.t0_ns) * 1e-9 * sl->sim.fs_hz);
+		while (sl->sim.n < due) {
+			uint64_t left = due - sl->sim.n;
+			size_t n = left < 1024 ? (size_t)left : 1024;
+			hav_sim_generate(&sl->sim, e->buf, n);
+			pushed += hav_process(e, sl, idx, n, now);
+		}
+		return pushed;
+	}
+	for (int it = 0; it < 64; it++) {
+		uint64_t bad0 = sl->s.nonfinite;
+		ssize_t n = hav_ingest_read(&sl->s, e->buf, 1024);
+		if (n < 0) {
+			atomic_store_explicit(&sl->state, HAV_SLOT_FAULTED, memory_order_release);
+			break;
+		}
+		if (sl->s.nonfinite != bad0)
+			atomic_fetch_add_explicit(&sl->bad, sl->s.nonfinite - bad0,
+						  memory_order_relaxed);
+		if (n == 0)
+			break;
+		pushed += hav_process(e, sl, idx, (size_t)n, sl->s.last_t_ns);
+	}
+	atomic_store_explicit(&sl->s.cons->heartbeat_ns, now, memory_order_relaxed);
+	return pushed;
+}
+
+static void *hav_rt_main(void *arg)
+{
+	hav_engine *e = arg;
+	const uint64_t period = (uint64_t)(e->period_ms * 1e6);
+	struct timespec ts;
+	uint64_t next = hav_mono_ns(), now, late, work;
+	int stall;
+
+	while (!atomic_load_explicit(&e->stop, memory_order_acquire)) {
+		int pushed = 0;
+
+		next += period;
+		ts.tv_sec = (time_t)(next / UINT64_C(1000000000));
+		ts.tv_nsec = (long)(next % UINT64_C(1000000000));
+		while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
+			;
+		now = hav_mono_ns();
+		late = now > next ? now - next : 0;
+		atomic_fetch_add_explicit(&e->late_hist[late / HAV_LATE_BUCKET_NS < HAV_LATE_BUCKETS
+							? late / HAV_LATE_BUCKET_NS
+							: HAV_LATE_BUCKETS],
+					  1, memory_order_relaxed);
+		if (late > atomic_load_explicit(&e->late_max_ns, memory_order_relaxed))
+			atomic_store_explicit(&e->late_max_ns, late, memory_order_relaxed);
+		/* Test hook (test.hooks = true, SIGUSR2): stop making progress so that the
+		 * watchdog pings stop; never enabled in production. */
+		if ((stall = atomic_exchange_explicit(&e->stall_s, 0, memory_order_acq_rel)) > 0) {
+			sleep((unsigned)stall);
+			next = hav_mono_ns();
+		}
+		for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
+			hav_slot *sl = &e->slot[i];
+			int st = atomic_load_explicit(&sl->state, memory_order_acquire);
+
+			if (st == HAV_SLOT_READY) {
+				if (sl->is_sim)
+					sl->sim.t0_ns = now;
+				atomic_store_explicit(&sl->state, HAV_SLOT_ACTIVE,
+						      memory_order_release);
+				st = HAV_SLOT_ACTIVE;
+			}
+			if (st == HAV_SLOT_DETACH) {
+				/* Take what the ring still holds and the partial last span, so that
+				 * the dose published last is the whole stream's. */
+				if (!sl->is_sim && sl->s.fault == HAV_INGEST_OK)
+					pushed += hav_run_slot(e, sl, i, now);
+				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
+					pushed += hav_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
+							   hav_mono_ns());
+				atomic_store_explicit(&sl->state, HAV_SLOT_DETACHED,
+						      memory_order_release);
+				continue;
+			}
+			if (st == HAV_SLOT_ACTIVE)
+				pushed += hav_run_slot(e, sl, i, now);
+		}
+		if (pushed) {
+			uint64_t one = 1;
+			/* eventfd write: non-blocking, the only system call of the pass */
+			if (write(e->wake_fd, &one, sizeof one) < 0) {
+			}
+		}
+		work = hav_mono_ns() - now;
+		if (work > period || late > period)
+			atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);
+		if (late > 10 * period)
+			next = hav_mono_ns(); /* do not try to catch up a long stall */
+		atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
+	}
+	/* Leave no slot waiting for an acknowledgement. */
+	for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		int st = atomic_load_explicit(&e->slot[i].state, memory_order_acquire);
+		if (st == HAV_SLOT_DETACH)
+			atomic_store_explicit(&e->slot[i].state, HAV_SLOT_DETACHED,
+					      memory_order_release);
+	}
+	return NULL;
+}
+
+int hav_engine_start(hav_engine *e, int priority, int cpu, int lock)
+{
+	pthread_attr_t attr;
+	struct sched_param sp = {.sched_priority = priority};
+	int rc;
+
+	if (lock)
+		e->locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+	/* Touch the RT-private buffers so that no page fault happens in the loop. */
+	memset(e->buf, 0, sizeof e->buf);
+	memset(e->res, 0, sizeof e->res);
+	pthread_attr_init(&attr);
+	if (priority > 0) {
+		pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
+		pthread_attr_setschedpolicy(&attr, SCHED_FIFO);
+		pthread_attr_setschedparam(&attr, &sp);
+	}
+	if (cpu >= 0) {
+		cpu_set_t set;
+		CPU_ZERO(&set);
+		CPU_SET((size_t)cpu, &set);
+		pthread_attr_setaffinity_np(&attr, sizeof set, &set);
+	}
+	rc = pthread_create(&hav_rt_thread, &attr, hav_rt_main, e);
+	e->rt_fifo = rc == 0 && priority > 0;
+	if (rc == EPERM && priority > 0) {
+		/* Not permitted (no CAP_SYS_NICE, RLIMIT_RTPRIO 0): degraded mode. */
+		pthread_attr_setinheritsched(&attr, PTHREAD_INHERIT_SCHED);
+		rc = pthread_create(&hav_rt_thread, &attr, hav_rt_main, e);
+	}
+	pthread_attr_destroy(&attr);
+	return -rc;
+}
+
+void hav_engine_stop(hav_engine *e)
+{
+	atomic_store_explicit(&e->stop, 1, memory_order_release);
+	pthread_join(hav_rt_thread, NULL);
+}
+
+void hav_engine_destroy(hav_engine *e)
+{
+	if (!e)
+		return;
+	close(e->wake_fd);
+	free(e);
+}
+
+double hav_engine_lateness_us(const hav_engine *e, double q)
+{
+	uint64_t total = 0, acc = 0, target;
+
+	for (int i = 0; i <= HAV_LATE_BUCKETS; i++)
+		total += atomic_load_explicit(&e->late_hist[i], memory_order_relaxed);
+	if (!total)
+		return 0.0;
+	target = (uint64_t)ceil(q * (double)total);
+	if (target < 1)
+		target = 1;
+	for (int i = 0; i <= HAV_LATE_BUCKETS; i++) {
+		acc += atomic_load_explicit(&e->late_hist[i], memory_order_relaxed);
+		if (acc >= target)
+			return (i + 1) * HAV_LATE_BUCKET_NS / 1000.0; /* bucket's upper edge */
+	}
+	return HAV_LATE_BUCKETS * HAV_LATE_BUCKET_NS / 1000.0;
+}

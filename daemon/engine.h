@@ -1,0 +1,125 @@
+// SPDX-License-Identifier: MIT
+// havd real-time engine: stream slots, the RT thread, the built-in simulation and the SPSC ring
+// of results from the RT thread to the publisher.
+#ifndef HAV_ENGINE_H
+#define HAV_ENGINE_H
+
+#include <stdalign.h>
+#include <stdatomic.h>
+#include <stdint.h>
+
+#include "ingest.h"
+#include "pipeline.h"
+
+#define HAV_ENGINE_SLOTS   65        /**< 64 producers + the simulation */
+#define HAV_RESULT_RING    1024u     /**< results in flight, power of two */
+#define HAV_LATE_BUCKETS   2000      /**< lateness histogram: 5-us buckets up to 10 ms */
+#define HAV_LATE_BUCKET_NS 5000
+
+/**
+ * Slot life cycle; each transition is made by one side only:
+ * FREE -(main)-> READY -(RT)-> ACTIVE -(main)-> DETACH -(RT)-> DETACHED -(main)-> FREE,
+ * and ACTIVE -(RT)-> FAULTED (protocol violation; RT stops reading) -(main)-> FREE.
+ */
+enum hav_slot_state { HAV_SLOT_FREE = 0, HAV_SLOT_READY, HAV_SLOT_ACTIVE, HAV_SLOT_DETACH,
+		      HAV_SLOT_DETACHED, HAV_SLOT_FAULTED };
+
+/** A simulated device's generator state (RT private once the slot is READY). */
+typedef struct hav_sim {
+	double fs_hz, amplitude, f_op_hz;
+	uint64_t n;          /**< frames generated */
+	uint64_t t0_ns;      /**< CLOCK_MONOTONIC at start */
+	double phase;        /**< percussion phase, cycles */
+	double since_impact; /**< s */
+	uint64_t rng;
+} hav_sim;
+
+typedef struct hav_slot {
+	_Atomic int state;        /**< enum hav_slot_state */
+	_Atomic int reset_req;    /**< publisher -> RT: forget today's dose */
+	int is_sim;
+	uint64_t gen;             /**< bumped by main at every attach */
+	char device_id[64];
+	hav_ingest_stream s;      /**< the stream (not for the simulation) */
+	hav_sim sim;
+	hav_pipeline *pl;
+	_Atomic uint64_t frames;  /**< frames processed */
+	_Atomic uint64_t bad;     /**< samples replaced by NaN */
+} hav_slot;
+
+/** What the RT thread hands the publisher per processed span. */
+typedef struct hav_result {
+	char device_id[64];
+	uint32_t slot;
+	uint32_t is_sim;
+	uint64_t gen;
+	hav_pipeline_block b;
+	hav_exposure_state st;
+	unsigned flags_seen;
+	uint64_t t_last_ns;       /**< t_ns of the span's last sample (producer clock) */
+	uint64_t t_done_ns;       /**< CLOCK_MONOTONIC when the span was processed */
+} hav_result;
+
+typedef struct hav_engine {
+	hav_slot slot[HAV_ENGINE_SLOTS];
+	/* RT -> publisher SPSC ring */
+	alignas(64) _Atomic uint64_t res_head;
+	alignas(64) _Atomic uint64_t res_tail;
+	alignas(64) _Atomic uint64_t res_dropped;
+	hav_result res[HAV_RESULT_RING];
+	int wake_fd;              /**< eventfd the RT thread signals after pushing results */
+	/* RT thread statistics (written by RT, read relaxed by others) */
+	_Atomic uint64_t heartbeat;   /**< RT loop passes */
+	_Atomic uint64_t overruns;
+	_Atomic uint64_t late_max_ns;
+	_Atomic uint64_t late_hist[HAV_LATE_BUCKETS + 1];
+	_Atomic int stop;
+	_Atomic int stall_s;      /**< test hook: RT thread sleeps this long once (SIGUSR2) */
+	double period_ms;
+	int rt_fifo;              /**< 1 when the thread got SCHED_FIFO */
+	int locked;               /**< 1 when mlockall succeeded */
+	/* RT thread private buffers */
+	float buf[1024 * 6];
+	hav_pipeline_block blocks[16];
+} hav_engine;
+
+/**
+ * Allocate the engine (zeroed, eventfd made).
+ * @param period_ms  RT period, ms, 0.2..20
+ * @return engine or NULL with errno
+ */
+hav_engine *hav_engine_create(double period_ms);
+
+/**
+ * Start the RT thread.
+ * @param priority  SCHED_FIFO priority 1..99, 0 = normal scheduling
+ * @param cpu       CPU to pin to, -1 = none
+ * @param lock      1: mlockall(MCL_CURRENT | MCL_FUTURE) when permitted
+ * @return 0 or -errno; e->rt_fifo and e->locked say what was granted
+ */
+int hav_engine_start(hav_engine *e, int priority, int cpu, int lock);
+
+/** Ask the RT thread to stop and join it. */
+void hav_engine_stop(hav_engine *e);
+
+/** Free (NULL-safe); slots must have been released. */
+void hav_engine_destroy(hav_engine *e);
+
+/** Pop one result (publisher thread). 1 with *out filled, 0 when empty. */
+int hav_engine_pop(hav_engine *e, hav_result *out);
+
+/** Lateness percentile q (0..1) over the histogram so far, us. */
+double hav_engine_lateness_us(const hav_engine *e, double q);
+
+/**
+ * Fill a simulation generator.
+ * @param fs_hz      Hz
+ * @param amplitude  peak handle acceleration, m/s^2
+ * @param f_op_hz    percussion frequency, Hz
+ */
+void hav_sim_init(hav_sim *s, double fs_hz, double amplitude, double f_op_hz, uint64_t seed);
+
+/** Generate n frames (HAV_CH_COUNT floats each), m/s^2; pure arithmetic. */
+void hav_sim_generate(hav_sim *s, float *frames, size_t n);
+
+#endif

@@ -1,0 +1,551 @@
+// SPDX-License-Identifier: MIT
+// havd: the real-time hand-arm vibration daemon (shm ingest, RT pipeline, DDS, dose journal).
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <systemd/sd-daemon.h>
+
+#include "cli.h"
+#include "config.h"
+#include "engine.h"
+#include "ingest.h"
+#include "journal.h"
+#include "log.h"
+#include "publish.h"
+
+#define HAV_SIM_SLOT (HAV_ENGINE_SLOTS - 1)
+
+/* Set by the signal handler, acted on by the main loop. */
+static volatile sig_atomic_t hav_stop_flag, hav_reload_flag, hav_stall_flag;
+
+static void hav_on_signal(int sig)
+{
+	if (sig == SIGTERM || sig == SIGINT)
+		hav_stop_flag = 1;
+	else if (sig == SIGHUP)
+		hav_reload_flag = 1;
+	else if (sig == SIGUSR2)
+		hav_stall_flag = 1;
+}
+
+struct hav_daemon {
+	hav_config cfg;
+	const char *config_path;
+	hav_engine *e;
+	hav_journal *j;
+	hav_publisher *pub;
+	hav_status_in in;
+	int lfd;
+	char sock_path[300];
+	uint64_t drops_done;     /* dropped frames of streams already detached */
+	uint64_t rejected;
+	uint64_t gen;
+	char last_status[256];
+};
+
+static uint64_t hav_now(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (uint64_t)ts.tv_sec * UINT64_C(1000000000) + (uint64_t)ts.tv_nsec;
+}
+
+static void hav_usage(FILE *f)
+{
+	fprintf(f,
+		"usage: havd [options]\n"
+		"Real-time hand-arm vibration daemon: shared-memory ingest, ISO 5349-1 exposure,\n"
+		"DDS publishing, dose journal. Runs in the foreground (systemd Type=notify).\n"
+		"  --config FILE      INI configuration (default: $HAV_CONFIG, else none)\n"
+		"  --sim              force the simulation of the daemon's own device\n"
+		"  --device-id ID     id of the daemon's own device ([A-Za-z0-9._-], <= 63)\n"
+		"  --state-dir DIR    dose journal directory (default $HAV_STATE_DIR, /var/lib/havd)\n"
+		"  --runtime-dir DIR  producer socket directory (default $HAV_RUNTIME_DIR, /run/havd)\n"
+		"  --dds-domain N     DDS domain 0..232 (default: CycloneDDS's)\n"
+		"  --check-config     validate the configuration and exit\n"
+		"  --help             this text\n"
+		"Environment: HAV_CONFIG, HAV_STATE_DIR, HAV_RUNTIME_DIR, CYCLONEDDS_URI.\n"
+		"Signals: TERM/INT stop (dose flushed), HUP reloads log level, dose and sim settings.\n");
+}
+
+static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *check_only)
+{
+	static const struct option opts[] = {
+		{"config", required_argument, NULL, 'c'}, {"sim", no_argument, NULL, 's'},
+		{"device-id", required_argument, NULL, 'd'},
+		{"state-dir", required_argument, NULL, 'S'},
+		{"runtime-dir", required_argument, NULL, 'R'},
+		{"dds-domain", required_argument, NULL, 'D'},
+		{"check-config", no_argument, NULL, 'k'}, {"help", no_argument, NULL, 'h'},
+		{NULL, 0, NULL, 0}};
+	const char *dev = NULL, *sdir = NULL, *rdir = NULL, *dom = NULL;
+	char err[512];
+	int sim = 0, o;
+
+	d->config_path = getenv("HAV_CONFIG");
+	if (d->config_path && !*d->config_path)
+		d->config_path = NULL;
+	opterr = 0;
+	while ((o = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+		switch (o) {
+		case 'c': d->config_path = optarg; break;
+		case 's': sim = 1; break;
+		case 'd': dev = optarg; break;
+		case 'S': sdir = optarg; break;
+		case 'R': rdir = optarg; break;
+		case 'D': dom = optarg; break;
+		case 'k': *check_only = 1; break;
+		case 'h': hav_usage(stdout); exit(HAV_EXIT_OK);
+		default:
+			fprintf(stderr, "havd: %s: unknown option or missing value (see --help)\n",
+				argv[optind - 1]);
+			return -EINVAL;
+		}
+	}
+	if (optind < argc) {
+		fprintf(stderr, "havd: %s: unexpected argument (see --help)\n", argv[optind]);
+		return -EINVAL;
+	}
+	hav_config_default(&d->cfg);
+	if (d->config_path && hav_config_load(&d->cfg, d->config_path, err, sizeof err) < 0) {
+		fprintf(stderr, "havd: %s\n", err);
+		return -EINVAL;
+	}
+	if ((dev && hav_config_set(&d->cfg, "daemon", "device_id", dev, err, sizeof err) < 0) ||
+	    (sdir && hav_config_set(&d->cfg, "daemon", "state_dir", sdir, err, sizeof err) < 0) ||
+	    (rdir && hav_config_set(&d->cfg, "daemon", "runtime_dir", rdir, err, sizeof err) < 0) ||
+	    (dom && hav_config_set(&d->cfg, "dds", "domain", dom, err, sizeof err) < 0)) {
+		fprintf(stderr, "havd: --%s\n", err);
+		return -EINVAL;
+	}
+	if (sim)
+		d->cfg.sim = HAV_SIM_FORCE;
+	return 0;
+}
+
+static int hav_mkdir(const char *dir)
+{
+	struct stat st;
+
+	if (stat(dir, &st) == 0)
+		return S_ISDIR(st.st_mode) ? 0 : -ENOTDIR;
+	return mkdir(dir, 0750) == 0 ? 0 : -errno;
+}
+
+static unsigned hav_producers(const struct hav_daemon *d)
+{
+	unsigned n = 0;
+
+	for (unsigned i = 0; i < d->cfg.max_producers; i++)
+		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
+			n++;
+	return n;
+}
+
+/* Create the pipeline of a slot and restore today's dose of its device. */
+static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, double range,
+			    unsigned present)
+{
+	hav_pipeline_config pc;
+	hav_exposure_state st;
+	int32_t day = hav_journal_day((int64_t)time(NULL), d->cfg.rollover_min);
+	int rc;
+
+	hav_pipeline_config_default(&pc, fs);
+	pc.range = range;
+	pc.present = present;
+	pc.span_s = d->cfg.span_s;
+	sl->pl = hav_pipeline_create(&pc);
+	if (!sl->pl)
+		return -errno;
+	if (hav_journal_lookup(d->j, sl->device_id, day, &st) == 0) {
+		rc = hav_exposure_load(hav_pipeline_exposure(sl->pl), &st);
+		if (rc < 0)
+			hav_warn("%s: journal state rejected (%s): dose starts at zero",
+				 sl->device_id, strerror(-rc));
+		else
+			hav_info("%s: restored today's dose (%.1f s counted)", sl->device_id,
+				 (double)st.n_included / fs);
+	}
+	atomic_store(&sl->frames, 0);
+	atomic_store(&sl->bad, 0);
+	atomic_store(&sl->reset_req, 0);
+	sl->gen = ++d->gen;
+	return 0;
+}
+
+/* Take a slot back from the RT thread, let the publisher see its last results, free it. */
+static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
+{
+	uint64_t t0 = hav_now(), head;
+	int st = atomic_load(&sl->state);
+
+	if (st == HAV_SLOT_ACTIVE || st == HAV_SLOT_READY) {
+		atomic_store(&sl->state, HAV_SLOT_DETACH);
+		while (atomic_load(&sl->state) != HAV_SLOT_DETACHED && hav_now() - t0 < UINT64_C(3000000000))
+			usleep(500);
+		if (atomic_load(&sl->state) != HAV_SLOT_DETACHED) {
+			/* The RT thread is stuck (a stall): leak rather than free under it. */
+			hav_err("%s: RT thread did not release the stream; leaking it", sl->device_id);
+			return;
+		}
+	}
+	head = atomic_load(&d->e->res_head);
+	t0 = hav_now();
+	while (d->pub && atomic_load(&d->e->res_tail) < head && hav_now() - t0 < UINT64_C(1000000000))
+		usleep(500);
+	if (!sl->is_sim) {
+		d->drops_done += hav_ingest_dropped(&sl->s);
+		hav_ingest_close(&sl->s);
+	}
+	hav_pipeline_destroy(sl->pl);
+	sl->pl = NULL;
+	atomic_store(&sl->state, HAV_SLOT_FREE);
+}
+
+static void hav_accept(struct hav_daemon *d)
+{
+	char err[256];
+	int conn;
+
+	while ((conn = accept4(d->lfd, NULL, NULL, SOCK_CLOEXEC)) >= 0) {
+		hav_ingest_stream s;
+		hav_slot *sl = NULL;
+		unsigned idx = 0;
+		int rc = hav_ingest_attach(conn, &s, err, sizeof err);
+
+		if (rc < 0) {
+			hav_warn("producer refused: %s", err);
+			hav_ingest_reply(conn, rc, 0, err);
+			close(conn);
+			d->rejected++;
+			continue;
+		}
+		for (unsigned i = 0; i < d->cfg.max_producers; i++) {
+			int st = atomic_load(&d->e->slot[i].state);
+			if (st != HAV_SLOT_FREE && !strcmp(d->e->slot[i].device_id, s.g.device_id)) {
+				rc = -EBUSY;
+				snprintf(err, sizeof err, "device %s is already streaming",
+					 s.g.device_id);
+				break;
+			}
+			if (st == HAV_SLOT_FREE && !sl) {
+				sl = &d->e->slot[i];
+				idx = i;
+			}
+		}
+		if (!rc && !sl) {
+			rc = -ENOSPC;
+			snprintf(err, sizeof err, "all %u producer slots are taken",
+				 d->cfg.max_producers);
+		}
+		if (!rc) {
+			sl->is_sim = 0;
+			memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
+			rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present);
+			if (rc < 0)
+				snprintf(err, sizeof err, "pipeline for %g Hz: %s", s.g.fs_hz,
+					 strerror(-rc));
+		}
+		if (rc < 0) {
+			hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
+			hav_ingest_reply(conn, rc, 0, err);
+			hav_ingest_close(&s);
+			d->rejected++;
+			continue;
+		}
+		sl->s = s;
+		if (hav_ingest_reply(conn, 0, idx, "attached") < 0) {
+			hav_warn("producer pid %d (%s): reply failed", (int)s.g.pid, s.g.device_id);
+			atomic_store(&sl->state, HAV_SLOT_DETACHED);
+			hav_slot_release(d, sl);
+			continue;
+		}
+		atomic_store(&sl->state, HAV_SLOT_READY);
+		hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
+			   "slots 0x%x, ring %u frames", (int)s.g.pid, (unsigned)s.g.uid,
+			   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity);
+	}
+}
+
+static void hav_check_streams(struct hav_daemon *d)
+{
+	for (unsigned i = 0; i < d->cfg.max_producers; i++) {
+		hav_slot *sl = &d->e->slot[i];
+		int st = atomic_load(&sl->state), rc;
+
+		if (st == HAV_SLOT_FREE || st == HAV_SLOT_DETACH || st == HAV_SLOT_DETACHED)
+			continue;
+		if (st == HAV_SLOT_FAULTED) {
+			hav_warn("producer pid %d (%s) disconnected: %s at frame %llu; other "
+				 "streams carry on", (int)sl->s.g.pid, sl->device_id,
+				 hav_ingest_fault_name(sl->s.fault),
+				 (unsigned long long)sl->s.fault_at);
+			d->rejected++;
+			hav_slot_release(d, sl);
+			continue;
+		}
+		rc = hav_ingest_check(&sl->s);
+		if (rc == 0)
+			continue;
+		if (rc == 1)
+			hav_notice("producer pid %d (%s) detached after %llu frames", (int)sl->s.g.pid,
+				   sl->device_id, (unsigned long long)atomic_load(&sl->frames));
+		else if (rc == -EPIPE)
+			hav_warn("producer pid %d (%s) lost without detaching (crashed?) after %llu "
+				 "frames", (int)sl->s.g.pid, sl->device_id,
+				 (unsigned long long)atomic_load(&sl->frames));
+		else {
+			hav_warn("producer pid %d (%s) disconnected: garbage on its socket",
+				 (int)sl->s.g.pid, sl->device_id);
+			d->rejected++;
+		}
+		hav_slot_release(d, sl);
+	}
+}
+
+static void hav_manage_sim(struct hav_daemon *d)
+{
+	hav_slot *sl = &d->e->slot[HAV_SIM_SLOT];
+	int want = d->cfg.sim == HAV_SIM_FORCE || (d->cfg.sim == HAV_SIM_AUTO && !hav_producers(d));
+	int st = atomic_load(&sl->state);
+
+	if (want && st == HAV_SLOT_FREE) {
+		sl->is_sim = 1;
+		snprintf(sl->device_id, sizeof sl->device_id, "%s", d->cfg.device_id);
+		hav_sim_init(&sl->sim, d->cfg.sim_fs_hz, d->cfg.sim_amplitude, d->cfg.sim_f_op_hz,
+			     (uint64_t)time(NULL));
+		if (hav_slot_prepare(d, sl, d->cfg.sim_fs_hz, 0.0, 0x3fu) < 0) {
+			hav_err("simulation pipeline: %s", strerror(errno));
+			return;
+		}
+		atomic_store(&sl->state, HAV_SLOT_READY);
+		hav_notice("simulation started for device %s (built-in percussive source, %g Hz)",
+			   sl->device_id, d->cfg.sim_fs_hz);
+	} else if (!want && st == HAV_SLOT_ACTIVE) {
+		hav_slot_release(d, sl);
+		hav_notice("simulation stopped: a producer is attached");
+	}
+}
+
+static void hav_update_status(struct hav_daemon *d, int notify)
+{
+	char devices[256] = "", line[256];
+	uint64_t drops = d->drops_done;
+	unsigned np = 0;
+	size_t off = 0;
+	int sim = atomic_load(&d->e->slot[HAV_SIM_SLOT].state) != HAV_SLOT_FREE;
+
+	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot *sl = &d->e->slot[i];
+		int st = atomic_load(&sl->state);
+		if (st == HAV_SLOT_FREE)
+			continue;
+		if (i != HAV_SIM_SLOT) {
+			np++;
+			drops += hav_ingest_dropped(&sl->s);
+		}
+		if (off < sizeof devices - 1)
+			off += (size_t)snprintf(devices + off, sizeof devices - off, "%s%s",
+						off ? "," : "", sl->device_id);
+	}
+	if (off >= sizeof devices)
+		off = sizeof devices - 1;
+	pthread_mutex_lock(&d->in.lock);
+	d->in.producers = np;
+	d->in.drops = drops;
+	d->in.rejected = d->rejected;
+	snprintf(d->in.source, sizeof d->in.source, "%s",
+		 np && sim ? "stream+sim:builtin" : np ? "stream" : sim ? "sim:builtin" : "none");
+	snprintf(d->in.devices, sizeof d->in.devices, "%s", devices);
+	d->in.cfg = d->cfg;
+	pthread_mutex_unlock(&d->in.lock);
+	snprintf(line, sizeof line, "STATUS=source=%s producers=%u rt=%s devices=%s",
+		 np && sim ? "stream+sim:builtin" : np ? "stream" : sim ? "sim:builtin" : "none", np,
+		 d->e->rt_fifo ? "fifo" : "degraded", devices);
+	if (notify && strcmp(line, d->last_status)) {
+		sd_notify(0, line);
+		snprintf(d->last_status, sizeof d->last_status, "%s", line);
+	}
+}
+
+static void hav_reload(struct hav_daemon *d)
+{
+	hav_config c;
+	char err[512];
+
+	if (!d->config_path) {
+		hav_notice("SIGHUP: no configuration file to reload");
+		return;
+	}
+	sd_notify(0, "RELOADING=1");
+	hav_config_default(&c);
+	if (hav_config_load(&c, d->config_path, err, sizeof err) < 0) {
+		hav_err("SIGHUP: %s (keeping the running configuration)", err);
+	} else {
+		hav_config_apply_reloadable(&d->cfg, &c);
+		hav_log_level = d->cfg.log_level;
+		hav_notice("SIGHUP: reloaded log level, dose and simulation settings from %s "
+			   "(other keys need a restart)", d->config_path);
+	}
+	sd_notify(0, "READY=1");
+}
+
+int main(int argc, char **argv)
+{
+	static struct hav_daemon dd;
+	struct hav_daemon *d = &dd;
+	struct pollfd pfd[1 + HAV_ENGINE_SLOTS];
+	struct sigaction sa;
+	uint64_t wd_usec = 0, last_wd = 0, last_hb = 0, last_status = 0, t_stop = 0;
+	char err[512];
+	int check_only = 0, rc, ready = 0, code = HAV_EXIT_FAIL;
+
+	if (hav_parse_args(d, argc, argv, &check_only) < 0)
+		return HAV_EXIT_USAGE;
+	hav_log_level = d->cfg.log_level;
+	if (check_only) {
+		printf("havd: configuration ok\n");
+		return HAV_EXIT_OK;
+	}
+	memset(&sa, 0, sizeof sa);
+	sa.sa_handler = hav_on_signal;
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGTERM, &sa, NULL);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
+	sigaction(SIGUSR2, &sa, NULL);
+	signal(SIGPIPE, SIG_IGN);
+	pthread_mutex_init(&d->in.lock, NULL);
+	d->lfd = -1;
+
+	if ((rc = hav_mkdir(d->cfg.state_dir)) < 0 || (rc = hav_mkdir(d->cfg.runtime_dir)) < 0) {
+		hav_err("%s or %s: %s", d->cfg.state_dir, d->cfg.runtime_dir, strerror(-rc));
+		return HAV_EXIT_FAIL;
+	}
+	d->j = hav_journal_open(d->cfg.state_dir, err, sizeof err);
+	if (!d->j) {
+		hav_err("dose journal: %s", err);
+		return HAV_EXIT_FAIL;
+	}
+	d->e = hav_engine_create(d->cfg.rt_period_ms);
+	if (!d->e) {
+		hav_err("engine: %s", strerror(errno));
+		goto out_journal;
+	}
+	hav_update_status(d, 0);
+	d->pub = hav_publisher_create(d->e, d->j, &d->in, &d->cfg, err, sizeof err);
+	if (!d->pub) {
+		hav_err("%s", err);
+		goto out_engine;
+	}
+	snprintf(d->sock_path, sizeof d->sock_path, "%.250s/%s", d->cfg.runtime_dir, HAV_SHM_SOCKET_NAME);
+	d->lfd = hav_ingest_listen(d->sock_path, d->cfg.socket_mode, err, sizeof err);
+	if (d->lfd < 0) {
+		hav_err("producer socket: %s", err);
+		goto out_pub;
+	}
+	if ((rc = hav_engine_start(d->e, d->cfg.rt_priority, d->cfg.rt_cpu, d->cfg.lock_memory)) < 0) {
+		hav_err("RT thread: %s", strerror(-rc));
+		goto out_sock;
+	}
+	if (!d->e->rt_fifo)
+		hav_warn("RT thread: SCHED_FIFO %d not permitted: degraded mode (normal scheduling)",
+			 d->cfg.rt_priority);
+	if (d->cfg.lock_memory && !d->e->locked)
+		hav_warn("mlockall not permitted: memory may page (raise LimitMEMLOCK)");
+	if ((rc = hav_publisher_start(d->pub)) < 0) {
+		hav_err("publisher thread: %s", strerror(-rc));
+		goto out_rt;
+	}
+	if (sd_watchdog_enabled(0, &wd_usec) <= 0)
+		wd_usec = 0;
+	hav_notice("havd up: device %s, state %s, socket %s, DDS domain %s, topics %s*, rt %s, "
+		   "span %g s", d->cfg.device_id, d->cfg.state_dir, d->sock_path,
+		   d->cfg.dds_domain < 0 ? "default" : "set", d->cfg.topic_prefix,
+		   d->e->rt_fifo ? "SCHED_FIFO" : "degraded", d->cfg.span_s);
+
+	while (!hav_stop_flag) {
+		nfds_t n = 0;
+		uint64_t now, hb;
+
+		hav_manage_sim(d);
+		pfd[n++] = (struct pollfd){.fd = d->lfd, .events = POLLIN};
+		for (unsigned i = 0; i < d->cfg.max_producers; i++)
+			if (atomic_load(&d->e->slot[i].state) == HAV_SLOT_ACTIVE)
+				pfd[n++] = (struct pollfd){.fd = d->e->slot[i].s.sock,
+							   .events = POLLIN | POLLRDHUP};
+		poll(pfd, n, 50);
+		if (pfd[0].revents & POLLIN)
+			hav_accept(d);
+		hav_check_streams(d);
+		if (hav_reload_flag) {
+			hav_reload_flag = 0;
+			hav_reload(d);
+		}
+		if (hav_stall_flag) {
+			hav_stall_flag = 0;
+			if (d->cfg.test_hooks) {
+				hav_warn("test hook: stalling the RT thread for 5 s");
+				atomic_store(&d->e->stall_s, 5);
+			} else {
+				hav_notice("SIGUSR2 ignored (test.hooks is off)");
+			}
+		}
+		now = hav_now();
+		hb = atomic_load(&d->e->heartbeat);
+		if (!ready && hb > 0 && hav_publisher_ready(d->pub)) {
+			ready = 1;
+			hav_update_status(d, 0);
+			sd_notify(0, "READY=1");
+		}
+		if (now - last_status > UINT64_C(200000000)) {
+			last_status = now;
+			hav_update_status(d, ready);
+		}
+		/* Ping only while the RT thread makes progress: a stuck RT loop gets us restarted. */
+		if (ready && wd_usec && hb != last_hb && (now - last_wd) / 1000 >= wd_usec / 4) {
+			last_hb = hb;
+			last_wd = now;
+			sd_notify(0, "WATCHDOG=1");
+		}
+	}
+	code = HAV_EXIT_OK;
+	t_stop = hav_now();
+	sd_notify(0, "STOPPING=1\nSTATUS=stopping: flushing the dose");
+	hav_notice("stopping");
+	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++)
+		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
+			hav_slot_release(d, &d->e->slot[i]);
+	hav_publisher_stop(d->pub);
+out_rt:
+	hav_engine_stop(d->e);
+out_sock:
+	close(d->lfd);
+	unlink(d->sock_path);
+out_pub:
+	hav_publisher_destroy(d->pub);
+	d->pub = NULL;
+out_engine:
+	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++)
+		if (d->e && d->e->slot[i].pl)
+			hav_pipeline_destroy(d->e->slot[i].pl);
+	hav_engine_destroy(d->e);
+out_journal:
+	hav_journal_close(d->j);
+	if (code == HAV_EXIT_OK)
+		hav_notice("stopped in %.0f ms, dose journal flushed",
+			   (double)(hav_now() - t_stop) / 1e6);
+	return code;
+}

@@ -1,0 +1,358 @@
+// SPDX-License-Identifier: MIT
+// havd side of the shared-memory ingest (see ingest.h and clients/common/hav_shm_abi.h).
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include "ingest.h"
+
+int hav_ingest_device_id_ok(const char *id)
+{
+	size_t n;
+
+	for (n = 0; id[n]; n++) {
+		char c = id[n];
+		if (n >= HAV_SHM_DEVICE_MAX - 1)
+			return 0;
+		if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+		      c == '.' || c == '_' || c == '-'))
+			return 0;
+	}
+	return n > 0;
+}
+
+const char *hav_ingest_fault_name(enum hav_ingest_fault f)
+{
+	switch (f) {
+	case HAV_INGEST_OK: return "none";
+	case HAV_INGEST_BAD_INDEX: return "write index out of bounds";
+	case HAV_INGEST_BAD_SEQ: return "frame sequence number is not its index";
+	}
+	return "unknown";
+}
+
+int hav_ingest_listen(const char *path, unsigned mode, char *err, size_t errlen)
+{
+	struct sockaddr_un sa;
+	int fd, e;
+
+	if (strlen(path) >= sizeof sa.sun_path) {
+		snprintf(err, errlen, "%s: socket path too long", path);
+		return -ENAMETOOLONG;
+	}
+	fd = socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+	if (fd < 0)
+		goto fail;
+	memset(&sa, 0, sizeof sa);
+	sa.sun_family = AF_UNIX;
+	memcpy(sa.sun_path, path, strlen(path) + 1);
+	unlink(path);
+	if (bind(fd, (struct sockaddr *)&sa, sizeof sa) < 0)
+		goto fail_fd;
+	if (chmod(path, (mode_t)mode) < 0)
+		goto fail_unlink;
+	if (listen(fd, 16) < 0)
+		goto fail_unlink;
+	return fd;
+
+fail_unlink:
+	e = errno;
+	unlink(path);
+	errno = e;
+fail_fd:
+	e = errno;
+	close(fd);
+	errno = e;
+fail:
+	snprintf(err, errlen, "%s: %s", path, strerror(errno));
+	return -errno;
+}
+
+static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_t errlen)
+{
+	if (h->magic != HAV_SHM_MAGIC) {
+		snprintf(err, errlen, "header: bad magic");
+		return -EINVAL;
+	}
+	if (h->version != HAV_SHM_VERSION) {
+		snprintf(err, errlen, "header: version %u is not %u", h->version, HAV_SHM_VERSION);
+		return -EINVAL;
+	}
+	if (h->header_size != sizeof(hav_shm_header) || h->frame_size != sizeof(hav_shm_frame) ||
+	    h->ring_offset != HAV_SHM_RING_OFFSET) {
+		snprintf(err, errlen, "header: sizes or offsets do not match this ABI");
+		return -EINVAL;
+	}
+	if (h->capacity < HAV_SHM_CAP_MIN || h->capacity > HAV_SHM_CAP_MAX ||
+	    (h->capacity & (h->capacity - 1))) {
+		snprintf(err, errlen, "header: capacity %u is not a power of two in %u..%u",
+			 h->capacity, HAV_SHM_CAP_MIN, HAV_SHM_CAP_MAX);
+		return -EINVAL;
+	}
+	if (h->total_size != HAV_SHM_RING_OFFSET + (uint64_t)h->capacity * sizeof(hav_shm_frame) ||
+	    h->total_size > size) {
+		snprintf(err, errlen, "header: total_size %llu does not fit the memfd (%zu bytes)",
+			 (unsigned long long)h->total_size, size);
+		return -EINVAL;
+	}
+	if (!(h->fs_hz >= HAV_SHM_FS_MIN && h->fs_hz <= HAV_SHM_FS_MAX)) {
+		snprintf(err, errlen, "header: fs_hz %g out of range %g..%g", h->fs_hz,
+			 HAV_SHM_FS_MIN, HAV_SHM_FS_MAX);
+		return -EINVAL;
+	}
+	if (!(h->range >= 0.0 && h->range <= HAV_SHM_RANGE_MAX)) {
+		snprintf(err, errlen, "header: range %g out of range 0..%g", h->range,
+			 HAV_SHM_RANGE_MAX);
+		return -EINVAL;
+	}
+	if (h->present == 0 || (h->present & ~0x3fu)) {
+		snprintf(err, errlen, "header: present mask 0x%x is not 1..0x3f", h->present);
+		return -EINVAL;
+	}
+	if (!memchr(h->device_id, 0, sizeof h->device_id) || !hav_ingest_device_id_ok(h->device_id)) {
+		snprintf(err, errlen, "header: device_id is not 1..63 chars of [A-Za-z0-9._-]");
+		return -EINVAL;
+	}
+	return 0;
+}
+
+int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
+{
+	union { char buf[CMSG_SPACE(2 * sizeof(int))]; struct cmsghdr align; } u;
+	hav_shm_hello h;
+	struct iovec iov = {.iov_base = &h, .iov_len = sizeof h};
+	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1, .msg_control = u.buf,
+			   .msg_controllen = sizeof u.buf};
+	struct timeval tv = {.tv_sec = 1, .tv_usec = 0};
+	struct ucred cred;
+	socklen_t cl = sizeof cred;
+	hav_shm_header copy;
+	struct cmsghdr *cm;
+	struct stat st;
+	ssize_t r;
+	int memfd = -1, seals, e;
+	void *map;
+
+	memset(s, 0, sizeof *s);
+	s->sock = -1;
+	if (getsockopt(conn, SOL_SOCKET, SO_PEERCRED, &cred, &cl) < 0) {
+		snprintf(err, errlen, "SO_PEERCRED: %s", strerror(errno));
+		return -errno;
+	}
+	/* The socket is 0660: owner and group may connect; anyone else is refused here too. */
+	if (cred.uid != 0 && cred.uid != geteuid() && cred.gid != getegid()) {
+		snprintf(err, errlen, "pid %d uid %u gid %u may not produce", (int)cred.pid,
+			 (unsigned)cred.uid, (unsigned)cred.gid);
+		return -EACCES;
+	}
+	setsockopt(conn, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+	setsockopt(conn, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+	r = recvmsg(conn, &m, MSG_CMSG_CLOEXEC);
+	for (cm = CMSG_FIRSTHDR(&m); cm; cm = CMSG_NXTHDR(&m, cm)) {
+		if (cm->cmsg_level == SOL_SOCKET && cm->cmsg_type == SCM_RIGHTS) {
+			size_t nfd = (cm->cmsg_len - CMSG_LEN(0)) / sizeof(int);
+			int fds[2] = {-1, -1};
+			memcpy(fds, CMSG_DATA(cm), (nfd > 2 ? 2 : nfd) * sizeof(int));
+			if (memfd < 0)
+				memfd = fds[0];
+			else if (fds[0] >= 0)
+				close(fds[0]);
+			if (nfd > 1 && fds[1] >= 0)
+				close(fds[1]);
+		}
+	}
+	if (r != (ssize_t)sizeof h || (m.msg_flags & (MSG_TRUNC | MSG_CTRUNC)) ||
+	    h.magic != (uint32_t)HAV_SHM_MAGIC || h.type != HAV_SHM_MSG_HELLO) {
+		snprintf(err, errlen, "pid %d: bad hello", (int)cred.pid);
+		e = -EPROTO;
+		goto fail_fd;
+	}
+	if (h.version != HAV_SHM_VERSION) {
+		snprintf(err, errlen, "pid %d: ABI version %u is not %u", (int)cred.pid, h.version,
+			 HAV_SHM_VERSION);
+		e = -EPROTO;
+		goto fail_fd;
+	}
+	if (memfd < 0) {
+		snprintf(err, errlen, "pid %d: hello without a memfd", (int)cred.pid);
+		e = -EPROTO;
+		goto fail_fd;
+	}
+	seals = fcntl(memfd, F_GET_SEALS);
+	if (seals < 0 || (seals & (F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL)) !=
+				 (F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL)) {
+		snprintf(err, errlen, "pid %d: memfd is not sealed against shrink/grow/seal",
+			 (int)cred.pid);
+		e = -EINVAL;
+		goto fail_fd;
+	}
+	if (fstat(memfd, &st) < 0 || st.st_size < (off_t)HAV_SHM_RING_OFFSET ||
+	    (uint64_t)st.st_size != h.size || st.st_size > (off_t)(HAV_SHM_RING_OFFSET +
+					      (size_t)HAV_SHM_CAP_MAX * sizeof(hav_shm_frame))) {
+		snprintf(err, errlen, "pid %d: memfd size does not match the hello", (int)cred.pid);
+		e = -EINVAL;
+		goto fail_fd;
+	}
+	map = mmap(NULL, (size_t)st.st_size, PROT_READ | PROT_WRITE, MAP_SHARED, memfd, 0);
+	if (map == MAP_FAILED) {
+		e = -errno;
+		snprintf(err, errlen, "pid %d: mmap: %s", (int)cred.pid, strerror(errno));
+		goto fail_fd;
+	}
+	close(memfd);
+	/* Copy first, then validate the copy: the producer may rewrite the header at any time. */
+	memcpy(&copy, map, sizeof copy);
+	if ((e = hav_geom_check(&copy, (size_t)st.st_size, err, errlen)) < 0)
+		goto fail_map;
+	memcpy(s->g.device_id, copy.device_id, sizeof s->g.device_id);
+	s->g.fs_hz = copy.fs_hz;
+	s->g.range = copy.range;
+	s->g.present = copy.present;
+	memcpy(s->g.channel_map, copy.channel_map, sizeof s->g.channel_map);
+	s->g.capacity = copy.capacity;
+	s->g.pid = cred.pid;
+	s->g.uid = cred.uid;
+	s->map = map;
+	s->size = (size_t)st.st_size;
+	s->prod = (hav_shm_prod *)((char *)map + HAV_SHM_PROD_OFFSET);
+	s->cons = (hav_shm_cons *)((char *)map + HAV_SHM_CONS_OFFSET);
+	s->ring = (const hav_shm_frame *)((const char *)map + HAV_SHM_RING_OFFSET);
+	s->mask = copy.capacity - 1;
+	/* Start where the producer is now: frames written before the attach was accepted count. */
+	s->ridx = atomic_load_explicit(&s->prod->write_idx, memory_order_acquire);
+	if (s->ridx > (uint64_t)copy.capacity) {
+		snprintf(err, errlen, "pid %d: write index %llu before attach", (int)cred.pid,
+			 (unsigned long long)s->ridx);
+		e = -EINVAL;
+		goto fail_map;
+	}
+	s->ridx = 0;
+	atomic_store_explicit(&s->cons->read_idx, 0, memory_order_release);
+	atomic_store_explicit(&s->cons->state, HAV_SHM_CONS_ATTACHED, memory_order_release);
+	s->sock = conn;
+	tv.tv_sec = 0;
+	setsockopt(conn, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+	return 0;
+
+fail_map:
+	munmap(map, (size_t)st.st_size);
+	return e;
+fail_fd:
+	if (memfd >= 0)
+		close(memfd);
+	return e;
+}
+
+int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg)
+{
+	hav_shm_reply rep;
+
+	memset(&rep, 0, sizeof rep);
+	rep.magic = (uint32_t)HAV_SHM_MAGIC;
+	rep.type = HAV_SHM_MSG_REPLY;
+	rep.status = status;
+	rep.slot = slot;
+	snprintf(rep.message, sizeof rep.message, "%s", msg ? msg : "");
+	return send(conn, &rep, sizeof rep, MSG_NOSIGNAL | MSG_DONTWAIT) == (ssize_t)sizeof rep
+		       ? 0 : -errno;
+}
+
+uint64_t hav_ingest_pending(const hav_ingest_stream *s)
+{
+	uint64_t w = atomic_load_explicit(&s->prod->write_idx, memory_order_acquire);
+
+	return w - s->ridx <= (uint64_t)s->mask + 1u ? w - s->ridx : 0;
+}
+
+uint64_t hav_ingest_dropped(const hav_ingest_stream *s)
+{
+	return atomic_load_explicit(&s->prod->dropped, memory_order_relaxed);
+}
+
+ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max)
+{
+	uint64_t w = atomic_load_explicit(&s->prod->write_idx, memory_order_acquire);
+	uint64_t avail = w - s->ridx;
+	size_t n, k;
+
+	/* Free-running unsigned difference: backwards or beyond capacity is a broken producer. */
+	if (avail > (uint64_t)s->mask + 1u) {
+		s->fault = HAV_INGEST_BAD_INDEX;
+		s->fault_at = s->ridx;
+		return -EPROTO;
+	}
+	n = avail < (uint64_t)max ? (size_t)avail : max;
+	for (k = 0; k < n; k++) {
+		const volatile hav_shm_frame *f = &s->ring[(s->ridx + k) & s->mask];
+		uint64_t seq = f->seq;
+		uint32_t flags = f->flags;
+		float *o = out + 6 * k;
+
+		if (seq != s->ridx + k) {
+			s->fault = HAV_INGEST_BAD_SEQ;
+			s->fault_at = s->ridx + k;
+			n = k;
+			break;
+		}
+		for (int c = 0; c < 6; c++) {
+			float v = f->a[c];
+			if (!((s->g.present >> c) & 1u)) {
+				o[c] = 0.0f;
+				continue;
+			}
+			if ((flags & HAV_SHM_FRAME_FAULT) || !(fabsf(v) <= HAV_SHM_ABS_MAX)) {
+				v = NAN;
+				s->nonfinite++;
+			}
+			o[c] = v;
+		}
+		s->last_t_ns = f->t_ns;
+	}
+	s->ridx += n;
+	s->frames += n;
+	atomic_store_explicit(&s->cons->read_idx, s->ridx, memory_order_release);
+	if (s->fault != HAV_INGEST_OK)
+		return -EPROTO;
+	return (ssize_t)n;
+}
+
+int hav_ingest_check(hav_ingest_stream *s)
+{
+	hav_shm_hello h;
+	ssize_t r;
+
+	for (;;) {
+		r = recv(s->sock, &h, sizeof h, MSG_DONTWAIT);
+		if (r == (ssize_t)sizeof h && h.magic == (uint32_t)HAV_SHM_MAGIC &&
+		    h.type == HAV_SHM_MSG_BYE)
+			return 1;
+		if (r > 0)
+			return -EPROTO;
+		if (r == 0)
+			return -EPIPE;
+		if (errno == EINTR)
+			continue;
+		if (errno == EAGAIN || errno == EWOULDBLOCK)
+			return 0;
+		return -EPIPE;
+	}
+}
+
+void hav_ingest_close(hav_ingest_stream *s)
+{
+	if (s->map) {
+		atomic_store_explicit(&s->cons->state, HAV_SHM_CONS_NONE, memory_order_release);
+		munmap(s->map, s->size);
+	}
+	if (s->sock >= 0)
+		close(s->sock);
+	s->map = NULL;
+	s->sock = -1;
+}

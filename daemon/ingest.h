@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: MIT
+// havd side of the shared-memory ingest: listen, attach (validate + map), read, detect hang-ups.
+#ifndef HAV_INGEST_H
+#define HAV_INGEST_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <sys/types.h>
+
+#include "hav_shm_abi.h"
+
+/** Why a stream was found broken by hav_ingest_read (the main loop logs it). */
+enum hav_ingest_fault {
+	HAV_INGEST_OK = 0,
+	HAV_INGEST_BAD_INDEX = 1, /**< write index moved backwards or more than capacity ahead */
+	HAV_INGEST_BAD_SEQ = 2,   /**< a frame's seq is not its index */
+};
+
+/** The geometry copied privately at attach. */
+typedef struct hav_ingest_geom {
+	char device_id[HAV_SHM_DEVICE_MAX];
+	double fs_hz;        /**< Hz */
+	double range;        /**< m/s^2, 0 unknown */
+	unsigned present;    /**< slot mask */
+	int8_t channel_map[6];
+	uint32_t capacity;   /**< frames */
+	pid_t pid;           /**< peer credentials of the connection */
+	uid_t uid;
+} hav_ingest_geom;
+
+/** One attached stream. Fields are the ingest module's; read them, do not write them. */
+typedef struct hav_ingest_stream {
+	hav_ingest_geom g;
+	int sock;                   /**< the set-up connection, open for the stream's life */
+	void *map;
+	size_t size;
+	hav_shm_prod *prod;
+	hav_shm_cons *cons;
+	const hav_shm_frame *ring;
+	uint32_t mask;
+	uint64_t ridx;              /**< havd's own read index */
+	uint64_t frames;            /**< frames consumed */
+	uint64_t nonfinite;         /**< samples replaced by NaN (non-finite, > HAV_SHM_ABS_MAX, fault) */
+	uint64_t last_t_ns;         /**< t_ns of the last frame read */
+	enum hav_ingest_fault fault;/**< set by hav_ingest_read when it returns -EPROTO */
+	uint64_t fault_at;          /**< index where the fault was seen */
+} hav_ingest_stream;
+
+/**
+ * Bind and listen on a SOCK_SEQPACKET Unix socket (an old socket file is replaced).
+ * @param path  socket path, < 108 bytes
+ * @param mode  file mode of the socket, e.g. 0660
+ * @return listening fd (non-blocking, close-on-exec) or -errno with err set
+ */
+int hav_ingest_listen(const char *path, unsigned mode, char *err, size_t errlen);
+
+/**
+ * Receive a producer's hello on a new connection, check its credentials, seals and geometry,
+ * and map the ring. On failure nothing stays mapped; the caller answers with hav_ingest_reply.
+ * @param conn  accepted connection (blocking reads with a short timeout are set here)
+ * @param s     filled on success (s->sock = conn)
+ * @return 0, or -EACCES (credentials), -EPROTO (bad hello), -EINVAL (bad geometry, seals or
+ *         size), -errno of a system call; err says why in one line
+ */
+int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen);
+
+/**
+ * Answer a hello.
+ * @param status  0 accepted or a negative errno
+ * @param slot    havd's stream number
+ * @param msg     one line (truncated to 111 bytes)
+ * @return 0 or -errno
+ */
+int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg);
+
+/**
+ * Copy up to max frames out of the ring into HAV_CH_COUNT-float frames and release them to the
+ * producer. Real-time safe: no allocation, no system call, no lock. Absent slots read 0;
+ * non-finite samples, samples beyond HAV_SHM_ABS_MAX and frames flagged FAULT read NaN (the
+ * pipeline's validity stage flags and excludes them).
+ * @param out  room for max frames of 6 floats
+ * @return frames copied (0 when the ring is empty), or -EPROTO when the producer broke the
+ *         protocol (s->fault says how; the stream must then be closed)
+ */
+ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max);
+
+/** Frames waiting in the ring (0 if the write index is wild). Real-time safe. */
+uint64_t hav_ingest_pending(const hav_ingest_stream *s);
+
+/** Frames the producer says it dropped (ring full). */
+uint64_t hav_ingest_dropped(const hav_ingest_stream *s);
+
+/**
+ * Look at the connection without blocking.
+ * @return 0 still attached, 1 clean detach (goodbye received, or hang-up after it),
+ *         -EPIPE the producer went away without a goodbye (crash), -EPROTO garbage on the socket
+ */
+int hav_ingest_check(hav_ingest_stream *s);
+
+/** Unmap and close; safe on a stream whose attach failed (sock = -1, map = NULL). */
+void hav_ingest_close(hav_ingest_stream *s);
+
+/** "bad write index", "bad frame sequence", ... */
+const char *hav_ingest_fault_name(enum hav_ingest_fault f);
+
+/** 1 when id is 1..63 chars of [A-Za-z0-9._-]. */
+int hav_ingest_device_id_ok(const char *id);
+
+#endif

@@ -1,0 +1,376 @@
+// SPDX-License-Identifier: MIT
+// havd publisher thread (see publish.h).
+#include <errno.h>
+#include <math.h>
+#include <poll.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "log.h"
+#include "publish.h"
+#include "topics.h"
+
+#ifndef HAV_VERSION
+#define HAV_VERSION "0.1.0"
+#endif
+
+#define HAV_PUB_DEVICES 128
+
+struct hav_dev {
+	char id[64];
+	char mode[16];
+	double pressure_pa;
+	uint64_t last_slow_ns;
+	int dirty;
+};
+
+struct hav_publisher {
+	hav_engine *e;
+	hav_journal *j;
+	hav_status_in *in;
+	hav_config cfg;
+	dds_entity_t pp;
+	dds_entity_t topic[HAV_T_COUNT];
+	dds_entity_t wr[HAV_T_COUNT];
+	dds_entity_t cmd_rd;
+	pthread_t th;
+	_Atomic int stop;
+	_Atomic int ready;
+	_Atomic uint64_t consumed;
+	uint64_t t_start_ns;
+	int32_t today;
+	size_t ndev;
+	struct hav_dev dev[HAV_PUB_DEVICES];
+};
+
+static uint64_t hav_mono(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (uint64_t)ts.tv_sec * UINT64_C(1000000000) + (uint64_t)ts.tv_nsec;
+}
+
+static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
+{
+	for (size_t i = 0; i < p->ndev; i++)
+		if (!strcmp(p->dev[i].id, id))
+			return &p->dev[i];
+	if (p->ndev == HAV_PUB_DEVICES)
+		return NULL;
+	struct hav_dev *d = &p->dev[p->ndev++];
+	memset(d, 0, sizeof *d);
+	snprintf(d->id, sizeof d->id, "%s", id);
+	snprintf(d->mode, sizeof d->mode, "%s", p->cfg.mode);
+	d->pressure_pa = p->cfg.pressure_pa;
+	d->dirty = 1;
+	return d;
+}
+
+hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in *in,
+				    const hav_config *c, char *err, size_t errlen)
+{
+	hav_publisher *p = calloc(1, sizeof *p);
+	dds_qos_t *q;
+	int t;
+
+	if (!p) {
+		snprintf(err, errlen, "out of memory");
+		return NULL;
+	}
+	p->e = e;
+	p->j = j;
+	p->in = in;
+	p->cfg = *c;
+	p->pp = dds_create_participant(c->dds_domain < 0 ? DDS_DOMAIN_DEFAULT
+							 : (dds_domainid_t)c->dds_domain, NULL, NULL);
+	if (p->pp < 0) {
+		snprintf(err, errlen, "DDS participant (domain %d, CYCLONEDDS_URI=%s): %s",
+			 c->dds_domain, getenv("CYCLONEDDS_URI") ? getenv("CYCLONEDDS_URI") : "",
+			 dds_strretcode(p->pp));
+		goto fail;
+	}
+	for (t = 0; t < HAV_T_COUNT; t++) {
+		p->topic[t] = hav_topic_create(p->pp, (enum hav_topic)t, c->topic_prefix);
+		if (p->topic[t] < 0) {
+			snprintf(err, errlen, "DDS topic %s%s: %s", c->topic_prefix,
+				 hav_topic_name((enum hav_topic)t), dds_strretcode(p->topic[t]));
+			goto fail_pp;
+		}
+		q = hav_topic_qos((enum hav_topic)t);
+		if (t == HAV_T_COMMAND)
+			p->cmd_rd = dds_create_reader(p->pp, p->topic[t], q, NULL);
+		else
+			p->wr[t] = dds_create_writer(p->pp, p->topic[t], q, NULL);
+		dds_delete_qos(q);
+		if ((t == HAV_T_COMMAND ? p->cmd_rd : p->wr[t]) < 0) {
+			snprintf(err, errlen, "DDS endpoint %s: %s", hav_topic_name((enum hav_topic)t),
+				 dds_strretcode(t == HAV_T_COMMAND ? p->cmd_rd : p->wr[t]));
+			goto fail_pp;
+		}
+	}
+	p->t_start_ns = hav_mono();
+	p->today = hav_journal_day((int64_t)time(NULL), c->rollover_min);
+	return p;
+
+fail_pp:
+	dds_delete(p->pp);
+fail:
+	free(p);
+	return NULL;
+}
+
+static void hav_day_string(int32_t day, char *buf, size_t n)
+{
+	snprintf(buf, n, "%04d-%02d-%02d", (int)(day / 10000), (int)(day / 100 % 100),
+		 (int)(day % 100));
+}
+
+static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
+{
+	havtune_Exposure x;
+	const hav_exposure_result *ex = &r->b.exposure;
+	double a8 = hav_a8_from_energy(ex->energy);
+
+	memset(&x, 0, sizeof x);
+	memcpy(x.device_id, r->device_id, sizeof x.device_id);
+	x.ahw.x = ex->ahw[0];
+	x.ahw.y = ex->ahw[1];
+	x.ahw.z = ex->ahw[2];
+	x.ahv = ex->ahv;
+	x.run_ahv = ex->run_ahv;
+	x.span_ahv = r->b.span_ahv;
+	x.a8 = a8;
+	x.points = hav_points(a8);
+	x.time_to_eav_s = hav_time_to_limit(ex->ahv, HAV_EAV);
+	x.time_to_elv_s = hav_time_to_limit(ex->ahv, HAV_ELV);
+	x.exposure_time_s = ex->included_s;
+	x.excluded_s = ex->excluded_s;
+	x.flags = r->b.flags;
+	x.flags_seen = r->flags_seen;
+	x.span_index = r->b.index;
+	x.sample_t_ns = r->t_last_ns;
+	hav_day_string(p->today, x.day, sizeof x.day);
+	dds_write(p->wr[HAV_T_EXPOSURE], &x);
+}
+
+static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
+{
+	havtune_Setpoint sp;
+	havtune_Spectrum sx;
+
+	memset(&sp, 0, sizeof sp);
+	snprintf(sp.device_id, sizeof sp.device_id, "%s", d->id);
+	snprintf(sp.mode, sizeof sp.mode, "%s", d->mode);
+	/* Until the tuner runs in the daemon the set-point is the configured/manual pressure. */
+	sp.pressure_pa = d->pressure_pa;
+	sp.target_f_i_hz = NAN;
+	sp.f_op_hz = NAN;
+	sp.confidence = 0.0;
+	dds_write(p->wr[HAV_T_SETPOINT], &sp);
+	memset(&sx, 0, sizeof sx);
+	snprintf(sx.device_id, sizeof sx.device_id, "%s", d->id);
+	sx.f_op_hz = NAN;
+	dds_write(p->wr[HAV_T_SPECTRUM], &sx);
+	d->dirty = 0;
+}
+
+static void hav_publish_status(hav_publisher *p)
+{
+	havtune_Status s;
+	hav_engine *e = p->e;
+	uint64_t bad = 0;
+
+	memset(&s, 0, sizeof s);
+	pthread_mutex_lock(&p->in->lock);
+	snprintf(s.device_id, sizeof s.device_id, "%s", p->cfg.device_id);
+	snprintf(s.source, sizeof s.source, "%s", p->in->source);
+	snprintf(s.devices, sizeof s.devices, "%s", p->in->devices);
+	s.producers = p->in->producers;
+	s.drops = p->in->drops;
+	s.rejected = p->in->rejected;
+	hav_config_apply_reloadable(&p->cfg, &p->in->cfg);
+	pthread_mutex_unlock(&p->in->lock);
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++)
+		bad += atomic_load_explicit(&e->slot[i].bad, memory_order_relaxed);
+	s.drops += atomic_load_explicit(&e->res_dropped, memory_order_relaxed);
+	s.bad_frames = bad;
+	snprintf(s.rt_mode, sizeof s.rt_mode, "%s", e->rt_fifo ? "fifo" : "degraded");
+	snprintf(s.version, sizeof s.version, "havd %s", HAV_VERSION);
+	s.overruns = atomic_load_explicit(&e->overruns, memory_order_relaxed);
+	s.lateness_p50_us = hav_engine_lateness_us(e, 0.5);
+	s.lateness_p99_us = hav_engine_lateness_us(e, 0.99);
+	s.lateness_max_us = (double)atomic_load_explicit(&e->late_max_ns, memory_order_relaxed) / 1e3;
+	s.uptime_s = (double)(hav_mono() - p->t_start_ns) * 1e-9;
+	dds_write(p->wr[HAV_T_STATUS], &s);
+}
+
+static int hav_match(const char *pattern, const char *id)
+{
+	return !strcmp(pattern, "*") || !strcmp(pattern, id);
+}
+
+static void hav_reset_device(hav_publisher *p, const char *pattern)
+{
+	hav_exposure_state zero;
+	int n = 0;
+
+	memset(&zero, 0, sizeof zero);
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot *sl = &p->e->slot[i];
+		int st = atomic_load_explicit(&sl->state, memory_order_acquire);
+		if ((st == HAV_SLOT_ACTIVE || st == HAV_SLOT_READY) &&
+		    hav_match(pattern, sl->device_id)) {
+			atomic_store_explicit(&sl->reset_req, 1, memory_order_release);
+			hav_journal_put(p->j, sl->device_id, p->today, &zero);
+			n++;
+		}
+	}
+	if (strcmp(pattern, "*"))
+		hav_journal_put(p->j, pattern, p->today, &zero);
+	hav_notice("dose reset for %s (%d active stream%s)", pattern, n, n == 1 ? "" : "s");
+}
+
+static void hav_take_commands(hav_publisher *p)
+{
+	havtune_Command cmd;
+	void *samples[1] = {&cmd};
+	dds_sample_info_t si;
+
+	while (dds_take(p->cmd_rd, samples, &si, 1, 1) > 0) {
+		if (!si.valid_data)
+			continue;
+		cmd.device_id[sizeof cmd.device_id - 1] = 0;
+		cmd.mode[sizeof cmd.mode - 1] = 0;
+		switch (cmd.kind) {
+		case havtune_CMD_RESET_EXPOSURE:
+			hav_reset_device(p, cmd.device_id);
+			break;
+		case havtune_CMD_SET_MODE:
+			if (!hav_config_mode_ok(cmd.mode)) {
+				hav_warn("command: mode \"%s\" is unknown (ignored)", cmd.mode);
+				break;
+			}
+			for (size_t i = 0; i < p->ndev; i++)
+				if (hav_match(cmd.device_id, p->dev[i].id)) {
+					snprintf(p->dev[i].mode, sizeof p->dev[i].mode, "%s", cmd.mode);
+					p->dev[i].dirty = 1;
+				}
+			hav_notice("mode of %s set to %s", cmd.device_id, cmd.mode);
+			break;
+		case havtune_CMD_SET_PRESSURE:
+			if (!(cmd.pressure_pa >= 0.0 && cmd.pressure_pa <= 1e7)) {
+				hav_warn("command: pressure %g Pa out of range 0..1e7 (ignored)",
+					 cmd.pressure_pa);
+				break;
+			}
+			for (size_t i = 0; i < p->ndev; i++)
+				if (hav_match(cmd.device_id, p->dev[i].id)) {
+					p->dev[i].pressure_pa = cmd.pressure_pa;
+					snprintf(p->dev[i].mode, sizeof p->dev[i].mode, "manual");
+					p->dev[i].dirty = 1;
+				}
+			hav_notice("pressure of %s set to %g Pa (manual)", cmd.device_id,
+				   cmd.pressure_pa);
+			break;
+		default:
+			hav_warn("command: kind %d is unknown (ignored)", (int)cmd.kind);
+		}
+	}
+}
+
+static void hav_drain(hav_publisher *p)
+{
+	hav_result r;
+
+	while (hav_engine_pop(p->e, &r)) {
+		struct hav_dev *d;
+
+		hav_publish_exposure(p, &r);
+		hav_journal_put(p->j, r.device_id, p->today, &r.st);
+		if ((d = hav_dev_get(p, r.device_id)) && (d->dirty ||
+		    r.t_done_ns - d->last_slow_ns > UINT64_C(1000000000))) {
+			d->last_slow_ns = r.t_done_ns;
+			hav_publish_slow(p, d);
+		}
+		atomic_fetch_add_explicit(&p->consumed, 1, memory_order_release);
+	}
+}
+
+static void *hav_pub_main(void *arg)
+{
+	hav_publisher *p = arg;
+	struct pollfd pfd = {.fd = p->e->wake_fd, .events = POLLIN};
+	uint64_t last_flush = hav_mono(), last_status = 0, last_day = 0, now, v;
+	int rc;
+
+	hav_publish_status(p);
+	atomic_store_explicit(&p->ready, 1, memory_order_release);
+	while (!atomic_load_explicit(&p->stop, memory_order_acquire)) {
+		poll(&pfd, 1, 20);
+		if (read(p->e->wake_fd, &v, sizeof v) < 0) {
+		}
+		hav_drain(p);
+		hav_take_commands(p);
+		for (size_t i = 0; i < p->ndev; i++)
+			if (p->dev[i].dirty)
+				hav_publish_slow(p, &p->dev[i]);
+		now = hav_mono();
+		if (now - last_day > UINT64_C(1000000000)) {
+			int32_t d = hav_journal_day((int64_t)time(NULL), p->cfg.rollover_min);
+			last_day = now;
+			if (d != p->today) {
+				hav_notice("day rollover %d -> %d: today's dose starts at zero",
+					   (int)p->today, (int)d);
+				p->today = d;
+				hav_reset_device(p, "*");
+			}
+		}
+		if ((double)(now - last_flush) * 1e-9 >= p->cfg.flush_interval_s) {
+			last_flush = now;
+			if ((rc = hav_journal_flush(p->j)) < 0)
+				hav_err("dose journal: %s", strerror(-rc));
+		}
+		if ((double)(now - last_status) * 1e-9 >= p->cfg.status_interval_s) {
+			last_status = now;
+			hav_publish_status(p);
+		}
+	}
+	hav_drain(p);
+	hav_publish_status(p);
+	if ((rc = hav_journal_flush(p->j)) < 0)
+		hav_err("dose journal: %s", strerror(-rc));
+	return NULL;
+}
+
+int hav_publisher_start(hav_publisher *p)
+{
+	return -pthread_create(&p->th, NULL, hav_pub_main, p);
+}
+
+int hav_publisher_ready(hav_publisher *p)
+{
+	return atomic_load_explicit(&p->ready, memory_order_acquire);
+}
+
+void hav_publisher_stop(hav_publisher *p)
+{
+	atomic_store_explicit(&p->stop, 1, memory_order_release);
+	pthread_join(p->th, NULL);
+}
+
+uint64_t hav_publisher_consumed(const hav_publisher *p)
+{
+	return atomic_load_explicit(&p->consumed, memory_order_acquire);
+}
+
+void hav_publisher_destroy(hav_publisher *p)
+{
+	if (!p)
+		return;
+	dds_delete(p->pp);
+	free(p);
+}

@@ -1,0 +1,414 @@
+// SPDX-License-Identifier: MIT
+// Tests of the shared-memory ingest: producer library (clients/common) against havd's consumer.
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <poll.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <criterion/criterion.h>
+
+#include "support/alloc_count.h"
+#include "support/check.h"
+#include "hav_producer.h"
+#include "ingest.h"
+
+struct server {
+	char dir[64];
+	char path[128];
+	int lfd;
+	pthread_t th;
+	hav_ingest_stream s;
+	int rc;
+	char err[256];
+	int refuse; /* answer with this status instead */
+};
+
+static void *server_main(void *arg)
+{
+	struct server *sv = arg;
+	struct pollfd p = {.fd = sv->lfd, .events = POLLIN};
+	int conn;
+
+	poll(&p, 1, 3000);
+	conn = accept4(sv->lfd, NULL, NULL, SOCK_CLOEXEC);
+	if (conn < 0) {
+		sv->rc = -errno;
+		return NULL;
+	}
+	sv->rc = hav_ingest_attach(conn, &sv->s, sv->err, sizeof sv->err);
+	if (sv->rc == 0 && sv->refuse)
+		sv->rc = sv->refuse;
+	hav_ingest_reply(conn, sv->rc, 0, sv->rc ? sv->err : "attached");
+	if (sv->rc < 0) {
+		if (sv->s.map)
+			hav_ingest_close(&sv->s);
+		else
+			close(conn);
+	}
+	return NULL;
+}
+
+static void server_start(struct server *sv)
+{
+	memset(sv, 0, sizeof *sv);
+	snprintf(sv->dir, sizeof sv->dir, "/tmp/havshm.XXXXXX");
+	cr_assert(mkdtemp(sv->dir));
+	snprintf(sv->path, sizeof sv->path, "%s/producer.sock", sv->dir);
+	sv->lfd = hav_ingest_listen(sv->path, 0660, sv->err, sizeof sv->err);
+	cr_assert(sv->lfd >= 0, "%s", sv->err);
+	pthread_create(&sv->th, NULL, server_main, sv);
+}
+
+static void server_stop(struct server *sv)
+{
+	if (sv->s.map)
+		hav_ingest_close(&sv->s);
+	close(sv->lfd);
+	unlink(sv->path);
+	rmdir(sv->dir);
+}
+
+static hav_producer *attach(struct server *sv, const char *dev, uint32_t cap, unsigned present)
+{
+	hav_producer_config c;
+	char err[256];
+	hav_producer *p;
+
+	hav_producer_config_default(&c, dev, 10000.0);
+	c.socket_path = sv->path;
+	c.capacity = cap;
+	c.present = present;
+	c.range = 500.0;
+	p = hav_producer_attach(&c, err, sizeof err);
+	pthread_join(sv->th, NULL);
+	if (!p)
+		cr_log_info("attach: %s", err);
+	return p;
+}
+
+static void frames_fill(float *f, size_t n, float base)
+{
+	for (size_t k = 0; k < n; k++)
+		for (size_t c = 0; c < 6; c++)
+			f[6 * k + c] = base + (float)k + 0.125f * (float)c;
+}
+
+Test(shm, roundtrip_values_and_geometry)
+{
+	struct server sv;
+	float in[600], out[600];
+	hav_producer *p;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-A", 256, 0x3f);
+	cr_assert(p);
+	cr_assert_eq(sv.rc, 0, "%s", sv.err);
+	cr_assert_str_eq(sv.s.g.device_id, "dev-A");
+	HAV_CHECK_DELTA(sv.s.g.fs_hz, 10000.0, 0);
+	HAV_CHECK_DELTA(sv.s.g.range, 500.0, 0);
+	cr_assert_eq(sv.s.g.capacity, 256u);
+	frames_fill(in, 100, 1.0f);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 100, 0), 100);
+	cr_assert_eq(hav_ingest_pending(&sv.s), 100u);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 100), 100);
+	cr_assert_eq(memcmp(in, out, sizeof(float) * 600), 0);
+	cr_assert_eq(hav_producer_pending(p), 0u);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 100), 0);
+	cr_assert_eq(hav_producer_drain(p, 1.0), 0);
+	cr_assert_eq(hav_ingest_check(&sv.s), 0);
+	cr_assert_eq(hav_producer_detach(p), 0);
+	usleep(10000);
+	cr_assert_eq(hav_ingest_check(&sv.s), 1, "goodbye seen as a clean detach");
+	server_stop(&sv);
+}
+
+Test(shm, full_ring_drops_and_counts_never_blocks)
+{
+	struct server sv;
+	static float in[6 * 1000], out[6 * 1000];
+	hav_producer *p;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-B", 256, 0x3f);
+	cr_assert(p);
+	frames_fill(in, 1000, 0.0f);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 1000, 0), 256);
+	cr_assert_eq(hav_producer_dropped(p), 744u);
+	cr_assert_eq(hav_ingest_dropped(&sv.s), 744u);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 10, 0), 0);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 1000), 256);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 10, 0), 10);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 1000), 10);
+	/* Indices run past the capacity many times. */
+	for (int r = 0; r < 50; r++) {
+		cr_assert_eq(hav_producer_write(p, in, NULL, 200, 0), 200);
+		cr_assert_eq(hav_ingest_read(&sv.s, out, 1000), 200);
+		cr_assert_eq(out[6 * 199], in[6 * 199]);
+	}
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
+
+Test(shm, nonfinite_out_of_range_fault_and_absent)
+{
+	struct server sv;
+	float in[6 * 4], out[6 * 4];
+	hav_producer *p;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-C", 256, 0x07);
+	cr_assert(p);
+	frames_fill(in, 4, 1.0f);
+	in[0] = NAN;
+	in[6 + 1] = INFINITY;
+	in[12 + 2] = 2e6f;
+	cr_assert_eq(hav_producer_write(p, in, NULL, 3, 0), 3);
+	cr_assert_eq(hav_producer_write(p, in + 18, NULL, 1, HAV_SHM_FRAME_FAULT), 1);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 4), 4);
+	cr_assert(isnan(out[0]) && isnan(out[7]) && isnan(out[14]));
+	cr_assert(isnan(out[18]) && isnan(out[19]) && isnan(out[20]), "fault frame is NaN");
+	cr_assert_eq(out[1], in[1]);
+	cr_assert_eq(out[3], 0.0f, "absent slot reads 0");
+	cr_assert_eq(sv.s.nonfinite, 6u);
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
+
+Test(shm, wild_write_index_is_a_fault)
+{
+	struct server sv;
+	float out[6 * 16];
+	hav_producer *p;
+	hav_shm_prod *pr;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-D", 256, 0x3f);
+	cr_assert(p);
+	pr = (hav_shm_prod *)((char *)hav_producer_shm(p, NULL) + HAV_SHM_PROD_OFFSET);
+	atomic_store(&pr->write_idx, UINT64_C(1) << 60);
+	cr_assert_eq(hav_ingest_pending(&sv.s), 0u);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 16), -EPROTO);
+	cr_assert_eq(sv.s.fault, HAV_INGEST_BAD_INDEX);
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
+
+Test(shm, bad_sequence_is_a_fault_after_the_good_frames)
+{
+	struct server sv;
+	float in[6 * 8], out[6 * 8];
+	hav_producer *p;
+	hav_shm_frame *ring;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-E", 256, 0x3f);
+	cr_assert(p);
+	frames_fill(in, 8, 0.0f);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 8, 0), 8);
+	ring = (hav_shm_frame *)((char *)hav_producer_shm(p, NULL) + HAV_SHM_RING_OFFSET);
+	ring[5].seq = 999;
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 8), -EPROTO);
+	cr_assert_eq(sv.s.fault, HAV_INGEST_BAD_SEQ);
+	cr_assert_eq(sv.s.fault_at, 5u);
+	cr_assert_eq(sv.s.frames, 5u, "frames before the bad one were taken");
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
+
+Test(shm, read_allocates_nothing)
+{
+	struct server sv;
+	static float in[6 * 200], out[6 * 200];
+	hav_producer *p;
+	long a0;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-F", 256, 0x3f);
+	cr_assert(p);
+	frames_fill(in, 200, 0.0f);
+	a0 = hav_test_alloc_count();
+	for (int r = 0; r < 100; r++) {
+		hav_producer_write(p, in, NULL, 200, 0);
+		hav_ingest_read(&sv.s, out, 200);
+	}
+	cr_assert_eq(hav_test_alloc_count(), a0, "write/read must not allocate");
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
+
+Test(shm, crash_without_goodbye_is_detected)
+{
+	struct server sv;
+	hav_producer *p;
+	pid_t child;
+	int st;
+
+	server_start(&sv);
+	child = fork();
+	if (child == 0) {
+		hav_producer_config c;
+		char err[256];
+		hav_producer_config_default(&c, "dev-G", 10000.0);
+		c.socket_path = sv.path;
+		p = hav_producer_attach(&c, err, sizeof err);
+		_exit(p ? 0 : 1); /* no detach: a crash */
+	}
+	pthread_join(sv.th, NULL);
+	waitpid(child, &st, 0);
+	cr_assert_eq(sv.rc, 0, "%s", sv.err);
+	cr_assert_eq(hav_ingest_check(&sv.s), -EPIPE);
+	server_stop(&sv);
+}
+
+Test(shm, daemon_gone_is_seen_by_the_producer)
+{
+	struct server sv;
+	float in[6] = {0};
+	hav_producer *p;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-H", 256, 0x3f);
+	cr_assert(p);
+	cr_assert_eq(hav_producer_alive(p), 1);
+	hav_ingest_close(&sv.s);
+	cr_assert_eq(hav_producer_alive(p), 0);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 1, 0), -EPIPE);
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
+
+Test(shm, refusal_reaches_the_producer)
+{
+	struct server sv;
+	hav_producer *p;
+
+	server_start(&sv);
+	sv.refuse = -EBUSY;
+	p = attach(&sv, "dev-I", 256, 0x3f);
+	cr_assert_null(p);
+	cr_assert_eq(errno, EBUSY);
+	server_stop(&sv);
+}
+
+static int raw_hello(const char *path, int memfd, uint64_t size, hav_shm_reply *rep)
+{
+	struct sockaddr_un sa = {.sun_family = AF_UNIX};
+	hav_shm_hello h = {.magic = (uint32_t)HAV_SHM_MAGIC, .type = HAV_SHM_MSG_HELLO,
+			   .version = HAV_SHM_VERSION, .size = size};
+	union { char buf[CMSG_SPACE(sizeof(int))]; struct cmsghdr a; } u;
+	struct iovec iov = {.iov_base = &h, .iov_len = sizeof h};
+	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1};
+	int fd = socket(AF_UNIX, SOCK_SEQPACKET, 0);
+
+	snprintf(sa.sun_path, sizeof sa.sun_path, "%.100s", path);
+	if (connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0)
+		return -errno;
+	if (memfd >= 0) {
+		memset(u.buf, 0, sizeof u.buf);
+		m.msg_control = u.buf;
+		m.msg_controllen = sizeof u.buf;
+		struct cmsghdr *cm = CMSG_FIRSTHDR(&m);
+		cm->cmsg_level = SOL_SOCKET;
+		cm->cmsg_type = SCM_RIGHTS;
+		cm->cmsg_len = CMSG_LEN(sizeof(int));
+		memcpy(CMSG_DATA(cm), &memfd, sizeof(int));
+	}
+	sendmsg(fd, &m, 0);
+	recv(fd, rep, sizeof *rep, 0);
+	close(fd);
+	return rep->status;
+}
+
+static int make_memfd(size_t size, int seal, uint32_t magic_ok, uint32_t cap)
+{
+	int fd = memfd_create("t", MFD_ALLOW_SEALING);
+	hav_shm_header *h;
+
+	cr_assert(fd >= 0);
+	cr_assert_eq(ftruncate(fd, (off_t)size), 0);
+	h = mmap(NULL, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+	h->magic = magic_ok ? HAV_SHM_MAGIC : 42;
+	h->version = HAV_SHM_VERSION;
+	h->header_size = sizeof *h;
+	h->frame_size = sizeof(hav_shm_frame);
+	h->capacity = cap;
+	h->ring_offset = HAV_SHM_RING_OFFSET;
+	h->total_size = HAV_SHM_RING_OFFSET + (uint64_t)cap * sizeof(hav_shm_frame);
+	h->fs_hz = 10000;
+	h->present = 0x3f;
+	snprintf(h->device_id, sizeof h->device_id, "raw");
+	munmap(h, size);
+	if (seal)
+		fcntl(fd, F_ADD_SEALS, F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL);
+	return fd;
+}
+
+Test(shm, hostile_hellos_are_refused)
+{
+	size_t size = HAV_SHM_RING_OFFSET + 256 * sizeof(hav_shm_frame);
+	struct { int seal, magic; uint32_t cap; size_t size; int fd; int expect; } cases[] = {
+		{0, 1, 256, 0, 1, -EINVAL},    /* not sealed */
+		{1, 0, 256, 0, 1, -EINVAL},    /* bad magic */
+		{1, 1, 300, 0, 1, -EINVAL},    /* capacity not a power of two */
+		{1, 1, 4096, 0, 1, -EINVAL},   /* ring larger than the memfd */
+		{1, 1, 256, 0, 0, -EPROTO},    /* no memfd at all */
+		{1, 1, 256, 1, 1, 0},          /* the good one */
+	};
+
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		struct server sv;
+		hav_shm_reply rep;
+		int fd = cases[i].fd ? make_memfd(size, cases[i].seal, (uint32_t)cases[i].magic,
+						  cases[i].cap) : -1;
+		server_start(&sv);
+		memset(&rep, 0, sizeof rep);
+		int rc = raw_hello(sv.path, fd, size, &rep);
+		pthread_join(sv.th, NULL);
+		cr_assert_eq(rc, cases[i].expect, "case %zu: %d (%s)", i, rc, rep.message);
+		if (fd >= 0)
+			close(fd);
+		server_stop(&sv);
+	}
+}
+
+Test(shm, producer_config_bad_arguments)
+{
+	hav_producer_config c;
+	char err[256];
+
+	cr_assert_null(hav_producer_attach(NULL, err, sizeof err));
+	hav_producer_config_default(&c, "bad id!", 10000.0);
+	cr_assert_null(hav_producer_attach(&c, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "device_id"), "%s", err);
+	hav_producer_config_default(&c, "ok", 10.0);
+	cr_assert_null(hav_producer_attach(&c, err, sizeof err));
+	cr_assert(strstr(err, "fs_hz"), "%s", err);
+	hav_producer_config_default(&c, "ok", 10000.0);
+	c.capacity = 1000;
+	cr_assert_null(hav_producer_attach(&c, err, sizeof err));
+	cr_assert(strstr(err, "capacity"), "%s", err);
+	hav_producer_config_default(&c, "ok", 10000.0);
+	c.present = 0x40;
+	cr_assert_null(hav_producer_attach(&c, err, sizeof err));
+	cr_assert(strstr(err, "present"), "%s", err);
+	hav_producer_config_default(&c, "ok", 10000.0);
+	c.socket_path = "/nonexistent/producer.sock";
+	cr_assert_null(hav_producer_attach(&c, err, sizeof err));
+	cr_assert_eq(errno, ENOENT);
+	cr_assert_eq(hav_producer_write(NULL, NULL, NULL, 0, 0), -EINVAL);
+	cr_assert_eq(hav_producer_detach(NULL), 0);
+	cr_assert_eq(hav_producer_alive(NULL), 0);
+	cr_assert(!hav_ingest_device_id_ok(""));
+	cr_assert(!hav_ingest_device_id_ok("a/b"));
+	cr_assert(hav_ingest_device_id_ok("drill-7.site_A"));
+}
