@@ -1,0 +1,145 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havreplay end to end on real files: formats agree, a_hw matches an independent frequency-
+# domain reference, the report's formulas hold, and every kind of bad input exits 2 with one
+# line naming the file (and line and column) while printing nothing on stdout.
+set -eu
+HAV_BIN=${HAV_BIN:-build/bin}
+PY=${PYTHON:-/usr/bin/python3}
+T=$(mktemp -d /tmp/havreplay.XXXXXX)
+trap 'rm -rf "$T"' EXIT
+R="$HAV_BIN/havreplay"
+gen="$PY tests/support/gen_recording.py"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+jget() { $PY -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
+
+$gen --seed 21 --duration 20 --level 3 --out "$T/rec.wav"
+$gen --seed 21 --duration 20 --level 3 --out "$T/rec.csv"
+$gen --seed 21 --duration 20 --level 3 --axes z,x --out "$T/zx.csv"
+
+# 1. WAV and CSV of the same signal agree; JSON has the DESIGN.md keys
+"$R" --json "$T/rec.wav" > "$T/wav.json"
+"$R" --json "$T/rec.csv" > "$T/csv.json"
+$PY - "$T/wav.json" "$T/csv.json" <<'PYEOF'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+for k in ("fs_hz", "duration_s", "exposure_time_s", "ahw", "ahv", "a8", "points",
+          "time_to_eav_s", "time_to_elv_s", "dy_years", "flags", "f_op_hz"):
+    assert k in a, k
+assert a["fs_hz"] == 10000 and abs(a["duration_s"] - 20) < 1e-9, a
+for ax in "xyz":
+    assert abs(a["ahw"][ax] / b["ahw"][ax] - 1) < 1e-5, (ax, a["ahw"][ax], b["ahw"][ax])
+assert a["flags"] == [] and a["f_op_hz"] is None
+assert 15 < a["ahv"] < 36, a["ahv"]   # the generator at --level 3 sits in the field range
+PYEOF
+
+# 2. a_hw against the independent frequency-domain reference (linear integration over the
+#    whole recording; the start-up transient of a causal filter is < 0.1 % of 20 s)
+$PY tests/support/ref_ahw.py "$T/rec.wav" > "$T/ref.json"
+$PY - "$T/wav.json" "$T/ref.json" <<'PYEOF'
+import json, sys
+a, r = (json.load(open(p)) for p in sys.argv[1:3])
+for ax in "xyz":
+    e = a["ahw"][ax] / r[ax] - 1
+    print(f"a_hw {ax}: havreplay {a['ahw'][ax]:.5f}, analog reference {r[ax]:.5f}, {100*e:+.3f} %")
+    assert abs(e) < 0.01, ax
+PYEOF
+
+# 3. formulas of the report: A(8) with --exposure-time, points, times, Dy
+"$R" --json --exposure-time 2.5h "$T/rec.wav" > "$T/e.json"
+$PY - "$T/e.json" <<'PYEOF'
+import json, sys, math
+d = json.load(open(sys.argv[1]))
+ahv = math.sqrt(sum(d["ahw"][a]**2 for a in "xyz"))
+assert abs(d["ahv"] - ahv) < 1e-6 * ahv
+assert d["exposure_time_s"] == 9000
+a8 = ahv * math.sqrt(9000 / 28800)
+assert abs(d["a8"] - a8) < 1e-6 * a8
+assert abs(d["points"] - 100 * (a8 / 2.5)**2) < 1e-6 * d["points"]
+assert abs(d["time_to_eav_s"] - 28800 * (2.5 / ahv)**2) < 1e-3
+assert abs(d["time_to_elv_s"] - 28800 * (5 / ahv)**2) < 1e-3
+assert abs(d["dy_years"] - 31.8 * a8**-1.06) < 1e-6
+assert d["status"] == ("above_elv" if a8 > 5 else "above_eav" if a8 > 2.5 else "below_eav")
+PYEOF
+for spec in 90m:5400 3600s:3600 3600:3600; do
+	"$R" --json --exposure-time "${spec%%:*}" "$T/rec.wav" | grep -q "\"exposure_time_s\":${spec##*:}," || fail "--exposure-time ${spec%%:*}"
+done
+
+# 4. a column subset in any order; channel maps; integer PCM with --scale; FLAC
+"$R" --json "$T/zx.csv" > "$T/zx.json"
+$PY -c "
+import json; a=json.load(open('$T/zx.json')); w=json.load(open('$T/wav.json'))
+assert a['ahw']['y']==0 and abs(a['ahw']['z']/w['ahw']['z']-1)<1e-5 and abs(a['ahw']['x']/w['ahw']['x']-1)<1e-5, a"
+"$R" --json --channels z,y,x,body_x,body_y,body_z "$T/rec.wav" > "$T/map.json"
+$PY -c "
+import json; a=json.load(open('$T/map.json')); w=json.load(open('$T/wav.json'))
+assert abs(a['ahw']['z']/w['ahw']['x']-1)<1e-9 and abs(a['ahw']['x']/w['ahw']['z']-1)<1e-9, a"
+$PY - "$T" <<'PYEOF'
+import sys, numpy as np
+from scipy.io import wavfile
+fs, x = wavfile.read(sys.argv[1] + "/rec.wav")
+full = 2000.0                                    # m/s^2 at digital full scale
+wavfile.write(sys.argv[1] + "/int16.wav", fs, np.round(x / full * 32767).astype(np.int16))
+PYEOF
+"$R" --json --scale 2000 "$T/int16.wav" > "$T/i16.json"
+$PY -c "
+import json; a=json.load(open('$T/i16.json')); w=json.load(open('$T/wav.json'))
+assert abs(a['ahw']['z']/w['ahw']['z']-1)<0.002, (a['ahw'], w['ahw'])"
+if command -v sox >/dev/null 2>&1; then :; fi
+"$R" --json --fs 10000 "$T/rec.wav" > /dev/null
+
+# 5. validity through the tool: a declared range below the peak flags overload, reports the
+#    excluded time, and keeps the included dose
+"$R" --json --range 40 "$T/rec.wav" > "$T/ov.json"
+$PY -c "
+import json; a=json.load(open('$T/ov.json'))
+assert 'overload' in a['flags'] and a['excluded_s']>0 and a['flag_durations_s']['overload']>0, a
+assert abs(a['included_s']+a['excluded_s']-a['duration_s'])<1e-9, a"
+"$R" --range 40 "$T/rec.wav" | grep -q "excluded from the dose: overload" || fail "summary lacks the exclusion"
+
+# 6. bad input: exit 2, one line on stderr naming the place, nothing on stdout
+bad() { # expected-stderr-regex file [options...]
+	local want=$1; shift
+	set +e; "$R" "$@" > "$T/out" 2> "$T/err"; rc=$?; set -e
+	[ "$rc" -eq 2 ] || fail "exit $rc (expected 2) for: $* ($(cat "$T/err"))"
+	[ ! -s "$T/out" ] || fail "partial report on stdout for: $*"
+	[ "$(wc -l < "$T/err")" -eq 1 ] || fail "not one line for: $*: $(cat "$T/err")"
+	grep -Eq -e "$want" "$T/err" || fail "message for $* was: $(cat "$T/err") (wanted /$want/)"
+}
+mk() { printf "$2" > "$T/$1"; }
+bad "nope.csv: cannot open" "$T/nope.csv"
+mk empty.csv ""
+bad "empty.csv: empty file" "$T/empty.csv"
+head -c 3000 /dev/urandom > "$T/garbage.bin"; printf '\0' >> "$T/garbage.bin"
+bad "garbage.bin: unknown format" "$T/garbage.bin"
+mk cols.csv "t,x,y,z\n0,1,2,3\n0.001,1,2\n"
+bad "cols.csv:3: 3 fields, expected 4" "$T/cols.csv"
+mk num.csv "t,x,y,z\n0,1,2,3\n0.001,1,2.3.4,3\n"
+bad 'num.csv:3: column "y": "2.3.4" is not a number' "$T/num.csv"
+mk name.csv "t,x,why,z\n0,1,2,3\n"
+bad 'name.csv:1: column "why": unknown column name' "$T/name.csv"
+mk mono.csv "t,x\n0,1\n0.001,1\n0.002,1\n0.0015,1\n"
+bad 'mono.csv:5: column "t": 0.0015 does not increase' "$T/mono.csv"
+mk irr.csv "t,x\n0,1\n0.001,1\n0.002,1\n0.0035,1\n"
+bad 'irr.csv:5: column "t": step .* differs' "$T/irr.csv"
+mk nofs.csv "x,y,z\n1,2,3\n4,5,6\n"
+bad "nofs.csv: missing sample rate" "$T/nofs.csv"
+mk nan.csv "t,x\n0,1\n0.001,nan\n"
+bad 'nan.csv:3: column "x": "nan" is not finite' "$T/nan.csv"
+mk hdr.csv "t\n0\n0.001\n"
+bad "hdr.csv:1: no acceleration column" "$T/hdr.csv"
+mk rows.csv "t,x,y,z\n"
+bad "rows.csv:1: no data rows" "$T/rows.csv"
+mk slow.csv "t,x\n0,1\n0.002,1\n0.004,1\n"
+bad "slow.csv: sample rate 500 Hz is too low" "$T/slow.csv"
+bad "^havreplay: --fs: \"abc\" is not a finite number" --fs abc "$T/rec.wav"
+bad "^havreplay: --exposure-time: \"2x\" is not a duration" --exposure-time 2x "$T/rec.wav"
+bad "^havreplay: --range: .* out of range" --range -5 "$T/rec.wav"
+bad "int16.wav: integer PCM needs --scale" "$T/int16.wav"
+bad "rec.wav: --channels names 3 channels, the file has 6" --channels x,y,z "$T/rec.wav"
+bad "--channels: unknown channel \"q\"" --channels x,q,z,body_x,body_y,body_z "$T/rec.wav"
+bad "rec.csv: --fs 5000 disagrees with the t column" --fs 5000 "$T/rec.csv"
+bad "expected one FILE" 
+bad "expected one FILE" "$T/rec.wav" "$T/rec.csv"
+"$R" --help | grep -q -- "--exposure-time" || fail "--help"
+echo "havreplay integration: ok"

@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: MIT
+// Tests of clients/common/cli and json: strict parsing with messages, and JSON output.
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <criterion/criterion.h>
+
+#include "check.h"
+#include "cli.h"
+#include "json.h"
+
+Test(cli, numbers)
+{
+	double d;
+	long l;
+	char err[128];
+	cr_assert_eq(hav_cli_double("2.5e3", "--fs", 1, 1e6, &d, err, sizeof err), 0);
+	HAV_CHECK_DELTA(d, 2500, 0);
+	cr_assert_eq(hav_cli_double("2.5x", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert_str_eq(err, "--fs: \"2.5x\" is not a finite number");
+	cr_assert_eq(hav_cli_double("nan", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_cli_double("", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_cli_double("0.5", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "out of range"));
+	cr_assert_eq(hav_cli_long("12", "--seed", 0, 100, &l, err, sizeof err), 0);
+	cr_assert_eq(l, 12);
+	cr_assert_eq(hav_cli_long("1.5", "--seed", 0, 100, &l, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_cli_long("101", "--seed", 0, 100, &l, err, sizeof err), -EINVAL);
+}
+
+Test(cli, durations)
+{
+	double s;
+	char err[128];
+	const char *ok[] = { "2.5h", "90m", "90min", "3600s", "3600" };
+	const double want[] = { 9000, 5400, 5400, 3600, 3600 };
+	for (int i = 0; i < 5; i++) {
+		cr_assert_eq(hav_cli_duration(ok[i], "--exposure-time", &s, err, sizeof err), 0);
+		HAV_CHECK_DELTA(s, want[i], 0);
+	}
+	const char *bad[] = { "", "h", "2x", "-1h", "1hh", "inf" };
+	for (int i = 0; i < 6; i++) {
+		cr_assert_eq(hav_cli_duration(bad[i], "--exposure-time", &s, err, sizeof err), -EINVAL,
+			     "accepted \"%s\"", bad[i]);
+		cr_assert(strstr(err, "expected e.g. 2.5h"), "%s", err);
+	}
+}
+
+Test(json, writes_valid_nested_json)
+{
+	char *buf = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&buf, &len);
+	hav_json j;
+	hav_json_init(&j, f);
+	hav_json_obj(&j, NULL);
+	hav_json_num(&j, "a", 1.5);
+	hav_json_num(&j, "nan", NAN);
+	hav_json_int(&j, "i", -3);
+	hav_json_str(&j, "s", "q\"\\\n");
+	hav_json_str(&j, "n", NULL);
+	hav_json_arr(&j, "arr");
+	hav_json_bool(&j, NULL, 1);
+	hav_json_obj(&j, NULL);
+	hav_json_null(&j, "z");
+	hav_json_end(&j);
+	hav_json_end(&j);
+	hav_json_end(&j);
+	fclose(f);
+	cr_assert_str_eq(buf, "{\"a\":1.5,\"nan\":null,\"i\":-3,\"s\":\"q\\\"\\\\\\n\",\"n\":null,"
+			      "\"arr\":[true,{\"z\":null}]}\n");
+	free(buf);
+}
