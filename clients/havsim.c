@@ -558,6 +558,30 @@ static int cmd_design(int argc, char **argv)
 
 enum tuner { TUNER_OFF, TUNER_PASSIVE, TUNER_STIFF };
 
+/*
+ * A tuner for `havsim run`: called once per 10 ms block before the twin runs it, with the
+ * previous block's twin outputs (sensed accelerations, as a controller would see them) and
+ * the drill's true smoothed f_op (for an oracle); returns the pressure command, Pa, or NAN
+ * to keep the last one. The nominal twin parameters (what a controller may know) are in the
+ * scenario; the twin itself runs on the perturbed "true" set.
+ */
+typedef struct run_tuner {
+	void *ctx;
+	double (*step)(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
+		       double t_s, double f_true_hz);
+} run_tuner;
+
+static double tuner_hold(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
+			 double t_s, double f_true_hz)
+{
+	(void)prev;
+	(void)nprev;
+	(void)fs_hz;
+	(void)t_s;
+	(void)f_true_hz;
+	return *(const double *)ctx;
+}
+
 static int cmd_run(int argc, char **argv)
 {
 	const char *scen = NULL, *out = NULL, *tuner_s = "passive";
@@ -689,15 +713,19 @@ static int cmd_run(int argc, char **argv)
 	}
 	fprintf(fop, "t_s,f_op_hz,f_inst_hz,pressure_pa,f_i_hz\n");
 	size_t total = (size_t)llround(s.duration_s * s.fs_hz), doneN = 0;
-	hav_twin_set_pressure(twin, p_set);
+	run_tuner tun = { &p_set, tuner_hold };
+	size_t nprev = 0;
 	while (doneN < total) {
 		size_t n = total - doneN < blk ? total - doneN : blk;
 		hav_drill_execute(drill, acc, finst, fsm, n);
 		/* structural damping beta k / w at the drill's current frequency (idle: f_I) */
 		hav_twin_set_excitation_hz(twin, fsm[0] > 1.0 ? fsm[0] : 0.0);
-		/* a tuner acts here: read o[] of the previous block (and, for an oracle, fsm[]),
-		 * then hav_twin_set_pressure(twin, command) */
+		double cmd = tun.step(tun.ctx, nprev ? o : NULL, nprev, s.fs_hz,
+				      (double)doneN / s.fs_hz, fsm[0]);
+		if (!isnan(cmd))
+			hav_twin_set_pressure(twin, cmd);
 		hav_twin_execute(twin, acc, o, n);
+		nprev = n;
 		for (size_t i = 0; i < n; i++)
 			memcpy(frames + HAV_CH_COUNT * i, o[i].accel, sizeof o[i].accel);
 		if (hav_recording_writer_write(w, frames, n) != 0) {

@@ -279,6 +279,14 @@ static void refresh(hav_twin *t, int advance)
 	} else {
 		ratio = hav_actuator_ratio(&t->p.actuator, hav_actuator_pressure(t->act));
 	}
+	/* flush denormals of a decaying free response (PipeWire practice, per update) */
+	for (int i = 0; i < NW; i++)
+		if (fabs(t->x[i]) < 1e-200)
+			t->x[i] = 0.0;
+	for (int q = 0; q < 2; q++)
+		for (int i = 0; i < NL; i++)
+			if (fabs(t->xl[q][i]) < 1e-200)
+				t->xl[q][i] = 0.0;
 	double k = t->k0 * ratio, c1, c3, cf;
 	if (t->given) {
 		c1 = t->p.plant.c1;
