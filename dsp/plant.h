@@ -12,6 +12,10 @@
  * R = b/a. Equation of motion (thesis eq. 4.12):
  *     Meq1 x1'' + Ceq1 x1' + k x1 = Meq3 x3'' + Ceq3 x3' + k x3
  * and T(w) = X1/X3 = (k + i w C3 - Meq3 w^2) / (k + i w C1 - Meq1 w^2)   (thesis eq. 4.7).
+ * Thesis slips corrected here (PHYSICS.md section 3): port sizes printed "0.02 mm" /
+ * "0.0125 mm" are 20 mm / 12.5 mm; eq. 10.37 lacks the square on the port velocity; eq.
+ * 10.59-10.61 carry Re^-1/4 (Blasius); eq. 10.58 and 10.61 multiply the friction pressure drop
+ * by the wall area pi Dp L where the force on the column is dP times the port area a.
  */
 
 /** Absorber configuration (thesis fig. 4.1). */

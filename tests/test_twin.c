@@ -23,7 +23,7 @@ static hav_twin_params given(double fs)
 }
 
 /* Drive axis `ax` with amp*sin(2 pi f t) for `settle` s, then fit the complex response of
- * output channel `ch` over whole cycles spanning `fit` s. */
+ * output channel `ch` (-1: fluid pressure, -2: port velocity) over `fit` s. */
 static double complex sine_response(hav_twin *t, int ax, int ch, double f, double amp,
 				    double fs, double settle, double fit)
 {
@@ -40,7 +40,8 @@ static double complex sine_response(hav_twin *t, int ax, int ch, double f, doubl
 	double scc = 0, sss = 0, ssc = 0, yc = 0, ys = 0;
 	for (size_t i = nset; i < n; i++) {
 		double ph = 2 * M_PI * f * (double)i / fs, c = cos(ph), s = sin(ph);
-		double y = o[i].accel_true[ch];
+		double y = ch >= 0 ? o[i].accel_true[ch]
+			   : ch == -1 ? o[i].pressure_pa : o[i].port_velocity;
 		scc += c * c;
 		sss += s * s;
 		ssc += s * c;
@@ -82,6 +83,37 @@ Test(twin, sine_matches_t_within_1pct_1deg)
 			  100 * worst_mag, worst_deg);
 		hav_twin_destroy(t);
 	}
+}
+
+Test(twin, pressure_and_port_velocity)
+{
+	/* x2'' = k3 x3'' + k1 x1'' = (k3 + k1 T) a3 (continuity, thesis eq. 4.2) and the pressure
+	 * driving the port column p = (m2 x2'' + c_f x2')/a, c_f = (C3 - C1)/(R - 1) for the
+	 * given pair; 1 %, 1 deg against the frequency domain */
+	hav_twin_params p = given(10000.0);
+	hav_twin *t = hav_twin_create(&p);
+	cr_assert_not_null(t);
+	hav_plant_coeffs c;
+	hav_plant_masses m;
+	cr_assert_eq(hav_plant_coeffs_at(&p.plant, 1.0, 30.0, 0.0, &c), 0);
+	cr_assert_eq(hav_plant_masses_get(&p.plant, &m), 0);
+	double cf = (p.plant.c3 - p.plant.c1) / (m.area_ratio - 1.0);
+	const double fl[3] = { 10.0, 30.0, 80.0 };
+	for (int i = 0; i < 3; i++) {
+		double f = fl[i], w = 2 * M_PI * f;
+		double complex x2dd = m.k3 + m.k1 * hav_plant_transmissibility(&c, f);
+		double complex want_p = (m.m2 + cf / (I * w)) * x2dd / m.port_area;
+		double complex want_v = x2dd / (I * w);
+		hav_twin_reset(t);
+		double complex yp = sine_response(t, 2, -1, f, 10.0, 10000.0, 1.5, 0.5);
+		hav_twin_reset(t);
+		double complex yv = sine_response(t, 2, -2, f, 10.0, 10000.0, 1.5, 0.5);
+		HAV_CHECK_REL(cabs(yp), cabs(want_p), 0.01);
+		HAV_CHECK_DELTA(carg(yp / want_p) * 180 / M_PI, 0.0, 1.0);
+		HAV_CHECK_REL(cabs(yv), cabs(want_v), 0.01);
+		HAV_CHECK_DELTA(carg(yv / want_v) * 180 / M_PI, 0.0, 1.0);
+	}
+	hav_twin_destroy(t);
 }
 
 Test(twin, mount_axes_are_sdof)

@@ -78,6 +78,11 @@ check_json "ring stiffness" "d['stiffness'] == 'ring' and 170e3 < d['k_n_m'] < 1
 "$SIM" design --json --target-hz 30 --max-housing-diameter 0.09 --k-min 100e3 --k-max 150e3 >"$tmp/out.json" || fail "design"
 check_json "design keys" "all(k in d for k in ('port_diameter_m','port_length_m','housing_diameter_m','fluid','f_i_hz','f_mt_hz','t_at_target','stiffness_n_m'))"
 check_json "design meets constraints" "abs(d['f_i_hz'] - 30) < 1e-6 and d['housing_diameter_m'] <= 0.09 + 1e-12 and 100e3 <= d['stiffness_n_m'] <= 150e3 and d['port_diameter_m'] < d['housing_diameter_m'] and 0 < d['t_at_target'] < 0.5 and d['f_mt_hz'] < 30"
+# with the thesis's own stiffness and port length the search lands on its design (section 4.5:
+# "the inside diameter of the housing cannot be more than 0,09 m. The corresponding value for
+# the port diameter is 0,02 m")
+"$SIM" design --json --target-hz 30 --k-min 125e3 --k-max 131e3 --min-port-length 0.03 --max-port-length 0.03 --fluids water >"$tmp/out.json" || fail "design thesis"
+check_json "design reproduces Dp 20 mm, D1 90 mm" "abs(d['port_diameter_m'] - 0.020) < 1e-9 and abs(d['housing_diameter_m'] - 0.090) < 1e-9 and d['fluid'] == 'water'"
 "$SIM" design --target-hz 30 --k-min 1e7 --k-max 2e7 >/dev/null 2>&1
 [ $? -eq 1 ] && ok "infeasible design -> 1" || fail "infeasible design should exit 1"
 
