@@ -365,7 +365,7 @@ int hav_scenario_resolve(const char *name, const char *argv0, char *out, size_t 
 	if (readable(cand))
 		goto found;
 	if (argv0 && strchr(argv0, '/')) {
-		char dir[PATH_MAX];
+		char dir[PATH_MAX - 64]; /* room for the suffixes below */
 		snprintf(dir, sizeof dir, "%s", argv0);
 		char *slash = strrchr(dir, '/');
 		*slash = '\0';
