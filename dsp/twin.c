@@ -505,3 +505,85 @@ void hav_twin_destroy(hav_twin *t)
 	hav_actuator_destroy(t->act);
 	free(t);
 }
+
+struct hav_twin_source {
+	hav_drill *drill;
+	hav_twin *twin;
+	uint64_t n;
+	double acc[3 * HAV_TWIN_SOURCE_CHUNK], fsm[HAV_TWIN_SOURCE_CHUNK];
+	hav_twin_out out[HAV_TWIN_SOURCE_CHUNK];
+};
+
+hav_twin_source *hav_twin_source_create(const hav_drill_profile *drill,
+					const hav_twin_params *twin)
+{
+	if (!drill || !twin || drill->fs_hz != twin->fs_hz) {
+		errno = EINVAL;
+		return NULL;
+	}
+	hav_twin_source *s = calloc(1, sizeof *s);
+	if (!s) {
+		errno = ENOMEM;
+		return NULL;
+	}
+	s->drill = hav_drill_create(drill);
+	if (!s->drill)
+		goto fail;
+	s->twin = hav_twin_create(twin);
+	if (!s->twin)
+		goto fail;
+	return s;
+fail:;
+	int e = errno;
+	hav_drill_destroy(s->drill);
+	free(s);
+	errno = e;
+	return NULL;
+}
+
+void hav_twin_source_reset(hav_twin_source *s)
+{
+	hav_drill_reset(s->drill);
+	hav_twin_reset(s->twin);
+	s->n = 0;
+}
+
+void hav_twin_source_set_pressure(hav_twin_source *s, double pa)
+{
+	hav_twin_set_pressure(s->twin, pa);
+}
+
+void hav_twin_source_execute(hav_twin_source *s, float *frames, double *f_op, size_t n)
+{
+	while (n > 0) {
+		/* chunks end on absolute multiples of the chunk size: block-size invariant */
+		size_t m = HAV_TWIN_SOURCE_CHUNK - (size_t)(s->n % HAV_TWIN_SOURCE_CHUNK);
+		if (m > n)
+			m = n;
+		hav_drill_execute(s->drill, s->acc, NULL, s->fsm, m);
+		if (s->n % HAV_TWIN_SOURCE_CHUNK == 0)
+			hav_twin_set_excitation_hz(s->twin, s->fsm[0] > 1.0 ? s->fsm[0] : 0.0);
+		hav_twin_execute(s->twin, s->acc, s->out, m);
+		for (size_t i = 0; i < m; i++) {
+			memcpy(frames + HAV_CH_COUNT * i, s->out[i].accel, sizeof s->out[i].accel);
+			if (f_op)
+				f_op[i] = s->fsm[i];
+		}
+		frames += HAV_CH_COUNT * m;
+		if (f_op)
+			f_op += m;
+		s->n += m;
+		n -= m;
+	}
+}
+
+const hav_twin *hav_twin_source_twin(const hav_twin_source *s) { return s->twin; }
+
+void hav_twin_source_destroy(hav_twin_source *s)
+{
+	if (!s)
+		return;
+	hav_twin_destroy(s->twin);
+	hav_drill_destroy(s->drill);
+	free(s);
+}

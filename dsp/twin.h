@@ -7,6 +7,7 @@
 #include <stdint.h>
 
 #include "actuator.h"
+#include "drill.h"
 #include "frame.h"
 #include "plant.h"
 
@@ -127,5 +128,40 @@ void hav_twin_state_get(const hav_twin *t, hav_twin_state *s);
 const hav_twin_params *hav_twin_params_get(const hav_twin *t);
 /** Free (NULL-safe). */
 void hav_twin_destroy(hav_twin *t);
+
+/*
+ * A ready-made simulated sensor source (for havd when no producer is attached): the drill
+ * excitation of dsp/drill.h through the twin, six float channels per frame, consuming a
+ * pressure set-point. The drill's true smoothed f_op sets the twin's structural-damping
+ * frequency at fixed 256-sample boundaries of the stream, so the output does not depend on
+ * how the caller splits it (set-points take effect from the call after they are given).
+ */
+typedef struct hav_twin_source hav_twin_source;
+
+/** Frames generated per internal step (and the alignment of the excitation updates). */
+#define HAV_TWIN_SOURCE_CHUNK 256
+
+/**
+ * @param drill  excitation profile (copied; its fs_hz must equal twin->fs_hz; set its
+ *               noise_rms to 0 and use twin->sensor for sensor noise)
+ * @param twin   the (true) twin parameters (copied)
+ * @return the source, or NULL with errno = EINVAL (bad or mismatched parameters) or ENOMEM
+ */
+hav_twin_source *hav_twin_source_create(const hav_drill_profile *drill,
+					const hav_twin_params *twin);
+/** Back to t = 0 (drill and twin reset; same seeds, so the stream repeats). */
+void hav_twin_source_reset(hav_twin_source *s);
+/** The air-pressure set-point, Pa (clamped by the actuator; pneumatic lag applies). */
+void hav_twin_source_set_pressure(hav_twin_source *s, double pa);
+/**
+ * Generate n frames of HAV_CH_COUNT floats (handle x,y,z, body x,y,z, m/s^2, sensed);
+ * no allocation, block-size invariant.
+ * @param f_op  n true smoothed operating frequencies, Hz (0 while stopped); may be NULL
+ */
+void hav_twin_source_execute(hav_twin_source *s, float *frames, double *f_op, size_t n);
+/** The twin inside (for hav_twin_state_get). */
+const hav_twin *hav_twin_source_twin(const hav_twin_source *s);
+/** Free (NULL-safe). */
+void hav_twin_source_destroy(hav_twin_source *s);
 
 #endif

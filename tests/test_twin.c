@@ -386,3 +386,60 @@ Test(twin, bad_arguments)
 	cr_assert_null(hav_twin_create(NULL));
 	hav_twin_destroy(NULL);
 }
+
+static void source_run(const size_t *chunks, size_t nchunks, size_t n, float *frames,
+		       double *fop)
+{
+	hav_drill_profile dp;
+	hav_drill_profile_default(&dp, 10000.0, 11);
+	dp.noise_rms = 0.0;
+	dp.wander = 0.1;
+	dp.wander_period_s = 2.0;
+	hav_twin_params p;
+	hav_twin_params_default(&p, 10000.0);
+	p.sensor.noise_rms = 0.5;
+	hav_twin_source *s = hav_twin_source_create(&dp, &p);
+	cr_assert_not_null(s);
+	hav_twin_source_set_pressure(s, 200.0);
+	size_t done = 0, k = 0;
+	long before = hav_test_alloc_count();
+	while (done < n) {
+		size_t m = chunks[k++ % nchunks];
+		if (m > n - done)
+			m = n - done;
+		hav_twin_source_execute(s, frames + HAV_CH_COUNT * done, fop + done, m);
+		done += m;
+	}
+	cr_assert_eq(hav_test_alloc_count(), before, "source allocates on the hot path");
+	hav_twin_state st;
+	hav_twin_state_get(hav_twin_source_twin(s), &st);
+	HAV_CHECK_DELTA(st.excitation_hz, fop[n - 1], 2.0);
+	hav_twin_source_destroy(s);
+}
+
+Test(twin, source_block_size_invariant)
+{
+	size_t n = 20011;
+	float *a = malloc(n * HAV_CH_COUNT * sizeof *a), *b = malloc(n * HAV_CH_COUNT * sizeof *b);
+	double *fa = malloc(n * sizeof *fa), *fb = malloc(n * sizeof *fb);
+	cr_assert(a && b && fa && fb);
+	const size_t one[1] = { 20011 }, odd[4] = { 251, 7, 1000, 1 };
+	source_run(one, 1, n, a, fa);
+	source_run(odd, 4, n, b, fb);
+	cr_assert(memcmp(a, b, n * HAV_CH_COUNT * sizeof *a) == 0);
+	cr_assert(memcmp(fa, fb, n * sizeof *fa) == 0);
+	HAV_CHECK_DELTA(fa[n - 1], 33.0, 4.0);
+	free(a);
+	free(b);
+	free(fa);
+	free(fb);
+	hav_drill_profile dp;
+	hav_drill_profile_default(&dp, 5000.0, 1);
+	hav_twin_params p;
+	hav_twin_params_default(&p, 10000.0);
+	errno = 0;
+	cr_assert_null(hav_twin_source_create(&dp, &p));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert_null(hav_twin_source_create(NULL, &p));
+	hav_twin_source_destroy(NULL);
+}
