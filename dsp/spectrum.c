@@ -86,7 +86,7 @@ static int band_x(double nominal_hz)
 			best = i;
 		}
 	}
-	return bd < 0.05 ? best + HAV_SPECTRUM_BAND_X_MIN : -1;
+	return bd < 0.01 ? best + HAV_SPECTRUM_BAND_X_MIN : -1; /* within 2.3 %: a nominal name */
 }
 
 static void layout_band(hav_spectrum *s, band *b, int x)

@@ -22,7 +22,8 @@ typedef struct hav_spectrum_config {
 	size_t nfft;       /**< Welch segment length, samples, even, 64..2^22 (resolution fs/nfft) */
 	double avg_tau_s;  /**< 0: linear average of every segment since reset; > 0: exponential
 	                        average with this time constant, s */
-	double band_lo_hz; /**< nominal centre of the lowest band, Hz, 1..20000 (snapped) */
+	double band_lo_hz; /**< nominal centre of the lowest band, Hz, 1..20000 (a nominal or exact
+	                        mid-band frequency, within 2.3 %) */
 	double band_hi_hz; /**< nominal centre of the highest band, Hz, band_lo_hz..20000; its
 	                        upper edge must lie below fs/2 */
 	const char *wisdom_path; /**< FFTW wisdom file: loaded, planned with FFTW_MEASURE, saved;
