@@ -443,3 +443,61 @@ Test(twin, source_block_size_invariant)
 	cr_assert_null(hav_twin_source_create(NULL, &p));
 	hav_twin_source_destroy(NULL);
 }
+
+/* complex amplitude of x (stride `st`) at f over n samples, by projection */
+static double complex tone(const float *x, size_t st, size_t n, double f, double fs)
+{
+	double complex acc = 0.0;
+	for (size_t i = 0; i < n; i++)
+		acc += x[i * st] * cexp(-I * 2 * M_PI * f * (double)i / fs);
+	return 2.0 * acc / (double)n;
+}
+
+Test(twin, drill_signal_thesis_4_7)
+{
+	/* thesis section 4.7 (figs. 4.28-4.29): driven by a drill signal, "the absorber attenuates
+	 * more than 50 % of the drill operating frequency vibration" and "a significant amount
+	 * of the vibration over the rest of the frequency spectrum". Design plant with the given
+	 * damping, drill at 31 Hz without jitter (a clean line), 4 s after 1 s settling. */
+	double fs = 10000.0, f = 31.0;
+	size_t n0 = 10000, n = 40000;
+	hav_drill_profile dp;
+	hav_drill_profile_default(&dp, fs, 3);
+	dp.f_op_hz = f;
+	dp.jitter = 0.0;
+	dp.noise_rms = 0.0;
+	hav_twin_params p = given(fs);
+	hav_twin_source *src = hav_twin_source_create(&dp, &p);
+	cr_assert_not_null(src);
+	float *fr = malloc((n0 + n) * HAV_CH_COUNT * sizeof *fr);
+	cr_assert_not_null(fr);
+	hav_twin_source_execute(src, fr, NULL, n0 + n);
+	const float *w = fr + n0 * HAV_CH_COUNT;
+	double complex h = tone(w + HAV_CH_Z, HAV_CH_COUNT, n, f, fs);
+	double complex b = tone(w + HAV_CH_BODY_Z, HAV_CH_COUNT, n, f, fs);
+	hav_plant_coeffs c;
+	cr_assert_eq(hav_plant_coeffs_at(&p.plant, 1.0, f, 0.0, &c), 0);
+	double ratio = cabs(h / b);
+	cr_log_info("fundamental: body %.1f m/s^2, handle %.1f m/s^2, ratio %.3f, |T| %.3f",
+		    cabs(b), cabs(h), ratio, cabs(hav_plant_transmissibility(&c, f)));
+	cr_assert(ratio < 0.5, "attenuation at f_op only %.1f %%", 100 * (1 - ratio));
+	/* the drill line is a pure tone here, so the ratio is T(f_op) (2 %: sensor noise and
+	 * the ringing's leakage into the projection) */
+	HAV_CHECK_REL(ratio, cabs(hav_plant_transmissibility(&c, f)), 0.02);
+	/* broadband: r.m.s. above the fundamental's region is lower on the handle
+	 * (T -> Meq3/Meq1 = 0.57 at high frequency) */
+	double eh = 0.0, eb = 0.0, ph = 0.0, pb = 0.0;
+	for (size_t i = 1; i < n; i++) {
+		/* first difference as a crude high-pass (gain 2 sin(pi f/fs)) */
+		double dh = (double)w[i * HAV_CH_COUNT + HAV_CH_Z] - ph;
+		double db = (double)w[i * HAV_CH_COUNT + HAV_CH_BODY_Z] - pb;
+		ph = w[i * HAV_CH_COUNT + HAV_CH_Z];
+		pb = w[i * HAV_CH_COUNT + HAV_CH_BODY_Z];
+		eh += dh * dh;
+		eb += db * db;
+	}
+	cr_log_info("high-passed r.m.s. ratio handle/body %.3f", sqrt(eh / eb));
+	cr_assert(sqrt(eh / eb) < 0.7);
+	free(fr);
+	hav_twin_source_destroy(src);
+}

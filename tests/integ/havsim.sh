@@ -109,6 +109,14 @@ check_json "run json" "d['fs_hz'] == 5000 and d['frames'] == 5000 and d['tuner']
 if [ -x "$HAV_BIN/havreplay" ]; then
 	"$HAV_BIN/havreplay" --json "$tmp/e.wav" >"$tmp/out.json" 2>/dev/null || fail "havreplay of a havsim recording"
 	check_json "havreplay reads it" "d['fs_hz'] == 10000 and d['ahv'] > 0"
+	# PHYSICS.md section 4: Wh-weighted handle levels of 15-36 m/s^2 without an absorber
+	# (switched off = stiff); the passively tuned absorber lowers the working axis
+	"$SIM" run --scenario steady --duration 10 --tuner stiff --out "$tmp/stiff.wav" >/dev/null || fail "run stiff"
+	"$SIM" run --scenario steady --duration 10 --tuner passive --out "$tmp/pass.wav" >/dev/null || fail "run passive"
+	"$HAV_BIN/havreplay" --json "$tmp/stiff.wav" >"$tmp/stiff.json" 2>/dev/null || fail "havreplay stiff"
+	"$HAV_BIN/havreplay" --json "$tmp/pass.wav" >"$tmp/out.json" 2>/dev/null || fail "havreplay passive"
+	check_json "stiff handle 15-36 m/s^2 weighted" "15 <= json.load(open('$tmp/stiff.json'))['ahv'] <= 36"
+	check_json "tuned absorber lowers the working axis" "d['ahw']['z'] < 0.7 * json.load(open('$tmp/stiff.json'))['ahw']['z']"
 fi
 
 # bad parameters: exit 2 with one line
