@@ -273,8 +273,15 @@ int hav_engine_start(hav_engine *e, int priority, int cpu, int lock)
 	struct sched_param sp = {.sched_priority = priority};
 	int rc;
 
+	/* MCL_ONFAULT: lock pages as they are touched, so that the 8-MiB stacks of the DDS
+	 * threads are not populated; the RT buffers are touched below. */
+#ifdef MCL_ONFAULT
+	if (lock)
+		e->locked = mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT) == 0;
+#else
 	if (lock)
 		e->locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+#endif
 	/* Touch the RT-private buffers so that no page fault happens in the loop. */
 	memset(e->buf, 0, sizeof e->buf);
 	memset(e->res, 0, sizeof e->res);

@@ -363,6 +363,8 @@ static void hav_update_status(struct hav_daemon *d, int notify)
 	if (off >= sizeof devices)
 		off = sizeof devices - 1;
 	pthread_mutex_lock(&d->in.lock);
+	if (np != d->in.producers || strcmp(devices, d->in.devices))
+		d->in.changed = 1;
 	d->in.producers = np;
 	d->in.drops = drops;
 	d->in.rejected = d->rejected;

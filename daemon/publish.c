@@ -193,6 +193,7 @@ static void hav_publish_status(hav_publisher *p)
 	s.drops = p->in->drops;
 	s.rejected = p->in->rejected;
 	hav_config_apply_reloadable(&p->cfg, &p->in->cfg);
+	p->in->changed = 0;
 	pthread_mutex_unlock(&p->in->lock);
 	for (int i = 0; i < HAV_ENGINE_SLOTS; i++)
 		bad += atomic_load_explicit(&e->slot[i].bad, memory_order_relaxed);
@@ -305,7 +306,7 @@ static void *hav_pub_main(void *arg)
 	hav_publisher *p = arg;
 	struct pollfd pfd = {.fd = p->e->wake_fd, .events = POLLIN};
 	uint64_t last_flush = hav_mono(), last_status = 0, last_day = 0, now, v;
-	int rc;
+	int rc, changed;
 
 	hav_publish_status(p);
 	atomic_store_explicit(&p->ready, 1, memory_order_release);
@@ -334,7 +335,10 @@ static void *hav_pub_main(void *arg)
 			if ((rc = hav_journal_flush(p->j)) < 0)
 				hav_err("dose journal: %s", strerror(-rc));
 		}
-		if ((double)(now - last_status) * 1e-9 >= p->cfg.status_interval_s) {
+		pthread_mutex_lock(&p->in->lock);
+		changed = p->in->changed;
+		pthread_mutex_unlock(&p->in->lock);
+		if (changed || (double)(now - last_status) * 1e-9 >= p->cfg.status_interval_s) {
 			last_status = now;
 			hav_publish_status(p);
 		}

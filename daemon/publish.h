@@ -20,6 +20,7 @@ typedef struct hav_status_in {
 	char source[32];          /**< "stream", "sim:builtin", "stream+sim:builtin" */
 	char devices[256];        /**< comma-separated */
 	hav_config cfg;           /**< reloadable settings as now in force */
+	int changed;              /**< source, producers or devices changed: publish now */
 } hav_status_in;
 
 typedef struct hav_publisher hav_publisher;
