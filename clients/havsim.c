@@ -43,6 +43,8 @@ static const char *usage_plant =
 	"  --stiffness N_M|ring     element stiffness, or \"ring\" = plate-theory rubber ring\n"
 	"                           (appendix I) + --diaphragm-stiffness [128000]\n"
 	"  --diaphragm-stiffness N_M  added to the ring model [0]\n"
+	"  --stiffness-slope N_M_HZ  rise of k with frequency (thesis fig. 5.10: ~750) [0]\n"
+	"  --stiffness-ref HZ       frequency at which --stiffness applies [30]\n"
 	"  --handle-mass KG         handle assembly [1.689]\n"
 	"  --hand-mass KG           hand-arm apparent mass [1.311, so m1 = 3 kg]\n"
 	"  --c1 N_S_M --c3 N_S_M    give Ceq1 and Ceq3; without them the damping is modelled\n"
@@ -156,6 +158,8 @@ static int plant_opt(int argc, char **argv, int *i, hav_plant_params *p, double 
 		{ "--handle-mass", &p->handle_mass, 1 },
 		{ "--hand-mass", &p->hand_mass, 0 },
 		{ "--diaphragm-stiffness", &p->diaphragm_stiffness, 0 },
+		{ "--stiffness-slope", &p->stiffness_slope, 0 },
+		{ "--stiffness-ref", &p->stiffness_ref_hz, 1 },
 		{ "--c1", &p->c1, 1 },
 		{ "--c3", &p->c3, 1 },
 		{ "--beta", &p->beta, 0 },
@@ -280,17 +284,11 @@ static int cmd_sweep(int argc, char **argv)
 	hav_plant_masses m;
 	hav_plant_masses_get(&p, &m);
 	int given = hav_plant_damping_given(&p);
-	hav_plant_coeffs c0;
-	double k = hav_plant_stiffness(&p) * ratio;
-	double fi = sqrt(k / m.meq3) / (2 * M_PI), fmt = sqrt(k / m.meq1) / (2 * M_PI);
-	if (hav_plant_coeffs_at(&p, ratio, fi, amp, &c0) != 0) {
-		fprintf(stderr, "havsim: sweep: cannot evaluate the plant\n");
-		return HAV_EXIT_FAIL;
-	}
+	double fi = hav_plant_f_i_model(&p, ratio), fmt = hav_plant_f_mt_model(&p, ratio);
+	double k = hav_plant_stiffness_at(&p, fi) * ratio;
 	double tmin, ftmin;
-	int rc = given ? hav_plant_t_min(&c0, fmin, fmax, &tmin, &ftmin)
-		       : hav_plant_t_min_model(&p, ratio, amp, fmin, fmax, &tmin, &ftmin);
-	if (rc) {
+	/* per-frequency coefficients: modelled damping and k(f) (both fixed when given/slope 0) */
+	if (hav_plant_t_min_model(&p, ratio, amp, fmin, fmax, &tmin, &ftmin) != 0) {
 		fprintf(stderr, "havsim: sweep: minimum search failed\n");
 		return HAV_EXIT_FAIL;
 	}
@@ -470,6 +468,7 @@ static int cmd_design(int argc, char **argv)
 					if (k0 < kmin || k0 > kmax)
 						continue;
 					p.stiffness = k0;
+					p.stiffness_ref_hz = target;
 					hav_plant_coeffs c;
 					if (hav_plant_coeffs_at(&p, ratio, target, amp, &c) != 0)
 						continue;
@@ -502,7 +501,7 @@ static int cmd_design(int argc, char **argv)
 		hav_plant_coeffs_at(&best.p, ratio, target, amp, &c);
 		hav_plant_t_min(&c, fmax(1.0, 0.3 * target), 3.0 * target, &tmin, &ftmin);
 	}
-	double fi = sqrt(best.k * ratio / m.meq3) / (2 * M_PI);
+	double fi = hav_plant_f_i_model(&best.p, ratio);
 	if (json) {
 		hav_json j;
 		hav_json_init(&j, stdout);

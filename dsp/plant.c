@@ -48,6 +48,8 @@ void hav_plant_params_default(hav_plant_params *p)
 	p->hand_mass = 1.311;
 	p->stiffness = 128e3;
 	p->diaphragm_stiffness = 0.0;
+	p->stiffness_slope = 0.0;
+	p->stiffness_ref_hz = 30.0;
 	p->ring_outer_radius = 0.0618;
 	p->ring_inner_radius = 0.045;
 	p->ring_thickness = 0.010;
@@ -94,6 +96,10 @@ int hav_plant_params_check(const hav_plant_params *p, char *err, size_t errlen)
 		return fail(err, errlen, "stiffness: must be > 0 N/m (or 0 = modelled)");
 	if (!nonneg(p->diaphragm_stiffness))
 		return fail(err, errlen, "diaphragm_stiffness: must be >= 0 N/m");
+	if (!nonneg(p->stiffness_slope))
+		return fail(err, errlen, "stiffness_slope: must be >= 0 N/m per Hz");
+	if (!pos(p->stiffness_ref_hz))
+		return fail(err, errlen, "stiffness_ref_hz: must be > 0 Hz");
 	if (p->stiffness == 0.0) {
 		if (!pos(p->ring_inner_radius) || !pos(p->ring_outer_radius) ||
 		    p->ring_inner_radius >= p->ring_outer_radius)
@@ -148,6 +154,47 @@ double hav_plant_stiffness(const hav_plant_params *p)
 	return hav_plant_ring_stiffness(p->ring_outer_radius, p->ring_inner_radius,
 					p->ring_thickness, p->ring_modulus, p->ring_poisson) +
 	       p->diaphragm_stiffness;
+}
+
+/* Thesis fig. 5.10 / section 5.5: the rubber's dynamic stiffness rises with frequency
+ * ("about 30 kN/m over a frequency range of 40 Hz"); linear about the reference. */
+double hav_plant_stiffness_at(const hav_plant_params *p, double f_hz)
+{
+	double k = hav_plant_stiffness(p);
+	return fmax(0.2 * k, k + p->stiffness_slope * (f_hz - p->stiffness_ref_hz));
+}
+
+static double fixed_point(const hav_plant_params *p, double k_ratio, double mass)
+{
+	if (!pos(k_ratio) || !pos(mass))
+		return NAN;
+	/* f = sqrt(k(f) r / M) / 2 pi is a contraction for any slope a real rubber has */
+	double f = sqrt(hav_plant_stiffness(p) * k_ratio / mass) / (2.0 * M_PI);
+	for (int i = 0; i < 100; i++) {
+		double g = sqrt(hav_plant_stiffness_at(p, f) * k_ratio / mass) / (2.0 * M_PI);
+		if (fabs(g - f) <= 1e-12 * f) {
+			f = g;
+			break;
+		}
+		f = g;
+	}
+	return f;
+}
+
+double hav_plant_f_i_model(const hav_plant_params *p, double k_ratio)
+{
+	hav_plant_masses m;
+	if (hav_plant_masses_get(p, &m) != 0)
+		return NAN;
+	return fixed_point(p, k_ratio, m.meq3);
+}
+
+double hav_plant_f_mt_model(const hav_plant_params *p, double k_ratio)
+{
+	hav_plant_masses m;
+	if (hav_plant_masses_get(p, &m) != 0)
+		return NAN;
+	return fixed_point(p, k_ratio, m.meq1);
 }
 
 /*
@@ -276,7 +323,7 @@ int hav_plant_coeffs_at(const hav_plant_params *p, double k_ratio, double f_hz, 
 	hav_plant_masses m;
 	if (!c || !pos(k_ratio) || !pos(f_hz) || hav_plant_masses_get(p, &m) != 0)
 		return -EINVAL;
-	double k = hav_plant_stiffness(p) * k_ratio;
+	double k = hav_plant_stiffness_at(p, f_hz) * k_ratio;
 	if (!pos(k))
 		return -EINVAL;
 	c->meq1 = m.meq1;

@@ -50,6 +50,10 @@ typedef struct hav_plant_params {
 	double hand_mass;           /**< hand-arm apparent mass added to the handle, kg, >= 0 */
 	double stiffness;           /**< k, N/m, > 0 given; 0 = rubber ring + diaphragm term */
 	double diaphragm_stiffness; /**< N/m, >= 0, added to the ring when k is modelled */
+	double stiffness_slope;     /**< rise of k with frequency, N/m per Hz, >= 0 (0; the
+				     *   rubber's ~30 kN/m per 40 Hz of thesis fig. 5.10 is 750) */
+	double stiffness_ref_hz;    /**< frequency at which k has its given/modelled value, Hz,
+				     *   > 0 (30) */
 	double ring_outer_radius;   /**< rubber ring r_a, m (appendix I) */
 	double ring_inner_radius;   /**< rubber ring r_b, m, 0 < r_b < r_a */
 	double ring_thickness;      /**< rubber ring t, m, > 0 */
@@ -90,6 +94,9 @@ int hav_plant_damping_given(const hav_plant_params *p);
 double hav_plant_ring_stiffness(double ra, double rb, double t, double e, double nu);
 /** k of a plant at zero actuator pressure: the given value, or ring + diaphragm, N/m. */
 double hav_plant_stiffness(const hav_plant_params *p);
+/** k at a frequency: hav_plant_stiffness + stiffness_slope (f - stiffness_ref_hz), never below
+ *  a fifth of hav_plant_stiffness, N/m. */
+double hav_plant_stiffness_at(const hav_plant_params *p, double f_hz);
 
 /** The geometry and mass terms of a plant. */
 typedef struct hav_plant_masses {
@@ -157,8 +164,9 @@ int hav_plant_damping_at(const hav_plant_params *p, double k, double f_hz, doubl
 int hav_plant_damping_model(const hav_plant_params *p, double k, double f_hz, double x3_amp,
 			    hav_plant_damping *d);
 /**
- * The coefficients of eq. 4.12 at a frequency: given damping as given, modelled damping by
- * hav_plant_damping_model at x3_amp. k_ratio scales the stiffness (actuator, 1 = none).
+ * The coefficients of eq. 4.12 at a frequency: k = hav_plant_stiffness_at(f) * k_ratio (the
+ * actuator's ratio, 1 = none); given damping as given, modelled damping by
+ * hav_plant_damping_model at x3_amp.
  * @return 0, or -EINVAL
  */
 int hav_plant_coeffs_at(const hav_plant_params *p, double k_ratio, double f_hz, double x3_amp,
@@ -170,6 +178,14 @@ double complex hav_plant_transmissibility(const hav_plant_coeffs *c, double f_hz
 double hav_plant_f_i(const hav_plant_coeffs *c);
 /** Undamped maximum-transmissibility frequency sqrt(k/Meq1)/(2 pi), Hz. */
 double hav_plant_f_mt(const hav_plant_coeffs *c);
+/**
+ * Undamped f_I with the frequency-dependent stiffness: the f with f = sqrt(k(f) k_ratio /
+ * Meq3) / (2 pi) (the closed form when stiffness_slope = 0).
+ * @return Hz, or NAN on invalid parameters
+ */
+double hav_plant_f_i_model(const hav_plant_params *p, double k_ratio);
+/** As hav_plant_f_i_model for f_MT = sqrt(k(f) k_ratio / Meq1) / (2 pi), Hz. */
+double hav_plant_f_mt_model(const hav_plant_params *p, double k_ratio);
 /**
  * Minimum of |T| over [f_lo, f_hi] with fixed coefficients (grid then golden section).
  * @return 0, or -EINVAL

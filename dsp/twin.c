@@ -15,7 +15,6 @@
 struct hav_twin {
 	hav_twin_params p;
 	hav_plant_masses m;
-	double k0; /* stiffness at zero pressure, N/m */
 	int given; /* damping given (1) or modelled (0) */
 	hav_actuator *act;
 	size_t update_n;
@@ -111,10 +110,9 @@ int hav_twin_params_check(const hav_twin_params *p, char *err, size_t errlen)
 	double k0 = hav_plant_stiffness(&p->plant);
 	if (!(isfinite(k0) && k0 > 0.0))
 		return fail(err, errlen, "stiffness: the ring model gives no positive stiffness");
-	double kmax = k0 * fmax(1.0, p->actuator.off_ratio);
-	double fmax_hz = fmax(p->mount_f_hz, sqrt(kmax / m.meq1) / (2.0 * M_PI));
-	if (m.meq3 > 0.0)
-		fmax_hz = fmax(fmax_hz, sqrt(kmax / m.meq3) / (2.0 * M_PI));
+	double rmax = fmax(1.0, p->actuator.off_ratio);
+	double fmax_hz = fmax(p->mount_f_hz, hav_plant_f_mt_model(&p->plant, rmax));
+	fmax_hz = fmax(fmax_hz, hav_plant_f_i_model(&p->plant, rmax));
 	if (p->fs_hz < 10.0 * fmax_hz) {
 		if (err && errlen)
 			snprintf(err, errlen,
@@ -287,7 +285,9 @@ static void refresh(hav_twin *t, int advance)
 		for (int i = 0; i < NL; i++)
 			if (fabs(t->xl[q][i]) < 1e-200)
 				t->xl[q][i] = 0.0;
-	double k = t->k0 * ratio, c1, c3, cf;
+	/* frequency-dependent rubber stiffness at the excitation frequency (or at f_I) */
+	double fk = t->f_exc > 0.0 ? t->f_exc : hav_plant_f_i_model(&t->p.plant, ratio);
+	double k = hav_plant_stiffness_at(&t->p.plant, fk) * ratio, c1, c3, cf;
 	if (t->given) {
 		c1 = t->p.plant.c1;
 		c3 = t->p.plant.c3;
@@ -321,7 +321,6 @@ hav_twin *hav_twin_create(const hav_twin_params *p)
 		goto fail_alloc;
 	t->p = *p;
 	hav_plant_masses_get(&p->plant, &t->m);
-	t->k0 = hav_plant_stiffness(&p->plant);
 	t->given = hav_plant_damping_given(&p->plant);
 	double n = round(p->update_s * p->fs_hz);
 	t->update_n = n < 1.0 ? 1u : (size_t)n;

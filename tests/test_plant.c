@@ -364,3 +364,32 @@ Test(plant, bad_arguments)
 	cr_assert_eq(hav_plant_masses_get(&p, &m), -EINVAL);
 	cr_assert_eq(hav_plant_t_min_model(&p, 1.0, 0.0, 5.0, 50.0, &tm, &ft), -EINVAL);
 }
+
+Test(plant, frequency_dependent_stiffness)
+{
+	/* thesis fig. 5.10: ~30 kN/m more over 40 Hz -> 750 N/m per Hz about 30 Hz */
+	hav_plant_params p = design();
+	HAV_CHECK_DELTA(hav_plant_stiffness_at(&p, 70.0), 128e3, 0.0); /* slope 0: constant */
+	hav_plant_masses m;
+	hav_plant_masses_get(&p, &m);
+	HAV_CHECK_REL(hav_plant_f_i_model(&p, 1.0), sqrt(128e3 / m.meq3) / (2 * M_PI), 1e-12);
+	HAV_CHECK_REL(hav_plant_f_mt_model(&p, 1.0), sqrt(128e3 / m.meq1) / (2 * M_PI), 1e-12);
+	p.stiffness_slope = 750.0;
+	p.stiffness_ref_hz = 10.0;
+	HAV_CHECK_REL(hav_plant_stiffness_at(&p, 50.0), 128e3 + 30e3, 1e-12);
+	HAV_CHECK_REL(hav_plant_stiffness_at(&p, -1e6), 0.2 * 128e3, 1e-12);
+	double fi = hav_plant_f_i_model(&p, 1.0);
+	HAV_CHECK_REL(fi, sqrt(hav_plant_stiffness_at(&p, fi) / m.meq3) / (2 * M_PI), 1e-9);
+	cr_assert(fi > sqrt(128e3 / m.meq3) / (2 * M_PI));
+	double fa = hav_plant_f_i_model(&p, 1.5);
+	HAV_CHECK_REL(fa, sqrt(1.5 * hav_plant_stiffness_at(&p, fa) / m.meq3) / (2 * M_PI), 1e-9);
+	hav_plant_coeffs c;
+	cr_assert_eq(hav_plant_coeffs_at(&p, 1.0, 50.0, 0.0, &c), 0);
+	HAV_CHECK_REL(c.k, 158e3, 1e-12);
+	p.stiffness_slope = -1.0;
+	cr_assert_eq(hav_plant_params_check(&p, NULL, 0), -EINVAL);
+	p.stiffness_slope = 0.0;
+	p.stiffness_ref_hz = 0.0;
+	cr_assert_eq(hav_plant_params_check(&p, NULL, 0), -EINVAL);
+	cr_assert(isnan(hav_plant_f_i_model(&p, 1.0)));
+}

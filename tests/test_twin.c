@@ -501,3 +501,34 @@ Test(twin, drill_signal_thesis_4_7)
 	free(fr);
 	hav_twin_source_destroy(src);
 }
+
+Test(twin, frequency_dependent_stiffness)
+{
+	/* with stiffness_slope the twin uses k at the excitation frequency; its sine response is
+	 * T with that k (1 %, 1 deg) */
+	hav_twin_params p = given(10000.0);
+	p.plant.stiffness_slope = 750.0;
+	p.plant.stiffness_ref_hz = 30.0;
+	p.excitation_hz = 60.0;
+	hav_twin *t = hav_twin_create(&p);
+	cr_assert_not_null(t);
+	double complex y = sine_response(t, 2, HAV_CH_Z, 60.0, 10.0, 10000.0, 1.0, 0.5);
+	hav_twin_state s;
+	hav_twin_state_get(t, &s);
+	HAV_CHECK_REL(s.k, 128e3 + 750.0 * 30.0, 1e-12);
+	hav_plant_coeffs c;
+	cr_assert_eq(hav_plant_coeffs_at(&p.plant, 1.0, 60.0, 0.0, &c), 0);
+	double complex tt = hav_plant_transmissibility(&c, 60.0);
+	HAV_CHECK_REL(cabs(y), cabs(tt), 0.01);
+	HAV_CHECK_DELTA(carg(y / tt) * 180 / M_PI, 0.0, 1.0);
+	/* without an excitation frequency it follows f_I (the fixed point) */
+	hav_twin_set_excitation_hz(t, 0.0);
+	hav_twin_reset(t);
+	p.excitation_hz = 0.0;
+	hav_twin_destroy(t);
+	t = hav_twin_create(&p);
+	cr_assert_not_null(t);
+	hav_twin_state_get(t, &s);
+	HAV_CHECK_REL(s.f_i_hz, hav_plant_f_i_model(&p.plant, 1.0), 1e-9);
+	hav_twin_destroy(t);
+}

@@ -47,7 +47,7 @@ double hav_scenario_pressure_for(const hav_scenario *s, double f_hz)
 	hav_plant_masses m;
 	if (hav_plant_masses_get(&s->twin.plant, &m) != 0 || !(f_hz > 0.0))
 		return NAN;
-	double k0 = hav_plant_stiffness(&s->twin.plant), w = 2.0 * M_PI * f_hz;
+	double k0 = hav_plant_stiffness_at(&s->twin.plant, f_hz), w = 2.0 * M_PI * f_hz;
 	return hav_actuator_pressure_for_ratio(&s->twin.actuator, m.meq3 * w * w / k0);
 }
 
@@ -155,6 +155,8 @@ static const field fields[] = {
 	{ "plant", "handle_mass", SC(twin.plant.handle_mass) },
 	{ "plant", "hand_mass", SC(twin.plant.hand_mass) },
 	{ "plant", "diaphragm_stiffness", SC(twin.plant.diaphragm_stiffness) },
+	{ "plant", "stiffness_slope", SC(twin.plant.stiffness_slope) },
+	{ "plant", "stiffness_ref", SC(twin.plant.stiffness_ref_hz) },
 	{ "plant", "ring_outer_radius", SC(twin.plant.ring_outer_radius) },
 	{ "plant", "ring_inner_radius", SC(twin.plant.ring_inner_radius) },
 	{ "plant", "ring_thickness", SC(twin.plant.ring_thickness) },

@@ -22,7 +22,8 @@
  *              artefact on the body working axis)
  *   [plant]    type (A|B), port_diameter, housing_diameter, port_length, fluid (name from
  *              hav_fluid_table) or density + viscosity, handle_mass, hand_mass, stiffness (N/m
- *              or "ring"), diaphragm_stiffness, ring_outer_radius, ring_inner_radius,
+ *              or "ring"), diaphragm_stiffness, stiffness_slope (N/m per Hz),
+ *              stiffness_ref (Hz), ring_outer_radius, ring_inner_radius,
  *              ring_thickness, ring_modulus, ring_poisson, c1, c3, beta
  *   [actuator] p_min, p_max, knee, soft_ratio, off, off_ratio, shape, tau
  *   [twin]     working_axis (x|y|z), mount_f, mount_zeta, update, amp_tau
