@@ -177,7 +177,7 @@ Test(spectrum, broadband_noise_band_sum, .timeout = 30)
 			e += u[i] * u[i];
 		cr_log_info("channel %d: band sum %.5g, time-domain %.5g (%.3f %%)", ch, sqrt(e),
 			    sqrt(ms[ch]), 100.0 * (sqrt(e / ms[ch]) - 1.0));
-		HAV_CHECK_REL(sqrt(e), sqrt(ms[ch]), 0.01, "(channel %d)", ch);
+		HAV_CHECK_REL(sqrt(e), sqrt(ms[ch]), 0.01, "(band sum of one channel)");
 		ev += ms[ch];
 	}
 	cr_assert_eq(hav_spectrum_bands(s, HAV_SPECTRUM_VECTOR, u, w), (int)nb);
@@ -236,7 +236,7 @@ Test(spectrum, tone_at_band_centre, .timeout = 30)
 			    hav_spectrum_band_label(s, b), 100.0 * frac, wdb);
 		cr_expect_geq(frac, 0.99, "band %s: %.4f of the tone in band", hav_spectrum_band_label(s, b), frac);
 		cr_expect_geq(u[b] * u[b] / tot, 0.99);
-		HAV_CHECK_DELTA(wdb, 0.0, 0.2, "(band %s)", hav_spectrum_band_label(s, b));
+		HAV_CHECK_DELTA(wdb, 0.0, 0.2, "(weighted / unweighted vs |Wh(fm)|, dB)");
 	}
 	free(x);
 	hav_spectrum_destroy(s);

@@ -172,7 +172,7 @@ Test(tracker, accuracy_with_jitter, .timeout = 60)
 		cr_expect_eq(r.octave, 0, "f0 %g: %zu octave errors", f0s[i], r.octave);
 		cr_expect_geq(r.valid, r.updates * 99 / 100, "f0 %g: %zu of %zu valid", f0s[i],
 			      r.valid, r.updates);
-		HAV_CHECK_DELTA(r.rms, 0.0, 0.05, "(f0 %g Hz, jitter 2 %%)", f0s[i]);
+		HAV_CHECK_DELTA(r.rms, 0.0, 0.05, "(RMS error, Hz, jitter 2 %%)");
 		free_signal(&s);
 	}
 }
@@ -192,7 +192,7 @@ Test(tracker, accuracy_without_jitter, .timeout = 60)
 		cr_log_info("f0 %.1f Hz no jitter: rms %.4f Hz max %.4f Hz", f0s[i], r.rms, r.max_err);
 		cr_expect_eq(r.octave, 0);
 		cr_expect_eq(r.valid, r.updates);
-		HAV_CHECK_DELTA(r.rms, 0.0, 0.02, "(f0 %g Hz, no jitter)", f0s[i]);
+		HAV_CHECK_DELTA(r.rms, 0.0, 0.02, "(RMS error, Hz, no jitter)");
 		free_signal(&s);
 	}
 }
