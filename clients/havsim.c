@@ -75,7 +75,8 @@ static const char *usage_design =
 	"                             [water,water-mix,spirits]\n"
 	"  --amplitude M              base displacement amplitude for the damping [0.0005]\n"
 	"  --json                     one JSON object\n"
-	"  plus --type, --handle-mass, --hand-mass, --beta, --viscosity-free plant options.\n"
+	"  and the plant options below for the fixed parts (--type, --handle-mass, --hand-mass,\n"
+	"  --beta, --pressure, --c1/--c3); geometry, fluid and stiffness are searched.\n"
 	"Candidates with target >= 1.3 f_MT (start-up margin) are preferred.\n";
 
 static const char *usage_run =

@@ -434,7 +434,10 @@ void hav_twin_execute(hav_twin *t, const double *body, hav_twin_out *out, size_t
 	for (size_t i = 0; i < n; i++) {
 		if (t->count % t->update_n == 0 && t->count > 0)
 			refresh(t, 1);
-		const double *b = body + 3 * i;
+		const double *bin = body + 3 * i;
+		/* a non-finite input sample would poison the state for good: treat it as 0 */
+		const double b[3] = { isfinite(bin[0]) ? bin[0] : 0.0, isfinite(bin[1]) ? bin[1] : 0.0,
+				      isfinite(bin[2]) ? bin[2] : 0.0 };
 		double tru[HAV_CH_COUNT];
 		/* working axis, thesis eq. 4.12 */
 		double u = b[wa], x[NW];

@@ -117,7 +117,8 @@ void hav_twin_set_pressure(hav_twin *t, double pa);
 void hav_twin_set_excitation_hz(hav_twin *t, double f_hz);
 /**
  * Run n samples; block-size invariant, no allocation.
- * @param body  3 n doubles, interleaved x,y,z true drill body acceleration, m/s^2, finite
+ * @param body  3 n doubles, interleaved x,y,z true drill body acceleration, m/s^2 (a
+ *              non-finite value is taken as 0)
  *              (hav_drill_execute's layout)
  * @param out   n output samples
  */

@@ -532,3 +532,33 @@ Test(twin, frequency_dependent_stiffness)
 	HAV_CHECK_REL(s.f_i_hz, hav_plant_f_i_model(&p.plant, 1.0), 1e-9);
 	hav_twin_destroy(t);
 }
+
+Test(twin, type_a_and_bad_samples)
+{
+	hav_twin_params p = given(10000.0);
+	p.plant.type = HAV_PLANT_TYPE_A;
+	p.plant.c1 = 202.0; /* type A: C1 - C3 = R c_f >= 0 */
+	p.plant.c3 = 195.0;
+	hav_twin *t = hav_twin_create(&p);
+	cr_assert_not_null(t);
+	hav_plant_coeffs c;
+	cr_assert_eq(hav_plant_coeffs_at(&p.plant, 1.0, 30.0, 0.0, &c), 0);
+	const double fl[3] = { 12.0, 27.0, 90.0 };
+	for (int i = 0; i < 3; i++) {
+		hav_twin_reset(t);
+		double complex y = sine_response(t, 2, HAV_CH_Z, fl[i], 10.0, 10000.0, 1.5, 0.4);
+		double complex tt = hav_plant_transmissibility(&c, fl[i]);
+		HAV_CHECK_REL(cabs(y), cabs(tt), 0.01);
+		HAV_CHECK_DELTA(carg(y / tt) * 180 / M_PI, 0.0, 1.0);
+	}
+	/* a NaN or inf in the input does not poison the state */
+	double b[3 * 100] = { 0 };
+	hav_twin_out o[100];
+	b[3 * 10 + 2] = NAN;
+	b[3 * 11 + 0] = INFINITY;
+	hav_twin_execute(t, b, o, 100);
+	for (int i = 0; i < 100; i++)
+		for (int ch = 0; ch < HAV_CH_COUNT; ch++)
+			cr_assert(isfinite(o[i].accel[ch]) && isfinite(o[i].accel_true[ch]));
+	hav_twin_destroy(t);
+}
