@@ -655,11 +655,6 @@ static int cmd_run(int argc, char **argv)
 	if (!isnan(perturb))
 		s.perturb = perturb;
 	hav_scenario_set_rate(&s, isnan(fs) ? s.fs_hz : fs, seed >= 0 ? (uint64_t)seed : s.seed);
-	/* keep the drill's impact ringing below Nyquist at low rates */
-	if (s.drill.ring_f_hi_hz > 0.45 * s.fs_hz)
-		s.drill.ring_f_hi_hz = 0.45 * s.fs_hz;
-	if (s.drill.ring_f_lo_hz > s.drill.ring_f_hi_hz)
-		s.drill.ring_f_lo_hz = s.drill.ring_f_hi_hz;
 	char why[200];
 	if (hav_twin_params_check(&s.twin, why, sizeof why) != 0) {
 		snprintf(err, ERRLEN, "%s", why);

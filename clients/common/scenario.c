@@ -40,6 +40,11 @@ void hav_scenario_set_rate(hav_scenario *s, double fs_hz, uint64_t seed)
 	s->drill.seed = seed;
 	s->twin.fs_hz = fs_hz;
 	s->twin.seed = seed ^ 0x5e45u;
+	/* keep the drill's impact ringing below Nyquist at low rates */
+	if (s->drill.ring_f_hi_hz > 0.45 * fs_hz)
+		s->drill.ring_f_hi_hz = 0.45 * fs_hz;
+	if (s->drill.ring_f_lo_hz > s->drill.ring_f_hi_hz)
+		s->drill.ring_f_lo_hz = s->drill.ring_f_hi_hz;
 }
 
 double hav_scenario_pressure_for(const hav_scenario *s, double f_hz)

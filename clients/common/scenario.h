@@ -64,7 +64,8 @@ int hav_scenario_load(const char *path, hav_scenario *s, char *err, size_t errle
  * @return 0 with the path in out, or -ENOENT
  */
 int hav_scenario_resolve(const char *name, const char *argv0, char *out, size_t outlen);
-/** Set the sample rate and seed of the drill and the twin together. */
+/** Set the sample rate and seed of the drill and the twin together (the drill's ringing band
+ *  is clipped to 0.45 fs_hz). */
 void hav_scenario_set_rate(hav_scenario *s, double fs_hz, uint64_t seed);
 /**
  * The pressure that puts the nominal twin's f_I on f_hz, by the nominal actuator map (clamped
