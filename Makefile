@@ -28,7 +28,7 @@ DSP_SRC  := $(wildcard dsp/*.c)
 CLI_SRC  := $(wildcard clients/common/*.c)
 PROG_SRC := $(wildcard clients/*.c)
 TEST_SRC := $(wildcard tests/test_*.c)
-BENCH_SRC:= $(wildcard bench/bench_*.c)
+BENCH_SRC:= $(wildcard bench/*.c)
 SUP_SRC  := $(wildcard tests/support/*.c)
 
 DSP_OBJ  := $(DSP_SRC:%.c=$(BUILD)/obj/%.o)

@@ -115,117 +115,220 @@ static void sub_block_done(hav_validity *v, struct chan *c)
 	c->sub_n = 0;
 }
 
+/* What one span says about one channel. */
+struct stats {
+	double sum, sum2;
+	float lo, hi, amax, plat; /* plat: largest |x| held for clip_run samples or more */
+	unsigned f;
+};
+
+/* Generic path: one channel of any frame layout. Two passes: compares only (sanitise
+ * non-finite samples, plateaus), then arithmetic in 10 ms sub-blocks with four independent
+ * accumulators so that no add or min/max chain limits it. */
+static void scan_channel(hav_validity *v, struct chan *c, float *col, size_t st, size_t n,
+			 struct stats *o)
+{
+	float last = c->last, run_val = c->run_val, plat = 0;
+	float lo = INFINITY, hi = -INFINITY, amax = 0;
+	long run_len = c->run_len;
+	const long clip_run = v->clip_run;
+	double sum = 0, sum2 = 0;
+
+	o->f = 0;
+	for (size_t i = 0; i < n; i++) {
+		float x = col[i * st];
+		if (!(fabsf(x) <= FLT_MAX)) {
+			o->f |= HAV_FLAG_NONFINITE;
+			col[i * st] = x = last;
+		}
+		last = x;
+		if (x == run_val) {
+			if (++run_len >= clip_run && fabsf(x) > plat)
+				plat = fabsf(x);
+		} else {
+			run_val = x;
+			run_len = 1;
+		}
+	}
+	c->last = last;
+	c->run_val = run_val;
+	c->run_len = run_len;
+	for (size_t i = 0; i < n;) {
+		size_t m = (size_t)(v->sub_len - c->sub_n);
+		double s4[4] = { 0, 0, 0, 0 }, q4[4] = { 0, 0, 0, 0 }, ssum;
+		float lo4[4] = { lo, lo, lo, lo }, hi4[4] = { hi, hi, hi, hi };
+		float am4[4] = { amax, amax, amax, amax };
+		if (m > n - i)
+			m = n - i;
+		size_t e = i + m, j;
+		for (; i + 4 <= e; i += 4)
+			for (j = 0; j < 4; j++) {
+				float x = col[(i + j) * st], ax = fabsf(x);
+				s4[j] += x;
+				q4[j] += (double)x * x;
+				lo4[j] = x < lo4[j] ? x : lo4[j];
+				hi4[j] = x > hi4[j] ? x : hi4[j];
+				am4[j] = ax > am4[j] ? ax : am4[j];
+			}
+		for (; i < e; i++) {
+			float x = col[i * st], ax = fabsf(x);
+			s4[0] += x;
+			q4[0] += (double)x * x;
+			lo4[0] = x < lo4[0] ? x : lo4[0];
+			hi4[0] = x > hi4[0] ? x : hi4[0];
+			am4[0] = ax > am4[0] ? ax : am4[0];
+		}
+		ssum = (s4[0] + s4[1]) + (s4[2] + s4[3]);
+		sum2 += (q4[0] + q4[1]) + (q4[2] + q4[3]);
+		for (j = 0; j < 4; j++) {
+			lo = lo4[j] < lo ? lo4[j] : lo;
+			hi = hi4[j] > hi ? hi4[j] : hi;
+			amax = am4[j] > amax ? am4[j] : amax;
+		}
+		sum += ssum;
+		c->sub_sum += ssum;
+		c->sub_n += (long)m;
+		if (c->sub_n == v->sub_len)
+			sub_block_done(v, c);
+	}
+	o->sum = sum;
+	o->sum2 = sum2;
+	o->lo = lo;
+	o->hi = hi;
+	o->amax = amax;
+	o->plat = plat;
+}
+
+/* Fast path of the pipeline's case: channels 0..2 (the handle's x, y, z) in the lanes of one
+ * vector, one pass. Float accumulators over a 10 ms sub-block (<= 500 samples at 50 kHz) are
+ * ample for thresholds this coarse; the sub-block sums are added in double. |x| is kept as
+ * integer bits, whose order is the float order and puts inf and NaN above FLT_MAX: a span
+ * with a non-finite sample restores the channels' state and returns -1 for the generic
+ * path, which sanitises. Returns 0 when it did the work. */
+typedef float vf4 __attribute__((vector_size(16)));
+typedef int vi4 __attribute__((vector_size(16)));
+
+static vf4 vsel(vi4 m, vf4 a, vf4 b)
+{
+	return (vf4)((m & (vi4)a) | (~m & (vi4)b));
+}
+
+static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct stats o[3])
+{
+	const vi4 absmask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
+	const int fmax_bits = 0x7f7fffff; /* FLT_MAX */
+	const vi4 clip = { (int)v->clip_run, (int)v->clip_run, (int)v->clip_run, 0x7fffffff };
+	const vi4 one = { 1, 1, 1, 1 };
+	struct chan *c = v->ch;
+	vf4 x;
+
+	struct chan saved[3];
+	memcpy(saved, c, sizeof saved);
+	vf4 runv = { c[0].run_val, c[1].run_val, c[2].run_val, 0 };
+	vi4 runl = { (int)c[0].run_len, (int)c[1].run_len, (int)c[2].run_len, 0 };
+	vf4 plat = { 0, 0, 0, 0 };
+	vi4 am = { 0, 0, 0, 0 };
+	vf4 lo = { INFINITY, INFINITY, INFINITY, INFINITY }, hi = -lo;
+	double sum[3] = { 0, 0, 0 }, sum2[3] = { 0, 0, 0 };
+
+	for (size_t i = 0; i < n;) {
+		size_t m = (size_t)(v->sub_len - c[0].sub_n);
+		vf4 s = { 0, 0, 0, 0 }, q = s;
+		if (m > n - i)
+			m = n - i;
+		for (size_t e = i + m; i < e; i++) {
+			memcpy(&x, frames + i * st, sizeof x);
+			vi4 ai = (vi4)x & absmask;
+			vf4 a = (vf4)ai;
+			vi4 eq = x == runv;
+			runl = (eq & (runl + one)) | (~eq & one);
+			runv = x;
+			plat = vsel((runl >= clip) & (a > plat), a, plat);
+			s += x;
+			q += x * x;
+			lo = vsel(x < lo, x, lo);
+			hi = vsel(x > hi, x, hi);
+			am = (vi4)vsel(ai > am, (vf4)ai, (vf4)am);
+		}
+		for (int k = 0; k < 3; k++) {
+			sum[k] += s[k];
+			sum2[k] += q[k];
+			c[k].sub_sum += s[k];
+			c[k].sub_n += (long)m;
+			if (c[k].sub_n == v->sub_len)
+				sub_block_done(v, &c[k]);
+		}
+	}
+	if (am[0] > fmax_bits || am[1] > fmax_bits || am[2] > fmax_bits) {
+		memcpy(c, saved, sizeof saved);
+		return -1;
+	}
+	for (int k = 0; k < 3; k++) {
+		c[k].last = x[k];
+		c[k].run_val = runv[k];
+		c[k].run_len = runl[k];
+		o[k] = (struct stats){ sum[k], sum2[k], lo[k], hi[k], ((vf4)am)[k], plat[k], 0 };
+	}
+	return 0;
+}
+
+/* The span's verdict on one channel from its statistics; updates the DC-shift state. */
+static unsigned judge(hav_validity *v, struct chan *c, const struct stats *o, size_t n,
+		      int *under)
+{
+	unsigned f = o->f;
+	double mean = o->sum / (double)n;
+
+	if (v->range > 0 && o->amax >= v->range)
+		f |= HAV_FLAG_OVERLOAD;
+	if (o->amax > c->peak)
+		c->peak = o->amax;
+	if (o->plat > 0 && o->plat >= CLIP_FRACTION * c->peak)
+		f |= HAV_FLAG_CLIPPING;
+	if (!c->primed) {
+		/* Start the baseline at the first span's mean: a DC-coupled sensor's gravity is
+		 * not a transient, and a whole span averages the percussion out (3 cycles at
+		 * 33 Hz leave < 6 m/s^2 of a 50 m/s^2 fundamental; a 10 ms mean would not). */
+		c->base = c->lp5a = c->lp5b = c->lp03 = mean;
+		c->lf_ms = 0;
+		c->ac_ms = 0;
+		c->primed = 1;
+	}
+	double var = fmax(o->sum2 / (double)n - mean * mean, 0);
+	double a_ac = -expm1(-(double)n / v->fs * v->a_ac_per_s);
+	c->ac_ms = c->ac_ms > 0 ? c->ac_ms + a_ac * (var - c->ac_ms) : var;
+	*under = v->range > 0 &&
+		 fmax(o->hi - mean, mean - o->lo) < v->range * pow(10, -UNDER_DB / 20);
+	if (c->judged && (fabs(c->base) > DC_LIMIT ||
+			  (c->lf_ms > LF_FLOOR * LF_FLOOR &&
+			   c->lf_ms > LF_RATIO * LF_RATIO * c->ac_ms)))
+		f |= HAV_FLAG_DC_SHIFT;
+	c->judged = 1;
+	return f;
+}
+
 unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned active)
 {
+	struct stats o[MAX_CH];
 	unsigned flags = 0;
-	int n_active = 0, n_under = 0;
+	int n_active = 0, n_under = 0, done3 = 0;
 	const int nc = v->nch;
-	const float range = (float)v->range;
 
 	if (!n)
 		return 0;
 	if (!active)
 		active = (1u << nc) - 1;
+	if ((active & ((1u << nc) - 1)) == 0x7u && nc >= 4)
+		done3 = scan3(v, frames, (size_t)nc, n, o) == 0;
 	for (int k = 0; k < nc; k++) {
-		struct chan *c = &v->ch[k];
-		double sum = 0, sum2 = 0;
-		float lo = INFINITY, hi = -INFINITY, amax = 0, plat = 0;
-		float last = c->last, run_val = c->run_val;
-		long run_len = c->run_len;
-		const long clip_run = v->clip_run;
-		unsigned f = 0;
-		float *col = frames + k;
-		const size_t st = (size_t)nc;
-
+		int under;
 		if (!(active & (1u << k)))
 			continue;
-		/* Sequential pass, compares only: sanitise non-finite samples, find plateaus. */
-		for (size_t i = 0; i < n; i++) {
-			float x = col[i * st];
-			if (!(fabsf(x) <= FLT_MAX)) {
-				f |= HAV_FLAG_NONFINITE;
-				col[i * st] = x = last;
-			}
-			last = x;
-			if (x == run_val) {
-				if (++run_len >= clip_run && fabsf(x) > plat)
-					plat = fabsf(x);
-			} else {
-				run_val = x;
-				run_len = 1;
-			}
-		}
-		/* Arithmetic pass in 10 ms sub-blocks, four independent accumulators each. */
-		for (size_t i = 0; i < n;) {
-			size_t m = (size_t)(v->sub_len - c->sub_n);
-			double s4[4] = { 0, 0, 0, 0 }, q4[4] = { 0, 0, 0, 0 }, ssum;
-			float lo4[4] = { lo, lo, lo, lo }, hi4[4] = { hi, hi, hi, hi };
-			float am4[4] = { amax, amax, amax, amax };
-			if (m > n - i)
-				m = n - i;
-			size_t e = i + m, j = 0;
-			for (; i + 4 <= e; i += 4)
-				for (j = 0; j < 4; j++) {
-					float x = col[(i + j) * st], ax = fabsf(x);
-					s4[j] += x;
-					q4[j] += (double)x * x;
-					lo4[j] = x < lo4[j] ? x : lo4[j];
-					hi4[j] = x > hi4[j] ? x : hi4[j];
-					am4[j] = ax > am4[j] ? ax : am4[j];
-				}
-			for (; i < e; i++) {
-				float x = col[i * st], ax = fabsf(x);
-				s4[0] += x;
-				q4[0] += (double)x * x;
-				lo4[0] = x < lo4[0] ? x : lo4[0];
-				hi4[0] = x > hi4[0] ? x : hi4[0];
-				am4[0] = ax > am4[0] ? ax : am4[0];
-			}
-			ssum = (s4[0] + s4[1]) + (s4[2] + s4[3]);
-			sum2 += (q4[0] + q4[1]) + (q4[2] + q4[3]);
-			for (j = 0; j < 4; j++) {
-				lo = lo4[j] < lo ? lo4[j] : lo;
-				hi = hi4[j] > hi ? hi4[j] : hi;
-				amax = am4[j] > amax ? am4[j] : amax;
-			}
-			sum += ssum;
-			c->sub_sum += ssum;
-			c->sub_n += (long)m;
-			if (c->sub_n == v->sub_len)
-				sub_block_done(v, c);
-		}
-		c->last = last;
-		c->run_val = run_val;
-		c->run_len = run_len;
-		if (range > 0 && amax >= range)
-			f |= HAV_FLAG_OVERLOAD;
-		if (amax > c->peak)
-			c->peak = amax;
-		if (plat > 0 && plat >= CLIP_FRACTION * c->peak)
-			f |= HAV_FLAG_CLIPPING;
-		double mean = sum / (double)n;
-		if (!c->primed) {
-			/* Start the baseline at the first span's mean: a DC-coupled sensor's gravity is
-			 * not a transient, and a whole span averages the percussion out (3 cycles at
-			 * 33 Hz leave < 6 m/s^2 of a 50 m/s^2 fundamental; a 10 ms mean would not). */
-			c->base = c->lp5a = c->lp5b = c->lp03 = mean;
-			c->lf_ms = 0;
-			c->primed = 1;
-			c->ac_ms = 0;
-		}
-		double var = fmax(sum2 / (double)n - mean * mean, 0);
-		double span_s = (double)n / v->fs;
-		double a_ac = -expm1(-span_s * v->a_ac_per_s);
-		c->ac_ms = c->ac_ms > 0 ? c->ac_ms + a_ac * (var - c->ac_ms) : var;
+		if (!done3)
+			scan_channel(v, &v->ch[k], frames + k, (size_t)nc, n, &o[k]);
+		flags |= judge(v, &v->ch[k], &o[k], n, &under);
 		n_active++;
-		if (range > 0 && fmax(hi - mean, mean - lo) < v->range * pow(10, -UNDER_DB / 20))
-			n_under++;
-		if (c->judged && (fabs(c->base) > DC_LIMIT ||
-				  (c->lf_ms > LF_FLOOR * LF_FLOOR &&
-				   c->lf_ms > LF_RATIO * LF_RATIO * c->ac_ms)))
-			f |= HAV_FLAG_DC_SHIFT;
-		c->judged = 1;
-		flags |= f;
+		n_under += under;
 	}
 	/* Underload voids the span only when every axis is below resolution: a quiet axis beside
 	 * loud ones adds nothing measurable to a_hv. */

@@ -15,6 +15,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <immintrin.h>
+
 #include "wh_filter.h"
 
 /* ISO 8041-1:2017 Table 3 (Wh) */
@@ -35,7 +37,7 @@
 struct hav_wh_filter {
 	double fs;
 	double b[3][3], a[3][3];
-	double s[3][2];          /* transposed direct form II state per section */
+	double s[4][2];          /* direct form I history: input, then each section's output */
 	int band_limited;
 };
 
@@ -306,28 +308,38 @@ void hav_wh_filter_reset(hav_wh_filter *f)
 /* Flush state that decayed into the denormal range (PipeWire SPA practice, per block). */
 static void flush_denormals(hav_wh_filter *f)
 {
-	for (int k = 0; k < 3; k++)
+	for (int k = 0; k < 4; k++)
 		for (int j = 0; j < 2; j++)
 			if (fabs(f->s[k][j]) < 1e-200)
 				f->s[k][j] = 0;
 }
 
-/* One sample through the three sections, transposed direct form II. Writing all three in one
- * loop lets the out-of-order core overlap section k of sample i+1 with section k+1 of sample
- * i: the loop runs at the rate of the slowest recurrence, not the sum of the three. */
-#define WH_STEP(C, S, x, y)                                                                    \
+/* One sample through the three sections in direct form I, H[k] = the last two values of
+ * the signal entering section k (H[3]: the output). Each section is one chain of fused
+ * multiply-adds: the history terms first, then b0 x, then -a1 y[n-1], so that one FMA sits
+ * on the loop-carried path (4 cycles with hardware FMA, against 16 for the transposed form's
+ * add-mul-sub-add) and two on the way from a section's input to its output; the sections of
+ * successive samples overlap. fma() is exactly rounded wherever it runs, so the
+ * scalar and vector paths agree bit for bit on every machine. In double precision direct
+ * form I loses nothing that matters here. */
+#define WH_SECTION(C, H, k, x, y)                                                              \
 	do {                                                                                   \
-		double v_ = (x), u_;                                                           \
-		u_ = C[0][0] * v_ + S[0][0];                                                   \
-		S[0][0] = C[0][1] * v_ - C[0][3] * u_ + S[0][1];                               \
-		S[0][1] = C[0][2] * v_ - C[0][4] * u_;                                         \
-		v_ = C[1][0] * u_ + S[1][0];                                                   \
-		S[1][0] = C[1][1] * u_ - C[1][3] * v_ + S[1][1];                               \
-		S[1][1] = C[1][2] * u_ - C[1][4] * v_;                                         \
-		u_ = C[2][0] * v_ + S[2][0];                                                   \
-		S[2][0] = C[2][1] * v_ - C[2][3] * u_ + S[2][1];                               \
-		S[2][1] = C[2][2] * v_ - C[2][4] * u_;                                         \
-		(y) = u_;                                                                      \
+		(y) = WH_FMA(-C[k][3], H[k + 1][0],                                            \
+			     WH_FMA(C[k][0], (x),                                              \
+				    WH_FMA(-C[k][4], H[k + 1][1],                              \
+					   WH_FMA(C[k][2], H[k][1], C[k][1] * H[k][0]))));     \
+		H[k][1] = H[k][0];                                                             \
+		H[k][0] = (x);                                                                 \
+	} while (0)
+#define WH_STEP(T, C, H, x, y)                                                                 \
+	do {                                                                                   \
+		T y0_, y1_, y2_;                                                               \
+		WH_SECTION(C, H, 0, (x), y0_);                                                 \
+		WH_SECTION(C, H, 1, y0_, y1_);                                                 \
+		WH_SECTION(C, H, 2, y1_, y2_);                                                 \
+		H[3][1] = H[3][0];                                                             \
+		H[3][0] = y2_;                                                                 \
+		(y) = y2_;                                                                     \
 	} while (0)
 
 static void load_coef(const hav_wh_filter *f, double c[3][5])
@@ -341,24 +353,28 @@ static void load_coef(const hav_wh_filter *f, double c[3][5])
 	}
 }
 
+#define WH_FMA(a, b, c) fma((a), (b), (c))
+
+__attribute__((target_clones("fma", "default")))
 void hav_wh_filter_execute_d(hav_wh_filter *f, const double *in, double *out, size_t n)
 {
-	double c[3][5], s[3][2];
+	double c[3][5], s[4][2];
 	load_coef(f, c);
 	memcpy(s, f->s, sizeof s);
 	for (size_t i = 0; i < n; i++)
-		WH_STEP(c, s, in[i], out[i]);
+		WH_STEP(double, c, s, in[i], out[i]);
 	memcpy(f->s, s, sizeof s);
 	flush_denormals(f);
 }
 
+__attribute__((target_clones("fma", "default")))
 void hav_wh_filter_execute(hav_wh_filter *f, const float *in, float *out, size_t n)
 {
-	double c[3][5], s[3][2], y;
+	double c[3][5], s[4][2], y;
 	load_coef(f, c);
 	memcpy(s, f->s, sizeof s);
 	for (size_t i = 0; i < n; i++) {
-		WH_STEP(c, s, (double)in[i], y);
+		WH_STEP(double, c, s, (double)in[i], y);
 		out[i] = (float)y;
 	}
 	memcpy(f->s, s, sizeof s);
@@ -366,61 +382,112 @@ void hav_wh_filter_execute(hav_wh_filter *f, const float *in, float *out, size_t
 }
 
 /* The three handle axes in the lanes of one vector (lane 3 idle): one instruction stream
- * for three filters. ISO C mode keeps a*b+c uncontracted, so every lane computes exactly
- * what the scalar path computes and the clones agree bit for bit. */
+ * for three filters, with AVX2 + FMA where the CPU has them (chosen once, at run time);
+ * elsewhere the same fused operations lane by lane. Both give the numbers of the scalar path
+ * exactly. */
 typedef double wh_v4d __attribute__((vector_size(32)));
 
-__attribute__((target_clones("avx2", "default")))
-static void wh_loop3(const double c[3][5], wh_v4d st[3][2], const float *in, size_t in_stride,
-		     float *out, size_t out_stride, size_t n)
+__attribute__((target("avx2,fma")))
+static void wh_loop3_fma(const double c[3][5], wh_v4d st[4][2], const float *in,
+			 size_t in_stride, float *out, size_t out_stride, size_t n)
 {
-	wh_v4d s00 = st[0][0], s01 = st[0][1], s10 = st[1][0], s11 = st[1][1];
-	wh_v4d s20 = st[2][0], s21 = st[2][1];
-	const double b00 = c[0][0], b01 = c[0][1], b02 = c[0][2], a01 = c[0][3], a02 = c[0][4];
-	const double b10 = c[1][0], b11 = c[1][1], b12 = c[1][2], a11 = c[1][3], a12 = c[1][4];
-	const double b20 = c[2][0], b21 = c[2][1], b22 = c[2][2], a21 = c[2][3], a22 = c[2][4];
-
+	__m256d h00 = _mm256_loadu_pd((const double *)&st[0][0]);
+	__m256d h01 = _mm256_loadu_pd((const double *)&st[0][1]);
+	__m256d h10 = _mm256_loadu_pd((const double *)&st[1][0]);
+	__m256d h11 = _mm256_loadu_pd((const double *)&st[1][1]);
+	__m256d h20 = _mm256_loadu_pd((const double *)&st[2][0]);
+	__m256d h21 = _mm256_loadu_pd((const double *)&st[2][1]);
+	__m256d h30 = _mm256_loadu_pd((const double *)&st[3][0]);
+	__m256d h31 = _mm256_loadu_pd((const double *)&st[3][1]);
+#define K(s, j) _mm256_set1_pd(j >= 3 ? -c[s][j] : c[s][j])
+	const __m256d k00 = K(0, 0), k01 = K(0, 1), k02 = K(0, 2), k03 = K(0, 3), k04 = K(0, 4);
+	const __m256d k10 = K(1, 0), k11 = K(1, 1), k12 = K(1, 2), k13 = K(1, 3), k14 = K(1, 4);
+	const __m256d k20 = K(2, 0), k21 = K(2, 1), k22 = K(2, 2), k23 = K(2, 3), k24 = K(2, 4);
+#undef K
+/* one direct-form-I section: in -> out, history hi0/hi1 of its input, ho0/ho1 of its output */
+#define SEC(in, out, ka, kb, kc, kd, ke, hi0, hi1, ho0, ho1)                                      \
+	do {                                                                                   \
+		__m256d u_ = _mm256_mul_pd(kb, hi0);                                           \
+		u_ = _mm256_fmadd_pd(kc, hi1, u_);                                             \
+		u_ = _mm256_fmadd_pd(ke, ho1, u_);                                             \
+		u_ = _mm256_fmadd_pd(ka, in, u_);                                              \
+		out = _mm256_fmadd_pd(kd, ho0, u_);                                            \
+		hi1 = hi0;                                                                     \
+		hi0 = in;                                                                      \
+	} while (0)
 	for (size_t i = 0; i < n; i++) {
 		const float *x = in + i * in_stride;
 		float *y = out + i * out_stride;
-		wh_v4d v = { x[0], x[1], x[2], 0.0 }, u;
-		u = b00 * v + s00;
-		s00 = b01 * v - a01 * u + s01;
-		s01 = b02 * v - a02 * u;
-		v = b10 * u + s10;
-		s10 = b11 * u - a11 * v + s11;
-		s11 = b12 * u - a12 * v;
-		u = b20 * v + s20;
-		s20 = b21 * v - a21 * u + s21;
-		s21 = b22 * v - a22 * u;
-		y[0] = (float)u[0];
-		y[1] = (float)u[1];
-		y[2] = (float)u[2];
+		__m256d v0 = _mm256_set_pd(0.0, x[2], x[1], x[0]), v1, v2, v3;
+		SEC(v0, v1, k00, k01, k02, k03, k04, h00, h01, h10, h11);
+		SEC(v1, v2, k10, k11, k12, k13, k14, h10, h11, h20, h21);
+		SEC(v2, v3, k20, k21, k22, k23, k24, h20, h21, h30, h31);
+		h31 = h30;
+		h30 = v3;
+		double r[4];
+		_mm256_storeu_pd(r, v3);
+		y[0] = (float)r[0];
+		y[1] = (float)r[1];
+		y[2] = (float)r[2];
 	}
-	st[0][0] = s00;
-	st[0][1] = s01;
-	st[1][0] = s10;
-	st[1][1] = s11;
-	st[2][0] = s20;
-	st[2][1] = s21;
+#undef SEC
+	_mm256_storeu_pd((double *)&st[0][0], h00);
+	_mm256_storeu_pd((double *)&st[0][1], h01);
+	_mm256_storeu_pd((double *)&st[1][0], h10);
+	_mm256_storeu_pd((double *)&st[1][1], h11);
+	_mm256_storeu_pd((double *)&st[2][0], h20);
+	_mm256_storeu_pd((double *)&st[2][1], h21);
+	_mm256_storeu_pd((double *)&st[3][0], h30);
+	_mm256_storeu_pd((double *)&st[3][1], h31);
+}
+
+static void wh_loop3_generic(const double c[3][5], wh_v4d st[4][2], const float *in,
+			     size_t in_stride, float *out, size_t out_stride, size_t n)
+{
+	double h[3][4][2];
+	for (int ch = 0; ch < 3; ch++)
+		for (int i = 0; i < 4; i++)
+			for (int j = 0; j < 2; j++)
+				h[ch][i][j] = st[i][j][ch];
+	for (size_t i = 0; i < n; i++)
+		for (int ch = 0; ch < 3; ch++) {
+			double y;
+			WH_STEP(double, c, h[ch], (double)in[i * in_stride + (size_t)ch], y);
+			out[i * out_stride + (size_t)ch] = (float)y;
+		}
+	for (int ch = 0; ch < 3; ch++)
+		for (int i = 0; i < 4; i++)
+			for (int j = 0; j < 2; j++)
+				st[i][j][ch] = h[ch][i][j];
+}
+
+static void wh_loop3(const double c[3][5], wh_v4d st[4][2], const float *in, size_t in_stride,
+		     float *out, size_t out_stride, size_t n)
+{
+	static int has_fma = -1;
+	if (has_fma < 0) {
+		__builtin_cpu_init();
+		has_fma = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+	}
+	(has_fma ? wh_loop3_fma : wh_loop3_generic)(c, st, in, in_stride, out, out_stride, n);
 }
 
 int hav_wh_filter_execute3(hav_wh_filter *const f[3], const float *in, size_t in_stride,
 			   float *out, size_t out_stride, size_t n)
 {
 	double c[3][5];
-	wh_v4d st[3][2];
+	wh_v4d st[4][2];
 
 	if (!f || !f[0] || !f[1] || !f[2] || f[0]->fs != f[1]->fs || f[0]->fs != f[2]->fs ||
 	    (n && (!in || !out || in_stride < 3 || out_stride < 3)))
 		return -EINVAL;
 	load_coef(f[0], c);
-	for (int k = 0; k < 3; k++)
+	for (int k = 0; k < 4; k++)
 		for (int j = 0; j < 2; j++)
 			st[k][j] = (wh_v4d){ f[0]->s[k][j], f[1]->s[k][j], f[2]->s[k][j], 0.0 };
 	wh_loop3(c, st, in, in_stride, out, out_stride, n);
 	for (int ch = 0; ch < 3; ch++) {
-		for (int k = 0; k < 3; k++)
+		for (int k = 0; k < 4; k++)
 			for (int j = 0; j < 2; j++)
 				f[ch]->s[k][j] = st[k][j][ch];
 		flush_denormals(f[ch]);

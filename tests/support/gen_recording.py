@@ -29,7 +29,8 @@ def synth(fs, dur, seed, fop=33.0, level=1.0):
         for f, z, g in modes:
             if f < 0.45 * fs:
                 wd = 2 * np.pi * f * np.sqrt(1 - z * z)
-                h += g * np.exp(-z * 2 * np.pi * f * tt) * np.sin(wd * tt + rng.uniform(0, 6.28))
+                m = g * np.exp(-z * 2 * np.pi * f * tt) * np.sin(wd * tt + rng.uniform(0, 6.28))
+                h += m - m.mean()   # a piezo sensor carries no DC: zero-mean ringing
         out[:, ax] = g_ax * level * oaconvolve(imp, h)[:n]
     # handle: the body through a soft mount (first-order roll-off above ~60 Hz) plus hand motion
     from scipy.signal import lfilter, butter
