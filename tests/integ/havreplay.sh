@@ -78,10 +78,12 @@ $PY - "$T" <<'PYEOF'
 import sys, numpy as np
 from scipy.io import wavfile
 fs, x = wavfile.read(sys.argv[1] + "/rec.wav")
-full = 2000.0                                    # m/s^2 at digital full scale
-wavfile.write(sys.argv[1] + "/int16.wav", fs, np.round(x / full * 32767).astype(np.int16))
+full = float(np.ceil(1.25 * np.abs(x).max()))     # m/s^2 at digital full scale
+q = np.clip(np.round(x / full * 32767), -32768, 32767).astype(np.int16)
+wavfile.write(sys.argv[1] + "/int16.wav", fs, q)
+open(sys.argv[1] + "/full", "w").write(str(full))
 PYEOF
-"$R" --json --scale 2000 "$T/int16.wav" > "$T/i16.json"
+"$R" --json --scale "$(cat "$T/full")" "$T/int16.wav" > "$T/i16.json"
 $PY -c "
 import json; a=json.load(open('$T/i16.json')); w=json.load(open('$T/wav.json'))
 assert abs(a['ahw']['z']/w['ahw']['z']-1)<0.002, (a['ahw'], w['ahw'])"
