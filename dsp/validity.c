@@ -23,7 +23,8 @@
 #define LF_RATIO      2.0         /* "far above" the broadband vibration */
 #define SUB_HZ        100.0       /* sub-block rate of the DC analysis */
 #define UNDER_DB      80.0        /* underload: AC peak this far below full scale */
-#define CLIP_FRACTION 0.5         /* a plateau at >= this fraction of the peak so far */
+#define CLIP_FRACTION 0.99        /* a plateau at the channel's extreme: the rail */
+#define CLIP_QUANTA   16.0        /* ... and this many quantisation steps up */
 #define GUARD_S       0.2         /* Wh settles (Hh at 6.3 Hz, Q 0.71: 1 % in ~0.17 s) */
 
 static const char *const flag_names[HAV_FLAG_COUNT] = {
@@ -56,7 +57,7 @@ struct hav_validity {
 	int nch;
 	double range;
 	long sub_len;
-	long clip_run;
+	long clip_run, clip_long;
 	long guard_len, guard_left;
 	double a_base, a_lp5, a_lp03, a_lf, a_ac_per_s;
 	struct chan ch[MAX_CH];
@@ -82,8 +83,12 @@ hav_validity *hav_validity_create(double fs_hz, int nch, double range)
 	v->range = range;
 	v->sub_len = lround(fs_hz / SUB_HZ);
 	sub_fs = fs_hz / (double)v->sub_len;
-	/* 3 equal samples at 10 kHz; 15 at 50 kHz, where a slow 16-bit signal may repeat 2-3 */
+	/* Plateaus: 3 equal samples (0.3 ms above 10 kHz) suffice where the data are fine-grained
+	 * (float), since a continuous signal never repeats exactly; coarse (integer) data must
+	 * stay 0.5 ms on one value, since a 33 Hz crest 4000 counts tall holds one 16-bit value
+	 * for about 2/(w T sqrt(A/q)) = 3 samples at 10 kHz. */
 	v->clip_run = lround(fmax(3.0, 3e-4 * fs_hz));
+	v->clip_long = lround(fmax(5.0, 5e-4 * fs_hz));
 	v->guard_len = lround(GUARD_S * fs_hz);
 	v->a_base = -expm1(-1.0 / (0.3 * sub_fs));
 	v->a_lp5 = -expm1(-2 * M_PI * 5.0 / sub_fs);
@@ -118,7 +123,8 @@ static void sub_block_done(hav_validity *v, struct chan *c)
 /* What one span says about one channel. */
 struct stats {
 	double sum, sum2;
-	float lo, hi, amax, plat; /* plat: largest |x| held for clip_run samples or more */
+	float lo, hi, amax;
+	float plat, plat_long;    /* largest |x| held for clip_run / clip_long samples or more */
 	unsigned f;
 };
 
@@ -128,10 +134,10 @@ struct stats {
 static void scan_channel(hav_validity *v, struct chan *c, float *col, size_t st, size_t n,
 			 struct stats *o)
 {
-	float last = c->last, run_val = c->run_val, plat = 0;
+	float last = c->last, run_val = c->run_val, plat = 0, plat_long = 0;
 	float lo = INFINITY, hi = -INFINITY, amax = 0;
 	long run_len = c->run_len;
-	const long clip_run = v->clip_run;
+	const long clip_run = v->clip_run, clip_long = v->clip_long;
 	double sum = 0, sum2 = 0;
 
 	o->f = 0;
@@ -145,6 +151,8 @@ static void scan_channel(hav_validity *v, struct chan *c, float *col, size_t st,
 		if (x == run_val) {
 			if (++run_len >= clip_run && fabsf(x) > plat)
 				plat = fabsf(x);
+			if (run_len >= clip_long && fabsf(x) > plat_long)
+				plat_long = fabsf(x);
 		} else {
 			run_val = x;
 			run_len = 1;
@@ -197,6 +205,7 @@ static void scan_channel(hav_validity *v, struct chan *c, float *col, size_t st,
 	o->hi = hi;
 	o->amax = amax;
 	o->plat = plat;
+	o->plat_long = plat_long;
 }
 
 /* Fast path of the pipeline's case: channels 0..2 (the handle's x, y, z) in the lanes of one
@@ -218,6 +227,7 @@ static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct sta
 	const vi4 absmask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
 	const int fmax_bits = 0x7f7fffff; /* FLT_MAX */
 	const vi4 clip = { (int)v->clip_run, (int)v->clip_run, (int)v->clip_run, 0x7fffffff };
+	const vi4 clipl = { (int)v->clip_long, (int)v->clip_long, (int)v->clip_long, 0x7fffffff };
 	const vi4 one = { 1, 1, 1, 1 };
 	struct chan *c = v->ch;
 	vf4 x;
@@ -226,7 +236,7 @@ static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct sta
 	memcpy(saved, c, sizeof saved);
 	vf4 runv = { c[0].run_val, c[1].run_val, c[2].run_val, 0 };
 	vi4 runl = { (int)c[0].run_len, (int)c[1].run_len, (int)c[2].run_len, 0 };
-	vf4 plat = { 0, 0, 0, 0 };
+	vf4 plat = { 0, 0, 0, 0 }, platl = plat;
 	vi4 am = { 0, 0, 0, 0 };
 	vf4 lo = { INFINITY, INFINITY, INFINITY, INFINITY }, hi = -lo;
 	double sum[3] = { 0, 0, 0 }, sum2[3] = { 0, 0, 0 };
@@ -244,6 +254,7 @@ static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct sta
 			runl = (eq & (runl + one)) | (~eq & one);
 			runv = x;
 			plat = vsel((runl >= clip) & (a > plat), a, plat);
+			platl = vsel((runl >= clipl) & (a > platl), a, platl);
 			s += x;
 			q += x * x;
 			lo = vsel(x < lo, x, lo);
@@ -267,14 +278,30 @@ static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct sta
 		c[k].last = x[k];
 		c[k].run_val = runv[k];
 		c[k].run_len = runl[k];
-		o[k] = (struct stats){ sum[k], sum2[k], lo[k], hi[k], ((vf4)am)[k], plat[k], 0 };
+		o[k] = (struct stats){ sum[k], sum2[k], lo[k], hi[k], ((vf4)am)[k], plat[k],
+				       platl[k], 0 };
 	}
 	return 0;
 }
 
-/* The span's verdict on one channel from its statistics; updates the DC-shift state. */
-static unsigned judge(hav_validity *v, struct chan *c, const struct stats *o, size_t n,
-		      int *under)
+/* Smallest nonzero step between consecutive samples: the quantum of integer data (tiny for
+ * a float signal). Only called when a plateau candidate exists. */
+static float quantum(const float *col, size_t st, size_t n)
+{
+	float q = INFINITY;
+	for (size_t i = 1; i < n; i++) {
+		float d = fabsf(col[i * st] - col[(i - 1) * st]);
+		if (d > 0 && d < q)
+			q = d;
+	}
+	return q;
+}
+
+/* The span's verdict on one channel from its statistics; updates the DC-shift state.
+ * Clipping: a plateau at the channel's extreme, well above the data's resolution (a slow
+ * signal in 16-bit PCM repeats values at its crests; a clipped one sits on the rail). */
+static unsigned judge(hav_validity *v, struct chan *c, const struct stats *o, const float *col,
+		      size_t st, size_t n, int *under)
 {
 	unsigned f = o->f;
 	double mean = o->sum / (double)n;
@@ -283,8 +310,12 @@ static unsigned judge(hav_validity *v, struct chan *c, const struct stats *o, si
 		f |= HAV_FLAG_OVERLOAD;
 	if (o->amax > c->peak)
 		c->peak = o->amax;
-	if (o->plat > 0 && o->plat >= CLIP_FRACTION * c->peak)
-		f |= HAV_FLAG_CLIPPING;
+	if (o->plat > 0) {
+		float q = quantum(col, st, n);
+		float p = o->plat >= 1e5f * q ? o->plat : o->plat_long; /* fine vs coarse data */
+		if (p > 0 && p >= CLIP_FRACTION * c->peak && p >= CLIP_QUANTA * q)
+			f |= HAV_FLAG_CLIPPING;
+	}
 	if (!c->primed) {
 		/* Start the baseline at the first span's mean: a DC-coupled sensor's gravity is
 		 * not a transient, and a whole span averages the percussion out (3 cycles at
@@ -326,7 +357,7 @@ unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned
 			continue;
 		if (!done3)
 			scan_channel(v, &v->ch[k], frames + k, (size_t)nc, n, &o[k]);
-		flags |= judge(v, &v->ch[k], &o[k], n, &under);
+		flags |= judge(v, &v->ch[k], &o[k], frames + k, (size_t)nc, n, &under);
 		n_active++;
 		n_under += under;
 	}

@@ -121,6 +121,38 @@ Test(validity, clipping_plateau_without_declared_range)
 	free(copy);
 }
 
+/* 16-bit PCM: crests of a slow signal repeat values without any clipping; a saturated one
+ * sits on the rail. Both ways, on the handle's low-passed signal (the worst case). */
+Test(validity, integer_pcm_crests_are_not_clipping)
+{
+	size_t n = 50000;
+	float *fr = drill_frames(n, 1.0, 10), pk;
+	for (int a = 0; a < 3; a++) {       /* a 2-pole low-pass at 60 Hz, as a handle mount */
+		double y1 = 0, y2 = 0, w = 2 * M_PI * 60 / FS, r = exp(-w / sqrt(2));
+		double a1 = -2 * r * cos(w / sqrt(2)), a2 = r * r, g = 1 + a1 + a2;
+		for (size_t i = 0; i < n; i++) {
+			double y = g * fr[i * HAV_CH_COUNT + (size_t)a] - a1 * y1 - a2 * y2;
+			y2 = y1;
+			y1 = y;
+			fr[i * HAV_CH_COUNT + (size_t)a] = (float)y;
+		}
+	}
+	pk = peak_of(fr, n);
+	float lsb = 8.0f * pk / 32767;      /* full scale 8x the peak: ~4000 counts tall */
+	float *clipped = malloc(n * HAV_CH_COUNT * sizeof *clipped);
+	for (size_t i = 0; i < n * HAV_CH_COUNT; i++) {
+		fr[i] = lsb * roundf(fr[i] / lsb);
+		clipped[i] = fminf(fmaxf(fr[i], -0.5f * pk), 0.5f * pk);
+	}
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+	cr_assert_eq(run(v, fr, n, NULL) & HAV_FLAG_CLIPPING, 0u, "16-bit crests taken for clipping");
+	hav_validity_reset(v);
+	cr_assert(run(v, clipped, n, NULL) & HAV_FLAG_CLIPPING, "16-bit rail clipping missed");
+	hav_validity_destroy(v);
+	free(fr);
+	free(clipped);
+}
+
 Test(validity, underload_far_below_full_scale)
 {
 	size_t n = 20000;
