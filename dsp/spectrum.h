@@ -51,7 +51,8 @@ int hav_spectrum_fftw_save(const char *wisdom_path);
 typedef struct hav_spectrum hav_spectrum;
 
 /**
- * Plan the FFT and lay out the bands (allocates; not real-time).
+ * Plan the FFT and lay out the bands (allocates; not real-time). The FFTW planner is not
+ * thread-safe: create (and destroy) spectrum and tracker objects from one thread at a time.
  * @return the object at rest, or NULL with errno = EINVAL (bad config) or ENOMEM
  */
 hav_spectrum *hav_spectrum_create(const hav_spectrum_config *c);

@@ -16,11 +16,16 @@
                                   (2nd smallest of 8 exponential bins each; Monte Carlo) */
 #define LEAK_DB (-30.0)        /* a sub-multiple peak must be within 30 dB of the strongest
                                   harmonic: Hann sidelobes 2.7 bins away are below -36 dB */
+#define SIDE_DB (-45.0)        /* any significant harmonic must be within 45 dB of the
+                                  strongest: Hann sidelobes 5.4 bins (the nearest a harmonic
+                                  position gets to another line for f0 >= 25 Hz at 256 ms,
+                                  with the +-1 bin search) from a line are below -54 dB, so
+                                  in a clean signal leakage is not taken for a line */
 
 struct hav_tracker {
 	hav_tracker_config c;
 	size_t L, hop, nb, kmax;
-	double df, thr, leak;
+	double df, thr, leak, side;
 	float *ring;
 	size_t wpos;
 	uint64_t total;         /* samples seen */
@@ -104,6 +109,7 @@ hav_tracker *hav_tracker_create(const hav_tracker_config *c)
 	}
 	t->thr = pow(10.0, c->snr_min_db / 10.0);
 	t->leak = pow(10.0, LEAK_DB / 10.0);
+	t->side = pow(10.0, SIDE_DB / 10.0);
 	t->ring = calloc(t->L, sizeof *t->ring);
 	t->win = malloc(t->L * sizeof *t->win);
 	t->P = calloc(t->kmax + FLOOR_OUT + 1, sizeof *t->P);
@@ -183,27 +189,30 @@ static void local_floor(hav_tracker *t)
 	}
 }
 
-/* Strongest of the three bins around frequency f_hz (1..kmax); 0 if out of range. */
+/* The stronger of the two bins bracketing frequency f_hz (2..kmax-1); 0 if out of range. A
+ * candidate within a quarter bin of a line at every harmonic (the search grid guarantees it)
+ * brackets the line's peak bin; a wrong candidate only reaches its main-lobe skirt. */
 static size_t peak_near(const hav_tracker *t, double f_hz)
 {
-	long kc = lround(f_hz / t->df);
-	if (kc < 2 || (size_t)kc + 1 > t->kmax)
+	double pos = f_hz / t->df;
+	if (!(pos >= 2.0) || pos + 2.0 > (double)t->kmax)
 		return 0;
-	size_t k = (size_t)kc;
-	if (t->P[k - 1] > t->P[k])
-		k = k - 1;
-	if (t->P[(size_t)kc + 1] > t->P[k])
-		k = (size_t)kc + 1;
-	return k;
+	size_t k = (size_t)pos;
+	return t->P[k + 1] > t->P[k] ? k + 1 : k;
 }
 
-static int significant(const hav_tracker *t, size_t k) { return k && t->P[k] >= t->thr * t->fl[k]; }
+/* Power SNR over the local floor above the significance level, and not mere leakage of the
+ * strongest harmonic p_ref of the candidate. */
+static int significant(const hav_tracker *t, size_t k, double p_ref)
+{
+	return k && t->P[k] >= t->thr * t->fl[k] && t->P[k] >= t->side * p_ref;
+}
 
 /* A real spectral line at k: significant, a local maximum, and not Hann leakage of a line
  * far stronger (p_ref: strongest harmonic of the candidate). */
 static int is_line(const hav_tracker *t, size_t k, double p_ref)
 {
-	return significant(t, k) && t->P[k] >= t->P[k - 1] && t->P[k] >= t->P[k + 1] &&
+	return significant(t, k, p_ref) && t->P[k] >= t->P[k - 1] && t->P[k] >= t->P[k + 1] &&
 	       t->P[k] >= t->leak * p_ref;
 }
 
@@ -278,14 +287,14 @@ static double octave_fix(const hav_tracker *t, double f)
 /* Weighted mean of the Hann-Jacobsen interpolated harmonics of f; 0 when none. */
 static double refine(const hav_tracker *t, double f, int *nsig, double *snr_max)
 {
-	double sw = 0.0, swf = 0.0;
+	double sw = 0.0, swf = 0.0, pref = strongest(t, f);
 	*nsig = 0;
 	*snr_max = 0.0;
 	for (int h = 1; h <= t->c.n_harm; h++) {
 		size_t k = peak_near(t, h * f);
 		if (!k)
 			break;
-		if (!significant(t, k))
+		if (!significant(t, k, pref))
 			continue;
 		double snr = t->P[k] / t->fl[k];
 		(*nsig)++;

@@ -25,7 +25,8 @@
  * give -6 delta / 12), and f_op = sum_h w_h f_h / h / sum_h w_h with w_h = h^2 SNR_h (the
  * variance of f_h/h goes as 1/(h^2 SNR_h)).
  * Validity is honest: a lock is acquired on at least two significant harmonics (power SNR
- * over the local floor >= snr_min_db) and kept on two, or on one at snr_min_db + 12 dB in the
+ * over the local floor >= snr_min_db, and within 45 dB of the strongest, so Hann leakage of a
+ * clean line is not a line) and kept on two, or on one at snr_min_db + 12 dB in the
  * family of the last value, so a stopped drill, broadband noise or a low SNR gives valid = 0
  * and f_hz = NaN. Continuity gate: a relative jump larger than `gate` from the last valid value
  * (or a fresh lock) is reported invalid until `confirm` consecutive updates agree within the
@@ -69,7 +70,8 @@ typedef struct hav_tracker_estimate {
 typedef struct hav_tracker hav_tracker;
 
 /**
- * Plan the FFT (allocates; not real-time).
+ * Plan the FFT (allocates; not real-time; FFTW planning: one thread at a time, see
+ * hav_spectrum_create).
  * @return the tracker at rest, or NULL with errno = EINVAL (bad config) or ENOMEM
  */
 hav_tracker *hav_tracker_create(const hav_tracker_config *c);

@@ -455,3 +455,31 @@ Test(tracker, strided_input)
 	free(fr);
 	free_signal(&s);
 }
+
+/* The Hann-corrected Jacobsen interpolation is exact for clean lines: a noise-free two-harmonic
+ * signal anywhere in 25..60 Hz (every sub-bin position) is located within 10 mHz (an
+ * uncorrected or rectangular-window estimator is off by up to ~0.1 bin = 0.4 Hz here), and
+ * Hann leakage of the clean lines is not taken for harmonics. */
+Test(tracker, sub_bin_interpolation_is_unbiased)
+{
+	size_t n = (size_t)(1.0 * FS);
+	float *x = malloc(n * sizeof *x);
+	double worst = 0.0;
+	for (int k = 0; k <= 94; k++) {
+		double f = 25.0 + 0.37 * k;
+		for (size_t i = 0; i < n; i++) {
+			double ph = 2.0 * M_PI * f * (double)i / FS;
+			x[i] = (float)(50.0 * sin(ph + 0.4) + 16.0 * sin(2.0 * ph + 1.1));
+		}
+		hav_tracker *t = make_tracker(0.0);
+		hav_tracker_execute(t, x, n, NULL, 0);
+		hav_tracker_estimate e;
+		hav_tracker_last(t, &e);
+		cr_assert_eq(e.valid, 1, "f %.2f not detected", f);
+		worst = fmax(worst, fabs(e.f_hz - f));
+		hav_tracker_destroy(t);
+	}
+	cr_log_info("clean two-line signal, 25..59.8 Hz: worst error %.5f Hz", worst);
+	HAV_CHECK_DELTA(worst, 0.0, 0.01, "(Hz)");
+	free(x);
+}
