@@ -11,6 +11,7 @@ BUILD        ?= build
 OPTIMIZATION ?= -O2
 CC           ?= cc
 PYTHON       ?= /usr/bin/python3
+DATADIR      ?= $(PREFIX)/share/havtune
 
 WARN   = -std=c11 -Wall -Wextra -Wconversion -Wshadow -Wstrict-prototypes -Wmissing-prototypes
 ifneq ($(CI),)
@@ -19,7 +20,8 @@ endif
 PKGS      = fftw3 sndfile inih
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
-CPPFLAGS += -D_GNU_SOURCE -Idsp -Iclients/common -Itests/support -I$(BUILD)/gen
+CPPFLAGS += -D_GNU_SOURCE -Idsp -Iclients/common -Itests/support -I$(BUILD)/gen \
+	    -DHAV_DATADIR=\"$(DATADIR)\"
 CFLAGS   ?= $(OPTIMIZATION) -g
 CFLAGS   += $(WARN) $(PKG_CFLAGS) -MMD -MP -pthread
 LDLIBS   += $(PKG_LIBS) -lm -pthread
@@ -72,12 +74,12 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(LIBCLI) $(LIBDSP)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
-# `make run`: until the daemon lands, replay the project's own demo recording.
+# A demo recording made by the project's own twin (havsim), not downloaded.
 DEMO := $(BUILD)/demo/drill-demo.wav
 demo: $(DEMO)
-$(DEMO): tests/support/gen_recording.py
+$(DEMO): $(BUILD)/bin/havsim scenarios/demo.ini
 	@mkdir -p $(@D)
-	$(PYTHON) tests/support/gen_recording.py --seed 7 --duration 60 --fs 10000 --out $@
+	$(BUILD)/bin/havsim run --scenario scenarios/demo.ini --seed 7 --out $@
 
 run: deps
 	@$(MAKE) --no-print-directory all $(DEMO)
@@ -99,11 +101,13 @@ asan:
 		LDFLAGS="-fsanitize=address,undefined" check
 
 install: $(PROGS)
-	install -d $(DESTDIR)$(PREFIX)/bin
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(DATADIR)/scenarios
 	install -m 0755 $(PROGS) $(DESTDIR)$(PREFIX)/bin/
+	install -m 0644 scenarios/*.ini $(DESTDIR)$(DATADIR)/scenarios/
 
 uninstall:
 	rm -f $(PROGS:$(BUILD)/bin/%=$(DESTDIR)$(PREFIX)/bin/%)
+	rm -rf $(DESTDIR)$(DATADIR)
 
 clean:
 	rm -rf $(BUILD)
