@@ -66,7 +66,7 @@ done
 import json, math, sys
 rx, c2, c3, hz, win, idle, nprod, rss, span, b50, b99, drops = sys.argv[1:]
 c2, c3, hz, win, idle, nprod, span = float(c2), float(c3), float(hz), float(win), float(idle), int(nprod), float(span)
-lat = []
+lat, worst = [], []
 for line in open(rx):
     try:
         o = json.loads(line)
@@ -74,6 +74,8 @@ for line in open(rx):
         continue
     if o["device_id"].startswith("bench-") and o["sample_t_ns"] > 0 and o["span_index"] > 0:
         lat.append((o["rx_mono_ns"] - o["sample_t_ns"]) / 1e3)
+        worst.append((lat[-1], o["device_id"], o["span_index"]))
+worst.sort(reverse=True)
 lat.sort()
 def pct(q):
     return lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] if lat else float("nan")
@@ -81,7 +83,7 @@ p50, p99, mx = pct(0.5), pct(0.99), (lat[-1] if lat else float("nan"))
 busy = (c3 - c2) / hz / win * 100
 per = (busy - idle) / nprod
 print("end-to-end latency, last sample of a span -> exposure received (%d samples, %d streams):" % (len(lat), nprod))
-print("  p50 %.0f us  p99 %.0f us  max %.0f us" % (p50, p99, mx))
+print("  p50 %.0f us  p99 %.0f us  max %.0f us; worst: %s" % (p50, p99, mx, ", ".join("%.0f us (%s span %d)" % w for w in worst[:3])))
 print("  from the span's first sample: p99 %.1f ms (target <= block %.0f ms + 1 ms)" % (span * 1e3 + p99 / 1e3, span * 1e3))
 try:
     print("  vs ddsperf ping-pong: p50 x%.1f  p99 x%.1f" % (p50 / float(b50), p99 / float(b99)))

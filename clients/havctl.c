@@ -57,7 +57,7 @@ static void flags_json(hav_json *j, const char *key, unsigned flags)
 	hav_json_end(j);
 }
 
-static void print_sample(int t, const void *s, int json, int stamp)
+static void print_sample(int t, const void *s, int json, int stamp, unsigned long long rx_ns)
 {
 	hav_json j;
 
@@ -152,7 +152,7 @@ static void print_sample(int t, const void *s, int json, int stamp)
 		hav_json_str(&j, "devices", x->devices);
 	}
 	if (stamp)
-		hav_json_int(&j, "rx_mono_ns", (long long)mono_ns());
+		hav_json_int(&j, "rx_mono_ns", (long long)rx_ns);
 	hav_json_end(&j);
 }
 
@@ -198,6 +198,7 @@ static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, 
 		dds_waitset_wait(ws, NULL, 0, DDS_SECS(1) < (dds_duration_t)(left * 1e9)
 						      ? DDS_SECS(1) : (dds_duration_t)(left * 1e9));
 		n = dds_take(rd, buf, si, 16, 16);
+		unsigned long long rx_ns = mono_ns(); /* receipt: one stamp per take */
 		for (int i = 0; i < n && (count <= 0 || got < count); i++) {
 			if (!si[i].valid_data)
 				continue;
@@ -214,7 +215,7 @@ static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, 
 				}
 				continue;
 			}
-			print_sample(t, buf[i], json, stamp);
+			print_sample(t, buf[i], json, stamp, rx_ns);
 			got++;
 		}
 		if (n > 0)

@@ -3,6 +3,7 @@
 // allocation, no logging, no locks shared with other threads, no DDS.
 #include <errno.h>
 #include <math.h>
+#include <poll.h>
 #include <pthread.h>
 #include <sched.h>
 #include <stdlib.h>
@@ -98,8 +99,10 @@ hav_engine *hav_engine_create(double period_ms)
 		errno = err;
 		return NULL;
 	}
-	for (int i = 0; i < HAV_ENGINE_SLOTS; i++)
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
 		e->slot[i].s.sock = -1;
+		e->slot[i].s.doorbell = -1;
+	}
 	return e;
 }
 
@@ -192,31 +195,53 @@ static void *hav_rt_main(void *arg)
 {
 	hav_engine *e = arg;
 	const uint64_t period = (uint64_t)(e->period_ms * 1e6);
+	struct pollfd pfd[HAV_ENGINE_SLOTS];
 	struct timespec ts;
-	uint64_t next = hav_mono_ns(), now, late, work;
+	uint64_t next = hav_mono_ns() + period, now, late, work, v;
 	int stall;
 
 	while (!atomic_load_explicit(&e->stop, memory_order_acquire)) {
-		int pushed = 0;
+		int pushed = 0, rung = 0;
+		nfds_t nfd = 0;
 
-		next += period;
-		ts.tv_sec = (time_t)(next / UINT64_C(1000000000));
-		ts.tv_nsec = (long)(next % UINT64_C(1000000000));
-		while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
-			;
+		/* Sleep until the next period or until a producer rings at the end of a span. */
+		for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
+			hav_slot *sl = &e->slot[i];
+			if (!sl->is_sim && sl->s.doorbell >= 0 &&
+			    atomic_load_explicit(&sl->state, memory_order_acquire) == HAV_SLOT_ACTIVE)
+				pfd[nfd++] = (struct pollfd){.fd = sl->s.doorbell, .events = POLLIN};
+		}
 		now = hav_mono_ns();
-		late = now > next ? now - next : 0;
-		atomic_fetch_add_explicit(&e->late_hist[late / HAV_LATE_BUCKET_NS < HAV_LATE_BUCKETS
-							? late / HAV_LATE_BUCKET_NS
-							: HAV_LATE_BUCKETS],
-					  1, memory_order_relaxed);
-		if (late > atomic_load_explicit(&e->late_max_ns, memory_order_relaxed))
-			atomic_store_explicit(&e->late_max_ns, late, memory_order_relaxed);
+		if (now < next) {
+			ts.tv_sec = (time_t)((next - now) / UINT64_C(1000000000));
+			ts.tv_nsec = (long)((next - now) % UINT64_C(1000000000));
+			rung = ppoll(pfd, nfd, &ts, NULL) > 0;
+			now = hav_mono_ns();
+		}
+		if (rung) {
+			for (nfds_t k = 0; k < nfd; k++)
+				if ((pfd[k].revents & POLLIN) && read(pfd[k].fd, &v, sizeof v) < 0) {
+				}
+		} else {
+			late = now > next ? now - next : 0;
+			atomic_fetch_add_explicit(
+				&e->late_hist[late / HAV_LATE_BUCKET_NS < HAV_LATE_BUCKETS
+						      ? late / HAV_LATE_BUCKET_NS : HAV_LATE_BUCKETS],
+				1, memory_order_relaxed);
+			if (late > atomic_load_explicit(&e->late_max_ns, memory_order_relaxed))
+				atomic_store_explicit(&e->late_max_ns, late, memory_order_relaxed);
+			if (late > period)
+				atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);
+			next += period;
+			if (late > 10 * period)
+				next = now + period; /* do not try to catch up a long stall */
+		}
 		/* Test hook (test.hooks = true, SIGUSR2): stop making progress so that the
 		 * watchdog pings stop; never enabled in production. */
 		if ((stall = atomic_exchange_explicit(&e->stall_s, 0, memory_order_acq_rel)) > 0) {
 			sleep((unsigned)stall);
-			next = hav_mono_ns();
+			now = hav_mono_ns();
+			next = now + period;
 		}
 		for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
 			hav_slot *sl = &e->slot[i];
@@ -246,15 +271,13 @@ static void *hav_rt_main(void *arg)
 		}
 		if (pushed) {
 			uint64_t one = 1;
-			/* eventfd write: non-blocking, the only system call of the pass */
+			/* eventfd write: non-blocking */
 			if (write(e->wake_fd, &one, sizeof one) < 0) {
 			}
 		}
 		work = hav_mono_ns() - now;
-		if (work > period || late > period)
+		if (work > period)
 			atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);
-		if (late > 10 * period)
-			next = hav_mono_ns(); /* do not try to catch up a long stall */
 		atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
 	}
 	/* Leave no slot waiting for an acknowledgement. */

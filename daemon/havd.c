@@ -227,7 +227,7 @@ static void hav_accept(struct hav_daemon *d)
 
 		if (rc < 0) {
 			hav_warn("producer refused: %s", err);
-			hav_ingest_reply(conn, rc, 0, err);
+			hav_ingest_reply(conn, rc, 0, err, -1);
 			close(conn);
 			d->rejected++;
 			continue;
@@ -260,13 +260,16 @@ static void hav_accept(struct hav_daemon *d)
 		}
 		if (rc < 0) {
 			hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
-			hav_ingest_reply(conn, rc, 0, err);
+			hav_ingest_reply(conn, rc, 0, err, -1);
 			hav_ingest_close(&s);
 			d->rejected++;
 			continue;
 		}
+		if (hav_ingest_doorbell(&s, (uint32_t)lround(d->cfg.span_s * s.g.fs_hz)) < 0)
+			hav_warn("producer pid %d (%s): no doorbell (%s): polled", (int)s.g.pid,
+				 s.g.device_id, strerror(errno));
 		sl->s = s;
-		if (hav_ingest_reply(conn, 0, idx, "attached") < 0) {
+		if (hav_ingest_reply(conn, 0, idx, "attached", s.doorbell) < 0) {
 			hav_warn("producer pid %d (%s): reply failed", (int)s.g.pid, s.g.device_id);
 			atomic_store(&sl->state, HAV_SLOT_DETACHED);
 			hav_slot_release(d, sl);

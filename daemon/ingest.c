@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -142,6 +143,7 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 
 	memset(s, 0, sizeof *s);
 	s->sock = -1;
+	s->doorbell = -1;
 	if (getsockopt(conn, SOL_SOCKET, SO_PEERCRED, &cred, &cl) < 0) {
 		snprintf(err, errlen, "SO_PEERCRED: %s", strerror(errno));
 		return -errno;
@@ -250,9 +252,12 @@ fail_fd:
 	return e;
 }
 
-int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg)
+int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg, int doorbell)
 {
+	union { char buf[CMSG_SPACE(sizeof(int))]; struct cmsghdr align; } u;
 	hav_shm_reply rep;
+	struct iovec iov = {.iov_base = &rep, .iov_len = sizeof rep};
+	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1};
 
 	memset(&rep, 0, sizeof rep);
 	rep.magic = (uint32_t)HAV_SHM_MAGIC;
@@ -260,8 +265,30 @@ int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg)
 	rep.status = status;
 	rep.slot = slot;
 	snprintf(rep.message, sizeof rep.message, "%s", msg ? msg : "");
-	return send(conn, &rep, sizeof rep, MSG_NOSIGNAL | MSG_DONTWAIT) == (ssize_t)sizeof rep
-		       ? 0 : -errno;
+	if (doorbell >= 0) {
+		struct cmsghdr *cm;
+		memset(u.buf, 0, sizeof u.buf);
+		m.msg_control = u.buf;
+		m.msg_controllen = sizeof u.buf;
+		cm = CMSG_FIRSTHDR(&m);
+		cm->cmsg_level = SOL_SOCKET;
+		cm->cmsg_type = SCM_RIGHTS;
+		cm->cmsg_len = CMSG_LEN(sizeof(int));
+		memcpy(CMSG_DATA(cm), &doorbell, sizeof(int));
+	}
+	return sendmsg(conn, &m, MSG_NOSIGNAL | MSG_DONTWAIT) == (ssize_t)sizeof rep ? 0 : -errno;
+}
+
+int hav_ingest_doorbell(hav_ingest_stream *s, uint32_t span_frames)
+{
+	if (!span_frames)
+		return -EINVAL;
+	s->doorbell = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+	if (s->doorbell < 0)
+		return -errno;
+	s->span_frames = span_frames;
+	atomic_store_explicit(&s->cons->wake_idx, span_frames, memory_order_release);
+	return 0;
 }
 
 uint64_t hav_ingest_pending(const hav_ingest_stream *s)
@@ -318,6 +345,10 @@ ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max)
 	s->ridx += n;
 	s->frames += n;
 	atomic_store_explicit(&s->cons->read_idx, s->ridx, memory_order_release);
+	if (s->span_frames)
+		atomic_store_explicit(&s->cons->wake_idx,
+				      (s->ridx / s->span_frames + 1) * s->span_frames,
+				      memory_order_release);
 	if (s->fault != HAV_INGEST_OK)
 		return -EPROTO;
 	return (ssize_t)n;
@@ -353,6 +384,9 @@ void hav_ingest_close(hav_ingest_stream *s)
 	}
 	if (s->sock >= 0)
 		close(s->sock);
+	if (s->doorbell >= 0)
+		close(s->doorbell);
 	s->map = NULL;
 	s->sock = -1;
+	s->doorbell = -1;
 }

@@ -42,6 +42,8 @@ typedef struct hav_ingest_stream {
 	uint64_t frames;            /**< frames consumed */
 	uint64_t nonfinite;         /**< samples replaced by NaN (non-finite, > HAV_SHM_ABS_MAX, fault) */
 	uint64_t last_t_ns;         /**< t_ns of the last frame read */
+	int doorbell;               /**< eventfd the producer rings at span ends, or -1 */
+	uint32_t span_frames;       /**< frames per processing span (for cons.wake_idx), or 0 */
 	enum hav_ingest_fault fault;/**< set by hav_ingest_read when it returns -EPROTO */
 	uint64_t fault_at;          /**< index where the fault was seen */
 } hav_ingest_stream;
@@ -66,12 +68,20 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen);
 
 /**
  * Answer a hello.
- * @param status  0 accepted or a negative errno
- * @param slot    havd's stream number
- * @param msg     one line (truncated to 111 bytes)
+ * @param status    0 accepted or a negative errno
+ * @param slot      havd's stream number
+ * @param msg       one line (truncated to 111 bytes)
+ * @param doorbell  eventfd handed to the producer (-1: none)
  * @return 0 or -errno
  */
-int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg);
+int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg, int doorbell);
+
+/**
+ * Create the stream's doorbell (an eventfd) and arm it for spans of span_frames frames.
+ * @param span_frames  frames per processing span, >= 1
+ * @return 0 or -errno (the stream then works by polling)
+ */
+int hav_ingest_doorbell(hav_ingest_stream *s, uint32_t span_frames);
 
 /**
  * Copy up to max frames out of the ring into HAV_CH_COUNT-float frames and release them to the

@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <math.h>
 #include <poll.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -352,7 +353,25 @@ static void *hav_pub_main(void *arg)
 
 int hav_publisher_start(hav_publisher *p)
 {
-	return -pthread_create(&p->th, NULL, hav_pub_main, p);
+	pthread_attr_t attr;
+	struct sched_param sp = {.sched_priority = p->cfg.rt_priority - 1};
+	int rc;
+
+	/* Just below the RT thread when permitted: a prompt hand-off to DDS keeps the
+	 * sample-to-subscriber latency down; DDS calls stay off the RT thread itself. */
+	pthread_attr_init(&attr);
+	if (sp.sched_priority > 0) {
+		pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
+		pthread_attr_setschedpolicy(&attr, SCHED_FIFO);
+		pthread_attr_setschedparam(&attr, &sp);
+	}
+	rc = pthread_create(&p->th, &attr, hav_pub_main, p);
+	if (rc == EPERM) {
+		pthread_attr_setinheritsched(&attr, PTHREAD_INHERIT_SCHED);
+		rc = pthread_create(&p->th, &attr, hav_pub_main, p);
+	}
+	pthread_attr_destroy(&attr);
+	return -rc;
 }
 
 int hav_publisher_ready(hav_publisher *p)

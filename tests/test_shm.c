@@ -47,7 +47,9 @@ static void *server_main(void *arg)
 	sv->rc = hav_ingest_attach(conn, &sv->s, sv->err, sizeof sv->err);
 	if (sv->rc == 0 && sv->refuse)
 		sv->rc = sv->refuse;
-	hav_ingest_reply(conn, sv->rc, 0, sv->rc ? sv->err : "attached");
+	if (sv->rc == 0)
+		hav_ingest_doorbell(&sv->s, 100);
+	hav_ingest_reply(conn, sv->rc, 0, sv->rc ? sv->err : "attached", sv->rc ? -1 : sv->s.doorbell);
 	if (sv->rc < 0) {
 		if (sv->s.map)
 			hav_ingest_close(&sv->s);
@@ -220,6 +222,32 @@ Test(shm, bad_sequence_is_a_fault_after_the_good_frames)
 	cr_assert_eq(sv.s.fault, HAV_INGEST_BAD_SEQ);
 	cr_assert_eq(sv.s.fault_at, 5u);
 	cr_assert_eq(sv.s.frames, 5u, "frames before the bad one were taken");
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
+
+Test(shm, doorbell_rings_at_span_ends_only)
+{
+	struct server sv;
+	float in[6 * 250], out[6 * 250];
+	hav_producer *p;
+	uint64_t v = 0;
+
+	server_start(&sv);
+	p = attach(&sv, "dev-J", 1024, 0x3f);
+	cr_assert(p);
+	cr_assert(sv.s.doorbell >= 0);
+	frames_fill(in, 250, 0.0f);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 99, 0), 99);
+	cr_assert_eq(read(sv.s.doorbell, &v, sizeof v), -1, "no span complete yet");
+	cr_assert_eq(hav_producer_write(p, in, NULL, 1, 0), 1);
+	cr_assert_eq(read(sv.s.doorbell, &v, sizeof v), (ssize_t)sizeof v);
+	cr_assert_eq(v, 1u);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 250), 100);
+	cr_assert_eq(hav_producer_write(p, in, NULL, 250, 0), 250); /* crosses 200 (and 300) */
+	cr_assert_eq(read(sv.s.doorbell, &v, sizeof v), (ssize_t)sizeof v);
+	cr_assert_eq(hav_ingest_read(&sv.s, out, 250), 250);
+	cr_assert_eq(read(sv.s.doorbell, &v, sizeof v), -1);
 	hav_producer_detach(p);
 	server_stop(&sv);
 }

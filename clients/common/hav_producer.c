@@ -2,8 +2,6 @@
 // Producer side of the havd shared-memory ingest (see hav_producer.h, hav_shm_abi.h).
 #include <errno.h>
 #include <fcntl.h>
-#include <math.h>
-#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -27,6 +25,7 @@ struct hav_producer {
 	uint64_t widx;        /* private copy of write_idx */
 	uint64_t last_check_ns;
 	int gone;
+	int doorbell;         /* eventfd from havd, or -1 */
 };
 
 static uint64_t hav_now_ns(void)
@@ -168,6 +167,22 @@ static int hav_send_hello(int sock, int memfd, uint64_t size)
 	return sendmsg(sock, &m, MSG_NOSIGNAL) == (ssize_t)sizeof h ? 0 : -errno;
 }
 
+static ssize_t hav_recv_reply(int sock, hav_shm_reply *rep, int *doorbell)
+{
+	union { char buf[CMSG_SPACE(sizeof(int))]; struct cmsghdr align; } u;
+	struct iovec iov = {.iov_base = rep, .iov_len = sizeof *rep};
+	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1, .msg_control = u.buf,
+			   .msg_controllen = sizeof u.buf};
+	struct cmsghdr *cm;
+	ssize_t r = recvmsg(sock, &m, MSG_CMSG_CLOEXEC);
+
+	for (cm = CMSG_FIRSTHDR(&m); r >= 0 && cm; cm = CMSG_NXTHDR(&m, cm))
+		if (cm->cmsg_level == SOL_SOCKET && cm->cmsg_type == SCM_RIGHTS &&
+		    cm->cmsg_len >= CMSG_LEN(sizeof(int)))
+			memcpy(doorbell, CMSG_DATA(cm), sizeof(int));
+	return r;
+}
+
 hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_t errlen)
 {
 	hav_producer *p = NULL;
@@ -194,6 +209,7 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
 		goto fail;
 	}
 	p->sock = -1;
+	p->doorbell = -1;
 	memfd = memfd_create("havd-ring", MFD_CLOEXEC | MFD_ALLOW_SEALING);
 	if (memfd < 0 || ftruncate(memfd, (off_t)size) < 0) {
 		e = -errno;
@@ -243,7 +259,7 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
 		snprintf(err, errlen, "%s: send: %s", path, strerror(-e));
 		goto fail_sock;
 	}
-	r = recv(p->sock, &rep, sizeof rep, 0);
+	r = hav_recv_reply(p->sock, &rep, &p->doorbell);
 	if (r != (ssize_t)sizeof rep || rep.magic != (uint32_t)HAV_SHM_MAGIC ||
 	    rep.type != HAV_SHM_MSG_REPLY) {
 		e = r < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) ? -ETIMEDOUT : -EPROTO;
@@ -262,6 +278,8 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
 	return p;
 
 fail_sock:
+	if (p->doorbell >= 0)
+		close(p->doorbell);
 	close(p->sock);
 fail_map:
 	munmap(p->map, size);
@@ -315,6 +333,14 @@ ssize_t hav_producer_write(hav_producer *p, const float *frames, const uint64_t 
 	}
 	p->widx += take;
 	atomic_store_explicit(&p->prod->write_idx, p->widx, memory_order_release);
+	if (take && p->doorbell >= 0) {
+		uint64_t wake = atomic_load_explicit(&p->cons->wake_idx, memory_order_acquire);
+		uint64_t one = 1;
+		/* wrap-safe "old < wake <= new": a span completed in this write */
+		if (wake - (p->widx - take) - 1 < (uint64_t)take &&
+		    write(p->doorbell, &one, sizeof one) < 0) {
+		}
+	}
 	atomic_store_explicit(&p->prod->heartbeat_ns, now, memory_order_relaxed);
 	if (take < n)
 		atomic_fetch_add_explicit(&p->prod->dropped, (uint64_t)(n - take), memory_order_relaxed);
@@ -370,6 +396,8 @@ int hav_producer_detach(hav_producer *p)
 	if (!p->gone && send(p->sock, &bye, sizeof bye, MSG_NOSIGNAL | MSG_DONTWAIT) < 0)
 		rc = -errno;
 	close(p->sock);
+	if (p->doorbell >= 0)
+		close(p->doorbell);
 	munmap(p->map, p->size);
 	free(p);
 	return rc;

@@ -25,6 +25,12 @@
  * F_SEAL_SEAL) in SCM_RIGHTS; havd answers one struct hav_shm_reply. The connection then stays
  * open for the life of the stream: its hang-up tells each side that the other has gone. A clean
  * detach sends HAV_SHM_MSG_BYE first, so havd can tell a detach from a crash.
+ *
+ * Doorbell: havd's reply carries an eventfd in SCM_RIGHTS and keeps cons.wake_idx at the
+ * index whose frame completes its next processing span. A producer whose write moves
+ * write_idx from below wake_idx to at or above it writes 1 to the eventfd, so havd processes
+ * the span at once instead of at its next poll (1 ms by default). The doorbell is optional on
+ * both sides: without it havd polls.
  */
 
 #include <stdalign.h>
@@ -90,6 +96,7 @@ typedef struct hav_shm_cons {
 	alignas(HAV_SHM_CACHELINE) _Atomic uint64_t read_idx; /**< frames consumed */
 	_Atomic uint64_t heartbeat_ns; /**< CLOCK_MONOTONIC at havd's last pass over the ring, ns */
 	_Atomic uint32_t state;        /**< enum hav_shm_cons_state */
+	_Atomic uint64_t wake_idx;     /**< ring the doorbell when write_idx reaches this */
 } hav_shm_cons;
 
 /** What havd says about a stream in cons.state. */
@@ -116,7 +123,7 @@ typedef struct hav_shm_hello {
 	uint64_t size;     /**< memfd size, bytes */
 } hav_shm_hello;
 
-/** havd -> producer. */
+/** havd -> producer, with the doorbell eventfd in SCM_RIGHTS when accepted. */
 typedef struct hav_shm_reply {
 	uint32_t magic;    /**< (uint32_t)HAV_SHM_MAGIC */
 	uint32_t type;     /**< HAV_SHM_MSG_REPLY */
