@@ -483,3 +483,51 @@ Test(tracker, sub_bin_interpolation_is_unbiased)
 	HAV_CHECK_DELTA(worst, 0.0, 0.01, "(Hz)");
 	free(x);
 }
+
+/* A working day in 20 s: idle, start-up ramp, collaring at 0.7 f_op, +-10 % wander, a piezo
+ * DC-shift artefact (200 m/s² decaying over 0.3 s): no octave error, the accuracy target kept
+ * while running above the search floor. */
+Test(tracker, realistic_profile_with_dc_shift, .timeout = 30)
+{
+	hav_drill_profile p;
+	hav_drill_profile_default(&p, FS, 77);
+	p.idle_s = 1.0;
+	p.ramp_s = 3.0;
+	p.collar_s = 3.0;
+	p.collar_ratio = 0.7;
+	p.wander = 0.1;
+	p.wander_period_s = 8.0;
+	p.dc_t_s = 8.0;
+	p.dc_amp = 200.0;
+	p.dc_tau_s = 0.3;
+	set_snr(&p, 20.0);
+	sig s = make_signal(&p, 20.0);
+	hav_tracker *t = make_tracker(0.0);
+	size_t cap = s.n / hav_tracker_hop(t) + 2, running = 0, valid = 0, octave = 0;
+	hav_tracker_estimate *e = malloc(cap * sizeof *e);
+	size_t m = hav_tracker_execute(t, s.z, s.n, e, cap);
+	double se = 0.0;
+	for (size_t j = 0; j < m; j++) {
+		double truth = s.fsm[(size_t)llround(e[j].t_center_s * FS)];
+		if (truth < 21.0)
+			continue;
+		running++;
+		if (!e[j].valid)
+			continue;
+		valid++;
+		double err = e[j].f_hz - truth;
+		if (fabs(err) > 0.2 * truth)
+			octave++;
+		else
+			se += err * err;
+	}
+	double rms = sqrt(se / (double)(valid - octave));
+	cr_log_info("realistic: %zu running windows, %zu valid, %zu octave, rms %.4f Hz", running,
+		    valid, octave, rms);
+	cr_assert_eq(octave, 0);
+	cr_assert_geq(valid, running * 98 / 100);
+	HAV_CHECK_DELTA(rms, 0.0, 0.05, "(Hz)");
+	free(e);
+	hav_tracker_destroy(t);
+	free_signal(&s);
+}
