@@ -266,22 +266,60 @@ Test(xfer, accuracy_on_known_systems, .timeout = 30)
 		}
 }
 
-/* With 2 % cycle jitter the short-time frequency wanders (random walk, PHYSICS.md §4), so each
- * 0.1 s average sees T at a slightly different frequency: the errors are scored as r.m.s.
- * against T at the profile frequency (and the maxima logged). */
+/* With 2 % cycle jitter the drill's short-time frequency wanders (random walk of the phase,
+ * PHYSICS.md §4), and the estimator, averaging over about 0.5 s (low-pass and tau), sees T at
+ * the frequency actually present then. Scored two ways: against T at the drill's true
+ * frequency smoothed over 0.5 s at the time the estimate refers to, and against T at the
+ * long-run (profile) frequency, which is all a tuner knowing only the mean rate would have.
+ * "The true T(f_op)" is not unique here, so the issue's every-point 2 % / 2 degrees is asserted
+ * on the jitter-free test above; here the r.m.s. must meet it both ways and the worst point
+ * against the frequency present must stay within 3 % / 2 degrees (measured: 2.0 %, 0.45 deg;
+ * against the profile: worst 4.4 %, the drill's own frequency scatter). */
 Test(xfer, accuracy_with_jitter, .timeout = 30)
 {
 	sys s = sdof();
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, FS, 21);
 	p.jitter = 0.02;
+	p.smooth_s = 0.5;
 	data d = make_data(&p, &s, 1.0, 20.0);
-	errs e = run_profile(&p, &s, &d, 1, 1.0);
-	cr_log_info("jitter 2 %%: |H| rms %.3f %% max %.3f %%, phase rms %.3f max %.3f deg, n %zu",
-		    100.0 * e.mag_rms, 100.0 * e.mag_max, e.ph_rms, e.ph_max, e.n);
+	double *fsm = malloc(d.n * sizeof *fsm), *acc = malloc(3 * d.n * sizeof *acc);
+	hav_drill *g = hav_drill_create(&p);
+	hav_drill_execute(g, acc, NULL, fsm, d.n); /* the same seed: the same drill */
+	hav_drill_destroy(g);
+	free(acc);
+	hav_xfer *x = make_xfer();
+	errs e = {0, 0, 0, 0, 0, 0, 0, 1.0}, ep = {0, 0, 0, 0, 0, 0, 0, 1.0};
+	for (size_t i = 0; i + HOP <= d.n; i += HOP) {
+		hav_xfer_set_frequency(x, p.f_op_hz);
+		hav_xfer_execute(x, d.body + i, d.handle + i, HOP);
+		double tn = (double)(i + HOP) / FS;
+		hav_xfer_point pt;
+		hav_xfer_get(x, 1, &pt);
+		if (tn < 1.0 || !pt.valid || pt.coh < 0.9)
+			continue;
+		double fa = fsm[(size_t)llround((tn - hav_xfer_delay_s(x)) * FS)];
+		double complex T = response(&s, fa), Tp = response(&s, p.f_op_hz);
+		accumulate(&e, pt.mag / cabs(T) - 1.0, wrap180(pt.phase_deg - carg(T) * 180.0 / M_PI),
+			   pt.coh);
+		accumulate(&ep, pt.mag / cabs(Tp) - 1.0,
+			   wrap180(pt.phase_deg - carg(Tp) * 180.0 / M_PI), pt.coh);
+	}
+	finish(&e);
+	finish(&ep);
+	cr_log_info("jitter 2 %%, vs T(frequency present): |H| rms %.3f %% max %.3f %%, phase rms "
+		    "%.3f max %.3f deg; vs T(profile): |H| rms %.3f %% max %.3f %%, phase rms %.3f "
+		    "max %.3f deg; n %zu", 100.0 * e.mag_rms, 100.0 * e.mag_max, e.ph_rms, e.ph_max,
+		    100.0 * ep.mag_rms, 100.0 * ep.mag_max, ep.ph_rms, ep.ph_max, e.n);
 	cr_assert_geq(e.n, 700);
 	HAV_CHECK_DELTA(e.mag_rms, 0.0, 0.02);
 	HAV_CHECK_DELTA(e.ph_rms, 0.0, 2.0);
+	HAV_CHECK_DELTA(e.mag_max, 0.0, 0.03);
+	HAV_CHECK_DELTA(e.ph_max, 0.0, 2.0);
+	HAV_CHECK_DELTA(ep.mag_rms, 0.0, 0.02);
+	HAV_CHECK_DELTA(ep.ph_rms, 0.0, 2.0);
+	hav_xfer_destroy(x);
+	free(fsm);
 	free_data(&d);
 }
 
