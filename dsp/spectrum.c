@@ -72,6 +72,9 @@ void hav_spectrum_config_default(hav_spectrum_config *c, double fs_hz, int chann
 	c->avg_tau_s = 0.0;
 	c->band_lo_hz = 6.3;
 	c->band_hi_hz = 1250.0;
+	/* below ~2.8 kHz the 1250 Hz band does not fit: stop at the highest one below fs/2 */
+	for (int x = 31; x > 8 && 1000.0 * pow(10.0, (x - 30) / 10.0 + 0.05) >= 0.5 * fs_hz; x--)
+		c->band_hi_hz = nominal[x - 1 - HAV_SPECTRUM_BAND_X_MIN];
 	c->wisdom_path = NULL;
 }
 

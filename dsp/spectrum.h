@@ -33,7 +33,8 @@ typedef struct hav_spectrum_config {
 /**
  * Defaults: segment of about 3.3 s rounded to a power of two (32768 at 10 kHz: 0.31 Hz bins,
  * enough to keep a tone at 6.3 Hz inside its band), linear average, bands 6.3..1250 Hz
- * (PHYSICS.md §1: the Wh band), stride = channels, no wisdom.
+ * (PHYSICS.md §1: the Wh band; below fs = 2.8 kHz up to the highest band under fs/2),
+ * stride = channels, no wisdom.
  * @param c         config to fill (not NULL)
  * @param fs_hz     sample rate, Hz
  * @param channels  number of channels

@@ -104,6 +104,14 @@ Test(spectrum, bad_arguments)
 	b.fs_hz = 2000.0; /* 1250 Hz band above Nyquist */
 	b.nfft = 4096;
 	cr_assert_null(hav_spectrum_create(&b));
+	hav_spectrum_config lo;
+	hav_spectrum_config_default(&lo, 2000.0, 1); /* defaults fit any rate: bands up to 800 Hz */
+	hav_spectrum *sl = hav_spectrum_create(&lo);
+	cr_assert_not_null(sl);
+	double top;
+	cr_assert_eq(hav_spectrum_band(sl, hav_spectrum_band_count(sl) - 1, NULL, &top, NULL, NULL), 0);
+	HAV_CHECK_DELTA(top, 800.0, 0.0);
+	hav_spectrum_destroy(sl);
 	b = c;
 	b.band_hi_hz = 5.0; /* below band_lo */
 	cr_assert_null(hav_spectrum_create(&b));
