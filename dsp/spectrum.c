@@ -37,7 +37,7 @@ struct hav_spectrum {
 	fftw_plan plan;
 	double *acc;            /* channels x nbins, sum (linear) or average (exponential) |X|^2 */
 	double *wh2;            /* nbins, |Wh(f_k)|^2 */
-	uint64_t segments;
+	uint64_t segments, skipped;
 	size_t nband;
 	band bands[NBAND_ALL];
 };
@@ -188,6 +188,7 @@ void hav_spectrum_reset(hav_spectrum *s)
 		return;
 	s->fill = 0;
 	s->segments = 0;
+	s->skipped = 0;
 	memset(s->seg, 0, (size_t)s->c.channels * s->nfft * sizeof *s->seg);
 	memset(s->acc, 0, (size_t)s->c.channels * s->nbins * sizeof *s->acc);
 }
@@ -195,6 +196,17 @@ void hav_spectrum_reset(hav_spectrum *s)
 static void segment(hav_spectrum *s)
 {
 	size_t nch = (size_t)s->c.channels;
+	/* one non-finite sample would poison the averages for good: drop the segment */
+	for (size_t ch = 0; ch < nch; ch++) {
+		const float *x = s->seg + ch * s->nfft;
+		float sum = 0.0f;
+		for (size_t i = 0; i < s->nfft; i++)
+			sum += 0.0f * x[i];
+		if (sum != 0.0f) {
+			s->skipped++;
+			return;
+		}
+	}
 	s->segments++;
 	double a = s->alpha;
 	if (a > 0.0 && 1.0 / (double)s->segments > a)
@@ -244,6 +256,7 @@ void hav_spectrum_execute(hav_spectrum *s, const float *in, size_t n)
 }
 
 uint64_t hav_spectrum_segments(const hav_spectrum *s) { return s ? s->segments : 0; }
+uint64_t hav_spectrum_skipped(const hav_spectrum *s) { return s ? s->skipped : 0; }
 size_t hav_spectrum_bins(const hav_spectrum *s) { return s ? s->nbins : 0; }
 double hav_spectrum_df(const hav_spectrum *s) { return s ? s->df : NAN; }
 size_t hav_spectrum_band_count(const hav_spectrum *s) { return s ? s->nband : 0; }

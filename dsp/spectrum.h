@@ -62,12 +62,15 @@ void hav_spectrum_reset(hav_spectrum *s);
 /**
  * Feed n frames; a Welch segment (Hann, 50 % overlap) is transformed every nfft/2 frames.
  * Block-size invariant, real-time safe: only fftw_execute, no allocation.
- * @param in  frames: channel c of frame i at in[i * stride + c], m/s² (finite)
+ * @param in  frames: channel c of frame i at in[i * stride + c], m/s²; a segment holding a
+ *            non-finite sample is dropped (counted by hav_spectrum_skipped)
  * @param n   frames, any
  */
 void hav_spectrum_execute(hav_spectrum *s, const float *in, size_t n);
 /** Segments averaged so far. */
 uint64_t hav_spectrum_segments(const hav_spectrum *s);
+/** Segments dropped for non-finite samples so far. */
+uint64_t hav_spectrum_skipped(const hav_spectrum *s);
 /** Number of PSD bins, nfft/2 + 1 (bin k at k * df). */
 size_t hav_spectrum_bins(const hav_spectrum *s);
 /** Bin spacing fs/nfft, Hz. */

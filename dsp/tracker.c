@@ -327,6 +327,19 @@ static void update(hav_tracker *t)
 	for (size_t i = 0; i < L; i++)
 		mean += t->ring[i];
 	mean /= (double)L;
+	if (!isfinite(mean)) { /* a non-finite sample in the window: no estimate, no guess */
+		hav_tracker_estimate e;
+		memset(&e, 0, sizeof e);
+		e.index = t->index++;
+		e.t_s = (double)t->total / t->c.fs_hz;
+		e.t_center_s = e.t_s - 0.5 * (double)L / t->c.fs_hz;
+		e.f_hz = NAN;
+		e.snr_db = -INFINITY;
+		t->pend_f = NAN;
+		t->pend_n = 0;
+		t->last = e;
+		return;
+	}
 	size_t j = t->wpos;
 	for (size_t i = 0; i < L; i++) {
 		t->in[i] = t->win[i] * ((double)t->ring[j] - mean);

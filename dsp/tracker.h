@@ -80,7 +80,8 @@ void hav_tracker_reset(hav_tracker *t);
 /**
  * Feed n samples; one update every hop once a full window has been seen. Block-size
  * invariant; real-time safe (only fftw_execute, no allocation).
- * @param in       sample i at in[i * stride], m/s² (finite); typically the body working axis
+ * @param in       sample i at in[i * stride], m/s²; typically the body working axis (a window
+ *                 holding a non-finite sample gives an invalid update)
  * @param n        samples, any
  * @param out      room for max_out updates (may be NULL when max_out is 0)
  * @param max_out  updates beyond it are still made (and kept as "last"), not reported

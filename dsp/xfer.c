@@ -24,6 +24,7 @@ struct hav_xfer {
 	double ph;               /* oscillator phase, cycles in [0, 1) */
 	uint64_t age;            /* samples since the last (re)start */
 	uint64_t settle_n;
+	uint64_t bad;            /* non-finite samples replaced by 0 */
 	harm h[HAV_XFER_MAX_HARM];
 };
 
@@ -82,6 +83,7 @@ void hav_xfer_reset(hav_xfer *x)
 		return;
 	x->f = 0.0;
 	x->ph = 0.0;
+	x->bad = 0;
 	restart(x);
 }
 
@@ -109,6 +111,11 @@ void hav_xfer_execute(hav_xfer *x, const float *body, const float *handle, size_
 	const double a = x->a_lp, g = x->a_avg, gc = x->a_coh, dph = x->f / x->c.fs_hz;
 	for (size_t i = 0; i < n; i++) {
 		double b = body[i * st], y = handle[i * st];
+		if (!isfinite(b) || !isfinite(y)) { /* skipped, the oscillator runs on */
+			b = 0.0;
+			y = 0.0;
+			x->bad++;
+		}
 		double c1 = cos(TWO_PI * x->ph), s1 = -sin(TWO_PI * x->ph); /* e^{-i theta} */
 		double ch = c1, sh = s1;
 		for (int k = 0; k < nh; k++) {
@@ -180,5 +187,6 @@ double hav_xfer_delay_s(const hav_xfer *x)
 }
 
 uint64_t hav_xfer_age(const hav_xfer *x) { return x ? x->age : 0; }
+uint64_t hav_xfer_bad_samples(const hav_xfer *x) { return x ? x->bad : 0; }
 
 void hav_xfer_destroy(hav_xfer *x) { free(x); }

@@ -81,8 +81,9 @@ void hav_xfer_set_frequency(hav_xfer *x, double f_hz);
 /**
  * Feed n samples of both signals; block-size invariant for a fixed frequency sequence;
  * real-time safe (no allocation).
- * @param body    sample i at body[i * stride], m/s² (finite): the excitation (drill body)
- * @param handle  sample i at handle[i * stride], m/s² (finite): the response (handle)
+ * @param body    sample i at body[i * stride], m/s²: the excitation (drill body)
+ * @param handle  sample i at handle[i * stride], m/s²: the response (handle); a pair with a
+ *                non-finite value is taken as zero in both (hav_xfer_bad_samples counts them)
  * @param n       samples, any
  */
 void hav_xfer_execute(hav_xfer *x, const float *body, const float *handle, size_t n);
@@ -96,6 +97,8 @@ int hav_xfer_get(const hav_xfer *x, int h, hav_xfer_point *out);
 double hav_xfer_delay_s(const hav_xfer *x);
 /** Samples since the last (re)start of the averages. */
 uint64_t hav_xfer_age(const hav_xfer *x);
+/** Non-finite sample pairs met since create/reset. */
+uint64_t hav_xfer_bad_samples(const hav_xfer *x);
 /** Free (NULL-safe). */
 void hav_xfer_destroy(hav_xfer *x);
 

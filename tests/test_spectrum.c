@@ -384,3 +384,24 @@ Test(spectrum, wisdom_file)
 	unlink(path);
 	free(x);
 }
+
+/* A non-finite sample drops its segments instead of poisoning the averages for good. */
+Test(spectrum, non_finite_segment_dropped)
+{
+	size_t n = 20480;
+	float *x = malloc(n * sizeof *x);
+	uint64_t st = 4;
+	for (size_t i = 0; i < n; i++)
+		x[i] = (float)gauss(&st);
+	x[5000] = NAN;
+	hav_spectrum *s = make(1, 2048);
+	hav_spectrum_execute(s, x, n);
+	cr_assert_eq(hav_spectrum_skipped(s), 2); /* 5000 lies in two 50 % overlapped segments */
+	cr_assert_eq(hav_spectrum_segments(s) + hav_spectrum_skipped(s), (n - 2048) / 1024 + 1);
+	double u[64];
+	cr_assert_eq(hav_spectrum_bands(s, 0, u, NULL), (int)hav_spectrum_band_count(s));
+	for (size_t i = 0; i < hav_spectrum_band_count(s); i++)
+		cr_assert(isfinite(u[i]) && u[i] > 0.0);
+	free(x);
+	hav_spectrum_destroy(s);
+}

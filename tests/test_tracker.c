@@ -531,3 +531,31 @@ Test(tracker, realistic_profile_with_dc_shift, .timeout = 30)
 	hav_tracker_destroy(t);
 	free_signal(&s);
 }
+
+/* A non-finite sample gives invalid updates while it is in the window, then the lock returns. */
+Test(tracker, non_finite_sample)
+{
+	hav_drill_profile p;
+	hav_drill_profile_default(&p, FS, 900);
+	sig s = make_signal(&p, 3.0);
+	s.z[15000] = NAN;
+	hav_tracker *t = make_tracker(0.0);
+	size_t cap = s.n / hav_tracker_hop(t) + 2, bad_valid = 0, after_valid = 0, after = 0;
+	hav_tracker_estimate *e = malloc(cap * sizeof *e);
+	size_t m = hav_tracker_execute(t, s.z, s.n, e, cap);
+	for (size_t j = 0; j < m; j++) {
+		double t0 = e[j].t_s - 0.256;
+		if (t0 <= 1.5 && e[j].t_s >= 1.5)
+			bad_valid += (size_t)e[j].valid;
+		if (t0 > 1.7) {
+			after++;
+			after_valid += (size_t)e[j].valid;
+		}
+	}
+	cr_assert_eq(bad_valid, 0);
+	cr_assert_gt(after, 20);
+	cr_assert_eq(after_valid, after);
+	free(e);
+	hav_tracker_destroy(t);
+	free_signal(&s);
+}

@@ -431,6 +431,16 @@ Test(xfer, coherence_of_unrelated_signals)
 	HAV_CHECK_DELTA(pt.coh, 1.0, 1e-9);
 	HAV_CHECK_REL(pt.body_amp, 50.0, 0.05); /* thesis: ~50 m/s² at the fundamental */
 	cr_assert_eq(pt.valid, 1);
+	/* a non-finite pair is counted and taken as zero: H stays exact */
+	float keep_b = b[100], keep_y = y[100];
+	b[100] = NAN;
+	y[100] = INFINITY;
+	hav_xfer_execute(x, b, y, 1000);
+	cr_assert_eq(hav_xfer_bad_samples(x), 1);
+	hav_xfer_get(x, 1, &pt);
+	HAV_CHECK_DELTA(pt.mag, 0.5, 1e-6);
+	b[100] = keep_b;
+	y[100] = keep_y;
 	/* no frequency (tracker invalid): results become invalid, averages frozen */
 	hav_xfer_set_frequency(x, NAN);
 	hav_xfer_get(x, 1, &pt);
