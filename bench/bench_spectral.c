@@ -77,7 +77,7 @@ int main(void)
 		fprintf(stderr, "bench_spectral: create failed\n");
 		return 1;
 	}
-	double best = INFINITY, best_base = INFINITY, sink = 0.0;
+	double best = INFINITY, best_base = INFINITY, sink = 0.0, worst_span = 0.0;
 	size_t valid = 0, updates = 0;
 	for (int rep = 0; rep < 3; rep++) {
 		hav_spectrum_reset(sh);
@@ -89,6 +89,7 @@ int main(void)
 		double t0 = now();
 		for (size_t i = 0; i + BLOCK <= n; i += BLOCK) {
 			const float *f = fr + 6 * i;
+			double ts = now();
 			hav_spectrum_execute(sh, f, BLOCK);
 			hav_spectrum_execute(sb, f + 3, BLOCK);
 			hav_tracker_estimate e[8];
@@ -107,6 +108,8 @@ int main(void)
 				hav_xfer_get(xf, 1, &pt);
 				sink += u[10] + pt.mag;
 			}
+			if (rep == 2)
+				worst_span = fmax(worst_span, now() - ts);
 		}
 		double t1 = now();
 		for (int ch = 0; ch < 6; ch++)
@@ -127,6 +130,8 @@ int main(void)
 	       "(target < %.0f %%)\n", 1e3 * frac, 100.0 * frac, 100.0 * TARGET);
 	printf("  baseline (plain FFTW r2c, 4096-point blocks, same 6 channels): %.3f ms per s; "
 	       "stage / baseline = %.2f\n", 1e3 * best_base / SECONDS, best / best_base);
+	printf("  worst 100 ms span: %.3f ms (a 32768-point segment of both spectra lands in it)\n",
+	       1e3 * worst_span);
 	printf("  tracker: %zu updates, %zu of the last-per-span valid (checksum %.3g)\n", updates,
 	       valid, sink);
 	fftw_destroy_plan(bp);
