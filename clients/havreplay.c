@@ -32,6 +32,10 @@ static void usage(FILE *f)
 	      "  --exposure-time T    daily exposure duration for A(8): 2.5h, 90m, 3600s\n"
 	      "                       (default: the recording's duration)\n"
 	      "  --span S             processing block and validity granularity, s (default 0.1)\n"
+	      "  --bands              one-third-octave band r.m.s. (unweighted and Wh), 6.3-1250 Hz\n"
+	      "  --track              operating-frequency track (body z, else handle z) and the\n"
+	      "                       body->handle transmissibility at f_op\n"
+	      "  --wisdom FILE        FFTW wisdom file (read, planned with FFTW_MEASURE, saved)\n"
 	      "  --json               print one JSON object instead of the summary\n"
 	      "  -h, --help           this help\n"
 	      "Exit: 0 ok, 2 bad usage or bad input (one line on stderr), 1 other failure.\n",
@@ -47,7 +51,57 @@ struct report {
 	double flag_s[HAV_FLAG_COUNT];
 	unsigned flags;
 	int band_limited;
+	/* --bands */
+	const hav_spectrum *spec;
+	/* --track */
+	hav_tracker_estimate *track;
+	size_t n_track, cap_track;
+	double f_op_hz;                 /* median of the valid track, NaN if none */
+	hav_pipeline_block last;        /* the final block: transmissibility at the end */
+	int tracking;
+	const char *track_axis;
 };
+
+static int cmp_double(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+	return x < y ? -1 : x > y;
+}
+
+/* Keep every tracker update of the blocks (not real-time: the tool's own thread). */
+static int collect_track(struct report *r, const hav_pipeline_block *b, size_t nb)
+{
+	for (size_t i = 0; i < nb; i++)
+		for (size_t k = 0; k < b[i].n_track; k++) {
+			if (r->n_track == r->cap_track) {
+				size_t cap = r->cap_track ? 2 * r->cap_track : 1024;
+				void *q = realloc(r->track, cap * sizeof *r->track);
+				if (!q)
+					return -ENOMEM;
+				r->track = q;
+				r->cap_track = cap;
+			}
+			r->track[r->n_track++] = b[i].track[k];
+		}
+	return 0;
+}
+
+static double track_median(const struct report *r)
+{
+	size_t n = 0;
+	double *v = malloc((r->n_track + 1) * sizeof *v), m = NAN;
+	if (!v)
+		return NAN;
+	for (size_t i = 0; i < r->n_track; i++)
+		if (r->track[i].valid)
+			v[n++] = r->track[i].f_hz;
+	if (n) {
+		qsort(v, n, sizeof *v, cmp_double);
+		m = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+	}
+	free(v);
+	return m;
+}
 
 static void fmt_duration(char *buf, size_t n, double s)
 {
@@ -99,7 +153,55 @@ static void print_json(const struct report *r)
 		if (r->flags & (1u << b))
 			hav_json_num(&j, hav_validity_flag_name(b), r->flag_s[b]);
 	hav_json_end(&j);
-	hav_json_null(&j, "f_op_hz");
+	hav_json_num(&j, "f_op_hz", r->f_op_hz); /* null unless --track found a valid one */
+	if (r->spec) {
+		size_t nb = hav_spectrum_band_count(r->spec);
+		double *u = calloc(4 * nb + 1, sizeof *u), *w = calloc(4 * nb + 1, sizeof *w);
+		int ok = u && w && hav_spectrum_bands(r->spec, HAV_SPECTRUM_VECTOR, u, w) >= 0;
+		for (int a = 0; ok && a < 3; a++)
+			ok = hav_spectrum_bands(r->spec, a, u + (size_t)(a + 1) * nb,
+						w + (size_t)(a + 1) * nb) >= 0;
+		hav_json_arr(&j, "bands");
+		for (size_t i = 0; ok && i < nb; i++) {
+			double nominal;
+			hav_spectrum_band(r->spec, i, NULL, &nominal, NULL, NULL);
+			hav_json_obj(&j, NULL);
+			hav_json_num(&j, "fc_hz", nominal);
+			hav_json_str(&j, "label", hav_spectrum_band_label(r->spec, i));
+			hav_json_num(&j, "unweighted", u[i]);
+			hav_json_num(&j, "weighted", w[i]);
+			for (int a = 0; a < 3; a++) {
+				hav_json_obj(&j, axis[a]);
+				hav_json_num(&j, "unweighted", u[(size_t)(a + 1) * nb + i]);
+				hav_json_num(&j, "weighted", w[(size_t)(a + 1) * nb + i]);
+				hav_json_end(&j);
+			}
+			hav_json_end(&j);
+		}
+		hav_json_end(&j);
+		free(u);
+		free(w);
+	}
+	if (r->tracking) {
+		hav_json_str(&j, "track_axis", r->track_axis);
+		hav_json_arr(&j, "track");
+		for (size_t i = 0; i < r->n_track; i++) {
+			hav_json_obj(&j, NULL);
+			hav_json_num(&j, "t_s", r->track[i].t_center_s);
+			hav_json_num(&j, "f_op_hz", r->track[i].valid ? r->track[i].f_hz : NAN);
+			hav_json_bool(&j, "valid", r->track[i].valid);
+			hav_json_end(&j);
+		}
+		hav_json_end(&j);
+		const hav_xfer_point *x = &r->last.xfer;
+		hav_json_obj(&j, "transmissibility");
+		hav_json_num(&j, "f_hz", x->f_hz);
+		hav_json_num(&j, "mag", x->mag);
+		hav_json_num(&j, "phase_deg", x->phase_deg);
+		hav_json_num(&j, "coherence", x->coh);
+		hav_json_bool(&j, "valid", x->valid);
+		hav_json_end(&j);
+	}
 	hav_json_end(&j);
 }
 
@@ -128,6 +230,32 @@ static void print_summary(const struct report *r)
 	if (isfinite(r->dy))
 		printf("  Dy             %.1f years to 10 %% finger blanching (ISO 5349-1 Annex C)\n",
 		       r->dy);
+	if (r->tracking) {
+		size_t nv = 0;
+		for (size_t i = 0; i < r->n_track; i++)
+			nv += r->track[i].valid != 0;
+		if (isfinite(r->f_op_hz))
+			printf("  f_op           %.2f Hz (median of %zu valid of %zu updates, %s)\n",
+			       r->f_op_hz, nv, r->n_track, r->track_axis);
+		else
+			printf("  f_op           none found (%zu updates, %s)\n", r->n_track,
+			       r->track_axis);
+		if (r->last.xfer.valid)
+			printf("  |T| at f_op    %.3f, %.1f deg, coherence %.2f (body -> handle z)\n",
+			       r->last.xfer.mag, r->last.xfer.phase_deg, r->last.xfer.coh);
+	}
+	if (r->spec) {
+		size_t nb = hav_spectrum_band_count(r->spec);
+		double *u = calloc(nb + 1, sizeof *u), *w = calloc(nb + 1, sizeof *w);
+		if (u && w && hav_spectrum_bands(r->spec, HAV_SPECTRUM_VECTOR, u, w) >= 0) {
+			printf("  1/3 octave     band Hz   unweighted   Wh-weighted  (vector sum, m/s^2)\n");
+			for (size_t i = 0; i < nb; i++)
+				printf("                 %7s   %10.3f   %10.3f\n",
+				       hav_spectrum_band_label(r->spec, i), u[i], w[i]);
+		}
+		free(u);
+		free(w);
+	}
 	if (!r->flags) {
 		printf("  validity       all %.3f s valid\n", r->ex.included_s);
 	} else {
@@ -149,12 +277,16 @@ int main(int argc, char **argv)
 		{ "exposure-time", required_argument, NULL, 'e' },
 		{ "span", required_argument, NULL, 'S' },
 		{ "json", no_argument, NULL, 'j' },
+		{ "bands", no_argument, NULL, 'B' },
+		{ "track", no_argument, NULL, 'T' },
+		{ "wisdom", required_argument, NULL, 'W' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
 	hav_recording_opts ro = { 0 };
 	double range = 0, exposure_s = -1, span_s = 0.1;
-	int json = 0, opt;
+	int json = 0, bands = 0, track = 0, opt;
+	const char *wisdom = NULL;
 	char err[512];
 	struct report rep;
 	hav_recording *rec = NULL;
@@ -174,6 +306,9 @@ int main(int argc, char **argv)
 		case 'e': bad = hav_cli_duration(optarg, "--exposure-time", &exposure_s, err, sizeof err); break;
 		case 'S': bad = hav_cli_double(optarg, "--span", 0.01, 1, &span_s, err, sizeof err); break;
 		case 'j': json = 1; break;
+		case 'B': bands = 1; break;
+		case 'T': track = 1; break;
+		case 'W': wisdom = optarg; break;
 		case 'h': usage(stdout); return HAV_EXIT_OK;
 		default: usage(stderr); return HAV_EXIT_USAGE;
 		}
@@ -204,6 +339,9 @@ int main(int argc, char **argv)
 		hav_pipeline_config_default(&pc, rep.info->fs_hz);
 		pc.range = range;
 		pc.span_s = span_s;
+		pc.spectrum = bands;
+		pc.track = track;
+		pc.wisdom_path = wisdom;
 		pc.present = 0;
 		for (int c = 0; c < HAV_CH_COUNT; c++)
 			if (rep.info->present[c])
@@ -233,14 +371,36 @@ int main(int argc, char **argv)
 		if (n == 0)
 			break;
 		total += n;
-		hav_pipeline_execute(pl, frames, (size_t)n, blocks, MAX_BLOCKS);
+		size_t nb = hav_pipeline_execute(pl, frames, (size_t)n, blocks, MAX_BLOCKS);
+		if (track && nb) {
+			rep.last = blocks[nb - 1];
+			if (collect_track(&rep, blocks, nb)) {
+				fprintf(stderr, "havreplay: out of memory\n");
+				goto out;
+			}
+		}
 	}
 	if (total == 0) {
 		fprintf(stderr, "havreplay: %s: no samples (expected at least one frame)\n", rep.path);
 		rc = HAV_EXIT_USAGE;
 		goto out;
 	}
-	hav_pipeline_flush(pl, blocks);
+	if (hav_pipeline_flush(pl, blocks) && track) {
+		rep.last = blocks[0];
+		if (collect_track(&rep, blocks, 1)) {
+			fprintf(stderr, "havreplay: out of memory\n");
+			goto out;
+		}
+	}
+	if (wisdom)
+		hav_spectrum_fftw_save(wisdom);
+	rep.spec = hav_pipeline_spectrum(pl);
+	rep.tracking = track;
+	rep.f_op_hz = track ? track_median(&rep) : NAN;
+	if (track) {
+		int ch = hav_pipeline_track_channel(pl);
+		rep.track_axis = ch >= 0 ? hav_channel_name(ch) : "-";
+	}
 
 	rep.duration_s = (double)total / rep.info->fs_hz;
 	rep.exposure_s = exposure_s >= 0 ? exposure_s : rep.duration_s;
@@ -259,6 +419,7 @@ int main(int argc, char **argv)
 		print_summary(&rep);
 	rc = fflush(stdout) ? HAV_EXIT_FAIL : HAV_EXIT_OK;
 out:
+	free(rep.track);
 	free(frames);
 	hav_pipeline_destroy(pl);
 	hav_recording_close(rec);

@@ -17,7 +17,14 @@ struct hav_pipeline {
 	float *aw;                 /* span_len frames of weighted x,y,z */
 	hav_wh_filter *wh[3];      /* per handle axis; NULL when the axis is absent */
 	hav_validity *valid;
+	hav_validity *body_valid;  /* sanitises body channels for the tracker; not the dose */
 	hav_exposure *exp;
+	hav_spectrum *spec;
+	hav_tracker *trk;
+	hav_xfer *xf;
+	int trk_ch;                /* slot the tracker follows */
+	int resp_ch;               /* handle slot of the transmissibility (working axis) */
+	hav_tracker_estimate last;
 	uint64_t index;
 	uint64_t frames_done;
 	double flag_s[HAV_FLAG_COUNT];
@@ -59,7 +66,52 @@ hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 	p->exp = hav_exposure_create(c->fs_hz);
 	if (!p->valid || !p->exp)
 		goto nomem;
+	p->trk_ch = p->resp_ch = -1;
+	if (c->spectrum) {
+		hav_spectrum_config sc;
+		hav_spectrum_config_default(&sc, c->fs_hz, 3);
+		sc.stride = HAV_CH_COUNT;
+		sc.avg_tau_s = c->spectrum_tau_s;
+		sc.wisdom_path = c->wisdom_path;
+		if (!(p->spec = hav_spectrum_create(&sc)))
+			goto fail;
+	}
+	if (c->track) {
+		/* PHYSICS.md §5: the drill body's working axis carries the percussion cleanly;
+		 * without a body sensor, the handle's. */
+		static const int pref[] = { HAV_CH_BODY_Z, HAV_CH_BODY_X, HAV_CH_BODY_Y,
+					    HAV_CH_Z, HAV_CH_X, HAV_CH_Y };
+		for (int i = 0; i < 6 && p->trk_ch < 0; i++)
+			if (c->present & (1u << pref[i]))
+				p->trk_ch = pref[i];
+		for (int i = 3; i < 6 && p->resp_ch < 0; i++)
+			if (c->present & (1u << pref[i]))
+				p->resp_ch = pref[i];
+		hav_tracker_config tc;
+		hav_tracker_config_default(&tc, c->fs_hz);
+		tc.stride = HAV_CH_COUNT;
+		tc.wisdom_path = c->wisdom_path;
+		if (!(p->trk = hav_tracker_create(&tc)))
+			goto fail;
+		if (c->present & HAV_MASK_BODY) {
+			hav_xfer_config xc;
+			hav_xfer_config_default(&xc, c->fs_hz);
+			xc.stride = HAV_CH_COUNT;
+			p->xf = hav_xfer_create(&xc);
+			p->body_valid = hav_validity_create(c->fs_hz, HAV_CH_COUNT, c->range);
+			if (!p->xf || !p->body_valid)
+				goto fail;
+		}
+		hav_tracker_last(p->trk, &p->last);
+	}
 	return p;
+fail:
+	{
+		int e = errno;
+		hav_pipeline_destroy(p);
+		errno = e;
+		return NULL;
+	}
 nomem:
 	hav_pipeline_destroy(p);
 	errno = ENOMEM;
@@ -84,7 +136,13 @@ void hav_pipeline_reset(hav_pipeline *p)
 	for (int a = 0; a < 3; a++)
 		hav_wh_filter_reset(p->wh[a]);
 	hav_validity_reset(p->valid);
+	hav_validity_reset(p->body_valid);
 	hav_exposure_reset(p->exp);
+	hav_spectrum_reset(p->spec);
+	hav_tracker_reset(p->trk);
+	hav_xfer_reset(p->xf);
+	if (p->trk)
+		hav_tracker_last(p->trk, &p->last);
 	p->fill = 0;
 	p->index = 0;
 	p->frames_done = 0;
@@ -115,6 +173,25 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 	}
 	hav_exposure_execute(p->exp, p->aw, n, flags == 0, ms);
 
+	if (p->spec)
+		hav_spectrum_execute(p->spec, p->span, n);
+	size_t nt = 0;
+	if (p->trk) {
+		unsigned bflags = p->body_valid ? hav_validity_execute(p->body_valid, p->span, n,
+								       p->cfg.present & HAV_MASK_BODY)
+						: 0;
+		hav_tracker_estimate *te = out ? out->track : NULL;
+		nt = hav_tracker_execute(p->trk, p->span + p->trk_ch, n, te,
+					 out ? HAV_PIPELINE_MAX_TRACK : 0);
+		hav_tracker_last(p->trk, &p->last);
+		if (p->xf) {
+			/* follow the tracker; a body fault or a lost lock freezes the averages */
+			hav_xfer_set_frequency(p->xf, p->last.valid && !(bflags & ~(unsigned)HAV_FLAG_GUARD)
+							      ? p->last.f_hz : NAN);
+			hav_xfer_execute(p->xf, p->span + p->trk_ch, p->span + p->resp_ch, n);
+		}
+	}
+
 	double span_s = (double)n / fs;
 	for (int b = 0; b < HAV_FLAG_COUNT; b++)
 		if (flags & (1u << b))
@@ -130,6 +207,13 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 			out->span_ahw[a] = sqrt(ms[a] / (double)n);
 		out->span_ahv = sqrt((ms[0] + ms[1] + ms[2]) / (double)n);
 		hav_exposure_get(p->exp, &out->exposure);
+		out->n_track = nt;
+		out->f_op_valid = p->trk ? p->last.valid : 0;
+		out->f_op_hz = out->f_op_valid ? p->last.f_hz : NAN;
+		memset(&out->xfer, 0, sizeof out->xfer);
+		out->xfer.f_hz = NAN;
+		if (p->xf)
+			hav_xfer_get(p->xf, 1, &out->xfer);
 	}
 	p->index++;
 }
@@ -166,6 +250,16 @@ size_t hav_pipeline_flush(hav_pipeline *p, hav_pipeline_block *out)
 	return out ? 1 : 0;
 }
 
+const hav_spectrum *hav_pipeline_spectrum(const hav_pipeline *p)
+{
+	return p->spec;
+}
+
+int hav_pipeline_track_channel(const hav_pipeline *p)
+{
+	return p->trk ? p->trk_ch : -1;
+}
+
 hav_exposure *hav_pipeline_exposure(hav_pipeline *p)
 {
 	return p->exp;
@@ -188,7 +282,11 @@ void hav_pipeline_destroy(hav_pipeline *p)
 	for (int a = 0; a < 3; a++)
 		hav_wh_filter_destroy(p->wh[a]);
 	hav_validity_destroy(p->valid);
+	hav_validity_destroy(p->body_valid);
 	hav_exposure_destroy(p->exp);
+	hav_spectrum_destroy(p->spec);
+	hav_tracker_destroy(p->trk);
+	hav_xfer_destroy(p->xf);
 	free(p->span);
 	free(p->tmp);
 	free(p->aw);

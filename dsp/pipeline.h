@@ -9,7 +9,13 @@
 
 #include "exposure.h"
 #include "frame.h"
+#include "spectrum.h"
+#include "tracker.h"
 #include "validity.h"
+#include "xfer.h"
+
+/** Most tracker updates one block reports (a 1 s span at the default 25 ms hop: 40). */
+#define HAV_PIPELINE_MAX_TRACK 48
 
 /** Settings of a pipeline; start from hav_pipeline_config_default. */
 typedef struct hav_pipeline_config {
@@ -17,9 +23,14 @@ typedef struct hav_pipeline_config {
 	double range;      /**< declared sensor full scale, m/s^2; 0 = unknown */
 	unsigned present;  /**< mask of present channels (bit = enum hav_channel), nonzero */
 	double span_s;     /**< processing block (validity granularity, publish rate), s, 0.01..1 */
+	int spectrum;      /**< 1: one-third-octave bands of the handle axes (Welch, FFTW) */
+	double spectrum_tau_s; /**< 0: average over the whole stream (replay); > 0: exponential
+				    with this time constant, s (a live view) */
+	int track;         /**< 1: operating-frequency tracker and body->handle transmissibility */
+	const char *wisdom_path; /**< FFTW wisdom file for the planners, or NULL */
 } hav_pipeline_config;
 
-/** Defaults: span 0.1 s, all six channels, range unknown. */
+/** Defaults: span 0.1 s, all six channels, range unknown, no spectrum, no tracking. */
 void hav_pipeline_config_default(hav_pipeline_config *c, double fs_hz);
 
 /** What one processed span yields (a cumulative snapshot plus the span's own facts). */
@@ -31,6 +42,12 @@ typedef struct hav_pipeline_block {
 	double span_ahw[3];        /**< weighted r.m.s. of the span per axis, m/s^2 */
 	double span_ahv;           /**< weighted vector r.m.s. of the span, m/s^2 */
 	hav_exposure_result exposure; /**< cumulative over the stream */
+	/* with config.track: */
+	double f_op_hz;            /**< latest operating frequency, Hz; NaN when not valid */
+	int f_op_valid;            /**< 1 when f_op_hz is a confirmed detection */
+	hav_xfer_point xfer;       /**< body->handle transmissibility at f_op (working axis) */
+	size_t n_track;            /**< tracker updates made during this span */
+	hav_tracker_estimate track[HAV_PIPELINE_MAX_TRACK]; /**< those updates, oldest first */
 } hav_pipeline_block;
 
 typedef struct hav_pipeline hav_pipeline;
@@ -53,6 +70,10 @@ size_t hav_pipeline_execute(hav_pipeline *p, const float *frames, size_t n,
 			    hav_pipeline_block *out, size_t max_out);
 /** Process the partial span left at the end of a stream; 1 block written, or 0 if none. */
 size_t hav_pipeline_flush(hav_pipeline *p, hav_pipeline_block *out);
+/** The spectrum (config.spectrum), or NULL: read it only between execute calls. */
+const hav_spectrum *hav_pipeline_spectrum(const hav_pipeline *p);
+/** Slot of the channel the tracker follows (body z, else the handle's), or -1 without it. */
+int hav_pipeline_track_channel(const hav_pipeline *p);
 /** The exposure accumulator (to save and restore the dose). */
 hav_exposure *hav_pipeline_exposure(hav_pipeline *p);
 /** Time each validity flag was raised so far, s, indexed by flag bit. */

@@ -188,3 +188,59 @@ Test(pipeline, bad_config)
 	cr_assert_null(hav_pipeline_create(&c));
 	hav_pipeline_destroy(NULL);
 }
+
+Test(pipeline, tracks_the_body_and_bands_carry_the_weighted_energy)
+{
+	/* A 41 Hz drill on the body, the handle a scaled copy: the tracker follows body z, the
+	 * weighted band energies (6.3-1250 Hz) add up to the time-domain a_hv, and H1 at f_op
+	 * reads the scale. */
+	const double fs = 10000;
+	const size_t n = 100000;
+	hav_drill_profile dp;
+	hav_drill_profile_default(&dp, fs, 12);
+	dp.f_op_hz = 41.0;
+	dp.jitter = 0;
+	hav_drill *d = hav_drill_create(&dp);
+	double *acc = malloc(3 * n * sizeof *acc), *fs_true = malloc(n * sizeof *fs_true);
+	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
+	hav_drill_execute(d, acc, NULL, fs_true, n);
+	for (size_t i = 0; i < n; i++)
+		for (int a = 0; a < 3; a++) {
+			fr[i * HAV_CH_COUNT + 3 + (size_t)a] = (float)acc[3 * i + (size_t)a];
+			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(0.4 * acc[3 * i + (size_t)a]);
+		}
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, fs);
+	c.spectrum = 1;
+	c.track = 1;
+	hav_pipeline *p = hav_pipeline_create(&c);
+	cr_assert_not_null(p);
+	cr_assert_eq(hav_pipeline_track_channel(p), HAV_CH_BODY_Z);
+	static hav_pipeline_block b[100];
+	cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 100), 100u);
+	size_t updates = 0;
+	for (int k = 0; k < 100; k++)
+		updates += b[k].n_track;
+	cr_assert(updates >= 20 * 10 - 12, "%zu tracker updates in 10 s (>= 20/s after the first "
+		  "window)", updates);
+	cr_assert(b[99].f_op_valid);
+	HAV_CHECK_DELTA(b[99].f_op_hz, 41.0, 0.05);
+	cr_assert(b[99].xfer.valid);
+	HAV_CHECK_REL(b[99].xfer.mag, 0.4, 0.02);
+	HAV_CHECK_DELTA(b[99].xfer.phase_deg, 0.0, 2.0);
+	size_t nb = hav_spectrum_band_count(hav_pipeline_spectrum(p));
+	double u[64], w[64], e = 0;
+	cr_assert(nb > 20 && nb < 64);
+	cr_assert_geq(hav_spectrum_bands(hav_pipeline_spectrum(p), HAV_SPECTRUM_VECTOR, u, w), 0);
+	for (size_t i = 0; i < nb; i++)
+		e += w[i] * w[i];
+	hav_exposure_result r;
+	hav_exposure_get(hav_pipeline_exposure(p), &r);
+	/* the drill's weighted energy below 5.6 Hz and above 1.4 kHz is small: 3 % states it */
+	HAV_CHECK_REL(sqrt(e), r.ahv, 0.03);
+	hav_pipeline_destroy(p);
+	hav_drill_destroy(d);
+	free(acc);
+	free(fs_true);
+	free(fr);
+}

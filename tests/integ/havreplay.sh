@@ -99,7 +99,33 @@ assert 'overload' in a['flags'] and a['excluded_s']>0 and a['flag_durations_s'][
 assert abs(a['included_s']+a['excluded_s']-a['duration_s'])<1e-9, a"
 "$R" --range 40 "$T/rec.wav" | grep -q "excluded from the dose: overload" || fail "summary lacks the exclusion"
 
-# 6. bad input: exit 2, one line on stderr naming the place, nothing on stdout
+# 6. --bands and --track on a twin recording whose true f_op is known (havsim's .fop.csv):
+#    the median track equals the true median within 0.1 Hz; the weighted bands' quadrature sum
+#    is a_hv within 3 %; DESIGN.md keys present
+"$HAV_BIN/havsim" run --scenario steady --seed 3 --duration 12 --out "$T/sim.wav" > /dev/null
+"$R" --json --bands --track "$T/sim.wav" > "$T/bt.json"
+$PY - "$T/bt.json" "$T/sim.wav.fop.csv" <<'PYEOF'
+import json, sys, math, statistics
+d = json.load(open(sys.argv[1]))
+rows = [l.split(",") for l in open(sys.argv[2]).read().split("\n")[1:] if l]
+truth = statistics.median(float(r[1]) for r in rows if float(r[0]) > 1.0)
+assert d["f_op_hz"] is not None and abs(d["f_op_hz"] - truth) < 0.1, (d["f_op_hz"], truth)
+tr = d["track"]
+assert len(tr) >= 20 * 11 and all(set(x) == {"t_s", "f_op_hz", "valid"} for x in tr)
+assert sum(x["valid"] for x in tr) > 0.9 * len(tr)
+assert all(x["f_op_hz"] is None for x in tr if not x["valid"])
+b = d["bands"]
+assert [x["fc_hz"] for x in b][:3] == [6.3, 8, 10] and b[-1]["fc_hz"] == 1250, [x["fc_hz"] for x in b]
+assert all(set(("fc_hz", "unweighted", "weighted")) <= set(x) for x in b)
+e = math.sqrt(sum(x["weighted"]**2 for x in b))
+assert abs(e / d["ahv"] - 1) < 0.03, (e, d["ahv"])
+assert d["transmissibility"]["valid"] and 0 < d["transmissibility"]["mag"] < 2
+print(f"track: f_op {d['f_op_hz']:.3f} Hz vs true {truth:.3f} Hz; bands {e:.3f} vs a_hv {d['ahv']:.3f}")
+PYEOF
+"$R" --bands --track "$T/sim.wav" | grep -q "1/3 octave" || fail "summary lacks the band table"
+"$R" --json "$T/sim.wav" | grep -q '"f_op_hz":null' || fail "f_op_hz must be null without --track"
+
+# 7. bad input: exit 2, one line on stderr naming the place, nothing on stdout
 bad() { # expected-stderr-regex file [options...]
 	local want=$1; shift
 	set +e; "$R" "$@" > "$T/out" 2> "$T/err"; rc=$?; set -e
