@@ -14,10 +14,12 @@
  * a mean: it meets a sloping noise floor at its level and ignores harmonics 6 bins away.
  * Candidates f in [f_min, f_max] are scored by the harmonic sum
  *     S(f) = sum_h max(0, |X(h f)| - sqrt(2 floor(h f))),  h = 1..n_harm,
- * preferring, while locked, the best candidate within the gate of the last valid value when it
- * reaches half the global best; otherwise the global winner is corrected for octave errors: a candidate none of whose harmonics outside multiples of
- * m = 2, 3 is significant is replaced by m f; one whose odd half-multiples are significant is
- * replaced by f/2 (a missing fundamental is kept: 3 f, 5 f are significant).
+ * with |X(h f)| the stronger of the two bins bracketing h f, on a grid of df / (2 n_harm).
+ * While locked, the best candidate within the gate of the last valid value is kept when it
+ * reaches half the global best; otherwise the global winner is corrected for octave errors:
+ * a candidate none of whose harmonics outside multiples of m = 2, 3 is a line is replaced by
+ * m f; one whose odd half-multiples are lines is replaced by f/2 (a missing fundamental is
+ * kept: 3 f, 5 f are lines).
  * Each significant, locally maximal harmonic h is interpolated with Jacobsen's estimator
  * corrected for the Hann window,
  *     delta = -2 Re{(X[k+1] - X[k-1]) / (2 X[k] - X[k-1] - X[k+1])}
