@@ -150,3 +150,20 @@ $(BUILD)/bin/havctl $(HAVD_TESTS): LDLIBS += $(HAVD_LIBS)
 $(HAVD_TOOLS): $(BUILD)/obj/tests/integ/havfeed.o $(LIBCLI) $(LIBDSP)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+# `make run-havd`: havd on its simulation in the foreground, one line per device per second,
+# on the project's loopback-only DDS configuration unless CYCLONEDDS_URI is set; Ctrl-C stops.
+.PHONY: run-havd install-havd
+run-havd: deps
+	@$(MAKE) --no-print-directory $(HAVD) $(BUILD)/bin/havctl
+	@mkdir -p $(BUILD)/run/state $(BUILD)/run/rt
+	CYCLONEDDS_URI=$${CYCLONEDDS_URI:-file://$(CURDIR)/dds/loopback.xml} \
+	HAV_DDS_TAG=$${HAV_DDS_TAG:-run-$$(hostname)-$$$$} \
+	$(HAVD) --sim --live --state-dir $(BUILD)/run/state --runtime-dir $(BUILD)/run/rt
+install: install-havd
+install-havd: $(HAVD)
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system \
+		$(DESTDIR)$(PREFIX)/lib/sysusers.d $(DESTDIR)$(PREFIX)/share/havtune
+	install -m 0755 $(HAVD) $(DESTDIR)$(PREFIX)/bin/
+	install -m 0644 systemd/havd.service $(DESTDIR)$(PREFIX)/lib/systemd/system/havd.service
+	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(PREFIX)/lib/sysusers.d/havd.conf
+	install -m 0644 systemd/havd.conf $(DESTDIR)$(PREFIX)/share/havtune/havd.conf.example

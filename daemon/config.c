@@ -40,6 +40,7 @@ void hav_config_default(hav_config *c)
 	c->sim_fs_hz = 10000.0;
 	c->sim_amplitude = 40.0;
 	c->sim_f_op_hz = 35.0;
+	c->sim_twin = 1;
 	snprintf(c->mode, sizeof c->mode, "adaptive");
 	c->pressure_pa = 2.0e5;
 	c->status_interval_s = 1.0;
@@ -218,6 +219,14 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
 		return hav_num(key, value, 1000.0, 50000.0, &c->sim_fs_hz, err, errlen);
 	if (KEY("sim", "amplitude"))
 		return hav_num(key, value, 0.0, 1000.0, &c->sim_amplitude, err, errlen);
+	if (KEY("sim", "model")) {
+		if (!strcmp(value, "twin") || !strcmp(value, "builtin")) {
+			c->sim_twin = !strcmp(value, "twin");
+			return 0;
+		}
+		snprintf(err, errlen, "model: \"%s\" is unknown (expected twin or builtin)", value);
+		return -EINVAL;
+	}
 	if (KEY("sim", "f_op_hz"))
 		return hav_num(key, value, 5.0, 200.0, &c->sim_f_op_hz, err, errlen);
 	if (KEY("absorber", "mode")) {

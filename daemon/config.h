@@ -35,7 +35,8 @@ typedef struct hav_config {
 	/* [sim] */
 	double sim_fs_hz;        /**< simulated sample rate, Hz, 1000..50000 */
 	double sim_amplitude;    /**< R: simulated handle acceleration peak, m/s^2, 0..1000 */
-	double sim_f_op_hz;      /**< R: simulated percussion frequency, Hz, 5..200 */
+	double sim_f_op_hz;      /**< R: simulated percussion frequency, Hz, 5..200 (built-in) */
+	int sim_twin;            /**< 1: the digital twin (dsp/twin.h); 0: the built-in source */
 	/* [absorber] */
 	char mode[16];           /**< initial mode: off | passive | adaptive | manual */
 	double pressure_pa;      /**< initial manual pressure, Pa, 0..1e7 */
@@ -43,6 +44,8 @@ typedef struct hav_config {
 	double status_interval_s;/**< R: status publication interval, s, 0.1..10 */
 	/* [test] */
 	int test_hooks;          /**< enable the SIGUSR2 RT-stall hook (tests only) */
+	/* command line only */
+	int live;                /**< --live: one line per device per second on stdout */
 } hav_config;
 
 /** Built-in defaults, then HAV_STATE_DIR / HAV_RUNTIME_DIR from the environment. */

@@ -127,6 +127,8 @@ static int hav_push(hav_engine *e, const hav_slot *sl, uint32_t idx, const hav_p
 	r->flags_seen = hav_pipeline_flags_seen(sl->pl);
 	r->t_last_ns = t_last_ns;
 	r->t_done_ns = now;
+	r->f_op_true_hz = sl->twin ? sl->f_op_true_hz : NAN;
+	r->f_op_hz = sl->f_op_hz;
 	atomic_store_explicit(&e->res_head, head + 1, memory_order_release);
 	return 1;
 }
@@ -144,9 +146,24 @@ int hav_engine_pop(hav_engine *e, hav_result *out)
 }
 
 /* Feed n frames of e->buf through a slot's pipeline and push the spans it completes. */
-static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint64_t t_last_ns)
+static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint64_t t_last_ns,
+		       int finite)
 {
-	size_t nb = hav_pipeline_execute(sl->pl, e->buf, n, e->blocks, 16);
+	size_t nb;
+
+	if (sl->trk) {
+		/* The tracker needs finite input: a chunk with a bad sample restarts its lock. */
+		if (finite) {
+			hav_tracker_execute(sl->trk, e->buf + HAV_CH_BODY_Z, n, e->est, 64);
+			hav_tracker_estimate last;
+			if (hav_tracker_last(sl->trk, &last) == 0)
+				sl->f_op_hz = last.valid ? last.f_hz : NAN;
+		} else {
+			hav_tracker_reset(sl->trk);
+			sl->f_op_hz = NAN;
+		}
+	}
+	nb = hav_pipeline_execute(sl->pl, e->buf, n, e->blocks, 16);
 	uint64_t now = nb ? hav_mono_ns() : 0;
 	int pushed = 0;
 
@@ -165,11 +182,22 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 	if (sl->is_sim) {
 		/* Generate what is due by the clock, in chunks of the private buffer. */
 		uint64_t due = (uint64_t)((double)(now - sl->sim.t0_ns) * 1e-9 * sl->sim.fs_hz);
+		double pa = atomic_load_explicit(&sl->pressure_pa, memory_order_relaxed);
+		if (sl->twin && pa != sl->pressure_applied) {
+			hav_twin_source_set_pressure(sl->twin, pa);
+			sl->pressure_applied = pa;
+		}
 		while (sl->sim.n < due) {
 			uint64_t left = due - sl->sim.n;
 			size_t n = left < 1024 ? (size_t)left : 1024;
-			hav_sim_generate(&sl->sim, e->buf, n);
-			pushed += hav_process(e, sl, idx, n, now);
+			if (sl->twin) {
+				hav_twin_source_execute(sl->twin, e->buf, e->fop, n);
+				sl->sim.n += n;
+				sl->f_op_true_hz = e->fop[n - 1];
+			} else {
+				hav_sim_generate(&sl->sim, e->buf, n);
+			}
+			pushed += hav_process(e, sl, idx, n, now, 1);
 		}
 		return pushed;
 	}
@@ -185,7 +213,7 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 						  memory_order_relaxed);
 		if (n == 0)
 			break;
-		pushed += hav_process(e, sl, idx, (size_t)n, sl->s.last_t_ns);
+		pushed += hav_process(e, sl, idx, (size_t)n, sl->s.last_t_ns, sl->s.nonfinite == bad0);
 	}
 	atomic_store_explicit(&sl->s.cons->heartbeat_ns, now, memory_order_relaxed);
 	return pushed;

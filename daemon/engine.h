@@ -10,6 +10,8 @@
 
 #include "ingest.h"
 #include "pipeline.h"
+#include "tracker.h"
+#include "twin.h"
 
 #define HAV_ENGINE_SLOTS   65        /**< 64 producers + the simulation */
 #define HAV_RESULT_RING    1024u     /**< results in flight, power of two */
@@ -42,7 +44,13 @@ typedef struct hav_slot {
 	char device_id[64];
 	hav_ingest_stream s;      /**< the stream (not for the simulation) */
 	hav_sim sim;
+	hav_twin_source *twin;    /**< the digital twin as the simulation, or NULL: built-in */
+	_Atomic double pressure_pa; /**< publisher -> RT: absorber set-point for the twin, Pa */
+	double pressure_applied;  /**< RT private */
+	double f_op_true_hz;      /**< RT private: the twin's true operating frequency, Hz */
 	hav_pipeline *pl;
+	hav_tracker *trk;         /**< operating-frequency tracker on body z, or NULL */
+	double f_op_hz;           /**< RT private: last tracker estimate, Hz (NaN: none) */
 	_Atomic uint64_t frames;  /**< frames processed */
 	_Atomic uint64_t bad;     /**< samples replaced by NaN */
 } hav_slot;
@@ -58,6 +66,8 @@ typedef struct hav_result {
 	unsigned flags_seen;
 	uint64_t t_last_ns;       /**< t_ns of the span's last sample (producer clock) */
 	uint64_t t_done_ns;       /**< CLOCK_MONOTONIC when the span was processed */
+	double f_op_true_hz;      /**< simulation only: the twin's true f_op, Hz (NaN otherwise) */
+	double f_op_hz;           /**< tracked operating frequency, Hz (NaN: not locked) */
 } hav_result;
 
 typedef struct hav_engine {
@@ -80,7 +90,9 @@ typedef struct hav_engine {
 	int locked;               /**< 1 when mlockall succeeded */
 	/* RT thread private buffers */
 	float buf[1024 * 6];
+	double fop[1024];
 	hav_pipeline_block blocks[16];
+	hav_tracker_estimate est[64];
 } hav_engine;
 
 /**

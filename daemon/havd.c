@@ -73,6 +73,7 @@ static void hav_usage(FILE *f)
 		"  --state-dir DIR    dose journal directory (default $HAV_STATE_DIR, /var/lib/havd)\n"
 		"  --runtime-dir DIR  producer socket directory (default $HAV_RUNTIME_DIR, /run/havd)\n"
 		"  --dds-domain N     DDS domain 0..232 (default: CycloneDDS's)\n"
+		"  --live             one line per device per second on stdout (make run)\n"
 		"  --check-config     validate the configuration and exit\n"
 		"  --help             this text\n"
 		"Environment: HAV_CONFIG, HAV_STATE_DIR, HAV_RUNTIME_DIR, CYCLONEDDS_URI.\n"
@@ -88,10 +89,11 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 		{"runtime-dir", required_argument, NULL, 'R'},
 		{"dds-domain", required_argument, NULL, 'D'},
 		{"check-config", no_argument, NULL, 'k'}, {"help", no_argument, NULL, 'h'},
+		{"live", no_argument, NULL, 'l'},
 		{NULL, 0, NULL, 0}};
 	const char *dev = NULL, *sdir = NULL, *rdir = NULL, *dom = NULL;
 	char err[512];
-	int sim = 0, o;
+	int sim = 0, live = 0, o;
 
 	d->config_path = getenv("HAV_CONFIG");
 	if (d->config_path && !*d->config_path)
@@ -106,6 +108,7 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 		case 'R': rdir = optarg; break;
 		case 'D': dom = optarg; break;
 		case 'k': *check_only = 1; break;
+		case 'l': live = 1; break;
 		case 'h': hav_usage(stdout); exit(HAV_EXIT_OK);
 		default:
 			fprintf(stderr, "havd: %s: unknown option or missing value (see --help)\n",
@@ -131,6 +134,7 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 	}
 	if (sim)
 		d->cfg.sim = HAV_SIM_FORCE;
+	d->cfg.live = live;
 	return 0;
 }
 
@@ -169,6 +173,17 @@ static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, doubl
 	sl->pl = hav_pipeline_create(&pc);
 	if (!sl->pl)
 		return -errno;
+	sl->trk = NULL;
+	sl->f_op_hz = NAN;
+	if (present & (1u << HAV_CH_BODY_Z)) {
+		hav_tracker_config tc;
+		hav_tracker_config_default(&tc, fs);
+		tc.stride = HAV_CH_COUNT;
+		sl->trk = hav_tracker_create(&tc);
+		if (!sl->trk)
+			hav_warn("%s: no operating-frequency tracker (%s)", sl->device_id,
+				 strerror(errno));
+	}
 	if (hav_journal_lookup(d->j, sl->device_id, day, &st) == 0) {
 		rc = hav_exposure_load(hav_pipeline_exposure(sl->pl), &st);
 		if (rc < 0)
@@ -211,6 +226,10 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 	}
 	hav_pipeline_destroy(sl->pl);
 	sl->pl = NULL;
+	hav_twin_source_destroy(sl->twin);
+	sl->twin = NULL;
+	hav_tracker_destroy(sl->trk);
+	sl->trk = NULL;
 	atomic_store(&sl->state, HAV_SLOT_FREE);
 }
 
@@ -329,13 +348,31 @@ static void hav_manage_sim(struct hav_daemon *d)
 		snprintf(sl->device_id, sizeof sl->device_id, "%s", d->cfg.device_id);
 		hav_sim_init(&sl->sim, d->cfg.sim_fs_hz, d->cfg.sim_amplitude, d->cfg.sim_f_op_hz,
 			     (uint64_t)time(NULL));
+		sl->twin = NULL;
+		if (d->cfg.sim_twin) {
+			hav_drill_profile dp;
+			hav_twin_params tp;
+			hav_drill_profile_default(&dp, d->cfg.sim_fs_hz, (uint64_t)time(NULL));
+			dp.noise_rms = 0.0; /* the twin's sensor model adds the noise */
+			hav_twin_params_default(&tp, d->cfg.sim_fs_hz);
+			sl->twin = hav_twin_source_create(&dp, &tp);
+			if (!sl->twin)
+				hav_warn("digital twin unavailable (%s): built-in simulation instead",
+					 strerror(errno));
+		}
+		atomic_store(&sl->pressure_pa, d->cfg.pressure_pa);
+		sl->pressure_applied = -1.0;
+		sl->f_op_true_hz = NAN;
 		if (hav_slot_prepare(d, sl, d->cfg.sim_fs_hz, 0.0, 0x3fu) < 0) {
 			hav_err("simulation pipeline: %s", strerror(errno));
+			hav_twin_source_destroy(sl->twin);
+			sl->twin = NULL;
 			return;
 		}
 		atomic_store(&sl->state, HAV_SLOT_READY);
-		hav_notice("simulation started for device %s (built-in percussive source, %g Hz)",
-			   sl->device_id, d->cfg.sim_fs_hz);
+		hav_notice("simulation started for device %s (%s, %g Hz)", sl->device_id,
+			   sl->twin ? "digital twin: drill excitation through the absorber handle"
+				    : "built-in percussive source", d->cfg.sim_fs_hz);
 	} else if (!want && st == HAV_SLOT_ACTIVE) {
 		hav_slot_release(d, sl);
 		hav_notice("simulation stopped: a producer is attached");
@@ -349,6 +386,8 @@ static void hav_update_status(struct hav_daemon *d, int notify)
 	unsigned np = 0;
 	size_t off = 0;
 	int sim = atomic_load(&d->e->slot[HAV_SIM_SLOT].state) != HAV_SLOT_FREE;
+	const char *simname = d->e->slot[HAV_SIM_SLOT].twin ? "sim:twin" : "sim:builtin";
+	char src[32];
 
 	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++) {
 		hav_slot *sl = &d->e->slot[i];
@@ -371,13 +410,15 @@ static void hav_update_status(struct hav_daemon *d, int notify)
 	d->in.producers = np;
 	d->in.drops = drops;
 	d->in.rejected = d->rejected;
-	snprintf(d->in.source, sizeof d->in.source, "%s",
-		 np && sim ? "stream+sim:builtin" : np ? "stream" : sim ? "sim:builtin" : "none");
+	snprintf(src, sizeof src, "%s%s%s", np ? "stream" : "", np && sim ? "+" : "",
+		 sim ? simname : np ? "" : "none");
+	if (strcmp(src, d->in.source))
+		d->in.changed = 1;
+	snprintf(d->in.source, sizeof d->in.source, "%s", src);
 	snprintf(d->in.devices, sizeof d->in.devices, "%s", devices);
 	d->in.cfg = d->cfg;
 	pthread_mutex_unlock(&d->in.lock);
-	snprintf(line, sizeof line, "STATUS=source=%s producers=%u rt=%s devices=%s",
-		 np && sim ? "stream+sim:builtin" : np ? "stream" : sim ? "sim:builtin" : "none", np,
+	snprintf(line, sizeof line, "STATUS=source=%s producers=%u rt=%s devices=%s", src, np,
 		 d->e->rt_fifo ? "fifo" : "degraded", devices);
 	if (notify && strcmp(line, d->last_status)) {
 		sd_notify(0, line);

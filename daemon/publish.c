@@ -26,6 +26,8 @@ struct hav_dev {
 	double pressure_pa;
 	uint64_t last_slow_ns;
 	int dirty;
+	int is_sim;
+	double ahv, a8, f_op_hz, f_i_hz, f_op_true_hz;
 };
 
 struct hav_publisher {
@@ -65,6 +67,9 @@ static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
 	struct hav_dev *d = &p->dev[p->ndev++];
 	memset(d, 0, sizeof *d);
 	snprintf(d->id, sizeof d->id, "%s", id);
+	d->f_op_hz = NAN;
+	d->f_i_hz = NAN;
+	d->f_op_true_hz = NAN;
 	snprintf(d->mode, sizeof d->mode, "%s", p->cfg.mode);
 	d->pressure_pa = p->cfg.pressure_pa;
 	d->dirty = 1;
@@ -160,6 +165,14 @@ static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
 
 static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 {
+	/* The simulation's absorber follows the set-point. */
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot *sl = &p->e->slot[i];
+		if (sl->is_sim && atomic_load_explicit(&sl->state, memory_order_acquire) ==
+				      HAV_SLOT_ACTIVE && !strcmp(sl->device_id, d->id))
+			atomic_store_explicit(&sl->pressure_pa, d->pressure_pa,
+					      memory_order_relaxed);
+	}
 	havtune_Setpoint sp;
 	havtune_Spectrum sx;
 
@@ -169,12 +182,12 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	/* Until the tuner runs in the daemon the set-point is the configured/manual pressure. */
 	sp.pressure_pa = d->pressure_pa;
 	sp.target_f_i_hz = NAN;
-	sp.f_op_hz = NAN;
+	sp.f_op_hz = d->f_op_hz;
 	sp.confidence = 0.0;
 	dds_write(p->wr[HAV_T_SETPOINT], &sp);
 	memset(&sx, 0, sizeof sx);
 	snprintf(sx.device_id, sizeof sx.device_id, "%s", d->id);
-	sx.f_op_hz = NAN;
+	sx.f_op_hz = d->f_op_hz;
 	dds_write(p->wr[HAV_T_SPECTRUM], &sx);
 	d->dirty = 0;
 }
@@ -293,7 +306,14 @@ static void hav_drain(hav_publisher *p)
 
 		hav_publish_exposure(p, &r);
 		hav_journal_put(p->j, r.device_id, p->today, &r.st);
-		if ((d = hav_dev_get(p, r.device_id)) && (d->dirty ||
+		if ((d = hav_dev_get(p, r.device_id))) {
+			d->is_sim = r.is_sim ? (isfinite(r.f_op_true_hz) ? 2 : 1) : 0;
+			d->f_op_hz = r.f_op_hz;
+			d->f_op_true_hz = r.f_op_true_hz;
+			d->ahv = r.b.exposure.ahv;
+			d->a8 = hav_a8_from_energy(r.b.exposure.energy);
+		}
+		if (d && (d->dirty ||
 		    r.t_done_ns - d->last_slow_ns > UINT64_C(1000000000))) {
 			d->last_slow_ns = r.t_done_ns;
 			hav_publish_slow(p, d);
@@ -302,11 +322,26 @@ static void hav_drain(hav_publisher *p)
 	}
 }
 
+/* `make run` / --live: one line per device per second. */
+static void hav_live(hav_publisher *p)
+{
+	double up = (double)(hav_mono() - p->t_start_ns) * 1e-9;
+
+	for (size_t i = 0; i < p->ndev; i++) {
+		const struct hav_dev *d = &p->dev[i];
+		printf("[%6.0f s] %-12s %-11s f_op %6.1f Hz (true %5.1f)  f_I %6.1f Hz  p %7.0f Pa  "
+		       "%-8s  a_hv %6.2f m/s^2  A(8) %6.3f m/s^2\n", up, d->id,
+		       d->is_sim == 2 ? "sim:twin" : d->is_sim ? "sim:builtin" : "stream",
+		       d->f_op_hz, d->f_op_true_hz, d->f_i_hz, d->pressure_pa, d->mode, d->ahv, d->a8);
+	}
+	fflush(stdout);
+}
+
 static void *hav_pub_main(void *arg)
 {
 	hav_publisher *p = arg;
 	struct pollfd pfd = {.fd = p->e->wake_fd, .events = POLLIN};
-	uint64_t last_flush = hav_mono(), last_status = 0, last_day = 0, now, v;
+	uint64_t last_flush = hav_mono(), last_status = 0, last_day = 0, last_live = 0, now, v;
 	int rc, changed;
 
 	hav_publish_status(p);
@@ -335,6 +370,10 @@ static void *hav_pub_main(void *arg)
 			last_flush = now;
 			if ((rc = hav_journal_flush(p->j)) < 0)
 				hav_err("dose journal: %s", strerror(-rc));
+		}
+		if (p->cfg.live && now - last_live >= UINT64_C(1000000000)) {
+			last_live = now;
+			hav_live(p);
 		}
 		pthread_mutex_lock(&p->in->lock);
 		changed = p->in->changed;

@@ -12,7 +12,7 @@ grep -q "(crashy) lost without detaching" "$T/havd.log" || fail "crash not detec
 st=$("$HAV_BIN/havctl" status --json --timeout 5)
 echo "$st"
 [ "$(jget "$st" 'o["producers"]')" = 0 ] || fail "producer still counted"
-[ "$(jget "$st" 'o["source"]')" = "sim:builtin" ] || fail "simulation did not take over"
+case "$(jget "$st" 'o["source"]')" in sim:*) ;; *) fail "simulation did not take over" ;; esac
 x=$("$HAV_BIN/havctl" echo exposure --device crashy --json --count 1 --timeout 5)
 "$PYTHON" -c 'import json,sys; o=json.loads(sys.argv[1]); sys.exit(0 if 0.8 < o["exposure_time_s"] < 1.5 else 1)' "$x" || fail "crashy dose: $x"
 # havd goes away under a live producer

@@ -32,10 +32,15 @@ echo "exposure: $last"
 "$PYTHON" -c 'import json,sys,math; o=json.loads(sys.argv[1]); sys.exit(0 if o["ahv"]>1 and math.isfinite(o["a8"]) and o["exposure_time_s"]>0 else 1)' "$last" || fail "implausible exposure"
 st=$("$HAV_BIN/havctl" status --json --timeout 5) || fail "no status"
 echo "status: $st"
-[ "$(jget "$st" 'o["source"]')" = "sim:builtin" ] || fail "source"
+[ "$(jget "$st" 'o["source"]')" = "sim:twin" ] || fail "source"
 [ "$(jget "$st" 'o["device_id"]')" = "simdrill" ] || fail "status device"
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5) || fail "no setpoint"
 [ "$(jget "$sp" 'o["mode"]')" = adaptive ] || fail "initial mode: $sp"
+# the tracker locks on the twin's percussion frequency (drills run at 25-60 Hz)
+sleep 1.5
+sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
+echo "setpoint: $sp"
+"$PYTHON" -c 'import json,sys; f=json.loads(sys.argv[1])["f_op_hz"]; sys.exit(0 if f is not None and 20 < f < 70 else 1)' "$sp" || fail "no f_op from the tracker: $sp"
 "$HAV_BIN/havctl" --device simdrill set pressure 250000 || fail "set pressure"
 sleep 0.3
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
