@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Pneumatic actuator of the absorber: air pressure above the diaphragm -> stiffness, with lag.
 #include "actuator.h"
+#include "rng.h"
 
 #include <errno.h>
 #include <math.h>
@@ -87,20 +88,6 @@ double hav_actuator_pressure_for_ratio(const hav_actuator_params *a, double rati
 	return a->knee * (1.0 - sqrt(q));
 }
 
-static uint64_t splitmix(uint64_t *s)
-{
-	uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
-	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-	z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-	return z ^ (z >> 31);
-}
-
-static double factor(uint64_t *s, double amount)
-{
-	double u = (double)(splitmix(s) >> 11) * (1.0 / 9007199254740992.0);
-	return 1.0 + amount * (2.0 * u - 1.0);
-}
-
 int hav_actuator_params_perturb(const hav_actuator_params *nominal, uint64_t seed, double amount,
 				hav_actuator_params *out)
 {
@@ -109,12 +96,12 @@ int hav_actuator_params_perturb(const hav_actuator_params *nominal, uint64_t see
 		return -EINVAL;
 	*out = *nominal;
 	uint64_t s = seed ^ 0x68617674756e65ull;
-	out->knee = nominal->knee * factor(&s, amount);
+	out->knee = nominal->knee * hav_rng_perturb_factor(&s, amount);
 	/* perturb the f_I shift (1 - ratio), not the ratio, so the branch stays a softening */
-	out->soft_ratio = 1.0 - (1.0 - nominal->soft_ratio) * factor(&s, amount);
-	out->off_ratio = fmax(1.0, nominal->off_ratio * factor(&s, amount));
-	out->off = fmax(out->knee * 1.5, nominal->off * factor(&s, amount));
-	out->tau = nominal->tau * factor(&s, amount);
+	out->soft_ratio = 1.0 - (1.0 - nominal->soft_ratio) * hav_rng_perturb_factor(&s, amount);
+	out->off_ratio = fmax(1.0, nominal->off_ratio * hav_rng_perturb_factor(&s, amount));
+	out->off = fmax(out->knee * 1.5, nominal->off * hav_rng_perturb_factor(&s, amount));
+	out->tau = nominal->tau * hav_rng_perturb_factor(&s, amount);
 	return hav_actuator_params_check(out, NULL, 0);
 }
 

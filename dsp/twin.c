@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Digital twin of the absorber handle: body acceleration in, handle/body sensor signals out.
 #include "twin.h"
+#include "rng.h"
 
 #include <errno.h>
 #include <math.h>
@@ -123,20 +124,6 @@ int hav_twin_params_check(const hav_twin_params *p, char *err, size_t errlen)
 	return 0;
 }
 
-static uint64_t splitmix(uint64_t *s)
-{
-	uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
-	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-	z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-	return z ^ (z >> 31);
-}
-
-static double factor(uint64_t *s, double amount)
-{
-	double u = (double)(splitmix(s) >> 11) * (1.0 / 9007199254740992.0);
-	return 1.0 + amount * (2.0 * u - 1.0);
-}
-
 int hav_twin_params_perturb(const hav_twin_params *nominal, uint64_t seed, double amount,
 			    hav_twin_params *out)
 {
@@ -148,7 +135,9 @@ int hav_twin_params_perturb(const hav_twin_params *nominal, uint64_t seed, doubl
 	if (rc)
 		return rc;
 	uint64_t s = seed ^ 0x7477696e70657274ull;
-	double fk = factor(&s, amount), fh = factor(&s, amount), fb = factor(&s, amount);
+	double fk = hav_rng_perturb_factor(&s, amount);
+	double fh = hav_rng_perturb_factor(&s, amount);
+	double fb = hav_rng_perturb_factor(&s, amount);
 	if (out->plant.stiffness > 0.0)
 		out->plant.stiffness *= fk;
 	out->plant.hand_mass *= fh;
@@ -356,7 +345,7 @@ void hav_twin_reset(hav_twin *t)
 	t->cmd = hav_actuator_pressure(t->act);
 	uint64_t s = t->p.seed;
 	for (int i = 0; i < 4; i++)
-		t->rng[i] = splitmix(&s);
+		t->rng[i] = hav_rng_splitmix(&s);
 	t->have_spare = 0;
 	t->k = t->c1 = t->c3 = -1.0; /* force the first discretisation */
 	refresh(t, 0);
@@ -374,36 +363,9 @@ void hav_twin_set_excitation_hz(hav_twin *t, double f_hz)
 		t->f_exc = f_hz;
 }
 
-static inline uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
-static inline uint64_t next_u64(uint64_t s[4])
-{
-	uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
-	s[2] ^= s[0];
-	s[3] ^= s[1];
-	s[1] ^= s[2];
-	s[0] ^= s[3];
-	s[2] ^= t;
-	s[3] = rotl(s[3], 45);
-	return r;
-}
-
 static double gauss(hav_twin *t)
 {
-	if (t->have_spare) {
-		t->have_spare = 0;
-		return t->spare;
-	}
-	double u, v, s;
-	do {
-		u = 2.0 * ((double)(next_u64(t->rng) >> 11) * (1.0 / 9007199254740992.0)) - 1.0;
-		v = 2.0 * ((double)(next_u64(t->rng) >> 11) * (1.0 / 9007199254740992.0)) - 1.0;
-		s = u * u + v * v;
-	} while (s >= 1.0 || s == 0.0);
-	double f = sqrt(-2.0 * log(s) / s);
-	t->spare = v * f;
-	t->have_spare = 1;
-	return u * f;
+	return hav_rng_gauss(t->rng, &t->spare, &t->have_spare);
 }
 
 static void sense(hav_twin *t, const double *a, float *out)

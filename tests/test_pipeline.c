@@ -11,23 +11,12 @@
 #include "check.h"
 #include "drill.h"
 #include "pipeline.h"
+#include "signals.h"
 
+/* the drill on the body, 0.3 of it on the handle */
 static float *drill_frames(double fs, size_t n, uint64_t seed)
 {
-	hav_drill_profile p;
-	hav_drill_profile_default(&p, fs, seed);
-	hav_drill *d = hav_drill_create(&p);
-	double *acc = malloc(3 * n * sizeof *acc);
-	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
-	hav_drill_execute(d, acc, NULL, NULL, n);
-	for (size_t i = 0; i < n; i++)
-		for (int a = 0; a < 3; a++) {
-			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(0.3 * acc[3 * i + (size_t)a]);
-			fr[i * HAV_CH_COUNT + 3 + (size_t)a] = (float)acc[3 * i + (size_t)a];
-		}
-	hav_drill_destroy(d);
-	free(acc);
-	return fr;
+	return hav_test_drill_frames(fs, n, seed, 0.3, 1.0);
 }
 
 static hav_pipeline *make(double fs, unsigned present, double range)

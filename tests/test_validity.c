@@ -9,7 +9,7 @@
 
 #include "alloc_count.h"
 #include "check.h"
-#include "drill.h"
+#include "signals.h"
 #include "frame.h"
 #include "validity.h"
 
@@ -17,23 +17,10 @@
 #define SPAN  1000            /* 0.1 s */
 #define G     9.80665
 
-/* n frames of six channels: the S215-like drill (hav_drill defaults) on the handle x,y,z,
- * scaled by gain; body channels zero. */
+/* n frames: the S215-like drill on the handle x,y,z scaled by gain; body channels zero. */
 static float *drill_frames(size_t n, double gain, uint64_t seed)
 {
-	hav_drill_profile p;
-	hav_drill_profile_default(&p, FS, seed);
-	hav_drill *d = hav_drill_create(&p);
-	double *acc = malloc(3 * n * sizeof *acc);
-	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
-	cr_assert(d && acc && fr);
-	hav_drill_execute(d, acc, NULL, NULL, n);
-	for (size_t i = 0; i < n; i++)
-		for (int a = 0; a < 3; a++)
-			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(gain * acc[3 * i + (size_t)a]);
-	hav_drill_destroy(d);
-	free(acc);
-	return fr;
+	return hav_test_drill_frames(FS, n, seed, gain, 0.0);
 }
 
 static float peak_of(const float *fr, size_t n)
