@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Seeded, deterministic percussive rock-drill excitation (PHYSICS.md §4): implementation.
 #include "drill.h"
+#include "rng.h"
 
 #include <errno.h>
 #include <math.h>
@@ -57,42 +58,12 @@ struct hav_drill {
 	long ring_life;
 };
 
-static uint64_t splitmix64(uint64_t *x)
-{
-	uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
-	z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-	z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-	return z ^ (z >> 31);
-}
-
-static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
-static uint64_t xoshiro(uint64_t s[4])
-{
-	uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
-	s[2] ^= s[0];
-	s[3] ^= s[1];
-	s[1] ^= s[2];
-	s[0] ^= s[3];
-	s[2] ^= t;
-	s[3] = rotl(s[3], 45);
-	return r;
-}
-
 /* uniform in (0, 1) */
-static double uni_s(uint64_t st[4]) { return ((double)(xoshiro(st) >> 11) + 0.5) * 0x1.0p-53; }
-static double uni(hav_drill *d) { return uni_s(d->s); }
+static double uni(hav_drill *d) { return hav_rng_uniform(d->s); }
 
 static double gauss_s(uint64_t st[4], double *spare, int *have)
 {
-	if (*have) {
-		*have = 0;
-		return *spare;
-	}
-	double u = uni_s(st), v = uni_s(st), r = sqrt(-2.0 * log(u));
-	*spare = r * sin(TWO_PI * v);
-	*have = 1;
-	return r * cos(TWO_PI * v);
+	return hav_rng_gauss(st, spare, have);
 }
 
 static double gauss(hav_drill *d) { return gauss_s(d->s, &d->spare, &d->have_spare); }
@@ -135,8 +106,8 @@ void hav_drill_profile_default(hav_drill_profile *p, double fs_hz, uint64_t seed
 static void wander_phases(const hav_drill_profile *p, double *a, double *b)
 {
 	uint64_t x = p->seed ^ 0x5eed0fd411111111ull;
-	*a = TWO_PI * (double)(splitmix64(&x) >> 11) * 0x1.0p-53;
-	*b = TWO_PI * (double)(splitmix64(&x) >> 11) * 0x1.0p-53;
+	*a = TWO_PI * hav_rng_unit(hav_rng_splitmix(&x));
+	*b = TWO_PI * hav_rng_unit(hav_rng_splitmix(&x));
 }
 
 static double run_ratio(const hav_drill_profile *p, double t)
@@ -253,9 +224,9 @@ void hav_drill_reset(hav_drill *d)
 		return;
 	uint64_t x = d->p.seed;
 	for (int i = 0; i < 4; i++)
-		d->s[i] = splitmix64(&x);
+		d->s[i] = hav_rng_splitmix(&x);
 	for (int i = 0; i < 4; i++)
-		d->sc[i] = splitmix64(&x);
+		d->sc[i] = hav_rng_splitmix(&x);
 	d->have_spare = d->have_spare_c = 0;
 	d->spare = d->spare_c = 0.0;
 	wander_phases(&d->p, &d->wa, &d->wb);
