@@ -17,7 +17,7 @@ WARN   = -std=c11 -Wall -Wextra -Wconversion -Wshadow -Wstrict-prototypes -Wmiss
 ifneq ($(CI),)
 WARN  += -Werror
 endif
-PKGS      = fftw3 sndfile inih
+PKGS      = fftw3 sndfile inih cairo
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 CPPFLAGS += -D_GNU_SOURCE -Idsp -Iclients/common -Itests/support -I$(BUILD)/gen \
@@ -129,6 +129,7 @@ DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS libsystemd 2>/dev/null)
 DDS_LIBS   := $(shell pkg-config --libs CycloneDDS libsystemd 2>/dev/null)
 HAVD_LIBS   = $(LIBHAVD) $(LIBCLI) $(LIBDSP) $(DDS_LIBS)
 HAVD_USERS := $(HAVD_OBJ) $(BUILD)/obj/daemon/havd.o $(BUILD)/obj/clients/havctl.o \
+	      $(BUILD)/obj/clients/havtop.o \
 	      $(HAVD_TESTS:$(BUILD)/tests/%=$(BUILD)/obj/tests/%.o) $(BUILD)/obj/tests/integ/havfeed.o
 all: $(HAVD) $(HAVD_TOOLS)
 $(HAVD_USERS): CPPFLAGS += -Idaemon $(DDS_CFLAGS)
@@ -145,8 +146,9 @@ $(LIBHAVD): $(HAVD_OBJ) $(GEN_OBJ)
 $(HAVD): $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(LIBCLI) $(LIBDSP)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) $(HAVD_LIBS) -o $@
-$(BUILD)/bin/havctl $(HAVD_TESTS): $(LIBHAVD)
-$(BUILD)/bin/havctl $(HAVD_TESTS): LDLIBS += $(HAVD_LIBS)
+$(BUILD)/bin/havctl $(BUILD)/bin/havtop $(HAVD_TESTS): $(LIBHAVD)
+$(BUILD)/bin/havctl $(BUILD)/bin/havtop $(HAVD_TESTS): LDLIBS += $(HAVD_LIBS)
+$(BUILD)/bin/havtop: LDLIBS += $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
 $(HAVD_TOOLS): $(BUILD)/obj/tests/integ/havfeed.o $(LIBCLI) $(LIBDSP)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
