@@ -123,7 +123,8 @@ HAVD_SRC   := $(filter-out daemon/havd.c,$(wildcard daemon/*.c))
 HAVD_OBJ   := $(HAVD_SRC:%.c=$(BUILD)/obj/%.o)
 LIBHAVD    := $(BUILD)/libhavd.a
 HAVD       := $(BUILD)/bin/havd
-HAVD_TESTS := $(BUILD)/tests/test_shm $(BUILD)/tests/test_journal $(BUILD)/tests/test_config
+HAVD_TESTS := $(BUILD)/tests/test_shm $(BUILD)/tests/test_journal $(BUILD)/tests/test_config \
+	      $(BUILD)/tests/test_state
 HAVD_TOOLS := $(BUILD)/tests/havfeed
 DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS libsystemd 2>/dev/null)
 DDS_LIBS   := $(shell pkg-config --libs CycloneDDS libsystemd 2>/dev/null)

@@ -12,6 +12,7 @@
 
 #include "log.h"
 #include "publish.h"
+#include "state.h"
 #include "topics.h"
 
 #ifndef HAV_VERSION
@@ -28,6 +29,7 @@ struct hav_dev {
 	int dirty;
 	int is_sim;
 	double ahv, a8, f_op_hz, f_i_hz, f_op_true_hz;
+	hav_state_values sv;   /* what the latest-state block holds for it */
 };
 
 struct hav_publisher {
@@ -39,6 +41,7 @@ struct hav_publisher {
 	dds_entity_t topic[HAV_T_COUNT];
 	dds_entity_t wr[HAV_T_COUNT];
 	dds_entity_t cmd_rd;
+	hav_state *state;
 	pthread_t th;
 	_Atomic int stop;
 	_Atomic int ready;
@@ -70,6 +73,8 @@ static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
 	d->f_op_hz = NAN;
 	d->f_i_hz = NAN;
 	d->f_op_true_hz = NAN;
+	d->sv.target_f_i_hz = NAN;
+	d->sv.f_op_hz = NAN;
 	snprintf(d->mode, sizeof d->mode, "%s", p->cfg.mode);
 	d->pressure_pa = p->cfg.pressure_pa;
 	d->dirty = 1;
@@ -120,6 +125,9 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 	}
 	p->t_start_ns = hav_mono();
 	p->today = hav_journal_day((int64_t)time(NULL), c->rollover_min);
+	p->state = hav_state_open(c->runtime_dir, err, errlen);
+	if (!p->state)
+		hav_warn("latest-state block: %s (local readers get nothing)", err);
 	return p;
 
 fail_pp:
@@ -185,6 +193,15 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	sp.f_op_hz = d->f_op_hz;
 	sp.confidence = 0.0;
 	dds_write(p->wr[HAV_T_SETPOINT], &sp);
+	snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
+	snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
+	d->sv.pressure_pa = sp.pressure_pa;
+	d->sv.target_f_i_hz = sp.target_f_i_hz;
+	d->sv.f_op_hz = sp.f_op_hz;
+	d->sv.confidence = sp.confidence;
+	d->sv.t_update_ns = hav_mono();
+	if (p->state)
+		hav_state_update(p->state, &d->sv);
 	memset(&sx, 0, sizeof sx);
 	snprintf(sx.device_id, sizeof sx.device_id, "%s", d->id);
 	sx.f_op_hz = d->f_op_hz;
@@ -310,6 +327,21 @@ static void hav_drain(hav_publisher *p)
 			d->is_sim = r.is_sim ? (isfinite(r.f_op_true_hz) ? 2 : 1) : 0;
 			d->f_op_hz = r.f_op_hz;
 			d->f_op_true_hz = r.f_op_true_hz;
+			snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
+			snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
+			memcpy(d->sv.ahw, r.b.exposure.ahw, sizeof d->sv.ahw);
+			d->sv.ahv = r.b.exposure.ahv;
+			d->sv.run_ahv = r.b.exposure.run_ahv;
+			d->sv.a8 = d->a8;
+			d->sv.points = hav_points(d->a8);
+			d->sv.exposure_time_s = r.b.exposure.included_s;
+			d->sv.flags = r.b.flags;
+			d->sv.is_sim = r.is_sim;
+			d->sv.pressure_pa = d->pressure_pa;
+			d->sv.f_op_hz = r.f_op_hz;
+			d->sv.t_update_ns = r.t_done_ns;
+			if (p->state)
+				hav_state_update(p->state, &d->sv);
 			d->ahv = r.b.exposure.ahv;
 			d->a8 = hav_a8_from_energy(r.b.exposure.energy);
 		}
@@ -433,6 +465,7 @@ void hav_publisher_destroy(hav_publisher *p)
 {
 	if (!p)
 		return;
+	hav_state_close(p->state);
 	dds_delete(p->pp);
 	free(p);
 }

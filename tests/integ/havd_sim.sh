@@ -58,6 +58,18 @@ sleep 0.5
 after=$("$HAV_BIN/havctl" echo exposure --device simdrill --json --count 1 --timeout 5)
 echo "before reset: $(jget "$before" 'o["exposure_time_s"]') s, after: $(jget "$after" 'o["exposure_time_s"]') s"
 "$PYTHON" -c 'import json,sys; a=json.loads(sys.argv[1]); b=json.loads(sys.argv[2]); sys.exit(0 if b["exposure_time_s"] < 1.0 < a["exposure_time_s"] else 1)' "$before" "$after" || fail "reset did not reset"
+# the latest-state block: magic, first entry = this device (layout of hav_state_abi.h)
+"$PYTHON" - "$HAV_RUNTIME_DIR/state.shm" <<'PY' || fail "latest-state block"
+import struct, sys
+d = open(sys.argv[1], "rb").read()
+magic, ver, esize, n, used = struct.unpack_from("<QIIII", d, 0)
+assert magic == 0x3130415453564148 and ver == 1 and used >= 1, (hex(magic), ver, used)
+seq, inuse = struct.unpack_from("<II", d, 64)
+dev = d[72:136].split(b"\0")[0].decode()
+ahv, = struct.unpack_from("<d", d, 72 + 64 + 8 + 24)
+print("state.shm: entry 0 = %s seq %d ahv %.3f" % (dev, seq, ahv))
+assert dev == "simdrill" and inuse == 1 and ahv > 1
+PY
 kill -HUP "$DPID"; sleep 0.3
 grep -q "SIGHUP: reloaded" "$T/havd.log" || fail "no reload"
 kill -0 "$DPID" || fail "died on SIGHUP"
