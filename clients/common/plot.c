@@ -186,11 +186,15 @@ static int axis_ticks(const struct axis *a, struct tick *t)
 }
 
 /* One-third-octave nominal centre (ISO 266 R10 series) when fc is within 3 % of one. */
-static void band_label(char *s, size_t n, double fc)
+void hav_plot_band_label(char *s, size_t n, double fc)
 {
 	static const double r10[] = {1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0, 10.0};
 	double p = pow(10.0, floor(log10(fc))), m = fc / p;
 
+	if (!(fc > 0.0) || !isfinite(fc)) {
+		snprintf(s, n, "?");
+		return;
+	}
 	for (size_t i = 0; i < sizeof r10 / sizeof r10[0]; i++)
 		if (fabs(m / r10[i] - 1.0) < 0.03) {
 			snprintf(s, n, "%g", r10[i] * p);
@@ -531,7 +535,7 @@ static void draw_chart(cairo_t *cr, const hav_plot_chart *c, double x0, double y
 		for (size_t j = 0; j < n; j += step) {
 			char s[32];
 			double x = f.x + gw * ((double)j + 0.5);
-			band_label(s, sizeof s, c->series[0].x[j]);
+			hav_plot_band_label(s, sizeof s, c->series[0].x[j]);
 			rgb(cr, C_AXIS);
 			cairo_move_to(cr, x, f.y + f.h);
 			cairo_line_to(cr, x, f.y + f.h + 4.0);

@@ -66,6 +66,10 @@ typedef struct hav_plot_chart {
 	double weight;              /**< share of the page height, relative; 0 = 1 */
 } hav_plot_chart;
 
+/** Nominal name of a one-third-octave band centre ("31.5" for 31.62 Hz; ISO 266 R10 series
+ *  when fc, Hz > 0, is within 3 % of one, else 3 significant digits) into s[0..n-1]. */
+void hav_plot_band_label(char *s, size_t n, double fc_hz);
+
 /** Palette colour i (0xRRGGBB): blue, red, green, orange, purple, brown, then again. */
 unsigned hav_plot_palette(size_t i);
 

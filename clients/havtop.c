@@ -1,0 +1,726 @@
+// SPDX-License-Identifier: MIT
+// havtop: terminal dashboard over DDS: each device's dose against EAV/ELV, tuning, spectrum.
+#include <errno.h>
+#include <locale.h>
+#include <math.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <curses.h>
+#include <dds/dds.h>
+
+#include "cli.h"
+#include "havtune.h"
+#include "plot.h"
+#include "topics.h"
+
+/* ISO 5349-1 / Directive 2002/44/EC daily exposure action and limit values, A(8), m/s^2 */
+#define EAV 2.5
+#define ELV 5.0
+#define MAX_DEV 64
+#define STALE_S 3.0
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: havtop [--device ID] [--domain N] [--interval S] [--prefix P] [--no-color]\n"
+		"Terminal dashboard of the havd daemons on the DDS domain: per device today's\n"
+		"A(8) against EAV (2.5 m/s^2) and ELV (5 m/s^2), points, time left to each, a_hv,\n"
+		"f_op, f_I, pressure, mode, confidence, the weighted one-third-octave spectrum, flags.\n"
+		"  --device ID    select this device at start (others stay in the list)\n"
+		"  --domain N     DDS domain id, 0..232 [CycloneDDS default]\n"
+		"  --interval S   redraw period, s, 0.1..60 [0.5]\n"
+		"  --prefix P     topic name prefix [$HAV_TOPIC_PREFIX or \"havtune_\"]\n"
+		"  --no-color     no colours (also when NO_COLOR is set or the terminal has none)\n"
+		"keys: Up/Down/Tab select a device, Enter toggles list+detail / detail only,\n"
+		"      r reset the selected device's dose (asks y/n), m change its mode, q quit.\n"
+		"DDS: CYCLONEDDS_URI as for havd. Exit 0 on q, 2 on bad usage, 1 on failure.\n");
+}
+
+struct device {
+	char id[64];
+	havtune_Exposure exp;
+	havtune_Setpoint sp;
+	double f_op_spec;
+	havtune_Band bands[64];
+	uint32_t nbands;
+	double t_exp, t_sp, t_spec; /* monotonic receipt time, s; 0 = never */
+};
+
+struct daemon_status {
+	havtune_Status st;
+	double t;
+};
+
+static struct device devs[MAX_DEV];
+static int ndev;
+static struct daemon_status stats[MAX_DEV];
+static int nstat;
+static volatile sig_atomic_t quit_flag;
+static int use_color;
+
+enum { PAIR_OK = 1, PAIR_WARN, PAIR_BAD, PAIR_HEAD, PAIR_BAR };
+
+static double mono_s(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static void on_signal(int sig)
+{
+	(void)sig;
+	quit_flag = 1;
+}
+
+static struct device *device_get(const char *id)
+{
+	for (int i = 0; i < ndev; i++)
+		if (!strcmp(devs[i].id, id))
+			return &devs[i];
+	if (ndev == MAX_DEV || !*id)
+		return NULL;
+	struct device *d = &devs[ndev++];
+	memset(d, 0, sizeof *d);
+	snprintf(d->id, sizeof d->id, "%s", id);
+	d->f_op_spec = NAN;
+	return d;
+}
+
+/* ---- DDS ------------------------------------------------------------------------------- */
+
+struct dds_ctx {
+	dds_entity_t pp, rd[HAV_T_COUNT], wr;
+	unsigned long long seq;
+};
+
+static int dds_open(struct dds_ctx *c, long domain, const char *prefix, char *err, size_t n)
+{
+	memset(c, 0, sizeof *c);
+	c->pp = dds_create_participant(domain < 0 ? DDS_DOMAIN_DEFAULT : (dds_domainid_t)domain,
+				       NULL, NULL);
+	if (c->pp < 0) {
+		snprintf(err, n, "DDS participant: %s", dds_strretcode(c->pp));
+		return -EIO;
+	}
+	for (int t = 0; t < HAV_T_COUNT; t++) {
+		dds_entity_t tp = hav_topic_create(c->pp, (enum hav_topic)t, prefix);
+		dds_qos_t *q;
+		if (tp < 0) {
+			snprintf(err, n, "topic %s: %s", hav_topic_name((enum hav_topic)t),
+				 dds_strretcode(tp));
+			return -EIO;
+		}
+		q = hav_topic_qos((enum hav_topic)t);
+		if (t == HAV_T_COMMAND)
+			c->wr = dds_create_writer(c->pp, tp, q, NULL);
+		else
+			c->rd[t] = dds_create_reader(c->pp, tp, q, NULL);
+		dds_delete_qos(q);
+		if ((t == HAV_T_COMMAND ? c->wr : c->rd[t]) < 0) {
+			snprintf(err, n, "%s %s: %s", t == HAV_T_COMMAND ? "writer" : "reader",
+				 hav_topic_name((enum hav_topic)t),
+				 dds_strretcode(t == HAV_T_COMMAND ? c->wr : c->rd[t]));
+			return -EIO;
+		}
+	}
+	return 0;
+}
+
+/* Take what has arrived; 1 when something changed. */
+static int dds_poll(struct dds_ctx *c)
+{
+	int changed = 0;
+	double now = mono_s();
+
+	for (int t = 0; t < HAV_T_COUNT; t++) {
+		void *buf[16];
+		dds_sample_info_t si[16];
+		int n;
+
+		if (t == HAV_T_COMMAND)
+			continue;
+		do {
+			memset(buf, 0, sizeof buf);
+			n = dds_take(c->rd[t], buf, si, 16, 16);
+			for (int i = 0; i < n; i++) {
+				if (!si[i].valid_data)
+					continue;
+				changed = 1;
+				if (t == HAV_T_STATUS) {
+					const havtune_Status *s = buf[i];
+					int k;
+					for (k = 0; k < nstat; k++)
+						if (!strcmp(stats[k].st.device_id, s->device_id))
+							break;
+					if (k == nstat && nstat < MAX_DEV)
+						nstat++;
+					if (k < MAX_DEV) {
+						stats[k].st = *s;
+						stats[k].t = now;
+					}
+					continue;
+				}
+				/* device_id is the first member of every type */
+				struct device *d = device_get((const char *)buf[i]);
+				if (!d)
+					continue;
+				if (t == HAV_T_EXPOSURE) {
+					d->exp = *(const havtune_Exposure *)buf[i];
+					d->t_exp = now;
+				} else if (t == HAV_T_SETPOINT) {
+					d->sp = *(const havtune_Setpoint *)buf[i];
+					d->t_sp = now;
+				} else {
+					const havtune_Spectrum *s = buf[i];
+					uint32_t nb = s->bands._length < 64 ? s->bands._length : 64;
+					d->f_op_spec = s->f_op_hz;
+					d->nbands = nb;
+					if (nb)
+						memcpy(d->bands, s->bands._buffer, nb * sizeof d->bands[0]);
+					d->t_spec = now;
+				}
+			}
+			if (n > 0)
+				dds_return_loan(c->rd[t], buf, n);
+		} while (n == 16);
+	}
+	return changed;
+}
+
+/* Send a command to one device; a one-line result in msg. */
+static int send_command(struct dds_ctx *c, const char *dev, havtune_CommandKind kind,
+			const char *mode, char *msg, size_t n)
+{
+	dds_publication_matched_status_t ms;
+	havtune_Command cmd;
+
+	if (dds_get_publication_matched_status(c->wr, &ms) < 0 || ms.current_count == 0) {
+		snprintf(msg, n, "no havd is listening for commands");
+		return -ENOENT;
+	}
+	memset(&cmd, 0, sizeof cmd);
+	snprintf(cmd.device_id, sizeof cmd.device_id, "%s", dev);
+	cmd.kind = kind;
+	snprintf(cmd.mode, sizeof cmd.mode, "%s", mode ? mode : "");
+	cmd.seq = ++c->seq;
+	if (dds_write(c->wr, &cmd) < 0 || dds_wait_for_acks(c->wr, DDS_SECS(1)) < 0) {
+		snprintf(msg, n, "%s: command not acknowledged", dev);
+		return -EIO;
+	}
+	if (kind == havtune_CMD_RESET_EXPOSURE)
+		snprintf(msg, n, "%s: dose reset sent (acknowledged)", dev);
+	else
+		snprintf(msg, n, "%s: mode %s sent (acknowledged)", dev, mode);
+	return 0;
+}
+
+/* ---- drawing --------------------------------------------------------------------------- */
+
+/* Text clipped at the right edge (a long line must never wrap onto the next row). */
+static void vput(int y, int x, const char *fmt, va_list ap)
+{
+	char buf[512];
+	int cols = getmaxx(stdscr);
+
+	if (y < 0)
+		getyx(stdscr, y, x);
+	if (x >= cols)
+		return;
+	vsnprintf(buf, sizeof buf, fmt, ap);
+	mvaddnstr(y, x, buf, cols - x);
+}
+
+__attribute__((format(printf, 3, 4))) static void put(int y, int x, const char *fmt, ...)
+{
+	va_list ap;
+
+	va_start(ap, fmt);
+	vput(y, x, fmt, ap);
+	va_end(ap);
+}
+
+/* Continue at the cursor. */
+__attribute__((format(printf, 1, 2))) static void more(const char *fmt, ...)
+{
+	va_list ap;
+
+	va_start(ap, fmt);
+	vput(-1, 0, fmt, ap);
+	va_end(ap);
+}
+
+static void style_on(int pair, int extra)
+{
+	if (use_color && pair)
+		attron(COLOR_PAIR(pair));
+	if (extra)
+		attron(extra);
+}
+
+static void style_off(int pair, int extra)
+{
+	if (use_color && pair)
+		attroff(COLOR_PAIR(pair));
+	if (extra)
+		attroff(extra);
+}
+
+static int level_pair(double a8)
+{
+	return a8 >= ELV ? PAIR_BAD : a8 >= EAV ? PAIR_WARN : PAIR_OK;
+}
+
+static void fmt_dur(char *s, size_t n, double t)
+{
+	if (!isfinite(t) || t > 99.0 * 3600.0)
+		snprintf(s, n, "never");
+	else if (t <= 0.0)
+		snprintf(s, n, "reached");
+	else if (t >= 3600.0)
+		snprintf(s, n, "%dh%02dm", (int)(t / 3600.0), (int)fmod(t / 60.0, 60.0));
+	else if (t >= 60.0)
+		snprintf(s, n, "%dm%02ds", (int)(t / 60.0), (int)fmod(t, 60.0));
+	else
+		snprintf(s, n, "%.0fs", t);
+}
+
+static void fmt_hz(char *s, size_t n, double f)
+{
+	if (isfinite(f) && f > 0.0)
+		snprintf(s, n, "%.1f Hz", f);
+	else
+		snprintf(s, n, "--");
+}
+
+static void flag_names(char *s, size_t n, unsigned flags)
+{
+	static const char *const names[] = {"nonfinite", "overload", "clipping", "underload",
+					    "dc_shift", "guard"};
+	size_t k = 0;
+
+	s[0] = 0;
+	for (unsigned b = 0; b < 6 && k < n; b++)
+		if (flags & (1u << b))
+			k += (size_t)snprintf(s + k, n - k, "%s%s", k ? "," : "", names[b]);
+	if (!flags)
+		snprintf(s, n, "none");
+}
+
+static double f_op_of(const struct device *d)
+{
+	return isfinite(d->f_op_spec) && d->t_spec > 0 ? d->f_op_spec : d->sp.f_op_hz;
+}
+
+/* The gauge: 0..scale m/s^2 over w cells, E at EAV and L at ELV. */
+static void gauge(int y, int x, int w, double a8)
+{
+	double scale = fmax(6.0, 1.2 * a8);
+	int fill = (int)lround(fmin(a8 / scale, 1.0) * w);
+	int ce = (int)lround(EAV / scale * w), cl = (int)lround(ELV / scale * w);
+
+	mvaddch(y, x, '[');
+	for (int i = 0; i < w; i++) {
+		double v = (i + 0.5) / w * scale;
+		int pair = i < fill ? level_pair(v) : 0;
+		chtype ch = i < fill ? '#' : '.';
+		if (i == ce)
+			ch = i < fill ? 'E' : '|';
+		else if (i == cl)
+			ch = i < fill ? 'L' : '|';
+		style_on(pair, 0);
+		mvaddch(y, x + 1 + i, ch);
+		style_off(pair, 0);
+	}
+	addch(']');
+	if (ce < w)
+		put(y + 1, x + 1 + ce - 2, "EAV %.1f", EAV);
+	if (cl < w)
+		put(y + 1, x + 1 + cl - 2, "ELV %.1f", ELV);
+}
+
+/* Weighted one-third-octave band r.m.s. as vertical bars, 40 dB from the largest band. */
+static void spectrum(int y, int x, int w, int h, const struct device *d)
+{
+	double mx = 0.0;
+	int cw;
+
+	if (h < 3 || w < 20)
+		return;
+	put(y, x, "weighted one-third-octave bands, m/s^2 r.m.s. (40 dB scale)");
+	if (!d->nbands) {
+		put(y + 1, x, "  (no band spectrum published yet)");
+		return;
+	}
+	for (uint32_t i = 0; i < d->nbands; i++)
+		if (isfinite(d->bands[i].weighted))
+			mx = fmax(mx, d->bands[i].weighted);
+	cw = w / (int)d->nbands;
+	if (cw < 2)
+		cw = 2;
+	if (cw > 5)
+		cw = 5;
+	int rows = h - 3;
+	put(y, x + w - 14 > x + 62 ? x + w - 14 : x + 62, " max %.3g", mx);
+	for (uint32_t i = 0; i < d->nbands && (int)(i + 1) * cw <= w; i++) {
+		double v = d->bands[i].weighted;
+		double lv = mx > 0.0 && v > 0.0 ? 1.0 + 20.0 * log10(v / mx) / 40.0 : 0.0;
+		int bar = (int)lround(fmax(0.0, lv) * rows);
+		int cx = x + (int)i * cw;
+		style_on(PAIR_BAR, 0);
+		for (int r = 0; r < bar; r++)
+			for (int k = 0; k < cw - 1; k++)
+				mvaddch(y + rows - r, cx + k, use_color ? ' ' | A_REVERSE : '#');
+		style_off(PAIR_BAR, 0);
+		/* label every band that fits: one per octave when the columns are narrow */
+		int every = cw >= 5 ? 1 : cw >= 3 ? 2 : 3;
+		if (i % (uint32_t)every == 0) {
+			char l[16];
+			int kilo = d->bands[i].fc_hz >= 995.0;
+			hav_plot_band_label(l, sizeof l, d->bands[i].fc_hz / (kilo ? 1000.0 : 1.0));
+			put(y + rows + 1, cx, "%s%s", l, kilo ? "k" : "");
+		}
+	}
+	put(y + rows + 2, x, "Hz");
+}
+
+/* Detail of one device from row y down to row bottom (inclusive). */
+static void detail(int y, int bottom, int cols, const struct device *d, double now)
+{
+	const havtune_Exposure *e = &d->exp;
+	const struct daemon_status *ds = NULL;
+	char a[32], b[32], c[32], fl[96], fs[96];
+	int x = 1;
+
+	for (int k = 0; k < nstat; k++)
+		if (!strcmp(stats[k].st.device_id, d->id) || strstr(stats[k].st.devices, d->id))
+			ds = &stats[k];
+	style_on(PAIR_HEAD, A_BOLD);
+	put(y, x, "device %s", d->id);
+	style_off(PAIR_HEAD, A_BOLD);
+	if (d->t_exp > 0)
+		more("   day %s   included %.0f s   excluded %.0f s", e->day, e->exposure_time_s,
+		       e->excluded_s);
+	if (d->t_exp == 0 || now - d->t_exp > STALE_S) {
+		/* a daemon that stopped publishing: the numbers above are old */
+		style_on(PAIR_BAD, A_BOLD);
+		more(d->t_exp == 0 ? "   NO EXPOSURE YET" : "   STALE %.0f s", now - d->t_exp);
+		style_off(PAIR_BAD, A_BOLD);
+	}
+	y += 2;
+	if (d->t_exp > 0) {
+		style_on(level_pair(e->a8), A_BOLD);
+		put(y, x, "A(8) %.3f m/s^2", e->a8);
+		style_off(level_pair(e->a8), A_BOLD);
+		more("  %s", e->a8 >= ELV ? "ABOVE ELV" : e->a8 >= EAV ? "above EAV" : "below EAV");
+		gauge(y + 1, x, cols - 4 > 60 ? 60 : cols - 4, e->a8);
+		y += 3;
+		/* time_to_*_s is the whole-day exposure at today's a_hv; what is left is that
+		 * minus the time already counted */
+		fmt_dur(a, sizeof a, e->time_to_eav_s - e->exposure_time_s);
+		fmt_dur(b, sizeof b, e->time_to_elv_s - e->exposure_time_s);
+		put(y++, x, "points %.0f   time left to EAV %s   to ELV %s", e->points, a, b);
+		put(y++, x, "a_hv now %.2f m/s^2 (1 s)   today %.2f m/s^2   "
+				 "a_hw x %.2f y %.2f z %.2f", e->run_ahv, e->ahv, e->ahw.x, e->ahw.y,
+			 e->ahw.z);
+	} else {
+		put(y, x, "A(8) --  (waiting for the exposure topic)");
+		y += 5;
+	}
+	fmt_hz(a, sizeof a, f_op_of(d));
+	fmt_hz(b, sizeof b, d->sp.target_f_i_hz);
+	if (d->t_sp > 0) {
+		snprintf(c, sizeof c, "%.1f kPa", d->sp.pressure_pa / 1000.0);
+		put(y++, x, "f_op %s   f_I %s   pressure %s   mode %s   confidence %.2f", a, b,
+			 c, d->sp.mode, d->sp.confidence);
+	} else {
+		put(y++, x, "f_op %s   f_I --   pressure --   mode --   (no set-point yet)", a);
+	}
+	flag_names(fl, sizeof fl, d->t_exp > 0 ? e->flags : 0);
+	flag_names(fs, sizeof fs, d->t_exp > 0 ? e->flags_seen : 0);
+	style_on(d->t_exp > 0 && e->flags ? PAIR_WARN : 0, 0);
+	put(y++, x, "flags now %s   seen today %s", fl, fs);
+	style_off(d->t_exp > 0 && e->flags ? PAIR_WARN : 0, 0);
+	if (ds)
+		put(y++, x, "havd %s: %s, rt %s, producers %u, drops %llu, overruns %llu, "
+				 "up %.0f s", ds->st.device_id, ds->st.source, ds->st.rt_mode,
+			 ds->st.producers, (unsigned long long)ds->st.drops,
+			 (unsigned long long)ds->st.overruns, ds->st.uptime_s);
+	y++;
+	spectrum(y, x, cols - 2, bottom - y + 1 > 16 ? 16 : bottom - y + 1, d);
+}
+
+static void list(int y, int rows, int sel, double now)
+{
+	char a[32], b[32], g[16];
+
+	style_on(PAIR_HEAD, A_BOLD);
+	put(y++, 1, "%-16s %7s %6s %8s %8s %8s %-8s %5s", "DEVICE", "A(8)", "POINTS", "TO EAV",
+		 "A_HV NOW", "F_OP", "MODE", "AGE");
+	style_off(PAIR_HEAD, A_BOLD);
+	int first = sel >= rows ? sel - rows + 1 : 0;
+	for (int i = first; i < ndev && i - first < rows; i++) {
+		const struct device *d = &devs[i];
+		double age = d->t_exp > 0 ? fmax(0.0, now - d->t_exp) : INFINITY;
+		fmt_dur(a, sizeof a, d->exp.time_to_eav_s - d->exp.exposure_time_s);
+		fmt_hz(b, sizeof b, f_op_of(d));
+		if (i == sel)
+			attron(A_REVERSE);
+		put(y, 0, "%c%-16.16s ", i == sel ? '>' : ' ', d->id);
+		if (d->t_exp > 0) {
+			style_on(i == sel ? 0 : level_pair(d->exp.a8), 0);
+			more("%7.3f", d->exp.a8);
+			style_off(i == sel ? 0 : level_pair(d->exp.a8), 0);
+		} else {
+			more("%7s", "--");
+		}
+		if (!isfinite(age))
+			snprintf(g, sizeof g, "--");
+		else if (age > 99.0)
+			snprintf(g, sizeof g, "99+s");
+		else
+			snprintf(g, sizeof g, "%.0fs", age);
+		more(" %6.0f %8s %8.2f %8s %-8.8s %5s", d->exp.points, d->t_exp > 0 ? a : "--",
+		       d->exp.run_ahv, b, d->t_sp > 0 ? d->sp.mode : "--", g);
+		if (i == sel)
+			attroff(A_REVERSE);
+		y++;
+	}
+}
+
+struct ui {
+	int sel, zoom;
+	char msg[160];
+	double msg_t;
+	int prompt; /* 0 none, 'r' reset confirmation, 'm' mode choice */
+};
+
+static void draw(struct ui *u, long domain, double now)
+{
+	int rows, cols, y;
+	time_t wall = time(NULL);
+	struct tm tm;
+	char clock[16];
+
+	getmaxyx(stdscr, rows, cols);
+	erase();
+	localtime_r(&wall, &tm);
+	strftime(clock, sizeof clock, "%H:%M:%S", &tm);
+	style_on(PAIR_HEAD, A_BOLD);
+	put(0, 0, "havtop  %d device%s  ", ndev, ndev == 1 ? "" : "s");
+	if (domain < 0)
+		more("default domain  %s", clock);
+	else
+		more("domain %ld  %s", domain, clock);
+	style_off(PAIR_HEAD, A_BOLD);
+	if (cols >= 100)
+		put(0, cols - 58, "Up/Down/Tab select  Enter view  r reset  m mode  q quit");
+	if (rows < 12 || cols < 60) {
+		put(2, 0, "terminal too small (%dx%d, need 60x12)", cols, rows);
+		refresh();
+		return;
+	}
+	y = 2;
+	if (!ndev) {
+		put(y, 1, "waiting for havd on the DDS domain (exposure topic)...");
+	} else {
+		if (!u->zoom) {
+			int lr = ndev < 6 ? ndev : 6;
+			list(y, lr, u->sel, now);
+			y += lr + 2;
+			mvhline(y - 1, 0, '-', cols);
+		}
+		detail(y, rows - 2, cols, &devs[u->sel], now);
+	}
+	if (u->prompt == 'r')
+		snprintf(u->msg, sizeof u->msg, "Reset today's dose of %s? (y/n)", devs[u->sel].id);
+	else if (u->prompt == 'm')
+		snprintf(u->msg, sizeof u->msg,
+			 "Mode of %s: o off, p passive, a adaptive, u manual; other key cancels",
+			 devs[u->sel].id);
+	if (u->msg[0] && (u->prompt || now - u->msg_t < 8.0)) {
+		style_on(u->prompt ? PAIR_WARN : 0, A_BOLD);
+		put(rows - 1, 0, "%.*s", cols - 1, u->msg);
+		style_off(u->prompt ? PAIR_WARN : 0, A_BOLD);
+	}
+	refresh();
+}
+
+static void set_msg(struct ui *u, const char *m)
+{
+	snprintf(u->msg, sizeof u->msg, "%s", m);
+	u->msg_t = mono_s();
+}
+
+/* One key; 1 to quit. */
+static int on_key(struct ui *u, struct dds_ctx *c, int ch)
+{
+	char m[160];
+
+	if (u->prompt == 'r') {
+		u->prompt = 0;
+		if (ch == 'y' || ch == 'Y') {
+			send_command(c, devs[u->sel].id, havtune_CMD_RESET_EXPOSURE, NULL, m,
+				     sizeof m);
+			set_msg(u, m);
+		} else {
+			set_msg(u, "reset cancelled");
+		}
+		return 0;
+	}
+	if (u->prompt == 'm') {
+		const char *mode = ch == 'o' ? "off" : ch == 'p' ? "passive" : ch == 'a' ? "adaptive"
+				 : ch == 'u' ? "manual" : NULL;
+		u->prompt = 0;
+		if (mode) {
+			send_command(c, devs[u->sel].id, havtune_CMD_SET_MODE, mode, m, sizeof m);
+			set_msg(u, m);
+		} else {
+			set_msg(u, "mode unchanged");
+		}
+		return 0;
+	}
+	switch (ch) {
+	case 'q':
+	case 'Q':
+		return 1;
+	case KEY_DOWN:
+	case '\t':
+	case 'j':
+		if (ndev)
+			u->sel = (u->sel + 1) % ndev;
+		break;
+	case KEY_UP:
+	case KEY_BTAB:
+	case 'k':
+		if (ndev)
+			u->sel = (u->sel + ndev - 1) % ndev;
+		break;
+	case '\n':
+	case '\r':
+	case KEY_ENTER:
+		u->zoom = !u->zoom;
+		break;
+	case 'r':
+		if (ndev)
+			u->prompt = 'r';
+		break;
+	case 'm':
+		if (ndev)
+			u->prompt = 'm';
+		break;
+	case KEY_RESIZE:
+		clear(); /* repaint everything at the new size */
+		break;
+	default:
+		break;
+	}
+	return 0;
+}
+
+int main(int argc, char **argv)
+{
+	const char *want = NULL, *prefix = getenv("HAV_TOPIC_PREFIX");
+	double interval = 0.5;
+	long domain = -1;
+	int no_color = getenv("NO_COLOR") && *getenv("NO_COLOR");
+	char err[256];
+	struct dds_ctx c;
+	struct ui u;
+
+	if (!prefix || !*prefix)
+		prefix = "havtune_";
+	for (int i = 1; i < argc; i++) {
+		if (!strcmp(argv[i], "--help")) {
+			usage(stdout);
+			return HAV_EXIT_OK;
+		} else if (!strcmp(argv[i], "--device") && i + 1 < argc) {
+			want = argv[++i];
+		} else if ((!strcmp(argv[i], "--domain") || !strcmp(argv[i], "--dds-domain")) &&
+			   i + 1 < argc) {
+			if (hav_cli_long(argv[++i], "--domain", 0, 232, &domain, err, sizeof err) < 0)
+				goto bad;
+		} else if (!strcmp(argv[i], "--interval") && i + 1 < argc) {
+			if (hav_cli_double(argv[++i], "--interval", 0.1, 60.0, &interval, err,
+					   sizeof err) < 0)
+				goto bad;
+		} else if (!strcmp(argv[i], "--prefix") && i + 1 < argc) {
+			prefix = argv[++i];
+		} else if (!strcmp(argv[i], "--no-color")) {
+			no_color = 1;
+		} else {
+			fprintf(stderr, "havtop: %s: unknown option or missing value (see --help)\n",
+				argv[i]);
+			return HAV_EXIT_USAGE;
+		}
+	}
+	if (dds_open(&c, domain, prefix, err, sizeof err) < 0) {
+		fprintf(stderr, "havtop: %s\n", err);
+		if (c.pp > 0)
+			dds_delete(c.pp);
+		return HAV_EXIT_FAIL;
+	}
+	if (want)
+		device_get(want);
+	setlocale(LC_ALL, "");
+	signal(SIGINT, on_signal);
+	signal(SIGTERM, on_signal);
+	signal(SIGHUP, on_signal);
+	if (!initscr()) {
+		fprintf(stderr, "havtop: cannot initialise the terminal (TERM=%s)\n",
+			getenv("TERM") ? getenv("TERM") : "");
+		dds_delete(c.pp);
+		return HAV_EXIT_FAIL;
+	}
+	cbreak();
+	noecho();
+	keypad(stdscr, TRUE);
+	curs_set(0);
+	use_color = !no_color && has_colors();
+	if (use_color) {
+		start_color();
+		use_default_colors();
+		init_pair(PAIR_OK, COLOR_GREEN, -1);
+		init_pair(PAIR_WARN, COLOR_YELLOW, -1);
+		init_pair(PAIR_BAD, COLOR_RED, -1);
+		init_pair(PAIR_HEAD, COLOR_CYAN, -1);
+		init_pair(PAIR_BAR, COLOR_GREEN, -1);
+	}
+	memset(&u, 0, sizeof u);
+	int tick = (int)(interval * 1000.0);
+	timeout(tick < 100 ? tick : 100);
+	double next = 0.0;
+	int dirty = 1;
+	while (!quit_flag) {
+		int ch = getch();
+		if (ch != ERR) {
+			if (on_key(&u, &c, ch))
+				break;
+			dirty = 1;
+		}
+		double now = mono_s();
+		if (now >= next) {
+			dirty |= dds_poll(&c);
+			next = now + interval;
+			dirty = 1; /* ages and the clock move */
+		}
+		if (dirty) {
+			if (u.sel >= ndev)
+				u.sel = ndev ? ndev - 1 : 0;
+			draw(&u, domain, now);
+			dirty = 0;
+		}
+	}
+	endwin();
+	dds_delete(c.pp);
+	return HAV_EXIT_OK;
+bad:
+	fprintf(stderr, "havtop: %s\n", err);
+	return HAV_EXIT_USAGE;
+}

@@ -1,0 +1,130 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havtop in a real terminal (tmux, vt100, no colours) against a running havd --sim and a fed
+# second device: fields and numbers, device switching, resize, reset with confirmation, mode, q.
+. "$(dirname "$0")/havd_common.bash"
+
+TOP="$HAV_BIN/havtop"
+"$TOP" --help | grep -q -- "--interval" || fail "--help"
+rc=0; "$TOP" --bogus 2>"$T/err" || rc=$?
+[ "$rc" = 2 ] || fail "bad option exit $rc"
+rc=0; "$TOP" --interval 0 2>"$T/err" || rc=$?
+[ "$rc" = 2 ] || fail "--interval 0 exit $rc"
+grep -q -- "--interval" "$T/err" || fail "message: $(cat "$T/err")"
+command -v tmux >/dev/null || fail "tmux is not installed (scripts/deps.sh installs it)"
+
+# A private tmux server: never the user's sessions.
+TM=(tmux -L "havtop-$$" -f /dev/null)
+FPID=""
+top_cleanup() {
+	"${TM[@]}" kill-server 2>/dev/null
+	[ -n "$FPID" ] && kill "$FPID" 2>/dev/null
+	hav_cleanup
+}
+trap 'top_cleanup || true' EXIT
+
+start_havd --sim --device-id simdrill
+"$FEED" --device feed-1 --seconds 60 --sine 20:40 >"$T/feed.log" 2>&1 &
+FPID=$!
+
+"${TM[@]}" new-session -d -s top -x 120 -y 40 \
+	"env CYCLONEDDS_URI='$CYCLONEDDS_URI' HAV_DDS_TAG='$HAV_DDS_TAG' TERM=vt100 \
+	 '$TOP' --no-color --interval 0.2 --device simdrill; echo \$? >'$T/top.rc'; sleep 60"
+pane() { "${TM[@]}" capture-pane -p -t top; }
+keys() { "${TM[@]}" send-keys -t top "$@"; }
+# wait_for REGEX [S]: until the pane matches, or fail showing it.
+wait_for() {
+	for _ in $(seq $((${2:-10} * 10))); do
+		pane | grep -Eq "$1" && return 0
+		sleep 0.1
+	done
+	pane >"$T/pane.txt"
+	fail "pane never showed /$1/:
+$(cat "$T/pane.txt")"
+}
+# a8: the A(8) shown in the detail view of the selected device.
+a8() { pane | sed -n 's/^ A(8) \([0-9.]*\) m\/s^2.*/\1/p' | head -n 1; }
+
+wait_for "^ device simdrill +day [0-9-]+ +included [0-9]+ s"
+wait_for "^ A\(8\) [0-9]+\.[0-9]{3} m/s\^2"
+wait_for "^ f_op [0-9.]+ Hz"
+sleep 3
+p=$(pane)
+echo "$p"
+a=$(a8)
+f=$(sed -n 's/^ f_op \([0-9.]*\) Hz.*/\1/p' <<<"$p")
+echo "A(8) $a m/s^2, f_op $f Hz"
+"$PYTHON" -c 'import sys; a,f=map(float,sys.argv[1:]); sys.exit(0 if 0.05 < a < 50 and 5 < f < 500 else 1)' "$a" "$f" \
+	|| fail "implausible A(8) $a or f_op $f"
+grep -Eq "^ points [0-9]+ +time left to EAV [0-9hms]+ +to ELV [0-9hms]+" <<<"$p" || fail "points/time left"
+grep -Eq "^ a_hv now [0-9.]+ m/s\^2 \(1 s\) +today [0-9.]+ m/s\^2" <<<"$p" || fail "a_hv line"
+grep -Eq "mode adaptive|mode passive|mode off|mode manual" <<<"$p" || fail "no mode"
+grep -Eq "^ \[[#E.|]+\]$" <<<"$p" || fail "no ASCII gauge"
+grep -q "EAV 2.5" <<<"$p" || fail "no EAV mark"
+grep -q "flags now" <<<"$p" || fail "no flags"
+# the ASCII fallback: nothing but printable ASCII on a vt100 without colours
+LC_ALL=C grep -q '[^ -~]' <<<"$p" && fail "non-ASCII characters on the vt100 screen"
+
+# the list shows both devices; Down selects the other one, Up comes back
+wait_for "^ +feed-1 " 10
+keys Down
+wait_for "^ device feed-1 " 5
+keys Up
+wait_for "^ device simdrill " 5
+# Enter: the detail alone (no list header), Enter again: the list is back
+keys Enter
+sleep 0.5
+pane | grep -q "^ DEVICE " && fail "Enter did not hide the list"
+keys Enter
+wait_for "^ DEVICE " 5
+
+# resize: redrawn cleanly at the new size, header on top, nothing left over
+"${TM[@]}" resize-window -t top -x 80 -y 24
+sleep 1
+p=$(pane)
+echo "$p"
+[ "$(wc -l <<<"$p")" -le 24 ] || fail "more than 24 lines after resize"
+head -n 1 <<<"$p" | grep -q "^havtop  2 devices" || fail "header after resize: $(head -n 1 <<<"$p")"
+awk 'length > 80 { exit 1 }' <<<"$p" || fail "a line is wider than 80 columns"
+grep -Eq "^ A\(8\) [0-9.]+ m/s\^2" <<<"$p" || fail "A(8) lost after resize"
+"${TM[@]}" resize-window -t top -x 120 -y 40
+sleep 0.5
+
+# reset: n cancels, y resets; the A(8) shown drops
+before=$(a8)
+keys r
+wait_for "Reset today's dose of simdrill\? \(y/n\)" 3
+keys n
+wait_for "reset cancelled" 3
+sleep 1
+mid=$(a8)
+"$PYTHON" -c 'import sys; sys.exit(0 if float(sys.argv[2]) >= float(sys.argv[1]) else 1)' "$before" "$mid" \
+	|| fail "A(8) dropped without a reset: $before -> $mid"
+keys r
+wait_for "Reset today's dose of simdrill\? \(y/n\)" 3
+keys y
+wait_for "simdrill: dose reset sent \(acknowledged\)" 5
+sleep 1
+after=$(a8)
+echo "A(8) before reset $mid, after $after"
+"$PYTHON" -c 'import sys; b,a=map(float,sys.argv[1:]); sys.exit(0 if a < 0.5 * b else 1)' "$mid" "$after" \
+	|| fail "A(8) did not drop after the reset: $mid -> $after"
+
+# mode: m then p sets passive; havctl sees it too
+keys m
+wait_for "Mode of simdrill: o off, p passive" 3
+keys p
+wait_for "simdrill: mode passive sent \(acknowledged\)" 5
+wait_for "mode passive +confidence" 5
+sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5) || fail "no setpoint"
+[ "$(jget "$sp" 'o["mode"]')" = passive ] || fail "havctl sees mode: $sp"
+
+# q quits with 0
+keys q
+for _ in $(seq 30); do [ -s "$T/top.rc" ] && break; sleep 0.1; done
+[ "$(cat "$T/top.rc" 2>/dev/null)" = 0 ] || fail "havtop exit status: $(cat "$T/top.rc" 2>/dev/null)"
+kill "$FPID" 2>/dev/null || true
+wait "$FPID" 2>/dev/null || true
+FPID=""
+stop_havd
+echo ok
