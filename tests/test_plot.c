@@ -422,6 +422,42 @@ Test(plot, generic_linear_log)
 	cr_assert(strstr(err, "log axis"), "%s", err);
 }
 
+Test(plot, dense_series)
+{
+	/* 200000 points on 900 px: drawn as a per-column envelope, so a one-sample spike still
+	 * shows and the SVG stays small */
+	enum { N = 200000 };
+	double *x = malloc(N * sizeof *x), *y = malloc(N * sizeof *y);
+	char err[256] = "";
+	int xmin, xmax;
+
+	cr_assert(x && y);
+	for (int i = 0; i < N; i++) {
+		x[i] = i * 1e-3;
+		y[i] = 1.0 + 0.1 * sin(i * 0.01);
+	}
+	y[N / 2] = 10.0;
+	hav_plot_series s[] = {{.label = NULL, .x = x, .y = y, .n = N, .color = 0x00a000}};
+	hav_plot_chart c[] = {{.series = s, .nseries = 1, .ymin = 0.0, .ymax = 10.5}};
+	cr_assert_eq(hav_plot_page(out("dense.svg"), 1000, 400, NULL, c, 1, err, sizeof err), 0,
+		     "%s", err);
+	FILE *f = fopen(out("dense.svg"), "rb");
+	cr_assert_not_null(f);
+	fseek(f, 0, SEEK_END);
+	long size = ftell(f);
+	fclose(f);
+	cr_assert_lt(size, 400000, "SVG of %ld bytes", size);
+	cr_assert_eq(hav_plot_page(out("dense.png"), 1000, 400, NULL, c, 1, err, sizeof err), 0,
+		     "%s", err);
+	struct png p = png_load(out("dense.png"));
+	/* the spike reaches the top tenth of the plot area, near the middle of the width */
+	cr_assert_gt(count_color(&p, 0x00a000, 40, 10, 60, &xmin, &xmax), 5);
+	cr_assert(xmin > 450 && xmax < 600, "spike at %d..%d", xmin, xmax);
+	cairo_surface_destroy(p.s);
+	free(x);
+	free(y);
+}
+
 Test(plot, bad_arguments)
 {
 	hav_plot_replay r = replay();
@@ -432,6 +468,7 @@ Test(plot, bad_arguments)
 	char err[256], png[320];
 
 	snprintf(png, sizeof png, "%s", out("bad.png"));
+	remove(png);
 
 	cr_assert_eq(hav_plot_page(NULL, 600, 400, NULL, c, 1, err, sizeof err), -EINVAL);
 	cr_assert_str_eq(err, "plot: no output file");

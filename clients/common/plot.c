@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Plots with cairo (see plot.h): stacked line and bar panels, PNG or SVG by extension.
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -315,51 +316,119 @@ static double px_y(const struct frame *f, const struct axis *a, double v)
 	return f->y + f->h - axis_frac(a, v) * f->h;
 }
 
+/* Dots: the valid ones in one filled path, the others in one stroked path (small SVG); a dot
+ * on the same pixel as the previous one adds nothing and is skipped. */
+static void draw_points(cairo_t *cr, const hav_plot_series *s, unsigned col,
+			const struct frame *f, const struct axis *ax, const struct axis *ay)
+{
+	for (int pass = 1; pass >= 0; pass--) {
+		long lx = LONG_MIN, ly = LONG_MIN;
+		for (size_t j = 0; j < s->n; j++) {
+			if (!axis_ok(ax, s->x[j]) || !axis_ok(ay, s->y[j]))
+				continue;
+			if ((!s->valid || s->valid[j] != 0) != pass)
+				continue;
+			double x = px_x(f, ax, s->x[j]), y = px_y(f, ay, s->y[j]);
+			if (lround(x) == lx && lround(y) == ly)
+				continue;
+			lx = lround(x);
+			ly = lround(y);
+			cairo_new_sub_path(cr);
+			cairo_arc(cr, x, y, pass ? 2.2 : 2.0, 0, 2 * M_PI);
+		}
+		if (pass) {
+			rgb(cr, col);
+			cairo_fill(cr);
+		} else {
+			rgb(cr, C_INVALID);
+			cairo_set_line_width(cr, 0.8);
+			cairo_stroke(cr);
+		}
+	}
+}
+
+struct pen {
+	cairo_t *cr;
+	int down, step;
+	double py;
+};
+
+static void pen_to(struct pen *p, double x, double y)
+{
+	if (!p->down)
+		cairo_move_to(p->cr, x, y);
+	else if (p->step) {
+		cairo_line_to(p->cr, x, p->py);
+		cairo_line_to(p->cr, x, y);
+	} else
+		cairo_line_to(p->cr, x, y);
+	p->down = 1;
+	p->py = y;
+}
+
 static void draw_series(cairo_t *cr, const hav_plot_chart *c, size_t i, const struct frame *f,
 			const struct axis *ax, const struct axis *ay)
 {
 	const hav_plot_series *s = &c->series[i];
 	unsigned col = s->color ? s->color : hav_plot_palette(i);
-	int pen = 0;
-	double py = 0.0;
+	struct pen p = {cr, 0, s->style == HAV_PLOT_STEP, 0.0};
+	/* more points than pixel columns: per column, the first, lowest, highest and last point
+	 * (the drawn envelope is the same, the file stays small) */
+	int decimate = s->style == HAV_PLOT_LINE && (double)s->n > 2.0 * f->w;
+	long col_x = LONG_MIN;
+	double fy = 0, lo = 0, hi = 0, ly = 0, cx = 0;
+	size_t ilo = 0, ihi = 0;
 
-	cairo_set_line_width(cr, s->width > 0.0 ? s->width : 1.5);
-	cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
 	if (s->style == HAV_PLOT_POINTS) {
-		for (size_t j = 0; j < s->n; j++) {
-			if (!axis_ok(ax, s->x[j]) || !axis_ok(ay, s->y[j]))
-				continue;
-			int ok = !s->valid || s->valid[j];
-			cairo_new_sub_path(cr);
-			cairo_arc(cr, px_x(f, ax, s->x[j]), px_y(f, ay, s->y[j]), ok ? 2.2 : 2.0, 0,
-				  2 * M_PI);
-			if (ok) {
-				rgb(cr, col);
-				cairo_fill(cr);
-			} else {
-				rgb(cr, C_INVALID);
-				cairo_set_line_width(cr, 0.8);
-				cairo_stroke(cr);
-			}
-		}
+		draw_points(cr, s, col, f, ax, ay);
 		return;
 	}
+	cairo_set_line_width(cr, s->width > 0.0 ? s->width : 1.5);
+	cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
 	rgb(cr, col);
 	for (size_t j = 0; j < s->n; j++) {
-		if (!axis_ok(ax, s->x[j]) || !axis_ok(ay, s->y[j]) || (s->valid && !s->valid[j])) {
-			pen = 0;
+		int gap = !axis_ok(ax, s->x[j]) || !axis_ok(ay, s->y[j]) ||
+			  (s->valid && !s->valid[j]);
+		double x = gap ? 0.0 : px_x(f, ax, s->x[j]), y = gap ? 0.0 : px_y(f, ay, s->y[j]);
+		if (decimate && col_x != LONG_MIN && (gap || lround(floor(x)) != col_x)) {
+			pen_to(&p, cx, fy);
+			pen_to(&p, cx, ilo < ihi ? lo : hi);
+			pen_to(&p, cx, ilo < ihi ? hi : lo);
+			pen_to(&p, cx, ly);
+			col_x = LONG_MIN;
+		}
+		if (gap) {
+			p.down = 0;
 			continue;
 		}
-		double x = px_x(f, ax, s->x[j]), y = px_y(f, ay, s->y[j]);
-		if (!pen)
-			cairo_move_to(cr, x, y);
-		else if (s->style == HAV_PLOT_STEP) {
-			cairo_line_to(cr, x, py);
-			cairo_line_to(cr, x, y);
-		} else
-			cairo_line_to(cr, x, y);
-		pen = 1;
-		py = y;
+		if (decimate) {
+			if (col_x == LONG_MIN) {
+				col_x = lround(floor(x));
+				cx = x;
+				fy = lo = hi = y;
+				ilo = ihi = j;
+			}
+			if (y < lo) {
+				lo = y;
+				ilo = j;
+			}
+			if (y > hi) {
+				hi = y;
+				ihi = j;
+			}
+			ly = y;
+			continue;
+		}
+		/* steps: a repeated value adds nothing until it changes */
+		if (p.step && p.down && y == p.py && j + 1 < s->n && s->y[j + 1] == s->y[j])
+			continue;
+		pen_to(&p, x, y);
+	}
+	if (decimate && col_x != LONG_MIN) {
+		pen_to(&p, cx, fy);
+		pen_to(&p, cx, ilo < ihi ? lo : hi);
+		pen_to(&p, cx, ilo < ihi ? hi : lo);
+		pen_to(&p, cx, ly);
 	}
 	cairo_stroke(cr);
 }
@@ -433,6 +502,25 @@ static void draw_legend(cairo_t *cr, const hav_plot_chart *c, const struct frame
 	}
 }
 
+/* 1 when a data point or a segment's end of a line chart falls in the box (px). */
+static int box_hits(const hav_plot_chart *c, const struct frame *f, const struct axis *ax,
+		    const struct axis *ay, double x0, double y0, double x1, double y1)
+{
+	if (c->kind == HAV_PLOT_BARS)
+		return 0;
+	for (size_t i = 0; i < c->nseries; i++) {
+		const hav_plot_series *s = &c->series[i];
+		for (size_t j = 0; j < s->n; j++) {
+			if (!axis_ok(ax, s->x[j]) || !axis_ok(ay, s->y[j]))
+				continue;
+			double x = px_x(f, ax, s->x[j]), y = px_y(f, ay, s->y[j]);
+			if (x >= x0 - 2.0 && x <= x1 + 2.0 && y >= y0 - 2.0 && y <= y1 + 2.0)
+				return 1;
+		}
+	}
+	return 0;
+}
+
 /* A light box behind a label that sits on the data. */
 static void halo(cairo_t *cr, double x, double y, double w)
 {
@@ -459,8 +547,14 @@ static void draw_marks(cairo_t *cr, const hav_plot_chart *c, const struct frame 
 		cairo_line_to(cr, f->x + f->w, y);
 		cairo_stroke(cr);
 		if (m->label) {
-			halo(cr, f->x + 4.0, y - 16.0, text_width(cr, m->label, 11.0, 1) + 4.0);
-			text(cr, f->x + 6.0, y - 4.0, m->label, 0.0, 1.0, 11.0, 1, 0.0, col);
+			/* at the left end, or the right one when the data cross the left box */
+			double w = text_width(cr, m->label, 11.0, 1) + 4.0, lx = f->x + 4.0;
+			if (box_hits(c, f, ax, ay, lx, y - 16.0, lx + w, y) &&
+			    !box_hits(c, f, ax, ay, f->x + f->w - 4.0 - w, y - 16.0,
+				      f->x + f->w - 4.0, y))
+				lx = f->x + f->w - 4.0 - w;
+			halo(cr, lx, y - 16.0, w);
+			text(cr, lx + 2.0, y - 4.0, m->label, 0.0, 1.0, 11.0, 1, 0.0, col);
 		}
 	}
 	for (size_t i = 0; i < c->nvlines; i++) {
