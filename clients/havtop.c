@@ -358,16 +358,21 @@ static void spectrum(int y, int x, int w, int h, const struct device *d)
 		put(y + 1, x, "  (no band spectrum published yet)");
 		return;
 	}
+	uint32_t imx = 0;
 	for (uint32_t i = 0; i < d->nbands; i++)
-		if (isfinite(d->bands[i].weighted))
-			mx = fmax(mx, d->bands[i].weighted);
+		if (isfinite(d->bands[i].weighted) && d->bands[i].weighted > mx) {
+			mx = d->bands[i].weighted;
+			imx = i;
+		}
 	cw = w / (int)d->nbands;
 	if (cw < 2)
 		cw = 2;
 	if (cw > 5)
 		cw = 5;
 	int rows = h - 3;
-	put(y, x + w - 14 > x + 62 ? x + w - 14 : x + 62, " max %.3g", mx);
+	char lm[16];
+	hav_plot_band_label(lm, sizeof lm, d->bands[imx].fc_hz);
+	put(y, x + 62, "  top %.3g in the %s Hz band", mx, lm);
 	for (uint32_t i = 0; i < d->nbands && (int)(i + 1) * cw <= w; i++) {
 		double v = d->bands[i].weighted;
 		double lv = mx > 0.0 && v > 0.0 ? 1.0 + 20.0 * log10(v / mx) / 40.0 : 0.0;

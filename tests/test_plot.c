@@ -470,6 +470,12 @@ Test(plot, bad_arguments)
 	snprintf(png, sizeof png, "%s", out("bad.png"));
 	remove(png);
 
+	cr_assert_eq(hav_plot_check_path("a/b.Png", err, sizeof err), 0);
+	cr_assert_eq(hav_plot_check_path("b.svg", NULL, 0), 0);
+	cr_assert_eq(hav_plot_check_path("b.pdf", err, sizeof err), -EINVAL);
+	cr_assert_str_eq(err, "b.pdf: unknown extension (expected .png or .svg)");
+	cr_assert_eq(hav_plot_check_path("", err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_plot_check_path(NULL, err, sizeof err), -EINVAL);
 	cr_assert_eq(hav_plot_page(NULL, 600, 400, NULL, c, 1, err, sizeof err), -EINVAL);
 	cr_assert_str_eq(err, "plot: no output file");
 	cr_assert_eq(hav_plot_page(out("x.pdf"), 600, 400, NULL, c, 1, err, sizeof err), -EINVAL);

@@ -698,6 +698,17 @@ static int extension(const char *path, enum fmt *fmt)
 	return 0;
 }
 
+int hav_plot_check_path(const char *path, char *err, size_t errlen)
+{
+	enum fmt fmt;
+
+	if (!path || !*path)
+		return fail(err, errlen, -EINVAL, NULL, "no output file");
+	if (extension(path, &fmt) < 0)
+		return fail(err, errlen, -EINVAL, path, "unknown extension (expected .png or .svg)");
+	return 0;
+}
+
 int hav_plot_page(const char *path, double width, double height, const char *title,
 		  const hav_plot_chart *charts, size_t ncharts, char *err, size_t errlen)
 {
@@ -799,13 +810,10 @@ int hav_plot_replay_page(const char *path, const hav_plot_replay *r, char *err, 
 	char eav[96], elv[96], tt[32];
 	double *cum = NULL, e = 0.0, tsum = 0.0;
 	size_t nc = 0;
-	enum fmt fmt;
 	int rc;
 
-	if (!path || !*path)
-		return fail(err, errlen, -EINVAL, NULL, "no output file");
-	if (extension(path, &fmt) < 0)
-		return fail(err, errlen, -EINVAL, path, "unknown extension (expected .png or .svg)");
+	if ((rc = hav_plot_check_path(path, err, errlen)) < 0)
+		return rc;
 	if (!r || (!r->n_bands && !r->n_ahv && !r->n_track))
 		return fail(err, errlen, -EINVAL, path, "nothing to plot (no bands, a_hv or track)");
 	if ((r->n_bands && (!r->fc_hz || !r->unweighted || !r->weighted)) ||
@@ -883,13 +891,10 @@ int hav_plot_sweep_page(const char *path, const hav_plot_sweep *s, char *err, si
 	char li[64], lmt[64];
 	double *kpa = NULL, *mdv = NULL;
 	size_t nc = 0, nv = 0;
-	enum fmt fmt;
 	int rc;
 
-	if (!path || !*path)
-		return fail(err, errlen, -EINVAL, NULL, "no output file");
-	if (extension(path, &fmt) < 0)
-		return fail(err, errlen, -EINVAL, path, "unknown extension (expected .png or .svg)");
+	if ((rc = hav_plot_check_path(path, err, errlen)) < 0)
+		return rc;
 	if (!s || (!s->n && !s->n_run))
 		return fail(err, errlen, -EINVAL, path, "nothing to plot (no sweep or run)");
 	if ((s->n && (!s->f_hz || !s->mag)) || (s->n_run && (!s->run_t_s || !s->pressure_pa)) ||

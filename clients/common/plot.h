@@ -74,6 +74,14 @@ void hav_plot_band_label(char *s, size_t n, double fc_hz);
 unsigned hav_plot_palette(size_t i);
 
 /**
+ * Check an output name before doing the work (for option parsing: exit 2 when it fails).
+ * @param path  output file name
+ * @return 0 for a ".png" or ".svg" name; -EINVAL with "PATH: unknown extension (expected .png
+ *         or .svg)" (or "plot: no output file") in err
+ */
+int hav_plot_check_path(const char *path, char *err, size_t errlen);
+
+/**
  * Render stacked panels sharing the page width, and write the file.
  * @param path     output file, ".png" or ".svg"
  * @param width    page width, px, 200..8000

@@ -62,6 +62,12 @@ grep -Eq "mode adaptive|mode passive|mode off|mode manual" <<<"$p" || fail "no m
 grep -Eq "^ \[[#E.|]+\]$" <<<"$p" || fail "no ASCII gauge"
 grep -q "EAV 2.5" <<<"$p" || fail "no EAV mark"
 grep -q "flags now" <<<"$p" || fail "no flags"
+# the weighted band spectrum, once havd publishes bands: bars of '#', a row of band names
+if ! grep -q "(no band spectrum published yet)" <<<"$p"; then
+	grep -Eq "top [0-9.e+-]+ in the [0-9.]+ Hz band" <<<"$p" || fail "no spectrum heading"
+	grep -Eq "^ +#{2,}( |$)" <<<"$p" || fail "no spectrum bars"
+	grep -Eq "^ [0-9.]+ +[0-9.]+ +[0-9.]+" <<<"$p" || fail "no band names"
+fi
 # the ASCII fallback: nothing but printable ASCII on a vt100 without colours
 LC_ALL=C grep -q '[^ -~]' <<<"$p" && fail "non-ASCII characters on the vt100 screen"
 
@@ -119,12 +125,24 @@ wait_for "mode passive +confidence" 5
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5) || fail "no setpoint"
 [ "$(jget "$sp" 'o["mode"]')" = passive ] || fail "havctl sees mode: $sp"
 
-# q quits with 0
-keys q
-for _ in $(seq 30); do [ -s "$T/top.rc" ] && break; sleep 0.1; done
-[ "$(cat "$T/top.rc" 2>/dev/null)" = 0 ] || fail "havtop exit status: $(cat "$T/top.rc" 2>/dev/null)"
+# the daemon goes away: the numbers are marked stale, a command says nobody listens
 kill "$FPID" 2>/dev/null || true
 wait "$FPID" 2>/dev/null || true
 FPID=""
 stop_havd
+wait_for "^ device simdrill .*STALE [0-9]+ s" 10
+for _ in $(seq 50); do
+	keys r
+	sleep 0.1
+	keys y
+	wait_for "no havd is listening for commands|dose reset sent" 3
+	pane | grep -q "no havd is listening for commands" && break
+	sleep 0.2
+done
+pane | grep -q "no havd is listening for commands" || fail "a command without havd: $(pane | tail -n 1)"
+
+# q quits with 0
+keys q
+for _ in $(seq 30); do [ -s "$T/top.rc" ] && break; sleep 0.1; done
+[ "$(cat "$T/top.rc" 2>/dev/null)" = 0 ] || fail "havtop exit status: $(cat "$T/top.rc" 2>/dev/null)"
 echo ok
