@@ -431,9 +431,9 @@ static void detail(int y, int bottom, int cols, const struct device *d, double n
 		fmt_dur(a, sizeof a, e->time_to_eav_s - e->exposure_time_s);
 		fmt_dur(b, sizeof b, e->time_to_elv_s - e->exposure_time_s);
 		put(y++, x, "points %.0f   time left to EAV %s   to ELV %s", e->points, a, b);
-		put(y++, x, "a_hv now %.2f m/s^2 (1 s)   today %.2f m/s^2   "
-				 "a_hw x %.2f y %.2f z %.2f", e->run_ahv, e->ahv, e->ahw.x, e->ahw.y,
-			 e->ahw.z);
+		put(y++, x, "a_hv now %.2f  running %.2f (1 s)  today %.2f m/s^2   "
+			    "a_hw x %.2f y %.2f z %.2f", e->span_ahv, e->run_ahv, e->ahv, e->ahw.x,
+		    e->ahw.y, e->ahw.z);
 	} else {
 		put(y, x, "A(8) --  (waiting for the exposure topic)");
 		y += 5;

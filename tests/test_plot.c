@@ -422,6 +422,52 @@ Test(plot, generic_linear_log)
 	cr_assert(strstr(err, "log axis"), "%s", err);
 }
 
+/* Text runs in a cairo SVG: each label is a <g> whose first child is a glyph <use>. */
+static int text_runs(const char *s)
+{
+	int n = 0;
+
+	while ((s = strstr(s, "<g "))) {
+		const char *e = strchr(s, '>');
+		if (!e)
+			break;
+		e++;
+		while (*e == ' ' || *e == '\n')
+			e++;
+		n += !strncmp(e, "<use", 4);
+		s = e;
+	}
+	return n;
+}
+
+Test(plot, svg_labels_exact)
+{
+	/* fixed ranges: x 0..10 step 2 and y 0..1 step 0.2 give 6 + 6 tick labels; with the
+	 * page title, the panel title, two axis labels, one legend entry and one line label
+	 * that is 18 labels, and the line plus the reference line are 2 of the paths */
+	double x[] = {0, 5, 10}, y[] = {0.1, 0.9, 0.5};
+	hav_plot_series sr[] = {{.label = "series", .x = x, .y = y, .n = 3}};
+	hav_plot_mark h[] = {{.at = 0.75, .label = "limit"}};
+	hav_plot_chart c[] = {{.title = "panel", .xlabel = "time, s", .ylabel = "value",
+			       .xmin = 0, .xmax = 10, .ymin = 0, .ymax = 1, .series = sr,
+			       .nseries = 1, .hlines = h, .nhlines = 1}};
+	char err[256] = "";
+
+	cr_assert_eq(hav_plot_page(out("labels.svg"), 600, 400, "page", c, 1, err, sizeof err), 0,
+		     "%s", err);
+	char *t = slurp(out("labels.svg"));
+	cr_assert(xml_ok(t));
+	cr_assert_eq(text_runs(t), 18, "%d labels", text_runs(t));
+	/* without the legend and the line label: 16 */
+	sr[0].label = NULL;
+	h[0].label = NULL;
+	cr_assert_eq(hav_plot_page(out("labels.svg"), 600, 400, "page", c, 1, err, sizeof err), 0);
+	free(t);
+	t = slurp(out("labels.svg"));
+	cr_assert_eq(text_runs(t), 16, "%d labels", text_runs(t));
+	free(t);
+}
+
 Test(plot, dense_series)
 {
 	/* 200000 points on 900 px: drawn as a per-column envelope, so a one-sample spike still

@@ -57,7 +57,7 @@ echo "A(8) $a m/s^2, f_op $f Hz"
 "$PYTHON" -c 'import sys; a,f=map(float,sys.argv[1:]); sys.exit(0 if 0.05 < a < 50 and 5 < f < 500 else 1)' "$a" "$f" \
 	|| fail "implausible A(8) $a or f_op $f"
 grep -Eq "^ points [0-9]+ +time left to EAV [0-9hms]+ +to ELV [0-9hms]+" <<<"$p" || fail "points/time left"
-grep -Eq "^ a_hv now [0-9.]+ m/s\^2 \(1 s\) +today [0-9.]+ m/s\^2" <<<"$p" || fail "a_hv line"
+grep -Eq "^ a_hv now [0-9.]+  running [0-9.]+ \(1 s\)  today [0-9.]+ m/s\^2" <<<"$p" || fail "a_hv line"
 grep -Eq "mode adaptive|mode passive|mode off|mode manual" <<<"$p" || fail "no mode"
 grep -Eq "^ \[[#E.|]+\]$" <<<"$p" || fail "no ASCII gauge"
 grep -q "EAV 2.5" <<<"$p" || fail "no EAV mark"
