@@ -106,7 +106,7 @@ hav_engine *hav_engine_create(double period_ms)
 	return e;
 }
 
-static int hav_push(hav_engine *e, const hav_slot *sl, uint32_t idx, const hav_pipeline_block *b,
+static int hav_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipeline_block *b,
 		    uint64_t t_last_ns, uint64_t now)
 {
 	uint64_t head = atomic_load_explicit(&e->res_head, memory_order_relaxed);
@@ -128,7 +128,15 @@ static int hav_push(hav_engine *e, const hav_slot *sl, uint32_t idx, const hav_p
 	r->t_last_ns = t_last_ns;
 	r->t_done_ns = now;
 	r->f_op_true_hz = sl->twin ? sl->f_op_true_hz : NAN;
-	r->f_op_hz = sl->f_op_hz;
+	r->f_op_hz = b->f_op_valid ? b->f_op_hz : NAN;
+	r->n_bands = 0;
+	if (sl->bands_fresh) {
+		r->n_bands = sl->n_bands;
+		memcpy(r->band_fc, sl->band_fc, sizeof r->band_fc);
+		memcpy(r->band_u, sl->band_u, sizeof r->band_u);
+		memcpy(r->band_w, sl->band_w, sizeof r->band_w);
+		sl->bands_fresh = 0;
+	}
 	atomic_store_explicit(&e->res_head, head + 1, memory_order_release);
 	return 1;
 }
@@ -151,17 +159,18 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 {
 	size_t nb;
 
-	if (sl->trk) {
-		/* The tracker needs finite input: a chunk with a bad sample restarts its lock. */
-		if (finite) {
-			hav_tracker_execute(sl->trk, e->buf + HAV_CH_BODY_Z, n, e->est, 64);
-			hav_tracker_estimate last;
-			if (hav_tracker_last(sl->trk, &last) == 0)
-				sl->f_op_hz = last.valid ? last.f_hz : NAN;
-		} else {
-			hav_tracker_reset(sl->trk);
-			sl->f_op_hz = NAN;
+	(void)finite;
+	if (sl->spec) {
+		for (size_t k = 0; k < n; k++) {
+			float *d = sl->spec_buf + 3 * (sl->spec_w & (HAV_SPEC_RING - 1));
+			const float *f = e->buf + HAV_CH_COUNT * k;
+			/* the spectrum needs finite input: a bad sample counts as 0 */
+			for (int c = 0; c < 3; c++)
+				d[c] = isfinite(f[c]) ? f[c] : 0.0f;
+			sl->spec_w++;
 		}
+		if (sl->spec_w - sl->spec_r > HAV_SPEC_RING)
+			sl->spec_r = sl->spec_w - HAV_SPEC_RING;
 	}
 	nb = hav_pipeline_execute(sl->pl, e->buf, n, e->blocks, 16);
 	uint64_t now = nb ? hav_mono_ns() : 0;
@@ -219,11 +228,49 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 	return pushed;
 }
 
+/* On a period tick: feed one stream's spectrum backlog; bands once a second of its stream. */
+static void hav_feed_spectrum(hav_engine *e)
+{
+	for (uint32_t k = 0; k < HAV_ENGINE_SLOTS; k++) {
+		uint32_t i = (e->spec_rr + k) % HAV_ENGINE_SLOTS;
+		hav_slot *sl = &e->slot[i];
+
+		if (!sl->spec || sl->spec_w == sl->spec_r ||
+		    atomic_load_explicit(&sl->state, memory_order_acquire) != HAV_SLOT_ACTIVE)
+			continue;
+		while (sl->spec_r < sl->spec_w) {
+			uint64_t off = sl->spec_r & (HAV_SPEC_RING - 1);
+			uint64_t n = sl->spec_w - sl->spec_r;
+			if (n > HAV_SPEC_RING - off)
+				n = HAV_SPEC_RING - off;
+			hav_spectrum_execute(sl->spec, sl->spec_buf + 3 * off, (size_t)n);
+			sl->spec_r += n;
+			sl->spec_fed += n;
+		}
+		if ((double)(sl->spec_fed - sl->spec_last_bands) >=
+		    (sl->is_sim ? sl->sim.fs_hz : sl->s.g.fs_hz)) {
+			size_t nb = hav_spectrum_band_count(sl->spec);
+			sl->spec_last_bands = sl->spec_fed;
+			if (nb <= HAV_RESULT_BANDS &&
+			    hav_spectrum_bands(sl->spec, HAV_SPECTRUM_VECTOR, sl->band_u, sl->band_w) ==
+				    (int)nb) {
+				for (size_t b = 0; b < nb; b++)
+					hav_spectrum_band(sl->spec, b, NULL, &sl->band_fc[b], NULL, NULL);
+				sl->n_bands = (uint32_t)nb;
+				sl->bands_fresh = 1;
+			}
+		}
+		e->spec_rr = i + 1;
+		return;
+	}
+}
+
 static void *hav_rt_main(void *arg)
 {
 	hav_engine *e = arg;
 	const uint64_t period = (uint64_t)(e->period_ms * 1e6);
 	struct pollfd pfd[HAV_ENGINE_SLOTS];
+	uint32_t pslot[HAV_ENGINE_SLOTS];
 	struct timespec ts;
 	uint64_t next = hav_mono_ns() + period, now, late, work, v;
 	int stall;
@@ -236,8 +283,10 @@ static void *hav_rt_main(void *arg)
 		for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
 			hav_slot *sl = &e->slot[i];
 			if (!sl->is_sim && sl->s.doorbell >= 0 &&
-			    atomic_load_explicit(&sl->state, memory_order_acquire) == HAV_SLOT_ACTIVE)
+			    atomic_load_explicit(&sl->state, memory_order_acquire) == HAV_SLOT_ACTIVE) {
+				pslot[nfd] = i;
 				pfd[nfd++] = (struct pollfd){.fd = sl->s.doorbell, .events = POLLIN};
+			}
 		}
 		now = hav_mono_ns();
 		if (now < next) {
@@ -247,9 +296,22 @@ static void *hav_rt_main(void *arg)
 			now = hav_mono_ns();
 		}
 		if (rung) {
-			for (nfds_t k = 0; k < nfd; k++)
-				if ((pfd[k].revents & POLLIN) && read(pfd[k].fd, &v, sizeof v) < 0) {
+			/* A span is complete: process just the streams that rang, at once; the
+			 * others (and a spectrum FFT they may owe) wait for the period tick. */
+			for (nfds_t k = 0; k < nfd; k++) {
+				hav_slot *sl = &e->slot[pslot[k]];
+				if (!(pfd[k].revents & POLLIN))
+					continue;
+				if (read(pfd[k].fd, &v, sizeof v) < 0) {
 				}
+				if (atomic_load_explicit(&sl->state, memory_order_acquire) ==
+				    HAV_SLOT_ACTIVE)
+					pushed += hav_run_slot(e, sl, pslot[k], now);
+			}
+			if (pushed && write(e->wake_fd, &v, sizeof v) < 0) {
+			}
+			atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
+			continue;
 		} else {
 			late = now > next ? now - next : 0;
 			atomic_fetch_add_explicit(
@@ -303,6 +365,7 @@ static void *hav_rt_main(void *arg)
 			if (write(e->wake_fd, &one, sizeof one) < 0) {
 			}
 		}
+		hav_feed_spectrum(e);
 		work = hav_mono_ns() - now;
 		if (work > period)
 			atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);

@@ -10,13 +10,15 @@
 
 #include "ingest.h"
 #include "pipeline.h"
-#include "tracker.h"
+#include "spectrum.h"
 #include "twin.h"
 
 #define HAV_ENGINE_SLOTS   65        /**< 64 producers + the simulation */
 #define HAV_RESULT_RING    1024u     /**< results in flight, power of two */
 #define HAV_LATE_BUCKETS   2000      /**< lateness histogram: 5-us buckets up to 10 ms */
 #define HAV_LATE_BUCKET_NS 5000
+#define HAV_RESULT_BANDS   48        /**< most spectrum bands carried per result */
+#define HAV_SPEC_RING      32768u    /**< spectrum backlog per stream, frames, power of two */
 
 /**
  * Slot life cycle; each transition is made by one side only:
@@ -49,8 +51,16 @@ typedef struct hav_slot {
 	double pressure_applied;  /**< RT private */
 	double f_op_true_hz;      /**< RT private: the twin's true operating frequency, Hz */
 	hav_pipeline *pl;
-	hav_tracker *trk;         /**< operating-frequency tracker on body z, or NULL */
-	double f_op_hz;           /**< RT private: last tracker estimate, Hz (NaN: none) */
+	/* Spectrum, fed from the handle channels on period ticks only, one stream per tick, so
+	 * that its 3 x 32k-point FFTs never delay a span that has just completed. */
+	hav_spectrum *spec;       /**< made by main, or NULL */
+	float *spec_buf;          /**< HAV_SPEC_RING frames of 3 floats (handle x,y,z) */
+	uint64_t spec_w, spec_r;  /**< RT private */
+	uint64_t spec_fed;        /**< frames fed to the spectrum */
+	uint64_t spec_last_bands; /**< spec_fed at the last band computation */
+	int bands_fresh;          /**< RT private: bands below wait for the next result */
+	uint32_t n_bands;
+	double band_fc[HAV_RESULT_BANDS], band_u[HAV_RESULT_BANDS], band_w[HAV_RESULT_BANDS];
 	_Atomic uint64_t frames;  /**< frames processed */
 	_Atomic uint64_t bad;     /**< samples replaced by NaN */
 } hav_slot;
@@ -68,6 +78,10 @@ typedef struct hav_result {
 	uint64_t t_done_ns;       /**< CLOCK_MONOTONIC when the span was processed */
 	double f_op_true_hz;      /**< simulation only: the twin's true f_op, Hz (NaN otherwise) */
 	double f_op_hz;           /**< tracked operating frequency, Hz (NaN: not locked) */
+	uint32_t n_bands;         /**< one-third-octave bands below (0: none this span) */
+	double band_fc[HAV_RESULT_BANDS];   /**< nominal centres, Hz */
+	double band_u[HAV_RESULT_BANDS];    /**< unweighted vector r.m.s. of the handle, m/s^2 */
+	double band_w[HAV_RESULT_BANDS];    /**< Wh-weighted, m/s^2 */
 } hav_result;
 
 typedef struct hav_engine {
@@ -86,13 +100,13 @@ typedef struct hav_engine {
 	_Atomic int stop;
 	_Atomic int stall_s;      /**< test hook: RT thread sleeps this long once (SIGUSR2) */
 	double period_ms;
+	uint32_t spec_rr;         /**< RT private: round robin over the spectra */
 	int rt_fifo;              /**< 1 when the thread got SCHED_FIFO */
 	int locked;               /**< 1 when mlockall succeeded */
 	/* RT thread private buffers */
 	float buf[1024 * 6];
 	double fop[1024];
 	hav_pipeline_block blocks[16];
-	hav_tracker_estimate est[64];
 } hav_engine;
 
 /**

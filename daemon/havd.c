@@ -170,19 +170,32 @@ static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, doubl
 	pc.range = range;
 	pc.present = present;
 	pc.span_s = d->cfg.span_s;
+	pc.track = 1;          /* f_op and body->handle transmissibility */
+	pc.spectrum = 0;       /* the engine runs the spectrum off the span path (engine.h) */
 	sl->pl = hav_pipeline_create(&pc);
 	if (!sl->pl)
 		return -errno;
-	sl->trk = NULL;
-	sl->f_op_hz = NAN;
-	if (present & (1u << HAV_CH_BODY_Z)) {
-		hav_tracker_config tc;
-		hav_tracker_config_default(&tc, fs);
-		tc.stride = HAV_CH_COUNT;
-		sl->trk = hav_tracker_create(&tc);
-		if (!sl->trk)
-			hav_warn("%s: no operating-frequency tracker (%s)", sl->device_id,
-				 strerror(errno));
+	sl->spec = NULL;
+	sl->spec_buf = NULL;
+	sl->spec_w = sl->spec_r = sl->spec_fed = sl->spec_last_bands = 0;
+	sl->bands_fresh = 0;
+	sl->n_bands = 0;
+	if (present & HAV_MASK_HANDLE) {
+		hav_spectrum_config sc;
+		hav_spectrum_config_default(&sc, fs, 3);
+		sc.stride = 3;
+		sc.avg_tau_s = 10.0; /* a live view: 10-s exponential average */
+		sl->spec = hav_spectrum_create(&sc);
+		sl->spec_buf = malloc(sizeof(float) * 3 * HAV_SPEC_RING);
+		if (!sl->spec || !sl->spec_buf) {
+			hav_warn("%s: no spectrum (%s)", sl->device_id, strerror(errno));
+			hav_spectrum_destroy(sl->spec);
+			free(sl->spec_buf);
+			sl->spec = NULL;
+			sl->spec_buf = NULL;
+		} else {
+			memset(sl->spec_buf, 0, sizeof(float) * 3 * HAV_SPEC_RING); /* fault it in */
+		}
 	}
 	if (hav_journal_lookup(d->j, sl->device_id, day, &st) == 0) {
 		rc = hav_exposure_load(hav_pipeline_exposure(sl->pl), &st);
@@ -228,8 +241,10 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 	sl->pl = NULL;
 	hav_twin_source_destroy(sl->twin);
 	sl->twin = NULL;
-	hav_tracker_destroy(sl->trk);
-	sl->trk = NULL;
+	hav_spectrum_destroy(sl->spec);
+	sl->spec = NULL;
+	free(sl->spec_buf);
+	sl->spec_buf = NULL;
 	atomic_store(&sl->state, HAV_SLOT_FREE);
 }
 

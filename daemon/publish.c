@@ -30,6 +30,7 @@ struct hav_dev {
 	int is_sim;
 	double ahv, a8, f_op_hz, f_i_hz, f_op_true_hz;
 	hav_state_values sv;   /* what the latest-state block holds for it */
+	int has_bands;
 };
 
 struct hav_publisher {
@@ -202,10 +203,13 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	d->sv.t_update_ns = hav_mono();
 	if (p->state)
 		hav_state_update(p->state, &d->sv);
-	memset(&sx, 0, sizeof sx);
-	snprintf(sx.device_id, sizeof sx.device_id, "%s", d->id);
-	sx.f_op_hz = d->f_op_hz;
-	dds_write(p->wr[HAV_T_SPECTRUM], &sx);
+	/* without a spectrum stage, an empty band list once a second still carries f_op */
+	if (!d->has_bands) {
+		memset(&sx, 0, sizeof sx);
+		snprintf(sx.device_id, sizeof sx.device_id, "%s", d->id);
+		sx.f_op_hz = d->f_op_hz;
+		dds_write(p->wr[HAV_T_SPECTRUM], &sx);
+	}
 	d->dirty = 0;
 }
 
@@ -314,6 +318,28 @@ static void hav_take_commands(hav_publisher *p)
 	}
 }
 
+static void hav_publish_bands(hav_publisher *p, const hav_result *r)
+{
+	havtune_Band bands[HAV_RESULT_BANDS];
+	havtune_Spectrum sx;
+
+	memset(&sx, 0, sizeof sx);
+	memcpy(sx.device_id, r->device_id, sizeof sx.device_id);
+	for (uint32_t i = 0; i < r->n_bands; i++) {
+		bands[i].fc_hz = r->band_fc[i];
+		bands[i].unweighted = r->band_u[i];
+		bands[i].weighted = r->band_w[i];
+	}
+	sx.bands._buffer = bands;
+	sx.bands._length = r->n_bands;
+	sx.bands._maximum = r->n_bands;
+	sx.bands._release = false;
+	sx.f_op_hz = r->f_op_hz;
+	dds_return_t wrc = dds_write(p->wr[HAV_T_SPECTRUM], &sx);
+	if (wrc < 0)
+		hav_warn("spectrum of %s: %s", r->device_id, dds_strretcode(wrc));
+}
+
 static void hav_drain(hav_publisher *p)
 {
 	hav_result r;
@@ -323,10 +349,14 @@ static void hav_drain(hav_publisher *p)
 
 		hav_publish_exposure(p, &r);
 		hav_journal_put(p->j, r.device_id, p->today, &r.st);
+		if (r.n_bands)
+			hav_publish_bands(p, &r);
 		if ((d = hav_dev_get(p, r.device_id))) {
 			d->is_sim = r.is_sim ? (isfinite(r.f_op_true_hz) ? 2 : 1) : 0;
 			d->f_op_hz = r.f_op_hz;
 			d->f_op_true_hz = r.f_op_true_hz;
+			if (r.n_bands)
+				d->has_bands = 1;
 			snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
 			snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
 			memcpy(d->sv.ahw, r.b.exposure.ahw, sizeof d->sv.ahw);

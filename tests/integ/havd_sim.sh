@@ -70,6 +70,9 @@ ahv, = struct.unpack_from("<d", d, 72 + 64 + 8 + 24)
 print("state.shm: entry 0 = %s seq %d ahv %.3f" % (dev, seq, ahv))
 assert dev == "simdrill" and inuse == 1 and ahv > 1
 PY
+# one-third-octave bands 6.3..1250 Hz once the first Welch segment (~3.3 s) is in
+sx=$("$HAV_BIN/havctl" echo spectrum --device simdrill --json --count 2 --timeout 5 | tail -n 1)
+"$PYTHON" -c 'import json,sys; o=json.loads(sys.argv[1]); b=o["bands"]; sys.exit(0 if len(b) == 24 and b[0]["fc_hz"] == 6.3 and all(x["weighted"] >= 0 for x in b) else 1)' "$sx" || fail "spectrum: $sx"
 kill -HUP "$DPID"; sleep 0.3
 grep -q "SIGHUP: reloaded" "$T/havd.log" || fail "no reload"
 kill -0 "$DPID" || fail "died on SIGHUP"
