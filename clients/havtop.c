@@ -31,7 +31,7 @@ static void usage(FILE *f)
 		"Terminal dashboard of the havd daemons on the DDS domain: per device today's\n"
 		"A(8) against EAV (2.5 m/s^2) and ELV (5 m/s^2), points, time left to each, a_hv,\n"
 		"f_op, f_I, pressure, mode, confidence, the weighted one-third-octave spectrum, flags.\n"
-		"  --device ID    select this device at start (others stay in the list)\n"
+		"  --device ID    show this device only (default: every device on the domain)\n"
 		"  --domain N     DDS domain id, 0..232 [CycloneDDS default]\n"
 		"  --interval S   redraw period, s, 0.1..60 [0.5]\n"
 		"  --prefix P     topic name prefix [$HAV_TOPIC_PREFIX or \"havtune_\"]\n"
@@ -61,6 +61,7 @@ static int ndev;
 static struct daemon_status stats[MAX_DEV];
 static int nstat;
 static volatile sig_atomic_t quit_flag;
+static const char *only; /* --device: the one device shown, or NULL for all */
 static int use_color;
 
 enum { PAIR_OK = 1, PAIR_WARN, PAIR_BAD, PAIR_HEAD, PAIR_BAR };
@@ -84,7 +85,7 @@ static struct device *device_get(const char *id)
 	for (int i = 0; i < ndev; i++)
 		if (!strcmp(devs[i].id, id))
 			return &devs[i];
-	if (ndev == MAX_DEV || !*id)
+	if (ndev == MAX_DEV || !*id || (only && strcmp(id, only)))
 		return NULL;
 	struct device *d = &devs[ndev++];
 	memset(d, 0, sizeof *d);
@@ -547,7 +548,7 @@ static void draw(struct ui *u, long domain, double now)
 		snprintf(u->msg, sizeof u->msg, "Reset today's dose of %s? (y/n)", devs[u->sel].id);
 	else if (u->prompt == 'm')
 		snprintf(u->msg, sizeof u->msg,
-			 "Mode of %s: o off, p passive, a adaptive, u manual; other key cancels",
+			 "Mode of %s: o off, p passive, a adaptive, m manual; other key cancels",
 			 devs[u->sel].id);
 	if (u->msg[0] && (u->prompt || now - u->msg_t < 8.0)) {
 		style_on(u->prompt ? PAIR_WARN : 0, A_BOLD);
@@ -581,7 +582,7 @@ static int on_key(struct ui *u, struct dds_ctx *c, int ch)
 	}
 	if (u->prompt == 'm') {
 		const char *mode = ch == 'o' ? "off" : ch == 'p' ? "passive" : ch == 'a' ? "adaptive"
-				 : ch == 'u' ? "manual" : NULL;
+				 : ch == 'm' ? "manual" : NULL;
 		u->prompt = 0;
 		if (mode) {
 			send_command(c, devs[u->sel].id, havtune_CMD_SET_MODE, mode, m, sizeof m);
@@ -671,8 +672,10 @@ int main(int argc, char **argv)
 			dds_delete(c.pp);
 		return HAV_EXIT_FAIL;
 	}
-	if (want)
+	if (want) {
+		only = want;
 		device_get(want);
+	}
 	setlocale(LC_ALL, "");
 	signal(SIGINT, on_signal);
 	signal(SIGTERM, on_signal);

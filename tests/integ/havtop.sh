@@ -27,11 +27,18 @@ start_havd --sim --device-id simdrill
 "$FEED" --device feed-1 --seconds 60 --sine 20:40 >"$T/feed.log" 2>&1 &
 FPID=$!
 
-"${TM[@]}" new-session -d -s top -x 120 -y 40 \
-	"env CYCLONEDDS_URI='$CYCLONEDDS_URI' HAV_DDS_TAG='$HAV_DDS_TAG' TERM=vt100 \
-	 '$TOP' --no-color --interval 0.2 --device simdrill; echo \$? >'$T/top.rc'; sleep 60"
-pane() { "${TM[@]}" capture-pane -p -t top; }
-keys() { "${TM[@]}" send-keys -t top "$@"; }
+# session NAME TERM ARGS...: havtop in a detached 120x40 tmux session (not "top" & co.:
+# tmux reads those as pane positions)
+session() {
+	local name=$1 term=$2
+	shift 2
+	"${TM[@]}" new-session -d -s "$name" -x 120 -y 40 \
+		"env CYCLONEDDS_URI='$CYCLONEDDS_URI' HAV_DDS_TAG='$HAV_DDS_TAG' TERM=$term \
+		 '$TOP' --interval 0.2 $*; echo \$? >'$T/$name.rc'; sleep 60"
+}
+S=hvmain
+pane() { "${TM[@]}" capture-pane -p -t "$S" "$@"; }
+keys() { "${TM[@]}" send-keys -t "$S" "$@"; }
 # wait_for REGEX [S]: until the pane matches, or fail showing it.
 wait_for() {
 	for _ in $(seq $((${2:-10} * 10))); do
@@ -45,6 +52,11 @@ $(cat "$T/pane.txt")"
 # a8: the A(8) shown in the detail view of the selected device.
 a8() { pane | sed -n 's/^ A(8) \([0-9.]*\) m\/s^2.*/\1/p' | head -n 1; }
 
+session hvmain vt100 --no-color
+# both devices in the list, whichever came first; select simdrill
+wait_for "^.simdrill +[0-9.]+ " 10
+wait_for "^.feed-1 +[0-9.]+ " 10
+pane | grep -q "^ device feed-1 " && keys Down
 wait_for "^ device simdrill +day [0-9-]+ +included [0-9]+ s"
 wait_for "^ A\(8\) [0-9]+\.[0-9]{3} m/s\^2"
 wait_for "^ f_op [0-9.]+ Hz"
@@ -71,8 +83,7 @@ fi
 # the ASCII fallback: nothing but printable ASCII on a vt100 without colours
 LC_ALL=C grep -q '[^ -~]' <<<"$p" && fail "non-ASCII characters on the vt100 screen"
 
-# the list shows both devices; Down selects the other one, Up comes back
-wait_for "^ +feed-1 " 10
+# Down selects the other device, Up comes back
 keys Down
 wait_for "^ device feed-1 " 5
 keys Up
@@ -85,7 +96,7 @@ keys Enter
 wait_for "^ DEVICE " 5
 
 # resize: redrawn cleanly at the new size, header on top, nothing left over
-"${TM[@]}" resize-window -t top -x 80 -y 24
+"${TM[@]}" resize-window -t "$S" -x 80 -y 24
 sleep 1
 p=$(pane)
 echo "$p"
@@ -93,7 +104,7 @@ echo "$p"
 head -n 1 <<<"$p" | grep -q "^havtop  2 devices" || fail "header after resize: $(head -n 1 <<<"$p")"
 awk 'length > 80 { exit 1 }' <<<"$p" || fail "a line is wider than 80 columns"
 grep -Eq "^ A\(8\) [0-9.]+ m/s\^2" <<<"$p" || fail "A(8) lost after resize"
-"${TM[@]}" resize-window -t top -x 120 -y 40
+"${TM[@]}" resize-window -t "$S" -x 120 -y 40
 sleep 0.5
 
 # reset: n cancels, y resets; the A(8) shown drops
@@ -118,12 +129,26 @@ echo "A(8) before reset $mid, after $after"
 
 # mode: m then p sets passive; havctl sees it too
 keys m
-wait_for "Mode of simdrill: o off, p passive" 3
+wait_for "Mode of simdrill: o off, p passive, a adaptive, m manual" 3
 keys p
 wait_for "simdrill: mode passive sent \(acknowledged\)" 5
 wait_for "mode passive +confidence" 5
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5) || fail "no setpoint"
 [ "$(jget "$sp" 'o["mode"]')" = passive ] || fail "havctl sees mode: $sp"
+
+# --device shows that device only
+S=hvonly
+session hvonly vt100 --no-color --device feed-1
+wait_for "^ device feed-1 " 10
+pane | grep -q "^havtop  1 device " || fail "--device: $(pane | head -n 1)"
+pane | grep -Eq "^.simdrill " && fail "--device feed-1 lists simdrill"
+# colours where the terminal has them (A(8) below EAV in green), none with --no-color
+S=hvcol
+session hvcol xterm-256color --device simdrill
+wait_for "^ A\(8\) [0-9.]+ m/s\^2" 10
+pane -e | grep -q $'\e\\[[0-9;]*32m' || fail "no green on a colour terminal"
+S=hvmain
+pane -e | grep -q $'\e\\[[0-9;]*3[0-7]m' && fail "colours despite --no-color"
 
 # the daemon goes away: the numbers are marked stale, a command says nobody listens
 kill "$FPID" 2>/dev/null || true
@@ -143,6 +168,10 @@ pane | grep -q "no havd is listening for commands" || fail "a command without ha
 
 # q quits with 0
 keys q
-for _ in $(seq 30); do [ -s "$T/top.rc" ] && break; sleep 0.1; done
-[ "$(cat "$T/top.rc" 2>/dev/null)" = 0 ] || fail "havtop exit status: $(cat "$T/top.rc" 2>/dev/null)"
+for _ in $(seq 30); do [ -s "$T/hvmain.rc" ] && break; sleep 0.1; done
+[ "$(cat "$T/hvmain.rc" 2>/dev/null)" = 0 ] || fail "havtop exit status: $(cat "$T/hvmain.rc" 2>/dev/null)"
+# Ctrl-C (SIGINT) ends it cleanly too
+"${TM[@]}" send-keys -t hvonly C-c
+for _ in $(seq 30); do [ -s "$T/hvonly.rc" ] && break; sleep 0.1; done
+[ "$(cat "$T/hvonly.rc" 2>/dev/null)" = 0 ] || fail "havtop exit status on Ctrl-C: $(cat "$T/hvonly.rc" 2>/dev/null)"
 echo ok
