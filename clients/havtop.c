@@ -17,6 +17,7 @@
 #include "havtune.h"
 #include "plot.h"
 #include "topics.h"
+#include "validity.h"
 
 /* ISO 5349-1 / Directive 2002/44/EC daily exposure action and limit values, A(8), m/s^2 */
 #define EAV 2.5
@@ -302,14 +303,16 @@ static void fmt_hz(char *s, size_t n, double f)
 
 static void flag_names(char *s, size_t n, unsigned flags)
 {
-	static const char *const names[] = {"nonfinite", "overload", "clipping", "underload",
-					    "dc_shift", "guard"};
 	size_t k = 0;
 
 	s[0] = 0;
-	for (unsigned b = 0; b < 6 && k < n; b++)
+	for (int b = 0; b < HAV_FLAG_COUNT && k < n; b++)
 		if (flags & (1u << b))
-			k += (size_t)snprintf(s + k, n - k, "%s%s", k ? "," : "", names[b]);
+			k += (size_t)snprintf(s + k, n - k, "%s%s", k ? "," : "",
+					      hav_validity_flag_name(b));
+	if (flags >> HAV_FLAG_COUNT && k < n)
+		snprintf(s + k, n - k, "%s0x%x", k ? "," : "",
+			 flags & ~((1u << HAV_FLAG_COUNT) - 1u)); /* bits this build does not name */
 	if (!flags)
 		snprintf(s, n, "none");
 }
@@ -527,6 +530,8 @@ static void draw(struct ui *u, long domain, double now)
 	style_off(PAIR_HEAD, A_BOLD);
 	if (cols >= 100)
 		put(0, cols - 58, "Up/Down/Tab select  Enter view  r reset  m mode  q quit");
+	else
+		put(0, cols - 19, "Tab Enter r m q");
 	if (rows < 12 || cols < 60) {
 		put(2, 0, "terminal too small (%dx%d, need 60x12)", cols, rows);
 		refresh();
