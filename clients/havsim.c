@@ -14,7 +14,11 @@
 #include "plant.h"
 #include "recording.h"
 #include "scenario.h"
+#include "tracker.h"
+#include "tuner.h"
 #include "twin.h"
+#include "wh_filter.h"
+#include "xfer.h"
 
 #define ERRLEN 320
 
@@ -22,9 +26,12 @@ static const char *usage_main =
 	"usage: havsim sweep  [--json] [plant options] [--f-min HZ] [--f-max HZ] [--step HZ]\n"
 	"                     [--amplitude M]\n"
 	"       havsim design [--json] --target-hz F [constraints] [plant options]\n"
-	"       havsim run    --scenario NAME|FILE --out FILE [--tuner off|passive|stiff]\n"
-	"                     [--seed N] [--duration S] [--fs HZ] [--pressure PA] [--perturb X]\n"
+	"       havsim run    --scenario NAME|FILE --out FILE\n"
+	"                     [--tuner off|passive|stiff|adaptive|oracle] [--seed N]\n"
+	"                     [--duration S] [--fs HZ] [--pressure PA] [--perturb X] [--drift X]\n"
 	"                     [--json]\n"
+	"       havsim score  [--json] [--scenarios LIST] [--fs HZ] [--perturb X] [--seed N]\n"
+	"                     [--duration-scale X]\n"
 	"       havsim COMMAND --help\n"
 	"\n"
 	"Simulates the diaphragm-type liquid-inertia vibration absorber handle of Strydom's thesis\n"
@@ -87,14 +94,49 @@ static const char *usage_run =
 	"  --scenario NAME|FILE   steady, step, wander-slow, wander-fast, startup, sweep-25-60,\n"
 	"                         demo, or an INI file (see scenarios/)\n"
 	"  --out FILE             the recording\n"
-	"  --tuner off|passive|stiff  off: no air pressure (f_I at its 0 Pa value); passive: the\n"
-	"                         fixed pressure of [run] pressure or --pressure, else the one the\n"
-	"                         nominal map gives for the scenario's f_op; stiff: switch-off\n"
-	"                         state [passive]\n"
+	"  --tuner T              off: no air pressure (f_I at its 0 Pa value); passive: the\n"
+	"                         fixed pressure of [run] pressure or --pressure, else the best\n"
+	"                         fixed pressure for the scenario's f_op on the true plant (with\n"
+	"                         perturb 0 the nominal map's); stiff: switch-off state;\n"
+	"                         adaptive: dsp/tuner closing the loop through the tracker and\n"
+	"                         the transmissibility estimator on the sensed signals, told only\n"
+	"                         the nominal parameters; oracle: knows the true plant, drift,\n"
+	"                         lag and f_op, puts the true f_I on the true f_op and switches\n"
+	"                         off below 1.3 f_MT like a perfect supervisor [passive]\n"
 	"  --seed N --duration S --fs HZ   override the scenario's [run] values\n"
 	"  --pressure PA          passive pressure\n"
 	"  --perturb X            true-vs-nominal parameter spread 0..0.5 (scenario's perturb)\n"
-	"  --json                 print a JSON summary\n";
+	"  --drift X              sinusoidal drift of the true stiffness, +-X over the run, 0..0.3\n"
+	"  --json                 print a JSON summary (with \"score\": the figures of havsim\n"
+	"                         score for this run)\n";
+
+static const char *usage_score =
+	"havsim score: the standard tuner scenarios x tuners {off, passive, adaptive, oracle}.\n"
+	"  --json                 {\"scenarios\": {NAME: {TUNER: {penalty_db_mean,\n"
+	"                         penalty_db_p95, settle_3db_s, settle_1db_s, ahw,\n"
+	"                         valve_actions_per_min, ripple_pa, t_pass_max_db, ...}}}}\n"
+	"  --scenarios LIST       a comma-separated subset [all]\n"
+	"  --fs HZ                sample rate [5000]\n"
+	"  --perturb X            true-vs-nominal spread of the twin (seeded) [0.2]\n"
+	"  --seed N               seed of the drill, the twin and the perturbation [each\n"
+	"                         scenario's own]\n"
+	"  --duration-scale X     scale every duration (0.1..10) [1]\n"
+	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
+	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
+	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
+	"tuning branch). 10 ms blocks. Every tuner starts switched off; startup is scored from\n"
+	"0.2 s, the others (drill running from t = 0) from 1 s of every run or segment, after the\n"
+	"switch-on that startup scores.\n"
+	"penalty: 20 log10 |T(f_op)| of the true plant at the actual pressure (the twin's own\n"
+	"coefficients) minus the same at the oracle's set-point (true f_I on the true smoothed\n"
+	"f_op, or the stiff state below 1.3 f_MT), per block, mean and 95th percentile;\n"
+	"settle_*: after the start, each step and each segment, the longest time until the\n"
+	"penalty stays below 3 / 1 dB; ahw: Wh-weighted r.m.s. of the handle's working axis\n"
+	"(true acceleration), m/s^2; valve_actions_per_min: blocks whose command changed by more\n"
+	"than 0.5 Pa; ripple_pa: r.m.s. of the command about its centred 1 s mean over the second\n"
+	"half of each run; during the drill's start-up ramp and collaring (where it passes f_MT):\n"
+	"t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB), and pass_ahw_ratio,\n"
+	"the largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1).\n";
 
 static int bad(const char *msg)
 {
@@ -360,6 +402,57 @@ struct cand {
 	int margin;
 };
 
+struct design_lim {
+	double kmin, kmax, d1min, d1max, dpmin, lmin, lmax, amp;
+};
+
+/* thesis section 4.5: for each fluid and envelope, the port that puts f_I on the target for
+ * the stiffness; here every (D1, Dp, L) on a grid gives its k = Meq3 w^2 / ratio, and the
+ * feasible one with the deepest notch at the target wins (start-up margin first). Returns 1
+ * when a candidate was found. */
+static int design_search(const hav_plant_params *base, double target, double ratio,
+			 const struct design_lim *lim, const hav_fluid *const *fl, int nfl,
+			 struct cand *best, long *ncand, long *nfeas)
+{
+	double w = 2 * M_PI * target;
+	int have = 0;
+	for (int q = 0; q < nfl; q++)
+		for (double d1 = lim->d1min; d1 <= lim->d1max + 1e-12; d1 += 0.0025)
+			for (double dp = lim->dpmin; dp < 0.9 * d1; dp += 0.0005)
+				for (double l = lim->lmin; l <= lim->lmax + 1e-12; l += 0.0025) {
+					hav_plant_params p = *base;
+					p.density = fl[q]->density;
+					p.viscosity = fl[q]->viscosity;
+					p.housing_diameter = d1;
+					p.port_diameter = dp;
+					p.port_length = l;
+					hav_plant_masses m;
+					(*ncand)++;
+					if (hav_plant_masses_get(&p, &m) != 0)
+						continue;
+					double k0 = m.meq3 * w * w / ratio;
+					if (k0 < lim->kmin || k0 > lim->kmax)
+						continue;
+					p.stiffness = k0;
+					p.stiffness_ref_hz = target;
+					hav_plant_coeffs c;
+					if (hav_plant_coeffs_at(&p, ratio, target, lim->amp, &c) != 0)
+						continue;
+					(*nfeas)++;
+					double t = cabs(hav_plant_transmissibility(&c, target));
+					double fmt = hav_plant_f_mt(&c);
+					int margin = target >= 1.3 * fmt;
+					if (!have || margin > best->margin ||
+					    (margin == best->margin && t < best->t_target)) {
+						*best = (struct cand){ p,      fl[q]->name, k0,
+								       t,      fmt,         c.c1,
+								       c.c3,   margin };
+						have = 1;
+					}
+				}
+	return have;
+}
+
 static int cmd_design(int argc, char **argv)
 {
 	hav_plant_params base;
@@ -444,47 +537,10 @@ static int cmd_design(int argc, char **argv)
 	hav_actuator_params act;
 	hav_actuator_params_default(&act);
 	double ratio = hav_actuator_ratio(&act, pressure);
-	double w = 2 * M_PI * target;
+	struct design_lim lim = { kmin, kmax, d1min, d1max, dpmin, lmin, lmax, amp };
 	struct cand best = { 0 };
-	int have = 0;
 	long ncand = 0, nfeas = 0;
-	/* thesis section 4.5: for each fluid and envelope, the port that puts f_I on the target
-	 * for the stiffness; here every (D1, Dp, L) on a grid gives its k = Meq3 w^2, and the
-	 * feasible one with the deepest notch at the target wins */
-	for (int q = 0; q < nfl; q++)
-		for (double d1 = d1min; d1 <= d1max + 1e-12; d1 += 0.0025)
-			for (double dp = dpmin; dp < 0.9 * d1; dp += 0.0005)
-				for (double l = lmin; l <= lmax + 1e-12; l += 0.0025) {
-					hav_plant_params p = base;
-					p.density = fl[q]->density;
-					p.viscosity = fl[q]->viscosity;
-					p.housing_diameter = d1;
-					p.port_diameter = dp;
-					p.port_length = l;
-					hav_plant_masses m;
-					ncand++;
-					if (hav_plant_masses_get(&p, &m) != 0)
-						continue;
-					double k0 = m.meq3 * w * w / ratio;
-					if (k0 < kmin || k0 > kmax)
-						continue;
-					p.stiffness = k0;
-					p.stiffness_ref_hz = target;
-					hav_plant_coeffs c;
-					if (hav_plant_coeffs_at(&p, ratio, target, amp, &c) != 0)
-						continue;
-					nfeas++;
-					double t = cabs(hav_plant_transmissibility(&c, target));
-					double fmt = hav_plant_f_mt(&c);
-					int margin = target >= 1.3 * fmt;
-					if (!have || margin > best.margin ||
-					    (margin == best.margin && t < best.t_target)) {
-						best = (struct cand){ p,      fl[q]->name, k0,
-								      t,      fmt,         c.c1,
-								      c.c3,   margin };
-						have = 1;
-					}
-				}
+	int have = design_search(&base, target, ratio, &lim, fl, nfl, &best, &ncand, &nfeas);
 	if (!have) {
 		fprintf(stderr, "havsim: design: no geometry meets the constraints (k %g-%g N/m, "
 				"D1 <= %g m, L %g-%g m)\n", kmin, kmax, d1max, lmin, lmax);
@@ -554,9 +610,19 @@ static int cmd_design(int argc, char **argv)
 	return fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
 }
 
-/* ---- run -------------------------------------------------------------------------------- */
+/* ---- run and score: the drill, the twin and a tuner in closed loop ---------------------- */
 
-enum tuner { TUNER_OFF, TUNER_PASSIVE, TUNER_STIFF };
+enum tuner { TUNER_OFF, TUNER_PASSIVE, TUNER_STIFF, TUNER_ADAPTIVE, TUNER_ORACLE, TUNER_N };
+static const char *const tuner_name[TUNER_N] = { "off", "passive", "stiff", "adaptive",
+						 "oracle" };
+
+/* Block length of the loop (the tuner is called once per block), s. */
+#define BLOCK_S 0.01
+/* "skip the first 0.2 s when scoring: the drill's smoothed f_op starts low" */
+#define SCORE_FROM_S 0.2
+/* steady-state scenarios (the drill already running at t = 0, every tuner starting switched
+ * off) are scored from here: the switch-on itself is what `startup` scores */
+#define SCORE_STEADY_FROM_S 1.0
 
 /*
  * A tuner for `havsim run`: called once per 10 ms block before the twin runs it, with the
@@ -571,6 +637,70 @@ typedef struct run_tuner {
 		       double t_s, double f_true_hz);
 } run_tuner;
 
+/* The truth a scorer (and the oracle) may know: the true twin and the stiffness drift. */
+struct truth {
+	hav_twin_params tp;
+	hav_plant_masses m;
+	double drift, drift_period_s; /* relative stiffness drift amplitude, period */
+};
+
+static double drift_at(const struct truth *tr, double t_s)
+{
+	return tr->drift > 0.0 ? 1.0 + tr->drift * sin(2.0 * M_PI * t_s / tr->drift_period_s) : 1.0;
+}
+
+/* Stiffness of the true plant at f for an effective pressure, N/m (what the twin uses). */
+static double true_k(const struct truth *tr, double pa, double ks, double f)
+{
+	return hav_plant_stiffness_at(&tr->tp.plant, f) * hav_actuator_ratio(&tr->tp.actuator, pa) *
+	       ks;
+}
+
+/* |T(f)| of the true plant at stiffness k, with the twin's own damping evaluation at its port
+ * velocity amplitude v2 (so the actual and the reference are computed alike) */
+static double true_t_k(const struct truth *tr, double k, double f, double v2)
+{
+	hav_plant_coeffs c = { tr->m.meq1, tr->m.meq3, k, 0.0, 0.0 };
+	if (hav_plant_damping_given(&tr->tp.plant)) {
+		c.c1 = tr->tp.plant.c1;
+		c.c3 = tr->tp.plant.c3;
+	} else {
+		hav_plant_damping d;
+		if (hav_plant_damping_at(&tr->tp.plant, k, f, v2, &d) != 0)
+			return NAN;
+		c.c1 = d.c1;
+		c.c3 = d.c3;
+	}
+	return cabs(hav_plant_transmissibility(&c, f));
+}
+
+/* The oracle's pressure: the true f_I on f (clamped to the true softening branch), Pa. */
+static double oracle_pressure(const struct truth *tr, double f, double ks)
+{
+	double w = 2.0 * M_PI * f;
+	return hav_actuator_pressure_for_ratio(&tr->tp.actuator,
+					       tr->m.meq3 * w * w /
+						       (hav_plant_stiffness_at(&tr->tp.plant, f) * ks));
+}
+
+/* A perfect supervisor: it knows the true plant and f_op, so it switches the absorber on
+ * exactly when the tuned state transmits less than the stiff one at f_op (with 0.5 dB of
+ * hysteresis); the nominal tuner has to keep PHYSICS.md section 5's 1.3 f_MT margin instead.
+ * *on carries the hysteresis. Returns the pressure to hold. The damping is evaluated at
+ * v2 (the twin's port velocity amplitude). */
+static double oracle_decide(const struct truth *tr, double f, double ks, double v2, int *on)
+{
+	if (!(f > 1.0)) {
+		*on = 0;
+		return tr->tp.actuator.off;
+	}
+	double p = oracle_pressure(tr, f, ks);
+	double t_on = true_t_k(tr, true_k(tr, p, ks, f), f, v2);
+	double t_off = true_t_k(tr, true_k(tr, tr->tp.actuator.off, ks, f), f, v2);
+	*on = t_on < t_off * (*on ? 1.0 : 0.944);
+	return *on ? p : tr->tp.actuator.off;
+}
+
 static double tuner_hold(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
 			 double t_s, double f_true_hz)
 {
@@ -582,10 +712,500 @@ static double tuner_hold(void *ctx, const hav_twin_out *prev, size_t nprev, doub
 	return *(const double *)ctx;
 }
 
+struct oracle {
+	const struct truth *tr;
+	const hav_twin *twin;
+	int on;
+	double p_prev, t_prev;
+};
+
+/* The oracle knows the true plant, the drift, the lag and f_op: it commands the pressure
+ * that puts the true f_I on the true f_op, with the inverse of the pneumatic lag. */
+static double tuner_oracle(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
+			   double t_s, double f_true_hz)
+{
+	(void)prev;
+	(void)nprev;
+	(void)fs_hz;
+	struct oracle *o = ctx;
+	const hav_actuator_params *a = &o->tr->tp.actuator;
+	int was = o->on;
+	hav_twin_state st;
+	hav_twin_state_get(o->twin, &st);
+	double p = oracle_decide(o->tr, f_true_hz, drift_at(o->tr, t_s), st.v2_amp, &o->on);
+	if (!o->on) {
+		o->p_prev = NAN;
+		return p;
+	}
+	double cmd = p;
+	(void)was;
+	o->p_prev = p;
+	o->t_prev = t_s;
+	return fmin(fmax(cmd, a->p_min), a->knee);
+}
+
+/* The adaptive tuner in closed loop: the real tracker and transmissibility estimator fed from
+ * the twin's sensed body and handle working axes, then dsp/tuner. */
+struct adaptive {
+	hav_tracker *tr;
+	hav_xfer *x;
+	hav_tuner *tu;
+	const hav_twin *twin;
+	float *frames;
+	size_t cap;
+	int axis;
+	uint64_t fed;
+	double t_prev;
+	hav_tuner_setpoint sp;
+	double coh, tmag; /* last coherence and |T|, for the trace */
+};
+
+static double tuner_adaptive(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
+			     double t_s, double f_true_hz)
+{
+	(void)f_true_hz;
+	struct adaptive *ad = ctx;
+	if (prev && nprev) {
+		size_t n = nprev < ad->cap ? nprev : ad->cap;
+		for (size_t i = 0; i < n; i++)
+			memcpy(ad->frames + HAV_CH_COUNT * i, prev[i].accel, sizeof prev[i].accel);
+		hav_tracker_execute(ad->tr, ad->frames + HAV_CH_BODY_X + ad->axis, n, NULL, 0);
+		hav_tracker_estimate e;
+		hav_tracker_last(ad->tr, &e);
+		hav_xfer_set_frequency(ad->x, e.valid ? e.f_hz : NAN);
+		hav_xfer_execute(ad->x, ad->frames + HAV_CH_BODY_X + ad->axis,
+				 ad->frames + HAV_CH_X + ad->axis, n);
+		ad->fed += n;
+	}
+	hav_tracker_estimate e;
+	hav_tracker_last(ad->tr, &e);
+	hav_xfer_point pt;
+	hav_xfer_get(ad->x, 1, &pt);
+	hav_twin_state st;
+	hav_twin_state_get(ad->twin, &st);
+	hav_tuner_input in = {
+		.dt_s = t_s > ad->t_prev ? t_s - ad->t_prev : BLOCK_S,
+		.f_op_hz = e.f_hz,
+		.f_valid = e.valid,
+		.f_age_s = (double)ad->fed / fs_hz - e.t_center_s,
+		.t_f_hz = pt.f_hz,
+		.t_re = pt.re,
+		.t_im = pt.im,
+		.t_coh = pt.coh,
+		.t_valid = pt.valid,
+		.t_delay_s = hav_xfer_delay_s(ad->x),
+		.pressure_pa = st.pressure_pa, /* the actuator's pressure sensor */
+		.faults = 0,
+	};
+	ad->t_prev = t_s;
+	hav_tuner_execute(ad->tu, &in, &ad->sp);
+	if (ad->sp.restart_estimate)
+		hav_xfer_reset(ad->x); /* its frequency is set again with the next block */
+	ad->coh = pt.coh;
+	ad->tmag = pt.valid ? hypot(pt.re, pt.im) : NAN;
+	return ad->sp.pressure_pa;
+}
+
+static void adaptive_free(struct adaptive *ad)
+{
+	hav_tuner_destroy(ad->tu);
+	hav_xfer_destroy(ad->x);
+	hav_tracker_destroy(ad->tr);
+	free(ad->frames);
+}
+
+static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_twin *twin)
+{
+	memset(ad, 0, sizeof *ad);
+	ad->twin = twin;
+	ad->axis = s->twin.working_axis;
+	ad->cap = (size_t)ceil(s->fs_hz * BLOCK_S) + 1;
+	ad->frames = malloc(HAV_CH_COUNT * ad->cap * sizeof *ad->frames);
+	hav_tracker_config tc;
+	hav_tracker_config_default(&tc, s->fs_hz);
+	tc.stride = HAV_CH_COUNT;
+	hav_xfer_config xc;
+	hav_xfer_config_default(&xc, s->fs_hz);
+	xc.stride = HAV_CH_COUNT;
+	xc.n_harm = 1;
+	hav_tuner_params tp;
+	hav_tuner_params_default(&tp, &s->twin.plant, &s->twin.actuator);
+	ad->tr = hav_tracker_create(&tc);
+	ad->x = hav_xfer_create(&xc);
+	ad->tu = hav_tuner_create(&tp);
+	if (!ad->frames || !ad->tr || !ad->x || !ad->tu) {
+		adaptive_free(ad);
+		return -1;
+	}
+	return 0;
+}
+
+/* One block of a run, for the scorer. */
+struct blockrec {
+	double t_s;     /* block start, s */
+	double f_true;  /* true smoothed f_op, Hz (0 stopped) */
+	double pen_db;  /* 20 log10(|T| / |T_oracle|) at f_true (NaN when stopped) */
+	double t_db;    /* 20 log10 |T| at f_true */
+	double cmd;     /* commanded pressure, Pa */
+	double f_used;  /* the adaptive tuner's f_op, Hz (NaN: none / other tuner) */
+	int mode;       /* the adaptive tuner's mode (-1: other tuner) */
+	int scored;     /* inside the scored span */
+	int steady;     /* inside the steady-state span (second half) for the ripple */
+	int pass;       /* the drill's start-up ramp or collaring (it passes f_MT) */
+	double t0_s;    /* start of its run or segment, s */
+	double wh_h, wh_b; /* sums of squares of the Wh-weighted handle / body working axis */
+};
+
+struct sim_result {
+	struct blockrec *b;
+	size_t n, cap;
+	double wh_ss;   /* sum of squares of the Wh-weighted handle working axis (scored) */
+	double wh_n;
+};
+
+/* Per-block output hook for `run` (recording and track). 0 or -1. */
+typedef int (*block_hook)(void *u, const hav_twin_out *o, size_t n, double t_s, double f_smooth,
+			  double f_inst_mean, const hav_twin_state *st);
+
+/*
+ * Run a scenario's drill through the true twin with one tuner. `t0_s` offsets the times in
+ * the records (segments of a sweep). The drift is applied to the twin's stiffness.
+ */
+static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner,
+		    double p_fixed, double t0_s, double score_from_s, struct sim_result *res,
+		    block_hook hook, void *u)
+{
+	hav_twin_params tw = tr->tp;
+	tw.pressure_pa = tuner == TUNER_PASSIVE ? p_fixed
+			 : tuner == TUNER_OFF   ? 0.0
+						: tr->tp.actuator.off;
+	tw.excitation_hz = s->drill.f_op_hz;
+	hav_drill *drill = hav_drill_create(&s->drill);
+	hav_twin *twin = hav_twin_create(&tw);
+	hav_wh_filter *wh = hav_wh_filter_create(s->fs_hz), *whb = hav_wh_filter_create(s->fs_hz);
+	size_t blk = (size_t)fmax(1.0, round(s->fs_hz * BLOCK_S));
+	double *acc = malloc(3 * blk * sizeof *acc), *finst = malloc(blk * sizeof *finst);
+	double *fsm = malloc(blk * sizeof *fsm), *hw = malloc(blk * sizeof *hw);
+	double *bw = malloc(blk * sizeof *bw);
+	hav_twin_out *o = malloc(blk * sizeof *o);
+	struct adaptive ad;
+	int have_ad = 0, rc = -1;
+	FILE *trace = NULL;
+	struct oracle orc = { tr, twin, 0, NAN, 0.0 };
+	run_tuner tun = { &p_fixed, tuner_hold };
+	if (!drill || !twin || !wh || !whb || !acc || !finst || !fsm || !hw || !bw || !o)
+		goto done;
+	if (tuner == TUNER_ADAPTIVE) {
+		if (adaptive_init(&ad, s, twin) != 0)
+			goto done;
+		have_ad = 1;
+		tun = (run_tuner){ &ad, tuner_adaptive };
+	} else if (tuner == TUNER_ORACLE) {
+		tun = (run_tuner){ &orc, tuner_oracle };
+	}
+	size_t total = (size_t)llround(s->duration_s * s->fs_hz), done = 0, nprev = 0;
+	int ref_on = 0;
+	/* HAVSIM_TRACE=FILE: per-block CSV of the adaptive run (t, f_true, f_used, mode, command,
+	 * effective and oracle pressure, penalty, target f_I, coherence, |T|), for tuning */
+	if (getenv("HAVSIM_TRACE") && tuner == TUNER_ADAPTIVE)
+		trace = fopen(getenv("HAVSIM_TRACE"), "a");
+	const hav_drill_profile *dp = &s->drill;
+	double pass_from = dp->ramp_s > 0.0 || dp->collar_s > 0.0 ? dp->idle_s : INFINITY;
+	double pass_to = dp->idle_s + dp->ramp_s + dp->collar_s + dp->collar_end_s;
+	while (done < total) {
+		size_t n = total - done < blk ? total - done : blk;
+		double t = (double)done / s->fs_hz, ks = drift_at(tr, t0_s + t);
+		hav_drill_execute(drill, acc, finst, fsm, n);
+		/* structural damping beta k / w at the drill's current frequency (idle: f_I) */
+		hav_twin_set_excitation_hz(twin, fsm[0] > 1.0 ? fsm[0] : 0.0);
+		hav_twin_set_stiffness_scale(twin, ks);
+		double cmd = tun.step(tun.ctx, nprev ? o : NULL, nprev, s->fs_hz, t, fsm[0]);
+		if (!isnan(cmd))
+			hav_twin_set_pressure(twin, cmd);
+		hav_twin_execute(twin, acc, o, n);
+		nprev = n;
+		hav_twin_state st;
+		hav_twin_state_get(twin, &st);
+		if (hook) {
+			double fi = 0.0;
+			for (size_t i = 0; i < n; i++)
+				fi += finst[i];
+			if (hook(u, o, n, t, fsm[0], fi / (double)n, &st) != 0)
+				goto done;
+		}
+		if (res) {
+			double f = fsm[n / 2];
+			int scored = t >= score_from_s;
+			for (size_t i = 0; i < n; i++) {
+				hw[i] = o[i].accel_true[tr->tp.working_axis];
+				bw[i] = o[i].accel_true[HAV_CH_BODY_X + tr->tp.working_axis];
+			}
+			hav_wh_filter_execute_d(wh, hw, hw, n);
+			hav_wh_filter_execute_d(whb, bw, bw, n);
+			double sh = 0.0, sb = 0.0;
+			for (size_t i = 0; i < n; i++) {
+				sh += hw[i] * hw[i];
+				sb += bw[i] * bw[i];
+			}
+			if (scored) {
+				res->wh_ss += sh;
+				res->wh_n += (double)n;
+			}
+			if (res->n == res->cap) {
+				size_t nc = res->cap ? 2 * res->cap : 4096;
+				struct blockrec *nb = realloc(res->b, nc * sizeof *nb);
+				if (!nb)
+					goto done;
+				res->b = nb;
+				res->cap = nc;
+			}
+			struct blockrec *r = &res->b[res->n++];
+			r->t_s = t0_s + t;
+			r->f_true = f;
+			r->cmd = st.command_pa;
+			r->scored = scored;
+			r->steady = t >= 0.5 * s->duration_s;
+			r->pass = t >= pass_from && t < pass_to;
+			r->t0_s = t0_s;
+			r->wh_h = sh;
+			r->wh_b = sb;
+			r->mode = have_ad ? ad.sp.mode : -1;
+			r->f_used = have_ad ? ad.sp.f_op_hz : NAN;
+			r->pen_db = r->t_db = NAN;
+			double pr = NAN;
+			if (f > 1.0) {
+				double ta = true_t_k(tr, st.k, f, st.v2_amp);
+				pr = oracle_decide(tr, f, ks, st.v2_amp, &ref_on);
+				double tref = true_t_k(tr, true_k(tr, pr, ks, f), f, st.v2_amp);
+				r->t_db = 20.0 * log10(ta);
+				r->pen_db = 20.0 * log10(ta / tref);
+			} else {
+				ref_on = 0;
+			}
+			if (trace)
+				fprintf(trace, "%.2f,%.3f,%.3f,%d,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f\n",
+					r->t_s, f, r->f_used, r->mode, r->cmd, st.pressure_pa, pr,
+					r->pen_db, have_ad ? ad.sp.target_f_i_hz : NAN,
+					have_ad ? ad.coh : NAN, have_ad ? ad.tmag : NAN);
+		}
+		done += n;
+	}
+	rc = 0;
+done:
+	if (trace)
+		fclose(trace);
+	if (have_ad)
+		adaptive_free(&ad);
+	free(o);
+	free(bw);
+	free(hw);
+	free(fsm);
+	free(finst);
+	free(acc);
+	hav_wh_filter_destroy(whb);
+	hav_wh_filter_destroy(wh);
+	hav_twin_destroy(twin);
+	hav_drill_destroy(drill);
+	return rc;
+}
+
+/* The figures of a run (see usage_score). */
+struct metrics {
+	double pen_mean, pen_p95, settle3, settle1, ahw, vapm, ripple;
+	double t_pass_max_db; /* max |T(f_op)| dB during the start-up ramp and collaring */
+	double pass_ratio;    /* max over 0.5 s windows there of Wh handle / Wh body r.m.s. */
+	long octave_locks;    /* blocks with the tuner's f_op off the truth by > 30 % */
+	double hold_frac;     /* share of scored running blocks in HOLD */
+	double off_frac;      /* share of scored running blocks switched off (IDLE/OFF) */
+};
+
+static int cmp_d(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+	return (x > y) - (x < y);
+}
+
+/* events: times at which settling restarts (run start, steps, sweep segments) */
+static void metrics_compute(const struct sim_result *r, const double *ev, int nev,
+			    struct metrics *m)
+{
+	memset(m, 0, sizeof *m);
+	double *pen = malloc((r->n + 1) * sizeof *pen);
+	size_t np = 0, nrun = 0, nhold = 0, noff = 0, nact = 0, nscored = 0;
+	m->t_pass_max_db = NAN;
+	double sum = 0.0, rip = 0.0;
+	size_t nrip = 0;
+	for (size_t i = 0; i < r->n; i++) {
+		const struct blockrec *b = &r->b[i];
+		if (!b->scored)
+			continue;
+		nscored++;
+		if (i > 0 && fabs(b->cmd - r->b[i - 1].cmd) > 0.5)
+			nact++;
+		if (isfinite(b->pen_db)) {
+			if (pen)
+				pen[np] = b->pen_db;
+			np++;
+			sum += b->pen_db;
+			nrun++;
+			if (b->mode == HAV_TUNER_HOLD)
+				nhold++;
+			if (b->mode == HAV_TUNER_IDLE || b->mode == HAV_TUNER_SWITCHED_OFF)
+				noff++;
+			if (b->pass && !(b->t_db <= m->t_pass_max_db))
+				m->t_pass_max_db = b->t_db;
+			if (isfinite(b->f_used) && fabs(log(b->f_used / b->f_true)) > log(1.3))
+				m->octave_locks++;
+		}
+		if (b->steady) {
+			/* ripple: deviation from the centred 1 s moving mean of the command */
+			size_t lo = i >= 50 ? i - 50 : 0, hi = i + 50 < r->n ? i + 50 : r->n - 1;
+			double mean = 0.0, nm = 0.0;
+			for (size_t k = lo; k <= hi; k++)
+				if (r->b[k].t0_s == b->t0_s && r->b[k].steady) {
+					mean += r->b[k].cmd;
+					nm += 1.0;
+				}
+			mean /= nm;
+			rip += (b->cmd - mean) * (b->cmd - mean);
+			nrip++;
+		}
+	}
+	/* what the hand sees while the drill passes f_MT: weighted handle over weighted body in
+	 * sliding 0.5 s windows (1 = the rigid handle) */
+	m->pass_ratio = NAN;
+	for (size_t i = 0; i + 50 <= r->n; i++) {
+		double h = 0.0, bb = 0.0;
+		int all = 1;
+		for (size_t k = i; k < i + 50 && all; k++) {
+			all = r->b[k].pass && r->b[k].scored;
+			h += r->b[k].wh_h;
+			bb += r->b[k].wh_b;
+		}
+		if (all && bb > 0.0 && !(sqrt(h / bb) <= m->pass_ratio))
+			m->pass_ratio = sqrt(h / bb);
+	}
+	m->pen_mean = np ? sum / (double)np : NAN;
+	m->pen_p95 = NAN;
+	if (pen && np) {
+		qsort(pen, np, sizeof *pen, cmp_d);
+		m->pen_p95 = pen[(size_t)floor(0.95 * (double)(np - 1))];
+	}
+	free(pen);
+	m->ripple = nrip ? sqrt(rip / (double)nrip) : NAN;
+	m->vapm = nscored ? (double)nact / ((double)nscored * BLOCK_S / 60.0) : NAN;
+	m->ahw = r->wh_n > 0.0 ? sqrt(r->wh_ss / r->wh_n) : NAN;
+	m->hold_frac = nrun ? (double)nhold / (double)nrun : NAN;
+	m->off_frac = nrun ? (double)noff / (double)nrun : NAN;
+	/* settling: after each event, the time until the penalty stays below 3 dB / 1 dB */
+	m->settle3 = m->settle1 = 0.0;
+	for (int e = 0; e < nev; e++) {
+		/* the smoothed truth starts moving half its kernel (0.09 s) before the next event */
+		double te = ev[e], tn = e + 1 < nev ? ev[e + 1] - 0.1 : INFINITY;
+		double last3 = te, last1 = te;
+		for (size_t i = 0; i < r->n; i++) {
+			const struct blockrec *b = &r->b[i];
+			if (b->t_s < te || b->t_s >= tn || !b->scored || !isfinite(b->pen_db))
+				continue;
+			if (b->pen_db >= 3.0)
+				last3 = b->t_s + BLOCK_S;
+			if (b->pen_db >= 1.0)
+				last1 = b->t_s + BLOCK_S;
+		}
+		m->settle3 = fmax(m->settle3, last3 - te);
+		m->settle1 = fmax(m->settle1, last1 - te);
+	}
+}
+
+static void metrics_json(hav_json *j, const char *key, const struct metrics *m, int adaptive)
+{
+	hav_json_obj(j, key);
+	hav_json_num(j, "penalty_db_mean", m->pen_mean);
+	hav_json_num(j, "penalty_db_p95", m->pen_p95);
+	hav_json_num(j, "settle_3db_s", m->settle3);
+	hav_json_num(j, "settle_1db_s", m->settle1);
+	hav_json_num(j, "ahw", m->ahw);
+	hav_json_num(j, "valve_actions_per_min", m->vapm);
+	hav_json_num(j, "ripple_pa", m->ripple);
+	hav_json_num(j, "t_pass_max_db", m->t_pass_max_db);
+	hav_json_num(j, "pass_ahw_ratio", m->pass_ratio);
+	if (adaptive) {
+		hav_json_int(j, "octave_locks", m->octave_locks);
+		hav_json_num(j, "hold_frac", m->hold_frac);
+		hav_json_num(j, "off_frac", m->off_frac);
+	}
+	hav_json_end(j);
+}
+
+static int truth_make(const hav_scenario *s, struct truth *tr, double drift, double period)
+{
+	memset(tr, 0, sizeof *tr);
+	if (hav_twin_params_perturb(&s->twin, s->seed, s->perturb, &tr->tp) != 0)
+		return -1;
+	if (hav_plant_masses_get(&tr->tp.plant, &tr->m) != 0)
+		return -1;
+	tr->drift = drift;
+	tr->drift_period_s = period > 0.0 ? period : s->duration_s;
+	return 0;
+}
+
+/* The passive tuner's pressure: [run] pressure, or the best fixed pressure for the scenario's
+ * f_op on the true plant (a passive absorber commissioned on this tool). */
+static double passive_pressure(const hav_scenario *s, const struct truth *tr)
+{
+	if (!isnan(s->pressure_pa))
+		return s->pressure_pa;
+	return oracle_pressure(tr, s->drill.f_op_hz, 1.0);
+}
+
+struct run_out {
+	hav_recording_writer *w;
+	FILE *fop;
+	float *frames;
+	const char *out;
+};
+
+static int run_hook(void *u, const hav_twin_out *o, size_t n, double t_s, double f_smooth,
+		    double f_inst_mean, const hav_twin_state *st)
+{
+	struct run_out *ro = u;
+	for (size_t i = 0; i < n; i++)
+		memcpy(ro->frames + HAV_CH_COUNT * i, o[i].accel, sizeof o[i].accel);
+	if (hav_recording_writer_write(ro->w, ro->frames, n) != 0) {
+		fprintf(stderr, "havsim: %s: write failed\n", ro->out);
+		return -1;
+	}
+	fprintf(ro->fop, "%.6f,%.6f,%.6f,%.3f,%.6f\n", t_s, f_smooth, f_inst_mean, st->pressure_pa,
+		st->f_i_hz);
+	return 0;
+}
+
+static int parse_tuner(const char *v, enum tuner *t)
+{
+	for (int i = 0; i < TUNER_N; i++)
+		if (!strcmp(v, tuner_name[i])) {
+			*t = (enum tuner)i;
+			return 0;
+		}
+	return -1;
+}
+
+static int load_scenario(const char *scen, const char *argv0, hav_scenario *s, char *err)
+{
+	char path[1024];
+	if (hav_scenario_resolve(scen, argv0, path, sizeof path) != 0) {
+		snprintf(err, ERRLEN, "--scenario: unknown scenario \"%s\" (no such name in "
+				      "scenarios/ and no such file)", scen);
+		return -EINVAL;
+	}
+	hav_scenario_default(s);
+	return hav_scenario_load(path, s, err, ERRLEN) != 0 ? -EINVAL : 0;
+}
+
 static int cmd_run(int argc, char **argv)
 {
 	const char *scen = NULL, *out = NULL, *tuner_s = "passive";
-	double duration = NAN, fs = NAN, pressure = NAN, perturb = NAN;
+	double duration = NAN, fs = NAN, pressure = NAN, perturb = NAN, drift = 0.0;
 	long seed = -1;
 	int json = 0;
 	char err[ERRLEN];
@@ -619,6 +1239,9 @@ static int cmd_run(int argc, char **argv)
 		} else if ((v = optval(argc, argv, &i, "--perturb"))) {
 			if (hav_cli_double(v, "--perturb", 0.0, 0.5, &perturb, err, ERRLEN))
 				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--drift"))) {
+			if (hav_cli_double(v, "--drift", 0.0, 0.3, &drift, err, ERRLEN))
+				return bad(err);
 		} else {
 			snprintf(err, ERRLEN, "run: unknown option \"%s\" (see havsim run --help)",
 				 argv[i]);
@@ -630,122 +1253,93 @@ static int cmd_run(int argc, char **argv)
 	if (!out || !*out)
 		return bad("run: --out FILE is required");
 	enum tuner tuner;
-	if (!strcmp(tuner_s, "off"))
-		tuner = TUNER_OFF;
-	else if (!strcmp(tuner_s, "passive"))
-		tuner = TUNER_PASSIVE;
-	else if (!strcmp(tuner_s, "stiff"))
-		tuner = TUNER_STIFF;
-	else {
-		snprintf(err, ERRLEN, "--tuner: \"%s\" is not off, passive or stiff", tuner_s);
-		return bad(err);
-	}
-	char path[1024];
-	if (hav_scenario_resolve(scen, argv[0], path, sizeof path) != 0) {
-		snprintf(err, ERRLEN, "--scenario: unknown scenario \"%s\" (no such name in "
-				      "scenarios/ and no such file)", scen);
+	if (parse_tuner(tuner_s, &tuner) != 0) {
+		snprintf(err, ERRLEN, "--tuner: \"%s\" is not off, passive, stiff, adaptive or oracle",
+			 tuner_s);
 		return bad(err);
 	}
 	hav_scenario s;
-	hav_scenario_default(&s);
-	if (hav_scenario_load(path, &s, err, ERRLEN) != 0)
+	if (load_scenario(scen, argv[0], &s, err) != 0)
 		return bad(err);
 	if (!isnan(duration))
 		s.duration_s = duration;
 	if (!isnan(perturb))
 		s.perturb = perturb;
+	if (!isnan(pressure))
+		s.pressure_pa = pressure;
 	hav_scenario_set_rate(&s, isnan(fs) ? s.fs_hz : fs, seed >= 0 ? (uint64_t)seed : s.seed);
 	char why[200];
 	if (hav_twin_params_check(&s.twin, why, sizeof why) != 0) {
 		snprintf(err, ERRLEN, "%s", why);
 		return bad(err);
 	}
-	double p_set = 0.0;
-	if (tuner == TUNER_PASSIVE)
-		p_set = !isnan(pressure) ? pressure
-			: !isnan(s.pressure_pa) ? s.pressure_pa
-			: hav_scenario_pressure_for(&s, s.drill.f_op_hz);
-	else if (tuner == TUNER_STIFF)
-		p_set = s.twin.actuator.off;
-	/* the twin runs on "true" parameters; s.twin stays the nominal set a controller gets */
-	hav_twin_params truth;
-	if (hav_twin_params_perturb(&s.twin, s.seed, s.perturb, &truth) != 0)
-		return bad("perturb: cannot perturb the scenario's twin");
-	truth.pressure_pa = p_set;
-	truth.excitation_hz = s.drill.f_op_hz;
-	hav_drill *drill = hav_drill_create(&s.drill);
-	if (!drill) {
-		snprintf(err, ERRLEN, "%.200s: [drill]: a value is out of range at fs %g Hz", path,
-			 s.fs_hz);
-		return bad(err);
+	{
+		hav_drill *probe = hav_drill_create(&s.drill);
+		if (!probe) {
+			snprintf(err, ERRLEN, "%.200s: [drill]: a value is out of range at fs %g Hz",
+				 scen, s.fs_hz);
+			return bad(err);
+		}
+		hav_drill_destroy(probe);
 	}
-	hav_twin *twin = hav_twin_create(&truth);
+	/* the twin runs on "true" parameters; s.twin stays the nominal set a controller gets */
+	struct truth tr;
+	if (truth_make(&s, &tr, drift, s.duration_s) != 0)
+		return bad("perturb: cannot perturb the scenario's twin");
+	double p_set = tuner == TUNER_PASSIVE ? passive_pressure(&s, &tr)
+		       : tuner == TUNER_STIFF ? s.twin.actuator.off
+					      : 0.0;
 	int rc = HAV_EXIT_FAIL;
-	size_t blk = (size_t)fmax(1.0, round(s.fs_hz / 100.0));
-	double *acc = malloc(3 * blk * sizeof *acc), *finst = malloc(blk * sizeof *finst);
-	double *fsm = malloc(blk * sizeof *fsm);
-	hav_twin_out *o = malloc(blk * sizeof *o);
-	float *frames = malloc(HAV_CH_COUNT * blk * sizeof *frames);
 	char fop_path[1100];
 	snprintf(fop_path, sizeof fop_path, "%s.fop.csv", out);
-	FILE *fop = NULL;
-	hav_recording_writer *w = NULL;
-	if (!twin || !acc || !finst || !fsm || !o || !frames) {
+	size_t blk = (size_t)fmax(1.0, round(s.fs_hz * BLOCK_S));
+	struct run_out ro = { NULL, NULL, malloc(HAV_CH_COUNT * blk * sizeof(float)), out };
+	struct sim_result res = { 0 };
+	if (!ro.frames) {
 		fprintf(stderr, "havsim: run: out of memory\n");
 		goto done;
 	}
 	const int chans[HAV_CH_COUNT] = { HAV_CH_X, HAV_CH_Y, HAV_CH_Z,
 					  HAV_CH_BODY_X, HAV_CH_BODY_Y, HAV_CH_BODY_Z };
-	w = hav_recording_writer_open(out, s.fs_hz, chans, HAV_CH_COUNT, 0.0, err, ERRLEN);
-	if (!w) {
+	ro.w = hav_recording_writer_open(out, s.fs_hz, chans, HAV_CH_COUNT, 0.0, err, ERRLEN);
+	if (!ro.w) {
 		fprintf(stderr, "havsim: %s\n", err);
 		goto done;
 	}
-	fop = fopen(fop_path, "w");
-	if (!fop) {
+	ro.fop = fopen(fop_path, "w");
+	if (!ro.fop) {
 		fprintf(stderr, "havsim: %s: cannot create (%s)\n", fop_path, strerror(errno));
 		goto done;
 	}
-	fprintf(fop, "t_s,f_op_hz,f_inst_hz,pressure_pa,f_i_hz\n");
-	size_t total = (size_t)llround(s.duration_s * s.fs_hz), doneN = 0;
-	run_tuner tun = { &p_set, tuner_hold };
-	size_t nprev = 0;
-	while (doneN < total) {
-		size_t n = total - doneN < blk ? total - doneN : blk;
-		hav_drill_execute(drill, acc, finst, fsm, n);
-		/* structural damping beta k / w at the drill's current frequency (idle: f_I) */
-		hav_twin_set_excitation_hz(twin, fsm[0] > 1.0 ? fsm[0] : 0.0);
-		double cmd = tun.step(tun.ctx, nprev ? o : NULL, nprev, s.fs_hz,
-				      (double)doneN / s.fs_hz, fsm[0]);
-		if (!isnan(cmd))
-			hav_twin_set_pressure(twin, cmd);
-		hav_twin_execute(twin, acc, o, n);
-		nprev = n;
-		for (size_t i = 0; i < n; i++)
-			memcpy(frames + HAV_CH_COUNT * i, o[i].accel, sizeof o[i].accel);
-		if (hav_recording_writer_write(w, frames, n) != 0) {
-			fprintf(stderr, "havsim: %s: write failed\n", out);
-			goto done;
-		}
-		double fi_mean = 0.0;
-		for (size_t i = 0; i < n; i++)
-			fi_mean += finst[i];
-		hav_twin_state st;
-		hav_twin_state_get(twin, &st);
-		fprintf(fop, "%.6f,%.6f,%.6f,%.3f,%.6f\n", (double)doneN / s.fs_hz, fsm[0],
-			fi_mean / (double)n, st.pressure_pa, st.f_i_hz);
-		doneN += n;
+	fprintf(ro.fop, "t_s,f_op_hz,f_inst_hz,pressure_pa,f_i_hz\n");
+	if (simulate(&s, &tr, tuner, p_set, 0.0, SCORE_FROM_S, &res, run_hook, &ro) != 0) {
+		fprintf(stderr, "havsim: run: simulation failed (out of memory?)\n");
+		goto done;
 	}
-	int wrc = hav_recording_writer_close(w);
-	w = NULL;
-	int frc = fclose(fop);
-	fop = NULL;
+	int wrc = hav_recording_writer_close(ro.w);
+	ro.w = NULL;
+	int frc = fclose(ro.fop);
+	ro.fop = NULL;
 	if (wrc != 0 || frc != 0) {
 		fprintf(stderr, "havsim: %s: cannot finish writing\n", wrc ? out : fop_path);
 		goto done;
 	}
-	hav_twin_state st;
-	hav_twin_state_get(twin, &st);
+	size_t total = (size_t)llround(s.duration_s * s.fs_hz);
+	double fi_end = NAN, fmt_end = NAN;
+	{
+		/* the true plant's f_I and f_MT at the last commanded state */
+		double pe = res.n ? res.b[res.n - 1].cmd : p_set;
+		double r = hav_actuator_ratio(&tr.tp.actuator, pe) * drift_at(&tr, s.duration_s);
+		fi_end = hav_plant_f_i_model(&tr.tp.plant, r);
+		fmt_end = hav_plant_f_mt_model(&tr.tp.plant, r);
+	}
+	double ev[1 + HAV_DRILL_MAX_STEPS] = { 0.0 };
+	int nev = 1;
+	for (int k = 0; k < s.drill.n_steps; k++)
+		if (s.drill.steps[k].t_s > 0.0)
+			ev[nev++] = s.drill.steps[k].t_s;
+	struct metrics m;
+	metrics_compute(&res, ev, nev, &m);
 	if (json) {
 		hav_json j;
 		hav_json_init(&j, stdout);
@@ -760,29 +1354,241 @@ static int cmd_run(int argc, char **argv)
 		hav_json_str(&j, "fop_track", fop_path);
 		hav_json_num(&j, "pressure_pa", p_set);
 		hav_json_num(&j, "perturb", s.perturb);
+		hav_json_num(&j, "drift", drift);
 		hav_json_num(&j, "f_op_hz", s.drill.f_op_hz);
-		hav_json_num(&j, "f_i_hz_end", st.f_i_hz);
-		hav_json_num(&j, "f_mt_hz_end", st.f_mt_hz);
+		hav_json_num(&j, "f_i_hz_end", fi_end);
+		hav_json_num(&j, "f_mt_hz_end", fmt_end);
+		metrics_json(&j, "score", &m, tuner == TUNER_ADAPTIVE);
 		hav_json_end(&j);
 	} else {
-		printf("%s: %s, tuner %s, %.1f s at %g Hz, pressure %.1f Pa (f_I %.2f Hz); track %s\n",
-		       out, s.name, tuner_s, (double)total / s.fs_hz, s.fs_hz, p_set, st.f_i_hz,
-		       fop_path);
+		printf("%s: %s, tuner %s, %.1f s at %g Hz, pressure %.1f Pa (f_I %.2f Hz); track %s; "
+		       "|T| %+.2f dB mean vs oracle, a_hw %.3g m/s^2\n",
+		       out, s.name, tuner_s, (double)total / s.fs_hz, s.fs_hz,
+		       res.n ? res.b[res.n - 1].cmd : p_set, fi_end, fop_path, m.pen_mean, m.ahw);
 	}
 	rc = fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
 done:
-	if (w)
-		hav_recording_writer_close(w);
-	if (fop)
-		fclose(fop);
-	free(frames);
-	free(o);
-	free(fsm);
-	free(finst);
-	free(acc);
-	hav_twin_destroy(twin);
-	hav_drill_destroy(drill);
+	if (ro.w)
+		hav_recording_writer_close(ro.w);
+	if (ro.fop)
+		fclose(ro.fop);
+	free(ro.frames);
+	free(res.b);
 	return rc;
+}
+
+/* ---- score ------------------------------------------------------------------------------ */
+
+/* The standard scenarios and how the score runs them (see usage_score). */
+static const struct {
+	const char *name;
+	double duration_s; /* score duration, s */
+	double drift;      /* stiffness drift amplitude during the run */
+	double score_from_s; /* scored from, s (sweep: within each segment) */
+} score_set[] = {
+	{ "steady", 20.0, 0.07, SCORE_STEADY_FROM_S },
+	{ "step", 30.0, 0.0, SCORE_STEADY_FROM_S },
+	{ "wander-slow", 30.0, 0.0, SCORE_STEADY_FROM_S },
+	{ "wander-fast", 20.0, 0.0, SCORE_STEADY_FROM_S },
+	{ "startup", 25.0, 0.0, SCORE_FROM_S },
+	{ "sweep-25-60", 48.0, 0.0, SCORE_STEADY_FROM_S },
+};
+#define SCORE_N (sizeof score_set / sizeof score_set[0])
+
+/* sweep-25-60: one designed absorber per drill frequency (the scenario's steps), each a
+ * steady segment of its own; designed with the target in the middle of the tuning branch */
+static int score_sweep(const hav_scenario *s0, enum tuner tuner, double perturb,
+		       struct metrics *m, char *err)
+{
+	int nseg = s0->drill.n_steps > 0 ? s0->drill.n_steps : 1;
+	double seg = s0->duration_s / nseg;
+	struct sim_result res = { 0 };
+	double ev[HAV_DRILL_MAX_STEPS];
+	size_t ntab;
+	const hav_fluid *tab = hav_fluid_table(&ntab);
+	const hav_fluid *fl[3] = { hav_fluid_find("water"), hav_fluid_find("water-mix"),
+				   hav_fluid_find("spirits") };
+	(void)tab;
+	(void)ntab;
+	double ratio = sqrt(s0->twin.actuator.soft_ratio);
+	struct design_lim lim = { 100e3, 300e3, 0.040, 0.090, 0.005, 0.010, 0.060, 0.5e-3 };
+	for (int k = 0; k < nseg; k++) {
+		double f = s0->drill.f_op_hz * (s0->drill.n_steps ? s0->drill.steps[k].ratio : 1.0);
+		struct cand best;
+		long nc = 0, nf = 0;
+		if (!design_search(&s0->twin.plant, f, ratio, &lim, fl, 3, &best, &nc, &nf)) {
+			snprintf(err, ERRLEN, "sweep-25-60: no absorber design for %g Hz", f);
+			free(res.b);
+			return -1;
+		}
+		hav_scenario s = *s0;
+		s.twin.plant = best.p;
+		s.drill.f_op_hz = f;
+		s.drill.n_steps = 0;
+		s.duration_s = seg;
+		s.perturb = perturb;
+		s.seed = s0->seed + (uint64_t)k;
+		s.drill.seed = s.seed;
+		s.twin.seed = s.seed;
+		s.pressure_pa = NAN;
+		struct truth tr;
+		if (truth_make(&s, &tr, 0.0, 0.0) != 0) {
+			snprintf(err, ERRLEN, "sweep-25-60: cannot perturb the design for %g Hz", f);
+			free(res.b);
+			return -1;
+		}
+		double p_set = tuner == TUNER_PASSIVE ? passive_pressure(&s, &tr) : 0.0;
+		ev[k] = k * seg;
+		if (simulate(&s, &tr, tuner, p_set, k * seg, SCORE_STEADY_FROM_S, &res, NULL, NULL) !=
+		    0) {
+			snprintf(err, ERRLEN, "sweep-25-60: simulation failed");
+			free(res.b);
+			return -1;
+		}
+	}
+	metrics_compute(&res, ev, nseg, m);
+	free(res.b);
+	return 0;
+}
+
+static int score_one(const char *argv0, int si, enum tuner tuner, double fs, double perturb,
+		     double dscale, long seed, struct metrics *m, char *err)
+{
+	hav_scenario s;
+	if (load_scenario(score_set[si].name, argv0, &s, err) != 0)
+		return -1;
+	s.duration_s = score_set[si].duration_s * dscale;
+	s.perturb = perturb;
+	s.pressure_pa = NAN;
+	hav_scenario_set_rate(&s, fs, seed >= 0 ? (uint64_t)seed : s.seed);
+	if (!strcmp(score_set[si].name, "sweep-25-60"))
+		return score_sweep(&s, tuner, perturb, m, err);
+	struct truth tr;
+	if (truth_make(&s, &tr, score_set[si].drift, s.duration_s) != 0) {
+		snprintf(err, ERRLEN, "%s: cannot perturb the twin", score_set[si].name);
+		return -1;
+	}
+	double p_set = tuner == TUNER_PASSIVE ? passive_pressure(&s, &tr) : 0.0;
+	struct sim_result res = { 0 };
+	if (simulate(&s, &tr, tuner, p_set, 0.0, score_set[si].score_from_s, &res, NULL, NULL) !=
+	    0) {
+		free(res.b);
+		snprintf(err, ERRLEN, "%s: simulation failed", score_set[si].name);
+		return -1;
+	}
+	/* settling after the steps when there are any, else after the start (the switch-on) */
+	double ev[1 + HAV_DRILL_MAX_STEPS] = { 0.0 };
+	int nev = 0;
+	for (int k = 0; k < s.drill.n_steps; k++)
+		if (s.drill.steps[k].t_s > 0.0 && s.drill.steps[k].t_s < s.duration_s)
+			ev[nev++] = s.drill.steps[k].t_s;
+	if (nev == 0)
+		ev[nev++] = 0.0;
+	metrics_compute(&res, ev, nev, m);
+	free(res.b);
+	return 0;
+}
+
+static int cmd_score(int argc, char **argv)
+{
+	double fs = 5000.0, perturb = 0.2, dscale = 1.0;
+	long seed = -1;
+	const char *only = NULL;
+	int json = 0;
+	char err[ERRLEN];
+	for (int i = 2; i < argc; i++) {
+		const char *v;
+		if (is_help(argv[i])) {
+			fputs(usage_score, stdout);
+			return HAV_EXIT_OK;
+		} else if (!strcmp(argv[i], "--json")) {
+			json = 1;
+		} else if ((v = optval(argc, argv, &i, "--scenarios"))) {
+			only = v;
+		} else if ((v = optval(argc, argv, &i, "--fs"))) {
+			if (hav_cli_double(v, "--fs", 2000.0, 50000.0, &fs, err, ERRLEN))
+				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--perturb"))) {
+			if (hav_cli_double(v, "--perturb", 0.0, 0.5, &perturb, err, ERRLEN))
+				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--seed"))) {
+			if (hav_cli_long(v, "--seed", 0, 0x7fffffffL, &seed, err, ERRLEN))
+				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--duration-scale"))) {
+			if (hav_cli_double(v, "--duration-scale", 0.1, 10.0, &dscale, err, ERRLEN))
+				return bad(err);
+		} else {
+			snprintf(err, ERRLEN, "score: unknown option \"%s\" (see havsim score --help)",
+				 argv[i]);
+			return bad(err);
+		}
+	}
+	int want[SCORE_N];
+	for (size_t k = 0; k < SCORE_N; k++)
+		want[k] = only == NULL;
+	if (only) {
+		char buf[256];
+		snprintf(buf, sizeof buf, "%s", only);
+		for (char *sv = NULL, *tok = strtok_r(buf, ",", &sv); tok;
+		     tok = strtok_r(NULL, ",", &sv)) {
+			size_t k = 0;
+			while (k < SCORE_N && strcmp(score_set[k].name, tok))
+				k++;
+			if (k == SCORE_N) {
+				snprintf(err, ERRLEN, "--scenarios: \"%s\" is not a standard scenario "
+						      "(steady, step, wander-slow, wander-fast, "
+						      "startup, sweep-25-60)", tok);
+				return bad(err);
+			}
+			want[k] = 1;
+		}
+	}
+	static const enum tuner order[] = { TUNER_OFF, TUNER_PASSIVE, TUNER_ADAPTIVE,
+					    TUNER_ORACLE };
+	hav_json j;
+	if (json) {
+		hav_json_init(&j, stdout);
+		hav_json_obj(&j, NULL);
+		hav_json_num(&j, "fs_hz", fs);
+		hav_json_num(&j, "perturb", perturb);
+		hav_json_num(&j, "duration_scale", dscale);
+		if (seed >= 0)
+			hav_json_int(&j, "seed", seed);
+		hav_json_obj(&j, "scenarios");
+	} else {
+		printf("%-12s %-9s %9s %9s %8s %8s %8s %8s %8s %9s %6s\n", "scenario", "tuner",
+		       "pen_mean", "pen_p95", "set3_s", "set1_s", "ahw", "valve/m", "ripple",
+		       "Tpass_dB", "pass");
+	}
+	for (size_t k = 0; k < SCORE_N; k++) {
+		if (!want[k])
+			continue;
+		if (json)
+			hav_json_obj(&j, score_set[k].name);
+		for (size_t q = 0; q < sizeof order / sizeof order[0]; q++) {
+			struct metrics m;
+			if (score_one(argv[0], (int)k, order[q], fs, perturb, dscale, seed, &m, err) !=
+			    0) {
+				fprintf(stderr, "havsim: score: %s\n", err);
+				return HAV_EXIT_FAIL;
+			}
+			if (json)
+				metrics_json(&j, tuner_name[order[q]], &m, order[q] == TUNER_ADAPTIVE);
+			else
+				printf("%-12s %-9s %9.3f %9.3f %8.3f %8.3f %8.3f %8.1f %8.2f %9.2f "
+				       "%6.3f\n", score_set[k].name, tuner_name[order[q]], m.pen_mean,
+				       m.pen_p95, m.settle3, m.settle1, m.ahw, m.vapm, m.ripple,
+				       m.t_pass_max_db, m.pass_ratio);
+			fflush(stdout);
+		}
+		if (json)
+			hav_json_end(&j);
+	}
+	if (json) {
+		hav_json_end(&j);
+		hav_json_end(&j);
+	}
+	return fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
 }
 
 int main(int argc, char **argv)
@@ -801,7 +1607,10 @@ int main(int argc, char **argv)
 		return cmd_design(argc, argv);
 	if (!strcmp(argv[1], "run"))
 		return cmd_run(argc, argv);
-	fprintf(stderr, "havsim: unknown command \"%s\" (sweep, design, run; see havsim --help)\n",
+	if (!strcmp(argv[1], "score"))
+		return cmd_score(argc, argv);
+	fprintf(stderr, "havsim: unknown command \"%s\" (sweep, design, run, score; see havsim "
+			"--help)\n",
 		argv[1]);
 	return HAV_EXIT_USAGE;
 }

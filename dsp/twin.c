@@ -32,6 +32,7 @@ struct hav_twin {
 	uint64_t count;
 	double ms_acc, ms_smooth;
 	double f_exc, cmd;
+	double k_scale; /* slow drift of the element stiffness (hav_twin_set_stiffness_scale) */
 	/* sensor */
 	double dc[HAV_CH_COUNT], dc_decay;
 	uint64_t rng[4];
@@ -276,7 +277,7 @@ static void refresh(hav_twin *t, int advance)
 				t->xl[q][i] = 0.0;
 	/* frequency-dependent rubber stiffness at the excitation frequency (or at f_I) */
 	double fk = t->f_exc > 0.0 ? t->f_exc : hav_plant_f_i_model(&t->p.plant, ratio);
-	double k = hav_plant_stiffness_at(&t->p.plant, fk) * ratio, c1, c3, cf;
+	double k = hav_plant_stiffness_at(&t->p.plant, fk) * ratio * t->k_scale, c1, c3, cf;
 	if (t->given) {
 		c1 = t->p.plant.c1;
 		c3 = t->p.plant.c3;
@@ -340,6 +341,7 @@ void hav_twin_reset(hav_twin *t)
 	t->ms_acc = 0.0;
 	t->ms_smooth = 0.5 * t->p.x2_amp_hint * t->p.x2_amp_hint;
 	t->f_exc = t->p.excitation_hz;
+	t->k_scale = 1.0;
 	hav_actuator_reset(t->act);
 	hav_actuator_preset(t->act, t->p.pressure_pa);
 	t->cmd = hav_actuator_pressure(t->act);
@@ -361,6 +363,12 @@ void hav_twin_set_excitation_hz(hav_twin *t, double f_hz)
 {
 	if (isfinite(f_hz) && f_hz >= 0.0)
 		t->f_exc = f_hz;
+}
+
+void hav_twin_set_stiffness_scale(hav_twin *t, double scale)
+{
+	if (isfinite(scale) && scale >= 0.5 && scale <= 2.0)
+		t->k_scale = scale;
 }
 
 static double gauss(hav_twin *t)

@@ -115,6 +115,9 @@ void hav_twin_set_pressure(hav_twin *t, double pa);
 /** Frequency used for the structural damping beta*k/w (e.g. the drill's f_op), Hz, > 0;
  *  0 = follow the current f_I. Takes effect from the next coefficient update. */
 void hav_twin_set_excitation_hz(hav_twin *t, double f_hz);
+/** Scale the element stiffness k (a slow drift: temperature, ageing; 1 = none), 0.5..2 (other
+ *  values ignored); takes effect from the next coefficient update. Reset restores 1. */
+void hav_twin_set_stiffness_scale(hav_twin *t, double scale);
 /**
  * Run n samples; block-size invariant, no allocation.
  * @param body  3 n doubles, interleaved x,y,z true drill body acceleration, m/s^2 (a

@@ -1,0 +1,791 @@
+// SPDX-License-Identifier: MIT
+// Adaptive isolation-frequency tuner: supervisor, learned f_I(P) map, phase trim, set-point.
+#include "tuner.h"
+
+#include <complex.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* frequency grid of the nominal port-flow damping (the share of Ceq1/Ceq3 that is not beta k/w) */
+#define DAMP_GRID 32
+#define STATE_MAGIC "HAVTUNER"
+/* a map node may move at most this far (log-frequency) from its nominal value: +-50 % */
+#define MAP_SPAN 0.405465108108164
+
+struct hav_tuner {
+	hav_tuner_params p;
+	double meq1, meq3, mt_over_i; /* kg, kg, f_MT/f_I = sqrt(Meq3/Meq1) */
+	double p_top;                 /* highest map node, Pa */
+	int j_knee;                   /* last node at or below the nominal knee */
+	double node_p[HAV_TUNER_MAP_NODES];
+	double nom_l[HAV_TUNER_MAP_NODES]; /* ln f_nom at the nodes */
+	double map_l[HAV_TUNER_MAP_NODES]; /* learned ln f_I */
+	double damp_lf0, damp_dlf;         /* ln f of the first grid point, step */
+	double c1f[DAMP_GRID], c3f[DAMP_GRID];
+	double fp[4];                      /* fingerprint of the nominal set */
+	/* supervisor */
+	int mode, override_mode;
+	int settle_pending; /* switched on, actuator transient not yet settled */
+	double proven;      /* s left of the last coherent |T| < keep_t */
+	double override_p;
+	double t_s;
+	double valid_time, invalid_time, on_time, coh_ok_time, fault_clear_time;
+	double p_cmd, p_eff;
+	/* frequency */
+	double f_last, age_prev, since_est;
+	double lvl, slope, innov, fast_left; /* alpha-beta filter of f_op */
+	int have_f;
+	/* trim, learning */
+	double trim, coh_s, last_e;
+	uint64_t calls, learned, rejected, switch_ons;
+	/* effective pressure and f_op history */
+	double h_t[HAV_TUNER_HISTORY], h_p[HAV_TUNER_HISTORY], h_f[HAV_TUNER_HISTORY];
+	unsigned h_n, h_head;
+};
+
+static double clampd(double x, double lo, double hi)
+{
+	return x < lo ? lo : x > hi ? hi : x;
+}
+
+static int fin(double x) { return isfinite(x); }
+
+void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant,
+			      const hav_actuator_params *actuator)
+{
+	if (!p)
+		return;
+	memset(p, 0, sizeof *p);
+	if (plant)
+		p->plant = *plant;
+	else
+		hav_plant_params_default(&p->plant);
+	if (actuator)
+		p->actuator = *actuator;
+	else
+		hav_actuator_params_default(&p->actuator);
+	p->excitation_x3_m = 0.5e-3;
+	p->f_min_hz = 15.0;
+	p->f_max_hz = 120.0;
+	p->p_safe_pa = p->actuator.off;
+	p->on_ratio = 1.3;
+	p->off_ratio = 1.2;
+	p->keep_ratio = 1.05;
+	p->keep_t = 0.95;
+	p->on_confirm_s = 0.2;
+	p->grace_s = 0.15;
+	p->idle_s = 1.0;
+	p->coh_min = 0.8;
+	p->coh_hyst = 0.05;
+	p->trim_gain = 0.15;
+	p->trim_max = 0.1;
+	p->trim_band = 0.01;
+	p->learn_gain = 0.05;
+	p->learn_global = 0.3;
+	p->learn_width_pa = 0.15 * p->actuator.knee;
+	p->learn_steady = 0.01;
+	p->predict_max_s = 0.35;
+	p->slope_max_hz_s = 10.0;
+	p->rate_pa_s = 5000.0;
+	p->deadband_pa = 1.0;
+	p->band_slow_hz = 0.15;
+	p->band_fast_hz = 1.2;
+	p->maneuver = 0.025;
+	p->maneuver_hold_s = 1.0;
+	p->step_reset = 0.04;
+	p->fault_clear_s = 1.0;
+}
+
+static int bad(char *err, size_t errlen, const char *msg)
+{
+	if (err && errlen)
+		snprintf(err, errlen, "%s", msg);
+	return -EINVAL;
+}
+
+int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
+{
+	char why[160];
+	if (!p)
+		return bad(err, errlen, "params: NULL");
+	if (hav_plant_params_check(&p->plant, why, sizeof why) != 0) {
+		char m[200];
+		snprintf(m, sizeof m, "plant: %s", why);
+		return bad(err, errlen, m);
+	}
+	if (!(hav_plant_stiffness(&p->plant) > 0.0))
+		return bad(err, errlen, "plant: no positive stiffness");
+	if (hav_actuator_params_check(&p->actuator, why, sizeof why) != 0) {
+		char m[200];
+		snprintf(m, sizeof m, "actuator: %s", why);
+		return bad(err, errlen, m);
+	}
+	const hav_actuator_params *a = &p->actuator;
+	struct {
+		const char *name;
+		double v, lo, hi;
+	} r[] = {
+		{ "excitation_x3_m", p->excitation_x3_m, 0.0, 0.01 },
+		{ "f_min_hz", p->f_min_hz, 1e-3, 1e4 },
+		{ "f_max_hz", p->f_max_hz, p->f_min_hz * (1.0 + 1e-9), 1e4 },
+		{ "p_safe_pa", p->p_safe_pa, a->p_min, a->p_max },
+		{ "on_ratio", p->on_ratio, 1.0, 3.0 },
+		{ "off_ratio", p->off_ratio, 1.0, p->on_ratio },
+		{ "keep_ratio", p->keep_ratio, 1.0, p->off_ratio },
+		{ "keep_t", p->keep_t, 0.0, 1.0 },
+		{ "on_confirm_s", p->on_confirm_s, 0.0, 5.0 },
+		{ "grace_s", p->grace_s, 0.0, 5.0 },
+		{ "idle_s", p->idle_s, p->grace_s, 60.0 },
+		{ "coh_min", p->coh_min, 0.0, 1.0 },
+		{ "coh_hyst", p->coh_hyst, 0.0, 0.2 },
+		{ "trim_gain", p->trim_gain, 0.0, 1.0 },
+		{ "trim_max", p->trim_max, 0.0, 0.3 },
+		{ "trim_band", p->trim_band, 0.0, 1.0 },
+		{ "learn_gain", p->learn_gain, 0.0, 1.0 },
+		{ "learn_global", p->learn_global, 0.0, 1.0 },
+		{ "learn_width_pa", p->learn_width_pa, 1e-6, 1e6 },
+		{ "learn_steady", p->learn_steady, 0.0, 0.2 },
+		{ "predict_max_s", p->predict_max_s, 0.0, 1.0 },
+		{ "slope_max_hz_s", p->slope_max_hz_s, 0.0, 1e3 },
+		{ "rate_pa_s", p->rate_pa_s, 1e-6, 1e9 },
+		{ "deadband_pa", p->deadband_pa, 0.0, 1e4 },
+		{ "band_slow_hz", p->band_slow_hz, 1e-3, 10.0 },
+		{ "band_fast_hz", p->band_fast_hz, p->band_slow_hz, 10.0 },
+		{ "maneuver", p->maneuver, 0.0, 0.5 },
+		{ "maneuver_hold_s", p->maneuver_hold_s, 0.0, 10.0 },
+		{ "step_reset", p->step_reset, 0.0, 1.0 },
+		{ "fault_clear_s", p->fault_clear_s, 0.0, 60.0 },
+	};
+	for (size_t i = 0; i < sizeof r / sizeof r[0]; i++)
+		if (!(r[i].v >= r[i].lo && r[i].v <= r[i].hi)) {
+			char m[200];
+			snprintf(m, sizeof m, "%s: %g is outside %g..%g", r[i].name, r[i].v, r[i].lo,
+				 r[i].hi);
+			return bad(err, errlen, m);
+		}
+	return 0;
+}
+
+/* nominal undamped f_I at an actuator pressure (frequency-dependent k as a fixed point) */
+static double f_nom(const hav_tuner_params *p, double pa)
+{
+	return hav_plant_f_i_model(&p->plant, hav_actuator_ratio(&p->actuator, pa));
+}
+
+static void nominal_map(hav_tuner *t)
+{
+	memcpy(t->map_l, t->nom_l, sizeof t->map_l);
+	t->trim = 0.0;
+	t->learned = 0;
+}
+
+hav_tuner *hav_tuner_create(const hav_tuner_params *p)
+{
+	char why[200];
+	if (hav_tuner_params_check(p, why, sizeof why) != 0) {
+		fprintf(stderr, "hav_tuner_create: %s\n", why);
+		errno = EINVAL;
+		return NULL;
+	}
+	hav_tuner *t = calloc(1, sizeof *t);
+	if (!t) {
+		errno = ENOMEM;
+		return NULL;
+	}
+	t->p = *p;
+	hav_plant_masses m;
+	hav_plant_masses_get(&p->plant, &m);
+	t->meq1 = m.meq1;
+	t->meq3 = m.meq3;
+	t->mt_over_i = sqrt(m.meq3 / m.meq1);
+	const hav_actuator_params *a = &p->actuator;
+	t->p_top = fmin(a->p_max, fmax(a->p_min + 1.0, 1.5 * a->knee));
+	t->j_knee = 0;
+	for (int j = 0; j < HAV_TUNER_MAP_NODES; j++) {
+		t->node_p[j] = a->p_min + (t->p_top - a->p_min) * j / (HAV_TUNER_MAP_NODES - 1);
+		if (t->node_p[j] <= a->knee * (1.0 + 1e-9))
+			t->j_knee = j;
+		double f = f_nom(p, t->node_p[j]);
+		if (!(f > 0.0) || !fin(f)) {
+			fprintf(stderr, "hav_tuner_create: nominal f_I not finite at %g Pa\n",
+				t->node_p[j]);
+			free(t);
+			errno = EINVAL;
+			return NULL;
+		}
+		t->nom_l[j] = log(f);
+	}
+	/* port-flow damping (thesis appendix J) on a log grid over the f_op range, each at the
+	 * stiffness that tunes it: the structural part beta k / w is carried by K = k (1 + i beta) */
+	t->damp_lf0 = log(p->f_min_hz);
+	t->damp_dlf = (log(p->f_max_hz) - t->damp_lf0) / (DAMP_GRID - 1);
+	double k0 = hav_plant_stiffness(&p->plant);
+	for (int i = 0; i < DAMP_GRID; i++) {
+		double f = exp(t->damp_lf0 + t->damp_dlf * i), w = 2.0 * M_PI * f;
+		double k = m.meq3 * w * w;
+		hav_plant_coeffs c;
+		double ratio = k / hav_plant_stiffness_at(&p->plant, f);
+		if (hav_plant_coeffs_at(&p->plant, ratio, f, p->excitation_x3_m, &c) != 0) {
+			t->c1f[i] = t->c3f[i] = 0.0;
+			continue;
+		}
+		double cs = hav_plant_damping_given(&p->plant) ? 0.0 : p->plant.beta * c.k / w;
+		t->c1f[i] = fmax(0.0, c.c1 - cs);
+		t->c3f[i] = fmax(0.0, c.c3 - cs);
+	}
+	t->fp[0] = m.meq3;
+	t->fp[1] = k0;
+	t->fp[2] = a->knee;
+	t->fp[3] = a->soft_ratio;
+	nominal_map(t);
+	hav_tuner_reset(t);
+	return t;
+}
+
+void hav_tuner_reset(hav_tuner *t)
+{
+	if (!t)
+		return;
+	t->mode = HAV_TUNER_IDLE;
+	t->override_mode = HAV_TUNER_OVERRIDE_NONE;
+	t->settle_pending = 0;
+	t->proven = 0.0;
+	t->override_p = t->p.actuator.p_min;
+	t->t_s = 0.0;
+	t->valid_time = t->on_time = t->coh_ok_time = t->fault_clear_time = 0.0;
+	t->invalid_time = t->p.idle_s;
+	t->p_cmd = t->p_eff = fmin(t->p.actuator.off, t->p.actuator.p_max);
+	t->f_last = t->lvl = NAN;
+	t->age_prev = 0.0;
+	t->slope = t->innov = t->fast_left = 0.0;
+	t->since_est = 0.0;
+	t->have_f = 0;
+	t->coh_s = 0.0;
+	t->last_e = NAN;
+	t->calls = t->rejected = t->switch_ons = 0;
+	t->h_n = t->h_head = 0;
+}
+
+void hav_tuner_forget(hav_tuner *t)
+{
+	if (t)
+		nominal_map(t);
+}
+
+static double map_l_at(const hav_tuner *t, double pa)
+{
+	const double *x = t->node_p;
+	double u = (clampd(pa, x[0], t->p_top) - x[0]) / (x[1] - x[0]);
+	int j = (int)u;
+	if (j >= HAV_TUNER_MAP_NODES - 1)
+		return t->map_l[HAV_TUNER_MAP_NODES - 1];
+	double fr = u - j;
+	return t->map_l[j] + fr * (t->map_l[j + 1] - t->map_l[j]);
+}
+
+double hav_tuner_map_f_i(const hav_tuner *t, double p_pa)
+{
+	if (!t || !fin(p_pa))
+		return NAN;
+	return exp(map_l_at(t, p_pa));
+}
+
+/* inverse of the map on its falling branch [node 0, lowest node], the lowest node searched
+ * only up to the nominal knee: beyond it the true curve may already be stiffening, and nodes
+ * there that were never measured would look as soft as the nominal curve says and draw the
+ * pressure into the stiffening branch whenever f_op is below the reachable range (the cost:
+ * up to ~1 % of f_I when the true knee lies higher than the nominal one) */
+static double invert(const hav_tuner *t, double lf)
+{
+	int jmin = 0;
+	for (int j = 1; j <= t->j_knee; j++)
+		if (t->map_l[j] < t->map_l[jmin])
+			jmin = j;
+	if (lf >= t->map_l[0])
+		return t->node_p[0];
+	if (lf <= t->map_l[jmin])
+		return t->node_p[jmin];
+	for (int j = 0; j < jmin; j++) {
+		double a = t->map_l[j], b = t->map_l[j + 1];
+		if (a >= lf && lf > b)
+			return t->node_p[j] + (t->node_p[j + 1] - t->node_p[j]) * (a - lf) / (a - b);
+	}
+	return t->node_p[jmin];
+}
+
+double hav_tuner_pressure_for(const hav_tuner *t, double f_hz)
+{
+	if (!t || !fin(f_hz) || !(f_hz > 0.0))
+		return NAN;
+	return invert(t, log(f_hz));
+}
+
+static void damp_at(const hav_tuner *t, double f, double *c1f, double *c3f)
+{
+	double u = clampd((log(f) - t->damp_lf0) / t->damp_dlf, 0.0, DAMP_GRID - 1.0);
+	int i = (int)u;
+	if (i >= DAMP_GRID - 1) {
+		*c1f = t->c1f[DAMP_GRID - 1];
+		*c3f = t->c3f[DAMP_GRID - 1];
+		return;
+	}
+	double fr = u - i;
+	*c1f = t->c1f[i] + fr * (t->c1f[i + 1] - t->c1f[i]);
+	*c3f = t->c3f[i] + fr * (t->c3f[i + 1] - t->c3f[i]);
+}
+
+/* f_I that produced T at f (thesis eq. 4.12 with K = k (1 + i beta), see tuner.h), or NAN */
+static double f_i_from_t(const hav_tuner *t, double f, double complex tr)
+{
+	double w = 2.0 * M_PI * f, c1f, c3f;
+	damp_at(t, f, &c1f, &c3f);
+	double complex a = -t->meq3 * w * w + I * w * c3f, b = -t->meq1 * w * w + I * w * c1f;
+	double complex den = tr - 1.0;
+	if (!(cabs(den) > 0.05)) /* T near 1: stiff or far below f_MT, k is not observable */
+		return NAN;
+	double k = creal((a - tr * b) / den);
+	if (!(k > 0.0) || !fin(k))
+		return NAN;
+	return sqrt(k / t->meq3) / (2.0 * M_PI);
+}
+
+static void hist_push(hav_tuner *t, double p_eff, double f)
+{
+	t->h_head = (t->h_head + 1) % HAV_TUNER_HISTORY;
+	t->h_t[t->h_head] = t->t_s;
+	t->h_p[t->h_head] = p_eff;
+	t->h_f[t->h_head] = f;
+	if (t->h_n < HAV_TUNER_HISTORY)
+		t->h_n++;
+}
+
+/* the effective pressure at t_ref, and whether the pressure and f_op were steady over
+ * [t_ref - span, t_ref + span] (relative f_I and f_op change below learn_steady) */
+static int hist_at(const hav_tuner *t, double t_ref, double span, double *p_out)
+{
+	double lmin = INFINITY, lmax = -INFINITY, fmn = INFINITY, fmx = -INFINITY;
+	double best = INFINITY;
+	int seen = 0, oldest_ok = 0;
+	for (unsigned i = 0; i < t->h_n; i++) {
+		unsigned k = (t->h_head + HAV_TUNER_HISTORY - i) % HAV_TUNER_HISTORY;
+		double dt = t->h_t[k] - t_ref;
+		if (fabs(dt) < best) {
+			best = fabs(dt);
+			*p_out = t->h_p[k];
+		}
+		if (fabs(dt) <= span) {
+			double l = map_l_at(t, t->h_p[k]);
+			lmin = fmin(lmin, l);
+			lmax = fmax(lmax, l);
+			if (!fin(t->h_f[k]))
+				return 0;
+			fmn = fmin(fmn, t->h_f[k]);
+			fmx = fmax(fmx, t->h_f[k]);
+			seen++;
+		}
+		if (dt < -span)
+			oldest_ok = 1;
+	}
+	if (!seen || !oldest_ok)
+		return 0;
+	return lmax - lmin <= t->p.learn_steady && log(fmx / fmn) <= 3.0 * t->p.learn_steady;
+}
+
+static void learn(hav_tuner *t, double pa, double lf_meas)
+{
+	double r = lf_meas - map_l_at(t, pa);
+	double g = t->p.learn_gain, wg = t->p.learn_global, s = t->p.learn_width_pa;
+	for (int j = 0; j < HAV_TUNER_MAP_NODES; j++) {
+		double d = (t->node_p[j] - pa) / s;
+		double w = wg + (1.0 - wg) * exp(-0.5 * d * d);
+		t->map_l[j] = clampd(t->map_l[j] + g * w * r, t->nom_l[j] - MAP_SPAN,
+				     t->nom_l[j] + MAP_SPAN);
+	}
+	t->learned++;
+}
+
+int hav_tuner_override(hav_tuner *t, int mode, double pressure_pa)
+{
+	if (!t || mode < HAV_TUNER_OVERRIDE_NONE || mode > HAV_TUNER_OVERRIDE_OFF)
+		return -EINVAL;
+	if (mode == HAV_TUNER_OVERRIDE_PRESSURE && !fin(pressure_pa))
+		return -EINVAL;
+	t->override_mode = mode;
+	if (mode == HAV_TUNER_OVERRIDE_PRESSURE)
+		t->override_p = clampd(pressure_pa, t->p.actuator.p_min, t->p.actuator.p_max);
+	return 0;
+}
+
+int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoint *out)
+{
+	if (!t || !out)
+		return -EINVAL;
+	static const hav_tuner_input none = { .dt_s = 0.01, .f_op_hz = NAN, .pressure_pa = NAN };
+	const hav_tuner_input *in = in_ ? in_ : &none;
+	const hav_tuner_params *p = &t->p;
+	const hav_actuator_params *a = &p->actuator;
+	t->calls++;
+	double dt = fin(in->dt_s) && in->dt_s > 0.0 ? fmin(in->dt_s, 1.0) : 0.01;
+	t->t_s += dt;
+	/* input sanitising: non-finite, out-of-range or contradictory counts as invalid */
+	int fv = in->f_valid && fin(in->f_op_hz) && in->f_op_hz >= p->f_min_hz &&
+		 in->f_op_hz <= p->f_max_hz;
+	int tv = in->t_valid && fv && fin(in->t_re) && fin(in->t_im) && fin(in->t_coh) &&
+		 in->t_coh >= 0.0 && in->t_coh <= 1.0 + 1e-9 && fin(in->t_f_hz) &&
+		 in->t_f_hz > 0.0 && fabs(log(in->t_f_hz / in->f_op_hz)) < 0.1 &&
+		 fabs(in->t_re) < 1e3 && fabs(in->t_im) < 1e3;
+	if ((in->f_valid && !fv) || (in->t_valid && !tv))
+		t->rejected++;
+	double age = fin(in->f_age_s) ? clampd(in->f_age_s, 0.0, 2.0) : 0.0;
+	double delay = fin(in->t_delay_s) ? clampd(in->t_delay_s, 0.0, 1.0) : 0.25;
+	/* effective pressure: measured when plausible, else the nominal lag of the commands */
+	if (fin(in->pressure_pa) && in->pressure_pa >= a->p_min - 1.0 &&
+	    in->pressure_pa <= a->p_max * 1.1 + 1.0)
+		t->p_eff = clampd(in->pressure_pa, a->p_min, a->p_max);
+	else
+		t->p_eff += (t->p_cmd - t->p_eff) * (a->tau > 0.0 ? -expm1(-dt / a->tau) : 1.0);
+
+	/* operating frequency: an alpha-beta (level + slope) filter updated on every fresh
+	 * estimate. Its band is slow at steady state (the cycle jitter of PHYSICS.md section 4
+	 * wanders f_op ~1 % with a correlation time shorter than the tracker's and the
+	 * actuator's delays: following it only adds pressure ripple) and fast while f_op
+	 * manoeuvres (innovations persistently above `maneuver`); a jump beyond `step_reset`
+	 * restarts it on the new value. The target is the level predicted forward by the
+	 * estimate's age plus the nominal pneumatic lag. */
+	if (fv) {
+		t->since_est += dt;
+		int fresh = !t->have_f || in->f_op_hz != t->f_last || age < t->age_prev ||
+			    t->since_est >= 0.1;
+		if (fresh) {
+			double d_t = clampd(t->since_est, 0.005, 0.2);
+			double pred = fin(t->lvl) ? t->lvl + t->slope * d_t : NAN;
+			double d = in->f_op_hz - pred;
+			if (!t->have_f || !fin(pred) || fabs(d) > p->step_reset * in->f_op_hz) {
+				t->lvl = in->f_op_hz;
+				t->slope = 0.0;
+				t->innov = 0.0;
+				t->fast_left = t->have_f ? p->maneuver_hold_s : 0.0;
+			} else {
+				t->innov += 0.15 * (d - t->innov);
+				if (fabs(t->innov) > p->maneuver * in->f_op_hz)
+					t->fast_left = p->maneuver_hold_s;
+				double w = 2.0 * M_PI *
+					   (t->fast_left > 0.0 ? p->band_fast_hz : p->band_slow_hz);
+				double al = fmin(1.0, 1.4 * w * d_t), be = fmin(1.0, w * w * d_t * d_t);
+				t->lvl = pred + al * d;
+				t->slope = clampd(t->slope + be * d / d_t, -p->slope_max_hz_s,
+						  p->slope_max_hz_s);
+			}
+			t->since_est = 0.0;
+		}
+		t->f_last = in->f_op_hz;
+		t->have_f = 1;
+		t->age_prev = age;
+		t->valid_time += dt;
+		t->invalid_time = 0.0;
+	} else {
+		t->valid_time = 0.0;
+		t->invalid_time += dt;
+		if (t->invalid_time >= p->grace_s) {
+			t->have_f = 0;
+			t->lvl = NAN;
+			t->slope = 0.0;
+		}
+	}
+	if (t->fast_left > 0.0)
+		t->fast_left -= dt;
+	hist_push(t, t->p_eff, fv ? in->f_op_hz : NAN);
+	double f_pred = NAN, lf_target = NAN, p_ff = NAN, p_now = NAN;
+	if (fv && fin(t->lvl)) {
+		double h = fmin(age + a->tau, p->predict_max_s);
+		f_pred = clampd(t->lvl + t->slope * h, 0.85 * in->f_op_hz, 1.15 * in->f_op_hz);
+		lf_target = log(f_pred) + t->trim;
+		p_ff = invert(t, lf_target);
+		p_now = invert(t, log(in->f_op_hz) + t->trim);
+	}
+	if (tv)
+		t->coh_s += (in->t_coh - t->coh_s) * -expm1(-dt / 0.1);
+
+	/* supervisor */
+	int prev = t->mode, mode = t->mode;
+	if (in->faults & (HAV_TUNER_FAULT_SENSOR | HAV_TUNER_FAULT_ACTUATOR)) {
+		mode = HAV_TUNER_FAULT;
+		t->fault_clear_time = 0.0;
+	} else if (mode == HAV_TUNER_FAULT) {
+		t->fault_clear_time += dt;
+		if (t->fault_clear_time >= p->fault_clear_s)
+			mode = HAV_TUNER_SWITCHED_OFF;
+	}
+	if (mode != HAV_TUNER_FAULT) {
+		if (t->override_mode == HAV_TUNER_OVERRIDE_PRESSURE) {
+			mode = HAV_TUNER_MANUAL;
+		} else if (t->override_mode == HAV_TUNER_OVERRIDE_OFF) {
+			mode = HAV_TUNER_SWITCHED_OFF;
+			t->on_time = 0.0;
+		} else if (!fv) {
+			if (t->invalid_time >= p->idle_s)
+				mode = HAV_TUNER_IDLE;
+			else if (t->invalid_time >= p->grace_s || mode == HAV_TUNER_MANUAL)
+				mode = mode == HAV_TUNER_IDLE ? HAV_TUNER_IDLE
+							      : HAV_TUNER_SWITCHED_OFF;
+			t->on_time = 0.0;
+		} else {
+			/* f_MT of the state tuned to the present f_op (section 5: switch on only at
+			 * f_op >= 1.3 f_MT); not of the predicted one, which leads a ramp */
+			double fmt = exp(map_l_at(t, p_now)) * t->mt_over_i;
+			if (mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD) {
+				/* once on and settled, a coherent |T| well below 1 shows the tuned
+				 * state beats the stiff one (|T| > 1 below its f_MT): it is kept
+				 * down to keep_ratio f_MT, whatever the map's f_MT says */
+				if (tv && in->t_coh >= p->coh_min && !t->settle_pending)
+					t->proven = hypot(in->t_re, in->t_im) < p->keep_t ? 1.0 : 0.0;
+				double r_off = t->proven > 0.0 ? p->keep_ratio : p->off_ratio;
+				if (in->f_op_hz < r_off * fmt) {
+					mode = HAV_TUNER_SWITCHED_OFF;
+					t->on_time = 0.0;
+				}
+			} else {
+				mode = HAV_TUNER_SWITCHED_OFF;
+				t->on_time = in->f_op_hz >= p->on_ratio * fmt ? t->on_time + dt : 0.0;
+				if (t->on_time >= p->on_confirm_s && t->valid_time >= p->on_confirm_s)
+					mode = HAV_TUNER_HOLD; /* resolved to TRACKING below */
+			}
+			if (mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD) {
+				int good = tv && in->t_coh >= p->coh_min;
+				t->coh_ok_time = tv && in->t_coh >= p->coh_min + p->coh_hyst
+						 ? t->coh_ok_time + dt : 0.0;
+				if (!good)
+					mode = HAV_TUNER_HOLD;
+				else if (mode == HAV_TUNER_TRACKING || t->coh_ok_time >= 0.1)
+					mode = HAV_TUNER_TRACKING;
+			}
+		}
+	}
+	int on_now = mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD;
+	int on_before = prev == HAV_TUNER_TRACKING || prev == HAV_TUNER_HOLD;
+	if (on_now && !on_before) {
+		t->switch_ons++;
+		t->settle_pending = 1;
+	}
+	if (!on_now) {
+		t->settle_pending = 0;
+		t->proven = 0.0;
+	}
+	if (t->proven > 0.0)
+		t->proven -= dt;
+
+	/* measurement, learning and trim (TRACKING only: frozen in HOLD, gamma^2 < coh_min) */
+	t->last_e = NAN;
+	if (mode == HAV_TUNER_TRACKING && tv && in->t_coh >= p->coh_min) {
+		double fi = f_i_from_t(t, in->t_f_hz, in->t_re + I * in->t_im);
+		if (fin(fi) && fi > 0.5 * exp(t->nom_l[HAV_TUNER_MAP_NODES - 1]) &&
+		    fi < 2.0 * exp(t->nom_l[0])) {
+			double e = log(fi / in->t_f_hz);
+			t->last_e = e;
+			double p_then = NAN;
+			/* pair the estimate with the pressure it was made at; while the pressure or
+			 * f_op moved within the averaging span (the actuator's transient after a
+			 * switch-on, a step) neither the map nor the trim may use it */
+			int steady = hist_at(t, t->t_s - delay, 0.12, &p_then) &&
+				     fabs(map_l_at(t, t->p_eff) - map_l_at(t, t->p_cmd)) <=
+					     p->learn_steady;
+			if (steady && p_then <= t->p_top)
+				learn(t, p_then, log(fi));
+			/* anti-windup: no integration into a saturated pressure */
+			double p_lo = t->node_p[0];
+			double p_hi = invert(t, -INFINITY);
+			int sat_hi = e > 0.0 && t->p_cmd >= p_hi - 0.5;
+			int sat_lo = e < 0.0 && t->p_cmd <= p_lo + 0.5;
+			/* the trim takes the small residual once the map has taken the bulk: while
+			 * |e| is large the map is still learning, and integrating it here as well would
+			 * only wind the trim up (it then unwinds at trim_gain, seconds of bias) */
+			if (steady && !sat_hi && !sat_lo && fabs(e) < p->trim_band)
+				t->trim = clampd(t->trim - p->trim_gain * dt * e, -p->trim_max,
+						 p->trim_max);
+		}
+	}
+
+	/* the command */
+	double cmd;
+	switch (mode) {
+	case HAV_TUNER_FAULT:
+		cmd = p->p_safe_pa;
+		break;
+	case HAV_TUNER_MANUAL:
+		cmd = t->override_p;
+		break;
+	case HAV_TUNER_TRACKING:
+	case HAV_TUNER_HOLD:
+		if (!on_before) {
+			cmd = fin(p_ff) ? p_ff : t->p_cmd; /* one step to the feed-forward */
+		} else if (!fv || !fin(p_ff)) {
+			cmd = t->p_cmd; /* tracker dropout: hold */
+		} else {
+			double d = p_ff - t->p_cmd, lim = p->rate_pa_s * dt;
+			cmd = fabs(d) < p->deadband_pa ? t->p_cmd : t->p_cmd + clampd(d, -lim, lim);
+		}
+		break;
+	default:
+		cmd = a->off;
+		break;
+	}
+	if (!fin(cmd))
+		cmd = p->p_safe_pa;
+	t->p_cmd = clampd(cmd, a->p_min, a->p_max);
+	t->mode = mode;
+	out->mode = mode;
+	out->pressure_pa = t->p_cmd;
+	out->f_op_hz = fv ? in->f_op_hz : NAN;
+	out->target_f_i_hz = on_now && fin(lf_target) ? exp(lf_target) : NAN;
+	out->restart_estimate = 0;
+	if (t->settle_pending && fabs(map_l_at(t, t->p_eff) - map_l_at(t, t->p_cmd)) <= p->learn_steady &&
+	    t->p_eff <= t->p_top) {
+		out->restart_estimate = 1;
+		t->settle_pending = 0;
+	}
+	double learned = 1.0 - exp(-(double)t->learned / 50.0);
+	out->confidence = mode == HAV_TUNER_TRACKING ? clampd(t->coh_s, 0.0, 1.0) * learned
+			  : mode == HAV_TUNER_HOLD   ? 0.5 * clampd(t->coh_s, 0.0, 1.0) * learned
+						     : 0.0;
+	return 0;
+}
+
+int hav_tuner_stats_get(const hav_tuner *t, hav_tuner_stats *s)
+{
+	if (!t || !s)
+		return -EINVAL;
+	s->calls = t->calls;
+	s->learned = t->learned;
+	s->rejected = t->rejected;
+	s->switch_ons = t->switch_ons;
+	s->trim = t->trim;
+	s->last_error = t->last_e;
+	s->p_effective_pa = t->p_eff;
+	return 0;
+}
+
+const char *hav_tuner_mode_name(int mode)
+{
+	static const char *const n[] = { "idle", "switched_off", "tracking", "hold", "fault",
+					 "manual" };
+	return mode >= 0 && mode <= HAV_TUNER_MANUAL ? n[mode] : "?";
+}
+
+/* ---- state blob ----------------------------------------------------------------------- */
+
+static uint32_t crc32_le(const unsigned char *b, size_t n)
+{
+	uint32_t c = 0xffffffffu;
+	for (size_t i = 0; i < n; i++) {
+		c ^= b[i];
+		for (int k = 0; k < 8; k++)
+			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+	}
+	return ~c;
+}
+
+static void put_u32(unsigned char *b, uint32_t v)
+{
+	for (int i = 0; i < 4; i++)
+		b[i] = (unsigned char)(v >> (8 * i));
+}
+
+static uint32_t get_u32(const unsigned char *b)
+{
+	uint32_t v = 0;
+	for (int i = 0; i < 4; i++)
+		v |= (uint32_t)b[i] << (8 * i);
+	return v;
+}
+
+static void put_f64(unsigned char *b, double d)
+{
+	uint64_t v;
+	memcpy(&v, &d, sizeof v);
+	for (int i = 0; i < 8; i++)
+		b[i] = (unsigned char)(v >> (8 * i));
+}
+
+static double get_f64(const unsigned char *b)
+{
+	uint64_t v = 0;
+	for (int i = 0; i < 8; i++)
+		v |= (uint64_t)b[i] << (8 * i);
+	double d;
+	memcpy(&d, &v, sizeof d);
+	return d;
+}
+
+/* layout: 0 magic[8] | 8 version u32 | 12 nodes u32 | 16 fingerprint f64[4] | 48 map f64[24]
+ * | 240 trim f64 | 248 learned u32 (saturating) | 252 crc32 of bytes 0..251 */
+#define OFF_VER 8
+#define OFF_NODES 12
+#define OFF_FP 16
+#define OFF_MAP 48
+#define OFF_TRIM (OFF_MAP + 8 * HAV_TUNER_MAP_NODES)
+#define OFF_LEARNED (OFF_TRIM + 8)
+#define OFF_CRC (OFF_LEARNED + 4)
+
+_Static_assert(OFF_CRC + 4 == HAV_TUNER_STATE_SIZE, "state blob layout");
+
+int hav_tuner_state_save(const hav_tuner *t, void *buf, size_t len)
+{
+	if (!t || !buf)
+		return -EINVAL;
+	if (len < HAV_TUNER_STATE_SIZE)
+		return -ENOSPC;
+	unsigned char *b = buf;
+	memset(b, 0, HAV_TUNER_STATE_SIZE);
+	memcpy(b, STATE_MAGIC, 8);
+	put_u32(b + OFF_VER, HAV_TUNER_STATE_VERSION);
+	put_u32(b + OFF_NODES, HAV_TUNER_MAP_NODES);
+	for (int i = 0; i < 4; i++)
+		put_f64(b + OFF_FP + 8 * i, t->fp[i]);
+	for (int j = 0; j < HAV_TUNER_MAP_NODES; j++)
+		put_f64(b + OFF_MAP + 8 * j, t->map_l[j]);
+	put_f64(b + OFF_TRIM, t->trim);
+	put_u32(b + OFF_LEARNED, t->learned > 0xffffffffu ? 0xffffffffu : (uint32_t)t->learned);
+	put_u32(b + OFF_CRC, crc32_le(b, OFF_CRC));
+	return (int)HAV_TUNER_STATE_SIZE;
+}
+
+int hav_tuner_state_load(hav_tuner *t, const void *buf, size_t len)
+{
+	if (!t || !buf || len != HAV_TUNER_STATE_SIZE)
+		return -EINVAL;
+	const unsigned char *b = buf;
+	if (memcmp(b, STATE_MAGIC, 8) != 0)
+		return -EINVAL;
+	if (get_u32(b + OFF_CRC) != crc32_le(b, OFF_CRC))
+		return -EINVAL;
+	if (get_u32(b + OFF_VER) != HAV_TUNER_STATE_VERSION)
+		return -EPROTONOSUPPORT;
+	if (get_u32(b + OFF_NODES) != HAV_TUNER_MAP_NODES)
+		return -EINVAL;
+	for (int i = 0; i < 4; i++) {
+		double v = get_f64(b + OFF_FP + 8 * i);
+		if (!fin(v) || fabs(v - t->fp[i]) > 1e-9 * fmax(1.0, fabs(t->fp[i])))
+			return -ESTALE;
+	}
+	double m[HAV_TUNER_MAP_NODES];
+	for (int j = 0; j < HAV_TUNER_MAP_NODES; j++) {
+		m[j] = get_f64(b + OFF_MAP + 8 * j);
+		if (!fin(m[j]) || fabs(m[j] - t->nom_l[j]) > MAP_SPAN + 1e-12)
+			return -EINVAL;
+	}
+	double trim = get_f64(b + OFF_TRIM);
+	if (!fin(trim) || fabs(trim) > t->p.trim_max + 1e-12)
+		return -EINVAL;
+	memcpy(t->map_l, m, sizeof m);
+	t->trim = trim;
+	t->learned = get_u32(b + OFF_LEARNED);
+	return 0;
+}
+
+void hav_tuner_destroy(hav_tuner *t)
+{
+	free(t);
+}

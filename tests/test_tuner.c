@@ -1,0 +1,637 @@
+// SPDX-License-Identifier: MIT
+// Tests of the adaptive isolation-frequency tuner (issue 5): supervisor, learning, limits, blob.
+#include <complex.h>
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <criterion/criterion.h>
+
+#include "actuator.h"
+#include "alloc_count.h"
+#include "check.h"
+#include "plant.h"
+#include "tuner.h"
+
+#define DT 0.01    /* one call per 10 ms block, as havsim and havd call it */
+#define AMP 0.5e-3 /* base displacement amplitude for the modelled damping, m */
+
+/* The nominal plant of the scenarios: the thesis design with k = 210 kN/m (f_I 38 -> 29 Hz on
+ * the softening branch of the default actuator). */
+static void nominal(hav_plant_params *pl, hav_actuator_params *ac)
+{
+	hav_plant_params_default(pl);
+	pl->stiffness = 210e3;
+	hav_actuator_params_default(ac);
+}
+
+static hav_tuner *make(void)
+{
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert_not_null(t);
+	return t;
+}
+
+/* A "true" plant the tuner is not told: stiffness, knee and softening depth scaled. The
+ * effective pressure follows the command with the true lag; T is the plant's own at f. */
+typedef struct truth {
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	double p_eff;
+} truth;
+
+static void truth_init(truth *tr, double k_scale, double knee_scale, double soft_scale)
+{
+	nominal(&tr->pl, &tr->ac);
+	tr->pl.stiffness *= k_scale;
+	tr->ac.knee *= knee_scale;
+	tr->ac.soft_ratio = fmin(1.0, tr->ac.soft_ratio * soft_scale);
+	tr->p_eff = tr->ac.off;
+}
+
+static double complex truth_t(const truth *tr, double f)
+{
+	hav_plant_coeffs c;
+	hav_plant_coeffs_at(&tr->pl, hav_actuator_ratio(&tr->ac, tr->p_eff), f, AMP, &c);
+	return hav_plant_transmissibility(&c, f);
+}
+
+/* true undamped f_I at a pressure, Hz */
+static double truth_fi(const truth *tr, double pa)
+{
+	return hav_plant_f_i_model(&tr->pl, hav_actuator_ratio(&tr->ac, pa));
+}
+
+/* one closed-loop block: the tuner sees f, T at the present effective pressure (delay 0) and
+ * coherence coh; then the actuator moves */
+static void step(hav_tuner *t, truth *tr, double f, double coh, hav_tuner_setpoint *sp)
+{
+	double complex tt = truth_t(tr, f);
+	hav_tuner_input in = {
+		.dt_s = DT, .f_op_hz = f, .f_valid = 1, .f_age_s = 0.0, .t_f_hz = f,
+		.t_re = creal(tt), .t_im = cimag(tt), .t_coh = coh, .t_valid = 1,
+		.t_delay_s = 0.0, .pressure_pa = tr->p_eff, .faults = 0,
+	};
+	cr_assert_eq(hav_tuner_execute(t, &in, sp), 0);
+	tr->p_eff += (sp->pressure_pa - tr->p_eff) * -expm1(-DT / tr->ac.tau);
+}
+
+static void run(hav_tuner *t, truth *tr, double f, double coh, double seconds,
+		hav_tuner_setpoint *sp)
+{
+	for (int i = 0; i < (int)lround(seconds / DT); i++)
+		step(t, tr, f, coh, sp);
+}
+
+static hav_tuner_input invalid_input(void)
+{
+	hav_tuner_input in = { .dt_s = DT, .f_op_hz = NAN, .pressure_pa = NAN };
+	return in;
+}
+
+Test(tuner, bad_arguments)
+{
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	char err[200];
+	cr_assert_eq(hav_tuner_params_check(NULL, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tuner_params_check(&p, err, sizeof err), 0, "%s", err);
+	struct {
+		double *field, value;
+		const char *name;
+	} bad[] = {
+		{ &p.on_ratio, 0.9, "on_ratio" },       { &p.off_ratio, 1.5, "off_ratio" },
+		{ &p.coh_min, 1.5, "coh_min" },         { &p.trim_gain, NAN, "trim_gain" },
+		{ &p.rate_pa_s, 0.0, "rate_pa_s" },     { &p.p_safe_pa, 1e9, "p_safe_pa" },
+		{ &p.f_max_hz, 10.0, "f_max_hz" },      { &p.learn_gain, -0.1, "learn_gain" },
+		{ &p.band_fast_hz, 0.01, "band_fast_hz" },
+	};
+	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+		hav_tuner_params q = p;
+		*(double *)((char *)&q + ((char *)bad[i].field - (char *)&p)) = bad[i].value;
+		cr_assert_eq(hav_tuner_params_check(&q, err, sizeof err), -EINVAL, "%s", bad[i].name);
+		cr_assert(strstr(err, bad[i].name), "reason \"%s\" names %s", err, bad[i].name);
+		errno = 0;
+		cr_assert_null(hav_tuner_create(&q));
+		cr_assert_eq(errno, EINVAL);
+	}
+	hav_tuner_params q = p;
+	q.plant.port_diameter = -1.0;
+	cr_assert_eq(hav_tuner_params_check(&q, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "plant"));
+	q = p;
+	q.actuator.knee = -1.0;
+	cr_assert_eq(hav_tuner_params_check(&q, err, sizeof err), -EINVAL);
+	cr_assert_null(hav_tuner_create(NULL));
+
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert_not_null(t);
+	hav_tuner_setpoint sp;
+	cr_assert_eq(hav_tuner_execute(NULL, NULL, &sp), -EINVAL);
+	cr_assert_eq(hav_tuner_execute(t, NULL, NULL), -EINVAL);
+	cr_assert_eq(hav_tuner_execute(t, NULL, &sp), 0); /* NULL input = all invalid */
+	cr_assert_eq(sp.mode, HAV_TUNER_IDLE);
+	cr_assert_eq(hav_tuner_override(NULL, 0, 0.0), -EINVAL);
+	cr_assert_eq(hav_tuner_override(t, 7, 0.0), -EINVAL);
+	cr_assert_eq(hav_tuner_override(t, HAV_TUNER_OVERRIDE_PRESSURE, NAN), -EINVAL);
+	cr_assert(isnan(hav_tuner_map_f_i(NULL, 0.0)));
+	cr_assert(isnan(hav_tuner_pressure_for(t, -1.0)));
+	cr_assert(isnan(hav_tuner_pressure_for(NULL, 30.0)));
+	hav_tuner_stats st;
+	cr_assert_eq(hav_tuner_stats_get(NULL, &st), -EINVAL);
+	cr_assert_eq(hav_tuner_stats_get(t, NULL), -EINVAL);
+	unsigned char blob[HAV_TUNER_STATE_SIZE];
+	cr_assert_eq(hav_tuner_state_save(NULL, blob, sizeof blob), -EINVAL);
+	cr_assert_eq(hav_tuner_state_save(t, NULL, sizeof blob), -EINVAL);
+	cr_assert_eq(hav_tuner_state_save(t, blob, sizeof blob - 1), -ENOSPC);
+	cr_assert_eq(hav_tuner_state_load(NULL, blob, sizeof blob), -EINVAL);
+	cr_assert_eq(hav_tuner_state_load(t, NULL, sizeof blob), -EINVAL);
+	cr_assert_str_eq(hav_tuner_mode_name(HAV_TUNER_TRACKING), "tracking");
+	cr_assert_str_eq(hav_tuner_mode_name(99), "?");
+	hav_tuner_reset(NULL);
+	hav_tuner_forget(NULL);
+	hav_tuner_destroy(NULL);
+	hav_tuner_destroy(t);
+}
+
+/* The nominal map is f_I(P) of the nominal plant and actuator; its inverse on the softening
+ * branch is the feed-forward. Tolerance: linear interpolation between 24 nodes of a curve
+ * with bounded curvature, 0.1 % in f_I, ~3 Pa in P. */
+Test(tuner, nominal_map_and_feed_forward)
+{
+	hav_tuner *t = make();
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	for (double pa = 0.0; pa <= ac.knee; pa += 17.0)
+		HAV_CHECK_REL(hav_tuner_map_f_i(t, pa),
+			      hav_plant_f_i_model(&pl, hav_actuator_ratio(&ac, pa)), 1e-3, "P %g", pa);
+	hav_plant_masses m;
+	hav_plant_masses_get(&pl, &m);
+	for (double f = 29.5; f <= 37.5; f += 0.5) {
+		double w = 2.0 * M_PI * f;
+		double want = hav_actuator_pressure_for_ratio(&ac, m.meq3 * w * w / pl.stiffness);
+		HAV_CHECK_DELTA(hav_tuner_pressure_for(t, f), want, 3.0, "f %g", f);
+	}
+	/* outside the branch: clamped to its ends, never the rising branch beyond the knee */
+	HAV_CHECK_DELTA(hav_tuner_pressure_for(t, 45.0), 0.0, 1e-9);
+	double p_lo = hav_tuner_pressure_for(t, 20.0);
+	cr_assert(p_lo >= 0.9 * ac.knee && p_lo <= 1.1 * ac.knee, "%g", p_lo);
+	hav_tuner_destroy(t);
+}
+
+/* IDLE -> SWITCHED_OFF (collaring below 1.3 f_MT) -> one step to the feed-forward ->
+ * TRACKING -> off again below 1.2 f_MT -> dropout -> IDLE; FAULT and its clearing. */
+Test(tuner, supervisor)
+{
+	hav_tuner *t = make();
+	hav_actuator_params ac;
+	hav_plant_params pl;
+	nominal(&pl, &ac);
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	hav_tuner_input in = invalid_input();
+	hav_tuner_execute(t, &in, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_IDLE);
+	cr_assert_eq(sp.pressure_pa, ac.off, "stiff while stopped");
+	cr_assert(isnan(sp.target_f_i_hz) && sp.confidence == 0.0);
+
+	/* collaring at 23 Hz: the lowest f_I is ~29 Hz, f_MT there ~22 Hz, 23 < 1.3 x 22 */
+	run(t, &tr, 23.0, 0.95, 3.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(sp.pressure_pa, ac.off);
+
+	/* drilling at 33 Hz: on after on_confirm_s, in one step to the feed-forward pressure */
+	double ff = hav_tuner_pressure_for(t, 33.0);
+	int on_at = -1;
+	for (int i = 0; i < 100 && on_at < 0; i++) {
+		step(t, &tr, 33.0, 0.95, &sp);
+		if (sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD)
+			on_at = i;
+	}
+	cr_assert(on_at >= 18 && on_at <= 22, "switched on after %d blocks (0.2 s)", on_at);
+	HAV_CHECK_DELTA(sp.pressure_pa, ff, 2.0, "one step straight to the feed-forward");
+	run(t, &tr, 33.0, 0.95, 1.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	cr_assert(sp.confidence > 0.0 && sp.confidence <= 1.0);
+	HAV_CHECK_REL(sp.target_f_i_hz, 33.0, 0.03);
+	HAV_CHECK_DELTA(sp.f_op_hz, 33.0, 1e-9);
+
+	/* hysteresis: 24 Hz (~ 1.1 f_MT at the branch end) switches off; 27 Hz (< 1.3 f_MT)
+	 * does not switch on again */
+	run(t, &tr, 24.0, 0.95, 0.3, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
+	run(t, &tr, 27.0, 0.95, 1.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
+
+	/* back on, then a tracker dropout: held for grace_s, then off, then IDLE */
+	run(t, &tr, 33.0, 0.95, 1.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	double held = sp.pressure_pa;
+	in = invalid_input();
+	hav_tuner_execute(t, &in, &sp);
+	cr_assert_eq(sp.pressure_pa, held, "held through a short dropout");
+	for (int i = 0; i < 20; i++)
+		hav_tuner_execute(t, &in, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(sp.pressure_pa, ac.off);
+	for (int i = 0; i < 100; i++)
+		hav_tuner_execute(t, &in, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_IDLE);
+
+	/* FAULT: safe pressure at once, kept until the flags have been clear for 1 s */
+	run(t, &tr, 33.0, 0.95, 1.0, &sp);
+	in = invalid_input();
+	in.f_op_hz = 33.0;
+	in.f_valid = 1;
+	in.faults = HAV_TUNER_FAULT_SENSOR;
+	hav_tuner_execute(t, &in, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_FAULT);
+	cr_assert_eq(sp.pressure_pa, ac.off, "p_safe_pa defaults to the switch-off state");
+	in.faults = 0;
+	for (int i = 0; i < 90; i++) {
+		hav_tuner_execute(t, &in, &sp);
+		cr_assert_eq(sp.mode, HAV_TUNER_FAULT, "block %d", i);
+	}
+	for (int i = 0; i < 20; i++)
+		hav_tuner_execute(t, &in, &sp);
+	cr_assert_neq(sp.mode, HAV_TUNER_FAULT);
+	hav_tuner_destroy(t);
+}
+
+/* The issue's "+-20 % wrong nominal": true stiffness, knee and softening depth off; the tuner
+ * must learn f_I(P) from what it measures and put the true f_I on f_op (0.5 %: 0.15 dB of
+ * PHYSICS.md section 5's detuning cost), at several operating frequencies. */
+static void learn_case(double ks, double kn, double ss)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, ks, kn, ss);
+	hav_tuner_setpoint sp;
+	double fi_lo = truth_fi(&tr, tr.ac.knee), fi_hi = truth_fi(&tr, 0.0);
+	const double fs[] = { 33.0, 31.0, 35.0, 33.0 };
+	for (size_t k = 0; k < sizeof fs / sizeof fs[0]; k++) {
+		double f = fs[k];
+		run(t, &tr, f, 0.95, 8.0, &sp);
+		cr_assert_eq(sp.mode, HAV_TUNER_TRACKING, "ks %g kn %g ss %g f %g", ks, kn, ss, f);
+		double fi = truth_fi(&tr, tr.p_eff);
+		if (f > fi_lo * 1.01 && f < fi_hi * 0.99) {
+			HAV_CHECK_REL(fi, f, 0.005, "ks %g kn %g ss %g f %g: f_I %g", ks, kn, ss, f,
+				      fi);
+			/* the map learned the true f_I at the operating pressure */
+			HAV_CHECK_REL(hav_tuner_map_f_i(t, tr.p_eff), fi, 0.01);
+		} else if (f <= fi_lo) {
+			/* unreachable below: about as soft as the true curve goes (its knee, or the
+			 * flat start of the stiffening branch just beyond: the map has no
+			 * measurement there to tell them apart; 1 % of f_I = 0.3 dB), never the
+			 * stiff side */
+			HAV_CHECK_REL(fi, fi_lo, 0.01, "f %g unreachable", f);
+			cr_assert(tr.p_eff <= 1.5 * 680.0, "P %g", tr.p_eff);
+		} else {
+			HAV_CHECK_DELTA(tr.p_eff, 0.0, 5.0, "f %g unreachable above", f);
+		}
+	}
+	hav_tuner_stats st;
+	hav_tuner_stats_get(t, &st);
+	cr_assert(st.learned > 100);
+	cr_assert(fabs(st.trim) <= 0.1);
+	hav_tuner_destroy(t);
+}
+
+Test(tuner, learns_from_wrong_nominal)
+{
+	learn_case(1.2, 1.0, 1.0);
+	learn_case(0.8, 1.0, 1.0);
+	learn_case(1.0, 0.8, 1.2);
+	learn_case(1.1, 1.2, 0.85);
+	learn_case(0.85, 1.15, 0.9);
+}
+
+/* No limit cycle: converged on a noiseless plant, the command stops moving. */
+Test(tuner, no_limit_cycle)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 1.15, 0.9, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 33.0, 0.95, 10.0, &sp);
+	double p0 = sp.pressure_pa;
+	int changes = 0;
+	double prev = p0;
+	for (int i = 0; i < 500; i++) {
+		step(t, &tr, 33.0, 0.95, &sp);
+		if (sp.pressure_pa != prev)
+			changes++;
+		prev = sp.pressure_pa;
+	}
+	cr_assert(changes <= 5, "%d command changes in 5 s at steady state", changes);
+	HAV_CHECK_DELTA(sp.pressure_pa, p0, 2.0);
+	hav_tuner_destroy(t);
+}
+
+/* gamma^2 < 0.8: map and trim frozen (HOLD), even when the estimate claims a gross detuning;
+ * back to TRACKING only above 0.85 (hysteresis). */
+Test(tuner, frozen_on_low_coherence)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 1.1, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 33.0, 0.95, 5.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	unsigned char before[HAV_TUNER_STATE_SIZE], after[HAV_TUNER_STATE_SIZE];
+	hav_tuner_state_save(t, before, sizeof before);
+	double p_before = sp.pressure_pa;
+	/* a contradicting estimate (|T| ~ 2, as far below f_I) at gamma^2 = 0.79 */
+	for (int i = 0; i < 300; i++) {
+		hav_tuner_input in = {
+			.dt_s = DT, .f_op_hz = 33.0, .f_valid = 1, .t_f_hz = 33.0, .t_re = -1.5,
+			.t_im = -1.3, .t_coh = 0.79, .t_valid = 1, .t_delay_s = 0.0,
+			.pressure_pa = tr.p_eff,
+		};
+		hav_tuner_execute(t, &in, &sp);
+		tr.p_eff += (sp.pressure_pa - tr.p_eff) * -expm1(-DT / tr.ac.tau);
+		cr_assert_eq(sp.mode, HAV_TUNER_HOLD);
+	}
+	hav_tuner_state_save(t, after, sizeof after);
+	cr_assert_eq(memcmp(before, after, sizeof before), 0, "map or trim moved in HOLD");
+	HAV_CHECK_DELTA(sp.pressure_pa, p_before, 2.0, "feed-forward unchanged in HOLD");
+	/* coherence toggling 0.81 / 0.79 stays in HOLD; 0.9 resumes */
+	for (int i = 0; i < 100; i++) {
+		step(t, &tr, 33.0, (i % 2) ? 0.81 : 0.79, &sp);
+		cr_assert_eq(sp.mode, HAV_TUNER_HOLD);
+	}
+	run(t, &tr, 33.0, 0.9, 0.3, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	hav_tuner_destroy(t);
+}
+
+/* An unreachable f_op (below the true lowest f_I, above 1.3 f_MT): the pressure rests at the
+ * end of the branch, the trim does not wind up past its bound, and a reachable f_op is
+ * tracked again promptly. */
+Test(tuner, anti_windup_at_limits)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 1.2, 1.0, 1.0); /* true branch f_I 41.7 -> 31.9 Hz */
+	hav_tuner_setpoint sp;
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &tr.pl, &tr.ac);
+	run(t, &tr, 30.0, 0.95, 20.0, &sp);
+	cr_assert(sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD);
+	cr_assert(sp.pressure_pa >= 0.0 && sp.pressure_pa <= 1.5 * tr.ac.knee, "%g",
+		  sp.pressure_pa);
+	hav_tuner_stats st;
+	hav_tuner_stats_get(t, &st);
+	cr_assert(fabs(st.trim) <= p.trim_max + 1e-12, "trim %g", st.trim);
+	/* 36 Hz is reachable: on tune within 3 s */
+	run(t, &tr, 36.0, 0.95, 3.0, &sp);
+	HAV_CHECK_REL(truth_fi(&tr, tr.p_eff), 36.0, 0.01);
+	hav_tuner_destroy(t);
+}
+
+Test(tuner, manual_override)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 33.0, 0.95, 2.0, &sp);
+	cr_assert_eq(hav_tuner_override(t, HAV_TUNER_OVERRIDE_PRESSURE, 500.0), 0);
+	step(t, &tr, 33.0, 0.95, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_MANUAL);
+	cr_assert_eq(sp.pressure_pa, 500.0);
+	cr_assert_eq(hav_tuner_override(t, HAV_TUNER_OVERRIDE_PRESSURE, 1e12), 0);
+	step(t, &tr, 33.0, 0.95, &sp);
+	cr_assert_eq(sp.pressure_pa, tr.ac.p_max, "clamped to the limit");
+	cr_assert_eq(hav_tuner_override(t, HAV_TUNER_OVERRIDE_PRESSURE, -5.0), 0);
+	step(t, &tr, 33.0, 0.95, &sp);
+	cr_assert_eq(sp.pressure_pa, tr.ac.p_min);
+	/* a fault takes precedence over manual */
+	hav_tuner_input in = { .dt_s = DT, .f_op_hz = 33.0, .f_valid = 1, .pressure_pa = NAN,
+			       .faults = HAV_TUNER_FAULT_ACTUATOR };
+	hav_tuner_execute(t, &in, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_FAULT);
+	run(t, &tr, 33.0, 0.95, 1.2, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_MANUAL);
+	cr_assert_eq(hav_tuner_override(t, HAV_TUNER_OVERRIDE_OFF, 0.0), 0);
+	step(t, &tr, 33.0, 0.95, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(sp.pressure_pa, tr.ac.off);
+	cr_assert_eq(hav_tuner_override(t, HAV_TUNER_OVERRIDE_NONE, 0.0), 0);
+	run(t, &tr, 33.0, 0.95, 1.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING, "automatic again");
+	hav_tuner_destroy(t);
+}
+
+Test(tuner, state_blob)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 0.85, 1.1, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 33.0, 0.95, 6.0, &sp);
+	run(t, &tr, 35.0, 0.95, 6.0, &sp);
+	unsigned char b[HAV_TUNER_STATE_SIZE + 8];
+	cr_assert_eq(hav_tuner_state_save(t, b, sizeof b), (int)HAV_TUNER_STATE_SIZE);
+	hav_tuner *u = make();
+	cr_assert(fabs(hav_tuner_map_f_i(u, 200.0) - hav_tuner_map_f_i(t, 200.0)) > 0.1,
+		  "something was learned");
+	cr_assert_eq(hav_tuner_state_load(u, b, HAV_TUNER_STATE_SIZE), 0);
+	for (double pa = 0.0; pa <= 1000.0; pa += 25.0)
+		cr_assert_eq(hav_tuner_map_f_i(u, pa), hav_tuner_map_f_i(t, pa), "P %g", pa);
+	hav_tuner_stats st, su;
+	hav_tuner_stats_get(t, &st);
+	hav_tuner_stats_get(u, &su);
+	cr_assert_eq(st.trim, su.trim);
+	cr_assert_eq(st.learned, su.learned);
+	/* the loaded tuner starts on tune: on switch-on its feed-forward already fits the truth */
+	truth tr2 = tr;
+	tr2.p_eff = tr2.ac.off;
+	run(u, &tr2, 33.0, 0.95, 2.0, &sp);
+	HAV_CHECK_REL(truth_fi(&tr2, tr2.p_eff), 33.0, 0.01);
+
+	/* rejected, and the tuner unchanged: */
+	hav_tuner *v = make();
+	unsigned char ref[HAV_TUNER_STATE_SIZE], now[HAV_TUNER_STATE_SIZE], c[HAV_TUNER_STATE_SIZE];
+	hav_tuner_state_save(v, ref, sizeof ref);
+	cr_assert_eq(hav_tuner_state_load(v, b, HAV_TUNER_STATE_SIZE - 1), -EINVAL, "short");
+	for (size_t i = 0; i < HAV_TUNER_STATE_SIZE; i += 7) { /* any flipped byte */
+		memcpy(c, b, sizeof c);
+		c[i] ^= 0x20;
+		cr_assert_eq(hav_tuner_state_load(v, c, sizeof c), -EINVAL, "byte %zu", i);
+	}
+	hav_tuner_state_save(v, now, sizeof now);
+	cr_assert_eq(memcmp(ref, now, sizeof ref), 0, "unchanged after rejected loads");
+
+	/* made for another plant: -ESTALE */
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	pl.stiffness = 250e3;
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	hav_tuner *w = hav_tuner_create(&p);
+	cr_assert_eq(hav_tuner_state_load(w, b, HAV_TUNER_STATE_SIZE), -ESTALE);
+	hav_tuner_forget(t);
+	HAV_CHECK_REL(hav_tuner_map_f_i(t, 200.0), hav_tuner_map_f_i(v, 200.0), 1e-12);
+	hav_tuner_destroy(w);
+	hav_tuner_destroy(v);
+	hav_tuner_destroy(u);
+	hav_tuner_destroy(t);
+}
+
+/* CRC-32 (IEEE, reflected) as the blob uses, to forge blobs with a valid checksum */
+static uint32_t crc32_ref(const unsigned char *b, size_t n)
+{
+	uint32_t c = 0xffffffffu;
+	for (size_t i = 0; i < n; i++) {
+		c ^= b[i];
+		for (int k = 0; k < 8; k++)
+			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+	}
+	return ~c;
+}
+
+static void recrc(unsigned char *b)
+{
+	uint32_t c = crc32_ref(b, HAV_TUNER_STATE_SIZE - 4);
+	for (unsigned i = 0; i < 4; i++)
+		b[HAV_TUNER_STATE_SIZE - 4 + i] = (unsigned char)(c >> (8 * i));
+}
+
+Test(tuner, state_blob_forged)
+{
+	hav_tuner *t = make();
+	unsigned char b[HAV_TUNER_STATE_SIZE], c[HAV_TUNER_STATE_SIZE];
+	hav_tuner_state_save(t, b, sizeof b);
+	cr_assert_eq(memcmp(b, "HAVTUNER", 8), 0);
+	memcpy(c, b, sizeof c);
+	c[8] = 2; /* version 2 */
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EPROTONOSUPPORT);
+	memcpy(c, b, sizeof c);
+	c[12] = 23; /* node count */
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
+	/* a map node of NaN, then one far from nominal, then a trim beyond its bound */
+	const unsigned char nan_bits[8] = { 0, 0, 0, 0, 0, 0, 0xf8, 0x7f };
+	memcpy(c, b, sizeof c);
+	memcpy(c + 48 + 8 * 5, nan_bits, 8);
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
+	double big = 10.0;
+	memcpy(c, b, sizeof c);
+	memcpy(c + 48 + 8 * 5, &big, 8); /* little-endian host (x86-64, aarch64) */
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
+	memcpy(c, b, sizeof c);
+	memcpy(c + 48 + 8 * HAV_TUNER_MAP_NODES, &big, 8);
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
+	memcpy(c, b, sizeof c);
+	memcpy(c, "HAVTUNEX", 8);
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
+	cr_assert_eq(hav_tuner_state_load(t, b, sizeof b), 0, "the genuine blob loads");
+	hav_tuner_destroy(t);
+}
+
+/* xorshift64* for the fuzz */
+static uint64_t rng_state = 0x9e3779b97f4a7c15u;
+static double urand(void)
+{
+	rng_state ^= rng_state >> 12;
+	rng_state ^= rng_state << 25;
+	rng_state ^= rng_state >> 27;
+	return (double)((rng_state * 0x2545f4914f6cdd1du) >> 11) / 9007199254740992.0;
+}
+
+static double garbage(double typical)
+{
+	switch ((int)(urand() * 10.0)) {
+	case 0: return NAN;
+	case 1: return urand() < 0.5 ? INFINITY : -INFINITY;
+	case 2: return -typical * urand() * 10.0;
+	case 3: return typical * 1e6 * urand();
+	case 4: return 0.0;
+	case 5: return 1e308;
+	default: return typical * (0.5 + urand());
+	}
+}
+
+/* Garbage, NaN and contradictory inputs (valid flags on NaN values, T at another frequency,
+ * coherence > 1, fault flags at random, manual overrides at random): the command is always
+ * finite and inside [p_min, p_max], the mode a known one. */
+Test(tuner, fuzz_never_outside_limits)
+{
+	hav_tuner *t = make();
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_setpoint sp;
+	for (int i = 0; i < 200000; i++) {
+		hav_tuner_input in = {
+			.dt_s = garbage(DT), .f_op_hz = garbage(33.0), .f_valid = urand() < 0.7,
+			.f_age_s = garbage(0.15), .t_f_hz = garbage(33.0), .t_re = garbage(0.4),
+			.t_im = garbage(-0.5), .t_coh = garbage(0.9), .t_valid = urand() < 0.7,
+			.t_delay_s = garbage(0.23), .pressure_pa = garbage(300.0),
+			.faults = urand() < 0.02 ? (uint32_t)(urand() * 16.0) : 0u,
+		};
+		if (urand() < 0.001)
+			hav_tuner_override(t, (int)(urand() * 3.0), garbage(300.0));
+		if (urand() < 0.0005)
+			hav_tuner_reset(t);
+		cr_assert_eq(hav_tuner_execute(t, &in, &sp), 0);
+		cr_assert(isfinite(sp.pressure_pa) && sp.pressure_pa >= ac.p_min &&
+				  sp.pressure_pa <= ac.p_max,
+			  "call %d: pressure %g", i, sp.pressure_pa);
+		cr_assert(sp.mode >= HAV_TUNER_IDLE && sp.mode <= HAV_TUNER_MANUAL);
+		cr_assert(sp.confidence >= 0.0 && sp.confidence <= 1.0);
+	}
+	/* the map stays bounded and invertible */
+	for (double pa = 0.0; pa <= 1000.0; pa += 50.0) {
+		double f = hav_tuner_map_f_i(t, pa);
+		cr_assert(isfinite(f) && f > 10.0 && f < 100.0, "P %g: %g", pa, f);
+	}
+	double p = hav_tuner_pressure_for(t, 33.0);
+	cr_assert(isfinite(p) && p >= 0.0 && p <= 1.5 * ac.knee);
+	hav_tuner_destroy(t);
+}
+
+/* execute, override, stats and the blob allocate nothing (DESIGN.md real-time rules) */
+Test(tuner, no_allocation)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 1.1, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 33.0, 0.95, 0.1, &sp);
+	unsigned char b[HAV_TUNER_STATE_SIZE];
+	long before = hav_test_alloc_count();
+	run(t, &tr, 33.0, 0.95, 5.0, &sp);
+	hav_tuner_input in = invalid_input();
+	for (int i = 0; i < 300; i++)
+		hav_tuner_execute(t, &in, &sp);
+	hav_tuner_override(t, HAV_TUNER_OVERRIDE_PRESSURE, 100.0);
+	hav_tuner_execute(t, &in, &sp);
+	hav_tuner_override(t, HAV_TUNER_OVERRIDE_NONE, 0.0);
+	hav_tuner_stats st;
+	hav_tuner_stats_get(t, &st);
+	hav_tuner_state_save(t, b, sizeof b);
+	hav_tuner_state_load(t, b, sizeof b);
+	hav_tuner_reset(t);
+	cr_assert_eq(hav_test_alloc_count(), before, "the hot path allocated");
+	hav_tuner_destroy(t);
+}
