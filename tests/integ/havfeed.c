@@ -189,6 +189,8 @@ int main(int argc, char **argv)
 			rc = hav_producer_alive(p) ? 1 : 0; /* havd must have hung up on us */
 			printf("{\"garbage\":\"%s\",\"disconnected\":%s}\n", garbage, rc ? "false" : "true");
 			hav_producer_detach(p);
+			free(buf);
+			hav_recording_close(rec);
 			return rc;
 		}
 		if (crash >= 0 && now_s() - t0 > crash) {
