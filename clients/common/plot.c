@@ -127,7 +127,7 @@ static void axis_fit(struct axis *a, double mn, double mx, int with_zero)
 		a->hi = pow(10.0, l1);
 		return;
 	}
-	if (with_zero && mn >= 0.0 && mn < 0.35 * mx)
+	if (with_zero && mn >= 0.0 && (mn < 0.35 * mx || mn == mx))
 		mn = 0.0;
 	if (mx - mn <= 1e-12 * fmax(fabs(mx), 1e-300)) {
 		double d = mx != 0.0 ? 0.1 * fabs(mx) : 1.0;
@@ -458,7 +458,42 @@ static void draw_bars(cairo_t *cr, const hav_plot_chart *c, const struct frame *
 	}
 }
 
-static void draw_legend(cairo_t *cr, const hav_plot_chart *c, const struct frame *f)
+/* Data drawn inside the box (px): points of line charts, bars whose top is above the box's
+ * bottom edge. Used to keep labels and the legend off the data. */
+static long box_hits(const hav_plot_chart *c, const struct frame *f, const struct axis *ax,
+		     const struct axis *ay, double x0, double y0, double x1, double y1)
+{
+	long n = 0;
+
+	if (c->kind == HAV_PLOT_BARS) {
+		size_t nb = c->series[0].n;
+		double gw = f->w / (double)nb;
+		for (size_t j = 0; j < nb; j++) {
+			double bl = f->x + gw * (double)j, br = bl + gw;
+			if (br < x0 || bl > x1)
+				continue;
+			for (size_t i = 0; i < c->nseries; i++)
+				if (axis_ok(ay, c->series[i].y[j]) &&
+				    px_y(f, ay, c->series[i].y[j]) < y1 + 2.0)
+					n++;
+		}
+		return n;
+	}
+	for (size_t i = 0; i < c->nseries; i++) {
+		const hav_plot_series *s = &c->series[i];
+		for (size_t j = 0; j < s->n; j++) {
+			if (!axis_ok(ax, s->x[j]) || !axis_ok(ay, s->y[j]))
+				continue;
+			double x = px_x(f, ax, s->x[j]), y = px_y(f, ay, s->y[j]);
+			if (x >= x0 - 2.0 && x <= x1 + 2.0 && y >= y0 - 2.0 && y <= y1 + 2.0)
+				n++;
+		}
+	}
+	return n;
+}
+
+static void draw_legend(cairo_t *cr, const hav_plot_chart *c, const struct frame *f,
+			const struct axis *ax, const struct axis *ay)
 {
 	size_t k = 0;
 	double w = 0.0, line = 17.0;
@@ -470,8 +505,20 @@ static void draw_legend(cairo_t *cr, const hav_plot_chart *c, const struct frame
 		}
 	if (!k)
 		return;
-	double bx = f->x + f->w - w - 44.0, by = f->y + 6.0;
-	cairo_rectangle(cr, bx, by, w + 38.0, line * (double)k + 6.0);
+	/* the corner with the least data under it: top right, top left, bottom right, left */
+	double bw = w + 38.0, bh = line * (double)k + 6.0, bx = 0.0, by = 0.0;
+	long best = -1;
+	for (int corner = 0; corner < 4 && best != 0; corner++) {
+		double cx = corner % 2 ? f->x + 6.0 : f->x + f->w - bw - 6.0;
+		double cy = corner < 2 ? f->y + 6.0 : f->y + f->h - bh - 6.0;
+		long hits = box_hits(c, f, ax, ay, cx, cy, cx + bw, cy + bh);
+		if (best < 0 || hits < best) {
+			best = hits;
+			bx = cx;
+			by = cy;
+		}
+	}
+	cairo_rectangle(cr, bx, by, bw, bh);
 	cairo_set_source_rgba(cr, 1, 1, 1, 0.85);
 	cairo_fill_preserve(cr);
 	rgb(cr, C_GRID);
@@ -500,25 +547,6 @@ static void draw_legend(cairo_t *cr, const hav_plot_chart *c, const struct frame
 		text(cr, bx + 32.0, yy, s->label, 0.0, 0.5, 11.5, 0, 0.0, C_TEXT);
 		k++;
 	}
-}
-
-/* 1 when a data point or a segment's end of a line chart falls in the box (px). */
-static int box_hits(const hav_plot_chart *c, const struct frame *f, const struct axis *ax,
-		    const struct axis *ay, double x0, double y0, double x1, double y1)
-{
-	if (c->kind == HAV_PLOT_BARS)
-		return 0;
-	for (size_t i = 0; i < c->nseries; i++) {
-		const hav_plot_series *s = &c->series[i];
-		for (size_t j = 0; j < s->n; j++) {
-			if (!axis_ok(ax, s->x[j]) || !axis_ok(ay, s->y[j]))
-				continue;
-			double x = px_x(f, ax, s->x[j]), y = px_y(f, ay, s->y[j]);
-			if (x >= x0 - 2.0 && x <= x1 + 2.0 && y >= y0 - 2.0 && y <= y1 + 2.0)
-				return 1;
-		}
-	}
-	return 0;
 }
 
 /* A light box behind a label that sits on the data. */
@@ -676,7 +704,7 @@ static void draw_chart(cairo_t *cr, const hav_plot_chart *c, double x0, double y
 	cairo_set_line_width(cr, 1.0);
 	cairo_rectangle(cr, f.x + 0.5, f.y + 0.5, f.w - 1.0, f.h - 1.0);
 	cairo_stroke(cr);
-	draw_legend(cr, c, &f);
+	draw_legend(cr, c, &f, ax, ay);
 }
 
 static cairo_status_t write_file(void *closure, const unsigned char *data, unsigned int len)
