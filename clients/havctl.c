@@ -112,9 +112,9 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 	} else if (t == HAV_T_SETPOINT) {
 		const havtune_Setpoint *x = s;
 		if (!json) {
-			printf("%s mode %s pressure %.0f Pa f_I %.4g Hz f_op %.4g Hz conf %.2f\n",
+			printf("%s mode %s pressure %.0f Pa f_I %.4g Hz f_op %.4g Hz conf %.2f T %.3g\n",
 			       x->device_id, x->mode, x->pressure_pa, x->target_f_i_hz, x->f_op_hz,
-			       x->confidence);
+			       x->confidence, x->transmissibility);
 			return;
 		}
 		hav_json_obj(&j, NULL);
@@ -124,6 +124,9 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 		hav_json_num(&j, "target_f_i_hz", x->target_f_i_hz);
 		hav_json_num(&j, "f_op_hz", x->f_op_hz);
 		hav_json_num(&j, "confidence", x->confidence);
+		hav_json_num(&j, "transmissibility", x->transmissibility);
+		hav_json_num(&j, "transmissibility_phase_deg", x->transmissibility_phase_deg);
+		hav_json_num(&j, "coherence", x->coherence);
 	} else {
 		const havtune_Status *x = s;
 		if (!json) {

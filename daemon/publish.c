@@ -31,6 +31,7 @@ struct hav_dev {
 	double ahv, a8, f_op_hz, f_i_hz, f_op_true_hz;
 	hav_state_values sv;   /* what the latest-state block holds for it */
 	int has_bands;
+	double t_mag, t_phase, t_coh;
 };
 
 struct hav_publisher {
@@ -76,6 +77,7 @@ static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
 	d->f_op_true_hz = NAN;
 	d->sv.target_f_i_hz = NAN;
 	d->sv.f_op_hz = NAN;
+	d->t_mag = d->t_phase = d->t_coh = NAN;
 	snprintf(d->mode, sizeof d->mode, "%s", p->cfg.mode);
 	d->pressure_pa = p->cfg.pressure_pa;
 	d->dirty = 1;
@@ -193,6 +195,9 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	sp.target_f_i_hz = NAN;
 	sp.f_op_hz = d->f_op_hz;
 	sp.confidence = 0.0;
+	sp.transmissibility = d->t_mag;
+	sp.transmissibility_phase_deg = d->t_phase;
+	sp.coherence = d->t_coh;
 	dds_write(p->wr[HAV_T_SETPOINT], &sp);
 	snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
 	snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
@@ -357,6 +362,9 @@ static void hav_drain(hav_publisher *p)
 			d->f_op_true_hz = r.f_op_true_hz;
 			if (r.n_bands)
 				d->has_bands = 1;
+			d->t_mag = r.b.xfer.valid ? r.b.xfer.mag : NAN;
+			d->t_phase = r.b.xfer.valid ? r.b.xfer.phase_deg : NAN;
+			d->t_coh = r.b.xfer.valid ? r.b.xfer.coh : NAN;
 			snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
 			snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
 			memcpy(d->sv.ahw, r.b.exposure.ahw, sizeof d->sv.ahw);

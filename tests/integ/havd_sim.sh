@@ -40,13 +40,17 @@ sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeou
 sleep 1.5
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
 echo "setpoint: $sp"
-"$PYTHON" -c 'import json,sys; f=json.loads(sys.argv[1])["f_op_hz"]; sys.exit(0 if f is not None and 20 < f < 70 else 1)' "$sp" || fail "no f_op from the tracker: $sp"
+"$PYTHON" -c 'import json,sys; o=json.loads(sys.argv[1]); f=o["f_op_hz"]; sys.exit(0 if f is not None and 20 < f < 70 else 1)' "$sp" || fail "no f_op from the tracker: $sp"
 "$HAV_BIN/havctl" --device simdrill set pressure 250000 || fail "set pressure"
 sleep 0.3
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
 echo "setpoint: $sp"
 [ "$(jget "$sp" 'o["mode"]')" = manual ] || fail "mode after set pressure: $sp"
 close_to "$(jget "$sp" 'o["pressure_pa"]')" 250000 0 || fail "pressure: $sp"
+# the twin's measured body->handle transmissibility at f_op is published (0 < |T| < 10)
+sleep 1
+sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
+"$PYTHON" -c 'import json,sys; t=json.loads(sys.argv[1])["transmissibility"]; sys.exit(0 if t is not None and 0 < t < 10 else 1)' "$sp" || fail "transmissibility: $sp"
 "$HAV_BIN/havctl" --device simdrill set mode passive || fail "set mode"
 sleep 0.3
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
