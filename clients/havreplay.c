@@ -11,6 +11,7 @@
 #include "exposure.h"
 #include "json.h"
 #include "pipeline.h"
+#include "plot.h"
 #include "recording.h"
 #include "validity.h"
 #include "wh_filter.h"
@@ -36,6 +37,7 @@ static void usage(FILE *f)
 	      "  --track              operating-frequency track (body z, else handle z) and the\n"
 	      "                       body->handle transmissibility at f_op\n"
 	      "  --wisdom FILE        FFTW wisdom file (read, planned with FFTW_MEASURE, saved)\n"
+	      "  --plot OUT.svg|png   draw the bands, a_hv over time against EAV/ELV, the f_op track\n"
 	      "  --json               print one JSON object instead of the summary\n"
 	      "  -h, --help           this help\n"
 	      "Exit: 0 ok, 2 bad usage or bad input (one line on stderr), 1 other failure.\n",
@@ -60,7 +62,70 @@ struct report {
 	hav_pipeline_block last;        /* the final block: transmissibility at the end */
 	int tracking;
 	const char *track_axis;
+	/* --plot: running a_hv per span */
+	double *run_t, *run_ahv;
+	size_t n_run, cap_run;
 };
+
+static int collect_run(struct report *r, const hav_pipeline_block *b, size_t nb)
+{
+	for (size_t i = 0; i < nb; i++) {
+		if (r->n_run == r->cap_run) {
+			size_t cap = r->cap_run ? 2 * r->cap_run : 4096;
+			double *t = realloc(r->run_t, cap * sizeof *t);
+			if (t)
+				r->run_t = t;
+			double *a = realloc(r->run_ahv, cap * sizeof *a);
+			if (a)
+				r->run_ahv = a;
+			if (!t || !a)
+				return -ENOMEM;
+			r->cap_run = cap;
+		}
+		r->run_t[r->n_run] = b[i].t_end_s;
+		r->run_ahv[r->n_run++] = b[i].exposure.run_ahv;
+	}
+	return 0;
+}
+
+/* The replay page of clients/common/plot.h from what the report holds. */
+static int draw_plot(const struct report *r, const char *out, char *err, size_t errlen)
+{
+	size_t nb = r->spec ? hav_spectrum_band_count(r->spec) : 0;
+	double *fc = calloc(nb + 1, sizeof *fc), *u = calloc(nb + 1, sizeof *u);
+	double *w = calloc(nb + 1, sizeof *w), *tt = calloc(r->n_track + 1, sizeof *tt);
+	double *fo = calloc(r->n_track + 1, sizeof *fo);
+	int *va = calloc(r->n_track + 1, sizeof *va), rc = -ENOMEM;
+
+	if (!fc || !u || !w || !tt || !fo || !va) {
+		snprintf(err, errlen, "%s: out of memory", out);
+		goto done;
+	}
+	if (nb && hav_spectrum_bands(r->spec, HAV_SPECTRUM_VECTOR, u, w) < 0)
+		nb = 0; /* shorter than one spectrum segment: no band panel */
+	for (size_t i = 0; i < nb; i++)
+		hav_spectrum_band(r->spec, i, NULL, &fc[i], NULL, NULL);
+	for (size_t i = 0; i < r->n_track; i++) {
+		tt[i] = r->track[i].t_center_s;
+		fo[i] = r->track[i].f_hz;
+		va[i] = r->track[i].valid;
+	}
+	hav_plot_replay pr = {
+		.title = r->path, .exposure_time_s = r->exposure_s,
+		.fc_hz = fc, .unweighted = u, .weighted = w, .n_bands = nb,
+		.t_s = r->run_t, .ahv = r->run_ahv, .n_ahv = r->n_run,
+		.track_t_s = tt, .f_op_hz = fo, .valid = va, .n_track = r->n_track,
+	};
+	rc = hav_plot_replay_page(out, &pr, err, errlen);
+done:
+	free(fc);
+	free(u);
+	free(w);
+	free(tt);
+	free(fo);
+	free(va);
+	return rc;
+}
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -280,13 +345,14 @@ int main(int argc, char **argv)
 		{ "bands", no_argument, NULL, 'B' },
 		{ "track", no_argument, NULL, 'T' },
 		{ "wisdom", required_argument, NULL, 'W' },
+		{ "plot", required_argument, NULL, 'P' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
 	hav_recording_opts ro = { 0 };
 	double range = 0, exposure_s = -1, span_s = 0.1;
 	int json = 0, bands = 0, track = 0, opt;
-	const char *wisdom = NULL;
+	const char *wisdom = NULL, *plot = NULL;
 	char err[512];
 	struct report rep;
 	hav_recording *rec = NULL;
@@ -309,6 +375,7 @@ int main(int argc, char **argv)
 		case 'B': bands = 1; break;
 		case 'T': track = 1; break;
 		case 'W': wisdom = optarg; break;
+		case 'P': plot = optarg; bad = hav_plot_check_path(optarg, err, sizeof err); break;
 		case 'h': usage(stdout); return HAV_EXIT_OK;
 		default: usage(stderr); return HAV_EXIT_USAGE;
 		}
@@ -339,8 +406,8 @@ int main(int argc, char **argv)
 		hav_pipeline_config_default(&pc, rep.info->fs_hz);
 		pc.range = range;
 		pc.span_s = span_s;
-		pc.spectrum = bands;
-		pc.track = track;
+		pc.spectrum = bands || plot;
+		pc.track = track || plot;
 		pc.wisdom_path = wisdom;
 		pc.present = 0;
 		for (int c = 0; c < HAV_CH_COUNT; c++)
@@ -372,9 +439,9 @@ int main(int argc, char **argv)
 			break;
 		total += n;
 		size_t nb = hav_pipeline_execute(pl, frames, (size_t)n, blocks, MAX_BLOCKS);
-		if (track && nb) {
+		if ((track || plot) && nb) {
 			rep.last = blocks[nb - 1];
-			if (collect_track(&rep, blocks, nb)) {
+			if (collect_track(&rep, blocks, nb) || (plot && collect_run(&rep, blocks, nb))) {
 				fprintf(stderr, "havreplay: out of memory\n");
 				goto out;
 			}
@@ -385,25 +452,34 @@ int main(int argc, char **argv)
 		rc = HAV_EXIT_USAGE;
 		goto out;
 	}
-	if (hav_pipeline_flush(pl, blocks) && track) {
+	if (hav_pipeline_flush(pl, blocks) && (track || plot)) {
 		rep.last = blocks[0];
-		if (collect_track(&rep, blocks, 1)) {
+		if (collect_track(&rep, blocks, 1) || (plot && collect_run(&rep, blocks, 1))) {
 			fprintf(stderr, "havreplay: out of memory\n");
 			goto out;
 		}
 	}
 	if (wisdom)
 		hav_spectrum_fftw_save(wisdom);
+	rep.duration_s = (double)total / rep.info->fs_hz;
+	rep.exposure_s = exposure_s >= 0 ? exposure_s : rep.duration_s;
 	rep.spec = hav_pipeline_spectrum(pl);
 	rep.tracking = track;
 	rep.f_op_hz = track ? track_median(&rep) : NAN;
+	if (plot) {
+		int prc = draw_plot(&rep, plot, err, sizeof err);
+		if (prc < 0) {
+			fprintf(stderr, "havreplay: %s\n", err);
+			rc = prc == -EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+			goto out;
+		}
+	}
+	rep.spec = bands ? rep.spec : NULL; /* the report shows bands only when asked */
 	if (track) {
 		int ch = hav_pipeline_track_channel(pl);
 		rep.track_axis = ch >= 0 ? hav_channel_name(ch) : "-";
 	}
 
-	rep.duration_s = (double)total / rep.info->fs_hz;
-	rep.exposure_s = exposure_s >= 0 ? exposure_s : rep.duration_s;
 	hav_exposure_get(hav_pipeline_exposure(pl), &rep.ex);
 	rep.a8 = hav_a8(rep.ex.ahv, rep.exposure_s);
 	rep.points = hav_points(rep.a8);
@@ -420,6 +496,8 @@ int main(int argc, char **argv)
 	rc = fflush(stdout) ? HAV_EXIT_FAIL : HAV_EXIT_OK;
 out:
 	free(rep.track);
+	free(rep.run_t);
+	free(rep.run_ahv);
 	free(frames);
 	hav_pipeline_destroy(pl);
 	hav_recording_close(rec);

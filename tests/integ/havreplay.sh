@@ -125,7 +125,21 @@ PYEOF
 "$R" --bands --track "$T/sim.wav" | grep -q "1/3 octave" || fail "summary lacks the band table"
 "$R" --json "$T/sim.wav" | grep -q '"f_op_hz":null' || fail "f_op_hz must be null without --track"
 
-# 7. bad input: exit 2, one line on stderr naming the place, nothing on stdout
+# 7. --plot draws a PNG (signature and IHDR size) or an SVG; a bad extension exits 2 first
+"$R" --plot "$T/p.png" --exposure-time 2.5h "$T/sim.wav" > /dev/null
+"$R" --plot "$T/p.svg" "$T/sim.wav" > /dev/null
+$PY - "$T/p.png" "$T/p.svg" <<'PYEOF'
+import struct, sys
+b = open(sys.argv[1], "rb").read()
+assert b[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
+w, h = struct.unpack(">II", b[16:24])
+assert w >= 800 and h >= 600, (w, h)
+import xml.dom.minidom
+d = xml.dom.minidom.parse(sys.argv[2])
+assert d.documentElement.tagName == "svg" and len(d.getElementsByTagName("path")) > 50
+PYEOF
+
+# 8. bad input: exit 2, one line on stderr naming the place, nothing on stdout
 bad() { # expected-stderr-regex file [options...]
 	local want=$1; shift
 	set +e; "$R" "$@" > "$T/out" 2> "$T/err"; rc=$?; set -e
@@ -167,7 +181,9 @@ bad "int16.wav: integer PCM needs --scale" "$T/int16.wav"
 bad "rec.wav: --channels names 3 channels, the file has 6" --channels x,y,z "$T/rec.wav"
 bad "--channels: unknown channel \"q\"" --channels x,q,z,body_x,body_y,body_z "$T/rec.wav"
 bad "rec.csv: --fs 5000 disagrees with the t column" --fs 5000 "$T/rec.csv"
+bad "x.pdf: unknown extension" --plot "$T/x.pdf" "$T/rec.wav"
 bad "expected one FILE" 
+bad "x.pdf: unknown extension" --plot "$T/x.pdf" "$T/rec.wav"
 bad "expected one FILE" "$T/rec.wav" "$T/rec.csv"
 "$R" --help | grep -q -- "--exposure-time" || fail "--help"
 echo "havreplay integration: ok"
