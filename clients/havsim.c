@@ -133,8 +133,8 @@ static const char *usage_score =
 	"settle_*: after the start, each step and each segment, the longest time until the\n"
 	"penalty stays below 3 / 1 dB; ahw: Wh-weighted r.m.s. of the handle's working axis\n"
 	"(true acceleration), m/s^2; valve_actions_per_min: blocks whose command changed by more\n"
-	"than 0.5 Pa; ripple_pa: r.m.s. of the command about its centred 1 s mean over the second\n"
-	"half of each run; during the drill's start-up ramp and collaring (where it passes f_MT):\n"
+	"than 0.5 Pa; ripple_pa: r.m.s. of the command about the line fitted over the centred 1 s,\n"
+	"over the second half of each run; during the drill's start-up ramp and collaring (where it passes f_MT):\n"
 	"t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB), and pass_ahw_ratio,\n"
 	"the largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1).\n";
 
@@ -1058,16 +1058,22 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 				m->octave_locks++;
 		}
 		if (b->steady) {
-			/* ripple: deviation from the centred 1 s moving mean of the command */
+			/* ripple: deviation from the straight line fitted to the command over the
+			 * centred 1 s (a slow drift being followed is not ripple) */
 			size_t lo = i >= 50 ? i - 50 : 0, hi = i + 50 < r->n ? i + 50 : r->n - 1;
-			double mean = 0.0, nm = 0.0;
+			double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, nm = 0.0;
 			for (size_t k = lo; k <= hi; k++)
 				if (r->b[k].t0_s == b->t0_s && r->b[k].steady) {
-					mean += r->b[k].cmd;
+					double x = r->b[k].t_s - b->t_s, y = r->b[k].cmd;
+					sx += x;
+					sy += y;
+					sxx += x * x;
+					sxy += x * y;
 					nm += 1.0;
 				}
-			mean /= nm;
-			rip += (b->cmd - mean) * (b->cmd - mean);
+			double den = nm * sxx - sx * sx;
+			double fit = den > 0.0 ? (sy * sxx - sx * sxy) / den : sy / nm;
+			rip += (b->cmd - fit) * (b->cmd - fit);
 			nrip++;
 		}
 	}

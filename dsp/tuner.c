@@ -88,11 +88,11 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->learn_width_pa = 0.15 * p->actuator.knee;
 	p->learn_steady = 0.01;
 	p->predict_max_s = 0.35;
-	p->slope_max_hz_s = 10.0;
+	p->slope_max_hz_s = 6.0;
 	p->rate_pa_s = 5000.0;
 	p->deadband_pa = 1.0;
 	p->band_slow_hz = 0.15;
-	p->band_fast_hz = 1.2;
+	p->band_fast_hz = 0.6;
 	p->maneuver = 0.025;
 	p->maneuver_hold_s = 1.0;
 	p->step_reset = 0.04;
@@ -397,7 +397,10 @@ static int hist_at(const hav_tuner *t, double t_ref, double span, double *p_out)
 static void learn(hav_tuner *t, double pa, double lf_meas)
 {
 	double r = lf_meas - map_l_at(t, pa);
-	double g = t->p.learn_gain, wg = t->p.learn_global, s = t->p.learn_width_pa;
+	/* a recursive mean while little has been learned (the first measurement replaces the
+	 * nominal guess), then the forgetting gain learn_gain, which lets it follow a drift */
+	double g = fmax(t->p.learn_gain, 1.0 / (1.0 + (double)t->learned / 4.0));
+	double wg = t->p.learn_global, s = t->p.learn_width_pa;
 	for (int j = 0; j < HAV_TUNER_MAP_NODES; j++) {
 		double d = (t->node_p[j] - pa) / s;
 		double w = wg + (1.0 - wg) * exp(-0.5 * d * d);

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Integration test of `havsim score --json` (reduced set) and `havsim run --tuner adaptive|oracle`.
+set -u
+HAV_BIN=${HAV_BIN:-build/bin}
+PY=${PYTHON:-/usr/bin/python3}
+SIM="$HAV_BIN/havsim"
+tmp=$(mktemp -d /tmp/havsim-score.XXXXXX)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+ok() { echo "ok: $*"; }
+
+check_json() {
+	if "$PY" -c "import json,sys; d=json.load(sys.stdin); assert ($2), d" <"$tmp/out.json" \
+		>"$tmp/py.log" 2>&1; then
+		ok "$1"
+	else
+		fail "$1: $(tail -c 400 "$tmp/py.log")"
+	fi
+}
+
+expect_rc() {
+	local want=$1
+	shift
+	"$SIM" "$@" >"$tmp/stdout" 2>"$tmp/stderr"
+	local rc=$?
+	if [ "$rc" -ne "$want" ]; then
+		fail "havsim $* -> exit $rc, expected $want ($(head -c 200 "$tmp/stderr"))"
+		return
+	fi
+	if [ "$want" -eq 2 ] && [ "$(wc -l <"$tmp/stderr")" -ne 1 ]; then
+		fail "havsim $* -> expected a one-line reason, got: $(cat "$tmp/stderr")"
+		return
+	fi
+	ok "havsim $* -> $rc"
+}
+
+[ -x "$SIM" ] || { echo "FAIL: $SIM not built"; exit 1; }
+
+expect_rc 0 score --help
+expect_rc 2 score --scenarios steady,nope
+expect_rc 2 score --fs 100
+expect_rc 2 score --frobnicate
+expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner magic
+
+# reduced set: steady (with the +-7 % stiffness drift) and the two frequency steps
+start=$(date +%s)
+"$SIM" score --json --scenarios steady,step >"$tmp/out.json" \
+	|| fail "score --json"
+echo "score (reduced) took $(( $(date +%s) - start )) s"
+keys="'penalty_db_mean','penalty_db_p95','settle_3db_s','settle_1db_s','ahw','valve_actions_per_min','ripple_pa'"
+check_json "score keys" "set(d['scenarios']) == {'steady','step'} and all(set(d['scenarios'][s]) == {'off','passive','adaptive','oracle'} and all(all(k in d['scenarios'][s][t] for k in ($keys)) for t in d['scenarios'][s]) for s in d['scenarios'])"
+check_json "oracle is its own reference" "all(abs(d['scenarios'][s]['oracle']['penalty_db_mean']) < 0.1 for s in d['scenarios'])"
+a="d['scenarios']['steady']['adaptive']"
+check_json "steady: adaptive <= 0.3 dB above the oracle" "$a['penalty_db_mean'] <= 0.3"
+check_json "steady: ripple < 5 Pa" "$a['ripple_pa'] < 5"
+check_json "steady: no octave locks" "$a['octave_locks'] == 0"
+check_json "steady: a_hw within 5 % of the oracle, below off" "$a['ahw'] <= 1.05 * d['scenarios']['steady']['oracle']['ahw'] and $a['ahw'] < d['scenarios']['steady']['off']['ahw']"
+s="d['scenarios']['step']['adaptive']"
+check_json "step: < 3 dB within 0.25 s, < 1 dB within 0.5 s" "$s['settle_3db_s'] < 0.25 and $s['settle_1db_s'] < 0.5"
+check_json "step: a_hw below passive" "$s['ahw'] < d['scenarios']['step']['passive']['ahw']"
+
+# run with the adaptive and the oracle tuners: recording, track, score figures
+"$SIM" run --scenario step --duration 12 --fs 5000 --perturb 0.2 --tuner adaptive \
+	--out "$tmp/a.wav" --json >"$tmp/out.json" || fail "run --tuner adaptive"
+check_json "run adaptive json" "d['tuner'] == 'adaptive' and d['frames'] == 60000 and 'score' in d and d['score']['penalty_db_p95'] < 3"
+[ -s "$tmp/a.wav.fop.csv" ] && ok "adaptive track written" || fail "adaptive track"
+"$SIM" run --scenario steady --duration 3 --fs 5000 --tuner oracle --out "$tmp/o.csv" \
+	--json >"$tmp/out.json" || fail "run --tuner oracle"
+check_json "run oracle json" "d['tuner'] == 'oracle' and abs(d['f_i_hz_end'] - 33) < 1.5"
+
+echo "havsim score integration: $fails failure(s)"
+[ "$fails" -eq 0 ]
