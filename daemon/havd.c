@@ -266,7 +266,23 @@ static void hav_accept(struct hav_daemon *d)
 			d->rejected++;
 			continue;
 		}
-		for (unsigned i = 0; i < d->cfg.max_producers; i++) {
+		/* A producer for the daemon's own device replaces its simulation (auto), after the
+		 * simulation's last results are in the journal so that the stream continues the
+		 * dose; with --sim the device is taken. */
+		hav_slot *simsl = &d->e->slot[HAV_SIM_SLOT];
+		if (!strcmp(s.g.device_id, simsl->device_id) &&
+		    atomic_load(&simsl->state) != HAV_SLOT_FREE) {
+			if (d->cfg.sim == HAV_SIM_FORCE) {
+				rc = -EBUSY;
+				snprintf(err, sizeof err, "device %s is simulated (--sim)",
+					 s.g.device_id);
+			} else {
+				hav_slot_release(d, simsl);
+				hav_notice("simulation stopped: a producer streams device %s",
+					   s.g.device_id);
+			}
+		}
+		for (unsigned i = 0; i < d->cfg.max_producers && !rc; i++) {
 			int st = atomic_load(&d->e->slot[i].state);
 			if (st != HAV_SLOT_FREE && !strcmp(d->e->slot[i].device_id, s.g.device_id)) {
 				rc = -EBUSY;
