@@ -3,7 +3,8 @@
 # Tuner score (issue 5): `havsim score --json` over the standard scenarios x tuners {off,
 # passive, adaptive, oracle}; prints the figures and every target of the issue, measured vs
 # required, and exits 1 when the adaptive tuner misses one. Extra seeds: BENCH_TUNER_SEEDS="2 3"
-# scores those too (each must meet the targets). The run time is printed (well under 60 s).
+# scores those too (each must meet the targets); BENCH_TUNER_ARGS adds havsim score options
+# (e.g. "--detune 0.92"). The run time is printed (well under 60 s).
 set -u
 BUILD=${BUILD:-build}
 PY=${PYTHON:-/usr/bin/python3}
@@ -16,6 +17,8 @@ rc=0
 for seed in default ${BENCH_TUNER_SEEDS:-}; do
 	args=()
 	[ "$seed" = default ] || args=(--seed "$seed")
+	# shellcheck disable=SC2206
+	args+=(${BENCH_TUNER_ARGS:-})
 	t0=$EPOCHREALTIME
 	if ! "$SIM" score --json "${args[@]}" >"$T/score.json"; then
 		echo "bench_tuner: havsim score failed"

@@ -29,9 +29,9 @@ static const char *usage_main =
 	"       havsim run    --scenario NAME|FILE --out FILE\n"
 	"                     [--tuner off|passive|stiff|adaptive|oracle] [--seed N]\n"
 	"                     [--duration S] [--fs HZ] [--pressure PA] [--perturb X] [--drift X]\n"
-	"                     [--json]\n"
+	"                     [--detune X] [--json]\n"
 	"       havsim score  [--json] [--scenarios LIST] [--fs HZ] [--perturb X] [--seed N]\n"
-	"                     [--duration-scale X]\n"
+	"                     [--duration-scale X] [--detune X]\n"
 	"       havsim COMMAND --help\n"
 	"\n"
 	"Simulates the diaphragm-type liquid-inertia vibration absorber handle of Strydom's thesis\n"
@@ -107,6 +107,7 @@ static const char *usage_run =
 	"  --pressure PA          passive pressure\n"
 	"  --perturb X            true-vs-nominal parameter spread 0..0.5 (scenario's perturb)\n"
 	"  --drift X              sinusoidal drift of the true stiffness, +-X over the run, 0..0.3\n"
+	"  --detune X             the adaptive tuner's target f_I / f_op, 0.8..1.1 [1]\n"
 	"  --json                 print a JSON summary (with \"score\": the figures of havsim\n"
 	"                         score for this run)\n";
 
@@ -121,6 +122,9 @@ static const char *usage_score =
 	"  --seed N               seed of the drill, the twin and the perturbation [each\n"
 	"                         scenario's own]\n"
 	"  --duration-scale X     scale every duration (0.1..10) [1]\n"
+	"  --detune X             the adaptive tuner's target f_I / f_op, 0.8..1.1 [1: f_I on\n"
+	"                         f_op, as the oracle; with beta ~0.2 the least |T(f_op)| is near\n"
+	"                         0.89]\n"
 	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
 	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
 	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
@@ -744,6 +748,9 @@ static double tuner_oracle(void *ctx, const hav_twin_out *prev, size_t nprev, do
 	return fmin(fmax(cmd, a->p_min), a->knee);
 }
 
+/* --detune: the adaptive tuner's target f_I / f_op (an option of run and score) */
+static double opt_detune = 1.0;
+
 /* The adaptive tuner in closed loop: the real tracker and transmissibility estimator fed from
  * the twin's sensed body and handle working axes, then dsp/tuner. */
 struct adaptive {
@@ -830,6 +837,7 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 	xc.n_harm = 1;
 	hav_tuner_params tp;
 	hav_tuner_params_default(&tp, &s->twin.plant, &s->twin.actuator);
+	tp.detune = opt_detune;
 	ad->tr = hav_tracker_create(&tc);
 	ad->x = hav_xfer_create(&xc);
 	ad->tu = hav_tuner_create(&tp);
@@ -1245,6 +1253,9 @@ static int cmd_run(int argc, char **argv)
 		} else if ((v = optval(argc, argv, &i, "--perturb"))) {
 			if (hav_cli_double(v, "--perturb", 0.0, 0.5, &perturb, err, ERRLEN))
 				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--detune"))) {
+			if (hav_cli_double(v, "--detune", 0.8, 1.1, &opt_detune, err, ERRLEN))
+				return bad(err);
 		} else if ((v = optval(argc, argv, &i, "--drift"))) {
 			if (hav_cli_double(v, "--drift", 0.0, 0.3, &drift, err, ERRLEN))
 				return bad(err);
@@ -1520,6 +1531,9 @@ static int cmd_score(int argc, char **argv)
 		} else if ((v = optval(argc, argv, &i, "--seed"))) {
 			if (hav_cli_long(v, "--seed", 0, 0x7fffffffL, &seed, err, ERRLEN))
 				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--detune"))) {
+			if (hav_cli_double(v, "--detune", 0.8, 1.1, &opt_detune, err, ERRLEN))
+				return bad(err);
 		} else if ((v = optval(argc, argv, &i, "--duration-scale"))) {
 			if (hav_cli_double(v, "--duration-scale", 0.1, 10.0, &dscale, err, ERRLEN))
 				return bad(err);
@@ -1558,6 +1572,7 @@ static int cmd_score(int argc, char **argv)
 		hav_json_num(&j, "fs_hz", fs);
 		hav_json_num(&j, "perturb", perturb);
 		hav_json_num(&j, "duration_scale", dscale);
+		hav_json_num(&j, "detune", opt_detune);
 		if (seed >= 0)
 			hav_json_int(&j, "seed", seed);
 		hav_json_obj(&j, "scenarios");

@@ -83,10 +83,11 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->trim_gain = 0.15;
 	p->trim_max = 0.1;
 	p->trim_band = 0.01;
+	p->detune = 1.0;
 	p->learn_gain = 0.05;
 	p->learn_global = 0.3;
 	p->learn_width_pa = 0.15 * p->actuator.knee;
-	p->learn_steady = 0.01;
+	p->learn_steady = 0.03;
 	p->predict_max_s = 0.35;
 	p->slope_max_hz_s = 6.0;
 	p->rate_pa_s = 5000.0;
@@ -144,6 +145,7 @@ int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
 		{ "trim_gain", p->trim_gain, 0.0, 1.0 },
 		{ "trim_max", p->trim_max, 0.0, 0.3 },
 		{ "trim_band", p->trim_band, 0.0, 1.0 },
+		{ "detune", p->detune, 0.8, 1.1 },
 		{ "learn_gain", p->learn_gain, 0.0, 1.0 },
 		{ "learn_global", p->learn_global, 0.0, 1.0 },
 		{ "learn_width_pa", p->learn_width_pa, 1e-6, 1e6 },
@@ -391,7 +393,7 @@ static int hist_at(const hav_tuner *t, double t_ref, double span, double *p_out)
 	}
 	if (!seen || !oldest_ok)
 		return 0;
-	return lmax - lmin <= t->p.learn_steady && log(fmx / fmn) <= 3.0 * t->p.learn_steady;
+	return lmax - lmin <= t->p.learn_steady && log(fmx / fmn) <= 2.0 * t->p.learn_steady;
 }
 
 static void learn(hav_tuner *t, double pa, double lf_meas)
@@ -505,9 +507,9 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 	if (fv && fin(t->lvl)) {
 		double h = fmin(age + a->tau, p->predict_max_s);
 		f_pred = clampd(t->lvl + t->slope * h, 0.85 * in->f_op_hz, 1.15 * in->f_op_hz);
-		lf_target = log(f_pred) + t->trim;
+		lf_target = log(f_pred * p->detune) + t->trim;
 		p_ff = invert(t, lf_target);
-		p_now = invert(t, log(in->f_op_hz) + t->trim);
+		p_now = invert(t, log(in->f_op_hz * p->detune) + t->trim);
 	}
 	if (tv)
 		t->coh_s += (in->t_coh - t->coh_s) * -expm1(-dt / 0.1);
@@ -586,7 +588,7 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 		double fi = f_i_from_t(t, in->t_f_hz, in->t_re + I * in->t_im);
 		if (fin(fi) && fi > 0.5 * exp(t->nom_l[HAV_TUNER_MAP_NODES - 1]) &&
 		    fi < 2.0 * exp(t->nom_l[0])) {
-			double e = log(fi / in->t_f_hz);
+			double e = log(fi / (in->t_f_hz * p->detune));
 			t->last_e = e;
 			double p_then = NAN;
 			/* pair the estimate with the pressure it was made at; while the pressure or
@@ -594,7 +596,7 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 			 * switch-on, a step) neither the map nor the trim may use it */
 			int steady = hist_at(t, t->t_s - delay, 0.12, &p_then) &&
 				     fabs(map_l_at(t, t->p_eff) - map_l_at(t, t->p_cmd)) <=
-					     p->learn_steady;
+					     p->learn_steady / 3.0;
 			if (steady && p_then <= t->p_top)
 				learn(t, p_then, log(fi));
 			/* anti-windup: no integration into a saturated pressure */

@@ -34,6 +34,11 @@
  * f_I is about -65 deg rather than -90 deg and depends on beta and the hand, so e = cos(angle T)
  * alone would leave a bias of several percent; the normalised error used here is
  *     e = ln(f_I,meas / f_op)   (0 on tune, > 0 when the absorber is too stiff).
+ * Target. By default the isolation frequency is put on f_op (detune = 1: the issue's
+ * definition and the oracle of `havsim score`). With the thesis's structural loss factor
+ * beta ~0.2 the least |T(f_op)| is not there but near f_I = 0.89 f_op (|T| keeps falling
+ * above f_I while the denominator grows; on the scenarios' plant 1.7 dB lower), so detune < 1
+ * trades the definition for a quieter handle; `havsim score --detune X` measures it.
  * Each coherent, settled measurement is paired with the effective pressure at the time the
  * estimate refers to (input t_delay_s; a short history of the modelled effective pressure)
  * and pulls the map towards (P, f_I,meas) with a Gaussian kernel in P plus a global share, so a
@@ -115,6 +120,9 @@ typedef struct hav_tuner_params {
 	double coh_hyst;         /**< gamma^2 must reach coh_min + coh_hyst to resume, 0..0.2 (0.05) */
 	double trim_gain;        /**< phase-trim integrator gain, 1/s, 0..1 (0.15) */
 	double trim_max;         /**< |trim| bound, log-frequency, 0..0.3 (0.1) */
+	double detune;           /**< target f_I / f_op, 0.8..1.1 (1: the isolation frequency on
+				  *   f_op, the issue's definition; with the thesis's beta ~0.2
+				  *   the least |T(f_op)| lies near f_I = 0.89 f_op, see tuner.h) */
 	double trim_band;        /**< the trim integrates only errors |e| below this (larger ones
 				  *   are the map's to learn), log-frequency, 0..1 (0.01) */
 	double learn_gain;       /**< map update per measurement, fraction of the error, 0..1 (0.05) */

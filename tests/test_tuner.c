@@ -318,6 +318,29 @@ Test(tuner, learns_from_wrong_nominal)
 	learn_case(0.85, 1.15, 0.9);
 }
 
+/* detune: the learned loop puts the true f_I on detune x f_op instead */
+Test(tuner, detune)
+{
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	p.detune = 0.92;
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert_not_null(t);
+	truth tr;
+	truth_init(&tr, 1.15, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 34.0, 0.95, 8.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	HAV_CHECK_REL(truth_fi(&tr, tr.p_eff), 0.92 * 34.0, 0.006);
+	HAV_CHECK_REL(sp.target_f_i_hz, 0.92 * 34.0, 0.01);
+	p.detune = 0.5;
+	cr_assert_eq(hav_tuner_params_check(&p, NULL, 0), -EINVAL);
+	hav_tuner_destroy(t);
+}
+
 /* No limit cycle: converged on a noiseless plant, the command stops moving. */
 Test(tuner, no_limit_cycle)
 {
