@@ -68,6 +68,23 @@
  * [p_min, p_max] whatever the inputs (non-finite or contradictory inputs count as invalid).
  */
 
+/*
+ * Use (havd's RT thread, havsim's closed loop; one call per block, e.g. 10 ms):
+ *   create: hav_tuner_params_default(&p, &nominal_plant, &nominal_actuator) (the config's or
+ *           the scenario's nominal twin), hav_tuner_create(&p); then hav_tuner_state_load()
+ *           of the persisted blob (-ESTALE: made for another absorber; start nominal).
+ *   block:  feed the block to the tracker (body working axis) and, with the tracker's last
+ *           f_op (NaN while invalid) set by hav_xfer_set_frequency, to the xfer estimator
+ *           (body and handle working axes); fill hav_tuner_input from hav_tracker_last
+ *           (f_age_s = stream time - t_center_s), hav_xfer_get(x, 1, ...) and
+ *           hav_xfer_delay_s, the pressure sensor (or NaN) and the fault flags; call
+ *           hav_tuner_execute; command out.pressure_pa; when out.restart_estimate, call
+ *           hav_xfer_reset (the frequency is set again at the next block).
+ *   commands (main thread -> RT thread through the command ring): hav_tuner_override.
+ *   persistence (main thread, e.g. once a minute and at exit, from a copy made on the RT
+ *           thread with hav_tuner_state_save into a preallocated buffer): write the blob.
+ */
+
 /** Pressure nodes of the learned map. */
 #define HAV_TUNER_MAP_NODES 24
 /** Entries of the effective-pressure history (at the call rate; 0.64 s at 100 calls/s). */
