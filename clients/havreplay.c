@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: MIT
 // havreplay: run the havd measurement pipeline over a recording and report ISO 5349-1 exposure.
+#include <ctype.h>
 #include <errno.h>
 #include <getopt.h>
+#include <signal.h>
+#include <time.h>
+#include <unistd.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -9,6 +13,7 @@
 
 #include "cli.h"
 #include "exposure.h"
+#include "hav_producer.h"
 #include "json.h"
 #include "pipeline.h"
 #include "plot.h"
@@ -22,6 +27,7 @@
 static void usage(FILE *f)
 {
 	fputs("usage: havreplay [options] FILE\n"
+	      "       havreplay --to-daemon[=SOCKET] [--device-id ID] [--speed X] [--loop] FILE\n"
 	      "Replay a recording through the havd pipeline and report the ISO 5349-1 exposure.\n"
 	      "FILE: CSV with a header row (t,x,y,z,body_x,body_y,body_z; any subset of axes) or\n"
 	      "any format libsndfile reads (3 channels = x,y,z; 6 = x,y,z,body_x,body_y,body_z).\n"
@@ -39,6 +45,13 @@ static void usage(FILE *f)
 	      "  --wisdom FILE        FFTW wisdom file (read, planned with FFTW_MEASURE, saved)\n"
 	      "  --plot OUT.svg|png   draw the bands, a_hv over time against EAV/ELV, the f_op track\n"
 	      "  --json               print one JSON object instead of the summary\n"
+	      "  --to-daemon[=SOCKET] stream the recording into havd through shared memory instead\n"
+	      "                       (SOCKET default $HAV_RUNTIME_DIR/producer.sock); havd then\n"
+	      "                       publishes the exposure this report would show\n"
+	      "  --device-id ID       device to stream as (default: the file name)\n"
+	      "  --speed X            pace: X times the recorded rate (default 1; 0 = as fast as\n"
+	      "                       havd takes it)\n"
+	      "  --loop               start again at the end, until interrupted (demos)\n"
 	      "  -h, --help           this help\n"
 	      "Exit: 0 ok, 2 bad usage or bad input (one line on stderr), 1 other failure.\n",
 	      f);
@@ -332,6 +345,168 @@ static void print_summary(const struct report *r)
 	}
 }
 
+static volatile sig_atomic_t stop_flag;
+
+static void on_signal(int sig)
+{
+	(void)sig;
+	stop_flag = 1;
+}
+
+static double now_s(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void sleep_s(double s)
+{
+	if (s <= 0)
+		return;
+	struct timespec ts = { (time_t)s, (long)((s - (double)(time_t)s) * 1e9) };
+	nanosleep(&ts, NULL);
+}
+
+/* Default device id: the file's base name without extension, in [A-Za-z0-9._-]. */
+static void device_from_path(const char *path, char *out, size_t n)
+{
+	const char *b = strrchr(path, '/');
+	size_t k = 0;
+	b = b ? b + 1 : path;
+	for (; *b && *b != '.' && k + 1 < n && k < 63; b++)
+		out[k++] = isalnum((unsigned char)*b) || *b == '-' || *b == '_' ? *b : '_';
+	if (!k)
+		out[k++] = 'r';
+	out[k] = 0;
+}
+
+struct stream_opts {
+	const char *socket;   /* NULL: the environment's */
+	const char *device;
+	double speed;         /* 0: unpaced */
+	int loop, json;
+	double range;
+	const hav_recording_opts *ro;
+};
+
+/* --to-daemon: the reference producer. Paced writes of 10 ms chunks; never more than 1 s of
+ * frames pending in the ring, so that the ring (2 s) never drops; one progress line a second
+ * on stderr. Exit status as main's. */
+static int stream_to_daemon(const char *path, const struct stream_opts *so)
+{
+	char err[512], dev[64];
+	hav_recording *rec = hav_recording_open(path, so->ro, err, sizeof err);
+	if (!rec) {
+		fprintf(stderr, "havreplay: %s\n", err);
+		return HAV_EXIT_USAGE;
+	}
+	const hav_recording_info *in = hav_recording_info_get(rec);
+	const double fs = in->fs_hz;
+	size_t chunk = (size_t)ceil(0.01 * fs);
+	float *frames = malloc(sizeof(float) * HAV_CH_COUNT * chunk);
+	hav_producer_config c;
+	hav_producer *p = NULL;
+	int rc = HAV_EXIT_FAIL, tty = isatty(2);
+	long long sent = 0, total = 0;
+	double t0, next_progress;
+	unsigned passes = 0;
+
+	if (!frames) {
+		fprintf(stderr, "havreplay: out of memory\n");
+		goto out;
+	}
+	if (so->device)
+		snprintf(dev, sizeof dev, "%s", so->device);
+	else
+		device_from_path(path, dev, sizeof dev);
+	hav_producer_config_default(&c, dev, fs);
+	c.socket_path = so->socket;
+	c.range = so->range;
+	c.present = 0;
+	for (int k = 0; k < HAV_CH_COUNT; k++)
+		if (in->present[k])
+			c.present |= 1u << k;
+	p = hav_producer_attach(&c, err, sizeof err);
+	if (!p) {
+		fprintf(stderr, "havreplay: %s\n", err);
+		rc = errno == EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+		goto out;
+	}
+	signal(SIGINT, on_signal);
+	signal(SIGTERM, on_signal);
+	t0 = now_s();
+	next_progress = t0 + 1.0;
+	while (!stop_flag) {
+		ssize_t n = hav_recording_read(rec, frames, chunk, err, sizeof err);
+		if (n < 0) {
+			fprintf(stderr, "%shavreplay: %s\n", tty ? "\n" : "", err);
+			rc = HAV_EXIT_USAGE;
+			goto out;
+		}
+		if (n == 0) {
+			passes++;
+			if (!so->loop || total == 0)
+				break;
+			hav_recording_close(rec);
+			if (!(rec = hav_recording_open(path, so->ro, err, sizeof err))) {
+				fprintf(stderr, "havreplay: %s\n", err);
+				rc = HAV_EXIT_USAGE;
+				goto out;
+			}
+			continue;
+		}
+		total += n;
+		if (so->speed > 0)
+			sleep_s(t0 + (double)sent / (fs * so->speed) - now_s());
+		while (hav_producer_pending(p) > (uint64_t)fs && !stop_flag)
+			sleep_s(0.001);
+		ssize_t w = hav_producer_write(p, frames, NULL, (size_t)n, 0);
+		if (w == -EPIPE) {
+			fprintf(stderr, "%shavreplay: havd went away after %.3f s of %s\n",
+				tty ? "\n" : "", (double)sent / fs, path);
+			goto out;
+		}
+		if (w < 0) {
+			fprintf(stderr, "havreplay: write: %s\n", strerror((int)-w));
+			goto out;
+		}
+		sent += n;
+		double t = now_s();
+		if (t >= next_progress) {
+			char of[48] = "";
+			if (in->frames > 0 && !so->loop)
+				snprintf(of, sizeof of, " of %.1f s", (double)in->frames / fs);
+			fprintf(stderr, "%shavreplay: %s -> %s: %.1f s%s sent, %.2fx real time, "
+				"%llu dropped%s", tty ? "\r" : "", path, dev, (double)sent / fs, of,
+				(double)sent / fs / (t - t0),
+				(unsigned long long)hav_producer_dropped(p), tty ? "   " : "\n");
+			next_progress = t + 1.0;
+		}
+	}
+	int d = hav_producer_drain(p, 10.0);
+	double el = now_s() - t0;
+	unsigned long long dropped = (unsigned long long)hav_producer_dropped(p);
+	if (tty)
+		fputc('\n', stderr);
+	if (so->json)
+		printf("{\"file\":\"%s\",\"device_id\":\"%s\",\"fs_hz\":%.9g,\"frames\":%lld,"
+		       "\"sent_s\":%.9g,\"elapsed_s\":%.6g,\"dropped\":%llu,\"drained\":%s}\n",
+		       path, dev, fs, sent, (double)sent / fs, el, dropped, d == 0 ? "true" : "false");
+	else
+		printf("havreplay: streamed %s to havd as %s: %lld frames (%.3f s) in %.2f s, "
+		       "%llu dropped%s\n", path, dev, sent, (double)sent / fs, el, dropped,
+		       d == 0 ? "" : ", not all consumed");
+	rc = d == 0 || d == -ETIMEDOUT ? HAV_EXIT_OK : HAV_EXIT_FAIL;
+	if (d == -EPIPE)
+		fprintf(stderr, "havreplay: havd went away before consuming everything\n");
+out:
+	hav_producer_detach(p);
+	free(frames);
+	hav_recording_close(rec);
+	return rc;
+}
+
 int main(int argc, char **argv)
 {
 	static const struct option opts[] = {
@@ -346,6 +521,10 @@ int main(int argc, char **argv)
 		{ "track", no_argument, NULL, 'T' },
 		{ "wisdom", required_argument, NULL, 'W' },
 		{ "plot", required_argument, NULL, 'P' },
+		{ "to-daemon", optional_argument, NULL, 'D' },
+		{ "device-id", required_argument, NULL, 'I' },
+		{ "speed", required_argument, NULL, 'X' },
+		{ "loop", no_argument, NULL, 'L' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
@@ -353,6 +532,8 @@ int main(int argc, char **argv)
 	double range = 0, exposure_s = -1, span_s = 0.1;
 	int json = 0, bands = 0, track = 0, opt;
 	const char *wisdom = NULL, *plot = NULL;
+	struct stream_opts so = { .speed = 1.0 };
+	int to_daemon = 0;
 	char err[512];
 	struct report rep;
 	hav_recording *rec = NULL;
@@ -376,6 +557,10 @@ int main(int argc, char **argv)
 		case 'T': track = 1; break;
 		case 'W': wisdom = optarg; break;
 		case 'P': plot = optarg; bad = hav_plot_check_path(optarg, err, sizeof err); break;
+		case 'D': to_daemon = 1; so.socket = optarg; break;
+		case 'I': so.device = optarg; break;
+		case 'X': bad = hav_cli_double(optarg, "--speed", 0, 1e4, &so.speed, err, sizeof err); break;
+		case 'L': so.loop = 1; break;
 		case 'h': usage(stdout); return HAV_EXIT_OK;
 		default: usage(stderr); return HAV_EXIT_USAGE;
 		}
@@ -389,6 +574,16 @@ int main(int argc, char **argv)
 		return HAV_EXIT_USAGE;
 	}
 	rep.path = argv[optind];
+	if (to_daemon) {
+		so.json = json;
+		so.range = range;
+		so.ro = &ro;
+		return stream_to_daemon(rep.path, &so);
+	}
+	if (so.loop || so.device) {
+		fprintf(stderr, "havreplay: --%s needs --to-daemon\n", so.loop ? "loop" : "device-id");
+		return HAV_EXIT_USAGE;
+	}
 	rec = hav_recording_open(rep.path, &ro, err, sizeof err);
 	if (!rec) {
 		fprintf(stderr, "havreplay: %s\n", err);

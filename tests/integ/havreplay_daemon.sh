@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havreplay --to-daemon, the reference producer: a twin recording streamed into a real havd
+# (shared memory) gives, over loopback DDS, the dose the offline report of the same file gives
+# (within 0.5 %); no frame dropped; pacing holds; --loop repeats; errors exit 1 or 2.
+. "$(dirname "$0")/havd_common.bash"
+R="$HAV_BIN/havreplay"
+
+"$HAV_BIN/havsim" run --scenario steady --seed 4 --duration 8 --out "$T/rec.wav" > /dev/null
+offline=$("$R" --json "$T/rec.wav") || fail "offline replay failed"
+start_havd
+out=$("$R" --to-daemon --device-id rig-3 --speed 4 --json "$T/rec.wav" 2> "$T/progress") ||
+	fail "stream failed: $out $(cat "$T/progress")"
+echo "stream: $out"
+[ "$(jget "$out" 'o["dropped"]')" = 0 ] || fail "frames dropped"
+[ "$(jget "$out" 'o["frames"]')" = 80000 ] || fail "not every frame sent"
+el=$(jget "$out" 'o["elapsed_s"]')
+close_to "$el" 2.0 0.25 || fail "speed 4 took $el s for 8 s of recording (expected ~2 s)"
+grep -q "rig-3: .* s of 8.0 s sent, .*x real time, 0 dropped" "$T/progress" || fail "no progress line: $(cat "$T/progress")"
+live=$("$HAV_BIN/havctl" echo exposure --device rig-3 --json --count 1 --timeout 5) ||
+	fail "no exposure sample"
+echo "havd:    $live"
+echo "offline: $offline"
+for k in ahv a8 points; do
+	close_to "$(jget "$live" "o['$k']")" "$(jget "$offline" "o['$k']")" 0.005 ||
+		fail "$k differs by more than 0.5 %"
+done
+for ax in x y z; do
+	close_to "$(jget "$live" "o['ahw']['$ax']")" "$(jget "$offline" "o['ahw']['$ax']")" 0.005 ||
+		fail "ahw.$ax differs by more than 0.5 %"
+done
+close_to "$(jget "$live" 'o["exposure_time_s"]')" 8.0 0.001 || fail "exposure_time_s"
+
+# --loop keeps streaming past the end until interrupted, then drains and exits 0
+"$R" --to-daemon --device-id loop-1 --speed 0 --loop "$T/rec.wav" > "$T/loop.out" 2>/dev/null &
+LP=$!
+sleep 2
+kill -INT "$LP"
+wait "$LP" || fail "--loop exited $?"
+frames=$(sed -n 's/.*: \([0-9]*\) frames.*/\1/p' "$T/loop.out")
+[ "${frames:-0}" -gt 80000 ] || fail "--loop sent ${frames:-0} frames, not more than one pass: $(cat "$T/loop.out")"
+stop_havd
+
+# errors: no havd -> 1; bad options -> 2
+set +e
+"$R" --to-daemon --device-id x "$T/rec.wav" > /dev/null 2> "$T/err"; rc=$?
+set -e
+[ "$rc" = 1 ] && grep -q "is havd running" "$T/err" || fail "no havd: exit $rc, $(cat "$T/err")"
+set +e
+"$R" --to-daemon --device-id 'bad id!' "$T/rec.wav" > /dev/null 2>&1; rc1=$?
+"$R" --to-daemon --speed -1 "$T/rec.wav" > /dev/null 2>&1; rc2=$?
+"$R" --loop "$T/rec.wav" > /dev/null 2>&1; rc3=$?
+set -e
+[ "$rc1$rc2$rc3" = 222 ] || fail "bad options: exits $rc1 $rc2 $rc3 (expected 2 2 2)"
+echo ok
