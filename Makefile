@@ -74,16 +74,17 @@ $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(LIBCLI) $(LIBDSP)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
-# A demo recording made by the project's own twin (havsim), not downloaded.
+# `make demo`: a recording made by the project's own twin (havsim), replayed offline.
 DEMO := $(BUILD)/demo/drill-demo.wav
-demo: $(DEMO)
 $(DEMO): $(BUILD)/bin/havsim scenarios/demo.ini
 	@mkdir -p $(@D)
 	$(BUILD)/bin/havsim run --scenario scenarios/demo.ini --seed 7 --out $@
-
-run: deps
+demo: deps
 	@$(MAKE) --no-print-directory all $(DEMO)
-	$(BUILD)/bin/havreplay --range 2000 --exposure-time 2.5h $(DEMO)
+	$(BUILD)/bin/havreplay --range 2000 --exposure-time 2.5h --track $(DEMO)
+
+# `make run`: havd on its simulation with the live view (see run-havd below).
+run: run-havd
 
 check: deps
 	@$(MAKE) --no-print-directory all
