@@ -91,7 +91,7 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->predict_max_s = 0.35;
 	p->slope_max_hz_s = 6.0;
 	p->rate_pa_s = 5000.0;
-	p->deadband_pa = 1.0;
+	p->deadband_pa = 2.0;
 	p->band_slow_hz = 0.15;
 	p->band_fast_hz = 0.6;
 	p->maneuver = 0.025;

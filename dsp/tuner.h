@@ -151,7 +151,7 @@ typedef struct hav_tuner_params {
 	double predict_max_s;    /**< longest forward prediction of f_op, s, 0..1 (0.35) */
 	double slope_max_hz_s;   /**< bound of the f_op slope used for prediction, Hz/s, >= 0 (6) */
 	double rate_pa_s;        /**< command slew limit in TRACKING/HOLD, Pa/s, > 0 (5000) */
-	double deadband_pa;      /**< command changes smaller than this are not made, Pa, >= 0 (1) */
+	double deadband_pa;      /**< command changes smaller than this are not made, Pa, >= 0 (2) */
 	double band_slow_hz;     /**< band of the f_op filter at steady state, Hz, 0.001..10 (0.15) */
 	double band_fast_hz;     /**< band while f_op manoeuvres, Hz, band_slow_hz..10 (0.6) */
 	double maneuver;         /**< mean relative innovation that selects the fast band, 0..0.5
