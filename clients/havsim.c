@@ -117,7 +117,7 @@ static const char *usage_score =
 	"                         penalty_db_p95, settle_3db_s, settle_1db_s, ahw,\n"
 	"                         valve_actions_per_min, ripple_pa, t_pass_max_db, ...}}}}\n"
 	"  --scenarios LIST       a comma-separated subset [all]\n"
-	"  --fs HZ                sample rate [5000]\n"
+	"  --fs HZ                sample rate [10000; the whole score takes ~4 s on one core]\n"
 	"  --perturb X            true-vs-nominal spread of the twin (seeded) [0.2]\n"
 	"  --seed N               seed of the drill, the twin and the perturbation [each\n"
 	"                         scenario's own]\n"
@@ -1512,7 +1512,7 @@ static int score_one(const char *argv0, int si, enum tuner tuner, double fs, dou
 
 static int cmd_score(int argc, char **argv)
 {
-	double fs = 5000.0, perturb = 0.2, dscale = 1.0;
+	double fs = 10000.0, perturb = 0.2, dscale = 1.0;
 	long seed = -1;
 	const char *only = NULL;
 	int json = 0;
