@@ -168,6 +168,7 @@ install-havd: $(HAVD)
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system \
 		$(DESTDIR)$(PREFIX)/lib/sysusers.d $(DESTDIR)$(PREFIX)/share/havtune
 	install -m 0755 $(HAVD) $(DESTDIR)$(PREFIX)/bin/
-	install -m 0644 systemd/havd.service $(DESTDIR)$(PREFIX)/lib/systemd/system/havd.service
+	sed 's|/usr/local/bin/|$(PREFIX)/bin/|g' systemd/havd.service > $(DESTDIR)$(PREFIX)/lib/systemd/system/havd.service
+	chmod 0644 $(DESTDIR)$(PREFIX)/lib/systemd/system/havd.service
 	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(PREFIX)/lib/sysusers.d/havd.conf
 	install -m 0644 systemd/havd.conf $(DESTDIR)$(PREFIX)/share/havtune/havd.conf.example
