@@ -74,6 +74,7 @@ if "startup" in S:
          "<= 0 dB (oracle %.2f dB)" % S["startup"]["oracle"]["t_pass_max_db"])
 locks = sum(A(s, "octave_locks") for s in S)
 need("no octave locks (blocks, all scenarios)", locks, locks == 0, "0")
+gross = sum(A(s, "f_op_gross_errors") for s in S)
 need("steady: pressure ripple", A("steady", "ripple_pa"), A("steady", "ripple_pa") < 5.0, "< 5 Pa")
 print()
 print("%-46s %10s  %-34s %s" % ("target (adaptive tuner)", "measured", "required", ""))
@@ -82,6 +83,8 @@ for name, v, req, ok in targets:
     vs = "%10.3f" % v if isinstance(v, float) else "%10s" % v
     print("%-46s %s  %-34s %s" % (name, vs, req, "ok" if ok else "MISSED"))
     miss += not ok
+print("(information: %d blocks with the tracker's f_op off the truth by > 30 %%, none of them an "
+      "octave; e.g. the start-up ramp below the 20 Hz search range)" % gross)
 print("(frozen when gamma^2 < 0.8, and no actuation outside limits for garbage inputs: "
       "tests/test_tuner.c)")
 print("%d of %d targets met" % (len(targets) - miss, len(targets)))

@@ -140,7 +140,9 @@ static const char *usage_score =
 	"than 0.5 Pa; ripple_pa: r.m.s. of the command about the line fitted over the centred 1 s,\n"
 	"over the second half of each run; during the drill's start-up ramp and collaring (where it passes f_MT):\n"
 	"t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB), and pass_ahw_ratio,\n"
-	"the largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1).\n";
+	"the largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1).\n"
+	"adaptive only: octave_locks (blocks with its f_op at 2, 3, 1/2 or 1/3 x the truth),\n"
+	"f_op_gross_errors (off by > 30 %), hold_frac, off_frac (shares of running blocks).\n";
 
 static int bad(const char *msg)
 {
@@ -1026,7 +1028,8 @@ struct metrics {
 	double pen_mean, pen_p95, settle3, settle1, ahw, vapm, ripple;
 	double t_pass_max_db; /* max |T(f_op)| dB during the start-up ramp and collaring */
 	double pass_ratio;    /* max over 0.5 s windows there of Wh handle / Wh body r.m.s. */
-	long octave_locks;    /* blocks with the tuner's f_op off the truth by > 30 % */
+	long octave_locks;    /* blocks with the tuner's f_op on 2, 3, 1/2 or 1/3 x the truth */
+	long f_gross;         /* blocks with the tuner's f_op off the truth by > 30 % */
 	double hold_frac;     /* share of scored running blocks in HOLD */
 	double off_frac;      /* share of scored running blocks switched off (IDLE/OFF) */
 };
@@ -1066,8 +1069,14 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 				noff++;
 			if (b->pass && !(b->t_db <= m->t_pass_max_db))
 				m->t_pass_max_db = b->t_db;
-			if (isfinite(b->f_used) && fabs(log(b->f_used / b->f_true)) > log(1.3))
-				m->octave_locks++;
+			if (isfinite(b->f_used)) {
+				double lr = log(b->f_used / b->f_true);
+				if (fabs(lr) > log(1.3))
+					m->f_gross++;
+				for (int q = 2; q <= 3; q++)
+					if (fabs(fabs(lr) - log((double)q)) < log(1.1))
+						m->octave_locks++;
+			}
 		}
 		if (b->steady) {
 			/* ripple: deviation from the straight line fitted to the command over the
@@ -1149,6 +1158,7 @@ static void metrics_json(hav_json *j, const char *key, const struct metrics *m, 
 	hav_json_num(j, "pass_ahw_ratio", m->pass_ratio);
 	if (adaptive) {
 		hav_json_int(j, "octave_locks", m->octave_locks);
+		hav_json_int(j, "f_op_gross_errors", m->f_gross);
 		hav_json_num(j, "hold_frac", m->hold_frac);
 		hav_json_num(j, "off_frac", m->off_frac);
 	}
