@@ -95,9 +95,9 @@ static const char *usage_run =
 	"                         demo, or an INI file (see scenarios/)\n"
 	"  --out FILE             the recording\n"
 	"  --tuner T              off: no air pressure (f_I at its 0 Pa value); passive: the\n"
-	"                         fixed pressure of [run] pressure or --pressure, else the best\n"
-	"                         fixed pressure for the scenario's f_op on the true plant (with\n"
-	"                         perturb 0 the nominal map's); stiff: switch-off state;\n"
+	"                         fixed pressure of [run] pressure or --pressure, else the one the\n"
+	"                         nominal map gives for the scenario's f_op; stiff: switch-off\n"
+	"                         state;\n"
 	"                         adaptive: dsp/tuner closing the loop through the tracker and\n"
 	"                         the transmissibility estimator on the sensed signals, told only\n"
 	"                         the nominal parameters; oracle: knows the true plant, drift,\n"
@@ -873,6 +873,7 @@ struct blockrec {
 struct sim_result {
 	struct blockrec *b;
 	size_t n, cap;
+	hav_twin_state last; /* the twin at the end */
 	double wh_ss;   /* sum of squares of the Wh-weighted handle working axis (scored) */
 	double wh_n;
 };
@@ -1004,6 +1005,8 @@ static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tu
 		}
 		done += n;
 	}
+	if (res)
+		hav_twin_state_get(twin, &res->last);
 	rc = 0;
 done:
 	if (trace)
@@ -1177,8 +1180,8 @@ static int truth_make(const hav_scenario *s, struct truth *tr, double drift, dou
 	return 0;
 }
 
-/* The passive tuner's pressure: [run] pressure, or the best fixed pressure for the scenario's
- * f_op on the true plant (a passive absorber commissioned on this tool). */
+/* score's passive tuner: the best fixed pressure for the scenario's f_op on the true plant
+ * (a passive absorber commissioned on this very tool), or [run] pressure when given. */
 static double passive_pressure(const hav_scenario *s, const struct truth *tr)
 {
 	if (!isnan(s->pressure_pa))
@@ -1317,7 +1320,11 @@ static int cmd_run(int argc, char **argv)
 	struct truth tr;
 	if (truth_make(&s, &tr, drift, s.duration_s) != 0)
 		return bad("perturb: cannot perturb the scenario's twin");
-	double p_set = tuner == TUNER_PASSIVE ? passive_pressure(&s, &tr)
+	/* run's passive: [run] pressure / --pressure, else the nominal map's pressure for f_op
+	 * (as a passive absorber set from its data sheet; score uses the best fixed one) */
+	double p_set = tuner == TUNER_PASSIVE ? (!isnan(s.pressure_pa)
+						 ? s.pressure_pa
+						 : hav_scenario_pressure_for(&s, s.drill.f_op_hz))
 		       : tuner == TUNER_STIFF ? s.twin.actuator.off
 					      : 0.0;
 	int rc = HAV_EXIT_FAIL;
@@ -1356,14 +1363,7 @@ static int cmd_run(int argc, char **argv)
 		goto done;
 	}
 	size_t total = (size_t)llround(s.duration_s * s.fs_hz);
-	double fi_end = NAN, fmt_end = NAN;
-	{
-		/* the true plant's f_I and f_MT at the last commanded state */
-		double pe = res.n ? res.b[res.n - 1].cmd : p_set;
-		double r = hav_actuator_ratio(&tr.tp.actuator, pe) * drift_at(&tr, s.duration_s);
-		fi_end = hav_plant_f_i_model(&tr.tp.plant, r);
-		fmt_end = hav_plant_f_mt_model(&tr.tp.plant, r);
-	}
+	double fi_end = res.last.f_i_hz, fmt_end = res.last.f_mt_hz;
 	double ev[1 + HAV_DRILL_MAX_STEPS] = { 0.0 };
 	int nev = 1;
 	for (int k = 0; k < s.drill.n_steps; k++)
@@ -1392,10 +1392,9 @@ static int cmd_run(int argc, char **argv)
 		metrics_json(&j, "score", &m, tuner == TUNER_ADAPTIVE);
 		hav_json_end(&j);
 	} else {
-		printf("%s: %s, tuner %s, %.1f s at %g Hz, pressure %.1f Pa (f_I %.2f Hz); track %s; "
-		       "|T| %+.2f dB mean vs oracle, a_hw %.3g m/s^2\n",
+		printf("%s: %s, tuner %s, %.1f s at %g Hz, pressure %.1f Pa (f_I %.2f Hz); track %s\n",
 		       out, s.name, tuner_s, (double)total / s.fs_hz, s.fs_hz,
-		       res.n ? res.b[res.n - 1].cmd : p_set, fi_end, fop_path, m.pen_mean, m.ahw);
+		       res.n ? res.last.command_pa : p_set, fi_end, fop_path);
 	}
 	rc = fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
 done:
