@@ -11,6 +11,7 @@
 #include "cli.h"
 #include "drill.h"
 #include "json.h"
+#include "plot.h"
 #include "plant.h"
 #include "recording.h"
 #include "scenario.h"
@@ -67,7 +68,8 @@ static const char *usage_sweep =
 	"  --f-min HZ      first frequency [5]\n"
 	"  --f-max HZ      last frequency [100]\n"
 	"  --step HZ       frequency step [0.5]\n"
-	"  --amplitude M   base displacement amplitude for the modelled damping [0.0005]\n";
+	"  --amplitude M   base displacement amplitude for the modelled damping [0.0005]\n"
+	"  --plot OUT.svg|png  draw |T| and its phase with f_I and f_MT marked\n";
 
 static const char *usage_design =
 	"havsim design: propose port diameter, port length, housing diameter and fluid whose\n"
@@ -290,6 +292,7 @@ static int cmd_sweep(int argc, char **argv)
 	hav_plant_params_default(&p);
 	double pressure = 0.0, fmin = 5.0, fmax = 100.0, step = 0.5, amp = 0.5e-3;
 	int json = 0;
+	const char *plot = NULL;
 	char err[ERRLEN];
 	for (int i = 2; i < argc; i++) {
 		const char *v;
@@ -315,6 +318,10 @@ static int cmd_sweep(int argc, char **argv)
 		} else if ((v = optval(argc, argv, &i, "--amplitude"))) {
 			if (nonneg(v, "--amplitude", &amp, err))
 				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--plot"))) {
+			if (hav_plot_check_path(v, err, ERRLEN) < 0)
+				return bad(err);
+			plot = v;
 		} else {
 			snprintf(err, ERRLEN, "sweep: unknown option \"%s\" (see havsim sweep --help)",
 				 argv[i]);
@@ -344,6 +351,33 @@ static int cmd_sweep(int argc, char **argv)
 	hav_plant_coeffs cmin;
 	hav_plant_coeffs_at(&p, ratio, ftmin, amp, &cmin);
 	size_t n = (size_t)floor((fmax - fmin) / step + 1e-9) + 1;
+	double *fr = malloc(n * sizeof *fr), *mag = malloc(n * sizeof *mag);
+	double *ph = malloc(n * sizeof *ph);
+	int rc = HAV_EXIT_FAIL;
+	if (!fr || !mag || !ph) {
+		fprintf(stderr, "havsim: sweep: out of memory\n");
+		goto sweep_done;
+	}
+	for (size_t i = 0; i < n; i++) {
+		hav_plant_coeffs c;
+		fr[i] = fmin + step * (double)i;
+		hav_plant_coeffs_at(&p, ratio, fr[i], amp, &c);
+		double complex t = hav_plant_transmissibility(&c, fr[i]);
+		mag[i] = cabs(t);
+		ph[i] = carg(t) * 180.0 / M_PI;
+	}
+	if (plot) {
+		hav_plot_sweep ps = {
+			.title = "havsim sweep: transmissibility handle / drill", .f_hz = fr,
+			.mag = mag, .phase_deg = ph, .n = n, .f_i_hz = fi, .f_mt_hz = fmt,
+		};
+		int prc = hav_plot_sweep_page(plot, &ps, err, ERRLEN);
+		if (prc < 0) {
+			fprintf(stderr, "havsim: %s\n", err);
+			rc = prc == -EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+			goto sweep_done;
+		}
+	}
 	if (json) {
 		hav_json j;
 		hav_json_init(&j, stdout);
@@ -369,14 +403,10 @@ static int cmd_sweep(int argc, char **argv)
 		hav_json_num(&j, "amplitude_m", given ? NAN : amp);
 		hav_json_arr(&j, "points");
 		for (size_t i = 0; i < n; i++) {
-			double f = fmin + step * (double)i;
-			hav_plant_coeffs c;
-			hav_plant_coeffs_at(&p, ratio, f, amp, &c);
-			double complex t = hav_plant_transmissibility(&c, f);
 			hav_json_obj(&j, NULL);
-			hav_json_num(&j, "f_hz", f);
-			hav_json_num(&j, "mag", cabs(t));
-			hav_json_num(&j, "phase_deg", carg(t) * 180.0 / M_PI);
+			hav_json_num(&j, "f_hz", fr[i]);
+			hav_json_num(&j, "mag", mag[i]);
+			hav_json_num(&j, "phase_deg", ph[i]);
 			hav_json_end(&j);
 		}
 		hav_json_end(&j);
@@ -388,15 +418,15 @@ static int cmd_sweep(int argc, char **argv)
 		       "(Ceq1 %.4g, Ceq3 %.4g N*s/m at T_min)\n", fi, fmt, tmin, ftmin,
 		       given ? "given" : "modelled", cmin.c1, cmin.c3);
 		printf("%10s %10s %10s\n", "f_hz", "|T|", "phase_deg");
-		for (size_t i = 0; i < n; i++) {
-			double f = fmin + step * (double)i;
-			hav_plant_coeffs c;
-			hav_plant_coeffs_at(&p, ratio, f, amp, &c);
-			double complex t = hav_plant_transmissibility(&c, f);
-			printf("%10.3f %10.5f %10.3f\n", f, cabs(t), carg(t) * 180.0 / M_PI);
-		}
+		for (size_t i = 0; i < n; i++)
+			printf("%10.3f %10.5f %10.3f\n", fr[i], mag[i], ph[i]);
 	}
-	return fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
+	rc = fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
+sweep_done:
+	free(fr);
+	free(mag);
+	free(ph);
+	return rc;
 }
 
 /* ---- design ----------------------------------------------------------------------------- */
@@ -1194,7 +1224,38 @@ struct run_out {
 	FILE *fop;
 	float *frames;
 	const char *out;
+	/* --plot: the true plant's f_I and the pressure per block */
+	double *t, *f_i, *p, *f_op;
+	size_t n, cap;
+	int keep;
 };
+
+static int run_keep(struct run_out *ro, double t_s, double f_i, double p, double f_op)
+{
+	if (ro->n == ro->cap) {
+		size_t cap = ro->cap ? 2 * ro->cap : 4096;
+		double *a = realloc(ro->t, cap * sizeof *a);
+		if (a)
+			ro->t = a;
+		double *b = realloc(ro->f_i, cap * sizeof *b);
+		if (b)
+			ro->f_i = b;
+		double *c = realloc(ro->p, cap * sizeof *c);
+		if (c)
+			ro->p = c;
+		double *d = realloc(ro->f_op, cap * sizeof *d);
+		if (d)
+			ro->f_op = d;
+		if (!a || !b || !c || !d)
+			return -1;
+		ro->cap = cap;
+	}
+	ro->t[ro->n] = t_s;
+	ro->f_i[ro->n] = f_i;
+	ro->p[ro->n] = p;
+	ro->f_op[ro->n++] = f_op > 0 ? f_op : NAN;
+	return 0;
+}
 
 static int run_hook(void *u, const hav_twin_out *o, size_t n, double t_s, double f_smooth,
 		    double f_inst_mean, const hav_twin_state *st)
@@ -1208,6 +1269,10 @@ static int run_hook(void *u, const hav_twin_out *o, size_t n, double t_s, double
 	}
 	fprintf(ro->fop, "%.6f,%.6f,%.6f,%.3f,%.6f\n", t_s, f_smooth, f_inst_mean, st->pressure_pa,
 		st->f_i_hz);
+	if (ro->keep && run_keep(ro, t_s, st->f_i_hz, st->pressure_pa, f_smooth)) {
+		fprintf(stderr, "havsim: run: out of memory\n");
+		return -1;
+	}
 	return 0;
 }
 
@@ -1239,6 +1304,7 @@ static int cmd_run(int argc, char **argv)
 	double duration = NAN, fs = NAN, pressure = NAN, perturb = NAN, drift = 0.0;
 	long seed = -1;
 	int json = 0;
+	const char *plot = NULL;
 	char err[ERRLEN];
 	for (int i = 2; i < argc; i++) {
 		const char *v;
@@ -1276,6 +1342,10 @@ static int cmd_run(int argc, char **argv)
 		} else if ((v = optval(argc, argv, &i, "--drift"))) {
 			if (hav_cli_double(v, "--drift", 0.0, 0.3, &drift, err, ERRLEN))
 				return bad(err);
+		} else if ((v = optval(argc, argv, &i, "--plot"))) {
+			if (hav_plot_check_path(v, err, ERRLEN) < 0)
+				return bad(err);
+			plot = v;
 		} else {
 			snprintf(err, ERRLEN, "run: unknown option \"%s\" (see havsim run --help)",
 				 argv[i]);
@@ -1331,7 +1401,8 @@ static int cmd_run(int argc, char **argv)
 	char fop_path[1100];
 	snprintf(fop_path, sizeof fop_path, "%s.fop.csv", out);
 	size_t blk = (size_t)fmax(1.0, round(s.fs_hz * BLOCK_S));
-	struct run_out ro = { NULL, NULL, malloc(HAV_CH_COUNT * blk * sizeof(float)), out };
+	struct run_out ro = { .frames = malloc(HAV_CH_COUNT * blk * sizeof(float)), .out = out,
+			      .keep = plot != NULL };
 	struct sim_result res = { 0 };
 	if (!ro.frames) {
 		fprintf(stderr, "havsim: run: out of memory\n");
@@ -1371,6 +1442,36 @@ static int cmd_run(int argc, char **argv)
 			ev[nev++] = s.drill.steps[k].t_s;
 	struct metrics m;
 	metrics_compute(&res, ev, nev, &m);
+	if (plot) {
+		/* modes: the adaptive tuner's, else one mode named after the tuner */
+		static const char *mode_names[7];
+		int nmodes = 0;
+		for (int k = 0; k <= HAV_TUNER_MANUAL; k++)
+			mode_names[nmodes++] = hav_tuner_mode_name(k);
+		mode_names[nmodes++] = tuner_s;
+		int *mode = malloc((ro.n + 1) * sizeof *mode);
+		if (!mode) {
+			fprintf(stderr, "havsim: run: out of memory\n");
+			goto done;
+		}
+		for (size_t k = 0; k < ro.n; k++) {
+			size_t b = k < res.n ? k : res.n - 1;
+			mode[k] = res.n && res.b[b].mode >= 0 ? res.b[b].mode : nmodes - 1;
+		}
+		hav_plot_sweep ps = {
+			.title = out, .f_i_hz = NAN, .f_mt_hz = NAN,
+			.run_t_s = ro.t, .pressure_pa = ro.p, .mode = mode, .mode_names = mode_names,
+			.n_modes = (size_t)nmodes, .run_f_op_hz = ro.f_op, .run_f_i_hz = ro.f_i,
+			.n_run = ro.n,
+		};
+		int prc = hav_plot_sweep_page(plot, &ps, err, ERRLEN);
+		free(mode);
+		if (prc < 0) {
+			fprintf(stderr, "havsim: %s\n", err);
+			rc = prc == -EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+			goto done;
+		}
+	}
 	if (json) {
 		hav_json j;
 		hav_json_init(&j, stdout);
@@ -1403,6 +1504,10 @@ done:
 	if (ro.fop)
 		fclose(ro.fop);
 	free(ro.frames);
+	free(ro.t);
+	free(ro.f_i);
+	free(ro.p);
+	free(ro.f_op);
 	free(res.b);
 	return rc;
 }

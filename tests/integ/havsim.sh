@@ -143,5 +143,18 @@ grep -q "bad.ini:2: f_op:" "$tmp/stderr" && ok "scenario error names file:line: 
 # other failure: exit 1
 expect_rc 1 run --scenario steady --duration 1 --out /nonexistent-dir/x.wav
 
+# --plot: sweep to PNG, run to SVG; a bad name exits 2 before any work
+"$SIM" sweep --plot "$tmp/sweep.png" > /dev/null || fails=$((fails + 1))
+"$SIM" run --scenario startup --tuner adaptive --duration 6 --out "$tmp/su.wav" \
+	--plot "$tmp/run.svg" > /dev/null || fails=$((fails + 1))
+/usr/bin/python3 - "$tmp/sweep.png" "$tmp/run.svg" <<'PYEOF' || fails=$((fails + 1))
+import struct, sys, xml.dom.minidom
+b = open(sys.argv[1], "rb").read()
+assert b[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", b[16:24])[0] >= 800
+assert xml.dom.minidom.parse(sys.argv[2]).documentElement.tagName == "svg"
+PYEOF
+expect_rc 2 sweep --plot "$tmp/x.pdf"
+expect_rc 2 run --scenario steady --duration 1 --out "$tmp/y.wav" --plot "$tmp/y.gif"
+
 echo "havsim integration: $fails failure(s)"
 [ "$fails" -eq 0 ]
