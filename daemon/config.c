@@ -42,15 +42,33 @@ void hav_config_default(hav_config *c)
 	c->sim_f_op_hz = 35.0;
 	c->sim_twin = 1;
 	snprintf(c->mode, sizeof c->mode, "adaptive");
-	c->pressure_pa = 2.0e5;
+	c->pressure_pa = 400.0;
+	c->sim_perturb = 0.1;
+	c->sim_seed = 1;
+	c->detune = 1.0;
+	c->save_interval_s = 5.0;
 	c->status_interval_s = 1.0;
 	c->test_hooks = 0;
 }
 
+static const char *const hav_mode_names[] = {"off", "passive", "adaptive", "manual"};
+
+int hav_config_mode_parse(const char *mode)
+{
+	for (int i = 0; i < 4; i++)
+		if (mode && !strcmp(mode, hav_mode_names[i]))
+			return i;
+	return -1;
+}
+
+const char *hav_config_mode_name(int mode)
+{
+	return mode >= 0 && mode < 4 ? hav_mode_names[mode] : "?";
+}
+
 int hav_config_mode_ok(const char *mode)
 {
-	return !strcmp(mode, "off") || !strcmp(mode, "passive") || !strcmp(mode, "adaptive") ||
-	       !strcmp(mode, "manual");
+	return hav_config_mode_parse(mode) >= 0;
 }
 
 static int hav_num(const char *key, const char *v, double lo, double hi, double *out, char *err,
@@ -227,6 +245,27 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
 		snprintf(err, errlen, "model: \"%s\" is unknown (expected twin or builtin)", value);
 		return -EINVAL;
 	}
+	if (KEY("sim", "scenario"))
+		return hav_str(key, value, c->sim_scenario, sizeof c->sim_scenario, err, errlen);
+	if (KEY("sim", "perturb"))
+		return hav_num(key, value, 0.0, 0.5, &c->sim_perturb, err, errlen);
+	if (KEY("sim", "seed")) {
+		char *end;
+		errno = 0;
+		unsigned long long u = strtoull(value, &end, 10);
+		if (!*value || *end || errno || *value == '-') {
+			snprintf(err, errlen, "seed: \"%s\" is not an unsigned integer", value);
+			return -EINVAL;
+		}
+		c->sim_seed = u;
+		return 0;
+	}
+	if (KEY("absorber", "plant"))
+		return hav_str(key, value, c->plant, sizeof c->plant, err, errlen);
+	if (KEY("absorber", "detune"))
+		return hav_num(key, value, 0.8, 1.1, &c->detune, err, errlen);
+	if (KEY("absorber", "save_interval_s"))
+		return hav_num(key, value, 1.0, 3600.0, &c->save_interval_s, err, errlen);
 	if (KEY("sim", "f_op_hz"))
 		return hav_num(key, value, 5.0, 200.0, &c->sim_f_op_hz, err, errlen);
 	if (KEY("absorber", "mode")) {
@@ -311,4 +350,5 @@ void hav_config_apply_reloadable(hav_config *dst, const hav_config *src)
 	dst->sim_amplitude = src->sim_amplitude;
 	dst->sim_f_op_hz = src->sim_f_op_hz;
 	dst->status_interval_s = src->status_interval_s;
+	dst->save_interval_s = src->save_interval_s;
 }

@@ -37,9 +37,19 @@ typedef struct hav_config {
 	double sim_amplitude;    /**< R: simulated handle acceleration peak, m/s^2, 0..1000 */
 	double sim_f_op_hz;      /**< R: simulated percussion frequency, Hz, 5..200 (built-in) */
 	int sim_twin;            /**< 1: the digital twin (dsp/twin.h); 0: the built-in source */
+	char sim_scenario[256];  /**< scenario name or file of the twin (drill + nominal plant);
+				  *   "" = the built-in default (hav_scenario_default) */
+	double sim_perturb;      /**< spread of the twin's true parameters around the nominal
+				  *   ones the tuner is given, 0..0.5 */
+	unsigned long long sim_seed; /**< seed of that perturbation (which "true" absorber) */
 	/* [absorber] */
 	char mode[16];           /**< initial mode: off | passive | adaptive | manual */
-	double pressure_pa;      /**< initial manual pressure, Pa, 0..1e7 */
+	double pressure_pa;      /**< passive (and initial manual) pressure, Pa, 0..1e7 (the
+				  *   tuner clamps it to the actuator's limits) */
+	char plant[256];         /**< scenario name or file whose [plant]/[actuator] are the
+				  *   nominal absorber of stream devices; "" = the sim's */
+	double detune;           /**< tuner target f_I / f_op, 0.8..1.1 */
+	double save_interval_s;  /**< R: tuner state written at most this often, s, 1..3600 */
 	/* [status] */
 	double status_interval_s;/**< R: status publication interval, s, 0.1..10 */
 	/* [test] */
@@ -75,5 +85,14 @@ void hav_config_apply_reloadable(hav_config *dst, const hav_config *src);
 
 /** "off", "passive", "adaptive", "manual": 1 when mode is one of them. */
 int hav_config_mode_ok(const char *mode);
+
+/** Operator modes of the absorber (the names of hav_config_mode_ok, in that order). */
+enum hav_abs_mode { HAV_ABS_OFF = 0, HAV_ABS_PASSIVE = 1, HAV_ABS_ADAPTIVE = 2, HAV_ABS_MANUAL = 3 };
+
+/** The enum hav_abs_mode of a name, or -1. */
+int hav_config_mode_parse(const char *mode);
+
+/** Name of an enum hav_abs_mode ("?" when out of range). */
+const char *hav_config_mode_name(int mode);
 
 #endif

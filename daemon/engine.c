@@ -13,6 +13,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "config.h"
 #include "engine.h"
 
 static pthread_t hav_rt_thread;
@@ -107,7 +108,7 @@ hav_engine *hav_engine_create(double period_ms)
 }
 
 static int hav_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipeline_block *b,
-		    uint64_t t_last_ns, uint64_t now)
+		    uint64_t t_last_ns, uint64_t now, uint32_t kind)
 {
 	uint64_t head = atomic_load_explicit(&e->res_head, memory_order_relaxed);
 	uint64_t tail = atomic_load_explicit(&e->res_tail, memory_order_acquire);
@@ -122,13 +123,27 @@ static int hav_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipelin
 	r->slot = idx;
 	r->is_sim = (uint32_t)sl->is_sim;
 	r->gen = sl->gen;
-	r->b = *b;
+	r->kind = kind;
+	if (b)
+		r->b = *b;
+	else
+		memset(&r->b, 0, sizeof r->b);
+	r->has_tuner = sl->tuner != NULL;
+	if (sl->tuner) {
+		hav_tuner_stats ts;
+		r->abs_mode = sl->abs_mode;
+		r->sp = sl->tsp;
+		hav_tuner_stats_get(sl->tuner, &ts);
+		r->learned = ts.learned;
+		r->switch_ons = ts.switch_ons;
+		hav_tuner_state_save(sl->tuner, r->tstate, sizeof r->tstate);
+	}
 	hav_exposure_save(hav_pipeline_exposure(sl->pl), &r->st);
 	r->flags_seen = hav_pipeline_flags_seen(sl->pl);
 	r->t_last_ns = t_last_ns;
 	r->t_done_ns = now;
 	r->f_op_true_hz = sl->twin ? sl->f_op_true_hz : NAN;
-	r->f_op_hz = b->f_op_valid ? b->f_op_hz : NAN;
+	r->f_op_hz = b && b->f_op_valid ? b->f_op_hz : NAN;
 	r->n_bands = 0;
 	if (sl->bands_fresh) {
 		r->n_bands = sl->n_bands;
@@ -151,6 +166,76 @@ int hav_engine_pop(hav_engine *e, hav_result *out)
 	*out = e->res[tail & (HAV_RESULT_RING - 1)];
 	atomic_store_explicit(&e->res_tail, tail + 1, memory_order_release);
 	return 1;
+}
+
+/* The operator's mode onto the tuner's override (docs/daemon.md "Absorber modes"). */
+static void hav_apply_mode(hav_slot *sl)
+{
+	uint64_t seq = atomic_load_explicit(&sl->ovr_seq, memory_order_acquire);
+	int m;
+	double pa;
+
+	if (seq == sl->ovr_applied)
+		return;
+	sl->ovr_applied = seq;
+	m = atomic_load_explicit(&sl->ovr_mode, memory_order_relaxed);
+	pa = atomic_load_explicit(&sl->ovr_pa, memory_order_relaxed);
+	switch (m) {
+	case HAV_ABS_OFF:
+		hav_tuner_override(sl->tuner, HAV_TUNER_OVERRIDE_OFF, 0.0);
+		break;
+	case HAV_ABS_PASSIVE:
+	case HAV_ABS_MANUAL:
+		if (hav_tuner_override(sl->tuner, HAV_TUNER_OVERRIDE_PRESSURE, pa) < 0)
+			return; /* non-finite: keep what is in force */
+		break;
+	default:
+		m = HAV_ABS_ADAPTIVE;
+		hav_tuner_override(sl->tuner, HAV_TUNER_OVERRIDE_NONE, 0.0);
+	}
+	sl->abs_mode = m;
+}
+
+/* Sensor faults for the tuner: flags that make the span's samples untrustworthy (an underload
+ * is a stopped drill and the guard a settling filter: neither is a fault). */
+#define HAV_TUNE_FAULT_FLAGS \
+	(HAV_FLAG_NONFINITE | HAV_FLAG_OVERLOAD | HAV_FLAG_CLIPPING | HAV_FLAG_DC_SHIFT)
+
+/* One span through the tuner (dsp/tuner.h "Use"): the pipeline's tracker and transmissibility
+ * at f_op, the twin's effective pressure (its pressure sensor) or none for a stream. */
+static void hav_tune(hav_slot *sl, const hav_pipeline_block *b)
+{
+	hav_tuner_input in;
+
+	hav_apply_mode(sl);
+	if (b->n_track)
+		sl->t_center_s = b->track[b->n_track - 1].t_center_s;
+	memset(&in, 0, sizeof in);
+	in.dt_s = b->span_s;
+	in.f_op_hz = b->f_op_valid ? b->f_op_hz : NAN;
+	in.f_valid = b->f_op_valid;
+	in.f_age_s = b->t_end_s - sl->t_center_s;
+	in.t_f_hz = b->xfer.f_hz;
+	in.t_re = b->xfer.re;
+	in.t_im = b->xfer.im;
+	in.t_coh = b->xfer.coh;
+	in.t_valid = b->xfer.valid;
+	in.t_delay_s = sl->xfer_delay_s;
+	in.pressure_pa = NAN;
+	if (sl->twin) {
+		hav_twin_state ts;
+		hav_twin_state_get(hav_twin_source_twin(sl->twin), &ts);
+		in.pressure_pa = ts.pressure_pa;
+	}
+	in.faults = (b->flags & HAV_TUNE_FAULT_FLAGS) ? HAV_TUNER_FAULT_SENSOR : 0u;
+	hav_tuner_execute(sl->tuner, &in, &sl->tsp);
+	/* The pipeline's estimator cannot be restarted from here; its 1-s coherence average
+	 * forgets the stiff state by itself (HOLD until then). Counted for the status. */
+	if (sl->tsp.restart_estimate)
+		sl->restarts++;
+	/* closes the loop on the twin: takes effect from the next generated chunk */
+	if (sl->twin)
+		hav_twin_source_set_pressure(sl->twin, sl->tsp.pressure_pa);
 }
 
 /* Feed n frames of e->buf through a slot's pipeline and push the spans it completes. */
@@ -176,8 +261,11 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 	uint64_t now = nb ? hav_mono_ns() : 0;
 	int pushed = 0;
 
-	for (size_t k = 0; k < nb; k++)
-		pushed += hav_push(e, sl, idx, &e->blocks[k], t_last_ns, now);
+	for (size_t k = 0; k < nb; k++) {
+		if (sl->tuner)
+			hav_tune(sl, &e->blocks[k]);
+		pushed += hav_push(e, sl, idx, &e->blocks[k], t_last_ns, now, HAV_RESULT_SPAN);
+	}
 	atomic_fetch_add_explicit(&sl->frames, n, memory_order_relaxed);
 	return pushed;
 }
@@ -192,7 +280,7 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		/* Generate what is due by the clock, in chunks of the private buffer. */
 		uint64_t due = (uint64_t)((double)(now - sl->sim.t0_ns) * 1e-9 * sl->sim.fs_hz);
 		double pa = atomic_load_explicit(&sl->pressure_pa, memory_order_relaxed);
-		if (sl->twin && pa != sl->pressure_applied) {
+		if (sl->twin && !sl->tuner && pa != sl->pressure_applied) {
 			hav_twin_source_set_pressure(sl->twin, pa);
 			sl->pressure_applied = pa;
 		}
@@ -351,7 +439,11 @@ static void *hav_rt_main(void *arg)
 					pushed += hav_run_slot(e, sl, i, now);
 				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
 					pushed += hav_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
-							   hav_mono_ns());
+							   hav_mono_ns(), HAV_RESULT_SPAN);
+				/* the tuner's last state, for the state file */
+				if (sl->tuner)
+					pushed += hav_push(e, sl, i, NULL, sl->s.last_t_ns,
+							   hav_mono_ns(), HAV_RESULT_FINAL);
 				atomic_store_explicit(&sl->state, HAV_SLOT_DETACHED,
 						      memory_order_release);
 				continue;

@@ -11,6 +11,7 @@
 #include "ingest.h"
 #include "pipeline.h"
 #include "spectrum.h"
+#include "tuner.h"
 #include "twin.h"
 
 #define HAV_ENGINE_SLOTS   65        /**< 64 producers + the simulation */
@@ -51,6 +52,19 @@ typedef struct hav_slot {
 	double pressure_applied;  /**< RT private */
 	double f_op_true_hz;      /**< RT private: the twin's true operating frequency, Hz */
 	hav_pipeline *pl;
+	/* The adaptive tuner (made by main before the slot is READY; NULL: none). The RT thread
+	 * calls it once per span; the publisher passes the operator's mode and pressure through
+	 * the ovr_* atomics (values first, then ovr_seq with release). */
+	hav_tuner *tuner;
+	_Atomic int ovr_mode;         /**< publisher -> RT: enum hav_abs_mode */
+	_Atomic double ovr_pa;        /**< publisher -> RT: passive/manual pressure, Pa */
+	_Atomic uint64_t ovr_seq;     /**< publisher -> RT: bumped after each change */
+	uint64_t ovr_applied;         /**< RT private: ovr_seq last applied */
+	int abs_mode;                 /**< RT private: enum hav_abs_mode in force */
+	double xfer_delay_s;          /**< age of the pipeline's transmissibility estimate, s */
+	double t_center_s;            /**< RT private: stream time of the last tracker estimate */
+	hav_tuner_setpoint tsp;       /**< RT private: the tuner's last set-point */
+	uint64_t restarts;            /**< RT private: restart_estimate requests (not acted on) */
 	/* Spectrum, fed from the handle channels on period ticks only, one stream per tick, so
 	 * that its 3 x 32k-point FFTs never delay a span that has just completed. */
 	hav_spectrum *spec;       /**< made by main, or NULL */
@@ -65,6 +79,9 @@ typedef struct hav_slot {
 	_Atomic uint64_t bad;     /**< samples replaced by NaN */
 } hav_slot;
 
+/** HAV_RESULT_SPAN: a processed span; HAV_RESULT_FINAL: the tuner's state at detach (no span). */
+enum hav_result_kind { HAV_RESULT_SPAN = 0, HAV_RESULT_FINAL = 1 };
+
 /** What the RT thread hands the publisher per processed span. */
 typedef struct hav_result {
 	char device_id[64];
@@ -78,6 +95,13 @@ typedef struct hav_result {
 	uint64_t t_done_ns;       /**< CLOCK_MONOTONIC when the span was processed */
 	double f_op_true_hz;      /**< simulation only: the twin's true f_op, Hz (NaN otherwise) */
 	double f_op_hz;           /**< tracked operating frequency, Hz (NaN: not locked) */
+	uint32_t kind;            /**< enum hav_result_kind */
+	uint32_t has_tuner;       /**< the fields below are set */
+	int abs_mode;             /**< enum hav_abs_mode in force */
+	hav_tuner_setpoint sp;    /**< the tuner's set-point after this span */
+	uint64_t learned;         /**< measurements learned into the tuner's map */
+	uint64_t switch_ons;
+	unsigned char tstate[HAV_TUNER_STATE_SIZE]; /**< hav_tuner_state_save of now */
 	uint32_t n_bands;         /**< one-third-octave bands below (0: none this span) */
 	double band_fc[HAV_RESULT_BANDS];   /**< nominal centres, Hz */
 	double band_u[HAV_RESULT_BANDS];    /**< unweighted vector r.m.s. of the handle, m/s^2 */

@@ -22,6 +22,8 @@
 #include "journal.h"
 #include "log.h"
 #include "publish.h"
+#include "scenario.h"
+#include "tunerstate.h"
 
 #define HAV_SIM_SLOT (HAV_ENGINE_SLOTS - 1)
 
@@ -51,7 +53,32 @@ struct hav_daemon {
 	uint64_t rejected;
 	uint64_t gen;
 	char last_status[256];
+	const char *argv0;
+	hav_scenario sim_scn;    /* the twin's scenario: drill and nominal plant/actuator */
+	hav_scenario plant_scn;  /* nominal absorber of stream devices ([absorber] plant) */
 };
+
+/* A scenario by name or path ("" = the built-in default); 0 or -EINVAL with err set. */
+static int hav_load_scenario(const struct hav_daemon *d, const char *key, const char *name,
+			     hav_scenario *s, char *err, size_t errlen)
+{
+	char path[512], e2[400];
+
+	hav_scenario_default(s);
+	if (!*name)
+		return 0;
+	if (hav_scenario_resolve(name, d->argv0, path, sizeof path) < 0) {
+		snprintf(err, errlen, "%s: scenario \"%s\" not found (a file, or NAME.ini in "
+				      "$HAV_SCENARIO_DIR, ./scenarios or the installed scenarios)",
+			 key, name);
+		return -EINVAL;
+	}
+	if (hav_scenario_load(path, s, e2, sizeof e2) < 0) {
+		snprintf(err, errlen, "%s: %s", key, e2);
+		return -EINVAL;
+	}
+	return 0;
+}
 
 static uint64_t hav_now(void)
 {
@@ -70,7 +97,8 @@ static void hav_usage(FILE *f)
 		"  --config FILE      INI configuration (default: $HAV_CONFIG, else none)\n"
 		"  --sim              force the simulation of the daemon's own device\n"
 		"  --device-id ID     id of the daemon's own device ([A-Za-z0-9._-], <= 63)\n"
-		"  --state-dir DIR    dose journal directory (default $HAV_STATE_DIR, /var/lib/havd)\n"
+		"  --state-dir DIR    dose journal and tuner state directory (default\n"
+		"                     $HAV_STATE_DIR, /var/lib/havd)\n"
 		"  --runtime-dir DIR  producer socket directory (default $HAV_RUNTIME_DIR, /run/havd)\n"
 		"  --dds-domain N     DDS domain 0..232 (default: CycloneDDS's)\n"
 		"  --live             one line per device per second on stdout (make run)\n"
@@ -135,6 +163,15 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 	if (sim)
 		d->cfg.sim = HAV_SIM_FORCE;
 	d->cfg.live = live;
+	if (hav_load_scenario(d, "[sim] scenario", d->cfg.sim_scenario, &d->sim_scn, err,
+			      sizeof err) < 0 ||
+	    hav_load_scenario(d, "[absorber] plant",
+			      *d->cfg.plant ? d->cfg.plant : d->cfg.sim_scenario, &d->plant_scn, err,
+			      sizeof err) < 0) {
+		fprintf(stderr, "havd: %s%s%s\n", d->config_path ? d->config_path : "",
+			d->config_path ? ": " : "", err);
+		return -EINVAL;
+	}
 	return 0;
 }
 
@@ -157,9 +194,78 @@ static unsigned hav_producers(const struct hav_daemon *d)
 	return n;
 }
 
+/* The tuner of a slot from its nominal absorber, with the learned state of the device loaded
+ * when the file passes every check (otherwise ignored with a warning, never trusted). */
+static void hav_slot_tuner(struct hav_daemon *d, hav_slot *sl, const hav_twin_params *nominal,
+			   double fs, unsigned present)
+{
+	hav_tuner_params tp;
+	unsigned char blob[HAV_TUNER_STATE_SIZE];
+	char err[600];
+	size_t len = 0;
+	int rc;
+
+	sl->tuner = NULL;
+	if (!(present & HAV_MASK_BODY)) {
+		hav_notice("%s: no body channels: no transmissibility, no tuner", sl->device_id);
+		return;
+	}
+	hav_tuner_params_default(&tp, &nominal->plant, &nominal->actuator);
+	tp.detune = d->cfg.detune;
+	if (hav_tuner_params_check(&tp, err, sizeof err) < 0 || !(sl->tuner = hav_tuner_create(&tp))) {
+		hav_warn("%s: no tuner (%s)", sl->device_id, sl->tuner ? strerror(errno) : err);
+		return;
+	}
+	{
+		/* the pipeline's estimator has the default configuration: ask one for its delay */
+		hav_xfer_config xc;
+		hav_xfer_config_default(&xc, fs);
+		xc.stride = HAV_CH_COUNT;
+		hav_xfer *x = hav_xfer_create(&xc);
+		sl->xfer_delay_s = x ? hav_xfer_delay_s(x) : 0.25;
+		hav_xfer_destroy(x);
+	}
+	sl->t_center_s = 0.0;
+	sl->restarts = 0;
+	memset(&sl->tsp, 0, sizeof sl->tsp);
+	sl->tsp.pressure_pa = nominal->actuator.off;
+	sl->tsp.target_f_i_hz = sl->tsp.f_op_hz = NAN;
+	/* the configured mode, applied by the RT thread at the first span */
+	sl->ovr_applied = 0;
+	sl->abs_mode = HAV_ABS_ADAPTIVE;
+	atomic_store(&sl->ovr_mode, hav_config_mode_parse(d->cfg.mode));
+	atomic_store(&sl->ovr_pa, d->cfg.pressure_pa);
+	atomic_store(&sl->ovr_seq, 1);
+	rc = hav_tstate_read(d->cfg.state_dir, sl->device_id, blob, sizeof blob, &len, err,
+			     sizeof err);
+	if (rc == -ENOENT) {
+		hav_info("%s: no learned tuner state yet: the nominal map", sl->device_id);
+		return;
+	}
+	if (rc == 0) {
+		rc = hav_tuner_state_load(sl->tuner, blob, len);
+		if (rc == -EPROTONOSUPPORT)
+			snprintf(err, sizeof err, "tuner state of another version (this build: %u)",
+				 HAV_TUNER_STATE_VERSION);
+		else if (rc == -ESTALE)
+			snprintf(err, sizeof err, "tuner state made for another nominal absorber");
+		else if (rc < 0)
+			snprintf(err, sizeof err, "tuner state rejected (size, magic, CRC or values)");
+	}
+	if (rc < 0) {
+		hav_warn("%s: learned tuner state ignored: %s: starting from the nominal map",
+			 sl->device_id, err);
+		return;
+	}
+	hav_tuner_stats ts;
+	hav_tuner_stats_get(sl->tuner, &ts);
+	hav_notice("%s: learned tuner state loaded (%llu measurements learned, trim %+.4f)",
+		   sl->device_id, (unsigned long long)ts.learned, ts.trim);
+}
+
 /* Create the pipeline of a slot and restore today's dose of its device. */
 static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, double range,
-			    unsigned present)
+			    unsigned present, const hav_twin_params *nominal)
 {
 	hav_pipeline_config pc;
 	hav_exposure_state st;
@@ -206,6 +312,7 @@ static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, doubl
 			hav_info("%s: restored today's dose (%.1f s counted)", sl->device_id,
 				 (double)st.n_included / fs);
 	}
+	hav_slot_tuner(d, sl, nominal, fs, present);
 	atomic_store(&sl->frames, 0);
 	atomic_store(&sl->bad, 0);
 	atomic_store(&sl->reset_req, 0);
@@ -241,6 +348,8 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 	sl->pl = NULL;
 	hav_twin_source_destroy(sl->twin);
 	sl->twin = NULL;
+	hav_tuner_destroy(sl->tuner);
+	sl->tuner = NULL;
 	hav_spectrum_destroy(sl->spec);
 	sl->spec = NULL;
 	free(sl->spec_buf);
@@ -303,7 +412,8 @@ static void hav_accept(struct hav_daemon *d)
 		if (!rc) {
 			sl->is_sim = 0;
 			memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
-			rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present);
+			rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present,
+					      &d->plant_scn.twin);
 			if (rc < 0)
 				snprintf(err, sizeof err, "pipeline for %g Hz: %s", s.g.fs_hz,
 					 strerror(-rc));
@@ -380,13 +490,20 @@ static void hav_manage_sim(struct hav_daemon *d)
 		hav_sim_init(&sl->sim, d->cfg.sim_fs_hz, d->cfg.sim_amplitude, d->cfg.sim_f_op_hz,
 			     (uint64_t)time(NULL));
 		sl->twin = NULL;
+		/* The scenario's twin is the nominal absorber the tuner is told about; the twin
+		 * runs "true" parameters perturbed from it (seeded: the same absorber at every
+		 * start, so what was learned stays true), starting in the stiff state. */
+		hav_scenario sc = d->sim_scn;
+		hav_twin_params tp;
+		hav_scenario_set_rate(&sc, d->cfg.sim_fs_hz, (uint64_t)time(NULL));
 		if (d->cfg.sim_twin) {
-			hav_drill_profile dp;
-			hav_twin_params tp;
-			hav_drill_profile_default(&dp, d->cfg.sim_fs_hz, (uint64_t)time(NULL));
-			dp.noise_rms = 0.0; /* the twin's sensor model adds the noise */
-			hav_twin_params_default(&tp, d->cfg.sim_fs_hz);
-			sl->twin = hav_twin_source_create(&dp, &tp);
+			sc.drill.noise_rms = 0.0; /* the twin's sensor model adds the noise */
+			if (hav_twin_params_perturb(&sc.twin, d->cfg.sim_seed, d->cfg.sim_perturb,
+						    &tp) == 0) {
+				tp.pressure_pa = tp.actuator.off;
+				tp.excitation_hz = sc.drill.f_op_hz;
+				sl->twin = hav_twin_source_create(&sc.drill, &tp);
+			}
 			if (!sl->twin)
 				hav_warn("digital twin unavailable (%s): built-in simulation instead",
 					 strerror(errno));
@@ -394,7 +511,7 @@ static void hav_manage_sim(struct hav_daemon *d)
 		atomic_store(&sl->pressure_pa, d->cfg.pressure_pa);
 		sl->pressure_applied = -1.0;
 		sl->f_op_true_hz = NAN;
-		if (hav_slot_prepare(d, sl, d->cfg.sim_fs_hz, 0.0, 0x3fu) < 0) {
+		if (hav_slot_prepare(d, sl, d->cfg.sim_fs_hz, 0.0, 0x3fu, &sc.twin) < 0) {
 			hav_err("simulation pipeline: %s", strerror(errno));
 			hav_twin_source_destroy(sl->twin);
 			sl->twin = NULL;
@@ -489,6 +606,7 @@ int main(int argc, char **argv)
 	char err[512];
 	int check_only = 0, rc, ready = 0, code = HAV_EXIT_FAIL;
 
+	d->argv0 = argv[0];
 	if (hav_parse_args(d, argc, argv, &check_only) < 0)
 		return HAV_EXIT_USAGE;
 	hav_log_level = d->cfg.log_level;
@@ -616,8 +734,10 @@ out_pub:
 	d->pub = NULL;
 out_engine:
 	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++)
-		if (d->e && d->e->slot[i].pl)
+		if (d->e) {
 			hav_pipeline_destroy(d->e->slot[i].pl);
+			hav_tuner_destroy(d->e->slot[i].tuner);
+		}
 	hav_engine_destroy(d->e);
 out_journal:
 	hav_journal_close(d->j);

@@ -14,6 +14,7 @@
 #include "publish.h"
 #include "state.h"
 #include "topics.h"
+#include "tunerstate.h"
 
 #ifndef HAV_VERSION
 #define HAV_VERSION "0.1.0"
@@ -32,6 +33,16 @@ struct hav_dev {
 	hav_state_values sv;   /* what the latest-state block holds for it */
 	int has_bands;
 	double t_mag, t_phase, t_coh;
+	/* the tuner's set-point (has_tuner) */
+	int has_tuner;
+	double confidence, sp_f_op_hz, last_pub_pa;
+	char last_pub_mode[16];
+	uint64_t learned;
+	uint64_t tracked_gen;  /* slot generation whose first TRACKING was logged */
+	/* its learned state: the latest blob and the one in the file */
+	unsigned char tpend[HAV_TUNER_STATE_SIZE], twritten[HAV_TUNER_STATE_SIZE];
+	int tpend_ok, twritten_ok;
+	uint64_t t_saved_ns;
 };
 
 struct hav_publisher {
@@ -78,6 +89,8 @@ static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
 	d->sv.target_f_i_hz = NAN;
 	d->sv.f_op_hz = NAN;
 	d->t_mag = d->t_phase = d->t_coh = NAN;
+	d->sp_f_op_hz = NAN;
+	d->last_pub_pa = NAN;
 	snprintf(d->mode, sizeof d->mode, "%s", p->cfg.mode);
 	d->pressure_pa = p->cfg.pressure_pa;
 	d->dirty = 1;
@@ -176,8 +189,9 @@ static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
 
 static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 {
-	/* The simulation's absorber follows the set-point. */
-	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
+	/* Without a tuner the simulation's absorber follows the set-point from here (with one,
+	 * the RT thread gives the twin the tuner's pressure itself). */
+	for (int i = 0; i < HAV_ENGINE_SLOTS && !d->has_tuner; i++) {
 		hav_slot *sl = &p->e->slot[i];
 		if (sl->is_sim && atomic_load_explicit(&sl->state, memory_order_acquire) ==
 				      HAV_SLOT_ACTIVE && !strcmp(sl->device_id, d->id))
@@ -190,11 +204,13 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	memset(&sp, 0, sizeof sp);
 	snprintf(sp.device_id, sizeof sp.device_id, "%s", d->id);
 	snprintf(sp.mode, sizeof sp.mode, "%s", d->mode);
-	/* Until the tuner runs in the daemon the set-point is the configured/manual pressure. */
+	/* the tuner's set-point; without a tuner, the configured or manual pressure */
 	sp.pressure_pa = d->pressure_pa;
-	sp.target_f_i_hz = NAN;
-	sp.f_op_hz = d->f_op_hz;
-	sp.confidence = 0.0;
+	sp.target_f_i_hz = d->has_tuner ? d->f_i_hz : NAN;
+	sp.f_op_hz = d->has_tuner ? d->sp_f_op_hz : d->f_op_hz;
+	sp.confidence = d->has_tuner ? d->confidence : 0.0;
+	d->last_pub_pa = sp.pressure_pa;
+	snprintf(d->last_pub_mode, sizeof d->last_pub_mode, "%s", d->mode);
 	sp.transmissibility = d->t_mag;
 	sp.transmissibility_phase_deg = d->t_phase;
 	sp.coherence = d->t_coh;
@@ -275,6 +291,62 @@ static void hav_reset_device(hav_publisher *p, const char *pattern)
 	hav_notice("dose reset for %s (%d active stream%s)", pattern, n, n == 1 ? "" : "s");
 }
 
+/* Hand an operator mode and pressure to the tuners of a device's active slots; returns how
+ * many took it (0: no tuner there, the publisher keeps the set-point itself). */
+static int hav_steer(hav_publisher *p, const char *id, int mode, double pa)
+{
+	int n = 0;
+
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot *sl = &p->e->slot[i];
+		int st = atomic_load_explicit(&sl->state, memory_order_acquire);
+		if ((st != HAV_SLOT_ACTIVE && st != HAV_SLOT_READY) || !sl->tuner ||
+		    strcmp(sl->device_id, id))
+			continue;
+		atomic_store_explicit(&sl->ovr_mode, mode, memory_order_relaxed);
+		atomic_store_explicit(&sl->ovr_pa, pa, memory_order_relaxed);
+		atomic_fetch_add_explicit(&sl->ovr_seq, 1, memory_order_release);
+		n++;
+	}
+	return n;
+}
+
+/* The set-point's mode: the tuner's state while adaptive, else the operator's mode (a fault
+ * shows whatever the mode). */
+static const char *hav_sp_mode(int abs_mode, int tuner_mode)
+{
+	if (tuner_mode == HAV_TUNER_FAULT)
+		return "fault";
+	if (abs_mode == HAV_ABS_ADAPTIVE)
+		return hav_tuner_mode_name(tuner_mode);
+	return hav_config_mode_name(abs_mode);
+}
+
+/* Write a device's learned tuner state when it changed, at most every save_interval_s
+ * (force: at detach and at exit). */
+static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
+{
+	uint64_t now = hav_mono();
+	char err[600];
+	int rc;
+
+	if (!d->tpend_ok || (d->twritten_ok && !memcmp(d->tpend, d->twritten, sizeof d->tpend)))
+		return;
+	if (!force && d->t_saved_ns &&
+	    (double)(now - d->t_saved_ns) * 1e-9 < p->cfg.save_interval_s)
+		return;
+	d->t_saved_ns = now;
+	rc = hav_tstate_write(p->cfg.state_dir, d->id, d->tpend, sizeof d->tpend, err, sizeof err);
+	if (rc < 0) {
+		hav_warn("tuner state of %s not saved: %s", d->id, err);
+		return;
+	}
+	memcpy(d->twritten, d->tpend, sizeof d->twritten);
+	d->twritten_ok = 1;
+	hav_debug("tuner state of %s saved (%llu measurements learned)", d->id,
+		  (unsigned long long)d->learned);
+}
+
 static void hav_take_commands(hav_publisher *p)
 {
 	havtune_Command cmd;
@@ -297,8 +369,15 @@ static void hav_take_commands(hav_publisher *p)
 			}
 			for (size_t i = 0; i < p->ndev; i++)
 				if (hav_match(cmd.device_id, p->dev[i].id)) {
-					snprintf(p->dev[i].mode, sizeof p->dev[i].mode, "%s", cmd.mode);
-					p->dev[i].dirty = 1;
+					struct hav_dev *d = &p->dev[i];
+					int m = hav_config_mode_parse(cmd.mode);
+					/* passive: the configured fixed pressure; manual: hold the
+					 * pressure in force now (bumpless) until `set pressure` */
+					double pa = m == HAV_ABS_PASSIVE ? p->cfg.pressure_pa
+						    : d->pressure_pa;
+					if (!hav_steer(p, d->id, m, pa) || !d->has_tuner)
+						snprintf(d->mode, sizeof d->mode, "%s", cmd.mode);
+					d->dirty = 1;
 				}
 			hav_notice("mode of %s set to %s", cmd.device_id, cmd.mode);
 			break;
@@ -310,12 +389,16 @@ static void hav_take_commands(hav_publisher *p)
 			}
 			for (size_t i = 0; i < p->ndev; i++)
 				if (hav_match(cmd.device_id, p->dev[i].id)) {
-					p->dev[i].pressure_pa = cmd.pressure_pa;
-					snprintf(p->dev[i].mode, sizeof p->dev[i].mode, "manual");
-					p->dev[i].dirty = 1;
+					struct hav_dev *d = &p->dev[i];
+					if (!hav_steer(p, d->id, HAV_ABS_MANUAL, cmd.pressure_pa) ||
+					    !d->has_tuner) {
+						d->pressure_pa = cmd.pressure_pa;
+						snprintf(d->mode, sizeof d->mode, "manual");
+					}
+					d->dirty = 1;
 				}
-			hav_notice("pressure of %s set to %g Pa (manual)", cmd.device_id,
-				   cmd.pressure_pa);
+			hav_notice("pressure of %s set to %g Pa (manual; the tuner clamps it to the "
+				   "actuator's limits)", cmd.device_id, cmd.pressure_pa);
 			break;
 		default:
 			hav_warn("command: kind %d is unknown (ignored)", (int)cmd.kind);
@@ -352,6 +435,17 @@ static void hav_drain(hav_publisher *p)
 	while (hav_engine_pop(p->e, &r)) {
 		struct hav_dev *d;
 
+		if (r.kind == HAV_RESULT_FINAL) {
+			/* a slot's tuner at detach: its state to the file now */
+			if ((d = hav_dev_get(p, r.device_id)) && r.has_tuner) {
+				memcpy(d->tpend, r.tstate, sizeof d->tpend);
+				d->tpend_ok = 1;
+				d->learned = r.learned;
+				hav_save_tuner(p, d, 1);
+			}
+			atomic_fetch_add_explicit(&p->consumed, 1, memory_order_release);
+			continue;
+		}
 		hav_publish_exposure(p, &r);
 		hav_journal_put(p->j, r.device_id, p->today, &r.st);
 		if (r.n_bands)
@@ -365,6 +459,32 @@ static void hav_drain(hav_publisher *p)
 			d->t_mag = r.b.xfer.valid ? r.b.xfer.mag : NAN;
 			d->t_phase = r.b.xfer.valid ? r.b.xfer.phase_deg : NAN;
 			d->t_coh = r.b.xfer.valid ? r.b.xfer.coh : NAN;
+			d->has_tuner = (int)r.has_tuner;
+			if (r.has_tuner) {
+				snprintf(d->mode, sizeof d->mode, "%s",
+					 hav_sp_mode(r.abs_mode, r.sp.mode));
+				d->pressure_pa = r.sp.pressure_pa;
+				d->f_i_hz = r.sp.target_f_i_hz;
+				d->sp_f_op_hz = r.sp.f_op_hz;
+				d->confidence = r.sp.confidence;
+				d->learned = r.learned;
+				d->sv.target_f_i_hz = r.sp.target_f_i_hz;
+				d->sv.confidence = r.sp.confidence;
+				if (r.sp.mode == HAV_TUNER_TRACKING && d->tracked_gen != r.gen) {
+					d->tracked_gen = r.gen;
+					hav_notice("%s: tuner tracking %.1f s into the stream (f_op "
+						   "%.2f Hz, target f_I %.2f Hz, %.0f Pa)", d->id,
+						   r.b.t_end_s, r.sp.f_op_hz, r.sp.target_f_i_hz,
+						   r.sp.pressure_pa);
+				}
+				/* a new state or a pressure step goes out at once */
+				if (strcmp(d->mode, d->last_pub_mode) ||
+				    !(fabs(d->pressure_pa - d->last_pub_pa) < 10.0))
+					d->dirty = 1;
+				memcpy(d->tpend, r.tstate, sizeof d->tpend);
+				d->tpend_ok = 1;
+				hav_save_tuner(p, d, 0);
+			}
 			snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
 			snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
 			memcpy(d->sv.ahw, r.b.exposure.ahw, sizeof d->sv.ahw);
@@ -455,6 +575,8 @@ static void *hav_pub_main(void *arg)
 	}
 	hav_drain(p);
 	hav_publish_status(p);
+	for (size_t i = 0; i < p->ndev; i++)
+		hav_save_tuner(p, &p->dev[i], 1);
 	if ((rc = hav_journal_flush(p->j)) < 0)
 		hav_err("dose journal: %s", strerror(-rc));
 	return NULL;

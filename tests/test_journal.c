@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Tests of the dose journal: restore, torn and corrupt tails, day rollover, CRC.
+// Tests of the dose journal (restore, torn and corrupt tails, day rollover, CRC) and of the
+// tuner state files beside it (round trip, torn, corrupt, other version/device/absorber).
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -12,6 +14,9 @@
 
 #include "support/check.h"
 #include "journal.h"
+#include "tunerstate.h"
+#include "tuner.h"
+#include "twin.h"
 
 static char dir[64];
 
@@ -23,9 +28,17 @@ static void setup(void)
 
 static void teardown(void)
 {
-	char p[128];
-	snprintf(p, sizeof p, "%s/dose.journal", dir);
-	unlink(p);
+	char p[384];
+	DIR *dd = opendir(dir);
+	struct dirent *de;
+
+	while (dd && (de = readdir(dd)))
+		if (strcmp(de->d_name, ".") && strcmp(de->d_name, "..")) {
+			snprintf(p, sizeof p, "%s/%s", dir, de->d_name);
+			unlink(p);
+		}
+	if (dd)
+		closedir(dd);
 	rmdir(dir);
 }
 
@@ -167,4 +180,181 @@ Test(journal, bad_arguments)
 	cr_assert_null(hav_journal_open("/nonexistent/dir", err, sizeof err));
 	hav_journal_close(NULL);
 	hav_journal_close(j);
+}
+
+/* ---- tuner state files ----------------------------------------------------------------- */
+
+static hav_tuner *make_tuner(double stiffness)
+{
+	hav_twin_params tp;
+	hav_tuner_params p;
+	hav_twin_params_default(&tp, 10000.0);
+	tp.plant.stiffness = stiffness;
+	hav_tuner_params_default(&p, &tp.plant, &tp.actuator);
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert(t);
+	return t;
+}
+
+static void tstate_file(const char *dev, char *path, size_t n)
+{
+	cr_assert_eq(hav_tstate_path(dir, dev, path, n), 0);
+}
+
+static long file_size(const char *path)
+{
+	struct stat st;
+	return stat(path, &st) == 0 ? (long)st.st_size : -1;
+}
+
+static void patch(const char *path, long off, const void *b, size_t n)
+{
+	int fd = open(path, O_WRONLY);
+	cr_assert(fd >= 0);
+	cr_assert_eq(pwrite(fd, b, n, off), (ssize_t)n);
+	close(fd);
+}
+
+static size_t slurp(const char *path, unsigned char *b, size_t cap)
+{
+	int fd = open(path, O_RDONLY);
+	cr_assert(fd >= 0);
+	ssize_t n = read(fd, b, cap);
+	close(fd);
+	cr_assert(n >= 0);
+	return (size_t)n;
+}
+
+static void put32(unsigned char *b, uint32_t v)
+{
+	for (int i = 0; i < 4; i++)
+		b[i] = (unsigned char)(v >> (8 * i));
+}
+
+Test(journal, tuner_state_round_trip_atomic)
+{
+	unsigned char blob[HAV_TUNER_STATE_SIZE], got[HAV_TSTATE_MAX_BLOB];
+	char err[512], path[256], tmp[300];
+	size_t len = 0;
+	hav_tuner *t = make_tuner(210e3);
+
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), -ENOENT);
+	cr_assert_eq(hav_tuner_state_save(t, blob, sizeof blob), (int)HAV_TUNER_STATE_SIZE);
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0, "%s", err);
+	tstate_file("dev-1", path, sizeof path);
+	cr_assert_eq(file_size(path), (long)(HAV_TSTATE_HEADER + HAV_TUNER_STATE_SIZE + 4));
+	snprintf(tmp, sizeof tmp, "%s/.tuner-dev-1.state.tmp", dir);
+	cr_assert_eq(file_size(tmp), -1, "no temporary file is left behind");
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), 0, "%s",
+		     err);
+	cr_assert_eq(len, HAV_TUNER_STATE_SIZE);
+	cr_assert_eq(memcmp(got, blob, len), 0);
+	cr_assert_eq(hav_tuner_state_load(t, got, len), 0);
+	/* a second write replaces the file whole */
+	blob[100] ^= 1;
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, 100, err, sizeof err), 0);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), 0);
+	cr_assert_eq(len, 100u);
+	hav_tuner_destroy(t);
+}
+
+Test(journal, tuner_state_torn_corrupt_foreign_are_refused)
+{
+	unsigned char blob[HAV_TUNER_STATE_SIZE], got[HAV_TSTATE_MAX_BLOB], raw[1024];
+	char err[512], path[256], other[256];
+	size_t len = 0;
+	hav_tuner *t = make_tuner(210e3);
+
+	hav_tuner_state_save(t, blob, sizeof blob);
+	tstate_file("dev-1", path, sizeof path);
+	/* torn: every truncation of the file is refused */
+	for (long cut = 0; cut < (long)(HAV_TSTATE_HEADER + HAV_TUNER_STATE_SIZE + 4); cut += 37) {
+		cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+		cr_assert_eq(truncate(path, cut), 0);
+		cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err),
+			     -EINVAL, "cut at %ld", cut);
+		cr_assert(strstr(err, "torn"), "cut at %ld: %s", cut, err);
+	}
+	/* a flipped bit anywhere past the magic and version: CRC (or length) mismatch */
+	for (long off = 12; off < (long)(HAV_TSTATE_HEADER + HAV_TUNER_STATE_SIZE + 4); off += 29) {
+		cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+		size_t n = slurp(path, raw, sizeof raw);
+		raw[off] ^= 0x10;
+		patch(path, 0, raw, n);
+		int rc = hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err);
+		cr_assert(rc == -EINVAL && (strstr(err, "CRC") || strstr(err, "torn") ||
+					    strstr(err, "belongs")), "flip at %ld: %d %s", off, rc, err);
+	}
+	/* bad magic */
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+	patch(path, 0, "XXXX", 4);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "magic"), "%s", err);
+	/* another file version, even with a valid CRC */
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+	size_t n = slurp(path, raw, sizeof raw);
+	put32(raw + 8, HAV_TSTATE_VERSION + 1);
+	put32(raw + n - 4, hav_journal_crc32(raw, n - 4));
+	patch(path, 0, raw, n);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err),
+		     -EPROTONOSUPPORT);
+	cr_assert(strstr(err, "version 2"), "%s", err);
+	/* another device's file under this device's name */
+	cr_assert_eq(hav_tstate_write(dir, "dev-2", blob, sizeof blob, err, sizeof err), 0);
+	tstate_file("dev-2", other, sizeof other);
+	cr_assert_eq(rename(other, path), 0);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "belongs to device \"dev-2\""), "%s", err);
+	/* no room */
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, 16, &len, err, sizeof err), -EFBIG);
+	hav_tuner_destroy(t);
+}
+
+Test(journal, tuner_blob_other_version_or_absorber_is_ignored)
+{
+	unsigned char blob[HAV_TUNER_STATE_SIZE], got[HAV_TSTATE_MAX_BLOB];
+	char err[512];
+	size_t len = 0;
+	hav_tuner *t = make_tuner(210e3), *other = make_tuner(300e3);
+
+	/* the file is intact, the blob inside is of another tuner version (its CRC made right) */
+	hav_tuner_state_save(t, blob, sizeof blob);
+	put32(blob + 8, HAV_TUNER_STATE_VERSION + 1);
+	put32(blob + HAV_TUNER_STATE_SIZE - 4, hav_journal_crc32(blob, HAV_TUNER_STATE_SIZE - 4));
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), 0);
+	cr_assert_eq(hav_tuner_state_load(t, got, len), -EPROTONOSUPPORT);
+	/* made for another nominal absorber */
+	hav_tuner_state_save(other, blob, sizeof blob);
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), 0);
+	cr_assert_eq(hav_tuner_state_load(t, got, len), -ESTALE);
+	/* a blob of the wrong length is never handed to the tuner as valid */
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, 100, err, sizeof err), 0);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), 0);
+	cr_assert_eq(hav_tuner_state_load(t, got, len), -EINVAL);
+	hav_tuner_destroy(t);
+	hav_tuner_destroy(other);
+}
+
+Test(journal, tuner_state_bad_arguments)
+{
+	unsigned char blob[8] = {1}, got[64];
+	char err[256], path[64];
+	size_t len;
+
+	cr_assert_eq(hav_tstate_write(NULL, "d", blob, 8, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tstate_write(dir, "a/b", blob, 8, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tstate_write(dir, "", blob, 8, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tstate_write(dir, "d", NULL, 8, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tstate_write(dir, "d", blob, 0, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tstate_write(dir, "d", blob, HAV_TSTATE_MAX_BLOB + 1, NULL, 0), -EINVAL);
+	cr_assert_eq(hav_tstate_write("/nonexistent/dir", "d", blob, 8, err, sizeof err), -ENOENT);
+	cr_assert(strstr(err, "/nonexistent/dir/.tuner-d.state.tmp"), "%s", err);
+	cr_assert_eq(hav_tstate_read(dir, "d", NULL, 8, &len, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tstate_read(dir, "d", got, sizeof got, NULL, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_tstate_read(dir, "..", got, sizeof got, &len, NULL, 0), -ENOENT);
+	cr_assert_eq(hav_tstate_path(dir, "d", path, 8), -ENAMETOOLONG);
+	cr_assert_eq(hav_tstate_path(dir, "d", NULL, 8), -EINVAL);
 }

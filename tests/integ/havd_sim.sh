@@ -35,18 +35,19 @@ echo "status: $st"
 [ "$(jget "$st" 'o["source"]')" = "sim:twin" ] || fail "source"
 [ "$(jget "$st" 'o["device_id"]')" = "simdrill" ] || fail "status device"
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5) || fail "no setpoint"
-[ "$(jget "$sp" 'o["mode"]')" = adaptive ] || fail "initial mode: $sp"
+# adaptive: the set-point's mode is the tuner's state (havd_tuner.sh follows it to tracking)
+case "$(jget "$sp" 'o["mode"]')" in idle|switched_off|hold|tracking) ;; *) fail "initial mode: $sp" ;; esac
 # the tracker locks on the twin's percussion frequency (drills run at 25-60 Hz)
 sleep 1.5
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
 echo "setpoint: $sp"
 "$PYTHON" -c 'import json,sys; o=json.loads(sys.argv[1]); f=o["f_op_hz"]; sys.exit(0 if f is not None and 20 < f < 70 else 1)' "$sp" || fail "no f_op from the tracker: $sp"
-"$HAV_BIN/havctl" --device simdrill set pressure 250000 || fail "set pressure"
+"$HAV_BIN/havctl" --device simdrill set pressure 500 || fail "set pressure"
 sleep 0.3
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)
 echo "setpoint: $sp"
 [ "$(jget "$sp" 'o["mode"]')" = manual ] || fail "mode after set pressure: $sp"
-close_to "$(jget "$sp" 'o["pressure_pa"]')" 250000 0 || fail "pressure: $sp"
+close_to "$(jget "$sp" 'o["pressure_pa"]')" 500 0 || fail "pressure: $sp"
 # the twin's measured body->handle transmissibility at f_op is published (0 < |T| < 10)
 sleep 1
 sp=$("$HAV_BIN/havctl" echo setpoint --device simdrill --json --count 1 --timeout 5)

@@ -1,0 +1,131 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havd --sim closes the tuner's loop on the twin: through the drill's start-up the set-point is
+# idle/switched_off, then TRACKING with target f_I on f_op; manual commands; the learned state
+# is saved at SIGTERM, loaded at the next start, and a torn or corrupt state file is ignored.
+. "$(dirname "$0")/havd_common.bash"
+
+mono() { "$PYTHON" -c 'import time; print(time.monotonic_ns())'; }
+
+cat >"$T/havd.conf" <<CONF
+[daemon]
+device_id = tunedrill
+[sim]
+; 2 s idle, 3 s ramp through f_MT, 5 s collaring at 23 Hz, 1 s to 33 Hz (scenarios/startup.ini)
+scenario = startup
+perturb = 0.1
+seed = 3
+CONF
+t0=$(mono)
+start_havd --config "$T/havd.conf" --sim
+# every set-point for 15 s (published on each state change and pressure step, else at 1 Hz)
+"$HAV_BIN/havctl" echo setpoint --device tunedrill --json --stamp --count 100000 --timeout 15 \
+	>"$T/sp.jsonl" || true
+grep -q "tunedrill: no learned tuner state yet" "$T/havd.log" || fail "no 'no state' line"
+# Tolerances: the tuner follows a filtered f_op (steady band 0.15 Hz) while the published f_op
+# is the tracker's latest estimate, which carries the drill's 2 % cycle jitter; so one sample
+# may differ by a few per cent, the mean over the last 3 s by well under 2 %. The pressure
+# must stay within the actuator's limits [p_min, p_max] = [0, 45 kPa].
+"$PYTHON" - "$T/sp.jsonl" "$t0" <<'PY' || fail "closed loop"
+import json, math, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if l.startswith("{")]
+t0 = int(sys.argv[2])
+for r in rows:
+    r["t"] = (r["rx_mono_ns"] - t0) * 1e-9
+modes = [r["mode"] for r in rows]
+assert rows, "no set-points"
+assert all(0.0 <= r["pressure_pa"] <= 45000.0 for r in rows), "pressure out of limits"
+assert "tracking" in modes, "never tracking: %s" % sorted(set(modes))
+first = next(r for r in rows if r["mode"] == "tracking")
+before = modes[:modes.index("tracking")]
+# start-up protection: stiff (idle / switched off at 40 kPa) while the drill passes f_MT
+assert before and set(before) <= {"idle", "switched_off"}, before
+assert all(r["pressure_pa"] >= 39000 for r in rows[:len(before)]), "not stiff before switch-on"
+# the drill reaches 33 Hz after 10-11 s: no switch-on during the 23 Hz collaring
+assert first["t"] > 9.5, "switched on during collaring at %.1f s" % first["t"]
+late = [r for r in rows if r["t"] >= first["t"] + 1.0 and r["mode"] in ("tracking", "hold")]
+assert len(late) >= 5, "too few set-points after the switch-on: %d" % len(late)
+err = [r["target_f_i_hz"] / r["f_op_hz"] - 1 for r in late]
+assert all(math.isfinite(e) and abs(e) <= 0.05 for e in err), err
+mean = sum(r["target_f_i_hz"] for r in late) / len(late)
+mf = sum(r["f_op_hz"] for r in late) / len(late)
+assert abs(mean / mf - 1) <= 0.02, (mean, mf)
+assert all(0 < r["pressure_pa"] < 2000 for r in late), "tuned pressure off the softening branch"
+tr = [r for r in late if r["mode"] == "tracking"]
+assert tr and max(r["confidence"] for r in tr) > 0, "no confidence while tracking"
+print("tracking %.2f s after start (%.2f s after the collar ends at 10 s), f_op %.2f Hz; after it: "
+      "%d set-points, target f_I - f_op mean %+.2f %% (max |.| %.2f %%), pressure %.0f..%.0f Pa, "
+      "modes %s" % (first["t"], first["t"] - 10, first["f_op_hz"], len(late), 100 * (mean / mf - 1),
+                    100 * max(abs(e) for e in err), min(r["pressure_pa"] for r in late),
+                    max(r["pressure_pa"] for r in late), sorted(set(r["mode"] for r in late))))
+PY
+grep -q "tunedrill: tuner tracking" "$T/havd.log" || fail "no tracking log line"
+
+# manual override: shows in the next set-point; back to adaptive resumes the tuner
+"$HAV_BIN/havctl" --device tunedrill set mode manual || fail "set mode manual"
+"$HAV_BIN/havctl" --device tunedrill set pressure 500 || fail "set pressure"
+sleep 0.3
+sp=$("$HAV_BIN/havctl" echo setpoint --device tunedrill --json --count 1 --timeout 5)
+echo "manual: $sp"
+[ "$(jget "$sp" 'o["mode"]')" = manual ] || fail "mode after set mode manual: $sp"
+close_to "$(jget "$sp" 'o["pressure_pa"]')" 500 0 || fail "manual pressure: $sp"
+[ "$(jget "$sp" 'o["target_f_i_hz"]')" = None ] || fail "a target while manual: $sp"
+"$HAV_BIN/havctl" --device tunedrill set pressure 1e6 || fail "set pressure 1e6"
+sleep 0.3
+sp=$("$HAV_BIN/havctl" echo setpoint --device tunedrill --json --count 1 --timeout 5)
+close_to "$(jget "$sp" 'o["pressure_pa"]')" 45000 0 || fail "not clamped to p_max: $sp"
+"$HAV_BIN/havctl" --device tunedrill set mode off || fail "set mode off"
+sleep 0.3
+sp=$("$HAV_BIN/havctl" echo setpoint --device tunedrill --json --count 1 --timeout 5)
+[ "$(jget "$sp" 'o["mode"]')" = off ] || fail "mode off: $sp"
+close_to "$(jget "$sp" 'o["pressure_pa"]')" 40000 0 || fail "off is the stiff state: $sp"
+"$HAV_BIN/havctl" --device tunedrill set mode adaptive || fail "set mode adaptive"
+sleep 0.3
+sp=$("$HAV_BIN/havctl" echo setpoint --device tunedrill --json --count 1 --timeout 5)
+case "$(jget "$sp" 'o["mode"]')" in switched_off|hold|tracking) ;; *) fail "adaptive: $sp" ;; esac
+stop_havd
+state=$HAV_STATE_DIR/tuner-tunedrill.state
+[ -s "$state" ] || fail "no tuner state file"
+[ ! -e "$HAV_STATE_DIR/.tuner-tunedrill.state.tmp" ] || fail "temporary file left"
+
+# restart with the same state directory: the learned state is loaded
+start_havd --config "$T/havd.conf" --sim
+"$HAV_BIN/havctl" echo exposure --device tunedrill --json --count 1 --timeout 5 >/dev/null ||
+	fail "no exposure after restart"
+line=$(grep "tunedrill: learned tuner state loaded" "$T/havd.log") || fail "state not loaded"
+echo "$line"
+n=$(sed -n 's/.*loaded (\([0-9]*\) measurements learned.*/\1/p' <<<"$line")
+[ "${n:-0}" -gt 0 ] || fail "nothing learned in the saved state: $line"
+stop_havd
+
+# a corrupt state file (one flipped byte), then a torn one: ignored with a warning, havd runs
+cp "$state" "$T/good.state"
+printf '\x5a' | dd of="$state" bs=1 seek=200 conv=notrunc status=none
+: >"$T/havd.log"
+start_havd --config "$T/havd.conf" --sim
+"$HAV_BIN/havctl" echo exposure --device tunedrill --json --count 2 --timeout 5 >/dev/null ||
+	fail "no exposure with a corrupt state file"
+grep -q "tunedrill: learned tuner state ignored: .*CRC mismatch (corrupt): starting from the nominal map" \
+	"$T/havd.log" || fail "no warning for the corrupt file"
+grep -q "state loaded" "$T/havd.log" && fail "a corrupt state was loaded"
+stop_havd
+head -c 150 "$T/good.state" >"$state"
+: >"$T/havd.log"
+start_havd --config "$T/havd.conf" --sim
+"$HAV_BIN/havctl" echo exposure --device tunedrill --json --count 2 --timeout 5 >/dev/null ||
+	fail "no exposure with a torn state file"
+grep -q "tunedrill: learned tuner state ignored: .*torn: 150 bytes" "$T/havd.log" ||
+	fail "no warning for the torn file"
+stop_havd
+# the file is whole again after a clean stop
+start_havd --config "$T/havd.conf" --sim
+sleep 0.5
+stop_havd
+grep -q "learned tuner state ignored" <(tail -n 6 "$T/havd.log") && fail "state not rewritten"
+grep "HAVTSF01" -q "$state" || fail "state file not rewritten"
+# an unknown scenario is a configuration error (exit 2, naming the key)
+printf '[sim]\nscenario = no-such-scenario\n' >"$T/bad.conf"
+rc=0; "$HAV_BIN/havd" --config "$T/bad.conf" --check-config 2>"$T/err" || rc=$?
+[ "$rc" = 2 ] || fail "unknown scenario exit $rc"
+grep -q '\[sim\] scenario: scenario "no-such-scenario" not found' "$T/err" || fail "message: $(cat "$T/err")"
+echo ok
