@@ -36,6 +36,29 @@ Test(config, defaults_and_environment)
 	HAV_CHECK_DELTA(c.flush_interval_s, 1.0, 0);
 	cr_assert_eq(c.socket_mode, 0660u);
 	cr_assert_eq(c.sim, HAV_SIM_AUTO);
+	cr_assert_str_eq(c.mode, "adaptive");
+	HAV_CHECK_DELTA(c.pressure_pa, 400.0, 0);
+	cr_assert_str_eq(c.sim_scenario, "");
+	cr_assert_str_eq(c.plant, "");
+	HAV_CHECK_DELTA(c.sim_perturb, 0.1, 0);
+	cr_assert_eq(c.sim_seed, 1ull);
+	HAV_CHECK_DELTA(c.detune, 1.0, 0);
+	HAV_CHECK_DELTA(c.save_interval_s, 5.0, 0);
+}
+
+Test(config, absorber_modes_map_both_ways)
+{
+	static const char *const names[] = {"off", "passive", "adaptive", "manual"};
+	for (int i = 0; i < 4; i++) {
+		cr_assert_eq(hav_config_mode_parse(names[i]), i);
+		cr_assert_str_eq(hav_config_mode_name(i), names[i]);
+		cr_assert(hav_config_mode_ok(names[i]));
+	}
+	cr_assert_eq(HAV_ABS_ADAPTIVE, 2);
+	cr_assert_eq(hav_config_mode_parse("tracking"), -1);
+	cr_assert_eq(hav_config_mode_parse(NULL), -1);
+	cr_assert_str_eq(hav_config_mode_name(4), "?");
+	cr_assert_str_eq(hav_config_mode_name(-1), "?");
 }
 
 Test(config, every_section_loads)
@@ -46,7 +69,9 @@ Test(config, every_section_loads)
 		"[rt]\npriority = 20\nperiod_ms = 2\ncpu = 1\nlock_memory = no\n[pipeline]\n"
 		"span_s = 0.05\n[ingest]\nmax_producers = 8\nsocket_mode = 0600\n[dose]\n"
 		"flush_interval_s = 0.5\nrollover = 04:30\n[sim]\nfs_hz = 5000\namplitude = 12\n"
-		"f_op_hz = 40\n[absorber]\nmode = manual\npressure_pa = 3e5\n[status]\n"
+		"f_op_hz = 40\nscenario = startup\nperturb = 0.2\nseed = 42\n[absorber]\n"
+		"mode = manual\npressure_pa = 3e5\nplant = /etc/havd/my-absorber.ini\n"
+		"detune = 0.9\nsave_interval_s = 30\n[status]\n"
 		"interval_s = 2\n[test]\nhooks = true\n");
 	hav_config c;
 	char err[256];
@@ -70,6 +95,12 @@ Test(config, every_section_loads)
 	HAV_CHECK_DELTA(c.sim_fs_hz, 5000, 0);
 	cr_assert_str_eq(c.mode, "manual");
 	HAV_CHECK_DELTA(c.pressure_pa, 3e5, 0);
+	cr_assert_str_eq(c.sim_scenario, "startup");
+	HAV_CHECK_DELTA(c.sim_perturb, 0.2, 0);
+	cr_assert_eq(c.sim_seed, 42ull);
+	cr_assert_str_eq(c.plant, "/etc/havd/my-absorber.ini");
+	HAV_CHECK_DELTA(c.detune, 0.9, 0);
+	HAV_CHECK_DELTA(c.save_interval_s, 30, 0);
 	HAV_CHECK_DELTA(c.status_interval_s, 2, 0);
 	cr_assert_eq(c.test_hooks, 1);
 }
@@ -86,6 +117,11 @@ Test(config, errors_name_file_line_and_key)
 		{"[daemon]\nthis line is not ini\n", ":2: syntax"},
 		{"[absorber]\nmode = turbo\n", ":2: mode: \"turbo\" is unknown"},
 		{"[ingest]\nsocket_mode = 0999\n", ":2: socket_mode"},
+		{"[sim]\nperturb = 0.7\n", ":2: perturb: 0.7 is out of range (expected 0 to 0.5)"},
+		{"[sim]\nseed = -3\n", ":2: seed: \"-3\" is not an unsigned integer"},
+		{"[absorber]\ndetune = 1.5\n", ":2: detune: 1.5 is out of range"},
+		{"[absorber]\nsave_interval_s = 0\n", ":2: save_interval_s: 0 is out of range"},
+		{"[sim]\nscenario = \n", ":2: scenario: \"\" must be"},
 	};
 	char err[256], want[300];
 
@@ -117,7 +153,11 @@ Test(config, reloadable_subset)
 	b.rollover_min = 60;
 	b.span_s = 0.5;
 	snprintf(b.device_id, sizeof b.device_id, "other");
+	b.save_interval_s = 60;
+	b.detune = 0.9;
 	hav_config_apply_reloadable(&a, &b);
+	HAV_CHECK_DELTA(a.save_interval_s, 60, 0);
+	HAV_CHECK_DELTA(a.detune, 1.0, 0, "the tuner's parameters need a restart");
 	cr_assert_eq(a.log_level, HAV_LOG_DEBUG);
 	cr_assert_eq(a.rollover_min, 60);
 	HAV_CHECK_DELTA(a.span_s, 0.1, 0, "span needs a restart");
