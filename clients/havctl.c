@@ -22,7 +22,7 @@ static void usage(FILE *f)
 		"        print samples of exposure | spectrum | setpoint | status\n"
 		"        (--stamp adds rx_mono_ns, the CLOCK_MONOTONIC time of receipt)\n"
 		"  status [--json] [--timeout S]   the daemons' status\n"
-		"  ls [--timeout S]                devices publishing exposure\n"
+		"  ls [--json] [--timeout S]       devices on the domain: source, mode, A(8), age\n"
 		"  set mode off|passive|adaptive|manual\n"
 		"  set pressure PA                 manual absorber pressure, Pa\n"
 		"  reset-exposure                  reset today's dose\n"
@@ -167,14 +167,12 @@ static const char *sample_device(int t, const void *s)
 }
 
 static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, long count,
-		   double timeout, int json, int stamp, int list)
+		   double timeout, int json, int stamp)
 {
 	dds_entity_t tp = hav_topic_create(pp, (enum hav_topic)t, prefix), rd, ws, rc_cond;
 	dds_qos_t *q;
 	double t_end = mono_s() + timeout;
 	long got = 0;
-	char seen[64][64];
-	int nseen = 0;
 
 	if (tp < 0) {
 		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp));
@@ -207,17 +205,6 @@ static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, 
 				continue;
 			if (dev && strcmp(dev, "*") && strcmp(dev, sample_device(t, buf[i])))
 				continue;
-			if (list) {
-				int k;
-				for (k = 0; k < nseen; k++)
-					if (!strcmp(seen[k], sample_device(t, buf[i])))
-						break;
-				if (k == nseen && nseen < 64) {
-					snprintf(seen[nseen++], 64, "%s", sample_device(t, buf[i]));
-					printf("%s\n", sample_device(t, buf[i]));
-				}
-				continue;
-			}
 			print_sample(t, buf[i], json, stamp, rx_ns);
 			got++;
 		}
@@ -225,8 +212,6 @@ static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, 
 			dds_return_loan(rd, buf, n);
 		fflush(stdout);
 	}
-	if (list)
-		return HAV_EXIT_OK;
 	if (count > 0 && got < count) {
 		fprintf(stderr, "havctl: echo %s: %ld of %ld samples within %g s\n",
 			hav_topic_name((enum hav_topic)t), got, count, timeout);
@@ -235,17 +220,194 @@ static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, 
 	return HAV_EXIT_OK;
 }
 
+/* A reader of one topic with its QoS (transient-local topics deliver the current values). */
+static dds_entity_t reader_for(dds_entity_t pp, const char *prefix, enum hav_topic t)
+{
+	dds_entity_t tp = hav_topic_create(pp, t, prefix);
+	if (tp < 0)
+		return tp;
+	dds_qos_t *q = hav_topic_qos(t);
+	dds_entity_t rd = dds_create_reader(pp, tp, q, NULL);
+	dds_delete_qos(q);
+	return rd;
+}
+
+#define MAX_DEV 64
+
+/* What havctl knows of a device. */
+struct dev_view {
+	char id[64];
+	char mode[16], source[32];
+	double a8, exposure_s, pressure_pa;
+	dds_time_t t_exp;       /* source time of the last exposure sample */
+	int have_exp, have_sp;
+};
+
+static struct dev_view *view_of(struct dev_view *v, int *n, const char *id)
+{
+	for (int i = 0; i < *n; i++)
+		if (!strcmp(v[i].id, id))
+			return &v[i];
+	if (*n == MAX_DEV)
+		return NULL;
+	memset(&v[*n], 0, sizeof v[*n]);
+	snprintf(v[*n].id, sizeof v[*n].id, "%s", id);
+	snprintf(v[*n].source, sizeof v[*n].source, "-");
+	snprintf(v[*n].mode, sizeof v[*n].mode, "-");
+	return &v[(*n)++];
+}
+
+/* Take what the readers hold into the views; returns samples taken. */
+static int gather(dds_entity_t rd_exp, dds_entity_t rd_sp, dds_entity_t rd_st,
+		  struct dev_view *v, int *n, const char *dev)
+{
+	void *buf[16];
+	dds_sample_info_t si[16];
+	int got = 0;
+	for (int r = 0; r < 3; r++) {
+		dds_entity_t rd = r == 0 ? rd_exp : r == 1 ? rd_sp : rd_st;
+		if (rd <= 0)
+			continue;
+		int k;
+		memset(buf, 0, sizeof buf);
+		while ((k = dds_take(rd, buf, si, 16, 16)) > 0) {
+			for (int i = 0; i < k; i++) {
+				if (!si[i].valid_data)
+					continue;
+				if (r == 2) { /* status: the daemon's own device and its streams */
+					const havtune_Status *st = buf[i];
+					char list[256], *save = NULL;
+					snprintf(list, sizeof list, "%s", st->devices);
+					for (char *d = strtok_r(list, ",", &save); d;
+					     d = strtok_r(NULL, ",", &save)) {
+						struct dev_view *w = view_of(v, n, d);
+						if (w)
+							snprintf(w->source, sizeof w->source, "%s",
+								 strcmp(d, st->device_id) ? "stream"
+											  : st->source);
+					}
+					continue;
+				}
+				const char *id = sample_device(0, buf[i]);
+				if (dev && strcmp(dev, "*") && strcmp(dev, id))
+					continue;
+				struct dev_view *w = view_of(v, n, id);
+				if (!w)
+					continue;
+				got++;
+				if (r == 0) {
+					const havtune_Exposure *e = buf[i];
+					w->a8 = e->a8;
+					w->exposure_s = e->exposure_time_s;
+					w->t_exp = si[i].source_timestamp;
+					w->have_exp = 1;
+				} else {
+					const havtune_Setpoint *sp = buf[i];
+					snprintf(w->mode, sizeof w->mode, "%s", sp->mode);
+					w->pressure_pa = sp->pressure_pa;
+					w->have_sp = 1;
+				}
+			}
+			dds_return_loan(rd, buf, k);
+			memset(buf, 0, sizeof buf);
+		}
+	}
+	return got;
+}
+
+/* ls: devices seen on the domain with their source, mode, today's A(8) and the age of their
+ * last exposure sample. */
+static int do_ls(dds_entity_t pp, const char *prefix, const char *dev, double timeout, int json)
+{
+	dds_entity_t re = reader_for(pp, prefix, HAV_T_EXPOSURE);
+	dds_entity_t rs = reader_for(pp, prefix, HAV_T_SETPOINT);
+	dds_entity_t rt = reader_for(pp, prefix, HAV_T_STATUS);
+	struct dev_view v[MAX_DEV];
+	int n = 0;
+	double t_end = mono_s() + timeout;
+
+	if (re < 0 || rs < 0 || rt < 0) {
+		fprintf(stderr, "havctl: reader: %s\n", dds_strretcode(re < 0 ? re : rs < 0 ? rs : rt));
+		return HAV_EXIT_FAIL;
+	}
+	while (mono_s() < t_end) {
+		gather(re, rs, rt, v, &n, dev);
+		dds_sleepfor(DDS_MSECS(50));
+	}
+	dds_time_t now = dds_time();
+	if (!json)
+		printf("%-24s %-18s %-13s %9s %8s\n", "DEVICE", "SOURCE", "MODE", "A(8)", "AGE");
+	for (int i = 0; i < n; i++) {
+		double age = v[i].have_exp ? (double)(now - v[i].t_exp) / 1e9 : NAN;
+		if (json) {
+			hav_json j;
+			hav_json_init(&j, stdout);
+			hav_json_obj(&j, NULL);
+			hav_json_str(&j, "device_id", v[i].id);
+			hav_json_str(&j, "source", v[i].source);
+			hav_json_str(&j, "mode", v[i].mode);
+			hav_json_num(&j, "a8", v[i].have_exp ? v[i].a8 : NAN);
+			hav_json_num(&j, "age_s", age);
+			hav_json_end(&j);
+		} else if (v[i].have_exp) {
+			printf("%-24s %-18s %-13s %9.3f %7.1fs\n", v[i].id, v[i].source, v[i].mode,
+			       v[i].a8, age);
+		} else {
+			printf("%-24s %-18s %-13s %9s %8s\n", v[i].id, v[i].source, v[i].mode, "-",
+			       "-");
+		}
+	}
+	if (!n && dev && strcmp(dev, "*")) {
+		fprintf(stderr, "havctl: ls: device %s not seen within %g s\n", dev, timeout);
+		return HAV_EXIT_FAIL;
+	}
+	return HAV_EXIT_OK;
+}
+
+/* Does the set-point / exposure of w show the command's effect? */
+static int effect_shows(int kind, const char *mode, double pressure, const struct dev_view *w,
+			double exposure_before)
+{
+	static const char *const tuner_states[] = { "idle", "switched_off", "tracking", "hold",
+						    "fault" };
+	switch (kind) {
+	case havtune_CMD_RESET_EXPOSURE:
+		return w->have_exp && (w->exposure_s < exposure_before - 1e-9 || w->exposure_s <= 0.2);
+	case havtune_CMD_SET_MODE:
+		if (!w->have_sp)
+			return 0;
+		if (!strcmp(mode, "adaptive")) {
+			for (size_t i = 0; i < sizeof tuner_states / sizeof *tuner_states; i++)
+				if (!strcmp(w->mode, tuner_states[i]))
+					return 1;
+			return !strcmp(w->mode, "adaptive");
+		}
+		return !strcmp(w->mode, mode);
+	default: /* set pressure: manual at that pressure (the rate limit may take a moment) */
+		return w->have_sp && !strcmp(w->mode, "manual") &&
+		       fabs(w->pressure_pa - pressure) <= fmax(1.0, 1e-6 * pressure);
+	}
+}
+
+/* Send a command; a daemon's reader must acknowledge it, and its effect must show in the next
+ * set-point (mode, pressure) or exposure sample (reset) of every addressed device that
+ * publishes; otherwise report which and exit 1. */
 static int do_command(dds_entity_t pp, const char *prefix, const char *dev, int kind,
 		      const char *mode, double pressure, double timeout)
 {
 	dds_entity_t tp = hav_topic_create(pp, HAV_T_COMMAND, prefix), wr;
+	dds_entity_t re = reader_for(pp, prefix, HAV_T_EXPOSURE);
+	dds_entity_t rs = reader_for(pp, prefix, HAV_T_SETPOINT);
 	dds_publication_matched_status_t ms;
 	havtune_Command c;
 	dds_qos_t *q;
 	double t_end = mono_s() + timeout;
+	struct dev_view v[MAX_DEV];
+	double before[MAX_DEV];
+	int n = 0, ok[MAX_DEV] = { 0 };
 
-	if (tp < 0) {
-		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp));
+	if (tp < 0 || re < 0 || rs < 0) {
+		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp < 0 ? tp : re < 0 ? re : rs));
 		return HAV_EXIT_FAIL;
 	}
 	q = hav_topic_qos(HAV_T_COMMAND);
@@ -266,6 +428,17 @@ static int do_command(dds_entity_t pp, const char *prefix, const char *dev, int 
 		}
 		dds_sleepfor(DDS_MSECS(20));
 	}
+	/* The addressed devices as they stand (transient-local: their current values). */
+	for (double t_seen = mono_s() + 0.3; mono_s() < t_seen;) {
+		gather(re, rs, 0, v, &n, dev);
+		dds_sleepfor(DDS_MSECS(20));
+	}
+	if (dev && strcmp(dev, "*"))
+		view_of(v, &n, dev); /* a named device must answer, seen or not */
+	for (int i = 0; i < n; i++) {
+		before[i] = v[i].have_exp ? v[i].exposure_s : INFINITY;
+		v[i].have_exp = v[i].have_sp = 0; /* only samples after the command count */
+	}
 	memset(&c, 0, sizeof c);
 	snprintf(c.device_id, sizeof c.device_id, "%s", dev ? dev : "*");
 	c.kind = (havtune_CommandKind)kind;
@@ -276,7 +449,42 @@ static int do_command(dds_entity_t pp, const char *prefix, const char *dev, int 
 		fprintf(stderr, "havctl: command not acknowledged\n");
 		return HAV_EXIT_FAIL;
 	}
-	return HAV_EXIT_OK;
+	int left = n;
+	while (left > 0 && mono_s() < t_end) {
+		int n0 = n;
+		gather(re, rs, 0, v, &n, dev);
+		for (int i = n0; i < n; i++)
+			before[i] = INFINITY; /* appeared after the command */
+		left = 0;
+		for (int i = 0; i < n; i++) {
+			if (!ok[i] && effect_shows(kind, mode, pressure, &v[i], before[i])) {
+				ok[i] = 1;
+				if (kind == havtune_CMD_RESET_EXPOSURE)
+					printf("%s: dose reset (exposure time %.1f s -> %.1f s)\n", v[i].id,
+					       before[i], v[i].exposure_s);
+				else if (kind == havtune_CMD_SET_MODE)
+					printf("%s: mode %s (set-point: %s)\n", v[i].id, mode, v[i].mode);
+				else
+					printf("%s: manual pressure %.0f Pa\n", v[i].id, v[i].pressure_pa);
+			}
+			left += !ok[i];
+		}
+		if (left)
+			dds_sleepfor(DDS_MSECS(20));
+	}
+	for (int i = 0; i < n; i++) {
+		if (ok[i])
+			continue;
+		if (kind == havtune_CMD_SET_PRESSURE && v[i].have_sp && !strcmp(v[i].mode, "manual"))
+			fprintf(stderr, "havctl: %s: manual, but held at %.0f Pa, not %.0f Pa (outside "
+				"the actuator's limits?)\n", v[i].id, v[i].pressure_pa, pressure);
+		else
+			fprintf(stderr, "havctl: %s: the command was acknowledged but its effect did "
+				"not show within %g s\n", v[i].id, timeout);
+	}
+	if (!n)
+		printf("command acknowledged (no device has published yet)\n");
+	return left ? HAV_EXIT_FAIL : HAV_EXIT_OK;
 }
 
 int main(int argc, char **argv)
@@ -373,11 +581,11 @@ int main(int argc, char **argv)
 		return HAV_EXIT_FAIL;
 	}
 	if (!strcmp(cmd, "echo"))
-		rc = do_echo(pp, prefix, t, dev, count, timeout, json, stamp, 0);
+		rc = do_echo(pp, prefix, t, dev, count, timeout, json, stamp);
 	else if (!strcmp(cmd, "status"))
-		rc = do_echo(pp, prefix, HAV_T_STATUS, dev, count ? count : 1, timeout, json, stamp, 0);
+		rc = do_echo(pp, prefix, HAV_T_STATUS, dev, count ? count : 1, timeout, json, stamp);
 	else if (!strcmp(cmd, "ls"))
-		rc = do_echo(pp, prefix, HAV_T_EXPOSURE, dev, 0, timeout < 5 ? timeout : 2.0, 0, 0, 1);
+		rc = do_ls(pp, prefix, dev, timeout < 5 ? timeout : 1.0, json);
 	else if (!strcmp(cmd, "reset-exposure"))
 		rc = do_command(pp, prefix, dev, havtune_CMD_RESET_EXPOSURE, NULL, 0.0, timeout);
 	else if (!strcmp(arg1, "mode"))

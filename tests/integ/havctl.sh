@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havctl against a real havd --sim over loopback DDS: ls shows source, mode, A(8) and age;
+# commands are acknowledged and their effect shows in the next sample (or exit 1); no daemon
+# and unknown devices exit 1; bad usage exits 2.
+. "$(dirname "$0")/havd_common.bash"
+C="$HAV_BIN/havctl"
+start_havd --sim --device-id rig-9
+sleep 2
+ls_out=$("$C" ls) || fail "ls failed"
+echo "$ls_out"
+echo "$ls_out" | grep -Eq '^rig-9 +sim:twin +[a-z_]+ +[0-9.]+ +[0-9.]+s$' || fail "ls row: $ls_out"
+j=$("$C" ls --json)
+[ "$(jget "$j" 'o["source"]')" = sim:twin ] || fail "ls --json source: $j"
+close_to "$(jget "$j" 'o["age_s"] + 1')" 1.2 0.2 || fail "ls age not fresh: $j"
+
+out=$("$C" --device rig-9 set mode manual) || fail "set mode manual: $out"
+[ "$out" = "rig-9: mode manual (set-point: manual)" ] || fail "set mode output: $out"
+out=$("$C" --device rig-9 set pressure 300) || fail "set pressure: $out"
+[ "$out" = "rig-9: manual pressure 300 Pa" ] || fail "set pressure output: $out"
+sp=$("$C" --device rig-9 echo setpoint --json --count 1)
+[ "$(jget "$sp" 'o["mode"]')" = manual ] && close_to "$(jget "$sp" 'o["pressure_pa"]')" 300 0.01 ||
+	fail "the set-point does not show it: $sp"
+set +e
+"$C" --device rig-9 set pressure 9000000 --timeout 2 > /dev/null 2> "$T/err"; rc=$?
+set -e
+[ "$rc" = 1 ] && grep -q "held at .* not 9000000 Pa" "$T/err" || fail "over the limit: exit $rc $(cat "$T/err")"
+out=$("$C" set mode adaptive) || fail "set mode adaptive: $out"
+echo "$out" | grep -Eq '^rig-9: mode adaptive \(set-point: (idle|switched_off|tracking|hold)\)$' || fail "adaptive: $out"
+sleep 1
+out=$("$C" reset-exposure) || fail "reset: $out"
+echo "$out" | grep -Eq '^rig-9: dose reset \(exposure time [0-9.]+ s -> 0\.[0-9] s\)$' || fail "reset output: $out"
+
+set +e
+"$C" --device nope reset-exposure --timeout 2 > /dev/null 2> "$T/err"; rc1=$?
+"$C" set mode sideways > /dev/null 2>&1; rc2=$?
+"$C" frobnicate > /dev/null 2>&1; rc3=$?
+"$C" echo nothing > /dev/null 2>&1; rc4=$?
+set -e
+[ "$rc1" = 1 ] && grep -q "nope: the command was acknowledged but its effect did not show" "$T/err" ||
+	fail "unknown device: exit $rc1 $(cat "$T/err")"
+[ "$rc2$rc3$rc4" = 222 ] || fail "bad usage exits $rc2 $rc3 $rc4 (expected 2 2 2)"
+stop_havd
+set +e
+"$C" reset-exposure --timeout 1 > /dev/null 2> "$T/err"; rc=$?
+set -e
+[ "$rc" = 1 ] && grep -q "no havd found within 1 s" "$T/err" || fail "no daemon: exit $rc $(cat "$T/err")"
+echo ok
