@@ -37,13 +37,14 @@ assert rows, "no set-points"
 assert all(0.0 <= r["pressure_pa"] <= 45000.0 for r in rows), "pressure out of limits"
 assert "tracking" in modes, "never tracking: %s" % sorted(set(modes))
 first = next(r for r in rows if r["mode"] == "tracking")
-before = modes[:modes.index("tracking")]
+on = next(i for i, m in enumerate(modes) if m in ("tracking", "hold"))  # the switch-on
+before = modes[:on]
 # start-up protection: stiff (idle / switched off at 40 kPa) while the drill passes f_MT
 assert before and set(before) <= {"idle", "switched_off"}, before
-assert all(r["pressure_pa"] >= 39000 for r in rows[:len(before)]), "not stiff before switch-on"
+assert all(r["pressure_pa"] >= 39000 for r in rows[:on]), "not stiff before switch-on"
 # the drill reaches 33 Hz after 10-11 s: no switch-on during the 23 Hz collaring
-assert first["t"] > 9.5, "switched on during collaring at %.1f s" % first["t"]
-late = [r for r in rows if r["t"] >= first["t"] + 1.0 and r["mode"] in ("tracking", "hold")]
+assert rows[on]["t"] > 9.5, "switched on during collaring at %.1f s" % rows[on]["t"]
+late = [r for r in rows if r["t"] >= rows[on]["t"] + 1.0 and r["mode"] in ("tracking", "hold")]
 assert len(late) >= 5, "too few set-points after the switch-on: %d" % len(late)
 err = [r["target_f_i_hz"] / r["f_op_hz"] - 1 for r in late]
 assert all(math.isfinite(e) and abs(e) <= 0.05 for e in err), err
@@ -53,9 +54,11 @@ assert abs(mean / mf - 1) <= 0.02, (mean, mf)
 assert all(0 < r["pressure_pa"] < 2000 for r in late), "tuned pressure off the softening branch"
 tr = [r for r in late if r["mode"] == "tracking"]
 assert tr and max(r["confidence"] for r in tr) > 0, "no confidence while tracking"
-print("tracking %.2f s after start (%.2f s after the collar ends at 10 s), f_op %.2f Hz; after it: "
+print("switch-on (%s) %.2f s, tracking %.2f s after start (%.2f s after the collar ends at "
+      "10 s), f_op %.2f Hz; 1 s after the switch-on: "
       "%d set-points, target f_I - f_op mean %+.2f %% (max |.| %.2f %%), pressure %.0f..%.0f Pa, "
-      "modes %s" % (first["t"], first["t"] - 10, first["f_op_hz"], len(late), 100 * (mean / mf - 1),
+      "modes %s" % (rows[on]["mode"], rows[on]["t"], first["t"], first["t"] - 10,
+                    first["f_op_hz"], len(late), 100 * (mean / mf - 1),
                     100 * max(abs(e) for e in err), min(r["pressure_pa"] for r in late),
                     max(r["pressure_pa"] for r in late), sorted(set(r["mode"] for r in late))))
 PY
@@ -70,8 +73,9 @@ echo "manual: $sp"
 [ "$(jget "$sp" 'o["mode"]')" = manual ] || fail "mode after set mode manual: $sp"
 close_to "$(jget "$sp" 'o["pressure_pa"]')" 500 0 || fail "manual pressure: $sp"
 [ "$(jget "$sp" 'o["target_f_i_hz"]')" = None ] || fail "a target while manual: $sp"
-"$HAV_BIN/havctl" --device tunedrill set pressure 1e6 || fail "set pressure 1e6"
-sleep 0.3
+# beyond p_max: clamped (havctl sees the held pressure differ and exits 1)
+rc=0; "$HAV_BIN/havctl" --device tunedrill set pressure 1e6 --timeout 2 2>"$T/err" || rc=$?
+[ "$rc" = 1 ] && grep -q "held at 45000 Pa" "$T/err" || fail "set pressure 1e6: exit $rc $(cat "$T/err")"
 sp=$("$HAV_BIN/havctl" echo setpoint --device tunedrill --json --count 1 --timeout 5)
 close_to "$(jget "$sp" 'o["pressure_pa"]')" 45000 0 || fail "not clamped to p_max: $sp"
 "$HAV_BIN/havctl" --device tunedrill set mode off || fail "set mode off"
