@@ -127,6 +127,30 @@ sleep 0.5
 stop_havd
 grep -q "learned tuner state ignored" <(tail -n 6 "$T/havd.log") && fail "state not rewritten"
 grep "HAVTSF01" -q "$state" || fail "state file not rewritten"
+# a stream device gets a tuner on the [absorber] plant's nominal absorber; its state is saved
+# when the stream detaches (the RT thread's final hand-over)
+"$HAV_BIN/havsim" run --scenario steady --duration 5 --tuner stiff --out "$T/rec.wav" >/dev/null ||
+	fail "havsim run"
+printf '[daemon]\ndevice_id = tunedrill\nsim = off\n[absorber]\nplant = steady\n' >"$T/stream.conf"
+: >"$T/havd.log"
+start_havd --config "$T/stream.conf"
+"$FEED" --device rig-1 --file "$T/rec.wav" --seconds 5 >"$T/feed.json" 2>&1 &
+FP=$!
+sp=""
+for _ in $(seq 40); do
+	sp=$("$HAV_BIN/havctl" echo setpoint --device rig-1 --json --count 1 --timeout 1 2>/dev/null) || true
+	[ -n "$sp" ] && [ "$(jget "$sp" 'o["mode"]')" = tracking ] && break
+	sleep 0.2
+done
+echo "stream: $sp"
+[ "$(jget "$sp" 'o["mode"]')" = tracking ] || fail "stream device not tracking: $sp"
+close_to "$(jget "$sp" 'o["target_f_i_hz"]')" "$(jget "$sp" 'o["f_op_hz"]')" 0.05 || fail "stream target: $sp"
+wait "$FP" || fail "havfeed: $(cat "$T/feed.json")"
+sleep 0.5
+[ -s "$HAV_STATE_DIR/tuner-rig-1.state" ] || fail "no state file for the stream after its detach"
+stop_havd
+grep -q "rig-1: no learned tuner state yet" "$T/havd.log" || fail "stream tuner not made"
+
 # an unknown scenario is a configuration error (exit 2, naming the key)
 printf '[sim]\nscenario = no-such-scenario\n' >"$T/bad.conf"
 rc=0; "$HAV_BIN/havd" --config "$T/bad.conf" --check-config 2>"$T/err" || rc=$?
