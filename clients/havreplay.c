@@ -401,7 +401,8 @@ static int stream_to_daemon(const char *path, const struct stream_opts *so)
 		fprintf(stderr, "havreplay: %s\n", err);
 		return HAV_EXIT_USAGE;
 	}
-	const hav_recording_info *in = hav_recording_info_get(rec);
+	/* a copy: --loop reopens the recording, which frees the reader's own */
+	const hav_recording_info info = *hav_recording_info_get(rec), *in = &info;
 	const double fs = in->fs_hz;
 	size_t chunk = (size_t)ceil(0.01 * fs);
 	float *frames = malloc(sizeof(float) * HAV_CH_COUNT * chunk);
