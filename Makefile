@@ -98,6 +98,7 @@ bench: deps
 	@BUILD=$(BUILD) PYTHON=$(PYTHON) bench/run.sh
 
 asan:
+	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \
 	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined" \
 		LDFLAGS="-fsanitize=address,undefined" check
 
