@@ -229,10 +229,12 @@ static void hav_tune(hav_slot *sl, const hav_pipeline_block *b)
 	}
 	in.faults = (b->flags & HAV_TUNE_FAULT_FLAGS) ? HAV_TUNER_FAULT_SENSOR : 0u;
 	hav_tuner_execute(sl->tuner, &in, &sl->tsp);
-	/* The pipeline's estimator cannot be restarted from here; its 1-s coherence average
-	 * forgets the stiff state by itself (HOLD until then). Counted for the status. */
-	if (sl->tsp.restart_estimate)
+	/* The absorber changed state (switch-on): the transmissibility averages still hold the
+	 * old plant and would keep the coherence low for a second; restart them. */
+	if (sl->tsp.restart_estimate) {
+		hav_pipeline_restart_xfer(sl->pl);
 		sl->restarts++;
+	}
 	/* closes the loop on the twin: takes effect from the next generated chunk */
 	if (sl->twin)
 		hav_twin_source_set_pressure(sl->twin, sl->tsp.pressure_pa);

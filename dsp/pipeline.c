@@ -250,6 +250,12 @@ size_t hav_pipeline_flush(hav_pipeline *p, hav_pipeline_block *out)
 	return out ? 1 : 0;
 }
 
+void hav_pipeline_restart_xfer(hav_pipeline *p)
+{
+	if (p)
+		hav_xfer_reset(p->xf);
+}
+
 const hav_spectrum *hav_pipeline_spectrum(const hav_pipeline *p)
 {
 	return p->spec;

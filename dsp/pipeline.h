@@ -70,6 +70,9 @@ size_t hav_pipeline_execute(hav_pipeline *p, const float *frames, size_t n,
 			    hav_pipeline_block *out, size_t max_out);
 /** Process the partial span left at the end of a stream; 1 block written, or 0 if none. */
 size_t hav_pipeline_flush(hav_pipeline *p, hav_pipeline_block *out);
+/** Restart the transmissibility averages (e.g. when the absorber switches state, so that
+ *  the estimate forgets the old plant); real-time safe; no-op without config.track. */
+void hav_pipeline_restart_xfer(hav_pipeline *p);
 /** The spectrum (config.spectrum), or NULL: read it only between execute calls. */
 const hav_spectrum *hav_pipeline_spectrum(const hav_pipeline *p);
 /** Slot of the channel the tracker follows (body z, else the handle's), or -1 without it. */

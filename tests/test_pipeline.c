@@ -233,3 +233,28 @@ Test(pipeline, tracks_the_body_and_bands_carry_the_weighted_energy)
 	free(fs_true);
 	free(fr);
 }
+
+Test(pipeline, restart_xfer_forgets_and_reacquires)
+{
+	const double fs = 10000;
+	const size_t n = 40000;
+	float *fr = drill_frames(fs, n, 14);
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, fs);
+	c.track = 1;
+	hav_pipeline *p = hav_pipeline_create(&c);
+	static hav_pipeline_block b[40];
+	hav_pipeline_execute(p, fr, n, b, 40);
+	cr_assert(b[39].xfer.valid, "valid before the restart");
+	long before = hav_test_alloc_count();
+	hav_pipeline_restart_xfer(p);
+	cr_assert_eq(hav_test_alloc_count(), before, "restart allocates nothing");
+	hav_pipeline_execute(p, fr, 1000, b, 1);
+	cr_assert(!b[0].xfer.valid, "a restarted estimate is not valid at once (settling)");
+	hav_pipeline_execute(p, fr + 1000 * HAV_CH_COUNT, 10000, b, 10);
+	cr_assert(b[9].xfer.valid, "valid again within 1 s");
+	HAV_CHECK_REL(b[9].xfer.mag, 0.3, 0.02);
+	hav_pipeline_restart_xfer(NULL);
+	hav_pipeline_destroy(p);
+	free(fr);
+}
