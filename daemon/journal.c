@@ -10,6 +10,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "crc32.h"
 #include "journal.h"
 #include "log.h"
 
@@ -49,19 +50,6 @@ struct hav_journal {
 	struct hav_entry e[HAV_JOURNAL_DEVICES];
 };
 
-uint32_t hav_journal_crc32(const void *p, size_t n)
-{
-	const unsigned char *b = p;
-	uint32_t c = 0xffffffffu;
-
-	for (size_t i = 0; i < n; i++) {
-		c ^= b[i];
-		for (int k = 0; k < 8; k++)
-			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
-	}
-	return ~c;
-}
-
 int32_t hav_journal_day(int64_t t_s, int rollover_min)
 {
 	time_t t = (time_t)(t_s - (int64_t)rollover_min * 60);
@@ -94,7 +82,7 @@ static void hav_rec_fill(hav_journal *j, hav_journal_rec *r, const struct hav_en
 	r->state_size = sizeof r->st;
 	memcpy(r->device_id, e->device_id, sizeof r->device_id);
 	r->st = e->st;
-	r->crc = hav_journal_crc32(r, offsetof(hav_journal_rec, crc));
+	r->crc = hav_crc32(r, offsetof(hav_journal_rec, crc));
 }
 
 static int hav_write_all(int fd, const void *p, size_t n)
@@ -169,7 +157,7 @@ static void hav_recover(hav_journal *j)
 			break;
 		if (got != (ssize_t)sizeof r || r.magic != HAV_JOURNAL_MAGIC ||
 		    r.version != HAV_JOURNAL_VERSION || r.state_size != sizeof r.st ||
-		    r.crc != hav_journal_crc32(&r, offsetof(hav_journal_rec, crc)) ||
+		    r.crc != hav_crc32(&r, offsetof(hav_journal_rec, crc)) ||
 		    !memchr(r.device_id, 0, sizeof r.device_id) || !r.device_id[0])
 			break;
 		struct hav_entry *e = hav_find(j, r.device_id, 1);

@@ -64,7 +64,5 @@ void hav_journal_close(hav_journal *j);
  */
 int32_t hav_journal_day(int64_t t_s, int rollover_min);
 
-/** CRC-32 (IEEE 802.3) of n bytes. */
-uint32_t hav_journal_crc32(const void *p, size_t n);
 
 #endif

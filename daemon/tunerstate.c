@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "ingest.h"
+#include "crc32.h"
 #include "journal.h"
 #include "tunerstate.h"
 
@@ -80,7 +81,7 @@ int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t 
 	hav_put32(buf + 12, (uint32_t)len);
 	memcpy(buf + 16, dev, strlen(dev));
 	memcpy(buf + HAV_TSTATE_HEADER, blob, len);
-	hav_put32(buf + HAV_TSTATE_HEADER + len, hav_journal_crc32(buf, HAV_TSTATE_HEADER + len));
+	hav_put32(buf + HAV_TSTATE_HEADER + len, hav_crc32(buf, HAV_TSTATE_HEADER + len));
 	fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
 	if (fd < 0) {
 		rc = -errno;
@@ -164,7 +165,7 @@ int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, si
 			(long)HAV_TSTATE_HEADER + (long)bl + 4);
 		return -EINVAL;
 	}
-	if (hav_get32(buf + HAV_TSTATE_HEADER + bl) != hav_journal_crc32(buf, HAV_TSTATE_HEADER + bl)) {
+	if (hav_get32(buf + HAV_TSTATE_HEADER + bl) != hav_crc32(buf, HAV_TSTATE_HEADER + bl)) {
 		hav_say(err, errlen, "%s: CRC mismatch (corrupt)", path);
 		return -EINVAL;
 	}

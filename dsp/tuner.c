@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Adaptive isolation-frequency tuner: supervisor, learned f_I(P) map, phase trim, set-point.
+#include "crc32.h"
 #include "tuner.h"
 
 #include <complex.h>
@@ -681,17 +682,6 @@ const char *hav_tuner_mode_name(int mode)
 
 /* ---- state blob ----------------------------------------------------------------------- */
 
-static uint32_t crc32_le(const unsigned char *b, size_t n)
-{
-	uint32_t c = 0xffffffffu;
-	for (size_t i = 0; i < n; i++) {
-		c ^= b[i];
-		for (int k = 0; k < 8; k++)
-			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
-	}
-	return ~c;
-}
-
 static void put_u32(unsigned char *b, uint32_t v)
 {
 	for (int i = 0; i < 4; i++)
@@ -753,7 +743,7 @@ int hav_tuner_state_save(const hav_tuner *t, void *buf, size_t len)
 		put_f64(b + OFF_MAP + 8 * j, t->map_l[j]);
 	put_f64(b + OFF_TRIM, t->trim);
 	put_u32(b + OFF_LEARNED, t->learned > 0xffffffffu ? 0xffffffffu : (uint32_t)t->learned);
-	put_u32(b + OFF_CRC, crc32_le(b, OFF_CRC));
+	put_u32(b + OFF_CRC, hav_crc32(b, OFF_CRC));
 	return (int)HAV_TUNER_STATE_SIZE;
 }
 
@@ -764,7 +754,7 @@ int hav_tuner_state_load(hav_tuner *t, const void *buf, size_t len)
 	const unsigned char *b = buf;
 	if (memcmp(b, STATE_MAGIC, 8) != 0)
 		return -EINVAL;
-	if (get_u32(b + OFF_CRC) != crc32_le(b, OFF_CRC))
+	if (get_u32(b + OFF_CRC) != hav_crc32(b, OFF_CRC))
 		return -EINVAL;
 	if (get_u32(b + OFF_VER) != HAV_TUNER_STATE_VERSION)
 		return -EPROTONOSUPPORT;

@@ -13,6 +13,7 @@
 #include <criterion/criterion.h>
 
 #include "support/check.h"
+#include "crc32.h"
 #include "journal.h"
 #include "tunerstate.h"
 #include "tuner.h"
@@ -64,7 +65,7 @@ TestSuite(journal, .init = setup, .fini = teardown);
 
 Test(journal, crc32_check_value)
 {
-	cr_assert_eq(hav_journal_crc32("123456789", 9), 0xcbf43926u);
+	cr_assert_eq(hav_crc32("123456789", 9), 0xcbf43926u);
 }
 
 Test(journal, restore_after_reopen_latest_wins)
@@ -294,7 +295,7 @@ Test(journal, tuner_state_torn_corrupt_foreign_are_refused)
 	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
 	size_t n = slurp(path, raw, sizeof raw);
 	put32(raw + 8, HAV_TSTATE_VERSION + 1);
-	put32(raw + n - 4, hav_journal_crc32(raw, n - 4));
+	put32(raw + n - 4, hav_crc32(raw, n - 4));
 	patch(path, 0, raw, n);
 	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err),
 		     -EPROTONOSUPPORT);
@@ -321,7 +322,7 @@ Test(journal, tuner_blob_other_version_or_absorber_is_ignored)
 	/* the file is intact, the blob inside is of another tuner version (its CRC made right) */
 	hav_tuner_state_save(t, blob, sizeof blob);
 	put32(blob + 8, HAV_TUNER_STATE_VERSION + 1);
-	put32(blob + HAV_TUNER_STATE_SIZE - 4, hav_journal_crc32(blob, HAV_TUNER_STATE_SIZE - 4));
+	put32(blob + HAV_TUNER_STATE_SIZE - 4, hav_crc32(blob, HAV_TUNER_STATE_SIZE - 4));
 	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
 	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), 0);
 	cr_assert_eq(hav_tuner_state_load(t, got, len), -EPROTONOSUPPORT);
