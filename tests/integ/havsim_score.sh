@@ -1,42 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Integration test of `havsim score --json` (reduced set) and `havsim run --tuner adaptive|oracle`.
-set -u
-HAV_BIN=${HAV_BIN:-build/bin}
-PY=${PYTHON:-/usr/bin/python3}
-SIM="$HAV_BIN/havsim"
-tmp=$(mktemp -d /tmp/havsim-score.XXXXXX)
-trap 'rm -rf "$tmp"' EXIT
-fails=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-ok() { echo "ok: $*"; }
-
-check_json() {
-	if "$PY" -c "import json,sys; d=json.load(sys.stdin); assert ($2), d" <"$tmp/out.json" \
-		>"$tmp/py.log" 2>&1; then
-		ok "$1"
-	else
-		fail "$1: $(tail -c 400 "$tmp/py.log")"
-	fi
-}
-
-expect_rc() {
-	local want=$1
-	shift
-	"$SIM" "$@" >"$tmp/stdout" 2>"$tmp/stderr"
-	local rc=$?
-	if [ "$rc" -ne "$want" ]; then
-		fail "havsim $* -> exit $rc, expected $want ($(head -c 200 "$tmp/stderr"))"
-		return
-	fi
-	if [ "$want" -eq 2 ] && [ "$(wc -l <"$tmp/stderr")" -ne 1 ]; then
-		fail "havsim $* -> expected a one-line reason, got: $(cat "$tmp/stderr")"
-		return
-	fi
-	ok "havsim $* -> $rc"
-}
-
-[ -x "$SIM" ] || { echo "FAIL: $SIM not built"; exit 1; }
+. "$(dirname "$0")/havsim_common.bash"
 
 expect_rc 0 score --help
 expect_rc 2 score --scenarios steady,nope
