@@ -394,11 +394,14 @@ static void *hav_rt_main(void *arg)
 					continue;
 				if (read(pfd[k].fd, &v, sizeof v) < 0) {
 				}
+				/* wake the publisher per stream, not per pass: it publishes this
+				 * span on the other core while the next stream is processed (8
+				 * spans ending in one millisecond no longer wait for each other) */
 				if (atomic_load_explicit(&sl->state, memory_order_acquire) ==
-				    HAV_SLOT_ACTIVE)
-					pushed += hav_run_slot(e, sl, pslot[k], now);
-			}
-			if (pushed && write(e->wake_fd, &v, sizeof v) < 0) {
+					    HAV_SLOT_ACTIVE &&
+				    hav_run_slot(e, sl, pslot[k], now) > 0 &&
+				    write(e->wake_fd, &v, sizeof v) < 0) {
+				}
 			}
 			atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
 			continue;
