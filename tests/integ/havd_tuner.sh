@@ -18,8 +18,9 @@ seed = 3
 CONF
 t0=$(mono)
 start_havd --config "$T/havd.conf" --sim
-# every set-point for 15 s (published on each state change and pressure step, else at 1 Hz)
-"$HAV_BIN/havctl" echo setpoint --device tunedrill --json --stamp --count 100000 --timeout 15 \
+# every set-point for 20 s (published on each state change and pressure step, else at 1 Hz):
+# the switch-on comes at about 11 s, so 20 s leave 8 s of tracking to judge
+"$HAV_BIN/havctl" echo setpoint --device tunedrill --json --stamp --count 100000 --timeout 20 \
 	>"$T/sp.jsonl" || true
 grep -q "tunedrill: no learned tuner state yet" "$T/havd.log" || fail "no 'no state' line"
 # Tolerances: the tuner follows a filtered f_op (steady band 0.15 Hz) while the published f_op
