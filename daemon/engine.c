@@ -259,14 +259,24 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 		if (sl->spec_w - sl->spec_r > HAV_SPEC_RING)
 			sl->spec_r = sl->spec_w - HAV_SPEC_RING;
 	}
-	nb = hav_pipeline_execute(sl->pl, e->buf, n, e->blocks, 16);
-	uint64_t now = nb ? hav_mono_ns() : 0;
+	/* At most 15 spans per call, so that none completes without a result slot (a read of
+	 * 1024 frames holds up to 102 spans of 0.01 s at 1 kHz). */
+	const hav_pipeline_config *pc = hav_pipeline_config_get(sl->pl);
+	size_t span = (size_t)lround(pc->span_s * pc->fs_hz);
+	size_t step = 15 * (span ? span : 1);
 	int pushed = 0;
 
-	for (size_t k = 0; k < nb; k++) {
-		if (sl->tuner)
-			hav_tune(sl, &e->blocks[k]);
-		pushed += hav_push(e, sl, idx, &e->blocks[k], t_last_ns, now, HAV_RESULT_SPAN);
+	for (size_t off = 0; off < n; off += step) {
+		size_t m = n - off < step ? n - off : step;
+		nb = hav_pipeline_execute(sl->pl, e->buf + HAV_CH_COUNT * off, m, e->blocks,
+					  HAV_ENGINE_BLOCKS);
+		uint64_t now = nb ? hav_mono_ns() : 0;
+		for (size_t k = 0; k < nb; k++) {
+			if (sl->tuner)
+				hav_tune(sl, &e->blocks[k]);
+			pushed += hav_push(e, sl, idx, &e->blocks[k], t_last_ns, now,
+					   HAV_RESULT_SPAN);
+		}
 	}
 	atomic_fetch_add_explicit(&sl->frames, n, memory_order_relaxed);
 	return pushed;
@@ -404,8 +414,13 @@ static void *hav_rt_main(void *arg)
 				}
 			}
 			atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
-			continue;
-		} else {
+			/* a producer ringing faster than the period must not starve the periodic
+			 * pass (simulation, attach/detach handshakes, spectra, statistics) */
+			now = hav_mono_ns();
+			if (now < next)
+				continue;
+		}
+		{
 			late = now > next ? now - next : 0;
 			atomic_fetch_add_explicit(
 				&e->late_hist[late / HAV_LATE_BUCKET_NS < HAV_LATE_BUCKETS

@@ -4,6 +4,9 @@
 #ifndef HAV_ENGINE_H
 #define HAV_ENGINE_H
 
+/** Pipeline results the RT thread collects per call (it feeds at most 15 spans at a time). */
+#define HAV_ENGINE_BLOCKS 16
+
 #include <stdalign.h>
 #include <stdatomic.h>
 #include <stdint.h>
@@ -130,7 +133,7 @@ typedef struct hav_engine {
 	/* RT thread private buffers */
 	float buf[1024 * 6];
 	double fop[1024];
-	hav_pipeline_block blocks[16];
+	hav_pipeline_block blocks[HAV_ENGINE_BLOCKS];
 } hav_engine;
 
 /**

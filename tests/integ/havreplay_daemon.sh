@@ -41,6 +41,26 @@ frames=$(sed -n 's/.*: \([0-9]*\) frames.*/\1/p' "$T/loop.out")
 [ "${frames:-0}" -gt 80000 ] || fail "--loop sent ${frames:-0} frames, not more than one pass: $(cat "$T/loop.out")"
 stop_havd
 
+# short spans: 0.01 s at 1 kHz, written 1000 frames at a time (the test producer), so that
+# havd reads up to 1024 frames (102 spans) at once; every span must count (exposure time and
+# span index of the whole file)
+"$PYTHON" - "$T/k1.csv" <<'PY'
+import math, sys
+with open(sys.argv[1], "w") as f:
+    f.write("t,x,y,z\n")
+    for i in range(5000):
+        t = i / 1000.0
+        f.write("%.3f,%.5f,%.5f,%.5f\n" % (t, 5 * math.sin(2 * math.pi * 40 * t), 0.1, 0.2))
+PY
+printf '[pipeline]\nspan_s = 0.01\n' > "$T/short.conf"
+start_havd --config "$T/short.conf"
+"$FEED" --device k1 --file "$T/k1.csv" --chunk 1000 --speed 4 > /dev/null 2>&1 || fail "short-span stream"
+sleep 0.5
+live=$("$HAV_BIN/havctl" echo exposure --device k1 --json --count 1 --timeout 5) || fail "no k1 exposure"
+close_to "$(jget "$live" 'o["exposure_time_s"]')" 5.0 0.001 || fail "spans lost: $live"
+[ "$(jget "$live" 'o["span_index"]')" = 499 ] || fail "span index: $live"
+stop_havd
+
 # errors: no havd -> 1; bad options -> 2
 set +e
 "$R" --to-daemon --device-id x "$T/rec.wav" > /dev/null 2> "$T/err"; rc=$?
