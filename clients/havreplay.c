@@ -27,7 +27,7 @@
 static void usage(FILE *f)
 {
 	fputs("usage: havreplay [options] FILE\n"
-	      "       havreplay --to-daemon[=SOCKET] [--device-id ID] [--speed X] [--loop] FILE\n"
+	      "       havreplay --to-daemon [SOCKET] [--device-id ID] [--speed X] [--loop] FILE\n"
 	      "Replay a recording through the havd pipeline and report the ISO 5349-1 exposure.\n"
 	      "FILE: CSV with a header row (t,x,y,z,body_x,body_y,body_z; any subset of axes) or\n"
 	      "any format libsndfile reads (3 channels = x,y,z; 6 = x,y,z,body_x,body_y,body_z).\n"
@@ -45,7 +45,7 @@ static void usage(FILE *f)
 	      "  --wisdom FILE        FFTW wisdom file (read, planned with FFTW_MEASURE, saved)\n"
 	      "  --plot OUT.svg|png   draw the bands, a_hv over time against EAV/ELV, the f_op track\n"
 	      "  --json               print one JSON object instead of the summary\n"
-	      "  --to-daemon[=SOCKET] stream the recording into havd through shared memory instead\n"
+	      "  --to-daemon [SOCKET] stream the recording into havd through shared memory instead\n"
 	      "                       (SOCKET default $HAV_RUNTIME_DIR/producer.sock); havd then\n"
 	      "                       publishes the exposure this report would show\n"
 	      "  --device-id ID       device to stream as (default: the file name)\n"
@@ -551,7 +551,14 @@ int main(int argc, char **argv)
 		case 'c': ro.channels = optarg; break;
 		case 's': bad = hav_cli_double(optarg, "--scale", 1e-12, 1e12, &ro.scale, err, sizeof err); break;
 		case 'r': bad = hav_cli_double(optarg, "--range", 1e-6, 1e9, &range, err, sizeof err); break;
-		case 'e': bad = hav_cli_duration(optarg, "--exposure-time", &exposure_s, err, sizeof err); break;
+		case 'e':
+			bad = hav_cli_duration(optarg, "--exposure-time", &exposure_s, err, sizeof err);
+			if (!bad && !(exposure_s > 0)) {
+				snprintf(err, sizeof err, "--exposure-time: \"%s\" is not a positive "
+					 "duration (expected e.g. 2.5h, 90m, 3600s)", optarg);
+				bad = -EINVAL;
+			}
+			break;
 		case 'S': bad = hav_cli_double(optarg, "--span", 0.01, 1, &span_s, err, sizeof err); break;
 		case 'j': json = 1; break;
 		case 'B': bands = 1; break;
@@ -570,6 +577,10 @@ int main(int argc, char **argv)
 			return HAV_EXIT_USAGE;
 		}
 	}
+	/* DESIGN.md's form `--to-daemon [SOCKET] FILE`: getopt only attaches an optional value
+	 * written as --to-daemon=SOCKET, so a socket given as its own word is the first of two */
+	if (to_daemon && !so.socket && optind == argc - 2)
+		so.socket = argv[optind++];
 	if (optind != argc - 1) {
 		fprintf(stderr, "havreplay: expected one FILE (see --help)\n");
 		return HAV_EXIT_USAGE;
@@ -670,6 +681,10 @@ int main(int argc, char **argv)
 			goto out;
 		}
 	}
+	if (rep.spec && hav_spectrum_bands(rep.spec, 0, NULL, NULL) < 0)
+		fprintf(stderr, "havreplay: %s: shorter than one spectrum segment (%.1f s): no "
+			"bands\n", rep.path, (double)(hav_spectrum_bins(rep.spec) - 1) * 2.0 /
+			rep.info->fs_hz);
 	rep.spec = bands ? rep.spec : NULL; /* the report shows bands only when asked */
 	if (track) {
 		int ch = hav_pipeline_track_channel(pl);

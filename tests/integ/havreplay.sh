@@ -124,6 +124,12 @@ print(f"track: f_op {d['f_op_hz']:.3f} Hz vs true {truth:.3f} Hz; bands {e:.3f} 
 PYEOF
 "$R" --bands --track "$T/sim.wav" | grep -q "1/3 octave" || fail "summary lacks the band table"
 "$R" --json "$T/sim.wav" | grep -q '"f_op_hz":null' || fail "f_op_hz must be null without --track"
+# shorter than one spectrum segment (3.3 s at 10 kHz): a report without bands, and it says so
+$gen --seed 2 --duration 2 --out "$T/short.wav"
+"$R" --json --bands "$T/short.wav" > "$T/short.json" 2> "$T/short.err" || fail "short --bands failed"
+grep -q "short.wav: shorter than one spectrum segment (3.3 s): no bands" "$T/short.err" ||
+	fail "no note for the short recording: $(cat "$T/short.err")"
+grep -q '"bands":\[\]' "$T/short.json" || fail "short recording: bands should be empty"
 
 # 7. --plot draws a PNG (signature and IHDR size) or an SVG; a bad extension exits 2 first
 "$R" --plot "$T/p.png" --exposure-time 2.5h "$T/sim.wav" > /dev/null
@@ -182,8 +188,10 @@ bad "rec.wav: --channels names 3 channels, the file has 6" --channels x,y,z "$T/
 bad "--channels: unknown channel \"q\"" --channels x,q,z,body_x,body_y,body_z "$T/rec.wav"
 bad "rec.csv: --fs 5000 disagrees with the t column" --fs 5000 "$T/rec.csv"
 bad "x.pdf: unknown extension" --plot "$T/x.pdf" "$T/rec.wav"
+bad '^havreplay: --exposure-time: "0s" is not a positive duration' --exposure-time 0s "$T/rec.wav"
 bad "expected one FILE" 
 bad "x.pdf: unknown extension" --plot "$T/x.pdf" "$T/rec.wav"
+bad '^havreplay: --exposure-time: "0s" is not a positive duration' --exposure-time 0s "$T/rec.wav"
 bad "expected one FILE" "$T/rec.wav" "$T/rec.csv"
 "$R" --help | grep -q -- "--exposure-time" || fail "--help"
 echo "havreplay integration: ok"

@@ -9,7 +9,9 @@ R="$HAV_BIN/havreplay"
 "$HAV_BIN/havsim" run --scenario steady --seed 4 --duration 8 --out "$T/rec.wav" > /dev/null
 offline=$("$R" --json "$T/rec.wav") || fail "offline replay failed"
 start_havd
-out=$("$R" --to-daemon --device-id rig-3 --speed 4 --json "$T/rec.wav" 2> "$T/progress") ||
+# DESIGN.md's form: --to-daemon SOCKET FILE
+out=$("$R" --to-daemon "$HAV_RUNTIME_DIR/producer.sock" --device-id rig-3 --speed 4 --json \
+	"$T/rec.wav" 2> "$T/progress") ||
 	fail "stream failed: $out $(cat "$T/progress")"
 echo "stream: $out"
 [ "$(jget "$out" 'o["dropped"]')" = 0 ] || fail "frames dropped"
