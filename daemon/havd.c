@@ -153,13 +153,20 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 		fprintf(stderr, "havd: %s\n", err);
 		return -EINVAL;
 	}
-	if ((dev && hav_config_set(&d->cfg, "daemon", "device_id", dev, err, sizeof err) < 0) ||
-	    (sdir && hav_config_set(&d->cfg, "daemon", "state_dir", sdir, err, sizeof err) < 0) ||
-	    (rdir && hav_config_set(&d->cfg, "daemon", "runtime_dir", rdir, err, sizeof err) < 0) ||
-	    (dom && hav_config_set(&d->cfg, "dds", "domain", dom, err, sizeof err) < 0)) {
-		fprintf(stderr, "havd: --%s\n", err);
-		return -EINVAL;
-	}
+	const struct { const char *opt, *sec, *key, *val; } ovr[] = {
+		{ "--device-id", "daemon", "device_id", dev },
+		{ "--state-dir", "daemon", "state_dir", sdir },
+		{ "--runtime-dir", "daemon", "runtime_dir", rdir },
+		{ "--dds-domain", "dds", "domain", dom },
+	};
+	for (size_t i = 0; i < sizeof ovr / sizeof *ovr; i++)
+		if (ovr[i].val &&
+		    hav_config_set(&d->cfg, ovr[i].sec, ovr[i].key, ovr[i].val, err, sizeof err) < 0) {
+			/* the message names the config key ("domain: ..."): name the option */
+			const char *why = strstr(err, ": ");
+			fprintf(stderr, "havd: %s: %s\n", ovr[i].opt, why ? why + 2 : err);
+			return -EINVAL;
+		}
 	if (sim)
 		d->cfg.sim = HAV_SIM_FORCE;
 	d->cfg.live = live;
@@ -666,10 +673,12 @@ int main(int argc, char **argv)
 	}
 	if (sd_watchdog_enabled(0, &wd_usec) <= 0)
 		wd_usec = 0;
+	char dom_s[16] = "default";
+	if (d->cfg.dds_domain >= 0)
+		snprintf(dom_s, sizeof dom_s, "%d", d->cfg.dds_domain);
 	hav_notice("havd up: device %s, state %s, socket %s, DDS domain %s, topics %s*, rt %s, "
-		   "span %g s", d->cfg.device_id, d->cfg.state_dir, d->sock_path,
-		   d->cfg.dds_domain < 0 ? "default" : "set", d->cfg.topic_prefix,
-		   d->e->rt_fifo ? "SCHED_FIFO" : "degraded", d->cfg.span_s);
+		   "span %g s", d->cfg.device_id, d->cfg.state_dir, d->sock_path, dom_s,
+		   d->cfg.topic_prefix, d->e->rt_fifo ? "SCHED_FIFO" : "degraded", d->cfg.span_s);
 
 	while (!hav_stop_flag) {
 		nfds_t n = 0;

@@ -40,6 +40,12 @@ set -e
 [ "$rc1" = 1 ] && grep -q "nope: the command was acknowledged but its effect did not show" "$T/err" ||
 	fail "unknown device: exit $rc1 $(cat "$T/err")"
 [ "$rc2$rc3$rc4" = 222 ] || fail "bad usage exits $rc2 $rc3 $rc4 (expected 2 2 2)"
+# havd's command-line errors name the option given
+set +e
+"$HAV_BIN/havd" --dds-domain 999 > /dev/null 2> "$T/err"; rc=$?
+set -e
+[ "$rc" = 2 ] && grep -qx "havd: --dds-domain: 999 is out of range (expected 0 to 232)" "$T/err" ||
+	fail "havd --dds-domain 999: exit $rc, $(cat "$T/err")"
 stop_havd
 set +e
 "$C" reset-exposure --timeout 1 > /dev/null 2> "$T/err"; rc=$?
