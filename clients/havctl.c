@@ -10,6 +10,7 @@
 #include <dds/dds.h>
 
 #include "cli.h"
+#include "clientcfg.h"
 #include "havtune.h"
 #include "json.h"
 #include "topics.h"
@@ -489,15 +490,18 @@ static int do_command(dds_entity_t pp, const char *prefix, const char *dev, int 
 
 int main(int argc, char **argv)
 {
-	const char *dev = NULL, *prefix = getenv("HAV_TOPIC_PREFIX");
+	const char *dev = NULL, *prefix;
 	char err[256];
 	double timeout = 5.0, pressure = 0.0, d;
 	long count = 0, domain = -1;
 	int json = 0, stamp = 0, i = 1, t, rc;
 	dds_entity_t pp;
 
-	if (!prefix || !*prefix)
-		prefix = "havtune_";
+	hav_client_config cc;
+	if (hav_client_config_load(&cc, err, sizeof err) < 0)
+		goto bad;
+	prefix = cc.topic_prefix;
+	domain = cc.dds_domain;
 	for (; i < argc && argv[i][0] == '-'; i++) {
 		if (!strcmp(argv[i], "--help")) {
 			usage(stdout);

@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "clientcfg.h"
 #include "exposure.h"
 #include "hav_producer.h"
 #include "json.h"
@@ -422,7 +423,17 @@ static int stream_to_daemon(const char *path, const struct stream_opts *so)
 	else
 		device_from_path(path, dev, sizeof dev);
 	hav_producer_config_default(&c, dev, fs);
-	c.socket_path = so->socket;
+	/* the socket havd listens on: --to-daemon SOCKET, else its runtime directory as its
+	 * configuration ($HAV_CONFIG) or environment says */
+	char sock[300];
+	hav_client_config cc;
+	if (hav_client_config_load(&cc, err, sizeof err) < 0) {
+		fprintf(stderr, "havreplay: %s\n", err);
+		rc = HAV_EXIT_USAGE;
+		goto out;
+	}
+	snprintf(sock, sizeof sock, "%s/producer.sock", cc.runtime_dir);
+	c.socket_path = so->socket ? so->socket : sock;
 	c.range = so->range;
 	c.present = 0;
 	for (int k = 0; k < HAV_CH_COUNT; k++)

@@ -14,6 +14,7 @@
 #include <dds/dds.h>
 
 #include "cli.h"
+#include "clientcfg.h"
 #include "havtune.h"
 #include "plot.h"
 #include "topics.h"
@@ -637,7 +638,7 @@ static int on_key(struct ui *u, struct dds_ctx *c, int ch)
 
 int main(int argc, char **argv)
 {
-	const char *want = NULL, *prefix = getenv("HAV_TOPIC_PREFIX");
+	const char *want = NULL, *prefix;
 	double interval = 0.5;
 	long domain = -1;
 	int no_color = getenv("NO_COLOR") && *getenv("NO_COLOR");
@@ -645,8 +646,11 @@ int main(int argc, char **argv)
 	struct dds_ctx c;
 	struct ui u;
 
-	if (!prefix || !*prefix)
-		prefix = "havtune_";
+	hav_client_config cc;
+	if (hav_client_config_load(&cc, err, sizeof err) < 0)
+		goto bad;
+	prefix = cc.topic_prefix;
+	domain = cc.dds_domain;
 	for (int i = 1; i < argc; i++) {
 		if (!strcmp(argv[i], "--help")) {
 			usage(stdout);

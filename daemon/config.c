@@ -28,6 +28,8 @@ void hav_config_default(hav_config *c)
 	c->sim = HAV_SIM_AUTO;
 	c->dds_domain = -1;
 	snprintf(c->topic_prefix, sizeof c->topic_prefix, "havtune_");
+	if ((e = getenv("HAV_TOPIC_PREFIX")) && *e && strlen(e) < sizeof c->topic_prefix)
+		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", e);
 	c->rt_priority = 50;
 	c->rt_period_ms = 1.0;
 	c->rt_cpu = -1;

@@ -51,4 +51,17 @@ set +e
 "$C" reset-exposure --timeout 1 > /dev/null 2> "$T/err"; rc=$?
 set -e
 [ "$rc" = 1 ] && grep -q "no havd found within 1 s" "$T/err" || fail "no daemon: exit $rc $(cat "$T/err")"
+# HAV_CONFIG: a havd on domain 7 with its own topic prefix is found by clients given the same
+# file, and not by clients without it
+printf '[dds]\ndomain = 7\ntopic_prefix = rig_\n' > "$T/cfg.conf"
+HAV_CONFIG="$T/cfg.conf" start_havd --sim --device-id cfg-1
+sleep 1.5
+HAV_CONFIG="$T/cfg.conf" "$C" ls | grep -q '^cfg-1 ' || fail "HAV_CONFIG: havctl does not see the daemon"
+"$C" ls --timeout 1 | grep -q '^cfg-1 ' && fail "without HAV_CONFIG havctl should not see domain 7"
+printf '[dds]\ndomain = 999\n' > "$T/bad.conf"
+set +e
+HAV_CONFIG="$T/bad.conf" "$C" ls > /dev/null 2> "$T/err"; rc=$?
+set -e
+[ "$rc" = 2 ] && grep -q "bad.conf:2: domain: 999 is out of range" "$T/err" || fail "bad HAV_CONFIG: $rc $(cat "$T/err")"
+stop_havd
 echo ok
