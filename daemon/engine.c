@@ -314,7 +314,11 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		uint64_t bad0 = sl->s.nonfinite;
 		ssize_t n = hav_ingest_read(&sl->s, e->buf, 1024);
 		if (n < 0) {
-			atomic_store_explicit(&sl->state, HAV_SLOT_FAULTED, memory_order_release);
+			/* only an active slot faults: a DETACH the main thread set must stand */
+			int want = HAV_SLOT_ACTIVE;
+			atomic_compare_exchange_strong_explicit(&sl->state, &want, HAV_SLOT_FAULTED,
+								memory_order_acq_rel,
+								memory_order_acquire);
 			break;
 		}
 		if (sl->s.nonfinite != bad0)
@@ -448,9 +452,13 @@ static void *hav_rt_main(void *arg)
 			if (st == HAV_SLOT_READY) {
 				if (sl->is_sim)
 					sl->sim.t0_ns = now;
-				atomic_store_explicit(&sl->state, HAV_SLOT_ACTIVE,
-						      memory_order_release);
-				st = HAV_SLOT_ACTIVE;
+				/* READY -> ACTIVE unless the main thread has asked to DETACH meanwhile
+				 * (a plain store would overwrite that, and the main thread would wait
+				 * for a release that never comes) */
+				if (atomic_compare_exchange_strong_explicit(
+					    &sl->state, &st, HAV_SLOT_ACTIVE, memory_order_acq_rel,
+					    memory_order_acquire))
+					st = HAV_SLOT_ACTIVE;
 			}
 			if (st == HAV_SLOT_DETACH) {
 				/* Take what the ring still holds and the partial last span, so that

@@ -333,8 +333,12 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 	uint64_t t0 = hav_now(), head;
 	int st = atomic_load(&sl->state);
 
+	/* ACTIVE/READY -> DETACH by compare-and-swap: the RT thread may move the slot on
+	 * (READY -> ACTIVE, ACTIVE -> FAULTED) between our load and our store */
+	while ((st == HAV_SLOT_ACTIVE || st == HAV_SLOT_READY) &&
+	       !atomic_compare_exchange_strong(&sl->state, &st, HAV_SLOT_DETACH))
+		;
 	if (st == HAV_SLOT_ACTIVE || st == HAV_SLOT_READY) {
-		atomic_store(&sl->state, HAV_SLOT_DETACH);
 		while (atomic_load(&sl->state) != HAV_SLOT_DETACHED && hav_now() - t0 < UINT64_C(3000000000))
 			usleep(500);
 		if (atomic_load(&sl->state) != HAV_SLOT_DETACHED) {
