@@ -19,6 +19,7 @@
 #include "pipeline.h"
 #include "plot.h"
 #include "recording.h"
+#include "series.h"
 #include "validity.h"
 #include "wh_filter.h"
 
@@ -76,28 +77,16 @@ struct report {
 	hav_pipeline_block last;        /* the final block: transmissibility at the end */
 	int tracking;
 	const char *track_axis;
-	/* --plot: running a_hv per span */
-	double *run_t, *run_ahv;
-	size_t n_run, cap_run;
+	/* --plot: running a_hv per span (columns: t_end_s, run_ahv) */
+	hav_series run;
 };
 
 static int collect_run(struct report *r, const hav_pipeline_block *b, size_t nb)
 {
 	for (size_t i = 0; i < nb; i++) {
-		if (r->n_run == r->cap_run) {
-			size_t cap = r->cap_run ? 2 * r->cap_run : 4096;
-			double *t = realloc(r->run_t, cap * sizeof *t);
-			if (t)
-				r->run_t = t;
-			double *a = realloc(r->run_ahv, cap * sizeof *a);
-			if (a)
-				r->run_ahv = a;
-			if (!t || !a)
-				return -ENOMEM;
-			r->cap_run = cap;
-		}
-		r->run_t[r->n_run] = b[i].t_end_s;
-		r->run_ahv[r->n_run++] = b[i].exposure.run_ahv;
+		const double row[2] = { b[i].t_end_s, b[i].exposure.run_ahv };
+		if (hav_series_add(&r->run, row))
+			return -ENOMEM;
 	}
 	return 0;
 }
@@ -127,7 +116,7 @@ static int draw_plot(const struct report *r, const char *out, char *err, size_t 
 	hav_plot_replay pr = {
 		.title = r->path, .exposure_time_s = r->exposure_s,
 		.fc_hz = fc, .unweighted = u, .weighted = w, .n_bands = nb,
-		.t_s = r->run_t, .ahv = r->run_ahv, .n_ahv = r->n_run,
+		.t_s = r->run.col[0], .ahv = r->run.col[1], .n_ahv = r->run.n,
 		.track_t_s = tt, .f_op_hz = fo, .valid = va, .n_track = r->n_track,
 	};
 	rc = hav_plot_replay_page(out, &pr, err, errlen);
@@ -555,6 +544,7 @@ int main(int argc, char **argv)
 	int rc = HAV_EXIT_FAIL;
 
 	memset(&rep, 0, sizeof rep);
+	hav_series_init(&rep.run, 2);
 	while ((opt = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
 		int bad = 0;
 		switch (opt) {
@@ -718,8 +708,7 @@ int main(int argc, char **argv)
 	rc = fflush(stdout) ? HAV_EXIT_FAIL : HAV_EXIT_OK;
 out:
 	free(rep.track);
-	free(rep.run_t);
-	free(rep.run_ahv);
+	hav_series_free(&rep.run);
 	free(frames);
 	hav_pipeline_destroy(pl);
 	hav_recording_close(rec);

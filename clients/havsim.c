@@ -15,6 +15,7 @@
 #include "plant.h"
 #include "recording.h"
 #include "scenario.h"
+#include "series.h"
 #include "tracker.h"
 #include "tuner.h"
 #include "twin.h"
@@ -1224,38 +1225,10 @@ struct run_out {
 	FILE *fop;
 	float *frames;
 	const char *out;
-	/* --plot: the true plant's f_I and the pressure per block */
-	double *t, *f_i, *p, *f_op;
-	size_t n, cap;
+	/* --plot, per block: t_s, the true plant's f_I, the pressure, the true f_op */
+	hav_series plot;
 	int keep;
 };
-
-static int run_keep(struct run_out *ro, double t_s, double f_i, double p, double f_op)
-{
-	if (ro->n == ro->cap) {
-		size_t cap = ro->cap ? 2 * ro->cap : 4096;
-		double *a = realloc(ro->t, cap * sizeof *a);
-		if (a)
-			ro->t = a;
-		double *b = realloc(ro->f_i, cap * sizeof *b);
-		if (b)
-			ro->f_i = b;
-		double *c = realloc(ro->p, cap * sizeof *c);
-		if (c)
-			ro->p = c;
-		double *d = realloc(ro->f_op, cap * sizeof *d);
-		if (d)
-			ro->f_op = d;
-		if (!a || !b || !c || !d)
-			return -1;
-		ro->cap = cap;
-	}
-	ro->t[ro->n] = t_s;
-	ro->f_i[ro->n] = f_i;
-	ro->p[ro->n] = p;
-	ro->f_op[ro->n++] = f_op > 0 ? f_op : NAN;
-	return 0;
-}
 
 static int run_hook(void *u, const hav_twin_out *o, size_t n, double t_s, double f_smooth,
 		    double f_inst_mean, const hav_twin_state *st)
@@ -1269,7 +1242,8 @@ static int run_hook(void *u, const hav_twin_out *o, size_t n, double t_s, double
 	}
 	fprintf(ro->fop, "%.6f,%.6f,%.6f,%.3f,%.6f\n", t_s, f_smooth, f_inst_mean, st->pressure_pa,
 		st->f_i_hz);
-	if (ro->keep && run_keep(ro, t_s, st->f_i_hz, st->pressure_pa, f_smooth)) {
+	const double row[4] = { t_s, st->f_i_hz, st->pressure_pa, f_smooth > 0 ? f_smooth : NAN };
+	if (ro->keep && hav_series_add(&ro->plot, row)) {
 		fprintf(stderr, "havsim: run: out of memory\n");
 		return -1;
 	}
@@ -1403,6 +1377,7 @@ static int cmd_run(int argc, char **argv)
 	size_t blk = (size_t)fmax(1.0, round(s.fs_hz * BLOCK_S));
 	struct run_out ro = { .frames = malloc(HAV_CH_COUNT * blk * sizeof(float)), .out = out,
 			      .keep = plot != NULL };
+	hav_series_init(&ro.plot, 4);
 	struct sim_result res = { 0 };
 	if (!ro.frames) {
 		fprintf(stderr, "havsim: run: out of memory\n");
@@ -1449,20 +1424,21 @@ static int cmd_run(int argc, char **argv)
 		for (int k = 0; k <= HAV_TUNER_MANUAL; k++)
 			mode_names[nmodes++] = hav_tuner_mode_name(k);
 		mode_names[nmodes++] = tuner_s;
-		int *mode = malloc((ro.n + 1) * sizeof *mode);
+		int *mode = malloc((ro.plot.n + 1) * sizeof *mode);
 		if (!mode) {
 			fprintf(stderr, "havsim: run: out of memory\n");
 			goto done;
 		}
-		for (size_t k = 0; k < ro.n; k++) {
+		for (size_t k = 0; k < ro.plot.n; k++) {
 			size_t b = k < res.n ? k : res.n - 1;
 			mode[k] = res.n && res.b[b].mode >= 0 ? res.b[b].mode : nmodes - 1;
 		}
 		hav_plot_sweep ps = {
 			.title = out, .f_i_hz = NAN, .f_mt_hz = NAN,
-			.run_t_s = ro.t, .pressure_pa = ro.p, .mode = mode, .mode_names = mode_names,
-			.n_modes = (size_t)nmodes, .run_f_op_hz = ro.f_op, .run_f_i_hz = ro.f_i,
-			.n_run = ro.n,
+			.run_t_s = ro.plot.col[0], .pressure_pa = ro.plot.col[2], .mode = mode,
+			.mode_names = mode_names, .n_modes = (size_t)nmodes,
+			.run_f_op_hz = ro.plot.col[3], .run_f_i_hz = ro.plot.col[1],
+			.n_run = ro.plot.n,
 		};
 		int prc = hav_plot_sweep_page(plot, &ps, err, ERRLEN);
 		free(mode);
@@ -1504,10 +1480,7 @@ done:
 	if (ro.fop)
 		fclose(ro.fop);
 	free(ro.frames);
-	free(ro.t);
-	free(ro.f_i);
-	free(ro.p);
-	free(ro.f_op);
+	hav_series_free(&ro.plot);
 	free(res.b);
 	return rc;
 }

@@ -74,3 +74,25 @@ Test(json, writes_valid_nested_json)
 			      "\"arr\":[true,{\"z\":null}]}\n");
 	free(buf);
 }
+
+#include "series.h"
+
+Test(series, grows_and_keeps_every_row)
+{
+	hav_series s;
+	hav_series_init(&s, 3);
+	for (int i = 0; i < 10000; i++) {
+		const double row[3] = { i, 2.0 * i, -i };
+		cr_assert_eq(hav_series_add(&s, row), 0);
+	}
+	cr_assert_eq(s.n, 10000u);
+	cr_assert(s.cap >= s.n);
+	for (int i = 0; i < 10000; i += 997)
+		cr_assert(s.col[0][i] == i && s.col[1][i] == 2.0 * i && s.col[2][i] == -i);
+	hav_series_free(&s);
+	cr_assert_eq(s.n, 0u);
+	cr_assert_null(s.col[0]);
+	hav_series_init(&s, 99);
+	cr_assert_eq(s.ncol, HAV_SERIES_MAX_COLS, "clamped");
+	hav_series_free(NULL);
+}
