@@ -192,6 +192,23 @@ static int nonneg(const char *v, const char *what, double *out, char *err)
 	return 0;
 }
 
+/* --detune: the adaptive tuner's target f_I / f_op (an option of run and score) */
+static double opt_detune = 1.0;
+
+/* The options `run` and `score` share: --seed N, --perturb X, --detune X (the adaptive
+ * tuner's, a global). 1 when argv[*i] was one (consumed), 0 when not, -1 with err. */
+static int sim_opt(int argc, char **argv, int *i, long *seed, double *perturb, char *err)
+{
+	const char *v;
+	if ((v = optval(argc, argv, i, "--seed")))
+		return hav_cli_long(v, "--seed", 0, 0x7fffffffL, seed, err, ERRLEN) ? -1 : 1;
+	if ((v = optval(argc, argv, i, "--perturb")))
+		return hav_cli_double(v, "--perturb", 0.0, 0.5, perturb, err, ERRLEN) ? -1 : 1;
+	if ((v = optval(argc, argv, i, "--detune")))
+		return hav_cli_double(v, "--detune", 0.8, 1.1, &opt_detune, err, ERRLEN) ? -1 : 1;
+	return 0;
+}
+
 /* 1 = consumed, 0 = not a plant option, -1 = bad value (err set) */
 static int plant_opt(int argc, char **argv, int *i, hav_plant_params *p, double *pressure,
 		     char *err)
@@ -781,9 +798,6 @@ static double tuner_oracle(void *ctx, const hav_twin_out *prev, size_t nprev, do
 	return fmin(fmax(cmd, a->p_min), a->knee);
 }
 
-/* --detune: the adaptive tuner's target f_I / f_op (an option of run and score) */
-static double opt_detune = 1.0;
-
 /* The adaptive tuner in closed loop: the real tracker and transmissibility estimator fed from
  * the twin's sensed body and handle working axes, then dsp/tuner. */
 struct adaptive {
@@ -1282,6 +1296,7 @@ static int cmd_run(int argc, char **argv)
 	char err[ERRLEN];
 	for (int i = 2; i < argc; i++) {
 		const char *v;
+		int r;
 		if (is_help(argv[i])) {
 			fputs(usage_run, stdout);
 			return HAV_EXIT_OK;
@@ -1293,8 +1308,8 @@ static int cmd_run(int argc, char **argv)
 			out = v;
 		} else if ((v = optval(argc, argv, &i, "--tuner"))) {
 			tuner_s = v;
-		} else if ((v = optval(argc, argv, &i, "--seed"))) {
-			if (hav_cli_long(v, "--seed", 0, 0x7fffffffL, &seed, err, ERRLEN))
+		} else if ((r = sim_opt(argc, argv, &i, &seed, &perturb, err)) != 0) {
+			if (r < 0)
 				return bad(err);
 		} else if ((v = optval(argc, argv, &i, "--duration"))) {
 			if (hav_cli_duration(v, "--duration", &duration, err, ERRLEN))
@@ -1306,12 +1321,6 @@ static int cmd_run(int argc, char **argv)
 				return bad(err);
 		} else if ((v = optval(argc, argv, &i, "--pressure"))) {
 			if (nonneg(v, "--pressure", &pressure, err))
-				return bad(err);
-		} else if ((v = optval(argc, argv, &i, "--perturb"))) {
-			if (hav_cli_double(v, "--perturb", 0.0, 0.5, &perturb, err, ERRLEN))
-				return bad(err);
-		} else if ((v = optval(argc, argv, &i, "--detune"))) {
-			if (hav_cli_double(v, "--detune", 0.8, 1.1, &opt_detune, err, ERRLEN))
 				return bad(err);
 		} else if ((v = optval(argc, argv, &i, "--drift"))) {
 			if (hav_cli_double(v, "--drift", 0.0, 0.3, &drift, err, ERRLEN))
@@ -1606,6 +1615,7 @@ static int cmd_score(int argc, char **argv)
 	char err[ERRLEN];
 	for (int i = 2; i < argc; i++) {
 		const char *v;
+		int r;
 		if (is_help(argv[i])) {
 			fputs(usage_score, stdout);
 			return HAV_EXIT_OK;
@@ -1616,14 +1626,8 @@ static int cmd_score(int argc, char **argv)
 		} else if ((v = optval(argc, argv, &i, "--fs"))) {
 			if (hav_cli_double(v, "--fs", 2000.0, 50000.0, &fs, err, ERRLEN))
 				return bad(err);
-		} else if ((v = optval(argc, argv, &i, "--perturb"))) {
-			if (hav_cli_double(v, "--perturb", 0.0, 0.5, &perturb, err, ERRLEN))
-				return bad(err);
-		} else if ((v = optval(argc, argv, &i, "--seed"))) {
-			if (hav_cli_long(v, "--seed", 0, 0x7fffffffL, &seed, err, ERRLEN))
-				return bad(err);
-		} else if ((v = optval(argc, argv, &i, "--detune"))) {
-			if (hav_cli_double(v, "--detune", 0.8, 1.1, &opt_detune, err, ERRLEN))
+		} else if ((r = sim_opt(argc, argv, &i, &seed, &perturb, err)) != 0) {
+			if (r < 0)
 				return bad(err);
 		} else if ((v = optval(argc, argv, &i, "--duration-scale"))) {
 			if (hav_cli_double(v, "--duration-scale", 0.1, 10.0, &dscale, err, ERRLEN))
