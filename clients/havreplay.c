@@ -401,7 +401,6 @@ static int stream_to_daemon(const char *path, const struct stream_opts *so)
 	int rc = HAV_EXIT_FAIL, tty = isatty(2);
 	long long sent = 0, total = 0;
 	double t0, next_progress;
-	unsigned passes = 0;
 
 	if (!frames) {
 		fprintf(stderr, "havreplay: out of memory\n");
@@ -446,7 +445,6 @@ static int stream_to_daemon(const char *path, const struct stream_opts *so)
 			goto out;
 		}
 		if (n == 0) {
-			passes++;
 			if (!so->loop || total == 0)
 				break;
 			hav_recording_close(rec);

@@ -186,8 +186,9 @@ static int csv_parse_row(hav_recording *r, float *frame, double *t, char *err, s
 	return 0;
 }
 
-/* The t column must increase by a constant step; the tolerance allows for the decimals the
- * writer printed (q) and 10 % of a step. */
+/* The t column must increase by a constant step, within 10 % of a step plus twice the
+ * resolution q of a time printed with 9 significant digits (as havtune writes it: at
+ * t = 8 h, q = 29 us, a third of a 10 kHz step). */
 static int csv_check_t(hav_recording *r, double t, char *err, size_t errlen)
 {
 	if (r->row == 0) {
@@ -202,7 +203,7 @@ static int csv_check_t(hav_recording *r, double t, char *err, size_t errlen)
 		}
 		if (r->dt > 0) {
 			double q = 1e-9 * fabs(t) + 1e-12;
-			if (fabs(step - r->dt) > 0.1 * r->dt + 2.0 * q + 1e-6 * r->dt) {
+			if (fabs(step - r->dt) > 0.1 * r->dt + 2.0 * q) {
 				snprintf(err, errlen, "%s:%ld: column \"t\": step %.9g s differs from the "
 					 "sample period %.9g s (expected a regular t column)", r->path,
 					 r->lineno, step, r->dt);

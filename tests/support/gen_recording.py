@@ -58,8 +58,6 @@ def main():
         with open(a.out, 'w') as f:
             f.write('t,' + ','.join(names[c] for c in cols) + '\n')
             np.savetxt(f, np.column_stack([t, x]), fmt='%.9g', delimiter=',')
-    elif a.out.endswith('.npy'):
-        np.save(a.out, x)
     else:
         from scipy.io import wavfile
         wavfile.write(a.out, int(a.fs), x)
