@@ -122,7 +122,7 @@ static int hav_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipelin
 	memcpy(r->device_id, sl->device_id, sizeof r->device_id);
 	r->slot = idx;
 	r->is_sim = (uint32_t)sl->is_sim;
-	r->gen = sl->gen;
+	r->gen = atomic_load_explicit(&sl->gen, memory_order_relaxed);
 	r->kind = kind;
 	if (b)
 		r->b = *b;
@@ -168,18 +168,69 @@ int hav_engine_pop(hav_engine *e, hav_result *out)
 	return 1;
 }
 
-/* The operator's mode onto the tuner's override (docs/daemon.md "Absorber modes"). */
-static void hav_apply_mode(hav_slot *sl)
+int hav_slot_peek(hav_slot *sl, hav_slot_view *v)
 {
-	uint64_t seq = atomic_load_explicit(&sl->ovr_seq, memory_order_acquire);
-	int m;
-	double pa;
+	uint64_t g1 = atomic_load_explicit(&sl->gen, memory_order_acquire), g2;
+	int st = atomic_load_explicit(&sl->state, memory_order_acquire);
 
-	if (seq == sl->ovr_applied)
-		return;
-	sl->ovr_applied = seq;
-	m = atomic_load_explicit(&sl->ovr_mode, memory_order_relaxed);
-	pa = atomic_load_explicit(&sl->ovr_pa, memory_order_relaxed);
+	if (st != HAV_SLOT_READY && st != HAV_SLOT_ACTIVE)
+		return 0;
+	/* The fields are plain: the main thread rewrites them only after the RT thread has
+	 * ended the occupancy, and a reuse shows in state or gen below (engine.h). */
+	v->is_sim = sl->is_sim;
+	v->has_tuner = sl->tuner != NULL;
+	memcpy(v->device_id, sl->device_id, sizeof v->device_id);
+	atomic_thread_fence(memory_order_acquire);
+	st = atomic_load_explicit(&sl->state, memory_order_acquire);
+	g2 = atomic_load_explicit(&sl->gen, memory_order_acquire);
+	if ((st != HAV_SLOT_READY && st != HAV_SLOT_ACTIVE) || g1 != g2 || !g1)
+		return 0;
+	v->device_id[sizeof v->device_id - 1] = 0;
+	v->gen = g1;
+	v->state = st;
+	return 1;
+}
+
+void hav_slot_request_reset(hav_slot *sl, uint64_t gen)
+{
+	atomic_store_explicit(&sl->reset_req, gen, memory_order_release);
+}
+
+void hav_slot_command(hav_slot *sl, uint64_t gen, int mode, double pa)
+{
+	uint64_t s = atomic_load_explicit(&sl->cmd_seq, memory_order_relaxed);
+
+	/* seqlock write: odd while the fields change (the RT thread then waits a span) */
+	atomic_store_explicit(&sl->cmd_seq, s + 1, memory_order_relaxed);
+	atomic_thread_fence(memory_order_release);
+	atomic_store_explicit(&sl->cmd_gen, gen, memory_order_relaxed);
+	atomic_store_explicit(&sl->cmd_mode, mode, memory_order_relaxed);
+	atomic_store_explicit(&sl->cmd_pa, pa, memory_order_relaxed);
+	atomic_store_explicit(&sl->cmd_seq, s + 2, memory_order_release);
+}
+
+/* The publisher's mailbox: 1 with its command when a new, complete one is there for this
+ * occupant. One being written is taken at the next span; one for an earlier occupant of the
+ * slot (it was reused after the publisher looked) is dropped. */
+static int hav_take_command(hav_slot *sl, int *mode, double *pa)
+{
+	uint64_t s = atomic_load_explicit(&sl->cmd_seq, memory_order_acquire), g;
+
+	if (s == sl->cmd_applied || (s & 1u))
+		return 0;
+	g = atomic_load_explicit(&sl->cmd_gen, memory_order_relaxed);
+	*mode = atomic_load_explicit(&sl->cmd_mode, memory_order_relaxed);
+	*pa = atomic_load_explicit(&sl->cmd_pa, memory_order_relaxed);
+	atomic_thread_fence(memory_order_acquire);
+	if (atomic_load_explicit(&sl->cmd_seq, memory_order_relaxed) != s)
+		return 0;
+	sl->cmd_applied = s;
+	return g == atomic_load_explicit(&sl->gen, memory_order_relaxed);
+}
+
+/* A mode onto the tuner's override (docs/daemon.md "Absorber modes"). */
+static void hav_override(hav_slot *sl, int m, double pa)
+{
 	switch (m) {
 	case HAV_ABS_OFF:
 		hav_tuner_override(sl->tuner, HAV_TUNER_OVERRIDE_OFF, 0.0);
@@ -194,6 +245,22 @@ static void hav_apply_mode(hav_slot *sl)
 		hav_tuner_override(sl->tuner, HAV_TUNER_OVERRIDE_NONE, 0.0);
 	}
 	sl->abs_mode = m;
+}
+
+/* The configured mode (main, at attach), then the operator's (publisher, later). */
+static void hav_apply_mode(hav_slot *sl)
+{
+	uint64_t seq = atomic_load_explicit(&sl->ovr_seq, memory_order_acquire);
+	int m;
+	double pa;
+
+	if (seq != sl->ovr_applied) {
+		sl->ovr_applied = seq;
+		hav_override(sl, atomic_load_explicit(&sl->ovr_mode, memory_order_relaxed),
+			     atomic_load_explicit(&sl->ovr_pa, memory_order_relaxed));
+	}
+	if (hav_take_command(sl, &m, &pa) && m >= 0)
+		hav_override(sl, m, pa);
 }
 
 /* Sensor faults for the tuner: flags that make the span's samples untrustworthy (an underload
@@ -285,13 +352,20 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 {
 	int pushed = 0;
+	uint64_t gen = atomic_load_explicit(&sl->gen, memory_order_relaxed);
+	uint64_t rq = atomic_exchange_explicit(&sl->reset_req, 0, memory_order_acq_rel);
 
-	if (atomic_exchange_explicit(&sl->reset_req, 0, memory_order_acq_rel))
+	if (rq && rq == gen)
 		hav_exposure_reset(hav_pipeline_exposure(sl->pl));
 	if (sl->is_sim) {
 		/* Generate what is due by the clock, in chunks of the private buffer. */
 		uint64_t due = (uint64_t)((double)(now - sl->sim.t0_ns) * 1e-9 * sl->sim.fs_hz);
-		double pa = atomic_load_explicit(&sl->pressure_pa, memory_order_relaxed);
+		int cm;
+		double pa, cpa;
+		if (sl->twin && !sl->tuner && hav_take_command(sl, &cm, &cpa) && cm < 0 &&
+		    cpa >= 0.0 && isfinite(cpa))
+			atomic_store_explicit(&sl->pressure_pa, cpa, memory_order_relaxed);
+		pa = atomic_load_explicit(&sl->pressure_pa, memory_order_relaxed);
 		if (sl->twin && !sl->tuner && pa != sl->pressure_applied) {
 			hav_twin_source_set_pressure(sl->twin, pa);
 			sl->pressure_applied = pa;

@@ -28,6 +28,22 @@
  * Slot life cycle; each transition is made by one side only:
  * FREE -(main)-> READY -(RT)-> ACTIVE -(main)-> DETACH -(RT)-> DETACHED -(main)-> FREE,
  * and ACTIVE -(RT)-> FAULTED (protocol violation; RT stops reading) -(main)-> FREE.
+ *
+ * Occupants and generations. A slot is reused: after FREE the main thread writes a new
+ * occupant's device_id, is_sim, tuner, ... and stores a new gen (a daemon-wide counter, never
+ * reused, never 0) before READY. Those fields are stable from READY until the RT thread ends
+ * the occupancy (DETACHED or FAULTED, stored with release); the main thread rewrites them only
+ * after it has seen that store. So gen names one occupant, and another thread reads a slot
+ * like a seqlock (hav_slot_peek): gen, state (READY or ACTIVE), copy the fields, acquire
+ * fence, state again (still READY or ACTIVE), gen again (unchanged); any reuse in between
+ * changes gen, and the copy is discarded. A check-then-act is still a race (the slot may be
+ * reused just after the check), so everything the publisher hands the RT thread carries the
+ * generation it was meant for, and the RT thread drops what is not for its occupant:
+ *   reset_req  holds the generation whose dose to forget (hav_slot_request_reset);
+ *   cmd_*      a seqlock mailbox {gen, mode, pressure} (hav_slot_command), single writer;
+ * and every result the RT thread pushes carries the occupant's device_id and gen (copied at
+ * push), so a result still in the ring when the slot is reused keeps its own occupant.
+ * The RT side stays lock-free and allocation-free: relaxed/acquire/release atomics only.
  */
 enum hav_slot_state { HAV_SLOT_FREE = 0, HAV_SLOT_READY, HAV_SLOT_ACTIVE, HAV_SLOT_DETACH,
 		      HAV_SLOT_DETACHED, HAV_SLOT_FAULTED };
@@ -44,25 +60,31 @@ typedef struct hav_sim {
 
 typedef struct hav_slot {
 	_Atomic int state;        /**< enum hav_slot_state */
-	_Atomic int reset_req;    /**< publisher -> RT: forget today's dose */
+	_Atomic uint64_t reset_req; /**< publisher -> RT: gen whose dose to forget (0: none) */
 	int is_sim;
-	uint64_t gen;             /**< bumped by main at every attach */
+	_Atomic uint64_t gen;     /**< the occupant: set by main at every attach, before READY */
 	char device_id[64];
 	hav_ingest_stream s;      /**< the stream (not for the simulation) */
 	hav_sim sim;
 	hav_twin_source *twin;    /**< the digital twin as the simulation, or NULL: built-in */
-	_Atomic double pressure_pa; /**< publisher -> RT: absorber set-point for the twin, Pa */
+	_Atomic double pressure_pa; /**< main (at attach), then RT (from cmd_pa): twin set-point, Pa */
 	double pressure_applied;  /**< RT private */
 	double f_op_true_hz;      /**< RT private: the twin's true operating frequency, Hz */
 	hav_pipeline *pl;
 	/* The adaptive tuner (made by main before the slot is READY; NULL: none). The RT thread
-	 * calls it once per span; the publisher passes the operator's mode and pressure through
-	 * the ovr_* atomics (values first, then ovr_seq with release). */
+	 * calls it once per span. The main thread sets the configured mode at attach through
+	 * the ovr_* atomics (values first, then ovr_seq); the publisher passes the operator's
+	 * mode and pressure through the cmd_* mailbox, tagged with the generation. */
 	hav_tuner *tuner;
-	_Atomic int ovr_mode;         /**< publisher -> RT: enum hav_abs_mode */
-	_Atomic double ovr_pa;        /**< publisher -> RT: passive/manual pressure, Pa */
-	_Atomic uint64_t ovr_seq;     /**< publisher -> RT: bumped after each change */
+	_Atomic int ovr_mode;         /**< main -> RT: enum hav_abs_mode configured at attach */
+	_Atomic double ovr_pa;        /**< main -> RT: its passive/manual pressure, Pa */
+	_Atomic uint64_t ovr_seq;     /**< main -> RT: bumped after each change */
 	uint64_t ovr_applied;         /**< RT private: ovr_seq last applied */
+	_Atomic uint64_t cmd_seq;     /**< publisher -> RT: seqlock, odd while being written */
+	_Atomic uint64_t cmd_gen;     /**< publisher -> RT: the occupant the command is for */
+	_Atomic int cmd_mode;         /**< publisher -> RT: enum hav_abs_mode, or -1: pressure only */
+	_Atomic double cmd_pa;        /**< publisher -> RT: pressure, Pa */
+	uint64_t cmd_applied;         /**< RT private: cmd_seq last taken */
 	int abs_mode;                 /**< RT private: enum hav_abs_mode in force */
 	double xfer_delay_s;          /**< age of the pipeline's transmissibility estimate, s */
 	double t_center_s;            /**< RT private: stream time of the last tracker estimate */
@@ -160,6 +182,41 @@ void hav_engine_destroy(hav_engine *e);
 
 /** Pop one result (publisher thread). 1 with *out filled, 0 when empty. */
 int hav_engine_pop(hav_engine *e, hav_result *out);
+
+/** What a thread other than main may know of a slot's occupant (see hav_slot_peek). */
+typedef struct hav_slot_view {
+	uint64_t gen;             /**< the occupant's generation (never 0) */
+	int state;                /**< HAV_SLOT_READY or HAV_SLOT_ACTIVE */
+	int is_sim;
+	int has_tuner;
+	char device_id[64];
+} hav_slot_view;
+
+/**
+ * Take a consistent view of a slot's occupant (seqlock read; any thread, no lock).
+ * @param sl  slot
+ * @param v   filled when 1 is returned
+ * @return 1 when the slot is READY or ACTIVE and the copy is of one occupant, 0 otherwise
+ *         (free, detaching, faulted, or reused while it was read)
+ */
+int hav_slot_peek(hav_slot *sl, hav_slot_view *v);
+
+/**
+ * Ask the RT thread to forget today's dose of one occupant (publisher thread).
+ * @param gen  hav_slot_view.gen of that occupant; a later occupant of the slot ignores it
+ */
+void hav_slot_request_reset(hav_slot *sl, uint64_t gen);
+
+/**
+ * Hand a command to one occupant (publisher thread only: the mailbox has a single writer).
+ * The last command wins; the RT thread applies it at its next span, and drops it when the
+ * slot has been reused meanwhile.
+ * @param gen   hav_slot_view.gen of that occupant
+ * @param mode  enum hav_abs_mode for its tuner, or -1: pa is the set-point of a simulation
+ *              without a tuner (the twin's pressure)
+ * @param pa    pressure, Pa, finite and >= 0 (otherwise the RT thread keeps what is in force)
+ */
+void hav_slot_command(hav_slot *sl, uint64_t gen, int mode, double pa);
 
 /** Lateness percentile q (0..1) over the histogram so far, us. */
 double hav_engine_lateness_us(const hav_engine *e, double q);

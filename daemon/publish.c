@@ -190,13 +190,14 @@ static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
 static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 {
 	/* Without a tuner the simulation's absorber follows the set-point from here (with one,
-	 * the RT thread gives the twin the tuner's pressure itself). */
+	 * the RT thread gives the twin the tuner's pressure itself). The slot is read as a
+	 * seqlock and the pressure is addressed to the occupant seen (engine.h). */
 	for (int i = 0; i < HAV_ENGINE_SLOTS && !d->has_tuner; i++) {
 		hav_slot *sl = &p->e->slot[i];
-		if (sl->is_sim && atomic_load_explicit(&sl->state, memory_order_acquire) ==
-				      HAV_SLOT_ACTIVE && !strcmp(sl->device_id, d->id))
-			atomic_store_explicit(&sl->pressure_pa, d->pressure_pa,
-					      memory_order_relaxed);
+		hav_slot_view v;
+		if (hav_slot_peek(sl, &v) && v.is_sim && !v.has_tuner &&
+		    v.state == HAV_SLOT_ACTIVE && !strcmp(v.device_id, d->id))
+			hav_slot_command(sl, v.gen, -1, d->pressure_pa);
 	}
 	havtune_Setpoint sp;
 	havtune_Spectrum sx;
@@ -278,11 +279,12 @@ static void hav_reset_device(hav_publisher *p, const char *pattern)
 	memset(&zero, 0, sizeof zero);
 	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
 		hav_slot *sl = &p->e->slot[i];
-		int st = atomic_load_explicit(&sl->state, memory_order_acquire);
-		if ((st == HAV_SLOT_ACTIVE || st == HAV_SLOT_READY) &&
-		    hav_match(pattern, sl->device_id)) {
-			atomic_store_explicit(&sl->reset_req, 1, memory_order_release);
-			hav_journal_put(p->j, sl->device_id, p->today, &zero);
+		hav_slot_view v;
+		/* the request names the occupant seen: a device that reuses the slot meanwhile
+		 * keeps its dose (engine.h "Occupants and generations") */
+		if (hav_slot_peek(sl, &v) && hav_match(pattern, v.device_id)) {
+			hav_slot_request_reset(sl, v.gen);
+			hav_journal_put(p->j, v.device_id, p->today, &zero);
 			n++;
 		}
 	}
@@ -299,13 +301,10 @@ static int hav_steer(hav_publisher *p, const char *id, int mode, double pa)
 
 	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
 		hav_slot *sl = &p->e->slot[i];
-		int st = atomic_load_explicit(&sl->state, memory_order_acquire);
-		if ((st != HAV_SLOT_ACTIVE && st != HAV_SLOT_READY) || !sl->tuner ||
-		    strcmp(sl->device_id, id))
+		hav_slot_view v;
+		if (!hav_slot_peek(sl, &v) || !v.has_tuner || strcmp(v.device_id, id))
 			continue;
-		atomic_store_explicit(&sl->ovr_mode, mode, memory_order_relaxed);
-		atomic_store_explicit(&sl->ovr_pa, pa, memory_order_relaxed);
-		atomic_fetch_add_explicit(&sl->ovr_seq, 1, memory_order_release);
+		hav_slot_command(sl, v.gen, mode, pa);
 		n++;
 	}
 	return n;
