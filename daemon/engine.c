@@ -385,19 +385,36 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		return pushed;
 	}
 	for (int it = 0; it < 64; it++) {
-		uint64_t bad0 = sl->s.nonfinite;
-		ssize_t n = hav_ingest_read(&sl->s, e->buf, 1024);
+		uint64_t bad0 = sl->s.nonfinite, r0 = sl->s.ridx;
+		ssize_t n = hav_ingest_read_at(&sl->s, e->buf, 1024, now);
+		if (sl->s.nonfinite != bad0)
+			atomic_fetch_add_explicit(&sl->bad, sl->s.nonfinite - bad0,
+						  memory_order_relaxed);
 		if (n < 0) {
-			/* only an active slot faults: a DETACH the main thread set must stand */
+			/* The frames before the bad one are good: they count, and so does the
+			 * partial span they end on, before the main thread sees FAULTED and
+			 * frees the slot (the results are pushed first). */
+			uint64_t good = sl->s.ridx - r0;
 			int want = HAV_SLOT_ACTIVE;
+			if (good)
+				pushed += hav_process(e, sl, idx, (size_t)good, sl->s.last_t_ns,
+						      sl->s.nonfinite == bad0);
+			if (atomic_load_explicit(&sl->state, memory_order_acquire) ==
+			    HAV_SLOT_ACTIVE) {
+				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
+					pushed += hav_push(e, sl, idx, &e->blocks[0],
+							   sl->s.last_t_ns, hav_mono_ns(),
+							   HAV_RESULT_SPAN);
+				if (sl->tuner)
+					pushed += hav_push(e, sl, idx, NULL, sl->s.last_t_ns,
+							   hav_mono_ns(), HAV_RESULT_FINAL);
+			}
+			/* only an active slot faults: a DETACH the main thread set must stand */
 			atomic_compare_exchange_strong_explicit(&sl->state, &want, HAV_SLOT_FAULTED,
 								memory_order_acq_rel,
 								memory_order_acquire);
 			break;
 		}
-		if (sl->s.nonfinite != bad0)
-			atomic_fetch_add_explicit(&sl->bad, sl->s.nonfinite - bad0,
-						  memory_order_relaxed);
 		if (n == 0)
 			break;
 		pushed += hav_process(e, sl, idx, (size_t)n, sl->s.last_t_ns, sl->s.nonfinite == bad0);

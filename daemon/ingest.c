@@ -29,12 +29,18 @@ int hav_ingest_device_id_ok(const char *id)
 	return n > 0;
 }
 
+_Static_assert(HAV_SHM_T_AHEAD_MAX_NS == UINT64_C(60000000000), "the fault name says 60 s");
+
 const char *hav_ingest_fault_name(enum hav_ingest_fault f)
 {
 	switch (f) {
 	case HAV_INGEST_OK: return "none";
 	case HAV_INGEST_BAD_INDEX: return "write index out of bounds";
 	case HAV_INGEST_BAD_SEQ: return "frame sequence number is not its index";
+	case HAV_INGEST_BAD_TIME:
+		return "frame t_ns is before the previous frame's (time went backwards)";
+	case HAV_INGEST_FUTURE_TIME:
+		return "frame t_ns is more than 60 s ahead of CLOCK_MONOTONIC (not that clock?)";
 	}
 	return "unknown";
 }
@@ -305,6 +311,11 @@ uint64_t hav_ingest_dropped(const hav_ingest_stream *s)
 
 ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max)
 {
+	return hav_ingest_read_at(s, out, max, 0);
+}
+
+ssize_t hav_ingest_read_at(hav_ingest_stream *s, float *out, size_t max, uint64_t now_ns)
+{
 	uint64_t w = atomic_load_explicit(&s->prod->write_idx, memory_order_acquire);
 	uint64_t avail = w - s->ridx;
 	size_t n, k;
@@ -318,7 +329,7 @@ ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max)
 	n = avail < (uint64_t)max ? (size_t)avail : max;
 	for (k = 0; k < n; k++) {
 		const volatile hav_shm_frame *f = &s->ring[(s->ridx + k) & s->mask];
-		uint64_t seq = f->seq;
+		uint64_t seq = f->seq, t = f->t_ns;
 		uint32_t flags = f->flags;
 		float *o = out + 6 * k;
 
@@ -328,6 +339,18 @@ ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max)
 			n = k;
 			break;
 		}
+		/* sample_t_ns is published as the span's time: a clock that runs backwards or is
+		 * not CLOCK_MONOTONIC (hav_shm_abi.h) is a broken producer, not a sample value */
+		if (t && (t < s->t_prev_ns ||
+			  (now_ns && t > now_ns && t - now_ns > HAV_SHM_T_AHEAD_MAX_NS))) {
+			s->fault = t < s->t_prev_ns ? HAV_INGEST_BAD_TIME : HAV_INGEST_FUTURE_TIME;
+			s->fault_at = s->ridx + k;
+			s->fault_t_ns = t;
+			n = k;
+			break;
+		}
+		if (t)
+			s->t_prev_ns = t;
 		for (int c = 0; c < 6; c++) {
 			float v = f->a[c];
 			if (!((s->g.present >> c) & 1u)) {
@@ -340,7 +363,7 @@ ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max)
 			}
 			o[c] = v;
 		}
-		s->last_t_ns = f->t_ns;
+		s->last_t_ns = t;
 	}
 	s->ridx += n;
 	s->frames += n;

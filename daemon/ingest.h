@@ -14,6 +14,8 @@ enum hav_ingest_fault {
 	HAV_INGEST_OK = 0,
 	HAV_INGEST_BAD_INDEX = 1, /**< write index moved backwards or more than capacity ahead */
 	HAV_INGEST_BAD_SEQ = 2,   /**< a frame's seq is not its index */
+	HAV_INGEST_BAD_TIME = 3,  /**< a frame's t_ns is before an earlier frame's */
+	HAV_INGEST_FUTURE_TIME = 4, /**< a frame's t_ns is beyond now + HAV_SHM_T_AHEAD_MAX_NS */
 };
 
 /** The geometry copied privately at attach. */
@@ -41,7 +43,9 @@ typedef struct hav_ingest_stream {
 	uint64_t ridx;              /**< havd's own read index */
 	uint64_t frames;            /**< frames consumed */
 	uint64_t nonfinite;         /**< samples replaced by NaN (non-finite, > HAV_SHM_ABS_MAX, fault) */
-	uint64_t last_t_ns;         /**< t_ns of the last frame read */
+	uint64_t last_t_ns;         /**< t_ns of the last frame read (0: that frame had none) */
+	uint64_t t_prev_ns;         /**< largest non-zero t_ns read: the next may not be below */
+	uint64_t fault_t_ns;        /**< the offending t_ns (BAD_TIME, FUTURE_TIME) */
 	int doorbell;               /**< eventfd the producer rings at span ends, or -1 */
 	uint32_t span_frames;       /**< frames per processing span (for cons.wake_idx), or 0 */
 	enum hav_ingest_fault fault;/**< set by hav_ingest_read when it returns -EPROTO */
@@ -87,11 +91,18 @@ int hav_ingest_doorbell(hav_ingest_stream *s, uint32_t span_frames);
  * Copy up to max frames out of the ring into HAV_CH_COUNT-float frames and release them to the
  * producer. Real-time safe: no allocation, no system call, no lock. Absent slots read 0;
  * non-finite samples, samples beyond HAV_SHM_ABS_MAX and frames flagged FAULT read NaN (the
- * pipeline's validity stage flags and excludes them).
- * @param out  room for max frames of 6 floats
+ * pipeline's validity stage flags and excludes them). A frame whose t_ns (when not 0) is below
+ * an earlier frame's, or more than HAV_SHM_T_AHEAD_MAX_NS ahead of now_ns, is a protocol
+ * violation like a bad seq: the frames before it are taken, it and the rest are not.
+ * @param out     room for max frames of 6 floats
+ * @param now_ns  CLOCK_MONOTONIC now, ns (0: no check against the clock)
  * @return frames copied (0 when the ring is empty), or -EPROTO when the producer broke the
- *         protocol (s->fault says how; the stream must then be closed)
+ *         protocol (s->fault says how, s->fault_at where; the frames before it were copied:
+ *         s->ridx moved by their count; the stream must then be closed)
  */
+ssize_t hav_ingest_read_at(hav_ingest_stream *s, float *out, size_t max, uint64_t now_ns);
+
+/** hav_ingest_read_at without the check against the clock (now_ns = 0). */
 ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max);
 
 /** Frames waiting in the ring (0 if the write index is wild). Real-time safe. */

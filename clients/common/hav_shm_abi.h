@@ -48,6 +48,9 @@
 #define HAV_SHM_RANGE_MAX   1.0e6     /**< largest declared full scale, m/s^2 */
 /** A sample whose magnitude exceeds this is treated as non-finite (flagged, excluded), m/s^2. */
 #define HAV_SHM_ABS_MAX     1.0e6f
+/** Largest lead of a frame's t_ns over havd's CLOCK_MONOTONIC when it reads the frame, ns
+ * (room for a sample clock's drift over days; CLOCK_REALTIME, for one, is decades ahead). */
+#define HAV_SHM_T_AHEAD_MAX_NS UINT64_C(60000000000)
 #define HAV_SHM_SOCKET_NAME "producer.sock"
 
 /** Frame flags (set by the producer). */
@@ -58,7 +61,11 @@ enum hav_shm_frame_flag {
 
 /** One frame: 48 bytes. Slots are those of frame.h (handle x,y,z, body x,y,z), m/s^2. */
 typedef struct hav_shm_frame {
-	uint64_t t_ns;   /**< sample time, ns, CLOCK_MONOTONIC of the producer's host (or 0) */
+	/** sample time, ns, CLOCK_MONOTONIC of the producer's host (the host havd runs on),
+	 *  non-decreasing within the stream and at most HAV_SHM_T_AHEAD_MAX_NS ahead of havd's
+	 *  clock; or 0: no time for this frame (not checked). A frame that breaks this is a
+	 *  protocol violation: havd takes the frames before it and disconnects the stream. */
+	uint64_t t_ns;
 	uint64_t seq;    /**< must equal the frame's free-running index */
 	uint32_t flags;  /**< enum hav_shm_frame_flag */
 	float a[6];      /**< acceleration per slot, m/s^2; absent slots are ignored */
