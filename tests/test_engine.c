@@ -316,3 +316,217 @@ Test(engine, peek_is_never_torn_by_a_concurrent_reuse, .timeout = 30)
 	cr_assert_eq(torn, 0u, "%llu of %llu accepted views were torn", (unsigned long long)torn,
 		     (unsigned long long)ok);
 }
+
+/* A stream over a ring in this process's memory, as hav_ingest_attach would map it. */
+struct ring {
+	void *mem;
+	hav_shm_prod *prod;
+	hav_shm_frame *f;
+	uint32_t cap;
+};
+
+static void ring_open(struct ring *r, hav_ingest_stream *s, uint32_t cap)
+{
+	size_t size = HAV_SHM_RING_OFFSET + (size_t)cap * sizeof(hav_shm_frame);
+
+	r->mem = aligned_alloc(64, size);
+	cr_assert(r->mem);
+	memset(r->mem, 0, size);
+	r->cap = cap;
+	r->prod = (hav_shm_prod *)((char *)r->mem + HAV_SHM_PROD_OFFSET);
+	r->f = (hav_shm_frame *)((char *)r->mem + HAV_SHM_RING_OFFSET);
+	memset(s, 0, sizeof *s);
+	snprintf(s->g.device_id, sizeof s->g.device_id, "dev-T");
+	s->g.fs_hz = FS;
+	s->g.present = 0x3f;
+	s->g.capacity = cap;
+	s->sock = -1;
+	s->doorbell = -1;
+	s->prod = r->prod;
+	s->cons = (hav_shm_cons *)((char *)r->mem + HAV_SHM_CONS_OFFSET);
+	s->ring = r->f;
+	s->mask = cap - 1;
+}
+
+/* the producer: n frames of a 80-Hz sine stamped t0 + k * step (ns) */
+static void ring_write(struct ring *r, uint64_t n, uint64_t t0, int64_t step)
+{
+	uint64_t w = atomic_load(&r->prod->write_idx);
+
+	for (uint64_t k = 0; k < n; k++) {
+		hav_shm_frame *f = &r->f[(w + k) & (r->cap - 1)];
+		float v = (float)(10.0 * sin(6.283185307179586 * 80.0 * (double)(w + k) / FS));
+		f->seq = w + k;
+		f->t_ns = (uint64_t)((int64_t)t0 + (int64_t)k * step);
+		f->flags = 0;
+		for (int c = 0; c < 6; c++)
+			f->a[c] = v;
+	}
+	atomic_store(&r->prod->write_idx, w + n);
+}
+
+static void ring_stamp(struct ring *r, uint64_t idx, uint64_t t_ns)
+{
+	r->f[idx & (r->cap - 1)].t_ns = t_ns;
+}
+
+Test(ingest_time, backwards_is_a_fault_after_the_good_frames)
+{
+	struct ring r;
+	hav_ingest_stream s;
+	float out[6 * 16];
+
+	ring_open(&r, &s, 256);
+	ring_write(&r, 8, 5000, 100);
+	ring_stamp(&r, 5, 5250); /* frame 4 is at 5400 */
+	cr_assert_eq(hav_ingest_read_at(&s, out, 16, 10 * SEC), -EPROTO);
+	cr_assert_eq(s.fault, HAV_INGEST_BAD_TIME);
+	cr_assert_eq(s.fault_at, 5u);
+	cr_assert_eq(s.fault_t_ns, 5250u);
+	cr_assert_eq(s.ridx, 5u, "the frames before the bad one are taken");
+	cr_assert_eq(s.last_t_ns, 5400u, "the time published is the last good frame's");
+	cr_assert(strstr(hav_ingest_fault_name(s.fault), "t_ns"), "the message names the field");
+	free(r.mem);
+}
+
+Test(ingest_time, equal_and_zero_stamps_are_accepted)
+{
+	struct ring r;
+	hav_ingest_stream s;
+	float out[6 * 16];
+
+	ring_open(&r, &s, 256);
+	ring_write(&r, 4, 7000, 0);          /* four frames at the same time */
+	ring_write(&r, 2, 0, 0);             /* no time: not checked */
+	ring_write(&r, 2, 7000, 10);         /* and on from where the clock was */
+	cr_assert_eq(hav_ingest_read_at(&s, out, 16, 10 * SEC), 8);
+	cr_assert_eq(s.fault, HAV_INGEST_OK);
+	cr_assert_eq(s.last_t_ns, 7010u);
+	/* a zero in between does not lower the bar */
+	ring_write(&r, 1, 0, 0);
+	ring_write(&r, 1, 6999, 0);
+	cr_assert_eq(hav_ingest_read_at(&s, out, 16, 10 * SEC), -EPROTO);
+	cr_assert_eq(s.fault, HAV_INGEST_BAD_TIME);
+	cr_assert_eq(s.fault_at, 9u);
+	free(r.mem);
+}
+
+Test(ingest_time, far_future_is_a_fault)
+{
+	struct ring r;
+	hav_ingest_stream s;
+	float out[6 * 16];
+	const uint64_t now = 100 * SEC;
+
+	ring_open(&r, &s, 256);
+	ring_write(&r, 1, now + HAV_SHM_T_AHEAD_MAX_NS, 0); /* at the limit: a drifting clock */
+	cr_assert_eq(hav_ingest_read_at(&s, out, 16, now), 1);
+	ring_write(&r, 1, now + HAV_SHM_T_AHEAD_MAX_NS + 1, 0);
+	cr_assert_eq(hav_ingest_read_at(&s, out, 16, now), -EPROTO);
+	cr_assert_eq(s.fault, HAV_INGEST_FUTURE_TIME);
+	cr_assert_eq(s.fault_at, 1u);
+	cr_assert(strstr(hav_ingest_fault_name(s.fault), "t_ns"));
+	free(r.mem);
+}
+
+Test(ingest_time, realtime_stamps_are_not_monotonic)
+{
+	struct ring r;
+	hav_ingest_stream s;
+	float out[6 * 16];
+	struct timespec ts;
+
+	clock_gettime(CLOCK_REALTIME, &ts);
+	ring_open(&r, &s, 256);
+	ring_write(&r, 4, (uint64_t)ts.tv_sec * SEC + (uint64_t)ts.tv_nsec, 1000000);
+	cr_assert_eq(hav_ingest_read_at(&s, out, 16, hav_mono_ns()), -EPROTO);
+	cr_assert_eq(s.fault, HAV_INGEST_FUTURE_TIME);
+	cr_assert_eq(s.fault_at, 0u);
+	/* without a clock (hav_ingest_read) only the order is checked */
+	ring_open(&r, &s, 256);
+	ring_write(&r, 4, (uint64_t)ts.tv_sec * SEC, 1000000);
+	cr_assert_eq(hav_ingest_read(&s, out, 16), 4);
+	free(r.mem);
+}
+
+/* The RT step on a stream whose clock jumps back: the frames before it count (whole spans
+ * and the partial last one), the slot is FAULTED for the main thread to release. The old
+ * step published the bad time as sample_t_ns and carried on. */
+Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
+{
+	hav_engine *e = hav_engine_create(1.0);
+	hav_slot *sl = &e->slot[2];
+	hav_pipeline_config pc;
+	hav_result res;
+	struct ring r;
+	uint64_t t0 = hav_mono_ns(), last_t = 0, n = 0;
+	hav_exposure_state st;
+
+	ring_open(&r, &sl->s, 4096);
+	sl->is_sim = 0;
+	snprintf(sl->device_id, sizeof sl->device_id, "dev-T");
+	hav_pipeline_config_default(&pc, FS);
+	sl->pl = hav_pipeline_create(&pc);
+	cr_assert(sl->pl);
+	atomic_store(&sl->gen, 31);
+	atomic_store(&sl->state, HAV_SLOT_READY);
+	rt_activate(sl);
+	ring_write(&r, 1000, t0 - 2 * SEC, 1000000); /* 1 s of good frames */
+	hav_run_slot(e, sl, 2, hav_mono_ns());
+	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_ACTIVE);
+	ring_write(&r, 250, t0 - SEC, 1000000);      /* 0.25 s more */
+	ring_write(&r, 100, t0 - 3 * SEC, 1000000);  /* then the clock jumps 2 s back */
+	hav_run_slot(e, sl, 2, hav_mono_ns());
+	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_FAULTED);
+	cr_assert_eq(sl->s.fault, HAV_INGEST_BAD_TIME);
+	cr_assert_eq(sl->s.fault_at, 1250u);
+	while (hav_engine_pop(e, &res)) {
+		cr_assert_str_eq(res.device_id, "dev-T");
+		cr_assert_geq(res.t_last_ns, last_t, "sample_t_ns went backwards");
+		last_t = res.t_last_ns;
+		st = res.st;
+		n++;
+	}
+	cr_assert_eq(n, 13u, "12 spans and the partial 13th");
+	cr_assert_eq(st.n_included + st.n_excluded, 1250u, "the last result has the whole dose");
+	cr_assert_eq(last_t, t0 - SEC + 249 * UINT64_C(1000000));
+	hav_pipeline_destroy(sl->pl);
+	free(r.mem);
+	hav_engine_destroy(e);
+}
+
+Test(engine, rt_step_allocates_nothing)
+{
+	hav_engine *e = hav_engine_create(1.0);
+	hav_slot *sl = &e->slot[0], *st = &e->slot[1];
+	hav_pipeline_config pc;
+	hav_slot_view v;
+	struct ring r;
+	long a0;
+
+	occupy_sim(sl, "dev-A", 41, 0);
+	rt_activate(sl);
+	ring_open(&r, &st->s, 4096);
+	hav_pipeline_config_default(&pc, FS);
+	st->pl = hav_pipeline_create(&pc);
+	cr_assert(st->pl);
+	atomic_store(&st->gen, 42);
+	atomic_store(&st->state, HAV_SLOT_READY);
+	rt_activate(st);
+	cr_assert_eq(hav_slot_peek(sl, &v), 1);
+	a0 = hav_test_alloc_count();
+	hav_slot_request_reset(sl, v.gen);
+	hav_slot_command(sl, v.gen, -1, 300.0);
+	hav_run_slot(e, sl, 0, T0 + SEC);
+	ring_write(&r, 1000, hav_mono_ns() - SEC, 1000000);
+	hav_run_slot(e, st, 1, hav_mono_ns());
+	ring_write(&r, 10, 1, 0); /* backwards: the fault path too */
+	hav_run_slot(e, st, 1, hav_mono_ns());
+	cr_assert_eq(hav_test_alloc_count(), a0, "the RT step allocated");
+	cr_assert_eq(atomic_load(&st->state), HAV_SLOT_FAULTED);
+	drain(e);
+	release(sl);
+	hav_pipeline_destroy(st->pl);
+	free(r.mem);
+	hav_engine_destroy(e);
+}
