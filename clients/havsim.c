@@ -192,8 +192,8 @@ static int nonneg(const char *v, const char *what, double *out, char *err)
 	return 0;
 }
 
-/* --detune: the adaptive tuner's target f_I / f_op (an option of run and score) */
-static double opt_detune = 1.0;
+/* --detune: the adaptive tuner's target f_I / f_op, 0 = auto (an option of run and score) */
+static double opt_detune = 0.0;
 
 /* The options `run` and `score` share: --seed N, --perturb X, --detune X (the adaptive
  * tuner's, a global). 1 when argv[*i] was one (consumed), 0 when not, -1 with err. */
@@ -204,8 +204,13 @@ static int sim_opt(int argc, char **argv, int *i, long *seed, double *perturb, c
 		return hav_cli_long(v, "--seed", 0, 0x7fffffffL, seed, err, ERRLEN) ? -1 : 1;
 	if ((v = optval(argc, argv, i, "--perturb")))
 		return hav_cli_double(v, "--perturb", 0.0, 0.5, perturb, err, ERRLEN) ? -1 : 1;
-	if ((v = optval(argc, argv, i, "--detune")))
+	if ((v = optval(argc, argv, i, "--detune"))) {
+		if (!strcmp(v, "auto")) {
+			opt_detune = 0.0;
+			return 1;
+		}
 		return hav_cli_double(v, "--detune", 0.8, 1.1, &opt_detune, err, ERRLEN) ? -1 : 1;
+	}
 	return 0;
 }
 
@@ -729,12 +734,49 @@ static double true_t_k(const struct truth *tr, double k, double f, double v2)
 }
 
 /* The oracle's pressure: the true f_I on f (clamped to the true softening branch), Pa. */
-static double oracle_pressure(const struct truth *tr, double f, double ks)
+/* |T(f)| of the true plant at a stiffness ratio r of the actuator's tuning branch */
+static double oracle_t_at(const struct truth *tr, double f, double ks, double v2, double r)
 {
-	double w = 2.0 * M_PI * f;
-	return hav_actuator_pressure_for_ratio(&tr->tp.actuator,
-					       tr->m.meq3 * w * w /
-						       (hav_plant_stiffness_at(&tr->tp.plant, f) * ks));
+	return true_t_k(tr, hav_plant_stiffness_at(&tr->tp.plant, f) * r * ks, f, v2);
+}
+
+/* The tuning-branch pressure (0..knee) with the least |T(f)| of the true plant (at the
+ * twin's port velocity v2): a grid over the stiffness ratio, then golden section. */
+static double oracle_pressure(const struct truth *tr, double f, double ks, double v2)
+{
+	const hav_actuator_params *a = &tr->tp.actuator;
+	double lo = a->soft_ratio, hi = 1.0, best_r = hi, best = INFINITY;
+	enum { GRID = 24 };
+	for (int i = 0; i <= GRID; i++) {
+		double r = lo + (hi - lo) * i / GRID, t = oracle_t_at(tr, f, ks, v2, r);
+		if (t < best) {
+			best = t;
+			best_r = r;
+		}
+	}
+	double step = (hi - lo) / GRID, x0 = fmax(lo, best_r - step), x3 = fmin(hi, best_r + step);
+	const double g = 0.381966011250105;
+	double x1 = x0 + g * (x3 - x0), x2 = x3 - g * (x3 - x0);
+	double f1 = oracle_t_at(tr, f, ks, v2, x1), f2 = oracle_t_at(tr, f, ks, v2, x2);
+	for (int it = 0; it < 30; it++) {
+		if (f1 < f2) {
+			x3 = x2;
+			x2 = x1;
+			f2 = f1;
+			x1 = x0 + g * (x3 - x0);
+			f1 = oracle_t_at(tr, f, ks, v2, x1);
+		} else {
+			x0 = x1;
+			x1 = x2;
+			f1 = f2;
+			x2 = x3 - g * (x3 - x0);
+			f2 = oracle_t_at(tr, f, ks, v2, x2);
+		}
+	}
+	double r = f1 < f2 ? x1 : x2;
+	if (fmin(f1, f2) > best)
+		r = best_r;
+	return hav_actuator_pressure_for_ratio(a, r);
 }
 
 /* A perfect supervisor: it knows the true plant and f_op, so it switches the absorber on
@@ -748,7 +790,7 @@ static double oracle_decide(const struct truth *tr, double f, double ks, double 
 		*on = 0;
 		return tr->tp.actuator.off;
 	}
-	double p = oracle_pressure(tr, f, ks);
+	double p = oracle_pressure(tr, f, ks, v2);
 	double t_on = true_t_k(tr, true_k(tr, p, ks, f), f, v2);
 	double t_off = true_t_k(tr, true_k(tr, tr->tp.actuator.off, ks, f), f, v2);
 	*on = t_on < t_off * (*on ? 1.0 : 0.944);
@@ -1042,11 +1084,17 @@ static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tu
 			} else {
 				ref_on = 0;
 			}
-			if (trace)
-				fprintf(trace, "%.2f,%.3f,%.3f,%d,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f\n",
+			if (trace) {
+				hav_tuner_stats ts = { 0 };
+				ts.damp_scale = NAN;
+				if (have_ad)
+					hav_tuner_stats_get(ad.tu, &ts);
+				fprintf(trace,
+					"%.2f,%.3f,%.3f,%d,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%.4f\n",
 					r->t_s, f, r->f_used, r->mode, r->cmd, st.pressure_pa, pr,
 					r->pen_db, have_ad ? ad.sp.target_f_i_hz : NAN,
-					have_ad ? ad.coh : NAN, have_ad ? ad.tmag : NAN);
+					have_ad ? ad.coh : NAN, have_ad ? ad.tmag : NAN, ts.damp_scale);
+			}
 		}
 		done += n;
 	}
@@ -1231,7 +1279,7 @@ static double passive_pressure(const hav_scenario *s, const struct truth *tr)
 {
 	if (!isnan(s->pressure_pa))
 		return s->pressure_pa;
-	return oracle_pressure(tr, s->drill.f_op_hz, 1.0);
+	return oracle_pressure(tr, s->drill.f_op_hz, 1.0, 0.0);
 }
 
 struct run_out {

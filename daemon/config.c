@@ -47,7 +47,7 @@ void hav_config_default(hav_config *c)
 	c->pressure_pa = 400.0;
 	c->sim_perturb = 0.1;
 	c->sim_seed = 1;
-	c->detune = 1.0;
+	c->detune = 0.0;
 	c->save_interval_s = 5.0;
 	c->status_interval_s = 1.0;
 	c->test_hooks = 0;
@@ -264,8 +264,18 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
 	}
 	if (KEY("absorber", "plant"))
 		return hav_str(key, value, c->plant, sizeof c->plant, err, errlen);
-	if (KEY("absorber", "detune"))
-		return hav_num(key, value, 0.8, 1.1, &c->detune, err, errlen);
+	if (KEY("absorber", "detune")) {
+		if (!strcmp(value, "auto")) {
+			c->detune = 0.0;
+			return 0;
+		}
+		int r = hav_num(key, value, 0.0, 1.1, &c->detune, err, errlen);
+		if (r == 0 && c->detune != 0.0 && c->detune < 0.8) {
+			snprintf(err, errlen, "%s: %s is neither auto (0) nor in 0.8..1.1", key, value);
+			return -EINVAL;
+		}
+		return r;
+	}
 	if (KEY("absorber", "save_interval_s"))
 		return hav_num(key, value, 1.0, 3600.0, &c->save_interval_s, err, errlen);
 	if (KEY("sim", "f_op_hz"))

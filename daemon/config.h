@@ -48,7 +48,7 @@ typedef struct hav_config {
 				  *   tuner clamps it to the actuator's limits) */
 	char plant[256];         /**< scenario name or file whose [plant]/[actuator] are the
 				  *   nominal absorber of stream devices; "" = the sim's */
-	double detune;           /**< tuner target f_I / f_op, 0.8..1.1 */
+	double detune;           /**< tuner target f_I / f_op: 0 = least |T(f_op)|, or 0.8..1.1 */
 	double save_interval_s;  /**< R: tuner state written at most this often, s, 1..3600 */
 	/* [status] */
 	double status_interval_s;/**< R: status publication interval, s, 0.1..10 */

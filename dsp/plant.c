@@ -438,3 +438,40 @@ int hav_plant_t_min_model(const hav_plant_params *p, double k_ratio, double x3_a
 	struct model_ctx m = { p, k_ratio, x3_amp };
 	return minimise(mag_model, &m, f_lo, f_hi, t_min, f_hz);
 }
+
+double hav_plant_k_least_t(double meq1, double meq3, double c1f, double c3f, double beta,
+			   double f_hz, double *t_min)
+{
+	if (!(meq1 > 0.0) || !(meq3 > 0.0) || !(c1f >= 0.0) || !(c3f >= 0.0) ||
+	    !(beta >= 0.0 && beta <= 1.0) || !(f_hz > 0.0) || !isfinite(f_hz))
+		return NAN;
+	double w = 2.0 * M_PI * f_hz;
+	double complex u = 1.0 + I * beta, A = -meq3 * w * w + I * w * c3f,
+		       B = -meq1 * w * w + I * w * c1f;
+	double uu = 1.0 + beta * beta, a = creal(conj(u) * A), b = creal(conj(u) * B);
+	double A2 = creal(A * conj(A)), B2 = creal(B * conj(B));
+	/* |T|^2 = N/D, N = uu k^2 + 2 a k + |A|^2, D = uu k^2 + 2 b k + |B|^2 */
+	double qa = uu * (b - a), qb = uu * (B2 - A2), qc = a * B2 - b * A2;
+	double k_i = meq3 * w * w, best_k = k_i, best = cabs(k_i * u + A) / cabs(k_i * u + B);
+	double roots[2] = { NAN, NAN }, disc = qb * qb - 4.0 * qa * qc;
+	if (fabs(qa) > 0.0 && disc >= 0.0) {
+		double q = -0.5 * (qb + copysign(sqrt(disc), qb));
+		roots[0] = q / qa;
+		roots[1] = q != 0.0 ? qc / q : NAN;
+	} else if (fabs(qb) > 0.0) {
+		roots[0] = -qc / qb;
+	}
+	for (int i = 0; i < 2; i++) {
+		double k = roots[i];
+		if (!(k >= 0.36 * k_i && k <= 1.44 * k_i))
+			continue;
+		double g = cabs(k * u + A) / cabs(k * u + B);
+		if (g < best) {
+			best = g;
+			best_k = k;
+		}
+	}
+	if (t_min)
+		*t_min = best;
+	return best_k;
+}

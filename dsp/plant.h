@@ -198,5 +198,18 @@ int hav_plant_t_min(const hav_plant_coeffs *c, double f_lo, double f_hi, double 
  */
 int hav_plant_t_min_model(const hav_plant_params *p, double k_ratio, double x3_amp,
 			  double f_lo, double f_hi, double *t_min, double *f_hz);
+/**
+ * The stiffness k with the least |T(f)| at one frequency f, for structural damping
+ * K = k (1 + i beta) and fixed port-flow damping c1f, c3f (eq. 4.12 with c = beta k / w plus
+ * the port's share): the root of least |T| of N'(k) D(k) = N(k) D'(k), a quadratic in k.
+ * With beta ~0.2 it lies near 0.79 Meq3 w^2 (undamped f_I ~0.89 f): tuning the undamped f_I
+ * onto f is not where the hand feels least.
+ * @param meq1, meq3  kg, > 0;  c1f, c3f  N*s/m, >= 0;  beta  0..1;  f_hz  > 0
+ * @param t_min       receives that |T| (may be NULL)
+ * @return N/m within [0.36, 1.44] Meq3 w^2 (undamped f_I 0.6..1.2 f; Meq3 w^2 when no root
+ *         lies there), or NAN on invalid arguments
+ */
+double hav_plant_k_least_t(double meq1, double meq3, double c1f, double c3f, double beta,
+			   double f_hz, double *t_min);
 
 #endif

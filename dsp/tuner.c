@@ -41,6 +41,7 @@ struct hav_tuner {
 	int have_f;
 	/* trim, learning */
 	double trim, coh_s, last_e;
+	double fscale; /* port-flow damping measured at f_op / the nominal model's (1 until measured) */
 	uint64_t calls, learned, rejected, switch_ons;
 	/* effective pressure and f_op history */
 	double h_t[HAV_TUNER_HISTORY], h_p[HAV_TUNER_HISTORY], h_f[HAV_TUNER_HISTORY];
@@ -72,8 +73,8 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->f_min_hz = 15.0;
 	p->f_max_hz = 120.0;
 	p->p_safe_pa = p->actuator.off;
-	p->on_ratio = 1.3;
-	p->off_ratio = 1.2;
+	p->on_ratio = 1.15;
+	p->off_ratio = 1.1;
 	p->keep_ratio = 1.05;
 	p->keep_t = 0.95;
 	p->on_confirm_s = 0.2;
@@ -84,7 +85,7 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->trim_gain = 0.15;
 	p->trim_max = 0.1;
 	p->trim_band = 0.01;
-	p->detune = 1.0;
+	p->detune = 0.0;
 	p->learn_gain = 0.05;
 	p->learn_global = 0.3;
 	p->learn_width_pa = 0.15 * p->actuator.knee;
@@ -146,7 +147,6 @@ int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
 		{ "trim_gain", p->trim_gain, 0.0, 1.0 },
 		{ "trim_max", p->trim_max, 0.0, 0.3 },
 		{ "trim_band", p->trim_band, 0.0, 1.0 },
-		{ "detune", p->detune, 0.8, 1.1 },
 		{ "learn_gain", p->learn_gain, 0.0, 1.0 },
 		{ "learn_global", p->learn_global, 0.0, 1.0 },
 		{ "learn_width_pa", p->learn_width_pa, 1e-6, 1e6 },
@@ -162,6 +162,11 @@ int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
 		{ "step_reset", p->step_reset, 0.0, 1.0 },
 		{ "fault_clear_s", p->fault_clear_s, 0.0, 60.0 },
 	};
+	if (!(p->detune == 0.0 || (p->detune >= 0.8 && p->detune <= 1.1))) {
+		char m[200];
+		snprintf(m, sizeof m, "detune: %g is neither 0 (auto) nor in 0.8..1.1", p->detune);
+		return bad(err, errlen, m);
+	}
 	for (size_t i = 0; i < sizeof r / sizeof r[0]; i++)
 		if (!(r[i].v >= r[i].lo && r[i].v <= r[i].hi)) {
 			char m[200];
@@ -181,6 +186,7 @@ static double f_nom(const hav_tuner_params *p, double pa)
 static void nominal_map(hav_tuner *t)
 {
 	memcpy(t->map_l, t->nom_l, sizeof t->map_l);
+	t->fscale = 1.0;
 	t->trim = 0.0;
 	t->learned = 0;
 }
@@ -340,8 +346,15 @@ static void damp_at(const hav_tuner *t, double f, double *c1f, double *c3f)
 	*c3f = t->c3f[i] + fr * (t->c3f[i + 1] - t->c3f[i]);
 }
 
-/* f_I that produced T at f (thesis eq. 4.12 with K = k (1 + i beta), see tuner.h), or NAN */
-static double f_i_from_t(const hav_tuner *t, double f, double complex tr)
+/*
+ * f_I that produced T at f (thesis eq. 4.12 with K = k (1 + i beta), see tuner.h), or NAN.
+ * *fscale receives the port-flow damping that fits T with the nominal beta, as a multiple s
+ * of the nominal model's: T (k u - Meq1 w^2 + i w s c1f) = k u - Meq3 w^2 + i w s c3f,
+ * u = 1 + i beta, is linear in the real k and s (two real equations). The port losses grow
+ * with the amplitude (appendix J), which the nominal model can only guess; they, not the
+ * structural part, set the least-|T| detune (detune_at). NAN when not observable.
+ */
+static double f_i_from_t(const hav_tuner *t, double f, double complex tr, double *fscale)
 {
 	double w = 2.0 * M_PI * f, c1f, c3f;
 	damp_at(t, f, &c1f, &c3f);
@@ -352,7 +365,31 @@ static double f_i_from_t(const hav_tuner *t, double f, double complex tr)
 	double k = creal((a - tr * b) / den);
 	if (!(k > 0.0) || !fin(k))
 		return NAN;
+	*fscale = NAN;
+	double beta = hav_plant_damping_given(&t->p.plant) ? 0.0 : t->p.plant.beta;
+	double complex P = (1.0 + I * beta) * den, Q = I * w * (tr * c1f - c3f),
+		       R = (tr * t->meq1 - t->meq3) * w * w;
+	double det = creal(P) * cimag(Q) - creal(Q) * cimag(P);
+	if (fabs(det) > 1e-12 * cabs(P) * cabs(Q))
+		*fscale = (creal(P) * cimag(R) - cimag(P) * creal(R)) / det;
 	return sqrt(k / t->meq3) / (2.0 * M_PI);
+}
+
+/* Target f_I / f at an operating frequency f: the fixed detune, or (detune 0) where |T(f)| of
+ * the model is least (hav_plant_k_least_t) with the port-flow damping measured at f_op (the
+ * nominal one until then), clamped to 0.6..1.1. */
+static double detune_at(const hav_tuner *t, double f)
+{
+	if (t->p.detune > 0.0)
+		return t->p.detune;
+	if (!(f > 0.0) || !fin(f))
+		return 1.0;
+	double c1f, c3f, w = 2.0 * M_PI * f;
+	damp_at(t, f, &c1f, &c3f);
+	double beta = hav_plant_damping_given(&t->p.plant) ? 0.0 : t->p.plant.beta;
+	double k = hav_plant_k_least_t(t->meq1, t->meq3, t->fscale * c1f, t->fscale * c3f, beta, f,
+				       NULL);
+	return fin(k) ? clampd(sqrt(k / (t->meq3 * w * w)), 0.6, 1.1) : 1.0;
 }
 
 static void hist_push(hav_tuner *t, double p_eff, double f)
@@ -508,9 +545,9 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 	if (fv && fin(t->lvl)) {
 		double h = fmin(age + a->tau, p->predict_max_s);
 		f_pred = clampd(t->lvl + t->slope * h, 0.85 * in->f_op_hz, 1.15 * in->f_op_hz);
-		lf_target = log(f_pred * p->detune) + t->trim;
+		lf_target = log(f_pred * detune_at(t, f_pred)) + t->trim;
 		p_ff = invert(t, lf_target);
-		p_now = invert(t, log(in->f_op_hz * p->detune) + t->trim);
+		p_now = invert(t, log(in->f_op_hz * detune_at(t, in->f_op_hz)) + t->trim);
 	}
 	if (tv)
 		t->coh_s += (in->t_coh - t->coh_s) * -expm1(-dt / 0.1);
@@ -539,8 +576,8 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 							      : HAV_TUNER_SWITCHED_OFF;
 			t->on_time = 0.0;
 		} else {
-			/* f_MT of the state tuned to the present f_op (section 5: switch on only at
-			 * f_op >= 1.3 f_MT); not of the predicted one, which leads a ramp */
+			/* f_MT of the state tuned to the present f_op (switch on only at f_op >=
+			 * on_ratio f_MT); not of the predicted one, which leads a ramp */
 			double fmt = exp(map_l_at(t, p_now)) * t->mt_over_i;
 			if (mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD) {
 				/* once on and settled, a coherent |T| well below 1 shows the tuned
@@ -586,10 +623,11 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 	/* measurement, learning and trim (TRACKING only: frozen in HOLD, gamma^2 < coh_min) */
 	t->last_e = NAN;
 	if (mode == HAV_TUNER_TRACKING && tv && in->t_coh >= p->coh_min) {
-		double fi = f_i_from_t(t, in->t_f_hz, in->t_re + I * in->t_im);
+		double fs_m = NAN;
+		double fi = f_i_from_t(t, in->t_f_hz, in->t_re + I * in->t_im, &fs_m);
 		if (fin(fi) && fi > 0.5 * exp(t->nom_l[HAV_TUNER_MAP_NODES - 1]) &&
 		    fi < 2.0 * exp(t->nom_l[0])) {
-			double e = log(fi / (in->t_f_hz * p->detune));
+			double e = log(fi / (in->t_f_hz * detune_at(t, in->t_f_hz)));
 			t->last_e = e;
 			double p_then = NAN;
 			/* pair the estimate with the pressure it was made at; while the pressure or
@@ -600,6 +638,8 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 					     p->learn_steady / 3.0;
 			if (steady && p_then <= t->p_top)
 				learn(t, p_then, log(fi));
+			if (steady && fs_m >= 0.1 && fs_m <= 10.0)
+				t->fscale += p->learn_gain * (fs_m - t->fscale);
 			/* anti-windup: no integration into a saturated pressure */
 			double p_lo = t->node_p[0];
 			double p_hi = invert(t, -INFINITY);
@@ -670,6 +710,7 @@ int hav_tuner_stats_get(const hav_tuner *t, hav_tuner_stats *s)
 	s->trim = t->trim;
 	s->last_error = t->last_e;
 	s->p_effective_pa = t->p_eff;
+	s->damp_scale = t->fscale;
 	return 0;
 }
 

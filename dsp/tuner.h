@@ -29,16 +29,22 @@
  * (c1f, c3f the port-flow share of Ceq1/Ceq3 from the nominal model), so
  *     K = (A - T B) / (T - 1),  k = Re K,  f_I = sqrt(k / Meq3) / 2 pi.
  * beta drops out, Meq3 is geometry, and an error of the hand mass (Meq1) gives no error where
- * f_I = f_op (the fixed point the tuner drives to) and ~0.5 % at 5 % detuning. This is the
+ * f_I = f_op and a small one at the least-|T| detuning (tests/test_tuner.c measures it with
+ * the hand 20 % off). This is the
  * phase criterion of section 5 made quantitative: with the thesis's beta ~0.2 the phase at
  * f_I is about -65 deg rather than -90 deg and depends on beta and the hand, so e = cos(angle T)
  * alone would leave a bias of several percent; the normalised error used here is
- *     e = ln(f_I,meas / f_op)   (0 on tune, > 0 when the absorber is too stiff).
- * Target. By default the isolation frequency is put on f_op (detune = 1: the issue's
- * definition and the oracle of `havsim score`). With the thesis's structural loss factor
- * beta ~0.2 the least |T(f_op)| is not there but near f_I = 0.89 f_op (|T| keeps falling
- * above f_I while the denominator grows; on the scenarios' plant 1.7 dB lower), so detune < 1
- * trades the definition for a quieter handle; `havsim score --detune X` measures it.
+ *     e = ln(f_I,meas / (detune f_op))   (0 on tune, > 0 when the absorber is too stiff).
+ * Target. What the hand feels is |T(f_op)|, and with damping its least value over the
+ * pressure is not where the undamped f_I equals f_op: |T| = |K + A| / |K + B| keeps falling
+ * a little below f_I = f_op while the denominator grows, and the port losses deepen the
+ * effect. By default (detune 0) the target is therefore the f_I with the least |T(f_op)|
+ * (hav_plant_k_least_t on the nominal masses and beta, with the port-flow damping measured:
+ * the same complex T also fits a multiple s of the nominal model's port-flow damping, learned
+ * as damp_scale, because those losses grow with the amplitude, thesis appendix J, and the
+ * nominal model can only guess the amplitude). On the scenarios' plant this is f_I ~0.84-0.9
+ * f_op and 1.5-2 dB below the undamped tuning. A fixed detune 0.8..1.1 puts f_I on detune x
+ * f_op instead (1: the undamped definition of PHYSICS.md section 5).
  * Each coherent, settled measurement is paired with the effective pressure at the time the
  * estimate refers to (input t_delay_s; a short history of the modelled effective pressure)
  * and pulls the map towards (P, f_I,meas) with a Gaussian kernel in P plus a global share, so a
@@ -54,8 +60,10 @@
  *
  * Supervisor (modes below). SWITCHED_OFF commands the switch-off pressure (stiff: f_MT far
  * above the drill) at start-up, while collaring, while the estimate is invalid, and while
- * f_op < on_ratio f_MT(P_ff); it switches on in one step straight to the feed-forward pressure
- * (a ramp would drag f_MT through f_op, section 5) once f_op has been valid for on_confirm_s
+ * f_op < on_ratio f_MT(P_ff) (1.15: tuned for the least |T| the absorber beats the stiff
+ * state from ~1.15 f_MT, below section 5's 1.3); it switches on in one step straight to the
+ * feed-forward pressure (a ramp would drag f_MT through f_op, section 5) once f_op has been
+ * valid for on_confirm_s
  * and stays on down to off_ratio f_MT (hysteresis), or down to keep_ratio f_MT while the
  * measured |T| (coherent, settled) is below keep_t, i.e. the tuned state is shown to beat the
  * stiff one (whose |T| exceeds 1 below its f_MT) even where the map's f_MT is uncertain
@@ -124,8 +132,8 @@ typedef struct hav_tuner_params {
 	double f_min_hz;         /**< lowest f_op accepted as valid, Hz, > 0 (15) */
 	double f_max_hz;         /**< highest f_op accepted as valid, Hz, > f_min_hz (120) */
 	double p_safe_pa;        /**< pressure in FAULT, Pa, p_min..p_max (actuator.off) */
-	double on_ratio;         /**< switch on at f_op >= on_ratio f_MT(P_ff), 1..3 (1.3) */
-	double off_ratio;        /**< switch off below off_ratio f_MT(P_ff), 1..on_ratio (1.2) */
+	double on_ratio;         /**< switch on at f_op >= on_ratio f_MT(P_ff), 1..3 (1.15) */
+	double off_ratio;        /**< switch off below off_ratio f_MT(P_ff), 1..on_ratio (1.1) */
 	double keep_ratio;       /**< ... or, while a settled coherent |T| < keep_t shows the tuned
 				  *   state working, below keep_ratio f_MT only, 1..off_ratio (1.05) */
 	double keep_t;           /**< |T| below which the tuned state is kept, 0..1 (0.95; the stiff
@@ -137,9 +145,8 @@ typedef struct hav_tuner_params {
 	double coh_hyst;         /**< gamma^2 must reach coh_min + coh_hyst to resume, 0..0.2 (0.05) */
 	double trim_gain;        /**< phase-trim integrator gain, 1/s, 0..1 (0.15) */
 	double trim_max;         /**< |trim| bound, log-frequency, 0..0.3 (0.1) */
-	double detune;           /**< target f_I / f_op, 0.8..1.1 (1: the isolation frequency on
-				  *   f_op, the issue's definition; with the thesis's beta ~0.2
-				  *   the least |T(f_op)| lies near f_I = 0.89 f_op, see tuner.h) */
+	double detune;           /**< target f_I / f_op: 0 = the least |T(f_op)| (see Target
+				  *   above), or fixed 0.8..1.1 (1: the undamped f_I on f_op) (0) */
 	double trim_band;        /**< the trim integrates only errors |e| below this (larger ones
 				  *   are the map's to learn), log-frequency, 0..1 (0.01) */
 	double learn_gain;       /**< map update per measurement, fraction of the error, 0..1 (0.05) */
@@ -203,6 +210,8 @@ typedef struct hav_tuner_stats {
 	double trim;             /**< phase-trim integrator, log-frequency */
 	double last_error;       /**< last normalised error e = ln(f_I,meas / f_op) (NaN: none) */
 	double p_effective_pa;   /**< modelled (or measured) effective pressure, Pa */
+	double damp_scale;       /**< port-flow damping measured at f_op over the nominal
+				  *   model's (1 until measured); it sets the least-|T| detune */
 } hav_tuner_stats;
 
 typedef struct hav_tuner hav_tuner;

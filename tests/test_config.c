@@ -42,7 +42,7 @@ Test(config, defaults_and_environment)
 	cr_assert_str_eq(c.plant, "");
 	HAV_CHECK_DELTA(c.sim_perturb, 0.1, 0);
 	cr_assert_eq(c.sim_seed, 1ull);
-	HAV_CHECK_DELTA(c.detune, 1.0, 0);
+	HAV_CHECK_DELTA(c.detune, 0.0, 0, "auto: the least |T(f_op)|");
 	HAV_CHECK_DELTA(c.save_interval_s, 5.0, 0);
 }
 
@@ -120,6 +120,7 @@ Test(config, errors_name_file_line_and_key)
 		{"[sim]\nperturb = 0.7\n", ":2: perturb: 0.7 is out of range (expected 0 to 0.5)"},
 		{"[sim]\nseed = -3\n", ":2: seed: \"-3\" is not an unsigned integer"},
 		{"[absorber]\ndetune = 1.5\n", ":2: detune: 1.5 is out of range"},
+		{"[absorber]\ndetune = 0.5\n", ":2: detune: 0.5 is neither auto (0) nor in 0.8..1.1"},
 		{"[absorber]\nsave_interval_s = 0\n", ":2: save_interval_s: 0 is out of range"},
 		{"[sim]\nscenario = \n", ":2: scenario: \"\" must be"},
 	};
@@ -157,9 +158,23 @@ Test(config, reloadable_subset)
 	b.detune = 0.9;
 	hav_config_apply_reloadable(&a, &b);
 	HAV_CHECK_DELTA(a.save_interval_s, 60, 0);
-	HAV_CHECK_DELTA(a.detune, 1.0, 0, "the tuner's parameters need a restart");
+	HAV_CHECK_DELTA(a.detune, 0.0, 0, "the tuner's parameters need a restart");
 	cr_assert_eq(a.log_level, HAV_LOG_DEBUG);
 	cr_assert_eq(a.rollover_min, 60);
 	HAV_CHECK_DELTA(a.span_s, 0.1, 0, "span needs a restart");
 	cr_assert_str_eq(a.device_id, "sim-0");
+}
+
+/* [absorber] detune = auto is the least-|T| target (0), a number the fixed ratio */
+Test(config, detune_auto)
+{
+	hav_config c;
+	char err[256];
+	hav_config_default(&c);
+	cr_assert_eq(hav_config_load(&c, write_file("[absorber]\ndetune = 0.95\n"), err, sizeof err),
+		     0, "%s", err);
+	HAV_CHECK_DELTA(c.detune, 0.95, 0);
+	cr_assert_eq(hav_config_load(&c, write_file("[absorber]\ndetune = auto\n"), err, sizeof err),
+		     0, "%s", err);
+	HAV_CHECK_DELTA(c.detune, 0.0, 0);
 }

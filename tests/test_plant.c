@@ -393,3 +393,46 @@ Test(plant, frequency_dependent_stiffness)
 	cr_assert_eq(hav_plant_params_check(&p, NULL, 0), -EINVAL);
 	cr_assert(isnan(hav_plant_f_i_model(&p, 1.0)));
 }
+
+/* hav_plant_k_least_t: the closed-form root against a fine grid over k of |T(f)| with
+ * K = k (1 + i beta) and fixed port damping, over beta, port damping and frequency; and the
+ * least |T| lies below the undamped tuning k = Meq3 w^2 (f_I < f) by a real margin. */
+Test(plant, k_least_t_matches_grid)
+{
+	const double meq1 = 6.64, meq3 = 3.83;
+	const double betas[] = { 0.0, 0.1, 0.2, 0.3 }, cfs[] = { 0.0, 60.0, 150.0, 300.0 };
+	const double fs[] = { 25.0, 33.0, 55.0 };
+	for (size_t ib = 0; ib < 4; ib++)
+		for (size_t ic = 0; ic < 4; ic++)
+			for (size_t jf = 0; jf < 3; jf++) {
+				double beta = betas[ib], c1f = cfs[ic], c3f = 1.05 * cfs[ic];
+				double f = fs[jf], w = 2.0 * M_PI * f, ki = meq3 * w * w, tm = NAN;
+				double k = hav_plant_k_least_t(meq1, meq3, c1f, c3f, beta, f, &tm);
+				double best = INFINITY, bk = NAN;
+				for (double r = 0.36; r <= 1.44; r += 1e-5) {
+					double complex kk = r * ki * (1.0 + I * beta);
+					double t = cabs((kk - meq3 * w * w + I * w * c3f) /
+							(kk - meq1 * w * w + I * w * c1f));
+					if (t < best) {
+						best = t;
+						bk = r * ki;
+					}
+				}
+				HAV_CHECK_REL(k, bk, 2e-4, "beta %g c %g f %g", beta, c1f, f);
+				HAV_CHECK_DELTA(tm, best, 1e-9 + 1e-9 * best, "beta %g c %g f %g", beta,
+						c1f, f);
+				if (beta == 0.2 && c1f == 150.0 && f == 33.0) {
+					double t_i = cabs((ki * (1.0 + 0.2 * I) - meq3 * w * w +
+							   I * w * c3f) /
+							  (ki * (1.0 + 0.2 * I) - meq1 * w * w +
+							   I * w * c1f));
+					cr_assert(sqrt(k / ki) < 0.92, "f_I/f %g", sqrt(k / ki));
+					cr_assert(20.0 * log10(t_i / tm) > 1.0, "gain %g dB",
+						  20.0 * log10(t_i / tm));
+				}
+			}
+	cr_assert(isnan(hav_plant_k_least_t(0.0, meq3, 0.0, 0.0, 0.2, 33.0, NULL)));
+	cr_assert(isnan(hav_plant_k_least_t(meq1, meq3, -1.0, 0.0, 0.2, 33.0, NULL)));
+	cr_assert(isnan(hav_plant_k_least_t(meq1, meq3, 0.0, 0.0, 1.5, 33.0, NULL)));
+	cr_assert(isnan(hav_plant_k_least_t(meq1, meq3, 0.0, 0.0, 0.2, NAN, NULL)));
+}

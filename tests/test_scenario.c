@@ -44,7 +44,7 @@ Test(scenario, values_reach_the_profile)
 	cr_assert_eq(s.drill.n_steps, 1);
 	HAV_CHECK_DELTA(s.drill.steps[0].t_s, 40.0, 0.0);
 	HAV_CHECK_DELTA(s.drill.steps[0].ratio, 1.06, 0.0);
-	HAV_CHECK_DELTA(s.twin.plant.stiffness, 210e3, 0.0);
+	HAV_CHECK_DELTA(s.twin.plant.stiffness, 168e3, 0.0);
 	HAV_CHECK_DELTA(s.twin.sensor.full_scale, 2000.0, 0.0);
 	HAV_CHECK_DELTA(s.perturb, 0.10, 0.0);
 	cr_assert_eq(s.seed, 7u);

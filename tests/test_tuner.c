@@ -18,8 +18,8 @@
 #define DT 0.01    /* one call per 10 ms block, as havsim and havd call it */
 #define AMP 0.5e-3 /* base displacement amplitude for the modelled damping, m */
 
-/* The nominal plant of the scenarios: the thesis design with k = 210 kN/m (f_I 38 -> 29 Hz on
- * the softening branch of the default actuator). */
+/* The nominal plant of these tests: the thesis design with k = 210 kN/m (f_I 38 -> 29 Hz on
+ * the softening branch of the default actuator; least_t_detune uses the scenarios' 168 kN/m). */
 static void nominal(hav_plant_params *pl, hav_actuator_params *ac)
 {
 	hav_plant_params_default(pl);
@@ -27,6 +27,8 @@ static void nominal(hav_plant_params *pl, hav_actuator_params *ac)
 	hav_actuator_params_default(ac);
 }
 
+/* The mechanism tests pin detune = 1 (the undamped f_I on f_op, which the plant model gives
+ * in closed form); least_t_detune tests the default, the least |T(f_op)|. */
 static hav_tuner *make(void)
 {
 	hav_plant_params pl;
@@ -34,6 +36,7 @@ static hav_tuner *make(void)
 	nominal(&pl, &ac);
 	hav_tuner_params p;
 	hav_tuner_params_default(&p, &pl, &ac);
+	p.detune = 1.0;
 	hav_tuner *t = hav_tuner_create(&p);
 	cr_assert_not_null(t);
 	return t;
@@ -45,6 +48,7 @@ typedef struct truth {
 	hav_plant_params pl;
 	hav_actuator_params ac;
 	double p_eff;
+	double amp; /* base displacement amplitude of its modelled damping, m */
 } truth;
 
 static void truth_init(truth *tr, double k_scale, double knee_scale, double soft_scale)
@@ -54,12 +58,13 @@ static void truth_init(truth *tr, double k_scale, double knee_scale, double soft
 	tr->ac.knee *= knee_scale;
 	tr->ac.soft_ratio = fmin(1.0, tr->ac.soft_ratio * soft_scale);
 	tr->p_eff = tr->ac.off;
+	tr->amp = AMP;
 }
 
 static double complex truth_t(const truth *tr, double f)
 {
 	hav_plant_coeffs c;
-	hav_plant_coeffs_at(&tr->pl, hav_actuator_ratio(&tr->ac, tr->p_eff), f, AMP, &c);
+	hav_plant_coeffs_at(&tr->pl, hav_actuator_ratio(&tr->ac, tr->p_eff), f, tr->amp, &c);
 	return hav_plant_transmissibility(&c, f);
 }
 
@@ -190,8 +195,8 @@ Test(tuner, nominal_map_and_feed_forward)
 	hav_tuner_destroy(t);
 }
 
-/* IDLE -> SWITCHED_OFF (collaring below 1.3 f_MT) -> one step to the feed-forward ->
- * TRACKING -> off again below 1.2 f_MT -> dropout -> IDLE; FAULT and its clearing. */
+/* IDLE -> SWITCHED_OFF (collaring below 1.15 f_MT) -> one step to the feed-forward ->
+ * TRACKING -> off again below 1.1 f_MT -> dropout -> IDLE; FAULT and its clearing. */
 Test(tuner, supervisor)
 {
 	hav_tuner *t = make();
@@ -207,7 +212,7 @@ Test(tuner, supervisor)
 	cr_assert_eq(sp.pressure_pa, ac.off, "stiff while stopped");
 	cr_assert(isnan(sp.target_f_i_hz) && sp.confidence == 0.0);
 
-	/* collaring at 23 Hz: the lowest f_I is ~29 Hz, f_MT there ~22 Hz, 23 < 1.3 x 22 */
+	/* collaring at 23 Hz: the lowest f_I is ~29 Hz, f_MT there ~22 Hz, 23 < 1.15 x 22 */
 	run(t, &tr, 23.0, 0.95, 3.0, &sp);
 	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
 	cr_assert_eq(sp.pressure_pa, ac.off);
@@ -228,11 +233,12 @@ Test(tuner, supervisor)
 	HAV_CHECK_REL(sp.target_f_i_hz, 33.0, 0.03);
 	HAV_CHECK_DELTA(sp.f_op_hz, 33.0, 1e-9);
 
-	/* hysteresis: 24 Hz (~ 1.1 f_MT at the branch end) switches off; 27 Hz (< 1.3 f_MT)
-	 * does not switch on again */
-	run(t, &tr, 24.0, 0.95, 0.3, &sp);
+	/* hysteresis (f_MT at the branch end ~22.1 Hz): 22.5 Hz (below keep_ratio 1.05 f_MT
+	 * even while the measured |T| shows the tuned state working) switches off; 24.5 Hz
+	 * (< on_ratio 1.15 f_MT) does not switch on again */
+	run(t, &tr, 22.5, 0.95, 0.3, &sp);
 	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
-	run(t, &tr, 27.0, 0.95, 1.0, &sp);
+	run(t, &tr, 24.5, 0.95, 1.0, &sp);
 	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
 
 	/* back on, then a tracker dropout: held for grace_s, then off, then IDLE */
@@ -338,6 +344,58 @@ Test(tuner, detune)
 	HAV_CHECK_REL(sp.target_f_i_hz, 0.92 * 34.0, 0.01);
 	p.detune = 0.5;
 	cr_assert_eq(hav_tuner_params_check(&p, NULL, 0), -EINVAL);
+	hav_tuner_destroy(t);
+}
+
+/* The default target, the least |T(f_op)|: on a true plant the tuner is not told (stiffness
+ * +10 %, hand mass +20 %, beta 0.22, and twice the nominal amplitude, so port losses ~1.5 x
+ * the nominal model's), the closed loop ends within 0.15 dB of the least |T| any pressure of
+ * the true branch gives (a fine search), more than 1 dB below the undamped tuning (true
+ * f_I on f_op), and it has measured the larger port damping. */
+Test(tuner, least_t_detune)
+{
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	pl.stiffness = 168e3; /* the scenarios': f_I 34 -> 26 Hz, the least |T(33 Hz)| mid-branch */
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	cr_assert_eq(p.detune, 0.0, "least |T| is the default");
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert_not_null(t);
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	tr.pl.stiffness = 1.1 * pl.stiffness;
+	tr.pl.hand_mass *= 1.2;
+	tr.pl.beta = 0.22;
+	tr.amp = 2.0 * AMP;
+	hav_plant_masses m;
+	hav_plant_masses_get(&tr.pl, &m);
+	const double fs[] = { 33.0, 35.0, 37.0, 33.0 };
+	for (size_t j = 0; j < 4; j++) {
+		double f = fs[j];
+		hav_tuner_setpoint sp;
+		run(t, &tr, f, 0.95, 8.0, &sp);
+		cr_assert_eq(sp.mode, HAV_TUNER_TRACKING, "f %g", f);
+		double got = cabs(truth_t(&tr, f)), p_got = tr.p_eff;
+		double best = INFINITY, p_fi = NAN;
+		for (double pa = 0.0; pa <= tr.ac.knee; pa += 0.25) {
+			tr.p_eff = pa;
+			best = fmin(best, cabs(truth_t(&tr, f)));
+			if (isnan(p_fi) && truth_fi(&tr, pa) <= f)
+				p_fi = pa;
+		}
+		tr.p_eff = p_fi;
+		double undamped = cabs(truth_t(&tr, f));
+		tr.p_eff = p_got;
+		double pen = 20.0 * log10(got / best), gain = 20.0 * log10(undamped / got);
+		cr_assert(pen < 0.15, "f %g: %.3f dB above the least |T|", f, pen);
+		cr_assert(gain > 1.0, "f %g: only %.2f dB below the undamped tuning", f, gain);
+		cr_assert(sp.target_f_i_hz < 0.95 * f, "f %g: target f_I %g", f, sp.target_f_i_hz);
+	}
+	hav_tuner_stats st;
+	hav_tuner_stats_get(t, &st);
+	cr_assert(st.damp_scale > 1.2 && st.damp_scale < 2.5, "damp_scale %g", st.damp_scale);
 	hav_tuner_destroy(t);
 }
 

@@ -28,7 +28,7 @@ void hav_scenario_default(hav_scenario *s)
 	hav_drill_profile_default(&s->drill, s->fs_hz, s->seed);
 	s->drill.noise_rms = 0.0;
 	hav_twin_params_default(&s->twin, s->fs_hz);
-	s->twin.plant.stiffness = 210e3;
+	s->twin.plant.stiffness = 168e3;
 	s->twin.sensor.noise_rms = 0.5;
 }
 

@@ -47,7 +47,8 @@ typedef struct hav_scenario {
 
 /**
  * Defaults: a steady 33 Hz drill (hav_drill_profile_default) on the thesis design with the
- * stiffness raised to 210 kN/m so the tuning branch covers f_I 38 -> 29 Hz, sensor noise 0.5 m/s^2.
+ * stiffness raised to 168 kN/m so the tuning branch covers f_I 34 -> 26 Hz (thesis section 5.6)
+ * with the least |T(33 Hz)| in its middle, sensor noise 0.5 m/s^2.
  */
 void hav_scenario_default(hav_scenario *s);
 /**
