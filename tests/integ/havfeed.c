@@ -28,9 +28,20 @@ static void usage(FILE *f)
 		"  --chunk N         frames per write (default fs/1000)\n"
 		"  --socket PATH     producer socket (default $HAV_RUNTIME_DIR/producer.sock)\n"
 		"  --expect          print the expected a_hv of the sine (analog Wh) and exit\n"
-		"  --garbage KIND    index | seq: break the protocol after 0.5 s\n"
+		"  --garbage KIND    break the protocol after --garbage-after S: index (wild write\n"
+		"                    index), seq (bad frame seq), time (a frame stamped 1 s before\n"
+		"                    the previous one), future (a frame stamped with CLOCK_REALTIME)\n"
+		"  --garbage-after S when to break it, s (default 0.5)\n"
 		"  --crash-after S   _exit(3) after S seconds without detaching\n"
 		"  --hold S          stay attached S seconds after the last frame\n");
+}
+
+static uint64_t clock_ns(clockid_t id)
+{
+	struct timespec ts;
+
+	clock_gettime(id, &ts);
+	return (uint64_t)ts.tv_sec * UINT64_C(1000000000) + (uint64_t)ts.tv_nsec;
 }
 
 static double now_s(void)
@@ -45,6 +56,7 @@ int main(int argc, char **argv)
 {
 	const char *dev = "feed-0", *sock = NULL, *file = NULL, *garbage = NULL, *channels = NULL;
 	double fs = 10000, seconds = 5, speed = 1, amp = 10, f = 80, range = 0, crash = -1, hold = 0;
+	double garbage_after = 0.5;
 	long chunk = 0;
 	int expect = 0;
 	char err[512];
@@ -70,8 +82,16 @@ int main(int argc, char **argv)
 			file = v;
 		else if (!strcmp(a, "--channels"))
 			channels = v;
-		else if (!strcmp(a, "--garbage"))
+		else if (!strcmp(a, "--garbage")) {
 			garbage = v;
+			if (strcmp(v, "index") && strcmp(v, "seq") && strcmp(v, "time") &&
+			    strcmp(v, "future")) {
+				fprintf(stderr, "havfeed: --garbage: \"%s\" is not index, seq, time "
+						"or future\n", v);
+				return 2;
+			}
+		} else if (!strcmp(a, "--garbage-after"))
+			rc = hav_cli_double(v, a, 0, 86400, &garbage_after, err, sizeof err);
 		else if (!strcmp(a, "--fs"))
 			rc = hav_cli_double(v, a, 1000, 100000, &fs, err, sizeof err);
 		else if (!strcmp(a, "--seconds"))
@@ -171,13 +191,21 @@ int main(int argc, char **argv)
 			if (w > 0)
 				usleep((useconds_t)(w * 1e6));
 		}
-		if (garbage && now_s() - t0 > 0.5) {
+		if (garbage && now_s() - t0 > garbage_after) {
 			hav_shm_prod *pr = (hav_shm_prod *)((char *)hav_producer_shm(p, NULL) +
 							    HAV_SHM_PROD_OFFSET);
 			hav_shm_frame *ring = (hav_shm_frame *)((char *)hav_producer_shm(p, NULL) +
 								HAV_SHM_RING_OFFSET);
 			if (!strcmp(garbage, "index")) {
 				atomic_store(&pr->write_idx, UINT64_C(1) << 60);
+			} else if (!strcmp(garbage, "time") || !strcmp(garbage, "future")) {
+				/* through the library, as a producer with a broken clock would: the
+				 * frames so far carry CLOCK_MONOTONIC at their write */
+				uint64_t t = !strcmp(garbage, "time")
+						     ? clock_ns(CLOCK_MONOTONIC) - UINT64_C(1000000000)
+						     : clock_ns(CLOCK_REALTIME);
+				if (hav_producer_write(p, buf, &t, 1, 0) != 1)
+					fprintf(stderr, "havfeed: the bad frame did not fit\n");
 			} else {
 				uint64_t w = atomic_load(&pr->write_idx);
 				uint32_t cap = ((hav_shm_header *)hav_producer_shm(p, NULL))->capacity;
@@ -187,7 +215,8 @@ int main(int argc, char **argv)
 			fprintf(stderr, "havfeed: wrote garbage (%s)\n", garbage);
 			sleep(2);
 			rc = hav_producer_alive(p) ? 1 : 0; /* havd must have hung up on us */
-			printf("{\"garbage\":\"%s\",\"disconnected\":%s}\n", garbage, rc ? "false" : "true");
+			printf("{\"garbage\":\"%s\",\"disconnected\":%s,\"frames_before\":%llu}\n",
+			       garbage, rc ? "false" : "true", (unsigned long long)written);
 			hav_producer_detach(p);
 			free(buf);
 			hav_recording_close(rec);
