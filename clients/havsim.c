@@ -97,20 +97,22 @@ static const char *usage_run =
 	"  --scenario NAME|FILE   steady, step, wander-slow, wander-fast, startup, sweep-25-60,\n"
 	"                         demo, or an INI file (see scenarios/)\n"
 	"  --out FILE             the recording\n"
-	"  --tuner T              off: no air pressure (f_I at its 0 Pa value); passive: the\n"
-	"                         fixed pressure of [run] pressure or --pressure, else the one the\n"
-	"                         nominal map gives for the scenario's f_op; stiff: switch-off\n"
-	"                         state;\n"
+	"  --tuner T              off: the rigid-handle reference (the handle moves with the\n"
+	"                         body, |T| = 1); passive: the fixed pressure of [run] pressure\n"
+	"                         or --pressure, else the nominal map's for the scenario's f_op;\n"
+	"                         stiff: the switch-off state;\n"
 	"                         adaptive: dsp/tuner closing the loop through the tracker and\n"
 	"                         the transmissibility estimator on the sensed signals, told only\n"
-	"                         the nominal parameters; oracle: knows the true plant, drift,\n"
-	"                         lag and f_op, puts the true f_I on the true f_op and switches\n"
-	"                         off below 1.3 f_MT like a perfect supervisor [passive]\n"
+	"                         the nominal parameters; oracle: knows the true plant, drift\n"
+	"                         and f_op, holds the pressure with the true plant's least\n"
+	"                         |T(f_op)|, or the stiff state where that transmits less\n"
+	"                         (a perfect supervisor) [passive]\n"
 	"  --seed N --duration S --fs HZ   override the scenario's [run] values\n"
 	"  --pressure PA          passive pressure\n"
 	"  --perturb X            true-vs-nominal parameter spread 0..0.5 (scenario's perturb)\n"
 	"  --drift X              sinusoidal drift of the true stiffness, +-X over the run, 0..0.3\n"
-	"  --detune X             the adaptive tuner's target f_I / f_op, 0.8..1.1 [1]\n"
+	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto (the\n"
+	"                         least |T(f_op)|) [auto]\n"
 	"  --json                 print a JSON summary (with \"score\": the figures of havsim\n"
 	"                         score for this run)\n";
 
@@ -125,9 +127,8 @@ static const char *usage_score =
 	"  --seed N               seed of the drill, the twin and the perturbation [each\n"
 	"                         scenario's own]\n"
 	"  --duration-scale X     scale every duration (0.1..10) [1]\n"
-	"  --detune X             the adaptive tuner's target f_I / f_op, 0.8..1.1 [1: f_I on\n"
-	"                         f_op, as the oracle; with beta ~0.2 the least |T(f_op)| is near\n"
-	"                         0.89]\n"
+	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto: the\n"
+	"                         least |T(f_op)| (f_I ~0.85-0.9 f_op) [auto]\n"
 	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
 	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
 	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
@@ -135,15 +136,20 @@ static const char *usage_score =
 	"0.2 s, the others (drill running from t = 0) from 1 s of every run or segment, after the\n"
 	"switch-on that startup scores.\n"
 	"penalty: 20 log10 |T(f_op)| of the true plant at the actual pressure (the twin's own\n"
-	"coefficients) minus the same at the oracle's set-point (true f_I on the true smoothed\n"
-	"f_op, or the stiff state below 1.3 f_MT), per block, mean and 95th percentile;\n"
+	"coefficients) minus the same at the oracle's set-point (the true plant's least |T| at the\n"
+	"true smoothed f_op, or the stiff state where that transmits less), per block, mean and\n"
+	"95th percentile;\n"
 	"settle_*: after the start, each step and each segment, the longest time until the\n"
 	"penalty stays below 3 / 1 dB; ahw: Wh-weighted r.m.s. of the handle's working axis\n"
 	"(true acceleration), m/s^2; valve_actions_per_min: blocks whose command changed by more\n"
 	"than 0.5 Pa; ripple_pa: r.m.s. of the command about the line fitted over the centred 1 s,\n"
-	"over the second half of each run; during the drill's start-up ramp and collaring (where it passes f_MT):\n"
-	"t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB), and pass_ahw_ratio,\n"
-	"the largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1).\n"
+	"over the second half of each run; during the drill's start-up ramp and collaring (where\n"
+	"it passes f_MT): t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB),\n"
+	"t_pass_floor_db, the largest there of the least |T(f_op)| any pressure gives (no tuner can\n"
+	"stay below it: every compliant mount has |T| > 1 below its f_MT), and pass_ahw_ratio, the\n"
+	"largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1); with the\n"
+	"oracle, pass_ahw_floor: that largest window for the best of 16 fixed pressures (0 Pa to\n"
+	"the switch-off state) chosen per window, transients ignored.\n"
 	"adaptive only: octave_locks (blocks with its f_op at 2, 3, 1/2 or 1/3 x the truth),\n"
 	"f_op_gross_errors (off by > 30 %), hold_frac, off_frac (shares of running blocks).\n";
 
@@ -784,7 +790,8 @@ static double oracle_pressure(const struct truth *tr, double f, double ks, doubl
  * hysteresis); the nominal tuner has to keep PHYSICS.md section 5's 1.3 f_MT margin instead.
  * *on carries the hysteresis. Returns the pressure to hold. The damping is evaluated at
  * v2 (the twin's port velocity amplitude). */
-static double oracle_decide(const struct truth *tr, double f, double ks, double v2, int *on)
+static double oracle_decide(const struct truth *tr, double f, double ks, double v2, int *on,
+			    double *t_floor)
 {
 	if (!(f > 1.0)) {
 		*on = 0;
@@ -793,6 +800,8 @@ static double oracle_decide(const struct truth *tr, double f, double ks, double 
 	double p = oracle_pressure(tr, f, ks, v2);
 	double t_on = true_t_k(tr, true_k(tr, p, ks, f), f, v2);
 	double t_off = true_t_k(tr, true_k(tr, tr->tp.actuator.off, ks, f), f, v2);
+	if (t_floor) /* the least |T(f)| any pressure gives (quasi-static) */
+		*t_floor = fmin(t_on, t_off);
 	*on = t_on < t_off * (*on ? 1.0 : 0.944);
 	return *on ? p : tr->tp.actuator.off;
 }
@@ -828,7 +837,8 @@ static double tuner_oracle(void *ctx, const hav_twin_out *prev, size_t nprev, do
 	int was = o->on;
 	hav_twin_state st;
 	hav_twin_state_get(o->twin, &st);
-	double p = oracle_decide(o->tr, f_true_hz, drift_at(o->tr, t_s), st.v2_amp, &o->on);
+	double p = oracle_decide(o->tr, f_true_hz, drift_at(o->tr, t_s), st.v2_amp, &o->on,
+				   NULL);
 	if (!o->on) {
 		o->p_prev = NAN;
 		return p;
@@ -947,6 +957,7 @@ struct blockrec {
 	double f_true;  /* true smoothed f_op, Hz (0 stopped) */
 	double pen_db;  /* 20 log10(|T| / |T_oracle|) at f_true (NaN when stopped) */
 	double t_db;    /* 20 log10 |T| at f_true */
+	double floor_db; /* 20 log10 of the least |T(f_true)| any pressure gives */
 	double cmd;     /* commanded pressure, Pa */
 	double f_used;  /* the adaptive tuner's f_op, Hz (NaN: none / other tuner) */
 	int mode;       /* the adaptive tuner's mode (-1: other tuner) */
@@ -964,6 +975,18 @@ struct sim_result {
 	double wh_ss;   /* sum of squares of the Wh-weighted handle working axis (scored) */
 	double wh_n;
 };
+
+/* The `off` reference, a rigid handle: the handle moves with the body (|T| = 1); its sensors
+ * keep their own noise. */
+static void rigid_handle(hav_twin_out *o, size_t n)
+{
+	for (size_t i = 0; i < n; i++)
+		for (int a = 0; a < 3; a++) {
+			float noise = o[i].accel[HAV_CH_X + a] - o[i].accel_true[HAV_CH_X + a];
+			o[i].accel_true[HAV_CH_X + a] = o[i].accel_true[HAV_CH_BODY_X + a];
+			o[i].accel[HAV_CH_X + a] = o[i].accel_true[HAV_CH_X + a] + noise;
+		}
+}
 
 /* Per-block output hook for `run` (recording and track). 0 or -1. */
 typedef int (*block_hook)(void *u, const hav_twin_out *o, size_t n, double t_s, double f_smooth,
@@ -1008,7 +1031,8 @@ static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tu
 	size_t total = (size_t)llround(s->duration_s * s->fs_hz), done = 0, nprev = 0;
 	int ref_on = 0;
 	/* HAVSIM_TRACE=FILE: per-block CSV of the adaptive run (t, f_true, f_used, mode, command,
-	 * effective and oracle pressure, penalty, target f_I, coherence, |T|), for tuning */
+	 * effective and oracle pressure, penalty, target f_I, coherence, |T|, damp_scale, Wh
+	 * handle/body), for tuning */
 	if (getenv("HAVSIM_TRACE") && tuner == TUNER_ADAPTIVE)
 		trace = fopen(getenv("HAVSIM_TRACE"), "a");
 	const hav_drill_profile *dp = &s->drill;
@@ -1025,6 +1049,8 @@ static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tu
 		if (!isnan(cmd))
 			hav_twin_set_pressure(twin, cmd);
 		hav_twin_execute(twin, acc, o, n);
+		if (tuner == TUNER_OFF)
+			rigid_handle(o, n);
 		nprev = n;
 		hav_twin_state st;
 		hav_twin_state_get(twin, &st);
@@ -1073,11 +1099,13 @@ static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tu
 			r->wh_b = sb;
 			r->mode = have_ad ? ad.sp.mode : -1;
 			r->f_used = have_ad ? ad.sp.f_op_hz : NAN;
-			r->pen_db = r->t_db = NAN;
+			r->pen_db = r->t_db = r->floor_db = NAN;
 			double pr = NAN;
 			if (f > 1.0) {
-				double ta = true_t_k(tr, st.k, f, st.v2_amp);
-				pr = oracle_decide(tr, f, ks, st.v2_amp, &ref_on);
+				double ta = tuner == TUNER_OFF ? 1.0 : true_t_k(tr, st.k, f, st.v2_amp);
+				double tfl = NAN;
+				pr = oracle_decide(tr, f, ks, st.v2_amp, &ref_on, &tfl);
+				r->floor_db = 20.0 * log10(tfl);
 				double tref = true_t_k(tr, true_k(tr, pr, ks, f), f, st.v2_amp);
 				r->t_db = 20.0 * log10(ta);
 				r->pen_db = 20.0 * log10(ta / tref);
@@ -1090,10 +1118,11 @@ static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tu
 				if (have_ad)
 					hav_tuner_stats_get(ad.tu, &ts);
 				fprintf(trace,
-					"%.2f,%.3f,%.3f,%d,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%.4f\n",
+					"%.2f,%.3f,%.3f,%d,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%.4f,%.4f\n",
 					r->t_s, f, r->f_used, r->mode, r->cmd, st.pressure_pa, pr,
 					r->pen_db, have_ad ? ad.sp.target_f_i_hz : NAN,
-					have_ad ? ad.coh : NAN, have_ad ? ad.tmag : NAN, ts.damp_scale);
+					have_ad ? ad.coh : NAN, have_ad ? ad.tmag : NAN, ts.damp_scale,
+					sb > 0.0 ? sqrt(sh / sb) : NAN);
 			}
 		}
 		done += n;
@@ -1123,7 +1152,9 @@ done:
 struct metrics {
 	double pen_mean, pen_p95, settle3, settle1, ahw, vapm, ripple;
 	double t_pass_max_db; /* max |T(f_op)| dB during the start-up ramp and collaring */
+	double t_pass_floor_db; /* max there of the least |T(f_op)| any pressure gives, dB */
 	double pass_ratio;    /* max over 0.5 s windows there of Wh handle / Wh body r.m.s. */
+	double pass_floor;    /* the same for the best fixed pressure of each window */
 	long octave_locks;    /* blocks with the tuner's f_op on 2, 3, 1/2 or 1/3 x the truth */
 	long f_gross;         /* blocks with the tuner's f_op off the truth by > 30 % */
 	double hold_frac;     /* share of scored running blocks in HOLD */
@@ -1136,6 +1167,20 @@ static int cmp_d(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
+/* Wh handle / Wh body r.m.s. over the 0.5 s window of blocks from i, when it lies wholly in
+ * the scored part of the start-up ramp and collaring; NAN otherwise */
+static double pass_window(const struct sim_result *r, size_t i)
+{
+	double h = 0.0, bb = 0.0;
+	for (size_t k = i; k < i + 50; k++) {
+		if (k >= r->n || !r->b[k].pass || !r->b[k].scored)
+			return NAN;
+		h += r->b[k].wh_h;
+		bb += r->b[k].wh_b;
+	}
+	return bb > 0.0 ? sqrt(h / bb) : NAN;
+}
+
 /* events: times at which settling restarts (run start, steps, sweep segments) */
 static void metrics_compute(const struct sim_result *r, const double *ev, int nev,
 			    struct metrics *m)
@@ -1143,7 +1188,7 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 	memset(m, 0, sizeof *m);
 	double *pen = malloc((r->n + 1) * sizeof *pen);
 	size_t np = 0, nrun = 0, nhold = 0, noff = 0, nact = 0, nscored = 0;
-	m->t_pass_max_db = NAN;
+	m->t_pass_max_db = m->t_pass_floor_db = NAN;
 	double sum = 0.0, rip = 0.0;
 	size_t nrip = 0;
 	for (size_t i = 0; i < r->n; i++) {
@@ -1165,6 +1210,8 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 				noff++;
 			if (b->pass && !(b->t_db <= m->t_pass_max_db))
 				m->t_pass_max_db = b->t_db;
+			if (b->pass && !(b->floor_db <= m->t_pass_floor_db))
+				m->t_pass_floor_db = b->floor_db;
 			if (isfinite(b->f_used)) {
 				double lr = log(b->f_used / b->f_true);
 				if (fabs(lr) > log(1.3))
@@ -1197,16 +1244,11 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 	/* what the hand sees while the drill passes f_MT: weighted handle over weighted body in
 	 * sliding 0.5 s windows (1 = the rigid handle) */
 	m->pass_ratio = NAN;
+	m->pass_floor = NAN;
 	for (size_t i = 0; i + 50 <= r->n; i++) {
-		double h = 0.0, bb = 0.0;
-		int all = 1;
-		for (size_t k = i; k < i + 50 && all; k++) {
-			all = r->b[k].pass && r->b[k].scored;
-			h += r->b[k].wh_h;
-			bb += r->b[k].wh_b;
-		}
-		if (all && bb > 0.0 && !(sqrt(h / bb) <= m->pass_ratio))
-			m->pass_ratio = sqrt(h / bb);
+		double q = pass_window(r, i);
+		if (isfinite(q) && !(q <= m->pass_ratio))
+			m->pass_ratio = q;
 	}
 	m->pen_mean = np ? sum / (double)np : NAN;
 	m->pen_p95 = NAN;
@@ -1251,7 +1293,9 @@ static void metrics_json(hav_json *j, const char *key, const struct metrics *m, 
 	hav_json_num(j, "valve_actions_per_min", m->vapm);
 	hav_json_num(j, "ripple_pa", m->ripple);
 	hav_json_num(j, "t_pass_max_db", m->t_pass_max_db);
+	hav_json_num(j, "t_pass_floor_db", m->t_pass_floor_db);
 	hav_json_num(j, "pass_ahw_ratio", m->pass_ratio);
+	hav_json_num(j, "pass_ahw_floor", m->pass_floor);
 	if (adaptive) {
 		hav_json_int(j, "octave_locks", m->octave_locks);
 		hav_json_int(j, "f_op_gross_errors", m->f_gross);
@@ -1616,6 +1660,48 @@ static int score_sweep(const hav_scenario *s0, enum tuner tuner, double perturb,
 	return 0;
 }
 
+/*
+ * What the hand could see at best while the drill passes f_MT: the same drill through the
+ * true twin held at each of a grid of fixed pressures (the tuning branch and the stiffening
+ * one up to the switch-off state); per 0.5 s window the least Wh handle / body ratio of any
+ * of them, and *floor the largest of those over the windows. It ignores switching transients
+ * (which only add), so no tuner's pass_ahw_ratio can be expected below it. 0 or -1.
+ */
+static int pass_floor(const hav_scenario *s, const struct truth *tr, const struct sim_result *ref,
+		      double score_from_s, double *floor)
+{
+	const hav_actuator_params *a = &tr->tp.actuator;
+	enum { NP = 16 };
+	double *best = malloc(ref->n * sizeof *best);
+	if (!best)
+		return -1;
+	for (size_t i = 0; i < ref->n; i++)
+		best[i] = INFINITY;
+	for (int j = 0; j < NP; j++) {
+		/* 0..knee in 8 steps, then geometric up to the switch-off pressure */
+		double pa = j < 8 ? a->knee * j / 7.0
+				  : a->knee * pow(a->off / a->knee, (double)(j - 7) / (NP - 8));
+		struct sim_result r = { 0 };
+		if (simulate(s, tr, TUNER_PASSIVE, pa, 0.0, score_from_s, &r, NULL, NULL) != 0) {
+			free(r.b);
+			free(best);
+			return -1;
+		}
+		for (size_t i = 0; i + 50 <= r.n && i < ref->n; i++) {
+			double q = pass_window(&r, i);
+			if (q < best[i])
+				best[i] = q;
+		}
+		free(r.b);
+	}
+	*floor = NAN;
+	for (size_t i = 0; i < ref->n; i++)
+		if (isfinite(best[i]) && !(best[i] <= *floor))
+			*floor = best[i];
+	free(best);
+	return 0;
+}
+
 static int score_one(const char *argv0, int si, enum tuner tuner, double fs, double perturb,
 		     double dscale, long seed, struct metrics *m, char *err)
 {
@@ -1650,6 +1736,13 @@ static int score_one(const char *argv0, int si, enum tuner tuner, double fs, dou
 	if (nev == 0)
 		ev[nev++] = 0.0;
 	metrics_compute(&res, ev, nev, m);
+	/* the floor depends on the scenario only: once, with the oracle */
+	if (tuner == TUNER_ORACLE && isfinite(m->pass_ratio) &&
+	    pass_floor(&s, &tr, &res, score_set[si].score_from_s, &m->pass_floor) != 0) {
+		free(res.b);
+		snprintf(err, ERRLEN, "%s: simulation failed", score_set[si].name);
+		return -1;
+	}
 	free(res.b);
 	return 0;
 }
