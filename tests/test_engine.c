@@ -442,6 +442,7 @@ Test(ingest_time, realtime_stamps_are_not_monotonic)
 	cr_assert_eq(hav_ingest_read_at(&s, out, 16, hav_mono_ns()), -EPROTO);
 	cr_assert_eq(s.fault, HAV_INGEST_FUTURE_TIME);
 	cr_assert_eq(s.fault_at, 0u);
+	free(r.mem);
 	/* without a clock (hav_ingest_read) only the order is checked */
 	ring_open(&r, &s, 256);
 	ring_write(&r, 4, (uint64_t)ts.tv_sec * SEC, 1000000);
