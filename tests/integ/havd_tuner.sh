@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # havd --sim closes the tuner's loop on the twin: through the drill's start-up the set-point is
-# idle/switched_off, then TRACKING with target f_I on f_op; manual commands; the learned state
+# idle/switched_off (stiff), then TRACKING with the measured |T(f_op)| in the notch (< 0.6, and
+# < 1 if switched on while collaring); manual commands; the learned state
 # is saved at SIGTERM, loaded at the next start, and a torn or corrupt state file is ignored.
 . "$(dirname "$0")/havd_common.bash"
 
@@ -23,10 +24,7 @@ start_havd --config "$T/havd.conf" --sim
 "$HAV_BIN/havctl" echo setpoint --device tunedrill --json --stamp --count 100000 --timeout 20 \
 	>"$T/sp.jsonl" || true
 grep -q "tunedrill: no learned tuner state yet" "$T/havd.log" || fail "no 'no state' line"
-# Tolerances: the tuner follows a filtered f_op (steady band 0.15 Hz) while the published f_op
-# is the tracker's latest estimate, which carries the drill's 2 % cycle jitter; so one sample
-# may differ by a few per cent, the mean over the last 3 s by well under 2 %. The pressure
-# must stay within the actuator's limits [p_min, p_max] = [0, 45 kPa].
+# The pressure must stay within the actuator's limits [p_min, p_max] = [0, 45 kPa].
 "$PYTHON" - "$T/sp.jsonl" "$t0" <<'PY' || fail "closed loop"
 import json, math, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.startswith("{")]
@@ -41,27 +39,41 @@ first = next(r for r in rows if r["mode"] == "tracking")
 on = next(i for i, m in enumerate(modes) if m in ("tracking", "hold"))  # the switch-on
 before = modes[:on]
 # start-up protection: stiff (idle / switched off at 40 kPa) while the drill passes f_MT
+# (~19 Hz on the tuned branch, during the 2..5 s ramp); on only from ~1.15 f_MT
 assert before and set(before) <= {"idle", "switched_off"}, before
 assert all(r["pressure_pa"] >= 39000 for r in rows[:on]), "not stiff before switch-on"
-# the drill reaches 33 Hz after 10-11 s: no switch-on during the 23 Hz collaring
-assert rows[on]["t"] > 9.5, "switched on during collaring at %.1f s" % rows[on]["t"]
-late = [r for r in rows if r["t"] >= rows[on]["t"] + 1.0 and r["mode"] in ("tracking", "hold")]
-assert len(late) >= 5, "too few set-points after the switch-on: %d" % len(late)
-err = [r["target_f_i_hz"] / r["f_op_hz"] - 1 for r in late]
-assert all(math.isfinite(e) and abs(e) <= 0.05 for e in err), err
-mean = sum(r["target_f_i_hz"] for r in late) / len(late)
-mf = sum(r["f_op_hz"] for r in late) / len(late)
-assert abs(mean / mf - 1) <= 0.02, (mean, mf)
+assert rows[on]["t"] > 4.0, "switched on during the ramp at %.1f s" % rows[on]["t"]
+assert rows[on]["f_op_hz"] >= 21.0, "switched on at f_op %.2f Hz" % rows[on]["f_op_hz"]
+# the outcome, measured by the daemon's own estimator (|T| body -> handle at f_op, coherent
+# estimates only, gamma^2 >= 0.8): tracking at 33 Hz (after 12 s) sits in the notch, far below
+# the rigid handle's 1; switched on while collaring at 23 Hz (5.5..10 s), about 1 (0.92-1.0
+# measured), below the ~1.12 of the stiff state there
+def coherent(rs):
+    return [r["transmissibility"] for r in rs if r.get("coherence") is not None and
+            r["coherence"] >= 0.8 and r["transmissibility"] is not None and
+            math.isfinite(r["transmissibility"])]
+late = [r for r in rows if r["t"] >= 12.0 and r["mode"] in ("tracking", "hold")]
+assert len(late) >= 5, "too few set-points after 12 s: %d" % len(late)
+tuned = coherent(late)
+assert tuned, "no coherent |T| after 12 s"
+t_tuned = sum(tuned) / len(tuned)
+assert t_tuned < 0.6, "|T| %.3f while tracking at 33 Hz" % t_tuned
+collar = coherent([r for r in rows if 5.5 <= r["t"] <= 10.0 and r["mode"] in ("tracking", "hold")])
+t_collar = sum(collar) / len(collar) if collar else float("nan")
+assert not collar or t_collar < 1.05, "|T| %.3f tuned while collaring" % t_collar
+# the target: the least |T(f_op)|, with the rubber's damping f_I ~0.85-0.9 f_op
+det = [r["target_f_i_hz"] / r["f_op_hz"] for r in late]
+assert all(math.isfinite(e) and 0.8 <= e <= 0.95 for e in det), det
 assert all(0 < r["pressure_pa"] < 2000 for r in late), "tuned pressure off the softening branch"
 tr = [r for r in late if r["mode"] == "tracking"]
 assert tr and max(r["confidence"] for r in tr) > 0, "no confidence while tracking"
-print("switch-on (%s) %.2f s, tracking %.2f s after start (%.2f s after the collar ends at "
-      "10 s), f_op %.2f Hz; 1 s after the switch-on: "
-      "%d set-points, target f_I - f_op mean %+.2f %% (max |.| %.2f %%), pressure %.0f..%.0f Pa, "
-      "modes %s" % (rows[on]["mode"], rows[on]["t"], first["t"], first["t"] - 10,
-                    first["f_op_hz"], len(late), 100 * (mean / mf - 1),
-                    100 * max(abs(e) for e in err), min(r["pressure_pa"] for r in late),
-                    max(r["pressure_pa"] for r in late), sorted(set(r["mode"] for r in late))))
+print("switch-on (%s) %.2f s at f_op %.2f Hz, tracking %.2f s after start; after 12 s: %d "
+      "set-points, target f_I / f_op %.3f..%.3f, pressure %.0f..%.0f Pa, measured |T| %.3f; "
+      "tuned while collaring |T| %.3f (%d estimates), modes %s" % (
+          rows[on]["mode"], rows[on]["t"], rows[on]["f_op_hz"], first["t"], len(late),
+          min(det), max(det), min(r["pressure_pa"] for r in late),
+          max(r["pressure_pa"] for r in late), t_tuned, t_collar, len(collar),
+          sorted(set(r["mode"] for r in late))))
 PY
 grep -q "tunedrill: tuner tracking" "$T/havd.log" || fail "no tracking log line"
 
@@ -145,7 +157,9 @@ for _ in $(seq 40); do
 done
 echo "stream: $sp"
 [ "$(jget "$sp" 'o["mode"]')" = tracking ] || fail "stream device not tracking: $sp"
-close_to "$(jget "$sp" 'o["target_f_i_hz"]')" "$(jget "$sp" 'o["f_op_hz"]')" 0.05 || fail "stream target: $sp"
+# (a recording does not follow the commands: only the target is judged, the least-|T| one)
+"$PYTHON" -c 'import json,sys; o = json.loads(sys.argv[1]); r = o["target_f_i_hz"] / o["f_op_hz"]
+sys.exit(0 if 0.8 <= r <= 0.95 else 1)' "$sp" || fail "stream target: $sp"
 wait "$FP" || fail "havfeed: $(cat "$T/feed.json")"
 sleep 0.5
 [ -s "$HAV_STATE_DIR/tuner-rig-1.state" ] || fail "no state file for the stream after its detach"

@@ -22,6 +22,8 @@ check_json "steady: adaptive <= 0.3 dB above the oracle" "$a['penalty_db_mean'] 
 check_json "steady: ripple < 5 Pa" "$a['ripple_pa'] < 5"
 check_json "steady: no octave locks" "$a['octave_locks'] == 0"
 check_json "steady: a_hw within 5 % of the oracle, below off" "$a['ahw'] <= 1.05 * d['scenarios']['steady']['oracle']['ahw'] and $a['ahw'] < d['scenarios']['steady']['off']['ahw']"
+# off is the rigid handle: |T| = 1 everywhere, so its penalty is the oracle's notch depth
+check_json "off: the rigid handle (0 dB), the oracle's notch > 3 dB below it" "d['scenarios']['steady']['off']['penalty_db_mean'] > 3 and d['scenarios']['steady']['off']['ahw'] > 1.5 * $a['ahw']"
 s="d['scenarios']['step']['adaptive']"
 check_json "step: < 3 dB within 0.25 s, < 1 dB within 0.5 s" "$s['settle_3db_s'] < 0.25 and $s['settle_1db_s'] < 0.5"
 check_json "step: a_hw below passive" "$s['ahw'] < d['scenarios']['step']['passive']['ahw']"
@@ -33,7 +35,8 @@ check_json "run adaptive json" "d['tuner'] == 'adaptive' and d['frames'] == 6000
 [ -s "$tmp/a.wav.fop.csv" ] && ok "adaptive track written" || fail "adaptive track"
 "$SIM" run --scenario steady --duration 3 --fs 5000 --tuner oracle --out "$tmp/o.csv" \
 	--json >"$tmp/out.json" || fail "run --tuner oracle"
-check_json "run oracle json" "d['tuner'] == 'oracle' and abs(d['f_i_hz_end'] - 33) < 1.5"
+# the oracle holds the true plant's least |T(33 Hz)|: undamped f_I ~0.85-0.9 x 33 Hz
+check_json "run oracle json" "d['tuner'] == 'oracle' and 0.8 * 33 <= d['f_i_hz_end'] <= 0.95 * 33"
 
 echo "havsim score integration: $fails failure(s)"
 [ "$fails" -eq 0 ]
