@@ -588,13 +588,13 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 				if (tv && in->t_coh >= p->coh_min && !t->settle_pending)
 					t->proven = hypot(in->t_re, in->t_im) < p->keep_t ? 1.0 : 0.0;
 				double r_off = t->proven > 0.0 ? p->keep_ratio : p->off_ratio;
-				if (in->f_op_hz < r_off * fmt) {
+				if ((fin(t->lvl) ? t->lvl : in->f_op_hz) < r_off * fmt) {
 					mode = HAV_TUNER_SWITCHED_OFF;
 					t->on_time = 0.0;
 				}
 			} else {
 				mode = HAV_TUNER_SWITCHED_OFF;
-				t->on_time = in->f_op_hz >= p->on_ratio * fmt ? t->on_time + dt : 0.0;
+				t->on_time = (fin(t->lvl) ? t->lvl : in->f_op_hz) >= p->on_ratio * fmt ? t->on_time + dt : 0.0;
 				if (t->on_time >= p->on_confirm_s && t->valid_time >= p->on_confirm_s)
 					mode = HAV_TUNER_HOLD; /* resolved to TRACKING below */
 			}
