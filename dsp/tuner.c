@@ -87,7 +87,7 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->trim_band = 0.01;
 	p->detune = 0.0;
 	p->learn_gain = 0.05;
-	p->damp_gain = 0.01;
+	p->damp_tau_s = 3.0;
 	p->learn_global = 0.3;
 	p->learn_width_pa = 0.15 * p->actuator.knee;
 	p->learn_steady = 0.03;
@@ -149,7 +149,7 @@ int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
 		{ "trim_max", p->trim_max, 0.0, 0.3 },
 		{ "trim_band", p->trim_band, 0.0, 1.0 },
 		{ "learn_gain", p->learn_gain, 0.0, 1.0 },
-		{ "damp_gain", p->damp_gain, 0.0, 1.0 },
+		{ "damp_tau_s", p->damp_tau_s, 0.01, 600.0 },
 		{ "learn_global", p->learn_global, 0.0, 1.0 },
 		{ "learn_width_pa", p->learn_width_pa, 1e-6, 1e6 },
 		{ "learn_steady", p->learn_steady, 0.0, 0.2 },
@@ -641,7 +641,7 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 			if (steady && p_then <= t->p_top)
 				learn(t, p_then, log(fi));
 			if (steady && fs_m >= 0.1 && fs_m <= 10.0)
-				t->fscale += 0.003 * (fs_m - t->fscale);
+				t->fscale += -expm1(-dt / p->damp_tau_s) * (fs_m - t->fscale);
 			/* anti-windup: no integration into a saturated pressure */
 			double p_lo = t->node_p[0];
 			double p_hi = invert(t, -INFINITY);

@@ -150,8 +150,9 @@ typedef struct hav_tuner_params {
 	double trim_band;        /**< the trim integrates only errors |e| below this (larger ones
 				  *   are the map's to learn), log-frequency, 0..1 (0.01) */
 	double learn_gain;       /**< map update per measurement, fraction of the error, 0..1 (0.05) */
-	double damp_gain;        /**< damp_scale update per measurement, fraction, 0..1 (0.01: ~2.5 s
-				  *   at 40 estimates/s; faster adds pressure ripple) */
+	double damp_tau_s;       /**< time constant of the damp_scale average over the coherent
+				  *   settled estimates, s, 0.01..600 (3; shorter adds pressure
+				  *   ripple) */
 	double learn_global;     /**< share of each update applied to every node, 0..1 (0.3) */
 	double learn_width_pa;   /**< Gaussian kernel half-width of an update in P, Pa, > 0
 				  *   (0.15 knee) */

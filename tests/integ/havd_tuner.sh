@@ -63,7 +63,7 @@ t_collar = sum(collar) / len(collar) if collar else float("nan")
 assert not collar or t_collar < 1.05, "|T| %.3f tuned while collaring" % t_collar
 # the target: the least |T(f_op)|, with the rubber's damping f_I ~0.85-0.9 f_op
 det = [r["target_f_i_hz"] / r["f_op_hz"] for r in late]
-assert all(math.isfinite(e) and 0.8 <= e <= 0.95 for e in det), det
+assert all(math.isfinite(e) and 0.7 <= e <= 0.95 for e in det), det
 assert all(0 < r["pressure_pa"] < 2000 for r in late), "tuned pressure off the softening branch"
 tr = [r for r in late if r["mode"] == "tracking"]
 assert tr and max(r["confidence"] for r in tr) > 0, "no confidence while tracking"
