@@ -3,8 +3,9 @@
 # Tuner score (issue 5): `havsim score --json` over the standard scenarios x tuners {off (the
 # rigid handle), passive, adaptive, oracle}; prints the figures and every target of the issue,
 # measured vs required, and exits 1 when the adaptive tuner misses one. A target that the
-# score measures to be out of reach of ANY tuner (the least |T| or Wh ratio that any pressure
-# gives is itself above it: t_pass_floor_db, pass_ahw_floor) is printed INFEASIBLE with that
+# score measures to be out of reach of ANY tuner (the least |T| any pressure gives,
+# t_pass_floor_db, or the Wh ratio of the best pressure chosen anew in every 10-ms block with
+# transients ignored, pass_ahw_floor, is itself above it) is printed INFEASIBLE with that
 # floor and does not set the exit status; the adaptive tuner must then stay within 1 dB /
 # 10 % of the oracle there instead. Extra seeds: BENCH_TUNER_SEEDS="2 3" scores those too (each
 # must meet the targets); BENCH_TUNER_ARGS adds havsim score options (e.g. "--detune 1").
@@ -53,6 +54,7 @@ for s, tt in S.items():
 A = lambda s, k: S[s]["adaptive"][k]
 O = lambda s, k: S[s]["oracle"][k]
 targets = []
+skipped = []  # a_hw < passive not required: the oracle itself is within 2 % of passive
 def need(name, value, ok, req, floor=None):
     """floor: the measured best any tuner can do (None: not known); above req = infeasible"""
     targets.append((name, value, req, bool(ok), floor))
@@ -75,7 +77,7 @@ for s in ("steady", "step", "wander-slow", "wander-fast", "startup"):
         if O(s, "ahw") / S[s]["passive"]["ahw"] < 0.98:
             need("%s: a_hw / passive" % s, r, r < 1.0, "< 1")
         else:
-            print("(%s: the oracle is within 2 %% of passive, f_op stays in its notch)" % s)
+            skipped.append(s)
 if "startup" in S:
     v, fl = A("startup", "pass_ahw_ratio"), O("startup", "pass_ahw_floor")
     need("startup: Wh handle/body while passing f_MT", v, v is not None and v <= 1.0,
@@ -98,9 +100,13 @@ for name, v, req, ok, fl in targets:
     vs = "%10.3f" % v if isinstance(v, float) else "%10s" % v
     if ok:
         st = "ok"
-    elif fl is not None and not ok and ((req.startswith("<= 0 dB") and fl > 0.0) or
-                                        (req.startswith("<= 1 (") and fl > 1.0)):
-        st = "INFEASIBLE: no pressure gets below %.3f%s" % (fl, " dB" if "dB" in req else "")
+    elif fl is not None and req.startswith("<= 0 dB") and fl > 0.0:
+        st = "INFEASIBLE: the least |T| any pressure gives is %.3f dB (%.2f dB above it)" % (
+            fl, v - fl)
+        infeasible += 1
+    elif fl is not None and req.startswith("<= 1 (") and fl > 1.0:
+        st = ("INFEASIBLE: the best pressure of every 10-ms block (transients ignored) gets "
+              "%.3f" % fl)
         infeasible += 1
     else:
         st = "MISSED"
@@ -114,8 +120,11 @@ if infeasible:
     print("%d target(s) INFEASIBLE for any tuner: every compliant mount transmits |T| > 1 below "
           "its f_MT, so while the drill runs up the least |T| any pressure gives exceeds the "
           "rigid handle's" % infeasible)
-print("%d of %d targets met, %d missed, %d infeasible" % (len(targets) - miss - infeasible,
-      len(targets), miss, infeasible))
+if skipped:
+    print("(a_hw below passive not required in %s: the oracle itself is within 2 %% of passive "
+          "there, f_op stays in passive's notch)" % ", ".join(skipped))
+print("%d of %d targets met, %d missed, %d infeasible%s" % (len(targets) - miss - infeasible,
+      len(targets), miss, infeasible, ", %d not applicable" % len(skipped) if skipped else ""))
 sys.exit(1 if miss else 0)
 PY
 done

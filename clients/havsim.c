@@ -145,11 +145,12 @@ static const char *usage_score =
 	"than 0.5 Pa; ripple_pa: r.m.s. of the command about the line fitted over the centred 1 s,\n"
 	"over the second half of each run; during the drill's start-up ramp and collaring (where\n"
 	"it passes f_MT): t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB),\n"
-	"t_pass_floor_db, the largest there of the least |T(f_op)| any pressure gives (no tuner can\n"
-	"stay below it: every compliant mount has |T| > 1 below its f_MT), and pass_ahw_ratio, the\n"
+	"t_pass_floor_db, the largest there of the least |T(f_op)| any pressure of the tuning branch\n"
+	"or the switch-off state gives (no tuner can stay below it: every compliant mount has\n"
+	"|T| > 1 below its f_MT), and pass_ahw_ratio, the\n"
 	"largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1); with the\n"
-	"oracle, pass_ahw_floor: that largest window for the best of 16 fixed pressures (0 Pa to\n"
-	"the switch-off state) chosen per window, transients ignored.\n"
+	"oracle, pass_ahw_floor: the same for the best of 16 fixed pressures (0 Pa to the\n"
+	"switch-off state) chosen anew in every 10 ms block, transients ignored.\n"
 	"adaptive only: octave_locks (blocks with its f_op at 2, 3, 1/2 or 1/3 x the truth),\n"
 	"f_op_gross_errors (off by > 30 %), hold_frac, off_frac (shares of running blocks).\n";
 
@@ -739,7 +740,6 @@ static double true_t_k(const struct truth *tr, double k, double f, double v2)
 	return cabs(hav_plant_transmissibility(&c, f));
 }
 
-/* The oracle's pressure: the true f_I on f (clamped to the true softening branch), Pa. */
 /* |T(f)| of the true plant at a stiffness ratio r of the actuator's tuning branch */
 static double oracle_t_at(const struct truth *tr, double f, double ks, double v2, double r)
 {
@@ -787,7 +787,7 @@ static double oracle_pressure(const struct truth *tr, double f, double ks, doubl
 
 /* A perfect supervisor: it knows the true plant and f_op, so it switches the absorber on
  * exactly when the tuned state transmits less than the stiff one at f_op (with 0.5 dB of
- * hysteresis); the nominal tuner has to keep PHYSICS.md section 5's 1.3 f_MT margin instead.
+ * hysteresis); the nominal tuner has to keep a margin instead (on_ratio 1.15 f_MT).
  * *on carries the hysteresis. Returns the pressure to hold. The damping is evaluated at
  * v2 (the twin's port velocity amplitude). */
 static double oracle_decide(const struct truth *tr, double f, double ks, double v2, int *on,
@@ -1663,20 +1663,24 @@ static int score_sweep(const hav_scenario *s0, enum tuner tuner, double perturb,
 /*
  * What the hand could see at best while the drill passes f_MT: the same drill through the
  * true twin held at each of a grid of fixed pressures (the tuning branch and the stiffening
- * one up to the switch-off state); per 0.5 s window the least Wh handle / body ratio of any
- * of them, and *floor the largest of those over the windows. It ignores switching transients
- * (which only add), so no tuner's pass_ahw_ratio can be expected below it. 0 or -1.
+ * one up to the switch-off state; the body's motion is the same drill in every run). In every
+ * 10 ms block the least Wh-weighted handle energy of any of them is kept (an ideal switch
+ * between states per block, transients ignored); *floor is the largest 0.5 s window ratio of
+ * that envelope to the body's. 0 or -1.
  */
 static int pass_floor(const hav_scenario *s, const struct truth *tr, const struct sim_result *ref,
 		      double score_from_s, double *floor)
 {
 	const hav_actuator_params *a = &tr->tp.actuator;
 	enum { NP = 16 };
-	double *best = malloc(ref->n * sizeof *best);
-	if (!best)
+	struct sim_result env = { 0 };
+	env.b = malloc(ref->n * sizeof *env.b);
+	if (!env.b)
 		return -1;
-	for (size_t i = 0; i < ref->n; i++)
-		best[i] = INFINITY;
+	memcpy(env.b, ref->b, ref->n * sizeof *env.b);
+	env.n = ref->n;
+	for (size_t i = 0; i < env.n; i++)
+		env.b[i].wh_h = INFINITY;
 	for (int j = 0; j < NP; j++) {
 		/* 0..knee in 8 steps, then geometric up to the switch-off pressure */
 		double pa = j < 8 ? a->knee * j / 7.0
@@ -1684,21 +1688,21 @@ static int pass_floor(const hav_scenario *s, const struct truth *tr, const struc
 		struct sim_result r = { 0 };
 		if (simulate(s, tr, TUNER_PASSIVE, pa, 0.0, score_from_s, &r, NULL, NULL) != 0) {
 			free(r.b);
-			free(best);
+			free(env.b);
 			return -1;
 		}
-		for (size_t i = 0; i + 50 <= r.n && i < ref->n; i++) {
-			double q = pass_window(&r, i);
-			if (q < best[i])
-				best[i] = q;
-		}
+		for (size_t i = 0; i < r.n && i < env.n; i++)
+			if (r.b[i].wh_h < env.b[i].wh_h)
+				env.b[i].wh_h = r.b[i].wh_h;
 		free(r.b);
 	}
 	*floor = NAN;
-	for (size_t i = 0; i < ref->n; i++)
-		if (isfinite(best[i]) && !(best[i] <= *floor))
-			*floor = best[i];
-	free(best);
+	for (size_t i = 0; i + 50 <= env.n; i++) {
+		double q = pass_window(&env, i);
+		if (isfinite(q) && !(q <= *floor))
+			*floor = q;
+	}
+	free(env.b);
 	return 0;
 }
 

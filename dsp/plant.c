@@ -442,8 +442,9 @@ int hav_plant_t_min_model(const hav_plant_params *p, double k_ratio, double x3_a
 double hav_plant_k_least_t(double meq1, double meq3, double c1f, double c3f, double beta,
 			   double f_hz, double *t_min)
 {
-	if (!(meq1 > 0.0) || !(meq3 > 0.0) || !(c1f >= 0.0) || !(c3f >= 0.0) ||
-	    !(beta >= 0.0 && beta <= 1.0) || !(f_hz > 0.0) || !isfinite(f_hz))
+	if (!(meq1 > 0.0) || !(meq3 > 0.0) || !(c1f >= 0.0) || !(c3f >= 0.0) || !isfinite(meq1) ||
+	    !isfinite(meq3) || !isfinite(c1f) || !isfinite(c3f) || !(beta >= 0.0 && beta <= 1.0) ||
+	    !(f_hz > 0.0) || !isfinite(f_hz))
 		return NAN;
 	double w = 2.0 * M_PI * f_hz;
 	double complex u = 1.0 + I * beta, A = -meq3 * w * w + I * w * c3f,
@@ -453,16 +454,17 @@ double hav_plant_k_least_t(double meq1, double meq3, double c1f, double c3f, dou
 	/* |T|^2 = N/D, N = uu k^2 + 2 a k + |A|^2, D = uu k^2 + 2 b k + |B|^2 */
 	double qa = uu * (b - a), qb = uu * (B2 - A2), qc = a * B2 - b * A2;
 	double k_i = meq3 * w * w, best_k = k_i, best = cabs(k_i * u + A) / cabs(k_i * u + B);
-	double roots[2] = { NAN, NAN }, disc = qb * qb - 4.0 * qa * qc;
-	if (fabs(qa) > 0.0 && disc >= 0.0) {
+	/* the stationary points, and the ends of the range (a minimum outside it clamps to one) */
+	double cand[4] = { NAN, NAN, 0.36 * k_i, 1.44 * k_i }, disc = qb * qb - 4.0 * qa * qc;
+	if (qa != 0.0 && disc >= 0.0) {
 		double q = -0.5 * (qb + copysign(sqrt(disc), qb));
-		roots[0] = q / qa;
-		roots[1] = q != 0.0 ? qc / q : NAN;
-	} else if (fabs(qb) > 0.0) {
-		roots[0] = -qc / qb;
+		cand[0] = q / qa;
+		cand[1] = q != 0.0 ? qc / q : NAN;
+	} else if (qa == 0.0 && qb != 0.0) {
+		cand[0] = -qc / qb;
 	}
-	for (int i = 0; i < 2; i++) {
-		double k = roots[i];
+	for (int i = 0; i < 4; i++) {
+		double k = cand[i];
 		if (!(k >= 0.36 * k_i && k <= 1.44 * k_i))
 			continue;
 		double g = cabs(k * u + A) / cabs(k * u + B);

@@ -206,8 +206,8 @@ int hav_plant_t_min_model(const hav_plant_params *p, double k_ratio, double x3_a
  * onto f is not where the hand feels least.
  * @param meq1, meq3  kg, > 0;  c1f, c3f  N*s/m, >= 0;  beta  0..1;  f_hz  > 0
  * @param t_min       receives that |T| (may be NULL)
- * @return N/m within [0.36, 1.44] Meq3 w^2 (undamped f_I 0.6..1.2 f; Meq3 w^2 when no root
- *         lies there), or NAN on invalid arguments
+ * @return N/m within [0.36, 1.44] Meq3 w^2 (undamped f_I 0.6..1.2 f; the better end of that
+ *         range when the least |T| lies outside it), or NAN on invalid arguments
  */
 double hav_plant_k_least_t(double meq1, double meq3, double c1f, double c3f, double beta,
 			   double f_hz, double *t_min);

@@ -360,7 +360,9 @@ static double f_i_from_t(const hav_tuner *t, double f, double complex tr, double
 {
 	double w = 2.0 * M_PI * f, c1f, c3f;
 	damp_at(t, f, &c1f, &c3f);
-	double complex a = -t->meq3 * w * w + I * w * c3f, b = -t->meq1 * w * w + I * w * c1f;
+	/* k with the port damping measured so far (the nominal model's until then) */
+	double complex a = -t->meq3 * w * w + I * w * t->fscale * c3f,
+		       b = -t->meq1 * w * w + I * w * t->fscale * c1f;
 	double complex den = tr - 1.0;
 	if (!(cabs(den) > 0.05)) /* T near 1: stiff or far below f_MT, k is not observable */
 		return NAN;
@@ -580,6 +582,9 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 		} else {
 			/* f_MT of the state tuned to the present f_op (switch on only at f_op >=
 			 * on_ratio f_MT); not of the predicted one, which leads a ramp */
+			/* switching compares the filtered f_op level (the cycle jitter of the latest
+			 * estimate would keep resetting the confirmation near the line) */
+			double f_sw = fin(t->lvl) ? t->lvl : in->f_op_hz;
 			double fmt = exp(map_l_at(t, p_now)) * t->mt_over_i;
 			if (mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD) {
 				/* once on and settled, a coherent |T| well below 1 shows the tuned
@@ -588,13 +593,13 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 				if (tv && in->t_coh >= p->coh_min && !t->settle_pending)
 					t->proven = hypot(in->t_re, in->t_im) < p->keep_t ? 1.0 : 0.0;
 				double r_off = t->proven > 0.0 ? p->keep_ratio : p->off_ratio;
-				if ((fin(t->lvl) ? t->lvl : in->f_op_hz) < r_off * fmt) {
+				if (f_sw < r_off * fmt) {
 					mode = HAV_TUNER_SWITCHED_OFF;
 					t->on_time = 0.0;
 				}
 			} else {
 				mode = HAV_TUNER_SWITCHED_OFF;
-				t->on_time = (fin(t->lvl) ? t->lvl : in->f_op_hz) >= p->on_ratio * fmt ? t->on_time + dt : 0.0;
+				t->on_time = f_sw >= p->on_ratio * fmt ? t->on_time + dt : 0.0;
 				if (t->on_time >= p->on_confirm_s && t->valid_time >= p->on_confirm_s)
 					mode = HAV_TUNER_HOLD; /* resolved to TRACKING below */
 			}
@@ -765,7 +770,8 @@ static double get_f64(const unsigned char *b)
 #define OFF_MAP 48
 #define OFF_TRIM (OFF_MAP + 8 * HAV_TUNER_MAP_NODES)
 #define OFF_LEARNED (OFF_TRIM + 8)
-#define OFF_CRC (OFF_LEARNED + 4)
+#define OFF_FSCALE (OFF_LEARNED + 4)
+#define OFF_CRC (OFF_FSCALE + 8)
 
 _Static_assert(OFF_CRC + 4 == HAV_TUNER_STATE_SIZE, "state blob layout");
 
@@ -786,6 +792,7 @@ int hav_tuner_state_save(const hav_tuner *t, void *buf, size_t len)
 		put_f64(b + OFF_MAP + 8 * j, t->map_l[j]);
 	put_f64(b + OFF_TRIM, t->trim);
 	put_u32(b + OFF_LEARNED, t->learned > 0xffffffffu ? 0xffffffffu : (uint32_t)t->learned);
+	put_f64(b + OFF_FSCALE, t->fscale);
 	put_u32(b + OFF_CRC, hav_crc32(b, OFF_CRC));
 	return (int)HAV_TUNER_STATE_SIZE;
 }
@@ -817,8 +824,12 @@ int hav_tuner_state_load(hav_tuner *t, const void *buf, size_t len)
 	double trim = get_f64(b + OFF_TRIM);
 	if (!fin(trim) || fabs(trim) > t->p.trim_max + 1e-12)
 		return -EINVAL;
+	double fscale = get_f64(b + OFF_FSCALE);
+	if (!fin(fscale) || fscale < 0.1 || fscale > 10.0)
+		return -EINVAL;
 	memcpy(t->map_l, m, sizeof m);
 	t->trim = trim;
+	t->fscale = fscale;
 	t->learned = get_u32(b + OFF_LEARNED);
 	return 0;
 }

@@ -98,9 +98,9 @@
 /** Entries of the effective-pressure history (at the call rate; 0.64 s at 100 calls/s). */
 #define HAV_TUNER_HISTORY 64
 /** Version of the state blob written by hav_tuner_state_save. */
-#define HAV_TUNER_STATE_VERSION 1u
+#define HAV_TUNER_STATE_VERSION 2u
 /** Size of the state blob, bytes. */
-#define HAV_TUNER_STATE_SIZE 256u
+#define HAV_TUNER_STATE_SIZE 264u
 
 /** Operating mode of the tuner (also the mode of the set-point). */
 enum hav_tuner_mode {
@@ -211,10 +211,13 @@ typedef struct hav_tuner_stats {
 	uint64_t rejected;       /**< inputs rejected as non-finite or contradictory */
 	uint64_t switch_ons;     /**< SWITCHED_OFF -> TRACKING transitions */
 	double trim;             /**< phase-trim integrator, log-frequency */
-	double last_error;       /**< last normalised error e = ln(f_I,meas / f_op) (NaN: none) */
+	double last_error;       /**< last normalised error e = ln(f_I,meas / (detune f_op))
+				  *   (NaN: none) */
 	double p_effective_pa;   /**< modelled (or measured) effective pressure, Pa */
-	double damp_scale;       /**< port-flow damping measured at f_op over the nominal
-				  *   model's (1 until measured); it sets the least-|T| detune */
+	double damp_scale;       /**< the damping that fits the measured T beyond the nominal
+				  *   beta, as a multiple of the nominal port-flow damping (1 until
+				  *   measured; an error of beta lands here too); it sets the
+				  *   least-|T| detune and enters the stiffness measurement */
 } hav_tuner_stats;
 
 typedef struct hav_tuner hav_tuner;
@@ -277,7 +280,8 @@ const char *hav_tuner_mode_name(int mode);
 
 /**
  * Export what was learned as a versioned blob (little-endian; magic "HAVTUNER", version,
- * a fingerprint of the nominal plant and actuator, the map, the trim, counters, CRC-32).
+ * a fingerprint of the nominal plant and actuator, the map, the trim, counters, the damping
+ * scale, CRC-32).
  * @param buf  room for HAV_TUNER_STATE_SIZE bytes
  * @param len  bytes available
  * @return bytes written (HAV_TUNER_STATE_SIZE), or -EINVAL (bad arguments), -ENOSPC (short)

@@ -537,6 +537,7 @@ Test(tuner, state_blob)
 	hav_tuner_stats_get(u, &su);
 	cr_assert_eq(st.trim, su.trim);
 	cr_assert_eq(st.learned, su.learned);
+	cr_assert_eq(st.damp_scale, su.damp_scale, "the damping scale travels in the blob");
 	/* the loaded tuner starts on tune: on switch-on its feed-forward already fits the truth */
 	truth tr2 = tr;
 	tr2.p_eff = tr2.ac.off;
@@ -599,7 +600,7 @@ Test(tuner, state_blob_forged)
 	hav_tuner_state_save(t, b, sizeof b);
 	cr_assert_eq(memcmp(b, "HAVTUNER", 8), 0);
 	memcpy(c, b, sizeof c);
-	c[8] = 2; /* version 2 */
+	c[8] = 3; /* version 3 */
 	recrc(c);
 	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EPROTONOSUPPORT);
 	memcpy(c, b, sizeof c);
@@ -610,6 +611,19 @@ Test(tuner, state_blob_forged)
 	const unsigned char nan_bits[8] = { 0, 0, 0, 0, 0, 0, 0xf8, 0x7f };
 	memcpy(c, b, sizeof c);
 	memcpy(c + 48 + 8 * 5, nan_bits, 8);
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
+	/* a damping scale of NaN, then one outside 0.1..10 (it follows the learned counter) */
+	memcpy(c, b, sizeof c);
+	memcpy(c + 48 + 8 * HAV_TUNER_MAP_NODES + 8 + 4, nan_bits, 8);
+	recrc(c);
+	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
+	double huge = 50.0;
+	uint64_t hb;
+	memcpy(&hb, &huge, 8);
+	memcpy(c, b, sizeof c);
+	for (int i = 0; i < 8; i++)
+		c[48 + 8 * HAV_TUNER_MAP_NODES + 8 + 4 + i] = (unsigned char)(hb >> (8 * i));
 	recrc(c);
 	cr_assert_eq(hav_tuner_state_load(t, c, sizeof c), -EINVAL);
 	double big = 10.0;
@@ -692,9 +706,25 @@ Test(tuner, fuzz_never_outside_limits)
 }
 
 /* execute, override, stats and the blob allocate nothing (DESIGN.md real-time rules) */
+/* the hot path allocates nothing, with the fixed detune of make() and with the default
+ * least-|T| target (detune 0) */
+static void no_allocation_case(hav_tuner *t);
+
 Test(tuner, no_allocation)
 {
-	hav_tuner *t = make();
+	no_allocation_case(make());
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert_not_null(t);
+	no_allocation_case(t);
+}
+
+static void no_allocation_case(hav_tuner *t)
+{
 	truth tr;
 	truth_init(&tr, 1.1, 1.0, 1.0);
 	hav_tuner_setpoint sp;

@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT
 # havd --sim closes the tuner's loop on the twin: through the drill's start-up the set-point is
 # idle/switched_off (stiff), then TRACKING with the measured |T(f_op)| in the notch (< 0.6, and
-# < 1 if switched on while collaring); manual commands; the learned state
+# about the rigid handle's 1, < 1.05, if switched on while collaring); manual commands; the
+# learned state
 # is saved at SIGTERM, loaded at the next start, and a torn or corrupt state file is ignored.
 . "$(dirname "$0")/havd_common.bash"
 
@@ -42,7 +43,9 @@ before = modes[:on]
 # (~19 Hz on the tuned branch, during the 2..5 s ramp); on only from ~1.15 f_MT
 assert before and set(before) <= {"idle", "switched_off"}, before
 assert all(r["pressure_pa"] >= 39000 for r in rows[:on]), "not stiff before switch-on"
-assert rows[on]["t"] > 4.0, "switched on during the ramp at %.1f s" % rows[on]["t"]
+# (the ramp reaches 1.15 f_MT ~ 22.7 Hz at ~4.1 s; the tracker and the 0.2 s confirmation
+# follow it)
+assert rows[on]["t"] > 4.5, "switched on during the ramp at %.1f s" % rows[on]["t"]
 assert rows[on]["f_op_hz"] >= 21.0, "switched on at f_op %.2f Hz" % rows[on]["f_op_hz"]
 # the outcome, measured by the daemon's own estimator (|T| body -> handle at f_op, coherent
 # estimates only, gamma^2 >= 0.8): tracking at 33 Hz (after 12 s) sits in the notch, far below
@@ -60,7 +63,10 @@ t_tuned = sum(tuned) / len(tuned)
 assert t_tuned < 0.6, "|T| %.3f while tracking at 33 Hz" % t_tuned
 collar = coherent([r for r in rows if 5.5 <= r["t"] <= 10.0 and r["mode"] in ("tracking", "hold")])
 t_collar = sum(collar) / len(collar) if collar else float("nan")
-assert not collar or t_collar < 1.05, "|T| %.3f tuned while collaring" % t_collar
+if rows[on]["t"] < 9.0:  # switched on while collaring: judged there, on real estimates
+    assert len(collar) >= 2, "switched on at %.2f s but %d coherent estimates while collaring" % (
+        rows[on]["t"], len(collar))
+    assert t_collar < 1.05, "|T| %.3f tuned while collaring" % t_collar
 # the target: the least |T(f_op)|, with the rubber's damping f_I ~0.85-0.9 f_op
 det = [r["target_f_i_hz"] / r["f_op_hz"] for r in late]
 assert all(math.isfinite(e) and 0.7 <= e <= 0.95 for e in det), det
