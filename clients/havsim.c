@@ -824,8 +824,9 @@ struct oracle {
 	double p_prev, t_prev;
 };
 
-/* The oracle knows the true plant, the drift, the lag and f_op: it commands the pressure
- * that puts the true f_I on the true f_op, with the inverse of the pneumatic lag. */
+/* The oracle knows the true plant, the drift and f_op: it commands the pressure with the true
+ * plant's least |T(f_op)| (or the stiff state where that transmits less); like the adaptive
+ * tuner it steps the command and leaves the pneumatic lag alone. */
 static double tuner_oracle(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
 			   double t_s, double f_true_hz)
 {
