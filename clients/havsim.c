@@ -152,7 +152,8 @@ static const char *usage_score =
 	"oracle, pass_ahw_floor: the same for the best of 16 fixed pressures (0 Pa to the\n"
 	"switch-off state) chosen anew in every 10 ms block, transients ignored.\n"
 	"adaptive only: octave_locks (blocks with its f_op at 2, 3, 1/2 or 1/3 x the truth),\n"
-	"f_op_gross_errors (off by > 30 %), hold_frac, off_frac (shares of running blocks).\n";
+	"f_op_gross_errors (off by > 30 %), hold_frac, off_frac, fault_frac (shares of running\n"
+	"blocks).\n";
 
 static int bad(const char *msg)
 {
@@ -1160,6 +1161,7 @@ struct metrics {
 	long f_gross;         /* blocks with the tuner's f_op off the truth by > 30 % */
 	double hold_frac;     /* share of scored running blocks in HOLD */
 	double off_frac;      /* share of scored running blocks switched off (IDLE/OFF) */
+	double fault_frac;    /* share of scored running blocks in FAULT */
 };
 
 static int cmp_d(const void *a, const void *b)
@@ -1188,7 +1190,7 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 {
 	memset(m, 0, sizeof *m);
 	double *pen = malloc((r->n + 1) * sizeof *pen);
-	size_t np = 0, nrun = 0, nhold = 0, noff = 0, nact = 0, nscored = 0;
+	size_t np = 0, nrun = 0, nhold = 0, noff = 0, nfault = 0, nact = 0, nscored = 0;
 	m->t_pass_max_db = m->t_pass_floor_db = NAN;
 	double sum = 0.0, rip = 0.0;
 	size_t nrip = 0;
@@ -1209,6 +1211,8 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 				nhold++;
 			if (b->mode == HAV_TUNER_IDLE || b->mode == HAV_TUNER_SWITCHED_OFF)
 				noff++;
+			if (b->mode == HAV_TUNER_FAULT)
+				nfault++;
 			if (b->pass && !(b->t_db <= m->t_pass_max_db))
 				m->t_pass_max_db = b->t_db;
 			if (b->pass && !(b->floor_db <= m->t_pass_floor_db))
@@ -1263,6 +1267,7 @@ static void metrics_compute(const struct sim_result *r, const double *ev, int ne
 	m->ahw = r->wh_n > 0.0 ? sqrt(r->wh_ss / r->wh_n) : NAN;
 	m->hold_frac = nrun ? (double)nhold / (double)nrun : NAN;
 	m->off_frac = nrun ? (double)noff / (double)nrun : NAN;
+	m->fault_frac = nrun ? (double)nfault / (double)nrun : NAN;
 	/* settling: after each event, the time until the penalty stays below 3 dB / 1 dB */
 	m->settle3 = m->settle1 = 0.0;
 	for (int e = 0; e < nev; e++) {
@@ -1302,6 +1307,7 @@ static void metrics_json(hav_json *j, const char *key, const struct metrics *m, 
 		hav_json_int(j, "f_op_gross_errors", m->f_gross);
 		hav_json_num(j, "hold_frac", m->hold_frac);
 		hav_json_num(j, "off_frac", m->off_frac);
+		hav_json_num(j, "fault_frac", m->fault_frac);
 	}
 	hav_json_end(j);
 }

@@ -14,6 +14,7 @@ struct hav_actuator {
 	double alpha; /* 1 - exp(-dt/tau) */
 	double cmd;
 	double pressure;
+	double dt, t; /* tick, s; time since create/reset, s */
 };
 
 void hav_actuator_params_default(hav_actuator_params *p)
@@ -26,6 +27,7 @@ void hav_actuator_params_default(hav_actuator_params *p)
 	p->off_ratio = 1.18e6 / 340e3; /* thesis section 5.6 (1.18 MN/m, printed "GN/m") */
 	p->shape = 8.0;
 	p->tau = 0.1;
+	p->stuck_s = 0.0;
 }
 
 static int fail(char *err, size_t errlen, const char *msg)
@@ -55,6 +57,8 @@ int hav_actuator_params_check(const hav_actuator_params *p, char *err, size_t er
 		return fail(err, errlen, "shape: must be >= 1");
 	if (!(isfinite(p->tau) && p->tau >= 0.0))
 		return fail(err, errlen, "tau: must be >= 0 s");
+	if (!(isfinite(p->stuck_s) && p->stuck_s >= 0.0))
+		return fail(err, errlen, "stuck: must be >= 0 s");
 	return 0;
 }
 
@@ -118,6 +122,7 @@ hav_actuator *hav_actuator_create(const hav_actuator_params *a, double dt_s)
 	}
 	act->p = *a;
 	act->alpha = a->tau > 0.0 ? -expm1(-dt_s / a->tau) : 1.0;
+	act->dt = dt_s;
 	hav_actuator_reset(act);
 	return act;
 }
@@ -126,6 +131,7 @@ void hav_actuator_reset(hav_actuator *act)
 {
 	act->cmd = act->p.p_min;
 	act->pressure = act->p.p_min;
+	act->t = 0.0;
 }
 
 static double clamp_cmd(const hav_actuator *act, double p)
@@ -146,8 +152,11 @@ void hav_actuator_execute(hav_actuator *act, const double *cmd_pa, double *ratio
 	for (size_t i = 0; i < n; i++) {
 		if (cmd_pa && !isnan(cmd_pa[i]))
 			act->cmd = clamp_cmd(act, cmd_pa[i]);
-		/* exact step of the first-order lag for a command held over the tick */
-		act->pressure += act->alpha * (act->cmd - act->pressure);
+		/* exact step of the first-order lag for a command held over the tick (a stuck
+		 * valve, stuck_s, holds the pressure) */
+		act->t += act->dt;
+		if (!(act->p.stuck_s > 0.0 && act->t >= act->p.stuck_s))
+			act->pressure += act->alpha * (act->cmd - act->pressure);
 		if (ratio)
 			ratio[i] = hav_actuator_ratio(&act->p, act->pressure);
 	}

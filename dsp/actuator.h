@@ -31,6 +31,9 @@ typedef struct hav_actuator_params {
 	double off_ratio;   /**< k(off)/k(0), >= 1 (1.18 MN/m / 340 kN/m = 3.47) */
 	double shape;       /**< steepness n of the stiffening branch, >= 1 (8) */
 	double tau;         /**< pneumatic lag time constant, s, >= 0 (0.1) */
+	double stuck_s;     /**< fault injection: from this long after create/reset on the valve
+			     *   no longer moves (the effective pressure stays where it is), s,
+			     *   >= 0 (0: never) */
 } hav_actuator_params;
 
 /** The thesis-shaped defaults above. */

@@ -42,7 +42,11 @@ struct hav_tuner {
 	/* trim, learning */
 	double trim, coh_s, last_e;
 	double fscale; /* port-flow damping measured at f_op / the nominal model's (1 until measured) */
-	uint64_t calls, learned, rejected, switch_ons;
+	uint64_t calls, learned, rejected, switch_ons, actuator_faults;
+	/* actuator watch: the commands through the nominal lag, the time the measured pressure
+	 * has been off it, the latched fault */
+	double p_model, act_dev_time;
+	int act_latched;
 	/* effective pressure and f_op history */
 	double h_t[HAV_TUNER_HISTORY], h_p[HAV_TUNER_HISTORY], h_f[HAV_TUNER_HISTORY];
 	unsigned h_n, h_head;
@@ -101,6 +105,9 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->maneuver_hold_s = 1.0;
 	p->step_reset = 0.04;
 	p->fault_clear_s = 1.0;
+	p->act_fault_pa = 100.0;
+	p->act_fault_rel = 0.1;
+	p->act_fault_s = 1.0;
 }
 
 static int bad(char *err, size_t errlen, const char *msg)
@@ -163,6 +170,9 @@ int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
 		{ "maneuver_hold_s", p->maneuver_hold_s, 0.0, 10.0 },
 		{ "step_reset", p->step_reset, 0.0, 1.0 },
 		{ "fault_clear_s", p->fault_clear_s, 0.0, 60.0 },
+		{ "act_fault_pa", p->act_fault_pa, 0.0, 1e6 },
+		{ "act_fault_rel", p->act_fault_rel, 0.0, 10.0 },
+		{ "act_fault_s", p->act_fault_s, 0.01, 60.0 },
 	};
 	if (!(p->detune == 0.0 || (p->detune >= 0.8 && p->detune <= 1.1))) {
 		char m[200];
@@ -276,7 +286,10 @@ void hav_tuner_reset(hav_tuner *t)
 	t->have_f = 0;
 	t->coh_s = 0.0;
 	t->last_e = NAN;
-	t->calls = t->rejected = t->switch_ons = 0;
+	t->calls = t->rejected = t->switch_ons = t->actuator_faults = 0;
+	t->p_model = t->p_cmd;
+	t->act_dev_time = 0.0;
+	t->act_latched = 0;
 	t->h_n = t->h_head = 0;
 }
 
@@ -461,6 +474,9 @@ int hav_tuner_override(hav_tuner *t, int mode, double pressure_pa)
 	if (mode == HAV_TUNER_OVERRIDE_PRESSURE && !fin(pressure_pa))
 		return -EINVAL;
 	t->override_mode = mode;
+	/* an operator's command acknowledges a latched actuator fault */
+	t->act_latched = 0;
+	t->act_dev_time = 0.0;
 	if (mode == HAV_TUNER_OVERRIDE_PRESSURE)
 		t->override_p = clampd(pressure_pa, t->p.actuator.p_min, t->p.actuator.p_max);
 	return 0;
@@ -489,11 +505,26 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 	double age = fin(in->f_age_s) ? clampd(in->f_age_s, 0.0, 2.0) : 0.0;
 	double delay = fin(in->t_delay_s) ? clampd(in->t_delay_s, 0.0, 1.0) : 0.25;
 	/* effective pressure: measured when plausible, else the nominal lag of the commands */
+	double lag = a->tau > 0.0 ? -expm1(-dt / a->tau) : 1.0;
+	t->p_model += (t->p_cmd - t->p_model) * lag;
 	if (fin(in->pressure_pa) && in->pressure_pa >= a->p_min - 1.0 &&
-	    in->pressure_pa <= a->p_max * 1.1 + 1.0)
+	    in->pressure_pa <= a->p_max * 1.1 + 1.0) {
 		t->p_eff = clampd(in->pressure_pa, a->p_min, a->p_max);
-	else
-		t->p_eff += (t->p_cmd - t->p_eff) * (a->tau > 0.0 ? -expm1(-dt / a->tau) : 1.0);
+		/* an actuator that does not follow its commands (stuck valve, leak): the measured
+		 * pressure off the nominal lag of the commands by more than act_fault_pa /
+		 * act_fault_rel, plus half the transient still to go (the true lag is not the
+		 * nominal one), for act_fault_s; latched until reset or an override command */
+		double tol = fmax(p->act_fault_pa, p->act_fault_rel * t->p_model) +
+			     0.5 * fabs(t->p_cmd - t->p_model);
+		t->act_dev_time = fabs(t->p_eff - t->p_model) > tol ? t->act_dev_time + dt : 0.0;
+		if (t->act_dev_time >= p->act_fault_s && !t->act_latched) {
+			t->act_latched = 1;
+			t->actuator_faults++;
+		}
+	} else {
+		t->p_eff += (t->p_cmd - t->p_eff) * lag;
+		t->act_dev_time = 0.0;
+	}
 
 	/* operating frequency: an alpha-beta (level + slope) filter updated on every fresh
 	 * estimate. Its band is slow at steady state (the cycle jitter of PHYSICS.md section 4
@@ -558,7 +589,7 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 
 	/* supervisor */
 	int prev = t->mode, mode = t->mode;
-	if (in->faults & (HAV_TUNER_FAULT_SENSOR | HAV_TUNER_FAULT_ACTUATOR)) {
+	if ((in->faults & (HAV_TUNER_FAULT_SENSOR | HAV_TUNER_FAULT_ACTUATOR)) || t->act_latched) {
 		mode = HAV_TUNER_FAULT;
 		t->fault_clear_time = 0.0;
 	} else if (mode == HAV_TUNER_FAULT) {
@@ -714,6 +745,7 @@ int hav_tuner_stats_get(const hav_tuner *t, hav_tuner_stats *s)
 	s->learned = t->learned;
 	s->rejected = t->rejected;
 	s->switch_ons = t->switch_ons;
+	s->actuator_faults = t->actuator_faults;
 	s->trim = t->trim;
 	s->last_error = t->last_e;
 	s->p_effective_pa = t->p_eff;

@@ -99,6 +99,33 @@ Test(actuator, first_order_lag)
 	hav_actuator_destroy(NULL);
 }
 
+/* fault injection: from stuck_s after reset the valve holds the pressure it had */
+Test(actuator, stuck_valve)
+{
+	hav_actuator_params a = defaults();
+	a.stuck_s = 0.5;
+	double dt = 0.001;
+	hav_actuator *act = hav_actuator_create(&a, dt);
+	cr_assert_not_null(act);
+	double cmd[1000];
+	for (int i = 0; i < 1000; i++)
+		cmd[i] = 500.0;
+	hav_actuator_execute(act, cmd, NULL, 600);
+	double p_then = hav_actuator_pressure(act);
+	/* stuck at 0.5 s (one tick either way: the clock is a sum of ticks) */
+	HAV_CHECK_REL(p_then, 500.0 * (1.0 - exp(-5.0)), 1e-4);
+	for (int i = 0; i < 1000; i++)
+		cmd[i] = 20e3;
+	hav_actuator_execute(act, cmd, NULL, 1000);
+	HAV_CHECK_DELTA(hav_actuator_pressure(act), p_then, 0.0, "stuck from 0.5 s on");
+	hav_actuator_reset(act); /* a reset restarts the clock: it moves again */
+	hav_actuator_execute(act, cmd, NULL, 100);
+	HAV_CHECK_REL(hav_actuator_pressure(act), 20e3 * (1.0 - exp(-1.0)), 1e-9);
+	hav_actuator_destroy(act);
+	a.stuck_s = -1.0;
+	cr_assert_eq(hav_actuator_params_check(&a, NULL, 0), -EINVAL);
+}
+
 Test(actuator, perturbation)
 {
 	hav_actuator_params a = defaults(), b, c;

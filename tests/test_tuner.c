@@ -516,6 +516,77 @@ Test(tuner, manual_override)
 	hav_tuner_destroy(t);
 }
 
+/* Actuator watch: a valve that stops following (the measured pressure stays) is FAULT within
+ * act_fault_s + a little of the command moving away, with the safe pressure, latched until
+ * an override; a healthy actuator whose true lag is 0.5x or 1.5x the nominal one never trips
+ * it through switch-ons, steps and a manual jump. */
+static void act_run(hav_tuner *t, truth *tr, double f, double s, int stuck,
+		    hav_tuner_setpoint *sp, int *faults)
+{
+	for (int i = 0; i < (int)lround(s / DT); i++) {
+		double keep = tr->p_eff;
+		step(t, tr, f, 0.95, sp);
+		if (stuck)
+			tr->p_eff = keep;
+		*faults += sp->mode == HAV_TUNER_FAULT;
+	}
+}
+
+Test(tuner, actuator_watch)
+{
+	const double taus[] = { 0.05, 0.15 };
+	for (int k = 0; k < 2; k++) {
+		hav_tuner *t = make();
+		truth tr;
+		truth_init(&tr, 1.1, 1.0, 1.0);
+		tr.ac.tau = taus[k];
+		hav_tuner_setpoint sp;
+		int faults = 0;
+		act_run(t, &tr, 33.0, 4.0, 0, &sp, &faults);
+		act_run(t, &tr, 36.0, 3.0, 0, &sp, &faults);
+		act_run(t, &tr, 20.0, 2.0, 0, &sp, &faults); /* off: 40 kPa */
+		act_run(t, &tr, 31.0, 3.0, 0, &sp, &faults); /* on again */
+		hav_tuner_override(t, HAV_TUNER_OVERRIDE_PRESSURE, 20e3);
+		act_run(t, &tr, 31.0, 2.0, 0, &sp, &faults);
+		hav_tuner_override(t, HAV_TUNER_OVERRIDE_NONE, 0.0);
+		act_run(t, &tr, 33.0, 3.0, 0, &sp, &faults);
+		hav_tuner_stats st;
+		hav_tuner_stats_get(t, &st);
+		cr_assert_eq(faults, 0, "tau %g: %d blocks in FAULT", taus[k], faults);
+		cr_assert_eq(st.actuator_faults, 0);
+		hav_tuner_destroy(t);
+	}
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	int faults = 0;
+	act_run(t, &tr, 33.0, 4.0, 0, &sp, &faults);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	/* stuck where it is: harmless while the command stays there */
+	act_run(t, &tr, 33.0, 2.0, 1, &sp, &faults);
+	cr_assert_eq(faults, 0);
+	/* f_op steps: the command moves, the pressure does not */
+	int first = -1;
+	for (int i = 0; i < 300 && first < 0; i++) {
+		act_run(t, &tr, 35.6, DT, 1, &sp, &faults);
+		if (sp.mode == HAV_TUNER_FAULT)
+			first = i;
+	}
+	cr_assert(first >= 100 && first <= 150, "FAULT after %d blocks (act_fault_s 1 s)", first);
+	cr_assert_eq(sp.pressure_pa, tr.ac.off, "the safe pressure");
+	act_run(t, &tr, 35.6, 3.0, 1, &sp, &faults);
+	cr_assert_eq(sp.mode, HAV_TUNER_FAULT, "latched");
+	hav_tuner_stats st;
+	hav_tuner_stats_get(t, &st);
+	cr_assert_eq(st.actuator_faults, 1);
+	/* repaired and acknowledged: the operator's command clears it */
+	hav_tuner_override(t, HAV_TUNER_OVERRIDE_NONE, 0.0);
+	act_run(t, &tr, 35.6, 3.0, 0, &sp, &faults);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	hav_tuner_destroy(t);
+}
+
 Test(tuner, state_blob)
 {
 	hav_tuner *t = make();

@@ -178,6 +178,7 @@ static const field fields[] = {
 	{ "actuator", "off_ratio", SC(twin.actuator.off_ratio) },
 	{ "actuator", "shape", SC(twin.actuator.shape) },
 	{ "actuator", "tau", SC(twin.actuator.tau) },
+	{ "actuator", "stuck", SC(twin.actuator.stuck_s) },
 	{ "twin", "mount_f", SC(twin.mount_f_hz) },
 	{ "twin", "mount_zeta", SC(twin.mount_zeta) },
 	{ "twin", "update", SC(twin.update_s) },

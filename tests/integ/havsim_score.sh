@@ -31,12 +31,20 @@ check_json "step: a_hw below passive" "$s['ahw'] < d['scenarios']['step']['passi
 # run with the adaptive and the oracle tuners: recording, track, score figures
 "$SIM" run --scenario step --duration 12 --fs 5000 --perturb 0.2 --tuner adaptive \
 	--out "$tmp/a.wav" --json >"$tmp/out.json" || fail "run --tuner adaptive"
-check_json "run adaptive json" "d['tuner'] == 'adaptive' and d['frames'] == 60000 and 'score' in d and d['score']['penalty_db_p95'] < 3"
+check_json "run adaptive json" "d['tuner'] == 'adaptive' and d['frames'] == 60000 and 'score' in d and d['score']['penalty_db_p95'] < 3 and d['score']['fault_frac'] == 0"
 [ -s "$tmp/a.wav.fop.csv" ] && ok "adaptive track written" || fail "adaptive track"
 "$SIM" run --scenario steady --duration 3 --fs 5000 --tuner oracle --out "$tmp/o.csv" \
 	--json >"$tmp/out.json" || fail "run --tuner oracle"
 # the oracle holds the true plant's least |T(33 Hz)|: undamped f_I ~0.85-0.9 x 33 Hz
 check_json "run oracle json" "d['tuner'] == 'oracle' and 0.8 * 33 <= d['f_i_hz_end'] <= 0.95 * 33"
+
+# a valve that sticks at 6 s (actuator stuck = 6): harmless while the command stays, FAULT
+# (the safe pressure) once f_op steps at 8 s and the measured pressure does not follow
+printf '[scenario]\nname = stuck\n[run]\nduration = 12\n[drill]\nf_op = 33\njitter = 0.02\nsteps = 8:1.08\n[plant]\nstiffness = 168e3\n[actuator]\nstuck = 6\n' >"$tmp/stuck.ini"
+"$SIM" run --scenario "$tmp/stuck.ini" --fs 5000 --tuner adaptive --out "$tmp/s.wav" \
+	--json >"$tmp/out.json" || fail "run stuck"
+check_json "stuck valve: FAULT after the step, for the rest of the run" "0.15 < d['score']['fault_frac'] < 0.35"
+"$PYTHON" -c 'import csv,sys; r=list(csv.reader(open(sys.argv[1]))); p=float(r[-1][3]); sys.exit(0 if abs(p - float(r[701][3])) < 1e-6 else 1)' "$tmp/s.wav.fop.csv" && ok "stuck valve: the effective pressure froze" || fail "stuck valve pressure"
 
 echo "havsim score integration: $fails failure(s)"
 [ "$fails" -eq 0 ]
