@@ -2,6 +2,7 @@
 // Producer side of the havd shared-memory ingest (see hav_producer.h, hav_shm_abi.h).
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -308,6 +309,12 @@ int hav_producer_alive(hav_producer *p)
 ssize_t hav_producer_write(hav_producer *p, const float *frames, const uint64_t *t_ns, size_t n,
 			   uint32_t flags)
 {
+	return hav_producer_write_p(p, frames, t_ns, NULL, n, flags);
+}
+
+ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_t *t_ns,
+			     const float *pressure_pa, size_t n, uint32_t flags)
+{
 	uint64_t ridx, now, free_frames;
 	size_t k, take;
 
@@ -328,8 +335,16 @@ ssize_t hav_producer_write(hav_producer *p, const float *frames, const uint64_t 
 		hav_shm_frame *f = &p->ring[(p->widx + k) & p->mask];
 		f->t_ns = t_ns ? t_ns[k] : now;
 		f->seq = p->widx + k;
-		f->flags = flags;
 		memcpy(f->a, frames + 6 * k, sizeof f->a);
+		/* the flag says whether pressure_pa is a measurement; 0 otherwise, as an older
+		 * producer leaves the field */
+		if (pressure_pa && !isnan(pressure_pa[k])) {
+			f->pressure_pa = pressure_pa[k];
+			f->flags = flags | HAV_SHM_FRAME_PRESSURE;
+		} else {
+			f->pressure_pa = 0.0f;
+			f->flags = flags & ~(uint32_t)HAV_SHM_FRAME_PRESSURE;
+		}
 	}
 	p->widx += take;
 	atomic_store_explicit(&p->prod->write_idx, p->widx, memory_order_release);

@@ -13,6 +13,7 @@
  *   for each block of n frames (HAV_CH_COUNT floats each, m/s^2):
  *       r = hav_producer_write(p, frames, NULL, n, 0);   never blocks; r < n: dropped (counted)
  *       r == -EPIPE: havd has gone (restart): hav_producer_detach, then attach again
+ *       with an absorber pressure sensor: hav_producer_write_p(p, frames, NULL, pa, n, 0)
  *   hav_producer_drain(p, 5.0);                          wait until havd has consumed everything
  *   hav_producer_detach(p);
  *
@@ -66,12 +67,30 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
  * @param frames  n frames of HAV_CH_COUNT (6) floats, m/s^2
  * @param t_ns    n sample times (ns, CLOCK_MONOTONIC), or NULL: the time of the call
  * @param n       frames, any count
- * @param flags   enum hav_shm_frame_flag applied to every frame of the call
+ * @param flags   enum hav_shm_frame_flag applied to every frame of the call (without
+ *                HAV_SHM_FRAME_PRESSURE: these frames carry no pressure)
  * @return frames written (the rest were dropped and counted), -EPIPE when havd has gone,
  *         -EINVAL on a bad argument
  */
 ssize_t hav_producer_write(hav_producer *p, const float *frames, const uint64_t *t_ns, size_t n,
 			   uint32_t flags);
+
+/**
+ * Publish n frames with the absorber's measured pressure; never blocks. As hav_producer_write,
+ * and frame k carries pressure_pa[k] (HAV_SHM_FRAME_PRESSURE set) unless it is NaN.
+ * @param frames       n frames of HAV_CH_COUNT (6) floats, m/s^2
+ * @param t_ns         n sample times (ns, CLOCK_MONOTONIC), or NULL: the time of the call
+ * @param pressure_pa  n measured absorber pressures, Pa, HAV_SHM_PRESSURE_MIN..
+ *                     HAV_SHM_PRESSURE_MAX (havd ignores and counts others), NaN: none for
+ *                     that frame; or NULL: no pressure (hav_producer_write)
+ * @param n            frames, any count
+ * @param flags        enum hav_shm_frame_flag applied to every frame of the call
+ *                     (HAV_SHM_FRAME_PRESSURE is set per frame from pressure_pa, not here)
+ * @return frames written (the rest were dropped and counted), -EPIPE when havd has gone,
+ *         -EINVAL on a bad argument
+ */
+ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_t *t_ns,
+			     const float *pressure_pa, size_t n, uint32_t flags);
 
 /** 1 while havd holds the connection, 0 once it has gone (checked now, non-blocking). */
 int hav_producer_alive(hav_producer *p);

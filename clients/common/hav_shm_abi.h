@@ -31,10 +31,20 @@
  * write_idx from below wake_idx to at or above it writes 1 to the eventfd, so havd processes
  * the span at once instead of at its next poll (1 ms by default). The doorbell is optional on
  * both sides: without it havd polls.
+ *
+ * Absorber pressure (optional, same ABI version): a frame may carry the absorber's measured
+ * air pressure in pressure_pa, valid only when its HAV_SHM_FRAME_PRESSURE flag is set. A
+ * producer without a pressure sensor leaves the flag clear (the field is then ignored; an
+ * older producer writes 0 there and never sets the flag). havd takes a pressure that is finite
+ * and within [HAV_SHM_PRESSURE_MIN, HAV_SHM_PRESSURE_MAX]; any other is ignored and counted
+ * as a bad sample, and the stream carries on. The tuner of the device gets the last valid
+ * pressure of each processing span (none in the span: it models the pressure from its own
+ * commands), which enables its actuator watch.
  */
 
 #include <stdalign.h>
 #include <stdatomic.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #define HAV_SHM_MAGIC       UINT64_C(0x3130524853564148) /**< "HAVSHR01" little endian */
@@ -51,12 +61,17 @@
 /** Largest lead of a frame's t_ns over havd's CLOCK_MONOTONIC when it reads the frame, ns
  * (room for a sample clock's drift over days; CLOCK_REALTIME, for one, is decades ahead). */
 #define HAV_SHM_T_AHEAD_MAX_NS UINT64_C(60000000000)
+/** Accepted measured absorber pressures (HAV_SHM_FRAME_PRESSURE), Pa; others are ignored. */
+#define HAV_SHM_PRESSURE_MIN (-1.0e3f)
+#define HAV_SHM_PRESSURE_MAX 1.0e7f
 #define HAV_SHM_SOCKET_NAME "producer.sock"
 
 /** Frame flags (set by the producer). */
 enum hav_shm_frame_flag {
 	HAV_SHM_FRAME_GAP   = 1u << 0, /**< frames were lost before this one (acquisition overrun) */
-	HAV_SHM_FRAME_FAULT = 1u << 1, /**< the sensor reported a fault: samples are not valid */
+	HAV_SHM_FRAME_FAULT = 1u << 1, /**< the sensor reported a fault: samples are not valid
+					*   (the accelerations; pressure_pa has its own flag) */
+	HAV_SHM_FRAME_PRESSURE = 1u << 2, /**< pressure_pa holds a measured pressure */
 };
 
 /** One frame: 48 bytes. Slots are those of frame.h (handle x,y,z, body x,y,z), m/s^2. */
@@ -69,7 +84,10 @@ typedef struct hav_shm_frame {
 	uint64_t seq;    /**< must equal the frame's free-running index */
 	uint32_t flags;  /**< enum hav_shm_frame_flag */
 	float a[6];      /**< acceleration per slot, m/s^2; absent slots are ignored */
-	uint32_t reserved;
+	/** measured absorber air pressure (the tuner's effective pressure), Pa,
+	 *  HAV_SHM_PRESSURE_MIN..HAV_SHM_PRESSURE_MAX, finite; read only when flags has
+	 *  HAV_SHM_FRAME_PRESSURE (was uint32_t reserved, left 0: no pressure) */
+	float pressure_pa;
 } hav_shm_frame;
 
 /** Immutable geometry, written before attach. */
@@ -114,6 +132,7 @@ enum hav_shm_cons_state { HAV_SHM_CONS_NONE = 0, HAV_SHM_CONS_ATTACHED = 1, HAV_
 #define HAV_SHM_RING_OFFSET 384u
 
 _Static_assert(sizeof(hav_shm_frame) == 48, "frame ABI");
+_Static_assert(offsetof(hav_shm_frame, pressure_pa) == 44, "frame ABI: pressure_pa");
 _Static_assert(sizeof(hav_shm_header) <= HAV_SHM_PROD_OFFSET, "header ABI");
 _Static_assert(sizeof(hav_shm_prod) == HAV_SHM_CACHELINE, "prod line");
 _Static_assert(sizeof(hav_shm_cons) == HAV_SHM_CACHELINE, "cons line");
