@@ -269,8 +269,9 @@ static void hav_apply_mode(hav_slot *sl)
 	(HAV_FLAG_NONFINITE | HAV_FLAG_OVERLOAD | HAV_FLAG_CLIPPING | HAV_FLAG_DC_SHIFT)
 
 /* One span through the tuner (dsp/tuner.h "Use"): the pipeline's tracker and transmissibility
- * at f_op, the twin's effective pressure (its pressure sensor) or none for a stream. */
-static void hav_tune(hav_slot *sl, const hav_pipeline_block *b)
+ * at f_op, the twin's effective pressure (its pressure sensor), or for a stream the last
+ * pressure its producer measured in the span (measured_pa; NaN: none, the tuner models it). */
+static void hav_tune(hav_slot *sl, const hav_pipeline_block *b, double measured_pa)
 {
 	hav_tuner_input in;
 
@@ -288,7 +289,7 @@ static void hav_tune(hav_slot *sl, const hav_pipeline_block *b)
 	in.t_coh = b->xfer.coh;
 	in.t_valid = b->xfer.valid;
 	in.t_delay_s = sl->xfer_delay_s;
-	in.pressure_pa = NAN;
+	in.pressure_pa = measured_pa;
 	if (sl->twin) {
 		hav_twin_state ts;
 		hav_twin_state_get(hav_twin_source_twin(sl->twin), &ts);
@@ -307,11 +308,45 @@ static void hav_tune(hav_slot *sl, const hav_pipeline_block *b)
 		hav_twin_source_set_pressure(sl->twin, sl->tsp.pressure_pa);
 }
 
-/* Feed n frames of e->buf through a slot's pipeline and push the spans it completes. */
+/* An occupancy starts (READY -> ACTIVE, by the RT thread): its pipeline is new, and so is
+ * the span the measured pressure is collected over. */
+static void hav_slot_begin(hav_slot *sl)
+{
+	sl->p_fill = 0;
+	sl->p_have = 0;
+	sl->p_last = NAN;
+}
+
+/* The last valid measured pressure of each span completed by the next m frames of pres (NaN
+ * where none); the pipeline's spans are `span` frames from the start of the occupancy, so
+ * p_fill follows its partial span. At most max spans are reported (the rest still count). */
+static size_t hav_span_pressures(hav_slot *sl, const float *pres, size_t m, size_t span,
+				 double *out, size_t max)
+{
+	size_t ns = 0;
+
+	for (size_t k = 0; k < m; k++) {
+		if (!isnan(pres[k])) {
+			sl->p_last = pres[k];
+			sl->p_have = 1;
+		}
+		if (++sl->p_fill >= span) {
+			if (ns < max)
+				out[ns++] = sl->p_have ? (double)sl->p_last : NAN;
+			sl->p_fill = 0;
+			sl->p_have = 0;
+		}
+	}
+	return ns;
+}
+
+/* Feed n frames of e->buf through a slot's pipeline and push the spans it completes; pres: the
+ * frames' measured pressures (a stream's e->pbuf), or NULL (the simulation). */
 static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint64_t t_last_ns,
-		       int finite)
+		       int finite, const float *pres)
 {
 	size_t nb;
+	double span_pa[HAV_ENGINE_BLOCKS];
 
 	(void)finite;
 	if (sl->spec) {
@@ -335,12 +370,16 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 
 	for (size_t off = 0; off < n; off += step) {
 		size_t m = n - off < step ? n - off : step;
+		size_t np = pres && sl->tuner ? hav_span_pressures(sl, pres + off, m,
+								    span ? span : 1, span_pa,
+								    HAV_ENGINE_BLOCKS)
+					      : 0;
 		nb = hav_pipeline_execute(sl->pl, e->buf + HAV_CH_COUNT * off, m, e->blocks,
 					  HAV_ENGINE_BLOCKS);
 		uint64_t now = nb ? hav_mono_ns() : 0;
 		for (size_t k = 0; k < nb; k++) {
 			if (sl->tuner)
-				hav_tune(sl, &e->blocks[k]);
+				hav_tune(sl, &e->blocks[k], k < np ? span_pa[k] : NAN);
 			pushed += hav_push(e, sl, idx, &e->blocks[k], t_last_ns, now,
 					   HAV_RESULT_SPAN);
 		}
@@ -380,16 +419,17 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 			} else {
 				hav_sim_generate(&sl->sim, e->buf, n);
 			}
-			pushed += hav_process(e, sl, idx, n, now, 1);
+			pushed += hav_process(e, sl, idx, n, now, 1, NULL);
 		}
 		return pushed;
 	}
 	for (int it = 0; it < 64; it++) {
-		uint64_t bad0 = sl->s.nonfinite, r0 = sl->s.ridx;
-		ssize_t n = hav_ingest_read_at(&sl->s, e->buf, 1024, now);
-		if (sl->s.nonfinite != bad0)
-			atomic_fetch_add_explicit(&sl->bad, sl->s.nonfinite - bad0,
-						  memory_order_relaxed);
+		uint64_t bad0 = sl->s.nonfinite, r0 = sl->s.ridx, bp0 = sl->s.bad_pressure;
+		ssize_t n = hav_ingest_read_p(&sl->s, e->buf, e->pbuf, 1024, now);
+		/* a rejected pressure is a bad sample like a rejected acceleration */
+		if (sl->s.nonfinite != bad0 || sl->s.bad_pressure != bp0)
+			atomic_fetch_add_explicit(&sl->bad, sl->s.nonfinite - bad0 +
+						  sl->s.bad_pressure - bp0, memory_order_relaxed);
 		if (n < 0) {
 			/* The frames before the bad one are good: they count, and so does the
 			 * partial span they end on, before the main thread sees FAULTED and
@@ -398,7 +438,7 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 			int want = HAV_SLOT_ACTIVE;
 			if (good)
 				pushed += hav_process(e, sl, idx, (size_t)good, sl->s.last_t_ns,
-						      sl->s.nonfinite == bad0);
+						      sl->s.nonfinite == bad0, e->pbuf);
 			if (atomic_load_explicit(&sl->state, memory_order_acquire) ==
 			    HAV_SLOT_ACTIVE) {
 				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
@@ -417,7 +457,8 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		}
 		if (n == 0)
 			break;
-		pushed += hav_process(e, sl, idx, (size_t)n, sl->s.last_t_ns, sl->s.nonfinite == bad0);
+		pushed += hav_process(e, sl, idx, (size_t)n, sl->s.last_t_ns, sl->s.nonfinite == bad0,
+				      e->pbuf);
 	}
 	atomic_store_explicit(&sl->s.cons->heartbeat_ns, now, memory_order_relaxed);
 	return pushed;
@@ -548,8 +589,10 @@ static void *hav_rt_main(void *arg)
 				 * for a release that never comes) */
 				if (atomic_compare_exchange_strong_explicit(
 					    &sl->state, &st, HAV_SLOT_ACTIVE, memory_order_acq_rel,
-					    memory_order_acquire))
+					    memory_order_acquire)) {
+					hav_slot_begin(sl);
 					st = HAV_SLOT_ACTIVE;
+				}
 			}
 			if (st == HAV_SLOT_DETACH) {
 				/* Take what the ring still holds and the partial last span, so that
@@ -609,6 +652,7 @@ int hav_engine_start(hav_engine *e, int priority, int cpu, int lock)
 #endif
 	/* Touch the RT-private buffers so that no page fault happens in the loop. */
 	memset(e->buf, 0, sizeof e->buf);
+	memset(e->pbuf, 0, sizeof e->pbuf);
 	memset(e->res, 0, sizeof e->res);
 	pthread_attr_init(&attr);
 	if (priority > 0) {

@@ -90,6 +90,12 @@ typedef struct hav_slot {
 	double t_center_s;            /**< RT private: stream time of the last tracker estimate */
 	hav_tuner_setpoint tsp;       /**< RT private: the tuner's last set-point */
 	uint64_t restarts;            /**< RT private: restart_estimate requests (not acted on) */
+	/* A stream's measured absorber pressure (hav_shm_abi.h), per pipeline span: the frames
+	 * of the span so far and the last valid pressure among them (RT private; cleared by
+	 * hav_slot_begin when an occupancy starts). */
+	uint32_t p_fill;              /**< frames of the current span so far */
+	int p_have;                   /**< p_last is from the current span */
+	float p_last;                 /**< Pa */
 	/* Spectrum, fed from the handle channels on period ticks only, one stream per tick, so
 	 * that its 3 x 32k-point FFTs never delay a span that has just completed. */
 	hav_spectrum *spec;       /**< made by main, or NULL */
@@ -154,6 +160,7 @@ typedef struct hav_engine {
 	int locked;               /**< 1 when mlockall succeeded */
 	/* RT thread private buffers */
 	float buf[1024 * 6];
+	float pbuf[1024];         /**< a stream read's measured pressures, Pa (NaN: none) */
 	double fop[1024];
 	hav_pipeline_block blocks[HAV_ENGINE_BLOCKS];
 } hav_engine;

@@ -316,6 +316,12 @@ ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max)
 
 ssize_t hav_ingest_read_at(hav_ingest_stream *s, float *out, size_t max, uint64_t now_ns)
 {
+	return hav_ingest_read_p(s, out, NULL, max, now_ns);
+}
+
+ssize_t hav_ingest_read_p(hav_ingest_stream *s, float *out, float *pressure, size_t max,
+			  uint64_t now_ns)
+{
 	uint64_t w = atomic_load_explicit(&s->prod->write_idx, memory_order_acquire);
 	uint64_t avail = w - s->ridx;
 	size_t n, k;
@@ -362,6 +368,18 @@ ssize_t hav_ingest_read_at(hav_ingest_stream *s, float *out, size_t max, uint64_
 				s->nonfinite++;
 			}
 			o[c] = v;
+		}
+		/* an optional second sensor: a bad value loses the value, not the frame */
+		if (flags & HAV_SHM_FRAME_PRESSURE) {
+			float pa = f->pressure_pa;
+			if (!(pa >= HAV_SHM_PRESSURE_MIN && pa <= HAV_SHM_PRESSURE_MAX)) {
+				pa = NAN;
+				s->bad_pressure++;
+			}
+			if (pressure)
+				pressure[k] = pa;
+		} else if (pressure) {
+			pressure[k] = NAN;
 		}
 		s->last_t_ns = t;
 	}

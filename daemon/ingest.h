@@ -43,6 +43,8 @@ typedef struct hav_ingest_stream {
 	uint64_t ridx;              /**< havd's own read index */
 	uint64_t frames;            /**< frames consumed */
 	uint64_t nonfinite;         /**< samples replaced by NaN (non-finite, > HAV_SHM_ABS_MAX, fault) */
+	uint64_t bad_pressure;      /**< pressures ignored (flagged, but non-finite or beyond
+				     *   HAV_SHM_PRESSURE_MIN..MAX) */
 	uint64_t last_t_ns;         /**< t_ns of the last frame read (0: that frame had none) */
 	uint64_t t_prev_ns;         /**< largest non-zero t_ns read: the next may not be below */
 	uint64_t fault_t_ns;        /**< the offending t_ns (BAD_TIME, FUTURE_TIME) */
@@ -101,6 +103,17 @@ int hav_ingest_doorbell(hav_ingest_stream *s, uint32_t span_frames);
  *         s->ridx moved by their count; the stream must then be closed)
  */
 ssize_t hav_ingest_read_at(hav_ingest_stream *s, float *out, size_t max, uint64_t now_ns);
+
+/**
+ * hav_ingest_read_at, and the frames' measured absorber pressures. A pressure counts when its
+ * frame has HAV_SHM_FRAME_PRESSURE and it is finite and within HAV_SHM_PRESSURE_MIN..MAX
+ * (whatever HAV_SHM_FRAME_FAULT says of the accelerations); a flagged one that is not is
+ * counted in s->bad_pressure and ignored (the stream carries on). Real-time safe.
+ * @param pressure  room for max pressures, Pa (NaN: none for that frame), or NULL
+ * @return as hav_ingest_read_at; pressure[0..return) is written
+ */
+ssize_t hav_ingest_read_p(hav_ingest_stream *s, float *out, float *pressure, size_t max,
+			  uint64_t now_ns);
 
 /** hav_ingest_read_at without the check against the clock (now_ns = 0). */
 ssize_t hav_ingest_read(hav_ingest_stream *s, float *out, size_t max);
