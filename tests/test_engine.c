@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Tests of havd's engine (daemon/engine.c): slot generations against reuse, the RT step's
-// handling of a producer's bad timestamps, allocation-free RT step.
+// handling of a producer's bad timestamps and of its measured absorber pressure,
+// allocation-free RT step.
 //
 // The engine and the ingest are compiled into this test (the Makefile gives daemon/ and its
 // library only to the tests it lists), so that the RT thread's per-slot step (hav_run_slot)
@@ -11,8 +12,11 @@
 #include "../daemon/ingest.c"
 
 #include <stdio.h>
+#include <sys/socket.h>
 
 #include <criterion/criterion.h>
+
+#include "hav_producer.h"
 
 #include "scenario.h"
 #include "support/alloc_count.h"
@@ -65,6 +69,7 @@ static void rt_activate(hav_slot *sl)
 
 	sl->sim.t0_ns = T0;
 	cr_assert(atomic_compare_exchange_strong(&sl->state, &st, HAV_SLOT_ACTIVE));
+	hav_slot_begin(sl);
 }
 
 /* main + RT: ACTIVE -> DETACH -> DETACHED, then main frees the occupant */
@@ -370,6 +375,15 @@ static void ring_stamp(struct ring *r, uint64_t idx, uint64_t t_ns)
 	r->f[idx & (r->cap - 1)].t_ns = t_ns;
 }
 
+/* frame idx (written, not yet published or read) carries pa with the given extra flags */
+static void ring_pressure(struct ring *r, uint64_t idx, float pa, uint32_t flags)
+{
+	hav_shm_frame *f = &r->f[idx & (r->cap - 1)];
+
+	f->pressure_pa = pa;
+	f->flags |= flags;
+}
+
 Test(ingest_time, backwards_is_a_fault_after_the_good_frames)
 {
 	struct ring r;
@@ -448,6 +462,254 @@ Test(ingest_time, realtime_stamps_are_not_monotonic)
 	ring_write(&r, 4, (uint64_t)ts.tv_sec * SEC, 1000000);
 	cr_assert_eq(hav_ingest_read(&s, out, 16), 4);
 	free(r.mem);
+}
+
+/* The optional pressure: only with its flag, only finite and within the ABI's range; a bad
+ * one is counted and lost, never the frame or the stream (hav_shm_abi.h). */
+Test(ingest_pressure, flag_range_and_finiteness)
+{
+	struct ring r;
+	hav_ingest_stream s;
+	float out[6 * 16], pa[16];
+	static const struct { float pa; uint32_t flags; int ok; } in[] = {
+		{123.0f, 0, 0},                     /* no flag: the field means nothing */
+		{35000.0f, HAV_SHM_FRAME_PRESSURE, 1},
+		{NAN, HAV_SHM_FRAME_PRESSURE, -1},
+		{INFINITY, HAV_SHM_FRAME_PRESSURE, -1},
+		{HAV_SHM_PRESSURE_MAX, HAV_SHM_FRAME_PRESSURE, 1},
+		{1.1e7f, HAV_SHM_FRAME_PRESSURE, -1},
+		{HAV_SHM_PRESSURE_MIN, HAV_SHM_FRAME_PRESSURE, 1},
+		{-1001.0f, HAV_SHM_FRAME_PRESSURE, -1},
+		{-INFINITY, HAV_SHM_FRAME_PRESSURE, -1},
+		{500.0f, HAV_SHM_FRAME_PRESSURE | HAV_SHM_FRAME_FAULT, 1}, /* the accelerations' fault */
+		{0.0f, 0, 0},                       /* an old producer's frame */
+	};
+	const size_t n = sizeof in / sizeof in[0];
+
+	ring_open(&r, &s, 256);
+	ring_write(&r, n, 5000, 100);
+	atomic_store(&r.prod->write_idx, 0); /* amend the frames before they are published */
+	for (size_t k = 0; k < n; k++)
+		ring_pressure(&r, k, in[k].pa, in[k].flags);
+	atomic_store(&r.prod->write_idx, n);
+	for (size_t k = 0; k < 16; k++)
+		pa[k] = -7.0f;
+	cr_assert_eq(hav_ingest_read_p(&s, out, pa, 16, 10 * SEC), (ssize_t)n);
+	cr_assert_eq(s.fault, HAV_INGEST_OK, "a bad pressure is not a protocol violation");
+	for (size_t k = 0; k < n; k++) {
+		if (in[k].ok > 0)
+			cr_assert_eq(pa[k], in[k].pa, "frame %zu: %g", k, (double)pa[k]);
+		else
+			cr_assert(isnan(pa[k]), "frame %zu: %g is not NaN", k, (double)pa[k]);
+	}
+	cr_assert_eq(pa[n], -7.0f, "written beyond the frames read");
+	cr_assert_eq(s.bad_pressure, 5u);
+	cr_assert_eq(s.nonfinite, 6u, "only the FAULT frame's accelerations");
+	cr_assert(isnan(out[6 * 9]) && isfinite(out[6 * 10]));
+	/* without a pressure buffer the frames are the same and a bad pressure still counts */
+	ring_write(&r, 2, 7000, 100);
+	atomic_store(&r.prod->write_idx, n);
+	ring_pressure(&r, n, 2e7f, HAV_SHM_FRAME_PRESSURE);
+	ring_pressure(&r, n + 1, 300.0f, HAV_SHM_FRAME_PRESSURE);
+	atomic_store(&r.prod->write_idx, n + 2);
+	cr_assert_eq(hav_ingest_read(&s, out, 16), 2);
+	cr_assert_eq(s.bad_pressure, 6u);
+	free(r.mem);
+}
+
+/* havd's side of one attach, on a thread: the producer's attach waits for the reply */
+struct pserver {
+	char dir[64], path[128], err[256];
+	int lfd, rc;
+	pthread_t th;
+	hav_ingest_stream s;
+};
+
+static void *pserver_main(void *arg)
+{
+	struct pserver *sv = arg;
+	struct pollfd pf = {.fd = sv->lfd, .events = POLLIN};
+	int conn;
+
+	poll(&pf, 1, 3000);
+	conn = accept4(sv->lfd, NULL, NULL, SOCK_CLOEXEC);
+	sv->rc = conn < 0 ? -errno : hav_ingest_attach(conn, &sv->s, sv->err, sizeof sv->err);
+	if (conn >= 0)
+		hav_ingest_reply(conn, sv->rc, 0, sv->rc ? sv->err : "attached", -1);
+	if (conn >= 0 && sv->rc < 0)
+		close(conn);
+	return NULL;
+}
+
+/* The producer library writes the pressure and its flag per frame; the old call never sets
+ * the flag, even when asked to, and leaves the field 0 as older producers did. */
+Test(producer, write_p_flags_each_frame_and_write_never_does)
+{
+	struct pserver sv;
+	hav_producer_config c;
+	hav_producer *p;
+	float fr[6 * 4] = {0}, pa[4] = {NAN, 1234.5f, 2e7f, NAN}, out[6 * 8], got[8];
+	const hav_shm_frame *ring;
+	char err[256];
+
+	memset(&sv, 0, sizeof sv);
+	snprintf(sv.dir, sizeof sv.dir, "/tmp/havpres.XXXXXX");
+	cr_assert(mkdtemp(sv.dir));
+	snprintf(sv.path, sizeof sv.path, "%s/producer.sock", sv.dir);
+	sv.lfd = hav_ingest_listen(sv.path, 0660, sv.err, sizeof sv.err);
+	cr_assert(sv.lfd >= 0, "%s", sv.err);
+	pthread_create(&sv.th, NULL, pserver_main, &sv);
+	hav_producer_config_default(&c, "dev-W", 10000.0);
+	c.socket_path = sv.path;
+	c.capacity = 256;
+	p = hav_producer_attach(&c, err, sizeof err);
+	pthread_join(sv.th, NULL);
+	cr_assert(p, "%s", err);
+	cr_assert_eq(sv.rc, 0, "%s", sv.err);
+	cr_assert_eq(hav_producer_write_p(NULL, fr, NULL, pa, 1, 0), -EINVAL);
+	cr_assert_eq(hav_producer_write_p(p, NULL, NULL, pa, 1, 0), -EINVAL);
+	cr_assert_eq(hav_producer_write_p(p, NULL, NULL, NULL, 0, 0), 0);
+	cr_assert_eq(hav_producer_write_p(p, fr, NULL, pa, 4, 0), 4);
+	cr_assert_eq(hav_producer_write_p(p, fr, NULL, NULL, 2, HAV_SHM_FRAME_GAP), 2);
+	cr_assert_eq(hav_producer_write(p, fr, NULL, 2, HAV_SHM_FRAME_PRESSURE), 2);
+	ring = (const hav_shm_frame *)((char *)hav_producer_shm(p, NULL) + HAV_SHM_RING_OFFSET);
+	for (int k = 0; k < 8; k++) {
+		int with = k == 1 || k == 2;
+		cr_assert_eq(!!(ring[k].flags & HAV_SHM_FRAME_PRESSURE), with, "frame %d", k);
+		cr_assert_eq(ring[k].pressure_pa, with ? pa[k] : 0.0f, "frame %d", k);
+	}
+	cr_assert_eq(ring[4].flags, (uint32_t)HAV_SHM_FRAME_GAP, "the caller's flags are kept");
+	cr_assert_eq(hav_ingest_read_p(&sv.s, out, got, 8, 0), 8);
+	cr_assert_eq(got[1], 1234.5f);
+	cr_assert(isnan(got[0]) && isnan(got[2]) && isnan(got[3]) && isnan(got[7]));
+	cr_assert_eq(sv.s.bad_pressure, 1u, "2e7 Pa is beyond the ABI's range");
+	hav_producer_detach(p);
+	hav_ingest_close(&sv.s);
+	close(sv.lfd);
+	unlink(sv.path);
+	rmdir(sv.dir);
+}
+
+/* The tuner's pressure of a span is the last valid one among the span's frames, whichever
+ * read (and chunk) they came in; NaN when the span had none. */
+Test(engine, span_pressure_is_the_last_valid_one_of_the_span)
+{
+	hav_slot *sl = calloc(1, sizeof *sl);
+	float p[250];
+	double out[HAV_ENGINE_BLOCKS];
+
+	cr_assert(sl);
+	hav_slot_begin(sl);
+	for (int k = 0; k < 250; k++)
+		p[k] = NAN;
+	p[10] = 1.0f;
+	p[50] = 2.0f;   /* span 0: frames 0..99, last valid 2 */
+	p[220] = 3.0f;  /* span 2 (frames 200..299) begins here */
+	cr_assert_eq(hav_span_pressures(sl, p, 250, 100, out, HAV_ENGINE_BLOCKS), 2u);
+	cr_assert_eq(out[0], 2.0);
+	cr_assert(isnan(out[1]), "span 1 had no pressure: %g", out[1]);
+	/* the rest of span 2 comes in the next read: 3 from the previous one stands */
+	cr_assert_eq(hav_span_pressures(sl, p + 100, 50, 100, out, HAV_ENGINE_BLOCKS), 1u);
+	cr_assert_eq(out[0], 3.0);
+	/* nothing in span 3 (and a wrong max: spans beyond it are still counted) */
+	cr_assert_eq(hav_span_pressures(sl, p + 100, 100, 100, out, 0), 0u);
+	cr_assert_eq(hav_span_pressures(sl, p + 100, 100, 100, out, HAV_ENGINE_BLOCKS), 1u);
+	cr_assert(isnan(out[0]));
+	/* a new occupancy forgets the partial span of the last one */
+	cr_assert_eq(hav_span_pressures(sl, p, 60, 100, out, HAV_ENGINE_BLOCKS), 0u);
+	hav_slot_begin(sl);
+	cr_assert_eq(hav_span_pressures(sl, p + 100, 100, 100, out, HAV_ENGINE_BLOCKS), 1u);
+	cr_assert(isnan(out[0]), "the last occupant's pressure leaked: %g", out[0]);
+	free(sl);
+}
+
+/* A stream slot with a tuner fed 3 s of frames carrying pa (NaN: no pressure flag). The
+ * sine gives the tracker nothing, so the tuner stays stiff and commands the switch-off
+ * pressure (40 kPa): a measured pressure far from it is an actuator fault. */
+static void run_stream_pressure(float pa, hav_tuner_setpoint *sp, hav_tuner_stats *ts,
+				uint64_t *bad)
+{
+	hav_engine *e = hav_engine_create(1.0);
+	hav_slot *sl = &e->slot[3];
+	hav_pipeline_config pc;
+	hav_scenario sc;
+	hav_tuner_params tp;
+	struct ring r;
+	long a0;
+
+	cr_assert(e);
+	ring_open(&r, &sl->s, 4096);
+	sl->is_sim = 0;
+	snprintf(sl->device_id, sizeof sl->device_id, "dev-P");
+	hav_pipeline_config_default(&pc, FS);
+	pc.track = 1;
+	sl->pl = hav_pipeline_create(&pc);
+	cr_assert(sl->pl);
+	hav_scenario_default(&sc);
+	hav_tuner_params_default(&tp, &sc.twin.plant, &sc.twin.actuator);
+	sl->tuner = hav_tuner_create(&tp);
+	cr_assert(sl->tuner);
+	memset(&sl->tsp, 0, sizeof sl->tsp);
+	sl->ovr_applied = 0;
+	sl->abs_mode = HAV_ABS_ADAPTIVE;
+	atomic_store(&sl->ovr_mode, HAV_ABS_ADAPTIVE);
+	atomic_store(&sl->ovr_seq, 1);
+	atomic_store(&sl->gen, 51);
+	atomic_store(&sl->state, HAV_SLOT_READY);
+	rt_activate(sl);
+	const uint64_t t0 = hav_mono_ns() - 10 * SEC;
+	a0 = hav_test_alloc_count();
+	for (int i = 0; i < 30; i++) {
+		uint64_t w = atomic_load(&r.prod->write_idx);
+		ring_write(&r, 100, t0 + w * UINT64_C(1000000), 1000000);
+		if (!isnan(pa)) {
+			atomic_store(&r.prod->write_idx, w);
+			/* one reading per 25 frames, as a slower pressure sensor would give */
+			for (uint64_t k = 0; k < 100; k += 25)
+				ring_pressure(&r, w + k, pa, HAV_SHM_FRAME_PRESSURE);
+			atomic_store(&r.prod->write_idx, w + 100);
+		}
+		hav_run_slot(e, sl, 3, hav_mono_ns());
+		drain(e);
+	}
+	cr_assert_eq(hav_test_alloc_count(), a0, "the RT step allocated");
+	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_ACTIVE, "the stream was faulted");
+	cr_assert_eq(atomic_load(&sl->frames), 3000u);
+	*sp = sl->tsp;
+	hav_tuner_stats_get(sl->tuner, ts);
+	*bad = atomic_load(&sl->bad);
+	hav_tuner_destroy(sl->tuner);
+	hav_pipeline_destroy(sl->pl);
+	free(r.mem);
+	hav_engine_destroy(e);
+}
+
+Test(engine, stream_pressure_reaches_the_tuner)
+{
+	hav_tuner_setpoint sp;
+	hav_tuner_stats ts;
+	uint64_t bad;
+
+	/* no pressure: modelled from the commands, nothing to watch */
+	run_stream_pressure(NAN, &sp, &ts, &bad);
+	cr_assert_neq(sp.mode, HAV_TUNER_FAULT);
+	cr_assert_eq(ts.actuator_faults, 0u);
+	cr_assert_eq(bad, 0u);
+	cr_assert_eq(sp.pressure_pa, 40000.0, "stiff: %g", sp.pressure_pa);
+	/* measured where commanded: no fault */
+	run_stream_pressure(40000.0f, &sp, &ts, &bad);
+	cr_assert_neq(sp.mode, HAV_TUNER_FAULT);
+	cr_assert_eq(ts.actuator_faults, 0u);
+	/* the valve does not follow: FAULT (latched) after act_fault_s (1 s) */
+	run_stream_pressure(0.0f, &sp, &ts, &bad);
+	cr_assert_eq(sp.mode, HAV_TUNER_FAULT, "mode %d", sp.mode);
+	cr_assert_eq(ts.actuator_faults, 1u);
+	cr_assert_eq(bad, 0u);
+	/* a pressure havd cannot trust never reaches the tuner; it is counted as a bad sample */
+	run_stream_pressure(2e7f, &sp, &ts, &bad);
+	cr_assert_neq(sp.mode, HAV_TUNER_FAULT);
+	cr_assert_eq(ts.actuator_faults, 0u);
+	cr_assert_eq(bad, 120u, "30 reads x 4 readings");
 }
 
 /* The RT step on a stream whose clock jumps back: the frames before it count (whole spans

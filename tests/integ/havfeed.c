@@ -25,6 +25,9 @@ static void usage(FILE *f)
 		"  --sine AMP:F      x axis sine, peak AMP m/s^2 at F Hz (default 10:80); y,z get half\n"
 		"  --file FILE       stream a recording instead (--channels as in havreplay)\n"
 		"  --range R         declared full scale, m/s^2 (default 0 = unknown)\n"
+		"  --pressure PA     every frame carries this measured absorber pressure, Pa\n"
+		"                    (HAV_SHM_FRAME_PRESSURE; any finite number, so that havd's check\n"
+		"                    of it can be tested too; default: no pressure)\n"
 		"  --chunk N         frames per write (default fs/1000)\n"
 		"  --socket PATH     producer socket (default $HAV_RUNTIME_DIR/producer.sock)\n"
 		"  --expect          print the expected a_hv of the sine (analog Wh) and exit\n"
@@ -56,7 +59,7 @@ int main(int argc, char **argv)
 {
 	const char *dev = "feed-0", *sock = NULL, *file = NULL, *garbage = NULL, *channels = NULL;
 	double fs = 10000, seconds = 5, speed = 1, amp = 10, f = 80, range = 0, crash = -1, hold = 0;
-	double garbage_after = 0.5;
+	double garbage_after = 0.5, pressure = NAN;
 	long chunk = 0;
 	int expect = 0;
 	char err[512];
@@ -98,6 +101,8 @@ int main(int argc, char **argv)
 			rc = hav_cli_double(v, a, 0, 86400, &seconds, err, sizeof err);
 		else if (!strcmp(a, "--speed"))
 			rc = hav_cli_double(v, a, 0, 1000, &speed, err, sizeof err);
+		else if (!strcmp(a, "--pressure"))
+			rc = hav_cli_double(v, a, -1e30, 1e30, &pressure, err, sizeof err);
 		else if (!strcmp(a, "--range"))
 			rc = hav_cli_double(v, a, 0, 1e6, &range, err, sizeof err);
 		else if (!strcmp(a, "--crash-after"))
@@ -156,6 +161,10 @@ int main(int argc, char **argv)
 		return 1;
 	}
 	float *buf = calloc((size_t)chunk * 6, sizeof(float));
+	float *pbuf = isnan(pressure) ? NULL : malloc((size_t)chunk * sizeof(float));
+	if (pbuf)
+		for (long k = 0; k < chunk; k++)
+			pbuf[k] = (float)pressure;
 	uint64_t total = (uint64_t)(seconds * fs), sent = 0, written = 0;
 	double t0 = now_s(), dt = 1.0 / fs;
 	int rc = 0;
@@ -219,6 +228,7 @@ int main(int argc, char **argv)
 			       garbage, rc ? "false" : "true", (unsigned long long)written);
 			hav_producer_detach(p);
 			free(buf);
+			free(pbuf);
 			hav_recording_close(rec);
 			return rc;
 		}
@@ -229,7 +239,7 @@ int main(int argc, char **argv)
 		const float *src = buf;
 		size_t left = n;
 		while (left) {
-			ssize_t w = hav_producer_write(p, src, NULL, left, 0);
+			ssize_t w = hav_producer_write_p(p, src, NULL, pbuf, left, 0);
 			if (w < 0) {
 				fprintf(stderr, "havfeed: write: %s\n", strerror((int)-w));
 				rc = 1;
@@ -257,6 +267,7 @@ done:
 	       (unsigned long long)hav_producer_dropped(p), now_s() - t0);
 	hav_producer_detach(p);
 	free(buf);
+	free(pbuf);
 	hav_recording_close(rec);
 	return rc;
 }
