@@ -90,8 +90,13 @@ cat "$T/feed3.json"
 grep -q "(wild-1) disconnected" "$T/havd.log" && fail "a wild pressure disconnected the stream"
 x=$("$HAV_BIN/havctl" echo exposure --device wild-1 --json --count 1 --timeout 5)
 close_to "$(jget "$x" 'o["exposure_time_s"]')" 3.0 0.001 || fail "wild-1 dose incomplete: $x"
-st=$("$HAV_BIN/havctl" status --json --timeout 5)
-b1=$(jget "$st" 'o["bad_frames"]')
+# the status is published once a second: wait (up to 5 s) for one made after the stream ended
+for _ in $(seq 10); do
+	st=$("$HAV_BIN/havctl" status --json --timeout 5)
+	b1=$(jget "$st" 'o["bad_frames"]')
+	[ $((b1 - b0)) -ge 30000 ] && break
+	sleep 0.5
+done
 echo "bad_frames $b0 -> $b1"
 [ $((b1 - b0)) -eq 30000 ] || fail "30000 wild pressures, bad_frames $b0 -> $b1"
 [ "$(jget "$st" 'o["rejected"]')" = 0 ] || fail "rejected: $st"
