@@ -449,11 +449,14 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 					pushed += hav_push(e, sl, idx, NULL, sl->s.last_t_ns,
 							   hav_mono_ns(), HAV_RESULT_FINAL);
 			}
+			/* the last touch of the shared memory: once FAULTED is seen the main thread
+			 * may unmap it */
+			atomic_store_explicit(&sl->s.cons->heartbeat_ns, now, memory_order_relaxed);
 			/* only an active slot faults: a DETACH the main thread set must stand */
 			atomic_compare_exchange_strong_explicit(&sl->state, &want, HAV_SLOT_FAULTED,
 								memory_order_acq_rel,
 								memory_order_acquire);
-			break;
+			return pushed;
 		}
 		if (n == 0)
 			break;

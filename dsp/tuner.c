@@ -45,8 +45,8 @@ struct hav_tuner {
 	uint64_t calls, learned, rejected, switch_ons, actuator_faults;
 	/* actuator watch: the commands through the nominal lag, the time the measured pressure
 	 * has been off it, the latched fault */
-	double p_model, act_dev_time;
-	int act_latched;
+	double p_fast, p_slow, act_dev_time, act_since_reading;
+	int act_dev, act_dev_reads, act_latched;
 	/* effective pressure and f_op history */
 	double h_t[HAV_TUNER_HISTORY], h_p[HAV_TUNER_HISTORY], h_f[HAV_TUNER_HISTORY];
 	unsigned h_n, h_head;
@@ -287,9 +287,9 @@ void hav_tuner_reset(hav_tuner *t)
 	t->coh_s = 0.0;
 	t->last_e = NAN;
 	t->calls = t->rejected = t->switch_ons = t->actuator_faults = 0;
-	t->p_model = t->p_cmd;
-	t->act_dev_time = 0.0;
-	t->act_latched = 0;
+	t->p_fast = t->p_slow = t->p_cmd;
+	t->act_dev_time = t->act_since_reading = 0.0;
+	t->act_dev = t->act_dev_reads = t->act_latched = 0;
 	t->h_n = t->h_head = 0;
 }
 
@@ -475,7 +475,7 @@ int hav_tuner_override(hav_tuner *t, int mode, double pressure_pa)
 		return -EINVAL;
 	t->override_mode = mode;
 	/* an operator's command acknowledges a latched actuator fault */
-	t->act_latched = 0;
+	t->act_latched = t->act_dev = t->act_dev_reads = 0;
 	t->act_dev_time = 0.0;
 	if (mode == HAV_TUNER_OVERRIDE_PRESSURE)
 		t->override_p = clampd(pressure_pa, t->p.actuator.p_min, t->p.actuator.p_max);
@@ -506,24 +506,38 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 	double delay = fin(in->t_delay_s) ? clampd(in->t_delay_s, 0.0, 1.0) : 0.25;
 	/* effective pressure: measured when plausible, else the nominal lag of the commands */
 	double lag = a->tau > 0.0 ? -expm1(-dt / a->tau) : 1.0;
-	t->p_model += (t->p_cmd - t->p_model) * lag;
-	if (fin(in->pressure_pa) && in->pressure_pa >= a->p_min - 1.0 &&
-	    in->pressure_pa <= a->p_max * 1.1 + 1.0) {
+	/* the commands through a lag of half and of twice the nominal one: a healthy actuator's
+	 * pressure lies between the two */
+	t->p_fast += (t->p_cmd - t->p_fast) * (a->tau > 0.0 ? -expm1(-2.0 * dt / a->tau) : 1.0);
+	t->p_slow += (t->p_cmd - t->p_slow) * (a->tau > 0.0 ? -expm1(-0.5 * dt / a->tau) : 1.0);
+	int measured = fin(in->pressure_pa);
+	if (measured && in->pressure_pa >= a->p_min - 1.0 && in->pressure_pa <= a->p_max * 1.1 + 1.0)
 		t->p_eff = clampd(in->pressure_pa, a->p_min, a->p_max);
-		/* an actuator that does not follow its commands (stuck valve, leak): the measured
-		 * pressure off the nominal lag of the commands by more than act_fault_pa /
-		 * act_fault_rel, plus half the transient still to go (the true lag is not the
-		 * nominal one), for act_fault_s; latched until reset or an override command */
-		double tol = fmax(p->act_fault_pa, p->act_fault_rel * t->p_model) +
-			     0.5 * fabs(t->p_cmd - t->p_model);
-		t->act_dev_time = fabs(t->p_eff - t->p_model) > tol ? t->act_dev_time + dt : 0.0;
-		if (t->act_dev_time >= p->act_fault_s && !t->act_latched) {
-			t->act_latched = 1;
-			t->actuator_faults++;
-		}
-	} else {
+	else
 		t->p_eff += (t->p_cmd - t->p_eff) * lag;
-		t->act_dev_time = 0.0;
+	/* actuator watch: an actuator that does not follow its commands (stuck valve, leak,
+	 * over-pressure): a measured pressure (any finite one, in range or not) outside what the
+	 * commands give through any lag from half to twice the nominal one, by more than
+	 * act_fault_pa / act_fault_rel, for act_fault_s; the verdict of the
+	 * last reading holds between readings (a sensor slower than the calls), for at most
+	 * act_fault_s without one, and it takes two deviating readings in a row. Latched until
+	 * reset or an override command. */
+	t->act_since_reading += dt;
+	if (measured) {
+		double lo = fmin(t->p_fast, t->p_slow), hi = fmax(t->p_fast, t->p_slow);
+		double tol = fmax(p->act_fault_pa, p->act_fault_rel * hi);
+		t->act_dev = in->pressure_pa < lo - tol || in->pressure_pa > hi + tol;
+		t->act_dev_reads = t->act_dev ? t->act_dev_reads + 1 : 0;
+		t->act_since_reading = 0.0;
+	} else if (t->act_since_reading >= p->act_fault_s) {
+		t->act_dev = 0;
+		t->act_dev_reads = 0;
+	}
+	t->act_dev_time = t->act_dev ? t->act_dev_time + dt : 0.0;
+	/* two readings at least: one taken in a healthy transient is not a verdict */
+	if (t->act_dev_time >= p->act_fault_s && t->act_dev_reads >= 2 && !t->act_latched) {
+		t->act_latched = 1;
+		t->actuator_faults++;
 	}
 
 	/* operating frequency: an alpha-beta (level + slope) filter updated on every fresh

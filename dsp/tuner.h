@@ -72,8 +72,9 @@
  * f_op, which is still trusted). A tracker dropout first holds the pressure for grace_s, then
  * switches off; no f_op for idle_s is IDLE (stiff, ready for the next start-up). A fault flag
  * is FAULT: the safe pressure, until the flags have been clear for fault_clear_s; so is an
- * actuator that does not follow its commands (the measured pressure off their nominal lag,
- * act_fault_*), latched until hav_tuner_reset or an operator's hav_tuner_override. Rate limit
+ * actuator that does not follow its commands (the measured pressure outside what any lag from
+ * half to twice the nominal one makes of them, act_fault_*), latched until hav_tuner_reset or
+ * an operator's hav_tuner_override. Rate limit
  * and dead band on the command in TRACKING/HOLD; every output is finite and within
  * [p_min, p_max] whatever the inputs (non-finite or contradictory inputs count as invalid).
  */
@@ -172,12 +173,15 @@ typedef struct hav_tuner_params {
 	double step_reset;       /**< relative jump that restarts the filter on the new value,
 				  *   0..1 (0.04) */
 	double fault_clear_s;    /**< faults clear this long before leaving FAULT, s, 0..60 (1) */
-	double act_fault_pa;     /**< actuator watch (with a measured pressure): the pressure off
-				  *   the nominal lag of the commands by more than this, Pa, or ... */
-	double act_fault_rel;    /**< ... this share of it (plus half the transient still to go),
-				  *   0..10 (0.1), ... */
-	double act_fault_s;      /**< ... for this long is an actuator fault: FAULT, latched until
-				  *   hav_tuner_reset or hav_tuner_override, s, 0.01..60 (1) */
+	double act_fault_pa;     /**< actuator watch (with a measured pressure, any finite value):
+				  *   the reading outside what the commands give through any lag from
+				  *   half to twice the nominal one by more than this, Pa, 0..1e6
+				  *   (100), or ... */
+	double act_fault_rel;    /**< ... this share of that pressure, 0..10 (0.1), ... */
+	double act_fault_s;      /**< ... for this long, on two readings in a row at least (the
+				  *   verdict of a reading holds until the next, at most this long),
+				  *   is an actuator fault: FAULT, latched until hav_tuner_reset or
+				  *   hav_tuner_override, s, 0.01..60 (1) */
 } hav_tuner_params;
 
 /** One block's inputs. Anything non-finite or out of range counts as invalid. */

@@ -532,6 +532,57 @@ static void act_run(hav_tuner *t, truth *tr, double f, double s, int stuck,
 	}
 }
 
+/* one block as step(), with the pressure the sensor reports given (NaN: no reading) */
+static void step_meas(hav_tuner *t, truth *tr, double f, double meas, hav_tuner_setpoint *sp)
+{
+	double complex tt = truth_t(tr, f);
+	hav_tuner_input in = {
+		.dt_s = DT, .f_op_hz = f, .f_valid = 1, .f_age_s = 0.0, .t_f_hz = f,
+		.t_re = creal(tt), .t_im = cimag(tt), .t_coh = 0.95, .t_valid = 1,
+		.t_delay_s = 0.0, .pressure_pa = meas, .faults = 0,
+	};
+	cr_assert_eq(hav_tuner_execute(t, &in, sp), 0);
+	tr->p_eff += (sp->pressure_pa - tr->p_eff) * -expm1(-DT / tr->ac.tau);
+}
+
+/* a sensor slower than the calls (a reading every `every` blocks), healthy or stuck, and one
+ * reading a constant over-pressure: blocks in FAULT over `s` seconds at f */
+static int watch_case(double tau, int every, int stuck, double over, double s)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	tr.ac.tau = tau;
+	hav_tuner_setpoint sp;
+	int faults = 0, n = (int)lround(s / DT);
+	double fs[] = { 33.0, 36.0, 20.0, 31.0 };
+	for (int i = 0; i < n; i++) {
+		double keep = tr.p_eff, f = fs[(i * 4) / n];
+		double meas = i % every ? NAN : (over > 0.0 ? over : tr.p_eff);
+		step_meas(t, &tr, f, meas, &sp);
+		if (stuck && i > n / 8)
+			tr.p_eff = keep;
+		faults += sp.mode == HAV_TUNER_FAULT;
+	}
+	hav_tuner_destroy(t);
+	return faults;
+}
+
+Test(tuner, actuator_watch_sparse_and_over_range)
+{
+	/* healthy, true lag 0.5x / 1.5x nominal, readings at 100 / 6.7 / 2 / 1 Hz: never */
+	const int everys[] = { 1, 15, 50, 100 };
+	for (int k = 0; k < 4; k++) {
+		cr_assert_eq(watch_case(0.05, everys[k], 0, 0.0, 16.0), 0, "every %d", everys[k]);
+		cr_assert_eq(watch_case(0.15, everys[k], 0, 0.0, 16.0), 0, "every %d", everys[k]);
+	}
+	/* stuck (from 2 s, through steps and a switch-off): caught at every reading rate */
+	for (int k = 0; k < 4; k++)
+		cr_assert(watch_case(0.1, everys[k], 1, 0.0, 16.0) > 100, "every %d", everys[k]);
+	/* a reading beyond the plausible range (100 kPa, p_max 45 kPa) is a deviation too */
+	cr_assert(watch_case(0.1, 1, 0, 100e3, 8.0) > 100);
+}
+
 Test(tuner, actuator_watch)
 {
 	const double taus[] = { 0.05, 0.15 };
