@@ -128,7 +128,7 @@ static const char *usage_score =
 	"                         scenario's own]\n"
 	"  --duration-scale X     scale every duration (0.1..10) [1]\n"
 	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto: the\n"
-	"                         least |T(f_op)| (f_I ~0.85-0.9 f_op) [auto]\n"
+	"                         least |T(f_op)| (f_I ~0.76-0.91 f_op) [auto]\n"
 	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
 	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
 	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
