@@ -321,7 +321,8 @@ static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, doubl
 	}
 	hav_slot_tuner(d, sl, nominal, fs, present);
 	atomic_store(&sl->frames, 0);
-	atomic_store(&sl->bad, 0);
+	/* sl->bad is not cleared: the status's bad_frames is their sum over the slots and must
+	 * not go down when a slot is reused */
 	atomic_store(&sl->reset_req, 0);
 	sl->gen = ++d->gen;
 	return 0;
