@@ -742,47 +742,28 @@ static double true_t_k(const struct truth *tr, double k, double f, double v2)
 }
 
 /* |T(f)| of the true plant at a stiffness ratio r of the actuator's tuning branch */
-static double oracle_t_at(const struct truth *tr, double f, double ks, double v2, double r)
+struct oracle_q {
+	const struct truth *tr;
+	double f, ks, v2;
+};
+
+static double oracle_t_at(const void *ctx, double r)
 {
-	return true_t_k(tr, hav_plant_stiffness_at(&tr->tp.plant, f) * r * ks, f, v2);
+	const struct oracle_q *q = ctx;
+	return true_t_k(q->tr, hav_plant_stiffness_at(&q->tr->tp.plant, q->f) * r * q->ks, q->f,
+			q->v2);
 }
 
 /* The tuning-branch pressure (0..knee) with the least |T(f)| of the true plant (at the
- * twin's port velocity v2): a grid over the stiffness ratio, then golden section. */
+ * twin's port velocity v2): hav_plant_minimise over the stiffness ratio (the minimum is
+ * broad: 24 grid cells). */
 static double oracle_pressure(const struct truth *tr, double f, double ks, double v2)
 {
 	const hav_actuator_params *a = &tr->tp.actuator;
-	double lo = a->soft_ratio, hi = 1.0, best_r = hi, best = INFINITY;
-	enum { GRID = 24 };
-	for (int i = 0; i <= GRID; i++) {
-		double r = lo + (hi - lo) * i / GRID, t = oracle_t_at(tr, f, ks, v2, r);
-		if (t < best) {
-			best = t;
-			best_r = r;
-		}
-	}
-	double step = (hi - lo) / GRID, x0 = fmax(lo, best_r - step), x3 = fmin(hi, best_r + step);
-	const double g = 0.381966011250105;
-	double x1 = x0 + g * (x3 - x0), x2 = x3 - g * (x3 - x0);
-	double f1 = oracle_t_at(tr, f, ks, v2, x1), f2 = oracle_t_at(tr, f, ks, v2, x2);
-	for (int it = 0; it < 30; it++) {
-		if (f1 < f2) {
-			x3 = x2;
-			x2 = x1;
-			f2 = f1;
-			x1 = x0 + g * (x3 - x0);
-			f1 = oracle_t_at(tr, f, ks, v2, x1);
-		} else {
-			x0 = x1;
-			x1 = x2;
-			f1 = f2;
-			x2 = x3 - g * (x3 - x0);
-			f2 = oracle_t_at(tr, f, ks, v2, x2);
-		}
-	}
-	double r = f1 < f2 ? x1 : x2;
-	if (fmin(f1, f2) > best)
-		r = best_r;
+	struct oracle_q q = { tr, f, ks, v2 };
+	double t, r = 1.0;
+	if (hav_plant_minimise(oracle_t_at, &q, a->soft_ratio, 1.0, 24, &t, &r) != 0)
+		r = 1.0;
 	return hav_actuator_pressure_for_ratio(a, r);
 }
 

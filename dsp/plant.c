@@ -361,8 +361,6 @@ double hav_plant_f_i(const hav_plant_coeffs *c)
 
 double hav_plant_f_mt(const hav_plant_coeffs *c) { return sqrt(c->k / c->meq1) / (2.0 * M_PI); }
 
-typedef double (*hav_mag_fn)(const void *ctx, double f);
-
 static double mag_fixed(const void *ctx, double f)
 {
 	return cabs(hav_plant_transmissibility((const hav_plant_coeffs *)ctx, f));
@@ -382,14 +380,13 @@ static double mag_model(const void *ctx, double f)
 	return cabs(hav_plant_transmissibility(&c, f));
 }
 
-static int minimise(hav_mag_fn fn, const void *ctx, double lo, double hi, double *t_min,
-		    double *f_at)
+int hav_plant_minimise(hav_plant_fn fn, const void *ctx, double lo, double hi, int n,
+		       double *v_min, double *x_min)
 {
-	if (!pos(lo) || !(hi > lo) || !isfinite(hi))
+	if (!fn || !v_min || !x_min || !isfinite(lo) || !(hi > lo) || !isfinite(hi) || n < 2)
 		return -EINVAL;
-	enum { N = 400 };
-	double step = (hi - lo) / N, best = INFINITY, fbest = lo;
-	for (int i = 0; i <= N; i++) {
+	double step = (hi - lo) / n, best = INFINITY, fbest = lo;
+	for (int i = 0; i <= n; i++) {
 		double f = lo + step * i, v = fn(ctx, f);
 		if (v < best) {
 			best = v;
@@ -417,9 +414,18 @@ static int minimise(hav_mag_fn fn, const void *ctx, double lo, double hi, double
 		best = vm;
 		fbest = fm;
 	}
-	*t_min = best;
-	*f_at = fbest;
+	*v_min = best;
+	*x_min = fbest;
 	return 0;
+}
+
+/* |T| over frequency: 400 grid cells (the notch is a few per cent of the range wide) */
+static int minimise(hav_plant_fn fn, const void *ctx, double lo, double hi, double *t_min,
+		    double *f_at)
+{
+	if (!pos(lo))
+		return -EINVAL;
+	return hav_plant_minimise(fn, ctx, lo, hi, 400, t_min, f_at);
 }
 
 int hav_plant_t_min(const hav_plant_coeffs *c, double f_lo, double f_hi, double *t_min,

@@ -186,6 +186,18 @@ double hav_plant_f_mt(const hav_plant_coeffs *c);
 double hav_plant_f_i_model(const hav_plant_params *p, double k_ratio);
 /** As hav_plant_f_i_model for f_MT = sqrt(k(f) k_ratio / Meq1) / (2 pi), Hz. */
 double hav_plant_f_mt_model(const hav_plant_params *p, double k_ratio);
+/** A real function of one variable (hav_plant_minimise). */
+typedef double (*hav_plant_fn)(const void *ctx, double x);
+/**
+ * Least value of fn over [lo, hi]: a grid of n cells, then golden section on the two cells
+ * around the grid's best (the search behind hav_plant_t_min; havsim's oracle uses it over
+ * the actuator's stiffness ratio).
+ * @param n      grid cells, >= 2 (more where the minimum is narrow)
+ * @param v_min  receives the least value;  x_min  where it is
+ * @return 0, or -EINVAL (bad arguments, fn not finite anywhere on the grid)
+ */
+int hav_plant_minimise(hav_plant_fn fn, const void *ctx, double lo, double hi, int n,
+		       double *v_min, double *x_min);
 /**
  * Minimum of |T| over [f_lo, f_hi] with fixed coefficients (grid then golden section).
  * @return 0, or -EINVAL

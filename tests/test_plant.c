@@ -436,3 +436,24 @@ Test(plant, k_least_t_matches_grid)
 	cr_assert(isnan(hav_plant_k_least_t(meq1, meq3, 0.0, 0.0, 1.5, 33.0, NULL)));
 	cr_assert(isnan(hav_plant_k_least_t(meq1, meq3, 0.0, 0.0, 0.2, NAN, NULL)));
 }
+
+static double parabola(const void *ctx, double x)
+{
+	double x0 = *(const double *)ctx;
+	return 2.0 + (x - x0) * (x - x0);
+}
+
+/* the shared search: a coarse grid finds the cell, golden section the point */
+Test(plant, minimise_grid_then_golden)
+{
+	double x0 = 0.7371, v = NAN, x = NAN;
+	cr_assert_eq(hav_plant_minimise(parabola, &x0, 0.585, 1.0, 24, &v, &x), 0);
+	HAV_CHECK_DELTA(x, x0, 1e-6);
+	HAV_CHECK_DELTA(v, 2.0, 1e-12);
+	x0 = 0.2; /* outside: the nearer end */
+	cr_assert_eq(hav_plant_minimise(parabola, &x0, 0.585, 1.0, 24, &v, &x), 0);
+	HAV_CHECK_DELTA(x, 0.585, 1e-6);
+	cr_assert_eq(hav_plant_minimise(parabola, &x0, 1.0, 1.0, 24, &v, &x), -EINVAL);
+	cr_assert_eq(hav_plant_minimise(parabola, &x0, 0.0, 1.0, 1, &v, &x), -EINVAL);
+	cr_assert_eq(hav_plant_minimise(NULL, &x0, 0.0, 1.0, 24, &v, &x), -EINVAL);
+}
