@@ -19,6 +19,7 @@
 struct hav_tuner {
 	hav_tuner_params p;
 	double meq1, meq3, mt_over_i; /* kg, kg, f_MT/f_I = sqrt(Meq3/Meq1) */
+	double beta;                  /* structural loss factor of the model (0: damping given) */
 	double p_top;                 /* highest map node, Pa */
 	int j_knee;                   /* last node at or below the nominal knee */
 	double node_p[HAV_TUNER_MAP_NODES];
@@ -222,6 +223,7 @@ hav_tuner *hav_tuner_create(const hav_tuner_params *p)
 	t->meq1 = m.meq1;
 	t->meq3 = m.meq3;
 	t->mt_over_i = sqrt(m.meq3 / m.meq1);
+	t->beta = hav_plant_damping_given(&p->plant) ? 0.0 : p->plant.beta;
 	const hav_actuator_params *a = &p->actuator;
 	t->p_top = fmin(a->p_max, fmax(a->p_min + 1.0, 1.5 * a->knee));
 	t->j_knee = 0;
@@ -253,7 +255,7 @@ hav_tuner *hav_tuner_create(const hav_tuner_params *p)
 			t->c1f[i] = t->c3f[i] = 0.0;
 			continue;
 		}
-		double cs = hav_plant_damping_given(&p->plant) ? 0.0 : p->plant.beta * c.k / w;
+		double cs = t->beta * c.k / w;
 		t->c1f[i] = fmax(0.0, c.c1 - cs);
 		t->c3f[i] = fmax(0.0, c.c3 - cs);
 	}
@@ -383,8 +385,7 @@ static double f_i_from_t(const hav_tuner *t, double f, double complex tr, double
 	if (!(k > 0.0) || !fin(k))
 		return NAN;
 	*fscale = NAN;
-	double beta = hav_plant_damping_given(&t->p.plant) ? 0.0 : t->p.plant.beta;
-	double complex P = (1.0 + I * beta) * den, Q = I * w * (tr * c1f - c3f),
+	double complex P = (1.0 + I * t->beta) * den, Q = I * w * (tr * c1f - c3f),
 		       R = (tr * t->meq1 - t->meq3) * w * w;
 	double det = creal(P) * cimag(Q) - creal(Q) * cimag(P);
 	if (fabs(det) > 1e-12 * cabs(P) * cabs(Q))
@@ -403,9 +404,8 @@ static double detune_at(const hav_tuner *t, double f)
 		return 1.0;
 	double c1f, c3f, w = 2.0 * M_PI * f;
 	damp_at(t, f, &c1f, &c3f);
-	double beta = hav_plant_damping_given(&t->p.plant) ? 0.0 : t->p.plant.beta;
-	double k = hav_plant_k_least_t(t->meq1, t->meq3, t->fscale * c1f, t->fscale * c3f, beta, f,
-				       NULL);
+	double k = hav_plant_k_least_t(t->meq1, t->meq3, t->fscale * c1f, t->fscale * c3f, t->beta,
+				       f, NULL);
 	return fin(k) ? clampd(sqrt(k / (t->meq3 * w * w)), 0.6, 1.1) : 1.0;
 }
 
