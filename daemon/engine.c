@@ -362,7 +362,7 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 			sl->spec_r = sl->spec_w - HAV_SPEC_RING;
 	}
 	/* At most 15 spans per call, so that none completes without a result slot (a read of
-	 * 1024 frames holds up to 102 spans of 0.01 s at 1 kHz). */
+	 * HAV_ENGINE_CHUNK = 1024 frames holds up to 102 spans of 0.01 s at 1 kHz). */
 	const hav_pipeline_config *pc = hav_pipeline_config_get(sl->pl);
 	size_t span = (size_t)lround(pc->span_s * pc->fs_hz);
 	size_t step = 15 * (span ? span : 1);
@@ -411,7 +411,7 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		}
 		while (sl->sim.n < due) {
 			uint64_t left = due - sl->sim.n;
-			size_t n = left < 1024 ? (size_t)left : 1024;
+			size_t n = left < HAV_ENGINE_CHUNK ? (size_t)left : HAV_ENGINE_CHUNK;
 			if (sl->twin) {
 				hav_twin_source_execute(sl->twin, e->buf, e->fop, n);
 				sl->sim.n += n;
@@ -425,7 +425,7 @@ static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 	}
 	for (int it = 0; it < 64; it++) {
 		uint64_t bad0 = sl->s.nonfinite, r0 = sl->s.ridx, bp0 = sl->s.bad_pressure;
-		ssize_t n = hav_ingest_read_p(&sl->s, e->buf, e->pbuf, 1024, now);
+		ssize_t n = hav_ingest_read_p(&sl->s, e->buf, e->pbuf, HAV_ENGINE_CHUNK, now);
 		/* a rejected pressure is a bad sample like a rejected acceleration */
 		if (sl->s.nonfinite != bad0 || sl->s.bad_pressure != bp0)
 			atomic_fetch_add_explicit(&sl->bad, sl->s.nonfinite - bad0 +

@@ -19,6 +19,7 @@
 
 #define HAV_ENGINE_SLOTS   65        /**< 64 producers + the simulation */
 #define HAV_RESULT_RING    1024u     /**< results in flight, power of two */
+#define HAV_ENGINE_CHUNK   1024u     /**< frames per stream read / twin chunk on the RT thread */
 #define HAV_LATE_BUCKETS   2000      /**< lateness histogram: 5-us buckets up to 10 ms */
 #define HAV_LATE_BUCKET_NS 5000
 #define HAV_RESULT_BANDS   48        /**< most spectrum bands carried per result */
@@ -160,9 +161,9 @@ typedef struct hav_engine {
 	int rt_fifo;              /**< 1 when the thread got SCHED_FIFO */
 	int locked;               /**< 1 when mlockall succeeded */
 	/* RT thread private buffers */
-	float buf[1024 * 6];
-	float pbuf[1024];         /**< a stream read's measured pressures, Pa (NaN: none) */
-	double fop[1024];
+	float buf[HAV_ENGINE_CHUNK * 6];
+	float pbuf[HAV_ENGINE_CHUNK]; /**< a stream read's measured pressures, Pa (NaN: none) */
+	double fop[HAV_ENGINE_CHUNK];
 	hav_pipeline_block blocks[HAV_ENGINE_BLOCKS];
 } hav_engine;
 
