@@ -349,7 +349,7 @@ Test(tuner, detune)
 
 /* The default target, the least |T(f_op)|: on a true plant the tuner is not told (stiffness
  * +10 %, hand mass +20 %, beta 0.22, and twice the nominal amplitude, so port losses ~1.5 x
- * the nominal model's), the closed loop ends within 0.15 dB of the least |T| any pressure of
+ * the nominal model's), the closed loop ends within 0.1 dB of the least |T| any pressure of
  * the true branch gives (a fine search), more than 1 dB below the undamped tuning (true
  * f_I on f_op), and it has measured the larger port damping. */
 Test(tuner, least_t_detune)
@@ -389,7 +389,7 @@ Test(tuner, least_t_detune)
 		double undamped = cabs(truth_t(&tr, f));
 		tr.p_eff = p_got;
 		double pen = 20.0 * log10(got / best), gain = 20.0 * log10(undamped / got);
-		cr_assert(pen < 0.15, "f %g: %.3f dB above the least |T|", f, pen);
+		cr_assert(pen < 0.1, "f %g: %.3f dB above the least |T|", f, pen);
 		cr_assert(gain > 1.0, "f %g: only %.2f dB below the undamped tuning", f, gain);
 		cr_assert(sp.target_f_i_hz < 0.95 * f, "f %g: target f_I %g", f, sp.target_f_i_hz);
 	}

@@ -28,6 +28,15 @@ s="d['scenarios']['step']['adaptive']"
 check_json "step: < 3 dB within 0.25 s, < 1 dB within 0.5 s" "$s['settle_3db_s'] < 0.25 and $s['settle_1db_s'] < 0.5"
 check_json "step: a_hw below passive" "$s['ahw'] < d['scenarios']['step']['passive']['ahw']"
 
+# start-up: off is the rigid handle exactly (|T| 0 dB, Wh handle = Wh body); the floors are
+# floors (no tuner of the actuator's states below them) and above the rigid handle's
+"$SIM" score --json --scenarios startup --fs 5000 >"$tmp/su.json" || fail "score startup"
+cp "$tmp/su.json" "$tmp/out.json"
+u="d['scenarios']['startup']"
+check_json "startup: off is the rigid handle" "$u['off']['t_pass_max_db'] == 0 and abs($u['off']['pass_ahw_ratio'] - 1) < 1e-9"
+check_json "startup: no tuner below the |T| floor, which is above 0 dB" "all($u[t]['t_pass_max_db'] >= $u[t]['t_pass_floor_db'] - 1e-9 and $u[t]['t_pass_floor_db'] > 0.3 for t in ('passive','adaptive','oracle'))"
+check_json "startup: no tuner below the Wh floor, which is above 1" "1.0 < $u['oracle']['pass_ahw_floor'] and all($u[t]['pass_ahw_ratio'] >= $u['oracle']['pass_ahw_floor'] - 1e-9 for t in ('passive','adaptive','oracle'))"
+
 # run with the adaptive and the oracle tuners: recording, track, score figures
 "$SIM" run --scenario step --duration 12 --fs 5000 --perturb 0.2 --tuner adaptive \
 	--out "$tmp/a.wav" --json >"$tmp/out.json" || fail "run --tuner adaptive"
