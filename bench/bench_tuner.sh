@@ -56,7 +56,8 @@ O = lambda s, k: S[s]["oracle"][k]
 targets = []
 skipped = []  # a_hw < passive not required: the oracle itself is within 2 % of passive
 def need(name, value, ok, req, floor=None):
-    """floor: the measured best any tuner can do (None: not known); above req = infeasible"""
+    """floor: (the measured best any tuner can do, the target's limit, what the floor is);
+    a floor above the limit makes a missed target infeasible"""
     targets.append((name, value, req, bool(ok), floor))
 need("steady (+-7 % k drift): mean above oracle", A("steady", "penalty_db_mean"),
      A("steady", "penalty_db_mean") <= 0.3, "<= 0.3 dB")
@@ -81,10 +82,16 @@ for s in ("steady", "step", "wander-slow", "wander-fast", "startup"):
 if "startup" in S:
     v, fl = A("startup", "pass_ahw_ratio"), O("startup", "pass_ahw_floor")
     need("startup: Wh handle/body while passing f_MT", v, v is not None and v <= 1.0,
-         "<= 1 (rigid handle; oracle %.3f)" % O("startup", "pass_ahw_ratio"), fl)
+         "<= 1 (rigid handle; oracle %.3f)" % O("startup", "pass_ahw_ratio"),
+         None if fl is None else
+         (fl, 1.0, "the best pressure of every 10-ms block (transients ignored) gets %.3f"
+          % fl))
     v, fl = A("startup", "t_pass_max_db"), A("startup", "t_pass_floor_db")
     need("startup: max |T(f_op)| while passing f_MT", v, v is not None and v <= 0.0,
-         "<= 0 dB (oracle %.2f dB)" % O("startup", "t_pass_max_db"), fl)
+         "<= 0 dB (oracle %.2f dB)" % O("startup", "t_pass_max_db"),
+         None if fl is None or v is None else
+         (fl, 0.0, "the least |T| any pressure gives is %.3f dB (%.2f dB above it)"
+          % (fl, v - fl)))
     v = A("startup", "pass_ahw_ratio") / O("startup", "pass_ahw_ratio")
     need("startup: ... Wh ratio / the oracle's", v, v <= 1.1, "<= 1.1 (where infeasible)")
     v = A("startup", "t_pass_max_db") - O("startup", "t_pass_max_db")
@@ -100,13 +107,8 @@ for name, v, req, ok, fl in targets:
     vs = "%10.3f" % v if isinstance(v, float) else "%10s" % v
     if ok:
         st = "ok"
-    elif fl is not None and req.startswith("<= 0 dB") and fl > 0.0:
-        st = "INFEASIBLE: the least |T| any pressure gives is %.3f dB (%.2f dB above it)" % (
-            fl, v - fl)
-        infeasible += 1
-    elif fl is not None and req.startswith("<= 1 (") and fl > 1.0:
-        st = ("INFEASIBLE: the best pressure of every 10-ms block (transients ignored) gets "
-              "%.3f" % fl)
+    elif fl is not None and fl[0] > fl[1]:
+        st = "INFEASIBLE: " + fl[2]
         infeasible += 1
     else:
         st = "MISSED"
