@@ -803,7 +803,6 @@ struct oracle {
 	const struct truth *tr;
 	const hav_twin *twin;
 	int on;
-	double p_prev, t_prev;
 };
 
 /* The oracle knows the true plant, the drift and f_op: it commands the pressure with the true
@@ -817,20 +816,11 @@ static double tuner_oracle(void *ctx, const hav_twin_out *prev, size_t nprev, do
 	(void)fs_hz;
 	struct oracle *o = ctx;
 	const hav_actuator_params *a = &o->tr->tp.actuator;
-	int was = o->on;
 	hav_twin_state st;
 	hav_twin_state_get(o->twin, &st);
 	double p = oracle_decide(o->tr, f_true_hz, drift_at(o->tr, t_s), st.v2_amp, &o->on,
 				   NULL);
-	if (!o->on) {
-		o->p_prev = NAN;
-		return p;
-	}
-	double cmd = p;
-	(void)was;
-	o->p_prev = p;
-	o->t_prev = t_s;
-	return fmin(fmax(cmd, a->p_min), a->knee);
+	return o->on ? fmin(fmax(p, a->p_min), a->knee) : p;
 }
 
 /* The adaptive tuner in closed loop: the real tracker and transmissibility estimator fed from
@@ -999,7 +989,7 @@ static int simulate(const hav_scenario *s, const struct truth *tr, enum tuner tu
 	struct adaptive ad;
 	int have_ad = 0, rc = -1;
 	FILE *trace = NULL;
-	struct oracle orc = { tr, twin, 0, NAN, 0.0 };
+	struct oracle orc = { tr, twin, 0 };
 	run_tuner tun = { &p_fixed, tuner_hold };
 	if (!drill || !twin || !wh || !whb || !acc || !finst || !fsm || !hw || !bw || !o)
 		goto done;
