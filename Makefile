@@ -46,6 +46,8 @@ LIBCLI   := $(BUILD)/libhavcli.a
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
 .PHONY: all deps run check unit integ bench install uninstall asan clean demo
+# Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
+.SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES)
 
 deps:
@@ -99,7 +101,7 @@ bench: deps
 
 asan:
 	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \
-	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined" \
+	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined" \
 		LDFLAGS="-fsanitize=address,undefined" check
 
 install: $(PROGS)

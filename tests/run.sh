@@ -16,7 +16,9 @@ if [ "${1:-}" != "--integ" ]; then
 	for t in "$BUILD"/tests/test_*; do
 		[ -x "$t" ] || continue
 		name=$(basename "$t")
-		"$t" --jobs 2 >"$log/$name.log" 2>&1; rc=$?
+		# One time limit per binary, not Criterion's per-test .timeout: boxfort leaks the
+		# timeout request of a test that ends before it (LeakSanitizer in `make asan`).
+		timeout 600 "$t" --jobs 2 >"$log/$name.log" 2>&1; rc=$?
 		syn=$(grep -a 'Synthesis' "$log/$name.log" | tail -n 1)
 		np=$(sed -n 's/.*Passing: \([0-9]*\).*/\1/p' <<<"$syn"); np=${np:-0}
 		nf=$(sed -n 's/.*Failing: \([0-9]*\).*Crashing: \([0-9]*\).*/\1 \2/p' <<<"$syn")

@@ -147,7 +147,7 @@ Test(drill, deterministic_and_block_size_invariant)
 
 /* Thesis §2.3 levels: ~50 m/s² at the ~33 Hz fundamental on the working axis (z), a second
  * harmonic, and much more energy at high frequency than at the fundamental (unweighted). */
-Test(drill, thesis_levels, .timeout = 30)
+Test(drill, thesis_levels)
 {
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, FS, 3);
@@ -195,7 +195,7 @@ Test(drill, thesis_levels, .timeout = 30)
 
 /* Period jitter and the truths: f_inst varies cycle to cycle with the configured r.m.s.;
  * the long-run impact rate is the profile; f_smooth is the centred triangular average. */
-Test(drill, jitter_and_frequency_truths, .timeout = 30)
+Test(drill, jitter_and_frequency_truths)
 {
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, FS, 5);
@@ -233,7 +233,7 @@ Test(drill, jitter_and_frequency_truths, .timeout = 30)
 }
 
 /* The timeline: idle (noise only), ramp, collaring, steps, wander, stop. */
-Test(drill, timeline, .timeout = 30)
+Test(drill, timeline)
 {
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, FS, 9);

@@ -278,7 +278,7 @@ static void *churn_main(void *arg)
 	return NULL;
 }
 
-Test(engine, peek_is_never_torn_by_a_concurrent_reuse, .timeout = 30)
+Test(engine, peek_is_never_torn_by_a_concurrent_reuse)
 {
 	static hav_slot sl;
 	struct churn c = {.sl = &sl};

@@ -155,7 +155,7 @@ Test(spectrum, band_table)
 /* Issue 3: band energies sum to the time-domain r.m.s. within 1 % for broadband noise.
  * Noise: white Gaussian through 4th-order Butterworth 20 Hz high-pass and 600 Hz low-pass
  * (energy outside 5.6-1413 Hz below 0.05 %), 60 s, three channels at different levels. */
-Test(spectrum, broadband_noise_band_sum, .timeout = 30)
+Test(spectrum, broadband_noise_band_sum)
 {
 	size_t n = (size_t)(60.0 * FS);
 	float *x = malloc(3 * n * sizeof *x);
@@ -222,7 +222,7 @@ Test(spectrum, psd_level_of_white_noise)
 
 /* Issue 3: a tone at a band centre lands >= 99 % in its band, and the Wh-weighted band equals
  * the unweighted one times |Wh(fm)| (analog ISO 8041-1 definition) within 0.2 dB. */
-Test(spectrum, tone_at_band_centre, .timeout = 30)
+Test(spectrum, tone_at_band_centre)
 {
 	hav_spectrum *s = make(1, 0);
 	size_t nb = hav_spectrum_band_count(s), n = (size_t)(8.0 * FS);

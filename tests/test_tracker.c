@@ -156,7 +156,7 @@ Test(tracker, bad_arguments)
 }
 
 /* Issue 3: RMS <= 0.05 Hz against the smoothed truth with 2 % jitter, 20 dB SNR, 256 ms. */
-Test(tracker, accuracy_with_jitter, .timeout = 60)
+Test(tracker, accuracy_with_jitter)
 {
 	const double f0s[] = {25.0, 33.0, 41.0, 47.0, 53.0, 60.0};
 	for (size_t i = 0; i < sizeof f0s / sizeof f0s[0]; i++) {
@@ -178,7 +178,7 @@ Test(tracker, accuracy_with_jitter, .timeout = 60)
 }
 
 /* Issue 3: <= 0.02 Hz without jitter. */
-Test(tracker, accuracy_without_jitter, .timeout = 60)
+Test(tracker, accuracy_without_jitter)
 {
 	const double f0s[] = {25.0, 29.5, 37.0, 44.0, 52.5, 60.0};
 	for (size_t i = 0; i < sizeof f0s / sizeof f0s[0]; i++) {
@@ -226,8 +226,8 @@ static void octave_case(int missing)
 	cr_assert_geq(valid, windows * 99 / 100, "%zu of %zu windows valid", valid, windows);
 }
 
-Test(tracker, no_octave_error_strong_second_harmonic, .timeout = 60) { octave_case(0); }
-Test(tracker, no_octave_error_missing_fundamental, .timeout = 60) { octave_case(1); }
+Test(tracker, no_octave_error_strong_second_harmonic) { octave_case(0); }
+Test(tracker, no_octave_error_missing_fundamental) { octave_case(1); }
 
 /* Issue 3: >= 20 updates per second. */
 Test(tracker, update_rate)
@@ -250,7 +250,7 @@ Test(tracker, update_rate)
 }
 
 /* Issue 3: after a 10 % step, within +-0.2 Hz in <= 0.3 s (report time, what a tuner sees). */
-Test(tracker, step_settles, .timeout = 30)
+Test(tracker, step_settles)
 {
 	const double f0s[] = {25.0, 33.0, 50.0};
 	for (size_t i = 0; i < 3; i++) {
@@ -288,7 +288,7 @@ Test(tracker, step_settles, .timeout = 30)
 }
 
 /* Issue 3: follows a start-up ramp 0 -> f0 in 3 s and reports invalid while stopped. */
-Test(tracker, ramp_and_stopped, .timeout = 30)
+Test(tracker, ramp_and_stopped)
 {
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, FS, 500);
@@ -358,7 +358,7 @@ static double gauss(uint64_t *s)
 }
 
 /* Honest validity: broadband noise (white, and red: integrated white) gives no estimate. */
-Test(tracker, broadband_noise_is_invalid, .timeout = 30)
+Test(tracker, broadband_noise_is_invalid)
 {
 	size_t n = (size_t)(20.0 * FS);
 	float *x = malloc(n * sizeof *x);
@@ -379,7 +379,7 @@ Test(tracker, broadband_noise_is_invalid, .timeout = 30)
 }
 
 /* Honest validity: a drill buried 20 dB under the noise gives no estimate. */
-Test(tracker, low_snr_is_invalid, .timeout = 30)
+Test(tracker, low_snr_is_invalid)
 {
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, FS, 600);
@@ -487,7 +487,7 @@ Test(tracker, sub_bin_interpolation_is_unbiased)
 /* A working day in 20 s: idle, start-up ramp, collaring at 0.7 f_op, +-10 % wander, a piezo
  * DC-shift artefact (200 m/s² decaying over 0.3 s): no octave error, the accuracy target kept
  * while running above the search floor. */
-Test(tracker, realistic_profile_with_dc_shift, .timeout = 30)
+Test(tracker, realistic_profile_with_dc_shift)
 {
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, FS, 77);

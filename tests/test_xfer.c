@@ -230,7 +230,7 @@ Test(xfer, bad_arguments)
 /* Issue 3: |H| within 2 % and phase within 2 degrees of the true T(f_op) when gamma^2 >= 0.9,
  * percussive excitation (impacts, harmonics, ringing, noise), no cycle jitter so T(f_op) is
  * defined; f_op 25..47 Hz on the absorber (through its notch) and on an SDOF. */
-Test(xfer, accuracy_on_known_systems, .timeout = 30)
+Test(xfer, accuracy_on_known_systems)
 {
 	const double f0s[] = {25.0, 30.0, 33.0, 36.0, 47.0};
 	const sys systems[2] = {absorber(), sdof()};
@@ -275,7 +275,7 @@ Test(xfer, accuracy_on_known_systems, .timeout = 30)
  * on the jitter-free test above; here the r.m.s. must meet it both ways and the worst point
  * against the frequency present must stay within 3 % / 2 degrees (measured: 2.0 %, 0.45 deg;
  * against the profile: worst 4.4 %, the drill's own frequency scatter). */
-Test(xfer, accuracy_with_jitter, .timeout = 30)
+Test(xfer, accuracy_with_jitter)
 {
 	sys s = sdof();
 	hav_drill_profile p;
@@ -324,7 +324,7 @@ Test(xfer, accuracy_with_jitter, .timeout = 30)
 }
 
 /* Issue 3: settled within 0.5 s after a step of f_op, with the tracker in the loop. */
-Test(xfer, settles_after_step_with_tracker, .timeout = 30)
+Test(xfer, settles_after_step_with_tracker)
 {
 	const sys systems[2] = {absorber(), sdof()};
 	for (int si = 0; si < 2; si++) {
@@ -376,7 +376,7 @@ Test(xfer, settles_after_step_with_tracker, .timeout = 30)
 /* A moving f_op (+-10 % wander, 10 s period, up to 2 Hz/s) is followed without bias: the mean
  * errors stay near zero and the r.m.s. within the issue's 2 % / 2 degrees, scored against T at
  * the frequency of hav_xfer_delay_s() earlier (the time the estimate refers to). */
-Test(xfer, follows_moving_f_op_without_bias, .timeout = 30)
+Test(xfer, follows_moving_f_op_without_bias)
 {
 	sys s = sdof();
 	hav_drill_profile p;
