@@ -1,81 +1,172 @@
 # SPDX-License-Identifier: MIT
 # havtune: the only build entry. `make`, `make run`, `make check`, `make bench`, `make install`.
 #
-# Layout: dsp/*.c -> build/libhavdsp.a (pure computation); clients/common/*.c -> build/libhavcli.a
-# (file I/O shared by the tools); clients/<prog>.c -> build/bin/<prog>; tests/test_<mod>.c ->
-# build/tests/test_<mod> (Criterion), with tests/support/*.c linked into each.
+# Layers, each with only the include paths it needs (the graph runs one way):
+#   dsp/*.c      -> build/libhavdsp.a     pure computation                      -Idsp
+#   lib/*.c, idl -> build/lib/libhavtune  the public contract (include/havtune)  -Iinclude
+#   common/*.c   -> build/libhavcommon.a  file I/O and CLI code of the programs  + -Idsp -Icommon
+#   daemon/*.c   -> build/libhavd.a + build/bin/havd                            + -Idaemon
+#   clients/*.c  -> build/bin/<prog>
+#   tests/test_<mod>.c -> build/tests/test_<mod> (Criterion; tests/support linked in)
+# libhavtune is a shared library (SONAME libhavtune.so.$(SOVERSION), only its public API
+# exported) for third parties, and a static archive for the project's own programs.
 
+VERSION      := 0.1.0
+SOVERSION    := 0
 PREFIX       ?= /usr/local
 DESTDIR      ?=
 BUILD        ?= build
 OPTIMIZATION ?= -O2
 CC           ?= cc
 PYTHON       ?= /usr/bin/python3
+BINDIR       ?= $(PREFIX)/bin
+LIBDIR       ?= $(PREFIX)/lib
+INCLUDEDIR   ?= $(PREFIX)/include
 DATADIR      ?= $(PREFIX)/share/havtune
+MANDIR       ?= $(PREFIX)/share/man
+UNITDIR      ?= $(PREFIX)/lib/systemd/system
+SYSUSERSDIR  ?= $(PREFIX)/lib/sysusers.d
+SYSCONFDIR   ?= /etc
 
 WARN   = -std=c11 -Wall -Wextra -Wconversion -Wshadow -Wstrict-prototypes -Wmissing-prototypes
 ifneq ($(CI),)
 WARN  += -Werror
 endif
-PKGS      = fftw3 sndfile inih cairo
+PKGS        = fftw3 sndfile inih cairo
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
-CPPFLAGS += -D_GNU_SOURCE -Idsp -Iclients/common -Itests/support -I$(BUILD)/gen \
-	    -DHAV_DATADIR=\"$(DATADIR)\"
-CFLAGS   ?= $(OPTIMIZATION) -g
-CFLAGS   += $(WARN) $(PKG_CFLAGS) -MMD -MP -pthread
-LDLIBS   += $(PKG_LIBS) -lm -pthread
+DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS 2>/dev/null)
+DDS_LIBS   := $(shell pkg-config --libs CycloneDDS 2>/dev/null || echo -lddsc)
+SD_LIBS    := $(shell pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd)
+CURSES_LIBS:= $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
+CPPFLAGS   += -D_GNU_SOURCE
+CFLAGS     ?= $(OPTIMIZATION) -g
+CFLAGS     += $(WARN) -MMD -MP -pthread
+LDLIBS     += -lm -pthread
 
-DSP_SRC  := $(wildcard dsp/*.c)
-CLI_SRC  := $(wildcard clients/common/*.c)
-PROG_SRC := $(wildcard clients/*.c)
-TEST_SRC := $(wildcard tests/test_*.c)
-BENCH_SRC:= $(wildcard bench/*.c)
-SUP_SRC  := $(wildcard tests/support/*.c)
+INC_DSP    := -Idsp
+INC_LIB    := -Iinclude -I$(BUILD)/gen $(DDS_CFLAGS)
+INC_COMMON := -Idsp -Icommon -Iinclude -I$(BUILD)/gen $(PKG_CFLAGS) $(DDS_CFLAGS) \
+	      -DHAV_DATADIR=\"$(DATADIR)\"
+INC_DAEMON := $(INC_COMMON) -Idaemon
+INC_TESTS  := $(INC_DAEMON) -Itests
 
-DSP_OBJ  := $(DSP_SRC:%.c=$(BUILD)/obj/%.o)
-CLI_OBJ  := $(CLI_SRC:%.c=$(BUILD)/obj/%.o)
-SUP_OBJ  := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
-PROGS    := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%)
-TESTS    := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
-BENCHES  := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
-LIBDSP   := $(BUILD)/libhavdsp.a
-LIBCLI   := $(BUILD)/libhavcli.a
+DSP_SRC    := $(wildcard dsp/*.c)
+LIB_SRC    := $(wildcard lib/*.c)
+COMMON_SRC := $(wildcard common/*.c)
+DAEMON_SRC := $(filter-out daemon/havd.c,$(wildcard daemon/*.c))
+PROG_SRC   := $(wildcard clients/*.c)
+TEST_SRC   := $(wildcard tests/test_*.c)
+BENCH_SRC  := $(wildcard bench/*.c)
+SUP_SRC    := $(wildcard tests/support/*.c)
+IDL_SRC    := idl/havtune.idl
+GEN_C      := $(BUILD)/gen/havtune/havtune.c
+GEN_H      := $(BUILD)/gen/havtune/havtune.h
+
+DSP_OBJ    := $(DSP_SRC:%.c=$(BUILD)/obj/%.o)
+LIB_OBJ    := $(LIB_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/havtune/havtune.o
+COMMON_OBJ := $(COMMON_SRC:%.c=$(BUILD)/obj/%.o)
+DAEMON_OBJ := $(DAEMON_SRC:%.c=$(BUILD)/obj/%.o)
+SUP_OBJ    := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
+PROGS      := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%) $(BUILD)/bin/havd
+TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed
+BENCHES    := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+LIBDSP     := $(BUILD)/libhavdsp.a
+LIBCOMMON  := $(BUILD)/libhavcommon.a
+LIBHAVD    := $(BUILD)/libhavd.a
+LIBHAVTUNE_A  := $(BUILD)/lib/libhavtune.a
+LIBHAVTUNE_SO := $(BUILD)/lib/libhavtune.so.$(VERSION)
+PCFILE     := $(BUILD)/lib/havtune.pc
 
 # Tests count the allocations made by our own objects (tests/support/alloc_count.c).
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
-.PHONY: all deps run check unit integ bench install uninstall asan clean demo
+.PHONY: all deps run check unit bench install uninstall asan clean demo lib
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
-all: $(PROGS) $(TESTS) $(BENCHES)
+all: $(PROGS) $(TESTS) $(BENCHES) lib
+lib: $(LIBHAVTUNE_SO) $(LIBHAVTUNE_A) $(PCFILE)
 
 deps:
 	@scripts/deps.sh
 
-$(BUILD)/obj/%.o: %.c
+# --- objects, one rule per layer ---
+$(BUILD)/obj/dsp/%.o: dsp/%.c
 	@mkdir -p $(@D)
-	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+	$(CC) $(CPPFLAGS) $(INC_DSP) $(PKG_CFLAGS) $(CFLAGS) -c $< -o $@
+# The contract library: position independent, everything hidden but HAV_API.
+$(BUILD)/obj/lib/%.o: lib/%.c | $(GEN_H)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(INC_LIB) $(CFLAGS) -fPIC -fvisibility=hidden -c $< -o $@
+$(BUILD)/obj/gen/%.o: $(BUILD)/gen/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(INC_LIB) $(CFLAGS) -fPIC -c $< -o $@
+$(BUILD)/obj/common/%.o: common/%.c | $(GEN_H)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(INC_COMMON) $(CFLAGS) -c $< -o $@
+$(BUILD)/obj/daemon/%.o: daemon/%.c | $(GEN_H)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(INC_DAEMON) $(CFLAGS) -c $< -o $@
+$(BUILD)/obj/clients/%.o: clients/%.c | $(GEN_H)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(INC_COMMON) $(CFLAGS) -c $< -o $@
+$(BUILD)/obj/tests/%.o: tests/%.c | $(GEN_H)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(INC_TESTS) $(CFLAGS) -c $< -o $@
+$(BUILD)/obj/bench/%.o: bench/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(INC_COMMON) $(CFLAGS) -c $< -o $@
 
+# idlc output (never committed): the DDS types of the contract, built into libhavtune.
+# The IDL states each type's extensibility itself, so idlc gets no -x default.
+$(GEN_C) $(GEN_H) &: $(IDL_SRC)
+	@mkdir -p $(BUILD)/gen/havtune
+	idlc -o $(BUILD)/gen/havtune $<
+
+# --- archives and the shared library ---
 $(LIBDSP): $(DSP_OBJ)
+$(LIBCOMMON): $(COMMON_OBJ)
+$(LIBHAVD): $(DAEMON_OBJ)
+$(LIBHAVTUNE_A): $(LIB_OBJ)
+$(LIBDSP) $(LIBCOMMON) $(LIBHAVD) $(LIBHAVTUNE_A):
 	@mkdir -p $(@D)
+	rm -f $@
 	$(AR) rcs $@ $^
-$(LIBCLI): $(CLI_OBJ)
+$(LIBHAVTUNE_SO): $(LIB_OBJ) lib/libhavtune.map
 	@mkdir -p $(@D)
-	$(AR) rcs $@ $^
-
-$(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(LIBCLI) $(LIBDSP)
+	$(CC) -shared -Wl,-soname,libhavtune.so.$(SOVERSION) -Wl,--version-script=lib/libhavtune.map \
+		-Wl,--no-undefined $(LDFLAGS) $(LIB_OBJ) $(DDS_LIBS) -o $@
+	ln -sf libhavtune.so.$(VERSION) $(BUILD)/lib/libhavtune.so.$(SOVERSION)
+	ln -sf libhavtune.so.$(SOVERSION) $(BUILD)/lib/libhavtune.so
+# The pkg-config file of the installed library (paths as configured here).
+$(PCFILE): lib/havtune.pc.in Makefile
 	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+	sed -e 's|@PREFIX@|$(PREFIX)|; s|@LIBDIR@|$(LIBDIR)|; s|@INCLUDEDIR@|$(INCLUDEDIR)|' \
+	    -e 's|@DATADIR@|$(DATADIR)|; s|@VERSION@|$(VERSION)|' $< > $@
 
-$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(LIBCLI) $(LIBDSP)
+# --- programs: each links only the layers it uses ---
+PROG_LIBS := $(LIBCOMMON) $(LIBHAVTUNE_A) $(LIBDSP)
+$(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(LDLIBS) -lcriterion -o $@
-
-$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(LIBCLI) $(LIBDSP)
+	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
+$(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
+$(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
+$(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(EXTRA_LIBS) $(LDLIBS) -o $@
+TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
+$(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(TEST_LIBS)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) \
+		-lcriterion -o $@
+$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(PROG_LIBS)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@
 
+# --- the targets of the README ---
 # `make demo`: a recording made by the project's own twin (havsim), replayed offline.
 DEMO := $(BUILD)/demo/drill-demo.wav
 $(DEMO): $(BUILD)/bin/havsim scenarios/demo.ini
@@ -85,8 +176,14 @@ demo: deps
 	@$(MAKE) --no-print-directory all $(DEMO)
 	$(BUILD)/bin/havreplay --range 2000 --exposure-time 2.5h --track $(DEMO)
 
-# `make run`: havd on its simulation with the live view (see run-havd below).
-run: run-havd
+# `make run`: havd on its simulation in the foreground, one line per device per second, on
+# the project's loopback-only DDS configuration unless CYCLONEDDS_URI is set; Ctrl-C stops.
+run: deps
+	@$(MAKE) --no-print-directory $(BUILD)/bin/havd $(BUILD)/bin/havctl $(BUILD)/bin/havtop
+	@mkdir -p $(BUILD)/run/state $(BUILD)/run/rt
+	CYCLONEDDS_URI=$${CYCLONEDDS_URI:-file://$(CURDIR)/dds/loopback.xml} \
+	HAV_DDS_TAG=$${HAV_DDS_TAG:-run-$$(hostname)-$$$$} \
+	$(BUILD)/bin/havd --sim --live --state-dir $(BUILD)/run/state --runtime-dir $(BUILD)/run/rt
 
 check: deps
 	@$(MAKE) --no-print-directory all
@@ -104,74 +201,32 @@ asan:
 	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined" \
 		LDFLAGS="-fsanitize=address,undefined" check
 
-install: $(PROGS)
-	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(DATADIR)/scenarios
-	install -m 0755 $(PROGS) $(DESTDIR)$(PREFIX)/bin/
+# --- install: programs, the contract (headers, library, pkg-config, IDL), data, systemd ---
+PUBLIC_H := $(wildcard include/havtune/*.h)
+install: $(PROGS) lib
+	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(DATADIR)/scenarios $(DESTDIR)$(LIBDIR)/pkgconfig \
+		$(DESTDIR)$(INCLUDEDIR)/havtune $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSUSERSDIR)
+	install -m 0755 $(PROGS) $(DESTDIR)$(BINDIR)/
 	install -m 0644 scenarios/*.ini $(DESTDIR)$(DATADIR)/scenarios/
+	install -m 0644 $(PUBLIC_H) $(GEN_H) $(DESTDIR)$(INCLUDEDIR)/havtune/
+	install -m 0644 $(IDL_SRC) $(DESTDIR)$(DATADIR)/
+	install -m 0644 $(LIBHAVTUNE_SO) $(LIBHAVTUNE_A) $(DESTDIR)$(LIBDIR)/
+	ln -sf libhavtune.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so.$(SOVERSION)
+	ln -sf libhavtune.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so
+	install -m 0644 $(PCFILE) $(DESTDIR)$(LIBDIR)/pkgconfig/
+	sed 's|/usr/local/bin/|$(BINDIR)/|g' systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
+	chmod 0644 $(DESTDIR)$(UNITDIR)/havd.service
+	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(SYSUSERSDIR)/havd.conf
+	install -m 0644 systemd/havd.conf $(DESTDIR)$(DATADIR)/havd.conf.example
 
 uninstall:
-	rm -f $(PROGS:$(BUILD)/bin/%=$(DESTDIR)$(PREFIX)/bin/%)
-	rm -rf $(DESTDIR)$(DATADIR)
+	rm -f $(PROGS:$(BUILD)/bin/%=$(DESTDIR)$(BINDIR)/%)
+	rm -rf $(DESTDIR)$(DATADIR) $(DESTDIR)$(INCLUDEDIR)/havtune
+	rm -f $(DESTDIR)$(LIBDIR)/libhavtune.so* $(DESTDIR)$(LIBDIR)/libhavtune.a \
+		$(DESTDIR)$(LIBDIR)/pkgconfig/havtune.pc
+	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 
 clean:
 	rm -rf $(BUILD)
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
-
-# --- havd (daemon/, idl/): idlc output in $(BUILD)/gen; CycloneDDS and libsystemd only here ---
-IDL_SRC    := $(wildcard idl/*.idl)
-GEN_C      := $(IDL_SRC:idl/%.idl=$(BUILD)/gen/%.c)
-GEN_H      := $(GEN_C:.c=.h)
-GEN_OBJ    := $(GEN_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen/%.o)
-HAVD_SRC   := $(filter-out daemon/havd.c,$(wildcard daemon/*.c))
-HAVD_OBJ   := $(HAVD_SRC:%.c=$(BUILD)/obj/%.o)
-LIBHAVD    := $(BUILD)/libhavd.a
-HAVD       := $(BUILD)/bin/havd
-HAVD_TESTS := $(BUILD)/tests/test_shm $(BUILD)/tests/test_journal $(BUILD)/tests/test_config \
-	      $(BUILD)/tests/test_state
-HAVD_TOOLS := $(BUILD)/tests/havfeed
-DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS libsystemd 2>/dev/null)
-DDS_LIBS   := $(shell pkg-config --libs CycloneDDS libsystemd 2>/dev/null)
-HAVD_LIBS   = $(LIBHAVD) $(LIBCLI) $(LIBDSP) $(DDS_LIBS)
-HAVD_USERS := $(HAVD_OBJ) $(BUILD)/obj/daemon/havd.o $(BUILD)/obj/clients/havctl.o \
-	      $(BUILD)/obj/clients/havtop.o \
-	      $(HAVD_TESTS:$(BUILD)/tests/%=$(BUILD)/obj/tests/%.o) $(BUILD)/obj/tests/integ/havfeed.o
-all: $(HAVD) $(HAVD_TOOLS)
-$(HAVD_USERS): CPPFLAGS += -Idaemon $(DDS_CFLAGS)
-$(HAVD_USERS): | $(GEN_H)
-$(BUILD)/gen/%.c $(BUILD)/gen/%.h: idl/%.idl
-	@mkdir -p $(@D)
-	idlc -x final -o $(BUILD)/gen $<
-$(BUILD)/obj/gen/%.o: $(BUILD)/gen/%.c
-	@mkdir -p $(@D)
-	$(CC) $(CPPFLAGS) $(DDS_CFLAGS) $(CFLAGS) -c $< -o $@
-$(LIBHAVD): $(HAVD_OBJ) $(GEN_OBJ)
-	@mkdir -p $(@D)
-	$(AR) rcs $@ $^
-$(HAVD): $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(LIBCLI) $(LIBDSP)
-	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) $^ $(LDLIBS) $(HAVD_LIBS) -o $@
-$(BUILD)/bin/havctl $(BUILD)/bin/havtop $(HAVD_TESTS): $(LIBHAVD)
-$(BUILD)/bin/havctl $(BUILD)/bin/havtop $(HAVD_TESTS): LDLIBS += $(HAVD_LIBS)
-$(BUILD)/bin/havtop: LDLIBS += $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
-$(HAVD_TOOLS): $(BUILD)/obj/tests/integ/havfeed.o $(LIBCLI) $(LIBDSP)
-	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
-# `make run-havd`: havd on its simulation in the foreground, one line per device per second,
-# on the project's loopback-only DDS configuration unless CYCLONEDDS_URI is set; Ctrl-C stops.
-.PHONY: run-havd install-havd
-run-havd: deps
-	@$(MAKE) --no-print-directory $(HAVD) $(BUILD)/bin/havctl
-	@mkdir -p $(BUILD)/run/state $(BUILD)/run/rt
-	CYCLONEDDS_URI=$${CYCLONEDDS_URI:-file://$(CURDIR)/dds/loopback.xml} \
-	HAV_DDS_TAG=$${HAV_DDS_TAG:-run-$$(hostname)-$$$$} \
-	$(HAVD) --sim --live --state-dir $(BUILD)/run/state --runtime-dir $(BUILD)/run/rt
-install: install-havd
-install-havd: $(HAVD)
-	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system \
-		$(DESTDIR)$(PREFIX)/lib/sysusers.d $(DESTDIR)$(PREFIX)/share/havtune
-	install -m 0755 $(HAVD) $(DESTDIR)$(PREFIX)/bin/
-	sed 's|/usr/local/bin/|$(PREFIX)/bin/|g' systemd/havd.service > $(DESTDIR)$(PREFIX)/lib/systemd/system/havd.service
-	chmod 0644 $(DESTDIR)$(PREFIX)/lib/systemd/system/havd.service
-	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(PREFIX)/lib/sysusers.d/havd.conf
-	install -m 0644 systemd/havd.conf $(DESTDIR)$(PREFIX)/share/havtune/havd.conf.example

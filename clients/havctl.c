@@ -11,9 +11,9 @@
 
 #include "cli.h"
 #include "clientcfg.h"
-#include "havtune.h"
+#include "havtune/havtune.h"
 #include "json.h"
-#include "topics.h"
+#include "havtune/topics.h"
 
 static void usage(FILE *f)
 {

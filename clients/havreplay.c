@@ -14,7 +14,7 @@
 #include "cli.h"
 #include "clientcfg.h"
 #include "exposure.h"
-#include "hav_producer.h"
+#include "havtune/producer.h"
 #include "json.h"
 #include "pipeline.h"
 #include "plot.h"

@@ -15,9 +15,9 @@
 
 #include "cli.h"
 #include "clientcfg.h"
-#include "havtune.h"
+#include "havtune/havtune.h"
 #include "plot.h"
-#include "topics.h"
+#include "havtune/topics.h"
 #include "validity.h"
 
 /* ISO 5349-1 / Directive 2002/44/EC daily exposure action and limit values, A(8), m/s^2 */

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include <ini.h>
+#include <havtune/ids.h>
 
 #include "config.h"
 #include "ingest.h"
@@ -27,8 +28,8 @@ void hav_config_default(hav_config *c)
 	c->log_level = HAV_LOG_INFO;
 	c->sim = HAV_SIM_AUTO;
 	c->dds_domain = -1;
-	snprintf(c->topic_prefix, sizeof c->topic_prefix, "havtune_");
-	if ((e = getenv("HAV_TOPIC_PREFIX")) && *e && strlen(e) < sizeof c->topic_prefix)
+	snprintf(c->topic_prefix, sizeof c->topic_prefix, HAV_TOPIC_PREFIX_DEFAULT);
+	if ((e = getenv("HAV_TOPIC_PREFIX")) && *e && hav_topic_prefix_valid(e))
 		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", e);
 	c->rt_priority = 50;
 	c->rt_period_ms = 1.0;
@@ -145,8 +146,8 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
 	int i, rc;
 
 	if (KEY("daemon", "device_id")) {
-		if (!hav_ingest_device_id_ok(value)) {
-			snprintf(err, errlen, "device_id: \"%s\" is not 1..63 chars of [A-Za-z0-9._-]",
+		if (!hav_device_id_valid(value)) {
+			snprintf(err, errlen, "device_id: \"%s\" is not " HAV_DEVICE_ID_RULE,
 				 value);
 			return -EINVAL;
 		}
@@ -187,13 +188,10 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
 		return hav_int(key, value, 0, 232, &c->dds_domain, err, errlen);
 	}
 	if (KEY("dds", "topic_prefix")) {
-		for (const char *p = value; *p; p++)
-			if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') ||
-			      (*p >= '0' && *p <= '9') || *p == '_')) {
-				snprintf(err, errlen, "topic_prefix: \"%s\" may hold only "
-						      "[A-Za-z0-9_]", value);
-				return -EINVAL;
-			}
+		if (!hav_topic_prefix_valid(value)) {
+			snprintf(err, errlen, "topic_prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE, value);
+			return -EINVAL;
+		}
 		return hav_str(key, value, c->topic_prefix, sizeof c->topic_prefix, err, errlen);
 	}
 	if (KEY("rt", "priority"))

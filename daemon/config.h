@@ -5,6 +5,8 @@
 
 #include <stddef.h>
 
+#include <havtune/ids.h>
+
 /** When the daemon's own device runs on its simulation. */
 enum hav_sim_mode { HAV_SIM_AUTO = 0, HAV_SIM_OFF = 1, HAV_SIM_FORCE = 2 };
 
@@ -18,7 +20,7 @@ typedef struct hav_config {
 	int sim;                 /**< enum hav_sim_mode */
 	/* [dds] */
 	int dds_domain;          /**< 0..232, or -1 for CycloneDDS's default */
-	char topic_prefix[32];   /**< prefix of every topic name, e.g. "havtune/" */
+	char topic_prefix[HAV_TOPIC_PREFIX_MAX + 1]; /**< prefix of every topic name (havtune/ids.h) */
 	/* [rt] */
 	int rt_priority;         /**< SCHED_FIFO priority 1..99; 0 = do not ask for it */
 	double rt_period_ms;     /**< RT loop period, ms, 0.2..20 */

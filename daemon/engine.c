@@ -310,7 +310,7 @@ static void hav_tune(hav_slot *sl, const hav_pipeline_block *b, double measured_
 
 /* An occupancy starts (READY -> ACTIVE, by the RT thread): its pipeline is new, and so is
  * the span the measured pressure is collected over. */
-static void hav_slot_begin(hav_slot *sl)
+void hav_engine_slot_begin(hav_slot *sl)
 {
 	sl->p_fill = 0;
 	sl->p_have = 0;
@@ -320,8 +320,8 @@ static void hav_slot_begin(hav_slot *sl)
 /* The last valid measured pressure of each span completed by the next m frames of pres (NaN
  * where none); the pipeline's spans are `span` frames from the start of the occupancy, so
  * p_fill follows its partial span. At most max spans are reported (the rest still count). */
-static size_t hav_span_pressures(hav_slot *sl, const float *pres, size_t m, size_t span,
-				 double *out, size_t max)
+size_t hav_engine_span_pressures(hav_slot *sl, const float *pres, size_t m, size_t span,
+				  double *out, size_t max)
 {
 	size_t ns = 0;
 
@@ -370,9 +370,9 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 
 	for (size_t off = 0; off < n; off += step) {
 		size_t m = n - off < step ? n - off : step;
-		size_t np = pres && sl->tuner ? hav_span_pressures(sl, pres + off, m,
-								    span ? span : 1, span_pa,
-								    HAV_ENGINE_BLOCKS)
+		size_t np = pres && sl->tuner ? hav_engine_span_pressures(sl, pres + off, m,
+									   span ? span : 1, span_pa,
+									   HAV_ENGINE_BLOCKS)
 					      : 0;
 		nb = hav_pipeline_execute(sl->pl, e->buf + HAV_CH_COUNT * off, m, e->blocks,
 					  HAV_ENGINE_BLOCKS);
@@ -388,7 +388,7 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 	return pushed;
 }
 
-static int hav_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
+int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 {
 	int pushed = 0;
 	uint64_t gen = atomic_load_explicit(&sl->gen, memory_order_relaxed);
@@ -548,7 +548,7 @@ static void *hav_rt_main(void *arg)
 				 * spans ending in one millisecond no longer wait for each other) */
 				if (atomic_load_explicit(&sl->state, memory_order_acquire) ==
 					    HAV_SLOT_ACTIVE &&
-				    hav_run_slot(e, sl, pslot[k], now) > 0 &&
+				    hav_engine_run_slot(e, sl, pslot[k], now) > 0 &&
 				    write(e->wake_fd, &v, sizeof v) < 0) {
 				}
 			}
@@ -593,7 +593,7 @@ static void *hav_rt_main(void *arg)
 				if (atomic_compare_exchange_strong_explicit(
 					    &sl->state, &st, HAV_SLOT_ACTIVE, memory_order_acq_rel,
 					    memory_order_acquire)) {
-					hav_slot_begin(sl);
+					hav_engine_slot_begin(sl);
 					st = HAV_SLOT_ACTIVE;
 				}
 			}
@@ -601,7 +601,7 @@ static void *hav_rt_main(void *arg)
 				/* Take what the ring still holds and the partial last span, so that
 				 * the dose published last is the whole stream's. */
 				if (!sl->is_sim && sl->s.fault == HAV_INGEST_OK)
-					pushed += hav_run_slot(e, sl, i, now);
+					pushed += hav_engine_run_slot(e, sl, i, now);
 				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
 					pushed += hav_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
 							   hav_mono_ns(), HAV_RESULT_SPAN);
@@ -614,7 +614,7 @@ static void *hav_rt_main(void *arg)
 				continue;
 			}
 			if (st == HAV_SLOT_ACTIVE)
-				pushed += hav_run_slot(e, sl, i, now);
+				pushed += hav_engine_run_slot(e, sl, i, now);
 		}
 		if (pushed) {
 			uint64_t one = 1;

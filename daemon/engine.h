@@ -241,4 +241,32 @@ void hav_sim_init(hav_sim *s, double fs_hz, double amplitude, double f_op_hz, ui
 /** Generate n frames (HAV_CH_COUNT floats each), m/s^2; pure arithmetic. */
 void hav_sim_generate(hav_sim *s, float *frames, size_t n);
 
+/*
+ * The RT thread's steps, one call at a time: used by the RT thread itself and by
+ * tests/test_engine.c, which plays the RT thread to make every interleaving deterministic.
+ * Nothing else calls them.
+ */
+
+/**
+ * One pass of the RT thread over one slot: state transitions, the due simulation chunks or the
+ * stream's new frames through the pipeline, results pushed to the publisher (RT thread only).
+ * @param idx  the slot's index in e->slot
+ * @param now  the RT clock, CLOCK_MONOTONIC ns
+ * @return results pushed
+ */
+int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now);
+
+/** An occupancy starts (READY -> ACTIVE): the measured-pressure span starts empty. */
+void hav_engine_slot_begin(hav_slot *sl);
+
+/**
+ * The last valid measured pressure of each span completed by the next m frames of pres.
+ * @param pres  m measured pressures, Pa, NaN where a frame has none
+ * @param span  frames per span, >= 1 (spans count from the start of the occupancy)
+ * @param out   receives up to max pressures, Pa, NaN for a span without one
+ * @return spans reported (at most max; the rest still count)
+ */
+size_t hav_engine_span_pressures(hav_slot *sl, const float *pres, size_t m, size_t span,
+				 double *out, size_t max);
+
 #endif

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// havd side of the shared-memory ingest (see ingest.h and clients/common/hav_shm_abi.h).
+// havd side of the shared-memory ingest (see ingest.h and havtune/shm_abi.h).
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -12,23 +12,14 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <havtune/ids.h>
+
+#include "frame.h"
 #include "ingest.h"
 
-int hav_ingest_device_id_ok(const char *id)
-{
-	size_t n;
-
-	for (n = 0; id[n]; n++) {
-		char c = id[n];
-		if (n >= HAV_SHM_DEVICE_MAX - 1)
-			return 0;
-		if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-		      c == '.' || c == '_' || c == '-'))
-			return 0;
-	}
-	return n > 0;
-}
-
+_Static_assert((int)HAV_SHM_SLOTS == (int)HAV_CH_COUNT && (int)HAV_SHM_SLOT_BODY_Z == (int)HAV_CH_BODY_Z &&
+	       HAV_SHM_PRESENT_HANDLE == HAV_MASK_HANDLE && HAV_SHM_PRESENT_BODY == HAV_MASK_BODY,
+	       "the ABI's slots are the pipeline's channels");
 _Static_assert(HAV_SHM_T_AHEAD_MAX_NS == UINT64_C(60000000000), "the fault name says 60 s");
 
 const char *hav_ingest_fault_name(enum hav_ingest_fault f)
@@ -123,8 +114,8 @@ static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_
 		snprintf(err, errlen, "header: present mask 0x%x is not 1..0x3f", h->present);
 		return -EINVAL;
 	}
-	if (!memchr(h->device_id, 0, sizeof h->device_id) || !hav_ingest_device_id_ok(h->device_id)) {
-		snprintf(err, errlen, "header: device_id is not 1..63 chars of [A-Za-z0-9._-]");
+	if (!memchr(h->device_id, 0, sizeof h->device_id) || !hav_device_id_valid(h->device_id)) {
+		snprintf(err, errlen, "header: device_id is not " HAV_DEVICE_ID_RULE);
 		return -EINVAL;
 	}
 	return 0;

@@ -7,7 +7,7 @@
 #include <stdint.h>
 #include <sys/types.h>
 
-#include "hav_shm_abi.h"
+#include "havtune/shm_abi.h"
 
 /** Why a stream was found broken by hav_ingest_read (the main loop logs it). */
 enum hav_ingest_fault {
@@ -136,8 +136,5 @@ void hav_ingest_close(hav_ingest_stream *s);
 
 /** "bad write index", "bad frame sequence", ... */
 const char *hav_ingest_fault_name(enum hav_ingest_fault f);
-
-/** 1 when id is 1..63 chars of [A-Za-z0-9._-]. */
-int hav_ingest_device_id_ok(const char *id);
 
 #endif

@@ -13,7 +13,7 @@
 #include "log.h"
 #include "publish.h"
 #include "state.h"
-#include "topics.h"
+#include "havtune/topics.h"
 #include "tunerstate.h"
 
 #ifndef HAV_VERSION

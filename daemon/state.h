@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: MIT
-// Writer of the latest-state block (clients/common/hav_state_abi.h); publisher thread only.
+// Writer of the latest-state block (havtune/state_abi.h); publisher thread only.
 #ifndef HAV_STATE_H
 #define HAV_STATE_H
 
 #include <stddef.h>
 
-#include "hav_state_abi.h"
+#include "havtune/state_abi.h"
 
 typedef struct hav_state hav_state;
 

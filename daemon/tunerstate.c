@@ -10,6 +10,8 @@
 #include <unistd.h>
 
 #include "ingest.h"
+#include <havtune/ids.h>
+
 #include "crc32.h"
 #include "journal.h"
 #include "tunerstate.h"
@@ -41,7 +43,7 @@ static void hav_say(char *err, size_t errlen, const char *fmt, ...)
 
 int hav_tstate_path(const char *dir, const char *dev, char *out, size_t outlen)
 {
-	if (!dir || !dev || !out || !hav_ingest_device_id_ok(dev))
+	if (!dir || !dev || !out || !hav_device_id_valid(dev))
 		return -EINVAL;
 	int n = snprintf(out, outlen, "%s/tuner-%s.state", dir, dev);
 	return n < 0 || (size_t)n >= outlen ? -ENAMETOOLONG : 0;

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Tests of clients/common/cli and json: strict parsing with messages, and JSON output.
+// Tests of common/cli and json: strict parsing with messages, and JSON output.
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -8,7 +8,7 @@
 
 #include <criterion/criterion.h>
 
-#include "check.h"
+#include "support/check.h"
 #include "cli.h"
 #include "json.h"
 

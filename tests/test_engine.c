@@ -3,21 +3,28 @@
 // handling of a producer's bad timestamps and of its measured absorber pressure,
 // allocation-free RT step.
 //
-// The engine and the ingest are compiled into this test (the Makefile gives daemon/ and its
-// library only to the tests it lists), so that the RT thread's per-slot step (hav_run_slot)
-// can be driven one call at a time and every interleaving below is deterministic: the test
-// plays the main thread (attach, release), the RT thread (state transitions, hav_run_slot)
+// The test links havd's library and drives the RT thread's per-slot step (hav_engine_run_slot,
+// engine.h) one call at a time, so that every interleaving below is deterministic: the test
+// plays the main thread (attach, release), the RT thread (state transitions, the slot step)
 // and the publisher (hav_slot_peek, hav_slot_request_reset, hav_slot_command).
-#include "../daemon/engine.c"
-#include "../daemon/ingest.c"
-
+#include <errno.h>
+#include <math.h>
+#include <poll.h>
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
+#include <string.h>
 #include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
 
 #include <criterion/criterion.h>
 
-#include "hav_producer.h"
+#include "havtune/producer.h"
 
+#include "config.h"
+#include "engine.h"
+#include "ingest.h"
 #include "scenario.h"
 #include "support/alloc_count.h"
 #include "support/check.h"
@@ -25,6 +32,14 @@
 #define FS 1000.0
 #define T0 UINT64_C(1000000000000) /* RT clock at the start of every occupancy, ns */
 #define SEC UINT64_C(1000000000)
+
+static uint64_t hav_mono_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (uint64_t)ts.tv_sec * SEC + (uint64_t)ts.tv_nsec;
+}
 
 /* main: a simulated occupant, as havd.c's hav_manage_sim + hav_slot_prepare make it */
 static void occupy_sim(hav_slot *sl, const char *id, uint64_t gen, int with_tuner)
@@ -69,7 +84,7 @@ static void rt_activate(hav_slot *sl)
 
 	sl->sim.t0_ns = T0;
 	cr_assert(atomic_compare_exchange_strong(&sl->state, &st, HAV_SLOT_ACTIVE));
-	hav_slot_begin(sl);
+	hav_engine_slot_begin(sl);
 }
 
 /* main + RT: ACTIVE -> DETACH -> DETACHED, then main frees the occupant */
@@ -144,22 +159,22 @@ Test(engine, late_reset_for_the_old_occupant_leaves_the_new_one_alone)
 
 	occupy_sim(sl, "dev-A", 1, 0);
 	rt_activate(sl);
-	hav_run_slot(e, sl, 0, T0 + SEC);
+	hav_engine_run_slot(e, sl, 0, T0 + SEC);
 	cr_assert_eq(hav_slot_peek(sl, &va), 1);
 	cr_assert_str_eq(va.device_id, "dev-A");
 	release(sl);
 	occupy_sim(sl, "dev-B", 2, 0);
 	rt_activate(sl);
-	hav_run_slot(e, sl, 0, T0 + 2 * SEC);
+	hav_engine_run_slot(e, sl, 0, T0 + 2 * SEC);
 	cr_assert_eq(dose_frames(sl), 2000u);
 	hav_slot_request_reset(sl, va.gen); /* the publisher's late request for dev-A */
-	hav_run_slot(e, sl, 0, T0 + 2 * SEC + SEC / 2);
+	hav_engine_run_slot(e, sl, 0, T0 + 2 * SEC + SEC / 2);
 	cr_assert_eq(dose_frames(sl), 2500u, "dev-B's dose was reset by a request for dev-A");
 	/* a request for dev-B itself is honoured */
 	cr_assert_eq(hav_slot_peek(sl, &vb), 1);
 	cr_assert_eq(vb.gen, 2u);
 	hav_slot_request_reset(sl, vb.gen);
-	hav_run_slot(e, sl, 0, T0 + 3 * SEC);
+	hav_engine_run_slot(e, sl, 0, T0 + 3 * SEC);
 	cr_assert_eq(dose_frames(sl), 500u, "the reset happens before the next frames");
 	drain(e);
 	release(sl);
@@ -178,7 +193,7 @@ Test(engine, late_command_for_the_old_occupant_leaves_the_new_one_alone)
 
 	occupy_sim(sl, "dev-A", 11, 1);
 	rt_activate(sl);
-	hav_run_slot(e, sl, 0, T0 + SEC / 2);
+	hav_engine_run_slot(e, sl, 0, T0 + SEC / 2);
 	cr_assert_eq(hav_slot_peek(sl, &va), 1);
 	cr_assert_eq(va.has_tuner, 1);
 	drain(e);
@@ -186,7 +201,7 @@ Test(engine, late_command_for_the_old_occupant_leaves_the_new_one_alone)
 	occupy_sim(sl, "dev-B", 12, 1);
 	hav_slot_command(sl, va.gen, HAV_ABS_OFF, 0.0); /* lands while dev-B is READY */
 	rt_activate(sl);
-	hav_run_slot(e, sl, 0, T0 + SEC / 2);
+	hav_engine_run_slot(e, sl, 0, T0 + SEC / 2);
 	while (hav_engine_pop(e, &r)) {
 		cr_assert_eq(r.gen, 12u);
 		cr_assert_str_eq(r.device_id, "dev-B");
@@ -196,7 +211,7 @@ Test(engine, late_command_for_the_old_occupant_leaves_the_new_one_alone)
 	cr_assert_eq(n, 5, "0.5 s = 5 spans");
 	cr_assert_eq(hav_slot_peek(sl, &vb), 1);
 	hav_slot_command(sl, vb.gen, HAV_ABS_MANUAL, 400.0);
-	hav_run_slot(e, sl, 0, T0 + SEC);
+	hav_engine_run_slot(e, sl, 0, T0 + SEC);
 	while (hav_engine_pop(e, &r))
 		cr_assert_eq(r.abs_mode, HAV_ABS_MANUAL, "dev-B's own command");
 	release(sl);
@@ -213,11 +228,11 @@ Test(engine, results_carry_their_occupant_across_reuse)
 
 	occupy_sim(sl, "dev-A", 21, 0);
 	rt_activate(sl);
-	hav_run_slot(e, sl, 5, T0 + SEC);
+	hav_engine_run_slot(e, sl, 5, T0 + SEC);
 	release(sl);
 	occupy_sim(sl, "dev-B", 22, 0);
 	rt_activate(sl);
-	hav_run_slot(e, sl, 5, T0 + SEC);
+	hav_engine_run_slot(e, sl, 5, T0 + SEC);
 	while (hav_engine_pop(e, &r)) {
 		cr_assert_eq(r.slot, 5u);
 		if (r.gen == 21u) {
@@ -599,26 +614,26 @@ Test(engine, span_pressure_is_the_last_valid_one_of_the_span)
 	double out[HAV_ENGINE_BLOCKS];
 
 	cr_assert(sl);
-	hav_slot_begin(sl);
+	hav_engine_slot_begin(sl);
 	for (int k = 0; k < 250; k++)
 		p[k] = NAN;
 	p[10] = 1.0f;
 	p[50] = 2.0f;   /* span 0: frames 0..99, last valid 2 */
 	p[220] = 3.0f;  /* span 2 (frames 200..299) begins here */
-	cr_assert_eq(hav_span_pressures(sl, p, 250, 100, out, HAV_ENGINE_BLOCKS), 2u);
+	cr_assert_eq(hav_engine_span_pressures(sl, p, 250, 100, out, HAV_ENGINE_BLOCKS), 2u);
 	cr_assert_eq(out[0], 2.0);
 	cr_assert(isnan(out[1]), "span 1 had no pressure: %g", out[1]);
 	/* the rest of span 2 comes in the next read: 3 from the previous one stands */
-	cr_assert_eq(hav_span_pressures(sl, p + 100, 50, 100, out, HAV_ENGINE_BLOCKS), 1u);
+	cr_assert_eq(hav_engine_span_pressures(sl, p + 100, 50, 100, out, HAV_ENGINE_BLOCKS), 1u);
 	cr_assert_eq(out[0], 3.0);
 	/* nothing in span 3 (and a wrong max: spans beyond it are still counted) */
-	cr_assert_eq(hav_span_pressures(sl, p + 100, 100, 100, out, 0), 0u);
-	cr_assert_eq(hav_span_pressures(sl, p + 100, 100, 100, out, HAV_ENGINE_BLOCKS), 1u);
+	cr_assert_eq(hav_engine_span_pressures(sl, p + 100, 100, 100, out, 0), 0u);
+	cr_assert_eq(hav_engine_span_pressures(sl, p + 100, 100, 100, out, HAV_ENGINE_BLOCKS), 1u);
 	cr_assert(isnan(out[0]));
 	/* a new occupancy forgets the partial span of the last one */
-	cr_assert_eq(hav_span_pressures(sl, p, 60, 100, out, HAV_ENGINE_BLOCKS), 0u);
-	hav_slot_begin(sl);
-	cr_assert_eq(hav_span_pressures(sl, p + 100, 100, 100, out, HAV_ENGINE_BLOCKS), 1u);
+	cr_assert_eq(hav_engine_span_pressures(sl, p, 60, 100, out, HAV_ENGINE_BLOCKS), 0u);
+	hav_engine_slot_begin(sl);
+	cr_assert_eq(hav_engine_span_pressures(sl, p + 100, 100, 100, out, HAV_ENGINE_BLOCKS), 1u);
 	cr_assert(isnan(out[0]), "the last occupant's pressure leaked: %g", out[0]);
 	free(sl);
 }
@@ -669,7 +684,7 @@ static void run_stream_pressure(float pa, hav_tuner_setpoint *sp, hav_tuner_stat
 				ring_pressure(&r, w + k, pa, HAV_SHM_FRAME_PRESSURE);
 			atomic_store(&r.prod->write_idx, w + 100);
 		}
-		hav_run_slot(e, sl, 3, hav_mono_ns());
+		hav_engine_run_slot(e, sl, 3, hav_mono_ns());
 		drain(e);
 	}
 	cr_assert_eq(hav_test_alloc_count(), a0, "the RT step allocated");
@@ -735,11 +750,11 @@ Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
 	atomic_store(&sl->state, HAV_SLOT_READY);
 	rt_activate(sl);
 	ring_write(&r, 1000, t0 - 2 * SEC, 1000000); /* 1 s of good frames */
-	hav_run_slot(e, sl, 2, hav_mono_ns());
+	hav_engine_run_slot(e, sl, 2, hav_mono_ns());
 	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_ACTIVE);
 	ring_write(&r, 250, t0 - SEC, 1000000);      /* 0.25 s more */
 	ring_write(&r, 100, t0 - 3 * SEC, 1000000);  /* then the clock jumps 2 s back */
-	hav_run_slot(e, sl, 2, hav_mono_ns());
+	hav_engine_run_slot(e, sl, 2, hav_mono_ns());
 	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_FAULTED);
 	cr_assert_eq(sl->s.fault, HAV_INGEST_BAD_TIME);
 	cr_assert_eq(sl->s.fault_at, 1250u);
@@ -780,11 +795,11 @@ Test(engine, rt_step_allocates_nothing)
 	a0 = hav_test_alloc_count();
 	hav_slot_request_reset(sl, v.gen);
 	hav_slot_command(sl, v.gen, -1, 300.0);
-	hav_run_slot(e, sl, 0, T0 + SEC);
+	hav_engine_run_slot(e, sl, 0, T0 + SEC);
 	ring_write(&r, 1000, hav_mono_ns() - SEC, 1000000);
-	hav_run_slot(e, st, 1, hav_mono_ns());
+	hav_engine_run_slot(e, st, 1, hav_mono_ns());
 	ring_write(&r, 10, 1, 0); /* backwards: the fault path too */
-	hav_run_slot(e, st, 1, hav_mono_ns());
+	hav_engine_run_slot(e, st, 1, hav_mono_ns());
 	cr_assert_eq(hav_test_alloc_count(), a0, "the RT step allocated");
 	cr_assert_eq(atomic_load(&st->state), HAV_SLOT_FAULTED);
 	drain(e);

@@ -8,8 +8,8 @@
 
 #include <criterion/criterion.h>
 
-#include "alloc_count.h"
-#include "check.h"
+#include "support/alloc_count.h"
+#include "support/check.h"
 #include "exposure.h"
 
 Test(exposure, sine_rms_per_axis_and_vector_sum)

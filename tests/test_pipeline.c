@@ -7,11 +7,11 @@
 
 #include <criterion/criterion.h>
 
-#include "alloc_count.h"
-#include "check.h"
+#include "support/alloc_count.h"
+#include "support/check.h"
 #include "drill.h"
 #include "pipeline.h"
-#include "signals.h"
+#include "support/signals.h"
 
 /* the drill on the body, 0.3 of it on the handle */
 static float *drill_frames(double fs, size_t n, uint64_t seed)

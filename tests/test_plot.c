@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Tests of clients/common/plot: both pages as PNG and SVG, checked as images; bad arguments.
+// Tests of common/plot: both pages as PNG and SVG, checked as images; bad arguments.
 #include <errno.h>
 #include <math.h>
 #include <stdint.h>

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Tests of clients/common/recording: writer -> reader round trips in CSV, WAV and FLAC, channel
+// Tests of common/recording: writer -> reader round trips in CSV, WAV and FLAC, channel
 // maps and names, and malformed input.
 #include <errno.h>
 #include <math.h>
@@ -10,7 +10,7 @@
 
 #include <criterion/criterion.h>
 
-#include "check.h"
+#include "support/check.h"
 #include "recording.h"
 
 static char dir[64];

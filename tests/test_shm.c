@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Tests of the shared-memory ingest: producer library (clients/common) against havd's consumer.
+// Tests of the shared-memory ingest: producer library (lib/producer.c) against havd's consumer.
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -18,7 +18,8 @@
 
 #include "support/alloc_count.h"
 #include "support/check.h"
-#include "hav_producer.h"
+#include <havtune/ids.h>
+#include <havtune/producer.h>
 #include "ingest.h"
 
 struct server {
@@ -436,7 +437,7 @@ Test(shm, producer_config_bad_arguments)
 	cr_assert_eq(hav_producer_write(NULL, NULL, NULL, 0, 0), -EINVAL);
 	cr_assert_eq(hav_producer_detach(NULL), 0);
 	cr_assert_eq(hav_producer_alive(NULL), 0);
-	cr_assert(!hav_ingest_device_id_ok(""));
-	cr_assert(!hav_ingest_device_id_ok("a/b"));
-	cr_assert(hav_ingest_device_id_ok("drill-7.site_A"));
+	cr_assert(!hav_device_id_valid(""));
+	cr_assert(!hav_device_id_valid("a/b"));
+	cr_assert(hav_device_id_valid("drill-7.site_A"));
 }

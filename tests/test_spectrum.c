@@ -9,8 +9,8 @@
 
 #include <criterion/criterion.h>
 
-#include "alloc_count.h"
-#include "check.h"
+#include "support/alloc_count.h"
+#include "support/check.h"
 #include "spectrum.h"
 #include "wh_filter.h"
 

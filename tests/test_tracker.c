@@ -7,8 +7,8 @@
 
 #include <criterion/criterion.h>
 
-#include "alloc_count.h"
-#include "check.h"
+#include "support/alloc_count.h"
+#include "support/check.h"
 #include "drill.h"
 #include "tracker.h"
 

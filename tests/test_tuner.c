@@ -10,8 +10,8 @@
 #include <criterion/criterion.h>
 
 #include "actuator.h"
-#include "alloc_count.h"
-#include "check.h"
+#include "support/alloc_count.h"
+#include "support/check.h"
 #include "plant.h"
 #include "tuner.h"
 

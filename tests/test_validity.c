@@ -7,9 +7,9 @@
 
 #include <criterion/criterion.h>
 
-#include "alloc_count.h"
-#include "check.h"
-#include "signals.h"
+#include "support/alloc_count.h"
+#include "support/check.h"
+#include "support/signals.h"
 #include "frame.h"
 #include "validity.h"
 

@@ -9,8 +9,8 @@
 
 #include <criterion/criterion.h>
 
-#include "alloc_count.h"
-#include "check.h"
+#include "support/alloc_count.h"
+#include "support/check.h"
 #include "wh_filter.h"
 
 static const double full_rates[] = { 5000, 5120, 6000, 7161.458, 8000, 10000, 12800, 16384,

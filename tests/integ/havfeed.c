@@ -9,7 +9,7 @@
 #include <unistd.h>
 
 #include "cli.h"
-#include "hav_producer.h"
+#include "havtune/producer.h"
 #include "recording.h"
 #include "wh_filter.h"
 

@@ -12,7 +12,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "hav_producer.h"
+#include <havtune/ids.h>
+#include <havtune/producer.h>
 
 struct hav_producer {
 	int sock;
@@ -53,32 +54,15 @@ void hav_producer_config_default(hav_producer_config *c, const char *device_id, 
 	c->device_id = device_id;
 	c->fs_hz = fs_hz;
 	c->present = 0x3fu;
-	for (int i = 0; i < 6; i++)
+	for (int i = 0; i < HAV_SHM_SLOTS; i++)
 		c->channel_map[i] = i;
 	c->timeout_s = 2.0;
 }
 
-static int hav_device_id_ok(const char *id)
-{
-	size_t n = 0;
-
-	if (!id)
-		return 0;
-	for (; id[n]; n++) {
-		char ch = id[n];
-		if (!((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-		      ch == '.' || ch == '_' || ch == '-'))
-			return 0;
-		if (n >= HAV_SHM_DEVICE_MAX - 1)
-			return 0;
-	}
-	return n > 0;
-}
-
 static int hav_producer_check(const hav_producer_config *c, char *err, size_t errlen)
 {
-	if (!hav_device_id_ok(c->device_id)) {
-		snprintf(err, errlen, "device_id: \"%s\" is not 1..63 chars of [A-Za-z0-9._-]",
+	if (!hav_device_id_valid(c->device_id)) {
+		snprintf(err, errlen, "device_id: \"%s\" is not " HAV_DEVICE_ID_RULE,
 			 c->device_id ? c->device_id : "(null)");
 		return -EINVAL;
 	}
@@ -240,7 +224,7 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
 	p->hdr->fs_hz = c->fs_hz;
 	p->hdr->range = c->range;
 	p->hdr->present = c->present;
-	for (int i = 0; i < 6; i++)
+	for (int i = 0; i < HAV_SHM_SLOTS; i++)
 		p->hdr->channel_map[i] = (int8_t)((c->present >> i) & 1u ? c->channel_map[i] : -1);
 	snprintf(p->hdr->device_id, sizeof p->hdr->device_id, "%s", c->device_id);
 	p->hdr->producer_start_ns = hav_now_ns();

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <havtune/ids.h>
 #include <ini.h>
 
 #include "cli.h"
@@ -46,9 +47,9 @@ static int on_key(void *user, const char *section, const char *name, const char 
 			x->bad = 1;
 		}
 	} else if (!strcmp(section, "dds") && !strcmp(name, "topic_prefix")) {
-		if (strlen(value) >= sizeof x->c->topic_prefix) {
-			snprintf(x->err, x->errlen, "%s:%d: topic_prefix: too long (expected < %zu "
-				 "chars)", x->path, lineno, sizeof x->c->topic_prefix);
+		if (!hav_topic_prefix_valid(value)) {
+			snprintf(x->err, x->errlen, "%s:%d: topic_prefix: \"%s\" is not "
+				 HAV_TOPIC_PREFIX_RULE, x->path, lineno, value);
 			x->bad = 1;
 		} else {
 			snprintf(x->c->topic_prefix, sizeof x->c->topic_prefix, "%s", value);
@@ -66,11 +67,11 @@ int hav_client_config_load(hav_client_config *c, char *err, size_t errlen)
 
 	memset(c, 0, sizeof *c);
 	c->dds_domain = -1;
-	snprintf(c->topic_prefix, sizeof c->topic_prefix, "havtune_");
+	snprintf(c->topic_prefix, sizeof c->topic_prefix, HAV_TOPIC_PREFIX_DEFAULT);
 	snprintf(c->runtime_dir, sizeof c->runtime_dir, "/run/havd");
 	if ((e = getenv("HAV_RUNTIME_DIR")) && *e)
 		snprintf(c->runtime_dir, sizeof c->runtime_dir, "%s", e);
-	if ((e = getenv("HAV_TOPIC_PREFIX")) && *e)
+	if ((e = getenv("HAV_TOPIC_PREFIX")) && *e && hav_topic_prefix_valid(e))
 		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", e);
 	if (!(e = getenv("HAV_CONFIG")) || !*e)
 		return 0;

@@ -3,7 +3,8 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "topics.h"
+#include <havtune/ids.h>
+#include <havtune/topics.h>
 
 static const char *const hav_names[HAV_T_COUNT] = {"exposure", "spectrum", "setpoint", "status",
 						    "command"};
@@ -15,7 +16,7 @@ const char *hav_topic_name(enum hav_topic t)
 
 int hav_topic_from_name(const char *name)
 {
-	for (int i = 0; i < HAV_T_COUNT; i++)
+	for (int i = 0; name && i < HAV_T_COUNT; i++)
 		if (!strcmp(name, hav_names[i]))
 			return i;
 	return -1;
@@ -36,7 +37,11 @@ const dds_topic_descriptor_t *hav_topic_desc(enum hav_topic t)
 
 dds_qos_t *hav_topic_qos(enum hav_topic t)
 {
-	dds_qos_t *q = dds_create_qos();
+	dds_qos_t *q;
+
+	if ((unsigned)t >= HAV_T_COUNT)
+		return NULL;
+	q = dds_create_qos();
 
 	switch (t) {
 	case HAV_T_EXPOSURE:
@@ -71,7 +76,7 @@ dds_entity_t hav_topic_create(dds_entity_t pp, enum hav_topic t, const char *pre
 	dds_qos_t *q;
 	dds_entity_t tp;
 
-	if ((unsigned)t >= HAV_T_COUNT)
+	if ((unsigned)t >= HAV_T_COUNT || !hav_topic_prefix_valid(prefix))
 		return DDS_RETCODE_BAD_PARAMETER;
 	snprintf(name, sizeof name, "%s%s", prefix, hav_names[t]);
 	q = hav_topic_qos(t);

@@ -66,6 +66,15 @@
 #define HAV_SHM_PRESSURE_MAX 1.0e7f
 #define HAV_SHM_SOCKET_NAME "producer.sock"
 
+/** Slots of a frame's a[] and bits of the header's present mask (bit i = slot i). */
+enum hav_shm_slot {
+	HAV_SHM_SLOT_X = 0, HAV_SHM_SLOT_Y, HAV_SHM_SLOT_Z,             /**< handle axes */
+	HAV_SHM_SLOT_BODY_X, HAV_SHM_SLOT_BODY_Y, HAV_SHM_SLOT_BODY_Z,  /**< drill body axes */
+	HAV_SHM_SLOTS
+};
+#define HAV_SHM_PRESENT_HANDLE 0x07u /**< the three handle slots */
+#define HAV_SHM_PRESENT_BODY   0x38u /**< the three body slots */
+
 /** Frame flags (set by the producer). */
 enum hav_shm_frame_flag {
 	HAV_SHM_FRAME_GAP   = 1u << 0, /**< frames were lost before this one (acquisition overrun) */
@@ -74,7 +83,7 @@ enum hav_shm_frame_flag {
 	HAV_SHM_FRAME_PRESSURE = 1u << 2, /**< pressure_pa holds a measured pressure */
 };
 
-/** One frame: 48 bytes. Slots are those of frame.h (handle x,y,z, body x,y,z), m/s^2. */
+/** One frame: 48 bytes. */
 typedef struct hav_shm_frame {
 	/** sample time, ns, CLOCK_MONOTONIC of the producer's host (the host havd runs on),
 	 *  non-decreasing within the stream and at most HAV_SHM_T_AHEAD_MAX_NS ahead of havd's
@@ -83,7 +92,7 @@ typedef struct hav_shm_frame {
 	uint64_t t_ns;
 	uint64_t seq;    /**< must equal the frame's free-running index */
 	uint32_t flags;  /**< enum hav_shm_frame_flag */
-	float a[6];      /**< acceleration per slot, m/s^2; absent slots are ignored */
+	float a[HAV_SHM_SLOTS]; /**< acceleration per enum hav_shm_slot, m/s^2; absent ones ignored */
 	/** measured absorber air pressure (the tuner's effective pressure), Pa,
 	 *  HAV_SHM_PRESSURE_MIN..HAV_SHM_PRESSURE_MAX, finite; read only when flags has
 	 *  HAV_SHM_FRAME_PRESSURE (was uint32_t reserved, left 0: no pressure) */
@@ -101,8 +110,8 @@ typedef struct hav_shm_header {
 	uint64_t total_size;     /**< ring_offset + capacity * frame_size, bytes */
 	double fs_hz;            /**< sample rate, Hz, FS_MIN..FS_MAX */
 	double range;            /**< declared sensor full scale, m/s^2, 0 (unknown)..RANGE_MAX */
-	uint32_t present;        /**< mask of present slots (bit = enum hav_channel), 1..0x3f */
-	int8_t channel_map[6];   /**< sensor channel feeding each slot, -1 when absent (information) */
+	uint32_t present;        /**< mask of present slots (bit = enum hav_shm_slot), 1..0x3f */
+	int8_t channel_map[HAV_SHM_SLOTS]; /**< sensor channel per slot, -1 absent (information) */
 	uint8_t reserved0[2];
 	char device_id[HAV_SHM_DEVICE_MAX]; /**< NUL-terminated, [A-Za-z0-9._-], 1..63 chars */
 	uint64_t producer_start_ns; /**< CLOCK_MONOTONIC when the producer created the ring, ns */

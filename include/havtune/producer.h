@@ -8,9 +8,9 @@
  *
  *   hav_producer_config c;
  *   hav_producer_config_default(&c, "drill-7", 10000.0);
- *   c.range = 2000.0; c.present = HAV_MASK_HANDLE | HAV_MASK_BODY;   (optional)
+ *   c.range = 2000.0; c.present = HAV_SHM_PRESENT_HANDLE | HAV_SHM_PRESENT_BODY;   (optional)
  *   hav_producer *p = hav_producer_attach(&c, err, sizeof err);      (NULL: errno, err says why)
- *   for each block of n frames (HAV_CH_COUNT floats each, m/s^2):
+ *   for each block of n frames (HAV_SHM_SLOTS floats each, m/s^2):
  *       r = hav_producer_write(p, frames, NULL, n, 0);   never blocks; r < n: dropped (counted)
  *       r == -EPIPE: havd has gone (restart): hav_producer_detach, then attach again
  *       with an absorber pressure sensor: hav_producer_write_p(p, frames, NULL, pa, n, 0)
@@ -26,7 +26,8 @@
 #include <stdint.h>
 #include <sys/types.h>
 
-#include "hav_shm_abi.h"
+#include <havtune/api.h>
+#include <havtune/shm_abi.h>
 
 /** Settings of a producer; start from hav_producer_config_default. */
 typedef struct hav_producer_config {
@@ -34,8 +35,8 @@ typedef struct hav_producer_config {
 	const char *device_id;   /**< 1..63 chars of [A-Za-z0-9._-]; one producer per device */
 	double fs_hz;            /**< sample rate, Hz, HAV_SHM_FS_MIN..HAV_SHM_FS_MAX */
 	double range;            /**< sensor full scale, m/s^2, 0 (unknown)..HAV_SHM_RANGE_MAX */
-	unsigned present;        /**< mask of slots carried (bit = enum hav_channel), 1..0x3f */
-	int channel_map[6];      /**< sensor channel per slot, -1 absent (information for havd) */
+	unsigned present;        /**< mask of slots carried (bit = enum hav_shm_slot), 1..0x3f */
+	int channel_map[HAV_SHM_SLOTS]; /**< sensor channel per slot, -1 absent (information for havd) */
 	uint32_t capacity;       /**< ring frames, power of two; 0 = about 2 s of frames */
 	double timeout_s;        /**< how long attach waits for havd's answer, s, > 0 */
 } hav_producer_config;
@@ -46,10 +47,11 @@ typedef struct hav_producer_config {
  * @param device_id  device id (kept by pointer until attach)
  * @param fs_hz      sample rate, Hz
  */
-void hav_producer_config_default(hav_producer_config *c, const char *device_id, double fs_hz);
+HAV_API void hav_producer_config_default(hav_producer_config *c, const char *device_id,
+					double fs_hz);
 
 /** The socket path a NULL socket_path means: $HAV_RUNTIME_DIR/producer.sock or the default. */
-const char *hav_producer_default_socket(char *buf, size_t len);
+HAV_API const char *hav_producer_default_socket(char *buf, size_t len);
 
 typedef struct hav_producer hav_producer;
 
@@ -60,11 +62,11 @@ typedef struct hav_producer hav_producer;
  * @return the producer, or NULL with errno: EINVAL (bad settings), ENOENT/ECONNREFUSED (no
  *         havd), EBUSY (the device is already streaming), EACCES (refused), ETIMEDOUT, ENOMEM
  */
-hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_t errlen);
+HAV_API hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_t errlen);
 
 /**
  * Publish n frames; never blocks.
- * @param frames  n frames of HAV_CH_COUNT (6) floats, m/s^2
+ * @param frames  n frames of HAV_SHM_SLOTS (6) floats, m/s^2
  * @param t_ns    n sample times (ns, CLOCK_MONOTONIC), or NULL: the time of the call
  * @param n       frames, any count
  * @param flags   enum hav_shm_frame_flag applied to every frame of the call (without
@@ -72,13 +74,13 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
  * @return frames written (the rest were dropped and counted), -EPIPE when havd has gone,
  *         -EINVAL on a bad argument
  */
-ssize_t hav_producer_write(hav_producer *p, const float *frames, const uint64_t *t_ns, size_t n,
-			   uint32_t flags);
+HAV_API ssize_t hav_producer_write(hav_producer *p, const float *frames, const uint64_t *t_ns,
+				   size_t n, uint32_t flags);
 
 /**
  * Publish n frames with the absorber's measured pressure; never blocks. As hav_producer_write,
  * and frame k carries pressure_pa[k] (HAV_SHM_FRAME_PRESSURE set) unless it is NaN.
- * @param frames       n frames of HAV_CH_COUNT (6) floats, m/s^2
+ * @param frames       n frames of HAV_SHM_SLOTS (6) floats, m/s^2
  * @param t_ns         n sample times (ns, CLOCK_MONOTONIC), or NULL: the time of the call
  * @param pressure_pa  n measured absorber pressures, Pa, HAV_SHM_PRESSURE_MIN..
  *                     HAV_SHM_PRESSURE_MAX (havd ignores and counts others), NaN: none for
@@ -89,32 +91,32 @@ ssize_t hav_producer_write(hav_producer *p, const float *frames, const uint64_t 
  * @return frames written (the rest were dropped and counted), -EPIPE when havd has gone,
  *         -EINVAL on a bad argument
  */
-ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_t *t_ns,
-			     const float *pressure_pa, size_t n, uint32_t flags);
+HAV_API ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_t *t_ns,
+				     const float *pressure_pa, size_t n, uint32_t flags);
 
 /** 1 while havd holds the connection, 0 once it has gone (checked now, non-blocking). */
-int hav_producer_alive(hav_producer *p);
+HAV_API int hav_producer_alive(hav_producer *p);
 
 /** Frames dropped so far because the ring was full. */
-uint64_t hav_producer_dropped(const hav_producer *p);
+HAV_API uint64_t hav_producer_dropped(const hav_producer *p);
 
 /** Frames written but not yet consumed by havd. */
-uint64_t hav_producer_pending(const hav_producer *p);
+HAV_API uint64_t hav_producer_pending(const hav_producer *p);
 
 /**
  * Wait until havd has consumed every frame written.
  * @param timeout_s  s, >= 0
  * @return 0, -ETIMEDOUT, -EPIPE (havd gone)
  */
-int hav_producer_drain(hav_producer *p, double timeout_s);
+HAV_API int hav_producer_drain(hav_producer *p, double timeout_s);
 
 /**
  * The mapping itself, for tests that must write what a broken producer would (test hook).
  * @param size  receives the mapping's size, bytes (may be NULL)
  */
-void *hav_producer_shm(hav_producer *p, size_t *size);
+HAV_API void *hav_producer_shm(hav_producer *p, size_t *size);
 
 /** Say goodbye (a clean detach), unmap and free; NULL-safe. 0 or -errno of the goodbye. */
-int hav_producer_detach(hav_producer *p);
+HAV_API int hav_producer_detach(hav_producer *p);
 
 #endif

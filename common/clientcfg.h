@@ -5,10 +5,12 @@
 
 #include <stddef.h>
 
+#include <havtune/ids.h>
+
 /** The daemon settings a client must agree on. */
 typedef struct hav_client_config {
 	long dds_domain;         /**< DDS domain 0..232, or -1 for Cyclone's default */
-	char topic_prefix[32];   /**< topic name prefix (default "havtune_") */
+	char topic_prefix[HAV_TOPIC_PREFIX_MAX + 1]; /**< topic name prefix (havtune/ids.h) */
 	char runtime_dir[256];   /**< havd's runtime directory (the producer socket's) */
 } hav_client_config;
 
