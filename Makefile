@@ -68,7 +68,10 @@ LIB_OBJ    := $(LIB_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/havtune/havtune.o
 COMMON_OBJ := $(COMMON_SRC:%.c=$(BUILD)/obj/%.o)
 DAEMON_OBJ := $(DAEMON_SRC:%.c=$(BUILD)/obj/%.o)
 SUP_OBJ    := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
-PROGS      := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%) $(BUILD)/bin/havd
+# A program is clients/<prog>.c, or a folder clients/<prog>/ with a main.c (one file per part).
+DIR_PROGS  := $(patsubst clients/%/main.c,%,$(wildcard clients/*/main.c))
+PROGS      := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%) $(DIR_PROGS:%=$(BUILD)/bin/%) $(BUILD)/bin/havd
+MAN_PAGES  := $(wildcard man/*.[1-8])
 TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed
 BENCHES    := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIBDSP     := $(BUILD)/libhavdsp.a
@@ -154,6 +157,12 @@ $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(EXTRA_LIBS) $(LDLIBS) -o $@
+define hav_dir_prog
+$(BUILD)/bin/$(1): $(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard clients/$(1)/*.c)) $(PROG_LIBS)
+	@mkdir -p $$(@D)
+	$$(CC) $$(LDFLAGS) $$^ $$(PKG_LIBS) $$(EXTRA_LIBS) $$(LDLIBS) -o $$@
+endef
+$(foreach p,$(DIR_PROGS),$(eval $(call hav_dir_prog,$(p))))
 TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
 	@mkdir -p $(@D)
@@ -218,6 +227,8 @@ install: $(PROGS) lib
 	chmod 0644 $(DESTDIR)$(UNITDIR)/havd.service
 	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	install -m 0644 systemd/havd.conf $(DESTDIR)$(DATADIR)/havd.conf.example
+	for m in $(MAN_PAGES); do s=$${m##*.}; install -d $(DESTDIR)$(MANDIR)/man$$s && \
+		install -m 0644 $$m $(DESTDIR)$(MANDIR)/man$$s/ || exit 1; done
 
 uninstall:
 	rm -f $(PROGS:$(BUILD)/bin/%=$(DESTDIR)$(BINDIR)/%)
@@ -225,6 +236,7 @@ uninstall:
 	rm -f $(DESTDIR)$(LIBDIR)/libhavtune.so* $(DESTDIR)$(LIBDIR)/libhavtune.a \
 		$(DESTDIR)$(LIBDIR)/pkgconfig/havtune.pc
 	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(SYSUSERSDIR)/havd.conf
+	for m in $(MAN_PAGES); do rm -f $(DESTDIR)$(MANDIR)/man$${m##*.}/$${m#man/}; done
 
 clean:
 	rm -rf $(BUILD)
