@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# make install into a temporary DESTDIR; the examples build from the installed files only
+# (pkg-config havtune); the example producer streams into havd and the example subscriber
+# reads havd's exposure of it, equal to havctl's; the library exports only its public API.
+. "$(dirname "$0")/havd_common.bash"
+
+D=$T/dest
+make --no-print-directory -s install BUILD="$BUILD" DESTDIR="$D" PREFIX=/usr/local >"$T/install.log" 2>&1 ||
+	{ cat "$T/install.log"; fail "make install failed"; }
+for f in bin/havd bin/havreplay include/havtune/producer.h include/havtune/shm_abi.h \
+	include/havtune/state_abi.h include/havtune/topics.h include/havtune/ids.h \
+	include/havtune/havtune.h lib/libhavtune.so.0 lib/libhavtune.so lib/libhavtune.a \
+	lib/pkgconfig/havtune.pc share/havtune/havtune.idl lib/systemd/system/havd.service; do
+	[ -e "$D/usr/local/$f" ] || fail "not installed: /usr/local/$f"
+done
+grep -q '^libdir=/usr/local/lib$' "$D/usr/local/lib/pkgconfig/havtune.pc" || fail "havtune.pc libdir"
+
+# Only the public API leaves the shared library.
+syms=$(nm -D --defined-only "$D/usr/local/lib/libhavtune.so.0" | awk '$2 ~ /[TDBR]/ {sub(/@.*/, "", $3); print $3}')
+bad=$(grep -v -E '^(hav_(producer|topic)_[a-z_]+|hav_device_id_valid|hav_topic_prefix_valid|havtune_[A-Za-z]+_desc)$' <<<"$syms" || true)
+[ -z "$bad" ] || fail "exported beyond the public API: $bad"
+grep -qx hav_producer_attach <<<"$syms" || fail "hav_producer_attach not exported"
+readelf -d "$D/usr/local/lib/libhavtune.so.0" | grep -q 'SONAME.*libhavtune.so.0' || fail "SONAME"
+
+# The examples, from a copy outside the tree, seeing nothing of the tree: only the DESTDIR.
+mkdir -p "$T/ex" && cp examples/producer.c examples/subscriber.c examples/Makefile "$T/ex/"
+export PKG_CONFIG_SYSROOT_DIR=$D
+export PKG_CONFIG_LIBDIR=$D/usr/local/lib/pkgconfig:$(pkg-config --variable pc_path pkg-config)
+cflags=$(pkg-config --cflags --libs havtune) || fail "pkg-config havtune"
+echo "pkg-config: $cflags"
+case "$cflags" in *"$PWD"*) fail "pkg-config points into the source tree";; esac
+make -s -C "$T/ex" >"$T/ex.log" 2>&1 || { cat "$T/ex.log"; fail "the examples do not build"; }
+unset PKG_CONFIG_SYSROOT_DIR PKG_CONFIG_LIBDIR
+export LD_LIBRARY_PATH=$D/usr/local/lib
+ldd "$T/ex/producer" | grep -q "libhavtune.so.0 => $D/usr/local/lib/libhavtune.so.0" ||
+	fail "the producer does not use the installed library: $(ldd "$T/ex/producer")"
+
+start_havd
+out=$("$T/ex/producer" ex-dev 2) || fail "example producer failed: $out"
+echo "$out"
+[ "$out" = "producer: ex-dev: 20000 frames, 0 dropped" ] || fail "producer: $out"
+sub=$("$T/ex/subscriber" ex-dev 10) || fail "example subscriber got nothing"
+echo "subscriber: $sub"
+live=$("$HAV_BIN/havctl" echo exposure --device ex-dev --json --count 1 --timeout 5) ||
+	fail "havctl got no exposure"
+echo "havctl: $live"
+set -- $sub
+[ "$1" = ex-dev ] || fail "subscriber's device: $1"
+close_to "$3" "$(jget "$live" 'o["ahv"]')" 1e-9 || fail "subscriber ahv $3 vs havctl"
+close_to "$9" 2.0 1e-9 || fail "exposure_time_s $9, expected the 2.0 s sent"
+# 10 m/s^2 peak at 31.5 Hz on z: a_hv = 10/sqrt(2) |Wh(31.5 Hz)|, with the analog Wh of
+# ISO 8041-1 (parameters as tests/support/ref_ahw.py); 2 % for the filter's settling in 2 s.
+want=$("$PYTHON" - <<'PY'
+import cmath, math
+f1, f2, f3, f4, q1, q2, q4 = 10**0.8, 10**3.1, 100/(2*math.pi), 100/(2*math.pi), 2**-0.5, 2**-0.5, 0.64
+s = 2j*math.pi*31.5
+w1, w2, w3, w4 = (2*math.pi*x for x in (f1, f2, f3, f4))
+h = (s*s/(s*s + w1*s/q1 + w1*w1)) * (w2*w2/(s*s + w2*s/q2 + w2*w2)) * ((1 + s/w3)/(1 + s/(q4*w4) + (s/w4)**2))
+print(10/math.sqrt(2)*abs(h))
+PY
+)
+close_to "$3" "$want" 0.02 || fail "ahv $3 is not the weighted sine's $want"
+grep -q "(ex-dev) detached after 20000 frames" "$T/havd.log" || fail "havd did not log the detach"
+stop_havd
+make --no-print-directory -s uninstall BUILD="$BUILD" DESTDIR="$D" PREFIX=/usr/local
+left=$(find "$D" -type f -o -type l)
+[ -z "$left" ] || fail "uninstall left: $left"
+echo ok
