@@ -84,7 +84,7 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 # Tests count the allocations made by our own objects (tests/support/alloc_count.c).
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
-.PHONY: all deps run check unit bench install uninstall asan clean demo lib
+.PHONY: all deps run check unit bench install uninstall asan clean demo lib cross-check
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) lib
@@ -204,6 +204,10 @@ unit: all
 bench: deps
 	@$(MAKE) --no-print-directory all
 	@BUILD=$(BUILD) PYTHON=$(PYTHON) bench/run.sh
+
+# `make cross-check`: dsp/ and the library compiled for arm64 (scripts/cross-check.sh).
+cross-check: $(GEN_C)
+	@BUILD=$(BUILD) scripts/cross-check.sh
 
 asan:
 	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \

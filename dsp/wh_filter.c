@@ -15,7 +15,16 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* x86-64: AVX2 + FMA chosen at run time; every other target (arm64 on a rig's board) takes the
+ * portable path, whose fma() the compiler maps to the CPU's fused multiply-add. */
+#if defined(__x86_64__)
 #include <immintrin.h>
+#define WH_X86 1
+#define WH_CLONES __attribute__((target_clones("fma", "default")))
+#else
+#define WH_X86 0
+#define WH_CLONES
+#endif
 
 #include "wh_filter.h"
 
@@ -355,7 +364,7 @@ static void load_coef(const hav_wh_filter *f, double c[3][5])
 
 #define WH_FMA(a, b, c) fma((a), (b), (c))
 
-__attribute__((target_clones("fma", "default")))
+WH_CLONES
 void hav_wh_filter_execute_d(hav_wh_filter *f, const double *in, double *out, size_t n)
 {
 	double c[3][5], s[4][2];
@@ -367,7 +376,7 @@ void hav_wh_filter_execute_d(hav_wh_filter *f, const double *in, double *out, si
 	flush_denormals(f);
 }
 
-__attribute__((target_clones("fma", "default")))
+WH_CLONES
 void hav_wh_filter_execute(hav_wh_filter *f, const float *in, float *out, size_t n)
 {
 	double c[3][5], s[4][2], y;
@@ -387,6 +396,7 @@ void hav_wh_filter_execute(hav_wh_filter *f, const float *in, float *out, size_t
  * exactly. */
 typedef double wh_v4d __attribute__((vector_size(32)));
 
+#if WH_X86
 __attribute__((target("avx2,fma")))
 static void wh_loop3_fma(const double c[3][5], wh_v4d st[4][2], const float *in,
 			 size_t in_stride, float *out, size_t out_stride, size_t n)
@@ -440,6 +450,7 @@ static void wh_loop3_fma(const double c[3][5], wh_v4d st[4][2], const float *in,
 	_mm256_storeu_pd((double *)&st[3][0], h30);
 	_mm256_storeu_pd((double *)&st[3][1], h31);
 }
+#endif
 
 static void wh_loop3_generic(const double c[3][5], wh_v4d st[4][2], const float *in,
 			     size_t in_stride, float *out, size_t out_stride, size_t n)
@@ -464,12 +475,18 @@ static void wh_loop3_generic(const double c[3][5], wh_v4d st[4][2], const float 
 static void wh_loop3(const double c[3][5], wh_v4d st[4][2], const float *in, size_t in_stride,
 		     float *out, size_t out_stride, size_t n)
 {
+#if WH_X86
 	static int has_fma = -1;
 	if (has_fma < 0) {
 		__builtin_cpu_init();
 		has_fma = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 	}
-	(has_fma ? wh_loop3_fma : wh_loop3_generic)(c, st, in, in_stride, out, out_stride, n);
+	if (has_fma) {
+		wh_loop3_fma(c, st, in, in_stride, out, out_stride, n);
+		return;
+	}
+#endif
+	wh_loop3_generic(c, st, in, in_stride, out, out_stride, n);
 }
 
 int hav_wh_filter_execute3(hav_wh_filter *const f[3], const float *in, size_t in_stride,
