@@ -75,6 +75,8 @@ fail:
 
 static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_t errlen)
 {
+	char why[160];
+
 	if (h->magic != HAV_SHM_MAGIC) {
 		snprintf(err, errlen, "header: bad magic");
 		return -EINVAL;
@@ -88,34 +90,19 @@ static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_
 		snprintf(err, errlen, "header: sizes or offsets do not match this ABI");
 		return -EINVAL;
 	}
-	if (h->capacity < HAV_SHM_CAP_MIN || h->capacity > HAV_SHM_CAP_MAX ||
-	    (h->capacity & (h->capacity - 1))) {
-		snprintf(err, errlen, "header: capacity %u is not a power of two in %u..%u",
-			 h->capacity, HAV_SHM_CAP_MIN, HAV_SHM_CAP_MAX);
+	if (!memchr(h->device_id, 0, sizeof h->device_id)) {
+		snprintf(err, errlen, "header: device_id is not NUL-terminated");
+		return -EINVAL;
+	}
+	if (hav_shm_stream_check(h->device_id, h->fs_hz, h->range, h->present, h->capacity, why,
+				 sizeof why) < 0) {
+		snprintf(err, errlen, "header: %s", why);
 		return -EINVAL;
 	}
 	if (h->total_size != HAV_SHM_RING_OFFSET + (uint64_t)h->capacity * sizeof(hav_shm_frame) ||
 	    h->total_size > size) {
 		snprintf(err, errlen, "header: total_size %llu does not fit the memfd (%zu bytes)",
 			 (unsigned long long)h->total_size, size);
-		return -EINVAL;
-	}
-	if (!(h->fs_hz >= HAV_SHM_FS_MIN && h->fs_hz <= HAV_SHM_FS_MAX)) {
-		snprintf(err, errlen, "header: fs_hz %g out of range %g..%g", h->fs_hz,
-			 HAV_SHM_FS_MIN, HAV_SHM_FS_MAX);
-		return -EINVAL;
-	}
-	if (!(h->range >= 0.0 && h->range <= HAV_SHM_RANGE_MAX)) {
-		snprintf(err, errlen, "header: range %g out of range 0..%g", h->range,
-			 HAV_SHM_RANGE_MAX);
-		return -EINVAL;
-	}
-	if (h->present == 0 || (h->present & ~0x3fu)) {
-		snprintf(err, errlen, "header: present mask 0x%x is not 1..0x3f", h->present);
-		return -EINVAL;
-	}
-	if (!memchr(h->device_id, 0, sizeof h->device_id) || !hav_device_id_valid(h->device_id)) {
-		snprintf(err, errlen, "header: device_id is not " HAV_DEVICE_ID_RULE);
 		return -EINVAL;
 	}
 	return 0;

@@ -59,40 +59,6 @@ void hav_producer_config_default(hav_producer_config *c, const char *device_id, 
 	c->timeout_s = 2.0;
 }
 
-static int hav_producer_check(const hav_producer_config *c, char *err, size_t errlen)
-{
-	if (!hav_device_id_valid(c->device_id)) {
-		snprintf(err, errlen, "device_id: \"%s\" is not " HAV_DEVICE_ID_RULE,
-			 c->device_id ? c->device_id : "(null)");
-		return -EINVAL;
-	}
-	if (!(c->fs_hz >= HAV_SHM_FS_MIN && c->fs_hz <= HAV_SHM_FS_MAX)) {
-		snprintf(err, errlen, "fs_hz: %g is out of range (expected %g to %g)", c->fs_hz,
-			 HAV_SHM_FS_MIN, HAV_SHM_FS_MAX);
-		return -EINVAL;
-	}
-	if (!(c->range >= 0.0 && c->range <= HAV_SHM_RANGE_MAX)) {
-		snprintf(err, errlen, "range: %g is out of range (expected 0 to %g)", c->range,
-			 HAV_SHM_RANGE_MAX);
-		return -EINVAL;
-	}
-	if (c->present == 0 || (c->present & ~0x3fu)) {
-		snprintf(err, errlen, "present: 0x%x is not a mask of 1..6 slots", c->present);
-		return -EINVAL;
-	}
-	if (c->capacity && (c->capacity < HAV_SHM_CAP_MIN || c->capacity > HAV_SHM_CAP_MAX ||
-			    (c->capacity & (c->capacity - 1)))) {
-		snprintf(err, errlen, "capacity: %u is not a power of two in %u..%u", c->capacity,
-			 HAV_SHM_CAP_MIN, HAV_SHM_CAP_MAX);
-		return -EINVAL;
-	}
-	if (!(c->timeout_s > 0.0 && c->timeout_s <= 3600.0)) {
-		snprintf(err, errlen, "timeout_s: %g is out of range (expected 0 to 3600)", c->timeout_s);
-		return -EINVAL;
-	}
-	return 0;
-}
-
 static uint32_t hav_default_capacity(double fs_hz)
 {
 	uint32_t cap = HAV_SHM_CAP_MIN;
@@ -101,6 +67,18 @@ static uint32_t hav_default_capacity(double fs_hz)
 		cap <<= 1;
 	return cap;
 }
+
+static int hav_producer_check(const hav_producer_config *c, char *err, size_t errlen)
+{
+	uint32_t cap = c->capacity ? c->capacity : hav_default_capacity(c->fs_hz);
+
+	if (!(c->timeout_s > 0.0 && c->timeout_s <= 3600.0)) {
+		snprintf(err, errlen, "timeout_s: %g is out of range (expected 0 to 3600)", c->timeout_s);
+		return -EINVAL;
+	}
+	return hav_shm_stream_check(c->device_id, c->fs_hz, c->range, c->present, cap, err, errlen);
+}
+
 
 static int hav_producer_connect(const char *path, double timeout_s, char *err, size_t errlen)
 {

@@ -441,3 +441,36 @@ Test(shm, producer_config_bad_arguments)
 	cr_assert(!hav_device_id_valid("a/b"));
 	cr_assert(hav_device_id_valid("drill-7.site_A"));
 }
+
+/* The ABI's stream rules (lib/shm.c), one place for both sides: every edge and field named. */
+Test(shm, stream_check_rules)
+{
+	char err[160];
+
+	cr_assert_eq(hav_shm_stream_check("d", HAV_SHM_FS_MIN, 0.0, 1u, HAV_SHM_CAP_MIN, err,
+					  sizeof err), 0);
+	cr_assert_eq(hav_shm_stream_check("d", HAV_SHM_FS_MAX, HAV_SHM_RANGE_MAX, 0x3fu,
+					  HAV_SHM_CAP_MAX, err, sizeof err), 0);
+	cr_assert_eq(hav_shm_stream_check(NULL, 1e4, 0, 1u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "device_id"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("a b", 1e4, 0, 1u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "device_id"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", 999.0, 0, 1u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "fs_hz"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", NAN, 0, 1u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "fs_hz"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", 1e4, -1.0, 1u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "range"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", 1e4, NAN, 1u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "range"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", 1e4, 0, 0u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "present"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", 1e4, 0, 0x40u, 1024u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "present"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", 1e4, 0, 1u, 1000u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "capacity"), "%s", err);
+	cr_assert_eq(hav_shm_stream_check("d", 1e4, 0, 1u, HAV_SHM_CAP_MIN / 2, err, sizeof err),
+		     -EINVAL);
+	cr_assert_eq(hav_shm_stream_check("d", 1e4, 0, 1u, HAV_SHM_CAP_MAX * 2u, err, sizeof err),
+		     -EINVAL);
+}

@@ -42,10 +42,13 @@
  * commands), which enables its actuator watch.
  */
 
+#include <errno.h>
 #include <stdalign.h>
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
+
+#include <havtune/api.h>
 
 #define HAV_SHM_MAGIC       UINT64_C(0x3130524853564148) /**< "HAVSHR01" little endian */
 #define HAV_SHM_VERSION     1u
@@ -166,5 +169,19 @@ typedef struct hav_shm_reply {
 	uint32_t slot;     /**< havd's stream number (information) */
 	char message[112]; /**< one line: why it was refused, or "attached" */
 } hav_shm_reply;
+
+/**
+ * The ABI's rules for a stream's settings, in one place: the producer library checks them
+ * before it attaches, havd checks the header it receives against them.
+ * @param device_id  havtune/ids.h: HAV_DEVICE_ID_RULE
+ * @param fs_hz      sample rate, Hz, HAV_SHM_FS_MIN..HAV_SHM_FS_MAX
+ * @param range      declared sensor full scale, m/s^2, 0 (unknown)..HAV_SHM_RANGE_MAX
+ * @param present    mask of present slots, 1..0x3f
+ * @param capacity   ring frames, a power of two, HAV_SHM_CAP_MIN..HAV_SHM_CAP_MAX
+ * @param err        receives "field: value is ... (expected ...)" on failure
+ * @return 0, or -EINVAL
+ */
+HAV_API int hav_shm_stream_check(const char *device_id, double fs_hz, double range,
+				 uint32_t present, uint32_t capacity, char *err, size_t errlen);
 
 #endif
