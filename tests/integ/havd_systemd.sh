@@ -6,6 +6,9 @@
 . "$(dirname "$0")/havd_common.bash"
 
 sed "s|/usr/local/bin/havd|$HAV_BIN/havd|" systemd/havd.service >"$T/havd.service"
+# The unit's Documentation= names man pages: verify resolves them in the tree's own pages.
+for m in man/*.[1-8]; do mkdir -p "$T/man/man${m##*.}" && cp "$m" "$T/man/man${m##*.}/"; done
+export MANPATH=$T/man
 if command -v systemd-analyze >/dev/null; then
 	systemd-analyze verify "$T/havd.service" >"$T/verify" 2>&1 || fail "verify: $(cat "$T/verify")"
 	[ ! -s "$T/verify" ] || fail "verify warnings: $(cat "$T/verify")"
