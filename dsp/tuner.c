@@ -2,6 +2,7 @@
 // Adaptive isolation-frequency tuner: supervisor, learned f_I(P) map, phase trim, set-point.
 #include "crc32.h"
 #include "tuner.h"
+#include "tuner_supervisor.h"
 
 #include <complex.h>
 #include <errno.h>
@@ -29,12 +30,11 @@ struct hav_tuner {
 	double c1f[DAMP_GRID], c3f[DAMP_GRID];
 	double fp[4];                      /* fingerprint of the nominal set */
 	/* supervisor */
-	int mode, override_mode;
-	int settle_pending; /* switched on, actuator transient not yet settled */
-	double proven;      /* s left of the last coherent |T| < keep_t */
+	hav_tuner_sup_state sup;
+	int override_mode;
 	double override_p;
 	double t_s;
-	double valid_time, invalid_time, on_time, coh_ok_time, fault_clear_time;
+	double valid_time, invalid_time; /* s f_op has been valid, invalid */
 	double p_cmd, p_eff;
 	/* frequency */
 	double f_last, age_prev, since_est;
@@ -272,13 +272,11 @@ void hav_tuner_reset(hav_tuner *t)
 {
 	if (!t)
 		return;
-	t->mode = HAV_TUNER_IDLE;
+	hav_tuner_sup_init(&t->sup);
 	t->override_mode = HAV_TUNER_OVERRIDE_NONE;
-	t->settle_pending = 0;
-	t->proven = 0.0;
 	t->override_p = t->p.actuator.p_min;
 	t->t_s = 0.0;
-	t->valid_time = t->on_time = t->coh_ok_time = t->fault_clear_time = 0.0;
+	t->valid_time = 0.0;
 	t->invalid_time = t->p.idle_s;
 	t->p_cmd = t->p_eff = fmin(t->p.actuator.off, t->p.actuator.p_max);
 	t->f_last = t->lvl = NAN;
@@ -482,48 +480,172 @@ int hav_tuner_override(hav_tuner *t, int mode, double pressure_pa)
 	return 0;
 }
 
-int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoint *out)
+/* ---- supervisor ---------------------------------------------------------------------- */
+
+static int mode_is_on(int mode)
 {
-	if (!t || !out)
+	return mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD;
+}
+
+void hav_tuner_sup_init(hav_tuner_sup_state *s)
+{
+	if (!s)
+		return;
+	s->mode = HAV_TUNER_IDLE;
+	s->settle_pending = 0;
+	s->on_time = s->coh_ok_time = s->fault_clear_time = 0.0;
+	s->proven = 0.0;
+}
+
+/* FAULT while a flag is set, and fault_clear_s after */
+static int sup_fault(const hav_tuner_params *p, hav_tuner_sup_state *s,
+		     const hav_tuner_sup_input *in, int mode)
+{
+	if (in->fault) {
+		s->fault_clear_time = 0.0;
+		return HAV_TUNER_FAULT;
+	}
+	if (mode == HAV_TUNER_FAULT) {
+		s->fault_clear_time += in->dt_s;
+		if (s->fault_clear_time >= p->fault_clear_s)
+			return HAV_TUNER_SWITCHED_OFF;
+	}
+	return mode;
+}
+
+/* switching on and off on a valid f_op: on at on_ratio f_MT, off below off_ratio f_MT (the
+ * hysteresis), or below keep_ratio f_MT while a coherent settled |T| < keep_t shows the tuned
+ * state beating the stiff one (|T| > 1 below its f_MT), whatever the map's f_MT says */
+static int sup_switch(const hav_tuner_params *p, hav_tuner_sup_state *s,
+		      const hav_tuner_sup_input *in, int mode)
+{
+	if (mode_is_on(mode)) {
+		if (in->t_valid && in->t_coh >= p->coh_min && !s->settle_pending)
+			s->proven = in->t_mag < p->keep_t ? 1.0 : 0.0;
+		double r_off = s->proven > 0.0 ? p->keep_ratio : p->off_ratio;
+		if (in->f_sw_hz < r_off * in->f_mt_hz) {
+			mode = HAV_TUNER_SWITCHED_OFF;
+			s->on_time = 0.0;
+		}
+		return mode;
+	}
+	s->on_time = in->f_sw_hz >= p->on_ratio * in->f_mt_hz ? s->on_time + in->dt_s : 0.0;
+	if (s->on_time >= p->on_confirm_s && in->valid_time_s >= p->on_confirm_s)
+		return HAV_TUNER_HOLD; /* resolved to TRACKING by sup_coherence */
+	return HAV_TUNER_SWITCHED_OFF;
+}
+
+/* TRACKING <-> HOLD on the coherence, with hysteresis */
+static int sup_coherence(const hav_tuner_params *p, hav_tuner_sup_state *s,
+			 const hav_tuner_sup_input *in, int mode)
+{
+	int good = in->t_valid && in->t_coh >= p->coh_min;
+	s->coh_ok_time = in->t_valid && in->t_coh >= p->coh_min + p->coh_hyst
+			 ? s->coh_ok_time + in->dt_s : 0.0;
+	if (!good)
+		return HAV_TUNER_HOLD;
+	if (mode == HAV_TUNER_TRACKING || s->coh_ok_time >= 0.1)
+		return HAV_TUNER_TRACKING;
+	return mode;
+}
+
+/* the modes below FAULT: override, tracker dropout (grace_s, then idle_s), switching */
+static int sup_automatic(const hav_tuner_params *p, hav_tuner_sup_state *s,
+			 const hav_tuner_sup_input *in, int mode)
+{
+	if (in->override_mode == HAV_TUNER_OVERRIDE_PRESSURE)
+		return HAV_TUNER_MANUAL;
+	if (in->override_mode == HAV_TUNER_OVERRIDE_OFF) {
+		s->on_time = 0.0;
+		return HAV_TUNER_SWITCHED_OFF;
+	}
+	if (!in->f_valid) {
+		s->on_time = 0.0;
+		if (in->invalid_time_s >= p->idle_s)
+			return HAV_TUNER_IDLE;
+		if (in->invalid_time_s >= p->grace_s || mode == HAV_TUNER_MANUAL)
+			return mode == HAV_TUNER_IDLE ? HAV_TUNER_IDLE : HAV_TUNER_SWITCHED_OFF;
+		return mode; /* a short dropout holds */
+	}
+	mode = sup_switch(p, s, in, mode);
+	return mode_is_on(mode) ? sup_coherence(p, s, in, mode) : mode;
+}
+
+int hav_tuner_supervise(const hav_tuner_params *p, hav_tuner_sup_state *s,
+			const hav_tuner_sup_input *in)
+{
+	if (!p || !s || !in)
 		return -EINVAL;
-	static const hav_tuner_input none = { .dt_s = 0.01, .f_op_hz = NAN, .pressure_pa = NAN };
-	const hav_tuner_input *in = in_ ? in_ : &none;
+	int prev = s->mode;
+	int mode = sup_fault(p, s, in, prev);
+	if (mode != HAV_TUNER_FAULT)
+		mode = sup_automatic(p, s, in, mode);
+	if (mode_is_on(mode) && !mode_is_on(prev))
+		s->settle_pending = 1;
+	if (!mode_is_on(mode)) {
+		s->settle_pending = 0;
+		s->proven = 0.0;
+	}
+	if (s->proven > 0.0)
+		s->proven -= in->dt_s;
+	s->mode = mode;
+	return mode;
+}
+
+/* ---- execute, phase by phase ----------------------------------------------------------- */
+
+/* one block's inputs as the phases use them */
+struct sane {
+	double dt;    /* s, (0, 1] */
+	int fv, tv;   /* f_op valid; T valid (and f_op valid) */
+	double age;   /* age of f_op, s, 0..2 */
+	double delay; /* age of T, s, 0..1 */
+};
+
+/* input sanitising: non-finite, out-of-range or contradictory counts as invalid */
+static void sanitise(hav_tuner *t, const hav_tuner_input *in, struct sane *s)
+{
 	const hav_tuner_params *p = &t->p;
-	const hav_actuator_params *a = &p->actuator;
-	t->calls++;
-	double dt = fin(in->dt_s) && in->dt_s > 0.0 ? fmin(in->dt_s, 1.0) : 0.01;
-	t->t_s += dt;
-	/* input sanitising: non-finite, out-of-range or contradictory counts as invalid */
-	int fv = in->f_valid && fin(in->f_op_hz) && in->f_op_hz >= p->f_min_hz &&
-		 in->f_op_hz <= p->f_max_hz;
-	int tv = in->t_valid && fv && fin(in->t_re) && fin(in->t_im) && fin(in->t_coh) &&
-		 in->t_coh >= 0.0 && in->t_coh <= 1.0 + 1e-9 && fin(in->t_f_hz) &&
-		 in->t_f_hz > 0.0 && fabs(log(in->t_f_hz / in->f_op_hz)) < 0.1 &&
-		 fabs(in->t_re) < 1e3 && fabs(in->t_im) < 1e3;
-	if ((in->f_valid && !fv) || (in->t_valid && !tv))
+	s->dt = fin(in->dt_s) && in->dt_s > 0.0 ? fmin(in->dt_s, 1.0) : 0.01;
+	s->fv = in->f_valid && fin(in->f_op_hz) && in->f_op_hz >= p->f_min_hz &&
+		in->f_op_hz <= p->f_max_hz;
+	s->tv = in->t_valid && s->fv && fin(in->t_re) && fin(in->t_im) && fin(in->t_coh) &&
+		in->t_coh >= 0.0 && in->t_coh <= 1.0 + 1e-9 && fin(in->t_f_hz) &&
+		in->t_f_hz > 0.0 && fabs(log(in->t_f_hz / in->f_op_hz)) < 0.1 &&
+		fabs(in->t_re) < 1e3 && fabs(in->t_im) < 1e3;
+	if ((in->f_valid && !s->fv) || (in->t_valid && !s->tv))
 		t->rejected++;
-	double age = fin(in->f_age_s) ? clampd(in->f_age_s, 0.0, 2.0) : 0.0;
-	double delay = fin(in->t_delay_s) ? clampd(in->t_delay_s, 0.0, 1.0) : 0.25;
-	/* effective pressure: measured when plausible, else the nominal lag of the commands */
+	s->age = fin(in->f_age_s) ? clampd(in->f_age_s, 0.0, 2.0) : 0.0;
+	s->delay = fin(in->t_delay_s) ? clampd(in->t_delay_s, 0.0, 1.0) : 0.25;
+}
+
+/* effective pressure: measured when plausible, else the nominal lag of the commands; and the
+ * commands through a lag of half and of twice the nominal one (a healthy actuator's pressure
+ * lies between the two) */
+static void pressure_model(hav_tuner *t, const hav_tuner_input *in, double dt)
+{
+	const hav_actuator_params *a = &t->p.actuator;
 	double lag = a->tau > 0.0 ? -expm1(-dt / a->tau) : 1.0;
-	/* the commands through a lag of half and of twice the nominal one: a healthy actuator's
-	 * pressure lies between the two */
 	t->p_fast += (t->p_cmd - t->p_fast) * (a->tau > 0.0 ? -expm1(-2.0 * dt / a->tau) : 1.0);
 	t->p_slow += (t->p_cmd - t->p_slow) * (a->tau > 0.0 ? -expm1(-0.5 * dt / a->tau) : 1.0);
-	int measured = fin(in->pressure_pa);
-	if (measured && in->pressure_pa >= a->p_min - 1.0 && in->pressure_pa <= a->p_max * 1.1 + 1.0)
+	if (fin(in->pressure_pa) && in->pressure_pa >= a->p_min - 1.0 &&
+	    in->pressure_pa <= a->p_max * 1.1 + 1.0)
 		t->p_eff = clampd(in->pressure_pa, a->p_min, a->p_max);
 	else
 		t->p_eff += (t->p_cmd - t->p_eff) * lag;
-	/* actuator watch: an actuator that does not follow its commands (stuck valve, leak,
-	 * over-pressure): a measured pressure (any finite one, in range or not) outside what the
-	 * commands give through any lag from half to twice the nominal one, by more than
-	 * act_fault_pa / act_fault_rel, for act_fault_s; the verdict of the
-	 * last reading holds between readings (a sensor slower than the calls), for at most
-	 * act_fault_s without one, and it takes two deviating readings in a row. Latched until
-	 * reset or an override command. */
+}
+
+/* actuator watch: an actuator that does not follow its commands (stuck valve, leak,
+ * over-pressure): a measured pressure (any finite one, in range or not) outside what the
+ * commands give through any lag from half to twice the nominal one, by more than
+ * act_fault_pa / act_fault_rel, for act_fault_s; the verdict of the last reading holds
+ * between readings (a sensor slower than the calls), for at most act_fault_s without one, and
+ * it takes two deviating readings in a row. Latched until reset or an override command. */
+static void actuator_watch(hav_tuner *t, const hav_tuner_input *in, double dt)
+{
+	const hav_tuner_params *p = &t->p;
 	t->act_since_reading += dt;
-	if (measured) {
+	if (fin(in->pressure_pa)) {
 		double lo = fmin(t->p_fast, t->p_slow), hi = fmax(t->p_fast, t->p_slow);
 		double tol = fmax(p->act_fault_pa, p->act_fault_rel * hi);
 		t->act_dev = in->pressure_pa < lo - tol || in->pressure_pa > hi + tol;
@@ -539,174 +661,161 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 		t->act_latched = 1;
 		t->actuator_faults++;
 	}
+}
 
-	/* operating frequency: an alpha-beta (level + slope) filter updated on every fresh
-	 * estimate. Its band is slow at steady state (the cycle jitter of PHYSICS.md section 4
-	 * wanders f_op ~1 % with a correlation time shorter than the tracker's and the
-	 * actuator's delays: following it only adds pressure ripple) and fast while f_op
-	 * manoeuvres (innovations persistently above `maneuver`); a jump beyond `step_reset`
-	 * restarts it on the new value. The target is the level predicted forward by the
-	 * estimate's age plus the nominal pneumatic lag. */
-	if (fv) {
-		t->since_est += dt;
-		int fresh = !t->have_f || in->f_op_hz != t->f_last || age < t->age_prev ||
-			    t->since_est >= 0.1;
-		if (fresh) {
-			double d_t = clampd(t->since_est, 0.005, 0.2);
-			double pred = fin(t->lvl) ? t->lvl + t->slope * d_t : NAN;
-			double d = in->f_op_hz - pred;
-			if (!t->have_f || !fin(pred) || fabs(d) > p->step_reset * in->f_op_hz) {
-				t->lvl = in->f_op_hz;
-				t->slope = 0.0;
-				t->innov = 0.0;
-				t->fast_left = t->have_f ? p->maneuver_hold_s : 0.0;
-			} else {
-				t->innov += 0.15 * (d - t->innov);
-				if (fabs(t->innov) > p->maneuver * in->f_op_hz)
-					t->fast_left = p->maneuver_hold_s;
-				double w = 2.0 * M_PI *
-					   (t->fast_left > 0.0 ? p->band_fast_hz : p->band_slow_hz);
-				double al = fmin(1.0, 1.4 * w * d_t), be = fmin(1.0, w * w * d_t * d_t);
-				t->lvl = pred + al * d;
-				t->slope = clampd(t->slope + be * d / d_t, -p->slope_max_hz_s,
-						  p->slope_max_hz_s);
-			}
-			t->since_est = 0.0;
-		}
-		t->f_last = in->f_op_hz;
+/* one fresh estimate f into the alpha-beta filter (see fop_filter) */
+static void fop_update(hav_tuner *t, double f)
+{
+	const hav_tuner_params *p = &t->p;
+	double d_t = clampd(t->since_est, 0.005, 0.2);
+	double pred = fin(t->lvl) ? t->lvl + t->slope * d_t : NAN;
+	double d = f - pred;
+	if (!t->have_f || !fin(pred) || fabs(d) > p->step_reset * f) {
+		t->lvl = f;
+		t->slope = 0.0;
+		t->innov = 0.0;
+		t->fast_left = t->have_f ? p->maneuver_hold_s : 0.0;
+	} else {
+		t->innov += 0.15 * (d - t->innov);
+		if (fabs(t->innov) > p->maneuver * f)
+			t->fast_left = p->maneuver_hold_s;
+		double w = 2.0 * M_PI * (t->fast_left > 0.0 ? p->band_fast_hz : p->band_slow_hz);
+		double al = fmin(1.0, 1.4 * w * d_t), be = fmin(1.0, w * w * d_t * d_t);
+		t->lvl = pred + al * d;
+		t->slope = clampd(t->slope + be * d / d_t, -p->slope_max_hz_s, p->slope_max_hz_s);
+	}
+	t->since_est = 0.0;
+}
+
+/* operating frequency: an alpha-beta (level + slope) filter updated on every fresh estimate.
+ * Its band is slow at steady state (the cycle jitter of PHYSICS.md section 4 wanders f_op
+ * ~1 % with a correlation time shorter than the tracker's and the actuator's delays:
+ * following it only adds pressure ripple) and fast while f_op manoeuvres (innovations
+ * persistently above `maneuver`); a jump beyond `step_reset` restarts it on the new value.
+ * Also the validity timers of the supervisor and the history of p_eff and f_op. */
+static void fop_filter(hav_tuner *t, double f, const struct sane *s)
+{
+	if (s->fv) {
+		t->since_est += s->dt;
+		if (!t->have_f || f != t->f_last || s->age < t->age_prev || t->since_est >= 0.1)
+			fop_update(t, f);
+		t->f_last = f;
 		t->have_f = 1;
-		t->age_prev = age;
-		t->valid_time += dt;
+		t->age_prev = s->age;
+		t->valid_time += s->dt;
 		t->invalid_time = 0.0;
 	} else {
 		t->valid_time = 0.0;
-		t->invalid_time += dt;
-		if (t->invalid_time >= p->grace_s) {
+		t->invalid_time += s->dt;
+		if (t->invalid_time >= t->p.grace_s) {
 			t->have_f = 0;
 			t->lvl = NAN;
 			t->slope = 0.0;
 		}
 	}
 	if (t->fast_left > 0.0)
-		t->fast_left -= dt;
-	hist_push(t, t->p_eff, fv ? in->f_op_hz : NAN);
-	double f_pred = NAN, lf_target = NAN, p_ff = NAN, p_now = NAN;
-	if (fv && fin(t->lvl)) {
-		double h = fmin(age + a->tau, p->predict_max_s);
-		f_pred = clampd(t->lvl + t->slope * h, 0.85 * in->f_op_hz, 1.15 * in->f_op_hz);
-		lf_target = log(f_pred * detune_at(t, f_pred)) + t->trim;
-		p_ff = invert(t, lf_target);
-		p_now = invert(t, log(in->f_op_hz * detune_at(t, in->f_op_hz)) + t->trim);
-	}
-	if (tv)
-		t->coh_s += (in->t_coh - t->coh_s) * -expm1(-dt / 0.1);
+		t->fast_left -= s->dt;
+	hist_push(t, t->p_eff, s->fv ? f : NAN);
+}
 
-	/* supervisor */
-	int prev = t->mode, mode = t->mode;
-	if ((in->faults & (HAV_TUNER_FAULT_SENSOR | HAV_TUNER_FAULT_ACTUATOR)) || t->act_latched) {
-		mode = HAV_TUNER_FAULT;
-		t->fault_clear_time = 0.0;
-	} else if (mode == HAV_TUNER_FAULT) {
-		t->fault_clear_time += dt;
-		if (t->fault_clear_time >= p->fault_clear_s)
-			mode = HAV_TUNER_SWITCHED_OFF;
-	}
-	if (mode != HAV_TUNER_FAULT) {
-		if (t->override_mode == HAV_TUNER_OVERRIDE_PRESSURE) {
-			mode = HAV_TUNER_MANUAL;
-		} else if (t->override_mode == HAV_TUNER_OVERRIDE_OFF) {
-			mode = HAV_TUNER_SWITCHED_OFF;
-			t->on_time = 0.0;
-		} else if (!fv) {
-			if (t->invalid_time >= p->idle_s)
-				mode = HAV_TUNER_IDLE;
-			else if (t->invalid_time >= p->grace_s || mode == HAV_TUNER_MANUAL)
-				mode = mode == HAV_TUNER_IDLE ? HAV_TUNER_IDLE
-							      : HAV_TUNER_SWITCHED_OFF;
-			t->on_time = 0.0;
-		} else {
-			/* f_MT of the state tuned to the present f_op (switch on only at f_op >=
-			 * on_ratio f_MT); not of the predicted one, which leads a ramp */
-			/* switching compares the filtered f_op level (the cycle jitter of the latest
-			 * estimate would keep resetting the confirmation near the line) */
-			double f_sw = fin(t->lvl) ? t->lvl : in->f_op_hz;
-			double fmt = exp(map_l_at(t, p_now)) * t->mt_over_i;
-			if (mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD) {
-				/* once on and settled, a coherent |T| well below 1 shows the tuned
-				 * state beats the stiff one (|T| > 1 below its f_MT): it is kept
-				 * down to keep_ratio f_MT, whatever the map's f_MT says */
-				if (tv && in->t_coh >= p->coh_min && !t->settle_pending)
-					t->proven = hypot(in->t_re, in->t_im) < p->keep_t ? 1.0 : 0.0;
-				double r_off = t->proven > 0.0 ? p->keep_ratio : p->off_ratio;
-				if (f_sw < r_off * fmt) {
-					mode = HAV_TUNER_SWITCHED_OFF;
-					t->on_time = 0.0;
-				}
-			} else {
-				mode = HAV_TUNER_SWITCHED_OFF;
-				t->on_time = f_sw >= p->on_ratio * fmt ? t->on_time + dt : 0.0;
-				if (t->on_time >= p->on_confirm_s && t->valid_time >= p->on_confirm_s)
-					mode = HAV_TUNER_HOLD; /* resolved to TRACKING below */
-			}
-			if (mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD) {
-				int good = tv && in->t_coh >= p->coh_min;
-				t->coh_ok_time = tv && in->t_coh >= p->coh_min + p->coh_hyst
-						 ? t->coh_ok_time + dt : 0.0;
-				if (!good)
-					mode = HAV_TUNER_HOLD;
-				else if (mode == HAV_TUNER_TRACKING || t->coh_ok_time >= 0.1)
-					mode = HAV_TUNER_TRACKING;
-			}
-		}
-	}
-	int on_now = mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD;
-	int on_before = prev == HAV_TUNER_TRACKING || prev == HAV_TUNER_HOLD;
-	if (on_now && !on_before) {
+/* the feed-forward of a valid f_op (all NAN without one) */
+struct ff {
+	double lf_target; /* ln f_I aimed at: the level predicted by the estimate's age plus the
+			   * nominal pneumatic lag, detuned, trimmed */
+	double p_ff;      /* its pressure */
+	double p_now;     /* the pressure tuned to the present f_op (for its f_MT) */
+};
+
+static void feed_forward(const hav_tuner *t, double f, const struct sane *s, struct ff *ff)
+{
+	ff->lf_target = ff->p_ff = ff->p_now = NAN;
+	if (!(s->fv && fin(t->lvl)))
+		return;
+	double h = fmin(s->age + t->p.actuator.tau, t->p.predict_max_s);
+	double f_pred = clampd(t->lvl + t->slope * h, 0.85 * f, 1.15 * f);
+	ff->lf_target = log(f_pred * detune_at(t, f_pred)) + t->trim;
+	ff->p_ff = invert(t, ff->lf_target);
+	ff->p_now = invert(t, log(f * detune_at(t, f)) + t->trim);
+}
+
+/* the supervisor's inputs from this block; counts the switch-ons */
+static int supervise(hav_tuner *t, const hav_tuner_input *in, const struct sane *s,
+		     const struct ff *ff)
+{
+	/* switching compares the filtered f_op level (the cycle jitter of the latest estimate
+	 * would keep resetting the confirmation near the line) with f_MT of the state tuned to
+	 * the present f_op; not of the predicted one, which leads a ramp */
+	hav_tuner_sup_input si = {
+		.dt_s = s->dt,
+		.fault = (in->faults & (HAV_TUNER_FAULT_SENSOR | HAV_TUNER_FAULT_ACTUATOR)) ||
+			 t->act_latched,
+		.override_mode = t->override_mode,
+		.f_valid = s->fv,
+		.valid_time_s = t->valid_time,
+		.invalid_time_s = t->invalid_time,
+		.f_sw_hz = fin(t->lvl) ? t->lvl : in->f_op_hz,
+		.f_mt_hz = s->fv ? exp(map_l_at(t, ff->p_now)) * t->mt_over_i : NAN,
+		.t_valid = s->tv,
+		.t_coh = in->t_coh,
+		.t_mag = hypot(in->t_re, in->t_im),
+	};
+	int prev = t->sup.mode;
+	int mode = hav_tuner_supervise(&t->p, &t->sup, &si);
+	if (mode_is_on(mode) && !mode_is_on(prev))
 		t->switch_ons++;
-		t->settle_pending = 1;
-	}
-	if (!on_now) {
-		t->settle_pending = 0;
-		t->proven = 0.0;
-	}
-	if (t->proven > 0.0)
-		t->proven -= dt;
+	return mode;
+}
 
-	/* measurement, learning and trim (TRACKING only: frozen in HOLD, gamma^2 < coh_min) */
+/* the phase trim: a slow integrator on e, fed only the small residual once the map has taken
+ * the bulk (while |e| is large the map is still learning, and integrating it here as well
+ * would only wind the trim up: it then unwinds at trim_gain, seconds of bias); anti-windup:
+ * no integration into a saturated pressure */
+static void trim_update(hav_tuner *t, double e, double dt)
+{
+	const hav_tuner_params *p = &t->p;
+	double p_lo = t->node_p[0];
+	double p_hi = invert(t, -INFINITY);
+	int sat_hi = e > 0.0 && t->p_cmd >= p_hi - 0.5;
+	int sat_lo = e < 0.0 && t->p_cmd <= p_lo + 0.5;
+	if (!sat_hi && !sat_lo && fabs(e) < p->trim_band)
+		t->trim = clampd(t->trim - p->trim_gain * dt * e, -p->trim_max, p->trim_max);
+}
+
+/* measurement, learning and trim (TRACKING only: frozen in HOLD, gamma^2 < coh_min) */
+static void learn_trim(hav_tuner *t, const hav_tuner_input *in, const struct sane *s, int mode)
+{
+	const hav_tuner_params *p = &t->p;
 	t->last_e = NAN;
-	if (mode == HAV_TUNER_TRACKING && tv && in->t_coh >= p->coh_min) {
-		double fs_m = NAN;
-		double fi = f_i_from_t(t, in->t_f_hz, in->t_re + I * in->t_im, &fs_m);
-		if (fin(fi) && fi > 0.5 * exp(t->nom_l[HAV_TUNER_MAP_NODES - 1]) &&
-		    fi < 2.0 * exp(t->nom_l[0])) {
-			double e = log(fi / (in->t_f_hz * detune_at(t, in->t_f_hz)));
-			t->last_e = e;
-			double p_then = NAN;
-			/* pair the estimate with the pressure it was made at; while the pressure or
-			 * f_op moved within the averaging span (the actuator's transient after a
-			 * switch-on, a step) neither the map nor the trim may use it */
-			int steady = hist_at(t, t->t_s - delay, 0.12, &p_then) &&
-				     fabs(map_l_at(t, t->p_eff) - map_l_at(t, t->p_cmd)) <=
-					     p->learn_steady / 3.0;
-			if (steady && p_then <= t->p_top)
-				learn(t, p_then, log(fi));
-			if (steady && fs_m >= 0.1 && fs_m <= 10.0)
-				t->fscale += -expm1(-dt / p->damp_tau_s) * (fs_m - t->fscale);
-			/* anti-windup: no integration into a saturated pressure */
-			double p_lo = t->node_p[0];
-			double p_hi = invert(t, -INFINITY);
-			int sat_hi = e > 0.0 && t->p_cmd >= p_hi - 0.5;
-			int sat_lo = e < 0.0 && t->p_cmd <= p_lo + 0.5;
-			/* the trim takes the small residual once the map has taken the bulk: while
-			 * |e| is large the map is still learning, and integrating it here as well would
-			 * only wind the trim up (it then unwinds at trim_gain, seconds of bias) */
-			if (steady && !sat_hi && !sat_lo && fabs(e) < p->trim_band)
-				t->trim = clampd(t->trim - p->trim_gain * dt * e, -p->trim_max,
-						 p->trim_max);
-		}
-	}
+	if (!(mode == HAV_TUNER_TRACKING && s->tv && in->t_coh >= p->coh_min))
+		return;
+	double fs_m = NAN;
+	double fi = f_i_from_t(t, in->t_f_hz, in->t_re + I * in->t_im, &fs_m);
+	if (!(fin(fi) && fi > 0.5 * exp(t->nom_l[HAV_TUNER_MAP_NODES - 1]) &&
+	      fi < 2.0 * exp(t->nom_l[0])))
+		return; /* not observable, or beyond what the map may learn */
+	double e = log(fi / (in->t_f_hz * detune_at(t, in->t_f_hz)));
+	t->last_e = e;
+	double p_then = NAN;
+	/* pair the estimate with the pressure it was made at; while the pressure or f_op moved
+	 * within the averaging span (the actuator's transient after a switch-on, a step)
+	 * neither the map nor the trim may use it */
+	int steady = hist_at(t, t->t_s - s->delay, 0.12, &p_then) &&
+		     fabs(map_l_at(t, t->p_eff) - map_l_at(t, t->p_cmd)) <= p->learn_steady / 3.0;
+	if (!steady)
+		return;
+	if (p_then <= t->p_top)
+		learn(t, p_then, log(fi));
+	if (fs_m >= 0.1 && fs_m <= 10.0)
+		t->fscale += -expm1(-s->dt / p->damp_tau_s) * (fs_m - t->fscale);
+	trim_update(t, e, s->dt);
+}
 
-	/* the command */
+/* the command: the safe pressure in FAULT, the operator's in MANUAL, one step to the
+ * feed-forward at a switch-on, then rate-limited with a dead band; the stiff state else */
+static double command(const hav_tuner *t, int mode, int on_before, int fv, double p_ff,
+		      double dt)
+{
+	const hav_tuner_params *p = &t->p;
 	double cmd;
 	switch (mode) {
 	case HAV_TUNER_FAULT:
@@ -718,7 +827,7 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 	case HAV_TUNER_TRACKING:
 	case HAV_TUNER_HOLD:
 		if (!on_before) {
-			cmd = fin(p_ff) ? p_ff : t->p_cmd; /* one step to the feed-forward */
+			cmd = fin(p_ff) ? p_ff : t->p_cmd;
 		} else if (!fv || !fin(p_ff)) {
 			cmd = t->p_cmd; /* tracker dropout: hold */
 		} else {
@@ -727,27 +836,58 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 		}
 		break;
 	default:
-		cmd = a->off;
+		cmd = p->actuator.off;
 		break;
 	}
 	if (!fin(cmd))
 		cmd = p->p_safe_pa;
-	t->p_cmd = clampd(cmd, a->p_min, a->p_max);
-	t->mode = mode;
+	return clampd(cmd, p->actuator.p_min, p->actuator.p_max);
+}
+
+/* the set-point of the block; restart_estimate once the switch-on transient has settled */
+static void setpoint_make(hav_tuner *t, int mode, double f, const struct sane *s,
+			  double lf_target, hav_tuner_setpoint *out)
+{
+	const hav_tuner_params *p = &t->p;
 	out->mode = mode;
 	out->pressure_pa = t->p_cmd;
-	out->f_op_hz = fv ? in->f_op_hz : NAN;
-	out->target_f_i_hz = on_now && fin(lf_target) ? exp(lf_target) : NAN;
+	out->f_op_hz = s->fv ? f : NAN;
+	out->target_f_i_hz = mode_is_on(mode) && fin(lf_target) ? exp(lf_target) : NAN;
 	out->restart_estimate = 0;
-	if (t->settle_pending && fabs(map_l_at(t, t->p_eff) - map_l_at(t, t->p_cmd)) <= p->learn_steady &&
+	if (t->sup.settle_pending &&
+	    fabs(map_l_at(t, t->p_eff) - map_l_at(t, t->p_cmd)) <= p->learn_steady &&
 	    t->p_eff <= t->p_top) {
 		out->restart_estimate = 1;
-		t->settle_pending = 0;
+		t->sup.settle_pending = 0;
 	}
 	double learned = 1.0 - exp(-(double)t->learned / 50.0);
 	out->confidence = mode == HAV_TUNER_TRACKING ? clampd(t->coh_s, 0.0, 1.0) * learned
 			  : mode == HAV_TUNER_HOLD   ? 0.5 * clampd(t->coh_s, 0.0, 1.0) * learned
 						     : 0.0;
+}
+
+int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoint *out)
+{
+	if (!t || !out)
+		return -EINVAL;
+	static const hav_tuner_input none = { .dt_s = 0.01, .f_op_hz = NAN, .pressure_pa = NAN };
+	const hav_tuner_input *in = in_ ? in_ : &none;
+	t->calls++;
+	struct sane s;
+	sanitise(t, in, &s);
+	t->t_s += s.dt;
+	pressure_model(t, in, s.dt);
+	actuator_watch(t, in, s.dt);
+	fop_filter(t, in->f_op_hz, &s);
+	struct ff ff;
+	feed_forward(t, in->f_op_hz, &s, &ff);
+	if (s.tv)
+		t->coh_s += (in->t_coh - t->coh_s) * -expm1(-s.dt / 0.1);
+	int on_before = mode_is_on(t->sup.mode);
+	int mode = supervise(t, in, &s, &ff);
+	learn_trim(t, in, &s, mode);
+	t->p_cmd = command(t, mode, on_before, s.fv, ff.p_ff, s.dt);
+	setpoint_make(t, mode, in->f_op_hz, &s, ff.lf_target, out);
 	return 0;
 }
 

@@ -14,6 +14,7 @@
 #include "support/check.h"
 #include "plant.h"
 #include "tuner.h"
+#include "tuner_supervisor.h"
 
 #define DT 0.01    /* one call per 10 ms block, as havsim and havd call it */
 #define AMP 0.5e-3 /* base displacement amplitude for the modelled damping, m */
@@ -274,6 +275,318 @@ Test(tuner, supervisor)
 		hav_tuner_execute(t, &in, &sp);
 	cr_assert_neq(sp.mode, HAV_TUNER_FAULT);
 	hav_tuner_destroy(t);
+}
+
+/* ---- the supervisor on its own (hav_tuner_supervise): each transition, both sides of each
+ * threshold. The thresholds are the defaults (on_ratio 1.15, off_ratio 1.1, keep_ratio 1.05,
+ * keep_t 0.95, on_confirm_s 0.2, grace_s 0.15, idle_s 1, coh_min 0.8, coh_hyst 0.05,
+ * fault_clear_s 1); "just below" is the next double below the threshold as the supervisor
+ * computes it, so each pair pins the comparison (< or >=) itself. */
+
+#define SUP_FMT 20.0 /* f_MT of the inputs, Hz */
+
+static hav_tuner_params sup_params(void)
+{
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	return p;
+}
+
+/* a state in `mode`, all timers 0 */
+static hav_tuner_sup_state sup_state(int mode)
+{
+	hav_tuner_sup_state s;
+	hav_tuner_sup_init(&s);
+	s.mode = mode;
+	return s;
+}
+
+/* a running drill well above the switch-on line, a coherent |T| that shows nothing */
+static hav_tuner_sup_input sup_input(double f_sw)
+{
+	hav_tuner_sup_input in = {
+		.dt_s = DT, .fault = 0, .override_mode = HAV_TUNER_OVERRIDE_NONE, .f_valid = 1,
+		.valid_time_s = 10.0, .invalid_time_s = 0.0, .f_sw_hz = f_sw, .f_mt_hz = SUP_FMT,
+		.t_valid = 1, .t_coh = 0.95, .t_mag = 1.2,
+	};
+	return in;
+}
+
+static double below(double x) { return nextafter(x, -INFINITY); }
+
+Test(tuner, sup_bad_arguments)
+{
+	hav_tuner_params p = sup_params();
+	hav_tuner_sup_state s = sup_state(HAV_TUNER_IDLE);
+	hav_tuner_sup_input in = sup_input(40.0);
+	cr_assert_eq(hav_tuner_supervise(NULL, &s, &in), -EINVAL);
+	cr_assert_eq(hav_tuner_supervise(&p, NULL, &in), -EINVAL);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, NULL), -EINVAL);
+	hav_tuner_sup_init(NULL);
+	hav_tuner_sup_init(&s);
+	cr_assert(s.mode == HAV_TUNER_IDLE && s.settle_pending == 0 && s.on_time == 0.0 &&
+		  s.coh_ok_time == 0.0 && s.fault_clear_time == 0.0 && s.proven == 0.0);
+}
+
+Test(tuner, sup_fault)
+{
+	hav_tuner_params p = sup_params();
+	hav_tuner_sup_input in = sup_input(40.0);
+	/* any mode -> FAULT at once, the clear time restarts; FAULT wins over an override */
+	int from[] = { HAV_TUNER_IDLE, HAV_TUNER_SWITCHED_OFF, HAV_TUNER_TRACKING, HAV_TUNER_HOLD,
+		       HAV_TUNER_MANUAL, HAV_TUNER_FAULT };
+	for (size_t i = 0; i < sizeof from / sizeof from[0]; i++) {
+		hav_tuner_sup_state s = sup_state(from[i]);
+		s.fault_clear_time = 0.5;
+		s.settle_pending = 1;
+		s.proven = 1.0;
+		in.fault = 1;
+		in.override_mode = HAV_TUNER_OVERRIDE_PRESSURE;
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_FAULT, "from %d", from[i]);
+		cr_assert_eq(s.mode, HAV_TUNER_FAULT);
+		cr_assert_eq(s.fault_clear_time, 0.0);
+		cr_assert(s.settle_pending == 0 && s.proven == 0.0, "off: no settling, nothing proven");
+	}
+	/* fault_clear_s: kept while the flags have been clear less than 1 s, left at 1 s */
+	in = sup_input(40.0);
+	hav_tuner_sup_state s = sup_state(HAV_TUNER_FAULT);
+	in.dt_s = 0.25;
+	s.fault_clear_time = below(p.fault_clear_s - 0.25);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_FAULT);
+	cr_assert(s.fault_clear_time < p.fault_clear_s);
+	s = sup_state(HAV_TUNER_FAULT);
+	s.fault_clear_time = p.fault_clear_s - 0.25;
+	/* FAULT -> SWITCHED_OFF, and the same block goes on as from SWITCHED_OFF: f_op far above
+	 * the line but not valid long enough (on_time starts) */
+	in.valid_time_s = 0.0;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(s.on_time, 0.25);
+	/* FAULT -> MANUAL when an override is pending as the fault clears */
+	s = sup_state(HAV_TUNER_FAULT);
+	s.fault_clear_time = p.fault_clear_s;
+	in.override_mode = HAV_TUNER_OVERRIDE_PRESSURE;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_MANUAL);
+}
+
+Test(tuner, sup_override)
+{
+	hav_tuner_params p = sup_params();
+	int from[] = { HAV_TUNER_IDLE, HAV_TUNER_SWITCHED_OFF, HAV_TUNER_TRACKING, HAV_TUNER_HOLD,
+		       HAV_TUNER_MANUAL };
+	for (size_t i = 0; i < sizeof from / sizeof from[0]; i++) {
+		hav_tuner_sup_input in = sup_input(40.0);
+		hav_tuner_sup_state s = sup_state(from[i]);
+		in.override_mode = HAV_TUNER_OVERRIDE_PRESSURE;
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_MANUAL, "from %d", from[i]);
+		s = sup_state(from[i]);
+		s.on_time = 0.19;
+		in.override_mode = HAV_TUNER_OVERRIDE_OFF;
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF, "from %d",
+			     from[i]);
+		cr_assert_eq(s.on_time, 0.0, "forced off restarts the switch-on confirmation");
+	}
+	/* MANUAL, override released: an invalid f_op switches off at once (no grace) ... */
+	hav_tuner_sup_input in = sup_input(40.0);
+	in.f_valid = 0;
+	in.valid_time_s = 0.0;
+	in.invalid_time_s = DT;
+	hav_tuner_sup_state s = sup_state(HAV_TUNER_MANUAL);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	/* ... or IDLE after idle_s; a valid one starts the switch-on confirmation */
+	s = sup_state(HAV_TUNER_MANUAL);
+	in.invalid_time_s = p.idle_s;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_IDLE);
+	s = sup_state(HAV_TUNER_MANUAL);
+	in = sup_input(40.0);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(s.on_time, DT);
+}
+
+Test(tuner, sup_switch_on)
+{
+	hav_tuner_params p = sup_params();
+	double line = p.on_ratio * SUP_FMT;
+	/* on_ratio: just below the line the confirmation restarts (IDLE -> SWITCHED_OFF) */
+	hav_tuner_sup_input in = sup_input(below(line));
+	hav_tuner_sup_state s = sup_state(HAV_TUNER_IDLE);
+	s.on_time = 0.19;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(s.on_time, 0.0);
+	/* on the line it counts */
+	in = sup_input(line);
+	s = sup_state(HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(s.on_time, DT);
+	/* on_confirm_s: 0.19 s of it is not enough, 0.2 s is: SWITCHED_OFF or IDLE -> HOLD
+	 * (the coherence has not been good for 0.1 s yet), settling pending */
+	in.dt_s = 0.04;
+	s = sup_state(HAV_TUNER_SWITCHED_OFF);
+	s.on_time = 0.15;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	cr_assert(s.on_time < p.on_confirm_s && s.settle_pending == 0);
+	int from[] = { HAV_TUNER_SWITCHED_OFF, HAV_TUNER_IDLE };
+	for (size_t i = 0; i < 2; i++) {
+		s = sup_state(from[i]);
+		s.on_time = p.on_confirm_s;
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_HOLD, "from %d", from[i]);
+		cr_assert_eq(s.settle_pending, 1);
+		cr_assert_eq(s.coh_ok_time, in.dt_s);
+	}
+	/* ... and f_op must have been valid as long: 0.2 s yes, just below no */
+	s = sup_state(HAV_TUNER_SWITCHED_OFF);
+	s.on_time = p.on_confirm_s;
+	in.valid_time_s = below(p.on_confirm_s);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	s = sup_state(HAV_TUNER_SWITCHED_OFF);
+	s.on_time = p.on_confirm_s;
+	in.valid_time_s = p.on_confirm_s;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_HOLD);
+	/* straight to TRACKING when the coherence has already been good for 0.1 s */
+	s = sup_state(HAV_TUNER_SWITCHED_OFF);
+	s.on_time = p.on_confirm_s;
+	s.coh_ok_time = 0.1;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_TRACKING);
+	/* no f_MT (NaN): never on */
+	in = sup_input(40.0);
+	in.f_mt_hz = NAN;
+	s = sup_state(HAV_TUNER_SWITCHED_OFF);
+	s.on_time = 10.0;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+}
+
+Test(tuner, sup_coherence)
+{
+	hav_tuner_params p = sup_params();
+	double resume = p.coh_min + p.coh_hyst;
+	/* TRACKING -> HOLD below coh_min, or on an invalid estimate; kept at coh_min */
+	hav_tuner_sup_input in = sup_input(40.0);
+	hav_tuner_sup_state s = sup_state(HAV_TUNER_TRACKING);
+	in.t_coh = below(p.coh_min);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_HOLD);
+	s = sup_state(HAV_TUNER_TRACKING);
+	in.t_coh = p.coh_min;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_TRACKING);
+	cr_assert_eq(s.coh_ok_time, 0.0, "below coh_min + coh_hyst: not counted");
+	s = sup_state(HAV_TUNER_TRACKING);
+	in.t_coh = 0.99;
+	in.t_valid = 0;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_HOLD);
+	/* HOLD -> TRACKING: gamma^2 >= coh_min + coh_hyst for 0.1 s (the hysteresis) */
+	in = sup_input(40.0);
+	in.dt_s = 0.04;
+	in.t_coh = resume;
+	s = sup_state(HAV_TUNER_HOLD);
+	s.coh_ok_time = 0.05;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_HOLD);
+	cr_assert(s.coh_ok_time < 0.1);
+	s = sup_state(HAV_TUNER_HOLD);
+	s.coh_ok_time = 0.06;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_TRACKING);
+	/* just below coh_min + coh_hyst the time restarts (HOLD, though coherent enough to
+	 * stay in TRACKING) */
+	in.t_coh = below(resume);
+	s = sup_state(HAV_TUNER_HOLD);
+	s.coh_ok_time = 0.5;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_HOLD);
+	cr_assert_eq(s.coh_ok_time, 0.0);
+}
+
+Test(tuner, sup_switch_off)
+{
+	hav_tuner_params p = sup_params();
+	double off = p.off_ratio * SUP_FMT, keep = p.keep_ratio * SUP_FMT;
+	int from[] = { HAV_TUNER_TRACKING, HAV_TUNER_HOLD };
+	for (size_t i = 0; i < 2; i++) {
+		/* off_ratio (|T| shows nothing): kept on the line, off just below it */
+		hav_tuner_sup_input in = sup_input(off);
+		hav_tuner_sup_state s = sup_state(from[i]);
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), from[i], "from %d", from[i]);
+		in.f_sw_hz = below(off);
+		s = sup_state(from[i]);
+		s.on_time = 1.0;
+		s.settle_pending = 1;
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+		cr_assert(s.on_time == 0.0 && s.settle_pending == 0);
+	}
+	/* keep_t: a settled coherent |T| just below keep_t proves the tuned state: kept down to
+	 * keep_ratio f_MT; |T| = keep_t does not */
+	hav_tuner_sup_input in = sup_input(below(off));
+	in.t_mag = below(p.keep_t);
+	hav_tuner_sup_state s = sup_state(HAV_TUNER_TRACKING);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_TRACKING);
+	cr_assert_eq(s.proven, 1.0 - DT, "proven for 1 s, counting down");
+	in.t_mag = p.keep_t;
+	s = sup_state(HAV_TUNER_TRACKING);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	/* keep_ratio: proven, kept on the line, off just below it */
+	in = sup_input(keep);
+	in.t_mag = 0.5;
+	s = sup_state(HAV_TUNER_TRACKING);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_TRACKING);
+	in.f_sw_hz = below(keep);
+	s = sup_state(HAV_TUNER_TRACKING);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	cr_assert_eq(s.proven, 0.0, "off: nothing proven");
+	/* not while the switch-on transient settles, nor from an incoherent estimate ... */
+	in = sup_input(below(off));
+	in.t_mag = 0.5;
+	s = sup_state(HAV_TUNER_TRACKING);
+	s.settle_pending = 1;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	in.t_coh = below(p.coh_min);
+	s = sup_state(HAV_TUNER_HOLD);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	/* ... but a proof holds while it lasts (HOLD: gamma^2 low), and only that long */
+	s = sup_state(HAV_TUNER_TRACKING);
+	s.proven = DT;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_HOLD);
+	cr_assert(s.proven <= 0.0);
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	/* a coherent |T| >= keep_t withdraws the proof at once */
+	in = sup_input(below(off));
+	s = sup_state(HAV_TUNER_TRACKING);
+	s.proven = 0.9;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+}
+
+Test(tuner, sup_dropout)
+{
+	hav_tuner_params p = sup_params();
+	hav_tuner_sup_input in = sup_input(40.0);
+	in.f_valid = 0;
+	in.valid_time_s = 0.0;
+	in.f_mt_hz = NAN;
+	int from[] = { HAV_TUNER_TRACKING, HAV_TUNER_HOLD };
+	for (size_t i = 0; i < 2; i++) {
+		/* grace_s: held just below it (the pressure too, see the command), off at it */
+		hav_tuner_sup_state s = sup_state(from[i]);
+		s.on_time = 0.3;
+		in.invalid_time_s = below(p.grace_s);
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), from[i], "from %d", from[i]);
+		cr_assert_eq(s.on_time, 0.0);
+		in.invalid_time_s = p.grace_s;
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+		/* idle_s: SWITCHED_OFF just below it, IDLE at it */
+		s = sup_state(from[i]);
+		in.invalid_time_s = below(p.idle_s);
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+		s = sup_state(from[i]);
+		in.invalid_time_s = p.idle_s;
+		cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_IDLE);
+	}
+	/* SWITCHED_OFF stays so until idle_s; IDLE stays IDLE through any dropout */
+	hav_tuner_sup_state s = sup_state(HAV_TUNER_SWITCHED_OFF);
+	in.invalid_time_s = DT;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_SWITCHED_OFF);
+	in.invalid_time_s = p.idle_s;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_IDLE);
+	in.invalid_time_s = DT;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_IDLE);
+	in.invalid_time_s = p.grace_s;
+	cr_assert_eq(hav_tuner_supervise(&p, &s, &in), HAV_TUNER_IDLE);
 }
 
 /* The issue's "+-20 % wrong nominal": true stiffness, knee and softening depth off; the tuner
