@@ -1,0 +1,152 @@
+// SPDX-License-Identifier: MIT
+// havsim's shared parts: the option helpers (main.c), the closed loop (loop.c), the figures (metrics.c).
+#ifndef HAVSIM_H
+#define HAVSIM_H
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "actuator.h"
+#include "cli.h"
+#include "drill.h"
+#include "json.h"
+#include "plot.h"
+#include "plant.h"
+#include "recording.h"
+#include "scenario.h"
+#include "series.h"
+#include "tracker.h"
+#include "tuner.h"
+#include "twin.h"
+#include "wh_filter.h"
+#include "xfer.h"
+
+/* Static functions carry no prefix; functions shared between havsim's files carry sim_. */
+
+#define ERRLEN 320
+
+/* ---- main.c: usage and the option helpers of every sub-command ---- */
+
+extern const char *sim_usage_plant;
+/* --detune: the adaptive tuner's target f_I / f_op, 0 = auto (an option of run and score) */
+extern double sim_detune;
+/* "havsim: MSG" on stderr; HAV_EXIT_USAGE */
+int sim_bad(const char *msg);
+int sim_positive(const char *v, const char *what, double *out, char *err);
+int sim_nonneg(const char *v, const char *what, double *out, char *err);
+const char *sim_optval(int argc, char **argv, int *i, const char *name);
+int sim_common_opt(int argc, char **argv, int *i, long *seed, double *perturb, char *err);
+int sim_plant_opt(int argc, char **argv, int *i, hav_plant_params *p, double *pressure,
+		  char *err);
+int sim_plant_finish(hav_plant_params *p, char *err);
+int sim_is_help(const char *a);
+
+/* ---- loop.c: the drill, the twin and a tuner in closed loop ---- */
+
+enum tuner { TUNER_OFF, TUNER_PASSIVE, TUNER_STIFF, TUNER_ADAPTIVE, TUNER_ORACLE, TUNER_N };
+extern const char *const sim_tuner_name[TUNER_N];
+
+/* Block length of the loop (the tuner is called once per block), s. */
+#define BLOCK_S 0.01
+/* "skip the first 0.2 s when scoring: the drill's smoothed f_op starts low" */
+#define SCORE_FROM_S 0.2
+/* steady-state scenarios (the drill already running at t = 0, every tuner starting switched
+ * off) are scored from here: the switch-on itself is what `startup` scores */
+#define SCORE_STEADY_FROM_S 1.0
+
+
+/* The truth a scorer (and the oracle) may know: the true twin and the stiffness drift. */
+struct truth {
+	hav_twin_params tp;
+	hav_plant_masses m;
+	double drift, drift_period_s; /* relative stiffness drift amplitude, period */
+};
+
+/* One block of a run, for the scorer. */
+struct blockrec {
+	double t_s;     /* block start, s */
+	double f_true;  /* true smoothed f_op, Hz (0 stopped) */
+	double pen_db;  /* 20 log10(|T| / |T_oracle|) at f_true (NaN when stopped) */
+	double t_db;    /* 20 log10 |T| at f_true */
+	double floor_db; /* 20 log10 of the least |T(f_true)| any pressure gives */
+	double cmd;     /* commanded pressure, Pa */
+	double f_used;  /* the adaptive tuner's f_op, Hz (NaN: none / other tuner) */
+	int mode;       /* the adaptive tuner's mode (-1: other tuner) */
+	int scored;     /* inside the scored span */
+	int steady;     /* inside the steady-state span (second half) for the ripple */
+	int pass;       /* the drill's start-up ramp or collaring (it passes f_MT) */
+	double t0_s;    /* start of its run or segment, s */
+	double wh_h, wh_b; /* sums of squares of the Wh-weighted handle / body working axis */
+};
+
+struct sim_result {
+	struct blockrec *b;
+	size_t n, cap;
+	hav_twin_state last; /* the twin at the end */
+	double wh_ss;   /* sum of squares of the Wh-weighted handle working axis (scored) */
+	double wh_n;
+};
+
+/* Per-block output hook for `run` (recording and track). 0 or -1. */
+typedef int (*block_hook)(void *u, const hav_twin_out *o, size_t n, double t_s, double f_smooth,
+			  double f_inst_mean, const hav_twin_state *st);
+
+int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner,
+		 double p_fixed, double t0_s, double score_from_s, struct sim_result *res,
+		 block_hook hook, void *u);
+int sim_truth_make(const hav_scenario *s, struct truth *tr, double drift, double period);
+double sim_oracle_pressure(const struct truth *tr, double f, double ks, double v2);
+double sim_passive_pressure(const hav_scenario *s, const struct truth *tr);
+int sim_parse_tuner(const char *v, enum tuner *t);
+int sim_load_scenario(const char *scen, const char *argv0, hav_scenario *s, char *err);
+
+/* ---- metrics.c: the figures of a run ---- */
+
+/* The figures of a run (see usage_score). */
+struct metrics {
+	double pen_mean, pen_p95, settle3, settle1, ahw, vapm, ripple;
+	double t_pass_max_db; /* max |T(f_op)| dB during the start-up ramp and collaring */
+	double t_pass_floor_db; /* max there of the least |T(f_op)| any pressure gives, dB */
+	double pass_ratio;    /* max over 0.5 s windows there of Wh handle / Wh body r.m.s. */
+	double pass_floor;    /* the same for the best fixed pressure of each window */
+	long octave_locks;    /* blocks with the tuner's f_op on 2, 3, 1/2 or 1/3 x the truth */
+	long f_gross;         /* blocks with the tuner's f_op off the truth by > 30 % */
+	double hold_frac;     /* share of scored running blocks in HOLD */
+	double off_frac;      /* share of scored running blocks switched off (IDLE/OFF) */
+	double fault_frac;    /* share of scored running blocks in FAULT */
+};
+
+double sim_pass_window(const struct sim_result *r, size_t i);
+void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
+			 struct metrics *m);
+void sim_metrics_json(hav_json *j, const char *key, const struct metrics *m, int adaptive);
+
+/* ---- design.c: the geometry search (also score's sweep-25-60) ---- */
+
+struct cand {
+	hav_plant_params p;
+	const char *fluid;
+	double k, t_target, fmt, c1, c3;
+	int margin;
+};
+
+struct design_lim {
+	double kmin, kmax, d1min, d1max, dpmin, lmin, lmax, amp;
+};
+
+int sim_design_search(const hav_plant_params *base, double target, double ratio,
+		      const struct design_lim *lim, const hav_fluid *const *fl, int nfl,
+		      struct cand *best, long *ncand, long *nfeas);
+
+/* ---- the sub-commands ---- */
+
+int cmd_sweep(int argc, char **argv);
+int cmd_design(int argc, char **argv);
+int cmd_run(int argc, char **argv);
+int cmd_score(int argc, char **argv);
+
+#endif

@@ -1,0 +1,309 @@
+// SPDX-License-Identifier: MIT
+// havsim score: the standard tuner scenarios x tuners.
+#include "havsim.h"
+
+static const char *usage_score =
+	"havsim score: the standard tuner scenarios x tuners {off, passive, adaptive, oracle}.\n"
+	"  --json                 {\"scenarios\": {NAME: {TUNER: {penalty_db_mean,\n"
+	"                         penalty_db_p95, settle_3db_s, settle_1db_s, ahw,\n"
+	"                         valve_actions_per_min, ripple_pa, t_pass_max_db, ...}}}}\n"
+	"  --scenarios LIST       a comma-separated subset [all]\n"
+	"  --fs HZ                sample rate [10000; the whole score takes ~4 s on one core]\n"
+	"  --perturb X            true-vs-nominal spread of the twin (seeded) [0.2]\n"
+	"  --seed N               seed of the drill, the twin and the perturbation [each\n"
+	"                         scenario's own]\n"
+	"  --duration-scale X     scale every duration (0.1..10) [1]\n"
+	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto: the\n"
+	"                         least |T(f_op)| (f_I ~0.76-0.91 f_op) [auto]\n"
+	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
+	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
+	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
+	"tuning branch). 10 ms blocks. Every tuner starts switched off; startup is scored from\n"
+	"0.2 s, the others (drill running from t = 0) from 1 s of every run or segment, after the\n"
+	"switch-on that startup scores.\n"
+	"penalty: 20 log10 |T(f_op)| of the true plant at the actual pressure (the twin's own\n"
+	"coefficients) minus the same at the oracle's set-point (the true plant's least |T| at the\n"
+	"true smoothed f_op, or the stiff state where that transmits less), per block, mean and\n"
+	"95th percentile;\n"
+	"settle_*: after the start, each step and each segment, the longest time until the\n"
+	"penalty stays below 3 / 1 dB; ahw: Wh-weighted r.m.s. of the handle's working axis\n"
+	"(true acceleration), m/s^2; valve_actions_per_min: blocks whose command changed by more\n"
+	"than 0.5 Pa; ripple_pa: r.m.s. of the command about the line fitted over the centred 1 s,\n"
+	"over the second half of each run; during the drill's start-up ramp and collaring (where\n"
+	"it passes f_MT): t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB),\n"
+	"t_pass_floor_db, the largest there of the least |T(f_op)| any pressure of the tuning branch\n"
+	"or the switch-off state gives (no tuner can stay below it: every compliant mount has\n"
+	"|T| > 1 below its f_MT), and pass_ahw_ratio, the\n"
+	"largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1); with the\n"
+	"oracle, pass_ahw_floor: the same for the best of 16 fixed pressures (0 Pa to the\n"
+	"switch-off state) chosen anew in every 10 ms block, transients ignored.\n"
+	"adaptive only: octave_locks (blocks with its f_op at 2, 3, 1/2 or 1/3 x the truth),\n"
+	"f_op_gross_errors (off by > 30 %), hold_frac, off_frac, fault_frac (shares of running\n"
+	"blocks).\n";
+
+/* ---- score ------------------------------------------------------------------------------ */
+
+/* The standard scenarios and how the score runs them (see usage_score). */
+static const struct {
+	const char *name;
+	double duration_s; /* score duration, s */
+	double drift;      /* stiffness drift amplitude during the run */
+	double score_from_s; /* scored from, s (sweep: within each segment) */
+} score_set[] = {
+	{ "steady", 20.0, 0.07, SCORE_STEADY_FROM_S },
+	{ "step", 30.0, 0.0, SCORE_STEADY_FROM_S },
+	{ "wander-slow", 30.0, 0.0, SCORE_STEADY_FROM_S },
+	{ "wander-fast", 20.0, 0.0, SCORE_STEADY_FROM_S },
+	{ "startup", 25.0, 0.0, SCORE_FROM_S },
+	{ "sweep-25-60", 48.0, 0.0, SCORE_STEADY_FROM_S },
+};
+#define SCORE_N (sizeof score_set / sizeof score_set[0])
+
+/* sweep-25-60: one designed absorber per drill frequency (the scenario's steps), each a
+ * steady segment of its own; designed with the target in the middle of the tuning branch */
+static int score_sweep(const hav_scenario *s0, enum tuner tuner, double perturb,
+		       struct metrics *m, char *err)
+{
+	int nseg = s0->drill.n_steps > 0 ? s0->drill.n_steps : 1;
+	double seg = s0->duration_s / nseg;
+	struct sim_result res = { 0 };
+	double ev[HAV_DRILL_MAX_STEPS];
+	size_t ntab;
+	const hav_fluid *tab = hav_fluid_table(&ntab);
+	const hav_fluid *fl[3] = { hav_fluid_find("water"), hav_fluid_find("water-mix"),
+				   hav_fluid_find("spirits") };
+	(void)tab;
+	(void)ntab;
+	double ratio = sqrt(s0->twin.actuator.soft_ratio);
+	struct design_lim lim = { 100e3, 300e3, 0.040, 0.090, 0.005, 0.010, 0.060, 0.5e-3 };
+	for (int k = 0; k < nseg; k++) {
+		double f = s0->drill.f_op_hz * (s0->drill.n_steps ? s0->drill.steps[k].ratio : 1.0);
+		struct cand best;
+		long nc = 0, nf = 0;
+		if (!sim_design_search(&s0->twin.plant, f, ratio, &lim, fl, 3, &best, &nc, &nf)) {
+			snprintf(err, ERRLEN, "sweep-25-60: no absorber design for %g Hz", f);
+			free(res.b);
+			return -1;
+		}
+		hav_scenario s = *s0;
+		s.twin.plant = best.p;
+		s.drill.f_op_hz = f;
+		s.drill.n_steps = 0;
+		s.duration_s = seg;
+		s.perturb = perturb;
+		s.seed = s0->seed + (uint64_t)k;
+		s.drill.seed = s.seed;
+		s.twin.seed = s.seed;
+		s.pressure_pa = NAN;
+		struct truth tr;
+		if (sim_truth_make(&s, &tr, 0.0, 0.0) != 0) {
+			snprintf(err, ERRLEN, "sweep-25-60: cannot perturb the design for %g Hz", f);
+			free(res.b);
+			return -1;
+		}
+		double p_set = tuner == TUNER_PASSIVE ? sim_passive_pressure(&s, &tr) : 0.0;
+		ev[k] = k * seg;
+		if (sim_simulate(&s, &tr, tuner, p_set, k * seg, SCORE_STEADY_FROM_S, &res, NULL, NULL) !=
+		    0) {
+			snprintf(err, ERRLEN, "sweep-25-60: simulation failed");
+			free(res.b);
+			return -1;
+		}
+	}
+	sim_metrics_compute(&res, ev, nseg, m);
+	free(res.b);
+	return 0;
+}
+
+/*
+ * What the hand could see at best while the drill passes f_MT: the same drill through the
+ * true twin held at each of a grid of fixed pressures (the tuning branch and the stiffening
+ * one up to the switch-off state; the body's motion is the same drill in every run). In every
+ * 10 ms block the least Wh-weighted handle energy of any of them is kept (an ideal switch
+ * between states per block, transients ignored); *floor is the largest 0.5 s window ratio of
+ * that envelope to the body's. 0 or -1.
+ */
+static int pass_floor(const hav_scenario *s, const struct truth *tr, const struct sim_result *ref,
+		      double score_from_s, double *floor)
+{
+	const hav_actuator_params *a = &tr->tp.actuator;
+	enum { NP = 16 };
+	struct sim_result env = { 0 };
+	env.b = malloc(ref->n * sizeof *env.b);
+	if (!env.b)
+		return -1;
+	memcpy(env.b, ref->b, ref->n * sizeof *env.b);
+	env.n = ref->n;
+	for (size_t i = 0; i < env.n; i++)
+		env.b[i].wh_h = INFINITY;
+	for (int j = 0; j < NP; j++) {
+		/* 0..knee in 8 steps, then geometric up to the switch-off pressure */
+		double pa = j < 8 ? a->knee * j / 7.0
+				  : a->knee * pow(a->off / a->knee, (double)(j - 7) / (NP - 8));
+		struct sim_result r = { 0 };
+		if (sim_simulate(s, tr, TUNER_PASSIVE, pa, 0.0, score_from_s, &r, NULL, NULL) != 0) {
+			free(r.b);
+			free(env.b);
+			return -1;
+		}
+		for (size_t i = 0; i < r.n && i < env.n; i++)
+			if (r.b[i].wh_h < env.b[i].wh_h)
+				env.b[i].wh_h = r.b[i].wh_h;
+		free(r.b);
+	}
+	*floor = NAN;
+	for (size_t i = 0; i + 50 <= env.n; i++) {
+		double q = sim_pass_window(&env, i);
+		if (isfinite(q) && !(q <= *floor))
+			*floor = q;
+	}
+	free(env.b);
+	return 0;
+}
+
+static int score_one(const char *argv0, int si, enum tuner tuner, double fs, double perturb,
+		     double dscale, long seed, struct metrics *m, char *err)
+{
+	hav_scenario s;
+	if (sim_load_scenario(score_set[si].name, argv0, &s, err) != 0)
+		return -1;
+	s.duration_s = score_set[si].duration_s * dscale;
+	s.perturb = perturb;
+	s.pressure_pa = NAN;
+	hav_scenario_set_rate(&s, fs, seed >= 0 ? (uint64_t)seed : s.seed);
+	if (!strcmp(score_set[si].name, "sweep-25-60"))
+		return score_sweep(&s, tuner, perturb, m, err);
+	struct truth tr;
+	if (sim_truth_make(&s, &tr, score_set[si].drift, s.duration_s) != 0) {
+		snprintf(err, ERRLEN, "%s: cannot perturb the twin", score_set[si].name);
+		return -1;
+	}
+	double p_set = tuner == TUNER_PASSIVE ? sim_passive_pressure(&s, &tr) : 0.0;
+	struct sim_result res = { 0 };
+	if (sim_simulate(&s, &tr, tuner, p_set, 0.0, score_set[si].score_from_s, &res, NULL, NULL) !=
+	    0) {
+		free(res.b);
+		snprintf(err, ERRLEN, "%s: simulation failed", score_set[si].name);
+		return -1;
+	}
+	/* settling after the steps when there are any, else after the start (the switch-on) */
+	double ev[1 + HAV_DRILL_MAX_STEPS] = { 0.0 };
+	int nev = 0;
+	for (int k = 0; k < s.drill.n_steps; k++)
+		if (s.drill.steps[k].t_s > 0.0 && s.drill.steps[k].t_s < s.duration_s)
+			ev[nev++] = s.drill.steps[k].t_s;
+	if (nev == 0)
+		ev[nev++] = 0.0;
+	sim_metrics_compute(&res, ev, nev, m);
+	/* the floor depends on the scenario only: once, with the oracle */
+	if (tuner == TUNER_ORACLE && isfinite(m->pass_ratio) &&
+	    pass_floor(&s, &tr, &res, score_set[si].score_from_s, &m->pass_floor) != 0) {
+		free(res.b);
+		snprintf(err, ERRLEN, "%s: simulation failed", score_set[si].name);
+		return -1;
+	}
+	free(res.b);
+	return 0;
+}
+
+int cmd_score(int argc, char **argv)
+{
+	double fs = 10000.0, perturb = 0.2, dscale = 1.0;
+	long seed = -1;
+	const char *only = NULL;
+	int json = 0;
+	char err[ERRLEN];
+	for (int i = 2; i < argc; i++) {
+		const char *v;
+		int r;
+		if (sim_is_help(argv[i])) {
+			fputs(usage_score, stdout);
+			return HAV_EXIT_OK;
+		} else if (!strcmp(argv[i], "--json")) {
+			json = 1;
+		} else if ((v = sim_optval(argc, argv, &i, "--scenarios"))) {
+			only = v;
+		} else if ((v = sim_optval(argc, argv, &i, "--fs"))) {
+			if (hav_cli_double(v, "--fs", 2000.0, 50000.0, &fs, err, ERRLEN))
+				return sim_bad(err);
+		} else if ((r = sim_common_opt(argc, argv, &i, &seed, &perturb, err)) != 0) {
+			if (r < 0)
+				return sim_bad(err);
+		} else if ((v = sim_optval(argc, argv, &i, "--duration-scale"))) {
+			if (hav_cli_double(v, "--duration-scale", 0.1, 10.0, &dscale, err, ERRLEN))
+				return sim_bad(err);
+		} else {
+			snprintf(err, ERRLEN, "score: unknown option \"%s\" (see havsim score --help)",
+				 argv[i]);
+			return sim_bad(err);
+		}
+	}
+	int want[SCORE_N];
+	for (size_t k = 0; k < SCORE_N; k++)
+		want[k] = only == NULL;
+	if (only) {
+		char buf[256];
+		snprintf(buf, sizeof buf, "%s", only);
+		for (char *sv = NULL, *tok = strtok_r(buf, ",", &sv); tok;
+		     tok = strtok_r(NULL, ",", &sv)) {
+			size_t k = 0;
+			while (k < SCORE_N && strcmp(score_set[k].name, tok))
+				k++;
+			if (k == SCORE_N) {
+				snprintf(err, ERRLEN, "--scenarios: \"%s\" is not a standard scenario "
+						      "(steady, step, wander-slow, wander-fast, "
+						      "startup, sweep-25-60)", tok);
+				return sim_bad(err);
+			}
+			want[k] = 1;
+		}
+	}
+	static const enum tuner order[] = { TUNER_OFF, TUNER_PASSIVE, TUNER_ADAPTIVE,
+					    TUNER_ORACLE };
+	hav_json j;
+	if (json) {
+		hav_json_init(&j, stdout);
+		hav_json_obj(&j, NULL);
+		hav_json_num(&j, "fs_hz", fs);
+		hav_json_num(&j, "perturb", perturb);
+		hav_json_num(&j, "duration_scale", dscale);
+		hav_json_num(&j, "detune", sim_detune);
+		if (seed >= 0)
+			hav_json_int(&j, "seed", seed);
+		hav_json_obj(&j, "scenarios");
+	} else {
+		printf("%-12s %-9s %9s %9s %8s %8s %8s %8s %8s %9s %6s\n", "scenario", "tuner",
+		       "pen_mean", "pen_p95", "set3_s", "set1_s", "ahw", "valve/m", "ripple",
+		       "Tpass_dB", "pass");
+	}
+	for (size_t k = 0; k < SCORE_N; k++) {
+		if (!want[k])
+			continue;
+		if (json)
+			hav_json_obj(&j, score_set[k].name);
+		for (size_t q = 0; q < sizeof order / sizeof order[0]; q++) {
+			struct metrics m;
+			if (score_one(argv[0], (int)k, order[q], fs, perturb, dscale, seed, &m, err) !=
+			    0) {
+				fprintf(stderr, "havsim: score: %s\n", err);
+				return HAV_EXIT_FAIL;
+			}
+			if (json)
+				sim_metrics_json(&j, sim_tuner_name[order[q]], &m, order[q] == TUNER_ADAPTIVE);
+			else
+				printf("%-12s %-9s %9.3f %9.3f %8.3f %8.3f %8.3f %8.1f %8.2f %9.2f "
+				       "%6.3f\n", score_set[k].name, sim_tuner_name[order[q]], m.pen_mean,
+				       m.pen_p95, m.settle3, m.settle1, m.ahw, m.vapm, m.ripple,
+				       m.t_pass_max_db, m.pass_ratio);
+			fflush(stdout);
+		}
+		if (json)
+			hav_json_end(&j);
+	}
+	if (json) {
+		hav_json_end(&j);
+		hav_json_end(&j);
+	}
+	return fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
+}
+
