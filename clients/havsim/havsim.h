@@ -4,6 +4,8 @@
 #define HAVSIM_H
 
 #include <errno.h>
+#include <getopt.h>
+#include <stddef.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -38,12 +40,56 @@ extern double sim_detune;
 int sim_bad(const char *msg);
 int sim_positive(const char *v, const char *what, double *out, char *err);
 int sim_nonneg(const char *v, const char *what, double *out, char *err);
-const char *sim_optval(int argc, char **argv, int *i, const char *name);
-int sim_common_opt(int argc, char **argv, int *i, long *seed, double *perturb, char *err);
-int sim_plant_opt(int argc, char **argv, int *i, hav_plant_params *p, double *pressure,
-		  char *err);
 int sim_plant_finish(hav_plant_params *p, char *err);
-int sim_is_help(const char *a);
+
+/* getopt_long codes of the long options (each sub-command lists the ones it takes) */
+enum sim_opt_code {
+	OPT_JSON = 0x100, OPT_PLOT, OPT_AMPLITUDE,
+	/* sweep */
+	OPT_F_MIN, OPT_F_MAX, OPT_STEP,
+	/* design */
+	OPT_TARGET_HZ, OPT_K_MIN, OPT_K_MAX, OPT_MAX_HOUSING_DIAMETER, OPT_MIN_HOUSING_DIAMETER,
+	OPT_MIN_PORT_DIAMETER, OPT_MIN_PORT_LENGTH, OPT_MAX_PORT_LENGTH, OPT_FLUIDS,
+	/* run and score */
+	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
+	OPT_FS, OPT_DRIFT, OPT_SCENARIOS, OPT_DURATION_SCALE,
+	/* the plant (sweep and design) */
+	OPT_PORT_DIAMETER, OPT_HOUSING_DIAMETER, OPT_PORT_LENGTH, OPT_DENSITY, OPT_VISCOSITY,
+	OPT_HANDLE_MASS, OPT_HAND_MASS, OPT_DIAPHRAGM_STIFFNESS, OPT_STIFFNESS_SLOPE,
+	OPT_STIFFNESS_REF, OPT_C1, OPT_C3, OPT_BETA, OPT_PRESSURE, OPT_STIFFNESS, OPT_TYPE,
+	OPT_FLUID,
+};
+#define SIM_LONGOPT(name, code) { name, required_argument, NULL, code }
+#define SIM_PLANT_LONGOPTS                                                                     \
+	SIM_LONGOPT("port-diameter", OPT_PORT_DIAMETER),                                       \
+	SIM_LONGOPT("housing-diameter", OPT_HOUSING_DIAMETER),                                 \
+	SIM_LONGOPT("port-length", OPT_PORT_LENGTH), SIM_LONGOPT("density", OPT_DENSITY),     \
+	SIM_LONGOPT("viscosity", OPT_VISCOSITY), SIM_LONGOPT("handle-mass", OPT_HANDLE_MASS), \
+	SIM_LONGOPT("hand-mass", OPT_HAND_MASS),                                               \
+	SIM_LONGOPT("diaphragm-stiffness", OPT_DIAPHRAGM_STIFFNESS),                           \
+	SIM_LONGOPT("stiffness-slope", OPT_STIFFNESS_SLOPE),                                   \
+	SIM_LONGOPT("stiffness-ref", OPT_STIFFNESS_REF), SIM_LONGOPT("c1", OPT_C1),           \
+	SIM_LONGOPT("c3", OPT_C3), SIM_LONGOPT("beta", OPT_BETA),                             \
+	SIM_LONGOPT("pressure", OPT_PRESSURE), SIM_LONGOPT("stiffness", OPT_STIFFNESS),       \
+	SIM_LONGOPT("type", OPT_TYPE), SIM_LONGOPT("fluid", OPT_FLUID)
+#define SIM_COMMON_LONGOPTS                                                                    \
+	SIM_LONGOPT("seed", OPT_SEED), SIM_LONGOPT("perturb", OPT_PERTURB),                   \
+	SIM_LONGOPT("detune", OPT_DETUNE)
+#define SIM_HELP_LONGOPTS                                                                      \
+	{ "help", no_argument, NULL, 'h' }, { "json", no_argument, NULL, OPT_JSON }
+
+/*
+ * The next option of a sub-command (getopt_long; the first operand ends the options and is
+ * an error). Returns its code with *val its value ("" when it is missing, so that each
+ * option's own check names it), 'h' for --help/-h, -1 at the end, or '?' with err set:
+ * "CMD: unknown option "ARG" (see havsim CMD --help)".
+ */
+int sim_getopt(int argc, char **argv, const struct option *opts, const char *cmd,
+	       const char **val, char *err);
+/* 1 = code was one of SIM_COMMON_LONGOPTS (stored), 0 = not, -1 = bad value (err set) */
+int sim_common_opt(int code, const char *v, long *seed, double *perturb, char *err);
+/* 1 = code was one of SIM_PLANT_LONGOPTS (stored), 0 = not, -1 = bad value (err set) */
+int sim_plant_opt(int code, const char *v, hav_plant_params *p, double *pressure, char *err);
 
 /* ---- loop.c: the drill, the twin and a tuner in closed loop ---- */
 

@@ -45,21 +45,6 @@ int sim_bad(const char *msg)
 	return HAV_EXIT_USAGE;
 }
 
-/* "--opt value" or "--opt=value" */
-const char *sim_optval(int argc, char **argv, int *i, const char *name)
-{
-	size_t n = strlen(name);
-	if (strncmp(argv[*i], name, n) != 0)
-		return NULL;
-	if (argv[*i][n] == '=')
-		return argv[*i] + n + 1;
-	if (argv[*i][n] != '\0')
-		return NULL;
-	if (*i + 1 >= argc)
-		return "";
-	return argv[++*i];
-}
-
 int sim_positive(const char *v, const char *what, double *out, char *err)
 {
 	int rc = hav_cli_double(v, what, -INFINITY, INFINITY, out, err, ERRLEN);
@@ -87,70 +72,63 @@ int sim_nonneg(const char *v, const char *what, double *out, char *err)
 double sim_detune = 0.0;
 
 /* The options `run` and `score` share: --seed N, --perturb X, --detune X (the adaptive
- * tuner's, a global). 1 when argv[*i] was one (consumed), 0 when not, -1 with err. */
-int sim_common_opt(int argc, char **argv, int *i, long *seed, double *perturb, char *err)
+ * tuner's, a global). 1 when code was one, 0 when not, -1 with err. */
+int sim_common_opt(int code, const char *v, long *seed, double *perturb, char *err)
 {
-	const char *v;
-	if ((v = sim_optval(argc, argv, i, "--seed")))
+	switch (code) {
+	case OPT_SEED:
 		return hav_cli_long(v, "--seed", 0, 0x7fffffffL, seed, err, ERRLEN) ? -1 : 1;
-	if ((v = sim_optval(argc, argv, i, "--perturb")))
+	case OPT_PERTURB:
 		return hav_cli_double(v, "--perturb", 0.0, 0.5, perturb, err, ERRLEN) ? -1 : 1;
-	if ((v = sim_optval(argc, argv, i, "--detune"))) {
+	case OPT_DETUNE:
 		if (!strcmp(v, "auto")) {
 			sim_detune = 0.0;
 			return 1;
 		}
 		return hav_cli_double(v, "--detune", 0.8, 1.1, &sim_detune, err, ERRLEN) ? -1 : 1;
+	default:
+		return 0;
 	}
-	return 0;
 }
 
-/* 1 = consumed, 0 = not a plant option, -1 = sim_bad value (err set) */
-int sim_plant_opt(int argc, char **argv, int *i, hav_plant_params *p, double *pressure,
-		     char *err)
+/* the numeric plant options: where the value goes (PRESSURE: the caller's pressure) and
+ * whether it must be > 0 (else >= 0) */
+#define PRESSURE ((size_t)-1)
+static const struct {
+	int code;
+	const char *name;
+	size_t off;
+	int pos;
+} plant_nums[] = {
+	{ OPT_PORT_DIAMETER, "--port-diameter", offsetof(hav_plant_params, port_diameter), 1 },
+	{ OPT_HOUSING_DIAMETER, "--housing-diameter", offsetof(hav_plant_params, housing_diameter),
+	  1 },
+	{ OPT_PORT_LENGTH, "--port-length", offsetof(hav_plant_params, port_length), 1 },
+	{ OPT_DENSITY, "--density", offsetof(hav_plant_params, density), 1 },
+	{ OPT_VISCOSITY, "--viscosity", offsetof(hav_plant_params, viscosity), 1 },
+	{ OPT_HANDLE_MASS, "--handle-mass", offsetof(hav_plant_params, handle_mass), 1 },
+	{ OPT_HAND_MASS, "--hand-mass", offsetof(hav_plant_params, hand_mass), 0 },
+	{ OPT_DIAPHRAGM_STIFFNESS, "--diaphragm-stiffness",
+	  offsetof(hav_plant_params, diaphragm_stiffness), 0 },
+	{ OPT_STIFFNESS_SLOPE, "--stiffness-slope", offsetof(hav_plant_params, stiffness_slope),
+	  0 },
+	{ OPT_STIFFNESS_REF, "--stiffness-ref", offsetof(hav_plant_params, stiffness_ref_hz), 1 },
+	{ OPT_C1, "--c1", offsetof(hav_plant_params, c1), 1 },
+	{ OPT_C3, "--c3", offsetof(hav_plant_params, c3), 1 },
+	{ OPT_BETA, "--beta", offsetof(hav_plant_params, beta), 0 },
+	{ OPT_PRESSURE, "--pressure", PRESSURE, 0 },
+};
+
+static int plant_choice(int code, const char *v, hav_plant_params *p, char *err)
 {
-	const char *v;
-	struct {
-		const char *name;
-		double *dst;
-		int pos;
-	} nums[] = {
-		{ "--port-diameter", &p->port_diameter, 1 },
-		{ "--housing-diameter", &p->housing_diameter, 1 },
-		{ "--port-length", &p->port_length, 1 },
-		{ "--density", &p->density, 1 },
-		{ "--viscosity", &p->viscosity, 1 },
-		{ "--handle-mass", &p->handle_mass, 1 },
-		{ "--hand-mass", &p->hand_mass, 0 },
-		{ "--diaphragm-stiffness", &p->diaphragm_stiffness, 0 },
-		{ "--stiffness-slope", &p->stiffness_slope, 0 },
-		{ "--stiffness-ref", &p->stiffness_ref_hz, 1 },
-		{ "--c1", &p->c1, 1 },
-		{ "--c3", &p->c3, 1 },
-		{ "--beta", &p->beta, 0 },
-		{ "--pressure", pressure, 0 },
-	};
-	for (size_t k = 0; k < sizeof nums / sizeof nums[0]; k++) {
-		int j = *i;
-		if ((v = sim_optval(argc, argv, &j, nums[k].name))) {
-			*i = j;
-			int rc = nums[k].pos ? sim_positive(v, nums[k].name, nums[k].dst, err)
-					     : sim_nonneg(v, nums[k].name, nums[k].dst, err);
-			return rc ? -1 : 1;
-		}
-	}
-	int j = *i;
-	if ((v = sim_optval(argc, argv, &j, "--stiffness"))) {
-		*i = j;
+	if (code == OPT_STIFFNESS) {
 		if (!strcmp(v, "ring")) {
 			p->stiffness = 0.0;
 			return 1;
 		}
 		return sim_positive(v, "--stiffness", &p->stiffness, err) ? -1 : 1;
 	}
-	j = *i;
-	if ((v = sim_optval(argc, argv, &j, "--type"))) {
-		*i = j;
+	if (code == OPT_TYPE) {
 		if (!strcasecmp(v, "A"))
 			p->type = HAV_PLANT_TYPE_A;
 		else if (!strcasecmp(v, "B"))
@@ -161,9 +139,7 @@ int sim_plant_opt(int argc, char **argv, int *i, hav_plant_params *p, double *pr
 		}
 		return 1;
 	}
-	j = *i;
-	if ((v = sim_optval(argc, argv, &j, "--fluid"))) {
-		*i = j;
+	if (code == OPT_FLUID) {
 		const hav_fluid *f = hav_fluid_find(v);
 		if (!f) {
 			snprintf(err, ERRLEN, "--fluid: unknown fluid \"%s\" (water, water-mix, "
@@ -175,6 +151,42 @@ int sim_plant_opt(int argc, char **argv, int *i, hav_plant_params *p, double *pr
 		return 1;
 	}
 	return 0;
+}
+
+/* 1 = code was a plant option (value stored), 0 = not a plant option, -1 = bad value (err) */
+int sim_plant_opt(int code, const char *v, hav_plant_params *p, double *pressure, char *err)
+{
+	for (size_t k = 0; k < sizeof plant_nums / sizeof plant_nums[0]; k++) {
+		if (plant_nums[k].code != code)
+			continue;
+		double *dst = plant_nums[k].off == PRESSURE
+				      ? pressure
+				      : (double *)(void *)((char *)p + plant_nums[k].off);
+		int rc = plant_nums[k].pos ? sim_positive(v, plant_nums[k].name, dst, err)
+					   : sim_nonneg(v, plant_nums[k].name, dst, err);
+		return rc ? -1 : 1;
+	}
+	return plant_choice(code, v, p, err);
+}
+
+int sim_getopt(int argc, char **argv, const struct option *opts, const char *cmd,
+	       const char **val, char *err)
+{
+	int at = optind;
+	int c = getopt_long(argc, argv, "+:h", opts, NULL);
+	*val = optarg;
+	if (c == ':') {
+		*val = "";
+		return optopt;
+	}
+	if (c == -1 && optind < argc) {
+		at = optind;
+		c = '?';
+	}
+	if (c == '?')
+		snprintf(err, ERRLEN, "%s: unknown option \"%s\" (see havsim %s --help)", cmd,
+			 argv[at], cmd);
+	return c;
 }
 
 int sim_plant_finish(hav_plant_params *p, char *err)
@@ -196,15 +208,17 @@ int sim_plant_finish(hav_plant_params *p, char *err)
 	return 0;
 }
 
-int sim_is_help(const char *a) { return !strcmp(a, "--help") || !strcmp(a, "-h"); }
+static int is_help(const char *a) { return !strcmp(a, "--help") || !strcmp(a, "-h"); }
 
 int main(int argc, char **argv)
 {
+	opterr = 0; /* sim_getopt words the errors */
+	optind = 2; /* the sub-command's options follow its name */
 	if (argc < 2) {
 		fputs(usage_main, stderr);
 		return HAV_EXIT_USAGE;
 	}
-	if (sim_is_help(argv[1])) {
+	if (is_help(argv[1])) {
 		printf("%s\n%s", usage_main, sim_usage_plant);
 		return HAV_EXIT_OK;
 	}

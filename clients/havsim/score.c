@@ -213,29 +213,31 @@ int cmd_score(int argc, char **argv)
 	const char *only = NULL;
 	int json = 0;
 	char err[ERRLEN];
-	for (int i = 2; i < argc; i++) {
-		const char *v;
-		int r;
-		if (sim_is_help(argv[i])) {
+	static const struct option opts[] = {
+		SIM_HELP_LONGOPTS, SIM_COMMON_LONGOPTS, SIM_LONGOPT("scenarios", OPT_SCENARIOS),
+		SIM_LONGOPT("fs", OPT_FS), SIM_LONGOPT("duration-scale", OPT_DURATION_SCALE),
+		{ 0 },
+	};
+	const char *v;
+	for (int c; (c = sim_getopt(argc, argv, opts, "score", &v, err)) != -1;) {
+		int r = sim_common_opt(c, v, &seed, &perturb, err);
+		if (r < 0 || c == '?')
+			return sim_bad(err);
+		if (r > 0)
+			continue;
+		if (c == 'h') {
 			fputs(usage_score, stdout);
 			return HAV_EXIT_OK;
-		} else if (!strcmp(argv[i], "--json")) {
+		} else if (c == OPT_JSON) {
 			json = 1;
-		} else if ((v = sim_optval(argc, argv, &i, "--scenarios"))) {
+		} else if (c == OPT_SCENARIOS) {
 			only = v;
-		} else if ((v = sim_optval(argc, argv, &i, "--fs"))) {
+		} else if (c == OPT_FS) {
 			if (hav_cli_double(v, "--fs", 2000.0, 50000.0, &fs, err, ERRLEN))
 				return sim_bad(err);
-		} else if ((r = sim_common_opt(argc, argv, &i, &seed, &perturb, err)) != 0) {
-			if (r < 0)
-				return sim_bad(err);
-		} else if ((v = sim_optval(argc, argv, &i, "--duration-scale"))) {
+		} else if (c == OPT_DURATION_SCALE) {
 			if (hav_cli_double(v, "--duration-scale", 0.1, 10.0, &dscale, err, ERRLEN))
 				return sim_bad(err);
-		} else {
-			snprintf(err, ERRLEN, "score: unknown option \"%s\" (see havsim score --help)",
-				 argv[i]);
-			return sim_bad(err);
 		}
 	}
 	int want[SCORE_N];

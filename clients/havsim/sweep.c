@@ -23,38 +23,39 @@ int cmd_sweep(int argc, char **argv)
 	int json = 0;
 	const char *plot = NULL;
 	char err[ERRLEN];
-	for (int i = 2; i < argc; i++) {
-		const char *v;
-		int r = sim_plant_opt(argc, argv, &i, &p, &pressure, err);
-		if (r < 0)
+	static const struct option opts[] = {
+		SIM_HELP_LONGOPTS, SIM_PLANT_LONGOPTS, SIM_LONGOPT("f-min", OPT_F_MIN),
+		SIM_LONGOPT("f-max", OPT_F_MAX), SIM_LONGOPT("step", OPT_STEP),
+		SIM_LONGOPT("amplitude", OPT_AMPLITUDE), SIM_LONGOPT("plot", OPT_PLOT), { 0 },
+	};
+	const char *v;
+	for (int c; (c = sim_getopt(argc, argv, opts, "sweep", &v, err)) != -1;) {
+		int r = sim_plant_opt(c, v, &p, &pressure, err);
+		if (r < 0 || c == '?')
 			return sim_bad(err);
 		if (r > 0)
 			continue;
-		if (sim_is_help(argv[i])) {
+		if (c == 'h') {
 			printf("%s\n%s", usage_sweep, sim_usage_plant);
 			return HAV_EXIT_OK;
-		} else if (!strcmp(argv[i], "--json")) {
+		} else if (c == OPT_JSON) {
 			json = 1;
-		} else if ((v = sim_optval(argc, argv, &i, "--f-min"))) {
+		} else if (c == OPT_F_MIN) {
 			if (sim_positive(v, "--f-min", &fmin, err))
 				return sim_bad(err);
-		} else if ((v = sim_optval(argc, argv, &i, "--f-max"))) {
+		} else if (c == OPT_F_MAX) {
 			if (sim_positive(v, "--f-max", &fmax, err))
 				return sim_bad(err);
-		} else if ((v = sim_optval(argc, argv, &i, "--step"))) {
+		} else if (c == OPT_STEP) {
 			if (sim_positive(v, "--step", &step, err))
 				return sim_bad(err);
-		} else if ((v = sim_optval(argc, argv, &i, "--amplitude"))) {
+		} else if (c == OPT_AMPLITUDE) {
 			if (sim_nonneg(v, "--amplitude", &amp, err))
 				return sim_bad(err);
-		} else if ((v = sim_optval(argc, argv, &i, "--plot"))) {
+		} else if (c == OPT_PLOT) {
 			if (hav_plot_check_path(v, err, ERRLEN) < 0)
 				return sim_bad(err);
 			plot = v;
-		} else {
-			snprintf(err, ERRLEN, "sweep: unknown option \"%s\" (see havsim sweep --help)",
-				 argv[i]);
-			return sim_bad(err);
 		}
 	}
 	if (sim_plant_finish(&p, err))
