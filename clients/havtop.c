@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // havtop: terminal dashboard over DDS: each device's dose against EAV/ELV, tuning, spectrum.
 #include <errno.h>
+#include <getopt.h>
 #include <locale.h>
 #include <math.h>
 #include <signal.h>
@@ -651,27 +652,41 @@ int main(int argc, char **argv)
 		goto bad;
 	prefix = cc.topic_prefix;
 	domain = cc.dds_domain;
-	for (int i = 1; i < argc; i++) {
-		if (!strcmp(argv[i], "--help")) {
-			usage(stdout);
-			return HAV_EXIT_OK;
-		} else if (!strcmp(argv[i], "--device") && i + 1 < argc) {
-			want = argv[++i];
-		} else if ((!strcmp(argv[i], "--domain") || !strcmp(argv[i], "--dds-domain")) &&
-			   i + 1 < argc) {
-			if (hav_cli_long(argv[++i], "--domain", 0, 232, &domain, err, sizeof err) < 0)
+	enum { OPT_DEVICE = 0x100, OPT_DOMAIN, OPT_INTERVAL, OPT_PREFIX, OPT_NO_COLOR };
+	static const struct option opts[] = {
+		{ "help", no_argument, NULL, 'h' },
+		{ "device", required_argument, NULL, OPT_DEVICE },
+		{ "domain", required_argument, NULL, OPT_DOMAIN },
+		{ "dds-domain", required_argument, NULL, OPT_DOMAIN },
+		{ "interval", required_argument, NULL, OPT_INTERVAL },
+		{ "prefix", required_argument, NULL, OPT_PREFIX },
+		{ "no-color", no_argument, NULL, OPT_NO_COLOR },
+		{ 0 },
+	};
+	opterr = 0; /* the message below names the argument */
+	for (int o, at = optind; (o = getopt_long(argc, argv, "+:", opts, NULL)) != -1 ||
+				 optind < argc;
+	     at = optind) {
+		if (o == OPT_DEVICE) {
+			want = optarg;
+		} else if (o == OPT_DOMAIN) {
+			if (hav_cli_long(optarg, "--domain", 0, 232, &domain, err, sizeof err) < 0)
 				goto bad;
-		} else if (!strcmp(argv[i], "--interval") && i + 1 < argc) {
-			if (hav_cli_double(argv[++i], "--interval", 0.1, 60.0, &interval, err,
+		} else if (o == OPT_INTERVAL) {
+			if (hav_cli_double(optarg, "--interval", 0.1, 60.0, &interval, err,
 					   sizeof err) < 0)
 				goto bad;
-		} else if (!strcmp(argv[i], "--prefix") && i + 1 < argc) {
-			prefix = argv[++i];
-		} else if (!strcmp(argv[i], "--no-color")) {
+		} else if (o == OPT_PREFIX) {
+			prefix = optarg;
+		} else if (o == OPT_NO_COLOR) {
 			no_color = 1;
+		} else if (o == 'h') {
+			usage(stdout);
+			return HAV_EXIT_OK;
 		} else {
+			/* unknown, missing value, or an operand (o == -1) */
 			fprintf(stderr, "havtop: %s: unknown option or missing value (see --help)\n",
-				argv[i]);
+				argv[o == -1 ? optind : at]);
 			return HAV_EXIT_USAGE;
 		}
 	}
