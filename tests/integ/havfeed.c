@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // havfeed: test producer for havd's integration tests and bench (synthetic or file, or garbage).
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -65,27 +66,54 @@ int main(int argc, char **argv)
 	char err[512];
 	hav_recording *rec = NULL;
 
-	for (int i = 1; i < argc; i++) {
-		const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+	enum { OPT_EXPECT = 0x100, OPT_DEVICE, OPT_SOCKET, OPT_FILE, OPT_CHANNELS, OPT_GARBAGE,
+	       OPT_CHUNK, OPT_SINE, OPT_NUM /* the numbers of nums[] follow */ };
+	const struct {
+		const char *name;
+		double lo, hi, *dst;
+	} nums[] = {
+		{ "garbage-after", 0, 86400, &garbage_after }, { "fs", 1000, 100000, &fs },
+		{ "seconds", 0, 86400, &seconds },            { "speed", 0, 1000, &speed },
+		{ "pressure", -1e30, 1e30, &pressure },       { "range", 0, 1e6, &range },
+		{ "crash-after", 0, 86400, &crash },          { "hold", 0, 86400, &hold },
+	};
+	enum { NNUM = sizeof nums / sizeof nums[0] };
+	struct option opts[9 + NNUM] = {
+		{ "help", no_argument, NULL, 'h' },
+		{ "expect", no_argument, NULL, OPT_EXPECT },
+		{ "device", required_argument, NULL, OPT_DEVICE },
+		{ "socket", required_argument, NULL, OPT_SOCKET },
+		{ "file", required_argument, NULL, OPT_FILE },
+		{ "channels", required_argument, NULL, OPT_CHANNELS },
+		{ "garbage", required_argument, NULL, OPT_GARBAGE },
+		{ "chunk", required_argument, NULL, OPT_CHUNK },
+		{ "sine", required_argument, NULL, OPT_SINE },
+	};
+	for (int k = 0; k < NNUM; k++)
+		opts[9 + k] = (struct option){ nums[k].name, required_argument, NULL, OPT_NUM + k };
+	opterr = 0; /* the messages below name the argument */
+	for (int o, at = optind; (o = getopt_long(argc, argv, "+:", opts, NULL)) != -1 ||
+				 optind < argc;
+	     at = optind) {
+		const char *v = optarg;
+		char name[32];
+		snprintf(name, sizeof name, "%s", at < argc ? argv[at] : "");
+		name[strcspn(name, "=")] = '\0';
 		int rc = 0;
-		if (!strcmp(a, "--help")) {
+		if (o == 'h') {
 			usage(stdout);
 			return 0;
-		} else if (!strcmp(a, "--expect")) {
+		} else if (o == OPT_EXPECT) {
 			expect = 1;
-			continue;
-		} else if (!v) {
-			fprintf(stderr, "havfeed: %s: unknown option or missing value\n", a);
-			return 2;
-		} else if (!strcmp(a, "--device"))
+		} else if (o == OPT_DEVICE) {
 			dev = v;
-		else if (!strcmp(a, "--socket"))
+		} else if (o == OPT_SOCKET) {
 			sock = v;
-		else if (!strcmp(a, "--file"))
+		} else if (o == OPT_FILE) {
 			file = v;
-		else if (!strcmp(a, "--channels"))
+		} else if (o == OPT_CHANNELS) {
 			channels = v;
-		else if (!strcmp(a, "--garbage")) {
+		} else if (o == OPT_GARBAGE) {
 			garbage = v;
 			if (strcmp(v, "index") && strcmp(v, "seq") && strcmp(v, "time") &&
 			    strcmp(v, "future")) {
@@ -93,38 +121,28 @@ int main(int argc, char **argv)
 						"or future\n", v);
 				return 2;
 			}
-		} else if (!strcmp(a, "--garbage-after"))
-			rc = hav_cli_double(v, a, 0, 86400, &garbage_after, err, sizeof err);
-		else if (!strcmp(a, "--fs"))
-			rc = hav_cli_double(v, a, 1000, 100000, &fs, err, sizeof err);
-		else if (!strcmp(a, "--seconds"))
-			rc = hav_cli_double(v, a, 0, 86400, &seconds, err, sizeof err);
-		else if (!strcmp(a, "--speed"))
-			rc = hav_cli_double(v, a, 0, 1000, &speed, err, sizeof err);
-		else if (!strcmp(a, "--pressure"))
-			rc = hav_cli_double(v, a, -1e30, 1e30, &pressure, err, sizeof err);
-		else if (!strcmp(a, "--range"))
-			rc = hav_cli_double(v, a, 0, 1e6, &range, err, sizeof err);
-		else if (!strcmp(a, "--crash-after"))
-			rc = hav_cli_double(v, a, 0, 86400, &crash, err, sizeof err);
-		else if (!strcmp(a, "--hold"))
-			rc = hav_cli_double(v, a, 0, 86400, &hold, err, sizeof err);
-		else if (!strcmp(a, "--chunk"))
-			rc = hav_cli_long(v, a, 1, 65536, &chunk, err, sizeof err);
-		else if (!strcmp(a, "--sine")) {
+		} else if (o == OPT_CHUNK) {
+			rc = hav_cli_long(v, name, 1, 65536, &chunk, err, sizeof err);
+		} else if (o == OPT_SINE) {
 			if (sscanf(v, "%lf:%lf", &amp, &f) != 2 || !(amp >= 0) || !(f > 0)) {
 				fprintf(stderr, "havfeed: --sine: \"%s\" is not AMP:F\n", v);
 				return 2;
 			}
+		} else if (o >= OPT_NUM && o < OPT_NUM + NNUM) {
+			rc = hav_cli_double(v, name, nums[o - OPT_NUM].lo, nums[o - OPT_NUM].hi,
+					    nums[o - OPT_NUM].dst, err, sizeof err);
 		} else {
-			fprintf(stderr, "havfeed: %s: unknown option\n", a);
+			/* unknown, missing value (':'), or an operand (o == -1) */
+			if (o == -1)
+				at = optind;
+			fprintf(stderr, "havfeed: %s: unknown option%s\n", argv[at],
+				at + 1 < argc ? "" : " or missing value");
 			return 2;
 		}
 		if (rc < 0) {
 			fprintf(stderr, "havfeed: %s\n", err);
 			return 2;
 		}
-		i++;
 	}
 	if (expect) {
 		/* a_hv of a sine: x peak amp, y and z amp/2, each amp/sqrt2 |Wh(f)| r.m.s. */
