@@ -154,6 +154,7 @@ hav_spectrum *hav_spectrum_create(const hav_spectrum_config *c)
 				       hav_spectrum_fftw_flags(c->wisdom_path));
 	if (!s->plan)
 		goto fail_free;
+	/* wisdom is a cache: failing to save it only costs the next start its planning time */
 	(void)hav_spectrum_fftw_save(c->wisdom_path);
 	double w2 = 0.0;
 	for (size_t i = 0; i < s->nfft; i++) {

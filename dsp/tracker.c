@@ -124,6 +124,7 @@ hav_tracker *hav_tracker_create(const hav_tracker_config *c)
 				       hav_spectrum_fftw_flags(c->wisdom_path));
 	if (!t->plan)
 		goto fail;
+	/* wisdom is a cache: failing to save it only costs the next start its planning time */
 	(void)hav_spectrum_fftw_save(c->wisdom_path);
 	/* periodic Hann: the form for which the Jacobsen correction below is exact */
 	for (size_t i = 0; i < t->L; i++)
