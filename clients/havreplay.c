@@ -281,7 +281,7 @@ static void print_summary(const struct report *r)
 	printf("havreplay: %s (%s, %d channel%s, %g Hz, %.3f s)\n", r->path, in->format,
 	       in->n_present, in->n_present == 1 ? "" : "s", in->fs_hz, r->duration_s);
 	printf("  weighting      Wh, ISO 5349-1 / ISO 8041-1%s\n",
-	       r->band_limited ? " (band limited: fs < 5 kHz, see README)" : "");
+	       r->band_limited ? " (band limited: fs < 5 kHz, see havreplay(1))" : "");
 	printf("  a_hw x y z     %.3f  %.3f  %.3f m/s^2 r.m.s.\n", r->ex.ahw[0], r->ex.ahw[1],
 	       r->ex.ahw[2]);
 	printf("  a_hv           %.3f m/s^2   (running 1 s r.m.s. max %.3f)\n", r->ex.ahv,

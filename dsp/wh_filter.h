@@ -25,7 +25,7 @@ typedef struct hav_wh_filter hav_wh_filter;
  * @return the filter at rest, or NULL with errno = EINVAL (bad fs) or ENOMEM
  */
 hav_wh_filter *hav_wh_filter_create(double fs_hz);
-/** 1 when fs < HAV_WH_FS_FULL: the weighting is accurate only to the README's figures. */
+/** 1 when fs < HAV_WH_FS_FULL: the weighting is accurate only to the band-limited figures of docs/physics.md. */
 int hav_wh_filter_band_limited(const hav_wh_filter *f);
 /** Sample rate the filter was designed for, Hz. */
 double hav_wh_filter_fs(const hav_wh_filter *f);
