@@ -2,57 +2,19 @@
 // havd configuration (see config.h).
 #include <errno.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include <sys/un.h>
+
 #include <ini.h>
 #include <havtune/ids.h>
+#include <havtune/shm_abi.h>
 
 #include "config.h"
-#include "ingest.h"
 #include "log.h"
-
-void hav_config_default(hav_config *c)
-{
-	const char *e;
-
-	memset(c, 0, sizeof *c);
-	snprintf(c->device_id, sizeof c->device_id, "sim-0");
-	snprintf(c->state_dir, sizeof c->state_dir, "/var/lib/havd");
-	snprintf(c->runtime_dir, sizeof c->runtime_dir, "/run/havd");
-	if ((e = getenv("HAV_STATE_DIR")) && *e)
-		snprintf(c->state_dir, sizeof c->state_dir, "%s", e);
-	if ((e = getenv("HAV_RUNTIME_DIR")) && *e)
-		snprintf(c->runtime_dir, sizeof c->runtime_dir, "%s", e);
-	c->log_level = HAV_LOG_INFO;
-	c->sim = HAV_SIM_AUTO;
-	c->dds_domain = -1;
-	snprintf(c->topic_prefix, sizeof c->topic_prefix, HAV_TOPIC_PREFIX_DEFAULT);
-	if ((e = getenv("HAV_TOPIC_PREFIX")) && *e && hav_topic_prefix_valid(e))
-		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", e);
-	c->rt_priority = 50;
-	c->rt_period_ms = 1.0;
-	c->rt_cpu = -1;
-	c->lock_memory = 1;
-	c->span_s = 0.1;
-	c->max_producers = 16;
-	c->socket_mode = 0660;
-	c->flush_interval_s = 1.0;
-	c->rollover_min = 0;
-	c->sim_fs_hz = 10000.0;
-	c->sim_amplitude = 40.0;
-	c->sim_f_op_hz = 35.0;
-	c->sim_twin = 1;
-	snprintf(c->mode, sizeof c->mode, "adaptive");
-	c->pressure_pa = 400.0;
-	c->sim_perturb = 0.1;
-	c->sim_seed = 1;
-	c->detune = 0.0;
-	c->save_interval_s = 5.0;
-	c->status_interval_s = 1.0;
-	c->test_hooks = 0;
-}
 
 static const char *const hav_mode_names[] = {"off", "passive", "adaptive", "manual"};
 
@@ -74,8 +36,214 @@ int hav_config_mode_ok(const char *mode)
 	return hav_config_mode_parse(mode) >= 0;
 }
 
-static int hav_num(const char *key, const char *v, double lo, double hi, double *out, char *err,
-		   size_t errlen)
+/* --- per-key rules the types do not express --- */
+
+static int hav_check_device_id(const char *key, const char *v, char *err, size_t errlen)
+{
+	if (hav_device_id_valid(v))
+		return 0;
+	snprintf(err, errlen, "%s: \"%s\" is not " HAV_DEVICE_ID_RULE, key, v);
+	return -EINVAL;
+}
+
+static int hav_check_topic_prefix(const char *key, const char *v, char *err, size_t errlen)
+{
+	if (hav_topic_prefix_valid(v))
+		return 0;
+	snprintf(err, errlen, "%s: \"%s\" is not " HAV_TOPIC_PREFIX_RULE, key, v);
+	return -EINVAL;
+}
+
+static int hav_check_mode(const char *key, const char *v, char *err, size_t errlen)
+{
+	if (hav_config_mode_ok(v))
+		return 0;
+	snprintf(err, errlen, "%s: \"%s\" is unknown (expected off, passive, adaptive or manual)",
+		 key, v);
+	return -EINVAL;
+}
+
+/* The tuner's target ratio: 0 (auto, the least |T(f_op)|) or a fixed ratio 0.8..1.1. */
+static int hav_check_detune(const char *key, const char *v, char *err, size_t errlen)
+{
+	double d = strcmp(v, "auto") ? strtod(v, NULL) : 0.0;
+
+	if (d == 0.0 || d >= 0.8)
+		return 0;
+	snprintf(err, errlen, "%s: %s is neither auto (0) nor in 0.8..1.1", key, v);
+	return -EINVAL;
+}
+
+/* --- the key table --- */
+
+#define HAV_FIELD(f) offsetof(hav_config, f), sizeof(((hav_config *)0)->f)
+/* "$runtime_dir/producer.sock" must fit a sockaddr_un */
+#define HAV_RUNTIME_DIR_MAX \
+	(sizeof(((struct sockaddr_un *)0)->sun_path) - sizeof("/" HAV_SHM_SOCKET_NAME))
+
+static const hav_config_choice hav_log_levels[] = {
+	{"err", HAV_LOG_ERR},	    {"error", HAV_LOG_ERR}, {"warning", HAV_LOG_WARN},
+	{"warn", HAV_LOG_WARN},	    {"notice", HAV_LOG_NOTICE}, {"info", HAV_LOG_INFO},
+	{"debug", HAV_LOG_DEBUG}, {NULL, 0}};
+static const hav_config_choice hav_sim_modes[] = {
+	{"auto", HAV_SIM_AUTO}, {"off", HAV_SIM_OFF}, {"force", HAV_SIM_FORCE}, {NULL, 0}};
+static const hav_config_choice hav_sim_models[] = {{"twin", 1}, {"builtin", 0}, {NULL, 0}};
+
+static const hav_config_key hav_keys[] = {
+	{"daemon", "device_id", HAV_CONF_STRING, HAV_FIELD(device_id), .hi = HAV_DEVICE_ID_MAX,
+	 .check = hav_check_device_id, .rule = HAV_DEVICE_ID_RULE, .def = "sim-0",
+	 .doc = "id of the daemon's own device (the simulated one while no producer is attached)"},
+	{"daemon", "state_dir", HAV_CONF_STRING, HAV_FIELD(state_dir), .hi = 255,
+	 .def = "/var/lib/havd", .env = "HAV_STATE_DIR",
+	 .doc = "directory of the dose journal and the tuner state"},
+	{"daemon", "runtime_dir", HAV_CONF_STRING, HAV_FIELD(runtime_dir),
+	 .hi = HAV_RUNTIME_DIR_MAX, .def = "/run/havd", .env = "HAV_RUNTIME_DIR",
+	 .doc = "directory of the producer socket (producer.sock)"},
+	{"daemon", "log_level", HAV_CONF_CHOICE, HAV_FIELD(log_level), .choices = hav_log_levels,
+	 .def = "info", .flags = HAV_CONF_RELOAD, .doc = "least severe message logged"},
+	{"daemon", "sim", HAV_CONF_CHOICE, HAV_FIELD(sim), .choices = hav_sim_modes, .def = "auto",
+	 .doc = "simulate the daemon's device: while no producer is attached, never, always"},
+	{"dds", "domain", HAV_CONF_INT, HAV_FIELD(dds_domain), 0, 232, .word = "default",
+	 .word_value = -1, .def = "default", .doc = "DDS domain id (default: CycloneDDS's)"},
+	{"dds", "topic_prefix", HAV_CONF_STRING, HAV_FIELD(topic_prefix),
+	 .hi = HAV_TOPIC_PREFIX_MAX, .check = hav_check_topic_prefix,
+	 .rule = HAV_TOPIC_PREFIX_RULE, .def = HAV_TOPIC_PREFIX_DEFAULT,
+	 .env = "HAV_TOPIC_PREFIX", .flags = HAV_CONF_EMPTY_OK,
+	 .doc = "prefix of every topic name"},
+	{"rt", "priority", HAV_CONF_INT, HAV_FIELD(rt_priority), 0, 99, .def = "50",
+	 .doc = "SCHED_FIFO priority of the RT thread; 0: normal scheduling"},
+	{"rt", "period_ms", HAV_CONF_NUMBER, HAV_FIELD(rt_period_ms), 0.2, 20, .def = "1",
+	 .doc = "RT loop period, ms"},
+	{"rt", "cpu", HAV_CONF_INT, HAV_FIELD(rt_cpu), -1, 1023, .def = "-1",
+	 .doc = "CPU the RT thread is pinned to; -1: none"},
+	{"rt", "lock_memory", HAV_CONF_BOOL, HAV_FIELD(lock_memory), .def = "true",
+	 .doc = "mlockall the daemon's memory when permitted"},
+	{"pipeline", "span_s", HAV_CONF_NUMBER, HAV_FIELD(span_s), 0.01, 1, .def = "0.1",
+	 .doc = "processing block, s: validity granularity and exposure publication period"},
+	{"ingest", "max_producers", HAV_CONF_UINT, HAV_FIELD(max_producers), 1, 64, .def = "16",
+	 .doc = "producers attached at once, one device each"},
+	{"ingest", "socket_mode", HAV_CONF_OCTAL, HAV_FIELD(socket_mode), 0600, 0777,
+	 .def = "0660", .doc = "file mode of the producer socket"},
+	{"dose", "flush_interval_s", HAV_CONF_NUMBER, HAV_FIELD(flush_interval_s), 0.05, 1,
+	 .def = "1", .flags = HAV_CONF_RELOAD,
+	 .doc = "dose journal fsync interval, s: at most this much dose is lost on SIGKILL"},
+	{"dose", "rollover", HAV_CONF_CLOCK, HAV_FIELD(rollover_min), .def = "00:00",
+	 .flags = HAV_CONF_RELOAD, .doc = "local time at which the daily dose starts again"},
+	{"sim", "model", HAV_CONF_CHOICE, HAV_FIELD(sim_twin), .choices = hav_sim_models,
+	 .def = "twin", .doc = "the digital twin or the built-in percussive source"},
+	{"sim", "fs_hz", HAV_CONF_NUMBER, HAV_FIELD(sim_fs_hz), 1000, 50000, .def = "10000",
+	 .doc = "sample rate of the simulation, Hz"},
+	{"sim", "scenario", HAV_CONF_STRING, HAV_FIELD(sim_scenario), .hi = 255, .def = "",
+	 .doc = "the twin's scenario (name or file); empty: the built-in default"},
+	{"sim", "perturb", HAV_CONF_NUMBER, HAV_FIELD(sim_perturb), 0, 0.5, .def = "0.1",
+	 .doc = "spread of the twin's true parameters around the nominal ones"},
+	{"sim", "seed", HAV_CONF_U64, HAV_FIELD(sim_seed), .def = "1",
+	 .doc = "seed of that spread (which true absorber)"},
+	{"sim", "amplitude", HAV_CONF_NUMBER, HAV_FIELD(sim_amplitude), 0, 1000, .def = "40",
+	 .flags = HAV_CONF_RELOAD, .doc = "builtin model: peak handle acceleration, m/s^2"},
+	{"sim", "f_op_hz", HAV_CONF_NUMBER, HAV_FIELD(sim_f_op_hz), 5, 200, .def = "35",
+	 .flags = HAV_CONF_RELOAD, .doc = "builtin model: percussion frequency, Hz"},
+	{"absorber", "mode", HAV_CONF_STRING, HAV_FIELD(mode), .hi = 15, .check = hav_check_mode,
+	 .rule = "off, passive, adaptive or manual", .def = "adaptive",
+	 .doc = "initial absorber mode"},
+	{"absorber", "pressure_pa", HAV_CONF_NUMBER, HAV_FIELD(pressure_pa), 0, 1e7, .def = "400",
+	 .doc = "passive (and initial manual) pressure, Pa"},
+	{"absorber", "plant", HAV_CONF_STRING, HAV_FIELD(plant), .hi = 255, .def = "",
+	 .doc = "nominal absorber of stream devices (scenario name or file); empty: [sim] scenario's"},
+	{"absorber", "detune", HAV_CONF_NUMBER, HAV_FIELD(detune), 0, 1.1, .word = "auto",
+	 .word_value = 0, .check = hav_check_detune, .rule = "auto (0), or 0.8 to 1.1",
+	 .def = "auto", .doc = "tuner target f_I / f_op; auto: the least |T(f_op)|"},
+	{"absorber", "save_interval_s", HAV_CONF_NUMBER, HAV_FIELD(save_interval_s), 1, 3600,
+	 .def = "5", .flags = HAV_CONF_RELOAD,
+	 .doc = "learned tuner state written at most this often, s"},
+	{"status", "interval_s", HAV_CONF_NUMBER, HAV_FIELD(status_interval_s), 0.1, 10,
+	 .def = "1", .flags = HAV_CONF_RELOAD, .doc = "status publication period, s"},
+	{"test", "hooks", HAV_CONF_BOOL, HAV_FIELD(test_hooks), .def = "false",
+	 .doc = "SIGUSR2 stalls the RT thread for 5 s (watchdog test); never in production"},
+};
+
+#define HAV_NKEYS (sizeof hav_keys / sizeof hav_keys[0])
+
+const hav_config_key *hav_config_keys(size_t *n)
+{
+	*n = HAV_NKEYS;
+	return hav_keys;
+}
+
+const hav_config_key *hav_config_key_find(const char *section, const char *key)
+{
+	for (size_t i = 0; i < HAV_NKEYS; i++)
+		if (!strcmp(hav_keys[i].section, section) && !strcmp(hav_keys[i].name, key))
+			return &hav_keys[i];
+	return NULL;
+}
+
+const char *hav_config_type_name(enum hav_config_type t)
+{
+	static const char *const names[] = {
+		[HAV_CONF_STRING] = "string", [HAV_CONF_INT] = "integer",
+		[HAV_CONF_UINT] = "integer",  [HAV_CONF_U64] = "integer",
+		[HAV_CONF_NUMBER] = "number", [HAV_CONF_BOOL] = "boolean",
+		[HAV_CONF_CHOICE] = "choice", [HAV_CONF_OCTAL] = "octal",
+		[HAV_CONF_CLOCK] = "time"};
+	return (unsigned)t < sizeof names / sizeof names[0] ? names[t] : "?";
+}
+
+/* "a, b or c" of a CHOICE key's names, aliases left out */
+static void hav_choice_list(const hav_config_choice *ch, char *buf, size_t n)
+{
+	size_t count = 0, len = 0;
+	int seen[16];
+
+	for (const hav_config_choice *c = ch; c->name; c++) {
+		size_t j = 0;
+		while (j < count && seen[j] != c->value)
+			j++;
+		if (j < count || count == 16)
+			continue;
+		seen[count++] = c->value;
+	}
+	buf[0] = '\0';
+	for (size_t i = 0; i < count; i++) {
+		const hav_config_choice *c = ch;
+		while (c->value != seen[i])
+			c++;
+		len += (size_t)snprintf(buf + len, len < n ? n - len : 0, "%s%s",
+					i == 0 ? "" : i + 1 == count ? " or " : ", ", c->name);
+		if (len >= n)
+			return;
+	}
+}
+
+const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n)
+{
+	if (k->rule) {
+		snprintf(buf, n, "%s", k->rule);
+		return buf;
+	}
+	switch (k->type) {
+	case HAV_CONF_STRING:
+		snprintf(buf, n, "%d to %g characters", k->flags & HAV_CONF_EMPTY_OK ? 0 : 1, k->hi);
+		break;
+	case HAV_CONF_INT:
+	case HAV_CONF_UINT:
+	case HAV_CONF_NUMBER:
+		snprintf(buf, n, "%g to %g%s%s", k->lo, k->hi, k->word ? ", or " : "",
+			 k->word ? k->word : "");
+		break;
+	case HAV_CONF_U64: snprintf(buf, n, "0 to %llu", (unsigned long long)-1); break;
+	case HAV_CONF_BOOL: snprintf(buf, n, "true or false"); break;
+	case HAV_CONF_CHOICE: hav_choice_list(k->choices, buf, n); break;
+	case HAV_CONF_OCTAL: snprintf(buf, n, "%04o to %04o", (unsigned)k->lo, (unsigned)k->hi); break;
+	case HAV_CONF_CLOCK: snprintf(buf, n, "HH:MM"); break;
+	}
+	return buf;
+}
+
+/* --- reading one value of each type into its field --- */
+
+static int hav_read_number(const hav_config_key *k, const char *v, double *out, char *err,
+			   size_t errlen)
 {
 	char *end;
 	double d;
@@ -83,19 +251,21 @@ static int hav_num(const char *key, const char *v, double lo, double hi, double 
 	errno = 0;
 	d = strtod(v, &end);
 	if (!*v || *end || errno || !isfinite(d)) {
-		snprintf(err, errlen, "%s: \"%s\" is not a number (expected %g to %g)", key, v, lo, hi);
+		snprintf(err, errlen, "%s: \"%s\" is not a number (expected %g to %g)", k->name, v,
+			 k->lo, k->hi);
 		return -EINVAL;
 	}
-	if (d < lo || d > hi) {
-		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", key, v, lo, hi);
+	if (d < k->lo || d > k->hi) {
+		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", k->name, v,
+			 k->lo, k->hi);
 		return -EINVAL;
 	}
 	*out = d;
 	return 0;
 }
 
-static int hav_int(const char *key, const char *v, long lo, long hi, int *out, char *err,
-		   size_t errlen)
+static int hav_read_integer(const hav_config_key *k, const char *v, long *out, char *err,
+			    size_t errlen)
 {
 	char *end;
 	long l;
@@ -103,197 +273,190 @@ static int hav_int(const char *key, const char *v, long lo, long hi, int *out, c
 	errno = 0;
 	l = strtol(v, &end, 10);
 	if (!*v || *end || errno) {
-		snprintf(err, errlen, "%s: \"%s\" is not an integer (expected %ld to %ld)", key, v, lo,
-			 hi);
+		snprintf(err, errlen, "%s: \"%s\" is not an integer (expected %g to %g)", k->name, v,
+			 k->lo, k->hi);
 		return -EINVAL;
 	}
-	if (l < lo || l > hi) {
-		snprintf(err, errlen, "%s: %s is out of range (expected %ld to %ld)", key, v, lo, hi);
+	if ((double)l < k->lo || (double)l > k->hi) {
+		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", k->name, v,
+			 k->lo, k->hi);
 		return -EINVAL;
 	}
-	*out = (int)l;
+	*out = l;
 	return 0;
 }
 
-static int hav_bool(const char *key, const char *v, int *out, char *err, size_t errlen)
+static int hav_read_u64(const hav_config_key *k, const char *v, unsigned long long *out,
+			char *err, size_t errlen)
 {
-	if (!strcmp(v, "true") || !strcmp(v, "yes") || !strcmp(v, "1") || !strcmp(v, "on"))
-		*out = 1;
-	else if (!strcmp(v, "false") || !strcmp(v, "no") || !strcmp(v, "0") || !strcmp(v, "off"))
-		*out = 0;
-	else {
-		snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", key, v);
+	char *end;
+
+	errno = 0;
+	*out = strtoull(v, &end, 10);
+	if (*v < '0' || *v > '9' || *end || errno) {
+		snprintf(err, errlen, "%s: \"%s\" is not an unsigned integer", k->name, v);
 		return -EINVAL;
 	}
 	return 0;
 }
 
-static int hav_str(const char *key, const char *v, char *dst, size_t n, char *err, size_t errlen)
+static int hav_read_bool(const hav_config_key *k, const char *v, int *out, char *err,
+			 size_t errlen)
 {
-	if (!*v || strlen(v) >= n) {
-		snprintf(err, errlen, "%s: \"%s\" must be 1..%zu characters", key, v, n - 1);
+	static const char *const yes[] = {"true", "yes", "on", "1"}, *const no[] = {"false", "no", "off", "0"};
+
+	for (int i = 0; i < 4; i++)
+		if (!strcmp(v, yes[i]) || !strcmp(v, no[i])) {
+			*out = !strcmp(v, yes[i]);
+			return 0;
+		}
+	snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", k->name, v);
+	return -EINVAL;
+}
+
+static int hav_read_choice(const hav_config_key *k, const char *v, int *out, char *err,
+			   size_t errlen)
+{
+	char list[128];
+
+	for (const hav_config_choice *c = k->choices; c->name; c++)
+		if (!strcmp(v, c->name)) {
+			*out = c->value;
+			return 0;
+		}
+	snprintf(err, errlen, "%s: \"%s\" is unknown (expected %s)", k->name, v,
+		 hav_config_key_form(k, list, sizeof list));
+	return -EINVAL;
+}
+
+static int hav_read_octal(const hav_config_key *k, const char *v, unsigned *out, char *err,
+			  size_t errlen)
+{
+	char *end;
+	long m = strtol(v, &end, 8);
+
+	if (*v < '0' || *v > '7' || *end || (double)m < k->lo || (double)m > k->hi) {
+		snprintf(err, errlen, "%s: \"%s\" is not an octal mode %04o..%04o", k->name, v,
+			 (unsigned)k->lo, (unsigned)k->hi);
 		return -EINVAL;
 	}
-	memcpy(dst, v, strlen(v) + 1);
+	*out = (unsigned)m;
 	return 0;
 }
 
-#define KEY(s, k) (!strcmp(section, s) && !strcmp(key, k))
+/* H:MM or HH:MM, digits only */
+static int hav_read_clock(const hav_config_key *k, const char *v, int *out, char *err,
+			  size_t errlen)
+{
+	size_t nh = strspn(v, "0123456789");
+	int h = nh ? atoi(v) : -1, m = -1;
+
+	if ((nh == 1 || nh == 2) && v[nh] == ':' && strspn(v + nh + 1, "0123456789") == 2 &&
+	    !v[nh + 3])
+		m = atoi(v + nh + 1);
+	if (h < 0 || h > 23 || m < 0 || m > 59) {
+		snprintf(err, errlen, "%s: \"%s\" is not a local time HH:MM", k->name, v);
+		return -EINVAL;
+	}
+	*out = h * 60 + m;
+	return 0;
+}
+
+static int hav_read_string(const hav_config_key *k, const char *v, char *dst, char *err,
+			   size_t errlen)
+{
+	size_t len = strlen(v), lo = k->flags & HAV_CONF_EMPTY_OK ? 0 : 1;
+
+	if (len < lo || (double)len > k->hi || len >= k->size) {
+		snprintf(err, errlen, "%s: \"%s\" must be %zu..%g characters", k->name, v, lo, k->hi);
+		return -EINVAL;
+	}
+	memcpy(dst, v, len + 1);
+	return 0;
+}
+
+/* Parse v as k's type into field (a scratch copy of k's field); the key's word first. */
+static int hav_read_value(const hav_config_key *k, const char *v, void *field, char *err,
+			  size_t errlen)
+{
+	long l = 0;
+	double d = 0;
+	int rc;
+
+	switch (k->type) {
+	case HAV_CONF_STRING: return hav_read_string(k, v, field, err, errlen);
+	case HAV_CONF_U64: return hav_read_u64(k, v, field, err, errlen);
+	case HAV_CONF_BOOL: return hav_read_bool(k, v, field, err, errlen);
+	case HAV_CONF_CHOICE: return hav_read_choice(k, v, field, err, errlen);
+	case HAV_CONF_OCTAL: return hav_read_octal(k, v, field, err, errlen);
+	case HAV_CONF_CLOCK: return hav_read_clock(k, v, field, err, errlen);
+	case HAV_CONF_NUMBER:
+		if (k->word && !strcmp(v, k->word))
+			d = k->word_value;
+		else if ((rc = hav_read_number(k, v, &d, err, errlen)) < 0)
+			return rc;
+		*(double *)field = d;
+		return 0;
+	case HAV_CONF_INT:
+	case HAV_CONF_UINT:
+		if (k->word && !strcmp(v, k->word))
+			l = (long)k->word_value;
+		else if ((rc = hav_read_integer(k, v, &l, err, errlen)) < 0)
+			return rc;
+		if (k->type == HAV_CONF_INT)
+			*(int *)field = (int)l;
+		else
+			*(unsigned *)field = (unsigned)l;
+		return 0;
+	}
+	return -EINVAL;
+}
+
+static int hav_config_set_key(hav_config *c, const hav_config_key *k, const char *value,
+			      char *err, size_t errlen)
+{
+	union { char s[256]; double d; unsigned long long u; int i; unsigned m; } tmp;
+	int rc;
+
+	/* a value is stored only once it passed the type and the key's own rule */
+	if (k->size > sizeof tmp)
+		return -EINVAL;
+	memset(&tmp, 0, sizeof tmp);
+	if ((rc = hav_read_value(k, value, &tmp, err, errlen)) < 0 ||
+	    (k->check && (rc = k->check(k->name, value, err, errlen)) < 0))
+		return rc;
+	memcpy((char *)c + k->offset, &tmp, k->size);
+	return 0;
+}
 
 int hav_config_set(hav_config *c, const char *section, const char *key, const char *value,
 		   char *err, size_t errlen)
 {
-	int i, rc;
+	const hav_config_key *k = hav_config_key_find(section, key);
 
-	if (KEY("daemon", "device_id")) {
-		if (!hav_device_id_valid(value)) {
-			snprintf(err, errlen, "device_id: \"%s\" is not " HAV_DEVICE_ID_RULE,
-				 value);
-			return -EINVAL;
-		}
-		return hav_str(key, value, c->device_id, sizeof c->device_id, err, errlen);
-	}
-	if (KEY("daemon", "state_dir"))
-		return hav_str(key, value, c->state_dir, sizeof c->state_dir, err, errlen);
-	if (KEY("daemon", "runtime_dir"))
-		return hav_str(key, value, c->runtime_dir, 100, err, errlen);
-	if (KEY("daemon", "log_level")) {
-		if ((i = hav_log_level_parse(value)) < 0) {
-			snprintf(err, errlen, "log_level: \"%s\" is unknown (expected err, warning, "
-					      "notice, info or debug)", value);
-			return -EINVAL;
-		}
-		c->log_level = i;
-		return 0;
-	}
-	if (KEY("daemon", "sim")) {
-		if (!strcmp(value, "auto"))
-			c->sim = HAV_SIM_AUTO;
-		else if (!strcmp(value, "off"))
-			c->sim = HAV_SIM_OFF;
-		else if (!strcmp(value, "force"))
-			c->sim = HAV_SIM_FORCE;
-		else {
-			snprintf(err, errlen, "sim: \"%s\" is unknown (expected auto, off or force)",
-				 value);
-			return -EINVAL;
-		}
-		return 0;
-	}
-	if (KEY("dds", "domain")) {
-		if (!strcmp(value, "default")) {
-			c->dds_domain = -1;
-			return 0;
-		}
-		return hav_int(key, value, 0, 232, &c->dds_domain, err, errlen);
-	}
-	if (KEY("dds", "topic_prefix")) {
-		if (!hav_topic_prefix_valid(value)) {
-			snprintf(err, errlen, "topic_prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE, value);
-			return -EINVAL;
-		}
-		return hav_str(key, value, c->topic_prefix, sizeof c->topic_prefix, err, errlen);
-	}
-	if (KEY("rt", "priority"))
-		return hav_int(key, value, 0, 99, &c->rt_priority, err, errlen);
-	if (KEY("rt", "period_ms"))
-		return hav_num(key, value, 0.2, 20.0, &c->rt_period_ms, err, errlen);
-	if (KEY("rt", "cpu"))
-		return hav_int(key, value, -1, 1023, &c->rt_cpu, err, errlen);
-	if (KEY("rt", "lock_memory"))
-		return hav_bool(key, value, &c->lock_memory, err, errlen);
-	if (KEY("pipeline", "span_s"))
-		return hav_num(key, value, 0.01, 1.0, &c->span_s, err, errlen);
-	if (KEY("ingest", "max_producers")) {
-		rc = hav_int(key, value, 1, 64, &i, err, errlen);
-		if (!rc)
-			c->max_producers = (unsigned)i;
-		return rc;
-	}
-	if (KEY("ingest", "socket_mode")) {
-		char *end;
-		long m = strtol(value, &end, 8);
-		if (!*value || *end || m < 0600 || m > 0777) {
-			snprintf(err, errlen, "socket_mode: \"%s\" is not an octal mode 0600..0777",
-				 value);
-			return -EINVAL;
-		}
-		c->socket_mode = (unsigned)m;
-		return 0;
-	}
-	if (KEY("dose", "flush_interval_s"))
-		return hav_num(key, value, 0.05, 1.0, &c->flush_interval_s, err, errlen);
-	if (KEY("dose", "rollover")) {
-		int h, m, n = 0;
-		if (sscanf(value, "%2d:%2d%n", &h, &m, &n) != 2 || value[n] || h < 0 || h > 23 ||
-		    m < 0 || m > 59) {
-			snprintf(err, errlen, "rollover: \"%s\" is not a local time HH:MM", value);
-			return -EINVAL;
-		}
-		c->rollover_min = h * 60 + m;
-		return 0;
-	}
-	if (KEY("sim", "fs_hz"))
-		return hav_num(key, value, 1000.0, 50000.0, &c->sim_fs_hz, err, errlen);
-	if (KEY("sim", "amplitude"))
-		return hav_num(key, value, 0.0, 1000.0, &c->sim_amplitude, err, errlen);
-	if (KEY("sim", "model")) {
-		if (!strcmp(value, "twin") || !strcmp(value, "builtin")) {
-			c->sim_twin = !strcmp(value, "twin");
-			return 0;
-		}
-		snprintf(err, errlen, "model: \"%s\" is unknown (expected twin or builtin)", value);
+	if (!k) {
+		snprintf(err, errlen, "%s: unknown key in section [%s]", key, section);
 		return -EINVAL;
 	}
-	if (KEY("sim", "scenario"))
-		return hav_str(key, value, c->sim_scenario, sizeof c->sim_scenario, err, errlen);
-	if (KEY("sim", "perturb"))
-		return hav_num(key, value, 0.0, 0.5, &c->sim_perturb, err, errlen);
-	if (KEY("sim", "seed")) {
-		char *end;
-		errno = 0;
-		unsigned long long u = strtoull(value, &end, 10);
-		if (!*value || *end || errno || *value == '-') {
-			snprintf(err, errlen, "seed: \"%s\" is not an unsigned integer", value);
-			return -EINVAL;
-		}
-		c->sim_seed = u;
-		return 0;
+	return hav_config_set_key(c, k, value, err, errlen);
+}
+
+void hav_config_default(hav_config *c)
+{
+	char err[256];
+	const char *e;
+
+	memset(c, 0, sizeof *c);
+	for (size_t i = 0; i < HAV_NKEYS; i++) {
+		const hav_config_key *k = &hav_keys[i];
+		/* every default passes its own key (test_config checks it) */
+		if (*k->def)
+			hav_config_set_key(c, k, k->def, err, sizeof err);
+		if (k->env && (e = getenv(k->env)) && *e &&
+		    hav_config_set_key(c, k, e, err, sizeof err) < 0)
+			hav_warn("%s ignored: %s", k->env, err);
 	}
-	if (KEY("absorber", "plant"))
-		return hav_str(key, value, c->plant, sizeof c->plant, err, errlen);
-	if (KEY("absorber", "detune")) {
-		if (!strcmp(value, "auto")) {
-			c->detune = 0.0;
-			return 0;
-		}
-		int r = hav_num(key, value, 0.0, 1.1, &c->detune, err, errlen);
-		if (r == 0 && c->detune != 0.0 && c->detune < 0.8) {
-			snprintf(err, errlen, "%s: %s is neither auto (0) nor in 0.8..1.1", key, value);
-			return -EINVAL;
-		}
-		return r;
-	}
-	if (KEY("absorber", "save_interval_s"))
-		return hav_num(key, value, 1.0, 3600.0, &c->save_interval_s, err, errlen);
-	if (KEY("sim", "f_op_hz"))
-		return hav_num(key, value, 5.0, 200.0, &c->sim_f_op_hz, err, errlen);
-	if (KEY("absorber", "mode")) {
-		if (!hav_config_mode_ok(value)) {
-			snprintf(err, errlen, "mode: \"%s\" is unknown (expected off, passive, "
-					      "adaptive or manual)", value);
-			return -EINVAL;
-		}
-		return hav_str(key, value, c->mode, sizeof c->mode, err, errlen);
-	}
-	if (KEY("absorber", "pressure_pa"))
-		return hav_num(key, value, 0.0, 1.0e7, &c->pressure_pa, err, errlen);
-	if (KEY("status", "interval_s"))
-		return hav_num(key, value, 0.1, 10.0, &c->status_interval_s, err, errlen);
-	if (KEY("test", "hooks"))
-		return hav_bool(key, value, &c->test_hooks, err, errlen);
-	snprintf(err, errlen, "%s: unknown key in section [%s]", key, section);
-	return -EINVAL;
+	c->live = 0;
 }
 
 struct hav_ini_ctx {
@@ -354,11 +517,8 @@ int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 
 void hav_config_apply_reloadable(hav_config *dst, const hav_config *src)
 {
-	dst->log_level = src->log_level;
-	dst->flush_interval_s = src->flush_interval_s;
-	dst->rollover_min = src->rollover_min;
-	dst->sim_amplitude = src->sim_amplitude;
-	dst->sim_f_op_hz = src->sim_f_op_hz;
-	dst->status_interval_s = src->status_interval_s;
-	dst->save_interval_s = src->save_interval_s;
+	for (size_t i = 0; i < HAV_NKEYS; i++)
+		if (hav_keys[i].flags & HAV_CONF_RELOAD)
+			memcpy((char *)dst + hav_keys[i].offset, (const char *)src + hav_keys[i].offset,
+			       hav_keys[i].size);
 }

@@ -10,7 +10,7 @@
 /** When the daemon's own device runs on its simulation. */
 enum hav_sim_mode { HAV_SIM_AUTO = 0, HAV_SIM_OFF = 1, HAV_SIM_FORCE = 2 };
 
-/** Every setting (docs/daemon.md lists the INI keys; "R" = reloaded on SIGHUP). */
+/** Every setting (the key table in config.c, man/havd.conf.5; "R" = reloaded on SIGHUP). */
 typedef struct hav_config {
 	/* [daemon] */
 	char device_id[64];      /**< id of the daemon's own (simulated) device */
@@ -60,7 +60,81 @@ typedef struct hav_config {
 	int live;                /**< --live: one line per device per second on stdout */
 } hav_config;
 
-/** Built-in defaults, then HAV_STATE_DIR / HAV_RUNTIME_DIR from the environment. */
+/** What a key's value is (how the text of the file is read into its field). */
+enum hav_config_type {
+	HAV_CONF_STRING, /**< 1..hi characters (0..hi with HAV_CONF_EMPTY_OK), into char[] */
+	HAV_CONF_INT,    /**< decimal integer lo..hi, into int */
+	HAV_CONF_UINT,   /**< decimal integer lo..hi, into unsigned */
+	HAV_CONF_U64,    /**< decimal unsigned integer, into unsigned long long */
+	HAV_CONF_NUMBER, /**< finite number lo..hi, into double */
+	HAV_CONF_BOOL,   /**< true|yes|on|1 or false|no|off|0, into int 1 or 0 */
+	HAV_CONF_CHOICE, /**< one of choices[], its value into int */
+	HAV_CONF_OCTAL,  /**< octal file mode lo..hi, into unsigned */
+	HAV_CONF_CLOCK,  /**< local time H:MM or HH:MM, minutes after midnight (0..1439) into int */
+};
+
+/** Flags of a key. */
+enum {
+	HAV_CONF_RELOAD = 1,   /**< re-read on SIGHUP (hav_config_apply_reloadable) */
+	HAV_CONF_EMPTY_OK = 2, /**< STRING: "" is a value */
+};
+
+/** One name of a CHOICE key and the value it stores; a later name with an earlier value is
+ *  an alias (accepted, not listed). */
+typedef struct hav_config_choice {
+	const char *name;
+	int value;
+} hav_config_choice;
+
+/** One configuration key: the table of these in config.c drives parsing, defaults, reload
+ *  and the test that holds systemd/havd.conf and man/havd.conf.5 to it. */
+typedef struct hav_config_key {
+	const char *section;   /**< "daemon", "dds", ... */
+	const char *name;      /**< key within the section */
+	enum hav_config_type type;
+	size_t offset, size;   /**< the field of hav_config it sets */
+	double lo, hi;         /**< range (INT, UINT, NUMBER, OCTAL); STRING: hi = longest */
+	const hav_config_choice *choices; /**< CHOICE: the names, ended by {NULL, 0} */
+	const char *word;      /**< INT, NUMBER: a word standing for word_value, or NULL */
+	double word_value;
+	/** Extra rule, run after the type's parse: 0, or -EINVAL with "key: problem" in err. */
+	int (*check)(const char *key, const char *value, char *err, size_t errlen);
+	const char *rule;      /**< the form check wants, or NULL for the type's */
+	const char *def;       /**< default as the file writes it; "" = empty */
+	const char *env;       /**< environment variable overriding the default, or NULL */
+	unsigned flags;        /**< HAV_CONF_RELOAD, HAV_CONF_EMPTY_OK */
+	const char *doc;       /**< what it means, one line */
+} hav_config_key;
+
+/**
+ * The key table.
+ * @param n  receives the number of keys
+ * @return the first of n keys, in file order (sections grouped)
+ */
+const hav_config_key *hav_config_keys(size_t *n);
+
+/**
+ * The key of a section, or NULL.
+ * @param section  section name
+ * @param key      key name
+ */
+const hav_config_key *hav_config_key_find(const char *section, const char *key);
+
+/** "string", "integer", "number", "boolean", "choice", "octal" or "time". */
+const char *hav_config_type_name(enum hav_config_type t);
+
+/**
+ * The expected form of a key's value, as the man page writes it ("0.2 to 20",
+ * "auto, off or force", "-1 to 232, or default").
+ * @param k    a key of the table
+ * @param buf  receives the text (truncated to n - 1 characters)
+ * @return buf
+ */
+const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n);
+
+/** Every key's default (the table's), then over them the environment variables of the
+ *  table (HAV_STATE_DIR, HAV_RUNTIME_DIR, HAV_TOPIC_PREFIX); a variable whose value the key
+ *  refuses is ignored with a warning. */
 void hav_config_default(hav_config *c);
 
 /**
