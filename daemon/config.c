@@ -228,7 +228,7 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n)
 	case HAV_CONF_INT:
 	case HAV_CONF_UINT:
 	case HAV_CONF_NUMBER:
-		snprintf(buf, n, "%g to %g%s%s", k->lo, k->hi, k->word ? ", or " : "",
+		snprintf(buf, n, "%.15g to %.15g%s%s", k->lo, k->hi, k->word ? ", or " : "",
 			 k->word ? k->word : "");
 		break;
 	case HAV_CONF_U64: snprintf(buf, n, "0 to %llu", (unsigned long long)-1); break;
@@ -242,47 +242,27 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n)
 
 /* --- reading one value of each type into its field --- */
 
+/* A number (INT, UINT: a decimal integer) in k's range; the messages say the range. */
 static int hav_read_number(const hav_config_key *k, const char *v, double *out, char *err,
 			   size_t errlen)
 {
+	const int integer = k->type != HAV_CONF_NUMBER;
 	char *end;
 	double d;
 
 	errno = 0;
-	d = strtod(v, &end);
+	d = integer ? (double)strtol(v, &end, 10) : strtod(v, &end);
 	if (!*v || *end || errno || !isfinite(d)) {
-		snprintf(err, errlen, "%s: \"%s\" is not a number (expected %g to %g)", k->name, v,
-			 k->lo, k->hi);
+		snprintf(err, errlen, "%s: \"%s\" is not %s (expected %.15g to %.15g)", k->name, v,
+			 integer ? "an integer" : "a number", k->lo, k->hi);
 		return -EINVAL;
 	}
 	if (d < k->lo || d > k->hi) {
-		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", k->name, v,
-			 k->lo, k->hi);
+		snprintf(err, errlen, "%s: %s is out of range (expected %.15g to %.15g)", k->name,
+			 v, k->lo, k->hi);
 		return -EINVAL;
 	}
 	*out = d;
-	return 0;
-}
-
-static int hav_read_integer(const hav_config_key *k, const char *v, long *out, char *err,
-			    size_t errlen)
-{
-	char *end;
-	long l;
-
-	errno = 0;
-	l = strtol(v, &end, 10);
-	if (!*v || *end || errno) {
-		snprintf(err, errlen, "%s: \"%s\" is not an integer (expected %g to %g)", k->name, v,
-			 k->lo, k->hi);
-		return -EINVAL;
-	}
-	if ((double)l < k->lo || (double)l > k->hi) {
-		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", k->name, v,
-			 k->lo, k->hi);
-		return -EINVAL;
-	}
-	*out = l;
 	return 0;
 }
 
@@ -303,7 +283,8 @@ static int hav_read_u64(const hav_config_key *k, const char *v, unsigned long lo
 static int hav_read_bool(const hav_config_key *k, const char *v, int *out, char *err,
 			 size_t errlen)
 {
-	static const char *const yes[] = {"true", "yes", "on", "1"}, *const no[] = {"false", "no", "off", "0"};
+	static const char *const yes[] = {"true", "yes", "on", "1"};
+	static const char *const no[] = {"false", "no", "off", "0"};
 
 	for (int i = 0; i < 4; i++)
 		if (!strcmp(v, yes[i]) || !strcmp(v, no[i])) {
@@ -379,7 +360,6 @@ static int hav_read_string(const hav_config_key *k, const char *v, char *dst, ch
 static int hav_read_value(const hav_config_key *k, const char *v, void *field, char *err,
 			  size_t errlen)
 {
-	long l = 0;
 	double d = 0;
 	int rc;
 
@@ -391,22 +371,18 @@ static int hav_read_value(const hav_config_key *k, const char *v, void *field, c
 	case HAV_CONF_OCTAL: return hav_read_octal(k, v, field, err, errlen);
 	case HAV_CONF_CLOCK: return hav_read_clock(k, v, field, err, errlen);
 	case HAV_CONF_NUMBER:
+	case HAV_CONF_INT:
+	case HAV_CONF_UINT:
 		if (k->word && !strcmp(v, k->word))
 			d = k->word_value;
 		else if ((rc = hav_read_number(k, v, &d, err, errlen)) < 0)
 			return rc;
-		*(double *)field = d;
-		return 0;
-	case HAV_CONF_INT:
-	case HAV_CONF_UINT:
-		if (k->word && !strcmp(v, k->word))
-			l = (long)k->word_value;
-		else if ((rc = hav_read_integer(k, v, &l, err, errlen)) < 0)
-			return rc;
-		if (k->type == HAV_CONF_INT)
-			*(int *)field = (int)l;
+		if (k->type == HAV_CONF_NUMBER)
+			*(double *)field = d;
+		else if (k->type == HAV_CONF_INT)
+			*(int *)field = (int)d;
 		else
-			*(unsigned *)field = (unsigned)l;
+			*(unsigned *)field = (unsigned)d;
 		return 0;
 	}
 	return -EINVAL;
@@ -471,9 +447,15 @@ static char *hav_ini_reader(char *str, int num, void *stream)
 {
 	struct hav_ini_ctx *x = stream;
 	char *r = fgets(str, num, x->f);
+	size_t len = r ? strlen(r) : 0;
 
 	if (r)
 		x->line++;
+	/* libinih reads the rest of a longer line as a line of its own: refuse it instead */
+	if (len + 1 == (size_t)num && r[len - 1] != '\n' && !feof(x->f) && !x->failed) {
+		snprintf(x->msg, sizeof x->msg, "line longer than %d characters", num - 2);
+		x->failed = x->line;
+	}
 	return r;
 }
 

@@ -125,7 +125,7 @@ const char *hav_config_type_name(enum hav_config_type t);
 
 /**
  * The expected form of a key's value, as the man page writes it ("0.2 to 20",
- * "auto, off or force", "-1 to 232, or default").
+ * "auto, off or force", "0 to 232, or default").
  * @param k    a key of the table
  * @param buf  receives the text (truncated to n - 1 characters)
  * @return buf
