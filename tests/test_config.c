@@ -23,27 +23,87 @@ static const char *write_file(const char *text)
 	return path;
 }
 
+/* The historical defaults, written out here and not taken from the table: a changed default
+ * in the table fails this test, not only the example file's. */
 Test(config, defaults_and_environment)
 {
 	hav_config c;
 
+	unsetenv("HAV_TOPIC_PREFIX");
 	setenv("HAV_STATE_DIR", "/tmp/s", 1);
 	setenv("HAV_RUNTIME_DIR", "/tmp/r", 1);
 	hav_config_default(&c);
 	cr_assert_str_eq(c.state_dir, "/tmp/s");
 	cr_assert_str_eq(c.runtime_dir, "/tmp/r");
-	HAV_CHECK_DELTA(c.span_s, 0.1, 0);
-	HAV_CHECK_DELTA(c.flush_interval_s, 1.0, 0);
-	cr_assert_eq(c.socket_mode, 0660u);
+	cr_assert_str_eq(c.device_id, "sim-0");
+	cr_assert_eq(c.log_level, HAV_LOG_INFO);
 	cr_assert_eq(c.sim, HAV_SIM_AUTO);
-	cr_assert_str_eq(c.mode, "adaptive");
-	HAV_CHECK_DELTA(c.pressure_pa, 400.0, 0);
+	cr_assert_eq(c.dds_domain, -1);
+	cr_assert_str_eq(c.topic_prefix, "havtune_");
+	cr_assert_eq(c.rt_priority, 50);
+	HAV_CHECK_DELTA(c.rt_period_ms, 1.0, 0);
+	cr_assert_eq(c.rt_cpu, -1);
+	cr_assert_eq(c.lock_memory, 1);
+	HAV_CHECK_DELTA(c.span_s, 0.1, 0);
+	cr_assert_eq(c.max_producers, 16u);
+	cr_assert_eq(c.socket_mode, 0660u);
+	HAV_CHECK_DELTA(c.flush_interval_s, 1.0, 0);
+	cr_assert_eq(c.rollover_min, 0);
+	cr_assert_eq(c.sim_twin, 1);
+	HAV_CHECK_DELTA(c.sim_fs_hz, 10000.0, 0);
 	cr_assert_str_eq(c.sim_scenario, "");
-	cr_assert_str_eq(c.plant, "");
 	HAV_CHECK_DELTA(c.sim_perturb, 0.1, 0);
 	cr_assert_eq(c.sim_seed, 1ull);
+	HAV_CHECK_DELTA(c.sim_amplitude, 40.0, 0);
+	HAV_CHECK_DELTA(c.sim_f_op_hz, 35.0, 0);
+	cr_assert_str_eq(c.mode, "adaptive");
+	HAV_CHECK_DELTA(c.pressure_pa, 400.0, 0);
+	cr_assert_str_eq(c.plant, "");
 	HAV_CHECK_DELTA(c.detune, 0.0, 0, "auto: the least |T(f_op)|");
 	HAV_CHECK_DELTA(c.save_interval_s, 5.0, 0);
+	HAV_CHECK_DELTA(c.status_interval_s, 1.0, 0);
+	cr_assert_eq(c.test_hooks, 0);
+	cr_assert_eq(c.live, 0);
+
+	setenv("HAV_TOPIC_PREFIX", "site2_", 1);
+	hav_config_default(&c);
+	cr_assert_str_eq(c.topic_prefix, "site2_");
+	setenv("HAV_TOPIC_PREFIX", "no spaces", 1);
+	hav_config_default(&c);
+	cr_assert_str_eq(c.topic_prefix, "havtune_", "a refused variable is ignored");
+	unsetenv("HAV_STATE_DIR");
+	unsetenv("HAV_RUNTIME_DIR");
+	unsetenv("HAV_TOPIC_PREFIX");
+	hav_config_default(&c);
+	cr_assert_str_eq(c.state_dir, "/var/lib/havd");
+	cr_assert_str_eq(c.runtime_dir, "/run/havd");
+}
+
+/* Every default is a value its own key accepts, and reads back to the same field. */
+Test(config, every_default_passes_its_key)
+{
+	size_t n;
+	const hav_config_key *k = hav_config_keys(&n);
+	hav_config d, c;
+	char err[256];
+
+	unsetenv("HAV_STATE_DIR");
+	unsetenv("HAV_RUNTIME_DIR");
+	unsetenv("HAV_TOPIC_PREFIX");
+	hav_config_default(&d);
+	cr_assert_eq(n, 30u, "a new key: add it to every test of this file");
+	for (size_t i = 0; i < n; i++) {
+		cr_assert(hav_config_key_find(k[i].section, k[i].name) == &k[i],
+			  "[%s] %s is in the table twice", k[i].section, k[i].name);
+		cr_assert(k[i].doc && *k[i].doc, "[%s] %s has no doc line", k[i].section, k[i].name);
+		if (!*k[i].def)
+			continue;
+		memset(&c, 0, sizeof c);
+		cr_assert_eq(hav_config_set(&c, k[i].section, k[i].name, k[i].def, err, sizeof err),
+			     0, "%s", err);
+		cr_assert_eq(memcmp((char *)&c + k[i].offset, (char *)&d + k[i].offset, k[i].size),
+			     0, "[%s] %s", k[i].section, k[i].name);
+	}
 }
 
 Test(config, absorber_modes_map_both_ways)
@@ -61,25 +121,56 @@ Test(config, absorber_modes_map_both_ways)
 	cr_assert_str_eq(hav_config_mode_name(-1), "?");
 }
 
-Test(config, every_section_loads)
-{
-	const char *p = write_file(
-		"; havd test config\n[daemon]\ndevice_id = drill-7\nlog_level = debug\nsim = force\n"
-		"state_dir = /tmp/x\nruntime_dir = /tmp/y\n[dds]\ndomain = 7\ntopic_prefix = t1_\n"
-		"[rt]\npriority = 20\nperiod_ms = 2\ncpu = 1\nlock_memory = no\n[pipeline]\n"
-		"span_s = 0.05\n[ingest]\nmax_producers = 8\nsocket_mode = 0600\n[dose]\n"
-		"flush_interval_s = 0.5\nrollover = 04:30\n[sim]\nfs_hz = 5000\namplitude = 12\n"
-		"f_op_hz = 40\nscenario = startup\nperturb = 0.2\nseed = 42\n[absorber]\n"
-		"mode = manual\npressure_pa = 3e5\nplant = /etc/havd/my-absorber.ini\n"
-		"detune = 0.9\nsave_interval_s = 30\n[status]\n"
-		"interval_s = 2\n[test]\nhooks = true\n");
-	hav_config c;
-	char err[256];
+/* Every key of the table set to a value other than its default, each checked on the struct. */
+static const struct { const char *section, *key, *value; } every_key[] = {
+	{"daemon", "device_id", "drill-7"},   {"daemon", "state_dir", "/tmp/x"},
+	{"daemon", "runtime_dir", "/tmp/y"},  {"daemon", "log_level", "debug"},
+	{"daemon", "sim", "force"},           {"dds", "domain", "7"},
+	{"dds", "topic_prefix", "t1_"},       {"rt", "priority", "20"},
+	{"rt", "period_ms", "2"},             {"rt", "cpu", "1"},
+	{"rt", "lock_memory", "no"},          {"pipeline", "span_s", "0.05"},
+	{"ingest", "max_producers", "8"},     {"ingest", "socket_mode", "0600"},
+	{"dose", "flush_interval_s", "0.5"},  {"dose", "rollover", "04:30"},
+	{"sim", "model", "builtin"},          {"sim", "fs_hz", "5000"},
+	{"sim", "scenario", "startup"},       {"sim", "perturb", "0.2"},
+	{"sim", "seed", "42"},                {"sim", "amplitude", "12"},
+	{"sim", "f_op_hz", "40"},             {"absorber", "mode", "manual"},
+	{"absorber", "pressure_pa", "3e5"},   {"absorber", "plant", "/etc/havd/my-absorber.ini"},
+	{"absorber", "detune", "0.9"},        {"absorber", "save_interval_s", "30"},
+	{"status", "interval_s", "2"},        {"test", "hooks", "true"},
+};
 
+Test(config, every_key_loads)
+{
+	const size_t nk = sizeof every_key / sizeof every_key[0];
+	char text[2048], err[256];
+	const char *sec = "";
+	size_t len = 0, n;
+	const hav_config_key *k = hav_config_keys(&n);
+	hav_config c, d;
+
+	cr_assert_eq(nk, n, "every key of the table is set here");
+	len += (size_t)snprintf(text, sizeof text, "; havd test config\n");
+	for (size_t i = 0; i < nk; i++) {
+		if (strcmp(sec, every_key[i].section))
+			len += (size_t)snprintf(text + len, sizeof text - len, "[%s]\n",
+						sec = every_key[i].section);
+		len += (size_t)snprintf(text + len, sizeof text - len, "%s = %s\n", every_key[i].key,
+					every_key[i].value);
+	}
+	cr_assert_lt(len, sizeof text);
+	const char *p = write_file(text);
 	hav_config_default(&c);
+	d = c;
 	cr_assert_eq(hav_config_load(&c, p, err, sizeof err), 0, "%s", err);
 	unlink(p);
+	for (size_t i = 0; i < n; i++)
+		cr_assert_neq(memcmp((char *)&c + k[i].offset, (char *)&d + k[i].offset, k[i].size),
+			      0, "[%s] %s: the file's value was not stored", k[i].section,
+			      k[i].name);
 	cr_assert_str_eq(c.device_id, "drill-7");
+	cr_assert_str_eq(c.state_dir, "/tmp/x");
+	cr_assert_str_eq(c.runtime_dir, "/tmp/y");
 	cr_assert_eq(c.log_level, HAV_LOG_DEBUG);
 	cr_assert_eq(c.sim, HAV_SIM_FORCE);
 	cr_assert_eq(c.dds_domain, 7);
@@ -91,13 +182,17 @@ Test(config, every_section_loads)
 	HAV_CHECK_DELTA(c.span_s, 0.05, 0);
 	cr_assert_eq(c.max_producers, 8u);
 	cr_assert_eq(c.socket_mode, 0600u);
+	HAV_CHECK_DELTA(c.flush_interval_s, 0.5, 0);
 	cr_assert_eq(c.rollover_min, 270);
+	cr_assert_eq(c.sim_twin, 0);
 	HAV_CHECK_DELTA(c.sim_fs_hz, 5000, 0);
-	cr_assert_str_eq(c.mode, "manual");
-	HAV_CHECK_DELTA(c.pressure_pa, 3e5, 0);
 	cr_assert_str_eq(c.sim_scenario, "startup");
 	HAV_CHECK_DELTA(c.sim_perturb, 0.2, 0);
 	cr_assert_eq(c.sim_seed, 42ull);
+	HAV_CHECK_DELTA(c.sim_amplitude, 12, 0);
+	HAV_CHECK_DELTA(c.sim_f_op_hz, 40, 0);
+	cr_assert_str_eq(c.mode, "manual");
+	HAV_CHECK_DELTA(c.pressure_pa, 3e5, 0);
 	cr_assert_str_eq(c.plant, "/etc/havd/my-absorber.ini");
 	HAV_CHECK_DELTA(c.detune, 0.9, 0);
 	HAV_CHECK_DELTA(c.save_interval_s, 30, 0);
@@ -105,23 +200,163 @@ Test(config, every_section_loads)
 	cr_assert_eq(c.test_hooks, 1);
 }
 
+/* The other spellings each key takes: words, aliases, bounds. */
+Test(config, other_spellings)
+{
+	static const struct { const char *section, *key, *value; } ok[] = {
+		{"dds", "domain", "default"}, {"dds", "domain", "0"},   {"dds", "domain", "232"},
+		{"dds", "topic_prefix", ""},  {"daemon", "log_level", "error"},
+		{"daemon", "log_level", "warn"}, {"rt", "lock_memory", "on"},
+		{"dose", "rollover", "4:05"}, {"dose", "rollover", "23:59"},
+		{"ingest", "socket_mode", "777"}, {"absorber", "detune", "0"},
+		{"absorber", "detune", "0.8"}, {"absorber", "detune", "1.1"},
+		{"sim", "seed", "18446744073709551615"},
+	};
+	hav_config c;
+	char err[256];
+
+	hav_config_default(&c);
+	for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++)
+		cr_assert_eq(hav_config_set(&c, ok[i].section, ok[i].key, ok[i].value, err,
+					    sizeof err), 0, "%s = %s: %s", ok[i].key, ok[i].value, err);
+	cr_assert_eq(c.log_level, HAV_LOG_WARN);
+	cr_assert_eq(c.rollover_min, 23 * 60 + 59);
+	cr_assert_eq(c.socket_mode, 0777u);
+	cr_assert_eq(c.dds_domain, 232);
+	cr_assert_str_eq(c.topic_prefix, "", "no prefix (ids.h: 0..31 characters)");
+	cr_assert_eq(c.sim_seed, 18446744073709551615ull);
+	cr_assert_eq(hav_config_set(&c, "dds", "domain", "default", err, sizeof err), 0);
+	cr_assert_eq(c.dds_domain, -1);
+}
+
+/* For every key a malformed value (M) and, where it has a range, one out of it (R): refused
+ * with FILE:LINE: key: problem, the struct unchanged. "@N" stands for N letters 'a'. */
+static const struct { const char *section, *key, *value; char kind; const char *expect; } bad[] = {
+	{"daemon", "device_id", "a b", 'M', "device_id: \"a b\" is not 1..63 chars of"},
+	{"daemon", "device_id", "@64", 'R', "device_id: \"aaaa"},
+	{"daemon", "state_dir", "", 'M', "state_dir: \"\" must be 1..255 characters"},
+	{"daemon", "state_dir", "@256", 'R', "state_dir: \"aaaa"},
+	{"daemon", "runtime_dir", "", 'M', "runtime_dir: \"\" must be 1..93 characters"},
+	{"daemon", "runtime_dir", "@94", 'R', "runtime_dir: \"aaaa"},
+	{"daemon", "log_level", "loud", 'M',
+	 "log_level: \"loud\" is unknown (expected err, warning, notice, info or debug)"},
+	{"daemon", "sim", "sometimes", 'M',
+	 "sim: \"sometimes\" is unknown (expected auto, off or force)"},
+	{"dds", "domain", "seven", 'M', "domain: \"seven\" is not an integer (expected 0 to 232)"},
+	{"dds", "domain", "233", 'R', "domain: 233 is out of range (expected 0 to 232)"},
+	{"dds", "domain", "-1", 'R', "domain: -1 is out of range (expected 0 to 232)"},
+	{"dds", "topic_prefix", "a-b", 'M', "topic_prefix: \"a-b\" is not 0..31 chars of"},
+	{"dds", "topic_prefix", "@32", 'R', "topic_prefix: \"aaaa"},
+	{"rt", "priority", "high", 'M', "priority: \"high\" is not an integer (expected 0 to 99)"},
+	{"rt", "priority", "100", 'R', "priority: 100 is out of range (expected 0 to 99)"},
+	{"rt", "period_ms", "fast", 'M', "period_ms: \"fast\" is not a number (expected 0.2 to 20)"},
+	{"rt", "period_ms", "50", 'R', "period_ms: 50 is out of range (expected 0.2 to 20)"},
+	{"rt", "cpu", "any", 'M', "cpu: \"any\" is not an integer (expected -1 to 1023)"},
+	{"rt", "cpu", "-2", 'R', "cpu: -2 is out of range (expected -1 to 1023)"},
+	{"rt", "lock_memory", "perhaps", 'M',
+	 "lock_memory: \"perhaps\" is not a boolean (expected true or false)"},
+	{"pipeline", "span_s", "fast", 'M', "span_s: \"fast\" is not a number (expected 0.01 to 1)"},
+	{"pipeline", "span_s", "2", 'R', "span_s: 2 is out of range (expected 0.01 to 1)"},
+	{"ingest", "max_producers", "many", 'M', "max_producers: \"many\" is not an integer"},
+	{"ingest", "max_producers", "65", 'R', "max_producers: 65 is out of range (expected 1 to 64)"},
+	{"ingest", "max_producers", "0", 'R', "max_producers: 0 is out of range (expected 1 to 64)"},
+	{"ingest", "socket_mode", "0999", 'M', "socket_mode: \"0999\" is not an octal mode 0600..0777"},
+	{"ingest", "socket_mode", "0400", 'R', "socket_mode: \"0400\" is not an octal mode 0600..0777"},
+	{"dose", "flush_interval_s", "often", 'M', "flush_interval_s: \"often\" is not a number"},
+	{"dose", "flush_interval_s", "2", 'R',
+	 "flush_interval_s: 2 is out of range (expected 0.05 to 1)"},
+	{"dose", "rollover", "noon", 'M', "rollover: \"noon\" is not a local time HH:MM"},
+	{"dose", "rollover", "+4:30", 'M', "rollover: \"+4:30\" is not a local time HH:MM"},
+	{"dose", "rollover", "25:00", 'R', "rollover: \"25:00\" is not a local time HH:MM"},
+	{"dose", "rollover", "4:60", 'R', "rollover: \"4:60\" is not a local time HH:MM"},
+	{"sim", "model", "real", 'M', "model: \"real\" is unknown (expected twin or builtin)"},
+	{"sim", "fs_hz", "fast", 'M', "fs_hz: \"fast\" is not a number (expected 1000 to 50000)"},
+	{"sim", "fs_hz", "100", 'R', "fs_hz: 100 is out of range (expected 1000 to 50000)"},
+	{"sim", "scenario", "", 'M', "scenario: \"\" must be 1..255 characters"},
+	{"sim", "scenario", "@256", 'R', "scenario: \"aaaa"},
+	{"sim", "perturb", "some", 'M', "perturb: \"some\" is not a number (expected 0 to 0.5)"},
+	{"sim", "perturb", "0.7", 'R', "perturb: 0.7 is out of range (expected 0 to 0.5)"},
+	{"sim", "seed", "-3", 'M', "seed: \"-3\" is not an unsigned integer"},
+	{"sim", "seed", "18446744073709551616", 'R',
+	 "seed: \"18446744073709551616\" is not an unsigned integer"},
+	{"sim", "amplitude", "loud", 'M', "amplitude: \"loud\" is not a number (expected 0 to 1000)"},
+	{"sim", "amplitude", "1001", 'R', "amplitude: 1001 is out of range (expected 0 to 1000)"},
+	{"sim", "f_op_hz", "x", 'M', "f_op_hz: \"x\" is not a number (expected 5 to 200)"},
+	{"sim", "f_op_hz", "4", 'R', "f_op_hz: 4 is out of range (expected 5 to 200)"},
+	{"absorber", "mode", "turbo", 'M',
+	 "mode: \"turbo\" is unknown (expected off, passive, adaptive or manual)"},
+	{"absorber", "mode", "@16", 'R', "mode: \"aaaa"},
+	{"absorber", "pressure_pa", "high", 'M', "pressure_pa: \"high\" is not a number"},
+	{"absorber", "pressure_pa", "2e7", 'R',
+	 "pressure_pa: 2e7 is out of range (expected 0 to 10000000)"},
+	{"absorber", "plant", "", 'M', "plant: \"\" must be 1..255 characters"},
+	{"absorber", "plant", "@256", 'R', "plant: \"aaaa"},
+	{"absorber", "detune", "x", 'M', "detune: \"x\" is not a number (expected 0 to 1.1)"},
+	{"absorber", "detune", "1.5", 'R', "detune: 1.5 is out of range (expected 0 to 1.1)"},
+	{"absorber", "detune", "0.5", 'R', "detune: 0.5 is neither auto (0) nor in 0.8..1.1"},
+	{"absorber", "save_interval_s", "often", 'M', "save_interval_s: \"often\" is not a number"},
+	{"absorber", "save_interval_s", "0", 'R',
+	 "save_interval_s: 0 is out of range (expected 1 to 3600)"},
+	{"status", "interval_s", "x", 'M', "interval_s: \"x\" is not a number (expected 0.1 to 10)"},
+	{"status", "interval_s", "11", 'R', "interval_s: 11 is out of range (expected 0.1 to 10)"},
+	{"test", "hooks", "maybe", 'M', "hooks: \"maybe\" is not a boolean (expected true or false)"},
+};
+
+Test(config, every_key_refuses_bad_values)
+{
+	size_t n;
+	const hav_config_key *k = hav_config_keys(&n);
+	char value[300], text[400], err[512], want[600];
+
+	for (size_t i = 0; i < n; i++) {
+		int m = 0, r = 0;
+		for (size_t j = 0; j < sizeof bad / sizeof bad[0]; j++)
+			if (!strcmp(bad[j].section, k[i].section) && !strcmp(bad[j].key, k[i].name))
+				bad[j].kind == 'M' ? m++ : r++;
+		cr_expect(m > 0, "[%s] %s: no malformed value tried", k[i].section, k[i].name);
+		cr_expect(r > 0 || k[i].type == HAV_CONF_BOOL || k[i].type == HAV_CONF_CHOICE,
+			  "[%s] %s: no out-of-range value tried", k[i].section, k[i].name);
+	}
+	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+		hav_config c, c0;
+		const char *v = bad[i].value;
+		if (*v == '@') {
+			size_t len = (size_t)atoi(v + 1);
+			memset(value, 'a', len);
+			value[len] = '\0';
+			v = value;
+		}
+		snprintf(text, sizeof text, "[%s]\n\n%s = %s\n", bad[i].section, bad[i].key, v);
+		const char *p = write_file(text);
+		hav_config_default(&c);
+		c0 = c;
+		cr_assert_eq(hav_config_load(&c, p, err, sizeof err), -EINVAL, "[%s] %s = %s",
+			     bad[i].section, bad[i].key, bad[i].value);
+		/* a value too long for a line of libinih (198 characters) is refused as a line */
+		if (strlen(text) > 200)
+			snprintf(want, sizeof want, "%s:3: line longer than 198 characters", p);
+		else
+			snprintf(want, sizeof want, "%s:3: %s", p, bad[i].expect);
+		cr_assert(!strncmp(err, want, strlen(want)), "got \"%s\", want \"%s...\"", err, want);
+		cr_assert_eq(memcmp(&c, &c0, sizeof c), 0, "a failed load changes nothing");
+		unlink(p);
+		/* the same value set directly (the command line's way) */
+		cr_assert_eq(hav_config_set(&c, bad[i].section, bad[i].key, v, err, sizeof err),
+			     -EINVAL);
+		cr_assert(!strncmp(err, bad[i].expect, strlen(bad[i].expect)), "got \"%s\", want \"%s\"",
+			  err, bad[i].expect);
+		cr_assert_eq(memcmp(&c, &c0, sizeof c), 0, "a refused value changes nothing");
+	}
+}
+
 Test(config, errors_name_file_line_and_key)
 {
 	static const struct { const char *text, *expect; } cases[] = {
-		{"[rt]\n\nperiod_ms = 50\n", ":3: period_ms: 50 is out of range"},
-		{"[daemon]\ndevice_id = a b\n", ":2: device_id: \"a b\" is not"},
-		{"[pipeline]\nspan_s = fast\n", ":2: span_s: \"fast\" is not a number"},
 		{"[daemon]\ncolour = red\n", ":2: colour: unknown key in section [daemon]"},
-		{"[dose]\nrollover = 25:00\n", ":2: rollover: \"25:00\" is not a local time HH:MM"},
-		{"[rt]\nlock_memory = perhaps\n", ":2: lock_memory: \"perhaps\" is not a boolean"},
+		{"[rt]\nperiod_ms = 2\n[sim]\nperiod_ms = 2\n",
+		 ":4: period_ms: unknown key in section [sim]"},
+		{"device_id = x\n", ":1: device_id: unknown key in section []"},
 		{"[daemon]\nthis line is not ini\n", ":2: syntax"},
-		{"[absorber]\nmode = turbo\n", ":2: mode: \"turbo\" is unknown"},
-		{"[ingest]\nsocket_mode = 0999\n", ":2: socket_mode"},
-		{"[sim]\nperturb = 0.7\n", ":2: perturb: 0.7 is out of range (expected 0 to 0.5)"},
-		{"[sim]\nseed = -3\n", ":2: seed: \"-3\" is not an unsigned integer"},
-		{"[absorber]\ndetune = 1.5\n", ":2: detune: 1.5 is out of range"},
-		{"[absorber]\ndetune = 0.5\n", ":2: detune: 0.5 is neither auto (0) nor in 0.8..1.1"},
-		{"[absorber]\nsave_interval_s = 0\n", ":2: save_interval_s: 0 is out of range"},
 		{"[sim]\nscenario = \n", ":2: scenario: \"\" must be"},
 	};
 	char err[256], want[300];
@@ -163,6 +398,34 @@ Test(config, reloadable_subset)
 	cr_assert_eq(a.rollover_min, 60);
 	HAV_CHECK_DELTA(a.span_s, 0.1, 0, "span needs a restart");
 	cr_assert_str_eq(a.device_id, "sim-0");
+}
+
+/* Exactly the keys marked reload are copied by hav_config_apply_reloadable, field by field. */
+Test(config, reload_copies_the_marked_keys)
+{
+	static const char *const reload[] = {"log_level", "flush_interval_s", "rollover",
+					     "amplitude", "f_op_hz", "save_interval_s", "interval_s"};
+	size_t n;
+	const hav_config_key *k = hav_config_keys(&n);
+	hav_config a, b;
+	char err[256];
+
+	hav_config_default(&a);
+	hav_config_default(&b);
+	for (size_t i = 0; i < sizeof every_key / sizeof every_key[0]; i++)
+		cr_assert_eq(hav_config_set(&b, every_key[i].section, every_key[i].key,
+					    every_key[i].value, err, sizeof err), 0, "%s", err);
+	hav_config_apply_reloadable(&a, &b);
+	for (size_t i = 0; i < n; i++) {
+		int want = 0;
+		for (size_t j = 0; j < sizeof reload / sizeof reload[0]; j++)
+			want |= !strcmp(k[i].name, reload[j]);
+		cr_assert_eq(!!(k[i].flags & HAV_CONF_RELOAD), want, "[%s] %s", k[i].section,
+			     k[i].name);
+		cr_assert_eq(!memcmp((char *)&a + k[i].offset, (char *)&b + k[i].offset, k[i].size),
+			     want, "[%s] %s: %s", k[i].section, k[i].name,
+			     want ? "reloaded but not copied" : "copied but needs a restart");
+	}
 }
 
 /* [absorber] detune = auto is the least-|T| target (0), a number the fixed ratio */
