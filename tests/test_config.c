@@ -441,3 +441,177 @@ Test(config, detune_auto)
 		     0, "%s", err);
 	HAV_CHECK_DELTA(c.detune, 0.0, 0);
 }
+
+/* --- systemd/havd.conf and man/havd.conf.5 held to the key table (run from the project root) */
+
+static FILE *open_doc(const char *path)
+{
+	FILE *f = fopen(path, "r");
+	cr_assert_not_null(f, "%s (run the test from the project root)", path);
+	return f;
+}
+
+static void chomp(char *s)
+{
+	s[strcspn(s, "\n")] = '\0';
+}
+
+static void no_environment(void)
+{
+	unsetenv("HAV_STATE_DIR");
+	unsetenv("HAV_RUNTIME_DIR");
+	unsetenv("HAV_TOPIC_PREFIX");
+}
+
+/* A key line of the example file, "key = value" or "# key = value": 1 and its parts, else 0. */
+static int conf_key_line(char *line, int *commented, char **key, char **value)
+{
+	char *p = line, *eq;
+
+	*commented = *p == '#';
+	if (*commented && *++p == ' ')
+		p++;
+	if (!(eq = strstr(p, " = ")) || strspn(p, "abcdefghijklmnopqrstuvwxyz_") != (size_t)(eq - p) ||
+	    eq == p)
+		return 0;
+	*eq = '\0';
+	*key = p;
+	*value = eq + 3;
+	return 1;
+}
+
+Test(config, example_file_shows_every_key_with_its_default)
+{
+	const char *path = "systemd/havd.conf";
+	size_t n;
+	const hav_config_key *k0 = hav_config_keys(&n);
+	int seen[64] = {0}, ln = 0, commented;
+	char line[512], sec[32] = "", err[256], *key, *value;
+	hav_config d, c;
+	FILE *f = open_doc(path);
+
+	no_environment();
+	hav_config_default(&d);
+	cr_assert_leq(n, 64u);
+	while (fgets(line, sizeof line, f)) {
+		ln++;
+		chomp(line);
+		if (line[0] == '[') {
+			cr_assert_eq(sscanf(line, "[%31[^]]]", sec), 1, "%s:%d", path, ln);
+			continue;
+		}
+		if (!conf_key_line(line, &commented, &key, &value))
+			continue;
+		const hav_config_key *k = hav_config_key_find(sec, key);
+		cr_expect(k, "%s:%d: [%s] %s is not a key of daemon/config.c", path, ln, sec, key);
+		if (!k)
+			continue;
+		seen[k - k0]++;
+		if (!commented) {
+			cr_expect(!k->env, "%s:%d: %s must be commented: set, it overrides $%s", path,
+				  ln, key, k->env);
+			cr_expect_str_eq(value, k->def, "%s:%d: %s = %s, but its default is \"%s\"",
+					 path, ln, key, value, k->def);
+		} else if (*k->def) {
+			cr_expect_str_eq(value, k->def, "%s:%d: # %s = %s, but its default is \"%s\"",
+					 path, ln, key, value, k->def);
+		} else {
+			c = d;
+			cr_expect_eq(hav_config_set(&c, sec, key, value, err, sizeof err), 0,
+				     "%s:%d: the example value is refused: %s", path, ln, err);
+		}
+	}
+	fclose(f);
+	for (size_t i = 0; i < n; i++)
+		cr_expect_eq(seen[i], 1, "%s: [%s] %s appears %d times (once, commented or not)",
+			     path, k0[i].section, k0[i].name, seen[i]);
+	c = d;
+	cr_assert_eq(hav_config_load(&c, path, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(memcmp(&c, &d, sizeof c), 0, "%s sets something other than the defaults", path);
+}
+
+/* roff text as read: font escapes dropped, \- and \e read as - and \, \& dropped */
+static void unroff(const char *in, char *out, size_t n)
+{
+	size_t o = 0;
+
+	for (; *in && o + 1 < n; in++) {
+		if (*in != '\\') {
+			out[o++] = *in;
+			continue;
+		}
+		if (!*++in)
+			break;
+		if (*in == 'f' && in[1])
+			in++;
+		else if (*in == '-')
+			out[o++] = '-';
+		else if (*in == 'e')
+			out[o++] = '\\';
+		else if (*in != '&')
+			out[o++] = *in;
+	}
+	out[o] = '\0';
+}
+
+/* The man page's tag line of a key: "name = type (form; default D[; environment E][; reload])" */
+static void man_tag(const hav_config_key *k, char *buf, size_t n)
+{
+	char form[128];
+
+	snprintf(buf, n, "%s = %s (%s; default %s%s%s%s)", k->name, hav_config_type_name(k->type),
+		 hav_config_key_form(k, form, sizeof form), *k->def ? k->def : "empty",
+		 k->env ? "; environment " : "", k->env ? k->env : "",
+		 k->flags & HAV_CONF_RELOAD ? "; reload" : "");
+}
+
+Test(config, man_page_shows_every_key_as_the_table)
+{
+	const char *path = "man/havd.conf.5";
+	size_t n, elen = 0;
+	const hav_config_key *k0 = hav_config_keys(&n);
+	int seen[64] = {0}, ln = 0, in_keys = 0, tag = 0, in_ex = 0;
+	char line[512], text[512], want[512], sec[32] = "", example[2048] = "", err[256];
+	FILE *f = open_doc(path);
+
+	while (fgets(line, sizeof line, f)) {
+		ln++;
+		chomp(line);
+		if (!strncmp(line, ".SH", 3)) {
+			in_keys = !strcmp(line, ".SH KEYS");
+			sec[0] = '\0';
+		} else if (in_keys && !strncmp(line, ".SS", 3)) {
+			cr_assert_eq(sscanf(line, ".SS \"[%31[^]]]\"", sec), 1, "%s:%d", path, ln);
+		} else if (!strcmp(line, ".EX") || !strcmp(line, ".EE")) {
+			in_ex = line[2] == 'X';
+		} else if (in_ex) {
+			unroff(line, text, sizeof text);
+			elen += (size_t)snprintf(example + elen, sizeof example - elen, "%s\n", text);
+			cr_assert_lt(elen, sizeof example);
+		} else if (tag && in_keys) {
+			unroff(line, text, sizeof text);
+			text[strcspn(text, " ")] = '\0';
+			const hav_config_key *k = hav_config_key_find(sec, text);
+			cr_expect(k, "%s:%d: [%s] %s is not a key of daemon/config.c", path, ln, sec,
+				  text);
+			if (k) {
+				seen[k - k0]++;
+				man_tag(k, want, sizeof want);
+				unroff(line, text, sizeof text);
+				cr_expect_str_eq(text, want, "%s:%d: [%s] %s: \"%s\", the table says \"%s\"",
+						 path, ln, sec, k->name, text, want);
+			}
+		}
+		tag = !strcmp(line, ".TP");
+	}
+	fclose(f);
+	for (size_t i = 0; i < n; i++)
+		cr_expect_eq(seen[i], 1, "%s: [%s] %s is documented %d times (once under KEYS)",
+			     path, k0[i].section, k0[i].name, seen[i]);
+	cr_assert_gt(elen, 0, "%s has an EXAMPLE (.EX ... .EE)", path);
+	hav_config c;
+	const char *p = write_file(example);
+	hav_config_default(&c);
+	cr_assert_eq(hav_config_load(&c, p, err, sizeof err), 0, "the EXAMPLE: %s", err);
+	unlink(p);
+}
