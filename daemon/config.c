@@ -81,9 +81,10 @@ static int hav_check_detune(const char *key, const char *v, char *err, size_t er
 #define HAV_RUNTIME_DIR_MAX \
 	(sizeof(((struct sockaddr_un *)0)->sun_path) - sizeof("/" HAV_SHM_SOCKET_NAME))
 
+/* "error" and "warn" are aliases (hav_log_level_parse's), accepted and not listed */
 static const hav_config_choice hav_log_levels[] = {
-	{"err", HAV_LOG_ERR},	    {"error", HAV_LOG_ERR}, {"warning", HAV_LOG_WARN},
-	{"warn", HAV_LOG_WARN},	    {"notice", HAV_LOG_NOTICE}, {"info", HAV_LOG_INFO},
+	{"err", HAV_LOG_ERR}, {"error", HAV_LOG_ERR}, {"warning", HAV_LOG_WARN},
+	{"warn", HAV_LOG_WARN}, {"notice", HAV_LOG_NOTICE}, {"info", HAV_LOG_INFO},
 	{"debug", HAV_LOG_DEBUG}, {NULL, 0}};
 static const hav_config_choice hav_sim_modes[] = {
 	{"auto", HAV_SIM_AUTO}, {"off", HAV_SIM_OFF}, {"force", HAV_SIM_FORCE}, {NULL, 0}};
@@ -189,29 +190,30 @@ const char *hav_config_type_name(enum hav_config_type t)
 	return (unsigned)t < sizeof names / sizeof names[0] ? names[t] : "?";
 }
 
+/* A later name with an earlier name's value is an alias. */
+static int hav_choice_alias(const hav_config_choice *ch, const hav_config_choice *c)
+{
+	for (const hav_config_choice *p = ch; p < c; p++)
+		if (p->value == c->value)
+			return 1;
+	return 0;
+}
+
 /* "a, b or c" of a CHOICE key's names, aliases left out */
 static void hav_choice_list(const hav_config_choice *ch, char *buf, size_t n)
 {
-	size_t count = 0, len = 0;
-	int seen[16];
+	size_t total = 0, i = 0, len = 0;
+	const hav_config_choice *c;
 
-	for (const hav_config_choice *c = ch; c->name; c++) {
-		size_t j = 0;
-		while (j < count && seen[j] != c->value)
-			j++;
-		if (j < count || count == 16)
-			continue;
-		seen[count++] = c->value;
-	}
+	for (c = ch; c->name; c++)
+		total += !hav_choice_alias(ch, c);
 	buf[0] = '\0';
-	for (size_t i = 0; i < count; i++) {
-		const hav_config_choice *c = ch;
-		while (c->value != seen[i])
-			c++;
-		len += (size_t)snprintf(buf + len, len < n ? n - len : 0, "%s%s",
-					i == 0 ? "" : i + 1 == count ? " or " : ", ", c->name);
-		if (len >= n)
-			return;
+	for (c = ch; c->name && len < n; c++) {
+		if (hav_choice_alias(ch, c))
+			continue;
+		i++;
+		len += (size_t)snprintf(buf + len, n - len, "%s%s",
+					i == 1 ? "" : i == total ? " or " : ", ", c->name);
 	}
 }
 
@@ -395,8 +397,10 @@ static int hav_config_set_key(hav_config *c, const hav_config_key *k, const char
 	int rc;
 
 	/* a value is stored only once it passed the type and the key's own rule */
-	if (k->size > sizeof tmp)
+	if (k->size > sizeof tmp) {
+		snprintf(err, errlen, "%s: field larger than %zu bytes", k->name, sizeof tmp);
 		return -EINVAL;
+	}
 	memset(&tmp, 0, sizeof tmp);
 	if ((rc = hav_read_value(k, value, &tmp, err, errlen)) < 0 ||
 	    (k->check && (rc = k->check(k->name, value, err, errlen)) < 0))
@@ -432,7 +436,6 @@ void hav_config_default(hav_config *c)
 		    hav_config_set_key(c, k, e, err, sizeof err) < 0)
 			hav_warn("%s ignored: %s", k->env, err);
 	}
-	c->live = 0;
 }
 
 struct hav_ini_ctx {
