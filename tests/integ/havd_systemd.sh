@@ -1,21 +1,10 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# systemd integration: the unit verifies clean, its security exposure is at most 2.5, and a
-# notify-socket harness sees READY=1, STATUS=, WATCHDOG=1 pings that stop while the RT thread
-# is stalled (test hook: test.hooks = true + SIGUSR2), resume after, and STOPPING=1.
+# systemd integration: a notify-socket harness sees READY=1, STATUS=, WATCHDOG=1 pings that stop
+# while the RT thread is stalled (test hook: test.hooks = true + SIGUSR2), resume after, and
+# STOPPING=1. The unit file itself is checked by havd_systemd_unit.sh.
 . "$(dirname "$0")/havd_common.bash"
 
-sed "s|/usr/local/bin/havd|$HAV_BIN/havd|" systemd/havd.service >"$T/havd.service"
-if command -v systemd-analyze >/dev/null; then
-	systemd-analyze verify "$T/havd.service" >"$T/verify" 2>&1 || fail "verify: $(cat "$T/verify")"
-	[ ! -s "$T/verify" ] || fail "verify warnings: $(cat "$T/verify")"
-	level=$(systemd-analyze security --offline=true "$T/havd.service" 2>/dev/null |
-		sed -n 's/.*Overall exposure level for .*: \([0-9.]*\).*/\1/p')
-	echo "security exposure level: $level (threshold 2.5)"
-	"$PYTHON" -c 'import sys; sys.exit(0 if float(sys.argv[1]) <= 2.5 else 1)' "$level" || fail "exposure $level > 2.5"
-else
-	echo "systemd-analyze not installed: unit checks skipped"
-fi
 "$HAV_BIN/havd" --config systemd/havd.conf --check-config >/dev/null || fail "example config"
 
 # The harness: a datagram socket like systemd's, each message time-stamped (wall clock, s).

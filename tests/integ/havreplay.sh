@@ -87,7 +87,17 @@ PYEOF
 $PY -c "
 import json; a=json.load(open('$T/i16.json')); w=json.load(open('$T/wav.json'))
 assert abs(a['ahw']['z']/w['ahw']['z']-1)<0.002, (a['ahw'], w['ahw'])"
-if command -v sox >/dev/null 2>&1; then :; fi
+# FLAC (libsndfile, no outside tool): havsim writes the same twin recording as float WAV and as
+# 24-bit FLAC (full scale 1000 m/s^2, clipped); havreplay reads both to the same a_hw within
+# 0.1 % (the clipped percussion peaks account for ~0.03 %)
+"$HAV_BIN/havsim" run --scenario steady --seed 3 --duration 4 --out "$T/tw.wav" > /dev/null
+"$HAV_BIN/havsim" run --scenario steady --seed 3 --duration 4 --out "$T/tw.flac" > /dev/null
+"$R" --json "$T/tw.wav" > "$T/tw_wav.json"
+"$R" --json "$T/tw.flac" > "$T/tw_flac.json"
+$PY -c "
+import json; a=json.load(open('$T/tw_flac.json')); w=json.load(open('$T/tw_wav.json'))
+assert a['format'].startswith('FLAC') and a['duration_s']==w['duration_s']==4, a
+assert all(w['ahw'][k] > 0 and abs(a['ahw'][k]/w['ahw'][k]-1)<1e-3 for k in 'xyz'), (a['ahw'], w['ahw'])"
 "$R" --json --fs 10000 "$T/rec.wav" > /dev/null
 
 # 5. validity through the tool: a declared range below the peak flags overload, reports the
