@@ -60,6 +60,8 @@ pane | grep -q "^ device feed-1 " && keys Down
 wait_for "^ device simdrill +day [0-9-]+ +included [0-9]+ s"
 wait_for "^ A\(8\) [0-9]+\.[0-9]{3} m/s\^2"
 wait_for "^ f_op [0-9.]+ Hz"
+# havd --sim publishes bands once the first Welch segment (~3.3 s) is in
+wait_for "top [0-9.e+-]+ in the [0-9.]+ Hz band" 15
 sleep 3
 p=$(pane)
 echo "$p"
@@ -74,12 +76,25 @@ grep -Eq "mode (adaptive|passive|off|manual|idle|switched_off|tracking|hold|faul
 grep -Eq "^ \[[#E.|]+\]$" <<<"$p" || fail "no ASCII gauge"
 grep -q "EAV 2.5" <<<"$p" || fail "no EAV mark"
 grep -q "flags now" <<<"$p" || fail "no flags"
-# the weighted band spectrum, once havd publishes bands: bars of '#', a row of band names
-if ! grep -q "(no band spectrum published yet)" <<<"$p"; then
-	grep -Eq "top [0-9.e+-]+ in the [0-9.]+ Hz band" <<<"$p" || fail "no spectrum heading"
-	grep -Eq "^ +#{2,}( |$)" <<<"$p" || fail "no spectrum bars"
-	grep -Eq "^ [0-9.]+ +[0-9.]+ +[0-9.]+" <<<"$p" || fail "no band names"
-fi
+# the weighted band spectrum: a heading naming the largest band, bars of '#', a row of band
+# names from 6.3 Hz (every other band at 4 columns a band); the largest band is the one
+# havctl sees largest in a spectrum sample of its own
+grep -q "(no band spectrum published yet)" <<<"$p" && fail "no band spectrum after 15 s"
+grep -Eq "top [0-9.e+-]+ in the [0-9.]+ Hz band" <<<"$p" || fail "no spectrum heading"
+grep -Eq "^ +#{2,}( |$)" <<<"$p" || fail "no spectrum bars"
+grep -Eq "^ 6\.3 +10 +16 +25 +40 +63 +100 " <<<"$p" || fail "no band names"
+top=$(sed -n 's/.*top \([0-9.e+-]*\) in the \([0-9.]*\) Hz band.*/\1 \2/p' <<<"$p")
+sx=$("$HAV_BIN/havctl" echo spectrum --device simdrill --json --count 1 --timeout 5) || fail "no spectrum"
+echo "havtop: top ${top% *} m/s^2 in the ${top#* } Hz band"
+"$PYTHON" - "$sx" "${top% *}" "${top#* }" <<'PY' || fail "havtop's top band is not havctl's: $top"
+import json, sys
+b = json.loads(sys.argv[1])["bands"]
+top = max(b, key=lambda x: x["weighted"])
+print("havctl: top %.3g m/s^2 in the %g Hz band" % (top["weighted"], top["fc_hz"]))
+# the band is the same; its r.m.s. from two samples moments apart within 25 %
+assert abs(float(sys.argv[3]) / top["fc_hz"] - 1) < 0.03, "band"
+assert abs(float(sys.argv[2]) / top["weighted"] - 1) < 0.25, "value"
+PY
 # the ASCII fallback: nothing but printable ASCII on a vt100 without colours
 LC_ALL=C grep -q '[^ -~]' <<<"$p" && fail "non-ASCII characters on the vt100 screen"
 
