@@ -39,9 +39,11 @@ DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS 2>/dev/null)
 DDS_LIBS   := $(shell pkg-config --libs CycloneDDS 2>/dev/null || echo -lddsc)
 SD_LIBS    := $(shell pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd)
 CURSES_LIBS:= $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
-CPPFLAGS   += -D_GNU_SOURCE
+# The build's own flags are added also to a CFLAGS/CPPFLAGS given on the command line
+# (dpkg-buildflags' hardening flags, `make CFLAGS=...`), never replaced by it.
+override CPPFLAGS += -D_GNU_SOURCE
 CFLAGS     ?= $(OPTIMIZATION) -g
-CFLAGS     += $(WARN) -MMD -MP -pthread
+override CFLAGS   += $(WARN) -MMD -MP -pthread
 LDLIBS     += -lm -pthread
 
 INC_DSP    := -Idsp
@@ -84,11 +86,12 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 # Tests count the allocations made by our own objects (tests/support/alloc_count.c).
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
-.PHONY: all deps run check unit bench install uninstall asan clean demo lib
+.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) lib
 lib: $(LIBHAVTUNE_SO) $(LIBHAVTUNE_A) $(PCFILE)
+progs: $(PROGS)
 
 deps:
 	@scripts/deps.sh
@@ -223,7 +226,8 @@ install: $(PROGS) lib
 	ln -sf libhavtune.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so.$(SOVERSION)
 	ln -sf libhavtune.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so
 	install -m 0644 $(PCFILE) $(DESTDIR)$(LIBDIR)/pkgconfig/
-	sed 's|/usr/local/bin/|$(BINDIR)/|g' systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
+	sed -e 's|/usr/local/bin/|$(BINDIR)/|g' -e 's|/usr/local/share/doc/|$(PREFIX)/share/doc/|g' \
+		systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/havd.service
 	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	install -m 0644 systemd/havd.conf $(DESTDIR)$(DATADIR)/havd.conf.example
