@@ -86,7 +86,7 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 # Tests count the allocations made by our own objects (tests/support/alloc_count.c).
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
-.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs
+.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) lib
@@ -241,6 +241,22 @@ uninstall:
 		$(DESTDIR)$(LIBDIR)/pkgconfig/havtune.pc
 	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	for m in $(MAN_PAGES); do rm -f $(DESTDIR)$(MANDIR)/man$${m##*.}/$${m#man/}; done
+
+# `make deb`: the Debian packages (debian/) built from a copy of this tree in $(DEB_OUT)/src,
+# so the tree gets no build droppings; the .debs, .buildinfo and .changes land in $(DEB_OUT).
+DEB_OUT  ?= $(BUILD)/deb
+DEB_JOBS ?= -jauto
+deb: deps
+	@v=$$(dpkg-parsechangelog -S Version); [ "$$v" = "$(VERSION)" ] || \
+		{ echo "deb: debian/changelog is at $$v, the Makefile's VERSION is $(VERSION)" >&2; exit 1; }
+	rm -rf $(DEB_OUT) && mkdir -p $(DEB_OUT)/src
+	tar -cf - --exclude=./.git --exclude=./build --exclude=./$(BUILD) . | tar -xf - -C $(DEB_OUT)/src
+	cd $(DEB_OUT)/src && dpkg-buildpackage -us -uc -b $(DEB_JOBS)
+	rm -rf $(DEB_OUT)/src
+	@if command -v lintian >/dev/null; then echo "lintian $(DEB_OUT)/*.changes"; \
+		lintian --fail-on error $(DEB_OUT)/*.changes || exit 1; \
+	else echo "deb: lintian is not installed: the packages were not checked"; fi
+	@ls -1 $(DEB_OUT)/*.deb
 
 clean:
 	rm -rf $(BUILD)

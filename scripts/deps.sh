@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Idempotent dependency step shared by `make run`, `make check` and `make bench`:
+# Idempotent dependency step shared by `make run`, `make check`, `make bench` and `make deb`:
 # installs the missing Debian packages when run as root, otherwise says what to install.
 set -eu
 pkgs="build-essential pkg-config libfftw3-dev cyclonedds-dev cyclonedds-tools libsndfile1-dev
 libinih-dev libsystemd-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
-python3-scipy python3-numpy tmux systemd procps"
+python3-scipy python3-numpy tmux systemd procps dpkg-dev debhelper lintian"
 missing=""
 for p in $pkgs; do
 	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing="$missing $p"
