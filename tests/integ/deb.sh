@@ -107,6 +107,12 @@ cmp /etc/havd/havd.conf systemd/havd.conf || fail "the conffile is not the examp
 /usr/bin/havd --config /etc/havd/havd.conf --check-config || fail "havd --check-config on the conffile"
 ls /usr/share/havtune/scenarios/steady.ini >/dev/null || fail "scenarios not installed"
 grep -a -q /usr/share/havtune /usr/bin/havd || fail "havd does not look for scenarios in /usr/share/havtune"
+for m in man/*.[1-8]; do
+	[ -f "$m" ] || continue
+	n=${m#man/}
+	[ -f "/usr/share/man/man${n##*.}/$n.gz" ] || fail "man page $n not installed"
+done
+[ ! -f docs/daemon.md ] || [ -f /usr/share/doc/havtune/daemon.md ] || fail "docs/daemon.md (the unit's Documentation=) not installed"
 UNIT=$(pkg-config --variable=systemdsystemunitdir systemd 2>/dev/null || echo /lib/systemd/system)/havd.service
 [ -f "$UNIT" ] || fail "no unit at $UNIT"
 grep -q '^ExecStart=/usr/bin/havd ' "$UNIT" || fail "ExecStart: $(grep ExecStart= "$UNIT")"
