@@ -17,8 +17,9 @@ installed() { dpkg-query -W -f='${Package} ${db:Status-Status}\n' "$@" 2>/dev/nu
 [ ! -e /var/lib/havd ] || skip "/var/lib/havd exists: the purge would remove it"
 
 . "$(dirname "$0")/havd_common.bash"
-# Build and install like from a clean shell, not with an outer make's variables and jobserver.
-unset MAKEFLAGS MAKELEVEL MFLAGS
+# Build and install like from a clean shell, not with an outer make's variables and jobserver
+# (`make asan` passes sanitizer OPTIMIZATION and LDFLAGS down): dpkg-buildflags sets the flags.
+unset MAKEFLAGS MAKELEVEL MFLAGS CFLAGS CPPFLAGS LDFLAGS OPTIMIZATION
 export DEBIAN_FRONTEND=noninteractive
 APT="apt-get -q -y -o DPkg::Lock::Timeout=120"
 MA=$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || gcc -print-multiarch)
