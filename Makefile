@@ -39,9 +39,11 @@ DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS 2>/dev/null)
 DDS_LIBS   := $(shell pkg-config --libs CycloneDDS 2>/dev/null || echo -lddsc)
 SD_LIBS    := $(shell pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd)
 CURSES_LIBS:= $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
-CPPFLAGS   += -D_GNU_SOURCE
+# The build's own flags are added also to a CFLAGS/CPPFLAGS given on the command line
+# (dpkg-buildflags' hardening flags, `make CFLAGS=...`), never replaced by it.
+override CPPFLAGS += -D_GNU_SOURCE
 CFLAGS     ?= $(OPTIMIZATION) -g
-CFLAGS     += $(WARN) -MMD -MP -pthread
+override CFLAGS   += $(WARN) -MMD -MP -pthread
 LDLIBS     += -lm -pthread
 
 INC_DSP    := -Idsp
@@ -84,11 +86,12 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 # Tests count the allocations made by our own objects (tests/support/alloc_count.c).
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
-.PHONY: all deps run check unit bench install uninstall asan clean demo lib cross-check
+.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) lib
 lib: $(LIBHAVTUNE_SO) $(LIBHAVTUNE_A) $(PCFILE)
+progs: $(PROGS)
 
 deps:
 	@scripts/deps.sh
@@ -227,7 +230,8 @@ install: $(PROGS) lib
 	ln -sf libhavtune.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so.$(SOVERSION)
 	ln -sf libhavtune.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so
 	install -m 0644 $(PCFILE) $(DESTDIR)$(LIBDIR)/pkgconfig/
-	sed 's|/usr/local/bin/|$(BINDIR)/|g' systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
+	sed -e 's|/usr/local/bin/|$(BINDIR)/|g' -e 's|/usr/local/share/doc/|$(PREFIX)/share/doc/|g' \
+		systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/havd.service
 	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	install -m 0644 systemd/havd.conf $(DESTDIR)$(DATADIR)/havd.conf.example
@@ -241,6 +245,22 @@ uninstall:
 		$(DESTDIR)$(LIBDIR)/pkgconfig/havtune.pc
 	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	for m in $(MAN_PAGES); do rm -f $(DESTDIR)$(MANDIR)/man$${m##*.}/$${m#man/}; done
+
+# `make deb`: the Debian packages (debian/) built from a copy of this tree in $(DEB_OUT)/src,
+# so the tree gets no build droppings; the .debs, .buildinfo and .changes land in $(DEB_OUT).
+DEB_OUT  ?= $(BUILD)/deb
+DEB_JOBS ?= -jauto
+deb: deps
+	@v=$$(dpkg-parsechangelog -S Version); [ "$$v" = "$(VERSION)" ] || \
+		{ echo "deb: debian/changelog is at $$v, the Makefile's VERSION is $(VERSION)" >&2; exit 1; }
+	rm -rf $(DEB_OUT) && mkdir -p $(DEB_OUT)/src
+	tar -cf - --exclude=./.git --exclude=./build --exclude=./$(BUILD) . | tar -xf - -C $(DEB_OUT)/src
+	cd $(DEB_OUT)/src && dpkg-buildpackage -us -uc -b $(DEB_JOBS)
+	rm -rf $(DEB_OUT)/src
+	@if command -v lintian >/dev/null; then echo "lintian $(DEB_OUT)/*.changes"; \
+		lintian --fail-on error $(DEB_OUT)/*.changes || exit 1; \
+	else echo "deb: lintian is not installed: the packages were not checked"; fi
+	@ls -1 $(DEB_OUT)/*.deb
 
 clean:
 	rm -rf $(BUILD)
