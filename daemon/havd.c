@@ -52,7 +52,7 @@ struct hav_daemon {
 	uint64_t drops_done;     /* dropped frames of streams already detached */
 	uint64_t rejected;
 	uint64_t gen;
-	char last_status[256];
+	char last_status[384];  /* a STATUS= line: source, count, rt mode and devices[256] */
 	const char *argv0;
 	hav_scenario sim_scn;    /* the twin's scenario: drill and nominal plant/actuator */
 	hav_scenario plant_scn;  /* nominal absorber of stream devices ([absorber] plant) */
@@ -541,7 +541,7 @@ static void hav_manage_sim(struct hav_daemon *d)
 
 static void hav_update_status(struct hav_daemon *d, int notify)
 {
-	char devices[256] = "", line[256];
+	char devices[256] = "", line[384];
 	uint64_t drops = d->drops_done;
 	unsigned np = 0;
 	size_t off = 0;

@@ -740,6 +740,8 @@ Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
 	uint64_t t0 = hav_mono_ns(), last_t = 0, n = 0;
 	hav_exposure_state st;
 
+	memset(&st, 0, sizeof st); /* read only after a result set it (n == 13 below) */
+
 	ring_open(&r, &sl->s, 4096);
 	sl->is_sim = 0;
 	snprintf(sl->device_id, sizeof sl->device_id, "dev-T");
