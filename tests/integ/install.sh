@@ -30,7 +30,10 @@ export PKG_CONFIG_LIBDIR=$D/usr/local/lib/pkgconfig:$(pkg-config --variable pc_p
 cflags=$(pkg-config --cflags --libs havtune) || fail "pkg-config havtune"
 echo "pkg-config: $cflags"
 case "$cflags" in *"$PWD"*) fail "pkg-config points into the source tree";; esac
-make -s -C "$T/ex" >"$T/ex.log" 2>&1 || { cat "$T/ex.log"; fail "the examples do not build"; }
+# Under `make asan` the library carries the sanitizer runtime: the examples must too.
+san=""
+readelf -d "$D/usr/local/lib/libhavtune.so.0" | grep -q 'NEEDED.*libasan' && san="-fsanitize=address,undefined"
+make -s -C "$T/ex" CFLAGS="-O2 -g -Wall -Wextra $san" >"$T/ex.log" 2>&1 || { cat "$T/ex.log"; fail "the examples do not build"; }
 unset PKG_CONFIG_SYSROOT_DIR PKG_CONFIG_LIBDIR
 export LD_LIBRARY_PATH=$D/usr/local/lib
 ldd "$T/ex/producer" | grep -q "libhavtune.so.0 => $D/usr/local/lib/libhavtune.so.0" ||
