@@ -23,9 +23,10 @@ if [ "${1:-}" != "--integ" ]; then
 		timeout 600 "$t" --jobs 2 --verbose >"$log/$name.log" 2>&1; rc=$?
 		syn=$(grep -a 'Synthesis' "$log/$name.log" | tail -n 1)
 		np=$(sed -n 's/.*Passing: \([0-9]*\).*/\1/p' <<<"$syn"); np=${np:-0}
-		nf=$(sed -n 's/.*Failing: \([0-9]*\).*Crashing: \([0-9]*\).*/\1 \2/p' <<<"$syn")
-		nf=$(( ${nf% *} + ${nf#* } )) 2>/dev/null || nf=1
-		[ -n "$syn" ] || nf=1
+		nf=$(sed -n 's/.*Failing: \([0-9]*\).*/\1/p' <<<"$syn")
+		nc=$(sed -n 's/.*Crashing: \([0-9]*\).*/\1/p' <<<"$syn")
+		# no synthesis (the binary did not start, was killed, or died): a failure, counted
+		if [ -z "$nf" ] || [ -z "$nc" ]; then nf=1; else nf=$((nf + nc)); fi
 		if [ "$rc" -ne 0 ] && [ "$nf" -eq 0 ]; then nf=1; fi
 		# Criterion leaves skipped tests out of its synthesis; --verbose lists them
 		ns=$(grep -a -c '^\[SKIP\]' "$log/$name.log")
