@@ -257,9 +257,7 @@ deb: deps
 	tar -cf - --exclude=./.git --exclude=./build --exclude=./$(BUILD) . | tar -xf - -C $(DEB_OUT)/src
 	cd $(DEB_OUT)/src && dpkg-buildpackage -us -uc -b $(DEB_JOBS)
 	rm -rf $(DEB_OUT)/src
-	@if command -v lintian >/dev/null; then echo "lintian $(DEB_OUT)/*.changes"; \
-		lintian --fail-on error $(DEB_OUT)/*.changes || exit 1; \
-	else echo "deb: lintian is not installed: the packages were not checked"; fi
+	lintian --fail-on error $(DEB_OUT)/*.changes
 	@ls -1 $(DEB_OUT)/*.deb
 
 clean:
