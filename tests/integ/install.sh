@@ -53,16 +53,9 @@ set -- $sub
 close_to "$3" "$(jget "$live" 'o["ahv"]')" 1e-9 || fail "subscriber ahv $3 vs havctl"
 close_to "$9" 2.0 1e-9 || fail "exposure_time_s $9, expected the 2.0 s sent"
 # 10 m/s^2 peak at 31.5 Hz on z: a_hv = 10/sqrt(2) |Wh(31.5 Hz)|, with the analog Wh of
-# ISO 8041-1 (parameters as tests/support/ref_ahw.py); 0.5 %: measured 0.22 %, the filter settling in 2 s.
-want=$("$PYTHON" - <<'PY'
-import cmath, math
-f1, f2, f3, f4, q1, q2, q4 = 10**0.8, 10**3.1, 100/(2*math.pi), 100/(2*math.pi), 2**-0.5, 2**-0.5, 0.64
-s = 2j*math.pi*31.5
-w1, w2, w3, w4 = (2*math.pi*x for x in (f1, f2, f3, f4))
-h = (s*s/(s*s + w1*s/q1 + w1*w1)) * (w2*w2/(s*s + w2*s/q2 + w2*w2)) * ((1 + s/w3)/(1 + s/(q4*w4) + (s/w4)**2))
-print(10/math.sqrt(2)*abs(h))
-PY
-)
+# ISO 8041-1 from the independent reference tests/support/ref_ahw.py; within 0.5 % (measured
+# 0.22 %: the filter settling in 2 s).
+want=$(PYTHONPATH=tests/support "$PYTHON" -c 'from ref_ahw import H; print(10 / 2**0.5 * abs(H(31.5)))')
 close_to "$3" "$want" 0.005 || fail "ahv $3 is not the weighted sine's $want"
 grep -q "(ex-dev) detached after 20000 frames" "$T/havd.log" || fail "havd did not log the detach"
 stop_havd
