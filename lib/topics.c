@@ -7,7 +7,7 @@
 #include <havtune/topics.h>
 
 static const char *const hav_names[HAV_T_COUNT] = {"exposure", "spectrum", "setpoint", "status",
-						    "command"};
+						    "command", "partial", "operator", "alert"};
 
 const char *hav_topic_name(enum hav_topic t)
 {
@@ -30,6 +30,9 @@ const dds_topic_descriptor_t *hav_topic_desc(enum hav_topic t)
 	case HAV_T_SETPOINT: return &havtune_Setpoint_desc;
 	case HAV_T_STATUS: return &havtune_Status_desc;
 	case HAV_T_COMMAND: return &havtune_Command_desc;
+	case HAV_T_PARTIAL: return &havtune_Partial_desc;
+	case HAV_T_OPERATOR: return &havtune_Operator_desc;
+	case HAV_T_ALERT: return &havtune_Alert_desc;
 	case HAV_T_COUNT: break;
 	}
 	return NULL;
@@ -47,7 +50,10 @@ dds_qos_t *hav_topic_qos(enum hav_topic t)
 	case HAV_T_EXPOSURE:
 	case HAV_T_SETPOINT:
 	case HAV_T_STATUS:
-		/* Latest value per device: a dashboard that joins late gets it at once. */
+	case HAV_T_PARTIAL:
+	case HAV_T_OPERATOR:
+	case HAV_T_ALERT:
+		/* Latest value per instance: a dashboard that joins late gets it at once. */
 		dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
 		dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
 		dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);

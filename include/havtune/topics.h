@@ -19,17 +19,17 @@
 
 /** The topics; names are prefix + "exposure", "spectrum", ... (nothing machine-specific). */
 enum hav_topic { HAV_T_EXPOSURE = 0, HAV_T_SPECTRUM, HAV_T_SETPOINT, HAV_T_STATUS, HAV_T_COMMAND,
-		 HAV_T_COUNT };
+		 HAV_T_PARTIAL, HAV_T_OPERATOR, HAV_T_ALERT, HAV_T_COUNT };
 
-/** "exposure", "spectrum", "setpoint", "status", "command". */
+/** "exposure", "spectrum", "setpoint", "status", "command", "partial", "operator", "alert". */
 HAV_API const char *hav_topic_name(enum hav_topic t);
 /** Topic of a name (as above), or -1. */
 HAV_API int hav_topic_from_name(const char *name);
 /** The type descriptor of a topic. */
 HAV_API const dds_topic_descriptor_t *hav_topic_desc(enum hav_topic t);
 /**
- * QoS of a topic: state topics (exposure, setpoint, status) reliable,
- * transient-local, keep-last 1 per device; spectrum best-effort, volatile, keep-last 1;
+ * QoS of a topic: state topics (exposure, setpoint, status, partial, operator, alert) reliable,
+ * transient-local, keep-last 1 per instance (device; device, operator and day; ...); spectrum best-effort, volatile, keep-last 1;
  * command reliable, volatile, keep-last 16. The caller frees it with dds_delete_qos.
  * @return the QoS, or NULL for a bad t
  */
