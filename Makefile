@@ -74,7 +74,8 @@ SUP_OBJ    := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
 DIR_PROGS  := $(patsubst clients/%/main.c,%,$(wildcard clients/*/main.c))
 PROGS      := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%) $(DIR_PROGS:%=$(BUILD)/bin/%) $(BUILD)/bin/havd
 MAN_PAGES  := $(wildcard man/*.[1-8])
-TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed
+TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed \
+	      $(BUILD)/tests/fleetfeed
 BENCHES    := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIBDSP     := $(BUILD)/libhavdsp.a
 LIBCOMMON  := $(BUILD)/libhavcommon.a
@@ -157,6 +158,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
+$(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(EXTRA_LIBS) $(LDLIBS) -o $@
@@ -170,6 +172,9 @@ TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@
+$(BUILD)/tests/fleetfeed: $(BUILD)/obj/tests/integ/fleetfeed.o $(PROG_LIBS)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(LDLIBS) -o $@
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(TEST_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) \
@@ -219,6 +224,9 @@ asan:
 
 # --- install: programs, the contract (headers, library, pkg-config, IDL), data, systemd ---
 PUBLIC_H := $(wildcard include/havtune/*.h)
+# systemd units and the programs' example configs (systemd/NAME.conf -> NAME.conf.example)
+UNITS    := $(wildcard systemd/*.service)
+EXAMPLE_CONFS := $(filter-out systemd/havd-sysusers.conf,$(wildcard systemd/*.conf))
 install: $(PROGS) lib
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(DATADIR)/scenarios $(DESTDIR)$(LIBDIR)/pkgconfig \
 		$(DESTDIR)$(INCLUDEDIR)/havtune $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSUSERSDIR)
@@ -230,11 +238,13 @@ install: $(PROGS) lib
 	ln -sf libhavtune.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so.$(SOVERSION)
 	ln -sf libhavtune.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so
 	install -m 0644 $(PCFILE) $(DESTDIR)$(LIBDIR)/pkgconfig/
-	sed -e 's|/usr/local/bin/|$(BINDIR)/|g' -e 's|/usr/local/share/doc/|$(PREFIX)/share/doc/|g' \
-		systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
-	chmod 0644 $(DESTDIR)$(UNITDIR)/havd.service
+	for u in $(UNITS); do sed -e 's|/usr/local/bin/|$(BINDIR)/|g' \
+		-e 's|/usr/local/share/doc/|$(PREFIX)/share/doc/|g' $$u \
+		> $(DESTDIR)$(UNITDIR)/$${u#systemd/} && chmod 0644 $(DESTDIR)$(UNITDIR)/$${u#systemd/} \
+		|| exit 1; done
 	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(SYSUSERSDIR)/havd.conf
-	install -m 0644 systemd/havd.conf $(DESTDIR)$(DATADIR)/havd.conf.example
+	for c in $(EXAMPLE_CONFS); do install -m 0644 $$c $(DESTDIR)$(DATADIR)/$${c#systemd/}.example \
+		|| exit 1; done
 	for m in $(MAN_PAGES); do s=$${m##*.}; install -d $(DESTDIR)$(MANDIR)/man$$s && \
 		install -m 0644 $$m $(DESTDIR)$(MANDIR)/man$$s/ || exit 1; done
 
@@ -243,7 +253,7 @@ uninstall:
 	rm -rf $(DESTDIR)$(DATADIR) $(DESTDIR)$(INCLUDEDIR)/havtune
 	rm -f $(DESTDIR)$(LIBDIR)/libhavtune.so* $(DESTDIR)$(LIBDIR)/libhavtune.a \
 		$(DESTDIR)$(LIBDIR)/pkgconfig/havtune.pc
-	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(SYSUSERSDIR)/havd.conf
+	rm -f $(UNITS:systemd/%=$(DESTDIR)$(UNITDIR)/%) $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	for m in $(MAN_PAGES); do rm -f $(DESTDIR)$(MANDIR)/man$${m##*.}/$${m#man/}; done
 
 # `make deb`: the Debian packages (debian/) built from a copy of this tree in $(DEB_OUT)/src,

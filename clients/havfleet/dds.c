@@ -1,0 +1,382 @@
+// SPDX-License-Identifier: MIT
+// havfleet on DDS: read partials, set-points, commands and alerts; publish people's days and
+// alerts. Every sample read is checked (common/fleet.c refuses what is not plausible).
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#include <systemd/sd-daemon.h>
+
+#include <havtune/havtune.h>
+#include <havtune/topics.h>
+
+#include "exposure.h"
+#include "havfleet.h"
+
+#define BATCH 64
+
+struct fleet_dds {
+	dds_entity_t pp, ws;
+	dds_entity_t rd_partial, rd_setpoint, rd_command, rd_alert;
+	dds_entity_t wr_operator, wr_alert;
+	dds_instance_handle_t own_alert_writer;
+	hav_fleet *f;
+	unsigned long refused, full;  /* samples refused as implausible; partials with no room */
+};
+
+void fleet_log(const char *fmt, ...)
+{
+	va_list ap;
+
+	fputs("havfleet: ", stderr);
+	va_start(ap, fmt);
+	vfprintf(stderr, fmt, ap);
+	va_end(ap);
+	fputc('\n', stderr);
+}
+
+/* A bounded DDS string copied as a C string (never trusting its terminator). */
+static void copy_str(char *dst, size_t cap, const char *src, size_t src_cap)
+{
+	size_t n = strnlen(src, src_cap < cap ? src_cap : cap - 1);
+	memcpy(dst, src, n);
+	dst[n] = 0;
+}
+#define COPY(dst, src) copy_str((dst), sizeof(dst), (src), sizeof(src))
+
+static void to_partial(const havtune_Partial *s, uint64_t ts, hav_fleet_partial *p)
+{
+	memset(p, 0, sizeof *p);
+	COPY(p->device_id, s->device_id);
+	COPY(p->operator_id, s->operator_id);
+	COPY(p->day, s->day);
+	p->ahv = s->ahv;
+	p->trigger_s = s->trigger_time_s;
+	p->a8 = s->a8;
+	p->points = s->points;
+	p->excluded_s = s->excluded_s;
+	/* flag bit 1 is the overload flag (dsp/validity.h HAV_FLAG_OVERLOAD) */
+	p->overload_s = s->flag_s._length > 1 && s->flag_s._buffer ? s->flag_s._buffer[1] : 0;
+	p->run_ahv = s->run_ahv;
+	p->active = s->active ? 1 : 0;
+	p->ts_ns = ts;
+}
+
+static void to_alert(const havtune_Alert *s, hav_fleet_alert *a)
+{
+	memset(a, 0, sizeof *a);
+	COPY(a->alert_id, s->alert_id);
+	COPY(a->kind, s->kind);
+	COPY(a->severity, s->severity);
+	a->state = hav_alert_state_from_name(s->state);
+	COPY(a->operator_id, s->operator_id);
+	COPY(a->device_id, s->device_id);
+	COPY(a->day, s->day);
+	a->value = s->value;
+	a->threshold = s->threshold;
+	COPY(a->message, s->message);
+	a->raised_ns = s->raised_ns;
+	a->changed_ns = s->changed_ns;
+	COPY(a->ack_by, s->ack_by);
+}
+
+static void from_alert(const hav_fleet_alert *a, havtune_Alert *s)
+{
+	memset(s, 0, sizeof *s);
+	COPY(s->alert_id, a->alert_id);
+	COPY(s->kind, a->kind);
+	COPY(s->severity, a->severity);
+	snprintf(s->state, sizeof s->state, "%s", hav_alert_state_name(a->state));
+	COPY(s->operator_id, a->operator_id);
+	COPY(s->device_id, a->device_id);
+	COPY(s->day, a->day);
+	s->value = a->value;
+	s->threshold = a->threshold;
+	COPY(s->message, a->message);
+	s->raised_ns = a->raised_ns;
+	s->changed_ns = a->changed_ns;
+	COPY(s->ack_by, a->ack_by);
+}
+
+static const char *status_name(int s)
+{
+	return hav_exposure_status_name((enum hav_exposure_status)s);
+}
+
+/* Publish what the join has marked: people's days, then alerts. */
+static int flush(struct fleet_dds *d)
+{
+	hav_fleet_operator o;
+	hav_fleet_alert a;
+	havtune_Alert sa;
+	static havtune_ToolShare tools[HAV_FLEET_TOOLS];
+	int rc;
+
+	while (hav_fleet_next_operator(d->f, &o)) {
+		havtune_Operator s;
+		memset(&s, 0, sizeof s);
+		COPY(s.operator_id, o.operator_id);
+		COPY(s.day, o.day);
+		s.a8 = o.a8;
+		s.points = o.points;
+		snprintf(s.status, sizeof s.status, "%s", status_name(o.status));
+		s.time_to_eav_s = o.time_to_eav_s;
+		s.time_to_elv_s = o.time_to_elv_s;
+		for (unsigned i = 0; i < o.n_tools; i++) {
+			COPY(tools[i].device_id, o.tools[i].device_id);
+			tools[i].ahv = o.tools[i].ahv;
+			tools[i].trigger_time_s = o.tools[i].trigger_s;
+			tools[i].a8 = o.tools[i].a8;
+			tools[i].points = o.tools[i].points;
+		}
+		s.tools._length = s.tools._maximum = o.n_tools;
+		s.tools._buffer = tools;
+		s.tools._release = false;
+		if ((rc = dds_write(d->wr_operator, &s)) < 0) {
+			fleet_log("write operator %s: %s", o.operator_id, dds_strretcode(rc));
+			return -1;
+		}
+	}
+	while (hav_fleet_next_alert(d->f, &a)) {
+		from_alert(&a, &sa);
+		if ((rc = dds_write(d->wr_alert, &sa)) < 0) {
+			fleet_log("write alert %s: %s", a.alert_id, dds_strretcode(rc));
+			return -1;
+		}
+		fleet_log("alert %s %s: %s", a.alert_id, hav_alert_state_name(a.state),
+			  a.state == HAV_ALERT_ACKNOWLEDGED ? a.ack_by : a.message);
+	}
+	return 0;
+}
+
+static void take_partials(struct fleet_dds *d)
+{
+	void *buf[BATCH] = {0};
+	dds_sample_info_t si[BATCH];
+	hav_fleet_partial p;
+	int n;
+
+	while ((n = dds_take(d->rd_partial, buf, si, BATCH, BATCH)) > 0) {
+		for (int i = 0; i < n; i++) {
+			if (!si[i].valid_data)
+				continue;
+			to_partial(buf[i], (uint64_t)si[i].source_timestamp, &p);
+			switch (hav_fleet_put(d->f, &p)) {
+			case -EINVAL:
+				if (d->refused++ < 10)
+					fleet_log("partial refused: implausible values");
+				break;
+			case -ENOSPC:
+			case -ENOMEM:
+				if (d->full++ % 1000 == 0)
+					fleet_log("partial %.63s/%.63s/%.31s not held: no room (%lu so "
+						  "far); raise [fleet] max_partials", p.device_id,
+						  p.operator_id, p.day, d->full);
+				break;
+			default:
+				break;
+			}
+		}
+		dds_return_loan(d->rd_partial, buf, n);
+	}
+}
+
+/* The local day of a source timestamp: set-points carry no day of their own. */
+static void day_of(uint64_t ts, char *day, size_t cap)
+{
+	time_t t = (time_t)(ts / 1000000000u);
+	struct tm tm;
+
+	localtime_r(&t, &tm);
+	strftime(day, cap, "%Y-%m-%d", &tm);
+}
+
+static void take_setpoints(struct fleet_dds *d)
+{
+	void *buf[BATCH] = {0};
+	dds_sample_info_t si[BATCH];
+	char dev[64], day[32];
+	int n;
+
+	while ((n = dds_take(d->rd_setpoint, buf, si, BATCH, BATCH)) > 0) {
+		for (int i = 0; i < n; i++) {
+			const havtune_Setpoint *s = buf[i];
+			if (!si[i].valid_data)
+				continue;
+			COPY(dev, s->device_id);
+			day_of((uint64_t)si[i].source_timestamp, day, sizeof day);
+			if (hav_fleet_fault(d->f, dev, day, !strncmp(s->mode, "fault", sizeof s->mode),
+					    (uint64_t)si[i].source_timestamp) < 0 && d->refused++ < 10)
+				fleet_log("set-point refused: bad device id");
+		}
+		dds_return_loan(d->rd_setpoint, buf, n);
+	}
+}
+
+static void take_commands(struct fleet_dds *d)
+{
+	void *buf[BATCH] = {0};
+	dds_sample_info_t si[BATCH];
+	char id[128], by[64], esc[300];
+	int n, rc;
+
+	while ((n = dds_take(d->rd_command, buf, si, BATCH, BATCH)) > 0) {
+		for (int i = 0; i < n; i++) {
+			const havtune_Command *c = buf[i];
+			if (!si[i].valid_data || c->kind != havtune_CMD_ACK_ALERT)
+				continue;
+			COPY(id, c->alert_id);
+			COPY(by, c->sender);
+			rc = hav_fleet_ack(d->f, id, by, (uint64_t)si[i].source_timestamp);
+			if (rc == -ENOENT || rc == -EINVAL) {
+				/* escaped: an id from the wire never reaches the log raw */
+				size_t k = 0;
+				for (const char *p = id; *p && k + 5 < sizeof esc; p++)
+					k += (size_t)snprintf(esc + k, sizeof esc - k,
+							      *p >= 0x20 && *p < 0x7f ? "%c" : "\\x%02x",
+							      (unsigned char)*p);
+				fleet_log("ack of alert \"%s\" refused: %s", esc,
+					  rc == -ENOENT ? "no such alert" : "bad sender id");
+			}
+		}
+		dds_return_loan(d->rd_command, buf, n);
+	}
+}
+
+static void take_alerts(struct fleet_dds *d)
+{
+	void *buf[BATCH] = {0};
+	dds_sample_info_t si[BATCH];
+	hav_fleet_alert a;
+	int n;
+
+	while ((n = dds_take(d->rd_alert, buf, si, BATCH, BATCH)) > 0) {
+		for (int i = 0; i < n; i++) {
+			if (!si[i].valid_data || si[i].publication_handle == d->own_alert_writer)
+				continue;
+			to_alert(buf[i], &a);
+			if (hav_fleet_adopt(d->f, &a) < 0 && d->refused++ < 10)
+				fleet_log("alert refused: implausible values");
+		}
+		dds_return_loan(d->rd_alert, buf, n);
+	}
+}
+
+static dds_entity_t reader(struct fleet_dds *d, const fleet_opts *o, enum hav_topic t)
+{
+	dds_entity_t tp = hav_topic_create(d->pp, t, o->prefix), r;
+	dds_qos_t *q;
+
+	if (tp < 0)
+		return tp;
+	q = hav_topic_qos(t);
+	r = dds_create_reader(d->pp, tp, q, NULL);
+	dds_delete_qos(q);
+	return r;
+}
+
+static dds_entity_t writer(struct fleet_dds *d, const fleet_opts *o, enum hav_topic t)
+{
+	dds_entity_t tp = hav_topic_create(d->pp, t, o->prefix), w;
+	dds_qos_t *q;
+
+	if (tp < 0)
+		return tp;
+	q = hav_topic_qos(t);
+	w = dds_create_writer(d->pp, tp, q, NULL);
+	dds_delete_qos(q);
+	return w;
+}
+
+static int open_dds(struct fleet_dds *d, const fleet_opts *o)
+{
+	const struct { dds_entity_t *e; enum hav_topic t; int wr; } ents[] = {
+		{&d->rd_partial, HAV_T_PARTIAL, 0}, {&d->rd_setpoint, HAV_T_SETPOINT, 0},
+		{&d->rd_command, HAV_T_COMMAND, 0}, {&d->rd_alert, HAV_T_ALERT, 0},
+		{&d->wr_operator, HAV_T_OPERATOR, 1}, {&d->wr_alert, HAV_T_ALERT, 1},
+	};
+
+	d->pp = dds_create_participant(o->dds_domain < 0 ? DDS_DOMAIN_DEFAULT
+							 : (dds_domainid_t)o->dds_domain, NULL, NULL);
+	if (d->pp < 0) {
+		fleet_log("DDS participant: %s (check CYCLONEDDS_URI)", dds_strretcode(d->pp));
+		return -1;
+	}
+	d->ws = dds_create_waitset(d->pp);
+	for (size_t i = 0; i < sizeof ents / sizeof *ents; i++) {
+		*ents[i].e = ents[i].wr ? writer(d, o, ents[i].t) : reader(d, o, ents[i].t);
+		if (*ents[i].e < 0) {
+			fleet_log("DDS %s %s%s: %s", ents[i].wr ? "writer" : "reader", o->prefix,
+				  hav_topic_name(ents[i].t), dds_strretcode(*ents[i].e));
+			return -1;
+		}
+		if (!ents[i].wr) {
+			dds_entity_t rc = dds_create_readcondition(*ents[i].e, DDS_ANY_STATE);
+			if (rc < 0 || dds_waitset_attach(d->ws, rc, *ents[i].e) < 0) {
+				fleet_log("DDS waitset: %s", dds_strretcode(rc));
+				return -1;
+			}
+		}
+	}
+	if (dds_get_instance_handle(d->wr_alert, &d->own_alert_writer) < 0)
+		d->own_alert_writer = 0; /* then its own samples are adopted too: harmless, idempotent */
+	return 0;
+}
+
+static double mono_s(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+int fleet_run(const fleet_opts *o, volatile sig_atomic_t *stop)
+{
+	struct fleet_dds d;
+	double t_end = o->duration_s > 0 ? mono_s() + o->duration_s : INFINITY;
+	int rc = 0;
+
+	memset(&d, 0, sizeof d);
+	d.f = hav_fleet_create(&o->fleet);
+	if (!d.f) {
+		fleet_log("cannot create the join: %s", strerror(errno));
+		return 1;
+	}
+	if (open_dds(&d, o) < 0) {
+		rc = 1;
+		goto out;
+	}
+	fleet_log("joining partials on %spartial; publishing %soperator and %salert", o->prefix,
+		  o->prefix, o->prefix);
+	sd_notify(0, "READY=1\nSTATUS=joining partials");
+	while (!*stop && mono_s() < t_end) {
+		dds_attach_t trig[4];
+		/* 200 ms: signals and the duration are looked at this often */
+		if (dds_waitset_wait(d.ws, trig, 4, DDS_MSECS(200)) < 0)
+			break;
+		take_alerts(&d);
+		take_partials(&d);
+		take_setpoints(&d);
+		take_commands(&d);
+		if (flush(&d) < 0) {
+			rc = 1;
+			break;
+		}
+	}
+	sd_notify(0, "STOPPING=1");
+	{
+		size_t np, no, na;
+		hav_fleet_counts(d.f, &np, &no, &na);
+		fleet_log("stopping: %zu partials, %zu people's days, %zu alerts held; %lu samples "
+			  "refused", np, no, na, d.refused);
+	}
+out:
+	if (d.pp > 0)
+		dds_delete(d.pp);
+	hav_fleet_destroy(d.f);
+	return rc;
+}

@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: MIT
+// havfleet: a person's daily exposure across the tools and hosts of a site, and its alerts.
+#include <errno.h>
+#include <getopt.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "havfleet.h"
+
+static volatile sig_atomic_t stop_flag;
+
+static void on_signal(int sig)
+{
+	(void)sig;
+	stop_flag = 1;
+}
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: havfleet [--config FILE] [--prefix P] [--domain N] [--duration S]\n"
+		"                [--check-config] [--help]\n"
+		"Joins the partial exposures every havd on the DDS domain publishes into each\n"
+		"person's daily exposure (A(8) = sqrt(sum A_i(8)^2), points, time left to the EAV and\n"
+		"ELV) and alerts (approaching the EAV, EAV, ELV, doubtful measurements, actuator\n"
+		"faults), published on the operator and alert topics. Any number may run.\n"
+		"  --config FILE   havfleet.conf(5) [$HAV_FLEET_CONFIG; none: built-in defaults]\n"
+		"  --prefix P      topic name prefix [the config's, else $HAV_TOPIC_PREFIX or \"havtune_\"]\n"
+		"  --domain N      DDS domain id, 0..232 [the config's, else CycloneDDS default]\n"
+		"  --duration S    stop after S seconds (tests) [run until SIGTERM]\n"
+		"  --check-config  print every setting as it would run, then exit 0 (2 if bad)\n"
+		"DDS: CYCLONEDDS_URI as for havd. Exit 0 on SIGTERM/SIGINT, 2 on bad usage or\n"
+		"config, 1 on failure.\n");
+}
+
+int main(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{"config", required_argument, NULL, 'c'}, {"prefix", required_argument, NULL, 'p'},
+		{"domain", required_argument, NULL, 'd'}, {"duration", required_argument, NULL, 't'},
+		{"check-config", no_argument, NULL, 'k'}, {"help", no_argument, NULL, 'h'},
+		{NULL, 0, NULL, 0}};
+	const char *cfg = getenv("HAV_FLEET_CONFIG"), *prefix = NULL, *domain = NULL,
+		   *duration = NULL;
+	fleet_opts o;
+	char err[400];
+	int c, check = 0;
+
+	opterr = 0;
+	while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+		switch (c) {
+		case 'c': cfg = optarg; break;
+		case 'p': prefix = optarg; break;
+		case 'd': domain = optarg; break;
+		case 't': duration = optarg; break;
+		case 'k': check = 1; break;
+		case 'h': usage(stdout); return HAV_EXIT_OK;
+		default:
+			fprintf(stderr, "havfleet: %s: unknown option or missing value (see --help)\n",
+				argv[optind - 1]);
+			return HAV_EXIT_USAGE;
+		}
+	}
+	if (optind < argc) {
+		fprintf(stderr, "havfleet: unexpected argument \"%s\" (see --help)\n", argv[optind]);
+		return HAV_EXIT_USAGE;
+	}
+	fleet_opts_default(&o);
+	if (cfg && *cfg && fleet_config_load(&o, cfg, err, sizeof err) < 0) {
+		fprintf(stderr, "havfleet: %s\n", err);
+		return HAV_EXIT_USAGE;
+	}
+	if (prefix) {
+		if (!hav_topic_prefix_valid(prefix)) {
+			fprintf(stderr, "havfleet: --prefix: \"%.40s\" is not " HAV_TOPIC_PREFIX_RULE "\n",
+				prefix);
+			return HAV_EXIT_USAGE;
+		}
+		snprintf(o.prefix, sizeof o.prefix, "%s", prefix);
+	}
+	if ((domain && hav_cli_long(domain, "--domain", 0, 232, &o.dds_domain, err, sizeof err) < 0) ||
+	    (duration && hav_cli_double(duration, "--duration", 0.1, 1e9, &o.duration_s, err,
+					sizeof err) < 0)) {
+		fprintf(stderr, "havfleet: %s\n", err);
+		return HAV_EXIT_USAGE;
+	}
+	if (check) {
+		fleet_config_print(&o, stdout);
+		return HAV_EXIT_OK;
+	}
+	signal(SIGTERM, on_signal);
+	signal(SIGINT, on_signal);
+	signal(SIGPIPE, SIG_IGN);
+	return fleet_run(&o, &stop_flag) ? HAV_EXIT_FAIL : HAV_EXIT_OK;
+}

@@ -1,0 +1,221 @@
+// SPDX-License-Identifier: MIT
+// fleetfeed: havfleet's test peer. Publishes Partial samples (as havd will), sends alert
+// acknowledgements, and prints the Operator and Alert samples it reads as JSON lines.
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <dds/dds.h>
+
+#include "exposure.h"
+#include "havtune/havtune.h"
+#include "havtune/topics.h"
+
+static void usage(void)
+{
+	fprintf(stderr,
+		"usage: fleetfeed pub SECONDS   < lines \"DEVICE OPERATOR DAY AHV TRIGGER_S "
+		"[EXCLUDED_S OVERLOAD_S ACTIVE RUN_AHV]\"\n"
+		"         publish each line as a Partial (A_i(8) and points from AHV and TRIGGER_S),\n"
+		"         a line \"sleep S\" pauses; then stay SECONDS (transient-local)\n"
+		"       fleetfeed listen operator|alert SECONDS [COUNT]\n"
+		"       fleetfeed ack ALERT_ID BY\n"
+		"prefix: $HAV_TOPIC_PREFIX or havtune_\n");
+	exit(2);
+}
+
+static const char *prefix(void)
+{
+	const char *p = getenv("HAV_TOPIC_PREFIX");
+	return p && *p ? p : "havtune_";
+}
+
+static dds_entity_t endpoint(dds_entity_t pp, enum hav_topic t, int wr)
+{
+	dds_entity_t tp = hav_topic_create(pp, t, prefix()), e;
+	dds_qos_t *q = hav_topic_qos(t);
+	/* the listener keeps every sample of every writer: the test compares writers */
+	if (!wr)
+		dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);
+	if (tp < 0) {
+		fprintf(stderr, "fleetfeed: topic: %s\n", dds_strretcode(tp));
+		exit(1);
+	}
+	e = wr ? dds_create_writer(pp, tp, q, NULL) : dds_create_reader(pp, tp, q, NULL);
+	dds_delete_qos(q);
+	if (e < 0) {
+		fprintf(stderr, "fleetfeed: endpoint: %s\n", dds_strretcode(e));
+		exit(1);
+	}
+	return e;
+}
+
+static void num(const char *k, double v, int comma)
+{
+	if (isfinite(v))
+		printf("\"%s\":%.17g%s", k, v, comma ? "," : "");
+	else
+		printf("\"%s\":null%s", k, comma ? "," : "");
+}
+
+static int pub(dds_entity_t pp, double linger)
+{
+	dds_entity_t wr = endpoint(pp, HAV_T_PARTIAL, 1);
+	char line[512];
+	int n = 0;
+
+	while (fgets(line, sizeof line, stdin)) {
+		havtune_Partial s;
+		double flag_s[8] = {0}, ahv, t, excl = 0, ovl = 0, run = -1, sl;
+		int active = 1;
+		char dev[64], op[64], day[32];
+
+		if (sscanf(line, "sleep %lf", &sl) == 1) {
+			dds_sleepfor((dds_duration_t)(sl * 1e9));
+			continue;
+		}
+		if (sscanf(line, "%63s %63s %31s %lf %lf %lf %lf %d %lf", dev, op, day, &ahv, &t, &excl,
+			   &ovl, &active, &run) < 5) {
+			fprintf(stderr, "fleetfeed: bad line: %s", line);
+			return 2;
+		}
+		memset(&s, 0, sizeof s);
+		snprintf(s.device_id, sizeof s.device_id, "%s", dev);
+		snprintf(s.operator_id, sizeof s.operator_id, "%s", op);
+		snprintf(s.day, sizeof s.day, "%s", day);
+		snprintf(s.daemon_id, sizeof s.daemon_id, "fleetfeed");
+		s.ahw.x = s.ahw.y = s.ahw.z = ahv / sqrt(3.0);
+		s.ahv = ahv;
+		s.trigger_time_s = t;
+		snprintf(s.trigger, sizeof s.trigger, "always");
+		s.a8 = hav_a8(ahv, t);
+		s.points = hav_points(s.a8);
+		s.excluded_s = excl;
+		flag_s[1] = ovl;
+		s.flag_s._length = s.flag_s._maximum = 8;
+		s.flag_s._buffer = flag_s;
+		s.run_ahv = run >= 0 ? run : ahv;
+		s.active = active != 0;
+		s.declared_ahv = s.declared_a8 = NAN;
+		if (dds_write(wr, &s) < 0) {
+			fprintf(stderr, "fleetfeed: write failed\n");
+			return 1;
+		}
+		n++;
+	}
+	fprintf(stderr, "fleetfeed: published %d partials\n", n);
+	dds_sleepfor((dds_duration_t)(linger * 1e9));
+	return 0;
+}
+
+static int listen(dds_entity_t pp, const char *what, double seconds, long count)
+{
+	int is_op = !strcmp(what, "operator");
+	dds_entity_t rd = endpoint(pp, is_op ? HAV_T_OPERATOR : HAV_T_ALERT, 0);
+	struct timespec t0, t1;
+	long got = 0;
+
+	clock_gettime(CLOCK_MONOTONIC, &t0);
+	for (;;) {
+		void *buf[16] = {0};
+		dds_sample_info_t si[16];
+		int n = dds_take(rd, buf, si, 16, 16);
+		for (int i = 0; i < n; i++) {
+			if (!si[i].valid_data)
+				continue;
+			if (is_op) {
+				const havtune_Operator *o = buf[i];
+				printf("{\"writer\":\"%llx\",\"operator_id\":\"%s\",\"day\":\"%s\",",
+				       (unsigned long long)si[i].publication_handle, o->operator_id, o->day);
+				num("a8", o->a8, 1);
+				num("points", o->points, 1);
+				printf("\"status\":\"%s\",", o->status);
+				num("time_to_eav_s", o->time_to_eav_s, 1);
+				num("time_to_elv_s", o->time_to_elv_s, 1);
+				printf("\"tools\":[");
+				for (uint32_t k = 0; k < o->tools._length; k++) {
+					const havtune_ToolShare *t = &o->tools._buffer[k];
+					printf("%s{\"device_id\":\"%s\",", k ? "," : "", t->device_id);
+					num("a_hv", t->ahv, 1);
+					num("trigger_time_s", t->trigger_time_s, 1);
+					num("a8", t->a8, 1);
+					num("points", t->points, 0);
+					printf("}");
+				}
+				printf("]}\n");
+			} else {
+				const havtune_Alert *a = buf[i];
+				printf("{\"writer\":\"%llx\",", (unsigned long long)si[i].publication_handle);
+				printf("\"alert_id\":\"%s\",\"kind\":\"%s\",\"severity\":\"%s\","
+				       "\"state\":\"%s\",\"operator_id\":\"%s\",\"device_id\":\"%s\","
+				       "\"day\":\"%s\",", a->alert_id, a->kind, a->severity, a->state,
+				       a->operator_id, a->device_id, a->day);
+				num("value", a->value, 1);
+				num("threshold", a->threshold, 1);
+				printf("\"raised_ns\":%llu,\"changed_ns\":%llu,\"ack_by\":\"%s\"}\n",
+				       (unsigned long long)a->raised_ns, (unsigned long long)a->changed_ns,
+				       a->ack_by);
+			}
+			fflush(stdout);
+			if (count > 0 && ++got >= count) {
+				dds_return_loan(rd, buf, n);
+				return 0;
+			}
+		}
+		if (n > 0)
+			dds_return_loan(rd, buf, n);
+		clock_gettime(CLOCK_MONOTONIC, &t1);
+		if ((double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec) > seconds)
+			return count > 0 ? 1 : 0;
+		dds_sleepfor(DDS_MSECS(10));
+	}
+}
+
+static int ack(dds_entity_t pp, const char *id, const char *by)
+{
+	dds_entity_t wr = endpoint(pp, HAV_T_COMMAND, 1);
+	dds_publication_matched_status_t ms;
+	havtune_Command c;
+
+	for (int i = 0; i < 500; i++) {
+		dds_get_publication_matched_status(wr, &ms);
+		if (ms.current_count > 0)
+			break;
+		dds_sleepfor(DDS_MSECS(10));
+	}
+	memset(&c, 0, sizeof c);
+	snprintf(c.device_id, sizeof c.device_id, "*");
+	c.kind = havtune_CMD_ACK_ALERT;
+	snprintf(c.alert_id, sizeof c.alert_id, "%s", id);
+	snprintf(c.sender, sizeof c.sender, "%s", by);
+	if (dds_write(wr, &c) < 0)
+		return 1;
+	dds_sleepfor(DDS_MSECS(300)); /* reliable: let it be delivered before the writer goes */
+	return 0;
+}
+
+int main(int argc, char **argv)
+{
+	dds_entity_t pp;
+	int rc;
+
+	if (argc < 3)
+		usage();
+	pp = dds_create_participant(DDS_DOMAIN_DEFAULT, NULL, NULL);
+	if (pp < 0) {
+		fprintf(stderr, "fleetfeed: participant: %s\n", dds_strretcode(pp));
+		return 1;
+	}
+	if (!strcmp(argv[1], "pub"))
+		rc = pub(pp, atof(argv[2]));
+	else if (!strcmp(argv[1], "listen") && argc >= 4)
+		rc = listen(pp, argv[2], atof(argv[3]), argc > 4 ? atol(argv[4]) : 0);
+	else if (!strcmp(argv[1], "ack") && argc == 4)
+		rc = ack(pp, argv[2], argv[3]);
+	else
+		usage();
+	dds_delete(pp);
+	return rc;
+}
