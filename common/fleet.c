@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // havfleet's join of partial exposures into people's days and alerts (fleet.h).
-#define _DEFAULT_SOURCE /* timegm */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -214,25 +213,56 @@ void hav_fleet_destroy(hav_fleet *f)
 
 /* --- validation --- */
 
-/* YYYY-MM-DD, a real date; *t receives its midnight UTC. */
+/* YYYY-MM-DD, a real date from 1970; *t receives its midnight UTC (days from civil, H. Hinnant). */
 static int day_parse(const char *s, time_t *t)
 {
-	struct tm tm = {0};
-	int y, mo, d, n = -1;
+	static const int mdays[12] = {31, 29, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+	int v[8], k = 0, y, m, d;
 
-	if (strlen(s) != 10 || sscanf(s, "%4d-%2d-%2d%n", &y, &mo, &d, &n) != 3 || n != 10 ||
-	    s[4] != '-' || s[7] != '-' || y < 1970 || y > 9999)
-		return -EINVAL;
-	for (int i = 0; i < 10; i++)
-		if (i != 4 && i != 7 && (s[i] < '0' || s[i] > '9'))
+	for (int i = 0; i < 10; i++) {
+		if (i == 4 || i == 7) {
+			if (s[i] != '-')
+				return -EINVAL;
+		} else if (s[i] < '0' || s[i] > '9') {
 			return -EINVAL;
-	tm.tm_year = y - 1900;
-	tm.tm_mon = mo - 1;
-	tm.tm_mday = d;
-	*t = timegm(&tm);
-	if (tm.tm_year != y - 1900 || tm.tm_mon != mo - 1 || tm.tm_mday != d)
-		return -EINVAL; /* timegm normalised it: 2026-02-30 */
+		} else {
+			v[k++] = s[i] - '0';
+		}
+	}
+	if (s[10])
+		return -EINVAL;
+	y = v[0] * 1000 + v[1] * 100 + v[2] * 10 + v[3];
+	m = v[4] * 10 + v[5];
+	d = v[6] * 10 + v[7];
+	if (y < 1970 || m < 1 || m > 12 || d < 1 || d > mdays[m - 1] ||
+	    (m == 2 && d == 29 && !(y % 4 == 0 && (y % 100 != 0 || y % 400 == 0))))
+		return -EINVAL;
+	{
+		int yy = m <= 2 ? y - 1 : y, era = yy / 400, yoe = yy - era * 400;
+		int doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+		int doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+		*t = (time_t)(era * 146097 + doe - 719468) * 86400;
+	}
 	return 0;
+}
+
+/* "a\x1fb" / "a\x1fb\x1fc" into key (each part < 64 bytes: the ids' and day's bounds). */
+static void make_key(char key[KEY_MAX], const char *a, const char *b, const char *c)
+{
+	size_t na = strnlen(a, 63), nb = strnlen(b, 63), nc = c ? strnlen(c, 63) : 0;
+	char *k = key;
+
+	memcpy(k, a, na);
+	k += na;
+	*k++ = '\x1f';
+	memcpy(k, b, nb);
+	k += nb;
+	if (c) {
+		*k++ = '\x1f';
+		memcpy(k, c, nc);
+		k += nc;
+	}
+	*k = 0;
 }
 
 static int nonneg(double v)
@@ -467,7 +497,7 @@ static int oper_of(hav_fleet *f, const hav_fleet_partial *p)
 	char key[KEY_MAX];
 	int i;
 
-	snprintf(key, sizeof key, "%s\x1f%s", p->operator_id, p->day);
+	make_key(key, p->operator_id, p->day, NULL);
 	i = map_find(f, &f->m_ops, M_OP, key);
 	if (i >= 0)
 		return i;
@@ -489,7 +519,7 @@ static int dev_of(hav_fleet *f, const char *device_id, const char *day)
 	char key[KEY_MAX];
 	int i;
 
-	snprintf(key, sizeof key, "%s\x1f%s", device_id, day);
+	make_key(key, device_id, day, NULL);
 	i = map_find(f, &f->m_devs, M_DEV, key);
 	if (i >= 0)
 		return i;
@@ -523,7 +553,7 @@ static int store(hav_fleet *f, const hav_fleet_partial *p, int *op, int *dv)
 	int i, o = -1, d;
 	int unassigned = !strcmp(p->operator_id, HAV_FLEET_UNASSIGNED);
 
-	snprintf(key, sizeof key, "%s\x1f%s\x1f%s", p->device_id, p->operator_id, p->day);
+	make_key(key, p->device_id, p->operator_id, p->day);
 	i = map_find(f, &f->m_parts, M_PART, key);
 	if (i >= 0) {
 		int changed = !same_partial(&f->parts[i].p, p);
@@ -761,7 +791,7 @@ int hav_fleet_operator_get(const hav_fleet *f, const char *operator_id, const ch
 
 	if (!f || !operator_id || !day)
 		return -EINVAL;
-	snprintf(key, sizeof key, "%s\x1f%s", operator_id, day);
+	make_key(key, operator_id, day, NULL);
 	i = map_find(f, &f->m_ops, M_OP, key);
 	if (i < 0)
 		return -ENOENT;

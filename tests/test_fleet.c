@@ -310,7 +310,8 @@ Test(fleet, hostile_partials_are_refused)
 {
 	hav_fleet *f = mk();
 	hav_fleet_partial ok = part("d1", "op-1", "2026-12-17", 3.0, 600, 1), p;
-	const char *bad_days[] = {"2026-02-30", "2026-13-01", "2026-1-01", "26-12-17",
+	const char *bad_days[] = {"2026-02-30", "2026-02-29", "2100-02-29", "2026-13-01", "2026-00-10",
+				  "2026-12-00", "2026-12-32", "2026-12-1", "2026-12-17 ", "2026-1-01", "26-12-17",
 				  "2026-12-17x", "", "2026/12/17", "1969-12-31"};
 
 	for (size_t i = 0; i < sizeof bad_days / sizeof *bad_days; i++) {
@@ -327,6 +328,11 @@ Test(fleet, hostile_partials_are_refused)
 	p = ok; p.trigger_s = 1e12;                 cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.overload_s = 5; p.excluded_s = 1; cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.active = 2;                       cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	/* leap days that exist */
+	p = ok; snprintf(p.day, sizeof p.day, "2024-02-29"); cr_assert_eq(hav_fleet_put(f, &p), 1);
+	p = ok; snprintf(p.day, sizeof p.day, "2000-02-29"); cr_assert_eq(hav_fleet_put(f, &p), 1);
+	hav_fleet_destroy(f);
+	f = mk();
 	cr_assert_eq(hav_fleet_put(NULL, &ok), -EINVAL);
 	cr_assert_eq(hav_fleet_put(f, NULL), -EINVAL);
 	size_t np, no, na;

@@ -16,7 +16,8 @@
 #include "exposure.h"
 #include "havfleet.h"
 
-#define BATCH 64
+#define BATCH 256
+#define COALESCE_MS 10
 
 struct fleet_dds {
 	dds_entity_t pp, ws;

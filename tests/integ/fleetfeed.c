@@ -22,6 +22,10 @@ static void usage(void)
 		"         a line \"sleep S\" pauses; then stay SECONDS (transient-local)\n"
 		"       fleetfeed listen operator|alert SECONDS [COUNT]\n"
 		"       fleetfeed ack ALERT_ID BY\n"
+		"       fleetfeed load DEVICES OPERATORS HZ SECONDS\n"
+		"         each device (held by operator i %% OPERATORS) publishes a partial at HZ;\n"
+		"         the operator samples read back give the latency partial -> person's day\n"
+		"         (one JSON line: sent, reflected, p50_ms, p99_ms, max_ms)\n"
 		"prefix: $HAV_TOPIC_PREFIX or havtune_\n");
 	exit(2);
 }
@@ -196,6 +200,102 @@ static int ack(dds_entity_t pp, const char *id, const char *by)
 	return 0;
 }
 
+static double now_s(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int dcmp(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+	return (x > y) - (x < y);
+}
+
+#define LOAD_VERS 64 /* publish times kept per device: versions older than that are not timed */
+
+/* The scale benchmark's load: partials at a rate, and the latency to the person's day that
+ * first shows each version (trigger_time_s = version x 0.1 s identifies it). */
+static int load(dds_entity_t pp, int ndev, int nop, double hz, double seconds)
+{
+	dds_entity_t wr = endpoint(pp, HAV_T_PARTIAL, 1), rd = endpoint(pp, HAV_T_OPERATOR, 0);
+	double *t_pub = calloc((size_t)ndev * LOAD_VERS, sizeof *t_pub);
+	long *ver = calloc((size_t)ndev, sizeof *ver), *seen = calloc((size_t)ndev, sizeof *seen);
+	size_t cap = (size_t)(ndev * hz * seconds) + 16, nlat = 0;
+	double *lat = malloc(cap * sizeof *lat), flag_s[8] = {0};
+	double t0 = now_s(), next = t0, per_tick, credit = 0;
+	long sent = 0;
+	int dev = 0;
+
+	if (!t_pub || !ver || !seen || !lat)
+		return 1;
+	/* 1 ms ticks: the devices' updates spread evenly over each period */
+	per_tick = ndev * hz / 1000.0;
+	while (now_s() - t0 < seconds) {
+		credit += per_tick;
+		for (; credit >= 1; credit -= 1) {
+			havtune_Partial s;
+			long v = ++ver[dev];
+			memset(&s, 0, sizeof s);
+			snprintf(s.device_id, sizeof s.device_id, "load-dev-%d", dev);
+			snprintf(s.operator_id, sizeof s.operator_id, "load-op-%d", dev % nop);
+			snprintf(s.day, sizeof s.day, "2026-12-17");
+			s.ahv = 3.0;
+			s.trigger_time_s = 0.1 * (double)v;
+			s.a8 = hav_a8(3.0, s.trigger_time_s);
+			s.points = hav_points(s.a8);
+			s.flag_s._length = s.flag_s._maximum = 8;
+			s.flag_s._buffer = flag_s;
+			s.run_ahv = 3.0;
+			s.active = 1;
+			s.declared_ahv = s.declared_a8 = NAN;
+			t_pub[(size_t)dev * LOAD_VERS + (size_t)(v % LOAD_VERS)] = now_s();
+			if (dds_write(wr, &s) < 0)
+				return 1;
+			sent++;
+			dev = (dev + 1) % ndev;
+		}
+		for (;;) {
+			void *buf[64] = {0};
+			dds_sample_info_t si[64];
+			int n = dds_take(rd, buf, si, 64, 64);
+			double t = now_s();
+			if (n <= 0)
+				break;
+			for (int i = 0; i < n; i++) {
+				const havtune_Operator *o = buf[i];
+				if (!si[i].valid_data)
+					continue;
+				for (uint32_t k = 0; k < o->tools._length; k++) {
+					int d = atoi(o->tools._buffer[k].device_id + 9);
+					long v = lround(o->tools._buffer[k].trigger_time_s / 0.1);
+					if (d < 0 || d >= ndev || v <= seen[d] || v > ver[d])
+						continue;
+					seen[d] = v;
+					if (ver[d] - v < LOAD_VERS && nlat < cap)
+						lat[nlat++] = t - t_pub[(size_t)d * LOAD_VERS +
+									(size_t)(v % LOAD_VERS)];
+				}
+			}
+			dds_return_loan(rd, buf, n);
+		}
+		next += 0.001;
+		if (next > now_s())
+			dds_sleepfor((dds_duration_t)((next - now_s()) * 1e9));
+	}
+	qsort(lat, nlat, sizeof *lat, dcmp);
+	printf("{\"sent\":%ld,\"reflected\":%zu,\"p50_ms\":%.3f,\"p99_ms\":%.3f,\"max_ms\":%.3f}\n",
+	       sent, nlat, nlat ? 1e3 * lat[nlat / 2] : NAN,
+	       nlat ? 1e3 * lat[(size_t)(0.99 * (double)(nlat - 1))] : NAN,
+	       nlat ? 1e3 * lat[nlat - 1] : NAN);
+	free(t_pub);
+	free(ver);
+	free(seen);
+	free(lat);
+	return nlat ? 0 : 1;
+}
+
 int main(int argc, char **argv)
 {
 	dds_entity_t pp;
@@ -212,6 +312,8 @@ int main(int argc, char **argv)
 		rc = pub(pp, atof(argv[2]));
 	else if (!strcmp(argv[1], "listen") && argc >= 4)
 		rc = listen(pp, argv[2], atof(argv[3]), argc > 4 ? atol(argv[4]) : 0);
+	else if (!strcmp(argv[1], "load") && argc == 6)
+		rc = load(pp, atoi(argv[2]), atoi(argv[3]), atof(argv[4]), atof(argv[5]));
 	else if (!strcmp(argv[1], "ack") && argc == 4)
 		rc = ack(pp, argv[2], argv[3]);
 	else
