@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT
 # havreplay --to-daemon, the reference producer: a twin recording streamed into a real havd
 # (shared memory) gives, over loopback DDS, the dose the offline report of the same file gives
-# (within 0.5 %); no frame dropped; pacing holds; --loop repeats; errors exit 1 or 2.
+# (within 0.5 %); no frame dropped; pacing holds; --loop repeats; a havd that stops consuming
+# ends in "not all consumed" and exit 1; errors exit 1 or 2.
 . "$(dirname "$0")/havd_common.bash"
 R="$HAV_BIN/havreplay"
 
@@ -63,6 +64,29 @@ close_to "$(jget "$live" 'o["exposure_time_s"]')" 5.0 0.001 || fail "spans lost:
 [ "$(jget "$live" 'o["span_index"]')" = 499 ] || fail "span index: $live"
 stop_havd
 
+# a havd that stops taking frames (SIGSTOP): at the end havreplay waits 10 s for the ring to
+# drain, then its line ends "not all consumed", stderr says how much is left, and it exits 1
+# (the dose havd publishes lacks those frames)
+start_havd
+"$R" --to-daemon --device-id stall-1 --speed 1 --loop "$T/rec.wav" > "$T/stall.out" 2> "$T/stall.err" &
+SP=$!
+for _ in $(seq 60); do grep -q "stall-1: " "$T/stall.err" && break; sleep 0.05; done
+grep -q "stall-1: " "$T/stall.err" || fail "no progress line from the stalled stream: $(cat "$T/stall.err")"
+kill -STOP "$DPID"
+sleep 0.3
+kill -INT "$SP"
+t0=$(date +%s%N)
+rc=0; wait "$SP" || rc=$?
+ms=$((($(date +%s%N) - t0) / 1000000))
+kill -CONT "$DPID"
+echo "stalled havd: exit $rc after $ms ms: $(cat "$T/stall.out") / $(tail -n 1 "$T/stall.err")"
+[ "$rc" = 1 ] || fail "not all consumed must exit 1, got $rc"
+grep -q ", not all consumed$" "$T/stall.out" || fail "no 'not all consumed': $(cat "$T/stall.out")"
+grep -qE "^havreplay: havd did not consume the last [0-9]+ frames \([0-9.]+ s\) within 10 s$" "$T/stall.err" ||
+	fail "no reason on stderr: $(cat "$T/stall.err")"
+[ "$ms" -ge 9500 ] && [ "$ms" -le 15000 ] || fail "the drain should wait about 10 s, took $ms ms"
+stop_havd
+
 # errors: no havd -> 1; bad options -> 2
 set +e
 "$R" --to-daemon --device-id x "$T/rec.wav" > /dev/null 2> "$T/err"; rc=$?
@@ -74,4 +98,11 @@ set +e
 "$R" --loop "$T/rec.wav" > /dev/null 2>&1; rc3=$?
 set -e
 [ "$rc1$rc2$rc3" = 222 ] || fail "bad options: exits $rc1 $rc2 $rc3 (expected 2 2 2)"
+# a hostile device id: refused before any connection, one line, the id escaped
+set +e
+"$R" --to-daemon --device-id $'a\nforged \xc3\xa9' "$T/rec.wav" > /dev/null 2> "$T/err"; rc=$?
+set -e
+[ "$rc" = 2 ] && [ "$(wc -l < "$T/err")" = 1 ] &&
+	grep -qxF 'havreplay: --device-id: "a\nforged \xc3\xa9" is not 1..63 chars of [A-Za-z0-9._-]' "$T/err" ||
+	fail "hostile --device-id: exit $rc, $(cat -A "$T/err")"
 echo ok
