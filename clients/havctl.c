@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // havctl: talk to havd over DDS (echo a topic, status, set mode/pressure, reset the dose).
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -12,8 +14,10 @@
 #include "cli.h"
 #include "clientcfg.h"
 #include "havtune/havtune.h"
-#include "json.h"
+#include "havtune/ids.h"
 #include "havtune/topics.h"
+#include "json.h"
+#include "validity.h"
 
 static void usage(FILE *f)
 {
@@ -31,11 +35,26 @@ static void usage(FILE *f)
 		"DDS: CYCLONEDDS_URI as for havd; topics are P + name (default \"havtune_\").\n");
 }
 
+/* What the command line asks for. */
+struct ctl_opts {
+	const char *dev;        /* --device: NULL or "*" = every device */
+	const char *prefix;     /* --prefix, else the configuration's */
+	long domain;            /* --dds-domain, else the configuration's; -1 = Cyclone's */
+	long count;             /* --count; 0 = no count */
+	double timeout;         /* --timeout, s */
+	int json, stamp;        /* --json, --stamp */
+	const char *cmd;        /* echo, status, ls, set, reset-exposure */
+	const char *arg1, *arg2; /* the command's operands */
+	int topic;              /* echo: enum hav_topic */
+	int kind;               /* set, reset-exposure: havtune_CommandKind */
+	double pressure;        /* set pressure: Pa */
+};
+
 static double mono_s(void)
 {
 	struct timespec ts;
 
-	clock_gettime(CLOCK_MONOTONIC, &ts);
+	(void)clock_gettime(CLOCK_MONOTONIC, &ts); /* cannot fail: a valid clock and pointer */
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
@@ -43,136 +62,181 @@ static unsigned long long mono_ns(void)
 {
 	struct timespec ts;
 
-	clock_gettime(CLOCK_MONOTONIC, &ts);
+	(void)clock_gettime(CLOCK_MONOTONIC, &ts); /* as in mono_s */
 	return (unsigned long long)ts.tv_sec * 1000000000ull + (unsigned long long)ts.tv_nsec;
 }
 
+/* An id as a text line may show it: a valid one unchanged, anything else escaped (an id read
+ * from DDS is untrusted: it must not write control characters to the terminal). */
+static const char *shown(const char *id, char buf[HAV_DEVICE_ID_ESCAPED_SIZE])
+{
+	(void)hav_device_id_escape(buf, HAV_DEVICE_ID_ESCAPED_SIZE, id, SIZE_MAX); /* cut: "..." */
+	return buf;
+}
+
+/* The validity flags as names (dsp/validity.h's table, the one havreplay and havtop print);
+ * a bit this build does not know is left out. */
 static void flags_json(hav_json *j, const char *key, unsigned flags)
 {
-	static const char *const names[] = {"nonfinite", "overload", "clipping", "underload",
-					    "dc_shift", "guard"};
 	hav_json_arr(j, key);
-	for (unsigned b = 0; b < 6; b++)
+	for (int b = 0; b < HAV_FLAG_COUNT; b++)
 		if (flags & (1u << b))
-			hav_json_str(j, NULL, names[b]);
+			hav_json_str(j, NULL, hav_validity_flag_name(b));
 	hav_json_end(j);
 }
 
+static void print_exposure(hav_json *j, const havtune_Exposure *x, int json)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!json) {
+		printf("%s ahv %.4g m/s^2  A(8) %.4g m/s^2  points %.1f  T %.1f s  flags 0x%x\n",
+		       shown(x->device_id, e), x->ahv, x->a8, x->points, x->exposure_time_s,
+		       x->flags);
+		return;
+	}
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "device_id", x->device_id);
+	hav_json_obj(j, "ahw");
+	hav_json_num(j, "x", x->ahw.x);
+	hav_json_num(j, "y", x->ahw.y);
+	hav_json_num(j, "z", x->ahw.z);
+	hav_json_end(j);
+	hav_json_num(j, "ahv", x->ahv);
+	hav_json_num(j, "run_ahv", x->run_ahv);
+	hav_json_num(j, "span_ahv", x->span_ahv);
+	hav_json_num(j, "a8", x->a8);
+	hav_json_num(j, "points", x->points);
+	hav_json_num(j, "time_to_eav_s", x->time_to_eav_s);
+	hav_json_num(j, "time_to_elv_s", x->time_to_elv_s);
+	hav_json_num(j, "exposure_time_s", x->exposure_time_s);
+	hav_json_num(j, "excluded_s", x->excluded_s);
+	flags_json(j, "flags", x->flags);
+	flags_json(j, "flags_seen", x->flags_seen);
+	hav_json_int(j, "span_index", (long long)x->span_index);
+	hav_json_int(j, "sample_t_ns", (long long)x->sample_t_ns);
+	hav_json_str(j, "day", x->day);
+}
+
+static void print_spectrum(hav_json *j, const havtune_Spectrum *x, int json)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!json) {
+		printf("%s f_op %.4g Hz, %u bands\n", shown(x->device_id, e), x->f_op_hz,
+		       x->bands._length);
+		return;
+	}
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "device_id", x->device_id);
+	hav_json_num(j, "f_op_hz", x->f_op_hz);
+	hav_json_arr(j, "bands");
+	for (uint32_t i = 0; i < x->bands._length; i++) {
+		hav_json_obj(j, NULL);
+		hav_json_num(j, "fc_hz", x->bands._buffer[i].fc_hz);
+		hav_json_num(j, "unweighted", x->bands._buffer[i].unweighted);
+		hav_json_num(j, "weighted", x->bands._buffer[i].weighted);
+		hav_json_end(j);
+	}
+	hav_json_end(j);
+}
+
+static void print_setpoint(hav_json *j, const havtune_Setpoint *x, int json)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!json) {
+		printf("%s mode %s pressure %.0f Pa f_I %.4g Hz f_op %.4g Hz conf %.2f T %.3g\n",
+		       shown(x->device_id, e), x->mode, x->pressure_pa, x->target_f_i_hz,
+		       x->f_op_hz, x->confidence, x->transmissibility);
+		return;
+	}
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "device_id", x->device_id);
+	hav_json_str(j, "mode", x->mode);
+	hav_json_num(j, "pressure_pa", x->pressure_pa);
+	hav_json_num(j, "target_f_i_hz", x->target_f_i_hz);
+	hav_json_num(j, "f_op_hz", x->f_op_hz);
+	hav_json_num(j, "confidence", x->confidence);
+	hav_json_num(j, "transmissibility", x->transmissibility);
+	hav_json_num(j, "transmissibility_phase_deg", x->transmissibility_phase_deg);
+	hav_json_num(j, "coherence", x->coherence);
+}
+
+static void print_status(hav_json *j, const havtune_Status *x, int json)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!json) {
+		printf("%s: %s, %u producers, source %s, rt %s, drops %llu, overruns %llu, "
+		       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s\n",
+		       shown(x->device_id, e), x->version, x->producers, x->source, x->rt_mode,
+		       (unsigned long long)x->drops, (unsigned long long)x->overruns,
+		       x->lateness_p50_us, x->lateness_p99_us, x->lateness_max_us, x->uptime_s,
+		       x->devices);
+		return;
+	}
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "device_id", x->device_id);
+	hav_json_str(j, "source", x->source);
+	hav_json_str(j, "rt_mode", x->rt_mode);
+	hav_json_str(j, "version", x->version);
+	hav_json_int(j, "producers", x->producers);
+	hav_json_int(j, "drops", (long long)x->drops);
+	hav_json_int(j, "bad_frames", (long long)x->bad_frames);
+	hav_json_int(j, "rejected", (long long)x->rejected);
+	hav_json_int(j, "overruns", (long long)x->overruns);
+	hav_json_num(j, "lateness_p50_us", x->lateness_p50_us);
+	hav_json_num(j, "lateness_p99_us", x->lateness_p99_us);
+	hav_json_num(j, "lateness_max_us", x->lateness_max_us);
+	hav_json_num(j, "uptime_s", x->uptime_s);
+	hav_json_str(j, "devices", x->devices);
+}
+
+/* One sample: a line of text, or a JSON object (with rx_mono_ns under --stamp). */
 static void print_sample(int t, const void *s, int json, int stamp, unsigned long long rx_ns)
 {
 	hav_json j;
 
 	hav_json_init(&j, stdout);
-	if (t == HAV_T_EXPOSURE) {
-		const havtune_Exposure *x = s;
-		if (!json) {
-			printf("%s ahv %.4g m/s^2  A(8) %.4g m/s^2  points %.1f  T %.1f s  flags 0x%x\n",
-			       x->device_id, x->ahv, x->a8, x->points, x->exposure_time_s, x->flags);
-			return;
-		}
-		hav_json_obj(&j, NULL);
-		hav_json_str(&j, "device_id", x->device_id);
-		hav_json_obj(&j, "ahw");
-		hav_json_num(&j, "x", x->ahw.x);
-		hav_json_num(&j, "y", x->ahw.y);
-		hav_json_num(&j, "z", x->ahw.z);
-		hav_json_end(&j);
-		hav_json_num(&j, "ahv", x->ahv);
-		hav_json_num(&j, "run_ahv", x->run_ahv);
-		hav_json_num(&j, "span_ahv", x->span_ahv);
-		hav_json_num(&j, "a8", x->a8);
-		hav_json_num(&j, "points", x->points);
-		hav_json_num(&j, "time_to_eav_s", x->time_to_eav_s);
-		hav_json_num(&j, "time_to_elv_s", x->time_to_elv_s);
-		hav_json_num(&j, "exposure_time_s", x->exposure_time_s);
-		hav_json_num(&j, "excluded_s", x->excluded_s);
-		flags_json(&j, "flags", x->flags);
-		flags_json(&j, "flags_seen", x->flags_seen);
-		hav_json_int(&j, "span_index", (long long)x->span_index);
-		hav_json_int(&j, "sample_t_ns", (long long)x->sample_t_ns);
-		hav_json_str(&j, "day", x->day);
-	} else if (t == HAV_T_SPECTRUM) {
-		const havtune_Spectrum *x = s;
-		if (!json) {
-			printf("%s f_op %.4g Hz, %u bands\n", x->device_id, x->f_op_hz,
-			       x->bands._length);
-			return;
-		}
-		hav_json_obj(&j, NULL);
-		hav_json_str(&j, "device_id", x->device_id);
-		hav_json_num(&j, "f_op_hz", x->f_op_hz);
-		hav_json_arr(&j, "bands");
-		for (uint32_t i = 0; i < x->bands._length; i++) {
-			hav_json_obj(&j, NULL);
-			hav_json_num(&j, "fc_hz", x->bands._buffer[i].fc_hz);
-			hav_json_num(&j, "unweighted", x->bands._buffer[i].unweighted);
-			hav_json_num(&j, "weighted", x->bands._buffer[i].weighted);
-			hav_json_end(&j);
-		}
-		hav_json_end(&j);
-	} else if (t == HAV_T_SETPOINT) {
-		const havtune_Setpoint *x = s;
-		if (!json) {
-			printf("%s mode %s pressure %.0f Pa f_I %.4g Hz f_op %.4g Hz conf %.2f T %.3g\n",
-			       x->device_id, x->mode, x->pressure_pa, x->target_f_i_hz, x->f_op_hz,
-			       x->confidence, x->transmissibility);
-			return;
-		}
-		hav_json_obj(&j, NULL);
-		hav_json_str(&j, "device_id", x->device_id);
-		hav_json_str(&j, "mode", x->mode);
-		hav_json_num(&j, "pressure_pa", x->pressure_pa);
-		hav_json_num(&j, "target_f_i_hz", x->target_f_i_hz);
-		hav_json_num(&j, "f_op_hz", x->f_op_hz);
-		hav_json_num(&j, "confidence", x->confidence);
-		hav_json_num(&j, "transmissibility", x->transmissibility);
-		hav_json_num(&j, "transmissibility_phase_deg", x->transmissibility_phase_deg);
-		hav_json_num(&j, "coherence", x->coherence);
-	} else {
-		const havtune_Status *x = s;
-		if (!json) {
-			printf("%s: %s, %u producers, source %s, rt %s, drops %llu, overruns %llu, "
-			       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s\n",
-			       x->device_id, x->version, x->producers, x->source, x->rt_mode,
-			       (unsigned long long)x->drops, (unsigned long long)x->overruns,
-			       x->lateness_p50_us, x->lateness_p99_us, x->lateness_max_us, x->uptime_s,
-			       x->devices);
-			return;
-		}
-		hav_json_obj(&j, NULL);
-		hav_json_str(&j, "device_id", x->device_id);
-		hav_json_str(&j, "source", x->source);
-		hav_json_str(&j, "rt_mode", x->rt_mode);
-		hav_json_str(&j, "version", x->version);
-		hav_json_int(&j, "producers", x->producers);
-		hav_json_int(&j, "drops", (long long)x->drops);
-		hav_json_int(&j, "bad_frames", (long long)x->bad_frames);
-		hav_json_int(&j, "rejected", (long long)x->rejected);
-		hav_json_int(&j, "overruns", (long long)x->overruns);
-		hav_json_num(&j, "lateness_p50_us", x->lateness_p50_us);
-		hav_json_num(&j, "lateness_p99_us", x->lateness_p99_us);
-		hav_json_num(&j, "lateness_max_us", x->lateness_max_us);
-		hav_json_num(&j, "uptime_s", x->uptime_s);
-		hav_json_str(&j, "devices", x->devices);
-	}
+	if (t == HAV_T_EXPOSURE)
+		print_exposure(&j, s, json);
+	else if (t == HAV_T_SPECTRUM)
+		print_spectrum(&j, s, json);
+	else if (t == HAV_T_SETPOINT)
+		print_setpoint(&j, s, json);
+	else
+		print_status(&j, s, json);
+	if (!json)
+		return;
 	if (stamp)
 		hav_json_int(&j, "rx_mono_ns", (long long)rx_ns);
 	hav_json_end(&j);
 }
 
-static const char *sample_device(int t, const void *s)
+static const char *sample_device(const void *s)
 {
 	/* device_id is the first member of every type */
-	(void)t;
 	return (const char *)s;
 }
 
-static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, long count,
-		   double timeout, int json, int stamp)
+/* Whether dev (--device) names one device, rather than every one. */
+static int named(const char *dev)
 {
-	dds_entity_t tp = hav_topic_create(pp, (enum hav_topic)t, prefix), rd, ws, rc_cond;
+	return dev && strcmp(dev, "*");
+}
+
+/* Whether a sample of device id is for the devices dev selects. */
+static int selected(const char *dev, const char *id)
+{
+	return !named(dev) || !strcmp(dev, id);
+}
+
+static int do_echo(dds_entity_t pp, const struct ctl_opts *o, int t, long count)
+{
+	dds_entity_t tp = hav_topic_create(pp, (enum hav_topic)t, o->prefix), rd, ws, rc_cond;
 	dds_qos_t *q;
-	double t_end = mono_s() + timeout;
+	double t_end = mono_s() + o->timeout;
 	long got = 0;
 
 	if (tp < 0) {
@@ -187,35 +251,44 @@ static int do_echo(dds_entity_t pp, const char *prefix, int t, const char *dev, 
 		return HAV_EXIT_FAIL;
 	}
 	ws = dds_create_waitset(pp);
-	rc_cond = dds_create_readcondition(rd, DDS_ANY_STATE);
-	dds_waitset_attach(ws, rc_cond, 0);
+	rc_cond = ws < 0 ? ws : dds_create_readcondition(rd, DDS_ANY_STATE);
+	dds_return_t ar = rc_cond < 0 ? rc_cond : dds_waitset_attach(ws, rc_cond, 0);
+	if (ar < 0) {
+		fprintf(stderr, "havctl: waitset: %s\n", dds_strretcode(ar));
+		return HAV_EXIT_FAIL;
+	}
 	while (count <= 0 || got < count) {
 		double left = t_end - mono_s();
 		void *buf[16] = {NULL};
 		dds_sample_info_t si[16];
+		dds_return_t w;
 		int n;
 
 		if (left <= 0)
 			break;
-		dds_waitset_wait(ws, NULL, 0, DDS_SECS(1) < (dds_duration_t)(left * 1e9)
-						      ? DDS_SECS(1) : (dds_duration_t)(left * 1e9));
-		n = dds_take(rd, buf, si, 16, 16);
+		w = dds_waitset_wait(ws, NULL, 0, DDS_SECS(1) < (dds_duration_t)(left * 1e9)
+							  ? DDS_SECS(1) : (dds_duration_t)(left * 1e9));
+		n = w < 0 ? w : dds_take(rd, buf, si, 16, 16);
+		if (n < 0) {
+			fprintf(stderr, "havctl: echo %s: %s\n", hav_topic_name((enum hav_topic)t),
+				dds_strretcode(n));
+			return HAV_EXIT_FAIL;
+		}
 		unsigned long long rx_ns = mono_ns(); /* receipt: one stamp per take */
 		for (int i = 0; i < n && (count <= 0 || got < count); i++) {
-			if (!si[i].valid_data)
+			if (!si[i].valid_data || !selected(o->dev, sample_device(buf[i])))
 				continue;
-			if (dev && strcmp(dev, "*") && strcmp(dev, sample_device(t, buf[i])))
-				continue;
-			print_sample(t, buf[i], json, stamp, rx_ns);
+			print_sample(t, buf[i], o->json, o->stamp, rx_ns);
 			got++;
 		}
+		/* a loan of rd's own samples: returning it cannot fail */
 		if (n > 0)
-			dds_return_loan(rd, buf, n);
-		fflush(stdout);
+			(void)dds_return_loan(rd, buf, n);
+		fflush(stdout); /* a write error shows at the end: run() checks stdout */
 	}
 	if (count > 0 && got < count) {
 		fprintf(stderr, "havctl: echo %s: %ld of %ld samples within %g s\n",
-			hav_topic_name((enum hav_topic)t), got, count, timeout);
+			hav_topic_name((enum hav_topic)t), got, count, o->timeout);
 		return HAV_EXIT_FAIL;
 	}
 	return HAV_EXIT_OK;
@@ -244,361 +317,560 @@ struct dev_view {
 	int have_exp, have_sp;
 };
 
-static struct dev_view *view_of(struct dev_view *v, int *n, const char *id)
+/* The devices seen; full when one more would not fit (it is then left out, and said so). */
+struct dev_table {
+	struct dev_view v[MAX_DEV];
+	int n, full;
+};
+
+static struct dev_view *view_of(struct dev_table *d, const char *id)
 {
-	for (int i = 0; i < *n; i++)
-		if (!strcmp(v[i].id, id))
-			return &v[i];
-	if (*n == MAX_DEV)
+	for (int i = 0; i < d->n; i++)
+		if (!strcmp(d->v[i].id, id))
+			return &d->v[i];
+	if (d->n == MAX_DEV) {
+		d->full = 1;
 		return NULL;
-	memset(&v[*n], 0, sizeof v[*n]);
-	snprintf(v[*n].id, sizeof v[*n].id, "%s", id);
-	snprintf(v[*n].source, sizeof v[*n].source, "-");
-	snprintf(v[*n].mode, sizeof v[*n].mode, "-");
-	return &v[(*n)++];
+	}
+	struct dev_view *w = &d->v[d->n++];
+	memset(w, 0, sizeof *w);
+	snprintf(w->id, sizeof w->id, "%s", id);
+	snprintf(w->source, sizeof w->source, "-");
+	snprintf(w->mode, sizeof w->mode, "-");
+	return w;
 }
 
-/* Take what the readers hold into the views; returns samples taken. */
-static int gather(dds_entity_t rd_exp, dds_entity_t rd_sp, dds_entity_t rd_st,
-		  struct dev_view *v, int *n, const char *dev)
+/* A status sample: the daemon's own device and its streams. */
+static void gather_status(struct dev_table *d, const havtune_Status *st)
+{
+	char list[256], *save = NULL;
+
+	snprintf(list, sizeof list, "%s", st->devices);
+	for (char *id = strtok_r(list, ",", &save); id; id = strtok_r(NULL, ",", &save)) {
+		struct dev_view *w = view_of(d, id);
+		if (w) /* NULL: the table is full, d->full says so */
+			snprintf(w->source, sizeof w->source, "%s",
+				 strcmp(id, st->device_id) ? "stream" : st->source);
+	}
+}
+
+/* An exposure (r 0) or set-point (r 1) sample of a selected device. 1 when taken in. */
+static int gather_sample(struct dev_table *d, int r, const void *s, dds_time_t t_src,
+			 const char *dev)
+{
+	const char *id = sample_device(s);
+	struct dev_view *w;
+
+	if (!selected(dev, id) || !(w = view_of(d, id)))
+		return 0;
+	if (r == 0) {
+		const havtune_Exposure *e = s;
+		w->a8 = e->a8;
+		w->exposure_s = e->exposure_time_s;
+		w->t_exp = t_src;
+		w->have_exp = 1;
+	} else {
+		const havtune_Setpoint *sp = s;
+		snprintf(w->mode, sizeof w->mode, "%s", sp->mode);
+		w->pressure_pa = sp->pressure_pa;
+		w->have_sp = 1;
+	}
+	return 1;
+}
+
+/* Take what the readers (exposure, set-point, status; 0 = none) hold into the table; the
+ * samples taken, or a negative DDS return code. */
+static int gather(const dds_entity_t rd[3], struct dev_table *d, const char *dev)
 {
 	void *buf[16];
 	dds_sample_info_t si[16];
 	int got = 0;
+
 	for (int r = 0; r < 3; r++) {
-		dds_entity_t rd = r == 0 ? rd_exp : r == 1 ? rd_sp : rd_st;
-		if (rd <= 0)
-			continue;
 		int k;
+		if (rd[r] <= 0)
+			continue;
 		memset(buf, 0, sizeof buf);
-		while ((k = dds_take(rd, buf, si, 16, 16)) > 0) {
+		while ((k = dds_take(rd[r], buf, si, 16, 16)) > 0) {
 			for (int i = 0; i < k; i++) {
 				if (!si[i].valid_data)
 					continue;
-				if (r == 2) { /* status: the daemon's own device and its streams */
-					const havtune_Status *st = buf[i];
-					char list[256], *save = NULL;
-					snprintf(list, sizeof list, "%s", st->devices);
-					for (char *d = strtok_r(list, ",", &save); d;
-					     d = strtok_r(NULL, ",", &save)) {
-						struct dev_view *w = view_of(v, n, d);
-						if (w)
-							snprintf(w->source, sizeof w->source, "%s",
-								 strcmp(d, st->device_id) ? "stream"
-											  : st->source);
-					}
-					continue;
-				}
-				const char *id = sample_device(0, buf[i]);
-				if (dev && strcmp(dev, "*") && strcmp(dev, id))
-					continue;
-				struct dev_view *w = view_of(v, n, id);
-				if (!w)
-					continue;
-				got++;
-				if (r == 0) {
-					const havtune_Exposure *e = buf[i];
-					w->a8 = e->a8;
-					w->exposure_s = e->exposure_time_s;
-					w->t_exp = si[i].source_timestamp;
-					w->have_exp = 1;
-				} else {
-					const havtune_Setpoint *sp = buf[i];
-					snprintf(w->mode, sizeof w->mode, "%s", sp->mode);
-					w->pressure_pa = sp->pressure_pa;
-					w->have_sp = 1;
-				}
+				if (r == 2)
+					gather_status(d, buf[i]);
+				else
+					got += gather_sample(d, r, buf[i], si[i].source_timestamp,
+							     dev);
 			}
-			dds_return_loan(rd, buf, k);
+			(void)dds_return_loan(rd[r], buf, k); /* rd's own loan: cannot fail */
 			memset(buf, 0, sizeof buf);
 		}
+		if (k < 0)
+			return k;
 	}
 	return got;
 }
 
+/* More than MAX_DEV devices: say that the rest are left out. */
+static void note_full(const struct dev_table *d, const char *what)
+{
+	if (d->full)
+		fprintf(stderr, "havctl: more than %d devices on the domain: %s the first %d only\n",
+			MAX_DEV, what, MAX_DEV);
+}
+
+static void ls_row(const struct dev_view *v, dds_time_t now, int json)
+{
+	double age = v->have_exp ? (double)(now - v->t_exp) / 1e9 : NAN;
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (json) {
+		hav_json j;
+		hav_json_init(&j, stdout);
+		hav_json_obj(&j, NULL);
+		hav_json_str(&j, "device_id", v->id);
+		hav_json_str(&j, "source", v->source);
+		hav_json_str(&j, "mode", v->mode);
+		hav_json_num(&j, "a8", v->have_exp ? v->a8 : NAN);
+		hav_json_num(&j, "age_s", age);
+		hav_json_end(&j);
+	} else if (v->have_exp) {
+		printf("%-24s %-18s %-13s %9.3f %7.1fs\n", shown(v->id, e), v->source, v->mode,
+		       v->a8, age);
+	} else {
+		printf("%-24s %-18s %-13s %9s %8s\n", shown(v->id, e), v->source, v->mode, "-",
+		       "-");
+	}
+}
+
 /* ls: devices seen on the domain with their source, mode, today's A(8) and the age of their
  * last exposure sample. */
-static int do_ls(dds_entity_t pp, const char *prefix, const char *dev, double timeout, int json)
+static int do_ls(dds_entity_t pp, const struct ctl_opts *o)
 {
-	dds_entity_t re = reader_for(pp, prefix, HAV_T_EXPOSURE);
-	dds_entity_t rs = reader_for(pp, prefix, HAV_T_SETPOINT);
-	dds_entity_t rt = reader_for(pp, prefix, HAV_T_STATUS);
-	struct dev_view v[MAX_DEV];
-	int n = 0;
-	double t_end = mono_s() + timeout;
+	const dds_entity_t rd[3] = { reader_for(pp, o->prefix, HAV_T_EXPOSURE),
+				     reader_for(pp, o->prefix, HAV_T_SETPOINT),
+				     reader_for(pp, o->prefix, HAV_T_STATUS) };
+	/* listens --timeout when shorter than the default 5 s, else 1 s (havctl(1)) */
+	double listen = o->timeout < 5 ? o->timeout : 1.0, t_end = mono_s() + listen;
+	struct dev_table d = { .n = 0 };
+	int rc = 0;
 
-	if (re < 0 || rs < 0 || rt < 0) {
-		fprintf(stderr, "havctl: reader: %s\n", dds_strretcode(re < 0 ? re : rs < 0 ? rs : rt));
+	for (int r = 0; r < 3; r++)
+		if (rd[r] < 0) {
+			fprintf(stderr, "havctl: reader: %s\n", dds_strretcode(rd[r]));
+			return HAV_EXIT_FAIL;
+		}
+	while (mono_s() < t_end && (rc = gather(rd, &d, o->dev)) >= 0)
+		dds_sleepfor(DDS_MSECS(50));
+	if (rc < 0) {
+		fprintf(stderr, "havctl: ls: %s\n", dds_strretcode(rc));
 		return HAV_EXIT_FAIL;
 	}
-	while (mono_s() < t_end) {
-		gather(re, rs, rt, v, &n, dev);
-		dds_sleepfor(DDS_MSECS(50));
-	}
 	dds_time_t now = dds_time();
-	if (!json)
+	if (!o->json)
 		printf("%-24s %-18s %-13s %9s %8s\n", "DEVICE", "SOURCE", "MODE", "A(8)", "AGE");
-	for (int i = 0; i < n; i++) {
-		double age = v[i].have_exp ? (double)(now - v[i].t_exp) / 1e9 : NAN;
-		if (json) {
-			hav_json j;
-			hav_json_init(&j, stdout);
-			hav_json_obj(&j, NULL);
-			hav_json_str(&j, "device_id", v[i].id);
-			hav_json_str(&j, "source", v[i].source);
-			hav_json_str(&j, "mode", v[i].mode);
-			hav_json_num(&j, "a8", v[i].have_exp ? v[i].a8 : NAN);
-			hav_json_num(&j, "age_s", age);
-			hav_json_end(&j);
-		} else if (v[i].have_exp) {
-			printf("%-24s %-18s %-13s %9.3f %7.1fs\n", v[i].id, v[i].source, v[i].mode,
-			       v[i].a8, age);
-		} else {
-			printf("%-24s %-18s %-13s %9s %8s\n", v[i].id, v[i].source, v[i].mode, "-",
-			       "-");
-		}
-	}
-	if (!n && dev && strcmp(dev, "*")) {
-		fprintf(stderr, "havctl: ls: device %s not seen within %g s\n", dev, timeout);
+	for (int i = 0; i < d.n; i++)
+		ls_row(&d.v[i], now, o->json);
+	note_full(&d, "listed");
+	if (!d.n && named(o->dev)) {
+		fprintf(stderr, "havctl: ls: device %s not seen within %g s\n", o->dev, listen);
 		return HAV_EXIT_FAIL;
 	}
 	return HAV_EXIT_OK;
 }
 
 /* Does the set-point / exposure of w show the command's effect? */
-static int effect_shows(int kind, const char *mode, double pressure, const struct dev_view *w,
+static int effect_shows(const struct ctl_opts *o, const struct dev_view *w,
 			double exposure_before)
 {
 	static const char *const tuner_states[] = { "idle", "switched_off", "tracking", "hold",
 						    "fault" };
-	switch (kind) {
+	switch (o->kind) {
 	case havtune_CMD_RESET_EXPOSURE:
 		return w->have_exp && (w->exposure_s < exposure_before - 1e-9 || w->exposure_s <= 0.2);
 	case havtune_CMD_SET_MODE:
 		if (!w->have_sp)
 			return 0;
-		if (!strcmp(mode, "adaptive")) {
+		if (!strcmp(o->arg2, "adaptive")) {
 			for (size_t i = 0; i < sizeof tuner_states / sizeof *tuner_states; i++)
 				if (!strcmp(w->mode, tuner_states[i]))
 					return 1;
 			return !strcmp(w->mode, "adaptive");
 		}
-		return !strcmp(w->mode, mode);
+		return !strcmp(w->mode, o->arg2);
 	default: /* set pressure: manual at that pressure (the rate limit may take a moment) */
 		return w->have_sp && !strcmp(w->mode, "manual") &&
-		       fabs(w->pressure_pa - pressure) <= fmax(1.0, 1e-6 * pressure);
+		       fabs(w->pressure_pa - o->pressure) <= fmax(1.0, 1e-6 * o->pressure);
 	}
 }
 
-/* Send a command; a daemon's reader must acknowledge it, and its effect must show in the next
- * set-point (mode, pressure) or exposure sample (reset) of every addressed device that
- * publishes; otherwise report which and exit 1. */
-static int do_command(dds_entity_t pp, const char *prefix, const char *dev, int kind,
-		      const char *mode, double pressure, double timeout)
+/* The command's writer, once a daemon's reader has matched (commands are volatile). */
+static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, double t_end)
 {
-	dds_entity_t tp = hav_topic_create(pp, HAV_T_COMMAND, prefix), wr;
-	dds_entity_t re = reader_for(pp, prefix, HAV_T_EXPOSURE);
-	dds_entity_t rs = reader_for(pp, prefix, HAV_T_SETPOINT);
+	dds_entity_t tp = hav_topic_create(pp, HAV_T_COMMAND, o->prefix), wr;
 	dds_publication_matched_status_t ms;
-	havtune_Command c;
 	dds_qos_t *q;
-	double t_end = mono_s() + timeout;
-	struct dev_view v[MAX_DEV];
-	double before[MAX_DEV];
-	int n = 0, ok[MAX_DEV] = { 0 };
 
-	if (tp < 0 || re < 0 || rs < 0) {
-		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp < 0 ? tp : re < 0 ? re : rs));
-		return HAV_EXIT_FAIL;
+	if (tp < 0) {
+		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp));
+		return tp;
 	}
 	q = hav_topic_qos(HAV_T_COMMAND);
 	wr = dds_create_writer(pp, tp, q, NULL);
 	dds_delete_qos(q);
 	if (wr < 0) {
 		fprintf(stderr, "havctl: writer: %s\n", dds_strretcode(wr));
+		return wr;
+	}
+	for (;;) {
+		dds_return_t r = dds_get_publication_matched_status(wr, &ms);
+		if (r < 0) {
+			fprintf(stderr, "havctl: writer: %s\n", dds_strretcode(r));
+			return r;
+		}
+		if (ms.current_count > 0)
+			return wr;
+		if (mono_s() > t_end) {
+			fprintf(stderr, "havctl: no havd found within %g s\n", o->timeout);
+			return DDS_RETCODE_TIMEOUT;
+		}
+		dds_sleepfor(DDS_MSECS(20));
+	}
+}
+
+/* The command's line for a device whose effect showed. */
+static void command_done(const struct ctl_opts *o, const struct dev_view *v, double before)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (o->kind == havtune_CMD_RESET_EXPOSURE)
+		printf("%s: dose reset (exposure time %.1f s -> %.1f s)\n", shown(v->id, e), before,
+		       v->exposure_s);
+	else if (o->kind == havtune_CMD_SET_MODE)
+		printf("%s: mode %s (set-point: %s)\n", shown(v->id, e), o->arg2, v->mode);
+	else
+		printf("%s: manual pressure %.0f Pa\n", shown(v->id, e), v->pressure_pa);
+}
+
+/* The line for a device whose effect did not show. */
+static void command_failed(const struct ctl_opts *o, const struct dev_view *v)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (o->kind == havtune_CMD_SET_PRESSURE && v->have_sp && !strcmp(v->mode, "manual"))
+		fprintf(stderr, "havctl: %s: manual, but held at %.0f Pa, not %.0f Pa (outside "
+			"the actuator's limits?)\n", shown(v->id, e), v->pressure_pa, o->pressure);
+	else
+		fprintf(stderr, "havctl: %s: the command was acknowledged but its effect did "
+			"not show within %g s\n", shown(v->id, e), o->timeout);
+}
+
+/* Send a command; a daemon's reader must acknowledge it, and its effect must show in the next
+ * set-point (mode, pressure) or exposure sample (reset) of every addressed device that
+ * publishes; otherwise report which and exit 1. */
+static int do_command(dds_entity_t pp, const struct ctl_opts *o)
+{
+	const dds_entity_t rd[3] = { reader_for(pp, o->prefix, HAV_T_EXPOSURE),
+				     reader_for(pp, o->prefix, HAV_T_SETPOINT), 0 };
+	double t_end = mono_s() + o->timeout, before[MAX_DEV];
+	struct dev_table d = { .n = 0 };
+	int ok[MAX_DEV] = { 0 }, g;
+	havtune_Command c;
+	dds_entity_t wr;
+
+	if (rd[0] < 0 || rd[1] < 0) {
+		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(rd[0] < 0 ? rd[0] : rd[1]));
 		return HAV_EXIT_FAIL;
 	}
-	/* Commands are volatile: wait until a daemon's reader has matched. */
-	for (;;) {
-		dds_get_publication_matched_status(wr, &ms);
-		if (ms.current_count > 0)
-			break;
-		if (mono_s() > t_end) {
-			fprintf(stderr, "havctl: no havd found within %g s\n", timeout);
+	if ((wr = command_writer(pp, o, t_end)) < 0)
+		return HAV_EXIT_FAIL;
+	/* The addressed devices as they stand (transient-local: their current values). */
+	for (double t_seen = mono_s() + 0.3; mono_s() < t_seen;) {
+		if ((g = gather(rd, &d, o->dev)) < 0) {
+			fprintf(stderr, "havctl: %s\n", dds_strretcode(g));
 			return HAV_EXIT_FAIL;
 		}
 		dds_sleepfor(DDS_MSECS(20));
 	}
-	/* The addressed devices as they stand (transient-local: their current values). */
-	for (double t_seen = mono_s() + 0.3; mono_s() < t_seen;) {
-		gather(re, rs, 0, v, &n, dev);
-		dds_sleepfor(DDS_MSECS(20));
-	}
-	if (dev && strcmp(dev, "*"))
-		view_of(v, &n, dev); /* a named device must answer, seen or not */
-	for (int i = 0; i < n; i++) {
-		before[i] = v[i].have_exp ? v[i].exposure_s : INFINITY;
-		v[i].have_exp = v[i].have_sp = 0; /* only samples after the command count */
+	if (named(o->dev))
+		(void)view_of(&d, o->dev); /* a named device must answer, seen or not (a full
+					       table: d.full says so below) */
+	for (int i = 0; i < d.n; i++) {
+		before[i] = d.v[i].have_exp ? d.v[i].exposure_s : INFINITY;
+		d.v[i].have_exp = d.v[i].have_sp = 0; /* only samples after the command count */
 	}
 	memset(&c, 0, sizeof c);
-	snprintf(c.device_id, sizeof c.device_id, "%s", dev ? dev : "*");
-	c.kind = (havtune_CommandKind)kind;
-	snprintf(c.mode, sizeof c.mode, "%s", mode ? mode : "");
-	c.pressure_pa = pressure;
+	snprintf(c.device_id, sizeof c.device_id, "%s", o->dev ? o->dev : "*");
+	c.kind = (havtune_CommandKind)o->kind;
+	snprintf(c.mode, sizeof c.mode, "%s", o->kind == havtune_CMD_SET_MODE ? o->arg2 : "");
+	c.pressure_pa = o->pressure;
 	c.seq = (uint64_t)time(NULL);
 	if (dds_write(wr, &c) < 0 || dds_wait_for_acks(wr, DDS_SECS(2)) < 0) {
 		fprintf(stderr, "havctl: command not acknowledged\n");
 		return HAV_EXIT_FAIL;
 	}
-	int left = n;
+	int left = d.n;
 	while (left > 0 && mono_s() < t_end) {
-		int n0 = n;
-		gather(re, rs, 0, v, &n, dev);
-		for (int i = n0; i < n; i++)
+		int n0 = d.n;
+		if ((g = gather(rd, &d, o->dev)) < 0) {
+			fprintf(stderr, "havctl: %s\n", dds_strretcode(g));
+			return HAV_EXIT_FAIL;
+		}
+		for (int i = n0; i < d.n; i++)
 			before[i] = INFINITY; /* appeared after the command */
 		left = 0;
-		for (int i = 0; i < n; i++) {
-			if (!ok[i] && effect_shows(kind, mode, pressure, &v[i], before[i])) {
+		for (int i = 0; i < d.n; i++) {
+			if (!ok[i] && effect_shows(o, &d.v[i], before[i])) {
 				ok[i] = 1;
-				if (kind == havtune_CMD_RESET_EXPOSURE)
-					printf("%s: dose reset (exposure time %.1f s -> %.1f s)\n", v[i].id,
-					       before[i], v[i].exposure_s);
-				else if (kind == havtune_CMD_SET_MODE)
-					printf("%s: mode %s (set-point: %s)\n", v[i].id, mode, v[i].mode);
-				else
-					printf("%s: manual pressure %.0f Pa\n", v[i].id, v[i].pressure_pa);
+				command_done(o, &d.v[i], before[i]);
 			}
 			left += !ok[i];
 		}
 		if (left)
 			dds_sleepfor(DDS_MSECS(20));
 	}
-	for (int i = 0; i < n; i++) {
-		if (ok[i])
-			continue;
-		if (kind == havtune_CMD_SET_PRESSURE && v[i].have_sp && !strcmp(v[i].mode, "manual"))
-			fprintf(stderr, "havctl: %s: manual, but held at %.0f Pa, not %.0f Pa (outside "
-				"the actuator's limits?)\n", v[i].id, v[i].pressure_pa, pressure);
-		else
-			fprintf(stderr, "havctl: %s: the command was acknowledged but its effect did "
-				"not show within %g s\n", v[i].id, timeout);
-	}
-	if (!n)
+	for (int i = 0; i < d.n; i++)
+		if (!ok[i])
+			command_failed(o, &d.v[i]);
+	note_full(&d, "the effect was checked on");
+	if (!d.n)
 		printf("command acknowledged (no device has published yet)\n");
 	return left ? HAV_EXIT_FAIL : HAV_EXIT_OK;
 }
 
-int main(int argc, char **argv)
-{
-	const char *dev = NULL, *prefix;
-	char err[256];
-	double timeout = 5.0, pressure = 0.0, d;
-	long count = 0, domain = -1;
-	int json = 0, stamp = 0, i = 1, t, rc;
-	dds_entity_t pp;
+/* ---- the command line ------------------------------------------------------------------ */
 
-	hav_client_config cc;
-	if (hav_client_config_load(&cc, err, sizeof err) < 0)
-		goto bad;
-	prefix = cc.topic_prefix;
-	domain = cc.dds_domain;
-	for (; i < argc && argv[i][0] == '-'; i++) {
-		if (!strcmp(argv[i], "--help")) {
-			usage(stdout);
-			return HAV_EXIT_OK;
-		} else if (!strcmp(argv[i], "--device") && i + 1 < argc) {
-			dev = argv[++i];
-		} else if (!strcmp(argv[i], "--prefix") && i + 1 < argc) {
-			prefix = argv[++i];
-		} else if (!strcmp(argv[i], "--dds-domain") && i + 1 < argc) {
-			if (hav_cli_long(argv[++i], "--dds-domain", 0, 232, &domain, err, sizeof err) < 0)
-				goto bad;
-		} else {
-			fprintf(stderr, "havctl: %s: unknown option (see --help)\n", argv[i]);
-			return HAV_EXIT_USAGE;
+enum { OPT_DEVICE = 0x100, OPT_PREFIX, OPT_DOMAIN, OPT_JSON, OPT_STAMP, OPT_COUNT, OPT_TIMEOUT,
+       OPT_HELP };
+
+/* "havctl: MSG" on stderr; HAV_EXIT_USAGE. */
+static int bad(const char *msg)
+{
+	fprintf(stderr, "havctl: %s\n", msg);
+	return HAV_EXIT_USAGE;
+}
+
+/* getopt_long's '?' or ':' as one line naming what was given. */
+static int bad_option(int code, char **argv)
+{
+	char msg[320], e[HAV_DEVICE_ID_ESCAPED_SIZE];
+	const char *arg = argv[optind - 1];
+
+	if (optopt && optopt < 0x100)
+		snprintf(msg, sizeof msg, "-%c: unknown option (see --help)", optopt);
+	else if (code == ':')
+		snprintf(msg, sizeof msg, "%s: missing value (see --help)", shown(arg, e));
+	else
+		snprintf(msg, sizeof msg, "%s: unknown option (see --help)", shown(arg, e));
+	return bad(msg);
+}
+
+/* A device id given on the command line: "*" (every device) or the contract's syntax. */
+static int check_device(const char *dev)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE], msg[400];
+
+	if (!strcmp(dev, "*") || hav_device_id_valid(dev))
+		return 0;
+	snprintf(msg, sizeof msg, "--device: \"%s\" is not " HAV_DEVICE_ID_RULE " (or *)",
+		 shown(dev, e));
+	return bad(msg);
+}
+
+/* One option's value into o (both the global and a command's); 0 or an exit status. */
+static int take(struct ctl_opts *o, int code, const char *v)
+{
+	char err[256], e[HAV_DEVICE_ID_ESCAPED_SIZE], msg[400];
+
+	switch (code) {
+	case OPT_DEVICE:
+		o->dev = v;
+		return check_device(v);
+	case OPT_PREFIX:
+		if (!hav_topic_prefix_valid(v)) {
+			snprintf(msg, sizeof msg, "--prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE,
+				 shown(v, e));
+			return bad(msg);
 		}
+		o->prefix = v;
+		return 0;
+	case OPT_DOMAIN:
+		return hav_cli_long(v, "--dds-domain", 0, 232, &o->domain, err, sizeof err)
+			       ? bad(err) : 0;
+	case OPT_JSON: o->json = 1; return 0;
+	case OPT_STAMP: o->stamp = 1; return 0;
+	case OPT_COUNT:
+		return hav_cli_long(v, "--count", 1, 1000000000L, &o->count, err, sizeof err)
+			       ? bad(err) : 0;
+	case OPT_TIMEOUT:
+		return hav_cli_double(v, "--timeout", 0.0, 86400.0, &o->timeout, err, sizeof err)
+			       ? bad(err) : 0;
+	default: /* not reached: the tables hold only the codes above */
+		return bad("an option without a handler");
 	}
-	if (i >= argc) {
-		fprintf(stderr, "havctl: missing command (see --help)\n");
-		return HAV_EXIT_USAGE;
+}
+
+/* The global options, up to the command (the first operand). 0, -1 after --help, or an exit
+ * status. */
+static int parse_global(int argc, char **argv, struct ctl_opts *o)
+{
+	static const struct option opts[] = {
+		{ "help", no_argument, NULL, OPT_HELP },
+		{ "device", required_argument, NULL, OPT_DEVICE },
+		{ "prefix", required_argument, NULL, OPT_PREFIX },
+		{ "dds-domain", required_argument, NULL, OPT_DOMAIN },
+		{ NULL, 0, NULL, 0 },
+	};
+	int code, rc;
+
+	opterr = 0; /* the messages name the argument given */
+	optind = 1;
+	/* "+": stop at the command, whose own options follow it */
+	while ((code = getopt_long(argc, argv, "+:", opts, NULL)) != -1) {
+		if (code == OPT_HELP)
+			return -1;
+		if (code == '?' || code == ':')
+			return bad_option(code, argv);
+		if ((rc = take(o, code, optarg)))
+			return rc;
 	}
-	const char *cmd = argv[i++];
-	const char *arg1 = NULL, *arg2 = NULL;
-	for (; i < argc; i++) {
-		if (!strcmp(argv[i], "--json"))
-			json = 1;
-		else if (!strcmp(argv[i], "--stamp"))
-			stamp = 1;
-		else if (!strcmp(argv[i], "--count") && i + 1 < argc) {
-			if (hav_cli_long(argv[++i], "--count", 1, 1000000000L, &count, err, sizeof err) < 0)
-				goto bad;
-		} else if (!strcmp(argv[i], "--timeout") && i + 1 < argc) {
-			if (hav_cli_double(argv[++i], "--timeout", 0.0, 86400.0, &timeout, err,
-					   sizeof err) < 0)
-				goto bad;
-		} else if (!strcmp(argv[i], "--device") && i + 1 < argc) {
-			dev = argv[++i];
-		} else if (argv[i][0] == '-' && argv[i][1] == '-') {
-			fprintf(stderr, "havctl: %s: unknown option (see --help)\n", argv[i]);
-			return HAV_EXIT_USAGE;
-		} else if (!arg1) {
-			arg1 = argv[i];
-		} else if (!arg2) {
-			arg2 = argv[i];
-		} else {
-			fprintf(stderr, "havctl: %s: unexpected argument\n", argv[i]);
-			return HAV_EXIT_USAGE;
-		}
+	if (optind >= argc)
+		return bad("missing command (see --help)");
+	o->cmd = argv[optind];
+	return 0;
+}
+
+/* The next operand of the command (at most two); 0 or HAV_EXIT_USAGE. */
+static int operand(struct ctl_opts *o, const char *v)
+{
+	char msg[320], e[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!o->arg1) {
+		o->arg1 = v;
+	} else if (!o->arg2) {
+		o->arg2 = v;
+	} else {
+		snprintf(msg, sizeof msg, "%s: unexpected argument", shown(v, e));
+		return bad(msg);
 	}
-	/* Validate before starting DDS so that usage errors are quick. */
-	t = -1;
-	if (!strcmp(cmd, "echo")) {
-		if (!arg1 || (t = hav_topic_from_name(arg1)) < 0 || t == HAV_T_COMMAND) {
+	return 0;
+}
+
+/* The command's operands and options, in any order (argv[0] is the command). 0 or an exit
+ * status. */
+static int parse_command(int argc, char **argv, struct ctl_opts *o)
+{
+	static const struct option opts[] = {
+		{ "json", no_argument, NULL, OPT_JSON },
+		{ "stamp", no_argument, NULL, OPT_STAMP },
+		{ "count", required_argument, NULL, OPT_COUNT },
+		{ "timeout", required_argument, NULL, OPT_TIMEOUT },
+		{ "device", required_argument, NULL, OPT_DEVICE },
+		{ NULL, 0, NULL, 0 },
+	};
+	int code, rc;
+
+	optind = 0; /* a new argument vector: getopt starts over */
+	/* "-": operands come back in order as code 1, whatever POSIXLY_CORRECT says */
+	while ((code = getopt_long(argc, argv, "-:", opts, NULL)) != -1) {
+		if (code == 1)
+			rc = operand(o, optarg);
+		else if (code == '?' || code == ':')
+			rc = bad_option(code, argv);
+		else
+			rc = take(o, code, optarg);
+		if (rc)
+			return rc;
+	}
+	for (; optind < argc; optind++) /* what follows "--" */
+		if ((rc = operand(o, argv[optind])))
+			return rc;
+	return 0;
+}
+
+/* The command and its operands make sense (before DDS starts, so that usage errors are
+ * quick). 0 or HAV_EXIT_USAGE. */
+static int check_command(struct ctl_opts *o)
+{
+	char err[256];
+
+	if (!strcmp(o->cmd, "echo")) {
+		o->topic = o->arg1 ? hav_topic_from_name(o->arg1) : -1;
+		if (o->topic < 0 || o->topic == HAV_T_COMMAND) {
 			fprintf(stderr, "havctl: echo: TOPIC \"%s\" is not exposure, spectrum, "
-					"setpoint or status\n", arg1 ? arg1 : "");
+					"setpoint or status\n", o->arg1 ? o->arg1 : "");
 			return HAV_EXIT_USAGE;
 		}
-	} else if (!strcmp(cmd, "set")) {
-		if (!arg1 || !arg2 || (strcmp(arg1, "mode") && strcmp(arg1, "pressure"))) {
-			fprintf(stderr, "havctl: set: expected \"mode MODE\" or \"pressure PA\"\n");
-			return HAV_EXIT_USAGE;
+	} else if (!strcmp(o->cmd, "set")) {
+		if (!o->arg1 || !o->arg2 || (strcmp(o->arg1, "mode") && strcmp(o->arg1, "pressure")))
+			return bad("set: expected \"mode MODE\" or \"pressure PA\"");
+		if (!strcmp(o->arg1, "mode")) {
+			o->kind = havtune_CMD_SET_MODE;
+			if (strcmp(o->arg2, "off") && strcmp(o->arg2, "passive") &&
+			    strcmp(o->arg2, "adaptive") && strcmp(o->arg2, "manual")) {
+				fprintf(stderr, "havctl: set mode: \"%s\" is not off, passive, "
+						"adaptive or manual\n", o->arg2);
+				return HAV_EXIT_USAGE;
+			}
+		} else {
+			o->kind = havtune_CMD_SET_PRESSURE;
+			if (hav_cli_double(o->arg2, "pressure", 0.0, 1e7, &o->pressure, err,
+					   sizeof err) < 0)
+				return bad(err);
 		}
-		if (!strcmp(arg1, "mode") && strcmp(arg2, "off") && strcmp(arg2, "passive") &&
-		    strcmp(arg2, "adaptive") && strcmp(arg2, "manual")) {
-			fprintf(stderr, "havctl: set mode: \"%s\" is not off, passive, adaptive or "
-					"manual\n", arg2);
-			return HAV_EXIT_USAGE;
-		}
-		if (!strcmp(arg1, "pressure") &&
-		    hav_cli_double(arg2, "pressure", 0.0, 1e7, &d, err, sizeof err) < 0)
-			goto bad;
-		if (!strcmp(arg1, "pressure"))
-			pressure = d;
-	} else if (strcmp(cmd, "status") && strcmp(cmd, "ls") && strcmp(cmd, "reset-exposure")) {
-		fprintf(stderr, "havctl: %s: unknown command (see --help)\n", cmd);
+	} else if (!strcmp(o->cmd, "reset-exposure")) {
+		o->kind = havtune_CMD_RESET_EXPOSURE;
+	} else if (strcmp(o->cmd, "status") && strcmp(o->cmd, "ls")) {
+		fprintf(stderr, "havctl: %s: unknown command (see --help)\n", o->cmd);
 		return HAV_EXIT_USAGE;
 	}
-	pp = dds_create_participant(domain < 0 ? DDS_DOMAIN_DEFAULT : (dds_domainid_t)domain, NULL,
-				    NULL);
+	return 0;
+}
+
+static int run(const struct ctl_opts *o)
+{
+	dds_entity_t pp = dds_create_participant(o->domain < 0 ? DDS_DOMAIN_DEFAULT
+							       : (dds_domainid_t)o->domain,
+						 NULL, NULL);
+	int rc;
+
 	if (pp < 0) {
 		fprintf(stderr, "havctl: DDS participant: %s\n", dds_strretcode(pp));
 		return HAV_EXIT_FAIL;
 	}
-	if (!strcmp(cmd, "echo"))
-		rc = do_echo(pp, prefix, t, dev, count, timeout, json, stamp);
-	else if (!strcmp(cmd, "status"))
-		rc = do_echo(pp, prefix, HAV_T_STATUS, dev, count ? count : 1, timeout, json, stamp);
-	else if (!strcmp(cmd, "ls"))
-		rc = do_ls(pp, prefix, dev, timeout < 5 ? timeout : 1.0, json);
-	else if (!strcmp(cmd, "reset-exposure"))
-		rc = do_command(pp, prefix, dev, havtune_CMD_RESET_EXPOSURE, NULL, 0.0, timeout);
-	else if (!strcmp(arg1, "mode"))
-		rc = do_command(pp, prefix, dev, havtune_CMD_SET_MODE, arg2, 0.0, timeout);
+	if (!strcmp(o->cmd, "echo"))
+		rc = do_echo(pp, o, o->topic, o->count);
+	else if (!strcmp(o->cmd, "status"))
+		rc = do_echo(pp, o, HAV_T_STATUS, o->count ? o->count : 1);
+	else if (!strcmp(o->cmd, "ls"))
+		rc = do_ls(pp, o);
 	else
-		rc = do_command(pp, prefix, dev, havtune_CMD_SET_PRESSURE, NULL, pressure, timeout);
-	dds_delete(pp);
+		rc = do_command(pp, o);
+	/* the process ends: the participant and everything in it go with it either way */
+	(void)dds_delete(pp);
+	if (fflush(stdout) && rc == HAV_EXIT_OK) {
+		fprintf(stderr, "havctl: stdout: %s\n", strerror(errno));
+		rc = HAV_EXIT_FAIL;
+	}
 	return rc;
-bad:
-	fprintf(stderr, "havctl: %s\n", err);
-	return HAV_EXIT_USAGE;
+}
+
+int main(int argc, char **argv)
+{
+	struct ctl_opts o = { .timeout = 5.0 };
+	hav_client_config cc;
+	char err[256];
+	int rc;
+
+	if (hav_client_config_load(&cc, err, sizeof err) < 0)
+		return bad(err);
+	o.prefix = cc.topic_prefix;
+	o.domain = cc.dds_domain;
+	if ((rc = parse_global(argc, argv, &o)) < 0) {
+		usage(stdout);
+		return HAV_EXIT_OK;
+	}
+	if (rc || (rc = parse_command(argc - optind, argv + optind, &o)) ||
+	    (rc = check_command(&o)))
+		return rc;
+	return run(&o);
 }

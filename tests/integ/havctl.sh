@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT
 # havctl against a real havd --sim over loopback DDS: ls shows source, mode, A(8) and age;
 # commands are acknowledged and their effect shows in the next sample (or exit 1); no daemon
-# and unknown devices exit 1; bad usage exits 2.
+# and unknown devices exit 1; bad usage exits 2; invalid device ids and topic prefixes exit 2
+# at once with one line showing them escaped.
 . "$(dirname "$0")/havd_common.bash"
 C="$HAV_BIN/havctl"
 start_havd --sim --device-id rig-9
@@ -30,6 +31,45 @@ echo "$out" | grep -Eq '^rig-9: mode adaptive \(set-point: (idle|switched_off|tr
 sleep 1
 out=$("$C" reset-exposure) || fail "reset: $out"
 echo "$out" | grep -Eq '^rig-9: dose reset \(exposure time [0-9.]+ s -> 0\.[0-9] s\)$' || fail "reset output: $out"
+
+# invalid device ids (issue 12, defect 3): refused at once with exit 2 and one stderr line
+# that shows the id escaped, before any DDS traffic (the old havctl sent them and waited 5 s);
+# given before or after the command, for every command
+x64=$(printf 'x%.0s' $(seq 64)); x100=$(printf 'y%.0s' $(seq 100))
+# bad_id ID ESCAPED ARGS...: havctl ARGS with ID in place of @ exits 2 within 500 ms with the
+# one line naming ESCAPED
+bad_id() {
+	local id=$1 esc=$2 a args=() t0 ms rc=0
+	shift 2
+	for a in "$@"; do [ "$a" = @ ] && args+=("$id") || args+=("$a"); done
+	t0=$(date +%s%N)
+	"$C" "${args[@]}" > "$T/out" 2> "$T/err" || rc=$?
+	ms=$((($(date +%s%N) - t0) / 1000000))
+	[ "$rc" = 2 ] || fail "device id '$esc' ($*): exit $rc, $(cat -A "$T/err")"
+	[ "$ms" -lt 500 ] || fail "device id '$esc' ($*): took $ms ms"
+	[ ! -s "$T/out" ] || fail "device id '$esc' ($*): stdout: $(cat -A "$T/out")"
+	[ "$(wc -l < "$T/err")" = 1 ] || fail "device id '$esc' ($*): not one line: $(cat -A "$T/err")"
+	! LC_ALL=C grep -q '[^ -~]' "$T/err" || fail "device id '$esc' ($*): raw bytes: $(cat -A "$T/err")"
+	grep -qxF "havctl: --device: \"$esc\" is not 1..63 chars of [A-Za-z0-9._-] (or *)" "$T/err" ||
+		fail "device id '$esc' ($*): $(cat -A "$T/err")"
+	echo "refused in $ms ms: $(cat "$T/err")"
+}
+bad_id "" "" --device @ reset-exposure
+bad_id "$x64" "$x64" --device @ set pressure 300
+bad_id "$x100" "$x100" echo exposure --device @ --count 1
+bad_id $'\xc3\xa9' '\xc3\xa9' --device @ set mode manual
+bad_id '%s%n' '%s%n' reset-exposure --device @
+bad_id 'rig-9 ' 'rig-9 ' --device @ ls
+bad_id $'rig-9\nhavd: forged line' 'rig-9\nhavd: forged line' --device @ reset-exposure
+bad_id $'\e[31mred' '\x1b[31mred' status --device @
+# a bad --prefix: exit 2 and one line (it was a DDS "Bad Parameter", exit 1)
+rc=0; "$C" --prefix $'a-b\n' ls > /dev/null 2> "$T/err" || rc=$?
+[ "$rc" = 2 ] && [ "$(wc -l < "$T/err")" = 1 ] &&
+	grep -qxF 'havctl: --prefix: "a-b\n" is not 0..31 chars of [A-Za-z0-9_]' "$T/err" ||
+	fail "bad --prefix: exit $rc, $(cat -A "$T/err")"
+# "*" is every device, as without --device
+out=$("$C" --device '*' ls --timeout 1) || fail "--device '*' ls"
+echo "$out" | grep -q '^rig-9 ' || fail "--device '*' ls: $out"
 
 set +e
 "$C" --device nope reset-exposure --timeout 2 > /dev/null 2> "$T/err"; rc1=$?

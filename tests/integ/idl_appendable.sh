@@ -55,7 +55,7 @@ $1
 $2"
 import json, sys
 a, b = json.loads(sys.argv[1]), json.loads(sys.argv[2])
-names = ["nonfinite", "overload", "clipping", "underload", "dc_shift", "guard"]
+names = ["nonfinite", "overload", "clipping", "underload", "dc_shift", "settling"]
 def norm(o):
     o = dict(o)
     for k in ("flags", "flags_seen"):
@@ -76,7 +76,7 @@ want() {
 	printf '{"device_id":"%s","ahw":{"x":1.5,"y":2.25,"z":3.125},"ahv":4.0625,"run_ahv":0.75,' "$1"
 	printf '"span_ahv":0.625,"a8":1.0078125,"points":32.5,"time_to_eav_s":1234.5,'
 	printf '"time_to_elv_s":4938.25,"exposure_time_s":3600.5,"excluded_s":12.25,"flags":5,'
-	printf '"flags_seen":7,"span_index":123456789,"sample_t_ns":987654321012,"day":"2031-02-03"}\n'
+	printf '"flags_seen":39,"span_index":123456789,"sample_t_ns":987654321012,"day":"2031-02-03"}\n'
 }
 
 # 1. new writer -> havctl built from this IDL (the README's subscriber)

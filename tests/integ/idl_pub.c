@@ -38,7 +38,7 @@ static void fill(havtune_Exposure *x, const char *dev)
 	x->exposure_time_s = 3600.5;
 	x->excluded_s = 12.25;
 	x->flags = 0x5;      /* nonfinite, clipping */
-	x->flags_seen = 0x7; /* + overload */
+	x->flags_seen = 0x27; /* + overload, settling (bit 5: its name is checked) */
 	x->span_index = 123456789;
 	x->sample_t_ns = UINT64_C(987654321012);
 	snprintf(x->day, sizeof x->day, "2031-02-03");
