@@ -5,6 +5,7 @@
 #include <locale.h>
 #include <math.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -17,6 +18,7 @@
 #include "cli.h"
 #include "clientcfg.h"
 #include "havtune/havtune.h"
+#include "havtune/ids.h"
 #include "plot.h"
 #include "havtune/topics.h"
 #include "validity.h"
@@ -73,7 +75,7 @@ static double mono_s(void)
 {
 	struct timespec ts;
 
-	clock_gettime(CLOCK_MONOTONIC, &ts);
+	(void)clock_gettime(CLOCK_MONOTONIC, &ts); /* cannot fail: a valid clock and pointer */
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
@@ -99,12 +101,13 @@ static struct device *device_get(const char *id)
 
 /* ---- DDS ------------------------------------------------------------------------------- */
 
-struct dds_ctx {
+/* The participant with a reader of every state topic and the command writer. */
+struct bus {
 	dds_entity_t pp, rd[HAV_T_COUNT], wr;
 	unsigned long long seq;
 };
 
-static int dds_open(struct dds_ctx *c, long domain, const char *prefix, char *err, size_t n)
+static int bus_open(struct bus *c, long domain, const char *prefix, char *err, size_t n)
 {
 	memset(c, 0, sizeof *c);
 	c->pp = dds_create_participant(domain < 0 ? DDS_DOMAIN_DEFAULT : (dds_domainid_t)domain,
@@ -138,7 +141,7 @@ static int dds_open(struct dds_ctx *c, long domain, const char *prefix, char *er
 }
 
 /* Take what has arrived; 1 when something changed. */
-static int dds_poll(struct dds_ctx *c)
+static int bus_poll(struct bus *c)
 {
 	int changed = 0;
 	double now = mono_s();
@@ -150,6 +153,8 @@ static int dds_poll(struct dds_ctx *c)
 
 		if (t == HAV_T_COMMAND)
 			continue;
+		/* n < 0 (a DDS error) leaves the topic to the next poll, which tries again; the
+		 * screen's STALE marks show a topic that stays silent */
 		do {
 			memset(buf, 0, sizeof buf);
 			n = dds_take(c->rd[t], buf, si, 16, 16);
@@ -191,15 +196,15 @@ static int dds_poll(struct dds_ctx *c)
 					d->t_spec = now;
 				}
 			}
-			if (n > 0)
-				dds_return_loan(c->rd[t], buf, n);
+			if (n > 0) /* the reader's own loan: returning it cannot fail */
+				(void)dds_return_loan(c->rd[t], buf, n);
 		} while (n == 16);
 	}
 	return changed;
 }
 
 /* Send a command to one device; a one-line result in msg. */
-static int send_command(struct dds_ctx *c, const char *dev, havtune_CommandKind kind,
+static int send_command(struct bus *c, const char *dev, havtune_CommandKind kind,
 			const char *mode, char *msg, size_t n)
 {
 	dds_publication_matched_status_t ms;
@@ -572,15 +577,16 @@ static void set_msg(struct ui *u, const char *m)
 }
 
 /* One key; 1 to quit. */
-static int on_key(struct ui *u, struct dds_ctx *c, int ch)
+static int on_key(struct ui *u, struct bus *c, int ch)
 {
 	char m[160];
 
 	if (u->prompt == 'r') {
 		u->prompt = 0;
 		if (ch == 'y' || ch == 'Y') {
-			send_command(c, devs[u->sel].id, havtune_CMD_RESET_EXPOSURE, NULL, m,
-				     sizeof m);
+			/* success or not, m says which, and the status line shows it */
+			(void)send_command(c, devs[u->sel].id, havtune_CMD_RESET_EXPOSURE, NULL, m,
+					   sizeof m);
 			set_msg(u, m);
 		} else {
 			set_msg(u, "reset cancelled");
@@ -592,7 +598,9 @@ static int on_key(struct ui *u, struct dds_ctx *c, int ch)
 				 : ch == 'm' ? "manual" : NULL;
 		u->prompt = 0;
 		if (mode) {
-			send_command(c, devs[u->sel].id, havtune_CMD_SET_MODE, mode, m, sizeof m);
+			/* as for the reset: m is the result, shown */
+			(void)send_command(c, devs[u->sel].id, havtune_CMD_SET_MODE, mode, m,
+					   sizeof m);
 			set_msg(u, m);
 		} else {
 			set_msg(u, "mode unchanged");
@@ -637,22 +645,67 @@ static int on_key(struct ui *u, struct dds_ctx *c, int ch)
 	return 0;
 }
 
-int main(int argc, char **argv)
-{
-	const char *want = NULL, *prefix;
-	double interval = 0.5;
-	long domain = -1;
-	int no_color = getenv("NO_COLOR") && *getenv("NO_COLOR");
-	char err[256];
-	struct dds_ctx c;
-	struct ui u;
+/* ---- the command line and the main loop ---------------------------------------------- */
 
-	hav_client_config cc;
-	if (hav_client_config_load(&cc, err, sizeof err) < 0)
-		goto bad;
-	prefix = cc.topic_prefix;
-	domain = cc.dds_domain;
-	enum { OPT_DEVICE = 0x100, OPT_DOMAIN, OPT_INTERVAL, OPT_PREFIX, OPT_NO_COLOR };
+/* What the command line asks for. */
+struct top_opts {
+	const char *device;     /* --device: the one device shown, or NULL for all */
+	const char *prefix;     /* --prefix, else the configuration's */
+	long domain;            /* --domain, else the configuration's; -1 = Cyclone's */
+	double interval;        /* --interval, s */
+	int no_color;           /* --no-color or $NO_COLOR */
+};
+
+/* "havtop: MSG" on stderr; HAV_EXIT_USAGE. */
+static int bad(const char *msg)
+{
+	fprintf(stderr, "havtop: %s\n", msg);
+	return HAV_EXIT_USAGE;
+}
+
+/* An id or prefix quoted in a message: escaped, it cannot write to the terminal. */
+static int bad_value(const char *opt, const char *v, const char *rule)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE], msg[400];
+
+	(void)hav_device_id_escape(e, sizeof e, v, SIZE_MAX); /* a cut one ends in "..." */
+	snprintf(msg, sizeof msg, "%s: \"%s\" is not %s", opt, e, rule);
+	return bad(msg);
+}
+
+enum { OPT_DEVICE = 0x100, OPT_DOMAIN, OPT_INTERVAL, OPT_PREFIX, OPT_NO_COLOR };
+
+/* One option's value into o; 0 or HAV_EXIT_USAGE. */
+static int take(struct top_opts *o, int code, const char *v)
+{
+	char err[256];
+
+	switch (code) {
+	case OPT_DEVICE:
+		o->device = v;
+		return hav_device_id_valid(v) ? 0 : bad_value("--device", v, HAV_DEVICE_ID_RULE);
+	case OPT_DOMAIN:
+		return hav_cli_long(v, "--domain", 0, 232, &o->domain, err, sizeof err) ? bad(err)
+											: 0;
+	case OPT_INTERVAL:
+		return hav_cli_double(v, "--interval", 0.1, 60.0, &o->interval, err, sizeof err)
+			       ? bad(err) : 0;
+	case OPT_PREFIX:
+		o->prefix = v;
+		return hav_topic_prefix_valid(v) ? 0
+						 : bad_value("--prefix", v, HAV_TOPIC_PREFIX_RULE);
+	case OPT_NO_COLOR:
+		o->no_color = 1;
+		return 0;
+	default: /* not reached: the table holds only the codes above */
+		return bad("an option without a handler");
+	}
+}
+
+/* The command line into o (after the configuration's defaults). -1 to run, else the exit
+ * status: HAV_EXIT_OK after --help, HAV_EXIT_USAGE after a one-line message. */
+static int parse(int argc, char **argv, struct top_opts *o)
+{
 	static const struct option opts[] = {
 		{ "help", no_argument, NULL, 'h' },
 		{ "device", required_argument, NULL, OPT_DEVICE },
@@ -663,96 +716,125 @@ int main(int argc, char **argv)
 		{ "no-color", no_argument, NULL, OPT_NO_COLOR },
 		{ 0 },
 	};
+	int code, at = optind, rc;
+
 	opterr = 0; /* the message below names the argument */
-	for (int o, at = optind; (o = getopt_long(argc, argv, "+:", opts, NULL)) != -1 ||
-				 optind < argc;
-	     at = optind) {
-		if (o == OPT_DEVICE) {
-			want = optarg;
-		} else if (o == OPT_DOMAIN) {
-			if (hav_cli_long(optarg, "--domain", 0, 232, &domain, err, sizeof err) < 0)
-				goto bad;
-		} else if (o == OPT_INTERVAL) {
-			if (hav_cli_double(optarg, "--interval", 0.1, 60.0, &interval, err,
-					   sizeof err) < 0)
-				goto bad;
-		} else if (o == OPT_PREFIX) {
-			prefix = optarg;
-		} else if (o == OPT_NO_COLOR) {
-			no_color = 1;
-		} else if (o == 'h') {
+	/* "+": an operand ends the options (and is an error below); ":": a missing value is
+	 * told from an unknown option */
+	while ((code = getopt_long(argc, argv, "+:", opts, NULL)) != -1) {
+		if (code == 'h') {
 			usage(stdout);
 			return HAV_EXIT_OK;
-		} else {
-			/* unknown, missing value, or an operand (o == -1) */
-			fprintf(stderr, "havtop: %s: unknown option or missing value (see --help)\n",
-				argv[o == -1 ? optind : at]);
-			return HAV_EXIT_USAGE;
 		}
+		if (code == '?' || code == ':')
+			break;
+		if ((rc = take(o, code, optarg)))
+			return rc;
+		at = optind;
 	}
-	if (dds_open(&c, domain, prefix, err, sizeof err) < 0) {
-		fprintf(stderr, "havtop: %s\n", err);
-		if (c.pp > 0)
-			dds_delete(c.pp);
-		return HAV_EXIT_FAIL;
-	}
-	if (want) {
-		only = want;
-		device_get(want);
-	}
-	setlocale(LC_ALL, "");
-	signal(SIGINT, on_signal);
-	signal(SIGTERM, on_signal);
-	signal(SIGHUP, on_signal);
-	if (!initscr()) {
-		fprintf(stderr, "havtop: cannot initialise the terminal (TERM=%s)\n",
-			getenv("TERM") ? getenv("TERM") : "");
-		dds_delete(c.pp);
-		return HAV_EXIT_FAIL;
-	}
-	cbreak();
-	noecho();
-	keypad(stdscr, TRUE);
-	curs_set(0);
+	if (code == -1 && optind >= argc)
+		return -1;
+	/* unknown, missing value (argv[at], the element getopt was on), or an operand */
+	fprintf(stderr, "havtop: %s: unknown option or missing value (see --help)\n",
+		argv[code == -1 ? optind : at]);
+	return HAV_EXIT_USAGE;
+}
+
+/* curses in cbreak mode, keys decoded, colours unless no_color or the terminal has none. */
+static int screen_open(int no_color)
+{
+	if (!initscr())
+		return -1;
+	/* these fail only on a terminal without the feature: the dashboard works without */
+	(void)cbreak();
+	(void)noecho();
+	(void)keypad(stdscr, TRUE);
+	(void)curs_set(0);
 	use_color = !no_color && has_colors();
 	if (use_color) {
-		start_color();
-		use_default_colors();
-		init_pair(PAIR_OK, COLOR_GREEN, -1);
-		init_pair(PAIR_WARN, COLOR_YELLOW, -1);
-		init_pair(PAIR_BAD, COLOR_RED, -1);
-		init_pair(PAIR_HEAD, COLOR_CYAN, -1);
-		init_pair(PAIR_BAR, COLOR_GREEN, -1);
+		(void)start_color();
+		/* -1 (the terminal's own background) needs it; without, the pairs below fall back
+		 * to the default colours (ncurses maps -1 to COLOR_BLACK/WHITE) */
+		(void)use_default_colors();
+		(void)init_pair(PAIR_OK, COLOR_GREEN, -1);
+		(void)init_pair(PAIR_WARN, COLOR_YELLOW, -1);
+		(void)init_pair(PAIR_BAD, COLOR_RED, -1);
+		(void)init_pair(PAIR_HEAD, COLOR_CYAN, -1);
+		(void)init_pair(PAIR_BAR, COLOR_GREEN, -1);
 	}
-	memset(&u, 0, sizeof u);
-	int tick = (int)(interval * 1000.0);
-	timeout(tick < 100 ? tick : 100);
+	return 0;
+}
+
+/* Keys, polls and redraws until q or a signal. */
+static void main_loop(struct bus *c, const struct top_opts *o)
+{
+	struct ui u;
+	int tick = (int)(o->interval * 1000.0), dirty = 1;
 	double next = 0.0;
-	int dirty = 1;
+
+	memset(&u, 0, sizeof u);
+	timeout(tick < 100 ? tick : 100);
 	while (!quit_flag) {
 		int ch = getch();
-		if (ch != ERR) {
-			if (on_key(&u, &c, ch))
+		if (ch != ERR) { /* ERR: no key within the tick */
+			if (on_key(&u, c, ch))
 				break;
 			dirty = 1;
 		}
 		double now = mono_s();
 		if (now >= next) {
-			dirty |= dds_poll(&c);
-			next = now + interval;
+			dirty |= bus_poll(c);
+			next = now + o->interval;
 			dirty = 1; /* ages and the clock move */
 		}
 		if (dirty) {
 			if (u.sel >= ndev)
 				u.sel = ndev ? ndev - 1 : 0;
-			draw(&u, domain, now);
+			draw(&u, o->domain, now);
 			dirty = 0;
 		}
 	}
-	endwin();
-	dds_delete(c.pp);
+}
+
+int main(int argc, char **argv)
+{
+	struct top_opts o = { .interval = 0.5 };
+	hav_client_config cc;
+	char err[256];
+	struct bus c;
+	int rc;
+
+	if (hav_client_config_load(&cc, err, sizeof err) < 0)
+		return bad(err);
+	o.prefix = cc.topic_prefix;
+	o.domain = cc.dds_domain;
+	o.no_color = getenv("NO_COLOR") && *getenv("NO_COLOR");
+	if ((rc = parse(argc, argv, &o)) >= 0)
+		return rc;
+	if (bus_open(&c, o.domain, o.prefix, err, sizeof err) < 0) {
+		fprintf(stderr, "havtop: %s\n", err);
+		if (c.pp > 0)
+			(void)dds_delete(c.pp); /* exiting: its entities go with the process anyway */
+		return HAV_EXIT_FAIL;
+	}
+	if (o.device) {
+		only = o.device;
+		(void)device_get(o.device); /* the first entry: the table has room */
+	}
+	/* NULL: the C locale stays, the screen then keeps to ASCII */
+	(void)setlocale(LC_ALL, "");
+	/* SIG_ERR only for an invalid signal number */
+	(void)signal(SIGINT, on_signal);
+	(void)signal(SIGTERM, on_signal);
+	(void)signal(SIGHUP, on_signal);
+	if (screen_open(o.no_color) < 0) {
+		fprintf(stderr, "havtop: cannot initialise the terminal (TERM=%s)\n",
+			getenv("TERM") ? getenv("TERM") : "");
+		(void)dds_delete(c.pp); /* as above */
+		return HAV_EXIT_FAIL;
+	}
+	main_loop(&c, &o);
+	(void)endwin(); /* ERR only when curses was not initialised */
+	(void)dds_delete(c.pp); /* as above */
 	return HAV_EXIT_OK;
-bad:
-	fprintf(stderr, "havtop: %s\n", err);
-	return HAV_EXIT_USAGE;
 }

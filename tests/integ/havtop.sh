@@ -11,6 +11,16 @@ rc=0; "$TOP" --bogus 2>"$T/err" || rc=$?
 rc=0; "$TOP" --interval 0 2>"$T/err" || rc=$?
 [ "$rc" = 2 ] || fail "--interval 0 exit $rc"
 grep -q -- "--interval" "$T/err" || fail "message: $(cat "$T/err")"
+# an invalid --device or --prefix: exit 2 at once with one line, the value escaped (before,
+# a bad prefix was a DDS error, exit 1, and a bad device id was waited for forever)
+rc=0; timeout 2 "$TOP" --device $'rig\n\xc3\xa9' </dev/null >"$T/out" 2>"$T/err" || rc=$?
+[ "$rc" = 2 ] && [ "$(wc -l < "$T/err")" = 1 ] && [ ! -s "$T/out" ] &&
+	grep -qxF 'havtop: --device: "rig\n\xc3\xa9" is not 1..63 chars of [A-Za-z0-9._-]' "$T/err" ||
+	fail "bad --device: exit $rc, $(cat -A "$T/err")"
+rc=0; timeout 2 "$TOP" --prefix 'a-b' </dev/null >"$T/out" 2>"$T/err" || rc=$?
+[ "$rc" = 2 ] && [ "$(wc -l < "$T/err")" = 1 ] &&
+	grep -qxF 'havtop: --prefix: "a-b" is not 0..31 chars of [A-Za-z0-9_]' "$T/err" ||
+	fail "bad --prefix: exit $rc, $(cat -A "$T/err")"
 command -v tmux >/dev/null || fail "tmux is not installed (scripts/deps.sh installs it)"
 
 # A private tmux server: never the user's sessions.
