@@ -6,6 +6,7 @@
 #include <ini.h>
 #include <limits.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -86,11 +87,24 @@ static int num(struct ctx *c, const char *key, const char *v, double *out)
 	return 1;
 }
 
+/* v copied into buf for strtok_r; 0 (a problem) when it does not fit, as a cut value would
+ * parse as another one */
+static int copy_value(struct ctx *c, const char *key, const char *v, char *buf, size_t n)
+{
+	if ((size_t)snprintf(buf, n, "%s", v) >= n) {
+		char w[80];
+		snprintf(w, sizeof w, "longer than %zu characters", n - 1);
+		return problem(c, key, w);
+	}
+	return 1;
+}
+
 /* a comma-separated list of up to max numbers */
 static int list(struct ctx *c, const char *key, const char *v, double *out, int max, int *n)
 {
 	char buf[256];
-	snprintf(buf, sizeof buf, "%s", v);
+	if (!copy_value(c, key, v, buf, sizeof buf))
+		return 0;
 	int k = 0;
 	for (char *save = NULL, *tok = strtok_r(buf, ", \t", &save); tok;
 	     tok = strtok_r(NULL, ", \t", &save)) {
@@ -109,7 +123,8 @@ static int list(struct ctx *c, const char *key, const char *v, double *out, int 
 static int steps(struct ctx *c, const char *key, const char *v, hav_drill_profile *d)
 {
 	char buf[256];
-	snprintf(buf, sizeof buf, "%s", v);
+	if (!copy_value(c, key, v, buf, sizeof buf))
+		return 0;
 	int k = 0;
 	for (char *save = NULL, *tok = strtok_r(buf, ", \t", &save); tok;
 	     tok = strtok_r(NULL, ", \t", &save)) {
@@ -203,6 +218,7 @@ static int handler(void *user, const char *sec, const char *key, const char *v)
 		if (!strcmp(sec, fields[i].sec) && !strcmp(key, fields[i].key))
 			return num(c, key, v, (double *)(void *)((char *)s + fields[i].off));
 	if (!strcmp(sec, "scenario") && !strcmp(key, "name")) {
+		/* a longer name or description is cut: they only label the output */
 		snprintf(s->name, sizeof s->name, "%s", v);
 		return 1;
 	}
@@ -316,7 +332,7 @@ int hav_scenario_load(const char *path, hav_scenario *s, char *err, size_t errle
 	snprintf(s->name, sizeof s->name, "%.*s", (int)strcspn(base, "."), base);
 	struct ctx c = { .s = s };
 	int line = ini_parse_file(f, handler, &c);
-	fclose(f);
+	(void)fclose(f); /* read only: nothing is lost if closing fails */
 	if (line != 0) {
 		if (c.bad)
 			snprintf(err, errlen, "%s:%d: %s", path, line, c.msg);
@@ -352,43 +368,44 @@ int hav_scenario_load(const char *path, hav_scenario *s, char *err, size_t errle
 
 static int readable(const char *p) { return access(p, R_OK) == 0; }
 
+/* cand, of size PATH_MAX, formatted: 1 when the whole path fits and is readable (a cut path
+ * could name another file) */
+__attribute__((format(printf, 2, 3))) static int candidate(char *cand, const char *fmt, ...)
+{
+	va_list ap;
+	va_start(ap, fmt);
+	int n = vsnprintf(cand, PATH_MAX, fmt, ap);
+	va_end(ap);
+	return n >= 0 && n < PATH_MAX && readable(cand);
+}
+
 int hav_scenario_resolve(const char *name, const char *argv0, char *out, size_t outlen)
 {
 	if (!name || !*name)
 		return -ENOENT;
-	if (strchr(name, '/') || strstr(name, ".ini")) {
-		if (!readable(name))
-			return -ENOENT;
-		snprintf(out, outlen, "%s", name);
-		return 0;
-	}
 	char cand[PATH_MAX];
-	const char *env = getenv("HAV_SCENARIO_DIR");
-	if (env && *env) {
-		snprintf(cand, sizeof cand, "%s/%s.ini", env, name);
-		if (readable(cand))
-			goto found;
-	}
-	snprintf(cand, sizeof cand, "scenarios/%s.ini", name);
-	if (readable(cand))
+	if (strchr(name, '/') || strstr(name, ".ini")) {
+		if (!candidate(cand, "%s", name))
+			return -ENOENT;
 		goto found;
-	if (argv0 && strchr(argv0, '/')) {
-		char dir[PATH_MAX - 64]; /* room for the suffixes below */
-		snprintf(dir, sizeof dir, "%s", argv0);
-		char *slash = strrchr(dir, '/');
-		*slash = '\0';
-		snprintf(cand, sizeof cand, "%s/../../scenarios/%s.ini", dir, name);
-		if (readable(cand))
-			goto found;
-		snprintf(cand, sizeof cand, "%s/../share/havtune/scenarios/%s.ini", dir, name);
-		if (readable(cand))
+	}
+	const char *env = getenv("HAV_SCENARIO_DIR");
+	if (env && *env && candidate(cand, "%s/%s.ini", env, name))
+		goto found;
+	if (candidate(cand, "scenarios/%s.ini", name))
+		goto found;
+	const char *slash = argv0 ? strrchr(argv0, '/') : NULL;
+	if (slash) {
+		int dl = (int)(slash - argv0); /* the program's folder: argv0 up to its last '/' */
+		if (candidate(cand, "%.*s/../../scenarios/%s.ini", dl, argv0, name) ||
+		    candidate(cand, "%.*s/../share/havtune/scenarios/%s.ini", dl, argv0, name))
 			goto found;
 	}
-	snprintf(cand, sizeof cand, "%s/scenarios/%s.ini", HAV_DATADIR, name);
-	if (readable(cand))
+	if (candidate(cand, "%s/scenarios/%s.ini", HAV_DATADIR, name))
 		goto found;
 	return -ENOENT;
 found:
-	snprintf(out, outlen, "%s", cand);
+	if ((size_t)snprintf(out, outlen, "%s", cand) >= outlen)
+		return -ENAMETOOLONG;
 	return 0;
 }

@@ -62,7 +62,7 @@ int hav_scenario_load(const char *path, hav_scenario *s, char *err, size_t errle
  * as NAME.ini in $HAV_SCENARIO_DIR, ./scenarios, the scenarios/ folder next to the program's
  * build tree (../../scenarios from the binary), and $PREFIX/share/havtune/scenarios.
  * @param argv0  the program's argv[0] (may be NULL)
- * @return 0 with the path in out, or -ENOENT
+ * @return 0 with the path in out, -ENOENT, or -ENAMETOOLONG (the path does not fit out)
  */
 int hav_scenario_resolve(const char *name, const char *argv0, char *out, size_t outlen);
 /** Set the sample rate and seed of the drill and the twin together (the drill's ringing band

@@ -97,6 +97,21 @@ Test(scenario, malformed_files)
 	expect_error("[drill]\nf_op = 0\n", " [drill]:");
 }
 
+/* A list longer than a line the INI reader takes (200 characters in Debian's libinih) or than
+ * the parser's copy is refused at its line and key, never read cut as a shorter list. */
+Test(scenario, long_lists_refused)
+{
+	char text[600] = "[drill]\nharmonics = ", steps[600] = "[drill]\nsteps = ";
+	for (int i = 0; i < 130; i++)
+		strcat(text, i ? ",1" : "1");
+	strcat(text, "\n");
+	expect_error(text, "2: harmonics: ");
+	for (int i = 0; i < 40; i++)
+		strcat(steps, i ? ",  10:1.0" : "10:1.0");
+	strcat(steps, "\n");
+	expect_error(steps, "2: steps: ");
+}
+
 Test(scenario, missing_and_resolution)
 {
 	char err[256], path[512];
