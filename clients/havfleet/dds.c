@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
@@ -11,6 +12,7 @@
 #include <systemd/sd-daemon.h>
 
 #include <havtune/havtune.h>
+#include <havtune/ids.h>
 #include <havtune/topics.h>
 
 #include "exposure.h"
@@ -221,7 +223,7 @@ static void take_commands(struct fleet_dds *d)
 {
 	void *buf[BATCH] = {0};
 	dds_sample_info_t si[BATCH];
-	char id[128], by[64], esc[300];
+	char id[128], by[64], esc[4 * sizeof id + 1];
 	int n, rc;
 
 	while ((n = dds_take(d->rd_command, buf, si, BATCH, BATCH)) > 0) {
@@ -234,11 +236,7 @@ static void take_commands(struct fleet_dds *d)
 			rc = hav_fleet_ack(d->f, id, by, (uint64_t)si[i].source_timestamp);
 			if (rc == -ENOENT || rc == -EINVAL) {
 				/* escaped: an id from the wire never reaches the log raw */
-				size_t k = 0;
-				for (const char *p = id; *p && k + 5 < sizeof esc; p++)
-					k += (size_t)snprintf(esc + k, sizeof esc - k,
-							      *p >= 0x20 && *p < 0x7f ? "%c" : "\\x%02x",
-							      (unsigned char)*p);
+				(void)hav_device_id_escape(esc, sizeof esc, id, SIZE_MAX);
 				fleet_log("ack of alert \"%s\" refused: %s", esc,
 					  rc == -ENOENT ? "no such alert" : "bad sender id");
 			}
