@@ -24,10 +24,15 @@ static void usage(FILE *f)
 	fprintf(f,
 		"usage: havctl [--device ID] [--prefix P] [--dds-domain N] COMMAND\n"
 		"  echo TOPIC [--json] [--count N] [--timeout S] [--stamp]\n"
-		"        print samples of exposure | spectrum | setpoint | status\n"
+		"        print samples of exposure | spectrum | setpoint | status | partial |\n"
+		"        operator | alert\n"
 		"        (--stamp adds rx_mono_ns, the CLOCK_MONOTONIC time of receipt)\n"
 		"  status [--json] [--timeout S]   the daemons' status\n"
 		"  ls [--json] [--timeout S]       devices on the domain: source, mode, A(8), age\n"
+		"  operators [--json] [--timeout S]  people's exposure today (from havfleet)\n"
+		"  assign DEVICE OPERATOR          DEVICE is held by OPERATOR until release\n"
+		"  release DEVICE                  back to its producer's operator, or nobody\n"
+		"  ack ALERT_ID                    acknowledge an alert (as $USER)\n"
 		"  set mode off|passive|adaptive|manual\n"
 		"  set pressure PA                 manual absorber pressure, Pa\n"
 		"  reset-exposure                  reset today's dose\n"
@@ -193,6 +198,107 @@ static void print_status(hav_json *j, const havtune_Status *x, int json)
 	hav_json_str(j, "devices", x->devices);
 }
 
+static void print_partial(hav_json *j, const havtune_Partial *x, int json)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE], o[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!json) {
+		printf("%s %s %s: ahv %.4g m/s^2 over %.1f s (%s)  A(8) %.4g m/s^2  points %.1f  "
+		       "excluded %.1f s%s\n", shown(x->device_id, e), shown(x->operator_id, o), x->day,
+		       x->ahv, x->trigger_time_s, x->trigger, x->a8, x->points, x->excluded_s,
+		       x->active ? "  active" : "");
+		return;
+	}
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "device_id", x->device_id);
+	hav_json_str(j, "operator_id", x->operator_id);
+	hav_json_str(j, "day", x->day);
+	hav_json_str(j, "daemon_id", x->daemon_id);
+	hav_json_obj(j, "ahw");
+	hav_json_num(j, "x", x->ahw.x);
+	hav_json_num(j, "y", x->ahw.y);
+	hav_json_num(j, "z", x->ahw.z);
+	hav_json_end(j);
+	hav_json_num(j, "ahv", x->ahv);
+	hav_json_num(j, "trigger_time_s", x->trigger_time_s);
+	hav_json_str(j, "trigger", x->trigger);
+	hav_json_num(j, "a8", x->a8);
+	hav_json_num(j, "points", x->points);
+	hav_json_num(j, "excluded_s", x->excluded_s);
+	hav_json_num(j, "idle_s", x->idle_s);
+	flags_json(j, "flags_seen", x->flags_seen);
+	hav_json_obj(j, "flag_s");
+	for (uint32_t b = 0; b < x->flag_s._length && b < HAV_FLAG_COUNT; b++)
+		hav_json_num(j, hav_validity_flag_name((int)b), x->flag_s._buffer[b]);
+	hav_json_end(j);
+	hav_json_num(j, "run_ahv", x->run_ahv);
+	hav_json_bool(j, "active", x->active);
+	hav_json_num(j, "declared_ahv", x->declared_ahv);
+	hav_json_num(j, "declared_a8", x->declared_a8);
+}
+
+static void print_operator(hav_json *j, const havtune_Operator *x, int json)
+{
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE], d[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!json) {
+		printf("%-20s %s  A(8) %6.3f m/s^2  points %6.1f  %-9s  to EAV %8.0f s  to ELV "
+		       "%8.0f s  tools", shown(x->operator_id, e), x->day, x->a8, x->points,
+		       x->status, x->time_to_eav_s, x->time_to_elv_s);
+		for (uint32_t i = 0; i < x->tools._length; i++)
+			printf("%s%s", i ? "," : " ", shown(x->tools._buffer[i].device_id, d));
+		printf("\n");
+		return;
+	}
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "operator_id", x->operator_id);
+	hav_json_str(j, "day", x->day);
+	hav_json_num(j, "a8", x->a8);
+	hav_json_num(j, "points", x->points);
+	hav_json_str(j, "status", x->status);
+	hav_json_num(j, "time_to_eav_s", x->time_to_eav_s);
+	hav_json_num(j, "time_to_elv_s", x->time_to_elv_s);
+	hav_json_arr(j, "tools");
+	for (uint32_t i = 0; i < x->tools._length; i++) {
+		const havtune_ToolShare *t = &x->tools._buffer[i];
+		hav_json_obj(j, NULL);
+		hav_json_str(j, "device_id", t->device_id);
+		hav_json_num(j, "a_hv", t->ahv);
+		hav_json_num(j, "trigger_time_s", t->trigger_time_s);
+		hav_json_num(j, "a8", t->a8);
+		hav_json_num(j, "points", t->points);
+		hav_json_end(j);
+	}
+	hav_json_end(j);
+}
+
+static void print_alert(hav_json *j, const havtune_Alert *x, int json)
+{
+	char e[4 * sizeof x->alert_id + 1], by[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	(void)hav_device_id_escape(e, sizeof e, x->alert_id, sizeof x->alert_id);
+	if (!json) {
+		printf("%s %s %s %s: value %.4g threshold %.4g%s%s\n", e, x->severity, x->state,
+		       x->day, x->value, x->threshold, x->ack_by[0] ? "  by " : "",
+		       x->ack_by[0] ? shown(x->ack_by, by) : "");
+		return;
+	}
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "alert_id", x->alert_id);
+	hav_json_str(j, "kind", x->kind);
+	hav_json_str(j, "severity", x->severity);
+	hav_json_str(j, "state", x->state);
+	hav_json_str(j, "operator_id", x->operator_id);
+	hav_json_str(j, "device_id", x->device_id);
+	hav_json_str(j, "day", x->day);
+	hav_json_num(j, "value", x->value);
+	hav_json_num(j, "threshold", x->threshold);
+	hav_json_str(j, "message", x->message);
+	hav_json_int(j, "raised_ns", (long long)x->raised_ns);
+	hav_json_int(j, "changed_ns", (long long)x->changed_ns);
+	hav_json_str(j, "ack_by", x->ack_by);
+}
+
 /* One sample: a line of text, or a JSON object (with rx_mono_ns under --stamp). */
 static void print_sample(int t, const void *s, int json, int stamp, unsigned long long rx_ns)
 {
@@ -205,6 +311,12 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 		print_spectrum(&j, s, json);
 	else if (t == HAV_T_SETPOINT)
 		print_setpoint(&j, s, json);
+	else if (t == HAV_T_PARTIAL)
+		print_partial(&j, s, json);
+	else if (t == HAV_T_OPERATOR)
+		print_operator(&j, s, json);
+	else if (t == HAV_T_ALERT)
+		print_alert(&j, s, json);
 	else
 		print_status(&j, s, json);
 	if (!json)
@@ -214,9 +326,14 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 	hav_json_end(&j);
 }
 
-static const char *sample_device(const void *s)
+/* The device a sample is about: device_id is the first member of every type but Operator (a
+ * person: about no one device, NULL) and Alert (its device_id, "" for a person's alert). */
+static const char *sample_device(int t, const void *s)
 {
-	/* device_id is the first member of every type */
+	if (t == HAV_T_OPERATOR)
+		return NULL;
+	if (t == HAV_T_ALERT)
+		return ((const havtune_Alert *)s)->device_id;
 	return (const char *)s;
 }
 
@@ -226,10 +343,10 @@ static int named(const char *dev)
 	return dev && strcmp(dev, "*");
 }
 
-/* Whether a sample of device id is for the devices dev selects. */
+/* Whether a sample of device id is for the devices dev selects (NULL id: any). */
 static int selected(const char *dev, const char *id)
 {
-	return !named(dev) || !strcmp(dev, id);
+	return !named(dev) || !id || !strcmp(dev, id);
 }
 
 static int do_echo(dds_entity_t pp, const struct ctl_opts *o, int t, long count)
@@ -276,7 +393,7 @@ static int do_echo(dds_entity_t pp, const struct ctl_opts *o, int t, long count)
 		}
 		unsigned long long rx_ns = mono_ns(); /* receipt: one stamp per take */
 		for (int i = 0; i < n && (count <= 0 || got < count); i++) {
-			if (!si[i].valid_data || !selected(o->dev, sample_device(buf[i])))
+			if (!si[i].valid_data || !selected(o->dev, sample_device(t, buf[i])))
 				continue;
 			print_sample(t, buf[i], o->json, o->stamp, rx_ns);
 			got++;
@@ -358,7 +475,7 @@ static void gather_status(struct dev_table *d, const havtune_Status *st)
 static int gather_sample(struct dev_table *d, int r, const void *s, dds_time_t t_src,
 			 const char *dev)
 {
-	const char *id = sample_device(s);
+	const char *id = sample_device(HAV_T_EXPOSURE, s);
 	struct dev_view *w;
 
 	if (!selected(dev, id) || !(w = view_of(d, id)))
@@ -530,7 +647,8 @@ static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, do
 		if (ms.current_count > 0)
 			return wr;
 		if (mono_s() > t_end) {
-			fprintf(stderr, "havctl: no havd found within %g s\n", o->timeout);
+			fprintf(stderr, "havctl: no %s found within %g s\n",
+				o->kind == havtune_CMD_ACK_ALERT ? "havfleet" : "havd", o->timeout);
 			return DDS_RETCODE_TIMEOUT;
 		}
 		dds_sleepfor(DDS_MSECS(20));
@@ -635,6 +753,152 @@ static int do_command(dds_entity_t pp, const struct ctl_opts *o)
 	if (!d.n)
 		printf("command acknowledged (no device has published yet)\n");
 	return left ? HAV_EXIT_FAIL : HAV_EXIT_OK;
+}
+
+/* ---- operators and alerts (havfleet's topics) ------------------------------------------ */
+
+#define MAX_OPERATORS 256
+
+/* operators: each person's day as havfleet last published it (transient-local: the current
+ * values arrive at once), read after listening like ls. */
+static int do_operators(dds_entity_t pp, const struct ctl_opts *o)
+{
+	dds_entity_t rd = reader_for(pp, o->prefix, HAV_T_OPERATOR);
+	double listen = o->timeout < 5 ? o->timeout : 1.0;
+	void *buf[MAX_OPERATORS] = {NULL};
+	dds_sample_info_t si[MAX_OPERATORS];
+	hav_json j;
+
+	if (rd < 0) {
+		fprintf(stderr, "havctl: reader: %s\n", dds_strretcode(rd));
+		return HAV_EXIT_FAIL;
+	}
+	dds_sleepfor((dds_duration_t)(listen * 1e9));
+	/* keep-last 1 per (operator, day): read gives each one's latest */
+	int n = dds_read(rd, buf, si, MAX_OPERATORS, MAX_OPERATORS);
+	if (n < 0) {
+		fprintf(stderr, "havctl: operators: %s\n", dds_strretcode(n));
+		return HAV_EXIT_FAIL;
+	}
+	if (!o->json)
+		printf("%-20s %-10s  %s\n", "OPERATOR", "DAY", "EXPOSURE");
+	int shown_n = 0;
+	for (int i = 0; i < n; i++) {
+		if (!si[i].valid_data)
+			continue;
+		hav_json_init(&j, stdout);
+		print_operator(&j, buf[i], o->json);
+		if (o->json)
+			hav_json_end(&j);
+		shown_n++;
+	}
+	if (n > 0)
+		(void)dds_return_loan(rd, buf, n); /* rd's own loan */
+	if (n == MAX_OPERATORS)
+		fprintf(stderr, "havctl: operators: only the first %d listed\n", MAX_OPERATORS);
+	if (!shown_n && !o->json)
+		printf("(no operator's exposure seen within %g s: is havfleet running?)\n", listen);
+	return HAV_EXIT_OK;
+}
+
+/* Whether a Partial sample shows dev held by op. */
+static int partial_shows(const havtune_Partial *x, const char *dev, const char *op)
+{
+	return x->active && !strcmp(x->device_id, dev) && !strcmp(x->operator_id, op);
+}
+
+/* Whether an Alert sample shows the alert acknowledged. */
+static int alert_shows(const havtune_Alert *x, const char *id)
+{
+	return !strcmp(x->alert_id, id) && !strcmp(x->state, "acknowledged");
+}
+
+/* assign, release, ack: send the command; for assign, the device's next partial must show the
+ * operator holding it (a device that is not publishing takes it at its next span: said so);
+ * for ack, havfleet's alert must show it acknowledged. */
+static int do_fleet_command(dds_entity_t pp, const struct ctl_opts *o)
+{
+	enum hav_topic watch = o->kind == havtune_CMD_ACK_ALERT ? HAV_T_ALERT : HAV_T_PARTIAL;
+	dds_entity_t rd = reader_for(pp, o->prefix, watch);
+	dds_entity_t rx = reader_for(pp, o->prefix, HAV_T_EXPOSURE);
+	double t_end = mono_s() + o->timeout;
+	char e[HAV_DEVICE_ID_ESCAPED_SIZE], op[HAV_DEVICE_ID_ESCAPED_SIZE];
+	const char *user = getenv("USER");
+	havtune_Command c;
+	dds_entity_t wr;
+	int seen_exposure = 0;
+
+	if (rd < 0 || rx < 0) {
+		fprintf(stderr, "havctl: reader: %s\n", dds_strretcode(rd < 0 ? rd : rx));
+		return HAV_EXIT_FAIL;
+	}
+	if ((wr = command_writer(pp, o, t_end)) < 0)
+		return HAV_EXIT_FAIL;
+	memset(&c, 0, sizeof c);
+	c.kind = (havtune_CommandKind)o->kind;
+	c.seq = (uint64_t)time(NULL);
+	snprintf(c.sender, sizeof c.sender, "%s", user && hav_device_id_valid(user) ? user
+											 : "havctl");
+	if (o->kind == havtune_CMD_ACK_ALERT) {
+		snprintf(c.device_id, sizeof c.device_id, "*");
+		snprintf(c.alert_id, sizeof c.alert_id, "%s", o->arg1);
+	} else {
+		snprintf(c.device_id, sizeof c.device_id, "%s", o->arg1);
+		if (o->kind == havtune_CMD_ASSIGN)
+			snprintf(c.operator_id, sizeof c.operator_id, "%s", o->arg2);
+	}
+	/* what was there before the command does not count */
+	void *buf[16] = {NULL};
+	dds_sample_info_t si[16];
+	int n;
+	while ((n = dds_take(rd, buf, si, 16, 16)) > 0)
+		(void)dds_return_loan(rd, buf, n);
+	if (dds_write(wr, &c) < 0 || dds_wait_for_acks(wr, DDS_SECS(2)) < 0) {
+		fprintf(stderr, "havctl: command not acknowledged\n");
+		return HAV_EXIT_FAIL;
+	}
+	if (o->kind == havtune_CMD_RELEASE) {
+		printf("%s: released (its producer's operator, or nobody, holds it)\n",
+		       shown(o->arg1, e));
+		return HAV_EXIT_OK;
+	}
+	while (mono_s() < t_end) {
+		n = dds_take(rd, buf, si, 16, 16);
+		for (int i = 0; i < n; i++) {
+			if (!si[i].valid_data)
+				continue;
+			if (o->kind == havtune_CMD_ACK_ALERT ? alert_shows(buf[i], o->arg1)
+							     : partial_shows(buf[i], o->arg1, o->arg2)) {
+				(void)dds_return_loan(rd, buf, n);
+				if (o->kind == havtune_CMD_ACK_ALERT)
+					printf("%s: acknowledged by %s\n", o->arg1, c.sender);
+				else
+					printf("%s: held by %s\n", shown(o->arg1, e), shown(o->arg2, op));
+				return HAV_EXIT_OK;
+			}
+		}
+		if (n > 0)
+			(void)dds_return_loan(rd, buf, n);
+		int m = dds_take(rx, buf, si, 16, 16);
+		for (int i = 0; i < m; i++)
+			seen_exposure |= si[i].valid_data &&
+					 !strcmp(((const havtune_Exposure *)buf[i])->device_id, o->arg1);
+		if (m > 0)
+			(void)dds_return_loan(rx, buf, m);
+		dds_sleepfor(DDS_MSECS(20));
+	}
+	if (o->kind == havtune_CMD_ASSIGN && !seen_exposure) {
+		printf("%s: assignment to %s acknowledged (the device is not publishing: it takes "
+		       "effect at its next span)\n", shown(o->arg1, e), shown(o->arg2, op));
+		return HAV_EXIT_OK;
+	}
+	if (o->kind == havtune_CMD_ACK_ALERT)
+		fprintf(stderr, "havctl: ack: alert %s not shown acknowledged within %g s (no such "
+			"alert?)\n", shown(o->arg1, e), o->timeout);
+	else
+		fprintf(stderr, "havctl: assign: %s did not show %s holding it within %g s\n",
+			shown(o->arg1, e), shown(o->arg2, op), o->timeout);
+	return HAV_EXIT_FAIL;
 }
 
 /* ---- the command line ------------------------------------------------------------------ */
@@ -791,14 +1055,44 @@ static int parse_command(int argc, char **argv, struct ctl_opts *o)
  * quick). 0 or HAV_EXIT_USAGE. */
 static int check_command(struct ctl_opts *o)
 {
-	char err[256];
+	char err[400], e[HAV_DEVICE_ID_ESCAPED_SIZE];
 
 	if (!strcmp(o->cmd, "echo")) {
 		o->topic = o->arg1 ? hav_topic_from_name(o->arg1) : -1;
 		if (o->topic < 0 || o->topic == HAV_T_COMMAND) {
 			fprintf(stderr, "havctl: echo: TOPIC \"%s\" is not exposure, spectrum, "
-					"setpoint or status\n", o->arg1 ? o->arg1 : "");
+					"setpoint, status, partial, operator or alert\n",
+				o->arg1 ? shown(o->arg1, e) : "");
 			return HAV_EXIT_USAGE;
+		}
+	} else if (!strcmp(o->cmd, "assign") || !strcmp(o->cmd, "release")) {
+		int assign = !strcmp(o->cmd, "assign");
+		o->kind = assign ? havtune_CMD_ASSIGN : havtune_CMD_RELEASE;
+		if (!o->arg1 || (assign && !o->arg2) || (!assign && o->arg2))
+			return bad(assign ? "assign: expected DEVICE OPERATOR"
+					  : "release: expected DEVICE");
+		if (!hav_device_id_valid(o->arg1)) {
+			snprintf(err, sizeof err, "%s: DEVICE \"%s\" is not " HAV_DEVICE_ID_RULE,
+				 o->cmd, shown(o->arg1, e));
+			return bad(err);
+		}
+		if (assign && !hav_operator_id_valid(o->arg2)) {
+			snprintf(err, sizeof err, "assign: OPERATOR \"%s\" is not "
+				 HAV_OPERATOR_ID_RULE, shown(o->arg2, e));
+			return bad(err);
+		}
+	} else if (!strcmp(o->cmd, "ack")) {
+		o->kind = havtune_CMD_ACK_ALERT;
+		if (!o->arg1 || o->arg2)
+			return bad("ack: expected ALERT_ID");
+		size_t len = strlen(o->arg1);
+		int ok = len > 0 && len < 128;
+		for (size_t i = 0; ok && i < len; i++)
+			ok = o->arg1[i] > 0x20 && o->arg1[i] < 0x7f;
+		if (!ok) {
+			snprintf(err, sizeof err, "ack: ALERT_ID \"%s\" is not 1..127 printable "
+				 "characters (as havctl echo alert shows them)", shown(o->arg1, e));
+			return bad(err);
 		}
 	} else if (!strcmp(o->cmd, "set")) {
 		if (!o->arg1 || !o->arg2 || (strcmp(o->arg1, "mode") && strcmp(o->arg1, "pressure")))
@@ -819,7 +1113,8 @@ static int check_command(struct ctl_opts *o)
 		}
 	} else if (!strcmp(o->cmd, "reset-exposure")) {
 		o->kind = havtune_CMD_RESET_EXPOSURE;
-	} else if (strcmp(o->cmd, "status") && strcmp(o->cmd, "ls")) {
+	} else if (strcmp(o->cmd, "status") && strcmp(o->cmd, "ls") &&
+		   strcmp(o->cmd, "operators")) {
 		fprintf(stderr, "havctl: %s: unknown command (see --help)\n", o->cmd);
 		return HAV_EXIT_USAGE;
 	}
@@ -843,6 +1138,11 @@ static int run(const struct ctl_opts *o)
 		rc = do_echo(pp, o, HAV_T_STATUS, o->count ? o->count : 1);
 	else if (!strcmp(o->cmd, "ls"))
 		rc = do_ls(pp, o);
+	else if (!strcmp(o->cmd, "operators"))
+		rc = do_operators(pp, o);
+	else if (o->kind == havtune_CMD_ASSIGN || o->kind == havtune_CMD_RELEASE ||
+		 o->kind == havtune_CMD_ACK_ALERT)
+		rc = do_fleet_command(pp, o);
 	else
 		rc = do_command(pp, o);
 	/* the process ends: the participant and everything in it go with it either way */

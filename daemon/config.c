@@ -14,6 +14,7 @@
 #include <havtune/shm_abi.h>
 
 #include "config.h"
+#include "partial.h"
 #include "log.h"
 
 static const char *const hav_mode_names[] = {"off", "passive", "adaptive", "manual"};
@@ -74,6 +75,55 @@ static int hav_check_detune(const char *key, const char *v, char *err, size_t er
 	return -EINVAL;
 }
 
+int hav_config_declared(const char *list, const char *device_id, double *ahv, char *err,
+			size_t errlen)
+{
+	char buf[256], dummy[8];
+	int found = 0, n = 0;
+
+	if (!err) {
+		err = dummy;
+		errlen = sizeof dummy;
+	}
+	if ((size_t)snprintf(buf, sizeof buf, "%s", list ? list : "") >= sizeof buf) {
+		snprintf(err, errlen, "declared: longer than %zu characters", sizeof buf - 1);
+		return -EINVAL;
+	}
+	for (char *save = NULL, *tok = strtok_r(buf, ", \t", &save); tok;
+	     tok = strtok_r(NULL, ", \t", &save), n++) {
+		char *eq = strchr(tok, '='), *end;
+		if (!eq) {
+			snprintf(err, errlen, "declared: entry %d \"%.40s\" is not DEVICE=AHV", n + 1,
+				 tok);
+			return -EINVAL;
+		}
+		*eq = 0;
+		if (!hav_device_id_valid(tok)) {
+			snprintf(err, errlen, "declared: entry %d: \"%.40s\" is not " HAV_DEVICE_ID_RULE,
+				 n + 1, tok);
+			return -EINVAL;
+		}
+		errno = 0;
+		double v = strtod(eq + 1, &end);
+		if (end == eq + 1 || *end || errno || !isfinite(v) || v < 0 || v > 1000) {
+			snprintf(err, errlen, "declared: entry %d: \"%.40s\" is not a value 0 to 1000 "
+				 "m/s^2", n + 1, eq + 1);
+			return -EINVAL;
+		}
+		if (device_id && !strcmp(tok, device_id) && !found) {
+			*ahv = v;
+			found = 1;
+		}
+	}
+	return found;
+}
+
+static int hav_check_declared(const char *key, const char *v, char *err, size_t errlen)
+{
+	(void)key;
+	return hav_config_declared(v, NULL, NULL, err, errlen) < 0 ? -EINVAL : 0;
+}
+
 /* --- the key table --- */
 
 #define HAV_FIELD(f) offsetof(hav_config, f), sizeof(((hav_config *)0)->f)
@@ -89,6 +139,9 @@ static const hav_config_choice hav_log_levels[] = {
 static const hav_config_choice hav_sim_modes[] = {
 	{"auto", HAV_SIM_AUTO}, {"off", HAV_SIM_OFF}, {"force", HAV_SIM_FORCE}, {NULL, 0}};
 static const hav_config_choice hav_sim_models[] = {{"twin", 1}, {"builtin", 0}, {NULL, 0}};
+static const hav_config_choice hav_triggers[] = {
+	{"always", HAV_TRIGGER_ALWAYS}, {"fop", HAV_TRIGGER_FOP}, {"level", HAV_TRIGGER_LEVEL},
+	{NULL, 0}};
 
 static const hav_config_key hav_keys[] = {
 	{"daemon", "device_id", HAV_CONF_STRING, HAV_FIELD(device_id), .hi = HAV_DEVICE_ID_MAX,
@@ -157,6 +210,19 @@ static const hav_config_key hav_keys[] = {
 	{"absorber", "save_interval_s", HAV_CONF_NUMBER, HAV_FIELD(save_interval_s), 1, 3600,
 	 .def = "5", .flags = HAV_CONF_RELOAD,
 	 .doc = "learned tuner state written at most this often, s"},
+	{"operators", "trigger", HAV_CONF_CHOICE, HAV_FIELD(trigger), .choices = hav_triggers,
+	 .def = "level", .flags = HAV_CONF_RELOAD,
+	 .doc = "when a tool counts as running (its trigger time): always, fop (a confirmed "
+		"operating frequency) or level (trigger_floor reached)"},
+	{"operators", "trigger_floor", HAV_CONF_NUMBER, HAV_FIELD(trigger_floor), 0, 1000,
+	 .def = "1", .flags = HAV_CONF_RELOAD,
+	 .doc = "level trigger: a span whose weighted vector r.m.s. of the handle reaches this "
+		"runs, m/s^2"},
+	{"operators", "declared", HAV_CONF_STRING, HAV_FIELD(declared), .hi = 255,
+	 .check = hav_check_declared, .rule = "DEVICE=AHV, ... (AHV 0 to 1000 m/s^2)", .def = "",
+	 .flags = HAV_CONF_RELOAD | HAV_CONF_EMPTY_OK,
+	 .doc = "declared vibration emissions of the tools (the manufacturer's a_hv), published "
+		"with each partial exposure"},
 	{"status", "interval_s", HAV_CONF_NUMBER, HAV_FIELD(status_interval_s), 0.1, 10,
 	 .def = "1", .flags = HAV_CONF_RELOAD, .doc = "status publication period, s"},
 	{"test", "hooks", HAV_CONF_BOOL, HAV_FIELD(test_hooks), .def = "false",

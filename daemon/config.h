@@ -52,6 +52,10 @@ typedef struct hav_config {
 				  *   nominal absorber of stream devices; "" = the sim's */
 	double detune;           /**< tuner target f_I / f_op: 0 = least |T(f_op)|, or 0.8..1.1 */
 	double save_interval_s;  /**< R: tuner state written at most this often, s, 1..3600 */
+	/* [operators] */
+	int trigger;             /**< R: enum hav_trigger: when a tool counts as running */
+	double trigger_floor;    /**< R: level trigger: a span's weighted a_hv floor, m/s^2 */
+	char declared[256];      /**< R: "DEVICE=AHV, ..." declared emissions, m/s^2 ("" none) */
 	/* [status] */
 	double status_interval_s;/**< R: status publication interval, s, 0.1..10 */
 	/* [test] */
@@ -155,6 +159,17 @@ int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen);
  */
 int hav_config_set(hav_config *c, const char *section, const char *key, const char *value,
 		   char *err, size_t errlen);
+
+/**
+ * A device's declared vibration emission from a [operators] declared list.
+ * @param list       "DEVICE=AHV[, DEVICE=AHV ...]" (AHV m/s^2, finite, 0..1000), or ""
+ * @param device_id  the device looked up (NULL: only check the list)
+ * @param ahv        receives the value when found
+ * @param err        receives "declared: problem" when the list is bad (may be NULL)
+ * @return 1 found, 0 not in the list, -EINVAL bad list
+ */
+int hav_config_declared(const char *list, const char *device_id, double *ahv, char *err,
+			size_t errlen);
 
 /** Copy the reloadable settings (marked R) from src into dst. */
 void hav_config_apply_reloadable(hav_config *dst, const hav_config *src);

@@ -65,6 +65,8 @@ typedef struct hav_slot {
 	int is_sim;
 	_Atomic uint64_t gen;     /**< the occupant: set by main at every attach, before READY */
 	char device_id[64];
+	char operator_id[64];     /**< who the producer says holds the tool ("" none): set by main
+				   *   at attach, before READY */
 	hav_ingest_stream s;      /**< the stream (not for the simulation) */
 	hav_sim sim;
 	hav_twin_source *twin;    /**< the digital twin as the simulation, or NULL: built-in */
@@ -118,6 +120,7 @@ enum hav_result_kind { HAV_RESULT_SPAN = 0, HAV_RESULT_FINAL = 1 };
 /** What the RT thread hands the publisher per processed span. */
 typedef struct hav_result {
 	char device_id[64];
+	char operator_id[64];     /**< the slot's producer-named operator ("" none) */
 	uint32_t slot;
 	uint32_t is_sim;
 	uint64_t gen;

@@ -424,6 +424,7 @@ static void hav_accept(struct hav_daemon *d)
 		if (!rc) {
 			sl->is_sim = 0;
 			memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
+			memcpy(sl->operator_id, s.g.operator_id, sizeof sl->operator_id);
 			rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present,
 					      &d->plant_scn.twin);
 			if (rc < 0)
@@ -449,8 +450,9 @@ static void hav_accept(struct hav_daemon *d)
 		}
 		atomic_store(&sl->state, HAV_SLOT_READY);
 		hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
-			   "slots 0x%x, ring %u frames", (int)s.g.pid, (unsigned)s.g.uid,
-			   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity);
+			   "slots 0x%x, ring %u frames%s%s", (int)s.g.pid, (unsigned)s.g.uid,
+			   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity,
+			   s.g.operator_id[0] ? ", operator " : "", s.g.operator_id);
 	}
 }
 
@@ -499,6 +501,7 @@ static void hav_manage_sim(struct hav_daemon *d)
 	if (want && st == HAV_SLOT_FREE) {
 		sl->is_sim = 1;
 		snprintf(sl->device_id, sizeof sl->device_id, "%s", d->cfg.device_id);
+		sl->operator_id[0] = 0; /* nobody, unless assigned by command */
 		hav_sim_init(&sl->sim, d->cfg.sim_fs_hz, d->cfg.sim_amplitude, d->cfg.sim_f_op_hz,
 			     (uint64_t)time(NULL));
 		sl->twin = NULL;

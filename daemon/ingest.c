@@ -94,6 +94,13 @@ static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_
 		snprintf(err, errlen, "header: device_id is not NUL-terminated");
 		return -EINVAL;
 	}
+	if (!memchr(h->operator_id, 0, sizeof h->operator_id) ||
+	    (h->operator_id[0] && !hav_operator_id_valid(h->operator_id))) {
+		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+		(void)hav_device_id_escape(esc, sizeof esc, h->operator_id, sizeof h->operator_id);
+		snprintf(err, errlen, "header: operator_id \"%s\" is not " HAV_OPERATOR_ID_RULE, esc);
+		return -EINVAL;
+	}
 	if (hav_shm_stream_check(h->device_id, h->fs_hz, h->range, h->present, h->capacity, why,
 				 sizeof why) < 0) {
 		snprintf(err, errlen, "header: %s", why);
@@ -198,6 +205,7 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	if ((e = hav_geom_check(&copy, (size_t)st.st_size, err, errlen)) < 0)
 		goto fail_map;
 	memcpy(s->g.device_id, copy.device_id, sizeof s->g.device_id);
+	memcpy(s->g.operator_id, copy.operator_id, sizeof s->g.operator_id);
 	s->g.fs_hz = copy.fs_hz;
 	s->g.range = copy.range;
 	s->g.present = copy.present;

@@ -21,6 +21,7 @@ enum hav_ingest_fault {
 /** The geometry copied privately at attach. */
 typedef struct hav_ingest_geom {
 	char device_id[HAV_SHM_DEVICE_MAX];
+	char operator_id[HAV_SHM_OPERATOR_MAX]; /**< "" none, else hav_operator_id_valid */
 	double fs_hz;        /**< Hz */
 	double range;        /**< m/s^2, 0 unknown */
 	unsigned present;    /**< slot mask */

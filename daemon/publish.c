@@ -11,7 +11,9 @@
 #include <unistd.h>
 
 #include "log.h"
+#include "partial.h"
 #include "publish.h"
+#include "sessions.h"
 #include "state.h"
 #include "havtune/topics.h"
 #include "tunerstate.h"
@@ -45,6 +47,11 @@ struct hav_dev {
 	uint64_t t_saved_ns;
 };
 
+/* The topics havd takes part in: it writes all but command, which it reads (the operator and
+ * alert topics are havfleet's). */
+static const enum hav_topic havd_topics[] = {HAV_T_EXPOSURE, HAV_T_SPECTRUM, HAV_T_SETPOINT,
+					     HAV_T_STATUS,   HAV_T_PARTIAL,  HAV_T_COMMAND};
+
 struct hav_publisher {
 	hav_engine *e;
 	hav_journal *j;
@@ -55,6 +62,7 @@ struct hav_publisher {
 	dds_entity_t wr[HAV_T_COUNT];
 	dds_entity_t cmd_rd;
 	hav_state *state;
+	hav_sessions *sess;        /* who holds each device, partials per (device, operator, day) */
 	pthread_t th;
 	_Atomic int stop;
 	_Atomic int ready;
@@ -120,7 +128,8 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 			 dds_strretcode(p->pp));
 		goto fail;
 	}
-	for (t = 0; t < HAV_T_COUNT; t++) {
+	for (size_t i = 0; i < sizeof havd_topics / sizeof havd_topics[0]; i++) {
+		t = havd_topics[i];
 		p->topic[t] = hav_topic_create(p->pp, (enum hav_topic)t, c->topic_prefix);
 		if (p->topic[t] < 0) {
 			snprintf(err, errlen, "DDS topic %s%s: %s", c->topic_prefix,
@@ -144,6 +153,17 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 	p->state = hav_state_open(c->runtime_dir, err, errlen);
 	if (!p->state)
 		hav_warn("latest-state block: %s (local readers get nothing)", err);
+	p->sess = hav_sessions_open(c->state_dir, err, errlen);
+	if (!p->sess) {
+		snprintf(err, errlen, "operator sessions: out of memory");
+		hav_state_close(p->state);
+		goto fail_pp;
+	}
+	if (*err)
+		hav_warn("operator sessions: %s", err);
+	/* a restart on another day: yesterday's partials are not today's */
+	if (hav_sessions_prune(p->sess, p->today))
+		hav_notice("operator sessions: partials of earlier days dropped");
 	return p;
 
 fail_pp:
@@ -185,6 +205,92 @@ static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
 	x.sample_t_ns = r->t_last_ns;
 	hav_day_string(p->today, x.day, sizeof x.day);
 	dds_write(p->wr[HAV_T_EXPOSURE], &x);
+}
+
+/* A session's key and values as a Partial sample (flag_s points into the caller's fs). */
+static void hav_partial_sample(const hav_publisher *p, const hav_session *ss, havtune_Partial *x,
+			       double fs[HAV_FLAG_COUNT])
+{
+	hav_partial_result pr;
+	double declared;
+
+	hav_partial_get(&ss->p, &pr);
+	memset(x, 0, sizeof *x);
+	snprintf(x->device_id, sizeof x->device_id, "%s", ss->device_id);
+	snprintf(x->operator_id, sizeof x->operator_id, "%s", ss->operator_id);
+	hav_day_string(ss->day, x->day, sizeof x->day);
+	snprintf(x->daemon_id, sizeof x->daemon_id, "%s", p->cfg.device_id);
+	x->ahw.x = pr.ahw[0];
+	x->ahw.y = pr.ahw[1];
+	x->ahw.z = pr.ahw[2];
+	x->ahv = pr.ahv;
+	x->trigger_time_s = pr.trigger_s;
+	snprintf(x->trigger, sizeof x->trigger, "%s", hav_trigger_name((enum hav_trigger)p->cfg.trigger));
+	x->a8 = pr.a8;
+	x->points = pr.points;
+	x->excluded_s = pr.excluded_s;
+	x->idle_s = ss->p.idle_s;
+	x->flags_seen = ss->p.flags_seen;
+	memcpy(fs, ss->p.flag_s, HAV_FLAG_COUNT * sizeof fs[0]);
+	x->flag_s._buffer = fs;
+	x->flag_s._length = HAV_FLAG_COUNT;
+	x->flag_s._maximum = HAV_FLAG_COUNT;
+	x->flag_s._release = false;
+	x->run_ahv = ss->active ? ss->run_ahv : 0.0;
+	x->active = ss->active != 0;
+	if (hav_config_declared(p->cfg.declared, ss->device_id, &declared, NULL, 0) == 1) {
+		x->declared_ahv = declared;
+		x->declared_a8 = hav_a8(declared, pr.trigger_s);
+	} else {
+		x->declared_ahv = NAN;
+		x->declared_a8 = NAN;
+	}
+}
+
+/* Changed partials, each at most once a second (the dose's own pace is the exposure topic). */
+static void hav_publish_partials(hav_publisher *p, uint64_t now, int force)
+{
+	havtune_Partial x;
+	double fs[HAV_FLAG_COUNT];
+
+	for (size_t i = 0; i < hav_sessions_count(p->sess); i++) {
+		hav_session *ss = hav_sessions_at(p->sess, i);
+		if (!ss->dirty || (!force && now - ss->t_pub_ns < UINT64_C(1000000000)))
+			continue;
+		hav_partial_sample(p, ss, &x, fs);
+		dds_return_t wrc = dds_write(p->wr[HAV_T_PARTIAL], &x);
+		if (wrc < 0) {
+			hav_warn("partial of %s/%s: %s", ss->device_id, ss->operator_id,
+				 dds_strretcode(wrc));
+			continue;
+		}
+		ss->dirty = 0;
+		ss->t_pub_ns = now;
+	}
+}
+
+/* At the day's rollover: the last of yesterday's partials out, their instances unregistered
+ * (a subscriber keeps the last sample; a late joiner no longer gets it), then forgotten. */
+static void hav_rollover_partials(hav_publisher *p)
+{
+	havtune_Partial x;
+	double fs[HAV_FLAG_COUNT];
+
+	hav_publish_partials(p, hav_mono(), 1);
+	for (size_t i = 0; i < hav_sessions_count(p->sess); i++) {
+		hav_session *ss = hav_sessions_at(p->sess, i);
+		if (ss->day == p->today)
+			continue;
+		hav_partial_sample(p, ss, &x, fs);
+		dds_return_t rc = dds_unregister_instance(p->wr[HAV_T_PARTIAL], &x);
+		if (rc < 0 && rc != DDS_RETCODE_PRECONDITION_NOT_MET)
+			hav_warn("partial of %s/%s: unregister: %s", ss->device_id,
+				 ss->operator_id, dds_strretcode(rc));
+	}
+	int n = hav_sessions_prune(p->sess, p->today);
+	if (n)
+		hav_notice("day rollover: %d partial exposure%s of the day before closed", n,
+			   n == 1 ? "" : "s");
 }
 
 static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
@@ -346,6 +452,42 @@ static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
 		  (unsigned long long)d->learned);
 }
 
+/* CMD_ASSIGN / CMD_RELEASE: who holds a device from now (exact ids only, no pattern). */
+static void hav_take_assignment(hav_publisher *p, const havtune_Command *cmd)
+{
+	char dev[HAV_DEVICE_ID_ESCAPED_SIZE], op[HAV_DEVICE_ID_ESCAPED_SIZE];
+	char by[HAV_DEVICE_ID_ESCAPED_SIZE];
+	int rc;
+
+	(void)hav_device_id_escape(dev, sizeof dev, cmd->device_id, sizeof cmd->device_id);
+	(void)hav_device_id_escape(op, sizeof op, cmd->operator_id, sizeof cmd->operator_id);
+	(void)hav_device_id_escape(by, sizeof by, cmd->sender, sizeof cmd->sender);
+	if (!hav_device_id_valid(cmd->device_id)) {
+		hav_warn("command: %s of device \"%s\" (from \"%s\"): not " HAV_DEVICE_ID_RULE
+			 " (ignored)", cmd->kind == havtune_CMD_ASSIGN ? "assign" : "release", dev,
+			 by);
+		return;
+	}
+	if (cmd->kind == havtune_CMD_ASSIGN) {
+		rc = hav_sessions_assign(p->sess, cmd->device_id, cmd->operator_id);
+		if (rc == -EINVAL)
+			hav_warn("command: assign %s to \"%s\" (from \"%s\"): not "
+				 HAV_OPERATOR_ID_RULE " (ignored)", dev, op, by);
+		else if (rc < 0)
+			hav_warn("command: assign %s to %s (from \"%s\"): %s (ignored)", dev, op, by,
+				 strerror(-rc));
+		else
+			hav_notice("device %s assigned to operator %s (from \"%s\")", dev, op, by);
+		return;
+	}
+	rc = hav_sessions_release(p->sess, cmd->device_id);
+	if (rc < 0)
+		hav_notice("command: release %s (from \"%s\"): it was not assigned", dev, by);
+	else
+		hav_notice("device %s released (from \"%s\"): its producer's operator, or nobody, "
+			   "holds it", dev, by);
+}
+
 static void hav_take_commands(hav_publisher *p)
 {
 	havtune_Command cmd;
@@ -357,6 +499,8 @@ static void hav_take_commands(hav_publisher *p)
 			continue;
 		cmd.device_id[sizeof cmd.device_id - 1] = 0;
 		cmd.mode[sizeof cmd.mode - 1] = 0;
+		cmd.operator_id[sizeof cmd.operator_id - 1] = 0;
+		cmd.sender[sizeof cmd.sender - 1] = 0;
 		switch (cmd.kind) {
 		case havtune_CMD_RESET_EXPOSURE:
 			hav_reset_device(p, cmd.device_id);
@@ -399,6 +543,12 @@ static void hav_take_commands(hav_publisher *p)
 			hav_notice("pressure of %s set to %g Pa (manual; the tuner clamps it to the "
 				   "actuator's limits)", cmd.device_id, cmd.pressure_pa);
 			break;
+		case havtune_CMD_ASSIGN:
+		case havtune_CMD_RELEASE:
+			hav_take_assignment(p, &cmd);
+			break;
+		case havtune_CMD_ACK_ALERT:
+			break; /* havfleet's */
 		default:
 			hav_warn("command: kind %d is unknown (ignored)", (int)cmd.kind);
 		}
@@ -427,6 +577,20 @@ static void hav_publish_bands(hav_publisher *p, const hav_result *r)
 		hav_warn("spectrum of %s: %s", r->device_id, dds_strretcode(wrc));
 }
 
+/* A span the sessions refused: said once per device and minute, never silently. */
+static void hav_sessions_warn(hav_publisher *p, const char *device_id, int e)
+{
+	static uint64_t last_ns;
+	uint64_t now = hav_mono();
+
+	if (now - last_ns < UINT64_C(60000000000))
+		return;
+	last_ns = now;
+	hav_warn("operator sessions: a span of %s not counted to its holder: %s", device_id,
+		 e == ENOSPC ? "the table of partials is full" : strerror(e));
+	(void)p;
+}
+
 static void hav_drain(hav_publisher *p)
 {
 	hav_result r;
@@ -435,6 +599,7 @@ static void hav_drain(hav_publisher *p)
 		struct hav_dev *d;
 
 		if (r.kind == HAV_RESULT_FINAL) {
+			hav_sessions_idle(p->sess, r.device_id);
 			/* a slot's tuner at detach: its state to the file now */
 			if ((d = hav_dev_get(p, r.device_id)) && r.has_tuner) {
 				memcpy(d->tpend, r.tstate, sizeof d->tpend);
@@ -447,6 +612,13 @@ static void hav_drain(hav_publisher *p)
 		}
 		hav_publish_exposure(p, &r);
 		hav_journal_put(p->j, r.device_id, p->today, &r.st);
+		if (r.b.span_s > 0 &&
+		    !hav_sessions_add(p->sess, r.device_id, r.operator_id, p->today, r.b.span_ahw,
+				      r.b.span_s,
+				      hav_trigger_test((enum hav_trigger)p->cfg.trigger, r.b.f_op_valid,
+						       r.b.span_ahv, p->cfg.trigger_floor),
+				      r.b.flags, r.b.exposure.run_ahv))
+			hav_sessions_warn(p, r.device_id, errno);
 		if (r.n_bands)
 			hav_publish_bands(p, &r);
 		if ((d = hav_dev_get(p, r.device_id))) {
@@ -545,6 +717,7 @@ static void *hav_pub_main(void *arg)
 			if (p->dev[i].dirty)
 				hav_publish_slow(p, &p->dev[i]);
 		now = hav_mono();
+		hav_publish_partials(p, now, 0);
 		if (now - last_day > UINT64_C(1000000000)) {
 			int32_t d = hav_journal_day((int64_t)time(NULL), p->cfg.rollover_min);
 			last_day = now;
@@ -553,12 +726,15 @@ static void *hav_pub_main(void *arg)
 					   (int)p->today, (int)d);
 				p->today = d;
 				hav_reset_device(p, "*");
+				hav_rollover_partials(p);
 			}
 		}
 		if ((double)(now - last_flush) * 1e-9 >= p->cfg.flush_interval_s) {
 			last_flush = now;
 			if ((rc = hav_journal_flush(p->j)) < 0)
 				hav_err("dose journal: %s", strerror(-rc));
+			if ((rc = hav_sessions_flush(p->sess)) < 0)
+				hav_err("operator sessions: %s", strerror(-rc));
 		}
 		if (p->cfg.live && now - last_live >= UINT64_C(1000000000)) {
 			last_live = now;
@@ -574,10 +750,13 @@ static void *hav_pub_main(void *arg)
 	}
 	hav_drain(p);
 	hav_publish_status(p);
+	hav_publish_partials(p, hav_mono(), 1);
 	for (size_t i = 0; i < p->ndev; i++)
 		hav_save_tuner(p, &p->dev[i], 1);
 	if ((rc = hav_journal_flush(p->j)) < 0)
 		hav_err("dose journal: %s", strerror(-rc));
+	if ((rc = hav_sessions_flush(p->sess)) < 0)
+		hav_err("operator sessions: %s", strerror(-rc));
 	return NULL;
 }
 
@@ -625,6 +804,7 @@ void hav_publisher_destroy(hav_publisher *p)
 	if (!p)
 		return;
 	hav_state_close(p->state);
+	hav_sessions_close(p->sess);
 	dds_delete(p->pp);
 	free(p);
 }

@@ -26,6 +26,11 @@ HAV_API int hav_device_id_valid(const char *id)
 	return n > 0;
 }
 
+HAV_API int hav_operator_id_valid(const char *id)
+{
+	return hav_device_id_valid(id) && strcmp(id, HAV_OPERATOR_UNASSIGNED) != 0;
+}
+
 HAV_API int hav_topic_prefix_valid(const char *prefix)
 {
 	size_t n;

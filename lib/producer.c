@@ -148,6 +148,12 @@ static ssize_t hav_recv_reply(int sock, hav_shm_reply *rep, int *doorbell)
 
 hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_t errlen)
 {
+	return hav_producer_attach_as(c, NULL, err, errlen);
+}
+
+hav_producer *hav_producer_attach_as(const hav_producer_config *c, const char *operator_id,
+				     char *err, size_t errlen)
+{
 	hav_producer *p = NULL;
 	hav_shm_reply rep;
 	char pathbuf[256];
@@ -163,6 +169,13 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
 	}
 	if ((e = hav_producer_check(c, err, errlen)) < 0)
 		goto fail;
+	if (operator_id && *operator_id && !hav_operator_id_valid(operator_id)) {
+		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+		(void)hav_device_id_escape(esc, sizeof esc, operator_id, HAV_SHM_OPERATOR_MAX);
+		snprintf(err, errlen, "operator_id: \"%s\" is not " HAV_OPERATOR_ID_RULE, esc);
+		e = -EINVAL;
+		goto fail;
+	}
 	cap = c->capacity ? c->capacity : hav_default_capacity(c->fs_hz);
 	size = HAV_SHM_RING_OFFSET + (size_t)cap * sizeof(hav_shm_frame);
 	p = calloc(1, sizeof *p);
@@ -206,6 +219,8 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
 		p->hdr->channel_map[i] = (int8_t)((c->present >> i) & 1u ? c->channel_map[i] : -1);
 	snprintf(p->hdr->device_id, sizeof p->hdr->device_id, "%s", c->device_id);
 	p->hdr->producer_start_ns = hav_now_ns();
+	if (operator_id)
+		snprintf(p->hdr->operator_id, sizeof p->hdr->operator_id, "%s", operator_id);
 	/* Sealed so that havd's mapping can never be truncated under it (SIGBUS). */
 	if (fcntl(memfd, F_ADD_SEALS, F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL) < 0) {
 		e = -errno;

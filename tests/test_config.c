@@ -11,6 +11,7 @@
 #include "support/check.h"
 #include "config.h"
 #include "log.h"
+#include "partial.h"
 
 static const char *write_file(const char *text)
 {
@@ -91,7 +92,7 @@ Test(config, every_default_passes_its_key)
 	unsetenv("HAV_RUNTIME_DIR");
 	unsetenv("HAV_TOPIC_PREFIX");
 	hav_config_default(&d);
-	cr_assert_eq(n, 30u, "a new key: add it to every test of this file");
+	cr_assert_eq(n, 33u, "a new key: add it to every test of this file");
 	for (size_t i = 0; i < n; i++) {
 		cr_assert(hav_config_key_find(k[i].section, k[i].name) == &k[i],
 			  "[%s] %s is in the table twice", k[i].section, k[i].name);
@@ -137,6 +138,8 @@ static const struct { const char *section, *key, *value; } every_key[] = {
 	{"sim", "f_op_hz", "40"},             {"absorber", "mode", "manual"},
 	{"absorber", "pressure_pa", "3e5"},   {"absorber", "plant", "/etc/havd/my-absorber.ini"},
 	{"absorber", "detune", "0.9"},        {"absorber", "save_interval_s", "30"},
+	{"operators", "trigger", "fop"},      {"operators", "trigger_floor", "2.5"},
+	{"operators", "declared", "rig3-drill1=12.5, sim-0=7"},
 	{"status", "interval_s", "2"},        {"test", "hooks", "true"},
 };
 
@@ -196,6 +199,9 @@ Test(config, every_key_loads)
 	cr_assert_str_eq(c.plant, "/etc/havd/my-absorber.ini");
 	HAV_CHECK_DELTA(c.detune, 0.9, 0);
 	HAV_CHECK_DELTA(c.save_interval_s, 30, 0);
+	cr_assert_eq(c.trigger, HAV_TRIGGER_FOP);
+	HAV_CHECK_DELTA(c.trigger_floor, 2.5, 0);
+	cr_assert_str_eq(c.declared, "rig3-drill1=12.5, sim-0=7");
 	HAV_CHECK_DELTA(c.status_interval_s, 2, 0);
 	cr_assert_eq(c.test_hooks, 1);
 }
@@ -297,6 +303,22 @@ static const struct { const char *section, *key, *value; char kind; const char *
 	{"absorber", "save_interval_s", "often", 'M', "save_interval_s: \"often\" is not a number"},
 	{"absorber", "save_interval_s", "0", 'R',
 	 "save_interval_s: 0 is out of range (expected 1 to 3600)"},
+	{"operators", "trigger", "sometimes", 'M',
+	 "trigger: \"sometimes\" is unknown (expected always, fop or level)"},
+	{"operators", "trigger_floor", "low", 'M', "trigger_floor: \"low\" is not a number"},
+	{"operators", "trigger_floor", "-1", 'R',
+	 "trigger_floor: -1 is out of range (expected 0 to 1000)"},
+	{"operators", "declared", "rig3", 'M', "declared: entry 1 \"rig3\" is not DEVICE=AHV"},
+	{"operators", "declared", "a=1, b c=2", 'M', "declared: entry 2 \"b\" is not DEVICE=AHV"},
+	{"operators", "declared", "bad/id=3", 'M',
+	 "declared: entry 1: \"bad/id\" is not 1..63 chars of [A-Za-z0-9._-]"},
+	{"operators", "declared", "rig3=loud", 'M',
+	 "declared: entry 1: \"loud\" is not a value 0 to 1000 m/s^2"},
+	{"operators", "declared", "rig3=1e4", 'R',
+	 "declared: entry 1: \"1e4\" is not a value 0 to 1000 m/s^2"},
+	{"operators", "declared", "rig3=nan", 'R',
+	 "declared: entry 1: \"nan\" is not a value 0 to 1000 m/s^2"},
+	{"operators", "declared", "@256", 'R', "declared: \"aaaa"},
 	{"status", "interval_s", "x", 'M', "interval_s: \"x\" is not a number (expected 0.1 to 10)"},
 	{"status", "interval_s", "11", 'R', "interval_s: 11 is out of range (expected 0.1 to 10)"},
 	{"test", "hooks", "maybe", 'M', "hooks: \"maybe\" is not a boolean (expected true or false)"},
@@ -404,7 +426,8 @@ Test(config, reloadable_subset)
 Test(config, reload_copies_the_marked_keys)
 {
 	static const char *const reload[] = {"log_level", "flush_interval_s", "rollover",
-					     "amplitude", "f_op_hz", "save_interval_s", "interval_s"};
+					     "amplitude", "f_op_hz", "save_interval_s", "interval_s",
+					     "trigger", "trigger_floor", "declared"};
 	size_t n;
 	const hav_config_key *k = hav_config_keys(&n);
 	hav_config a, b;

@@ -29,6 +29,7 @@ struct rp_options {
 	int to_daemon;
 	const char *socket;      /* --to-daemon SOCKET; NULL: the configuration's */
 	const char *device;      /* --device-id; NULL: from the file name */
+	const char *operator_id; /* --operator: who holds the tool; NULL: nobody named */
 	double speed;            /* --speed: times the recorded rate; 0 = unpaced */
 	int loop;                /* --loop */
 };

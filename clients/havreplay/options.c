@@ -15,7 +15,8 @@
 static void usage(FILE *f)
 {
 	fputs("usage: havreplay [options] FILE\n"
-	      "       havreplay --to-daemon [SOCKET] [--device-id ID] [--speed X] [--loop] FILE\n"
+	      "       havreplay --to-daemon [SOCKET] [--device-id ID] [--operator ID] [--speed X]\n"
+	      "                 [--loop] FILE\n"
 	      "Replay a recording through the havd pipeline and report the ISO 5349-1 exposure.\n"
 	      "FILE: CSV with a header row (t,x,y,z,body_x,body_y,body_z; any subset of axes) or\n"
 	      "any format libsndfile reads (3 channels = x,y,z; 6 = x,y,z,body_x,body_y,body_z).\n"
@@ -37,6 +38,8 @@ static void usage(FILE *f)
 	      "                       (SOCKET default $HAV_RUNTIME_DIR/producer.sock); havd then\n"
 	      "                       publishes the exposure this report would show\n"
 	      "  --device-id ID       device to stream as (default: the file name)\n"
+	      "  --operator ID        who holds the tool: havd counts the exposure to that\n"
+	      "                       operator (unless havctl assign says otherwise)\n"
 	      "  --speed X            pace: X times the recorded rate (default 1; 0 = as fast as\n"
 	      "                       havd takes it)\n"
 	      "  --loop               start again at the end, until interrupted (demos)\n"
@@ -71,6 +74,7 @@ static int take(struct rp_options *o, int opt, char *err, size_t errlen)
 	case 'P': o->plot = optarg; return hav_plot_check_path(optarg, err, errlen);
 	case 'D': o->to_daemon = 1; o->socket = optarg; return 0;
 	case 'I': o->device = optarg; return 0;
+	case 'O': o->operator_id = optarg; return 0;
 	case 'X': return hav_cli_double(optarg, "--speed", 0, 1e4, &o->speed, err, errlen);
 	case 'L': o->loop = 1; return 0;
 	default: /* not reached: rp_parse handles 'h' and '?' itself */
@@ -95,6 +99,7 @@ int rp_parse(int argc, char **argv, struct rp_options *o)
 		{ "plot", required_argument, NULL, 'P' },
 		{ "to-daemon", optional_argument, NULL, 'D' },
 		{ "device-id", required_argument, NULL, 'I' },
+		{ "operator", required_argument, NULL, 'O' },
 		{ "speed", required_argument, NULL, 'X' },
 		{ "loop", no_argument, NULL, 'L' },
 		{ "help", no_argument, NULL, 'h' },
@@ -131,8 +136,15 @@ int rp_parse(int argc, char **argv, struct rp_options *o)
 		return HAV_EXIT_USAGE;
 	}
 	o->path = argv[optind];
-	if (!o->to_daemon && (o->loop || o->device)) {
-		fprintf(stderr, "havreplay: --%s needs --to-daemon\n", o->loop ? "loop" : "device-id");
+	if (!o->to_daemon && (o->loop || o->device || o->operator_id)) {
+		fprintf(stderr, "havreplay: --%s needs --to-daemon\n",
+			o->loop ? "loop" : o->device ? "device-id" : "operator");
+		return HAV_EXIT_USAGE;
+	}
+	if (o->operator_id && !hav_operator_id_valid(o->operator_id)) {
+		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+		hav_device_id_escape(esc, sizeof esc, o->operator_id, SIZE_MAX);
+		fprintf(stderr, "havreplay: --operator: \"%s\" is not " HAV_OPERATOR_ID_RULE "\n", esc);
 		return HAV_EXIT_USAGE;
 	}
 	if (o->device && !hav_device_id_valid(o->device)) {

@@ -97,7 +97,7 @@ static int attach(struct stream *s)
 	for (int k = 0; k < HAV_CH_COUNT; k++)
 		if (s->info.present[k])
 			c.present |= 1u << k;
-	if (!(s->p = hav_producer_attach(&c, err, sizeof err))) {
+	if (!(s->p = hav_producer_attach_as(&c, s->o->operator_id, err, sizeof err))) {
 		fprintf(stderr, "havreplay: %s\n", err);
 		return errno == EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
 	}

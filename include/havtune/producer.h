@@ -65,6 +65,16 @@ typedef struct hav_producer hav_producer;
 HAV_API hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_t errlen);
 
 /**
+ * As hav_producer_attach, naming who holds the tool (an operator id from a badge reader at the
+ * tool, or havreplay --operator): havd counts the stream's exposure to that operator unless a
+ * command (havctl assign) says otherwise.
+ * @param operator_id  NULL or "": nobody; else 1..63 chars of [A-Za-z0-9._-], not "unassigned"
+ *                     (EINVAL with err naming operator_id otherwise)
+ */
+HAV_API hav_producer *hav_producer_attach_as(const hav_producer_config *c,
+					     const char *operator_id, char *err, size_t errlen);
+
+/**
  * Publish n frames; never blocks.
  * @param frames  n frames of HAV_SHM_SLOTS (6) floats, m/s^2
  * @param t_ns    n sample times (ns, CLOCK_MONOTONIC), or NULL: the time of the call

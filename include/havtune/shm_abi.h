@@ -54,6 +54,7 @@
 #define HAV_SHM_VERSION     1u
 #define HAV_SHM_CACHELINE   64
 #define HAV_SHM_DEVICE_MAX  64        /**< device id bytes including the NUL */
+#define HAV_SHM_OPERATOR_MAX 64       /**< operator id bytes including the NUL */
 #define HAV_SHM_CAP_MIN     256u      /**< smallest ring, frames (power of two) */
 #define HAV_SHM_CAP_MAX     (1u << 22) /**< largest ring, frames (power of two) */
 #define HAV_SHM_FS_MIN      1000.0    /**< accepted sample rates, Hz */
@@ -118,7 +119,11 @@ typedef struct hav_shm_header {
 	uint8_t reserved0[2];
 	char device_id[HAV_SHM_DEVICE_MAX]; /**< NUL-terminated, [A-Za-z0-9._-], 1..63 chars */
 	uint64_t producer_start_ns; /**< CLOCK_MONOTONIC when the producer created the ring, ns */
-	uint8_t reserved[56];
+	/** who holds the tool, as the producer knows it (a badge reader at the tool): "" none,
+	 *  else NUL-terminated, the device id's syntax, not "unassigned"; a command assignment
+	 *  overrides it (was reserved, left 0 by older producers: none) */
+	char operator_id[HAV_SHM_OPERATOR_MAX];
+	uint8_t reserved[48];
 } hav_shm_header;
 
 /** Written only by the producer. */
@@ -146,6 +151,7 @@ enum hav_shm_cons_state { HAV_SHM_CONS_NONE = 0, HAV_SHM_CONS_ATTACHED = 1, HAV_
 _Static_assert(sizeof(hav_shm_frame) == 48, "frame ABI");
 _Static_assert(offsetof(hav_shm_frame, pressure_pa) == 44, "frame ABI: pressure_pa");
 _Static_assert(sizeof(hav_shm_header) <= HAV_SHM_PROD_OFFSET, "header ABI");
+_Static_assert(offsetof(hav_shm_header, operator_id) == 144, "header ABI: operator_id");
 _Static_assert(sizeof(hav_shm_prod) == HAV_SHM_CACHELINE, "prod line");
 _Static_assert(sizeof(hav_shm_cons) == HAV_SHM_CACHELINE, "cons line");
 

@@ -1,0 +1,433 @@
+// SPDX-License-Identifier: MIT
+// Operator sessions and their partial exposures (sessions.h).
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <havtune/ids.h>
+
+#include "crc32.h"
+#include "sessions.h"
+
+#define FILE_NAME "sessions.state"
+#define FILE_MAGIC "HAVSES01"
+#define FILE_VERSION 1u
+
+struct holder {
+	char device_id[64];
+	char operator_id[64];
+};
+
+/* On disk (host byte order: the file never leaves the host that wrote it). */
+struct file_head {
+	char magic[8];
+	uint32_t version;
+	uint32_t n_sessions;
+	uint32_t n_holders;
+	uint32_t record_size;
+	uint32_t crc;          /* CRC-32 of everything after the header */
+	uint32_t reserved;
+};
+
+struct file_rec {
+	char device_id[64];
+	char operator_id[64];
+	int32_t day;
+	uint32_t active;
+	double run_ahv;
+	hav_partial p;
+};
+
+struct hav_sessions {
+	char path[512];        /* "" for a memory table */
+	int changed;
+	size_t n;
+	hav_session s[HAV_SESSIONS_MAX];
+	size_t nh;
+	struct holder h[HAV_SESSIONS_HOLDERS];
+};
+
+#define op_valid hav_operator_id_valid
+
+/* A plausible dose day: YYYYMMDD with a real month and day of month (the calendar's own
+ * check is the journal's; here the record only has to be no nonsense). */
+static int day_valid(int32_t day)
+{
+	int y = day / 10000, m = day / 100 % 100, d = day % 100;
+	return y >= 1970 && y <= 9999 && m >= 1 && m <= 12 && d >= 1 && d <= 31;
+}
+
+static int terminated(const char *f, size_t n)
+{
+	return memchr(f, 0, n) != NULL;
+}
+
+static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
+{
+	struct stat st;
+	struct file_head h;
+	const size_t max = sizeof h + HAV_SESSIONS_MAX * sizeof(struct file_rec) +
+			   HAV_SESSIONS_HOLDERS * sizeof(struct holder);
+
+	if (fstat(fd, &st) < 0 || !S_ISREG(st.st_mode)) {
+		snprintf(warn, warnlen, "not a regular file");
+		return -EINVAL;
+	}
+	if ((size_t)st.st_size < sizeof h || (size_t)st.st_size > max) {
+		snprintf(warn, warnlen, "size %lld bytes is not that of a sessions file",
+			 (long long)st.st_size);
+		return -EINVAL;
+	}
+	size_t size = (size_t)st.st_size;
+	char *buf = malloc(size);
+	if (!buf) {
+		snprintf(warn, warnlen, "out of memory");
+		return -ENOMEM;
+	}
+	int rc = -EINVAL;
+	if (pread(fd, buf, size, 0) != (ssize_t)size) {
+		snprintf(warn, warnlen, "short read");
+		goto out;
+	}
+	memcpy(&h, buf, sizeof h);
+	if (memcmp(h.magic, FILE_MAGIC, sizeof h.magic) || h.version != FILE_VERSION ||
+	    h.record_size != sizeof(struct file_rec)) {
+		snprintf(warn, warnlen, "bad magic, version or record size");
+		goto out;
+	}
+	if (h.n_sessions > HAV_SESSIONS_MAX || h.n_holders > HAV_SESSIONS_HOLDERS ||
+	    size != sizeof h + h.n_sessions * sizeof(struct file_rec) +
+			    h.n_holders * sizeof(struct holder)) {
+		snprintf(warn, warnlen, "counts do not match the file's size");
+		goto out;
+	}
+	if (hav_crc32(buf + sizeof h, size - sizeof h) != h.crc) {
+		snprintf(warn, warnlen, "CRC mismatch (torn or altered)");
+		goto out;
+	}
+	const char *q = buf + sizeof h;
+	for (uint32_t i = 0; i < h.n_sessions; i++, q += sizeof(struct file_rec)) {
+		struct file_rec r;
+		memcpy(&r, q, sizeof r);
+		if (!terminated(r.device_id, sizeof r.device_id) ||
+		    !terminated(r.operator_id, sizeof r.operator_id) ||
+		    !hav_device_id_valid(r.device_id) || !hav_device_id_valid(r.operator_id) ||
+		    !day_valid(r.day) || r.active > 1 || !isfinite(r.run_ahv) || r.run_ahv < 0 ||
+		    hav_partial_check(&r.p, 86400.0 + 3600.0) < 0) {
+			snprintf(warn, warnlen, "record %u is not plausible", (unsigned)i + 1);
+			goto out;
+		}
+		hav_session *e = &s->s[i];
+		memcpy(e->device_id, r.device_id, sizeof e->device_id);
+		memcpy(e->operator_id, r.operator_id, sizeof e->operator_id);
+		e->day = r.day;
+		e->p = r.p;
+		e->run_ahv = r.run_ahv;
+		e->active = (int)r.active;
+		e->dirty = 1; /* published again after a restart */
+	}
+	for (uint32_t i = 0; i < h.n_holders; i++, q += sizeof(struct holder)) {
+		struct holder hd;
+		memcpy(&hd, q, sizeof hd);
+		if (!terminated(hd.device_id, sizeof hd.device_id) ||
+		    !terminated(hd.operator_id, sizeof hd.operator_id) ||
+		    !hav_device_id_valid(hd.device_id) || !op_valid(hd.operator_id)) {
+			snprintf(warn, warnlen, "assignment %u is not plausible", (unsigned)i + 1);
+			goto out;
+		}
+		s->h[i] = hd;
+	}
+	s->n = h.n_sessions;
+	s->nh = h.n_holders;
+	rc = 0;
+out:
+	free(buf);
+	if (rc < 0) {
+		s->n = 0;
+		s->nh = 0;
+		memset(s->s, 0, sizeof s->s);
+	}
+	return rc;
+}
+
+hav_sessions *hav_sessions_open(const char *dir, char *warn, size_t warnlen)
+{
+	hav_sessions *s = calloc(1, sizeof *s);
+	char why[160];
+
+	if (warnlen)
+		warn[0] = 0;
+	if (!s || !dir)
+		return s;
+	if ((size_t)snprintf(s->path, sizeof s->path, "%s/" FILE_NAME, dir) >= sizeof s->path) {
+		snprintf(warn, warnlen, "%s/" FILE_NAME ": path too long (kept in memory only)", dir);
+		s->path[0] = 0;
+		return s;
+	}
+	/* O_NOFOLLOW: a link planted in the state directory is not read through; O_NONBLOCK: a
+	 * FIFO planted there does not hang the daemon (fstat then refuses it) */
+	int fd = open(s->path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
+	if (fd < 0) {
+		if (errno != ENOENT)
+			snprintf(warn, warnlen, "%s: %s (starting with no sessions)", s->path,
+				 strerror(errno));
+		return s;
+	}
+	int rc = load(s, fd, why, sizeof why);
+	close(fd);
+	if (rc < 0) {
+		char bad[520];
+		snprintf(bad, sizeof bad, "%s.bad", s->path);
+		int mv = rename(s->path, bad);
+		snprintf(warn, warnlen, "%s: %s: %s (starting with no sessions)", s->path, why,
+			 mv == 0 ? "set aside as " FILE_NAME ".bad" : "could not be set aside");
+		s->changed = 1;
+	}
+	return s;
+}
+
+void hav_sessions_close(hav_sessions *s)
+{
+	free(s);
+}
+
+static struct holder *holder_find(const hav_sessions *s, const char *device_id)
+{
+	for (size_t i = 0; i < s->nh; i++)
+		if (!strcmp(s->h[i].device_id, device_id))
+			return (struct holder *)&s->h[i];
+	return NULL;
+}
+
+int hav_sessions_assign(hav_sessions *s, const char *device_id, const char *operator_id)
+{
+	if (!s || !device_id || !operator_id || !hav_device_id_valid(device_id) ||
+	    !op_valid(operator_id))
+		return -EINVAL;
+	struct holder *h = holder_find(s, device_id);
+	if (!h) {
+		if (s->nh == HAV_SESSIONS_HOLDERS)
+			return -ENOSPC;
+		h = &s->h[s->nh++];
+		snprintf(h->device_id, sizeof h->device_id, "%s", device_id);
+	}
+	snprintf(h->operator_id, sizeof h->operator_id, "%s", operator_id);
+	s->changed = 1;
+	return 0;
+}
+
+int hav_sessions_release(hav_sessions *s, const char *device_id)
+{
+	struct holder *h = s && device_id ? holder_find(s, device_id) : NULL;
+	if (!h)
+		return -ENOENT;
+	*h = s->h[--s->nh];
+	s->changed = 1;
+	return 0;
+}
+
+const char *hav_sessions_holder(const hav_sessions *s, const char *device_id,
+				const char *producer_op)
+{
+	const struct holder *h = s && device_id ? holder_find(s, device_id) : NULL;
+	if (h)
+		return h->operator_id;
+	if (producer_op && *producer_op && op_valid(producer_op))
+		return producer_op;
+	return HAV_SESSIONS_UNASSIGNED;
+}
+
+hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char *producer_op,
+			      int32_t day, const double span_ahw[3], double span_s, int triggered,
+			      unsigned flags, double run_ahv)
+{
+	if (!s || !device_id || !hav_device_id_valid(device_id) || !day_valid(day)) {
+		errno = EINVAL;
+		return NULL;
+	}
+	const char *op = hav_sessions_holder(s, device_id, producer_op);
+	hav_session *e = NULL;
+	for (size_t i = 0; i < s->n; i++) {
+		hav_session *x = &s->s[i];
+		if (x->day != day || strcmp(x->device_id, device_id))
+			continue;
+		if (!strcmp(x->operator_id, op))
+			e = x;
+		else if (x->active) {
+			x->active = 0; /* the tool changed hands */
+			x->dirty = 1;
+		}
+	}
+	if (!e) {
+		if (s->n == HAV_SESSIONS_MAX) {
+			errno = ENOSPC;
+			return NULL;
+		}
+		e = &s->s[s->n++];
+		memset(e, 0, sizeof *e);
+		snprintf(e->device_id, sizeof e->device_id, "%s", device_id);
+		snprintf(e->operator_id, sizeof e->operator_id, "%s", op);
+		e->day = day;
+	}
+	if (hav_partial_add(&e->p, span_ahw, span_s, triggered, flags) < 0) {
+		errno = EINVAL;
+		return NULL;
+	}
+	e->run_ahv = isfinite(run_ahv) && run_ahv >= 0 ? run_ahv : 0.0;
+	e->active = 1;
+	e->dirty = 1;
+	s->changed = 1;
+	return e;
+}
+
+size_t hav_sessions_count(const hav_sessions *s)
+{
+	return s ? s->n : 0;
+}
+
+hav_session *hav_sessions_at(hav_sessions *s, size_t i)
+{
+	return s && i < s->n ? &s->s[i] : NULL;
+}
+
+int hav_sessions_idle(hav_sessions *s, const char *device_id)
+{
+	int k = 0;
+	for (size_t i = 0; s && i < s->n; i++)
+		if (s->s[i].active && !strcmp(s->s[i].device_id, device_id)) {
+			s->s[i].active = 0;
+			s->s[i].run_ahv = 0.0;
+			s->s[i].dirty = 1;
+			s->changed = 1;
+			k++;
+		}
+	return k;
+}
+
+/* Remove the sessions for which drop() says so, keeping the order of the rest. */
+static int remove_if(hav_sessions *s, int (*drop)(const hav_session *, const char *, int32_t),
+		     const char *pattern, int32_t today)
+{
+	size_t w = 0;
+	int k = 0;
+	for (size_t i = 0; i < s->n; i++) {
+		if (drop(&s->s[i], pattern, today)) {
+			k++;
+			continue;
+		}
+		if (w != i)
+			s->s[w] = s->s[i];
+		w++;
+	}
+	s->n = w;
+	if (k)
+		s->changed = 1;
+	return k;
+}
+
+static int old_day(const hav_session *e, const char *pattern, int32_t today)
+{
+	(void)pattern;
+	return e->day != today;
+}
+
+static int reset_match(const hav_session *e, const char *pattern, int32_t today)
+{
+	return e->day == today && (!strcmp(pattern, "*") || !strcmp(pattern, e->device_id));
+}
+
+int hav_sessions_prune(hav_sessions *s, int32_t today)
+{
+	return s ? remove_if(s, old_day, "*", today) : 0;
+}
+
+int hav_sessions_reset(hav_sessions *s, const char *pattern, int32_t today)
+{
+	return s && pattern ? remove_if(s, reset_match, pattern, today) : 0;
+}
+
+static int write_all(int fd, const void *p, size_t n)
+{
+	const char *c = p;
+	while (n) {
+		ssize_t w = write(fd, c, n);
+		if (w < 0) {
+			if (errno == EINTR)
+				continue;
+			return -errno;
+		}
+		c += w;
+		n -= (size_t)w;
+	}
+	return 0;
+}
+
+int hav_sessions_flush(hav_sessions *s)
+{
+	if (!s || !s->path[0] || !s->changed)
+		return 0;
+	size_t body = s->n * sizeof(struct file_rec) + s->nh * sizeof(struct holder);
+	char *buf = calloc(1, sizeof(struct file_head) + body);
+	if (!buf)
+		return -ENOMEM;
+	struct file_head h = {.version = FILE_VERSION, .n_sessions = (uint32_t)s->n,
+			      .n_holders = (uint32_t)s->nh, .record_size = sizeof(struct file_rec)};
+	memcpy(h.magic, FILE_MAGIC, sizeof h.magic);
+	char *q = buf + sizeof h;
+	for (size_t i = 0; i < s->n; i++, q += sizeof(struct file_rec)) {
+		struct file_rec r;
+		memset(&r, 0, sizeof r);
+		memcpy(r.device_id, s->s[i].device_id, sizeof r.device_id);
+		memcpy(r.operator_id, s->s[i].operator_id, sizeof r.operator_id);
+		r.day = s->s[i].day;
+		r.active = s->s[i].active ? 1u : 0u;
+		r.run_ahv = s->s[i].run_ahv;
+		r.p = s->s[i].p;
+		memcpy(q, &r, sizeof r);
+	}
+	memcpy(q, s->h, s->nh * sizeof(struct holder));
+	h.crc = hav_crc32(buf + sizeof h, body);
+	memcpy(buf, &h, sizeof h);
+
+	char tmp[520];
+	snprintf(tmp, sizeof tmp, "%s.tmp", s->path);
+	int rc = 0;
+	(void)unlink(tmp); /* a leftover (or something planted) is replaced, never written through */
+	int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0640);
+	if (fd < 0) {
+		rc = -errno;
+		goto out;
+	}
+	if ((rc = write_all(fd, buf, sizeof h + body)) == 0 && fsync(fd) < 0)
+		rc = -errno;
+	if (close(fd) < 0 && !rc)
+		rc = -errno;
+	if (!rc && rename(tmp, s->path) < 0)
+		rc = -errno;
+	if (rc) {
+		(void)unlink(tmp); /* the previous snapshot stays in place */
+		goto out;
+	}
+	/* the rename is durable once the directory is */
+	char dir[512];
+	snprintf(dir, sizeof dir, "%s", s->path);
+	char *slash = strrchr(dir, '/');
+	if (slash)
+		*slash = 0;
+	int dfd = open(slash ? dir : ".", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+	if (dfd >= 0) {
+		if (fsync(dfd) < 0)
+			rc = -errno;
+		close(dfd);
+	}
+	if (!rc)
+		s->changed = 0;
+out:
+	free(buf);
+	return rc;
+}
