@@ -101,7 +101,12 @@ static struct device *device_get(const char *id)
 
 /* ---- DDS ------------------------------------------------------------------------------- */
 
-/* The participant with a reader of every state topic and the command writer. */
+/* The topics havtop reads (the command topic it writes): an explicit list, so that a topic
+ * added to the contract is taken up here deliberately, with its own handling. */
+static const enum hav_topic read_topics[] = {HAV_T_EXPOSURE, HAV_T_SPECTRUM, HAV_T_SETPOINT,
+					     HAV_T_STATUS};
+
+/* The participant with a reader of each topic it shows and the command writer. */
 struct bus {
 	dds_entity_t pp, rd[HAV_T_COUNT], wr;
 	unsigned long long seq;
@@ -116,7 +121,10 @@ static int bus_open(struct bus *c, long domain, const char *prefix, char *err, s
 		snprintf(err, n, "DDS participant: %s", dds_strretcode(c->pp));
 		return -EIO;
 	}
-	for (int t = 0; t < HAV_T_COUNT; t++) {
+	for (size_t i = 0; i <= sizeof read_topics / sizeof read_topics[0]; i++) {
+		/* the readers, then the command writer */
+		int t = i < sizeof read_topics / sizeof read_topics[0] ? (int)read_topics[i]
+								       : HAV_T_COMMAND;
 		dds_entity_t tp = hav_topic_create(c->pp, (enum hav_topic)t, prefix);
 		dds_qos_t *q;
 		if (tp < 0) {
@@ -146,13 +154,12 @@ static int bus_poll(struct bus *c)
 	int changed = 0;
 	double now = mono_s();
 
-	for (int t = 0; t < HAV_T_COUNT; t++) {
+	for (size_t r = 0; r < sizeof read_topics / sizeof read_topics[0]; r++) {
+		int t = (int)read_topics[r];
 		void *buf[16];
 		dds_sample_info_t si[16];
 		int n;
 
-		if (t == HAV_T_COMMAND)
-			continue;
 		/* n < 0 (a DDS error) leaves the topic to the next poll, which tries again; the
 		 * screen's STALE marks show a topic that stays silent */
 		do {
