@@ -116,7 +116,8 @@ static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
 		memcpy(&r, q, sizeof r);
 		if (!terminated(r.device_id, sizeof r.device_id) ||
 		    !terminated(r.operator_id, sizeof r.operator_id) ||
-		    !hav_device_id_valid(r.device_id) || !hav_device_id_valid(r.operator_id) ||
+		    !hav_device_id_valid(r.device_id) ||
+		    !(op_valid(r.operator_id) || !strcmp(r.operator_id, HAV_SESSIONS_UNASSIGNED)) ||
 		    !day_valid(r.day) || r.active > 1 || !isfinite(r.run_ahv) || r.run_ahv < 0 ||
 		    hav_partial_check(&r.p, 86400.0 + 3600.0) < 0) {
 			snprintf(warn, warnlen, "record %u is not plausible", (unsigned)i + 1);

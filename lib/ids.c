@@ -28,7 +28,8 @@ HAV_API int hav_device_id_valid(const char *id)
 
 HAV_API int hav_operator_id_valid(const char *id)
 {
-	return hav_device_id_valid(id) && strcmp(id, HAV_OPERATOR_UNASSIGNED) != 0;
+	return hav_device_id_valid(id) && strlen(id) <= HAV_OPERATOR_ID_MAX &&
+	       strcmp(id, HAV_OPERATOR_UNASSIGNED) != 0;
 }
 
 HAV_API int hav_topic_prefix_valid(const char *prefix)

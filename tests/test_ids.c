@@ -118,3 +118,26 @@ Test(ids, device_id_escape_bounds)
 	cr_assert_eq(hav_device_id_escape(small, sizeof small, "abcdefg", SIZE_MAX), 7);
 	cr_assert_str_eq(small, "abcdefg", "7 characters fit 8 bytes uncut");
 }
+
+/* Operator ids: the device id's characters, at most HAV_OPERATOR_ID_MAX (the shared-memory
+ * header's field), and never the reserved "unassigned". */
+Test(ids, operator_ids)
+{
+	char id[64];
+
+	cr_assert(hav_operator_id_valid("alice"));
+	cr_assert(hav_operator_id_valid("badge.0042_B-7"));
+	cr_assert_not(hav_operator_id_valid("unassigned"));
+	cr_assert(hav_operator_id_valid("unassigned2"));
+	cr_assert_not(hav_operator_id_valid(""));
+	cr_assert_not(hav_operator_id_valid(NULL));
+	cr_assert_not(hav_operator_id_valid("a b"));
+	cr_assert_not(hav_operator_id_valid("x\ny"));
+	memset(id, 'o', HAV_OPERATOR_ID_MAX);
+	id[HAV_OPERATOR_ID_MAX] = 0;
+	cr_assert(hav_operator_id_valid(id));
+	id[HAV_OPERATOR_ID_MAX] = 'o';
+	id[HAV_OPERATOR_ID_MAX + 1] = 0;
+	cr_assert_not(hav_operator_id_valid(id), "one longer than the ABI's field holds");
+	cr_assert_eq(HAV_OPERATOR_ID_MAX + 1, HAV_SHM_OPERATOR_MAX);
+}

@@ -22,11 +22,13 @@
 #define HAV_DEVICE_ID_MAX 63
 /** The rule, for error messages: "device_id: \"x y\" is not " HAV_DEVICE_ID_RULE. */
 #define HAV_DEVICE_ID_RULE "1..63 chars of [A-Za-z0-9._-]"
-/** Operator ids (who holds a tool) have the device id's syntax; this one is reserved for
- *  the time nobody holds it. */
+/** Operator ids (who holds a tool) have the device id's characters, up to this many (the
+ *  shared-memory header's field holds one more, the NUL). */
+#define HAV_OPERATOR_ID_MAX 47
+/** The id reserved for the time nobody holds a tool. */
 #define HAV_OPERATOR_UNASSIGNED "unassigned"
 /** The operator id rule, for error messages. */
-#define HAV_OPERATOR_ID_RULE "1..63 chars of [A-Za-z0-9._-], not \"unassigned\""
+#define HAV_OPERATOR_ID_RULE "1..47 chars of [A-Za-z0-9._-], not \"unassigned\""
 /** Longest topic prefix, characters. */
 #define HAV_TOPIC_PREFIX_MAX 31
 /** The rule, for error messages. */
@@ -42,7 +44,8 @@
 HAV_API int hav_device_id_valid(const char *id);
 
 /**
- * Whether id names an operator: a device id's syntax, and not HAV_OPERATOR_UNASSIGNED.
+ * Whether id names an operator: 1..HAV_OPERATOR_ID_MAX of a device id's characters, and not
+ * HAV_OPERATOR_UNASSIGNED.
  * @param id  NUL-terminated string, or NULL (not valid)
  * @return 1 when id is HAV_OPERATOR_ID_RULE, else 0
  */

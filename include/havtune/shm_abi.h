@@ -54,7 +54,7 @@
 #define HAV_SHM_VERSION     1u
 #define HAV_SHM_CACHELINE   64
 #define HAV_SHM_DEVICE_MAX  64        /**< device id bytes including the NUL */
-#define HAV_SHM_OPERATOR_MAX 64       /**< operator id bytes including the NUL */
+#define HAV_SHM_OPERATOR_MAX 48       /**< operator id bytes including the NUL */
 #define HAV_SHM_CAP_MIN     256u      /**< smallest ring, frames (power of two) */
 #define HAV_SHM_CAP_MAX     (1u << 22) /**< largest ring, frames (power of two) */
 #define HAV_SHM_FS_MIN      1000.0    /**< accepted sample rates, Hz */
@@ -123,7 +123,7 @@ typedef struct hav_shm_header {
 	 *  else NUL-terminated, the device id's syntax, not "unassigned"; a command assignment
 	 *  overrides it (was reserved, left 0 by older producers: none) */
 	char operator_id[HAV_SHM_OPERATOR_MAX];
-	uint8_t reserved[48];
+	uint8_t reserved[8];
 } hav_shm_header;
 
 /** Written only by the producer. */
@@ -152,6 +152,7 @@ _Static_assert(sizeof(hav_shm_frame) == 48, "frame ABI");
 _Static_assert(offsetof(hav_shm_frame, pressure_pa) == 44, "frame ABI: pressure_pa");
 _Static_assert(sizeof(hav_shm_header) <= HAV_SHM_PROD_OFFSET, "header ABI");
 _Static_assert(offsetof(hav_shm_header, operator_id) == 144, "header ABI: operator_id");
+_Static_assert(sizeof(hav_shm_header) == 200, "header ABI: the size older producers write");
 _Static_assert(sizeof(hav_shm_prod) == HAV_SHM_CACHELINE, "prod line");
 _Static_assert(sizeof(hav_shm_cons) == HAV_SHM_CACHELINE, "cons line");
 
