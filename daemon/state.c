@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "state.h"
+#include "statefile.h"
 
 struct hav_state {
 	char path[300];
@@ -29,9 +30,15 @@ hav_state *hav_state_open(const char *dir, char *err, size_t errlen)
 	}
 	snprintf(s->path, sizeof s->path, "%.250s/%s", dir, HAV_STATE_FILE);
 	snprintf(tmp, sizeof tmp, "%s.tmp", s->path);
-	/* Built under a temporary name and renamed: a reader never maps a half-made header. */
-	fd = open(tmp, O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-	if (fd < 0 || ftruncate(fd, (off_t)sizeof(hav_state_shm)) < 0)
+	/* Built under a temporary name and renamed: a reader never maps a half-made header.
+	 * Whatever had the temporary's name (a FIFO, a link to another file) is replaced, never
+	 * opened. */
+	fd = hav_statefile_create(tmp, O_RDWR, 0644, NULL, 0);
+	if (fd < 0) {
+		errno = -fd;
+		goto fail;
+	}
+	if (ftruncate(fd, (off_t)sizeof(hav_state_shm)) < 0)
 		goto fail;
 	s->m = mmap(NULL, sizeof(hav_state_shm), PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
 	if (s->m == MAP_FAILED) {

@@ -9,11 +9,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "ingest.h"
 #include <havtune/ids.h>
 
 #include "crc32.h"
-#include "journal.h"
+#include "statefile.h"
 #include "tunerstate.h"
 
 static const char hav_tstate_magic[8] = {'H', 'A', 'V', 'T', 'S', 'F', '0', '1'};
@@ -84,9 +83,10 @@ int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t 
 	memcpy(buf + 16, dev, strlen(dev));
 	memcpy(buf + HAV_TSTATE_HEADER, blob, len);
 	hav_put32(buf + HAV_TSTATE_HEADER + len, hav_crc32(buf, HAV_TSTATE_HEADER + len));
-	fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+	/* whatever has the temporary's name (a crash's leftover, a planted FIFO) is replaced */
+	fd = hav_statefile_create(tmp, O_WRONLY, 0640, NULL, 0);
 	if (fd < 0) {
-		rc = -errno;
+		rc = fd;
 		hav_say(err, errlen, "%s", tmp);
 		goto fail_msg;
 	}
@@ -119,69 +119,91 @@ fail_msg:
 	return rc;
 }
 
-int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, size_t *len,
-		    char *err, size_t errlen)
+int hav_tstate_parse(const void *file, size_t n, const char *dev, void *blob, size_t cap,
+		     size_t *len, char *err, size_t errlen)
 {
-	unsigned char buf[HAV_TSTATE_HEADER + HAV_TSTATE_MAX_BLOB + 4];
-	char path[512], id[65];
-	struct stat st;
-	ssize_t got;
-	size_t n = 0;
-	int fd;
+	const unsigned char *buf = file;
+	char id[65];
 
-	if (!blob || !len || hav_tstate_path(dir, dev, path, sizeof path) < 0) {
-		hav_say(err, errlen, "%s: bad arguments", dev ? dev : "(null)");
+	if (!file || !dev || !blob || !len) {
+		hav_say(err, errlen, "bad arguments");
 		return -EINVAL;
 	}
-	fd = open(path, O_RDONLY | O_CLOEXEC);
-	if (fd < 0) {
-		int rc = -errno;
-		hav_say(err, errlen, "%s: %s", path, strerror(-rc));
-		return rc;
-	}
-	if (fstat(fd, &st) < 0 || !S_ISREG(st.st_mode)) {
-		close(fd);
-		hav_say(err, errlen, "%s: not a regular file", path);
-		return -EINVAL;
-	}
-	while (n < sizeof buf && (got = read(fd, buf + n, sizeof buf - n)) > 0)
-		n += (size_t)got;
-	close(fd);
 	if (n < HAV_TSTATE_HEADER + 4) {
-		hav_say(err, errlen, "%s: torn: %ld bytes, shorter than the %ld-byte header", path,
-			(long)n, (long)HAV_TSTATE_HEADER + 4);
+		hav_say(err, errlen, "torn: %ld bytes, shorter than the %ld-byte header", (long)n,
+			(long)HAV_TSTATE_HEADER + 4);
 		return -EINVAL;
 	}
 	if (memcmp(buf, hav_tstate_magic, 8)) {
-		hav_say(err, errlen, "%s: bad magic (not a tuner state file)", path);
+		hav_say(err, errlen, "bad magic (not a tuner state file)");
 		return -EINVAL;
 	}
 	uint32_t ver = hav_get32(buf + 8), bl = hav_get32(buf + 12);
 	if (ver != HAV_TSTATE_VERSION) {
-		hav_say(err, errlen, "%s: file version %ld (expected %ld)", path, (long)ver,
+		hav_say(err, errlen, "file version %ld (expected %ld)", (long)ver,
 			(long)HAV_TSTATE_VERSION);
 		return -EPROTONOSUPPORT;
 	}
 	if (bl == 0 || bl > HAV_TSTATE_MAX_BLOB || n != HAV_TSTATE_HEADER + bl + 4) {
-		hav_say(err, errlen, "%s: torn: %ld bytes, the header says %ld", path, (long)n,
+		hav_say(err, errlen, "torn: %ld bytes, the header says %ld", (long)n,
 			(long)HAV_TSTATE_HEADER + (long)bl + 4);
 		return -EINVAL;
 	}
 	if (hav_get32(buf + HAV_TSTATE_HEADER + bl) != hav_crc32(buf, HAV_TSTATE_HEADER + bl)) {
-		hav_say(err, errlen, "%s: CRC mismatch (corrupt)", path);
+		hav_say(err, errlen, "CRC mismatch (corrupt)");
 		return -EINVAL;
 	}
 	memcpy(id, buf + 16, 64);
 	id[64] = 0;
 	if (strcmp(id, dev)) {
-		hav_say(err, errlen, "%s: belongs to device \"%.63s\"", path, id);
+		/* the id is shown only when it is one: the file may hold any bytes there */
+		hav_say(err, errlen, "belongs to device \"%.63s\"",
+			hav_device_id_valid(id) ? id : "(not a valid id)");
 		return -EINVAL;
 	}
 	if (bl > cap) {
-		hav_say(err, errlen, "%s: blob of %ld bytes, room for %ld", path, (long)bl, (long)cap);
+		hav_say(err, errlen, "blob of %ld bytes, room for %ld", (long)bl, (long)cap);
 		return -EFBIG;
 	}
 	memcpy(blob, buf + HAV_TSTATE_HEADER, bl);
 	*len = bl;
 	return 0;
+}
+
+int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, size_t *len,
+		    char *err, size_t errlen)
+{
+	unsigned char buf[HAV_TSTATE_HEADER + HAV_TSTATE_MAX_BLOB + 4];
+	char path[512], why[200];
+	ssize_t got;
+	size_t n = 0;
+	int fd, rc;
+
+	if (!blob || !len || hav_tstate_path(dir, dev, path, sizeof path) < 0) {
+		hav_say(err, errlen, "%s: bad arguments", dev ? dev : "(null)");
+		return -EINVAL;
+	}
+	/* a FIFO, device, socket, directory or link in its place is refused without blocking */
+	fd = hav_statefile_open(path, O_RDONLY, err, errlen);
+	if (fd < 0)
+		return fd;
+	while (n < sizeof buf) {
+		got = read(fd, buf + n, sizeof buf - n);
+		if (got < 0 && errno == EINTR)
+			continue;
+		if (got < 0) {
+			rc = -errno;
+			close(fd);
+			hav_say(err, errlen, "%s: %s", path, strerror(-rc));
+			return rc;
+		}
+		if (got == 0)
+			break;
+		n += (size_t)got;
+	}
+	close(fd);
+	rc = hav_tstate_parse(buf, n, dev, blob, cap, len, why, sizeof why);
+	if (rc < 0)
+		hav_say(err, errlen, "%s: %s", path, why);
+	return rc;
 }

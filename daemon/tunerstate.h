@@ -47,11 +47,24 @@ int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t 
 		     size_t errlen);
 
 /**
- * Read and check a device's file.
+ * Check a tuner state file's image in memory (the parser of hav_tstate_read, and the fuzz
+ * harnesses' entry point): every header field, the length, the CRC, the device.
+ * @param file  the file's bytes (any); n  their count
+ * @param dev   the device the file must belong to
+ * @param blob  room for cap bytes; len  receives the blob length
+ * @param err   one-line reason on failure (without the path)
+ * @return as hav_tstate_read (but never -ENOENT)
+ */
+int hav_tstate_parse(const void *file, size_t n, const char *dev, void *blob, size_t cap,
+		     size_t *len, char *err, size_t errlen);
+
+/**
+ * Read and check a device's file (anything but a regular file is refused without blocking).
  * @param blob  room for cap bytes
  * @param len   receives the blob length
  * @param err   one-line reason on failure, e.g. "torn: 90 bytes, the header says 340"
- * @return 0; -ENOENT (no file); -EINVAL (torn, corrupt, another device's, bad arguments);
+ * @return 0; -ENOENT (no file); -EINVAL (torn, corrupt, another device's, not a regular file,
+ *         bad arguments);
  *         -EPROTONOSUPPORT (another file version); -EFBIG (blob larger than cap); -errno
  */
 int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, size_t *len,

@@ -1,0 +1,44 @@
+// SPDX-License-Identifier: MIT
+// Opening the files of havd's state and runtime directories: regular files only, never a link
+// followed, never a FIFO or a device waited on.
+#ifndef HAV_STATEFILE_H
+#define HAV_STATEFILE_H
+
+/*
+ * Whoever can write the state directory can plant a FIFO (an open(2) that blocks until a writer
+ * comes), a device, a socket, a directory or a symbolic link (to a file havd must not read or
+ * truncate) under a name havd uses. Every state file is therefore opened through these two:
+ * an existing file is checked with lstat(2) before it is opened (a device is never opened at
+ * all), opened with O_NOFOLLOW | O_NONBLOCK and checked again with fstat(2) on the descriptor;
+ * a file to be renamed over a state file is created with O_CREAT | O_EXCL | O_NOFOLLOW after
+ * whatever had its name is removed.
+ */
+
+#include <stddef.h>
+#include <sys/types.h>
+
+/**
+ * Open an existing state file, refusing anything but a regular file.
+ * @param path   the file
+ * @param flags  O_RDONLY, O_WRONLY or O_RDWR, optionally | O_APPEND (no O_CREAT)
+ * @param err    one-line reason on failure, naming the path: "PATH: a FIFO, not a regular file"
+ * @return a descriptor (O_CLOEXEC, in blocking mode); -ENOENT when there is no such file;
+ *         -EINVAL when it is not a regular file (or flags hold O_CREAT); -errno of the failing
+ *         call otherwise (-EACCES, -EIO, -ENOTDIR, ...)
+ */
+int hav_statefile_open(const char *path, int flags, char *err, size_t errlen);
+
+/**
+ * Create the temporary file that will be renamed over a state file: a file of that name left
+ * by a crash, or planted there, is unlinked first; the new one is made with O_EXCL | O_NOFOLLOW.
+ * @param flags  O_WRONLY or O_RDWR, optionally | O_APPEND
+ * @param mode   permissions of the new file
+ * @param err    one-line reason on failure, naming the path
+ * @return a descriptor (O_CLOEXEC) or -errno of the failing call
+ */
+int hav_statefile_create(const char *path, int flags, mode_t mode, char *err, size_t errlen);
+
+/** The kind of a file in words for a message ("a FIFO", "a directory", "a symbolic link"...). */
+const char *hav_statefile_kind(mode_t mode);
+
+#endif
