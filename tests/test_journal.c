@@ -1,13 +1,22 @@
 // SPDX-License-Identifier: MIT
-// Tests of the dose journal (restore, torn and corrupt tails, day rollover, CRC) and of the
-// tuner state files beside it (round trip, torn, corrupt, other version/device/absorber).
-#include <dirent.h>
+// Tests of the dose journal (restore, torn and corrupt tails, day rollover, CRC, resynchronising
+// recovery, implausible records, a full table, failed appends, a state directory that cannot
+// be written, non-regular files) and of the tuner state files beside it (round trip, torn,
+// corrupt, other version/device/absorber, non-regular files).
+#define _XOPEN_SOURCE 700 /* nftw */
 #include <errno.h>
 #include <fcntl.h>
+#include <ftw.h>
+#include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <criterion/criterion.h>
@@ -20,27 +29,26 @@
 #include "twin.h"
 
 static char dir[64];
+static int32_t today; /* the journal forgets the doses of days before yesterday */
 
 static void setup(void)
 {
 	snprintf(dir, sizeof dir, "/tmp/havjournal.XXXXXX");
 	cr_assert(mkdtemp(dir));
+	today = hav_journal_day((int64_t)time(NULL), 0);
+}
+
+static int rm_one(const char *path, const struct stat *st, int flag, struct FTW *ftw)
+{
+	(void)st;
+	(void)flag;
+	(void)ftw;
+	return remove(path) < 0 ? 0 : 0; /* best effort: a leftover in /tmp fails no test */
 }
 
 static void teardown(void)
 {
-	char p[384];
-	DIR *dd = opendir(dir);
-	struct dirent *de;
-
-	while (dd && (de = readdir(dd)))
-		if (strcmp(de->d_name, ".") && strcmp(de->d_name, "..")) {
-			snprintf(p, sizeof p, "%s/%s", dir, de->d_name);
-			unlink(p);
-		}
-	if (dd)
-		closedir(dd);
-	rmdir(dir);
+	nftw(dir, rm_one, 16, FTW_DEPTH | FTW_PHYS);
 }
 
 static hav_exposure_state state_of(double v)
@@ -75,23 +83,23 @@ Test(journal, restore_after_reopen_latest_wins)
 	hav_journal *j = hav_journal_open(dir, err, sizeof err);
 
 	cr_assert(j, "%s", err);
-	cr_assert_eq(hav_journal_lookup(j, "a", 20260101, &got), -ENOENT);
-	cr_assert_eq(hav_journal_put(j, "a", 20260101, &s), 0);
+	cr_assert_eq(hav_journal_lookup(j, "a", today, &got), -ENOENT);
+	cr_assert_eq(hav_journal_put(j, "a", today, &s), 0);
 	cr_assert_eq(hav_journal_flush(j), 0);
 	s = state_of(2.0);
-	hav_journal_put(j, "a", 20260101, &s);
+	hav_journal_put(j, "a", today, &s);
 	s = state_of(5.0);
-	hav_journal_put(j, "b", 20260101, &s);
+	hav_journal_put(j, "b", today, &s);
 	cr_assert_eq(hav_journal_flush(j), 0);
 	/* no close: a kill -9 after the flush */
 	hav_journal *k = hav_journal_open(dir, err, sizeof err);
 	cr_assert(k, "%s", err);
 	cr_assert_eq(hav_journal_dropped_bytes(k), 0u);
-	cr_assert_eq(hav_journal_lookup(k, "a", 20260101, &got), 0);
+	cr_assert_eq(hav_journal_lookup(k, "a", today, &got), 0);
 	HAV_CHECK_DELTA(got.sum_sq[1], 4.0, 0);
-	cr_assert_eq(hav_journal_lookup(k, "b", 20260101, &got), 0);
+	cr_assert_eq(hav_journal_lookup(k, "b", today, &got), 0);
 	cr_assert_eq(got.n_included, 5000u);
-	cr_assert_eq(hav_journal_lookup(k, "a", 20260102, &got), -ENOENT, "another day");
+	cr_assert_eq(hav_journal_lookup(k, "a", today - 1, &got), -ENOENT, "another day");
 	hav_journal_close(k);
 	hav_journal_close(j);
 }
@@ -103,10 +111,10 @@ Test(journal, torn_tail_is_dropped_with_the_previous_record_kept)
 	hav_journal *j = hav_journal_open(dir, err, sizeof err);
 	off_t full;
 
-	hav_journal_put(j, "a", 20260101, &s);
+	hav_journal_put(j, "a", today, &s);
 	hav_journal_flush(j);
 	s = state_of(3.0);
-	hav_journal_put(j, "a", 20260101, &s);
+	hav_journal_put(j, "a", today, &s);
 	hav_journal_flush(j);
 	hav_journal_close(j);
 	full = journal_size();
@@ -120,7 +128,7 @@ Test(journal, torn_tail_is_dropped_with_the_previous_record_kept)
 	j = hav_journal_open(dir, err, sizeof err);
 	cr_assert(j);
 	cr_assert_eq(hav_journal_dropped_bytes(j), 50u);
-	cr_assert_eq(hav_journal_lookup(j, "a", 20260101, &got), 0);
+	cr_assert_eq(hav_journal_lookup(j, "a", today, &got), 0);
 	HAV_CHECK_DELTA(got.sum_sq[0], 3.0, 0);
 	hav_journal_close(j);
 	cr_assert_eq(journal_size(), full / 2, "compacted to one record, the tail gone");
@@ -133,12 +141,12 @@ Test(journal, corrupt_record_is_never_trusted)
 	hav_journal *j = hav_journal_open(dir, err, sizeof err);
 	off_t one;
 
-	hav_journal_put(j, "a", 20260101, &s);
+	hav_journal_put(j, "a", today, &s);
 	hav_journal_close(j);
 	one = journal_size();
 	j = hav_journal_open(dir, err, sizeof err);
 	s = state_of(9.0);
-	hav_journal_put(j, "a", 20260101, &s);
+	hav_journal_put(j, "a", today, &s);
 	hav_journal_flush(j); /* second record appended */
 	cr_assert_eq(journal_size(), 2 * one);
 	snprintf(p, sizeof p, "%s/dose.journal", dir);
@@ -148,7 +156,7 @@ Test(journal, corrupt_record_is_never_trusted)
 	close(fd);
 	hav_journal *k = hav_journal_open(dir, err, sizeof err);
 	cr_assert_eq(hav_journal_dropped_bytes(k), (uint64_t)one);
-	cr_assert_eq(hav_journal_lookup(k, "a", 20260101, &got), 0);
+	cr_assert_eq(hav_journal_lookup(k, "a", today, &got), 0);
 	HAV_CHECK_DELTA(got.sum_sq[0], 1.0, 0, "the corrupt newer record was dropped");
 	hav_journal_close(k);
 	hav_journal_close(j);
@@ -178,8 +186,20 @@ Test(journal, bad_arguments)
 	cr_assert_eq(hav_journal_put(j, "a", 1, NULL), -EINVAL);
 	cr_assert_eq(hav_journal_lookup(NULL, "a", 1, &s), -EINVAL);
 	cr_assert_eq(hav_journal_flush(NULL), -EINVAL);
-	cr_assert_null(hav_journal_open("/nonexistent/dir", err, sizeof err));
-	hav_journal_close(NULL);
+	cr_assert_eq(hav_journal_put(j, "a\nb", 1, &s), -EINVAL, "not a device id");
+	cr_assert_eq(hav_journal_restore(j, "a", 1, 0.0, &s, NULL, 0), -EINVAL);
+	cr_assert_eq(hav_journal_restore(j, "a", 1, NAN, &s, NULL, 0), -EINVAL);
+	cr_assert_null(hav_journal_open(NULL, err, sizeof err));
+	cr_assert_null(hav_journal_recover_buf(NULL, 5, 0, NULL));
+	cr_assert_null(hav_journal_recover_file(NULL, 0, NULL, err, sizeof err));
+	cr_assert_eq(hav_journal_implausible(NULL, 0, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_journal_scan_line(NULL, "x", err, sizeof err), 0);
+	cr_assert_eq(hav_journal_scan_line(NULL, "x", NULL, 0), -EINVAL);
+	hav_journal_health h;
+	hav_journal_health_get(NULL, &h);
+	cr_assert_eq(h.alerts, 0u);
+	hav_journal_health_get(j, NULL);
+	cr_assert_eq(hav_journal_close(NULL), 0);
 	hav_journal_close(j);
 }
 
