@@ -137,6 +137,9 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 			       (unsigned long long)x->drops, (unsigned long long)x->overruns,
 			       x->lateness_p50_us, x->lateness_p99_us, x->lateness_max_us, x->uptime_s,
 			       x->devices);
+			if (x->state_alerts)
+				printf("%s: state alert 0x%x: %s\n", x->device_id,
+				       (unsigned)x->state_alerts, x->state_alert);
 			return;
 		}
 		hav_json_obj(&j, NULL);
@@ -154,6 +157,8 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 		hav_json_num(&j, "lateness_max_us", x->lateness_max_us);
 		hav_json_num(&j, "uptime_s", x->uptime_s);
 		hav_json_str(&j, "devices", x->devices);
+		hav_json_int(&j, "state_alerts", (long long)x->state_alerts);
+		hav_json_str(&j, "state_alert", x->state_alert);
 	}
 	if (stamp)
 		hav_json_int(&j, "rx_mono_ns", (long long)rx_ns);

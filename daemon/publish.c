@@ -43,6 +43,7 @@ struct hav_dev {
 	unsigned char tpend[HAV_TUNER_STATE_SIZE], twritten[HAV_TUNER_STATE_SIZE];
 	int tpend_ok, twritten_ok;
 	uint64_t t_saved_ns;
+	int tsave_failed;      /* the last write of its tuner state failed (logged once) */
 };
 
 struct hav_publisher {
@@ -61,6 +62,8 @@ struct hav_publisher {
 	_Atomic uint64_t consumed;
 	uint64_t t_start_ns;
 	int32_t today;
+	uint32_t alerts_sent;  /* state_alerts of the last status published */
+	char tuner_alert[128]; /* the latest failed tuner-state write, while any fails */
 	size_t ndev;
 	struct hav_dev dev[HAV_PUB_DEVICES];
 };
@@ -235,6 +238,19 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	d->dirty = 0;
 }
 
+/* The state files' conditions: the journal's, and a tuner state that cannot be saved. */
+static void hav_status_state(hav_publisher *p, uint32_t *alerts, char *text, size_t n)
+{
+	hav_journal_health h;
+	int tuner = 0;
+
+	hav_journal_health_get(p->j, &h);
+	for (size_t i = 0; i < p->ndev && !tuner; i++)
+		tuner = p->dev[i].tsave_failed;
+	*alerts = h.alerts | (tuner ? HAV_STATUS_ALERT_TUNER : 0u);
+	snprintf(text, n, "%s", h.text[0] ? h.text : tuner ? p->tuner_alert : "");
+}
+
 static void hav_publish_status(hav_publisher *p)
 {
 	havtune_Status s;
@@ -263,6 +279,8 @@ static void hav_publish_status(hav_publisher *p)
 	s.lateness_p99_us = hav_engine_lateness_us(e, 0.99);
 	s.lateness_max_us = (double)atomic_load_explicit(&e->late_max_ns, memory_order_relaxed) / 1e3;
 	s.uptime_s = (double)(hav_mono() - p->t_start_ns) * 1e-9;
+	hav_status_state(p, &s.state_alerts, s.state_alert, sizeof s.state_alert);
+	p->alerts_sent = s.state_alerts;
 	dds_write(p->wr[HAV_T_STATUS], &s);
 }
 
@@ -337,9 +355,20 @@ static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
 	d->t_saved_ns = now;
 	rc = hav_tstate_write(p->cfg.state_dir, d->id, d->tpend, sizeof d->tpend, err, sizeof err);
 	if (rc < 0) {
-		hav_warn("tuner state of %s not saved: %s", d->id, err);
+		/* logged when it starts failing, raised on the status while it fails */
+		if (!d->tsave_failed)
+			hav_warn("tuner state of %s not saved: %s (retried every %g s)", d->id, err,
+				 p->cfg.save_interval_s);
+		d->tsave_failed = 1;
+		char text[704];
+		snprintf(text, sizeof text, "tuner state of %s not saved: %s", d->id, err);
+		text[sizeof p->tuner_alert - 1] = 0; /* the status carries the start of it */
+		memcpy(p->tuner_alert, text, sizeof p->tuner_alert);
 		return;
 	}
+	if (d->tsave_failed)
+		hav_notice("tuner state of %s saved again", d->id);
+	d->tsave_failed = 0;
 	memcpy(d->twritten, d->tpend, sizeof d->twritten);
 	d->twritten_ok = 1;
 	hav_debug("tuner state of %s saved (%llu measurements learned)", d->id,
@@ -511,6 +540,16 @@ static void hav_drain(hav_publisher *p)
 	}
 }
 
+/* A state alert raised or cleared goes out at once, not at the next status interval. */
+static int hav_status_state_changed(hav_publisher *p)
+{
+	uint32_t alerts;
+	char text[128];
+
+	hav_status_state(p, &alerts, text, sizeof text);
+	return alerts != p->alerts_sent;
+}
+
 /* `make run` / --live: one line per device per second. */
 static void hav_live(hav_publisher *p)
 {
@@ -531,7 +570,7 @@ static void *hav_pub_main(void *arg)
 	hav_publisher *p = arg;
 	struct pollfd pfd = {.fd = p->e->wake_fd, .events = POLLIN};
 	uint64_t last_flush = hav_mono(), last_status = 0, last_day = 0, last_live = 0, now, v;
-	int rc, changed;
+	int changed;
 
 	hav_publish_status(p);
 	atomic_store_explicit(&p->ready, 1, memory_order_release);
@@ -557,8 +596,9 @@ static void *hav_pub_main(void *arg)
 		}
 		if ((double)(now - last_flush) * 1e-9 >= p->cfg.flush_interval_s) {
 			last_flush = now;
-			if ((rc = hav_journal_flush(p->j)) < 0)
-				hav_err("dose journal: %s", strerror(-rc));
+			/* unchecked: the journal logs its conditions once and raises them on the
+			 * status; the dose stays in memory to be written by a later flush */
+			(void)hav_journal_flush(p->j);
 		}
 		if (p->cfg.live && now - last_live >= UINT64_C(1000000000)) {
 			last_live = now;
@@ -567,6 +607,7 @@ static void *hav_pub_main(void *arg)
 		pthread_mutex_lock(&p->in->lock);
 		changed = p->in->changed;
 		pthread_mutex_unlock(&p->in->lock);
+		changed |= hav_status_state_changed(p);
 		if (changed || (double)(now - last_status) * 1e-9 >= p->cfg.status_interval_s) {
 			last_status = now;
 			hav_publish_status(p);
@@ -576,8 +617,8 @@ static void *hav_pub_main(void *arg)
 	hav_publish_status(p);
 	for (size_t i = 0; i < p->ndev; i++)
 		hav_save_tuner(p, &p->dev[i], 1);
-	if ((rc = hav_journal_flush(p->j)) < 0)
-		hav_err("dose journal: %s", strerror(-rc));
+	/* unchecked: as above; hav_journal_close makes the last attempt and says what is lost */
+	(void)hav_journal_flush(p->j);
 	return NULL;
 }
 

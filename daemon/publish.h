@@ -23,6 +23,10 @@ typedef struct hav_status_in {
 	int changed;              /**< source, producers or devices changed: publish now */
 } hav_status_in;
 
+/** The status's state_alerts bit of a tuner state that cannot be saved (the journal's are
+ * enum hav_journal_alert). */
+#define HAV_STATUS_ALERT_TUNER (1u << 4)
+
 typedef struct hav_publisher hav_publisher;
 
 /**
