@@ -191,6 +191,23 @@ static int hav_mkdir(const char *dir)
 	return mkdir(dir, 0750) == 0 ? 0 : -errno;
 }
 
+/* The dose journal. A state directory that cannot be made or written is no reason to stop:
+ * the journal keeps the dose in memory, raises the status alert, logs once and retries.
+ * Something other than a regular file in the journal's place is refused (exit 2). */
+static int hav_open_journal(struct hav_daemon *d)
+{
+	char err[600];
+
+	/* unchecked: a failure is the journal's to report (it retries the directory too) */
+	(void)hav_mkdir(d->cfg.state_dir);
+	d->j = hav_journal_open(d->cfg.state_dir, err, sizeof err);
+	if (!d->j) {
+		hav_err("dose journal: %s", err);
+		return errno == EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+	}
+	return HAV_EXIT_OK;
+}
+
 static unsigned hav_producers(const struct hav_daemon *d)
 {
 	unsigned n = 0;
@@ -270,14 +287,30 @@ static void hav_slot_tuner(struct hav_daemon *d, hav_slot *sl, const hav_twin_pa
 		   sl->device_id, (unsigned long long)ts.learned, ts.trim);
 }
 
+/* Today's dose of a slot's device from the journal, when it is plausible at the stream's rate. */
+static void hav_slot_restore(struct hav_daemon *d, hav_slot *sl, double fs)
+{
+	int32_t day = hav_journal_day((int64_t)time(NULL), d->cfg.rollover_min);
+	hav_exposure_state st;
+	char why[200];
+	int rc = hav_journal_restore(d->j, sl->device_id, day, fs, &st, why, sizeof why);
+
+	if (rc == -ENOENT)
+		return;
+	if (rc == 0 && (rc = hav_exposure_load(hav_pipeline_exposure(sl->pl), &st)) < 0)
+		snprintf(why, sizeof why, "%s", strerror(-rc));
+	if (rc < 0)
+		hav_warn("%s: journal state rejected (%s): dose starts at zero", sl->device_id, why);
+	else
+		hav_info("%s: restored today's dose (%.1f s counted)", sl->device_id,
+			 (double)st.n_included / fs);
+}
+
 /* Create the pipeline of a slot and restore today's dose of its device. */
 static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, double range,
 			    unsigned present, const hav_twin_params *nominal)
 {
 	hav_pipeline_config pc;
-	hav_exposure_state st;
-	int32_t day = hav_journal_day((int64_t)time(NULL), d->cfg.rollover_min);
-	int rc;
 
 	hav_pipeline_config_default(&pc, fs);
 	pc.range = range;
@@ -310,15 +343,7 @@ static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, doubl
 			memset(sl->spec_buf, 0, sizeof(float) * 3 * HAV_SPEC_RING); /* fault it in */
 		}
 	}
-	if (hav_journal_lookup(d->j, sl->device_id, day, &st) == 0) {
-		rc = hav_exposure_load(hav_pipeline_exposure(sl->pl), &st);
-		if (rc < 0)
-			hav_warn("%s: journal state rejected (%s): dose starts at zero",
-				 sl->device_id, strerror(-rc));
-		else
-			hav_info("%s: restored today's dose (%.1f s counted)", sl->device_id,
-				 (double)st.n_included / fs);
-	}
+	hav_slot_restore(d, sl, fs);
 	hav_slot_tuner(d, sl, nominal, fs, present);
 	atomic_store(&sl->frames, 0);
 	/* sl->bad is not cleared: the status's bad_frames is their sum over the slots and must
@@ -634,18 +659,16 @@ int main(int argc, char **argv)
 	sigaction(SIGHUP, &sa, NULL);
 	sigaction(SIGUSR2, &sa, NULL);
 	signal(SIGPIPE, SIG_IGN);
+	signal(SIGXFSZ, SIG_IGN); /* a file-size limit fails the write (EFBIG), never kills havd */
 	pthread_mutex_init(&d->in.lock, NULL);
 	d->lfd = -1;
 
-	if ((rc = hav_mkdir(d->cfg.state_dir)) < 0 || (rc = hav_mkdir(d->cfg.runtime_dir)) < 0) {
-		hav_err("%s or %s: %s", d->cfg.state_dir, d->cfg.runtime_dir, strerror(-rc));
+	if ((rc = hav_mkdir(d->cfg.runtime_dir)) < 0) {
+		hav_err("%s: %s", d->cfg.runtime_dir, strerror(-rc));
 		return HAV_EXIT_FAIL;
 	}
-	d->j = hav_journal_open(d->cfg.state_dir, err, sizeof err);
-	if (!d->j) {
-		hav_err("dose journal: %s", err);
-		return HAV_EXIT_FAIL;
-	}
+	if ((rc = hav_open_journal(d)) != HAV_EXIT_OK)
+		return rc;
 	d->e = hav_engine_create(d->cfg.rt_period_ms);
 	if (!d->e) {
 		hav_err("engine: %s", strerror(errno));
@@ -754,9 +777,9 @@ out_engine:
 		}
 	hav_engine_destroy(d->e);
 out_journal:
-	hav_journal_close(d->j);
+	rc = hav_journal_close(d->j);
 	if (code == HAV_EXIT_OK)
-		hav_notice("stopped in %.0f ms, dose journal flushed",
-			   (double)(hav_now() - t_stop) / 1e6);
+		hav_notice("stopped in %.0f ms, %s", (double)(hav_now() - t_stop) / 1e6,
+			   rc == 0 ? "dose journal flushed" : "dose journal NOT written (see above)");
 	return code;
 }
