@@ -28,6 +28,8 @@
 #include "tuner.h"
 #include "twin.h"
 
+#define REC_SIZE sizeof(hav_journal_rec)
+
 static char dir[64];
 static int32_t today; /* the journal forgets the doses of days before yesterday */
 
@@ -378,4 +380,423 @@ Test(journal, tuner_state_bad_arguments)
 	cr_assert_eq(hav_tstate_read(dir, "..", got, sizeof got, &len, NULL, 0), -ENOENT);
 	cr_assert_eq(hav_tstate_path(dir, "d", path, 8), -ENAMETOOLONG);
 	cr_assert_eq(hav_tstate_path(dir, "d", NULL, 8), -EINVAL);
+}
+
+/* ---- #12: resynchronising recovery, plausibility, table, failed appends, degraded dir,
+ * non-regular files ------------------------------------------------------------------------ */
+
+static hav_journal_rec rec_of(const char *id, int32_t day, const hav_exposure_state *st,
+			      uint64_t seq)
+{
+	hav_journal_rec r;
+
+	memset(&r, 0, sizeof r);
+	r.magic = HAV_JOURNAL_MAGIC;
+	r.version = HAV_JOURNAL_VERSION;
+	r.seq = seq;
+	r.wall_s = (int64_t)time(NULL);
+	r.day = day;
+	r.state_size = sizeof r.st;
+	snprintf(r.device_id, sizeof r.device_id, "%s", id);
+	r.st = *st;
+	r.crc = hav_crc32(&r, offsetof(hav_journal_rec, crc));
+	return r;
+}
+
+static void write_file(const char *name, const void *p, size_t n)
+{
+	char path[128];
+	int fd;
+
+	snprintf(path, sizeof path, "%s/%s", dir, name);
+	fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0640);
+	cr_assert_geq(fd, 0);
+	cr_assert_eq(write(fd, p, n), (ssize_t)n);
+	close(fd);
+}
+
+/* 320 records of 13 devices, round robin; device k's last record has n_included 1000 * (k+1) */
+#define RS_RECS 320
+#define RS_DEVS 13
+static hav_journal_rec rs[RS_RECS];
+
+static void resync_journal(void)
+{
+	for (int i = 0; i < RS_RECS; i++) {
+		int k = i % RS_DEVS, last = i + RS_DEVS >= RS_RECS;
+		char id[16];
+		hav_exposure_state s = state_of(last ? (double)(k + 1) : 0.5);
+		snprintf(id, sizeof id, "dev-%d", k);
+		rs[i] = rec_of(id, today, &s, (uint64_t)i + 1);
+	}
+}
+
+static void expect_all_devices(hav_journal *j)
+{
+	hav_exposure_state got;
+
+	for (int k = 0; k < RS_DEVS; k++) {
+		char id[16];
+		snprintf(id, sizeof id, "dev-%d", k);
+		cr_assert_eq(hav_journal_lookup(j, id, today, &got), 0, "%s lost", id);
+		cr_expect_eq(got.n_included, 1000u * (uint64_t)(k + 1), "%s: not its latest", id);
+	}
+}
+
+Test(journal, one_flipped_byte_costs_one_record_not_the_file)
+{
+	char err[600], path[128];
+	hav_journal_scan sc;
+	struct stat st;
+
+	resync_journal();
+	((unsigned char *)&rs[0])[40] ^= 0x20; /* in the first record's device id */
+	write_file("dose.journal", rs, sizeof rs);
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	hav_journal_scan_get(j, &sc);
+	cr_expect_eq(sc.records, RS_RECS - 1u);
+	cr_expect_eq(sc.regions, 1u);
+	cr_expect_eq(sc.damaged_bytes, (uint64_t)REC_SIZE);
+	cr_expect_eq(sc.region_off[0], 0u);
+	cr_expect_eq(sc.devices, (size_t)RS_DEVS);
+	expect_all_devices(j);
+	hav_journal_health h;
+	hav_journal_health_get(j, &h);
+	cr_expect(h.alerts & HAV_JOURNAL_ALERT_DAMAGED, "damage is raised for the status");
+	hav_journal_close(j);
+	snprintf(path, sizeof path, "%s/dose.journal.damaged", dir);
+	cr_assert_eq(stat(path, &st), 0, "the file as read is kept");
+	cr_expect_eq(st.st_size, (off_t)sizeof rs);
+	cr_expect_eq(journal_size(), (off_t)(RS_DEVS * REC_SIZE), "compacted to one per device");
+}
+
+Test(journal, damage_anywhere_resynchronises_on_the_next_record)
+{
+	unsigned char img[sizeof rs + 3 * 100];
+	size_t off = 0;
+	hav_journal_scan sc;
+	char line[900];
+
+	resync_journal();
+	((unsigned char *)&rs[100])[0] ^= 1;   /* magic */
+	((unsigned char *)&rs[101])[200] ^= 1; /* payload: CRC */
+	((unsigned char *)&rs[250])[231] ^= 1; /* the CRC itself */
+	/* torn appends left in the middle (what an ENOSPC used to leave), one a magic's start */
+	for (int i = 0; i < RS_RECS; i++) {
+		if (i == 50 || i == 150 || i == 300) {
+			memcpy(img + off, &rs[i], 100);
+			off += 100;
+		}
+		memcpy(img + off, &rs[i], sizeof rs[i]);
+		off += sizeof rs[i];
+	}
+	cr_assert_eq(off, sizeof img);
+	hav_journal *j = hav_journal_recover_buf(img, sizeof img, (int64_t)time(NULL), &sc);
+	cr_assert(j);
+	cr_expect_eq(sc.records, RS_RECS - 3u);
+	cr_expect_eq(sc.damaged_bytes, 3u * REC_SIZE + 300u);
+	cr_expect_eq(sc.regions, 5u, "100+101 are one stretch");
+	expect_all_devices(j);
+	cr_assert_gt(hav_journal_scan_line(&sc, "dose.journal", line, sizeof line), 0);
+	cr_expect(strstr(line, "recovered 317 records of 13 devices"), "%s", line);
+	cr_expect(strstr(line, "in 5 regions"), "%s", line);
+	hav_journal_close(j);
+	/* the image cut anywhere: never a crash, never a device's latest value from a torn record */
+	for (size_t cut = 0; cut < sizeof img; cut += 97) {
+		j = hav_journal_recover_buf(img, cut, (int64_t)time(NULL), &sc);
+		cr_assert(j);
+		cr_assert_leq(sc.records * REC_SIZE + sc.damaged_bytes, cut);
+		cr_assert_eq(sc.records * REC_SIZE + sc.damaged_bytes, (uint64_t)cut,
+			     "cut %zu: every byte is a record or damage", cut);
+		hav_journal_close(j);
+	}
+}
+
+Test(journal, implausible_records_with_a_valid_crc_are_refused)
+{
+	int64_t now = (int64_t)time(NULL);
+	int32_t tomorrow = hav_journal_day(now + 2 * 86400, 0);
+	hav_exposure_state good = state_of(2.0), s, got;
+	hav_journal_rec img[8];
+	hav_journal_scan sc;
+	char why[200], line[900];
+	int n = 0;
+
+	img[n++] = rec_of("ok", today, &good, 1);
+	s = good;
+	s.n_included = UINT64_C(1) << 63; /* the 922337203685477.6 s */
+	img[n++] = rec_of("ok", today, &s, 2);
+	img[n++] = rec_of("huge", today, &s, 3);
+	img[n++] = rec_of("future", tomorrow, &good, 4);
+	img[n++] = rec_of("notdate", 20261341, &good, 5);
+	s = good;
+	s.sum_sq[1] = NAN;
+	img[n++] = rec_of("nan", today, &s, 6);
+	s = good;
+	s.sum_sq[2] = -1.0;
+	img[n++] = rec_of("negative", today, &s, 7);
+	s = good;
+	s.sum_sq[0] = 1e300; /* 2000 samples cannot hold that much energy */
+	img[n++] = rec_of("energy", today, &s, 8);
+
+	hav_journal *j = hav_journal_recover_buf(img, sizeof img, now, &sc);
+	cr_assert(j);
+	cr_expect_eq(sc.implausible, 7u);
+	cr_expect_eq(sc.records, 1u);
+	cr_expect_eq(sc.damaged_bytes, 0u, "their CRC holds: not damage");
+	cr_assert_eq(hav_journal_lookup(j, "ok", today, &got), 0);
+	cr_expect_eq(got.n_included, 2000u, "the implausible later record did not replace it");
+	const char *gone[] = {"huge", "future", "nan", "negative", "energy"};
+	for (size_t i = 0; i < sizeof gone / sizeof *gone; i++)
+		cr_expect_eq(hav_journal_lookup(j, gone[i], today, &got), -ENOENT, "%s", gone[i]);
+	cr_expect_eq(hav_journal_lookup(j, "future", tomorrow, &got), -ENOENT);
+	cr_assert_gt(hav_journal_scan_line(&sc, "dose.journal", line, sizeof line), 0);
+	cr_expect(strstr(line, "refused 7 implausible records"), "%s", line);
+	cr_expect(strstr(line, "samples counted"), "%s", line);
+	hav_journal_close(j);
+
+	/* one by one, with the reason */
+	cr_assert_eq(hav_journal_implausible(&img[0], now, why, sizeof why), 0);
+	cr_assert_eq(hav_journal_implausible(&img[3], now, why, sizeof why), -ERANGE);
+	cr_expect(strstr(why, "in the future"), "%s", why);
+	cr_assert_eq(hav_journal_implausible(&img[5], now, why, sizeof why), -ERANGE);
+	cr_expect(strstr(why, "not a finite non-negative sum"), "%s", why);
+
+	/* plausible at 100 kHz, not at the stream's rate: restore refuses, starting from zero */
+	s = good;
+	s.n_included = UINT64_C(20000000); /* 2e7 samples: 200 s at 100 kHz, 4e5 s at 50 Hz */
+	img[0] = rec_of("slow", today, &s, 9);
+	j = hav_journal_recover_buf(img, sizeof img[0], now, &sc);
+	cr_assert(j);
+	cr_expect_eq(hav_journal_restore(j, "slow", today, 1000.0, &got, why, sizeof why), 0);
+	cr_expect_eq(hav_journal_restore(j, "slow", today, 50.0, &got, why, sizeof why), -ERANGE);
+	cr_expect(strstr(why, "more than a dose day holds"), "%s", why);
+	hav_journal_close(j);
+}
+
+Test(journal, resets_of_unknown_devices_take_no_room)
+{
+	char err[600], id[32];
+	hav_exposure_state zero, s = state_of(3.0), got;
+	hav_journal_health h;
+
+	memset(&zero, 0, sizeof zero);
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	/* the 140 resets for bogus ids, and many more */
+	for (int i = 0; i < 5000; i++) {
+		snprintf(id, sizeof id, "bogus-%d", i);
+		cr_assert_eq(hav_journal_put(j, id, today, &zero), 0);
+	}
+	hav_journal_health_get(j, &h);
+	cr_expect_eq(h.devices, 0u, "no entry for a reset of an unknown device");
+	cr_assert_eq(hav_journal_put(j, "real", today, &s), 0);
+	cr_assert_eq(hav_journal_flush(j), 0);
+	cr_expect_eq(journal_size(), (off_t)REC_SIZE, "only the real device is written");
+	hav_journal_close(j);
+	j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	cr_assert_eq(hav_journal_lookup(j, "real", today, &got), 0, "its dose survived");
+	cr_expect_eq(got.n_included, 3000u);
+	/* a known device's reset is recorded: zeroed, not forgotten */
+	cr_assert_eq(hav_journal_put(j, "real", today, &zero), 0);
+	cr_assert_eq(hav_journal_lookup(j, "real", today, &got), 0);
+	cr_expect_eq(got.n_included, 0u);
+	hav_journal_close(j);
+}
+
+Test(journal, a_full_table_is_reported_and_costs_no_device_already_in_it)
+{
+	char err[600], id[32];
+	hav_exposure_state s = state_of(1.0), got;
+	hav_journal_health h;
+
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	for (int i = 0; i < HAV_JOURNAL_DEVICES_MAX; i++) {
+		snprintf(id, sizeof id, "dev-%d", i);
+		cr_assert_eq(hav_journal_put(j, id, today, &s), 0, "%s", id);
+	}
+	cr_assert_eq(hav_journal_put(j, "one-too-many", today, &s), -ENOSPC);
+	hav_journal_health_get(j, &h);
+	cr_expect(h.alerts & HAV_JOURNAL_ALERT_FULL);
+	cr_expect(strstr(h.text, "table full"), "%s", h.text);
+	cr_expect(strstr(h.text, "one-too-many"), "%s", h.text);
+	s = state_of(7.0);
+	cr_assert_eq(hav_journal_put(j, "dev-17", today, &s), 0, "a device in the table goes on");
+	cr_assert_eq(hav_journal_flush(j), 0);
+	cr_assert_eq(hav_journal_flush(j), 0); /* a flush with no refusal since the last */
+	hav_journal_health_get(j, &h);
+	cr_expect_eq(h.alerts & HAV_JOURNAL_ALERT_FULL, 0u, "cleared when nothing is refused");
+	hav_journal_close(j);
+	j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	cr_assert_eq(hav_journal_lookup(j, "dev-17", today, &got), 0);
+	cr_expect_eq(got.n_included, 7000u);
+	cr_assert_eq(hav_journal_lookup(j, "dev-4095", today, &got), 0);
+	hav_journal_close(j);
+}
+
+Test(journal, an_append_cut_short_is_undone_and_retried)
+{
+	char err[600];
+	hav_exposure_state s = state_of(1.0), got;
+	hav_journal_health h;
+	struct rlimit old, lim;
+
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	cr_assert_eq(hav_journal_put(j, "a", today, &s), 0);
+	cr_assert_eq(hav_journal_flush(j), 0);
+	cr_assert_eq(journal_size(), (off_t)REC_SIZE);
+	/* the file may grow by 100 bytes only: the next append is torn (a short write, then
+	 * EFBIG), as a disk that fills in the middle of it */
+	signal(SIGXFSZ, SIG_IGN);
+	cr_assert_eq(getrlimit(RLIMIT_FSIZE, &old), 0);
+	lim = old;
+	lim.rlim_cur = REC_SIZE + 100;
+	cr_assert_eq(setrlimit(RLIMIT_FSIZE, &lim), 0);
+	s = state_of(2.0);
+	hav_journal_put(j, "a", today, &s);
+	s = state_of(4.0);
+	hav_journal_put(j, "b", today, &s);
+	cr_assert_eq(hav_journal_flush(j), -EFBIG);
+	cr_expect_eq(journal_size(), (off_t)REC_SIZE, "the torn bytes are gone");
+	hav_journal_health_get(j, &h);
+	cr_expect(h.alerts & HAV_JOURNAL_ALERT_WRITE);
+	cr_expect(strstr(h.text, "undone"), "%s", h.text);
+	cr_assert_eq(hav_journal_lookup(j, "b", today, &got), 0, "the dose stays in memory");
+	cr_assert_eq(hav_journal_flush(j), -EFBIG, "retried, undone again");
+	cr_expect_eq(journal_size(), (off_t)REC_SIZE);
+	/* space again: the next flush writes what was pending, aligned */
+	cr_assert_eq(setrlimit(RLIMIT_FSIZE, &old), 0);
+	s = state_of(5.0);
+	hav_journal_put(j, "c", today, &s);
+	cr_assert_eq(hav_journal_flush(j), 0);
+	hav_journal_health_get(j, &h);
+	cr_expect_eq(h.alerts & HAV_JOURNAL_ALERT_WRITE, 0u, "cleared");
+	cr_expect_eq(journal_size(), (off_t)(4 * REC_SIZE));
+	/* a kill -9 now: nothing lost, nothing torn */
+	hav_journal *k = hav_journal_open(dir, err, sizeof err);
+	cr_assert(k, "%s", err);
+	cr_expect_eq(hav_journal_dropped_bytes(k), 0u);
+	cr_assert_eq(hav_journal_lookup(k, "a", today, &got), 0);
+	cr_expect_eq(got.n_included, 2000u);
+	cr_assert_eq(hav_journal_lookup(k, "b", today, &got), 0);
+	cr_expect_eq(got.n_included, 4000u);
+	cr_assert_eq(hav_journal_lookup(k, "c", today, &got), 0);
+	hav_journal_close(k);
+	hav_journal_close(j);
+}
+
+Test(journal, an_unwritable_state_dir_keeps_the_dose_in_memory_until_it_works, .timeout = 20)
+{
+	char err[600], blocker[128], sd[160];
+	hav_exposure_state s = state_of(6.0), got;
+	hav_journal_health h;
+
+	/* a regular file where the state directory's parent should be: ENOTDIR for root too */
+	snprintf(blocker, sizeof blocker, "%s/blocker", dir);
+	write_file("blocker", "x", 1);
+	snprintf(sd, sizeof sd, "%s/state", blocker);
+	hav_journal *j = hav_journal_open(sd, err, sizeof err);
+	cr_assert(j, "the journal comes up in memory: %s", err);
+	hav_journal_health_get(j, &h);
+	cr_expect(h.alerts & HAV_JOURNAL_ALERT_DIR);
+	cr_expect_eq(h.writable, 0);
+	cr_expect(strstr(h.text, "in memory only"), "%s", h.text);
+	cr_assert_eq(hav_journal_put(j, "m", today, &s), 0);
+	cr_assert_lt(hav_journal_flush(j), 0);
+	cr_assert_eq(hav_journal_lookup(j, "m", today, &got), 0);
+	/* the directory becomes possible: the retry (every HAV_JOURNAL_RETRY_S) writes the dose */
+	cr_assert_eq(unlink(blocker), 0);
+	cr_assert_eq(mkdir(blocker, 0750), 0);
+	int rc = -1;
+	for (int i = 0; i < 40 && rc != 0; i++) {
+		usleep(100000);
+		rc = hav_journal_flush(j);
+	}
+	cr_assert_eq(rc, 0);
+	hav_journal_health_get(j, &h);
+	cr_expect_eq(h.alerts & HAV_JOURNAL_ALERT_DIR, 0u);
+	cr_expect_eq(h.writable, 1);
+	hav_journal *k = hav_journal_open(sd, err, sizeof err);
+	cr_assert(k, "%s", err);
+	cr_assert_eq(hav_journal_lookup(k, "m", today, &got), 0, "written once the dir worked");
+	cr_expect_eq(got.n_included, 6000u);
+	hav_journal_close(k);
+	hav_journal_close(j);
+}
+
+static void plant(const char *kind, const char *path)
+{
+	char target[128];
+
+	if (!strcmp(kind, "fifo")) {
+		cr_assert_eq(mkfifo(path, 0640), 0);
+	} else if (!strcmp(kind, "dir")) {
+		cr_assert_eq(mkdir(path, 0750), 0);
+	} else if (!strcmp(kind, "symlink")) {
+		/* a link to a valid journal elsewhere: still refused, never followed */
+		hav_exposure_state s = state_of(1.0);
+		hav_journal_rec r = rec_of("a", today, &s, 1);
+		write_file("elsewhere", &r, sizeof r);
+		snprintf(target, sizeof target, "%s/elsewhere", dir);
+		cr_assert_eq(symlink(target, path), 0);
+	} else {
+		struct sockaddr_un sa = {.sun_family = AF_UNIX};
+		int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+		snprintf(sa.sun_path, sizeof sa.sun_path, "%s", path);
+		cr_assert_eq(bind(fd, (struct sockaddr *)&sa, sizeof sa), 0);
+		close(fd);
+	}
+}
+
+Test(journal, anything_but_a_regular_journal_is_refused_without_blocking, .timeout = 10)
+{
+	static const char *kinds[] = {"fifo", "dir", "symlink", "socket"};
+	static const char *words[] = {"a FIFO", "a directory", "a symbolic link", "a socket"};
+	char err[600], path[128];
+	hav_journal_scan sc;
+
+	snprintf(path, sizeof path, "%s/dose.journal", dir);
+	for (int i = 0; i < 4; i++) {
+		plant(kinds[i], path);
+		err[0] = 0;
+		errno = 0;
+		cr_assert_null(hav_journal_open(dir, err, sizeof err), "%s", kinds[i]);
+		cr_expect_eq(errno, EINVAL, "%s", kinds[i]);
+		cr_expect(strstr(err, words[i]), "%s: %s", kinds[i], err);
+		cr_expect(strstr(err, "not a regular file"), "%s", err);
+		cr_expect(strstr(err, path), "the line names the file: %s", err);
+		cr_assert_null(hav_journal_recover_file(path, 0, &sc, err, sizeof err));
+		cr_expect_eq(errno, EINVAL);
+		cr_assert_eq(remove(path), 0);
+	}
+}
+
+Test(journal, anything_but_a_regular_tuner_state_is_refused_without_blocking, .timeout = 10)
+{
+	static const char *kinds[] = {"fifo", "dir", "symlink", "socket"};
+	unsigned char blob[64] = {1, 2, 3}, got[HAV_TSTATE_MAX_BLOB];
+	char err[600], path[256], tmp[300];
+	size_t len;
+
+	cr_assert_eq(hav_tstate_path(dir, "dev-1", path, sizeof path), 0);
+	for (int i = 0; i < 4; i++) {
+		plant(kinds[i], path);
+		err[0] = 0;
+		cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err),
+			     -EINVAL, "%s", kinds[i]);
+		cr_expect(strstr(err, "not a regular file"), "%s: %s", kinds[i], err);
+		cr_assert_eq(remove(path), 0);
+	}
+	/* whatever holds the temporary's name is replaced, not opened (a FIFO would block) */
+	snprintf(tmp, sizeof tmp, "%s/.tuner-dev-1.state.tmp", dir);
+	cr_assert_eq(mkfifo(tmp, 0640), 0);
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), 0, "%s",
+		     err);
+	cr_expect_eq(len, sizeof blob);
 }
