@@ -534,8 +534,28 @@ Test(publish, reset_command_names_the_occupant_and_zeroes_the_journal)
 	result(&r, "dev-other", 0);
 	push(&r);
 	cr_assert(wait_sample(HAV_T_EXPOSURE, "dev-r", NULL, NULL, &x, sizeof x, 5));
+	/* dev-gone streamed earlier today and has a dose in the journal, but no stream now */
+	memset(&st, 0, sizeof st);
+	st.n_included = 1000;
+	cr_assert_eq(hav_journal_put(f.j, "dev-gone", today, &st), 0);
 	command("dev-r", havtune_CMD_RESET_EXPOSURE, NULL, 0);
 	command("dev-gone", havtune_CMD_RESET_EXPOSURE, NULL, 0);
+	/* #12.4: resets of ids the journal never saw take no room in its table */
+	for (int i = 0; i < 140; i++) {
+		char id[32];
+		snprintf(id, sizeof id, "bogus-%d", i);
+		command(id, havtune_CMD_RESET_EXPOSURE, NULL, 0);
+	}
+	/* commands are taken in order: once dev-last is zeroed, the bogus ones were handled */
+	st.n_included = 1000;
+	cr_assert_eq(hav_journal_put(f.j, "dev-last", today, &st), 0);
+	command("dev-last", havtune_CMD_RESET_EXPOSURE, NULL, 0);
+	for (int i = 0; i < 500; i++) {
+		if (hav_journal_lookup(f.j, "dev-last", today, &st) == 0 && st.n_included == 0)
+			break;
+		usleep(10000);
+	}
+	cr_assert_eq(st.n_included, 0u, "the last reset was handled");
 	for (int i = 0; i < 500 && !atomic_load(&sl->reset_req); i++)
 		usleep(10000);
 	cr_expect_eq(atomic_load(&sl->reset_req), 23u, "the request names generation 23");
@@ -548,6 +568,11 @@ Test(publish, reset_command_names_the_occupant_and_zeroes_the_journal)
 	/* a device without a stream now: its journal entry is zeroed too */
 	cr_assert_eq(hav_journal_lookup(f.j, "dev-gone", today, &st), 0);
 	cr_expect_eq(st.n_included, 0u);
+	cr_expect_eq(hav_journal_lookup(f.j, "bogus-139", today, &st), -ENOENT);
+	hav_journal_health h;
+	hav_journal_health_get(f.j, &h);
+	cr_expect_eq(h.devices, 4u, "dev-r, dev-gone, dev-last, dev-other: none for a bogus id");
+	cr_expect_eq(h.alerts, 0u);
 	cr_assert_eq(hav_journal_lookup(f.j, "dev-other", today, &st), 0);
 	cr_expect_eq(st.n_included, 72000000u, "another device's dose is kept");
 	hav_publisher_destroy(f.p);
