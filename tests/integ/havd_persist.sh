@@ -20,7 +20,7 @@ stop_havd
 # A torn write at the end of the journal: detected, dropped with a warning, dose kept.
 printf 'HAVJ-torn-record' >>"$HAV_STATE_DIR/dose.journal"
 start_havd --sim --device-id keep-1
-grep -q "dropped 16 bytes of torn or corrupt tail" "$T/havd.log" || fail "torn tail not reported"
+grep -q "skipped 16 bytes of torn or corrupt data in 1 region" "$T/havd.log" || fail "torn tail not reported"
 z=$("$HAV_BIN/havctl" echo exposure --device keep-1 --json --count 1 --timeout 5)
 "$PYTHON" -c 'import sys; a,b=float(sys.argv[1]),float(sys.argv[2]); sys.exit(0 if b >= a else 1)' "$t2" "$(jget "$z" 'o["exposure_time_s"]')" || fail "dose lost after torn tail"
 stop_havd
