@@ -159,9 +159,13 @@ static int write_all(int fd, const void *p, size_t n)
 static void alert_raise(hav_journal *j, int a, int log_level, const char *text)
 {
 	uint32_t bit = 1u << a;
-	int changed = !(j->alerts & bit) || strcmp(j->why[a], text);
+	char cut[sizeof j->why[0]];
+	int changed;
 
-	snprintf(j->why[a], sizeof j->why[a], "%s", text);
+	/* compared as stored: a text longer than the status carries is the same text cut */
+	snprintf(cut, sizeof cut, "%s", text);
+	changed = !(j->alerts & bit) || strcmp(j->why[a], cut);
+	memcpy(j->why[a], cut, sizeof cut);
 	j->alerts |= bit;
 	if (changed && j->backed && a != ALERT_DAMAGED)
 		hav_log(log_level, "dose journal: %s", text);
@@ -623,8 +627,9 @@ static void dir_failed(hav_journal *j, int rc, const char *what)
 	char text[512];
 
 	j->open_err = -rc;
-	snprintf(text, sizeof text, "%s: the dose is kept in memory only, retried every %d s",
-		 what, HAV_JOURNAL_RETRY_S);
+	/* the condition first: the status carries the first 127 characters */
+	snprintf(text, sizeof text, "dose kept in memory only, retried every %d s: %s",
+		 HAV_JOURNAL_RETRY_S, what);
 	alert_raise(j, ALERT_DIR, HAV_LOG_ERR, text);
 }
 
@@ -660,9 +665,9 @@ static void append_failed(hav_journal *j, uint64_t good, int rc, size_t nrec)
 		/* the torn bytes stay: recovery skips them and resynchronises on the next record */
 		j->size = fstat(j->fd, &st) == 0 ? (uint64_t)st.st_size : good;
 	j->append_err = -rc;
-	snprintf(text, sizeof text, "%s: %s: append of %zu records undone (back to %llu bytes); "
-		 "the dose is kept in memory, retried at every flush", j->path, strerror(-rc), nrec,
-		 (unsigned long long)good);
+	snprintf(text, sizeof text, "append failed and undone, dose kept in memory, retried at "
+		 "every flush: %s: %s (%zu records; back to %llu bytes)", j->path, strerror(-rc),
+		 nrec, (unsigned long long)good);
 	alert_raise(j, ALERT_WRITE, HAV_LOG_ERR, text);
 }
 
@@ -983,9 +988,9 @@ int hav_journal_flush(hav_journal *j)
 			char text[512];
 			j->retry_ns = now + JOURNAL_RETRY_NS;
 			j->compact_err = -rc;
-			snprintf(text, sizeof text, "%s: %s: cannot compact (%llu bytes); appends go on, "
-				 "retried every %d s", j->path, strerror(-rc),
-				 (unsigned long long)j->size, HAV_JOURNAL_RETRY_S);
+			snprintf(text, sizeof text, "cannot compact, appends go on, retried every "
+				 "%d s: %s: %s (%llu bytes)", HAV_JOURNAL_RETRY_S, j->path,
+				 strerror(-rc), (unsigned long long)j->size);
 			alert_raise(j, ALERT_WRITE, HAV_LOG_ERR, text);
 		} else if (j->compact_err) {
 			write_ok(j, &j->compact_err, "compacted again");

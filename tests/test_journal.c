@@ -692,14 +692,23 @@ Test(journal, an_append_cut_short_is_undone_and_retried)
 
 Test(journal, an_unwritable_state_dir_keeps_the_dose_in_memory_until_it_works, .timeout = 20)
 {
-	char err[600], blocker[128], sd[160];
+	char err[600], blocker[128], sd[256];
 	hav_exposure_state s = state_of(6.0), got;
 	hav_journal_health h;
 
 	/* a regular file where the state directory's parent should be: ENOTDIR for root too */
 	snprintf(blocker, sizeof blocker, "%s/blocker", dir);
 	write_file("blocker", "x", 1);
-	snprintf(sd, sizeof sd, "%s/state", blocker);
+	/* a name long enough that the condition's text is cut for the status */
+	snprintf(sd, sizeof sd, "%s/state-directory-of-havd-with-a-long-name", blocker);
+	/* the log goes to a file, to count its lines */
+	char logp[128];
+	snprintf(logp, sizeof logp, "%s/log", dir);
+	int saved = dup(2), lfd = open(logp, O_WRONLY | O_CREAT | O_TRUNC, 0640);
+	cr_assert_geq(lfd, 0);
+	fflush(stderr);
+	dup2(lfd, 2);
+	close(lfd);
 	hav_journal *j = hav_journal_open(sd, err, sizeof err);
 	cr_assert(j, "the journal comes up in memory: %s", err);
 	hav_journal_health_get(j, &h);
@@ -709,6 +718,19 @@ Test(journal, an_unwritable_state_dir_keeps_the_dose_in_memory_until_it_works, .
 	cr_assert_eq(hav_journal_put(j, "m", today, &s), 0);
 	cr_assert_lt(hav_journal_flush(j), 0);
 	cr_assert_eq(hav_journal_lookup(j, "m", today, &got), 0);
+	usleep((useconds_t)(HAV_JOURNAL_RETRY_S * 1000000 + 200000));
+	cr_assert_lt(hav_journal_flush(j), 0, "retried, fails again");
+	fflush(stderr);
+	char line[512];
+	int said = 0;
+	FILE *lf = fopen(logp, "r");
+	cr_assert(lf);
+	while (fgets(line, sizeof line, lf))
+		said += strstr(line, "in memory only") != NULL;
+	fclose(lf);
+	dup2(saved, 2);
+	close(saved);
+	cr_expect_eq(said, 1, "the condition is logged once, not at every retry");
 	/* the directory becomes possible: the retry (every HAV_JOURNAL_RETRY_S) writes the dose */
 	cr_assert_eq(unlink(blocker), 0);
 	cr_assert_eq(mkdir(blocker, 0750), 0);
