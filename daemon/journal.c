@@ -610,9 +610,9 @@ static int load(hav_journal *j, char *err, size_t errlen)
 	if (hav_journal_scan_line(&j->scan, j->path, line, sizeof line) > 0) {
 		keep_damaged(j, note, sizeof note);
 		hav_warn("dose journal: %s%s", line, note);
-		snprintf(line, sizeof line, "%s: %llu damaged bytes, %u implausible records skipped "
-			 "at start", j->path, (unsigned long long)j->scan.damaged_bytes,
-			 j->scan.implausible);
+		snprintf(line, sizeof line, "damaged at start: %llu bytes and %u implausible "
+			 "record%s skipped: %s", (unsigned long long)j->scan.damaged_bytes,
+			 j->scan.implausible, j->scan.implausible == 1 ? "" : "s", j->path);
 		alert_raise(j, ALERT_DAMAGED, HAV_LOG_WARN, line);
 	}
 	if (j->scan.stale)
