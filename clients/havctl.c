@@ -132,14 +132,16 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 		const havtune_Status *x = s;
 		if (!json) {
 			printf("%s: %s, %u producers, source %s, rt %s, drops %llu, overruns %llu, "
-			       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s\n",
+			       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s",
 			       x->device_id, x->version, x->producers, x->source, x->rt_mode,
 			       (unsigned long long)x->drops, (unsigned long long)x->overruns,
 			       x->lateness_p50_us, x->lateness_p99_us, x->lateness_max_us, x->uptime_s,
 			       x->devices);
+			/* still one line per sample: the alert (havd(8) State alerts) at its end */
 			if (x->state_alerts)
-				printf("%s: state alert 0x%x: %s\n", x->device_id,
-				       (unsigned)x->state_alerts, x->state_alert);
+				printf(", state alerts %u: %s", (unsigned)x->state_alerts,
+				       x->state_alert);
+			putchar('\n');
 			return;
 		}
 		hav_json_obj(&j, NULL);

@@ -91,6 +91,10 @@ echo "$st"
 [ $(($(jget "$st" 'o["state_alerts"]') & 4)) -eq 4 ] || fail "no-journal alert not on the status"
 jget "$st" 'o["state_alert"]' | grep -q "in memory only" || fail "alert text: $st"
 [ "$(grep -c "dose journal: .*in memory only" "$T/havd.log")" -eq 1 ] || fail "not logged once"
+txt=$("$HAV_BIN/havctl" status --timeout 5)
+echo "$txt"
+[ "$(printf '%s\n' "$txt" | grep -c .)" -eq 1 ] || fail "havctl status: not one line"
+echo "$txt" | grep -Eq ", state alerts (4|20): dose kept in memory only" || fail "havctl status text"
 x=$("$HAV_BIN/havctl" echo exposure --device sf-2 --json --count 1 --timeout 5) || fail "no exposure"
 t1=$(jget "$x" 'o["exposure_time_s"]')
 [ "${t1%.*}" -ge 1 ] || fail "the dose does not accumulate: $t1"
