@@ -202,8 +202,9 @@ static int hav_open_journal(struct hav_daemon *d)
 	(void)hav_mkdir(d->cfg.state_dir);
 	d->j = hav_journal_open(d->cfg.state_dir, err, sizeof err);
 	if (!d->j) {
+		int e = errno; /* before the log line's stdio may change it */
 		hav_err("dose journal: %s", err);
-		return errno == EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+		return e == EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
 	}
 	return HAV_EXIT_OK;
 }

@@ -193,9 +193,11 @@ static struct hav_entry *find(hav_journal *j, const char *id)
 	return NULL;
 }
 
-/* An entry for a new device: a free one; else one already on disk that holds nothing worth
- * restoring (no dose, or a day before `older_than`); else the table grows to its cap. */
-static struct hav_entry *claim(hav_journal *j, const char *id, int32_t older_than)
+/* An entry for a new device that will hold `want`: a free one; else one already on disk that
+ * holds nothing worth restoring (no dose, or a day before `older_than`); else the table grows
+ * to its cap; else, for a dose, an entry holding a reset not yet written. */
+static struct hav_entry *claim(hav_journal *j, const char *id, int32_t older_than,
+				const hav_exposure_state *want)
 {
 	struct hav_entry *e = NULL;
 
@@ -213,6 +215,13 @@ static struct hav_entry *claim(hav_journal *j, const char *id, int32_t older_tha
 				j->e = ne;
 				j->cap = cap;
 			}
+		}
+		/* last resort: a reset not yet written (of a device the unread file may know)
+		 * gives way to a dose, which is worth more */
+		for (size_t i = 0; i < j->n && !e && j->n == j->cap && !no_dose(want); i++) {
+			struct hav_entry *c = &j->e[i];
+			if (!c->pending && no_dose(&c->st))
+				e = c;
 		}
 		if (!e && j->n == j->cap)
 			return NULL;
@@ -367,7 +376,7 @@ static void take(struct scan *c, const hav_journal_rec *r, uint64_t off)
 		s->records++; /* a dose put since open is newer than anything in the file */
 		return;
 	}
-	if (!e && !(e = claim(j, r->device_id, c->oldest))) {
+	if (!e && !(e = claim(j, r->device_id, c->oldest, &r->st))) {
 		s->overflow++;
 		return;
 	}
@@ -945,7 +954,7 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 	 * not know (unless the file is still to be read, where it may have one) */
 	if (!e && no_dose(st) && j->loaded)
 		goto out;
-	if (!e && !(e = claim(j, device_id, day))) {
+	if (!e && !(e = claim(j, device_id, day, st))) {
 		char text[256];
 		j->refused++;
 		snprintf(text, sizeof text, "table full: %d devices with a dose today; the dose of "

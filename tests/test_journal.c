@@ -822,3 +822,25 @@ Test(journal, anything_but_a_regular_tuner_state_is_refused_without_blocking, .t
 		     err);
 	cr_expect_eq(len, sizeof blob);
 }
+
+Test(journal, resets_before_the_file_is_read_give_way_to_a_dose)
+{
+	char err[600], sd[160], id[32];
+	hav_exposure_state zero, s = state_of(2.0), got;
+
+	/* the journal not read (a file in the state directory's path): a reset of any device
+	 * is kept, since the file may hold a dose for it, and these fill the table */
+	memset(&zero, 0, sizeof zero);
+	write_file("blocker", "x", 1);
+	snprintf(sd, sizeof sd, "%s/blocker/state", dir);
+	hav_journal *j = hav_journal_open(sd, err, sizeof err);
+	cr_assert(j, "%s", err);
+	for (int i = 0; i < HAV_JOURNAL_DEVICES_MAX + 100; i++) {
+		snprintf(id, sizeof id, "bogus-%d", i);
+		(void)hav_journal_put(j, id, today, &zero);
+	}
+	cr_assert_eq(hav_journal_put(j, "real", today, &s), 0, "a dose is never refused for a reset");
+	cr_assert_eq(hav_journal_lookup(j, "real", today, &got), 0);
+	cr_expect_eq(got.n_included, 2000u);
+	hav_journal_close(j);
+}
