@@ -8,6 +8,7 @@
 #include <string.h>
 #include <time.h>
 #include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <criterion/criterion.h>
@@ -118,4 +119,36 @@ Test(state, limits_and_bad_arguments)
 	cr_assert_null(hav_state_open("/nonexistent/dir", err, sizeof err));
 	hav_state_close(s);
 	hav_state_close(NULL);
+}
+
+Test(state, a_fifo_or_link_at_the_temporary_name_is_replaced_not_opened, .timeout = 10)
+{
+	char err[256], tmp[128], target[128], path[128];
+	hav_state *s;
+	FILE *f;
+
+	/* a FIFO at the temporary's name: an open(2) of it would block havd's start */
+	snprintf(tmp, sizeof tmp, "%s/%s.tmp", dir, HAV_STATE_FILE);
+	cr_assert_eq(mkfifo(tmp, 0644), 0);
+	s = hav_state_open(dir, err, sizeof err);
+	cr_assert(s, "%s", err);
+	hav_state_close(s);
+	/* a link there to another file: that file is neither truncated nor written */
+	snprintf(target, sizeof target, "%s/victim", dir);
+	f = fopen(target, "w");
+	cr_assert(f);
+	fputs("keep", f);
+	fclose(f);
+	unlink(tmp);
+	cr_assert_eq(symlink(target, tmp), 0);
+	s = hav_state_open(dir, err, sizeof err);
+	cr_assert(s, "%s", err);
+	struct stat st;
+	cr_assert_eq(stat(target, &st), 0);
+	cr_expect_eq(st.st_size, 4, "the link's target is untouched");
+	snprintf(path, sizeof path, "%s/%s", dir, HAV_STATE_FILE);
+	cr_assert_eq(lstat(path, &st), 0);
+	cr_expect(S_ISREG(st.st_mode), "the state block is a regular file of its own");
+	hav_state_close(s);
+	unlink(target);
 }
