@@ -13,10 +13,12 @@ T=$(mktemp -d /tmp/havd-integ.XXXXXX)
 export HAV_RUNTIME_DIR=$T/run HAV_STATE_DIR=$T/state
 unset HAV_CONFIG NOTIFY_SOCKET WATCHDOG_USEC WATCHDOG_PID
 DPID=""
+# Under set -e a failing kill (the job already gone) or wait (a killed job's status) would end
+# the trap before the rm: every failing run used to leave its $T behind.
 hav_cleanup() {
-	[ -n "$DPID" ] && kill -9 "$DPID" 2>/dev/null
-	jobs -p | xargs -r kill -9 2>/dev/null
-	wait 2>/dev/null
+	[ -z "$DPID" ] || kill -9 "$DPID" 2>/dev/null || true
+	jobs -p | xargs -r kill -9 2>/dev/null || true
+	wait 2>/dev/null || true
 	rm -rf "$T"
 }
 trap hav_cleanup EXIT

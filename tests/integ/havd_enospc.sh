@@ -15,7 +15,7 @@ fi
 mkdir "$T/full"
 mount -t tmpfs -o size=256k,mode=0750 havd-enospc "$T/full" ||
 	{ echo "SKIP: cannot mount a tmpfs"; exit 77; }
-trap 'umount -l "$T/full" 2>/dev/null; hav_cleanup' EXIT
+trap 'umount -l "$T/full" 2>/dev/null || true; hav_cleanup' EXIT
 HAV_STATE_DIR=$T/full/state
 printf '[dose]\nflush_interval_s = 0.05\n' >"$T/havd.conf"
 
