@@ -169,11 +169,19 @@ static void print_status(hav_json *j, const havtune_Status *x, int json)
 
 	if (!json) {
 		printf("%s: %s, %u producers, source %s, rt %s, drops %llu, overruns %llu, "
-		       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s\n",
+		       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s",
 		       shown(x->device_id, e), x->version, x->producers, x->source, x->rt_mode,
 		       (unsigned long long)x->drops, (unsigned long long)x->overruns,
 		       x->lateness_p50_us, x->lateness_p99_us, x->lateness_max_us, x->uptime_s,
 		       x->devices);
+		/* still one line per sample: the alert (havd(8) State alerts) at its end, escaped
+		 * as every text from DDS */
+		if (x->state_alerts) {
+			char a[4 * sizeof x->state_alert + 1];
+			(void)hav_device_id_escape(a, sizeof a, x->state_alert, sizeof x->state_alert);
+			printf(", state alerts %u: %s", (unsigned)x->state_alerts, a);
+		}
+		putchar('\n');
 		return;
 	}
 	hav_json_obj(j, NULL);
@@ -191,6 +199,8 @@ static void print_status(hav_json *j, const havtune_Status *x, int json)
 	hav_json_num(j, "lateness_max_us", x->lateness_max_us);
 	hav_json_num(j, "uptime_s", x->uptime_s);
 	hav_json_str(j, "devices", x->devices);
+	hav_json_int(j, "state_alerts", (long long)x->state_alerts);
+	hav_json_str(j, "state_alert", x->state_alert);
 }
 
 /* One sample: a line of text, or a JSON object (with rx_mono_ns under --stamp). */
