@@ -32,7 +32,8 @@ WARN   = -std=c11 -Wall -Wextra -Wconversion -Wshadow -Wstrict-prototypes -Wmiss
 ifneq ($(CI),)
 WARN  += -Werror
 endif
-PKGS        = fftw3 sndfile inih cairo
+# libcrypto: common/ddssec.c, the DDS Security pre-flight check every DDS program runs.
+PKGS        = fftw3 sndfile inih cairo libcrypto
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS 2>/dev/null)
@@ -73,6 +74,10 @@ SUP_OBJ    := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
 # A program is clients/<prog>.c, or a folder clients/<prog>/ with a main.c (one file per part).
 DIR_PROGS  := $(patsubst clients/%/main.c,%,$(wildcard clients/*/main.c))
 PROGS      := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%) $(DIR_PROGS:%=$(BUILD)/bin/%) $(BUILD)/bin/havd
+# Programs that are scripts (scripts/<prog>): the build copy finds its templates in the tree,
+# the installed one in $(DATADIR) (@TEMPLATES@ in the script).
+SCRIPT_PROGS := $(BUILD)/bin/havpki
+PROGS      += $(SCRIPT_PROGS)
 MAN_PAGES  := $(wildcard man/*.[1-8])
 TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed
 BENCHES    := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
@@ -166,6 +171,9 @@ $(BUILD)/bin/$(1): $(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard clients/$(1)/*.c))
 	$$(CC) $$(LDFLAGS) $$^ $$(PKG_LIBS) $$(EXTRA_LIBS) $$(LDLIBS) -o $$@
 endef
 $(foreach p,$(DIR_PROGS),$(eval $(call hav_dir_prog,$(p))))
+$(SCRIPT_PROGS): $(BUILD)/bin/%: scripts/%
+	@mkdir -p $(@D)
+	sed 's|@TEMPLATES@|$(CURDIR)/dds/secure|' $< > $@ && chmod 0755 $@
 TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
 	@mkdir -p $(@D)
@@ -222,7 +230,14 @@ PUBLIC_H := $(wildcard include/havtune/*.h)
 install: $(PROGS) lib
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(DATADIR)/scenarios $(DESTDIR)$(LIBDIR)/pkgconfig \
 		$(DESTDIR)$(INCLUDEDIR)/havtune $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSUSERSDIR)
-	install -m 0755 $(PROGS) $(DESTDIR)$(BINDIR)/
+	install -m 0755 $(filter-out $(SCRIPT_PROGS),$(PROGS)) $(DESTDIR)$(BINDIR)/
+	for p in $(SCRIPT_PROGS:$(BUILD)/bin/%=%); do \
+		sed 's|@TEMPLATES@|$(DATADIR)/dds/secure|' scripts/$$p > $(DESTDIR)$(BINDIR)/$$p && \
+		chmod 0755 $(DESTDIR)$(BINDIR)/$$p || exit 1; done
+	install -d $(DESTDIR)$(DATADIR)/dds/secure
+	install -m 0644 dds/loopback.xml $(DESTDIR)$(DATADIR)/dds/
+	install -m 0644 dds/secure/*.xml $(DESTDIR)$(DATADIR)/dds/secure/
+	install -m 0644 systemd/havd-security.conf $(DESTDIR)$(DATADIR)/havd-security.conf.example
 	install -m 0644 scenarios/*.ini $(DESTDIR)$(DATADIR)/scenarios/
 	install -m 0644 $(PUBLIC_H) $(GEN_H) $(DESTDIR)$(INCLUDEDIR)/havtune/
 	install -m 0644 $(IDL_SRC) $(DESTDIR)$(DATADIR)/

@@ -11,6 +11,7 @@
 
 #include "cli.h"
 #include "clientcfg.h"
+#include "ddssec.h"
 #include "havtune/havtune.h"
 #include "json.h"
 #include "havtune/topics.h"
@@ -390,6 +391,14 @@ static int effect_shows(int kind, const char *mode, double pressure, const struc
 	}
 }
 
+/* A role without the command grant (a viewer): say so in one line. */
+static int refused_by_security(void)
+{
+	fprintf(stderr, "havctl: %s may not send commands (its DDS Security permissions have no "
+		"publish grant for the command topic)\n", hav_dds_security_subject());
+	return HAV_EXIT_FAIL;
+}
+
 /* Send a command; a daemon's reader must acknowledge it, and its effect must show in the next
  * set-point (mode, pressure) or exposure sample (reset) of every addressed device that
  * publishes; otherwise report which and exit 1. */
@@ -407,6 +416,8 @@ static int do_command(dds_entity_t pp, const char *prefix, const char *dev, int 
 	double before[MAX_DEV];
 	int n = 0, ok[MAX_DEV] = { 0 };
 
+	if (tp == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+		return refused_by_security();
 	if (tp < 0 || re < 0 || rs < 0) {
 		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp < 0 ? tp : re < 0 ? re : rs));
 		return HAV_EXIT_FAIL;
@@ -414,6 +425,8 @@ static int do_command(dds_entity_t pp, const char *prefix, const char *dev, int 
 	q = hav_topic_qos(HAV_T_COMMAND);
 	wr = dds_create_writer(pp, tp, q, NULL);
 	dds_delete_qos(q);
+	if (wr == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+		return refused_by_security();
 	if (wr < 0) {
 		fprintf(stderr, "havctl: writer: %s\n", dds_strretcode(wr));
 		return HAV_EXIT_FAIL;
@@ -578,8 +591,9 @@ int main(int argc, char **argv)
 		fprintf(stderr, "havctl: %s: unknown command (see --help)\n", cmd);
 		return HAV_EXIT_USAGE;
 	}
-	pp = dds_create_participant(domain < 0 ? DDS_DOMAIN_DEFAULT : (dds_domainid_t)domain, NULL,
-				    NULL);
+	if (hav_dds_security_check("havctl") < 0)
+		return HAV_EXIT_USAGE;
+	pp = hav_dds_participant(domain);
 	if (pp < 0) {
 		fprintf(stderr, "havctl: DDS participant: %s\n", dds_strretcode(pp));
 		return HAV_EXIT_FAIL;

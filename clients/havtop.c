@@ -16,6 +16,7 @@
 
 #include "cli.h"
 #include "clientcfg.h"
+#include "ddssec.h"
 #include "havtune/havtune.h"
 #include "plot.h"
 #include "havtune/topics.h"
@@ -107,8 +108,7 @@ struct dds_ctx {
 static int dds_open(struct dds_ctx *c, long domain, const char *prefix, char *err, size_t n)
 {
 	memset(c, 0, sizeof *c);
-	c->pp = dds_create_participant(domain < 0 ? DDS_DOMAIN_DEFAULT : (dds_domainid_t)domain,
-				       NULL, NULL);
+	c->pp = hav_dds_participant(domain);
 	if (c->pp < 0) {
 		snprintf(err, n, "DDS participant: %s", dds_strretcode(c->pp));
 		return -EIO;
@@ -116,6 +116,8 @@ static int dds_open(struct dds_ctx *c, long domain, const char *prefix, char *er
 	for (int t = 0; t < HAV_T_COUNT; t++) {
 		dds_entity_t tp = hav_topic_create(c->pp, (enum hav_topic)t, prefix);
 		dds_qos_t *q;
+		if (t == HAV_T_COMMAND && tp == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+			continue; /* a viewer's identity: read-only (send_command says so) */
 		if (tp < 0) {
 			snprintf(err, n, "topic %s: %s", hav_topic_name((enum hav_topic)t),
 				 dds_strretcode(tp));
@@ -205,6 +207,10 @@ static int send_command(struct dds_ctx *c, const char *dev, havtune_CommandKind 
 	dds_publication_matched_status_t ms;
 	havtune_Command cmd;
 
+	if (!c->wr) {
+		snprintf(msg, n, "this identity may not send commands (DDS Security permissions)");
+		return -EPERM;
+	}
 	if (dds_get_publication_matched_status(c->wr, &ms) < 0 || ms.current_count == 0) {
 		snprintf(msg, n, "no havd is listening for commands");
 		return -ENOENT;
@@ -690,6 +696,8 @@ int main(int argc, char **argv)
 			return HAV_EXIT_USAGE;
 		}
 	}
+	if (hav_dds_security_check("havtop") < 0)
+		return HAV_EXIT_USAGE;
 	if (dds_open(&c, domain, prefix, err, sizeof err) < 0) {
 		fprintf(stderr, "havtop: %s\n", err);
 		if (c.pp > 0)

@@ -17,6 +17,7 @@
 
 #include "cli.h"
 #include "config.h"
+#include "ddssec.h"
 #include "engine.h"
 #include "ingest.h"
 #include "journal.h"
@@ -622,6 +623,8 @@ int main(int argc, char **argv)
 	if (hav_parse_args(d, argc, argv, &check_only) < 0)
 		return HAV_EXIT_USAGE;
 	hav_log_level = d->cfg.log_level;
+	if (hav_dds_security_check("havd") < 0)
+		return HAV_EXIT_USAGE;
 	if (check_only) {
 		printf("havd: configuration ok\n");
 		return HAV_EXIT_OK;

@@ -10,6 +10,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "ddssec.h"
 #include "log.h"
 #include "publish.h"
 #include "state.h"
@@ -112,8 +113,7 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 	p->j = j;
 	p->in = in;
 	p->cfg = *c;
-	p->pp = dds_create_participant(c->dds_domain < 0 ? DDS_DOMAIN_DEFAULT
-							 : (dds_domainid_t)c->dds_domain, NULL, NULL);
+	p->pp = hav_dds_participant(c->dds_domain);
 	if (p->pp < 0) {
 		snprintf(err, errlen, "DDS participant (domain %d, CYCLONEDDS_URI=%s): %s",
 			 c->dds_domain, getenv("CYCLONEDDS_URI") ? getenv("CYCLONEDDS_URI") : "",
@@ -346,6 +346,22 @@ static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
 		  (unsigned long long)d->learned);
 }
 
+/* Every command havd applies is logged with its sender: the authenticated certificate subject
+ * on a secured domain, the sending participant otherwise (docs/security.md). */
+static void pub_log_sender(const hav_publisher *p, const havtune_Command *cmd,
+			   const dds_sample_info_t *si)
+{
+	const char *kind = cmd->kind == havtune_CMD_RESET_EXPOSURE ? "reset-exposure"
+			   : cmd->kind == havtune_CMD_SET_MODE ? "set mode"
+			   : cmd->kind == havtune_CMD_SET_PRESSURE ? "set pressure" : "of another kind";
+	int id_ok = !strcmp(cmd->device_id, "*") || hav_device_id_valid(cmd->device_id);
+	char who[400];
+
+	hav_dds_sender(p->cmd_rd, si->publication_handle, who, sizeof who);
+	hav_notice("command %s for %s from %s", kind, id_ok ? cmd->device_id : "(a bad device id)",
+		   who);
+}
+
 static void hav_take_commands(hav_publisher *p)
 {
 	havtune_Command cmd;
@@ -357,6 +373,7 @@ static void hav_take_commands(hav_publisher *p)
 			continue;
 		cmd.device_id[sizeof cmd.device_id - 1] = 0;
 		cmd.mode[sizeof cmd.mode - 1] = 0;
+		pub_log_sender(p, &cmd, &si);
 		switch (cmd.kind) {
 		case havtune_CMD_RESET_EXPOSURE:
 			hav_reset_device(p, cmd.device_id);
