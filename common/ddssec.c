@@ -366,7 +366,7 @@ static char *sec_signed_text(struct sec_ctx *x, int f, const char *what)
 			text[n] = 0;
 		}
 	} else {
-		sec_fail(x, "%s: the %s's signature does not verify against the permissions CA %s "
+		sec_fail(x, "%s: the %s signature does not verify against the permissions CA %s "
 			 "(tampered with, or signed by another CA)", x->path[f], what, x->path[F_PCA]);
 	}
 	BIO_free(out);
