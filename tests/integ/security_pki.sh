@@ -135,8 +135,9 @@ for f in dds.xml identity_ca.pem cert.pem key.pem permissions_ca.pem governance.
 	install -m 0400 "$S/gw/$f" "$CRED/$f"
 done
 mv "$S/gw" "$S/gw.away" # nothing is read from the site folder
-CREDENTIALS_DIRECTORY=$CRED HAV_TOPIC_PREFIX=site1_ as plain env CYCLONEDDS_URI="file://$CRED/dds.xml" \
-	bash -c "exec $HAV_BIN/havd --sim --device-id cred-1 --state-dir $T/st --runtime-dir $T/rt" \
+# started directly (not through a function) so that $! is havd itself
+CREDENTIALS_DIRECTORY=$CRED HAV_TOPIC_PREFIX=site1_ CYCLONEDDS_URI="file://$CRED/dds.xml" \
+	"$HAV_BIN/havd" --sim --device-id cred-1 --state-dir "$T/st" --runtime-dir "$T/rt" \
 	>"$T/havd.log" 2>&1 &
 DPID=$!
 out=$(HAV_TOPIC_PREFIX=site1_ CYCLONEDDS_URI="file://$S/boss/dds.xml" "$HAV_BIN/havctl" \
