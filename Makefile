@@ -134,6 +134,14 @@ $(GEN_C) $(GEN_H) &: $(IDL_SRC)
 	@mkdir -p $(BUILD)/gen/havtune
 	idlc -o $(BUILD)/gen/havtune $<
 
+# The roles' grants (dds/secure/roles) as the C table of common/roles.c; written whole or not
+# at all, so a bad row never leaves a half table behind.
+ROLES_H    := $(BUILD)/gen/hav_roles.h
+$(ROLES_H): dds/secure/roles scripts/roles-h.awk
+	@mkdir -p $(@D)
+	awk -f scripts/roles-h.awk $< > $@.tmp && mv $@.tmp $@
+$(BUILD)/obj/common/roles.o: $(ROLES_H)
+
 # --- archives and the shared library ---
 $(LIBDSP): $(DSP_OBJ)
 $(LIBCOMMON): $(COMMON_OBJ)
@@ -236,7 +244,7 @@ install: $(PROGS) lib
 		chmod 0755 $(DESTDIR)$(BINDIR)/$$p || exit 1; done
 	install -d $(DESTDIR)$(DATADIR)/dds/secure
 	install -m 0644 dds/loopback.xml $(DESTDIR)$(DATADIR)/dds/
-	install -m 0644 dds/secure/*.xml $(DESTDIR)$(DATADIR)/dds/secure/
+	install -m 0644 dds/secure/*.xml dds/secure/roles $(DESTDIR)$(DATADIR)/dds/secure/
 	install -m 0644 systemd/havd-security.conf $(DESTDIR)$(DATADIR)/havd-security.conf.example
 	install -m 0644 scenarios/*.ini $(DESTDIR)$(DATADIR)/scenarios/
 	install -m 0644 $(PUBLIC_H) $(GEN_H) $(DESTDIR)$(INCLUDEDIR)/havtune/

@@ -19,6 +19,7 @@
 #include "ddssec.h"
 #include "havtune/havtune.h"
 #include "plot.h"
+#include "roles.h"
 #include "havtune/topics.h"
 #include "validity.h"
 
@@ -102,20 +103,35 @@ static struct device *device_get(const char *id)
 
 struct dds_ctx {
 	dds_entity_t pp, rd[HAV_T_COUNT], wr;
+	unsigned rd_mask; /* the topics of rd[] (1u << t) */
 	unsigned long long seq;
 };
 
 static int dds_open(struct dds_ctx *c, long domain, const char *prefix, char *err, size_t n)
 {
+	unsigned cmd;
+
 	memset(c, 0, sizeof *c);
 	c->pp = hav_dds_participant(domain);
 	if (c->pp < 0) {
 		snprintf(err, n, "DDS participant: %s", dds_strretcode(c->pp));
 		return -EIO;
 	}
+	/* What havtop reads is the viewer's row of dds/secure/roles; it sends commands as the
+	 * supervisor's row allows (refused for a viewer's identity). */
+	if (hav_role_topics("viewer", HAV_ROLE_SUBSCRIBE, &c->rd_mask) < 0 ||
+	    hav_role_topics("supervisor", HAV_ROLE_PUBLISH, &cmd) < 0 ||
+	    (c->rd_mask & (1u << HAV_T_COMMAND))) {
+		snprintf(err, n, "dds/secure/roles: no viewer or supervisor row, or a viewer reads "
+			 "commands");
+		return -EINVAL;
+	}
 	for (int t = 0; t < HAV_T_COUNT; t++) {
-		dds_entity_t tp = hav_topic_create(c->pp, (enum hav_topic)t, prefix);
+		dds_entity_t tp;
 		dds_qos_t *q;
+		if (!((c->rd_mask | (cmd & (1u << HAV_T_COMMAND))) & (1u << t)))
+			continue;
+		tp = hav_topic_create(c->pp, (enum hav_topic)t, prefix);
 		if (t == HAV_T_COMMAND && tp == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
 			continue; /* a viewer's identity: read-only (send_command says so) */
 		if (tp < 0) {
@@ -150,7 +166,7 @@ static int dds_poll(struct dds_ctx *c)
 		dds_sample_info_t si[16];
 		int n;
 
-		if (t == HAV_T_COMMAND)
+		if (!(c->rd_mask & (1u << t)))
 			continue;
 		do {
 			memset(buf, 0, sizeof buf);
@@ -183,7 +199,7 @@ static int dds_poll(struct dds_ctx *c)
 				} else if (t == HAV_T_SETPOINT) {
 					d->sp = *(const havtune_Setpoint *)buf[i];
 					d->t_sp = now;
-				} else {
+				} else if (t == HAV_T_SPECTRUM) {
 					const havtune_Spectrum *s = buf[i];
 					uint32_t nb = s->bands._length < 64 ? s->bands._length : 64;
 					d->f_op_spec = s->f_op_hz;

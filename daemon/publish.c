@@ -13,6 +13,7 @@
 #include "ddssec.h"
 #include "log.h"
 #include "publish.h"
+#include "roles.h"
 #include "state.h"
 #include "havtune/topics.h"
 #include "tunerstate.h"
@@ -103,6 +104,7 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 {
 	hav_publisher *p = calloc(1, sizeof *p);
 	dds_qos_t *q;
+	unsigned pub, sub;
 	int t;
 
 	if (!p) {
@@ -120,7 +122,18 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 			 dds_strretcode(p->pp));
 		goto fail;
 	}
+	/* havd's writers and readers are its role's row of dds/secure/roles, the grants its
+	 * permissions hold: a topic is published only once it is added there. */
+	if (hav_role_topics("havd", HAV_ROLE_PUBLISH, &pub) < 0 ||
+	    hav_role_topics("havd", HAV_ROLE_SUBSCRIBE, &sub) < 0 ||
+	    sub != (1u << HAV_T_COMMAND) || (pub & sub)) {
+		snprintf(err, errlen, "dds/secure/roles: the havd row must subscribe to command only "
+			 "and publish what it does not read");
+		goto fail_pp;
+	}
 	for (t = 0; t < HAV_T_COUNT; t++) {
+		if (!((pub | sub) & (1u << t)))
+			continue;
 		p->topic[t] = hav_topic_create(p->pp, (enum hav_topic)t, c->topic_prefix);
 		if (p->topic[t] < 0) {
 			snprintf(err, errlen, "DDS topic %s%s: %s", c->topic_prefix,

@@ -46,10 +46,12 @@ done
 "$PYTHON" - "$S" <<'PY' || fail "grants"
 import re, sys
 S = sys.argv[1]
-state = ["exposure", "spectrum", "setpoint", "status", "partial", "operator", "alert"]
+# the grants issue #14 gives each role, for the topics of this tree (spelled out here, apart
+# from dds/secure/roles, so that a change there must be made here too)
+state = ["exposure", "spectrum", "setpoint", "status"]
 want = {
-    "gw": (["exposure", "spectrum", "setpoint", "status", "partial"], ["command"]),
-    "fleet": (["operator", "alert"], state + ["command"]),
+    "gw": (state, ["command"]),
+    "fleet": ([], state + ["command"]),
     "eye": ([], state),
     "boss": (["command"], state),
     "site-web": (["command"], state),
