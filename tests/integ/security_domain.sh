@@ -57,7 +57,8 @@ mode_is manual
 # havtop as a viewer: it shows the device and says it may not reset
 command -v tmux >/dev/null || fail "tmux is not installed (scripts/deps.sh installs it)"
 TM=(tmux -L "havsec-$$" -f /dev/null)
-trap '"${TM[@]}" kill-server 2>/dev/null; hav_cleanup' EXIT
+# the server may be gone already: its failure must not end the trap (set -e) before cleanup
+trap '"${TM[@]}" kill-server 2>/dev/null || true; hav_cleanup' EXIT
 "${TM[@]}" new-session -d -s sec -x 120 -y 40 \
 	"env CYCLONEDDS_URI='file://$PKI/eye/dds.xml' HAV_DDS_TAG='$HAV_DDS_TAG' TERM=vt100 \
 	 '$HAV_BIN/havtop' --interval 0.2 --no-color; sleep 60"
