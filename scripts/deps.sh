@@ -2,11 +2,13 @@
 # SPDX-License-Identifier: MIT
 # Idempotent dependency step shared by `make run`, `make check`, `make bench` and `make deb`:
 # installs the missing Debian packages when run as root, otherwise says what to install.
+# DDS Security: libssl-dev (the pre-flight check, common/ddssec.c), openssl (havpki) and
+# libddsc0debian, whose folder holds the Cyclone security plugins (libdds_security_*.so).
 set -eu
 pkgs="build-essential pkg-config libfftw3-dev cyclonedds-dev cyclonedds-tools libsndfile1-dev
 libinih-dev libsystemd-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
 python3-scipy python3-numpy tmux systemd procps groff-base gcc-aarch64-linux-gnu
-libc6-dev-arm64-cross dpkg-dev debhelper lintian libssl-dev openssl"
+libc6-dev-arm64-cross dpkg-dev debhelper lintian libssl-dev openssl libddsc0debian"
 missing=""
 for p in $pkgs; do
 	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing="$missing $p"

@@ -11,10 +11,23 @@ make --no-print-directory -s install BUILD="$BUILD" DESTDIR="$D" PREFIX=/usr/loc
 for f in bin/havd bin/havreplay include/havtune/producer.h include/havtune/shm_abi.h \
 	include/havtune/state_abi.h include/havtune/topics.h include/havtune/ids.h \
 	include/havtune/havtune.h lib/libhavtune.so.0 lib/libhavtune.so lib/libhavtune.a \
-	lib/pkgconfig/havtune.pc share/havtune/havtune.idl lib/systemd/system/havd.service; do
+	lib/pkgconfig/havtune.pc share/havtune/havtune.idl lib/systemd/system/havd.service \
+	bin/havpki share/man/man1/havpki.1 share/havtune/dds/loopback.xml \
+	share/havtune/dds/secure/roles share/havtune/dds/secure/governance.xml \
+	share/havtune/dds/secure/permissions.xml share/havtune/dds/secure/participant.xml \
+	share/havtune/havd-security.conf.example; do
 	[ -e "$D/usr/local/$f" ] || fail "not installed: /usr/local/$f"
 done
 grep -q '^libdir=/usr/local/lib$' "$D/usr/local/lib/pkgconfig/havtune.pc" || fail "havtune.pc libdir"
+# The installed havpki takes its templates and roles from the installed data, not the tree;
+# run from the DESTDIR (HAVPKI_TEMPLATES) it makes a site whose viewer grant is the roles'.
+grep -qx 'TEMPLATES=${HAVPKI_TEMPLATES:-/usr/local/share/havtune/dds/secure}' "$D/usr/local/bin/havpki" ||
+	fail "installed havpki: $(grep -n '^TEMPLATES=' "$D/usr/local/bin/havpki")"
+export HAVPKI_TEMPLATES=$D/usr/local/share/havtune/dds/secure
+"$D/usr/local/bin/havpki" init "$T/pki" >/dev/null && "$D/usr/local/bin/havpki" add "$T/pki" v \
+	--role viewer >/dev/null || fail "the installed havpki cannot make a site"
+grep -q "<topic>havtune_exposure</topic>" "$T/pki/v/permissions.xml" || fail "installed havpki: grants"
+unset HAVPKI_TEMPLATES
 
 # Only the public API leaves the shared library.
 syms=$(nm -D --defined-only "$D/usr/local/lib/libhavtune.so.0" | awk '$2 ~ /[TDBR]/ {sub(/@.*/, "", $3); print $3}')
