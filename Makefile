@@ -124,7 +124,7 @@ $(BUILD)/obj/clients/%.o: clients/%.c | $(GEN_H)
 $(BUILD)/obj/tests/%.o: tests/%.c | $(GEN_H)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(INC_TESTS) $(CFLAGS) -c $< -o $@
-$(BUILD)/obj/bench/%.o: bench/%.c
+$(BUILD)/obj/bench/%.o: bench/%.c | $(GEN_H)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(INC_COMMON) $(CFLAGS) -c $< -o $@
 
@@ -190,9 +190,10 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(TEST_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) \
 		-lcriterion -o $@
+$(BUILD)/bench/sec_flood: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@
+	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(EXTRA_LIBS) $(LDLIBS) -o $@
 
 # --- the targets of the README ---
 # `make demo`: a recording made by the project's own twin (havsim), replayed offline.
