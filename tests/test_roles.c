@@ -117,10 +117,11 @@ Test(roles, generator_refuses_a_malformed_row)
 		{ "havd Exposure command\n", ".roles:2: topic \"Exposure\"" },
 		{ "ha-vd - command\n", ".roles:2: role \"ha-vd\"" },
 	};
-	char cmd[512], out[256], name[64], path[96];
+	char cmd[512], out[256], name[64], path[96], top[256];
 
 	snprintf(name, sizeof name, "hav-test-roles-%ld", (long)getpid());
 	snprintf(path, sizeof path, "/tmp/%s.roles", name);
+	cr_assert_not_null(getcwd(top, sizeof top), "the top of the tree");
 
 	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
 		FILE *f = fopen(path, "w"), *p;
@@ -128,8 +129,7 @@ Test(roles, generator_refuses_a_malformed_row)
 		fprintf(f, "# a comment\n%s", bad[i][0]);
 		fclose(f);
 		snprintf(cmd, sizeof cmd, "cd /tmp && awk -f '%s/scripts/roles-h.awk' "
-			 "%s.roles 2>&1 >/dev/null; echo rc=$?", getenv("PWD") ? getenv("PWD") : ".",
-			 name);
+			 "%s.roles 2>&1 >/dev/null; echo rc=$?", top, name);
 		p = popen(cmd, "r");
 		cr_assert_not_null(p);
 		memset(out, 0, sizeof out);
