@@ -13,6 +13,7 @@
 
 #include "cli.h"
 #include "clientcfg.h"
+#include "ddssec.h"
 #include "havtune/havtune.h"
 #include "havtune/ids.h"
 #include "havtune/topics.h"
@@ -513,6 +514,14 @@ static int effect_shows(const struct ctl_opts *o, const struct dev_view *w,
 	}
 }
 
+/* A role without the command grant (a viewer): say so in one line. */
+static dds_entity_t refused_by_security(void)
+{
+	fprintf(stderr, "havctl: %s may not send commands (its DDS Security permissions have no "
+		"publish grant for the command topic)\n", hav_dds_security_subject());
+	return DDS_RETCODE_NOT_ALLOWED_BY_SECURITY;
+}
+
 /* The command's writer, once a daemon's reader has matched (commands are volatile). */
 static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, double t_end)
 {
@@ -520,6 +529,8 @@ static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, do
 	dds_publication_matched_status_t ms;
 	dds_qos_t *q;
 
+	if (tp == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+		return refused_by_security();
 	if (tp < 0) {
 		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp));
 		return tp;
@@ -527,6 +538,8 @@ static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, do
 	q = hav_topic_qos(HAV_T_COMMAND);
 	wr = dds_create_writer(pp, tp, q, NULL);
 	dds_delete_qos(q);
+	if (wr == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+		return refused_by_security();
 	if (wr < 0) {
 		fprintf(stderr, "havctl: writer: %s\n", dds_strretcode(wr));
 		return wr;
@@ -838,10 +851,12 @@ static int check_command(struct ctl_opts *o)
 
 static int run(const struct ctl_opts *o)
 {
-	dds_entity_t pp = dds_create_participant(o->domain < 0 ? DDS_DOMAIN_DEFAULT
-							       : (dds_domainid_t)o->domain,
-						 NULL, NULL);
+	dds_entity_t pp;
 	int rc;
+
+	if (hav_dds_security_check("havctl") < 0)
+		return HAV_EXIT_USAGE;
+	pp = hav_dds_participant(o->domain);
 
 	if (pp < 0) {
 		fprintf(stderr, "havctl: DDS participant: %s\n", dds_strretcode(pp));
