@@ -13,6 +13,7 @@
 
 #include "cli.h"
 #include "clientcfg.h"
+#include "ddssec.h"
 #include "havtune/havtune.h"
 #include "havtune/ids.h"
 #include "havtune/topics.h"
@@ -174,11 +175,19 @@ static void print_status(hav_json *j, const havtune_Status *x, int json)
 
 	if (!json) {
 		printf("%s: %s, %u producers, source %s, rt %s, drops %llu, overruns %llu, "
-		       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s\n",
+		       "lateness p50/p99/max %.0f/%.0f/%.0f us, up %.0f s, devices %s",
 		       shown(x->device_id, e), x->version, x->producers, x->source, x->rt_mode,
 		       (unsigned long long)x->drops, (unsigned long long)x->overruns,
 		       x->lateness_p50_us, x->lateness_p99_us, x->lateness_max_us, x->uptime_s,
 		       x->devices);
+		/* still one line per sample: the alert (havd(8) State alerts) at its end, escaped
+		 * as every text from DDS */
+		if (x->state_alerts) {
+			char a[4 * sizeof x->state_alert + 1];
+			(void)hav_device_id_escape(a, sizeof a, x->state_alert, sizeof x->state_alert);
+			printf(", state alerts %u: %s", (unsigned)x->state_alerts, a);
+		}
+		putchar('\n');
 		return;
 	}
 	hav_json_obj(j, NULL);
@@ -196,6 +205,8 @@ static void print_status(hav_json *j, const havtune_Status *x, int json)
 	hav_json_num(j, "lateness_max_us", x->lateness_max_us);
 	hav_json_num(j, "uptime_s", x->uptime_s);
 	hav_json_str(j, "devices", x->devices);
+	hav_json_int(j, "state_alerts", (long long)x->state_alerts);
+	hav_json_str(j, "state_alert", x->state_alert);
 }
 
 static void print_partial(hav_json *j, const havtune_Partial *x, int json)
@@ -620,6 +631,14 @@ static int effect_shows(const struct ctl_opts *o, const struct dev_view *w,
 	}
 }
 
+/* A role without the command grant (a viewer): say so in one line. */
+static dds_entity_t refused_by_security(void)
+{
+	fprintf(stderr, "havctl: %s may not send commands (its DDS Security permissions have no "
+		"publish grant for the command topic)\n", hav_dds_security_subject());
+	return DDS_RETCODE_NOT_ALLOWED_BY_SECURITY;
+}
+
 /* The command's writer, once a daemon's reader has matched (commands are volatile). */
 static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, double t_end)
 {
@@ -627,6 +646,8 @@ static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, do
 	dds_publication_matched_status_t ms;
 	dds_qos_t *q;
 
+	if (tp == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+		return refused_by_security();
 	if (tp < 0) {
 		fprintf(stderr, "havctl: topic: %s\n", dds_strretcode(tp));
 		return tp;
@@ -634,6 +655,8 @@ static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, do
 	q = hav_topic_qos(HAV_T_COMMAND);
 	wr = dds_create_writer(pp, tp, q, NULL);
 	dds_delete_qos(q);
+	if (wr == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+		return refused_by_security();
 	if (wr < 0) {
 		fprintf(stderr, "havctl: writer: %s\n", dds_strretcode(wr));
 		return wr;
@@ -1123,10 +1146,12 @@ static int check_command(struct ctl_opts *o)
 
 static int run(const struct ctl_opts *o)
 {
-	dds_entity_t pp = dds_create_participant(o->domain < 0 ? DDS_DOMAIN_DEFAULT
-							       : (dds_domainid_t)o->domain,
-						 NULL, NULL);
+	dds_entity_t pp;
 	int rc;
+
+	if (hav_dds_security_check("havctl") < 0)
+		return HAV_EXIT_USAGE;
+	pp = hav_dds_participant(o->domain);
 
 	if (pp < 0) {
 		fprintf(stderr, "havctl: DDS participant: %s\n", dds_strretcode(pp));

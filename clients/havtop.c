@@ -17,9 +17,11 @@
 
 #include "cli.h"
 #include "clientcfg.h"
+#include "ddssec.h"
 #include "havtune/havtune.h"
 #include "havtune/ids.h"
 #include "plot.h"
+#include "roles.h"
 #include "havtune/topics.h"
 #include "validity.h"
 
@@ -101,32 +103,43 @@ static struct device *device_get(const char *id)
 
 /* ---- DDS ------------------------------------------------------------------------------- */
 
-/* The topics havtop reads (the command topic it writes): an explicit list, so that a topic
- * added to the contract is taken up here deliberately, with its own handling. */
-static const enum hav_topic read_topics[] = {HAV_T_EXPOSURE, HAV_T_SPECTRUM, HAV_T_SETPOINT,
-					     HAV_T_STATUS};
-
-/* The participant with a reader of each topic it shows and the command writer. */
+/* The participant with a reader of every state topic and the command writer. */
 struct bus {
 	dds_entity_t pp, rd[HAV_T_COUNT], wr;
+	unsigned rd_mask; /* the topics of rd[] (1u << t) */
 	unsigned long long seq;
 };
 
 static int bus_open(struct bus *c, long domain, const char *prefix, char *err, size_t n)
 {
+	unsigned cmd;
+
 	memset(c, 0, sizeof *c);
-	c->pp = dds_create_participant(domain < 0 ? DDS_DOMAIN_DEFAULT : (dds_domainid_t)domain,
-				       NULL, NULL);
+	c->pp = hav_dds_participant(domain);
 	if (c->pp < 0) {
 		snprintf(err, n, "DDS participant: %s", dds_strretcode(c->pp));
 		return -EIO;
 	}
-	for (size_t i = 0; i <= sizeof read_topics / sizeof read_topics[0]; i++) {
-		/* the readers, then the command writer */
-		int t = i < sizeof read_topics / sizeof read_topics[0] ? (int)read_topics[i]
-								       : HAV_T_COMMAND;
-		dds_entity_t tp = hav_topic_create(c->pp, (enum hav_topic)t, prefix);
+	/* What havtop reads is the viewer's row of dds/secure/roles that it shows (exposure,
+	 * spectrum, set-point, status); it sends commands as the supervisor's row allows (refused
+	 * for a viewer's identity). */
+	if (hav_role_topics("viewer", HAV_ROLE_SUBSCRIBE, &c->rd_mask) < 0 ||
+	    hav_role_topics("supervisor", HAV_ROLE_PUBLISH, &cmd) < 0 ||
+	    (c->rd_mask & (1u << HAV_T_COMMAND))) {
+		snprintf(err, n, "dds/secure/roles: no viewer or supervisor row, or a viewer reads "
+			 "commands");
+		return -EINVAL;
+	}
+	c->rd_mask &= (1u << HAV_T_EXPOSURE) | (1u << HAV_T_SPECTRUM) | (1u << HAV_T_SETPOINT) |
+		      (1u << HAV_T_STATUS);
+	for (int t = 0; t < HAV_T_COUNT; t++) {
+		dds_entity_t tp;
 		dds_qos_t *q;
+		if (!((c->rd_mask | (cmd & (1u << HAV_T_COMMAND))) & (1u << t)))
+			continue;
+		tp = hav_topic_create(c->pp, (enum hav_topic)t, prefix);
+		if (t == HAV_T_COMMAND && tp == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY)
+			continue; /* a viewer's identity: read-only (send_command says so) */
 		if (tp < 0) {
 			snprintf(err, n, "topic %s: %s", hav_topic_name((enum hav_topic)t),
 				 dds_strretcode(tp));
@@ -154,12 +167,13 @@ static int bus_poll(struct bus *c)
 	int changed = 0;
 	double now = mono_s();
 
-	for (size_t r = 0; r < sizeof read_topics / sizeof read_topics[0]; r++) {
-		int t = (int)read_topics[r];
+	for (int t = 0; t < HAV_T_COUNT; t++) {
 		void *buf[16];
 		dds_sample_info_t si[16];
 		int n;
 
+		if (!(c->rd_mask & (1u << t)))
+			continue;
 		/* n < 0 (a DDS error) leaves the topic to the next poll, which tries again; the
 		 * screen's STALE marks show a topic that stays silent */
 		do {
@@ -193,7 +207,7 @@ static int bus_poll(struct bus *c)
 				} else if (t == HAV_T_SETPOINT) {
 					d->sp = *(const havtune_Setpoint *)buf[i];
 					d->t_sp = now;
-				} else {
+				} else if (t == HAV_T_SPECTRUM) {
 					const havtune_Spectrum *s = buf[i];
 					uint32_t nb = s->bands._length < 64 ? s->bands._length : 64;
 					d->f_op_spec = s->f_op_hz;
@@ -217,6 +231,10 @@ static int send_command(struct bus *c, const char *dev, havtune_CommandKind kind
 	dds_publication_matched_status_t ms;
 	havtune_Command cmd;
 
+	if (!c->wr) {
+		snprintf(msg, n, "this identity may not send commands (DDS Security permissions)");
+		return -EPERM;
+	}
 	if (dds_get_publication_matched_status(c->wr, &ms) < 0 || ms.current_count == 0) {
 		snprintf(msg, n, "no havd is listening for commands");
 		return -ENOENT;
@@ -818,6 +836,8 @@ int main(int argc, char **argv)
 	o.no_color = getenv("NO_COLOR") && *getenv("NO_COLOR");
 	if ((rc = parse(argc, argv, &o)) >= 0)
 		return rc;
+	if (hav_dds_security_check("havtop") < 0)
+		return HAV_EXIT_USAGE;
 	if (bus_open(&c, o.domain, o.prefix, err, sizeof err) < 0) {
 		fprintf(stderr, "havtop: %s\n", err);
 		if (c.pp > 0)

@@ -10,9 +10,11 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "ddssec.h"
 #include "log.h"
 #include "partial.h"
 #include "publish.h"
+#include "roles.h"
 #include "sessions.h"
 #include "state.h"
 #include "havtune/topics.h"
@@ -45,12 +47,8 @@ struct hav_dev {
 	unsigned char tpend[HAV_TUNER_STATE_SIZE], twritten[HAV_TUNER_STATE_SIZE];
 	int tpend_ok, twritten_ok;
 	uint64_t t_saved_ns;
+	int tsave_failed;      /* the last write of its tuner state failed (logged once) */
 };
-
-/* The topics havd takes part in: it writes all but command, which it reads (the operator and
- * alert topics are havfleet's). */
-static const enum hav_topic havd_topics[] = {HAV_T_EXPOSURE, HAV_T_SPECTRUM, HAV_T_SETPOINT,
-					     HAV_T_STATUS,   HAV_T_PARTIAL,  HAV_T_COMMAND};
 
 struct hav_publisher {
 	hav_engine *e;
@@ -63,12 +61,15 @@ struct hav_publisher {
 	dds_entity_t cmd_rd;
 	hav_state *state;
 	hav_sessions *sess;        /* who holds each device, partials per (device, operator, day) */
+	int sess_rc;               /* the last flush's result (a change is logged) */
 	pthread_t th;
 	_Atomic int stop;
 	_Atomic int ready;
 	_Atomic uint64_t consumed;
 	uint64_t t_start_ns;
 	int32_t today;
+	uint32_t alerts_sent;  /* state_alerts of the last status published */
+	char tuner_alert[128]; /* the latest failed tuner-state write, while any fails */
 	size_t ndev;
 	struct hav_dev dev[HAV_PUB_DEVICES];
 };
@@ -110,6 +111,7 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 {
 	hav_publisher *p = calloc(1, sizeof *p);
 	dds_qos_t *q;
+	unsigned pub, sub;
 	int t;
 
 	if (!p) {
@@ -120,16 +122,25 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 	p->j = j;
 	p->in = in;
 	p->cfg = *c;
-	p->pp = dds_create_participant(c->dds_domain < 0 ? DDS_DOMAIN_DEFAULT
-							 : (dds_domainid_t)c->dds_domain, NULL, NULL);
+	p->pp = hav_dds_participant(c->dds_domain);
 	if (p->pp < 0) {
 		snprintf(err, errlen, "DDS participant (domain %d, CYCLONEDDS_URI=%s): %s",
 			 c->dds_domain, getenv("CYCLONEDDS_URI") ? getenv("CYCLONEDDS_URI") : "",
 			 dds_strretcode(p->pp));
 		goto fail;
 	}
-	for (size_t i = 0; i < sizeof havd_topics / sizeof havd_topics[0]; i++) {
-		t = havd_topics[i];
+	/* havd's writers and readers are its role's row of dds/secure/roles, the grants its
+	 * permissions hold: a topic is published only once it is added there. */
+	if (hav_role_topics("havd", HAV_ROLE_PUBLISH, &pub) < 0 ||
+	    hav_role_topics("havd", HAV_ROLE_SUBSCRIBE, &sub) < 0 ||
+	    sub != (1u << HAV_T_COMMAND) || (pub & sub)) {
+		snprintf(err, errlen, "dds/secure/roles: the havd row must subscribe to command only "
+			 "and publish what it does not read");
+		goto fail_pp;
+	}
+	for (t = 0; t < HAV_T_COUNT; t++) {
+		if (!((pub | sub) & (1u << t)))
+			continue;
 		p->topic[t] = hav_topic_create(p->pp, (enum hav_topic)t, c->topic_prefix);
 		if (p->topic[t] < 0) {
 			snprintf(err, errlen, "DDS topic %s%s: %s", c->topic_prefix,
@@ -247,6 +258,20 @@ static void hav_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 	}
 }
 
+/* Save the sessions; a failure is logged when it starts and when it ends, not every flush
+ * (the table stays in memory and the next flush tries again). */
+static void hav_sessions_flush_logged(hav_publisher *p)
+{
+	int rc = hav_sessions_flush(p->sess);
+
+	if (rc < 0 && rc != p->sess_rc)
+		hav_err("operator sessions: %s: %s (kept in memory, retried at each flush)",
+			"sessions.state", strerror(-rc));
+	else if (rc == 0 && p->sess_rc < 0)
+		hav_notice("operator sessions: sessions.state written again");
+	p->sess_rc = rc;
+}
+
 /* Changed partials, each at most once a second (the dose's own pace is the exposure topic). */
 static void hav_publish_partials(hav_publisher *p, uint64_t now, int force)
 {
@@ -341,6 +366,19 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	d->dirty = 0;
 }
 
+/* The state files' conditions: the journal's, and a tuner state that cannot be saved. */
+static void hav_status_state(hav_publisher *p, uint32_t *alerts, char *text, size_t n)
+{
+	hav_journal_health h;
+	int tuner = 0;
+
+	hav_journal_health_get(p->j, &h);
+	for (size_t i = 0; i < p->ndev && !tuner; i++)
+		tuner = p->dev[i].tsave_failed;
+	*alerts = h.alerts | (tuner ? HAV_STATUS_ALERT_TUNER : 0u);
+	snprintf(text, n, "%s", h.text[0] ? h.text : tuner ? p->tuner_alert : "");
+}
+
 static void hav_publish_status(hav_publisher *p)
 {
 	havtune_Status s;
@@ -369,6 +407,8 @@ static void hav_publish_status(hav_publisher *p)
 	s.lateness_p99_us = hav_engine_lateness_us(e, 0.99);
 	s.lateness_max_us = (double)atomic_load_explicit(&e->late_max_ns, memory_order_relaxed) / 1e3;
 	s.uptime_s = (double)(hav_mono() - p->t_start_ns) * 1e-9;
+	hav_status_state(p, &s.state_alerts, s.state_alert, sizeof s.state_alert);
+	p->alerts_sent = s.state_alerts;
 	dds_write(p->wr[HAV_T_STATUS], &s);
 }
 
@@ -443,9 +483,20 @@ static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
 	d->t_saved_ns = now;
 	rc = hav_tstate_write(p->cfg.state_dir, d->id, d->tpend, sizeof d->tpend, err, sizeof err);
 	if (rc < 0) {
-		hav_warn("tuner state of %s not saved: %s", d->id, err);
+		/* logged when it starts failing, raised on the status while it fails */
+		if (!d->tsave_failed)
+			hav_warn("tuner state of %s not saved: %s (retried every %g s)", d->id, err,
+				 p->cfg.save_interval_s);
+		d->tsave_failed = 1;
+		char text[704];
+		snprintf(text, sizeof text, "tuner state of %s not saved: %s", d->id, err);
+		text[sizeof p->tuner_alert - 1] = 0; /* the status carries the start of it */
+		memcpy(p->tuner_alert, text, sizeof p->tuner_alert);
 		return;
 	}
+	if (d->tsave_failed)
+		hav_notice("tuner state of %s saved again", d->id);
+	d->tsave_failed = 0;
 	memcpy(d->twritten, d->tpend, sizeof d->twritten);
 	d->twritten_ok = 1;
 	hav_debug("tuner state of %s saved (%llu measurements learned)", d->id,
@@ -488,6 +539,25 @@ static void hav_take_assignment(hav_publisher *p, const havtune_Command *cmd)
 			   "holds it", dev, by);
 }
 
+/* Every command havd applies is logged with its sender: the authenticated certificate subject
+ * on a secured domain, the sending participant otherwise (docs/security.md). */
+static void pub_log_sender(const hav_publisher *p, const havtune_Command *cmd,
+			   const dds_sample_info_t *si)
+{
+	const char *kind = cmd->kind == havtune_CMD_RESET_EXPOSURE ? "reset-exposure"
+			   : cmd->kind == havtune_CMD_SET_MODE ? "set mode"
+			   : cmd->kind == havtune_CMD_SET_PRESSURE ? "set pressure"
+			   : cmd->kind == havtune_CMD_ASSIGN ? "assign"
+			   : cmd->kind == havtune_CMD_RELEASE ? "release"
+			   : cmd->kind == havtune_CMD_ACK_ALERT ? "ack (havfleet's)" : "of another kind";
+	int id_ok = !strcmp(cmd->device_id, "*") || hav_device_id_valid(cmd->device_id);
+	char who[400];
+
+	hav_dds_sender(p->cmd_rd, si->publication_handle, who, sizeof who);
+	hav_notice("command %s for %s from %s", kind, id_ok ? cmd->device_id : "(a bad device id)",
+		   who);
+}
+
 static void hav_take_commands(hav_publisher *p)
 {
 	havtune_Command cmd;
@@ -501,6 +571,7 @@ static void hav_take_commands(hav_publisher *p)
 		cmd.mode[sizeof cmd.mode - 1] = 0;
 		cmd.operator_id[sizeof cmd.operator_id - 1] = 0;
 		cmd.sender[sizeof cmd.sender - 1] = 0;
+		pub_log_sender(p, &cmd, &si);
 		switch (cmd.kind) {
 		case havtune_CMD_RESET_EXPOSURE:
 			hav_reset_device(p, cmd.device_id);
@@ -683,6 +754,16 @@ static void hav_drain(hav_publisher *p)
 	}
 }
 
+/* A state alert raised or cleared goes out at once, not at the next status interval. */
+static int hav_status_state_changed(hav_publisher *p)
+{
+	uint32_t alerts;
+	char text[128];
+
+	hav_status_state(p, &alerts, text, sizeof text);
+	return alerts != p->alerts_sent;
+}
+
 /* `make run` / --live: one line per device per second. */
 static void hav_live(hav_publisher *p)
 {
@@ -703,7 +784,7 @@ static void *hav_pub_main(void *arg)
 	hav_publisher *p = arg;
 	struct pollfd pfd = {.fd = p->e->wake_fd, .events = POLLIN};
 	uint64_t last_flush = hav_mono(), last_status = 0, last_day = 0, last_live = 0, now, v;
-	int rc, changed;
+	int changed;
 
 	hav_publish_status(p);
 	atomic_store_explicit(&p->ready, 1, memory_order_release);
@@ -731,10 +812,10 @@ static void *hav_pub_main(void *arg)
 		}
 		if ((double)(now - last_flush) * 1e-9 >= p->cfg.flush_interval_s) {
 			last_flush = now;
-			if ((rc = hav_journal_flush(p->j)) < 0)
-				hav_err("dose journal: %s", strerror(-rc));
-			if ((rc = hav_sessions_flush(p->sess)) < 0)
-				hav_err("operator sessions: %s", strerror(-rc));
+			/* unchecked: the journal logs its conditions once and raises them on the
+			 * status; the dose stays in memory to be written by a later flush */
+			(void)hav_journal_flush(p->j);
+			hav_sessions_flush_logged(p);
 		}
 		if (p->cfg.live && now - last_live >= UINT64_C(1000000000)) {
 			last_live = now;
@@ -743,6 +824,7 @@ static void *hav_pub_main(void *arg)
 		pthread_mutex_lock(&p->in->lock);
 		changed = p->in->changed;
 		pthread_mutex_unlock(&p->in->lock);
+		changed |= hav_status_state_changed(p);
 		if (changed || (double)(now - last_status) * 1e-9 >= p->cfg.status_interval_s) {
 			last_status = now;
 			hav_publish_status(p);
@@ -753,10 +835,9 @@ static void *hav_pub_main(void *arg)
 	hav_publish_partials(p, hav_mono(), 1);
 	for (size_t i = 0; i < p->ndev; i++)
 		hav_save_tuner(p, &p->dev[i], 1);
-	if ((rc = hav_journal_flush(p->j)) < 0)
-		hav_err("dose journal: %s", strerror(-rc));
-	if ((rc = hav_sessions_flush(p->sess)) < 0)
-		hav_err("operator sessions: %s", strerror(-rc));
+	/* unchecked: as above; hav_journal_close makes the last attempt and says what is lost */
+	(void)hav_journal_flush(p->j);
+	hav_sessions_flush_logged(p);
 	return NULL;
 }
 
