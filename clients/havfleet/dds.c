@@ -15,6 +15,7 @@
 #include <havtune/ids.h>
 #include <havtune/topics.h>
 
+#include "ddssec.h"
 #include "exposure.h"
 #include "havfleet.h"
 
@@ -298,8 +299,7 @@ static int open_dds(struct fleet_dds *d, const fleet_opts *o)
 		{&d->wr_operator, HAV_T_OPERATOR, 1}, {&d->wr_alert, HAV_T_ALERT, 1},
 	};
 
-	d->pp = dds_create_participant(o->dds_domain < 0 ? DDS_DOMAIN_DEFAULT
-							 : (dds_domainid_t)o->dds_domain, NULL, NULL);
+	d->pp = hav_dds_participant(o->dds_domain);
 	if (d->pp < 0) {
 		fleet_log("DDS participant: %s (check CYCLONEDDS_URI)", dds_strretcode(d->pp));
 		return -1;

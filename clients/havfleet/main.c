@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "ddssec.h"
 #include "havfleet.h"
 
 static volatile sig_atomic_t stop_flag;
@@ -91,6 +92,9 @@ int main(int argc, char **argv)
 		fleet_config_print(&o, stdout);
 		return HAV_EXIT_OK;
 	}
+	/* a secured domain's files checked before DDS starts: one line and exit 2 when bad */
+	if (hav_dds_security_check("havfleet") < 0)
+		return HAV_EXIT_USAGE;
 	signal(SIGTERM, on_signal);
 	signal(SIGINT, on_signal);
 	signal(SIGPIPE, SIG_IGN);
