@@ -252,7 +252,7 @@ install: $(PROGS) lib
 		sed 's|@TEMPLATES@|$(DATADIR)/dds/secure|' scripts/$$p > $(DESTDIR)$(BINDIR)/$$p && \
 		chmod 0755 $(DESTDIR)$(BINDIR)/$$p || exit 1; done
 	install -d $(DESTDIR)$(DATADIR)/dds/secure
-	install -m 0644 dds/loopback.xml $(DESTDIR)$(DATADIR)/dds/
+	install -m 0644 dds/loopback.xml dds/site.xml $(DESTDIR)$(DATADIR)/dds/
 	install -m 0644 dds/secure/*.xml dds/secure/roles $(DESTDIR)$(DATADIR)/dds/secure/
 	install -m 0644 systemd/havd-security.conf $(DESTDIR)$(DATADIR)/havd-security.conf.example
 	install -m 0644 scenarios/*.ini $(DESTDIR)$(DATADIR)/scenarios/

@@ -446,9 +446,10 @@ int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 					pushed += hav_push(e, sl, idx, &e->blocks[0],
 							   sl->s.last_t_ns, hav_mono_ns(),
 							   HAV_RESULT_SPAN);
-				if (sl->tuner)
-					pushed += hav_push(e, sl, idx, NULL, sl->s.last_t_ns,
-							   hav_mono_ns(), HAV_RESULT_FINAL);
+				/* the end of the stream: its tuner's last state, its operator's
+				 * session no longer active */
+				pushed += hav_push(e, sl, idx, NULL, sl->s.last_t_ns,
+						   hav_mono_ns(), HAV_RESULT_FINAL);
 			}
 			/* the last touch of the shared memory: once FAULTED is seen the main thread
 			 * may unmap it */
@@ -606,10 +607,10 @@ static void *hav_rt_main(void *arg)
 				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
 					pushed += hav_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
 							   hav_mono_ns(), HAV_RESULT_SPAN);
-				/* the tuner's last state, for the state file */
-				if (sl->tuner)
-					pushed += hav_push(e, sl, i, NULL, sl->s.last_t_ns,
-							   hav_mono_ns(), HAV_RESULT_FINAL);
+				/* the end of the stream: the tuner's last state for the state
+				 * file, the operator's session no longer active */
+				pushed += hav_push(e, sl, i, NULL, sl->s.last_t_ns, hav_mono_ns(),
+						   HAV_RESULT_FINAL);
 				atomic_store_explicit(&sl->state, HAV_SLOT_DETACHED,
 						      memory_order_release);
 				continue;

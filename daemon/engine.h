@@ -114,7 +114,8 @@ typedef struct hav_slot {
 				   *   far: the status sums it) */
 } hav_slot;
 
-/** HAV_RESULT_SPAN: a processed span; HAV_RESULT_FINAL: the tuner's state at detach (no span). */
+/** HAV_RESULT_SPAN: a processed span; HAV_RESULT_FINAL: the end of a stream (no span), with
+ *  the tuner's state at detach when the slot has a tuner. */
 enum hav_result_kind { HAV_RESULT_SPAN = 0, HAV_RESULT_FINAL = 1 };
 
 /** What the RT thread hands the publisher per processed span. */

@@ -760,14 +760,21 @@ Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
 	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_FAULTED);
 	cr_assert_eq(sl->s.fault, HAV_INGEST_BAD_TIME);
 	cr_assert_eq(sl->s.fault_at, 1250u);
+	int finals = 0;
 	while (hav_engine_pop(e, &res)) {
 		cr_assert_str_eq(res.device_id, "dev-T");
 		cr_assert_geq(res.t_last_ns, last_t, "sample_t_ns went backwards");
 		last_t = res.t_last_ns;
 		st = res.st;
+		if (res.kind == HAV_RESULT_FINAL) {
+			finals++; /* the end of the stream, after its spans */
+			continue;
+		}
+		cr_assert_eq(finals, 0, "a span after the stream's end");
 		n++;
 	}
 	cr_assert_eq(n, 13u, "12 spans and the partial 13th");
+	cr_assert_eq(finals, 1, "one end-of-stream result (the operator's session ends there)");
 	cr_assert_eq(st.n_included + st.n_excluded, 1250u, "the last result has the whole dose");
 	cr_assert_eq(last_t, t0 - SEC + 249 * UINT64_C(1000000));
 	hav_pipeline_destroy(sl->pl);
