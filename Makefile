@@ -74,7 +74,7 @@ SUP_OBJ    := $(SUP_SRC:%.c=$(BUILD)/obj/%.o)
 DIR_PROGS  := $(patsubst clients/%/main.c,%,$(wildcard clients/*/main.c))
 PROGS      := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%) $(DIR_PROGS:%=$(BUILD)/bin/%) $(BUILD)/bin/havd
 MAN_PAGES  := $(wildcard man/*.[1-8])
-TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed
+TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed $(BUILD)/tests/setpub
 BENCHES    := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIBDSP     := $(BUILD)/libhavdsp.a
 LIBCOMMON  := $(BUILD)/libhavcommon.a
@@ -157,6 +157,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
+$(BUILD)/bin/havvalve: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(EXTRA_LIBS) $(LDLIBS) -o $@
@@ -170,6 +171,10 @@ TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@
+# tests/integ/havvalve.sh's set-point publisher (the contract's topic and QoS)
+$(BUILD)/tests/setpub: $(BUILD)/obj/tests/integ/setpub.o $(LIBHAVTUNE_A)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(DDS_LIBS) $(LDLIBS) -o $@
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(TEST_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) \

@@ -1,0 +1,123 @@
+// SPDX-License-Identifier: MIT
+// havvalve: one device's absorber set-point (DDS) -> the pressure regulator (IIO DAC or PWM).
+#ifndef HAVVALVE_H
+#define HAVVALVE_H
+
+#include <stddef.h>
+
+#include <havtune/ids.h>
+
+#include "valvemap.h"
+
+enum valve_backend { VALVE_IIO = 0, VALVE_PWM = 1 };
+enum valve_safe { VALVE_SAFE_STIFF = 0, VALVE_SAFE_VENT = 1 };
+
+/** havvalve's configuration (havvalve(8)); every field has its key in config.c's table. */
+typedef struct valve_config {
+	char device_id[HAV_DEVICE_ID_MAX + 1]; /**< whose set-point is followed */
+	double timeout_s;        /**< no valid set-point for this long: safe state, s */
+	int check_age;           /**< a sample written longer than timeout_s ago is stale */
+	int safe;                /**< enum valve_safe */
+	double safe_pressure_pa; /**< the stiff state's pressure, Pa */
+	double p_min_pa, p_max_pa; /**< the actuator's limits, Pa */
+	int log_level;           /**< syslog level 3..7 */
+	long dds_domain;         /**< 0..232, -1: Cyclone's default */
+	char topic_prefix[HAV_TOPIC_PREFIX_MAX + 1];
+	int backend;             /**< enum valve_backend */
+	char sysfs_root[256];    /**< prefix of /sys (the test seam) */
+	char iio_device[64];     /**< iio:deviceN, or the device's name attribute */
+	long iio_channel;        /**< N of out_voltageN_raw */
+	long raw_min, raw_max;   /**< the DAC's code range */
+	long pwm_chip, pwm_channel; /**< pwmchipN / pwmM */
+	long period_ns;          /**< PWM period, ns */
+	int map_table;           /**< 0: linear (gain, offset), 1: table */
+	double gain, offset;     /**< linear map: output = offset + gain P */
+	double out_min, out_max; /**< output limits (V or duty fraction) */
+	char table[1024];        /**< "P:OUT, P:OUT, ..." */
+	double vent_output;      /**< output of the vent state (V or duty fraction) */
+	hav_valvemap map;        /**< built by valve_config_finish */
+} valve_config;
+
+/** Built-in defaults, then the environment ($HAV_CONFIG's [dds], $HAV_TOPIC_PREFIX,
+ *  $HAV_SYSFS_ROOT). @return 0 or -EINVAL with the message in err */
+int valve_config_defaults(valve_config *c, char *err, size_t errlen);
+/** Apply the INI file at path. @return 0 or -EINVAL ("FILE:LINE: [section] key: ...") */
+int valve_config_file(valve_config *c, const char *path, char *err, size_t errlen);
+/** Set one key from text, as a file line would ("section", "key", "value").
+ *  @return 0, -ENOENT (unknown key) or -EINVAL ("[section] key: ...") */
+int valve_config_set(valve_config *c, const char *section, const char *key, const char *value,
+		     char *err, size_t errlen);
+/** Check the keys against one another and build the map. @param where names the config
+ *  (file or "defaults") in err. @return 0 or -EINVAL */
+int valve_config_finish(valve_config *c, const char *where, char *err, size_t errlen);
+
+/* --- log: "<N>havvalve: ..." lines on stderr (journald reads the priority) --- */
+extern int valve_log_level;
+void valve_log_write(int level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+#define valve_log(level, ...)                                  \
+	do {                                                   \
+		if ((level) <= valve_log_level)                \
+			valve_log_write((level), __VA_ARGS__); \
+	} while (0)
+#define VALVE_ERR 3
+#define VALVE_WARN 4
+#define VALVE_NOTICE 5
+#define VALVE_INFO 6
+#define VALVE_DEBUG 7
+
+/* --- output: the regulator's sysfs interface --- */
+typedef struct valve_output valve_output;
+/** Open the backend (IIO: read _scale/_offset; PWM: export, period) and write nothing yet.
+ *  @return the output, or NULL with the reason in err */
+valve_output *valve_output_open(const valve_config *c, char *err, size_t errlen);
+/** The raw value (IIO code or PWM duty, ns) an output level gives. */
+long long valve_output_raw(const valve_output *o, double level);
+/** Write a raw value when it differs from the last one written (PWM: enabled after the first
+ *  write). @return 0, or -errno with the file named in err */
+int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen);
+/** "out_voltage0_raw of iio:device0" or "pwmchip0/pwm1" */
+const char *valve_output_name(const valve_output *o);
+/** The unit of an output level: "V" or "duty". */
+const char *valve_output_unit(const valve_output *o);
+void valve_output_close(valve_output *o);
+
+/* --- follow: the set-point -> output state machine with its safety rules --- */
+enum valve_state { VALVE_START = 0, VALVE_FOLLOWING, VALVE_SAFE };
+
+typedef struct valve_follow {
+	const valve_config *c;
+	int state;           /**< enum valve_state */
+	double t_valid;      /**< monotonic time of the last valid set-point, s */
+	double pressure_pa;  /**< the pressure applied (clamped); NAN in the vent state */
+	double level;        /**< the output level applied (V or duty) */
+	int clamped;         /**< the last valid set-point was clamped */
+	unsigned long ignored; /**< non-finite or stale set-points ignored in a row */
+	int ignore_kind;     /**< what the last one was: 1 non-finite, 2 stale */
+	unsigned long n_valid, n_ignored_total;
+	char why[160];       /**< the reason of the last transition, for its log line */
+} valve_follow;
+
+/** What a follow call did: nothing, a new output level, or a new state (f->why says why). */
+enum { VALVE_SAME = 0, VALVE_MOVED = 1, VALVE_TRANSITION = 2 };
+
+/** Start in the safe state (START). */
+void valve_follow_init(valve_follow *f, const valve_config *c);
+/**
+ * One set-point sample.
+ * @param p_pa   its pressure_pa (anything: non-finite is ignored with a log line)
+ * @param mode   its mode string (for the log)
+ * @param age_s  now - its source timestamp, s (NAN: unknown)
+ * @param now_s  monotonic time, s
+ * @return VALVE_SAME, VALVE_MOVED or VALVE_TRANSITION
+ */
+int valve_follow_sample(valve_follow *f, double p_pa, const char *mode, double age_s,
+			double now_s);
+/** Time passes: the timeout. @return VALVE_SAME or VALVE_TRANSITION (to the safe state) */
+int valve_follow_tick(valve_follow *f, double now_s);
+/** Enter the safe state for a reason (put in f->why). @return VALVE_TRANSITION, or
+ *  VALVE_SAME when already safe */
+int valve_follow_safe(valve_follow *f, const char *why);
+/** "safe (stiff 40000 Pa)", "safe (vent)" or "following" */
+const char *valve_state_name(const valve_follow *f, char *buf, size_t n);
+
+#endif

@@ -1,0 +1,285 @@
+// SPDX-License-Identifier: MIT
+// havvalve: follows one device's absorber set-point (DDS) on the pressure regulator, and puts
+// it in the safe state when the set-points stop, go stale or at exit (havvalve(8)).
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <dds/dds.h>
+#include <systemd/sd-daemon.h>
+
+#include <havtune/topics.h>
+
+#include "cli.h"
+#include "havvalve.h"
+
+static volatile sig_atomic_t valve_stop_sig;
+
+static void valve_on_signal(int sig)
+{
+	valve_stop_sig = sig;
+}
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: havvalve [--config FILE] [--device-id ID] [--dds-domain N]\n"
+		"                [--sysfs-root DIR] [--check-config]\n"
+		"Follows DEVICE's absorber set-point (DDS topic PREFIX + \"setpoint\") on a pressure\n"
+		"regulator driven by an IIO DAC channel or a PWM channel, and puts it in the safe\n"
+		"state (stiff or vent) when set-points stop or go stale and at exit. havvalve(8).\n"
+		"  --config FILE    INI configuration ([valve], [dds], [output], [map])\n"
+		"  --device-id ID   whose set-point to follow ([valve] device_id)\n"
+		"  --dds-domain N   0..232 ([dds] domain)\n"
+		"  --sysfs-root DIR the directory standing for / ([output] sysfs_root,\n"
+		"                   $HAV_SYSFS_ROOT): a fixture tree in tests\n"
+		"  --check-config   check the configuration, print the map, exit\n");
+}
+
+static double valve_mono(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+/* Options and configuration; returns an exit code, or -1 to run. */
+static int valve_setup(int argc, char **argv, valve_config *c, int *check_only)
+{
+	const char *cfg = NULL, *dev = NULL, *root = NULL;
+	long domain = -2;
+	char err[600];
+
+	for (int i = 1; i < argc; i++) {
+		if (!strcmp(argv[i], "--help")) {
+			usage(stdout);
+			return HAV_EXIT_OK;
+		} else if (!strcmp(argv[i], "--config") && i + 1 < argc) {
+			cfg = argv[++i];
+		} else if (!strcmp(argv[i], "--device-id") && i + 1 < argc) {
+			dev = argv[++i];
+		} else if (!strcmp(argv[i], "--sysfs-root") && i + 1 < argc) {
+			root = argv[++i];
+		} else if (!strcmp(argv[i], "--dds-domain") && i + 1 < argc) {
+			if (hav_cli_long(argv[++i], "--dds-domain", 0, 232, &domain, err,
+					 sizeof err) < 0)
+				goto bad;
+		} else if (!strcmp(argv[i], "--check-config")) {
+			*check_only = 1;
+		} else {
+			fprintf(stderr, "havvalve: %s: unknown option or missing value (see --help)\n",
+				argv[i]);
+			return HAV_EXIT_USAGE;
+		}
+	}
+	if (valve_config_defaults(c, err, sizeof err) < 0 ||
+	    (cfg && valve_config_file(c, cfg, err, sizeof err) < 0))
+		goto bad;
+	if (dev && valve_config_set(c, "valve", "device_id", dev, err, sizeof err) < 0)
+		goto bad;
+	if (root && valve_config_set(c, "output", "sysfs_root", root, err, sizeof err) < 0)
+		goto bad;
+	if (domain >= 0)
+		c->dds_domain = domain;
+	if (valve_config_finish(c, cfg ? cfg : "configuration", err, sizeof err) < 0)
+		goto bad;
+	valve_log_level = c->log_level;
+	return -1;
+bad:
+	fprintf(stderr, "havvalve: %s\n", err);
+	return HAV_EXIT_USAGE;
+}
+
+static void valve_print_map(const valve_config *c)
+{
+	const hav_valvemap *m = &c->map;
+
+	printf("device %s, timeout %g s, safe state %s", c->device_id, c->timeout_s,
+	       c->safe == VALVE_SAFE_STIFF ? "stiff" : "vent");
+	if (c->safe == VALVE_SAFE_STIFF)
+		printf(" (%g Pa)", c->safe_pressure_pa);
+	printf("\npressure %g..%g Pa -> output %g..%g (%s)\n", c->p_min_pa, c->p_max_pa, m->out_min,
+	       m->out_max, c->backend == VALVE_IIO ? "V, IIO DAC" : "duty, PWM");
+	for (int i = 0; i < m->n; i++)
+		printf("  %10.1f Pa -> %.6g\n", m->p[i], hav_valvemap_output(m, m->p[i]));
+}
+
+/* The DDS reader of the set-point topic, with the contract's QoS; -1 on failure (logged). */
+static dds_entity_t valve_reader(const valve_config *c, dds_entity_t *pp)
+{
+	dds_entity_t tp, rd;
+	dds_qos_t *q;
+
+	*pp = dds_create_participant(c->dds_domain < 0 ? DDS_DOMAIN_DEFAULT
+						       : (dds_domainid_t)c->dds_domain, NULL, NULL);
+	if (*pp < 0) {
+		valve_log(VALVE_ERR, "DDS participant: %s", dds_strretcode(*pp));
+		return -1;
+	}
+	if ((tp = hav_topic_create(*pp, HAV_T_SETPOINT, c->topic_prefix)) < 0) {
+		valve_log(VALVE_ERR, "DDS topic %ssetpoint: %s", c->topic_prefix,
+			  dds_strretcode(tp));
+		return -1;
+	}
+	q = hav_topic_qos(HAV_T_SETPOINT);
+	rd = dds_create_reader(*pp, tp, q, NULL);
+	dds_delete_qos(q);
+	if (rd < 0) {
+		valve_log(VALVE_ERR, "DDS reader: %s", dds_strretcode(rd));
+		return -1;
+	}
+	return rd;
+}
+
+struct valve_run {
+	const valve_config *c;
+	valve_follow f;
+	valve_output *out;
+	int writer_alive;
+};
+
+/* Write the follow state's level; one log line for a transition. 0, or -1 (logged). */
+static int valve_apply(struct valve_run *r, int what)
+{
+	char err[1400], st[64], p[32];
+	long long raw = valve_output_raw(r->out, r->f.level);
+
+	if (what == VALVE_SAME)
+		return 0;
+	if (valve_output_write(r->out, raw, err, sizeof err) < 0) {
+		valve_log(VALVE_ERR, "%s", err);
+		return -1;
+	}
+	if (isfinite(r->f.pressure_pa))
+		snprintf(p, sizeof p, "%.0f Pa", r->f.pressure_pa);
+	else
+		snprintf(p, sizeof p, "vent");
+	if (what == VALVE_TRANSITION)
+		valve_log(VALVE_NOTICE, "%s: %s: %s: %s -> %.4g %s, raw %lld (%s)", r->c->device_id,
+			  valve_state_name(&r->f, st, sizeof st), r->f.why, p, r->f.level,
+			  valve_output_unit(r->out), raw, valve_output_name(r->out));
+	else
+		valve_log(VALVE_DEBUG, "%s: %s -> raw %lld", r->c->device_id, p, raw);
+	return 0;
+}
+
+/* Take every set-point waiting; those of our device go to the state machine. */
+static int valve_take(struct valve_run *r, dds_entity_t rd)
+{
+	void *buf[16] = {NULL};
+	dds_sample_info_t si[16];
+	int n;
+
+	while ((n = dds_take(rd, buf, si, 16, 16)) > 0) {
+		for (int i = 0; i < n; i++) {
+			const havtune_Setpoint *s = buf[i];
+			if (strcmp(s->device_id, r->c->device_id))
+				continue;
+			if (!si[i].valid_data) {
+				/* the writer went (havd stopped or unreachable); the timeout decides */
+				if (r->writer_alive)
+					valve_log(VALVE_NOTICE, "%s: set-point writer gone; safe state "
+						  "after %g s without a set-point", r->c->device_id,
+						  r->c->timeout_s);
+				r->writer_alive = 0;
+				continue;
+			}
+			r->writer_alive = 1;
+			double age = (double)(dds_time() - si[i].source_timestamp) * 1e-9;
+			int what = valve_follow_sample(&r->f, s->pressure_pa, s->mode, age,
+						       valve_mono());
+			if (valve_apply(r, what) < 0) {
+				dds_return_loan(rd, buf, n);
+				return -1;
+			}
+		}
+		dds_return_loan(rd, buf, n);
+		if (n < 16)
+			break;
+	}
+	return 0;
+}
+
+static int valve_loop(struct valve_run *r, dds_entity_t pp, dds_entity_t rd)
+{
+	dds_entity_t ws = dds_create_waitset(pp), cond = dds_create_readcondition(rd, DDS_ANY_STATE);
+	uint64_t wd_usec = 0;
+	double t_wd = 0.0;
+	int rc = 0;
+
+	dds_waitset_attach(ws, cond, 0);
+	if (sd_watchdog_enabled(0, &wd_usec) <= 0)
+		wd_usec = 0;
+	while (!valve_stop_sig) {
+		/* 50 ms: the timeout's resolution and the latency of SIGTERM */
+		dds_waitset_wait(ws, NULL, 0, DDS_MSECS(50));
+		if (valve_take(r, rd) < 0 ||
+		    valve_apply(r, valve_follow_tick(&r->f, valve_mono())) < 0) {
+			rc = -1;
+			break;
+		}
+		if (wd_usec && valve_mono() - t_wd >= (double)wd_usec * 0.5e-6) {
+			sd_notify(0, "WATCHDOG=1");
+			t_wd = valve_mono();
+		}
+	}
+	dds_delete(ws);
+	return rc;
+}
+
+int main(int argc, char **argv)
+{
+	valve_config c;
+	struct valve_run r = {0};
+	struct sigaction sa;
+	char err[1400], st[64];
+	int check_only = 0, rc;
+	dds_entity_t pp = 0, rd;
+
+	if ((rc = valve_setup(argc, argv, &c, &check_only)) >= 0)
+		return rc;
+	if (check_only) {
+		valve_print_map(&c);
+		return HAV_EXIT_OK;
+	}
+	memset(&sa, 0, sizeof sa);
+	sa.sa_handler = valve_on_signal;
+	sigaction(SIGTERM, &sa, NULL);
+	sigaction(SIGINT, &sa, NULL);
+	r.c = &c;
+	valve_follow_init(&r.f, &c);
+	if (!(r.out = valve_output_open(&c, err, sizeof err))) {
+		valve_log(VALVE_ERR, "output: %s", err);
+		return HAV_EXIT_FAIL;
+	}
+	/* the safe state first, before anything is known */
+	if (valve_apply(&r, VALVE_TRANSITION) < 0 || (rd = valve_reader(&c, &pp)) < 0) {
+		if (pp > 0)
+			dds_delete(pp);
+		valve_output_close(r.out);
+		return HAV_EXIT_FAIL;
+	}
+	sd_notify(0, "READY=1");
+	rc = valve_loop(&r, pp, rd);
+	/* exit: the safe state, whatever the state was, and it stays there */
+	sd_notify(0, "STOPPING=1");
+	valve_follow_safe(&r.f, "exit");
+	long long raw = valve_output_raw(r.out, r.f.level);
+	if (valve_output_write(r.out, raw, err, sizeof err) < 0) {
+		valve_log(VALVE_ERR, "exit: %s", err);
+		rc = -1;
+	} else {
+		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %.4g %s, raw %lld (%s)",
+			  c.device_id, valve_stop_sig == SIGINT ? "SIGINT" : valve_stop_sig ?
+			  "SIGTERM" : "error", valve_state_name(&r.f, st, sizeof st), r.f.level,
+			  valve_output_unit(r.out), raw, valve_output_name(r.out));
+	}
+	dds_delete(pp);
+	valve_output_close(r.out);
+	return rc < 0 ? HAV_EXIT_FAIL : HAV_EXIT_OK;
+}

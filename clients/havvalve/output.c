@@ -1,0 +1,267 @@
+// SPDX-License-Identifier: MIT
+// havvalve: the regulator's sysfs interface, an IIO DAC channel or a PWM channel.
+//
+// IIO (Documentation/ABI/testing/sysfs-bus-iio): ROOT/sys/bus/iio/devices/iio:deviceN/
+//   out_voltageM_raw, out_voltageM_scale (or the shared out_voltage_scale), mV per code,
+//   out_voltageM_offset (or out_voltage_offset, else 0), out_voltageM_powerdown (optional).
+// PWM (Documentation/ABI/testing/sysfs-class-pwm): ROOT/sys/class/pwm/pwmchipN/export,
+//   pwmchipN/pwmM/{period,duty_cycle,enable}, ns.
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "havvalve.h"
+
+struct valve_output {
+	int backend;
+	char dir[1024];       /* the device's (IIO) or the channel's (PWM) directory */
+	char raw_file[1100];  /* out_voltageM_raw or duty_cycle */
+	char name[128];
+	double scale_mv, offset;
+	long raw_min, raw_max, period_ns;
+	long long last;      /* last raw value written */
+	int written, enabled;
+	char powerdown[1100]; /* IIO: out_voltageM_powerdown when the device has one */
+};
+
+static int valve_read_text(const char *path, char *buf, size_t n)
+{
+	FILE *f = fopen(path, "re");
+	if (!f)
+		return -errno;
+	if (!fgets(buf, (int)n, f)) {
+		fclose(f);
+		return -EIO;
+	}
+	fclose(f);
+	buf[strcspn(buf, "\n")] = '\0';
+	return 0;
+}
+
+/* A number from a sysfs attribute; -ENOENT when it is not there. */
+static int valve_read_number(const char *path, double *v, char *err, size_t errlen)
+{
+	char buf[64], *end;
+	int rc = valve_read_text(path, buf, sizeof buf);
+
+	if (rc < 0)
+		return rc;
+	errno = 0;
+	*v = strtod(buf, &end);
+	if (end == buf || *end || errno || !isfinite(*v)) {
+		snprintf(err, errlen, "%s: \"%s\" is not a number", path, buf);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+static int valve_write_text(const char *path, const char *text, char *err, size_t errlen)
+{
+	/* O_TRUNC: a fixture tree's regular files, too, hold only the last value */
+	int fd = open(path, O_WRONLY | O_TRUNC | O_CLOEXEC), rc = 0;
+	size_t n = strlen(text);
+
+	if (fd < 0 || write(fd, text, n) != (ssize_t)n)
+		rc = -errno;
+	if (fd >= 0 && close(fd) < 0 && !rc)
+		rc = -errno;
+	if (rc < 0)
+		snprintf(err, errlen, "%s: cannot write \"%.*s\": %s", path,
+			 (int)strcspn(text, "\n"), text, strerror(-rc));
+	return rc;
+}
+
+static int valve_write_ll(const char *path, long long v, char *err, size_t errlen)
+{
+	char buf[32];
+
+	snprintf(buf, sizeof buf, "%lld\n", v);
+	return valve_write_text(path, buf, err, errlen);
+}
+
+/* iio:deviceN as given, or the device whose name attribute is the configured name. */
+static int valve_iio_find(const valve_config *c, char *dir, size_t n, char *err, size_t errlen)
+{
+	char base[300], path[800], name[128];
+	DIR *d;
+	struct dirent *e;
+
+	snprintf(base, sizeof base, "%s/sys/bus/iio/devices", c->sysfs_root);
+	if (!strncmp(c->iio_device, "iio:device", 10)) {
+		snprintf(dir, n, "%s/%s", base, c->iio_device);
+		return 0;
+	}
+	if (!(d = opendir(base))) {
+		snprintf(err, errlen, "%s: %s", base, strerror(errno));
+		return -ENOENT;
+	}
+	while ((e = readdir(d))) {
+		if (strncmp(e->d_name, "iio:device", 10))
+			continue;
+		snprintf(path, sizeof path, "%s/%s/name", base, e->d_name);
+		if (valve_read_text(path, name, sizeof name) == 0 && !strcmp(name, c->iio_device)) {
+			snprintf(dir, n, "%s/%s", base, e->d_name);
+			closedir(d);
+			return 0;
+		}
+	}
+	closedir(d);
+	snprintf(err, errlen, "%s: no IIO device named \"%s\"", base, c->iio_device);
+	return -ENOENT;
+}
+
+/* The channel's attribute, else the one shared by every voltage output channel. */
+static int valve_iio_attr(valve_output *o, long ch, const char *attr, double *v, char *err,
+			  size_t errlen)
+{
+	char path[1200];
+	int rc;
+
+	snprintf(path, sizeof path, "%s/out_voltage%ld_%s", o->dir, ch, attr);
+	if ((rc = valve_read_number(path, v, err, errlen)) != -ENOENT)
+		return rc;
+	snprintf(path, sizeof path, "%s/out_voltage_%s", o->dir, attr);
+	return valve_read_number(path, v, err, errlen);
+}
+
+static int valve_open_iio(valve_output *o, const valve_config *c, char *err, size_t errlen)
+{
+	int rc;
+
+	if (valve_iio_find(c, o->dir, sizeof o->dir, err, errlen) < 0)
+		return -ENOENT;
+	snprintf(o->raw_file, sizeof o->raw_file, "%s/out_voltage%ld_raw", o->dir, c->iio_channel);
+	if (access(o->raw_file, W_OK) < 0) {
+		snprintf(err, errlen, "%s: %s", o->raw_file, strerror(errno));
+		return -errno;
+	}
+	if ((rc = valve_iio_attr(o, c->iio_channel, "scale", &o->scale_mv, err, errlen)) < 0) {
+		if (rc == -ENOENT)
+			snprintf(err, errlen, "%s: neither out_voltage%ld_scale nor out_voltage_scale",
+				 o->dir, c->iio_channel);
+		return rc;
+	}
+	if (!(o->scale_mv > 0.0)) {
+		snprintf(err, errlen, "%s: scale %g mV is not positive", o->dir, o->scale_mv);
+		return -EINVAL;
+	}
+	rc = valve_iio_attr(o, c->iio_channel, "offset", &o->offset, err, errlen);
+	if (rc == -ENOENT)
+		o->offset = 0.0; /* most DACs have no offset attribute: 0 */
+	else if (rc < 0)
+		return rc;
+	snprintf(o->powerdown, sizeof o->powerdown, "%s/out_voltage%ld_powerdown", o->dir,
+		 c->iio_channel);
+	if (access(o->powerdown, W_OK) < 0)
+		o->powerdown[0] = '\0';
+	snprintf(o->name, sizeof o->name, "%s/out_voltage%ld_raw", strrchr(o->dir, '/') + 1,
+		 c->iio_channel);
+	return 0;
+}
+
+static int valve_open_pwm(valve_output *o, const valve_config *c, char *err, size_t errlen)
+{
+	char chip[300], path[1200];
+	double duty = 0.0;
+	int rc;
+
+	snprintf(chip, sizeof chip, "%s/sys/class/pwm/pwmchip%ld", c->sysfs_root, c->pwm_chip);
+	snprintf(o->dir, sizeof o->dir, "%s/pwm%ld", chip, c->pwm_channel);
+	if (access(o->dir, F_OK) < 0) {
+		snprintf(path, sizeof path, "%s/export", chip);
+		if ((rc = valve_write_ll(path, c->pwm_channel, err, errlen)) < 0)
+			return rc;
+		/* the kernel creates pwmM (and udev fixes its group) shortly after the export */
+		for (int i = 0; i < 100 && access(o->dir, F_OK) < 0; i++)
+			nanosleep(&(struct timespec){0, 10000000}, NULL);
+		if (access(o->dir, F_OK) < 0) {
+			snprintf(err, errlen, "%s: not there 1 s after the export", o->dir);
+			return -ENOENT;
+		}
+	}
+	snprintf(o->raw_file, sizeof o->raw_file, "%s/duty_cycle", o->dir);
+	snprintf(path, sizeof path, "%s/period", o->dir);
+	/* the kernel refuses a period below the duty cycle in force: shorten the duty first */
+	if (valve_read_number(o->raw_file, &duty, err, errlen) == 0 && duty > (double)c->period_ns &&
+	    (rc = valve_write_ll(o->raw_file, 0, err, errlen)) < 0)
+		return rc;
+	if ((rc = valve_write_ll(path, c->period_ns, err, errlen)) < 0)
+		return rc;
+	o->period_ns = c->period_ns;
+	snprintf(o->name, sizeof o->name, "pwmchip%ld/pwm%ld", c->pwm_chip, c->pwm_channel);
+	return 0;
+}
+
+valve_output *valve_output_open(const valve_config *c, char *err, size_t errlen)
+{
+	valve_output *o = calloc(1, sizeof *o);
+	int rc;
+
+	if (!o) {
+		snprintf(err, errlen, "out of memory");
+		return NULL;
+	}
+	o->backend = c->backend;
+	o->raw_min = c->raw_min;
+	o->raw_max = c->raw_max;
+	rc = c->backend == VALVE_IIO ? valve_open_iio(o, c, err, errlen)
+				     : valve_open_pwm(o, c, err, errlen);
+	if (rc < 0) {
+		free(o);
+		return NULL;
+	}
+	return o;
+}
+
+long long valve_output_raw(const valve_output *o, double level)
+{
+	if (o->backend == VALVE_IIO)
+		return hav_valvemap_iio_raw(level, o->scale_mv, o->offset, o->raw_min, o->raw_max);
+	return hav_valvemap_pwm_duty(level, o->period_ns);
+}
+
+int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
+{
+	char path[1200];
+	int rc;
+
+	if (o->written && raw == o->last)
+		return 0;
+	if ((rc = valve_write_ll(o->raw_file, raw, err, errlen)) < 0)
+		return rc;
+	o->last = raw;
+	o->written = 1;
+	if (o->backend == VALVE_IIO && o->powerdown[0] && !o->enabled) {
+		if ((rc = valve_write_text(o->powerdown, "0\n", err, errlen)) < 0)
+			return rc;
+		o->enabled = 1;
+	} else if (o->backend == VALVE_PWM && !o->enabled) {
+		snprintf(path, sizeof path, "%s/enable", o->dir);
+		if ((rc = valve_write_text(path, "1\n", err, errlen)) < 0)
+			return rc;
+		o->enabled = 1;
+	}
+	return 0;
+}
+
+const char *valve_output_name(const valve_output *o)
+{
+	return o->name;
+}
+
+const char *valve_output_unit(const valve_output *o)
+{
+	return o->backend == VALVE_IIO ? "V" : "duty";
+}
+
+void valve_output_close(valve_output *o)
+{
+	/* the output is left as it is (the safe state): nothing is disabled or unexported */
+	free(o);
+}

@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: MIT
+// Pressure -> regulator output of havvalve (see valvemap.h).
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "valvemap.h"
+
+static int limits_check(double p_min_pa, double p_max_pa, double out_min, double out_max,
+			char *err, size_t errlen)
+{
+	if (!isfinite(p_min_pa) || !isfinite(p_max_pa) || p_min_pa >= p_max_pa) {
+		snprintf(err, errlen, "pressure limits %g..%g Pa: need finite p_min < p_max",
+			 p_min_pa, p_max_pa);
+		return -EINVAL;
+	}
+	if (!isfinite(out_min) || !isfinite(out_max) || out_min >= out_max) {
+		snprintf(err, errlen, "output limits %g..%g: need finite output_min < output_max",
+			 out_min, out_max);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+int hav_valvemap_linear(hav_valvemap *m, double p_min_pa, double p_max_pa, double gain,
+			double offset, double out_min, double out_max, char *err, size_t errlen)
+{
+	int rc = limits_check(p_min_pa, p_max_pa, out_min, out_max, err, errlen);
+
+	if (rc < 0)
+		return rc;
+	if (!isfinite(gain) || !isfinite(offset)) {
+		snprintf(err, errlen, "gain %g, offset %g: need finite values", gain, offset);
+		return -EINVAL;
+	}
+	memset(m, 0, sizeof *m);
+	m->p_min_pa = p_min_pa;
+	m->p_max_pa = p_max_pa;
+	m->out_min = out_min;
+	m->out_max = out_max;
+	m->n = 2;
+	m->p[0] = p_min_pa;
+	m->p[1] = p_max_pa;
+	m->out[0] = offset + gain * p_min_pa;
+	m->out[1] = offset + gain * p_max_pa;
+	return 0;
+}
+
+int hav_valvemap_table(hav_valvemap *m, double p_min_pa, double p_max_pa, const double *p,
+		       const double *out, int n, double out_min, double out_max, char *err,
+		       size_t errlen)
+{
+	int rc = limits_check(p_min_pa, p_max_pa, out_min, out_max, err, errlen);
+
+	if (rc < 0)
+		return rc;
+	if (!p || !out || n < 2 || n > HAV_VALVEMAP_MAX_POINTS) {
+		snprintf(err, errlen, "table: %d points (expected 2..%d)", n,
+			 HAV_VALVEMAP_MAX_POINTS);
+		return -EINVAL;
+	}
+	for (int i = 0; i < n; i++) {
+		if (!isfinite(p[i]) || !isfinite(out[i])) {
+			snprintf(err, errlen, "table: point %d is not finite", i + 1);
+			return -EINVAL;
+		}
+		if (i && p[i] <= p[i - 1]) {
+			snprintf(err, errlen, "table: point %d: %g Pa does not increase on %g Pa",
+				 i + 1, p[i], p[i - 1]);
+			return -EINVAL;
+		}
+	}
+	memset(m, 0, sizeof *m);
+	m->p_min_pa = p_min_pa;
+	m->p_max_pa = p_max_pa;
+	m->out_min = out_min;
+	m->out_max = out_max;
+	m->n = n;
+	memcpy(m->p, p, (size_t)n * sizeof *p);
+	memcpy(m->out, out, (size_t)n * sizeof *out);
+	return 0;
+}
+
+double hav_valvemap_clamp(const hav_valvemap *m, double p_pa)
+{
+	if (!isfinite(p_pa))
+		return NAN;
+	return p_pa < m->p_min_pa ? m->p_min_pa : p_pa > m->p_max_pa ? m->p_max_pa : p_pa;
+}
+
+double hav_valvemap_output(const hav_valvemap *m, double p_pa)
+{
+	double p = hav_valvemap_clamp(m, p_pa), o;
+	int i = 1;
+
+	if (!isfinite(p))
+		return NAN;
+	if (p <= m->p[0]) {
+		o = m->out[0];
+	} else if (p >= m->p[m->n - 1]) {
+		o = m->out[m->n - 1];
+	} else {
+		while (p > m->p[i])
+			i++;
+		double u = (p - m->p[i - 1]) / (m->p[i] - m->p[i - 1]);
+		o = m->out[i - 1] + u * (m->out[i] - m->out[i - 1]);
+	}
+	return o < m->out_min ? m->out_min : o > m->out_max ? m->out_max : o;
+}
+
+long hav_valvemap_iio_raw(double volts, double scale_mv, double offset, long raw_min,
+			  long raw_max)
+{
+	double r;
+
+	if (!isfinite(volts) || !(scale_mv > 0.0) || !isfinite(offset))
+		return raw_min;
+	/* Documentation/ABI/testing/sysfs-bus-iio: value in mV = (raw + offset) * scale */
+	r = nearbyint(volts * 1000.0 / scale_mv - offset);
+	if (r <= (double)raw_min)
+		return raw_min;
+	if (r >= (double)raw_max)
+		return raw_max;
+	return (long)r;
+}
+
+long long hav_valvemap_pwm_duty(double frac, long long period_ns)
+{
+	if (period_ns <= 0 || !(frac > 0.0))
+		return 0;
+	if (frac >= 1.0)
+		return period_ns;
+	return (long long)nearbyint(frac * (double)period_ns);
+}

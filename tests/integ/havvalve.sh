@@ -1,0 +1,202 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havvalve through fixture sysfs trees (--sysfs-root, the test seam): an IIO DAC fed by a real
+# DDS publisher (tests/integ/setpub.c: out-of-range, non-finite and stale set-points) and a
+# PWM channel fed by a real havd --sim. Set-points become the right raw values; clamped or
+# ignored with one log line; the timeout safes the valve; SIGTERM leaves the safe state;
+# bad configuration exits 2 naming the file, line and key.
+. "$(dirname "$0")/havd_common.bash"
+V="$HAV_BIN/havvalve"
+PUB=$PWD/$BUILD/tests/setpub
+[ -x "$V" ] && [ -x "$PUB" ] || fail "havvalve or setpub not built"
+VPID=""
+vfail() {
+	echo "--- havvalve log"; cat "$T/valve.log" 2>/dev/null
+	fail "$@"
+}
+
+# --- usage and configuration errors: exit 2, one line naming the file, line and key
+"$V" --help | grep -q "usage: havvalve" || fail "--help"
+set +e
+"$V" --frobnicate 2>"$T/err"; rc=$?
+set -e
+[ "$rc" = 2 ] || fail "unknown option: exit $rc"
+bad_config() { # EXPECTED-MESSAGE, config text on stdin
+	cat >"$T/bad.conf"
+	set +e
+	"$V" --config "$T/bad.conf" --check-config >/dev/null 2>"$T/err"; local rc=$?
+	set -e
+	[ "$rc" = 2 ] || fail "bad config (want '$1'): exit $rc: $(cat "$T/err")"
+	grep -qF -- "$1" "$T/err" || fail "bad config: want '$1', got: $(cat "$T/err")"
+	[ "$(wc -l <"$T/err")" = 1 ] || fail "more than one line: $(cat "$T/err")"
+}
+printf '[valve]\ntimeout_s = fast\n' | bad_config "bad.conf:2: [valve] timeout_s"
+printf '[valve]\n\ntimeout_s = 0.01\n' | bad_config "bad.conf:3: [valve] timeout_s"
+printf '[output]\nbackend = can\n' | bad_config 'bad.conf:2: [output] backend: "can" is unknown (expected iio, pwm)'
+printf '[map]\nspeed = 3\n' | bad_config "bad.conf:2: [map] speed: unknown key"
+printf '[valve]\nsafe_pressure_pa = 50000\n' | bad_config "safe_pressure_pa 50000 is outside"
+printf '[valve]\ndevice_id = a/b\n' | bad_config '[valve] device_id: "a/b" is not'
+printf '[map]\nkind = table\ntable = 0:0, 500:1, 400:2\n' | bad_config "[map] table: point 3: 400 Pa does not increase"
+printf '[map]\nkind = table\ntable = 0:0 500\n' | bad_config "[map] table: point 2"
+printf '[output]\nbackend = pwm\n[map]\noutput_max = 10\n' | bad_config "a PWM output is a duty fraction"
+printf 'this is not ini\n' | bad_config "bad.conf:1: not an INI line"
+
+# --- IIO: a 12-bit DAC found by name, per-channel scale and offset over the shared scale
+R=$T/sys-iio
+D=$R/sys/bus/iio/devices/iio:device3
+mkdir -p "$D" "$R/sys/bus/iio/devices/iio:device0"
+echo other >"$R/sys/bus/iio/devices/iio:device0/name"
+echo dac5686 >"$D/name"
+echo 0 >"$D/out_voltage1_raw"
+echo 2.44140625 >"$D/out_voltage_scale"
+echo 1.220703125 >"$D/out_voltage1_scale"
+echo 8 >"$D/out_voltage1_offset"
+echo 1 >"$D/out_voltage1_powerdown"
+cat >"$T/iio.conf" <<CONF
+[valve]
+device_id = rig-1
+timeout_s = 2
+safe_state = stiff
+safe_pressure_pa = 40000
+p_min_pa = 0
+p_max_pa = 45000
+[output]
+backend = iio
+iio_device = dac5686
+iio_channel = 1
+raw_min = 0
+raw_max = 4095
+[map]
+kind = linear
+gain = 0.000111111111111
+offset = 0
+output_min = 0
+output_max = 5
+CONF
+# missing device: exit 1 naming it
+set +e
+"$V" --config "$T/iio.conf" --sysfs-root "$T/nothing" 2>"$T/err"; rc=$?
+set -e
+[ "$rc" = 1 ] && grep -q "output: .*nothing/sys/bus/iio/devices" "$T/err" || fail "no device: exit $rc $(cat "$T/err")"
+
+# raw = round(mV / scale - offset), clamped to 0..4095 (sysfs-bus-iio: mV = (raw + offset) scale)
+raw_of() { "$PYTHON" -c 'import sys; p=min(max(float(sys.argv[1]),0),45000); v=min(max(p*0.000111111111111,0),5); print(min(max(round(v*1000/1.220703125-8),0),4095))' "$1"; }
+# wait_value FILE VALUE [MS]: the file holds VALUE within MS milliseconds (1500)
+# (the topic keeps the last sample only: each set-point is sent after the previous one showed)
+wait_value() {
+	local end=$(($(date +%s%N) + ${3:-1500} * 1000000))
+	while [ "$(date +%s%N)" -lt "$end" ]; do
+		[ "$(cat "$1")" = "$2" ] && return 0
+		sleep 0.02
+	done
+	return 1
+}
+logged() { grep -qF -- "$1" "$T/valve.log" || vfail "no log line '$1'"; }
+HAV_SYSFS_ROOT=$R "$V" --config "$T/iio.conf" 2>>"$T/valve.log" &
+VPID=$!
+safe=$(raw_of 40000)
+wait_value "$D/out_voltage1_raw" "$safe" || vfail "not safe at start: $(cat "$D/out_voltage1_raw") != $safe"
+logged "rig-1: safe (stiff 40000 Pa): start: no set-point yet"
+[ "$(cat "$D/out_voltage1_powerdown")" = 0 ] || vfail "powerdown not cleared"
+mkfifo "$T/pub"
+"$PUB" rig-1 <"$T/pub" &
+PPID_=$!
+exec 3>"$T/pub"
+echo wait >&3
+echo "1000 tracking" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 1000)" || vfail "1000 Pa: raw $(cat "$D/out_voltage1_raw") != $(raw_of 1000)"
+logged "rig-1: following: set-point received (mode tracking): 1000 Pa"
+echo "60000" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 45000)" || vfail "60000 Pa not clamped to 45000: $(cat "$D/out_voltage1_raw")"
+logged "set-point 60000 Pa clamped to 45000 Pa"
+echo "nan" >&3
+sleep 0.3
+[ "$(cat "$D/out_voltage1_raw")" = "$(raw_of 45000)" ] || vfail "NaN moved the output"
+logged "set-point ignored: pressure nan Pa is not finite"
+echo "2000" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 2000)" || vfail "2000 Pa after NaN"
+echo "-inf" >&3
+sleep 0.3
+echo "age 30 3000" >&3
+sleep 0.3
+[ "$(cat "$D/out_voltage1_raw")" = "$(raw_of 2000)" ] || vfail "-inf or a stale set-point moved the output"
+logged "set-point ignored: pressure -inf Pa is not finite"
+logged "set-point ignored: stale (written 30.0 s ago, timeout 2 s)"
+echo "-5" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 0)" || vfail "-5 Pa not clamped to 0"
+logged "set-point -5 Pa clamped to 0 Pa"
+# silence (the writer stays): safe after the 2-s timeout, not before (timed from when the
+# -5 Pa showed, up to 20 ms after havvalve received it: 1.95 s at least)
+t_last=$(date +%s%N)
+sleep 1.5
+[ "$(cat "$D/out_voltage1_raw")" = "$(raw_of 0)" ] || vfail "safed before the timeout"
+wait_value "$D/out_voltage1_raw" "$safe" 1500 || vfail "not safe after the timeout"
+ms=$((($(date +%s%N) - t_last) / 1000000))
+[ "$ms" -ge 1950 ] && [ "$ms" -le 2600 ] || vfail "safe after $ms ms (timeout 2 s)"
+logged "rig-1: safe (stiff 40000 Pa): no valid set-point for 2.0 s (timeout 2 s)"
+echo "1500" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 1500)" || vfail "not following again"
+[ "$(grep -c "following: set-point received" "$T/valve.log")" = 2 ] || vfail "no second following line"
+# SIGTERM while following: the safe state, exit 0
+kill -TERM "$VPID"
+rc=0; wait "$VPID" || rc=$?
+VPID=""
+[ "$rc" = 0 ] || vfail "exit $rc on SIGTERM"
+[ "$(cat "$D/out_voltage1_raw")" = "$safe" ] || vfail "SIGTERM did not leave the safe state"
+logged "rig-1: exit (SIGTERM): left safe (stiff 40000 Pa) -> 4.444 V, raw $safe"
+exec 3>&-
+wait "$PPID_" || true
+# one line per transition: start, following, safe, following, exit (+ the writer-gone notice)
+n=$(grep -cE "rig-1: (safe|following|exit)" "$T/valve.log")
+[ "$n" = 5 ] || vfail "$n transition lines, expected 5"
+echo "iio: raw $(raw_of 1000) at 1000 Pa, $(raw_of 45000) clamped, safe $safe after $ms ms"
+
+# --- PWM with a table map and the vent safe state, following a real havd --sim
+R=$T/sys-pwm
+P=$R/sys/class/pwm/pwmchip0/pwm1
+mkdir -p "$P"
+echo 0 >"$R/sys/class/pwm/pwmchip0/export"
+echo 0 >"$P/period"; echo 0 >"$P/duty_cycle"; echo 0 >"$P/enable"
+cat >"$T/pwm.conf" <<CONF
+[valve]
+device_id = rig-2
+timeout_s = 1
+safe_state = vent
+[output]
+backend = pwm
+pwm_chip = 0
+pwm_channel = 1
+period_ns = 100000
+[map]
+kind = table
+table = 0:0.1, 680:0.2, 45000:0.9
+output_min = 0
+output_max = 1
+vent_output = 0.05
+CONF
+: >"$T/valve.log"
+"$V" --config "$T/pwm.conf" --sysfs-root "$R" 2>>"$T/valve.log" &
+VPID=$!
+wait_value "$P/duty_cycle" 5000 || vfail "not vented at start: $(cat "$P/duty_cycle")"
+[ "$(cat "$P/period")" = 100000 ] && [ "$(cat "$P/enable")" = 1 ] || vfail "period/enable"
+start_havd --sim --device-id rig-2
+out=$("$HAV_BIN/havctl" --device rig-2 set mode manual) || vfail "set mode manual: $out"
+out=$("$HAV_BIN/havctl" --device rig-2 set pressure 340) || vfail "set pressure: $out"
+# 340 Pa: halfway between the table's 0 and 680 Pa points, duty 0.15 of 100 us
+wait_value "$P/duty_cycle" 15000 3000 || vfail "340 Pa: duty $(cat "$P/duty_cycle") != 15000"
+out=$("$HAV_BIN/havctl" --device rig-2 set pressure 22840) || vfail "set pressure: $out"
+# 22840 Pa: halfway between 680 and 45000 Pa, duty 0.55
+wait_value "$P/duty_cycle" 55000 3000 || vfail "22840 Pa: duty $(cat "$P/duty_cycle") != 55000"
+logged "rig-2: following: set-point received (mode "
+# havd gone: vented after the 1-s timeout
+stop_havd
+wait_value "$P/duty_cycle" 5000 2000 || vfail "not vented after havd stopped"
+logged "rig-2: safe (vent): no valid set-point for"
+kill -TERM "$VPID"
+rc=0; wait "$VPID" || rc=$?
+VPID=""
+[ "$rc" = 0 ] || vfail "exit $rc on SIGTERM"
+[ "$(cat "$P/duty_cycle")" = 5000 ] && [ "$(cat "$P/enable")" = 1 ] || vfail "SIGTERM did not leave the vent state"
+logged "rig-2: exit (SIGTERM): left safe (vent) -> 0.05 duty, raw 5000 (pwmchip0/pwm1)"
+echo "pwm: duty 15000 ns at 340 Pa, 55000 at 22840 Pa, vent 5000 after havd stopped"
+echo "havvalve: ok"

@@ -1,0 +1,132 @@
+// SPDX-License-Identifier: MIT
+// Tests of havvalve's pressure -> output map: linear with limits, table, IIO raw, PWM duty.
+#include <errno.h>
+#include <math.h>
+#include <string.h>
+
+#include <criterion/criterion.h>
+
+#include "valvemap.h"
+#include "support/check.h"
+
+static char err[256];
+
+Test(valvemap, linear_with_limits)
+{
+	hav_valvemap m;
+	/* 0..45 kPa -> 0..10 V: 10/45000 V per Pa */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000, 0, 0, 10, err, sizeof err), 0);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 0), 0.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 22500), 5.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 45000), 10.0, 1e-12);
+	/* outside the actuator's limits: clamped to them first */
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 1e9), 10.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, -300), 0.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_clamp(&m, 60000), 45000, 0);
+	HAV_CHECK_DELTA(hav_valvemap_clamp(&m, -1), 0, 0);
+	HAV_CHECK_DELTA(hav_valvemap_clamp(&m, 1234.5), 1234.5, 0);
+	/* the output's own limits bind before the pressure's: 1 V offset, 2..8 V */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000, 1, 2, 8, err, sizeof err), 0);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 0), 2.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 9000), 3.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 45000), 8.0, 1e-12);
+	/* a normally-open regulator: falling output */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 1000, -0.001, 1, 0, 1, err, sizeof err), 0);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 250), 0.75, 1e-12);
+}
+
+Test(valvemap, table)
+{
+	hav_valvemap m;
+	const double p[] = {0, 680, 45000}, o[] = {0.1, 0.2, 0.9};
+	cr_assert_eq(hav_valvemap_table(&m, 0, 45000, p, o, 3, 0, 1, err, sizeof err), 0);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 0), 0.1, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 340), 0.15, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 680), 0.2, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 22840), 0.55, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 45000), 0.9, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 99999), 0.9, 1e-12);
+	/* a table narrower than the limits holds its end points */
+	const double p2[] = {100, 200}, o2[] = {1, 2};
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p2, o2, 2, 0, 5, err, sizeof err), 0);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 50), 1.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 500), 2.0, 1e-12);
+	/* monotonic between the points of a rising table */
+	double prev = -1;
+	for (double q = 0; q <= 45000; q += 37) {
+		double v = hav_valvemap_output(&m, q);
+		cr_assert(v >= prev, "not monotonic at %g Pa", q);
+		prev = v;
+	}
+}
+
+Test(valvemap, nonfinite_never_an_output)
+{
+	hav_valvemap m;
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 1e-4, 0, 0, 5, err, sizeof err), 0);
+	cr_assert(isnan(hav_valvemap_output(&m, NAN)));
+	cr_assert(isnan(hav_valvemap_output(&m, INFINITY)));
+	cr_assert(isnan(hav_valvemap_output(&m, -INFINITY)));
+	cr_assert(isnan(hav_valvemap_clamp(&m, NAN)));
+	/* every finite input lands within both limits */
+	const double q[] = {-1e308, -1, 0, 1e-300, 3e4, 4.5e4, 1e308};
+	for (size_t i = 0; i < sizeof q / sizeof q[0]; i++) {
+		double v = hav_valvemap_output(&m, q[i]);
+		cr_assert(v >= 0 && v <= 4.5, "%g Pa -> %g", q[i], v);
+	}
+}
+
+Test(valvemap, iio_raw)
+{
+	/* sysfs-bus-iio: mV = (raw + offset) x scale; 12 bits over 5 V: 1.220703125 mV */
+	cr_assert_eq(hav_valvemap_iio_raw(0.0, 1.220703125, 0, 0, 4095), 0);
+	cr_assert_eq(hav_valvemap_iio_raw(2.5, 1.220703125, 0, 0, 4095), 2048);
+	cr_assert_eq(hav_valvemap_iio_raw(2.5, 1.220703125, 8, 0, 4095), 2040);
+	cr_assert_eq(hav_valvemap_iio_raw(2.5, 1.220703125, -8, 0, 4095), 2056);
+	/* rounded to the nearest code */
+	cr_assert_eq(hav_valvemap_iio_raw(0.0006, 1.220703125, 0, 0, 4095), 0);
+	cr_assert_eq(hav_valvemap_iio_raw(0.0007, 1.220703125, 0, 0, 4095), 1);
+	/* clamped to the code range */
+	cr_assert_eq(hav_valvemap_iio_raw(10.0, 1.220703125, 0, 0, 4095), 4095);
+	cr_assert_eq(hav_valvemap_iio_raw(-1.0, 1.220703125, 0, 0, 4095), 0);
+	cr_assert_eq(hav_valvemap_iio_raw(1.0, 1.220703125, 0, 100, 200), 200);
+	/* bad arguments: the lowest code */
+	cr_assert_eq(hav_valvemap_iio_raw(NAN, 1.2, 0, 7, 4095), 7);
+	cr_assert_eq(hav_valvemap_iio_raw(1.0, 0.0, 0, 7, 4095), 7);
+	cr_assert_eq(hav_valvemap_iio_raw(1.0, NAN, 0, 7, 4095), 7);
+	cr_assert_eq(hav_valvemap_iio_raw(1.0, 1.2, INFINITY, 7, 4095), 7);
+}
+
+Test(valvemap, pwm_duty)
+{
+	cr_assert_eq(hav_valvemap_pwm_duty(0.15, 100000), 15000);
+	cr_assert_eq(hav_valvemap_pwm_duty(0.0, 100000), 0);
+	cr_assert_eq(hav_valvemap_pwm_duty(1.0, 100000), 100000);
+	cr_assert_eq(hav_valvemap_pwm_duty(1.5, 100000), 100000);
+	cr_assert_eq(hav_valvemap_pwm_duty(-0.5, 100000), 0);
+	cr_assert_eq(hav_valvemap_pwm_duty(NAN, 100000), 0);
+	cr_assert_eq(hav_valvemap_pwm_duty(0.5, 0), 0);
+	cr_assert_eq(hav_valvemap_pwm_duty(1.0 / 3.0, 1000000), 333333);
+}
+
+Test(valvemap, bad_arguments)
+{
+	hav_valvemap m;
+	const double p[] = {0, 500, 400}, o[] = {0, 1, 2}, nan_p[] = {0, NAN}, o2[] = {0, 1};
+
+	cr_assert_eq(hav_valvemap_linear(&m, 10, 10, 1, 0, 0, 1, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "p_min < p_max"), "%s", err);
+	cr_assert_eq(hav_valvemap_linear(&m, NAN, 10, 1, 0, 0, 1, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 10, 1, 0, 1, 1, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "output_min < output_max"), "%s", err);
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 10, INFINITY, 0, 0, 1, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 10, 1, NAN, 0, 1, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, 3, 0, 5, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "point 3"), "%s", err);
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, nan_p, o2, 2, 0, 5, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "point 2 is not finite"), "%s", err);
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, 1, 0, 5, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, HAV_VALVEMAP_MAX_POINTS + 1, 0, 5, err,
+					sizeof err), -EINVAL);
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, NULL, o, 2, 0, 5, err, sizeof err), -EINVAL);
+}
