@@ -238,6 +238,9 @@ install: $(PROGS) lib
 	sed -e 's|/usr/local/bin/|$(BINDIR)/|g' -e 's|/usr/local/share/doc/|$(PREFIX)/share/doc/|g' \
 		systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/havd.service
+	sed -e 's|/usr/local/bin/|$(BINDIR)/|g' systemd/havvalve@.service > $(DESTDIR)$(UNITDIR)/havvalve@.service
+	chmod 0644 $(DESTDIR)$(UNITDIR)/havvalve@.service
+	install -m 0644 systemd/havvalve.conf $(DESTDIR)$(DATADIR)/havvalve.conf.example
 	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	install -m 0644 systemd/havd.conf $(DESTDIR)$(DATADIR)/havd.conf.example
 	for m in $(MAN_PAGES); do s=$${m##*.}; install -d $(DESTDIR)$(MANDIR)/man$$s && \
@@ -248,7 +251,8 @@ uninstall:
 	rm -rf $(DESTDIR)$(DATADIR) $(DESTDIR)$(INCLUDEDIR)/havtune
 	rm -f $(DESTDIR)$(LIBDIR)/libhavtune.so* $(DESTDIR)$(LIBDIR)/libhavtune.a \
 		$(DESTDIR)$(LIBDIR)/pkgconfig/havtune.pc
-	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(SYSUSERSDIR)/havd.conf
+	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(UNITDIR)/havvalve@.service \
+		$(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	for m in $(MAN_PAGES); do rm -f $(DESTDIR)$(MANDIR)/man$${m##*.}/$${m#man/}; done
 
 # `make deb`: the Debian packages (debian/) built from a copy of this tree in $(DEB_OUT)/src,

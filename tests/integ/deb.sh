@@ -98,7 +98,7 @@ for p in $OURS; do
 done
 
 # havtune: the programs, the unit, the system user, the conffile, the scenarios.
-for prog in havd havreplay havsim havctl havtop; do
+for prog in havd havreplay havsim havctl havtop havvalve; do
 	[ -x /usr/bin/$prog ] || fail "/usr/bin/$prog missing"
 	/usr/bin/$prog --help >/dev/null || fail "$prog --help failed"
 done
@@ -107,6 +107,8 @@ dpkg-query -W -f='${Conffiles}\n' havtune | grep -q '^ /etc/havd/havd.conf ' || 
 cmp /etc/havd/havd.conf systemd/havd.conf || fail "the conffile is not the example config"
 /usr/bin/havd --config /etc/havd/havd.conf --check-config || fail "havd --check-config on the conffile"
 ls /usr/share/havtune/scenarios/steady.ini >/dev/null || fail "scenarios not installed"
+/usr/bin/havvalve --config /usr/share/havtune/havvalve.conf.example --check-config >/dev/null ||
+	fail "havvalve --check-config on its example"
 grep -a -q /usr/share/havtune /usr/bin/havd || fail "havd does not look for scenarios in /usr/share/havtune"
 for m in man/*.[1-8]; do
 	[ -f "$m" ] || continue
@@ -118,6 +120,7 @@ UNIT=$(pkg-config --variable=systemdsystemunitdir systemd 2>/dev/null || echo /l
 [ -f "$UNIT" ] || fail "no unit at $UNIT"
 grep -q '^ExecStart=/usr/bin/havd ' "$UNIT" || fail "ExecStart: $(grep ExecStart= "$UNIT")"
 ! grep -n /usr/local "$UNIT" || fail "the installed unit names /usr/local"
+grep -q '^ExecStart=/usr/bin/havvalve ' "${UNIT%/*}/havvalve@.service" || fail "havvalve@.service not installed"
 if command -v systemd-analyze >/dev/null; then
 	systemd-analyze verify "$UNIT" >"$T/verify" 2>&1 || fail "verify: $(cat "$T/verify")"
 	[ ! -s "$T/verify" ] || fail "verify warnings: $(cat "$T/verify")"
