@@ -36,6 +36,8 @@ struct hav_tuner {
 	double t_s;
 	double valid_time, invalid_time; /* s f_op has been valid, invalid */
 	double p_cmd, p_eff;
+	/* valve activity: a slew under way */
+	int slewing;
 	/* frequency */
 	double f_last, age_prev, since_est;
 	double lvl, slope, innov, fast_left; /* alpha-beta filter of f_op */
@@ -100,6 +102,7 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->slope_max_hz_s = 6.0;
 	p->rate_pa_s = 5000.0;
 	p->deadband_pa = 2.0;
+	p->deadband_lf = 0.015;
 	p->band_slow_hz = 0.15;
 	p->band_fast_hz = 0.6;
 	p->maneuver = 0.025;
@@ -165,6 +168,7 @@ int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
 		{ "slope_max_hz_s", p->slope_max_hz_s, 0.0, 1e3 },
 		{ "rate_pa_s", p->rate_pa_s, 1e-6, 1e9 },
 		{ "deadband_pa", p->deadband_pa, 0.0, 1e4 },
+		{ "deadband_lf", p->deadband_lf, 0.0, 0.2 },
 		{ "band_slow_hz", p->band_slow_hz, 1e-3, 10.0 },
 		{ "band_fast_hz", p->band_fast_hz, p->band_slow_hz, 10.0 },
 		{ "maneuver", p->maneuver, 0.0, 0.5 },
@@ -279,6 +283,7 @@ void hav_tuner_reset(hav_tuner *t)
 	t->valid_time = 0.0;
 	t->invalid_time = t->p.idle_s;
 	t->p_cmd = t->p_eff = fmin(t->p.actuator.off, t->p.actuator.p_max);
+	t->slewing = 0;
 	t->f_last = t->lvl = NAN;
 	t->age_prev = 0.0;
 	t->slope = t->innov = t->fast_left = 0.0;
@@ -810,10 +815,27 @@ static void learn_trim(hav_tuner *t, const hav_tuner_input *in, const struct san
 	trim_update(t, e, s->dt);
 }
 
+/* A correction of the tuned command (TRACKING/HOLD after the switch-on), with the valve's
+ * wear in mind: the command moves only when the map puts its f_I more than deadband_lf (log
+ * frequency) off the target's and by deadband_pa at least; then it goes all the way to the
+ * target, rate-limited (a slew, once begun, goes on until it arrives). Near the least |T| the
+ * penalty is quadratic in the f_I error (1.5 %: hundredths of a dB), the wear linear in the
+ * moves (bench/bench_tuner.sh prints the trade-off). */
+static double command_tuned(hav_tuner *t, double p_ff, double dt)
+{
+	const hav_tuner_params *p = &t->p;
+	double d = p_ff - t->p_cmd, lim = p->rate_pa_s * dt;
+	double e_lf = fabs(map_l_at(t, p_ff) - map_l_at(t, t->p_cmd));
+
+	if (!t->slewing && (fabs(d) < p->deadband_pa || e_lf < p->deadband_lf))
+		return t->p_cmd;
+	t->slewing = fabs(d) > lim;
+	return t->p_cmd + clampd(d, -lim, lim);
+}
+
 /* the command: the safe pressure in FAULT, the operator's in MANUAL, one step to the
- * feed-forward at a switch-on, then rate-limited with a dead band; the stiff state else */
-static double command(const hav_tuner *t, int mode, int on_before, int fv, double p_ff,
-		      double dt)
+ * feed-forward at a switch-on, then the corrections of command_tuned; the stiff state else */
+static double command(hav_tuner *t, int mode, int on_before, int fv, double p_ff, double dt)
 {
 	const hav_tuner_params *p = &t->p;
 	double cmd;
@@ -826,14 +848,12 @@ static double command(const hav_tuner *t, int mode, int on_before, int fv, doubl
 		break;
 	case HAV_TUNER_TRACKING:
 	case HAV_TUNER_HOLD:
-		if (!on_before) {
+		if (!on_before)
 			cmd = fin(p_ff) ? p_ff : t->p_cmd;
-		} else if (!fv || !fin(p_ff)) {
+		else if (!fv || !fin(p_ff))
 			cmd = t->p_cmd; /* tracker dropout: hold */
-		} else {
-			double d = p_ff - t->p_cmd, lim = p->rate_pa_s * dt;
-			cmd = fabs(d) < p->deadband_pa ? t->p_cmd : t->p_cmd + clampd(d, -lim, lim);
-		}
+		else
+			cmd = command_tuned(t, p_ff, dt);
 		break;
 	default:
 		cmd = p->actuator.off;
@@ -841,7 +861,10 @@ static double command(const hav_tuner *t, int mode, int on_before, int fv, doubl
 	}
 	if (!fin(cmd))
 		cmd = p->p_safe_pa;
-	return clampd(cmd, p->actuator.p_min, p->actuator.p_max);
+	cmd = clampd(cmd, p->actuator.p_min, p->actuator.p_max);
+	if (!mode_is_on(mode) || !on_before)
+		t->slewing = 0;
+	return cmd;
 }
 
 /* the set-point of the block; restart_estimate once the switch-on transient has settled */

@@ -160,15 +160,18 @@ typedef struct hav_tuner_params {
 	double learn_width_pa;   /**< Gaussian kernel half-width of an update in P, Pa, > 0
 				  *   (0.15 knee) */
 	double learn_steady;     /**< largest relative change of f_op and of f_nom(P) over the
-				  *   averaging span for a measurement to be learned, 0..0.2 (0.01) */
+				  *   averaging span for a measurement to be learned, 0..0.2 (0.03) */
 	double predict_max_s;    /**< longest forward prediction of f_op, s, 0..1 (0.35) */
 	double slope_max_hz_s;   /**< bound of the f_op slope used for prediction, Hz/s, >= 0 (6) */
 	double rate_pa_s;        /**< command slew limit in TRACKING/HOLD, Pa/s, > 0 (5000) */
-	double deadband_pa;      /**< command changes smaller than this are not made, Pa, >= 0 (2) */
+	double deadband_pa;      /**< command changes smaller than this are not made, Pa, 0..1e4 (2) */
+	double deadband_lf;      /**< ... nor those that move the map's f_I by less than this, log
+				  *   frequency, 0..0.2 (0.015: valve wear, docs/tuner.md); neither
+				  *   band applies to a switch-on, a mode change or a slew under way */
 	double band_slow_hz;     /**< band of the f_op filter at steady state, Hz, 0.001..10 (0.15) */
 	double band_fast_hz;     /**< band while f_op manoeuvres, Hz, band_slow_hz..10 (0.6) */
 	double maneuver;         /**< mean relative innovation that selects the fast band, 0..0.5
-				  *   (0.012) */
+				  *   (0.025) */
 	double maneuver_hold_s;  /**< the fast band is kept this long after, s, 0..10 (1) */
 	double step_reset;       /**< relative jump that restarts the filter on the new value,
 				  *   0..1 (0.04) */

@@ -29,7 +29,10 @@ static void nominal(hav_plant_params *pl, hav_actuator_params *ac)
 }
 
 /* The mechanism tests pin detune = 1 (the undamped f_I on f_op, which the plant model gives
- * in closed form); least_t_detune tests the default, the least |T(f_op)|. */
+ * in closed form); least_t_detune tests the default, the least |T(f_op)|. They pin
+ * deadband_lf = 0 too, so that their tolerances (0.5 % in f_I) measure the learning, not the
+ * valve-wear dead band (up to 1.5 % by design); valve_dead_band and least_t_detune test the
+ * default band. */
 static hav_tuner *make(void)
 {
 	hav_plant_params pl;
@@ -38,6 +41,7 @@ static hav_tuner *make(void)
 	hav_tuner_params p;
 	hav_tuner_params_default(&p, &pl, &ac);
 	p.detune = 1.0;
+	p.deadband_lf = 0.0;
 	hav_tuner *t = hav_tuner_create(&p);
 	cr_assert_not_null(t);
 	return t;
@@ -120,7 +124,8 @@ Test(tuner, bad_arguments)
 		{ &p.coh_min, 1.5, "coh_min" },         { &p.trim_gain, NAN, "trim_gain" },
 		{ &p.rate_pa_s, 0.0, "rate_pa_s" },     { &p.p_safe_pa, 1e9, "p_safe_pa" },
 		{ &p.f_max_hz, 10.0, "f_max_hz" },      { &p.learn_gain, -0.1, "learn_gain" },
-		{ &p.band_fast_hz, 0.01, "band_fast_hz" },
+		{ &p.band_fast_hz, 0.01, "band_fast_hz" }, { &p.deadband_lf, 0.3, "deadband_lf" },
+		{ &p.deadband_lf, -0.01, "deadband_lf" },
 	};
 	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
 		hav_tuner_params q = p;
@@ -646,6 +651,7 @@ Test(tuner, detune)
 	hav_tuner_params p;
 	hav_tuner_params_default(&p, &pl, &ac);
 	p.detune = 0.92;
+	p.deadband_lf = 0.0; /* see make() */
 	hav_tuner *t = hav_tuner_create(&p);
 	cr_assert_not_null(t);
 	truth tr;
@@ -732,6 +738,53 @@ Test(tuner, no_limit_cycle)
 	cr_assert(changes <= 5, "%d command changes in 5 s at steady state", changes);
 	HAV_CHECK_DELTA(sp.pressure_pa, p0, 2.0);
 	hav_tuner_destroy(t);
+}
+
+/* Valve wear (issue 18): converged, f_op moves by 0.5 % (the map's f_I error 0.005 in log
+ * frequency, inside the 0.015 dead band): the command stays put, where with deadband_lf = 0
+ * it follows; a 5 % move is made in full, the map's f_I at the command then within the band of
+ * the target (the slew, once begun, is not cut short at the band's edge). */
+static int band_case(double band, double f1, double *p_end, double *fi_err)
+{
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	p.detune = 1.0;
+	p.deadband_lf = band;
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert_not_null(t);
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 33.0, 0.95, 10.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	int changes = 0;
+	double prev = sp.pressure_pa;
+	for (int i = 0; i < 300; i++) {
+		step(t, &tr, f1, 0.95, &sp);
+		changes += sp.pressure_pa != prev;
+		prev = sp.pressure_pa;
+	}
+	*p_end = sp.pressure_pa;
+	*fi_err = fabs(log(hav_tuner_map_f_i(t, sp.pressure_pa) / sp.target_f_i_hz));
+	hav_tuner_destroy(t);
+	return changes;
+}
+
+Test(tuner, valve_dead_band)
+{
+	double pe, err;
+	int n = band_case(0.015, 33.0 * 1.005, &pe, &err);
+	cr_assert_eq(n, 0, "%d command changes for a 0.5 %% move inside the band", n);
+	n = band_case(0.0, 33.0 * 1.005, &pe, &err);
+	cr_assert(n > 0, "no band: the command must follow a 0.5 %% move");
+	cr_assert(err < 0.005, "no band: f_I error %g", err);
+	n = band_case(0.015, 33.0 * 1.05, &pe, &err);
+	cr_assert(n > 0, "a 5 %% move must be followed");
+	/* the target itself moves while the map learns: the band plus 0.005 of learning */
+	cr_assert(err < 0.015 + 0.005, "5 %% move: f_I error %g after 3 s", err);
 }
 
 /* gamma^2 < 0.8: map and trim frozen (HOLD), even when the estimate claims a gross detuning;

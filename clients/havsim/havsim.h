@@ -36,6 +36,9 @@
 extern const char *sim_usage_plant;
 /* --detune: the adaptive tuner's target f_I / f_op, 0 = auto (an option of run and score) */
 extern double sim_detune;
+/* --valve-band: the adaptive tuner's dead band in log frequency (valve wear), < 0 = its
+ * default (an option of run and score) */
+extern double sim_valve_band;
 /* "havsim: MSG" on stderr; HAV_EXIT_USAGE */
 int sim_bad(const char *msg);
 int sim_positive(const char *v, const char *what, double *out, char *err);
@@ -51,7 +54,7 @@ enum sim_opt_code {
 	OPT_TARGET_HZ, OPT_K_MIN, OPT_K_MAX, OPT_MAX_HOUSING_DIAMETER, OPT_MIN_HOUSING_DIAMETER,
 	OPT_MIN_PORT_DIAMETER, OPT_MIN_PORT_LENGTH, OPT_MAX_PORT_LENGTH, OPT_FLUIDS,
 	/* run and score */
-	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
+	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_VALVE_BAND, OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
 	OPT_FS, OPT_DRIFT, OPT_SCENARIOS, OPT_DURATION_SCALE,
 	/* the plant (sweep and design) */
 	OPT_PORT_DIAMETER, OPT_HOUSING_DIAMETER, OPT_PORT_LENGTH, OPT_DENSITY, OPT_VISCOSITY,
@@ -74,7 +77,7 @@ enum sim_opt_code {
 	SIM_LONGOPT("type", OPT_TYPE), SIM_LONGOPT("fluid", OPT_FLUID)
 #define SIM_COMMON_LONGOPTS                                                                    \
 	SIM_LONGOPT("seed", OPT_SEED), SIM_LONGOPT("perturb", OPT_PERTURB),                   \
-	SIM_LONGOPT("detune", OPT_DETUNE)
+	SIM_LONGOPT("detune", OPT_DETUNE), SIM_LONGOPT("valve-band", OPT_VALVE_BAND)
 #define SIM_HELP_LONGOPTS                                                                      \
 	{ "help", no_argument, NULL, 'h' }, { "json", no_argument, NULL, OPT_JSON }
 
@@ -155,6 +158,7 @@ int sim_load_scenario(const char *scen, const char *argv0, hav_scenario *s, char
 /* The figures of a run (see usage_score). */
 struct metrics {
 	double pen_mean, pen_p95, settle3, settle1, ahw, vapm, ripple;
+	double vapm_ss;       /* valve actions per minute over the second half (steady state) */
 	double t_pass_max_db; /* max |T(f_op)| dB during the start-up ramp and collaring */
 	double t_pass_floor_db; /* max there of the least |T(f_op)| any pressure gives, dB */
 	double pass_ratio;    /* max over 0.5 s windows there of Wh handle / Wh body r.m.s. */

@@ -223,6 +223,8 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 	hav_tuner_params tp;
 	hav_tuner_params_default(&tp, &s->twin.plant, &s->twin.actuator);
 	tp.detune = sim_detune;
+	if (sim_valve_band >= 0.0)
+		tp.deadband_lf = sim_valve_band;
 	ad->tr = hav_tracker_create(&tc);
 	ad->x = hav_xfer_create(&xc);
 	ad->tu = hav_tuner_create(&tp);

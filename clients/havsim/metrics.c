@@ -30,6 +30,7 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 	memset(m, 0, sizeof *m);
 	double *pen = malloc((r->n + 1) * sizeof *pen);
 	size_t np = 0, nrun = 0, nhold = 0, noff = 0, nfault = 0, nact = 0, nscored = 0;
+	size_t nact_ss = 0, nss = 0;
 	m->t_pass_max_db = m->t_pass_floor_db = NAN;
 	double sum = 0.0, rip = 0.0;
 	size_t nrip = 0;
@@ -38,8 +39,12 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 		if (!b->scored)
 			continue;
 		nscored++;
-		if (i > 0 && fabs(b->cmd - r->b[i - 1].cmd) > 0.5)
-			nact++;
+		int moved = i > 0 && fabs(b->cmd - r->b[i - 1].cmd) > 0.5;
+		nact += (size_t)moved;
+		if (b->steady) {
+			nss++;
+			nact_ss += (size_t)moved;
+		}
 		if (isfinite(b->pen_db)) {
 			if (pen)
 				pen[np] = b->pen_db;
@@ -103,6 +108,7 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 	free(pen);
 	m->ripple = nrip ? sqrt(rip / (double)nrip) : NAN;
 	m->vapm = nscored ? (double)nact / ((double)nscored * BLOCK_S / 60.0) : NAN;
+	m->vapm_ss = nss ? (double)nact_ss / ((double)nss * BLOCK_S / 60.0) : NAN;
 	m->ahw = r->wh_n > 0.0 ? sqrt(r->wh_ss / r->wh_n) : NAN;
 	m->hold_frac = nrun ? (double)nhold / (double)nrun : NAN;
 	m->off_frac = nrun ? (double)noff / (double)nrun : NAN;
@@ -136,6 +142,7 @@ void sim_metrics_json(hav_json *j, const char *key, const struct metrics *m, int
 	hav_json_num(j, "settle_1db_s", m->settle1);
 	hav_json_num(j, "ahw", m->ahw);
 	hav_json_num(j, "valve_actions_per_min", m->vapm);
+	hav_json_num(j, "valve_actions_per_min_ss", m->vapm_ss);
 	hav_json_num(j, "ripple_pa", m->ripple);
 	hav_json_num(j, "t_pass_max_db", m->t_pass_max_db);
 	hav_json_num(j, "t_pass_floor_db", m->t_pass_floor_db);

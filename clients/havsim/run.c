@@ -26,6 +26,7 @@ static const char *usage_run =
 	"  --drift X              sinusoidal drift of the true stiffness, +-X over the run, 0..0.3\n"
 	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto (the\n"
 	"                         least |T(f_op)|) [auto]\n"
+	"  --valve-band X         the adaptive tuner's dead band in log frequency, 0..0.2 [0.015]\n"
 	"  --json                 print a JSON summary (with \"score\": the figures of havsim\n"
 	"                         score for this run)\n";
 

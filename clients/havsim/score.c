@@ -15,6 +15,8 @@ static const char *usage_score =
 	"  --duration-scale X     scale every duration (0.1..10) [1]\n"
 	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto: the\n"
 	"                         least |T(f_op)| (f_I ~0.76-0.91 f_op) [auto]\n"
+	"  --valve-band X         the adaptive tuner's dead band: the command moves when the map\n"
+	"                         puts it more than X (log frequency, 0..0.2) off target [0.015]\n"
 	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
 	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
 	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
@@ -28,7 +30,8 @@ static const char *usage_score =
 	"settle_*: after the start, each step and each segment, the longest time until the\n"
 	"penalty stays below 3 / 1 dB; ahw: Wh-weighted r.m.s. of the handle's working axis\n"
 	"(true acceleration), m/s^2; valve_actions_per_min: blocks whose command changed by more\n"
-	"than 0.5 Pa; ripple_pa: r.m.s. of the command about the line fitted over the centred 1 s,\n"
+	"than 0.5 Pa (valve_actions_per_min_ss: over the second half of each run); ripple_pa:\n"
+	"r.m.s. of the command about the line fitted over the centred 1 s,\n"
 	"over the second half of each run; during the drill's start-up ramp and collaring (where\n"
 	"it passes f_MT): t_pass_max_db, the largest |T(f_op)| in dB (rigid handle: 0 dB),\n"
 	"t_pass_floor_db, the largest there of the least |T(f_op)| any pressure of the tuning branch\n"
@@ -270,6 +273,8 @@ int cmd_score(int argc, char **argv)
 		hav_json_num(&j, "perturb", perturb);
 		hav_json_num(&j, "duration_scale", dscale);
 		hav_json_num(&j, "detune", sim_detune);
+		if (sim_valve_band >= 0.0)
+			hav_json_num(&j, "valve_band", sim_valve_band);
 		if (seed >= 0)
 			hav_json_int(&j, "seed", seed);
 		hav_json_obj(&j, "scenarios");

@@ -7,6 +7,10 @@ expect_rc 0 score --help
 expect_rc 2 score --scenarios steady,nope
 expect_rc 2 score --fs 100
 expect_rc 2 score --frobnicate
+expect_rc 2 score --valve-band 0.5
+expect_rc 2 score --valve-band -0.01
+expect_rc 2 run --scenario steady --out "$tmp/x.csv" --valve-band many
+grep -q -- "--valve-band" "$tmp/stderr" && ok "bad --valve-band named" || fail "valve-band message: $(cat "$tmp/stderr")"
 expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner magic
 
 # reduced set: steady (with the +-7 % stiffness drift) and the two frequency steps
@@ -27,6 +31,15 @@ check_json "off: the rigid handle (0 dB), the oracle's notch > 3 dB below it" "d
 s="d['scenarios']['step']['adaptive']"
 check_json "step: < 3 dB within 0.25 s, < 1 dB within 0.5 s" "$s['settle_3db_s'] < 0.25 and $s['settle_1db_s'] < 0.5"
 check_json "step: a_hw below passive" "$s['ahw'] < d['scenarios']['step']['passive']['ahw']"
+# valve wear (issue 18): <= 60 command changes a minute at steady state with the default dead
+# band; without it (--valve-band 0) the valve moves several times as often
+check_json "steady: <= 60 valve actions/min at steady state" "$a['valve_actions_per_min_ss'] <= 60"
+cp "$tmp/out.json" "$tmp/band.json"
+"$SIM" score --json --scenarios steady --valve-band 0 >"$tmp/out.json" || fail "score --valve-band 0"
+"$PY" -c 'import json,sys; a=json.load(open(sys.argv[1])); b=json.load(open(sys.argv[2]))
+x=a["scenarios"]["steady"]["adaptive"]["valve_actions_per_min_ss"]; y=b["scenarios"]["steady"]["adaptive"]["valve_actions_per_min_ss"]
+print("steady valve actions/min (second half): band 0 %.0f, default %.0f" % (y, x)); sys.exit(0 if b["valve_band"] == 0 and y > 3 * x else 1)' "$tmp/band.json" "$tmp/out.json" \
+	&& ok "--valve-band 0: more valve activity" || fail "--valve-band 0 activity"
 
 # start-up: off is the rigid handle exactly (|T| 0 dB, Wh handle = Wh body); the floors are
 # floors (no tuner of the actuator's states below them) and above the rigid handle's
@@ -53,7 +66,7 @@ printf '[scenario]\nname = stuck\n[run]\nduration = 12\n[drill]\nf_op = 33\njitt
 "$SIM" run --scenario "$tmp/stuck.ini" --fs 5000 --tuner adaptive --out "$tmp/s.wav" \
 	--json >"$tmp/out.json" || fail "run stuck"
 check_json "stuck valve: FAULT after the step, for the rest of the run" "0.15 < d['score']['fault_frac'] < 0.35"
-"$PYTHON" -c 'import csv,sys; r=list(csv.reader(open(sys.argv[1]))); p=float(r[-1][3]); sys.exit(0 if abs(p - float(r[701][3])) < 1e-6 else 1)' "$tmp/s.wav.fop.csv" && ok "stuck valve: the effective pressure froze" || fail "stuck valve pressure"
+"$PY" -c 'import csv,sys; r=list(csv.reader(open(sys.argv[1]))); p=float(r[-1][3]); sys.exit(0 if abs(p - float(r[701][3])) < 1e-6 else 1)' "$tmp/s.wav.fop.csv" && ok "stuck valve: the effective pressure froze" || fail "stuck valve pressure"
 
 echo "havsim score integration: $fails failure(s)"
 [ "$fails" -eq 0 ]
