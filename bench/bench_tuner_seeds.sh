@@ -30,6 +30,6 @@ for s in $seeds; do
 	fi
 	"$PY" bench/tuner_targets.py --line "$s" "$T/s.json" || { rc=1; bad="$bad $s"; }
 done
-echo "(ahw/orc: worst a_hw / the oracle's over the scenarios, <= 1.05; su_pass: start-up Wh ratio / the oracle's, <= 1.1; v/min_ss: steady, second half, <= 60; wf_v/min: wander-fast, <= 600)"
+echo "(ahw/orc: worst a_hw / the oracle's over the scenarios, <= 1.05; su_pass: start-up Wh ratio / the oracle's, <= 1.1; su_lag: the same / the lag-aware oracle's, <= 1.05; lagfl_dB: the lag-aware floor of the switch-on peak; v/min_ss: steady, second half, <= 60; wf_v/min: wander-fast, <= 600)"
 echo "$n seeds in $(awk -v a="$t0" -v z="$EPOCHREALTIME" 'BEGIN { printf "%.0f", z - a }') s: $( [ -z "$bad" ] && echo "every feasible target met on every seed" || echo "seeds with a miss:$bad")"
 exit $rc

@@ -88,6 +88,15 @@ def targets_of(d):
         v = A("startup", "t_pass_max_db") - O("startup", "t_pass_max_db")
         need("startup: ... max |T| above the oracle's", v, v <= 1.0,
              "<= 1 dB (where infeasible)")
+    if "startup" in S and "stiff" in S["startup"]:
+        # issue 18: against the stiff state held through the start-up, and against the
+        # lag-aware oracle (the better Wh window of its two plans)
+        v, st = A("startup", "pass_ahw_ratio"), S["startup"]["stiff"]["pass_ahw_ratio"]
+        need("startup: Wh window / the stiff state's", v / st, v <= st, "<= 1 (stiff %.3f)" % st)
+        lag = min(S["startup"][t]["pass_ahw_ratio"] for t in ("planned", "planned-wh")
+                  if t in S["startup"])
+        need("startup: Wh window / the lag-aware oracle's", v / lag, v <= 1.05 * lag,
+             "<= 1.05 (lag-aware %.3f)" % lag)
     locks = sum(A(s, "octave_locks") for s in S)
     need("no octave locks (blocks, all scenarios)", locks, locks == 0, "0")
     if "steady" in S:
@@ -135,6 +144,19 @@ def table(d):
         miss += st == "MISSED"
         infeasible += st.startswith("INFEASIBLE")
         print("%-46s %s  %-38s %s" % (name, vs, req, st))
+    su = S.get("startup", {})
+    if "planned" in su:
+        print("(start-up, switch-on peak: max quasi-static |T(f_op)| while passing f_MT: "
+              "adaptive %.2f dB, oracle %.2f dB, stiff %.2f dB; floors: %.2f dB through the "
+              "actuator's lag (planned: the lag-aware oracle's DP; on the twin %.2f dB), "
+              "%.2f dB without it; Wh window: adaptive %.3f, oracle %.3f, planned %.3f, "
+              "planned-wh %.3f, stiff %.3f)"
+              % (su["adaptive"]["t_pass_max_db"], su["oracle"]["t_pass_max_db"],
+                 su["stiff"]["t_pass_max_db"], su["planned"]["t_pass_lag_floor_db"],
+                 su["planned"]["t_pass_max_db"], su["adaptive"]["t_pass_floor_db"],
+                 su["adaptive"]["pass_ahw_ratio"], su["oracle"]["pass_ahw_ratio"],
+                 su["planned"]["pass_ahw_ratio"], su["planned-wh"]["pass_ahw_ratio"],
+                 su["stiff"]["pass_ahw_ratio"]))
     gross = sum(S[s]["adaptive"]["f_op_gross_errors"] for s in S)
     print("(information: %d blocks with the tracker's f_op off the truth by > 30 %%, none of "
           "them an octave; e.g. the start-up ramp below the 20 Hz search range)" % gross)
@@ -153,9 +175,9 @@ def table(d):
     return 1 if miss else 0
 
 
-LINE_HDR = ("%-8s %5s %5s %5s %8s %8s %8s %8s  %s"
-            % ("seed", "met", "infs", "miss", "ahw/orc", "su_pass", "v/min_ss", "wf_v/min",
-               "missed"))
+LINE_HDR = ("%-8s %5s %5s %5s %8s %8s %8s %8s %8s %8s  %s"
+            % ("seed", "met", "infs", "miss", "ahw/orc", "su_pass", "su_lag", "lagfl_dB",
+               "v/min_ss", "wf_v/min", "missed"))
 
 
 def line(label, d):
@@ -169,11 +191,18 @@ def line(label, d):
     worst = max(S[s]["adaptive"]["ahw"] / S[s]["oracle"]["ahw"] for s in S)
     su = (S["startup"]["adaptive"]["pass_ahw_ratio"] / S["startup"]["oracle"]["pass_ahw_ratio"]
           if "startup" in S else float("nan"))
-    vss = S["steady"]["adaptive"]["valve_actions_per_min_ss"] if "steady" in S else float("nan")
+    nan = float("nan")
+    su_d = S.get("startup", {})
+    lag = (su_d["adaptive"]["pass_ahw_ratio"]
+           / min(su_d[t]["pass_ahw_ratio"] for t in ("planned", "planned-wh"))
+           if "planned-wh" in su_d else nan)
+    lagfl = su_d["planned"]["t_pass_lag_floor_db"] if "planned" in su_d else nan
+    vss = S["steady"]["adaptive"]["valve_actions_per_min_ss"] if "steady" in S else nan
     vwf = (S["wander-fast"]["adaptive"]["valve_actions_per_min"] if "wander-fast" in S
            else float("nan"))
-    print("%-8s %5d %5d %5d %8.3f %8.3f %8.0f %8.0f  %s"
-          % (label, len(targets) - len(miss) - infs, infs, len(miss), worst, su, vss, vwf,
+    print("%-8s %5d %5d %5d %8.3f %8.3f %8.3f %8.2f %8.0f %8.0f  %s"
+          % (label, len(targets) - len(miss) - infs, infs, len(miss), worst, su, lag, lagfl,
+             vss, vwf,
              "; ".join(miss) if miss else "-"))
     sys.stdout.flush()
     return 1 if miss else 0

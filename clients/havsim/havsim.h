@@ -96,7 +96,8 @@ int sim_plant_opt(int code, const char *v, hav_plant_params *p, double *pressure
 
 /* ---- loop.c: the drill, the twin and a tuner in closed loop ---- */
 
-enum tuner { TUNER_OFF, TUNER_PASSIVE, TUNER_STIFF, TUNER_ADAPTIVE, TUNER_ORACLE, TUNER_N };
+enum tuner { TUNER_OFF, TUNER_PASSIVE, TUNER_STIFF, TUNER_ADAPTIVE, TUNER_ORACLE, TUNER_PLANNED,
+	     TUNER_PLANNED_WH, TUNER_N };
 extern const char *const sim_tuner_name[TUNER_N];
 
 /* Block length of the loop (the tuner is called once per block), s. */
@@ -113,6 +114,7 @@ struct truth {
 	hav_twin_params tp;
 	hav_plant_masses m;
 	double drift, drift_period_s; /* relative stiffness drift amplitude, period */
+	const struct sim_plan *plan;  /* the planned tuner's commands (plan.c), or NULL */
 };
 
 /* One block of a run, for the scorer. */
@@ -130,6 +132,7 @@ struct blockrec {
 	int pass;       /* the drill's start-up ramp or collaring (it passes f_MT) */
 	double t0_s;    /* start of its run or segment, s */
 	double wh_h, wh_b; /* sums of squares of the Wh-weighted handle / body working axis */
+	double ks, v2;  /* the true stiffness drift factor; the twin's port velocity, m/s */
 };
 
 struct sim_result {
@@ -151,6 +154,27 @@ int sim_truth_make(const hav_scenario *s, struct truth *tr, double drift, double
 double sim_oracle_pressure(const struct truth *tr, double f, double ks, double v2);
 double sim_passive_pressure(const hav_scenario *s, const struct truth *tr);
 int sim_parse_tuner(const char *v, enum tuner *t);
+/* |T(f)| of the true plant at the effective pressure pa, drift factor ks and port velocity v2
+ * (the twin's own damping evaluation) */
+double sim_true_t(const struct truth *tr, double pa, double ks, double f, double v2);
+
+/* ---- plan.c: the lag-aware oracle ---- */
+
+/* A command per 10-ms block planned over the whole run (see plan.c). */
+struct sim_plan {
+	double *cmd;     /* Pa, one per block */
+	size_t n;
+	double floor_db; /* the least largest quasi-static |T(f_op)| over the start-up ramp and
+			  * collaring through the true lag (the grid's), dB */
+	double plan_db;  /* the same of the plan itself, evaluated exactly, dB */
+};
+
+enum { SIM_PLAN_PEAK, SIM_PLAN_ENERGY };
+/* Plan on the blocks of a reference run (its f_op, drift, port velocity, body energy, and
+ * which blocks pass f_MT); mode SIM_PLAN_PEAK or SIM_PLAN_ENERGY. 0, or -1 out of memory. */
+int sim_plan_make(const struct truth *tr, const struct sim_result *ref, int mode,
+		  struct sim_plan *pl);
+void sim_plan_free(struct sim_plan *pl);
 int sim_load_scenario(const char *scen, const char *argv0, hav_scenario *s, char *err);
 
 /* ---- metrics.c: the figures of a run ---- */
@@ -168,6 +192,8 @@ struct metrics {
 	double hold_frac;     /* share of scored running blocks in HOLD */
 	double off_frac;      /* share of scored running blocks switched off (IDLE/OFF) */
 	double fault_frac;    /* share of scored running blocks in FAULT */
+	double lag_floor_db;  /* planned: the lag-aware floor of t_pass_max_db (NAN: none) */
+	double plan_db;       /* planned: the plan's own largest quasi-static |T| there, dB */
 };
 
 double sim_pass_window(const struct sim_result *r, size_t i);

@@ -5,7 +5,7 @@
 /* ---- run and score: the drill, the twin and a tuner in closed loop ---------------------- */
 
 const char *const sim_tuner_name[TUNER_N] = { "off", "passive", "stiff", "adaptive",
-						 "oracle" };
+						 "oracle", "planned", "planned-wh" };
 /*
  * A tuner for `havsim run`: called once per 10 ms block before the twin runs it, with the
  * previous block's twin outputs (sensed accelerations, as a controller would see them) and
@@ -48,6 +48,11 @@ static double true_t_k(const struct truth *tr, double k, double f, double v2)
 		c.c3 = d.c3;
 	}
 	return cabs(hav_plant_transmissibility(&c, f));
+}
+
+double sim_true_t(const struct truth *tr, double pa, double ks, double f, double v2)
+{
+	return true_t_k(tr, true_k(tr, pa, ks, f), f, v2);
 }
 
 /* |T(f)| of the true plant at a stiffness ratio r of the actuator's tuning branch */
@@ -130,6 +135,19 @@ static double tuner_oracle(void *ctx, const hav_twin_out *prev, size_t nprev, do
 	double p = oracle_decide(o->tr, f_true_hz, drift_at(o->tr, t_s), st.v2_amp, &o->on,
 				   NULL);
 	return o->on ? fmin(fmax(p, a->p_min), a->knee) : p;
+}
+
+/* The lag-aware oracle: the commands planned for the run (plan.c), block by block. */
+static double tuner_planned(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
+			    double t_s, double f_true_hz)
+{
+	(void)prev;
+	(void)nprev;
+	(void)fs_hz;
+	(void)f_true_hz;
+	const struct sim_plan *pl = ctx;
+	double i = floor(t_s / BLOCK_S + 0.5);
+	return pl && i >= 0.0 && i < (double)pl->n ? pl->cmd[(size_t)i] : NAN;
 }
 
 /* The adaptive tuner in closed loop: the real tracker and transmissibility estimator fed from
@@ -284,6 +302,10 @@ int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner
 		tun = (run_tuner){ &ad, tuner_adaptive };
 	} else if (tuner == TUNER_ORACLE) {
 		tun = (run_tuner){ &orc, tuner_oracle };
+	} else if (tuner == TUNER_PLANNED || tuner == TUNER_PLANNED_WH) {
+		if (!tr->plan)
+			goto done;
+		tun = (run_tuner){ (void *)tr->plan, tuner_planned };
 	}
 	size_t total = (size_t)llround(s->duration_s * s->fs_hz), done = 0, nprev = 0;
 	int ref_on = 0;
@@ -352,6 +374,8 @@ int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner
 			r->steady = t >= 0.5 * s->duration_s;
 			r->pass = t >= pass_from && t < pass_to;
 			r->t0_s = t0_s;
+			r->ks = ks;
+			r->v2 = st.v2_amp;
 			r->wh_h = sh;
 			r->wh_b = sb;
 			r->mode = have_ad ? ad.sp.mode : -1;

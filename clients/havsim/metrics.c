@@ -32,6 +32,7 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 	size_t np = 0, nrun = 0, nhold = 0, noff = 0, nfault = 0, nact = 0, nscored = 0;
 	size_t nact_ss = 0, nss = 0;
 	m->t_pass_max_db = m->t_pass_floor_db = NAN;
+	m->lag_floor_db = m->plan_db = NAN;
 	double sum = 0.0, rip = 0.0;
 	size_t nrip = 0;
 	for (size_t i = 0; i < r->n; i++) {
@@ -148,6 +149,10 @@ void sim_metrics_json(hav_json *j, const char *key, const struct metrics *m, int
 	hav_json_num(j, "t_pass_floor_db", m->t_pass_floor_db);
 	hav_json_num(j, "pass_ahw_ratio", m->pass_ratio);
 	hav_json_num(j, "pass_ahw_floor", m->pass_floor);
+	if (isfinite(m->lag_floor_db)) {
+		hav_json_num(j, "t_pass_lag_floor_db", m->lag_floor_db);
+		hav_json_num(j, "t_pass_plan_db", m->plan_db);
+	}
 	if (adaptive) {
 		hav_json_int(j, "octave_locks", m->octave_locks);
 		hav_json_int(j, "f_op_gross_errors", m->f_gross);

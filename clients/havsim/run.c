@@ -19,7 +19,12 @@ static const char *usage_run =
 	"                         the nominal parameters; oracle: knows the true plant, drift\n"
 	"                         and f_op, holds the pressure with the true plant's least\n"
 	"                         |T(f_op)|, or the stiff state where that transmits less\n"
-	"                         (a perfect supervisor) [passive]\n"
+	"                         (a perfect supervisor); planned, planned-wh: the lag-aware\n"
+	"                         oracle, which also knows the actuator's lag and plans the\n"
+	"                         run's commands (dynamic programming over the effective\n"
+	"                         pressure): the least peak |T(f_op)| while the drill passes\n"
+	"                         f_MT, then the least handle energy; planned-wh: the least\n"
+	"                         handle energy [passive]\n"
 	"  --seed N --duration S --fs HZ   override the scenario's [run] values\n"
 	"  --pressure PA          passive pressure\n"
 	"  --perturb X            true-vs-nominal parameter spread 0..0.5 (scenario's perturb)\n"
@@ -308,7 +313,8 @@ int cmd_run(int argc, char **argv)
 		return prc > 0 ? HAV_EXIT_OK : sim_bad(err);
 	enum tuner tuner;
 	if (sim_parse_tuner(a.tuner_s, &tuner) != 0) {
-		snprintf(err, ERRLEN, "--tuner: \"%s\" is not off, passive, stiff, adaptive or oracle",
+		snprintf(err, ERRLEN, "--tuner: \"%s\" is not off, passive, stiff, adaptive, oracle, "
+				      "planned or planned-wh",
 			 a.tuner_s);
 		return sim_bad(err);
 	}
@@ -318,6 +324,22 @@ int cmd_run(int argc, char **argv)
 		return sim_bad(err);
 	double p_set = run_pressure(&s, tuner);
 	int rc = HAV_EXIT_FAIL;
+	struct sim_plan plan = { 0 };
+	if (tuner == TUNER_PLANNED || tuner == TUNER_PLANNED_WH) {
+		/* planned on the oracle's run, as in score */
+		struct sim_result ref = { 0 };
+		int bad = sim_simulate(&s, &tr, TUNER_ORACLE, 0.0, 0.0, SCORE_FROM_S, &ref, NULL,
+				       NULL) != 0 ||
+			  sim_plan_make(&tr, &ref, tuner == TUNER_PLANNED ? SIM_PLAN_PEAK
+									  : SIM_PLAN_ENERGY,
+					&plan) != 0;
+		free(ref.b);
+		if (bad) {
+			fprintf(stderr, "havsim: run: planning failed (out of memory?)\n");
+			return HAV_EXIT_FAIL;
+		}
+		tr.plan = &plan;
+	}
 	char fop_path[1100];
 	snprintf(fop_path, sizeof fop_path, "%s.fop.csv", a.out);
 	size_t blk = (size_t)fmax(1.0, round(s.fs_hz * BLOCK_S));
@@ -346,5 +368,6 @@ done:
 	free(ro.frames);
 	hav_series_free(&ro.plot);
 	free(res.b);
+	sim_plan_free(&plan);
 	return rc;
 }

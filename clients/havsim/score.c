@@ -40,6 +40,11 @@ static const char *usage_score =
 	"largest Wh-weighted handle / body r.m.s. over 0.5 s windows (rigid handle: 1); with the\n"
 	"oracle, pass_ahw_floor: the same for the best of 16 fixed pressures (0 Pa to the\n"
 	"switch-off state) chosen anew in every 10 ms block, transients ignored.\n"
+	"startup also scores stiff (the switch-off state held) and the lag-aware oracle, which\n"
+	"knows the actuator's lag too and plans the run's commands by dynamic programming over\n"
+	"the effective pressure: planned, the least peak quasi-static |T(f_op)| while passing\n"
+	"f_MT (t_pass_lag_floor_db: that floor through the lag; t_pass_plan_db: the plan's own),\n"
+	"then the least handle energy; planned-wh, the least handle energy.\n"
 	"adaptive only: octave_locks (blocks with its f_op at 2, 3, 1/2 or 1/3 x the truth),\n"
 	"f_op_gross_errors (off by > 30 %), hold_frac, off_frac, fault_frac (shares of running\n"
 	"blocks).\n";
@@ -181,10 +186,32 @@ static int score_one(const char *argv0, int si, enum tuner tuner, double fs, dou
 		snprintf(err, ERRLEN, "%s: cannot perturb the twin", score_set[si].name);
 		return -1;
 	}
-	double p_set = tuner == TUNER_PASSIVE ? sim_passive_pressure(&s, &tr) : 0.0;
+	double p_set = tuner == TUNER_PASSIVE ? sim_passive_pressure(&s, &tr)
+		       : tuner == TUNER_STIFF ? tr.tp.actuator.off
+					      : 0.0;
 	struct sim_result res = { 0 };
-	if (sim_simulate(&s, &tr, tuner, p_set, 0.0, score_set[si].score_from_s, &res, NULL, NULL) !=
-	    0) {
+	struct sim_plan plan = { 0 };
+	int planned = tuner == TUNER_PLANNED || tuner == TUNER_PLANNED_WH;
+	if (planned) {
+		/* planned on the oracle's run (its port velocities for the damping) */
+		int bad = sim_simulate(&s, &tr, TUNER_ORACLE, 0.0, 0.0, score_set[si].score_from_s,
+				       &res, NULL, NULL) != 0 ||
+			  sim_plan_make(&tr, &res, tuner == TUNER_PLANNED ? SIM_PLAN_PEAK : SIM_PLAN_ENERGY,
+					&plan) != 0;
+		free(res.b);
+		res = (struct sim_result){ 0 };
+		if (bad) {
+			snprintf(err, ERRLEN, "%s: planning failed", score_set[si].name);
+			return -1;
+		}
+		tr.plan = &plan;
+	}
+	int simrc = sim_simulate(&s, &tr, tuner, p_set, 0.0, score_set[si].score_from_s, &res,
+				 NULL, NULL);
+	double lag_floor = plan.floor_db, plan_db = plan.plan_db;
+	sim_plan_free(&plan);
+	tr.plan = NULL;
+	if (simrc != 0) {
 		free(res.b);
 		snprintf(err, ERRLEN, "%s: simulation failed", score_set[si].name);
 		return -1;
@@ -198,6 +225,10 @@ static int score_one(const char *argv0, int si, enum tuner tuner, double fs, dou
 	if (nev == 0)
 		ev[nev++] = 0.0;
 	sim_metrics_compute(&res, ev, nev, m);
+	if (planned) {
+		m->lag_floor_db = lag_floor;
+		m->plan_db = plan_db;
+	}
 	/* the floor depends on the scenario only: once, with the oracle */
 	if (tuner == TUNER_ORACLE && isfinite(m->pass_ratio) &&
 	    pass_floor(&s, &tr, &res, score_set[si].score_from_s, &m->pass_floor) != 0) {
@@ -288,18 +319,23 @@ int cmd_score(int argc, char **argv)
 			continue;
 		if (json)
 			hav_json_obj(&j, score_set[k].name);
-		for (size_t q = 0; q < sizeof order / sizeof order[0]; q++) {
+		/* where the drill passes f_MT also the stiff state and the lag-aware oracle */
+		int pass = !strcmp(score_set[k].name, "startup");
+		static const enum tuner extra[] = { TUNER_STIFF, TUNER_PLANNED, TUNER_PLANNED_WH };
+		const size_t no = sizeof order / sizeof order[0];
+		size_t nq = no + (pass ? sizeof extra / sizeof extra[0] : 0);
+		for (size_t q = 0; q < nq; q++) {
+			enum tuner tq = q < no ? order[q] : extra[q - no];
 			struct metrics m;
-			if (score_one(argv[0], (int)k, order[q], fs, perturb, dscale, seed, &m, err) !=
-			    0) {
+			if (score_one(argv[0], (int)k, tq, fs, perturb, dscale, seed, &m, err) != 0) {
 				fprintf(stderr, "havsim: score: %s\n", err);
 				return HAV_EXIT_FAIL;
 			}
 			if (json)
-				sim_metrics_json(&j, sim_tuner_name[order[q]], &m, order[q] == TUNER_ADAPTIVE);
+				sim_metrics_json(&j, sim_tuner_name[tq], &m, tq == TUNER_ADAPTIVE);
 			else
 				printf("%-12s %-9s %9.3f %9.3f %8.3f %8.3f %8.3f %8.1f %8.2f %9.2f "
-				       "%6.3f\n", score_set[k].name, sim_tuner_name[order[q]], m.pen_mean,
+				       "%6.3f\n", score_set[k].name, sim_tuner_name[tq], m.pen_mean,
 				       m.pen_p95, m.settle3, m.settle1, m.ahw, m.vapm, m.ripple,
 				       m.t_pass_max_db, m.pass_ratio);
 			fflush(stdout);

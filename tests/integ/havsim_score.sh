@@ -49,6 +49,19 @@ u="d['scenarios']['startup']"
 check_json "startup: off is the rigid handle" "$u['off']['t_pass_max_db'] == 0 and abs($u['off']['pass_ahw_ratio'] - 1) < 1e-9"
 check_json "startup: no tuner below the |T| floor, which is above 0 dB" "all($u[t]['t_pass_max_db'] >= $u[t]['t_pass_floor_db'] - 1e-9 and $u[t]['t_pass_floor_db'] > 0.3 for t in ('passive','adaptive','oracle'))"
 check_json "startup: no tuner below the Wh floor, which is above 1" "1.0 < $u['oracle']['pass_ahw_floor'] and all($u[t]['pass_ahw_ratio'] >= $u['oracle']['pass_ahw_floor'] - 1e-9 for t in ('passive','adaptive','oracle'))"
+# the lag-aware oracle (issue 18): its DP floor of the switch-on peak lies between the
+# lag-free floor and the stiff state's own peak (holding the switch-off state is one of the
+# trajectories it searches; 0.05 dB: the grid's interpolation); its plan, run on the twin,
+# reaches that floor within 0.3 dB (the twin's dynamics against the DP's quasi-static |T|); no
+# other tuner's peak is below it; the least-energy plan's Wh window beats the lag-blind oracle's
+check_json "startup: stiff and both plans scored" "all(t in $u for t in ('stiff','planned','planned-wh'))"
+check_json "startup: lag floor between the lag-free floor and stiff's peak" "$u['adaptive']['t_pass_floor_db'] <= $u['planned']['t_pass_lag_floor_db'] <= $u['stiff']['t_pass_max_db'] + 0.05"
+check_json "startup: the plan reaches its floor on the twin" "abs($u['planned']['t_pass_max_db'] - $u['planned']['t_pass_lag_floor_db']) < 0.3"
+check_json "startup: no tuner below the lag floor" "all($u[t]['t_pass_max_db'] >= $u['planned']['t_pass_lag_floor_db'] - 0.3 for t in ('adaptive','oracle','planned-wh','stiff'))"
+check_json "startup: planned-wh's Wh window below the oracle's" "$u['planned-wh']['pass_ahw_ratio'] < $u['oracle']['pass_ahw_ratio']"
+"$SIM" run --scenario startup --duration 12 --fs 5000 --tuner planned-wh --out "$tmp/p.wav" \
+	--json >"$tmp/out.json" || fail "run --tuner planned-wh"
+check_json "run planned-wh json" "d['tuner'] == 'planned-wh' and d['score']['pass_ahw_ratio'] < 1.25"
 
 # run with the adaptive and the oracle tuners: recording, track, score figures
 "$SIM" run --scenario step --duration 12 --fs 5000 --perturb 0.2 --tuner adaptive \
