@@ -80,7 +80,7 @@ SCRIPT_PROGS := $(BUILD)/bin/havpki
 PROGS      += $(SCRIPT_PROGS)
 MAN_PAGES  := $(wildcard man/*.[1-8])
 TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed \
-	      $(BUILD)/tests/fleetfeed
+	      $(BUILD)/tests/fleetfeed $(BUILD)/tests/setpub
 BENCHES    := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIBDSP     := $(BUILD)/libhavdsp.a
 LIBCOMMON  := $(BUILD)/libhavcommon.a
@@ -172,6 +172,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
+$(BUILD)/bin/havvalve: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(EXTRA_LIBS) $(LDLIBS) -o $@
@@ -191,6 +192,10 @@ $(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
 $(BUILD)/tests/fleetfeed: $(BUILD)/obj/tests/integ/fleetfeed.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(LDLIBS) -o $@
+# tests/integ/havvalve.sh's set-point publisher (the contract's topic and QoS)
+$(BUILD)/tests/setpub: $(BUILD)/obj/tests/integ/setpub.o $(LIBHAVTUNE_A)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ $(DDS_LIBS) $(LDLIBS) -o $@
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(TEST_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) \

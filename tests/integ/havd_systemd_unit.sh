@@ -10,6 +10,8 @@ for m in man/*.[1-8]; do mkdir -p "$T/man/man${m##*.}" && cp "$m" "$T/man/man${m
 export MANPATH=$T/man
 for u in systemd/*.service; do
 	name=${u#systemd/}
+	# a template unit (NAME@.service) is verified as an instance of it: NAME@test.service
+	case $name in *@.service) name=${name%@.service}@test.service ;; esac
 	sed "s|/usr/local/bin/|$HAV_BIN/|" "$u" >"$T/$name"
 	systemd-analyze verify "$T/$name" >"$T/verify" 2>&1 || fail "$name: verify: $(cat "$T/verify")"
 	[ ! -s "$T/verify" ] || fail "$name: verify warnings: $(cat "$T/verify")"
