@@ -355,8 +355,14 @@ int fleet_run(const fleet_opts *o, volatile sig_atomic_t *stop)
 	while (!*stop && mono_s() < t_end) {
 		dds_attach_t trig[4];
 		/* 200 ms: signals and the duration are looked at this often */
-		if (dds_waitset_wait(d.ws, trig, 4, DDS_MSECS(200)) < 0)
+		dds_return_t nw = dds_waitset_wait(d.ws, trig, 4, DDS_MSECS(200));
+		if (nw < 0)
 			break;
+		/* something arrived: let the burst it belongs to arrive too, so that a person's day
+		 * is joined and written once for all the partials of the window (the latency this
+		 * adds is within the 50-ms budget: bench/bench_fleet.sh) */
+		if (nw > 0)
+			dds_sleepfor(DDS_MSECS(COALESCE_MS));
 		take_alerts(&d);
 		take_partials(&d);
 		take_setpoints(&d);
