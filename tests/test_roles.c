@@ -50,6 +50,9 @@ Test(roles, the_grants_of_issue_14)
 	cr_assert_eq(topics_of("supervisor", HAV_ROLE_SUBSCRIBE), STATE | FLEET);
 	cr_assert_eq(topics_of("web", HAV_ROLE_PUBLISH), BIT(HAV_T_COMMAND));
 	cr_assert_eq(topics_of("fleet", HAV_ROLE_PUBLISH), BIT(HAV_T_OPERATOR) | BIT(HAV_T_ALERT));
+	/* havvalve (issue #18) follows one device's set-point and nothing else */
+	cr_assert_eq(topics_of("valve", HAV_ROLE_PUBLISH), 0u);
+	cr_assert_eq(topics_of("valve", HAV_ROLE_SUBSCRIBE), BIT(HAV_T_SETPOINT));
 	cr_assert_eq(topics_of("fleet", HAV_ROLE_SUBSCRIBE),
 		     STATE | BIT(HAV_T_COMMAND) | BIT(HAV_T_PARTIAL) | BIT(HAV_T_ALERT));
 	for (int i = 0; i < hav_role_count(); i++) {

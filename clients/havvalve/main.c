@@ -14,6 +14,7 @@
 
 #include <havtune/topics.h>
 
+#include "ddssec.h"
 #include "cli.h"
 #include "havvalve.h"
 
@@ -115,8 +116,7 @@ static dds_entity_t valve_reader(const valve_config *c, dds_entity_t *pp)
 	dds_entity_t tp, rd;
 	dds_qos_t *q;
 
-	*pp = dds_create_participant(c->dds_domain < 0 ? DDS_DOMAIN_DEFAULT
-						       : (dds_domainid_t)c->dds_domain, NULL, NULL);
+	*pp = hav_dds_participant(c->dds_domain);
 	if (*pp < 0) {
 		valve_log(VALVE_ERR, "DDS participant: %s", dds_strretcode(*pp));
 		return -1;
@@ -247,6 +247,10 @@ int main(int argc, char **argv)
 		valve_print_map(&c);
 		return HAV_EXIT_OK;
 	}
+	/* a secured domain's files checked before anything starts (the valve role of
+	 * dds/secure/roles: it reads set-points only): one line and exit 2 when bad */
+	if (hav_dds_security_check("havvalve") < 0)
+		return HAV_EXIT_USAGE;
 	memset(&sa, 0, sizeof sa);
 	sa.sa_handler = valve_on_signal;
 	sigaction(SIGTERM, &sa, NULL);
