@@ -62,8 +62,11 @@ sed -e '/<Peer Address="192.0.2.11"/s/192.0.2.11/198.18.0.1/' \
     -e '/<Peer Address="192.0.2.12"/s/192.0.2.12/198.18.0.2/' \
     -e '/<Peer Address="192.0.2.20"/s/192.0.2.20/198.18.0.3/' dds/site.xml >"$T/site.xml"
 grep -c '198.18.0.' "$T/site.xml" | grep -qx 3 || fail "site.xml: peers not where the template says"
-export CYCLONEDDS_URI=file://$T/site.xml HAV_DDS_IFACE=eth0
-export HAV_DDS_TAG="netns-$ID-$(date +%s%N)" HAV_TOPIC_PREFIX=nsf_
+export HAV_DDS_IFACE=eth0 HAV_TOPIC_PREFIX=nsf_
+MODE=plain
+# uri NAME: the DDS configuration of identity NAME (gwa, gwb, flt, eye) in this pass
+uri() { if [ "$MODE" = plain ]; then echo "file://$T/site.xml"; else echo "file://$T/pki/$1/dds.xml"; fi; }
+
 
 # recordings: 1 kHz CSVs of a 40 Hz vibration (the offline report is the reference)
 "$PYTHON" - "$T" <<'PY'
@@ -88,7 +91,7 @@ gw() { # gw NS NAME: havd of a gateway
 	mkdir -p "$T/$2/state" "$T/$2/run"
 	printf '[daemon]\nsim = off\ndevice_id = %s\n[operators]\ntrigger = always\n' "$2" >"$T/$2.conf"
 	ip netns exec "$1" env HAV_RUNTIME_DIR="$T/$2/run" HAV_STATE_DIR="$T/$2/state" \
-		"$BIN/havd" --config "$T/$2.conf" --state-dir "$T/$2/state" \
+		CYCLONEDDS_URI="$(uri "$2")" "$BIN/havd" --config "$T/$2.conf" --state-dir "$T/$2/state" \
 		--runtime-dir "$T/$2/run" >>"$T/havd-$2.log" 2>&1 &
 	PIDS="$PIDS $!"
 	eval "PID_$2=$!"
@@ -99,7 +102,7 @@ gw() { # gw NS NAME: havd of a gateway
 	fail "havd $2 did not start"
 }
 fleet() {
-	ip netns exec "$F" "$BIN/havfleet" >>"$T/havfleet.log" 2>&1 &
+	ip netns exec "$F" env CYCLONEDDS_URI="$(uri flt)" "$BIN/havfleet" >>"$T/havfleet.log" 2>&1 &
 	FPID=$!
 	PIDS="$PIDS $FPID"
 }
@@ -108,8 +111,27 @@ stream() { # stream NS GW FILE DEVICE OPERATOR
 		--device-id "$4" --operator "$5" --speed 0 "$3" >/dev/null 2>>"$T/stream.log" ||
 		fail "stream $4 on $2"
 }
-ctl() { ip netns exec "$F" "$BIN/havctl" "$@"; }
+ctl() { ip netns exec "$F" env CYCLONEDDS_URI="$(uri eye)" "$BIN/havctl" "$@"; }
 
+
+want=$("$PYTHON" - "$T" <<'PY'
+import json, math, sys
+d = sys.argv[1]
+o = {r: json.load(open(f"{d}/{r}.json")) for r in ("a1", "b1", "a2")}
+a8 = {r: o[r]["ahv"] * math.sqrt(o[r]["exposure_time_s"] / 28800) for r in o}
+pts = {r: 100 * (a8[r] / 2.5) ** 2 for r in o}
+alice = math.sqrt(a8["a1"] ** 2 + a8["b1"] ** 2)
+print(alice, pts["a1"] + pts["b1"], a8["a2"], pts["a2"])
+PY
+)
+read -r w_alice w_alice_p w_bob w_bob_p <<<"$want"
+echo "offline: alice A(8) $w_alice points $w_alice_p; bob A(8) $w_bob points $w_bob_p"
+
+site() { # one pass of the scenario on $MODE's DDS configuration
+export HAV_DDS_TAG="netns-$ID-$MODE-$(date +%s%N)"
+rm -rf "$T/gwa" "$T/gwb"
+rm -f "$T"/*.log
+echo "== $MODE"
 gw "$A" gwa
 gw "$B" gwb
 fleet
@@ -134,18 +156,6 @@ kill -9 "$PID_gwa"
 wait "$PID_gwa" 2>/dev/null
 gw "$A" gwa
 
-want=$("$PYTHON" - "$T" <<'PY'
-import json, math, sys
-d = sys.argv[1]
-o = {r: json.load(open(f"{d}/{r}.json")) for r in ("a1", "b1", "a2")}
-a8 = {r: o[r]["ahv"] * math.sqrt(o[r]["exposure_time_s"] / 28800) for r in o}
-pts = {r: 100 * (a8[r] / 2.5) ** 2 for r in o}
-alice = math.sqrt(a8["a1"] ** 2 + a8["b1"] ** 2)
-print(alice, pts["a1"] + pts["b1"], a8["a2"], pts["a2"])
-PY
-)
-read -r w_alice w_alice_p w_bob w_bob_p <<<"$want"
-echo "offline: alice A(8) $w_alice points $w_alice_p; bob A(8) $w_bob points $w_bob_p"
 ok=0
 for _ in $(seq 60); do
 	ctl operators --json --timeout 1 >"$T/ops.json" 2>>"$T/ctl.log"
@@ -200,4 +210,27 @@ for k in approaching_eav eav; do
 	n=$(grep -c "alert $k/alice/[0-9-]* raised" "$T/havfleet.log" || true)
 	[ "$n" -le 1 ] || fail "$k of alice raised $n times"
 done
+if [ "$MODE" = secure ]; then
+	# a participant on the plain template (no credentials) sees none of it
+	ip netns exec "$F" env CYCLONEDDS_URI="file://$T/site.xml" "$BIN/havctl" operators --json \
+		--timeout 3 >"$T/intruder.json" 2>>"$T/ctl.log"
+	[ ! -s "$T/intruder.json" ] || fail "a participant without credentials read: $(cat "$T/intruder.json")"
+	fi
+# the pass ends: everything it started goes
+for p in $PIDS; do kill -9 "$p" 2>/dev/null; done
+wait 2>/dev/null
+PIDS=""
+}
+
+MODE=plain
+site
+# secured: identities from havpki for this network (the site's peers, the namespaces' eth0),
+# the grants of dds/secure/roles: havd (gateways), fleet (havfleet), viewer (havctl reads)
+"$BIN/havpki" init "$T/pki" --site NetNS --prefix nsf_ >/dev/null || fail "havpki init"
+for nr in gwa:havd gwb:havd flt:fleet eye:viewer; do
+	"$BIN/havpki" add "$T/pki" "${nr%%:*}" --role "${nr##*:}" --interface eth0 \
+		--peers 198.18.0.1,198.18.0.2,198.18.0.3 >/dev/null || fail "havpki add ${nr%%:*}"
+done
+MODE=secure
+site
 echo "ok"
