@@ -39,6 +39,8 @@ DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS 2>/dev/null)
 DDS_LIBS   := $(shell pkg-config --libs CycloneDDS 2>/dev/null || echo -lddsc)
 SD_LIBS    := $(shell pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd)
 CURSES_LIBS:= $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
+ALSA_CFLAGS:= $(shell pkg-config --cflags alsa 2>/dev/null)
+ALSA_LIBS  := $(shell pkg-config --libs alsa 2>/dev/null || echo -lasound)
 # The build's own flags are added also to a CFLAGS/CPPFLAGS given on the command line
 # (dpkg-buildflags' hardening flags, `make CFLAGS=...`), never replaced by it.
 override CPPFLAGS += -D_GNU_SOURCE
@@ -49,7 +51,7 @@ LDLIBS     += -lm -pthread
 INC_DSP    := -Idsp
 INC_LIB    := -Iinclude -I$(BUILD)/gen $(DDS_CFLAGS)
 INC_COMMON := -Idsp -Icommon -Iinclude -I$(BUILD)/gen $(PKG_CFLAGS) $(DDS_CFLAGS) \
-	      -DHAV_DATADIR=\"$(DATADIR)\"
+	      $(ALSA_CFLAGS) -DHAV_DATADIR=\"$(DATADIR)\"
 INC_DAEMON := $(INC_COMMON) -Idaemon
 INC_TESTS  := $(INC_DAEMON) -Itests
 
@@ -75,6 +77,9 @@ DIR_PROGS  := $(patsubst clients/%/main.c,%,$(wildcard clients/*/main.c))
 PROGS      := $(PROG_SRC:clients/%.c=$(BUILD)/bin/%) $(DIR_PROGS:%=$(BUILD)/bin/%) $(BUILD)/bin/havd
 MAN_PAGES  := $(wildcard man/*.[1-8])
 TESTS      := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(BUILD)/tests/havfeed
+# The ALSA device of the havacq tests: a paced capture PCM (an alsa-lib ioplug plugin) that
+# overruns like hardware when its reader stalls; loaded through the tests' ALSA configuration.
+ACQ_TICK   := $(BUILD)/tests/alsa/libasound_module_pcm_havtick.so
 BENCHES    := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIBDSP     := $(BUILD)/libhavdsp.a
 LIBCOMMON  := $(BUILD)/libhavcommon.a
@@ -89,7 +94,7 @@ TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 .PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
-all: $(PROGS) $(TESTS) $(BENCHES) lib
+all: $(PROGS) $(TESTS) $(BENCHES) $(ACQ_TICK) lib
 lib: $(LIBHAVTUNE_SO) $(LIBHAVTUNE_A) $(PCFILE)
 progs: $(PROGS)
 
@@ -157,6 +162,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
+$(BUILD)/bin/havacq: EXTRA_LIBS = $(ALSA_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(EXTRA_LIBS) $(LDLIBS) -o $@
@@ -167,6 +173,14 @@ $(BUILD)/bin/$(1): $(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard clients/$(1)/*.c))
 endef
 $(foreach p,$(DIR_PROGS),$(eval $(call hav_dir_prog,$(p))))
 TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
+# havacq's pure parts (all but its main and its ALSA backend) in its unit tests test_acq_*.
+ACQ_TEST_OBJ := $(patsubst %.c,$(BUILD)/obj/%.o,$(filter-out clients/havacq/main.c \
+	clients/havacq/alsa.c,$(wildcard clients/havacq/*.c)))
+$(filter $(BUILD)/tests/test_acq_%,$(TESTS)): $(ACQ_TEST_OBJ)
+$(ACQ_TICK): tests/integ/alsa_havtick.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -DPIC $(ALSA_CFLAGS) $(CFLAGS) -fPIC -shared $< \
+		$(LDFLAGS) $(ALSA_LIBS) -o $@
 $(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@

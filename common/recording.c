@@ -34,6 +34,12 @@ int hav_channel_from_name(const char *name)
 
 int hav_channel_map_parse(const char *list, int *map, int max, char *err, size_t errlen)
 {
+	return hav_channel_map_parse_p(list, map, max, 0, err, errlen);
+}
+
+int hav_channel_map_parse_p(const char *list, int *map, int max, int allow_pressure, char *err,
+			    size_t errlen)
+{
 	char buf[256], *save = NULL, *tok;
 	int n = 0, seen = 0;
 
@@ -47,10 +53,12 @@ int hav_channel_map_parse(const char *list, int *map, int max, char *err, size_t
 		while (isspace((unsigned char)*tok))
 			tok++;
 		if (strcmp(tok, "-") && strcmp(tok, "skip")) {
-			c = hav_channel_from_name(tok);
+			c = allow_pressure && !strcmp(tok, "pressure") ? HAV_CH_PRESSURE
+								       : hav_channel_from_name(tok);
 			if (c < 0) {
 				snprintf(err, errlen, "--channels: unknown channel \"%s\" (expected "
-					 "x,y,z,body_x,body_y,body_z or -)", tok);
+					 "x,y,z,body_x,body_y,body_z%s or -)", tok,
+					 allow_pressure ? ",pressure" : "");
 				return -EINVAL;
 			}
 			if (seen & (1 << c)) {
@@ -65,8 +73,9 @@ int hav_channel_map_parse(const char *list, int *map, int max, char *err, size_t
 		}
 		map[n++] = c;
 	}
-	if (!seen) {
-		snprintf(err, errlen, "--channels: no channel named (expected e.g. x,y,z)");
+	if (!(seen & ((1 << HAV_CH_COUNT) - 1))) {
+		snprintf(err, errlen, "--channels: no acceleration channel named (expected e.g. "
+			 "x,y,z)");
 		return -EINVAL;
 	}
 	return n;

@@ -16,6 +16,16 @@ int hav_channel_from_name(const char *name);
 /** Parse a --channels list such as "x,y,z,body_x" into map[0..n-1]; "-" or "skip" skips a
  *  file channel (slot -1). Returns the count, or -EINVAL with a reason in err. */
 int hav_channel_map_parse(const char *list, int *map, int max, char *err, size_t errlen);
+/** The slot an absorber pressure channel gets in a channel map (not a frame slot). */
+#define HAV_CH_PRESSURE HAV_CH_COUNT
+/**
+ * hav_channel_map_parse for a capture that may carry the absorber's pressure sensor (havacq):
+ * with allow_pressure, "pressure" maps a channel to HAV_CH_PRESSURE (at most once); at least
+ * one acceleration slot must be named either way.
+ * @return the count, or -EINVAL with a reason in err
+ */
+int hav_channel_map_parse_p(const char *list, int *map, int max, int allow_pressure, char *err,
+			    size_t errlen);
 
 /** How to open a recording; zero-initialise, then set what the user gave. */
 typedef struct hav_recording_opts {
