@@ -233,6 +233,9 @@ asan:
 
 # --- install: programs, the contract (headers, library, pkg-config, IDL), data, systemd ---
 PUBLIC_H := $(wildcard include/havtune/*.h)
+# the units (havd, the template havacq@) and havacq's example configurations
+UNITS    := $(wildcard systemd/*.service)
+ACQ_CONFS:= $(wildcard systemd/havacq-*.conf)
 install: $(PROGS) lib
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(DATADIR)/scenarios $(DESTDIR)$(LIBDIR)/pkgconfig \
 		$(DESTDIR)$(INCLUDEDIR)/havtune $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSUSERSDIR)
@@ -244,11 +247,14 @@ install: $(PROGS) lib
 	ln -sf libhavtune.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so.$(SOVERSION)
 	ln -sf libhavtune.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libhavtune.so
 	install -m 0644 $(PCFILE) $(DESTDIR)$(LIBDIR)/pkgconfig/
-	sed -e 's|/usr/local/bin/|$(BINDIR)/|g' -e 's|/usr/local/share/doc/|$(PREFIX)/share/doc/|g' \
-		systemd/havd.service > $(DESTDIR)$(UNITDIR)/havd.service
-	chmod 0644 $(DESTDIR)$(UNITDIR)/havd.service
+	for u in $(UNITS); do sed -e 's|/usr/local/bin/|$(BINDIR)/|g' \
+		-e 's|/usr/local/share/doc/|$(PREFIX)/share/doc/|g' $$u > \
+		$(DESTDIR)$(UNITDIR)/$${u#systemd/} && chmod 0644 $(DESTDIR)$(UNITDIR)/$${u#systemd/} || \
+		exit 1; done
 	install -m 0644 systemd/havd-sysusers.conf $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	install -m 0644 systemd/havd.conf $(DESTDIR)$(DATADIR)/havd.conf.example
+	for c in $(ACQ_CONFS); do install -m 0644 $$c \
+		$(DESTDIR)$(DATADIR)/$${c#systemd/}.example || exit 1; done
 	for m in $(MAN_PAGES); do s=$${m##*.}; install -d $(DESTDIR)$(MANDIR)/man$$s && \
 		install -m 0644 $$m $(DESTDIR)$(MANDIR)/man$$s/ || exit 1; done
 
@@ -257,7 +263,7 @@ uninstall:
 	rm -rf $(DESTDIR)$(DATADIR) $(DESTDIR)$(INCLUDEDIR)/havtune
 	rm -f $(DESTDIR)$(LIBDIR)/libhavtune.so* $(DESTDIR)$(LIBDIR)/libhavtune.a \
 		$(DESTDIR)$(LIBDIR)/pkgconfig/havtune.pc
-	rm -f $(DESTDIR)$(UNITDIR)/havd.service $(DESTDIR)$(SYSUSERSDIR)/havd.conf
+	rm -f $(UNITS:systemd/%=$(DESTDIR)$(UNITDIR)/%) $(DESTDIR)$(SYSUSERSDIR)/havd.conf
 	for m in $(MAN_PAGES); do rm -f $(DESTDIR)$(MANDIR)/man$${m##*.}/$${m#man/}; done
 
 # `make deb`: the Debian packages (debian/) built from a copy of this tree in $(DEB_OUT)/src,

@@ -4,7 +4,7 @@
 # installs the missing Debian packages when run as root, otherwise says what to install.
 set -eu
 pkgs="build-essential pkg-config libfftw3-dev cyclonedds-dev cyclonedds-tools libsndfile1-dev
-libinih-dev libsystemd-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
+libinih-dev libsystemd-dev libasound2-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
 python3-scipy python3-numpy tmux systemd procps groff-base gcc-aarch64-linux-gnu
 libc6-dev-arm64-cross dpkg-dev debhelper lintian"
 missing=""

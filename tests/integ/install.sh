@@ -11,7 +11,9 @@ make --no-print-directory -s install BUILD="$BUILD" DESTDIR="$D" PREFIX=/usr/loc
 for f in bin/havd bin/havreplay include/havtune/producer.h include/havtune/shm_abi.h \
 	include/havtune/state_abi.h include/havtune/topics.h include/havtune/ids.h \
 	include/havtune/havtune.h lib/libhavtune.so.0 lib/libhavtune.so lib/libhavtune.a \
-	lib/pkgconfig/havtune.pc share/havtune/havtune.idl lib/systemd/system/havd.service; do
+	lib/pkgconfig/havtune.pc share/havtune/havtune.idl lib/systemd/system/havd.service \
+	lib/systemd/system/havacq@.service bin/havacq share/havtune/havacq-alsa.conf.example \
+	share/havtune/havacq-iio.conf.example; do
 	[ -e "$D/usr/local/$f" ] || fail "not installed: /usr/local/$f"
 done
 grep -q '^libdir=/usr/local/lib$' "$D/usr/local/lib/pkgconfig/havtune.pc" || fail "havtune.pc libdir"
