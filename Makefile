@@ -186,8 +186,8 @@ $(BUILD)/tests/havfeed: $(BUILD)/obj/tests/integ/havfeed.o $(PROG_LIBS)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(TEST_LIBS)
 	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) \
-		-lcriterion -o $@
+	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $(filter %.o,$^) $(filter-out %.o,$^) $(PKG_LIBS) \
+		$(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -lcriterion -o $@
 $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(LDLIBS) -o $@

@@ -1,0 +1,155 @@
+// SPDX-License-Identifier: MIT
+// Tests of havacq's configuration: the key table (file and options), precedence of the
+// command line, and malformed input named by file, line and key (or option).
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <criterion/criterion.h>
+
+#include "support/check.h"
+#include "../clients/havacq/havacq.h"
+
+static char dir[64], conf[128];
+
+static void setup(void)
+{
+	strcpy(dir, "/tmp/havacq-conf.XXXXXX");
+	cr_assert_not_null(mkdtemp(dir));
+	snprintf(conf, sizeof conf, "%s/a.conf", dir);
+}
+
+static void teardown(void)
+{
+	char cmd[128];
+	snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+	cr_assert_eq(system(cmd), 0);
+}
+
+static void write_conf(const char *text)
+{
+	FILE *f = fopen(conf, "w");
+	cr_assert_not_null(f);
+	fputs(text, f);
+	fclose(f);
+}
+
+/* load + finish with argv; rc of the first that fails */
+static int load(acq_config *c, char *err, size_t errlen, int argc, ...)
+{
+	char *argv[32];
+	va_list ap;
+	int rc;
+
+	argv[0] = "havacq";
+	va_start(ap, argc);
+	for (int i = 1; i < argc; i++)
+		argv[i] = va_arg(ap, char *);
+	va_end(ap);
+	argv[argc] = NULL;
+	optind = 1;
+	memset(c, 0, sizeof *c);
+	err[0] = 0;
+	rc = acq_config_load(c, argc, argv, err, errlen);
+	return rc ? rc : acq_config_finish(c, err, errlen);
+}
+
+TestSuite(acq_config, .init = setup, .fini = teardown);
+
+Test(acq_config, file_then_options)
+{
+	acq_config c;
+	char err[300];
+
+	write_conf("[device]\nid = drill-7\nchannels = x,y,z,body_z\nrate = 48000\n"
+		   "[alsa]\npcm = hw:1\nfull_scale_v = 10\nsensitivity = 0.001,0.001,0.002,0.001\n"
+		   "[calibration]\nfactor = 1.01\naxis = y\n");
+	cr_assert_eq(load(&c, err, sizeof err, 5, "--config", conf, "--pcm", "cap"), 0, "%s", err);
+	cr_assert_str_eq(c.device_id, "drill-7");
+	cr_assert_str_eq(c.pcm, "cap"); /* the option wins */
+	cr_assert_eq(c.nmap, 4);
+	cr_assert_eq(c.map[3], HAV_CH_BODY_Z);
+	cr_assert_eq(c.nsens, 4);
+	HAV_CHECK_DELTA(c.sens[2], 0.002, 0.0);
+	HAV_CHECK_DELTA(acq_config_factor(&c, 3), 1.01, 0.0);
+	cr_assert_eq(c.axis_slot, HAV_CH_Y);
+	HAV_CHECK_DELTA(c.ref_hz, 159.2, 0.0); /* defaults from the table */
+	HAV_CHECK_DELTA(c.ref_level, 10.0, 0.0);
+	cr_assert_eq(c.timestamp, 1);
+}
+
+Test(acq_config, pressure_channel_and_iio)
+{
+	acq_config c;
+	char err[300];
+
+	cr_assert_eq(load(&c, err, sizeof err, 9, "--backend", "iio", "--iio", "adxl355",
+			  "--device-id", "g-2", "--channels", "z,-,pressure"), 0, "%s", err);
+	cr_assert_eq(c.backend, ACQ_BACKEND_IIO);
+	cr_assert_eq(c.map[0], HAV_CH_Z);
+	cr_assert_eq(c.map[1], -1);
+	cr_assert_eq(c.map[2], HAV_CH_PRESSURE);
+}
+
+Test(acq_config, every_key_has_a_default_that_loads)
+{
+	const char *sec, *name, *opt, *def;
+	size_t i;
+
+	for (i = 0; acq_config_key(i, &sec, &name, &opt, &def) == 0; i++)
+		cr_assert(sec && name && def, "key %zu", i);
+	cr_assert_geq(i, 20);
+}
+
+static void bad(const char *text, const char *want, int argc, char *a1, char *a2)
+{
+	acq_config c;
+	char err[300];
+	int rc;
+
+	if (text)
+		write_conf(text);
+	if (text)
+		rc = argc ? load(&c, err, sizeof err, 5, "--config", conf, a1, a2)
+			  : load(&c, err, sizeof err, 3, "--config", conf);
+	else
+		rc = load(&c, err, sizeof err, 3, a1, a2);
+	cr_assert_eq(rc, -EINVAL, "%s: rc %d", want, rc);
+	cr_assert(strstr(err, want), "expected \"%s\" in \"%s\"", want, err);
+}
+
+Test(acq_config, malformed_input_named)
+{
+	char line[160];
+
+	snprintf(line, sizeof line, "a.conf:3: [device] rate");
+	bad("[device]\nid = a\nrate = fast\n", line, 0, NULL, NULL);
+	bad("[device]\nid = a\nbackend = usb\n", "a.conf:3: [device] backend", 0, NULL, NULL);
+	bad("[device]\nid = a\nnosuch = 1\n", "a.conf:3", 0, NULL, NULL);
+	bad("[nosection]\nid = a\n", "a.conf:2", 0, NULL, NULL);
+	bad("[device]\nid = bad id!\n", "a.conf:2: [device] id", 0, NULL, NULL);
+	bad("[device]\nid = a\nchannels = x,q\n[alsa]\nscale=1\n", "a.conf:3: [device] channels", 0,
+	    NULL, NULL);
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n[calibration]\nfactor = 11\n",
+	    "a.conf:6: [calibration] factor", 0, NULL, NULL);
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n", "--rate", 2, "--rate", "5");
+	bad(NULL, "no device id", 0, "--scale", "1");
+	bad(NULL, "--scale", 0, "--scale", "x");
+	bad("[device]\nid = a\n", "alsa: no scale", 0, NULL, NULL);
+	bad("[device]\nid = a\nbackend = iio\n", "iio: no device", 0, NULL, NULL);
+	bad("[device]\nid = a\nbackend = iio\n[iio]\ndevice=0\n", "--scale: ALSA only", 2,
+	    "--scale", "3");
+	bad("[device]\nid = a\nchannels = x,y\n[alsa]\nfull_scale_v = 1\nsensitivity = 1,2,3\n",
+	    "3 values for 2 channels", 0, NULL, NULL);
+}
+
+Test(acq_config, missing_file)
+{
+	acq_config c;
+	char err[300];
+
+	cr_assert_eq(load(&c, err, sizeof err, 3, "--config", "/nonexistent/h.conf"), -EINVAL);
+	cr_assert(strstr(err, "/nonexistent/h.conf"), "%s", err);
+}
