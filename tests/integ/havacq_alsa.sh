@@ -1,0 +1,135 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havacq's ALSA backend through alsa-lib itself: the test's ALSA configuration (the system's
+# alsa.conf plus its own file, ALSA_CONFIG_PATH) defines a capture PCM that is alsa-lib's file
+# plugin reading a prepared raw file (infile) over the havtick PCM (tests/integ/alsa_havtick.c,
+# paced like a sound card, overrunning like one). A real havd receives the stream:
+# - its dose of the device equals havreplay's of the same samples (1e-6 relative);
+# - a stalled reader (SIGSTOP past the buffer) is a real xrun: counted, one log line, the next
+#   frame GAP, streaming goes on;
+# - a PCM that does not exist exits 1 with one clear line; a bad option exits 2;
+# - --check-calibration reads a 159.2 Hz exciter through the same PCM.
+. "$(dirname "$0")/havd_common.bash"
+A="$HAV_BIN/havacq"
+TICK=$PWD/$BUILD/tests/alsa/libasound_module_pcm_havtick.so
+[ -f "$TICK" ] || fail "$TICK not built (make)"
+SYS=/usr/share/alsa/alsa.conf
+[ -f "$SYS" ] || { echo "SKIP: no $SYS (alsa-lib's configuration)"; exit 77; }
+
+# 3 s of three sines (S32_LE, 3 channels, 48 kHz) then 1 s of silence, in which the Wh
+# filters ring down; the same samples as a WAV for havreplay. $1 = file stem, $2 = exciter
+# gain (0: the vibration), $3 = seconds.
+gen() {
+	"$PYTHON" - "$T/$1" "$2" "$3" <<'PY'
+import array, math, sys, wave
+stem, gain, secs = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+fs = 48000
+a = array.array('i')
+for i in range(int(fs * secs)):
+    t = i / fs
+    if gain > 0:  # a reference exciter on z: 159.2 Hz, 10 m/s^2 r.m.s. x gain at scale 50
+        v = (0.0, 0.0, gain * 10 * math.sqrt(2) / 50 * math.sin(2 * math.pi * 159.2 * t))
+    elif t < secs - 1:
+        v = (0.3 * math.sin(2 * math.pi * 80 * t), 0.2 * math.sin(2 * math.pi * 125 * t),
+             0.1 * math.sin(2 * math.pi * 31.5 * t) + 0.05 * math.sin(2 * math.pi * 400 * t))
+    else:
+        v = (0.0, 0.0, 0.0)
+    a.extend(int(round(x * 2147483647)) for x in v)
+raw = a.tobytes()
+open(stem + ".raw", "wb").write(raw)
+w = wave.open(stem + ".wav", "wb")
+w.setnchannels(3); w.setsampwidth(4); w.setframerate(fs); w.writeframes(raw); w.close()
+PY
+}
+gen vib 0 4
+gen cal 1.03 8
+gen cal12 1.12 4
+
+cat >"$T/asound.conf" <<EOF
+pcm_type.havtick { lib "$TICK" }
+pcm.vib { type file slave.pcm { type havtick } file "/dev/null" infile "$T/vib.raw" format raw }
+pcm.cal { type file slave.pcm { type havtick } file "/dev/null" infile "$T/cal.raw" format raw }
+pcm.cal12 { type file slave.pcm { type havtick } file "/dev/null" infile "$T/cal12.raw" format raw }
+EOF
+export ALSA_CONFIG_PATH=$SYS:$T/asound.conf
+
+start_havd
+# the dose: the 4 s of the file and a little silence after it
+"$A" --device-id acq-a --pcm vib --scale 50 --json >"$T/a.json" 2>"$T/a.log" &
+AP=$!
+sleep 5
+kill -TERM "$AP"
+wait "$AP" || fail "havacq exited $? on SIGTERM: $(cat "$T/a.log")"
+out=$(cat "$T/a.json")
+echo "havacq: $out"
+grep -q 'attached to havd' "$T/a.log" || fail "no attach line: $(cat "$T/a.log")"
+[ "$(jget "$out" 'o["exit"]')" = 0 ] || fail "exit field"
+[ "$(jget "$out" 'o["overruns"]')" = 0 ] || fail "overruns in a steady capture: $(cat "$T/a.log")"
+[ "$(jget "$out" 'o["dropped"]')" = 0 ] || fail "frames dropped"
+frames=$(jget "$out" 'o["frames"]')
+[ "$frames" -ge 192000 ] || fail "only $frames frames of the file's 192000"
+# paced like a sound card: 5 s of capture is about 5 s of frames (start-up aside)
+close_to "$frames" 240000 0.1 || fail "$frames frames in 5 s at 48 kHz"
+live=$("$HAV_BIN/havctl" echo exposure --device acq-a --json --count 1 --timeout 5) ||
+	fail "no exposure sample for acq-a"
+offline=$("$HAV_BIN/havreplay" --json --scale 50 --range 50 "$T/vib.wav") || fail "havreplay failed"
+echo "havd:      $live"
+echo "havreplay: $offline"
+# the dose: the same r.m.s. per axis over the same counted time (havd's stream ran on past
+# the file in silence, which both exclude as underload with the same declared range)
+for k in "['ahw']['x']" "['ahw']['y']" "['ahw']['z']" "['ahv']"; do
+	a=$(jget "$live" "o$k") b=$(jget "$offline" "o$k")
+	close_to "$a" "$b" 1e-6 || fail "$k: havd $a, havreplay $b (more than 1e-6 apart)"
+done
+close_to "$(jget "$live" 'o["exposure_time_s"]')" "$(jget "$offline" 'o["included_s"]')" 1e-9 ||
+	fail "counted time: havd $(jget "$live" 'o["exposure_time_s"]') s, havreplay $(jget "$offline" 'o["included_s"]') s"
+
+# an xrun: the reader stopped for 1.5 s, three times the 0.5 s buffer
+"$A" --device-id acq-x --pcm vib --scale 50 --json >"$T/x.json" 2>"$T/x.log" &
+XP=$!
+sleep 1
+kill -STOP "$XP"
+sleep 1.5
+kill -CONT "$XP"
+sleep 1
+kill -TERM "$XP"
+wait "$XP" || fail "havacq exited $? after an xrun: $(cat "$T/x.log")"
+out=$(cat "$T/x.json")
+echo "xrun: $out"
+[ "$(jget "$out" 'o["overruns"]')" -ge 1 ] || fail "no xrun counted: $(cat "$T/x.log")"
+[ "$(jget "$out" 'o["gaps"]')" -ge 1 ] || fail "no frame marked GAP"
+[ "$(grep -c 'overrun (xrun) after' "$T/x.log")" = "$(jget "$out" 'o["overruns"]')" ] ||
+	fail "not one log line per xrun: $(cat "$T/x.log")"
+# capture went on after the xrun: more than the 1 s before the stall
+[ "$(jget "$out" 'o["frames"]')" -gt 60000 ] || fail "the capture did not go on after the xrun"
+
+# the calibration check through the PCM: the exciter read 3 % high passes
+cal=$("$A" --device-id acq-c --pcm cal --scale 50 --check-calibration --axis z --seconds 4 \
+	--state-dir "$T/cal" --json 2>"$T/c.log") || fail "calibration check failed: $(cat "$T/c.log") $cal"
+echo "$cal"
+j=$(tail -n 1 <<<"$cal")
+close_to "$(jget "$j" 'o["deviation_pct"]')" 3.0 0.01 || fail "deviation $(jget "$j" 'o["deviation_pct"]') %"
+grep -q '"pass":true' "$T/cal/calibration-acq-c.jsonl" || fail "check not recorded"
+# 12 % high fails (exit 1) and is recorded as failed too
+set +e
+"$A" --device-id acq-c --pcm cal12 --scale 50 --check-calibration --axis z --seconds 2 \
+	--state-dir "$T/cal" >"$T/c12.out" 2>&1; rc=$?
+set -e
+[ "$rc" = 1 ] || fail "+12 %: exit $rc (expected 1): $(cat "$T/c12.out")"
+grep -q 'deviation +12.00 % .*: FAIL' "$T/c12.out" || fail "+12 %: $(cat "$T/c12.out")"
+[ "$(grep -c '"pass":false' "$T/cal/calibration-acq-c.jsonl")" = 1 ] || fail "+12 % not recorded"
+
+stop_havd
+
+# errors: a PCM that does not exist exits 1 with one line naming it; bad options exit 2
+set +e
+"$A" --device-id acq-m --pcm nosuch --scale 50 >/dev/null 2>"$T/m.log"; rc=$?
+"$A" --device-id acq-m --pcm vib >/dev/null 2>"$T/b.log"; rc2=$?
+"$A" --device-id acq-m --pcm vib --scale 50 --channels x,q >/dev/null 2>"$T/b2.log"; rc3=$?
+set -e
+[ "$rc" = 1 ] || fail "missing PCM: exit $rc (expected 1): $(cat "$T/m.log")"
+[ "$(wc -l <"$T/m.log")" = 1 ] && grep -q 'cannot open capture PCM "nosuch"' "$T/m.log" ||
+	fail "missing PCM: $(cat "$T/m.log")"
+[ "$rc2$rc3" = 22 ] || fail "bad options: exits $rc2 $rc3 (expected 2 2)"
+grep -q 'no scale' "$T/b.log" && grep -q '"q"' "$T/b2.log" || fail "bad option lines: $(cat "$T/b.log" "$T/b2.log")"
+echo ok
