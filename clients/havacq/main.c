@@ -153,7 +153,8 @@ static int acq_attach(acq_run *r)
 {
 	char err[512];
 
-	if (r->p || acq_now_ns() < r->next_attach)
+	/* a stream without its device would only hold havd's slot for the id */
+	if (r->p || !r->src || acq_now_ns() < r->next_attach)
 		return 0;
 	r->p = hav_producer_attach(&r->pc, err, sizeof err);
 	if (!r->p) {
@@ -173,7 +174,7 @@ static int acq_attach(acq_run *r)
 	r->gap = r->gap || r->st.frames > 0;
 	r->attach_wait = 0.1;
 	acq_log(ACQ_LOG_NOTICE, "attached to havd at %s%s (%s)", r->sock,
-		r->attach_failing ? " after retrying" : "", r->src ? r->src->desc : "no device");
+		r->attach_failing ? " after retrying" : "", r->src->desc);
 	r->attach_failing = 0;
 	if (!r->ready) {
 		sd_notify(0, "READY=1");
