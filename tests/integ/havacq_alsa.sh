@@ -119,6 +119,24 @@ set -e
 grep -q 'deviation +12.00 % .*: FAIL' "$T/c12.out" || fail "+12 %: $(cat "$T/c12.out")"
 [ "$(grep -c '"pass":false' "$T/cal/calibration-acq-c.jsonl")" = 1 ] || fail "+12 % not recorded"
 
+# havd restarted under a streaming havacq: the frames meanwhile are counted as lost, havacq
+# reattaches by itself (one line each), marks the next frame GAP, and drains on SIGTERM
+"$A" --device-id acq-r --pcm vib --scale 50 --json >"$T/r.json" 2>"$T/r.log" &
+RP=$!
+sleep 1
+stop_havd
+sleep 1
+start_havd
+sleep 1.5
+kill -TERM "$RP"
+wait "$RP" || fail "havacq exited $? across a havd restart: $(cat "$T/r.log")"
+out=$(cat "$T/r.json")
+echo "restart: $out"
+[ "$(jget "$out" 'o["attaches"]')" = 2 ] || fail "not reattached: $(cat "$T/r.log")"
+[ "$(jget "$out" 'o["lost"]')" -gt 0 ] && [ "$(jget "$out" 'o["gaps"]')" -ge 1 ] ||
+	fail "frames while havd was away not counted as lost, or no GAP: $out"
+grep -q 'attached to havd at .* after retrying' "$T/r.log" || fail "no reattach line: $(cat "$T/r.log")"
+grep -q 'producer pid .* (acq-r) detached' "$T/havd.log" || fail "the second havd saw no detach"
 stop_havd
 
 # errors: a PCM that does not exist exits 1 with one line naming it; bad options exit 2
