@@ -153,3 +153,30 @@ Test(acq_config, missing_file)
 	cr_assert_eq(load(&c, err, sizeof err, 3, "--config", "/nonexistent/h.conf"), -EINVAL);
 	cr_assert(strstr(err, "/nonexistent/h.conf"), "%s", err);
 }
+
+/* man/havacq.conf.5 documents every key of the table, in its section, with its default
+ * (run from the source tree, as tests/run.sh does) */
+Test(acq_config, every_key_in_the_manual)
+{
+	const char *sec, *name, *opt, *def;
+	FILE *f = fopen("man/havacq.conf.5", "r");
+	static char page[65536];
+	size_t len;
+
+	if (!f)
+		cr_skip_test("man/havacq.conf.5 not found from %s (run from the tree)", getcwd(page, 256));
+	len = fread(page, 1, sizeof page - 1, f);
+	fclose(f);
+	page[len] = 0;
+	for (size_t i = 0; acq_config_key(i, &sec, &name, &opt, &def) == 0; i++) {
+		char head[64], item[160];
+		snprintf(head, sizeof head, ".SS [%s]\n", sec);
+		const char *s = strstr(page, head), *next;
+		cr_assert_not_null(s, "no section %s in the page", head);
+		next = strstr(s + 1, ".SS ");
+		snprintf(item, sizeof item, ".TP\n.BR %s \" (default %s)\"\n", name, *def ? def : "empty");
+		const char *at = strstr(s, item);
+		cr_assert(at && (!next || at < next), "[%s] %s: no \"%s\" under its section", sec,
+			  name, item);
+	}
+}

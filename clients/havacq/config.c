@@ -311,7 +311,7 @@ static int acq_ini_key(void *user, const char *section, const char *name, const 
 		}
 		return 1;
 	}
-	snprintf(x->err, x->errlen, "%s:%d: [%s] %s: unknown key (see havacq(1), CONFIGURATION)",
+	snprintf(x->err, x->errlen, "%s:%d: [%s] %s: unknown key (see havacq.conf(5))",
 		 x->c->config_path, x->line, section, name);
 	x->bad = 1;
 	return 1;
@@ -363,7 +363,7 @@ void acq_config_usage(FILE *f)
 		   "       havacq --check-calibration [--axis AXIS] [--ref-hz F] [--ref-level A] "
 		   "[--seconds S] [options]\n"
 		   "Streams a real accelerometer (ALSA capture or a Linux IIO buffer) into havd.\n"
-		   "Options override the configuration file's keys (havacq(1), CONFIGURATION).\n"
+		   "Options override the configuration file's keys (havacq.conf(5)).\n"
 		   "  --config FILE        INI configuration file\n"
 		   "  --check-calibration  measure a reference exciter on --axis and exit (1: out "
 		   "of tolerance)\n"
