@@ -196,15 +196,18 @@ static void acq_write(acq_run *r, size_t n)
 		r->gap = 1;
 		return;
 	}
-	if (r->gap) {
-		w = hav_producer_write_p(r->p, r->frames, r->t, pa, 1, HAV_SHM_FRAME_GAP);
+	/* the GAP goes on the first frame the ring takes: a frame it has no room for is dropped
+	 * (and counted by the library), and the flag moves on to the next */
+	while (r->gap && off < n) {
+		w = hav_producer_write_p(r->p, r->frames + off * HAV_SHM_SLOTS, r->t + off,
+					 pa ? pa + off : NULL, 1, HAV_SHM_FRAME_GAP);
+		if (w < 0)
+			goto gone;
 		if (w == 1) {
 			r->gap = 0;
 			r->st.gaps++;
 		}
-		off = w == 1 ? 1 : 0;
-		if (w < 0)
-			goto gone;
+		off++;
 	}
 	if (off < n) {
 		w = hav_producer_write_p(r->p, r->frames + off * HAV_SHM_SLOTS, r->t + off,

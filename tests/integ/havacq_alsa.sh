@@ -137,6 +137,23 @@ echo "restart: $out"
 	fail "frames while havd was away not counted as lost, or no GAP: $out"
 grep -q 'attached to havd at .* after retrying' "$T/r.log" || fail "no reattach line: $(cat "$T/r.log")"
 grep -q 'producer pid .* (acq-r) detached' "$T/havd.log" || fail "the second havd saw no detach"
+
+# havd stalled (SIGSTOP) for 4 s, longer than the 131072-frame ring holds at 48 kHz: the
+# capture never waits for it (no xrun), the ring drops and counts, the next frame is GAP
+"$A" --device-id acq-s --pcm vib --scale 50 --json >"$T/s.json" 2>"$T/s.log" &
+SP=$!
+sleep 1
+kill -STOP "$DPID"
+sleep 4
+kill -CONT "$DPID"
+sleep 1
+kill -TERM "$SP"
+wait "$SP" || fail "havacq exited $? after a havd stall: $(cat "$T/s.log")"
+out=$(cat "$T/s.json")
+echo "stall: $out"
+[ "$(jget "$out" 'o["overruns"]')" = 0 ] || fail "the capture waited for a stalled havd (xrun)"
+[ "$(jget "$out" 'o["dropped"]')" -gt 0 ] && [ "$(jget "$out" 'o["gaps"]')" -ge 1 ] ||
+	fail "a full ring: drops not counted or no GAP: $out"
 stop_havd
 
 # errors: a PCM that does not exist exits 1 with one line naming it; bad options exit 2
