@@ -98,7 +98,7 @@ for p in $OURS; do
 done
 
 # havtune: the programs, the unit, the system user, the conffile, the scenarios.
-for prog in havd havreplay havsim havctl havtop; do
+for prog in havd havreplay havsim havctl havtop havacq; do
 	[ -x /usr/bin/$prog ] || fail "/usr/bin/$prog missing"
 	/usr/bin/$prog --help >/dev/null || fail "$prog --help failed"
 done
@@ -122,6 +122,17 @@ if command -v systemd-analyze >/dev/null; then
 	systemd-analyze verify "$UNIT" >"$T/verify" 2>&1 || fail "verify: $(cat "$T/verify")"
 	[ ! -s "$T/verify" ] || fail "verify warnings: $(cat "$T/verify")"
 	echo "systemd-analyze verify $UNIT: clean"
+fi
+# havacq's template unit, verified as an instance (how systemd loads it), and its examples
+AUNIT=${UNIT%/*}/havacq@.service
+[ -f "$AUNIT" ] || fail "no unit at $AUNIT"
+grep -q '^ExecStart=/usr/bin/havacq ' "$AUNIT" || fail "ExecStart: $(grep ExecStart= "$AUNIT")"
+ls /usr/share/havtune/havacq-alsa.conf.example /usr/share/havtune/havacq-iio.conf.example \
+	>/dev/null || fail "havacq's example configurations not installed"
+if command -v systemd-analyze >/dev/null; then
+	systemd-analyze verify havacq@deb.service >"$T/verify" 2>&1 || fail "verify havacq@: $(cat "$T/verify")"
+	[ ! -s "$T/verify" ] || fail "verify havacq@ warnings: $(cat "$T/verify")"
+	echo "systemd-analyze verify havacq@deb.service: clean"
 fi
 [ -L /etc/systemd/system/multi-user.target.wants/havd.service ] || fail "havd.service not enabled by the postinst"
 getent passwd havd | grep -q ':/var/lib/havd:' || fail "no system user havd (sysusers): $(getent passwd havd)"
