@@ -15,7 +15,9 @@ for f in bin/havd bin/havreplay include/havtune/producer.h include/havtune/shm_a
 	bin/havpki share/man/man1/havpki.1 share/havtune/dds/loopback.xml \
 	share/havtune/dds/secure/roles share/havtune/dds/secure/governance.xml \
 	share/havtune/dds/secure/permissions.xml share/havtune/dds/secure/participant.xml \
-	share/havtune/havd-security.conf.example; do
+	share/havtune/havd-security.conf.example \
+	lib/systemd/system/havacq@.service bin/havacq share/havtune/havacq-alsa.conf.example \
+	share/havtune/havacq-iio.conf.example; do
 	[ -e "$D/usr/local/$f" ] || fail "not installed: /usr/local/$f"
 done
 grep -q '^libdir=/usr/local/lib$' "$D/usr/local/lib/pkgconfig/havtune.pc" || fail "havtune.pc libdir"
