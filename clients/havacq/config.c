@@ -55,9 +55,9 @@ static int acq_check_id(acq_config *c, const char *v, char *why, size_t whylen)
 static int acq_check_operator(acq_config *c, const char *v, char *why, size_t whylen)
 {
 	(void)c;
-	if (!*v || hav_device_id_valid(v))
+	if (!*v || hav_operator_id_valid(v))
 		return 0;
-	snprintf(why, whylen, "\"%s\" is not " HAV_DEVICE_ID_RULE, v);
+	snprintf(why, whylen, "\"%s\" is not " HAV_OPERATOR_ID_RULE, v);
 	return -EINVAL;
 }
 
@@ -162,7 +162,7 @@ static const acq_key acq_keys[] = {
 	 .doc = "havd's producer socket; empty: its runtime directory's"},
 	{"device", "operator", "operator", ACQ_K_STR, ACQ_F(operator_id),
 	 .check = acq_check_operator, .def = "", .arg = "ID",
-	 .doc = "operator of the tool (validated and logged; not yet sent to havd)"},
+	 .doc = "operator of the tool (a badge reader's id): havd counts the exposure to them"},
 	{"device", "state_dir", "state-dir", ACQ_K_STR, ACQ_F(state_dir), .def = "", .arg = "DIR",
 	 .doc = "where calibration checks are recorded; empty: $HAV_STATE_DIR or /var/lib/havacq"},
 	{"device", "retry_max_s", NULL, ACQ_K_NUM, ACQ_F(retry_max_s), 0.1, 300, .def = "5",

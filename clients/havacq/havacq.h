@@ -32,7 +32,7 @@ typedef struct acq_config {
 	char channels[256];      /**< the capture's channels in order -> slots; "": default */
 	double range;            /**< declared full scale, m/s^2; 0: from the scales */
 	char socket[256];        /**< havd's producer socket; "": as $HAV_CONFIG / environment */
-	char operator_id[64];    /**< validated; not transmitted (the ABI has no field yet) */
+	char operator_id[64];    /**< "" or hav_operator_id_valid: sent in the hello (attach_as) */
 	char state_dir[256];     /**< where calibration checks are recorded */
 	double retry_max_s;      /**< longest wait between reattach attempts, s */
 	double report_interval_s;/**< one statistics line per interval, s; 0: none */

@@ -156,7 +156,7 @@ static int acq_attach(acq_run *r)
 	/* a stream without its device would only hold havd's slot for the id */
 	if (r->p || !r->src || acq_now_ns() < r->next_attach)
 		return 0;
-	r->p = hav_producer_attach(&r->pc, err, sizeof err);
+	r->p = hav_producer_attach_as(&r->pc, r->c->operator_id, err, sizeof err);
 	if (!r->p) {
 		if (errno == EINVAL) {
 			acq_log(ACQ_LOG_ERR, "%s", err);
@@ -559,8 +559,8 @@ int main(int argc, char **argv)
 	sigaction(SIGINT, &sa, NULL);
 	signal(SIGPIPE, SIG_IGN);
 	if (c.operator_id[0])
-		acq_log(ACQ_LOG_NOTICE, "operator %s: noted, not sent to havd (the producer "
-			"protocol has no operator field yet)", c.operator_id);
+		acq_log(ACQ_LOG_NOTICE, "operator %s: havd counts the tool's exposure to this "
+			"operator unless a command assigns it to another", c.operator_id);
 	if (!(r.src = acq_source_open(&c, err, sizeof err))) {
 		acq_log(ACQ_LOG_ERR, "%s", err);
 		return errno == EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;

@@ -58,7 +58,7 @@ start_havd
 
 # 1. adxl372-like: be:s12/16>>4, 0.958 m/s^2 per LSB, timestamp channel, 1600 Hz
 $FX make "$T/sys" "$T/dev" --timestamp --fs 1600 --scale 0.958
-run_case be 3 -- 
+run_case be 3 -- --operator badge-0042
 o=$(cat "$T/be.json")
 [ "$(jget "$o" 'o["frames"]')" = 4800 ] || fail "be: not every scan read"
 [ "$(jget "$o" 'o["overruns"]')$(jget "$o" 'o["dropped"]')" = 00 ] || fail "be: overruns or drops"
@@ -67,6 +67,9 @@ grep -q '3 channels + timestamp, 16-byte scans, 1600 Hz' "$T/be.log" || fail "be
 [ "$(cat "$T/sys/iio:device0/current_timestamp_clock")" = monotonic ] || fail "clock not monotonic"
 [ "$(cat "$T/sys/iio:device0/buffer/enable")" = 0 ] || fail "buffer left enabled after the stop"
 same_dose be 1600 1961
+# the operator named with --operator holds the tool in havd (its partial)
+p=$("$HAV_BIN/havctl" echo partial --device be --json --timeout 2 | tail -n 1)
+[ "$(jget "$p" 'o["operator_id"]')" = badge-0042 ] || fail "be: --operator not in havd's partial: $p"
 
 # 2. adxl355-like: le:s20/32>>4 with an offset, no timestamp, y disabled, 4000 Hz
 rm -rf "$T/sys" "$T/dev"
