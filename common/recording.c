@@ -2,6 +2,7 @@
 // Recordings: CSV (header row, named columns) and every format libsndfile reads or writes.
 #include <ctype.h>
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -156,16 +157,25 @@ static int csv_parse_row(hav_recording *r, float *frame, double *t, char *err, s
 			double v;
 			errno = 0;
 			v = strtod(field, &end);
-			if (!*field || *end || errno == ERANGE) {
+			if (!*field || *end) {
 				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is not a number "
 					 "(expected a decimal such as -1.25e3)", r->path, r->lineno,
 					 col_name(r, c), field);
 				return -EINVAL;
 			}
-			if (!isfinite(v)) {
+			if (!isfinite(v) && errno != ERANGE) {
 				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is not finite "
 					 "(expected a finite number)", r->path, r->lineno,
 					 col_name(r, c), field);
+				return -EINVAL;
+			}
+			/* An underflow (ERANGE with a result of 0 or a subnormal) is a value too
+			 * small to matter; an overflow, or a sample beyond a float (which would
+			 * become infinite in the frame), is an input error like "inf". */
+			if (!isfinite(v) || (c != r->t_col && fabs(v) > FLT_MAX)) {
+				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is out of range "
+					 "(expected a magnitude up to %s)", r->path, r->lineno,
+					 col_name(r, c), field, c == r->t_col ? "1.8e308" : "3.4e38");
 				return -EINVAL;
 			}
 			if (c == r->t_col)
@@ -384,6 +394,12 @@ static int sf_open_(hav_recording *r, const hav_recording_opts *o, char *err, si
 				 "scale)", r->path);
 			return -EINVAL;
 		}
+	}
+	/* The samples are scaled in float: a factor beyond it would make every one infinite. */
+	if (!(r->scale <= FLT_MAX)) {
+		snprintf(err, errlen, "%s: %s %g is out of range (expected up to 3.4e38)", r->path,
+			 o && o->scale > 0 ? "--scale" : "comment \"" SCALE_TAG "\"", r->scale);
+		return -EINVAL;
 	}
 	if (o && o->fs_hz > 0)
 		r->info.fs_hz = o->fs_hz;

@@ -126,6 +126,76 @@ Test(recording, malformed_csv_names_line_and_column)
 	hav_recording_close(NULL);
 }
 
+/* Issue 12, defect 9: a value that does not fit a float used to become inf in the frame, and
+ * the whole file was then excluded as "nonfinite" with exit 0. */
+Test(recording, out_of_range_values_are_input_errors)
+{
+	static const struct { const char *text, *want; } cases[] = {
+		{ "t,x,y\n0,1,2\n0.001,1e39,2\n", "big.csv:3: column \"x\": \"1e39\" is out of range" },
+		{ "t,x,y\n0,1,2\n0.001,1,-1e39\n", "big.csv:3: column \"y\": \"-1e39\" is out of range" },
+		{ "t,body_z\n0,1\n0.001,3.5e38\n", "big.csv:3: column \"body_z\": \"3.5e38\" is out of range" },
+		{ "t,x\n0,1\n1e309,1\n", "big.csv:3: column \"t\": \"1e309\" is out of range" },
+		{ "t,x\n0,1\n0.001,-1e400\n", "big.csv:3: column \"x\": \"-1e400\" is out of range" },
+		{ "t,x\n0,1\n0.001,inf\n", "big.csv:3: column \"x\": \"inf\" is not finite" },
+	};
+	char path[128], err[256];
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		write_file("big.csv", cases[i].text, path, sizeof path);
+		err[0] = 0;
+		cr_assert_null(hav_recording_open(path, NULL, err, sizeof err), "%s", cases[i].text);
+		cr_assert(strstr(err, cases[i].want), "case %zu: %s", i, err);
+	}
+	/* the largest float and an underflow to zero are values */
+	write_file("ok.csv", "t,x,y\n0,3.4e38,1e-400\n0.001,-3.4e38,1e-50\n", path, sizeof path);
+	hav_recording *r = hav_recording_open(path, NULL, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	float fr[6 * 2];
+	cr_assert_eq(hav_recording_read(r, fr, 2, err, sizeof err), 2);
+	cr_assert_eq(fr[0], 3.4e38f);
+	cr_assert_eq(fr[1], 0.0f);
+	cr_assert_eq(fr[6], -3.4e38f);
+	hav_recording_close(r);
+	/* beyond the look-ahead, read reports it */
+	char *big = malloc(2000 * 32 + 64), *p = big;
+	p += sprintf(p, "x\n");
+	for (int i = 0; i < 2000; i++)
+		p += sprintf(p, "%d\n", i);
+	sprintf(p, "1e39\n");
+	write_file("late.csv", big, path, sizeof path);
+	free(big);
+	hav_recording_opts o = { .fs_hz = 1000 };
+	r = hav_recording_open(path, &o, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	ssize_t k;
+	while ((k = hav_recording_read(r, fr, 2, err, sizeof err)) > 0)
+		;
+	cr_assert_eq(k, -EINVAL);
+	cr_assert(strstr(err, "late.csv:2002: column \"x\": \"1e39\" is out of range"), "%s", err);
+	hav_recording_close(r);
+}
+
+Test(recording, scale_beyond_a_float_is_an_input_error)
+{
+	char path[128], err[256];
+	const int chans[3] = { 0, 1, 2 };
+	float fr[6 * 16] = { 0 };
+	snprintf(path, sizeof path, "%s/s.flac", dir);
+	hav_recording_writer *w = hav_recording_writer_open(path, 8000, chans, 3, 1e300, err,
+							    sizeof err);
+	cr_assert_not_null(w, "%s", err);
+	cr_assert_eq(hav_recording_writer_write(w, fr, 16), 0);
+	cr_assert_eq(hav_recording_writer_close(w), 0);
+	cr_assert_null(hav_recording_open(path, NULL, err, sizeof err));
+	cr_assert(strstr(err, "s.flac: comment \"hav-scale=\" 1e+300 is out of range"), "%s", err);
+	hav_recording_opts o = { .scale = 1e39 };
+	cr_assert_null(hav_recording_open(path, &o, err, sizeof err));
+	cr_assert(strstr(err, "s.flac: --scale 1e+39 is out of range"), "%s", err);
+	o.scale = 1000;
+	hav_recording *r = hav_recording_open(path, &o, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	hav_recording_close(r);
+}
+
 Test(recording, writer_rejects_bad_arguments)
 {
 	char path[128], err[256];
