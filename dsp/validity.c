@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Signal validity per span: non-finite, overload, clipping, underload, DC shift (ISO 5349-2 §6).
+// Signal validity per span: implausible (non-finite or beyond HAV_VALIDITY_ABS_MAX), overload,
+// clipping, underload, DC shift (ISO 5349-2 §6).
 //
 // DC shift (PHYSICS.md §2): a piezo accelerometer hit by percussive shocks can jump to a
 // baseline offset that decays over seconds. Two signs of it, both on the unweighted signal:
@@ -9,7 +10,6 @@
 // vibration r.m.s. A 1 g orientation step meets neither: its baseline stays within 1 g and its
 // band-passed step response peaks below 1 g r.m.s.
 #include <errno.h>
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -143,7 +143,7 @@ static void scan_channel(hav_validity *v, struct chan *c, float *col, size_t st,
 	o->f = 0;
 	for (size_t i = 0; i < n; i++) {
 		float x = col[i * st];
-		if (!(fabsf(x) <= FLT_MAX)) {
+		if (!(fabsf(x) <= HAV_VALIDITY_ABS_MAX)) {
 			o->f |= HAV_FLAG_NONFINITE;
 			col[i * st] = x = last;
 		}
@@ -211,9 +211,9 @@ static void scan_channel(hav_validity *v, struct chan *c, float *col, size_t st,
 /* Fast path of the pipeline's case: channels 0..2 (the handle's x, y, z) in the lanes of one
  * vector, one pass. Float accumulators over a 10 ms sub-block (<= 500 samples at 50 kHz) are
  * ample for thresholds this coarse; the sub-block sums are added in double. |x| is kept as
- * integer bits, whose order is the float order and puts inf and NaN above FLT_MAX: a span
- * with a non-finite sample restores the channels' state and returns -1 for the generic
- * path, which sanitises. Returns 0 when it did the work. */
+ * integer bits, whose order is the float order and puts inf and NaN above every finite value:
+ * a span with an implausible sample (above HAV_VALIDITY_ABS_MAX) restores the channels' state
+ * and returns -1 for the generic path, which sanitises. Returns 0 when it did the work. */
 typedef float vf4 __attribute__((vector_size(16)));
 typedef int vi4 __attribute__((vector_size(16)));
 
@@ -225,7 +225,8 @@ static vf4 vsel(vi4 m, vf4 a, vf4 b)
 static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct stats o[3])
 {
 	const vi4 absmask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
-	const int fmax_bits = 0x7f7fffff; /* FLT_MAX */
+	const float lim = HAV_VALIDITY_ABS_MAX;
+	int lim_bits;
 	const vi4 clip = { (int)v->clip_run, (int)v->clip_run, (int)v->clip_run, 0x7fffffff };
 	const vi4 clipl = { (int)v->clip_long, (int)v->clip_long, (int)v->clip_long, 0x7fffffff };
 	const vi4 one = { 1, 1, 1, 1 };
@@ -233,6 +234,7 @@ static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct sta
 	vf4 x;
 
 	struct chan saved[3];
+	memcpy(&lim_bits, &lim, sizeof lim_bits);
 	memcpy(saved, c, sizeof saved);
 	vf4 runv = { c[0].run_val, c[1].run_val, c[2].run_val, 0 };
 	vi4 runl = { (int)c[0].run_len, (int)c[1].run_len, (int)c[2].run_len, 0 };
@@ -270,7 +272,7 @@ static int scan3(hav_validity *v, float *frames, size_t st, size_t n, struct sta
 				sub_block_done(v, &c[k]);
 		}
 	}
-	if (am[0] > fmax_bits || am[1] > fmax_bits || am[2] > fmax_bits) {
+	if (am[0] > lim_bits || am[1] > lim_bits || am[2] > lim_bits) {
 		memcpy(c, saved, sizeof saved);
 		return -1;
 	}

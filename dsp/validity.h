@@ -6,9 +6,18 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/**
+ * Largest plausible |a| of a sample, m/s^2 (about 100 000 g, the top of the ranges of shock
+ * accelerometers). The one rule for sample plausibility, applied by the shared pipeline to
+ * every source (havd's streams, havreplay's files): a sample that is NaN, infinite or beyond
+ * this bound is not data; it raises HAV_FLAG_NONFINITE and is replaced by the channel's last
+ * plausible value. The shared-memory ABI's HAV_SHM_ABS_MAX is the same bound.
+ */
+#define HAV_VALIDITY_ABS_MAX 1.0e6f
+
 /** Validity flags of a span (bit set). */
 enum hav_validity_flag {
-	HAV_FLAG_NONFINITE = 1u << 0, /**< NaN or infinity in a sample */
+	HAV_FLAG_NONFINITE = 1u << 0, /**< NaN, infinity or |a| > HAV_VALIDITY_ABS_MAX in a sample */
 	HAV_FLAG_OVERLOAD  = 1u << 1, /**< |a| >= declared full scale */
 	HAV_FLAG_CLIPPING  = 1u << 2, /**< a plateau of identical samples at the signal's peak */
 	HAV_FLAG_UNDERLOAD = 1u << 3, /**< every axis below the range's resolution (80 dB under FS) */
@@ -31,8 +40,9 @@ typedef struct hav_validity hav_validity;
 hav_validity *hav_validity_create(double fs_hz, int nch, double range);
 void hav_validity_reset(hav_validity *v);
 /**
- * Examine one span of raw (unweighted) frames and sanitise it in place: non-finite samples are
- * replaced by the channel's last finite value so that downstream filters stay finite.
+ * Examine one span of raw (unweighted) frames and sanitise it in place: implausible samples
+ * (non-finite or |a| > HAV_VALIDITY_ABS_MAX) are replaced by the channel's last plausible value,
+ * so that downstream filters see only data.
  * @param frames   n frames of nch floats, m/s^2, modified in place
  * @param n        frames in the span (> 0)
  * @param active   per-channel mask (bit c: channel c is present), 0 = all

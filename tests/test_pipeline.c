@@ -125,6 +125,75 @@ Test(pipeline, invalid_spans_are_excluded_and_timed)
 	free(clean);
 }
 
+/* Issue 12, defect 10: one plausibility rule for every source. A 2e6 m/s^2 sample was data
+ * offline (dc_shift, settling, a slightly different a_hv) and NaN to havd (whose ingest turns
+ * |a| > HAV_SHM_ABS_MAX into NaN); 3e38 gave a_hv 1.1e38. Now the pipeline itself treats a
+ * sample beyond HAV_VALIDITY_ABS_MAX exactly as a NaN: the same flags, bit for bit the same
+ * dose, with the tracker and the body channels on. */
+struct plaus_run {
+	unsigned flags[100];
+	hav_exposure_result ex;
+	double f_op;
+};
+
+static void plaus_run(const float *src, size_t n, float bad, int track, struct plaus_run *o)
+{
+	static const size_t at[] = { 23456 * HAV_CH_COUNT + 0, 23457 * HAV_CH_COUNT + 0,
+				     55555 * HAV_CH_COUNT + 5, 70001 * HAV_CH_COUNT + 1 };
+	float *fr = malloc(n * HAV_CH_COUNT * sizeof *fr);
+	memcpy(fr, src, n * HAV_CH_COUNT * sizeof *fr);
+	for (size_t i = 0; i < sizeof at / sizeof at[0]; i++)
+		fr[at[i]] = i % 2 ? -bad : bad;
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, 10000);
+	c.track = track;
+	hav_pipeline *p = hav_pipeline_create(&c);
+	cr_assert_not_null(p);
+	static hav_pipeline_block b[100];
+	cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 100), 100u);
+	for (int k = 0; k < 100; k++)
+		o->flags[k] = b[k].flags;
+	o->f_op = b[99].f_op_hz;
+	hav_exposure_get(hav_pipeline_exposure(p), &o->ex);
+	hav_pipeline_destroy(p);
+	free(fr);
+}
+
+Test(pipeline, implausible_samples_are_nonfinite_like_nan)
+{
+	const size_t n = 100000;
+	float *fr = drill_frames(10000, n, 9);
+	for (int track = 0; track < 2; track++) {
+		struct plaus_run nan_r, big, huge, edge;
+		plaus_run(fr, n, NAN, track, &nan_r);
+		plaus_run(fr, n, 2e6f, track, &big);
+		plaus_run(fr, n, 3e38f, track, &huge);
+		plaus_run(fr, n, HAV_VALIDITY_ABS_MAX, track, &edge);
+		cr_assert_eq(nan_r.flags[23], HAV_FLAG_NONFINITE);
+		cr_assert_eq(nan_r.flags[24], HAV_FLAG_GUARD);
+		cr_assert_eq(nan_r.flags[70], HAV_FLAG_NONFINITE);
+		cr_assert_eq(nan_r.flags[55], 0u, "a body channel is not in the dose");
+		for (int k = 0; k < 100; k++) {
+			cr_assert_eq(big.flags[k], nan_r.flags[k], "track %d span %d: 2e6 %#x, NaN %#x",
+				     track, k, big.flags[k], nan_r.flags[k]);
+			cr_assert_eq(huge.flags[k], nan_r.flags[k], "track %d span %d: 3e38 %#x, NaN "
+				     "%#x", track, k, huge.flags[k], nan_r.flags[k]);
+		}
+		/* bit for bit: the same samples reach every stage */
+		cr_assert_eq(memcmp(&big.ex, &nan_r.ex, sizeof big.ex), 0, "2e6: a_hv %.9g vs %.9g",
+			     big.ex.ahv, nan_r.ex.ahv);
+		cr_assert_eq(memcmp(&huge.ex, &nan_r.ex, sizeof huge.ex), 0, "3e38: a_hv %.9g vs "
+			     "%.9g", huge.ex.ahv, nan_r.ex.ahv);
+		cr_assert(track ? big.f_op == nan_r.f_op : isnan(big.f_op) && isnan(nan_r.f_op));
+		HAV_CHECK_REL(nan_r.ex.included_s, 9.4, 1e-9, "two 0.3-s exclusions");
+		cr_assert(nan_r.ex.ahv > 1 && nan_r.ex.ahv < 100, "a_hv %g", nan_r.ex.ahv);
+		/* the bound itself is data (no range declared: nothing else to flag) */
+		cr_assert_eq(edge.flags[23] & HAV_FLAG_NONFINITE, 0u);
+		cr_assert_eq(edge.flags[70] & HAV_FLAG_NONFINITE, 0u);
+	}
+	free(fr);
+}
+
 Test(pipeline, absent_axes_read_zero_and_do_not_disturb_others)
 {
 	const size_t n = 40000;

@@ -75,6 +75,34 @@ Test(validity, nonfinite_flagged_sanitised_and_guarded)
 	free(fr);
 }
 
+/* The plausibility bound (issue 12, defect 10): beyond HAV_VALIDITY_ABS_MAX a sample is
+ * treated as a NaN, on the vector path (handle x,y,z) and the generic one (a body channel). */
+Test(validity, beyond_the_plausibility_bound_is_nonfinite)
+{
+	const float above = nextafterf(HAV_VALIDITY_ABS_MAX, INFINITY);
+	for (int ch = 0; ch < HAV_CH_COUNT; ch += 5) {
+		size_t n = 30000;
+		float *fr = drill_frames(n, 1.0, 3);
+		unsigned flags[30];
+		for (size_t i = 0; i < n; i++)
+			fr[i * HAV_CH_COUNT + 5] = fr[i * HAV_CH_COUNT + 2];
+		fr[28765 * HAV_CH_COUNT + ch] = HAV_VALIDITY_ABS_MAX;
+		fr[12345 * HAV_CH_COUNT + ch] = above;
+		fr[22222 * HAV_CH_COUNT + ch] = -3e38f;
+		hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+		unsigned active = ch ? 0x20u : HAV_MASK_HANDLE;
+		for (size_t k = 0; k < 30; k++)
+			flags[k] = hav_validity_execute(v, fr + k * SPAN * HAV_CH_COUNT, SPAN, active);
+		cr_assert_eq(flags[28] & HAV_FLAG_NONFINITE, 0u, "ch %d: the bound is data", ch);
+		cr_assert_eq(flags[12], HAV_FLAG_NONFINITE, "ch %d: %#x", ch, flags[12]);
+		cr_assert_eq(flags[22], HAV_FLAG_NONFINITE, "ch %d: %#x", ch, flags[22]);
+		cr_assert_eq(fr[12345 * HAV_CH_COUNT + ch], fr[12344 * HAV_CH_COUNT + ch]);
+		cr_assert_eq(fr[22222 * HAV_CH_COUNT + ch], fr[22221 * HAV_CH_COUNT + ch]);
+		hav_validity_destroy(v);
+		free(fr);
+	}
+}
+
 Test(validity, overload_at_declared_range)
 {
 	size_t n = 20000;
