@@ -12,6 +12,7 @@
 #include "drill.h"
 #include "pipeline.h"
 #include "support/signals.h"
+#include <havtune/shm_abi.h>
 
 /* the drill on the body, 0.3 of it on the handle */
 static float *drill_frames(double fs, size_t n, uint64_t seed)
@@ -157,6 +158,13 @@ static void plaus_run(const float *src, size_t n, float bad, int track, struct p
 	hav_exposure_get(hav_pipeline_exposure(p), &o->ex);
 	hav_pipeline_destroy(p);
 	free(fr);
+}
+
+/* havd's ingest turns |a| > HAV_SHM_ABS_MAX into NaN before the pipeline: the two bounds
+ * must be one, or a stream and its recording would be judged apart again. */
+Test(pipeline, the_abi_bound_is_the_pipeline_bound)
+{
+	cr_assert_eq(HAV_SHM_ABS_MAX, HAV_VALIDITY_ABS_MAX);
 }
 
 Test(pipeline, implausible_samples_are_nonfinite_like_nan)
