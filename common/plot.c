@@ -20,6 +20,7 @@
 #define C_GRID 0xdededeu
 #define C_MINOR 0xf0f0f0u
 #define C_INVALID 0x9a9a9au
+#define C_NOTE 0x8a5a00u /* what a panel lacks */
 #define MAX_TICKS 64
 
 enum fmt { FMT_PNG, FMT_SVG };
@@ -160,8 +161,11 @@ static int axis_ticks(const struct axis *a, struct tick *t)
 	if (a->log) {
 		double l0 = floor(log10(a->lo) + 1e-9), l1 = ceil(log10(a->hi) - 1e-9);
 		int dense = l1 - l0 <= 2.0;
+		/* past 6 decades the minor ticks would run out of room (and blur into the grid):
+		 * one tick per decade, so that the labels reach the top */
+		int minors = l1 - l0 <= 6.0 ? 9 : 1;
 		for (double l = l0; l <= l1 && n < MAX_TICKS - 9; l += 1.0) {
-			for (int m = 1; m <= 9; m++) {
+			for (int m = 1; m <= minors; m++) {
 				double v = (double)m * pow(10.0, l);
 				if (v < a->lo * (1 - 1e-9) || v > a->hi * (1 + 1e-9))
 					continue;
@@ -234,15 +238,29 @@ static int check_chart(const hav_plot_chart *c, size_t k, const char *path, char
 	return 0;
 }
 
-/* Axes of a panel from its data; -EINVAL when nothing is drawable. */
+/* Points of series i that can be drawn on these axes. */
+static size_t drawable(const hav_plot_series *s, const struct axis *ax, const struct axis *ay)
+{
+	size_t n = 0;
+	for (size_t j = 0; j < s->n; j++)
+		n += axis_ok(ax, s->x[j]) && axis_ok(ay, s->y[j]);
+	return n;
+}
+
+/* Axes of a panel from its data. Returns 1 when no series has a point to draw: the axes are
+ * then the data's x (or 0..1) and a plain 0..1 (1..10 log) y, for a panel that says so. */
 static int chart_axes(const hav_plot_chart *c, struct axis *ax, struct axis *ay)
 {
+	int empty = 1;
+
 	double xmn = INFINITY, xmx = -INFINITY, ymn = INFINITY, ymx = -INFINITY;
 
 	ax->log = c->kind == HAV_PLOT_LINES && c->xscale == HAV_PLOT_LOG;
 	ay->log = !c->ynames && c->yscale == HAV_PLOT_LOG;
 	for (size_t i = 0; i < c->nseries; i++) {
 		const hav_plot_series *s = &c->series[i];
+		if (drawable(s, ax, ay))
+			empty = 0;
 		for (size_t j = 0; j < s->n; j++) {
 			if (axis_ok(ax, s->x[j])) {
 				xmn = fmin(xmn, s->x[j]);
@@ -271,7 +289,8 @@ static int chart_axes(const hav_plot_chart *c, struct axis *ax, struct axis *ay)
 		ax->lo = c->xmin;
 		ax->hi = c->xmax;
 	} else if (xmn > xmx) {
-		return -EINVAL;
+		ax->lo = ax->log ? 1.0 : 0.0;
+		ax->hi = ax->log ? 10.0 : 1.0;
 	} else if (ax->log) {
 		ax->lo = xmn; /* a frequency axis spans the data exactly */
 		ax->hi = xmx > xmn ? xmx : xmn * 10.0;
@@ -288,8 +307,11 @@ static int chart_axes(const hav_plot_chart *c, struct axis *ax, struct axis *ay)
 	} else if (c->ymin != 0.0 || c->ymax != 0.0) {
 		ay->lo = c->ymin;
 		ay->hi = c->ymax;
-	} else if (ymn > ymx) {
-		return -EINVAL;
+	} else if (empty || ymn > ymx) {
+		/* nothing of the data on it: a neutral axis (reference lines alone do not make
+		 * a scale worth reading) */
+		ay->lo = ay->log ? 1.0 : 0.0;
+		ay->hi = ay->log ? 10.0 : 1.0;
 	} else {
 		if (c->kind == HAV_PLOT_BARS && !ay->log)
 			ymn = fmin(ymn, 0.0);
@@ -297,7 +319,7 @@ static int chart_axes(const hav_plot_chart *c, struct axis *ax, struct axis *ay)
 		if (!ay->log)
 			ay->hi += 0.04 * (ay->hi - ay->lo); /* room for the top line's label */
 	}
-	return 0;
+	return empty;
 }
 
 /* ---- drawing ------------------------------------------------------------------------------- */
@@ -609,8 +631,43 @@ static void draw_marks(cairo_t *cr, const hav_plot_chart *c, const struct frame 
 	cairo_set_dash(cr, dash, 0, 0);
 }
 
+/* What a panel lacks, written in it: the whole message in the middle of an empty panel, or
+ * one line at the top naming the series that have nothing to draw. */
+static void draw_missing(cairo_t *cr, const hav_plot_chart *c, const struct frame *f,
+			 const struct axis *ax, const struct axis *ay, int empty)
+{
+	char line[256] = "";
+	size_t used = 0;
+
+	if (empty) {
+		char dflt[96];
+		snprintf(dflt, sizeof dflt, "nothing to draw: no finite value%s",
+			 ay->log || ax->log ? " > 0 on the log axis" : "");
+		const char *msg = c->missing ? c->missing : dflt;
+		double tw = text_width(cr, msg, 14.0, 1);
+		halo(cr, f->x + f->w / 2 - tw / 2 - 6.0, f->y + f->h / 2 - 8.0, tw + 12.0);
+		text(cr, f->x + f->w / 2, f->y + f->h / 2, msg, 0.5, 0.5, 14.0, 1, 0.0, C_NOTE);
+		return;
+	}
+	for (size_t i = 0; i < c->nseries; i++) {
+		const hav_plot_series *s = &c->series[i];
+		if (drawable(s, ax, ay) || !s->label)
+			continue;
+		int k = snprintf(line + used, sizeof line - used, "%s%s", used ? ", " : "no value "
+				 "to draw: ", s->label);
+		if (k < 0 || (size_t)k >= sizeof line - used)
+			break;
+		used += (size_t)k;
+	}
+	if (!used)
+		return;
+	double tw = text_width(cr, line, 12.0, 0);
+	halo(cr, f->x + f->w / 2 - tw / 2 - 4.0, f->y + 6.0, tw + 8.0);
+	text(cr, f->x + f->w / 2, f->y + 7.0, line, 0.5, 0.0, 12.0, 0, 0.0, C_NOTE);
+}
+
 static void draw_chart(cairo_t *cr, const hav_plot_chart *c, double x0, double y0, double w,
-		       double h, const struct axis *ax, const struct axis *ay)
+		       double h, const struct axis *ax, const struct axis *ay, int empty)
 {
 	struct tick t[MAX_TICKS];
 	struct frame f = {x0 + 78.0, y0 + (c->title ? 28.0 : 12.0), 0, 0};
@@ -644,7 +701,7 @@ static void draw_chart(cairo_t *cr, const hav_plot_chart *c, double x0, double y
 			cairo_move_to(cr, f.x, y);
 			cairo_line_to(cr, f.x + f.w, y);
 			cairo_stroke(cr);
-			if (t[i].major)
+			if (t[i].major && !empty) /* an empty panel's y scale means nothing */
 				text(cr, f.x - 6.0, y, t[i].text, 1.0, 0.5, 11.5, 0, 0.0, C_TEXT);
 		}
 	}
@@ -692,19 +749,23 @@ static void draw_chart(cairo_t *cr, const hav_plot_chart *c, double x0, double y
 	cairo_save(cr);
 	cairo_rectangle(cr, f.x, f.y, f.w, f.h);
 	cairo_clip(cr);
-	if (c->kind == HAV_PLOT_BARS)
-		draw_bars(cr, c, &f, ay);
-	else
-		for (size_t i = 0; i < c->nseries; i++)
-			draw_series(cr, c, i, &f, ax, ay);
-	draw_marks(cr, c, &f, ax, ay);
+	if (!empty) {
+		if (c->kind == HAV_PLOT_BARS)
+			draw_bars(cr, c, &f, ay);
+		else
+			for (size_t i = 0; i < c->nseries; i++)
+				draw_series(cr, c, i, &f, ax, ay);
+		draw_marks(cr, c, &f, ax, ay);
+	}
+	draw_missing(cr, c, &f, ax, ay, empty);
 	cairo_restore(cr);
 
 	rgb(cr, C_AXIS);
 	cairo_set_line_width(cr, 1.0);
 	cairo_rectangle(cr, f.x + 0.5, f.y + 0.5, f.w - 1.0, f.h - 1.0);
 	cairo_stroke(cr);
-	draw_legend(cr, c, &f, ax, ay);
+	if (!empty)
+		draw_legend(cr, c, &f, ax, ay);
 }
 
 static cairo_status_t write_file(void *closure, const unsigned char *data, unsigned int len)
@@ -741,6 +802,7 @@ int hav_plot_page(const char *path, double width, double height, const char *tit
 		  const hav_plot_chart *charts, size_t ncharts, char *err, size_t errlen)
 {
 	struct axis ax[16], ay[16];
+	int empty[16];
 	cairo_surface_t *sf = NULL;
 	cairo_t *cr = NULL;
 	enum fmt fmt;
@@ -761,10 +823,7 @@ int hav_plot_page(const char *path, double width, double height, const char *tit
 	for (size_t k = 0; k < ncharts; k++) {
 		if ((rc = check_chart(&charts[k], k, path, err, errlen)) < 0)
 			return rc;
-		if (chart_axes(&charts[k], &ax[k], &ay[k]) < 0)
-			return fail(err, errlen, -EINVAL, path, "panel %zu: nothing to draw (no "
-				    "finite value%s)", k + 1,
-				    charts[k].yscale == HAV_PLOT_LOG ? " > 0 on the log axis" : "");
+		empty[k] = chart_axes(&charts[k], &ax[k], &ay[k]);
 		wsum += charts[k].weight > 0.0 ? charts[k].weight : 1.0;
 	}
 	if (!(fp = fopen(path, "wb")))
@@ -791,7 +850,7 @@ int hav_plot_page(const char *path, double width, double height, const char *tit
 	double avail = height - y - 8.0;
 	for (size_t k = 0; k < ncharts; k++) {
 		double h = avail * (charts[k].weight > 0.0 ? charts[k].weight : 1.0) / wsum;
-		draw_chart(cr, &charts[k], 0.0, y, width, h, &ax[k], &ay[k]);
+		draw_chart(cr, &charts[k], 0.0, y, width, h, &ax[k], &ay[k], empty[k]);
 		y += h;
 	}
 	cairo_surface_flush(sf);
@@ -835,7 +894,7 @@ int hav_plot_replay_page(const char *path, const hav_plot_replay *r, char *err, 
 	hav_plot_chart ch[3];
 	hav_plot_series bands[2], ahv[2], track[1];
 	hav_plot_mark lim[2];
-	char eav[96], elv[96], tt[32];
+	char eav[96], elv[96], tt[32], no_fop[96];
 	double *cum = NULL, e = 0.0, tsum = 0.0;
 	size_t nc = 0;
 	int rc;
@@ -860,7 +919,8 @@ int hav_plot_replay_page(const char *path, const hav_plot_replay *r, char *err, 
 					    .xlabel = "band centre frequency, Hz",
 					    .ylabel = "acceleration, m/s² r.m.s.",
 					    .kind = HAV_PLOT_BARS, .yscale = HAV_PLOT_LOG,
-					    .series = bands, .nseries = 2, .weight = 1.1};
+					    .series = bands, .nseries = 2, .weight = 1.1,
+					    .missing = "no band with energy above 0"};
 	}
 	if (r->n_ahv) {
 		/* ISO 5349-1: A(8) = a_hv sqrt(T / 8 h), so the a_hv reaching a limit in T is
@@ -891,16 +951,19 @@ int hav_plot_replay_page(const char *path, const hav_plot_replay *r, char *err, 
 		ch[nc++] = (hav_plot_chart){.title = "Vibration total value a_hv",
 					    .xlabel = "time, s", .ylabel = "a_hv, m/s²",
 					    .series = ahv, .nseries = 2, .hlines = lim, .nhlines = 2,
-					    .weight = 1.0};
+					    .weight = 1.0, .missing = "no finite a_hv"};
 	}
 	if (r->n_track) {
+		snprintf(no_fop, sizeof no_fop, "no operating frequency detected (%zu estimate%s, "
+			 "none with a frequency)", r->n_track, r->n_track == 1 ? "" : "s");
 		track[0] = (hav_plot_series){.label = "f_op", .x = r->track_t_s, .y = r->f_op_hz,
 					     .valid = r->valid, .n = r->n_track,
 					     .color = 0x9467bd, .style = HAV_PLOT_POINTS};
 		ch[nc++] = (hav_plot_chart){.title = "Operating frequency track (hollow grey: "
 						     "not valid)",
 					    .xlabel = "time, s", .ylabel = "f_op, Hz",
-					    .series = track, .nseries = 1, .weight = 0.85};
+					    .series = track, .nseries = 1, .weight = 0.85,
+					    .missing = no_fop};
 	}
 	double wsum = 0.0;
 	for (size_t k = 0; k < nc; k++)

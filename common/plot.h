@@ -64,6 +64,10 @@ typedef struct hav_plot_chart {
 	const char *const *ynames;  /**< names of y = 0, 1, ... (a categorical y axis), or NULL */
 	size_t nynames;
 	double weight;              /**< share of the page height, relative; 0 = 1 */
+	const char *missing;        /**< written in the panel when no series has a point to draw
+				     *   (e.g. "no operating frequency detected"), or NULL for
+				     *   "nothing to draw: no finite value"; a series of a drawn
+				     *   panel with nothing to draw is named in a line at its top */
 } hav_plot_chart;
 
 /** Nominal name of a one-third-octave band centre ("31.5" for 31.62 Hz; ISO 266 R10 series
@@ -90,8 +94,10 @@ int hav_plot_check_path(const char *path, char *err, size_t errlen);
  * @param charts   the panels, top to bottom
  * @param ncharts  1..16
  * @param err      receives "PATH: reason" on failure (may be NULL)
- * @return 0; -EINVAL for bad arguments (NULL data, zero points, bad sizes, unknown extension,
- *         no drawable data on a log axis); -errno when the file cannot be written; -ENOMEM
+ * A panel with nothing to draw (no finite value, none > 0 on a log axis) is drawn empty with
+ * hav_plot_chart.missing written in it: a page shows what it has and says what it lacks.
+ * @return 0; -EINVAL for bad arguments (NULL data, zero points, bad sizes, unknown extension);
+ *         -errno when the file cannot be written; -ENOMEM
  */
 int hav_plot_page(const char *path, double width, double height, const char *title,
 		  const hav_plot_chart *charts, size_t ncharts, char *err, size_t errlen);
@@ -106,6 +112,8 @@ int hav_plot_page(const char *path, double width, double height, const char *tit
  *    them in the day's exposure time T: a_hv = 2.5 (resp. 5) m/s^2 * sqrt(8 h / T). The
  *    cumulative line ending above the EAV line means A(8) > 2.5 m/s^2 for that T;
  * 3. the f_op track, valid estimates as dots, invalid ones hollow grey.
+ * A panel whose data have nothing to draw (a steady tone: no operating frequency) is drawn
+ * with a line saying what is missing.
  */
 typedef struct hav_plot_replay {
 	const char *title;          /**< page title (e.g. the recording's name), or NULL */

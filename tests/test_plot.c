@@ -268,6 +268,8 @@ static int count(const char *s, const char *what)
 	return n;
 }
 
+static int text_runs(const char *s);
+
 /* ---- the replay page ----------------------------------------------------------------------- */
 
 TestSuite(plot, .init = setup, .fini = teardown);
@@ -413,13 +415,78 @@ Test(plot, generic_linear_log)
 		     "%s", err);
 	cr_assert_eq(hav_plot_palette(0), 0x1f77b4u);
 	cr_assert_eq(hav_plot_palette(6), hav_plot_palette(0));
-	/* a log axis with nothing positive has nothing to draw */
+	/* a log axis with nothing positive has nothing to draw: the panel is drawn and says
+	 * so (issue 12: a plot draws what it has) */
 	c[0].series = sl;
 	c[0].nhlines = 0;
 	double yn[] = {-1, 0, -3, NAN};
 	sl[0].y = yn;
-	cr_assert_eq(hav_plot_page(out("g.png"), 600, 500, NULL, c, 1, err, sizeof err), -EINVAL);
-	cr_assert(strstr(err, "log axis"), "%s", err);
+	cr_assert_eq(hav_plot_page(out("g.svg"), 600, 500, NULL, c, 1, err, sizeof err), 0, "%s",
+		     err);
+	char *t = slurp(out("g.svg"));
+	/* title, x tick labels, the note; no y tick label on a scale the data do not have */
+	cr_assert(xml_ok(t));
+	int runs = text_runs(t);
+	free(t);
+	c[0].missing = "nothing here";
+	cr_assert_eq(hav_plot_page(out("g.svg"), 600, 500, NULL, c, 1, err, sizeof err), 0);
+	t = slurp(out("g.svg"));
+	cr_assert_eq(text_runs(t), runs, "the note replaces the default one");
+	free(t);
+}
+
+/* A steady tone: the tracker never finds an operating frequency, so every f_op is NaN. The
+ * page used to fail ("panel 3: nothing to draw") and havreplay --plot exited 2; now the panel
+ * is drawn with its axes and a note, and the other panels are as always. */
+Test(plot, replay_panel_with_nothing_to_draw_says_so)
+{
+	hav_plot_replay r = replay();
+	char err[256] = "";
+	int xmin, xmax;
+
+	for (int i = 0; i < NT; i++)
+		fop[i] = NAN;
+	cr_assert_eq(hav_plot_replay_page(out("tone.png"), &r, err, sizeof err), 0, "%s", err);
+	struct png p = png_load(out("tone.png"));
+	int h3 = p.h / 3;
+	/* bands and a_hv drawn as always */
+	cr_assert_gt(count_color(&p, 0xd62728, 0, 0, h3, &xmin, &xmax), 2000);
+	cr_assert_gt(count_color(&p, 0x2ca02c, 40, h3, 2 * h3, &xmin, &xmax), 300);
+	/* the track panel: no dot, the note in its middle (its own colour), still a frame */
+	cr_assert_eq(count_color(&p, 0x9467bd, 30, 2 * h3, p.h, &xmin, &xmax), 0);
+	long note = count_color(&p, 0x8a5a00, 30, 2 * h3, p.h, &xmin, &xmax);
+	cr_assert_gt(note, 300, "note pixels %ld", note);
+	cr_assert(xmin > 150 && xmax < 850 && xmax - xmin > 300, "note spans %d..%d", xmin, xmax);
+	cr_assert_eq(count_color(&p, 0x8a5a00, 30, 0, 2 * h3, &xmin, &xmax), 0);
+	double f = ink(&p, 2 * h3, p.h);
+	cr_assert(f > 0.01 && f < 0.3, "track panel ink %.3f", f);
+	cairo_surface_destroy(p.s);
+	/* one series of a drawn panel with nothing: the panel names it at its top */
+	r = replay();
+	for (int i = 0; i < NA; i++)
+		ahv[i] = NAN;
+	cr_assert_eq(hav_plot_replay_page(out("noahv.png"), &r, err, sizeof err), 0, "%s", err);
+	p = png_load(out("noahv.png"));
+	cr_assert_gt(count_color(&p, 0x8a5a00, 30, h3, 2 * h3, &xmin, &xmax), 100);
+	cairo_surface_destroy(p.s);
+}
+
+/* Ten decades on a log axis: one labelled tick per decade up to the top (the minor ticks of
+ * every decade used to exhaust the tick table half way up, leaving the top unlabelled). */
+Test(plot, log_axis_labels_reach_the_top)
+{
+	double x[] = {1, 2, 3}, y[] = {1e-10, 1e-3, 1.0};
+	hav_plot_series sr[] = {{.x = x, .y = y, .n = 3}};
+	hav_plot_chart c[] = {{.yscale = HAV_PLOT_LOG, .xmin = 0, .xmax = 4, .series = sr,
+			       .nseries = 1}};
+	char err[256] = "";
+
+	cr_assert_eq(hav_plot_page(out("decades.svg"), 600, 400, NULL, c, 1, err, sizeof err), 0,
+		     "%s", err);
+	char *t = slurp(out("decades.svg"));
+	/* x: 0..4 in steps of 1 (5 labels); y: 1e-10 .. 1 (11 labels) */
+	cr_assert_eq(text_runs(t), 16, "%d labels", text_runs(t));
+	free(t);
 }
 
 /* Text runs in a cairo SVG: each label is a <g> whose first child is a glyph <use>. */

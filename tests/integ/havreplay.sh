@@ -154,6 +154,20 @@ import xml.dom.minidom
 d = xml.dom.minidom.parse(sys.argv[2])
 assert d.documentElement.tagName == "svg" and len(d.getElementsByTagName("path")) > 50
 PYEOF
+# a steady tone: no operating frequency to track, the track panel says so and the page is
+# written (it used to exit 2: "panel 3: nothing to draw")
+$PY - "$T/tone.csv" <<'PYEOF'
+import math, sys
+with open(sys.argv[1], "w") as f:
+    f.write("t,x,y,z\n")
+    for i in range(50000):
+        s = 5 * math.sin(2 * math.pi * 80 * i / 10000)
+        f.write("%.6f,%.6f,%.6f,%.6f\n" % (i / 10000, s, 0.5 * s, 0.2 * s))
+PYEOF
+"$R" --plot "$T/tone.png" "$T/tone.csv" > /dev/null 2> "$T/tone.err" ||
+	fail "--plot of a steady tone: $(cat "$T/tone.err")"
+[ ! -s "$T/tone.err" ] || fail "--plot of a steady tone said: $(cat "$T/tone.err")"
+head -c 8 "$T/tone.png" | od -An -c | grep -q "P   N   G" || fail "tone.png is not a PNG"
 
 # 8. bad input: exit 2, one line on stderr naming the place, nothing on stdout
 bad() { # expected-stderr-regex file [options...]
