@@ -80,3 +80,18 @@ bad:
 		 what, s ? s : "");
 	return -EINVAL;
 }
+
+const char *hav_cli_quote(const char *s, char *buf, size_t n)
+{
+	size_t k = 0;
+
+	for (; s && *s && k + 5 < n; s++) {
+		unsigned char ch = (unsigned char)*s;
+		if (ch < 0x20 || ch == 0x7f)
+			k += (size_t)snprintf(buf + k, n - k, "\\x%02x", ch);
+		else
+			buf[k++] = (char)ch;
+	}
+	buf[k] = 0;
+	return buf;
+}

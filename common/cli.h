@@ -25,4 +25,15 @@ int hav_cli_long(const char *s, const char *what, long lo, long hi, long *out, c
  */
 int hav_cli_duration(const char *s, const char *what, double *out_s, char *err, size_t errlen);
 
+/**
+ * Input text as a one-line message may quote it: a control character (a CR would send a
+ * terminal's cursor back over the line, a LF forge a line of its own) becomes \xNN, and a long
+ * text is cut to what fits.
+ * @param s    NUL-terminated text (NULL gives "")
+ * @param buf  receives the quoted text, always NUL-terminated
+ * @param n    size of buf, >= 6
+ * @return buf
+ */
+const char *hav_cli_quote(const char *s, char *buf, size_t n);
+
 #endif

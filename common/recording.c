@@ -10,6 +10,7 @@
 
 #include <sndfile.h>
 
+#include "cli.h"
 #include "recording.h"
 
 #define CSV_PEEK_ROWS 1024   /* rows read ahead at open to learn fs from the t column */
@@ -50,12 +51,13 @@ int hav_channel_map_parse(const char *list, int *map, int max, char *err, size_t
 		if (strcmp(tok, "-") && strcmp(tok, "skip")) {
 			c = hav_channel_from_name(tok);
 			if (c < 0) {
+				char q[72];
 				snprintf(err, errlen, "--channels: unknown channel \"%s\" (expected "
-					 "x,y,z,body_x,body_y,body_z or -)", tok);
+					 "x,y,z,body_x,body_y,body_z or -)", hav_cli_quote(tok, q, sizeof q));
 				return -EINVAL;
 			}
 			if (seen & (1 << c)) {
-				snprintf(err, errlen, "--channels: \"%s\" given twice", tok);
+				snprintf(err, errlen, "--channels: \"%s\" given twice", chan_names[c]);
 				return -EINVAL;
 			}
 			seen |= 1 << c;
@@ -153,20 +155,20 @@ static int csv_parse_row(hav_recording *r, float *frame, double *t, char *err, s
 			*comma = 0;
 		field = trim(p);
 		if (c < r->ncols) {
-			char *end;
+			char *end, q[72];
 			double v;
 			errno = 0;
 			v = strtod(field, &end);
 			if (!*field || *end) {
 				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is not a number "
 					 "(expected a decimal such as -1.25e3)", r->path, r->lineno,
-					 col_name(r, c), field);
+					 col_name(r, c), hav_cli_quote(field, q, sizeof q));
 				return -EINVAL;
 			}
 			if (!isfinite(v) && errno != ERANGE) {
 				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is not finite "
 					 "(expected a finite number)", r->path, r->lineno,
-					 col_name(r, c), field);
+					 col_name(r, c), hav_cli_quote(field, q, sizeof q));
 				return -EINVAL;
 			}
 			/* An underflow (ERANGE with a result of 0 or a subnormal) is a value too
@@ -175,7 +177,8 @@ static int csv_parse_row(hav_recording *r, float *frame, double *t, char *err, s
 			if (!isfinite(v) || (c != r->t_col && fabs(v) > FLT_MAX)) {
 				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is out of range "
 					 "(expected a magnitude up to %s)", r->path, r->lineno,
-					 col_name(r, c), field, c == r->t_col ? "1.8e308" : "3.4e38");
+					 col_name(r, c), hav_cli_quote(field, q, sizeof q),
+					 c == r->t_col ? "1.8e308" : "3.4e38");
 				return -EINVAL;
 			}
 			if (c == r->t_col)
@@ -264,8 +267,10 @@ static int csv_open(hav_recording *r, const hav_recording_opts *o, char *err, si
 		}
 		slot = hav_channel_from_name(name);
 		if (slot < 0) {
+			char q[72];
 			snprintf(err, errlen, "%s:%ld: column \"%s\": unknown column name (expected "
-				 "t,x,y,z,body_x,body_y,body_z)", r->path, r->lineno, name);
+				 "t,x,y,z,body_x,body_y,body_z)", r->path, r->lineno,
+				 hav_cli_quote(name, q, sizeof q));
 			return -EINVAL;
 		}
 		if (seen & (1 << slot)) {

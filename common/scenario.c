@@ -12,6 +12,8 @@
 #include <strings.h>
 #include <unistd.h>
 
+#include "cli.h"
+
 #ifndef HAV_DATADIR
 #define HAV_DATADIR "/usr/local/share/havtune"
 #endif
@@ -64,8 +66,9 @@ struct ctx {
 
 static int problem(struct ctx *c, const char *key, const char *what)
 {
+	char q[64];
 	if (!c->bad)
-		snprintf(c->msg, sizeof c->msg, "%s: %s", key, what);
+		snprintf(c->msg, sizeof c->msg, "%s: %s", hav_cli_quote(key, q, sizeof q), what);
 	c->bad = 1;
 	return 0;
 }
@@ -78,8 +81,8 @@ static int num(struct ctx *c, const char *key, const char *v, double *out)
 	while (*end == ' ' || *end == '\t')
 		end++;
 	if (end == v || *end || errno == ERANGE || !isfinite(d)) {
-		char w[160];
-		snprintf(w, sizeof w, "\"%.60s\" is not a number", v);
+		char w[160], q[64];
+		snprintf(w, sizeof w, "\"%s\" is not a number", hav_cli_quote(v, q, sizeof q));
 		return problem(c, key, w);
 	}
 	*out = d;
@@ -300,7 +303,8 @@ static int handler(void *user, const char *sec, const char *key, const char *v)
 		return 1;
 	}
 	char w[96];
-	snprintf(w, sizeof w, "unknown key in [%s]", sec);
+	char q[48];
+	snprintf(w, sizeof w, "unknown key in [%s]", hav_cli_quote(sec, q, sizeof q));
 	return problem(c, key, w);
 }
 

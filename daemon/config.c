@@ -13,6 +13,7 @@
 #include <havtune/ids.h>
 #include <havtune/shm_abi.h>
 
+#include "cli.h"
 #include "config.h"
 #include "log.h"
 
@@ -489,7 +490,10 @@ int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 	rc = ini_parse_stream(hav_ini_reader, &x, hav_ini_handler, &x);
 	fclose(x.f);
 	if (x.failed) {
-		snprintf(err, errlen, "%s:%d: %s", path, x.failed, x.msg);
+		/* the message quotes the file's text: a CR or another control character of it is
+		 * shown as \xNN, not sent to the terminal or the journal (tests/fuzz) */
+		char q[4 * sizeof x.msg];
+		snprintf(err, errlen, "%s:%d: %s", path, x.failed, hav_cli_quote(x.msg, q, sizeof q));
 		return -EINVAL;
 	}
 	if (rc != 0) {

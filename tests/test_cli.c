@@ -49,6 +49,21 @@ Test(cli, durations)
 	}
 }
 
+Test(cli, quote_shows_control_characters_and_cuts)
+{
+	char q[16], big[64];
+	cr_assert_str_eq(hav_cli_quote("plain", q, sizeof q), "plain");
+	cr_assert_str_eq(hav_cli_quote("a\rb\nc\x7f", big, sizeof big), "a\\x0db\\x0ac\\x7f");
+	cr_assert_str_eq(hav_cli_quote(NULL, q, sizeof q), "");
+	/* cut to fit, never in the middle of an escape, always terminated */
+	cr_assert_str_eq(hav_cli_quote("0123456789abcdefghij", q, sizeof q), "0123456789a");
+	cr_assert_str_eq(hav_cli_quote("\t\t\t\t", q, sizeof q), "\\x09\\x09\\x09");
+	cr_assert_str_eq(hav_cli_quote("\t", q, 6), "\\x09");
+	cr_assert_str_eq(hav_cli_quote("\t\t", q, 6), "\\x09");
+	/* bytes of UTF-8 are left as they are: only control characters break a line */
+	cr_assert_str_eq(hav_cli_quote("m/s\xc2\xb2", q, sizeof q), "m/s\xc2\xb2");
+}
+
 Test(json, writes_valid_nested_json)
 {
 	char *buf = NULL;

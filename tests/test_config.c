@@ -358,6 +358,9 @@ Test(config, errors_name_file_line_and_key)
 		{"device_id = x\n", ":1: device_id: unknown key in section []"},
 		{"[daemon]\nthis line is not ini\n", ":2: syntax"},
 		{"[sim]\nscenario = \n", ":2: scenario: \"\" must be"},
+		/* a CR of the file is shown, not sent to the terminal (found by tests/fuzz) */
+		{"[daemon]\ndevice_id = a\rb\n", ":2: device_id: \"a\\x0db\" is not"},
+		{"[dae\rmon]\nx = 1\n", ":2: x: unknown key in section [dae\\x0dmon]"},
 	};
 	char err[256], want[300];
 

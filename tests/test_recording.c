@@ -137,6 +137,9 @@ Test(recording, out_of_range_values_are_input_errors)
 		{ "t,x\n0,1\n1e309,1\n", "big.csv:3: column \"t\": \"1e309\" is out of range" },
 		{ "t,x\n0,1\n0.001,-1e400\n", "big.csv:3: column \"x\": \"-1e400\" is out of range" },
 		{ "t,x\n0,1\n0.001,inf\n", "big.csv:3: column \"x\": \"inf\" is not finite" },
+		/* a CR inside a field or a name is shown, not sent to the terminal (tests/fuzz) */
+		{ "t,x\n0,1\n0.001,4\r5\n", "big.csv:3: column \"x\": \"4\\x0d5\" is not a number" },
+		{ "t,x\ry\n0,1\n", "big.csv:1: column \"x\\x0dy\": unknown column name" },
 	};
 	char path[128], err[256];
 	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {

@@ -95,6 +95,9 @@ Test(scenario, malformed_files)
 	expect_error("[plant]\nport_diameter = 0.2\n", " port_diameter:");
 	expect_error("[run]\nfs = 500\n", " fs:");
 	expect_error("[drill]\nf_op = 0\n", " [drill]:");
+	/* a CR of the file is shown, not sent to the terminal (found by tests/fuzz) */
+	expect_error("[drill]\nharmoni\rs = 50\n", "2: harmoni\\x0ds: unknown key in [drill]");
+	expect_error("[drill]\nf_op = 3\r3\n", "2: f_op: \"3\\x0d3\" is not a number");
 }
 
 Test(scenario, missing_and_resolution)
