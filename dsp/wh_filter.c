@@ -16,11 +16,17 @@
 #include <string.h>
 
 /* x86-64: AVX2 + FMA chosen at run time; every other target (arm64 on a rig's board) takes the
- * portable path, whose fma() the compiler maps to the CPU's fused multiply-add. */
+ * portable path, whose fma() the compiler maps to the CPU's fused multiply-add. Clang before 15
+ * (Debian 12's clang 14 builds the fuzz harnesses) names a target_clones ifunc "f.ifunc", so
+ * other files cannot call f: there the function is not cloned (the AVX2 kernel still is). */
 #if defined(__x86_64__)
 #include <immintrin.h>
 #define WH_X86 1
+#if defined(__clang__) && __clang_major__ < 15
+#define WH_CLONES
+#else
 #define WH_CLONES __attribute__((target_clones("fma", "default")))
+#endif
 #else
 #define WH_X86 0
 #define WH_CLONES

@@ -6,7 +6,7 @@ set -eu
 pkgs="build-essential pkg-config libfftw3-dev cyclonedds-dev cyclonedds-tools libsndfile1-dev
 libinih-dev libsystemd-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
 python3-scipy python3-numpy tmux systemd procps groff-base gcc-aarch64-linux-gnu
-libc6-dev-arm64-cross dpkg-dev debhelper lintian"
+libc6-dev-arm64-cross dpkg-dev debhelper lintian clang libclang-rt-14-dev"
 missing=""
 for p in $pkgs; do
 	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing="$missing $p"
