@@ -229,6 +229,11 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 
 fail_map:
 	munmap(map, (size_t)st.st_size);
+	/* refused: nothing of the mapping left in s, which a hav_ingest_close would unmap again
+	 * (found by tests/fuzz/fuzz_ingest) */
+	memset(s, 0, sizeof *s);
+	s->sock = -1;
+	s->doorbell = -1;
 	return e;
 fail_fd:
 	if (memfd >= 0)

@@ -409,6 +409,47 @@ Test(shm, hostile_hellos_are_refused)
 	}
 }
 
+/* A refused attach leaves nothing of the mapping in the stream: a write index beyond the ring
+ * is refused after the map is made, and the stream kept pointing at the unmapped ring, which a
+ * later hav_ingest_close would unmap again (found by tests/fuzz/fuzz_ingest). */
+Test(shm, refused_attach_leaves_no_mapping)
+{
+	size_t size = HAV_SHM_RING_OFFSET + 256 * sizeof(hav_shm_frame);
+	hav_shm_hello h = {.magic = (uint32_t)HAV_SHM_MAGIC, .type = HAV_SHM_MSG_HELLO,
+			   .version = HAV_SHM_VERSION, .size = size};
+	union { char buf[CMSG_SPACE(sizeof(int))]; struct cmsghdr a; } u;
+	struct iovec iov = {.iov_base = &h, .iov_len = sizeof h};
+	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1, .msg_control = u.buf,
+			   .msg_controllen = sizeof u.buf};
+	uint64_t wild = 257;
+	hav_ingest_stream s;
+	char err[256];
+	int sv[2];
+
+	/* unsealed first, so that the write index can be set; then sealed */
+	int fd = make_memfd(size, 0, 1, 256);
+	cr_assert_eq(pwrite(fd, &wild, sizeof wild, HAV_SHM_PROD_OFFSET), (ssize_t)sizeof wild);
+	cr_assert_eq(fcntl(fd, F_ADD_SEALS, F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL), 0);
+	cr_assert_eq(socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv), 0);
+	memset(u.buf, 0, sizeof u.buf);
+	struct cmsghdr *cm = CMSG_FIRSTHDR(&m);
+	cm->cmsg_level = SOL_SOCKET;
+	cm->cmsg_type = SCM_RIGHTS;
+	cm->cmsg_len = CMSG_LEN(sizeof(int));
+	memcpy(CMSG_DATA(cm), &fd, sizeof(int));
+	cr_assert_eq(sendmsg(sv[1], &m, 0), (ssize_t)sizeof h);
+	memset(&s, 0x5a, sizeof s);
+	cr_assert_eq(hav_ingest_attach(sv[0], &s, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "write index 257 before attach"), "%s", err);
+	cr_assert_null(s.map);
+	cr_assert_eq(s.sock, -1);
+	cr_assert_eq(s.doorbell, -1);
+	hav_ingest_close(&s); /* a no-op now; it unmapped the dangling ring before */
+	close(sv[0]);
+	close(sv[1]);
+	close(fd);
+}
+
 Test(shm, producer_config_bad_arguments)
 {
 	hav_producer_config c;
