@@ -86,7 +86,8 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 # Tests count the allocations made by our own objects (tests/support/alloc_count.c).
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
-.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check
+.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check \
+	fuzz fuzz-build fuzz-bins
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) lib
@@ -212,10 +213,37 @@ bench: deps
 cross-check: $(GEN_C)
 	@BUILD=$(BUILD) scripts/cross-check.sh
 
+# The fuzz harnesses carry ASan and UBSan themselves and ran in `make check`: their smoke
+# test (tests/integ/fuzz_smoke.sh) skips here rather than run again for nothing.
 asan:
 	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \
+	HAV_SKIP_FUZZ="make asan: the fuzz harnesses carry ASan+UBSan themselves and ran in make check" \
 	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined" \
 		LDFLAGS="-fsanitize=address,undefined" check
+
+# --- fuzzing: every tests/fuzz/fuzz_<name>.c is a libFuzzer harness (docs/testing.md) ---
+# Built with Debian's clang (libFuzzer's runtime: libclang-rt-14-dev) into $(FUZZ_BUILD), the
+# code under test instrumented for coverage and checked by ASan and UBSan; seeds in
+# tests/fuzz/corpus/<name>/. `make fuzz` runs each harness FUZZ_SECONDS; crashes are kept in
+# $(FUZZ_BUILD)/crashes/<name>/ and named in the output (tests/fuzz/run.sh).
+FUZZ_CC      ?= clang
+FUZZ_BUILD   ?= build/fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=undefined
+FUZZ_SRC     := $(wildcard tests/fuzz/fuzz_*.c)
+FUZZ_BINS    := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/fuzzbin/%)
+
+fuzz-build:
+	@$(MAKE) --no-print-directory BUILD=$(FUZZ_BUILD) CC=$(FUZZ_CC) LDFLAGS= \
+		OPTIMIZATION="-O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link $(FUZZ_SAN)" \
+		fuzz-bins
+fuzz-bins: $(FUZZ_BINS)
+$(BUILD)/fuzzbin/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(TEST_LIBS)
+	@mkdir -p $(@D)
+	$(CC) -fsanitize=fuzzer $(FUZZ_SAN) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
+fuzz: deps
+	@$(MAKE) --no-print-directory fuzz-build
+	@FUZZ_BUILD=$(FUZZ_BUILD) tests/fuzz/run.sh --seconds $(FUZZ_SECONDS)
 
 # --- install: programs, the contract (headers, library, pkg-config, IDL), data, systemd ---
 PUBLIC_H := $(wildcard include/havtune/*.h)
