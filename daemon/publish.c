@@ -10,6 +10,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "command.h"
 #include "log.h"
 #include "publish.h"
 #include "state.h"
@@ -351,21 +352,21 @@ static void hav_take_commands(hav_publisher *p)
 	havtune_Command cmd;
 	void *samples[1] = {&cmd};
 	dds_sample_info_t si;
+	char err[400];
 
 	while (dds_take(p->cmd_rd, samples, &si, 1, 1) > 0) {
 		if (!si.valid_data)
 			continue;
-		cmd.device_id[sizeof cmd.device_id - 1] = 0;
-		cmd.mode[sizeof cmd.mode - 1] = 0;
+		/* from any participant of the domain: checked first (command.h, tests/fuzz) */
+		if (hav_command_check(&cmd, err, sizeof err) < 0) {
+			hav_warn("%s", err);
+			continue;
+		}
 		switch (cmd.kind) {
 		case havtune_CMD_RESET_EXPOSURE:
 			hav_reset_device(p, cmd.device_id);
 			break;
 		case havtune_CMD_SET_MODE:
-			if (!hav_config_mode_ok(cmd.mode)) {
-				hav_warn("command: mode \"%s\" is unknown (ignored)", cmd.mode);
-				break;
-			}
 			for (size_t i = 0; i < p->ndev; i++)
 				if (hav_match(cmd.device_id, p->dev[i].id)) {
 					struct hav_dev *d = &p->dev[i];
@@ -381,11 +382,6 @@ static void hav_take_commands(hav_publisher *p)
 			hav_notice("mode of %s set to %s", cmd.device_id, cmd.mode);
 			break;
 		case havtune_CMD_SET_PRESSURE:
-			if (!(cmd.pressure_pa >= 0.0 && cmd.pressure_pa <= 1e7)) {
-				hav_warn("command: pressure %g Pa out of range 0..1e7 (ignored)",
-					 cmd.pressure_pa);
-				break;
-			}
 			for (size_t i = 0; i < p->ndev; i++)
 				if (hav_match(cmd.device_id, p->dev[i].id)) {
 					struct hav_dev *d = &p->dev[i];
@@ -399,8 +395,6 @@ static void hav_take_commands(hav_publisher *p)
 			hav_notice("pressure of %s set to %g Pa (manual; the tuner clamps it to the "
 				   "actuator's limits)", cmd.device_id, cmd.pressure_pa);
 			break;
-		default:
-			hav_warn("command: kind %d is unknown (ignored)", (int)cmd.kind);
 		}
 	}
 }

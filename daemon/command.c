@@ -1,0 +1,46 @@
+// SPDX-License-Identifier: MIT
+// havd's rule for a DDS command sample (command.h).
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <havtune/ids.h>
+
+#include "cli.h"
+#include "command.h"
+#include "config.h"
+
+int hav_command_check(const havtune_Command *c, char *err, size_t errlen)
+{
+	char q[4 * sizeof c->device_id];
+
+	/* Cyclone bounds string<63> on receipt; the check does not rely on it */
+	if (!memchr(c->device_id, 0, sizeof c->device_id) || !memchr(c->mode, 0, sizeof c->mode)) {
+		snprintf(err, errlen, "command: a string field is not terminated (ignored)");
+		return -EINVAL;
+	}
+	if (strcmp(c->device_id, "*") && !hav_device_id_valid(c->device_id)) {
+		snprintf(err, errlen, "command: device_id \"%s\" is neither * nor "
+			 HAV_DEVICE_ID_RULE " (ignored)", hav_cli_quote(c->device_id, q, sizeof q));
+		return -EINVAL;
+	}
+	switch (c->kind) {
+	case havtune_CMD_RESET_EXPOSURE:
+		return 0;
+	case havtune_CMD_SET_MODE:
+		if (hav_config_mode_ok(c->mode))
+			return 0;
+		snprintf(err, errlen, "command: mode \"%s\" is unknown (expected off, passive, "
+			 "adaptive or manual; ignored)", hav_cli_quote(c->mode, q, sizeof q));
+		return -EINVAL;
+	case havtune_CMD_SET_PRESSURE:
+		if (c->pressure_pa >= 0.0 && c->pressure_pa <= HAV_COMMAND_PRESSURE_MAX)
+			return 0;
+		snprintf(err, errlen, "command: pressure %g Pa out of range 0..%g (ignored)",
+			 c->pressure_pa, HAV_COMMAND_PRESSURE_MAX);
+		return -EINVAL;
+	}
+	snprintf(err, errlen, "command: kind %d is unknown (ignored)", (int)c->kind);
+	return -EINVAL;
+}
