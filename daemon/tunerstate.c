@@ -12,6 +12,7 @@
 #include "ingest.h"
 #include <havtune/ids.h>
 
+#include "cli.h"
 #include "crc32.h"
 #include "journal.h"
 #include "tunerstate.h"
@@ -174,7 +175,9 @@ int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, si
 	memcpy(id, buf + 16, 64);
 	id[64] = 0;
 	if (strcmp(id, dev)) {
-		hav_say(err, errlen, "%s: belongs to device \"%.63s\"", path, id);
+		char q[4 * sizeof id];
+		hav_say(err, errlen, "%s: belongs to device \"%s\"", path,
+			hav_cli_quote(id, q, sizeof q));
 		return -EINVAL;
 	}
 	if (bl > cap) {

@@ -306,6 +306,15 @@ Test(journal, tuner_state_torn_corrupt_foreign_are_refused)
 	cr_assert_eq(rename(other, path), 0);
 	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), -EINVAL);
 	cr_assert(strstr(err, "belongs to device \"dev-2\""), "%s", err);
+	/* the foreign id of a file is quoted escaped: a newline in it would forge a log line
+	 * (found by tests/fuzz/fuzz_tunerstate) */
+	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
+	n = slurp(path, raw, sizeof raw);
+	memcpy(raw + 16, "dev\nhavd: forged\r", 18);
+	put32(raw + n - 4, hav_crc32(raw, n - 4));
+	patch(path, 0, raw, n);
+	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, sizeof got, &len, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "belongs to device \"dev\\x0ahavd: forged\\x0d\""), "%s", err);
 	/* no room */
 	cr_assert_eq(hav_tstate_write(dir, "dev-1", blob, sizeof blob, err, sizeof err), 0);
 	cr_assert_eq(hav_tstate_read(dir, "dev-1", got, 16, &len, err, sizeof err), -EFBIG);
