@@ -11,7 +11,7 @@
 int hav_cli_double(const char *s, const char *what, double lo, double hi, double *out,
 		   char *err, size_t errlen)
 {
-	char *end;
+	char *end, q[160];
 	double v;
 
 	if (!s || !*s) {
@@ -21,11 +21,13 @@ int hav_cli_double(const char *s, const char *what, double lo, double hi, double
 	errno = 0;
 	v = strtod(s, &end);
 	if (*end || errno == ERANGE || !isfinite(v)) {
-		snprintf(err, errlen, "%s: \"%s\" is not a finite number", what, s);
+		snprintf(err, errlen, "%s: \"%s\" is not a finite number", what,
+			 hav_cli_quote(s, q, sizeof q));
 		return -EINVAL;
 	}
 	if (v < lo || v > hi) {
-		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", what, s, lo, hi);
+		snprintf(err, errlen, "%s: %s is out of range (expected %g to %g)", what,
+			 hav_cli_quote(s, q, sizeof q), lo, hi);
 		return -EINVAL;
 	}
 	*out = v;
@@ -35,7 +37,7 @@ int hav_cli_double(const char *s, const char *what, double lo, double hi, double
 int hav_cli_long(const char *s, const char *what, long lo, long hi, long *out, char *err,
 		 size_t errlen)
 {
-	char *end;
+	char *end, q[160];
 	long v;
 
 	if (!s || !*s) {
@@ -45,11 +47,13 @@ int hav_cli_long(const char *s, const char *what, long lo, long hi, long *out, c
 	errno = 0;
 	v = strtol(s, &end, 10);
 	if (*end || errno == ERANGE) {
-		snprintf(err, errlen, "%s: \"%s\" is not an integer", what, s);
+		snprintf(err, errlen, "%s: \"%s\" is not an integer", what,
+			 hav_cli_quote(s, q, sizeof q));
 		return -EINVAL;
 	}
 	if (v < lo || v > hi) {
-		snprintf(err, errlen, "%s: %s is out of range (expected %ld to %ld)", what, s, lo, hi);
+		snprintf(err, errlen, "%s: %s is out of range (expected %ld to %ld)", what,
+			 hav_cli_quote(s, q, sizeof q), lo, hi);
 		return -EINVAL;
 	}
 	*out = v;
@@ -58,7 +62,7 @@ int hav_cli_long(const char *s, const char *what, long lo, long hi, long *out, c
 
 int hav_cli_duration(const char *s, const char *what, double *out_s, char *err, size_t errlen)
 {
-	char *end;
+	char *end, q[160];
 	double v, mul = 1.0;
 
 	if (!s || !*s)
@@ -73,11 +77,14 @@ int hav_cli_duration(const char *s, const char *what, double *out_s, char *err, 
 		mul = 60.0;
 	else if (strcmp(end, "s") && *end)
 		goto bad;
+	/* a number may fit and its seconds not (1e308h) */
+	if (!isfinite(v * mul))
+		goto bad;
 	*out_s = v * mul;
 	return 0;
 bad:
 	snprintf(err, errlen, "%s: \"%s\" is not a duration (expected e.g. 2.5h, 90m, 3600s)",
-		 what, s ? s : "");
+		 what, hav_cli_quote(s, q, sizeof q));
 	return -EINVAL;
 }
 

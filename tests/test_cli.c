@@ -41,12 +41,32 @@ Test(cli, durations)
 		cr_assert_eq(hav_cli_duration(ok[i], "--exposure-time", &s, err, sizeof err), 0);
 		HAV_CHECK_DELTA(s, want[i], 0);
 	}
-	const char *bad[] = { "", "h", "2x", "-1h", "1hh", "inf" };
-	for (int i = 0; i < 6; i++) {
+	/* 1e308 h is finite as a number and infinite in seconds (found by tests/fuzz/fuzz_cli) */
+	const char *bad[] = { "", "h", "2x", "-1h", "1hh", "inf", "1e308h", "1e307m" };
+	for (int i = 0; i < 8; i++) {
 		cr_assert_eq(hav_cli_duration(bad[i], "--exposure-time", &s, err, sizeof err), -EINVAL,
 			     "accepted \"%s\"", bad[i]);
 		cr_assert(strstr(err, "expected e.g. 2.5h"), "%s", err);
 	}
+}
+
+/* An argument is quoted in the message with its control characters shown (fuzz_cli). */
+Test(cli, messages_are_one_line)
+{
+	double d;
+	long l;
+	char err[128];
+	cr_assert_eq(hav_cli_double("1\n2", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert_str_eq(err, "--fs: \"1\\x0a2\" is not a finite number");
+	cr_assert_eq(hav_cli_long("1\r", "--count", 0, 9, &l, err, sizeof err), -EINVAL);
+	cr_assert_str_eq(err, "--count: \"1\\x0d\" is not an integer");
+	cr_assert_eq(hav_cli_duration("2\nh", "--exposure-time", &d, err, sizeof err), -EINVAL);
+	cr_assert(!strncmp(err, "--exposure-time: \"2\\x0ah\" is not", 30), "%s", err);
+	/* strtod and strtol skip leading white space, a line feed too: out of range, quoted */
+	cr_assert_eq(hav_cli_double("\n5e6", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert(!strchr(err, '\n'), "%s", err);
+	cr_assert_eq(hav_cli_long("\n99", "--count", 0, 9, &l, err, sizeof err), -EINVAL);
+	cr_assert(!strchr(err, '\n'), "%s", err);
 }
 
 Test(cli, quote_shows_control_characters_and_cuts)
