@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: MIT
-# havtune: the only build entry. `make`, `make run`, `make check`, `make bench`, `make install`.
+# havtune: the only build entry. `make`, `make run`, `make check`, `make bench`, `make install`;
+# `make help` lists every target and the variables they take.
 #
 # Layers, each with only the include paths it needs (the graph runs one way):
 #   dsp/*.c      -> build/libhavdsp.a     pure computation                      -Idsp
@@ -87,7 +88,7 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
 .PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check \
-	fuzz fuzz-build fuzz-bins
+	fuzz fuzz-build fuzz-bins help
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) lib
@@ -290,5 +291,24 @@ deb: deps
 
 clean:
 	rm -rf $(BUILD)
+
+help:
+	@echo 'make [all]         programs, tests, benches and libhavtune into $$(BUILD) (build/)'
+	@echo 'make run           havd on its simulation in the foreground (loopback DDS)'
+	@echo 'make demo          a twin recording replayed by havreplay'
+	@echo 'make check         every unit and integration test (with a short fuzz run)'
+	@echo 'make unit          the unit tests only'
+	@echo 'make asan          make check under ASan+UBSan+LSan in build/asan'
+	@echo 'make fuzz          every libFuzzer harness of tests/fuzz for FUZZ_SECONDS (60) each,'
+	@echo '                   built with FUZZ_CC (clang) into FUZZ_BUILD (build/fuzz); exit 1 on'
+	@echo '                   any finding, kept in build/fuzz/crashes (docs/fuzzing.md)'
+	@echo 'make fuzz-build    only build the harnesses'
+	@echo 'make bench         the benchmarks (bench/run.sh)'
+	@echo 'make cross-check   dsp/ and libhavtune compiled for arm64'
+	@echo 'make install       into DESTDIR PREFIX (/usr/local); make uninstall'
+	@echo 'make deb           the Debian packages into DEB_OUT ($$(BUILD)/deb)'
+	@echo 'make deps          install the Debian packages the build and tests need'
+	@echo 'make clean         remove $$(BUILD)'
+	@echo 'CI=true adds -Werror; OPTIMIZATION, CFLAGS, CC, BUILD are honoured.'
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
