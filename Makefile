@@ -88,7 +88,7 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
 .PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check \
-	fuzz fuzz-build fuzz-bins help
+	fuzz fuzz-build fuzz-bins help soak
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) lib
@@ -246,6 +246,13 @@ fuzz: deps
 	@$(MAKE) --no-print-directory fuzz-build
 	@FUZZ_BUILD=$(FUZZ_BUILD) tests/fuzz/run.sh --seconds $(FUZZ_SECONDS)
 
+# `make soak` (not in make check): havd for SOAK_SECONDS (3600) under crashing producers,
+# hostile connections, command floods, kill -9 and a disk that fills (tests/soak/soak.sh).
+SOAK_SECONDS ?= 3600
+soak: deps
+	@$(MAKE) --no-print-directory all
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) SOAK_SECONDS=$(SOAK_SECONDS) tests/soak/soak.sh
+
 # --- install: programs, the contract (headers, library, pkg-config, IDL), data, systemd ---
 PUBLIC_H := $(wildcard include/havtune/*.h)
 install: $(PROGS) lib
@@ -303,6 +310,8 @@ help:
 	@echo '                   built with FUZZ_CC (clang) into FUZZ_BUILD (build/fuzz); exit 1 on'
 	@echo '                   any finding, kept in build/fuzz/crashes (docs/fuzzing.md)'
 	@echo 'make fuzz-build    only build the harnesses'
+	@echo 'make soak          havd under crashes, kill -9, floods and a full disk for'
+	@echo '                   SOAK_SECONDS (3600); not in make check (tests/soak/soak.sh)'
 	@echo 'make bench         the benchmarks (bench/run.sh)'
 	@echo 'make cross-check   dsp/ and libhavtune compiled for arm64'
 	@echo 'make install       into DESTDIR PREFIX (/usr/local); make uninstall'
