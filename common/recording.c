@@ -259,8 +259,10 @@ static int csv_open(hav_recording *r, const hav_recording_opts *o, char *err, si
 			return -EINVAL;
 		}
 		if (!strcmp(name, "t")) {
-			if (r->t_col >= 0)
+			if (r->t_col >= 0) {
+				tok = name;
 				goto dup;
+			}
 			r->t_col = r->ncols;
 			r->col_slot[r->ncols++] = -1;
 			continue;
@@ -336,9 +338,13 @@ static int csv_open(hav_recording *r, const hav_recording_opts *o, char *err, si
 	r->info.frames = -1;
 	r->info.format = "csv";
 	return 0;
-dup:
-	snprintf(err, errlen, "%s:%ld: column \"%s\" appears twice", r->path, r->lineno, tok);
+dup: {
+	/* the name as trimmed (a second "t" was quoted with the white space around it) */
+	char q[72];
+	snprintf(err, errlen, "%s:%ld: column \"%s\" appears twice", r->path, r->lineno,
+		 hav_cli_quote(tok, q, sizeof q));
 	return -EINVAL;
+}
 }
 
 static double sf_scale_tag(SNDFILE *sf)

@@ -140,6 +140,8 @@ Test(recording, out_of_range_values_are_input_errors)
 		/* a CR inside a field or a name is shown, not sent to the terminal (tests/fuzz) */
 		{ "t,x\n0,1\n0.001,4\r5\n", "big.csv:3: column \"x\": \"4\\x0d5\" is not a number" },
 		{ "t,x\ry\n0,1\n", "big.csv:1: column \"x\\x0dy\": unknown column name" },
+		/* a second t with white space around it: named trimmed (found by tests/fuzz) */
+		{ "t,x, \r\rt\n0,1\n", "big.csv:1: column \"t\" appears twice" },
 	};
 	char path[128], err[256];
 	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
