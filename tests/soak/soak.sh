@@ -109,7 +109,8 @@ producer() {
 		[ $((RANDOM % 3)) = 0 ] && sleep "$(rnd 0 3)"
 	done
 }
-for i in $(seq 1 "$NPROD"); do producer "$i" & done
+load=()
+for i in $(seq 1 "$NPROD"); do producer "$i" & load+=($!); done
 
 # --- hostile connections ---
 hostile() {
@@ -141,6 +142,7 @@ print("hostile:", " ".join("%s %d" % kv for kv in n.items()))
 EOF
 }
 hostile > "$T/hostile.out" 2>&1 &
+load+=($!)
 
 # --- command floods (never a reset of a real device) ---
 flood() {
@@ -157,7 +159,9 @@ flood() {
 	echo "flood: $k commands"
 }
 flood > "$T/flood1.out" 2>&1 &
+load+=($!)
 flood > "$T/flood2.out" 2>&1 &
+load+=($!)
 
 # --- the disk that fills and empties ---
 fills=0
@@ -177,7 +181,10 @@ diskfull() {
 	done
 	echo "disk: filled $n times"
 }
-[ "$DISKFULL" = 1 ] && { diskfull > "$T/disk.out" 2>&1 & }
+if [ "$DISKFULL" = 1 ]; then
+	diskfull > "$T/disk.out" 2>&1 &
+	load+=($!)
+fi
 
 # --- the main loop: samples, and kill -9 of havd ---
 next_kill=0
@@ -201,21 +208,25 @@ done
 # --- the end: stop everything, restart havd cleanly, read every device ---
 touch "$STOP"
 echo "stopping the load"
-for j in $(jobs -p); do wait "$j"; done
+# the load only (havd is a job too)
+for j in "${load[@]}"; do wait "$j"; done
 rm -f "$HAV_STATE_DIR/fill"
 cat "$T/hostile.out" "$T/flood1.out" "$T/flood2.out" "$T/disk.out" 2>/dev/null
 sample
 stop_havd
 havd_up
+fin=()
 for i in $(seq 1 "$NPROD"); do
 	"$FEED" --device "soak-$i" --fs "$FS" --seconds 2 --sine "$((2 + i % 5)):$((40 + 10 * (i % 12)))" \
 		--hold 4 > "$T/feeds/final.$i.json" 2> "$T/feeds/final.$i.err" &
+	fin+=($!)
 done
 sleep 4.5
 for i in $(seq 1 "$NPROD"); do
 	"$C" echo exposure --device "soak-$i" --json --count 1 --timeout 5 > "$T/final.$i" 2>&1 &
+	fin+=($!)
 done
-wait
+for j in "${fin[@]}"; do wait "$j"; done
 stop_havd
 
 # --- the figures ---
