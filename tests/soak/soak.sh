@@ -18,7 +18,7 @@
 #     crash it lived through (its own, or a kill -9 of havd while it streamed) and 1 s more,
 #     never more than it streamed (+0.1 s); its a_hv within 3 % of the sine's;
 #   - havd's file descriptors never more than with no client + 2 per producer + 32, its RSS
-#     never more than 32 MiB above the first sample of the same run;
+#     never more than 16 MiB above its value 20 s into the same run (the producers attached);
 #   - no start of havd reports a torn or corrupt journal or state file.
 # Prints one summary line per device and the figures; exit 0 pass, 1 fail, 77 skip.
 set -u
@@ -65,6 +65,7 @@ fd_idle=""
 havd_up() {
 	start_havd
 	starts=$((starts + 1))
+	t_start=$(date +%s)
 	rss0=""
 }
 sample() {
@@ -73,15 +74,16 @@ sample() {
 	fds=$(ls "/proc/$DPID/fd" 2>/dev/null | wc -l)
 	rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$DPID/status" 2>/dev/null)
 	[ -n "$rss" ] || return 0
-	[ -n "$rss0" ] || rss0=$rss
+	# the baseline once the producers are back (20 s into the run): attaching them is not growth
+	[ -n "$rss0" ] || [ $(($(date +%s) - t_start)) -lt 20 ] || rss0=$rss
 	[ "$fds" -gt "$fd_max" ] && fd_max=$fds
 	if [ "$fds" -gt $((fd_idle + 2 * NPROD + 32)) ]; then
 		fd_fail="$fd_fail $fds"
 	fi
-	if [ $((rss - rss0)) -gt 32768 ]; then
+	if [ -n "$rss0" ] && [ $((rss - rss0)) -gt 16384 ]; then
 		rss_over=$((rss - rss0))
 	fi
-	echo "$(date +%s) $DPID $fds $rss" >> "$T/samples"
+	[ -z "$rss0" ] || echo "$(date +%s) $DPID $fds $rss $rss0" >> "$T/samples"
 }
 
 havd_up
@@ -245,7 +247,7 @@ import json, os
 fs, dev, feeds = float(os.environ["FS"]), os.environ["DEV"], os.environ["FEEDS"]
 kf = os.environ["KILLS"]
 kills = [float(l) for l in open(kf)] if os.path.exists(kf) else []
-streamed, crashes, lived, runs = 0.0, 0, 0, 0
+streamed, crashes, lived, runs = 0.0, 0, set(), 0
 
 def run(base):
     """(seconds streamed, crashed, duration) of one run of havfeed, from its output."""
@@ -272,13 +274,14 @@ for l in open(runs_f) if os.path.exists(runs_f) else []:
     else:
         streamed += sec
     # a kill -9 of havd while it streamed, or within 1 s after (the dose not yet flushed)
-    lived += sum(1 for k in kills if t_end - dur - 1 <= k <= t_end + 1)
+    lived |= {k for k in kills if t_end - dur - 1 <= k <= t_end + 1}
 sec, _, _ = run(f"{feeds}/final.{dev[5:]}")
 streamed += sec
 x = json.loads(os.environ["X"]) if os.environ["X"].startswith("{") else None
 counted = x["exposure_time_s"] if x else float("nan")
 ahv = x["ahv"] if x else float("nan")
 want = float(os.environ["WANT"])
+lived = len(lived)
 ok = x is not None and streamed - counted <= crashes + lived + 1.0 and counted <= streamed + 0.1 \
     and abs(ahv / want - 1) <= 0.03
 print("%d %d %d %.1f %.1f %.4f %.4f %s" % (runs, crashes, lived, streamed, counted, ahv, want,
@@ -289,9 +292,11 @@ EOF
 	case $res in *FAIL) fail_n=$((fail_n + 1)) ;; esac
 done
 echo "havd: $starts starts, $kills kill -9, fds: $fd_idle idle, $fd_max at most" \
-	"(bound $((fd_idle + 2 * NPROD + 32))), RSS growth within a run at most" \
-	"$(awk 'BEGIN{m=0} {if(!($2 in b)) b[$2]=$4; d=$4-b[$2]; if(d>m) m=d} END{print m}' "$T/samples") kB (bound 32768)"
+	"(bound $((fd_idle + 2 * NPROD + 32))), RSS $(awk '{print $5; exit}' "$T/samples") kB, its growth" \
+	"within a run at most $(awk 'BEGIN{m=0} {d=$4-$5; if(d>m) m=d} END{print m}' "$T/samples") kB" \
+	"(bound 16384)"
 [ -z "$fd_fail" ] || { echo "FAIL: fds over the bound:$fd_fail"; fail_n=$((fail_n + 1)); }
 [ "$rss_over" -eq 0 ] || { echo "FAIL: RSS grew $rss_over kB in one run"; fail_n=$((fail_n + 1)); }
+[ -s "$T/samples" ] || { echo "FAIL: no RSS sample 20 s into a run"; fail_n=$((fail_n + 1)); }
 [ "$fail_n" -eq 0 ] || { echo "soak: FAILED ($fail_n)"; exit 1; }
 echo "soak: ok"
