@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: MIT
-# havtune: the only build entry. `make`, `make run`, `make check`, `make bench`, `make install`.
+# havtune: the only build entry. `make`, `make run`, `make check`, `make bench`, `make install`;
+# `make help` lists every target and the variables they take.
 #
 # Layers, each with only the include paths it needs (the graph runs one way):
 #   dsp/*.c      -> build/libhavdsp.a     pure computation                      -Idsp
@@ -97,7 +98,8 @@ PCFILE     := $(BUILD)/lib/havtune.pc
 # Tests count the allocations made by our own objects (tests/support/alloc_count.c).
 TEST_LDFLAGS = -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 
-.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check
+.PHONY: all deps run check unit bench install uninstall asan clean demo lib progs deb cross-check \
+	fuzz fuzz-build fuzz-bins help soak
 # Objects made through the pattern chains are kept (not deleted as intermediates and rebuilt).
 .SECONDARY:
 all: $(PROGS) $(TESTS) $(BENCHES) $(ACQ_TICK) lib
@@ -253,10 +255,44 @@ bench: deps
 cross-check: $(GEN_C)
 	@BUILD=$(BUILD) scripts/cross-check.sh
 
+# The fuzz harnesses carry ASan and UBSan themselves and ran in `make check`: their smoke
+# test (tests/integ/fuzz_smoke.sh) skips here rather than run again for nothing.
 asan:
 	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \
+	HAV_SKIP_FUZZ="make asan: the fuzz harnesses carry ASan+UBSan themselves and ran in make check" \
 	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined" \
 		LDFLAGS="-fsanitize=address,undefined" check
+
+# --- fuzzing: every tests/fuzz/fuzz_<name>.c is a libFuzzer harness (docs/testing.md) ---
+# Built with Debian's clang (libFuzzer's runtime: libclang-rt-14-dev) into $(FUZZ_BUILD), the
+# code under test instrumented for coverage and checked by ASan and UBSan; seeds in
+# tests/fuzz/corpus/<name>/. `make fuzz` runs each harness FUZZ_SECONDS; crashes are kept in
+# $(FUZZ_BUILD)/crashes/<name>/ and named in the output (tests/fuzz/run.sh).
+FUZZ_CC      ?= clang
+FUZZ_BUILD   ?= build/fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=undefined
+FUZZ_SRC     := $(wildcard tests/fuzz/fuzz_*.c)
+FUZZ_BINS    := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/fuzzbin/%)
+
+fuzz-build:
+	@$(MAKE) --no-print-directory BUILD=$(FUZZ_BUILD) CC=$(FUZZ_CC) LDFLAGS= \
+		OPTIMIZATION="-O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link $(FUZZ_SAN)" \
+		fuzz-bins
+fuzz-bins: $(FUZZ_BINS)
+$(BUILD)/fuzzbin/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(TEST_LIBS)
+	@mkdir -p $(@D)
+	$(CC) -fsanitize=fuzzer $(FUZZ_SAN) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
+fuzz: deps
+	@$(MAKE) --no-print-directory fuzz-build
+	@FUZZ_BUILD=$(FUZZ_BUILD) tests/fuzz/run.sh --seconds $(FUZZ_SECONDS)
+
+# `make soak` (not in make check): havd for SOAK_SECONDS (3600) under crashing producers,
+# hostile connections, command floods, kill -9 and a disk that fills (tests/soak/soak.sh).
+SOAK_SECONDS ?= 3600
+soak: deps
+	@$(MAKE) --no-print-directory all
+	@BUILD=$(BUILD) PYTHON=$(PYTHON) SOAK_SECONDS=$(SOAK_SECONDS) tests/soak/soak.sh
 
 # --- install: programs, the contract (headers, library, pkg-config, IDL), data, systemd ---
 PUBLIC_H := $(wildcard include/havtune/*.h)
@@ -315,5 +351,26 @@ deb: deps
 
 clean:
 	rm -rf $(BUILD)
+
+help:
+	@echo 'make [all]         programs, tests, benches and libhavtune into $$(BUILD) (build/)'
+	@echo 'make run           havd on its simulation in the foreground (loopback DDS)'
+	@echo 'make demo          a twin recording replayed by havreplay'
+	@echo 'make check         every unit and integration test (with a short fuzz run)'
+	@echo 'make unit          the unit tests only'
+	@echo 'make asan          make check under ASan+UBSan+LSan in build/asan'
+	@echo 'make fuzz          every libFuzzer harness of tests/fuzz for FUZZ_SECONDS (60) each,'
+	@echo '                   built with FUZZ_CC (clang) into FUZZ_BUILD (build/fuzz); exit 1 on'
+	@echo '                   any finding, kept in build/fuzz/crashes (docs/fuzzing.md)'
+	@echo 'make fuzz-build    only build the harnesses'
+	@echo 'make soak          havd under crashes, kill -9, floods and a full disk for'
+	@echo '                   SOAK_SECONDS (3600); not in make check (tests/soak/soak.sh)'
+	@echo 'make bench         the benchmarks (bench/run.sh)'
+	@echo 'make cross-check   dsp/ and libhavtune compiled for arm64'
+	@echo 'make install       into DESTDIR PREFIX (/usr/local); make uninstall'
+	@echo 'make deb           the Debian packages into DEB_OUT ($$(BUILD)/deb)'
+	@echo 'make deps          install the Debian packages the build and tests need'
+	@echo 'make clean         remove $$(BUILD)'
+	@echo 'CI=true adds -Werror; OPTIMIZATION, CFLAGS, CC, BUILD are honoured.'
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

@@ -2,6 +2,7 @@
 // Recordings: CSV (header row, named columns) and every format libsndfile reads or writes.
 #include <ctype.h>
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -9,6 +10,7 @@
 
 #include <sndfile.h>
 
+#include "cli.h"
 #include "recording.h"
 
 #define CSV_PEEK_ROWS 1024   /* rows read ahead at open to learn fs from the t column */
@@ -56,13 +58,14 @@ int hav_channel_map_parse_p(const char *list, int *map, int max, int allow_press
 			c = allow_pressure && !strcmp(tok, "pressure") ? HAV_CH_PRESSURE
 								       : hav_channel_from_name(tok);
 			if (c < 0) {
+				char q[72];
 				snprintf(err, errlen, "--channels: unknown channel \"%s\" (expected "
-					 "x,y,z,body_x,body_y,body_z%s or -)", tok,
+					 "x,y,z,body_x,body_y,body_z%s or -)", hav_cli_quote(tok, q, sizeof q),
 					 allow_pressure ? ",pressure" : "");
 				return -EINVAL;
 			}
 			if (seen & (1 << c)) {
-				snprintf(err, errlen, "--channels: \"%s\" given twice", tok);
+				snprintf(err, errlen, "--channels: \"%s\" given twice", chan_names[c]);
 				return -EINVAL;
 			}
 			seen |= 1 << c;
@@ -161,20 +164,30 @@ static int csv_parse_row(hav_recording *r, float *frame, double *t, char *err, s
 			*comma = 0;
 		field = trim(p);
 		if (c < r->ncols) {
-			char *end;
+			char *end, q[72];
 			double v;
 			errno = 0;
 			v = strtod(field, &end);
-			if (!*field || *end || errno == ERANGE) {
+			if (!*field || *end) {
 				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is not a number "
 					 "(expected a decimal such as -1.25e3)", r->path, r->lineno,
-					 col_name(r, c), field);
+					 col_name(r, c), hav_cli_quote(field, q, sizeof q));
 				return -EINVAL;
 			}
-			if (!isfinite(v)) {
+			if (!isfinite(v) && errno != ERANGE) {
 				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is not finite "
 					 "(expected a finite number)", r->path, r->lineno,
-					 col_name(r, c), field);
+					 col_name(r, c), hav_cli_quote(field, q, sizeof q));
+				return -EINVAL;
+			}
+			/* An underflow (ERANGE with a result of 0 or a subnormal) is a value too
+			 * small to matter; an overflow, or a sample beyond a float (which would
+			 * become infinite in the frame), is an input error like "inf". */
+			if (!isfinite(v) || (c != r->t_col && fabs(v) > FLT_MAX)) {
+				snprintf(err, errlen, "%s:%ld: column \"%s\": \"%s\" is out of range "
+					 "(expected a magnitude up to %s)", r->path, r->lineno,
+					 col_name(r, c), hav_cli_quote(field, q, sizeof q),
+					 c == r->t_col ? "1.8e308" : "3.4e38");
 				return -EINVAL;
 			}
 			if (c == r->t_col)
@@ -255,16 +268,20 @@ static int csv_open(hav_recording *r, const hav_recording_opts *o, char *err, si
 			return -EINVAL;
 		}
 		if (!strcmp(name, "t")) {
-			if (r->t_col >= 0)
+			if (r->t_col >= 0) {
+				tok = name;
 				goto dup;
+			}
 			r->t_col = r->ncols;
 			r->col_slot[r->ncols++] = -1;
 			continue;
 		}
 		slot = hav_channel_from_name(name);
 		if (slot < 0) {
+			char q[72];
 			snprintf(err, errlen, "%s:%ld: column \"%s\": unknown column name (expected "
-				 "t,x,y,z,body_x,body_y,body_z)", r->path, r->lineno, name);
+				 "t,x,y,z,body_x,body_y,body_z)", r->path, r->lineno,
+				 hav_cli_quote(name, q, sizeof q));
 			return -EINVAL;
 		}
 		if (seen & (1 << slot)) {
@@ -330,9 +347,13 @@ static int csv_open(hav_recording *r, const hav_recording_opts *o, char *err, si
 	r->info.frames = -1;
 	r->info.format = "csv";
 	return 0;
-dup:
-	snprintf(err, errlen, "%s:%ld: column \"%s\" appears twice", r->path, r->lineno, tok);
+dup: {
+	/* the name as trimmed (a second "t" was quoted with the white space around it) */
+	char q[72];
+	snprintf(err, errlen, "%s:%ld: column \"%s\" appears twice", r->path, r->lineno,
+		 hav_cli_quote(tok, q, sizeof q));
 	return -EINVAL;
+}
 }
 
 static double sf_scale_tag(SNDFILE *sf)
@@ -393,6 +414,12 @@ static int sf_open_(hav_recording *r, const hav_recording_opts *o, char *err, si
 				 "scale)", r->path);
 			return -EINVAL;
 		}
+	}
+	/* The samples are scaled in float: a factor beyond it would make every one infinite. */
+	if (!(r->scale <= FLT_MAX)) {
+		snprintf(err, errlen, "%s: %s %g is out of range (expected up to 3.4e38)", r->path,
+			 o && o->scale > 0 ? "--scale" : "comment \"" SCALE_TAG "\"", r->scale);
+		return -EINVAL;
 	}
 	if (o && o->fs_hz > 0)
 		r->info.fs_hz = o->fs_hz;

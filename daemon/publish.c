@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "ddssec.h"
+#include "command.h"
 #include "log.h"
 #include "partial.h"
 #include "publish.h"
@@ -503,7 +504,7 @@ static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
 		  (unsigned long long)d->learned);
 }
 
-/* CMD_ASSIGN / CMD_RELEASE: who holds a device from now (exact ids only, no pattern). */
+/* CMD_ASSIGN / CMD_RELEASE (passed hav_command_check): who holds a device from now. */
 static void hav_take_assignment(hav_publisher *p, const havtune_Command *cmd)
 {
 	char dev[HAV_DEVICE_ID_ESCAPED_SIZE], op[HAV_DEVICE_ID_ESCAPED_SIZE];
@@ -513,12 +514,7 @@ static void hav_take_assignment(hav_publisher *p, const havtune_Command *cmd)
 	(void)hav_device_id_escape(dev, sizeof dev, cmd->device_id, sizeof cmd->device_id);
 	(void)hav_device_id_escape(op, sizeof op, cmd->operator_id, sizeof cmd->operator_id);
 	(void)hav_device_id_escape(by, sizeof by, cmd->sender, sizeof cmd->sender);
-	if (!hav_device_id_valid(cmd->device_id)) {
-		hav_warn("command: %s of device \"%s\" (from \"%s\"): not " HAV_DEVICE_ID_RULE
-			 " (ignored)", cmd->kind == havtune_CMD_ASSIGN ? "assign" : "release", dev,
-			 by);
-		return;
-	}
+	/* the ids were checked by hav_command_check; the sessions check the operator again */
 	if (cmd->kind == havtune_CMD_ASSIGN) {
 		rc = hav_sessions_assign(p->sess, cmd->device_id, cmd->operator_id);
 		if (rc == -EINVAL)
@@ -563,24 +559,23 @@ static void hav_take_commands(hav_publisher *p)
 	havtune_Command cmd;
 	void *samples[1] = {&cmd};
 	dds_sample_info_t si;
+	char err[400];
 
 	while (dds_take(p->cmd_rd, samples, &si, 1, 1) > 0) {
 		if (!si.valid_data)
 			continue;
-		cmd.device_id[sizeof cmd.device_id - 1] = 0;
-		cmd.mode[sizeof cmd.mode - 1] = 0;
-		cmd.operator_id[sizeof cmd.operator_id - 1] = 0;
-		cmd.sender[sizeof cmd.sender - 1] = 0;
+		/* from any participant of the domain: checked first (command.h, tests/fuzz) */
+		if (hav_command_check(&cmd, err, sizeof err) < 0) {
+			pub_log_sender(p, &cmd, &si);
+			hav_warn("%s", err);
+			continue;
+		}
 		pub_log_sender(p, &cmd, &si);
 		switch (cmd.kind) {
 		case havtune_CMD_RESET_EXPOSURE:
 			hav_reset_device(p, cmd.device_id);
 			break;
 		case havtune_CMD_SET_MODE:
-			if (!hav_config_mode_ok(cmd.mode)) {
-				hav_warn("command: mode \"%s\" is unknown (ignored)", cmd.mode);
-				break;
-			}
 			for (size_t i = 0; i < p->ndev; i++)
 				if (hav_match(cmd.device_id, p->dev[i].id)) {
 					struct hav_dev *d = &p->dev[i];
@@ -596,11 +591,6 @@ static void hav_take_commands(hav_publisher *p)
 			hav_notice("mode of %s set to %s", cmd.device_id, cmd.mode);
 			break;
 		case havtune_CMD_SET_PRESSURE:
-			if (!(cmd.pressure_pa >= 0.0 && cmd.pressure_pa <= 1e7)) {
-				hav_warn("command: pressure %g Pa out of range 0..1e7 (ignored)",
-					 cmd.pressure_pa);
-				break;
-			}
 			for (size_t i = 0; i < p->ndev; i++)
 				if (hav_match(cmd.device_id, p->dev[i].id)) {
 					struct hav_dev *d = &p->dev[i];
@@ -620,8 +610,6 @@ static void hav_take_commands(hav_publisher *p)
 			break;
 		case havtune_CMD_ACK_ALERT:
 			break; /* havfleet's */
-		default:
-			hav_warn("command: kind %d is unknown (ignored)", (int)cmd.kind);
 		}
 	}
 }

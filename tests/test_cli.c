@@ -41,12 +41,47 @@ Test(cli, durations)
 		cr_assert_eq(hav_cli_duration(ok[i], "--exposure-time", &s, err, sizeof err), 0);
 		HAV_CHECK_DELTA(s, want[i], 0);
 	}
-	const char *bad[] = { "", "h", "2x", "-1h", "1hh", "inf" };
-	for (int i = 0; i < 6; i++) {
+	/* 1e308 h is finite as a number and infinite in seconds (found by tests/fuzz/fuzz_cli) */
+	const char *bad[] = { "", "h", "2x", "-1h", "1hh", "inf", "1e308h", "1e307m" };
+	for (int i = 0; i < 8; i++) {
 		cr_assert_eq(hav_cli_duration(bad[i], "--exposure-time", &s, err, sizeof err), -EINVAL,
 			     "accepted \"%s\"", bad[i]);
 		cr_assert(strstr(err, "expected e.g. 2.5h"), "%s", err);
 	}
+}
+
+/* An argument is quoted in the message with its control characters shown (fuzz_cli). */
+Test(cli, messages_are_one_line)
+{
+	double d;
+	long l;
+	char err[128];
+	cr_assert_eq(hav_cli_double("1\n2", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert_str_eq(err, "--fs: \"1\\x0a2\" is not a finite number");
+	cr_assert_eq(hav_cli_long("1\r", "--count", 0, 9, &l, err, sizeof err), -EINVAL);
+	cr_assert_str_eq(err, "--count: \"1\\x0d\" is not an integer");
+	cr_assert_eq(hav_cli_duration("2\nh", "--exposure-time", &d, err, sizeof err), -EINVAL);
+	cr_assert(!strncmp(err, "--exposure-time: \"2\\x0ah\" is not", 30), "%s", err);
+	/* strtod and strtol skip leading white space, a line feed too: out of range, quoted */
+	cr_assert_eq(hav_cli_double("\n5e6", "--fs", 1, 1e6, &d, err, sizeof err), -EINVAL);
+	cr_assert(!strchr(err, '\n'), "%s", err);
+	cr_assert_eq(hav_cli_long("\n99", "--count", 0, 9, &l, err, sizeof err), -EINVAL);
+	cr_assert(!strchr(err, '\n'), "%s", err);
+}
+
+Test(cli, quote_shows_control_characters_and_cuts)
+{
+	char q[16], big[64];
+	cr_assert_str_eq(hav_cli_quote("plain", q, sizeof q), "plain");
+	cr_assert_str_eq(hav_cli_quote("a\rb\nc\x7f", big, sizeof big), "a\\x0db\\x0ac\\x7f");
+	cr_assert_str_eq(hav_cli_quote(NULL, q, sizeof q), "");
+	/* cut to fit, never in the middle of an escape, always terminated */
+	cr_assert_str_eq(hav_cli_quote("0123456789abcdefghij", q, sizeof q), "0123456789a");
+	cr_assert_str_eq(hav_cli_quote("\t\t\t\t", q, sizeof q), "\\x09\\x09\\x09");
+	cr_assert_str_eq(hav_cli_quote("\t", q, 6), "\\x09");
+	cr_assert_str_eq(hav_cli_quote("\t\t", q, 6), "\\x09");
+	/* bytes of UTF-8 are left as they are: only control characters break a line */
+	cr_assert_str_eq(hav_cli_quote("m/s\xc2\xb2", q, sizeof q), "m/s\xc2\xb2");
 }
 
 Test(json, writes_valid_nested_json)
