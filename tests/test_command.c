@@ -36,6 +36,37 @@ Test(command, good_commands_pass)
 	};
 	for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++)
 		cr_assert_eq(hav_command_check(&ok[i], err, sizeof err), 0, "case %zu: %s", i, err);
+	/* issue 13: assign, release, ack */
+	havtune_Command a = cmd("drill-7", havtune_CMD_ASSIGN, "", 0);
+	snprintf(a.operator_id, sizeof a.operator_id, "alice");
+	cr_assert_eq(hav_command_check(&a, err, sizeof err), 0, "%s", err);
+	a = cmd("drill-7", havtune_CMD_RELEASE, "", 0);
+	cr_assert_eq(hav_command_check(&a, err, sizeof err), 0, "%s", err);
+	a = cmd("*", havtune_CMD_ACK_ALERT, "", 0);
+	snprintf(a.alert_id, sizeof a.alert_id, "eav/alice/2026-12-23");
+	cr_assert_eq(hav_command_check(&a, err, sizeof err), 0, "%s", err);
+}
+
+/* An assignment to no one, the reserved id or a forged line is refused, quoted escaped. */
+Test(command, bad_assignments_are_refused)
+{
+	static const struct { const char *op, *expect; } cases[] = {
+		{"", "operator \"\": not"},
+		{"unassigned", "operator \"unassigned\": not"},
+		{"a b", "operator \"a b\""},
+		{"x\nhavd: forged", "operator \"x\\x0ahavd: forged\""},
+		{"012345678901234567890123456789012345678901234567", "not 1..47 chars"},
+	};
+	char err[256];
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		havtune_Command c = cmd("drill-7", havtune_CMD_ASSIGN, "", 0);
+		snprintf(c.operator_id, sizeof c.operator_id, "%s", cases[i].op);
+		err[0] = 0;
+		cr_assert_eq(hav_command_check(&c, err, sizeof err), -EINVAL, "case %zu", i);
+		cr_assert(strstr(err, cases[i].expect), "case %zu: \"%s\" lacks \"%s\"", i, err,
+			  cases[i].expect);
+		cr_assert(!strpbrk(err, "\r\n"), "case %zu: not one line: %s", i, err);
+	}
 }
 
 /* Issue 12, defect 3: ids that are empty, carry a space, a newline (a forged log line) or
@@ -59,7 +90,9 @@ Test(command, bad_commands_are_refused_with_one_line)
 		{"d", havtune_CMD_SET_PRESSURE, "", 1.0000001e7, "out of range 0..1e+07"},
 		{"d", havtune_CMD_SET_PRESSURE, "", NAN, "pressure nan Pa"},
 		{"d", havtune_CMD_SET_PRESSURE, "", INFINITY, "pressure inf Pa"},
-		{"d", 3, "", 0, "kind 3 is unknown"},
+		{"d", 6, "", 0, "kind 6 is unknown"},
+		{"*", havtune_CMD_ASSIGN, "", 0, "an assignment names one device"},
+		{"*", havtune_CMD_RELEASE, "", 0, "an assignment names one device"},
 		{"d", -1, "", 0, "kind -1 is unknown"},
 	};
 	char err[256];
@@ -82,6 +115,12 @@ Test(command, unterminated_strings_are_refused)
 	cr_assert(strstr(err, "not terminated"), "%s", err);
 	c = cmd("d", havtune_CMD_SET_MODE, "off", 0);
 	memset(c.mode, 'o', sizeof c.mode);
+	cr_assert_eq(hav_command_check(&c, err, sizeof err), -EINVAL);
+	c = cmd("d", havtune_CMD_ASSIGN, "", 0);
+	memset(c.operator_id, 'o', sizeof c.operator_id);
+	cr_assert_eq(hav_command_check(&c, err, sizeof err), -EINVAL);
+	c = cmd("d", havtune_CMD_RESET_EXPOSURE, "", 0);
+	memset(c.sender, 's', sizeof c.sender);
 	cr_assert_eq(hav_command_check(&c, err, sizeof err), -EINVAL);
 	/* the longest terminated id passes */
 	c = cmd("d", havtune_CMD_RESET_EXPOSURE, "", 0);
