@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The shared-memory ABI's rules for a stream's settings (see havtune/shm_abi.h), checked once
 // for both sides: the producer library before it attaches, havd on the header it receives.
+#include <stdint.h>
 #include <stdio.h>
 
 #include <havtune/ids.h>
@@ -10,8 +11,10 @@ HAV_API int hav_shm_stream_check(const char *device_id, double fs_hz, double ran
 				 uint32_t present, uint32_t capacity, char *err, size_t errlen)
 {
 	if (!hav_device_id_valid(device_id)) {
-		snprintf(err, errlen, "device_id: \"%s\" is not " HAV_DEVICE_ID_RULE,
-			 device_id ? device_id : "(null)");
+		/* escaped: the message goes to a terminal or havd's log, the id is hostile */
+		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+		hav_device_id_escape(esc, sizeof esc, device_id, SIZE_MAX);
+		snprintf(err, errlen, "device_id: \"%s\" is not " HAV_DEVICE_ID_RULE, esc);
 		return -EINVAL;
 	}
 	if (!(fs_hz >= HAV_SHM_FS_MIN && fs_hz <= HAV_SHM_FS_MAX)) {

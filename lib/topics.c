@@ -6,18 +6,18 @@
 #include <havtune/ids.h>
 #include <havtune/topics.h>
 
-static const char *const hav_names[HAV_T_COUNT] = {"exposure", "spectrum", "setpoint", "status",
+static const char *const topic_names[HAV_T_COUNT] = {"exposure", "spectrum", "setpoint", "status",
 						    "command"};
 
 const char *hav_topic_name(enum hav_topic t)
 {
-	return (unsigned)t < HAV_T_COUNT ? hav_names[t] : "?";
+	return (unsigned)t < HAV_T_COUNT ? topic_names[t] : "?";
 }
 
 int hav_topic_from_name(const char *name)
 {
 	for (int i = 0; name && i < HAV_T_COUNT; i++)
-		if (!strcmp(name, hav_names[i]))
+		if (!strcmp(name, topic_names[i]))
 			return i;
 	return -1;
 }
@@ -78,7 +78,7 @@ dds_entity_t hav_topic_create(dds_entity_t pp, enum hav_topic t, const char *pre
 
 	if ((unsigned)t >= HAV_T_COUNT || !hav_topic_prefix_valid(prefix))
 		return DDS_RETCODE_BAD_PARAMETER;
-	snprintf(name, sizeof name, "%s%s", prefix, hav_names[t]);
+	snprintf(name, sizeof name, "%s%s", prefix, topic_names[t]);
 	q = hav_topic_qos(t);
 	tp = dds_create_topic(pp, hav_topic_desc(t), name, q, NULL);
 	dds_delete_qos(q);

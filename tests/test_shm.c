@@ -455,6 +455,11 @@ Test(shm, stream_check_rules)
 	cr_assert(strstr(err, "device_id"), "%s", err);
 	cr_assert_eq(hav_shm_stream_check("a b", 1e4, 0, 1u, 1024u, err, sizeof err), -EINVAL);
 	cr_assert(strstr(err, "device_id"), "%s", err);
+	/* the message quotes a hostile id escaped: one line, no control byte */
+	cr_assert_eq(hav_shm_stream_check("a\nforged: \x1b[1m", 1e4, 0, 1u, 1024u, err, sizeof err),
+		     -EINVAL);
+	cr_assert(strstr(err, "\"a\\nforged: \\x1b[1m\"") && !strchr(err, '\n') &&
+		  !strchr(err, 0x1b), "%s", err);
 	cr_assert_eq(hav_shm_stream_check("d", 999.0, 0, 1u, 1024u, err, sizeof err), -EINVAL);
 	cr_assert(strstr(err, "fs_hz"), "%s", err);
 	cr_assert_eq(hav_shm_stream_check("d", NAN, 0, 1u, 1024u, err, sizeof err), -EINVAL);
