@@ -424,12 +424,12 @@ int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		return pushed;
 	}
 	for (int it = 0; it < 64; it++) {
-		uint64_t bad0 = sl->s.nonfinite, r0 = sl->s.ridx, bp0 = sl->s.bad_pressure;
+		uint64_t bad0 = sl->s.nonfinite, r0 = sl->s.ridx, bf0 = sl->s.bad_frames;
 		ssize_t n = hav_ingest_read_p(&sl->s, e->buf, e->pbuf, HAV_ENGINE_CHUNK, now);
-		/* a rejected pressure is a bad sample like a rejected acceleration */
-		if (sl->s.nonfinite != bad0 || sl->s.bad_pressure != bp0)
-			atomic_fetch_add_explicit(&sl->bad, sl->s.nonfinite - bad0 +
-						  sl->s.bad_pressure - bp0, memory_order_relaxed);
+		/* frames, not samples: a frame with a bad acceleration or a rejected pressure */
+		if (sl->s.bad_frames != bf0)
+			atomic_fetch_add_explicit(&sl->bad, sl->s.bad_frames - bf0,
+						  memory_order_relaxed);
 		if (n < 0) {
 			/* The frames before the bad one are good: they count, and so does the
 			 * partial span they end on, before the main thread sees FAULTED and

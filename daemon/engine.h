@@ -108,8 +108,8 @@ typedef struct hav_slot {
 	uint32_t n_bands;
 	double band_fc[HAV_RESULT_BANDS], band_u[HAV_RESULT_BANDS], band_w[HAV_RESULT_BANDS];
 	_Atomic uint64_t frames;  /**< frames processed */
-	_Atomic uint64_t bad;     /**< samples replaced by NaN, bad pressures (every occupant so
-				   *   far: the status sums it) */
+	_Atomic uint64_t bad;     /**< frames with a sample replaced by NaN or a pressure ignored
+				   *   (every occupant so far: the status's bad_frames sums it) */
 } hav_slot;
 
 /** HAV_RESULT_SPAN: a processed span; HAV_RESULT_FINAL: the tuner's state at detach (no span). */

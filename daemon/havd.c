@@ -56,7 +56,16 @@ struct hav_daemon {
 	const char *argv0;
 	hav_scenario sim_scn;    /* the twin's scenario: drill and nominal plant/actuator */
 	hav_scenario plant_scn;  /* nominal absorber of stream devices ([absorber] plant) */
+	hav_ingest_lobby lobby;  /* connections waiting for their hello */
+	struct hav_ratelimit {   /* refused connections: at most HAV_REFUSE_LINES lines a second */
+		uint64_t window_ns;
+		unsigned lines;
+		uint64_t quiet;  /* refusals not logged in the window */
+	} rl;
 };
+
+/* Lines a second about refused connections: a storm of them must not flood the journal. */
+#define HAV_REFUSE_LINES 10
 
 /* A scenario by name or path ("" = the built-in default); 0 or -EINVAL with err set. */
 static int hav_load_scenario(const struct hav_daemon *d, const char *key, const char *name,
@@ -369,88 +378,176 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 	atomic_store(&sl->state, HAV_SLOT_FREE);
 }
 
+/* Whether a line about a refused connection may go out now (HAV_REFUSE_LINES a second); at a
+ * new second the refusals not logged in the last one are summed up in one line. */
+static int hav_refuse_log_ok(struct hav_daemon *d, uint64_t now)
+{
+	struct hav_ratelimit *r = &d->rl;
+
+	if (now - r->window_ns >= UINT64_C(1000000000)) {
+		if (r->quiet)
+			hav_warn("producer socket: %llu more connections refused in the last second "
+				 "(not logged one by one)", (unsigned long long)r->quiet);
+		r->window_ns = now;
+		r->lines = 0;
+		r->quiet = 0;
+	}
+	if (r->lines < HAV_REFUSE_LINES) {
+		r->lines++;
+		return 1;
+	}
+	r->quiet++;
+	return 0;
+}
+
+/* Answer a connection that will not attach, close it, count it. */
+static void hav_refuse(struct hav_daemon *d, int conn, int rc, const char *why)
+{
+	if (hav_refuse_log_ok(d, hav_now()))
+		hav_warn("producer refused: %s", why);
+	hav_ingest_reply(conn, rc, 0, why, -1); /* best effort: the peer may be gone */
+	close(conn);
+	d->rejected++;
+}
+
+/* A hello was accepted: give the stream a slot, its pipeline and today's dose. */
+static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
+{
+	hav_ingest_stream s = *sp;
+	hav_slot *sl = NULL;
+	unsigned idx = 0;
+	char err[256];
+	int rc = 0;
+
+	/* A producer for the daemon's own device replaces its simulation (auto), after the
+	 * simulation's last results are in the journal so that the stream continues the
+	 * dose; with --sim the device is taken. */
+	hav_slot *simsl = &d->e->slot[HAV_SIM_SLOT];
+	if (!strcmp(s.g.device_id, simsl->device_id) &&
+	    atomic_load(&simsl->state) != HAV_SLOT_FREE) {
+		if (d->cfg.sim == HAV_SIM_FORCE) {
+			rc = -EBUSY;
+			snprintf(err, sizeof err, "device %s is simulated (--sim)", s.g.device_id);
+		} else {
+			hav_slot_release(d, simsl);
+			hav_notice("simulation stopped: a producer streams device %s", s.g.device_id);
+		}
+	}
+	for (unsigned i = 0; i < d->cfg.max_producers && !rc; i++) {
+		int st = atomic_load(&d->e->slot[i].state);
+		if (st != HAV_SLOT_FREE && !strcmp(d->e->slot[i].device_id, s.g.device_id)) {
+			rc = -EBUSY;
+			snprintf(err, sizeof err, "device %s is already streaming", s.g.device_id);
+			break;
+		}
+		if (st == HAV_SLOT_FREE && !sl) {
+			sl = &d->e->slot[i];
+			idx = i;
+		}
+	}
+	if (!rc && !sl) {
+		rc = -ENOSPC;
+		snprintf(err, sizeof err, "all %u producer slots are taken", d->cfg.max_producers);
+	}
+	if (!rc) {
+		sl->is_sim = 0;
+		memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
+		rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present, &d->plant_scn.twin);
+		if (rc < 0)
+			snprintf(err, sizeof err, "pipeline for %g Hz: %s", s.g.fs_hz, strerror(-rc));
+	}
+	if (rc < 0) {
+		hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
+		hav_ingest_reply(conn, rc, 0, err, -1);
+		hav_ingest_close(&s);
+		d->rejected++;
+		return;
+	}
+	if (hav_ingest_doorbell(&s, (uint32_t)lround(d->cfg.span_s * s.g.fs_hz)) < 0)
+		hav_warn("producer pid %d (%s): no doorbell (%s): polled", (int)s.g.pid,
+			 s.g.device_id, strerror(errno));
+	sl->s = s;
+	if (hav_ingest_reply(conn, 0, idx, "attached", s.doorbell) < 0) {
+		hav_warn("producer pid %d (%s): reply failed", (int)s.g.pid, s.g.device_id);
+		atomic_store(&sl->state, HAV_SLOT_DETACHED);
+		hav_slot_release(d, sl);
+		return;
+	}
+	atomic_store(&sl->state, HAV_SLOT_READY);
+	hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
+		   "slots 0x%x, ring %u frames", (int)s.g.pid, (unsigned)s.g.uid,
+		   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity);
+}
+
+/* Try the hello of waiting connection i (never blocks): 1 when it left the lobby (attached
+ * or refused), 0 when it is still waiting. */
+static int hav_hello(struct hav_daemon *d, unsigned i)
+{
+	hav_ingest_stream s;
+	char err[256];
+	int conn = d->lobby.w[i].fd;
+	int rc = hav_ingest_attach(conn, &s, err, sizeof err);
+
+	if (rc == -EAGAIN)
+		return 0;
+	hav_ingest_lobby_remove(&d->lobby, i);
+	if (rc < 0)
+		hav_refuse(d, conn, rc, err);
+	else
+		hav_admit(d, conn, &s);
+	return 1;
+}
+
+/* The waiting connections after a poll: those that became readable, then those whose time
+ * is up (a hello that came meanwhile is still taken). pfd[k] is lobby entry k. */
+static void hav_lobby_step(struct hav_daemon *d, const struct pollfd *pfd, unsigned n)
+{
+	char why[160];
+	int i;
+
+	/* from the end: taking entry k out moves only the later ones */
+	for (unsigned k = n; k-- > 0;)
+		if (k < d->lobby.n && pfd[k].revents)
+			hav_hello(d, k);
+	while ((i = hav_ingest_lobby_expired(&d->lobby, hav_now())) >= 0) {
+		hav_ingest_waiting w = d->lobby.w[i];
+		if (hav_hello(d, (unsigned)i))
+			continue;
+		hav_ingest_lobby_remove(&d->lobby, (unsigned)i);
+		snprintf(why, sizeof why, "pid %d uid %u: no hello within %.0f s", (int)w.peer.pid,
+			 (unsigned)w.peer.uid, (double)HAV_INGEST_HELLO_NS * 1e-9);
+		hav_refuse(d, w.fd, -ETIMEDOUT, why);
+	}
+}
+
+/* New connections: outsiders refused at once, the others wait for their hello in the lobby
+ * (the oldest refused when HAV_INGEST_WAIT_MAX already wait); a hello already there is taken
+ * now. Nothing here waits on a socket. */
 static void hav_accept(struct hav_daemon *d)
 {
-	char err[256];
+	char err[256], why[200];
 	int conn;
 
-	while ((conn = accept4(d->lfd, NULL, NULL, SOCK_CLOEXEC)) >= 0) {
-		hav_ingest_stream s;
-		hav_slot *sl = NULL;
-		unsigned idx = 0;
-		int rc = hav_ingest_attach(conn, &s, err, sizeof err);
+	for (unsigned k = 0; k < HAV_INGEST_WAIT_MAX &&
+			     (conn = accept4(d->lfd, NULL, NULL, SOCK_CLOEXEC | SOCK_NONBLOCK)) >= 0;
+	     k++) {
+		hav_ingest_peer peer;
+		hav_ingest_waiting old;
+		int rc = hav_ingest_peer_check(conn, &peer, err, sizeof err);
+		uint64_t now = hav_now();
 
 		if (rc < 0) {
-			hav_warn("producer refused: %s", err);
-			hav_ingest_reply(conn, rc, 0, err, -1);
-			close(conn);
-			d->rejected++;
+			hav_refuse(d, conn, rc, err);
 			continue;
 		}
-		/* A producer for the daemon's own device replaces its simulation (auto), after the
-		 * simulation's last results are in the journal so that the stream continues the
-		 * dose; with --sim the device is taken. */
-		hav_slot *simsl = &d->e->slot[HAV_SIM_SLOT];
-		if (!strcmp(s.g.device_id, simsl->device_id) &&
-		    atomic_load(&simsl->state) != HAV_SLOT_FREE) {
-			if (d->cfg.sim == HAV_SIM_FORCE) {
-				rc = -EBUSY;
-				snprintf(err, sizeof err, "device %s is simulated (--sim)",
-					 s.g.device_id);
-			} else {
-				hav_slot_release(d, simsl);
-				hav_notice("simulation stopped: a producer streams device %s",
-					   s.g.device_id);
-			}
+		if (hav_ingest_lobby_add(&d->lobby, conn, &peer, now, &old)) {
+			snprintf(why, sizeof why, "pid %d uid %u: %d connections already wait for "
+				 "their hello (the most havd keeps): the oldest goes after %.0f ms",
+				 (int)old.peer.pid, (unsigned)old.peer.uid, HAV_INGEST_WAIT_MAX,
+				 (double)(now - old.since_ns) * 1e-6);
+			hav_refuse(d, old.fd, -EBUSY, why);
 		}
-		for (unsigned i = 0; i < d->cfg.max_producers && !rc; i++) {
-			int st = atomic_load(&d->e->slot[i].state);
-			if (st != HAV_SLOT_FREE && !strcmp(d->e->slot[i].device_id, s.g.device_id)) {
-				rc = -EBUSY;
-				snprintf(err, sizeof err, "device %s is already streaming",
-					 s.g.device_id);
-				break;
-			}
-			if (st == HAV_SLOT_FREE && !sl) {
-				sl = &d->e->slot[i];
-				idx = i;
-			}
-		}
-		if (!rc && !sl) {
-			rc = -ENOSPC;
-			snprintf(err, sizeof err, "all %u producer slots are taken",
-				 d->cfg.max_producers);
-		}
-		if (!rc) {
-			sl->is_sim = 0;
-			memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
-			rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present,
-					      &d->plant_scn.twin);
-			if (rc < 0)
-				snprintf(err, sizeof err, "pipeline for %g Hz: %s", s.g.fs_hz,
-					 strerror(-rc));
-		}
-		if (rc < 0) {
-			hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
-			hav_ingest_reply(conn, rc, 0, err, -1);
-			hav_ingest_close(&s);
-			d->rejected++;
-			continue;
-		}
-		if (hav_ingest_doorbell(&s, (uint32_t)lround(d->cfg.span_s * s.g.fs_hz)) < 0)
-			hav_warn("producer pid %d (%s): no doorbell (%s): polled", (int)s.g.pid,
-				 s.g.device_id, strerror(errno));
-		sl->s = s;
-		if (hav_ingest_reply(conn, 0, idx, "attached", s.doorbell) < 0) {
-			hav_warn("producer pid %d (%s): reply failed", (int)s.g.pid, s.g.device_id);
-			atomic_store(&sl->state, HAV_SLOT_DETACHED);
-			hav_slot_release(d, sl);
-			continue;
-		}
-		atomic_store(&sl->state, HAV_SLOT_READY);
-		hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
-			   "slots 0x%x, ring %u frames", (int)s.g.pid, (unsigned)s.g.uid,
-			   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity);
+		hav_hello(d, d->lobby.n - 1);
 	}
 }
 
@@ -612,7 +709,7 @@ int main(int argc, char **argv)
 {
 	static struct hav_daemon dd;
 	struct hav_daemon *d = &dd;
-	struct pollfd pfd[1 + HAV_ENGINE_SLOTS];
+	struct pollfd pfd[1 + HAV_INGEST_WAIT_MAX + HAV_ENGINE_SLOTS];
 	struct sigaction sa;
 	uint64_t wd_usec = 0, last_wd = 0, last_hb = 0, last_status = 0, t_stop = 0;
 	char err[512];
@@ -636,6 +733,7 @@ int main(int argc, char **argv)
 	signal(SIGPIPE, SIG_IGN);
 	pthread_mutex_init(&d->in.lock, NULL);
 	d->lfd = -1;
+	hav_ingest_lobby_init(&d->lobby);
 
 	if ((rc = hav_mkdir(d->cfg.state_dir)) < 0 || (rc = hav_mkdir(d->cfg.runtime_dir)) < 0) {
 		hav_err("%s or %s: %s", d->cfg.state_dir, d->cfg.runtime_dir, strerror(-rc));
@@ -687,15 +785,19 @@ int main(int argc, char **argv)
 
 	while (!hav_stop_flag) {
 		nfds_t n = 0;
+		unsigned nwait = d->lobby.n;
 		uint64_t now, hb;
 
 		hav_manage_sim(d);
 		pfd[n++] = (struct pollfd){.fd = d->lfd, .events = POLLIN};
+		for (unsigned i = 0; i < nwait; i++)
+			pfd[n++] = (struct pollfd){.fd = d->lobby.w[i].fd, .events = POLLIN};
 		for (unsigned i = 0; i < d->cfg.max_producers; i++)
 			if (atomic_load(&d->e->slot[i].state) == HAV_SLOT_ACTIVE)
 				pfd[n++] = (struct pollfd){.fd = d->e->slot[i].s.sock,
 							   .events = POLLIN | POLLRDHUP};
-		poll(pfd, n, 50);
+		poll(pfd, n, hav_ingest_lobby_timeout_ms(&d->lobby, hav_now(), 50));
+		hav_lobby_step(d, pfd + 1, nwait);
 		if (pfd[0].revents & POLLIN)
 			hav_accept(d);
 		hav_check_streams(d);
@@ -738,6 +840,7 @@ int main(int argc, char **argv)
 		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
 			hav_slot_release(d, &d->e->slot[i]);
 	hav_publisher_stop(d->pub);
+	hav_ingest_lobby_close_all(&d->lobby);
 out_rt:
 	hav_engine_stop(d->e);
 out_sock:

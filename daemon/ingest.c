@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/eventfd.h>
@@ -56,7 +57,8 @@ int hav_ingest_listen(const char *path, unsigned mode, char *err, size_t errlen)
 		goto fail_fd;
 	if (chmod(path, (mode_t)mode) < 0)
 		goto fail_unlink;
-	if (listen(fd, 16) < 0)
+	/* a burst of producers (64 at a start-up) waits in the backlog, not in connect() */
+	if (listen(fd, 128) < 0)
 		goto fail_unlink;
 	return fd;
 
@@ -108,66 +110,135 @@ static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_
 	return 0;
 }
 
-int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
+/* Whether gid g is among the peer's supplementary groups: 1, 0, or -errno (-ENOPROTOOPT:
+ * the kernel has no SO_PEERGROUPS). Allocates when the peer has more than 64 groups. */
+static int peer_in_group(int conn, gid_t g)
 {
-	union { char buf[CMSG_SPACE(2 * sizeof(int))]; struct cmsghdr align; } u;
-	hav_shm_hello h;
-	struct iovec iov = {.iov_base = &h, .iov_len = sizeof h};
-	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1, .msg_control = u.buf,
-			   .msg_controllen = sizeof u.buf};
-	struct timeval tv = {.tv_sec = 1, .tv_usec = 0};
+	gid_t small[64], *gs = small;
+	socklen_t len = sizeof small;
+	int r = 0;
+
+	if (getsockopt(conn, SOL_SOCKET, SO_PEERGROUPS, gs, &len) < 0) {
+		if (errno != ERANGE)
+			return -errno;
+		/* len now holds the size needed */
+		if (!(gs = malloc(len ? len : 1)))
+			return -ENOMEM;
+		if (getsockopt(conn, SOL_SOCKET, SO_PEERGROUPS, gs, &len) < 0) {
+			r = -errno;
+			free(gs);
+			return r;
+		}
+	}
+	for (size_t i = 0; i < len / sizeof(gid_t) && !r; i++)
+		r = gs[i] == g;
+	if (gs != small)
+		free(gs);
+	return r;
+}
+
+int hav_ingest_peer_check(int conn, hav_ingest_peer *peer, char *err, size_t errlen)
+{
 	struct ucred cred;
 	socklen_t cl = sizeof cred;
-	hav_shm_header copy;
-	struct cmsghdr *cm;
-	struct stat st;
-	ssize_t r;
-	int memfd = -1, seals, e;
-	void *map;
+	int r;
 
-	memset(s, 0, sizeof *s);
-	s->sock = -1;
-	s->doorbell = -1;
+	memset(peer, 0, sizeof *peer);
 	if (getsockopt(conn, SOL_SOCKET, SO_PEERCRED, &cred, &cl) < 0) {
+		r = -errno;
 		snprintf(err, errlen, "SO_PEERCRED: %s", strerror(errno));
-		return -errno;
+		return r;
 	}
-	/* The socket is 0660: owner and group may connect; anyone else is refused here too. */
-	if (cred.uid != 0 && cred.uid != geteuid() && cred.gid != getegid()) {
-		snprintf(err, errlen, "pid %d uid %u gid %u may not produce", (int)cred.pid,
-			 (unsigned)cred.uid, (unsigned)cred.gid);
-		return -EACCES;
+	peer->pid = cred.pid;
+	peer->uid = cred.uid;
+	peer->gid = cred.gid;
+	/* The socket is 0660 (havd's user and group may connect); anyone else a wider socket_mode
+	 * lets in is refused here. A producer's user is in the group as its primary group or as
+	 * a supplementary one (systemd's User= with SupplementaryGroups=havd, usermod -aG). */
+	if (cred.uid == 0 || cred.uid == geteuid())
+		return 0;
+	if (cred.gid == getegid()) {
+		peer->via_group = 1;
+		return 0;
 	}
-	setsockopt(conn, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-	setsockopt(conn, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
-	r = recvmsg(conn, &m, MSG_CMSG_CLOEXEC);
+	r = peer_in_group(conn, getegid());
+	if (r == 1) {
+		peer->via_group = 1;
+		return 0;
+	}
+	snprintf(err, errlen, "pid %d uid %u gid %u may not produce (not root, not havd's user, "
+			      "not in group %u%s)", (int)cred.pid, (unsigned)cred.uid,
+		 (unsigned)cred.gid, (unsigned)getegid(),
+		 r == -ENOPROTOOPT ? "; this kernel has no SO_PEERGROUPS: only primary groups "
+				     "are seen" : r < 0 ? "; its supplementary groups are unknown" : "");
+	return -EACCES;
+}
+
+/* The hello and its memfd, without waiting: the message, or -EAGAIN, -EPROTO. */
+static int recv_hello(int conn, hav_shm_hello *h, int *memfd)
+{
+	union { char buf[CMSG_SPACE(2 * sizeof(int))]; struct cmsghdr align; } u;
+	struct iovec iov = {.iov_base = h, .iov_len = sizeof *h};
+	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1, .msg_control = u.buf,
+			   .msg_controllen = sizeof u.buf};
+	struct cmsghdr *cm;
+	ssize_t r;
+
+	*memfd = -1;
+	memset(u.buf, 0, sizeof u.buf);
+	do
+		r = recvmsg(conn, &m, MSG_CMSG_CLOEXEC | MSG_DONTWAIT);
+	while (r < 0 && errno == EINTR);
+	if (r < 0)
+		return errno == EAGAIN || errno == EWOULDBLOCK ? -EAGAIN : -EPROTO;
 	for (cm = CMSG_FIRSTHDR(&m); cm; cm = CMSG_NXTHDR(&m, cm)) {
 		if (cm->cmsg_level == SOL_SOCKET && cm->cmsg_type == SCM_RIGHTS) {
 			size_t nfd = (cm->cmsg_len - CMSG_LEN(0)) / sizeof(int);
 			int fds[2] = {-1, -1};
 			memcpy(fds, CMSG_DATA(cm), (nfd > 2 ? 2 : nfd) * sizeof(int));
-			if (memfd < 0)
-				memfd = fds[0];
+			if (*memfd < 0)
+				*memfd = fds[0];
 			else if (fds[0] >= 0)
 				close(fds[0]);
 			if (nfd > 1 && fds[1] >= 0)
 				close(fds[1]);
 		}
 	}
-	if (r != (ssize_t)sizeof h || (m.msg_flags & (MSG_TRUNC | MSG_CTRUNC)) ||
-	    h.magic != (uint32_t)HAV_SHM_MAGIC || h.type != HAV_SHM_MSG_HELLO) {
-		snprintf(err, errlen, "pid %d: bad hello", (int)cred.pid);
-		e = -EPROTO;
+	if (r != (ssize_t)sizeof *h || (m.msg_flags & (MSG_TRUNC | MSG_CTRUNC)) ||
+	    h->magic != (uint32_t)HAV_SHM_MAGIC || h->type != HAV_SHM_MSG_HELLO)
+		return -EPROTO;
+	return 0;
+}
+
+int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
+{
+	hav_ingest_peer peer;
+	hav_shm_hello h;
+	hav_shm_header copy;
+	struct stat st;
+	int memfd = -1, seals, e;
+	void *map;
+
+	memset(s, 0, sizeof *s);
+	s->sock = -1;
+	s->doorbell = -1;
+	if ((e = hav_ingest_peer_check(conn, &peer, err, errlen)) < 0)
+		return e;
+	e = recv_hello(conn, &h, &memfd);
+	if (e == -EAGAIN)
+		return e;
+	if (e < 0) {
+		snprintf(err, errlen, "pid %d: bad hello", (int)peer.pid);
 		goto fail_fd;
 	}
 	if (h.version != HAV_SHM_VERSION) {
-		snprintf(err, errlen, "pid %d: ABI version %u is not %u", (int)cred.pid, h.version,
+		snprintf(err, errlen, "pid %d: ABI version %u is not %u", (int)peer.pid, h.version,
 			 HAV_SHM_VERSION);
 		e = -EPROTO;
 		goto fail_fd;
 	}
 	if (memfd < 0) {
-		snprintf(err, errlen, "pid %d: hello without a memfd", (int)cred.pid);
+		snprintf(err, errlen, "pid %d: hello without a memfd", (int)peer.pid);
 		e = -EPROTO;
 		goto fail_fd;
 	}
@@ -175,21 +246,21 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	if (seals < 0 || (seals & (F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL)) !=
 				 (F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL)) {
 		snprintf(err, errlen, "pid %d: memfd is not sealed against shrink/grow/seal",
-			 (int)cred.pid);
+			 (int)peer.pid);
 		e = -EINVAL;
 		goto fail_fd;
 	}
 	if (fstat(memfd, &st) < 0 || st.st_size < (off_t)HAV_SHM_RING_OFFSET ||
 	    (uint64_t)st.st_size != h.size || st.st_size > (off_t)(HAV_SHM_RING_OFFSET +
 					      (size_t)HAV_SHM_CAP_MAX * sizeof(hav_shm_frame))) {
-		snprintf(err, errlen, "pid %d: memfd size does not match the hello", (int)cred.pid);
+		snprintf(err, errlen, "pid %d: memfd size does not match the hello", (int)peer.pid);
 		e = -EINVAL;
 		goto fail_fd;
 	}
 	map = mmap(NULL, (size_t)st.st_size, PROT_READ | PROT_WRITE, MAP_SHARED, memfd, 0);
 	if (map == MAP_FAILED) {
 		e = -errno;
-		snprintf(err, errlen, "pid %d: mmap: %s", (int)cred.pid, strerror(errno));
+		snprintf(err, errlen, "pid %d: mmap: %s", (int)peer.pid, strerror(errno));
 		goto fail_fd;
 	}
 	close(memfd);
@@ -203,8 +274,9 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	s->g.present = copy.present;
 	memcpy(s->g.channel_map, copy.channel_map, sizeof s->g.channel_map);
 	s->g.capacity = copy.capacity;
-	s->g.pid = cred.pid;
-	s->g.uid = cred.uid;
+	s->g.pid = peer.pid;
+	s->g.uid = peer.uid;
+	s->g.gid = peer.gid;
 	s->map = map;
 	s->size = (size_t)st.st_size;
 	s->prod = (hav_shm_prod *)((char *)map + HAV_SHM_PROD_OFFSET);
@@ -214,7 +286,7 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	/* Start where the producer is now: frames written before the attach was accepted count. */
 	s->ridx = atomic_load_explicit(&s->prod->write_idx, memory_order_acquire);
 	if (s->ridx > (uint64_t)copy.capacity) {
-		snprintf(err, errlen, "pid %d: write index %llu before attach", (int)cred.pid,
+		snprintf(err, errlen, "pid %d: write index %llu before attach", (int)peer.pid,
 			 (unsigned long long)s->ridx);
 		e = -EINVAL;
 		goto fail_map;
@@ -223,8 +295,6 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	atomic_store_explicit(&s->cons->read_idx, 0, memory_order_release);
 	atomic_store_explicit(&s->cons->state, HAV_SHM_CONS_ATTACHED, memory_order_release);
 	s->sock = conn;
-	tv.tv_sec = 0;
-	setsockopt(conn, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
 	return 0;
 
 fail_map:
@@ -234,6 +304,60 @@ fail_fd:
 	if (memfd >= 0)
 		close(memfd);
 	return e;
+}
+
+void hav_ingest_lobby_init(hav_ingest_lobby *l)
+{
+	memset(l, 0, sizeof *l);
+}
+
+int hav_ingest_lobby_add(hav_ingest_lobby *l, int fd, const hav_ingest_peer *peer,
+			 uint64_t now_ns, hav_ingest_waiting *evicted)
+{
+	int ev = 0;
+
+	if (l->n == HAV_INGEST_WAIT_MAX) {
+		*evicted = l->w[0];
+		hav_ingest_lobby_remove(l, 0);
+		ev = 1;
+	}
+	l->w[l->n++] = (hav_ingest_waiting){.fd = fd, .since_ns = now_ns, .peer = *peer};
+	return ev;
+}
+
+void hav_ingest_lobby_remove(hav_ingest_lobby *l, unsigned i)
+{
+	if (i >= l->n)
+		return;
+	memmove(&l->w[i], &l->w[i + 1], (l->n - i - 1) * sizeof l->w[0]);
+	l->n--;
+}
+
+int hav_ingest_lobby_expired(const hav_ingest_lobby *l, uint64_t now_ns)
+{
+	/* oldest first: only the first can be the first to expire */
+	return l->n && now_ns - l->w[0].since_ns >= HAV_INGEST_HELLO_NS ? 0 : -1;
+}
+
+int hav_ingest_lobby_timeout_ms(const hav_ingest_lobby *l, uint64_t now_ns, int cap_ms)
+{
+	uint64_t left;
+
+	if (!l->n)
+		return cap_ms;
+	if (now_ns - l->w[0].since_ns >= HAV_INGEST_HELLO_NS)
+		return 0;
+	left = HAV_INGEST_HELLO_NS - (now_ns - l->w[0].since_ns);
+	/* rounded up: waking before the deadline would find nothing to do */
+	left = (left + 999999u) / 1000000u;
+	return left < (uint64_t)cap_ms ? (int)left : cap_ms;
+}
+
+void hav_ingest_lobby_close_all(hav_ingest_lobby *l)
+{
+	for (unsigned i = 0; i < l->n; i++)
+		close(l->w[i].fd);
+	l->n = 0;
 }
 
 int hav_ingest_reply(int conn, int status, uint32_t slot, const char *msg, int doorbell)
@@ -335,6 +459,7 @@ ssize_t hav_ingest_read_p(hav_ingest_stream *s, float *out, float *pressure, siz
 		}
 		if (t)
 			s->t_prev_ns = t;
+		uint64_t bad0 = s->nonfinite + s->bad_pressure;
 		for (int c = 0; c < 6; c++) {
 			float v = f->a[c];
 			if (!((s->g.present >> c) & 1u)) {
@@ -359,6 +484,9 @@ ssize_t hav_ingest_read_p(hav_ingest_stream *s, float *out, float *pressure, siz
 		} else if (pressure) {
 			pressure[k] = NAN;
 		}
+		/* one FAULT frame of three channels is one bad frame, not three */
+		if (s->nonfinite + s->bad_pressure != bad0)
+			s->bad_frames++;
 		s->last_t_ns = t;
 	}
 	s->ridx += n;

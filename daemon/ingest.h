@@ -18,6 +18,14 @@ enum hav_ingest_fault {
 	HAV_INGEST_FUTURE_TIME = 4, /**< a frame's t_ns is beyond now + HAV_SHM_T_AHEAD_MAX_NS */
 };
 
+/** Who is at the other end of a connection (SO_PEERCRED). */
+typedef struct hav_ingest_peer {
+	pid_t pid;
+	uid_t uid;
+	gid_t gid;             /**< primary group */
+	int via_group;         /**< 1: allowed as a member of havd's group (primary or supplementary) */
+} hav_ingest_peer;
+
 /** The geometry copied privately at attach. */
 typedef struct hav_ingest_geom {
 	char device_id[HAV_SHM_DEVICE_MAX];
@@ -28,6 +36,7 @@ typedef struct hav_ingest_geom {
 	uint32_t capacity;   /**< frames */
 	pid_t pid;           /**< peer credentials of the connection */
 	uid_t uid;
+	gid_t gid;
 } hav_ingest_geom;
 
 /** One attached stream. Fields are the ingest module's; read them, do not write them. */
@@ -45,6 +54,8 @@ typedef struct hav_ingest_stream {
 	uint64_t nonfinite;         /**< samples replaced by NaN (non-finite, > HAV_SHM_ABS_MAX, fault) */
 	uint64_t bad_pressure;      /**< pressures ignored (flagged, but non-finite or beyond
 				     *   HAV_SHM_PRESSURE_MIN..MAX) */
+	uint64_t bad_frames;        /**< frames with a sample replaced by NaN or a pressure
+				     *   ignored, each counted once (the status's bad_frames) */
 	uint64_t last_t_ns;         /**< t_ns of the last frame read (0: that frame had none) */
 	uint64_t t_prev_ns;         /**< largest non-zero t_ns read: the next may not be below */
 	uint64_t fault_t_ns;        /**< the offending t_ns (BAD_TIME, FUTURE_TIME) */
@@ -63,14 +74,80 @@ typedef struct hav_ingest_stream {
 int hav_ingest_listen(const char *path, unsigned mode, char *err, size_t errlen);
 
 /**
- * Receive a producer's hello on a new connection, check its credentials, seals and geometry,
- * and map the ring. On failure nothing stays mapped; the caller answers with hav_ingest_reply.
- * @param conn  accepted connection (blocking reads with a short timeout are set here)
+ * Whether the peer of a connection may produce: root, havd's own user, or a member of havd's
+ * group, as its primary group or a supplementary one (SO_PEERGROUPS, Linux >= 4.13; on an
+ * older kernel only the primary group counts). Never blocks.
+ * @param peer  filled (also when refused, for the log)
+ * @return 0 allowed, -EACCES not (err names pid, uid and gid), -errno of getsockopt
+ */
+int hav_ingest_peer_check(int conn, hav_ingest_peer *peer, char *err, size_t errlen);
+
+/**
+ * Take a producer's hello from a connection if it has come, check its credentials
+ * (hav_ingest_peer_check), seals and geometry, and map the ring. Never blocks: a connection
+ * whose hello has not arrived yet gives -EAGAIN and can be tried again when it is readable
+ * (the caller keeps the deadline: hav_ingest_lobby). On failure nothing stays mapped; the
+ * caller answers with hav_ingest_reply.
+ * @param conn  accepted connection
  * @param s     filled on success (s->sock = conn)
- * @return 0, or -EACCES (credentials), -EPROTO (bad hello), -EINVAL (bad geometry, seals or
- *         size), -errno of a system call; err says why in one line
+ * @return 0, -EAGAIN (no hello yet; err untouched), -EACCES (credentials), -EPROTO (bad
+ *         hello, or the peer hung up), -EINVAL (bad geometry, seals or size), -errno of a
+ *         system call; err says why in one line, peer ids escaped (havtune/ids.h)
  */
 int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen);
+
+/** Connections that may wait for their hello at once; beyond it the oldest is refused. */
+#define HAV_INGEST_WAIT_MAX 64
+/** How long a connection may take to send its hello, ns. */
+#define HAV_INGEST_HELLO_NS UINT64_C(1000000000)
+
+/** A connection waiting for its hello. */
+typedef struct hav_ingest_waiting {
+	int fd;
+	uint64_t since_ns;     /**< CLOCK_MONOTONIC when it was accepted, ns */
+	hav_ingest_peer peer;
+} hav_ingest_waiting;
+
+/**
+ * The connections accepted but not yet attached, oldest first, each with its own deadline, so
+ * that a silent or slow client never holds up the main loop or another producer: the main
+ * loop polls them with everything else and calls hav_ingest_attach when one is readable.
+ * Plain data, main thread only.
+ */
+typedef struct hav_ingest_lobby {
+	hav_ingest_waiting w[HAV_INGEST_WAIT_MAX];
+	unsigned n;
+} hav_ingest_lobby;
+
+/** An empty lobby. */
+void hav_ingest_lobby_init(hav_ingest_lobby *l);
+
+/**
+ * Let a connection wait for its hello. When HAV_INGEST_WAIT_MAX already wait, the oldest is
+ * taken out first and handed back in *evicted for the caller to refuse and close.
+ * @param now_ns  CLOCK_MONOTONIC, ns
+ * @return 1 when *evicted was filled, else 0
+ */
+int hav_ingest_lobby_add(hav_ingest_lobby *l, int fd, const hav_ingest_peer *peer,
+			 uint64_t now_ns, hav_ingest_waiting *evicted);
+
+/** Take entry i out (the later ones move down by one); its fd is the caller's. */
+void hav_ingest_lobby_remove(hav_ingest_lobby *l, unsigned i);
+
+/**
+ * Index of a connection whose deadline (since_ns + HAV_INGEST_HELLO_NS) has passed, or -1.
+ * @param now_ns  CLOCK_MONOTONIC, ns
+ */
+int hav_ingest_lobby_expired(const hav_ingest_lobby *l, uint64_t now_ns);
+
+/**
+ * Milliseconds until the nearest deadline (0 if one has passed), at most cap_ms.
+ * @param now_ns  CLOCK_MONOTONIC, ns
+ */
+int hav_ingest_lobby_timeout_ms(const hav_ingest_lobby *l, uint64_t now_ns, int cap_ms);
+
+/** Close every waiting connection (at exit). */
+void hav_ingest_lobby_close_all(hav_ingest_lobby *l);
 
 /**
  * Answer a hello.

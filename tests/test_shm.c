@@ -45,6 +45,9 @@ static void *server_main(void *arg)
 		sv->rc = -errno;
 		return NULL;
 	}
+	/* attach never waits: poll for the hello as havd's main loop does */
+	p = (struct pollfd){.fd = conn, .events = POLLIN};
+	poll(&p, 1, 3000);
 	sv->rc = hav_ingest_attach(conn, &sv->s, sv->err, sizeof sv->err);
 	if (sv->rc == 0 && sv->refuse)
 		sv->rc = sv->refuse;
