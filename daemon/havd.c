@@ -755,6 +755,16 @@ int main(int argc, char **argv)
 		hav_err("%s", err);
 		goto out_engine;
 	}
+	/* every published set-point within its actuator, tuner or not (#12.2) */
+	if (hav_publisher_set_limits(d->pub, 0, d->plant_scn.twin.actuator.p_min,
+				     d->plant_scn.twin.actuator.p_max) < 0 ||
+	    hav_publisher_set_limits(d->pub, 1, d->sim_scn.twin.actuator.p_min,
+				     d->sim_scn.twin.actuator.p_max) < 0) {
+		hav_err("actuator limits %g..%g Pa / %g..%g Pa are not a range",
+			d->plant_scn.twin.actuator.p_min, d->plant_scn.twin.actuator.p_max,
+			d->sim_scn.twin.actuator.p_min, d->sim_scn.twin.actuator.p_max);
+		goto out_pub;
+	}
 	snprintf(d->sock_path, sizeof d->sock_path, "%.250s/%s", d->cfg.runtime_dir, HAV_SHM_SOCKET_NAME);
 	d->lfd = hav_ingest_listen(d->sock_path, d->cfg.socket_mode, err, sizeof err);
 	if (d->lfd < 0) {

@@ -10,9 +10,11 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "actuator.h"
 #include "log.h"
 #include "publish.h"
 #include "state.h"
+#include "havtune/ids.h"
 #include "havtune/topics.h"
 #include "tunerstate.h"
 
@@ -61,6 +63,8 @@ struct hav_publisher {
 	_Atomic uint64_t consumed;
 	uint64_t t_start_ns;
 	int32_t today;
+	/* the actuators' command range, Pa: [0] stream devices, [1] the simulation */
+	double p_lo[2], p_hi[2];
 	size_t ndev;
 	struct hav_dev dev[HAV_PUB_DEVICES];
 };
@@ -140,6 +144,12 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 		}
 	}
 	p->t_start_ns = hav_mono();
+	hav_actuator_params ap;
+	hav_actuator_params_default(&ap);
+	for (int k = 0; k < 2; k++) {
+		p->p_lo[k] = ap.p_min;
+		p->p_hi[k] = ap.p_max;
+	}
 	p->today = hav_journal_day((int64_t)time(NULL), c->rollover_min);
 	p->state = hav_state_open(c->runtime_dir, err, errlen);
 	if (!p->state)
@@ -151,6 +161,27 @@ fail_pp:
 fail:
 	free(p);
 	return NULL;
+}
+
+int hav_publisher_set_limits(hav_publisher *p, int sim, double p_min_pa, double p_max_pa)
+{
+	if (!p || (sim != 0 && sim != 1) || !(p_min_pa >= 0.0) || !(p_max_pa > p_min_pa) ||
+	    !isfinite(p_max_pa))
+		return -EINVAL;
+	p->p_lo[sim] = p_min_pa;
+	p->p_hi[sim] = p_max_pa;
+	return 0;
+}
+
+/* A pressure within the device's actuator (#12.2: a device without a tuner has nobody else
+ * to clamp it); NaN is the lowest, the safe side of a valve. */
+static double hav_dev_clamp(const hav_publisher *p, const struct hav_dev *d, double pa)
+{
+	int k = d->is_sim ? 1 : 0;
+
+	if (!(pa >= p->p_lo[k]))
+		return p->p_lo[k];
+	return pa > p->p_hi[k] ? p->p_hi[k] : pa;
 }
 
 static void hav_day_string(int32_t day, char *buf, size_t n)
@@ -189,6 +220,8 @@ static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
 
 static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 {
+	/* whatever set it (configuration, command, tuner), within the actuator's range */
+	d->pressure_pa = hav_dev_clamp(p, d, d->pressure_pa);
 	/* Without a tuner the simulation's absorber follows the set-point from here (with one,
 	 * the RT thread gives the twin the tuner's pressure itself). The slot is read as a
 	 * seqlock and the pressure is addressed to the occupant seen (engine.h). */
@@ -271,12 +304,40 @@ static int hav_match(const char *pattern, const char *id)
 	return !strcmp(pattern, "*") || !strcmp(pattern, id);
 }
 
-static void hav_reset_device(hav_publisher *p, const char *pattern)
+/* Whether the daemon knows device id: streaming or simulated now, seen since the start, or
+ * with a dose journaled today. Only such a device's reset takes a journal entry (#12.4). */
+static int hav_known(hav_publisher *p, const char *id)
+{
+	hav_exposure_state st;
+
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot_view v;
+		if (hav_slot_peek(&p->e->slot[i], &v) && !strcmp(v.device_id, id))
+			return 1;
+	}
+	for (size_t i = 0; i < p->ndev; i++)
+		if (!strcmp(p->dev[i].id, id))
+			return 1;
+	return hav_journal_lookup(p->j, id, p->today, &st) == 0;
+}
+
+/* Zero a device's journaled dose for today; a refusal (a full table) is said, not ignored. */
+static void hav_journal_zero(hav_publisher *p, const char *id)
 {
 	hav_exposure_state zero;
-	int n = 0;
+	int rc;
 
 	memset(&zero, 0, sizeof zero);
+	if ((rc = hav_journal_put(p->j, id, p->today, &zero)) < 0)
+		hav_err("dose reset for %s not journaled: %s (the dose before the reset is what "
+			"a restart restores)", id, rc == -ENOSPC ? "the journal's table is full"
+								 : strerror(-rc));
+}
+
+static void hav_reset_device(hav_publisher *p, const char *pattern)
+{
+	int n = 0;
+
 	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
 		hav_slot *sl = &p->e->slot[i];
 		hav_slot_view v;
@@ -284,12 +345,19 @@ static void hav_reset_device(hav_publisher *p, const char *pattern)
 		 * keeps its dose (engine.h "Occupants and generations") */
 		if (hav_slot_peek(sl, &v) && hav_match(pattern, v.device_id)) {
 			hav_slot_request_reset(sl, v.gen);
-			hav_journal_put(p->j, v.device_id, p->today, &zero);
+			hav_journal_zero(p, v.device_id);
 			n++;
 		}
 	}
-	if (strcmp(pattern, "*"))
-		hav_journal_put(p->j, pattern, p->today, &zero);
+	if (strcmp(pattern, "*")) {
+		if (!n && !hav_known(p, pattern)) {
+			hav_notice("dose reset for %s: no such device here (nothing to reset)",
+				   pattern);
+			return;
+		}
+		if (!n)
+			hav_journal_zero(p, pattern);
+	}
 	hav_notice("dose reset for %s (%d active stream%s)", pattern, n, n == 1 ? "" : "s");
 }
 
@@ -346,6 +414,75 @@ static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
 		  (unsigned long long)d->learned);
 }
 
+/* A command's target: "*" or a valid device id (#12.3); anything else is refused here, before
+ * it can match, be journaled or be logged as it is. */
+static int hav_command_target_ok(const char *id)
+{
+	return !strcmp(id, "*") || hav_device_id_valid(id);
+}
+
+static void hav_command(hav_publisher *p, const havtune_Command *cmd)
+{
+	char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	if (!hav_command_target_ok(cmd->device_id)) {
+		hav_device_id_escape(esc, sizeof esc, cmd->device_id, sizeof cmd->device_id);
+		hav_warn("command: device_id \"%s\" is not \"*\" nor " HAV_DEVICE_ID_RULE
+			 " (ignored)", esc);
+		return;
+	}
+	switch (cmd->kind) {
+	case havtune_CMD_RESET_EXPOSURE:
+		hav_reset_device(p, cmd->device_id);
+		break;
+	case havtune_CMD_SET_MODE:
+		if (!hav_config_mode_ok(cmd->mode)) {
+			hav_device_id_escape(esc, sizeof esc, cmd->mode, sizeof cmd->mode);
+			hav_warn("command: mode \"%s\" is unknown (ignored)", esc);
+			break;
+		}
+		for (size_t i = 0; i < p->ndev; i++)
+			if (hav_match(cmd->device_id, p->dev[i].id)) {
+				struct hav_dev *d = &p->dev[i];
+				int m = hav_config_mode_parse(cmd->mode);
+				/* passive: the configured fixed pressure; manual: hold the pressure
+				 * in force now (bumpless) until `set pressure` */
+				double pa = m == HAV_ABS_PASSIVE ? p->cfg.pressure_pa : d->pressure_pa;
+				if (!hav_steer(p, d->id, m, hav_dev_clamp(p, d, pa)) || !d->has_tuner)
+					snprintf(d->mode, sizeof d->mode, "%s", cmd->mode);
+				d->dirty = 1;
+			}
+		hav_notice("mode of %s set to %s", cmd->device_id, cmd->mode);
+		break;
+	case havtune_CMD_SET_PRESSURE:
+		if (!(cmd->pressure_pa >= 0.0 && cmd->pressure_pa <= 1e7)) {
+			hav_warn("command: pressure %g Pa out of range 0..1e7 (ignored)",
+				 cmd->pressure_pa);
+			break;
+		}
+		for (size_t i = 0; i < p->ndev; i++)
+			if (hav_match(cmd->device_id, p->dev[i].id)) {
+				struct hav_dev *d = &p->dev[i];
+				double pa = hav_dev_clamp(p, d, cmd->pressure_pa);
+				if (pa != cmd->pressure_pa)
+					hav_notice("pressure of %s: %g Pa is beyond its actuator's "
+						   "%g..%g Pa: %g Pa", d->id, cmd->pressure_pa,
+						   p->p_lo[d->is_sim ? 1 : 0],
+						   p->p_hi[d->is_sim ? 1 : 0], pa);
+				if (!hav_steer(p, d->id, HAV_ABS_MANUAL, pa) || !d->has_tuner) {
+					d->pressure_pa = pa;
+					snprintf(d->mode, sizeof d->mode, "manual");
+				}
+				d->dirty = 1;
+			}
+		hav_notice("pressure of %s set to %g Pa (manual, within the actuator's limits)",
+			   cmd->device_id, cmd->pressure_pa);
+		break;
+	default:
+		hav_warn("command: kind %d is unknown (ignored)", (int)cmd->kind);
+	}
+}
+
 static void hav_take_commands(hav_publisher *p)
 {
 	havtune_Command cmd;
@@ -355,53 +492,13 @@ static void hav_take_commands(hav_publisher *p)
 	while (dds_take(p->cmd_rd, samples, &si, 1, 1) > 0) {
 		if (!si.valid_data)
 			continue;
-		cmd.device_id[sizeof cmd.device_id - 1] = 0;
-		cmd.mode[sizeof cmd.mode - 1] = 0;
-		switch (cmd.kind) {
-		case havtune_CMD_RESET_EXPOSURE:
-			hav_reset_device(p, cmd.device_id);
-			break;
-		case havtune_CMD_SET_MODE:
-			if (!hav_config_mode_ok(cmd.mode)) {
-				hav_warn("command: mode \"%s\" is unknown (ignored)", cmd.mode);
-				break;
-			}
-			for (size_t i = 0; i < p->ndev; i++)
-				if (hav_match(cmd.device_id, p->dev[i].id)) {
-					struct hav_dev *d = &p->dev[i];
-					int m = hav_config_mode_parse(cmd.mode);
-					/* passive: the configured fixed pressure; manual: hold the
-					 * pressure in force now (bumpless) until `set pressure` */
-					double pa = m == HAV_ABS_PASSIVE ? p->cfg.pressure_pa
-						    : d->pressure_pa;
-					if (!hav_steer(p, d->id, m, pa) || !d->has_tuner)
-						snprintf(d->mode, sizeof d->mode, "%s", cmd.mode);
-					d->dirty = 1;
-				}
-			hav_notice("mode of %s set to %s", cmd.device_id, cmd.mode);
-			break;
-		case havtune_CMD_SET_PRESSURE:
-			if (!(cmd.pressure_pa >= 0.0 && cmd.pressure_pa <= 1e7)) {
-				hav_warn("command: pressure %g Pa out of range 0..1e7 (ignored)",
-					 cmd.pressure_pa);
-				break;
-			}
-			for (size_t i = 0; i < p->ndev; i++)
-				if (hav_match(cmd.device_id, p->dev[i].id)) {
-					struct hav_dev *d = &p->dev[i];
-					if (!hav_steer(p, d->id, HAV_ABS_MANUAL, cmd.pressure_pa) ||
-					    !d->has_tuner) {
-						d->pressure_pa = cmd.pressure_pa;
-						snprintf(d->mode, sizeof d->mode, "manual");
-					}
-					d->dirty = 1;
-				}
-			hav_notice("pressure of %s set to %g Pa (manual; the tuner clamps it to the "
-				   "actuator's limits)", cmd.device_id, cmd.pressure_pa);
-			break;
-		default:
-			hav_warn("command: kind %d is unknown (ignored)", (int)cmd.kind);
+		/* bounded strings arrive terminated; a cut here would make another id (#12.3) */
+		if (!memchr(cmd.device_id, 0, sizeof cmd.device_id) ||
+		    !memchr(cmd.mode, 0, sizeof cmd.mode)) {
+			hav_warn("command: an unterminated device_id or mode (ignored)");
+			continue;
 		}
+		hav_command(p, &cmd);
 	}
 }
 

@@ -37,6 +37,17 @@ typedef struct hav_publisher hav_publisher;
 hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in *in,
 				    const hav_config *c, char *err, size_t errlen);
 
+/**
+ * The command range of the devices' actuators: every set-point published (a tuner's, a manual
+ * or the configured pressure) is clamped into it. Call before hav_publisher_start; until then
+ * both are hav_actuator_params_default's.
+ * @param sim       0: stream devices ([absorber] plant's actuator), 1: the simulation's
+ * @param p_min_pa  lowest command, Pa, >= 0
+ * @param p_max_pa  highest command, Pa, finite, > p_min_pa
+ * @return 0 or -EINVAL
+ */
+int hav_publisher_set_limits(hav_publisher *p, int sim, double p_min_pa, double p_max_pa);
+
 /** Start the publisher thread. 0 or -errno. */
 int hav_publisher_start(hav_publisher *p);
 

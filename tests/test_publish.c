@@ -11,6 +11,7 @@
 // are skipped rather than run on Cyclone's defaults. Each test has its own topic prefix, so
 // tests running in parallel never see each other's samples.
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -26,6 +27,7 @@
 
 #include "havtune/topics.h"
 
+#include "actuator.h"
 #include "config.h"
 #include "engine.h"
 #include "exposure.h"
@@ -534,6 +536,10 @@ Test(publish, reset_command_names_the_occupant_and_zeroes_the_journal)
 	result(&r, "dev-other", 0);
 	push(&r);
 	cr_assert(wait_sample(HAV_T_EXPOSURE, "dev-r", NULL, NULL, &x, sizeof x, 5));
+	/* dev-gone streamed earlier today and detached: its dose is journaled */
+	memset(&st, 0, sizeof st);
+	st.n_included = 5000;
+	cr_assert_eq(hav_journal_put(f.j, "dev-gone", today, &st), 0);
 	command("dev-r", havtune_CMD_RESET_EXPOSURE, NULL, 0);
 	command("dev-gone", havtune_CMD_RESET_EXPOSURE, NULL, 0);
 	for (int i = 0; i < 500 && !atomic_load(&sl->reset_req); i++)
@@ -555,6 +561,136 @@ Test(publish, reset_command_names_the_occupant_and_zeroes_the_journal)
 	teardown();
 }
 
+/* stderr to a file while a test runs (the publisher logs there from its thread) */
+static int log_begin(char *path, size_t n)
+{
+	int saved = dup(2), fd;
+
+	snprintf(path, n, "%s/log", f.dir);
+	fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
+	cr_assert(fd >= 0 && saved >= 0);
+	cr_assert_eq(dup2(fd, 2), 2);
+	close(fd);
+	return saved;
+}
+
+static char *log_end(int saved, const char *path)
+{
+	static char text[1 << 16];
+	FILE *fp;
+	size_t n;
+
+	fflush(stderr);
+	cr_assert_eq(dup2(saved, 2), 2);
+	close(saved);
+	fp = fopen(path, "r");
+	cr_assert(fp);
+	n = fread(text, 1, sizeof text - 1, fp);
+	text[n] = 0;
+	fclose(fp);
+	return text;
+}
+
+Test(publish, reset_for_unknown_or_invalid_ids_takes_no_journal_entry)
+{
+	/* #12.4: 140 resets for ids the daemon never saw filled the 128-entry table, and a real
+	 * device's dose was then never journaled. #12.3: ids that are not the syntax were acted
+	 * on, journaled and logged verbatim (a newline forged a line). */
+	static const char *const invalid[] = {"", "dev ", "a\nforged: dose reset for *",
+					      "%s%n", "\xc3\xa9t\xc3\xa9", "x/../y"};
+	hav_exposure_state st;
+	hav_result r;
+	havtune_Exposure x;
+	char bogus[32], logpath[128];
+	int32_t today, saved;
+
+	setup();
+	today = hav_journal_day((int64_t)time(NULL), f.cfg.rollover_min);
+	saved = log_begin(logpath, sizeof logpath);
+	for (int i = 0; i < 140; i++) {
+		snprintf(bogus, sizeof bogus, "bogus-%d", i);
+		command(bogus, havtune_CMD_RESET_EXPOSURE, NULL, 0);
+	}
+	for (size_t i = 0; i < sizeof invalid / sizeof invalid[0]; i++) {
+		command(invalid[i], havtune_CMD_RESET_EXPOSURE, NULL, 0);
+		command(invalid[i], havtune_CMD_SET_PRESSURE, NULL, 2000.0);
+	}
+	/* the commands are taken in order: once the last is in, so are the others */
+	command("bogus-last", havtune_CMD_RESET_EXPOSURE, NULL, 0);
+	usleep(300000);
+	/* a real device's dose after all that */
+	result(&r, "dev-real", 0);
+	push(&r);
+	cr_assert(wait_sample(HAV_T_EXPOSURE, "dev-real", NULL, NULL, &x, sizeof x, 5));
+	hav_publisher_stop(f.p);
+	char *log = log_end(saved, logpath);
+	cr_assert_eq(hav_journal_lookup(f.j, "dev-real", today, &st), 0,
+		     "the real device's dose has no journal entry");
+	cr_expect_eq(st.n_included, 72000000u);
+	for (int i = 0; i < 140; i += 13) {
+		snprintf(bogus, sizeof bogus, "bogus-%d", i);
+		cr_expect_eq(hav_journal_lookup(f.j, bogus, today, &st), -ENOENT,
+			     "%s took a journal entry", bogus);
+	}
+	for (size_t i = 1; i < sizeof invalid / sizeof invalid[0]; i++)
+		cr_expect_eq(hav_journal_lookup(f.j, invalid[i], today, &st), -ENOENT,
+			     "invalid id %zu took a journal entry", i);
+	/* logged escaped, on its own line: no line of the log begins with the forged text */
+	cr_expect(strstr(log, "\"a\\nforged: dose reset for *\" is not"), "log:\n%s", log);
+	cr_expect(strstr(log, "\"\\xc3\\xa9t\\xc3\\xa9\""), "log:\n%s", log);
+	cr_expect(!strstr(log, "\nforged"), "a forged line in the log:\n%s", log);
+	cr_expect(strstr(log, "bogus-7: no such device here"), "log:\n%s", log);
+	cr_expect(!strstr(log, "dose reset for %s%n"), "an invalid id was acted on:\n%s", log);
+	hav_publisher_destroy(f.p);
+	f.p = NULL;
+	teardown();
+}
+
+Test(publish, every_setpoint_is_within_the_actuator)
+{
+	/* #12.2: a stream device without a tuner published pressure_pa 1e7 on `set pressure
+	 * 1e7`; the simulation's twin was handed it too. */
+	hav_actuator_params ap;
+	havtune_Setpoint sp;
+	hav_slot *sl;
+	hav_result r;
+
+	hav_actuator_params_default(&ap);
+	setup();
+	/* limits that are not a range are refused (and change nothing) */
+	cr_expect_eq(hav_publisher_set_limits(f.p, 2, 0.0, 1.0), -EINVAL);
+	cr_expect_eq(hav_publisher_set_limits(f.p, 0, -1.0, 1.0), -EINVAL);
+	cr_expect_eq(hav_publisher_set_limits(f.p, 0, 5.0, 5.0), -EINVAL);
+	cr_expect_eq(hav_publisher_set_limits(f.p, 1, NAN, 1.0), -EINVAL);
+	cr_expect_eq(hav_publisher_set_limits(f.p, 1, 0.0, INFINITY), -EINVAL);
+	known("dev-a", &sp);
+	command("dev-a", havtune_CMD_SET_PRESSURE, NULL, 1e7);
+	cr_assert(wait_sample(HAV_T_SETPOINT, "dev-a", sp_mode_is, "manual", &sp, sizeof sp, 5));
+	cr_expect_eq(sp.pressure_pa, ap.p_max, "published %g Pa, the actuator stops at %g Pa",
+		     sp.pressure_pa, ap.p_max);
+	/* a simulated device without a tuner: the twin gets the clamped pressure too */
+	sl = &f.e->slot[4];
+	sl->is_sim = 1;
+	snprintf(sl->device_id, sizeof sl->device_id, "sim-1");
+	atomic_store(&sl->gen, 17);
+	atomic_store(&sl->state, HAV_SLOT_ACTIVE);
+	result(&r, "sim-1", 0);
+	r.is_sim = 1;
+	r.slot = 4;
+	r.gen = 17;
+	push(&r);
+	cr_assert(wait_sample(HAV_T_SETPOINT, "sim-1", NULL, NULL, &sp, sizeof sp, 5));
+	command("sim-1", havtune_CMD_SET_PRESSURE, NULL, 9.5e6);
+	cr_assert(wait_sample(HAV_T_SETPOINT, "sim-1", sp_mode_is, "manual", &sp, sizeof sp, 5));
+	cr_expect_eq(sp.pressure_pa, ap.p_max);
+	cr_expect_eq(atomic_load(&sl->cmd_pa), ap.p_max);
+	/* within the range it is taken as it is */
+	command("dev-a", havtune_CMD_SET_PRESSURE, NULL, 1234.0);
+	cr_assert(wait_sample(HAV_T_SETPOINT, "dev-a", NULL, NULL, &sp, sizeof sp, 5));
+	cr_expect_eq(sp.pressure_pa, 1234.0);
+	teardown();
+}
+
 Test(publish, bad_arguments)
 {
 	char err[600] = "";
@@ -572,6 +708,7 @@ Test(publish, bad_arguments)
 	cr_assert(e);
 	cr_expect_null(hav_publisher_create(e, NULL, &in, &c, err, sizeof err));
 	cr_expect(strstr(err, "DDS topic bad prefix!exposure"), "message: %s", err);
+	cr_expect_eq(hav_publisher_set_limits(NULL, 0, 0.0, 1.0), -EINVAL);
 	hav_engine_destroy(e);
 	pthread_mutex_destroy(&in.lock);
 }
