@@ -520,6 +520,7 @@ Test(ingest_pressure, flag_range_and_finiteness)
 	cr_assert_eq(pa[n], -7.0f, "written beyond the frames read");
 	cr_assert_eq(s.bad_pressure, 5u);
 	cr_assert_eq(s.nonfinite, 6u, "only the FAULT frame's accelerations");
+	cr_assert_eq(s.bad_frames, 6u, "five bad pressures and one FAULT frame, once each");
 	cr_assert(isnan(out[6 * 9]) && isfinite(out[6 * 10]));
 	/* without a pressure buffer the frames are the same and a bad pressure still counts */
 	ring_write(&r, 2, 7000, 100);
@@ -529,6 +530,7 @@ Test(ingest_pressure, flag_range_and_finiteness)
 	atomic_store(&r.prod->write_idx, n + 2);
 	cr_assert_eq(hav_ingest_read(&s, out, 16), 2);
 	cr_assert_eq(s.bad_pressure, 6u);
+	cr_assert_eq(s.bad_frames, 7u);
 	free(r.mem);
 }
 

@@ -11,7 +11,10 @@
 #include <sys/mman.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <grp.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <criterion/criterion.h>
@@ -185,6 +188,9 @@ Test(shm, nonfinite_out_of_range_fault_and_absent)
 	cr_assert_eq(out[1], in[1]);
 	cr_assert_eq(out[3], 0.0f, "absent slot reads 0");
 	cr_assert_eq(sv.s.nonfinite, 6u);
+	/* three frames with one bad sample each and one FAULT frame of three channels: four bad
+	 * frames (the status's bad_frames), not six */
+	cr_assert_eq(sv.s.bad_frames, 4u);
 	hav_producer_detach(p);
 	server_stop(&sv);
 }
@@ -410,6 +416,160 @@ Test(shm, hostile_hellos_are_refused)
 			close(fd);
 		server_stop(&sv);
 	}
+}
+
+static uint64_t mono_ms(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (uint64_t)ts.tv_sec * 1000u + (uint64_t)ts.tv_nsec / 1000000u;
+}
+
+Test(shm, attach_without_a_hello_does_not_wait)
+{
+	/* #12.1: the attach waited up to 1 s on a silent connection, in havd's main loop */
+	hav_ingest_stream s;
+	hav_ingest_peer peer;
+	char err[256] = "untouched";
+	int sp[2];
+	uint64_t t0;
+
+	cr_assert_eq(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, sp), 0);
+	t0 = mono_ms();
+	cr_assert_eq(hav_ingest_attach(sp[0], &s, err, sizeof err), -EAGAIN);
+	cr_assert_lt(mono_ms() - t0, 100u, "attach waited %llu ms for a hello",
+		     (unsigned long long)(mono_ms() - t0));
+	cr_assert_str_eq(err, "untouched", "-EAGAIN says nothing");
+	cr_assert_eq(s.sock, -1);
+	/* our own connection: allowed as havd's own user */
+	cr_assert_eq(hav_ingest_peer_check(sp[0], &peer, err, sizeof err), 0);
+	cr_assert_eq(peer.pid, getpid());
+	cr_assert_eq(peer.uid, geteuid());
+	/* the peer hangs up without a hello: refused at once, not waited for */
+	close(sp[1]);
+	t0 = mono_ms();
+	cr_assert_eq(hav_ingest_attach(sp[0], &s, err, sizeof err), -EPROTO);
+	cr_assert_lt(mono_ms() - t0, 100u);
+	cr_assert(strstr(err, "bad hello"), "%s", err);
+	close(sp[0]);
+	/* a bad argument: not a socket */
+	cr_assert_lt(hav_ingest_peer_check(-1, &peer, err, sizeof err), 0);
+}
+
+/* In a child with uid/gid 65534 and the supplementary groups given, connect to path; the exit
+ * status is 0 when the connection was made. */
+static pid_t connect_as(const char *path, const gid_t *groups, size_t ngroups)
+{
+	pid_t pid = fork();
+
+	if (pid == 0) {
+		struct sockaddr_un sa = {.sun_family = AF_UNIX};
+		int fd;
+		if (setgroups(ngroups, groups) < 0 || setgid(65534) < 0 || setuid(65534) < 0)
+			_exit(3);
+		fd = socket(AF_UNIX, SOCK_SEQPACKET, 0);
+		snprintf(sa.sun_path, sizeof sa.sun_path, "%s", path);
+		if (fd < 0 || connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0)
+			_exit(4);
+		pause(); /* until killed: the parent reads the credentials meanwhile */
+		_exit(0);
+	}
+	return pid;
+}
+
+static int check_peer_of(int lfd, hav_ingest_peer *peer, char *err, size_t errlen)
+{
+	struct pollfd p = {.fd = lfd, .events = POLLIN};
+	int conn, rc;
+
+	cr_assert_eq(poll(&p, 1, 3000), 1, "the child never connected");
+	conn = accept4(lfd, NULL, NULL, SOCK_CLOEXEC);
+	cr_assert(conn >= 0);
+	rc = hav_ingest_peer_check(conn, peer, err, errlen);
+	close(conn);
+	return rc;
+}
+
+Test(shm, peer_in_havds_group_as_a_supplementary_one_may_produce)
+{
+	/* A producer's user in havd's group through SupplementaryGroups= (not as its primary
+	 * group) was refused: only SO_PEERCRED's primary gid was compared. */
+	char dir[64] = "/tmp/havpeer.XXXXXX", path[128], err[256];
+	gid_t mine = getegid(), other = 12345;
+	hav_ingest_peer peer;
+	pid_t pid;
+	int lfd, st, rc;
+
+	if (geteuid() != 0)
+		cr_skip_test("needs root to connect as another user");
+	cr_assert(mkdtemp(dir));
+	cr_assert_eq(chmod(dir, 0755), 0);
+	snprintf(path, sizeof path, "%s/producer.sock", dir);
+	/* socket_mode 0666: the filesystem lets anyone in, the peer check decides */
+	lfd = hav_ingest_listen(path, 0666, err, sizeof err);
+	cr_assert(lfd >= 0, "%s", err);
+
+	pid = connect_as(path, (gid_t[]){other, mine}, 2);
+	rc = check_peer_of(lfd, &peer, err, sizeof err);
+	kill(pid, SIGKILL);
+	waitpid(pid, &st, 0);
+	cr_assert_eq(rc, 0, "refused: %s", err);
+	cr_expect_eq(peer.uid, 65534u);
+	cr_expect_eq(peer.gid, 65534u);
+	cr_expect_eq(peer.via_group, 1);
+
+	pid = connect_as(path, (gid_t[]){other}, 1);
+	rc = check_peer_of(lfd, &peer, err, sizeof err);
+	kill(pid, SIGKILL);
+	waitpid(pid, &st, 0);
+	cr_assert_eq(rc, -EACCES, "a stranger was let in");
+	cr_expect(strstr(err, "uid 65534 gid 65534 may not produce"), "%s", err);
+
+	close(lfd);
+	unlink(path);
+	rmdir(dir);
+}
+
+Test(ingest_lobby, deadlines_order_and_eviction)
+{
+	hav_ingest_lobby l;
+	hav_ingest_waiting ev;
+	hav_ingest_peer peer = {.pid = 7};
+	const uint64_t ms = 1000000u;
+
+	hav_ingest_lobby_init(&l);
+	cr_assert_eq(l.n, 0u);
+	cr_assert_eq(hav_ingest_lobby_expired(&l, 0), -1);
+	cr_assert_eq(hav_ingest_lobby_timeout_ms(&l, 0, 50), 50, "empty: the cap");
+	cr_assert_eq(hav_ingest_lobby_add(&l, 100, &peer, 1000 * ms, &ev), 0);
+	cr_assert_eq(hav_ingest_lobby_add(&l, 101, &peer, 1400 * ms, &ev), 0);
+	/* 999.5 ms left rounds up to 1000: waking early would find nothing due */
+	cr_assert_eq(hav_ingest_lobby_timeout_ms(&l, 1000 * ms + ms / 2, 5000), 1000);
+	cr_assert_eq(hav_ingest_lobby_timeout_ms(&l, 1990 * ms + 1, 50), 10);
+	cr_assert_eq(hav_ingest_lobby_timeout_ms(&l, 1200 * ms, 50), 50, "capped");
+	cr_assert_eq(hav_ingest_lobby_expired(&l, 1999 * ms), -1);
+	cr_assert_eq(hav_ingest_lobby_expired(&l, 2000 * ms), 0, "the oldest is due at 1 s");
+	cr_assert_eq(hav_ingest_lobby_timeout_ms(&l, 2000 * ms, 50), 0);
+	hav_ingest_lobby_remove(&l, 0);
+	cr_assert_eq(l.n, 1u);
+	cr_assert_eq(l.w[0].fd, 101);
+	cr_assert_eq(hav_ingest_lobby_expired(&l, 2000 * ms), -1, "the second has 400 ms left");
+	hav_ingest_lobby_remove(&l, 5); /* out of range: nothing */
+	cr_assert_eq(l.n, 1u);
+	/* full: the oldest is handed back to be refused, the newest always gets in */
+	for (int i = 1; i < HAV_INGEST_WAIT_MAX; i++)
+		cr_assert_eq(hav_ingest_lobby_add(&l, 200 + i, &peer, (1500 + (uint64_t)i) * ms, &ev),
+			     0);
+	cr_assert_eq(l.n, (unsigned)HAV_INGEST_WAIT_MAX);
+	cr_assert_eq(hav_ingest_lobby_add(&l, 999, &peer, 3000 * ms, &ev), 1);
+	cr_assert_eq(ev.fd, 101);
+	cr_assert_eq(ev.peer.pid, 7);
+	cr_assert_eq(l.n, (unsigned)HAV_INGEST_WAIT_MAX);
+	cr_assert_eq(l.w[0].fd, 201);
+	cr_assert_eq(l.w[l.n - 1].fd, 999);
+	l.n = 0; /* the fds are made up: nothing to close */
+	hav_ingest_lobby_close_all(&l);
 }
 
 Test(shm, producer_config_bad_arguments)
