@@ -520,9 +520,9 @@ static void hav_lobby_step(struct hav_daemon *d, const struct pollfd *pfd, unsig
 	}
 }
 
-/* New connections: outsiders refused at once, the others wait for their hello in the lobby
- * (the oldest refused when HAV_INGEST_WAIT_MAX already wait); a hello already there is taken
- * now. Nothing here waits on a socket. */
+/* New connections wait for their hello in the lobby (the oldest refused when
+ * HAV_INGEST_WAIT_MAX already wait); a hello already there is taken now. Nothing here waits
+ * on a socket. */
 static void hav_accept(struct hav_daemon *d)
 {
 	char err[256], why[200];
@@ -533,13 +533,11 @@ static void hav_accept(struct hav_daemon *d)
 	     k++) {
 		hav_ingest_peer peer;
 		hav_ingest_waiting old;
-		int rc = hav_ingest_peer_check(conn, &peer, err, sizeof err);
 		uint64_t now = hav_now();
 
-		if (rc < 0) {
-			hav_refuse(d, conn, rc, err);
-			continue;
-		}
+		/* who it is, for the log; a peer that may not produce is refused once its hello
+		 * is in (hav_ingest_attach), so that it reads the reason before the close */
+		hav_ingest_peer_check(conn, &peer, err, sizeof err);
 		if (hav_ingest_lobby_add(&d->lobby, conn, &peer, now, &old)) {
 			snprintf(why, sizeof why, "pid %d uid %u: %d connections already wait for "
 				 "their hello (the most havd keeps): the oldest goes after %.0f ms",

@@ -222,12 +222,16 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	memset(s, 0, sizeof *s);
 	s->sock = -1;
 	s->doorbell = -1;
-	if ((e = hav_ingest_peer_check(conn, &peer, err, errlen)) < 0)
-		return e;
+	/* The hello first, the credentials then: a refusal closes the connection, and closing a
+	 * Unix socket with a message still queued resets the peer (ECONNRESET), which would then
+	 * never read the reply that says why. */
 	e = recv_hello(conn, &h, &memfd);
 	if (e == -EAGAIN)
 		return e;
+	if (e == 0 && (e = hav_ingest_peer_check(conn, &peer, err, errlen)) < 0)
+		goto fail_fd;
 	if (e < 0) {
+		hav_ingest_peer_check(conn, &peer, err, errlen); /* the pid for the message */
 		snprintf(err, errlen, "pid %d: bad hello", (int)peer.pid);
 		goto fail_fd;
 	}
