@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -40,9 +41,13 @@ int hav_config_mode_ok(const char *mode)
 
 static int hav_check_device_id(const char *key, const char *v, char *err, size_t errlen)
 {
+	char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+
 	if (hav_device_id_valid(v))
 		return 0;
-	snprintf(err, errlen, "%s: \"%s\" is not " HAV_DEVICE_ID_RULE, key, v);
+	/* escaped: a newline in --device-id must not forge a line of havd's log */
+	hav_device_id_escape(esc, sizeof esc, v, SIZE_MAX);
+	snprintf(err, errlen, "%s: \"%s\" is not " HAV_DEVICE_ID_RULE, key, esc);
 	return -EINVAL;
 }
 

@@ -234,6 +234,9 @@ Test(config, other_spellings)
 static const struct { const char *section, *key, *value; char kind; const char *expect; } bad[] = {
 	{"daemon", "device_id", "a b", 'M', "device_id: \"a b\" is not 1..63 chars of"},
 	{"daemon", "device_id", "@64", 'R', "device_id: \"aaaa"},
+	/* #12.3: a control byte in an id is quoted escaped, it cannot reach a terminal or log */
+	{"daemon", "device_id", "\x1b[31mdrill\x7f", 'M',
+	 "device_id: \"\\x1b[31mdrill\\x7f\" is not 1..63 chars of"},
 	{"daemon", "state_dir", "", 'M', "state_dir: \"\" must be 1..255 characters"},
 	{"daemon", "state_dir", "@256", 'R', "state_dir: \"aaaa"},
 	{"daemon", "runtime_dir", "", 'M', "runtime_dir: \"\" must be 1..93 characters"},
