@@ -57,6 +57,15 @@ struct hav_daemon {
 	hav_scenario sim_scn;    /* the twin's scenario: drill and nominal plant/actuator */
 	hav_scenario plant_scn;  /* nominal absorber of stream devices ([absorber] plant) */
 	hav_ingest_lobby lobby;  /* connections waiting for their hello */
+	/* Producers answered "attached" whose slot is reserved but not yet prepared: a pipeline
+	 * takes 20-100 ms to build, so a burst of 64 built before answering kept the last ones
+	 * past their 2-s wait. They are built one per main-loop turn after the answers; the
+	 * ring holds what they write meanwhile. Main thread only; the slots stay FREE. */
+	struct hav_pending {
+		unsigned idx;
+		hav_ingest_stream s;
+	} pending[HAV_ENGINE_SLOTS];
+	unsigned npending;
 	struct hav_ratelimit {   /* refused connections: at most HAV_REFUSE_LINES lines a second */
 		uint64_t window_ns;
 		unsigned lines;
@@ -207,7 +216,7 @@ static unsigned hav_producers(const struct hav_daemon *d)
 	for (unsigned i = 0; i < d->cfg.max_producers; i++)
 		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
 			n++;
-	return n;
+	return n + d->npending;
 }
 
 /* The tuner of a slot from its nominal absorber, with the learned state of the device loaded
@@ -410,11 +419,21 @@ static void hav_refuse(struct hav_daemon *d, int conn, int rc, const char *why)
 	d->rejected++;
 }
 
-/* A hello was accepted: give the stream a slot, its pipeline and today's dose. */
+/* Slot i is answered for and waits for its pipeline (hav_pending). */
+static int hav_slot_pending(const struct hav_daemon *d, unsigned i, const char *device_id)
+{
+	for (unsigned k = 0; k < d->npending; k++)
+		if (d->pending[k].idx == i || (device_id && !strcmp(d->pending[k].s.g.device_id,
+								     device_id)))
+			return 1;
+	return 0;
+}
+
+/* A hello was accepted: reserve a slot, answer, and leave the pipeline to hav_build. */
 static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
 {
 	hav_ingest_stream s = *sp;
-	hav_slot *sl = NULL;
+	int found = 0;
 	unsigned idx = 0;
 	char err[256];
 	int rc = 0;
@@ -433,6 +452,10 @@ static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
 			hav_notice("simulation stopped: a producer streams device %s", s.g.device_id);
 		}
 	}
+	if (!rc && hav_slot_pending(d, HAV_ENGINE_SLOTS, s.g.device_id)) {
+		rc = -EBUSY;
+		snprintf(err, sizeof err, "device %s is already streaming", s.g.device_id);
+	}
 	for (unsigned i = 0; i < d->cfg.max_producers && !rc; i++) {
 		int st = atomic_load(&d->e->slot[i].state);
 		if (st != HAV_SLOT_FREE && !strcmp(d->e->slot[i].device_id, s.g.device_id)) {
@@ -440,21 +463,14 @@ static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
 			snprintf(err, sizeof err, "device %s is already streaming", s.g.device_id);
 			break;
 		}
-		if (st == HAV_SLOT_FREE && !sl) {
-			sl = &d->e->slot[i];
+		if (st == HAV_SLOT_FREE && !found && !hav_slot_pending(d, i, NULL)) {
+			found = 1;
 			idx = i;
 		}
 	}
-	if (!rc && !sl) {
+	if (!rc && !found) {
 		rc = -ENOSPC;
 		snprintf(err, sizeof err, "all %u producer slots are taken", d->cfg.max_producers);
-	}
-	if (!rc) {
-		sl->is_sim = 0;
-		memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
-		rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present, &d->plant_scn.twin);
-		if (rc < 0)
-			snprintf(err, sizeof err, "pipeline for %g Hz: %s", s.g.fs_hz, strerror(-rc));
 	}
 	if (rc < 0) {
 		hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
@@ -466,13 +482,38 @@ static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
 	if (hav_ingest_doorbell(&s, (uint32_t)lround(d->cfg.span_s * s.g.fs_hz)) < 0)
 		hav_warn("producer pid %d (%s): no doorbell (%s): polled", (int)s.g.pid,
 			 s.g.device_id, strerror(errno));
-	sl->s = s;
 	if (hav_ingest_reply(conn, 0, idx, "attached", s.doorbell) < 0) {
 		hav_warn("producer pid %d (%s): reply failed", (int)s.g.pid, s.g.device_id);
-		atomic_store(&sl->state, HAV_SLOT_DETACHED);
-		hav_slot_release(d, sl);
+		hav_ingest_close(&s);
 		return;
 	}
+	d->pending[d->npending++] = (struct hav_pending){.idx = idx, .s = s};
+}
+
+/* Build the pipeline of the oldest answered producer and hand its slot to the RT thread. A
+ * pipeline that cannot be built closes the connection: the producer sees havd hang up. */
+static void hav_build(struct hav_daemon *d)
+{
+	hav_ingest_stream s;
+	hav_slot *sl;
+	int rc;
+
+	if (!d->npending)
+		return;
+	s = d->pending[0].s;
+	sl = &d->e->slot[d->pending[0].idx];
+	memmove(&d->pending[0], &d->pending[1], --d->npending * sizeof d->pending[0]);
+	sl->is_sim = 0;
+	memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
+	rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present, &d->plant_scn.twin);
+	if (rc < 0) {
+		hav_err("producer pid %d (%s) dropped: pipeline for %g Hz: %s", (int)s.g.pid,
+			s.g.device_id, s.g.fs_hz, strerror(-rc));
+		hav_ingest_close(&s);
+		d->rejected++;
+		return;
+	}
+	sl->s = s;
 	atomic_store(&sl->state, HAV_SLOT_READY);
 	hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
 		   "slots 0x%x, ring %u frames", (int)s.g.pid, (unsigned)s.g.uid,
@@ -804,10 +845,11 @@ int main(int argc, char **argv)
 			if (atomic_load(&d->e->slot[i].state) == HAV_SLOT_ACTIVE)
 				pfd[n++] = (struct pollfd){.fd = d->e->slot[i].s.sock,
 							   .events = POLLIN | POLLRDHUP};
-		poll(pfd, n, hav_ingest_lobby_timeout_ms(&d->lobby, hav_now(), 50));
+		poll(pfd, n, d->npending ? 0 : hav_ingest_lobby_timeout_ms(&d->lobby, hav_now(), 50));
 		hav_lobby_step(d, pfd + 1, nwait);
 		if (pfd[0].revents & POLLIN)
 			hav_accept(d);
+		hav_build(d);
 		hav_check_streams(d);
 		if (hav_reload_flag) {
 			hav_reload_flag = 0;
@@ -849,6 +891,8 @@ int main(int argc, char **argv)
 			hav_slot_release(d, &d->e->slot[i]);
 	hav_publisher_stop(d->pub);
 	hav_ingest_lobby_close_all(&d->lobby);
+	while (d->npending)
+		hav_ingest_close(&d->pending[--d->npending].s);
 out_rt:
 	hav_engine_stop(d->e);
 out_sock:

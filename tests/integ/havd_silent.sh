@@ -27,6 +27,7 @@ PY
 
 start_havd
 silent 70 8 >"$T/silent.out" &
+s1=$!
 for _ in $(seq 100); do grep -q ready "$T/silent.out" && break; sleep 0.05; done
 t0=$(date +%s%N)
 pids=""
@@ -60,7 +61,10 @@ echo "$st"
 [ "$(jget "$st" 'o["producers"]')" = 0 ] || fail "a silent connection counts as a producer"
 # SIGTERM with 40 silent connections waiting: prompt (stop_havd allows 2 s)
 silent 40 5 >"$T/silent2.out" &
+s2=$!
 for _ in $(seq 100); do grep -q ready "$T/silent2.out" && break; sleep 0.05; done
 grep -q ready "$T/silent2.out" || fail "the second silent batch was not made"
 stop_havd
+kill "$s1" "$s2" 2>/dev/null || true
+wait "$s1" "$s2" 2>/dev/null || true
 echo ok
