@@ -1,0 +1,122 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havd under load (#12 "Load"): 32 and 64 producers at 10 kHz x 6 channels, paced in real time,
+# all connecting at once. For each run: frames dropped (producers' rings and havd's result
+# ring), RT overruns, producers that failed to attach, and the end-to-end latency (the last
+# sample of a span -> its exposure sample at a DDS subscriber). The baseline is a run of one
+# producer in this same run on this same machine: latency figures are printed as ratios to it.
+# Targets: 0 drops and p99 <= block + 1 ms at 32 streams, 0 drops at 64. Exit 1 when a target
+# is badly missed: any drop or failed attach at 32, p99 more than 3 ms past the block at 32,
+# more than 0.1 % of the frames dropped or a failed attach at 64.
+set -u
+cd "$(dirname "$0")/.."
+BUILD=${BUILD:-build}
+HAV_BIN=${HAV_BIN:-$PWD/$BUILD/bin}
+PYTHON=${PYTHON:-python3}
+FEED=$PWD/$BUILD/tests/havfeed
+export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$PWD/dds/loopback.xml}
+export HAV_DDS_TAG="${HAV_DDS_TAG:-bench-$$-$(date +%s%N)}-ingest"
+T=$(mktemp -d /tmp/havd-bench-ingest.XXXXXX)
+export HAV_RUNTIME_DIR=$T/run HAV_STATE_DIR=$T/state
+DPID=""
+trap '[ -n "$DPID" ] && kill -9 $DPID 2>/dev/null; jobs -p | xargs -r kill -9 2>/dev/null; wait 2>/dev/null; rm -rf "$T"' EXIT
+SECS=${HAV_BENCH_SECONDS:-10}
+RUNS=${HAV_BENCH_INGEST_RUNS:-"1 32 64"}
+SPAN=0.1
+
+# run N: N producers for SECS s against a fresh havd; prints one JSON line of its figures
+run() {
+	local n=$1 d="$T/n$1"
+	mkdir -p "$d"
+	rm -rf "$HAV_RUNTIME_DIR" "$HAV_STATE_DIR"
+	printf "[daemon]\nsim = off\n[ingest]\nmax_producers = 64\n[pipeline]\nspan_s = %s\n[rt]\nperiod_ms = 1\n" \
+		"$SPAN" >"$d/havd.conf"
+	"$HAV_BIN/havd" --config "$d/havd.conf" >"$d/havd.log" 2>&1 &
+	DPID=$!
+	for _ in $(seq 100); do [ -S "$HAV_RUNTIME_DIR/producer.sock" ] && break; sleep 0.05; done
+	"$HAV_BIN/havctl" echo exposure --json --stamp --timeout $((SECS + 6)) >"$d/rx.jsonl" 2>"$d/rx.err" &
+	local sub=$! pids="" i
+	sleep 1
+	for i in $(seq "$n"); do
+		"$FEED" --device load-$i --seconds "$SECS" --fs 10000 --sine 10:$((40 + i)) >"$d/f$i.json" 2>&1 &
+		pids="$pids $!"
+	done
+	local failed=0
+	for p in $pids; do wait "$p" || failed=$((failed + 1)); done
+	sleep 1.5
+	"$HAV_BIN/havctl" status --json --timeout 5 >"$d/status.json" 2>/dev/null || echo '{}' >"$d/status.json"
+	kill -TERM "$DPID"; wait "$DPID"; DPID=""
+	wait "$sub" 2>/dev/null
+	"$PYTHON" - "$d" "$n" "$failed" "$SECS" <<'PY'
+import glob, json, math, sys
+d, n, failed, secs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+frames = drops = 0
+for f in glob.glob(d + "/f*.json"):
+    try:
+        o = json.loads(open(f).read().splitlines()[-1])
+        frames += o["frames"]; drops += o["dropped"]
+    except (ValueError, IndexError, KeyError):
+        pass
+st = json.loads(open(d + "/status.json").read() or "{}")
+lat = []
+for line in open(d + "/rx.jsonl"):
+    try:
+        o = json.loads(line)
+    except ValueError:
+        continue
+    if o["device_id"].startswith("load-") and o["sample_t_ns"] > 0 and o["span_index"] > 0:
+        lat.append((o["rx_mono_ns"] - o["sample_t_ns"]) / 1e3)
+lat.sort()
+pct = lambda q: lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] if lat else float("nan")
+spans = n * int(secs / 0.1)
+print(json.dumps({"n": n, "failed": failed, "frames": frames, "producer_drops": drops,
+                  # the status's drops are the producers' full rings plus havd's result ring
+                  "havd_drops": st.get("drops", drops) - drops, "overruns": st.get("overruns", -1),
+                  "rt_mode": st.get("rt_mode", "?"), "samples": len(lat), "spans": spans,
+                  "p50_us": pct(0.5), "p99_us": pct(0.99), "max_us": lat[-1] if lat else float("nan")}))
+PY
+}
+
+# the machine's load: on a shared host the figures say as much about it as about havd
+echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) CPUs"
+for n in $RUNS; do
+	echo "run: $n producer(s), $SECS s each" >&2
+	run "$n" >>"$T/runs.jsonl"
+done
+"$PYTHON" - "$T/runs.jsonl" "$SPAN" <<'PY'
+import json, sys
+runs = {}
+for line in open(sys.argv[1]):
+    o = json.loads(line)
+    runs[o["n"]] = o
+span_us = float(sys.argv[2]) * 1e6
+base = runs.get(1)
+bad = []
+for n in sorted(runs):
+    o = runs[n]
+    drops = o["producer_drops"] + max(o["havd_drops"], 0)
+    pct_drop = 100.0 * drops / max(o["frames"], 1)
+    rel = ""
+    if base and n != 1 and base["p99_us"] > 0:
+        rel = "  (x%.2f p50, x%.2f p99 of 1 stream)" % (o["p50_us"] / base["p50_us"], o["p99_us"] / base["p99_us"])
+    print("%2d streams: %d frames, dropped %d = %.3f %% (producers' rings %d, havd's result ring %d), failed %d, overruns %d, rt %s" %
+          (n, o["frames"], drops, pct_drop, o["producer_drops"], o["havd_drops"], o["failed"], o["overruns"], o["rt_mode"]))
+    print("            latency last sample -> exposure: p50 %.0f us  p99 %.0f us  max %.0f us; %d of %d spans seen%s" %
+          (o["p50_us"], o["p99_us"], o["max_us"], o["samples"], o["spans"], rel))
+    if n == 32:
+        ok = drops == 0 and o["failed"] == 0 and o["p99_us"] <= 1000
+        print("            target (0 drops, p99 <= block + 1 ms): %s" % ("met" if ok else "missed"))
+        if drops or o["failed"]:
+            bad.append("32 streams: %d frames dropped, %d producers failed" % (drops, o["failed"]))
+        if not (o["p99_us"] <= 3000):
+            bad.append("32 streams: p99 %.0f us is more than 3 ms past the block" % o["p99_us"])
+    if n == 64:
+        print("            target (0 drops): %s" % ("met" if drops == 0 and o["failed"] == 0 else "missed"))
+        if o["failed"] or drops > 0.001 * max(o["frames"], 1):
+            bad.append("64 streams: %d frames dropped, %d producers failed" % (drops, o["failed"]))
+    if o["samples"] == 0:
+        bad.append("%d streams: no exposure samples received" % n)
+for b in bad:
+    print("BADLY MISSED: " + b)
+sys.exit(1 if bad else 0)
+PY
