@@ -83,8 +83,9 @@ int hav_ingest_listen(const char *path, unsigned mode, char *err, size_t errlen)
 int hav_ingest_peer_check(int conn, hav_ingest_peer *peer, char *err, size_t errlen);
 
 /**
- * Take a producer's hello from a connection if it has come, check its credentials
- * (hav_ingest_peer_check), seals and geometry, and map the ring. Never blocks: a connection
+ * Take a producer's hello from a connection if it has come, then check its credentials
+ * (hav_ingest_peer_check: after the hello is read, so that a refused peer can read the reply
+ * before the close), seals and geometry, and map the ring. Never blocks: a connection
  * whose hello has not arrived yet gives -EAGAIN and can be tried again when it is readable
  * (the caller keeps the deadline: hav_ingest_lobby). On failure nothing stays mapped; the
  * caller answers with hav_ingest_reply.
