@@ -166,6 +166,9 @@ static const hav_config_key hav_keys[] = {
 	 .def = "1", .flags = HAV_CONF_RELOAD, .doc = "status publication period, s"},
 	{"test", "hooks", HAV_CONF_BOOL, HAV_FIELD(test_hooks), .def = "false",
 	 .doc = "SIGUSR2 stalls the RT thread for 5 s (watchdog test); never in production"},
+	{"test", "build_delay_ms", HAV_CONF_NUMBER, HAV_FIELD(test_build_delay_ms), 0, 1000,
+	 .def = "0", .doc = "each stream's pipeline takes this much longer to build, ms (the "
+			    "admission test's slow host); never in production"},
 };
 
 #define HAV_NKEYS (sizeof hav_keys / sizeof hav_keys[0])

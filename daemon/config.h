@@ -56,6 +56,7 @@ typedef struct hav_config {
 	double status_interval_s;/**< R: status publication interval, s, 0.1..10 */
 	/* [test] */
 	int test_hooks;          /**< enable the SIGUSR2 RT-stall hook (tests only) */
+	double test_build_delay_ms; /**< added to each stream's pipeline build, ms (tests only) */
 	/* command line only */
 	int live;                /**< --live: one line per device per second on stdout */
 } hav_config;

@@ -505,6 +505,8 @@ static void hav_build(struct hav_daemon *d)
 	memmove(&d->pending[0], &d->pending[1], --d->npending * sizeof d->pending[0]);
 	sl->is_sim = 0;
 	memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
+	if (d->cfg.test_build_delay_ms > 0)
+		usleep((useconds_t)(d->cfg.test_build_delay_ms * 1e3));
 	rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present, &d->plant_scn.twin);
 	if (rc < 0) {
 		hav_err("producer pid %d (%s) dropped: pipeline for %g Hz: %s", (int)s.g.pid,

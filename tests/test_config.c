@@ -91,7 +91,7 @@ Test(config, every_default_passes_its_key)
 	unsetenv("HAV_RUNTIME_DIR");
 	unsetenv("HAV_TOPIC_PREFIX");
 	hav_config_default(&d);
-	cr_assert_eq(n, 30u, "a new key: add it to every test of this file");
+	cr_assert_eq(n, 31u, "a new key: add it to every test of this file");
 	for (size_t i = 0; i < n; i++) {
 		cr_assert(hav_config_key_find(k[i].section, k[i].name) == &k[i],
 			  "[%s] %s is in the table twice", k[i].section, k[i].name);
@@ -138,6 +138,7 @@ static const struct { const char *section, *key, *value; } every_key[] = {
 	{"absorber", "pressure_pa", "3e5"},   {"absorber", "plant", "/etc/havd/my-absorber.ini"},
 	{"absorber", "detune", "0.9"},        {"absorber", "save_interval_s", "30"},
 	{"status", "interval_s", "2"},        {"test", "hooks", "true"},
+	{"test", "build_delay_ms", "150"},
 };
 
 Test(config, every_key_loads)
@@ -198,6 +199,7 @@ Test(config, every_key_loads)
 	HAV_CHECK_DELTA(c.save_interval_s, 30, 0);
 	HAV_CHECK_DELTA(c.status_interval_s, 2, 0);
 	cr_assert_eq(c.test_hooks, 1);
+	HAV_CHECK_DELTA(c.test_build_delay_ms, 150, 0);
 }
 
 /* The other spellings each key takes: words, aliases, bounds. */
@@ -303,6 +305,9 @@ static const struct { const char *section, *key, *value; char kind; const char *
 	{"status", "interval_s", "x", 'M', "interval_s: \"x\" is not a number (expected 0.1 to 10)"},
 	{"status", "interval_s", "11", 'R', "interval_s: 11 is out of range (expected 0.1 to 10)"},
 	{"test", "hooks", "maybe", 'M', "hooks: \"maybe\" is not a boolean (expected true or false)"},
+	{"test", "build_delay_ms", "slow", 'M', "build_delay_ms: \"slow\" is not a number"},
+	{"test", "build_delay_ms", "1001", 'R',
+	 "build_delay_ms: 1001 is out of range (expected 0 to 1000)"},
 };
 
 Test(config, every_key_refuses_bad_values)
