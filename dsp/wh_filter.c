@@ -223,6 +223,15 @@ static void factor_b(const double B[3], double b[3])
 	}
 }
 
+/* The design is a pure function of fs and its least-squares fits take milliseconds; havd
+ * makes one per channel of every stream, a burst of producers dozens at once, all at the
+ * same rate. The last design is kept per thread (no lock, no sharing) and copied. */
+static _Thread_local struct {
+	double fs;               /* 0: none yet */
+	double b[3][3], a[3][3];
+	int band_limited;
+} wh_last;
+
 hav_wh_filter *hav_wh_filter_create(double fs_hz)
 {
 	hav_wh_filter *f;
@@ -233,6 +242,17 @@ hav_wh_filter *hav_wh_filter_create(double fs_hz)
 	if (!isfinite(fs_hz) || fs_hz < HAV_WH_FS_MIN || fs_hz > 1e7) {
 		errno = EINVAL;
 		return NULL;
+	}
+	if (wh_last.fs == fs_hz) {
+		if (!(f = calloc(1, sizeof *f))) {
+			errno = ENOMEM;
+			return NULL;
+		}
+		f->fs = fs_hz;
+		f->band_limited = wh_last.band_limited;
+		memcpy(f->b, wh_last.b, sizeof f->b);
+		memcpy(f->a, wh_last.a, sizeof f->a);
+		return f;
 	}
 	f = calloc(1, sizeof *f);
 	g = malloc(sizeof *g);
@@ -287,6 +307,10 @@ hav_wh_filter *hav_wh_filter_create(double fs_hz)
 		goto nomem;
 	factor_b(B, f->b[2]);
 
+	wh_last.fs = fs_hz;
+	wh_last.band_limited = f->band_limited;
+	memcpy(wh_last.b, f->b, sizeof f->b);
+	memcpy(wh_last.a, f->a, sizeof f->a);
 	free(g);
 	free(t2);
 	return f;

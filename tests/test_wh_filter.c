@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include <criterion/criterion.h>
 
@@ -204,6 +205,39 @@ Test(wh_filter, block_size_invariant)
 	free(x);
 	free(a);
 	free(b);
+}
+
+Test(wh_filter, a_repeated_rate_gives_the_same_filter)
+{
+	/* the design of the last rate is kept per thread and copied (havd builds six per
+	 * stream, dozens at a burst): the copy must be the design, bit for bit */
+	const size_t n = 20000;
+	float *x = malloc(n * sizeof *x), *y[4];
+	double fs[4] = {10000.0, 10000.0, 6000.0, 10000.0};
+	struct timespec t0, t1;
+
+	fill_noise(x, n, 5);
+	for (int i = 0; i < 4; i++) {
+		y[i] = malloc(n * sizeof *y[i]);
+		clock_gettime(CLOCK_MONOTONIC, &t0);
+		hav_wh_filter *f = hav_wh_filter_create(fs[i]);
+		clock_gettime(CLOCK_MONOTONIC, &t1);
+		cr_assert(f);
+		cr_log_info("create(%g): %.3f ms", fs[i],
+			    (double)(t1.tv_sec - t0.tv_sec) * 1e3 + (double)(t1.tv_nsec - t0.tv_nsec) * 1e-6);
+		cr_assert_eq(hav_wh_filter_fs(f), fs[i]);
+		cr_assert_eq(hav_wh_filter_band_limited(f), fs[i] < HAV_WH_FS_FULL);
+		hav_wh_filter_execute(f, x, y[i], n);
+		hav_wh_filter_destroy(f);
+	}
+	cr_assert_eq(memcmp(y[0], y[1], n * sizeof *x), 0, "the copied design differs");
+	cr_assert_eq(memcmp(y[0], y[3], n * sizeof *x), 0, "a redesign after another rate differs");
+	cr_assert_neq(memcmp(y[0], y[2], n * sizeof *x), 0, "6 kHz was given the 10 kHz design");
+	/* a bad rate after a good one is still refused */
+	cr_assert_null(hav_wh_filter_create(NAN));
+	for (int i = 0; i < 4; i++)
+		free(y[i]);
+	free(x);
 }
 
 Test(wh_filter, execute3_equals_three_single_filters)
