@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -42,9 +43,13 @@ int hav_config_mode_ok(const char *mode)
 
 static int hav_check_device_id(const char *key, const char *v, char *err, size_t errlen)
 {
+	char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+
 	if (hav_device_id_valid(v))
 		return 0;
-	snprintf(err, errlen, "%s: \"%s\" is not " HAV_DEVICE_ID_RULE, key, v);
+	/* escaped: a newline in --device-id must not forge a line of havd's log */
+	hav_device_id_escape(esc, sizeof esc, v, SIZE_MAX);
+	snprintf(err, errlen, "%s: \"%s\" is not " HAV_DEVICE_ID_RULE, key, esc);
 	return -EINVAL;
 }
 
@@ -228,6 +233,9 @@ static const hav_config_key hav_keys[] = {
 	 .def = "1", .flags = HAV_CONF_RELOAD, .doc = "status publication period, s"},
 	{"test", "hooks", HAV_CONF_BOOL, HAV_FIELD(test_hooks), .def = "false",
 	 .doc = "SIGUSR2 stalls the RT thread for 5 s (watchdog test); never in production"},
+	{"test", "build_delay_ms", HAV_CONF_NUMBER, HAV_FIELD(test_build_delay_ms), 0, 1000,
+	 .def = "0", .doc = "each stream's pipeline takes this much longer to build, ms (the "
+			    "admission test's slow host); never in production"},
 };
 
 #define HAV_NKEYS (sizeof hav_keys / sizeof hav_keys[0])

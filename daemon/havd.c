@@ -57,7 +57,25 @@ struct hav_daemon {
 	const char *argv0;
 	hav_scenario sim_scn;    /* the twin's scenario: drill and nominal plant/actuator */
 	hav_scenario plant_scn;  /* nominal absorber of stream devices ([absorber] plant) */
+	hav_ingest_lobby lobby;  /* connections waiting for their hello */
+	/* Producers answered "attached" whose slot is reserved but not yet prepared: a pipeline
+	 * takes 20-100 ms to build, so a burst of 64 built before answering kept the last ones
+	 * past their 2-s wait. They are built one per main-loop turn after the answers; the
+	 * ring holds what they write meanwhile. Main thread only; the slots stay FREE. */
+	struct hav_pending {
+		unsigned idx;
+		hav_ingest_stream s;
+	} pending[HAV_ENGINE_SLOTS];
+	unsigned npending;
+	struct hav_ratelimit {   /* refused connections: at most HAV_REFUSE_LINES lines a second */
+		uint64_t window_ns;
+		unsigned lines;
+		uint64_t quiet;  /* refusals not logged in the window */
+	} rl;
 };
+
+/* Lines a second about refused connections: a storm of them must not flood the journal. */
+#define HAV_REFUSE_LINES 10
 
 /* A scenario by name or path ("" = the built-in default); 0 or -EINVAL with err set. */
 static int hav_load_scenario(const struct hav_daemon *d, const char *key, const char *name,
@@ -217,7 +235,7 @@ static unsigned hav_producers(const struct hav_daemon *d)
 	for (unsigned i = 0; i < d->cfg.max_producers; i++)
 		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
 			n++;
-	return n;
+	return n + d->npending;
 }
 
 /* The tuner of a slot from its nominal absorber, with the learned state of the device loaded
@@ -396,90 +414,210 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 	atomic_store(&sl->state, HAV_SLOT_FREE);
 }
 
+/* Whether a line about a refused connection may go out now (HAV_REFUSE_LINES a second); at a
+ * new second the refusals not logged in the last one are summed up in one line. */
+static int hav_refuse_log_ok(struct hav_daemon *d, uint64_t now)
+{
+	struct hav_ratelimit *r = &d->rl;
+
+	if (now - r->window_ns >= UINT64_C(1000000000)) {
+		if (r->quiet)
+			hav_warn("producer socket: %llu more connections refused in the last second "
+				 "(not logged one by one)", (unsigned long long)r->quiet);
+		r->window_ns = now;
+		r->lines = 0;
+		r->quiet = 0;
+	}
+	if (r->lines < HAV_REFUSE_LINES) {
+		r->lines++;
+		return 1;
+	}
+	r->quiet++;
+	return 0;
+}
+
+/* Answer a connection that will not attach, close it, count it. */
+static void hav_refuse(struct hav_daemon *d, int conn, int rc, const char *why)
+{
+	if (hav_refuse_log_ok(d, hav_now()))
+		hav_warn("producer refused: %s", why);
+	hav_ingest_reply(conn, rc, 0, why, -1); /* best effort: the peer may be gone */
+	close(conn);
+	d->rejected++;
+}
+
+/* Slot i is answered for and waits for its pipeline (hav_pending). */
+static int hav_slot_pending(const struct hav_daemon *d, unsigned i, const char *device_id)
+{
+	for (unsigned k = 0; k < d->npending; k++)
+		if (d->pending[k].idx == i || (device_id && !strcmp(d->pending[k].s.g.device_id,
+								     device_id)))
+			return 1;
+	return 0;
+}
+
+/* A hello was accepted: reserve a slot, answer, and leave the pipeline to hav_build. */
+static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
+{
+	hav_ingest_stream s = *sp;
+	int found = 0;
+	unsigned idx = 0;
+	char err[256];
+	int rc = 0;
+
+	/* A producer for the daemon's own device replaces its simulation (auto), after the
+	 * simulation's last results are in the journal so that the stream continues the
+	 * dose; with --sim the device is taken. */
+	hav_slot *simsl = &d->e->slot[HAV_SIM_SLOT];
+	if (!strcmp(s.g.device_id, simsl->device_id) &&
+	    atomic_load(&simsl->state) != HAV_SLOT_FREE) {
+		if (d->cfg.sim == HAV_SIM_FORCE) {
+			rc = -EBUSY;
+			snprintf(err, sizeof err, "device %s is simulated (--sim)", s.g.device_id);
+		} else {
+			hav_slot_release(d, simsl);
+			hav_notice("simulation stopped: a producer streams device %s", s.g.device_id);
+		}
+	}
+	if (!rc && hav_slot_pending(d, HAV_ENGINE_SLOTS, s.g.device_id)) {
+		rc = -EBUSY;
+		snprintf(err, sizeof err, "device %s is already streaming", s.g.device_id);
+	}
+	for (unsigned i = 0; i < d->cfg.max_producers && !rc; i++) {
+		int st = atomic_load(&d->e->slot[i].state);
+		if (st != HAV_SLOT_FREE && !strcmp(d->e->slot[i].device_id, s.g.device_id)) {
+			rc = -EBUSY;
+			snprintf(err, sizeof err, "device %s is already streaming", s.g.device_id);
+			break;
+		}
+		if (st == HAV_SLOT_FREE && !found && !hav_slot_pending(d, i, NULL)) {
+			found = 1;
+			idx = i;
+		}
+	}
+	if (!rc && !found) {
+		rc = -ENOSPC;
+		snprintf(err, sizeof err, "all %u producer slots are taken", d->cfg.max_producers);
+	}
+	if (rc < 0) {
+		hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
+		hav_ingest_reply(conn, rc, 0, err, -1);
+		hav_ingest_close(&s);
+		d->rejected++;
+		return;
+	}
+	if (hav_ingest_doorbell(&s, (uint32_t)lround(d->cfg.span_s * s.g.fs_hz)) < 0)
+		hav_warn("producer pid %d (%s): no doorbell (%s): polled", (int)s.g.pid,
+			 s.g.device_id, strerror(errno));
+	if (hav_ingest_reply(conn, 0, idx, "attached", s.doorbell) < 0) {
+		hav_warn("producer pid %d (%s): reply failed", (int)s.g.pid, s.g.device_id);
+		hav_ingest_close(&s);
+		return;
+	}
+	d->pending[d->npending++] = (struct hav_pending){.idx = idx, .s = s};
+}
+
+/* Build the pipeline of the oldest answered producer and hand its slot to the RT thread. A
+ * pipeline that cannot be built closes the connection: the producer sees havd hang up. */
+static void hav_build(struct hav_daemon *d)
+{
+	hav_ingest_stream s;
+	hav_slot *sl;
+	int rc;
+
+	if (!d->npending)
+		return;
+	s = d->pending[0].s;
+	sl = &d->e->slot[d->pending[0].idx];
+	memmove(&d->pending[0], &d->pending[1], --d->npending * sizeof d->pending[0]);
+	sl->is_sim = 0;
+	memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
+	memcpy(sl->operator_id, s.g.operator_id, sizeof sl->operator_id);
+	if (d->cfg.test_build_delay_ms > 0)
+		usleep((useconds_t)(d->cfg.test_build_delay_ms * 1e3));
+	rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present, &d->plant_scn.twin);
+	if (rc < 0) {
+		hav_err("producer pid %d (%s) dropped: pipeline for %g Hz: %s", (int)s.g.pid,
+			s.g.device_id, s.g.fs_hz, strerror(-rc));
+		hav_ingest_close(&s);
+		d->rejected++;
+		return;
+	}
+	sl->s = s;
+	atomic_store(&sl->state, HAV_SLOT_READY);
+	hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
+		   "slots 0x%x, ring %u frames%s%s", (int)s.g.pid, (unsigned)s.g.uid,
+		   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity,
+		   s.g.operator_id[0] ? ", operator " : "", s.g.operator_id);
+}
+
+/* Try the hello of waiting connection i (never blocks): 1 when it left the lobby (attached
+ * or refused), 0 when it is still waiting. */
+static int hav_hello(struct hav_daemon *d, unsigned i)
+{
+	hav_ingest_stream s;
+	char err[256];
+	int conn = d->lobby.w[i].fd;
+	int rc = hav_ingest_attach(conn, &s, err, sizeof err);
+
+	if (rc == -EAGAIN)
+		return 0;
+	hav_ingest_lobby_remove(&d->lobby, i);
+	if (rc < 0)
+		hav_refuse(d, conn, rc, err);
+	else
+		hav_admit(d, conn, &s);
+	return 1;
+}
+
+/* The waiting connections after a poll: those that became readable, then those whose time
+ * is up (a hello that came meanwhile is still taken). pfd[k] is lobby entry k. */
+static void hav_lobby_step(struct hav_daemon *d, const struct pollfd *pfd, unsigned n)
+{
+	char why[160];
+	int i;
+
+	/* from the end: taking entry k out moves only the later ones */
+	for (unsigned k = n; k-- > 0;)
+		if (k < d->lobby.n && pfd[k].revents)
+			hav_hello(d, k);
+	while ((i = hav_ingest_lobby_expired(&d->lobby, hav_now())) >= 0) {
+		hav_ingest_waiting w = d->lobby.w[i];
+		if (hav_hello(d, (unsigned)i))
+			continue;
+		hav_ingest_lobby_remove(&d->lobby, (unsigned)i);
+		snprintf(why, sizeof why, "pid %d uid %u: no hello within %.0f s", (int)w.peer.pid,
+			 (unsigned)w.peer.uid, (double)HAV_INGEST_HELLO_NS * 1e-9);
+		hav_refuse(d, w.fd, -ETIMEDOUT, why);
+	}
+}
+
+/* New connections wait for their hello in the lobby (the oldest refused when
+ * HAV_INGEST_WAIT_MAX already wait); a hello already there is taken now. Nothing here waits
+ * on a socket. */
 static void hav_accept(struct hav_daemon *d)
 {
-	char err[256];
+	char err[256], why[200];
 	int conn;
 
-	while ((conn = accept4(d->lfd, NULL, NULL, SOCK_CLOEXEC)) >= 0) {
-		hav_ingest_stream s;
-		hav_slot *sl = NULL;
-		unsigned idx = 0;
-		int rc = hav_ingest_attach(conn, &s, err, sizeof err);
+	for (unsigned k = 0; k < HAV_INGEST_WAIT_MAX &&
+			     (conn = accept4(d->lfd, NULL, NULL, SOCK_CLOEXEC | SOCK_NONBLOCK)) >= 0;
+	     k++) {
+		hav_ingest_peer peer;
+		hav_ingest_waiting old;
+		uint64_t now = hav_now();
 
-		if (rc < 0) {
-			hav_warn("producer refused: %s", err);
-			hav_ingest_reply(conn, rc, 0, err, -1);
-			close(conn);
-			d->rejected++;
-			continue;
+		/* who it is, for the log; a peer that may not produce is refused once its hello
+		 * is in (hav_ingest_attach), so that it reads the reason before the close */
+		hav_ingest_peer_check(conn, &peer, err, sizeof err);
+		if (hav_ingest_lobby_add(&d->lobby, conn, &peer, now, &old)) {
+			snprintf(why, sizeof why, "pid %d uid %u: %d connections already wait for "
+				 "their hello (the most havd keeps): the oldest goes after %.0f ms",
+				 (int)old.peer.pid, (unsigned)old.peer.uid, HAV_INGEST_WAIT_MAX,
+				 (double)(now - old.since_ns) * 1e-6);
+			hav_refuse(d, old.fd, -EBUSY, why);
 		}
-		/* A producer for the daemon's own device replaces its simulation (auto), after the
-		 * simulation's last results are in the journal so that the stream continues the
-		 * dose; with --sim the device is taken. */
-		hav_slot *simsl = &d->e->slot[HAV_SIM_SLOT];
-		if (!strcmp(s.g.device_id, simsl->device_id) &&
-		    atomic_load(&simsl->state) != HAV_SLOT_FREE) {
-			if (d->cfg.sim == HAV_SIM_FORCE) {
-				rc = -EBUSY;
-				snprintf(err, sizeof err, "device %s is simulated (--sim)",
-					 s.g.device_id);
-			} else {
-				hav_slot_release(d, simsl);
-				hav_notice("simulation stopped: a producer streams device %s",
-					   s.g.device_id);
-			}
-		}
-		for (unsigned i = 0; i < d->cfg.max_producers && !rc; i++) {
-			int st = atomic_load(&d->e->slot[i].state);
-			if (st != HAV_SLOT_FREE && !strcmp(d->e->slot[i].device_id, s.g.device_id)) {
-				rc = -EBUSY;
-				snprintf(err, sizeof err, "device %s is already streaming",
-					 s.g.device_id);
-				break;
-			}
-			if (st == HAV_SLOT_FREE && !sl) {
-				sl = &d->e->slot[i];
-				idx = i;
-			}
-		}
-		if (!rc && !sl) {
-			rc = -ENOSPC;
-			snprintf(err, sizeof err, "all %u producer slots are taken",
-				 d->cfg.max_producers);
-		}
-		if (!rc) {
-			sl->is_sim = 0;
-			memcpy(sl->device_id, s.g.device_id, sizeof sl->device_id);
-			memcpy(sl->operator_id, s.g.operator_id, sizeof sl->operator_id);
-			rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present,
-					      &d->plant_scn.twin);
-			if (rc < 0)
-				snprintf(err, sizeof err, "pipeline for %g Hz: %s", s.g.fs_hz,
-					 strerror(-rc));
-		}
-		if (rc < 0) {
-			hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
-			hav_ingest_reply(conn, rc, 0, err, -1);
-			hav_ingest_close(&s);
-			d->rejected++;
-			continue;
-		}
-		if (hav_ingest_doorbell(&s, (uint32_t)lround(d->cfg.span_s * s.g.fs_hz)) < 0)
-			hav_warn("producer pid %d (%s): no doorbell (%s): polled", (int)s.g.pid,
-				 s.g.device_id, strerror(errno));
-		sl->s = s;
-		if (hav_ingest_reply(conn, 0, idx, "attached", s.doorbell) < 0) {
-			hav_warn("producer pid %d (%s): reply failed", (int)s.g.pid, s.g.device_id);
-			atomic_store(&sl->state, HAV_SLOT_DETACHED);
-			hav_slot_release(d, sl);
-			continue;
-		}
-		atomic_store(&sl->state, HAV_SLOT_READY);
-		hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
-			   "slots 0x%x, ring %u frames%s%s", (int)s.g.pid, (unsigned)s.g.uid,
-			   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity,
-			   s.g.operator_id[0] ? ", operator " : "", s.g.operator_id);
+		hav_hello(d, d->lobby.n - 1);
 	}
 }
 
@@ -642,7 +780,7 @@ int main(int argc, char **argv)
 {
 	static struct hav_daemon dd;
 	struct hav_daemon *d = &dd;
-	struct pollfd pfd[1 + HAV_ENGINE_SLOTS];
+	struct pollfd pfd[1 + HAV_INGEST_WAIT_MAX + HAV_ENGINE_SLOTS];
 	struct sigaction sa;
 	uint64_t wd_usec = 0, last_wd = 0, last_hb = 0, last_status = 0, t_stop = 0;
 	char err[512];
@@ -669,6 +807,7 @@ int main(int argc, char **argv)
 	signal(SIGXFSZ, SIG_IGN); /* a file-size limit fails the write (EFBIG), never kills havd */
 	pthread_mutex_init(&d->in.lock, NULL);
 	d->lfd = -1;
+	hav_ingest_lobby_init(&d->lobby);
 
 	if ((rc = hav_mkdir(d->cfg.runtime_dir)) < 0) {
 		hav_err("%s: %s", d->cfg.runtime_dir, strerror(-rc));
@@ -686,6 +825,16 @@ int main(int argc, char **argv)
 	if (!d->pub) {
 		hav_err("%s", err);
 		goto out_engine;
+	}
+	/* every published set-point within its actuator, tuner or not (#12.2) */
+	if (hav_publisher_set_limits(d->pub, 0, d->plant_scn.twin.actuator.p_min,
+				     d->plant_scn.twin.actuator.p_max) < 0 ||
+	    hav_publisher_set_limits(d->pub, 1, d->sim_scn.twin.actuator.p_min,
+				     d->sim_scn.twin.actuator.p_max) < 0) {
+		hav_err("actuator limits %g..%g Pa / %g..%g Pa are not a range",
+			d->plant_scn.twin.actuator.p_min, d->plant_scn.twin.actuator.p_max,
+			d->sim_scn.twin.actuator.p_min, d->sim_scn.twin.actuator.p_max);
+		goto out_pub;
 	}
 	snprintf(d->sock_path, sizeof d->sock_path, "%.250s/%s", d->cfg.runtime_dir, HAV_SHM_SOCKET_NAME);
 	d->lfd = hav_ingest_listen(d->sock_path, d->cfg.socket_mode, err, sizeof err);
@@ -717,17 +866,22 @@ int main(int argc, char **argv)
 
 	while (!hav_stop_flag) {
 		nfds_t n = 0;
+		unsigned nwait = d->lobby.n;
 		uint64_t now, hb;
 
 		hav_manage_sim(d);
 		pfd[n++] = (struct pollfd){.fd = d->lfd, .events = POLLIN};
+		for (unsigned i = 0; i < nwait; i++)
+			pfd[n++] = (struct pollfd){.fd = d->lobby.w[i].fd, .events = POLLIN};
 		for (unsigned i = 0; i < d->cfg.max_producers; i++)
 			if (atomic_load(&d->e->slot[i].state) == HAV_SLOT_ACTIVE)
 				pfd[n++] = (struct pollfd){.fd = d->e->slot[i].s.sock,
 							   .events = POLLIN | POLLRDHUP};
-		poll(pfd, n, 50);
+		poll(pfd, n, d->npending ? 0 : hav_ingest_lobby_timeout_ms(&d->lobby, hav_now(), 50));
+		hav_lobby_step(d, pfd + 1, nwait);
 		if (pfd[0].revents & POLLIN)
 			hav_accept(d);
+		hav_build(d);
 		hav_check_streams(d);
 		if (hav_reload_flag) {
 			hav_reload_flag = 0;
@@ -768,6 +922,9 @@ int main(int argc, char **argv)
 		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
 			hav_slot_release(d, &d->e->slot[i]);
 	hav_publisher_stop(d->pub);
+	hav_ingest_lobby_close_all(&d->lobby);
+	while (d->npending)
+		hav_ingest_close(&d->pending[--d->npending].s);
 out_rt:
 	hav_engine_stop(d->e);
 out_sock:

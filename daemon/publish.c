@@ -12,12 +12,14 @@
 
 #include "ddssec.h"
 #include "command.h"
+#include "actuator.h"
 #include "log.h"
 #include "partial.h"
 #include "publish.h"
 #include "roles.h"
 #include "sessions.h"
 #include "state.h"
+#include "havtune/ids.h"
 #include "havtune/topics.h"
 #include "tunerstate.h"
 
@@ -71,6 +73,8 @@ struct hav_publisher {
 	int32_t today;
 	uint32_t alerts_sent;  /* state_alerts of the last status published */
 	char tuner_alert[128]; /* the latest failed tuner-state write, while any fails */
+	/* the actuators' command range, Pa: [0] stream devices, [1] the simulation */
+	double p_lo[2], p_hi[2];
 	size_t ndev;
 	struct hav_dev dev[HAV_PUB_DEVICES];
 };
@@ -161,6 +165,12 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 		}
 	}
 	p->t_start_ns = hav_mono();
+	hav_actuator_params ap;
+	hav_actuator_params_default(&ap);
+	for (int k = 0; k < 2; k++) {
+		p->p_lo[k] = ap.p_min;
+		p->p_hi[k] = ap.p_max;
+	}
 	p->today = hav_journal_day((int64_t)time(NULL), c->rollover_min);
 	p->state = hav_state_open(c->runtime_dir, err, errlen);
 	if (!p->state)
@@ -183,6 +193,27 @@ fail_pp:
 fail:
 	free(p);
 	return NULL;
+}
+
+int hav_publisher_set_limits(hav_publisher *p, int sim, double p_min_pa, double p_max_pa)
+{
+	if (!p || (sim != 0 && sim != 1) || !(p_min_pa >= 0.0) || !(p_max_pa > p_min_pa) ||
+	    !isfinite(p_max_pa))
+		return -EINVAL;
+	p->p_lo[sim] = p_min_pa;
+	p->p_hi[sim] = p_max_pa;
+	return 0;
+}
+
+/* A pressure within the device's actuator (#12.2: a device without a tuner has nobody else
+ * to clamp it); NaN is the lowest, the safe side of a valve. */
+static double hav_dev_clamp(const hav_publisher *p, const struct hav_dev *d, double pa)
+{
+	int k = d->is_sim ? 1 : 0;
+
+	if (!(pa >= p->p_lo[k]))
+		return p->p_lo[k];
+	return pa > p->p_hi[k] ? p->p_hi[k] : pa;
 }
 
 static void hav_day_string(int32_t day, char *buf, size_t n)
@@ -321,6 +352,8 @@ static void hav_rollover_partials(hav_publisher *p)
 
 static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 {
+	/* whatever set it (configuration, command, tuner), within the actuator's range */
+	d->pressure_pa = hav_dev_clamp(p, d, d->pressure_pa);
 	/* Without a tuner the simulation's absorber follows the set-point from here (with one,
 	 * the RT thread gives the twin the tuner's pressure itself). The slot is read as a
 	 * seqlock and the pressure is addressed to the occupant seen (engine.h). */
@@ -418,12 +451,40 @@ static int hav_match(const char *pattern, const char *id)
 	return !strcmp(pattern, "*") || !strcmp(pattern, id);
 }
 
-static void hav_reset_device(hav_publisher *p, const char *pattern)
+/* Whether the daemon knows device id: streaming or simulated now, seen since the start, or
+ * with a dose journaled today. Only such a device's reset takes a journal entry (#12.4). */
+static int hav_known(hav_publisher *p, const char *id)
+{
+	hav_exposure_state st;
+
+	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot_view v;
+		if (hav_slot_peek(&p->e->slot[i], &v) && !strcmp(v.device_id, id))
+			return 1;
+	}
+	for (size_t i = 0; i < p->ndev; i++)
+		if (!strcmp(p->dev[i].id, id))
+			return 1;
+	return hav_journal_lookup(p->j, id, p->today, &st) == 0;
+}
+
+/* Zero a device's journaled dose for today; a refusal (a full table) is said, not ignored. */
+static void hav_journal_zero(hav_publisher *p, const char *id)
 {
 	hav_exposure_state zero;
-	int n = 0;
+	int rc;
 
 	memset(&zero, 0, sizeof zero);
+	if ((rc = hav_journal_put(p->j, id, p->today, &zero)) < 0)
+		hav_err("dose reset for %s not journaled: %s (the dose before the reset is what "
+			"a restart restores)", id, rc == -ENOSPC ? "the journal's table is full"
+								 : strerror(-rc));
+}
+
+static void hav_reset_device(hav_publisher *p, const char *pattern)
+{
+	int n = 0;
+
 	for (int i = 0; i < HAV_ENGINE_SLOTS; i++) {
 		hav_slot *sl = &p->e->slot[i];
 		hav_slot_view v;
@@ -431,12 +492,19 @@ static void hav_reset_device(hav_publisher *p, const char *pattern)
 		 * keeps its dose (engine.h "Occupants and generations") */
 		if (hav_slot_peek(sl, &v) && hav_match(pattern, v.device_id)) {
 			hav_slot_request_reset(sl, v.gen);
-			hav_journal_put(p->j, v.device_id, p->today, &zero);
+			hav_journal_zero(p, v.device_id);
 			n++;
 		}
 	}
-	if (strcmp(pattern, "*"))
-		hav_journal_put(p->j, pattern, p->today, &zero);
+	if (strcmp(pattern, "*")) {
+		if (!n && !hav_known(p, pattern)) {
+			hav_notice("dose reset for %s: no such device here (nothing to reset)",
+				   pattern);
+			return;
+		}
+		if (!n)
+			hav_journal_zero(p, pattern);
+	}
 	hav_notice("dose reset for %s (%d active stream%s)", pattern, n, n == 1 ? "" : "s");
 }
 
@@ -584,7 +652,8 @@ static void hav_take_commands(hav_publisher *p)
 					 * pressure in force now (bumpless) until `set pressure` */
 					double pa = m == HAV_ABS_PASSIVE ? p->cfg.pressure_pa
 						    : d->pressure_pa;
-					if (!hav_steer(p, d->id, m, pa) || !d->has_tuner)
+					if (!hav_steer(p, d->id, m, hav_dev_clamp(p, d, pa)) ||
+					    !d->has_tuner)
 						snprintf(d->mode, sizeof d->mode, "%s", cmd.mode);
 					d->dirty = 1;
 				}
@@ -594,15 +663,20 @@ static void hav_take_commands(hav_publisher *p)
 			for (size_t i = 0; i < p->ndev; i++)
 				if (hav_match(cmd.device_id, p->dev[i].id)) {
 					struct hav_dev *d = &p->dev[i];
-					if (!hav_steer(p, d->id, HAV_ABS_MANUAL, cmd.pressure_pa) ||
-					    !d->has_tuner) {
-						d->pressure_pa = cmd.pressure_pa;
+					double pa = hav_dev_clamp(p, d, cmd.pressure_pa);
+					if (pa != cmd.pressure_pa)
+						hav_notice("pressure of %s: %g Pa is beyond its "
+							   "actuator's %g..%g Pa: %g Pa", d->id,
+							   cmd.pressure_pa, p->p_lo[d->is_sim ? 1 : 0],
+							   p->p_hi[d->is_sim ? 1 : 0], pa);
+					if (!hav_steer(p, d->id, HAV_ABS_MANUAL, pa) || !d->has_tuner) {
+						d->pressure_pa = pa;
 						snprintf(d->mode, sizeof d->mode, "manual");
 					}
 					d->dirty = 1;
 				}
-			hav_notice("pressure of %s set to %g Pa (manual; the tuner clamps it to the "
-				   "actuator's limits)", cmd.device_id, cmd.pressure_pa);
+			hav_notice("pressure of %s set to %g Pa (manual, within the actuator's "
+				   "limits)", cmd.device_id, cmd.pressure_pa);
 			break;
 		case havtune_CMD_ASSIGN:
 		case havtune_CMD_RELEASE:

@@ -92,7 +92,7 @@ Test(config, every_default_passes_its_key)
 	unsetenv("HAV_RUNTIME_DIR");
 	unsetenv("HAV_TOPIC_PREFIX");
 	hav_config_default(&d);
-	cr_assert_eq(n, 33u, "a new key: add it to every test of this file");
+	cr_assert_eq(n, 34u, "a new key: add it to every test of this file");
 	for (size_t i = 0; i < n; i++) {
 		cr_assert(hav_config_key_find(k[i].section, k[i].name) == &k[i],
 			  "[%s] %s is in the table twice", k[i].section, k[i].name);
@@ -141,6 +141,7 @@ static const struct { const char *section, *key, *value; } every_key[] = {
 	{"operators", "trigger", "fop"},      {"operators", "trigger_floor", "2.5"},
 	{"operators", "declared", "rig3-drill1=12.5, sim-0=7"},
 	{"status", "interval_s", "2"},        {"test", "hooks", "true"},
+	{"test", "build_delay_ms", "150"},
 };
 
 Test(config, every_key_loads)
@@ -204,6 +205,7 @@ Test(config, every_key_loads)
 	cr_assert_str_eq(c.declared, "rig3-drill1=12.5, sim-0=7");
 	HAV_CHECK_DELTA(c.status_interval_s, 2, 0);
 	cr_assert_eq(c.test_hooks, 1);
+	HAV_CHECK_DELTA(c.test_build_delay_ms, 150, 0);
 }
 
 /* The other spellings each key takes: words, aliases, bounds. */
@@ -240,6 +242,9 @@ Test(config, other_spellings)
 static const struct { const char *section, *key, *value; char kind; const char *expect; } bad[] = {
 	{"daemon", "device_id", "a b", 'M', "device_id: \"a b\" is not 1..63 chars of"},
 	{"daemon", "device_id", "@64", 'R', "device_id: \"aaaa"},
+	/* #12.3: a control byte in an id is quoted escaped, it cannot reach a terminal or log */
+	{"daemon", "device_id", "\x1b[31mdrill\x7f", 'M',
+	 "device_id: \"\\x1b[31mdrill\\x7f\" is not 1..63 chars of"},
 	{"daemon", "state_dir", "", 'M', "state_dir: \"\" must be 1..255 characters"},
 	{"daemon", "state_dir", "@256", 'R', "state_dir: \"aaaa"},
 	{"daemon", "runtime_dir", "", 'M', "runtime_dir: \"\" must be 1..93 characters"},
@@ -322,6 +327,9 @@ static const struct { const char *section, *key, *value; char kind; const char *
 	{"status", "interval_s", "x", 'M', "interval_s: \"x\" is not a number (expected 0.1 to 10)"},
 	{"status", "interval_s", "11", 'R', "interval_s: 11 is out of range (expected 0.1 to 10)"},
 	{"test", "hooks", "maybe", 'M', "hooks: \"maybe\" is not a boolean (expected true or false)"},
+	{"test", "build_delay_ms", "slow", 'M', "build_delay_ms: \"slow\" is not a number"},
+	{"test", "build_delay_ms", "1001", 'R',
+	 "build_delay_ms: 1001 is out of range (expected 0 to 1000)"},
 };
 
 Test(config, every_key_refuses_bad_values)
