@@ -2,18 +2,26 @@
 // havd's rule for a DDS command sample (command.h).
 #include <errno.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
 #include <havtune/ids.h>
 
-#include "cli.h"
 #include "command.h"
 #include "config.h"
 
+/* A field of the sample as a message may quote it: the contract's escaper of ids (havtune/ids.h:
+ * control bytes as \n, \r, \t or \xHH, non-ASCII as \xHH), the one the rest of havd uses. */
+static const char *esc(const char *field, char *buf, size_t n)
+{
+	(void)hav_device_id_escape(buf, n, field, SIZE_MAX);
+	return buf;
+}
+
 int hav_command_check(const havtune_Command *c, char *err, size_t errlen)
 {
-	char q[4 * sizeof c->device_id];
+	char q[HAV_DEVICE_ID_ESCAPED_SIZE];
 
 	/* Cyclone bounds string<63> on receipt; the check does not rely on it */
 	if (!memchr(c->device_id, 0, sizeof c->device_id) || !memchr(c->mode, 0, sizeof c->mode) ||
@@ -24,7 +32,7 @@ int hav_command_check(const havtune_Command *c, char *err, size_t errlen)
 	}
 	if (strcmp(c->device_id, "*") && !hav_device_id_valid(c->device_id)) {
 		snprintf(err, errlen, "command: device_id \"%s\" is neither * nor "
-			 HAV_DEVICE_ID_RULE " (ignored)", hav_cli_quote(c->device_id, q, sizeof q));
+			 HAV_DEVICE_ID_RULE " (ignored)", esc(c->device_id, q, sizeof q));
 		return -EINVAL;
 	}
 	switch (c->kind) {
@@ -34,7 +42,7 @@ int hav_command_check(const havtune_Command *c, char *err, size_t errlen)
 		if (hav_config_mode_ok(c->mode))
 			return 0;
 		snprintf(err, errlen, "command: mode \"%s\" is unknown (expected off, passive, "
-			 "adaptive or manual; ignored)", hav_cli_quote(c->mode, q, sizeof q));
+			 "adaptive or manual; ignored)", esc(c->mode, q, sizeof q));
 		return -EINVAL;
 	case havtune_CMD_SET_PRESSURE:
 		if (c->pressure_pa >= 0.0 && c->pressure_pa <= HAV_COMMAND_PRESSURE_MAX)
@@ -54,7 +62,7 @@ int hav_command_check(const havtune_Command *c, char *err, size_t errlen)
 			return 0;
 		snprintf(err, errlen, "command: assign of %s to operator \"%s\": not "
 			 HAV_OPERATOR_ID_RULE " (ignored)", c->device_id,
-			 hav_cli_quote(c->operator_id, q, sizeof q));
+			 esc(c->operator_id, q, sizeof q));
 		return -EINVAL;
 	case havtune_CMD_ACK_ALERT:
 		return 0; /* havfleet's: havd does not act on it */

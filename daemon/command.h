@@ -19,8 +19,8 @@
  * CMD_ACK_ALERT is havfleet's and passes. Every string field is terminated. Fields a kind does
  * not use are not looked at otherwise.
  * @param c    the sample as taken (not modified)
- * @param err  on refusal one line saying why, the sender's text quoted with control
- *             characters shown as \xNN (hav_cli_quote): it goes to the log as it is
+ * @param err  on refusal one line saying why, the sender's text quoted escaped
+ *             (hav_device_id_escape): it goes to the log as it is
  * @return 0 (act on it), -EINVAL (ignore it, log err)
  */
 int hav_command_check(const havtune_Command *c, char *err, size_t errlen);

@@ -389,7 +389,7 @@ Test(config, errors_name_file_line_and_key)
 		{"[daemon]\nthis line is not ini\n", ":2: syntax"},
 		{"[sim]\nscenario = \n", ":2: scenario: \"\" must be"},
 		/* a CR of the file is shown, not sent to the terminal (found by tests/fuzz) */
-		{"[daemon]\ndevice_id = a\rb\n", ":2: device_id: \"a\\x0db\" is not"},
+		{"[daemon]\ndevice_id = a\rb\n", ":2: device_id: \"a\\rb\" is not"},
 		{"[dae\rmon]\nx = 1\n", ":2: x: unknown key in section [dae\\x0dmon]"},
 	};
 	char err[256], want[300];

@@ -657,7 +657,7 @@ Test(publish, reset_for_unknown_or_invalid_ids_takes_no_journal_entry)
 		cr_expect_eq(hav_journal_lookup(f.j, invalid[i], today, &st), -ENOENT,
 			     "invalid id %zu took a journal entry", i);
 	/* logged escaped, on its own line: no line of the log begins with the forged text */
-	cr_expect(strstr(log, "\"a\\nforged: dose reset for *\" is not"), "log:\n%s", log);
+	cr_expect(strstr(log, "\"a\\nforged: dose reset for *\" is neither"), "log:\n%s", log);
 	cr_expect(strstr(log, "\"\\xc3\\xa9t\\xc3\\xa9\""), "log:\n%s", log);
 	cr_expect(!strstr(log, "\nforged"), "a forged line in the log:\n%s", log);
 	cr_expect(strstr(log, "bogus-7: no such device here"), "log:\n%s", log);
