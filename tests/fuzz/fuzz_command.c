@@ -26,13 +26,16 @@
 
 static void fz_write_seeds(const char *dir)
 {
-	static const struct { const char *name, *id, *mode; int kind; double pa; } s[] = {
-		{"reset_all", "*", "", havtune_CMD_RESET_EXPOSURE, 0},
-		{"mode", "drill-7", "adaptive", havtune_CMD_SET_MODE, 0},
-		{"pressure", "rig1.drill_A", "", havtune_CMD_SET_PRESSURE, 45e3},
-		{"bad_id", "d\nforged", "", havtune_CMD_RESET_EXPOSURE, 0},
-		{"bad_mode", "d", "turbo", havtune_CMD_SET_MODE, 0},
-		{"bad_pressure", "d", "", havtune_CMD_SET_PRESSURE, 1e8},
+	static const struct { const char *name, *id, *mode; int kind; double pa; const char *op; } s[] = {
+		{"reset_all", "*", "", havtune_CMD_RESET_EXPOSURE, 0, NULL},
+		{"mode", "drill-7", "adaptive", havtune_CMD_SET_MODE, 0, NULL},
+		{"pressure", "rig1.drill_A", "", havtune_CMD_SET_PRESSURE, 45e3, NULL},
+		{"bad_id", "d\nforged", "", havtune_CMD_RESET_EXPOSURE, 0, NULL},
+		{"bad_mode", "d", "turbo", havtune_CMD_SET_MODE, 0, NULL},
+		{"bad_pressure", "d", "", havtune_CMD_SET_PRESSURE, 1e8, NULL},
+		{"assign", "drill-7", "", havtune_CMD_ASSIGN, 0, "alice"},
+		{"release", "drill-7", "", havtune_CMD_RELEASE, 0, NULL},
+		{"bad_assign", "*", "", havtune_CMD_ASSIGN, 0, "unassigned"},
 	};
 	for (size_t i = 0; i < sizeof s / sizeof s[0]; i++)
 		for (unsigned enc = 0; enc < 4; enc++) {
@@ -44,6 +47,7 @@ static void fz_write_seeds(const char *dir)
 			snprintf(c.mode, sizeof c.mode, "%s", s[i].mode);
 			c.kind = (havtune_CommandKind)s[i].kind;
 			c.pressure_pa = s[i].pa;
+			snprintf(c.operator_id, sizeof c.operator_id, "%s", s[i].op ? s[i].op : "");
 			c.seq = i;
 			dds_ostream_init(&os, 0, enc & 2 ? 2 : 1);
 			dds_stream_write_with_byte_order(&os, (const char *)&c,
@@ -96,6 +100,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	/* what Cyclone hands over: bounded strings terminated within their fields */
 	FZ_ASSERT(memchr(c.device_id, 0, sizeof c.device_id), "device_id unterminated");
 	FZ_ASSERT(memchr(c.mode, 0, sizeof c.mode), "mode unterminated");
+	FZ_ASSERT(memchr(c.operator_id, 0, sizeof c.operator_id), "operator_id unterminated");
 	err[0] = 0;
 	int rc = hav_command_check(&c, err, sizeof err);
 	if (rc) {
@@ -107,7 +112,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	FZ_ASSERT(!strcmp(c.device_id, "*") || hav_device_id_valid(c.device_id), "id \"%s\"",
 		  c.device_id);
 	FZ_ASSERT(c.kind == havtune_CMD_RESET_EXPOSURE || c.kind == havtune_CMD_SET_MODE ||
-			  c.kind == havtune_CMD_SET_PRESSURE, "kind %d", (int)c.kind);
+			  c.kind == havtune_CMD_SET_PRESSURE || c.kind == havtune_CMD_ASSIGN ||
+			  c.kind == havtune_CMD_RELEASE || c.kind == havtune_CMD_ACK_ALERT,
+		  "kind %d", (int)c.kind);
+	/* who holds a tool is said of one tool, to a valid operator (issue 13) */
+	if (c.kind == havtune_CMD_ASSIGN || c.kind == havtune_CMD_RELEASE)
+		FZ_ASSERT(strcmp(c.device_id, "*") != 0, "an assignment of *");
+	if (c.kind == havtune_CMD_ASSIGN)
+		FZ_ASSERT(hav_operator_id_valid(c.operator_id), "operator \"%s\"", c.operator_id);
 	if (c.kind == havtune_CMD_SET_MODE)
 		FZ_ASSERT(hav_config_mode_parse(c.mode) >= 0, "mode \"%s\"", c.mode);
 	if (c.kind == havtune_CMD_SET_PRESSURE)
