@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// havtop: terminal dashboard over DDS: each device's dose against EAV/ELV, tuning, spectrum.
+// havtop: terminal dashboard over DDS: each device's dose against EAV/ELV, tuning, spectrum;
+// each person's day across tools (havfleet's operator and alert topics).
 #include <errno.h>
 #include <getopt.h>
 #include <locale.h>
@@ -29,12 +30,16 @@
 #define EAV 2.5
 #define ELV 5.0
 #define MAX_DEV 64
+#define MAX_OPS 256
+#define MAX_ALERTS 512
+#define MAX_TOOLS 64 /* the bound of Operator.tools in idl/havtune.idl */
 #define STALE_S 3.0
 
 static void usage(FILE *f)
 {
 	fprintf(f,
 		"usage: havtop [--device ID] [--domain N] [--interval S] [--prefix P] [--no-color]\n"
+		"              [--operators]\n"
 		"Terminal dashboard of the havd daemons on the DDS domain: per device today's\n"
 		"A(8) against EAV (2.5 m/s^2) and ELV (5 m/s^2), points, time left to each, a_hv,\n"
 		"f_op, f_I, pressure, mode, confidence, the weighted one-third-octave spectrum, flags.\n"
@@ -43,8 +48,11 @@ static void usage(FILE *f)
 		"  --interval S   redraw period, s, 0.1..60 [0.5]\n"
 		"  --prefix P     topic name prefix [$HAV_TOPIC_PREFIX or \"havtune_\"]\n"
 		"  --no-color     no colours (also when NO_COLOR is set or the terminal has none)\n"
+		"  --operators    start in the operators view: each person's A(8) today across\n"
+		"                 tools, points, status, time to EAV/ELV, tools, active alerts\n"
 		"keys: Up/Down/Tab select a device, Enter toggles list+detail / detail only,\n"
-		"      r reset the selected device's dose (asks y/n), m change its mode, q quit.\n"
+		"      r reset the selected device's dose (asks y/n), m change its mode,\n"
+		"      o operators view / devices view, q quit.\n"
 		"DDS: CYCLONEDDS_URI as for havd. Exit 0 on q, 2 on bad usage, 1 on failure.\n");
 }
 
@@ -67,6 +75,34 @@ static struct device devs[MAX_DEV];
 static int ndev;
 static struct daemon_status stats[MAX_DEV];
 static int nstat;
+
+/* One tool's share of a person's day: a private copy of a ToolShare (no pointer into a loan). */
+struct tool {
+	char device_id[64];
+	double ahv, trigger_time_s, a8, points;
+};
+
+/* A person's day as havfleet last published it (the Operator topic), copied. */
+struct person {
+	char id[64], day[32], status[16];
+	double a8, points, time_to_eav_s, time_to_elv_s;
+	struct tool tools[MAX_TOOLS];
+	uint32_t ntools;
+	double t; /* monotonic receipt time, s */
+};
+
+/* An alert's latest state (the Alert topic), copied. */
+struct alert {
+	char id[128], kind[32], severity[16], state[16], operator_id[64], device_id[64], day[32];
+	char message[256];
+	double value, threshold;
+};
+
+static struct person ops[MAX_OPS];
+static int nops;
+static struct alert alerts[MAX_ALERTS];
+static int nalerts;
+static unsigned long long dropped_ops, dropped_alerts; /* samples for which a table was full */
 static volatile sig_atomic_t quit_flag;
 static const char *only; /* --device: the one device shown, or NULL for all */
 static int use_color;
@@ -120,9 +156,11 @@ static int bus_open(struct bus *c, long domain, const char *prefix, char *err, s
 		snprintf(err, n, "DDS participant: %s", dds_strretcode(c->pp));
 		return -EIO;
 	}
-	/* What havtop reads is the viewer's row of dds/secure/roles that it shows (exposure,
-	 * spectrum, set-point, status); it sends commands as the supervisor's row allows (refused
-	 * for a viewer's identity). */
+	/* What havtop reads is the viewer's row of dds/secure/roles that it shows: the devices
+	 * view's exposure, spectrum, set-point and status, and the operators view's operator and
+	 * alert (havfleet's join); not partial, which havfleet has already summed into each
+	 * person's day. It sends commands as the supervisor's row allows (refused for a viewer's
+	 * identity). */
 	if (hav_role_topics("viewer", HAV_ROLE_SUBSCRIBE, &c->rd_mask) < 0 ||
 	    hav_role_topics("supervisor", HAV_ROLE_PUBLISH, &cmd) < 0 ||
 	    (c->rd_mask & (1u << HAV_T_COMMAND))) {
@@ -131,7 +169,7 @@ static int bus_open(struct bus *c, long domain, const char *prefix, char *err, s
 		return -EINVAL;
 	}
 	c->rd_mask &= (1u << HAV_T_EXPOSURE) | (1u << HAV_T_SPECTRUM) | (1u << HAV_T_SETPOINT) |
-		      (1u << HAV_T_STATUS);
+		      (1u << HAV_T_STATUS) | (1u << HAV_T_OPERATOR) | (1u << HAV_T_ALERT);
 	for (int t = 0; t < HAV_T_COUNT; t++) {
 		dds_entity_t tp;
 		dds_qos_t *q;
@@ -159,6 +197,90 @@ static int bus_open(struct bus *c, long domain, const char *prefix, char *err, s
 		}
 	}
 	return 0;
+}
+
+/* A bounded string field of a sample into dst (NUL-terminated even when the field was not);
+ * the bytes stay as sent: they are escaped where they are drawn. */
+static void copy_field(char *dst, size_t n, const char *src, size_t srcn)
+{
+	size_t k = 0;
+
+	while (k + 1 < n && k < srcn && src[k])
+		k++;
+	memcpy(dst, src, k);
+	dst[k] = 0;
+}
+
+#define COPY(dst, src) copy_field((dst), sizeof(dst), (src), sizeof(src))
+
+/* An Operator sample into the people's table (one entry per operator and day); the sequence
+ * of tools copied, at most MAX_TOOLS. */
+static void person_take(const havtune_Operator *o, double now)
+{
+	struct person *p = NULL;
+	char id[64], day[32];
+
+	COPY(id, o->operator_id);
+	COPY(day, o->day);
+	for (int k = 0; k < nops && !p; k++)
+		if (!strcmp(ops[k].id, id) && !strcmp(ops[k].day, day))
+			p = &ops[k];
+	if (!p) {
+		if (nops == MAX_OPS) {
+			dropped_ops++;
+			return;
+		}
+		p = &ops[nops++];
+	}
+	memset(p, 0, sizeof *p);
+	memcpy(p->id, id, sizeof id);
+	memcpy(p->day, day, sizeof day);
+	COPY(p->status, o->status);
+	p->a8 = o->a8;
+	p->points = o->points;
+	p->time_to_eav_s = o->time_to_eav_s;
+	p->time_to_elv_s = o->time_to_elv_s;
+	p->ntools = o->tools._length < MAX_TOOLS ? o->tools._length : MAX_TOOLS;
+	for (uint32_t k = 0; k < p->ntools && o->tools._buffer; k++) {
+		const havtune_ToolShare *ts = &o->tools._buffer[k];
+		COPY(p->tools[k].device_id, ts->device_id);
+		p->tools[k].ahv = ts->ahv;
+		p->tools[k].trigger_time_s = ts->trigger_time_s;
+		p->tools[k].a8 = ts->a8;
+		p->tools[k].points = ts->points;
+	}
+	if (!o->tools._buffer)
+		p->ntools = 0;
+	p->t = now;
+}
+
+/* An Alert sample into the alerts' table: its latest state by id. */
+static void alert_take(const havtune_Alert *s)
+{
+	struct alert *a = NULL;
+	char id[128];
+
+	COPY(id, s->alert_id);
+	for (int k = 0; k < nalerts && !a; k++)
+		if (!strcmp(alerts[k].id, id))
+			a = &alerts[k];
+	if (!a) {
+		if (nalerts == MAX_ALERTS) {
+			dropped_alerts++;
+			return;
+		}
+		a = &alerts[nalerts++];
+	}
+	memcpy(a->id, id, sizeof id);
+	COPY(a->kind, s->kind);
+	COPY(a->severity, s->severity);
+	COPY(a->state, s->state);
+	COPY(a->operator_id, s->operator_id);
+	COPY(a->device_id, s->device_id);
+	COPY(a->day, s->day);
+	COPY(a->message, s->message);
+	a->value = s->value;
+	a->threshold = s->threshold;
 }
 
 /* Take what has arrived; 1 when something changed. */
@@ -197,7 +319,15 @@ static int bus_poll(struct bus *c)
 					}
 					continue;
 				}
-				/* device_id is the first member of every type */
+				if (t == HAV_T_OPERATOR) {
+					person_take(buf[i], now);
+					continue;
+				}
+				if (t == HAV_T_ALERT) {
+					alert_take(buf[i]);
+					continue;
+				}
+				/* device_id is the first member of the device topics' types */
 				struct device *d = device_get((const char *)buf[i]);
 				if (!d)
 					continue;
@@ -354,11 +484,18 @@ static double f_op_of(const struct device *d)
 	return isfinite(d->f_op_spec) && d->t_spec > 0 ? d->f_op_spec : d->sp.f_op_hz;
 }
 
-/* The gauge: 0..scale m/s^2 over w cells, E at EAV and L at ELV. */
-static void gauge(int y, int x, int w, double a8)
+/* The scale of a gauge showing a8 (m/s^2): ELV and a8 both inside. */
+static double gauge_scale(double a8)
 {
-	double scale = fmax(6.0, 1.2 * a8);
-	int fill = (int)lround(fmin(a8 / scale, 1.0) * w);
+	return isfinite(a8) ? fmax(6.0, 1.2 * a8) : 6.0;
+}
+
+/* The bar of A(8) against EAV and ELV, w + 2 cells from x: 0..scale m/s^2 over w cells, E at
+ * EAV and L at ELV (| before the fill reaches them), the cells coloured by the level. The
+ * devices view's gauge and each row of the operators view. */
+static void gauge_bar(int y, int x, int w, double a8, double scale)
+{
+	int fill = isfinite(a8) ? (int)lround(fmin(fmax(a8, 0.0) / scale, 1.0) * w) : 0;
 	int ce = (int)lround(EAV / scale * w), cl = (int)lround(ELV / scale * w);
 
 	mvaddch(y, x, '[');
@@ -375,6 +512,15 @@ static void gauge(int y, int x, int w, double a8)
 		style_off(pair, 0);
 	}
 	addch(']');
+}
+
+/* The devices view's gauge: the bar, EAV and ELV named below it. */
+static void gauge(int y, int x, int w, double a8)
+{
+	double scale = gauge_scale(a8);
+	int ce = (int)lround(EAV / scale * w), cl = (int)lround(ELV / scale * w);
+
+	gauge_bar(y, x, w, a8, scale);
 	if (ce < w)
 		put(y + 1, x + 1 + ce - 2, "EAV %.1f", EAV);
 	if (cl < w)
@@ -535,8 +681,194 @@ static void list(int y, int rows, int sel, double now)
 	}
 }
 
+/* ---- the operators view --------------------------------------------------------------- */
+
+/* A string from DDS as printable ASCII (hav_device_id_escape): a hostile id, status or
+ * message can neither move the cursor nor forge a row. */
+#define ESC_SIZE (4 * 256 + 1)
+static const char *esc(char out[ESC_SIZE], const char *s)
+{
+	(void)hav_device_id_escape(out, ESC_SIZE, s, SIZE_MAX); /* a cut one ends in "..." */
+	return out;
+}
+
+/* Whether day is YYYY-MM-DD (havd's dose day). */
+static int day_valid(const char *day)
+{
+	for (int i = 0; i < 10; i++)
+		if (i == 4 || i == 7 ? day[i] != '-' : !(day[i] >= '0' && day[i] <= '9'))
+			return 0;
+	return day[10] == 0;
+}
+
+/* Today as the fleet sees it: the latest well-formed day of any person (havd's day, in the
+ * daemons' time zone and rollover, not havtop's clock); "" before any. */
+static const char *fleet_today(void)
+{
+	const char *d = "";
+
+	for (int k = 0; k < nops; k++)
+		if (day_valid(ops[k].day) && strcmp(ops[k].day, d) > 0)
+			d = ops[k].day;
+	return d;
+}
+
+static int alert_active(const struct alert *a)
+{
+	return !strcmp(a->state, "raised");
+}
+
+/* Today's people, most exposed first, into idx; their count. */
+static int people_today(int *idx, const char *today)
+{
+	int n = 0;
+
+	for (int k = 0; k < nops; k++) {
+		if (!*today || strcmp(ops[k].day, today))
+			continue;
+		int j = n++;
+		/* insertion: A(8) down, then the id (a NaN A(8) last) */
+		while (j > 0) {
+			const struct person *q = &ops[idx[j - 1]];
+			double a = isfinite(ops[k].a8) ? ops[k].a8 : -1.0;
+			double b = isfinite(q->a8) ? q->a8 : -1.0;
+			if (a < b || (a == b && strcmp(ops[k].id, q->id) >= 0))
+				break;
+			idx[j] = idx[j - 1];
+			j--;
+		}
+		idx[j] = k;
+	}
+	return n;
+}
+
+/* The person's active alerts today; their count (each drawn when draw is set, from row y). */
+static int person_alerts(const struct person *p, int y, int draw)
+{
+	char e1[ESC_SIZE], e2[ESC_SIZE], e3[ESC_SIZE];
+	int n = 0;
+
+	for (int k = 0; k < nalerts; k++) {
+		const struct alert *a = &alerts[k];
+		if (!alert_active(a) || strcmp(a->operator_id, p->id) || strcmp(a->day, p->day))
+			continue;
+		if (draw) {
+			int pair = !strcmp(a->severity, "critical") ? PAIR_BAD : PAIR_WARN;
+			style_on(pair, A_BOLD);
+			put(y + n, 3, "! ALERT %s (%s)", esc(e1, a->kind), esc(e2, a->severity));
+			style_off(pair, A_BOLD);
+			more(" %s  [%s]", esc(e3, a->message), esc(e1, a->id));
+		}
+		n++;
+	}
+	return n;
+}
+
+/* One person's row at y: id, A(8), points, status, the bar (one scale for every row), time to
+ * EAV and ELV at the tool in use now, the tools with their A_i(8). */
+static void person_row(int y, const struct person *p, int selected, double scale)
+{
+	char e[ESC_SIZE], a[32], b[32], tools[512];
+	size_t k = 0;
+
+	if (selected)
+		attron(A_REVERSE);
+	put(y, 0, "%c%-16.16s ", selected ? '>' : ' ', esc(e, p->id));
+	style_on(selected ? 0 : level_pair(p->a8), 0);
+	more("%7.3f", p->a8);
+	style_off(selected ? 0 : level_pair(p->a8), 0);
+	more(" %6.0f ", p->points);
+	style_on(selected ? 0 : level_pair(p->a8), 0);
+	more("%-9.9s", esc(e, p->status));
+	style_off(selected ? 0 : level_pair(p->a8), 0);
+	fmt_dur(a, sizeof a, p->time_to_eav_s);
+	fmt_dur(b, sizeof b, p->time_to_elv_s);
+	more(" %7s %7s ", a, b);
+	if (selected)
+		attroff(A_REVERSE);
+	int cy, cx;
+	getyx(stdscr, cy, cx);
+	gauge_bar(cy, cx, 20, p->a8, scale);
+	tools[0] = 0;
+	for (uint32_t i = 0; i < p->ntools && k < sizeof tools; i++)
+		k += (size_t)snprintf(tools + k, sizeof tools - k, "%s%s %.2f", i ? ", " : "",
+				      esc(e, p->tools[i].device_id), p->tools[i].a8);
+	more(" %s", p->ntools ? tools : "(no tool)");
+}
+
+/* The operators view from row y down to row bottom (inclusive); sel is clamped to the
+ * people shown. */
+static void operators_view(int y, int bottom, int *sel, int *first)
+{
+	static int idx[MAX_OPS];
+	const char *today = fleet_today();
+	char e[ESC_SIZE], e2[ESC_SIZE], e3[ESC_SIZE];
+	int n = people_today(idx, today), ndevalerts = 0;
+	double mx = 0.0;
+
+	for (int k = 0; k < nalerts; k++)
+		ndevalerts += alert_active(&alerts[k]) && !alerts[k].operator_id[0] &&
+			      !strcmp(alerts[k].day, today);
+	style_on(PAIR_HEAD, A_BOLD);
+	put(y++, 1, "%-16s %7s %6s %-9s %7s %7s %-22s %s", "OPERATOR", "A(8)", "POINTS", "STATUS",
+	    "TO EAV", "TO ELV", "0..EAV 2.5..ELV 5", "TOOLS (A_i(8))");
+	style_off(PAIR_HEAD, A_BOLD);
+	if (!n) {
+		put(y, 1, "no operator's exposure %s%s (is havfleet running? the operator topic)",
+		    *today ? "today " : "yet", *today ? esc(e, today) : "");
+		return;
+	}
+	if (*sel >= n)
+		*sel = n - 1;
+	if (*sel < 0)
+		*sel = 0;
+	for (int i = 0; i < n; i++)
+		if (isfinite(ops[idx[i]].a8) && ops[idx[i]].a8 > mx)
+			mx = ops[idx[i]].a8;
+	/* the device alerts keep their rows at the bottom; the people scroll above them */
+	int dev_rows = ndevalerts ? 1 + (ndevalerts < 4 ? ndevalerts : 4) : 0;
+	int avail = bottom - y + 1 - dev_rows;
+	if (*first > *sel)
+		*first = *sel;
+	for (;;) {
+		int h = 0;
+		for (int i = *first; i <= *sel; i++)
+			h += 1 + person_alerts(&ops[idx[i]], 0, 0);
+		if (h <= avail || *first == *sel)
+			break;
+		(*first)++;
+	}
+	for (int i = *first; i < n && y <= bottom - dev_rows; i++) {
+		const struct person *p = &ops[idx[i]];
+		int na = person_alerts(p, 0, 0);
+		if (y + na > bottom - dev_rows && i != *first)
+			break;
+		person_row(y, p, i == *sel, gauge_scale(mx));
+		person_alerts(p, y + 1, 1);
+		y += 1 + na;
+	}
+	if (ndevalerts) {
+		int yy = bottom - dev_rows + 1, shown_n = 0;
+		style_on(PAIR_HEAD, A_BOLD);
+		put(yy++, 1, "device alerts today (%d)", ndevalerts);
+		style_off(PAIR_HEAD, A_BOLD);
+		for (int k = 0; k < nalerts && shown_n < 4; k++) {
+			const struct alert *a = &alerts[k];
+			if (!alert_active(a) || a->operator_id[0] || strcmp(a->day, today))
+				continue;
+			style_on(PAIR_WARN, 0);
+			put(yy++, 3, "! ALERT %s (%s) %s", esc(e, a->kind), esc(e2, a->severity),
+			    esc(e3, a->message));
+			style_off(PAIR_WARN, 0);
+			shown_n++;
+		}
+	}
+}
+
 struct ui {
 	int sel, zoom;
+	int view;               /* 0 devices, 'o' operators */
+	int op_sel, op_first;   /* the operators view's selection and first row shown */
 	char msg[160];
 	double msg_t;
 	int prompt; /* 0 none, 'r' reset confirmation, 'm' mode choice */
@@ -554,23 +886,42 @@ static void draw(struct ui *u, long domain, double now)
 	localtime_r(&wall, &tm);
 	strftime(clock, sizeof clock, "%H:%M:%S", &tm);
 	style_on(PAIR_HEAD, A_BOLD);
-	put(0, 0, "havtop  %d device%s  ", ndev, ndev == 1 ? "" : "s");
+	if (u->view == 'o') {
+		char e[ESC_SIZE];
+		int idx_n = 0;
+		const char *today = fleet_today();
+		for (int k = 0; k < nops; k++)
+			idx_n += *today && !strcmp(ops[k].day, today);
+		put(0, 0, "havtop  operators  %d %s  day %s  ", idx_n, idx_n == 1 ? "person" : "people",
+		    *today ? esc(e, today) : "--");
+	} else {
+		put(0, 0, "havtop  %d device%s  ", ndev, ndev == 1 ? "" : "s");
+	}
 	if (domain < 0)
 		more("default domain  %s", clock);
 	else
 		more("domain %ld  %s", domain, clock);
 	style_off(PAIR_HEAD, A_BOLD);
-	if (cols >= 100)
-		put(0, cols - 58, "Up/Down/Tab select  Enter view  r reset  m mode  q quit");
+	if (u->view == 'o' && cols >= 100)
+		put(0, cols - 38, "Up/Down select  o devices view  q quit");
+	else if (u->view == 'o')
+		put(0, cols - 9, "Tab o q");
+	else if (cols >= 100)
+		put(0, cols - 64, "Up/Down/Tab select  Enter view  r reset  m mode  o ops  q quit");
 	else
-		put(0, cols - 19, "Tab Enter r m q");
+		put(0, cols - 21, "Tab Enter r m o q");
 	if (rows < 12 || cols < 60) {
 		put(2, 0, "terminal too small (%dx%d, need 60x12)", cols, rows);
 		refresh();
 		return;
 	}
 	y = 2;
-	if (!ndev) {
+	if (u->view == 'o') {
+		operators_view(y, rows - 2, &u->op_sel, &u->op_first);
+		if (dropped_ops || dropped_alerts)
+			put(rows - 2, 1, "(tables full: %llu operator and %llu alert samples not shown)",
+			    dropped_ops, dropped_alerts);
+	} else if (!ndev) {
 		put(y, 1, "waiting for havd on the DDS domain (exposure topic)...");
 	} else {
 		if (!u->zoom) {
@@ -632,6 +983,44 @@ static int on_key(struct ui *u, struct bus *c, int ch)
 		}
 		return 0;
 	}
+	if (ch == 'o' || ch == 'O') {
+		u->view = u->view == 'o' ? 0 : 'o';
+		clear(); /* the other view's rows repainted whole */
+		return 0;
+	}
+	if (u->view == 'o') {
+		int np = 0;
+		const char *today = fleet_today();
+		for (int k = 0; k < nops; k++)
+			np += *today && !strcmp(ops[k].day, today);
+		switch (ch) {
+		case 'q':
+		case 'Q':
+			return 1;
+		case KEY_DOWN:
+		case '\t':
+		case 'j':
+			if (np)
+				u->op_sel = (u->op_sel + 1) % np;
+			break;
+		case KEY_UP:
+		case KEY_BTAB:
+		case 'k':
+			if (np)
+				u->op_sel = (u->op_sel + np - 1) % np;
+			break;
+		case 'r':
+		case 'm':
+			set_msg(u, "r and m act on a device: o for the devices view");
+			break;
+		case KEY_RESIZE:
+			clear();
+			break;
+		default:
+			break;
+		}
+		return 0;
+	}
 	switch (ch) {
 	case 'q':
 	case 'Q':
@@ -679,6 +1068,7 @@ struct top_opts {
 	long domain;            /* --domain, else the configuration's; -1 = Cyclone's */
 	double interval;        /* --interval, s */
 	int no_color;           /* --no-color or $NO_COLOR */
+	int operators;          /* --operators: start in the operators view */
 };
 
 /* "havtop: MSG" on stderr; HAV_EXIT_USAGE. */
@@ -698,7 +1088,7 @@ static int bad_value(const char *opt, const char *v, const char *rule)
 	return bad(msg);
 }
 
-enum { OPT_DEVICE = 0x100, OPT_DOMAIN, OPT_INTERVAL, OPT_PREFIX, OPT_NO_COLOR };
+enum { OPT_DEVICE = 0x100, OPT_DOMAIN, OPT_INTERVAL, OPT_PREFIX, OPT_NO_COLOR, OPT_OPERATORS };
 
 /* One option's value into o; 0 or HAV_EXIT_USAGE. */
 static int take(struct top_opts *o, int code, const char *v)
@@ -722,6 +1112,9 @@ static int take(struct top_opts *o, int code, const char *v)
 	case OPT_NO_COLOR:
 		o->no_color = 1;
 		return 0;
+	case OPT_OPERATORS:
+		o->operators = 1;
+		return 0;
 	default: /* not reached: the table holds only the codes above */
 		return bad("an option without a handler");
 	}
@@ -739,6 +1132,7 @@ static int parse(int argc, char **argv, struct top_opts *o)
 		{ "interval", required_argument, NULL, OPT_INTERVAL },
 		{ "prefix", required_argument, NULL, OPT_PREFIX },
 		{ "no-color", no_argument, NULL, OPT_NO_COLOR },
+		{ "operators", no_argument, NULL, OPT_OPERATORS },
 		{ 0 },
 	};
 	int code, at = optind, rc;
@@ -798,6 +1192,7 @@ static void main_loop(struct bus *c, const struct top_opts *o)
 	double next = 0.0;
 
 	memset(&u, 0, sizeof u);
+	u.view = o->operators ? 'o' : 0;
 	timeout(tick < 100 ? tick : 100);
 	while (!quit_flag) {
 		int ch = getch();
