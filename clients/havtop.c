@@ -791,7 +791,7 @@ static void person_row(int y, const struct person *p, int selected, double scale
 	gauge_bar(cy, cx, 20, p->a8, scale);
 	tools[0] = 0;
 	for (uint32_t i = 0; i < p->ntools && k < sizeof tools; i++)
-		k += (size_t)snprintf(tools + k, sizeof tools - k, "%s%s %.2f", i ? ", " : "",
+		k += (size_t)snprintf(tools + k, sizeof tools - k, "%s%s %.3f", i ? ", " : "",
 				      esc(e, p->tools[i].device_id), p->tools[i].a8);
 	more(" %s", p->ntools ? tools : "(no tool)");
 }

@@ -22,6 +22,9 @@ static void usage(void)
 		"         a line \"sleep S\" pauses; then stay SECONDS (transient-local)\n"
 		"       fleetfeed listen operator|alert SECONDS [COUNT]\n"
 		"       fleetfeed ack ALERT_ID BY\n"
+		"       fleetfeed hostile DAY SECONDS\n"
+		"         publish, as a rogue writer could, an Operator and an active Alert of DAY\n"
+		"         whose strings hold an escape sequence, a newline and non-ASCII bytes\n"
 		"       fleetfeed load DEVICES OPERATORS HZ SECONDS\n"
 		"         each device (held by operator i %% OPERATORS) publishes a partial at HZ;\n"
 		"         the operator samples read back give the latency partial -> person's day\n"
@@ -177,6 +180,47 @@ static int listen(dds_entity_t pp, const char *what, double seconds, long count)
 	}
 }
 
+/* The hostile strings: ESC [2J (clear screen), a newline, a bell, UTF-8 e-acute. */
+#define HOSTILE "ev\x1b[2Jil\n\x07\xc3\xa9"
+
+static int hostile(dds_entity_t pp, const char *day, double linger)
+{
+	dds_entity_t wo = endpoint(pp, HAV_T_OPERATOR, 1), wa = endpoint(pp, HAV_T_ALERT, 1);
+	havtune_ToolShare tool;
+	havtune_Operator o;
+	havtune_Alert a;
+
+	memset(&tool, 0, sizeof tool);
+	snprintf(tool.device_id, sizeof tool.device_id, "%s", "to\x1b]0;pwned\x07ol");
+	tool.ahv = 3.0;
+	tool.trigger_time_s = 3600;
+	tool.a8 = hav_a8(3.0, 3600);
+	tool.points = hav_points(tool.a8);
+	memset(&o, 0, sizeof o);
+	snprintf(o.operator_id, sizeof o.operator_id, "%s", HOSTILE);
+	snprintf(o.day, sizeof o.day, "%s", day);
+	o.a8 = tool.a8;
+	o.points = tool.points;
+	snprintf(o.status, sizeof o.status, "%s", "\x1b[31mbad");
+	o.time_to_eav_s = o.time_to_elv_s = INFINITY;
+	o.tools._length = o.tools._maximum = 1;
+	o.tools._buffer = &tool;
+	memset(&a, 0, sizeof a);
+	snprintf(a.alert_id, sizeof a.alert_id, "eav/%s/%s", HOSTILE, day);
+	snprintf(a.kind, sizeof a.kind, "%s", "eav");
+	snprintf(a.severity, sizeof a.severity, "%s", "warning");
+	snprintf(a.state, sizeof a.state, "%s", "raised");
+	snprintf(a.operator_id, sizeof a.operator_id, "%s", HOSTILE);
+	snprintf(a.day, sizeof a.day, "%s", day);
+	snprintf(a.message, sizeof a.message, "%s", "line one\nFORGED ROW\x1b[H");
+	if (dds_write(wo, &o) < 0 || dds_write(wa, &a) < 0) {
+		fprintf(stderr, "fleetfeed: write failed\n");
+		return 1;
+	}
+	dds_sleepfor((dds_duration_t)(linger * 1e9));
+	return 0;
+}
+
 static int ack(dds_entity_t pp, const char *id, const char *by)
 {
 	dds_entity_t wr = endpoint(pp, HAV_T_COMMAND, 1);
@@ -316,6 +360,8 @@ int main(int argc, char **argv)
 		rc = load(pp, atoi(argv[2]), atoi(argv[3]), atof(argv[4]), atof(argv[5]));
 	else if (!strcmp(argv[1], "ack") && argc == 4)
 		rc = ack(pp, argv[2], argv[3]);
+	else if (!strcmp(argv[1], "hostile") && argc == 4)
+		rc = hostile(pp, argv[2], atof(argv[3]));
 	else
 		usage();
 	dds_delete(pp);
