@@ -103,6 +103,7 @@ static int nops;
 static struct alert alerts[MAX_ALERTS];
 static int nalerts;
 static unsigned long long dropped_ops, dropped_alerts; /* samples for which a table was full */
+static int fleet_writers = -1; /* havfleet instances the operator reader matches; -1 unknown */
 static volatile sig_atomic_t quit_flag;
 static const char *only; /* --device: the one device shown, or NULL for all */
 static int use_color;
@@ -350,6 +351,15 @@ static int bus_poll(struct bus *c)
 			if (n > 0) /* the reader's own loan: returning it cannot fail */
 				(void)dds_return_loan(c->rd[t], buf, n);
 		} while (n == 16);
+	}
+	if (c->rd_mask & (1u << HAV_T_OPERATOR)) {
+		/* the people's rows stay when havfleet goes (the last values it published); the
+		 * header says that nobody publishes them any more */
+		dds_subscription_matched_status_t ms;
+		int w = dds_get_subscription_matched_status(c->rd[HAV_T_OPERATOR], &ms) < 0
+				? -1 : (int)ms.current_count;
+		changed |= w != fleet_writers;
+		fleet_writers = w;
 	}
 	return changed;
 }
@@ -742,16 +752,23 @@ static int people_today(int *idx, const char *today)
 	return n;
 }
 
-/* The person's active alerts today; their count (each drawn when draw is set, from row y). */
+#define ALERT_LINES 4 /* a person's alert lines at most, then "... n more" */
+
+/* The person's active alerts today, drawn from row y when draw is set; the rows they take
+ * (at most ALERT_LINES + 1, whatever a writer publishes). */
 static int person_alerts(const struct person *p, int y, int draw)
 {
 	char e1[ESC_SIZE], e2[ESC_SIZE], e3[ESC_SIZE];
-	int n = 0;
+	int n = 0, more_n = 0;
 
 	for (int k = 0; k < nalerts; k++) {
 		const struct alert *a = &alerts[k];
 		if (!alert_active(a) || strcmp(a->operator_id, p->id) || strcmp(a->day, p->day))
 			continue;
+		if (n == ALERT_LINES) {
+			more_n++;
+			continue;
+		}
 		if (draw) {
 			int pair = !strcmp(a->severity, "critical") ? PAIR_BAD : PAIR_WARN;
 			style_on(pair, A_BOLD);
@@ -761,7 +778,9 @@ static int person_alerts(const struct person *p, int y, int draw)
 		}
 		n++;
 	}
-	return n;
+	if (more_n && draw)
+		put(y + n, 3, "! ... %d more active alert%s", more_n, more_n == 1 ? "" : "s");
+	return n + (more_n > 0);
 }
 
 /* One person's row at y: id, A(8), points, status, the bar (one scale for every row), time to
@@ -894,6 +913,12 @@ static void draw(struct ui *u, long domain, double now)
 			idx_n += *today && !strcmp(ops[k].day, today);
 		put(0, 0, "havtop  operators  %d %s  day %s  ", idx_n, idx_n == 1 ? "person" : "people",
 		    *today ? esc(e, today) : "--");
+		if (fleet_writers == 0) {
+			style_on(PAIR_BAD, A_BOLD);
+			more("NO HAVFLEET  ");
+			style_off(PAIR_BAD, A_BOLD);
+			style_on(PAIR_HEAD, A_BOLD);
+		}
 	} else {
 		put(0, 0, "havtop  %d device%s  ", ndev, ndev == 1 ? "" : "s");
 	}

@@ -24,7 +24,8 @@ static void usage(void)
 		"       fleetfeed ack ALERT_ID BY\n"
 		"       fleetfeed hostile DAY SECONDS\n"
 		"         publish, as a rogue writer could, an Operator and an active Alert of DAY\n"
-		"         whose strings hold an escape sequence, a newline and non-ASCII bytes\n"
+		"         whose strings hold an escape sequence, a newline and non-ASCII bytes,\n"
+		"         and 9 more active alerts of that person\n"
 		"       fleetfeed load DEVICES OPERATORS HZ SECONDS\n"
 		"         each device (held by operator i %% OPERATORS) publishes a partial at HZ;\n"
 		"         the operator samples read back give the latency partial -> person's day\n"
@@ -216,6 +217,14 @@ static int hostile(dds_entity_t pp, const char *day, double linger)
 	if (dds_write(wo, &o) < 0 || dds_write(wa, &a) < 0) {
 		fprintf(stderr, "fleetfeed: write failed\n");
 		return 1;
+	}
+	/* a flood of alerts for the same person: the screen gives them a bounded number of rows */
+	for (int i = 0; i < 9; i++) {
+		snprintf(a.alert_id, sizeof a.alert_id, "flood/%d", i);
+		snprintf(a.kind, sizeof a.kind, "flood");
+		snprintf(a.message, sizeof a.message, "flood %d", i);
+		if (dds_write(wa, &a) < 0)
+			return 1;
 	}
 	dds_sleepfor((dds_duration_t)(linger * 1e9));
 	return 0;

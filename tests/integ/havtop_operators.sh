@@ -4,7 +4,7 @@
 # havfleet: a person streamed with havreplay --operator shows the A(8) havctl operators shows,
 # with the tool; partials pushing the person over the EAV bring an alert line, an
 # acknowledgement takes it away; o toggles the views; hostile strings from a rogue writer are
-# drawn escaped; q quits with 0.
+# drawn escaped, a flood of alerts takes bounded rows; havfleet gone is said; q quits with 0.
 . "$(dirname "$0")/havd_common.bash"
 export HAV_TOPIC_PREFIX=tops_
 TOP=$HAV_BIN/havtop
@@ -27,6 +27,7 @@ printf '[daemon]\nsim = off\n[operators]\ntrigger = always\n' >"$T/havd.conf"
 start_havd --config "$T/havd.conf"
 printf '[dds]\ntopic_prefix = tops_\n' >"$T/fleet.conf"
 "$HAV_BIN/havfleet" --config "$T/fleet.conf" --duration 120 2>"$T/fleet.log" &
+FLEET=$!
 
 S=hvops
 "${TM[@]}" new-session -d -s "$S" -x 120 -y 40 \
@@ -116,6 +117,7 @@ wait_for "^>alice " 5
 # a rogue writer's strings (an escape sequence, a newline, a bell, UTF-8) come out escaped:
 # the screen is not cleared, no row forged, nothing but printable ASCII drawn
 "$FF" hostile "$day" 60 2>"$T/hostile.log" &
+HOSTILE=$!
 wait_for '^ ev\\x1b\[2Jil\\n\\x0 +1\.061 ' 10
 wait_for '^   ! ALERT eav \(warning\) line one\\nFORGED ROW\\x1b\[H  \[eav/ev\\x1b\[2Jil\\n\\x07\\xc3\\xa9/' 5
 p=$(pane)
@@ -125,12 +127,23 @@ grep -q '^FORGED ROW' <<<"$p" && fail "a newline from DDS forged a row"
 grep -Fq 'to\x1b]0;pwned\x07ol 1.061' <<<"$p" || fail "the hostile tool id not escaped"
 grep -Fq ' \x1b[31mb ' <<<"$p" || fail "the hostile status not escaped"
 LC_ALL=C grep -q '[^ -~]' <<<"$p" && fail "non-ASCII characters on the vt100 screen"
+# ten active alerts of one person take five rows: four, then how many more
+[ "$(grep -c '^   ! ALERT flood (warning) flood [0-9]' <<<"$p")" = 3 ] || fail "flood lines"
+grep -q '^   ! \.\.\. 6 more active alerts$' <<<"$p" || fail "no '6 more active alerts'"
 # the most exposed first: alice above the rogue row
 [ "$(grep -n '^>alice ' <<<"$p" | cut -d: -f1)" -lt "$(grep -n '^ ev' <<<"$p" | cut -d: -f1)" ] ||
 	fail "rows not sorted by A(8)"
 # Down selects the next person
 keys Down
 wait_for '^>ev\\x1b' 5
+
+# havfleet gone (and the rogue writer, which publishes operator too): the header says that
+# nobody publishes people's days, the last values stay
+grep -q "NO HAVFLEET" <<<"$p" && fail "NO HAVFLEET while havfleet runs"
+kill "$FLEET" "$HOSTILE"
+wait "$FLEET" "$HOSTILE" 2>/dev/null || true
+wait_for "^havtop  operators  2 people  day $day  NO HAVFLEET " 10
+pane | grep -q "^ alice .*above_eav" || fail "alice's row lost with havfleet: $(pane)"
 
 keys q
 for _ in $(seq 30); do [ -s "$T/$S.rc" ] && break; sleep 0.1; done
