@@ -138,6 +138,15 @@ static struct device *device_get(const char *id)
 	return d;
 }
 
+/* A string from DDS as printable ASCII (hav_device_id_escape): a hostile id, status or
+ * message (every string a sample carries) can neither move the cursor nor forge a row. */
+#define ESC_SIZE (4 * 256 + 1)
+static const char *esc(char out[ESC_SIZE], const char *s)
+{
+	(void)hav_device_id_escape(out, ESC_SIZE, s, SIZE_MAX); /* a cut one ends in "..." */
+	return out;
+}
+
 /* ---- DDS ------------------------------------------------------------------------------- */
 
 /* The participant with a reader of every state topic and the command writer. */
@@ -370,6 +379,7 @@ static int send_command(struct bus *c, const char *dev, havtune_CommandKind kind
 {
 	dds_publication_matched_status_t ms;
 	havtune_Command cmd;
+	char e[ESC_SIZE];
 
 	if (!c->wr) {
 		snprintf(msg, n, "this identity may not send commands (DDS Security permissions)");
@@ -385,13 +395,13 @@ static int send_command(struct bus *c, const char *dev, havtune_CommandKind kind
 	snprintf(cmd.mode, sizeof cmd.mode, "%s", mode ? mode : "");
 	cmd.seq = ++c->seq;
 	if (dds_write(c->wr, &cmd) < 0 || dds_wait_for_acks(c->wr, DDS_SECS(1)) < 0) {
-		snprintf(msg, n, "%s: command not acknowledged", dev);
+		snprintf(msg, n, "%.100s: command not acknowledged", esc(e, dev));
 		return -EIO;
 	}
 	if (kind == havtune_CMD_RESET_EXPOSURE)
-		snprintf(msg, n, "%s: dose reset sent (acknowledged)", dev);
+		snprintf(msg, n, "%.100s: dose reset sent (acknowledged)", esc(e, dev));
 	else
-		snprintf(msg, n, "%s: mode %s sent (acknowledged)", dev, mode);
+		snprintf(msg, n, "%.100s: mode %s sent (acknowledged)", esc(e, dev), mode);
 	return 0;
 }
 
@@ -592,17 +602,17 @@ static void detail(int y, int bottom, int cols, const struct device *d, double n
 {
 	const havtune_Exposure *e = &d->exp;
 	const struct daemon_status *ds = NULL;
-	char a[32], b[32], c[32], fl[96], fs[96];
+	char a[32], b[32], c[32], fl[96], fs[96], e1[ESC_SIZE], e2[ESC_SIZE], e3[ESC_SIZE];
 	int x = 1;
 
 	for (int k = 0; k < nstat; k++)
 		if (!strcmp(stats[k].st.device_id, d->id) || strstr(stats[k].st.devices, d->id))
 			ds = &stats[k];
 	style_on(PAIR_HEAD, A_BOLD);
-	put(y, x, "device %s", d->id);
+	put(y, x, "device %s", esc(e1, d->id));
 	style_off(PAIR_HEAD, A_BOLD);
 	if (d->t_exp > 0)
-		more("   day %s   included %.0f s   excluded %.0f s", e->day, e->exposure_time_s,
+		more("   day %s   included %.0f s   excluded %.0f s", esc(e1, e->day), e->exposure_time_s,
 		       e->excluded_s);
 	if (d->t_exp == 0 || now - d->t_exp > STALE_S) {
 		/* a daemon that stopped publishing: the numbers above are old */
@@ -635,7 +645,7 @@ static void detail(int y, int bottom, int cols, const struct device *d, double n
 	if (d->t_sp > 0) {
 		snprintf(c, sizeof c, "%.1f kPa", d->sp.pressure_pa / 1000.0);
 		put(y++, x, "f_op %s   f_I %s   pressure %s   mode %s   confidence %.2f", a, b,
-			 c, d->sp.mode, d->sp.confidence);
+			 c, esc(e1, d->sp.mode), d->sp.confidence);
 	} else {
 		put(y++, x, "f_op %s   f_I --   pressure --   mode --   (no set-point yet)", a);
 	}
@@ -646,7 +656,8 @@ static void detail(int y, int bottom, int cols, const struct device *d, double n
 	style_off(d->t_exp > 0 && e->flags ? PAIR_WARN : 0, 0);
 	if (ds)
 		put(y++, x, "havd %s: %s, rt %s, producers %u, drops %llu, overruns %llu, "
-				 "up %.0f s", ds->st.device_id, ds->st.source, ds->st.rt_mode,
+				 "up %.0f s", esc(e1, ds->st.device_id), esc(e2, ds->st.source),
+			 esc(e3, ds->st.rt_mode),
 			 ds->st.producers, (unsigned long long)ds->st.drops,
 			 (unsigned long long)ds->st.overruns, ds->st.uptime_s);
 	y++;
@@ -655,7 +666,7 @@ static void detail(int y, int bottom, int cols, const struct device *d, double n
 
 static void list(int y, int rows, int sel, double now)
 {
-	char a[32], b[32], g[16];
+	char a[32], b[32], g[16], e[ESC_SIZE];
 
 	style_on(PAIR_HEAD, A_BOLD);
 	put(y++, 1, "%-16s %7s %6s %8s %8s %8s %-8s %5s", "DEVICE", "A(8)", "POINTS", "TO EAV",
@@ -669,7 +680,7 @@ static void list(int y, int rows, int sel, double now)
 		fmt_hz(b, sizeof b, f_op_of(d));
 		if (i == sel)
 			attron(A_REVERSE);
-		put(y, 0, "%c%-16.16s ", i == sel ? '>' : ' ', d->id);
+		put(y, 0, "%c%-16.16s ", i == sel ? '>' : ' ', esc(e, d->id));
 		if (d->t_exp > 0) {
 			style_on(i == sel ? 0 : level_pair(d->exp.a8), 0);
 			more("%7.3f", d->exp.a8);
@@ -684,7 +695,7 @@ static void list(int y, int rows, int sel, double now)
 		else
 			snprintf(g, sizeof g, "%.0fs", age);
 		more(" %6.0f %8s %8.2f %8s %-8.8s %5s", d->exp.points, d->t_exp > 0 ? a : "--",
-		       d->exp.run_ahv, b, d->t_sp > 0 ? d->sp.mode : "--", g);
+		       d->exp.run_ahv, b, d->t_sp > 0 ? esc(e, d->sp.mode) : "--", g);
 		if (i == sel)
 			attroff(A_REVERSE);
 		y++;
@@ -692,15 +703,6 @@ static void list(int y, int rows, int sel, double now)
 }
 
 /* ---- the operators view --------------------------------------------------------------- */
-
-/* A string from DDS as printable ASCII (hav_device_id_escape): a hostile id, status or
- * message can neither move the cursor nor forge a row. */
-#define ESC_SIZE (4 * 256 + 1)
-static const char *esc(char out[ESC_SIZE], const char *s)
-{
-	(void)hav_device_id_escape(out, ESC_SIZE, s, SIZE_MAX); /* a cut one ends in "..." */
-	return out;
-}
 
 /* Whether day is YYYY-MM-DD (havd's dose day). */
 static int day_valid(const char *day)
@@ -888,7 +890,7 @@ struct ui {
 	int sel, zoom;
 	int view;               /* 0 devices, 'o' operators */
 	int op_sel, op_first;   /* the operators view's selection and first row shown */
-	char msg[160];
+	char msg[256];
 	double msg_t;
 	int prompt; /* 0 none, 'r' reset confirmation, 'm' mode choice */
 };
@@ -898,7 +900,7 @@ static void draw(struct ui *u, long domain, double now)
 	int rows, cols, y;
 	time_t wall = time(NULL);
 	struct tm tm;
-	char clock[16];
+	char clock[16], e[ESC_SIZE];
 
 	getmaxyx(stdscr, rows, cols);
 	erase();
@@ -906,7 +908,6 @@ static void draw(struct ui *u, long domain, double now)
 	strftime(clock, sizeof clock, "%H:%M:%S", &tm);
 	style_on(PAIR_HEAD, A_BOLD);
 	if (u->view == 'o') {
-		char e[ESC_SIZE];
 		int idx_n = 0;
 		const char *today = fleet_today();
 		for (int k = 0; k < nops; k++)
@@ -958,11 +959,12 @@ static void draw(struct ui *u, long domain, double now)
 		detail(y, rows - 2, cols, &devs[u->sel], now);
 	}
 	if (u->prompt == 'r')
-		snprintf(u->msg, sizeof u->msg, "Reset today's dose of %s? (y/n)", devs[u->sel].id);
+		snprintf(u->msg, sizeof u->msg, "Reset today's dose of %.100s? (y/n)",
+			 esc(e, devs[u->sel].id));
 	else if (u->prompt == 'm')
 		snprintf(u->msg, sizeof u->msg,
-			 "Mode of %s: o off, p passive, a adaptive, m manual; other key cancels",
-			 devs[u->sel].id);
+			 "Mode of %.100s: o off, p passive, a adaptive, m manual; other key cancels",
+			 esc(e, devs[u->sel].id));
 	if (u->msg[0] && (u->prompt || now - u->msg_t < 8.0)) {
 		style_on(u->prompt ? PAIR_WARN : 0, A_BOLD);
 		put(rows - 1, 0, "%.*s", cols - 1, u->msg);
@@ -980,7 +982,7 @@ static void set_msg(struct ui *u, const char *m)
 /* One key; 1 to quit. */
 static int on_key(struct ui *u, struct bus *c, int ch)
 {
-	char m[160];
+	char m[256];
 
 	if (u->prompt == 'r') {
 		u->prompt = 0;

@@ -25,7 +25,8 @@ static void usage(void)
 		"       fleetfeed hostile DAY SECONDS\n"
 		"         publish, as a rogue writer could, an Operator and an active Alert of DAY\n"
 		"         whose strings hold an escape sequence, a newline and non-ASCII bytes,\n"
-		"         and 9 more active alerts of that person\n"
+		"         and 9 more active alerts of that person, and an Exposure of a device\n"
+		"         of that name\n"
 		"       fleetfeed load DEVICES OPERATORS HZ SECONDS\n"
 		"         each device (held by operator i %% OPERATORS) publishes a partial at HZ;\n"
 		"         the operator samples read back give the latency partial -> person's day\n"
@@ -218,6 +219,17 @@ static int hostile(dds_entity_t pp, const char *day, double linger)
 		fprintf(stderr, "fleetfeed: write failed\n");
 		return 1;
 	}
+	/* and a device of that name, for the devices view */
+	dds_entity_t wx = endpoint(pp, HAV_T_EXPOSURE, 1);
+	havtune_Exposure x;
+	memset(&x, 0, sizeof x);
+	snprintf(x.device_id, sizeof x.device_id, "%s", HOSTILE);
+	snprintf(x.day, sizeof x.day, "%s", "20\x1b[2J\nFORGED");
+	x.a8 = 1.0;
+	x.points = hav_points(1.0);
+	x.time_to_eav_s = x.time_to_elv_s = INFINITY;
+	if (dds_write(wx, &x) < 0)
+		return 1;
 	/* a flood of alerts for the same person: the screen gives them a bounded number of rows */
 	for (int i = 0; i < 9; i++) {
 		snprintf(a.alert_id, sizeof a.alert_id, "flood/%d", i);

@@ -133,6 +133,17 @@ grep -q '^   ! \.\.\. 6 more active alerts$' <<<"$p" || fail "no '6 more active 
 # the most exposed first: alice above the rogue row
 [ "$(grep -n '^>alice ' <<<"$p" | cut -d: -f1)" -lt "$(grep -n '^ ev' <<<"$p" | cut -d: -f1)" ] ||
 	fail "rows not sorted by A(8)"
+# the devices view escapes too: the rogue device's row, its day in the detail
+keys o
+wait_for '^ ev\\x1b\[2Jil\\n\\x0 +1\.000 ' 5
+keys Down
+wait_for '^ device ev\\x1b\[2Jil\\n\\x07\\xc3\\xa9 +day 20\\x1b\[2J\\nFORGED ' 5
+p=$(pane)
+echo "$p"
+grep -q '^FORGED' <<<"$p" && fail "a newline in a device's day forged a row"
+LC_ALL=C grep -q '[^ -~]' <<<"$p" && fail "non-ASCII characters in the devices view"
+keys o
+wait_for "^ OPERATOR +A\(8\)" 5
 # Down selects the next person
 keys Down
 wait_for '^>ev\\x1b' 5
