@@ -88,7 +88,6 @@ struct person {
 	double a8, points, time_to_eav_s, time_to_elv_s;
 	struct tool tools[MAX_TOOLS];
 	uint32_t ntools;
-	double t; /* monotonic receipt time, s */
 };
 
 /* An alert's latest state (the Alert topic), copied. */
@@ -225,7 +224,7 @@ static void copy_field(char *dst, size_t n, const char *src, size_t srcn)
 
 /* An Operator sample into the people's table (one entry per operator and day); the sequence
  * of tools copied, at most MAX_TOOLS. */
-static void person_take(const havtune_Operator *o, double now)
+static void person_take(const havtune_Operator *o)
 {
 	struct person *p = NULL;
 	char id[64], day[32];
@@ -261,7 +260,6 @@ static void person_take(const havtune_Operator *o, double now)
 	}
 	if (!o->tools._buffer)
 		p->ntools = 0;
-	p->t = now;
 }
 
 /* An Alert sample into the alerts' table: its latest state by id. */
@@ -330,7 +328,7 @@ static int bus_poll(struct bus *c)
 					continue;
 				}
 				if (t == HAV_T_OPERATOR) {
-					person_take(buf[i], now);
+					person_take(buf[i]);
 					continue;
 				}
 				if (t == HAV_T_ALERT) {
@@ -612,8 +610,8 @@ static void detail(int y, int bottom, int cols, const struct device *d, double n
 	put(y, x, "device %s", esc(e1, d->id));
 	style_off(PAIR_HEAD, A_BOLD);
 	if (d->t_exp > 0)
-		more("   day %s   included %.0f s   excluded %.0f s", esc(e1, e->day), e->exposure_time_s,
-		       e->excluded_s);
+		more("   day %s   included %.0f s   excluded %.0f s", esc(e1, e->day),
+		     e->exposure_time_s, e->excluded_s);
 	if (d->t_exp == 0 || now - d->t_exp > STALE_S) {
 		/* a daemon that stopped publishing: the numbers above are old */
 		style_on(PAIR_BAD, A_BOLD);
@@ -895,24 +893,31 @@ struct ui {
 	int prompt; /* 0 none, 'r' reset confirmation, 'm' mode choice */
 };
 
-static void draw(struct ui *u, long domain, double now)
+/* The people of the fleet's day. */
+static int people_count(void)
 {
-	int rows, cols, y;
+	const char *today = fleet_today();
+	int n = 0;
+
+	for (int k = 0; k < nops; k++)
+		n += *today && !strcmp(ops[k].day, today);
+	return n;
+}
+
+/* The top row: the view, what it shows, the domain, the clock, the keys. */
+static void header(const struct ui *u, long domain, int cols)
+{
 	time_t wall = time(NULL);
 	struct tm tm;
 	char clock[16], e[ESC_SIZE];
 
-	getmaxyx(stdscr, rows, cols);
-	erase();
 	localtime_r(&wall, &tm);
 	strftime(clock, sizeof clock, "%H:%M:%S", &tm);
 	style_on(PAIR_HEAD, A_BOLD);
 	if (u->view == 'o') {
-		int idx_n = 0;
+		int np = people_count();
 		const char *today = fleet_today();
-		for (int k = 0; k < nops; k++)
-			idx_n += *today && !strcmp(ops[k].day, today);
-		put(0, 0, "havtop  operators  %d %s  day %s  ", idx_n, idx_n == 1 ? "person" : "people",
+		put(0, 0, "havtop  operators  %d %s  day %s  ", np, np == 1 ? "person" : "people",
 		    *today ? esc(e, today) : "--");
 		if (fleet_writers == 0) {
 			style_on(PAIR_BAD, A_BOLD);
@@ -936,6 +941,16 @@ static void draw(struct ui *u, long domain, double now)
 		put(0, cols - 64, "Up/Down/Tab select  Enter view  r reset  m mode  o ops  q quit");
 	else
 		put(0, cols - 21, "Tab Enter r m o q");
+}
+
+static void draw(struct ui *u, long domain, double now)
+{
+	int rows, cols, y;
+	char e[ESC_SIZE];
+
+	getmaxyx(stdscr, rows, cols);
+	erase();
+	header(u, domain, cols);
 	if (rows < 12 || cols < 60) {
 		put(2, 0, "terminal too small (%dx%d, need 60x12)", cols, rows);
 		refresh();
@@ -945,8 +960,8 @@ static void draw(struct ui *u, long domain, double now)
 	if (u->view == 'o') {
 		operators_view(y, rows - 2, &u->op_sel, &u->op_first);
 		if (dropped_ops || dropped_alerts)
-			put(rows - 2, 1, "(tables full: %llu operator and %llu alert samples not shown)",
-			    dropped_ops, dropped_alerts);
+			put(rows - 2, 1, "(tables full: %llu operator and %llu alert samples "
+					 "not shown)", dropped_ops, dropped_alerts);
 	} else if (!ndev) {
 		put(y, 1, "waiting for havd on the DDS domain (exposure topic)...");
 	} else {
@@ -963,7 +978,8 @@ static void draw(struct ui *u, long domain, double now)
 			 esc(e, devs[u->sel].id));
 	else if (u->prompt == 'm')
 		snprintf(u->msg, sizeof u->msg,
-			 "Mode of %.100s: o off, p passive, a adaptive, m manual; other key cancels",
+			 "Mode of %.100s: o off, p passive, a adaptive, m manual; "
+			 "other key cancels",
 			 esc(e, devs[u->sel].id));
 	if (u->msg[0] && (u->prompt || now - u->msg_t < 8.0)) {
 		style_on(u->prompt ? PAIR_WARN : 0, A_BOLD);
@@ -1016,10 +1032,7 @@ static int on_key(struct ui *u, struct bus *c, int ch)
 		return 0;
 	}
 	if (u->view == 'o') {
-		int np = 0;
-		const char *today = fleet_today();
-		for (int k = 0; k < nops; k++)
-			np += *today && !strcmp(ops[k].day, today);
+		int np = people_count();
 		switch (ch) {
 		case 'q':
 		case 'Q':
