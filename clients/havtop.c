@@ -510,9 +510,15 @@ static double gauge_scale(double a8)
 
 /* The bar of A(8) against EAV and ELV, w + 2 cells from x: 0..scale m/s^2 over w cells, E at
  * EAV and L at ELV (| before the fill reaches them), the cells coloured by the level. The
- * devices view's gauge and each row of the operators view. */
-static void gauge_bar(int y, int x, int w, double a8, double scale)
+ * devices view's gauge and each row of the operators view. Narrowed to the screen's width
+ * (a cell past the edge would wrap onto the next row); the cells it took, 0 when fewer than
+ * 5 bar cells fit. */
+static int gauge_bar(int y, int x, int w, double a8, double scale)
 {
+	if (x + w + 2 > getmaxx(stdscr))
+		w = getmaxx(stdscr) - x - 2;
+	if (w < 5)
+		return 0;
 	int fill = isfinite(a8) ? (int)lround(fmin(fmax(a8, 0.0) / scale, 1.0) * w) : 0;
 	int ce = (int)lround(EAV / scale * w), cl = (int)lround(ELV / scale * w);
 
@@ -530,6 +536,7 @@ static void gauge_bar(int y, int x, int w, double a8, double scale)
 		style_off(pair, 0);
 	}
 	addch(']');
+	return w + 2;
 }
 
 /* The devices view's gauge: the bar, EAV and ELV named below it. */
@@ -538,7 +545,7 @@ static void gauge(int y, int x, int w, double a8)
 	double scale = gauge_scale(a8);
 	int ce = (int)lround(EAV / scale * w), cl = (int)lround(ELV / scale * w);
 
-	gauge_bar(y, x, w, a8, scale);
+	(void)gauge_bar(y, x, w, a8, scale); /* w fits: the callers keep it inside the screen */
 	if (ce < w)
 		put(y + 1, x + 1 + ce - 2, "EAV %.1f", EAV);
 	if (cl < w)
@@ -807,12 +814,14 @@ static void person_row(int y, const struct person *p, int selected, double scale
 		attroff(A_REVERSE);
 	int cy, cx;
 	getyx(stdscr, cy, cx);
-	gauge_bar(cy, cx, 20, p->a8, scale);
+	if (cy != y)
+		return; /* the columns so far reached the right edge (the cursor wrapped) */
+	cx += gauge_bar(y, cx, 20, p->a8, scale);
 	tools[0] = 0;
 	for (uint32_t i = 0; i < p->ntools && k < sizeof tools; i++)
 		k += (size_t)snprintf(tools + k, sizeof tools - k, "%s%s %.3f", i ? ", " : "",
 				      esc(e, p->tools[i].device_id), p->tools[i].a8);
-	more(" %s", p->ntools ? tools : "(no tool)");
+	put(y, cx, " %s", p->ntools ? tools : "(no tool)");
 }
 
 /* The operators view from row y down to row bottom (inclusive); sel is clamped to the
@@ -936,11 +945,11 @@ static void header(const struct ui *u, long domain, int cols)
 	if (u->view == 'o' && cols >= 100)
 		put(0, cols - 38, "Up/Down select  o devices view  q quit");
 	else if (u->view == 'o')
-		put(0, cols - 9, "Tab o q");
+		put(0, cols - 9, "  Tab o q"); /* to the edge: over a long header */
 	else if (cols >= 100)
 		put(0, cols - 64, "Up/Down/Tab select  Enter view  r reset  m mode  o ops  q quit");
 	else
-		put(0, cols - 21, "Tab Enter r m o q");
+		put(0, cols - 19, "  Tab Enter r m o q");
 }
 
 static void draw(struct ui *u, long domain, double now)

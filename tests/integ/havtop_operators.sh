@@ -105,6 +105,21 @@ done
 pane | grep -q "ALERT eav " && fail "an acknowledged alert still shown: $(pane)"
 pane | grep -q "^>alice " || fail "alice's row lost after the ack"
 
+# narrower: the rows cut at the right edge, nothing wrapped onto the alert lines below
+for w in 80 60; do
+	"${TM[@]}" resize-window -t "$S" -x $w -y 24
+	sleep 1
+	p=$(pane)
+	echo "$p"
+	awk -v w=$w 'length > w { exit 1 }' <<<"$p" || fail "a line is wider than $w columns"
+	grep -Eq "^>alice +${want//./\\.} +$pts +above_eav +reached +[0-9hms]+" <<<"$p" ||
+		fail "alice's row at $w columns"
+	grep -q "^   ! ALERT approaching_eav " <<<"$p" || fail "the alert line at $w columns"
+	[ "$(grep -c . <<<"$p")" = 4 ] || fail "stray rows at $w columns"
+done
+"${TM[@]}" resize-window -t "$S" -x 120 -y 40
+sleep 0.5
+
 # o: the devices view (rig-3 listed), o again: the operators view
 keys o
 wait_for "^ DEVICE +A\(8\)" 5
