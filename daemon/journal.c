@@ -136,22 +136,6 @@ static int no_dose(const hav_exposure_state *st)
 	return st->n_included == 0 && st->n_excluded == 0;
 }
 
-static int write_all(int fd, const void *p, size_t n)
-{
-	const char *c = p;
-
-	while (n) {
-		ssize_t w = write(fd, c, n);
-		if (w < 0) {
-			if (errno == EINTR)
-				continue;
-			return -errno;
-		}
-		c += w;
-		n -= (size_t)w;
-	}
-	return 0;
-}
 
 /* ---- conditions ------------------------------------------------------------------------ */
 
@@ -548,12 +532,12 @@ static int compact(hav_journal *j)
 		fill(j, &r[k++], e);
 		kept++;
 		if (k == JOURNAL_BATCH) {
-			rc = write_all(fd, r, k * REC);
+			rc = hav_statefile_write_all(fd, r, k * REC);
 			k = 0;
 		}
 	}
 	if (!rc && k)
-		rc = write_all(fd, r, k * REC);
+		rc = hav_statefile_write_all(fd, r, k * REC);
 	if (!rc && fsync(fd) < 0)
 		rc = -errno;
 	if (!rc && rename(tmp, j->path) < 0)
@@ -707,14 +691,14 @@ static int append_dirty(hav_journal *j)
 		j->e[i].pending = 1;
 		nrec++;
 		if (k == JOURNAL_BATCH) {
-			rc = write_all(j->fd, r, k * REC);
+			rc = hav_statefile_write_all(j->fd, r, k * REC);
 			k = 0;
 		}
 	}
 	if (!nrec)
 		return 0;
 	if (!rc && k)
-		rc = write_all(j->fd, r, k * REC);
+		rc = hav_statefile_write_all(j->fd, r, k * REC);
 	if (!rc && fdatasync(j->fd) < 0)
 		rc = -errno;
 	for (size_t i = 0; i < j->n; i++) {

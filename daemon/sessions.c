@@ -13,6 +13,7 @@
 
 #include "crc32.h"
 #include "sessions.h"
+#include "statefile.h"
 
 #define FILE_NAME "sessions.state"
 #define FILE_MAGIC "HAVSES01"
@@ -170,17 +171,24 @@ hav_sessions *hav_sessions_open(const char *dir, char *warn, size_t warnlen)
 		s->path[0] = 0;
 		return s;
 	}
-	/* O_NOFOLLOW: a link planted in the state directory is not read through; O_NONBLOCK: a
-	 * FIFO planted there does not hang the daemon (fstat then refuses it) */
-	int fd = open(s->path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
-	if (fd < 0) {
-		if (errno != ENOENT)
-			snprintf(warn, warnlen, "%s: %s (starting with no sessions)", s->path,
-				 strerror(errno));
+	/* a link planted in the state directory is not read through, a FIFO not waited on
+	 * (statefile.h): either is set aside like a bad file */
+	int rc, fd = hav_statefile_open(s->path, O_RDONLY, why, sizeof why);
+	if (fd == -ENOENT)
+		return s;
+	if (fd < 0 && fd != -EINVAL) {
+		snprintf(warn, warnlen, "%s (starting with no sessions)", why);
 		return s;
 	}
-	int rc = load(s, fd, why, sizeof why);
-	close(fd);
+	if (fd >= 0) {
+		rc = load(s, fd, why, sizeof why);
+		close(fd);
+	} else {
+		/* "PATH: a FIFO, not a regular file": the reason without its path */
+		const char *r = strstr(why, ": ");
+		memmove(why, r ? r + 2 : why, strlen(r ? r + 2 : why) + 1);
+		rc = -EINVAL;
+	}
 	if (rc < 0) {
 		char bad[520];
 		snprintf(bad, sizeof bad, "%s.bad", s->path);
@@ -352,21 +360,6 @@ int hav_sessions_reset(hav_sessions *s, const char *pattern, int32_t today)
 	return s && pattern ? remove_if(s, reset_match, pattern, today) : 0;
 }
 
-static int write_all(int fd, const void *p, size_t n)
-{
-	const char *c = p;
-	while (n) {
-		ssize_t w = write(fd, c, n);
-		if (w < 0) {
-			if (errno == EINTR)
-				continue;
-			return -errno;
-		}
-		c += w;
-		n -= (size_t)w;
-	}
-	return 0;
-}
 
 int hav_sessions_flush(hav_sessions *s)
 {
@@ -398,13 +391,14 @@ int hav_sessions_flush(hav_sessions *s)
 	char tmp[520];
 	snprintf(tmp, sizeof tmp, "%s.tmp", s->path);
 	int rc = 0;
-	(void)unlink(tmp); /* a leftover (or something planted) is replaced, never written through */
-	int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0640);
+	/* a leftover (or something planted) is replaced, never written through */
+	char why[600];
+	int fd = hav_statefile_create(tmp, O_WRONLY, 0640, why, sizeof why);
 	if (fd < 0) {
-		rc = -errno;
+		rc = fd;
 		goto out;
 	}
-	if ((rc = write_all(fd, buf, sizeof h + body)) == 0 && fsync(fd) < 0)
+	if ((rc = hav_statefile_write_all(fd, buf, sizeof h + body)) == 0 && fsync(fd) < 0)
 		rc = -errno;
 	if (close(fd) < 0 && !rc)
 		rc = -errno;

@@ -9,6 +9,23 @@
 
 #include "statefile.h"
 
+int hav_statefile_write_all(int fd, const void *p, size_t n)
+{
+	const char *c = p;
+
+	while (n) {
+		ssize_t w = write(fd, c, n);
+		if (w < 0) {
+			if (errno == EINTR)
+				continue;
+			return -errno;
+		}
+		c += w;
+		n -= (size_t)w;
+	}
+	return 0;
+}
+
 const char *hav_statefile_kind(mode_t mode)
 {
 	if (S_ISREG(mode))

@@ -38,6 +38,12 @@ int hav_statefile_open(const char *path, int flags, char *err, size_t errlen);
  */
 int hav_statefile_create(const char *path, int flags, mode_t mode, char *err, size_t errlen);
 
+/**
+ * Write all of n bytes (a short write is continued, EINTR retried).
+ * @return 0 or -errno of the failing write
+ */
+int hav_statefile_write_all(int fd, const void *p, size_t n);
+
 /** The kind of a file in words for a message ("a FIFO", "a directory", "a symbolic link"...). */
 const char *hav_statefile_kind(mode_t mode);
 

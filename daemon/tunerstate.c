@@ -48,20 +48,6 @@ int hav_tstate_path(const char *dir, const char *dev, char *out, size_t outlen)
 	return n < 0 || (size_t)n >= outlen ? -ENAMETOOLONG : 0;
 }
 
-static int hav_write_all(int fd, const unsigned char *b, size_t n)
-{
-	while (n) {
-		ssize_t w = write(fd, b, n);
-		if (w < 0) {
-			if (errno == EINTR)
-				continue;
-			return -errno;
-		}
-		b += w;
-		n -= (size_t)w;
-	}
-	return 0;
-}
 
 int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t len, char *err,
 		     size_t errlen)
@@ -90,7 +76,7 @@ int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t 
 		hav_say(err, errlen, "%s", tmp);
 		goto fail_msg;
 	}
-	rc = hav_write_all(fd, buf, HAV_TSTATE_HEADER + len + 4);
+	rc = hav_statefile_write_all(fd, buf, HAV_TSTATE_HEADER + len + 4);
 	if (!rc && fsync(fd) < 0)
 		rc = -errno;
 	if (close(fd) < 0 && !rc)
