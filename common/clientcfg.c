@@ -6,64 +6,40 @@
 #include <string.h>
 
 #include <havtune/ids.h>
-#include <ini.h>
 
 #include "cli.h"
 #include "clientcfg.h"
+#include "inifile.h"
 
-struct ctx {
-	hav_client_config *c;
-	const char *path;
-	char *err;
-	size_t errlen;
-	int bad;
-	FILE *f;
-	int line;   /* counted by the reader: this libinih's handler has no line number */
-};
-
-static char *reader(char *str, int num, void *stream)
+/* One key of havd's file: the three a client takes, the rest are havd's own. */
+static int on_key(void *user, const char *section, const char *name, const char *value,
+		  int line, char *err, size_t errlen)
 {
-	struct ctx *x = stream;
-	char *r = fgets(str, num, x->f);
-	if (r)
-		x->line++;
-	return r;
-}
+	hav_client_config *c = user;
+	char q[200];
 
-static int on_key(void *user, const char *section, const char *name, const char *value)
-{
-	struct ctx *x = user;
-	const int lineno = x->line;
-	char why[200];
-
-	if (x->bad)
-		return 1;
+	(void)line; /* hav_ini_parse_file puts "PATH:LINE: " before err */
 	if (!strcmp(section, "dds") && !strcmp(name, "domain")) {
-		if (!strcmp(value, "default")) {
-			x->c->dds_domain = -1;
-		} else if (hav_cli_long(value, "domain", 0, 232, &x->c->dds_domain, why,
-					sizeof why) < 0) {
-			snprintf(x->err, x->errlen, "%s:%d: %s", x->path, lineno, why);
-			x->bad = 1;
-		}
+		if (!strcmp(value, "default"))
+			c->dds_domain = -1;
+		else if (hav_cli_long(value, "domain", 0, 232, &c->dds_domain, err, errlen) < 0)
+			return -1;
 	} else if (!strcmp(section, "dds") && !strcmp(name, "topic_prefix")) {
 		if (!hav_topic_prefix_valid(value)) {
-			snprintf(x->err, x->errlen, "%s:%d: topic_prefix: \"%s\" is not "
-				 HAV_TOPIC_PREFIX_RULE, x->path, lineno, value);
-			x->bad = 1;
-		} else {
-			snprintf(x->c->topic_prefix, sizeof x->c->topic_prefix, "%s", value);
+			snprintf(err, errlen, "topic_prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE,
+				 hav_cli_quote(value, q, sizeof q));
+			return -1;
 		}
+		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", value);
 	} else if (!strcmp(section, "daemon") && !strcmp(name, "runtime_dir")) {
-		snprintf(x->c->runtime_dir, sizeof x->c->runtime_dir, "%s", value);
+		snprintf(c->runtime_dir, sizeof c->runtime_dir, "%s", value);
 	}
-	return 1;
+	return 0;
 }
 
 int hav_client_config_load(hav_client_config *c, char *err, size_t errlen)
 {
 	const char *e;
-	struct ctx x = { c, NULL, err, errlen, 0, NULL, 0 };
 
 	memset(c, 0, sizeof *c);
 	c->dds_domain = -1;
@@ -75,18 +51,5 @@ int hav_client_config_load(hav_client_config *c, char *err, size_t errlen)
 		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", e);
 	if (!(e = getenv("HAV_CONFIG")) || !*e)
 		return 0;
-	x.path = e;
-	if (!(x.f = fopen(e, "r"))) {
-		snprintf(err, errlen, "%s: cannot open (HAV_CONFIG): %s", e, strerror(errno));
-		return -EINVAL;
-	}
-	int rc = ini_parse_stream(reader, &x, on_key, &x);
-	fclose(x.f);
-	if (x.bad)
-		return -EINVAL;
-	if (rc > 0) {
-		snprintf(err, errlen, "%s:%d: not an INI line", e, rc);
-		return -EINVAL;
-	}
-	return 0;
+	return hav_ini_parse_file(e, on_key, c, err, errlen) < 0 ? -EINVAL : 0;
 }

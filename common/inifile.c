@@ -31,7 +31,7 @@ static char *reader(char *str, int num, void *stream)
 static int on_key(void *user, const char *section, const char *name, const char *value)
 {
 	struct ctx *x = user;
-	char why[300];
+	char why[600];
 
 	if (x->bad)
 		return 1; /* the first problem is the one reported */

@@ -8,11 +8,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <ini.h>
 
 #include "cli.h"
 #include "clientcfg.h"
 #include "havvalve.h"
+#include "inifile.h"
 
 int valve_log_level = VALVE_INFO;
 
@@ -190,58 +190,16 @@ int valve_config_defaults(valve_config *c, char *err, size_t errlen)
 	return 0;
 }
 
-struct valve_ini {
-	valve_config *c;
-	const char *path;
-	char *err;
-	size_t errlen;
-	int bad;
-	FILE *f;
-	int line; /* counted by the reader: this libinih's handler has no line number */
-};
-
-static char *valve_ini_reader(char *str, int num, void *stream)
+static int valve_ini_key(void *user, const char *section, const char *name, const char *value,
+			 int line, char *err, size_t errlen)
 {
-	struct valve_ini *x = stream;
-	char *r = fgets(str, num, x->f);
-
-	if (r)
-		x->line++;
-	return r;
-}
-
-static int valve_ini_key(void *user, const char *section, const char *name, const char *value)
-{
-	struct valve_ini *x = user;
-	char why[400];
-
-	if (x->bad)
-		return 1;
-	if (valve_config_set(x->c, section, name, value, why, sizeof why) < 0) {
-		snprintf(x->err, x->errlen, "%s:%d: %s", x->path, x->line, why);
-		x->bad = 1;
-	}
-	return 1;
+	(void)line; /* hav_ini_parse_file puts "PATH:LINE: " before err */
+	return valve_config_set(user, section, name, value, err, errlen) < 0 ? -1 : 0;
 }
 
 int valve_config_file(valve_config *c, const char *path, char *err, size_t errlen)
 {
-	struct valve_ini x = {c, path, err, errlen, 0, NULL, 0};
-	int rc;
-
-	if (!(x.f = fopen(path, "r"))) {
-		snprintf(err, errlen, "%s: cannot open: %s", path, strerror(errno));
-		return -EINVAL;
-	}
-	rc = ini_parse_stream(valve_ini_reader, &x, valve_ini_key, &x);
-	fclose(x.f);
-	if (x.bad)
-		return -EINVAL;
-	if (rc > 0) {
-		snprintf(err, errlen, "%s:%d: not an INI line", path, rc);
-		return -EINVAL;
-	}
-	return 0;
+	return hav_ini_parse_file(path, valve_ini_key, c, err, errlen) < 0 ? -EINVAL : 0;
 }
 
 /* "P:OUT, P:OUT, ..." (commas or blanks between the points). */

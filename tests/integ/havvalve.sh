@@ -122,17 +122,17 @@ sleep 0.3
 [ "$(cat "$D/out_voltage1_raw")" = "$(raw_of 2000)" ] || vfail "-inf or a stale set-point moved the output"
 logged "set-point ignored: pressure -inf Pa is not finite"
 logged "set-point ignored: stale (written 30.0 s ago, timeout 2 s)"
+t_last=$(date +%s%N) # before the last set-point is sent: havvalve receives it later
 echo "-5" >&3
 wait_value "$D/out_voltage1_raw" "$(raw_of 0)" || vfail "-5 Pa not clamped to 0"
 logged "set-point -5 Pa clamped to 0 Pa"
-# silence (the writer stays): safe after the 2-s timeout, not before (timed from when the
-# -5 Pa showed, up to 20 ms after havvalve received it: 1.95 s at least)
-t_last=$(date +%s%N)
+# silence (the writer stays): safe after the 2-s timeout, not before (timed from before the
+# -5 Pa was sent, so at least 2 s whatever the machine's load)
 sleep 1.5
 [ "$(cat "$D/out_voltage1_raw")" = "$(raw_of 0)" ] || vfail "safed before the timeout"
 wait_value "$D/out_voltage1_raw" "$safe" 1500 || vfail "not safe after the timeout"
 ms=$((($(date +%s%N) - t_last) / 1000000))
-[ "$ms" -ge 1950 ] && [ "$ms" -le 2600 ] || vfail "safe after $ms ms (timeout 2 s)"
+[ "$ms" -ge 2000 ] && [ "$ms" -le 2700 ] || vfail "safe after $ms ms (timeout 2 s)"
 logged "rig-1: safe (stiff 40000 Pa): no valid set-point for 2.0 s (timeout 2 s)"
 echo "1500" >&3
 wait_value "$D/out_voltage1_raw" "$(raw_of 1500)" || vfail "not following again"
