@@ -91,6 +91,16 @@ static void flags_json(hav_json *j, const char *key, unsigned flags)
 	hav_json_end(j);
 }
 
+/* a_hw per axis as {"x", "y", "z"} */
+static void axes_json(hav_json *j, const char *key, const havtune_Axes *a)
+{
+	hav_json_obj(j, key);
+	hav_json_num(j, "x", a->x);
+	hav_json_num(j, "y", a->y);
+	hav_json_num(j, "z", a->z);
+	hav_json_end(j);
+}
+
 static void print_exposure(hav_json *j, const havtune_Exposure *x, int json)
 {
 	char e[HAV_DEVICE_ID_ESCAPED_SIZE];
@@ -103,11 +113,7 @@ static void print_exposure(hav_json *j, const havtune_Exposure *x, int json)
 	}
 	hav_json_obj(j, NULL);
 	hav_json_str(j, "device_id", x->device_id);
-	hav_json_obj(j, "ahw");
-	hav_json_num(j, "x", x->ahw.x);
-	hav_json_num(j, "y", x->ahw.y);
-	hav_json_num(j, "z", x->ahw.z);
-	hav_json_end(j);
+	axes_json(j, "ahw", &x->ahw);
 	hav_json_num(j, "ahv", x->ahv);
 	hav_json_num(j, "run_ahv", x->run_ahv);
 	hav_json_num(j, "span_ahv", x->span_ahv);
@@ -225,11 +231,7 @@ static void print_partial(hav_json *j, const havtune_Partial *x, int json)
 	hav_json_str(j, "operator_id", x->operator_id);
 	hav_json_str(j, "day", x->day);
 	hav_json_str(j, "daemon_id", x->daemon_id);
-	hav_json_obj(j, "ahw");
-	hav_json_num(j, "x", x->ahw.x);
-	hav_json_num(j, "y", x->ahw.y);
-	hav_json_num(j, "z", x->ahw.z);
-	hav_json_end(j);
+	axes_json(j, "ahw", &x->ahw);
 	hav_json_num(j, "ahv", x->ahv);
 	hav_json_num(j, "trigger_time_s", x->trigger_time_s);
 	hav_json_str(j, "trigger", x->trigger);

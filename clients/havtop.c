@@ -1004,6 +1004,23 @@ static void set_msg(struct ui *u, const char *m)
 	u->msg_t = mono_s();
 }
 
+/* The selection keys of both views: +1 (Down, Tab, j), -1 (Up, Shift-Tab, k), or 0. */
+static int move_of(int ch)
+{
+	switch (ch) {
+	case KEY_DOWN:
+	case '\t':
+	case 'j':
+		return 1;
+	case KEY_UP:
+	case KEY_BTAB:
+	case 'k':
+		return -1;
+	default:
+		return 0;
+	}
+}
+
 /* One key; 1 to quit. */
 static int on_key(struct ui *u, struct bus *c, int ch)
 {
@@ -1042,22 +1059,16 @@ static int on_key(struct ui *u, struct bus *c, int ch)
 	}
 	if (u->view == 'o') {
 		int np = people_count();
+		int mv = move_of(ch);
+		if (mv) {
+			if (np)
+				u->op_sel = (u->op_sel + np + mv) % np;
+			return 0;
+		}
 		switch (ch) {
 		case 'q':
 		case 'Q':
 			return 1;
-		case KEY_DOWN:
-		case '\t':
-		case 'j':
-			if (np)
-				u->op_sel = (u->op_sel + 1) % np;
-			break;
-		case KEY_UP:
-		case KEY_BTAB:
-		case 'k':
-			if (np)
-				u->op_sel = (u->op_sel + np - 1) % np;
-			break;
 		case 'r':
 		case 'm':
 			set_msg(u, "r and m act on a device: o for the devices view");
@@ -1070,22 +1081,16 @@ static int on_key(struct ui *u, struct bus *c, int ch)
 		}
 		return 0;
 	}
+	int mv = move_of(ch);
+	if (mv) {
+		if (ndev)
+			u->sel = (u->sel + ndev + mv) % ndev;
+		return 0;
+	}
 	switch (ch) {
 	case 'q':
 	case 'Q':
 		return 1;
-	case KEY_DOWN:
-	case '\t':
-	case 'j':
-		if (ndev)
-			u->sel = (u->sel + 1) % ndev;
-		break;
-	case KEY_UP:
-	case KEY_BTAB:
-	case 'k':
-		if (ndev)
-			u->sel = (u->sel + ndev - 1) % ndev;
-		break;
 	case '\n':
 	case '\r':
 	case KEY_ENTER:
