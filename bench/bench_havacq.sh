@@ -4,7 +4,10 @@
 # PCM, tests/integ/alsa_havtick.c) and IIO 6.4 kHz x 3 ch (the fixture of havacq_iio.sh), each
 # into a real havd, against `havreplay --to-daemon` streaming the same rate and channels at
 # real-time pace in the same run. Target < 1 % of a core per stream; exit 1 above 2 %.
-# Not measured here (yet): the capture-to-DDS latency of the issue.
+# And the latency from a sample's capture time (the frame's t_ns: havacq's sample clock for
+# ALSA and IIO, the write for havreplay) to the exposure sample's receipt over DDS
+# (havctl echo exposure --stamp: rx_mono_ns - sample_t_ns), each against havreplay's in the
+# same run; printed, not a target of its own (exit 1 only when no sample arrives).
 set -u
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build}
@@ -55,12 +58,20 @@ pcm.b48 { type file slave.pcm { type havtick } file "/dev/null" infile "$T/a48.r
 EOF
 export ALSA_CONFIG_PATH=/usr/share/alsa/alsa.conf:$T/asound.conf
 
+# listen DEV: the device's exposure samples with their receipt time, for the measured window
+listen() {
+	"$HAV_BIN/havctl" echo exposure --device "$1" --json --stamp --timeout $((SECS + 1)) \
+		>"$T/lat-$1.json" 2>/dev/null &
+	LPIDS="${LPIDS:-} $!"
+}
 "$HAV_BIN/havacq" --device-id b-alsa --pcm b48 --scale 50 2>"$T/alsa.log" &
 P=$!
+listen b-alsa
 alsa=$(measure alsa $P)
 kill -TERM $P; wait $P 2>/dev/null
 "$HAV_BIN/havreplay" --to-daemon --device-id b-r48 --scale 50 "$T/a48.wav" >/dev/null 2>&1 &
 P=$!
+listen b-r48
 r48=$(measure r48 $P)
 kill -INT $P; wait $P 2>/dev/null
 
@@ -68,12 +79,36 @@ kill -INT $P; wait $P 2>/dev/null
 "$PYTHON" tests/support/iio_fixture.py feed "$T/sys" "$T/dev" --seconds $((SECS + 3)) >/dev/null 2>&1 &
 "$HAV_BIN/havacq" --device-id b-iio --backend iio --iio adxl372 2>"$T/iio.log" &
 P=$!
+listen b-iio
 iio=$(measure iio $P)
 kill -TERM $P; wait $P 2>/dev/null
 "$HAV_BIN/havreplay" --to-daemon --device-id b-r6k --scale 50 "$T/a6k.wav" >/dev/null 2>&1 &
 P=$!
+listen b-r6k
 r6k=$(measure r6k $P)
 kill -INT $P; wait $P 2>/dev/null
+for l in $LPIDS; do wait "$l" 2>/dev/null; done # the listeners' windows end
+
+"$PYTHON" - "$T" <<'PY' || exit 1
+import json, sys
+d = sys.argv[1]
+def lat(dev):
+    v = []
+    for l in open(f"{d}/lat-{dev}.json"):
+        o = json.loads(l)
+        if o.get("sample_t_ns"):
+            v.append((o["rx_mono_ns"] - o["sample_t_ns"]) / 1e6)
+    v.sort()
+    return (v[len(v) // 2], v[int(0.99 * (len(v) - 1))], len(v)) if v else None
+bad = False
+for acq, ref, what in (("b-alsa", "b-r48", "ALSA 48 kHz"), ("b-iio", "b-r6k", "IIO 6.4 kHz")):
+    a, r = lat(acq), lat(ref)
+    if not a or not r:
+        print(f"latency {what}: no exposure samples"); bad = True; continue
+    print(f"latency capture -> DDS, {what}: havacq p50 {a[0]:.2f} ms p99 {a[1]:.2f} ms ({a[2]} spans); "
+          f"havreplay --to-daemon p50 {r[0]:.2f} ms p99 {r[1]:.2f} ms; p99 ratio {a[1] / r[1]:.2f}")
+sys.exit(1 if bad else 0)
+PY
 
 echo "havacq ALSA 48 kHz x 3 ch: ${alsa} % of a core (havreplay --to-daemon, same rate: ${r48} %)"
 echo "havacq IIO 6.4 kHz x 3 ch: ${iio} % of a core (havreplay --to-daemon, same rate: ${r6k} %)"
