@@ -33,7 +33,11 @@ expect_exit() {
 	"$@" >"$T/out" 2>"$T/err" || rc=$?
 	[ "$rc" = "$want" ] || fail "$* exited $rc, not $want: $(cat "$T/err")"
 }
-# one_line: $T/err is exactly one line
+# one_line: $T/err is exactly one line of the program's own; Cyclone's own warnings (a line
+# stamped "SECONDS.MICROS [DOMAIN] THREAD: ...", e.g. a remote participant not allowed, which
+# the timing of discovery may or may not produce) are left out
 one_line() {
-	[ "$(wc -l <"$T/err")" = 1 ] || fail "not one line: $(cat "$T/err")"
+	local own
+	own=$(grep -v '^[0-9]\{9,\}\.[0-9]* \[[0-9]*\] ' "$T/err" || true)
+	[ -n "$own" ] && [ "$(printf '%s\n' "$own" | wc -l)" = 1 ] || fail "not one line: $(cat "$T/err")"
 }
