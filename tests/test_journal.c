@@ -700,8 +700,11 @@ Test(journal, an_append_cut_short_is_undone_and_retried)
 	hav_journal_close(j);
 }
 
-Test(journal, an_unwritable_state_dir_keeps_the_dose_in_memory_until_it_works, .timeout = 20)
+Test(journal, an_unwritable_state_dir_keeps_the_dose_in_memory_until_it_works)
 {
+	/* a hang is a failure (SIGALRM), in seconds not at the binary's limit: not Criterion's
+	 * .timeout, whose request boxfort leaks (LeakSanitizer in make asan, tests/run.sh) */
+	alarm(20);
 	char err[600], blocker[128], sd[256];
 	hav_exposure_state s = state_of(6.0), got;
 	hav_journal_health h;
@@ -785,8 +788,11 @@ static void plant(const char *kind, const char *path)
 	}
 }
 
-Test(journal, anything_but_a_regular_journal_is_refused_without_blocking, .timeout = 10)
+Test(journal, anything_but_a_regular_journal_is_refused_without_blocking)
 {
+	/* a hang is a failure (SIGALRM), in seconds not at the binary's limit: not Criterion's
+	 * .timeout, whose request boxfort leaks (LeakSanitizer in make asan, tests/run.sh) */
+	alarm(10);
 	static const char *kinds[] = {"fifo", "dir", "symlink", "socket"};
 	static const char *words[] = {"a FIFO", "a directory", "a symbolic link", "a socket"};
 	char err[600], path[128];
@@ -808,8 +814,11 @@ Test(journal, anything_but_a_regular_journal_is_refused_without_blocking, .timeo
 	}
 }
 
-Test(journal, anything_but_a_regular_tuner_state_is_refused_without_blocking, .timeout = 10)
+Test(journal, anything_but_a_regular_tuner_state_is_refused_without_blocking)
 {
+	/* a hang is a failure (SIGALRM), in seconds not at the binary's limit: not Criterion's
+	 * .timeout, whose request boxfort leaks (LeakSanitizer in make asan, tests/run.sh) */
+	alarm(10);
 	static const char *kinds[] = {"fifo", "dir", "symlink", "socket"};
 	unsigned char blob[64] = {1, 2, 3}, got[HAV_TSTATE_MAX_BLOB];
 	char err[600], path[256], tmp[300];

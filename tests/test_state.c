@@ -121,8 +121,11 @@ Test(state, limits_and_bad_arguments)
 	hav_state_close(NULL);
 }
 
-Test(state, a_fifo_or_link_at_the_temporary_name_is_replaced_not_opened, .timeout = 10)
+Test(state, a_fifo_or_link_at_the_temporary_name_is_replaced_not_opened)
 {
+	/* a hang is a failure (SIGALRM), in seconds not at the binary's limit: not Criterion's
+	 * .timeout, whose request boxfort leaks (LeakSanitizer in make asan, tests/run.sh) */
+	alarm(10);
 	char err[256], tmp[128], target[128], path[128];
 	hav_state *s;
 	FILE *f;
