@@ -550,6 +550,12 @@ static void *pserver_main(void *arg)
 
 	poll(&pf, 1, 3000);
 	conn = accept4(sv->lfd, NULL, NULL, SOCK_CLOEXEC);
+	/* the attach never blocks (-EAGAIN until the hello is there): wait for it, as havd's
+	 * lobby does */
+	if (conn >= 0) {
+		pf = (struct pollfd){.fd = conn, .events = POLLIN};
+		poll(&pf, 1, 3000);
+	}
 	sv->rc = conn < 0 ? -errno : hav_ingest_attach(conn, &sv->s, sv->err, sizeof sv->err);
 	if (conn >= 0)
 		hav_ingest_reply(conn, sv->rc, 0, sv->rc ? sv->err : "attached", -1);
