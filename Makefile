@@ -258,7 +258,7 @@ cross-check: $(GEN_C)
 # The fuzz harnesses carry ASan and UBSan themselves and ran in `make check`: their smoke
 # test (tests/integ/fuzz_smoke.sh) skips here rather than run again for nothing.
 asan:
-	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \
+	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp:print_suppressions=0 \
 	HAV_SKIP_FUZZ="make asan: the fuzz harnesses carry ASan+UBSan themselves and ran in make check" \
 	$(MAKE) BUILD=build/asan OPTIMIZATION="-O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined" \
 		LDFLAGS="-fsanitize=address,undefined" check
