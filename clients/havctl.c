@@ -887,7 +887,17 @@ static int do_fleet_command(dds_entity_t pp, const struct ctl_opts *o)
 		       shown(o->arg1, e));
 		return HAV_EXIT_OK;
 	}
+	double t_sent = mono_s();
 	while (mono_s() < t_end) {
+		/* an ack is volatile and idempotent: sent again each second, so that a havfleet
+		 * whose command reader matched after the first (havd's matched it) still gets it */
+		if (o->kind == havtune_CMD_ACK_ALERT && mono_s() - t_sent > 1.0) {
+			t_sent = mono_s();
+			if (dds_write(wr, &c) < 0) {
+				fprintf(stderr, "havctl: ack: write failed\n");
+				return HAV_EXIT_FAIL;
+			}
+		}
 		n = dds_take(rd, buf, si, 16, 16);
 		for (int i = 0; i < n; i++) {
 			if (!si[i].valid_data)
