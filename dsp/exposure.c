@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "compsum.h"
 #include "exposure.h"
 
 #define RUN_TAU_S 1.0   /* running r.m.s. time constant (ISO 8041-1 §3.1.x "running r.m.s.") */
@@ -39,17 +40,6 @@ void hav_exposure_reset(hav_exposure *e)
 {
 	if (e)
 		memset(&e->st, 0, sizeof e->st);
-}
-
-/* Kahan-Babuska (Neumaier) compensated add. */
-static void kahan_add(double *sum, double *c, double v)
-{
-	double t = *sum + v;
-	if (fabs(*sum) >= fabs(v))
-		*c += (*sum - t) + v;
-	else
-		*c += (v - t) + *sum;
-	*sum = t;
 }
 
 /* Squares of n frames: per-axis sums into p[3]; the running r.m.s. advances once per
@@ -121,7 +111,7 @@ void hav_exposure_execute(hav_exposure *e, const float *aw, size_t n, int includ
 		double q[3];
 		squares(e, aw, k, q, 1);
 		for (int a = 0; a < 3; a++) {
-			kahan_add(&st->sum_sq[a], &st->sum_sq_c[a], q[a]);
+			hav_comp_add(&st->sum_sq[a], &st->sum_sq_c[a], q[a]);
 			p[a] += q[a];
 		}
 		aw += 3 * k;

@@ -4,6 +4,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "compsum.h"
 #include "exposure.h"
 #include "partial.h"
 
@@ -38,17 +39,6 @@ void hav_partial_reset(hav_partial *p)
 		memset(p, 0, sizeof *p);
 }
 
-/* Neumaier compensated add: a day at 10 spans/s adds ~1e6 terms of very different size. */
-static void comp_add(double *sum, double *c, double v)
-{
-	double t = *sum + v;
-	if (fabs(*sum) >= fabs(v))
-		*c += (*sum - t) + v;
-	else
-		*c += (v - t) + *sum;
-	*sum = t;
-}
-
 int hav_partial_add(hav_partial *p, const double span_ahw[3], double span_s, int triggered,
 		    unsigned flags)
 {
@@ -65,8 +55,8 @@ int hav_partial_add(hav_partial *p, const double span_ahw[3], double span_s, int
 				return -EINVAL;
 		/* the span's a_hw^2 times its duration is its integral of a_w^2 dt */
 		for (int a = 0; a < 3; a++)
-			comp_add(&p->energy[a], &p->energy_c[a], span_ahw[a] * span_ahw[a] * span_s);
-		comp_add(&p->trigger_s, &p->trigger_c, span_s);
+			hav_comp_add(&p->energy[a], &p->energy_c[a], span_ahw[a] * span_ahw[a] * span_s);
+		hav_comp_add(&p->trigger_s, &p->trigger_c, span_s);
 	} else {
 		p->excluded_s += span_s;
 		for (int b = 0; b < HAV_FLAG_COUNT; b++)
