@@ -275,7 +275,7 @@ static int partial_ok(const hav_fleet_partial *p)
 	time_t t;
 
 	if (!hav_device_id_valid(p->device_id) ||
-	    (strcmp(p->operator_id, HAV_FLEET_UNASSIGNED) && !hav_device_id_valid(p->operator_id)))
+	    (strcmp(p->operator_id, HAV_OPERATOR_UNASSIGNED) && !hav_operator_id_valid(p->operator_id)))
 		return 0;
 	if (day_parse(p->day, &t) < 0)
 		return 0;
@@ -551,7 +551,7 @@ static int store(hav_fleet *f, const hav_fleet_partial *p, int *op, int *dv)
 {
 	char key[KEY_MAX];
 	int i, o = -1, d;
-	int unassigned = !strcmp(p->operator_id, HAV_FLEET_UNASSIGNED);
+	int unassigned = !strcmp(p->operator_id, HAV_OPERATOR_UNASSIGNED);
 
 	make_key(key, p->device_id, p->operator_id, p->day);
 	i = map_find(f, &f->m_parts, M_PART, key);

@@ -8,9 +8,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include <havtune/ids.h>
+
 #define HAV_FLEET_TOOLS   64   /**< tools one person can use in a day (Operator.tools) */
 #define HAV_FLEET_HOLDERS 64   /**< people one tool can have in a day */
-#define HAV_FLEET_UNASSIGNED "unassigned" /**< a partial of time nobody held the tool */
 
 /** Thresholds and limits (havfleet.conf(5)). */
 typedef struct hav_fleet_config {
@@ -28,7 +29,7 @@ void hav_fleet_config_default(hav_fleet_config *c);
 /** One partial as the join needs it (a havtune Partial sample). */
 typedef struct hav_fleet_partial {
 	char device_id[64];
-	char operator_id[64];   /**< HAV_FLEET_UNASSIGNED: counted for the device only */
+	char operator_id[64];   /**< HAV_OPERATOR_UNASSIGNED: counted for the device only */
 	char day[32];           /**< YYYY-MM-DD */
 	double ahv;             /**< over the trigger time, m/s^2 */
 	double trigger_s;       /**< included trigger time, s */

@@ -114,8 +114,7 @@ int32_t hav_journal_day(int64_t t_s, int rollover_min)
 	return (int32_t)((tm.tm_year + 1900) * 10000 + (tm.tm_mon + 1) * 100 + tm.tm_mday);
 }
 
-/* A calendar date YYYYMMDD from 2000 on. */
-static int day_valid(int32_t day)
+int hav_journal_day_valid(int32_t day)
 {
 	static const int mdays[12] = {31, 29, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
 	int y = day / 10000, m = day / 100 % 100, d = day % 100;
@@ -258,7 +257,7 @@ static int implausible(const hav_journal_rec *r, int64_t now_s, hav_exposure *sc
 
 	if (!memchr(id, 0, sizeof r->device_id) || !hav_device_id_valid(id))
 		return say(why, n, "a device id that is not valid");
-	if (!day_valid(r->day))
+	if (!hav_journal_day_valid(r->day))
 		return say(why, n, "%s: day %ld is not a calendar date from 2000 on", id,
 			   (long)r->day);
 	/* today's calendar date is the latest dose day any rollover setting gives */

@@ -210,4 +210,7 @@ int hav_journal_close(hav_journal *j);
  */
 int32_t hav_journal_day(int64_t t_s, int rollover_min);
 
+/** Whether day is a calendar date YYYYMMDD from 2000 on (a dose day a record may carry). */
+int hav_journal_day_valid(int32_t day);
+
 #endif

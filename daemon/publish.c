@@ -711,7 +711,7 @@ static void hav_publish_bands(hav_publisher *p, const hav_result *r)
 }
 
 /* A span the sessions refused: said once per device and minute, never silently. */
-static void hav_sessions_warn(hav_publisher *p, const char *device_id, int e)
+static void hav_sessions_warn(const char *device_id, int e)
 {
 	static uint64_t last_ns;
 	uint64_t now = hav_mono();
@@ -721,7 +721,6 @@ static void hav_sessions_warn(hav_publisher *p, const char *device_id, int e)
 	last_ns = now;
 	hav_warn("operator sessions: a span of %s not counted to its holder: %s", device_id,
 		 e == ENOSPC ? "the table of partials is full" : strerror(e));
-	(void)p;
 }
 
 static void hav_drain(hav_publisher *p)
@@ -751,7 +750,7 @@ static void hav_drain(hav_publisher *p)
 				      hav_trigger_test((enum hav_trigger)p->cfg.trigger, r.b.f_op_valid,
 						       r.b.span_ahv, p->cfg.trigger_floor),
 				      r.b.flags, r.b.exposure.run_ahv))
-			hav_sessions_warn(p, r.device_id, errno);
+			hav_sessions_warn(r.device_id, errno);
 		if (r.n_bands)
 			hav_publish_bands(p, &r);
 		if ((d = hav_dev_get(p, r.device_id))) {

@@ -12,6 +12,7 @@
 #include <havtune/ids.h>
 
 #include "crc32.h"
+#include "journal.h"
 #include "sessions.h"
 #include "statefile.h"
 
@@ -53,15 +54,6 @@ struct hav_sessions {
 	struct holder h[HAV_SESSIONS_HOLDERS];
 };
 
-#define op_valid hav_operator_id_valid
-
-/* A plausible dose day: YYYYMMDD with a real month and day of month (the calendar's own
- * check is the journal's; here the record only has to be no nonsense). */
-static int day_valid(int32_t day)
-{
-	int y = day / 10000, m = day / 100 % 100, d = day % 100;
-	return y >= 1970 && y <= 9999 && m >= 1 && m <= 12 && d >= 1 && d <= 31;
-}
 
 static int terminated(const char *f, size_t n)
 {
@@ -118,8 +110,8 @@ static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
 		if (!terminated(r.device_id, sizeof r.device_id) ||
 		    !terminated(r.operator_id, sizeof r.operator_id) ||
 		    !hav_device_id_valid(r.device_id) ||
-		    !(op_valid(r.operator_id) || !strcmp(r.operator_id, HAV_SESSIONS_UNASSIGNED)) ||
-		    !day_valid(r.day) || r.active > 1 || !isfinite(r.run_ahv) || r.run_ahv < 0 ||
+		    !(hav_operator_id_valid(r.operator_id) || !strcmp(r.operator_id, HAV_OPERATOR_UNASSIGNED)) ||
+		    !hav_journal_day_valid(r.day) || r.active > 1 || !isfinite(r.run_ahv) || r.run_ahv < 0 ||
 		    hav_partial_check(&r.p, 86400.0 + 3600.0) < 0) {
 			snprintf(warn, warnlen, "record %u is not plausible", (unsigned)i + 1);
 			goto out;
@@ -138,7 +130,7 @@ static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
 		memcpy(&hd, q, sizeof hd);
 		if (!terminated(hd.device_id, sizeof hd.device_id) ||
 		    !terminated(hd.operator_id, sizeof hd.operator_id) ||
-		    !hav_device_id_valid(hd.device_id) || !op_valid(hd.operator_id)) {
+		    !hav_device_id_valid(hd.device_id) || !hav_operator_id_valid(hd.operator_id)) {
 			snprintf(warn, warnlen, "assignment %u is not plausible", (unsigned)i + 1);
 			goto out;
 		}
@@ -216,7 +208,7 @@ static struct holder *holder_find(const hav_sessions *s, const char *device_id)
 int hav_sessions_assign(hav_sessions *s, const char *device_id, const char *operator_id)
 {
 	if (!s || !device_id || !operator_id || !hav_device_id_valid(device_id) ||
-	    !op_valid(operator_id))
+	    !hav_operator_id_valid(operator_id))
 		return -EINVAL;
 	struct holder *h = holder_find(s, device_id);
 	if (!h) {
@@ -246,16 +238,16 @@ const char *hav_sessions_holder(const hav_sessions *s, const char *device_id,
 	const struct holder *h = s && device_id ? holder_find(s, device_id) : NULL;
 	if (h)
 		return h->operator_id;
-	if (producer_op && *producer_op && op_valid(producer_op))
+	if (producer_op && *producer_op && hav_operator_id_valid(producer_op))
 		return producer_op;
-	return HAV_SESSIONS_UNASSIGNED;
+	return HAV_OPERATOR_UNASSIGNED;
 }
 
 hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char *producer_op,
 			      int32_t day, const double span_ahw[3], double span_s, int triggered,
 			      unsigned flags, double run_ahv)
 {
-	if (!s || !device_id || !hav_device_id_valid(device_id) || !day_valid(day)) {
+	if (!s || !device_id || !hav_device_id_valid(device_id) || !hav_journal_day_valid(day)) {
 		errno = EINVAL;
 		return NULL;
 	}

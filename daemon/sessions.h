@@ -31,8 +31,6 @@
 #define HAV_SESSIONS_MAX 512
 /** Most command assignments held. */
 #define HAV_SESSIONS_HOLDERS 128
-/** The operator id of time nobody holds the tool. */
-#define HAV_SESSIONS_UNASSIGNED HAV_OPERATOR_UNASSIGNED
 
 /** One (device, operator, day) partial. */
 typedef struct hav_session {
@@ -73,7 +71,7 @@ int hav_sessions_release(hav_sessions *s, const char *device_id);
 /**
  * Who holds a device now.
  * @param producer_op  the operator the device's producer named ("" or NULL: none)
- * @return the operator id (never NULL; HAV_SESSIONS_UNASSIGNED when nobody)
+ * @return the operator id (never NULL; HAV_OPERATOR_UNASSIGNED when nobody)
  */
 const char *hav_sessions_holder(const hav_sessions *s, const char *device_id,
 				const char *producer_op);

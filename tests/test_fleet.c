@@ -108,12 +108,12 @@ Test(fleet, a_partial_is_state_so_updates_never_count_twice)
 Test(fleet, unassigned_time_counts_for_the_tool_not_a_person)
 {
 	hav_fleet *f = mk();
-	hav_fleet_partial p = part("d1", HAV_FLEET_UNASSIGNED, "2026-12-17", 3.0, 600, 1);
+	hav_fleet_partial p = part("d1", HAV_OPERATOR_UNASSIGNED, "2026-12-17", 3.0, 600, 1);
 	hav_fleet_operator o;
 	size_t np, no, na;
 
 	cr_assert_eq(hav_fleet_put(f, &p), 1);
-	cr_assert_eq(hav_fleet_operator_get(f, HAV_FLEET_UNASSIGNED, "2026-12-17", &o), -ENOENT);
+	cr_assert_eq(hav_fleet_operator_get(f, HAV_OPERATOR_UNASSIGNED, "2026-12-17", &o), -ENOENT);
 	hav_fleet_counts(f, &np, &no, &na);
 	cr_assert_eq(np, 1u);
 	cr_assert_eq(no, 0u);
