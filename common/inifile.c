@@ -23,8 +23,17 @@ static char *reader(char *str, int num, void *stream)
 {
 	struct ctx *x = stream;
 	char *r = fgets(str, num, x->f);
+	size_t len = r ? strlen(r) : 0;
+
 	if (r)
 		x->line++;
+	/* libinih reads the rest of a longer line as a line of its own (the value cut, the rest a
+	 * syntax error on a line that is not there): refuse the line instead, as havd.conf does */
+	if (len + 1 == (size_t)num && r[len - 1] != '\n' && !feof(x->f) && !x->bad) {
+		snprintf(x->err, x->errlen, "%s:%d: line longer than %d characters", x->path,
+			 x->line, num - 2);
+		x->bad = 1;
+	}
 	return r;
 }
 
@@ -57,7 +66,8 @@ int hav_ini_parse_file(const char *path, hav_ini_key_fn fn, void *user, char *er
 	if (x.bad)
 		return -EINVAL;
 	if (rc > 0) {
-		snprintf(err, errlen, "%s:%d: not an INI line", path, rc);
+		snprintf(err, errlen, "%s:%d: not an INI line (expected [section] or key = value)",
+			 path, rc);
 		return -EINVAL;
 	}
 	if (rc < 0) {

@@ -16,7 +16,7 @@ typedef int (*hav_ini_key_fn)(void *user, const char *section, const char *name,
  * Parse an INI file.
  * @param path  the file
  * @param fn    called for every key, in order
- * @param err   receives "PATH: cannot open: ...", "PATH:LINE: not an INI line" or fn's problem
+ * @param err   receives "PATH: cannot open: ...", "PATH:LINE: not an INI line (expected ...)" or fn's problem
  *              prefixed by "PATH:LINE: "
  * @return 0, or -EINVAL (bad file; exit 2)
  */

@@ -8,10 +8,10 @@
 #include <string.h>
 
 #include <havtune/ids.h>
-#include <ini.h>
 
 #include "cli.h"
 #include "havacq.h"
+#include "inifile.h"
 
 enum acq_key_type { ACQ_K_STR, ACQ_K_NUM, ACQ_K_BOOL, ACQ_K_CHOICE };
 
@@ -274,68 +274,31 @@ static int acq_key_set(acq_config *c, const acq_key *k, const char *v, char *why
 
 /* ---- the INI file ---- */
 
-struct acq_ini {
-	acq_config *c;
-	FILE *f;
-	int line;   /* counted by the reader: libinih's handler has no line number */
-	char *err;
-	size_t errlen;
-	int bad;
-};
-
-static char *acq_ini_reader(char *str, int num, void *stream)
+/* One key of the file: "[SECTION] KEY: problem" for hav_ini_parse_file to prefix with
+ * "PATH:LINE: " */
+static int acq_ini_key(void *user, const char *section, const char *name, const char *value,
+		       int line, char *err, size_t errlen)
 {
-	struct acq_ini *x = stream;
-	char *r = fgets(str, num, x->f);
-
-	if (r)
-		x->line++;
-	return r;
-}
-
-static int acq_ini_key(void *user, const char *section, const char *name, const char *value)
-{
-	struct acq_ini *x = user;
 	char why[300];
 
-	if (x->bad)
-		return 1;
+	(void)line;
 	for (size_t i = 0; i < ACQ_NKEYS; i++) {
 		const acq_key *k = &acq_keys[i];
 		if (strcmp(k->section, section) || strcmp(k->name, name))
 			continue;
-		if (acq_key_set(x->c, k, value, why, sizeof why) < 0) {
-			snprintf(x->err, x->errlen, "%s:%d: [%s] %s: %s", x->c->config_path, x->line,
-				 section, name, why);
-			x->bad = 1;
+		if (acq_key_set(user, k, value, why, sizeof why) < 0) {
+			snprintf(err, errlen, "[%s] %s: %s", section, name, why);
+			return -1;
 		}
-		return 1;
+		return 0;
 	}
-	snprintf(x->err, x->errlen, "%s:%d: [%s] %s: unknown key (see havacq.conf(5))",
-		 x->c->config_path, x->line, section, name);
-	x->bad = 1;
-	return 1;
+	snprintf(err, errlen, "[%s] %s: unknown key (see havacq.conf(5))", section, name);
+	return -1;
 }
 
 static int acq_ini_load(acq_config *c, char *err, size_t errlen)
 {
-	struct acq_ini x = {c, NULL, 0, err, errlen, 0};
-	int rc;
-
-	if (!(x.f = fopen(c->config_path, "r"))) {
-		snprintf(err, errlen, "%s: cannot open: %s", c->config_path, strerror(errno));
-		return -EINVAL;
-	}
-	rc = ini_parse_stream(acq_ini_reader, &x, acq_ini_key, &x);
-	fclose(x.f);
-	if (x.bad)
-		return -EINVAL;
-	if (rc != 0) {
-		snprintf(err, errlen, "%s:%d: not an INI line (expected [section] or key = value)",
-			 c->config_path, rc > 0 ? rc : x.line);
-		return -EINVAL;
-	}
-	return 0;
+	return hav_ini_parse_file(c->config_path, acq_ini_key, c, err, errlen) < 0 ? -EINVAL : 0;
 }
 
 /* ---- the command line ---- */

@@ -28,6 +28,9 @@ expect2 "unknown key" "bad2.conf:2: .*keep_dayz.*unknown key" --config "$T/bad2.
 printf 'junk\n' >"$T/bad3.conf"
 expect2 "not INI" "bad3.conf:1: not an INI line" --config "$T/bad3.conf"
 expect2 "missing file" "nope.conf: cannot open" --config "$T/nope.conf"
+# a line longer than the INI reader takes is refused, not read cut (common/inifile.c)
+"$PYTHON" -c 'print("[fleet]\nkeep_days = " + "1" * 300)' >"$T/long.conf"
+expect2 "long line" "long.conf:2: line longer than 198 characters" --config "$T/long.conf"
 # --check-config: the config's values, and every key is in havfleet.conf(5)
 printf '[fleet]\napproach_fraction = 0.7\n[dds]\ntopic_prefix = site1_\n' >"$T/ok.conf"
 "$FLEET" --config "$T/ok.conf" --check-config >"$T/keys" || fail "--check-config"
