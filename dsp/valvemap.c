@@ -34,17 +34,10 @@ int hav_valvemap_linear(hav_valvemap *m, double p_min_pa, double p_max_pa, doubl
 		snprintf(err, errlen, "gain %g, offset %g: need finite values", gain, offset);
 		return -EINVAL;
 	}
-	memset(m, 0, sizeof *m);
-	m->p_min_pa = p_min_pa;
-	m->p_max_pa = p_max_pa;
-	m->out_min = out_min;
-	m->out_max = out_max;
-	m->n = 2;
-	m->p[0] = p_min_pa;
-	m->p[1] = p_max_pa;
-	m->out[0] = offset + gain * p_min_pa;
-	m->out[1] = offset + gain * p_max_pa;
-	return 0;
+	/* a straight line is the table of its two end points */
+	const double p[2] = {p_min_pa, p_max_pa};
+	const double out[2] = {offset + gain * p_min_pa, offset + gain * p_max_pa};
+	return hav_valvemap_table(m, p_min_pa, p_max_pa, p, out, 2, out_min, out_max, err, errlen);
 }
 
 int hav_valvemap_table(hav_valvemap *m, double p_min_pa, double p_max_pa, const double *p,
