@@ -243,7 +243,7 @@ Test(sessions, hostile_files_refused)
 	write_file("elsewhere", good, n);
 	cr_assert_eq(symlink(target, path), 0);
 	s = hav_sessions_open(dir, warn, sizeof warn);
-	cr_assert(strstr(warn, "sessions.state:"), "%s", warn);
+	cr_assert(strstr(warn, "sessions.state: a symbolic link, not a regular file"), "%s", warn);
 	cr_assert_eq(hav_sessions_count(s), 0u);
 	/* and a flush replaces the link, never writes through it */
 	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, 3.0));
