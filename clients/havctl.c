@@ -627,9 +627,12 @@ static int effect_shows(const struct ctl_opts *o, const struct dev_view *w,
 			return !strcmp(w->mode, "adaptive");
 		}
 		return !strcmp(w->mode, o->arg2);
-	default: /* set pressure: manual at that pressure (the rate limit may take a moment) */
+	default: /* set pressure: manual at that pressure. A manual override is exact (havd
+		  * clamps it to the actuator and nothing else), so a tolerance of 1 Pa would take
+		  * the set-point of before the command (a tuned 300.9 Pa for a request of 300) as
+		  * its effect and print it. */
 		return w->have_sp && !strcmp(w->mode, "manual") &&
-		       fabs(w->pressure_pa - o->pressure) <= fmax(1.0, 1e-6 * o->pressure);
+		       fabs(w->pressure_pa - o->pressure) <= fmax(0.01, 1e-9 * fabs(o->pressure));
 	}
 }
 

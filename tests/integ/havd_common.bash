@@ -23,9 +23,13 @@ hav_cleanup() {
 }
 trap hav_cleanup EXIT
 
+# To stderr: a fail inside $(...) (a helper whose output is captured) must still be seen,
+# not end the script silently through set -e.
 fail() {
-	echo "FAIL: $*"
-	echo "--- havd log"; tail -n 40 "$T/havd.log" 2>/dev/null
+	{
+		echo "FAIL: $*"
+		echo "--- havd log"; tail -n 40 "$T/havd.log" 2>/dev/null
+	} >&2
 	exit 1
 }
 

@@ -104,13 +104,20 @@ grep '"operator_id": *"unassigned"' "$T/ops.json" && fail "time nobody held coun
 # a command assignment overrides the producer's operator until release
 out=$("$CTL" assign rig-6 carol) || fail "assign: $out"
 echo "$out" | grep -q "not publishing" || fail "assign of a silent device: $out"
+# havctl has the command acknowledged by havd's reader; havd applies it at its next publisher
+# tick, and a silent device shows no effect to wait for: the stream starts once havd has said so
+logged() { # logged PATTERN: within 10 s in havd's log
+	for _ in $(seq 100); do grep -q "$1" "$T/havd.log" && return 0; sleep 0.1; done
+	fail "not in havd's log within 10 s: $1"
+}
+logged 'device rig-6 assigned to operator carol (from "'
 stream "$T/b.wav" rig-6 dave
 pc=$(partial rig-6 carol)
 close_to "$(jget "$pc" 'o["trigger_time_s"]')" 6.0 1e-9 || fail "carol's time on rig-6"
 "$CTL" echo partial --device rig-6 --json --timeout 1 | grep -q '"dave"' &&
 	fail "the producer's operator counted despite the assignment"
-grep -q 'device rig-6 assigned to operator carol (from "' "$T/havd.log" || fail "no assign log line"
 "$CTL" release rig-6 | grep -q "released" || fail "release"
+logged 'device rig-6 released (from "'
 stream "$T/b.wav" rig-6 dave
 partial rig-6 dave >/dev/null
 
