@@ -11,6 +11,14 @@
 # too), 0 drops at 64. Exit 1 when a target is badly missed: any drop or failed attach at 32,
 # p99 from 2 s on more than 3 ms past the block at 32, more than 0.1 % of the frames dropped
 # or a failed attach at 64.
+# The subscriber is the measuring instrument: it runs at SCHED_FIFO 1 where chrt may (root or
+# CAP_SYS_NICE), as havd's own threads do, so that the 32-64 producer processes the bench puts
+# on the same 2 cores do not starve it (a dashboard sits on another host, or is not competing
+# with 64 producers). Measured so on 2026-12-24, 32 streams, p99 from 2 s on: 3.3 ms with the
+# subscriber at normal priority, of which 1.3 ms to havd's dds_write and 3.1 ms from there to
+# the receipt; 0.79 ms with it at SCHED_FIFO. Each latency is printed split at the sample's
+# source timestamp (havd's dds_write, havctl echo --stamp's src_mono_ns) into havd's part and
+# the delivery; HAV_BENCH_SUB_RT=0 runs the subscriber at normal priority.
 set -u
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build}
@@ -26,6 +34,10 @@ trap '[ -n "$DPID" ] && kill -9 $DPID 2>/dev/null; jobs -p | xargs -r kill -9 2>
 SECS=${HAV_BENCH_SECONDS:-10}
 RUNS=${HAV_BENCH_INGEST_RUNS:-"1 32 64"}
 SPAN=0.1
+SUB_RT=""
+if [ "${HAV_BENCH_SUB_RT:-1}" != 0 ] && chrt -f 1 true 2>/dev/null; then
+	SUB_RT="chrt -f 1"
+fi
 
 # run N: N producers for SECS s against a fresh havd; prints one JSON line of its figures
 run() {
@@ -37,7 +49,7 @@ run() {
 	"$HAV_BIN/havd" --config "$d/havd.conf" >"$d/havd.log" 2>&1 &
 	DPID=$!
 	for _ in $(seq 100); do [ -S "$HAV_RUNTIME_DIR/producer.sock" ] && break; sleep 0.05; done
-	"$HAV_BIN/havctl" echo exposure --json --stamp --timeout $((SECS + 6)) >"$d/rx.jsonl" 2>"$d/rx.err" &
+	$SUB_RT "$HAV_BIN/havctl" echo exposure --json --stamp --timeout $((SECS + 6)) >"$d/rx.jsonl" 2>"$d/rx.err" &
 	local sub=$! pids="" i
 	sleep 1
 	for i in $(seq "$n"); do
@@ -61,7 +73,7 @@ for f in glob.glob(d + "/f*.json"):
     except (ValueError, IndexError, KeyError):
         pass
 st = json.loads(open(d + "/status.json").read() or "{}")
-lat, steady = [], []
+lat, steady, pub, dlv = [], [], [], []
 for line in open(d + "/rx.jsonl"):
     try:
         o = json.loads(line)
@@ -73,8 +85,13 @@ for line in open(d + "/rx.jsonl"):
         # another while the rings fill) is over
         if o["span_index"] >= 20:
             steady.append(lat[-1])
+            if o.get("src_mono_ns", 0) > 0:
+                pub.append((o["src_mono_ns"] - o["sample_t_ns"]) / 1e3)
+                dlv.append((o["rx_mono_ns"] - o["src_mono_ns"]) / 1e3)
 lat.sort()
 steady.sort()
+pub.sort()
+dlv.sort()
 def pq(v, q):
     return v[min(len(v) - 1, int(math.ceil(q * len(v))) - 1)] if v else float("nan")
 pct = lambda q: pq(lat, q)
@@ -85,12 +102,14 @@ print(json.dumps({"n": n, "failed": failed, "frames": frames, "producer_drops": 
                   "rt_mode": st.get("rt_mode", "?"), "samples": len(lat), "spans": spans,
                   "p50_us": pct(0.5), "p99_us": pct(0.99), "max_us": lat[-1] if lat else float("nan"),
                   "steady_samples": len(steady), "p50_steady_us": pq(steady, 0.5),
-                  "p99_steady_us": pq(steady, 0.99)}))
+                  "p99_steady_us": pq(steady, 0.99),
+                  "p50_pub_us": pq(pub, 0.5), "p99_pub_us": pq(pub, 0.99),
+                  "p50_dlv_us": pq(dlv, 0.5), "p99_dlv_us": pq(dlv, 0.99)}))
 PY
 }
 
 # the machine's load: on a shared host the figures say as much about it as about havd
-echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) CPUs"
+echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) CPUs; subscriber: ${SUB_RT:+SCHED_FIFO 1 (chrt)}${SUB_RT:-normal priority}"
 for n in $RUNS; do
 	echo "run: $n producer(s), $SECS s each" >&2
 	run "$n" >>"$T/runs.jsonl"
@@ -121,6 +140,9 @@ for n in sorted(runs):
                                                       o["p99_steady_us"] / base["p99_steady_us"])
     print("            from 2 s into each stream: p50 %.0f us  p99 %.0f us (%d spans)%s" %
           (o["p50_steady_us"], o["p99_steady_us"], o["steady_samples"], rel))
+    print("            of which sample -> havd's publication p50 %.0f us  p99 %.0f us; "
+          "publication -> receipt p50 %.0f us  p99 %.0f us" %
+          (o["p50_pub_us"], o["p99_pub_us"], o["p50_dlv_us"], o["p99_dlv_us"]))
     if n == 32:
         ok = drops == 0 and o["failed"] == 0 and o["p99_steady_us"] <= 1000
         print("            target (0 drops, p99 <= block + 1 ms from 2 s on): %s; every span: %s" %

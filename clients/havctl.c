@@ -27,7 +27,8 @@ static void usage(FILE *f)
 		"  echo TOPIC [--json] [--count N] [--timeout S] [--stamp]\n"
 		"        print samples of exposure | spectrum | setpoint | status | partial |\n"
 		"        operator | alert\n"
-		"        (--stamp adds rx_mono_ns, the CLOCK_MONOTONIC time of receipt)\n"
+		"        (--stamp adds rx_mono_ns, the CLOCK_MONOTONIC time of receipt, and\n"
+		"        src_mono_ns, the writer's source timestamp on that clock)\n"
 		"  status [--json] [--timeout S]   the daemons' status\n"
 		"  ls [--json] [--timeout S]       devices on the domain: source, mode, A(8), age\n"
 		"  operators [--json] [--timeout S]  people's exposure today (from havfleet)\n"
@@ -313,7 +314,8 @@ static void print_alert(hav_json *j, const havtune_Alert *x, int json)
 }
 
 /* One sample: a line of text, or a JSON object (with rx_mono_ns under --stamp). */
-static void print_sample(int t, const void *s, int json, int stamp, unsigned long long rx_ns)
+static void print_sample(int t, const void *s, int json, int stamp, unsigned long long rx_ns,
+			 long long src_mono_ns)
 {
 	hav_json j;
 
@@ -334,8 +336,10 @@ static void print_sample(int t, const void *s, int json, int stamp, unsigned lon
 		print_status(&j, s, json);
 	if (!json)
 		return;
-	if (stamp)
+	if (stamp) {
 		hav_json_int(&j, "rx_mono_ns", (long long)rx_ns);
+		hav_json_int(&j, "src_mono_ns", src_mono_ns);
+	}
 	hav_json_end(&j);
 }
 
@@ -405,10 +409,14 @@ static int do_echo(dds_entity_t pp, const struct ctl_opts *o, int t, long count)
 			return HAV_EXIT_FAIL;
 		}
 		unsigned long long rx_ns = mono_ns(); /* receipt: one stamp per take */
+		/* the writer's source timestamp (CLOCK_REALTIME at dds_write) on this clock: on
+		 * one host, the time the sample was published (bench_ingest splits the latency) */
+		long long rt_to_mono = (long long)rx_ns - (long long)dds_time();
 		for (int i = 0; i < n && (count <= 0 || got < count); i++) {
 			if (!si[i].valid_data || !selected(o->dev, sample_device(t, buf[i])))
 				continue;
-			print_sample(t, buf[i], o->json, o->stamp, rx_ns);
+			print_sample(t, buf[i], o->json, o->stamp, rx_ns,
+				     (long long)si[i].source_timestamp + rt_to_mono);
 			got++;
 		}
 		/* a loan of rd's own samples: returning it cannot fail */
