@@ -129,6 +129,8 @@ static void print_exposure(hav_json *j, const havtune_Exposure *x, int json)
 	hav_json_int(j, "span_index", (long long)x->span_index);
 	hav_json_int(j, "sample_t_ns", (long long)x->sample_t_ns);
 	hav_json_str(j, "day", x->day);
+	hav_json_int(j, "calibration_time_s", (long long)x->calibration_time_s);
+	hav_json_num(j, "calibration_deviation_pct", x->calibration_deviation_pct);
 }
 
 static void print_spectrum(hav_json *j, const havtune_Spectrum *x, int json)
@@ -249,6 +251,8 @@ static void print_partial(hav_json *j, const havtune_Partial *x, int json)
 	hav_json_bool(j, "active", x->active);
 	hav_json_num(j, "declared_ahv", x->declared_ahv);
 	hav_json_num(j, "declared_a8", x->declared_a8);
+	hav_json_int(j, "calibration_time_s", (long long)x->calibration_time_s);
+	hav_json_num(j, "calibration_deviation_pct", x->calibration_deviation_pct);
 }
 
 static void print_operator(hav_json *j, const havtune_Operator *x, int json)

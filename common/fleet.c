@@ -8,6 +8,7 @@
 #include <time.h>
 
 #include <havtune/ids.h>
+#include <havtune/shm_abi.h>
 
 #include "exposure.h"
 #include "fleet.h"
@@ -33,6 +34,8 @@ struct dev {
 	char id[64], day[32];
 	int parts[HAV_FLEET_HOLDERS];
 	unsigned n;
+	int64_t calib_time_s;      /* the newest calibration check seen for the day (0: none) */
+	double calib_deviation_pct;
 };
 struct alert {
 	hav_fleet_alert a;
@@ -160,6 +163,8 @@ void hav_fleet_config_default(hav_fleet_config *c)
 	c->min_trigger_s = 60;
 	c->keep_days = 2;
 	c->max_partials = 100000;
+	c->calibration_tolerance_pct = 5;
+	c->calibration_max_age_h = 0;
 }
 
 static int config_ok(const hav_fleet_config *c)
@@ -169,7 +174,9 @@ static int config_ok(const hav_fleet_config *c)
 	       c->overload_fraction >= 0 && c->overload_fraction <= 1 &&
 	       c->min_trigger_s >= 0 && isfinite(c->min_trigger_s) &&
 	       c->keep_days >= 1 && c->keep_days <= 31 &&
-	       c->max_partials >= 1 && c->max_partials <= 10000000;
+	       c->max_partials >= 1 && c->max_partials <= 10000000 &&
+	       c->calibration_tolerance_pct >= 0.1 && c->calibration_tolerance_pct <= 100 &&
+	       c->calibration_max_age_h >= 0 && c->calibration_max_age_h <= 8784;
 }
 
 hav_fleet *hav_fleet_create(const hav_fleet_config *c)
@@ -283,7 +290,11 @@ static int partial_ok(const hav_fleet_partial *p)
 	       nonneg(p->excluded_s) && nonneg(p->overload_s) && nonneg(p->run_ahv) &&
 	       p->trigger_s <= 86400 * 1.05 && p->excluded_s <= 86400 * 1.05 &&
 	       p->overload_s <= p->excluded_s * (1 + 1e-9) + 1e-9 &&
-	       (p->active == 0 || p->active == 1);
+	       (p->active == 0 || p->active == 1) && p->calib_time_s >= 0 &&
+	       p->calib_time_s <= (int64_t)UINT32_MAX &&
+	       (p->calib_time_s == 0 || (isfinite(p->calib_deviation_pct) &&
+					 p->calib_deviation_pct >= HAV_SHM_CALIB_DEV_MIN &&
+					 p->calib_deviation_pct <= HAV_SHM_CALIB_DEV_MAX));
 }
 
 /* --- queues --- */
@@ -423,6 +434,41 @@ static int condition_on(const hav_fleet *f, const char *kind, const char *dev, c
 	return i >= 0 && f->alerts[i].a.state != HAV_ALERT_CLEARED;
 }
 
+/* The tool's calibration check of the day (the newest seen): failed beyond the tolerance, or
+ * missing (none, or older than the maximum age at the partial's time) where one is required.
+ * Each is raised while it holds and cleared by a newer, good check. */
+static void evaluate_calibration(hav_fleet *f, const struct dev *d, uint64_t ts)
+{
+	double dev = fabs(d->calib_deviation_pct), age_h = 0, max_h = f->c.calibration_max_age_h;
+	int have = d->calib_time_s > 0, stale = 0;
+	char what[160], when[32] = "";
+
+	if (have) {
+		time_t t = (time_t)d->calib_time_s;
+		struct tm tm;
+		gmtime_r(&t, &tm);
+		strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+		age_h = ((double)ts * 1e-9 - (double)d->calib_time_s) / 3600.0;
+		if (age_h < 0)
+			age_h = 0;
+		stale = max_h > 0 && age_h > max_h;
+	}
+	snprintf(what, sizeof what, "calibration check of %s failed: level %+.2f %% off the "
+		 "reference (tolerance %g %%)", when, d->calib_deviation_pct,
+		 f->c.calibration_tolerance_pct);
+	condition_alert(f, "calibration", "warning", d->id, d->day,
+			have && dev > f->c.calibration_tolerance_pct, have ? dev : 0,
+			f->c.calibration_tolerance_pct, what, ts);
+	if (have)
+		snprintf(what, sizeof what, "used with a calibration check %.1f h old (%s; at most "
+			 "%g h)", age_h, when, max_h);
+	else
+		snprintf(what, sizeof what, "used with no calibration check on record (one is "
+			 "required within %g h)", max_h);
+	condition_alert(f, "calibration_missing", "warning", d->id, d->day,
+			max_h > 0 && (!have || stale), have ? age_h : 0, max_h, what, ts);
+}
+
 /* Excluded and overload time of a tool's day (every holder, unassigned too) against its
  * trigger time; cleared below 80 % of the threshold so that it does not flicker. */
 static void evaluate_device(hav_fleet *f, int dv, uint64_t ts)
@@ -430,6 +476,8 @@ static void evaluate_device(hav_fleet *f, int dv, uint64_t ts)
 	const struct dev *d = &f->devs[dv];
 	double trig = 0, excl = 0, ovl = 0, total, fe, fo, te, to;
 	char what[128];
+
+	evaluate_calibration(f, d, ts);
 
 	for (unsigned k = 0; k < d->n; k++) {
 		const hav_fleet_partial *p = &f->parts[d->parts[k]].p;
@@ -541,10 +589,21 @@ static int same_partial(const hav_fleet_partial *a, const hav_fleet_partial *b)
 	return a->ahv == b->ahv && a->trigger_s == b->trigger_s && a->a8 == b->a8 &&
 	       a->points == b->points && a->excluded_s == b->excluded_s &&
 	       a->overload_s == b->overload_s && a->run_ahv == b->run_ahv &&
-	       a->active == b->active;
+	       a->active == b->active && a->calib_time_s == b->calib_time_s &&
+	       (a->calib_time_s == 0 || a->calib_deviation_pct == b->calib_deviation_pct);
 }
 
 static void prune(hav_fleet *f);
+
+/* The day's calibration check of a tool: the newest any of its partials carried. */
+static int calib_latch(struct dev *d, int64_t time_s, double deviation_pct)
+{
+	if (time_s <= d->calib_time_s)
+		return 0;
+	d->calib_time_s = time_s;
+	d->calib_deviation_pct = deviation_pct;
+	return 1;
+}
 
 /* Store p; *op and *dv receive the indices to evaluate. */
 static int store(hav_fleet *f, const hav_fleet_partial *p, int *op, int *dv)
@@ -560,6 +619,7 @@ static int store(hav_fleet *f, const hav_fleet_partial *p, int *op, int *dv)
 		f->parts[i].p = *p;
 		*op = f->parts[i].op;
 		*dv = f->parts[i].dev;
+		changed |= calib_latch(&f->devs[*dv], p->calib_time_s, p->calib_deviation_pct);
 		return changed;
 	}
 	if (f->n_parts >= f->c.max_partials)
@@ -589,6 +649,7 @@ static int store(hav_fleet *f, const hav_fleet_partial *p, int *op, int *dv)
 	if (o >= 0)
 		f->ops[o].parts[f->ops[o].n++] = i;
 	f->devs[d].parts[f->devs[d].n++] = i;
+	(void)calib_latch(&f->devs[d], p->calib_time_s, p->calib_deviation_pct);
 	*op = o;
 	*dv = d;
 	return 1;
@@ -650,6 +711,13 @@ static void prune(hav_fleet *f)
 		if (store(f, &old.parts[i].p, &op, &dv) < 0)
 			break; /* out of memory: the partials left come back with their next sample */
 	}
+	/* a tool's check of the day is kept, not only what its latest partials carry */
+	for (size_t i = 0; i < old.n_devs; i++) {
+		int d = map_find(f, &f->m_devs, M_DEV, old.devs[i].key);
+		if (d >= 0)
+			(void)calib_latch(&f->devs[d], old.devs[i].calib_time_s,
+					  old.devs[i].calib_deviation_pct);
+	}
 	/* what was waiting to go out still goes out (people's days and alerts that stayed) */
 	for (size_t i = 0; i < old.n_op_queue; i++) {
 		int o = map_find(f, &f->m_ops, M_OP, old.ops[old.op_queue[i]].key);
@@ -698,7 +766,7 @@ int hav_fleet_ack(hav_fleet *f, const char *alert_id, const char *by, uint64_t t
 }
 
 static const char *const kinds[] = {"approaching_eav", "eav", "elv", "excluded_time", "overload",
-				     "fault"};
+				     "calibration", "calibration_missing", "fault"};
 
 static int alert_ok(const hav_fleet_alert *a)
 {

@@ -21,9 +21,14 @@ typedef struct hav_fleet_config {
 	double min_trigger_s;      /**< device alerts wait for this much trigger time, s, >= 0 */
 	int keep_days;             /**< days kept (older ones are forgotten), 1..31 */
 	size_t max_partials;       /**< partials held at most, 1..10^7 */
+	/** "calibration" alert: the tool's latest check deviated more than this, %, 0.1..100 */
+	double calibration_tolerance_pct;
+	/** "calibration_missing" alert: a tool used with no check on record, or with one older
+	 *  than this, h, 0..8784; 0: a check is not required */
+	double calibration_max_age_h;
 } hav_fleet_config;
 
-/** Defaults: 0.8, 0.1, 0.05, 60 s, 2 days, 100 000 partials. */
+/** Defaults: 0.8, 0.1, 0.05, 60 s, 2 days, 100 000 partials, 5 %, 0 h (not required). */
 void hav_fleet_config_default(hav_fleet_config *c);
 
 /** One partial as the join needs it (a havtune Partial sample). */
@@ -40,6 +45,8 @@ typedef struct hav_fleet_partial {
 	double run_ahv;         /**< the tool's a_hv now, m/s^2 */
 	int active;             /**< the person holds the tool now */
 	uint64_t ts_ns;         /**< the sample's source timestamp, ns since the epoch */
+	int64_t calib_time_s;   /**< the instrument's last calibration check, Unix s; 0 none */
+	double calib_deviation_pct; /**< its level deviation, % (finite when calib_time_s) */
 } hav_fleet_partial;
 
 /** One tool in a person's day. */
@@ -67,7 +74,8 @@ enum hav_alert_state { HAV_ALERT_RAISED = 0, HAV_ALERT_CLEARED, HAV_ALERT_ACKNOW
 /** An alert (a havtune Alert sample). */
 typedef struct hav_fleet_alert {
 	char alert_id[128];     /**< KIND/OPERATOR/DAY or KIND/DEVICE/DAY */
-	char kind[32];          /**< approaching_eav eav elv excluded_time overload fault */
+	char kind[32];          /**< approaching_eav eav elv excluded_time overload calibration
+				 *   calibration_missing fault */
 	char severity[16];      /**< info warning critical */
 	int state;              /**< enum hav_alert_state */
 	char operator_id[64];
@@ -90,7 +98,9 @@ void hav_fleet_destroy(hav_fleet *f);
 /**
  * Take a partial (the latest per device, operator and day replaces the one before: state,
  * not events). Its person's day (unless unassigned) is then marked to publish, and its
- * threshold and device alerts evaluated.
+ * threshold and device alerts evaluated. The tool's calibration check is the newest any of
+ * its partials of the day has carried (a partial without one, as after a havd restart,
+ * does not forget it).
  * @return 1 stored (changed), 0 the same as held, -EINVAL (bad values: ids, day, numbers),
  *         -ENOSPC (max_partials, or a person with HAV_FLEET_TOOLS tools, or a tool with
  *         HAV_FLEET_HOLDERS people that day), -ENOMEM

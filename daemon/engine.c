@@ -121,6 +121,9 @@ static int hav_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipelin
 	r = &e->res[head & (HAV_RESULT_RING - 1)];
 	memcpy(r->device_id, sl->device_id, sizeof r->device_id);
 	memcpy(r->operator_id, sl->operator_id, sizeof r->operator_id);
+	/* the stream's as its producer reported it at attach; the simulation has none */
+	r->calib_time_s = sl->is_sim ? 0 : sl->s.g.calib_time_s;
+	r->calib_deviation_pct = sl->is_sim ? NAN : sl->s.g.calib_deviation_pct;
 	r->slot = idx;
 	r->is_sim = (uint32_t)sl->is_sim;
 	r->gen = atomic_load_explicit(&sl->gen, memory_order_relaxed);

@@ -122,6 +122,8 @@ enum hav_result_kind { HAV_RESULT_SPAN = 0, HAV_RESULT_FINAL = 1 };
 typedef struct hav_result {
 	char device_id[64];
 	char operator_id[64];     /**< the slot's producer-named operator ("" none) */
+	int64_t calib_time_s;     /**< the stream's last calibration check, Unix s (0: none) */
+	double calib_deviation_pct; /**< its level deviation, % (NaN: none) */
 	uint32_t slot;
 	uint32_t is_sim;
 	uint64_t gen;

@@ -545,10 +545,20 @@ static void hav_build(struct hav_daemon *d)
 	}
 	sl->s = s;
 	atomic_store(&sl->state, HAV_SLOT_READY);
+	char cal[96] = "";
+	if (s.g.calib_time_s) {
+		struct tm tm;
+		time_t ct = (time_t)s.g.calib_time_s;
+		char when[32];
+		gmtime_r(&ct, &tm);
+		strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+		snprintf(cal, sizeof cal, ", calibration checked %s (deviation %.2f %%)", when,
+			 s.g.calib_deviation_pct);
+	}
 	hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
-		   "slots 0x%x, ring %u frames%s%s", (int)s.g.pid, (unsigned)s.g.uid,
+		   "slots 0x%x, ring %u frames%s%s%s", (int)s.g.pid, (unsigned)s.g.uid,
 		   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity,
-		   s.g.operator_id[0] ? ", operator " : "", s.g.operator_id);
+		   s.g.operator_id[0] ? ", operator " : "", s.g.operator_id, cal);
 }
 
 /* Try the hello of waiting connection i (never blocks): 1 when it left the lobby (attached

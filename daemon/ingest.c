@@ -11,6 +11,7 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <havtune/ids.h>
@@ -105,6 +106,11 @@ static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_
 	}
 	if (hav_shm_stream_check(h->device_id, h->fs_hz, h->range, h->present, h->capacity, why,
 				 sizeof why) < 0) {
+		snprintf(err, errlen, "header: %s", why);
+		return -EINVAL;
+	}
+	if (hav_shm_calib_check(h->calib_time_s, h->calib_deviation_pct, (int64_t)time(NULL), why,
+				sizeof why) < 0) {
 		snprintf(err, errlen, "header: %s", why);
 		return -EINVAL;
 	}
@@ -281,6 +287,8 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 		goto fail_map;
 	memcpy(s->g.device_id, copy.device_id, sizeof s->g.device_id);
 	memcpy(s->g.operator_id, copy.operator_id, sizeof s->g.operator_id);
+	s->g.calib_time_s = copy.calib_time_s;
+	s->g.calib_deviation_pct = copy.calib_time_s ? (double)copy.calib_deviation_pct : NAN;
 	s->g.fs_hz = copy.fs_hz;
 	s->g.range = copy.range;
 	s->g.present = copy.present;

@@ -30,6 +30,8 @@ typedef struct hav_ingest_peer {
 typedef struct hav_ingest_geom {
 	char device_id[HAV_SHM_DEVICE_MAX];
 	char operator_id[HAV_SHM_OPERATOR_MAX]; /**< "" none, else hav_operator_id_valid */
+	int64_t calib_time_s;       /**< last field calibration check, Unix time, s; 0 none */
+	double calib_deviation_pct; /**< its level deviation, %; NaN when none */
 	double fs_hz;        /**< Hz */
 	double range;        /**< m/s^2, 0 unknown */
 	unsigned present;    /**< slot mask */

@@ -46,6 +46,9 @@ struct hav_dev {
 	char last_pub_mode[16];
 	uint64_t learned;
 	uint64_t tracked_gen;  /* slot generation whose first TRACKING was logged */
+	/* the last field calibration check its latest stream reported (0 / NaN: none) */
+	int64_t calib_time_s;
+	double calib_deviation_pct;
 	/* its learned state: the latest blob and the one in the file */
 	unsigned char tpend[HAV_TUNER_STATE_SIZE], twritten[HAV_TUNER_STATE_SIZE];
 	int tpend_ok, twritten_ok;
@@ -105,6 +108,7 @@ static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
 	d->t_mag = d->t_phase = d->t_coh = NAN;
 	d->sp_f_op_hz = NAN;
 	d->last_pub_pa = NAN;
+	d->calib_deviation_pct = NAN;
 	snprintf(d->mode, sizeof d->mode, "%s", p->cfg.mode);
 	d->pressure_pa = p->cfg.pressure_pa;
 	d->dirty = 1;
@@ -247,6 +251,8 @@ static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
 	x.span_index = r->b.index;
 	x.sample_t_ns = r->t_last_ns;
 	hav_day_string(p->today, x.day, sizeof x.day);
+	x.calibration_time_s = r->calib_time_s;
+	x.calibration_deviation_pct = r->calib_deviation_pct;
 	dds_write(p->wr[HAV_T_EXPOSURE], &x);
 }
 
@@ -288,6 +294,15 @@ static void hav_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 		x->declared_ahv = NAN;
 		x->declared_a8 = NAN;
 	}
+	/* the instrument's check, as the device's latest stream reported it (none for a
+	 * device not seen since havd started: havfleet keeps the day's latest) */
+	x->calibration_time_s = 0;
+	x->calibration_deviation_pct = NAN;
+	for (size_t i = 0; i < p->ndev; i++)
+		if (!strcmp(p->dev[i].id, ss->device_id)) {
+			x->calibration_time_s = p->dev[i].calib_time_s;
+			x->calibration_deviation_pct = p->dev[i].calib_deviation_pct;
+		}
 }
 
 /* Save the sessions; a failure is logged when it starts and when it ends, not every flush
@@ -755,6 +770,8 @@ static void hav_drain(hav_publisher *p)
 			hav_publish_bands(p, &r);
 		if ((d = hav_dev_get(p, r.device_id))) {
 			d->is_sim = r.is_sim ? (isfinite(r.f_op_true_hz) ? 2 : 1) : 0;
+			d->calib_time_s = r.calib_time_s;
+			d->calib_deviation_pct = r.calib_deviation_pct;
 			d->f_op_hz = r.f_op_hz;
 			d->f_op_true_hz = r.f_op_true_hz;
 			if (r.n_bands)

@@ -154,6 +154,15 @@ hav_producer *hav_producer_attach(const hav_producer_config *c, char *err, size_
 hav_producer *hav_producer_attach_as(const hav_producer_config *c, const char *operator_id,
 				     char *err, size_t errlen)
 {
+	return hav_producer_attach_cal(c, operator_id, NULL, err, errlen);
+}
+
+hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *operator_id,
+				      const hav_producer_calibration *cal, char *err,
+				      size_t errlen)
+{
+	uint32_t cal_t = 0;
+	float cal_dev = 0.0f;
 	hav_producer *p = NULL;
 	hav_shm_reply rep;
 	char pathbuf[256];
@@ -175,6 +184,20 @@ hav_producer *hav_producer_attach_as(const hav_producer_config *c, const char *o
 		snprintf(err, errlen, "operator_id: \"%s\" is not " HAV_OPERATOR_ID_RULE, esc);
 		e = -EINVAL;
 		goto fail;
+	}
+	if (cal && cal->time_s) {
+		if (cal->time_s < 0 || cal->time_s > (int64_t)UINT32_MAX) {
+			snprintf(err, errlen, "calibration time_s: %lld is out of range (expected 0 "
+				 "to %u)", (long long)cal->time_s, UINT32_MAX);
+			e = -EINVAL;
+			goto fail;
+		}
+		cal_t = (uint32_t)cal->time_s;
+		cal_dev = (float)cal->deviation_pct;
+		if (!isfinite(cal->deviation_pct))
+			cal_dev = NAN; /* refused below, not cast */
+		if ((e = hav_shm_calib_check(cal_t, cal_dev, (int64_t)time(NULL), err, errlen)) < 0)
+			goto fail;
 	}
 	cap = c->capacity ? c->capacity : hav_default_capacity(c->fs_hz);
 	size = HAV_SHM_RING_OFFSET + (size_t)cap * sizeof(hav_shm_frame);
@@ -221,6 +244,8 @@ hav_producer *hav_producer_attach_as(const hav_producer_config *c, const char *o
 	p->hdr->producer_start_ns = hav_now_ns();
 	if (operator_id)
 		snprintf(p->hdr->operator_id, sizeof p->hdr->operator_id, "%s", operator_id);
+	p->hdr->calib_time_s = cal_t;
+	p->hdr->calib_deviation_pct = cal_dev;
 	/* Sealed so that havd's mapping can never be truncated under it (SIGBUS). */
 	if (fcntl(memfd, F_ADD_SEALS, F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL) < 0) {
 		e = -errno;

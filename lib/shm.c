@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The shared-memory ABI's rules for a stream's settings (see havtune/shm_abi.h), checked once
 // for both sides: the producer library before it attaches, havd on the header it receives.
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 
@@ -35,6 +36,32 @@ HAV_API int hav_shm_stream_check(const char *device_id, double fs_hz, double ran
 	    (capacity & (capacity - 1))) {
 		snprintf(err, errlen, "capacity: %u is not a power of two in %u..%u", capacity,
 			 HAV_SHM_CAP_MIN, HAV_SHM_CAP_MAX);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+HAV_API int hav_shm_calib_check(uint32_t time_s, float deviation_pct, int64_t now_s, char *err,
+				size_t errlen)
+{
+	if (time_s == 0) {
+		if (deviation_pct != 0.0f) {
+			snprintf(err, errlen, "calib_deviation_pct: %g without a check (expected 0 "
+				 "when calib_time_s is 0)", (double)deviation_pct);
+			return -EINVAL;
+		}
+		return 0;
+	}
+	if ((int64_t)time_s > now_s + HAV_SHM_CALIB_AHEAD_S) {
+		snprintf(err, errlen, "calib_time_s: %u is %lld s after this clock (expected at "
+			 "most %d)", time_s, (long long)((int64_t)time_s - now_s), HAV_SHM_CALIB_AHEAD_S);
+		return -EINVAL;
+	}
+	if (!(isfinite(deviation_pct) && deviation_pct >= HAV_SHM_CALIB_DEV_MIN &&
+	      deviation_pct <= HAV_SHM_CALIB_DEV_MAX)) {
+		snprintf(err, errlen, "calib_deviation_pct: %g is out of range (expected %g to %g)",
+			 (double)deviation_pct, (double)HAV_SHM_CALIB_DEV_MIN,
+			 (double)HAV_SHM_CALIB_DEV_MAX);
 		return -EINVAL;
 	}
 	return 0;

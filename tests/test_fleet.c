@@ -183,6 +183,97 @@ Test(fleet, device_alerts_raise_and_clear_with_hysteresis)
 	hav_fleet_destroy(f);
 }
 
+/* 2026-12-17T08:00:00Z, and ns since the epoch h hours after it */
+#define CAL_T0 INT64_C(1797494400)
+#define AT_H(h) ((uint64_t)((double)CAL_T0 * 1e9 + (h) * 3600e9))
+
+Test(fleet, a_failed_calibration_check_raises_until_a_good_one)
+{
+	hav_fleet *f = mk();
+	hav_fleet_alert al[4];
+	hav_fleet_partial p = part("d1", "op-1", "2026-12-17", 3.0, 5, AT_H(1));
+
+	/* a check within the 5 % tolerance: nothing; at most 24 h old is not required */
+	p.calib_time_s = CAL_T0; p.calib_deviation_pct = -4.9;
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 0);
+	/* the tool's next stream carries a failed check (only 5 s of trigger time: the
+	 * calibration does not wait for min_trigger_s) */
+	p.calib_time_s = CAL_T0 + 600; p.calib_deviation_pct = 7.5; p.ts_ns = AT_H(2);
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 1);
+	cr_assert_str_eq(al[0].alert_id, "calibration/d1/2026-12-17");
+	cr_assert_str_eq(al[0].severity, "warning");
+	cr_assert_eq(al[0].state, HAV_ALERT_RAISED);
+	HAV_CHECK_REL(al[0].value, 7.5, 1e-12);
+	HAV_CHECK_REL(al[0].threshold, 5.0, 1e-12);
+	cr_assert(strstr(al[0].message, "2026-12-17T08:10:00Z"), "%s", al[0].message);
+	/* another holder's partial without a check (a havd restarted): the day keeps the newest
+	 * check it has seen, so nothing changes */
+	hav_fleet_partial q = part("d1", "op-2", "2026-12-17", 3.0, 5, AT_H(3));
+	cr_assert_eq(hav_fleet_put(f, &q), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 0);
+	/* an older check arriving late changes nothing either */
+	q.calib_time_s = CAL_T0 + 1; q.calib_deviation_pct = 0; q.ts_ns = AT_H(3.5);
+	cr_assert_eq(hav_fleet_put(f, &q), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 0);
+	/* a newer, good check clears it */
+	q.calib_time_s = CAL_T0 + 7200; q.calib_deviation_pct = 1.0; q.ts_ns = AT_H(4);
+	cr_assert_eq(hav_fleet_put(f, &q), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 1);
+	cr_assert_eq(al[0].state, HAV_ALERT_CLEARED);
+	cr_assert_eq(al[0].changed_ns, AT_H(4));
+	hav_fleet_destroy(f);
+}
+
+Test(fleet, a_missing_or_stale_calibration_check_raises_where_one_is_required)
+{
+	hav_fleet_config c;
+	hav_fleet_alert al[4];
+	hav_fleet_config_default(&c);
+	hav_fleet *off = hav_fleet_create(&c);
+	c.calibration_max_age_h = 24;
+	hav_fleet *f = hav_fleet_create(&c);
+	hav_fleet_partial p = part("d2", "op-1", "2026-12-17", 3.0, 5, AT_H(1));
+
+	cr_assert_not_null(f);
+	/* not required (the default): a tool without a check raises nothing */
+	cr_assert_eq(hav_fleet_put(off, &p), 1);
+	cr_assert_eq(drain_alerts(off, al, 4), 0);
+	/* required: used with none on record */
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 1);
+	cr_assert_str_eq(al[0].alert_id, "calibration_missing/d2/2026-12-17");
+	cr_assert(strstr(al[0].message, "no calibration check on record"), "%s", al[0].message);
+	HAV_CHECK_REL(al[0].threshold, 24.0, 1e-12);
+	/* a check 30 h before the partial is too old: still raised (its value now the age) */
+	p.calib_time_s = CAL_T0 - 29 * 3600; p.calib_deviation_pct = 0.5; p.ts_ns = AT_H(1);
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 0); /* still raised: nothing new to publish */
+	/* a check 2 h old: cleared */
+	p.calib_time_s = CAL_T0 - 3600; p.ts_ns = AT_H(1.5);
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 1);
+	cr_assert_str_eq(al[0].kind, "calibration_missing");
+	cr_assert_eq(al[0].state, HAV_ALERT_CLEARED);
+	/* the same check 25 h later, the tool used again: stale, raised again */
+	p.ts_ns = AT_H(24.5);
+	p.trigger_s = 6;
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
+	cr_assert_eq(drain_alerts(f, al, 4), 1);
+	cr_assert_eq(al[0].state, HAV_ALERT_RAISED);
+	HAV_CHECK_REL(al[0].value, 25.5, 1e-9);
+	cr_assert(strstr(al[0].message, "25.5 h old"), "%s", al[0].message);
+	hav_fleet_destroy(f);
+	hav_fleet_destroy(off);
+	/* the config's range */
+	c.calibration_max_age_h = -1;
+	cr_assert_null(hav_fleet_create(&c));
+	c.calibration_max_age_h = 0;
+	c.calibration_tolerance_pct = 0;
+	cr_assert_null(hav_fleet_create(&c));
+}
+
 Test(fleet, fault_alerts_follow_the_actuator)
 {
 	hav_fleet *f = mk();
@@ -328,6 +419,12 @@ Test(fleet, hostile_partials_are_refused)
 	p = ok; p.trigger_s = 1e12;                 cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.overload_s = 5; p.excluded_s = 1; cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.active = 2;                       cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.calib_time_s = -1;                cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.calib_time_s = 1LL << 33;         cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.calib_time_s = 1; p.calib_deviation_pct = NAN;
+	cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.calib_time_s = 1; p.calib_deviation_pct = 2000;
+	cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	/* leap days that exist */
 	p = ok; snprintf(p.day, sizeof p.day, "2024-02-29"); cr_assert_eq(hav_fleet_put(f, &p), 1);
 	p = ok; snprintf(p.day, sizeof p.day, "2000-02-29"); cr_assert_eq(hav_fleet_put(f, &p), 1);

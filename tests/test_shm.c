@@ -683,3 +683,100 @@ Test(shm, stream_check_rules)
 	cr_assert_eq(hav_shm_stream_check("d", 1e4, 0, 1u, HAV_SHM_CAP_MAX * 2u, err, sizeof err),
 		     -EINVAL);
 }
+
+/* The ABI's calibration rule (lib/shm.c), for both sides: none, the edges, each field named. */
+Test(shm, calib_check_rules)
+{
+	char err[160];
+	const int64_t now = 1797494400; /* 2026-12-17T08:00:00Z */
+
+	cr_assert_eq(hav_shm_calib_check(0, 0.0f, now, err, sizeof err), 0);
+	cr_assert_eq(hav_shm_calib_check(1, HAV_SHM_CALIB_DEV_MIN, now, err, sizeof err), 0);
+	cr_assert_eq(hav_shm_calib_check((uint32_t)now, HAV_SHM_CALIB_DEV_MAX, now, err, sizeof err), 0);
+	cr_assert_eq(hav_shm_calib_check((uint32_t)(now + HAV_SHM_CALIB_AHEAD_S), 1.5f, now, err,
+					 sizeof err), 0);
+	cr_assert_eq(hav_shm_calib_check((uint32_t)(now + HAV_SHM_CALIB_AHEAD_S + 1), 1.5f, now, err,
+					 sizeof err), -EINVAL);
+	cr_assert(strstr(err, "calib_time_s"), "%s", err);
+	cr_assert_eq(hav_shm_calib_check(0, 3.0f, now, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "calib_deviation_pct") && strstr(err, "without a check"), "%s", err);
+	cr_assert_eq(hav_shm_calib_check(5, NAN, now, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "calib_deviation_pct"), "%s", err);
+	cr_assert_eq(hav_shm_calib_check(5, INFINITY, now, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_shm_calib_check(5, -100.5f, now, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_shm_calib_check(5, 1000.5f, now, err, sizeof err), -EINVAL);
+}
+
+/* A hostile header's calibration is refused by havd with the field named; a good one reaches
+ * the stream's geometry (and none stays none: NaN deviation). */
+Test(shm, hostile_calibration_in_the_header_is_refused)
+{
+	size_t size = HAV_SHM_RING_OFFSET + 256 * sizeof(hav_shm_frame);
+	struct { uint32_t t; float dev; int expect; const char *field; } cases[] = {
+		{0, 2.0f, -EINVAL, "calib_deviation_pct"},
+		{(uint32_t)time(NULL) + 2 * HAV_SHM_CALIB_AHEAD_S, 2.0f, -EINVAL, "calib_time_s"},
+		{1000, NAN, -EINVAL, "calib_deviation_pct"},
+		{1000, -1e6f, -EINVAL, "calib_deviation_pct"},
+		{1797494400u, -3.25f, 0, NULL},
+		{0, 0.0f, 0, NULL},
+	};
+
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		struct server sv;
+		hav_shm_reply rep;
+		int fd = make_memfd(size, 1, 1, 256);
+		hav_shm_header *h = mmap(NULL, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+		cr_assert(h != MAP_FAILED);
+		h->calib_time_s = cases[i].t;
+		h->calib_deviation_pct = cases[i].dev;
+		munmap(h, size);
+		server_start(&sv);
+		memset(&rep, 0, sizeof rep);
+		int rc = raw_hello(sv.path, fd, size, &rep);
+		pthread_join(sv.th, NULL);
+		cr_assert_eq(rc, cases[i].expect, "case %zu: %d (%s)", i, rc, rep.message);
+		if (cases[i].field)
+			cr_assert(strstr(rep.message, cases[i].field), "case %zu: %s", i, rep.message);
+		else if (cases[i].t) {
+			cr_assert_eq(sv.s.g.calib_time_s, (int64_t)cases[i].t);
+			HAV_CHECK_REL(sv.s.g.calib_deviation_pct, -3.25, 1e-7);
+		} else {
+			cr_assert_eq(sv.s.g.calib_time_s, 0);
+			cr_assert(isnan(sv.s.g.calib_deviation_pct));
+		}
+		close(fd);
+		server_stop(&sv);
+	}
+}
+
+/* The producer library checks the calibration before it attaches and carries a good one. */
+Test(shm, producer_carries_the_calibration)
+{
+	hav_producer_config c;
+	hav_producer_calibration cal = {.time_s = -5, .deviation_pct = 1.0};
+	struct server sv;
+	char err[256];
+	hav_producer *p;
+
+	hav_producer_config_default(&c, "cal-1", 10000.0);
+	c.socket_path = "/nonexistent/producer.sock"; /* refused before any connection */
+	cr_assert_null(hav_producer_attach_cal(&c, NULL, &cal, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "time_s"), "%s", err);
+	cal.time_s = 1797494400;
+	cal.deviation_pct = NAN;
+	cr_assert_null(hav_producer_attach_cal(&c, NULL, &cal, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "calib_deviation_pct"), "%s", err);
+	cal.deviation_pct = 4.5;
+	server_start(&sv);
+	c.socket_path = sv.path;
+	p = hav_producer_attach_cal(&c, "op-1", &cal, err, sizeof err);
+	pthread_join(sv.th, NULL);
+	cr_assert_not_null(p, "%s", err);
+	cr_assert_eq(sv.s.g.calib_time_s, 1797494400);
+	HAV_CHECK_REL(sv.s.g.calib_deviation_pct, 4.5, 1e-7);
+	cr_assert_str_eq(sv.s.g.operator_id, "op-1");
+	hav_producer_detach(p);
+	server_stop(&sv);
+}

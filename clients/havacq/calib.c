@@ -235,3 +235,101 @@ int acq_calib_record(const acq_config *c, const acq_calib_result *r, const char 
 	}
 	return rc;
 }
+
+/* The number after "KEY": in a record line, or -EINVAL. */
+static int acq_json_number(const char *line, const char *key, double *v)
+{
+	char pat[40];
+	const char *at;
+	char *end;
+
+	snprintf(pat, sizeof pat, "\"%s\":", key);
+	if (!(at = strstr(line, pat)))
+		return -EINVAL;
+	at += strlen(pat);
+	errno = 0;
+	*v = strtod(at, &end);
+	if (end == at || errno || (*end != ',' && *end != '}'))
+		return -EINVAL;
+	return 0;
+}
+
+int acq_calib_last(const acq_config *c, hav_producer_calibration *out, char *err,
+		   size_t errlen)
+{
+	char path[512], buf[8192], want[160];
+	struct stat st;
+	ssize_t n;
+	off_t from;
+	long line_no = 0;
+	double t, dev;
+	int fd;
+
+	memset(out, 0, sizeof *out);
+	if ((size_t)snprintf(path, sizeof path, "%s/calibration-%s.jsonl", c->state_dir,
+			     c->device_id) >= sizeof path) {
+		snprintf(err, errlen, "%s: state directory path too long", c->state_dir);
+		return -ENAMETOOLONG;
+	}
+	/* a state file: never a link, never blocking on a FIFO */
+	fd = open(path, O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+	if (fd < 0) {
+		if (errno == ENOENT)
+			return 0;
+		snprintf(err, errlen, "%s: %s", path, errno == ELOOP ? "a symbolic link (refused)"
+							     : strerror(errno));
+		return -errno;
+	}
+	if (fstat(fd, &st) < 0 || !S_ISREG(st.st_mode)) {
+		snprintf(err, errlen, "%s: not a regular file (refused)", path);
+		close(fd);
+		return -EINVAL;
+	}
+	if (st.st_size == 0) {
+		close(fd);
+		return 0;
+	}
+	/* the last record is within the file's last 8 KiB (a record is one short line) */
+	from = st.st_size > (off_t)sizeof buf - 1 ? st.st_size - (off_t)sizeof buf + 1 : 0;
+	n = pread(fd, buf, sizeof buf - 1, from);
+	close(fd);
+	if (n <= 0) {
+		snprintf(err, errlen, "%s: read: %s", path, n < 0 ? strerror(errno) : "empty");
+		return n < 0 ? -EIO : 0;
+	}
+	buf[n] = 0;
+	if (memchr(buf, 0, (size_t)n)) {
+		snprintf(err, errlen, "%s: holds a NUL byte (not a record file)", path);
+		return -EINVAL;
+	}
+	while (n > 0 && (buf[n - 1] == '\n' || buf[n - 1] == ' '))
+		buf[--n] = 0;
+	char *last = strrchr(buf, '\n');
+	last = last ? last + 1 : buf;
+	if (last == buf && from > 0) {
+		snprintf(err, errlen, "%s: its last record is longer than %zu bytes", path,
+			 sizeof buf - 1);
+		return -EINVAL;
+	}
+	for (const char *q = buf; q < last; q++)
+		line_no += *q == '\n';
+	if (from == 0)
+		line_no++; /* lines counted from the file's start */
+	else
+		line_no = -1; /* only the tail was read */
+	snprintf(want, sizeof want, "\"device_id\":\"%s\",", c->device_id);
+	if (!strstr(last, want) || acq_json_number(last, "unix_s", &t) < 0 ||
+	    acq_json_number(last, "deviation_pct", &dev) < 0 || !(t >= 1 && t <= 4294967295.0) ||
+	    t != floor(t) || !isfinite(dev)) {
+		if (line_no > 0)
+			snprintf(err, errlen, "%s:%ld: not a calibration record of %s", path, line_no,
+				 c->device_id);
+		else
+			snprintf(err, errlen, "%s: the last line is not a calibration record of %s",
+				 path, c->device_id);
+		return -EINVAL;
+	}
+	out->time_s = (int64_t)t;
+	out->deviation_pct = dev;
+	return 1;
+}

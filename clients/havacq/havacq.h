@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <sys/types.h>
 
+#include <havtune/producer.h>
 #include <havtune/shm_abi.h>
 
 #include "recording.h" /* hav_channel_map_parse_p, HAV_CH_PRESSURE */
@@ -203,6 +204,16 @@ int acq_calib_measure(const float *x, size_t n, double fs_hz, double ref_hz, dou
 int acq_calib_record(const acq_config *c, const acq_calib_result *r, const char *corrected,
 		     double corrected_value, char *path, size_t pathlen, char *err,
 		     size_t errlen);
+
+/**
+ * The latest check on record for the device (the last line of DIR/calibration-DEVICE.jsonl),
+ * for the stream's hello (hav_producer_attach_cal). The file is a state file: a link, FIFO
+ * or anything but a regular file, a record of another device or one that does not parse is
+ * refused with err naming the file and line.
+ * @return 1 found (*out filled), 0 no check on record (no file, or empty), -errno / -EINVAL
+ */
+int acq_calib_last(const acq_config *c, hav_producer_calibration *out, char *err,
+		   size_t errlen);
 
 /* ---- sources (alsa.c, iio.c): open, read blocks of decoded values, close ---- */
 

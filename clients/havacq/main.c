@@ -59,6 +59,7 @@ typedef struct acq_run {
 	double attach_wait, open_wait;
 	uint64_t next_attach, next_open, next_report;
 	int attach_failing, open_failing, ready;
+	int calib_warned;      /* the calibration record's problem was said (once per problem) */
 	double fs_hz;
 } acq_run;
 
@@ -156,7 +157,30 @@ static int acq_attach(acq_run *r)
 	/* a stream without its device would only hold havd's slot for the id */
 	if (r->p || !r->src || acq_now_ns() < r->next_attach)
 		return 0;
-	r->p = hav_producer_attach_as(&r->pc, r->c->operator_id, err, sizeof err);
+	/* the latest check on record, read at every attach: one made while havacq was stopped
+	 * goes out with the next stream. A record that cannot be trusted is said once and the
+	 * stream goes out as having none (havfleet then raises calibration_missing where a
+	 * check is required). */
+	hav_producer_calibration cal;
+	int have_cal = acq_calib_last(r->c, &cal, err, sizeof err);
+	if (have_cal < 0) {
+		if (!r->calib_warned)
+			acq_log(ACQ_LOG_WARN, "calibration record: %s: the stream goes out with no "
+				"check on record", err);
+		r->calib_warned = 1;
+		memset(&cal, 0, sizeof cal);
+	} else {
+		r->calib_warned = 0;
+	}
+	r->p = hav_producer_attach_cal(&r->pc, r->c->operator_id, &cal, err, sizeof err);
+	if (!r->p && errno == EINVAL && cal.time_s) {
+		/* the record passed our reading but not the ABI's rule (a deviation beyond it,
+		 * a time ahead of this clock): the same as an untrusted record */
+		acq_log(ACQ_LOG_WARN, "calibration record refused: %s: the stream goes out with no "
+			"check on record", err);
+		memset(&cal, 0, sizeof cal);
+		r->p = hav_producer_attach_cal(&r->pc, r->c->operator_id, &cal, err, sizeof err);
+	}
 	if (!r->p) {
 		if (errno == EINVAL) {
 			acq_log(ACQ_LOG_ERR, "%s", err);
@@ -173,8 +197,18 @@ static int acq_attach(acq_run *r)
 	r->st.attaches++;
 	r->gap = r->gap || r->st.frames > 0;
 	r->attach_wait = 0.1;
-	acq_log(ACQ_LOG_NOTICE, "attached to havd at %s%s (%s)", r->sock,
-		r->attach_failing ? " after retrying" : "", r->src->desc);
+	char calt[96] = "no calibration check on record";
+	if (cal.time_s) {
+		struct tm tm;
+		time_t ct = (time_t)cal.time_s;
+		char when[32];
+		gmtime_r(&ct, &tm);
+		strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+		snprintf(calt, sizeof calt, "calibration checked %s, deviation %+.2f %%", when,
+			 cal.deviation_pct);
+	}
+	acq_log(ACQ_LOG_NOTICE, "attached to havd at %s%s (%s; %s)", r->sock,
+		r->attach_failing ? " after retrying" : "", r->src->desc, calt);
 	r->attach_failing = 0;
 	if (!r->ready) {
 		sd_notify(0, "READY=1");

@@ -26,6 +26,8 @@ static const struct key keys[] = {
 	{"fleet", "min_trigger_s", K_DOUBLE, 0, 86400, F(min_trigger_s)},
 	{"fleet", "keep_days", K_LONG, 1, 31, F(keep_days)},
 	{"fleet", "max_partials", K_LONG, 1, 10000000, F(max_partials)},
+	{"fleet", "calibration_tolerance_pct", K_DOUBLE, 0.1, 100, F(calibration_tolerance_pct)},
+	{"fleet", "calibration_max_age_h", K_DOUBLE, 0, 8784, F(calibration_max_age_h)},
 	{"dds", "domain", K_DOMAIN, 0, 232, offsetof(fleet_opts, dds_domain)},
 	{"dds", "topic_prefix", K_PREFIX, 0, 0, offsetof(fleet_opts, prefix)},
 };

@@ -67,6 +67,9 @@ static void to_partial(const havtune_Partial *s, uint64_t ts, hav_fleet_partial 
 	p->run_ahv = s->run_ahv;
 	p->active = s->active ? 1 : 0;
 	p->ts_ns = ts;
+	/* a sample of an older havd has neither: zero, no check (appendable types) */
+	p->calib_time_s = s->calibration_time_s;
+	p->calib_deviation_pct = s->calibration_time_s ? s->calibration_deviation_pct : 0;
 }
 
 static void to_alert(const havtune_Alert *s, hav_fleet_alert *a)

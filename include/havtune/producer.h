@@ -74,6 +74,26 @@ HAV_API hav_producer *hav_producer_attach(const hav_producer_config *c, char *er
 HAV_API hav_producer *hav_producer_attach_as(const hav_producer_config *c,
 					     const char *operator_id, char *err, size_t errlen);
 
+/** The sensor chain's last field calibration check (a reference exciter on one axis). */
+typedef struct hav_producer_calibration {
+	int64_t time_s;        /**< when, Unix time, s; 0: none on record */
+	double deviation_pct;  /**< the level measured against the reference's, %:
+				*   HAV_SHM_CALIB_DEV_MIN..HAV_SHM_CALIB_DEV_MAX */
+} hav_producer_calibration;
+
+/**
+ * As hav_producer_attach_as, with the last calibration check of the sensor chain: havd
+ * publishes it with the stream's exposure and partials, and havfleet raises an alert when it
+ * failed or is missing (havfleet.conf(5) [alerts]).
+ * @param cal  NULL or time_s 0: none on record; else time_s in 1..2^32-1 and at most a day
+ *             ahead of this clock, deviation_pct finite and within the ABI's range (EINVAL
+ *             with err naming the field otherwise)
+ */
+HAV_API hav_producer *hav_producer_attach_cal(const hav_producer_config *c,
+					      const char *operator_id,
+					      const hav_producer_calibration *cal, char *err,
+					      size_t errlen);
+
 /**
  * Publish n frames; never blocks.
  * @param frames  n frames of HAV_SHM_SLOTS (6) floats, m/s^2

@@ -68,6 +68,9 @@
 /** Accepted measured absorber pressures (HAV_SHM_FRAME_PRESSURE), Pa; others are ignored. */
 #define HAV_SHM_PRESSURE_MIN (-1.0e3f)
 #define HAV_SHM_PRESSURE_MAX 1.0e7f
+#define HAV_SHM_CALIB_DEV_MIN (-100.0f) /**< accepted calibration deviations, % */
+#define HAV_SHM_CALIB_DEV_MAX 1000.0f
+#define HAV_SHM_CALIB_AHEAD_S 86400     /**< a check may lie this far after havd's clock, s */
 #define HAV_SHM_SOCKET_NAME "producer.sock"
 
 /** Slots of a frame's a[] and bits of the header's present mask (bit i = slot i). */
@@ -123,7 +126,13 @@ typedef struct hav_shm_header {
 	 *  else NUL-terminated, the device id's syntax, not "unassigned"; a command assignment
 	 *  overrides it (was reserved, left 0 by older producers: none) */
 	char operator_id[HAV_SHM_OPERATOR_MAX];
-	uint8_t reserved[8];
+	/** the sensor chain's last field calibration check, as the producer has it on record
+	 *  (havacq --check-calibration): when, Unix time, s, 0 none (was reserved, left 0 by
+	 *  older producers: none); else at most a day after havd's clock */
+	uint32_t calib_time_s;
+	/** that check's level deviation from the reference, %, finite, -100..1000; 0 when
+	 *  calib_time_s is 0 */
+	float calib_deviation_pct;
 } hav_shm_header;
 
 /** Written only by the producer. */
@@ -152,6 +161,8 @@ _Static_assert(sizeof(hav_shm_frame) == 48, "frame ABI");
 _Static_assert(offsetof(hav_shm_frame, pressure_pa) == 44, "frame ABI: pressure_pa");
 _Static_assert(sizeof(hav_shm_header) <= HAV_SHM_PROD_OFFSET, "header ABI");
 _Static_assert(offsetof(hav_shm_header, operator_id) == 144, "header ABI: operator_id");
+_Static_assert(offsetof(hav_shm_header, calib_time_s) == 192, "header ABI: calib_time_s");
+_Static_assert(offsetof(hav_shm_header, calib_deviation_pct) == 196, "header ABI: calib_deviation_pct");
 _Static_assert(sizeof(hav_shm_header) == 200, "header ABI: the size older producers write");
 _Static_assert(sizeof(hav_shm_prod) == HAV_SHM_CACHELINE, "prod line");
 _Static_assert(sizeof(hav_shm_cons) == HAV_SHM_CACHELINE, "cons line");
@@ -190,5 +201,18 @@ typedef struct hav_shm_reply {
  */
 HAV_API int hav_shm_stream_check(const char *device_id, double fs_hz, double range,
 				 uint32_t present, uint32_t capacity, char *err, size_t errlen);
+
+/**
+ * The ABI's rule for the calibration fields of the header, for both sides as above.
+ * @param time_s         the check's Unix time, s; 0: none on record
+ * @param deviation_pct  its level deviation, %, HAV_SHM_CALIB_DEV_MIN..MAX, finite; 0 when
+ *                       time_s is 0
+ * @param now_s          the checking side's clock (Unix time, s): time_s may be at most
+ *                       HAV_SHM_CALIB_AHEAD_S after it
+ * @param err            receives "calib_...: value is ... (expected ...)" on failure
+ * @return 0, or -EINVAL
+ */
+HAV_API int hav_shm_calib_check(uint32_t time_s, float deviation_pct, int64_t now_s, char *err,
+				size_t errlen);
 
 #endif

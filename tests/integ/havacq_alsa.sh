@@ -119,6 +119,56 @@ set -e
 grep -q 'deviation +12.00 % .*: FAIL' "$T/c12.out" || fail "+12 %: $(cat "$T/c12.out")"
 [ "$(grep -c '"pass":false' "$T/cal/calibration-acq-c.jsonl")" = 1 ] || fail "+12 % not recorded"
 
+# The latest check on record goes out with the stream (hav_producer_attach_cal): havd
+# publishes it with the device's exposure and partials, and havfleet raises the device's
+# "calibration" alert (+12 % against its 5 % tolerance); a check is required within 24 h, and
+# one is on record, so no "calibration_missing". Then a record that cannot be trusted (a
+# line of another device appended): one warning, the stream goes out with no check, and
+# havfleet raises calibration_missing for that device.
+printf '[fleet]\ncalibration_max_age_h = 24\n' >"$T/fleet.conf"
+"$HAV_BIN/havfleet" --config "$T/fleet.conf" --duration 90 2>"$T/fleet.log" &
+FP=$!
+t_check=$(jget "$(tail -n 1 "$T/cal/calibration-acq-c.jsonl")" 'o["unix_s"]')
+"$A" --device-id acq-c --pcm vib --scale 50 --state-dir "$T/cal" >/dev/null 2>"$T/cs.log" &
+CP=$!
+x=$("$HAV_BIN/havctl" echo exposure --device acq-c --json --count 1 --timeout 10) ||
+	fail "no exposure of acq-c: $(cat "$T/cs.log")"
+close_to "$(jget "$x" 'o["calibration_deviation_pct"]')" 12.0 0.01 ||
+	fail "exposure: calibration_deviation_pct $(jget "$x" 'o["calibration_deviation_pct"]')"
+[ "$(jget "$x" 'o["calibration_time_s"]')" = "$t_check" ] || fail "exposure: calibration_time_s"
+grep -q 'calibration checked .*, deviation +12.00 %' "$T/cs.log" || fail "attach line: $(cat "$T/cs.log")"
+grep -q 'attached: device acq-c, .*, calibration checked .* (deviation 12.00 %)' "$T/havd.log" ||
+	fail "havd's attach line names no calibration"
+alerts() { # alerts: havfleet's alerts as JSON lines, once KIND/DEVICE shows (10 s at most)
+	for _ in $(seq 20); do
+		"$HAV_BIN/havctl" echo alert --json --timeout 1 >"$T/alerts.json" 2>/dev/null || true
+		grep -q "\"alert_id\":\"$1/$2/" "$T/alerts.json" && return 0
+		sleep 0.5
+	done
+	fail "no $1 alert of $2: $(cat "$T/alerts.json") $(cat "$T/fleet.log")"
+}
+alerts calibration acq-c
+a=$(grep '"alert_id":"calibration/acq-c/' "$T/alerts.json")
+[ "$(jget "$a" 'o["state"]')" = raised ] || fail "calibration alert not raised: $a"
+close_to "$(jget "$a" 'o["value"]')" 12.0 0.01 || fail "alert value: $a"
+grep -q '"alert_id":"calibration_missing/acq-c/' "$T/alerts.json" &&
+	fail "calibration_missing although a check is on record"
+p=$("$HAV_BIN/havctl" echo partial --device acq-c --json --timeout 2 | tail -n 1)
+[ "$(jget "$p" 'o["calibration_time_s"]')" = "$t_check" ] || fail "partial: calibration_time_s: $p"
+kill -TERM "$CP"
+wait "$CP" || fail "havacq exited $? on SIGTERM: $(cat "$T/cs.log")"
+cp "$T/cal/calibration-acq-c.jsonl" "$T/cal/calibration-acq-d.jsonl"
+"$A" --device-id acq-d --pcm vib --scale 50 --state-dir "$T/cal" >/dev/null 2>"$T/cd.log" &
+CP=$!
+alerts calibration_missing acq-d
+grep -q 'calibration record: .*calibration-acq-d.jsonl:2: not a calibration record of acq-d: the stream goes out with no check on record' \
+	"$T/cd.log" || fail "untrusted record: $(cat "$T/cd.log")"
+grep -q "no calibration check on record" "$T/cd.log" || fail "acq-d attach line: $(cat "$T/cd.log")"
+kill -TERM "$CP"
+wait "$CP" || fail "havacq exited $? on SIGTERM: $(cat "$T/cd.log")"
+kill "$FP" 2>/dev/null || true
+wait "$FP" 2>/dev/null || true
+
 # havd restarted under a streaming havacq: the frames meanwhile are counted as lost, havacq
 # reattaches by itself (one line each), marks the next frame GAP, and drains on SIGTERM
 "$A" --device-id acq-r --pcm vib --scale 50 --json >"$T/r.json" 2>"$T/r.log" &

@@ -19,7 +19,7 @@ trap 'idl_cleanup || true' EXIT
 
 # The next version of the IDL: this one with `double extra;` appended to Exposure, nothing else.
 mkdir -p "$T/new/havtune" "$T/cur/havtune"
-sed '/^ *string<31> day; .*dose day/a\    double extra;           // appended by idl_appendable.sh' \
+awk '/struct Exposure/ {e=1} e && /^ *};/ {print "    double extra;           // appended by idl_appendable.sh"; e=0} {print}' \
 	idl/havtune.idl >"$T/new/havtune.idl"
 d=$(diff idl/havtune.idl "$T/new/havtune.idl" | grep '^[<>]' || true)
 [ "$(wc -l <<<"$d")" = 1 ] && grep -q '^> *double extra;' <<<"$d" ||
