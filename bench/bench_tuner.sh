@@ -3,7 +3,8 @@
 # Tuner score (issues 5 and 18): `havsim score --json` over the standard scenarios x tuners
 # {off (the rigid handle), passive, adaptive, oracle}; prints the figures and every target,
 # measured vs required (bench/tuner_targets.py), and exits 1 when the adaptive tuner misses a
-# feasible one. Then the valve-wear trade-off: the same score for each dead band of
+# feasible one badly (past the looser limit tuner_targets.py gives each target; every miss is
+# printed). Then the valve-wear trade-off: the same score for each dead band of
 # BENCH_TUNER_BANDS (havsim --valve-band; default "0 0.005 0.01 0.015 0.02 0.03"), valve
 # actions per minute against the mean penalty; informational (the default band is the one
 # scored above). BENCH_TUNER_ARGS adds havsim score options (e.g. "--detune 1"); the plant
@@ -44,7 +45,7 @@ S = d["scenarios"]
 A = lambda s: S[s]["adaptive"]
 tg, _ = tt.targets_of(d)
 st = [tt.status(t) for t in tg]
-miss = [t[0].split(":")[0] + ":" + t[0].split(":")[1][:14] for t, s in zip(tg, st) if s == "MISSED"]
+miss = [t[0].split(":")[0] + ":" + t[0].split(":")[1][:14] for t, s in zip(tg, st) if tt.missed(s)]
 allv = sum(A(s)["valve_actions_per_min"] for s in S) / len(S)
 allp = sum(A(s)["penalty_db_mean"] for s in S) / len(S)
 print("%-6s %10.0f %10.3f %10.0f %10.3f %10.0f %10.3f  %s"

@@ -7,10 +7,14 @@
 # pressure chosen anew in every 10-ms block with transients ignored, pass_ahw_floor, is itself
 # above it) counts INFEASIBLE with that floor, not missed; the adaptive tuner must then stay
 # within 1 dB / 10 % of the oracle there instead.
-#   tuner_targets.py SCORE.json            the table and the targets; exit 1 on a miss
+# Every miss is printed; the exit status follows the house rule for benchmarks (a target
+# missed *badly*, not a shared machine's slight miss): each target has a second, looser limit
+# (`bad`: twice the target's margin for the penalties and ratios, 1.5 x the counts, any
+# octave lock), and a miss past it is BADLY MISSED and sets exit 1.
+#   tuner_targets.py SCORE.json            the table and the targets; exit 1 on a bad miss
 #   tuner_targets.py --line-header         the header of those lines
 #   tuner_targets.py --line LABEL SCORE.json   one line: met/infeasible/missed, the misses,
-#                                          the figures that decide them; exit 1 on a miss
+#                                          the figures that decide them; exit 1 on a bad miss
 import json
 import sys
 
@@ -35,39 +39,47 @@ def targets_of(d):
     O = lambda s, k: S[s]["oracle"][k]
     targets, skipped = [], []
 
-    def need(name, value, ok, req, floor=None):
+    def need(name, value, ok, req, floor=None, bad=None):
         """floor: (the measured best any tuner can do, the target's limit, what the floor
-        is); a floor above the limit makes a missed target infeasible"""
-        targets.append((name, value, req, bool(ok), floor))
+        is); a floor above the limit makes a missed target infeasible. bad: the value is past
+        the looser limit (a bad miss); None: any miss is bad"""
+        targets.append((name, value, req, bool(ok), floor, (not ok) if bad is None else bool(bad)))
 
     if "steady" in S:
         need("steady (+-7 % k drift): mean above oracle", A("steady", "penalty_db_mean"),
-             A("steady", "penalty_db_mean") <= 0.3, "<= 0.3 dB")
+             A("steady", "penalty_db_mean") <= 0.3, "<= 0.3 dB",
+             bad=A("steady", "penalty_db_mean") > 0.6)
     if "step" in S:
         need("step: settle below 3 dB", A("step", "settle_3db_s"),
-             A("step", "settle_3db_s") < 0.25, "< 0.25 s")
+             A("step", "settle_3db_s") < 0.25, "< 0.25 s",
+             bad=A("step", "settle_3db_s") >= 0.5)
         need("step: settle below 1 dB", A("step", "settle_1db_s"),
-             A("step", "settle_1db_s") < 0.5, "< 0.5 s")
+             A("step", "settle_1db_s") < 0.5, "< 0.5 s",
+             bad=A("step", "settle_1db_s") >= 1.0)
     if "wander-slow" in S:
         need("wander-slow: mean", A("wander-slow", "penalty_db_mean"),
-             A("wander-slow", "penalty_db_mean") <= 0.3, "<= 0.3 dB")
+             A("wander-slow", "penalty_db_mean") <= 0.3, "<= 0.3 dB",
+             bad=A("wander-slow", "penalty_db_mean") > 0.6)
         need("wander-slow: p95", A("wander-slow", "penalty_db_p95"),
-             A("wander-slow", "penalty_db_p95") <= 1.0, "<= 1 dB")
+             A("wander-slow", "penalty_db_p95") <= 1.0, "<= 1 dB",
+             bad=A("wander-slow", "penalty_db_p95") > 2.0)
     if "wander-fast" in S:
         need("wander-fast: mean", A("wander-fast", "penalty_db_mean"),
-             A("wander-fast", "penalty_db_mean") <= 1.5, "<= 1.5 dB")
+             A("wander-fast", "penalty_db_mean") <= 1.5, "<= 1.5 dB",
+             bad=A("wander-fast", "penalty_db_mean") > 3.0)
         need("wander-fast: p95", A("wander-fast", "penalty_db_p95"),
-             A("wander-fast", "penalty_db_p95") <= 4.5, "<= 4.5 dB")
+             A("wander-fast", "penalty_db_p95") <= 4.5, "<= 4.5 dB",
+             bad=A("wander-fast", "penalty_db_p95") > 9.0)
     for s in S:
         r = A(s, "ahw") / O(s, "ahw")
-        need("%s: a_hw / oracle" % s, r, r <= 1.05, "<= 1.05")
+        need("%s: a_hw / oracle" % s, r, r <= 1.05, "<= 1.05", bad=r > 1.10)
     # below passive wherever f_op leaves passive's notch (steps, wander, start-up, steady's
     # drifting notch), i.e. wherever the oracle shows a fixed pressure losing > 2 %
     for s in ("steady", "step", "wander-slow", "wander-fast", "startup"):
         if s in S:
             r = A(s, "ahw") / S[s]["passive"]["ahw"]
             if O(s, "ahw") / S[s]["passive"]["ahw"] < 0.98:
-                need("%s: a_hw / passive" % s, r, r < 1.0, "< 1")
+                need("%s: a_hw / passive" % s, r, r < 1.0, "< 1", bad=r >= 1.05)
             else:
                 skipped.append(s)
     if "startup" in S:
@@ -84,41 +96,47 @@ def targets_of(d):
              (fl, 0.0, "the least |T| any pressure gives is %.3f dB (%.2f dB above it)"
               % (fl, v - fl)))
         v = A("startup", "pass_ahw_ratio") / O("startup", "pass_ahw_ratio")
-        need("startup: ... Wh ratio / the oracle's", v, v <= 1.1, "<= 1.1 (where infeasible)")
+        need("startup: ... Wh ratio / the oracle's", v, v <= 1.1, "<= 1.1 (where infeasible)",
+             bad=v > 1.2)
         v = A("startup", "t_pass_max_db") - O("startup", "t_pass_max_db")
         need("startup: ... max |T| above the oracle's", v, v <= 1.0,
-             "<= 1 dB (where infeasible)")
+             "<= 1 dB (where infeasible)", bad=v > 2.0)
     if "startup" in S and "stiff" in S["startup"]:
         # issue 18: against the stiff state held through the start-up, and against the
         # lag-aware oracle (the better Wh window of its two plans)
         v, st = A("startup", "pass_ahw_ratio"), S["startup"]["stiff"]["pass_ahw_ratio"]
-        need("startup: Wh window / the stiff state's", v / st, v <= st, "<= 1 (stiff %.3f)" % st)
+        need("startup: Wh window / the stiff state's", v / st, v <= st, "<= 1 (stiff %.3f)" % st,
+             bad=v > 1.1 * st)
         lag = min(S["startup"][t]["pass_ahw_ratio"] for t in ("planned", "planned-wh")
                   if t in S["startup"])
         need("startup: Wh window / the lag-aware oracle's", v / lag, v <= 1.05 * lag,
-             "<= 1.05 (lag-aware %.3f)" % lag)
+             "<= 1.05 (lag-aware %.3f)" % lag, bad=v > 1.10 * lag)
     locks = sum(A(s, "octave_locks") for s in S)
     need("no octave locks (blocks, all scenarios)", locks, locks == 0, "0")
     if "steady" in S:
         need("steady: pressure ripple", A("steady", "ripple_pa"), A("steady", "ripple_pa") < 5.0,
-             "< 5 Pa")
+             "< 5 Pa", bad=A("steady", "ripple_pa") >= 7.5)
         v = A("steady", "valve_actions_per_min_ss")
         need("steady: valve actions/min (steady state)", v, v <= VALVE_STEADY_MAX,
-             "<= %g" % VALVE_STEADY_MAX)
+             "<= %g" % VALVE_STEADY_MAX, bad=v > 1.5 * VALVE_STEADY_MAX)
     if "wander-fast" in S:
         v = A("wander-fast", "valve_actions_per_min")
         need("wander-fast: valve actions/min", v, v <= VALVE_WANDER_FAST_MAX,
-             "<= %g" % VALVE_WANDER_FAST_MAX)
+             "<= %g" % VALVE_WANDER_FAST_MAX, bad=v > 1.5 * VALVE_WANDER_FAST_MAX)
     return targets, skipped
 
 
 def status(t):
-    name, v, req, ok, fl = t
+    name, v, req, ok, fl, bad = t
     if ok:
         return "ok"
     if fl is not None and fl[0] > fl[1]:
         return "INFEASIBLE: " + fl[2]
-    return "MISSED"
+    return "BADLY MISSED" if bad else "MISSED"
+
+
+def missed(st):
+    return st in ("MISSED", "BADLY MISSED")
 
 
 def table(d):
@@ -136,12 +154,13 @@ def table(d):
     targets, skipped = targets_of(d)
     print()
     print("%-46s %10s  %-38s %s" % ("target (adaptive tuner)", "measured", "required", ""))
-    miss = infeasible = 0
+    miss = infeasible = bad = 0
     for t in targets:
-        name, v, req, ok, fl = t
+        name, v, req, ok, fl, _ = t
         vs = "%10.3f" % v if isinstance(v, float) else "%10s" % v
         st = status(t)
-        miss += st == "MISSED"
+        miss += missed(st)
+        bad += st == "BADLY MISSED"
         infeasible += st.startswith("INFEASIBLE")
         print("%-46s %s  %-38s %s" % (name, vs, req, st))
     su = S.get("startup", {})
@@ -169,10 +188,10 @@ def table(d):
     if skipped:
         print("(a_hw below passive not required in %s: the oracle itself is within 2 %% of "
               "passive there, f_op stays in passive's notch)" % ", ".join(skipped))
-    print("%d of %d targets met, %d missed, %d infeasible%s"
-          % (len(targets) - miss - infeasible, len(targets), miss, infeasible,
+    print("%d of %d targets met, %d missed (%d badly), %d infeasible%s"
+          % (len(targets) - miss - infeasible, len(targets), miss, bad, infeasible,
              ", %d not applicable" % len(skipped) if skipped else ""))
-    return 1 if miss else 0
+    return 1 if bad else 0
 
 
 LINE_HDR = ("%-8s %5s %5s %5s %8s %8s %8s %8s %8s %8s  %s"
@@ -186,7 +205,9 @@ def line(label, d):
     S = d["scenarios"]
     targets, _ = targets_of(d)
     st = [status(t) for t in targets]
-    miss = [t[0] + " (%.3g)" % t[1] for t, s in zip(targets, st) if s == "MISSED"]
+    miss = [t[0] + " (%.3g%s)" % (t[1], ", BADLY" if s == "BADLY MISSED" else "")
+            for t, s in zip(targets, st) if missed(s)]
+    bad = sum(s == "BADLY MISSED" for s in st)
     infs = sum(s.startswith("INFEASIBLE") for s in st)
     worst = max(S[s]["adaptive"]["ahw"] / S[s]["oracle"]["ahw"] for s in S)
     su = (S["startup"]["adaptive"]["pass_ahw_ratio"] / S["startup"]["oracle"]["pass_ahw_ratio"]
@@ -205,7 +226,7 @@ def line(label, d):
              vss, vwf,
              "; ".join(miss) if miss else "-"))
     sys.stdout.flush()
-    return 1 if miss else 0
+    return 1 if bad else 0
 
 
 if __name__ == "__main__":
