@@ -193,9 +193,9 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 			goto fail;
 		}
 		cal_t = (uint32_t)cal->time_s;
-		cal_dev = (float)cal->deviation_pct;
-		if (!isfinite(cal->deviation_pct))
-			cal_dev = NAN; /* refused below, not cast */
+		/* one beyond float's range (or non-finite) is refused below, never cast */
+		cal_dev = isfinite(cal->deviation_pct) && fabs(cal->deviation_pct) <= 1e6
+				  ? (float)cal->deviation_pct : NAN;
 		if ((e = hav_shm_calib_check(cal_t, cal_dev, (int64_t)time(NULL), err, errlen)) < 0)
 			goto fail;
 	}
