@@ -1,0 +1,213 @@
+// SPDX-License-Identifier: MIT
+// havweb's configuration: one table of keys ([http] listen, assets; [dds] domain,
+// topic_prefix), the loopback rule of the listen address, and where the pages are.
+#include <arpa/inet.h>
+#include <errno.h>
+#include <netinet/in.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cli.h"
+#include "havweb.h"
+#include "inifile.h"
+
+#ifndef HAV_DATADIR
+#define HAV_DATADIR "/usr/local/share/havtune"
+#endif
+
+enum kind { K_LISTEN, K_ASSETS, K_DOMAIN, K_PREFIX };
+
+struct key {
+	const char *section, *name;
+	enum kind kind;
+};
+
+static const struct key keys[] = {
+	{"http", "listen", K_LISTEN},
+	{"http", "assets", K_ASSETS},
+	{"dds", "domain", K_DOMAIN},
+	{"dds", "topic_prefix", K_PREFIX},
+};
+
+void web_opts_default(web_opts *o)
+{
+	const char *e = getenv("HAV_TOPIC_PREFIX");
+
+	memset(o, 0, sizeof *o);
+	snprintf(o->listen, sizeof o->listen, "%s", WEB_LISTEN_DEFAULT);
+	o->dds_domain = -1;
+	snprintf(o->prefix, sizeof o->prefix, "%s",
+		 e && hav_topic_prefix_valid(e) ? e : HAV_TOPIC_PREFIX_DEFAULT);
+}
+
+void web_config_print(const web_opts *o, FILE *out)
+{
+	for (size_t i = 0; i < sizeof keys / sizeof *keys; i++) {
+		const struct key *k = &keys[i];
+		fprintf(out, "%s.%s = ", k->section, k->name);
+		switch (k->kind) {
+		case K_LISTEN: fprintf(out, "%s\n", o->listen); break;
+		case K_ASSETS: fprintf(out, "%s\n", o->assets); break;
+		case K_DOMAIN:
+			if (o->dds_domain < 0)
+				fprintf(out, "default\n");
+			else
+				fprintf(out, "%ld\n", o->dds_domain);
+			break;
+		case K_PREFIX: fprintf(out, "%s\n", o->prefix); break;
+		}
+	}
+}
+
+int web_listen_parse(const char *s, const char *what, struct sockaddr_storage *ss, char *err,
+		     size_t errlen)
+{
+	char host[64], q[80];
+	const char *colon, *port;
+	size_t hl;
+	long p;
+
+	memset(ss, 0, sizeof *ss);
+	hav_cli_quote(s, q, sizeof q);
+	if (s[0] == '[') {
+		const char *end = strchr(s, ']');
+		if (!end || end[1] != ':')
+			goto form;
+		hl = (size_t)(end - s - 1);
+		if (hl >= sizeof host)
+			goto form;
+		memcpy(host, s + 1, hl);
+		port = end + 2;
+	} else {
+		colon = strrchr(s, ':');
+		if (!colon || strchr(s, ':') != colon)
+			goto form;
+		hl = (size_t)(colon - s);
+		if (hl >= sizeof host)
+			goto form;
+		memcpy(host, s, hl);
+		port = colon + 1;
+	}
+	host[hl] = 0;
+	if (hav_cli_long(port, what, 0, 65535, &p, err, errlen) < 0)
+		return -EINVAL;
+	if (!strcmp(host, "localhost"))
+		snprintf(host, sizeof host, "127.0.0.1");
+	struct sockaddr_in *v4 = (struct sockaddr_in *)ss;
+	struct sockaddr_in6 *v6 = (struct sockaddr_in6 *)ss;
+	if (inet_pton(AF_INET, host, &v4->sin_addr) == 1) {
+		v4->sin_family = AF_INET;
+		v4->sin_port = htons((uint16_t)p);
+		if ((ntohl(v4->sin_addr.s_addr) >> 24) == 127)
+			return 0;
+	} else if (inet_pton(AF_INET6, host, &v6->sin6_addr) == 1) {
+		v6->sin6_family = AF_INET6;
+		v6->sin6_port = htons((uint16_t)p);
+		if (IN6_IS_ADDR_LOOPBACK(&v6->sin6_addr))
+			return 0;
+	} else {
+		goto form;
+	}
+	snprintf(err, errlen, "%s: \"%s\" is not a loopback address: havweb serves other hosts "
+		 "only with TLS and a user file (not in this version)", what, q);
+	return -EINVAL;
+form:
+	snprintf(err, errlen, "%s: \"%s\" is not an address and port (expected 127.0.0.1:8470, "
+		 "[::1]:8470 or localhost:8470)", what, q);
+	return -EINVAL;
+}
+
+static int set_key(void *user, const char *section, const char *name, const char *value,
+		   int line, char *err, size_t errlen)
+{
+	web_opts *o = user;
+	struct sockaddr_storage ss;
+
+	(void)line; /* the parser prefixes FILE:LINE */
+	for (size_t i = 0; i < sizeof keys / sizeof *keys; i++) {
+		const struct key *k = &keys[i];
+		if (strcmp(k->section, section) || strcmp(k->name, name))
+			continue;
+		switch (k->kind) {
+		case K_LISTEN:
+			if (web_listen_parse(value, name, &ss, err, errlen) < 0)
+				return -1;
+			snprintf(o->listen, sizeof o->listen, "%s", value);
+			return 0;
+		case K_ASSETS:
+			if (!*value || strlen(value) >= sizeof o->assets) {
+				snprintf(err, errlen, "assets: expected a folder (1..%zu chars)",
+					 sizeof o->assets - 1);
+				return -1;
+			}
+			snprintf(o->assets, sizeof o->assets, "%s", value);
+			return 0;
+		case K_DOMAIN:
+			if (!strcmp(value, "default")) {
+				o->dds_domain = -1;
+				return 0;
+			}
+			return hav_cli_long(value, name, 0, 232, &o->dds_domain, err, errlen) < 0 ? -1 : 0;
+		case K_PREFIX:
+			if (!hav_topic_prefix_valid(value)) {
+				snprintf(err, errlen, "topic_prefix: \"%.40s\" is not " HAV_TOPIC_PREFIX_RULE,
+					 value);
+				return -1;
+			}
+			snprintf(o->prefix, sizeof o->prefix, "%s", value);
+			return 0;
+		}
+	}
+	snprintf(err, errlen, "[%.20s] %.40s: unknown key", section, name);
+	return -1;
+}
+
+int web_config_load(web_opts *o, const char *path, char *err, size_t errlen)
+{
+	return hav_ini_parse_file(path, set_key, o, err, errlen);
+}
+
+/* Whether DIR/index.html is there. */
+static int has_index(const char *dir)
+{
+	char p[PATH_MAX + 16];
+
+	snprintf(p, sizeof p, "%s/index.html", dir);
+	return access(p, R_OK) == 0;
+}
+
+int web_assets_check(web_opts *o, char *err, size_t errlen)
+{
+	if (!*o->assets) {
+		char exe[PATH_MAX], tree[PATH_MAX];
+		ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+		/* a build's bin/ (build/bin/havweb, build/asan/bin/havweb): the pages of the same
+		 * tree (it has clients/havweb/), never a stale installed copy */
+		if (n > 0) {
+			exe[n] = 0;
+			for (int up = 1; up <= 4 && !*o->assets; up++) {
+				char *sl = strrchr(exe, '/');
+				if (!sl)
+					break;
+				*sl = 0;
+				if (up < 3)
+					continue;
+				if (snprintf(tree, sizeof tree, "%s/clients/havweb/main.c", exe) <
+					    (int)sizeof tree && access(tree, R_OK) == 0 &&
+				    snprintf(tree, sizeof tree, "%s/web", exe) < (int)sizeof tree &&
+				    has_index(tree))
+					snprintf(o->assets, sizeof o->assets, "%s", tree);
+			}
+		}
+		if (!*o->assets)
+			snprintf(o->assets, sizeof o->assets, "%s/web", HAV_DATADIR);
+	}
+	if (!has_index(o->assets)) {
+		snprintf(err, errlen, "assets %.200s: no index.html there (--assets DIR, or [http] "
+			 "assets)", o->assets);
+		return -ENOENT;
+	}
+	return 0;
+}

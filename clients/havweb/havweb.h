@@ -1,0 +1,122 @@
+// SPDX-License-Identifier: MIT
+// havweb: the read-only web dashboard of a site (fleet, people, alerts, one device) over DDS.
+#ifndef HAVWEB_H
+#define HAVWEB_H
+
+#include <limits.h>
+#include <signal.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <sys/socket.h>
+
+#include <havtune/ids.h>
+
+/** Default listen address: loopback only (havweb(8)). */
+#define WEB_LISTEN_DEFAULT "127.0.0.1:8470"
+/** Table sizes of the model: devices, (operator, day) entries, alerts. */
+#define WEB_MAX_DEVICES 256
+#define WEB_MAX_OPERATORS 256
+#define WEB_MAX_ALERTS 512
+/** Trend points per device and how far back they go, s (one point per 0.2 s at most). */
+#define WEB_TREND_POINTS 600
+#define WEB_TREND_S 120.0
+/** Tools shown per person and bands per spectrum (the IDL's bounds). */
+#define WEB_TOOLS 64
+#define WEB_BANDS 64
+
+/** Everything havweb is configured with (the config file, then the command line). */
+typedef struct web_opts {
+	char listen[80];            /**< "ADDR:PORT" or "[ADDR]:PORT", a loopback address */
+	char assets[PATH_MAX];      /**< folder of the pages; "" until web_assets_default */
+	long dds_domain;            /**< 0..232, -1: Cyclone's default */
+	char prefix[HAV_TOPIC_PREFIX_MAX + 1];
+	double duration_s;          /**< stop after this long (tests), 0: run until a signal */
+} web_opts;
+
+/** Defaults, then $HAV_TOPIC_PREFIX. */
+void web_opts_default(web_opts *o);
+/**
+ * Apply a config file ([http] listen, assets; [dds] domain, topic_prefix).
+ * @return 0, or -EINVAL with "FILE:LINE: key: problem" in err (exit 2)
+ */
+int web_config_load(web_opts *o, const char *path, char *err, size_t errlen);
+/** Every key with its value in o, one "section.key = value" per line. */
+void web_config_print(const web_opts *o, FILE *out);
+/**
+ * Parse a listen address and refuse any that is not loopback (127.0.0.0/8 or ::1).
+ * @param s     "A.B.C.D:PORT", "[IPV6]:PORT" or "localhost:PORT"; PORT 0..65535 (0: any free)
+ * @param what  the option or key for the message ("--listen", "listen")
+ * @param ss    receives the socket address
+ * @return 0, or -EINVAL with one line in err
+ */
+int web_listen_parse(const char *s, const char *what, struct sockaddr_storage *ss, char *err,
+		     size_t errlen);
+/**
+ * Fill o->assets when empty: the tree's web/ next to a build's bin/ (../../web of the
+ * executable), else HAV_DATADIR/web. Then check the folder holds index.html.
+ * @return 0, or -ENOENT with "assets DIR: ..." in err
+ */
+int web_assets_check(web_opts *o, char *err, size_t errlen);
+
+/* ---- the model (dds.c): the latest state of the site, shared by the DDS and HTTP threads */
+
+typedef struct web_model web_model;
+
+/** The views the HTTP side asks for. */
+enum web_view { WEB_V_DEVICES, WEB_V_OPERATORS, WEB_V_ALERTS, WEB_V_DEVICE };
+
+/** An empty model; NULL on no memory. */
+web_model *web_model_create(void);
+/** Free it (NULL-safe); the DDS thread must have stopped. */
+void web_model_destroy(web_model *m);
+/**
+ * Join the DDS domain and start the thread that takes samples into m.
+ * @param domain  0..232 or -1
+ * @param prefix  topic prefix (HAV_TOPIC_PREFIX_RULE)
+ * @return 0, or -EIO with the DDS problem in err
+ */
+int web_dds_start(web_model *m, long domain, const char *prefix, char *err, size_t errlen);
+/** Stop the DDS thread, leave the domain and wake every event waiter (they end). */
+void web_dds_stop(web_model *m);
+/**
+ * Write a view as JSON (docs/web.md) under the model's lock.
+ * @param v    the view
+ * @param id   WEB_V_DEVICE: the device id (any bytes: compared, never echoed raw); else NULL
+ * @param out  receives the JSON
+ * @return 0, or -ENOENT (WEB_V_DEVICE: no such device)
+ */
+int web_model_json(web_model *m, enum web_view v, const char *id, FILE *out);
+/**
+ * Wait for the next event after *seq (a small JSON object, one line) at most timeout_ms.
+ * @param seq  in: the last event seen (0 at first); out: the one returned. An event
+ *             overwritten in the ring before it was read is skipped.
+ * @param buf  receives the event's JSON, NUL-terminated
+ * @param n    size of buf (WEB_EVENT_MAX holds any)
+ * @return 1 an event, 0 timed out, -1 the model stops (end the stream)
+ */
+int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int timeout_ms);
+/** Largest event, bytes with the NUL. */
+#define WEB_EVENT_MAX 1024
+
+/* ---- HTTP (http.c) */
+
+typedef struct web_http web_http;
+
+/**
+ * Start serving on the address (loopback, checked by web_listen_parse).
+ * @param ss      the address
+ * @param assets  folder of the pages
+ * @param m       the model the API reads
+ * @return the server, or NULL after one log line
+ */
+web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m);
+/** The port it listens on (the one chosen when asked for 0). */
+unsigned web_http_port(const web_http *h);
+/** Stop serving (the SSE streams end first: web_dds_stop before) and free (NULL-safe). */
+void web_http_stop(web_http *h);
+
+/** One log line on stderr (journald takes it under systemd): "havweb: ...". */
+void web_log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+#endif
