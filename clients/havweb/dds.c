@@ -42,7 +42,7 @@ struct ring {
 };
 
 struct device {
-	char id[ESC(64)], op[ESC(64)], op_key[ESC(64)], mode[ESC(16)], day[ESC(32)];
+	char id[ESC(64)], op[ESC(64)], mode[ESC(16)], day[ESC(32)], source[ESC(32)];
 	int has_exp, has_sp, has_spec;
 	double a8, points, ahv_day, run_ahv, tte, ttl, exp_s, excl_s;
 	uint32_t flags, flags_seen;
@@ -267,6 +267,17 @@ static void take_spectrum(web_model *m, const havtune_Spectrum *s, double now)
 	d->pending = 1;
 }
 
+/* Whether a daemon's comma-separated device list names id. */
+static int lists(const char *devices, const char *id)
+{
+	size_t n = strlen(id);
+
+	for (const char *p = devices; (p = strstr(p, id)); p += n)
+		if ((p == devices || p[-1] == ',') && (p[n] == ',' || !p[n]))
+			return 1;
+	return 0;
+}
+
 static void take_status(web_model *m, const havtune_Status *s, double now)
 {
 	char id[ESC(64)];
@@ -285,10 +296,18 @@ static void take_status(web_model *m, const havtune_Status *s, double now)
 	ESCF(st->source, s->source);
 	ESCF(st->devices, s->devices);
 	st->t = now;
-	/* the sources shown in the devices' rows change with it */
-	for (unsigned i = 0; i < m->ndev; i++)
-		if (strstr(st->devices, m->dev[i].id) || !strcmp(st->id, m->dev[i].id))
-			m->dev[i].pending = 1;
+	/* where a device's stream comes from: its own daemon's source (a simulation), or a
+	 * stream when a daemon lists it among the devices it processes; kept when the stream
+	 * ends (the last known) */
+	for (unsigned i = 0; i < m->ndev; i++) {
+		struct device *d = &m->dev[i];
+		const char *src = !strcmp(st->id, d->id) ? st->source
+			       : lists(st->devices, d->id) ? "stream" : NULL;
+		if (src && strcmp(d->source, src)) {
+			snprintf(d->source, sizeof d->source, "%s", src);
+			d->pending = 1;
+		}
+	}
 }
 
 /* Who holds a device, from its partials: the operator of the active one. */
@@ -401,31 +420,11 @@ static void flags_json(hav_json *j, const char *key, uint32_t flags)
 	hav_json_end(j);
 }
 
-/* Where a device's stream comes from: its own daemon's source (a simulation), or "stream"
- * when a daemon lists it among the devices it processes. */
-static const char *source_of(const web_model *m, const struct device *d)
-{
-	for (unsigned i = 0; i < m->ndmn; i++)
-		if (!strcmp(m->dmn[i].id, d->id))
-			return m->dmn[i].source;
-	for (unsigned i = 0; i < m->ndmn; i++) {
-		const char *p = m->dmn[i].devices;
-		size_t n = strlen(d->id);
-		while ((p = strstr(p, d->id))) {
-			if ((p == m->dmn[i].devices || p[-1] == ',') && (p[n] == ',' || !p[n]))
-				return "stream";
-			p += n;
-		}
-	}
-	return "";
-}
-
-static void device_json(const web_model *m, hav_json *j, const char *key, const struct device *d,
-			double now)
+static void device_json(hav_json *j, const char *key, const struct device *d, double now)
 {
 	hav_json_obj(j, key);
 	hav_json_str(j, "id", d->id);
-	hav_json_str(j, "source", source_of(m, d));
+	hav_json_str(j, "source", d->source);
 	hav_json_str(j, "mode", d->mode);
 	hav_json_str(j, "operator", d->op);
 	hav_json_str(j, "day", d->day);
@@ -540,7 +539,7 @@ int web_model_json(web_model *m, enum web_view v, const char *id, FILE *out)
 		hav_json_obj(&j, NULL);
 		hav_json_arr(&j, "devices");
 		for (unsigned i = 0; i < m->ndev; i++)
-			device_json(m, &j, NULL, &m->dev[i], now);
+			device_json(&j, NULL, &m->dev[i], now);
 		hav_json_end(&j);
 		hav_json_int(&j, "not_shown", (long long)m->full_dev);
 		hav_json_int(&j, "max", WEB_MAX_DEVICES);
@@ -567,19 +566,18 @@ int web_model_json(web_model *m, enum web_view v, const char *id, FILE *out)
 		hav_json_end(&j);
 		break;
 	case WEB_V_DEVICE: {
-		char e[ESC(64)];
 		const struct device *d = NULL;
-		/* the query is escaped as the ids are: a hostile id is found by its escape */
-		esc_field(e, sizeof e, id ? id : "", 64);
-		for (unsigned i = 0; i < m->ndev && !d; i++)
-			if (!strcmp(m->dev[i].id, e))
+		/* ids are kept escaped (printable ASCII) and the API hands them out so: the query is
+		 * one of them, compared, never echoed */
+		for (unsigned i = 0; i < m->ndev && !d && id; i++)
+			if (!strcmp(m->dev[i].id, id))
 				d = &m->dev[i];
 		if (!d) {
 			rc = -ENOENT;
 			break;
 		}
 		hav_json_obj(&j, NULL);
-		device_json(m, &j, "device", d, now);
+		device_json(&j, "device", d, now);
 		ring_json(&j, "ahv_trend", &d->ahv, 1, now);
 		ring_json(&j, "tuner_trend", &d->tuner, 3, now);
 		hav_json_arr(&j, "spectrum");
@@ -614,7 +612,7 @@ static void event_put(web_model *m, const char *type, const void *row, double no
 	hav_json_obj(&j, NULL);
 	hav_json_str(&j, "type", type);
 	if (!strcmp(type, "device"))
-		device_json(m, &j, "device", row, now);
+		device_json(&j, "device", row, now);
 	else if (!strcmp(type, "operator"))
 		person_json(&j, "operator", row, now, EVENT_TOOLS);
 	else

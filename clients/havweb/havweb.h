@@ -82,7 +82,8 @@ void web_dds_stop(web_model *m);
 /**
  * Write a view as JSON (docs/web.md) under the model's lock.
  * @param v    the view
- * @param id   WEB_V_DEVICE: the device id (any bytes: compared, never echoed raw); else NULL
+ * @param id   WEB_V_DEVICE: the device id as the devices view gives it (escaped: a hostile
+ *             id's escape), any bytes (compared, never echoed); else NULL
  * @param out  receives the JSON
  * @return 0, or -ENOENT (WEB_V_DEVICE: no such device)
  */

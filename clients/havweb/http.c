@@ -278,10 +278,11 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	} else {
 		port = ntohs(((const struct sockaddr_in *)ss)->sin_port);
 	}
-	h->d = MHD_start_daemon(flags, port, NULL, NULL, handle, h, MHD_OPTION_SOCK_ADDR, ss,
+	/* the logger first: libmicrohttpd's own would print the messages of the options before */
+	h->d = MHD_start_daemon(flags, port, NULL, NULL, handle, h, MHD_OPTION_EXTERNAL_LOGGER,
+				mhd_log, NULL, MHD_OPTION_SOCK_ADDR, ss,
 				MHD_OPTION_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS,
-				MHD_OPTION_CONNECTION_TIMEOUT, 60u,
-				MHD_OPTION_EXTERNAL_LOGGER, mhd_log, NULL, MHD_OPTION_END);
+				MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_END);
 	if (!h->d) {
 		web_log("cannot listen on port %u: %s", port, errno ? strerror(errno) : "refused");
 		free(h);
