@@ -167,7 +167,8 @@ void web_model_destroy(web_model *m)
 
 /* ---- the tables ------------------------------------------------------------------------ */
 
-static struct device *device_of(web_model *m, const char *raw, size_t rawcap)
+/* The device of an id; a new entry when create and there is room. */
+static struct device *device_of(web_model *m, const char *raw, size_t rawcap, int create)
 {
 	char id[ESC(64)];
 
@@ -177,6 +178,8 @@ static struct device *device_of(web_model *m, const char *raw, size_t rawcap)
 	for (unsigned i = 0; i < m->ndev; i++)
 		if (!strcmp(m->dev[i].id, id))
 			return &m->dev[i];
+	if (!create)
+		return NULL;
 	if (m->ndev == WEB_MAX_DEVICES) {
 		if (m->full_dev++ % 1000 == 0)
 			web_log("device %s not shown: the table of %d devices is full (%lu so far)",
@@ -208,7 +211,7 @@ static void ring_put(struct ring *r, double t, double a, double b, double c)
 
 static void take_exposure(web_model *m, const havtune_Exposure *s, double now)
 {
-	struct device *d = device_of(m, s->device_id, sizeof s->device_id);
+	struct device *d = device_of(m, s->device_id, sizeof s->device_id, 1);
 
 	if (!d)
 		return;
@@ -231,7 +234,7 @@ static void take_exposure(web_model *m, const havtune_Exposure *s, double now)
 
 static void take_setpoint(web_model *m, const havtune_Setpoint *s, double now)
 {
-	struct device *d = device_of(m, s->device_id, sizeof s->device_id);
+	struct device *d = device_of(m, s->device_id, sizeof s->device_id, 1);
 
 	if (!d)
 		return;
@@ -250,7 +253,7 @@ static void take_setpoint(web_model *m, const havtune_Setpoint *s, double now)
 
 static void take_spectrum(web_model *m, const havtune_Spectrum *s, double now)
 {
-	struct device *d = device_of(m, s->device_id, sizeof s->device_id);
+	struct device *d = device_of(m, s->device_id, sizeof s->device_id, 1);
 	unsigned n = s->bands._buffer ? s->bands._length : 0;
 
 	if (!d)
@@ -310,7 +313,9 @@ static void take_status(web_model *m, const havtune_Status *s, double now)
 	}
 }
 
-/* Who holds a device, from its partials: the operator of the active one. */
+/* Who holds a device, from its partials: the operator of the active one. A partial names
+ * no new device (a tool of another site's daemon, a person's manual entry): the fleet is the
+ * devices that publish their exposure. */
 static void take_partial(web_model *m, const havtune_Partial *s)
 {
 	char op[ESC(64)];
@@ -319,7 +324,7 @@ static void take_partial(web_model *m, const havtune_Partial *s)
 	ESCF(op, s->operator_id);
 	if (!strcmp(op, HAV_OPERATOR_UNASSIGNED))
 		return;
-	if (!(d = device_of(m, s->device_id, sizeof s->device_id)))
+	if (!(d = device_of(m, s->device_id, sizeof s->device_id, 0)))
 		return;
 	if (s->active) {
 		if (strcmp(d->op, op))

@@ -1,0 +1,246 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+# The browser half of tests/integ/havweb_browser.sh: headless chromium through chromedriver,
+# allowed to reach 127.0.0.1 only. Exit 0 when every check passed, 1 at the first failure.
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--port", type=int, required=True)
+ap.add_argument("--a8", type=float, required=True, help="rig-1's A(8) as havctl read it")
+ap.add_argument("--tmp", required=True, help="the test's temporary folder")
+ap.add_argument("--havweb", required=True)
+ap.add_argument("--havreplay", required=True)
+ap.add_argument("--recording", required=True)
+a = ap.parse_args()
+BASE = "http://127.0.0.1:%d" % a.port
+SHOTS = os.path.join(a.tmp, "shots")
+console = []
+
+
+def check(cond, what):
+    if not cond:
+        print("FAIL:", what, flush=True)
+        raise SystemExit(1)
+    print("ok:", what, flush=True)
+
+
+def wait(fn, seconds, step=0.02):
+    """fn() until it returns something true, at most seconds; its last value."""
+    end = time.monotonic() + seconds
+    while True:
+        try:
+            v = fn()
+        except Exception:  # an element not there yet, a stale one, a refused fetch
+            v = None
+        if v or time.monotonic() > end:
+            return v
+        time.sleep(step)
+
+
+def api_a8():
+    doc = json.loads(urllib.request.urlopen(BASE + "/api/devices", timeout=2).read())
+    return {d["id"]: d for d in doc["devices"]}["rig-1"]["a8"]
+
+
+def start_havweb():
+    log = open(os.path.join(a.tmp, "web.log"), "a")
+    p = subprocess.Popen([a.havweb, "--listen", "127.0.0.1:%d" % a.port, "--duration", "100"],
+                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log)
+    with open(os.path.join(a.tmp, "web.pid"), "w") as f:
+        f.write(str(p.pid))
+    return p
+
+
+def drain_console(d):
+    for e in d.get_log("browser"):
+        console.append(e)
+
+
+o = webdriver.ChromeOptions()
+o.binary_location = "/usr/bin/chromium"
+for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+            "--user-data-dir=" + os.path.join(a.tmp, "chrome"), "--window-size=1280,900",
+            # nothing but 127.0.0.1: no name resolves, every other request goes to a closed port
+            "--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE 127.0.0.1",
+            "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=127.0.0.1",
+            "--no-first-run", "--no-default-browser-check", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--disable-extensions",
+            "--disable-default-apps", "--metrics-recording-only", "--no-pings"):
+    o.add_argument(arg)
+o.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+svc = Service(executable_path="/usr/bin/chromedriver",
+              log_path=os.path.join(a.tmp, "chromedriver.log"))
+d = webdriver.Chrome(service=svc, options=o)
+stream = None
+try:
+    d.set_page_load_timeout(10)
+    # --- the fleet page: rig-1's row with havctl's A(8) ---
+    d.get(BASE + "/")
+    cell_css = 'tr[data-id="rig-1"] td.c-a8'
+    txt = wait(lambda: d.find_element(By.CSS_SELECTOR, cell_css).text not in ("", "–") and
+               d.find_element(By.CSS_SELECTOR, cell_css).text, 10)
+    check(txt, "the fleet page shows rig-1's A(8) (%r)" % txt)
+    check(abs(float(txt) - a.a8) <= max(0.01 * a.a8, 0.0005),
+          "the cell's A(8) %s is havctl's %.6f within 1 %% (3 decimals shown)" % (txt, a.a8))
+    check(d.find_element(By.CSS_SELECTOR, 'tr[data-id="rig-1"] th a').text == "rig-1",
+          "the device cell names rig-1")
+    check(not d.find_elements(By.CSS_SELECTOR, 'tr[data-id="drill-x"]'),
+          "a device only a partial names (drill-x) is not in the fleet")
+    check(d.find_element(By.ID, "banner").is_displayed() is False, "no banner while connected")
+    # sortable by keyboard: a header is a button; Enter sorts and aria-sort says so
+    th = d.find_element(By.CSS_SELECTOR, '#fleet th[data-k="a8"]')
+    th.find_element(By.TAG_NAME, "button").send_keys(Keys.ENTER)
+    check(th.get_attribute("aria-sort") == "ascending", "Enter on the A(8) header sorts ascending")
+    th.find_element(By.TAG_NAME, "button").send_keys(Keys.ENTER)
+    check(th.get_attribute("aria-sort") == "descending", "again: descending")
+    # the filter, with its label
+    f = d.find_element(By.ID, "filter")
+    check(d.find_element(By.CSS_SELECTOR, 'label[for="filter"]').text, "the filter has a label")
+    f.send_keys("no-such-device")
+    check(wait(lambda: not d.find_element(By.CSS_SELECTOR, 'tr[data-id="rig-1"]').is_displayed(), 2),
+          "the filter hides rig-1")
+    f.clear()
+    f.send_keys("rig")
+    check(wait(lambda: d.find_element(By.CSS_SELECTOR, 'tr[data-id="rig-1"]').is_displayed(), 2),
+          "the filter shows it again")
+
+    # --- a live update: rig-1 streams again; the cell follows the API within 1 s ---
+    row = d.find_element(By.CSS_SELECTOR, 'tr[data-id="rig-1"]')
+    before = d.find_element(By.CSS_SELECTOR, cell_css).text
+    t0 = time.monotonic()
+    stream = subprocess.Popen([a.havreplay, "--to-daemon", "--device-id", "rig-1", "--operator",
+                               "alice", "--speed", "1", "--loop", a.recording],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with open(os.path.join(a.tmp, "stream.pid"), "w") as fp:
+        fp.write(str(stream.pid))
+    t_api = t_cell = None
+    while time.monotonic() - t0 < 10 and t_cell is None:
+        now = time.monotonic()
+        if t_api is None:
+            try:
+                if "%.3f" % api_a8() != before:
+                    t_api = now
+            except Exception:
+                pass
+        if d.find_element(By.CSS_SELECTOR, cell_css).text != before:
+            t_cell = time.monotonic()
+        time.sleep(0.02)
+    check(t_cell is not None, "the A(8) cell changes while rig-1 streams (was %s)" % before)
+    lag = t_cell - (t_api if t_api is not None else t_cell)
+    print("stream start -> API %.3f s, -> cell %.3f s" % ((t_api or t_cell) - t0, t_cell - t0))
+    check(lag <= 1.0, "the cell follows the API's change within 1 s (%.3f s)" % lag)
+    check(t_cell - t0 <= 4.0, "the cell changes within 4 s of the stream's start (%.2f s)" % (t_cell - t0))
+    check(row.get_attribute("data-id") == "rig-1", "updated in place: the same row element")
+    drain_console(d)
+
+    # --- havweb killed: the banner; restarted: the page recovers by itself ---
+    pid = int(open(os.path.join(a.tmp, "web.pid")).read())
+    os.kill(pid, signal.SIGKILL)
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:
+        pass  # the shell's child, not ours
+    check(wait(lambda: d.find_element(By.ID, "banner").is_displayed(), 5),
+          "the reconnecting banner shows after havweb is killed")
+    d.save_screenshot(os.path.join(SHOTS, "fleet-reconnecting.png"))
+    time.sleep(1.5)
+    p = start_havweb()
+    t_up = time.monotonic()
+    check(wait(lambda: not d.find_element(By.ID, "banner").is_displayed(), 8),
+          "the banner goes when havweb is back (%.2f s)" % (time.monotonic() - t_up))
+    v1 = d.find_element(By.CSS_SELECTOR, cell_css).text
+    check(wait(lambda: d.find_element(By.CSS_SELECTOR, cell_css).text != v1, 3),
+          "the A(8) cell updates again after the restart")
+    time.sleep(0.3)
+    d.save_screenshot(os.path.join(SHOTS, "fleet.png"))
+    drain_console(d)
+
+    # --- the operators page: alice's day with her bars ---
+    d.get(BASE + "/operators")
+    arow = wait(lambda: d.find_element(By.CSS_SELECTOR, 'tr[data-id="alice"]'), 10)
+    check(arow, "the operators page lists alice")
+    bars = arow.find_elements(By.CSS_SELECTOR, '[role="progressbar"]')
+    check(len(bars) == 2 and bars[0].get_attribute("aria-valuemax") == "2.5" and
+          bars[1].get_attribute("aria-valuemax") == "5",
+          "two progress bars against the EAV 2.5 and the ELV 5 m/s^2")
+    cell = arow.find_element(By.CSS_SELECTOR, "td.c-a8").text
+    check(bars[0].get_attribute("aria-valuenow") == cell and float(cell) > 2.5,
+          "alice's A(8) %s over the EAV (drill-x's partial), the bar's aria-valuenow" % cell)
+    check("drill-x" in arow.find_element(By.CSS_SELECTOR, "td.c-tools").text and
+          "rig-1" in arow.find_element(By.CSS_SELECTOR, "td.c-tools").text,
+          "her tools: drill-x and rig-1")
+    d.save_screenshot(os.path.join(SHOTS, "operators.png"))
+    drain_console(d)
+
+    # --- the alerts page: the EAV alert of alice ---
+    d.get(BASE + "/alerts")
+    eav = wait(lambda: [r for r in d.find_elements(By.CSS_SELECTOR, "#alerts tbody tr")
+                        if r.get_attribute("data-id").startswith("eav/alice/")], 10)
+    check(eav, "the alerts page lists alice's EAV alert")
+    check(eav[0].find_element(By.CSS_SELECTOR, "td.c-state").text == "raised",
+          "its state: raised")
+    check(not d.find_elements(By.TAG_NAME, "button") or
+          all("ack" not in b.text.lower() for b in d.find_elements(By.TAG_NAME, "button")),
+          "no acknowledge button (read-only)")
+    d.save_screenshot(os.path.join(SHOTS, "alerts.png"))
+    drain_console(d)
+
+    # --- the device page: trends and bands drawn ---
+    d.get(BASE + "/device?id=rig-1")
+    check(wait(lambda: d.find_element(By.ID, "s-ahv").text.startswith("Latest"), 10),
+          "the a_hv trend is drawn: " + d.find_element(By.ID, "s-ahv").text)
+    check(wait(lambda: d.find_element(By.ID, "s-tuner").text.startswith("Latest"), 5),
+          "the tuner trend is drawn: " + d.find_element(By.ID, "s-tuner").text)
+    s_bands = d.find_element(By.ID, "s-bands").text
+    print("bands:", s_bands)
+    painted = d.execute_script(
+        "const c = document.getElementById('c-ahv'), g = c.getContext('2d');"
+        "const p = g.getImageData(0, 0, c.width, c.height).data; let n = 0;"
+        "for (let i = 0; i < p.length; i += 4) if (p[i + 3] && (p[i] < 100 && p[i + 2] > 90)) n++;"
+        "return n;")
+    check(painted > 50, "the a_hv canvas has the trend's pixels (%d)" % painted)
+    check(d.find_element(By.CSS_SELECTOR, ".f-a8").text.endswith("m/s²"), "the facts: A(8)")
+    time.sleep(1.2)
+    # the whole page in one picture: a window as tall as the page
+    h = d.execute_script("return document.documentElement.scrollHeight")
+    d.set_window_size(1280, min(int(h) + 120, 4000))
+    time.sleep(0.5)
+    d.save_screenshot(os.path.join(SHOTS, "device.png"))
+    d.set_window_size(1280, 900)
+    drain_console(d)
+
+    # --- a phone: nothing wider than the screen but the tables' own scrolling ---
+    d.set_window_size(390, 844)
+    d.get(BASE + "/")
+    wait(lambda: d.find_element(By.CSS_SELECTOR, cell_css).text not in ("", "–"), 5)
+    sw, iw = d.execute_script(
+        "return [document.documentElement.scrollWidth, window.innerWidth]")
+    check(sw <= iw + 1, "the fleet page fits a phone's width (%d <= %d)" % (sw, iw))
+    check(d.find_element(By.CSS_SELECTOR, 'meta[name="viewport"]'), "a viewport meta")
+    d.save_screenshot(os.path.join(SHOTS, "fleet-phone.png"))
+    drain_console(d)
+
+    # --- no CSP violation, no script error (refused connections while havweb was down are
+    # the kill's, expected) ---
+    bad = [e for e in console if e["level"] == "SEVERE" and "ERR_CONNECTION_REFUSED" not in
+           e["message"] and "api/events" not in e["message"]]
+    for e in console:
+        print("console:", e["level"], e["message"][:200])
+    check(not bad, "no CSP violation or script error in the console")
+finally:
+    if stream:
+        stream.kill()
+        stream.wait()
+    d.quit()
