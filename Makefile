@@ -301,6 +301,8 @@ PUBLIC_H := $(wildcard include/havtune/*.h)
 # systemd units and the programs' example configs (systemd/NAME.conf -> NAME.conf.example)
 UNITS    := $(wildcard systemd/*.service)
 EXAMPLE_CONFS := $(filter-out systemd/havd-sysusers.conf,$(wildcard systemd/*.conf))
+# havweb's pages (DATADIR/web; it serves a fixed list of them)
+WEB_ASSETS := $(wildcard web/*.html web/*.css web/*.js web/*.svg)
 install: $(PROGS) lib
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(DATADIR)/scenarios $(DESTDIR)$(LIBDIR)/pkgconfig \
 		$(DESTDIR)$(INCLUDEDIR)/havtune $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSUSERSDIR)
@@ -313,6 +315,8 @@ install: $(PROGS) lib
 	install -m 0644 dds/secure/*.xml dds/secure/roles $(DESTDIR)$(DATADIR)/dds/secure/
 	install -m 0644 systemd/havd-security.conf $(DESTDIR)$(DATADIR)/havd-security.conf.example
 	install -m 0644 scenarios/*.ini $(DESTDIR)$(DATADIR)/scenarios/
+	install -d $(DESTDIR)$(DATADIR)/web
+	install -m 0644 $(WEB_ASSETS) $(DESTDIR)$(DATADIR)/web/
 	install -m 0644 $(PUBLIC_H) $(GEN_H) $(DESTDIR)$(INCLUDEDIR)/havtune/
 	install -m 0644 $(IDL_SRC) $(DESTDIR)$(DATADIR)/
 	install -m 0644 $(LIBHAVTUNE_SO) $(LIBHAVTUNE_A) $(DESTDIR)$(LIBDIR)/

@@ -98,7 +98,7 @@ for p in $OURS; do
 done
 
 # havtune: the programs, the unit, the system user, the conffile, the scenarios.
-for prog in havd havreplay havsim havctl havtop havvalve havacq; do
+for prog in havd havreplay havsim havctl havtop havvalve havacq havfleet havweb; do
 	[ -x /usr/bin/$prog ] || fail "/usr/bin/$prog missing"
 	/usr/bin/$prog --help >/dev/null || fail "$prog --help failed"
 done
@@ -110,6 +110,13 @@ ls /usr/share/havtune/scenarios/steady.ini >/dev/null || fail "scenarios not ins
 /usr/bin/havvalve --config /usr/share/havtune/havvalve.conf.example --check-config >/dev/null ||
 	fail "havvalve --check-config on its example"
 grep -a -q /usr/share/havtune /usr/bin/havd || fail "havd does not look for scenarios in /usr/share/havtune"
+# havweb: its conffile, the pages where the installed program looks for them, its unit not
+# enabled (a site chooses where the dashboard runs)
+dpkg-query -W -f='${Conffiles}\n' havtune | grep -q '^ /etc/havtune/havweb.conf ' || fail "/etc/havtune/havweb.conf is no conffile"
+/usr/bin/havweb --config /etc/havtune/havweb.conf --check-config >"$T/webcheck" ||
+	fail "havweb --check-config on the conffile: $(cat "$T/webcheck")"
+grep -qx 'http.assets = /usr/share/havtune/web' "$T/webcheck" || fail "havweb's pages: $(cat "$T/webcheck")"
+ls /usr/share/havtune/web/index.html /usr/share/havtune/web/app.js >/dev/null || fail "havweb's pages not installed"
 for m in man/*.[1-8]; do
 	[ -f "$m" ] || continue
 	n=${m#man/}
@@ -121,10 +128,14 @@ UNIT=$(pkg-config --variable=systemdsystemunitdir systemd 2>/dev/null || echo /l
 grep -q '^ExecStart=/usr/bin/havd ' "$UNIT" || fail "ExecStart: $(grep ExecStart= "$UNIT")"
 ! grep -n /usr/local "$UNIT" || fail "the installed unit names /usr/local"
 grep -q '^ExecStart=/usr/bin/havvalve ' "${UNIT%/*}/havvalve@.service" || fail "havvalve@.service not installed"
+grep -q '^ExecStart=/usr/bin/havweb ' "${UNIT%/*}/havweb.service" || fail "havweb.service not installed"
+[ ! -e /etc/systemd/system/multi-user.target.wants/havweb.service ] || fail "havweb.service enabled by the postinst"
 if command -v systemd-analyze >/dev/null; then
-	systemd-analyze verify "$UNIT" >"$T/verify" 2>&1 || fail "verify: $(cat "$T/verify")"
-	[ ! -s "$T/verify" ] || fail "verify warnings: $(cat "$T/verify")"
-	echo "systemd-analyze verify $UNIT: clean"
+	for u in "$UNIT" "${UNIT%/*}/havweb.service"; do
+		systemd-analyze verify "$u" >"$T/verify" 2>&1 || fail "verify: $(cat "$T/verify")"
+		[ ! -s "$T/verify" ] || fail "verify warnings: $(cat "$T/verify")"
+		echo "systemd-analyze verify $u: clean"
+	done
 fi
 # havacq's template unit, verified as an instance (how systemd loads it), and its examples
 AUNIT=${UNIT%/*}/havacq@.service

@@ -17,10 +17,20 @@ for f in bin/havd bin/havreplay include/havtune/producer.h include/havtune/shm_a
 	share/havtune/dds/secure/permissions.xml share/havtune/dds/secure/participant.xml \
 	share/havtune/havd-security.conf.example \
 	lib/systemd/system/havacq@.service bin/havacq share/havtune/havacq-alsa.conf.example \
-	share/havtune/havacq-iio.conf.example; do
+	share/havtune/havacq-iio.conf.example bin/havweb share/man/man8/havweb.8 \
+	lib/systemd/system/havweb.service share/havtune/havweb.conf.example \
+	share/havtune/web/index.html share/havtune/web/operators.html share/havtune/web/alerts.html \
+	share/havtune/web/device.html share/havtune/web/app.js share/havtune/web/app.css \
+	share/havtune/web/fleet.js share/havtune/web/operators.js share/havtune/web/alerts.js \
+	share/havtune/web/device.js share/havtune/web/favicon.svg; do
 	[ -e "$D/usr/local/$f" ] || fail "not installed: /usr/local/$f"
 done
 grep -q '^libdir=/usr/local/lib$' "$D/usr/local/lib/pkgconfig/havtune.pc" || fail "havtune.pc libdir"
+# havweb's example configuration is one it runs with, on the installed pages
+"$D/usr/local/bin/havweb" --config "$D/usr/local/share/havtune/havweb.conf.example" \
+	--assets "$D/usr/local/share/havtune/web" --check-config >"$T/webcheck" ||
+	fail "havweb --check-config on its example: $(cat "$T/webcheck")"
+grep -qx 'http.listen = 127.0.0.1:8470' "$T/webcheck" || fail "havweb's example: $(cat "$T/webcheck")"
 # The installed havpki takes its templates and roles from the installed data, not the tree;
 # run from the DESTDIR (HAVPKI_TEMPLATES) it makes a site whose viewer grant is the roles'.
 grep -qx 'TEMPLATES=${HAVPKI_TEMPLATES:-/usr/local/share/havtune/dds/secure}' "$D/usr/local/bin/havpki" ||

@@ -59,7 +59,7 @@ check() {
 }
 
 # 2. Every program has a page; 3. its page names every option its --help prints.
-for prog in havd havreplay havsim havctl havtop havpki havvalve havfleet havacq; do
+for prog in havd havreplay havsim havctl havtop havpki havvalve havfleet havacq havweb; do
 	[ -x "$HAV_BIN/$prog" ] || { fail "$HAV_BIN/$prog is not built"; continue; }
 	p=$(page "$prog")
 	[ -n "$p" ] || { fail "$prog has no page man/$prog.[1-8]"; continue; }
