@@ -43,7 +43,7 @@ unset HAVPKI_TEMPLATES
 
 # Only the public API leaves the shared library.
 syms=$(nm -D --defined-only "$D/usr/local/lib/libhavtune.so.0" | awk '$2 ~ /[TDBR]/ {sub(/@.*/, "", $3); print $3}')
-bad=$(grep -v -E '^(hav_(producer|topic)_[a-z_]+|hav_device_id_(valid|escape)|hav_operator_id_valid|hav_topic_prefix_valid|hav_shm_stream_check|havtune_[A-Za-z]+_desc)$' <<<"$syms" || true)
+bad=$(grep -v -E '^(hav_(producer|topic)_[a-z_]+|hav_device_id_(valid|escape)|hav_operator_id_valid|hav_topic_prefix_valid|hav_shm_(stream|calib)_check|havtune_[A-Za-z]+_desc)$' <<<"$syms" || true)
 [ -z "$bad" ] || fail "exported beyond the public API: $bad"
 grep -qx hav_producer_attach <<<"$syms" || fail "hav_producer_attach not exported"
 readelf -d "$D/usr/local/lib/libhavtune.so.0" | grep -q 'SONAME.*libhavtune.so.0' || fail "SONAME"
