@@ -97,8 +97,9 @@ int web_model_json(web_model *m, enum web_view v, const char *id, FILE *out);
  * @return 1 an event, 0 timed out, -1 the model stops (end the stream)
  */
 int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int timeout_ms);
-/** Largest event, bytes with the NUL. */
-#define WEB_EVENT_MAX 1024
+/** Largest event, bytes with the NUL: a row whose every string is at its IDL bound and all
+ *  escaped (4 characters a byte), an alert's message of 255 bytes, 8 tools of a person. */
+#define WEB_EVENT_MAX 8192
 
 /* ---- HTTP (http.c) */
 
