@@ -664,6 +664,14 @@ static void events_flush(web_model *m, double now)
 	}
 }
 
+uint64_t web_model_event_seq(web_model *m)
+{
+	pthread_mutex_lock(&m->mu);
+	uint64_t seq = m->last_seq;
+	pthread_mutex_unlock(&m->mu);
+	return seq;
+}
+
 int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int timeout_ms)
 {
 	struct timespec dl;
@@ -675,8 +683,8 @@ int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int t
 	if (dl.tv_nsec >= 1000000000L)
 		dl.tv_sec++, dl.tv_nsec -= 1000000000L;
 	pthread_mutex_lock(&m->mu);
-	if (*seq == 0 || *seq > m->last_seq)
-		*seq = m->last_seq; /* a new stream: the events from now on */
+	if (*seq > m->last_seq)
+		*seq = m->last_seq;
 	while (!m->stopping && m->last_seq <= *seq && rc == 0)
 		rc = pthread_cond_timedwait(&m->cond, &m->mu, &dl);
 	if (m->stopping) {
@@ -697,6 +705,37 @@ int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int t
 
 /* ---- the DDS thread -------------------------------------------------------------------- */
 
+/* One sample into the model; m->mu held. */
+static void put_locked(web_model *m, enum hav_topic t, const void *sample, double now)
+{
+	switch (t) {
+	case HAV_T_EXPOSURE: take_exposure(m, sample, now); break;
+	case HAV_T_SETPOINT: take_setpoint(m, sample, now); break;
+	case HAV_T_SPECTRUM: take_spectrum(m, sample, now); break;
+	case HAV_T_STATUS: take_status(m, sample, now); break;
+	case HAV_T_PARTIAL: take_partial(m, sample); break;
+	case HAV_T_OPERATOR: take_operator(m, sample, now); break;
+	case HAV_T_ALERT: take_alert(m, sample, now); break;
+	default: break;
+	}
+}
+
+void web_model_put(web_model *m, enum hav_topic t, const void *sample)
+{
+	double now = mono_s();
+
+	pthread_mutex_lock(&m->mu);
+	put_locked(m, t, sample, now);
+	pthread_mutex_unlock(&m->mu);
+}
+
+void web_model_flush(web_model *m)
+{
+	pthread_mutex_lock(&m->mu);
+	events_flush(m, mono_s());
+	pthread_mutex_unlock(&m->mu);
+}
+
 static void take_topic(web_model *m, enum hav_topic t)
 {
 	void *buf[64];
@@ -709,20 +748,9 @@ static void take_topic(web_model *m, enum hav_topic t)
 			return;
 		double now = mono_s();
 		pthread_mutex_lock(&m->mu);
-		for (int i = 0; i < n; i++) {
-			if (!si[i].valid_data)
-				continue;
-			switch (t) {
-			case HAV_T_EXPOSURE: take_exposure(m, buf[i], now); break;
-			case HAV_T_SETPOINT: take_setpoint(m, buf[i], now); break;
-			case HAV_T_SPECTRUM: take_spectrum(m, buf[i], now); break;
-			case HAV_T_STATUS: take_status(m, buf[i], now); break;
-			case HAV_T_PARTIAL: take_partial(m, buf[i]); break;
-			case HAV_T_OPERATOR: take_operator(m, buf[i], now); break;
-			case HAV_T_ALERT: take_alert(m, buf[i], now); break;
-			default: break;
-			}
-		}
+		for (int i = 0; i < n; i++)
+			if (si[i].valid_data)
+				put_locked(m, t, buf[i], now);
 		pthread_mutex_unlock(&m->mu);
 		dds_return_loan(m->rd[t], buf, n);
 		if (n < 64)
@@ -748,9 +776,7 @@ static void *dds_main(void *arg)
 			break;
 		for (size_t i = 0; i < N_READ; i++)
 			take_topic(m, read_topics[i]);
-		pthread_mutex_lock(&m->mu);
-		events_flush(m, mono_s());
-		pthread_mutex_unlock(&m->mu);
+		web_model_flush(m);
 		nanosleep(&tick, NULL);
 	}
 	return NULL;

@@ -11,6 +11,7 @@
 #include <sys/socket.h>
 
 #include <havtune/ids.h>
+#include <havtune/topics.h>
 
 /** Default listen address: loopback only (havweb(8)). */
 #define WEB_LISTEN_DEFAULT "127.0.0.1:8470"
@@ -80,6 +81,15 @@ int web_dds_start(web_model *m, long domain, const char *prefix, char *err, size
 /** Stop the DDS thread, leave the domain and wake every event waiter (they end). */
 void web_dds_stop(web_model *m);
 /**
+ * Take one sample into the model (the DDS thread does; tests call it directly).
+ * @param t       HAV_T_EXPOSURE, _SETPOINT, _SPECTRUM, _STATUS, _PARTIAL, _OPERATOR or _ALERT;
+ *                any other is ignored
+ * @param sample  a sample of t's type (havtune/havtune.h), its strings untrusted bytes
+ */
+void web_model_put(web_model *m, enum hav_topic t, const void *sample);
+/** Turn the rows changed since their last event, each at most every 0.1 s, into events. */
+void web_model_flush(web_model *m);
+/**
  * Write a view as JSON (docs/web.md) under the model's lock.
  * @param v    the view
  * @param id   WEB_V_DEVICE: the device id as the devices view gives it (escaped: a hostile
@@ -88,10 +98,12 @@ void web_dds_stop(web_model *m);
  * @return 0, or -ENOENT (WEB_V_DEVICE: no such device)
  */
 int web_model_json(web_model *m, enum web_view v, const char *id, FILE *out);
+/** The number of the latest event: a new stream starts after it (0: none yet). */
+uint64_t web_model_event_seq(web_model *m);
 /**
  * Wait for the next event after *seq (a small JSON object, one line) at most timeout_ms.
- * @param seq  in: the last event seen (0 at first); out: the one returned. An event
- *             overwritten in the ring before it was read is skipped.
+ * @param seq  in: the last event seen (web_model_event_seq at first); out: the one returned.
+ *             An event overwritten in the ring before it was read is skipped.
  * @param buf  receives the event's JSON, NUL-terminated
  * @param n    size of buf (WEB_EVENT_MAX holds any)
  * @return 1 an event, 0 timed out, -1 the model stops (end the stream)

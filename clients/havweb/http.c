@@ -163,6 +163,7 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 			/* at once, so that the browser's EventSource opens; retry after 1 s */
 			n = snprintf(s->out, sizeof s->out, "retry: 1000\n: havweb events\n\n");
 			s->hello = 1;
+			s->seq = web_model_event_seq(s->m); /* the events from now on */
 		} else if ((rc = web_model_next_event(s->m, &s->seq, s->ev, sizeof s->ev,
 						      SSE_KEEPALIVE_MS)) < 0) {
 			return MHD_CONTENT_READER_END_OF_STREAM;

@@ -1,0 +1,434 @@
+// SPDX-License-Identifier: MIT
+// Tests of havweb's pure parts: the listen address and its loopback rule, the configuration
+// (keys, malformed input named by file and line), and the model: hostile strings escaped,
+// bounded tables, who holds a device, trends, the views' JSON and the coalesced events.
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <arpa/inet.h>
+#include <criterion/criterion.h>
+
+#include "../clients/havweb/havweb.h"
+
+/* ---- the listen address ---------------------------------------------------------------- */
+
+static int parse(const char *s, char *err, size_t n)
+{
+	struct sockaddr_storage ss;
+	return web_listen_parse(s, "--listen", &ss, err, n);
+}
+
+Test(web_listen, loopback_accepted)
+{
+	const char *ok[] = {"127.0.0.1:8470", "127.8.9.10:0", "[::1]:8470", "localhost:1",
+			    "127.255.255.254:65535"};
+	struct sockaddr_storage ss;
+	char err[300];
+
+	for (size_t i = 0; i < sizeof ok / sizeof *ok; i++)
+		cr_assert_eq(web_listen_parse(ok[i], "--listen", &ss, err, sizeof err), 0,
+			     "%s: %s", ok[i], err);
+	cr_assert_eq(web_listen_parse("127.0.0.2:8471", "x", &ss, err, sizeof err), 0);
+	cr_assert_eq(ss.ss_family, AF_INET);
+	cr_assert_eq(ntohs(((struct sockaddr_in *)&ss)->sin_port), 8471);
+	cr_assert_eq(ntohl(((struct sockaddr_in *)&ss)->sin_addr.s_addr), 0x7f000002u);
+	cr_assert_eq(web_listen_parse("[::1]:9", "x", &ss, err, sizeof err), 0);
+	cr_assert_eq(ss.ss_family, AF_INET6);
+	cr_assert_eq(ntohs(((struct sockaddr_in6 *)&ss)->sin6_port), 9);
+}
+
+Test(web_listen, other_hosts_refused)
+{
+	const char *no[] = {"0.0.0.0:8470", "10.0.0.1:80", "192.168.1.2:8470", "128.0.0.1:1",
+			    "[::]:8470", "[fe80::1]:8470", "[::ffff:10.0.0.1]:80", "8.8.8.8:53"};
+	char err[300];
+
+	for (size_t i = 0; i < sizeof no / sizeof *no; i++) {
+		cr_assert_eq(parse(no[i], err, sizeof err), -EINVAL, "%s accepted", no[i]);
+		cr_assert(strstr(err, "is not a loopback address: havweb serves other hosts only "
+				      "with TLS and a user file (not in this version)"), "%s", err);
+		cr_assert(strstr(err, no[i]), "the message names the address: %s", err);
+		cr_assert(!strchr(err, '\n'));
+	}
+}
+
+Test(web_listen, malformed)
+{
+	char longs[200];
+	const char *bad[] = {"", "127.0.0.1", "127.0.0.1:", ":8470", "host:80", "127.0.0.1:x",
+			     "[::1]8470", "::1:8470", "127.0.0.1:65536", "127.0.0.1:-1", "[::1",
+			     "127.0.0.1:80:80", "127.0.0.1 :80", longs};
+	char err[300];
+
+	memset(longs, '1', sizeof longs - 3);
+	strcpy(longs + sizeof longs - 3, ":1");
+	for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+		cr_assert_eq(parse(bad[i], err, sizeof err), -EINVAL, "\"%s\" accepted", bad[i]);
+		cr_assert(!strncmp(err, "--listen", 8), "the message names the option: %s", err);
+		cr_assert(!strstr(err, "loopback"), "\"%s\": %s", bad[i], err);
+	}
+	/* a control character in the address is quoted, not written raw into the line */
+	cr_assert_eq(parse("127.0.0.1\n:80", err, sizeof err), -EINVAL);
+	cr_assert(!strchr(err, '\n'), "%s", err);
+}
+
+/* ---- the configuration ----------------------------------------------------------------- */
+
+static char dir[64], conf[128];
+
+static void conf_setup(void)
+{
+	strcpy(dir, "/tmp/havweb-test.XXXXXX");
+	cr_assert_not_null(mkdtemp(dir));
+	snprintf(conf, sizeof conf, "%s/web.conf", dir);
+}
+
+static void conf_teardown(void)
+{
+	char cmd[128];
+	snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+	cr_assert_eq(system(cmd), 0);
+}
+
+static void write_conf(const char *text)
+{
+	FILE *f = fopen(conf, "w");
+	cr_assert_not_null(f);
+	fputs(text, f);
+	fclose(f);
+}
+
+Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardown)
+{
+	web_opts o;
+	char err[400], *buf = NULL;
+	size_t len = 0;
+
+	unsetenv("HAV_TOPIC_PREFIX");
+	web_opts_default(&o);
+	cr_assert_str_eq(o.listen, "127.0.0.1:8470");
+	cr_assert_eq(o.dds_domain, -1);
+	cr_assert_str_eq(o.prefix, "havtune_");
+	write_conf("[http]\nlisten = [::1]:9000\nassets = /srv/web\n[dds]\ndomain = 12\n"
+		   "topic_prefix = site2_\n");
+	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
+	cr_assert_str_eq(o.listen, "[::1]:9000");
+	cr_assert_str_eq(o.assets, "/srv/web");
+	cr_assert_eq(o.dds_domain, 12);
+	cr_assert_str_eq(o.prefix, "site2_");
+	FILE *f = open_memstream(&buf, &len);
+	web_config_print(&o, f);
+	fclose(f);
+	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\ndds.domain = 12\n"
+			      "dds.topic_prefix = site2_\n");
+	free(buf);
+	write_conf("[dds]\ndomain = default\n");
+	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(o.dds_domain, -1);
+}
+
+Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = conf_teardown)
+{
+	const struct {
+		const char *text, *want;
+	} cases[] = {
+		{"[http]\nlisten = 10.0.0.1:8470\n", ":2: listen: \"10.0.0.1:8470\" is not a loopback"},
+		{"[http]\n\nlisten = nope\n", ":3: listen: \"nope\" is not an address and port"},
+		{"[http]\nport = 1\n", ":2: [http] port: unknown key"},
+		{"[web]\nlisten = 127.0.0.1:1\n", ":2: [web] listen: unknown key"},
+		{"[dds]\ndomain = 233\n", ":2: domain: "},
+		{"[dds]\ndomain = two\n", ":2: domain: "},
+		{"[dds]\ntopic_prefix = a-b\n", ":2: topic_prefix: \"a-b\" is not"},
+		{"[http]\nassets =\n", ":2: assets: expected a folder"},
+		{"junk\n", ":1: not an INI line"},
+	};
+	web_opts o;
+	char err[400], want[300];
+
+	for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+		web_opts_default(&o);
+		write_conf(cases[i].text);
+		cr_assert_eq(web_config_load(&o, conf, err, sizeof err), -EINVAL, "case %zu", i);
+		snprintf(want, sizeof want, "%s%s", conf, cases[i].want);
+		cr_assert(!strncmp(err, want, strlen(want)), "case %zu: \"%s\", expected \"%s...\"",
+			  i, err, want);
+	}
+	cr_assert_eq(web_config_load(&o, "/nonexistent/web.conf", err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "/nonexistent/web.conf: cannot open"), "%s", err);
+}
+
+Test(web_config, assets_must_hold_the_index, .init = conf_setup, .fini = conf_teardown)
+{
+	web_opts o;
+	char err[400], p[200];
+
+	web_opts_default(&o);
+	snprintf(o.assets, sizeof o.assets, "%s", dir);
+	cr_assert_eq(web_assets_check(&o, err, sizeof err), -ENOENT);
+	cr_assert(strstr(err, "no index.html"), "%s", err);
+	snprintf(p, sizeof p, "%s/index.html", dir);
+	FILE *f = fopen(p, "w");
+	cr_assert_not_null(f);
+	fclose(f);
+	cr_assert_eq(web_assets_check(&o, err, sizeof err), 0, "%s", err);
+}
+
+/* ---- the model ------------------------------------------------------------------------- */
+
+static char *view(web_model *m, enum web_view v, const char *id, int *rc)
+{
+	char *buf = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&buf, &len);
+
+	cr_assert_not_null(f);
+	*rc = web_model_json(m, v, id, f);
+	fclose(f);
+	return buf;
+}
+
+/* Every byte of a JSON text is printable ASCII (its final newline aside). */
+static void assert_printable(const char *s)
+{
+	size_t n = strlen(s);
+	for (size_t i = 0; i < n; i++)
+		cr_assert((s[i] >= 0x20 && s[i] < 0x7f) || (i == n - 1 && s[i] == '\n'),
+			  "byte %zu is 0x%02x", i, (unsigned char)s[i]);
+}
+
+static void exposure(web_model *m, const char *id, double a8)
+{
+	havtune_Exposure x;
+	memset(&x, 0, sizeof x);
+	snprintf(x.device_id, sizeof x.device_id, "%s", id);
+	snprintf(x.day, sizeof x.day, "2026-12-24");
+	x.a8 = a8;
+	x.run_ahv = 10 * a8;
+	x.time_to_eav_s = INFINITY;
+	x.time_to_elv_s = INFINITY;
+	x.flags = 2u; /* overload */
+	web_model_put(m, HAV_T_EXPOSURE, &x);
+}
+
+Test(web_model, hostile_strings_are_escaped)
+{
+	web_model *m = web_model_create();
+	havtune_Exposure x;
+	havtune_Alert a;
+	int rc;
+
+	cr_assert_not_null(m);
+	memset(&x, 0, sizeof x);
+	/* a device id filling its field with no terminator, escape sequences, a quote, UTF-8 */
+	memcpy(x.device_id, "a\"b\\c\x1b[2J\n\xc3\xa9<script>", 20);
+	memset(x.device_id + 20, 'x', sizeof x.device_id - 20);
+	memset(x.day, '\x07', sizeof x.day);
+	x.a8 = 1.5;
+	web_model_put(m, HAV_T_EXPOSURE, &x);
+	memset(&a, 0, sizeof a);
+	snprintf(a.alert_id, sizeof a.alert_id, "eav/\x01x/2026");
+	snprintf(a.message, sizeof a.message, "one\ntwo\r\x7f\xff");
+	web_model_put(m, HAV_T_ALERT, &a);
+
+	char *j = view(m, WEB_V_DEVICES, NULL, &rc);
+	cr_assert_eq(rc, 0);
+	assert_printable(j);
+	/* the escape, then JSON's escape of its backslashes and quote */
+	cr_assert(strstr(j, "\"id\":\"a\\\\\\\"b\\\\\\\\c\\\\x1b[2J\\\\n\\\\xc3\\\\xa9<script>xxx"),
+		  "%s", j);
+	cr_assert(strstr(j, "\"day\":\"\\\\x07\\\\x07"), "%s", j);
+	cr_assert(strstr(j, "\"flags\":[]"), "%s", j);
+	free(j);
+	j = view(m, WEB_V_ALERTS, NULL, &rc);
+	assert_printable(j);
+	cr_assert(strstr(j, "\"id\":\"eav/\\\\x01x/2026\""), "%s", j);
+	cr_assert(strstr(j, "\"message\":\"one\\\\ntwo\\\\r\\\\x7f\\\\xff\""), "%s", j);
+	free(j);
+	web_model_destroy(m);
+}
+
+Test(web_model, tables_are_bounded)
+{
+	web_model *m = web_model_create();
+	havtune_Alert a;
+	havtune_Operator o;
+	char id[32];
+	int rc;
+
+	for (int i = 0; i < WEB_MAX_DEVICES + 3; i++) {
+		snprintf(id, sizeof id, "d%d", i);
+		exposure(m, id, 0.1);
+	}
+	exposure(m, "d0", 0.2); /* a known one still updates */
+	char *j = view(m, WEB_V_DEVICES, NULL, &rc);
+	cr_assert(strstr(j, "\"not_shown\":3,\"max\":256"), "%s", j + strlen(j) - 60);
+	cr_assert(strstr(j, "\"id\":\"d255\""));
+	cr_assert(!strstr(j, "\"id\":\"d256\""));
+	cr_assert(strstr(j, "{\"id\":\"d0\",\"source\":\"\",\"mode\":\"\",\"operator\":\"\","
+			    "\"day\":\"2026-12-24\",\"a8\":0.2,"), "%.200s", j);
+	free(j);
+	for (int i = 0; i < WEB_MAX_ALERTS + 1; i++) {
+		memset(&a, 0, sizeof a);
+		snprintf(a.alert_id, sizeof a.alert_id, "a%d", i);
+		web_model_put(m, HAV_T_ALERT, &a);
+	}
+	j = view(m, WEB_V_ALERTS, NULL, &rc);
+	cr_assert(strstr(j, "\"not_shown\":1,\"max\":512"));
+	free(j);
+	for (int i = 0; i < WEB_MAX_OPERATORS + 2; i++) {
+		memset(&o, 0, sizeof o);
+		snprintf(o.operator_id, sizeof o.operator_id, "p%d", i);
+		snprintf(o.day, sizeof o.day, "2026-12-24");
+		web_model_put(m, HAV_T_OPERATOR, &o);
+	}
+	j = view(m, WEB_V_OPERATORS, NULL, &rc);
+	cr_assert(strstr(j, "\"not_shown\":2,\"max\":256"));
+	free(j);
+	web_model_destroy(m);
+}
+
+Test(web_model, who_holds_a_device_and_where_it_comes_from)
+{
+	web_model *m = web_model_create();
+	havtune_Partial p;
+	havtune_Status st;
+	int rc;
+
+	memset(&p, 0, sizeof p);
+	snprintf(p.device_id, sizeof p.device_id, "rig-1");
+	snprintf(p.operator_id, sizeof p.operator_id, "alice");
+	p.active = true;
+	web_model_put(m, HAV_T_PARTIAL, &p); /* no such device yet: names none */
+	char *j = view(m, WEB_V_DEVICES, NULL, &rc);
+	cr_assert(strstr(j, "\"devices\":[]"), "%s", j);
+	free(j);
+	exposure(m, "rig-1", 0.3);
+	exposure(m, "sim-0", 0.3);
+	web_model_put(m, HAV_T_PARTIAL, &p);
+	memset(&st, 0, sizeof st);
+	snprintf(st.device_id, sizeof st.device_id, "sim-0");
+	snprintf(st.source, sizeof st.source, "sim:twin");
+	snprintf(st.devices, sizeof st.devices, "sim-0,rig-1");
+	web_model_put(m, HAV_T_STATUS, &st);
+	j = view(m, WEB_V_DEVICE, "rig-1", &rc);
+	cr_assert_eq(rc, 0);
+	cr_assert(strstr(j, "\"id\":\"rig-1\",\"source\":\"stream\",\"mode\":\"\",\"operator\":\"alice\""),
+		  "%s", j);
+	free(j);
+	j = view(m, WEB_V_DEVICE, "sim-0", &rc);
+	cr_assert(strstr(j, "\"source\":\"sim:twin\""), "%s", j);
+	free(j);
+	/* the stream ends: its source is the last known; released: nobody holds it */
+	snprintf(st.devices, sizeof st.devices, "sim-0,rig-10");
+	web_model_put(m, HAV_T_STATUS, &st);
+	p.active = false;
+	web_model_put(m, HAV_T_PARTIAL, &p);
+	j = view(m, WEB_V_DEVICE, "rig-1", &rc);
+	cr_assert(strstr(j, "\"source\":\"stream\",\"mode\":\"\",\"operator\":\"\""), "%s", j);
+	free(j);
+	free(view(m, WEB_V_DEVICE, "nobody", &rc));
+	cr_assert_eq(rc, -ENOENT);
+	free(view(m, WEB_V_DEVICE, NULL, &rc));
+	cr_assert_eq(rc, -ENOENT);
+	web_model_destroy(m);
+}
+
+Test(web_model, trend_and_spectrum)
+{
+	web_model *m = web_model_create();
+	havtune_Spectrum s;
+	havtune_Band b[3] = {{6.3, 0.5, 0.4}, {8, 1, 0.9}, {10, NAN, 2}};
+	havtune_Setpoint sp;
+	int rc;
+
+	for (int i = 0; i < 5; i++)
+		exposure(m, "rig-1", 0.1 * (i + 1));
+	memset(&s, 0, sizeof s);
+	snprintf(s.device_id, sizeof s.device_id, "rig-1");
+	s.bands._buffer = b;
+	s.bands._length = s.bands._maximum = 3;
+	s.f_op_hz = 31.5;
+	web_model_put(m, HAV_T_SPECTRUM, &s);
+	memset(&sp, 0, sizeof sp);
+	snprintf(sp.device_id, sizeof sp.device_id, "rig-1");
+	snprintf(sp.mode, sizeof sp.mode, "tracking");
+	sp.pressure_pa = 300;
+	sp.target_f_i_hz = 28;
+	sp.f_op_hz = 32;
+	sp.transmissibility = NAN;
+	web_model_put(m, HAV_T_SETPOINT, &sp);
+	char *j = view(m, WEB_V_DEVICE, "rig-1", &rc);
+	cr_assert_eq(rc, 0);
+	/* five samples within one 0.2 s step: one point, the newest value (10 A(8) = 5) */
+	const char *t = strstr(j, "\"ahv_trend\":[[");
+	cr_assert(t, "%s", j);
+	cr_assert(strstr(t, ",5]],\"tuner_trend\":[["), "%s", t);
+	cr_assert(strstr(j, "\"tuner_trend\":[[") && strstr(j, ",32,28,300]]"), "%s", j);
+	cr_assert(strstr(j, "\"spectrum\":[[6.3,0.5,0.4],[8,1,0.9],[10,null,2]]"), "%s", j);
+	/* the spectrum's f_op first, the set-point's mode and an unknown |T| as null */
+	cr_assert(strstr(j, "\"f_op_hz\":31.5,\"target_f_i_hz\":28,\"pressure_pa\":300"), "%s", j);
+	cr_assert(strstr(j, "\"transmissibility\":null"), "%s", j);
+	cr_assert(strstr(j, "\"mode\":\"tracking\""), "%s", j);
+	cr_assert(strstr(j, "\"flags\":[\"overload\"]"), "%s", j);
+	cr_assert(strstr(j, "\"time_to_eav_s\":null"), "%s", j);
+	free(j);
+	web_model_destroy(m);
+}
+
+Test(web_model, events_are_coalesced)
+{
+	web_model *m = web_model_create();
+	uint64_t seq;
+	char ev[WEB_EVENT_MAX];
+	const struct timespec step = {0, 120000000L};
+
+	/* nothing yet: the wait times out */
+	cr_assert_eq(seq = web_model_event_seq(m), 0);
+	cr_assert_eq(web_model_next_event(m, &seq, ev, sizeof ev, 50), 0);
+	struct timespec t0, t1;
+	clock_gettime(CLOCK_MONOTONIC, &t0);
+	exposure(m, "rig-1", 0.1);
+	web_model_flush(m);
+	cr_assert_eq(web_model_next_event(m, &seq, ev, sizeof ev, 0), 1);
+	cr_assert(!strncmp(ev, "{\"type\":\"device\",\"device\":{\"id\":\"rig-1\"", 38), "%s", ev);
+	cr_assert(!strchr(ev, '\n'));
+	/* more samples within 0.1 s: no event until it has passed, then one with the latest */
+	exposure(m, "rig-1", 0.2);
+	exposure(m, "rig-1", 0.3);
+	web_model_flush(m);
+	clock_gettime(CLOCK_MONOTONIC, &t1);
+	int held = web_model_next_event(m, &seq, ev, sizeof ev, 0);
+	/* (a machine that stalled this thread past 0.1 s has let the event go: not a failure) */
+	if ((double)(t1.tv_sec - t0.tv_sec) + (double)(t1.tv_nsec - t0.tv_nsec) * 1e-9 < 0.09)
+		cr_assert_eq(held, 0, "an event within 0.1 s of the last one");
+	nanosleep(&step, NULL);
+	web_model_flush(m);
+	cr_assert_eq(web_model_next_event(m, &seq, ev, sizeof ev, 0), 1);
+	cr_assert(strstr(ev, "\"a8\":0.3,"), "%s", ev);
+	cr_assert_eq(web_model_next_event(m, &seq, ev, sizeof ev, 0), 0);
+	/* another device is not held back by the first */
+	exposure(m, "rig-2", 0.1);
+	web_model_flush(m);
+	cr_assert_eq(web_model_next_event(m, &seq, ev, sizeof ev, 0), 1);
+	cr_assert(strstr(ev, "\"id\":\"rig-2\""), "%s", ev);
+	/* a reader far behind skips to the oldest event still held */
+	uint64_t old = seq;
+	havtune_Alert a;
+	for (int i = 0; i < 300; i++) {
+		memset(&a, 0, sizeof a);
+		snprintf(a.alert_id, sizeof a.alert_id, "n%d", i);
+		web_model_put(m, HAV_T_ALERT, &a);
+	}
+	web_model_flush(m);
+	cr_assert_eq(web_model_next_event(m, &old, ev, sizeof ev, 0), 1);
+	cr_assert(strstr(ev, "\"id\":\"n44\""), "300 events, 256 held: %s", ev);
+	/* stopping ends every waiter */
+	web_dds_stop(m);
+	cr_assert_eq(web_model_next_event(m, &seq, ev, sizeof ev, 1000), -1);
+	web_model_destroy(m);
+}
