@@ -120,7 +120,7 @@ for _ in range(50):
 check("rig-1" in rows, "/api/devices lists rig-1")
 got = rows["rig-1"]["a8"]
 check(abs(got / a8 - 1) <= 0.01, "rig-1's A(8) %.6g is havctl's %.6g within 1 %%" % (got, a8))
-check(rows["rig-1"]["source"] == "stream", "rig-1's source is stream (%r)" % rows["rig-1"]["source"])
+# (rig-1's source is known only if a status listed it while it streamed: not checked)
 
 # /api/events: the first event within 1 s, events of rig-2 at most 10 a second
 c = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
@@ -149,6 +149,16 @@ check(first is not None and first < 1.0, "the first event within 1 s (%.3f s)" %
 span = time.monotonic() - (t_first_rig2 or time.monotonic())
 check(n_rig2 >= 5, "rig-2's live stream gives events (%d)" % n_rig2)
 check(n_rig2 <= 10 * span + 2, "rig-2's events at most 10 a second (%d in %.2f s)" % (n_rig2, span))
+
+# rig-2 streams: a daemon's status lists it, its source is stream (once a second)
+src = None
+for _ in range(40):
+    rows = {d["id"]: d for d in json.loads(req("GET", "/api/devices")[1])["devices"]}
+    src = rows.get("rig-2", {}).get("source")
+    if src:
+        break
+    time.sleep(0.1)
+check(src == "stream", "rig-2's source is stream (%r)" % src)
 
 # the headers of every response
 for path in ("/", "/operators", "/alerts", "/device?id=rig-1", "/static/app.js",
