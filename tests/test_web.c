@@ -137,7 +137,8 @@ Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = c
 	const struct {
 		const char *text, *want;
 	} cases[] = {
-		{"[http]\nlisten = 10.0.0.1:8470\n", ":2: listen: \"10.0.0.1:8470\" is not a loopback"},
+		{"[http]\nlisten = 10.0.0.1:8470\n",
+		 ":2: listen: \"10.0.0.1:8470\" is not a loopback"},
 		{"[http]\n\nlisten = nope\n", ":3: listen: \"nope\" is not an address and port"},
 		{"[http]\nport = 1\n", ":2: [http] port: unknown key"},
 		{"[web]\nlisten = 127.0.0.1:1\n", ":2: [web] listen: unknown key"},
@@ -317,8 +318,8 @@ Test(web_model, who_holds_a_device_and_where_it_comes_from)
 	web_model_put(m, HAV_T_STATUS, &st);
 	j = view(m, WEB_V_DEVICE, "rig-1", &rc);
 	cr_assert_eq(rc, 0);
-	cr_assert(strstr(j, "\"id\":\"rig-1\",\"source\":\"stream\",\"mode\":\"\",\"operator\":\"alice\""),
-		  "%s", j);
+	cr_assert(strstr(j, "\"id\":\"rig-1\",\"source\":\"stream\",\"mode\":\"\","
+			    "\"operator\":\"alice\""), "%s", j);
 	free(j);
 	j = view(m, WEB_V_DEVICE, "sim-0", &rc);
 	cr_assert(strstr(j, "\"source\":\"sim:twin\""), "%s", j);

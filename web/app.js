@@ -109,7 +109,8 @@ const HAV = (() => {
 	function Table(table, cols, opts) {
 		const thead = table.tHead.rows[0], tbody = table.tBodies[0];
 		const rows = new Map();
-		let sortKey = opts && opts.sortKey || cols[0].k, sortDir = opts && opts.sortDir || 1;
+		let sortKey = (opts && opts.sortKey) || cols[0].k;
+		let sortDir = (opts && opts.sortDir) || 1;
 		let filter = '';
 
 		cols.forEach((c) => {
@@ -163,7 +164,8 @@ const HAV = (() => {
 				} else {
 					setText(td, t);
 				}
-				const cls = (c.num ? 'num ' : '') + 'c-' + c.k + (c.cls ? ' ' + c.cls(r.data) : '');
+				const cls = (c.num ? 'num ' : '') + 'c-' + c.k +
+					(c.cls ? ' ' + c.cls(r.data) : '');
 				if (td.className !== cls)
 					td.className = cls;
 			});
@@ -188,7 +190,8 @@ const HAV = (() => {
 					rows.set(d.id, r);
 				}
 				r.data = d;
-				r.t0 = performance.now() / 1000 - (typeof d.age_s === 'number' ? d.age_s : 0);
+				const a = typeof d.age_s === 'number' ? d.age_s : 0;
+				r.t0 = performance.now() / 1000 - a;
 				fill(r);
 				if (isNew)
 					resort();

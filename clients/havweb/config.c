@@ -149,11 +149,13 @@ static int set_key(void *user, const char *section, const char *name, const char
 				o->dds_domain = -1;
 				return 0;
 			}
-			return hav_cli_long(value, name, 0, 232, &o->dds_domain, err, errlen) < 0 ? -1 : 0;
+			if (hav_cli_long(value, name, 0, 232, &o->dds_domain, err, errlen) < 0)
+				return -1;
+			return 0;
 		case K_PREFIX:
 			if (!hav_topic_prefix_valid(value)) {
-				snprintf(err, errlen, "topic_prefix: \"%.40s\" is not " HAV_TOPIC_PREFIX_RULE,
-					 value);
+				snprintf(err, errlen,
+					 "topic_prefix: \"%.40s\" is not " HAV_TOPIC_PREFIX_RULE, value);
 				return -1;
 			}
 			snprintf(o->prefix, sizeof o->prefix, "%s", value);

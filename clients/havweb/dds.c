@@ -349,8 +349,9 @@ static void take_operator(web_model *m, const havtune_Operator *s, double now)
 	if (!p) {
 		if (m->nops == WEB_MAX_OPERATORS) {
 			if (m->full_ops++ % 1000 == 0)
-				web_log("operator %s (%s) not shown: the table of %d people's days "
-					"is full (%lu so far)", id, day, WEB_MAX_OPERATORS, m->full_ops);
+				web_log("operator %s (%s) not shown: the table of %d people's "
+					"days is full (%lu so far)", id, day, WEB_MAX_OPERATORS,
+					m->full_ops);
 			return;
 		}
 		p = &m->ops[m->nops++];
@@ -390,8 +391,8 @@ static void take_alert(web_model *m, const havtune_Alert *s, double now)
 	if (!a) {
 		if (m->nalerts == WEB_MAX_ALERTS) {
 			if (m->full_alerts++ % 1000 == 0)
-				web_log("alert %s not shown: the table of %d alerts is full (%lu so "
-					"far)", id, WEB_MAX_ALERTS, m->full_alerts);
+				web_log("alert %s not shown: the table of %d alerts is full "
+					"(%lu so far)", id, WEB_MAX_ALERTS, m->full_alerts);
 			return;
 		}
 		a = &m->alerts[m->nalerts++];
@@ -572,8 +573,8 @@ int web_model_json(web_model *m, enum web_view v, const char *id, FILE *out)
 		break;
 	case WEB_V_DEVICE: {
 		const struct device *d = NULL;
-		/* ids are kept escaped (printable ASCII) and the API hands them out so: the query is
-		 * one of them, compared, never echoed */
+		/* ids are kept escaped (printable ASCII) and the API hands them out so: the
+		 * query is one of them, compared, never echoed */
 		for (unsigned i = 0; i < m->ndev && !d && id; i++)
 			if (!strcmp(m->dev[i].id, id))
 				d = &m->dev[i];
@@ -807,7 +808,8 @@ int web_dds_start(web_model *m, long domain, const char *prefix, char *err, size
 		dds_entity_t tp = hav_topic_create(m->pp, t, prefix);
 		dds_qos_t *q;
 		if (tp < 0) {
-			snprintf(err, errlen, "topic %s: %s", hav_topic_name(t), dds_strretcode(tp));
+			snprintf(err, errlen, "topic %s: %s", hav_topic_name(t),
+				 dds_strretcode(tp));
 			goto fail;
 		}
 		q = hav_topic_qos(t);

@@ -87,8 +87,9 @@ static int run(const web_opts *o, const struct sockaddr_storage *ss)
 	while (!stop_flag) {
 		nanosleep(&tick, NULL);
 		clock_gettime(CLOCK_MONOTONIC, &t);
-		if (o->duration_s > 0 &&
-		    (double)(t.tv_sec - t0.tv_sec) + (double)(t.tv_nsec - t0.tv_nsec) * 1e-9 >= o->duration_s)
+		double up = (double)(t.tv_sec - t0.tv_sec) +
+			    (double)(t.tv_nsec - t0.tv_nsec) * 1e-9;
+		if (o->duration_s > 0 && up >= o->duration_s)
 			break;
 	}
 	sd_notify(0, "STOPPING=1");
@@ -106,7 +107,8 @@ int main(int argc, char **argv)
 		{"config", required_argument, NULL, 'c'}, {"listen", required_argument, NULL, 'l'},
 		{"assets", required_argument, NULL, 'a'},
 		{"dds-domain", required_argument, NULL, 'd'},
-		{"prefix", required_argument, NULL, 'p'}, {"duration", required_argument, NULL, 't'},
+		{"prefix", required_argument, NULL, 'p'},
+		{"duration", required_argument, NULL, 't'},
 		{"check-config", no_argument, NULL, 'k'}, {"help", no_argument, NULL, 'h'},
 		{NULL, 0, NULL, 0}};
 	const char *cfg = getenv("HAV_WEB_CONFIG"), *listen = NULL, *assets = NULL,
@@ -128,7 +130,8 @@ int main(int argc, char **argv)
 		case 'k': check = 1; break;
 		case 'h': usage(stdout); return HAV_EXIT_OK;
 		default:
-			fprintf(stderr, "havweb: %s: unknown option or missing value (see --help)\n",
+			fprintf(stderr,
+				"havweb: %s: unknown option or missing value (see --help)\n",
 				hav_cli_quote(argv[optind - 1], q, sizeof q));
 			return HAV_EXIT_USAGE;
 		}
@@ -159,7 +162,8 @@ int main(int argc, char **argv)
 	}
 	if (prefix) {
 		if (!hav_topic_prefix_valid(prefix)) {
-			fprintf(stderr, "havweb: --prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE "\n",
+			fprintf(stderr,
+				"havweb: --prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE "\n",
 				hav_cli_quote(prefix, q, sizeof q));
 			return HAV_EXIT_USAGE;
 		}
