@@ -3,8 +3,9 @@
 # havweb against a real havd (and a rogue writer) on loopback DDS: /api/devices shows the
 # A(8) havctl reads from DDS; /api/events delivers an event within 1 s, at most 10 a second
 # per device; every response carries the CSP and the other headers; POST is 405, a path out
-# of /static 404; hostile strings of a sample are escaped in the JSON; bad options, a bad
-# config and a non-loopback address exit 2 with one line; SIGTERM ends it with 0.
+# of /static 404; a quiet stream keeps alive after 10 s; hostile strings of a sample are
+# escaped in the JSON; bad options, a bad config and a non-loopback address exit 2 with one
+# line; SIGTERM ends it with 0.
 PYTHON=${PYTHON:-/usr/bin/python3}
 . "$(dirname "$0")/havd_common.bash"
 export HAV_TOPIC_PREFIX=webt_
@@ -77,6 +78,37 @@ for _ in $(seq 100); do
 done
 [ -n "$port" ] || fail "havweb did not say where it serves: $(cat "$T/web.log")"
 echo "havweb on port $port"
+# a second havweb on topics nobody publishes: its event stream keeps alive every 10 s
+"$WEB" --listen 127.0.0.1:0 --prefix quiet_ --duration 30 2>"$T/quiet.log" &
+QPID=$!
+qport=""
+for _ in $(seq 100); do
+	qport=$(sed -n 's|^havweb: serving http://127\.0\.0\.1:\([0-9]*\)/ .*|\1|p' "$T/quiet.log")
+	[ -n "$qport" ] && break
+	sleep 0.05
+done
+[ -n "$qport" ] || fail "the quiet havweb did not start: $(cat "$T/quiet.log")"
+"$PYTHON" - "$qport" >"$T/ka.out" 2>&1 <<'PY' &
+import http.client, sys, time
+c = http.client.HTTPConnection("127.0.0.1", int(sys.argv[1]), timeout=15)
+t0 = time.monotonic()
+c.request("GET", "/api/events")
+r = c.getresponse()
+seen = []
+while time.monotonic() - t0 < 12:
+    line = r.readline()
+    if not line:
+        break
+    seen.append((round(time.monotonic() - t0, 2), line.decode().rstrip("\n")))
+    if line.startswith(b": keep-alive"):
+        break
+print(seen)
+first = [t for t, l in seen if l == "retry: 1000"]
+ka = [t for t, l in seen if l == ": keep-alive"]
+ok = first and first[0] < 1 and ka and 9.5 <= ka[0] <= 11.5 and not any(l.startswith("data:") for _, l in seen)
+sys.exit(0 if ok else 1)
+PY
+KA=$!
 live=$("$CTL" echo exposure --device rig-1 --json --count 1 --timeout 5) || fail "havctl: no exposure"
 echo "havctl: $live"
 a8=$(jget "$live" 'o["a8"]')
@@ -132,7 +164,7 @@ check(r.status == 200 and r.getheader("Content-Type") == "text/event-stream",
 check(r.getheader("Content-Security-Policy") == CSP, "/api/events carries the CSP")
 first, n_rig2, t_first_rig2 = None, 0, None
 while time.monotonic() - t0 < 4:
-    line = r.fp.readline()
+    line = r.readline()
     if not line:
         break
     if not line.startswith(b"data: "):
@@ -225,6 +257,11 @@ check(r.status == 200 and json.loads(data)["device"]["id"] == HOSTILE,
       "/api/device finds the hostile device by its escape")
 printable(data, "/api/device of the hostile device")
 PY
+
+wait "$KA" || fail "the quiet stream's keep-alive: $(cat "$T/ka.out")"
+echo "ok: a quiet event stream opens at once and keeps alive after 10 s: $(cat "$T/ka.out")"
+kill -TERM "$QPID"
+wait "$QPID" || fail "the quiet havweb did not exit 0"
 
 # SIGTERM: exit 0 within 2 s, with its event streams open
 "$PYTHON" -c 'import urllib.request,sys,time; r=urllib.request.urlopen(sys.argv[1]); time.sleep(30)' \
