@@ -38,7 +38,7 @@
 		setText(c.message, a.message);
 		setText(c.value, fmt(a.value, 3) + ' / ' + fmt(a.threshold, 3));
 		setText(c.changed, when(a.changed_ns));
-		const moved = r.changed !== a.changed_ns;
+		const moved = !r.tr.parentNode || r.changed !== a.changed_ns;
 		r.changed = a.changed_ns;
 		if (moved) {
 			/* newest change first: the row moves, the others stay */

@@ -27,6 +27,9 @@ static void usage(void)
 		"         whose strings hold an escape sequence, a newline and non-ASCII bytes,\n"
 		"         and 9 more active alerts of that person, and an Exposure of a device\n"
 		"         of that name\n"
+		"       fleetfeed html SECONDS\n"
+		"         publish an Exposure and an active Alert whose strings are HTML markup\n"
+		"         that runs script when a page parses it (havweb's pages must show text)\n"
 		"       fleetfeed load DEVICES OPERATORS HZ SECONDS\n"
 		"         each device (held by operator i %% OPERATORS) publishes a partial at HZ;\n"
 		"         the operator samples read back give the latency partial -> person's day\n"
@@ -242,6 +245,38 @@ static int hostile(dds_entity_t pp, const char *day, double linger)
 	return 0;
 }
 
+/* Markup that would run script if a page took it as HTML; printable ASCII, so no escape of
+ * the device id's changes it. */
+#define HTML_DEV "<img src=x onerror=\"document.title='pwned'\">"
+#define HTML_MSG "<script>document.title='pwned'</script><b>bold</b>"
+
+static int html(dds_entity_t pp, double linger)
+{
+	dds_entity_t wx = endpoint(pp, HAV_T_EXPOSURE, 1), wa = endpoint(pp, HAV_T_ALERT, 1);
+	havtune_Exposure x;
+	havtune_Alert a;
+
+	memset(&x, 0, sizeof x);
+	snprintf(x.device_id, sizeof x.device_id, "%s", HTML_DEV);
+	snprintf(x.day, sizeof x.day, "%s", "<i>day</i>");
+	x.a8 = 0.5;
+	x.points = hav_points(0.5);
+	x.time_to_eav_s = x.time_to_elv_s = INFINITY;
+	memset(&a, 0, sizeof a);
+	snprintf(a.alert_id, sizeof a.alert_id, "html/%s", HTML_DEV);
+	snprintf(a.kind, sizeof a.kind, "%s", "<u>kind</u>");
+	snprintf(a.severity, sizeof a.severity, "%s", "warning");
+	snprintf(a.state, sizeof a.state, "%s", "raised");
+	snprintf(a.device_id, sizeof a.device_id, "%s", HTML_DEV);
+	snprintf(a.message, sizeof a.message, "%s", HTML_MSG);
+	if (dds_write(wx, &x) < 0 || dds_write(wa, &a) < 0) {
+		fprintf(stderr, "fleetfeed: write failed\n");
+		return 1;
+	}
+	dds_sleepfor((dds_duration_t)(linger * 1e9));
+	return 0;
+}
+
 static int ack(dds_entity_t pp, const char *id, const char *by)
 {
 	dds_entity_t wr = endpoint(pp, HAV_T_COMMAND, 1);
@@ -383,6 +418,8 @@ int main(int argc, char **argv)
 		rc = ack(pp, argv[2], argv[3]);
 	else if (!strcmp(argv[1], "hostile") && argc == 4)
 		rc = hostile(pp, argv[2], atof(argv[3]));
+	else if (!strcmp(argv[1], "html") && argc == 3)
+		rc = html(pp, atof(argv[2]));
 	else
 		usage();
 	dds_delete(pp);

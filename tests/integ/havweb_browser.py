@@ -116,6 +116,15 @@ try:
     check(wait(lambda: d.find_element(By.CSS_SELECTOR, 'tr[data-id="rig-1"]').is_displayed(), 2),
           "the filter shows it again")
 
+    # --- a rogue writer's markup: text in the cell, no element made, no script run ---
+    # (as havweb escapes it: a backslash before each double quote)
+    HTML_DEV = "<img src=x onerror=\\\"document.title='pwned'\\\">"
+    cell = wait(lambda: [c for c in d.find_elements(By.CSS_SELECTOR, "#fleet tbody th a")
+                         if c.get_attribute("textContent") == HTML_DEV], 10)
+    check(cell, "the rogue device's markup is its row's text (hidden by the filter \"rig\")")
+    check(not d.find_elements(By.CSS_SELECTOR, "#fleet img"), "no element made of it")
+    check(d.execute_script("return document.title") == "havtune — fleet", "no script of it ran")
+
     # --- a live update: rig-1 streams again; the cell follows the API within 1 s ---
     row = d.find_element(By.CSS_SELECTOR, 'tr[data-id="rig-1"]')
     before = d.find_element(By.CSS_SELECTOR, cell_css).text
@@ -191,6 +200,16 @@ try:
     check(eav, "the alerts page lists alice's EAV alert")
     check(eav[0].find_element(By.CSS_SELECTOR, "td.c-state").text == "raised",
           "its state: raised")
+    html = wait(lambda: [r for r in d.find_elements(By.CSS_SELECTOR, "#alerts tbody tr")
+                         if r.get_attribute("data-id").startswith("html/")], 5)
+    check(html, "the rogue alert is listed")
+    msg = html[0].find_element(By.CSS_SELECTOR, "td.c-message").get_attribute("textContent")
+    check(msg == "<script>document.title='pwned'</script><b>bold</b>",
+          "a rogue alert's markup is its text (%r)" % msg)
+    check(not d.find_elements(By.CSS_SELECTOR, "#alerts b, #alerts script, #alerts u"),
+          "no element made of it")
+    title = d.execute_script("return document.title")
+    check(title == "havtune — alerts", "no script of it ran (title %r)" % title)
     check(not d.find_elements(By.TAG_NAME, "button") or
           all("ack" not in b.text.lower() for b in d.find_elements(By.TAG_NAME, "button")),
           "no acknowledge button (read-only)")

@@ -4,7 +4,8 @@
 # python3-selenium; tests/integ/havweb_browser.py) against a real havd and havfleet on loopback
 # DDS: the fleet page shows the A(8) havctl reads, a live update reaches the cell within 1 s
 # without a re-render, the page recovers by itself after havweb is killed and restarted;
-# the operators, alerts and device pages show what the domain holds; no CSP violation or
+# the operators, alerts and device pages show what the domain holds; a rogue writer's HTML
+# markup is shown as text and runs nothing; no CSP violation or
 # script error; screenshots of every page into $BUILD/screenshots/. The browser reaches no
 # network but 127.0.0.1.
 PYTHON=/usr/bin/python3 # Debian's, with python3-selenium
@@ -48,6 +49,9 @@ day=$(jget "$live" 'o["day"]')
 # kill instead of fleetfeed)
 echo "drill-x alice $day 8.0 7200 0 0 1" >"$T/pub.in"
 "$FF" pub 100 <"$T/pub.in" 2>"$T/pub.log" &
+
+# a rogue writer's device and alert whose strings are HTML markup with script in it
+"$FF" html 100 2>"$T/html.log" &
 
 "$WEB" --listen 127.0.0.1:0 --duration 100 2>"$T/web.log" &
 echo $! >"$T/web.pid"
