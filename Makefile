@@ -43,6 +43,7 @@ SD_LIBS    := $(shell pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd
 CURSES_LIBS:= $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
 ALSA_CFLAGS:= $(shell pkg-config --cflags alsa 2>/dev/null)
 ALSA_LIBS  := $(shell pkg-config --libs alsa 2>/dev/null || echo -lasound)
+MHD_LIBS   := $(shell pkg-config --libs libmicrohttpd 2>/dev/null || echo -lmicrohttpd)
 # The build's own flags are added also to a CFLAGS/CPPFLAGS given on the command line
 # (dpkg-buildflags' hardening flags, `make CFLAGS=...`), never replaced by it.
 override CPPFLAGS += -D_GNU_SOURCE
@@ -179,6 +180,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
+$(BUILD)/bin/havweb: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(MHD_LIBS)
 $(BUILD)/bin/havvalve: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/havacq: EXTRA_LIBS = $(ALSA_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
@@ -198,6 +200,8 @@ TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 ACQ_TEST_OBJ := $(patsubst %.c,$(BUILD)/obj/%.o,$(filter-out clients/havacq/main.c \
 	clients/havacq/alsa.c,$(wildcard clients/havacq/*.c)))
 $(filter $(BUILD)/tests/test_acq_%,$(TESTS)): $(ACQ_TEST_OBJ)
+# havweb's configuration and model (not its main and its HTTP side) in test_web.
+$(BUILD)/tests/test_web: $(BUILD)/obj/clients/havweb/config.o $(BUILD)/obj/clients/havweb/dds.o
 $(ACQ_TICK): tests/integ/alsa_havtick.c
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -DPIC $(ALSA_CFLAGS) $(CFLAGS) -fPIC -shared $< \
@@ -299,6 +303,8 @@ PUBLIC_H := $(wildcard include/havtune/*.h)
 # systemd units and the programs' example configs (systemd/NAME.conf -> NAME.conf.example)
 UNITS    := $(wildcard systemd/*.service)
 EXAMPLE_CONFS := $(filter-out systemd/havd-sysusers.conf,$(wildcard systemd/*.conf))
+# havweb's pages (DATADIR/web; it serves a fixed list of them)
+WEB_ASSETS := $(wildcard web/*.html web/*.css web/*.js web/*.svg)
 install: $(PROGS) lib
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(DATADIR)/scenarios $(DESTDIR)$(LIBDIR)/pkgconfig \
 		$(DESTDIR)$(INCLUDEDIR)/havtune $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSUSERSDIR)
@@ -311,6 +317,8 @@ install: $(PROGS) lib
 	install -m 0644 dds/secure/*.xml dds/secure/roles $(DESTDIR)$(DATADIR)/dds/secure/
 	install -m 0644 systemd/havd-security.conf $(DESTDIR)$(DATADIR)/havd-security.conf.example
 	install -m 0644 scenarios/*.ini $(DESTDIR)$(DATADIR)/scenarios/
+	install -d $(DESTDIR)$(DATADIR)/web
+	install -m 0644 $(WEB_ASSETS) $(DESTDIR)$(DATADIR)/web/
 	install -m 0644 $(PUBLIC_H) $(GEN_H) $(DESTDIR)$(INCLUDEDIR)/havtune/
 	install -m 0644 $(IDL_SRC) $(DESTDIR)$(DATADIR)/
 	install -m 0644 $(LIBHAVTUNE_SO) $(LIBHAVTUNE_A) $(DESTDIR)$(LIBDIR)/
