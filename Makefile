@@ -43,6 +43,9 @@ SD_LIBS    := $(shell pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd
 CURSES_LIBS:= $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
 ALSA_CFLAGS:= $(shell pkg-config --cflags alsa 2>/dev/null)
 ALSA_LIBS  := $(shell pkg-config --libs alsa 2>/dev/null || echo -lasound)
+# SQLite: common/records.c, havfleet's exposure record store (and its tests).
+SQLITE_CFLAGS := $(shell pkg-config --cflags sqlite3 2>/dev/null)
+SQLITE_LIBS   := $(shell pkg-config --libs sqlite3 2>/dev/null || echo -lsqlite3)
 # The build's own flags are added also to a CFLAGS/CPPFLAGS given on the command line
 # (dpkg-buildflags' hardening flags, `make CFLAGS=...`), never replaced by it.
 override CPPFLAGS += -D_GNU_SOURCE
@@ -53,7 +56,7 @@ LDLIBS     += -lm -pthread
 INC_DSP    := -Idsp
 INC_LIB    := -Iinclude -I$(BUILD)/gen $(DDS_CFLAGS)
 INC_COMMON := -Idsp -Icommon -Iinclude -I$(BUILD)/gen $(PKG_CFLAGS) $(DDS_CFLAGS) \
-	      $(ALSA_CFLAGS) -DHAV_DATADIR=\"$(DATADIR)\"
+	      $(ALSA_CFLAGS) $(SQLITE_CFLAGS) -DHAV_DATADIR=\"$(DATADIR)\"
 INC_DAEMON := $(INC_COMMON) -Idaemon
 INC_TESTS  := $(INC_DAEMON) -Itests
 
@@ -178,7 +181,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 	$(CC) $(LDFLAGS) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
-$(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
+$(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(SQLITE_LIBS)
 $(BUILD)/bin/havvalve: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/havacq: EXTRA_LIBS = $(ALSA_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
@@ -215,7 +218,7 @@ $(BUILD)/tests/setpub: $(BUILD)/obj/tests/integ/setpub.o $(LIBHAVTUNE_A)
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(SUP_OBJ) $(TEST_LIBS)
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) $(TEST_LDFLAGS) $(filter %.o,$^) $(filter-out %.o,$^) $(PKG_LIBS) \
-		$(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -lcriterion -o $@
+		$(DDS_LIBS) $(SD_LIBS) $(SQLITE_LIBS) $(LDLIBS) -lcriterion -o $@
 $(BUILD)/bench/sec_flood: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(PROG_LIBS)
 	@mkdir -p $(@D)
@@ -282,7 +285,8 @@ fuzz-build:
 fuzz-bins: $(FUZZ_BINS)
 $(BUILD)/fuzzbin/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(TEST_LIBS)
 	@mkdir -p $(@D)
-	$(CC) -fsanitize=fuzzer $(FUZZ_SAN) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(LDLIBS) -o $@
+	$(CC) -fsanitize=fuzzer $(FUZZ_SAN) $^ $(PKG_LIBS) $(DDS_LIBS) $(SD_LIBS) $(SQLITE_LIBS) \
+		$(LDLIBS) -o $@
 fuzz: deps
 	@$(MAKE) --no-print-directory fuzz-build
 	@FUZZ_BUILD=$(FUZZ_BUILD) tests/fuzz/run.sh --seconds $(FUZZ_SECONDS)

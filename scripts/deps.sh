@@ -4,12 +4,14 @@
 # installs the missing Debian packages when run as root, otherwise says what to install.
 # DDS Security: libssl-dev (the pre-flight check, common/ddssec.c), openssl (havpki) and
 # libddsc0debian, whose folder holds the Cyclone security plugins (libdds_security_*.so).
+# havfleet's record store: libsqlite3-dev (common/records.c); sqlite3, the CLI the tests and an
+# auditor use on the file.
 set -eu
 pkgs="build-essential pkg-config libfftw3-dev cyclonedds-dev cyclonedds-tools libsndfile1-dev
 libinih-dev libsystemd-dev libasound2-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
 python3-scipy python3-numpy tmux systemd procps groff-base gcc-aarch64-linux-gnu
 libc6-dev-arm64-cross dpkg-dev debhelper lintian libssl-dev openssl libddsc0debian clang
-libclang-rt-14-dev"
+libclang-rt-14-dev libsqlite3-dev sqlite3"
 missing=""
 for p in $pkgs; do
 	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing="$missing $p"

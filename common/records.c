@@ -1,0 +1,1353 @@
+// SPDX-License-Identifier: MIT
+// havfleet's exposure record store on SQLite, sealed with SHA-256 and Ed25519 (records.h).
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <openssl/evp.h>
+#include <openssl/pem.h>
+#include <sqlite3.h>
+
+#include <havtune/ids.h>
+
+#include "exposure.h"
+#include "records.h"
+
+#define PENDING_MAX 200000   /* partials buffered at most while the disk is full */
+#define KEY_FILE_MAX 65536
+#define SEAL_LEN 32
+#define SIG_LEN 64
+
+struct dirty {
+	char op[64], day[32];
+};
+
+struct hav_records {
+	sqlite3 *db;
+	char path[512];
+	int version;
+	EVP_PKEY *key;
+	hav_records_partial *pend;
+	size_t n_pend, cap_pend;
+	struct dirty *dirty;
+	size_t n_dirty, cap_dirty;
+};
+
+/* The sealed columns of each table, in the order of the canonical encoding (records.md). */
+#define DEV_COLS "day, operator_id, device_id, amendment, daemon_id, trigger, ahw_x, ahw_y, " \
+	"ahw_z, ahv, trigger_s, a8, points, excluded_s, idle_s, flags_seen, flag_s, "         \
+	"declared_ahv, declared_a8, ratio, calib_time_s, calib_deviation_pct"
+#define DEV_NCOLS 22
+#define DEV_CONTENT 4   /* columns from daemon_id on: what a partial sets */
+#define OP_COLS "day, operator_id, amendment, a8, points, status, tools"
+#define OP_NCOLS 7
+#define OP_CONTENT 3
+
+static int say(char *err, size_t errlen, int rc, const char *fmt, ...)
+	__attribute__((format(printf, 4, 5)));
+static int say(char *err, size_t errlen, int rc, const char *fmt, ...)
+{
+	va_list ap;
+
+	if (err && errlen) {
+		va_start(ap, fmt);
+		vsnprintf(err, errlen, fmt, ap);
+		va_end(ap);
+	}
+	return rc;
+}
+
+static int sqlite_rc(int rc)
+{
+	switch (rc & 0xff) {
+	case SQLITE_OK:
+	case SQLITE_DONE:
+	case SQLITE_ROW: return 0;
+	case SQLITE_FULL: return -ENOSPC;
+	case SQLITE_BUSY:
+	case SQLITE_LOCKED: return -EBUSY;
+	case SQLITE_NOMEM: return -ENOMEM;
+	case SQLITE_NOTADB: return -EINVAL;
+	default: return -EIO;
+	}
+}
+
+/* --- days --- */
+
+/* YYYY-MM-DD, a real date from 1970; *t its midnight UTC (days from civil, H. Hinnant). */
+static int day_parse(const char *s, time_t *t)
+{
+	static const int mdays[12] = {31, 29, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+	int v[8], k = 0, y, m, d;
+
+	if (!s)
+		return -EINVAL;
+	for (int i = 0; i < 10; i++) {
+		if (i == 4 || i == 7) {
+			if (s[i] != '-')
+				return -EINVAL;
+		} else if (s[i] < '0' || s[i] > '9') {
+			return -EINVAL;
+		} else {
+			v[k++] = s[i] - '0';
+		}
+	}
+	if (s[10])
+		return -EINVAL;
+	y = v[0] * 1000 + v[1] * 100 + v[2] * 10 + v[3];
+	m = v[4] * 10 + v[5];
+	d = v[6] * 10 + v[7];
+	if (y < 1970 || m < 1 || m > 12 || d < 1 || d > mdays[m - 1] ||
+	    (m == 2 && d == 29 && !(y % 4 == 0 && (y % 100 != 0 || y % 400 == 0))))
+		return -EINVAL;
+	{
+		int yy = m <= 2 ? y - 1 : y, era = yy / 400, yoe = yy - era * 400;
+		int doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+		int doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+		*t = (time_t)(era * 146097 + doe - 719468) * 86400;
+	}
+	return 0;
+}
+
+int hav_records_day_valid(const char *s)
+{
+	time_t t;
+
+	return day_parse(s, &t) == 0;
+}
+
+/* --- hostile files --- */
+
+static const char *kind_of(mode_t m)
+{
+	if (S_ISDIR(m))
+		return "a directory";
+	if (S_ISLNK(m))
+		return "a symbolic link";
+	if (S_ISFIFO(m))
+		return "a FIFO";
+	if (S_ISSOCK(m))
+		return "a socket";
+	if (S_ISCHR(m) || S_ISBLK(m))
+		return "a device";
+	return "of an unknown file type";
+}
+
+/* 0: no such file; 1: a regular file; -EINVAL: something else (err names it). */
+static int regular_or_absent(const char *path, char *err, size_t errlen)
+{
+	struct stat st;
+
+	if (lstat(path, &st) < 0)
+		return errno == ENOENT ? 0 : say(err, errlen, -errno, "%s: %s", path, strerror(errno));
+	if (!S_ISREG(st.st_mode))
+		return say(err, errlen, -EINVAL, "%s: %s, not a regular file", path,
+			   kind_of(st.st_mode));
+	return 1;
+}
+
+/* A small regular file read whole (never through a link, never a FIFO waited on). */
+static int read_small(const char *path, char **out, size_t *len, char *err, size_t errlen)
+{
+	struct stat st;
+	char *buf;
+	ssize_t n;
+	size_t got = 0;
+	int fd, rc = regular_or_absent(path, err, errlen);
+
+	if (rc == 0)
+		return say(err, errlen, -ENOENT, "%s: no such file", path);
+	if (rc < 0)
+		return rc;
+	fd = open(path, O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+	if (fd < 0)
+		return say(err, errlen, errno == ELOOP ? -EINVAL : -errno, "%s: %s", path,
+			   errno == ELOOP ? "a symbolic link, not a regular file" : strerror(errno));
+	if (fstat(fd, &st) < 0 || !S_ISREG(st.st_mode) || st.st_size > KEY_FILE_MAX) {
+		close(fd);
+		return say(err, errlen, -EINVAL, "%s: not a regular file of at most %d bytes", path,
+			   KEY_FILE_MAX);
+	}
+	buf = malloc((size_t)st.st_size + 1);
+	if (!buf) {
+		close(fd);
+		return say(err, errlen, -ENOMEM, "%s: out of memory", path);
+	}
+	while (got < (size_t)st.st_size && (n = read(fd, buf + got, (size_t)st.st_size - got)) > 0)
+		got += (size_t)n;
+	close(fd);
+	buf[got] = 0;
+	*out = buf;
+	*len = got;
+	return 0;
+}
+
+static EVP_PKEY *load_key(const char *path, int private_key, char *err, size_t errlen)
+{
+	char *pem = NULL;
+	size_t len = 0;
+	EVP_PKEY *k;
+	BIO *b;
+
+	if (read_small(path, &pem, &len, err, errlen) < 0)
+		return NULL;
+	b = BIO_new_mem_buf(pem, (int)len);
+	k = !b ? NULL : private_key ? PEM_read_bio_PrivateKey(b, NULL, NULL, NULL)
+				     : PEM_read_bio_PUBKEY(b, NULL, NULL, NULL);
+	BIO_free(b);
+	free(pem);
+	if (!k) {
+		say(err, errlen, -EINVAL, "%s: not a PEM %s key", path,
+		    private_key ? "private (PKCS#8)" : "public");
+		return NULL;
+	}
+	if (EVP_PKEY_id(k) != EVP_PKEY_ED25519) {
+		EVP_PKEY_free(k);
+		say(err, errlen, -EINVAL, "%s: not an Ed25519 key", path);
+		return NULL;
+	}
+	return k;
+}
+
+/* --- schema and migrations --- */
+
+static int exec(sqlite3 *db, const char *sql)
+{
+	return sqlite_rc(sqlite3_exec(db, sql, NULL, NULL, NULL));
+}
+
+/* Version 0 (an empty file) -> 1: the first schema (docs/records.md). */
+static int migrate_0_1(sqlite3 *db)
+{
+	static const char sql[] =
+		"CREATE TABLE schema (version INTEGER NOT NULL, migrated TEXT NOT NULL);"
+		"CREATE TABLE device_day ("
+		" id INTEGER PRIMARY KEY,"
+		" day TEXT NOT NULL, operator_id TEXT NOT NULL, device_id TEXT NOT NULL,"
+		" amendment INTEGER NOT NULL,"
+		" daemon_id TEXT NOT NULL, trigger TEXT NOT NULL,"
+		" ahw_x REAL, ahw_y REAL, ahw_z REAL, ahv REAL, trigger_s REAL, a8 REAL,"
+		" points REAL, excluded_s REAL, idle_s REAL, flags_seen INTEGER, flag_s BLOB,"
+		" declared_ahv REAL, declared_a8 REAL, ratio REAL,"
+		" calib_time_s INTEGER, calib_deviation_pct REAL,"
+		" seal_seq INTEGER UNIQUE, seal BLOB, sig BLOB,"
+		" UNIQUE (day, operator_id, device_id, amendment));"
+		"CREATE TABLE operator_day ("
+		" id INTEGER PRIMARY KEY,"
+		" day TEXT NOT NULL, operator_id TEXT NOT NULL, amendment INTEGER NOT NULL,"
+		" a8 REAL, points REAL, status TEXT NOT NULL, tools INTEGER NOT NULL,"
+		" seal_seq INTEGER UNIQUE, seal BLOB, sig BLOB,"
+		" UNIQUE (day, operator_id, amendment));"
+		"CREATE INDEX device_day_device ON device_day (device_id, day);";
+	return exec(db, sql);
+}
+
+/* migrations[n] takes a store from version n to n + 1 */
+static int (*const migrations[])(sqlite3 *) = {migrate_0_1};
+
+static int migrate(hav_records *r, char *err, size_t errlen)
+{
+	char sql[160], date[32];
+	time_t now = time(NULL);
+	struct tm tm;
+	int rc;
+
+	gmtime_r(&now, &tm);
+	strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", &tm);
+	while (r->version < HAV_RECORDS_SCHEMA) {
+		if ((rc = exec(r->db, "BEGIN IMMEDIATE")) < 0)
+			return say(err, errlen, rc, "%s: cannot migrate: %s", r->path,
+				   sqlite3_errmsg(r->db));
+		rc = migrations[r->version](r->db);
+		snprintf(sql, sizeof sql, "INSERT INTO schema VALUES (%d, '%s'); PRAGMA user_version = %d",
+			 r->version + 1, date, r->version + 1);
+		if (rc == 0)
+			rc = exec(r->db, sql);
+		if (rc == 0)
+			rc = exec(r->db, "COMMIT");
+		if (rc < 0) {
+			say(err, errlen, rc, "%s: migration %d -> %d failed: %s", r->path, r->version,
+			    r->version + 1, sqlite3_errmsg(r->db));
+			(void)exec(r->db, "ROLLBACK");
+			return rc;
+		}
+		r->version++;
+	}
+	return 0;
+}
+
+static int int_query(sqlite3 *db, const char *sql, long long *out)
+{
+	sqlite3_stmt *st;
+	int rc = sqlite3_prepare_v2(db, sql, -1, &st, NULL);
+
+	if (rc != SQLITE_OK)
+		return sqlite_rc(rc);
+	rc = sqlite3_step(st);
+	if (rc == SQLITE_ROW)
+		*out = sqlite3_column_int64(st, 0);
+	sqlite3_finalize(st);
+	return rc == SQLITE_ROW ? 0 : rc == SQLITE_DONE ? -ENOENT : sqlite_rc(rc);
+}
+
+static int check_store(hav_records *r, char *err, size_t errlen)
+{
+	long long v = 0, n = 0;
+	int rc = int_query(r->db, "PRAGMA user_version", &v);
+
+	if (rc < 0)
+		return say(err, errlen, rc == -EINVAL ? -EINVAL : rc, "%s: %s", r->path,
+			   rc == -EINVAL ? "not a havfleet store (not an SQLite database)"
+					 : sqlite3_errmsg(r->db));
+	if (v > HAV_RECORDS_SCHEMA)
+		return say(err, errlen, -EPROTO, "%s: schema version %lld is newer than this "
+			   "havfleet's %d", r->path, v, HAV_RECORDS_SCHEMA);
+	if (v < 0)
+		return say(err, errlen, -EINVAL, "%s: not a havfleet store (user_version %lld)",
+			   r->path, v);
+	rc = int_query(r->db, "SELECT count(*) FROM sqlite_master", &n);
+	if (rc < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+	if (v == 0 && n > 0)
+		return say(err, errlen, -EINVAL, "%s: not a havfleet store (tables of another "
+			   "program, no schema version)", r->path);
+	if (v > 0 && (int_query(r->db, "SELECT count(*) FROM device_day", &n) < 0 ||
+		      int_query(r->db, "SELECT count(*) FROM operator_day", &n) < 0 ||
+		      int_query(r->db, "SELECT max(version) FROM schema", &n) < 0 || n != v))
+		return say(err, errlen, -EINVAL, "%s: not a havfleet store (its tables or schema "
+			   "version are missing)", r->path);
+	r->version = (int)v;
+	return 0;
+}
+
+hav_records *hav_records_open(const char *path, int flags, char *err, size_t errlen)
+{
+	static const char *const sfx[] = {"", "-wal", "-shm", "-journal"};
+	hav_records *r;
+	char p[600];
+	int rc, exists = 0;
+
+	if (!path || !*path || strlen(path) >= sizeof r->path) {
+		say(err, errlen, -EINVAL, "%s: bad path", path ? path : "(null)");
+		errno = EINVAL;
+		return NULL;
+	}
+	for (size_t i = 0; i < sizeof sfx / sizeof *sfx; i++) {
+		snprintf(p, sizeof p, "%s%s", path, sfx[i]);
+		rc = regular_or_absent(p, err, errlen);
+		if (rc < 0) {
+			errno = -rc;
+			return NULL;
+		}
+		if (i == 0)
+			exists = rc;
+	}
+	if (!exists && !(flags & HAV_RECORDS_CREATE)) {
+		say(err, errlen, -ENOENT, "%s: no such file", path);
+		errno = ENOENT;
+		return NULL;
+	}
+	r = calloc(1, sizeof *r);
+	if (!r) {
+		say(err, errlen, -ENOMEM, "%s: out of memory", path);
+		errno = ENOMEM;
+		return NULL;
+	}
+	snprintf(r->path, sizeof r->path, "%s", path);
+	rc = sqlite3_open_v2(path, &r->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOFOLLOW |
+			     (exists ? 0 : SQLITE_OPEN_CREATE), NULL);
+	if (rc != SQLITE_OK) {
+		rc = say(err, errlen, sqlite_rc(rc), "%s: cannot open: %s", path,
+			 r->db ? sqlite3_errmsg(r->db) : sqlite3_errstr(rc));
+		goto fail;
+	}
+	sqlite3_busy_timeout(r->db, 5000);
+	sqlite3_extended_result_codes(r->db, 0);
+	if ((rc = check_store(r, err, errlen)) < 0)
+		goto fail;
+	if ((rc = exec(r->db, "PRAGMA journal_mode = WAL")) < 0 ||
+	    (rc = exec(r->db, "PRAGMA synchronous = NORMAL")) < 0) {
+		rc = say(err, errlen, rc, "%s: %s", path, sqlite3_errmsg(r->db));
+		goto fail;
+	}
+	if ((rc = migrate(r, err, errlen)) < 0)
+		goto fail;
+	return r;
+fail:
+	sqlite3_close(r->db);
+	free(r);
+	errno = rc == -ENOSPC ? ENOSPC : rc == -EPROTO ? EPROTO : rc == -EINVAL ? EINVAL : EIO;
+	return NULL;
+}
+
+void hav_records_close(hav_records *r)
+{
+	if (!r)
+		return;
+	if (r->n_pend)
+		(void)hav_records_flush(r, NULL, NULL, 0);
+	sqlite3_close(r->db);
+	EVP_PKEY_free(r->key);
+	free(r->pend);
+	free(r->dirty);
+	free(r);
+}
+
+int hav_records_version(const hav_records *r)
+{
+	return r ? r->version : -EINVAL;
+}
+
+int hav_records_set_key(hav_records *r, const char *pem_path, char *err, size_t errlen)
+{
+	EVP_PKEY *k;
+
+	if (!r || !pem_path)
+		return say(err, errlen, -EINVAL, "no key file");
+	k = load_key(pem_path, 1, err, errlen);
+	if (!k)
+		return -EINVAL;
+	EVP_PKEY_free(r->key);
+	r->key = k;
+	return 0;
+}
+
+/* --- the canonical encoding --- */
+
+struct enc {
+	uint8_t *buf;
+	size_t cap, len;
+};
+
+static void enc_bytes(struct enc *e, const void *p, size_t n)
+{
+	if (e->len + n <= e->cap)
+		memcpy(e->buf + e->len, p, n);
+	e->len += n;
+}
+
+static void enc_be(struct enc *e, uint64_t v, int n)
+{
+	uint8_t b[8];
+
+	for (int i = 0; i < n; i++)
+		b[i] = (uint8_t)(v >> (8 * (n - 1 - i)));
+	enc_bytes(e, b, (size_t)n);
+}
+
+static void enc_null(struct enc *e)
+{
+	enc_bytes(e, "N", 1);
+}
+
+static void enc_int(struct enc *e, int64_t v)
+{
+	enc_bytes(e, "I", 1);
+	enc_be(e, (uint64_t)v, 8);
+}
+
+/* NaN is stored as NULL by SQLite: so it is encoded */
+static void enc_double(struct enc *e, double d)
+{
+	uint64_t u;
+
+	if (isnan(d)) {
+		enc_null(e);
+		return;
+	}
+	memcpy(&u, &d, sizeof u);
+	enc_bytes(e, "D", 1);
+	enc_be(e, u, 8);
+}
+
+static void enc_lv(struct enc *e, const char *tag, const void *p, size_t n)
+{
+	enc_bytes(e, tag, 1);
+	enc_be(e, (uint64_t)n, 4);
+	enc_bytes(e, p, n);
+}
+
+static void enc_text(struct enc *e, const char *s)
+{
+	enc_lv(e, "T", s, strlen(s));
+}
+
+/* Column i of a statement, by its storage class (a value altered to another type differs). */
+static void enc_column(struct enc *e, sqlite3_stmt *st, int i)
+{
+	switch (sqlite3_column_type(st, i)) {
+	case SQLITE_NULL: enc_null(e); break;
+	case SQLITE_INTEGER: enc_int(e, sqlite3_column_int64(st, i)); break;
+	case SQLITE_FLOAT: enc_double(e, sqlite3_column_double(st, i)); break;
+	case SQLITE_TEXT:
+		enc_lv(e, "T", sqlite3_column_text(st, i), (size_t)sqlite3_column_bytes(st, i));
+		break;
+	default: enc_lv(e, "B", sqlite3_column_blob(st, i), (size_t)sqlite3_column_bytes(st, i));
+	}
+}
+
+static size_t flag_blob(const hav_records_partial *p, uint8_t out[HAV_RECORDS_FLAGS * 8])
+{
+	struct enc e = {out, HAV_RECORDS_FLAGS * 8, 0};
+
+	for (unsigned i = 0; i < p->n_flags && i < HAV_RECORDS_FLAGS; i++) {
+		uint64_t u;
+		memcpy(&u, &p->flag_s[i], sizeof u);
+		enc_be(&e, u, 8);
+	}
+	return e.len;
+}
+
+static double ratio_of(const hav_records_partial *p)
+{
+	return isfinite(p->declared_a8) && p->declared_a8 > 0 ? p->a8 / p->declared_a8 : NAN;
+}
+
+/* A partial's device-row content (the columns from daemon_id on), as stored. */
+static void enc_partial_content(struct enc *e, const hav_records_partial *p)
+{
+	uint8_t fb[HAV_RECORDS_FLAGS * 8];
+	size_t fl = flag_blob(p, fb);
+
+	enc_text(e, p->daemon_id);
+	enc_text(e, p->trigger);
+	for (int i = 0; i < 3; i++)
+		enc_double(e, p->ahw[i]);
+	enc_double(e, p->ahv);
+	enc_double(e, p->trigger_s);
+	enc_double(e, p->a8);
+	enc_double(e, p->points);
+	enc_double(e, p->excluded_s);
+	enc_double(e, p->idle_s);
+	enc_int(e, p->flags_seen);
+	enc_lv(e, "B", fb, fl);
+	enc_double(e, p->declared_ahv);
+	enc_double(e, p->declared_a8);
+	enc_double(e, ratio_of(p));
+	enc_int(e, p->calib_time_s);
+	enc_double(e, p->calib_deviation_pct);
+}
+
+/* --- put and flush --- */
+
+static int finite_nonneg(double v)
+{
+	return isfinite(v) && v >= 0;
+}
+
+static int word_ok(const char *s, size_t cap)
+{
+	size_t n = strnlen(s, cap);
+
+	if (n == cap)
+		return 0;
+	for (size_t i = 0; i < n; i++)
+		if (s[i] < 'a' || s[i] > 'z')
+			return 0;
+	return 1;
+}
+
+static int partial_ok(const hav_records_partial *p)
+{
+	if (!memchr(p->device_id, 0, sizeof p->device_id) ||
+	    !memchr(p->operator_id, 0, sizeof p->operator_id) ||
+	    !memchr(p->daemon_id, 0, sizeof p->daemon_id) || !hav_device_id_valid(p->device_id) ||
+	    (strcmp(p->operator_id, HAV_OPERATOR_UNASSIGNED) &&
+	     !hav_operator_id_valid(p->operator_id)) ||
+	    (p->daemon_id[0] && !hav_device_id_valid(p->daemon_id)) ||
+	    !memchr(p->day, 0, sizeof p->day) || !hav_records_day_valid(p->day) ||
+	    !word_ok(p->trigger, sizeof p->trigger) || p->n_flags > HAV_RECORDS_FLAGS)
+		return 0;
+	for (int i = 0; i < 3; i++)
+		if (!finite_nonneg(p->ahw[i]))
+			return 0;
+	for (unsigned i = 0; i < p->n_flags; i++)
+		if (!finite_nonneg(p->flag_s[i]))
+			return 0;
+	return finite_nonneg(p->ahv) && finite_nonneg(p->trigger_s) && finite_nonneg(p->a8) &&
+	       finite_nonneg(p->points) && finite_nonneg(p->excluded_s) &&
+	       finite_nonneg(p->idle_s) && p->trigger_s <= 86400 * 1.05 &&
+	       (isnan(p->declared_ahv) || finite_nonneg(p->declared_ahv)) &&
+	       (isnan(p->declared_a8) || finite_nonneg(p->declared_a8)) && p->calib_time_s >= 0 &&
+	       (isnan(p->calib_deviation_pct) || isfinite(p->calib_deviation_pct));
+}
+
+int hav_records_put(hav_records *r, const hav_records_partial *p)
+{
+	if (!r || !p || !partial_ok(p))
+		return -EINVAL;
+	if (r->n_pend >= r->cap_pend) {
+		size_t c = r->cap_pend ? r->cap_pend * 2 : 256;
+		hav_records_partial *n;
+		if (r->n_pend >= PENDING_MAX)
+			return -ENOMEM;
+		n = realloc(r->pend, c * sizeof *n);
+		if (!n)
+			return -ENOMEM;
+		r->pend = n;
+		r->cap_pend = c;
+	}
+	r->pend[r->n_pend++] = *p;
+	return 0;
+}
+
+long hav_records_max_pages(hav_records *r, long pages)
+{
+	char sql[64];
+	long long n;
+
+	if (!r || pages < 1)
+		return -EINVAL;
+	snprintf(sql, sizeof sql, "PRAGMA max_page_count = %ld", pages);
+	return int_query(r->db, sql, &n) < 0 ? -EIO : (long)n;
+}
+
+size_t hav_records_pending(const hav_records *r)
+{
+	return r ? r->n_pend : 0;
+}
+
+static int mark_dirty(hav_records *r, const char *op, const char *day)
+{
+	for (size_t i = 0; i < r->n_dirty; i++)
+		if (!strcmp(r->dirty[i].op, op) && !strcmp(r->dirty[i].day, day))
+			return 0;
+	if (r->n_dirty >= r->cap_dirty) {
+		size_t c = r->cap_dirty ? r->cap_dirty * 2 : 64;
+		struct dirty *n = realloc(r->dirty, c * sizeof *n);
+		if (!n)
+			return -ENOMEM;
+		r->dirty = n;
+		r->cap_dirty = c;
+	}
+	snprintf(r->dirty[r->n_dirty].op, sizeof r->dirty[0].op, "%s", op);
+	snprintf(r->dirty[r->n_dirty].day, sizeof r->dirty[0].day, "%s", day);
+	r->n_dirty++;
+	return 0;
+}
+
+static int prep(hav_records *r, sqlite3_stmt **st, const char *sql)
+{
+	return sqlite_rc(sqlite3_prepare_v2(r->db, sql, -1, st, NULL));
+}
+
+static void bind_double(sqlite3_stmt *st, int i, double v)
+{
+	if (isnan(v))
+		sqlite3_bind_null(st, i);
+	else
+		sqlite3_bind_double(st, i, v);
+}
+
+/* Bind a partial's content to parameters ?5.. ?22 (the columns from daemon_id on). */
+static void bind_partial(sqlite3_stmt *st, const hav_records_partial *p)
+{
+	uint8_t fb[HAV_RECORDS_FLAGS * 8];
+	size_t fl = flag_blob(p, fb);
+
+	sqlite3_bind_text(st, 5, p->daemon_id, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 6, p->trigger, -1, SQLITE_TRANSIENT);
+	for (int i = 0; i < 3; i++)
+		bind_double(st, 7 + i, p->ahw[i]);
+	bind_double(st, 10, p->ahv);
+	bind_double(st, 11, p->trigger_s);
+	bind_double(st, 12, p->a8);
+	bind_double(st, 13, p->points);
+	bind_double(st, 14, p->excluded_s);
+	bind_double(st, 15, p->idle_s);
+	sqlite3_bind_int64(st, 16, p->flags_seen);
+	sqlite3_bind_blob(st, 17, fb, (int)fl, SQLITE_TRANSIENT);
+	bind_double(st, 18, p->declared_ahv);
+	bind_double(st, 19, p->declared_a8);
+	bind_double(st, 20, ratio_of(p));
+	sqlite3_bind_int64(st, 21, p->calib_time_s);
+	bind_double(st, 22, p->calib_deviation_pct);
+}
+
+struct stmts {
+	sqlite3_stmt *dev_get, *dev_ins, *dev_upd, *op_parts, *op_get, *op_ins, *op_upd;
+};
+
+static void stmts_free(struct stmts *s)
+{
+	sqlite3_finalize(s->dev_get);
+	sqlite3_finalize(s->dev_ins);
+	sqlite3_finalize(s->dev_upd);
+	sqlite3_finalize(s->op_parts);
+	sqlite3_finalize(s->op_get);
+	sqlite3_finalize(s->op_ins);
+	sqlite3_finalize(s->op_upd);
+}
+
+static int stmts_prepare(hav_records *r, struct stmts *s)
+{
+	int rc;
+
+	memset(s, 0, sizeof *s);
+	if ((rc = prep(r, &s->dev_get, "SELECT id, amendment, seal_seq, " DEV_COLS " FROM device_day "
+		       "WHERE day = ?1 AND operator_id = ?2 AND device_id = ?3 "
+		       "ORDER BY amendment DESC LIMIT 1")) < 0 ||
+	    (rc = prep(r, &s->dev_ins, "INSERT INTO device_day (" DEV_COLS ") VALUES (?1, ?2, ?3, ?4, "
+		       "?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, "
+		       "?21, ?22)")) < 0 ||
+	    (rc = prep(r, &s->dev_upd, "UPDATE device_day SET daemon_id = ?5, trigger = ?6, "
+		       "ahw_x = ?7, ahw_y = ?8, ahw_z = ?9, ahv = ?10, trigger_s = ?11, a8 = ?12, "
+		       "points = ?13, excluded_s = ?14, idle_s = ?15, flags_seen = ?16, "
+		       "flag_s = ?17, declared_ahv = ?18, declared_a8 = ?19, ratio = ?20, "
+		       "calib_time_s = ?21, calib_deviation_pct = ?22 "
+		       "WHERE id = ?1 AND seal_seq IS NULL")) < 0 ||
+	    /* each tool's latest amendment, in device order: every instance sums alike */
+	    (rc = prep(r, &s->op_parts, "SELECT a8, points FROM device_day d WHERE day = ?1 AND "
+		       "operator_id = ?2 AND amendment = (SELECT max(amendment) FROM device_day e "
+		       "WHERE e.day = d.day AND e.operator_id = d.operator_id AND "
+		       "e.device_id = d.device_id) ORDER BY device_id")) < 0 ||
+	    (rc = prep(r, &s->op_get, "SELECT id, amendment, seal_seq, " OP_COLS " FROM "
+		       "operator_day WHERE day = ?1 AND operator_id = ?2 "
+		       "ORDER BY amendment DESC LIMIT 1")) < 0 ||
+	    (rc = prep(r, &s->op_ins, "INSERT INTO operator_day (" OP_COLS ") VALUES (?1, ?2, ?3, "
+		       "?4, ?5, ?6, ?7)")) < 0 ||
+	    (rc = prep(r, &s->op_upd, "UPDATE operator_day SET a8 = ?4, points = ?5, status = ?6, "
+		       "tools = ?7 WHERE id = ?1 AND seal_seq IS NULL")) < 0)
+		stmts_free(s);
+	return rc;
+}
+
+/* Encode columns [from, to) of the current row of st (offset: columns before them). */
+static size_t enc_row_cols(struct enc *e, sqlite3_stmt *st, int off, int from, int to)
+{
+	for (int i = from; i < to; i++)
+		enc_column(e, st, off + i);
+	return e->len;
+}
+
+static int step_done(sqlite3_stmt *st)
+{
+	int rc = sqlite3_step(st);
+
+	sqlite3_reset(st);
+	return rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
+}
+
+/* One partial into device_day: 1 written, 0 unchanged, <0 error. */
+static int write_partial(hav_records *r, struct stmts *s, const hav_records_partial *p)
+{
+	uint8_t a[1024], b[1024];
+	struct enc ea = {a, sizeof a, 0}, eb = {b, sizeof b, 0};
+	int64_t id = 0, amend = -1;
+	int sealed = 0, rc, same = 0;
+	sqlite3_stmt *ins = s->dev_ins;
+
+	sqlite3_bind_text(s->dev_get, 1, p->day, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(s->dev_get, 2, p->operator_id, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(s->dev_get, 3, p->device_id, -1, SQLITE_TRANSIENT);
+	rc = sqlite3_step(s->dev_get);
+	if (rc == SQLITE_ROW) {
+		id = sqlite3_column_int64(s->dev_get, 0);
+		amend = sqlite3_column_int64(s->dev_get, 1);
+		sealed = sqlite3_column_type(s->dev_get, 2) != SQLITE_NULL;
+		enc_row_cols(&ea, s->dev_get, 3, DEV_CONTENT, DEV_NCOLS);
+		enc_partial_content(&eb, p);
+		same = ea.len == eb.len && ea.len <= sizeof a && !memcmp(a, b, ea.len);
+	}
+	sqlite3_reset(s->dev_get);
+	if (rc != SQLITE_ROW && rc != SQLITE_DONE)
+		return sqlite_rc(rc);
+	if (same)
+		return 0;
+	if (amend >= 0 && !sealed) {
+		bind_partial(s->dev_upd, p);
+		sqlite3_bind_int64(s->dev_upd, 1, id);
+		rc = step_done(s->dev_upd);
+	} else {
+		/* new, or a late partial of a sealed row: the next amendment, never an UPDATE */
+		sqlite3_bind_text(ins, 1, p->day, -1, SQLITE_TRANSIENT);
+		sqlite3_bind_text(ins, 2, p->operator_id, -1, SQLITE_TRANSIENT);
+		sqlite3_bind_text(ins, 3, p->device_id, -1, SQLITE_TRANSIENT);
+		sqlite3_bind_int64(ins, 4, amend + 1);
+		bind_partial(ins, p);
+		rc = step_done(ins);
+	}
+	if (rc < 0)
+		return rc;
+	if (strcmp(p->operator_id, HAV_OPERATOR_UNASSIGNED) &&
+	    mark_dirty(r, p->operator_id, p->day) < 0)
+		return -ENOMEM;
+	return 1;
+}
+
+/* A person's day recomputed from its device rows: 1 written, 0 unchanged, <0 error. */
+static int write_operator(struct stmts *s, const char *op, const char *day)
+{
+	double sq = 0, points = 0, a8;
+	int64_t tools = 0, id = 0, amend = -1;
+	int rc, sealed = 0, same = 0;
+	const char *status;
+	uint8_t a[256], b[256];
+	struct enc ea = {a, sizeof a, 0}, eb = {b, sizeof b, 0};
+	sqlite3_stmt *st;
+
+	sqlite3_bind_text(s->op_parts, 1, day, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(s->op_parts, 2, op, -1, SQLITE_TRANSIENT);
+	while ((rc = sqlite3_step(s->op_parts)) == SQLITE_ROW) {
+		double v = sqlite3_column_double(s->op_parts, 0);
+		sq += v * v; /* ISO 5349-1 eq. 3 */
+		points += sqlite3_column_double(s->op_parts, 1);
+		tools++;
+	}
+	sqlite3_reset(s->op_parts);
+	if (rc != SQLITE_DONE)
+		return sqlite_rc(rc);
+	a8 = sqrt(sq);
+	status = hav_exposure_status_name(hav_exposure_status_of(a8));
+
+	sqlite3_bind_text(s->op_get, 1, day, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(s->op_get, 2, op, -1, SQLITE_TRANSIENT);
+	rc = sqlite3_step(s->op_get);
+	if (rc == SQLITE_ROW) {
+		id = sqlite3_column_int64(s->op_get, 0);
+		amend = sqlite3_column_int64(s->op_get, 1);
+		sealed = sqlite3_column_type(s->op_get, 2) != SQLITE_NULL;
+		enc_row_cols(&ea, s->op_get, 3, OP_CONTENT, OP_NCOLS);
+		enc_double(&eb, a8);
+		enc_double(&eb, points);
+		enc_text(&eb, status);
+		enc_int(&eb, tools);
+		same = ea.len == eb.len && ea.len <= sizeof a && !memcmp(a, b, ea.len);
+	}
+	sqlite3_reset(s->op_get);
+	if (rc != SQLITE_ROW && rc != SQLITE_DONE)
+		return sqlite_rc(rc);
+	if (same)
+		return 0;
+	st = amend >= 0 && !sealed ? s->op_upd : s->op_ins;
+	sqlite3_bind_int64(st, 1, id);
+	if (st == s->op_ins) {
+		sqlite3_bind_text(st, 1, day, -1, SQLITE_TRANSIENT);
+		sqlite3_bind_text(st, 2, op, -1, SQLITE_TRANSIENT);
+		sqlite3_bind_int64(st, 3, amend + 1);
+	}
+	bind_double(st, 4, a8);
+	bind_double(st, 5, points);
+	sqlite3_bind_text(st, 6, status, -1, SQLITE_STATIC);
+	sqlite3_bind_int64(st, 7, tools);
+	rc = step_done(st);
+	return rc < 0 ? rc : 1;
+}
+
+int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t errlen)
+{
+	struct stmts s;
+	size_t n = 0;
+	int rc;
+
+	if (rows_written)
+		*rows_written = 0;
+	if (!r)
+		return -EINVAL;
+	if (!r->n_pend)
+		return 0;
+	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+	if ((rc = stmts_prepare(r, &s)) < 0) {
+		say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+		(void)exec(r->db, "ROLLBACK");
+		return rc;
+	}
+	r->n_dirty = 0;
+	for (size_t i = 0; i < r->n_pend && rc >= 0; i++) {
+		rc = write_partial(r, &s, &r->pend[i]);
+		n += rc > 0;
+	}
+	for (size_t i = 0; i < r->n_dirty && rc >= 0; i++) {
+		rc = write_operator(&s, r->dirty[i].op, r->dirty[i].day);
+		n += rc > 0;
+	}
+	if (rc >= 0)
+		rc = exec(r->db, "COMMIT");
+	if (rc < 0) {
+		say(err, errlen, rc, "%s: %s (%zu partials kept to write again)", r->path,
+		    rc == -ENOSPC ? "disk or database full" : sqlite3_errmsg(r->db), r->n_pend);
+		stmts_free(&s);
+		(void)exec(r->db, "ROLLBACK");
+		return rc;
+	}
+	stmts_free(&s);
+	r->n_pend = 0;
+	if (rows_written)
+		*rows_written = n;
+	return 0;
+}
+
+/* --- sealing --- */
+
+static const char *const tables[2] = {"device_day", "operator_day"};
+
+/* The canonical encoding of row id of table t (0 device_day, 1 operator_day). */
+static long encode_row(hav_records *r, int t, int64_t id, uint8_t *buf, size_t cap)
+{
+	char sql[320];
+	sqlite3_stmt *st;
+	struct enc e = {buf, cap, 0};
+	int rc;
+
+	snprintf(sql, sizeof sql, "SELECT seal_seq, %s FROM %s WHERE id = ?1",
+		 t ? OP_COLS : DEV_COLS, tables[t]);
+	if ((rc = prep(r, &st, sql)) < 0)
+		return rc;
+	sqlite3_bind_int64(st, 1, id);
+	rc = sqlite3_step(st);
+	if (rc != SQLITE_ROW) {
+		sqlite3_finalize(st);
+		return rc == SQLITE_DONE ? -ENOENT : sqlite_rc(rc);
+	}
+	enc_text(&e, tables[t]);
+	enc_column(&e, st, 0);
+	enc_row_cols(&e, st, 1, 0, t ? OP_NCOLS : DEV_NCOLS);
+	sqlite3_finalize(st);
+	return (long)e.len;
+}
+
+long hav_records_canonical(hav_records *r, const char *table, int64_t seal_seq, uint8_t *buf,
+			   size_t cap)
+{
+	char sql[96];
+	long long id;
+	int t;
+
+	if (!r || !table)
+		return -EINVAL;
+	if (!strcmp(table, tables[0]))
+		t = 0;
+	else if (!strcmp(table, tables[1]))
+		t = 1;
+	else
+		return -EINVAL;
+	snprintf(sql, sizeof sql, "SELECT id FROM %s WHERE seal_seq = %lld", tables[t],
+		 (long long)seal_seq);
+	if (int_query(r->db, sql, &id) < 0)
+		return -ENOENT;
+	return encode_row(r, t, id, buf, cap);
+}
+
+static int seal_hash(const uint8_t prev[SEAL_LEN], const uint8_t *p, size_t n,
+		     uint8_t out[SEAL_LEN])
+{
+	EVP_MD_CTX *c = EVP_MD_CTX_new();
+	unsigned len = 0;
+	int ok = c && EVP_DigestInit_ex(c, EVP_sha256(), NULL) &&
+		 EVP_DigestUpdate(c, prev, SEAL_LEN) && EVP_DigestUpdate(c, p, n) &&
+		 EVP_DigestFinal_ex(c, out, &len) && len == SEAL_LEN;
+
+	EVP_MD_CTX_free(c);
+	return ok ? 0 : -EIO;
+}
+
+static int sign_seal(EVP_PKEY *k, const uint8_t seal[SEAL_LEN], uint8_t sig[SIG_LEN])
+{
+	EVP_MD_CTX *c = EVP_MD_CTX_new();
+	size_t len = SIG_LEN;
+	int ok = c && EVP_DigestSignInit(c, NULL, NULL, NULL, k) &&
+		 EVP_DigestSign(c, sig, &len, seal, SEAL_LEN) && len == SIG_LEN;
+
+	EVP_MD_CTX_free(c);
+	return ok ? 0 : -EIO;
+}
+
+static int check_sig(EVP_PKEY *k, const uint8_t seal[SEAL_LEN], const void *sig, size_t n)
+{
+	EVP_MD_CTX *c = EVP_MD_CTX_new();
+	int ok = c && n == SIG_LEN && EVP_DigestVerifyInit(c, NULL, NULL, NULL, k) &&
+		 EVP_DigestVerify(c, sig, n, seal, SEAL_LEN) == 1;
+
+	EVP_MD_CTX_free(c);
+	return ok;
+}
+
+/* The chain's head: the last seal number and its seal (0 and zeros on an unsealed store). */
+static int chain_head(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN])
+{
+	sqlite3_stmt *st;
+	int rc = prep(r, &st, "SELECT seal_seq, seal FROM (SELECT seal_seq, seal FROM device_day "
+		      "WHERE seal_seq IS NOT NULL UNION ALL SELECT seal_seq, seal FROM operator_day "
+		      "WHERE seal_seq IS NOT NULL) ORDER BY seal_seq DESC LIMIT 1");
+
+	if (rc < 0)
+		return rc;
+	*seq = 0;
+	memset(seal, 0, SEAL_LEN);
+	rc = sqlite3_step(st);
+	if (rc == SQLITE_ROW) {
+		*seq = sqlite3_column_int64(st, 0);
+		if (sqlite3_column_bytes(st, 1) == SEAL_LEN)
+			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
+	}
+	sqlite3_finalize(st);
+	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
+}
+
+struct to_seal {
+	int t;
+	int64_t id;
+};
+
+static int seal_rows(hav_records *r, const char *day, const char *before, size_t *count)
+{
+	sqlite3_stmt *st, *set_seq[2] = {NULL, NULL}, *set_seal[2] = {NULL, NULL};
+	struct to_seal *rows = NULL;
+	size_t n = 0, cap = 0;
+	uint8_t prev[SEAL_LEN], seal[SEAL_LEN], sig[SIG_LEN], buf[2048];
+	int64_t seq;
+	int rc;
+
+	if ((rc = chain_head(r, &seq, prev)) < 0)
+		return rc;
+	rc = prep(r, &st, "SELECT 0 AS t, id, day, operator_id, device_id, amendment FROM "
+		  "device_day WHERE seal_seq IS NULL AND (day = ?1 OR (?1 IS NULL AND day < ?2)) "
+		  "UNION ALL SELECT 1, id, day, operator_id, '', amendment FROM operator_day "
+		  "WHERE seal_seq IS NULL AND (day = ?1 OR (?1 IS NULL AND day < ?2)) "
+		  "ORDER BY 3, 1, 4, 5, 6");
+	if (rc < 0)
+		return rc;
+	if (day)
+		sqlite3_bind_text(st, 1, day, -1, SQLITE_TRANSIENT);
+	if (before)
+		sqlite3_bind_text(st, 2, before, -1, SQLITE_TRANSIENT);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		if (n == cap) {
+			struct to_seal *m = realloc(rows, (cap = cap ? cap * 2 : 64) * sizeof *m);
+			if (!m) {
+				rc = SQLITE_NOMEM;
+				break;
+			}
+			rows = m;
+		}
+		rows[n].t = sqlite3_column_int(st, 0);
+		rows[n++].id = sqlite3_column_int64(st, 1);
+	}
+	sqlite3_finalize(st);
+	rc = rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
+	for (int t = 0; t < 2 && rc == 0; t++) {
+		char sql[128];
+		snprintf(sql, sizeof sql, "UPDATE %s SET seal_seq = ?2 WHERE id = ?1", tables[t]);
+		rc = prep(r, &set_seq[t], sql);
+		snprintf(sql, sizeof sql, "UPDATE %s SET seal = ?2, sig = ?3 WHERE id = ?1", tables[t]);
+		if (rc == 0)
+			rc = prep(r, &set_seal[t], sql);
+	}
+	for (size_t i = 0; i < n && rc == 0; i++) {
+		int t = rows[i].t;
+		long len;
+		sqlite3_bind_int64(set_seq[t], 1, rows[i].id);
+		sqlite3_bind_int64(set_seq[t], 2, ++seq);
+		if ((rc = step_done(set_seq[t])) < 0)
+			break;
+		len = encode_row(r, t, rows[i].id, buf, sizeof buf);
+		if (len < 0 || (size_t)len > sizeof buf) {
+			rc = len < 0 ? (int)len : -EIO;
+			break;
+		}
+		if ((rc = seal_hash(prev, buf, (size_t)len, seal)) < 0)
+			break;
+		if (r->key && (rc = sign_seal(r->key, seal, sig)) < 0)
+			break;
+		sqlite3_bind_int64(set_seal[t], 1, rows[i].id);
+		sqlite3_bind_blob(set_seal[t], 2, seal, SEAL_LEN, SQLITE_TRANSIENT);
+		if (r->key)
+			sqlite3_bind_blob(set_seal[t], 3, sig, SIG_LEN, SQLITE_TRANSIENT);
+		else
+			sqlite3_bind_null(set_seal[t], 3);
+		if ((rc = step_done(set_seal[t])) < 0)
+			break;
+		memcpy(prev, seal, SEAL_LEN);
+	}
+	for (int t = 0; t < 2; t++) {
+		sqlite3_finalize(set_seq[t]);
+		sqlite3_finalize(set_seal[t]);
+	}
+	free(rows);
+	*count = rc == 0 ? n : 0;
+	return rc;
+}
+
+int hav_records_seal(hav_records *r, const char *day, const char *before, size_t *n_rows,
+		     char *err, size_t errlen)
+{
+	size_t n = 0;
+	int rc;
+
+	if (n_rows)
+		*n_rows = 0;
+	if (!r || (day && !hav_records_day_valid(day)) || (!day && !hav_records_day_valid(before)))
+		return say(err, errlen, -EINVAL, "seal: a day YYYY-MM-DD is needed");
+	/* the pending partials first: they belong in the day before it closes */
+	if ((rc = hav_records_flush(r, NULL, err, errlen)) < 0)
+		return rc;
+	(void)exec(r->db, "PRAGMA synchronous = FULL");
+	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) == 0) {
+		rc = seal_rows(r, day, before, &n);
+		if (rc == 0)
+			rc = exec(r->db, "COMMIT");
+		if (rc < 0) {
+			say(err, errlen, rc, "%s: sealing failed: %s", r->path,
+			    rc == -ENOSPC ? "disk or database full" : sqlite3_errmsg(r->db));
+			(void)exec(r->db, "ROLLBACK");
+		}
+	} else {
+		say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+	}
+	(void)exec(r->db, "PRAGMA synchronous = NORMAL");
+	if (rc == 0 && n_rows)
+		*n_rows = n;
+	return rc;
+}
+
+/* --- verification --- */
+
+/* A string from the file, for a message: anything but an id's characters escaped. */
+static void esc(char *out, size_t cap, const unsigned char *s)
+{
+	size_t o = 0;
+
+	for (; s && *s && o + 5 < cap; s++) {
+		if ((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') ||
+		    *s == '.' || *s == '_' || *s == '-')
+			out[o++] = (char)*s;
+		else
+			o += (size_t)snprintf(out + o, cap - o, "\\x%02x", *s);
+	}
+	out[o] = 0;
+}
+
+int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict *v, char *err,
+		       size_t errlen)
+{
+	sqlite3_stmt *st;
+	EVP_PKEY *pub = NULL;
+	uint8_t prev[SEAL_LEN] = {0}, seal[SEAL_LEN], buf[2048];
+	int64_t want = 1;
+	long long n;
+	int rc, bad = 0;
+
+	if (!r || !v)
+		return -EINVAL;
+	memset(v, 0, sizeof *v);
+	if (pub_pem && !(pub = load_key(pub_pem, 0, err, errlen)))
+		return -EINVAL;
+	rc = prep(r, &st, "PRAGMA integrity_check");
+	if (rc == 0) {
+		rc = sqlite3_step(st);
+		if (rc == SQLITE_ROW && strcmp((const char *)sqlite3_column_text(st, 0), "ok")) {
+			char m[200];
+			esc(m, sizeof m, sqlite3_column_text(st, 0));
+			(void)say(v->bad, sizeof v->bad, 1, "%s: the file is corrupt (integrity_check: %s)",
+				 r->path, m);
+			bad = 1;
+		}
+		rc = rc == SQLITE_ROW ? 0 : sqlite_rc(rc);
+		sqlite3_finalize(st);
+	}
+	if (rc < 0 || bad) {
+		EVP_PKEY_free(pub);
+		if (rc < 0 && !bad) {
+			(void)say(v->bad, sizeof v->bad, 1, "%s: the file is corrupt (%s)", r->path,
+				 sqlite3_errmsg(r->db));
+			bad = 1;
+		}
+		return 1;
+	}
+	rc = prep(r, &st, "SELECT t, id, seal_seq, seal, sig, day, operator_id, device_id, amendment "
+		  "FROM (SELECT 0 AS t, id, seal_seq, seal, sig, day, operator_id, device_id, "
+		  "amendment FROM device_day WHERE seal_seq IS NOT NULL UNION ALL SELECT 1, id, "
+		  "seal_seq, seal, sig, day, operator_id, '', amendment FROM operator_day WHERE "
+		  "seal_seq IS NOT NULL) ORDER BY seal_seq, t");
+	while (rc == 0 && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+		int t = sqlite3_column_int(st, 0);
+		rc = 0;
+		int64_t seq = sqlite3_column_int64(st, 2);
+		const char *why = NULL;
+		long len = encode_row(r, t, sqlite3_column_int64(st, 1), buf, sizeof buf);
+
+		if (sqlite3_column_type(st, 2) != SQLITE_INTEGER || seq != want)
+			why = seq < want ? "seal number repeated or out of order"
+					 : "seal number out of order: a sealed record before it is missing";
+		else if (len < 0 || (size_t)len > sizeof buf ||
+			 seal_hash(prev, buf, (size_t)len, seal) < 0 ||
+			 sqlite3_column_bytes(st, 3) != SEAL_LEN ||
+			 memcmp(seal, sqlite3_column_blob(st, 3), SEAL_LEN))
+			why = "its seal does not match its contents and the chain (altered, replaced, "
+			      "or a record before it removed or reordered)";
+		else if (pub && sqlite3_column_type(st, 4) == SQLITE_NULL)
+			why = "not signed";
+		else if (pub && !check_sig(pub, seal, sqlite3_column_blob(st, 4),
+					   (size_t)sqlite3_column_bytes(st, 4)))
+			why = "its signature is not by the site's key";
+		if (why) {
+			char d[64], o[160], dv[160];
+			esc(d, sizeof d, sqlite3_column_text(st, 5));
+			esc(o, sizeof o, sqlite3_column_text(st, 6));
+			esc(dv, sizeof dv, sqlite3_column_text(st, 7));
+			(void)say(v->bad, sizeof v->bad, 1, "%s: %s day %s operator %s%s%s amendment %lld "
+				 "(seal %lld): %s", r->path, tables[t], d, o, t ? "" : " device ",
+				 t ? "" : dv, (long long)sqlite3_column_int64(st, 8), (long long)seq,
+				 why);
+			bad = 1;
+			break;
+		}
+		memcpy(prev, seal, SEAL_LEN);
+		want++;
+		v->rows++;
+		v->signed_rows += pub != NULL;
+	}
+	if (rc == SQLITE_ROW || rc == SQLITE_DONE)
+		rc = 0;
+	else if (rc > 0)
+		rc = sqlite_rc(rc);
+	if (st)
+		sqlite3_finalize(st);
+	EVP_PKEY_free(pub);
+	if (rc < 0 && !bad) {
+		(void)say(v->bad, sizeof v->bad, 1, "%s: the file is corrupt (%s)", r->path,
+			 sqlite3_errmsg(r->db));
+		return 1;
+	}
+	if (bad)
+		return 1;
+	if (int_query(r->db, "SELECT count(DISTINCT day) FROM (SELECT day FROM device_day WHERE "
+		      "seal_seq IS NOT NULL UNION ALL SELECT day FROM operator_day WHERE seal_seq "
+		      "IS NOT NULL)", &n) == 0)
+		v->days = (size_t)n;
+	if (int_query(r->db, "SELECT (SELECT count(*) FROM device_day WHERE seal_seq IS NULL) + "
+		      "(SELECT count(*) FROM operator_day WHERE seal_seq IS NULL)", &n) == 0)
+		v->unsealed = (size_t)n;
+	return 0;
+}
+
+/* --- history --- */
+
+static const char *const hist_fields[] = {
+	"day", "operator_id", "device_id", "amendment", "daemon_id", "trigger", "ahw_x", "ahw_y",
+	"ahw_z", "ahv", "trigger_s", "a8", "points", "excluded_s", "idle_s", "flags_seen", "flag_s",
+	"declared_ahv", "declared_a8", "ratio", "calib_time_s", "calib_deviation_pct", "seal_seq",
+	"seal"};
+#define HIST_N (int)(sizeof hist_fields / sizeof *hist_fields)
+
+static void json_string(FILE *out, const unsigned char *s)
+{
+	fputc('"', out);
+	for (; s && *s; s++) {
+		if (*s == '"' || *s == '\\')
+			fprintf(out, "\\%c", *s);
+		else if (*s < 0x20 || *s >= 0x7f)
+			fprintf(out, "\\u%04x", *s);
+		else
+			fputc(*s, out);
+	}
+	fputc('"', out);
+}
+
+static void csv_string(FILE *out, const unsigned char *s)
+{
+	int quote = 0;
+
+	for (const unsigned char *c = s; c && *c; c++)
+		quote |= *c == ',' || *c == '"' || *c < 0x20;
+	if (quote)
+		fputc('"', out);
+	for (; s && *s; s++) {
+		if (*s == '"')
+			fputc('"', out);
+		fputc(*s < 0x20 ? '?' : *s, out);
+	}
+	if (quote)
+		fputc('"', out);
+}
+
+static void print_value(FILE *out, sqlite3_stmt *st, int i, int format)
+{
+	const char *name = hist_fields[i];
+
+	switch (sqlite3_column_type(st, i)) {
+	case SQLITE_NULL: fputs(format == HAV_RECORDS_JSON ? "null" : "", out); break;
+	case SQLITE_INTEGER: fprintf(out, "%lld", (long long)sqlite3_column_int64(st, i)); break;
+	case SQLITE_FLOAT: fprintf(out, "%.17g", sqlite3_column_double(st, i)); break;
+	case SQLITE_BLOB: {
+		const uint8_t *b = sqlite3_column_blob(st, i);
+		int n = sqlite3_column_bytes(st, i);
+		if (!strcmp(name, "flag_s")) {
+			fputs(format == HAV_RECORDS_JSON ? "[" : "", out);
+			for (int k = 0; k + 8 <= n; k += 8) {
+				uint64_t u = 0;
+				double d;
+				for (int j = 0; j < 8; j++)
+					u = u << 8 | b[k + j];
+				memcpy(&d, &u, sizeof d);
+				fprintf(out, "%s%.17g", k ? (format == HAV_RECORDS_JSON ? "," : ";") : "",
+					d);
+			}
+			fputs(format == HAV_RECORDS_JSON ? "]" : "", out);
+		} else {
+			fputs(format == HAV_RECORDS_JSON ? "\"" : "", out);
+			for (int k = 0; k < n; k++)
+				fprintf(out, "%02x", b[k]);
+			fputs(format == HAV_RECORDS_JSON ? "\"" : "", out);
+		}
+		break;
+	}
+	default:
+		if (format == HAV_RECORDS_JSON)
+			json_string(out, sqlite3_column_text(st, i));
+		else
+			csv_string(out, sqlite3_column_text(st, i));
+	}
+}
+
+long hav_records_history(hav_records *r, const char *operator_id, const char *device_id,
+			 const char *from, const char *to, int format, FILE *out, char *err,
+			 size_t errlen)
+{
+	sqlite3_stmt *st;
+	long n = 0;
+	int rc;
+
+	if (!r || !out || (!operator_id == !device_id))
+		return -EINVAL;
+	rc = prep(r, &st, operator_id
+		  ? "SELECT " DEV_COLS ", seal_seq, seal FROM device_day WHERE operator_id = ?1 AND "
+		    "(?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) "
+		    "ORDER BY day, operator_id, device_id, amendment"
+		  : "SELECT " DEV_COLS ", seal_seq, seal FROM device_day WHERE device_id = ?1 AND "
+		    "(?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) "
+		    "ORDER BY day, operator_id, device_id, amendment");
+	if (rc < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+	sqlite3_bind_text(st, 1, operator_id ? operator_id : device_id, -1, SQLITE_TRANSIENT);
+	if (from)
+		sqlite3_bind_text(st, 2, from, -1, SQLITE_TRANSIENT);
+	if (to)
+		sqlite3_bind_text(st, 3, to, -1, SQLITE_TRANSIENT);
+	if (format == HAV_RECORDS_CSV)
+		for (int i = 0; i < HIST_N; i++)
+			fprintf(out, "%s%s", hist_fields[i], i + 1 < HIST_N ? "," : "\n");
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		if (format == HAV_RECORDS_JSON)
+			fputc('{', out);
+		for (int i = 0; i < HIST_N; i++) {
+			if (format == HAV_RECORDS_JSON)
+				fprintf(out, "\"%s\":", hist_fields[i]);
+			print_value(out, st, i, format);
+			fputs(i + 1 < HIST_N ? "," : format == HAV_RECORDS_JSON ? "}\n" : "\n", out);
+		}
+		n++;
+	}
+	sqlite3_finalize(st);
+	if (rc != SQLITE_DONE)
+		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, sqlite3_errmsg(r->db));
+	return n;
+}

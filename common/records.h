@@ -1,0 +1,155 @@
+// SPDX-License-Identifier: MIT
+// havfleet's exposure record store: one SQLite file of the rows per (operator, device, day)
+// and per (operator, day), sealed day by day into a SHA-256 hash chain, each seal optionally
+// signed with the site's Ed25519 key. No DDS here: havfleet feeds it partials; the commands
+// `havfleet seal | verify | history` work on the file. Schema, canonical encoding and how an
+// auditor verifies: docs/records.md.
+#ifndef HAV_RECORDS_H
+#define HAV_RECORDS_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#define HAV_RECORDS_SCHEMA 1     /**< the schema version this program writes (user_version) */
+#define HAV_RECORDS_FLAGS  16    /**< flag_s entries kept (Partial.flag_s bound) */
+
+/** One partial exposure as the store keeps it (a havtune Partial sample, less its live
+ *  fields active and run_ahv). Strings are C strings within their arrays. */
+typedef struct hav_records_partial {
+	char device_id[64];
+	char operator_id[64];     /**< "unassigned": stored, but counted to nobody's day */
+	char day[32];             /**< YYYY-MM-DD */
+	char daemon_id[64];       /**< the publishing havd ("" when unknown) */
+	char trigger[16];         /**< always | fop | level ("" when unknown) */
+	double ahw[3];            /**< a_hw x y z over the trigger time, m/s^2 */
+	double ahv, trigger_s, a8, points, excluded_s, idle_s;
+	uint32_t flags_seen;
+	unsigned n_flags;         /**< entries of flag_s, 0..HAV_RECORDS_FLAGS */
+	double flag_s[HAV_RECORDS_FLAGS];
+	double declared_ahv;      /**< NaN: none configured */
+	double declared_a8;       /**< NaN: none */
+	int64_t calib_time_s;     /**< 0: no check on record */
+	double calib_deviation_pct; /**< NaN: none */
+} hav_records_partial;
+
+typedef struct hav_records hav_records;
+
+/** hav_records_open flags. */
+enum {
+	HAV_RECORDS_CREATE = 1,   /**< make the file (and its schema) when it does not exist */
+};
+
+/**
+ * Open (or create) a store. The path, and its -wal, -shm and -journal companions when they
+ * exist, must be regular files (a symbolic link is not followed, a FIFO is never opened); an
+ * existing file must be a havfleet store of this or an older schema (older ones are migrated,
+ * one version at a time, each step in its own transaction).
+ * @param path   the database file
+ * @param flags  0 or HAV_RECORDS_CREATE
+ * @param err    one line naming the file on failure
+ * @return the store, or NULL with errno: ENOENT (no file and no CREATE), EINVAL (not a regular
+ *         file, not a havfleet store), EPROTO (a newer schema than HAV_RECORDS_SCHEMA), EIO
+ *         (SQLite failed, the file is damaged), ENOMEM
+ */
+hav_records *hav_records_open(const char *path, int flags, char *err, size_t errlen);
+
+/** Write what is buffered (one try), then close. NULL-safe. */
+void hav_records_close(hav_records *r);
+
+/** The schema version of an open store (HAV_RECORDS_SCHEMA once open). */
+int hav_records_version(const hav_records *r);
+
+/**
+ * Load the site's Ed25519 private key (PEM, PKCS#8) that signs every seal from now on. The
+ * file must be a regular file, not a link, of at most 64 KiB.
+ * @return 0, -EINVAL (hostile file, not PEM, not Ed25519; err names the file), -errno
+ */
+int hav_records_set_key(hav_records *r, const char *pem_path, char *err, size_t errlen);
+
+/**
+ * Take a partial (state, not events): buffered until hav_records_flush. Checks ids, day and
+ * numbers as havfleet's join does.
+ * @return 0, -EINVAL (bad values), -ENOMEM
+ */
+int hav_records_put(hav_records *r, const hav_records_partial *p);
+
+/**
+ * Write the buffered partials in one transaction: each device row is inserted, or updated
+ * when it differs (an identical partial changes nothing); a partial of a sealed row that
+ * differs becomes the next amendment row; each person's day touched is recomputed from its
+ * device rows (latest amendment each) the same way. On failure (a full disk, I/O) nothing of
+ * the batch is written and it stays buffered for the next call.
+ * @param rows_written  rows inserted or changed (may be NULL)
+ * @return 0, -ENOSPC (disk or database full), -EBUSY (locked too long), -EIO; err says what
+ */
+int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t errlen);
+
+/**
+ * Limit the database to this many pages (PRAGMA max_page_count): a quota, and how the tests
+ * make a full disk. @return the limit in force, or -EIO
+ */
+long hav_records_max_pages(hav_records *r, long pages);
+
+/** Partials buffered, not yet written. */
+size_t hav_records_pending(const hav_records *r);
+
+/**
+ * Seal the final rows of a day, or of every day before a day: each unsealed row, in the
+ * order (day, table, operator, device, amendment), gets the next seal number, seal =
+ * SHA-256(previous seal || canonical encoding) and, with a key, the Ed25519 signature of the
+ * seal. Written with synchronous=FULL in one transaction.
+ * @param day     seal this day only (YYYY-MM-DD), or NULL
+ * @param before  with day NULL: seal every day strictly before this one (YYYY-MM-DD)
+ * @param n_rows  rows sealed (may be NULL)
+ * @return 0, -EINVAL (bad day), -ENOSPC, -EBUSY, -EIO
+ */
+int hav_records_seal(hav_records *r, const char *day, const char *before, size_t *n_rows,
+		     char *err, size_t errlen);
+
+/** The result of hav_records_verify. */
+typedef struct hav_records_verdict {
+	size_t rows;              /**< sealed rows verified */
+	size_t days;              /**< distinct days among them */
+	size_t signed_rows;       /**< rows whose signature was checked */
+	size_t unsealed;          /**< live (not yet sealed) rows, not part of the chain */
+	char bad[320];            /**< the first bad record, one line ("" when good) */
+} hav_records_verdict;
+
+/**
+ * Verify the store: PRAGMA integrity_check, then every sealed row of both tables in seal
+ * order: the numbers 1..N without a gap, each seal recomputed from the previous one and the
+ * row, and, with pub_pem, each signature by that key (a row without one is bad).
+ * @param pub_pem  the site's Ed25519 public key (PEM), or NULL: the chain only
+ * @return 0 good, 1 a bad record (v->bad names it: table, day, operator, device, amendment),
+ *         -EINVAL (bad key file: err), -EIO (unreadable store: err)
+ */
+int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict *v, char *err,
+		       size_t errlen);
+
+/** History output formats. */
+enum { HAV_RECORDS_JSON = 0, HAV_RECORDS_CSV = 1 };
+
+/**
+ * The device rows of one operator or one device (every amendment), oldest day first, as JSON
+ * lines or CSV with a header row (the same field order: docs/records.md).
+ * @param operator_id, device_id  exactly one non-NULL (checked by the caller)
+ * @param from, to  days, inclusive, or NULL
+ * @return rows printed, or -EIO
+ */
+long hav_records_history(hav_records *r, const char *operator_id, const char *device_id,
+			 const char *from, const char *to, int format, FILE *out, char *err,
+			 size_t errlen);
+
+/**
+ * The canonical encoding of a row (what a seal hashes; docs/records.md). Exposed for tests.
+ * @return bytes written to buf (at most cap), or the bytes needed when larger than cap, or
+ *         -ENOENT (no such row), -EINVAL (table not device_day or operator_day)
+ */
+long hav_records_canonical(hav_records *r, const char *table, int64_t seal_seq, uint8_t *buf,
+			   size_t cap);
+
+/** Is s a day YYYY-MM-DD (a real date from 1970)? */
+int hav_records_day_valid(const char *s);
+
+#endif

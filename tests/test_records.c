@@ -1,0 +1,596 @@
+// SPDX-License-Identifier: MIT
+// Tests of common/records: the schema and its migrations, rows as state (not events), people's
+// days by ISO 5349-1 eq. 3, amendments of sealed days, two stores alike, the seal chain and
+// what an adversary does to it (a value changed, a row deleted, seals reordered, a record of
+// another site's key), hostile files, a full database.
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <criterion/criterion.h>
+#include <openssl/evp.h>
+#include <openssl/pem.h>
+#include <sqlite3.h>
+
+#include "exposure.h"
+#include "records.h"
+
+static char dir[] = "/tmp/havrec.XXXXXX";
+static char err[800];
+
+static void setup(void)
+{
+	cr_assert(mkdtemp(dir));
+}
+
+static void teardown(void)
+{
+	char cmd[64];
+	snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+	cr_assert_eq(system(cmd), 0);
+}
+
+TestSuite(records, .init = setup, .fini = teardown);
+
+static const char *at(const char *name)
+{
+	static char p[4][256];
+	static int k;
+	k = (k + 1) % 4;
+	snprintf(p[k], sizeof p[k], "%s/%s", dir, name);
+	return p[k];
+}
+
+static hav_records_partial part(const char *dev, const char *op, const char *day, double ahv,
+				double t)
+{
+	hav_records_partial p;
+	memset(&p, 0, sizeof p);
+	snprintf(p.device_id, sizeof p.device_id, "%s", dev);
+	snprintf(p.operator_id, sizeof p.operator_id, "%s", op);
+	snprintf(p.day, sizeof p.day, "%s", day);
+	snprintf(p.daemon_id, sizeof p.daemon_id, "gw-1");
+	snprintf(p.trigger, sizeof p.trigger, "level");
+	p.ahw[0] = ahv * 0.6;
+	p.ahw[1] = ahv * 0.48;
+	p.ahw[2] = ahv * sqrt(1 - 0.36 - 0.2304);
+	p.ahv = ahv;
+	p.trigger_s = t;
+	p.a8 = hav_a8(ahv, t);
+	p.points = hav_points(p.a8);
+	p.excluded_s = 1.5;
+	p.idle_s = 30;
+	p.flags_seen = 2;
+	p.n_flags = 2;
+	p.flag_s[1] = 1.5;
+	p.declared_ahv = 5.0;
+	p.declared_a8 = hav_a8(5.0, t);
+	p.calib_time_s = 1766000000;
+	p.calib_deviation_pct = 1.25;
+	return p;
+}
+
+static hav_records *open_new(const char *name)
+{
+	hav_records *r = hav_records_open(at(name), HAV_RECORDS_CREATE, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	return r;
+}
+
+static void put_flush(hav_records *r, const hav_records_partial *p, size_t *written)
+{
+	cr_assert_eq(hav_records_put(r, p), 0);
+	cr_assert_eq(hav_records_flush(r, written, err, sizeof err), 0, "%s", err);
+}
+
+/* One integer from SQL on the file (another connection, as an auditor's tool would). */
+static long long q(const char *name, const char *sql)
+{
+	sqlite3 *db;
+	sqlite3_stmt *st;
+	long long v = -1;
+
+	cr_assert_eq(sqlite3_open(at(name), &db), SQLITE_OK);
+	cr_assert_eq(sqlite3_prepare_v2(db, sql, -1, &st, NULL), SQLITE_OK, "%s", sqlite3_errmsg(db));
+	if (sqlite3_step(st) == SQLITE_ROW)
+		v = sqlite3_column_int64(st, 0);
+	sqlite3_finalize(st);
+	sqlite3_close(db);
+	return v;
+}
+
+static void sql(const char *name, const char *s)
+{
+	sqlite3 *db;
+	char *e = NULL;
+
+	cr_assert_eq(sqlite3_open(at(name), &db), SQLITE_OK);
+	cr_assert_eq(sqlite3_exec(db, s, NULL, NULL, &e), SQLITE_OK, "%s: %s", s, e ? e : "");
+	sqlite3_close(db);
+}
+
+/* Every row of both tables but the rowid, as text (what two stores must agree on). */
+static char *dump(const char *name)
+{
+	sqlite3 *db;
+	sqlite3_stmt *st;
+	static const char *const qs[] = {
+		"SELECT day, operator_id, device_id, amendment, daemon_id, trigger, quote(ahw_x), "
+		"quote(ahw_y), quote(ahw_z), quote(ahv), quote(trigger_s), quote(a8), quote(points), "
+		"quote(excluded_s), quote(idle_s), flags_seen, hex(flag_s), quote(declared_ahv), "
+		"quote(declared_a8), quote(ratio), calib_time_s, quote(calib_deviation_pct), "
+		"quote(seal_seq), hex(seal), hex(sig) FROM device_day ORDER BY day, operator_id, "
+		"device_id, amendment",
+		"SELECT day, operator_id, amendment, quote(a8), quote(points), status, tools, "
+		"quote(seal_seq), hex(seal), hex(sig) FROM operator_day ORDER BY day, operator_id, "
+		"amendment"};
+	size_t cap = 1 << 16, len = 0;
+	char *out = calloc(1, cap);
+
+	cr_assert_eq(sqlite3_open(at(name), &db), SQLITE_OK);
+	for (int k = 0; k < 2; k++) {
+		cr_assert_eq(sqlite3_prepare_v2(db, qs[k], -1, &st, NULL), SQLITE_OK);
+		while (sqlite3_step(st) == SQLITE_ROW)
+			for (int i = 0; i < sqlite3_column_count(st); i++) {
+				const char *t = (const char *)sqlite3_column_text(st, i);
+				len += (size_t)snprintf(out + len, cap - len, "%s|", t ? t : "NULL");
+				cr_assert_lt(len, cap);
+			}
+		sqlite3_finalize(st);
+	}
+	sqlite3_close(db);
+	return out;
+}
+
+/* --- schema and migrations --- */
+
+Test(records, migrates_an_empty_file)
+{
+	int fd = open(at("empty.db"), O_CREAT | O_WRONLY, 0600);
+	cr_assert_geq(fd, 0);
+	close(fd);
+	hav_records *r = hav_records_open(at("empty.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
+	hav_records_close(r);
+	cr_assert_eq(q("empty.db", "PRAGMA user_version"), HAV_RECORDS_SCHEMA);
+	cr_assert_eq(q("empty.db", "SELECT max(version) FROM schema"), HAV_RECORDS_SCHEMA);
+	cr_assert_eq(q("empty.db", "SELECT count(*) FROM schema WHERE migrated LIKE '20__-__-__T%Z'"),
+		     1);
+	/* opened again: nothing migrated twice */
+	r = hav_records_open(at("empty.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	hav_records_close(r);
+	cr_assert_eq(q("empty.db", "SELECT count(*) FROM schema"), 1);
+}
+
+Test(records, refuses_a_newer_schema_and_other_files)
+{
+	hav_records *r = open_new("new.db");
+	hav_records_close(r);
+	sql("new.db", "PRAGMA user_version = 7");
+	errno = 0;
+	cr_assert_null(hav_records_open(at("new.db"), 0, err, sizeof err));
+	cr_assert_eq(errno, EPROTO);
+	cr_assert(strstr(err, at("new.db")) && strstr(err, "schema version 7 is newer"), "%s", err);
+	cr_assert_null(strchr(err, '\n'));
+
+	sql("other.db", "CREATE TABLE t (x)");
+	cr_assert_null(hav_records_open(at("other.db"), 0, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "not a havfleet store"), "%s", err);
+
+	FILE *f = fopen(at("junk.db"), "w");
+	for (int i = 0; i < 4096; i++)
+		fputc("not sqlite "[i % 11], f);
+	fclose(f);
+	cr_assert_null(hav_records_open(at("junk.db"), 0, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, at("junk.db")) && strstr(err, "not a havfleet store"), "%s", err);
+
+	cr_assert_null(hav_records_open(at("none.db"), 0, err, sizeof err));
+	cr_assert_eq(errno, ENOENT);
+}
+
+Test(records, refuses_links_and_fifos)
+{
+	hav_records *r = open_new("real.db");
+	hav_records_close(r);
+	cr_assert_eq(symlink(at("real.db"), at("link.db")), 0);
+	cr_assert_null(hav_records_open(at("link.db"), 0, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "a symbolic link, not a regular file"), "%s", err);
+	cr_assert_eq(mkfifo(at("fifo.db"), 0600), 0);
+	cr_assert_null(hav_records_open(at("fifo.db"), HAV_RECORDS_CREATE, err, sizeof err));
+	cr_assert(strstr(err, "a FIFO, not a regular file"), "%s", err);
+	/* a planted -wal companion */
+	cr_assert_eq(mkfifo(at("real.db-wal"), 0600), 0);
+	cr_assert_null(hav_records_open(at("real.db"), 0, err, sizeof err));
+	cr_assert(strstr(err, "real.db-wal: a FIFO"), "%s", err);
+}
+
+/* --- rows --- */
+
+Test(records, state_not_events)
+{
+	hav_records *r = open_new("s.db");
+	hav_records_partial p = part("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	size_t n;
+
+	put_flush(r, &p, &n);
+	cr_assert_eq(n, 2); /* the device row and the person's day */
+	put_flush(r, &p, &n);
+	cr_assert_eq(n, 0, "the same partial again wrote %zu rows", n);
+	p.trigger_s = 7200;
+	p.a8 = hav_a8(4.0, 7200);
+	p.points = hav_points(p.a8);
+	put_flush(r, &p, &n);
+	cr_assert_eq(n, 2);
+	hav_records_close(r);
+	cr_assert_eq(q("s.db", "SELECT count(*) FROM device_day"), 1);
+	cr_assert_eq(q("s.db", "SELECT count(*) FROM operator_day"), 1);
+	cr_assert_eq(q("s.db", "SELECT trigger_s FROM device_day"), 7200);
+}
+
+Test(records, a_persons_day_is_eq_3_and_unassigned_is_nobodys)
+{
+	hav_records *r = open_new("o.db");
+	hav_records_partial a = part("drill-a", "op-1", "2026-12-17", 4.0, 7200);
+	hav_records_partial b = part("drill-b", "op-1", "2026-12-17", 6.0, 3600);
+	hav_records_partial u = part("drill-b", "unassigned", "2026-12-17", 5.0, 600);
+	sqlite3 *db;
+	sqlite3_stmt *st;
+
+	cr_assert_eq(hav_records_put(r, &a), 0);
+	cr_assert_eq(hav_records_put(r, &b), 0);
+	cr_assert_eq(hav_records_put(r, &u), 0);
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	hav_records_close(r);
+	cr_assert_eq(q("o.db", "SELECT count(*) FROM device_day"), 3);
+	cr_assert_eq(q("o.db", "SELECT count(*) FROM operator_day"), 1);
+	cr_assert_eq(q("o.db", "SELECT count(*) FROM operator_day WHERE operator_id = 'unassigned'"), 0);
+	cr_assert_eq(sqlite3_open(at("o.db"), &db), SQLITE_OK);
+	cr_assert_eq(sqlite3_prepare_v2(db, "SELECT a8, points, status, tools FROM operator_day",
+					-1, &st, NULL), SQLITE_OK);
+	cr_assert_eq(sqlite3_step(st), SQLITE_ROW);
+	/* 4 m/s^2 for 2 h and 6 m/s^2 for 1 h: A(8) = sqrt(4^2 2/8 + 6^2 1/8) */
+	double want = sqrt(16.0 * 2 / 8 + 36.0 / 8);
+	cr_assert_float_eq(sqlite3_column_double(st, 0), want, 1e-12 * want);
+	cr_assert_float_eq(sqlite3_column_double(st, 1), 100 * want * want / 6.25, 1e-9);
+	cr_assert_str_eq((const char *)sqlite3_column_text(st, 2), "above_eav");
+	cr_assert_eq(sqlite3_column_int(st, 3), 2);
+	sqlite3_finalize(st);
+	/* measured over declared: A_i(8) / declared A(8) = 4 / 5 */
+	cr_assert_eq(sqlite3_prepare_v2(db, "SELECT ratio, declared_ahv FROM device_day WHERE "
+					"device_id = 'drill-a'", -1, &st, NULL), SQLITE_OK);
+	cr_assert_eq(sqlite3_step(st), SQLITE_ROW);
+	cr_assert_float_eq(sqlite3_column_double(st, 0), 0.8, 1e-12);
+	sqlite3_finalize(st);
+	sqlite3_close(db);
+}
+
+Test(records, refuses_implausible_partials)
+{
+	hav_records *r = open_new("bad.db");
+	hav_records_partial p = part("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	hav_records_partial b = p;
+
+	snprintf(b.operator_id, sizeof b.operator_id, "a b");
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = p;
+	snprintf(b.day, sizeof b.day, "2026-02-30");
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = p;
+	b.a8 = NAN;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = p;
+	b.n_flags = 17;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = p;
+	snprintf(b.trigger, sizeof b.trigger, "L\x1b[2J");
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	cr_assert_eq(hav_records_pending(r), 0);
+	hav_records_close(r);
+}
+
+/* --- sealing, amendments, two stores --- */
+
+static void feed(hav_records *r)
+{
+	for (int k = 1; k <= 4; k++) {
+		hav_records_partial a = part("drill-a", "op-1", "2026-12-17", 4.0, 900.0 * k);
+		hav_records_partial b = part("drill-b", "op-2", "2026-12-17", 3.0, 600.0 * k);
+		cr_assert_eq(hav_records_put(r, &a), 0);
+		cr_assert_eq(hav_records_put(r, &b), 0);
+		cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	}
+	hav_records_partial c = part("drill-a", "op-1", "2026-12-18", 5.0, 1800);
+	hav_records_partial u = part("drill-c", "unassigned", "2026-12-18", 2.0, 60);
+	put_flush(r, &c, NULL);
+	put_flush(r, &u, NULL);
+}
+
+static void keygen(const char *priv, const char *pub)
+{
+	EVP_PKEY *k = NULL;
+	EVP_PKEY_CTX *c = EVP_PKEY_CTX_new_id(EVP_PKEY_ED25519, NULL);
+	FILE *f;
+
+	cr_assert(c && EVP_PKEY_keygen_init(c) > 0 && EVP_PKEY_keygen(c, &k) > 0);
+	f = fopen(at(priv), "w");
+	cr_assert(f && PEM_write_PrivateKey(f, k, NULL, NULL, 0, NULL, NULL));
+	fclose(f);
+	f = fopen(at(pub), "w");
+	cr_assert(f && PEM_write_PUBKEY(f, k));
+	fclose(f);
+	EVP_PKEY_free(k);
+	EVP_PKEY_CTX_free(c);
+}
+
+static void verify_good(const char *name, const char *pub, size_t rows)
+{
+	hav_records *r = hav_records_open(at(name), 0, err, sizeof err);
+	hav_records_verdict v;
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_verify(r, pub ? at(pub) : NULL, &v, err, sizeof err), 0,
+		     "%s %s", v.bad, err);
+	cr_assert_eq(v.rows, rows);
+	cr_assert_eq(v.signed_rows, pub ? rows : 0);
+	hav_records_close(r);
+}
+
+/* verify says 1 and names the record */
+static void verify_bad(const char *name, const char *pub, const char *want1, const char *want2)
+{
+	hav_records *r = hav_records_open(at(name), 0, err, sizeof err);
+	hav_records_verdict v;
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_verify(r, pub ? at(pub) : NULL, &v, err, sizeof err), 1,
+		     "tampering not detected (%s)", err);
+	cr_assert(strstr(v.bad, want1) && strstr(v.bad, want2), "\"%s\" lacks \"%s\", \"%s\"",
+		  v.bad, want1, want2);
+	cr_assert_null(strchr(v.bad, '\n'));
+	hav_records_close(r);
+}
+
+static void sealed_store(const char *name, const char *priv)
+{
+	hav_records *r = open_new(name);
+	size_t n;
+	feed(r);
+	if (priv)
+		cr_assert_eq(hav_records_set_key(r, at(priv), err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 4); /* two device rows, two people's days */
+	cr_assert_eq(hav_records_seal(r, NULL, "2026-12-19", &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 3); /* op-1's tool and day, the unassigned tool */
+	hav_records_close(r);
+}
+
+Test(records, two_stores_fed_alike_are_alike)
+{
+	sealed_store("one.db", NULL);
+	sealed_store("two.db", NULL);
+	char *a = dump("one.db"), *b = dump("two.db");
+	cr_assert_str_eq(a, b);
+	cr_assert(strstr(a, "|7|"), "no seal 7 in %s", a);
+	free(a);
+	free(b);
+	verify_good("one.db", NULL, 7);
+}
+
+Test(records, the_seal_is_sha256_of_the_previous_and_the_canonical_row)
+{
+	uint8_t buf[2048], prev[32] = {0}, h[32];
+	unsigned hl;
+	sealed_store("c.db", NULL);
+	hav_records *r = hav_records_open(at("c.db"), 0, err, sizeof err);
+	cr_assert_not_null(r);
+	/* seal 1 is the first row of 2026-12-17 in (table, operator, device) order */
+	long n = hav_records_canonical(r, "device_day", 1, buf, sizeof buf);
+	cr_assert_gt(n, 0);
+	/* T, 4-byte big-endian length, "device_day"; I, seal number 1 big-endian; T day ... */
+	cr_assert_eq(memcmp(buf, "T\0\0\0\x0a" "device_day" "I\0\0\0\0\0\0\0\x01" "T\0\0\0\x0a"
+			    "2026-12-17", 39), 0);
+	cr_assert_eq(hav_records_canonical(r, "nope", 1, buf, sizeof buf), -EINVAL);
+	cr_assert_eq(hav_records_canonical(r, "device_day", 99, buf, sizeof buf), -ENOENT);
+	hav_records_close(r);
+	EVP_Digest(prev, 0, h, &hl, EVP_sha256(), NULL);
+	EVP_MD_CTX *c = EVP_MD_CTX_new();
+	EVP_DigestInit_ex(c, EVP_sha256(), NULL);
+	EVP_DigestUpdate(c, prev, 32);
+	EVP_DigestUpdate(c, buf, (size_t)n);
+	EVP_DigestFinal_ex(c, h, &hl);
+	EVP_MD_CTX_free(c);
+	char hex[65], query[160];
+	for (int i = 0; i < 32; i++)
+		snprintf(hex + 2 * i, 3, "%02X", h[i]);
+	snprintf(query, sizeof query, "SELECT count(*) FROM device_day WHERE seal_seq = 1 AND "
+		 "hex(seal) = '%s'", hex);
+	cr_assert_eq(q("c.db", query), 1);
+}
+
+Test(records, a_late_partial_is_an_amendment)
+{
+	sealed_store("l.db", NULL);
+	hav_records *r = hav_records_open(at("l.db"), 0, err, sizeof err);
+	cr_assert_not_null(r);
+	/* the same final partial again (a restarted havfleet): nothing */
+	hav_records_partial same = part("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	size_t n;
+	put_flush(r, &same, &n);
+	cr_assert_eq(n, 0);
+	/* more of it, late: an amendment of the tool and of the person's day */
+	hav_records_partial late = part("drill-a", "op-1", "2026-12-17", 4.0, 4000);
+	put_flush(r, &late, &n);
+	cr_assert_eq(n, 2);
+	put_flush(r, &late, &n);
+	cr_assert_eq(n, 0);
+	late = part("drill-a", "op-1", "2026-12-17", 4.0, 4100);
+	put_flush(r, &late, &n);
+	cr_assert_eq(n, 2, "the unsealed amendment is updated, not amended again");
+	hav_records_close(r);
+	cr_assert_eq(q("l.db", "SELECT count(*) FROM device_day WHERE device_id = 'drill-a' AND "
+		       "day = '2026-12-17'"), 2);
+	cr_assert_eq(q("l.db", "SELECT trigger_s FROM device_day WHERE device_id = 'drill-a' AND "
+		       "day = '2026-12-17' AND amendment = 0"), 3600);
+	cr_assert_eq(q("l.db", "SELECT count(*) FROM operator_day WHERE operator_id = 'op-1' AND "
+		       "day = '2026-12-17' AND amendment = 1 AND seal_seq IS NULL"), 1);
+	verify_good("l.db", NULL, 7);
+	r = hav_records_open(at("l.db"), 0, err, sizeof err);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0);
+	cr_assert_eq(n, 2);
+	hav_records_close(r);
+	verify_good("l.db", NULL, 9);
+}
+
+Test(records, signed_and_verified_with_the_sites_key)
+{
+	keygen("site.pem", "site.pub");
+	keygen("other.pem", "other.pub");
+	sealed_store("k.db", "site.pem");
+	verify_good("k.db", "site.pub", 7);
+	verify_good("k.db", NULL, 7);
+	verify_bad("k.db", "other.pub", "device_day day 2026-12-17 operator op-1 device drill-a "
+		   "amendment 0 (seal 1)", "signature is not by the site's key");
+	/* a private key where the public one belongs, a link as the key: refused */
+	hav_records *r = hav_records_open(at("k.db"), 0, err, sizeof err);
+	hav_records_verdict v;
+	cr_assert_eq(symlink(at("site.pem"), at("link.pem")), 0);
+	cr_assert_eq(hav_records_set_key(r, at("link.pem"), err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "symbolic link"), "%s", err);
+	cr_assert_eq(hav_records_set_key(r, at("site.pub"), err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "not a PEM private"), "%s", err);
+	cr_assert_eq(hav_records_verify(r, at("nope.pub"), &v, err, sizeof err), -EINVAL);
+	hav_records_close(r);
+}
+
+Test(records, an_altered_value_is_named)
+{
+	sealed_store("t1.db", NULL);
+	sql("t1.db", "UPDATE device_day SET a8 = a8 * 0.5 WHERE operator_id = 'op-2'");
+	verify_bad("t1.db", NULL, "device_day day 2026-12-17 operator op-2 device drill-b "
+		   "amendment 0 (seal 2)", "does not match");
+}
+
+Test(records, a_value_retyped_is_named)
+{
+	sealed_store("t2.db", NULL);
+	/* the same number written as text: the column's integer affinity stores the integer, so
+	 * the encoding (by storage class) is unchanged and this is no false alarm */
+	sql("t2.db", "UPDATE operator_day SET tools = '1' WHERE operator_id = 'op-1' AND "
+	    "day = '2026-12-18'");
+	verify_good("t2.db", NULL, 7); /* integer affinity: the same value, the same encoding */
+	sql("t2.db", "UPDATE operator_day SET status = 'below_eav ' WHERE operator_id = 'op-1' AND "
+	    "day = '2026-12-18'");
+	verify_bad("t2.db", NULL, "operator_day day 2026-12-18 operator op-1 amendment 0 (seal 7)",
+		   "does not match");
+}
+
+Test(records, a_deleted_row_is_named)
+{
+	sealed_store("t3.db", NULL);
+	sql("t3.db", "DELETE FROM operator_day WHERE seal_seq = 3");
+	verify_bad("t3.db", NULL, "(seal 4)", "a sealed record before it is missing");
+}
+
+Test(records, reordered_seals_are_named)
+{
+	sealed_store("t4.db", NULL);
+	sql("t4.db", "UPDATE device_day SET seal_seq = -1 WHERE seal_seq = 1;"
+	    "UPDATE device_day SET seal_seq = 1 WHERE seal_seq = 2;"
+	    "UPDATE device_day SET seal_seq = 2 WHERE seal_seq = -1");
+	verify_bad("t4.db", NULL, "operator op-2 device drill-b amendment 0 (seal 1)",
+		   "does not match");
+	/* rowids swapped: the records keep their seals, nothing is lost or altered */
+	sealed_store("t5.db", NULL);
+	sql("t5.db", "UPDATE device_day SET id = 1000 WHERE id = 1; UPDATE device_day SET id = 1 "
+	    "WHERE id = 2; UPDATE device_day SET id = 2 WHERE id = 1000");
+	verify_good("t5.db", NULL, 7);
+	/* but contents swapped between two rows are not */
+	sql("t5.db", "UPDATE device_day SET operator_id = 'x' WHERE seal_seq = 1;"
+	    "UPDATE device_day SET operator_id = 'op-1' WHERE seal_seq = 2;"
+	    "UPDATE device_day SET operator_id = 'op-2' WHERE seal_seq = 1");
+	verify_bad("t5.db", NULL, "(seal 1)", "does not match");
+}
+
+Test(records, a_record_of_another_site_is_named)
+{
+	keygen("site.pem", "site.pub");
+	keygen("other.pem", "other.pub");
+	sealed_store("ours.db", "site.pem");
+	sealed_store("theirs.db", "other.pem");
+	/* their sealed drill-b record in place of ours: the same measurements, so the same seal
+	 * (the chain holds), but signed by their key */
+	char s[512];
+	snprintf(s, sizeof s, "ATTACH '%s' AS o; UPDATE device_day SET (seal, sig) = "
+		 "(SELECT seal, sig FROM o.device_day WHERE seal_seq = 2) WHERE seal_seq = 2",
+		 at("theirs.db"));
+	sql("ours.db", s);
+	verify_good("ours.db", NULL, 7);
+	verify_bad("ours.db", "site.pub", "operator op-2 device drill-b amendment 0 (seal 2)",
+		   "signature is not by the site's key");
+	/* the whole of their store under our key: the first record is named */
+	verify_bad("theirs.db", "site.pub", "(seal 1)", "signature is not by the site's key");
+}
+
+Test(records, edited_bytes_never_crash)
+{
+	sealed_store("b.db", NULL);
+	struct stat st;
+	cr_assert_eq(stat(at("b.db"), &st), 0);
+	/* every page but the header overwritten in turn: refused or reported, never a crash */
+	for (off_t off = 100; off < st.st_size; off += 1024) {
+		char cmd[600];
+		snprintf(cmd, sizeof cmd, "cp %s %s", at("b.db"), at("x.db"));
+		cr_assert_eq(system(cmd), 0);
+		int fd = open(at("x.db"), O_WRONLY);
+		char junk[64];
+		memset(junk, 0x5a, sizeof junk);
+		cr_assert_eq(pwrite(fd, junk, sizeof junk, off), (ssize_t)sizeof junk);
+		close(fd);
+		hav_records *r = hav_records_open(at("x.db"), 0, err, sizeof err);
+		if (!r) {
+			cr_assert(strstr(err, at("x.db")), "%s", err);
+			continue;
+		}
+		hav_records_verdict v;
+		int rc = hav_records_verify(r, NULL, &v, err, sizeof err);
+		cr_assert(rc == 0 || rc == 1, "verify %d at offset %lld", rc, (long long)off);
+		if (rc == 0)
+			cr_assert_eq(v.rows, 7, "offset %lld: %zu rows verified", (long long)off, v.rows);
+		hav_records_close(r);
+		unlink(at("x.db-wal"));
+		unlink(at("x.db-shm"));
+	}
+}
+
+Test(records, a_full_database_keeps_the_batch)
+{
+	hav_records *r = open_new("full.db");
+	char dev[32];
+	int rc = 0;
+
+	cr_assert_gt(hav_records_max_pages(r, 8), 0);
+	for (int i = 0; i < 400; i++) {
+		snprintf(dev, sizeof dev, "drill-%03d", i);
+		hav_records_partial p = part(dev, "op-1", "2026-12-17", 3.0, 100 + i);
+		cr_assert_eq(hav_records_put(r, &p), 0);
+	}
+	rc = hav_records_flush(r, NULL, err, sizeof err);
+	cr_assert_eq(rc, -ENOSPC, "%d %s", rc, err);
+	cr_assert(strstr(err, "full") && strstr(err, "400 partials kept"), "%s", err);
+	cr_assert_eq(hav_records_pending(r), 400);
+	cr_assert_eq(q("full.db", "SELECT count(*) FROM device_day"), 0);
+	cr_assert_gt(hav_records_max_pages(r, 100000), 8);
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_pending(r), 0);
+	hav_records_close(r);
+	cr_assert_eq(q("full.db", "SELECT count(*) FROM device_day"), 400);
+	verify_good("full.db", NULL, 0);
+}
