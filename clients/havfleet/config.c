@@ -2,6 +2,7 @@
 // havfleet.conf: one table of keys drives parsing, ranges and defaults (havfleet.conf(5)).
 #include <errno.h>
 #include <stdio.h>
+#include <sys/stat.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -9,7 +10,7 @@
 #include "havfleet.h"
 #include "inifile.h"
 
-enum kind { K_DOUBLE, K_LONG, K_DOMAIN, K_PREFIX };
+enum kind { K_DOUBLE, K_LONG, K_DOMAIN, K_PREFIX, K_ENABLED, K_PATH };
 
 struct key {
 	const char *section, *name;
@@ -30,6 +31,9 @@ static const struct key keys[] = {
 	{"fleet", "calibration_max_age_h", K_DOUBLE, 0, 8784, F(calibration_max_age_h)},
 	{"dds", "domain", K_DOMAIN, 0, 232, offsetof(fleet_opts, dds_domain)},
 	{"dds", "topic_prefix", K_PREFIX, 0, 0, offsetof(fleet_opts, prefix)},
+	{"store", "enabled", K_ENABLED, 0, 0, offsetof(fleet_opts, store_enabled)},
+	{"store", "path", K_PATH, 0, 0, offsetof(fleet_opts, store_path)},
+	{"store", "signing_key", K_PATH, 0, 0, offsetof(fleet_opts, signing_key)},
 };
 #undef F
 
@@ -53,8 +57,46 @@ void fleet_config_print(const fleet_opts *o, FILE *out)
 				fprintf(out, "%ld\n", o->dds_domain);
 			break;
 		case K_PREFIX: fprintf(out, "%s\n", o->prefix); break;
+		case K_ENABLED:
+			fprintf(out, "%s\n", o->store_enabled < 0 ? "auto" :
+					     o->store_enabled ? "true" : "false");
+			break;
+		case K_PATH:
+			if (k->off == offsetof(fleet_opts, store_path)) {
+				char p[600];
+				const char *s = fleet_store_path(o, p, sizeof p);
+				fprintf(out, "%s\n", *s ? s : "none");
+			} else {
+				fprintf(out, "%s\n", o->signing_key[0] ? o->signing_key : "none");
+			}
+			break;
 		}
 	}
+}
+
+const char *fleet_store_path(const fleet_opts *o, char *buf, size_t len)
+{
+	const char *sd = getenv("STATE_DIRECTORY");
+	struct stat st;
+	char dir[512];
+	int have_dir;
+
+	buf[0] = 0;
+	if (o->store_enabled == 0)
+		return buf;
+	if (o->store_path[0]) {
+		snprintf(buf, len, "%s", o->store_path);
+		return buf;
+	}
+	/* systemd's StateDirectory= (the first of a list), else the FHS place */
+	if (sd && *sd)
+		snprintf(dir, sizeof dir, "%.*s", (int)strcspn(sd, ":"), sd);
+	else
+		snprintf(dir, sizeof dir, "/var/lib/havfleet");
+	have_dir = stat(dir, &st) == 0 && S_ISDIR(st.st_mode);
+	if (o->store_enabled == 1 || have_dir)
+		snprintf(buf, len, "%s/records.db", dir);
+	return buf;
 }
 
 void fleet_opts_default(fleet_opts *o)
@@ -64,6 +106,7 @@ void fleet_opts_default(fleet_opts *o)
 	memset(o, 0, sizeof *o);
 	hav_fleet_config_default(&o->fleet);
 	o->dds_domain = -1;
+	o->store_enabled = -1;
 	snprintf(o->prefix, sizeof o->prefix, "%s",
 		 e && hav_topic_prefix_valid(e) ? e : HAV_TOPIC_PREFIX_DEFAULT);
 }
@@ -108,6 +151,27 @@ static int set_key(void *user, const char *section, const char *name, const char
 				return -1;
 			}
 			snprintf(o->prefix, sizeof o->prefix, "%s", value);
+			return 0;
+		case K_ENABLED:
+			if (!strcmp(value, "auto"))
+				o->store_enabled = -1;
+			else if (!strcmp(value, "true") || !strcmp(value, "yes"))
+				o->store_enabled = 1;
+			else if (!strcmp(value, "false") || !strcmp(value, "no"))
+				o->store_enabled = 0;
+			else {
+				snprintf(err, errlen, "enabled: \"%.40s\" is not auto, true or false",
+					 value);
+				return -1;
+			}
+			return 0;
+		case K_PATH:
+			if (!*value || strlen(value) >= sizeof o->store_path || value[0] != '/') {
+				snprintf(err, errlen, "%s: \"%.60s\" is not an absolute path of at "
+					 "most %zu characters", name, value, sizeof o->store_path - 1);
+				return -1;
+			}
+			snprintf(base + k->off, sizeof o->store_path, "%s", value);
 			return 0;
 		}
 	}

@@ -29,6 +29,12 @@ struct fleet_dds {
 	dds_instance_handle_t own_alert_writer;
 	hav_fleet *f;
 	unsigned long refused, full;  /* samples refused as implausible; partials with no room */
+	hav_records *rec;             /* the record store, or NULL */
+	int rec_failing;              /* its writes fail now (logged once per episode) */
+	unsigned long rec_refused;
+	char newest_day[32];          /* the latest day of a partial stored */
+	char sealed_before[32];       /* days before this one are sealed by this run */
+	int keep_days;
 };
 
 void fleet_log(const char *fmt, ...)
@@ -70,6 +76,36 @@ static void to_partial(const havtune_Partial *s, uint64_t ts, hav_fleet_partial 
 	/* a sample of an older havd has neither: zero, no check (appendable types) */
 	p->calib_time_s = s->calibration_time_s;
 	p->calib_deviation_pct = s->calibration_time_s ? s->calibration_deviation_pct : 0;
+}
+
+/* The store's copy of a sample: every field of the partial but its live ones. */
+static void to_record(const havtune_Partial *s, hav_records_partial *r)
+{
+	memset(r, 0, sizeof *r);
+	COPY(r->device_id, s->device_id);
+	COPY(r->operator_id, s->operator_id);
+	COPY(r->day, s->day);
+	COPY(r->daemon_id, s->daemon_id);
+	COPY(r->trigger, s->trigger);
+	r->ahw[0] = s->ahw.x;
+	r->ahw[1] = s->ahw.y;
+	r->ahw[2] = s->ahw.z;
+	r->ahv = s->ahv;
+	r->trigger_s = s->trigger_time_s;
+	r->a8 = s->a8;
+	r->points = s->points;
+	r->excluded_s = s->excluded_s;
+	r->idle_s = s->idle_s;
+	r->flags_seen = s->flags_seen;
+	if (s->flag_s._buffer) {
+		r->n_flags = s->flag_s._length < HAV_RECORDS_FLAGS ? s->flag_s._length
+								    : HAV_RECORDS_FLAGS;
+		memcpy(r->flag_s, s->flag_s._buffer, r->n_flags * sizeof *r->flag_s);
+	}
+	r->declared_ahv = s->declared_ahv;
+	r->declared_a8 = s->declared_a8;
+	r->calib_time_s = s->calibration_time_s;
+	r->calib_deviation_pct = s->calibration_time_s ? s->calibration_deviation_pct : NAN;
 }
 
 static void to_alert(const havtune_Alert *s, hav_fleet_alert *a)
@@ -164,14 +200,28 @@ static void take_partials(struct fleet_dds *d)
 	void *buf[BATCH] = {0};
 	dds_sample_info_t si[BATCH];
 	hav_fleet_partial p;
-	int n;
+	hav_records_partial rec;
+	int n, rc;
 
 	while ((n = dds_take(d->rd_partial, buf, si, BATCH, BATCH)) > 0) {
 		for (int i = 0; i < n; i++) {
 			if (!si[i].valid_data)
 				continue;
 			to_partial(buf[i], (uint64_t)si[i].source_timestamp, &p);
-			switch (hav_fleet_put(d->f, &p)) {
+			rc = hav_fleet_put(d->f, &p);
+			if (rc != -EINVAL && d->rec) {
+				to_record(buf[i], &rec);
+				if (hav_records_put(d->rec, &rec) < 0) {
+					if (d->rec_refused++ % 1000 == 0)
+						fleet_log("record store: partial %.63s/%.63s/%.31s not "
+							  "stored (%lu so far): implausible, or too many "
+							  "waiting", rec.device_id, rec.operator_id,
+							  rec.day, d->rec_refused);
+				} else if (strcmp(rec.day, d->newest_day) > 0) {
+					snprintf(d->newest_day, sizeof d->newest_day, "%s", rec.day);
+				}
+			}
+			switch (rc) {
 			case -EINVAL:
 				if (d->refused++ < 10)
 					fleet_log("partial refused: implausible values");
@@ -328,6 +378,62 @@ static int open_dds(struct fleet_dds *d, const fleet_opts *o)
 	return 0;
 }
 
+/* DAY minus n days into out (YYYY-MM-DD). */
+static void day_minus(const char *day, int n, char *out, size_t cap)
+{
+	struct tm tm;
+	time_t t;
+
+	memset(&tm, 0, sizeof tm);
+	out[0] = 0;
+	if (sscanf(day, "%4d-%2d-%2d", &tm.tm_year, &tm.tm_mon, &tm.tm_mday) != 3)
+		return;
+	tm.tm_year -= 1900;
+	tm.tm_mon -= 1;
+	tm.tm_mday -= n;
+	tm.tm_hour = 12;
+	t = timegm(&tm);
+	gmtime_r(&t, &tm);
+	strftime(out, cap, "%Y-%m-%d", &tm);
+}
+
+/* Write what the store has buffered; at a day's rollover seal the days the join forgets
+ * (more than keep_days before the newest): no partial of theirs is published any more. A
+ * failing write (a full disk) is logged when it starts and when it ends; nothing is lost
+ * meanwhile, the batch waits in memory. */
+static void store_flush(struct fleet_dds *d)
+{
+	char err[800], before[32];
+	size_t n = 0;
+	int rc;
+
+	if (!d->rec)
+		return;
+	rc = hav_records_flush(d->rec, &n, err, sizeof err);
+	if (rc < 0) {
+		if (!d->rec_failing)
+			fleet_log("ALERT record store not written: %s", err);
+		d->rec_failing = 1;
+		return;
+	}
+	if (d->rec_failing)
+		fleet_log("record store written again (%zu rows)", n);
+	d->rec_failing = 0;
+	if (!d->newest_day[0])
+		return;
+	day_minus(d->newest_day, d->keep_days, before, sizeof before);
+	if (!before[0] || strcmp(before, d->sealed_before) <= 0)
+		return;
+	rc = hav_records_seal(d->rec, NULL, before, &n, err, sizeof err);
+	if (rc < 0) {
+		fleet_log("ALERT record store: days before %s not sealed: %s", before, err);
+		return;
+	}
+	snprintf(d->sealed_before, sizeof d->sealed_before, "%s", before);
+	if (n)
+		fleet_log("record store: %zu rows of the days before %s sealed", n, before);
+}
+
 static double mono_s(void)
 {
 	struct timespec ts;
@@ -336,13 +442,15 @@ static double mono_s(void)
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
-int fleet_run(const fleet_opts *o, volatile sig_atomic_t *stop)
+int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop)
 {
 	struct fleet_dds d;
 	double t_end = o->duration_s > 0 ? mono_s() + o->duration_s : INFINITY;
 	int rc = 0;
 
 	memset(&d, 0, sizeof d);
+	d.rec = rec;
+	d.keep_days = o->fleet.keep_days;
 	d.f = hav_fleet_create(&o->fleet);
 	if (!d.f) {
 		fleet_log("cannot create the join: %s", strerror(errno));
@@ -374,7 +482,9 @@ int fleet_run(const fleet_opts *o, volatile sig_atomic_t *stop)
 			rc = 1;
 			break;
 		}
+		store_flush(&d);
 	}
+	store_flush(&d);
 	sd_notify(0, "STOPPING=1");
 	{
 		size_t np, no, na;

@@ -11,6 +11,7 @@
 #include <havtune/ids.h>
 
 #include "fleet.h"
+#include "records.h"
 
 /** Everything havfleet is configured with (havfleet.conf(5), then the command line). */
 typedef struct fleet_opts {
@@ -19,6 +20,9 @@ typedef struct fleet_opts {
 	char prefix[HAV_TOPIC_PREFIX_MAX + 1];
 	double duration_s;         /**< stop after this long (tests), 0: run until a signal */
 	int verbose;
+	int store_enabled;         /**< [store] enabled: -1 auto, 0 false, 1 true */
+	char store_path[512];      /**< [store] path, "" for the default */
+	char signing_key[512];     /**< [store] signing_key (PEM), "" none */
 } fleet_opts;
 
 /** Defaults, then $HAV_TOPIC_PREFIX. */
@@ -28,8 +32,21 @@ int fleet_config_load(fleet_opts *o, const char *path, char *err, size_t errlen)
 /** Every key of the config file with its value in o, one "section.key = value" per line. */
 void fleet_config_print(const fleet_opts *o, FILE *out);
 
-/** Join and publish until *stop is set or the duration ends; 0, or 1 on a DDS failure. */
-int fleet_run(const fleet_opts *o, volatile sig_atomic_t *stop);
+/**
+ * The record store havfleet would write: its path into buf, or "" when the store is off
+ * ([store] enabled false, or auto with no path configured and no state directory: neither
+ * $STATE_DIRECTORY nor /var/lib/havfleet).
+ */
+const char *fleet_store_path(const fleet_opts *o, char *buf, size_t len);
+
+/** Join and publish until *stop is set or the duration ends, writing partials to rec when
+ *  not NULL; 0, or 1 on a DDS failure. */
+int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop);
+
+/** The subcommands (store.c): argv[0] is the subcommand's name; the exit status. */
+int fleet_cmd_seal(int argc, char **argv);
+int fleet_cmd_verify(int argc, char **argv);
+int fleet_cmd_history(int argc, char **argv);
 
 /** One log line on stderr (journald takes it under systemd): "havfleet: ...". */
 void fleet_log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

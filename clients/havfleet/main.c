@@ -24,10 +24,16 @@ static void usage(FILE *f)
 	fprintf(f,
 		"usage: havfleet [--config FILE] [--prefix P] [--domain N] [--duration S]\n"
 		"                [--check-config] [--help]\n"
+		"       havfleet seal [--day DAY] [--config FILE] [--db FILE]\n"
+		"       havfleet verify [--db FILE] [--key PUB] [--config FILE]\n"
+		"       havfleet history --operator ID | --device ID [--from DAY] [--to DAY]\n"
+		"                        [--json|--csv] [--db FILE] [--config FILE]\n"
 		"Joins the partial exposures every havd on the DDS domain publishes into each\n"
 		"person's daily exposure (A(8) = sqrt(sum A_i(8)^2), points, time left to the EAV and\n"
 		"ELV) and alerts (approaching the EAV, EAV, ELV, doubtful measurements, actuator\n"
 		"faults), published on the operator and alert topics. Any number may run.\n"
+		"With [store] enabled it keeps every row in a sealed record store (docs/records.md):\n"
+		"seal closes a day, verify checks the chain, history prints the rows.\n"
 		"  --config FILE   havfleet.conf(5) [$HAV_FLEET_CONFIG; none: built-in defaults]\n"
 		"  --prefix P      topic name prefix [the config's, else $HAV_TOPIC_PREFIX or \"havtune_\"]\n"
 		"  --domain N      DDS domain id, 0..232 [the config's, else CycloneDDS default]\n"
@@ -48,8 +54,16 @@ int main(int argc, char **argv)
 		   *duration = NULL;
 	fleet_opts o;
 	char err[400];
-	int c, check = 0;
+	int c, check = 0, rc;
+	char store[600];
+	hav_records *rec = NULL;
 
+	if (argc > 1 && !strcmp(argv[1], "seal"))
+		return fleet_cmd_seal(argc - 1, argv + 1);
+	if (argc > 1 && !strcmp(argv[1], "verify"))
+		return fleet_cmd_verify(argc - 1, argv + 1);
+	if (argc > 1 && !strcmp(argv[1], "history"))
+		return fleet_cmd_history(argc - 1, argv + 1);
 	opterr = 0;
 	while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
 		switch (c) {
@@ -95,8 +109,29 @@ int main(int argc, char **argv)
 	/* a secured domain's files checked before DDS starts: one line and exit 2 when bad */
 	if (hav_dds_security_check("havfleet") < 0)
 		return HAV_EXIT_USAGE;
+	/* the record store and its key checked before DDS starts: one line and exit 2 */
+	if (*fleet_store_path(&o, store, sizeof store)) {
+		rec = hav_records_open(store, HAV_RECORDS_CREATE, err, sizeof err);
+		if (!rec) {
+			fprintf(stderr, "havfleet: %s\n", err);
+			return errno == EIO || errno == ENOMEM || errno == ENOSPC ? HAV_EXIT_FAIL
+										 : HAV_EXIT_USAGE;
+		}
+		if (o.signing_key[0] && hav_records_set_key(rec, o.signing_key, err, sizeof err) < 0) {
+			fprintf(stderr, "havfleet: %s\n", err);
+			hav_records_close(rec);
+			return HAV_EXIT_USAGE;
+		}
+		fleet_log("record store %s (schema %d)%s", store, hav_records_version(rec),
+			  o.signing_key[0] ? ", seals signed" : "");
+	} else {
+		fleet_log("no record store ([store] enabled = %s, no state directory)",
+			  o.store_enabled ? "auto" : "false");
+	}
 	signal(SIGTERM, on_signal);
 	signal(SIGINT, on_signal);
 	signal(SIGPIPE, SIG_IGN);
-	return fleet_run(&o, &stop_flag) ? HAV_EXIT_FAIL : HAV_EXIT_OK;
+	rc = fleet_run(&o, rec, &stop_flag);
+	hav_records_close(rec);
+	return rc ? HAV_EXIT_FAIL : HAV_EXIT_OK;
 }
