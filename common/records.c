@@ -64,6 +64,46 @@ static int say(char *err, size_t errlen, int rc, const char *fmt, ...)
 	return rc;
 }
 
+/* A string from the file, for a message: anything but an id's characters escaped. */
+static void esc(char *out, size_t cap, const unsigned char *s)
+{
+	size_t o = 0;
+
+	for (; s && *s && o + 5 < cap; s++) {
+		if ((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') ||
+		    *s == '.' || *s == '_' || *s == '-')
+			out[o++] = (char)*s;
+		else
+			o += (size_t)snprintf(out + o, cap - o, "\\x%02x", *s);
+	}
+	out[o] = 0;
+}
+
+/* SQLite's text about a file (it may quote the file's bytes): one printable line. */
+static void esc_msg(char *out, size_t cap, const unsigned char *s)
+{
+	size_t o = 0;
+
+	for (; s && *s && o + 5 < cap; s++) {
+		if (*s == '\n')
+			o += (size_t)snprintf(out + o, cap - o, "; ");
+		else if (*s >= 0x20 && *s < 0x7f && *s != '\\')
+			out[o++] = (char)*s;
+		else
+			o += (size_t)snprintf(out + o, cap - o, "\\x%02x", *s);
+	}
+	out[o] = 0;
+}
+
+/* SQLite's last message on r's connection, escaped (the store is used from one thread) */
+static const char *emsg(sqlite3 *db)
+{
+	static char buf[400];
+
+	esc_msg(buf, sizeof buf, (const unsigned char *)(db ? sqlite3_errmsg(db) : "no memory"));
+	return buf;
+}
+
 static int sqlite_rc(int rc)
 {
 	switch (rc & 0xff) {
@@ -264,7 +304,7 @@ static int migrate(hav_records *r, char *err, size_t errlen)
 	while (r->version < HAV_RECORDS_SCHEMA) {
 		if ((rc = exec(r->db, "BEGIN IMMEDIATE")) < 0)
 			return say(err, errlen, rc, "%s: cannot migrate: %s", r->path,
-				   sqlite3_errmsg(r->db));
+				   emsg(r->db));
 		rc = migrations[r->version](r->db);
 		snprintf(sql, sizeof sql, "INSERT INTO schema VALUES (%d, '%s'); PRAGMA user_version = %d",
 			 r->version + 1, date, r->version + 1);
@@ -274,7 +314,7 @@ static int migrate(hav_records *r, char *err, size_t errlen)
 			rc = exec(r->db, "COMMIT");
 		if (rc < 0) {
 			say(err, errlen, rc, "%s: migration %d -> %d failed: %s", r->path, r->version,
-			    r->version + 1, sqlite3_errmsg(r->db));
+			    r->version + 1, emsg(r->db));
 			(void)exec(r->db, "ROLLBACK");
 			return rc;
 		}
@@ -305,7 +345,7 @@ static int check_store(hav_records *r, char *err, size_t errlen)
 	if (rc < 0)
 		return say(err, errlen, rc == -EINVAL ? -EINVAL : rc, "%s: %s", r->path,
 			   rc == -EINVAL ? "not a havfleet store (not an SQLite database)"
-					 : sqlite3_errmsg(r->db));
+					 : emsg(r->db));
 	if (v > HAV_RECORDS_SCHEMA)
 		return say(err, errlen, -EPROTO, "%s: schema version %lld is newer than this "
 			   "havfleet's %d", r->path, v, HAV_RECORDS_SCHEMA);
@@ -314,7 +354,7 @@ static int check_store(hav_records *r, char *err, size_t errlen)
 			   r->path, v);
 	rc = int_query(r->db, "SELECT count(*) FROM sqlite_master", &n);
 	if (rc < 0)
-		return say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 	if (v == 0 && n > 0)
 		return say(err, errlen, -EINVAL, "%s: not a havfleet store (tables of another "
 			   "program, no schema version)", r->path);
@@ -365,7 +405,7 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 			     (exists ? 0 : SQLITE_OPEN_CREATE), NULL);
 	if (rc != SQLITE_OK) {
 		rc = say(err, errlen, sqlite_rc(rc), "%s: cannot open: %s", path,
-			 r->db ? sqlite3_errmsg(r->db) : sqlite3_errstr(rc));
+			 r->db ? emsg(r->db) : sqlite3_errstr(rc));
 		goto fail;
 	}
 	sqlite3_busy_timeout(r->db, 5000);
@@ -374,7 +414,7 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 		goto fail;
 	if ((rc = exec(r->db, "PRAGMA journal_mode = WAL")) < 0 ||
 	    (rc = exec(r->db, "PRAGMA synchronous = NORMAL")) < 0) {
-		rc = say(err, errlen, rc, "%s: %s", path, sqlite3_errmsg(r->db));
+		rc = say(err, errlen, rc, "%s: %s", path, emsg(r->db));
 		goto fail;
 	}
 	if ((rc = migrate(r, err, errlen)) < 0)
@@ -854,9 +894,9 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	if (!r->n_pend)
 		return 0;
 	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) < 0)
-		return say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 	if ((rc = stmts_prepare(r, &s)) < 0) {
-		say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+		say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 		(void)exec(r->db, "ROLLBACK");
 		return rc;
 	}
@@ -873,7 +913,7 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 		rc = exec(r->db, "COMMIT");
 	if (rc < 0) {
 		say(err, errlen, rc, "%s: %s (%zu partials kept to write again)", r->path,
-		    rc == -ENOSPC ? "disk or database full" : sqlite3_errmsg(r->db), r->n_pend);
+		    rc == -ENOSPC ? "disk or database full" : emsg(r->db), r->n_pend);
 		stmts_free(&s);
 		(void)exec(r->db, "ROLLBACK");
 		return rc;
@@ -1096,11 +1136,11 @@ int hav_records_seal(hav_records *r, const char *day, const char *before, size_t
 			rc = exec(r->db, "COMMIT");
 		if (rc < 0) {
 			say(err, errlen, rc, "%s: sealing failed: %s", r->path,
-			    rc == -ENOSPC ? "disk or database full" : sqlite3_errmsg(r->db));
+			    rc == -ENOSPC ? "disk or database full" : emsg(r->db));
 			(void)exec(r->db, "ROLLBACK");
 		}
 	} else {
-		say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+		say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 	}
 	(void)exec(r->db, "PRAGMA synchronous = NORMAL");
 	if (rc == 0 && n_rows)
@@ -1109,21 +1149,6 @@ int hav_records_seal(hav_records *r, const char *day, const char *before, size_t
 }
 
 /* --- verification --- */
-
-/* A string from the file, for a message: anything but an id's characters escaped. */
-static void esc(char *out, size_t cap, const unsigned char *s)
-{
-	size_t o = 0;
-
-	for (; s && *s && o + 5 < cap; s++) {
-		if ((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') ||
-		    *s == '.' || *s == '_' || *s == '-')
-			out[o++] = (char)*s;
-		else
-			o += (size_t)snprintf(out + o, cap - o, "\\x%02x", *s);
-	}
-	out[o] = 0;
-}
 
 int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict *v, char *err,
 		       size_t errlen)
@@ -1145,7 +1170,7 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		rc = sqlite3_step(st);
 		if (rc == SQLITE_ROW && strcmp((const char *)sqlite3_column_text(st, 0), "ok")) {
 			char m[200];
-			esc(m, sizeof m, sqlite3_column_text(st, 0));
+			esc_msg(m, sizeof m, sqlite3_column_text(st, 0));
 			(void)say(v->bad, sizeof v->bad, 1, "%s: the file is corrupt (integrity_check: %s)",
 				 r->path, m);
 			bad = 1;
@@ -1157,7 +1182,7 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		EVP_PKEY_free(pub);
 		if (rc < 0 && !bad) {
 			(void)say(v->bad, sizeof v->bad, 1, "%s: the file is corrupt (%s)", r->path,
-				 sqlite3_errmsg(r->db));
+				 emsg(r->db));
 			bad = 1;
 		}
 		return 1;
@@ -1214,7 +1239,7 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 	EVP_PKEY_free(pub);
 	if (rc < 0 && !bad) {
 		(void)say(v->bad, sizeof v->bad, 1, "%s: the file is corrupt (%s)", r->path,
-			 sqlite3_errmsg(r->db));
+			 emsg(r->db));
 		return 1;
 	}
 	if (bad)
@@ -1326,7 +1351,7 @@ long hav_records_history(hav_records *r, const char *operator_id, const char *de
 		    "(?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) "
 		    "ORDER BY day, operator_id, device_id, amendment");
 	if (rc < 0)
-		return say(err, errlen, rc, "%s: %s", r->path, sqlite3_errmsg(r->db));
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 	sqlite3_bind_text(st, 1, operator_id ? operator_id : device_id, -1, SQLITE_TRANSIENT);
 	if (from)
 		sqlite3_bind_text(st, 2, from, -1, SQLITE_TRANSIENT);
@@ -1348,6 +1373,6 @@ long hav_records_history(hav_records *r, const char *operator_id, const char *de
 	}
 	sqlite3_finalize(st);
 	if (rc != SQLITE_DONE)
-		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, sqlite3_errmsg(r->db));
+		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, emsg(r->db));
 	return n;
 }

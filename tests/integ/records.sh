@@ -1,0 +1,315 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havfleet's record store over loopback DDS: two instances fed the same partials (one killed
+# with -9 and restarted) write the same rows, the person's day by ISO 5349-1 eq. 3, unassigned
+# time to nobody; `havfleet seal` gives both the same signed chain and `verify --key` passes;
+# a late partial becomes an amendment; an adversary's edits (a value, a deleted row, swapped
+# seal numbers, bytes of the file, a record signed by another site's key) are each named by
+# verify; history prints JSON lines and CSV; bad input exits 2 with one line. Then a loop of
+# kill -9 of a havfleet that writes and seals while partials of many days flow: integrity,
+# no duplicate row, rows never fewer, the chain good, every time.
+. "$(dirname "$0")/havd_common.bash"
+export HAV_TOPIC_PREFIX=rec_
+FF=$PWD/$BUILD/tests/fleetfeed
+FLEET=$HAV_BIN/havfleet
+command -v openssl >/dev/null || fail "openssl missing (scripts/deps.sh)"
+
+expect() { # expect RC WHAT PATTERN ARGS...: exit RC, one line on stderr holding PATTERN
+	local want=$1 what=$2 pat=$3 rc=0
+	shift 3
+	"$FLEET" "$@" >"$T/out" 2>"$T/err" || rc=$?
+	[ "$rc" = "$want" ] || fail "$what: exit $rc, expected $want ($(cat "$T/err"))"
+	[ "$(wc -l <"$T/err")" = 1 ] || fail "$what: not one line: $(cat "$T/err")"
+	grep -q -- "$pat" "$T/err" || fail "$what: \"$pat\" not in: $(cat "$T/err")"
+}
+conf() { # conf NAME DB [KEY]
+	printf '[fleet]\nkeep_days = 1\n[store]\nenabled = true\npath = %s\n' "$2" >"$T/$1.conf"
+	[ -z "${3:-}" ] || printf 'signing_key = %s\n' "$3" >>"$T/$1.conf"
+}
+openssl genpkey -algorithm ed25519 -out "$T/site.pem" 2>/dev/null
+openssl pkey -in "$T/site.pem" -pubout -out "$T/site.pub"
+openssl genpkey -algorithm ed25519 -out "$T/other.pem" 2>/dev/null
+openssl pkey -in "$T/other.pem" -pubout -out "$T/other.pub"
+conf a "$T/a.db" "$T/site.pem"
+conf b "$T/b.db" "$T/site.pem"
+
+# --- bad input: one line, exit 2 ---
+expect 2 "verify: no file" "nope.db: no such file" verify --db "$T/nope.db"
+printf 'not a database, not at all %.0s' $(seq 200) >"$T/junk.db"
+expect 2 "verify: not a store" "junk.db: not a havfleet store" verify --db "$T/junk.db"
+mkfifo "$T/fifo.db"
+expect 2 "verify: a FIFO" "fifo.db: a FIFO, not a regular file" verify --db "$T/fifo.db"
+expect 2 "bad option" "bogus" verify --bogus
+expect 2 "seal: bad day" "2026-13-01" seal --day 2026-13-01 --db "$T/a.db"
+expect 2 "history: bad operator" "--operator" history --operator 'a b' --db "$T/a.db"
+expect 2 "history: bad device" "--device" history --device 'x/y' --db "$T/a.db"
+expect 2 "history: both" "exactly one" history --device d --operator o --db "$T/a.db"
+expect 2 "history: bad --from" "--from" history --device d --from 2026-1-1 --db "$T/a.db"
+printf '[store]\nenabled = maybe\n' >"$T/bad.conf"
+expect 2 "bad enabled" "bad.conf:2: enabled" --config "$T/bad.conf"
+printf '[store]\npath = relative.db\n' >"$T/bad.conf"
+expect 2 "relative path" "bad.conf:2: path" --config "$T/bad.conf"
+ln -s "$T/a-target.db" "$T/link.db"
+conf l "$T/link.db"
+expect 2 "a link as the store" "link.db: a symbolic link" --config "$T/l.conf" --duration 1
+printf '[store]\nenabled = true\npath = %s\nsigning_key = %s\n' "$T/k.db" "$T/site.pub" >"$T/k.conf"
+expect 2 "a public key to sign with" "site.pub: not a PEM private" --config "$T/k.conf" --duration 1
+
+# --- two instances, one killed and restarted; the same rows ---
+"$FLEET" --config "$T/a.conf" --duration 30 2>"$T/fa.log" &
+FA=$!
+"$FLEET" --config "$T/b.conf" --duration 30 2>"$T/fb.log" &
+FB=$!
+sleep 1
+{
+	echo "drill-a op-1 2026-12-17 4.0 3600 0 0 1"
+	echo "sleep 0.3"
+	echo "drill-a op-1 2026-12-17 4.0 7200 0 0 0"
+	echo "drill-a op-2 2026-12-17 3.0 1200 0 0 1"
+	echo "drill-b unassigned 2026-12-17 5.0 600 0 0 0"
+	for m in 10 20 30 40 50 60; do
+		echo "sleep 0.2"
+		echo "drill-b op-1 2026-12-17 6.0 $((m * 60)) 0 0 1"
+	done
+} | "$FF" pub 30 2>"$T/pub.log" &
+PUB=$!
+sleep 1
+kill -9 "$FA"
+wait "$FA" 2>/dev/null || true
+"$FLEET" --config "$T/a.conf" --duration 30 2>>"$T/fa.log" &
+FA=$!
+sleep 4
+kill -TERM "$FA" "$FB"
+wait "$FA" || fail "havfleet A exit $?"
+wait "$FB" || fail "havfleet B exit $?"
+grep -q "record store $T/a.db (schema 1), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
+
+rows() { # rows DB: every row but the rowid, one per line
+	"$PYTHON" - "$1" <<'PY'
+import sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+for t, k in (("device_day", "day, operator_id, device_id, amendment"), ("operator_day", "day, operator_id, amendment")):
+    cols = [r[1] for r in db.execute(f"PRAGMA table_info({t})") if r[1] != "id"]
+    for r in db.execute(f"SELECT {', '.join(cols)} FROM {t} ORDER BY {k}"):
+        print(t, [x.hex() if isinstance(x, bytes) else x for x in r])
+PY
+}
+rows "$T/a.db" >"$T/a.rows"
+rows "$T/b.db" >"$T/b.rows"
+cmp -s "$T/a.rows" "$T/b.rows" || fail "A and B differ: $(diff "$T/a.rows" "$T/b.rows")"
+"$PYTHON" - "$T/a.db" <<'PY' || fail "the rows of A"
+import math, sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+T0 = 28800.0
+def a8(ahv, t): return ahv * math.sqrt(t / T0)
+dev = db.execute("SELECT operator_id, device_id, amendment, a8, trigger_s, daemon_id, trigger FROM device_day ORDER BY 1, 2").fetchall()
+assert [(o, d, a) for o, d, a, *_ in dev] == [("op-1", "drill-a", 0), ("op-1", "drill-b", 0), ("op-2", "drill-a", 0), ("unassigned", "drill-b", 0)], dev
+assert all(r[5] == "fleetfeed" and r[6] == "always" for r in dev), dev
+ops = dict((o, (v, p, s, n)) for o, v, p, s, n in db.execute("SELECT operator_id, a8, points, status, tools FROM operator_day"))
+assert set(ops) == {"op-1", "op-2"}, ops
+want = math.sqrt(a8(4, 7200) ** 2 + a8(6, 3600) ** 2)
+assert abs(ops["op-1"][0] - want) <= 1e-12 * want and ops["op-1"][2:] == ("above_eav", 2), ops
+assert abs(ops["op-1"][1] - 100 * (want / 2.5) ** 2) <= 1e-9 * ops["op-1"][1], ops
+assert abs(ops["op-2"][0] - a8(3, 1200)) <= 1e-12 and ops["op-2"][2:] == ("below_eav", 1), ops
+assert db.execute("SELECT count(*) FROM device_day WHERE seal_seq IS NOT NULL").fetchone()[0] == 0
+print("rows:", len(dev), "device rows,", len(ops), "people's days; op-1 A(8)", round(want, 6))
+PY
+
+# --- seal both: the same chain, signed; verified ---
+"$FLEET" seal --day 2026-12-17 --config "$T/a.conf" >"$T/seal.out" || fail "seal A"
+grep -q "6 rows sealed (day 2026-12-17), signed" "$T/seal.out" || fail "seal: $(cat "$T/seal.out")"
+"$FLEET" seal --day 2026-12-17 --config "$T/b.conf" >/dev/null || fail "seal B"
+rows "$T/a.db" >"$T/a.rows"
+rows "$T/b.db" >"$T/b.rows"
+cmp -s "$T/a.rows" "$T/b.rows" || fail "A and B sealed differently: $(diff "$T/a.rows" "$T/b.rows")"
+"$FLEET" verify --db "$T/a.db" --key "$T/site.pub" >"$T/v.out" || fail "verify A: $(cat "$T/err")"
+grep -q "6 rows of 1 days verified (chain and signatures)" "$T/v.out" || fail "verify: $(cat "$T/v.out")"
+expect 1 "another site's key" "(seal 1): its signature is not by the site's key" verify \
+	--db "$T/a.db" --key "$T/other.pub"
+expect 2 "a private key to verify with" "site.pem: not a PEM public" verify --db "$T/a.db" \
+	--key "$T/site.pem"
+
+# --- a late partial: an amendment, sealed at the next seal ---
+kill "$PUB" 2>/dev/null || true
+wait "$PUB" 2>/dev/null || true
+"$FLEET" --config "$T/a.conf" --duration 20 2>>"$T/fa.log" &
+FA=$!
+echo "drill-a op-2 2026-12-17 3.0 1500 0 0 0" | "$FF" pub 20 2>>"$T/pub.log" &
+PUB2=$!
+for _ in $(seq 100); do
+	n=$("$PYTHON" -c 'import sqlite3,sys; print(sqlite3.connect(sys.argv[1]).execute("SELECT count(*) FROM device_day WHERE amendment = 1").fetchone()[0])' "$T/a.db")
+	[ "$n" = 1 ] && break
+	sleep 0.1
+done
+[ "$n" = 1 ] || fail "no amendment row: $(tail -n 3 "$T/fa.log")"
+"$FLEET" seal --day 2026-12-17 --config "$T/a.conf" >"$T/seal.out" || fail "seal the amendment"
+grep -q "2 rows sealed" "$T/seal.out" || fail "amendment seal: $(cat "$T/seal.out")"
+kill -TERM "$FA"
+wait "$FA" || fail "havfleet A exit $?"
+kill "$PUB2" 2>/dev/null || true
+wait 2>/dev/null || true
+"$FLEET" verify --db "$T/a.db" --key "$T/site.pub" >"$T/v.out" || fail "verify after the amendment"
+grep -q "8 rows of 1 days verified" "$T/v.out" || fail "verify: $(cat "$T/v.out")"
+"$PYTHON" - "$T/a.db" <<'PY' || fail "the amendment"
+import sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+r = db.execute("SELECT amendment, trigger_s FROM device_day WHERE operator_id = 'op-2' ORDER BY amendment").fetchall()
+assert r == [(0, 1200.0), (1, 1500.0)], r
+PY
+
+# --- history ---
+"$FLEET" history --operator op-2 --db "$T/a.db" >"$T/h.json" || fail "history --json"
+"$FLEET" history --operator op-2 --csv --db "$T/a.db" >"$T/h.csv" || fail "history --csv"
+"$FLEET" history --device drill-b --from 2026-12-18 --db "$T/a.db" >"$T/h2.json" || fail "history --from"
+"$PYTHON" - "$T/h.json" "$T/h.csv" "$T/h2.json" <<'PY' || fail "history output"
+import csv, json, sys
+js = [json.loads(l) for l in open(sys.argv[1])]
+rows = list(csv.reader(open(sys.argv[2])))
+assert [j["amendment"] for j in js] == [0, 1] and js[1]["trigger_s"] == 1500, js
+assert rows[0] == list(js[0].keys()), (rows[0], list(js[0]))
+assert len(rows) == 3 and [float(r[rows[0].index("trigger_s")]) for r in rows[1:]] == [1200, 1500]
+assert js[0]["seal_seq"] is not None and len(js[0]["seal"]) == 64, js[0]
+assert open(sys.argv[3]).read() == "", "--from 2026-12-18 printed rows of 2026-12-17"
+print("history:", len(js), "rows, fields:", len(rows[0]))
+PY
+
+# --- an adversary's edits, each named ---
+tamper() { # tamper WHAT PATTERN SQL
+	cp "$T/a.db" "$T/t.db"
+	"$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.executescript(sys.argv[2]); d.commit()' "$T/t.db" "$3"
+	expect 1 "$1" "$2" verify --db "$T/t.db" --key "$T/site.pub"
+	echo "detected: $1: $(cat "$T/err")"
+}
+tamper "a value changed" "device_day day 2026-12-17 operator op-1 device drill-b amendment 0 (seal 2): its seal does not match" \
+	"UPDATE device_day SET a8 = a8 - 0.01 WHERE operator_id = 'op-1' AND device_id = 'drill-b'"
+tamper "a row deleted" "(seal 3): seal number out of order: a sealed record before it is missing" \
+	"DELETE FROM device_day WHERE operator_id = 'op-1' AND device_id = 'drill-b'"
+tamper "seal numbers swapped" "operator op-2 device drill-a amendment 0 (seal 2): its seal does not match" \
+	"UPDATE device_day SET seal_seq = -1 WHERE seal_seq = 2; UPDATE device_day SET seal_seq = 2 WHERE seal_seq = 3; UPDATE device_day SET seal_seq = 3 WHERE seal_seq = -1"
+tamper "an amendment renumbered" "operator op-2 device drill-a amendment 5 (seal 7): its seal does not match" \
+	"UPDATE device_day SET amendment = 5 WHERE amendment = 1"
+# a record re-sealed by an adversary with another key: the chain recomputed for it would need
+# every later seal changed too; here the record is replaced whole from another site's store
+conf o "$T/o.db" "$T/other.pem"
+cp "$T/a.db" "$T/o.db"
+"$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.execute("UPDATE device_day SET seal_seq=NULL, seal=NULL, sig=NULL"); d.execute("UPDATE operator_day SET seal_seq=NULL, seal=NULL, sig=NULL"); d.commit()' "$T/o.db"
+"$FLEET" seal --day 2026-12-17 --config "$T/o.conf" >/dev/null || fail "seal with the other key"
+"$FLEET" verify --db "$T/o.db" --key "$T/other.pub" >/dev/null || fail "the other store under its key"
+tamper "a record of another site" "amendment 0 (seal 1): its signature is not by the site's key" \
+	"ATTACH '$T/o.db' AS o; UPDATE device_day SET sig = (SELECT sig FROM o.device_day WHERE seal_seq = 1) WHERE seal_seq = 1"
+# bytes of the file: refused or reported, one line, never a crash
+size=$(stat -c %s "$T/a.db")
+for off in $(seq 0 1024 $((size - 1))) 20 40 60; do
+	cp "$T/a.db" "$T/t.db"
+	rm -f "$T/t.db-wal" "$T/t.db-shm"
+	printf '\xa5\x5a\xa5\x5a\xa5\x5a\xa5\x5a' | dd of="$T/t.db" bs=1 seek=$((off + 12)) conv=notrunc status=none
+	rc=0
+	"$FLEET" verify --db "$T/t.db" --key "$T/site.pub" >"$T/out" 2>"$T/err" || rc=$?
+	case $rc in
+	0) grep -q "8 rows" "$T/out" || fail "byte edit at $off: verified $(cat "$T/out")" ;;
+	1 | 2) [ "$(wc -l <"$T/err")" = 1 ] || fail "byte edit at $off: not one line: $(cat "$T/err")" ;;
+	*) fail "byte edit at $off: exit $rc (a crash?): $(cat "$T/err")" ;;
+	esac
+	echo "bytes at $((off + 12)): exit $rc $(cat "$T/err")"
+done
+
+# a byte of a record's own value: named, not only "corrupt"
+cp "$T/a.db" "$T/t.db"
+"$PYTHON" - "$T/t.db" <<'PY'
+import sys
+b = bytearray(open(sys.argv[1], "rb").read())
+i = b.index(b"fleetfeed")
+b[i + 8] = ord("X")
+open(sys.argv[1], "wb").write(b)
+PY
+expect 1 "a byte of a record" "device_day day 2026-12-17 operator .* amendment [01] (seal [0-9]*): its seal does not match" verify --db "$T/t.db"
+echo "detected: a byte of a record: $(cat "$T/err")"
+
+# --- a full disk: a small tmpfs in a mount namespace of its own; logged, nothing damaged ---
+if [ "$(id -u)" = 0 ] && unshare -m true 2>/dev/null; then
+	mkdir -p "$T/small"
+	conf s "$T/small/s.db"
+	{
+		for i in $(seq 1 400); do echo "tool-$i op-$((i % 7)) 2026-12-20 3.0 $i 0 0 1"; done
+	} >"$T/many.txt"
+	FLEET=$FLEET FF=$FF T=$T PYTHON=$PYTHON unshare -m bash -c '
+		set -eu
+		mount --make-rprivate / 2>/dev/null || true
+		mount -t tmpfs -o size=256k tmpfs "$T/small"
+		"$FLEET" --config "$T/s.conf" --duration 25 2>"$T/fs.log" &
+		F=$!
+		sleep 1
+		dd if=/dev/zero of="$T/small/filler" bs=4k 2>/dev/null || true
+		"$FF" pub 25 <"$T/many.txt" 2>/dev/null &
+		P=$!
+		for _ in $(seq 100); do grep -q "ALERT record store not written" "$T/fs.log" && break; sleep 0.1; done
+		rm -f "$T/small/filler"
+		for _ in $(seq 100); do grep -q "record store written again" "$T/fs.log" && break; sleep 0.1; done
+		sleep 0.5
+		kill -TERM "$F"
+		wait "$F"
+		kill "$P" 2>/dev/null || true
+		wait 2>/dev/null || true
+		"$PYTHON" - "$T/small/s.db" <<PY
+import sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+n = db.execute("SELECT count(*) FROM device_day").fetchone()[0]
+assert n == 400, ("device rows after the disk had room again", n)
+print("full disk: 400 device rows once it had room")
+PY
+		umount "$T/small"
+	' || fail "full disk: $(tail -n 5 "$T/fs.log" 2>/dev/null)"
+	grep -q "ALERT record store not written: .*disk or database full" "$T/fs.log" ||
+		fail "no alert on a full disk: $(cat "$T/fs.log")"
+	grep -q "record store written again" "$T/fs.log" || fail "not written again: $(cat "$T/fs.log")"
+	grep "ALERT\|written again" "$T/fs.log"
+else
+	echo "full disk: not run (needs root and unshare -m); test_records covers a full database"
+fi
+
+# --- kill -9 while writing and sealing: nothing lost, nothing damaged ---
+conf k "$T/k.db" "$T/site.pem"
+{
+	for d in 01 02 03 04 05 06 07 08 09 10 11 12; do
+		for m in 1 2 3 4 5; do
+			echo "drill-a op-1 2026-11-$d 4.0 $((m * 600)) 0 0 1"
+			echo "drill-b op-2 2026-11-$d 3.0 $((m * 300)) 0 0 1"
+			echo "drill-c unassigned 2026-11-$d 2.0 $((m * 60)) 0 0 0"
+			echo "sleep 0.12"
+		done
+	done
+} | "$FF" pub 30 2>"$T/pubk.log" &
+PUBK=$!
+prev=0
+for i in 1 2 3 4 5 6; do
+	"$FLEET" --config "$T/k.conf" --duration 30 2>>"$T/fk.log" &
+	FK=$!
+	sleep "0.$((3 + i))"
+	kill -9 "$FK"
+	wait "$FK" 2>/dev/null || true
+	out=$("$PYTHON" - "$T/k.db" <<'PY'
+import sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+n = db.execute("SELECT count(*) FROM device_day").fetchone()[0]
+k = db.execute("SELECT count(*) FROM (SELECT DISTINCT day, operator_id, device_id, amendment FROM device_day)").fetchone()[0]
+assert n == k, ("duplicate rows", n, k)
+am = db.execute("SELECT count(*) FROM device_day WHERE amendment > 0").fetchone()[0]
+assert am == 0, ("a restart made amendments of sealed days", am)
+o = db.execute("SELECT count(*) FROM operator_day").fetchone()[0]
+s = db.execute("SELECT count(*) FROM device_day WHERE seal_seq IS NOT NULL").fetchone()[0]
+print(n + o, n, s)
+PY
+) || fail "kill $i: invariants broken"
+	set -- $out
+	[ "$1" -ge "$prev" ] || fail "kill $i: rows went from $prev to $1"
+	prev=$1
+	"$FLEET" verify --db "$T/k.db" --key "$T/site.pub" >"$T/v.out" 2>"$T/err" ||
+		fail "kill $i: verify: $(cat "$T/err")"
+	echo "kill -9 $i: $1 rows ($2 device rows, $3 sealed); $(cat "$T/v.out")"
+done
+[ "$prev" -gt 0 ] || fail "the writer wrote nothing"
+kill "$PUBK" 2>/dev/null || true
+wait 2>/dev/null || true
+echo "records: ok"
