@@ -157,6 +157,21 @@ r = db.execute("SELECT amendment, trigger_s FROM device_day WHERE operator_id = 
 assert r == [(0, 1200.0), (1, 1500.0)], r
 PY
 
+# the auditor's own check of docs/records.md (Python's standard library only), and OpenSSL's
+sed -n '/^```python$/,/^```$/p' docs/records.md | sed '1d;$d' >"$T/verify-chain.py"
+[ -s "$T/verify-chain.py" ] || fail "no verifier in docs/records.md"
+out=$("$PYTHON" "$T/verify-chain.py" "$T/a.db") || fail "docs/records.md's verifier: $out"
+[ "$out" = "8 rows verified" ] || fail "docs/records.md's verifier: $out"
+"$PYTHON" - "$T/a.db" "$T/seal.bin" "$T/sig.bin" <<'PY'
+import sqlite3, sys
+s, g = sqlite3.connect(sys.argv[1]).execute("SELECT seal, sig FROM device_day WHERE seal_seq = 1").fetchone()
+open(sys.argv[2], "wb").write(s); open(sys.argv[3], "wb").write(g)
+PY
+openssl pkeyutl -verify -pubin -inkey "$T/site.pub" -rawin -in "$T/seal.bin" -sigfile "$T/sig.bin" \
+	>/dev/null || fail "openssl does not verify seal 1's signature"
+! openssl pkeyutl -verify -pubin -inkey "$T/other.pub" -rawin -in "$T/seal.bin" \
+	-sigfile "$T/sig.bin" >/dev/null 2>&1 || fail "openssl verified seal 1 with another key"
+
 # --- history ---
 "$FLEET" history --operator op-2 --db "$T/a.db" >"$T/h.json" || fail "history --json"
 "$FLEET" history --operator op-2 --csv --db "$T/a.db" >"$T/h.csv" || fail "history --csv"
@@ -179,6 +194,10 @@ tamper() { # tamper WHAT PATTERN SQL
 	"$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.executescript(sys.argv[2]); d.commit()' "$T/t.db" "$3"
 	expect 1 "$1" "$2" verify --db "$T/t.db" --key "$T/site.pub"
 	echo "detected: $1: $(cat "$T/err")"
+	if [ "$1" != "a record of another site" ]; then
+		! "$PYTHON" "$T/verify-chain.py" "$T/t.db" >/dev/null 2>&1 ||
+			fail "$1: docs/records.md's verifier saw nothing"
+	fi
 }
 tamper "a value changed" "device_day day 2026-12-17 operator op-1 device drill-b amendment 0 (seal 2): its seal does not match" \
 	"UPDATE device_day SET a8 = a8 - 0.01 WHERE operator_id = 'op-1' AND device_id = 'drill-b'"
