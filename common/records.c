@@ -20,7 +20,12 @@
 #include "exposure.h"
 #include "records.h"
 
-#define PENDING_MAX 200000   /* partials buffered at most while the disk is full */
+#ifndef HAV_RECORDS_PENDING_MAX
+#define HAV_RECORDS_PENDING_MAX 50000
+#endif
+/* partials buffered before the buffer is compacted to the latest of each key (then, when
+ * every one is a different key, refused) */
+#define PENDING_MAX HAV_RECORDS_PENDING_MAX
 #define KEY_FILE_MAX 65536
 #define SEAL_LEN 32
 #define SIG_LEN 64
@@ -619,10 +624,63 @@ static int partial_ok(const hav_records_partial *p)
 	       (isnan(p->calib_deviation_pct) || isfinite(p->calib_deviation_pct));
 }
 
+static int key_cmp(const hav_records_partial *a, const hav_records_partial *b)
+{
+	int c = strcmp(a->day, b->day);
+
+	if (!c)
+		c = strcmp(a->operator_id, b->operator_id);
+	if (!c)
+		c = strcmp(a->device_id, b->device_id);
+	return c;
+}
+
+static const hav_records_partial *sort_base;
+
+/* by key, then by arrival: the last of each key is the latest state */
+static int pend_cmp(const void *a, const void *b)
+{
+	size_t i = *(const size_t *)a, j = *(const size_t *)b;
+	int c = key_cmp(&sort_base[i], &sort_base[j]);
+
+	return c ? c : (i > j) - (i < j);
+}
+
+/* Keep only the latest partial of each key (state, not events: the earlier ones of a key
+ * would be written over by it anyway). 0, or -ENOMEM. */
+static int compact(hav_records *r)
+{
+	size_t *idx = malloc(r->n_pend * sizeof *idx), n = 0;
+	hav_records_partial *out;
+
+	if (!idx)
+		return -ENOMEM;
+	out = malloc(r->cap_pend * sizeof *out);
+	if (!out) {
+		free(idx);
+		return -ENOMEM;
+	}
+	for (size_t i = 0; i < r->n_pend; i++)
+		idx[i] = i;
+	sort_base = r->pend;
+	qsort(idx, r->n_pend, sizeof *idx, pend_cmp);
+	for (size_t i = 0; i < r->n_pend; i++)
+		if (i + 1 == r->n_pend || key_cmp(&r->pend[idx[i]], &r->pend[idx[i + 1]]))
+			out[n++] = r->pend[idx[i]];
+	free(idx);
+	free(r->pend);
+	r->pend = out;
+	r->n_pend = n;
+	return 0;
+}
+
 int hav_records_put(hav_records *r, const hav_records_partial *p)
 {
 	if (!r || !p || !partial_ok(p))
 		return -EINVAL;
+	/* a long outage (a full disk): the buffer keeps the latest state of each key */
+	if (r->n_pend >= PENDING_MAX && compact(r) < 0)
+		return -ENOMEM;
 	if (r->n_pend >= r->cap_pend) {
 		size_t c = r->cap_pend ? r->cap_pend * 2 : 256;
 		hav_records_partial *n;

@@ -69,8 +69,9 @@ int hav_records_set_key(hav_records *r, const char *pem_path, char *err, size_t 
 
 /**
  * Take a partial (state, not events): buffered until hav_records_flush. Checks ids, day and
- * numbers as havfleet's join does.
- * @return 0, -EINVAL (bad values), -ENOMEM
+ * numbers as havfleet's join does. While writes fail (a full disk) the buffer grows to 50 000
+ * partials, then keeps only the latest partial of each key.
+ * @return 0, -EINVAL (bad values), -ENOMEM (no memory, or 50 000 different keys waiting)
  */
 int hav_records_put(hav_records *r, const hav_records_partial *p);
 

@@ -594,3 +594,27 @@ Test(records, a_full_database_keeps_the_batch)
 	cr_assert_eq(q("full.db", "SELECT count(*) FROM device_day"), 400);
 	verify_good("full.db", NULL, 0);
 }
+
+Test(records, a_long_outage_keeps_the_latest_of_each_key)
+{
+	hav_records *r = open_new("long.db");
+	hav_records_partial p[3] = {part("drill-a", "op-1", "2026-12-17", 3.0, 0),
+				    part("drill-b", "op-1", "2026-12-17", 4.0, 0),
+				    part("drill-a", "unassigned", "2026-12-17", 2.0, 0)};
+
+	/* far more partials than the buffer holds, none written (an outage): each key's trigger
+	 * time grows */
+	for (int i = 0; i < 60000; i++) {
+		hav_records_partial *x = &p[i % 3];
+		x->trigger_s = i + 1;
+		x->a8 = hav_a8(x->ahv, x->trigger_s);
+		x->points = hav_points(x->a8);
+		cr_assert_eq(hav_records_put(r, x), 0, "put %d", i);
+	}
+	cr_assert_lt(hav_records_pending(r), 50000);
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	hav_records_close(r);
+	cr_assert_eq(q("long.db", "SELECT count(*) FROM device_day"), 3);
+	/* the last state of each: 59998, 59999, 60000 */
+	cr_assert_eq(q("long.db", "SELECT sum(trigger_s) FROM device_day"), 59998 + 59999 + 60000);
+}
