@@ -406,8 +406,9 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 		return NULL;
 	}
 	snprintf(r->path, sizeof r->path, "%s", path);
-	rc = sqlite3_open_v2(path, &r->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOFOLLOW |
-			     (exists ? 0 : SQLITE_OPEN_CREATE), NULL);
+	rc = sqlite3_open_v2(path, &r->db, SQLITE_OPEN_NOFOLLOW |
+			     ((flags & HAV_RECORDS_READONLY) ? SQLITE_OPEN_READONLY
+			      : SQLITE_OPEN_READWRITE | (exists ? 0 : SQLITE_OPEN_CREATE)), NULL);
 	if (rc != SQLITE_OK) {
 		rc = say(err, errlen, sqlite_rc(rc), "%s: cannot open: %s", path,
 			 r->db ? emsg(r->db) : sqlite3_errstr(rc));
@@ -417,6 +418,14 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 	sqlite3_extended_result_codes(r->db, 0);
 	if ((rc = check_store(r, err, errlen)) < 0)
 		goto fail;
+	if (flags & HAV_RECORDS_READONLY) {
+		if (r->version == HAV_RECORDS_SCHEMA)
+			return r;
+		rc = say(err, errlen, -EINVAL, "%s: schema version %d: opened read only, it is not "
+			 "migrated to %d (havfleet migrates it when it opens it to write)", path,
+			 r->version, HAV_RECORDS_SCHEMA);
+		goto fail;
+	}
 	if ((rc = exec(r->db, "PRAGMA journal_mode = WAL")) < 0 ||
 	    (rc = exec(r->db, "PRAGMA synchronous = NORMAL")) < 0) {
 		rc = say(err, errlen, rc, "%s: %s", path, emsg(r->db));

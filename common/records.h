@@ -38,6 +38,8 @@ typedef struct hav_records hav_records;
 /** hav_records_open flags. */
 enum {
 	HAV_RECORDS_CREATE = 1,   /**< make the file (and its schema) when it does not exist */
+	HAV_RECORDS_READONLY = 2, /**< read only (verify, history): the file is not changed, not
+				   *   even its journal mode; an older schema is refused, not migrated */
 };
 
 /**
@@ -46,7 +48,7 @@ enum {
  * existing file must be a havfleet store of this or an older schema (older ones are migrated,
  * one version at a time, each step in its own transaction).
  * @param path   the database file
- * @param flags  0 or HAV_RECORDS_CREATE
+ * @param flags  0, HAV_RECORDS_CREATE or HAV_RECORDS_READONLY
  * @param err    one line naming the file on failure
  * @return the store, or NULL with errno: ENOENT (no file and no CREATE), EINVAL (not a regular
  *         file, not a havfleet store), EPROTO (a newer schema than HAV_RECORDS_SCHEMA), EIO

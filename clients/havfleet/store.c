@@ -92,10 +92,10 @@ static int parse(struct cmd *c, int argc, char **argv, const char *allowed)
 /* The allowed-option strings: 'a' + option code. */
 #define A(x) ((char)('a' + (x)))
 
-static hav_records *open_store(const struct cmd *c, int *rc)
+static hav_records *open_store(const struct cmd *c, int flags, int *rc)
 {
 	char err[700];
-	hav_records *r = hav_records_open(c->path, 0, err, sizeof err);
+	hav_records *r = hav_records_open(c->path, flags, err, sizeof err);
 
 	if (!r) {
 		fprintf(stderr, "havfleet %s: %s\n", c->name, err);
@@ -134,7 +134,7 @@ int fleet_cmd_seal(int argc, char **argv)
 	}
 	if (c.day && !hav_records_day_valid(c.day))
 		return bad(&c, "--day: %s is not a day YYYY-MM-DD", c.day);
-	if (!(r = open_store(&c, &rc)))
+	if (!(r = open_store(&c, 0, &rc)))
 		return rc;
 	if (c.o.signing_key[0] && hav_records_set_key(r, c.o.signing_key, err, sizeof err) < 0) {
 		fprintf(stderr, "havfleet seal: %s\n", err);
@@ -173,7 +173,8 @@ int fleet_cmd_verify(int argc, char **argv)
 		       "key): exit 0 when it holds, 1 naming the first bad record, 2 bad usage.\n");
 		return HAV_EXIT_OK;
 	}
-	if (!(r = open_store(&c, &rc)))
+	/* read only: an auditor's copy is not changed by checking it */
+	if (!(r = open_store(&c, HAV_RECORDS_READONLY, &rc)))
 		return rc;
 	rc = hav_records_verify(r, c.key, &v, err, sizeof err);
 	hav_records_close(r);
@@ -221,7 +222,7 @@ int fleet_cmd_history(int argc, char **argv)
 		return bad(&c, "--from: %s is not a day YYYY-MM-DD", c.from);
 	if (c.to && !hav_records_day_valid(c.to))
 		return bad(&c, "--to: %s is not a day YYYY-MM-DD", c.to);
-	if (!(r = open_store(&c, &rc)))
+	if (!(r = open_store(&c, HAV_RECORDS_READONLY, &rc)))
 		return rc;
 	n = hav_records_history(r, c.op, c.dev, c.from, c.to, c.csv ? HAV_RECORDS_CSV
 					: HAV_RECORDS_JSON, stdout, err, sizeof err);

@@ -122,7 +122,9 @@ grep -q "6 rows sealed (day 2026-12-17), signed" "$T/seal.out" || fail "seal: $(
 rows "$T/a.db" >"$T/a.rows"
 rows "$T/b.db" >"$T/b.rows"
 cmp -s "$T/a.rows" "$T/b.rows" || fail "A and B sealed differently: $(diff "$T/a.rows" "$T/b.rows")"
+sum0=$(sha256sum <"$T/a.db")
 "$FLEET" verify --db "$T/a.db" --key "$T/site.pub" >"$T/v.out" || fail "verify A: $(cat "$T/err")"
+[ "$(sha256sum <"$T/a.db")" = "$sum0" ] || fail "verify changed the file"
 grep -q "6 rows of 1 days verified (chain and signatures)" "$T/v.out" || fail "verify: $(cat "$T/v.out")"
 expect 1 "another site's key" "(seal 1): its signature is not by the site's key" verify \
 	--db "$T/a.db" --key "$T/other.pub"
@@ -171,6 +173,14 @@ openssl pkeyutl -verify -pubin -inkey "$T/site.pub" -rawin -in "$T/seal.bin" -si
 	>/dev/null || fail "openssl does not verify seal 1's signature"
 ! openssl pkeyutl -verify -pubin -inkey "$T/other.pub" -rawin -in "$T/seal.bin" \
 	-sigfile "$T/sig.bin" >/dev/null 2>&1 || fail "openssl verified seal 1 with another key"
+
+# a newer schema: refused by every command, one line naming the file
+cp "$T/a.db" "$T/new.db"
+"$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.execute("PRAGMA user_version = 9"); d.commit()' "$T/new.db"
+expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 1" verify --db "$T/new.db"
+expect 2 "seal: a newer schema" "new.db: schema version 9 is newer" seal --db "$T/new.db"
+conf n "$T/new.db"
+expect 2 "havfleet: a newer schema" "new.db: schema version 9 is newer" --config "$T/n.conf" --duration 1
 
 # --- history ---
 "$FLEET" history --operator op-2 --db "$T/a.db" >"$T/h.json" || fail "history --json"
