@@ -960,6 +960,9 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 		return -EINVAL;
 	if (!r->n_pend)
 		return 0;
+	/* the latest of each key only: the earlier ones would be written over in the batch */
+	if (r->n_pend > 1 && compact(r) < 0)
+		return say(err, errlen, -ENOMEM, "%s: out of memory", r->path);
 	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) < 0)
 		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 	if ((rc = stmts_prepare(r, &s)) < 0) {

@@ -21,6 +21,7 @@
 
 #define BATCH 256
 #define COALESCE_MS 10
+#define STORE_INTERVAL_S 1.0
 
 struct fleet_dds {
 	dds_entity_t pp, ws;
@@ -35,6 +36,7 @@ struct fleet_dds {
 	char newest_day[32];          /* the latest day of a partial stored */
 	char sealed_before[32];       /* days before this one are sealed by this run */
 	int keep_days;
+	double store_t;               /* monotonic time of the last store write */
 };
 
 void fleet_log(const char *fmt, ...)
@@ -397,18 +399,31 @@ static void day_minus(const char *day, int n, char *out, size_t cap)
 	strftime(out, cap, "%Y-%m-%d", &tm);
 }
 
-/* Write what the store has buffered; at a day's rollover seal the days the join forgets
+static double mono_s(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+/* Write what the store has buffered, at most once a STORE_INTERVAL_S (each key's many
+ * partials of the interval become one write; a kill -9 loses the interval, which the
+ * partials' transient-local state brings back at the restart) or when forced; at a day's
+ * rollover seal the days the join forgets
  * (more than keep_days before the newest): no partial of theirs is published any more. A
  * failing write (a full disk) is logged when it starts and when it ends; nothing is lost
  * meanwhile, the batch waits in memory. */
-static void store_flush(struct fleet_dds *d)
+static void store_flush(struct fleet_dds *d, int force)
 {
 	char err[800], before[32];
 	size_t n = 0;
+	double now = mono_s();
 	int rc;
 
-	if (!d->rec)
+	if (!d->rec || (!force && now - d->store_t < STORE_INTERVAL_S))
 		return;
+	d->store_t = now;
 	rc = hav_records_flush(d->rec, &n, err, sizeof err);
 	if (rc < 0) {
 		if (!d->rec_failing)
@@ -432,14 +447,6 @@ static void store_flush(struct fleet_dds *d)
 	snprintf(d->sealed_before, sizeof d->sealed_before, "%s", before);
 	if (n)
 		fleet_log("record store: %zu rows of the days before %s sealed", n, before);
-}
-
-static double mono_s(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
 int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop)
@@ -482,9 +489,9 @@ int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop
 			rc = 1;
 			break;
 		}
-		store_flush(&d);
+		store_flush(&d, 0);
 	}
-	store_flush(&d);
+	store_flush(&d, 1);
 	sd_notify(0, "STOPPING=1");
 	{
 		size_t np, no, na;
