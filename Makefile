@@ -44,6 +44,7 @@ CURSES_LIBS:= $(shell pkg-config --libs ncurses 2>/dev/null || echo -lncurses)
 ALSA_CFLAGS:= $(shell pkg-config --cflags alsa 2>/dev/null)
 ALSA_LIBS  := $(shell pkg-config --libs alsa 2>/dev/null || echo -lasound)
 MHD_LIBS   := $(shell pkg-config --libs libmicrohttpd 2>/dev/null || echo -lmicrohttpd)
+SODIUM_LIBS := $(shell pkg-config --libs libsodium 2>/dev/null || echo -lsodium)
 # The build's own flags are added also to a CFLAGS/CPPFLAGS given on the command line
 # (dpkg-buildflags' hardening flags, `make CFLAGS=...`), never replaced by it.
 override CPPFLAGS += -D_GNU_SOURCE
@@ -180,7 +181,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
-$(BUILD)/bin/havweb: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(MHD_LIBS)
+$(BUILD)/bin/havweb: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(MHD_LIBS) $(SODIUM_LIBS)
 $(BUILD)/bin/havvalve: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/havacq: EXTRA_LIBS = $(ALSA_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)

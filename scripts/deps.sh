@@ -4,12 +4,13 @@
 # installs the missing Debian packages when run as root, otherwise says what to install.
 # DDS Security: libssl-dev (the pre-flight check, common/ddssec.c), openssl (havpki) and
 # libddsc0debian, whose folder holds the Cyclone security plugins (libdds_security_*.so).
-# havweb: libmicrohttpd-dev; its browser test (tests/integ/havweb_browser.sh) drives Debian's
+# havweb: libmicrohttpd-dev (with GnuTLS: https) and libsodium-dev (its user file's argon2id
+# hashes, session tokens); its browser test (tests/integ/havweb_browser.sh) drives Debian's
 # chromium through chromium-driver and python3-selenium.
 set -eu
 pkgs="build-essential pkg-config libfftw3-dev cyclonedds-dev cyclonedds-tools libsndfile1-dev
 libinih-dev libsystemd-dev libasound2-dev libcriterion-dev libncurses-dev libcairo2-dev libmicrohttpd-dev
-python3-scipy python3-numpy tmux systemd procps groff-base gcc-aarch64-linux-gnu
+libsodium-dev python3-scipy python3-numpy tmux systemd procps groff-base gcc-aarch64-linux-gnu
 libc6-dev-arm64-cross dpkg-dev debhelper lintian libssl-dev openssl libddsc0debian clang
 libclang-rt-14-dev chromium chromium-driver python3-selenium"
 missing=""

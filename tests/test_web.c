@@ -20,7 +20,7 @@
 static int parse(const char *s, char *err, size_t n)
 {
 	struct sockaddr_storage ss;
-	return web_listen_parse(s, "--listen", &ss, err, n);
+	return web_listen_parse(s, "--listen", 0, &ss, err, n);
 }
 
 Test(web_listen, loopback_accepted)
@@ -31,13 +31,13 @@ Test(web_listen, loopback_accepted)
 	char err[300];
 
 	for (size_t i = 0; i < sizeof ok / sizeof *ok; i++)
-		cr_assert_eq(web_listen_parse(ok[i], "--listen", &ss, err, sizeof err), 0,
+		cr_assert_eq(web_listen_parse(ok[i], "--listen", 0, &ss, err, sizeof err), 0,
 			     "%s: %s", ok[i], err);
-	cr_assert_eq(web_listen_parse("127.0.0.2:8471", "x", &ss, err, sizeof err), 0);
+	cr_assert_eq(web_listen_parse("127.0.0.2:8471", "x", 0, &ss, err, sizeof err), 0);
 	cr_assert_eq(ss.ss_family, AF_INET);
 	cr_assert_eq(ntohs(((struct sockaddr_in *)&ss)->sin_port), 8471);
 	cr_assert_eq(ntohl(((struct sockaddr_in *)&ss)->sin_addr.s_addr), 0x7f000002u);
-	cr_assert_eq(web_listen_parse("[::1]:9", "x", &ss, err, sizeof err), 0);
+	cr_assert_eq(web_listen_parse("[::1]:9", "x", 0, &ss, err, sizeof err), 0);
 	cr_assert_eq(ss.ss_family, AF_INET6);
 	cr_assert_eq(ntohs(((struct sockaddr_in6 *)&ss)->sin6_port), 9);
 }
@@ -46,12 +46,17 @@ Test(web_listen, other_hosts_refused)
 {
 	const char *no[] = {"0.0.0.0:8470", "10.0.0.1:80", "192.168.1.2:8470", "128.0.0.1:1",
 			    "[::]:8470", "[fe80::1]:8470", "[::ffff:10.0.0.1]:80", "8.8.8.8:53"};
+	struct sockaddr_storage ss;
 	char err[300];
 
 	for (size_t i = 0; i < sizeof no / sizeof *no; i++) {
 		cr_assert_eq(parse(no[i], err, sizeof err), -EINVAL, "%s accepted", no[i]);
 		cr_assert(strstr(err, "is not a loopback address: havweb serves other hosts only "
-				      "with TLS and a user file (not in this version)"), "%s", err);
+				      "with TLS and a user file ([http] tls_cert, tls_key and users)"),
+			  "%s", err);
+		/* accepted when TLS and users are configured */
+		cr_assert_eq(web_listen_parse(no[i], "--listen", 1, &ss, err, sizeof err), 0,
+			     "%s: %s", no[i], err);
 		cr_assert(strstr(err, no[i]), "the message names the address: %s", err);
 		cr_assert(!strchr(err, '\n'));
 	}
@@ -124,12 +129,23 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	FILE *f = open_memstream(&buf, &len);
 	web_config_print(&o, f);
 	fclose(f);
-	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\ndds.domain = 12\n"
-			      "dds.topic_prefix = site2_\n");
+	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\nhttp.users = none\n"
+			      "http.session_minutes = 30\nhttp.tls_cert = none\nhttp.tls_key = none\n"
+			      "dds.domain = 12\ndds.topic_prefix = site2_\n");
 	free(buf);
 	write_conf("[dds]\ndomain = default\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
 	cr_assert_eq(o.dds_domain, -1);
+	/* another host with TLS and users; the keys in any order */
+	web_opts_default(&o);
+	write_conf("[http]\nlisten = 10.0.0.1:8470\nusers = /etc/havtune/web.users\n"
+		   "tls_cert = /c.pem\ntls_key = /k.pem\nsession_minutes = 0.5\n");
+	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
+	cr_assert_str_eq(o.users, "/etc/havtune/web.users");
+	cr_assert_str_eq(o.tls_cert, "/c.pem");
+	cr_assert_str_eq(o.tls_key, "/k.pem");
+	cr_assert_float_eq(o.session_minutes, 0.5, 1e-12);
+	cr_assert(web_remote_ok(&o));
 }
 
 Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = conf_teardown)
@@ -139,6 +155,13 @@ Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = c
 	} cases[] = {
 		{"[http]\nlisten = 10.0.0.1:8470\n",
 		 ":2: listen: \"10.0.0.1:8470\" is not a loopback"},
+		/* TLS without users (or users without TLS) is not enough for another host */
+		{"[http]\nlisten = 10.0.0.1:8470\ntls_cert = /c.pem\ntls_key = /k.pem\n",
+		 ":2: listen: \"10.0.0.1:8470\" is not a loopback"},
+		{"[http]\nusers = /u\nlisten = 10.0.0.1:8470\n",
+		 ":3: listen: \"10.0.0.1:8470\" is not a loopback"},
+		{"[http]\nsession_minutes = 0\n", ":2: session_minutes: "},
+		{"[http]\nusers =\n", ":2: users: expected a file"},
 		{"[http]\n\nlisten = nope\n", ":3: listen: \"nope\" is not an address and port"},
 		{"[http]\nport = 1\n", ":2: [http] port: unknown key"},
 		{"[web]\nlisten = 127.0.0.1:1\n", ":2: [web] listen: unknown key"},

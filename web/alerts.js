@@ -7,7 +7,40 @@
 	const tbody = document.querySelector('#alerts tbody');
 	const empty = document.getElementById('empty');
 	const rows = new Map();
-	const keys = ['severity', 'kind', 'state', 'who', 'day', 'message', 'value', 'changed'];
+	const keys = ['severity', 'kind', 'state', 'who', 'day', 'message', 'value', 'changed',
+		'action'];
+	const note = document.getElementById('session');
+	let session = { role: 'anonymous' };
+
+	/* A supervisor's Acknowledge button for a raised alert; the server decides all the same. */
+	function button(r, a) {
+		const c = r.c.action;
+		c.hidden = session.role !== 'supervisor';
+		if (c.hidden || a.state !== 'raised') {
+			c.replaceChildren();
+			return;
+		}
+		if (c.firstChild)
+			return;
+		const b = el('button', 'ack', 'Acknowledge');
+		b.type = 'button';
+		b.setAttribute('aria-label', 'Acknowledge ' + a.kind.replace(/_/g, ' ') + ' of ' +
+			(a.operator || a.device || a.id));
+		b.addEventListener('click', async () => {
+			b.disabled = true;
+			const r2 = await fetch('/api/ack', {
+				method: 'POST', credentials: 'same-origin',
+				headers: { 'X-CSRF-Token': session.csrf || '' },
+				body: new URLSearchParams({ alert_id: a.id }),
+			});
+			if (!r2.ok) {
+				const d = await r2.json().catch(() => ({}));
+				b.disabled = false;
+				setText(note, 'Not acknowledged: ' + (d.error || r2.status) + '.');
+			}
+		});
+		c.appendChild(b);
+	}
 
 	function when(ns) {
 		if (!ns)
@@ -31,13 +64,16 @@
 		setText(c.severity, a.severity);
 		c.severity.className = 'c-severity sev-' + a.severity;
 		setText(c.kind, a.kind.replace(/_/g, ' '));
-		setText(c.state, a.state);
+		setText(c.state, a.state === 'acknowledged' && a.ack_by ? 'acknowledged by ' + a.ack_by
+			: a.state);
 		c.state.className = 'c-state state-' + a.state;
 		setText(c.who, a.operator || a.device || '–');
 		setText(c.day, a.day);
 		setText(c.message, a.message);
 		setText(c.value, fmt(a.value, 3) + ' / ' + fmt(a.threshold, 3));
 		setText(c.changed, when(a.changed_ns));
+		button(r, a);
+		r.a = a;
 		const moved = !r.tr.parentNode || r.changed !== a.changed_ns;
 		r.changed = a.changed_ns;
 		if (moved) {
@@ -57,6 +93,20 @@
 			/* shown by the banner */
 		}
 	}
+	async function who() {
+		try {
+			const res = await fetch('/api/session', { credentials: 'same-origin' });
+			session = await res.json();
+		} catch (e) {
+			session = { role: 'anonymous' };
+		}
+		const sup = session.role === 'supervisor';
+		document.querySelector('#alerts th.c-action').hidden = !sup;
+		if (session.user)
+			setText(note, 'Logged in as ' + session.user + ' (' + session.role + ')' +
+				(sup ? ': Acknowledge a raised alert below.' : ': read-only.'));
+		rows.forEach((r) => { if (r.a) button(r, r.a); });
+	}
 	live((ev) => { if (ev.type === 'alert') put(ev.alert); }, refresh);
-	refresh();
+	who().then(refresh);
 })();

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// havweb's configuration: one table of keys ([http] listen, assets; [dds] domain,
-// topic_prefix), the loopback rule of the listen address, and where the pages are.
+// havweb's configuration: one table of keys ([http] listen, assets, users, session_minutes,
+// tls_cert, tls_key; [dds] domain, topic_prefix), the loopback rule of the listen address (another
+// address only with TLS and a user file), and where the pages are.
 #include <arpa/inet.h>
 #include <errno.h>
 #include <netinet/in.h>
@@ -17,7 +18,7 @@
 #define HAV_DATADIR "/usr/local/share/havtune"
 #endif
 
-enum kind { K_LISTEN, K_ASSETS, K_DOMAIN, K_PREFIX };
+enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_CERT, K_KEY, K_DOMAIN, K_PREFIX };
 
 struct key {
 	const char *section, *name;
@@ -27,6 +28,10 @@ struct key {
 static const struct key keys[] = {
 	{"http", "listen", K_LISTEN},
 	{"http", "assets", K_ASSETS},
+	{"http", "users", K_USERS},
+	{"http", "session_minutes", K_SESSION},
+	{"http", "tls_cert", K_CERT},
+	{"http", "tls_key", K_KEY},
 	{"dds", "domain", K_DOMAIN},
 	{"dds", "topic_prefix", K_PREFIX},
 };
@@ -38,6 +43,7 @@ void web_opts_default(web_opts *o)
 	memset(o, 0, sizeof *o);
 	snprintf(o->listen, sizeof o->listen, "%s", WEB_LISTEN_DEFAULT);
 	o->dds_domain = -1;
+	o->session_minutes = WEB_SESSION_MINUTES_DEFAULT;
 	snprintf(o->prefix, sizeof o->prefix, "%s",
 		 e && hav_topic_prefix_valid(e) ? e : HAV_TOPIC_PREFIX_DEFAULT);
 }
@@ -50,6 +56,10 @@ void web_config_print(const web_opts *o, FILE *out)
 		switch (k->kind) {
 		case K_LISTEN: fprintf(out, "%s\n", o->listen); break;
 		case K_ASSETS: fprintf(out, "%s\n", o->assets); break;
+		case K_USERS: fprintf(out, "%s\n", *o->users ? o->users : "none"); break;
+		case K_SESSION: fprintf(out, "%g\n", o->session_minutes); break;
+		case K_CERT: fprintf(out, "%s\n", *o->tls_cert ? o->tls_cert : "none"); break;
+		case K_KEY: fprintf(out, "%s\n", *o->tls_key ? o->tls_key : "none"); break;
 		case K_DOMAIN:
 			if (o->dds_domain < 0)
 				fprintf(out, "default\n");
@@ -61,8 +71,8 @@ void web_config_print(const web_opts *o, FILE *out)
 	}
 }
 
-int web_listen_parse(const char *s, const char *what, struct sockaddr_storage *ss, char *err,
-		     size_t errlen)
+int web_listen_parse(const char *s, const char *what, int remote_ok, struct sockaddr_storage *ss,
+		     char *err, size_t errlen)
 {
 	char host[64], q[80];
 	const char *colon, *port;
@@ -110,8 +120,10 @@ int web_listen_parse(const char *s, const char *what, struct sockaddr_storage *s
 	} else {
 		goto form;
 	}
+	if (remote_ok)
+		return 0;
 	snprintf(err, errlen, "%s: \"%s\" is not a loopback address: havweb serves other hosts "
-		 "only with TLS and a user file (not in this version)", what, q);
+		 "only with TLS and a user file ([http] tls_cert, tls_key and users)", what, q);
 	return -EINVAL;
 form:
 	snprintf(err, errlen, "%s: \"%s\" is not an address and port (expected 127.0.0.1:8470, "
@@ -125,16 +137,39 @@ static int set_key(void *user, const char *section, const char *name, const char
 	web_opts *o = user;
 	struct sockaddr_storage ss;
 
-	(void)line; /* the parser prefixes FILE:LINE */
+	/* the parser prefixes FILE:LINE */
 	for (size_t i = 0; i < sizeof keys / sizeof *keys; i++) {
 		const struct key *k = &keys[i];
 		if (strcmp(k->section, section) || strcmp(k->name, name))
 			continue;
 		switch (k->kind) {
 		case K_LISTEN:
-			if (web_listen_parse(value, name, &ss, err, errlen) < 0)
+			/* the form here; another host's address once the whole file is read */
+			if (strlen(value) >= sizeof o->listen) {
+				snprintf(err, errlen, "listen: too long (expected 127.0.0.1:8470)");
+				return -1;
+			}
+			if (web_listen_parse(value, name, 1, &ss, err, errlen) < 0)
 				return -1;
 			snprintf(o->listen, sizeof o->listen, "%s", value);
+			o->listen_line = line;
+			return 0;
+		case K_USERS:
+		case K_CERT:
+		case K_KEY: {
+			char *dst = k->kind == K_USERS ? o->users : k->kind == K_CERT ? o->tls_cert
+										 : o->tls_key;
+			if (!*value || strlen(value) >= PATH_MAX) {
+				snprintf(err, errlen, "%s: expected a file", name);
+				return -1;
+			}
+			snprintf(dst, PATH_MAX, "%s", value);
+			return 0;
+		}
+		case K_SESSION:
+			if (hav_cli_double(value, name, 0.01, 1440, &o->session_minutes, err,
+					   errlen) < 0)
+				return -1;
 			return 0;
 		case K_ASSETS:
 			if (!*value || strlen(value) >= sizeof o->assets) {
@@ -147,6 +182,7 @@ static int set_key(void *user, const char *section, const char *name, const char
 		case K_DOMAIN:
 			if (!strcmp(value, "default")) {
 				o->dds_domain = -1;
+	o->session_minutes = WEB_SESSION_MINUTES_DEFAULT;
 				return 0;
 			}
 			if (hav_cli_long(value, name, 0, 232, &o->dds_domain, err, errlen) < 0)
@@ -168,7 +204,23 @@ static int set_key(void *user, const char *section, const char *name, const char
 
 int web_config_load(web_opts *o, const char *path, char *err, size_t errlen)
 {
-	return hav_ini_parse_file(path, set_key, o, err, errlen);
+	struct sockaddr_storage ss;
+	char e[300];
+
+	o->listen_line = 0;
+	if (hav_ini_parse_file(path, set_key, o, err, errlen) < 0)
+		return -EINVAL;
+	if (o->listen_line && web_listen_parse(o->listen, "listen", web_remote_ok(o), &ss, e,
+					       sizeof e) < 0) {
+		snprintf(err, errlen, "%s:%d: %s", path, o->listen_line, e);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+int web_remote_ok(const web_opts *o)
+{
+	return *o->users && *o->tls_cert && *o->tls_key;
 }
 
 /* Whether DIR/index.html is there. */

@@ -87,7 +87,7 @@ struct web_model {
 	pthread_cond_t cond;
 	int stopping, running;
 	pthread_t th;
-	dds_entity_t pp, rd[HAV_T_COUNT];
+	dds_entity_t pp, rd[HAV_T_COUNT], wr_cmd;
 	struct device *dev;
 	unsigned ndev;
 	struct daemon_st dmn[MAX_DAEMONS];
@@ -798,6 +798,12 @@ int web_dds_start(web_model *m, long domain, const char *prefix, char *err, size
 				 hav_topic_name(read_topics[i]));
 			return -EINVAL;
 		}
+	/* and writes commands (the supervisors' actions): the web role publishes command */
+	if (hav_role_topics("web", HAV_ROLE_PUBLISH, &mask) < 0 ||
+	    !(mask & (1u << HAV_T_COMMAND))) {
+		snprintf(err, errlen, "dds/secure/roles: the web role does not publish command");
+		return -EINVAL;
+	}
 	m->pp = hav_dds_participant(domain);
 	if (m->pp < 0) {
 		snprintf(err, errlen, "DDS participant: %s", dds_strretcode(m->pp));
@@ -818,6 +824,21 @@ int web_dds_start(web_model *m, long domain, const char *prefix, char *err, size
 		if (m->rd[t] < 0) {
 			snprintf(err, errlen, "reader %s: %s", hav_topic_name(t),
 				 dds_strretcode(m->rd[t]));
+			goto fail;
+		}
+	}
+	{
+		dds_entity_t tp = hav_topic_create(m->pp, HAV_T_COMMAND, prefix);
+		dds_qos_t *q;
+		if (tp < 0) {
+			snprintf(err, errlen, "topic command: %s", dds_strretcode(tp));
+			goto fail;
+		}
+		q = hav_topic_qos(HAV_T_COMMAND);
+		m->wr_cmd = dds_create_writer(m->pp, tp, q, NULL);
+		dds_delete_qos(q);
+		if (m->wr_cmd < 0) {
+			snprintf(err, errlen, "writer command: %s", dds_strretcode(m->wr_cmd));
 			goto fail;
 		}
 	}
@@ -845,4 +866,20 @@ void web_dds_stop(web_model *m)
 	if (m->pp > 0)
 		dds_delete(m->pp);
 	m->pp = 0;
+	m->wr_cmd = 0;
+}
+
+int web_dds_command(web_model *m, const havtune_Command *c)
+{
+	dds_publication_matched_status_t ms;
+
+	if (m->wr_cmd <= 0)
+		return -EIO;
+	if (dds_get_publication_matched_status(m->wr_cmd, &ms) < 0)
+		return -EIO;
+	if (ms.current_count == 0)
+		return -ENOTCONN;
+	if (dds_write(m->wr_cmd, c) < 0 || dds_wait_for_acks(m->wr_cmd, DDS_SECS(2)) < 0)
+		return -EIO;
+	return 0;
 }

@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <sys/socket.h>
 
+#include <havtune/havtune.h>
 #include <havtune/ids.h>
 #include <havtune/topics.h>
 
@@ -33,32 +34,90 @@ typedef struct web_opts {
 	long dds_domain;            /**< 0..232, -1: Cyclone's default */
 	char prefix[HAV_TOPIC_PREFIX_MAX + 1];
 	double duration_s;          /**< stop after this long (tests), 0: run until a signal */
+	char users[PATH_MAX];       /**< the user file ([http] users), "": nobody logs in */
+	double session_minutes;     /**< idle time after which a session ends, 0.01..1440 */
+	char tls_cert[PATH_MAX];    /**< PEM certificate (chain) for https, "": plain http */
+	char tls_key[PATH_MAX];     /**< its PEM private key */
+	int listen_line;            /**< the config line of listen (0: the default or none) */
 } web_opts;
 
+/** Default idle expiry of a session, minutes. */
+#define WEB_SESSION_MINUTES_DEFAULT 30
+
+/** Whether another host than loopback may be served: TLS and a user file configured. */
+int web_remote_ok(const web_opts *o);
 /** Defaults, then $HAV_TOPIC_PREFIX. */
 void web_opts_default(web_opts *o);
 /**
- * Apply a config file ([http] listen, assets; [dds] domain, topic_prefix).
+ * Apply a config file ([http] listen, assets, users, session_minutes, tls_cert, tls_key;
+ * [dds] domain, topic_prefix); a listen address of another host than loopback is refused
+ * unless the file configures TLS and users.
  * @return 0, or -EINVAL with "FILE:LINE: key: problem" in err (exit 2)
  */
 int web_config_load(web_opts *o, const char *path, char *err, size_t errlen);
 /** Every key with its value in o, one "section.key = value" per line. */
 void web_config_print(const web_opts *o, FILE *out);
 /**
- * Parse a listen address and refuse any that is not loopback (127.0.0.0/8 or ::1).
- * @param s     "A.B.C.D:PORT", "[IPV6]:PORT" or "localhost:PORT"; PORT 0..65535 (0: any free)
- * @param what  the option or key for the message ("--listen", "listen")
- * @param ss    receives the socket address
+ * Parse a listen address and refuse any that is not loopback (127.0.0.0/8 or ::1) unless
+ * remote_ok.
+ * @param s          "A.B.C.D:PORT", "[IPV6]:PORT" or "localhost:PORT"; PORT 0..65535 (0: any)
+ * @param what       the option or key for the message ("--listen", "listen")
+ * @param remote_ok  another host's address is accepted too (web_remote_ok)
+ * @param ss         receives the socket address
  * @return 0, or -EINVAL with one line in err
  */
-int web_listen_parse(const char *s, const char *what, struct sockaddr_storage *ss, char *err,
-		     size_t errlen);
+int web_listen_parse(const char *s, const char *what, int remote_ok, struct sockaddr_storage *ss,
+		     char *err, size_t errlen);
 /**
  * Fill o->assets when empty: the tree's web/ next to a build's bin/ (../../web of the
  * executable), else HAV_DATADIR/web. Then check the folder holds index.html.
  * @return 0, or -ENOENT with "assets DIR: ..." in err
  */
 int web_assets_check(web_opts *o, char *err, size_t errlen);
+
+/* ---- users (users.c) */
+
+/** What a user may do: nothing but read (anonymous, viewer) or act (supervisor). */
+enum { WEB_ROLE_ANONYMOUS = 0, WEB_ROLE_VIEWER = 1, WEB_ROLE_SUPERVISOR = 2 };
+#define WEB_USER_NAME_MAX 47
+#define WEB_USER_LINE_MAX 400
+#define WEB_USERS_MAX 1000
+#define WEB_PASSWORD_MAX 1024
+
+typedef struct web_user {
+	char name[WEB_USER_NAME_MAX + 1];
+	int role;
+	char hash[128]; /**< crypto_pwhash_str: crypto_pwhash_STRBYTES (128) with the NUL */
+} web_user;
+
+typedef struct web_users {
+	web_user *u;
+	size_t n;
+} web_users;
+
+/** "anonymous", "viewer" or "supervisor". */
+const char *web_role_name(int role);
+/** Whether a user name is 1..47 characters of a device id's set (it is a Command's sender). */
+int web_user_name_valid(const char *s);
+/**
+ * Read the user file, checked like a state file (a link, FIFO, device or a file writable by
+ * group or others is refused).
+ * @return 0, or -EINVAL with "FILE:LINE: field: problem" (or "FILE: problem") in err
+ */
+int web_users_load(const char *path, web_users *out, char *err, size_t errlen);
+/** Free what web_users_load gave (NULL-safe). */
+void web_users_free(web_users *u);
+/**
+ * Check a name and password (an unknown name is verified against a dummy hash all the same).
+ * @return the user's role, or 0 (WEB_ROLE_ANONYMOUS) when they do not match
+ */
+int web_users_check(const web_users *u, const char *name, const char *password);
+/**
+ * Add or replace NAME's line (havweb passwd): temp file FILE.tmp (0600), fsync, rename.
+ * @return 1 replaced, 0 added, or -errno with one line in err
+ */
+int web_users_passwd(const char *path, const char *name, const char *role, const char *password,
+		     char *err, size_t errlen);
 
 /* ---- the model (dds.c): the latest state of the site, shared by the DDS and HTTP threads */
 
@@ -113,6 +172,12 @@ int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int t
  *  escaped (4 characters a byte), an alert's message of 255 bytes, 8 tools of a person. */
 #define WEB_EVENT_MAX 8192
 
+/**
+ * Publish a Command (the web role's only write) and wait up to 2 s for its readers' acks.
+ * @return 0; -ENOTCONN when no reader (havd, havfleet) is matched; -EIO otherwise
+ */
+int web_dds_command(web_model *m, const havtune_Command *c);
+
 /* ---- HTTP (http.c) */
 
 typedef struct web_http web_http;
@@ -121,10 +186,15 @@ typedef struct web_http web_http;
  * Start serving on the address (loopback, checked by web_listen_parse).
  * @param ss      the address
  * @param assets  folder of the pages
- * @param m       the model the API reads
+ * @param m       the model the API reads and the commands go through
+ * @param users   who may log in (NULL or none: read-only for everyone)
+ * @param session_minutes  a session's idle expiry
+ * @param cert_pem, key_pem  PEM texts for https (both), or NULL for plain http
  * @return the server, or NULL after one log line
  */
-web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m);
+web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
+			 const web_users *users, double session_minutes, const char *cert_pem,
+			 const char *key_pem);
 /** The port it listens on (the one chosen when asked for 0). */
 unsigned web_http_port(const web_http *h);
 /** Stop serving (the SSE streams end first: web_dds_stop before) and free (NULL-safe). */

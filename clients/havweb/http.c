@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // havweb's HTTP side (libmicrohttpd, a thread per connection): the pages, their static files
-// (a fixed list, nothing else of the folder), the JSON API and the Server-Sent Events stream.
-// Read-only: GET and HEAD, anything else 405.
+// (a fixed list, nothing else of the folder), the JSON API and the Server-Sent Events stream;
+// with a user file, logins (sessions in a cookie, a CSRF token per session) and the
+// supervisors' actions as POSTs that publish a DDS Command. Anything else than GET and HEAD
+// on a page or a view, or than POST on an action, is 405.
 #include <errno.h>
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -13,18 +15,50 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <pthread.h>
+#include <time.h>
+
 #include <microhttpd.h>
+#include <sodium.h>
 
 #include "havweb.h"
 
 #define SSE_KEEPALIVE_MS 10000
 #define MAX_CONNECTIONS 64
 
+/* Sessions held at once (the oldest goes when a login needs room), the body of a POST, the
+ * time a failed login costs, the cookie's name. */
+#define MAX_SESSIONS 128
+#define MAX_BODY 4096
+#define LOGIN_FAIL_DELAY_S 1
+#define COOKIE "havweb_session"
+#define TOKEN_BYTES 32
+
+struct session {
+	int used, role;
+	double last;                      /* CLOCK_MONOTONIC of its last request */
+	char token[2 * TOKEN_BYTES + 1];  /* the cookie's value, hex */
+	char csrf[2 * TOKEN_BYTES + 1];   /* the header's or form field's value, hex */
+	char user[WEB_USER_NAME_MAX + 1];
+};
+
 struct web_http {
 	struct MHD_Daemon *d;
 	web_model *m;
+	const web_users *users;
+	double idle_s;
+	int tls;
 	char assets[PATH_MAX];
 	unsigned port;
+	pthread_mutex_t mu;               /* the sessions */
+	struct session s[MAX_SESSIONS];
+};
+
+/* A POST's body, gathered over the calls of the handler. */
+struct req {
+	size_t len;
+	int too_big;
+	char body[MAX_BODY + 1];
 };
 
 /* The files of the assets folder that are served, with their type; nothing else is. */
@@ -37,6 +71,7 @@ static const struct {
 	{"operators.js", "text/javascript; charset=utf-8"},
 	{"alerts.js", "text/javascript; charset=utf-8"},
 	{"device.js", "text/javascript; charset=utf-8"},
+	{"login.js", "text/javascript; charset=utf-8"},
 	{"favicon.svg", "image/svg+xml"},
 };
 
@@ -47,6 +82,7 @@ static const struct {
 	{"/operators", "operators.html"},
 	{"/alerts", "alerts.html"},
 	{"/device", "device.html"},
+	{"/login", "login.html"},
 };
 
 /* The headers of every response; an API response is never cached. */
@@ -77,6 +113,7 @@ static enum MHD_Result send_buf(struct MHD_Connection *c, unsigned status, const
 	headers(r, type, api);
 	if (status == MHD_HTTP_METHOD_NOT_ALLOWED)
 		MHD_add_response_header(r, "Allow", "GET, HEAD");
+
 	rc = MHD_queue_response(c, status, r);
 	MHD_destroy_response(r);
 	return rc;
@@ -218,7 +255,420 @@ static void mhd_log(void *cls, const char *fmt, va_list ap)
 	web_log("http: %s", msg);
 }
 
+/* ---- sessions, logins and actions ------------------------------------------------------ */
+
+static double mono_s(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static void random_hex(char *out)
+{
+	unsigned char b[TOKEN_BYTES];
+
+	randombytes_buf(b, sizeof b);
+	sodium_bin2hex(out, 2 * TOKEN_BYTES + 1, b, sizeof b);
+	sodium_memzero(b, sizeof b);
+}
+
+/* The peer's address for a log line. */
+static const char *peer(struct MHD_Connection *c, char *buf, size_t n)
+{
+	const union MHD_ConnectionInfo *ci =
+		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+
+	snprintf(buf, n, "?");
+	if (!ci || !ci->client_addr)
+		return buf;
+	if (ci->client_addr->sa_family == AF_INET6)
+		inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)ci->client_addr)->sin6_addr, buf,
+			  (socklen_t)n);
+	else if (ci->client_addr->sa_family == AF_INET)
+		inet_ntop(AF_INET, &((const struct sockaddr_in *)ci->client_addr)->sin_addr, buf,
+			  (socklen_t)n);
+	return buf;
+}
+
+/* The request's session (a copy), refreshed; 0 when none or expired (then forgotten). */
+static int session_of(struct web_http *h, struct MHD_Connection *c, struct session *out)
+{
+	const char *tok = MHD_lookup_connection_value(c, MHD_COOKIE_KIND, COOKIE);
+	double now = mono_s();
+	int found = 0;
+
+	memset(out, 0, sizeof *out);
+	if (!tok || strlen(tok) != 2 * TOKEN_BYTES)
+		return 0;
+	pthread_mutex_lock(&h->mu);
+	for (int i = 0; i < MAX_SESSIONS; i++) {
+		struct session *s = &h->s[i];
+		if (!s->used)
+			continue;
+		if (now - s->last > h->idle_s) {
+			sodium_memzero(s, sizeof *s);
+			continue;
+		}
+		if (!found && sodium_memcmp(s->token, tok, 2 * TOKEN_BYTES) == 0) {
+			s->last = now;
+			*out = *s;
+			found = 1;
+		}
+	}
+	pthread_mutex_unlock(&h->mu);
+	return found;
+}
+
+/* A new session for user; the oldest goes when the table is full. */
+static void session_new(struct web_http *h, const char *user, int role, struct session *out)
+{
+	double now = mono_s();
+	int k = 0;
+
+	pthread_mutex_lock(&h->mu);
+	for (int i = 0; i < MAX_SESSIONS; i++) {
+		if (!h->s[i].used || now - h->s[i].last > h->idle_s) {
+			k = i;
+			break;
+		}
+		if (h->s[i].last < h->s[k].last)
+			k = i;
+	}
+	struct session *s = &h->s[k];
+	memset(s, 0, sizeof *s);
+	s->used = 1;
+	s->role = role;
+	s->last = now;
+	random_hex(s->token);
+	random_hex(s->csrf);
+	snprintf(s->user, sizeof s->user, "%.*s", WEB_USER_NAME_MAX, user);
+	*out = *s;
+	pthread_mutex_unlock(&h->mu);
+}
+
+static void session_end(struct web_http *h, const char *token)
+{
+	pthread_mutex_lock(&h->mu);
+	for (int i = 0; i < MAX_SESSIONS; i++)
+		if (h->s[i].used && sodium_memcmp(h->s[i].token, token, 2 * TOKEN_BYTES) == 0)
+			sodium_memzero(&h->s[i], sizeof h->s[i]);
+	pthread_mutex_unlock(&h->mu);
+}
+
+static int hexval(int ch)
+{
+	return ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10
+		: ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1;
+}
+
+/*
+ * The field of an application/x-www-form-urlencoded body, decoded ('+' a space, %HH a byte).
+ * @return 1 found and fits (no NUL in it), 0 absent, -1 malformed or too long
+ */
+static int form_get(const char *body, const char *key, char *out, size_t n)
+{
+	size_t kl = strlen(key);
+
+	for (const char *p = body; p && *p; p = strchr(p, '&') ? strchr(p, '&') + 1 : NULL) {
+		if (strncmp(p, key, kl) || p[kl] != '=')
+			continue;
+		size_t o = 0;
+		for (const char *v = p + kl + 1; *v && *v != '&'; v++) {
+			int ch = (unsigned char)*v;
+			if (ch == '+') {
+				ch = ' ';
+			} else if (ch == '%') {
+				int hi = hexval(v[1]), lo = hi < 0 ? -1 : hexval(v[2]);
+				if (lo < 0)
+					return -1;
+				ch = hi * 16 + lo;
+				v += 2;
+			}
+			if (!ch || o + 1 >= n)
+				return -1;
+			out[o++] = (char)ch;
+		}
+		out[o] = 0;
+		return 1;
+	}
+	return 0;
+}
+
+/* {"error":"MSG"}: a fixed message of havweb's (quotes and backslashes escaped). */
+static enum MHD_Result send_err(struct MHD_Connection *c, unsigned status, const char *msg)
+{
+	size_t n = strlen(msg), o = 0;
+	char *b = malloc(2 * n + 16);
+
+	if (!b)
+		return MHD_NO;
+	o += (size_t)sprintf(b, "{\"error\":\"");
+	for (size_t i = 0; i < n; i++) {
+		if (msg[i] == '"' || msg[i] == '\\')
+			b[o++] = '\\';
+		b[o++] = msg[i];
+	}
+	memcpy(b + o, "\"}\n", 4);
+	return send_buf(c, status, "application/json", 1, b, o + 3, 1);
+}
+
+/* A response with a Set-Cookie header (a session, or its end). */
+static enum MHD_Result send_cookie(struct web_http *h, struct MHD_Connection *c, char *body,
+				   const char *token)
+{
+	struct MHD_Response *r = MHD_create_response_from_buffer(strlen(body), body,
+								 MHD_RESPMEM_MUST_FREE);
+	char ck[200];
+	enum MHD_Result rc;
+
+	if (!r) {
+		free(body);
+		return MHD_NO;
+	}
+	headers(r, "application/json", 1);
+	snprintf(ck, sizeof ck, COOKIE "=%s; Path=/; HttpOnly; SameSite=Strict%s%s", token,
+		 h->tls ? "; Secure" : "", *token ? "" : "; Max-Age=0");
+	MHD_add_response_header(r, "Set-Cookie", ck);
+	rc = MHD_queue_response(c, MHD_HTTP_OK, r);
+	MHD_destroy_response(r);
+	return rc;
+}
+
+static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, const char *body)
+{
+	char user[WEB_USER_NAME_MAX + 2], pw[WEB_PASSWORD_MAX + 2], ip[INET6_ADDRSTRLEN],
+		q[HAV_DEVICE_ID_ESCAPED_SIZE], *b = NULL;
+	struct session s;
+	int role = 0;
+
+	if (!h->users || !h->users->n)
+		return send_err(c, MHD_HTTP_FORBIDDEN, "logins are off: no [http] users file");
+	int fu = form_get(body, "user", user, sizeof user);
+	int fp = form_get(body, "password", pw, sizeof pw);
+	if (fu != 1 || fp != 1) {
+		sodium_memzero(pw, sizeof pw);
+		return send_err(c, MHD_HTTP_BAD_REQUEST, fu != 1 ? "user: expected a name"
+							       : "password: expected one");
+	}
+	role = web_users_check(h->users, user, pw);
+	sodium_memzero(pw, sizeof pw);
+	if (!role) {
+		(void)hav_device_id_escape(q, sizeof q, user, SIZE_MAX);
+		web_log("login refused for \"%s\" from %s", q, peer(c, ip, sizeof ip));
+		sleep(LOGIN_FAIL_DELAY_S); /* a guess costs a second (this connection's thread) */
+		return send_err(c, MHD_HTTP_UNAUTHORIZED, "wrong user or password");
+	}
+	session_new(h, user, role, &s);
+	web_log("login %s (%s) from %s", s.user, web_role_name(role), peer(c, ip, sizeof ip));
+	if (asprintf(&b, "{\"user\":\"%s\",\"role\":\"%s\",\"csrf\":\"%s\"}\n", s.user,
+		     web_role_name(role), s.csrf) < 0)
+		return MHD_NO;
+	return send_cookie(h, c, b, s.token);
+}
+
+/* Whether the request carries the session's CSRF token (header or form field). */
+static int csrf_ok(struct MHD_Connection *c, const struct session *s, const char *body)
+{
+	const char *t = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-CSRF-Token");
+	char f[2 * TOKEN_BYTES + 2];
+
+	if (!t && form_get(body, "csrf", f, sizeof f) == 1)
+		t = f;
+	return t && strlen(t) == 2 * TOKEN_BYTES &&
+	       sodium_memcmp(t, s->csrf, 2 * TOKEN_BYTES) == 0;
+}
+
+static enum MHD_Result do_session(struct web_http *h, struct MHD_Connection *c)
+{
+	struct session s;
+	char *b = NULL;
+	int r;
+
+	if (session_of(h, c, &s))
+		r = asprintf(&b, "{\"user\":\"%s\",\"role\":\"%s\",\"csrf\":\"%s\","
+			     "\"idle_expiry_s\":%.0f,\"logins\":true}\n", s.user,
+			     web_role_name(s.role), s.csrf, h->idle_s);
+	else
+		r = asprintf(&b, "{\"user\":null,\"role\":\"anonymous\",\"logins\":%s}\n",
+			     h->users && h->users->n ? "true" : "false");
+	if (r < 0)
+		return MHD_NO;
+	return send_buf(c, MHD_HTTP_OK, "application/json", 1, b, strlen(b), 1);
+}
+
+static enum MHD_Result do_logout(struct web_http *h, struct MHD_Connection *c, const char *body)
+{
+	struct session s;
+	char *b = strdup("{\"user\":null,\"role\":\"anonymous\"}\n");
+
+	if (!b)
+		return MHD_NO;
+	if (!session_of(h, c, &s) || !csrf_ok(c, &s, body)) {
+		free(b);
+		return send_err(c, MHD_HTTP_FORBIDDEN, "not logged in, or no CSRF token");
+	}
+	session_end(h, s.token);
+	web_log("logout %s", s.user);
+	return send_cookie(h, c, b, "");
+}
+
+/* The supervisors' actions: each a Command kind and the form fields it takes. */
+static const struct action {
+	const char *path, *name;
+	int kind;
+	int device, op, alert, mode; /* the fields it takes */
+} actions[] = {
+	{"/api/ack", "ack", havtune_CMD_ACK_ALERT, 0, 0, 1, 0},
+	{"/api/assign", "assign", havtune_CMD_ASSIGN, 1, 1, 0, 0},
+	{"/api/release", "release", havtune_CMD_RELEASE, 1, 0, 0, 0},
+	{"/api/reset", "reset", havtune_CMD_RESET_EXPOSURE, 1, 0, 0, 0},
+	{"/api/mode", "mode", havtune_CMD_SET_MODE, 1, 0, 0, 1},
+};
+
+/* An alert id as havctl ack takes it: 1..127 printable ASCII characters, no blank. */
+static int alert_id_ok(const char *s)
+{
+	size_t n = strlen(s);
+
+	if (!n || n > 127)
+		return 0;
+	for (size_t i = 0; i < n; i++)
+		if (s[i] <= 0x20 || s[i] >= 0x7f)
+			return 0;
+	return 1;
+}
+
+static int mode_ok(const char *s)
+{
+	return !strcmp(s, "off") || !strcmp(s, "passive") || !strcmp(s, "adaptive") ||
+	       !strcmp(s, "manual");
+}
+
+static enum MHD_Result do_action(struct web_http *h, struct MHD_Connection *c,
+				 const struct action *a, const char *body)
+{
+	havtune_Command cmd;
+	char ip[INET6_ADDRSTRLEN], dev[sizeof cmd.device_id], op[sizeof cmd.operator_id],
+		alert[sizeof cmd.alert_id], mode[sizeof cmd.mode], *b = NULL;
+	struct session s;
+	int rc;
+
+	if (!session_of(h, c, &s))
+		return send_err(c, MHD_HTTP_FORBIDDEN, "not logged in (POST /login)");
+	if (s.role != WEB_ROLE_SUPERVISOR)
+		return send_err(c, MHD_HTTP_FORBIDDEN, "a viewer may not act: supervisors only");
+	if (!csrf_ok(c, &s, body))
+		return send_err(c, MHD_HTTP_FORBIDDEN,
+				"no CSRF token (X-CSRF-Token from /api/session)");
+	memset(&cmd, 0, sizeof cmd);
+	cmd.kind = (havtune_CommandKind)a->kind;
+	cmd.seq = (uint64_t)time(NULL);
+	snprintf(cmd.sender, sizeof cmd.sender, "%s", s.user);
+	snprintf(cmd.device_id, sizeof cmd.device_id, "*");
+	if (a->device) {
+		if (form_get(body, "device", dev, sizeof dev) != 1 || !hav_device_id_valid(dev))
+			return send_err(c, MHD_HTTP_BAD_REQUEST, "device: not " HAV_DEVICE_ID_RULE);
+		snprintf(cmd.device_id, sizeof cmd.device_id, "%s", dev);
+	}
+	if (a->op) {
+		if (form_get(body, "operator", op, sizeof op) != 1 || !hav_operator_id_valid(op))
+			return send_err(c, MHD_HTTP_BAD_REQUEST,
+					"operator: not " HAV_OPERATOR_ID_RULE);
+		snprintf(cmd.operator_id, sizeof cmd.operator_id, "%s", op);
+	}
+	if (a->alert) {
+		if (form_get(body, "alert_id", alert, sizeof alert) != 1 || !alert_id_ok(alert))
+			return send_err(c, MHD_HTTP_BAD_REQUEST,
+					"alert_id: not 1..127 printable characters");
+		snprintf(cmd.alert_id, sizeof cmd.alert_id, "%s", alert);
+	}
+	if (a->mode) {
+		if (form_get(body, "mode", mode, sizeof mode) != 1 || !mode_ok(mode))
+			return send_err(c, MHD_HTTP_BAD_REQUEST,
+					"mode: not off, passive, adaptive or manual");
+		snprintf(cmd.mode, sizeof cmd.mode, "%s", mode);
+	}
+	rc = web_dds_command(h->m, &cmd);
+	web_log("%s %s%s%s%s%s by %s from %s: %s", a->name, a->alert ? cmd.alert_id : cmd.device_id,
+		a->op ? " to " : "", a->op ? cmd.operator_id : "", a->mode ? " " : "",
+		a->mode ? cmd.mode : "", s.user, peer(c, ip, sizeof ip),
+		rc == 0 ? "sent" : rc == -ENOTCONN ? "nobody listens" : "not acknowledged");
+	if (rc == -ENOTCONN)
+		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
+				a->alert ? "no havfleet takes commands" : "no havd takes commands");
+	if (rc < 0)
+		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the command was not acknowledged");
+	if (asprintf(&b, "{\"ok\":true,\"action\":\"%s\",\"sender\":\"%s\"}\n", a->name, s.user) <
+	    0)
+		return MHD_NO;
+	return send_buf(c, MHD_HTTP_OK, "application/json", 1, b, strlen(b), 1);
+}
+
+static enum MHD_Result send_405(struct MHD_Connection *c, const char *allow, const char *text)
+{
+	struct MHD_Response *r = MHD_create_response_from_buffer(strlen(text), (void *)text,
+								 MHD_RESPMEM_PERSISTENT);
+	enum MHD_Result rc;
+
+	if (!r)
+		return MHD_NO;
+	headers(r, "text/plain; charset=utf-8", 0);
+	MHD_add_response_header(r, "Allow", allow);
+	rc = MHD_queue_response(c, MHD_HTTP_METHOD_NOT_ALLOWED, r);
+	MHD_destroy_response(r);
+	return rc;
+}
+
+static void req_done(void *cls, struct MHD_Connection *c, void **con_cls,
+		     enum MHD_RequestTerminationCode toe)
+{
+	(void)cls, (void)c, (void)toe;
+	if (*con_cls) {
+		sodium_memzero(*con_cls, sizeof(struct req));
+		free(*con_cls);
+	}
+	*con_cls = NULL;
+}
+
 /* ---- routing --------------------------------------------------------------------------- */
+
+/* A POST: /login, /logout or an action; the body gathered first. */
+static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c, const char *url,
+				   const char *upload, size_t *upload_size, void **con_cls)
+{
+	const struct action *a = NULL;
+	struct req *r = *con_cls;
+
+	for (size_t i = 0; i < sizeof actions / sizeof *actions; i++)
+		if (!strcmp(url, actions[i].path))
+			a = &actions[i];
+	if (!a && strcmp(url, "/login") && strcmp(url, "/logout"))
+		return send_405(c, "GET, HEAD", "method not allowed: a page or a view is read-only\n");
+	if (!r) {
+		if (!(r = calloc(1, sizeof *r)))
+			return MHD_NO;
+		*con_cls = r;
+		return MHD_YES;
+	}
+	if (*upload_size) {
+		if (r->len + *upload_size > MAX_BODY)
+			r->too_big = 1;
+		else
+			memcpy(r->body + r->len, upload, *upload_size), r->len += *upload_size;
+		*upload_size = 0;
+		return MHD_YES;
+	}
+	r->body[r->len] = 0;
+	if (r->too_big)
+		return send_err(c, MHD_HTTP_CONTENT_TOO_LARGE, "the form is too large");
+	if (!strcmp(url, "/login"))
+		return do_login(h, c, r->body);
+	if (!strcmp(url, "/logout"))
+		return do_logout(h, c, r->body);
+	return do_action(h, c, a, r->body);
+}
 
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url,
 			      const char *method, const char *version, const char *upload,
@@ -227,10 +677,19 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	struct web_http *h = cls;
 	int head = !strcmp(method, MHD_HTTP_METHOD_HEAD);
 
-	(void)version, (void)upload, (void)upload_size, (void)con_cls;
+	(void)version;
+	if (!strcmp(method, MHD_HTTP_METHOD_POST))
+		return handle_post(h, c, url, upload, upload_size, con_cls);
 	if (!head && strcmp(method, MHD_HTTP_METHOD_GET))
 		return send_text(c, MHD_HTTP_METHOD_NOT_ALLOWED,
-				 "method not allowed: havweb is read-only\n");
+				 "method not allowed: GET and HEAD (POST for an action)\n");
+	for (size_t i = 0; i < sizeof actions / sizeof *actions; i++)
+		if (!strcmp(url, actions[i].path))
+			return send_405(c, "POST", "method not allowed: an action is a POST\n");
+	if (!strcmp(url, "/logout"))
+		return send_405(c, "POST", "method not allowed: an action is a POST\n");
+	if (!strcmp(url, "/api/session"))
+		return do_session(h, c);
 	for (size_t i = 0; i < sizeof pages / sizeof *pages; i++)
 		if (!strcmp(url, pages[i].path))
 			return send_file(h, c, pages[i].file, "text/html; charset=utf-8");
@@ -260,7 +719,9 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	return send_text(c, MHD_HTTP_NOT_FOUND, "not found\n");
 }
 
-web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m)
+web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
+			 const web_users *users, double session_minutes, const char *cert_pem,
+			 const char *key_pem)
 {
 	web_http *h = calloc(1, sizeof *h);
 	unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
@@ -272,7 +733,19 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 		return NULL;
 	}
 	h->m = m;
+	h->users = users;
+	h->idle_s = session_minutes * 60.0;
+	h->tls = cert_pem && key_pem;
+	pthread_mutex_init(&h->mu, NULL);
 	snprintf(h->assets, sizeof h->assets, "%s", assets);
+	if (h->tls) {
+		if (MHD_is_feature_supported(MHD_FEATURE_TLS) != MHD_YES) {
+			web_log("this libmicrohttpd has no TLS (GnuTLS)");
+			free(h);
+			return NULL;
+		}
+		flags |= MHD_USE_TLS;
+	}
 	if (ss->ss_family == AF_INET6) {
 		flags |= MHD_USE_IPv6;
 		port = ntohs(((const struct sockaddr_in6 *)ss)->sin6_port);
@@ -283,9 +756,14 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->d = MHD_start_daemon(flags, port, NULL, NULL, handle, h, MHD_OPTION_EXTERNAL_LOGGER,
 				mhd_log, NULL, MHD_OPTION_SOCK_ADDR, ss,
 				MHD_OPTION_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS,
-				MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_END);
+				MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_NOTIFY_COMPLETED,
+				req_done, NULL,
+				/* the last options: with no TLS, the list ends at the first */
+				h->tls ? MHD_OPTION_HTTPS_MEM_CERT : MHD_OPTION_END, cert_pem,
+				MHD_OPTION_HTTPS_MEM_KEY, key_pem, MHD_OPTION_END);
 	if (!h->d) {
 		web_log("cannot listen on port %u: %s", port, errno ? strerror(errno) : "refused");
+		pthread_mutex_destroy(&h->mu);
 		free(h);
 		return NULL;
 	}

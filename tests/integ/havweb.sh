@@ -25,7 +25,7 @@ expect2() { # expect2 WHAT PATTERN ARGS...
 	grep -Eq -- "$pat" "$T/err" || fail "$what: /$pat/ not in: $(cat "$T/err")"
 	echo "ok: $what: $(cat "$T/err")"
 }
-LOOPMSG='is not a loopback address: havweb serves other hosts only with TLS and a user file \(not in this version\)$'
+LOOPMSG='is not a loopback address: havweb serves other hosts only with TLS and a user file \(\[http\] tls_cert, tls_key and users\)$'
 expect2 "unknown option" "^havweb: --bogus: unknown option" --bogus
 expect2 "stray argument" "unexpected argument" extra
 expect2 "bad domain" "^havweb: --dds-domain: " --dds-domain 999

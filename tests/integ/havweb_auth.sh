@@ -1,0 +1,288 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# havweb's users and actions (issue #17) against a real havd and havfleet on loopback DDS:
+# `havweb passwd` writes the user file (0600, a line replaced in place); a group-writable user
+# file, a symlink, a bad line, another host without TLS exit 2 with one line; anonymous and
+# viewer POST /api/ack are 403, a supervisor without the CSRF token 403, with it 200, and
+# havfleet's alert (read from DDS with havctl) turns acknowledged by that user; a wrong
+# password is 401 after a delay and logged without the password; a bad alert id or device is
+# 400 naming the field; over https (a test CA, 127.0.0.2) the same works, the cookie is
+# Secure, and an idle session expires (403).
+PYTHON=/usr/bin/python3
+. "$(dirname "$0")/havd_common.bash"
+export HAV_TOPIC_PREFIX=weba_
+WEB=$HAV_BIN/havweb
+CTL=$HAV_BIN/havctl
+FF=$PWD/$BUILD/tests/fleetfeed
+[ -x "$WEB" ] && [ -x "$FF" ] || fail "havweb or fleetfeed not built"
+command -v openssl >/dev/null || fail "openssl is not installed (scripts/deps.sh)"
+
+expect2() { # expect2 WHAT PATTERN ARGS...
+	local what=$1 pat=$2 rc=0
+	shift 2
+	"$WEB" "$@" </dev/null >"$T/out" 2>"$T/err" || rc=$?
+	[ "$rc" = 2 ] || fail "$what: exit $rc, expected 2 ($(cat "$T/err"))"
+	[ "$(wc -l <"$T/err")" = 1 ] || fail "$what: not one line: $(cat "$T/err")"
+	grep -Eq -- "$pat" "$T/err" || fail "$what: /$pat/ not in: $(cat "$T/err")"
+	echo "ok: $what: $(cat "$T/err")"
+}
+
+# --- havweb passwd: the user file ---
+U=$T/web.users
+printf 'wrong-sup\n' | "$WEB" passwd --users "$U" sup supervisor >/dev/null || fail "passwd sup"
+printf 'vic-pass\n' | "$WEB" passwd --users "$U" vic viewer >/dev/null || fail "passwd vic"
+out=$(printf 'sup-pass\n' | "$WEB" passwd --users "$U" sup supervisor) || fail "passwd sup again"
+[ "$out" = "$U: replaced sup (supervisor)" ] || fail "passwd: $out"
+[ "$(stat -c %a "$U")" = 600 ] || fail "the user file is $(stat -c %a "$U"), not 600"
+[ "$(wc -l <"$U")" = 2 ] || fail "the user file: $(cat "$U")"
+grep -Eq '^sup supervisor \$argon2id\$' "$U" && grep -Eq '^vic viewer \$argon2id\$' "$U" ||
+	fail "the user file's lines: $(cat "$U")"
+grep -q 'pass' "$U" && fail "a password in the user file"
+[ -e "$U.tmp" ] && fail "passwd left $U.tmp"
+echo "ok: havweb passwd adds and replaces, mode 600, argon2id"
+expect2 "passwd: bad role" "^havweb: passwd: ROLE: \"admin\" is neither viewer nor supervisor" \
+	passwd --users "$T/x.users" bob admin
+printf '\n' >"$T/empty.in"
+rc=0
+"$WEB" passwd --users "$T/x.users" bob viewer <"$T/empty.in" 2>"$T/err" || rc=$?
+[ "$rc" = 2 ] && grep -q "password: expected" "$T/err" || fail "passwd: empty password: $rc"
+[ -e "$T/x.users" ] && fail "a refused passwd wrote the file"
+
+# --- the user file refused like a state file; another host only with TLS and users ---
+cp "$U" "$T/gw.users"
+chmod 0620 "$T/gw.users"
+printf '[http]\nusers = %s\n' "$T/gw.users" >"$T/gw.conf"
+expect2 "group-writable users" "^havweb: users $T/gw\.users: writable by its group \(mode 0620\)" \
+	--config "$T/gw.conf" --check-config
+ln -s "$U" "$T/link.users"
+printf '[http]\nusers = %s\n' "$T/link.users" >"$T/ln.conf"
+expect2 "symlinked users" "^havweb: users $T/link\.users: a symbolic link, not a regular file" \
+	--config "$T/ln.conf" --check-config
+mkfifo "$T/fifo.users"
+printf '[http]\nusers = %s\n' "$T/fifo.users" >"$T/ff.conf"
+expect2 "a FIFO as users" "^havweb: users $T/fifo\.users: a FIFO" --config "$T/ff.conf" --check-config
+{ cat "$U"; echo "eve owner \$argon2id\$x"; } >"$T/bad.users"
+chmod 0600 "$T/bad.users"
+printf '[http]\nusers = %s\n' "$T/bad.users" >"$T/bad.conf"
+expect2 "bad role line" "^havweb: users $T/bad\.users:3: role: \"owner\" is neither" \
+	--config "$T/bad.conf" --check-config
+printf 'ann viewer nothash\n' >"$T/bad2.users"
+chmod 0600 "$T/bad2.users"
+printf '[http]\nusers = %s\n' "$T/bad2.users" >"$T/bad2.conf"
+expect2 "bad hash line" "^havweb: users $T/bad2\.users:1: hash: not an argon2id" \
+	--config "$T/bad2.conf" --check-config
+printf '[http]\nusers = %s\nlisten = 10.1.2.3:8470\n' "$U" >"$T/nt.conf"
+expect2 "another host without TLS" "^havweb: $T/nt\.conf:3: listen: \"10\.1\.2\.3:8470\" is not a loopback address: havweb serves other hosts only with TLS and a user file" \
+	--config "$T/nt.conf"
+printf '[http]\nusers = %s\n' "$U" >"$T/u.conf"
+expect2 "--listen another host without TLS" "^havweb: --listen: \"0\.0\.0\.0:8470\" is not a loopback" \
+	--config "$T/u.conf" --listen 0.0.0.0:8470
+
+# --- test certificates: a CA and a server certificate for 127.0.0.2 ---
+openssl req -x509 -newkey ed25519 -nodes -keyout "$T/ca.key" -out "$T/ca.pem" -days 2 \
+	-subj "/CN=havweb test CA" -addext basicConstraints=critical,CA:TRUE \
+	-addext keyUsage=critical,keyCertSign 2>"$T/ssl.log" || fail "openssl CA: $(cat "$T/ssl.log")"
+openssl req -newkey ed25519 -nodes -keyout "$T/srv.key" -out "$T/srv.csr" \
+	-subj "/CN=127.0.0.2" 2>>"$T/ssl.log" || fail "openssl csr"
+printf 'subjectAltName=IP:127.0.0.2\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth\n' \
+	>"$T/srv.ext"
+openssl x509 -req -in "$T/srv.csr" -CA "$T/ca.pem" -CAkey "$T/ca.key" -CAcreateserial \
+	-out "$T/srv.pem" -days 2 -extfile "$T/srv.ext" 2>>"$T/ssl.log" || fail "openssl sign"
+printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = /nonexistent.key\n' "$U" "$T/srv.pem" \
+	>"$T/nokey.conf"
+expect2 "a missing TLS key" "^havweb: tls_key /nonexistent\.key: No such file" --config "$T/nokey.conf"
+
+# --- havd, havfleet and alice's day over the EAV: an EAV alert ---
+"$HAV_BIN/havsim" run --scenario steady --seed 4 --duration 4 --out "$T/a.wav" >/dev/null
+printf '[daemon]\nsim = off\n[operators]\ntrigger = always\n' >"$T/havd.conf"
+start_havd --config "$T/havd.conf"
+"$HAV_BIN/havfleet" --duration 100 2>"$T/fleet.log" &
+day=$(date -u +%F)
+"$HAV_BIN/havreplay" --to-daemon --device-id rig-1 --operator alice --speed 0 "$T/a.wav" \
+	>/dev/null 2>"$T/s1.log" || fail "stream rig-1: $(cat "$T/s1.log")"
+live=$("$CTL" echo exposure --device rig-1 --json --count 1 --timeout 5) || fail "havctl: no exposure"
+day=$(jget "$live" 'o["day"]')
+echo "drill-x alice $day 8.0 7200 0 0 1" >"$T/pub.in"
+"$FF" pub 100 <"$T/pub.in" 2>"$T/pub.log" &
+alert=""
+for _ in $(seq 40); do
+	"$CTL" echo alert --json --timeout 1 >"$T/alerts.json" 2>/dev/null || true
+	alert=$("$PYTHON" -c '
+import json, sys
+for l in open(sys.argv[1]):
+    o = json.loads(l)
+    if o["operator_id"] == "alice" and o["kind"].endswith("eav") and o["state"] == "raised":
+        print(o["alert_id"]); break' "$T/alerts.json")
+	[ -n "$alert" ] && break
+done
+[ -n "$alert" ] || fail "no raised EAV alert of alice: $(cat "$T/alerts.json") $(tail -5 "$T/fleet.log")"
+echo "alice's EAV alert: $alert"
+
+serving() { # serving LOG SCHEME ADDR: the port havweb says it serves on
+	local p=""
+	for _ in $(seq 100); do
+		p=$(sed -n "s|^havweb: serving $2://$3:\([0-9]*\)/ .*|\1|p" "$1")
+		[ -n "$p" ] && break
+		sleep 0.05
+	done
+	[ -n "$p" ] || fail "havweb did not say where it serves: $(cat "$1")"
+	echo "$p"
+}
+printf '[http]\nusers = %s\n' "$U" >"$T/web.conf"
+"$WEB" --config "$T/web.conf" --listen 127.0.0.1:0 --duration 80 2>"$T/web.log" &
+port=$(serving "$T/web.log" http 127.0.0.1)
+# https on 127.0.0.2 (loopback, but the TLS path), sessions idle out after 3 s
+printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = %s\nsession_minutes = 0.05\nlisten = 127.0.0.2:0\n' \
+	"$U" "$T/srv.pem" "$T/srv.key" >"$T/tls.conf"
+"$WEB" --config "$T/tls.conf" --duration 80 2>"$T/tls.log" &
+tport=$(serving "$T/tls.log" https 127.0.0.2)
+echo "havweb on http $port, https $tport"
+
+"$PYTHON" - "$port" "$tport" "$T/ca.pem" "$alert" "$CTL" <<'PY' || fail "the HTTP checks failed (log: $(tail -5 "$T/web.log"))"
+import http.cookiejar, json, ssl, subprocess, sys, time, urllib.error, urllib.parse, urllib.request
+port, tport, ca, alert, ctl = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5]
+def check(cond, what):
+    if not cond:
+        print("FAIL:", what)
+        sys.exit(1)
+    print("ok:", what)
+class Client:
+    def __init__(self, base, ctx=None):
+        self.base, self.jar = base, http.cookiejar.CookieJar()
+        hs = [urllib.request.HTTPCookieProcessor(self.jar)]
+        if ctx:
+            hs.append(urllib.request.HTTPSHandler(context=ctx))
+        self.op = urllib.request.build_opener(*hs)
+    def req(self, method, path, form=None, headers=None):
+        data = urllib.parse.urlencode(form).encode() if form is not None else None
+        if method == "POST" and data is None:
+            data = b""
+        r = urllib.request.Request(self.base + path, data=data, method=method,
+                                   headers=headers or {})
+        try:
+            with self.op.open(r, timeout=10) as resp:
+                body = resp.read()
+                if resp.headers.get_content_type() != "application/json":
+                    return resp.status, resp.headers, body
+                return resp.status, resp.headers, json.loads(body)
+        except urllib.error.HTTPError as e:
+            body = e.read()
+            try:
+                return e.code, e.headers, json.loads(body)
+            except ValueError:
+                return e.code, e.headers, body
+    def login(self, user, pw):
+        return self.req("POST", "/login", {"user": user, "password": pw})
+def alert_state():
+    out = subprocess.run([ctl, "echo", "alert", "--json", "--timeout", "1"], capture_output=True,
+                         text=True).stdout
+    for l in out.splitlines():
+        o = json.loads(l)
+        if o["alert_id"] == alert:
+            return o
+    return None
+
+base = "http://127.0.0.1:%d" % port
+anon = Client(base)
+st, _, d = anon.req("GET", "/api/session")
+check(st == 200 and d["user"] is None and d["role"] == "anonymous" and d["logins"],
+      "anonymous /api/session: %r" % d)
+st, _, d = anon.req("POST", "/api/ack", {"alert_id": alert})
+check(st == 403, "anonymous POST /api/ack is 403 (%d %r)" % (st, d))
+st, h, _ = anon.req("GET", "/api/ack")
+check(st == 405 and h["Allow"] == "POST", "GET /api/ack is 405, Allow: POST")
+st, _, body = anon.req("GET", "/login")
+check(st == 200 and b'action="/login"' in body and b"<script>" not in body,
+      "the login page: a form, no inline script")
+
+# a wrong password: 401 after the delay, logged without the password
+t0 = time.monotonic()
+st, _, d = anon.login("sup", "guess-Xq7")
+dt = time.monotonic() - t0
+check(st == 401 and dt >= 0.9, "a wrong password is 401 after %.2f s" % dt)
+check(not anon.jar, "no cookie after a failed login")
+st, _, _ = anon.login("nobody", "guess-Xq7")
+check(st == 401, "an unknown user is 401")
+
+viewer = Client(base)
+st, h, d = viewer.login("vic", "vic-pass")
+check(st == 200 and d["role"] == "viewer", "vic logs in as a viewer")
+st, _, d = viewer.req("POST", "/api/ack", {"alert_id": alert}, {"X-CSRF-Token": d["csrf"]})
+check(st == 403 and "viewer" in d["error"], "a viewer's POST /api/ack with CSRF is 403 (%r)" % d)
+
+sup = Client(base)
+st, h, d = sup.login("sup", "sup-pass")
+check(st == 200 and d["user"] == "sup" and d["role"] == "supervisor", "sup logs in: %r" % d)
+ck = h["Set-Cookie"]
+check("HttpOnly" in ck and "SameSite=Strict" in ck and "Path=/" in ck and "Secure" not in ck,
+      "the cookie is HttpOnly, SameSite=Strict, Path=/ (not Secure over http): %s" % ck)
+check(len(ck.split(";")[0].split("=")[1]) == 64, "the token is 256 bits in hex")
+st, _, s = sup.req("GET", "/api/session")
+check(st == 200 and s["user"] == "sup" and s["role"] == "supervisor" and s["csrf"] == d["csrf"],
+      "/api/session names sup and gives the CSRF token")
+csrf = s["csrf"]
+st, _, d = sup.req("POST", "/api/ack", {"alert_id": alert})
+check(st == 403 and "CSRF" in d["error"], "a supervisor without the CSRF token is 403")
+bad = csrf[:-1] + ("0" if csrf[-1] != "0" else "1")
+st, _, _ = sup.req("POST", "/api/ack", {"alert_id": alert}, {"X-CSRF-Token": bad})
+check(st == 403, "a wrong CSRF token is 403")
+check(alert_state()["state"] == "raised", "the alert is still raised")
+st, _, d = sup.req("POST", "/api/ack", {"alert_id": "a b"}, {"X-CSRF-Token": csrf})
+check(st == 400 and d["error"].startswith("alert_id:"), "a bad alert id is 400 naming alert_id")
+st, _, d = sup.req("POST", "/api/reset", {"device": "rig 1"}, {"X-CSRF-Token": csrf})
+check(st == 400 and d["error"].startswith("device:"), "a bad device is 400 naming device")
+st, _, d = sup.req("POST", "/api/assign", {"device": "rig-1", "operator": "a\nb"},
+                   {"X-CSRF-Token": csrf})
+check(st == 400 and d["error"].startswith("operator:"), "a bad operator is 400 naming operator")
+st, _, d = sup.req("POST", "/api/mode", {"device": "rig-1", "mode": "fast"},
+                   {"X-CSRF-Token": csrf})
+check(st == 400 and d["error"].startswith("mode:"), "a bad mode is 400 naming mode")
+# the token as a form field works too
+st, _, d = sup.req("POST", "/api/ack", {"alert_id": alert, "csrf": csrf})
+check(st == 200 and d["sender"] == "sup", "a supervisor with the CSRF token acks: 200 %r" % d)
+a = None
+for _ in range(20):
+    a = alert_state()
+    if a and a["state"] == "acknowledged":
+        break
+check(a and a["state"] == "acknowledged" and a["ack_by"] == "sup",
+      "havfleet's alert is acknowledged by sup (%r)" % ((a["state"], a["ack_by"]) if a else None,))
+st, _, d = sup.req("GET", "/api/alerts")
+got = [x for x in d["alerts"] if x["id"] == alert]
+check(got and got[0]["ack_by"] == "sup", "/api/alerts shows ack_by sup")
+# logout: needs the token, then the session is gone
+st, _, _ = sup.req("POST", "/logout")
+check(st == 403, "logout without the CSRF token is 403")
+st, _, _ = sup.req("POST", "/logout", headers={"X-CSRF-Token": csrf})
+check(st == 200, "logout")
+st, _, d = sup.req("POST", "/api/ack", {"alert_id": alert}, {"X-CSRF-Token": csrf})
+check(st == 403, "after logout the old cookie and token are 403")
+
+# https on 127.0.0.2 with the test CA
+ctx = ssl.create_default_context(cafile=ca)
+tb = "https://127.0.0.2:%d" % tport
+t = Client(tb, ctx)
+st, _, d = t.req("GET", "/api/session")
+check(st == 200 and d["role"] == "anonymous", "https: /api/session")
+st, h, d = t.login("sup", "sup-pass")
+check(st == 200 and "Secure" in h["Set-Cookie"], "https: login, the cookie is Secure")
+csrf = d["csrf"]
+st, _, d = t.req("POST", "/api/reset", {"device": "rig-1"}, {"X-CSRF-Token": csrf})
+check(st == 200 and d["action"] == "reset", "https: a reset sent by sup: %d %r" % (st, d))
+time.sleep(3.5)
+st, _, d = t.req("POST", "/api/ack", {"alert_id": alert}, {"X-CSRF-Token": csrf})
+check(st in (401, 403), "https: an idle session expired after 3 s: %d" % st)
+st, _, d = t.req("GET", "/api/session")
+check(d["user"] is None, "https: the expired session is anonymous")
+try:
+    urllib.request.urlopen("https://127.0.0.2:%d/" % tport, timeout=5)
+    check(False, "https without the CA accepted")
+except urllib.error.URLError as e:
+    check("CERTIFICATE_VERIFY_FAILED" in str(e), "https without the test CA fails verification")
+PY
+grep -q "login refused for \"sup\" from 127.0.0.1" "$T/web.log" || fail "no line of the failed login"
+grep -q "guess-Xq7" "$T/web.log" "$T/tls.log" && fail "a password in the log"
+grep -q "login sup (supervisor) from 127.0.0.1" "$T/web.log" || fail "no line of the login"
+grep -q "ack $alert by sup from 127.0.0.1: sent" "$T/web.log" || fail "no line of the ack: $(cat "$T/web.log")"
+grep -q "reset rig-1 by sup from 127.0.0.[0-9]*: sent" "$T/tls.log" || fail "no line of the reset: $(cat "$T/tls.log")"
+echo ok
