@@ -23,6 +23,9 @@ ap.add_argument("--tmp", required=True, help="the test's temporary folder")
 ap.add_argument("--havweb", required=True)
 ap.add_argument("--havreplay", required=True)
 ap.add_argument("--recording", required=True)
+ap.add_argument("--config", required=True, help="havweb's config (its user file)")
+ap.add_argument("--sup", required=True, help="NAME:PASSWORD of a supervisor")
+ap.add_argument("--viewer", required=True, help="NAME:PASSWORD of a viewer")
 a = ap.parse_args()
 BASE = "http://127.0.0.1:%d" % a.port
 SHOTS = os.path.join(a.tmp, "shots")
@@ -56,11 +59,42 @@ def api_a8():
 
 def start_havweb():
     log = open(os.path.join(a.tmp, "web.log"), "a")
-    p = subprocess.Popen([a.havweb, "--listen", "127.0.0.1:%d" % a.port, "--duration", "100"],
+    p = subprocess.Popen([a.havweb, "--config", a.config, "--listen", "127.0.0.1:%d" % a.port,
+                          "--duration", "100"],
                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log)
     with open(os.path.join(a.tmp, "web.pid"), "w") as f:
         f.write(str(p.pid))
     return p
+
+
+def login(d, who):
+    name, pw = who.split(":", 1)
+    d.get(BASE + "/login")
+    d.find_element(By.ID, "user").send_keys(name)
+    d.find_element(By.ID, "password").send_keys(pw)
+    d.find_element(By.ID, "submit").click()
+    check(wait(lambda: d.current_url == BASE + "/alerts", 10), "%s logs in on the form" % name)
+    check(wait(lambda: ("as " + name) in d.find_element(By.ID, "session").text, 5),
+          "the alerts page says who is logged in: " + d.find_element(By.ID, "session").text)
+
+
+def logout(d):
+    d.get(BASE + "/login")
+    b = wait(lambda: d.find_element(By.ID, "logout").is_displayed() and
+             d.find_element(By.ID, "logout"), 5)
+    check(b, "a Log out button")
+    b.click()
+    check(wait(lambda: d.find_element(By.ID, "who").text == "Not logged in.", 5), "logged out")
+
+
+# a fetch from the page's console: POST /api/ack with the session's own CSRF token
+FORGE = """
+const done = arguments[arguments.length - 1];
+fetch('/api/session').then((r) => r.json()).then((s) => fetch('/api/ack', {
+    method: 'POST', headers: {'X-CSRF-Token': s.csrf || ''},
+    body: new URLSearchParams({alert_id: arguments[0]})})).then((r) => done(r.status),
+    (e) => done(String(e)));
+"""
 
 
 def drain_console(d):
@@ -215,6 +249,38 @@ try:
           "no acknowledge button (read-only)")
     d.save_screenshot(os.path.join(SHOTS, "alerts.png"))
     drain_console(d)
+    eav_id = eav[0].get_attribute("data-id")
+
+    # --- a viewer: no button, and a forged POST from the page is refused by the server ---
+    login(d, a.viewer)
+    wait(lambda: d.find_elements(By.CSS_SELECTOR, '#alerts tbody tr'), 5)
+    check(not d.find_elements(By.CSS_SELECTOR, "#alerts button.ack"), "a viewer has no button")
+    check(not d.find_element(By.CSS_SELECTOR, "#alerts th.c-action").is_displayed(),
+          "nor an Action column")
+    st = d.execute_async_script(FORGE, eav_id)
+    check(st == 403, "a viewer's forged fetch of /api/ack is 403 (%r)" % st)
+    logout(d)
+    drain_console(d)
+
+    # --- a supervisor acknowledges alice's EAV alert with the keyboard ---
+    login(d, a.sup)
+    row_css = '#alerts tbody tr[data-id="%s"]' % eav_id
+    b = wait(lambda: d.find_element(By.CSS_SELECTOR, row_css + " button.ack"), 10)
+    check(b and b.text == "Acknowledge", "the EAV alert has an Acknowledge button")
+    label = b.get_attribute("aria-label")
+    check(label.startswith("Acknowledge ") and "alice" in label, "its label: %r" % label)
+    d.save_screenshot(os.path.join(SHOTS, "alerts-supervisor.png"))
+    b.send_keys(Keys.ENTER)
+    state = wait(lambda: d.find_element(By.CSS_SELECTOR, row_css + " td.c-state").text
+                 .startswith("acknowledged") and
+                 d.find_element(By.CSS_SELECTOR, row_css + " td.c-state").text, 10)
+    sup_name = a.sup.split(":")[0]
+    check(state == "acknowledged by " + sup_name, "the row shows %r" % state)
+    check(not d.find_elements(By.CSS_SELECTOR, row_css + " button.ack"),
+          "no button on an acknowledged alert")
+    d.save_screenshot(os.path.join(SHOTS, "alerts-acknowledged.png"))
+    logout(d)
+    drain_console(d)
 
     # --- the device page: trends and bands drawn ---
     d.get(BASE + "/device?id=rig-1")
@@ -253,8 +319,10 @@ try:
 
     # --- no CSP violation, no script error (refused connections while havweb was down are
     # the kill's, expected) ---
+    # (nor the viewer's forged ack, refused on purpose)
     bad = [e for e in console if e["level"] == "SEVERE" and "ERR_CONNECTION_REFUSED" not in
-           e["message"] and "api/events" not in e["message"]]
+           e["message"] and "api/events" not in e["message"] and
+           not ("api/ack" in e["message"] and "403" in e["message"])]
     for e in console:
         print("console:", e["level"], e["message"][:200])
     check(not bad, "no CSP violation or script error in the console")

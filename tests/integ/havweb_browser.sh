@@ -5,7 +5,9 @@
 # DDS: the fleet page shows the A(8) havctl reads, a live update reaches the cell within 1 s
 # without a re-render, the page recovers by itself after havweb is killed and restarted;
 # the operators, alerts and device pages show what the domain holds; a rogue writer's HTML
-# markup is shown as text and runs nothing; no CSP violation or
+# markup is shown as text and runs nothing; a viewer logged in has no Acknowledge button and
+# a forged fetch of /api/ack from the page is 403; a supervisor acknowledges alice's EAV
+# alert with the button (keyboard) and the row shows "acknowledged by sup"; no CSP violation or
 # script error; screenshots of every page into $BUILD/screenshots/. The browser reaches no
 # network but 127.0.0.1.
 PYTHON=/usr/bin/python3 # Debian's, with python3-selenium
@@ -53,7 +55,11 @@ echo "drill-x alice $day 8.0 7200 0 0 1" >"$T/pub.in"
 # a rogue writer's device and alert whose strings are HTML markup with script in it
 "$FF" html 100 2>"$T/html.log" &
 
-"$WEB" --listen 127.0.0.1:0 --duration 100 2>"$T/web.log" &
+# a supervisor and a viewer (havweb passwd), the user file in havweb's config
+printf 'sup-pass\n' | "$WEB" passwd --users "$T/web.users" sup supervisor >/dev/null
+printf 'vic-pass\n' | "$WEB" passwd --users "$T/web.users" vic viewer >/dev/null
+printf '[http]\nusers = %s\n' "$T/web.users" >"$T/web.conf"
+"$WEB" --config "$T/web.conf" --listen 127.0.0.1:0 --duration 100 2>"$T/web.log" &
 echo $! >"$T/web.pid"
 port=""
 for _ in $(seq 100); do
@@ -67,7 +73,8 @@ echo "havweb on port $port"
 mkdir -p "$T/shots" "$T/tmp"
 rc=0
 TMPDIR=$T/tmp "$PYTHON" tests/integ/havweb_browser.py --port "$port" --a8 "$a8" --tmp "$T" \
-	--havweb "$WEB" --havreplay "$HAV_BIN/havreplay" --recording "$T/a.wav" || rc=$?
+	--havweb "$WEB" --havreplay "$HAV_BIN/havreplay" --recording "$T/a.wav" \
+	--config "$T/web.conf" --sup sup:sup-pass --viewer vic:vic-pass || rc=$?
 mkdir -p "$BUILD/screenshots"
 cp "$T"/shots/*.png "$BUILD/screenshots/" 2>/dev/null || true
 ls "$BUILD"/screenshots/*.png 2>/dev/null | sed 's/^/screenshot: /'
