@@ -630,11 +630,16 @@ static void pub_log_sender(const hav_publisher *p, const havtune_Command *cmd,
 			   : cmd->kind == havtune_CMD_RELEASE ? "release"
 			   : cmd->kind == havtune_CMD_ACK_ALERT ? "ack (havfleet's)" : "of another kind";
 	int id_ok = !strcmp(cmd->device_id, "*") || hav_device_id_valid(cmd->device_id);
-	char who[400];
+	char who[400], said[HAV_DEVICE_ID_ESCAPED_SIZE];
 
 	hav_dds_sender(p->cmd_rd, si->publication_handle, who, sizeof who);
-	hav_notice("command %s for %s from %s", kind, id_ok ? cmd->device_id : "(a bad device id)",
-		   who);
+	/* the sender field as well (havweb's logged-in user, havctl's $USER): information, the
+	 * participant above is what DDS Security vouches for */
+	(void)hav_device_id_escape(said, sizeof said, cmd->sender, sizeof cmd->sender);
+	hav_notice("command %s for %s from %s%s%s%s", kind,
+		   id_ok ? cmd->device_id : "(a bad device id)", who,
+		   cmd->sender[0] ? ", sender \"" : "", cmd->sender[0] ? said : "",
+		   cmd->sender[0] ? "\"" : "");
 }
 
 static void hav_take_commands(hav_publisher *p)

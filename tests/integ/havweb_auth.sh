@@ -285,4 +285,6 @@ grep -q "guess-Xq7" "$T/web.log" "$T/tls.log" && fail "a password in the log"
 grep -q "login sup (supervisor) from 127.0.0.1" "$T/web.log" || fail "no line of the login"
 grep -q "ack $alert by sup from 127.0.0.1: sent" "$T/web.log" || fail "no line of the ack: $(cat "$T/web.log")"
 grep -q "reset rig-1 by sup from 127.0.0.[0-9]*: sent" "$T/tls.log" || fail "no line of the reset: $(cat "$T/tls.log")"
+grep -q "command reset-exposure for rig-1 from participant [0-9a-f]* (no identity), sender \"sup\"" \
+	"$T/havd.log" || fail "havd does not log the sender: $(grep command "$T/havd.log")"
 echo ok
