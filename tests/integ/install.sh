@@ -22,7 +22,8 @@ for f in bin/havd bin/havreplay include/havtune/producer.h include/havtune/shm_a
 	share/havtune/web/index.html share/havtune/web/operators.html share/havtune/web/alerts.html \
 	share/havtune/web/device.html share/havtune/web/app.js share/havtune/web/app.css \
 	share/havtune/web/fleet.js share/havtune/web/operators.js share/havtune/web/alerts.js \
-	share/havtune/web/device.js share/havtune/web/favicon.svg; do
+	share/havtune/web/device.js share/havtune/web/favicon.svg share/havtune/web/login.html \
+	share/havtune/web/login.js; do
 	[ -e "$D/usr/local/$f" ] || fail "not installed: /usr/local/$f"
 done
 grep -q '^libdir=/usr/local/lib$' "$D/usr/local/lib/pkgconfig/havtune.pc" || fail "havtune.pc libdir"
