@@ -201,8 +201,10 @@ TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 ACQ_TEST_OBJ := $(patsubst %.c,$(BUILD)/obj/%.o,$(filter-out clients/havacq/main.c \
 	clients/havacq/alsa.c,$(wildcard clients/havacq/*.c)))
 $(filter $(BUILD)/tests/test_acq_%,$(TESTS)): $(ACQ_TEST_OBJ)
-# havweb's configuration and model (not its main and its HTTP side) in test_web.
-$(BUILD)/tests/test_web: $(BUILD)/obj/clients/havweb/config.o $(BUILD)/obj/clients/havweb/dds.o
+# havweb's configuration, user file and model (not its main and its HTTP side) in test_web.
+$(BUILD)/tests/test_web: $(BUILD)/obj/clients/havweb/config.o $(BUILD)/obj/clients/havweb/dds.o \
+	$(BUILD)/obj/clients/havweb/users.o
+$(BUILD)/tests/test_web: LDLIBS += $(SODIUM_LIBS)
 $(ACQ_TICK): tests/integ/alsa_havtick.c
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -DPIC $(ALSA_CFLAGS) $(CFLAGS) -fPIC -shared $< \

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Tests of havweb's pure parts: the listen address and its loopback rule, the configuration
-// (keys, malformed input named by file and line), and the model: hostile strings escaped,
+// (keys, malformed input named by file and line), the user file (read like a state file,
+// written by havweb passwd, passwords checked), and the model: hostile strings escaped,
 // bounded tables, who holds a device, trends, the views' JSON and the coalesced events.
 #include <errno.h>
 #include <math.h>
@@ -12,6 +13,8 @@
 
 #include <arpa/inet.h>
 #include <criterion/criterion.h>
+#include <sodium.h>
+#include <sys/stat.h>
 
 #include "../clients/havweb/havweb.h"
 
@@ -80,6 +83,133 @@ Test(web_listen, malformed)
 	/* a control character in the address is quoted, not written raw into the line */
 	cr_assert_eq(parse("127.0.0.1\n:80", err, sizeof err), -EINVAL);
 	cr_assert(!strchr(err, '\n'), "%s", err);
+}
+
+/* ---- the user file ------------------------------------------------------------------- */
+
+static char udir[64], ufile[128];
+
+static void users_setup(void)
+{
+	cr_assert_geq(sodium_init(), 0);
+	strcpy(udir, "/tmp/havweb-users.XXXXXX");
+	cr_assert_not_null(mkdtemp(udir));
+	snprintf(ufile, sizeof ufile, "%s/web.users", udir);
+}
+
+static void users_teardown(void)
+{
+	char cmd[128];
+	snprintf(cmd, sizeof cmd, "rm -rf %s", udir);
+	cr_assert_eq(system(cmd), 0);
+}
+
+Test(web_users, passwd_writes_and_check_reads, .init = users_setup, .fini = users_teardown)
+{
+	web_users u;
+	struct stat st;
+	char err[400];
+
+	cr_assert_eq(web_users_passwd(ufile, "ann", "supervisor", "first", err, sizeof err), 0,
+		     "%s", err);
+	cr_assert_eq(web_users_passwd(ufile, "bob", "viewer", "b-pass", err, sizeof err), 0);
+	cr_assert_eq(web_users_passwd(ufile, "ann", "supervisor", "a-pass", err, sizeof err), 1,
+		     "ann's line replaced");
+	cr_assert_eq(stat(ufile, &st), 0);
+	cr_assert_eq(st.st_mode & 07777, 0600);
+	char tmp[160];
+	snprintf(tmp, sizeof tmp, "%s.tmp", ufile);
+	cr_assert_eq(access(tmp, F_OK), -1, "no temp file left");
+	cr_assert_eq(web_users_load(ufile, &u, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(u.n, 2);
+	cr_assert_str_eq(u.u[0].name, "ann");
+	cr_assert_eq(strncmp(u.u[0].hash, "$argon2id$", 10), 0);
+	cr_assert_eq(web_users_check(&u, "ann", "a-pass"), WEB_ROLE_SUPERVISOR);
+	cr_assert_eq(web_users_check(&u, "ann", "first"), 0, "the replaced password is gone");
+	cr_assert_eq(web_users_check(&u, "bob", "b-pass"), WEB_ROLE_VIEWER);
+	cr_assert_eq(web_users_check(&u, "bob", "a-pass"), 0);
+	cr_assert_eq(web_users_check(&u, "carl", "a-pass"), 0, "an unknown name");
+	cr_assert_eq(web_users_check(&u, "", ""), 0);
+	web_users_free(&u);
+	/* refused before anything is written */
+	cr_assert_eq(web_users_passwd(ufile, "x y", "viewer", "p", err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "NAME:"), "%s", err);
+	cr_assert_eq(web_users_passwd(ufile, "cy", "root", "p", err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "ROLE: \"root\""), "%s", err);
+	cr_assert_eq(web_users_passwd(ufile, "cy", "viewer", "", err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "password:"), "%s", err);
+}
+
+Test(web_users, refused_like_a_state_file, .init = users_setup, .fini = users_teardown)
+{
+	web_users u;
+	char err[400], link[160], want[300];
+
+	cr_assert_eq(web_users_passwd(ufile, "ann", "viewer", "p", err, sizeof err), 0);
+	cr_assert_eq(chmod(ufile, 0620), 0);
+	cr_assert_eq(web_users_load(ufile, &u, err, sizeof err), -EINVAL);
+	snprintf(want, sizeof want, "%s: writable by its group (mode 0620)", ufile);
+	cr_assert(!strncmp(err, want, strlen(want)), "%s", err);
+	cr_assert_eq(chmod(ufile, 0602), 0);
+	cr_assert_eq(web_users_load(ufile, &u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "writable by others"), "%s", err);
+	cr_assert_eq(chmod(ufile, 0640), 0);
+	cr_assert_eq(web_users_load(ufile, &u, err, sizeof err), 0, "readable by the group: %s",
+		     err);
+	web_users_free(&u);
+	snprintf(link, sizeof link, "%s/link", udir);
+	cr_assert_eq(symlink(ufile, link), 0);
+	cr_assert_eq(web_users_load(link, &u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "a symbolic link, not a regular file"), "%s", err);
+	snprintf(link, sizeof link, "%s/fifo", udir);
+	cr_assert_eq(mkfifo(link, 0600), 0);
+	cr_assert_eq(web_users_load(link, &u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "a FIFO"), "%s", err);
+	cr_assert_eq(web_users_load(udir, &u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "a directory"), "%s", err);
+	snprintf(link, sizeof link, "%s/none", udir);
+	cr_assert_eq(web_users_load(link, &u, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "No such file"), "%s", err);
+	cr_assert_eq(u.n, 0);
+}
+
+Test(web_users, bad_lines_named_by_file_and_line, .init = users_setup, .fini = users_teardown)
+{
+	static const char good[] = "$argon2id$v=19$m=65536,t=2,p=1$c2FsdA$aGFzaA";
+	const struct {
+		const char *line, *want;
+	} cases[] = {
+		{"ann", ":3: expected NAME ROLE HASH"},
+		{"ann viewer", ":3: expected NAME ROLE HASH"},
+		{"ann viewer H extra", ":3: expected NAME ROLE HASH"},
+		{"a/b viewer H", ":3: name: not 1..47"},
+		{"ann admin H", ":3: role: \"admin\" is neither viewer nor supervisor"},
+		{"ann viewer $2y$10$abc", ":3: hash: not an argon2id"},
+		{"ok viewer H", ":3: name: ok is listed twice"},
+	};
+	web_users u;
+	char err[400], want[300], line[400];
+
+	for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+		FILE *f = fopen(ufile, "w");
+		cr_assert_not_null(f);
+		snprintf(line, sizeof line, "%s", cases[i].line);
+		char *h = strstr(line, " H");
+		if (h && (h[2] == 0 || h[2] == ' ')) {
+			char rest[400];
+			snprintf(rest, sizeof rest, "%s", h + 2);
+			snprintf(h, sizeof line - (size_t)(h - line), " %s%s", good, rest);
+		}
+		fprintf(f, "# users\nok viewer %s\n%s\n", good, line);
+		fclose(f);
+		cr_assert_eq(chmod(ufile, 0600), 0);
+		cr_assert_eq(web_users_load(ufile, &u, err, sizeof err), -EINVAL, "case %zu", i);
+		snprintf(want, sizeof want, "%s%s", ufile, cases[i].want);
+		cr_assert(!strncmp(err, want, strlen(want)), "case %zu: \"%s\", expected \"%s...\"",
+			  i, err, want);
+		cr_assert(!strchr(err, '\n'));
+		cr_assert_eq(u.n, 0);
+	}
 }
 
 /* ---- the configuration ----------------------------------------------------------------- */
