@@ -105,6 +105,8 @@
 		if (session.user)
 			setText(note, 'Logged in as ' + session.user + ' (' + session.role + ')' +
 				(sup ? ': Acknowledge a raised alert below.' : ': read-only.'));
+		else if (session.logins === false)
+			setText(note, 'Live list; read-only (this havweb has no user file).');
 		rows.forEach((r) => { if (r.a) button(r, r.a); });
 	}
 	live((ev) => { if (ev.type === 'alert') put(ev.alert); }, refresh);

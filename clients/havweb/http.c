@@ -782,5 +782,7 @@ void web_http_stop(web_http *h)
 	if (!h)
 		return;
 	MHD_stop_daemon(h->d);
+	sodium_memzero(h->s, sizeof h->s); /* the sessions' tokens */
+	pthread_mutex_destroy(&h->mu);
 	free(h);
 }
