@@ -634,6 +634,21 @@ static void req_done(void *cls, struct MHD_Connection *c, void **con_cls,
 
 /* ---- routing --------------------------------------------------------------------------- */
 
+/* A browser's POST carries its page's Origin: one of another site (a login forged from there,
+ * before any session or CSRF token exists) is refused; a client without Origin is no browser
+ * of another site. */
+static int origin_ok(const struct web_http *h, struct MHD_Connection *c)
+{
+	const char *o = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Origin");
+	const char *host = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host");
+	const char *scheme = h->tls ? "https://" : "http://";
+	size_t sl = strlen(scheme);
+
+	if (!o)
+		return 1;
+	return host && !strncmp(o, scheme, sl) && !strcmp(o + sl, host);
+}
+
 /* A POST: /login, /logout or an action; the body gathered first. */
 static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c, const char *url,
 				   const char *upload, size_t *upload_size, void **con_cls)
@@ -661,6 +676,8 @@ static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c,
 		return MHD_YES;
 	}
 	r->body[r->len] = 0;
+	if (!origin_ok(h, c))
+		return send_err(c, MHD_HTTP_FORBIDDEN, "a request from another site's page");
 	if (r->too_big)
 		return send_err(c, MHD_HTTP_CONTENT_TOO_LARGE, "the form is too large");
 	if (!strcmp(url, "/login"))

@@ -204,8 +204,16 @@ check(not anon.jar, "no cookie after a failed login")
 st, _, _ = anon.login("nobody", "guess-Xq7")
 check(st == 401, "an unknown user is 401")
 
+# a login forged from another site's page (its Origin) is refused, the right one is not
+st, _, d = anon.req("POST", "/login", {"user": "vic", "password": "vic-pass"},
+                    {"Origin": "http://evil.example"})
+check(st == 403 and not anon.jar, "a login from another origin is 403 (%d %r)" % (st, d))
+st, _, d = anon.req("POST", "/login", {"user": "vic", "password": "vic-pass"},
+                    {"Origin": "http://127.0.0.1:%d" % (port + 1)})
+check(st == 403, "nor from another port of this host")
 viewer = Client(base)
-st, h, d = viewer.login("vic", "vic-pass")
+st, h, d = viewer.req("POST", "/login", {"user": "vic", "password": "vic-pass"},
+                      {"Origin": base})
 check(st == 200 and d["role"] == "viewer", "vic logs in as a viewer")
 st, _, d = viewer.req("POST", "/api/ack", {"alert_id": alert}, {"X-CSRF-Token": d["csrf"]})
 check(st == 403 and "viewer" in d["error"], "a viewer's POST /api/ack with CSRF is 403 (%r)" % d)
