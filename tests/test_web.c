@@ -55,7 +55,8 @@ Test(web_listen, other_hosts_refused)
 	for (size_t i = 0; i < sizeof no / sizeof *no; i++) {
 		cr_assert_eq(parse(no[i], err, sizeof err), -EINVAL, "%s accepted", no[i]);
 		cr_assert(strstr(err, "is not a loopback address: havweb serves other hosts only "
-				      "with TLS and a user file ([http] tls_cert, tls_key and users)"),
+				      "with TLS and a user file "
+				      "([http] tls_cert, tls_key and users)"),
 			  "%s", err);
 		/* accepted when TLS and users are configured */
 		cr_assert_eq(web_listen_parse(no[i], "--listen", 1, &ss, err, sizeof err), 0,
@@ -259,8 +260,9 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	FILE *f = open_memstream(&buf, &len);
 	web_config_print(&o, f);
 	fclose(f);
-	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\nhttp.users = none\n"
-			      "http.session_minutes = 30\nhttp.tls_cert = none\nhttp.tls_key = none\n"
+	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\n"
+			      "http.users = none\nhttp.session_minutes = 30\n"
+			      "http.tls_cert = none\nhttp.tls_key = none\n"
 			      "dds.domain = 12\ndds.topic_prefix = site2_\n");
 	free(buf);
 	write_conf("[dds]\ndomain = default\n");

@@ -599,7 +599,8 @@ static enum MHD_Result do_action(struct web_http *h, struct MHD_Connection *c,
 		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
 				a->alert ? "no havfleet takes commands" : "no havd takes commands");
 	if (rc < 0)
-		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the command was not acknowledged");
+		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
+				"the command was not acknowledged");
 	if (asprintf(&b, "{\"ok\":true,\"action\":\"%s\",\"sender\":\"%s\"}\n", a->name, s.user) <
 	    0)
 		return MHD_NO;
@@ -660,7 +661,8 @@ static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c,
 		if (!strcmp(url, actions[i].path))
 			a = &actions[i];
 	if (!a && strcmp(url, "/login") && strcmp(url, "/logout"))
-		return send_405(c, "GET, HEAD", "method not allowed: a page or a view is read-only\n");
+		return send_405(c, "GET, HEAD",
+				"method not allowed: a page or a view is read-only\n");
 	if (!r) {
 		if (!(r = calloc(1, sizeof *r)))
 			return MHD_NO;

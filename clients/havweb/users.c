@@ -63,7 +63,8 @@ static FILE *open_checked(const char *path, char *err, size_t errlen)
 	}
 	if (st.st_mode & (S_IWGRP | S_IWOTH)) {
 		snprintf(err, errlen, "%.200s: writable by %s (mode %04o): chmod go-w it", path,
-			 st.st_mode & S_IWOTH ? "others" : "its group", (unsigned)(st.st_mode & 07777));
+			 st.st_mode & S_IWOTH ? "others" : "its group",
+			 (unsigned)(st.st_mode & 07777));
 		close(fd);
 		return NULL;
 	}
@@ -123,8 +124,8 @@ int web_users_load(const char *path, web_users *out, char *err, size_t errlen)
 			goto bad;
 		}
 		if (!web_user_name_valid(name)) {
-			snprintf(err, errlen, "%.200s:%d: name: not 1..%d of [A-Za-z0-9._:-]", path, ln,
-				 WEB_USER_NAME_MAX);
+			snprintf(err, errlen, "%.200s:%d: name: not 1..%d of [A-Za-z0-9._-]", path,
+				 ln, WEB_USER_NAME_MAX);
 			goto bad;
 		}
 		if (!role_of(role)) {
@@ -139,8 +140,8 @@ int web_users_load(const char *path, web_users *out, char *err, size_t errlen)
 		}
 		for (size_t i = 0; i < out->n; i++)
 			if (!strcmp(out->u[i].name, name)) {
-				snprintf(err, errlen, "%.200s:%d: name: %s is listed twice", path, ln,
-					 name);
+				snprintf(err, errlen, "%.200s:%d: name: %s is listed twice", path,
+					 ln, name);
 				goto bad;
 			}
 		if (out->n >= WEB_USERS_MAX) {
@@ -201,7 +202,7 @@ int web_users_passwd(const char *path, const char *name, const char *role, const
 	FILE *f;
 
 	if (!web_user_name_valid(name)) {
-		snprintf(err, errlen, "NAME: not 1..%d of [A-Za-z0-9._:-]", WEB_USER_NAME_MAX);
+		snprintf(err, errlen, "NAME: not 1..%d of [A-Za-z0-9._-]", WEB_USER_NAME_MAX);
 		return -EINVAL;
 	}
 	if (!r) {
