@@ -47,6 +47,7 @@ MHD_LIBS   := $(shell pkg-config --libs libmicrohttpd 2>/dev/null || echo -lmicr
 # SQLite: common/records.c, havfleet's exposure record store (and its tests).
 SQLITE_CFLAGS := $(shell pkg-config --cflags sqlite3 2>/dev/null)
 SQLITE_LIBS   := $(shell pkg-config --libs sqlite3 2>/dev/null || echo -lsqlite3)
+SODIUM_LIBS := $(shell pkg-config --libs libsodium 2>/dev/null || echo -lsodium)
 # The build's own flags are added also to a CFLAGS/CPPFLAGS given on the command line
 # (dpkg-buildflags' hardening flags, `make CFLAGS=...`), never replaced by it.
 override CPPFLAGS += -D_GNU_SOURCE
@@ -183,7 +184,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(SQLITE_LIBS)
-$(BUILD)/bin/havweb: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(MHD_LIBS)
+$(BUILD)/bin/havweb: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(MHD_LIBS) $(SODIUM_LIBS)
 $(BUILD)/bin/havvalve: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/havacq: EXTRA_LIBS = $(ALSA_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
@@ -203,8 +204,10 @@ TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 ACQ_TEST_OBJ := $(patsubst %.c,$(BUILD)/obj/%.o,$(filter-out clients/havacq/main.c \
 	clients/havacq/alsa.c,$(wildcard clients/havacq/*.c)))
 $(filter $(BUILD)/tests/test_acq_%,$(TESTS)): $(ACQ_TEST_OBJ)
-# havweb's configuration and model (not its main and its HTTP side) in test_web.
-$(BUILD)/tests/test_web: $(BUILD)/obj/clients/havweb/config.o $(BUILD)/obj/clients/havweb/dds.o
+# havweb's configuration, user file and model (not its main and its HTTP side) in test_web.
+$(BUILD)/tests/test_web: $(BUILD)/obj/clients/havweb/config.o $(BUILD)/obj/clients/havweb/dds.o \
+	$(BUILD)/obj/clients/havweb/users.o
+$(BUILD)/tests/test_web: LDLIBS += $(SODIUM_LIBS)
 $(ACQ_TICK): tests/integ/alsa_havtick.c
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -DPIC $(ALSA_CFLAGS) $(CFLAGS) -fPIC -shared $< \
