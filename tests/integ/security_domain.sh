@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # A secured domain with the real DDS Security plugins on loopback (identities from havpki):
-# havd, havctl and havtop work; havd logs each command with its sender's authenticated
+# havd, havctl, havtop and havweb work; havd logs each command with its sender's authenticated
 # subject; a viewer and a fleet identity cannot command (havctl exits 1 with one line, havd
 # unchanged); a participant without credentials and one of another CA receive no sample and
 # cannot command; re-issue (viewer -> supervisor) and revoke (new permissions CA) work.
@@ -42,6 +42,50 @@ for who in eye fl; do
 done
 # the web identity commands (on behalf of its own supervisor users)
 as web "$C" --device "$DEV" set mode manual >/dev/null || fail "web: set mode"
+
+# havweb on the secured domain as the web identity: its API shows the device and the A(8)
+# havd publishes (an authorised reader's value, 2 %: the dose grows meanwhile); havweb
+# without credentials starts but sees nothing
+web_port() { # web_port LOG PID: the port havweb says it serves on
+	local p=""
+	for _ in $(seq 200); do
+		p=$(sed -n 's|^havweb: serving http://127\.0\.0\.1:\([0-9]*\)/ .*|\1|p' "$1")
+		[ -n "$p" ] && break
+		kill -0 "$2" 2>/dev/null || fail "havweb exited: $(cat "$1")"
+		sleep 0.05
+	done
+	[ -n "$p" ] || fail "havweb did not say where it serves: $(cat "$1")"
+	echo "$p"
+}
+as web "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 2>"$T/web.log" &
+WP=$!
+as plain "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 2>"$T/web-plain.log" &
+WQ=$!
+wport=$(web_port "$T/web.log" "$WP")
+qport=$(web_port "$T/web-plain.log" "$WQ")
+x=$(as ops "$C" --device "$DEV" echo exposure --json --count 1 --timeout 5) || fail "ops: echo"
+"$PYTHON" - "$wport" "$qport" "$DEV" "$(jget "$x" 'o["a8"]')" <<'PY' || fail "havweb on the secured domain: $(cat "$T/web.log")"
+import json, sys, time, urllib.request
+port, qport, dev, a8 = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], float(sys.argv[4])
+get = lambda p: json.load(urllib.request.urlopen("http://127.0.0.1:%d/api/devices" % p, timeout=5))
+rows = lambda d: d if isinstance(d, list) else d.get("devices", [])
+for _ in range(100):
+    mine = [r for r in rows(get(port)) if r.get("id") == dev and r.get("a8") is not None]
+    if mine:
+        break
+    time.sleep(0.1)
+else:
+    sys.exit("havweb (web identity) never showed %s" % dev)
+got = mine[0]["a8"]
+if not abs(got - a8) <= 0.02 * a8:
+    sys.exit("havweb's A(8) %g is not havd's %g" % (got, a8))
+if rows(get(qport)):
+    sys.exit("havweb without credentials saw devices: %s" % rows(get(qport)))
+print("ok: havweb as the web identity shows %s, A(8) %.4g (havctl %.4g); without credentials none"
+      % (dev, got, a8))
+PY
+kill "$WP" "$WQ" 2>/dev/null || true
+wait "$WP" "$WQ" 2>/dev/null || true
 
 # no credentials, or another site's CA: no sample, no command
 for who in plain other/ops; do
