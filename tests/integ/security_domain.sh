@@ -57,9 +57,13 @@ web_port() { # web_port LOG PID: the port havweb says it serves on
 	[ -n "$p" ] || fail "havweb did not say where it serves: $(cat "$1")"
 	echo "$p"
 }
-as web "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 2>"$T/web.log" &
+# started directly (not through the function `as`), so that $! is havweb itself and the
+# cleanup's kill reaches it when a check fails
+CYCLONEDDS_URI=file://$PKI/web/dds.xml "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 \
+	2>"$T/web.log" &
 WP=$!
-as plain "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 2>"$T/web-plain.log" &
+CYCLONEDDS_URI=file://$PWD/dds/loopback.xml "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 \
+	2>"$T/web-plain.log" &
 WQ=$!
 wport=$(web_port "$T/web.log" "$WP")
 qport=$(web_port "$T/web-plain.log" "$WQ")
