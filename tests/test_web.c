@@ -265,9 +265,11 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 			      "http.tls_cert = none\nhttp.tls_key = none\n"
 			      "dds.domain = 12\ndds.topic_prefix = site2_\n");
 	free(buf);
-	write_conf("[dds]\ndomain = default\n");
+	/* a key after another leaves it alone (domain = default once reset session_minutes) */
+	write_conf("[http]\nsession_minutes = 5\n[dds]\ndomain = default\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
 	cr_assert_eq(o.dds_domain, -1);
+	cr_assert_float_eq(o.session_minutes, 5.0, 1e-12);
 	/* another host with TLS and users; the keys in any order */
 	web_opts_default(&o);
 	write_conf("[http]\nlisten = 10.0.0.1:8470\nusers = /etc/havtune/web.users\n"

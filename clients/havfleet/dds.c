@@ -30,6 +30,7 @@ struct fleet_dds {
 	dds_instance_handle_t own_alert_writer;
 	hav_fleet *f;
 	unsigned long refused, full;  /* samples refused as implausible; partials with no room */
+	unsigned long future;         /* partials of a day after tomorrow, refused */
 	hav_records *rec;             /* the record store, or NULL */
 	int rec_failing;              /* its writes fail now (logged once per episode) */
 	unsigned long rec_refused;
@@ -205,11 +206,28 @@ static void take_partials(struct fleet_dds *d)
 	hav_records_partial rec;
 	int n, rc;
 
+	/* the latest day a partial may have: tomorrow by this host's clock (a day is the
+	 * daemon's local day; a day ahead covers time zones and a rollover hour) */
+	char latest[32];
+	time_t tomorrow = time(NULL) + 86400;
+	struct tm tmw;
+	localtime_r(&tomorrow, &tmw);
+	strftime(latest, sizeof latest, "%Y-%m-%d", &tmw);
+
 	while ((n = dds_take(d->rd_partial, buf, si, BATCH, BATCH)) > 0) {
 		for (int i = 0; i < n; i++) {
 			if (!si[i].valid_data)
 				continue;
 			to_partial(buf[i], (uint64_t)si[i].source_timestamp, &p);
+			/* a day in the future (a wrong clock, a forged sample) would make every
+			 * real day look old: the join would forget them and the store seal them */
+			if (strcmp(p.day, latest) > 0) {
+				if (d->future++ % 1000 == 0)
+					fleet_log("partial %.63s/%.63s/%.31s refused: its day is after "
+						  "tomorrow (%s) by this host's clock (%lu so far)",
+						  p.device_id, p.operator_id, p.day, latest, d->future);
+				continue;
+			}
 			rc = hav_fleet_put(d->f, &p);
 			if (rc != -EINVAL && d->rec) {
 				to_record(buf[i], &rec);

@@ -182,7 +182,6 @@ static int set_key(void *user, const char *section, const char *name, const char
 		case K_DOMAIN:
 			if (!strcmp(value, "default")) {
 				o->dds_domain = -1;
-	o->session_minutes = WEB_SESSION_MINUTES_DEFAULT;
 				return 0;
 			}
 			if (hav_cli_long(value, name, 0, 232, &o->dds_domain, err, errlen) < 0)

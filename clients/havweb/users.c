@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -174,6 +175,21 @@ bad:
 	return rc;
 }
 
+/* One password verification at a time: each takes argon2id's interactive memory (64 MiB),
+ * and a connection per login attempt must not multiply it (64 connections: 4 GiB). Logins
+ * wait their turn; the failed ones already wait a second. */
+static pthread_mutex_t verify_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static int verify_one(const char *hash, const char *password)
+{
+	int ok;
+
+	pthread_mutex_lock(&verify_lock);
+	ok = crypto_pwhash_str_verify(hash, password, strlen(password)) == 0;
+	pthread_mutex_unlock(&verify_lock);
+	return ok;
+}
+
 int web_users_check(const web_users *u, const char *name, const char *password)
 {
 	const web_user *w = NULL;
@@ -183,11 +199,11 @@ int web_users_check(const web_users *u, const char *name, const char *password)
 			w = &u->u[i];
 	if (!w) {
 		/* an unknown name costs a verification too: the time does not tell it apart */
-		if (*dummy && crypto_pwhash_str_verify(dummy, password, strlen(password)) == 0)
-			return 0;
+		if (*dummy)
+			(void)verify_one(dummy, password);
 		return 0;
 	}
-	if (crypto_pwhash_str_verify(w->hash, password, strlen(password)) != 0)
+	if (!verify_one(w->hash, password))
 		return 0;
 	return w->role;
 }

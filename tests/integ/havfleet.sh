@@ -59,6 +59,8 @@ sleep 1
 	echo "drill-a op-1 2026-12-17 4.0 7200 0 0 0"
 	echo "drill-a op-2 2026-12-17 3.0 1200 0 0 1"
 	echo "drill-b unassigned 2026-12-17 5.0 600 0 0 0"
+	# a day far in the future (a wrong clock, a forged sample): refused, one line
+	echo "drill-z op-9 2099-01-01 4.0 600 0 0 1"
 	for m in 10 20 30 40 50 60; do
 		echo "sleep 0.2"
 		echo "drill-b op-1 2026-12-17 6.0 $((m * 60)) 0 0 1"
@@ -82,6 +84,9 @@ wait "$FB" || fail "havfleet B exit $?"
 wait "$FA2" || fail "havfleet A (restarted) exit $?"
 kill "$LO" "$LA" "$PUB" 2>/dev/null || true
 wait 2>/dev/null || true
+grep -q "partial drill-z/op-9/2099-01-01 refused: its day is after tomorrow" "$T/fleetA.log" ||
+	fail "a partial of 2099 was not refused: $(cat "$T/fleetA.log")"
+grep -q '"operator_id": *"op-9"' "$T/ops.json" && fail "a partial of 2099 made a person's day"
 
 "$PYTHON" - "$T/ops.json" "$T/alerts.json" <<'PY' || fail "the join (logs: $(tail -n 5 "$T"/fleet*.log))"
 import json, math, sys
