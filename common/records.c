@@ -363,6 +363,15 @@ static int check_store(hav_records *r, char *err, size_t errlen)
 	if (v == 0 && n > 0)
 		return say(err, errlen, -EINVAL, "%s: not a havfleet store (tables of another "
 			   "program, no schema version)", r->path);
+	/* the three tables as tables (not views: a hostile file's view could be a query that
+	 * never ends), and nothing that runs code on a read or write (a trigger) */
+	if (v > 0 && (int_query(r->db, "SELECT count(*) FROM sqlite_master WHERE type = 'table' "
+				"AND name IN ('schema', 'device_day', 'operator_day')", &n) < 0 ||
+		      n != 3 ||
+		      int_query(r->db, "SELECT count(*) FROM sqlite_master WHERE type IN ('view', "
+				"'trigger')", &n) < 0 || n != 0))
+		return say(err, errlen, -EINVAL, "%s: not a havfleet store (its tables are not "
+			   "tables, or it holds views or triggers)", r->path);
 	if (v > 0 && (int_query(r->db, "SELECT count(*) FROM device_day", &n) < 0 ||
 		      int_query(r->db, "SELECT count(*) FROM operator_day", &n) < 0 ||
 		      int_query(r->db, "SELECT max(version) FROM schema", &n) < 0 || n != v))
@@ -416,6 +425,10 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 	}
 	sqlite3_busy_timeout(r->db, 5000);
 	sqlite3_extended_result_codes(r->db, 0);
+	/* a file from outside is hostile: no writes to the schema behind SQLite's back, no SQL
+	 * functions or virtual tables run from what the schema holds */
+	(void)sqlite3_db_config(r->db, SQLITE_DBCONFIG_DEFENSIVE, 1, NULL);
+	(void)sqlite3_db_config(r->db, SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, NULL);
 	if ((rc = check_store(r, err, errlen)) < 0)
 		goto fail;
 	if (flags & HAV_RECORDS_READONLY) {

@@ -195,6 +195,22 @@ Test(records, refuses_a_newer_schema_and_other_files)
 
 	cr_assert_null(hav_records_open(at("none.db"), 0, err, sizeof err));
 	cr_assert_eq(errno, ENOENT);
+
+	/* a store whose table is a view (here a query that never ends), or that holds a
+	 * trigger: refused at open, read only too (an auditor's verify never runs it) */
+	r = open_new("view.db");
+	hav_records_close(r);
+	sql("view.db", "ALTER TABLE operator_day RENAME TO od;"
+		       "CREATE VIEW operator_day AS WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL "
+		       "SELECT x + 1 FROM c) SELECT * FROM od, c");
+	cr_assert_null(hav_records_open(at("view.db"), HAV_RECORDS_READONLY, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "not a havfleet store") && strstr(err, "views or triggers"), "%s", err);
+	r = open_new("trig.db");
+	hav_records_close(r);
+	sql("trig.db", "CREATE TRIGGER t AFTER INSERT ON device_day BEGIN DELETE FROM device_day; END");
+	cr_assert_null(hav_records_open(at("trig.db"), 0, err, sizeof err));
+	cr_assert(strstr(err, "views or triggers"), "%s", err);
 }
 
 Test(records, refuses_links_and_fifos)
