@@ -158,8 +158,15 @@ int web_users_load(const char *path, web_users *out, char *err, size_t errlen)
 		out->u = nu;
 		web_user *w = &out->u[out->n++];
 		memset(w, 0, sizeof *w);
-		snprintf(w->name, sizeof w->name, "%s", name);
-		snprintf(w->hash, sizeof w->hash, "%s", hash);
+		/* both lengths checked above (the name's rule, the hash's bound): copied whole,
+		 * with memcpy so that no compiler reads a possible truncation into them */
+		size_t nl = strlen(name), hl = strlen(hash);
+		if (nl >= sizeof w->name || hl >= sizeof w->hash) {
+			snprintf(err, errlen, "%.200s:%d: name or hash too long", path, ln);
+			goto bad;
+		}
+		memcpy(w->name, name, nl + 1);
+		memcpy(w->hash, hash, hl + 1);
 		w->role = role_of(role);
 	}
 	if (ferror(f)) {
