@@ -656,10 +656,56 @@ static dds_entity_t refused_by_security(void)
 	return DDS_RETCODE_NOT_ALLOWED_BY_SECURITY;
 }
 
-/* The command's writer, once a daemon's reader has matched (commands are volatile). */
+#define MAX_PEERS 64
+
+/* The participants of the endpoints matched with e (a reader: the writers; a writer: the
+ * readers); their number, at most MAX_PEERS. */
+static int matched_participants(dds_entity_t e, int writers, dds_guid_t *out)
+{
+	dds_instance_handle_t h[MAX_PEERS];
+	dds_return_t n = writers ? dds_get_matched_publications(e, h, MAX_PEERS)
+				 : dds_get_matched_subscriptions(e, h, MAX_PEERS);
+	int k = 0;
+
+	for (int i = 0; i < (int)n && i < MAX_PEERS; i++) {
+		dds_builtintopic_endpoint_t *ep = writers ? dds_get_matched_publication_data(e, h[i])
+							  : dds_get_matched_subscription_data(e, h[i]);
+		if (!ep)
+			continue;
+		out[k++] = ep->participant_key;
+		dds_builtintopic_free_endpoint(ep);
+	}
+	return k;
+}
+
+/* Has every havd seen (a participant whose Status writer has matched st) a command reader
+ * matched with wr? Commands are volatile: a write sent when only havfleet's command reader
+ * had matched (it also reads commands, for acknowledgements) was lost for a havd whose
+ * reader matched a moment later (tests/integ/havd_operators.sh under ASan). */
+static int every_havd_matched(dds_entity_t st, dds_entity_t wr)
+{
+	dds_guid_t d[MAX_PEERS], r[MAX_PEERS];
+	int nd = matched_participants(st, 1, d), nr = matched_participants(wr, 0, r);
+
+	if (nd == 0)
+		return 0;
+	for (int i = 0; i < nd; i++) {
+		int found = 0;
+		for (int j = 0; j < nr && !found; j++)
+			found = !memcmp(&d[i], &r[j], sizeof d[i]);
+		if (!found)
+			return 0;
+	}
+	return 1;
+}
+
+/* The command's writer, once the readers it is for have matched (commands are volatile):
+ * for havd's commands every havd seen on the domain, for an acknowledgement a havfleet. */
 static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, double t_end)
 {
 	dds_entity_t tp = hav_topic_create(pp, HAV_T_COMMAND, o->prefix), wr;
+	dds_entity_t st = o->kind == havtune_CMD_ACK_ALERT ? 0
+							  : reader_for(pp, o->prefix, HAV_T_STATUS);
 	dds_publication_matched_status_t ms;
 	dds_qos_t *q;
 
@@ -684,8 +730,11 @@ static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, do
 			fprintf(stderr, "havctl: writer: %s\n", dds_strretcode(r));
 			return r;
 		}
-		if (ms.current_count > 0)
+		if (ms.current_count > 0 && (st <= 0 || every_havd_matched(st, wr))) {
+			if (st > 0)
+				(void)dds_delete(st);
 			return wr;
+		}
 		if (mono_s() > t_end) {
 			fprintf(stderr, "havctl: no %s found within %g s\n",
 				o->kind == havtune_CMD_ACK_ALERT ? "havfleet" : "havd", o->timeout);
