@@ -10,6 +10,7 @@
 #include <havtune/ids.h>
 #include <havtune/shm_abi.h>
 
+#include "day.h"
 #include "exposure.h"
 #include "fleet.h"
 #include "partial.h"
@@ -220,39 +221,6 @@ void hav_fleet_destroy(hav_fleet *f)
 
 /* --- validation --- */
 
-/* YYYY-MM-DD, a real date from 1970; *t receives its midnight UTC (days from civil, H. Hinnant). */
-static int day_parse(const char *s, time_t *t)
-{
-	static const int mdays[12] = {31, 29, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
-	int v[8], k = 0, y, m, d;
-
-	for (int i = 0; i < 10; i++) {
-		if (i == 4 || i == 7) {
-			if (s[i] != '-')
-				return -EINVAL;
-		} else if (s[i] < '0' || s[i] > '9') {
-			return -EINVAL;
-		} else {
-			v[k++] = s[i] - '0';
-		}
-	}
-	if (s[10])
-		return -EINVAL;
-	y = v[0] * 1000 + v[1] * 100 + v[2] * 10 + v[3];
-	m = v[4] * 10 + v[5];
-	d = v[6] * 10 + v[7];
-	if (y < 1970 || m < 1 || m > 12 || d < 1 || d > mdays[m - 1] ||
-	    (m == 2 && d == 29 && !(y % 4 == 0 && (y % 100 != 0 || y % 400 == 0))))
-		return -EINVAL;
-	{
-		int yy = m <= 2 ? y - 1 : y, era = yy / 400, yoe = yy - era * 400;
-		int doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-		int doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-		*t = (time_t)(era * 146097 + doe - 719468) * 86400;
-	}
-	return 0;
-}
-
 /* "a\x1fb" / "a\x1fb\x1fc" into key (each part < 64 bytes: the ids' and day's bounds). */
 static void make_key(char key[KEY_MAX], const char *a, const char *b, const char *c)
 {
@@ -284,7 +252,7 @@ static int partial_ok(const hav_fleet_partial *p)
 	if (!hav_device_id_valid(p->device_id) ||
 	    (strcmp(p->operator_id, HAV_OPERATOR_UNASSIGNED) && !hav_operator_id_valid(p->operator_id)))
 		return 0;
-	if (day_parse(p->day, &t) < 0)
+	if (hav_day_parse(p->day, &t) < 0)
 		return 0;
 	return nonneg(p->ahv) && nonneg(p->trigger_s) && nonneg(p->a8) && nonneg(p->points) &&
 	       nonneg(p->excluded_s) && nonneg(p->overload_s) && nonneg(p->run_ahv) &&
@@ -441,13 +409,10 @@ static void evaluate_calibration(hav_fleet *f, const struct dev *d, uint64_t ts)
 {
 	double dev = fabs(d->calib_deviation_pct), age_h = 0, max_h = f->c.calibration_max_age_h;
 	int have = d->calib_time_s > 0, stale = 0;
-	char what[160], when[32] = "";
+	char what[160], when[HAV_UTC_SIZE] = "";
 
 	if (have) {
-		time_t t = (time_t)d->calib_time_s;
-		struct tm tm;
-		gmtime_r(&t, &tm);
-		strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+		hav_utc_string(d->calib_time_s, when, sizeof when);
 		age_h = ((double)ts * 1e-9 - (double)d->calib_time_s) / 3600.0;
 		if (age_h < 0)
 			age_h = 0;
@@ -683,13 +648,13 @@ static void prune(hav_fleet *f)
 	hav_fleet old = *f;
 	int drop = 0;
 
-	if (day_parse(f->newest_day, &newest) < 0)
+	if (hav_day_parse(f->newest_day, &newest) < 0)
 		return;
 	for (size_t i = 0; i < f->n_parts && !drop; i++)
-		drop = day_parse(f->parts[i].p.day, &t) == 0 &&
+		drop = hav_day_parse(f->parts[i].p.day, &t) == 0 &&
 		       (double)(newest - t) > f->c.keep_days * 86400.0;
 	for (size_t i = 0; i < f->n_alerts && !drop; i++)
-		drop = day_parse(f->alerts[i].a.day, &t) == 0 &&
+		drop = hav_day_parse(f->alerts[i].a.day, &t) == 0 &&
 		       (double)(newest - t) > f->c.keep_days * 86400.0;
 	if (!drop)
 		return;
@@ -697,7 +662,7 @@ static void prune(hav_fleet *f)
 	f->c = old.c;
 	snprintf(f->newest_day, sizeof f->newest_day, "%s", old.newest_day);
 	for (size_t i = 0; i < old.n_alerts; i++) {
-		if (day_parse(old.alerts[i].a.day, &t) == 0 &&
+		if (hav_day_parse(old.alerts[i].a.day, &t) == 0 &&
 		    (double)(newest - t) > f->c.keep_days * 86400.0)
 			continue;
 		if (alert_new(f, &old.alerts[i].a) < 0)
@@ -705,7 +670,7 @@ static void prune(hav_fleet *f)
 	}
 	for (size_t i = 0; i < old.n_parts; i++) {
 		int op, dv;
-		if (day_parse(old.parts[i].p.day, &t) == 0 &&
+		if (hav_day_parse(old.parts[i].p.day, &t) == 0 &&
 		    (double)(newest - t) > f->c.keep_days * 86400.0)
 			continue;
 		if (store(f, &old.parts[i].p, &op, &dv) < 0)
@@ -737,7 +702,8 @@ int hav_fleet_fault(hav_fleet *f, const char *device_id, const char *day, int fa
 {
 	time_t t;
 
-	if (!f || !device_id || !day || !hav_device_id_valid(device_id) || day_parse(day, &t) < 0)
+	if (!f || !device_id || !day || !hav_device_id_valid(device_id) ||
+	    hav_day_parse(day, &t) < 0)
 		return -EINVAL;
 	condition_alert(f, "fault", "critical", device_id, day, fault != 0, fault ? 1 : 0, 1,
 			"the absorber's actuator is in FAULT", ts_ns);
@@ -776,7 +742,7 @@ static int alert_ok(const hav_fleet_alert *a)
 	for (size_t k = 0; k < sizeof kinds / sizeof *kinds; k++)
 		kind_ok |= !strcmp(a->kind, kinds[k]);
 	if (!kind_ok || a->state < 0 || a->state > HAV_ALERT_ACKNOWLEDGED ||
-	    day_parse(a->day, &t) < 0 || !memchr(a->alert_id, 0, sizeof a->alert_id) ||
+	    hav_day_parse(a->day, &t) < 0 || !memchr(a->alert_id, 0, sizeof a->alert_id) ||
 	    !memchr(a->message, 0, sizeof a->message) || !memchr(a->ack_by, 0, sizeof a->ack_by) ||
 	    !memchr(a->severity, 0, sizeof a->severity) || !isfinite(a->value) ||
 	    !isfinite(a->threshold))

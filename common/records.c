@@ -17,6 +17,7 @@
 
 #include <havtune/ids.h>
 
+#include "day.h"
 #include "exposure.h"
 #include "records.h"
 
@@ -126,46 +127,11 @@ static int sqlite_rc(int rc)
 
 /* --- days --- */
 
-/* YYYY-MM-DD, a real date from 1970; *t its midnight UTC (days from civil, H. Hinnant). */
-static int day_parse(const char *s, time_t *t)
-{
-	static const int mdays[12] = {31, 29, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
-	int v[8], k = 0, y, m, d;
-
-	if (!s)
-		return -EINVAL;
-	for (int i = 0; i < 10; i++) {
-		if (i == 4 || i == 7) {
-			if (s[i] != '-')
-				return -EINVAL;
-		} else if (s[i] < '0' || s[i] > '9') {
-			return -EINVAL;
-		} else {
-			v[k++] = s[i] - '0';
-		}
-	}
-	if (s[10])
-		return -EINVAL;
-	y = v[0] * 1000 + v[1] * 100 + v[2] * 10 + v[3];
-	m = v[4] * 10 + v[5];
-	d = v[6] * 10 + v[7];
-	if (y < 1970 || m < 1 || m > 12 || d < 1 || d > mdays[m - 1] ||
-	    (m == 2 && d == 29 && !(y % 4 == 0 && (y % 100 != 0 || y % 400 == 0))))
-		return -EINVAL;
-	{
-		int yy = m <= 2 ? y - 1 : y, era = yy / 400, yoe = yy - era * 400;
-		int doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-		int doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-		*t = (time_t)(era * 146097 + doe - 719468) * 86400;
-	}
-	return 0;
-}
-
 int hav_records_day_valid(const char *s)
 {
 	time_t t;
 
-	return day_parse(s, &t) == 0;
+	return hav_day_parse(s, &t) == 0;
 }
 
 /* --- hostile files --- */
@@ -299,13 +265,10 @@ static int (*const migrations[])(sqlite3 *) = {migrate_0_1};
 
 static int migrate(hav_records *r, char *err, size_t errlen)
 {
-	char sql[160], date[32];
-	time_t now = time(NULL);
-	struct tm tm;
+	char sql[160], date[HAV_UTC_SIZE];
 	int rc;
 
-	gmtime_r(&now, &tm);
-	strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", &tm);
+	hav_utc_string((int64_t)time(NULL), date, sizeof date);
 	while (r->version < HAV_RECORDS_SCHEMA) {
 		if ((rc = exec(r->db, "BEGIN IMMEDIATE")) < 0)
 			return say(err, errlen, rc, "%s: cannot migrate: %s", r->path,

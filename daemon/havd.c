@@ -17,6 +17,7 @@
 
 #include "cli.h"
 #include "config.h"
+#include "day.h"
 #include "ddssec.h"
 #include "engine.h"
 #include "ingest.h"
@@ -547,11 +548,8 @@ static void hav_build(struct hav_daemon *d)
 	atomic_store(&sl->state, HAV_SLOT_READY);
 	char cal[96] = "";
 	if (s.g.calib_time_s) {
-		struct tm tm;
-		time_t ct = (time_t)s.g.calib_time_s;
-		char when[32];
-		gmtime_r(&ct, &tm);
-		strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+		char when[HAV_UTC_SIZE];
+		hav_utc_string(s.g.calib_time_s, when, sizeof when);
 		snprintf(cal, sizeof cal, ", calibration checked %s (deviation %.2f %%)", when,
 			 s.g.calib_deviation_pct);
 	}

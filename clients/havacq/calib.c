@@ -16,6 +16,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "day.h"
 #include "havacq.h"
 
 /* Coarse frequency: upward crossings of a hysteresis band around the mean. */
@@ -185,8 +186,7 @@ static void acq_json_str(FILE *f, const char *s)
 int acq_calib_record(const acq_config *c, const acq_calib_result *r, const char *corrected,
 		     double corrected_value, char *path, size_t pathlen, char *err, size_t errlen)
 {
-	char when[32];
-	struct tm tm;
+	char when[HAV_UTC_SIZE];
 	time_t now = time(NULL);
 	FILE *f;
 	int fd, rc = 0;
@@ -209,8 +209,7 @@ int acq_calib_record(const acq_config *c, const acq_calib_result *r, const char 
 			close(fd);
 		return rc;
 	}
-	gmtime_r(&now, &tm);
-	strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+	hav_utc_string((int64_t)now, when, sizeof when);
 	fprintf(f, "{\"time\":\"%s\",\"unix_s\":%lld,\"device_id\":", when, (long long)now);
 	acq_json_str(f, c->device_id);
 	fprintf(f, ",\"axis\":");

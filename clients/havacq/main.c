@@ -20,6 +20,7 @@
 
 #include "cli.h"
 #include "clientcfg.h"
+#include "day.h"
 #include "havacq.h"
 
 static volatile sig_atomic_t acq_stop;
@@ -199,11 +200,8 @@ static int acq_attach(acq_run *r)
 	r->attach_wait = 0.1;
 	char calt[96] = "no calibration check on record";
 	if (cal.time_s) {
-		struct tm tm;
-		time_t ct = (time_t)cal.time_s;
-		char when[32];
-		gmtime_r(&ct, &tm);
-		strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+		char when[HAV_UTC_SIZE];
+		hav_utc_string(cal.time_s, when, sizeof when);
 		snprintf(calt, sizeof calt, "calibration checked %s, deviation %+.2f %%", when,
 			 cal.deviation_pct);
 	}

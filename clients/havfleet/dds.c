@@ -15,6 +15,7 @@
 #include <havtune/ids.h>
 #include <havtune/topics.h>
 
+#include "day.h"
 #include "ddssec.h"
 #include "exposure.h"
 #include "havfleet.h"
@@ -208,11 +209,8 @@ static void take_partials(struct fleet_dds *d)
 
 	/* the latest day a partial may have: tomorrow by this host's clock (a day is the
 	 * daemon's local day; a day ahead covers time zones and a rollover hour) */
-	char latest[32];
-	time_t tomorrow = time(NULL) + 86400;
-	struct tm tmw;
-	localtime_r(&tomorrow, &tmw);
-	strftime(latest, sizeof latest, "%Y-%m-%d", &tmw);
+	char latest[HAV_DAY_SIZE];
+	hav_day_local(time(NULL) + 86400, latest, sizeof latest);
 
 	while ((n = dds_take(d->rd_partial, buf, si, BATCH, BATCH)) > 0) {
 		for (int i = 0; i < n; i++) {
@@ -264,11 +262,7 @@ static void take_partials(struct fleet_dds *d)
 /* The local day of a source timestamp: set-points carry no day of their own. */
 static void day_of(uint64_t ts, char *day, size_t cap)
 {
-	time_t t = (time_t)(ts / 1000000000u);
-	struct tm tm;
-
-	localtime_r(&t, &tm);
-	strftime(day, cap, "%Y-%m-%d", &tm);
+	hav_day_local((time_t)(ts / 1000000000u), day, cap);
 }
 
 static void take_setpoints(struct fleet_dds *d)

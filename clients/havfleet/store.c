@@ -11,6 +11,7 @@
 #include <havtune/ids.h>
 
 #include "cli.h"
+#include "day.h"
 #include "havfleet.h"
 #include "records.h"
 
@@ -105,15 +106,6 @@ static hav_records *open_store(const struct cmd *c, int flags, int *rc)
 	return r;
 }
 
-static void today(char *day, size_t cap)
-{
-	time_t t = time(NULL);
-	struct tm tm;
-
-	localtime_r(&t, &tm);
-	strftime(day, cap, "%Y-%m-%d", &tm);
-}
-
 int fleet_cmd_seal(int argc, char **argv)
 {
 	const char allowed[] = {A(O_DAY), A(O_CONFIG), A(O_DB), A(O_HELP), 0};
@@ -141,7 +133,7 @@ int fleet_cmd_seal(int argc, char **argv)
 		hav_records_close(r);
 		return HAV_EXIT_USAGE;
 	}
-	today(before, sizeof before);
+	hav_day_local(time(NULL), before, sizeof before);
 	rc = hav_records_seal(r, c.day, before, &n, err, sizeof err);
 	if (rc < 0) {
 		fprintf(stderr, "havfleet seal: %s\n", err);
