@@ -81,17 +81,6 @@ static const char *shown(const char *id, char buf[HAV_DEVICE_ID_ESCAPED_SIZE])
 	return buf;
 }
 
-/* The validity flags as names (dsp/validity.h's table, the one havreplay and havtop print);
- * a bit this build does not know is left out. */
-static void flags_json(hav_json *j, const char *key, unsigned flags)
-{
-	hav_json_arr(j, key);
-	for (int b = 0; b < HAV_FLAG_COUNT; b++)
-		if (flags & (1u << b))
-			hav_json_str(j, NULL, hav_validity_flag_name(b));
-	hav_json_end(j);
-}
-
 /* a_hw per axis as {"x", "y", "z"} */
 static void axes_json(hav_json *j, const char *key, const havtune_Axes *a)
 {
@@ -124,8 +113,8 @@ static void print_exposure(hav_json *j, const havtune_Exposure *x, int json)
 	hav_json_num(j, "time_to_elv_s", x->time_to_elv_s);
 	hav_json_num(j, "exposure_time_s", x->exposure_time_s);
 	hav_json_num(j, "excluded_s", x->excluded_s);
-	flags_json(j, "flags", x->flags);
-	flags_json(j, "flags_seen", x->flags_seen);
+	hav_json_flags(j, "flags", x->flags);
+	hav_json_flags(j, "flags_seen", x->flags_seen);
 	hav_json_int(j, "span_index", (long long)x->span_index);
 	hav_json_int(j, "sample_t_ns", (long long)x->sample_t_ns);
 	hav_json_str(j, "day", x->day);
@@ -242,7 +231,7 @@ static void print_partial(hav_json *j, const havtune_Partial *x, int json)
 	hav_json_num(j, "points", x->points);
 	hav_json_num(j, "excluded_s", x->excluded_s);
 	hav_json_num(j, "idle_s", x->idle_s);
-	flags_json(j, "flags_seen", x->flags_seen);
+	hav_json_flags(j, "flags_seen", x->flags_seen);
 	hav_json_obj(j, "flag_s");
 	for (uint32_t b = 0; b < x->flag_s._length && b < HAV_FLAG_COUNT; b++)
 		hav_json_num(j, hav_validity_flag_name((int)b), x->flag_s._buffer[b]);

@@ -4,6 +4,7 @@
 #include <stdio.h>
 
 #include "json.h"
+#include "validity.h"
 
 void hav_json_init(hav_json *j, FILE *f)
 {
@@ -97,4 +98,13 @@ void hav_json_null(hav_json *j, const char *key)
 {
 	member(j, key);
 	fputs("null", j->f);
+}
+
+void hav_json_flags(hav_json *j, const char *key, unsigned flags)
+{
+	hav_json_arr(j, key);
+	for (int b = 0; b < HAV_FLAG_COUNT; b++)
+		if (flags & (1u << b))
+			hav_json_str(j, NULL, hav_validity_flag_name(b));
+	hav_json_end(j);
 }

@@ -32,5 +32,8 @@ void hav_json_str(hav_json *j, const char *key, const char *s);
 void hav_json_bool(hav_json *j, const char *key, int v);
 /** null. */
 void hav_json_null(hav_json *j, const char *key);
+/** An array of the names of the validity flags set in flags (dsp/validity.h's table, the one
+ *  havreplay and havtop print); a bit this build does not know is left out. */
+void hav_json_flags(hav_json *j, const char *key, unsigned flags);
 
 #endif

@@ -23,7 +23,6 @@
 #include "havweb.h"
 #include "json.h"
 #include "roles.h"
-#include "validity.h"
 
 /* An escaped field of n raw bytes takes at most 4 n characters (hav_device_id_escape). */
 #define ESC(n) (4 * (n) + 1)
@@ -417,15 +416,6 @@ static void take_alert(web_model *m, const havtune_Alert *s, double now)
 
 /* ---- JSON ------------------------------------------------------------------------------ */
 
-static void flags_json(hav_json *j, const char *key, uint32_t flags)
-{
-	hav_json_arr(j, key);
-	for (int b = 0; b < HAV_FLAG_COUNT; b++)
-		if (flags & (1u << b))
-			hav_json_str(j, NULL, hav_validity_flag_name(b));
-	hav_json_end(j);
-}
-
 static void device_json(hav_json *j, const char *key, const struct device *d, double now)
 {
 	hav_json_obj(j, key);
@@ -459,8 +449,8 @@ static void device_json(hav_json *j, const char *key, const struct device *d, do
 		hav_json_num(j, "coherence", d->sp_coh);
 	else
 		hav_json_null(j, "coherence");
-	flags_json(j, "flags", d->flags);
-	flags_json(j, "flags_seen", d->flags_seen);
+	hav_json_flags(j, "flags", d->flags);
+	hav_json_flags(j, "flags_seen", d->flags_seen);
 	hav_json_num(j, "age_s", now - d->last_t);
 	hav_json_end(j);
 }
