@@ -90,11 +90,22 @@ static uint64_t hav_mono(void)
 	return (uint64_t)ts.tv_sec * UINT64_C(1000000000) + (uint64_t)ts.tv_nsec;
 }
 
-static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
+/* The device entry of id, or NULL. */
+static const struct hav_dev *hav_dev_find(const hav_publisher *p, const char *id)
 {
 	for (size_t i = 0; i < p->ndev; i++)
 		if (!strcmp(p->dev[i].id, id))
 			return &p->dev[i];
+	return NULL;
+}
+
+/* The device entry of id, made when it is new (NULL: the table is full). */
+static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
+{
+	const struct hav_dev *known = hav_dev_find(p, id);
+
+	if (known)
+		return &p->dev[known - p->dev];
 	if (p->ndev == HAV_PUB_DEVICES)
 		return NULL;
 	struct hav_dev *d = &p->dev[p->ndev++];
@@ -296,13 +307,9 @@ static void hav_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 	}
 	/* the instrument's check, as the device's latest stream reported it (none for a
 	 * device not seen since havd started: havfleet keeps the day's latest) */
-	x->calibration_time_s = 0;
-	x->calibration_deviation_pct = NAN;
-	for (size_t i = 0; i < p->ndev; i++)
-		if (!strcmp(p->dev[i].id, ss->device_id)) {
-			x->calibration_time_s = p->dev[i].calib_time_s;
-			x->calibration_deviation_pct = p->dev[i].calib_deviation_pct;
-		}
+	const struct hav_dev *d = hav_dev_find(p, ss->device_id);
+	x->calibration_time_s = d ? d->calib_time_s : 0;
+	x->calibration_deviation_pct = d ? d->calib_deviation_pct : NAN;
 }
 
 /* Save the sessions; a failure is logged when it starts and when it ends, not every flush
@@ -477,9 +484,8 @@ static int hav_known(hav_publisher *p, const char *id)
 		if (hav_slot_peek(&p->e->slot[i], &v) && !strcmp(v.device_id, id))
 			return 1;
 	}
-	for (size_t i = 0; i < p->ndev; i++)
-		if (!strcmp(p->dev[i].id, id))
-			return 1;
+	if (hav_dev_find(p, id))
+		return 1;
 	return hav_journal_lookup(p->j, id, p->today, &st) == 0;
 }
 
