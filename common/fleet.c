@@ -408,30 +408,33 @@ static int condition_on(const hav_fleet *f, const char *kind, const char *dev, c
 static void evaluate_calibration(hav_fleet *f, const struct dev *d, uint64_t ts)
 {
 	double dev = fabs(d->calib_deviation_pct), age_h = 0, max_h = f->c.calibration_max_age_h;
-	int have = d->calib_time_s > 0, stale = 0;
-	char what[160], when[HAV_UTC_SIZE] = "";
+	double tol = f->c.calibration_tolerance_pct;
+	int have = d->calib_time_s > 0, failed, missing;
+	char what[160] = "", when[HAV_UTC_SIZE] = "";
 
 	if (have) {
-		hav_utc_string(d->calib_time_s, when, sizeof when);
 		age_h = ((double)ts * 1e-9 - (double)d->calib_time_s) / 3600.0;
 		if (age_h < 0)
 			age_h = 0;
-		stale = max_h > 0 && age_h > max_h;
 	}
-	snprintf(what, sizeof what, "calibration check of %s failed: level %+.2f %% off the "
-		 "reference (tolerance %g %%)", when, d->calib_deviation_pct,
-		 f->c.calibration_tolerance_pct);
-	condition_alert(f, "calibration", "warning", d->id, d->day,
-			have && dev > f->c.calibration_tolerance_pct, have ? dev : 0,
-			f->c.calibration_tolerance_pct, what, ts);
-	if (have)
+	failed = have && dev > tol;
+	missing = max_h > 0 && (!have || age_h > max_h);
+	/* the messages are made only for an alert that holds (this runs on every partial) */
+	if (have && (failed || missing))
+		hav_utc_string(d->calib_time_s, when, sizeof when);
+	if (failed)
+		snprintf(what, sizeof what, "calibration check of %s failed: level %+.2f %% off "
+			 "the reference (tolerance %g %%)", when, d->calib_deviation_pct, tol);
+	condition_alert(f, "calibration", "warning", d->id, d->day, failed, have ? dev : 0, tol,
+			what, ts);
+	if (missing && have)
 		snprintf(what, sizeof what, "used with a calibration check %.1f h old (%s; at most "
 			 "%g h)", age_h, when, max_h);
-	else
+	else if (missing)
 		snprintf(what, sizeof what, "used with no calibration check on record (one is "
 			 "required within %g h)", max_h);
-	condition_alert(f, "calibration_missing", "warning", d->id, d->day,
-			max_h > 0 && (!have || stale), have ? age_h : 0, max_h, what, ts);
+	condition_alert(f, "calibration_missing", "warning", d->id, d->day, missing,
+			have ? age_h : 0, max_h, what, ts);
 }
 
 /* Excluded and overload time of a tool's day (every holder, unassigned too) against its
