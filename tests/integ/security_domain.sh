@@ -67,10 +67,13 @@ CYCLONEDDS_URI=file://$PWD/dds/loopback.xml "$HAV_BIN/havweb" --listen 127.0.0.1
 WQ=$!
 wport=$(web_port "$T/web.log" "$WP")
 qport=$(web_port "$T/web-plain.log" "$WQ")
-x=$(as ops "$C" --device "$DEV" echo exposure --json --count 1 --timeout 5) || fail "ops: echo"
-"$PYTHON" - "$wport" "$qport" "$DEV" "$(jget "$x" 'o["a8"]')" <<'PY' || fail "havweb on the secured domain: $(cat "$T/web.log")"
+# havd's A(8) read before and after havweb's: the dose grows meanwhile (under ASan 2 % a
+# second), so havweb's value lies between the two (1 % for a span's delivery)
+a8_of() { jget "$(as ops "$C" --device "$DEV" echo exposure --json --count 1 --timeout 5)" 'o["a8"]'; }
+before=$(a8_of) || fail "ops: echo"
+got=$("$PYTHON" - "$wport" "$qport" "$DEV" <<'PY') || fail "havweb on the secured domain: $got $(cat "$T/web.log")"
 import json, sys, time, urllib.request
-port, qport, dev, a8 = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], float(sys.argv[4])
+port, qport, dev = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 get = lambda p: json.load(urllib.request.urlopen("http://127.0.0.1:%d/api/devices" % p, timeout=5))
 rows = lambda d: d if isinstance(d, list) else d.get("devices", [])
 for _ in range(100):
@@ -80,16 +83,14 @@ for _ in range(100):
     time.sleep(0.1)
 else:
     sys.exit("havweb (web identity) never showed %s" % dev)
-got = mine[0]["a8"]
-# the dose grows while the two read it (under ASan 2 % in the second between them): havweb's
-# value, read after havctl's, is at least that (1 % for rounding) and not half again above it
-if not (0.99 * a8 <= got <= 1.5 * a8):
-    sys.exit("havweb's A(8) %g is not havd's %g (or what it grew to)" % (got, a8))
 if rows(get(qport)):
     sys.exit("havweb without credentials saw devices: %s" % rows(get(qport)))
-print("ok: havweb as the web identity shows %s, A(8) %.4g (havctl %.4g); without credentials none"
-      % (dev, got, a8))
+print(mine[0]["a8"])
 PY
+after=$(a8_of) || fail "ops: echo"
+"$PYTHON" -c 'import sys; b, g, a = map(float, sys.argv[1:]); sys.exit(not (0.99 * b <= g <= 1.01 * a))' \
+	"$before" "$got" "$after" || fail "havweb's A(8) $got is not havd's (between $before and $after)"
+echo "ok: havweb as the web identity shows $DEV, A(8) $got (havctl $before before, $after after); without credentials none"
 kill "$WP" "$WQ" 2>/dev/null || true
 wait "$WP" "$WQ" 2>/dev/null || true
 
