@@ -68,3 +68,17 @@ jget() {
 close_to() {
 	"$PYTHON" -c 'import sys,math; a,b,r=map(float,sys.argv[1:4]); sys.exit(0 if math.isfinite(a) and abs(a-b)<=r*abs(b) else 1)' "$1" "$2" "$3"
 }
+
+# havweb_port LOG [PID [SCHEME [ADDR]]]: the port a havweb started with --listen ADDR:0 says it
+# serves on (its log line), within 10 s; fails when the havweb PID has exited meanwhile
+havweb_port() {
+	local log=$1 pid=${2:-} scheme=${3:-http} addr=${4:-127.0.0.1} p=""
+	for _ in $(seq 200); do
+		p=$(sed -n "s|^havweb: serving $scheme://${addr//./\\.}:\([0-9]*\)/ .*|\1|p" "$log")
+		[ -n "$p" ] && break
+		[ -z "$pid" ] || kill -0 "$pid" 2>/dev/null || fail "havweb exited: $(cat "$log")"
+		sleep 0.05
+	done
+	[ -n "$p" ] || fail "havweb did not say where it serves: $(cat "$log")"
+	echo "$p"
+}

@@ -69,25 +69,12 @@ done
 grep -q "(rig-1) detached after" "$T/havd.log" || fail "havd did not take rig-1's stream"
 "$WEB" --listen 127.0.0.1:0 --duration 50 2>"$T/web.log" &
 WPID=$!
-port=""
-for _ in $(seq 100); do
-	port=$(sed -n 's|^havweb: serving http://127\.0\.0\.1:\([0-9]*\)/ .*|\1|p' "$T/web.log")
-	[ -n "$port" ] && break
-	kill -0 "$WPID" 2>/dev/null || fail "havweb exited: $(cat "$T/web.log")"
-	sleep 0.05
-done
-[ -n "$port" ] || fail "havweb did not say where it serves: $(cat "$T/web.log")"
+port=$(havweb_port "$T/web.log" "$WPID")
 echo "havweb on port $port"
 # a second havweb on topics nobody publishes: its event stream keeps alive every 10 s
 "$WEB" --listen 127.0.0.1:0 --prefix quiet_ --duration 30 2>"$T/quiet.log" &
 QPID=$!
-qport=""
-for _ in $(seq 100); do
-	qport=$(sed -n 's|^havweb: serving http://127\.0\.0\.1:\([0-9]*\)/ .*|\1|p' "$T/quiet.log")
-	[ -n "$qport" ] && break
-	sleep 0.05
-done
-[ -n "$qport" ] || fail "the quiet havweb did not start: $(cat "$T/quiet.log")"
+qport=$(havweb_port "$T/quiet.log" "$QPID")
 "$PYTHON" - "$qport" >"$T/ka.out" 2>&1 <<'PY' &
 import http.client, sys, time
 c = http.client.HTTPConnection("127.0.0.1", int(sys.argv[1]), timeout=15)

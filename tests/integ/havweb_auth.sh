@@ -118,24 +118,14 @@ done
 [ -n "$alert" ] || fail "no raised EAV alert of alice: $(cat "$T/alerts.json") $(tail -5 "$T/fleet.log")"
 echo "alice's EAV alert: $alert"
 
-serving() { # serving LOG SCHEME ADDR: the port havweb says it serves on
-	local p=""
-	for _ in $(seq 100); do
-		p=$(sed -n "s|^havweb: serving $2://$3:\([0-9]*\)/ .*|\1|p" "$1")
-		[ -n "$p" ] && break
-		sleep 0.05
-	done
-	[ -n "$p" ] || fail "havweb did not say where it serves: $(cat "$1")"
-	echo "$p"
-}
 printf '[http]\nusers = %s\n' "$U" >"$T/web.conf"
 "$WEB" --config "$T/web.conf" --listen 127.0.0.1:0 --duration 80 2>"$T/web.log" &
-port=$(serving "$T/web.log" http 127.0.0.1)
+port=$(havweb_port "$T/web.log" "" http 127.0.0.1)
 # https on 127.0.0.2 (loopback, but the TLS path), sessions idle out after 3 s
 printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = %s\nsession_minutes = 0.05\nlisten = 127.0.0.2:0\n' \
 	"$U" "$T/srv.pem" "$T/srv.key" >"$T/tls.conf"
 "$WEB" --config "$T/tls.conf" --duration 80 2>"$T/tls.log" &
-tport=$(serving "$T/tls.log" https 127.0.0.2)
+tport=$(havweb_port "$T/tls.log" "" https 127.0.0.2)
 echo "havweb on http $port, https $tport"
 
 "$PYTHON" - "$port" "$tport" "$T/ca.pem" "$alert" "$CTL" <<'PY' || fail "the HTTP checks failed (log: $(tail -5 "$T/web.log"))"

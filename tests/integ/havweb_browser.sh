@@ -61,13 +61,7 @@ printf 'vic-pass\n' | "$WEB" passwd --users "$T/web.users" vic viewer >/dev/null
 printf '[http]\nusers = %s\n' "$T/web.users" >"$T/web.conf"
 "$WEB" --config "$T/web.conf" --listen 127.0.0.1:0 --duration 100 2>"$T/web.log" &
 echo $! >"$T/web.pid"
-port=""
-for _ in $(seq 100); do
-	port=$(sed -n 's|^havweb: serving http://127\.0\.0\.1:\([0-9]*\)/ .*|\1|p' "$T/web.log")
-	[ -n "$port" ] && break
-	sleep 0.05
-done
-[ -n "$port" ] || fail "havweb did not say where it serves: $(cat "$T/web.log")"
+port=$(havweb_port "$T/web.log" "$(cat "$T/web.pid")")
 echo "havweb on port $port"
 
 mkdir -p "$T/shots" "$T/tmp"

@@ -46,17 +46,6 @@ as web "$C" --device "$DEV" set mode manual >/dev/null || fail "web: set mode"
 # havweb on the secured domain as the web identity: its API shows the device and the A(8)
 # havd publishes (an authorised reader's value, 2 %: the dose grows meanwhile); havweb
 # without credentials starts but sees nothing
-web_port() { # web_port LOG PID: the port havweb says it serves on
-	local p=""
-	for _ in $(seq 200); do
-		p=$(sed -n 's|^havweb: serving http://127\.0\.0\.1:\([0-9]*\)/ .*|\1|p' "$1")
-		[ -n "$p" ] && break
-		kill -0 "$2" 2>/dev/null || fail "havweb exited: $(cat "$1")"
-		sleep 0.05
-	done
-	[ -n "$p" ] || fail "havweb did not say where it serves: $(cat "$1")"
-	echo "$p"
-}
 # started directly (not through the function `as`), so that $! is havweb itself and the
 # cleanup's kill reaches it when a check fails
 CYCLONEDDS_URI=file://$PKI/web/dds.xml "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 \
@@ -65,8 +54,8 @@ WP=$!
 CYCLONEDDS_URI=file://$PWD/dds/loopback.xml "$HAV_BIN/havweb" --listen 127.0.0.1:0 --duration 40 \
 	2>"$T/web-plain.log" &
 WQ=$!
-wport=$(web_port "$T/web.log" "$WP")
-qport=$(web_port "$T/web-plain.log" "$WQ")
+wport=$(havweb_port "$T/web.log" "$WP")
+qport=$(havweb_port "$T/web-plain.log" "$WQ")
 # havd's A(8) read before and after havweb's: the dose grows meanwhile (under ASan 2 % a
 # second), so havweb's value lies between the two (1 % for a span's delivery)
 a8_of() { jget "$(as ops "$C" --device "$DEV" echo exposure --json --count 1 --timeout 5)" 'o["a8"]'; }
