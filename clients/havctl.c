@@ -719,11 +719,9 @@ static dds_entity_t command_writer(dds_entity_t pp, const struct ctl_opts *o, do
 			fprintf(stderr, "havctl: writer: %s\n", dds_strretcode(r));
 			return r;
 		}
-		if (ms.current_count > 0 && (st <= 0 || every_havd_matched(st, wr))) {
-			if (st > 0)
-				(void)dds_delete(st);
+		/* st stays with the participant, deleted with it when havctl ends */
+		if (ms.current_count > 0 && (st <= 0 || every_havd_matched(st, wr)))
 			return wr;
-		}
 		if (mono_s() > t_end) {
 			fprintf(stderr, "havctl: no %s found within %g s\n",
 				o->kind == havtune_CMD_ACK_ALERT ? "havfleet" : "havd", o->timeout);
