@@ -1300,6 +1300,168 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 	return 0;
 }
 
+/* --- a person's day, read back (the report) --- */
+
+long hav_records_days(hav_records *r, const char *operator_id, const char *from, const char *to,
+		      char (*days)[32], size_t cap, char *err, size_t errlen)
+{
+	sqlite3_stmt *st;
+	long n = 0;
+	int rc;
+
+	if (!r || !operator_id || (cap && !days))
+		return -EINVAL;
+	rc = prep(r, &st, "SELECT DISTINCT day FROM operator_day WHERE operator_id = ?1 AND "
+		  "(?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) ORDER BY day");
+	if (rc < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+	sqlite3_bind_text(st, 1, operator_id, -1, SQLITE_TRANSIENT);
+	if (from)
+		sqlite3_bind_text(st, 2, from, -1, SQLITE_TRANSIENT);
+	if (to)
+		sqlite3_bind_text(st, 3, to, -1, SQLITE_TRANSIENT);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		const unsigned char *d = sqlite3_column_text(st, 0);
+		if ((size_t)n < cap)
+			snprintf(days[n], sizeof days[n], "%s", d ? (const char *)d : "");
+		n++;
+	}
+	sqlite3_finalize(st);
+	if (rc != SQLITE_DONE)
+		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, emsg(r->db));
+	return n;
+}
+
+static double col_double(sqlite3_stmt *st, int i)
+{
+	return sqlite3_column_type(st, i) == SQLITE_NULL ? NAN : sqlite3_column_double(st, i);
+}
+
+static void col_text(sqlite3_stmt *st, int i, char *out, size_t cap)
+{
+	const unsigned char *t = sqlite3_column_text(st, i);
+
+	snprintf(out, cap, "%s", t ? (const char *)t : "");
+}
+
+/* seal_seq, seal, sig at columns i, i + 1, i + 2 */
+static void col_seal(sqlite3_stmt *st, int i, hav_records_sealinfo *s)
+{
+	memset(s, 0, sizeof *s);
+	if (sqlite3_column_type(st, i) == SQLITE_NULL)
+		return;
+	s->seq = sqlite3_column_int64(st, i);
+	if (sqlite3_column_bytes(st, i + 1) == SEAL_LEN)
+		memcpy(s->seal, sqlite3_column_blob(st, i + 1), SEAL_LEN);
+	s->is_signed = sqlite3_column_bytes(st, i + 2) == SIG_LEN;
+}
+
+/* A device row (DEV_COLS, then seal_seq, seal, sig) into a tool. */
+static void read_tool(sqlite3_stmt *st, struct hav_records_tool *t)
+{
+	hav_records_partial *p = &t->p;
+	const uint8_t *fb = sqlite3_column_blob(st, 16);
+	int fl = sqlite3_column_bytes(st, 16);
+
+	memset(t, 0, sizeof *t);
+	col_text(st, 0, p->day, sizeof p->day);
+	col_text(st, 1, p->operator_id, sizeof p->operator_id);
+	col_text(st, 2, p->device_id, sizeof p->device_id);
+	t->amendment = sqlite3_column_int(st, 3);
+	col_text(st, 4, p->daemon_id, sizeof p->daemon_id);
+	col_text(st, 5, p->trigger, sizeof p->trigger);
+	for (int i = 0; i < 3; i++)
+		p->ahw[i] = col_double(st, 6 + i);
+	p->ahv = col_double(st, 9);
+	p->trigger_s = col_double(st, 10);
+	p->a8 = col_double(st, 11);
+	p->points = col_double(st, 12);
+	p->excluded_s = col_double(st, 13);
+	p->idle_s = col_double(st, 14);
+	p->flags_seen = (uint32_t)sqlite3_column_int64(st, 15);
+	for (int k = 0; fb && k + 8 <= fl && p->n_flags < HAV_RECORDS_FLAGS; k += 8) {
+		uint64_t u = 0;
+		for (int j = 0; j < 8; j++)
+			u = u << 8 | fb[k + j];
+		memcpy(&p->flag_s[p->n_flags++], &u, sizeof u);
+	}
+	p->declared_ahv = col_double(st, 17);
+	p->declared_a8 = col_double(st, 18);
+	/* 19: ratio, made from a8 and declared_a8 again by whoever shows it */
+	p->calib_time_s = sqlite3_column_int64(st, 20);
+	p->calib_deviation_pct = col_double(st, 21);
+	col_seal(st, DEV_NCOLS, &t->seal);
+}
+
+int hav_records_day_load(hav_records *r, const char *operator_id, const char *day,
+			 hav_records_day *d, char *err, size_t errlen)
+{
+	sqlite3_stmt *st;
+	long long n;
+	int rc, found = 0;
+
+	if (!r || !d || !operator_id || !hav_operator_id_valid(operator_id) ||
+	    !hav_records_day_valid(day))
+		return say(err, errlen, -EINVAL, "bad operator or day");
+	memset(d, 0, sizeof *d);
+	snprintf(d->operator_id, sizeof d->operator_id, "%s", operator_id);
+	snprintf(d->day, sizeof d->day, "%s", day);
+	/* the person's day: its latest amendment */
+	rc = prep(r, &st, "SELECT amendment, a8, points, status, seal_seq, seal, sig FROM "
+		  "operator_day WHERE day = ?1 AND operator_id = ?2 ORDER BY amendment DESC LIMIT 1");
+	if (rc < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+	sqlite3_bind_text(st, 1, day, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 2, operator_id, -1, SQLITE_TRANSIENT);
+	if ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		found = 1;
+		d->amendment = sqlite3_column_int(st, 0);
+		d->a8 = col_double(st, 1);
+		d->points = col_double(st, 2);
+		col_text(st, 3, d->status, sizeof d->status);
+		col_seal(st, 4, &d->seal);
+	}
+	sqlite3_finalize(st);
+	if (rc != SQLITE_ROW && rc != SQLITE_DONE)
+		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, emsg(r->db));
+	if (!found) {
+		memset(d, 0, sizeof *d);
+		return 0;
+	}
+	/* each tool's latest amendment, in device order (as the day row was made) */
+	rc = prep(r, &st, "SELECT " DEV_COLS ", seal_seq, seal, sig FROM device_day AS a WHERE "
+		  "day = ?1 AND operator_id = ?2 AND amendment = (SELECT max(amendment) FROM "
+		  "device_day AS b WHERE b.day = a.day AND b.operator_id = a.operator_id AND "
+		  "b.device_id = a.device_id) ORDER BY device_id");
+	if (rc < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+	sqlite3_bind_text(st, 1, day, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 2, operator_id, -1, SQLITE_TRANSIENT);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		if (d->n_tools < HAV_RECORDS_DAY_TOOLS)
+			read_tool(st, &d->tools[d->n_tools++]);
+		else
+			d->n_more++;
+	}
+	sqlite3_finalize(st);
+	if (rc != SQLITE_DONE)
+		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, emsg(r->db));
+	rc = prep(r, &st, "SELECT (SELECT count(*) FROM device_day WHERE day = ?1 AND "
+		  "operator_id = ?2 AND amendment > 0) + (SELECT count(*) FROM operator_day WHERE "
+		  "day = ?1 AND operator_id = ?2 AND amendment > 0)");
+	if (rc < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+	sqlite3_bind_text(st, 1, day, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 2, operator_id, -1, SQLITE_TRANSIENT);
+	rc = sqlite3_step(st);
+	n = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : 0;
+	sqlite3_finalize(st);
+	if (rc != SQLITE_ROW)
+		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, emsg(r->db));
+	d->n_amended = (size_t)n;
+	return 1;
+}
+
 /* --- history --- */
 
 static const char *const hist_fields[] = {

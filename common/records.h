@@ -144,6 +144,49 @@ long hav_records_history(hav_records *r, const char *operator_id, const char *de
 			 const char *from, const char *to, int format, FILE *out, char *err,
 			 size_t errlen);
 
+/** A sealed row's place in the chain, or a live row's lack of one. */
+typedef struct hav_records_sealinfo {
+	int64_t seq;              /**< the seal number; 0: live, not sealed yet */
+	uint8_t seal[32];         /**< SHA-256 chain value (zero while live) */
+	int is_signed;            /**< a signature is stored (hav_records_verify checks it) */
+} hav_records_sealinfo;
+
+#define HAV_RECORDS_DAY_TOOLS 64  /**< tools of a person's day loaded (Operator.tools bound) */
+
+/** A person's day as stored: the latest amendment of the day row and of each tool's row. */
+typedef struct hav_records_day {
+	char operator_id[64];
+	char day[32];
+	int amendment;            /**< of the person's day row */
+	double a8, points;        /**< A(8) m/s^2 (ISO 5349-1 eq. 3), points */
+	char status[16];          /**< below_eav | above_eav | above_elv */
+	hav_records_sealinfo seal;
+	size_t n_tools;           /**< tool rows in tools[] (device order) */
+	size_t n_more;            /**< tool rows beyond HAV_RECORDS_DAY_TOOLS, not loaded */
+	size_t n_amended;         /**< rows of that day with an amendment number > 0 (both tables) */
+	struct hav_records_tool {
+		hav_records_partial p;  /**< NULL columns read back as NaN (numbers) or "" */
+		int amendment;
+		hav_records_sealinfo seal;
+	} tools[HAV_RECORDS_DAY_TOOLS];
+} hav_records_day;
+
+/**
+ * The days of one person that have a day row, oldest first.
+ * @param from, to  days, inclusive, or NULL
+ * @param days      receives up to cap days (YYYY-MM-DD)
+ * @return the number of such days (may exceed cap: only cap are written), or -EIO
+ */
+long hav_records_days(hav_records *r, const char *operator_id, const char *from, const char *to,
+		      char (*days)[32], size_t cap, char *err, size_t errlen);
+
+/**
+ * Load one person's day: the latest amendment of its day row and of each of its tool rows.
+ * @return 1 loaded, 0 no such day (d zeroed), -EINVAL (bad id or day), -EIO (err says why)
+ */
+int hav_records_day_load(hav_records *r, const char *operator_id, const char *day,
+			 hav_records_day *d, char *err, size_t errlen);
+
 /**
  * The canonical encoding of a row (what a seal hashes; docs/records.md). Exposed for tests.
  * @return bytes written to buf (at most cap), or the bytes needed when larger than cap, or

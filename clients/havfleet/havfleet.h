@@ -47,6 +47,7 @@ int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop
 int fleet_cmd_seal(int argc, char **argv);
 int fleet_cmd_verify(int argc, char **argv);
 int fleet_cmd_history(int argc, char **argv);
+int fleet_cmd_report(int argc, char **argv);
 
 /** One log line on stderr (journald takes it under systemd): "havfleet: ...". */
 void fleet_log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

@@ -14,12 +14,13 @@
 #include "day.h"
 #include "havfleet.h"
 #include "records.h"
+#include "report.h"
 
 enum { O_DAY = 1, O_CONFIG, O_DB, O_KEY, O_OPERATOR, O_DEVICE, O_FROM, O_TO, O_JSON, O_CSV,
-       O_HELP };
+       O_HELP, O_OUT };
 
 struct cmd {
-	const char *name, *day, *config, *db, *key, *op, *dev, *from, *to;
+	const char *name, *day, *config, *db, *key, *op, *dev, *from, *to, *out;
 	int csv, help;
 	fleet_opts o;
 	char path[600];
@@ -45,7 +46,7 @@ static int parse(struct cmd *c, int argc, char **argv, const char *allowed)
 		{"device", required_argument, NULL, O_DEVICE}, {"from", required_argument, NULL, O_FROM},
 		{"to", required_argument, NULL, O_TO}, {"json", no_argument, NULL, O_JSON},
 		{"csv", no_argument, NULL, O_CSV}, {"help", no_argument, NULL, O_HELP},
-		{NULL, 0, NULL, 0}};
+		{"out", required_argument, NULL, O_OUT}, {NULL, 0, NULL, 0}};
 	char err[700];
 	int k, idx;
 
@@ -69,6 +70,7 @@ static int parse(struct cmd *c, int argc, char **argv, const char *allowed)
 		case O_JSON: c->csv = 0; break;
 		case O_CSV: c->csv = 1; break;
 		case O_HELP: c->help = 1; break;
+		case O_OUT: c->out = optarg; break;
 		}
 	}
 	if (optind < argc)
@@ -224,4 +226,54 @@ int fleet_cmd_history(int argc, char **argv)
 		return HAV_EXIT_FAIL;
 	}
 	return fflush(stdout) ? HAV_EXIT_FAIL : HAV_EXIT_OK;
+}
+
+int fleet_cmd_report(int argc, char **argv)
+{
+	const char allowed[] = {A(O_OPERATOR), A(O_DAY), A(O_TO), A(O_OUT), A(O_CONFIG), A(O_DB),
+				A(O_HELP), 0};
+	struct cmd c;
+	hav_records *r;
+	char err[700];
+	int rc;
+
+	memset(&c, 0, sizeof c);
+	if ((rc = parse(&c, argc, argv, allowed)))
+		return rc;
+	if (c.help) {
+		printf("usage: havfleet report --operator ID --day DAY [--to DAY] --out FILE.pdf|.svg\n"
+		       "                       [--db FILE] [--config FILE]\n"
+		       "Writes the exposure assessment of a person's day (or days DAY..TO): A(8) and\n"
+		       "its verdict, each tool's measurement, quality, instruments and seals.\n");
+		return HAV_EXIT_OK;
+	}
+	if (!c.op)
+		return bad(&c, "%s: --operator ID is required", "");
+	if (!hav_operator_id_valid(c.op))
+		return bad(&c, "--operator: %s is not " HAV_OPERATOR_ID_RULE, c.op);
+	if (!c.day)
+		return bad(&c, "%s: --day DAY is required", "");
+	if (!hav_records_day_valid(c.day))
+		return bad(&c, "--day: %s is not a day YYYY-MM-DD", c.day);
+	if (c.to && !hav_records_day_valid(c.to))
+		return bad(&c, "--to: %s is not a day YYYY-MM-DD", c.to);
+	if (c.to && strcmp(c.to, c.day) < 0)
+		return bad(&c, "--to: %s is before --day", c.to);
+	if (!c.out)
+		return bad(&c, "%s: --out FILE.pdf|FILE.svg is required", "");
+	if (hav_report_check_path(c.out, err, sizeof err) < 0) {
+		fprintf(stderr, "havfleet report: %s\n", err);
+		return HAV_EXIT_USAGE;
+	}
+	if (!(r = open_store(&c, HAV_RECORDS_READONLY, &rc)))
+		return rc;
+	rc = hav_report_write(r, c.path, c.op, c.day, c.to, c.out, err, sizeof err);
+	hav_records_close(r);
+	if (rc < 0) {
+		fprintf(stderr, "havfleet report: %s\n", err);
+		return rc == -ENOENT || rc == -EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+	}
+	printf("havfleet report: %s: operator %s, %s%s%s\n", c.out, c.op, c.day,
+	       c.to ? " to " : "", c.to ? c.to : "");
+	return HAV_EXIT_OK;
 }

@@ -1,0 +1,701 @@
+// SPDX-License-Identifier: MIT
+// The exposure assessment report (report.h): a small page layout (headings, lines, tables)
+// over cairo's PDF and SVG surfaces.
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include <cairo-pdf.h>
+#include <cairo-svg.h>
+#include <cairo.h>
+
+#include "day.h"
+#include "exposure.h"
+#include "report.h"
+#include "validity.h"
+
+#define FONT "DejaVu Sans"
+#define PAGE_W 595.28   /* A4, pt */
+#define PAGE_H 841.89
+#define MARGIN 40.0
+#define BODY 8.0        /* body text size, pt */
+#define LINE (BODY * 1.45)
+#define INK 0x1a1a1a
+#define GREY 0x666666
+#define RULE 0xbbbbbb
+#define RED 0xb00020
+#define AMBER 0x9a5b00
+#define GREEN 0x1b6e20
+
+/* --- the page: a cursor that breaks to a new page (PDF) or grows (SVG) --- */
+
+struct page {
+	cairo_t *cr;
+	int paged;             /* 1: A4 pages (PDF); 0: one page (SVG, and the measuring pass) */
+	double y;              /* the cursor, pt from the top of the page */
+	double bottom;         /* the largest y drawn (the SVG page's height) */
+	int number;
+	const hav_report_info *info;
+	const hav_records_day *day;
+};
+
+static void rgb(cairo_t *cr, unsigned c)
+{
+	cairo_set_source_rgb(cr, ((c >> 16) & 0xff) / 255.0, ((c >> 8) & 0xff) / 255.0,
+			     (c & 0xff) / 255.0);
+}
+
+static void font(cairo_t *cr, double size, int bold)
+{
+	cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL,
+			       bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
+	cairo_set_font_size(cr, size);
+}
+
+static double width_of(cairo_t *cr, const char *s)
+{
+	cairo_text_extents_t e;
+
+	cairo_text_extents(cr, s, &e);
+	return e.x_advance;
+}
+
+/* s into out: valid UTF-8 without control characters (a store's text is read from a file
+ * that may have been edited; cairo refuses invalid UTF-8, and would end the whole report) */
+static void printable(char *out, size_t cap, const char *s)
+{
+	const unsigned char *u = (const unsigned char *)s;
+	size_t o = 0;
+
+	while (*u && o + 5 < cap) {
+		int len = *u < 0x80 ? 1 : (*u & 0xe0) == 0xc0 && *u >= 0xc2 ? 2
+			: (*u & 0xf0) == 0xe0 ? 3 : (*u & 0xf8) == 0xf0 && *u <= 0xf4 ? 4 : 0;
+		int ok = len > 0;
+		for (int k = 1; ok && k < len; k++)
+			ok = (u[k] & 0xc0) == 0x80;
+		/* overlong 3-byte forms and UTF-16 surrogates are not characters */
+		if (ok && len == 3)
+			ok = !(u[0] == 0xe0 && u[1] < 0xa0) && !(u[0] == 0xed && u[1] >= 0xa0);
+		if (ok && len == 4)
+			ok = !(u[0] == 0xf0 && u[1] < 0x90) && !(u[0] == 0xf4 && u[1] >= 0x90);
+		if (!ok || (len == 1 && (*u < 0x20 || *u == 0x7f))) {
+			out[o++] = '?';
+			u++;
+			continue;
+		}
+		memcpy(out + o, u, (size_t)len);
+		o += (size_t)len;
+		u += len;
+	}
+	out[o] = 0;
+}
+
+/* Text with its baseline at y, left (ha 0), centred (0.5) or right (1) of x, cut to fit max
+ * (pt, 0: no limit) with an ellipsis; UTF-8 is cut at a character boundary. */
+static void text_at(struct page *pg, double x, double y, const char *s, double ha, double max,
+		    double size, int bold, unsigned color)
+{
+	char buf[512];
+	size_t n;
+
+	font(pg->cr, size, bold);
+	printable(buf, sizeof buf, s);
+	n = strlen(buf);
+	while (max > 0 && n > 0 && width_of(pg->cr, buf) > max) {
+		do
+			n--;
+		while (n > 0 && ((unsigned char)buf[n] & 0xc0) == 0x80);
+		snprintf(buf + n, sizeof buf - n, "\xe2\x80\xa6");
+	}
+	rgb(pg->cr, color);
+	cairo_move_to(pg->cr, x - ha * width_of(pg->cr, buf), y);
+	cairo_show_text(pg->cr, buf);
+}
+
+static void rule(struct page *pg, double y, double x0, double x1, unsigned color, double w)
+{
+	rgb(pg->cr, color);
+	cairo_set_line_width(pg->cr, w);
+	cairo_move_to(pg->cr, x0, y);
+	cairo_line_to(pg->cr, x1, y);
+	cairo_stroke(pg->cr);
+}
+
+static void page_head(struct page *pg)
+{
+	char s[200];
+
+	snprintf(s, sizeof s, "Hand-arm vibration exposure: %s, %s", pg->day->operator_id,
+		 pg->day->day);
+	text_at(pg, MARGIN, MARGIN - 14, s, 0, 0, 7, 0, GREY);
+	rule(pg, MARGIN - 10, MARGIN, PAGE_W - MARGIN, RULE, 0.5);
+	pg->y = MARGIN + 4;
+}
+
+static void page_foot(struct page *pg)
+{
+	char s[300], when[HAV_UTC_SIZE];
+
+	hav_utc_string((int64_t)pg->info->printed, when, sizeof when);
+	snprintf(s, sizeof s, "havfleet report, %s, printed %s", pg->info->store, when);
+	text_at(pg, MARGIN, PAGE_H - MARGIN + 18, s, 0, PAGE_W - 2 * MARGIN - 50, 6.5, 0, GREY);
+	snprintf(s, sizeof s, "page %d", pg->number);
+	text_at(pg, PAGE_W - MARGIN, PAGE_H - MARGIN + 18, s, 1, 0, 6.5, 0, GREY);
+}
+
+/* Room for h more pt, or a new page (paged) */
+static void need(struct page *pg, double h)
+{
+	if (pg->paged && pg->y + h > PAGE_H - MARGIN) {
+		page_foot(pg);
+		cairo_show_page(pg->cr);
+		pg->number++;
+		page_head(pg);
+	}
+}
+
+static void advance(struct page *pg, double h)
+{
+	pg->y += h;
+	if (pg->y > pg->bottom)
+		pg->bottom = pg->y;
+}
+
+static void heading(struct page *pg, const char *s)
+{
+	need(pg, 3 * LINE);
+	advance(pg, LINE * 1.2);
+	text_at(pg, MARGIN, pg->y, s, 0, 0, 10, 1, INK);
+	advance(pg, 4);
+	rule(pg, pg->y, MARGIN, PAGE_W - MARGIN, RULE, 0.5);
+	advance(pg, LINE * 0.9);
+}
+
+static void line(struct page *pg, unsigned color, int bold, const char *fmt, ...)
+	__attribute__((format(printf, 4, 5)));
+static void line(struct page *pg, unsigned color, int bold, const char *fmt, ...)
+{
+	char s[800], clean[800];
+	const char *p;
+	va_list ap;
+
+	va_start(ap, fmt);
+	vsnprintf(s, sizeof s, fmt, ap);
+	va_end(ap);
+	printable(clean, sizeof clean, s);
+	font(pg->cr, BODY, bold);
+	/* wrapped at spaces to the text width; a word longer than a line is cut by text_at */
+	for (p = clean; *p;) {
+		char part[800];
+		size_t n = strlen(p), fit = n;
+		while (fit > 0) {
+			snprintf(part, sizeof part, "%.*s", (int)fit, p);
+			if (width_of(pg->cr, part) <= PAGE_W - 2 * MARGIN)
+				break;
+			while (fit > 0 && p[fit - 1] != ' ')
+				fit--;
+			while (fit > 0 && p[fit - 1] == ' ')
+				fit--;
+		}
+		if (!fit)
+			fit = n;
+		need(pg, LINE);
+		snprintf(part, sizeof part, "%.*s", (int)fit, p);
+		text_at(pg, MARGIN, pg->y, part, 0, PAGE_W - 2 * MARGIN, BODY, bold, color);
+		advance(pg, LINE);
+		p += fit;
+		while (*p == ' ')
+			p++;
+	}
+}
+
+/* A table: columns with a share of the width and an alignment; cells as strings. */
+struct col {
+	const char *title;
+	double share;          /* of the text width */
+	double ha;             /* 0 left, 1 right */
+};
+
+static void table_row(struct page *pg, const struct col *c, size_t n, const char *const *cell,
+		      int bold)
+{
+	double x = MARGIN, w = PAGE_W - 2 * MARGIN;
+
+	need(pg, LINE);
+	for (size_t i = 0; i < n; i++) {
+		double cw = c[i].share * w;
+		text_at(pg, c[i].ha > 0 ? x + cw - 4 : x, pg->y, cell[i], c[i].ha, cw - 6, BODY,
+			bold, bold ? GREY : INK);
+		x += cw;
+	}
+	advance(pg, LINE);
+}
+
+static void table_head(struct page *pg, const struct col *c, size_t n)
+{
+	const char *t[16];
+
+	for (size_t i = 0; i < n && i < 16; i++)
+		t[i] = c[i].title;
+	need(pg, 3 * LINE);
+	table_row(pg, c, n, t, 1);
+	rule(pg, pg->y - LINE + 3, MARGIN, PAGE_W - MARGIN, RULE, 0.4);
+}
+
+/* --- values as text --- */
+
+static const char *num(char *buf, size_t cap, double v, int decimals)
+{
+	if (!isfinite(v))
+		snprintf(buf, cap, "\xe2\x80\x94");   /* an em dash: not recorded */
+	else
+		snprintf(buf, cap, "%.*f", decimals, v);
+	return buf;
+}
+
+static const char *duration(char *buf, size_t cap, double s)
+{
+	long t;
+
+	if (!isfinite(s) || s < 0)
+		return num(buf, cap, NAN, 0);
+	t = lround(s);
+	snprintf(buf, cap, "%ld:%02ld:%02ld", t / 3600, t / 60 % 60, t % 60);
+	return buf;
+}
+
+static const char *trigger_text(const char *t)
+{
+	if (!strcmp(t, "always"))
+		return "all held time";
+	if (!strcmp(t, "fop"))
+		return "f_op tracked";
+	if (!strcmp(t, "level"))
+		return "level \xe2\x89\xa5 floor";
+	return "not recorded";
+}
+
+static void seal_text(char *buf, size_t cap, const hav_records_sealinfo *s, int amendment)
+{
+	char hex[2 * 32 + 1];
+
+	if (!s->seq) {
+		snprintf(buf, cap, "live, not sealed%s", amendment ? " (an amendment)" : "");
+		return;
+	}
+	for (int i = 0; i < 32; i++)
+		snprintf(hex + 2 * i, 3, "%02x", s->seal[i]);
+	snprintf(buf, cap, "seal %lld %s%s, SHA-256 %s", (long long)s->seq,
+		 s->is_signed ? "signed" : "unsigned", amendment ? ", amendment" : "", hex);
+}
+
+/* --- one day --- */
+
+static void verdict(struct page *pg, const hav_records_day *d)
+{
+	char a8[32], pts[32], years[32];
+	unsigned color = d->a8 > HAV_ELV ? RED : d->a8 > HAV_EAV ? AMBER : GREEN;
+	const char *what = d->a8 > HAV_ELV
+		? "ABOVE THE EXPOSURE LIMIT VALUE (5 m/s\xc2\xb2): exposure must stop (Art. 5(3))"
+		: d->a8 > HAV_EAV
+		? "above the exposure action value (2.5 m/s\xc2\xb2), below the limit value (5 m/s\xc2\xb2)"
+		: "below the exposure action value (2.5 m/s\xc2\xb2)";
+	double bar_w = PAGE_W - 2 * MARGIN, top = HAV_ELV * 1.5, x;
+
+	heading(pg, "Daily exposure");
+	need(pg, 5 * LINE);
+	line(pg, color, 1, "A(8) = %s m/s\xc2\xb2    %s points    %s", num(a8, sizeof a8, d->a8, 2),
+	     num(pts, sizeof pts, d->points, 0), what);
+	/* a scale of A(8) with the EAV and ELV */
+	if (isfinite(d->a8) && d->a8 * 1.1 > top)
+		top = d->a8 * 1.1;
+	rgb(pg->cr, 0xeeeeee);
+	cairo_rectangle(pg->cr, MARGIN, pg->y, bar_w, 10);
+	cairo_fill(pg->cr);
+	if (isfinite(d->a8)) {
+		rgb(pg->cr, color);
+		cairo_rectangle(pg->cr, MARGIN, pg->y, bar_w * fmin(d->a8, top) / top, 10);
+		cairo_fill(pg->cr);
+	}
+	for (int i = 0; i < 2; i++) {
+		double v = i ? HAV_ELV : HAV_EAV;
+		x = MARGIN + bar_w * v / top;
+		rgb(pg->cr, INK);
+		cairo_set_line_width(pg->cr, 1);
+		cairo_move_to(pg->cr, x, pg->y - 2);
+		cairo_line_to(pg->cr, x, pg->y + 12);
+		cairo_stroke(pg->cr);
+		text_at(pg, x, pg->y + 20, i ? "ELV 5" : "EAV 2.5", 0.5, 0, 6.5, 0, INK);
+	}
+	advance(pg, 24 + LINE * 0.5);
+	if (isfinite(d->a8) && d->a8 > 0)
+		line(pg, GREY, 0, "ISO 5349-1 Annex C: at this daily exposure every working day, about "
+		     "10 %% of a group would show finger blanching after %s years (D_y = 31.8 "
+		     "A(8)^-1.06).", num(years, sizeof years, hav_dy_years(d->a8), 1));
+	line(pg, GREY, 0, "A(8) = sqrt(\xce\xa3 A_i(8)\xc2\xb2) over the tools below (ISO 5349-1 "
+	     "eq. 3); A_i(8) = a_hv,i sqrt(T_i / 8 h) (eq. 2); a_hv = sqrt(a_hwx\xc2\xb2 + "
+	     "a_hwy\xc2\xb2 + a_hwz\xc2\xb2) (eq. 1).");
+}
+
+static void tools(struct page *pg, const hav_records_day *d)
+{
+	static const struct col c[] = {
+		{"tool", 0.14, 0}, {"host (havd)", 0.14, 0}, {"a_hwx", 0.07, 1}, {"a_hwy", 0.07, 1},
+		{"a_hwz", 0.07, 1}, {"a_hv", 0.07, 1}, {"trigger", 0.1, 1},
+		{"obtained by", 0.15, 0}, {"A_i(8)", 0.08, 1}, {"points", 0.08, 1}};
+	char b[10][96];
+
+	heading(pg, "Tools and their partial exposures (m/s\xc2\xb2, h:mm:ss)");
+	table_head(pg, c, 10);
+	for (size_t i = 0; i < d->n_tools; i++) {
+		const hav_records_partial *p = &d->tools[i].p;
+		const char *cell[10] = {p->device_id, p->daemon_id[0] ? p->daemon_id : "\xe2\x80\x94",
+			num(b[2], 96, p->ahw[0], 2), num(b[3], 96, p->ahw[1], 2),
+			num(b[4], 96, p->ahw[2], 2), num(b[5], 96, p->ahv, 2),
+			duration(b[6], 96, p->trigger_s), trigger_text(p->trigger),
+			num(b[8], 96, p->a8, 2), num(b[9], 96, p->points, 0)};
+		table_row(pg, c, 10, cell, 0);
+	}
+	if (d->n_more)
+		line(pg, RED, 0, "%zu more tools on record are not shown (a report shows %d).",
+		     d->n_more, HAV_RECORDS_DAY_TOOLS);
+	if (!d->n_tools)
+		line(pg, GREY, 0, "No tool rows on record for this day.");
+}
+
+static void declared(struct page *pg, const hav_records_day *d)
+{
+	static const struct col c[] = {
+		{"tool", 0.2, 0}, {"declared a_hv", 0.16, 1}, {"trigger time", 0.14, 1},
+		{"estimate A_i(8)", 0.16, 1}, {"measured A_i(8)", 0.16, 1},
+		{"ratio", 0.18, 1}};
+	char b[6][96];
+	int any = 0;
+
+	heading(pg, "Declared emission beside the measurement");
+	line(pg, GREY, 0, "What a tag-based system reports: the manufacturer's declared a_hv "
+	     "over the same trigger time (A = a_hv,decl sqrt(T / 8 h)); ratio = measured / "
+	     "estimate.");
+	table_head(pg, c, 6);
+	for (size_t i = 0; i < d->n_tools; i++) {
+		const hav_records_partial *p = &d->tools[i].p;
+		double ratio = isfinite(p->declared_a8) && p->declared_a8 > 0
+			? p->a8 / p->declared_a8 : NAN;
+		const char *cell[6] = {p->device_id, num(b[1], 96, p->declared_ahv, 2),
+			duration(b[2], 96, p->trigger_s), num(b[3], 96, p->declared_a8, 2),
+			num(b[4], 96, p->a8, 2), num(b[5], 96, ratio, 2)};
+		if (!isfinite(p->declared_ahv))
+			cell[1] = "not configured";
+		any |= isfinite(p->declared_ahv);
+		table_row(pg, c, 6, cell, 0);
+	}
+	if (!any && d->n_tools)
+		line(pg, GREY, 0, "No declared value is configured for these tools (havd.conf(5) "
+		     "[operators] declared).");
+}
+
+static void quality(struct page *pg, const hav_records_day *d)
+{
+	static const struct col c[] = {
+		{"tool", 0.16, 0}, {"excluded", 0.1, 1}, {"idle", 0.1, 1},
+		{"validity flags raised in trigger time (time each)", 0.64, 0}};
+	char b[4][96], flags[400];
+
+	heading(pg, "Measurement quality");
+	line(pg, GREY, 0, "Excluded: trigger time left out of the exposure because the signal was "
+	     "not valid (overload, clipping, non-finite, DC shift, settling).");
+	table_head(pg, c, 4);
+	for (size_t i = 0; i < d->n_tools; i++) {
+		const hav_records_partial *p = &d->tools[i].p;
+		size_t off = 0;
+		flags[0] = 0;
+		for (unsigned k = 0; k < p->n_flags && k < 32; k++) {
+			char t[32];
+			if (!(p->flags_seen & (1u << k)) && !(p->flag_s[k] > 0))
+				continue;
+			off += (size_t)snprintf(flags + off, off < sizeof flags ? sizeof flags - off : 0,
+						"%s%s %s", off ? ", " : "",
+						k < HAV_FLAG_COUNT ? hav_validity_flag_name((int)k)
+								   : "bit",
+						duration(t, sizeof t, p->flag_s[k]));
+			if (off >= sizeof flags)
+				break;
+		}
+		if (!flags[0])
+			snprintf(flags, sizeof flags, "none");
+		const char *cell[4] = {p->device_id, duration(b[1], 96, p->excluded_s),
+			duration(b[2], 96, p->idle_s), flags};
+		table_row(pg, c, 4, cell, 0);
+	}
+}
+
+static void instruments(struct page *pg, const hav_records_day *d)
+{
+	static const struct col c[] = {
+		{"tool", 0.18, 0}, {"measured by (havd)", 0.2, 0}, {"last calibration check", 0.24, 0},
+		{"deviation", 0.12, 1}, {"age at the day's end", 0.26, 1}};
+	char b[5][96];
+	time_t midnight;
+
+	heading(pg, "Instruments and their calibration checks");
+	hav_day_parse(d->day, &midnight);
+	table_head(pg, c, 5);
+	for (size_t i = 0; i < d->n_tools; i++) {
+		const hav_records_partial *p = &d->tools[i].p;
+		const char *cell[5] = {p->device_id, p->daemon_id[0] ? p->daemon_id : "\xe2\x80\x94",
+			"none on record", num(b[3], 96, NAN, 0), num(b[4], 96, NAN, 0)};
+		if (p->calib_time_s > 0) {
+			double age_d = ((double)midnight + 86400.0 - (double)p->calib_time_s) / 86400.0;
+			hav_utc_string(p->calib_time_s, b[2], 96);
+			cell[2] = b[2];
+			if (isfinite(p->calib_deviation_pct))
+				snprintf(b[3], 96, "%+.2f %%", p->calib_deviation_pct);
+			snprintf(b[4], 96, age_d < 0 ? "after the day" : "%.1f days", age_d);
+			cell[4] = b[4];
+		}
+		table_row(pg, c, 5, cell, 0);
+	}
+	line(pg, GREY, 0, "A check is the reference vibration (e.g. 10 m/s\xc2\xb2 at 159.2 Hz) "
+	     "measured through the whole chain; deviation = measured / reference - 1.");
+}
+
+static void seals(struct page *pg, const hav_records_day *d)
+{
+	char s[200];
+	int live = !d->seal.seq;
+
+	heading(pg, "The record and its seal");
+	for (size_t i = 0; i < d->n_tools; i++)
+		live |= !d->tools[i].seal.seq;
+	if (live)
+		line(pg, RED, 1, "This day is not sealed (yet): its values may still change; a "
+		     "sealed record is final.");
+	seal_text(s, sizeof s, &d->seal, d->amendment);
+	line(pg, INK, 0, "person's day (amendment %d): %s", d->amendment, s);
+	for (size_t i = 0; i < d->n_tools; i++) {
+		seal_text(s, sizeof s, &d->tools[i].seal, d->tools[i].amendment);
+		line(pg, INK, 0, "%s (amendment %d): %s", d->tools[i].p.device_id,
+		     d->tools[i].amendment, s);
+	}
+	if (d->n_amended)
+		line(pg, AMBER, 0, "%zu late rows arrived after this day was sealed and were added as "
+		     "amendments (the latest of each is shown; none replaces a sealed row).",
+		     d->n_amended);
+	line(pg, GREY, 0, "Verify: havfleet verify --db FILE --key site.pub checks every seal of "
+	     "the store and its signatures (exit 0 when the chain holds).");
+}
+
+static void render_day(struct page *pg, const hav_records_day *d, double y0)
+{
+	char when[HAV_UTC_SIZE];
+
+	pg->day = d;
+	if (pg->paged || !y0) {
+		page_head(pg);
+	} else {
+		rule(pg, y0 - LINE, MARGIN, PAGE_W - MARGIN, INK, 1);
+		pg->y = y0;
+	}
+	text_at(pg, MARGIN, pg->y + 12, "Hand-arm vibration exposure assessment", 0, 0, 15, 1,
+		INK);
+	advance(pg, 12 + LINE * 1.3);
+	line(pg, GREY, 0, "ISO 5349-1:2001 and ISO 5349-2:2001; Directive 2002/44/EC (EAV 2.5, "
+	     "ELV 5 m/s\xc2\xb2 A(8))");
+	advance(pg, LINE * 0.4);
+	need(pg, LINE * 2);
+	text_at(pg, MARGIN, pg->y, "Operator", 0, 0, BODY, 0, GREY);
+	text_at(pg, MARGIN + 60, pg->y, d->operator_id, 0, 180, BODY + 2, 1, INK);
+	text_at(pg, MARGIN + 260, pg->y, "Day", 0, 0, BODY, 0, GREY);
+	text_at(pg, MARGIN + 290, pg->y, d->day, 0, 0, BODY + 2, 1, INK);
+	advance(pg, LINE * 1.2);
+	hav_utc_string((int64_t)pg->info->printed, when, sizeof when);
+	line(pg, GREY, 0, "Record store %s, printed %s, %zu tool%s", pg->info->store, when,
+	     d->n_tools, d->n_tools == 1 ? "" : "s");
+	verdict(pg, d);
+	tools(pg, d);
+	declared(pg, d);
+	quality(pg, d);
+	instruments(pg, d);
+	seals(pg, d);
+}
+
+static void render(struct page *pg, const hav_records_day *days, size_t n)
+{
+	pg->number = 1;
+	for (size_t i = 0; i < n; i++) {
+		/* PDF: each day on a page of its own; SVG: the next day below the last line */
+		if (i && pg->paged) {
+			page_foot(pg);
+			cairo_show_page(pg->cr);
+			pg->number++;
+		}
+		render_day(pg, &days[i], i ? pg->y + 2 * LINE : 0);
+	}
+	if (pg->paged)
+		page_foot(pg);
+}
+
+/* --- files --- */
+
+static const char *ext_of(const char *path)
+{
+	const char *dot = path ? strrchr(path, '.') : NULL;
+
+	return dot && !strchr(dot, '/') ? dot : "";
+}
+
+int hav_report_check_path(const char *path, char *err, size_t errlen)
+{
+	const char *e = ext_of(path);
+
+	if (path && *path && (!strcasecmp(e, ".pdf") || !strcasecmp(e, ".svg")))
+		return 0;
+	if (err && errlen)
+		snprintf(err, errlen, "%s: unknown extension (expected .pdf or .svg)",
+			 path && *path ? path : "report: no output file");
+	return -EINVAL;
+}
+
+static cairo_status_t write_file(void *closure, const unsigned char *data, unsigned int len)
+{
+	return fwrite(data, 1, len, closure) == len ? CAIRO_STATUS_SUCCESS
+						    : CAIRO_STATUS_WRITE_ERROR;
+}
+
+static int fail(char *err, size_t errlen, int rc, const char *path, const char *why)
+{
+	if (err && errlen)
+		snprintf(err, errlen, "%s: %s", path, why);
+	return rc;
+}
+
+int hav_report_render(const char *path, const hav_records_day *days, size_t n_days,
+		      const hav_report_info *info, char *err, size_t errlen)
+{
+	struct page pg;
+	cairo_surface_t *sf;
+	cairo_status_t st;
+	int pdf, rc = 0;
+	double height = PAGE_H;
+	FILE *fp;
+
+	if (hav_report_check_path(path, err, errlen) < 0)
+		return -EINVAL;
+	if (!days || !info || !info->store || !n_days || n_days > HAV_REPORT_DAYS_MAX)
+		return fail(err, errlen, -EINVAL, path, "bad arguments (no day, or too many)");
+	pdf = !strcasecmp(ext_of(path), ".pdf");
+	if (!pdf) {
+		/* one page: measure the text's height first, on a surface that draws nothing */
+		cairo_surface_t *rec = cairo_recording_surface_create(CAIRO_CONTENT_COLOR, NULL);
+		memset(&pg, 0, sizeof pg);
+		pg.cr = cairo_create(rec);
+		pg.info = info;
+		render(&pg, days, n_days);
+		st = cairo_status(pg.cr);
+		cairo_destroy(pg.cr);
+		cairo_surface_destroy(rec);
+		if (st != CAIRO_STATUS_SUCCESS)
+			return fail(err, errlen, -ENOMEM, path, cairo_status_to_string(st));
+		height = pg.bottom + MARGIN;
+	}
+	if (!(fp = fopen(path, "wb")))
+		return fail(err, errlen, -errno, path, strerror(errno));
+	sf = pdf ? cairo_pdf_surface_create_for_stream(write_file, fp, PAGE_W, PAGE_H)
+		 : cairo_svg_surface_create_for_stream(write_file, fp, PAGE_W, height);
+	if (pdf) {
+		char title[200];
+		snprintf(title, sizeof title, "Hand-arm vibration exposure: %s, %s%s%s",
+			 days[0].operator_id, days[0].day, n_days > 1 ? " to " : "",
+			 n_days > 1 ? days[n_days - 1].day : "");
+		cairo_pdf_surface_set_metadata(sf, CAIRO_PDF_METADATA_TITLE, title);
+		cairo_pdf_surface_set_metadata(sf, CAIRO_PDF_METADATA_CREATOR, "havfleet report");
+	}
+	memset(&pg, 0, sizeof pg);
+	pg.cr = cairo_create(sf);
+	pg.paged = pdf;
+	pg.info = info;
+	if (!pdf) {
+		rgb(pg.cr, 0xffffff);
+		cairo_paint(pg.cr);
+	}
+	render(&pg, days, n_days);
+	cairo_show_page(pg.cr);
+	st = cairo_status(pg.cr);
+	cairo_destroy(pg.cr);
+	cairo_surface_finish(sf);
+	if (st == CAIRO_STATUS_SUCCESS)
+		st = cairo_surface_status(sf);
+	cairo_surface_destroy(sf);
+	if (fclose(fp) != 0 && st == CAIRO_STATUS_SUCCESS)
+		st = CAIRO_STATUS_WRITE_ERROR;
+	if (st != CAIRO_STATUS_SUCCESS) {
+		rc = fail(err, errlen, st == CAIRO_STATUS_NO_MEMORY ? -ENOMEM : -EIO, path,
+			  cairo_status_to_string(st));
+		/* a half-written report is no report: nothing is left under its name */
+		if (unlink(path) < 0 && errno != ENOENT && err && errlen)
+			snprintf(err + strlen(err), errlen - strlen(err), " (and not removed)");
+	}
+	return rc;
+}
+
+int hav_report_write(hav_records *r, const char *store_name, const char *operator_id,
+		     const char *from, const char *to, const char *path, char *err,
+		     size_t errlen)
+{
+	char (*list)[32] = NULL;
+	hav_records_day *days = NULL;
+	hav_report_info info = {store_name, time(NULL)};
+	long n;
+	int rc = 0;
+
+	if (hav_report_check_path(path, err, errlen) < 0)
+		return -EINVAL;
+	if (!to)
+		to = from;
+	list = calloc(HAV_REPORT_DAYS_MAX, sizeof *list);
+	if (!list)
+		return fail(err, errlen, -ENOMEM, path, "out of memory");
+	n = hav_records_days(r, operator_id, from, to, list, HAV_REPORT_DAYS_MAX, err, errlen);
+	if (n < 0) {
+		rc = (int)n;
+		goto out;
+	}
+	if (n == 0) {
+		snprintf(err, errlen, "%s: no day of operator %s from %s to %s on record", store_name,
+			 operator_id, from ? from : "the first", to ? to : "the last");
+		rc = -ENOENT;
+		goto out;
+	}
+	if (n > HAV_REPORT_DAYS_MAX) {
+		snprintf(err, errlen, "%s: %ld days in the range; a report takes at most %d",
+			 store_name, n, HAV_REPORT_DAYS_MAX);
+		rc = -EINVAL;
+		goto out;
+	}
+	if (!(days = calloc((size_t)n, sizeof *days))) {
+		rc = fail(err, errlen, -ENOMEM, path, "out of memory");
+		goto out;
+	}
+	for (long i = 0; i < n; i++) {
+		rc = hav_records_day_load(r, operator_id, list[i], &days[i], err, errlen);
+		if (rc <= 0) {
+			if (!rc) {
+				/* listed a moment ago: another writer removed it; not a report */
+				snprintf(err, errlen, "%s: day %s changed while it was read", store_name,
+					 list[i]);
+				rc = -EIO;
+			}
+			goto out;
+		}
+	}
+	rc = hav_report_render(path, days, (size_t)n, &info, err, errlen);
+out:
+	free(days);
+	free(list);
+	return rc;
+}
