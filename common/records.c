@@ -260,8 +260,17 @@ static int migrate_0_1(sqlite3 *db)
 	return exec(db, sql);
 }
 
+/* Version 2: retention. The chain of a store may start after a seal whose rows were pruned
+ * (exported to another store first): each prune leaves its checkpoint, the last pruned row's
+ * seal number, seal and signature, and the name of the export that holds the rows. */
+static int migrate_1_2(sqlite3 *db)
+{
+	return exec(db, "CREATE TABLE checkpoint (seal_seq INTEGER NOT NULL UNIQUE,"
+		    " seal BLOB NOT NULL, sig BLOB, export TEXT NOT NULL, made TEXT NOT NULL);");
+}
+
 /* migrations[n] takes a store from version n to n + 1 */
-static int (*const migrations[])(sqlite3 *) = {migrate_0_1};
+static int (*const migrations[])(sqlite3 *) = {migrate_0_1, migrate_1_2};
 
 static int migrate(hav_records *r, char *err, size_t errlen)
 {
@@ -329,14 +338,15 @@ static int check_store(hav_records *r, char *err, size_t errlen)
 	/* the three tables as tables (not views: a hostile file's view could be a query that
 	 * never ends), and nothing that runs code on a read or write (a trigger) */
 	if (v > 0 && (int_query(r->db, "SELECT count(*) FROM sqlite_master WHERE type = 'table' "
-				"AND name IN ('schema', 'device_day', 'operator_day')", &n) < 0 ||
-		      n != 3 ||
+				"AND name IN ('schema', 'device_day', 'operator_day', 'checkpoint')",
+				&n) < 0 || n != 3 + (v >= 2) ||
 		      int_query(r->db, "SELECT count(*) FROM sqlite_master WHERE type IN ('view', "
 				"'trigger')", &n) < 0 || n != 0))
 		return say(err, errlen, -EINVAL, "%s: not a havfleet store (its tables are not "
 			   "tables, or it holds views or triggers)", r->path);
 	if (v > 0 && (int_query(r->db, "SELECT count(*) FROM device_day", &n) < 0 ||
 		      int_query(r->db, "SELECT count(*) FROM operator_day", &n) < 0 ||
+		      (v >= 2 && int_query(r->db, "SELECT count(*) FROM checkpoint", &n) < 0) ||
 		      int_query(r->db, "SELECT max(version) FROM schema", &n) < 0 || n != v))
 		return say(err, errlen, -EINVAL, "%s: not a havfleet store (its tables or schema "
 			   "version are missing)", r->path);
@@ -1057,25 +1067,81 @@ static int check_sig(EVP_PKEY *k, const uint8_t seal[SEAL_LEN], const void *sig,
 }
 
 /* The chain's head: the last seal number and its seal (0 and zeros on an unsealed store). */
+/* Where the store's chain starts: after its latest checkpoint (seal 0, 32 zero bytes, when
+ * nothing was ever pruned); sig receives the checkpoint's signature when it has one. */
+static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN],
+		       uint8_t sig[SIG_LEN], int *has_sig)
+{
+	sqlite3_stmt *st;
+	int rc;
+
+	*seq = 0;
+	memset(seal, 0, SEAL_LEN);
+	if (has_sig)
+		*has_sig = 0;
+	rc = prep(r, &st, "SELECT seal_seq, seal, sig FROM checkpoint ORDER BY seal_seq DESC "
+		  "LIMIT 1");
+	if (rc < 0)
+		return rc;
+	rc = sqlite3_step(st);
+	if (rc == SQLITE_ROW) {
+		*seq = sqlite3_column_int64(st, 0);
+		if (sqlite3_column_bytes(st, 1) == SEAL_LEN)
+			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
+		else
+			rc = SQLITE_CORRUPT;
+		if (has_sig && sqlite3_column_bytes(st, 2) == SIG_LEN) {
+			memcpy(sig, sqlite3_column_blob(st, 2), SIG_LEN);
+			*has_sig = 1;
+		}
+	}
+	sqlite3_finalize(st);
+	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
+}
+
+/* The chain's last seal: its newest sealed row, or where it starts when none is left. */
 static int chain_head(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN])
 {
 	sqlite3_stmt *st;
-	int rc = prep(r, &st, "SELECT seal_seq, seal FROM (SELECT seal_seq, seal FROM device_day "
-		      "WHERE seal_seq IS NOT NULL UNION ALL SELECT seal_seq, seal FROM operator_day "
-		      "WHERE seal_seq IS NOT NULL) ORDER BY seal_seq DESC LIMIT 1");
+	int rc = chain_start(r, seq, seal, NULL, NULL);
 
 	if (rc < 0)
 		return rc;
-	*seq = 0;
-	memset(seal, 0, SEAL_LEN);
+	rc = prep(r, &st, "SELECT seal_seq, seal FROM (SELECT seal_seq, seal FROM device_day "
+		  "WHERE seal_seq IS NOT NULL UNION ALL SELECT seal_seq, seal FROM operator_day "
+		  "WHERE seal_seq IS NOT NULL) ORDER BY seal_seq DESC LIMIT 1");
+	if (rc < 0)
+		return rc;
 	rc = sqlite3_step(st);
-	if (rc == SQLITE_ROW) {
+	if (rc == SQLITE_ROW && sqlite3_column_int64(st, 0) > *seq) {
 		*seq = sqlite3_column_int64(st, 0);
 		if (sqlite3_column_bytes(st, 1) == SEAL_LEN)
 			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
 	}
 	sqlite3_finalize(st);
 	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
+}
+
+/* The seal of the row numbered seq (either table). */
+static int chain_head_of(hav_records *r, int64_t seq, uint8_t seal[SEAL_LEN], int64_t *found)
+{
+	sqlite3_stmt *st;
+	int rc = prep(r, &st, "SELECT seal_seq, seal FROM (SELECT seal_seq, seal FROM device_day "
+		      "UNION ALL SELECT seal_seq, seal FROM operator_day) WHERE seal_seq = ?1");
+
+	*found = 0;
+	memset(seal, 0, SEAL_LEN);
+	if (rc < 0)
+		return rc;
+	sqlite3_bind_int64(st, 1, seq);
+	rc = sqlite3_step(st);
+	if (rc == SQLITE_ROW) {
+		*found = sqlite3_column_int64(st, 0);
+		if (sqlite3_column_bytes(st, 1) == SEAL_LEN)
+			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
+	}
+	sqlite3_finalize(st);
+	return rc == SQLITE_ROW ? 0 : rc == SQLITE_DONE ? -ENOENT : sqlite_rc(rc);
 }
 
 struct to_seal {
@@ -1233,6 +1299,31 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		}
 		return 1;
 	}
+	/* the chain starts after the store's checkpoint (what was pruned is in its export),
+	 * whose signature is checked like a row's */
+	{
+		uint8_t sig[SIG_LEN];
+		int has_sig;
+		int64_t start;
+		if ((rc = chain_start(r, &start, prev, sig, &has_sig)) < 0) {
+			EVP_PKEY_free(pub);
+			(void)say(v->bad, sizeof v->bad, 1, "%s: the checkpoint is unreadable (%s)",
+				  r->path, emsg(r->db));
+			return 1;
+		}
+		v->first = start + 1;
+		v->last = start;
+		memcpy(v->start, prev, SEAL_LEN);
+		memcpy(v->head, prev, SEAL_LEN);
+		want = start + 1;
+		if (start > 0 && pub && (!has_sig || !check_sig(pub, prev, sig, SIG_LEN))) {
+			EVP_PKEY_free(pub);
+			(void)say(v->bad, sizeof v->bad, 1, "%s: checkpoint (seal %lld, the chain's "
+				  "start): %s", r->path, (long long)start,
+				  has_sig ? "its signature is not by the site's key" : "not signed");
+			return 1;
+		}
+	}
 	rc = prep(r, &st, "SELECT t, id, seal_seq, seal, sig, day, operator_id, device_id, amendment "
 		  "FROM (SELECT 0 AS t, id, seal_seq, seal, sig, day, operator_id, device_id, "
 		  "amendment FROM device_day WHERE seal_seq IS NOT NULL UNION ALL SELECT 1, id, "
@@ -1272,6 +1363,8 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 			break;
 		}
 		memcpy(prev, seal, SEAL_LEN);
+		memcpy(v->head, seal, SEAL_LEN);
+		v->last = seq;
 		want++;
 		v->rows++;
 		v->signed_rows += pub != NULL;
@@ -1298,6 +1391,188 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		      "(SELECT count(*) FROM operator_day WHERE seal_seq IS NULL)", &n) == 0)
 		v->unsealed = (size_t)n;
 	return 0;
+}
+
+/* --- retention: the chain's oldest part moved to an export store --- */
+
+/* The seal number up to which rows may be pruned: the rows of days before `before` that come
+ * before the first seal of a later day (a prefix of the chain, so what is left still starts
+ * at one seal); 0 when there is nothing. */
+static int prune_upto(hav_records *r, const char *before, int64_t after, int64_t *upto)
+{
+	long long later = 0, last = 0;
+	int rc = int_query(r->db, "SELECT coalesce(max(s), 0) FROM (SELECT max(seal_seq) AS s FROM "
+			   "device_day UNION ALL SELECT max(seal_seq) FROM operator_day)", &last);
+	sqlite3_stmt *st;
+
+	*upto = 0;
+	if (rc < 0)
+		return rc;
+	rc = prep(r, &st, "SELECT min(s) FROM (SELECT min(seal_seq) AS s FROM device_day WHERE "
+		  "seal_seq IS NOT NULL AND day >= ?1 UNION ALL SELECT min(seal_seq) FROM "
+		  "operator_day WHERE seal_seq IS NOT NULL AND day >= ?1)");
+	if (rc < 0)
+		return rc;
+	sqlite3_bind_text(st, 1, before, -1, SQLITE_TRANSIENT);
+	rc = sqlite3_step(st);
+	if (rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL)
+		later = sqlite3_column_int64(st, 0);
+	sqlite3_finalize(st);
+	if (rc != SQLITE_ROW)
+		return sqlite_rc(rc);
+	*upto = later ? later - 1 : last;
+	if (*upto <= after)
+		*upto = 0;
+	return 0;
+}
+
+static int copy_rows(hav_records *r, int64_t from, int64_t upto)
+{
+	sqlite3_stmt *st;
+	int rc = 0;
+
+	for (int t = 0; t < 2 && rc == 0; t++) {
+		char sql[200];
+		snprintf(sql, sizeof sql, "INSERT INTO x.%s SELECT * FROM main.%s WHERE seal_seq "
+			 "BETWEEN ?1 AND ?2 ORDER BY seal_seq", tables[t], tables[t]);
+		if ((rc = prep(r, &st, sql)) < 0)
+			break;
+		sqlite3_bind_int64(st, 1, from);
+		sqlite3_bind_int64(st, 2, upto);
+		rc = step_done(st);
+		sqlite3_finalize(st);
+	}
+	if (rc == 0)
+		rc = exec(r->db, "INSERT INTO x.checkpoint SELECT * FROM main.checkpoint "
+			  "WHERE seal_seq = (SELECT max(seal_seq) FROM main.checkpoint)");
+	return rc;
+}
+
+/* Record the checkpoint (the row at seal `upto`) and delete the rows up to it. */
+static int cut_rows(hav_records *r, int64_t upto, const char *export_path)
+{
+	sqlite3_stmt *st;
+	char made[HAV_UTC_SIZE];
+	int rc;
+
+	hav_utc_string((int64_t)time(NULL), made, sizeof made);
+	rc = prep(r, &st, "INSERT INTO checkpoint SELECT seal_seq, seal, sig, ?2, ?3 FROM "
+		  "(SELECT seal_seq, seal, sig FROM device_day UNION ALL SELECT seal_seq, seal, sig "
+		  "FROM operator_day) WHERE seal_seq = ?1");
+	if (rc < 0)
+		return rc;
+	sqlite3_bind_int64(st, 1, upto);
+	sqlite3_bind_text(st, 2, export_path, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 3, made, -1, SQLITE_TRANSIENT);
+	rc = step_done(st);
+	sqlite3_finalize(st);
+	if (rc == 0 && sqlite3_changes(r->db) != 1)
+		rc = -EIO;
+	for (int t = 0; t < 2 && rc == 0; t++) {
+		char sql[120];
+		snprintf(sql, sizeof sql, "DELETE FROM %s WHERE seal_seq <= ?1", tables[t]);
+		if ((rc = prep(r, &st, sql)) < 0)
+			break;
+		sqlite3_bind_int64(st, 1, upto);
+		rc = step_done(st);
+		sqlite3_finalize(st);
+	}
+	return rc;
+}
+
+int hav_records_prune(hav_records *r, const char *before, const char *export_path,
+		      hav_records_pruned *out, char *err, size_t errlen)
+{
+	hav_records *x;
+	hav_records_verdict v;
+	uint8_t start_seal[SEAL_LEN], head[SEAL_LEN];
+	int64_t start, upto, head_seq;
+	sqlite3_stmt *st;
+	int rc;
+
+	if (out)
+		memset(out, 0, sizeof *out);
+	if (!r || !hav_records_day_valid(before) || !export_path || !*export_path)
+		return say(err, errlen, -EINVAL, "prune: a day YYYY-MM-DD and an export file are "
+			   "needed");
+	if ((rc = hav_records_flush(r, NULL, err, errlen)) < 0)
+		return rc;
+	if ((rc = chain_start(r, &start, start_seal, NULL, NULL)) < 0 ||
+	    (rc = prune_upto(r, before, start, &upto)) < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+	if (!upto)
+		return 0;   /* nothing sealed before that day: no export is made */
+	/* 1. the export: a new store (never an existing file) with the rows and the checkpoint
+	 *    the chain started from, written whole with synchronous = FULL */
+	if ((rc = regular_or_absent(export_path, err, errlen)) != 0)
+		return rc < 0 ? rc : say(err, errlen, -EEXIST, "%s: exists: an export is never "
+					 "written over", export_path);
+	if (!(x = hav_records_open(export_path, HAV_RECORDS_CREATE, err, errlen)))
+		return -(errno ? errno : EIO);
+	hav_records_close(x);
+	rc = prep(r, &st, "ATTACH DATABASE ?1 AS x");
+	if (rc == 0) {
+		sqlite3_bind_text(st, 1, export_path, -1, SQLITE_TRANSIENT);
+		rc = step_done(st);
+		sqlite3_finalize(st);
+	}
+	if (rc == 0 && (rc = exec(r->db, "PRAGMA x.synchronous = FULL")) == 0 &&
+	    (rc = exec(r->db, "BEGIN IMMEDIATE")) == 0) {
+		rc = copy_rows(r, start + 1, upto);
+		rc = rc ? rc : exec(r->db, "COMMIT");
+		if (rc)
+			(void)exec(r->db, "ROLLBACK");
+	}
+	if (rc < 0)
+		say(err, errlen, rc, "%s: the export failed: %s", export_path,
+		    rc == -ENOSPC ? "disk or database full" : emsg(r->db));
+	if (exec(r->db, "DETACH DATABASE x") < 0 && rc == 0)
+		rc = say(err, errlen, -EIO, "%s: %s", export_path, emsg(r->db));
+	/* 2. the export read back on its own: its chain holds and ends at seal `upto` */
+	if (rc == 0 && !(x = hav_records_open(export_path, HAV_RECORDS_READONLY, err, errlen)))
+		rc = -EIO;
+	if (rc == 0) {
+		int vr = hav_records_verify(x, NULL, &v, err, errlen);
+		hav_records_close(x);
+		if ((rc = chain_head_of(r, upto, head, &head_seq)) < 0)
+			say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+		else if (vr != 0 || v.first != start + 1 || v.last != upto ||
+			 memcmp(v.start, start_seal, SEAL_LEN) || memcmp(v.head, head, SEAL_LEN))
+			rc = say(err, errlen, -EIO, "%s: the export does not verify (%s); nothing "
+				 "was pruned", export_path, v.bad[0] ? v.bad : "not the rows pruned");
+	}
+	if (rc < 0) {
+		/* the export is this call's own file (it did not exist): a failed one is removed,
+		 * so that a retry under the same name can be made */
+		static const char *const sfx[] = {"", "-wal", "-shm", "-journal"};
+		for (size_t i = 0; i < sizeof sfx / sizeof *sfx; i++) {
+			char f[600];
+			snprintf(f, sizeof f, "%s%s", export_path, sfx[i]);
+			if (unlink(f) < 0 && errno != ENOENT)
+				break;  /* said below: the export's name stays taken */
+		}
+		return rc;
+	}
+	/* 3. only then: the checkpoint and the rows' removal, one transaction, synchronous */
+	(void)exec(r->db, "PRAGMA synchronous = FULL");
+	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) == 0) {
+		rc = cut_rows(r, upto, export_path);
+		rc = rc ? rc : exec(r->db, "COMMIT");
+		if (rc) {
+			say(err, errlen, rc, "%s: pruning failed (the export %s is whole): %s",
+			    r->path, export_path, emsg(r->db));
+			(void)exec(r->db, "ROLLBACK");
+		}
+	} else {
+		say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+	}
+	(void)exec(r->db, "PRAGMA synchronous = NORMAL");
+	if (rc == 0 && out) {
+		out->first = start + 1;
+		out->last = upto;
+		out->rows = v.rows;
+	}
+	return rc;
 }
 
 /* --- a person's day, read back (the report) --- */

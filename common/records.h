@@ -11,7 +11,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#define HAV_RECORDS_SCHEMA 1     /**< the schema version this program writes (user_version) */
+#define HAV_RECORDS_SCHEMA 2     /**< the schema version this program writes (user_version) */
 #define HAV_RECORDS_FLAGS  16    /**< flag_s entries kept (Partial.flag_s bound) */
 
 /** One partial exposure as the store keeps it (a havtune Partial sample, less its live
@@ -116,6 +116,10 @@ typedef struct hav_records_verdict {
 	size_t days;              /**< distinct days among them */
 	size_t signed_rows;       /**< rows whose signature was checked */
 	size_t unsealed;          /**< live (not yet sealed) rows, not part of the chain */
+	int64_t first, last;      /**< the seal numbers verified (first > last: none) */
+	uint8_t start[32];        /**< the seal the chain starts after: zeros, or the checkpoint
+				   *   of a prune (the last seal of its export) */
+	uint8_t head[32];         /**< the last seal verified (start when none) */
 	char bad[320];            /**< the first bad record, one line ("" when good) */
 } hav_records_verdict;
 
@@ -143,6 +147,27 @@ enum { HAV_RECORDS_JSON = 0, HAV_RECORDS_CSV = 1 };
 long hav_records_history(hav_records *r, const char *operator_id, const char *device_id,
 			 const char *from, const char *to, int format, FILE *out, char *err,
 			 size_t errlen);
+
+/** What hav_records_prune moved. */
+typedef struct hav_records_pruned {
+	int64_t first, last;      /**< the seal numbers moved to the export (0, 0: none) */
+	size_t rows;              /**< rows moved */
+} hav_records_pruned;
+
+/**
+ * Retention: move the oldest sealed rows, those of days before `before` up to the first seal
+ * of a later day (a prefix of the chain), into a new store `export_path` (never an existing
+ * file), written with synchronous = FULL and verified on its own (its chain, its first and
+ * last seals) before anything is removed; then, in one transaction, record the checkpoint
+ * (the last pruned row's seal number, seal, signature and the export's name) and delete those
+ * rows. The store's chain then starts after the checkpoint (hav_records_verify), and the
+ * export's chain ends at it, so the files verify one by one and link up. Live rows and later
+ * amendments of old days stay. Nothing sealed before that day: 0 and no export made.
+ * @return 0 (out: what moved), -EINVAL, -EEXIST (the export exists), -ENOSPC, -EIO; err says
+ *         what, and on any failure nothing was removed from the store
+ */
+int hav_records_prune(hav_records *r, const char *before, const char *export_path,
+		      hav_records_pruned *out, char *err, size_t errlen);
 
 /** A sealed row's place in the chain, or a live row's lack of one. */
 typedef struct hav_records_sealinfo {

@@ -161,12 +161,12 @@ Test(records, migrates_an_empty_file)
 	cr_assert_eq(q("empty.db", "PRAGMA user_version"), HAV_RECORDS_SCHEMA);
 	cr_assert_eq(q("empty.db", "SELECT max(version) FROM schema"), HAV_RECORDS_SCHEMA);
 	cr_assert_eq(q("empty.db", "SELECT count(*) FROM schema WHERE migrated LIKE '20__-__-__T%Z'"),
-		     1);
+		     HAV_RECORDS_SCHEMA, "one row per migration, 0 -> 1 -> ... ");
 	/* opened again: nothing migrated twice */
 	r = hav_records_open(at("empty.db"), 0, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
 	hav_records_close(r);
-	cr_assert_eq(q("empty.db", "SELECT count(*) FROM schema"), 1);
+	cr_assert_eq(q("empty.db", "SELECT count(*) FROM schema"), HAV_RECORDS_SCHEMA);
 }
 
 Test(records, refuses_a_newer_schema_and_other_files)
@@ -633,4 +633,166 @@ Test(records, a_long_outage_keeps_the_latest_of_each_key)
 	cr_assert_eq(q("long.db", "SELECT count(*) FROM device_day"), 3);
 	/* the last state of each: 59998, 59999, 60000 */
 	cr_assert_eq(q("long.db", "SELECT sum(trigger_s) FROM device_day"), 59998 + 59999 + 60000);
+}
+
+/* --- schema 1 -> 2 and retention --- */
+
+/* Version 1 as it shipped (frozen here: a migration test needs the old file, not today's). */
+static const char v1_schema[] =
+	"CREATE TABLE schema (version INTEGER NOT NULL, migrated TEXT NOT NULL);"
+	"CREATE TABLE device_day (id INTEGER PRIMARY KEY, day TEXT NOT NULL, operator_id TEXT NOT "
+	"NULL, device_id TEXT NOT NULL, amendment INTEGER NOT NULL, daemon_id TEXT NOT NULL, "
+	"trigger TEXT NOT NULL, ahw_x REAL, ahw_y REAL, ahw_z REAL, ahv REAL, trigger_s REAL, a8 "
+	"REAL, points REAL, excluded_s REAL, idle_s REAL, flags_seen INTEGER, flag_s BLOB, "
+	"declared_ahv REAL, declared_a8 REAL, ratio REAL, calib_time_s INTEGER, calib_deviation_pct "
+	"REAL, seal_seq INTEGER UNIQUE, seal BLOB, sig BLOB, UNIQUE (day, operator_id, device_id, "
+	"amendment));"
+	"CREATE TABLE operator_day (id INTEGER PRIMARY KEY, day TEXT NOT NULL, operator_id TEXT NOT "
+	"NULL, amendment INTEGER NOT NULL, a8 REAL, points REAL, status TEXT NOT NULL, tools "
+	"INTEGER NOT NULL, seal_seq INTEGER UNIQUE, seal BLOB, sig BLOB, UNIQUE (day, operator_id, "
+	"amendment));"
+	"CREATE INDEX device_day_device ON device_day (device_id, day);"
+	"INSERT INTO schema VALUES (1, '2026-12-20T10:00:00Z'); PRAGMA user_version = 1;";
+
+Test(records, migrates_a_version_1_store_keeping_its_chain)
+{
+	/* a sealed store made today, taken back to version 1 (what 1 -> 2 added removed) */
+	sealed_store("v1.db", NULL);
+	char *before = dump("v1.db");
+	sql("v1.db", "DROP TABLE checkpoint; DELETE FROM schema WHERE version = 2; "
+	    "PRAGMA user_version = 1");
+	/* the same as a file made by version 1's own DDL */
+	sql("v1-fresh.db", v1_schema);
+	hav_records *r = hav_records_open(at("v1-fresh.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_version(r), 2);
+	hav_records_close(r);
+	cr_assert_eq(q("v1-fresh.db", "SELECT count(*) FROM schema"), 2);
+	/* read only, a version-1 file is refused, not migrated */
+	r = hav_records_open(at("v1.db"), HAV_RECORDS_READONLY, err, sizeof err);
+	cr_assert_null(r);
+	cr_assert(strstr(err, "schema version 1: opened read only"), "%s", err);
+	r = hav_records_open(at("v1.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_version(r), 2);
+	hav_records_close(r);
+	cr_assert_eq(q("v1.db", "SELECT max(version) FROM schema"), 2);
+	cr_assert_eq(q("v1.db", "SELECT count(*) FROM checkpoint"), 0);
+	char *after = dump("v1.db");
+	cr_assert_str_eq(before, after, "the migration changed a row");
+	free(before);
+	free(after);
+	verify_good("v1.db", NULL, 7);
+}
+
+static void prune_ok(const char *name, const char *before, const char *export, int64_t first,
+		     int64_t last)
+{
+	hav_records *r = hav_records_open(at(name), 0, err, sizeof err);
+	hav_records_pruned p;
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_prune(r, before, at(export), &p, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(p.first, first);
+	cr_assert_eq(p.last, last);
+	cr_assert_eq(p.rows, (size_t)(last - first + 1));
+	hav_records_close(r);
+}
+
+/* the verdict of a file: its first and last seal, where it starts, its head */
+static hav_records_verdict verdict_of(const char *name, const char *pub)
+{
+	hav_records *r = hav_records_open(at(name), HAV_RECORDS_READONLY, err, sizeof err);
+	hav_records_verdict v;
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_verify(r, pub ? at(pub) : NULL, &v, err, sizeof err), 0, "%s %s",
+		     v.bad, err);
+	hav_records_close(r);
+	return v;
+}
+
+Test(records, pruning_moves_a_prefix_of_the_chain_and_the_files_link_up)
+{
+	keygen("site.pem", "site.pub");
+	sealed_store("p.db", "site.pem");
+	/* a late amendment of 2026-12-17, sealed after 12-18 (seal 8, 9) */
+	hav_records *r = hav_records_open(at("p.db"), 0, err, sizeof err);
+	hav_records_partial late = part("drill-a", "op-1", "2026-12-17", 4.0, 4000);
+	size_t n;
+	cr_assert_eq(hav_records_set_key(r, at("site.pem"), err, sizeof err), 0, "%s", err);
+	put_flush(r, &late, &n);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 2);
+	/* nothing before 12-17: no export made */
+	hav_records_pruned p;
+	cr_assert_eq(hav_records_prune(r, "2026-12-17", at("none.db"), &p, err, sizeof err), 0);
+	cr_assert_eq(p.rows, 0);
+	cr_assert_eq(access(at("none.db"), F_OK), -1);
+	hav_records_close(r);
+	/* what the export must hold: the store's rows sealed 1..4, as they are */
+	char into[400];
+	snprintf(into, sizeof into, "VACUUM INTO '%s'", at("first4.db"));
+	sql("p.db", into);
+	sql("first4.db", "DELETE FROM device_day WHERE seal_seq IS NULL OR seal_seq > 4; "
+	    "DELETE FROM operator_day WHERE seal_seq IS NULL OR seal_seq > 4");
+	char *first4 = dump("first4.db");
+
+	/* retention before 12-18: seals 1..4 (12-17) go; 12-17's amendment (8, 9) stays */
+	prune_ok("p.db", "2026-12-18", "export-1.db", 1, 4);
+	cr_assert_eq(q("p.db", "SELECT count(*) FROM device_day WHERE day = '2026-12-17'"), 1);
+	cr_assert_eq(q("p.db", "SELECT min(seal_seq) FROM device_day"), 5);
+	cr_assert_eq(q("p.db", "SELECT seal_seq FROM checkpoint"), 4);
+	cr_assert_eq(q("export-1.db", "SELECT count(*) FROM device_day") +
+		     q("export-1.db", "SELECT count(*) FROM operator_day"), 4);
+	hav_records_verdict e1 = verdict_of("export-1.db", "site.pub"),
+			    m1 = verdict_of("p.db", "site.pub");
+	cr_assert_eq(e1.first, 1);
+	cr_assert_eq(e1.last, 4);
+	cr_assert_eq(m1.first, 5);
+	cr_assert_eq(m1.last, 9);
+	cr_assert_eq(m1.rows, 5);
+	cr_assert_eq(memcmp(e1.head, m1.start, 32), 0, "the export's last seal is the store's start");
+	/* the rows moved are the rows that were there, byte for byte */
+	char *ex = dump("export-1.db");
+	cr_assert_str_eq(ex, first4, "the export is not the store's first four rows");
+	free(ex);
+	/* an export is never written over */
+	r = hav_records_open(at("p.db"), 0, err, sizeof err);
+	cr_assert_eq(hav_records_prune(r, "2026-12-31", at("export-1.db"), &p, err, sizeof err),
+		     -EEXIST);
+	cr_assert(strstr(err, "never written over"), "%s", err);
+	hav_records_close(r);
+	cr_assert_eq(q("p.db", "SELECT count(*) FROM checkpoint"), 1, "a refused prune removed rows");
+
+	/* the rest: the chain starts after seal 9, and sealing goes on from it */
+	prune_ok("p.db", "2026-12-31", "export-2.db", 5, 9);
+	hav_records_verdict e2 = verdict_of("export-2.db", "site.pub"), m2 = verdict_of("p.db", NULL);
+	cr_assert_eq(memcmp(e2.start, e1.head, 32), 0);
+	cr_assert_eq(m2.rows, 0);
+	cr_assert_eq(memcmp(m2.start, e2.head, 32), 0);
+	r = hav_records_open(at("p.db"), 0, err, sizeof err);
+	cr_assert_eq(hav_records_set_key(r, at("site.pem"), err, sizeof err), 0, "%s", err);
+	hav_records_partial next = part("drill-a", "op-1", "2026-12-20", 4.0, 600);
+	put_flush(r, &next, &n);
+	cr_assert_eq(hav_records_seal(r, "2026-12-20", NULL, &n, err, sizeof err), 0, "%s", err);
+	hav_records_close(r);
+	hav_records_verdict m3 = verdict_of("p.db", "site.pub");
+	cr_assert_eq(m3.first, 10);
+	cr_assert_eq(m3.last, 11);
+	free(first4);
+}
+
+Test(records, a_forged_checkpoint_is_named)
+{
+	keygen("site.pem", "site.pub");
+	keygen("other.pem", "other.pub");
+	sealed_store("c.db", "site.pem");
+	prune_ok("c.db", "2026-12-18", "c-export.db", 1, 4);
+	/* rows pruned from the front of a copy and a checkpoint of the pruner's own making */
+	sql("c.db", "UPDATE checkpoint SET seal = zeroblob(32)");
+	verify_bad("c.db", "site.pub", "checkpoint (seal 4", "signature is not by the site's key");
+	/* without the key: the chain does not follow from it */
+	verify_bad("c.db", NULL, "(seal 5)", "does not match");
+	/* the checkpoint removed: the chain does not start at 1 */
+	sql("c.db", "DELETE FROM checkpoint");
+	verify_bad("c.db", NULL, "(seal 5)", "a sealed record before it is missing");
 }
