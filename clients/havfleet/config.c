@@ -10,7 +10,7 @@
 #include "havfleet.h"
 #include "inifile.h"
 
-enum kind { K_DOUBLE, K_LONG, K_DOMAIN, K_PREFIX, K_ENABLED, K_PATH };
+enum kind { K_DOUBLE, K_LONG, K_DAYS, K_DOMAIN, K_PREFIX, K_ENABLED, K_PATH };
 
 struct key {
 	const char *section, *name;
@@ -34,6 +34,8 @@ static const struct key keys[] = {
 	{"store", "enabled", K_ENABLED, 0, 0, offsetof(fleet_opts, store_enabled)},
 	{"store", "path", K_PATH, 0, 0, offsetof(fleet_opts, store_path)},
 	{"store", "signing_key", K_PATH, 0, 0, offsetof(fleet_opts, signing_key)},
+	{"store", "retention_days", K_DAYS, 0, 36500, offsetof(fleet_opts, retention_days)},
+	{"store", "export_dir", K_PATH, 0, 0, offsetof(fleet_opts, export_dir)},
 };
 #undef F
 
@@ -67,9 +69,12 @@ void fleet_config_print(const fleet_opts *o, FILE *out)
 				const char *s = fleet_store_path(o, p, sizeof p);
 				fprintf(out, "%s\n", *s ? s : "none");
 			} else {
-				fprintf(out, "%s\n", o->signing_key[0] ? o->signing_key : "none");
+				const char *v = base + k->off;
+				fprintf(out, "%s\n", *v ? v : k->off == offsetof(fleet_opts, export_dir)
+					? "the store's directory" : "none");
 			}
 			break;
+		case K_DAYS: fprintf(out, "%ld\n", *(const long *)(base + k->off)); break;
 		}
 	}
 }
@@ -138,6 +143,9 @@ static int set_key(void *user, const char *section, const char *name, const char
 			else
 				o->fleet.max_partials = (size_t)l;
 			return 0;
+		case K_DAYS:
+			return hav_cli_long(value, name, (long)k->lo, (long)k->hi,
+					    (long *)(base + k->off), err, errlen) < 0 ? -1 : 0;
 		case K_DOMAIN:
 			if (!strcmp(value, "default")) {
 				o->dds_domain = -1;

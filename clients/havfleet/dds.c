@@ -37,6 +37,9 @@ struct fleet_dds {
 	unsigned long rec_refused;
 	char newest_day[32];          /* the latest day of a partial stored */
 	char sealed_before[32];       /* days before this one are sealed by this run */
+	char pruned_before[32];       /* and pruned (retention) */
+	const fleet_opts *o;
+	char store[600];              /* the store's path (retention's export names) */
 	int keep_days;
 	double store_t;               /* monotonic time of the last store write */
 };
@@ -392,24 +395,6 @@ static int open_dds(struct fleet_dds *d, const fleet_opts *o)
 	return 0;
 }
 
-/* DAY minus n days into out (YYYY-MM-DD). */
-static void day_minus(const char *day, int n, char *out, size_t cap)
-{
-	struct tm tm;
-	time_t t;
-
-	memset(&tm, 0, sizeof tm);
-	out[0] = 0;
-	if (sscanf(day, "%4d-%2d-%2d", &tm.tm_year, &tm.tm_mon, &tm.tm_mday) != 3)
-		return;
-	tm.tm_year -= 1900;
-	tm.tm_mon -= 1;
-	tm.tm_mday -= n;
-	tm.tm_hour = 12;
-	t = timegm(&tm);
-	gmtime_r(&t, &tm);
-	strftime(out, cap, "%Y-%m-%d", &tm);
-}
 
 static double mono_s(void)
 {
@@ -417,6 +402,30 @@ static double mono_s(void)
 
 	clock_gettime(CLOCK_MONOTONIC, &ts);
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+/* Retention ([store] retention_days > 0): once a day, after the rollover's seal, the sealed
+ * days older than that move to an export store (hav_records_prune); a failure is one ALERT
+ * line and is tried again at the next day. */
+static void store_retain(struct fleet_dds *d)
+{
+	char before[32], used[700], err[900];
+	hav_records_pruned p;
+
+	if (!d->o->retention_days)
+		return;
+	fleet_day_minus(d->newest_day, d->o->retention_days, before, sizeof before);
+	if (!before[0] || strcmp(before, d->pruned_before) <= 0)
+		return;
+	if (fleet_store_prune(d->rec, d->o, d->store, before, NULL, &p, used, sizeof used, err,
+			      sizeof err) < 0) {
+		fleet_log("ALERT record store: the days before %s not pruned: %s", before, err);
+		return;
+	}
+	snprintf(d->pruned_before, sizeof d->pruned_before, "%s", before);
+	if (p.rows)
+		fleet_log("record store: seals %lld..%lld (%zu rows, days before %s) moved to %s",
+			  (long long)p.first, (long long)p.last, p.rows, before, used);
 }
 
 /* Write what the store has buffered, at most once a STORE_INTERVAL_S (each key's many
@@ -448,7 +457,7 @@ static void store_flush(struct fleet_dds *d, int force)
 	d->rec_failing = 0;
 	if (!d->newest_day[0])
 		return;
-	day_minus(d->newest_day, d->keep_days, before, sizeof before);
+	fleet_day_minus(d->newest_day, d->keep_days, before, sizeof before);
 	if (!before[0] || strcmp(before, d->sealed_before) <= 0)
 		return;
 	rc = hav_records_seal(d->rec, NULL, before, &n, err, sizeof err);
@@ -459,6 +468,7 @@ static void store_flush(struct fleet_dds *d, int force)
 	snprintf(d->sealed_before, sizeof d->sealed_before, "%s", before);
 	if (n)
 		fleet_log("record store: %zu rows of the days before %s sealed", n, before);
+	store_retain(d);
 }
 
 int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop)
@@ -469,6 +479,8 @@ int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop
 
 	memset(&d, 0, sizeof d);
 	d.rec = rec;
+	d.o = o;
+	fleet_store_path(o, d.store, sizeof d.store);
 	d.keep_days = o->fleet.keep_days;
 	d.f = hav_fleet_create(&o->fleet);
 	if (!d.f) {

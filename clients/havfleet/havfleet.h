@@ -23,6 +23,8 @@ typedef struct fleet_opts {
 	int store_enabled;         /**< [store] enabled: -1 auto, 0 false, 1 true */
 	char store_path[512];      /**< [store] path, "" for the default */
 	char signing_key[512];     /**< [store] signing_key (PEM), "" none */
+	long retention_days;       /**< [store] retention_days: sealed days kept, 0 = all */
+	char export_dir[512];      /**< [store] export_dir, "" = the store's own directory */
 } fleet_opts;
 
 /** Defaults, then $HAV_TOPIC_PREFIX. */
@@ -48,6 +50,20 @@ int fleet_cmd_seal(int argc, char **argv);
 int fleet_cmd_verify(int argc, char **argv);
 int fleet_cmd_history(int argc, char **argv);
 int fleet_cmd_report(int argc, char **argv);
+int fleet_cmd_prune(int argc, char **argv);
+
+/**
+ * Retention (store.c): move the sealed rows of the days before `before` into an export store
+ * (hav_records_prune). export NULL: EXPORT_DIR/records-before-DAY-at-TIME.db, in [store]
+ * export_dir or else the store's own directory; the name used goes into used.
+ * @return as hav_records_prune
+ */
+int fleet_store_prune(hav_records *r, const fleet_opts *o, const char *store, const char *before,
+		      const char *export, hav_records_pruned *p, char *used, size_t usedlen,
+		      char *err, size_t errlen);
+
+/** DAY minus n days into out (YYYY-MM-DD; "" when DAY is not one). */
+void fleet_day_minus(const char *day, long n, char *out, size_t cap);
 
 /** One log line on stderr (journald takes it under systemd): "havfleet: ...". */
 void fleet_log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

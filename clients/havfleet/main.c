@@ -30,13 +30,14 @@ static void usage(FILE *f)
 		"                        [--json|--csv] [--db FILE] [--config FILE]\n"
 		"       havfleet report --operator ID --day DAY [--to DAY] --out FILE.pdf|.svg\n"
 		"                       [--db FILE] [--config FILE]\n"
+		"       havfleet prune [--before DAY] [--export FILE] [--db FILE] [--config FILE]\n"
 		"Joins the partial exposures every havd on the DDS domain publishes into each\n"
 		"person's daily exposure (A(8) = sqrt(sum A_i(8)^2), points, time left to the EAV and\n"
 		"ELV) and alerts (approaching the EAV, EAV, ELV, doubtful measurements, actuator\n"
 		"faults), published on the operator and alert topics. Any number may run.\n"
 		"With [store] enabled it keeps every row in a sealed record store (docs/records.md):\n"
 		"seal closes a day, verify checks the chain, history prints the rows, report\n"
-		"writes a day's assessment (PDF or SVG).\n"
+		"writes a day's assessment (PDF or SVG), prune moves old sealed days to an export.\n"
 		"  --config FILE   havfleet.conf(5) [$HAV_FLEET_CONFIG; none: built-in defaults]\n"
 		"  --prefix P      topic name prefix [the config's, else $HAV_TOPIC_PREFIX or \"havtune_\"]\n"
 		"  --domain N      DDS domain id, 0..232 [the config's, else CycloneDDS default]\n"
@@ -69,6 +70,8 @@ int main(int argc, char **argv)
 		return fleet_cmd_history(argc - 1, argv + 1);
 	if (argc > 1 && !strcmp(argv[1], "report"))
 		return fleet_cmd_report(argc - 1, argv + 1);
+	if (argc > 1 && !strcmp(argv[1], "prune"))
+		return fleet_cmd_prune(argc - 1, argv + 1);
 	opterr = 0;
 	while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
 		switch (c) {

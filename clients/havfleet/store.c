@@ -17,10 +17,10 @@
 #include "report.h"
 
 enum { O_DAY = 1, O_CONFIG, O_DB, O_KEY, O_OPERATOR, O_DEVICE, O_FROM, O_TO, O_JSON, O_CSV,
-       O_HELP, O_OUT };
+       O_HELP, O_OUT, O_BEFORE, O_EXPORT };
 
 struct cmd {
-	const char *name, *day, *config, *db, *key, *op, *dev, *from, *to, *out;
+	const char *name, *day, *config, *db, *key, *op, *dev, *from, *to, *out, *before, *export;
 	int csv, help;
 	fleet_opts o;
 	char path[600];
@@ -46,7 +46,8 @@ static int parse(struct cmd *c, int argc, char **argv, const char *allowed)
 		{"device", required_argument, NULL, O_DEVICE}, {"from", required_argument, NULL, O_FROM},
 		{"to", required_argument, NULL, O_TO}, {"json", no_argument, NULL, O_JSON},
 		{"csv", no_argument, NULL, O_CSV}, {"help", no_argument, NULL, O_HELP},
-		{"out", required_argument, NULL, O_OUT}, {NULL, 0, NULL, 0}};
+		{"out", required_argument, NULL, O_OUT}, {"before", required_argument, NULL, O_BEFORE},
+		{"export", required_argument, NULL, O_EXPORT}, {NULL, 0, NULL, 0}};
 	char err[700];
 	int k, idx;
 
@@ -71,6 +72,8 @@ static int parse(struct cmd *c, int argc, char **argv, const char *allowed)
 		case O_CSV: c->csv = 1; break;
 		case O_HELP: c->help = 1; break;
 		case O_OUT: c->out = optarg; break;
+		case O_BEFORE: c->before = optarg; break;
+		case O_EXPORT: c->export = optarg; break;
 		}
 	}
 	if (optind < argc)
@@ -149,13 +152,19 @@ int fleet_cmd_seal(int argc, char **argv)
 	return HAV_EXIT_OK;
 }
 
+static void hex(const uint8_t *b, char *out, size_t cap)
+{
+	for (size_t i = 0; i < 32 && 2 * i + 2 < cap; i++)
+		snprintf(out + 2 * i, 3, "%02x", b[i]);
+}
+
 int fleet_cmd_verify(int argc, char **argv)
 {
 	const char allowed[] = {A(O_KEY), A(O_CONFIG), A(O_DB), A(O_HELP), 0};
 	struct cmd c;
 	hav_records *r;
 	hav_records_verdict v;
-	char err[700];
+	char err[700], start[65], head[65];
 	int rc;
 
 	memset(&c, 0, sizeof c);
@@ -183,6 +192,13 @@ int fleet_cmd_verify(int argc, char **argv)
 	printf("havfleet verify: %s: %zu rows of %zu days verified (%s); %zu live rows not yet "
 	       "sealed\n", c.path, v.rows, v.days,
 	       c.key ? "chain and signatures" : "chain only, signatures not checked", v.unsealed);
+	/* the ends, to link a store with its exports: an export's last seal is where the next
+	 * file's chain starts (docs/records.md, retention) */
+	hex(v.start, start, sizeof start);
+	hex(v.head, head, sizeof head);
+	printf("havfleet verify: seals %lld..%lld; starts after %s%s; last seal %s\n",
+	       (long long)v.first, (long long)v.last, v.first > 1 ? "checkpoint " : "the origin ",
+	       start, head);
 	return HAV_EXIT_OK;
 }
 
@@ -275,5 +291,95 @@ int fleet_cmd_report(int argc, char **argv)
 	}
 	printf("havfleet report: %s: operator %s, %s%s%s\n", c.out, c.op, c.day,
 	       c.to ? " to " : "", c.to ? c.to : "");
+	return HAV_EXIT_OK;
+}
+
+void fleet_day_minus(const char *day, long n, char *out, size_t cap)
+{
+	struct tm tm;
+	time_t t;
+
+	out[0] = 0;
+	if (hav_day_parse(day, &t) < 0)
+		return;
+	t -= (time_t)n * 86400;
+	gmtime_r(&t, &tm);
+	strftime(out, cap, "%Y-%m-%d", &tm);
+}
+
+int fleet_store_prune(hav_records *r, const fleet_opts *o, const char *store, const char *before,
+		      const char *export, hav_records_pruned *p, char *used, size_t usedlen,
+		      char *err, size_t errlen)
+{
+	char when[HAV_UTC_SIZE], stamp[32];
+	size_t k = 0;
+
+	if (export) {
+		snprintf(used, usedlen, "%s", export);
+	} else {
+		/* records-before-DAY-at-YYYYMMDDTHHMMSSZ.db: a new name for every prune */
+		hav_utc_string((int64_t)time(NULL), when, sizeof when);
+		for (const char *c = when; *c && k + 1 < sizeof stamp; c++)
+			if (*c != '-' && *c != ':')
+				stamp[k++] = *c;
+		stamp[k] = 0;
+		if (o->export_dir[0])
+			snprintf(used, usedlen, "%s/records-before-%s-at-%s.db", o->export_dir,
+				 before, stamp);
+		else
+			snprintf(used, usedlen, "%.*srecords-before-%s-at-%s.db",
+				 strrchr(store, '/') ? (int)(strrchr(store, '/') - store + 1) : 0,
+				 store, before, stamp);
+	}
+	return hav_records_prune(r, before, used, p, err, errlen);
+}
+
+int fleet_cmd_prune(int argc, char **argv)
+{
+	const char allowed[] = {A(O_BEFORE), A(O_EXPORT), A(O_CONFIG), A(O_DB), A(O_HELP), 0};
+	struct cmd c;
+	hav_records *r;
+	hav_records_pruned p;
+	char err[900], before[32], used[700], today[32];
+	int rc;
+
+	memset(&c, 0, sizeof c);
+	if ((rc = parse(&c, argc, argv, allowed)))
+		return rc;
+	if (c.help) {
+		printf("usage: havfleet prune [--before DAY] [--export FILE] [--db FILE] [--config FILE]\n"
+		       "Moves the sealed rows of the days before DAY (default: today less [store]\n"
+		       "retention_days) into a new export store, verified before any row is removed.\n");
+		return HAV_EXIT_OK;
+	}
+	if (c.before && !hav_records_day_valid(c.before))
+		return bad(&c, "--before: %s is not a day YYYY-MM-DD", c.before);
+	if (!c.before && !c.o.retention_days)
+		return bad(&c, "%s[store] retention_days is 0 (keep everything): give --before DAY",
+			   "");
+	if (c.export && !*c.export)
+		return bad(&c, "--export: %s is not a file name", c.export);
+	hav_day_local(time(NULL), today, sizeof today);
+	if (c.before)
+		snprintf(before, sizeof before, "%s", c.before);
+	else
+		fleet_day_minus(today, c.o.retention_days, before, sizeof before);
+	if (!(r = open_store(&c, 0, &rc)))
+		return rc;
+	rc = fleet_store_prune(r, &c.o, c.path, before, c.export, &p, used, sizeof used, err,
+			       sizeof err);
+	hav_records_close(r);
+	if (rc < 0) {
+		fprintf(stderr, "havfleet prune: %s\n", err);
+		return rc == -EEXIST || rc == -EINVAL ? HAV_EXIT_USAGE : HAV_EXIT_FAIL;
+	}
+	if (!p.rows)
+		printf("havfleet prune: %s: nothing sealed before %s to move; no export made\n",
+		       c.path, before);
+	else
+		printf("havfleet prune: %s: seals %lld..%lld (%zu rows, days before %s) moved to "
+		       "%s; the store's chain now starts after seal %lld\n", c.path,
+		       (long long)p.first, (long long)p.last, p.rows, before, used,
+		       (long long)p.last);
 	return HAV_EXIT_OK;
 }

@@ -82,7 +82,7 @@ sleep 4
 kill -TERM "$FA" "$FB"
 wait "$FA" || fail "havfleet A exit $?"
 wait "$FB" || fail "havfleet B exit $?"
-grep -q "record store $T/a.db (schema 1), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
+grep -q "record store $T/a.db (schema 2), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
 
 rows() { # rows DB: every row but the rowid, one per line
 	"$PYTHON" - "$1" <<'PY'
@@ -177,7 +177,7 @@ openssl pkeyutl -verify -pubin -inkey "$T/site.pub" -rawin -in "$T/seal.bin" -si
 # a newer schema: refused by every command, one line naming the file
 cp "$T/a.db" "$T/new.db"
 "$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.execute("PRAGMA user_version = 9"); d.commit()' "$T/new.db"
-expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 1" verify --db "$T/new.db"
+expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 2" verify --db "$T/new.db"
 expect 2 "seal: a newer schema" "new.db: schema version 9 is newer" seal --db "$T/new.db"
 conf n "$T/new.db"
 expect 2 "havfleet: a newer schema" "new.db: schema version 9 is newer" --config "$T/n.conf" --duration 1
@@ -197,6 +197,65 @@ assert js[0]["seal_seq"] is not None and len(js[0]["seal"]) == 64, js[0]
 assert open(sys.argv[3]).read() == "", "--from 2026-12-18 printed rows of 2026-12-17"
 print("history:", len(js), "rows, fields:", len(rows[0]))
 PY
+
+# --- the report of a person's day: its text (pdftotext) is the store's values ---
+command -v pdftotext >/dev/null || fail "pdftotext missing (poppler-utils: scripts/deps.sh)"
+"$FLEET" report --operator op-2 --day 2026-12-17 --out "$T/r.pdf" --db "$T/a.db" >"$T/r.out" ||
+	fail "report: $(cat "$T/r.out")"
+grep -q "r.pdf: operator op-2, 2026-12-17" "$T/r.out" || fail "report: $(cat "$T/r.out")"
+pdftotext -layout "$T/r.pdf" "$T/r.txt"
+"$PYTHON" - "$T/a.db" "$T/r.txt" <<'PY' || fail "the report's text"
+import sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+text = open(sys.argv[2]).read()
+def has(s):
+    assert s in text, f"the report lacks {s!r}"
+a8, pts, am, seq, seal = db.execute("SELECT a8, points, amendment, seal_seq, hex(seal) FROM operator_day "
+    "WHERE operator_id = 'op-2' AND day = '2026-12-17' ORDER BY amendment DESC LIMIT 1").fetchone()
+has(f"A(8) = {a8:.2f} m/s²"); has(f"{pts:.0f} points"); has(f"seal {seq} signed")
+has(seal.lower()); has(f"person's day (amendment {am})")
+for dev, ahv, x, y, z, t, ai8, daemon in db.execute("SELECT device_id, ahv, ahw_x, ahw_y, ahw_z, trigger_s, "
+        "a8, daemon_id FROM device_day AS a WHERE operator_id = 'op-2' AND day = '2026-12-17' AND amendment = "
+        "(SELECT max(amendment) FROM device_day AS b WHERE b.device_id = a.device_id AND b.day = a.day "
+        "AND b.operator_id = a.operator_id)"):
+    for v in (ahv, x, y, z, ai8):
+        has(f"{v:.2f}")
+    has(dev); has(daemon)
+    has(f"{int(t) // 3600}:{int(t) // 60 % 60:02d}:{int(t) % 60:02d}")
+has("late rows arrived after this day was sealed")
+print("report: A(8)", round(a8, 3), "seal", seq, "- every value found in the PDF's text")
+PY
+pdftoppm -r 50 -png -f 1 -l 1 "$T/r.pdf" "$T/r" && [ -s "$T/r-1.png" ] || fail "pdftoppm did not render the report"
+expect 2 "report: an extension" "expected .pdf or .svg" report --operator op-2 --day 2026-12-17 \
+	--out "$T/r.png" --db "$T/a.db"
+expect 2 "report: nobody's day" "no day of operator op-9" report --operator op-9 --day 2026-12-17 \
+	--out "$T/r9.pdf" --db "$T/a.db"
+[ ! -e "$T/r9.pdf" ] || fail "report: a file left for a day that is not on record"
+expect 2 "report: no day" "--day DAY is required" report --operator op-2 --out "$T/x.pdf" --db "$T/a.db"
+expect 2 "report: to before day" "is before --day" report --operator op-2 --day 2026-12-17 \
+	--to 2026-12-01 --out "$T/x.pdf" --db "$T/a.db"
+
+# --- retention: the oldest sealed days into an export; both files verify and link up ---
+"$PYTHON" -c 'import sqlite3,sys; sqlite3.connect(sys.argv[1]).execute(f"VACUUM INTO {sys.argv[2]!r}")' \
+	"$T/a.db" "$T/p.db"
+expect 2 "prune: keep everything" "retention_days is 0" prune --db "$T/p.db"
+expect 2 "prune: a bad day" "--before" prune --before 2026-1-1 --db "$T/p.db"
+"$FLEET" prune --before 2026-12-18 --export "$T/exp.db" --db "$T/p.db" >"$T/pr.out" ||
+	fail "prune: $(cat "$T/pr.out")"
+grep -q "seals 1..8 (8 rows, days before 2026-12-18) moved to $T/exp.db" "$T/pr.out" ||
+	fail "prune: $(cat "$T/pr.out")"
+"$FLEET" verify --db "$T/exp.db" --key "$T/site.pub" >"$T/ve.out" || fail "verify the export"
+"$FLEET" verify --db "$T/p.db" --key "$T/site.pub" >"$T/vp.out" || fail "verify the pruned store"
+grep -q "8 rows of 1 days verified" "$T/ve.out" || fail "export: $(cat "$T/ve.out")"
+grep -q "0 rows of 0 days verified" "$T/vp.out" || fail "pruned: $(cat "$T/vp.out")"
+last=$(sed -n 's/.*last seal \([0-9a-f]*\)$/\1/p' "$T/ve.out")
+start=$(sed -n 's/.*starts after checkpoint \([0-9a-f]*\);.*/\1/p' "$T/vp.out")
+[ -n "$last" ] && [ "$last" = "$start" ] || fail "the export's last seal ($last) is not the store's start ($start)"
+out=$("$PYTHON" "$T/verify-chain.py" "$T/exp.db") && [ "$out" = "8 rows verified" ] ||
+	fail "docs/records.md's verifier on the export: $out"
+out=$("$PYTHON" "$T/verify-chain.py" "$T/p.db") && [ "$out" = "0 rows verified (after seal 8)" ] ||
+	fail "docs/records.md's verifier on the pruned store: $out"
+echo "retention: $(cat "$T/pr.out")"
 
 # --- an adversary's edits, each named ---
 tamper() { # tamper WHAT PATTERN SQL
@@ -341,4 +400,50 @@ done
 [ "$prev" -gt 0 ] || fail "the writer wrote nothing"
 kill "$PUBK" 2>/dev/null || true
 wait 2>/dev/null || true
+
+# --- retention while havfleet runs: days sealed at the rollover, the oldest moved out ---
+mkdir -p "$T/exports"
+conf r "$T/r.db" "$T/site.pem"
+printf 'retention_days = 2\nexport_dir = %s\n' "$T/exports" >>"$T/r.conf"
+"$FLEET" --config "$T/r.conf" --duration 30 2>"$T/fr.log" &
+FR=$!
+{
+	for d in 01 02 03 04 05 06; do
+		echo "drill-a op-1 2026-10-$d 4.0 1800 0 0 1"
+		echo "drill-b op-2 2026-10-$d 3.0 900 0 0 1"
+		echo "sleep 1.3"
+	done
+	echo "sleep 30"
+} | "$FF" pub 30 2>"$T/pubr.log" &
+PUBR=$!
+for _ in $(seq 200); do
+	grep -q "days before 2026-10-04) moved to" "$T/fr.log" && break
+	sleep 0.1
+done
+kill -TERM "$FR"
+wait "$FR" || fail "havfleet with retention: exit $?"
+kill "$PUBR" 2>/dev/null || true
+wait 2>/dev/null || true
+grep -q "days before 2026-10-04) moved to $T/exports/records-before-2026-10-04-at-" "$T/fr.log" ||
+	fail "no retention at the rollover: $(grep 'record store' "$T/fr.log")"
+# every file verifies with the site's key, and each export ends where the next file starts
+prev_head=0000000000000000000000000000000000000000000000000000000000000000
+for f in $(ls "$T"/exports/records-before-*.db | sort) "$T/r.db"; do
+	"$FLEET" verify --db "$f" --key "$T/site.pub" >"$T/vr.out" 2>"$T/err" ||
+		fail "retention: verify $f: $(cat "$T/err")"
+	start=$(sed -n 's/.*starts after \(checkpoint \|the origin \)\([0-9a-f]*\);.*/\2/p' "$T/vr.out")
+	[ "$start" = "$prev_head" ] || fail "retention: $f starts at $start, the file before ends at $prev_head"
+	prev_head=$(sed -n 's/.*last seal \([0-9a-f]*\)$/\1/p' "$T/vr.out")
+	echo "retention: $(basename "$f"): $(tr '\n' ' ' <"$T/vr.out")"
+done
+# the days before 2026-10-04 are in the exports only; the rest in the store
+"$PYTHON" - "$T/r.db" "$T"/exports/records-before-*.db <<'PY' || fail "retention: rows"
+import sqlite3, sys
+days = lambda f: sorted({d for (d,) in sqlite3.connect(f).execute("SELECT day FROM device_day")})
+live, *exports = sys.argv[1:]
+old = sorted({d for e in exports for d in days(e)})
+assert old and max(old) < "2026-10-04", old
+assert min(days(live)) >= "2026-10-04", days(live)
+print("retention: exports hold", old, "- the store", days(live))
+PY
 echo "records: ok"
