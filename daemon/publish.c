@@ -29,7 +29,7 @@
 
 #define HAV_PUB_DEVICES 128
 
-struct hav_dev {
+struct pub_dev {
 	char id[64];
 	char mode[16];
 	double pressure_pa;
@@ -79,10 +79,10 @@ struct hav_publisher {
 	/* the actuators' command range, Pa: [0] stream devices, [1] the simulation */
 	double p_lo[2], p_hi[2];
 	size_t ndev;
-	struct hav_dev dev[HAV_PUB_DEVICES];
+	struct pub_dev dev[HAV_PUB_DEVICES];
 };
 
-static uint64_t hav_mono(void)
+static uint64_t pub_mono(void)
 {
 	struct timespec ts;
 
@@ -91,7 +91,7 @@ static uint64_t hav_mono(void)
 }
 
 /* The device entry of id, or NULL. */
-static const struct hav_dev *hav_dev_find(const hav_publisher *p, const char *id)
+static const struct pub_dev *pub_dev_find(const hav_publisher *p, const char *id)
 {
 	for (size_t i = 0; i < p->ndev; i++)
 		if (!strcmp(p->dev[i].id, id))
@@ -100,15 +100,15 @@ static const struct hav_dev *hav_dev_find(const hav_publisher *p, const char *id
 }
 
 /* The device entry of id, made when it is new (NULL: the table is full). */
-static struct hav_dev *hav_dev_get(hav_publisher *p, const char *id)
+static struct pub_dev *pub_dev_get(hav_publisher *p, const char *id)
 {
-	const struct hav_dev *known = hav_dev_find(p, id);
+	const struct pub_dev *known = pub_dev_find(p, id);
 
 	if (known)
 		return &p->dev[known - p->dev];
 	if (p->ndev == HAV_PUB_DEVICES)
 		return NULL;
-	struct hav_dev *d = &p->dev[p->ndev++];
+	struct pub_dev *d = &p->dev[p->ndev++];
 	memset(d, 0, sizeof *d);
 	snprintf(d->id, sizeof d->id, "%s", id);
 	d->f_op_hz = NAN;
@@ -179,7 +179,7 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 			goto fail_pp;
 		}
 	}
-	p->t_start_ns = hav_mono();
+	p->t_start_ns = pub_mono();
 	hav_actuator_params ap;
 	hav_actuator_params_default(&ap);
 	for (int k = 0; k < 2; k++) {
@@ -222,7 +222,7 @@ int hav_publisher_set_limits(hav_publisher *p, int sim, double p_min_pa, double 
 
 /* A pressure within the device's actuator (#12.2: a device without a tuner has nobody else
  * to clamp it); NaN is the lowest, the safe side of a valve. */
-static double hav_dev_clamp(const hav_publisher *p, const struct hav_dev *d, double pa)
+static double pub_dev_clamp(const hav_publisher *p, const struct pub_dev *d, double pa)
 {
 	int k = d->is_sim ? 1 : 0;
 
@@ -231,13 +231,13 @@ static double hav_dev_clamp(const hav_publisher *p, const struct hav_dev *d, dou
 	return pa > p->p_hi[k] ? p->p_hi[k] : pa;
 }
 
-static void hav_day_string(int32_t day, char *buf, size_t n)
+static void pub_day_string(int32_t day, char *buf, size_t n)
 {
 	snprintf(buf, n, "%04d-%02d-%02d", (int)(day / 10000), (int)(day / 100 % 100),
 		 (int)(day % 100));
 }
 
-static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
+static void pub_exposure(hav_publisher *p, const hav_result *r)
 {
 	havtune_Exposure x;
 	const hav_exposure_result *ex = &r->b.exposure;
@@ -261,14 +261,14 @@ static void hav_publish_exposure(hav_publisher *p, const hav_result *r)
 	x.flags_seen = r->flags_seen;
 	x.span_index = r->b.index;
 	x.sample_t_ns = r->t_last_ns;
-	hav_day_string(p->today, x.day, sizeof x.day);
+	pub_day_string(p->today, x.day, sizeof x.day);
 	x.calibration_time_s = r->calib_time_s;
 	x.calibration_deviation_pct = r->calib_deviation_pct;
 	dds_write(p->wr[HAV_T_EXPOSURE], &x);
 }
 
 /* A session's key and values as a Partial sample (flag_s points into the caller's fs). */
-static void hav_partial_sample(const hav_publisher *p, const hav_session *ss, havtune_Partial *x,
+static void pub_partial_sample(const hav_publisher *p, const hav_session *ss, havtune_Partial *x,
 			       double fs[HAV_FLAG_COUNT])
 {
 	hav_partial_result pr;
@@ -278,7 +278,7 @@ static void hav_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 	memset(x, 0, sizeof *x);
 	snprintf(x->device_id, sizeof x->device_id, "%s", ss->device_id);
 	snprintf(x->operator_id, sizeof x->operator_id, "%s", ss->operator_id);
-	hav_day_string(ss->day, x->day, sizeof x->day);
+	pub_day_string(ss->day, x->day, sizeof x->day);
 	snprintf(x->daemon_id, sizeof x->daemon_id, "%s", p->cfg.device_id);
 	x->ahw.x = pr.ahw[0];
 	x->ahw.y = pr.ahw[1];
@@ -307,14 +307,14 @@ static void hav_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 	}
 	/* the instrument's check, as the device's latest stream reported it (none for a
 	 * device not seen since havd started: havfleet keeps the day's latest) */
-	const struct hav_dev *d = hav_dev_find(p, ss->device_id);
+	const struct pub_dev *d = pub_dev_find(p, ss->device_id);
 	x->calibration_time_s = d ? d->calib_time_s : 0;
 	x->calibration_deviation_pct = d ? d->calib_deviation_pct : NAN;
 }
 
 /* Save the sessions; a failure is logged when it starts and when it ends, not every flush
  * (the table stays in memory and the next flush tries again). */
-static void hav_sessions_flush_logged(hav_publisher *p)
+static void pub_sessions_flush_logged(hav_publisher *p)
 {
 	int rc = hav_sessions_flush(p->sess);
 
@@ -327,7 +327,7 @@ static void hav_sessions_flush_logged(hav_publisher *p)
 }
 
 /* Changed partials, each at most once a second (the dose's own pace is the exposure topic). */
-static void hav_publish_partials(hav_publisher *p, uint64_t now, int force)
+static void pub_partials(hav_publisher *p, uint64_t now, int force)
 {
 	havtune_Partial x;
 	double fs[HAV_FLAG_COUNT];
@@ -336,7 +336,7 @@ static void hav_publish_partials(hav_publisher *p, uint64_t now, int force)
 		hav_session *ss = hav_sessions_at(p->sess, i);
 		if (!ss->dirty || (!force && now - ss->t_pub_ns < UINT64_C(1000000000)))
 			continue;
-		hav_partial_sample(p, ss, &x, fs);
+		pub_partial_sample(p, ss, &x, fs);
 		dds_return_t wrc = dds_write(p->wr[HAV_T_PARTIAL], &x);
 		if (wrc < 0) {
 			hav_warn("partial of %s/%s: %s", ss->device_id, ss->operator_id,
@@ -350,17 +350,17 @@ static void hav_publish_partials(hav_publisher *p, uint64_t now, int force)
 
 /* At the day's rollover: the last of yesterday's partials out, their instances unregistered
  * (a subscriber keeps the last sample; a late joiner no longer gets it), then forgotten. */
-static void hav_rollover_partials(hav_publisher *p)
+static void pub_rollover_partials(hav_publisher *p)
 {
 	havtune_Partial x;
 	double fs[HAV_FLAG_COUNT];
 
-	hav_publish_partials(p, hav_mono(), 1);
+	pub_partials(p, pub_mono(), 1);
 	for (size_t i = 0; i < hav_sessions_count(p->sess); i++) {
 		hav_session *ss = hav_sessions_at(p->sess, i);
 		if (ss->day == p->today)
 			continue;
-		hav_partial_sample(p, ss, &x, fs);
+		pub_partial_sample(p, ss, &x, fs);
 		dds_return_t rc = dds_unregister_instance(p->wr[HAV_T_PARTIAL], &x);
 		if (rc < 0 && rc != DDS_RETCODE_PRECONDITION_NOT_MET)
 			hav_warn("partial of %s/%s: unregister: %s", ss->device_id,
@@ -372,10 +372,10 @@ static void hav_rollover_partials(hav_publisher *p)
 			   n == 1 ? "" : "s");
 }
 
-static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
+static void pub_slow(hav_publisher *p, struct pub_dev *d)
 {
 	/* whatever set it (configuration, command, tuner), within the actuator's range */
-	d->pressure_pa = hav_dev_clamp(p, d, d->pressure_pa);
+	d->pressure_pa = pub_dev_clamp(p, d, d->pressure_pa);
 	/* Without a tuner the simulation's absorber follows the set-point from here (with one,
 	 * the RT thread gives the twin the tuner's pressure itself). The slot is read as a
 	 * seqlock and the pressure is addressed to the occupant seen (engine.h). */
@@ -409,7 +409,7 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 	d->sv.target_f_i_hz = sp.target_f_i_hz;
 	d->sv.f_op_hz = sp.f_op_hz;
 	d->sv.confidence = sp.confidence;
-	d->sv.t_update_ns = hav_mono();
+	d->sv.t_update_ns = pub_mono();
 	if (p->state)
 		hav_state_update(p->state, &d->sv);
 	/* without a spectrum stage, an empty band list once a second still carries f_op */
@@ -423,7 +423,7 @@ static void hav_publish_slow(hav_publisher *p, struct hav_dev *d)
 }
 
 /* The state files' conditions: the journal's, and a tuner state that cannot be saved. */
-static void hav_status_state(hav_publisher *p, uint32_t *alerts, char *text, size_t n)
+static void pub_status_state(hav_publisher *p, uint32_t *alerts, char *text, size_t n)
 {
 	hav_journal_health h;
 	int tuner = 0;
@@ -435,7 +435,7 @@ static void hav_status_state(hav_publisher *p, uint32_t *alerts, char *text, siz
 	snprintf(text, n, "%s", h.text[0] ? h.text : tuner ? p->tuner_alert : "");
 }
 
-static void hav_publish_status(hav_publisher *p)
+static void pub_status(hav_publisher *p)
 {
 	havtune_Status s;
 	hav_engine *e = p->e;
@@ -462,20 +462,20 @@ static void hav_publish_status(hav_publisher *p)
 	s.lateness_p50_us = hav_engine_lateness_us(e, 0.5);
 	s.lateness_p99_us = hav_engine_lateness_us(e, 0.99);
 	s.lateness_max_us = (double)atomic_load_explicit(&e->late_max_ns, memory_order_relaxed) / 1e3;
-	s.uptime_s = (double)(hav_mono() - p->t_start_ns) * 1e-9;
-	hav_status_state(p, &s.state_alerts, s.state_alert, sizeof s.state_alert);
+	s.uptime_s = (double)(pub_mono() - p->t_start_ns) * 1e-9;
+	pub_status_state(p, &s.state_alerts, s.state_alert, sizeof s.state_alert);
 	p->alerts_sent = s.state_alerts;
 	dds_write(p->wr[HAV_T_STATUS], &s);
 }
 
-static int hav_match(const char *pattern, const char *id)
+static int pub_match(const char *pattern, const char *id)
 {
 	return !strcmp(pattern, "*") || !strcmp(pattern, id);
 }
 
 /* Whether the daemon knows device id: streaming or simulated now, seen since the start, or
  * with a dose journaled today. Only such a device's reset takes a journal entry (#12.4). */
-static int hav_known(hav_publisher *p, const char *id)
+static int pub_known(hav_publisher *p, const char *id)
 {
 	hav_exposure_state st;
 
@@ -484,13 +484,13 @@ static int hav_known(hav_publisher *p, const char *id)
 		if (hav_slot_peek(&p->e->slot[i], &v) && !strcmp(v.device_id, id))
 			return 1;
 	}
-	if (hav_dev_find(p, id))
+	if (pub_dev_find(p, id))
 		return 1;
 	return hav_journal_lookup(p->j, id, p->today, &st) == 0;
 }
 
 /* Zero a device's journaled dose for today; a refusal (a full table) is said, not ignored. */
-static void hav_journal_zero(hav_publisher *p, const char *id)
+static void pub_journal_zero(hav_publisher *p, const char *id)
 {
 	hav_exposure_state zero;
 	int rc;
@@ -502,7 +502,7 @@ static void hav_journal_zero(hav_publisher *p, const char *id)
 								 : strerror(-rc));
 }
 
-static void hav_reset_device(hav_publisher *p, const char *pattern)
+static void pub_reset_device(hav_publisher *p, const char *pattern)
 {
 	int n = 0;
 
@@ -511,27 +511,27 @@ static void hav_reset_device(hav_publisher *p, const char *pattern)
 		hav_slot_view v;
 		/* the request names the occupant seen: a device that reuses the slot meanwhile
 		 * keeps its dose (engine.h "Occupants and generations") */
-		if (hav_slot_peek(sl, &v) && hav_match(pattern, v.device_id)) {
+		if (hav_slot_peek(sl, &v) && pub_match(pattern, v.device_id)) {
 			hav_slot_request_reset(sl, v.gen);
-			hav_journal_zero(p, v.device_id);
+			pub_journal_zero(p, v.device_id);
 			n++;
 		}
 	}
 	if (strcmp(pattern, "*")) {
-		if (!n && !hav_known(p, pattern)) {
+		if (!n && !pub_known(p, pattern)) {
 			hav_notice("dose reset for %s: no such device here (nothing to reset)",
 				   pattern);
 			return;
 		}
 		if (!n)
-			hav_journal_zero(p, pattern);
+			pub_journal_zero(p, pattern);
 	}
 	hav_notice("dose reset for %s (%d active stream%s)", pattern, n, n == 1 ? "" : "s");
 }
 
 /* Hand an operator mode and pressure to the tuners of a device's active slots; returns how
  * many took it (0: no tuner there, the publisher keeps the set-point itself). */
-static int hav_steer(hav_publisher *p, const char *id, int mode, double pa)
+static int pub_steer(hav_publisher *p, const char *id, int mode, double pa)
 {
 	int n = 0;
 
@@ -548,7 +548,7 @@ static int hav_steer(hav_publisher *p, const char *id, int mode, double pa)
 
 /* The set-point's mode: the tuner's state while adaptive, else the operator's mode (a fault
  * shows whatever the mode). */
-static const char *hav_sp_mode(int abs_mode, int tuner_mode)
+static const char *pub_sp_mode(int abs_mode, int tuner_mode)
 {
 	if (tuner_mode == HAV_TUNER_FAULT)
 		return "fault";
@@ -559,9 +559,9 @@ static const char *hav_sp_mode(int abs_mode, int tuner_mode)
 
 /* Write a device's learned tuner state when it changed, at most every save_interval_s
  * (force: at detach and at exit). */
-static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
+static void pub_save_tuner(hav_publisher *p, struct pub_dev *d, int force)
 {
-	uint64_t now = hav_mono();
+	uint64_t now = pub_mono();
 	char err[600];
 	int rc;
 
@@ -594,7 +594,7 @@ static void hav_save_tuner(hav_publisher *p, struct hav_dev *d, int force)
 }
 
 /* CMD_ASSIGN / CMD_RELEASE (passed hav_command_check): who holds a device from now. */
-static void hav_take_assignment(hav_publisher *p, const havtune_Command *cmd)
+static void pub_take_assignment(hav_publisher *p, const havtune_Command *cmd)
 {
 	char dev[HAV_DEVICE_ID_ESCAPED_SIZE], op[HAV_DEVICE_ID_ESCAPED_SIZE];
 	char by[HAV_DEVICE_ID_ESCAPED_SIZE];
@@ -648,7 +648,7 @@ static void pub_log_sender(const hav_publisher *p, const havtune_Command *cmd,
 		   cmd->sender[0] ? "\"" : "");
 }
 
-static void hav_take_commands(hav_publisher *p)
+static void pub_take_commands(hav_publisher *p)
 {
 	havtune_Command cmd;
 	void *samples[1] = {&cmd};
@@ -667,18 +667,18 @@ static void hav_take_commands(hav_publisher *p)
 		pub_log_sender(p, &cmd, &si);
 		switch (cmd.kind) {
 		case havtune_CMD_RESET_EXPOSURE:
-			hav_reset_device(p, cmd.device_id);
+			pub_reset_device(p, cmd.device_id);
 			break;
 		case havtune_CMD_SET_MODE:
 			for (size_t i = 0; i < p->ndev; i++)
-				if (hav_match(cmd.device_id, p->dev[i].id)) {
-					struct hav_dev *d = &p->dev[i];
+				if (pub_match(cmd.device_id, p->dev[i].id)) {
+					struct pub_dev *d = &p->dev[i];
 					int m = hav_config_mode_parse(cmd.mode);
 					/* passive: the configured fixed pressure; manual: hold the
 					 * pressure in force now (bumpless) until `set pressure` */
 					double pa = m == HAV_ABS_PASSIVE ? p->cfg.pressure_pa
 						    : d->pressure_pa;
-					if (!hav_steer(p, d->id, m, hav_dev_clamp(p, d, pa)) ||
+					if (!pub_steer(p, d->id, m, pub_dev_clamp(p, d, pa)) ||
 					    !d->has_tuner)
 						snprintf(d->mode, sizeof d->mode, "%s", cmd.mode);
 					d->dirty = 1;
@@ -687,15 +687,15 @@ static void hav_take_commands(hav_publisher *p)
 			break;
 		case havtune_CMD_SET_PRESSURE:
 			for (size_t i = 0; i < p->ndev; i++)
-				if (hav_match(cmd.device_id, p->dev[i].id)) {
-					struct hav_dev *d = &p->dev[i];
-					double pa = hav_dev_clamp(p, d, cmd.pressure_pa);
+				if (pub_match(cmd.device_id, p->dev[i].id)) {
+					struct pub_dev *d = &p->dev[i];
+					double pa = pub_dev_clamp(p, d, cmd.pressure_pa);
 					if (pa != cmd.pressure_pa)
 						hav_notice("pressure of %s: %g Pa is beyond its "
 							   "actuator's %g..%g Pa: %g Pa", d->id,
 							   cmd.pressure_pa, p->p_lo[d->is_sim ? 1 : 0],
 							   p->p_hi[d->is_sim ? 1 : 0], pa);
-					if (!hav_steer(p, d->id, HAV_ABS_MANUAL, pa) || !d->has_tuner) {
+					if (!pub_steer(p, d->id, HAV_ABS_MANUAL, pa) || !d->has_tuner) {
 						d->pressure_pa = pa;
 						snprintf(d->mode, sizeof d->mode, "manual");
 					}
@@ -706,7 +706,7 @@ static void hav_take_commands(hav_publisher *p)
 			break;
 		case havtune_CMD_ASSIGN:
 		case havtune_CMD_RELEASE:
-			hav_take_assignment(p, &cmd);
+			pub_take_assignment(p, &cmd);
 			break;
 		case havtune_CMD_ACK_ALERT:
 			break; /* havfleet's */
@@ -714,7 +714,7 @@ static void hav_take_commands(hav_publisher *p)
 	}
 }
 
-static void hav_publish_bands(hav_publisher *p, const hav_result *r)
+static void pub_bands(hav_publisher *p, const hav_result *r)
 {
 	havtune_Band bands[HAV_RESULT_BANDS];
 	havtune_Spectrum sx;
@@ -737,10 +737,10 @@ static void hav_publish_bands(hav_publisher *p, const hav_result *r)
 }
 
 /* A span the sessions refused: said once per device and minute, never silently. */
-static void hav_sessions_warn(const char *device_id, int e)
+static void pub_sessions_warn(const char *device_id, int e)
 {
 	static uint64_t last_ns;
-	uint64_t now = hav_mono();
+	uint64_t now = pub_mono();
 
 	if (now - last_ns < UINT64_C(60000000000))
 		return;
@@ -749,26 +749,26 @@ static void hav_sessions_warn(const char *device_id, int e)
 		 e == ENOSPC ? "the table of partials is full" : strerror(e));
 }
 
-static void hav_drain(hav_publisher *p)
+static void pub_drain(hav_publisher *p)
 {
 	hav_result r;
 
 	while (hav_engine_pop(p->e, &r)) {
-		struct hav_dev *d;
+		struct pub_dev *d;
 
 		if (r.kind == HAV_RESULT_FINAL) {
 			hav_sessions_idle(p->sess, r.device_id);
 			/* a slot's tuner at detach: its state to the file now */
-			if ((d = hav_dev_get(p, r.device_id)) && r.has_tuner) {
+			if ((d = pub_dev_get(p, r.device_id)) && r.has_tuner) {
 				memcpy(d->tpend, r.tstate, sizeof d->tpend);
 				d->tpend_ok = 1;
 				d->learned = r.learned;
-				hav_save_tuner(p, d, 1);
+				pub_save_tuner(p, d, 1);
 			}
 			atomic_fetch_add_explicit(&p->consumed, 1, memory_order_release);
 			continue;
 		}
-		hav_publish_exposure(p, &r);
+		pub_exposure(p, &r);
 		hav_journal_put(p->j, r.device_id, p->today, &r.st);
 		if (r.b.span_s > 0 &&
 		    !hav_sessions_add(p->sess, r.device_id, r.operator_id, p->today, r.b.span_ahw,
@@ -776,10 +776,10 @@ static void hav_drain(hav_publisher *p)
 				      hav_trigger_test((enum hav_trigger)p->cfg.trigger, r.b.f_op_valid,
 						       r.b.span_ahv, p->cfg.trigger_floor),
 				      r.b.flags, r.b.exposure.run_ahv))
-			hav_sessions_warn(r.device_id, errno);
+			pub_sessions_warn(r.device_id, errno);
 		if (r.n_bands)
-			hav_publish_bands(p, &r);
-		if ((d = hav_dev_get(p, r.device_id))) {
+			pub_bands(p, &r);
+		if ((d = pub_dev_get(p, r.device_id))) {
 			d->is_sim = r.is_sim ? (isfinite(r.f_op_true_hz) ? 2 : 1) : 0;
 			d->calib_time_s = r.calib_time_s;
 			d->calib_deviation_pct = r.calib_deviation_pct;
@@ -793,7 +793,7 @@ static void hav_drain(hav_publisher *p)
 			d->has_tuner = (int)r.has_tuner;
 			if (r.has_tuner) {
 				snprintf(d->mode, sizeof d->mode, "%s",
-					 hav_sp_mode(r.abs_mode, r.sp.mode));
+					 pub_sp_mode(r.abs_mode, r.sp.mode));
 				d->pressure_pa = r.sp.pressure_pa;
 				d->f_i_hz = r.sp.target_f_i_hz;
 				d->sp_f_op_hz = r.sp.f_op_hz;
@@ -814,7 +814,7 @@ static void hav_drain(hav_publisher *p)
 					d->dirty = 1;
 				memcpy(d->tpend, r.tstate, sizeof d->tpend);
 				d->tpend_ok = 1;
-				hav_save_tuner(p, d, 0);
+				pub_save_tuner(p, d, 0);
 			}
 			snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
 			snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
@@ -837,29 +837,29 @@ static void hav_drain(hav_publisher *p)
 		if (d && (d->dirty ||
 		    r.t_done_ns - d->last_slow_ns > UINT64_C(1000000000))) {
 			d->last_slow_ns = r.t_done_ns;
-			hav_publish_slow(p, d);
+			pub_slow(p, d);
 		}
 		atomic_fetch_add_explicit(&p->consumed, 1, memory_order_release);
 	}
 }
 
 /* A state alert raised or cleared goes out at once, not at the next status interval. */
-static int hav_status_state_changed(hav_publisher *p)
+static int pub_status_state_changed(hav_publisher *p)
 {
 	uint32_t alerts;
 	char text[128];
 
-	hav_status_state(p, &alerts, text, sizeof text);
+	pub_status_state(p, &alerts, text, sizeof text);
 	return alerts != p->alerts_sent;
 }
 
 /* `make run` / --live: one line per device per second. */
-static void hav_live(hav_publisher *p)
+static void pub_live(hav_publisher *p)
 {
-	double up = (double)(hav_mono() - p->t_start_ns) * 1e-9;
+	double up = (double)(pub_mono() - p->t_start_ns) * 1e-9;
 
 	for (size_t i = 0; i < p->ndev; i++) {
-		const struct hav_dev *d = &p->dev[i];
+		const struct pub_dev *d = &p->dev[i];
 		printf("[%6.0f s] %-12s %-11s f_op %6.1f Hz (true %5.1f)  f_I %6.1f Hz  p %7.0f Pa  "
 		       "%-8s  a_hv %6.2f m/s^2  A(8) %6.3f m/s^2\n", up, d->id,
 		       d->is_sim == 2 ? "sim:twin" : d->is_sim ? "sim:builtin" : "stream",
@@ -868,26 +868,26 @@ static void hav_live(hav_publisher *p)
 	fflush(stdout);
 }
 
-static void *hav_pub_main(void *arg)
+static void *pub_main(void *arg)
 {
 	hav_publisher *p = arg;
 	struct pollfd pfd = {.fd = p->e->wake_fd, .events = POLLIN};
-	uint64_t last_flush = hav_mono(), last_status = 0, last_day = 0, last_live = 0, now, v;
+	uint64_t last_flush = pub_mono(), last_status = 0, last_day = 0, last_live = 0, now, v;
 	int changed;
 
-	hav_publish_status(p);
+	pub_status(p);
 	atomic_store_explicit(&p->ready, 1, memory_order_release);
 	while (!atomic_load_explicit(&p->stop, memory_order_acquire)) {
 		poll(&pfd, 1, 20);
 		if (read(p->e->wake_fd, &v, sizeof v) < 0) {
 		}
-		hav_drain(p);
-		hav_take_commands(p);
+		pub_drain(p);
+		pub_take_commands(p);
 		for (size_t i = 0; i < p->ndev; i++)
 			if (p->dev[i].dirty)
-				hav_publish_slow(p, &p->dev[i]);
-		now = hav_mono();
-		hav_publish_partials(p, now, 0);
+				pub_slow(p, &p->dev[i]);
+		now = pub_mono();
+		pub_partials(p, now, 0);
 		if (now - last_day > UINT64_C(1000000000)) {
 			int32_t d = hav_journal_day((int64_t)time(NULL), p->cfg.rollover_min);
 			last_day = now;
@@ -895,8 +895,8 @@ static void *hav_pub_main(void *arg)
 				hav_notice("day rollover %d -> %d: today's dose starts at zero",
 					   (int)p->today, (int)d);
 				p->today = d;
-				hav_reset_device(p, "*");
-				hav_rollover_partials(p);
+				pub_reset_device(p, "*");
+				pub_rollover_partials(p);
 			}
 		}
 		if ((double)(now - last_flush) * 1e-9 >= p->cfg.flush_interval_s) {
@@ -904,29 +904,29 @@ static void *hav_pub_main(void *arg)
 			/* unchecked: the journal logs its conditions once and raises them on the
 			 * status; the dose stays in memory to be written by a later flush */
 			(void)hav_journal_flush(p->j);
-			hav_sessions_flush_logged(p);
+			pub_sessions_flush_logged(p);
 		}
 		if (p->cfg.live && now - last_live >= UINT64_C(1000000000)) {
 			last_live = now;
-			hav_live(p);
+			pub_live(p);
 		}
 		pthread_mutex_lock(&p->in->lock);
 		changed = p->in->changed;
 		pthread_mutex_unlock(&p->in->lock);
-		changed |= hav_status_state_changed(p);
+		changed |= pub_status_state_changed(p);
 		if (changed || (double)(now - last_status) * 1e-9 >= p->cfg.status_interval_s) {
 			last_status = now;
-			hav_publish_status(p);
+			pub_status(p);
 		}
 	}
-	hav_drain(p);
-	hav_publish_status(p);
-	hav_publish_partials(p, hav_mono(), 1);
+	pub_drain(p);
+	pub_status(p);
+	pub_partials(p, pub_mono(), 1);
 	for (size_t i = 0; i < p->ndev; i++)
-		hav_save_tuner(p, &p->dev[i], 1);
+		pub_save_tuner(p, &p->dev[i], 1);
 	/* unchecked: as above; hav_journal_close makes the last attempt and says what is lost */
 	(void)hav_journal_flush(p->j);
-	hav_sessions_flush_logged(p);
+	pub_sessions_flush_logged(p);
 	return NULL;
 }
 
@@ -944,10 +944,10 @@ int hav_publisher_start(hav_publisher *p)
 		pthread_attr_setschedpolicy(&attr, SCHED_FIFO);
 		pthread_attr_setschedparam(&attr, &sp);
 	}
-	rc = pthread_create(&p->th, &attr, hav_pub_main, p);
+	rc = pthread_create(&p->th, &attr, pub_main, p);
 	if (rc == EPERM) {
 		pthread_attr_setinheritsched(&attr, PTHREAD_INHERIT_SCHED);
-		rc = pthread_create(&p->th, &attr, hav_pub_main, p);
+		rc = pthread_create(&p->th, &attr, pub_main, p);
 	}
 	pthread_attr_destroy(&attr);
 	return -rc;
