@@ -30,19 +30,19 @@
 #define HAV_SIM_SLOT (HAV_ENGINE_SLOTS - 1)
 
 /* Set by the signal handler, acted on by the main loop. */
-static volatile sig_atomic_t hav_stop_flag, hav_reload_flag, hav_stall_flag;
+static volatile sig_atomic_t stop_flag, reload_flag, stall_flag;
 
-static void hav_on_signal(int sig)
+static void on_signal(int sig)
 {
 	if (sig == SIGTERM || sig == SIGINT)
-		hav_stop_flag = 1;
+		stop_flag = 1;
 	else if (sig == SIGHUP)
-		hav_reload_flag = 1;
+		reload_flag = 1;
 	else if (sig == SIGUSR2)
-		hav_stall_flag = 1;
+		stall_flag = 1;
 }
 
-struct hav_daemon {
+struct havd {
 	hav_config cfg;
 	const char *config_path;
 	hav_engine *e;
@@ -63,12 +63,12 @@ struct hav_daemon {
 	 * takes 20-100 ms to build, so a burst of 64 built before answering kept the last ones
 	 * past their 2-s wait. They are built one per main-loop turn after the answers; the
 	 * ring holds what they write meanwhile. Main thread only; the slots stay FREE. */
-	struct hav_pending {
+	struct pending_stream {
 		unsigned idx;
 		hav_ingest_stream s;
 	} pending[HAV_ENGINE_SLOTS];
 	unsigned npending;
-	struct hav_ratelimit {   /* refused connections: at most HAV_REFUSE_LINES lines a second */
+	struct refuse_rate {   /* refused connections: at most HAV_REFUSE_LINES lines a second */
 		uint64_t window_ns;
 		unsigned lines;
 		uint64_t quiet;  /* refusals not logged in the window */
@@ -79,8 +79,8 @@ struct hav_daemon {
 #define HAV_REFUSE_LINES 10
 
 /* A scenario by name or path ("" = the built-in default); 0 or -EINVAL with err set. */
-static int hav_load_scenario(const struct hav_daemon *d, const char *key, const char *name,
-			     hav_scenario *s, char *err, size_t errlen)
+static int load_scenario(const struct havd *d, const char *key, const char *name,
+			 hav_scenario *s, char *err, size_t errlen)
 {
 	char path[512], e2[400];
 
@@ -100,7 +100,7 @@ static int hav_load_scenario(const struct hav_daemon *d, const char *key, const 
 	return 0;
 }
 
-static uint64_t hav_now(void)
+static uint64_t now_ns(void)
 {
 	struct timespec ts;
 
@@ -108,7 +108,7 @@ static uint64_t hav_now(void)
 	return (uint64_t)ts.tv_sec * UINT64_C(1000000000) + (uint64_t)ts.tv_nsec;
 }
 
-static void hav_usage(FILE *f)
+static void usage(FILE *f)
 {
 	fprintf(f,
 		"usage: havd [options]\n"
@@ -128,7 +128,7 @@ static void hav_usage(FILE *f)
 		"Signals: TERM/INT stop (dose flushed), HUP reloads log level, dose and sim settings.\n");
 }
 
-static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *check_only)
+static int parse_args(struct havd *d, int argc, char **argv, int *check_only)
 {
 	static const struct option opts[] = {
 		{"config", required_argument, NULL, 'c'}, {"sim", no_argument, NULL, 's'},
@@ -157,7 +157,7 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 		case 'D': dom = optarg; break;
 		case 'k': *check_only = 1; break;
 		case 'l': live = 1; break;
-		case 'h': hav_usage(stdout); exit(HAV_EXIT_OK);
+		case 'h': usage(stdout); exit(HAV_EXIT_OK);
 		default:
 			fprintf(stderr, "havd: %s: unknown option or missing value (see --help)\n",
 				argv[optind - 1]);
@@ -190,11 +190,11 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 	if (sim)
 		d->cfg.sim = HAV_SIM_FORCE;
 	d->cfg.live = live;
-	if (hav_load_scenario(d, "[sim] scenario", d->cfg.sim_scenario, &d->sim_scn, err,
-			      sizeof err) < 0 ||
-	    hav_load_scenario(d, "[absorber] plant",
-			      *d->cfg.plant ? d->cfg.plant : d->cfg.sim_scenario, &d->plant_scn, err,
-			      sizeof err) < 0) {
+	if (load_scenario(d, "[sim] scenario", d->cfg.sim_scenario, &d->sim_scn, err,
+			  sizeof err) < 0 ||
+	    load_scenario(d, "[absorber] plant",
+			  *d->cfg.plant ? d->cfg.plant : d->cfg.sim_scenario, &d->plant_scn, err,
+			  sizeof err) < 0) {
 		fprintf(stderr, "havd: %s%s%s\n", d->config_path ? d->config_path : "",
 			d->config_path ? ": " : "", err);
 		return -EINVAL;
@@ -202,7 +202,7 @@ static int hav_parse_args(struct hav_daemon *d, int argc, char **argv, int *chec
 	return 0;
 }
 
-static int hav_mkdir(const char *dir)
+static int make_dir(const char *dir)
 {
 	struct stat st;
 
@@ -214,12 +214,12 @@ static int hav_mkdir(const char *dir)
 /* The dose journal. A state directory that cannot be made or written is no reason to stop:
  * the journal keeps the dose in memory, raises the status alert, logs once and retries.
  * Something other than a regular file in the journal's place is refused (exit 2). */
-static int hav_open_journal(struct hav_daemon *d)
+static int open_journal(struct havd *d)
 {
 	char err[600];
 
 	/* unchecked: a failure is the journal's to report (it retries the directory too) */
-	(void)hav_mkdir(d->cfg.state_dir);
+	(void)make_dir(d->cfg.state_dir);
 	d->j = hav_journal_open(d->cfg.state_dir, err, sizeof err);
 	if (!d->j) {
 		int e = errno; /* before the log line's stdio may change it */
@@ -229,7 +229,7 @@ static int hav_open_journal(struct hav_daemon *d)
 	return HAV_EXIT_OK;
 }
 
-static unsigned hav_producers(const struct hav_daemon *d)
+static unsigned count_producers(const struct havd *d)
 {
 	unsigned n = 0;
 
@@ -241,8 +241,8 @@ static unsigned hav_producers(const struct hav_daemon *d)
 
 /* The tuner of a slot from its nominal absorber, with the learned state of the device loaded
  * when the file passes every check (otherwise ignored with a warning, never trusted). */
-static void hav_slot_tuner(struct hav_daemon *d, hav_slot *sl, const hav_twin_params *nominal,
-			   double fs, unsigned present)
+static void slot_tuner(struct havd *d, hav_slot *sl, const hav_twin_params *nominal,
+		       double fs, unsigned present)
 {
 	hav_tuner_params tp;
 	unsigned char blob[HAV_TUNER_STATE_SIZE];
@@ -309,7 +309,7 @@ static void hav_slot_tuner(struct hav_daemon *d, hav_slot *sl, const hav_twin_pa
 }
 
 /* Today's dose of a slot's device from the journal, when it is plausible at the stream's rate. */
-static void hav_slot_restore(struct hav_daemon *d, hav_slot *sl, double fs)
+static void slot_restore(struct havd *d, hav_slot *sl, double fs)
 {
 	int32_t day = hav_journal_day((int64_t)time(NULL), d->cfg.rollover_min);
 	hav_exposure_state st;
@@ -328,8 +328,8 @@ static void hav_slot_restore(struct hav_daemon *d, hav_slot *sl, double fs)
 }
 
 /* Create the pipeline of a slot and restore today's dose of its device. */
-static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, double range,
-			    unsigned present, const hav_twin_params *nominal)
+static int slot_prepare(struct havd *d, hav_slot *sl, double fs, double range,
+			unsigned present, const hav_twin_params *nominal)
 {
 	hav_pipeline_config pc;
 
@@ -364,8 +364,8 @@ static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, doubl
 			memset(sl->spec_buf, 0, sizeof(float) * 3 * HAV_SPEC_RING); /* fault it in */
 		}
 	}
-	hav_slot_restore(d, sl, fs);
-	hav_slot_tuner(d, sl, nominal, fs, present);
+	slot_restore(d, sl, fs);
+	slot_tuner(d, sl, nominal, fs, present);
 	atomic_store(&sl->frames, 0);
 	/* sl->bad is not cleared: the status's bad_frames is their sum over the slots and must
 	 * not go down when a slot is reused */
@@ -375,9 +375,9 @@ static int hav_slot_prepare(struct hav_daemon *d, hav_slot *sl, double fs, doubl
 }
 
 /* Take a slot back from the RT thread, let the publisher see its last results, free it. */
-static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
+static void slot_release(struct havd *d, hav_slot *sl)
 {
-	uint64_t t0 = hav_now(), head;
+	uint64_t t0 = now_ns(), head;
 	int st = atomic_load(&sl->state);
 
 	/* ACTIVE/READY -> DETACH by compare-and-swap: the RT thread may move the slot on
@@ -386,7 +386,7 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 	       !atomic_compare_exchange_strong(&sl->state, &st, HAV_SLOT_DETACH))
 		;
 	if (st == HAV_SLOT_ACTIVE || st == HAV_SLOT_READY) {
-		while (atomic_load(&sl->state) != HAV_SLOT_DETACHED && hav_now() - t0 < UINT64_C(3000000000))
+		while (atomic_load(&sl->state) != HAV_SLOT_DETACHED && now_ns() - t0 < UINT64_C(3000000000))
 			usleep(500);
 		if (atomic_load(&sl->state) != HAV_SLOT_DETACHED) {
 			/* The RT thread is stuck (a stall): leak rather than free under it. */
@@ -395,8 +395,8 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 		}
 	}
 	head = atomic_load(&d->e->res_head);
-	t0 = hav_now();
-	while (d->pub && atomic_load(&d->e->res_tail) < head && hav_now() - t0 < UINT64_C(1000000000))
+	t0 = now_ns();
+	while (d->pub && atomic_load(&d->e->res_tail) < head && now_ns() - t0 < UINT64_C(1000000000))
 		usleep(500);
 	if (!sl->is_sim) {
 		d->drops_done += hav_ingest_dropped(&sl->s);
@@ -417,9 +417,9 @@ static void hav_slot_release(struct hav_daemon *d, hav_slot *sl)
 
 /* Whether a line about a refused connection may go out now (HAV_REFUSE_LINES a second); at a
  * new second the refusals not logged in the last one are summed up in one line. */
-static int hav_refuse_log_ok(struct hav_daemon *d, uint64_t now)
+static int refuse_log_ok(struct havd *d, uint64_t now)
 {
-	struct hav_ratelimit *r = &d->rl;
+	struct refuse_rate *r = &d->rl;
 
 	if (now - r->window_ns >= UINT64_C(1000000000)) {
 		if (r->quiet)
@@ -438,17 +438,17 @@ static int hav_refuse_log_ok(struct hav_daemon *d, uint64_t now)
 }
 
 /* Answer a connection that will not attach, close it, count it. */
-static void hav_refuse(struct hav_daemon *d, int conn, int rc, const char *why)
+static void refuse(struct havd *d, int conn, int rc, const char *why)
 {
-	if (hav_refuse_log_ok(d, hav_now()))
+	if (refuse_log_ok(d, now_ns()))
 		hav_warn("producer refused: %s", why);
 	hav_ingest_reply(conn, rc, 0, why, -1); /* best effort: the peer may be gone */
 	close(conn);
 	d->rejected++;
 }
 
-/* Slot i is answered for and waits for its pipeline (hav_pending). */
-static int hav_slot_pending(const struct hav_daemon *d, unsigned i, const char *device_id)
+/* Slot i is answered for and waits for its pipeline (pending_stream). */
+static int slot_pending(const struct havd *d, unsigned i, const char *device_id)
 {
 	for (unsigned k = 0; k < d->npending; k++)
 		if (d->pending[k].idx == i || (device_id && !strcmp(d->pending[k].s.g.device_id,
@@ -457,8 +457,8 @@ static int hav_slot_pending(const struct hav_daemon *d, unsigned i, const char *
 	return 0;
 }
 
-/* A hello was accepted: reserve a slot, answer, and leave the pipeline to hav_build. */
-static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
+/* A hello was accepted: reserve a slot, answer, and leave the pipeline to build_next. */
+static void admit(struct havd *d, int conn, hav_ingest_stream *sp)
 {
 	hav_ingest_stream s = *sp;
 	int found = 0;
@@ -476,11 +476,11 @@ static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
 			rc = -EBUSY;
 			snprintf(err, sizeof err, "device %s is simulated (--sim)", s.g.device_id);
 		} else {
-			hav_slot_release(d, simsl);
+			slot_release(d, simsl);
 			hav_notice("simulation stopped: a producer streams device %s", s.g.device_id);
 		}
 	}
-	if (!rc && hav_slot_pending(d, HAV_ENGINE_SLOTS, s.g.device_id)) {
+	if (!rc && slot_pending(d, HAV_ENGINE_SLOTS, s.g.device_id)) {
 		rc = -EBUSY;
 		snprintf(err, sizeof err, "device %s is already streaming", s.g.device_id);
 	}
@@ -491,7 +491,7 @@ static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
 			snprintf(err, sizeof err, "device %s is already streaming", s.g.device_id);
 			break;
 		}
-		if (st == HAV_SLOT_FREE && !found && !hav_slot_pending(d, i, NULL)) {
+		if (st == HAV_SLOT_FREE && !found && !slot_pending(d, i, NULL)) {
 			found = 1;
 			idx = i;
 		}
@@ -515,12 +515,12 @@ static void hav_admit(struct hav_daemon *d, int conn, hav_ingest_stream *sp)
 		hav_ingest_close(&s);
 		return;
 	}
-	d->pending[d->npending++] = (struct hav_pending){.idx = idx, .s = s};
+	d->pending[d->npending++] = (struct pending_stream){.idx = idx, .s = s};
 }
 
 /* Build the pipeline of the oldest answered producer and hand its slot to the RT thread. A
  * pipeline that cannot be built closes the connection: the producer sees havd hang up. */
-static void hav_build(struct hav_daemon *d)
+static void build_next(struct havd *d)
 {
 	hav_ingest_stream s;
 	hav_slot *sl;
@@ -536,7 +536,7 @@ static void hav_build(struct hav_daemon *d)
 	memcpy(sl->operator_id, s.g.operator_id, sizeof sl->operator_id);
 	if (d->cfg.test_build_delay_ms > 0)
 		usleep((useconds_t)(d->cfg.test_build_delay_ms * 1e3));
-	rc = hav_slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present, &d->plant_scn.twin);
+	rc = slot_prepare(d, sl, s.g.fs_hz, s.g.range, s.g.present, &d->plant_scn.twin);
 	if (rc < 0) {
 		hav_err("producer pid %d (%s) dropped: pipeline for %g Hz: %s", (int)s.g.pid,
 			s.g.device_id, s.g.fs_hz, strerror(-rc));
@@ -561,7 +561,7 @@ static void hav_build(struct hav_daemon *d)
 
 /* Try the hello of waiting connection i (never blocks): 1 when it left the lobby (attached
  * or refused), 0 when it is still waiting. */
-static int hav_hello(struct hav_daemon *d, unsigned i)
+static int take_hello(struct havd *d, unsigned i)
 {
 	hav_ingest_stream s;
 	char err[256];
@@ -572,15 +572,15 @@ static int hav_hello(struct hav_daemon *d, unsigned i)
 		return 0;
 	hav_ingest_lobby_remove(&d->lobby, i);
 	if (rc < 0)
-		hav_refuse(d, conn, rc, err);
+		refuse(d, conn, rc, err);
 	else
-		hav_admit(d, conn, &s);
+		admit(d, conn, &s);
 	return 1;
 }
 
 /* The waiting connections after a poll: those that became readable, then those whose time
  * is up (a hello that came meanwhile is still taken). pfd[k] is lobby entry k. */
-static void hav_lobby_step(struct hav_daemon *d, const struct pollfd *pfd, unsigned n)
+static void lobby_step(struct havd *d, const struct pollfd *pfd, unsigned n)
 {
 	char why[160];
 	int i;
@@ -588,22 +588,22 @@ static void hav_lobby_step(struct hav_daemon *d, const struct pollfd *pfd, unsig
 	/* from the end: taking entry k out moves only the later ones */
 	for (unsigned k = n; k-- > 0;)
 		if (k < d->lobby.n && pfd[k].revents)
-			hav_hello(d, k);
-	while ((i = hav_ingest_lobby_expired(&d->lobby, hav_now())) >= 0) {
+			take_hello(d, k);
+	while ((i = hav_ingest_lobby_expired(&d->lobby, now_ns())) >= 0) {
 		hav_ingest_waiting w = d->lobby.w[i];
-		if (hav_hello(d, (unsigned)i))
+		if (take_hello(d, (unsigned)i))
 			continue;
 		hav_ingest_lobby_remove(&d->lobby, (unsigned)i);
 		snprintf(why, sizeof why, "pid %d uid %u: no hello within %.0f s", (int)w.peer.pid,
 			 (unsigned)w.peer.uid, (double)HAV_INGEST_HELLO_NS * 1e-9);
-		hav_refuse(d, w.fd, -ETIMEDOUT, why);
+		refuse(d, w.fd, -ETIMEDOUT, why);
 	}
 }
 
 /* New connections wait for their hello in the lobby (the oldest refused when
  * HAV_INGEST_WAIT_MAX already wait); a hello already there is taken now. Nothing here waits
  * on a socket. */
-static void hav_accept(struct hav_daemon *d)
+static void accept_new(struct havd *d)
 {
 	char err[256], why[200];
 	int conn;
@@ -613,7 +613,7 @@ static void hav_accept(struct hav_daemon *d)
 	     k++) {
 		hav_ingest_peer peer;
 		hav_ingest_waiting old;
-		uint64_t now = hav_now();
+		uint64_t now = now_ns();
 
 		/* who it is, for the log; a peer that may not produce is refused once its hello
 		 * is in (hav_ingest_attach), so that it reads the reason before the close */
@@ -623,13 +623,13 @@ static void hav_accept(struct hav_daemon *d)
 				 "their hello (the most havd keeps): the oldest goes after %.0f ms",
 				 (int)old.peer.pid, (unsigned)old.peer.uid, HAV_INGEST_WAIT_MAX,
 				 (double)(now - old.since_ns) * 1e-6);
-			hav_refuse(d, old.fd, -EBUSY, why);
+			refuse(d, old.fd, -EBUSY, why);
 		}
-		hav_hello(d, d->lobby.n - 1);
+		take_hello(d, d->lobby.n - 1);
 	}
 }
 
-static void hav_check_streams(struct hav_daemon *d)
+static void check_streams(struct havd *d)
 {
 	for (unsigned i = 0; i < d->cfg.max_producers; i++) {
 		hav_slot *sl = &d->e->slot[i];
@@ -643,7 +643,7 @@ static void hav_check_streams(struct hav_daemon *d)
 				 hav_ingest_fault_name(sl->s.fault),
 				 (unsigned long long)sl->s.fault_at);
 			d->rejected++;
-			hav_slot_release(d, sl);
+			slot_release(d, sl);
 			continue;
 		}
 		rc = hav_ingest_check(&sl->s);
@@ -661,14 +661,14 @@ static void hav_check_streams(struct hav_daemon *d)
 				 (int)sl->s.g.pid, sl->device_id);
 			d->rejected++;
 		}
-		hav_slot_release(d, sl);
+		slot_release(d, sl);
 	}
 }
 
-static void hav_manage_sim(struct hav_daemon *d)
+static void manage_sim(struct havd *d)
 {
 	hav_slot *sl = &d->e->slot[HAV_SIM_SLOT];
-	int want = d->cfg.sim == HAV_SIM_FORCE || (d->cfg.sim == HAV_SIM_AUTO && !hav_producers(d));
+	int want = d->cfg.sim == HAV_SIM_FORCE || (d->cfg.sim == HAV_SIM_AUTO && !count_producers(d));
 	int st = atomic_load(&sl->state);
 
 	if (want && st == HAV_SLOT_FREE) {
@@ -699,7 +699,7 @@ static void hav_manage_sim(struct hav_daemon *d)
 		atomic_store(&sl->pressure_pa, d->cfg.pressure_pa);
 		sl->pressure_applied = -1.0;
 		sl->f_op_true_hz = NAN;
-		if (hav_slot_prepare(d, sl, d->cfg.sim_fs_hz, 0.0, 0x3fu, &sc.twin) < 0) {
+		if (slot_prepare(d, sl, d->cfg.sim_fs_hz, 0.0, 0x3fu, &sc.twin) < 0) {
 			hav_err("simulation pipeline: %s", strerror(errno));
 			hav_twin_source_destroy(sl->twin);
 			sl->twin = NULL;
@@ -710,12 +710,12 @@ static void hav_manage_sim(struct hav_daemon *d)
 			   sl->twin ? "digital twin: drill excitation through the absorber handle"
 				    : "built-in percussive source", d->cfg.sim_fs_hz);
 	} else if (!want && st == HAV_SLOT_ACTIVE) {
-		hav_slot_release(d, sl);
+		slot_release(d, sl);
 		hav_notice("simulation stopped: a producer is attached");
 	}
 }
 
-static void hav_update_status(struct hav_daemon *d, int notify)
+static void update_status(struct havd *d, int notify)
 {
 	char devices[256] = "", line[384];
 	uint64_t drops = d->drops_done;
@@ -762,7 +762,7 @@ static void hav_update_status(struct hav_daemon *d, int notify)
 	}
 }
 
-static void hav_reload(struct hav_daemon *d)
+static void reload_config(struct havd *d)
 {
 	hav_config c;
 	char err[512];
@@ -786,8 +786,8 @@ static void hav_reload(struct hav_daemon *d)
 
 int main(int argc, char **argv)
 {
-	static struct hav_daemon dd;
-	struct hav_daemon *d = &dd;
+	static struct havd dd;
+	struct havd *d = &dd;
 	struct pollfd pfd[1 + HAV_INGEST_WAIT_MAX + HAV_ENGINE_SLOTS];
 	struct sigaction sa;
 	uint64_t wd_usec = 0, last_wd = 0, last_hb = 0, last_status = 0, t_stop = 0;
@@ -795,7 +795,7 @@ int main(int argc, char **argv)
 	int check_only = 0, rc, ready = 0, code = HAV_EXIT_FAIL;
 
 	d->argv0 = argv[0];
-	if (hav_parse_args(d, argc, argv, &check_only) < 0)
+	if (parse_args(d, argc, argv, &check_only) < 0)
 		return HAV_EXIT_USAGE;
 	hav_log_level = d->cfg.log_level;
 	if (hav_dds_security_check("havd") < 0)
@@ -805,7 +805,7 @@ int main(int argc, char **argv)
 		return HAV_EXIT_OK;
 	}
 	memset(&sa, 0, sizeof sa);
-	sa.sa_handler = hav_on_signal;
+	sa.sa_handler = on_signal;
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGTERM, &sa, NULL);
 	sigaction(SIGINT, &sa, NULL);
@@ -817,18 +817,18 @@ int main(int argc, char **argv)
 	d->lfd = -1;
 	hav_ingest_lobby_init(&d->lobby);
 
-	if ((rc = hav_mkdir(d->cfg.runtime_dir)) < 0) {
+	if ((rc = make_dir(d->cfg.runtime_dir)) < 0) {
 		hav_err("%s: %s", d->cfg.runtime_dir, strerror(-rc));
 		return HAV_EXIT_FAIL;
 	}
-	if ((rc = hav_open_journal(d)) != HAV_EXIT_OK)
+	if ((rc = open_journal(d)) != HAV_EXIT_OK)
 		return rc;
 	d->e = hav_engine_create(d->cfg.rt_period_ms);
 	if (!d->e) {
 		hav_err("engine: %s", strerror(errno));
 		goto out_journal;
 	}
-	hav_update_status(d, 0);
+	update_status(d, 0);
 	d->pub = hav_publisher_create(d->e, d->j, &d->in, &d->cfg, err, sizeof err);
 	if (!d->pub) {
 		hav_err("%s", err);
@@ -872,12 +872,12 @@ int main(int argc, char **argv)
 		   "span %g s", d->cfg.device_id, d->cfg.state_dir, d->sock_path, dom_s,
 		   d->cfg.topic_prefix, d->e->rt_fifo ? "SCHED_FIFO" : "degraded", d->cfg.span_s);
 
-	while (!hav_stop_flag) {
+	while (!stop_flag) {
 		nfds_t n = 0;
 		unsigned nwait = d->lobby.n;
 		uint64_t now, hb;
 
-		hav_manage_sim(d);
+		manage_sim(d);
 		pfd[n++] = (struct pollfd){.fd = d->lfd, .events = POLLIN};
 		for (unsigned i = 0; i < nwait; i++)
 			pfd[n++] = (struct pollfd){.fd = d->lobby.w[i].fd, .events = POLLIN};
@@ -885,18 +885,18 @@ int main(int argc, char **argv)
 			if (atomic_load(&d->e->slot[i].state) == HAV_SLOT_ACTIVE)
 				pfd[n++] = (struct pollfd){.fd = d->e->slot[i].s.sock,
 							   .events = POLLIN | POLLRDHUP};
-		poll(pfd, n, d->npending ? 0 : hav_ingest_lobby_timeout_ms(&d->lobby, hav_now(), 50));
-		hav_lobby_step(d, pfd + 1, nwait);
+		poll(pfd, n, d->npending ? 0 : hav_ingest_lobby_timeout_ms(&d->lobby, now_ns(), 50));
+		lobby_step(d, pfd + 1, nwait);
 		if (pfd[0].revents & POLLIN)
-			hav_accept(d);
-		hav_build(d);
-		hav_check_streams(d);
-		if (hav_reload_flag) {
-			hav_reload_flag = 0;
-			hav_reload(d);
+			accept_new(d);
+		build_next(d);
+		check_streams(d);
+		if (reload_flag) {
+			reload_flag = 0;
+			reload_config(d);
 		}
-		if (hav_stall_flag) {
-			hav_stall_flag = 0;
+		if (stall_flag) {
+			stall_flag = 0;
 			if (d->cfg.test_hooks) {
 				hav_warn("test hook: stalling the RT thread for 5 s");
 				atomic_store(&d->e->stall_s, 5);
@@ -904,16 +904,16 @@ int main(int argc, char **argv)
 				hav_notice("SIGUSR2 ignored (test.hooks is off)");
 			}
 		}
-		now = hav_now();
+		now = now_ns();
 		hb = atomic_load(&d->e->heartbeat);
 		if (!ready && hb > 0 && hav_publisher_ready(d->pub)) {
 			ready = 1;
-			hav_update_status(d, 0);
+			update_status(d, 0);
 			sd_notify(0, "READY=1");
 		}
 		if (now - last_status > UINT64_C(200000000)) {
 			last_status = now;
-			hav_update_status(d, ready);
+			update_status(d, ready);
 		}
 		/* Ping only while the RT thread makes progress: a stuck RT loop gets us restarted. */
 		if (ready && wd_usec && hb != last_hb && (now - last_wd) / 1000 >= wd_usec / 4) {
@@ -923,12 +923,12 @@ int main(int argc, char **argv)
 		}
 	}
 	code = HAV_EXIT_OK;
-	t_stop = hav_now();
+	t_stop = now_ns();
 	sd_notify(0, "STOPPING=1\nSTATUS=stopping: flushing the dose");
 	hav_notice("stopping");
 	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++)
 		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
-			hav_slot_release(d, &d->e->slot[i]);
+			slot_release(d, &d->e->slot[i]);
 	hav_publisher_stop(d->pub);
 	hav_ingest_lobby_close_all(&d->lobby);
 	while (d->npending)
@@ -951,7 +951,7 @@ out_engine:
 out_journal:
 	rc = hav_journal_close(d->j);
 	if (code == HAV_EXIT_OK)
-		hav_notice("stopped in %.0f ms, %s", (double)(hav_now() - t_stop) / 1e6,
+		hav_notice("stopped in %.0f ms, %s", (double)(now_ns() - t_stop) / 1e6,
 			   rc == 0 ? "dose journal flushed" : "dose journal NOT written (see above)");
 	return code;
 }

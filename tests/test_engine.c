@@ -33,7 +33,7 @@
 #define T0 UINT64_C(1000000000000) /* RT clock at the start of every occupancy, ns */
 #define SEC UINT64_C(1000000000)
 
-static uint64_t hav_mono_ns(void)
+static uint64_t mono_ns(void)
 {
 	struct timespec ts;
 
@@ -41,7 +41,7 @@ static uint64_t hav_mono_ns(void)
 	return (uint64_t)ts.tv_sec * SEC + (uint64_t)ts.tv_nsec;
 }
 
-/* main: a simulated occupant, as havd.c's hav_manage_sim + hav_slot_prepare make it */
+/* main: a simulated occupant, as havd.c's manage_sim + slot_prepare make it */
 static void occupy_sim(hav_slot *sl, const char *id, uint64_t gen, int with_tuner)
 {
 	hav_pipeline_config pc;
@@ -306,8 +306,8 @@ Test(engine, peek_is_never_torn_by_a_concurrent_reuse)
 	atomic_store(&sl.gen, 1);
 	atomic_store(&sl.state, HAV_SLOT_ACTIVE);
 	pthread_create(&th, NULL, churn_main, &c);
-	t_end = hav_mono_ns() + SEC / 2;
-	while (hav_mono_ns() < t_end || ok < 1000) {
+	t_end = mono_ns() + SEC / 2;
+	while (mono_ns() < t_end || ok < 1000) {
 		hav_slot_view v;
 		char naive[64];
 		if (hav_slot_peek(&sl, &v)) {
@@ -324,7 +324,7 @@ Test(engine, peek_is_never_torn_by_a_concurrent_reuse)
 			if (naive[0] == 'g' && strncmp(naive + 1, naive + 42, 20))
 				naive_torn++;
 		}
-		if (hav_mono_ns() > t_end + 20 * SEC)
+		if (mono_ns() > t_end + 20 * SEC)
 			break;
 	}
 	atomic_store(&c.stop, 1);
@@ -468,7 +468,7 @@ Test(ingest_time, realtime_stamps_are_not_monotonic)
 	clock_gettime(CLOCK_REALTIME, &ts);
 	ring_open(&r, &s, 256);
 	ring_write(&r, 4, (uint64_t)ts.tv_sec * SEC + (uint64_t)ts.tv_nsec, 1000000);
-	cr_assert_eq(hav_ingest_read_at(&s, out, 16, hav_mono_ns()), -EPROTO);
+	cr_assert_eq(hav_ingest_read_at(&s, out, 16, mono_ns()), -EPROTO);
 	cr_assert_eq(s.fault, HAV_INGEST_FUTURE_TIME);
 	cr_assert_eq(s.fault_at, 0u);
 	free(r.mem);
@@ -680,7 +680,7 @@ static void run_stream_pressure(float pa, hav_tuner_setpoint *sp, hav_tuner_stat
 	atomic_store(&sl->gen, 51);
 	atomic_store(&sl->state, HAV_SLOT_READY);
 	rt_activate(sl);
-	const uint64_t t0 = hav_mono_ns() - 10 * SEC;
+	const uint64_t t0 = mono_ns() - 10 * SEC;
 	a0 = hav_test_alloc_count();
 	for (int i = 0; i < 30; i++) {
 		uint64_t w = atomic_load(&r.prod->write_idx);
@@ -692,7 +692,7 @@ static void run_stream_pressure(float pa, hav_tuner_setpoint *sp, hav_tuner_stat
 				ring_pressure(&r, w + k, pa, HAV_SHM_FRAME_PRESSURE);
 			atomic_store(&r.prod->write_idx, w + 100);
 		}
-		hav_engine_run_slot(e, sl, 3, hav_mono_ns());
+		hav_engine_run_slot(e, sl, 3, mono_ns());
 		drain(e);
 	}
 	cr_assert_eq(hav_test_alloc_count(), a0, "the RT step allocated");
@@ -745,7 +745,7 @@ Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
 	hav_pipeline_config pc;
 	hav_result res;
 	struct ring r;
-	uint64_t t0 = hav_mono_ns(), last_t = 0, n = 0;
+	uint64_t t0 = mono_ns(), last_t = 0, n = 0;
 	hav_exposure_state st;
 
 	memset(&st, 0, sizeof st); /* read only after a result set it (n == 13 below) */
@@ -760,11 +760,11 @@ Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
 	atomic_store(&sl->state, HAV_SLOT_READY);
 	rt_activate(sl);
 	ring_write(&r, 1000, t0 - 2 * SEC, 1000000); /* 1 s of good frames */
-	hav_engine_run_slot(e, sl, 2, hav_mono_ns());
+	hav_engine_run_slot(e, sl, 2, mono_ns());
 	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_ACTIVE);
 	ring_write(&r, 250, t0 - SEC, 1000000);      /* 0.25 s more */
 	ring_write(&r, 100, t0 - 3 * SEC, 1000000);  /* then the clock jumps 2 s back */
-	hav_engine_run_slot(e, sl, 2, hav_mono_ns());
+	hav_engine_run_slot(e, sl, 2, mono_ns());
 	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_FAULTED);
 	cr_assert_eq(sl->s.fault, HAV_INGEST_BAD_TIME);
 	cr_assert_eq(sl->s.fault_at, 1250u);
@@ -813,10 +813,10 @@ Test(engine, rt_step_allocates_nothing)
 	hav_slot_request_reset(sl, v.gen);
 	hav_slot_command(sl, v.gen, -1, 300.0);
 	hav_engine_run_slot(e, sl, 0, T0 + SEC);
-	ring_write(&r, 1000, hav_mono_ns() - SEC, 1000000);
-	hav_engine_run_slot(e, st, 1, hav_mono_ns());
+	ring_write(&r, 1000, mono_ns() - SEC, 1000000);
+	hav_engine_run_slot(e, st, 1, mono_ns());
 	ring_write(&r, 10, 1, 0); /* backwards: the fault path too */
-	hav_engine_run_slot(e, st, 1, hav_mono_ns());
+	hav_engine_run_slot(e, st, 1, mono_ns());
 	cr_assert_eq(hav_test_alloc_count(), a0, "the RT step allocated");
 	cr_assert_eq(atomic_load(&st->state), HAV_SLOT_FAULTED);
 	drain(e);
