@@ -19,19 +19,19 @@
 #include "partial.h"
 #include "log.h"
 
-static const char *const hav_mode_names[] = {"off", "passive", "adaptive", "manual"};
+static const char *const cfg_mode_names[] = {"off", "passive", "adaptive", "manual"};
 
 int hav_config_mode_parse(const char *mode)
 {
 	for (int i = 0; i < 4; i++)
-		if (mode && !strcmp(mode, hav_mode_names[i]))
+		if (mode && !strcmp(mode, cfg_mode_names[i]))
 			return i;
 	return -1;
 }
 
 const char *hav_config_mode_name(int mode)
 {
-	return mode >= 0 && mode < 4 ? hav_mode_names[mode] : "?";
+	return mode >= 0 && mode < 4 ? cfg_mode_names[mode] : "?";
 }
 
 int hav_config_mode_ok(const char *mode)
@@ -41,7 +41,7 @@ int hav_config_mode_ok(const char *mode)
 
 /* --- per-key rules the types do not express --- */
 
-static int hav_check_device_id(const char *key, const char *v, char *err, size_t errlen)
+static int cfg_check_device_id(const char *key, const char *v, char *err, size_t errlen)
 {
 	char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
 
@@ -53,7 +53,7 @@ static int hav_check_device_id(const char *key, const char *v, char *err, size_t
 	return -EINVAL;
 }
 
-static int hav_check_topic_prefix(const char *key, const char *v, char *err, size_t errlen)
+static int cfg_check_topic_prefix(const char *key, const char *v, char *err, size_t errlen)
 {
 	if (hav_topic_prefix_valid(v))
 		return 0;
@@ -61,7 +61,7 @@ static int hav_check_topic_prefix(const char *key, const char *v, char *err, siz
 	return -EINVAL;
 }
 
-static int hav_check_mode(const char *key, const char *v, char *err, size_t errlen)
+static int cfg_check_mode(const char *key, const char *v, char *err, size_t errlen)
 {
 	if (hav_config_mode_ok(v))
 		return 0;
@@ -71,7 +71,7 @@ static int hav_check_mode(const char *key, const char *v, char *err, size_t errl
 }
 
 /* The tuner's target ratio: 0 (auto, the least |T(f_op)|) or a fixed ratio 0.8..1.1. */
-static int hav_check_detune(const char *key, const char *v, char *err, size_t errlen)
+static int cfg_check_detune(const char *key, const char *v, char *err, size_t errlen)
 {
 	double d = strcmp(v, "auto") ? strtod(v, NULL) : 0.0;
 
@@ -124,7 +124,7 @@ int hav_config_declared(const char *list, const char *device_id, double *ahv, ch
 	return found;
 }
 
-static int hav_check_declared(const char *key, const char *v, char *err, size_t errlen)
+static int cfg_check_declared(const char *key, const char *v, char *err, size_t errlen)
 {
 	(void)key;
 	return hav_config_declared(v, NULL, NULL, err, errlen) < 0 ? -EINVAL : 0;
@@ -138,20 +138,20 @@ static int hav_check_declared(const char *key, const char *v, char *err, size_t 
 	(sizeof(((struct sockaddr_un *)0)->sun_path) - sizeof("/" HAV_SHM_SOCKET_NAME))
 
 /* "error" and "warn" are aliases (hav_log_level_parse's), accepted and not listed */
-static const hav_config_choice hav_log_levels[] = {
+static const hav_config_choice cfg_log_levels[] = {
 	{"err", HAV_LOG_ERR}, {"error", HAV_LOG_ERR}, {"warning", HAV_LOG_WARN},
 	{"warn", HAV_LOG_WARN}, {"notice", HAV_LOG_NOTICE}, {"info", HAV_LOG_INFO},
 	{"debug", HAV_LOG_DEBUG}, {NULL, 0}};
-static const hav_config_choice hav_sim_modes[] = {
+static const hav_config_choice cfg_sim_modes[] = {
 	{"auto", HAV_SIM_AUTO}, {"off", HAV_SIM_OFF}, {"force", HAV_SIM_FORCE}, {NULL, 0}};
-static const hav_config_choice hav_sim_models[] = {{"twin", 1}, {"builtin", 0}, {NULL, 0}};
-static const hav_config_choice hav_triggers[] = {
+static const hav_config_choice cfg_sim_models[] = {{"twin", 1}, {"builtin", 0}, {NULL, 0}};
+static const hav_config_choice cfg_triggers[] = {
 	{"always", HAV_TRIGGER_ALWAYS}, {"fop", HAV_TRIGGER_FOP}, {"level", HAV_TRIGGER_LEVEL},
 	{NULL, 0}};
 
-static const hav_config_key hav_keys[] = {
+static const hav_config_key cfg_keys[] = {
 	{"daemon", "device_id", HAV_CONF_STRING, HAV_FIELD(device_id), .hi = HAV_DEVICE_ID_MAX,
-	 .check = hav_check_device_id, .rule = HAV_DEVICE_ID_RULE, .def = "sim-0",
+	 .check = cfg_check_device_id, .rule = HAV_DEVICE_ID_RULE, .def = "sim-0",
 	 .doc = "id of the daemon's own device (the simulated one while no producer is attached)"},
 	{"daemon", "state_dir", HAV_CONF_STRING, HAV_FIELD(state_dir), .hi = 255,
 	 .def = "/var/lib/havd", .env = "HAV_STATE_DIR",
@@ -159,14 +159,14 @@ static const hav_config_key hav_keys[] = {
 	{"daemon", "runtime_dir", HAV_CONF_STRING, HAV_FIELD(runtime_dir),
 	 .hi = HAV_RUNTIME_DIR_MAX, .def = "/run/havd", .env = "HAV_RUNTIME_DIR",
 	 .doc = "directory of the producer socket (producer.sock)"},
-	{"daemon", "log_level", HAV_CONF_CHOICE, HAV_FIELD(log_level), .choices = hav_log_levels,
+	{"daemon", "log_level", HAV_CONF_CHOICE, HAV_FIELD(log_level), .choices = cfg_log_levels,
 	 .def = "info", .flags = HAV_CONF_RELOAD, .doc = "least severe message logged"},
-	{"daemon", "sim", HAV_CONF_CHOICE, HAV_FIELD(sim), .choices = hav_sim_modes, .def = "auto",
+	{"daemon", "sim", HAV_CONF_CHOICE, HAV_FIELD(sim), .choices = cfg_sim_modes, .def = "auto",
 	 .doc = "simulate the daemon's device: while no producer is attached, never, always"},
 	{"dds", "domain", HAV_CONF_INT, HAV_FIELD(dds_domain), 0, 232, .word = "default",
 	 .word_value = -1, .def = "default", .doc = "DDS domain id (default: CycloneDDS's)"},
 	{"dds", "topic_prefix", HAV_CONF_STRING, HAV_FIELD(topic_prefix),
-	 .hi = HAV_TOPIC_PREFIX_MAX, .check = hav_check_topic_prefix,
+	 .hi = HAV_TOPIC_PREFIX_MAX, .check = cfg_check_topic_prefix,
 	 .rule = HAV_TOPIC_PREFIX_RULE, .def = HAV_TOPIC_PREFIX_DEFAULT,
 	 .env = "HAV_TOPIC_PREFIX", .flags = HAV_CONF_EMPTY_OK,
 	 .doc = "prefix of every topic name"},
@@ -189,7 +189,7 @@ static const hav_config_key hav_keys[] = {
 	 .doc = "dose journal fsync interval, s: at most this much dose is lost on SIGKILL"},
 	{"dose", "rollover", HAV_CONF_CLOCK, HAV_FIELD(rollover_min), .def = "00:00",
 	 .flags = HAV_CONF_RELOAD, .doc = "local time at which the daily dose starts again"},
-	{"sim", "model", HAV_CONF_CHOICE, HAV_FIELD(sim_twin), .choices = hav_sim_models,
+	{"sim", "model", HAV_CONF_CHOICE, HAV_FIELD(sim_twin), .choices = cfg_sim_models,
 	 .def = "twin", .doc = "the digital twin or the built-in percussive source"},
 	{"sim", "fs_hz", HAV_CONF_NUMBER, HAV_FIELD(sim_fs_hz), 1000, 50000, .def = "10000",
 	 .doc = "sample rate of the simulation, Hz"},
@@ -203,7 +203,7 @@ static const hav_config_key hav_keys[] = {
 	 .flags = HAV_CONF_RELOAD, .doc = "builtin model: peak handle acceleration, m/s^2"},
 	{"sim", "f_op_hz", HAV_CONF_NUMBER, HAV_FIELD(sim_f_op_hz), 5, 200, .def = "35",
 	 .flags = HAV_CONF_RELOAD, .doc = "builtin model: percussion frequency, Hz"},
-	{"absorber", "mode", HAV_CONF_STRING, HAV_FIELD(mode), .hi = 15, .check = hav_check_mode,
+	{"absorber", "mode", HAV_CONF_STRING, HAV_FIELD(mode), .hi = 15, .check = cfg_check_mode,
 	 .rule = "off, passive, adaptive or manual", .def = "adaptive",
 	 .doc = "initial absorber mode"},
 	{"absorber", "pressure_pa", HAV_CONF_NUMBER, HAV_FIELD(pressure_pa), 0, 1e7, .def = "400",
@@ -211,12 +211,12 @@ static const hav_config_key hav_keys[] = {
 	{"absorber", "plant", HAV_CONF_STRING, HAV_FIELD(plant), .hi = 255, .def = "",
 	 .doc = "nominal absorber of stream devices (scenario name or file); empty: [sim] scenario's"},
 	{"absorber", "detune", HAV_CONF_NUMBER, HAV_FIELD(detune), 0, 1.1, .word = "auto",
-	 .word_value = 0, .check = hav_check_detune, .rule = "auto (0), or 0.8 to 1.1",
+	 .word_value = 0, .check = cfg_check_detune, .rule = "auto (0), or 0.8 to 1.1",
 	 .def = "auto", .doc = "tuner target f_I / f_op; auto: the least |T(f_op)|"},
 	{"absorber", "save_interval_s", HAV_CONF_NUMBER, HAV_FIELD(save_interval_s), 1, 3600,
 	 .def = "5", .flags = HAV_CONF_RELOAD,
 	 .doc = "learned tuner state written at most this often, s"},
-	{"operators", "trigger", HAV_CONF_CHOICE, HAV_FIELD(trigger), .choices = hav_triggers,
+	{"operators", "trigger", HAV_CONF_CHOICE, HAV_FIELD(trigger), .choices = cfg_triggers,
 	 .def = "level", .flags = HAV_CONF_RELOAD,
 	 .doc = "when a tool counts as running (its trigger time): always, fop (a confirmed "
 		"operating frequency) or level (trigger_floor reached)"},
@@ -225,7 +225,7 @@ static const hav_config_key hav_keys[] = {
 	 .doc = "level trigger: a span whose weighted vector r.m.s. of the handle reaches this "
 		"runs, m/s^2"},
 	{"operators", "declared", HAV_CONF_STRING, HAV_FIELD(declared), .hi = 255,
-	 .check = hav_check_declared, .rule = "DEVICE=AHV, ... (AHV 0 to 1000 m/s^2)", .def = "",
+	 .check = cfg_check_declared, .rule = "DEVICE=AHV, ... (AHV 0 to 1000 m/s^2)", .def = "",
 	 .flags = HAV_CONF_RELOAD | HAV_CONF_EMPTY_OK,
 	 .doc = "declared vibration emissions of the tools (the manufacturer's a_hv), published "
 		"with each partial exposure"},
@@ -238,19 +238,19 @@ static const hav_config_key hav_keys[] = {
 			    "admission test's slow host); never in production"},
 };
 
-#define HAV_NKEYS (sizeof hav_keys / sizeof hav_keys[0])
+#define HAV_NKEYS (sizeof cfg_keys / sizeof cfg_keys[0])
 
 const hav_config_key *hav_config_keys(size_t *n)
 {
 	*n = HAV_NKEYS;
-	return hav_keys;
+	return cfg_keys;
 }
 
 const hav_config_key *hav_config_key_find(const char *section, const char *key)
 {
 	for (size_t i = 0; i < HAV_NKEYS; i++)
-		if (!strcmp(hav_keys[i].section, section) && !strcmp(hav_keys[i].name, key))
-			return &hav_keys[i];
+		if (!strcmp(cfg_keys[i].section, section) && !strcmp(cfg_keys[i].name, key))
+			return &cfg_keys[i];
 	return NULL;
 }
 
@@ -266,7 +266,7 @@ const char *hav_config_type_name(enum hav_config_type t)
 }
 
 /* A later name with an earlier name's value is an alias. */
-static int hav_choice_alias(const hav_config_choice *ch, const hav_config_choice *c)
+static int cfg_choice_alias(const hav_config_choice *ch, const hav_config_choice *c)
 {
 	for (const hav_config_choice *p = ch; p < c; p++)
 		if (p->value == c->value)
@@ -275,16 +275,16 @@ static int hav_choice_alias(const hav_config_choice *ch, const hav_config_choice
 }
 
 /* "a, b or c" of a CHOICE key's names, aliases left out */
-static void hav_choice_list(const hav_config_choice *ch, char *buf, size_t n)
+static void cfg_choice_list(const hav_config_choice *ch, char *buf, size_t n)
 {
 	size_t total = 0, i = 0, len = 0;
 	const hav_config_choice *c;
 
 	for (c = ch; c->name; c++)
-		total += !hav_choice_alias(ch, c);
+		total += !cfg_choice_alias(ch, c);
 	buf[0] = '\0';
 	for (c = ch; c->name && len < n; c++) {
-		if (hav_choice_alias(ch, c))
+		if (cfg_choice_alias(ch, c))
 			continue;
 		i++;
 		len += (size_t)snprintf(buf + len, n - len, "%s%s",
@@ -310,7 +310,7 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n)
 		break;
 	case HAV_CONF_U64: snprintf(buf, n, "0 to %llu", (unsigned long long)-1); break;
 	case HAV_CONF_BOOL: snprintf(buf, n, "true or false"); break;
-	case HAV_CONF_CHOICE: hav_choice_list(k->choices, buf, n); break;
+	case HAV_CONF_CHOICE: cfg_choice_list(k->choices, buf, n); break;
 	case HAV_CONF_OCTAL: snprintf(buf, n, "%04o to %04o", (unsigned)k->lo, (unsigned)k->hi); break;
 	case HAV_CONF_CLOCK: snprintf(buf, n, "HH:MM"); break;
 	}
@@ -320,7 +320,7 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n)
 /* --- reading one value of each type into its field --- */
 
 /* A number (INT, UINT: a decimal integer) in k's range; the messages say the range. */
-static int hav_read_number(const hav_config_key *k, const char *v, double *out, char *err,
+static int cfg_read_number(const hav_config_key *k, const char *v, double *out, char *err,
 			   size_t errlen)
 {
 	const int integer = k->type != HAV_CONF_NUMBER;
@@ -343,7 +343,7 @@ static int hav_read_number(const hav_config_key *k, const char *v, double *out, 
 	return 0;
 }
 
-static int hav_read_u64(const hav_config_key *k, const char *v, unsigned long long *out,
+static int cfg_read_u64(const hav_config_key *k, const char *v, unsigned long long *out,
 			char *err, size_t errlen)
 {
 	char *end;
@@ -357,7 +357,7 @@ static int hav_read_u64(const hav_config_key *k, const char *v, unsigned long lo
 	return 0;
 }
 
-static int hav_read_bool(const hav_config_key *k, const char *v, int *out, char *err,
+static int cfg_read_bool(const hav_config_key *k, const char *v, int *out, char *err,
 			 size_t errlen)
 {
 	static const char *const yes[] = {"true", "yes", "on", "1"};
@@ -372,7 +372,7 @@ static int hav_read_bool(const hav_config_key *k, const char *v, int *out, char 
 	return -EINVAL;
 }
 
-static int hav_read_choice(const hav_config_key *k, const char *v, int *out, char *err,
+static int cfg_read_choice(const hav_config_key *k, const char *v, int *out, char *err,
 			   size_t errlen)
 {
 	char list[128];
@@ -387,7 +387,7 @@ static int hav_read_choice(const hav_config_key *k, const char *v, int *out, cha
 	return -EINVAL;
 }
 
-static int hav_read_octal(const hav_config_key *k, const char *v, unsigned *out, char *err,
+static int cfg_read_octal(const hav_config_key *k, const char *v, unsigned *out, char *err,
 			  size_t errlen)
 {
 	char *end;
@@ -403,7 +403,7 @@ static int hav_read_octal(const hav_config_key *k, const char *v, unsigned *out,
 }
 
 /* H:MM or HH:MM, digits only */
-static int hav_read_clock(const hav_config_key *k, const char *v, int *out, char *err,
+static int cfg_read_clock(const hav_config_key *k, const char *v, int *out, char *err,
 			  size_t errlen)
 {
 	size_t nh = strspn(v, "0123456789");
@@ -420,7 +420,7 @@ static int hav_read_clock(const hav_config_key *k, const char *v, int *out, char
 	return 0;
 }
 
-static int hav_read_string(const hav_config_key *k, const char *v, char *dst, char *err,
+static int cfg_read_string(const hav_config_key *k, const char *v, char *dst, char *err,
 			   size_t errlen)
 {
 	size_t len = strlen(v), lo = k->flags & HAV_CONF_EMPTY_OK ? 0 : 1;
@@ -434,25 +434,25 @@ static int hav_read_string(const hav_config_key *k, const char *v, char *dst, ch
 }
 
 /* Parse v as k's type into field (a scratch copy of k's field); the key's word first. */
-static int hav_read_value(const hav_config_key *k, const char *v, void *field, char *err,
+static int cfg_read_value(const hav_config_key *k, const char *v, void *field, char *err,
 			  size_t errlen)
 {
 	double d = 0;
 	int rc;
 
 	switch (k->type) {
-	case HAV_CONF_STRING: return hav_read_string(k, v, field, err, errlen);
-	case HAV_CONF_U64: return hav_read_u64(k, v, field, err, errlen);
-	case HAV_CONF_BOOL: return hav_read_bool(k, v, field, err, errlen);
-	case HAV_CONF_CHOICE: return hav_read_choice(k, v, field, err, errlen);
-	case HAV_CONF_OCTAL: return hav_read_octal(k, v, field, err, errlen);
-	case HAV_CONF_CLOCK: return hav_read_clock(k, v, field, err, errlen);
+	case HAV_CONF_STRING: return cfg_read_string(k, v, field, err, errlen);
+	case HAV_CONF_U64: return cfg_read_u64(k, v, field, err, errlen);
+	case HAV_CONF_BOOL: return cfg_read_bool(k, v, field, err, errlen);
+	case HAV_CONF_CHOICE: return cfg_read_choice(k, v, field, err, errlen);
+	case HAV_CONF_OCTAL: return cfg_read_octal(k, v, field, err, errlen);
+	case HAV_CONF_CLOCK: return cfg_read_clock(k, v, field, err, errlen);
 	case HAV_CONF_NUMBER:
 	case HAV_CONF_INT:
 	case HAV_CONF_UINT:
 		if (k->word && !strcmp(v, k->word))
 			d = k->word_value;
-		else if ((rc = hav_read_number(k, v, &d, err, errlen)) < 0)
+		else if ((rc = cfg_read_number(k, v, &d, err, errlen)) < 0)
 			return rc;
 		if (k->type == HAV_CONF_NUMBER)
 			*(double *)field = d;
@@ -465,8 +465,8 @@ static int hav_read_value(const hav_config_key *k, const char *v, void *field, c
 	return -EINVAL;
 }
 
-static int hav_config_set_key(hav_config *c, const hav_config_key *k, const char *value,
-			      char *err, size_t errlen)
+static int cfg_set_key(hav_config *c, const hav_config_key *k, const char *value,
+		       char *err, size_t errlen)
 {
 	union { char s[256]; double d; unsigned long long u; int i; unsigned m; } tmp;
 	int rc;
@@ -477,7 +477,7 @@ static int hav_config_set_key(hav_config *c, const hav_config_key *k, const char
 		return -EINVAL;
 	}
 	memset(&tmp, 0, sizeof tmp);
-	if ((rc = hav_read_value(k, value, &tmp, err, errlen)) < 0 ||
+	if ((rc = cfg_read_value(k, value, &tmp, err, errlen)) < 0 ||
 	    (k->check && (rc = k->check(k->name, value, err, errlen)) < 0))
 		return rc;
 	memcpy((char *)c + k->offset, &tmp, k->size);
@@ -493,7 +493,7 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
 		snprintf(err, errlen, "%s: unknown key in section [%s]", key, section);
 		return -EINVAL;
 	}
-	return hav_config_set_key(c, k, value, err, errlen);
+	return cfg_set_key(c, k, value, err, errlen);
 }
 
 void hav_config_default(hav_config *c)
@@ -503,17 +503,17 @@ void hav_config_default(hav_config *c)
 
 	memset(c, 0, sizeof *c);
 	for (size_t i = 0; i < HAV_NKEYS; i++) {
-		const hav_config_key *k = &hav_keys[i];
+		const hav_config_key *k = &cfg_keys[i];
 		/* every default passes its own key (test_config checks it) */
 		if (*k->def)
-			hav_config_set_key(c, k, k->def, err, sizeof err);
+			cfg_set_key(c, k, k->def, err, sizeof err);
 		if (k->env && (e = getenv(k->env)) && *e &&
-		    hav_config_set_key(c, k, e, err, sizeof err) < 0)
+		    cfg_set_key(c, k, e, err, sizeof err) < 0)
 			hav_warn("%s ignored: %s", k->env, err);
 	}
 }
 
-struct hav_ini_ctx {
+struct cfg_ini_ctx {
 	hav_config *c;
 	FILE *f;
 	int line;
@@ -521,9 +521,9 @@ struct hav_ini_ctx {
 	char msg[256];
 };
 
-static char *hav_ini_reader(char *str, int num, void *stream)
+static char *cfg_ini_reader(char *str, int num, void *stream)
 {
-	struct hav_ini_ctx *x = stream;
+	struct cfg_ini_ctx *x = stream;
 	char *r = fgets(str, num, x->f);
 	size_t len = r ? strlen(r) : 0;
 
@@ -537,9 +537,9 @@ static char *hav_ini_reader(char *str, int num, void *stream)
 	return r;
 }
 
-static int hav_ini_handler(void *user, const char *section, const char *name, const char *value)
+static int cfg_ini_handler(void *user, const char *section, const char *name, const char *value)
 {
-	struct hav_ini_ctx *x = user;
+	struct cfg_ini_ctx *x = user;
 
 	if (x->failed)
 		return 1;
@@ -550,7 +550,7 @@ static int hav_ini_handler(void *user, const char *section, const char *name, co
 
 int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 {
-	struct hav_ini_ctx x = {.c = c};
+	struct cfg_ini_ctx x = {.c = c};
 	hav_config work = *c;
 	int rc;
 
@@ -561,7 +561,7 @@ int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 		snprintf(err, errlen, "%s: %s", path, strerror(errno));
 		return rc;
 	}
-	rc = ini_parse_stream(hav_ini_reader, &x, hav_ini_handler, &x);
+	rc = ini_parse_stream(cfg_ini_reader, &x, cfg_ini_handler, &x);
 	fclose(x.f);
 	if (x.failed) {
 		/* the message quotes the file's text: a CR or another control character of it is
@@ -581,7 +581,7 @@ int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 void hav_config_apply_reloadable(hav_config *dst, const hav_config *src)
 {
 	for (size_t i = 0; i < HAV_NKEYS; i++)
-		if (hav_keys[i].flags & HAV_CONF_RELOAD)
-			memcpy((char *)dst + hav_keys[i].offset, (const char *)src + hav_keys[i].offset,
-			       hav_keys[i].size);
+		if (cfg_keys[i].flags & HAV_CONF_RELOAD)
+			memcpy((char *)dst + cfg_keys[i].offset, (const char *)src + cfg_keys[i].offset,
+			       cfg_keys[i].size);
 }
