@@ -16,9 +16,9 @@
 #include "config.h"
 #include "engine.h"
 
-static pthread_t hav_rt_thread;
+static pthread_t eng_rt_thread;
 
-static uint64_t hav_mono_ns(void)
+static uint64_t eng_mono_ns(void)
 {
 	struct timespec ts;
 
@@ -36,7 +36,7 @@ void hav_sim_init(hav_sim *s, double fs_hz, double amplitude, double f_op_hz, ui
 	s->since_impact = 1.0;
 }
 
-static double hav_sim_noise(hav_sim *s)
+static double eng_sim_noise(hav_sim *s)
 {
 	/* xorshift64*: deterministic, no library state */
 	s->rng ^= s->rng >> 12;
@@ -71,9 +71,9 @@ void hav_sim_generate(hav_sim *s, float *frames, size_t n)
 		fund = sin(two_pi * s->f_op_hz * t);
 		float *f = frames + HAV_CH_COUNT * k;
 		double a = s->amplitude;
-		f[HAV_CH_X] = (float)(a * (0.9 * ring_h + 0.25 * fund) + 0.02 * a * hav_sim_noise(s));
-		f[HAV_CH_Y] = (float)(a * (0.4 * ring_h + 0.10 * fund) + 0.02 * a * hav_sim_noise(s));
-		f[HAV_CH_Z] = (float)(a * (0.6 * ring_h + 0.15 * fund) + 0.02 * a * hav_sim_noise(s));
+		f[HAV_CH_X] = (float)(a * (0.9 * ring_h + 0.25 * fund) + 0.02 * a * eng_sim_noise(s));
+		f[HAV_CH_Y] = (float)(a * (0.4 * ring_h + 0.10 * fund) + 0.02 * a * eng_sim_noise(s));
+		f[HAV_CH_Z] = (float)(a * (0.6 * ring_h + 0.15 * fund) + 0.02 * a * eng_sim_noise(s));
 		f[HAV_CH_BODY_X] = (float)(3.0 * a * (0.9 * ring_b + 0.3 * fund));
 		f[HAV_CH_BODY_Y] = (float)(3.0 * a * (0.3 * ring_b + 0.1 * fund));
 		f[HAV_CH_BODY_Z] = (float)(3.0 * a * (0.5 * ring_b + 0.2 * fund));
@@ -107,7 +107,7 @@ hav_engine *hav_engine_create(double period_ms)
 	return e;
 }
 
-static int hav_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipeline_block *b,
+static int eng_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipeline_block *b,
 		    uint64_t t_last_ns, uint64_t now, uint32_t kind)
 {
 	uint64_t head = atomic_load_explicit(&e->res_head, memory_order_relaxed);
@@ -216,7 +216,7 @@ void hav_slot_command(hav_slot *sl, uint64_t gen, int mode, double pa)
 /* The publisher's mailbox: 1 with its command when a new, complete one is there for this
  * occupant. One being written is taken at the next span; one for an earlier occupant of the
  * slot (it was reused after the publisher looked) is dropped. */
-static int hav_take_command(hav_slot *sl, int *mode, double *pa)
+static int eng_take_command(hav_slot *sl, int *mode, double *pa)
 {
 	uint64_t s = atomic_load_explicit(&sl->cmd_seq, memory_order_acquire), g;
 
@@ -233,7 +233,7 @@ static int hav_take_command(hav_slot *sl, int *mode, double *pa)
 }
 
 /* A mode onto the tuner's override (docs/daemon.md "Absorber modes"). */
-static void hav_override(hav_slot *sl, int m, double pa)
+static void eng_override(hav_slot *sl, int m, double pa)
 {
 	switch (m) {
 	case HAV_ABS_OFF:
@@ -252,7 +252,7 @@ static void hav_override(hav_slot *sl, int m, double pa)
 }
 
 /* The configured mode (main, at attach), then the operator's (publisher, later). */
-static void hav_apply_mode(hav_slot *sl)
+static void eng_apply_mode(hav_slot *sl)
 {
 	uint64_t seq = atomic_load_explicit(&sl->ovr_seq, memory_order_acquire);
 	int m;
@@ -260,11 +260,11 @@ static void hav_apply_mode(hav_slot *sl)
 
 	if (seq != sl->ovr_applied) {
 		sl->ovr_applied = seq;
-		hav_override(sl, atomic_load_explicit(&sl->ovr_mode, memory_order_relaxed),
+		eng_override(sl, atomic_load_explicit(&sl->ovr_mode, memory_order_relaxed),
 			     atomic_load_explicit(&sl->ovr_pa, memory_order_relaxed));
 	}
-	if (hav_take_command(sl, &m, &pa) && m >= 0)
-		hav_override(sl, m, pa);
+	if (eng_take_command(sl, &m, &pa) && m >= 0)
+		eng_override(sl, m, pa);
 }
 
 /* Sensor faults for the tuner: flags that make the span's samples untrustworthy (an underload
@@ -275,11 +275,11 @@ static void hav_apply_mode(hav_slot *sl)
 /* One span through the tuner (dsp/tuner.h "Use"): the pipeline's tracker and transmissibility
  * at f_op, the twin's effective pressure (its pressure sensor), or for a stream the last
  * pressure its producer measured in the span (measured_pa; NaN: none, the tuner models it). */
-static void hav_tune(hav_slot *sl, const hav_pipeline_block *b, double measured_pa)
+static void eng_tune(hav_slot *sl, const hav_pipeline_block *b, double measured_pa)
 {
 	hav_tuner_input in;
 
-	hav_apply_mode(sl);
+	eng_apply_mode(sl);
 	if (b->n_track)
 		sl->t_center_s = b->track[b->n_track - 1].t_center_s;
 	memset(&in, 0, sizeof in);
@@ -346,7 +346,7 @@ size_t hav_engine_span_pressures(hav_slot *sl, const float *pres, size_t m, size
 
 /* Feed n frames of e->buf through a slot's pipeline and push the spans it completes; pres: the
  * frames' measured pressures (a stream's e->pbuf), or NULL (the simulation). */
-static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint64_t t_last_ns,
+static int eng_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint64_t t_last_ns,
 		       int finite, const float *pres)
 {
 	size_t nb;
@@ -380,11 +380,11 @@ static int hav_process(hav_engine *e, hav_slot *sl, uint32_t idx, size_t n, uint
 					      : 0;
 		nb = hav_pipeline_execute(sl->pl, e->buf + HAV_CH_COUNT * off, m, e->blocks,
 					  HAV_ENGINE_BLOCKS);
-		uint64_t now = nb ? hav_mono_ns() : 0;
+		uint64_t now = nb ? eng_mono_ns() : 0;
 		for (size_t k = 0; k < nb; k++) {
 			if (sl->tuner)
-				hav_tune(sl, &e->blocks[k], k < np ? span_pa[k] : NAN);
-			pushed += hav_push(e, sl, idx, &e->blocks[k], t_last_ns, now,
+				eng_tune(sl, &e->blocks[k], k < np ? span_pa[k] : NAN);
+			pushed += eng_push(e, sl, idx, &e->blocks[k], t_last_ns, now,
 					   HAV_RESULT_SPAN);
 		}
 	}
@@ -405,7 +405,7 @@ int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		uint64_t due = (uint64_t)((double)(now - sl->sim.t0_ns) * 1e-9 * sl->sim.fs_hz);
 		int cm;
 		double pa, cpa;
-		if (sl->twin && !sl->tuner && hav_take_command(sl, &cm, &cpa) && cm < 0 &&
+		if (sl->twin && !sl->tuner && eng_take_command(sl, &cm, &cpa) && cm < 0 &&
 		    cpa >= 0.0 && isfinite(cpa))
 			atomic_store_explicit(&sl->pressure_pa, cpa, memory_order_relaxed);
 		pa = atomic_load_explicit(&sl->pressure_pa, memory_order_relaxed);
@@ -423,7 +423,7 @@ int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 			} else {
 				hav_sim_generate(&sl->sim, e->buf, n);
 			}
-			pushed += hav_process(e, sl, idx, n, now, 1, NULL);
+			pushed += eng_process(e, sl, idx, n, now, 1, NULL);
 		}
 		return pushed;
 	}
@@ -441,18 +441,18 @@ int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 			uint64_t good = sl->s.ridx - r0;
 			int want = HAV_SLOT_ACTIVE;
 			if (good)
-				pushed += hav_process(e, sl, idx, (size_t)good, sl->s.last_t_ns,
+				pushed += eng_process(e, sl, idx, (size_t)good, sl->s.last_t_ns,
 						      sl->s.nonfinite == bad0, e->pbuf);
 			if (atomic_load_explicit(&sl->state, memory_order_acquire) ==
 			    HAV_SLOT_ACTIVE) {
 				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
-					pushed += hav_push(e, sl, idx, &e->blocks[0],
-							   sl->s.last_t_ns, hav_mono_ns(),
+					pushed += eng_push(e, sl, idx, &e->blocks[0],
+							   sl->s.last_t_ns, eng_mono_ns(),
 							   HAV_RESULT_SPAN);
 				/* the end of the stream: its tuner's last state, its operator's
 				 * session no longer active */
-				pushed += hav_push(e, sl, idx, NULL, sl->s.last_t_ns,
-						   hav_mono_ns(), HAV_RESULT_FINAL);
+				pushed += eng_push(e, sl, idx, NULL, sl->s.last_t_ns,
+						   eng_mono_ns(), HAV_RESULT_FINAL);
 			}
 			/* the last touch of the shared memory: once FAULTED is seen the main thread
 			 * may unmap it */
@@ -465,7 +465,7 @@ int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 		}
 		if (n == 0)
 			break;
-		pushed += hav_process(e, sl, idx, (size_t)n, sl->s.last_t_ns, sl->s.nonfinite == bad0,
+		pushed += eng_process(e, sl, idx, (size_t)n, sl->s.last_t_ns, sl->s.nonfinite == bad0,
 				      e->pbuf);
 	}
 	atomic_store_explicit(&sl->s.cons->heartbeat_ns, now, memory_order_relaxed);
@@ -473,7 +473,7 @@ int hav_engine_run_slot(hav_engine *e, hav_slot *sl, uint32_t idx, uint64_t now)
 }
 
 /* On a period tick: feed one stream's spectrum backlog; bands once a second of its stream. */
-static void hav_feed_spectrum(hav_engine *e)
+static void eng_feed_spectrum(hav_engine *e)
 {
 	for (uint32_t k = 0; k < HAV_ENGINE_SLOTS; k++) {
 		uint32_t i = (e->spec_rr + k) % HAV_ENGINE_SLOTS;
@@ -509,14 +509,14 @@ static void hav_feed_spectrum(hav_engine *e)
 	}
 }
 
-static void *hav_rt_main(void *arg)
+static void *eng_rt_main(void *arg)
 {
 	hav_engine *e = arg;
 	const uint64_t period = (uint64_t)(e->period_ms * 1e6);
 	struct pollfd pfd[HAV_ENGINE_SLOTS];
 	uint32_t pslot[HAV_ENGINE_SLOTS];
 	struct timespec ts;
-	uint64_t next = hav_mono_ns() + period, now, late, work, v;
+	uint64_t next = eng_mono_ns() + period, now, late, work, v;
 	int stall;
 
 	while (!atomic_load_explicit(&e->stop, memory_order_acquire)) {
@@ -532,12 +532,12 @@ static void *hav_rt_main(void *arg)
 				pfd[nfd++] = (struct pollfd){.fd = sl->s.doorbell, .events = POLLIN};
 			}
 		}
-		now = hav_mono_ns();
+		now = eng_mono_ns();
 		if (now < next) {
 			ts.tv_sec = (time_t)((next - now) / UINT64_C(1000000000));
 			ts.tv_nsec = (long)((next - now) % UINT64_C(1000000000));
 			rung = ppoll(pfd, nfd, &ts, NULL) > 0;
-			now = hav_mono_ns();
+			now = eng_mono_ns();
 		}
 		if (rung) {
 			/* A span is complete: process just the streams that rang, at once; the
@@ -560,7 +560,7 @@ static void *hav_rt_main(void *arg)
 			atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
 			/* a producer ringing faster than the period must not starve the periodic
 			 * pass (simulation, attach/detach handshakes, spectra, statistics) */
-			now = hav_mono_ns();
+			now = eng_mono_ns();
 			if (now < next)
 				continue;
 		}
@@ -582,7 +582,7 @@ static void *hav_rt_main(void *arg)
 		 * watchdog pings stop; never enabled in production. */
 		if ((stall = atomic_exchange_explicit(&e->stall_s, 0, memory_order_acq_rel)) > 0) {
 			sleep((unsigned)stall);
-			now = hav_mono_ns();
+			now = eng_mono_ns();
 			next = now + period;
 		}
 		for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
@@ -608,11 +608,11 @@ static void *hav_rt_main(void *arg)
 				if (!sl->is_sim && sl->s.fault == HAV_INGEST_OK)
 					pushed += hav_engine_run_slot(e, sl, i, now);
 				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
-					pushed += hav_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
-							   hav_mono_ns(), HAV_RESULT_SPAN);
+					pushed += eng_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
+							   eng_mono_ns(), HAV_RESULT_SPAN);
 				/* the end of the stream: the tuner's last state for the state
 				 * file, the operator's session no longer active */
-				pushed += hav_push(e, sl, i, NULL, sl->s.last_t_ns, hav_mono_ns(),
+				pushed += eng_push(e, sl, i, NULL, sl->s.last_t_ns, eng_mono_ns(),
 						   HAV_RESULT_FINAL);
 				atomic_store_explicit(&sl->state, HAV_SLOT_DETACHED,
 						      memory_order_release);
@@ -627,8 +627,8 @@ static void *hav_rt_main(void *arg)
 			if (write(e->wake_fd, &one, sizeof one) < 0) {
 			}
 		}
-		hav_feed_spectrum(e);
-		work = hav_mono_ns() - now;
+		eng_feed_spectrum(e);
+		work = eng_mono_ns() - now;
 		if (work > period)
 			atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);
 		atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
@@ -674,12 +674,12 @@ int hav_engine_start(hav_engine *e, int priority, int cpu, int lock)
 		CPU_SET((size_t)cpu, &set);
 		pthread_attr_setaffinity_np(&attr, sizeof set, &set);
 	}
-	rc = pthread_create(&hav_rt_thread, &attr, hav_rt_main, e);
+	rc = pthread_create(&eng_rt_thread, &attr, eng_rt_main, e);
 	e->rt_fifo = rc == 0 && priority > 0;
 	if (rc == EPERM && priority > 0) {
 		/* Not permitted (no CAP_SYS_NICE, RLIMIT_RTPRIO 0): degraded mode. */
 		pthread_attr_setinheritsched(&attr, PTHREAD_INHERIT_SCHED);
-		rc = pthread_create(&hav_rt_thread, &attr, hav_rt_main, e);
+		rc = pthread_create(&eng_rt_thread, &attr, eng_rt_main, e);
 	}
 	pthread_attr_destroy(&attr);
 	return -rc;
@@ -688,7 +688,7 @@ int hav_engine_start(hav_engine *e, int priority, int cpu, int lock)
 void hav_engine_stop(hav_engine *e)
 {
 	atomic_store_explicit(&e->stop, 1, memory_order_release);
-	pthread_join(hav_rt_thread, NULL);
+	pthread_join(eng_rt_thread, NULL);
 }
 
 void hav_engine_destroy(hav_engine *e)

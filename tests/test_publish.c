@@ -140,7 +140,8 @@ static void teardown(void)
 	cr_expect_eq(system(cmd), 0);
 }
 
-/* RT: push one result as hav_push does (slot of the ring, then the head with release), wake. */
+/* RT: push one result as engine.c's eng_push does (slot of the ring, then the head with
+ * release), wake. */
 static void push(const hav_result *r)
 {
 	uint64_t head = atomic_load_explicit(&f.e->res_head, memory_order_relaxed);
