@@ -76,7 +76,7 @@ fail:
 	return -errno;
 }
 
-static int hav_geom_check(const hav_shm_header *h, size_t size, char *err, size_t errlen)
+static int geom_check(const hav_shm_header *h, size_t size, char *err, size_t errlen)
 {
 	char why[160];
 
@@ -283,7 +283,7 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	close(memfd);
 	/* Copy first, then validate the copy: the producer may rewrite the header at any time. */
 	memcpy(&copy, map, sizeof copy);
-	if ((e = hav_geom_check(&copy, (size_t)st.st_size, err, errlen)) < 0)
+	if ((e = geom_check(&copy, (size_t)st.st_size, err, errlen)) < 0)
 		goto fail_map;
 	memcpy(s->g.device_id, copy.device_id, sizeof s->g.device_id);
 	memcpy(s->g.operator_id, copy.operator_id, sizeof s->g.operator_id);

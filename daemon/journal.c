@@ -35,7 +35,7 @@ _Static_assert(sizeof(hav_journal_rec) == 232, "the record layout is the file fo
 
 enum { ALERT_FULL, ALERT_WRITE, ALERT_DIR, ALERT_DAMAGED, ALERT_COUNT };
 
-struct hav_entry {
+struct entry {
 	char device_id[64];
 	int32_t day;
 	hav_exposure_state st;
@@ -54,7 +54,7 @@ struct hav_journal {
 	uint64_t seq;
 	uint64_t size;       /* bytes of the file known good */
 	size_t n, cap;
-	struct hav_entry *e;
+	struct entry *e;
 	hav_exposure *scratch; /* hav_exposure_load's checks on recovered states */
 	hav_journal_scan scan;
 	uint32_t alerts;
@@ -168,7 +168,7 @@ static void alert_clear(hav_journal *j, int a, const char *text)
 
 /* ---- the table --------------------------------------------------------------------------- */
 
-static struct hav_entry *find(hav_journal *j, const char *id)
+static struct entry *find(hav_journal *j, const char *id)
 {
 	for (size_t i = 0; i < j->n; i++)
 		if (!strcmp(j->e[i].device_id, id))
@@ -179,21 +179,21 @@ static struct hav_entry *find(hav_journal *j, const char *id)
 /* An entry for a new device that will hold `want`: a free one; else one already on disk that
  * holds nothing worth restoring (no dose, or a day before `older_than`); else the table grows
  * to its cap; else, for a dose, an entry holding a reset not yet written. */
-static struct hav_entry *claim(hav_journal *j, const char *id, int32_t older_than,
+static struct entry *claim(hav_journal *j, const char *id, int32_t older_than,
 				const hav_exposure_state *want)
 {
-	struct hav_entry *e = NULL;
+	struct entry *e = NULL;
 
 	if (j->n == j->cap) {
 		for (size_t i = 0; i < j->n && !e; i++) {
-			struct hav_entry *c = &j->e[i];
+			struct entry *c = &j->e[i];
 			if (!c->dirty && !c->pending && (no_dose(&c->st) || c->day < older_than))
 				e = c;
 		}
 		if (!e && j->cap < HAV_JOURNAL_DEVICES_MAX) {
 			size_t cap = 2 * j->cap > HAV_JOURNAL_DEVICES_MAX ? HAV_JOURNAL_DEVICES_MAX
 									  : 2 * j->cap;
-			struct hav_entry *ne = realloc(j->e, cap * sizeof *ne);
+			struct entry *ne = realloc(j->e, cap * sizeof *ne);
 			if (ne) {
 				j->e = ne;
 				j->cap = cap;
@@ -202,7 +202,7 @@ static struct hav_entry *claim(hav_journal *j, const char *id, int32_t older_tha
 		/* last resort: a reset not yet written (of a device the unread file may know)
 		 * gives way to a dose, which is worth more */
 		for (size_t i = 0; i < j->n && !e && j->n == j->cap && !no_dose(want); i++) {
-			struct hav_entry *c = &j->e[i];
+			struct entry *c = &j->e[i];
 			if (!c->pending && no_dose(&c->st))
 				e = c;
 		}
@@ -224,7 +224,7 @@ static uint32_t purge(hav_journal *j, int32_t oldest)
 	uint32_t stale = 0;
 
 	for (size_t i = 0; i < j->n; i++) {
-		struct hav_entry *e = &j->e[i];
+		struct entry *e = &j->e[i];
 		int drop = !e->dirty && !e->pending && (no_dose(&e->st) || e->day < oldest);
 		if (drop && !no_dose(&e->st))
 			stale++;
@@ -340,7 +340,7 @@ static void take(struct scan *c, const hav_journal_rec *r, uint64_t off)
 {
 	hav_journal *j = c->j;
 	hav_journal_scan *s = c->s;
-	struct hav_entry *e;
+	struct entry *e;
 	char why[128];
 
 	if (implausible(r, c->now_s, j->scratch, why, sizeof why) < 0) {
@@ -494,7 +494,7 @@ int hav_journal_scan_line(const hav_journal_scan *s, const char *path, char *buf
 
 /* ---- file ---------------------------------------------------------------------------------- */
 
-static void fill(hav_journal *j, hav_journal_rec *r, const struct hav_entry *e)
+static void fill(hav_journal *j, hav_journal_rec *r, const struct entry *e)
 {
 	memset(r, 0, sizeof *r);
 	r->magic = HAV_JOURNAL_MAGIC;
@@ -525,7 +525,7 @@ static int compact(hav_journal *j)
 	if (fd < 0)
 		return fd;
 	for (size_t i = 0; i < j->n && !rc; i++) {
-		const struct hav_entry *e = &j->e[i];
+		const struct entry *e = &j->e[i];
 		if (no_dose(&e->st) || e->day < oldest)
 			continue;
 		fill(j, &r[k++], e);
@@ -892,7 +892,7 @@ void hav_journal_health_get(hav_journal *j, hav_journal_health *out)
 int hav_journal_lookup(hav_journal *j, const char *device_id, int32_t day,
 		       hav_exposure_state *out)
 {
-	struct hav_entry *e;
+	struct entry *e;
 	int rc = -ENOENT;
 
 	if (!j || !device_id || !out)
@@ -926,7 +926,7 @@ int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, doub
 int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 		    const hav_exposure_state *st)
 {
-	struct hav_entry *e;
+	struct entry *e;
 	int rc = 0;
 
 	if (!j || !hav_device_id_valid(device_id) || !st)

@@ -15,21 +15,21 @@
 #include "statefile.h"
 #include "tunerstate.h"
 
-static const char hav_tstate_magic[8] = {'H', 'A', 'V', 'T', 'S', 'F', '0', '1'};
+static const char tstate_magic[8] = {'H', 'A', 'V', 'T', 'S', 'F', '0', '1'};
 
-static void hav_put32(unsigned char *b, uint32_t v)
+static void put32(unsigned char *b, uint32_t v)
 {
 	for (int i = 0; i < 4; i++)
 		b[i] = (unsigned char)(v >> (8 * i));
 }
 
-static uint32_t hav_get32(const unsigned char *b)
+static uint32_t get32(const unsigned char *b)
 {
 	return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
 }
 
 __attribute__((format(printf, 3, 4)))
-static void hav_say(char *err, size_t errlen, const char *fmt, ...)
+static void say(char *err, size_t errlen, const char *fmt, ...)
 {
 	va_list ap;
 
@@ -58,22 +58,22 @@ int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t 
 
 	if (!blob || !len || len > HAV_TSTATE_MAX_BLOB ||
 	    hav_tstate_path(dir, dev, path, sizeof path) < 0) {
-		hav_say(err, errlen, "%s: bad arguments", dev ? dev : "(null)");
+		say(err, errlen, "%s: bad arguments", dev ? dev : "(null)");
 		return -EINVAL;
 	}
 	snprintf(tmp, sizeof tmp, "%s/.tuner-%s.state.tmp", dir, dev);
 	memset(buf, 0, HAV_TSTATE_HEADER);
-	memcpy(buf, hav_tstate_magic, 8);
-	hav_put32(buf + 8, HAV_TSTATE_VERSION);
-	hav_put32(buf + 12, (uint32_t)len);
+	memcpy(buf, tstate_magic, 8);
+	put32(buf + 8, HAV_TSTATE_VERSION);
+	put32(buf + 12, (uint32_t)len);
 	memcpy(buf + 16, dev, strlen(dev));
 	memcpy(buf + HAV_TSTATE_HEADER, blob, len);
-	hav_put32(buf + HAV_TSTATE_HEADER + len, hav_crc32(buf, HAV_TSTATE_HEADER + len));
+	put32(buf + HAV_TSTATE_HEADER + len, hav_crc32(buf, HAV_TSTATE_HEADER + len));
 	/* whatever has the temporary's name (a crash's leftover, a planted FIFO) is replaced */
 	fd = hav_statefile_create(tmp, O_WRONLY, 0640, NULL, 0);
 	if (fd < 0) {
 		rc = fd;
-		hav_say(err, errlen, "%s", tmp);
+		say(err, errlen, "%s", tmp);
 		goto fail_msg;
 	}
 	rc = hav_statefile_write_all(fd, buf, HAV_TSTATE_HEADER + len + 4);
@@ -96,7 +96,7 @@ int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t 
 	if (!rc)
 		return 0;
 fail:
-	hav_say(err, errlen, "%s", path);
+	say(err, errlen, "%s", path);
 fail_msg:
 	if (err && errlen) {
 		size_t k = strlen(err);
@@ -112,43 +112,43 @@ int hav_tstate_parse(const void *file, size_t n, const char *dev, void *blob, si
 	char id[65];
 
 	if (!file || !dev || !blob || !len) {
-		hav_say(err, errlen, "bad arguments");
+		say(err, errlen, "bad arguments");
 		return -EINVAL;
 	}
 	if (n < HAV_TSTATE_HEADER + 4) {
-		hav_say(err, errlen, "torn: %ld bytes, shorter than the %ld-byte header", (long)n,
-			(long)HAV_TSTATE_HEADER + 4);
+		say(err, errlen, "torn: %ld bytes, shorter than the %ld-byte header", (long)n,
+		    (long)HAV_TSTATE_HEADER + 4);
 		return -EINVAL;
 	}
-	if (memcmp(buf, hav_tstate_magic, 8)) {
-		hav_say(err, errlen, "bad magic (not a tuner state file)");
+	if (memcmp(buf, tstate_magic, 8)) {
+		say(err, errlen, "bad magic (not a tuner state file)");
 		return -EINVAL;
 	}
-	uint32_t ver = hav_get32(buf + 8), bl = hav_get32(buf + 12);
+	uint32_t ver = get32(buf + 8), bl = get32(buf + 12);
 	if (ver != HAV_TSTATE_VERSION) {
-		hav_say(err, errlen, "file version %ld (expected %ld)", (long)ver,
-			(long)HAV_TSTATE_VERSION);
+		say(err, errlen, "file version %ld (expected %ld)", (long)ver,
+		    (long)HAV_TSTATE_VERSION);
 		return -EPROTONOSUPPORT;
 	}
 	if (bl == 0 || bl > HAV_TSTATE_MAX_BLOB || n != HAV_TSTATE_HEADER + bl + 4) {
-		hav_say(err, errlen, "torn: %ld bytes, the header says %ld", (long)n,
-			(long)HAV_TSTATE_HEADER + (long)bl + 4);
+		say(err, errlen, "torn: %ld bytes, the header says %ld", (long)n,
+		    (long)HAV_TSTATE_HEADER + (long)bl + 4);
 		return -EINVAL;
 	}
-	if (hav_get32(buf + HAV_TSTATE_HEADER + bl) != hav_crc32(buf, HAV_TSTATE_HEADER + bl)) {
-		hav_say(err, errlen, "CRC mismatch (corrupt)");
+	if (get32(buf + HAV_TSTATE_HEADER + bl) != hav_crc32(buf, HAV_TSTATE_HEADER + bl)) {
+		say(err, errlen, "CRC mismatch (corrupt)");
 		return -EINVAL;
 	}
 	memcpy(id, buf + 16, 64);
 	id[64] = 0;
 	if (strcmp(id, dev)) {
 		/* the id is shown only when it is one: the file may hold any bytes there */
-		hav_say(err, errlen, "belongs to device \"%.63s\"",
-			hav_device_id_valid(id) ? id : "(not a valid id)");
+		say(err, errlen, "belongs to device \"%.63s\"",
+		    hav_device_id_valid(id) ? id : "(not a valid id)");
 		return -EINVAL;
 	}
 	if (bl > cap) {
-		hav_say(err, errlen, "blob of %ld bytes, room for %ld", (long)bl, (long)cap);
+		say(err, errlen, "blob of %ld bytes, room for %ld", (long)bl, (long)cap);
 		return -EFBIG;
 	}
 	memcpy(blob, buf + HAV_TSTATE_HEADER, bl);
@@ -166,7 +166,7 @@ int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, si
 	int fd, rc;
 
 	if (!blob || !len || hav_tstate_path(dir, dev, path, sizeof path) < 0) {
-		hav_say(err, errlen, "%s: bad arguments", dev ? dev : "(null)");
+		say(err, errlen, "%s: bad arguments", dev ? dev : "(null)");
 		return -EINVAL;
 	}
 	/* a FIFO, device, socket, directory or link in its place is refused without blocking */
@@ -180,7 +180,7 @@ int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, si
 		if (got < 0) {
 			rc = -errno;
 			close(fd);
-			hav_say(err, errlen, "%s: %s", path, strerror(-rc));
+			say(err, errlen, "%s: %s", path, strerror(-rc));
 			return rc;
 		}
 		if (got == 0)
@@ -190,6 +190,6 @@ int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, si
 	close(fd);
 	rc = hav_tstate_parse(buf, n, dev, blob, cap, len, why, sizeof why);
 	if (rc < 0)
-		hav_say(err, errlen, "%s: %s", path, why);
+		say(err, errlen, "%s: %s", path, why);
 	return rc;
 }
