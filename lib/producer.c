@@ -30,7 +30,7 @@ struct hav_producer {
 	int doorbell;         /* eventfd from havd, or -1 */
 };
 
-static uint64_t hav_now_ns(void)
+static uint64_t now_ns(void)
 {
 	struct timespec ts;
 
@@ -59,7 +59,7 @@ void hav_producer_config_default(hav_producer_config *c, const char *device_id, 
 	c->timeout_s = 2.0;
 }
 
-static uint32_t hav_default_capacity(double fs_hz)
+static uint32_t default_capacity(double fs_hz)
 {
 	uint32_t cap = HAV_SHM_CAP_MIN;
 
@@ -68,9 +68,9 @@ static uint32_t hav_default_capacity(double fs_hz)
 	return cap;
 }
 
-static int hav_producer_check(const hav_producer_config *c, char *err, size_t errlen)
+static int check_config(const hav_producer_config *c, char *err, size_t errlen)
 {
-	uint32_t cap = c->capacity ? c->capacity : hav_default_capacity(c->fs_hz);
+	uint32_t cap = c->capacity ? c->capacity : default_capacity(c->fs_hz);
 
 	if (!(c->timeout_s > 0.0 && c->timeout_s <= 3600.0)) {
 		snprintf(err, errlen, "timeout_s: %g is out of range (expected 0 to 3600)", c->timeout_s);
@@ -80,7 +80,7 @@ static int hav_producer_check(const hav_producer_config *c, char *err, size_t er
 }
 
 
-static int hav_producer_connect(const char *path, double timeout_s, char *err, size_t errlen)
+static int connect_daemon(const char *path, double timeout_s, char *err, size_t errlen)
 {
 	struct sockaddr_un sa;
 	struct timeval tv;
@@ -111,7 +111,7 @@ static int hav_producer_connect(const char *path, double timeout_s, char *err, s
 	return fd;
 }
 
-static int hav_send_hello(int sock, int memfd, uint64_t size)
+static int send_hello(int sock, int memfd, uint64_t size)
 {
 	hav_shm_hello h = {.magic = (uint32_t)HAV_SHM_MAGIC, .type = HAV_SHM_MSG_HELLO,
 			   .version = HAV_SHM_VERSION, .size = size};
@@ -130,7 +130,7 @@ static int hav_send_hello(int sock, int memfd, uint64_t size)
 	return sendmsg(sock, &m, MSG_NOSIGNAL) == (ssize_t)sizeof h ? 0 : -errno;
 }
 
-static ssize_t hav_recv_reply(int sock, hav_shm_reply *rep, int *doorbell)
+static ssize_t recv_reply(int sock, hav_shm_reply *rep, int *doorbell)
 {
 	union { char buf[CMSG_SPACE(sizeof(int))]; struct cmsghdr align; } u;
 	struct iovec iov = {.iov_base = rep, .iov_len = sizeof *rep};
@@ -176,7 +176,7 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		errno = EINVAL;
 		return NULL;
 	}
-	if ((e = hav_producer_check(c, err, errlen)) < 0)
+	if ((e = check_config(c, err, errlen)) < 0)
 		goto fail;
 	if (operator_id && *operator_id && !hav_operator_id_valid(operator_id)) {
 		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
@@ -199,7 +199,7 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		if ((e = hav_shm_calib_check(cal_t, cal_dev, (int64_t)time(NULL), err, errlen)) < 0)
 			goto fail;
 	}
-	cap = c->capacity ? c->capacity : hav_default_capacity(c->fs_hz);
+	cap = c->capacity ? c->capacity : default_capacity(c->fs_hz);
 	size = HAV_SHM_RING_OFFSET + (size_t)cap * sizeof(hav_shm_frame);
 	p = calloc(1, sizeof *p);
 	if (!p) {
@@ -241,7 +241,7 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 	for (int i = 0; i < HAV_SHM_SLOTS; i++)
 		p->hdr->channel_map[i] = (int8_t)((c->present >> i) & 1u ? c->channel_map[i] : -1);
 	snprintf(p->hdr->device_id, sizeof p->hdr->device_id, "%s", c->device_id);
-	p->hdr->producer_start_ns = hav_now_ns();
+	p->hdr->producer_start_ns = now_ns();
 	if (operator_id)
 		snprintf(p->hdr->operator_id, sizeof p->hdr->operator_id, "%s", operator_id);
 	p->hdr->calib_time_s = cal_t;
@@ -253,16 +253,16 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		goto fail_map;
 	}
 	path = c->socket_path ? c->socket_path : hav_producer_default_socket(pathbuf, sizeof pathbuf);
-	p->sock = hav_producer_connect(path, c->timeout_s, err, errlen);
+	p->sock = connect_daemon(path, c->timeout_s, err, errlen);
 	if (p->sock < 0) {
 		e = p->sock;
 		goto fail_map;
 	}
-	if ((e = hav_send_hello(p->sock, memfd, size)) < 0) {
+	if ((e = send_hello(p->sock, memfd, size)) < 0) {
 		snprintf(err, errlen, "%s: send: %s", path, strerror(-e));
 		goto fail_sock;
 	}
-	r = hav_recv_reply(p->sock, &rep, &p->doorbell);
+	r = recv_reply(p->sock, &rep, &p->doorbell);
 	if (r != (ssize_t)sizeof rep || rep.magic != (uint32_t)HAV_SHM_MAGIC ||
 	    rep.type != HAV_SHM_MSG_REPLY) {
 		e = r < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) ? -ETIMEDOUT : -EPROTO;
@@ -277,7 +277,7 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		goto fail_sock;
 	}
 	close(memfd);
-	p->last_check_ns = hav_now_ns();
+	p->last_check_ns = now_ns();
 	return p;
 
 fail_sock:
@@ -322,7 +322,7 @@ ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_
 
 	if (!p || (!frames && n))
 		return -EINVAL;
-	now = hav_now_ns();
+	now = now_ns();
 	if (now - p->last_check_ns > UINT64_C(100000000)) {
 		p->last_check_ns = now;
 		hav_producer_alive(p);
@@ -381,14 +381,14 @@ uint64_t hav_producer_pending(const hav_producer *p)
 
 int hav_producer_drain(hav_producer *p, double timeout_s)
 {
-	uint64_t t0 = hav_now_ns();
+	uint64_t t0 = now_ns();
 
 	if (!p || !(timeout_s >= 0.0))
 		return -EINVAL;
 	while (hav_producer_pending(p)) {
 		if (!hav_producer_alive(p))
 			return -EPIPE;
-		if ((double)(hav_now_ns() - t0) * 1e-9 > timeout_s)
+		if ((double)(now_ns() - t0) * 1e-9 > timeout_s)
 			return -ETIMEDOUT;
 		usleep(1000);
 	}
