@@ -6,21 +6,21 @@
 #include "hav_roles.h"
 #include "roles.h"
 
-struct hav_role_row {
+struct role_row {
 	const char *name;
 	unsigned publish, subscribe;
 };
 
-static const struct hav_role_row hav_roles[] = { HAV_ROLES_TABLE };
-#define HAV_NROLES ((int)(sizeof hav_roles / sizeof hav_roles[0]))
+static const struct role_row roles[] = { HAV_ROLES_TABLE };
+#define HAV_NROLES ((int)(sizeof roles / sizeof roles[0]))
 
 int hav_role_topics(const char *role, enum hav_role_side side, unsigned *mask)
 {
 	if (!role || !mask || (side != HAV_ROLE_PUBLISH && side != HAV_ROLE_SUBSCRIBE))
 		return -EINVAL;
 	for (int i = 0; i < HAV_NROLES; i++)
-		if (!strcmp(hav_roles[i].name, role)) {
-			*mask = side == HAV_ROLE_PUBLISH ? hav_roles[i].publish : hav_roles[i].subscribe;
+		if (!strcmp(roles[i].name, role)) {
+			*mask = side == HAV_ROLE_PUBLISH ? roles[i].publish : roles[i].subscribe;
 			return 0;
 		}
 	return -EINVAL;
@@ -33,5 +33,5 @@ int hav_role_count(void)
 
 const char *hav_role_name(int i)
 {
-	return i >= 0 && i < HAV_NROLES ? hav_roles[i].name : NULL;
+	return i >= 0 && i < HAV_NROLES ? roles[i].name : NULL;
 }

@@ -9,7 +9,7 @@
 
 /* Viscosities and densities at ~20 C from White, Fluid Mechanics, table A.3 (the thesis's
  * source for fluid data); water-mix and spirits densities are the thesis's measurements. */
-static const hav_fluid hav_fluids[] = {
+static const hav_fluid fluids[] = {
 	{ "water", 1000.0, 1.0e-3 },
 	{ "water-mix", 1043.0, 1.2e-3 },
 	{ "spirits", 840.0, 1.2e-3 },
@@ -21,17 +21,17 @@ static const hav_fluid hav_fluids[] = {
 const hav_fluid *hav_fluid_table(size_t *n)
 {
 	if (n)
-		*n = sizeof hav_fluids / sizeof hav_fluids[0];
-	return hav_fluids;
+		*n = sizeof fluids / sizeof fluids[0];
+	return fluids;
 }
 
 const hav_fluid *hav_fluid_find(const char *name)
 {
 	if (!name)
 		return NULL;
-	for (size_t i = 0; i < sizeof hav_fluids / sizeof hav_fluids[0]; i++)
-		if (strcmp(hav_fluids[i].name, name) == 0)
-			return &hav_fluids[i];
+	for (size_t i = 0; i < sizeof fluids / sizeof fluids[0]; i++)
+		if (strcmp(fluids[i].name, name) == 0)
+			return &fluids[i];
 	return NULL;
 }
 

@@ -13,11 +13,11 @@ void *__wrap_calloc(size_t n, size_t m);
 void *__wrap_realloc(void *p, size_t n);
 void __wrap_free(void *p);
 
-static _Thread_local long hav_allocs;
+static _Thread_local long allocs;
 
-long hav_test_alloc_count(void) { return hav_allocs; }
+long hav_test_alloc_count(void) { return allocs; }
 
-void *__wrap_malloc(size_t n) { hav_allocs++; return __real_malloc(n); }
-void *__wrap_calloc(size_t n, size_t m) { hav_allocs++; return __real_calloc(n, m); }
-void *__wrap_realloc(void *p, size_t n) { hav_allocs++; return __real_realloc(p, n); }
-void __wrap_free(void *p) { if (p) hav_allocs++; __real_free(p); }
+void *__wrap_malloc(size_t n) { allocs++; return __real_malloc(n); }
+void *__wrap_calloc(size_t n, size_t m) { allocs++; return __real_calloc(n, m); }
+void *__wrap_realloc(void *p, size_t n) { allocs++; return __real_realloc(p, n); }
+void __wrap_free(void *p) { if (p) allocs++; __real_free(p); }
