@@ -784,15 +784,142 @@ static void reload_config(struct havd *d)
 	sd_notify(0, "READY=1");
 }
 
+/* SIGTERM/SIGINT stop, SIGHUP reloads, SIGUSR2 is the stall test hook; the handler only sets
+ * a flag. Unchecked: sigaction and signal fail only on a bad signal number or handler. */
+static void install_signals(void)
+{
+	struct sigaction sa;
+
+	memset(&sa, 0, sizeof sa);
+	sa.sa_handler = on_signal;
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGTERM, &sa, NULL);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
+	sigaction(SIGUSR2, &sa, NULL);
+	signal(SIGPIPE, SIG_IGN);
+	signal(SIGXFSZ, SIG_IGN); /* a file-size limit fails the write (EFBIG), never kills havd */
+}
+
+static void log_up(const struct havd *d)
+{
+	char dom_s[16] = "default";
+
+	if (d->cfg.dds_domain >= 0)
+		snprintf(dom_s, sizeof dom_s, "%d", d->cfg.dds_domain);
+	hav_notice("havd up: device %s, state %s, socket %s, DDS domain %s, topics %s*, rt %s, "
+		   "span %g s", d->cfg.device_id, d->cfg.state_dir, d->sock_path, dom_s,
+		   d->cfg.topic_prefix, d->e->rt_fifo ? "SCHED_FIFO" : "degraded", d->cfg.span_s);
+}
+
+/* One turn's I/O: the simulation started or stopped, then a wait on the producer socket,
+ * the lobby and the active streams (none while an answered producer waits for its pipeline,
+ * else until the next hello times out, at most 50 ms), then what came. */
+static void io_turn(struct havd *d)
+{
+	struct pollfd pfd[1 + HAV_INGEST_WAIT_MAX + HAV_ENGINE_SLOTS];
+	nfds_t n = 0;
+	unsigned nwait = d->lobby.n;
+
+	manage_sim(d);
+	pfd[n++] = (struct pollfd){.fd = d->lfd, .events = POLLIN};
+	for (unsigned i = 0; i < nwait; i++)
+		pfd[n++] = (struct pollfd){.fd = d->lobby.w[i].fd, .events = POLLIN};
+	for (unsigned i = 0; i < d->cfg.max_producers; i++)
+		if (atomic_load(&d->e->slot[i].state) == HAV_SLOT_ACTIVE)
+			pfd[n++] = (struct pollfd){.fd = d->e->slot[i].s.sock,
+						   .events = POLLIN | POLLRDHUP};
+	/* unchecked: on EINTR (a signal, acted on below) or any other error every revents stays
+	 * 0, and the turn goes on to what needs no event (timeouts, builds, stream checks) */
+	poll(pfd, n, d->npending ? 0 : hav_ingest_lobby_timeout_ms(&d->lobby, now_ns(), 50));
+	lobby_step(d, pfd + 1, nwait);
+	if (pfd[0].revents & POLLIN)
+		accept_new(d);
+	build_next(d);
+	check_streams(d);
+}
+
+/* What SIGHUP and SIGUSR2 asked for since the last turn. */
+static void take_signals(struct havd *d)
+{
+	if (reload_flag) {
+		reload_flag = 0;
+		reload_config(d);
+	}
+	if (stall_flag) {
+		stall_flag = 0;
+		if (d->cfg.test_hooks) {
+			hav_warn("test hook: stalling the RT thread for 5 s");
+			atomic_store(&d->e->stall_s, 5);
+		} else {
+			hav_notice("SIGUSR2 ignored (test.hooks is off)");
+		}
+	}
+}
+
+/* What systemd has been told: READY=1 once, the STATUS= line, the watchdog's pings. */
+struct sd_state {
+	uint64_t wd_usec;  /* 0: no watchdog */
+	uint64_t last_wd, last_hb, last_status;
+	int ready;
+};
+
+static void notify_turn(struct havd *d, struct sd_state *sd)
+{
+	uint64_t now = now_ns(), hb = atomic_load(&d->e->heartbeat);
+
+	if (!sd->ready && hb > 0 && hav_publisher_ready(d->pub)) {
+		sd->ready = 1;
+		update_status(d, 0);
+		sd_notify(0, "READY=1");
+	}
+	if (now - sd->last_status > UINT64_C(200000000)) {
+		sd->last_status = now;
+		update_status(d, sd->ready);
+	}
+	/* Ping only while the RT thread makes progress: a stuck RT loop gets us restarted. */
+	if (sd->ready && sd->wd_usec && hb != sd->last_hb &&
+	    (now - sd->last_wd) / 1000 >= sd->wd_usec / 4) {
+		sd->last_hb = hb;
+		sd->last_wd = now;
+		sd_notify(0, "WATCHDOG=1");
+	}
+}
+
+/* The main loop, until SIGTERM or SIGINT. */
+static void serve(struct havd *d)
+{
+	struct sd_state sd = {0};
+
+	if (sd_watchdog_enabled(0, &sd.wd_usec) <= 0)
+		sd.wd_usec = 0;
+	while (!stop_flag) {
+		io_turn(d);
+		take_signals(d);
+		notify_turn(d, &sd);
+	}
+}
+
+/* Every stream taken back (its last results published and journaled), then the publisher
+ * stopped and the connections that were not streaming yet closed. */
+static void stop_streams(struct havd *d)
+{
+	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++)
+		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
+			slot_release(d, &d->e->slot[i]);
+	hav_publisher_stop(d->pub);
+	hav_ingest_lobby_close_all(&d->lobby);
+	while (d->npending)
+		hav_ingest_close(&d->pending[--d->npending].s);
+}
+
 int main(int argc, char **argv)
 {
 	static struct havd dd;
 	struct havd *d = &dd;
-	struct pollfd pfd[1 + HAV_INGEST_WAIT_MAX + HAV_ENGINE_SLOTS];
-	struct sigaction sa;
-	uint64_t wd_usec = 0, last_wd = 0, last_hb = 0, last_status = 0, t_stop = 0;
+	uint64_t t_stop = 0;
 	char err[512];
-	int check_only = 0, rc, ready = 0, code = HAV_EXIT_FAIL;
+	int check_only = 0, rc, code = HAV_EXIT_FAIL;
 
 	d->argv0 = argv[0];
 	if (parse_args(d, argc, argv, &check_only) < 0)
@@ -804,16 +931,8 @@ int main(int argc, char **argv)
 		printf("havd: configuration ok\n");
 		return HAV_EXIT_OK;
 	}
-	memset(&sa, 0, sizeof sa);
-	sa.sa_handler = on_signal;
-	sigemptyset(&sa.sa_mask);
-	sigaction(SIGTERM, &sa, NULL);
-	sigaction(SIGINT, &sa, NULL);
-	sigaction(SIGHUP, &sa, NULL);
-	sigaction(SIGUSR2, &sa, NULL);
-	signal(SIGPIPE, SIG_IGN);
-	signal(SIGXFSZ, SIG_IGN); /* a file-size limit fails the write (EFBIG), never kills havd */
-	pthread_mutex_init(&d->in.lock, NULL);
+	install_signals();
+	pthread_mutex_init(&d->in.lock, NULL); /* unchecked: with default attributes it cannot fail */
 	d->lfd = -1;
 	hav_ingest_lobby_init(&d->lobby);
 
@@ -863,76 +982,13 @@ int main(int argc, char **argv)
 		hav_err("publisher thread: %s", strerror(-rc));
 		goto out_rt;
 	}
-	if (sd_watchdog_enabled(0, &wd_usec) <= 0)
-		wd_usec = 0;
-	char dom_s[16] = "default";
-	if (d->cfg.dds_domain >= 0)
-		snprintf(dom_s, sizeof dom_s, "%d", d->cfg.dds_domain);
-	hav_notice("havd up: device %s, state %s, socket %s, DDS domain %s, topics %s*, rt %s, "
-		   "span %g s", d->cfg.device_id, d->cfg.state_dir, d->sock_path, dom_s,
-		   d->cfg.topic_prefix, d->e->rt_fifo ? "SCHED_FIFO" : "degraded", d->cfg.span_s);
-
-	while (!stop_flag) {
-		nfds_t n = 0;
-		unsigned nwait = d->lobby.n;
-		uint64_t now, hb;
-
-		manage_sim(d);
-		pfd[n++] = (struct pollfd){.fd = d->lfd, .events = POLLIN};
-		for (unsigned i = 0; i < nwait; i++)
-			pfd[n++] = (struct pollfd){.fd = d->lobby.w[i].fd, .events = POLLIN};
-		for (unsigned i = 0; i < d->cfg.max_producers; i++)
-			if (atomic_load(&d->e->slot[i].state) == HAV_SLOT_ACTIVE)
-				pfd[n++] = (struct pollfd){.fd = d->e->slot[i].s.sock,
-							   .events = POLLIN | POLLRDHUP};
-		poll(pfd, n, d->npending ? 0 : hav_ingest_lobby_timeout_ms(&d->lobby, now_ns(), 50));
-		lobby_step(d, pfd + 1, nwait);
-		if (pfd[0].revents & POLLIN)
-			accept_new(d);
-		build_next(d);
-		check_streams(d);
-		if (reload_flag) {
-			reload_flag = 0;
-			reload_config(d);
-		}
-		if (stall_flag) {
-			stall_flag = 0;
-			if (d->cfg.test_hooks) {
-				hav_warn("test hook: stalling the RT thread for 5 s");
-				atomic_store(&d->e->stall_s, 5);
-			} else {
-				hav_notice("SIGUSR2 ignored (test.hooks is off)");
-			}
-		}
-		now = now_ns();
-		hb = atomic_load(&d->e->heartbeat);
-		if (!ready && hb > 0 && hav_publisher_ready(d->pub)) {
-			ready = 1;
-			update_status(d, 0);
-			sd_notify(0, "READY=1");
-		}
-		if (now - last_status > UINT64_C(200000000)) {
-			last_status = now;
-			update_status(d, ready);
-		}
-		/* Ping only while the RT thread makes progress: a stuck RT loop gets us restarted. */
-		if (ready && wd_usec && hb != last_hb && (now - last_wd) / 1000 >= wd_usec / 4) {
-			last_hb = hb;
-			last_wd = now;
-			sd_notify(0, "WATCHDOG=1");
-		}
-	}
+	log_up(d);
+	serve(d);
 	code = HAV_EXIT_OK;
 	t_stop = now_ns();
 	sd_notify(0, "STOPPING=1\nSTATUS=stopping: flushing the dose");
 	hav_notice("stopping");
-	for (unsigned i = 0; i < HAV_ENGINE_SLOTS; i++)
-		if (atomic_load(&d->e->slot[i].state) != HAV_SLOT_FREE)
-			slot_release(d, &d->e->slot[i]);
-	hav_publisher_stop(d->pub);
-	hav_ingest_lobby_close_all(&d->lobby);
-	while (d->npending)
-		hav_ingest_close(&d->pending[--d->npending].s);
+	stop_streams(d);
 out_rt:
 	hav_engine_stop(d->e);
 out_sock:
