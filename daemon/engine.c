@@ -509,54 +509,148 @@ static void eng_feed_spectrum(hav_engine *e)
 	}
 }
 
+/* The doorbells of the active streams: a producer rings its own at the end of a span. */
+struct eng_bells {
+	struct pollfd pfd[HAV_ENGINE_SLOTS];
+	uint32_t slot[HAV_ENGINE_SLOTS];
+	nfds_t n;
+};
+
+/* Sleep until the next period or until a producer rings at the end of a span: 1 when one
+ * rang; *now is the time after the sleep. */
+static int eng_wait(hav_engine *e, struct eng_bells *b, uint64_t next, uint64_t *now)
+{
+	struct timespec ts;
+	int rung = 0;
+
+	b->n = 0;
+	for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot *sl = &e->slot[i];
+		if (!sl->is_sim && sl->s.doorbell >= 0 &&
+		    atomic_load_explicit(&sl->state, memory_order_acquire) == HAV_SLOT_ACTIVE) {
+			b->slot[b->n] = i;
+			b->pfd[b->n++] = (struct pollfd){.fd = sl->s.doorbell, .events = POLLIN};
+		}
+	}
+	*now = eng_mono_ns();
+	if (*now < next) {
+		ts.tv_sec = (time_t)((next - *now) / UINT64_C(1000000000));
+		ts.tv_nsec = (long)((next - *now) % UINT64_C(1000000000));
+		rung = ppoll(b->pfd, b->n, &ts, NULL) > 0;
+		*now = eng_mono_ns();
+	}
+	return rung;
+}
+
+/* Wake the publisher through its eventfd (non-blocking). */
+static void eng_wake_publisher(hav_engine *e)
+{
+	const uint64_t one = 1;
+
+	if (write(e->wake_fd, &one, sizeof one) < 0) {
+		/* unchecked: it fails only when the count would overflow, and then the
+		 * publisher has a wake-up pending anyway */
+	}
+}
+
+/* A span is complete: process just the streams that rang, at once; the others (and a
+ * spectrum FFT they may owe) wait for the period tick. */
+static void eng_rung(hav_engine *e, const struct eng_bells *b, uint64_t now)
+{
+	uint64_t v;
+
+	for (nfds_t k = 0; k < b->n; k++) {
+		hav_slot *sl = &e->slot[b->slot[k]];
+		if (!(b->pfd[k].revents & POLLIN))
+			continue;
+		if (read(b->pfd[k].fd, &v, sizeof v) < 0) {
+			/* unchecked: the ring, not the count, says what came; a readable
+			 * eventfd's 8-byte read does not fail, and were it to, the next ppoll
+			 * would only return at once */
+		}
+		/* wake the publisher per stream, not per pass: it publishes this span on the
+		 * other core while the next stream is processed (8 spans ending in one
+		 * millisecond no longer wait for each other) */
+		if (atomic_load_explicit(&sl->state, memory_order_acquire) == HAV_SLOT_ACTIVE &&
+		    hav_engine_run_slot(e, sl, b->slot[k], now) > 0)
+			eng_wake_publisher(e);
+	}
+}
+
+/* The period tick's lateness (histogram, maximum, overruns) and the next tick. */
+static uint64_t eng_tick(hav_engine *e, uint64_t now, uint64_t next, uint64_t period)
+{
+	uint64_t late = now > next ? now - next : 0;
+
+	atomic_fetch_add_explicit(&e->late_hist[late / HAV_LATE_BUCKET_NS < HAV_LATE_BUCKETS
+							? late / HAV_LATE_BUCKET_NS
+							: HAV_LATE_BUCKETS],
+				  1, memory_order_relaxed);
+	if (late > atomic_load_explicit(&e->late_max_ns, memory_order_relaxed))
+		atomic_store_explicit(&e->late_max_ns, late, memory_order_relaxed);
+	if (late > period)
+		atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);
+	next += period;
+	if (late > 10 * period)
+		next = now + period; /* do not try to catch up a long stall */
+	return next;
+}
+
+/* The periodic pass over the slots: READY ones begin, DETACH ones end, ACTIVE ones run.
+ * Returns the results pushed. */
+static int eng_pass(hav_engine *e, uint64_t now)
+{
+	int pushed = 0;
+
+	for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
+		hav_slot *sl = &e->slot[i];
+		int st = atomic_load_explicit(&sl->state, memory_order_acquire);
+
+		if (st == HAV_SLOT_READY) {
+			if (sl->is_sim)
+				sl->sim.t0_ns = now;
+			/* READY -> ACTIVE unless the main thread has asked to DETACH meanwhile (a
+			 * plain store would overwrite that, and the main thread would wait for a
+			 * release that never comes) */
+			if (atomic_compare_exchange_strong_explicit(&sl->state, &st, HAV_SLOT_ACTIVE,
+								    memory_order_acq_rel,
+								    memory_order_acquire)) {
+				hav_engine_slot_begin(sl);
+				st = HAV_SLOT_ACTIVE;
+			}
+		}
+		if (st == HAV_SLOT_DETACH) {
+			/* Take what the ring still holds and the partial last span, so that the
+			 * dose published last is the whole stream's. */
+			if (!sl->is_sim && sl->s.fault == HAV_INGEST_OK)
+				pushed += hav_engine_run_slot(e, sl, i, now);
+			if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
+				pushed += eng_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
+						   eng_mono_ns(), HAV_RESULT_SPAN);
+			/* the end of the stream: the tuner's last state for the state file, the
+			 * operator's session no longer active */
+			pushed += eng_push(e, sl, i, NULL, sl->s.last_t_ns, eng_mono_ns(),
+					   HAV_RESULT_FINAL);
+			atomic_store_explicit(&sl->state, HAV_SLOT_DETACHED, memory_order_release);
+			continue;
+		}
+		if (st == HAV_SLOT_ACTIVE)
+			pushed += hav_engine_run_slot(e, sl, i, now);
+	}
+	return pushed;
+}
+
 static void *eng_rt_main(void *arg)
 {
 	hav_engine *e = arg;
 	const uint64_t period = (uint64_t)(e->period_ms * 1e6);
-	struct pollfd pfd[HAV_ENGINE_SLOTS];
-	uint32_t pslot[HAV_ENGINE_SLOTS];
-	struct timespec ts;
-	uint64_t next = eng_mono_ns() + period, now, late, work, v;
+	struct eng_bells bells;
+	uint64_t next = eng_mono_ns() + period, now, work;
 	int stall;
 
 	while (!atomic_load_explicit(&e->stop, memory_order_acquire)) {
-		int pushed = 0, rung = 0;
-		nfds_t nfd = 0;
-
-		/* Sleep until the next period or until a producer rings at the end of a span. */
-		for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
-			hav_slot *sl = &e->slot[i];
-			if (!sl->is_sim && sl->s.doorbell >= 0 &&
-			    atomic_load_explicit(&sl->state, memory_order_acquire) == HAV_SLOT_ACTIVE) {
-				pslot[nfd] = i;
-				pfd[nfd++] = (struct pollfd){.fd = sl->s.doorbell, .events = POLLIN};
-			}
-		}
-		now = eng_mono_ns();
-		if (now < next) {
-			ts.tv_sec = (time_t)((next - now) / UINT64_C(1000000000));
-			ts.tv_nsec = (long)((next - now) % UINT64_C(1000000000));
-			rung = ppoll(pfd, nfd, &ts, NULL) > 0;
-			now = eng_mono_ns();
-		}
-		if (rung) {
-			/* A span is complete: process just the streams that rang, at once; the
-			 * others (and a spectrum FFT they may owe) wait for the period tick. */
-			for (nfds_t k = 0; k < nfd; k++) {
-				hav_slot *sl = &e->slot[pslot[k]];
-				if (!(pfd[k].revents & POLLIN))
-					continue;
-				if (read(pfd[k].fd, &v, sizeof v) < 0) {
-				}
-				/* wake the publisher per stream, not per pass: it publishes this
-				 * span on the other core while the next stream is processed (8
-				 * spans ending in one millisecond no longer wait for each other) */
-				if (atomic_load_explicit(&sl->state, memory_order_acquire) ==
-					    HAV_SLOT_ACTIVE &&
-				    hav_engine_run_slot(e, sl, pslot[k], now) > 0 &&
-				    write(e->wake_fd, &v, sizeof v) < 0) {
-				}
-			}
+		if (eng_wait(e, &bells, next, &now)) {
+			eng_rung(e, &bells, now);
 			atomic_fetch_add_explicit(&e->heartbeat, 1, memory_order_release);
 			/* a producer ringing faster than the period must not starve the periodic
 			 * pass (simulation, attach/detach handshakes, spectra, statistics) */
@@ -564,20 +658,7 @@ static void *eng_rt_main(void *arg)
 			if (now < next)
 				continue;
 		}
-		{
-			late = now > next ? now - next : 0;
-			atomic_fetch_add_explicit(
-				&e->late_hist[late / HAV_LATE_BUCKET_NS < HAV_LATE_BUCKETS
-						      ? late / HAV_LATE_BUCKET_NS : HAV_LATE_BUCKETS],
-				1, memory_order_relaxed);
-			if (late > atomic_load_explicit(&e->late_max_ns, memory_order_relaxed))
-				atomic_store_explicit(&e->late_max_ns, late, memory_order_relaxed);
-			if (late > period)
-				atomic_fetch_add_explicit(&e->overruns, 1, memory_order_relaxed);
-			next += period;
-			if (late > 10 * period)
-				next = now + period; /* do not try to catch up a long stall */
-		}
+		next = eng_tick(e, now, next, period);
 		/* Test hook (test.hooks = true, SIGUSR2): stop making progress so that the
 		 * watchdog pings stop; never enabled in production. */
 		if ((stall = atomic_exchange_explicit(&e->stall_s, 0, memory_order_acq_rel)) > 0) {
@@ -585,48 +666,8 @@ static void *eng_rt_main(void *arg)
 			now = eng_mono_ns();
 			next = now + period;
 		}
-		for (uint32_t i = 0; i < HAV_ENGINE_SLOTS; i++) {
-			hav_slot *sl = &e->slot[i];
-			int st = atomic_load_explicit(&sl->state, memory_order_acquire);
-
-			if (st == HAV_SLOT_READY) {
-				if (sl->is_sim)
-					sl->sim.t0_ns = now;
-				/* READY -> ACTIVE unless the main thread has asked to DETACH meanwhile
-				 * (a plain store would overwrite that, and the main thread would wait
-				 * for a release that never comes) */
-				if (atomic_compare_exchange_strong_explicit(
-					    &sl->state, &st, HAV_SLOT_ACTIVE, memory_order_acq_rel,
-					    memory_order_acquire)) {
-					hav_engine_slot_begin(sl);
-					st = HAV_SLOT_ACTIVE;
-				}
-			}
-			if (st == HAV_SLOT_DETACH) {
-				/* Take what the ring still holds and the partial last span, so that
-				 * the dose published last is the whole stream's. */
-				if (!sl->is_sim && sl->s.fault == HAV_INGEST_OK)
-					pushed += hav_engine_run_slot(e, sl, i, now);
-				if (hav_pipeline_flush(sl->pl, &e->blocks[0]))
-					pushed += eng_push(e, sl, i, &e->blocks[0], sl->s.last_t_ns,
-							   eng_mono_ns(), HAV_RESULT_SPAN);
-				/* the end of the stream: the tuner's last state for the state
-				 * file, the operator's session no longer active */
-				pushed += eng_push(e, sl, i, NULL, sl->s.last_t_ns, eng_mono_ns(),
-						   HAV_RESULT_FINAL);
-				atomic_store_explicit(&sl->state, HAV_SLOT_DETACHED,
-						      memory_order_release);
-				continue;
-			}
-			if (st == HAV_SLOT_ACTIVE)
-				pushed += hav_engine_run_slot(e, sl, i, now);
-		}
-		if (pushed) {
-			uint64_t one = 1;
-			/* eventfd write: non-blocking */
-			if (write(e->wake_fd, &one, sizeof one) < 0) {
-			}
-		}
+		if (eng_pass(e, now))
+			eng_wake_publisher(e);
 		eng_feed_spectrum(e);
 		work = eng_mono_ns() - now;
 		if (work > period)
