@@ -204,7 +204,7 @@ hav_publisher *hav_publisher_create(hav_engine *e, hav_journal *j, hav_status_in
 	return p;
 
 fail_pp:
-	dds_delete(p->pp);
+	dds_delete(p->pp); /* unchecked: unwinding; the participant's error adds nothing */
 fail:
 	free(p);
 	return NULL;
@@ -264,7 +264,9 @@ static void pub_exposure(hav_publisher *p, const hav_result *r)
 	pub_day_string(p->today, x.day, sizeof x.day);
 	x.calibration_time_s = r->calib_time_s;
 	x.calibration_deviation_pct = r->calib_deviation_pct;
-	dds_write(p->wr[HAV_T_EXPOSURE], &x);
+	dds_return_t wrc = dds_write(p->wr[HAV_T_EXPOSURE], &x);
+	if (wrc < 0)
+		hav_warn("exposure of %s: %s", r->device_id, dds_strretcode(wrc));
 }
 
 /* A session's key and values as a Partial sample (flag_s points into the caller's fs). */
@@ -402,7 +404,9 @@ static void pub_slow(hav_publisher *p, struct pub_dev *d)
 	sp.transmissibility = d->t_mag;
 	sp.transmissibility_phase_deg = d->t_phase;
 	sp.coherence = d->t_coh;
-	dds_write(p->wr[HAV_T_SETPOINT], &sp);
+	dds_return_t wrc = dds_write(p->wr[HAV_T_SETPOINT], &sp);
+	if (wrc < 0)
+		hav_warn("set-point of %s: %s", d->id, dds_strretcode(wrc));
 	snprintf(d->sv.device_id, sizeof d->sv.device_id, "%s", d->id);
 	snprintf(d->sv.mode, sizeof d->sv.mode, "%s", d->mode);
 	d->sv.pressure_pa = sp.pressure_pa;
@@ -417,7 +421,8 @@ static void pub_slow(hav_publisher *p, struct pub_dev *d)
 		memset(&sx, 0, sizeof sx);
 		snprintf(sx.device_id, sizeof sx.device_id, "%s", d->id);
 		sx.f_op_hz = d->f_op_hz;
-		dds_write(p->wr[HAV_T_SPECTRUM], &sx);
+		if ((wrc = dds_write(p->wr[HAV_T_SPECTRUM], &sx)) < 0)
+			hav_warn("spectrum of %s: %s", d->id, dds_strretcode(wrc));
 	}
 	d->dirty = 0;
 }
@@ -465,7 +470,9 @@ static void pub_status(hav_publisher *p)
 	s.uptime_s = (double)(pub_mono() - p->t_start_ns) * 1e-9;
 	pub_status_state(p, &s.state_alerts, s.state_alert, sizeof s.state_alert);
 	p->alerts_sent = s.state_alerts;
-	dds_write(p->wr[HAV_T_STATUS], &s);
+	dds_return_t wrc = dds_write(p->wr[HAV_T_STATUS], &s);
+	if (wrc < 0)
+		hav_warn("status: %s", dds_strretcode(wrc));
 }
 
 static int pub_match(const char *pattern, const char *id)
@@ -600,6 +607,7 @@ static void pub_take_assignment(hav_publisher *p, const havtune_Command *cmd)
 	char by[HAV_DEVICE_ID_ESCAPED_SIZE];
 	int rc;
 
+	/* lengths, not errors: this size holds the escape of any ABI field */
 	(void)hav_device_id_escape(dev, sizeof dev, cmd->device_id, sizeof cmd->device_id);
 	(void)hav_device_id_escape(op, sizeof op, cmd->operator_id, sizeof cmd->operator_id);
 	(void)hav_device_id_escape(by, sizeof by, cmd->sender, sizeof cmd->sender);
@@ -865,6 +873,8 @@ static void pub_live(hav_publisher *p)
 		       d->is_sim == 2 ? "sim:twin" : d->is_sim ? "sim:builtin" : "stream",
 		       d->f_op_hz, d->f_op_true_hz, d->f_i_hz, d->pressure_pa, d->mode, d->ahv, d->a8);
 	}
+	/* unchecked: the --live lines are for a terminal watching; one gone (SIGPIPE is
+	 * ignored) must not stop the daemon */
 	fflush(stdout);
 }
 
@@ -878,8 +888,10 @@ static void *pub_main(void *arg)
 	pub_status(p);
 	atomic_store_explicit(&p->ready, 1, memory_order_release);
 	while (!atomic_load_explicit(&p->stop, memory_order_acquire)) {
-		poll(&pfd, 1, 20);
+		poll(&pfd, 1, 20); /* unchecked: woken, timed out or failed, the pass is the same */
 		if (read(p->e->wake_fd, &v, sizeof v) < 0) {
+			/* unchecked: EAGAIN when the poll timed out; the ring, not the count,
+			 * says what there is to drain */
 		}
 		pub_drain(p);
 		pub_take_commands(p);
@@ -938,6 +950,7 @@ int hav_publisher_start(hav_publisher *p)
 
 	/* Just below the RT thread when permitted: a prompt hand-off to DDS keeps the
 	 * sample-to-subscriber latency down; DDS calls stay off the RT thread itself. */
+	/* unchecked: as in hav_engine_start (values checked by the config) */
 	pthread_attr_init(&attr);
 	if (sp.sched_priority > 0) {
 		pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
@@ -961,7 +974,7 @@ int hav_publisher_ready(hav_publisher *p)
 void hav_publisher_stop(hav_publisher *p)
 {
 	atomic_store_explicit(&p->stop, 1, memory_order_release);
-	pthread_join(p->th, NULL);
+	pthread_join(p->th, NULL); /* fails only for a thread never started or detached */
 }
 
 uint64_t hav_publisher_consumed(const hav_publisher *p)
@@ -975,6 +988,7 @@ void hav_publisher_destroy(hav_publisher *p)
 		return;
 	hav_state_close(p->state);
 	hav_sessions_close(p->sess);
+	/* unchecked: at the end; a failed delete leaves only what the process exit takes */
 	dds_delete(p->pp);
 	free(p);
 }
