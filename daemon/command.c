@@ -15,7 +15,7 @@
  * control bytes as \n, \r, \t or \xHH, non-ASCII as \xHH), the one the rest of havd uses. */
 static const char *esc(const char *field, char *buf, size_t n)
 {
-	(void)hav_device_id_escape(buf, n, field, SIZE_MAX);
+	(void)hav_device_id_escape(buf, n, field, SIZE_MAX); /* a length; a cut one ends in "..." */
 	return buf;
 }
 

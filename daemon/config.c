@@ -562,7 +562,7 @@ int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 		return rc;
 	}
 	rc = ini_parse_stream(cfg_ini_reader, &x, cfg_ini_handler, &x);
-	fclose(x.f);
+	fclose(x.f); /* unchecked: read only */
 	if (x.failed) {
 		/* the message quotes the file's text: a CR or another control character of it is
 		 * shown as \xNN, not sent to the terminal or the journal (tests/fuzz) */

@@ -612,9 +612,9 @@ static int eng_pass(hav_engine *e, uint64_t now)
 			/* READY -> ACTIVE unless the main thread has asked to DETACH meanwhile (a
 			 * plain store would overwrite that, and the main thread would wait for a
 			 * release that never comes) */
-			if (atomic_compare_exchange_strong_explicit(&sl->state, &st, HAV_SLOT_ACTIVE,
-								    memory_order_acq_rel,
-								    memory_order_acquire)) {
+			if (atomic_compare_exchange_strong_explicit(
+				    &sl->state, &st, HAV_SLOT_ACTIVE, memory_order_acq_rel,
+				    memory_order_acquire)) {
 				hav_engine_slot_begin(sl);
 				st = HAV_SLOT_ACTIVE;
 			}
@@ -703,6 +703,8 @@ int hav_engine_start(hav_engine *e, int priority, int cpu, int lock)
 	memset(e->buf, 0, sizeof e->buf);
 	memset(e->pbuf, 0, sizeof e->pbuf);
 	memset(e->res, 0, sizeof e->res);
+	/* unchecked: the attr calls fail only on values out of range (rt_priority and rt_cpu
+	 * are checked by the config), and pthread_create reports what it cannot honour */
 	pthread_attr_init(&attr);
 	if (priority > 0) {
 		pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
@@ -729,14 +731,14 @@ int hav_engine_start(hav_engine *e, int priority, int cpu, int lock)
 void hav_engine_stop(hav_engine *e)
 {
 	atomic_store_explicit(&e->stop, 1, memory_order_release);
-	pthread_join(eng_rt_thread, NULL);
+	pthread_join(eng_rt_thread, NULL); /* fails only for a thread never started or detached */
 }
 
 void hav_engine_destroy(hav_engine *e)
 {
 	if (!e)
 		return;
-	close(e->wake_fd);
+	close(e->wake_fd); /* unchecked: an eventfd's close loses nothing */
 	free(e);
 }
 

@@ -443,7 +443,7 @@ static void refuse(struct havd *d, int conn, int rc, const char *why)
 	if (refuse_log_ok(d, now_ns()))
 		hav_warn("producer refused: %s", why);
 	hav_ingest_reply(conn, rc, 0, why, -1); /* best effort: the peer may be gone */
-	close(conn);
+	close(conn); /* unchecked: a socket's close loses nothing */
 	d->rejected++;
 }
 
@@ -857,7 +857,9 @@ static void take_signals(struct havd *d)
 	}
 }
 
-/* What systemd has been told: READY=1 once, the STATUS= line, the watchdog's pings. */
+/* What systemd has been told: READY=1 once, the STATUS= line, the watchdog's pings. No
+ * sd_notify result is checked in havd: it is 0 outside systemd, and a notification lost is
+ * systemd's to act on (no READY fails the start, no WATCHDOG restarts havd). */
 struct sd_state {
 	uint64_t wd_usec;  /* 0: no watchdog */
 	uint64_t last_wd, last_hb, last_status;
@@ -992,6 +994,7 @@ int main(int argc, char **argv)
 out_rt:
 	hav_engine_stop(d->e);
 out_sock:
+	/* unchecked: at exit; a socket file left behind is replaced by the next start */
 	close(d->lfd);
 	unlink(d->sock_path);
 out_pub:

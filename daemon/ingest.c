@@ -53,6 +53,7 @@ int hav_ingest_listen(const char *path, unsigned mode, char *err, size_t errlen)
 	memset(&sa, 0, sizeof sa);
 	sa.sun_family = AF_UNIX;
 	memcpy(sa.sun_path, path, strlen(path) + 1);
+	/* unchecked: a socket left by an earlier run, or ENOENT; bind says what else is wrong */
 	unlink(path);
 	if (bind(fd, (struct sockaddr *)&sa, sizeof sa) < 0)
 		goto fail_fd;
@@ -64,6 +65,7 @@ int hav_ingest_listen(const char *path, unsigned mode, char *err, size_t errlen)
 	return fd;
 
 fail_unlink:
+	/* unwinding: the first failure is the one reported; these cannot add to it */
 	e = errno;
 	unlink(path);
 	errno = e;
@@ -100,6 +102,7 @@ static int geom_check(const hav_shm_header *h, size_t size, char *err, size_t er
 	if (!memchr(h->operator_id, 0, sizeof h->operator_id) ||
 	    (h->operator_id[0] && !hav_operator_id_valid(h->operator_id))) {
 		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+		/* a length, not an error: this size holds the escape of any ABI field */
 		(void)hav_device_id_escape(esc, sizeof esc, h->operator_id, sizeof h->operator_id);
 		snprintf(err, errlen, "header: operator_id \"%s\" is not " HAV_OPERATOR_ID_RULE, esc);
 		return -EINVAL;
@@ -209,6 +212,7 @@ static int recv_hello(int conn, hav_shm_hello *h, int *memfd)
 			size_t nfd = (cm->cmsg_len - CMSG_LEN(0)) / sizeof(int);
 			int fds[2] = {-1, -1};
 			memcpy(fds, CMSG_DATA(cm), (nfd > 2 ? 2 : nfd) * sizeof(int));
+			/* fds not kept are closed: the close of a received fd loses nothing */
 			if (*memfd < 0)
 				*memfd = fds[0];
 			else if (fds[0] >= 0)
@@ -280,7 +284,7 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 		snprintf(err, errlen, "pid %d: mmap: %s", (int)peer.pid, strerror(errno));
 		goto fail_fd;
 	}
-	close(memfd);
+	close(memfd); /* unchecked: the mapping holds the memory; the fd adds nothing */
 	/* Copy first, then validate the copy: the producer may rewrite the header at any time. */
 	memcpy(&copy, map, sizeof copy);
 	if ((e = geom_check(&copy, (size_t)st.st_size, err, errlen)) < 0)
@@ -318,7 +322,7 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 	return 0;
 
 fail_map:
-	munmap(map, (size_t)st.st_size);
+	munmap(map, (size_t)st.st_size); /* unchecked: our own mapping; fails only on EINVAL */
 	/* refused: nothing of the mapping left in s, which a hav_ingest_close would unmap again
 	 * (found by tests/fuzz/fuzz_ingest) */
 	memset(s, 0, sizeof *s);
@@ -327,7 +331,7 @@ fail_map:
 	return e;
 fail_fd:
 	if (memfd >= 0)
-		close(memfd);
+		close(memfd); /* unchecked: refused already; a memfd's close loses nothing */
 	return e;
 }
 
@@ -380,6 +384,7 @@ int hav_ingest_lobby_timeout_ms(const hav_ingest_lobby *l, uint64_t now_ns, int 
 
 void hav_ingest_lobby_close_all(hav_ingest_lobby *l)
 {
+	/* unchecked: sockets that never attached; their close loses nothing */
 	for (unsigned i = 0; i < l->n; i++)
 		close(l->w[i].fd);
 	l->n = 0;
@@ -550,6 +555,8 @@ int hav_ingest_check(hav_ingest_stream *s)
 
 void hav_ingest_close(hav_ingest_stream *s)
 {
+	/* unchecked: munmap of our own mapping fails only on EINVAL, and the close of a
+	 * socket or an eventfd loses nothing */
 	if (s->map) {
 		atomic_store_explicit(&s->cons->state, HAV_SHM_CONS_NONE, memory_order_release);
 		munmap(s->map, s->size);

@@ -542,7 +542,7 @@ static int compact(hav_journal *j)
 	if (!rc && rename(tmp, j->path) < 0)
 		rc = -errno;
 	if (rc) {
-		close(fd);
+		close(fd); /* unchecked: failed already; the copy is discarded */
 		/* the old journal is untouched; the partial copy goes (ENOENT is fine too) */
 		(void)unlink(tmp);
 		return rc;
@@ -553,6 +553,7 @@ static int compact(hav_journal *j)
 		(void)fsync(dfd);
 		close(dfd);
 	}
+	/* unchecked: the old file's records are all in the new one, synced above */
 	if (j->fd >= 0)
 		close(j->fd);
 	j->fd = fd;
@@ -594,7 +595,7 @@ static int load(hav_journal *j, char *err, size_t errlen)
 	if (fd < 0)
 		return fd;
 	rc = load_fd(j, fd, now);
-	close(fd);
+	close(fd); /* unchecked: read only */
 	if (rc < 0) {
 		snprintf(err, errlen, "%s: %s", j->path, strerror(-rc));
 		return rc;
@@ -737,12 +738,14 @@ static hav_journal *journal_new(int backed)
 	j->cap = HAV_JOURNAL_DEVICES;
 	j->fd = -1;
 	j->backed = backed;
-	pthread_mutex_init(&j->lock, NULL);
+	pthread_mutex_init(&j->lock, NULL); /* unchecked: with default attributes it cannot fail */
 	return j;
 }
 
 static void journal_free(hav_journal *j)
 {
+	/* unchecked: what the journal holds is written and synced by hav_journal_flush; the
+	 * close and the destroy of an unlocked mutex cannot lose more */
 	if (j->fd >= 0)
 		close(j->fd);
 	pthread_mutex_destroy(&j->lock);
@@ -834,6 +837,7 @@ hav_journal *hav_journal_recover_file(const char *path, int64_t now_s, hav_journ
 		errno = -fd;
 		return NULL;
 	}
+	/* unchecked closes: read only */
 	if (!(j = journal_new(0))) {
 		close(fd);
 		snprintf(err, errlen, "out of memory");

@@ -174,7 +174,7 @@ hav_sessions *hav_sessions_open(const char *dir, char *warn, size_t warnlen)
 	}
 	if (fd >= 0) {
 		rc = load(s, fd, why, sizeof why);
-		close(fd);
+		close(fd); /* unchecked: read only */
 	} else {
 		/* "PATH: a FIFO, not a regular file": the reason without its path */
 		const char *r = strstr(why, ": ");
@@ -410,7 +410,7 @@ int hav_sessions_flush(hav_sessions *s)
 	if (dfd >= 0) {
 		if (fsync(dfd) < 0)
 			rc = -errno;
-		close(dfd);
+		close(dfd); /* unchecked: a directory opened to be synced */
 	}
 	if (!rc)
 		s->changed = 0;

@@ -45,9 +45,9 @@ hav_state *hav_state_open(const char *dir, char *err, size_t errlen)
 		s->m = NULL;
 		goto fail;
 	}
-	close(fd);
+	close(fd); /* unchecked: the mapping holds the file; the fd adds nothing */
 	fd = -1;
-	clock_gettime(CLOCK_MONOTONIC, &ts);
+	clock_gettime(CLOCK_MONOTONIC, &ts); /* cannot fail: a valid clock and pointer */
 	s->m->version = HAV_STATE_VERSION;
 	s->m->entry_size = sizeof(hav_state_entry);
 	s->m->n_entries = HAV_STATE_DEVICES;
@@ -59,6 +59,7 @@ hav_state *hav_state_open(const char *dir, char *err, size_t errlen)
 	return s;
 
 fail:
+	/* unwinding: the first failure is the one reported; these cannot add to it */
 	e = errno;
 	snprintf(err, errlen, "%s: %s", s->path, strerror(e));
 	if (fd >= 0)
@@ -108,6 +109,7 @@ void hav_state_close(hav_state *s)
 {
 	if (!s)
 		return;
+	/* unchecked: at exit; a state file left behind is replaced by the next start */
 	munmap(s->m, sizeof(hav_state_shm));
 	unlink(s->path);
 	free(s);

@@ -78,6 +78,7 @@ int hav_statefile_open(const char *path, int flags, char *err, size_t errlen)
 			return statefile_say(err, errlen, path, -EINVAL, "a socket or a device");
 		return statefile_say(err, errlen, path, rc, NULL);
 	}
+	/* the closes below: a file refused before anything was read from it */
 	if (fstat(fd, &st) < 0) {
 		int rc = -errno;
 		close(fd);

@@ -84,14 +84,14 @@ int hav_tstate_write(const char *dir, const char *dev, const void *blob, size_t 
 	if (!rc && rename(tmp, path) < 0)
 		rc = -errno;
 	if (rc) {
-		unlink(tmp);
+		unlink(tmp); /* unchecked: the old state stays; a leftover is replaced next time */
 		goto fail;
 	}
 	/* the rename itself must survive a power loss */
 	if ((fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC)) >= 0) {
 		if (fsync(fd) < 0)
 			rc = -errno;
-		close(fd);
+		close(fd); /* unchecked: a directory opened to be synced */
 	}
 	if (!rc)
 		return 0;
@@ -173,6 +173,7 @@ int hav_tstate_read(const char *dir, const char *dev, void *blob, size_t cap, si
 	fd = hav_statefile_open(path, O_RDONLY, err, errlen);
 	if (fd < 0)
 		return fd;
+	/* the closes below: read only */
 	while (n < sizeof buf) {
 		got = read(fd, buf + n, sizeof buf - n);
 		if (got < 0 && errno == EINTR)
