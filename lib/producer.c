@@ -101,13 +101,20 @@ static int connect_daemon(const char *path, double timeout_s, char *err, size_t 
 	if (connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
 		int e = errno;
 		snprintf(err, errlen, "%s: %s (is havd running?)", path, strerror(e));
-		close(fd);
+		close(fd); /* unchecked: a socket that never connected */
 		return -e;
 	}
 	tv.tv_sec = (time_t)timeout_s;
 	tv.tv_usec = (suseconds_t)((timeout_s - (double)tv.tv_sec) * 1e6);
-	setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-	setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+	/* without the timeouts a havd that never answers would hang the hello */
+	if (setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv) < 0 ||
+	    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv) < 0) {
+		int e = errno;
+		snprintf(err, errlen, "%s: socket timeout of %g s: %s", path, timeout_s,
+			 strerror(e));
+		close(fd); /* unchecked: as above */
+		return -e;
+	}
 	return fd;
 }
 
@@ -180,6 +187,7 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		goto fail;
 	if (operator_id && *operator_id && !hav_operator_id_valid(operator_id)) {
 		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+		/* a length, not an error: this size holds the escape of any ABI field */
 		(void)hav_device_id_escape(esc, sizeof esc, operator_id, HAV_SHM_OPERATOR_MAX);
 		snprintf(err, errlen, "operator_id: \"%s\" is not " HAV_OPERATOR_ID_RULE, esc);
 		e = -EINVAL;
@@ -276,10 +284,11 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		snprintf(err, errlen, "%s: refused: %s", path, rep.message);
 		goto fail_sock;
 	}
-	close(memfd);
+	close(memfd); /* unchecked: the mapping holds the memory; the fd adds nothing */
 	p->last_check_ns = now_ns();
 	return p;
 
+	/* unwinding: e is the failure reported; these closes and munmap cannot add to it */
 fail_sock:
 	if (p->doorbell >= 0)
 		close(p->doorbell);
@@ -356,6 +365,8 @@ ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_
 		/* wrap-safe "old < wake <= new": a span completed in this write */
 		if (wake - (p->widx - take) - 1 < (uint64_t)take &&
 		    write(p->doorbell, &one, sizeof one) < 0) {
+			/* unchecked: the eventfd is full only when havd has rings unread, so it
+			 * is being woken anyway; and havd reads the ring every period */
 		}
 	}
 	atomic_store_explicit(&p->prod->heartbeat_ns, now, memory_order_relaxed);
@@ -412,6 +423,8 @@ int hav_producer_detach(hav_producer *p)
 		return 0;
 	if (!p->gone && send(p->sock, &bye, sizeof bye, MSG_NOSIGNAL | MSG_DONTWAIT) < 0)
 		rc = -errno;
+	/* unchecked: the close of a socket or an eventfd loses nothing, munmap of our own
+	 * mapping fails only on EINVAL */
 	close(p->sock);
 	if (p->doorbell >= 0)
 		close(p->doorbell);
