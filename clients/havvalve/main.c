@@ -193,6 +193,7 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 			double age = (double)(dds_time() - si[i].source_timestamp) * 1e-9;
 			int what = valve_follow_sample(&r->f, s->pressure_pa, s->mode, age,
 						       valve_mono());
+			/* the loans returned here are rd's own: that cannot fail */
 			if (valve_apply(r, what) < 0) {
 				dds_return_loan(rd, buf, n);
 				return -1;
@@ -210,25 +211,36 @@ static int valve_loop(struct valve_run *r, dds_entity_t pp, dds_entity_t rd)
 	dds_entity_t ws = dds_create_waitset(pp), cond = dds_create_readcondition(rd, DDS_ANY_STATE);
 	uint64_t wd_usec = 0;
 	double t_wd = 0.0;
+	dds_return_t wrc = ws < 0 ? ws : cond < 0 ? cond : dds_waitset_attach(ws, cond, 0);
 	int rc = 0;
 
-	dds_waitset_attach(ws, cond, 0);
+	/* without the waitset the loop would spin instead of waiting: an error, as the reader's */
+	if (wrc < 0) {
+		valve_log(VALVE_ERR, "DDS waitset: %s", dds_strretcode(wrc));
+		rc = -1;
+	}
 	if (sd_watchdog_enabled(0, &wd_usec) <= 0)
 		wd_usec = 0;
-	while (!valve_stop_sig) {
+	while (!rc && !valve_stop_sig) {
 		/* 50 ms: the timeout's resolution and the latency of SIGTERM */
-		dds_waitset_wait(ws, NULL, 0, DDS_MSECS(50));
+		if ((wrc = dds_waitset_wait(ws, NULL, 0, DDS_MSECS(50))) < 0) {
+			valve_log(VALVE_ERR, "DDS waitset: %s", dds_strretcode(wrc));
+			rc = -1;
+			break;
+		}
 		if (valve_take(r, rd) < 0 ||
 		    valve_apply(r, valve_follow_tick(&r->f, valve_mono())) < 0) {
 			rc = -1;
 			break;
 		}
+		/* sd_notify's result is not checked here or below: 0 outside systemd, and a lost
+		 * notification is systemd's to act on (a missed ping restarts us) */
 		if (wd_usec && valve_mono() - t_wd >= (double)wd_usec * 0.5e-6) {
 			sd_notify(0, "WATCHDOG=1");
 			t_wd = valve_mono();
 		}
 	}
-	dds_delete(ws);
+	dds_delete(ws); /* unchecked: the participant's delete at exit takes it too */
 	return rc;
 }
 
@@ -264,7 +276,7 @@ int main(int argc, char **argv)
 	/* the safe state first, before anything is known */
 	if (valve_apply(&r, VALVE_TRANSITION) < 0 || (rd = valve_reader(&c, &pp)) < 0) {
 		if (pp > 0)
-			dds_delete(pp);
+			dds_delete(pp); /* unchecked: failing already */
 		valve_output_close(r.out);
 		return HAV_EXIT_FAIL;
 	}
@@ -283,7 +295,7 @@ int main(int argc, char **argv)
 			  "SIGTERM" : "error", valve_state_name(&r.f, st, sizeof st), r.f.level,
 			  valve_output_unit(r.out), raw, valve_output_name(r.out));
 	}
-	dds_delete(pp);
+	dds_delete(pp); /* unchecked: at exit, after the safe state was written */
 	valve_output_close(r.out);
 	return rc < 0 ? HAV_EXIT_FAIL : HAV_EXIT_OK;
 }

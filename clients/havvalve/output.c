@@ -35,6 +35,7 @@ static int valve_read_text(const char *path, char *buf, size_t n)
 	FILE *f = fopen(path, "re");
 	if (!f)
 		return -errno;
+	/* the fcloses: read only */
 	if (!fgets(buf, (int)n, f)) {
 		fclose(f);
 		return -EIO;
@@ -177,7 +178,8 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, char *err, siz
 		snprintf(path, sizeof path, "%s/export", chip);
 		if ((rc = valve_write_ll(path, c->pwm_channel, err, errlen)) < 0)
 			return rc;
-		/* the kernel creates pwmM (and udev fixes its group) shortly after the export */
+		/* the kernel creates pwmM (and udev fixes its group) shortly after the export
+		 * (nanosleep unchecked: an EINTR only shortens one of the waits) */
 		for (int i = 0; i < 100 && access(o->dir, F_OK) < 0; i++)
 			nanosleep(&(struct timespec){0, 10000000}, NULL);
 		if (access(o->dir, F_OK) < 0) {
