@@ -413,7 +413,7 @@ int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner
 	rc = 0;
 done:
 	if (trace)
-		fclose(trace);
+		fclose(trace); /* unchecked: $HAVSIM_TRACE is a debugging aid */
 	if (have_ad)
 		adaptive_free(&ad);
 	free(o);

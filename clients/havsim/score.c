@@ -338,7 +338,7 @@ int cmd_score(int argc, char **argv)
 				       "%6.3f\n", score_set[k].name, sim_tuner_name[tq], m.pen_mean,
 				       m.pen_p95, m.settle3, m.settle1, m.ahw, m.vapm, m.ripple,
 				       m.t_pass_max_db, m.pass_ratio);
-			fflush(stdout);
+			fflush(stdout); /* row by row; a write error shows in the exit code below */
 		}
 		if (json)
 			hav_json_end(&j);
@@ -347,6 +347,6 @@ int cmd_score(int argc, char **argv)
 		hav_json_end(&j);
 		hav_json_end(&j);
 	}
-	return fflush(stdout) == 0 ? HAV_EXIT_OK : HAV_EXIT_FAIL;
+	return fflush(stdout) == 0 && !ferror(stdout) ? HAV_EXIT_OK : HAV_EXIT_FAIL;
 }
 
