@@ -181,7 +181,7 @@ static void print_status(hav_json *j, const havtune_Status *x, int json)
 		/* still one line per sample: the alert (havd(8) State alerts) at its end, escaped
 		 * as every text from DDS */
 		if (x->state_alerts) {
-			char a[4 * sizeof x->state_alert + 1];
+			char a[4 * sizeof x->state_alert + 1]; /* 4 bytes a byte: never cut */
 			(void)hav_device_id_escape(a, sizeof a, x->state_alert, sizeof x->state_alert);
 			printf(", state alerts %u: %s", (unsigned)x->state_alerts, a);
 		}
@@ -283,7 +283,7 @@ static void print_alert(hav_json *j, const havtune_Alert *x, int json)
 {
 	char e[4 * sizeof x->alert_id + 1], by[HAV_DEVICE_ID_ESCAPED_SIZE];
 
-	(void)hav_device_id_escape(e, sizeof e, x->alert_id, sizeof x->alert_id);
+	(void)hav_device_id_escape(e, sizeof e, x->alert_id, sizeof x->alert_id); /* never cut */
 	if (!json) {
 		printf("%s %s %s %s: value %.4g threshold %.4g%s%s\n", e, x->severity, x->state,
 		       x->day, x->value, x->threshold, x->ack_by[0] ? "  by " : "",
@@ -923,7 +923,8 @@ static int do_fleet_command(dds_entity_t pp, const struct ctl_opts *o)
 		if (o->kind == havtune_CMD_ASSIGN)
 			snprintf(c.operator_id, sizeof c.operator_id, "%s", o->arg2);
 	}
-	/* what was there before the command does not count */
+	/* what was there before the command does not count; the loans returned below are rd's
+	 * and rx's own, which cannot fail */
 	void *buf[16] = {NULL};
 	dds_sample_info_t si[16];
 	int n;

@@ -206,7 +206,7 @@ int acq_calib_record(const acq_config *c, const acq_calib_result *r, const char 
 		rc = -errno;
 		snprintf(err, errlen, "%s: cannot append: %s", path, strerror(errno));
 		if (fd >= 0)
-			close(fd);
+			close(fd); /* unchecked: nothing was written through it */
 		return rc;
 	}
 	hav_utc_string((int64_t)now, when, sizeof when);
@@ -279,6 +279,7 @@ int acq_calib_last(const acq_config *c, hav_producer_calibration *out, char *err
 							     : strerror(errno));
 		return -errno;
 	}
+	/* the closes below: read only */
 	if (fstat(fd, &st) < 0 || !S_ISREG(st.st_mode)) {
 		snprintf(err, errlen, "%s: not a regular file (refused)", path);
 		close(fd);

@@ -52,7 +52,7 @@ static int acq_sysfs_read(const char *path, char *buf, size_t len)
 	if (fd < 0)
 		return -errno;
 	r = read(fd, buf, len - 1);
-	close(fd);
+	close(fd); /* unchecked: read only */
 	if (r < 0)
 		return -errno;
 	buf[r] = 0;
@@ -72,7 +72,7 @@ static int acq_sysfs_write(const char *path, const char *v)
 	r = write(fd, v, n);
 	if (r < 0) {
 		int e = errno;
-		close(fd);
+		close(fd); /* unchecked: the write's error is the one to report */
 		return -e;
 	}
 	return close(fd) < 0 ? -errno : (size_t)r == n ? 0 : -EIO;
@@ -607,7 +607,7 @@ static void acq_iio_close(acq_source *s)
 	if (acq_sysfs_write(path, "0") < 0 && access(d->dir, F_OK) == 0)
 		acq_log(ACQ_LOG_WARN, "iio: %s: could not disable the buffer", path);
 	if (d->fd >= 0)
-		close(d->fd);
+		close(d->fd); /* unchecked: the buffer's character device, read only */
 	free(d->buf);
 	free(d);
 }

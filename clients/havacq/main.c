@@ -68,7 +68,7 @@ static void acq_sleep_ms(long ms)
 {
 	struct timespec ts = {ms / 1000, (ms % 1000) * 1000000L};
 
-	nanosleep(&ts, NULL);
+	nanosleep(&ts, NULL); /* unchecked: EINTR (a signal) only shortens it */
 }
 
 static uint64_t acq_after(double s)
@@ -408,7 +408,7 @@ static void acq_summary(acq_run *r, int rc)
 		       (unsigned long long)r->st.lost, (unsigned long long)r->st.attaches,
 		       (unsigned long long)r->st.device_losses, acq_clock_drift_ppm(&r->clk),
 		       (unsigned long long)r->clk.clamped, rc);
-	fflush(stdout);
+	fflush(stdout); /* unchecked: the exit code stays the run's, not the summary's */
 }
 
 static int acq_stream(acq_run *r)
