@@ -74,6 +74,7 @@ static char *sec_slurp(const char *path, size_t *len)
 	if (!f)
 		return NULL;
 	buf = malloc((size_t)SEC_MAX_FILE + 1);
+	/* the fcloses: read only */
 	if (!buf) {
 		fclose(f);
 		errno = ENOMEM;
@@ -659,6 +660,8 @@ static int sec_participant_claim(dds_entity_t rd, const dds_guid_t *key, char *s
 			break;
 		}
 	}
+	/* unchecked: br's own loan, and br is this call's reader (a failed delete leaves only
+	 * what the participant's delete takes) */
 	if (got > 0)
 		dds_return_loan(br, buf, got);
 	dds_delete(br);

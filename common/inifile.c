@@ -62,7 +62,7 @@ int hav_ini_parse_file(const char *path, hav_ini_key_fn fn, void *user, char *er
 		return -EINVAL;
 	}
 	rc = ini_parse_stream(reader, &x, on_key, &x);
-	fclose(x.f);
+	fclose(x.f); /* unchecked: read only */
 	if (x.bad)
 		return -EINVAL;
 	if (rc > 0) {

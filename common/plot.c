@@ -873,7 +873,7 @@ out:
 	if (fclose(fp) != 0 && !rc)
 		rc = fail(err, errlen, -errno, path, "%s", strerror(errno));
 	if (rc)
-		remove(path);
+		remove(path); /* unchecked: rc is the error reported; this tidies up */
 	return rc;
 }
 

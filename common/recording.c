@@ -480,7 +480,7 @@ hav_recording *hav_recording_open(const char *path, const hav_recording_opts *op
 		rewind(r->f);
 		rc = csv_open(r, opts, err, errlen);
 	} else {
-		fclose(r->f);
+		fclose(r->f); /* unchecked: read only; libsndfile opens the path itself */
 		r->f = NULL;
 		rc = sf_open_(r, opts, err, errlen);
 	}
@@ -571,6 +571,7 @@ void hav_recording_close(hav_recording *r)
 {
 	if (!r)
 		return;
+	/* unchecked: a recording read, not written */
 	if (r->f)
 		fclose(r->f);
 	if (r->sf)
