@@ -502,7 +502,7 @@ static void admit(struct havd *d, int conn, hav_ingest_stream *sp)
 	}
 	if (rc < 0) {
 		hav_warn("producer pid %d (%s) refused: %s", (int)s.g.pid, s.g.device_id, err);
-		hav_ingest_reply(conn, rc, 0, err, -1);
+		hav_ingest_reply(conn, rc, 0, err, -1); /* best effort: the peer may be gone */
 		hav_ingest_close(&s);
 		d->rejected++;
 		return;

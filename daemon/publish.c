@@ -38,6 +38,7 @@ struct pub_dev {
 	int is_sim;
 	double ahv, a8, f_op_hz, f_i_hz, f_op_true_hz;
 	hav_state_values sv;   /* what the latest-state block holds for it */
+	int sv_refused;        /* the block had no entry for it (logged once) */
 	int has_bands;
 	double t_mag, t_phase, t_coh;
 	/* the tuner's set-point (has_tuner) */
@@ -269,6 +270,19 @@ static void pub_exposure(hav_publisher *p, const hav_result *r)
 		hav_warn("exposure of %s: %s", r->device_id, dds_strretcode(wrc));
 }
 
+/* A device's values into the latest-state block; a block with no entry left is said once. */
+static void pub_state_put(hav_publisher *p, struct pub_dev *d)
+{
+	int rc;
+
+	if (!p->state)
+		return;
+	rc = hav_state_update(p->state, &d->sv);
+	if (rc < 0 && !d->sv_refused)
+		hav_warn("%s: not in the latest-state block: %s", d->id, strerror(-rc));
+	d->sv_refused = rc < 0;
+}
+
 /* A session's key and values as a Partial sample (flag_s points into the caller's fs). */
 static void pub_partial_sample(const hav_publisher *p, const hav_session *ss, havtune_Partial *x,
 			       double fs[HAV_FLAG_COUNT])
@@ -414,8 +428,7 @@ static void pub_slow(hav_publisher *p, struct pub_dev *d)
 	d->sv.f_op_hz = sp.f_op_hz;
 	d->sv.confidence = sp.confidence;
 	d->sv.t_update_ns = pub_mono();
-	if (p->state)
-		hav_state_update(p->state, &d->sv);
+	pub_state_put(p, d);
 	/* without a spectrum stage, an empty band list once a second still carries f_op */
 	if (!d->has_bands) {
 		memset(&sx, 0, sizeof sx);
@@ -777,6 +790,8 @@ static void pub_drain(hav_publisher *p)
 			continue;
 		}
 		pub_exposure(p, &r);
+		/* unchecked: -ENOSPC is the journal's to log and raise (HAV_JOURNAL_ALERT_FULL),
+		 * and the id was checked at the attach (no -EINVAL) */
 		hav_journal_put(p->j, r.device_id, p->today, &r.st);
 		if (r.b.span_s > 0 &&
 		    !hav_sessions_add(p->sess, r.device_id, r.operator_id, p->today, r.b.span_ahw,
@@ -837,8 +852,7 @@ static void pub_drain(hav_publisher *p)
 			d->sv.pressure_pa = d->pressure_pa;
 			d->sv.f_op_hz = r.f_op_hz;
 			d->sv.t_update_ns = r.t_done_ns;
-			if (p->state)
-				hav_state_update(p->state, &d->sv);
+			pub_state_put(p, d);
 			d->ahv = r.b.exposure.ahv;
 			d->a8 = hav_a8_from_energy(r.b.exposure.energy);
 		}
