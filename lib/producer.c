@@ -30,7 +30,7 @@ struct hav_producer {
 	int doorbell;         /* eventfd from havd, or -1 */
 };
 
-static uint64_t hav_now_ns(void)
+static uint64_t now_ns(void)
 {
 	struct timespec ts;
 
@@ -59,7 +59,7 @@ void hav_producer_config_default(hav_producer_config *c, const char *device_id, 
 	c->timeout_s = 2.0;
 }
 
-static uint32_t hav_default_capacity(double fs_hz)
+static uint32_t default_capacity(double fs_hz)
 {
 	uint32_t cap = HAV_SHM_CAP_MIN;
 
@@ -68,9 +68,9 @@ static uint32_t hav_default_capacity(double fs_hz)
 	return cap;
 }
 
-static int hav_producer_check(const hav_producer_config *c, char *err, size_t errlen)
+static int check_config(const hav_producer_config *c, char *err, size_t errlen)
 {
-	uint32_t cap = c->capacity ? c->capacity : hav_default_capacity(c->fs_hz);
+	uint32_t cap = c->capacity ? c->capacity : default_capacity(c->fs_hz);
 
 	if (!(c->timeout_s > 0.0 && c->timeout_s <= 3600.0)) {
 		snprintf(err, errlen, "timeout_s: %g is out of range (expected 0 to 3600)", c->timeout_s);
@@ -80,7 +80,7 @@ static int hav_producer_check(const hav_producer_config *c, char *err, size_t er
 }
 
 
-static int hav_producer_connect(const char *path, double timeout_s, char *err, size_t errlen)
+static int connect_daemon(const char *path, double timeout_s, char *err, size_t errlen)
 {
 	struct sockaddr_un sa;
 	struct timeval tv;
@@ -101,17 +101,24 @@ static int hav_producer_connect(const char *path, double timeout_s, char *err, s
 	if (connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
 		int e = errno;
 		snprintf(err, errlen, "%s: %s (is havd running?)", path, strerror(e));
-		close(fd);
+		close(fd); /* unchecked: a socket that never connected */
 		return -e;
 	}
 	tv.tv_sec = (time_t)timeout_s;
 	tv.tv_usec = (suseconds_t)((timeout_s - (double)tv.tv_sec) * 1e6);
-	setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-	setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+	/* without the timeouts a havd that never answers would hang the hello */
+	if (setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv) < 0 ||
+	    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv) < 0) {
+		int e = errno;
+		snprintf(err, errlen, "%s: socket timeout of %g s: %s", path, timeout_s,
+			 strerror(e));
+		close(fd); /* unchecked: as above */
+		return -e;
+	}
 	return fd;
 }
 
-static int hav_send_hello(int sock, int memfd, uint64_t size)
+static int send_hello(int sock, int memfd, uint64_t size)
 {
 	hav_shm_hello h = {.magic = (uint32_t)HAV_SHM_MAGIC, .type = HAV_SHM_MSG_HELLO,
 			   .version = HAV_SHM_VERSION, .size = size};
@@ -130,7 +137,7 @@ static int hav_send_hello(int sock, int memfd, uint64_t size)
 	return sendmsg(sock, &m, MSG_NOSIGNAL) == (ssize_t)sizeof h ? 0 : -errno;
 }
 
-static ssize_t hav_recv_reply(int sock, hav_shm_reply *rep, int *doorbell)
+static ssize_t recv_reply(int sock, hav_shm_reply *rep, int *doorbell)
 {
 	union { char buf[CMSG_SPACE(sizeof(int))]; struct cmsghdr align; } u;
 	struct iovec iov = {.iov_base = rep, .iov_len = sizeof *rep};
@@ -176,10 +183,11 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		errno = EINVAL;
 		return NULL;
 	}
-	if ((e = hav_producer_check(c, err, errlen)) < 0)
+	if ((e = check_config(c, err, errlen)) < 0)
 		goto fail;
 	if (operator_id && *operator_id && !hav_operator_id_valid(operator_id)) {
 		char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+		/* a length, not an error: this size holds the escape of any ABI field */
 		(void)hav_device_id_escape(esc, sizeof esc, operator_id, HAV_SHM_OPERATOR_MAX);
 		snprintf(err, errlen, "operator_id: \"%s\" is not " HAV_OPERATOR_ID_RULE, esc);
 		e = -EINVAL;
@@ -199,7 +207,7 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		if ((e = hav_shm_calib_check(cal_t, cal_dev, (int64_t)time(NULL), err, errlen)) < 0)
 			goto fail;
 	}
-	cap = c->capacity ? c->capacity : hav_default_capacity(c->fs_hz);
+	cap = c->capacity ? c->capacity : default_capacity(c->fs_hz);
 	size = HAV_SHM_RING_OFFSET + (size_t)cap * sizeof(hav_shm_frame);
 	p = calloc(1, sizeof *p);
 	if (!p) {
@@ -241,7 +249,7 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 	for (int i = 0; i < HAV_SHM_SLOTS; i++)
 		p->hdr->channel_map[i] = (int8_t)((c->present >> i) & 1u ? c->channel_map[i] : -1);
 	snprintf(p->hdr->device_id, sizeof p->hdr->device_id, "%s", c->device_id);
-	p->hdr->producer_start_ns = hav_now_ns();
+	p->hdr->producer_start_ns = now_ns();
 	if (operator_id)
 		snprintf(p->hdr->operator_id, sizeof p->hdr->operator_id, "%s", operator_id);
 	p->hdr->calib_time_s = cal_t;
@@ -253,16 +261,16 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		goto fail_map;
 	}
 	path = c->socket_path ? c->socket_path : hav_producer_default_socket(pathbuf, sizeof pathbuf);
-	p->sock = hav_producer_connect(path, c->timeout_s, err, errlen);
+	p->sock = connect_daemon(path, c->timeout_s, err, errlen);
 	if (p->sock < 0) {
 		e = p->sock;
 		goto fail_map;
 	}
-	if ((e = hav_send_hello(p->sock, memfd, size)) < 0) {
+	if ((e = send_hello(p->sock, memfd, size)) < 0) {
 		snprintf(err, errlen, "%s: send: %s", path, strerror(-e));
 		goto fail_sock;
 	}
-	r = hav_recv_reply(p->sock, &rep, &p->doorbell);
+	r = recv_reply(p->sock, &rep, &p->doorbell);
 	if (r != (ssize_t)sizeof rep || rep.magic != (uint32_t)HAV_SHM_MAGIC ||
 	    rep.type != HAV_SHM_MSG_REPLY) {
 		e = r < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) ? -ETIMEDOUT : -EPROTO;
@@ -276,10 +284,11 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		snprintf(err, errlen, "%s: refused: %s", path, rep.message);
 		goto fail_sock;
 	}
-	close(memfd);
-	p->last_check_ns = hav_now_ns();
+	close(memfd); /* unchecked: the mapping holds the memory; the fd adds nothing */
+	p->last_check_ns = now_ns();
 	return p;
 
+	/* unwinding: e is the failure reported; these closes and munmap cannot add to it */
 fail_sock:
 	if (p->doorbell >= 0)
 		close(p->doorbell);
@@ -322,7 +331,7 @@ ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_
 
 	if (!p || (!frames && n))
 		return -EINVAL;
-	now = hav_now_ns();
+	now = now_ns();
 	if (now - p->last_check_ns > UINT64_C(100000000)) {
 		p->last_check_ns = now;
 		hav_producer_alive(p);
@@ -356,6 +365,8 @@ ssize_t hav_producer_write_p(hav_producer *p, const float *frames, const uint64_
 		/* wrap-safe "old < wake <= new": a span completed in this write */
 		if (wake - (p->widx - take) - 1 < (uint64_t)take &&
 		    write(p->doorbell, &one, sizeof one) < 0) {
+			/* unchecked: the eventfd is full only when havd has rings unread, so it
+			 * is being woken anyway; and havd reads the ring every period */
 		}
 	}
 	atomic_store_explicit(&p->prod->heartbeat_ns, now, memory_order_relaxed);
@@ -381,14 +392,14 @@ uint64_t hav_producer_pending(const hav_producer *p)
 
 int hav_producer_drain(hav_producer *p, double timeout_s)
 {
-	uint64_t t0 = hav_now_ns();
+	uint64_t t0 = now_ns();
 
 	if (!p || !(timeout_s >= 0.0))
 		return -EINVAL;
 	while (hav_producer_pending(p)) {
 		if (!hav_producer_alive(p))
 			return -EPIPE;
-		if ((double)(hav_now_ns() - t0) * 1e-9 > timeout_s)
+		if ((double)(now_ns() - t0) * 1e-9 > timeout_s)
 			return -ETIMEDOUT;
 		usleep(1000);
 	}
@@ -412,6 +423,8 @@ int hav_producer_detach(hav_producer *p)
 		return 0;
 	if (!p->gone && send(p->sock, &bye, sizeof bye, MSG_NOSIGNAL | MSG_DONTWAIT) < 0)
 		rc = -errno;
+	/* unchecked: the close of a socket or an eventfd loses nothing, munmap of our own
+	 * mapping fails only on EINVAL */
 	close(p->sock);
 	if (p->doorbell >= 0)
 		close(p->doorbell);
