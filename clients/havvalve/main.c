@@ -2,6 +2,7 @@
 // havvalve: follows one device's absorber set-point (DDS) on the pressure regulator, and puts
 // it in the safe state when the set-points stop, go stale or at exit (havvalve(8)).
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -56,27 +57,36 @@ static int valve_setup(int argc, char **argv, valve_config *c, int *check_only)
 	long domain = -2;
 	char err[600];
 
-	for (int i = 1; i < argc; i++) {
-		if (!strcmp(argv[i], "--help")) {
-			usage(stdout);
-			return HAV_EXIT_OK;
-		} else if (!strcmp(argv[i], "--config") && i + 1 < argc) {
-			cfg = argv[++i];
-		} else if (!strcmp(argv[i], "--device-id") && i + 1 < argc) {
-			dev = argv[++i];
-		} else if (!strcmp(argv[i], "--sysfs-root") && i + 1 < argc) {
-			root = argv[++i];
-		} else if (!strcmp(argv[i], "--dds-domain") && i + 1 < argc) {
-			if (hav_cli_long(argv[++i], "--dds-domain", 0, 232, &domain, err,
-					 sizeof err) < 0)
+	static const struct option opts[] = {
+		{"help", no_argument, NULL, 'h'}, {"config", required_argument, NULL, 'c'},
+		{"device-id", required_argument, NULL, 'i'},
+		{"sysfs-root", required_argument, NULL, 'r'},
+		{"dds-domain", required_argument, NULL, 'd'},
+		{"check-config", no_argument, NULL, 'k'}, {NULL, 0, NULL, 0}};
+	int ch;
+
+	optind = 1;
+	opterr = 0;
+	while ((ch = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+		switch (ch) {
+		case 'h': usage(stdout); return HAV_EXIT_OK;
+		case 'c': cfg = optarg; break;
+		case 'i': dev = optarg; break;
+		case 'r': root = optarg; break;
+		case 'd':
+			if (hav_cli_long(optarg, "--dds-domain", 0, 232, &domain, err, sizeof err) < 0)
 				goto bad;
-		} else if (!strcmp(argv[i], "--check-config")) {
-			*check_only = 1;
-		} else {
+			break;
+		case 'k': *check_only = 1; break;
+		default:
 			fprintf(stderr, "havvalve: %s: unknown option or missing value (see --help)\n",
-				argv[i]);
+				argv[optind - 1]);
 			return HAV_EXIT_USAGE;
 		}
+	}
+	if (optind < argc) {
+		fprintf(stderr, "havvalve: %s: unexpected argument (see --help)\n", argv[optind]);
+		return HAV_EXIT_USAGE;
 	}
 	if (valve_config_defaults(c, err, sizeof err) < 0 ||
 	    (cfg && valve_config_file(c, cfg, err, sizeof err) < 0))
