@@ -184,7 +184,7 @@ $(BUILD)/bin/havd: $(BUILD)/obj/daemon/havd.o $(LIBHAVD) $(PROG_LIBS)
 $(BUILD)/bin/havtop: EXTRA_LIBS = $(DDS_LIBS) $(CURSES_LIBS)
 $(BUILD)/bin/havctl: EXTRA_LIBS = $(DDS_LIBS)
 $(BUILD)/bin/havfleet: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(SQLITE_LIBS)
-$(BUILD)/bin/havweb: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(MHD_LIBS) $(SODIUM_LIBS)
+$(BUILD)/bin/havweb: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS) $(MHD_LIBS) $(SODIUM_LIBS) $(SQLITE_LIBS)
 $(BUILD)/bin/havvalve: EXTRA_LIBS = $(DDS_LIBS) $(SD_LIBS)
 $(BUILD)/bin/havacq: EXTRA_LIBS = $(ALSA_LIBS) $(SD_LIBS)
 $(BUILD)/bin/%: $(BUILD)/obj/clients/%.o $(PROG_LIBS)
@@ -204,9 +204,10 @@ TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 ACQ_TEST_OBJ := $(patsubst %.c,$(BUILD)/obj/%.o,$(filter-out clients/havacq/main.c \
 	clients/havacq/alsa.c,$(wildcard clients/havacq/*.c)))
 $(filter $(BUILD)/tests/test_acq_%,$(TESTS)): $(ACQ_TEST_OBJ)
-# havweb's configuration, user file and model (not its main and its HTTP side) in test_web.
+# havweb's configuration, user file, model and history (not its main and its HTTP side) in
+# test_web.
 $(BUILD)/tests/test_web: $(BUILD)/obj/clients/havweb/config.o $(BUILD)/obj/clients/havweb/dds.o \
-	$(BUILD)/obj/clients/havweb/users.o
+	$(BUILD)/obj/clients/havweb/users.o $(BUILD)/obj/clients/havweb/history.o
 $(BUILD)/tests/test_web: LDLIBS += $(SODIUM_LIBS)
 $(ACQ_TICK): tests/integ/alsa_havtick.c
 	@mkdir -p $(@D)

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // havweb's configuration: one table of keys ([http] listen, assets, users, session_minutes,
-// tls_cert, tls_key; [dds] domain, topic_prefix), the loopback rule of the listen address (another
+// tls_cert, tls_key; [dds] domain, topic_prefix; [store] path), the loopback rule of the listen address (another
 // address only with TLS and a user file), and where the pages are.
 #include <arpa/inet.h>
 #include <errno.h>
@@ -18,7 +18,7 @@
 #define HAV_DATADIR "/usr/local/share/havtune"
 #endif
 
-enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_CERT, K_KEY, K_DOMAIN, K_PREFIX };
+enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_CERT, K_KEY, K_DOMAIN, K_PREFIX, K_STORE };
 
 struct key {
 	const char *section, *name;
@@ -34,6 +34,7 @@ static const struct key keys[] = {
 	{"http", "tls_key", K_KEY},
 	{"dds", "domain", K_DOMAIN},
 	{"dds", "topic_prefix", K_PREFIX},
+	{"store", "path", K_STORE},
 };
 
 void web_opts_default(web_opts *o)
@@ -44,6 +45,7 @@ void web_opts_default(web_opts *o)
 	snprintf(o->listen, sizeof o->listen, "%s", WEB_LISTEN_DEFAULT);
 	o->dds_domain = -1;
 	o->session_minutes = WEB_SESSION_MINUTES_DEFAULT;
+	snprintf(o->store, sizeof o->store, "%s", WEB_STORE_DEFAULT);
 	snprintf(o->prefix, sizeof o->prefix, "%s",
 		 e && hav_topic_prefix_valid(e) ? e : HAV_TOPIC_PREFIX_DEFAULT);
 }
@@ -67,6 +69,7 @@ void web_config_print(const web_opts *o, FILE *out)
 				fprintf(out, "%ld\n", o->dds_domain);
 			break;
 		case K_PREFIX: fprintf(out, "%s\n", o->prefix); break;
+		case K_STORE: fprintf(out, "%s\n", *o->store ? o->store : "none"); break;
 		}
 	}
 }
@@ -194,6 +197,14 @@ static int set_key(void *user, const char *section, const char *name, const char
 				return -1;
 			}
 			snprintf(o->prefix, sizeof o->prefix, "%s", value);
+			return 0;
+		case K_STORE:
+			/* havfleet's file, opened read only; none: no history */
+			if (!*value || strlen(value) >= sizeof o->store) {
+				snprintf(err, errlen, "path: expected a file or none");
+				return -1;
+			}
+			snprintf(o->store, sizeof o->store, "%s", strcmp(value, "none") ? value : "");
 			return 0;
 		}
 	}

@@ -38,8 +38,12 @@ typedef struct web_opts {
 	double session_minutes;     /**< idle time after which a session ends, 0.01..1440 */
 	char tls_cert[PATH_MAX];    /**< PEM certificate (chain) for https, "": plain http */
 	char tls_key[PATH_MAX];     /**< its PEM private key */
+	char store[PATH_MAX];       /**< havfleet's record store ([store] path), "": none */
 	int listen_line;            /**< the config line of listen (0: the default or none) */
 } web_opts;
+
+/** Default [store] path: the file havfleet's unit writes (StateDirectory=havfleet). */
+#define WEB_STORE_DEFAULT "/var/lib/havfleet/records.db"
 
 /** Default idle expiry of a session, minutes. */
 #define WEB_SESSION_MINUTES_DEFAULT 30
@@ -50,7 +54,7 @@ int web_remote_ok(const web_opts *o);
 void web_opts_default(web_opts *o);
 /**
  * Apply a config file ([http] listen, assets, users, session_minutes, tls_cert, tls_key;
- * [dds] domain, topic_prefix); a listen address of another host than loopback is refused
+ * [dds] domain, topic_prefix; [store] path); a listen address of another host than loopback is refused
  * unless the file configures TLS and users.
  * @return 0, or -EINVAL with "FILE:LINE: key: problem" in err (exit 2)
  */
@@ -178,6 +182,53 @@ int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int t
  */
 int web_dds_command(web_model *m, const havtune_Command *c);
 
+/**
+ * Wait until the alert's state is state (havfleet took an acknowledgement), at most timeout_ms.
+ * @param id     the alert id as /api/ack takes it (raw: compared with the model's escape of it)
+ * @param state  "acknowledged", say
+ * @param ack_by receives its ack_by (escaped) when it is reached; may be NULL
+ * @return 1 reached, 0 timed out (or no such alert), -1 the model stops
+ */
+int web_model_alert_wait(web_model *m, const char *id, const char *state, int timeout_ms,
+			 char *ack_by, size_t n);
+
+/* ---- history (history.c): a person's days from havfleet's record store, read only */
+
+typedef struct web_history web_history;
+
+/** Days one /api/history answer holds (the newest; more are counted in not_shown). */
+#define WEB_HISTORY_DAYS 366
+
+/** A history over the store at path ("": none; the file is opened at the first request). */
+web_history *web_history_create(const char *path);
+/** Close and free (NULL-safe). */
+void web_history_destroy(web_history *h);
+/**
+ * Check a history request's parameters.
+ * @param op        operator id (HAV_OPERATOR_ID_RULE), required
+ * @param from, to  days YYYY-MM-DD (hav_records_day_valid) or NULL; from not after to
+ * @return 0, or -EINVAL with "FIELD: problem" in err
+ */
+int web_history_args(const char *op, const char *from, const char *to, char *err, size_t errlen);
+/**
+ * /api/history: {"operator","from","to","eav","elv","days":[{day,a8,points,status,amendment,
+ * sealed,seal_seq,tools_total,tools:[{device,ahv,trigger_time_s,a8,points,amendment,sealed}]}],
+ * "not_shown","max"}, newest day first. The arguments checked by web_history_args.
+ * @return 0, -ENOENT (no store: none configured, or no file yet), -EIO, -ENOMEM; err says what
+ */
+int web_history_json(web_history *h, const char *op, const char *from, const char *to,
+		     FILE *out, char *err, size_t errlen);
+/** /api/history.csv: havfleet history --csv's header and rows, through web_csv_guard.
+ *  @return as web_history_json */
+int web_history_csv(web_history *h, const char *op, const char *from, const char *to,
+		    FILE *out, char *err, size_t errlen);
+/**
+ * Copy CSV text to out with every field that starts with = + - @, a tab or a CR, and is not
+ * a number, led by a ' (a spreadsheet shows it as text instead of running it as a formula).
+ * Quoted fields keep their quotes, the ' inside them.
+ */
+void web_csv_guard(const char *csv, size_t len, FILE *out);
+
 /* ---- HTTP (http.c) */
 
 typedef struct web_http web_http;
@@ -190,11 +241,12 @@ typedef struct web_http web_http;
  * @param users   who may log in (NULL or none: read-only for everyone)
  * @param session_minutes  a session's idle expiry
  * @param cert_pem, key_pem  PEM texts for https (both), or NULL for plain http
+ * @param hist    the record store's history (the history views answer 503 without a store)
  * @return the server, or NULL after one log line
  */
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
 			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem);
+			 const char *key_pem, web_history *hist);
 /** The port it listens on (the one chosen when asked for 0). */
 unsigned web_http_port(const web_http *h);
 /** Stop serving (the SSE streams end first: web_dds_stop before) and free (NULL-safe). */

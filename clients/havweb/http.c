@@ -2,8 +2,9 @@
 // havweb's HTTP side (libmicrohttpd, a thread per connection): the pages, their static files
 // (a fixed list, nothing else of the folder), the JSON API and the Server-Sent Events stream;
 // with a user file, logins (sessions in a cookie, a CSRF token per session) and the
-// supervisors' actions as POSTs that publish a DDS Command. Anything else than GET and HEAD
-// on a page or a view, or than POST on an action, is 405.
+// supervisors' actions as POSTs that publish a DDS Command (an acknowledgement awaited on the
+// Alert topic); a person's history from havfleet's record store, as JSON and CSV. Anything
+// else than GET and HEAD on a page or a view, or than POST on an action, is 405.
 #include <errno.h>
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -22,6 +23,7 @@
 #include <sodium.h>
 
 #include "havweb.h"
+#include "json.h"
 
 #define SSE_KEEPALIVE_MS 10000
 #define MAX_CONNECTIONS 64
@@ -45,6 +47,7 @@ struct session {
 struct web_http {
 	struct MHD_Daemon *d;
 	web_model *m;
+	web_history *hist;
 	const web_users *users;
 	double idle_s;
 	int tls;
@@ -72,6 +75,7 @@ static const struct {
 	{"alerts.js", "text/javascript; charset=utf-8"},
 	{"device.js", "text/javascript; charset=utf-8"},
 	{"login.js", "text/javascript; charset=utf-8"},
+	{"history.js", "text/javascript; charset=utf-8"},
 	{"favicon.svg", "image/svg+xml"},
 };
 
@@ -83,6 +87,7 @@ static const struct {
 	{"/alerts", "alerts.html"},
 	{"/device", "device.html"},
 	{"/login", "login.html"},
+	{"/history", "history.html"},
 };
 
 /* The headers of every response; an API response is never cached. */
@@ -633,6 +638,62 @@ static void req_done(void *cls, struct MHD_Connection *c, void **con_cls,
 	*con_cls = NULL;
 }
 
+/* ---- history --------------------------------------------------------------------------- */
+
+/* A day parameter: absent and empty (a form's blank date field) are no bound. */
+static const char *day_arg(struct MHD_Connection *c, const char *name)
+{
+	const char *v = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, name);
+
+	return v && *v ? v : NULL;
+}
+
+enum hist_kind { HIST_JSON, HIST_CSV, HIST_PDF };
+
+/* GET /api/history, /api/history.csv and /api/history.pdf ?operator=ID&from=DAY&to=DAY. */
+static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
+				  enum hist_kind kind)
+{
+	const char *op = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "operator");
+	const char *from = day_arg(c, "from"), *to = day_arg(c, "to");
+	char err[400], *buf = NULL, cd[160];
+	size_t len = 0;
+	FILE *f;
+	int rc;
+
+	if (web_history_args(op, from, to, err, sizeof err) < 0)
+		return send_err(c, MHD_HTTP_BAD_REQUEST, err);
+	if (kind == HIST_PDF)
+		/* PDF: hav_report_write (common/report.h) answers here once it is in the tree */
+		return send_err(c, MHD_HTTP_NOT_IMPLEMENTED, "report not built");
+	if (!(f = open_memstream(&buf, &len)))
+		return MHD_NO;
+	rc = kind == HIST_CSV ? web_history_csv(h->hist, op, from, to, f, err, sizeof err)
+			      : web_history_json(h->hist, op, from, to, f, err, sizeof err);
+	if (fclose(f) != 0 && rc == 0)
+		rc = -ENOMEM;
+	if (rc < 0) {
+		free(buf);
+		return rc == -ENOMEM ? MHD_NO : send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, err);
+	}
+	if (kind == HIST_JSON)
+		return send_buf(c, MHD_HTTP_OK, "application/json", 1, buf, len, 1);
+	struct MHD_Response *r = MHD_create_response_from_buffer(len, buf, MHD_RESPMEM_MUST_FREE);
+	enum MHD_Result mr;
+	if (!r) {
+		free(buf);
+		return MHD_NO;
+	}
+	headers(r, "text/csv; charset=utf-8", 1);
+	/* the id and the days are of [A-Za-z0-9._-]: nothing to quote in the name */
+	snprintf(cd, sizeof cd, "attachment; filename=\"havtune-history-%s_%s_%s.csv\"", op,
+		 from ? from : "first", to ? to : "last");
+	MHD_add_response_header(r, "Content-Disposition", cd);
+	mr = MHD_queue_response(c, MHD_HTTP_OK, r);
+	MHD_destroy_response(r);
+	return mr;
+}
+
 /* ---- routing --------------------------------------------------------------------------- */
 
 /* A browser's POST carries its page's Origin: one of another site (a login forged from there,
@@ -735,12 +796,18 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	}
 	if (!strcmp(url, "/api/events"))
 		return send_events(h, c, head);
+	if (!strcmp(url, "/api/history"))
+		return do_history(h, c, HIST_JSON);
+	if (!strcmp(url, "/api/history.csv"))
+		return do_history(h, c, HIST_CSV);
+	if (!strcmp(url, "/api/history.pdf"))
+		return do_history(h, c, HIST_PDF);
 	return send_text(c, MHD_HTTP_NOT_FOUND, "not found\n");
 }
 
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
 			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem)
+			 const char *key_pem, web_history *hist)
 {
 	web_http *h = calloc(1, sizeof *h);
 	unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
@@ -752,6 +819,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 		return NULL;
 	}
 	h->m = m;
+	h->hist = hist;
 	h->users = users;
 	h->idle_s = session_minutes * 60.0;
 	h->tls = cert_pem && key_pem;

@@ -141,28 +141,34 @@ static int run(const web_opts *o, const struct sockaddr_storage *ss, const web_u
 	       const char *cert, const char *key)
 {
 	web_model *m = web_model_create();
+	web_history *hist = web_history_create(o->store);
 	web_http *h = NULL;
 	char err[400], url[96];
 	struct timespec t0, t;
 	const struct timespec tick = {0, 100000000L};
 
-	if (!m) {
+	if (!m || !hist) {
 		web_log("no memory for the model");
+		web_model_destroy(m);
+		web_history_destroy(hist);
 		return 1;
 	}
 	if (web_dds_start(m, o->dds_domain, o->prefix, err, sizeof err) < 0) {
 		web_log("%s", err);
 		web_model_destroy(m);
+		web_history_destroy(hist);
 		return 1;
 	}
-	if (!(h = web_http_start(ss, o->assets, m, users, o->session_minutes, cert, key))) {
+	if (!(h = web_http_start(ss, o->assets, m, users, o->session_minutes, cert, key, hist))) {
 		web_dds_stop(m);
 		web_model_destroy(m);
+		web_history_destroy(hist);
 		return 1;
 	}
 	url_of(ss, cert ? "https" : "http", web_http_port(h), url, sizeof url);
-	web_log("serving %s (pages from %s, topics %s*; %s)", url, o->assets, o->prefix,
-		users && users->n ? "logins from the user file" : "read-only, no logins");
+	web_log("serving %s (pages from %s, topics %s*; %s; history from %s)", url, o->assets,
+		o->prefix, users && users->n ? "logins from the user file" : "read-only, no logins",
+		*o->store ? o->store : "no record store");
 	sd_notify(0, "READY=1");
 	clock_gettime(CLOCK_MONOTONIC, &t0);
 	while (!stop_flag) {
@@ -178,6 +184,7 @@ static int run(const web_opts *o, const struct sockaddr_storage *ss, const web_u
 	web_dds_stop(m);
 	web_http_stop(h);
 	web_model_destroy(m);
+	web_history_destroy(hist);
 	web_log("stopped");
 	return 0;
 }

@@ -1,0 +1,232 @@
+// SPDX-License-Identifier: MIT
+// havweb's history: a person's days from havfleet's record store (read only), as the JSON of
+// /api/history and the CSV of /api/history.csv (havfleet history --csv's columns, every text
+// field that a spreadsheet would run as a formula led by a quote).
+#include <errno.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "havweb.h"
+#include "json.h"
+#include "records.h"
+
+struct web_history {
+	pthread_mutex_t mu; /* the store's one connection: records.c is used from one thread */
+	char path[PATH_MAX];
+	hav_records *r;     /* opened at the first request, again after a failure */
+};
+
+web_history *web_history_create(const char *path)
+{
+	web_history *h = calloc(1, sizeof *h);
+
+	if (!h)
+		return NULL;
+	pthread_mutex_init(&h->mu, NULL);
+	snprintf(h->path, sizeof h->path, "%s", path ? path : "");
+	return h;
+}
+
+void web_history_destroy(web_history *h)
+{
+	if (!h)
+		return;
+	hav_records_close(h->r);
+	pthread_mutex_destroy(&h->mu);
+	free(h);
+}
+
+int web_history_args(const char *op, const char *from, const char *to, char *err, size_t errlen)
+{
+	if (!op || !hav_operator_id_valid(op)) {
+		snprintf(err, errlen, "operator: not " HAV_OPERATOR_ID_RULE);
+		return -EINVAL;
+	}
+	if ((from && !hav_records_day_valid(from)) || (to && !hav_records_day_valid(to))) {
+		snprintf(err, errlen, "%s: not a day YYYY-MM-DD",
+			 from && !hav_records_day_valid(from) ? "from" : "to");
+		return -EINVAL;
+	}
+	if (from && to && strcmp(from, to) > 0) {
+		snprintf(err, errlen, "from: after to");
+		return -EINVAL;
+	}
+	return 0;
+}
+
+/* The store, opened when it is not; h->mu held. A store havfleet has not made yet is -ENOENT
+ * now and may be there at the next request. */
+static int store(web_history *h, char *err, size_t errlen)
+{
+	if (h->r)
+		return 0;
+	if (!*h->path) {
+		snprintf(err, errlen, "no record store: [store] path = none");
+		return -ENOENT;
+	}
+	h->r = hav_records_open(h->path, HAV_RECORDS_READONLY, err, errlen);
+	if (!h->r)
+		return errno == ENOENT ? -ENOENT : -EIO;
+	return 0;
+}
+
+/* After a failed query the connection is closed: the next request opens the file anew (one
+ * replaced under havweb, say). */
+static int failed(web_history *h, int rc)
+{
+	hav_records_close(h->r);
+	h->r = NULL;
+	return rc == -ENOENT ? -EIO : rc;
+}
+
+static void tool_json(hav_json *j, const hav_records_tool *t)
+{
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "device", t->device_id);
+	hav_json_num(j, "ahv", t->ahv);
+	hav_json_num(j, "trigger_time_s", t->trigger_s);
+	hav_json_num(j, "a8", t->a8);
+	hav_json_num(j, "points", t->points);
+	hav_json_int(j, "amendment", t->amendment);
+	hav_json_bool(j, "sealed", t->sealed);
+	hav_json_end(j);
+}
+
+static void day_json(hav_json *j, const hav_records_day *d)
+{
+	hav_json_obj(j, NULL);
+	hav_json_str(j, "day", d->day);
+	hav_json_num(j, "a8", d->a8);
+	hav_json_num(j, "points", d->points);
+	hav_json_str(j, "status", d->status);
+	hav_json_int(j, "amendment", d->amendment);
+	hav_json_bool(j, "sealed", d->sealed);
+	if (d->sealed)
+		hav_json_int(j, "seal_seq", d->seal_seq);
+	else
+		hav_json_null(j, "seal_seq");
+	hav_json_int(j, "tools_total", d->tools_total);
+	hav_json_arr(j, "tools");
+	for (unsigned i = 0; i < d->n_tools; i++)
+		tool_json(j, &d->tool[i]);
+	hav_json_end(j);
+	hav_json_end(j);
+}
+
+int web_history_json(web_history *h, const char *op, const char *from, const char *to,
+		     FILE *out, char *err, size_t errlen)
+{
+	hav_records_day *days = calloc(WEB_HISTORY_DAYS, sizeof *days);
+	long n;
+	int rc;
+	hav_json j;
+
+	if (!days) {
+		snprintf(err, errlen, "no memory");
+		return -ENOMEM;
+	}
+	pthread_mutex_lock(&h->mu);
+	if ((rc = store(h, err, errlen)) < 0)
+		goto out;
+	if ((n = hav_records_days(h->r, op, from, to, days, WEB_HISTORY_DAYS, err, errlen)) < 0) {
+		rc = failed(h, (int)n);
+		goto out;
+	}
+	hav_json_init(&j, out);
+	hav_json_obj(&j, NULL);
+	hav_json_str(&j, "operator", op);
+	hav_json_str(&j, "from", from);
+	hav_json_str(&j, "to", to);
+	hav_json_num(&j, "eav", 2.5);
+	hav_json_num(&j, "elv", 5.0);
+	hav_json_arr(&j, "days");
+	for (long i = 0; i < n && i < WEB_HISTORY_DAYS; i++)
+		day_json(&j, &days[i]);
+	hav_json_end(&j);
+	hav_json_int(&j, "not_shown", n > WEB_HISTORY_DAYS ? n - WEB_HISTORY_DAYS : 0);
+	hav_json_int(&j, "max", WEB_HISTORY_DAYS);
+	hav_json_end(&j);
+out:
+	pthread_mutex_unlock(&h->mu);
+	free(days);
+	return rc;
+}
+
+int web_history_csv(web_history *h, const char *op, const char *from, const char *to,
+		    FILE *out, char *err, size_t errlen)
+{
+	char *buf = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&buf, &len);
+	long n = 0;
+	int rc;
+
+	if (!f) {
+		snprintf(err, errlen, "no memory");
+		return -ENOMEM;
+	}
+	pthread_mutex_lock(&h->mu);
+	if ((rc = store(h, err, errlen)) == 0 &&
+	    (n = hav_records_history(h->r, op, NULL, from, to, HAV_RECORDS_CSV, f, err, errlen)) < 0)
+		rc = failed(h, (int)n);
+	pthread_mutex_unlock(&h->mu);
+	if (fclose(f) != 0 && rc == 0) {
+		snprintf(err, errlen, "no memory");
+		rc = -ENOMEM;
+	}
+	if (rc == 0)
+		web_csv_guard(buf, len, out);
+	free(buf);
+	return rc;
+}
+
+/* Whether s[0..n) is a plain number as a spreadsheet reads one ("-1.5", "2e-3"). */
+static int is_number(const char *s, size_t n)
+{
+	char tmp[64], *end;
+
+	if (!n || n >= sizeof tmp)
+		return 0;
+	memcpy(tmp, s, n);
+	tmp[n] = 0;
+	(void)strtod(tmp, &end);
+	return *end == 0 && strspn(tmp, "0123456789+-.eE") == n;
+}
+
+/* A field whose first character makes a spreadsheet take it for a formula (OWASP, "CSV
+ * injection"): = + - @, and tab and CR, which some strip before looking. */
+static int formula_lead(int ch)
+{
+	return ch == '=' || ch == '+' || ch == '-' || ch == '@' || ch == '\t' || ch == '\r';
+}
+
+void web_csv_guard(const char *csv, size_t len, FILE *out)
+{
+	size_t i = 0;
+
+	while (i < len) {
+		/* one field: quoted ("..." with "" inside) or up to the next , or newline */
+		int quoted = csv[i] == '"';
+		size_t start = i + (size_t)quoted, end = start;
+		if (quoted) {
+			while (end < len && !(csv[end] == '"' && (end + 1 >= len || csv[end + 1] != '"')))
+				end += csv[end] == '"' ? 2 : 1;
+		} else {
+			while (end < len && csv[end] != ',' && csv[end] != '\n')
+				end++;
+		}
+		if (quoted)
+			fputc('"', out);
+		if (end > start && formula_lead((unsigned char)csv[start]) &&
+		    !is_number(csv + start, end - start))
+			fputc('\'', out);
+		fwrite(csv + start, 1, end - start, out);
+		i = end;
+		if (quoted && i < len)
+			fputc(csv[i++], out); /* the closing quote */
+		if (i < len)
+			fputc(csv[i++], out); /* the , or the newline */
+	}
+}
