@@ -24,19 +24,31 @@
 			return;
 		const b = el('button', 'ack', 'Acknowledge');
 		b.type = 'button';
-		b.setAttribute('aria-label', 'Acknowledge ' + a.kind.replace(/_/g, ' ') + ' of ' +
-			(a.operator || a.device || a.id));
+		const what = a.kind.replace(/_/g, ' ') + ' of ' + (a.operator || a.device || a.id);
+		b.setAttribute('aria-label', 'Acknowledge ' + what);
 		b.addEventListener('click', async () => {
+			/* the server answers once havfleet's Alert sample says "acknowledged" (or
+			 * after its wait): the note says which */
 			b.disabled = true;
-			const r2 = await fetch('/api/ack', {
-				method: 'POST', credentials: 'same-origin',
-				headers: { 'X-CSRF-Token': session.csrf || '' },
-				body: new URLSearchParams({ alert_id: a.id }),
-			});
-			if (!r2.ok) {
-				const d = await r2.json().catch(() => ({}));
+			setText(note, 'Acknowledging ' + what + '… waiting for havfleet to confirm.');
+			let r2, d;
+			try {
+				r2 = await fetch('/api/ack', {
+					method: 'POST', credentials: 'same-origin',
+					headers: { 'X-CSRF-Token': session.csrf || '' },
+					body: new URLSearchParams({ alert_id: a.id }),
+				});
+				d = await r2.json().catch(() => ({}));
+			} catch (e) {
+				r2 = null, d = {};
+			}
+			if (r2 && r2.ok && d.state === 'acknowledged') {
+				setText(note, 'Acknowledged ' + what + ': havfleet confirmed (by ' +
+					(d.ack_by || d.sender) + ').');
+			} else {
 				b.disabled = false;
-				setText(note, 'Not acknowledged: ' + (d.error || r2.status) + '.');
+				setText(note, 'Not acknowledged: ' + (d.error || (r2 ? 'HTTP ' + r2.status :
+					'havweb did not answer')) + '.');
 			}
 		});
 		c.appendChild(b);

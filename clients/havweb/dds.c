@@ -663,16 +663,22 @@ uint64_t web_model_event_seq(web_model *m)
 	return seq;
 }
 
+/* CLOCK_MONOTONIC now + timeout_ms, for pthread_cond_timedwait on m->cond. */
+static void deadline(struct timespec *dl, int timeout_ms)
+{
+	clock_gettime(CLOCK_MONOTONIC, dl);
+	dl->tv_sec += timeout_ms / 1000;
+	dl->tv_nsec += (long)(timeout_ms % 1000) * 1000000L;
+	if (dl->tv_nsec >= 1000000000L)
+		dl->tv_sec++, dl->tv_nsec -= 1000000000L;
+}
+
 int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int timeout_ms)
 {
 	struct timespec dl;
 	int rc = 0;
 
-	clock_gettime(CLOCK_MONOTONIC, &dl);
-	dl.tv_sec += timeout_ms / 1000;
-	dl.tv_nsec += (long)(timeout_ms % 1000) * 1000000L;
-	if (dl.tv_nsec >= 1000000000L)
-		dl.tv_sec++, dl.tv_nsec -= 1000000000L;
+	deadline(&dl, timeout_ms);
 	pthread_mutex_lock(&m->mu);
 	if (*seq > m->last_seq)
 		*seq = m->last_seq;
@@ -872,4 +878,34 @@ int web_dds_command(web_model *m, const havtune_Command *c)
 	if (dds_write(m->wr_cmd, c) < 0 || dds_wait_for_acks(m->wr_cmd, DDS_SECS(2)) < 0)
 		return -EIO;
 	return 0;
+}
+
+int web_model_alert_wait(web_model *m, const char *id, const char *state, int timeout_ms,
+			 char *ack_by, size_t n)
+{
+	char want[ESC(128)];
+	struct timespec dl;
+	int rc = 0, reached = 0;
+
+	/* the model keeps ids escaped: compare the escape of the id asked for */
+	(void)hav_device_id_escape(want, sizeof want, id, strlen(id));
+	deadline(&dl, timeout_ms);
+	pthread_mutex_lock(&m->mu);
+	/* every alert sample ends in an event, which broadcasts the condition */
+	while (!m->stopping && rc == 0) {
+		for (unsigned i = 0; i < m->nalerts && !reached; i++) {
+			const struct alert *a = &m->alerts[i];
+			if (!strcmp(a->id, want) && !strcmp(a->state, state)) {
+				reached = 1;
+				if (ack_by)
+					snprintf(ack_by, n, "%s", a->ack_by);
+			}
+		}
+		if (reached)
+			break;
+		rc = pthread_cond_timedwait(&m->cond, &m->mu, &dl);
+	}
+	rc = m->stopping ? -1 : reached;
+	pthread_mutex_unlock(&m->mu);
+	return rc;
 }

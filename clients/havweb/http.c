@@ -35,6 +35,8 @@
 #define LOGIN_FAIL_DELAY_S 1
 #define COOKIE "havweb_session"
 #define TOKEN_BYTES 32
+/* How long /api/ack waits for havfleet's Alert sample that says "acknowledged". */
+#define ACK_CONFIRM_MS 3000
 
 struct session {
 	int used, role;
@@ -551,14 +553,40 @@ static int mode_ok(const char *s)
 	       !strcmp(s, "manual");
 }
 
+/* 200 for an acknowledgement havfleet confirmed: who it records (its ack_by, escaped). */
+static enum MHD_Result send_ack(struct MHD_Connection *c, const char *sender, const char *by)
+{
+	char *b = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&b, &len);
+	hav_json j;
+
+	if (!f)
+		return MHD_NO;
+	hav_json_init(&j, f);
+	hav_json_obj(&j, NULL);
+	hav_json_bool(&j, "ok", 1);
+	hav_json_str(&j, "action", "ack");
+	hav_json_str(&j, "sender", sender);
+	hav_json_str(&j, "state", "acknowledged");
+	hav_json_str(&j, "ack_by", by);
+	hav_json_end(&j);
+	if (fclose(f) != 0) {
+		free(b);
+		return MHD_NO;
+	}
+	return send_buf(c, MHD_HTTP_OK, "application/json", 1, b, len, 1);
+}
+
 static enum MHD_Result do_action(struct web_http *h, struct MHD_Connection *c,
 				 const struct action *a, const char *body)
 {
 	havtune_Command cmd;
 	char ip[INET6_ADDRSTRLEN], dev[sizeof cmd.device_id], op[sizeof cmd.operator_id],
 		alert[sizeof cmd.alert_id], mode[sizeof cmd.mode], *b = NULL;
+	char ack_by[4 * sizeof cmd.sender + 1] = "";
 	struct session s;
-	int rc;
+	int rc, confirmed = 0;
 
 	if (!session_of(h, c, &s))
 		return send_err(c, MHD_HTTP_FORBIDDEN, "not logged in (POST /login)");
@@ -596,10 +624,22 @@ static enum MHD_Result do_action(struct web_http *h, struct MHD_Connection *c,
 		snprintf(cmd.mode, sizeof cmd.mode, "%s", mode);
 	}
 	rc = web_dds_command(h->m, &cmd);
+	/* an ack is done when havfleet says so: its Alert sample turns "acknowledged" */
+	if (rc == 0 && a->alert)
+		confirmed = web_model_alert_wait(h->m, cmd.alert_id, "acknowledged", ACK_CONFIRM_MS,
+						 ack_by, sizeof ack_by);
 	web_log("%s %s%s%s%s%s by %s from %s: %s", a->name, a->alert ? cmd.alert_id : cmd.device_id,
 		a->op ? " to " : "", a->op ? cmd.operator_id : "", a->mode ? " " : "",
 		a->mode ? cmd.mode : "", s.user, peer(c, ip, sizeof ip),
-		rc == 0 ? "sent" : rc == -ENOTCONN ? "nobody listens" : "not acknowledged");
+		rc == -ENOTCONN ? "nobody listens" : rc < 0 ? "not acknowledged"
+		: !a->alert ? "sent" : confirmed > 0 ? "acknowledged by havfleet"
+		: "sent, havfleet did not confirm within 3 s");
+	if (rc == 0 && a->alert && confirmed <= 0)
+		return send_err(c, MHD_HTTP_GATEWAY_TIMEOUT,
+				"sent, but havfleet did not mark the alert acknowledged within 3 s "
+				"(is havfleet running?)");
+	if (rc == 0 && a->alert)
+		return send_ack(c, s.user, ack_by);
 	if (rc == -ENOTCONN)
 		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
 				a->alert ? "no havfleet takes commands" : "no havd takes commands");
