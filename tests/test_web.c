@@ -5,6 +5,7 @@
 // bounded tables, who holds a device, trends, the views' JSON and the coalesced events.
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,6 +18,7 @@
 #include <sys/stat.h>
 
 #include "../clients/havweb/havweb.h"
+#include "records.h"
 
 /* ---- the listen address ---------------------------------------------------------------- */
 
@@ -250,8 +252,9 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	cr_assert_str_eq(o.listen, "127.0.0.1:8470");
 	cr_assert_eq(o.dds_domain, -1);
 	cr_assert_str_eq(o.prefix, "havtune_");
+	cr_assert_str_eq(o.store, "/var/lib/havfleet/records.db");
 	write_conf("[http]\nlisten = [::1]:9000\nassets = /srv/web\n[dds]\ndomain = 12\n"
-		   "topic_prefix = site2_\n");
+		   "topic_prefix = site2_\n[store]\npath = none\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
 	cr_assert_str_eq(o.listen, "[::1]:9000");
 	cr_assert_str_eq(o.assets, "/srv/web");
@@ -263,7 +266,7 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\n"
 			      "http.users = none\nhttp.session_minutes = 30\n"
 			      "http.tls_cert = none\nhttp.tls_key = none\n"
-			      "dds.domain = 12\ndds.topic_prefix = site2_\n");
+			      "dds.domain = 12\ndds.topic_prefix = site2_\nstore.path = none\n");
 	free(buf);
 	/* a key after another leaves it alone (domain = default once reset session_minutes) */
 	write_conf("[http]\nsession_minutes = 5\n[dds]\ndomain = default\n");
@@ -280,6 +283,9 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	cr_assert_str_eq(o.tls_key, "/k.pem");
 	cr_assert_float_eq(o.session_minutes, 0.5, 1e-12);
 	cr_assert(web_remote_ok(&o));
+	write_conf("[store]\npath = /srv/records.db\n");
+	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
+	cr_assert_str_eq(o.store, "/srv/records.db");
 }
 
 Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = conf_teardown)
@@ -296,6 +302,8 @@ Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = c
 		 ":3: listen: \"10.0.0.1:8470\" is not a loopback"},
 		{"[http]\nsession_minutes = 0\n", ":2: session_minutes: "},
 		{"[http]\nusers =\n", ":2: users: expected a file"},
+		{"[store]\npath =\n", ":2: path: expected a file or none"},
+		{"[store]\nfile = /x\n", ":2: [store] file: unknown key"},
 		{"[http]\n\nlisten = nope\n", ":3: listen: \"nope\" is not an address and port"},
 		{"[http]\nport = 1\n", ":2: [http] port: unknown key"},
 		{"[web]\nlisten = 127.0.0.1:1\n", ":2: [web] listen: unknown key"},
@@ -589,4 +597,248 @@ Test(web_model, events_are_coalesced)
 	web_dds_stop(m);
 	cr_assert_eq(web_model_next_event(m, &seq, ev, sizeof ev, 1000), -1);
 	web_model_destroy(m);
+}
+
+/* ---- acknowledgements confirmed (web_model_alert_wait) */
+
+static void alert(web_model *m, const char *id, const char *state, const char *by)
+{
+	havtune_Alert a;
+
+	memset(&a, 0, sizeof a);
+	snprintf(a.alert_id, sizeof a.alert_id, "%s", id);
+	snprintf(a.state, sizeof a.state, "%s", state);
+	snprintf(a.ack_by, sizeof a.ack_by, "%s", by);
+	web_model_put(m, HAV_T_ALERT, &a);
+	web_model_flush(m); /* its event wakes the waiters, as the DDS thread's poll does */
+}
+
+struct later { web_model *m; const char *id; };
+
+static void *ack_later(void *arg)
+{
+	const struct later *l = arg;
+
+	usleep(150000);
+	alert(l->m, "other", "acknowledged", "x"); /* another alert's event wakes, no more */
+	usleep(50000);
+	alert(l->m, l->id, "acknowledged", "sup");
+	return NULL;
+}
+
+static double mono(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+Test(web_ack, waits_for_the_acknowledged_state)
+{
+	web_model *m = web_model_create();
+	char by[64] = "";
+	pthread_t th;
+	struct later l = {m, "eav/alice/2026-12-24"};
+
+	alert(m, l.id, "raised", "");
+	double t0 = mono();
+	cr_assert_eq(pthread_create(&th, NULL, ack_later, &l), 0);
+	cr_assert_eq(web_model_alert_wait(m, l.id, "acknowledged", 3000, by, sizeof by), 1);
+	double dt = mono() - t0;
+	pthread_join(th, NULL);
+	cr_assert(dt >= 0.19 && dt < 1.0, "confirmed after %.3f s (the ack came at 0.2 s)", dt);
+	cr_assert_str_eq(by, "sup");
+	/* already acknowledged: at once */
+	t0 = mono();
+	cr_assert_eq(web_model_alert_wait(m, l.id, "acknowledged", 3000, NULL, 0), 1);
+	cr_assert(mono() - t0 < 0.05);
+	web_model_destroy(m);
+}
+
+Test(web_ack, times_out_and_ends_with_the_model)
+{
+	web_model *m = web_model_create();
+
+	alert(m, "eav/bob/2026-12-24", "raised", "");
+	double t0 = mono();
+	cr_assert_eq(web_model_alert_wait(m, "eav/bob/2026-12-24", "acknowledged", 300, NULL, 0), 0);
+	double dt = mono() - t0;
+	cr_assert(dt >= 0.29 && dt < 0.6, "timed out after %.3f s (300 ms)", dt);
+	/* an unknown alert, and one whose id differs only by its escape, never match */
+	cr_assert_eq(web_model_alert_wait(m, "nope", "acknowledged", 50, NULL, 0), 0);
+	alert(m, "q\"x", "acknowledged", "sup");
+	cr_assert_eq(web_model_alert_wait(m, "q\"x", "acknowledged", 50, NULL, 0), 1);
+	cr_assert_eq(web_model_alert_wait(m, "q\\\"x", "acknowledged", 50, NULL, 0), 0);
+	web_dds_stop(m);
+	cr_assert_eq(web_model_alert_wait(m, "eav/bob/2026-12-24", "acknowledged", 3000, NULL, 0),
+		     -1);
+	web_model_destroy(m);
+}
+
+/* ---- history (history.c) */
+
+static char *guard(const char *csv)
+{
+	char *buf = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&buf, &len);
+
+	web_csv_guard(csv, strlen(csv), f);
+	fclose(f);
+	return buf;
+}
+
+Test(web_history, csv_formulas_led_by_a_quote)
+{
+	const struct {
+		const char *in, *want;
+	} cases[] = {
+		{"day,device_id,x\n", "day,device_id,x\n"},
+		{"2026-12-24,-A1,-1.5\n", "2026-12-24,'-A1,-1.5\n"},
+		{"=1+2,+x,@SUM(A1),-,-e\n", "'=1+2,'+x,'@SUM(A1),'-,'-e\n"},
+		{"\tx,\rx,a-b,1e-3,-2E+5\n", "'\tx,'\rx,a-b,1e-3,-2E+5\n"},
+		{"\"=HYPERLINK(\"\"x\"\")\",\"a,b\",\"\"\n", "\"'=HYPERLINK(\"\"x\"\")\",\"a,b\",\"\"\n"},
+		{",,\n\n-x", ",,\n\n'-x"},
+		{"-inf,-nan,-0x10\n", "'-inf,'-nan,'-0x10\n"},
+		{"\"-unterminated", "\"'-unterminated"},
+	};
+	for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+		char *g = guard(cases[i].in);
+		cr_assert_str_eq(g, cases[i].want, "case %zu", i);
+		free(g);
+	}
+}
+
+Test(web_history, arguments_checked)
+{
+	char err[200];
+
+	cr_assert_eq(web_history_args("alice", NULL, NULL, err, sizeof err), 0);
+	cr_assert_eq(web_history_args("-x.y_z", "2026-12-01", "2026-12-01", err, sizeof err), 0);
+	const struct {
+		const char *op, *from, *to, *want;
+	} bad[] = {
+		{NULL, NULL, NULL, "operator: "},
+		{"", NULL, NULL, "operator: "},
+		{"unassigned", NULL, NULL, "operator: "},
+		{"a b", NULL, NULL, "operator: "},
+		{"alice", "2026-02-29", NULL, "from: not a day"},
+		{"alice", NULL, "2026-12-24T00", "to: not a day"},
+		{"alice", "1969-12-31", NULL, "from: not a day"},
+		{"alice", "2026-12-02", "2026-12-01", "from: after to"},
+	};
+	for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+		err[0] = 0;
+		cr_assert_eq(web_history_args(bad[i].op, bad[i].from, bad[i].to, err, sizeof err),
+			     -EINVAL, "case %zu", i);
+		cr_assert(!strncmp(err, bad[i].want, strlen(bad[i].want)), "case %zu: %s", i, err);
+	}
+}
+
+static int part(hav_records *r, const char *dev, const char *op, const char *day, double ahv,
+		double t)
+{
+	hav_records_partial p;
+
+	memset(&p, 0, sizeof p);
+	snprintf(p.device_id, sizeof p.device_id, "%s", dev);
+	snprintf(p.operator_id, sizeof p.operator_id, "%s", op);
+	snprintf(p.day, sizeof p.day, "%s", day);
+	snprintf(p.trigger, sizeof p.trigger, "always");
+	p.ahw[0] = p.ahw[1] = p.ahw[2] = ahv / sqrt(3.0);
+	p.ahv = ahv;
+	p.trigger_s = t;
+	p.a8 = ahv * sqrt(t / 28800.0);
+	p.points = 100.0 * (p.a8 / 2.5) * (p.a8 / 2.5);
+	p.declared_ahv = p.declared_a8 = p.calib_deviation_pct = NAN;
+	return hav_records_put(r, &p);
+}
+
+Test(web_history, json_and_csv_of_a_store, .init = conf_setup, .fini = conf_teardown)
+{
+	char db[160], err[400], *buf = NULL;
+	size_t len = 0;
+	FILE *f;
+
+	snprintf(db, sizeof db, "%s/records.db", dir);
+	/* no file yet; none configured */
+	web_history *h = web_history_create(db);
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_json(h, "alice", NULL, NULL, f, err, sizeof err), -ENOENT);
+	fclose(f);
+	free(buf);
+	web_history *none = web_history_create("");
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_csv(none, "alice", NULL, NULL, f, err, sizeof err), -ENOENT);
+	cr_assert(strstr(err, "none"), "%s", err);
+	fclose(f);
+	free(buf);
+	web_history_destroy(none);
+
+	hav_records *r = hav_records_open(db, HAV_RECORDS_CREATE, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(part(r, "drill-a", "alice", "2026-12-17", 4.0, 3600), 0);
+	cr_assert_eq(part(r, "drill-b", "alice", "2026-12-17", 6.0, 1800), 0);
+	/* a formula is no id: the store refuses it (the CSV's guard is for "-x", an id) */
+	cr_assert_eq(part(r, "=cmd", "alice", "2026-12-18", 3.0, 7200), -EINVAL);
+	cr_assert_eq(part(r, "drill-a", "alice", "2026-12-18", 8.0, 7200), 0);
+	cr_assert_eq(part(r, "drill-c", "bob", "2026-12-18", 5.0, 3600), 0);
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, NULL, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(part(r, "drill-b", "alice", "2026-12-17", 6.0, 2400), 0);
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_json(h, "alice", NULL, NULL, f, err, sizeof err), 0, "%s", err);
+	fclose(f);
+	/* A(8) 12-18: 8 sqrt(1/4) = 4 (above the EAV); 12-17: sqrt(2 + 3) (drill-b's amendment) */
+	cr_assert(strstr(buf, "{\"operator\":\"alice\",\"from\":null,\"to\":null,\"eav\":2.5,"
+			      "\"elv\":5,\"days\":[{\"day\":\"2026-12-18\",\"a8\":4,\"points\":256,"
+			      "\"status\":\"above_eav\",\"amendment\":0,\"sealed\":false,"
+			      "\"seal_seq\":null,\"tools_total\":1,\"tools\":[{\"device\":\"drill-a\","
+			      "\"ahv\":8,\"trigger_time_s\":7200,\"a8\":4,\"points\":256,"
+			      "\"amendment\":0,\"sealed\":false}]},{\"day\":\"2026-12-17\","
+			      "\"a8\":2.23606798,"), "%s", buf);
+	cr_assert(strstr(buf, "\"status\":\"below_eav\",\"amendment\":1,\"sealed\":false,"
+			      "\"seal_seq\":null,\"tools_total\":2,\"tools\":[{\"device\":\"drill-a\","
+			      "\"ahv\":4,\"trigger_time_s\":3600,\"a8\":1.41421356,\"points\":32,"
+			      "\"amendment\":0,\"sealed\":true},{\"device\":\"drill-b\",\"ahv\":6,"
+			      "\"trigger_time_s\":2400,"), "%s", buf);
+	cr_assert(strstr(buf, "\"amendment\":1,\"sealed\":false}]}],\"not_shown\":0,\"max\":366}\n"),
+		  "%s", buf);
+	free(buf);
+	/* a range; a person without days */
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_json(h, "alice", "2026-12-18", "2026-12-18", f, err, sizeof err),
+		     0);
+	fclose(f);
+	cr_assert(strstr(buf, "\"days\":[{\"day\":\"2026-12-18\"") && !strstr(buf, "2026-12-17"),
+		  "%s", buf);
+	free(buf);
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_json(h, "carol", NULL, NULL, f, err, sizeof err), 0);
+	fclose(f);
+	cr_assert(strstr(buf, "\"days\":[],"), "%s", buf);
+	free(buf);
+	/* the CSV: havfleet history's header, oldest first, every amendment */
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_csv(h, "alice", NULL, NULL, f, err, sizeof err), 0, "%s", err);
+	fclose(f);
+	cr_assert(!strncmp(buf, "day,operator_id,device_id,amendment,daemon_id,trigger,", 54), "%s",
+		  buf);
+	cr_assert(strstr(buf, "\n2026-12-17,alice,drill-b,1,,always,"), "%s", buf);
+	cr_assert(strstr(buf, "\n2026-12-18,alice,drill-a,0,"), "%s", buf);
+	int lines = 0;
+	for (char *p = buf; *p; p++)
+		lines += *p == '\n';
+	cr_assert_eq(lines, 5, "a header and 4 rows: %s", buf);
+	free(buf);
+	/* bad arguments reach no SQL */
+	cr_assert_eq(hav_records_days(r, "a b", NULL, NULL, NULL, 0, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_records_days(r, "alice", "x", NULL, NULL, 0, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_records_days(r, "alice", NULL, NULL, NULL, 1, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_records_days(NULL, "alice", NULL, NULL, NULL, 0, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_records_days(r, "alice", NULL, NULL, NULL, 0, err, sizeof err), 2);
+	hav_records_close(r);
+	web_history_destroy(h);
 }
