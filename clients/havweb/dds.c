@@ -875,9 +875,11 @@ int web_dds_command(web_model *m, const havtune_Command *c)
 		return -EIO;
 	if (ms.current_count == 0)
 		return -ENOTCONN;
-	if (dds_write(m->wr_cmd, c) < 0 || dds_wait_for_acks(m->wr_cmd, DDS_SECS(2)) < 0)
+	if (dds_write(m->wr_cmd, c) < 0)
 		return -EIO;
-	return 0;
+	/* a reader still matched but gone (killed: until its lease ends) never acks */
+	dds_return_t rc = dds_wait_for_acks(m->wr_cmd, DDS_SECS(2));
+	return rc == DDS_RETCODE_TIMEOUT ? -ETIMEDOUT : rc < 0 ? -EIO : 0;
 }
 
 int web_model_alert_wait(web_model *m, const char *id, const char *state, int timeout_ms,

@@ -178,7 +178,8 @@ int web_model_next_event(web_model *m, uint64_t *seq, char *buf, size_t n, int t
 
 /**
  * Publish a Command (the web role's only write) and wait up to 2 s for its readers' acks.
- * @return 0; -ENOTCONN when no reader (havd, havfleet) is matched; -EIO otherwise
+ * @return 0; -ENOTCONN when no reader (havd, havfleet) is matched; -ETIMEDOUT when one did not
+ *         ack in 2 s (gone, its lease not yet over); -EIO otherwise
  */
 int web_dds_command(web_model *m, const havtune_Command *c);
 

@@ -623,22 +623,28 @@ static enum MHD_Result do_action(struct web_http *h, struct MHD_Connection *c,
 					"mode: not off, passive, adaptive or manual");
 		snprintf(cmd.mode, sizeof cmd.mode, "%s", mode);
 	}
+	double t0 = mono_s();
 	rc = web_dds_command(h->m, &cmd);
-	/* an ack is done when havfleet says so: its Alert sample turns "acknowledged" */
-	if (rc == 0 && a->alert)
-		confirmed = web_model_alert_wait(h->m, cmd.alert_id, "acknowledged", ACK_CONFIRM_MS,
-						 ack_by, sizeof ack_by);
+	/* an ack is done when havfleet says so: its Alert sample turns "acknowledged" within
+	 * ACK_CONFIRM_MS of the write; a reader that did not ack the sample (a havfleet killed,
+	 * still matched until its lease ends) may not be the only one, so that is waited for too */
+	int sent = rc == 0 || (a->alert && rc == -ETIMEDOUT);
+	if (sent && a->alert) {
+		int left = ACK_CONFIRM_MS - (int)((mono_s() - t0) * 1000.0);
+		confirmed = web_model_alert_wait(h->m, cmd.alert_id, "acknowledged",
+						 left > 0 ? left : 0, ack_by, sizeof ack_by);
+	}
 	web_log("%s %s%s%s%s%s by %s from %s: %s", a->name, a->alert ? cmd.alert_id : cmd.device_id,
 		a->op ? " to " : "", a->op ? cmd.operator_id : "", a->mode ? " " : "",
 		a->mode ? cmd.mode : "", s.user, peer(c, ip, sizeof ip),
-		rc == -ENOTCONN ? "nobody listens" : rc < 0 ? "not acknowledged"
+		rc == -ENOTCONN ? "nobody listens" : !sent ? "not acknowledged"
 		: !a->alert ? "sent" : confirmed > 0 ? "acknowledged by havfleet"
 		: "sent, havfleet did not confirm within 3 s");
-	if (rc == 0 && a->alert && confirmed <= 0)
+	if (sent && a->alert && confirmed <= 0)
 		return send_err(c, MHD_HTTP_GATEWAY_TIMEOUT,
 				"sent, but havfleet did not mark the alert acknowledged within 3 s "
 				"(is havfleet running?)");
-	if (rc == 0 && a->alert)
+	if (sent && a->alert)
 		return send_ack(c, s.user, ack_by);
 	if (rc == -ENOTCONN)
 		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
