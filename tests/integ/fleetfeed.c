@@ -34,6 +34,9 @@ static void usage(void)
 		"         each device (held by operator i %% OPERATORS) publishes a partial at HZ;\n"
 		"         the operator samples read back give the latency partial -> person's day\n"
 		"         (one JSON line: sent, reflected, p50_ms, p99_ms, max_ms)\n"
+		"       fleetfeed devices DEVICES HZ SECONDS\n"
+		"         each device (feed-NN) publishes an Exposure and a Status at HZ, its A(8)\n"
+		"         and a_hv rising with every sample (havweb's fleet page at rate)\n"
 		"prefix: $HAV_TOPIC_PREFIX or havtune_\n");
 	exit(2);
 }
@@ -396,6 +399,49 @@ static int load(dds_entity_t pp, int ndev, int nop, double hz, double seconds)
 	return nlat ? 0 : 1;
 }
 
+/* havweb's fleet page at rate: every device an Exposure and its daemon's Status per period,
+ * spread evenly over it; each sample's values differ from the last, so every row changes. */
+static int devices(dds_entity_t pp, int ndev, double hz, double seconds)
+{
+	dds_entity_t wx = endpoint(pp, HAV_T_EXPOSURE, 1), ws = endpoint(pp, HAV_T_STATUS, 1);
+	double t0 = now_s(), next = t0;
+	long k = 0;
+
+	if (ndev < 1 || ndev > 999 || !(hz > 0))
+		return 2;
+	while (now_s() - t0 < seconds) {
+		havtune_Exposure x;
+		havtune_Status st;
+		int dev = (int)(k % ndev);
+		double v = (double)(k / ndev + 1);
+
+		memset(&x, 0, sizeof x);
+		snprintf(x.device_id, sizeof x.device_id, "feed-%02d", dev);
+		snprintf(x.day, sizeof x.day, "2026-12-24");
+		x.a8 = 0.001 * v + 0.01 * dev;
+		x.points = hav_points(x.a8);
+		x.ahv = 2.0;
+		x.run_ahv = 2.0 + 0.01 * v;
+		x.exposure_time_s = 0.1 * v;
+		x.time_to_eav_s = x.time_to_elv_s = INFINITY;
+		x.calibration_deviation_pct = NAN;
+		memset(&st, 0, sizeof st);
+		snprintf(st.device_id, sizeof st.device_id, "feed-%02d", dev);
+		snprintf(st.source, sizeof st.source, "sim:builtin");
+		snprintf(st.rt_mode, sizeof st.rt_mode, "normal");
+		if (dds_write(wx, &x) < 0 || dds_write(ws, &st) < 0) {
+			fprintf(stderr, "fleetfeed: write failed\n");
+			return 1;
+		}
+		k++;
+		next += 1.0 / (hz * ndev);
+		if (next > now_s())
+			dds_sleepfor((dds_duration_t)((next - now_s()) * 1e9));
+	}
+	fprintf(stderr, "fleetfeed: published %ld exposures\n", k);
+	return 0;
+}
+
 int main(int argc, char **argv)
 {
 	dds_entity_t pp;
@@ -418,6 +464,8 @@ int main(int argc, char **argv)
 		rc = ack(pp, argv[2], argv[3]);
 	else if (!strcmp(argv[1], "hostile") && argc == 4)
 		rc = hostile(pp, argv[2], atof(argv[3]));
+	else if (!strcmp(argv[1], "devices") && argc == 5)
+		rc = devices(pp, atoi(argv[2]), atof(argv[3]), atof(argv[4]));
 	else if (!strcmp(argv[1], "html") && argc == 3)
 		rc = html(pp, atof(argv[2]));
 	else
