@@ -11,8 +11,9 @@ import sys
 import time
 import urllib.request
 
-from selenium import webdriver
-from selenium.webdriver.chrome.service import Service
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from havweb_chrome import chrome, measure_fleet  # noqa: E402
+
 from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
 
@@ -26,6 +27,9 @@ ap.add_argument("--recording", required=True)
 ap.add_argument("--config", required=True, help="havweb's config (its user file)")
 ap.add_argument("--sup", required=True, help="NAME:PASSWORD of a supervisor")
 ap.add_argument("--viewer", required=True, help="NAME:PASSWORD of a viewer")
+ap.add_argument("--fleetfeed", required=True, help="tests' fleetfeed (50 devices at 10 Hz)")
+ap.add_argument("--db", required=True, help="havfleet's record store")
+ap.add_argument("--fleet-pid", type=int, required=True, help="havfleet's, killed for the timeout")
 a = ap.parse_args()
 BASE = "http://127.0.0.1:%d" % a.port
 SHOTS = os.path.join(a.tmp, "shots")
@@ -102,24 +106,9 @@ def drain_console(d):
         console.append(e)
 
 
-o = webdriver.ChromeOptions()
-o.binary_location = "/usr/bin/chromium"
-for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-            "--user-data-dir=" + os.path.join(a.tmp, "chrome"), "--window-size=1280,900",
-            # nothing but 127.0.0.1: no name resolves, every other request goes to a closed port
-            "--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE 127.0.0.1",
-            "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=127.0.0.1",
-            "--no-first-run", "--no-default-browser-check", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--disable-extensions",
-            "--disable-default-apps", "--metrics-recording-only", "--no-pings"):
-    o.add_argument(arg)
-o.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-svc = Service(executable_path="/usr/bin/chromedriver",
-              log_path=os.path.join(a.tmp, "chromedriver.log"))
-d = webdriver.Chrome(service=svc, options=o)
+d = chrome(a.tmp)
 stream = None
 try:
-    d.set_page_load_timeout(10)
     # --- the fleet page: rig-1's row with havctl's A(8) ---
     d.get(BASE + "/")
     cell_css = 'tr[data-id="rig-1"] td.c-a8'
@@ -210,6 +199,27 @@ try:
     d.save_screenshot(os.path.join(SHOTS, "fleet.png"))
     drain_console(d)
 
+    # --- 50 devices at 10 Hz: every row updated in place, the updates arriving ---
+    feed = subprocess.Popen([a.fleetfeed, "devices", "50", "10", "12"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with open(os.path.join(a.tmp, "feed.pid"), "w") as fp:
+        fp.write(str(feed.pid))
+    check(wait(lambda: len(d.find_elements(By.CSS_SELECTOR, 'tr[data-id^="feed-"]')) == 50, 10),
+          "the 50 devices' rows are on the fleet page")
+    time.sleep(1)
+    m = measure_fleet(d, 4)
+    feed.kill()
+    feed.wait()
+    fed = [i for i in m["changed_ids"] if i.startswith("feed-")]
+    print("50 devices at 10 Hz for 4 s: %d frames, p99 %.1f ms, %d long tasks, %d cells "
+          "written, rows added %d, removed %d" % (m["n_frames"], m["p99"], len(m["longtasks"]),
+                                                  m["cells"], m["rows_in"], m["rows_out"]))
+    check(m["same"] == m["rows"] and m["rows_in"] == 0 and m["rows_out"] == 0,
+          "no re-render: each of the %d rows the same element after 4 s of updates" % m["rows"])
+    check(len(fed) == 50, "the updates arrive: all 50 devices' A(8) cells changed (%d)" % len(fed))
+    check(m["cells"] >= 50 * 10 * 4 * 0.5,
+          "about 10 updates a second per device reach the cells (%d cells written in 4 s)" % m["cells"])
+
     # --- the operators page: alice's day with her bars ---
     d.get(BASE + "/operators")
     arow = wait(lambda: d.find_element(By.CSS_SELECTOR, 'tr[data-id="alice"]'), 10)
@@ -276,9 +286,31 @@ try:
                  d.find_element(By.CSS_SELECTOR, row_css + " td.c-state").text, 10)
     sup_name = a.sup.split(":")[0]
     check(state == "acknowledged by " + sup_name, "the row shows %r" % state)
+    note = wait(lambda: "confirmed" in d.find_element(By.ID, "session").text and
+                d.find_element(By.ID, "session").text, 5)
+    check(note == "Acknowledged eav of alice: havfleet confirmed (by %s)." % sup_name,
+          "the page says havfleet confirmed it: %r" % note)
     check(not d.find_elements(By.CSS_SELECTOR, row_css + " button.ack"),
           "no button on an acknowledged alert")
     d.save_screenshot(os.path.join(SHOTS, "alerts-acknowledged.png"))
+    # no havfleet: havd still takes the command, nobody confirms it; the page says so
+    os.kill(a.fleet_pid, signal.SIGKILL)
+    hrow = '#alerts tbody tr[data-id^="eav/bob/"]'
+    b = wait(lambda: d.find_element(By.CSS_SELECTOR, hrow + " button.ack"), 5)
+    check(b, "bob's EAV alert has an Acknowledge button")
+    t0 = time.monotonic()
+    b.send_keys(Keys.ENTER)
+    check(wait(lambda: "waiting for havfleet" in d.find_element(By.ID, "session").text, 2),
+          "while it waits: " + d.find_element(By.ID, "session").text)
+    note = wait(lambda: d.find_element(By.ID, "session").text.startswith("Not acknowledged") and
+                d.find_element(By.ID, "session").text, 8)
+    dt = time.monotonic() - t0
+    check(note == "Not acknowledged: sent, but havfleet did not mark the alert acknowledged "
+          "within 3 s (is havfleet running?).", "without havfleet: %r" % note)
+    check(2.9 <= dt <= 6, "after the 3-s wait (%.1f s)" % dt)
+    check(d.find_element(By.CSS_SELECTOR, hrow + " td.c-state").text == "raised" and
+          b.is_enabled(), "the alert still raised, its button enabled again")
+    d.save_screenshot(os.path.join(SHOTS, "alerts-ack-timeout.png"))
     logout(d)
     drain_console(d)
 
@@ -306,6 +338,46 @@ try:
     d.set_window_size(1280, 900)
     drain_console(d)
 
+    # --- the history page: alice's days from the record store, by keyboard ---
+    import sqlite3
+    db = sqlite3.connect("file:%s?mode=ro" % a.db, uri=True)
+    want = db.execute("SELECT day, a8, seal_seq FROM operator_day o WHERE operator_id = 'alice' "
+                      "AND amendment = (SELECT max(amendment) FROM operator_day WHERE "
+                      "day = o.day AND operator_id = o.operator_id) ORDER BY day DESC").fetchall()
+    db.close()
+    check(len(want) == 2 and want[1][2] is not None and want[0][2] is None,
+          "the store has alice's two days, yesterday's sealed: %r" % (want,))
+    d.get(BASE + "/history")
+    op = d.find_element(By.ID, "operator")
+    for i in ("operator", "from", "to"):
+        check(d.find_element(By.CSS_SELECTOR, 'label[for="%s"]' % i).text, "the %s field has a label" % i)
+    check(d.find_element(By.CSS_SELECTOR, 'nav a[aria-current="page"]').text == "History",
+          "the nav marks the History page")
+    op.send_keys("alice")
+    op.send_keys(Keys.ENTER)
+    rows = wait(lambda: len(d.find_elements(By.CSS_SELECTOR, "#history tbody tr")) == 2 and
+                d.find_elements(By.CSS_SELECTOR, "#history tbody tr"), 10)
+    check(rows, "Enter in the operator field shows alice's two days")
+    check(d.current_url.endswith("/history?operator=alice"), "the query in the address: " + d.current_url)
+    for tr, (day, a8, seq) in zip(rows, want):
+        cell = tr.find_element(By.CSS_SELECTOR, "td.c-a8").text
+        rec = tr.find_element(By.CSS_SELECTOR, "td.c-record").text
+        check(tr.get_attribute("data-day") == day and cell == "%.3f" % a8,
+              "%s: A(8) %s, the store's %.6f" % (day, cell, a8))
+        check(rec == ("sealed (#%d)" % seq if seq else "live"), "%s: %s" % (day, rec))
+    tools = rows[0].find_element(By.CSS_SELECTOR, "td.c-tools").text
+    check("drill-x" in tools and "rig-1" in tools, "today's tools: " + tools.replace("\n", "; "))
+    csv_a = d.find_element(By.ID, "csv")
+    check(csv_a.is_displayed() and csv_a.get_attribute("href").endswith("/api/history.csv?operator=alice"),
+          "a CSV download of the same query")
+    check(wait(lambda: d.execute_script("return document.getElementById('pdf').hidden"), 3),
+          "no PDF link while the report is not built (501)")
+    d.save_screenshot(os.path.join(SHOTS, "history.png"))
+    d.get(BASE + "/history?operator=nobody%20x")
+    check(wait(lambda: d.find_element(By.ID, "status").text.startswith("No history: operator:"), 5),
+          "a bad id: " + d.find_element(By.ID, "status").text)
+    drain_console(d)
+
     # --- a phone: nothing wider than the screen but the tables' own scrolling ---
     d.set_window_size(390, 844)
     d.get(BASE + "/")
@@ -315,6 +387,12 @@ try:
     check(sw <= iw + 1, "the fleet page fits a phone's width (%d <= %d)" % (sw, iw))
     check(d.find_element(By.CSS_SELECTOR, 'meta[name="viewport"]'), "a viewport meta")
     d.save_screenshot(os.path.join(SHOTS, "fleet-phone.png"))
+    d.get(BASE + "/history?operator=alice")
+    wait(lambda: len(d.find_elements(By.CSS_SELECTOR, "#history tbody tr")) == 2, 5)
+    sw, iw = d.execute_script(
+        "return [document.documentElement.scrollWidth, window.innerWidth]")
+    check(sw <= iw + 1, "the history page fits a phone's width (%d <= %d)" % (sw, iw))
+    d.save_screenshot(os.path.join(SHOTS, "history-phone.png"))
     drain_console(d)
 
     # --- no CSP violation, no script error (refused connections while havweb was down are
@@ -322,7 +400,8 @@ try:
     # (nor the viewer's forged ack, refused on purpose)
     bad = [e for e in console if e["level"] == "SEVERE" and "ERR_CONNECTION_REFUSED" not in
            e["message"] and "api/events" not in e["message"] and
-           not ("api/ack" in e["message"] and "403" in e["message"])]
+           not ("api/ack" in e["message"] and ("403" in e["message"] or "504" in e["message"])) and
+           not ("api/history" in e["message"] and ("400" in e["message"] or "501" in e["message"]))]
     for e in console:
         print("console:", e["level"], e["message"][:200])
     check(not bad, "no CSP violation or script error in the console")
