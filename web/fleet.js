@@ -3,7 +3,7 @@
 'use strict';
 
 (() => {
-	const { fmt, age, Table, getJSON, live, fullNote } = HAV;
+	const { fmt, age, setText, Table, getJSON, live, fullNote } = HAV;
 	const cols = [
 		{ k: 'id', label: 'Device', text: (d) => d.id,
 		  link: (d) => '/device?id=' + encodeURIComponent(d.id) },
@@ -30,7 +30,8 @@
 
 	function counts() {
 		empty.hidden = table.size() > 0;
-		count.textContent = table.visible() + ' of ' + table.size() + ' devices';
+		/* on every event: only a changed count is written */
+		setText(count, table.visible() + ' of ' + table.size() + ' devices');
 	}
 	async function refresh() {
 		try {
