@@ -3,8 +3,8 @@
 # havweb's users and actions (issue #17) against a real havd and havfleet on loopback DDS:
 # `havweb passwd` writes the user file (0600, a line replaced in place); a group-writable user
 # file, a symlink, a bad line, another host without TLS exit 2 with one line; anonymous and
-# viewer POST /api/ack are 403, a supervisor without the CSRF token 403, with it 200, and
-# havfleet's alert (read from DDS with havctl) turns acknowledged by that user; a wrong
+# viewer POST /api/ack are 403, a supervisor without the CSRF token 403, with it 200 once
+# havfleet confirms (its state and ack_by in the answer), and havfleet's alert (read from DDS with havctl) turns acknowledged by that user; a wrong
 # password is 401 after a delay and logged without the password; a bad alert id or device is
 # 400 naming the field; over https (a test CA, 127.0.0.2) the same works, the cookie is
 # Secure, and an idle session expires (403).
@@ -237,7 +237,8 @@ st, _, d = sup.req("POST", "/api/mode", {"device": "rig-1", "mode": "fast"},
 check(st == 400 and d["error"].startswith("mode:"), "a bad mode is 400 naming mode")
 # the token as a form field works too
 st, _, d = sup.req("POST", "/api/ack", {"alert_id": alert, "csrf": csrf})
-check(st == 200 and d["sender"] == "sup", "a supervisor with the CSRF token acks: 200 %r" % d)
+check(st == 200 and d["sender"] == "sup" and d["state"] == "acknowledged" and
+      d["ack_by"] == "sup", "a supervisor with the CSRF token acks, havfleet confirms: 200 %r" % d)
 a = None
 for _ in range(20):
     a = alert_state()
@@ -281,7 +282,7 @@ PY
 grep -q "login refused for \"sup\" from 127.0.0.1" "$T/web.log" || fail "no line of the failed login"
 grep -q "guess-Xq7" "$T/web.log" "$T/tls.log" && fail "a password in the log"
 grep -q "login sup (supervisor) from 127.0.0.1" "$T/web.log" || fail "no line of the login"
-grep -q "ack $alert by sup from 127.0.0.1: sent" "$T/web.log" || fail "no line of the ack: $(cat "$T/web.log")"
+grep -q "ack $alert by sup from 127.0.0.1: acknowledged by havfleet" "$T/web.log" || fail "no line of the ack: $(cat "$T/web.log")"
 grep -q "reset rig-1 by sup from 127.0.0.[0-9]*: sent" "$T/tls.log" || fail "no line of the reset: $(cat "$T/tls.log")"
 grep -q "command reset-exposure for rig-1 from participant [0-9a-f]* (no identity), sender \"sup\"" \
 	"$T/havd.log" || fail "havd does not log the sender: $(grep command "$T/havd.log")"
