@@ -4,10 +4,11 @@
 # `havweb passwd` writes the user file (0600, a line replaced in place); a group-writable user
 # file, a symlink, a bad line, another host without TLS exit 2 with one line; anonymous and
 # viewer POST /api/ack are 403, a supervisor without the CSRF token 403, with it 200 once
-# havfleet confirms (its state and ack_by in the answer), and havfleet's alert (read from DDS with havctl) turns acknowledged by that user; a wrong
-# password is 401 after a delay and logged without the password; a bad alert id or device is
-# 400 naming the field; over https (a test CA, 127.0.0.2) the same works, the cookie is
-# Secure, and an idle session expires (403).
+# havfleet confirms (its state and ack_by in the answer), and havfleet's alert (read from
+# DDS with havctl) turns acknowledged by that user; a wrong password is 401 after a delay
+# and logged without the password; a bad alert id or device is 400 naming the field; over
+# https (a test CA, 127.0.0.2) the same works, the cookie is Secure, and an idle session
+# expires (403).
 PYTHON=/usr/bin/python3
 . "$(dirname "$0")/havd_common.bash"
 export HAV_TOPIC_PREFIX=weba_
