@@ -751,6 +751,9 @@ static int part(hav_records *r, const char *dev, const char *op, const char *day
 	p.a8 = ahv * sqrt(t / 28800.0);
 	p.points = 100.0 * (p.a8 / 2.5) * (p.a8 / 2.5);
 	p.declared_ahv = p.declared_a8 = p.calib_deviation_pct = NAN;
+	/* flag entries as havd sends them (with none, sealing reads back an empty blob, which
+	 * records.c's encoding memcpy()s from NULL: reported, not this test's subject) */
+	p.n_flags = 2;
 	return hav_records_put(r, &p);
 }
 
