@@ -118,22 +118,31 @@ static void day_json(hav_json *j, const hav_records_day *d)
 int web_history_json(web_history *h, const char *op, const char *from, const char *to,
 		     FILE *out, char *err, size_t errlen)
 {
-	hav_records_day *days = calloc(WEB_HISTORY_DAYS, sizeof *days);
-	long n;
+	hav_records_day *days = NULL;
+	long n = 0, total;
+	size_t cap = 0;
 	int rc;
 	hav_json j;
 
-	if (!days) {
-		snprintf(err, errlen, "no memory");
-		return -ENOMEM;
-	}
 	pthread_mutex_lock(&h->mu);
 	if ((rc = store(h, err, errlen)) < 0)
 		goto out;
-	if ((n = hav_records_days(h->r, op, from, to, days, WEB_HISTORY_DAYS, err, errlen)) < 0) {
+	/* counted first (one query, no tools read): a day is 6.7 kB, the most 366 of them */
+	if ((total = hav_records_days(h->r, op, from, to, NULL, 0, err, errlen)) < 0) {
+		rc = failed(h, (int)total);
+		goto out;
+	}
+	cap = total < WEB_HISTORY_DAYS ? (size_t)total : WEB_HISTORY_DAYS;
+	if (!(days = calloc(cap ? cap : 1, sizeof *days))) {
+		snprintf(err, errlen, "no memory");
+		rc = -ENOMEM;
+		goto out;
+	}
+	if ((n = hav_records_days(h->r, op, from, to, days, cap, err, errlen)) < 0) {
 		rc = failed(h, (int)n);
 		goto out;
 	}
+	size_t shown = (size_t)n < cap ? (size_t)n : cap;
 	hav_json_init(&j, out);
 	hav_json_obj(&j, NULL);
 	hav_json_str(&j, "operator", op);
@@ -142,10 +151,11 @@ int web_history_json(web_history *h, const char *op, const char *from, const cha
 	hav_json_num(&j, "eav", 2.5);
 	hav_json_num(&j, "elv", 5.0);
 	hav_json_arr(&j, "days");
-	for (long i = 0; i < n && i < WEB_HISTORY_DAYS; i++)
+	for (size_t i = 0; i < shown; i++)
 		day_json(&j, &days[i]);
 	hav_json_end(&j);
-	hav_json_int(&j, "not_shown", n > WEB_HISTORY_DAYS ? n - WEB_HISTORY_DAYS : 0);
+	/* a day havfleet added between the two queries is among these */
+	hav_json_int(&j, "not_shown", n - (long)shown);
 	hav_json_int(&j, "max", WEB_HISTORY_DAYS);
 	hav_json_end(&j);
 out:
