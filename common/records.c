@@ -468,7 +468,8 @@ struct enc {
 
 static void enc_bytes(struct enc *e, const void *p, size_t n)
 {
-	if (e->len + n <= e->cap)
+	/* n 0: an empty BLOB, whose pointer SQLite gives as NULL (memcpy takes no NULL) */
+	if (n && e->len + n <= e->cap)
 		memcpy(e->buf + e->len, p, n);
 	e->len += n;
 }
@@ -1584,8 +1585,10 @@ long hav_records_days(hav_records *r, const char *operator_id, const char *from,
 	long n = 0;
 	int rc;
 
-	if (!r || !operator_id || (cap && !days))
-		return -EINVAL;
+	if (!r || !operator_id || !hav_operator_id_valid(operator_id) ||
+	    (from && !hav_records_day_valid(from)) || (to && !hav_records_day_valid(to)) ||
+	    (cap && !days))
+		return say(err, errlen, -EINVAL, "bad operator id, day or buffer");
 	rc = prep(r, &st, "SELECT DISTINCT day FROM operator_day WHERE operator_id = ?1 AND "
 		  "(?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) ORDER BY day");
 	if (rc < 0)
@@ -1858,91 +1861,4 @@ long hav_records_history(hav_records *r, const char *operator_id, const char *de
 	if (rc != SQLITE_DONE)
 		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, emsg(r->db));
 	return n;
-}
-
-/* --- queries for havweb --- */
-
-/* The latest amendment of each row of a key: what the person's day and a tool are now. */
-#define DAYS_SQL                                                                            \
-	"SELECT day, status, amendment, seal_seq, a8, points FROM operator_day o "           \
-	"WHERE operator_id = ?1 AND (?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) " \
-	"AND amendment = (SELECT MAX(amendment) FROM operator_day "                          \
-	"WHERE day = o.day AND operator_id = o.operator_id) ORDER BY day DESC"
-#define TOOLS_SQL                                                                           \
-	"SELECT device_id, amendment, seal_seq, ahv, trigger_s, a8, points FROM device_day d " \
-	"WHERE day = ?1 AND operator_id = ?2 AND amendment = (SELECT MAX(amendment) "         \
-	"FROM device_day WHERE day = d.day AND operator_id = d.operator_id AND "              \
-	"device_id = d.device_id) ORDER BY device_id"
-
-static void text_col(char *dst, size_t cap, sqlite3_stmt *st, int i)
-{
-	const unsigned char *s = sqlite3_column_text(st, i);
-
-	snprintf(dst, cap, "%s", s ? (const char *)s : "");
-}
-
-/* The tools of one day into d (all counted, the first HAV_RECORDS_DAY_TOOLS kept). */
-static int day_tools(sqlite3_stmt *st, const char *op, hav_records_day *d)
-{
-	int rc;
-
-	sqlite3_reset(st);
-	sqlite3_bind_text(st, 1, d->day, -1, SQLITE_TRANSIENT);
-	sqlite3_bind_text(st, 2, op, -1, SQLITE_TRANSIENT);
-	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-		if (d->n_tools < HAV_RECORDS_DAY_TOOLS) {
-			hav_records_tool *t = &d->tool[d->n_tools++];
-			text_col(t->device_id, sizeof t->device_id, st, 0);
-			t->amendment = sqlite3_column_int(st, 1);
-			t->sealed = sqlite3_column_type(st, 2) != SQLITE_NULL;
-			t->ahv = sqlite3_column_double(st, 3);
-			t->trigger_s = sqlite3_column_double(st, 4);
-			t->a8 = sqlite3_column_double(st, 5);
-			t->points = sqlite3_column_double(st, 6);
-		}
-		d->tools_total++;
-	}
-	return rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
-}
-
-long hav_records_days(hav_records *r, const char *operator_id, const char *from, const char *to,
-		      hav_records_day *out, size_t cap, char *err, size_t errlen)
-{
-	sqlite3_stmt *days = NULL, *tools = NULL;
-	long n = 0;
-	int rc;
-
-	if (!r || !hav_operator_id_valid(operator_id) || (from && !hav_records_day_valid(from)) ||
-	    (to && !hav_records_day_valid(to)) || (cap && !out))
-		return say(err, errlen, -EINVAL, "bad operator id, day or buffer");
-	if ((rc = prep(r, &days, DAYS_SQL)) < 0 || (rc = prep(r, &tools, TOOLS_SQL)) < 0)
-		goto out;
-	sqlite3_bind_text(days, 1, operator_id, -1, SQLITE_TRANSIENT);
-	if (from)
-		sqlite3_bind_text(days, 2, from, -1, SQLITE_TRANSIENT);
-	if (to)
-		sqlite3_bind_text(days, 3, to, -1, SQLITE_TRANSIENT);
-	while ((rc = sqlite3_step(days)) == SQLITE_ROW) {
-		if ((size_t)n < cap) {
-			hav_records_day *d = &out[n];
-			memset(d, 0, sizeof *d);
-			text_col(d->day, sizeof d->day, days, 0);
-			text_col(d->status, sizeof d->status, days, 1);
-			d->amendment = sqlite3_column_int(days, 2);
-			d->sealed = sqlite3_column_type(days, 3) != SQLITE_NULL;
-			d->seal_seq = sqlite3_column_int64(days, 3);
-			d->a8 = sqlite3_column_double(days, 4);
-			d->points = sqlite3_column_double(days, 5);
-			if ((rc = day_tools(tools, operator_id, d)) < 0)
-				goto out;
-		}
-		n++;
-	}
-	rc = rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
-out:
-	if (rc < 0)
-		say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
-	sqlite3_finalize(days);
-	sqlite3_finalize(tools);
-	return rc < 0 ? rc : n;
 }

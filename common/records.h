@@ -223,47 +223,4 @@ long hav_records_canonical(hav_records *r, const char *table, int64_t seal_seq, 
 /** Is s a day YYYY-MM-DD (a real date from 1970)? */
 int hav_records_day_valid(const char *s);
 
-/* --- queries for havweb --- */
-
-/** Tools kept per day by hav_records_days (a person's tools beyond it are counted only). */
-#define HAV_RECORDS_DAY_TOOLS 64
-
-/** One tool of a person's day: the latest amendment of its device_day row. */
-typedef struct hav_records_tool {
-	char device_id[64];
-	int amendment;            /**< 0, or the late partials' amendment after a seal */
-	int sealed;               /**< 1: that amendment is sealed */
-	double ahv;               /**< a_hv over the trigger time, m/s^2 */
-	double trigger_s;         /**< included trigger time, s */
-	double a8;                /**< A_i(8), m/s^2 */
-	double points;            /**< HSE points of A_i(8) */
-} hav_records_tool;
-
-/** A person's day: the latest amendment of its operator_day row and its tools. */
-typedef struct hav_records_day {
-	char day[32];             /**< YYYY-MM-DD */
-	char status[16];          /**< below_eav, above_eav or above_elv */
-	int amendment;            /**< the latest amendment (0: never amended) */
-	int sealed;               /**< 1: that amendment is sealed */
-	int64_t seal_seq;         /**< its seal number, 0 while live */
-	double a8;                /**< A(8), m/s^2 */
-	double points;            /**< HSE points */
-	unsigned tools_total;     /**< the day's tools */
-	unsigned n_tools;         /**< of them in tool[], by device id: at most HAV_RECORDS_DAY_TOOLS */
-	hav_records_tool tool[HAV_RECORDS_DAY_TOOLS];
-} hav_records_day;
-
-/**
- * One person's days, newest first: each day's latest operator_day amendment and its tools'
- * latest device_day amendments.
- * @param operator_id  a valid operator id (hav_operator_id_valid)
- * @param from, to     days YYYY-MM-DD, inclusive, or NULL (no bound)
- * @param out          receives the newest cap days (may be NULL when cap is 0)
- * @param cap          days out holds
- * @return the days found (all of them, also those beyond cap), or -EINVAL (bad argument),
- *         -EBUSY (locked too long), -EIO (SQLite failed: err says what)
- */
-long hav_records_days(hav_records *r, const char *operator_id, const char *from, const char *to,
-		      hav_records_day *out, size_t cap, char *err, size_t errlen);
-
 #endif

@@ -80,9 +80,8 @@
 		csv.href = '/api/history.csv?' + q;
 		pdf.href = '/api/history.pdf?' + q;
 		downloads.hidden = false;
-		/* the PDF report's link only where the server makes one (501 until then) */
-		fetch(pdf.href, { method: 'HEAD', credentials: 'same-origin' })
-			.then((p) => { pdf.hidden = !p.ok; }, () => { pdf.hidden = true; });
+		/* the report is drawn when asked for (one A4 page a day): only where there are days */
+		pdf.hidden = !doc.days.length;
 	}
 	form.addEventListener('submit', (e) => {
 		/* the form's own GET, without its empty fields */

@@ -223,6 +223,11 @@ int web_history_json(web_history *h, const char *op, const char *from, const cha
  *  @return as web_history_json */
 int web_history_csv(web_history *h, const char *op, const char *from, const char *to,
 		    FILE *out, char *err, size_t errlen);
+/** The assessment report (havfleet report's, common/report.h) of the person's days from..to
+ *  as a PDF in *buf (malloc'd, *len bytes). @return 0; -ENOENT no day in the range; -EINVAL
+ *  more days than a report takes; -EIO, -ENOMEM (err says why) */
+int web_history_pdf(web_history *h, const char *op, const char *from, const char *to,
+		    char **buf, size_t *len, char *err, size_t errlen);
 /**
  * Copy CSV text to out with every field that starts with = + - @, a tab or a CR, and is not
  * a number, led by a ' (a spreadsheet shows it as text instead of running it as a formula).

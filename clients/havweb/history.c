@@ -7,10 +7,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "havweb.h"
 #include "json.h"
 #include "records.h"
+#include "report.h"
 
 struct web_history {
 	pthread_mutex_t mu; /* the store's one connection: records.c is used from one thread */
@@ -81,16 +84,16 @@ static int failed(web_history *h, int rc)
 	return rc == -ENOENT ? -EIO : rc;
 }
 
-static void tool_json(hav_json *j, const hav_records_tool *t)
+static void tool_json(hav_json *j, const struct hav_records_tool *t)
 {
 	hav_json_obj(j, NULL);
-	hav_json_str(j, "device", t->device_id);
-	hav_json_num(j, "ahv", t->ahv);
-	hav_json_num(j, "trigger_time_s", t->trigger_s);
-	hav_json_num(j, "a8", t->a8);
-	hav_json_num(j, "points", t->points);
+	hav_json_str(j, "device", t->p.device_id);
+	hav_json_num(j, "ahv", t->p.ahv);
+	hav_json_num(j, "trigger_time_s", t->p.trigger_s);
+	hav_json_num(j, "a8", t->p.a8);
+	hav_json_num(j, "points", t->p.points);
 	hav_json_int(j, "amendment", t->amendment);
-	hav_json_bool(j, "sealed", t->sealed);
+	hav_json_bool(j, "sealed", t->seal.seq != 0);
 	hav_json_end(j);
 }
 
@@ -102,15 +105,15 @@ static void day_json(hav_json *j, const hav_records_day *d)
 	hav_json_num(j, "points", d->points);
 	hav_json_str(j, "status", d->status);
 	hav_json_int(j, "amendment", d->amendment);
-	hav_json_bool(j, "sealed", d->sealed);
-	if (d->sealed)
-		hav_json_int(j, "seal_seq", d->seal_seq);
+	hav_json_bool(j, "sealed", d->seal.seq != 0);
+	if (d->seal.seq)
+		hav_json_int(j, "seal_seq", d->seal.seq);
 	else
 		hav_json_null(j, "seal_seq");
-	hav_json_int(j, "tools_total", d->tools_total);
+	hav_json_int(j, "tools_total", (long long)(d->n_tools + d->n_more));
 	hav_json_arr(j, "tools");
-	for (unsigned i = 0; i < d->n_tools; i++)
-		tool_json(j, &d->tool[i]);
+	for (size_t i = 0; i < d->n_tools; i++)
+		tool_json(j, &d->tools[i]);
 	hav_json_end(j);
 	hav_json_end(j);
 }
@@ -118,31 +121,34 @@ static void day_json(hav_json *j, const hav_records_day *d)
 int web_history_json(web_history *h, const char *op, const char *from, const char *to,
 		     FILE *out, char *err, size_t errlen)
 {
-	hav_records_day *days = NULL;
+	char (*list)[32] = NULL;
+	hav_records_day *d = NULL;
 	long n = 0, total;
-	size_t cap = 0;
+	size_t shown = 0;
 	int rc;
 	hav_json j;
 
 	pthread_mutex_lock(&h->mu);
 	if ((rc = store(h, err, errlen)) < 0)
 		goto out;
-	/* counted first (one query, no tools read): a day is 6.7 kB, the most 366 of them */
+	/* the days (32 bytes each) counted and listed, then the newest WEB_HISTORY_DAYS loaded
+	 * one at a time into one day (the report's loader, records.h) */
 	if ((total = hav_records_days(h->r, op, from, to, NULL, 0, err, errlen)) < 0) {
 		rc = failed(h, (int)total);
 		goto out;
 	}
-	cap = total < WEB_HISTORY_DAYS ? (size_t)total : WEB_HISTORY_DAYS;
-	if (!(days = calloc(cap ? cap : 1, sizeof *days))) {
+	if (!(list = calloc(total ? (size_t)total : 1, sizeof *list)) ||
+	    !(d = malloc(sizeof *d))) {
 		snprintf(err, errlen, "no memory");
 		rc = -ENOMEM;
 		goto out;
 	}
-	if ((n = hav_records_days(h->r, op, from, to, days, cap, err, errlen)) < 0) {
+	if ((n = hav_records_days(h->r, op, from, to, list, (size_t)total, err, errlen)) < 0) {
 		rc = failed(h, (int)n);
 		goto out;
 	}
-	size_t shown = (size_t)n < cap ? (size_t)n : cap;
+	if (n > total)  /* havfleet added a day between the two queries: shown next time */
+		n = total;
 	hav_json_init(&j, out);
 	hav_json_obj(&j, NULL);
 	hav_json_str(&j, "operator", op);
@@ -151,16 +157,27 @@ int web_history_json(web_history *h, const char *op, const char *from, const cha
 	hav_json_num(&j, "eav", 2.5);
 	hav_json_num(&j, "elv", 5.0);
 	hav_json_arr(&j, "days");
-	for (size_t i = 0; i < shown; i++)
-		day_json(&j, &days[i]);
+	/* newest first */
+	for (long i = n - 1; i >= 0 && shown < WEB_HISTORY_DAYS; i--) {
+		rc = hav_records_day_load(h->r, op, list[i], d, err, errlen);
+		if (rc < 0) {
+			rc = failed(h, rc);
+			goto out;
+		}
+		if (rc == 0)
+			continue;   /* gone between the list and the load: not shown */
+		day_json(&j, d);
+		shown++;
+	}
+	rc = 0;
 	hav_json_end(&j);
-	/* a day havfleet added between the two queries is among these */
 	hav_json_int(&j, "not_shown", n - (long)shown);
 	hav_json_int(&j, "max", WEB_HISTORY_DAYS);
 	hav_json_end(&j);
 out:
 	pthread_mutex_unlock(&h->mu);
-	free(days);
+	free(d);
+	free(list);
 	return rc;
 }
 
@@ -239,4 +256,47 @@ void web_csv_guard(const char *csv, size_t len, FILE *out)
 		if (i < len)
 			fputc(csv[i++], out); /* the , or the newline */
 	}
+}
+
+int web_history_pdf(web_history *h, const char *op, const char *from, const char *to,
+		    char **buf, size_t *len, char *err, size_t errlen)
+{
+	const char *tmp = getenv("TMPDIR");
+	char path[PATH_MAX];
+	struct stat st;
+	FILE *f = NULL;
+	int fd, rc;
+
+	*buf = NULL;
+	*len = 0;
+	/* the report is drawn into a file of its own (cairo's PDF surface writes a stream),
+	 * read back and removed */
+	snprintf(path, sizeof path, "%s/havweb-report-XXXXXX.pdf", tmp && *tmp ? tmp : "/tmp");
+	if ((fd = mkstemps(path, 4)) < 0) {
+		snprintf(err, errlen, "report: a temporary file: %s", strerror(errno));
+		return -EIO;
+	}
+	close(fd);  /* unchecked: nothing written through it; hav_report_write opens it again */
+	pthread_mutex_lock(&h->mu);
+	rc = store(h, err, errlen);
+	if (rc == 0) {
+		rc = hav_report_write(h->r, h->path, op, from, to ? to : from, path, err, errlen);
+		if (rc < 0 && rc != -ENOENT && rc != -EINVAL)
+			rc = failed(h, rc);
+	}
+	pthread_mutex_unlock(&h->mu);
+	if (rc == 0 && (!(f = fopen(path, "rb")) || fstat(fileno(f), &st) < 0 ||
+			!(*buf = malloc((size_t)st.st_size + 1)) ||
+			fread(*buf, 1, (size_t)st.st_size, f) != (size_t)st.st_size)) {
+		snprintf(err, errlen, "report: reading it back: %s", strerror(errno ? errno : EIO));
+		free(*buf);
+		*buf = NULL;
+		rc = -EIO;
+	}
+	if (rc == 0)
+		*len = (size_t)st.st_size;
+	if (f)
+		fclose(f);  /* unchecked: read only */
+	unlink(path);       /* unchecked: a temporary file; ENOENT after a failed report */
+	return rc;
 }

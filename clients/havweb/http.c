@@ -709,18 +709,25 @@ static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 
 	if (web_history_args(op, from, to, err, sizeof err) < 0)
 		return send_err(c, MHD_HTTP_BAD_REQUEST, err);
-	if (kind == HIST_PDF)
-		/* PDF: hav_report_write (common/report.h) answers here once it is in the tree */
-		return send_err(c, MHD_HTTP_NOT_IMPLEMENTED, "report not built");
-	if (!(f = open_memstream(&buf, &len)))
-		return MHD_NO;
-	rc = kind == HIST_CSV ? web_history_csv(h->hist, op, from, to, f, err, sizeof err)
-			      : web_history_json(h->hist, op, from, to, f, err, sizeof err);
-	if (fclose(f) != 0 && rc == 0)
-		rc = -ENOMEM;
-	if (rc < 0) {
-		free(buf);
-		return rc == -ENOMEM ? MHD_NO : send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, err);
+	if (kind == HIST_PDF) {
+		/* havfleet report's assessment of the days (common/report.h), one page a day */
+		rc = web_history_pdf(h->hist, op, from, to, &buf, &len, err, sizeof err);
+		if (rc < 0)
+			return send_err(c, rc == -ENOENT ? MHD_HTTP_NOT_FOUND
+				       : rc == -EINVAL ? MHD_HTTP_BAD_REQUEST
+				       : MHD_HTTP_SERVICE_UNAVAILABLE, err);
+	} else {
+		if (!(f = open_memstream(&buf, &len)))
+			return MHD_NO;
+		rc = kind == HIST_CSV ? web_history_csv(h->hist, op, from, to, f, err, sizeof err)
+				      : web_history_json(h->hist, op, from, to, f, err, sizeof err);
+		if (fclose(f) != 0 && rc == 0)
+			rc = -ENOMEM;
+		if (rc < 0) {
+			free(buf);
+			return rc == -ENOMEM ? MHD_NO
+					     : send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, err);
+		}
 	}
 	if (kind == HIST_JSON)
 		return send_buf(c, MHD_HTTP_OK, "application/json", 1, buf, len, 1);
@@ -730,10 +737,11 @@ static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 		free(buf);
 		return MHD_NO;
 	}
-	headers(r, "text/csv; charset=utf-8", 1);
+	headers(r, kind == HIST_PDF ? "application/pdf" : "text/csv; charset=utf-8", 1);
 	/* the id and the days are of [A-Za-z0-9._-]: nothing to quote in the name */
-	snprintf(cd, sizeof cd, "attachment; filename=\"havtune-history-%s_%s_%s.csv\"", op,
-		 from ? from : "first", to ? to : "last");
+	snprintf(cd, sizeof cd, "attachment; filename=\"havtune-%s-%s_%s_%s.%s\"",
+		 kind == HIST_PDF ? "report" : "history", op, from ? from : "first",
+		 to ? to : "last", kind == HIST_PDF ? "pdf" : "csv");
 	MHD_add_response_header(r, "Content-Disposition", cd);
 	mr = MHD_queue_response(c, MHD_HTTP_OK, r);
 	MHD_destroy_response(r);

@@ -370,8 +370,10 @@ try:
     csv_a = d.find_element(By.ID, "csv")
     check(csv_a.is_displayed() and csv_a.get_attribute("href").endswith("/api/history.csv?operator=alice"),
           "a CSV download of the same query")
-    check(wait(lambda: d.execute_script("return document.getElementById('pdf').hidden"), 3),
-          "no PDF link while the report is not built (501)")
+    pdf_a = d.find_element(By.ID, "pdf")
+    check(wait(lambda: pdf_a.is_displayed(), 3) and
+          pdf_a.get_attribute("href").endswith("/api/history.pdf?operator=alice"),
+          "a PDF report of the same query")
     d.save_screenshot(os.path.join(SHOTS, "history.png"))
     d.get(BASE + "/history?operator=nobody%20x")
     check(wait(lambda: d.find_element(By.ID, "status").text.startswith("No history: operator:"), 5),
@@ -401,7 +403,7 @@ try:
     bad = [e for e in console if e["level"] == "SEVERE" and "ERR_CONNECTION_REFUSED" not in
            e["message"] and "api/events" not in e["message"] and
            not ("api/ack" in e["message"] and ("403" in e["message"] or "504" in e["message"])) and
-           not ("api/history" in e["message"] and ("400" in e["message"] or "501" in e["message"]))]
+           not ("api/history" in e["message"] and "400" in e["message"])]
     for e in console:
         print("console:", e["level"], e["message"][:200])
     check(not bad, "no CSP violation or script error in the console")

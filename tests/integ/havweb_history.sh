@@ -6,7 +6,8 @@
 # of bob. /api/history gives what the database holds (read here with Python's sqlite3, not
 # through havweb's code), newest day first, from/to bound it; /api/history.csv has `havfleet
 # history --csv`'s header and rows, with "-A1" led by a quote, and a Content-Disposition
-# file name; every bad parameter is 400 with a one-line JSON error naming it; the PDF is 501;
+# file name; every bad parameter is 400 with a one-line JSON error naming it; the PDF is the
+# assessment report (its text, by pdftotext, holds the store's A(8) of each day; nobody's days 404);
 # without a store (none, or no file yet) 503; havweb changes nothing in the file.
 . "$(dirname "$0")/havd_common.bash"
 export HAV_TOPIC_PREFIX=webh_
@@ -81,10 +82,11 @@ def check(c, what):
     if not c:
         sys.exit("FAIL: " + what)
     print("ok:", what)
-def get(path, base=BASE):
+def get(path, base=BASE, raw=False):
     try:
-        r = urllib.request.urlopen(base + path, timeout=5)
-        return r.status, r.headers, r.read().decode()
+        r = urllib.request.urlopen(base + path, timeout=30)
+        b = r.read()
+        return r.status, r.headers, b if raw else b.decode()
     except urllib.error.HTTPError as e:
         return e.code, e.headers, e.read().decode()
 def close(a, b):  # the JSON writer's 9 significant digits
@@ -180,8 +182,25 @@ for q, field in (("", "operator"), ("?operator=", "operator"), ("?operator=a%20b
         check(st == 400 and h["Content-Type"] == "application/json" and body.count("\n") == 1 and
               json.loads(body)["error"].startswith(field + ":"),
               "%s%s: 400 %s" % (path, q, body.strip()))
-st, h, body = get("/api/history.pdf?operator=alice")
-check(st == 501 and json.loads(body) == {"error": "report not built"}, "the PDF: 501 report not built")
+# --- the PDF: havfleet report's assessment of the same days ---
+import os, subprocess
+st, h, body = get("/api/history.pdf?operator=alice&from=2026-12-01&to=2026-12-31", raw=True)
+check(st == 200 and h["Content-Type"] == "application/pdf" and body[:5] == b"%PDF-",
+      "/api/history.pdf: a PDF (%s, %d bytes)" % (h["Content-Type"], len(body)))
+check('filename="havtune-report-alice_2026-12-01_2026-12-31.pdf"' in h["Content-Disposition"],
+      "its file name: " + h["Content-Disposition"])
+pdf_path = db_path + ".report.pdf"
+open(pdf_path, "wb").write(body)
+text = subprocess.run(["pdftotext", "-layout", pdf_path, "-"], check=True, capture_output=True,
+                      text=True).stdout
+os.unlink(pdf_path)
+for day, a8 in db.execute("SELECT day, a8 FROM operator_day o WHERE operator_id = 'alice' AND amendment = "
+                          "(SELECT max(amendment) FROM operator_day WHERE day = o.day AND operator_id = "
+                          "o.operator_id)"):
+    check(day in text and ("A(8) = %.2f" % a8) in text, "the report: %s A(8) %.2f" % (day, a8))
+check(text.count("\f") >= 2, "a page a day")
+st, h, body = get("/api/history.pdf?operator=carol")
+check(st == 404 and "no day of operator carol" in json.loads(body)["error"], "nobody's days: 404 " + body.strip())
 # --- no store ---
 st, h, body = get("/api/history?operator=alice", "http://127.0.0.1:%s" % port2)
 check(st == 503 and "no such file" in json.loads(body)["error"], "no file yet: 503 " + body.strip())
