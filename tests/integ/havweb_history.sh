@@ -217,4 +217,66 @@ PY
 [ "$(sha256sum <"$DB")" = "$sum0" ] || fail "havweb changed the record store"
 kill -TERM "$WPID"
 wait "$WPID" || fail "havweb exit $?"
+
+# --- the units' permission model (systemd/havfleet.service, havweb.service): havfleet writes
+# the store as its own user in the group havrecords (directory 0750, files 0640 by UMask=0027);
+# havweb, another user, reads it through that group alone: no write to the directory, so
+# SQLite reads the WAL store as read-only media; a user outside the group is refused ---
+if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
+	G=64710 UF=64711 UW=64712 UX=64713
+	P=$T/perm
+	mkdir -m 0750 "$P"
+	chown "$UF:$G" "$P"
+	chmod 0711 "$T"  # the users below pass through the test's directory, nothing more
+	printf '[fleet]\nkeep_days = 30\n[store]\nenabled = true\npath = %s\n' "$P/records.db" >"$T/pf.conf"
+	chmod 0644 "$T/pf.conf"
+	(umask 0027; exec setpriv --reuid="$UF" --regid="$G" --clear-groups "$FLEET" \
+		--config "$T/pf.conf" --duration 60) 2>"$T/pfleet.log" &
+	PF=$!
+	"$FF" pub 60 <"$T/pub.in" 2>>"$T/pub.log" &
+	PUB3=$!
+	for _ in $(seq 100); do
+		[ -s "$P/records.db-wal" ] && break
+		sleep 0.1
+	done
+	sleep 1.5  # havfleet writes once a second
+	mode=$(stat -c '%a %u:%g' "$P/records.db")
+	[ "$mode" = "640 $UF:$G" ] || fail "the store as havfleet.service writes it: $mode, expected 640 $UF:$G"
+	printf '[store]\npath = %s\n' "$P/records.db" >"$T/pw.conf"
+	chmod 0644 "$T/pw.conf"
+	for who in in out; do
+		if [ $who = in ]; then groups=--groups=$G; u=$UW; else groups=--clear-groups; u=$UX; fi
+		setpriv --reuid="$u" --regid="$u" $groups "$WEB" --config "$T/pw.conf" \
+			--listen 127.0.0.1:0 --duration 30 2>"$T/pweb-$who.log" &
+		pw=$!
+		pport=$(havweb_port "$T/pweb-$who.log" "$pw")
+		code=$("$PYTHON" - "http://127.0.0.1:$pport/api/history?operator=alice" "$T/ph-$who.json" <<'PY'
+import sys, urllib.error, urllib.request
+try:
+    r = urllib.request.urlopen(sys.argv[1], timeout=10)
+    code, body = r.status, r.read()
+except urllib.error.HTTPError as e:
+    code, body = e.code, e.read()
+open(sys.argv[2], "wb").write(body)
+print(code)
+PY
+) || code=000
+		kill -TERM "$pw"
+		wait "$pw" || fail "havweb as uid $u: exit $?"
+		if [ $who = in ]; then
+			[ "$code" = 200 ] && grep -q '"day":"2026-12-18"' "$T/ph-$who.json" ||
+				fail "havweb in the group havrecords: $code $(cat "$T/ph-$who.json")"
+			echo "ok: havweb as another user in the group reads the store (read-only WAL): $(head -c 80 "$T/ph-$who.json")"
+		else
+			[ "$code" = 503 ] || fail "havweb outside the group: $code $(cat "$T/ph-$who.json")"
+			echo "ok: havweb outside the group is refused: $code $(cat "$T/ph-$who.json")"
+		fi
+	done
+	kill -TERM "$PF"
+	wait "$PF" || fail "havfleet as uid $UF: exit $?"
+	kill "$PUB3" 2>/dev/null || true
+	chmod 0700 "$T"
+else
+	echo "the units' permission model: not run (needs root and setpriv)"
+fi
 echo ok
