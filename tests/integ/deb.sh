@@ -30,6 +30,7 @@ OURS="havtune libhavtune0 libhavtune-dev"
 EXTRA=""          # packages apt-get pulled in for ours: purged with them
 MASKED=""
 USER_MADE=""      # the havd user and group did not exist: removed after the purge
+GROUP_MADE=""     # nor the group havrecords (havfleet's store, havweb's reading of it)
 deb_cleanup() {
 	set +e
 	[ -n "$DPID" ] && kill -9 "$DPID" 2>/dev/null
@@ -43,6 +44,7 @@ deb_cleanup() {
 		getent passwd havd >/dev/null && userdel havd
 		getent group havd >/dev/null && groupdel havd
 	fi
+	[ -z "$GROUP_MADE" ] || ! getent group havrecords >/dev/null || groupdel havrecords
 	[ -z "$MASKED" ] || systemctl unmask --runtime havd.service >/dev/null 2>&1
 	hav_cleanup
 }
@@ -80,6 +82,7 @@ while read -r p; do
 done <"$T/paths" >"$T/dirs-before"
 [ ! -e /etc/havd ] || echo /etc/havd >>"$T/dirs-before"
 getent passwd havd >/dev/null || getent group havd >/dev/null || USER_MADE=yes
+getent group havrecords >/dev/null || GROUP_MADE=yes
 
 # --- install ---
 # A running systemd would start havd on Cyclone's default (network) settings: mask it for
@@ -151,6 +154,7 @@ fi
 [ -L /etc/systemd/system/multi-user.target.wants/havd.service ] || fail "havd.service not enabled by the postinst"
 getent passwd havd | grep -q ':/var/lib/havd:' || fail "no system user havd (sysusers): $(getent passwd havd)"
 getent group havd >/dev/null || fail "no group havd"
+getent group havrecords >/dev/null || fail "no group havrecords (sysusers: havfleet.service's, havweb.service's)"
 echo "user: $(getent passwd havd)"
 
 # libhavtune0: the library in the multiarch folder, with a symbols file.
@@ -206,6 +210,11 @@ if [ -n "$USER_MADE" ]; then
 	! getent passwd havd >/dev/null && ! getent group havd >/dev/null || fail "user havd not removed"
 	USER_MADE=""
 	echo "the system user havd (kept by the purge) removed by this test"
+fi
+if [ -n "$GROUP_MADE" ]; then
+	getent group havrecords >/dev/null || fail "the purge removed the group havrecords"
+	groupdel havrecords
+	GROUP_MADE=""
 fi
 lap "purged; nothing left"
 echo ok
