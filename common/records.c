@@ -1766,11 +1766,18 @@ static void json_string(FILE *out, const unsigned char *s)
 static void csv_string(FILE *out, const unsigned char *s)
 {
 	int quote = 0;
+	/* a field a spreadsheet would run as a formula (OWASP "CSV injection": = + - @, a tab, a
+	 * CR) is led by a ' and so stays text: a device id may start with -, and an edited store
+	 * holds anything. Numbers are never text here (print_value), so none is changed. */
+	int formula = s && (*s == '=' || *s == '+' || *s == '-' || *s == '@' || *s == '\t' ||
+			    *s == '\r');
 
 	for (const unsigned char *c = s; c && *c; c++)
 		quote |= *c == ',' || *c == '"' || *c < 0x20;
 	if (quote)
 		fputc('"', out);
+	if (formula)
+		fputc('\'', out);
 	for (; s && *s; s++) {
 		if (*s == '"')
 			fputc('"', out);

@@ -139,7 +139,8 @@ enum { HAV_RECORDS_JSON = 0, HAV_RECORDS_CSV = 1 };
 
 /**
  * The device rows of one operator or one device (every amendment), oldest day first, as JSON
- * lines or CSV with a header row (the same field order: docs/records.md).
+ * lines or CSV with a header row (the same field order: docs/records.md). In CSV a text field
+ * that starts with = + - @, a tab or a CR is led by a ' (a spreadsheet keeps it as text).
  * @param operator_id, device_id  exactly one non-NULL (checked by the caller)
  * @param from, to  days, inclusive, or NULL
  * @return rows printed, or -EIO

@@ -796,3 +796,31 @@ Test(records, a_forged_checkpoint_is_named)
 	sql("c.db", "DELETE FROM checkpoint");
 	verify_bad("c.db", NULL, "(seal 5)", "a sealed record before it is missing");
 }
+
+Test(records, csv_history_keeps_formulas_text)
+{
+	sealed_store("f.db", NULL);
+	/* what an edited store may hold where ids belong, and a device id that starts with - */
+	sql("f.db", "UPDATE device_day SET daemon_id = '=HYPERLINK(\"x\")' WHERE device_id = 'drill-a' "
+	    "AND day = '2026-12-17'; UPDATE device_day SET daemon_id = '@SUM(A1)', trigger = "
+	    "'+1' WHERE device_id = 'drill-a' AND day = '2026-12-18'; UPDATE device_day SET "
+	    "device_id = '-A1', daemon_id = char(9) || 'x' WHERE device_id = 'drill-c'");
+	hav_records *r = hav_records_open(at("f.db"), HAV_RECORDS_READONLY, err, sizeof err);
+	char *buf = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&buf, &len);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_history(r, "op-1", NULL, NULL, NULL, HAV_RECORDS_CSV, f, err,
+					 sizeof err), 2);
+	cr_assert_eq(hav_records_history(r, NULL, "-A1", NULL, NULL, HAV_RECORDS_CSV, f, err,
+					 sizeof err), 1);
+	fclose(f);
+	cr_assert(strstr(buf, ",\"'=HYPERLINK(\"\"x\"\")\",level,"), "%s", buf);
+	cr_assert(strstr(buf, ",'@SUM(A1),'+1,"), "%s", buf);
+	cr_assert(strstr(buf, "\n2026-12-18,unassigned,'-A1,0,\"'?x\",level,"), "%s", buf);
+	/* numbers are numbers: none led by a quote */
+	cr_assert_null(strstr(buf, ",'0"), "%s", buf);
+	cr_assert_null(strstr(buf, ",'1"), "%s", buf);
+	free(buf);
+	hav_records_close(r);
+}

@@ -677,38 +677,6 @@ Test(web_ack, times_out_and_ends_with_the_model)
 
 /* ---- history (history.c) */
 
-static char *guard(const char *csv)
-{
-	char *buf = NULL;
-	size_t len = 0;
-	FILE *f = open_memstream(&buf, &len);
-
-	web_csv_guard(csv, strlen(csv), f);
-	fclose(f);
-	return buf;
-}
-
-Test(web_history, csv_formulas_led_by_a_quote)
-{
-	const struct {
-		const char *in, *want;
-	} cases[] = {
-		{"day,device_id,x\n", "day,device_id,x\n"},
-		{"2026-12-24,-A1,-1.5\n", "2026-12-24,'-A1,-1.5\n"},
-		{"=1+2,+x,@SUM(A1),-,-e\n", "'=1+2,'+x,'@SUM(A1),'-,'-e\n"},
-		{"\tx,\rx,a-b,1e-3,-2E+5\n", "'\tx,'\rx,a-b,1e-3,-2E+5\n"},
-		{"\"=HYPERLINK(\"\"x\"\")\",\"a,b\",\"\"\n", "\"'=HYPERLINK(\"\"x\"\")\",\"a,b\",\"\"\n"},
-		{",,\n\n-x", ",,\n\n'-x"},
-		{"-inf,-nan,-0x10\n", "'-inf,'-nan,'-0x10\n"},
-		{"\"-unterminated", "\"'-unterminated"},
-	};
-	for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
-		char *g = guard(cases[i].in);
-		cr_assert_str_eq(g, cases[i].want, "case %zu", i);
-		free(g);
-	}
-}
-
 Test(web_history, arguments_checked)
 {
 	char err[200];

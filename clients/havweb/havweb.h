@@ -219,7 +219,7 @@ int web_history_args(const char *op, const char *from, const char *to, char *err
  */
 int web_history_json(web_history *h, const char *op, const char *from, const char *to,
 		     FILE *out, char *err, size_t errlen);
-/** /api/history.csv: havfleet history --csv's header and rows, through web_csv_guard.
+/** /api/history.csv: havfleet history --csv's header and rows (formula-like text led by ').
  *  @return as web_history_json */
 int web_history_csv(web_history *h, const char *op, const char *from, const char *to,
 		    FILE *out, char *err, size_t errlen);
@@ -228,12 +228,6 @@ int web_history_csv(web_history *h, const char *op, const char *from, const char
  *  more days than a report takes; -EIO, -ENOMEM (err says why) */
 int web_history_pdf(web_history *h, const char *op, const char *from, const char *to,
 		    char **buf, size_t *len, char *err, size_t errlen);
-/**
- * Copy CSV text to out with every field that starts with = + - @, a tab or a CR, and is not
- * a number, led by a ' (a spreadsheet shows it as text instead of running it as a formula).
- * Quoted fields keep their quotes, the ' inside them.
- */
-void web_csv_guard(const char *csv, size_t len, FILE *out);
 
 /* ---- HTTP (http.c) */
 

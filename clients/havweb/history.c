@@ -184,78 +184,17 @@ out:
 int web_history_csv(web_history *h, const char *op, const char *from, const char *to,
 		    FILE *out, char *err, size_t errlen)
 {
-	char *buf = NULL;
-	size_t len = 0;
-	FILE *f = open_memstream(&buf, &len);
 	long n = 0;
 	int rc;
 
-	if (!f) {
-		snprintf(err, errlen, "no memory");
-		return -ENOMEM;
-	}
+	/* the rows straight from havfleet history's writer (hav_records_history), whose CSV
+	 * leads every formula-like text field by a ' */
 	pthread_mutex_lock(&h->mu);
 	if ((rc = store(h, err, errlen)) == 0 &&
-	    (n = hav_records_history(h->r, op, NULL, from, to, HAV_RECORDS_CSV, f, err, errlen)) < 0)
+	    (n = hav_records_history(h->r, op, NULL, from, to, HAV_RECORDS_CSV, out, err, errlen)) < 0)
 		rc = failed(h, (int)n);
 	pthread_mutex_unlock(&h->mu);
-	if (fclose(f) != 0 && rc == 0) {
-		snprintf(err, errlen, "no memory");
-		rc = -ENOMEM;
-	}
-	if (rc == 0)
-		web_csv_guard(buf, len, out);
-	free(buf);
 	return rc;
-}
-
-/* Whether s[0..n) is a plain number as a spreadsheet reads one ("-1.5", "2e-3"). */
-static int is_number(const char *s, size_t n)
-{
-	char tmp[64], *end;
-
-	if (!n || n >= sizeof tmp)
-		return 0;
-	memcpy(tmp, s, n);
-	tmp[n] = 0;
-	(void)strtod(tmp, &end);
-	return *end == 0 && strspn(tmp, "0123456789+-.eE") == n;
-}
-
-/* A field whose first character makes a spreadsheet take it for a formula (OWASP, "CSV
- * injection"): = + - @, and tab and CR, which some strip before looking. */
-static int formula_lead(int ch)
-{
-	return ch == '=' || ch == '+' || ch == '-' || ch == '@' || ch == '\t' || ch == '\r';
-}
-
-void web_csv_guard(const char *csv, size_t len, FILE *out)
-{
-	size_t i = 0;
-
-	while (i < len) {
-		/* one field: quoted ("..." with "" inside) or up to the next , or newline */
-		int quoted = csv[i] == '"';
-		size_t start = i + (size_t)quoted, end = start;
-		if (quoted) {
-			while (end < len && !(csv[end] == '"' && (end + 1 >= len || csv[end + 1] != '"')))
-				end += csv[end] == '"' ? 2 : 1;
-		} else {
-			while (end < len && csv[end] != ',' && csv[end] != '\n')
-				end++;
-		}
-		if (quoted)
-			fputc('"', out);
-		if (end > start && formula_lead((unsigned char)csv[start]) &&
-		    !is_number(csv + start, end - start))
-			fputc('\'', out);
-		fwrite(csv + start, 1, end - start, out);
-		i = end;
-		if (quoted && i < len)
-			fputc(csv[i++], out); /* the closing quote */
-		if (i < len)
-			fputc(csv[i++], out); /* the , or the newline */
-	}
 }
 
 int web_history_pdf(web_history *h, const char *op, const char *from, const char *to,

@@ -5,7 +5,7 @@
 # partial; a live day with a tool named "-A1", as a formula a spreadsheet would run) and one
 # of bob. /api/history gives what the database holds (read here with Python's sqlite3, not
 # through havweb's code), newest day first, from/to bound it; /api/history.csv has `havfleet
-# history --csv`'s header and rows, with "-A1" led by a quote, and a Content-Disposition
+# history --csv`'s header and rows (both with "-A1" led by a quote), and a Content-Disposition
 # file name; every bad parameter is 400 with a one-line JSON error naming it; the PDF is the
 # assessment report (its text, by pdftotext, holds the store's A(8) of each day; nobody's days 404);
 # without a store (none, or no file yet) 503; havweb changes nothing in the file.
@@ -157,15 +157,9 @@ got = list(csv.reader(io.StringIO(body)))
 check(got[0] == ref[0] and got[0][:3] == ["day", "operator_id", "device_id"] and len(got[0]) == 24,
       "the header is havfleet history --csv's (%d columns)" % len(got[0]))
 check(len(got) == len(ref) == 6, "%d rows, as havfleet's" % (len(got) - 1))
-n_guard = 0
-for g, r in zip(got[1:], ref[1:]):
-    for x, y in zip(g, r):
-        if y.startswith("-") and not y.lstrip("-").replace(".", "").replace("e", "").isdigit():
-            check(x == "'" + y, "the field %r is led by a quote (%r)" % (y, x))
-            n_guard += 1
-        elif x != y:
-            check(False, "field %r as havfleet's (%r)" % (y, x))
-check(n_guard == 1 and any(g[2] == "'-A1" for g in got), "the tool -A1 guarded, nothing else changed")
+check(got == ref, "the rows are havfleet history --csv's, field for field")
+check(any(g[2] == "'-A1" for g in got) and sum(f.startswith("'") for g in got for f in g) == 1,
+      "the tool -A1 led by a quote (as text), nothing else")
 st, h, body = get("/api/history.csv?operator=alice&from=2026-12-18&to=2026-12-18")
 check('filename="havtune-history-alice_2026-12-18_2026-12-18.csv"' in h["Content-Disposition"]
       and len(body.strip().split("\n")) == 3, "a range: its name and its 2 rows")
