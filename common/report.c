@@ -655,8 +655,6 @@ int hav_report_write(hav_records *r, const char *store_name, const char *operato
 
 	if (hav_report_check_path(path, err, errlen) < 0)
 		return -EINVAL;
-	if (!to)
-		to = from;
 	list = calloc(HAV_REPORT_DAYS_MAX, sizeof *list);
 	if (!list)
 		return fail(err, errlen, -ENOMEM, path, "out of memory");

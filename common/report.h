@@ -39,7 +39,7 @@ int hav_report_render(const char *path, const hav_records_day *days, size_t n_da
 		      const hav_report_info *info, char *err, size_t errlen);
 
 /**
- * The report of one person's days from..to (inclusive; to NULL: from only) out of a store:
+ * The report of one person's days from..to (inclusive; NULL: no bound) out of a store:
  * hav_records_days, hav_records_day_load each, hav_report_render.
  * @return 0; -ENOENT (no day of that person in the range: err says so); as hav_report_render;
  *         -EIO (the store could not be read)

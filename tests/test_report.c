@@ -221,8 +221,8 @@ Test(report, the_pdf_says_what_the_store_holds)
 	char *t, seal[80], when[HAV_UTC_SIZE];
 
 	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, NULL, err, sizeof err), 0, "%s", err);
-	cr_assert_eq(hav_report_write(r, "d.db", "op-1", "2026-12-17", NULL, at("d.pdf"), err,
-				      sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_report_write(r, "d.db", "op-1", "2026-12-17", "2026-12-17",
+				      at("d.pdf"), err, sizeof err), 0, "%s", err);
 	cr_assert_eq(hav_records_day_load(r, "op-1", "2026-12-17", d, err, sizeof err), 1);
 	t = pdf_text(at("d.pdf"));
 	has(t, "Hand-arm vibration exposure assessment");
@@ -286,6 +286,24 @@ Test(report, a_live_day_over_the_elv_says_both)
 	hav_records_close(r);
 }
 
+Test(report, open_bounds_take_every_day_on_their_side)
+{
+	hav_records *r = store("o.db");
+	char *t;
+
+	cr_assert_eq(hav_report_write(r, "o.db", "op-1", "2026-12-18", NULL, at("o.pdf"), err,
+				      sizeof err), 0, "%s", err);
+	t = pdf_text(at("o.pdf"));
+	cr_assert(strstr(t, "2026-12-18") && !strstr(t, "2026-12-17"), "from 12-18 on: %s", t);
+	free(t);
+	cr_assert_eq(hav_report_write(r, "o.db", "op-1", NULL, NULL, at("o2.pdf"), err,
+				      sizeof err), 0, "%s", err);
+	t = pdf_text(at("o2.pdf"));
+	cr_assert(strstr(t, "2026-12-17") && strstr(t, "2026-12-18"), "every day");
+	free(t);
+	hav_records_close(r);
+}
+
 Test(report, a_range_is_a_page_a_day)
 {
 	hav_records *r = store("f.db");
@@ -335,14 +353,14 @@ Test(report, bad_requests_leave_no_file)
 	hav_records *r = store("h.db");
 	struct stat st;
 
-	cr_assert_eq(hav_report_write(r, "h.db", "op-1", "2026-12-17", NULL, at("h.png"), err,
-				      sizeof err), -EINVAL);
+	cr_assert_eq(hav_report_write(r, "h.db", "op-1", "2026-12-17", "2026-12-17",
+				      at("h.png"), err, sizeof err), -EINVAL);
 	cr_assert_not_null(strstr(err, "expected .pdf or .svg"), "%s", err);
-	cr_assert_eq(hav_report_write(r, "h.db", "op-9", "2026-12-17", NULL, at("h.pdf"), err,
-				      sizeof err), -ENOENT);
+	cr_assert_eq(hav_report_write(r, "h.db", "op-9", "2026-12-17", "2026-12-17",
+				      at("h.pdf"), err, sizeof err), -ENOENT);
 	cr_assert_not_null(strstr(err, "no day of operator op-9"), "%s", err);
 	cr_assert_eq(stat(at("h.pdf"), &st), -1);
-	cr_assert_lt(hav_report_write(r, "h.db", "op-1", "2026-12-17", NULL,
+	cr_assert_lt(hav_report_write(r, "h.db", "op-1", "2026-12-17", "2026-12-17",
 				      "/nonexistent-dir/h.pdf", err, sizeof err), 0);
 	cr_assert_not_null(strstr(err, "/nonexistent-dir/h.pdf"), "%s", err);
 	hav_records_close(r);
@@ -366,8 +384,8 @@ Test(report, hostile_text_in_an_edited_store_is_drawn_harmlessly)
 	sqlite3_close(db);
 	r = hav_records_open(at("i.db"), HAV_RECORDS_READONLY, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
-	cr_assert_eq(hav_report_write(r, "i.db", "op-1", "2026-12-17", NULL, at("i.pdf"), err,
-				      sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_report_write(r, "i.db", "op-1", "2026-12-17", "2026-12-17",
+				      at("i.pdf"), err, sizeof err), 0, "%s", err);
 	t = pdf_text(at("i.pdf"));
 	has(t, "?A?");   /* 0xff and the line feed replaced, the text around kept */
 	has(t, "ABOVE THE EXPOSURE LIMIT VALUE");

@@ -283,7 +283,7 @@ int fleet_cmd_report(int argc, char **argv)
 	}
 	if (!(r = open_store(&c, HAV_RECORDS_READONLY, &rc)))
 		return rc;
-	rc = hav_report_write(r, c.path, c.op, c.day, c.to, c.out, err, sizeof err);
+	rc = hav_report_write(r, c.path, c.op, c.day, c.to ? c.to : c.day, c.out, err, sizeof err);
 	hav_records_close(r);
 	if (rc < 0) {
 		fprintf(stderr, "havfleet report: %s\n", err);

@@ -219,7 +219,7 @@ int web_history_pdf(web_history *h, const char *op, const char *from, const char
 	pthread_mutex_lock(&h->mu);
 	rc = store(h, err, errlen);
 	if (rc == 0) {
-		rc = hav_report_write(h->r, h->path, op, from, to ? to : from, path, err, errlen);
+		rc = hav_report_write(h->r, h->path, op, from, to, path, err, errlen);
 		if (rc < 0 && rc != -ENOENT && rc != -EINVAL)
 			rc = failed(h, rc);
 	}
