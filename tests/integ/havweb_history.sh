@@ -217,14 +217,23 @@ wait "$WPID" || fail "havweb exit $?"
 # havweb, another user, reads it through that group alone: no write to the directory, so
 # SQLite reads the WAL store as read-only media; a user outside the group is refused ---
 if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
+	# the model as the units state it (the values below are read from them)
+	unit() { sed -n "s/^$2=//p" "systemd/$1.service"; }
+	[ "$(unit havfleet Group)" = havrecords ] && [ "$(unit havweb SupplementaryGroups)" = havrecords ] ||
+		fail "the units do not share the group havrecords"
+	grep -qx 'g havrecords -' systemd/havd-sysusers.conf || fail "no sysusers entry for havrecords"
+	unit havweb BindReadOnlyPaths | grep -q '^-/var/lib/private/havfleet:/var/lib/havfleet$' ||
+		fail "havweb.service does not see havfleet's state directory: $(unit havweb BindReadOnlyPaths)"
+	UMASK=$(unit havfleet UMask) DMODE=$(unit havfleet StateDirectoryMode)
+	[ -n "$UMASK" ] && [ -n "$DMODE" ] || fail "havfleet.service: no UMask or StateDirectoryMode"
 	G=64710 UF=64711 UW=64712 UX=64713
 	P=$T/perm
-	mkdir -m 0750 "$P"
+	mkdir -m "$DMODE" "$P"
 	chown "$UF:$G" "$P"
 	chmod 0711 "$T"  # the users below pass through the test's directory, nothing more
 	printf '[fleet]\nkeep_days = 30\n[store]\nenabled = true\npath = %s\n' "$P/records.db" >"$T/pf.conf"
 	chmod 0644 "$T/pf.conf"
-	(umask 0027; exec setpriv --reuid="$UF" --regid="$G" --clear-groups "$FLEET" \
+	(umask "$UMASK"; exec setpriv --reuid="$UF" --regid="$G" --clear-groups "$FLEET" \
 		--config "$T/pf.conf" --duration 60) 2>"$T/pfleet.log" &
 	PF=$!
 	"$FF" pub 60 <"$T/pub.in" 2>>"$T/pub.log" &
