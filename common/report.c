@@ -495,7 +495,7 @@ static void render_day(struct page *pg, const hav_records_day *d, double y0)
 	char when[HAV_UTC_SIZE];
 
 	pg->day = d;
-	if (pg->paged || !y0) {
+	if (pg->paged || y0 <= 0) {
 		page_head(pg);
 	} else {
 		rule(pg, y0 - LINE, MARGIN, PAGE_W - MARGIN, INK, 1);
