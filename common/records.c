@@ -354,9 +354,23 @@ static int check_store(hav_records *r, char *err, size_t errlen)
 	return 0;
 }
 
+/* A store's file and its companions (SQLite's WAL, shared memory, rollback journal). */
+static const char *const store_sfx[] = {"", "-wal", "-shm", "-journal"};
+#define STORE_NSFX (sizeof store_sfx / sizeof *store_sfx)
+
+/* Remove a store this program made (a failed export): unchecked, what is left is named by the
+ * next attempt's "exists". */
+static void remove_store_files(const char *path)
+{
+	for (size_t i = 0; i < STORE_NSFX; i++) {
+		char f[600];
+		snprintf(f, sizeof f, "%s%s", path, store_sfx[i]);
+		(void)unlink(f);  /* unchecked: ENOENT for the companions never made */
+	}
+}
+
 hav_records *hav_records_open(const char *path, int flags, char *err, size_t errlen)
 {
-	static const char *const sfx[] = {"", "-wal", "-shm", "-journal"};
 	hav_records *r;
 	char p[600];
 	int rc, exists = 0;
@@ -366,8 +380,8 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 		errno = EINVAL;
 		return NULL;
 	}
-	for (size_t i = 0; i < sizeof sfx / sizeof *sfx; i++) {
-		snprintf(p, sizeof p, "%s%s", path, sfx[i]);
+	for (size_t i = 0; i < STORE_NSFX; i++) {
+		snprintf(p, sizeof p, "%s%s", path, store_sfx[i]);
 		rc = regular_or_absent(p, err, errlen);
 		if (rc < 0) {
 			errno = -rc;
@@ -1067,7 +1081,22 @@ static int check_sig(EVP_PKEY *k, const uint8_t seal[SEAL_LEN], const void *sig,
 	return ok;
 }
 
-/* The chain's head: the last seal number and its seal (0 and zeros on an unsealed store). */
+/* What a checkpoint's signature signs: SHA-256 of a label of its own (so that no seal's
+ * signature, which is over a seal, can stand for one), the seal number and the seal. */
+static int checkpoint_digest(int64_t seq, const uint8_t seal[SEAL_LEN], uint8_t out[SEAL_LEN])
+{
+	static const char label[] = "havtune records checkpoint 1";
+	uint8_t msg[sizeof label + 8 + SEAL_LEN];
+	unsigned int len = 0;
+
+	memcpy(msg, label, sizeof label);  /* with its NUL */
+	for (int i = 0; i < 8; i++)
+		msg[sizeof label + (size_t)i] = (uint8_t)((uint64_t)seq >> (56 - 8 * i));
+	memcpy(msg + sizeof label + 8, seal, SEAL_LEN);
+	return EVP_Digest(msg, sizeof msg, out, &len, EVP_sha256(), NULL) && len == SEAL_LEN
+		? 0 : -EIO;
+}
+
 /* Where the store's chain starts: after its latest checkpoint (seal 0, 32 zero bytes, when
  * nothing was ever pruned); sig receives the checkpoint's signature when it has one. */
 static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN],
@@ -1123,8 +1152,8 @@ static int chain_head(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN])
 	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
 }
 
-/* The seal of the row numbered seq (either table). */
-static int chain_head_of(hav_records *r, int64_t seq, uint8_t seal[SEAL_LEN], int64_t *found)
+/* The seal of the row numbered seq (either table); -ENOENT when there is none. */
+static int seal_of(hav_records *r, int64_t seq, uint8_t seal[SEAL_LEN], int64_t *found)
 {
 	sqlite3_stmt *st;
 	int rc = prep(r, &st, "SELECT seal_seq, seal FROM (SELECT seal_seq, seal FROM device_day "
@@ -1317,7 +1346,9 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		memcpy(v->start, prev, SEAL_LEN);
 		memcpy(v->head, prev, SEAL_LEN);
 		want = start + 1;
-		if (start > 0 && pub && (!has_sig || !check_sig(pub, prev, sig, SIG_LEN))) {
+		uint8_t cd[SEAL_LEN];
+		if (start > 0 && pub && (!has_sig || checkpoint_digest(start, prev, cd) < 0 ||
+					 !check_sig(pub, cd, sig, SIG_LEN))) {
 			EVP_PKEY_free(pub);
 			(void)say(v->bad, sizeof v->bad, 1, "%s: checkpoint (seal %lld, the chain's "
 				  "start): %s", r->path, (long long)start,
@@ -1433,9 +1464,13 @@ static int copy_rows(hav_records *r, int64_t from, int64_t upto)
 	int rc = 0;
 
 	for (int t = 0; t < 2 && rc == 0; t++) {
-		char sql[200];
-		snprintf(sql, sizeof sql, "INSERT INTO x.%s SELECT * FROM main.%s WHERE seal_seq "
-			 "BETWEEN ?1 AND ?2 ORDER BY seal_seq", tables[t], tables[t]);
+		char sql[1400];
+		/* the columns named: a later migration's added column must not shift them */
+		const char *cols = t ? "id, " OP_COLS ", seal_seq, seal, sig"
+				     : "id, " DEV_COLS ", seal_seq, seal, sig";
+		snprintf(sql, sizeof sql, "INSERT INTO x.%s (%s) SELECT %s FROM main.%s WHERE "
+			 "seal_seq BETWEEN ?1 AND ?2 ORDER BY seal_seq", tables[t], cols, cols,
+			 tables[t]);
 		if ((rc = prep(r, &st, sql)) < 0)
 			break;
 		sqlite3_bind_int64(st, 1, from);
@@ -1444,37 +1479,49 @@ static int copy_rows(hav_records *r, int64_t from, int64_t upto)
 		sqlite3_finalize(st);
 	}
 	if (rc == 0)
-		rc = exec(r->db, "INSERT INTO x.checkpoint SELECT * FROM main.checkpoint "
+		rc = exec(r->db, "INSERT INTO x.checkpoint (seal_seq, seal, sig, export, made) "
+			  "SELECT seal_seq, seal, sig, export, made FROM main.checkpoint "
 			  "WHERE seal_seq = (SELECT max(seal_seq) FROM main.checkpoint)");
 	return rc;
 }
 
-/* Record the checkpoint (the row at seal `upto`) and delete the rows up to it. */
-static int cut_rows(hav_records *r, int64_t upto, const char *export_path)
+/* Record the checkpoint (the row at seal `upto`: its seal, and with the key the checkpoint's
+ * own signature) and delete the rows exported, from..upto. */
+static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *export_path)
 {
 	sqlite3_stmt *st;
 	char made[HAV_UTC_SIZE];
+	uint8_t seal[SEAL_LEN], digest[SEAL_LEN], sig[SIG_LEN];
+	int64_t found;
 	int rc;
 
 	hav_utc_string((int64_t)time(NULL), made, sizeof made);
-	rc = prep(r, &st, "INSERT INTO checkpoint SELECT seal_seq, seal, sig, ?2, ?3 FROM "
-		  "(SELECT seal_seq, seal, sig FROM device_day UNION ALL SELECT seal_seq, seal, sig "
-		  "FROM operator_day) WHERE seal_seq = ?1");
+	if ((rc = seal_of(r, upto, seal, &found)) < 0)
+		return rc;
+	if (r->key && ((rc = checkpoint_digest(upto, seal, digest)) < 0 ||
+		       (rc = sign_seal(r->key, digest, sig)) < 0))
+		return rc;
+	rc = prep(r, &st, "INSERT INTO checkpoint (seal_seq, seal, sig, export, made) "
+		  "VALUES (?1, ?2, ?3, ?4, ?5)");
 	if (rc < 0)
 		return rc;
 	sqlite3_bind_int64(st, 1, upto);
-	sqlite3_bind_text(st, 2, export_path, -1, SQLITE_TRANSIENT);
-	sqlite3_bind_text(st, 3, made, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_blob(st, 2, seal, SEAL_LEN, SQLITE_TRANSIENT);
+	if (r->key)
+		sqlite3_bind_blob(st, 3, sig, SIG_LEN, SQLITE_TRANSIENT);
+	else
+		sqlite3_bind_null(st, 3);
+	sqlite3_bind_text(st, 4, export_path, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 5, made, -1, SQLITE_TRANSIENT);
 	rc = step_done(st);
 	sqlite3_finalize(st);
-	if (rc == 0 && sqlite3_changes(r->db) != 1)
-		rc = -EIO;
 	for (int t = 0; t < 2 && rc == 0; t++) {
 		char sql[120];
-		snprintf(sql, sizeof sql, "DELETE FROM %s WHERE seal_seq <= ?1", tables[t]);
+		snprintf(sql, sizeof sql, "DELETE FROM %s WHERE seal_seq BETWEEN ?1 AND ?2", tables[t]);
 		if ((rc = prep(r, &st, sql)) < 0)
 			break;
-		sqlite3_bind_int64(st, 1, upto);
+		sqlite3_bind_int64(st, 1, from);
+		sqlite3_bind_int64(st, 2, upto);
 		rc = step_done(st);
 		sqlite3_finalize(st);
 	}
@@ -1488,6 +1535,7 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 	hav_records_verdict v;
 	uint8_t start_seal[SEAL_LEN], head[SEAL_LEN];
 	int64_t start, upto, head_seq;
+	long long signed_rows = 0;
 	sqlite3_stmt *st;
 	int rc;
 
@@ -1503,13 +1551,25 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 	if (!upto)
 		return 0;   /* nothing sealed before that day: no export is made */
+	/* a signed chain stays signed: its checkpoint is signed too, so the key is needed */
+	if (!r->key && (rc = int_query(r->db, "SELECT count(*) FROM device_day WHERE sig IS NOT "
+				      "NULL", &signed_rows)) == 0 && signed_rows > 0)
+		return say(err, errlen, -EINVAL, "%s: its seals are signed: pruning needs the "
+			   "site's signing key ([store] signing_key)", r->path);
+	/* SQLite reads "file:" names as URIs (a name that could reach another file) */
+	if (!strncmp(export_path, "file:", 5))
+		return say(err, errlen, -EINVAL, "%s: an export is a file name, not a URI",
+			   export_path);
 	/* 1. the export: a new store (never an existing file) with the rows and the checkpoint
 	 *    the chain started from, written whole with synchronous = FULL */
 	if ((rc = regular_or_absent(export_path, err, errlen)) != 0)
 		return rc < 0 ? rc : say(err, errlen, -EEXIST, "%s: exists: an export is never "
 					 "written over", export_path);
-	if (!(x = hav_records_open(export_path, HAV_RECORDS_CREATE, err, errlen)))
-		return -(errno ? errno : EIO);
+	if (!(x = hav_records_open(export_path, HAV_RECORDS_CREATE, err, errlen))) {
+		rc = -(errno ? errno : EIO);
+		remove_store_files(export_path);  /* this call's own, half made */
+		return rc;
+	}
 	hav_records_close(x);
 	rc = prep(r, &st, "ATTACH DATABASE ?1 AS x");
 	if (rc == 0) {
@@ -1535,7 +1595,7 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 	if (rc == 0) {
 		int vr = hav_records_verify(x, NULL, &v, err, errlen);
 		hav_records_close(x);
-		if ((rc = chain_head_of(r, upto, head, &head_seq)) < 0)
+		if ((rc = seal_of(r, upto, head, &head_seq)) < 0)
 			say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 		else if (vr != 0 || v.first != start + 1 || v.last != upto ||
 			 memcmp(v.start, start_seal, SEAL_LEN) || memcmp(v.head, head, SEAL_LEN))
@@ -1545,19 +1605,13 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 	if (rc < 0) {
 		/* the export is this call's own file (it did not exist): a failed one is removed,
 		 * so that a retry under the same name can be made */
-		static const char *const sfx[] = {"", "-wal", "-shm", "-journal"};
-		for (size_t i = 0; i < sizeof sfx / sizeof *sfx; i++) {
-			char f[600];
-			snprintf(f, sizeof f, "%s%s", export_path, sfx[i]);
-			if (unlink(f) < 0 && errno != ENOENT)
-				break;  /* said below: the export's name stays taken */
-		}
+		remove_store_files(export_path);
 		return rc;
 	}
 	/* 3. only then: the checkpoint and the rows' removal, one transaction, synchronous */
 	(void)exec(r->db, "PRAGMA synchronous = FULL");
 	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) == 0) {
-		rc = cut_rows(r, upto, export_path);
+		rc = cut_rows(r, start + 1, upto, export_path);
 		rc = rc ? rc : exec(r->db, "COMMIT");
 		if (rc) {
 			say(err, errlen, rc, "%s: pruning failed (the export %s is whole): %s",

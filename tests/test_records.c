@@ -691,6 +691,9 @@ static void prune_ok(const char *name, const char *before, const char *export, i
 	hav_records *r = hav_records_open(at(name), 0, err, sizeof err);
 	hav_records_pruned p;
 	cr_assert_not_null(r, "%s", err);
+	/* the tests' signed stores are signed by site.pem: pruning one needs it */
+	if (access(at("site.pem"), F_OK) == 0)
+		cr_assert_eq(hav_records_set_key(r, at("site.pem"), err, sizeof err), 0, "%s", err);
 	cr_assert_eq(hav_records_prune(r, before, at(export), &p, err, sizeof err), 0, "%s", err);
 	cr_assert_eq(p.first, first);
 	cr_assert_eq(p.last, last);
@@ -724,6 +727,13 @@ Test(records, pruning_moves_a_prefix_of_the_chain_and_the_files_link_up)
 	cr_assert_eq(n, 2);
 	/* nothing before 12-17: no export made */
 	hav_records_pruned p;
+	/* a signed store without the key: refused, nothing made */
+	hav_records *nokey = hav_records_open(at("p.db"), 0, err, sizeof err);
+	cr_assert_eq(hav_records_prune(nokey, "2026-12-18", at("nokey.db"), &p, err, sizeof err),
+		     -EINVAL);
+	cr_assert(strstr(err, "pruning needs the site's signing key"), "%s", err);
+	cr_assert_eq(access(at("nokey.db"), F_OK), -1);
+	hav_records_close(nokey);
 	cr_assert_eq(hav_records_prune(r, "2026-12-17", at("none.db"), &p, err, sizeof err), 0);
 	cr_assert_eq(p.rows, 0);
 	cr_assert_eq(access(at("none.db"), F_OK), -1);
@@ -757,9 +767,12 @@ Test(records, pruning_moves_a_prefix_of_the_chain_and_the_files_link_up)
 	free(ex);
 	/* an export is never written over */
 	r = hav_records_open(at("p.db"), 0, err, sizeof err);
+	cr_assert_eq(hav_records_set_key(r, at("site.pem"), err, sizeof err), 0, "%s", err);
 	cr_assert_eq(hav_records_prune(r, "2026-12-31", at("export-1.db"), &p, err, sizeof err),
 		     -EEXIST);
 	cr_assert(strstr(err, "never written over"), "%s", err);
+	cr_assert_eq(hav_records_prune(r, "2026-12-31", "file:x.db?mode=rwc", &p, err, sizeof err),
+		     -EINVAL, "a URI");
 	hav_records_close(r);
 	cr_assert_eq(q("p.db", "SELECT count(*) FROM checkpoint"), 1, "a refused prune removed rows");
 
@@ -787,6 +800,13 @@ Test(records, a_forged_checkpoint_is_named)
 	keygen("other.pem", "other.pub");
 	sealed_store("c.db", "site.pem");
 	prune_ok("c.db", "2026-12-18", "c-export.db", 1, 4);
+	/* the attack on a signed store without the key: rows removed from the front and a
+	 * checkpoint made of the last removed row's own seal and signature */
+	sealed_store("c2.db", "site.pem");
+	sql("c2.db", "INSERT INTO checkpoint SELECT seal_seq, seal, sig, 'x', 'y' FROM operator_day "
+	    "WHERE seal_seq = 4; DELETE FROM device_day WHERE seal_seq <= 4; "
+	    "DELETE FROM operator_day WHERE seal_seq <= 4");
+	verify_bad("c2.db", "site.pub", "checkpoint (seal 4", "signature is not by the site's key");
 	/* rows pruned from the front of a copy and a checkpoint of the pruner's own making */
 	sql("c.db", "UPDATE checkpoint SET seal = zeroblob(32)");
 	verify_bad("c.db", "site.pub", "checkpoint (seal 4", "signature is not by the site's key");

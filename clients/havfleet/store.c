@@ -303,7 +303,8 @@ void fleet_day_minus(const char *day, long n, char *out, size_t cap)
 	if (hav_day_parse(day, &t) < 0)
 		return;
 	t -= (time_t)n * 86400;
-	gmtime_r(&t, &tm);
+	if (t < 0 || !gmtime_r(&t, &tm))
+		return;  /* before 1970: no dose day is */
 	strftime(out, cap, "%Y-%m-%d", &tm);
 }
 
@@ -364,8 +365,20 @@ int fleet_cmd_prune(int argc, char **argv)
 		snprintf(before, sizeof before, "%s", c.before);
 	else
 		fleet_day_minus(today, c.o.retention_days, before, sizeof before);
+	if (!before[0]) {
+		/* retention_days reaches before 1970: no day is that old */
+		printf("havfleet prune: %s: no day is older than %ld days; nothing to move\n",
+		       c.path, c.o.retention_days);
+		return HAV_EXIT_OK;
+	}
 	if (!(r = open_store(&c, 0, &rc)))
 		return rc;
+	/* a signed store's checkpoint is signed with the site's key, as seal signs */
+	if (c.o.signing_key[0] && hav_records_set_key(r, c.o.signing_key, err, sizeof err) < 0) {
+		fprintf(stderr, "havfleet prune: %s\n", err);
+		hav_records_close(r);
+		return HAV_EXIT_USAGE;
+	}
 	rc = fleet_store_prune(r, &c.o, c.path, before, c.export, &p, used, sizeof used, err,
 			       sizeof err);
 	hav_records_close(r);

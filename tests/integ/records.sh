@@ -240,8 +240,13 @@ expect 2 "report: to before day" "is before --day" report --operator op-2 --day 
 	"$T/a.db" "$T/p.db"
 expect 2 "prune: keep everything" "retention_days is 0" prune --db "$T/p.db"
 expect 2 "prune: a bad day" "--before" prune --before 2026-1-1 --db "$T/p.db"
-"$FLEET" prune --before 2026-12-18 --export "$T/exp.db" --db "$T/p.db" >"$T/pr.out" ||
-	fail "prune: $(cat "$T/pr.out")"
+expect 2 "prune: a signed store without the key" "pruning needs the site's signing key" \
+	prune --before 2026-12-18 --export "$T/nokey.db" --db "$T/p.db"
+[ ! -e "$T/nokey.db" ] || fail "prune without the key made an export"
+expect 2 "prune: a URI" "not a URI" prune --before 2026-12-18 --export "file:$T/u.db" \
+	--db "$T/p.db" --config "$T/a.conf"
+"$FLEET" prune --before 2026-12-18 --export "$T/exp.db" --db "$T/p.db" --config "$T/a.conf" \
+	>"$T/pr.out" || fail "prune: $(cat "$T/pr.out")"
 grep -q "seals 1..8 (8 rows, days before 2026-12-18) moved to $T/exp.db" "$T/pr.out" ||
 	fail "prune: $(cat "$T/pr.out")"
 "$FLEET" verify --db "$T/exp.db" --key "$T/site.pub" >"$T/ve.out" || fail "verify the export"
