@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Days and times as the programs write them (see day.h).
 #include <errno.h>
+#include <stdio.h>
 
 #include "day.h"
 
@@ -49,6 +50,10 @@ void hav_utc_string(int64_t t, char *buf, size_t cap)
 	time_t tt = (time_t)t;
 	struct tm tm;
 
-	gmtime_r(&tt, &tm);
+	/* a time no calendar holds (an edited file's 1e18 s): said, not an uninitialised tm */
+	if (!gmtime_r(&tt, &tm) || tm.tm_year > 9999 - 1900 || tm.tm_year < -1900) {
+		snprintf(buf, cap, "(no such time)");
+		return;
+	}
 	strftime(buf, cap, "%Y-%m-%dT%H:%M:%SZ", &tm);
 }

@@ -22,7 +22,8 @@ int hav_day_parse(const char *s, time_t *t);
 /** The local day of t ("YYYY-MM-DD") into day (cap >= HAV_DAY_SIZE). */
 void hav_day_local(time_t t, char *day, size_t cap);
 
-/** t (Unix time, s) as "YYYY-MM-DDTHH:MM:SSZ" into buf (cap >= HAV_UTC_SIZE). */
+/** t (Unix time, s) as "YYYY-MM-DDTHH:MM:SSZ" into buf (cap >= HAV_UTC_SIZE); a t outside
+ *  the years 0..9999 as "(no such time)". */
 void hav_utc_string(int64_t t, char *buf, size_t cap);
 
 #endif

@@ -202,8 +202,10 @@ static void line(struct page *pg, unsigned color, int bold, const char *fmt, ...
 			while (fit > 0 && p[fit - 1] == ' ')
 				fit--;
 		}
-		if (!fit)
-			fit = n;
+		if (!fit) {
+			/* one word wider than the line: it alone (text_at cuts it), the rest after */
+			fit = strcspn(p, " ");
+		}
 		need(pg, LINE);
 		snprintf(part, sizeof part, "%.*s", (int)fit, p);
 		text_at(pg, MARGIN, pg->y, part, 0, PAGE_W - 2 * MARGIN, BODY, bold, color);
@@ -299,8 +301,15 @@ static void seal_text(char *buf, size_t cap, const hav_records_sealinfo *s, int 
 static void verdict(struct page *pg, const hav_records_day *d)
 {
 	char a8[32], pts[32], years[32];
-	unsigned color = d->a8 > HAV_ELV ? RED : d->a8 > HAV_EAV ? AMBER : GREEN;
-	const char *what = d->a8 > HAV_ELV
+	int known = isfinite(d->a8) && d->a8 >= 0;
+	/* the verdict from the stored A(8); the stored status beside it when they disagree (an
+	 * edited store: a report says what it holds, and that it does not add up) */
+	const char *want = !known ? "" : d->a8 > HAV_ELV ? "above_elv" : d->a8 > HAV_EAV
+		? "above_eav" : "below_eav";
+	unsigned color = !known || d->a8 > HAV_ELV ? RED : d->a8 > HAV_EAV ? AMBER : GREEN;
+	const char *what = !known
+		? "A(8) NOT RECORDED: no verdict can be given"
+		: d->a8 > HAV_ELV
 		? "ABOVE THE EXPOSURE LIMIT VALUE (5 m/s\xc2\xb2): exposure must stop (Art. 5(3))"
 		: d->a8 > HAV_EAV
 		? "above the exposure action value (2.5 m/s\xc2\xb2), below the limit value (5 m/s\xc2\xb2)"
@@ -311,13 +320,16 @@ static void verdict(struct page *pg, const hav_records_day *d)
 	need(pg, 5 * LINE);
 	line(pg, color, 1, "A(8) = %s m/s\xc2\xb2    %s points    %s", num(a8, sizeof a8, d->a8, 2),
 	     num(pts, sizeof pts, d->points, 0), what);
+	if (strcmp(d->status, want))
+		line(pg, RED, 1, "The store's status of this day, \"%s\", does not follow from its "
+		     "A(8): the record is inconsistent.", d->status);
 	/* a scale of A(8) with the EAV and ELV */
-	if (isfinite(d->a8) && d->a8 * 1.1 > top)
-		top = d->a8 * 1.1;
+	if (known && d->a8 * 1.1 > top)
+		top = fmin(d->a8 * 1.1, 1e6);
 	rgb(pg->cr, 0xeeeeee);
 	cairo_rectangle(pg->cr, MARGIN, pg->y, bar_w, 10);
 	cairo_fill(pg->cr);
-	if (isfinite(d->a8)) {
+	if (known) {
 		rgb(pg->cr, color);
 		cairo_rectangle(pg->cr, MARGIN, pg->y, bar_w * fmin(d->a8, top) / top, 10);
 		cairo_fill(pg->cr);
@@ -333,7 +345,7 @@ static void verdict(struct page *pg, const hav_records_day *d)
 		text_at(pg, x, pg->y + 20, i ? "ELV 5" : "EAV 2.5", 0.5, 0, 6.5, 0, INK);
 	}
 	advance(pg, 24 + LINE * 0.5);
-	if (isfinite(d->a8) && d->a8 > 0)
+	if (known && d->a8 > 0)
 		line(pg, GREY, 0, "ISO 5349-1 Annex C: at this daily exposure every working day, about "
 		     "10 %% of a group would show finger blanching after %s years (D_y = 31.8 "
 		     "A(8)^-1.06).", num(years, sizeof years, hav_dy_years(d->a8), 1));
@@ -402,9 +414,9 @@ static void declared(struct page *pg, const hav_records_day *d)
 static void quality(struct page *pg, const hav_records_day *d)
 {
 	static const struct col c[] = {
-		{"tool", 0.16, 0}, {"excluded", 0.1, 1}, {"idle", 0.1, 1},
-		{"validity flags raised in trigger time (time each)", 0.64, 0}};
-	char b[4][96], flags[400];
+		{"tool", 0.3, 0}, {"excluded", 0.15, 1}, {"idle", 0.15, 1},
+		{"validity flags", 0.4, 1}};
+	char b[4][96], flags[800];
 
 	heading(pg, "Measurement quality");
 	line(pg, GREY, 0, "Excluded: trigger time left out of the exposure because the signal was "
@@ -412,25 +424,35 @@ static void quality(struct page *pg, const hav_records_day *d)
 	table_head(pg, c, 4);
 	for (size_t i = 0; i < d->n_tools; i++) {
 		const hav_records_partial *p = &d->tools[i].p;
+		unsigned n = 0;
+		for (unsigned k = 0; k < 32; k++)
+			n += (p->flags_seen & (1u << k)) || (k < p->n_flags && p->flag_s[k] > 0);
+		snprintf(b[3], 96, n ? "%u raised (below)" : "none", n);
+		const char *cell[4] = {p->device_id, duration(b[1], 96, p->excluded_s),
+			duration(b[2], 96, p->idle_s), b[3]};
+		table_row(pg, c, 4, cell, 0);
+	}
+	/* each tool's flags in full, wrapped: every flag raised, its time where one is stored */
+	for (size_t i = 0; i < d->n_tools; i++) {
+		const hav_records_partial *p = &d->tools[i].p;
 		size_t off = 0;
 		flags[0] = 0;
-		for (unsigned k = 0; k < p->n_flags && k < 32; k++) {
-			char t[32];
-			if (!(p->flags_seen & (1u << k)) && !(p->flag_s[k] > 0))
+		for (unsigned k = 0; k < 32 && off < sizeof flags; k++) {
+			char t[32], name[24];
+			int timed = k < p->n_flags && p->flag_s[k] > 0;
+			if (!(p->flags_seen & (1u << k)) && !timed)
 				continue;
-			off += (size_t)snprintf(flags + off, off < sizeof flags ? sizeof flags - off : 0,
-						"%s%s %s", off ? ", " : "",
-						k < HAV_FLAG_COUNT ? hav_validity_flag_name((int)k)
-								   : "bit",
-						duration(t, sizeof t, p->flag_s[k]));
-			if (off >= sizeof flags)
-				break;
+			if (k < HAV_FLAG_COUNT)
+				snprintf(name, sizeof name, "%s", hav_validity_flag_name((int)k));
+			else
+				snprintf(name, sizeof name, "bit %u", k);
+			off += (size_t)snprintf(flags + off, sizeof flags - off, "%s%s %s",
+						off ? ", " : "", name,
+						timed ? duration(t, sizeof t, p->flag_s[k])
+						      : "(time not recorded)");
 		}
-		if (!flags[0])
-			snprintf(flags, sizeof flags, "none");
-		const char *cell[4] = {p->device_id, duration(b[1], 96, p->excluded_s),
-			duration(b[2], 96, p->idle_s), flags};
-		table_row(pg, c, 4, cell, 0);
+		if (flags[0])
+			line(pg, INK, 0, "%s: %s", p->device_id, flags);
 	}
 }
 
@@ -470,6 +492,8 @@ static void seals(struct page *pg, const hav_records_day *d)
 	int live = !d->seal.seq;
 
 	heading(pg, "The record and its seal");
+	/* what was verified when the report was made: a seal printed is not yet a seal checked */
+	line(pg, pg->info->verified ? GREEN : RED, 1, "%s", pg->info->verdict);
 	for (size_t i = 0; i < d->n_tools; i++)
 		live |= !d->tools[i].seal.seq;
 	if (live)
@@ -586,7 +610,8 @@ int hav_report_render(const char *path, const hav_records_day *days, size_t n_da
 
 	if (hav_report_check_path(path, err, errlen) < 0)
 		return -EINVAL;
-	if (!days || !info || !info->store || !n_days || n_days > HAV_REPORT_DAYS_MAX)
+	if (!days || !info || !info->store || !info->verdict || !n_days ||
+	    n_days > HAV_REPORT_DAYS_MAX)
 		return fail(err, errlen, -EINVAL, path, "bad arguments (no day, or too many)");
 	pdf = !strcasecmp(ext_of(path), ".pdf");
 	if (!pdf) {
@@ -644,12 +669,12 @@ int hav_report_render(const char *path, const hav_records_day *days, size_t n_da
 }
 
 int hav_report_write(hav_records *r, const char *store_name, const char *operator_id,
-		     const char *from, const char *to, const char *path, char *err,
-		     size_t errlen)
+		     const char *from, const char *to, const char *pub_pem, const char *path,
+		     char *err, size_t errlen)
 {
-	char (*list)[32] = NULL;
+	char (*list)[32] = NULL, verdict[600];
 	hav_records_day *days = NULL;
-	hav_report_info info = {store_name, time(NULL)};
+	hav_report_info info = {store_name, time(NULL), NULL, 0};
 	long n;
 	int rc = 0;
 
@@ -690,6 +715,23 @@ int hav_report_write(hav_records *r, const char *store_name, const char *operato
 			}
 			goto out;
 		}
+	}
+	{
+		/* the store verified as it is read: the report says whether its seals hold */
+		hav_records_verdict v;
+		char verr[300];
+		int vr = hav_records_verify(r, pub_pem, &v, verr, sizeof verr);
+		if (vr == 0)
+			snprintf(verdict, sizeof verdict, "Verified when printed: the store's chain "
+				 "holds (seals %lld..%lld)%s.", (long long)v.first, (long long)v.last,
+				 pub_pem ? ", every signature by the site's key"
+					 : "; signatures not checked (no public key given)");
+		else if (vr == 1)
+			snprintf(verdict, sizeof verdict, "NOT VERIFIED: %s", v.bad);
+		else
+			snprintf(verdict, sizeof verdict, "NOT VERIFIED: %s", verr);
+		info.verified = vr == 0;
+		info.verdict = verdict;
 	}
 	rc = hav_report_render(path, days, (size_t)n, &info, err, errlen);
 out:

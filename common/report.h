@@ -22,6 +22,8 @@ int hav_report_check_path(const char *path, char *err, size_t errlen);
 typedef struct hav_report_info {
 	const char *store;        /**< the record store's file name as the reader gave it */
 	time_t printed;           /**< when it is made (the header: UTC) */
+	const char *verdict;      /**< what verifying the store said, one line (its seals) */
+	int verified;             /**< 1: the chain held (verdict drawn green, else red) */
 } hav_report_info;
 
 /**
@@ -40,12 +42,14 @@ int hav_report_render(const char *path, const hav_records_day *days, size_t n_da
 
 /**
  * The report of one person's days from..to (inclusive; NULL: no bound) out of a store:
- * hav_records_days, hav_records_day_load each, hav_report_render.
+ * hav_records_days, hav_records_day_load each, hav_records_verify of the whole store (with
+ * pub_pem, the site's public key, its signatures too; NULL: the chain only), whose verdict
+ * every day's seal section states, hav_report_render.
  * @return 0; -ENOENT (no day of that person in the range: err says so); as hav_report_render;
  *         -EIO (the store could not be read)
  */
 int hav_report_write(hav_records *r, const char *store_name, const char *operator_id,
-		     const char *from, const char *to, const char *path, char *err,
-		     size_t errlen);
+		     const char *from, const char *to, const char *pub_pem, const char *path,
+		     char *err, size_t errlen);
 
 #endif

@@ -17,6 +17,7 @@
 #include "exposure.h"
 #include "records.h"
 #include "report.h"
+#include "validity.h"
 
 static char dir[] = "/tmp/havreport.XXXXXX";
 /* HAV_REPORT_KEEP=1: the files are left for a look */
@@ -222,7 +223,7 @@ Test(report, the_pdf_says_what_the_store_holds)
 
 	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, NULL, err, sizeof err), 0, "%s", err);
 	cr_assert_eq(hav_report_write(r, "d.db", "op-1", "2026-12-17", "2026-12-17",
-				      at("d.pdf"), err, sizeof err), 0, "%s", err);
+				      NULL, at("d.pdf"), err, sizeof err), 0, "%s", err);
 	cr_assert_eq(hav_records_day_load(r, "op-1", "2026-12-17", d, err, sizeof err), 1);
 	t = pdf_text(at("d.pdf"));
 	has(t, "Hand-arm vibration exposure assessment");
@@ -263,6 +264,9 @@ Test(report, the_pdf_says_what_the_store_holds)
 		 d->seal.seal[2], d->seal.seal[3]);
 	has(t, seal);
 	cr_assert_null(strstr(t, "not sealed"), "a sealed day is not called live");
+	has(t, "Verified when printed: the store's chain holds (seals 1..");
+	has(t, "signatures not checked (no public key given)");
+	cr_assert_null(strstr(t, "does not follow"), "a consistent day is called inconsistent");
 	free(t);
 	free(d);
 	hav_records_close(r);
@@ -276,7 +280,7 @@ Test(report, a_live_day_over_the_elv_says_both)
 
 	cr_assert_eq(hav_records_put(r, &p), 0);
 	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
-	cr_assert_eq(hav_report_write(r, "e.db", "op-1", "2026-12-17", "2026-12-17", at("e.pdf"),
+	cr_assert_eq(hav_report_write(r, "e.db", "op-1", "2026-12-17", "2026-12-17", NULL, at("e.pdf"),
 				      err, sizeof err), 0, "%s", err);
 	t = pdf_text(at("e.pdf"));
 	has(t, "ABOVE THE EXPOSURE LIMIT VALUE");
@@ -291,12 +295,12 @@ Test(report, open_bounds_take_every_day_on_their_side)
 	hav_records *r = store("o.db");
 	char *t;
 
-	cr_assert_eq(hav_report_write(r, "o.db", "op-1", "2026-12-18", NULL, at("o.pdf"), err,
+	cr_assert_eq(hav_report_write(r, "o.db", "op-1", "2026-12-18", NULL, NULL, at("o.pdf"), err,
 				      sizeof err), 0, "%s", err);
 	t = pdf_text(at("o.pdf"));
 	cr_assert(strstr(t, "2026-12-18") && !strstr(t, "2026-12-17"), "from 12-18 on: %s", t);
 	free(t);
-	cr_assert_eq(hav_report_write(r, "o.db", "op-1", NULL, NULL, at("o2.pdf"), err,
+	cr_assert_eq(hav_report_write(r, "o.db", "op-1", NULL, NULL, NULL, at("o2.pdf"), err,
 				      sizeof err), 0, "%s", err);
 	t = pdf_text(at("o2.pdf"));
 	cr_assert(strstr(t, "2026-12-17") && strstr(t, "2026-12-18"), "every day");
@@ -310,7 +314,7 @@ Test(report, a_range_is_a_page_a_day)
 	char *t, cmd[600];
 	struct stat st;
 
-	cr_assert_eq(hav_report_write(r, "f.db", "op-1", "2026-12-01", "2026-12-31", at("f.pdf"),
+	cr_assert_eq(hav_report_write(r, "f.db", "op-1", "2026-12-01", "2026-12-31", NULL, at("f.pdf"),
 				      err, sizeof err), 0, "%s", err);
 	t = pdf_text(at("f.pdf"));
 	has(t, "2026-12-17");
@@ -333,7 +337,7 @@ Test(report, svg_is_one_page_as_long_as_the_text)
 	double w = 0, h = 0;
 	FILE *f;
 
-	cr_assert_eq(hav_report_write(r, "g.db", "op-1", "2026-12-17", "2026-12-18", at("g.svg"),
+	cr_assert_eq(hav_report_write(r, "g.db", "op-1", "2026-12-17", "2026-12-18", NULL, at("g.svg"),
 				      err, sizeof err), 0, "%s", err);
 	cr_assert_not_null(f = fopen(at("g.svg"), "r"));
 	cr_assert_gt(fread(buf, 1, sizeof buf - 1, f), 100);
@@ -354,14 +358,14 @@ Test(report, bad_requests_leave_no_file)
 	struct stat st;
 
 	cr_assert_eq(hav_report_write(r, "h.db", "op-1", "2026-12-17", "2026-12-17",
-				      at("h.png"), err, sizeof err), -EINVAL);
+				      NULL, at("h.png"), err, sizeof err), -EINVAL);
 	cr_assert_not_null(strstr(err, "expected .pdf or .svg"), "%s", err);
 	cr_assert_eq(hav_report_write(r, "h.db", "op-9", "2026-12-17", "2026-12-17",
-				      at("h.pdf"), err, sizeof err), -ENOENT);
+				      NULL, at("h.pdf"), err, sizeof err), -ENOENT);
 	cr_assert_not_null(strstr(err, "no day of operator op-9"), "%s", err);
 	cr_assert_eq(stat(at("h.pdf"), &st), -1);
 	cr_assert_lt(hav_report_write(r, "h.db", "op-1", "2026-12-17", "2026-12-17",
-				      "/nonexistent-dir/h.pdf", err, sizeof err), 0);
+				      NULL, "/nonexistent-dir/h.pdf", err, sizeof err), 0);
 	cr_assert_not_null(strstr(err, "/nonexistent-dir/h.pdf"), "%s", err);
 	hav_records_close(r);
 }
@@ -372,6 +376,7 @@ Test(report, hostile_text_in_an_edited_store_is_drawn_harmlessly)
 	sqlite3 *db;
 	char *t;
 
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, NULL, err, sizeof err), 0, "%s", err);
 	hav_records_close(r);
 	/* what a person with the file may write: invalid UTF-8, control characters, a long id */
 	cr_assert_eq(sqlite3_open(at("i.db"), &db), SQLITE_OK);
@@ -385,10 +390,45 @@ Test(report, hostile_text_in_an_edited_store_is_drawn_harmlessly)
 	r = hav_records_open(at("i.db"), HAV_RECORDS_READONLY, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
 	cr_assert_eq(hav_report_write(r, "i.db", "op-1", "2026-12-17", "2026-12-17",
-				      at("i.pdf"), err, sizeof err), 0, "%s", err);
+				      NULL, at("i.pdf"), err, sizeof err), 0, "%s", err);
 	t = pdf_text(at("i.pdf"));
 	has(t, "?A?");   /* 0xff and the line feed replaced, the text around kept */
 	has(t, "ABOVE THE EXPOSURE LIMIT VALUE");
+	/* the edit is not hidden: the status against the A(8), the chain (its rows changed) */
+	has(t, "\"bogus\", does not follow from its");
+	has(t, "NOT VERIFIED:");
+	free(t);
+	hav_records_close(r);
+}
+
+Test(report, what_is_not_recorded_is_said)
+{
+	hav_records *r = store("n.db");
+	sqlite3 *db;
+	char *t;
+
+	hav_records_close(r);
+	/* a day without an A(8); a tool with every flag raised, times stored for some only */
+	cr_assert_eq(sqlite3_open(at("n.db"), &db), SQLITE_OK);
+	cr_assert_eq(sqlite3_exec(db, "UPDATE operator_day SET a8 = NULL WHERE operator_id = 'op-2'; "
+				  "UPDATE device_day SET flags_seen = 63 | 256, flag_s = NULL, "
+				  "calib_time_s = 9000000000000000000 WHERE operator_id = 'op-2'",
+				  NULL, NULL, NULL), SQLITE_OK, "%s",
+		     sqlite3_errmsg(db));
+	sqlite3_close(db);
+	r = hav_records_open(at("n.db"), HAV_RECORDS_READONLY, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_report_write(r, "n.db", "op-2", "2026-12-17", "2026-12-17", NULL,
+				      at("n.pdf"), err, sizeof err), 0, "%s", err);
+	t = pdf_text(at("n.pdf"));
+	has(t, "A(8) NOT RECORDED");
+	cr_assert_null(strstr(t, "below the exposure action value"), "no verdict without an A(8)");
+	/* every flag named, in full (not cut off by a table cell) */
+	for (int k = 0; k < HAV_FLAG_COUNT; k++)
+		has(t, hav_validity_flag_name(k));
+	has(t, "bit 8 (time not recorded)");
+	has(t, "7 raised");
+	has(t, "(no such time)");  /* a calibration time no calendar holds */
 	free(t);
 	hav_records_close(r);
 }

@@ -719,9 +719,9 @@ static int part(hav_records *r, const char *dev, const char *op, const char *day
 	p.a8 = ahv * sqrt(t / 28800.0);
 	p.points = 100.0 * (p.a8 / 2.5) * (p.a8 / 2.5);
 	p.declared_ahv = p.declared_a8 = p.calib_deviation_pct = NAN;
-	/* flag entries as havd sends them (with none, sealing reads back an empty blob, which
-	 * records.c's encoding memcpy()s from NULL: reported, not this test's subject) */
-	p.n_flags = 2;
+	/* flag entries as havd sends them; drill-b's none: its sealed row holds an empty blob
+	 * (which the seal's encoding once memcpy()ed from NULL: UBSan in make asan) */
+	p.n_flags = strcmp(dev, "drill-b") ? 2 : 0;
 	return hav_records_put(r, &p);
 }
 
@@ -786,6 +786,30 @@ Test(web_history, json_and_csv_of_a_store, .init = conf_setup, .fini = conf_tear
 	cr_assert(strstr(buf, "\"days\":[{\"day\":\"2026-12-18\"") && !strstr(buf, "2026-12-17"),
 		  "%s", buf);
 	free(buf);
+	/* the PDF report: alice's two days; a person of more days than a web report draws */
+	char *pdf = NULL;
+	size_t pdf_len = 0;
+	cr_assert_eq(web_history_pdf(h, "alice", NULL, NULL, &pdf, &pdf_len, err, sizeof err), 0,
+		     "%s", err);
+	cr_assert(pdf_len > 1000 && !memcmp(pdf, "%PDF-", 5), "%zu bytes", pdf_len);
+	free(pdf);
+	for (int k = 1; k <= WEB_REPORT_DAYS + 1; k++) {
+		char day[16];
+		snprintf(day, sizeof day, "2026-10-%02d", k <= 31 ? k : 31);
+		if (k > 31)
+			snprintf(day, sizeof day, "2026-11-01");
+		cr_assert_eq(part(r, "drill-a", "carl", day, 3.0, 600), 0);
+	}
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(web_history_pdf(h, "carl", NULL, NULL, &pdf, &pdf_len, err, sizeof err),
+		     -EINVAL);
+	cr_assert(strstr(err, "at most 31 days (32 asked)"), "%s", err);
+	cr_assert_null(pdf);
+	cr_assert_eq(web_history_pdf(h, "carl", "2026-10-02", NULL, &pdf, &pdf_len, err,
+				     sizeof err), 0, "31 days: %s", err);
+	free(pdf);
+	cr_assert_eq(web_history_pdf(h, "nobody", NULL, NULL, &pdf, &pdf_len, err, sizeof err),
+		     -ENOENT);
 	f = open_memstream(&buf, &len);
 	cr_assert_eq(web_history_json(h, "carol", NULL, NULL, f, err, sizeof err), 0);
 	fclose(f);

@@ -29,7 +29,7 @@ static void usage(FILE *f)
 		"       havfleet history --operator ID | --device ID [--from DAY] [--to DAY]\n"
 		"                        [--json|--csv] [--db FILE] [--config FILE]\n"
 		"       havfleet report --operator ID --day DAY [--to DAY] --out FILE.pdf|.svg\n"
-		"                       [--db FILE] [--config FILE]\n"
+		"                       [--key PUB] [--db FILE] [--config FILE]\n"
 		"       havfleet prune [--before DAY] [--export FILE] [--db FILE] [--config FILE]\n"
 		"Joins the partial exposures every havd on the DDS domain publishes into each\n"
 		"person's daily exposure (A(8) = sqrt(sum A_i(8)^2), points, time left to the EAV and\n"

@@ -246,8 +246,8 @@ int fleet_cmd_history(int argc, char **argv)
 
 int fleet_cmd_report(int argc, char **argv)
 {
-	const char allowed[] = {A(O_OPERATOR), A(O_DAY), A(O_TO), A(O_OUT), A(O_CONFIG), A(O_DB),
-				A(O_HELP), 0};
+	const char allowed[] = {A(O_OPERATOR), A(O_DAY), A(O_TO), A(O_OUT), A(O_KEY), A(O_CONFIG),
+				A(O_DB), A(O_HELP), 0};
 	struct cmd c;
 	hav_records *r;
 	char err[700];
@@ -258,7 +258,7 @@ int fleet_cmd_report(int argc, char **argv)
 		return rc;
 	if (c.help) {
 		printf("usage: havfleet report --operator ID --day DAY [--to DAY] --out FILE.pdf|.svg\n"
-		       "                       [--db FILE] [--config FILE]\n"
+		       "                       [--key PUB] [--db FILE] [--config FILE]\n"
 		       "Writes the exposure assessment of a person's day (or days DAY..TO): A(8) and\n"
 		       "its verdict, each tool's measurement, quality, instruments and seals.\n");
 		return HAV_EXIT_OK;
@@ -283,7 +283,8 @@ int fleet_cmd_report(int argc, char **argv)
 	}
 	if (!(r = open_store(&c, HAV_RECORDS_READONLY, &rc)))
 		return rc;
-	rc = hav_report_write(r, c.path, c.op, c.day, c.to ? c.to : c.day, c.out, err, sizeof err);
+	rc = hav_report_write(r, c.path, c.op, c.day, c.to ? c.to : c.day, c.key, c.out, err,
+			      sizeof err);
 	hav_records_close(r);
 	if (rc < 0) {
 		fprintf(stderr, "havfleet report: %s\n", err);

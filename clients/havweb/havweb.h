@@ -199,6 +199,8 @@ typedef struct web_history web_history;
 
 /** Days one /api/history answer holds (the newest; more are counted in not_shown). */
 #define WEB_HISTORY_DAYS 366
+/** Days of a PDF report /api/history.pdf draws at most. */
+#define WEB_REPORT_DAYS 31
 
 /** A history over the store at path ("": none; the file is opened at the first request). */
 web_history *web_history_create(const char *path);
@@ -225,7 +227,7 @@ int web_history_csv(web_history *h, const char *op, const char *from, const char
 		    FILE *out, char *err, size_t errlen);
 /** The assessment report (havfleet report's, common/report.h) of the person's days from..to
  *  as a PDF in *buf (malloc'd, *len bytes). @return 0; -ENOENT no day in the range; -EINVAL
- *  more days than a report takes; -EIO, -ENOMEM (err says why) */
+ *  more than WEB_REPORT_DAYS days; -EIO, -ENOMEM (err says why) */
 int web_history_pdf(web_history *h, const char *op, const char *from, const char *to,
 		    char **buf, size_t *len, char *err, size_t errlen);
 

@@ -204,6 +204,7 @@ int web_history_pdf(web_history *h, const char *op, const char *from, const char
 	char path[PATH_MAX];
 	struct stat st;
 	FILE *f = NULL;
+	long n = 0;
 	int fd, rc;
 
 	*buf = NULL;
@@ -218,8 +219,18 @@ int web_history_pdf(web_history *h, const char *op, const char *from, const char
 	close(fd);  /* unchecked: nothing written through it; hav_report_write opens it again */
 	pthread_mutex_lock(&h->mu);
 	rc = store(h, err, errlen);
+	/* a web report is at most WEB_REPORT_DAYS pages: it is drawn under the store's mutex, and
+	 * anyone who reads the history may ask for one (havfleet report makes longer ones) */
+	if (rc == 0 && (n = hav_records_days(h->r, op, from, to, NULL, 0, err, errlen)) >
+			       WEB_REPORT_DAYS) {
+		snprintf(err, errlen, "a report here is at most %d days (%ld asked): narrow the "
+			 "range, or use havfleet report", WEB_REPORT_DAYS, n);
+		rc = -EINVAL;
+	} else if (rc == 0 && n < 0) {
+		rc = failed(h, (int)n);
+	}
 	if (rc == 0) {
-		rc = hav_report_write(h->r, h->path, op, from, to, path, err, errlen);
+		rc = hav_report_write(h->r, h->path, op, from, to, NULL, path, err, errlen);
 		if (rc < 0 && rc != -ENOENT && rc != -EINVAL)
 			rc = failed(h, rc);
 	}

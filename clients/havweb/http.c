@@ -855,7 +855,8 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	if (!strcmp(url, "/api/history.csv"))
 		return do_history(h, c, HIST_CSV);
 	if (!strcmp(url, "/api/history.pdf"))
-		return do_history(h, c, HIST_PDF);
+		/* a HEAD of the report draws nothing: 200, without the report's own headers */
+		return head ? send_text(c, MHD_HTTP_OK, "") : do_history(h, c, HIST_PDF);
 	return send_text(c, MHD_HTTP_NOT_FOUND, "not found\n");
 }
 

@@ -200,8 +200,8 @@ PY
 
 # --- the report of a person's day: its text (pdftotext) is the store's values ---
 command -v pdftotext >/dev/null || fail "pdftotext missing (poppler-utils: scripts/deps.sh)"
-"$FLEET" report --operator op-2 --day 2026-12-17 --out "$T/r.pdf" --db "$T/a.db" >"$T/r.out" ||
-	fail "report: $(cat "$T/r.out")"
+"$FLEET" report --operator op-2 --day 2026-12-17 --out "$T/r.pdf" --db "$T/a.db" \
+	--key "$T/site.pub" >"$T/r.out" || fail "report: $(cat "$T/r.out")"
 grep -q "r.pdf: operator op-2, 2026-12-17" "$T/r.out" || fail "report: $(cat "$T/r.out")"
 pdftotext -layout "$T/r.pdf" "$T/r.txt"
 "$PYTHON" - "$T/a.db" "$T/r.txt" <<'PY' || fail "the report's text"
@@ -223,6 +223,7 @@ for dev, ahv, x, y, z, t, ai8, daemon in db.execute("SELECT device_id, ahv, ahw_
     has(dev); has(daemon)
     has(f"{int(t) // 3600}:{int(t) // 60 % 60:02d}:{int(t) % 60:02d}")
 has("late rows arrived after this day was sealed")
+has("the store's chain holds (seals 1..8), every signature by the site's key")
 print("report: A(8)", round(a8, 3), "seal", seq, "- every value found in the PDF's text")
 PY
 pdftoppm -r 50 -png -f 1 -l 1 "$T/r.pdf" "$T/r" && [ -s "$T/r-1.png" ] || fail "pdftoppm did not render the report"
