@@ -253,7 +253,8 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	cr_assert_eq(o.dds_domain, -1);
 	cr_assert_str_eq(o.prefix, "havtune_");
 	cr_assert_str_eq(o.store, "/var/lib/havfleet/records.db");
-	write_conf("[http]\nlisten = [::1]:9000\nassets = /srv/web\n[dds]\ndomain = 12\n"
+	write_conf("[http]\nlisten = [::1]:9000\nassets = /srv/web\n"
+		   "server_names = havweb.site.example\n[dds]\ndomain = 12\n"
 		   "topic_prefix = site2_\n[store]\npath = none\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
 	cr_assert_str_eq(o.listen, "[::1]:9000");
@@ -266,7 +267,9 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\n"
 			      "http.users = none\nhttp.session_minutes = 30\n"
 			      "http.tls_cert = none\nhttp.tls_key = none\n"
+			      "http.server_names = havweb.site.example\n"
 			      "dds.domain = 12\ndds.topic_prefix = site2_\nstore.path = none\n");
+	cr_assert_str_eq(o.server_names, "havweb.site.example");
 	free(buf);
 	/* a key after another leaves it alone (domain = default once reset session_minutes) */
 	write_conf("[http]\nsession_minutes = 5\n[dds]\ndomain = default\n");
@@ -836,4 +839,31 @@ Test(web_history, json_and_csv_of_a_store, .init = conf_setup, .fini = conf_tear
 	cr_assert_eq(hav_records_days(r, "alice", NULL, NULL, NULL, 0, err, sizeof err), 2);
 	hav_records_close(r);
 	web_history_destroy(h);
+}
+
+/* ---- Host (DNS rebinding) */
+
+Test(web_config, host_names_this_server_or_nothing)
+{
+	static const struct {
+		const char *host;
+		int ok;
+	} cases[] = {
+		{"127.0.0.1:8470", 1}, {"127.0.0.1", 1}, {"10.1.2.3:443", 1}, {"[::1]:8470", 1},
+		{"[::1]", 1}, {"localhost:8470", 1}, {"LocalHost", 1},
+		{"havweb.site.example:8470", 1}, {"HAVWEB.site.example", 1}, {"rig-2:80", 1},
+		/* a page of another site rebinding its name to this address sends its own name */
+		{"evil.example:8470", 0}, {"havweb.site.example.evil.example", 0},
+		{"site.example", 0}, {"127.0.0.1.nip.io:8470", 0}, {"localhost.evil", 0},
+		/* malformed */
+		{"", 0}, {NULL, 0}, {"127.0.0.1:", 0}, {"127.0.0.1:84x", 0}, {"[::1", 0},
+		{"[::1]x", 0}, {"[evil]:80", 0}, {"a:b:c", 0},
+	};
+	const char *names = "havweb.site.example, rig-2";
+
+	for (size_t i = 0; i < sizeof cases / sizeof *cases; i++)
+		cr_assert_eq(web_host_ok(cases[i].host, names), cases[i].ok, "%s",
+			     cases[i].host ? cases[i].host : "(null)");
+	cr_assert_eq(web_host_ok("havweb.site.example", ""), 0, "no names configured");
+	cr_assert_eq(web_host_ok("havweb.site.example", NULL), 0);
 }

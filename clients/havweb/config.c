@@ -3,6 +3,7 @@
 // tls_cert, tls_key; [dds] domain, topic_prefix; [store] path), the loopback rule of the listen address (another
 // address only with TLS and a user file), and where the pages are.
 #include <arpa/inet.h>
+#include <strings.h>
 #include <errno.h>
 #include <netinet/in.h>
 #include <stdio.h>
@@ -18,7 +19,8 @@
 #define HAV_DATADIR "/usr/local/share/havtune"
 #endif
 
-enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_CERT, K_KEY, K_DOMAIN, K_PREFIX, K_STORE };
+enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_CERT, K_KEY, K_DOMAIN, K_PREFIX, K_STORE,
+	    K_NAMES };
 
 struct key {
 	const char *section, *name;
@@ -32,6 +34,7 @@ static const struct key keys[] = {
 	{"http", "session_minutes", K_SESSION},
 	{"http", "tls_cert", K_CERT},
 	{"http", "tls_key", K_KEY},
+	{"http", "server_names", K_NAMES},
 	{"dds", "domain", K_DOMAIN},
 	{"dds", "topic_prefix", K_PREFIX},
 	{"store", "path", K_STORE},
@@ -70,6 +73,7 @@ void web_config_print(const web_opts *o, FILE *out)
 			break;
 		case K_PREFIX: fprintf(out, "%s\n", o->prefix); break;
 		case K_STORE: fprintf(out, "%s\n", *o->store ? o->store : "none"); break;
+		case K_NAMES: fprintf(out, "%s\n", *o->server_names ? o->server_names : "none"); break;
 		}
 	}
 }
@@ -198,6 +202,19 @@ static int set_key(void *user, const char *section, const char *name, const char
 			}
 			snprintf(o->prefix, sizeof o->prefix, "%s", value);
 			return 0;
+		case K_NAMES:
+			/* the host names a browser may call this server by (DNS rebinding) */
+			if (strlen(value) >= sizeof o->server_names ||
+			    strspn(value, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+				   "0123456789.-, ") != strlen(value)) {
+				snprintf(err, errlen, "server_names: expected host names separated by "
+					 "commas (letters, digits, . and -; at most %zu characters)",
+					 sizeof o->server_names - 1);
+				return -1;
+			}
+			snprintf(o->server_names, sizeof o->server_names, "%s",
+				 strcmp(value, "none") ? value : "");
+			return 0;
 		case K_STORE:
 			/* havfleet's file, opened read only; none: no history */
 			if (!*value || strlen(value) >= sizeof o->store) {
@@ -272,6 +289,47 @@ int web_assets_check(web_opts *o, char *err, size_t errlen)
 		snprintf(err, errlen, "assets %.200s: no index.html there (--assets DIR, or [http] "
 			 "assets)", o->assets);
 		return -ENOENT;
+	}
+	return 0;
+}
+
+int web_host_ok(const char *host, const char *names)
+{
+	char h[256], v4[4];
+	const char *end;
+	size_t n;
+
+	if (!host || !*host || strlen(host) >= sizeof h)
+		return 0;
+	/* the port off: "[v6]:port", "name:port", "a.b.c.d:port" */
+	if (host[0] == '[') {
+		end = strchr(host, ']');
+		if (!end || (end[1] && (end[1] != ':' || !end[2] ||
+					strspn(end + 2, "0123456789") != strlen(end + 2))))
+			return 0;
+		n = (size_t)(end - host - 1);
+		memcpy(h, host + 1, n);
+		h[n] = 0;
+		unsigned char v6[16];
+		return inet_pton(AF_INET6, h, v6) == 1;
+	}
+	end = strchr(host, ':');
+	n = end ? (size_t)(end - host) : strlen(host);
+	if (end && (!end[1] || strspn(end + 1, "0123456789") != strlen(end + 1)))
+		return 0;
+	memcpy(h, host, n);
+	h[n] = 0;
+	/* an address is no name a page of another site can point at this server: DNS
+	 * rebinding needs a name */
+	if (inet_pton(AF_INET, h, v4) == 1 || !strcasecmp(h, "localhost"))
+		return 1;
+	for (const char *p = names; p && *p;) {
+		size_t len;
+		p += strspn(p, ", ");
+		len = strcspn(p, ", ");
+		if (len && len == n && !strncasecmp(p, h, n))
+			return 1;
+		p += len;
 	}
 	return 0;
 }

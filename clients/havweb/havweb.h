@@ -39,6 +39,7 @@ typedef struct web_opts {
 	char tls_cert[PATH_MAX];    /**< PEM certificate (chain) for https, "": plain http */
 	char tls_key[PATH_MAX];     /**< its PEM private key */
 	char store[PATH_MAX];       /**< havfleet's record store ([store] path), "": none */
+	char server_names[256];     /**< [http] server_names: host names it answers to, "" none */
 	int listen_line;            /**< the config line of listen (0: the default or none) */
 } web_opts;
 
@@ -47,6 +48,14 @@ typedef struct web_opts {
 
 /** Default idle expiry of a session, minutes. */
 #define WEB_SESSION_MINUTES_DEFAULT 30
+
+/**
+ * Whether a request's Host header names this server: an IPv4 or [IPv6] address, localhost,
+ * or one of names (comma-separated, [http] server_names), each with or without a port. A
+ * page of another site that rebinds its own name to this address (DNS rebinding) sends its
+ * name, which is none of these. NULL or empty: not.
+ */
+int web_host_ok(const char *host, const char *names);
 
 /** Whether another host than loopback may be served: TLS and a user file configured. */
 int web_remote_ok(const web_opts *o);
@@ -244,11 +253,12 @@ typedef struct web_http web_http;
  * @param session_minutes  a session's idle expiry
  * @param cert_pem, key_pem  PEM texts for https (both), or NULL for plain http
  * @param hist    the record store's history (the history views answer 503 without a store)
+ * @param server_names  the names besides addresses and localhost it answers to (web_host_ok)
  * @return the server, or NULL after one log line
  */
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
 			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem, web_history *hist);
+			 const char *key_pem, web_history *hist, const char *server_names);
 /** The port it listens on (the one chosen when asked for 0). */
 unsigned web_http_port(const web_http *h);
 /** Stop serving (the SSE streams end first: web_dds_stop before) and free (NULL-safe). */

@@ -27,6 +27,7 @@
 
 #define SSE_KEEPALIVE_MS 10000
 #define MAX_CONNECTIONS 64
+#define MAX_CONNECTIONS_PER_IP 32
 
 /* Sessions held at once (the oldest goes when a login needs room), the body of a POST, the
  * time a failed login costs, the cookie's name. */
@@ -54,6 +55,7 @@ struct web_http {
 	double idle_s;
 	int tls;
 	char assets[PATH_MAX];
+	char names[256];                  /* [http] server_names (web_host_ok) */
 	unsigned port;
 	pthread_mutex_t mu;               /* the sessions */
 	struct session s[MAX_SESSIONS];
@@ -97,7 +99,8 @@ static void headers(struct MHD_Response *r, const char *type, int api)
 {
 	MHD_add_response_header(r, "Content-Security-Policy",
 				"default-src 'self'; script-src 'self'; style-src 'self'; "
-				"img-src 'self' data:; object-src 'none'; frame-ancestors 'none'");
+				"img-src 'self' data:; object-src 'none'; frame-ancestors 'none'; "
+				"form-action 'self'; base-uri 'none'");
 	MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
 	MHD_add_response_header(r, "Referrer-Policy", "no-referrer");
 	MHD_add_response_header(r, "Content-Type", type);
@@ -812,6 +815,11 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	int head = !strcmp(method, MHD_HTTP_METHOD_HEAD);
 
 	(void)version;
+	/* DNS rebinding: a page of another site whose name now points here is refused before
+	 * anything is read or done (no page, no data, no action) */
+	if (!web_host_ok(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host"), h->names))
+		return send_err(c, 421, "Host: not a name of this server (an address, localhost "
+				"or [http] server_names)");
 	if (!strcmp(method, MHD_HTTP_METHOD_POST))
 		return handle_post(h, c, url, upload, upload_size, con_cls);
 	if (!head && strcmp(method, MHD_HTTP_METHOD_GET))
@@ -862,7 +870,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
 			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem, web_history *hist)
+			 const char *key_pem, web_history *hist, const char *server_names)
 {
 	web_http *h = calloc(1, sizeof *h);
 	unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
@@ -880,6 +888,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->tls = cert_pem && key_pem;
 	pthread_mutex_init(&h->mu, NULL);
 	snprintf(h->assets, sizeof h->assets, "%s", assets);
+	snprintf(h->names, sizeof h->names, "%s", server_names ? server_names : "");
 	if (h->tls) {
 		if (MHD_is_feature_supported(MHD_FEATURE_TLS) != MHD_YES) {
 			web_log("this libmicrohttpd has no TLS (GnuTLS)");
@@ -898,6 +907,9 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->d = MHD_start_daemon(flags, port, NULL, NULL, handle, h, MHD_OPTION_EXTERNAL_LOGGER,
 				mhd_log, NULL, MHD_OPTION_SOCK_ADDR, ss,
 				MHD_OPTION_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS,
+				/* one client cannot take every connection (each page holds an
+				 * event stream): the others still get theirs */
+				MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS_PER_IP,
 				MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_NOTIFY_COMPLETED,
 				req_done, NULL,
 				/* the last options: with no TLS, the list ends at the first */

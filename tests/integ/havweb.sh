@@ -48,11 +48,15 @@ printf 'junk\n' >"$T/bad4.conf"
 expect2 "config: not INI" "^havweb: $T/bad4\.conf:1: not an INI line" --config "$T/bad4.conf"
 expect2 "config: missing" "^havweb: $T/nope\.conf: cannot open" --config "$T/nope.conf"
 # the command line over the file; --check-config prints what would run
-printf '[http]\nlisten = 127.0.0.1:1234\n[dds]\ndomain = 7\ntopic_prefix = file_\n' >"$T/good.conf"
+printf '[http]\nlisten = 127.0.0.1:1234\nserver_names = havweb.site.example, rig-2\n[dds]\ndomain = 7\ntopic_prefix = file_\n' >"$T/good.conf"
 out=$("$WEB" --config "$T/good.conf" --listen '[::1]:9' --check-config) || fail "--check-config"
 echo "$out"
 grep -qx 'http.listen = \[::1\]:9' <<<"$out" || fail "--listen does not override the file"
 grep -qx 'dds.domain = 7' <<<"$out" || fail "the file's domain"
+grep -qx 'http.server_names = havweb.site.example, rig-2' <<<"$out" || fail "the file's server_names"
+printf '[http]\nserver_names = evil.example/x\n' >"$T/bad5.conf"
+expect2 "config: server_names" "^havweb: $T/bad5\.conf:2: server_names: expected host names" \
+	--config "$T/bad5.conf"
 grep -qx 'dds.topic_prefix = file_' <<<"$out" || fail "the file's prefix"
 grep -qx "http.assets = $PWD/web" <<<"$out" || fail "the tree's web/ is not the default assets"
 
@@ -111,10 +115,10 @@ import http.client, json, sys, time, urllib.request
 port, a8 = int(sys.argv[1]), float(sys.argv[2])
 base = "http://127.0.0.1:%d" % port
 CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
-       "object-src 'none'; frame-ancestors 'none'")
-def req(method, path, body=None):
+       "object-src 'none'; frame-ancestors 'none'; form-action 'self'; base-uri 'none'")
+def req(method, path, body=None, host=None):
     c = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
-    c.request(method, path, body=body)
+    c.request(method, path, body=body, headers={"Host": host} if host else {})
     r = c.getresponse()
     data = r.read()
     c.close()
@@ -198,6 +202,16 @@ for path, want in types.items():
           "%s: 200 %s" % (path, want))
 r, data = req("HEAD", "/")
 check(r.status == 200 and not data, "HEAD / is 200 without a body")
+# DNS rebinding: a page of another site whose name now resolves to 127.0.0.1 sends that name
+for host in ("evil.example", "evil.example:%d" % port, "127.0.0.1.nip.io:%d" % port):
+    for method, path in (("GET", "/"), ("GET", "/api/operators"), ("GET", "/api/events"),
+                         ("POST", "/api/ack")):
+        r, data = req(method, path, body=b"alert_id=x" if method == "POST" else None, host=host)
+        check(r.status == 421 and b"Host: not a name of this server" in data,
+              "%s %s with Host %s: 421 (%d)" % (method, path, host, r.status))
+for host in ("localhost:%d" % port, "[::1]:%d" % port, "127.0.0.1"):
+    r, _ = req("GET", "/api/devices", host=host)
+    check(r.status == 200, "Host %s: 200" % host)
 for path in ("/static/../Makefile", "/static/%2e%2e/Makefile", "/static/index.html",
              "/static/", "/static/app.js/", "/../Makefile", "/nope", "/api/nope"):
     r, _ = req("GET", path)
