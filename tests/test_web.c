@@ -458,6 +458,42 @@ Test(web_model, tables_are_bounded)
 	j = view(m, WEB_V_OPERATORS, NULL, &rc);
 	cr_assert(strstr(j, "\"not_shown\":2,\"max\":256"));
 	free(j);
+
+	/* full tables keep taking what is current: a later day's person and alert take the
+	 * oldest day's places, an earlier or the same day's do not; a device silent long enough
+	 * gives its place to a new one (the silent time shortened here) */
+	memset(&o, 0, sizeof o);
+	snprintf(o.operator_id, sizeof o.operator_id, "tomorrow");
+	snprintf(o.day, sizeof o.day, "2026-12-25");
+	web_model_put(m, HAV_T_OPERATOR, &o);
+	snprintf(o.operator_id, sizeof o.operator_id, "yesterday");
+	snprintf(o.day, sizeof o.day, "2026-12-23");
+	web_model_put(m, HAV_T_OPERATOR, &o);
+	j = view(m, WEB_V_OPERATORS, NULL, &rc);
+	cr_assert(strstr(j, "\"id\":\"tomorrow\""), "a later day is shown");
+	cr_assert(!strstr(j, "\"id\":\"yesterday\""), "an earlier day is not");
+	cr_assert(!strstr(j, "\"id\":\"p0\","), "the oldest entry gave its place");
+	cr_assert(strstr(j, "\"id\":\"p1\","), "one entry, not more");
+	free(j);
+	memset(&a, 0, sizeof a);
+	snprintf(a.alert_id, sizeof a.alert_id, "eav/x/2026-12-25");
+	snprintf(a.day, sizeof a.day, "2026-12-25");
+	web_model_put(m, HAV_T_ALERT, &a);
+	j = view(m, WEB_V_ALERTS, NULL, &rc);
+	cr_assert(strstr(j, "\"id\":\"eav/x/2026-12-25\""), "a later day's alert is shown");
+	free(j);
+	exposure(m, "d-new", 0.1);
+	j = view(m, WEB_V_DEVICES, NULL, &rc);
+	cr_assert(!strstr(j, "\"id\":\"d-new\""), "no device silent an hour: not shown");
+	free(j);
+	web_model_stale_after(m, 0.05);
+	usleep(100000);
+	exposure(m, "d0", 0.3);   /* d0 seen now: d1 is the one silent longest */
+	exposure(m, "d-new", 0.1);
+	j = view(m, WEB_V_DEVICES, NULL, &rc);
+	cr_assert(strstr(j, "\"id\":\"d-new\"") && strstr(j, "\"id\":\"d0\"") &&
+		  !strstr(j, "\"id\":\"d1\","), "d-new in d1's place");
+	free(j);
 	web_model_destroy(m);
 }
 

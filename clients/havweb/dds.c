@@ -96,6 +96,7 @@ struct web_model {
 	struct alert *alerts;
 	unsigned nalerts;
 	unsigned long full_dev, full_ops, full_alerts, big_events;
+	double stale_s;                   /* a full device table reuses a slot silent this long */
 	struct event *ev;
 	uint64_t last_seq;
 };
@@ -132,6 +133,7 @@ web_model *web_model_create(void)
 
 	if (!m)
 		return NULL;
+	m->stale_s = WEB_STALE_DEVICE_S;
 	m->dev = calloc(WEB_MAX_DEVICES, sizeof *m->dev);
 	m->ops = calloc(WEB_MAX_OPERATORS, sizeof *m->ops);
 	m->alerts = calloc(WEB_MAX_ALERTS, sizeof *m->alerts);
@@ -179,13 +181,27 @@ static struct device *device_of(web_model *m, const char *raw, size_t rawcap, in
 			return &m->dev[i];
 	if (!create)
 		return NULL;
+	struct device *d = NULL;
 	if (m->ndev == WEB_MAX_DEVICES) {
-		if (m->full_dev++ % 1000 == 0)
-			web_log("device %s not shown: the table of %d devices is full (%lu so far)",
-				id, WEB_MAX_DEVICES, m->full_dev);
-		return NULL;
+		/* full: the device silent longest takes the new one's place, if it has been
+		 * silent an hour (a table that fills on a long-running site keeps taking the
+		 * tools in use) */
+		unsigned old = 0;
+		for (unsigned i = 1; i < m->ndev; i++)
+			if (m->dev[i].last_t < m->dev[old].last_t)
+				old = i;
+		if (mono_s() - m->dev[old].last_t < m->stale_s) {
+			if (m->full_dev++ % 1000 == 0)
+				web_log("device %s not shown: the table of %d devices is full (%lu so "
+					"far)", id, WEB_MAX_DEVICES, m->full_dev);
+			return NULL;
+		}
+		web_log("device %s takes the place of %s, silent for %.0f s", id, m->dev[old].id,
+			mono_s() - m->dev[old].last_t);
+		d = &m->dev[old];
+	} else {
+		d = &m->dev[m->ndev++];
 	}
-	struct device *d = &m->dev[m->ndev++];
 	memset(d, 0, sizeof *d);
 	memcpy(d->id, id, sizeof id);
 	d->spec_fop = d->sp_fop = d->sp_fi = d->sp_p = d->sp_t = NAN;
@@ -347,13 +363,25 @@ static void take_operator(web_model *m, const havtune_Operator *s, double now)
 			p = &m->ops[i];
 	if (!p) {
 		if (m->nops == WEB_MAX_OPERATORS) {
-			if (m->full_ops++ % 1000 == 0)
-				web_log("operator %s (%s) not shown: the table of %d people's "
-					"days is full (%lu so far)", id, day, WEB_MAX_OPERATORS,
-					m->full_ops);
-			return;
+			/* full: the oldest day's entry (of those seen longest ago) makes room for
+			 * a later day's, never for the same or an older one */
+			unsigned old = 0;
+			for (unsigned i = 1; i < m->nops; i++) {
+				int c = strcmp(m->ops[i].day, m->ops[old].day);
+				if (c < 0 || (c == 0 && m->ops[i].last_t < m->ops[old].last_t))
+					old = i;
+			}
+			if (strcmp(m->ops[old].day, day) >= 0) {
+				if (m->full_ops++ % 1000 == 0)
+					web_log("operator %s (%s) not shown: the table of %d people's "
+						"days is full (%lu so far)", id, day,
+						WEB_MAX_OPERATORS, m->full_ops);
+				return;
+			}
+			p = &m->ops[old];
+		} else {
+			p = &m->ops[m->nops++];
 		}
-		p = &m->ops[m->nops++];
 		memset(p, 0, sizeof *p);
 		memcpy(p->id, id, sizeof id);
 		memcpy(p->day, day, sizeof day);
@@ -388,13 +416,30 @@ static void take_alert(web_model *m, const havtune_Alert *s, double now)
 		if (!strcmp(m->alerts[i].id, id))
 			a = &m->alerts[i];
 	if (!a) {
+		char aday[ESC(32)];
+		ESCF(aday, s->day);
 		if (m->nalerts == WEB_MAX_ALERTS) {
-			if (m->full_alerts++ % 1000 == 0)
-				web_log("alert %s not shown: the table of %d alerts is full "
-					"(%lu so far)", id, WEB_MAX_ALERTS, m->full_alerts);
-			return;
+			/* full: the oldest day's alert, one no longer raised first, makes room for
+			 * an alert of a later day */
+			unsigned old = 0;
+			for (unsigned i = 1; i < m->nalerts; i++) {
+				int c = strcmp(m->alerts[i].day, m->alerts[old].day);
+				int ri = !strcmp(m->alerts[i].state, "raised"),
+				    ro = !strcmp(m->alerts[old].state, "raised");
+				if (c < 0 || (c == 0 && (ri < ro || (ri == ro &&
+							m->alerts[i].last_t < m->alerts[old].last_t))))
+					old = i;
+			}
+			if (strcmp(m->alerts[old].day, aday) >= 0) {
+				if (m->full_alerts++ % 1000 == 0)
+					web_log("alert %s not shown: the table of %d alerts is full "
+						"(%lu so far)", id, WEB_MAX_ALERTS, m->full_alerts);
+				return;
+			}
+			a = &m->alerts[old];
+		} else {
+			a = &m->alerts[m->nalerts++];
 		}
-		a = &m->alerts[m->nalerts++];
 		memset(a, 0, sizeof *a);
 		memcpy(a->id, id, sizeof id);
 	}
@@ -910,4 +955,11 @@ int web_model_alert_wait(web_model *m, const char *id, const char *state, int ti
 	rc = m->stopping ? -1 : reached;
 	pthread_mutex_unlock(&m->mu);
 	return rc;
+}
+
+void web_model_stale_after(web_model *m, double seconds)
+{
+	pthread_mutex_lock(&m->mu);
+	m->stale_s = seconds;
+	pthread_mutex_unlock(&m->mu);
 }

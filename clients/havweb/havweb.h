@@ -20,6 +20,10 @@
 #define WEB_MAX_DEVICES 256
 #define WEB_MAX_OPERATORS 256
 #define WEB_MAX_ALERTS 512
+/* A full table keeps taking what is current (a site that runs for months): a device silent
+ * this long gives its slot to a new one; a person's day or an alert of the oldest day gives
+ * its slot to one of a later day (an alert no longer raised first). */
+#define WEB_STALE_DEVICE_S 3600.0
 /** Trend points per device and how far back they go, s (one point per 0.2 s at most). */
 #define WEB_TREND_POINTS 600
 #define WEB_TREND_S 120.0
@@ -141,6 +145,9 @@ enum web_view { WEB_V_DEVICES, WEB_V_OPERATORS, WEB_V_ALERTS, WEB_V_DEVICE };
 
 /** An empty model; NULL on no memory. */
 web_model *web_model_create(void);
+/** How long a device is silent before a full table reuses its slot (WEB_STALE_DEVICE_S;
+ *  tests shorten it). */
+void web_model_stale_after(web_model *m, double seconds);
 /** Free it (NULL-safe); the DDS thread must have stopped. */
 void web_model_destroy(web_model *m);
 /**
