@@ -1688,6 +1688,25 @@ static void col_seal(sqlite3_stmt *st, int i, hav_records_sealinfo *s)
 	s->is_signed = sqlite3_column_bytes(st, i + 2) == SIG_LEN;
 }
 
+int hav_records_oldest_sealed(hav_records *r, char day[32], char *err, size_t errlen)
+{
+	sqlite3_stmt *st;
+	int rc = prep(r, &st, "SELECT min(day) FROM (SELECT min(day) AS day FROM device_day WHERE "
+		      "seal_seq IS NOT NULL UNION ALL SELECT min(day) FROM operator_day WHERE "
+		      "seal_seq IS NOT NULL)");
+
+	day[0] = 0;
+	if (rc < 0)
+		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
+	rc = sqlite3_step(st);
+	if (rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL)
+		col_text(st, 0, day, 32);
+	sqlite3_finalize(st);
+	if (rc != SQLITE_ROW)
+		return say(err, errlen, sqlite_rc(rc), "%s: %s", r->path, emsg(r->db));
+	return day[0] != 0;
+}
+
 /* A device row (DEV_COLS, then seal_seq, seal, sig) into a tool. */
 static void read_tool(sqlite3_stmt *st, struct hav_records_tool *t)
 {

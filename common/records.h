@@ -170,6 +170,10 @@ typedef struct hav_records_pruned {
 int hav_records_prune(hav_records *r, const char *before, const char *export_path,
 		      hav_records_pruned *out, char *err, size_t errlen);
 
+/** The oldest day with a sealed row into day (YYYY-MM-DD). @return 1, 0 none (day ""), or
+ *  -EIO (err says why) */
+int hav_records_oldest_sealed(hav_records *r, char day[32], char *err, size_t errlen);
+
 /** A sealed row's place in the chain, or a live row's lack of one. */
 typedef struct hav_records_sealinfo {
 	int64_t seq;              /**< the seal number; 0: live, not sealed yet */

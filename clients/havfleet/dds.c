@@ -404,28 +404,51 @@ static double mono_s(void)
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
-/* Retention ([store] retention_days > 0): once a day, after the rollover's seal, the sealed
- * days older than that move to an export store (hav_records_prune); a failure is one ALERT
- * line and is tried again at the next day. */
+/* Retention ([store] retention_days > 0): after the rollover's seal, the sealed days older
+ * than that move to export stores (hav_records_prune), RETAIN_STEP_DAYS days at a wake-up at
+ * most, so that enabling it on a store of years does not hold the join for the whole move;
+ * a failure is one ALERT line and is tried again at the next day. */
+#define RETAIN_STEP_DAYS 7
 static void store_retain(struct fleet_dds *d)
 {
-	char before[32], used[700], err[900];
+	char target[32], oldest[32], step[32], used[700], err[900];
+	const char *before;
 	hav_records_pruned p;
+	int rc;
 
-	if (!d->o->retention_days)
+	if (!d->o->retention_days || !d->newest_day[0])
 		return;
-	fleet_day_minus(d->newest_day, d->o->retention_days, before, sizeof before);
-	if (!before[0] || strcmp(before, d->pruned_before) <= 0)
+	fleet_day_minus(d->newest_day, d->o->retention_days, target, sizeof target);
+	if (!target[0] || strcmp(target, d->pruned_before) <= 0)
 		return;
-	if (fleet_store_prune(d->rec, d->o, d->store, before, NULL, &p, used, sizeof used, err,
-			      sizeof err) < 0) {
-		fleet_log("ALERT record store: the days before %s not pruned: %s", before, err);
+	if ((rc = hav_records_oldest_sealed(d->rec, oldest, err, sizeof err)) <= 0) {
+		if (rc < 0)
+			fleet_log("ALERT record store: the days before %s not pruned: %s", target, err);
+		snprintf(d->pruned_before, sizeof d->pruned_before, "%s", target);
 		return;
 	}
-	snprintf(d->pruned_before, sizeof d->pruned_before, "%s", before);
+	fleet_day_minus(oldest, -RETAIN_STEP_DAYS, step, sizeof step);
+	before = step[0] && strcmp(step, target) < 0 ? step : target;
+	for (;;) {
+		if (fleet_store_prune(d->rec, d->o, d->store, before, NULL, &p, used, sizeof used,
+				      err, sizeof err) < 0) {
+			fleet_log("ALERT record store: the days before %s not pruned: %s", before,
+				  err);
+			snprintf(d->pruned_before, sizeof d->pruned_before, "%s", target);
+			return;
+		}
+		/* nothing in the step (the chain goes on with a later day: the oldest day's
+		 * is a late amendment): the whole way at once */
+		if (p.rows || before == target)
+			break;
+		before = target;
+	}
 	if (p.rows)
 		fleet_log("record store: seals %lld..%lld (%zu rows, days before %s) moved to %s",
 			  (long long)p.first, (long long)p.last, p.rows, before, used);
+	/* the whole way to the target: done until the next day; else on at the next wake-up */
+	if (before == target || !p.rows)
+		snprintf(d->pruned_before, sizeof d->pruned_before, "%s", target);
 }
 
 /* Write what the store has buffered, at most once a STORE_INTERVAL_S (each key's many
@@ -458,16 +481,16 @@ static void store_flush(struct fleet_dds *d, int force)
 	if (!d->newest_day[0])
 		return;
 	fleet_day_minus(d->newest_day, d->keep_days, before, sizeof before);
-	if (!before[0] || strcmp(before, d->sealed_before) <= 0)
-		return;
-	rc = hav_records_seal(d->rec, NULL, before, &n, err, sizeof err);
-	if (rc < 0) {
-		fleet_log("ALERT record store: days before %s not sealed: %s", before, err);
-		return;
+	if (before[0] && strcmp(before, d->sealed_before) > 0) {
+		rc = hav_records_seal(d->rec, NULL, before, &n, err, sizeof err);
+		if (rc < 0) {
+			fleet_log("ALERT record store: days before %s not sealed: %s", before, err);
+			return;
+		}
+		snprintf(d->sealed_before, sizeof d->sealed_before, "%s", before);
+		if (n)
+			fleet_log("record store: %zu rows of the days before %s sealed", n, before);
 	}
-	snprintf(d->sealed_before, sizeof d->sealed_before, "%s", before);
-	if (n)
-		fleet_log("record store: %zu rows of the days before %s sealed", n, before);
 	store_retain(d);
 }
 

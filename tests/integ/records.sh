@@ -407,6 +407,41 @@ done
 kill "$PUBK" 2>/dev/null || true
 wait 2>/dev/null || true
 
+# --- retention over a backlog (20 days arrive at once): moved a week at a wake-up at most,
+# not all in one run of the join's thread; every file verifies and links ---
+mkdir -p "$T/kexports"
+conf kr "$T/kr.db" "$T/site.pem"
+printf 'retention_days = 1\nexport_dir = %s\n' "$T/kexports" >>"$T/kr.conf"
+"$FLEET" --config "$T/kr.conf" --duration 30 2>"$T/fkr.log" &
+FKR=$!
+for d in $(seq -w 1 20); do
+	echo "drill-a op-1 2026-09-$d 4.0 600 0 0 1"
+	echo "drill-b op-2 2026-09-$d 3.0 300 0 0 1"
+done | "$FF" pub 30 2>"$T/pubkr.log" &
+PUBKR=$!
+for _ in $(seq 200); do
+	grep -q "days before 2026-09-19) moved to" "$T/fkr.log" && break
+	sleep 0.1
+done
+kill -TERM "$FKR"
+wait "$FKR" || fail "havfleet on the backlog: exit $?"
+kill "$PUBKR" 2>/dev/null || true
+wait 2>/dev/null || true
+grep "moved to" "$T/fkr.log" || fail "no retention of the backlog: $(grep 'record store' "$T/fkr.log")"
+steps=$(grep -c "moved to" "$T/fkr.log")
+grep -q "days before 2026-09-08) moved to" "$T/fkr.log" &&
+	grep -q "days before 2026-09-19) moved to" "$T/fkr.log" && [ "$steps" -ge 3 ] ||
+	fail "the backlog was not moved a week at a time ($steps exports)"
+prev_head=0000000000000000000000000000000000000000000000000000000000000000
+for f in $(ls "$T"/kexports/records-before-*.db | sort) "$T/kr.db"; do
+	"$FLEET" verify --db "$f" --key "$T/site.pub" >"$T/vr.out" 2>"$T/err" ||
+		fail "backlog: verify $f: $(cat "$T/err")"
+	start=$(sed -n 's/.*starts after \(checkpoint \|the origin \)\([0-9a-f]*\);.*/\2/p' "$T/vr.out")
+	[ "$start" = "$prev_head" ] || fail "backlog: $f starts at $start, the file before ends at $prev_head"
+	prev_head=$(sed -n 's/.*last seal \([0-9a-f]*\)$/\1/p' "$T/vr.out")
+done
+echo "retention of a backlog: $steps exports, a week each at most, all verified and linked"
+
 # --- retention while havfleet runs: days sealed at the rollover, the oldest moved out ---
 mkdir -p "$T/exports"
 conf r "$T/r.db" "$T/site.pem"
