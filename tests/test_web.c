@@ -832,10 +832,11 @@ Test(web_history, json_and_csv_of_a_store, .init = conf_setup, .fini = conf_tear
 		     "%s", err);
 	cr_assert(pdf_len > 1000 && !memcmp(pdf, "%PDF-", 5), "%zu bytes", pdf_len);
 	free(pdf);
-	for (int k = 1; k <= WEB_REPORT_DAYS + 1; k++) {
-		char day[16];
-		snprintf(day, sizeof day, "2026-10-%02d", k <= 31 ? k : 31);
-		if (k > 31)
+	for (unsigned k = 1; k <= WEB_REPORT_DAYS + 1; k++) {
+		char day[32];
+		if (k <= 31)
+			snprintf(day, sizeof day, "2026-10-%02u", k);
+		else
 			snprintf(day, sizeof day, "2026-11-01");
 		cr_assert_eq(part(r, "drill-a", "carl", day, 3.0, 600), 0);
 	}
