@@ -311,8 +311,9 @@ int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner
 	int ref_on = 0;
 	/* HAVSIM_TRACE=FILE: per-block CSV of the adaptive run (t, f_true, f_used, mode, command,
 	 * effective and oracle pressure, penalty, target f_I, coherence, |T|, damp_scale, Wh
-	 * handle/body), for tuning */
-	if (getenv("HAVSIM_TRACE") && tuner == TUNER_ADAPTIVE)
+	 * handle/body, the Wh handle and body sums of squares of the block, the tuner's name;
+	 * with HAVSIM_TRACE_ALL also the other tuners' runs), for tuning */
+	if (getenv("HAVSIM_TRACE") && (tuner == TUNER_ADAPTIVE || getenv("HAVSIM_TRACE_ALL")))
 		trace = fopen(getenv("HAVSIM_TRACE"), "a");
 	const hav_drill_profile *dp = &s->drill;
 	double pass_from = dp->ramp_s > 0.0 || dp->collar_s > 0.0 ? dp->idle_s : INFINITY;
@@ -399,11 +400,12 @@ int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner
 				if (have_ad)
 					hav_tuner_stats_get(ad.tu, &ts);
 				fprintf(trace,
-					"%.2f,%.3f,%.3f,%d,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%.4f,%.4f\n",
+					"%.2f,%.3f,%.3f,%d,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%.4f,%.4f,"
+					"%.6g,%.6g,%s\n",
 					r->t_s, f, r->f_used, r->mode, r->cmd, st.pressure_pa, pr,
 					r->pen_db, have_ad ? ad.sp.target_f_i_hz : NAN,
 					have_ad ? ad.coh : NAN, have_ad ? ad.tmag : NAN, ts.damp_scale,
-					sb > 0.0 ? sqrt(sh / sb) : NAN);
+					sb > 0.0 ? sqrt(sh / sb) : NAN, sh, sb, sim_tuner_name[tuner]);
 			}
 		}
 		done += n;
