@@ -36,8 +36,10 @@ struct hav_tuner {
 	double t_s;
 	double valid_time, invalid_time; /* s f_op has been valid, invalid */
 	double p_cmd, p_eff;
-	/* valve activity: a slew under way */
-	int slewing;
+	/* valve activity: a slew under way; the switch-on descent under way (1; 2: landing, see
+	 * descend) */
+	int slewing, descending;
+	double desc_to; /* the descent's target, Pa (the last finite feed-forward) */
 	/* frequency */
 	double f_last, age_prev, since_est;
 	double lvl, slope, innov, fast_left; /* alpha-beta filter of f_op */
@@ -283,7 +285,8 @@ void hav_tuner_reset(hav_tuner *t)
 	t->valid_time = 0.0;
 	t->invalid_time = t->p.idle_s;
 	t->p_cmd = t->p_eff = fmin(t->p.actuator.off, t->p.actuator.p_max);
-	t->slewing = 0;
+	t->slewing = t->descending = 0;
+	t->desc_to = t->p_cmd;
 	t->f_last = t->lvl = NAN;
 	t->age_prev = 0.0;
 	t->slope = t->innov = t->fast_left = 0.0;
@@ -833,7 +836,29 @@ static double command_tuned(hav_tuner *t, double p_ff, double dt)
 	return t->p_cmd + clampd(d, -lim, lim);
 }
 
-/* the command: the safe pressure in FAULT, the operator's in MANUAL, one step to the
+/* The switch-on descent: from the stiff state the effective pressure has to come down
+ * through the stiffening branch, where the lag drags f_MT through f_op (section 5). The
+ * quickest way down through a first-order lag is the lowest command (p_min) until one block
+ * more would pass the feed-forward, then the command that lands on it in that block
+ * (p' = c + (p - c) e^(-dt/tau), solved for c, with the nominal tau); then the feed-forward
+ * and its corrections as usual. */
+static double descend(hav_tuner *t, double p_ff, double dt)
+{
+	const hav_actuator_params *a = &t->p.actuator;
+	double d = a->tau > 0.0 ? exp(-dt / a->tau) : 0.0;
+	double c = d < 1.0 ? (p_ff - t->p_eff * d) / (1.0 - d) : p_ff;
+	if (t->descending == 2 || t->p_eff <= p_ff || c >= p_ff) {
+		t->descending = 0; /* landed: the feed-forward itself, no slew from the landing */
+		return p_ff;
+	}
+	if (c > a->p_min) { /* the landing block */
+		t->descending = 2;
+		return c;
+	}
+	return a->p_min;
+}
+
+/* the command: the safe pressure in FAULT, the operator's in MANUAL, the descent to the
  * feed-forward at a switch-on, then the corrections of command_tuned; the stiff state else */
 static double command(hav_tuner *t, int mode, int on_before, int fv, double p_ff, double dt)
 {
@@ -849,6 +874,12 @@ static double command(hav_tuner *t, int mode, int on_before, int fv, double p_ff
 	case HAV_TUNER_TRACKING:
 	case HAV_TUNER_HOLD:
 		if (!on_before)
+			t->descending = fin(p_ff) && t->p_eff > p_ff;
+		if (fin(p_ff))
+			t->desc_to = p_ff;
+		if (t->descending)
+			cmd = descend(t, t->desc_to, dt); /* a dropout meanwhile: the last target */
+		else if (!on_before)
 			cmd = fin(p_ff) ? p_ff : t->p_cmd;
 		else if (!fv || !fin(p_ff))
 			cmd = t->p_cmd; /* tracker dropout: hold */
@@ -864,6 +895,8 @@ static double command(hav_tuner *t, int mode, int on_before, int fv, double p_ff
 	cmd = clampd(cmd, p->actuator.p_min, p->actuator.p_max);
 	if (!mode_is_on(mode) || !on_before)
 		t->slewing = 0;
+	if (!mode_is_on(mode))
+		t->descending = 0;
 	return cmd;
 }
 

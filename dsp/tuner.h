@@ -61,8 +61,11 @@
  * Supervisor (modes below). SWITCHED_OFF commands the switch-off pressure (stiff: f_MT far
  * above the drill) at start-up, while collaring, while the estimate is invalid, and while
  * f_op < on_ratio f_MT(P_ff) (1.15: tuned for the least |T| the absorber beats the stiff
- * state from ~1.15 f_MT, below section 5's 1.3); it switches on in one step straight to the
- * feed-forward pressure (a ramp would drag f_MT through f_op, section 5) once f_op has been
+ * state from ~1.15 f_MT, below section 5's 1.3); it switches on straight to the
+ * feed-forward pressure (a ramp would drag f_MT through f_op, section 5) by the quickest way
+ * the pneumatic lag allows: the lowest command until one block more would pass the
+ * feed-forward, then the command that lands on it (the lag still drags f_MT through f_op,
+ * but ~1.4 x faster at the crossing than a step to the feed-forward) once f_op has been
  * valid for on_confirm_s
  * and stays on down to off_ratio f_MT (hysteresis), or down to keep_ratio f_MT while the
  * measured |T| (coherent, settled) is below keep_t, i.e. the tuned state is shown to beat the

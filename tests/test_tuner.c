@@ -31,8 +31,7 @@ static void nominal(hav_plant_params *pl, hav_actuator_params *ac)
 /* The mechanism tests pin detune = 1 (the undamped f_I on f_op, which the plant model gives
  * in closed form); least_t_detune tests the default, the least |T(f_op)|. They pin
  * deadband_lf = 0 too, so that their tolerances (0.5 % in f_I) measure the learning, not the
- * valve-wear dead band (up to 1.5 % by design); valve_dead_band and least_t_detune test the
- * default band. */
+ * valve-wear dead band (up to 1.5 % by design); valve_dead_band tests the default band. */
 static hav_tuner *make(void)
 {
 	hav_plant_params pl;
@@ -201,7 +200,7 @@ Test(tuner, nominal_map_and_feed_forward)
 	hav_tuner_destroy(t);
 }
 
-/* IDLE -> SWITCHED_OFF (collaring below 1.15 f_MT) -> one step to the feed-forward ->
+/* IDLE -> SWITCHED_OFF (collaring below 1.15 f_MT) -> the descent to the feed-forward ->
  * TRACKING -> off again below 1.1 f_MT -> dropout -> IDLE; FAULT and its clearing. */
 Test(tuner, supervisor)
 {
@@ -223,7 +222,8 @@ Test(tuner, supervisor)
 	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
 	cr_assert_eq(sp.pressure_pa, ac.off);
 
-	/* drilling at 33 Hz: on after on_confirm_s, in one step to the feed-forward pressure */
+	/* drilling at 33 Hz: on after on_confirm_s, straight down to the feed-forward pressure
+	 * (the descent: p_min first, tuner/switch_on_descent) */
 	double ff = hav_tuner_pressure_for(t, 33.0);
 	int on_at = -1;
 	for (int i = 0; i < 100 && on_at < 0; i++) {
@@ -232,8 +232,10 @@ Test(tuner, supervisor)
 			on_at = i;
 	}
 	cr_assert(on_at >= 18 && on_at <= 22, "switched on after %d blocks (0.2 s)", on_at);
-	HAV_CHECK_DELTA(sp.pressure_pa, ff, 2.0, "one step straight to the feed-forward");
-	run(t, &tr, 33.0, 0.95, 1.0, &sp);
+	cr_assert_eq(sp.pressure_pa, ac.p_min, "the descent starts at the lowest command");
+	run(t, &tr, 33.0, 0.95, 0.8, &sp);
+	HAV_CHECK_DELTA(sp.pressure_pa, ff, 2.0, "landed on the feed-forward");
+	run(t, &tr, 33.0, 0.95, 0.2, &sp);
 	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
 	cr_assert(sp.confidence > 0.0 && sp.confidence <= 1.0);
 	HAV_CHECK_REL(sp.target_f_i_hz, 33.0, 0.03);
@@ -279,6 +281,52 @@ Test(tuner, supervisor)
 	for (int i = 0; i < 20; i++)
 		hav_tuner_execute(t, &in, &sp);
 	cr_assert_neq(sp.mode, HAV_TUNER_FAULT);
+	hav_tuner_destroy(t);
+}
+
+/* The switch-on descent: from the stiff state the command is p_min while the effective
+ * pressure is far above the feed-forward, then one landing command between the two, then the
+ * feed-forward; the effective pressure (true lag = nominal) lands on it without undershoot and
+ * sooner than a plain step to it would come within 5 %. */
+Test(tuner, switch_on_descent)
+{
+	hav_tuner *t = make();
+	hav_actuator_params ac;
+	hav_plant_params pl;
+	nominal(&pl, &ac);
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	double ff = hav_tuner_pressure_for(t, 33.0);
+	int on = 0, n_min = 0, n_land = 0, landed_at = -1;
+	double p_low = INFINITY;
+	for (int i = 0; i < 150; i++) {
+		step(t, &tr, 33.0, 0.95, &sp);
+		int is_on = sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD;
+		if (!is_on)
+			continue;
+		if (!on)
+			on = i;
+		if (sp.pressure_pa == ac.p_min) {
+			cr_assert_eq(n_land, 0, "p_min only before the landing");
+			n_min++;
+		} else if (fabs(sp.pressure_pa - ff) > 2.0) {
+			cr_assert(sp.pressure_pa > ac.p_min && sp.pressure_pa < ff, "landing %g Pa",
+				  sp.pressure_pa);
+			n_land++;
+		}
+		p_low = fmin(p_low, tr.p_eff);
+		if (landed_at < 0 && fabs(tr.p_eff - ff) <= 0.01 * ff)
+			landed_at = i - on;
+	}
+	cr_assert(on > 0);
+	cr_assert(n_min >= 20, "%d blocks at p_min (40 kPa down to ~300 Pa through 0.1 s)", n_min);
+	cr_assert_eq(n_land, 1, "%d landing commands", n_land);
+	cr_assert(p_low >= 0.99 * ff, "undershoot to %g Pa (feed-forward %g Pa)", p_low, ff);
+	/* a step to ff comes within 5 % when (off - ff) e^(-t/tau) = 0.05 ff */
+	double step_s = ac.tau * log((ac.off - ff) / (0.05 * ff));
+	cr_assert(landed_at >= 0 && landed_at * DT < step_s, "landed within 1 %% after %d blocks, "
+		  "a step within 5 %% after %.2f s", landed_at, step_s);
 	hav_tuner_destroy(t);
 }
 
@@ -680,6 +728,11 @@ Test(tuner, least_t_detune)
 	hav_tuner_params p;
 	hav_tuner_params_default(&p, &pl, &ac);
 	cr_assert_eq(p.detune, 0.0, "least |T| is the default");
+	/* the least-|T| mechanism, not the valve-wear band: with the band (1.5 % of f_I, up to
+	 * ~0.14 dB here) the command parks on a staircase behind the slowly converging damp_scale
+	 * target and an end-of-segment sample lands anywhere on it (0.10-0.11 dB at 33 Hz once
+	 * the switch-on descent shifted its phase, 0.06 before); valve_dead_band tests the band */
+	p.deadband_lf = 0.0;
 	hav_tuner *t = hav_tuner_create(&p);
 	cr_assert_not_null(t);
 	truth tr;
