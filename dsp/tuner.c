@@ -28,6 +28,10 @@ struct hav_tuner {
 	double map_l[HAV_TUNER_MAP_NODES]; /* learned ln f_I */
 	double damp_lf0, damp_dlf;         /* ln f of the first grid point, step */
 	double c1f[DAMP_GRID], c3f[DAMP_GRID];
+	double r_off;                      /* nominal stiffness ratio of the switch-off state */
+	/* the stiff state's measured ln f_I less the nominal one at the same frequency, averaged
+	 * (NAN: not measured yet); the time the effective pressure has been stiff */
+	double ts_dev, stiff_time;
 	double fp[4];                      /* fingerprint of the nominal set */
 	/* supervisor */
 	hav_tuner_sup_state sup;
@@ -265,6 +269,7 @@ hav_tuner *hav_tuner_create(const hav_tuner_params *p)
 		t->c1f[i] = fmax(0.0, c.c1 - cs);
 		t->c3f[i] = fmax(0.0, c.c3 - cs);
 	}
+	t->r_off = hav_actuator_ratio(a, a->off);
 	t->fp[0] = m.meq3;
 	t->fp[1] = k0;
 	t->fp[2] = a->knee;
@@ -299,6 +304,8 @@ void hav_tuner_reset(hav_tuner *t)
 	t->act_dev_time = t->act_since_reading = 0.0;
 	t->act_dev = t->act_dev_reads = t->act_latched = 0;
 	t->h_n = t->h_head = 0;
+	t->ts_dev = NAN;
+	t->stiff_time = 0.0;
 }
 
 void hav_tuner_forget(hav_tuner *t)
@@ -726,6 +733,27 @@ static void fop_filter(hav_tuner *t, double f, const struct sane *s)
 	hist_push(t, t->p_eff, s->fv ? f : NAN);
 }
 
+/* while switched off: the stiff state's f_I from the measured T (as f_i_from_t does for the
+ * tuned state) against the nominal model's at the same frequency (the rubber's stiffness
+ * rises with frequency, so the stiff state measured at a low f_op is softer than at its own
+ * f_I), once the effective pressure has been within 5 % of the switch-off pressure for twice
+ * the estimate's span; averaged over ~0.5 s of such estimates */
+static void stiff_measure(hav_tuner *t, const hav_tuner_input *in, const struct sane *s)
+{
+	const double off = t->p.actuator.off;
+	t->stiff_time = fabs(t->p_eff - off) <= 0.05 * off ? t->stiff_time + s->dt : 0.0;
+	if (mode_is_on(t->sup.mode) || !s->tv || !(in->t_coh >= t->p.coh_min) ||
+	    t->stiff_time < 2.0 * s->delay)
+		return;
+	double fs_m;
+	double fi = f_i_from_t(t, in->t_f_hz, in->t_re + I * in->t_im, &fs_m);
+	double k_nom = t->r_off * hav_plant_stiffness_at(&t->p.plant, in->t_f_hz);
+	if (!(fin(fi) && fi > 0.0 && k_nom > 0.0 && fin(k_nom)))
+		return;
+	double dev = log(2.0 * M_PI * fi) - 0.5 * log(k_nom / t->meq3);
+	t->ts_dev = fin(t->ts_dev) ? t->ts_dev + -expm1(-s->dt / 0.5) * (dev - t->ts_dev) : dev;
+}
+
 /* the feed-forward of a valid f_op (all NAN without one) */
 struct ff {
 	double lf_target; /* ln f_I aimed at: the level predicted by the estimate's age plus the
@@ -746,6 +774,20 @@ static void feed_forward(const hav_tuner *t, double f, const struct sane *s, str
 	ff->p_now = invert(t, log(f * detune_at(t, f)) + t->trim);
 }
 
+/* The switch-on decision's prior before the map has learned anything: the share
+ * learn_global (the map's own share of a measurement that is applied everywhere) of the
+ * stiff state's measured log-frequency deviation from the nominal curve. The same rubber
+ * ring carries the stiff and the tuned state, so a stiff state stiffer than nominal says the
+ * tuned one is likely stiffer too (its f_MT higher, its |T| at a low f_op worse); the rest of
+ * the deviation is the actuator's stiffening branch, which the tuned state does not share.
+ * 0 once the map has measurements of its own, or without a stiff measurement. */
+static double stiff_prior(const hav_tuner *t)
+{
+	if (t->learned > 0 || !fin(t->ts_dev))
+		return 0.0;
+	return t->p.learn_global * t->ts_dev;
+}
+
 /* the supervisor's inputs from this block; counts the switch-ons */
 static int supervise(hav_tuner *t, const hav_tuner_input *in, const struct sane *s,
 		     const struct ff *ff)
@@ -762,7 +804,7 @@ static int supervise(hav_tuner *t, const hav_tuner_input *in, const struct sane 
 		.valid_time_s = t->valid_time,
 		.invalid_time_s = t->invalid_time,
 		.f_sw_hz = fin(t->lvl) ? t->lvl : in->f_op_hz,
-		.f_mt_hz = s->fv ? exp(map_l_at(t, ff->p_now)) * t->mt_over_i : NAN,
+		.f_mt_hz = s->fv ? exp(map_l_at(t, ff->p_now) + stiff_prior(t)) * t->mt_over_i : NAN,
 		.t_valid = s->tv,
 		.t_coh = in->t_coh,
 		.t_mag = hypot(in->t_re, in->t_im),
@@ -939,6 +981,7 @@ int hav_tuner_execute(hav_tuner *t, const hav_tuner_input *in_, hav_tuner_setpoi
 	feed_forward(t, in->f_op_hz, &s, &ff);
 	if (s.tv)
 		t->coh_s += (in->t_coh - t->coh_s) * -expm1(-s.dt / 0.1);
+	stiff_measure(t, in, &s);
 	int on_before = mode_is_on(t->sup.mode);
 	int mode = supervise(t, in, &s, &ff);
 	learn_trim(t, in, &s, mode);

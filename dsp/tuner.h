@@ -66,7 +66,9 @@
  * the pneumatic lag allows: the lowest command until one block more would pass the
  * feed-forward, then the command that lands on it (the lag still drags f_MT through f_op,
  * but ~1.4 x faster at the crossing than a step to the feed-forward) once f_op has been
- * valid for on_confirm_s
+ * valid for on_confirm_s (before the map has learned anything, its f_MT there carries the
+ * share learn_global of the stiff state's measured log-frequency deviation from the nominal
+ * curve: the same rubber carries both states)
  * and stays on down to off_ratio f_MT (hysteresis), or down to keep_ratio f_MT while the
  * measured |T| (coherent, settled) is below keep_t, i.e. the tuned state is shown to beat the
  * stiff one (whose |T| exceeds 1 below its f_MT) even where the map's f_MT is uncertain

@@ -330,6 +330,49 @@ Test(tuner, switch_on_descent)
 	hav_tuner_destroy(t);
 }
 
+/* The stiff prior: before the map has learned, the switch-on compares f_op with the map's
+ * f_MT shifted by learn_global x the stiff state's measured log-frequency deviation. At an
+ * f_op 1 % above the nominal switch-on line a plant measured stiff as nominal switches on; one
+ * whose rubber is 30 % stiffer (stiff f_I +14 %, the line +3.9 %) stays off; and it still
+ * switches on where f_op clears the shifted line. */
+static int prior_case(double k_scale, double f, double seconds)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, k_scale, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	int on = 0;
+	for (int i = 0; i < (int)lround(seconds / DT) && !on; i++) {
+		step(t, &tr, f, 0.95, &sp);
+		on = sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD;
+	}
+	hav_tuner_destroy(t);
+	return on;
+}
+
+Test(tuner, stiff_prior)
+{
+	hav_tuner *t = make();
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_plant_masses m;
+	hav_plant_masses_get(&pl, &m);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	/* the nominal line at a low f_op: the target f_I lies below the branch, so the state
+	 * tuned to it is the branch's end whatever f_op (p_now does not move with f) */
+	double f_mt = hav_tuner_map_f_i(t, hav_tuner_pressure_for(t, 24.0)) * sqrt(m.meq3 / m.meq1);
+	double line = p.on_ratio * f_mt;
+	cr_assert(hav_tuner_pressure_for(t, line * 1.06) == hav_tuner_pressure_for(t, 24.0),
+		  "the branch's end over the whole range of this test");
+	hav_tuner_destroy(t);
+	cr_assert(!prior_case(1.0, line * 0.99, 2.0), "nominal: 1 %% below the line, off");
+	cr_assert(prior_case(1.0, line * 1.01, 2.0), "nominal: 1 %% above the line, on");
+	cr_assert(!prior_case(1.3, line * 1.01, 3.0), "stiffer: 1 %% above the nominal line, off");
+	cr_assert(prior_case(1.3, line * 1.05, 2.0), "stiffer: 5 %% above, clear of the shifted line");
+}
+
 /* ---- the supervisor on its own (hav_tuner_supervise): each transition, both sides of each
  * threshold. The thresholds are the defaults (on_ratio 1.15, off_ratio 1.1, keep_ratio 1.05,
  * keep_t 0.95, on_confirm_s 0.2, grace_s 0.15, idle_s 1, coh_min 0.8, coh_hyst 0.05,
