@@ -22,7 +22,8 @@ COLS = [("penalty_db_mean", "pen_mean", "%8.3f"), ("penalty_db_p95", "pen_p95", 
         ("settle_3db_s", "set3_s", "%7.2f"), ("settle_1db_s", "set1_s", "%7.2f"),
         ("ahw", "ahw", "%7.3f"), ("valve_actions_per_min", "valve/min", "%9.0f"),
         ("valve_actions_per_min_ss", "v/min_ss", "%8.0f"),
-        ("ripple_pa", "ripple", "%7.2f"), ("t_pass_max_db", "Tpass_dB", "%8.2f"),
+        ("ripple_pa", "ripple", "%7.2f"), ("ripple_line_pa", "rip_lin", "%7.2f"),
+        ("t_pass_max_db", "Tpass_dB", "%8.2f"),
         ("pass_ahw_ratio", "pass", "%6.3f")]
 
 # valve wear (issue 18): command changes per minute at steady state (the second half of the
@@ -114,8 +115,10 @@ def targets_of(d):
     locks = sum(A(s, "octave_locks") for s in S)
     need("no octave locks (blocks, all scenarios)", locks, locks == 0, "0")
     if "steady" in S:
-        need("steady: pressure ripple", A("steady", "ripple_pa"), A("steady", "ripple_pa") < 5.0,
-             "< 5 Pa", bad=A("steady", "ripple_pa") >= 7.5)
+        # ripple: about the command's own 1-s median (a held command's one-way whole moves
+        # are valve actions, counted below, not ripple; docs/tuner.md, valve wear)
+        need("steady: pressure ripple (about the 1-s median)", A("steady", "ripple_pa"),
+             A("steady", "ripple_pa") < 5.0, "< 5 Pa", bad=A("steady", "ripple_pa") >= 7.5)
         v = A("steady", "valve_actions_per_min_ss")
         need("steady: valve actions/min (steady state)", v, v <= VALVE_STEADY_MAX,
              "<= %g" % VALVE_STEADY_MAX, bad=v > 1.5 * VALVE_STEADY_MAX)

@@ -181,7 +181,9 @@ int sim_load_scenario(const char *scen, const char *argv0, hav_scenario *s, char
 
 /* The figures of a run (see usage_score). */
 struct metrics {
-	double pen_mean, pen_p95, settle3, settle1, ahw, vapm, ripple;
+	double pen_mean, pen_p95, settle3, settle1, ahw, vapm;
+	double ripple;        /* r.m.s. of the command about its centred 1-s median (steady) */
+	double ripple_line;   /* ... about the line fitted over the centred 1 s */
 	double vapm_ss;       /* valve actions per minute over the second half (steady state) */
 	double t_pass_max_db; /* max |T(f_op)| dB during the start-up ramp and collaring */
 	double t_pass_floor_db; /* max there of the least |T(f_op)| any pressure gives, dB */

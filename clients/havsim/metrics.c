@@ -23,6 +23,40 @@ double sim_pass_window(const struct sim_result *r, size_t i)
 	return bb > 0.0 ? sqrt(h / bb) : NAN;
 }
 
+/*
+ * The command's ripple at steady-state block i, over the centred 1 s of the same run or
+ * segment (its steady part): *med, the deviation from the window's median, and *lin, the
+ * deviation from the straight line fitted over it. The median of a monotone sequence is its
+ * centre, so a command that only ever moves one way within the second (a held command's whole
+ * moves following a drift, each counted as a valve action) has no median ripple; a command
+ * that goes back and forth (hunting, jitter) has. The line fit, the figure before the valve's
+ * dead band, also counts a staircase's steps: informational (ripple_line_pa).
+ */
+static void ripple_at(const struct sim_result *r, size_t i, double *lin, double *med)
+{
+	enum { HALF = 50 };
+	const struct blockrec *b = &r->b[i];
+	double v[2 * HALF + 1];
+	size_t lo = i >= HALF ? i - HALF : 0, hi = i + HALF < r->n ? i + HALF : r->n - 1, nv = 0;
+	double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, nm = 0.0;
+	for (size_t k = lo; k <= hi; k++)
+		if (r->b[k].t0_s == b->t0_s && r->b[k].steady) {
+			double x = r->b[k].t_s - b->t_s, y = r->b[k].cmd;
+			sx += x;
+			sy += y;
+			sxx += x * x;
+			sxy += x * y;
+			nm += 1.0;
+			v[nv++] = y;
+		}
+	double den = nm * sxx - sx * sx;
+	double fit = den > 0.0 ? (sy * sxx - sx * sxy) / den : sy / nm;
+	*lin = b->cmd - fit;
+	qsort(v, nv, sizeof v[0], cmp_d);
+	double m = nv % 2 ? v[nv / 2] : 0.5 * (v[nv / 2 - 1] + v[nv / 2]);
+	*med = b->cmd - m;
+}
+
 /* events: times at which settling restarts (run start, steps, sweep segments) */
 void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 			    struct metrics *m)
@@ -33,7 +67,7 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 	size_t nact_ss = 0, nss = 0;
 	m->t_pass_max_db = m->t_pass_floor_db = NAN;
 	m->lag_floor_db = m->plan_db = NAN;
-	double sum = 0.0, rip = 0.0;
+	double sum = 0.0, rip = 0.0, rip_line = 0.0;
 	size_t nrip = 0;
 	for (size_t i = 0; i < r->n; i++) {
 		const struct blockrec *b = &r->b[i];
@@ -72,22 +106,10 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 			}
 		}
 		if (b->steady) {
-			/* ripple: deviation from the straight line fitted to the command over the
-			 * centred 1 s (a slow drift being followed is not ripple) */
-			size_t lo = i >= 50 ? i - 50 : 0, hi = i + 50 < r->n ? i + 50 : r->n - 1;
-			double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, nm = 0.0;
-			for (size_t k = lo; k <= hi; k++)
-				if (r->b[k].t0_s == b->t0_s && r->b[k].steady) {
-					double x = r->b[k].t_s - b->t_s, y = r->b[k].cmd;
-					sx += x;
-					sy += y;
-					sxx += x * x;
-					sxy += x * y;
-					nm += 1.0;
-				}
-			double den = nm * sxx - sx * sx;
-			double fit = den > 0.0 ? (sy * sxx - sx * sxy) / den : sy / nm;
-			rip += (b->cmd - fit) * (b->cmd - fit);
+			double lin, med;
+			ripple_at(r, i, &lin, &med);
+			rip_line += lin * lin;
+			rip += med * med;
 			nrip++;
 		}
 	}
@@ -108,6 +130,7 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 	}
 	free(pen);
 	m->ripple = nrip ? sqrt(rip / (double)nrip) : NAN;
+	m->ripple_line = nrip ? sqrt(rip_line / (double)nrip) : NAN;
 	m->vapm = nscored ? (double)nact / ((double)nscored * BLOCK_S / 60.0) : NAN;
 	m->vapm_ss = nss ? (double)nact_ss / ((double)nss * BLOCK_S / 60.0) : NAN;
 	m->ahw = r->wh_n > 0.0 ? sqrt(r->wh_ss / r->wh_n) : NAN;
@@ -145,6 +168,7 @@ void sim_metrics_json(hav_json *j, const char *key, const struct metrics *m, int
 	hav_json_num(j, "valve_actions_per_min", m->vapm);
 	hav_json_num(j, "valve_actions_per_min_ss", m->vapm_ss);
 	hav_json_num(j, "ripple_pa", m->ripple);
+	hav_json_num(j, "ripple_line_pa", m->ripple_line);
 	hav_json_num(j, "t_pass_max_db", m->t_pass_max_db);
 	hav_json_num(j, "t_pass_floor_db", m->t_pass_floor_db);
 	hav_json_num(j, "pass_ahw_ratio", m->pass_ratio);
