@@ -65,6 +65,20 @@ static void truth_init(truth *tr, double k_scale, double knee_scale, double soft
 	tr->amp = AMP;
 }
 
+/* make() and a nominal truth starting stiff; *ac (may be NULL) the nominal actuator */
+static hav_tuner *make_with_truth(truth *tr, hav_actuator_params *ac)
+{
+	truth_init(tr, 1.0, 1.0, 1.0);
+	if (ac)
+		*ac = tr->ac;
+	return make();
+}
+
+static int mode_on(int mode)
+{
+	return mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD;
+}
+
 static double complex truth_t(const truth *tr, double f)
 {
 	hav_plant_coeffs c;
@@ -204,12 +218,9 @@ Test(tuner, nominal_map_and_feed_forward)
  * TRACKING -> off again below 1.1 f_MT -> dropout -> IDLE; FAULT and its clearing. */
 Test(tuner, supervisor)
 {
-	hav_tuner *t = make();
 	hav_actuator_params ac;
-	hav_plant_params pl;
-	nominal(&pl, &ac);
 	truth tr;
-	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner *t = make_with_truth(&tr, &ac);
 	hav_tuner_setpoint sp;
 	hav_tuner_input in = invalid_input();
 	hav_tuner_execute(t, &in, &sp);
@@ -228,7 +239,7 @@ Test(tuner, supervisor)
 	int on_at = -1;
 	for (int i = 0; i < 100 && on_at < 0; i++) {
 		step(t, &tr, 33.0, 0.95, &sp);
-		if (sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD)
+		if (mode_on(sp.mode))
 			on_at = i;
 	}
 	cr_assert(on_at >= 18 && on_at <= 22, "switched on after %d blocks (0.2 s)", on_at);
@@ -290,20 +301,16 @@ Test(tuner, supervisor)
  * sooner than a plain step to it would come within 5 %. */
 Test(tuner, switch_on_descent)
 {
-	hav_tuner *t = make();
 	hav_actuator_params ac;
-	hav_plant_params pl;
-	nominal(&pl, &ac);
 	truth tr;
-	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner *t = make_with_truth(&tr, &ac);
 	hav_tuner_setpoint sp;
 	double ff = hav_tuner_pressure_for(t, 33.0);
 	int on = 0, n_min = 0, n_land = 0, landed_at = -1;
 	double p_low = INFINITY;
 	for (int i = 0; i < 150; i++) {
 		step(t, &tr, 33.0, 0.95, &sp);
-		int is_on = sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD;
-		if (!is_on)
+		if (!mode_on(sp.mode))
 			continue;
 		if (!on)
 			on = i;
@@ -344,7 +351,7 @@ static int prior_case(double k_scale, double f, double seconds)
 	int on = 0;
 	for (int i = 0; i < (int)lround(seconds / DT) && !on; i++) {
 		step(t, &tr, f, 0.95, &sp);
-		on = sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD;
+		on = mode_on(sp.mode);
 	}
 	hav_tuner_destroy(t);
 	return on;
@@ -352,14 +359,12 @@ static int prior_case(double k_scale, double f, double seconds)
 
 Test(tuner, stiff_prior)
 {
-	hav_tuner *t = make();
-	hav_plant_params pl;
-	hav_actuator_params ac;
-	nominal(&pl, &ac);
+	truth tr;
+	hav_tuner *t = make_with_truth(&tr, NULL);
 	hav_plant_masses m;
-	hav_plant_masses_get(&pl, &m);
+	hav_plant_masses_get(&tr.pl, &m);
 	hav_tuner_params p;
-	hav_tuner_params_default(&p, &pl, &ac);
+	hav_tuner_params_default(&p, &tr.pl, &tr.ac);
 	/* the nominal line at a low f_op: the target f_I lies below the branch, so the state
 	 * tuned to it is the branch's end whatever f_op (p_now does not move with f) */
 	double f_mt = hav_tuner_map_f_i(t, hav_tuner_pressure_for(t, 24.0)) * sqrt(m.meq3 / m.meq1);
