@@ -31,8 +31,7 @@ static void nominal(hav_plant_params *pl, hav_actuator_params *ac)
 /* The mechanism tests pin detune = 1 (the undamped f_I on f_op, which the plant model gives
  * in closed form); least_t_detune tests the default, the least |T(f_op)|. They pin
  * deadband_lf = 0 too, so that their tolerances (0.5 % in f_I) measure the learning, not the
- * valve-wear dead band (up to 1.5 % by design); valve_dead_band and least_t_detune test the
- * default band. */
+ * valve-wear dead band (up to 1.5 % by design); valve_dead_band tests the default band. */
 static hav_tuner *make(void)
 {
 	hav_plant_params pl;
@@ -64,6 +63,20 @@ static void truth_init(truth *tr, double k_scale, double knee_scale, double soft
 	tr->ac.soft_ratio = fmin(1.0, tr->ac.soft_ratio * soft_scale);
 	tr->p_eff = tr->ac.off;
 	tr->amp = AMP;
+}
+
+/* make() and a nominal truth starting stiff; *ac (may be NULL) the nominal actuator */
+static hav_tuner *make_with_truth(truth *tr, hav_actuator_params *ac)
+{
+	truth_init(tr, 1.0, 1.0, 1.0);
+	if (ac)
+		*ac = tr->ac;
+	return make();
+}
+
+static int mode_on(int mode)
+{
+	return mode == HAV_TUNER_TRACKING || mode == HAV_TUNER_HOLD;
 }
 
 static double complex truth_t(const truth *tr, double f)
@@ -201,16 +214,13 @@ Test(tuner, nominal_map_and_feed_forward)
 	hav_tuner_destroy(t);
 }
 
-/* IDLE -> SWITCHED_OFF (collaring below 1.15 f_MT) -> one step to the feed-forward ->
+/* IDLE -> SWITCHED_OFF (collaring below 1.15 f_MT) -> the descent to the feed-forward ->
  * TRACKING -> off again below 1.1 f_MT -> dropout -> IDLE; FAULT and its clearing. */
 Test(tuner, supervisor)
 {
-	hav_tuner *t = make();
 	hav_actuator_params ac;
-	hav_plant_params pl;
-	nominal(&pl, &ac);
 	truth tr;
-	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner *t = make_with_truth(&tr, &ac);
 	hav_tuner_setpoint sp;
 	hav_tuner_input in = invalid_input();
 	hav_tuner_execute(t, &in, &sp);
@@ -223,17 +233,20 @@ Test(tuner, supervisor)
 	cr_assert_eq(sp.mode, HAV_TUNER_SWITCHED_OFF);
 	cr_assert_eq(sp.pressure_pa, ac.off);
 
-	/* drilling at 33 Hz: on after on_confirm_s, in one step to the feed-forward pressure */
+	/* drilling at 33 Hz: on after on_confirm_s, straight down to the feed-forward pressure
+	 * (the descent: p_min first, tuner/switch_on_descent) */
 	double ff = hav_tuner_pressure_for(t, 33.0);
 	int on_at = -1;
 	for (int i = 0; i < 100 && on_at < 0; i++) {
 		step(t, &tr, 33.0, 0.95, &sp);
-		if (sp.mode == HAV_TUNER_TRACKING || sp.mode == HAV_TUNER_HOLD)
+		if (mode_on(sp.mode))
 			on_at = i;
 	}
 	cr_assert(on_at >= 18 && on_at <= 22, "switched on after %d blocks (0.2 s)", on_at);
-	HAV_CHECK_DELTA(sp.pressure_pa, ff, 2.0, "one step straight to the feed-forward");
-	run(t, &tr, 33.0, 0.95, 1.0, &sp);
+	cr_assert_eq(sp.pressure_pa, ac.p_min, "the descent starts at the lowest command");
+	run(t, &tr, 33.0, 0.95, 0.8, &sp);
+	HAV_CHECK_DELTA(sp.pressure_pa, ff, 2.0, "landed on the feed-forward");
+	run(t, &tr, 33.0, 0.95, 0.2, &sp);
 	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
 	cr_assert(sp.confidence > 0.0 && sp.confidence <= 1.0);
 	HAV_CHECK_REL(sp.target_f_i_hz, 33.0, 0.03);
@@ -280,6 +293,89 @@ Test(tuner, supervisor)
 		hav_tuner_execute(t, &in, &sp);
 	cr_assert_neq(sp.mode, HAV_TUNER_FAULT);
 	hav_tuner_destroy(t);
+}
+
+/* The switch-on descent: from the stiff state the command is p_min while the effective
+ * pressure is far above the feed-forward, then one landing command between the two, then the
+ * feed-forward; the effective pressure (true lag = nominal) lands on it without undershoot and
+ * sooner than a plain step to it would come within 5 %. */
+Test(tuner, switch_on_descent)
+{
+	hav_actuator_params ac;
+	truth tr;
+	hav_tuner *t = make_with_truth(&tr, &ac);
+	hav_tuner_setpoint sp;
+	double ff = hav_tuner_pressure_for(t, 33.0);
+	int on = 0, n_min = 0, n_land = 0, landed_at = -1;
+	double p_low = INFINITY;
+	for (int i = 0; i < 150; i++) {
+		step(t, &tr, 33.0, 0.95, &sp);
+		if (!mode_on(sp.mode))
+			continue;
+		if (!on)
+			on = i;
+		if (sp.pressure_pa == ac.p_min) {
+			cr_assert_eq(n_land, 0, "p_min only before the landing");
+			n_min++;
+		} else if (fabs(sp.pressure_pa - ff) > 2.0) {
+			cr_assert(sp.pressure_pa > ac.p_min && sp.pressure_pa < ff, "landing %g Pa",
+				  sp.pressure_pa);
+			n_land++;
+		}
+		p_low = fmin(p_low, tr.p_eff);
+		if (landed_at < 0 && fabs(tr.p_eff - ff) <= 0.01 * ff)
+			landed_at = i - on;
+	}
+	cr_assert(on > 0);
+	cr_assert(n_min >= 20, "%d blocks at p_min (40 kPa down to ~300 Pa through 0.1 s)", n_min);
+	cr_assert_eq(n_land, 1, "%d landing commands", n_land);
+	cr_assert(p_low >= 0.99 * ff, "undershoot to %g Pa (feed-forward %g Pa)", p_low, ff);
+	/* a step to ff comes within 5 % when (off - ff) e^(-t/tau) = 0.05 ff */
+	double step_s = ac.tau * log((ac.off - ff) / (0.05 * ff));
+	cr_assert(landed_at >= 0 && landed_at * DT < step_s, "landed within 1 %% after %d blocks, "
+		  "a step within 5 %% after %.2f s", landed_at, step_s);
+	hav_tuner_destroy(t);
+}
+
+/* The stiff prior: before the map has learned, the switch-on compares f_op with the map's
+ * f_MT shifted by learn_global x the stiff state's measured log-frequency deviation. At an
+ * f_op 1 % above the nominal switch-on line a plant measured stiff as nominal switches on; one
+ * whose rubber is 30 % stiffer (stiff f_I +14 %, the line +3.9 %) stays off; and it still
+ * switches on where f_op clears the shifted line. */
+static int prior_case(double k_scale, double f, double seconds)
+{
+	hav_tuner *t = make();
+	truth tr;
+	truth_init(&tr, k_scale, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	int on = 0;
+	for (int i = 0; i < (int)lround(seconds / DT) && !on; i++) {
+		step(t, &tr, f, 0.95, &sp);
+		on = mode_on(sp.mode);
+	}
+	hav_tuner_destroy(t);
+	return on;
+}
+
+Test(tuner, stiff_prior)
+{
+	truth tr;
+	hav_tuner *t = make_with_truth(&tr, NULL);
+	hav_plant_masses m;
+	hav_plant_masses_get(&tr.pl, &m);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &tr.pl, &tr.ac);
+	/* the nominal line at a low f_op: the target f_I lies below the branch, so the state
+	 * tuned to it is the branch's end whatever f_op (p_now does not move with f) */
+	double f_mt = hav_tuner_map_f_i(t, hav_tuner_pressure_for(t, 24.0)) * sqrt(m.meq3 / m.meq1);
+	double line = p.on_ratio * f_mt;
+	cr_assert(hav_tuner_pressure_for(t, line * 1.06) == hav_tuner_pressure_for(t, 24.0),
+		  "the branch's end over the whole range of this test");
+	hav_tuner_destroy(t);
+	cr_assert(!prior_case(1.0, line * 0.99, 2.0), "nominal: 1 %% below the line, off");
+	cr_assert(prior_case(1.0, line * 1.01, 2.0), "nominal: 1 %% above the line, on");
+	cr_assert(!prior_case(1.3, line * 1.01, 3.0), "stiffer: 1 %% above the nominal line, off");
+	cr_assert(prior_case(1.3, line * 1.05, 2.0), "stiffer: 5 %% above, clear of the shifted line");
 }
 
 /* ---- the supervisor on its own (hav_tuner_supervise): each transition, both sides of each
@@ -680,6 +776,11 @@ Test(tuner, least_t_detune)
 	hav_tuner_params p;
 	hav_tuner_params_default(&p, &pl, &ac);
 	cr_assert_eq(p.detune, 0.0, "least |T| is the default");
+	/* the least-|T| mechanism, not the valve-wear band: with the band (1.5 % of f_I, up to
+	 * ~0.14 dB here) the command parks on a staircase behind the slowly converging damp_scale
+	 * target and an end-of-segment sample lands anywhere on it (0.10-0.11 dB at 33 Hz once
+	 * the switch-on descent shifted its phase, 0.06 before); valve_dead_band tests the band */
+	p.deadband_lf = 0.0;
 	hav_tuner *t = hav_tuner_create(&p);
 	cr_assert_not_null(t);
 	truth tr;
