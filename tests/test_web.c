@@ -265,7 +265,7 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	web_config_print(&o, f);
 	fclose(f);
 	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\n"
-			      "http.users = none\nhttp.session_minutes = 30\n"
+			      "http.users = none\nhttp.session_minutes = 30\nhttp.max_sessions = 128\n"
 			      "http.tls_cert = none\nhttp.tls_key = none\n"
 			      "http.server_names = havweb.site.example\n"
 			      "dds.domain = 12\ndds.topic_prefix = site2_\nstore.path = none\n");

@@ -20,7 +20,7 @@
 #endif
 
 enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_CERT, K_KEY, K_DOMAIN, K_PREFIX, K_STORE,
-	    K_NAMES };
+	    K_NAMES, K_NSESS };
 
 struct key {
 	const char *section, *name;
@@ -32,6 +32,7 @@ static const struct key keys[] = {
 	{"http", "assets", K_ASSETS},
 	{"http", "users", K_USERS},
 	{"http", "session_minutes", K_SESSION},
+	{"http", "max_sessions", K_NSESS},
 	{"http", "tls_cert", K_CERT},
 	{"http", "tls_key", K_KEY},
 	{"http", "server_names", K_NAMES},
@@ -48,6 +49,7 @@ void web_opts_default(web_opts *o)
 	snprintf(o->listen, sizeof o->listen, "%s", WEB_LISTEN_DEFAULT);
 	o->dds_domain = -1;
 	o->session_minutes = WEB_SESSION_MINUTES_DEFAULT;
+	o->max_sessions = WEB_SESSIONS_DEFAULT;
 	snprintf(o->store, sizeof o->store, "%s", WEB_STORE_DEFAULT);
 	snprintf(o->prefix, sizeof o->prefix, "%s",
 		 e && hav_topic_prefix_valid(e) ? e : HAV_TOPIC_PREFIX_DEFAULT);
@@ -63,6 +65,7 @@ void web_config_print(const web_opts *o, FILE *out)
 		case K_ASSETS: fprintf(out, "%s\n", o->assets); break;
 		case K_USERS: fprintf(out, "%s\n", *o->users ? o->users : "none"); break;
 		case K_SESSION: fprintf(out, "%g\n", o->session_minutes); break;
+		case K_NSESS: fprintf(out, "%ld\n", o->max_sessions); break;
 		case K_CERT: fprintf(out, "%s\n", *o->tls_cert ? o->tls_cert : "none"); break;
 		case K_KEY: fprintf(out, "%s\n", *o->tls_key ? o->tls_key : "none"); break;
 		case K_DOMAIN:
@@ -178,6 +181,9 @@ static int set_key(void *user, const char *section, const char *name, const char
 					   errlen) < 0)
 				return -1;
 			return 0;
+		case K_NSESS:
+			return hav_cli_long(value, name, 8, 4096, &o->max_sessions, err, errlen) < 0
+				? -1 : 0;
 		case K_ASSETS:
 			if (!*value || strlen(value) >= sizeof o->assets) {
 				snprintf(err, errlen, "assets: expected a folder (1..%zu chars)",

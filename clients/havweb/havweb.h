@@ -44,11 +44,15 @@ typedef struct web_opts {
 	char tls_key[PATH_MAX];     /**< its PEM private key */
 	char store[PATH_MAX];       /**< havfleet's record store ([store] path), "": none */
 	char server_names[256];     /**< [http] server_names: host names it answers to, "" none */
+	long max_sessions;          /**< [http] max_sessions: sessions held at once, 8..4096 */
 	int listen_line;            /**< the config line of listen (0: the default or none) */
 } web_opts;
 
 /** Default [store] path: the file havfleet's unit writes (StateDirectory=havfleet). */
 #define WEB_STORE_DEFAULT "/var/lib/havfleet/records.db"
+
+/** Default of [http] max_sessions. */
+#define WEB_SESSIONS_DEFAULT 128
 
 /** Default idle expiry of a session, minutes. */
 #define WEB_SESSION_MINUTES_DEFAULT 30
@@ -261,11 +265,13 @@ typedef struct web_http web_http;
  * @param cert_pem, key_pem  PEM texts for https (both), or NULL for plain http
  * @param hist    the record store's history (the history views answer 503 without a store)
  * @param server_names  the names besides addresses and localhost it answers to (web_host_ok)
+ * @param max_sessions  logged-in sessions held at once ([http] max_sessions)
  * @return the server, or NULL after one log line
  */
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
 			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem, web_history *hist, const char *server_names);
+			 const char *key_pem, web_history *hist, const char *server_names,
+			 int max_sessions);
 /** The port it listens on (the one chosen when asked for 0). */
 unsigned web_http_port(const web_http *h);
 /** Stop serving (the SSE streams end first: web_dds_stop before) and free (NULL-safe). */

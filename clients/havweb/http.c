@@ -31,7 +31,7 @@
 
 /* Sessions held at once (the oldest goes when a login needs room), the body of a POST, the
  * time a failed login costs, the cookie's name. */
-#define MAX_SESSIONS 128
+#define SESSIONS_PER_USER 8
 #define MAX_BODY 4096
 #define LOGIN_FAIL_DELAY_S 1
 #define COOKIE "havweb_session"
@@ -58,7 +58,8 @@ struct web_http {
 	char names[256];                  /* [http] server_names (web_host_ok) */
 	unsigned port;
 	pthread_mutex_t mu;               /* the sessions */
-	struct session s[MAX_SESSIONS];
+	struct session *s;                /* nsess of them ([http] max_sessions) */
+	int nsess;
 };
 
 /* A POST's body, gathered over the calls of the handler. */
@@ -313,7 +314,7 @@ static int session_of(struct web_http *h, struct MHD_Connection *c, struct sessi
 	if (!tok || strlen(tok) != 2 * TOKEN_BYTES)
 		return 0;
 	pthread_mutex_lock(&h->mu);
-	for (int i = 0; i < MAX_SESSIONS; i++) {
+	for (int i = 0; i < h->nsess; i++) {
 		struct session *s = &h->s[i];
 		if (!s->used)
 			continue;
@@ -331,20 +332,33 @@ static int session_of(struct web_http *h, struct MHD_Connection *c, struct sessi
 	return found;
 }
 
-/* A new session for user; the oldest goes when the table is full. */
-static void session_new(struct web_http *h, const char *user, int role, struct session *out)
+/* A new session for user: a free or expired slot; else, when the user already holds
+ * SESSIONS_PER_USER, that user's oldest; else the oldest session of a role no higher than
+ * the new one's (a viewer's logins never end a supervisor's session). 0, or -1: the table
+ * is full of sessions this login may not end. */
+static int session_new(struct web_http *h, const char *user, int role, struct session *out)
 {
 	double now = mono_s();
-	int k = 0;
+	int k = -1, mine = 0, oldest_mine = -1;
 
 	pthread_mutex_lock(&h->mu);
-	for (int i = 0; i < MAX_SESSIONS; i++) {
-		if (!h->s[i].used || now - h->s[i].last > h->idle_s) {
+	for (int i = 0; i < h->nsess && k < 0; i++)
+		if (!h->s[i].used || now - h->s[i].last > h->idle_s)
 			k = i;
-			break;
+	for (int i = 0; i < h->nsess && k < 0; i++)
+		if (!strcmp(h->s[i].user, user)) {
+			mine++;
+			if (oldest_mine < 0 || h->s[i].last < h->s[oldest_mine].last)
+				oldest_mine = i;
 		}
-		if (h->s[i].last < h->s[k].last)
+	if (k < 0 && mine >= SESSIONS_PER_USER)
+		k = oldest_mine;
+	for (int i = 0; i < h->nsess && k < 0 && !(mine >= SESSIONS_PER_USER); i++)
+		if (h->s[i].role <= role && (k < 0 || h->s[i].last < h->s[k].last))
 			k = i;
+	if (k < 0) {
+		pthread_mutex_unlock(&h->mu);
+		return -1;
 	}
 	struct session *s = &h->s[k];
 	memset(s, 0, sizeof *s);
@@ -356,12 +370,13 @@ static void session_new(struct web_http *h, const char *user, int role, struct s
 	snprintf(s->user, sizeof s->user, "%.*s", WEB_USER_NAME_MAX, user);
 	*out = *s;
 	pthread_mutex_unlock(&h->mu);
+	return 0;
 }
 
 static void session_end(struct web_http *h, const char *token)
 {
 	pthread_mutex_lock(&h->mu);
-	for (int i = 0; i < MAX_SESSIONS; i++)
+	for (int i = 0; i < h->nsess; i++)
 		if (h->s[i].used && sodium_memcmp(h->s[i].token, token, 2 * TOKEN_BYTES) == 0)
 			sodium_memzero(&h->s[i], sizeof h->s[i]);
 	pthread_mutex_unlock(&h->mu);
@@ -470,7 +485,11 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 		sleep(LOGIN_FAIL_DELAY_S); /* a guess costs a second (this connection's thread) */
 		return send_err(c, MHD_HTTP_UNAUTHORIZED, "wrong user or password");
 	}
-	session_new(h, user, role, &s);
+	if (session_new(h, user, role, &s) < 0) {
+		web_log("login %s refused: every session belongs to a higher role", user);
+		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
+				"too many sessions: try again when one has ended");
+	}
 	web_log("login %s (%s) from %s", s.user, web_role_name(role), peer(c, ip, sizeof ip));
 	if (asprintf(&b, "{\"user\":\"%s\",\"role\":\"%s\",\"csrf\":\"%s\"}\n", s.user,
 		     web_role_name(role), s.csrf) < 0)
@@ -782,16 +801,25 @@ static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c,
 		return send_405(c, "GET, HEAD",
 				"method not allowed: a page or a view is read-only\n");
 	if (!r) {
+		const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND,
+							     MHD_HTTP_HEADER_CONTENT_LENGTH);
+		/* a declared size over the limit: refused before its body is read */
+		if (cl && strtoull(cl, NULL, 10) > MAX_BODY)
+			return send_err(c, MHD_HTTP_CONTENT_TOO_LARGE, "the form is too large");
 		if (!(r = calloc(1, sizeof *r)))
 			return MHD_NO;
 		*con_cls = r;
 		return MHD_YES;
 	}
 	if (*upload_size) {
-		if (r->len + *upload_size > MAX_BODY)
+		/* a form over MAX_BODY is not read to its end (a client could send for ever):
+		 * the connection is closed at once */
+		if (r->len + *upload_size > MAX_BODY) {
 			r->too_big = 1;
-		else
-			memcpy(r->body + r->len, upload, *upload_size), r->len += *upload_size;
+			return MHD_NO;
+		}
+		memcpy(r->body + r->len, upload, *upload_size);
+		r->len += *upload_size;
 		*upload_size = 0;
 		return MHD_YES;
 	}
@@ -870,7 +898,8 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
 			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem, web_history *hist, const char *server_names)
+			 const char *key_pem, web_history *hist, const char *server_names,
+			 int max_sessions)
 {
 	web_http *h = calloc(1, sizeof *h);
 	unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
@@ -889,9 +918,16 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	pthread_mutex_init(&h->mu, NULL);
 	snprintf(h->assets, sizeof h->assets, "%s", assets);
 	snprintf(h->names, sizeof h->names, "%s", server_names ? server_names : "");
+	h->nsess = max_sessions > 0 ? max_sessions : WEB_SESSIONS_DEFAULT;
+	if (!(h->s = calloc((size_t)h->nsess, sizeof *h->s))) {
+		web_log("no memory for %d sessions", h->nsess);
+		free(h);
+		return NULL;
+	}
 	if (h->tls) {
 		if (MHD_is_feature_supported(MHD_FEATURE_TLS) != MHD_YES) {
 			web_log("this libmicrohttpd has no TLS (GnuTLS)");
+			free(h->s);
 			free(h);
 			return NULL;
 		}
@@ -918,6 +954,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	if (!h->d) {
 		web_log("cannot listen on port %u: %s", port, errno ? strerror(errno) : "refused");
 		pthread_mutex_destroy(&h->mu);
+		free(h->s);
 		free(h);
 		return NULL;
 	}
@@ -936,7 +973,8 @@ void web_http_stop(web_http *h)
 	if (!h)
 		return;
 	MHD_stop_daemon(h->d);
-	sodium_memzero(h->s, sizeof h->s); /* the sessions' tokens */
+	sodium_memzero(h->s, (size_t)h->nsess * sizeof *h->s); /* the sessions' tokens */
 	pthread_mutex_destroy(&h->mu);
+	free(h->s);
 	free(h);
 }

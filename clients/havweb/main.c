@@ -160,7 +160,7 @@ static int run(const web_opts *o, const struct sockaddr_storage *ss, const web_u
 		return 1;
 	}
 	if (!(h = web_http_start(ss, o->assets, m, users, o->session_minutes, cert, key, hist,
-				 o->server_names))) {
+				 o->server_names, (int)o->max_sessions))) {
 		web_dds_stop(m);
 		web_model_destroy(m);
 		web_history_destroy(hist);

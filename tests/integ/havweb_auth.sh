@@ -119,7 +119,7 @@ done
 [ -n "$alert" ] || fail "no raised EAV alert of alice: $(cat "$T/alerts.json") $(tail -5 "$T/fleet.log")"
 echo "alice's EAV alert: $alert"
 
-printf '[http]\nusers = %s\n' "$U" >"$T/web.conf"
+printf '[http]\nusers = %s\nmax_sessions = 16\n' "$U" >"$T/web.conf"
 "$WEB" --config "$T/web.conf" --listen 127.0.0.1:0 --duration 80 2>"$T/web.log" &
 port=$(havweb_port "$T/web.log" "" http 127.0.0.1)
 # https on 127.0.0.2 (loopback, but the TLS path), sessions idle out after 3 s
@@ -257,6 +257,50 @@ st, _, _ = sup.req("POST", "/logout", headers={"X-CSRF-Token": csrf})
 check(st == 200, "logout")
 st, _, d = sup.req("POST", "/api/ack", {"alert_id": alert}, {"X-CSRF-Token": csrf})
 check(st == 403, "after logout the old cookie and token are 403")
+
+# the session table ([http] max_sessions = 16 here): a viewer who logs in again and again
+# ends only their own sessions once it is full, never a supervisor's
+sup2 = Client(base)
+st, _, _ = sup2.login("sup", "sup-pass")
+check(st == 200, "sup logs in again")
+vics = []
+t0 = time.monotonic()
+for i in range(20):
+    v = Client(base)
+    st, _, _ = v.login("vic", "vic-pass")
+    if st != 200:
+        break
+    vics.append(v)
+check(len(vics) == 20, "20 logins of vic (%d), %.1f s" % (len(vics), time.monotonic() - t0))
+st, _, d = sup2.req("GET", "/api/session")
+check(d["user"] == "sup", "the supervisor's session outlives a viewer's 20 logins (%r)" % d["user"])
+st, _, d = vics[-1].req("GET", "/api/session")
+check(d["user"] == "vic", "the newest of vic's sessions holds")
+st, _, d = vics[0].req("GET", "/api/session")
+check(d["user"] is None, "the oldest of vic's sessions ended to make room")
+
+# a form over 4 KiB: a declared one is 413 before its body is read; one streamed without a
+# size is cut off at 4 KiB (the connection closed), not read to its end
+import socket
+st, _, d = anon.req("POST", "/login", {"user": "vic", "password": "x" * 5000})
+check(st == 413 and "too large" in d["error"], "a 5 kB form is 413 (%d)" % st)
+sk = socket.create_connection(("127.0.0.1", port), timeout=5)
+sk.sendall(b"POST /login HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n"
+           b"Content-Type: application/x-www-form-urlencoded\r\n\r\n")
+t0, closed = time.monotonic(), False
+try:
+    for _ in range(2000):  # 16 MB if it were all read
+        sk.sendall(b"2000\r\n" + b"a" * 0x2000 + b"\r\n")
+except (BrokenPipeError, ConnectionResetError):
+    closed = True
+if not closed:
+    try:
+        closed = sk.recv(1) == b""
+    except (ConnectionResetError, socket.timeout):
+        closed = True
+sk.close()
+check(closed and time.monotonic() - t0 < 5,
+      "a streamed form past 4 KiB: the connection closed after %.2f s" % (time.monotonic() - t0))
 
 # https on 127.0.0.2 with the test CA
 ctx = ssl.create_default_context(cafile=ca)
