@@ -1129,49 +1129,41 @@ static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN],
 	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
 }
 
-/* The chain's last seal: its newest sealed row, or where it starts when none is left. */
-static int chain_head(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN])
-{
-	sqlite3_stmt *st;
-	int rc = chain_start(r, seq, seal, NULL, NULL);
-
-	if (rc < 0)
-		return rc;
-	rc = prep(r, &st, "SELECT seal_seq, seal FROM (SELECT seal_seq, seal FROM device_day "
-		  "WHERE seal_seq IS NOT NULL UNION ALL SELECT seal_seq, seal FROM operator_day "
-		  "WHERE seal_seq IS NOT NULL) ORDER BY seal_seq DESC LIMIT 1");
-	if (rc < 0)
-		return rc;
-	rc = sqlite3_step(st);
-	if (rc == SQLITE_ROW && sqlite3_column_int64(st, 0) > *seq) {
-		*seq = sqlite3_column_int64(st, 0);
-		if (sqlite3_column_bytes(st, 1) == SEAL_LEN)
-			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
-	}
-	sqlite3_finalize(st);
-	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
-}
-
 /* The seal of the row numbered seq (either table); -ENOENT when there is none. */
-static int seal_of(hav_records *r, int64_t seq, uint8_t seal[SEAL_LEN], int64_t *found)
+static int seal_of(hav_records *r, int64_t seq, uint8_t seal[SEAL_LEN])
 {
 	sqlite3_stmt *st;
-	int rc = prep(r, &st, "SELECT seal_seq, seal FROM (SELECT seal_seq, seal FROM device_day "
+	int rc = prep(r, &st, "SELECT seal FROM (SELECT seal_seq, seal FROM device_day "
 		      "UNION ALL SELECT seal_seq, seal FROM operator_day) WHERE seal_seq = ?1");
 
-	*found = 0;
 	memset(seal, 0, SEAL_LEN);
 	if (rc < 0)
 		return rc;
 	sqlite3_bind_int64(st, 1, seq);
 	rc = sqlite3_step(st);
-	if (rc == SQLITE_ROW) {
-		*found = sqlite3_column_int64(st, 0);
-		if (sqlite3_column_bytes(st, 1) == SEAL_LEN)
-			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
-	}
+	if (rc == SQLITE_ROW && sqlite3_column_bytes(st, 0) == SEAL_LEN)
+		memcpy(seal, sqlite3_column_blob(st, 0), SEAL_LEN);
 	sqlite3_finalize(st);
 	return rc == SQLITE_ROW ? 0 : rc == SQLITE_DONE ? -ENOENT : sqlite_rc(rc);
+}
+
+/* The highest seal number of the store's rows (0: none sealed). */
+static int last_seq(hav_records *r, long long *last)
+{
+	return int_query(r->db, "SELECT coalesce(max(s), 0) FROM (SELECT max(seal_seq) AS s FROM "
+			 "device_day UNION ALL SELECT max(seal_seq) FROM operator_day)", last);
+}
+
+/* The chain's last seal: its newest sealed row, or where it starts when none is left. */
+static int chain_head(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN])
+{
+	long long last = 0;
+	int rc = chain_start(r, seq, seal, NULL, NULL);
+
+	if (rc < 0 || (rc = last_seq(r, &last)) < 0 || last <= *seq)
+		return rc;
+	*seq = last;
+	return seal_of(r, last, seal);
 }
 
 struct to_seal {
@@ -1433,8 +1425,7 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 static int prune_upto(hav_records *r, const char *before, int64_t after, int64_t *upto)
 {
 	long long later = 0, last = 0;
-	int rc = int_query(r->db, "SELECT coalesce(max(s), 0) FROM (SELECT max(seal_seq) AS s FROM "
-			   "device_day UNION ALL SELECT max(seal_seq) FROM operator_day)", &last);
+	int rc = last_seq(r, &last);
 	sqlite3_stmt *st;
 
 	*upto = 0;
@@ -1492,11 +1483,10 @@ static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *expo
 	sqlite3_stmt *st;
 	char made[HAV_UTC_SIZE];
 	uint8_t seal[SEAL_LEN], digest[SEAL_LEN], sig[SIG_LEN];
-	int64_t found;
 	int rc;
 
 	hav_utc_string((int64_t)time(NULL), made, sizeof made);
-	if ((rc = seal_of(r, upto, seal, &found)) < 0)
+	if ((rc = seal_of(r, upto, seal)) < 0)
 		return rc;
 	if (r->key && ((rc = checkpoint_digest(upto, seal, digest)) < 0 ||
 		       (rc = sign_seal(r->key, digest, sig)) < 0))
@@ -1534,7 +1524,7 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 	hav_records *x;
 	hav_records_verdict v;
 	uint8_t start_seal[SEAL_LEN], head[SEAL_LEN];
-	int64_t start, upto, head_seq;
+	int64_t start, upto;
 	long long signed_rows = 0;
 	sqlite3_stmt *st;
 	int rc;
@@ -1595,7 +1585,7 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 	if (rc == 0) {
 		int vr = hav_records_verify(x, NULL, &v, err, errlen);
 		hav_records_close(x);
-		if ((rc = seal_of(r, upto, head, &head_seq)) < 0)
+		if ((rc = seal_of(r, upto, head)) < 0)
 			say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 		else if (vr != 0 || v.first != start + 1 || v.last != upto ||
 			 memcmp(v.start, start_seal, SEAL_LEN) || memcmp(v.head, head, SEAL_LEN))
