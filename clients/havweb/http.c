@@ -65,7 +65,6 @@ struct web_http {
 /* A POST's body, gathered over the calls of the handler. */
 struct req {
 	size_t len;
-	int too_big;
 	char body[MAX_BODY + 1];
 };
 
@@ -814,10 +813,8 @@ static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c,
 	if (*upload_size) {
 		/* a form over MAX_BODY is not read to its end (a client could send for ever):
 		 * the connection is closed at once */
-		if (r->len + *upload_size > MAX_BODY) {
-			r->too_big = 1;
+		if (r->len + *upload_size > MAX_BODY)
 			return MHD_NO;
-		}
 		memcpy(r->body + r->len, upload, *upload_size);
 		r->len += *upload_size;
 		*upload_size = 0;
@@ -826,8 +823,6 @@ static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c,
 	r->body[r->len] = 0;
 	if (!origin_ok(h, c))
 		return send_err(c, MHD_HTTP_FORBIDDEN, "a request from another site's page");
-	if (r->too_big)
-		return send_err(c, MHD_HTTP_CONTENT_TOO_LARGE, "the form is too large");
 	if (!strcmp(url, "/login"))
 		return do_login(h, c, r->body);
 	if (!strcmp(url, "/logout"))
