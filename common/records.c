@@ -127,6 +127,17 @@ static int sqlite_rc(int rc)
 
 /* --- days --- */
 
+void hav_records_seal_hex(const uint8_t seal[SEAL_LEN], char out[HAV_RECORDS_SEAL_HEX])
+{
+	static const char digit[] = "0123456789abcdef";
+
+	for (int i = 0; i < SEAL_LEN; i++) {
+		out[2 * i] = digit[seal[i] >> 4];
+		out[2 * i + 1] = digit[seal[i] & 15];
+	}
+	out[2 * SEAL_LEN] = 0;
+}
+
 int hav_records_day_valid(const char *s)
 {
 	time_t t;

@@ -225,6 +225,11 @@ int hav_records_day_load(hav_records *r, const char *operator_id, const char *da
 long hav_records_canonical(hav_records *r, const char *table, int64_t seal_seq, uint8_t *buf,
 			   size_t cap);
 
+#define HAV_RECORDS_SEAL_HEX 65  /**< a seal's 64 hex digits and the NUL */
+
+/** A seal (32 bytes) as 64 lowercase hex digits into out. */
+void hav_records_seal_hex(const uint8_t seal[32], char out[HAV_RECORDS_SEAL_HEX]);
+
 /** Is s a day YYYY-MM-DD (a real date from 1970)? */
 int hav_records_day_valid(const char *s);
 

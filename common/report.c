@@ -284,14 +284,13 @@ static const char *trigger_text(const char *t)
 
 static void seal_text(char *buf, size_t cap, const hav_records_sealinfo *s, int amendment)
 {
-	char hex[2 * 32 + 1];
+	char hex[HAV_RECORDS_SEAL_HEX];
 
 	if (!s->seq) {
 		snprintf(buf, cap, "live, not sealed%s", amendment ? " (an amendment)" : "");
 		return;
 	}
-	for (int i = 0; i < 32; i++)
-		snprintf(hex + 2 * i, 3, "%02x", s->seal[i]);
+	hav_records_seal_hex(s->seal, hex);
 	snprintf(buf, cap, "seal %lld %s%s, SHA-256 %s", (long long)s->seq,
 		 s->is_signed ? "signed" : "unsigned", amendment ? ", amendment" : "", hex);
 }

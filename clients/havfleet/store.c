@@ -152,19 +152,13 @@ int fleet_cmd_seal(int argc, char **argv)
 	return HAV_EXIT_OK;
 }
 
-static void hex(const uint8_t *b, char *out, size_t cap)
-{
-	for (size_t i = 0; i < 32 && 2 * i + 2 < cap; i++)
-		snprintf(out + 2 * i, 3, "%02x", b[i]);
-}
-
 int fleet_cmd_verify(int argc, char **argv)
 {
 	const char allowed[] = {A(O_KEY), A(O_CONFIG), A(O_DB), A(O_HELP), 0};
 	struct cmd c;
 	hav_records *r;
 	hav_records_verdict v;
-	char err[700], start[65], head[65];
+	char err[700], start[HAV_RECORDS_SEAL_HEX], head[HAV_RECORDS_SEAL_HEX];
 	int rc;
 
 	memset(&c, 0, sizeof c);
@@ -194,8 +188,8 @@ int fleet_cmd_verify(int argc, char **argv)
 	       c.key ? "chain and signatures" : "chain only, signatures not checked", v.unsealed);
 	/* the ends, to link a store with its exports: an export's last seal is where the next
 	 * file's chain starts (docs/records.md, retention) */
-	hex(v.start, start, sizeof start);
-	hex(v.head, head, sizeof head);
+	hav_records_seal_hex(v.start, start);
+	hav_records_seal_hex(v.head, head);
 	printf("havfleet verify: seals %lld..%lld; starts after %s%s; last seal %s\n",
 	       (long long)v.first, (long long)v.last, v.first > 1 ? "checkpoint " : "the origin ",
 	       start, head);

@@ -26,6 +26,18 @@ conf() { # conf NAME DB [KEY]
 	printf '[fleet]\nkeep_days = 1\n[store]\nenabled = true\npath = %s\n' "$2" >"$T/$1.conf"
 	[ -z "${3:-}" ] || printf 'signing_key = %s\n' "$3" >>"$T/$1.conf"
 }
+verify_linked() { # verify_linked WHAT DIR STORE: every export of DIR, oldest first, then STORE
+	# verifies with the site's key, and each file's chain starts where the one before ends
+	local what=$1 prev=0000000000000000000000000000000000000000000000000000000000000000 f start
+	for f in $(ls "$2"/records-before-*.db | sort) "$3"; do
+		"$FLEET" verify --db "$f" --key "$T/site.pub" >"$T/vr.out" 2>"$T/err" ||
+			fail "$what: verify $f: $(cat "$T/err")"
+		start=$(sed -n 's/.*starts after \(checkpoint \|the origin \)\([0-9a-f]*\);.*/\2/p' "$T/vr.out")
+		[ "$start" = "$prev" ] || fail "$what: $f starts at $start, the file before ends at $prev"
+		prev=$(sed -n 's/.*last seal \([0-9a-f]*\)$/\1/p' "$T/vr.out")
+		echo "$what: $(basename "$f"): $(tr '\n' ' ' <"$T/vr.out")"
+	done
+}
 openssl genpkey -algorithm ed25519 -out "$T/site.pem" 2>/dev/null
 openssl pkey -in "$T/site.pem" -pubout -out "$T/site.pub"
 openssl genpkey -algorithm ed25519 -out "$T/other.pem" 2>/dev/null
@@ -432,14 +444,7 @@ steps=$(grep -c "moved to" "$T/fkr.log")
 grep -q "days before 2026-09-08) moved to" "$T/fkr.log" &&
 	grep -q "days before 2026-09-19) moved to" "$T/fkr.log" && [ "$steps" -ge 3 ] ||
 	fail "the backlog was not moved a week at a time ($steps exports)"
-prev_head=0000000000000000000000000000000000000000000000000000000000000000
-for f in $(ls "$T"/kexports/records-before-*.db | sort) "$T/kr.db"; do
-	"$FLEET" verify --db "$f" --key "$T/site.pub" >"$T/vr.out" 2>"$T/err" ||
-		fail "backlog: verify $f: $(cat "$T/err")"
-	start=$(sed -n 's/.*starts after \(checkpoint \|the origin \)\([0-9a-f]*\);.*/\2/p' "$T/vr.out")
-	[ "$start" = "$prev_head" ] || fail "backlog: $f starts at $start, the file before ends at $prev_head"
-	prev_head=$(sed -n 's/.*last seal \([0-9a-f]*\)$/\1/p' "$T/vr.out")
-done
+verify_linked backlog "$T/kexports" "$T/kr.db"
 echo "retention of a backlog: $steps exports, a week each at most, all verified and linked"
 
 # --- retention while havfleet runs: days sealed at the rollover, the oldest moved out ---
@@ -468,15 +473,7 @@ wait 2>/dev/null || true
 grep -q "days before 2026-10-04) moved to $T/exports/records-before-2026-10-04-at-" "$T/fr.log" ||
 	fail "no retention at the rollover: $(grep 'record store' "$T/fr.log")"
 # every file verifies with the site's key, and each export ends where the next file starts
-prev_head=0000000000000000000000000000000000000000000000000000000000000000
-for f in $(ls "$T"/exports/records-before-*.db | sort) "$T/r.db"; do
-	"$FLEET" verify --db "$f" --key "$T/site.pub" >"$T/vr.out" 2>"$T/err" ||
-		fail "retention: verify $f: $(cat "$T/err")"
-	start=$(sed -n 's/.*starts after \(checkpoint \|the origin \)\([0-9a-f]*\);.*/\2/p' "$T/vr.out")
-	[ "$start" = "$prev_head" ] || fail "retention: $f starts at $start, the file before ends at $prev_head"
-	prev_head=$(sed -n 's/.*last seal \([0-9a-f]*\)$/\1/p' "$T/vr.out")
-	echo "retention: $(basename "$f"): $(tr '\n' ' ' <"$T/vr.out")"
-done
+verify_linked retention "$T/exports" "$T/r.db"
 # the days before 2026-10-04 are in the exports only; the rest in the store
 "$PYTHON" - "$T/r.db" "$T"/exports/records-before-*.db <<'PY' || fail "retention: rows"
 import sqlite3, sys
