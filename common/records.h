@@ -11,8 +11,9 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#define HAV_RECORDS_SCHEMA 2     /**< the schema version this program writes (user_version) */
+#define HAV_RECORDS_SCHEMA 3     /**< the schema version this program writes (user_version) */
 #define HAV_RECORDS_FLAGS  16    /**< flag_s entries kept (Partial.flag_s bound) */
+#define HAV_RECORDS_MODES  16    /**< mode_s entries kept (Partial.mode_s bound) */
 
 /** One partial exposure as the store keeps it (a havtune Partial sample, less its live
  *  fields active and run_ahv). Strings are C strings within their arrays. */
@@ -31,6 +32,15 @@ typedef struct hav_records_partial {
 	double declared_a8;       /**< NaN: none */
 	int64_t calib_time_s;     /**< 0: no check on record */
 	double calib_deviation_pct; /**< NaN: none */
+	/* schema 3: the tool and the instrument chain, the absorber's modes */
+	char tool_model[64];      /**< the tool's model (havd.conf [operators] models); "" none */
+	char sensor_model[32];    /**< the handle sensor's model as its producer said; "" unknown */
+	double sensitivity_mv[3]; /**< its sensitivity per handle axis, mV per m/s^2; NaN unknown */
+	char mounting[16];        /**< unknown | adaptor | clamp | stud | adhesive | magnet; ""
+				   *   not recorded (a row of an older schema) */
+	unsigned n_modes;         /**< entries of mode_s, 0..HAV_RECORDS_MODES */
+	double mode_s[HAV_RECORDS_MODES]; /**< trigger time in absorber mode i, s (Partial.mode_s:
+				   *   the order of dsp/partial.h enum hav_partial_mode) */
 } hav_records_partial;
 
 typedef struct hav_records hav_records;

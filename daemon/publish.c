@@ -793,12 +793,17 @@ static void pub_drain(hav_publisher *p)
 		/* unchecked: -ENOSPC is the journal's to log and raise (HAV_JOURNAL_ALERT_FULL),
 		 * and the id was checked at the attach (no -EINVAL) */
 		hav_journal_put(p->j, r.device_id, p->today, &r.st);
+		/* the absorber's mode of the span as its set-point names it (every name of
+		 * pub_sp_mode is a partial mode) */
+		int pmode = r.has_tuner ? hav_partial_mode_from_name(pub_sp_mode(r.abs_mode, r.sp.mode))
+					: HAV_PMODE_NONE;
 		if (r.b.span_s > 0 &&
 		    !hav_sessions_add(p->sess, r.device_id, r.operator_id, p->today, r.b.span_ahw,
 				      r.b.span_s,
 				      hav_trigger_test((enum hav_trigger)p->cfg.trigger, r.b.f_op_valid,
 						       r.b.span_ahv, p->cfg.trigger_floor),
-				      r.b.flags, r.b.exposure.run_ahv))
+				      r.b.flags, pmode < 0 ? HAV_PMODE_NONE : (unsigned)pmode,
+				      r.b.exposure.run_ahv))
 			pub_sessions_warn(r.device_id, errno);
 		if (r.n_bands)
 			pub_bands(p, &r);

@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,7 +19,10 @@
 
 #define FILE_NAME "sessions.state"
 #define FILE_MAGIC "HAVSES01"
-#define FILE_VERSION 1u
+#define FILE_VERSION 2u
+/* Version 1's records end before the partial's mode_s (its last member): read as a prefix,
+ * the modes' times zero (not kept then). */
+#define V1_RECORD_SIZE (offsetof(struct file_rec, p) + offsetof(hav_partial, mode_s))
 
 struct holder {
 	char device_id[64];
@@ -88,14 +92,15 @@ static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
 		goto out;
 	}
 	memcpy(&h, buf, sizeof h);
-	if (memcmp(h.magic, FILE_MAGIC, sizeof h.magic) || h.version != FILE_VERSION ||
-	    h.record_size != sizeof(struct file_rec)) {
+	if (memcmp(h.magic, FILE_MAGIC, sizeof h.magic) ||
+	    !((h.version == FILE_VERSION && h.record_size == sizeof(struct file_rec)) ||
+	      (h.version == 1 && h.record_size == V1_RECORD_SIZE))) {
 		snprintf(warn, warnlen, "bad magic, version or record size");
 		goto out;
 	}
+	const size_t rsize = h.record_size;
 	if (h.n_sessions > HAV_SESSIONS_MAX || h.n_holders > HAV_SESSIONS_HOLDERS ||
-	    size != sizeof h + h.n_sessions * sizeof(struct file_rec) +
-			    h.n_holders * sizeof(struct holder)) {
+	    size != sizeof h + h.n_sessions * rsize + h.n_holders * sizeof(struct holder)) {
 		snprintf(warn, warnlen, "counts do not match the file's size");
 		goto out;
 	}
@@ -104,9 +109,10 @@ static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
 		goto out;
 	}
 	const char *q = buf + sizeof h;
-	for (uint32_t i = 0; i < h.n_sessions; i++, q += sizeof(struct file_rec)) {
+	for (uint32_t i = 0; i < h.n_sessions; i++, q += rsize) {
 		struct file_rec r;
-		memcpy(&r, q, sizeof r);
+		memset(&r, 0, sizeof r);
+		memcpy(&r, q, rsize);
 		if (!terminated(r.device_id, sizeof r.device_id) ||
 		    !terminated(r.operator_id, sizeof r.operator_id) ||
 		    !hav_device_id_valid(r.device_id) ||
@@ -245,7 +251,7 @@ const char *hav_sessions_holder(const hav_sessions *s, const char *device_id,
 
 hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char *producer_op,
 			      int32_t day, const double span_ahw[3], double span_s, int triggered,
-			      unsigned flags, double run_ahv)
+			      unsigned flags, unsigned mode, double run_ahv)
 {
 	if (!s || !device_id || !hav_device_id_valid(device_id) || !hav_journal_day_valid(day)) {
 		errno = EINVAL;
@@ -275,7 +281,7 @@ hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char
 		snprintf(e->operator_id, sizeof e->operator_id, "%s", op);
 		e->day = day;
 	}
-	if (hav_partial_add(&e->p, span_ahw, span_s, triggered, flags) < 0) {
+	if (hav_partial_add(&e->p, span_ahw, span_s, triggered, flags, mode) < 0) {
 		errno = EINVAL;
 		return NULL;
 	}

@@ -85,12 +85,13 @@ const char *hav_sessions_holder(const hav_sessions *s, const char *device_id,
  * @param span_s       its duration, s
  * @param triggered    1 when the tool ran in the span (hav_trigger_test)
  * @param flags        the span's validity flags (0: included)
+ * @param mode         the absorber's mode in the span (enum hav_partial_mode)
  * @param run_ahv      the device's running a_hv now, m/s^2
  * @return the session the span went to, or NULL (-EINVAL span, table full: errno set)
  */
 hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char *producer_op,
 			      int32_t day, const double span_ahw[3], double span_s, int triggered,
-			      unsigned flags, double run_ahv);
+			      unsigned flags, unsigned mode, double run_ahv);
 
 /** Sessions now held, and the i-th of them (0..count-1; NULL beyond). */
 size_t hav_sessions_count(const hav_sessions *s);

@@ -9,6 +9,21 @@
 #include "partial.h"
 
 static const char *const trigger_names[] = {"always", "fop", "level"};
+static const char *const mode_names[HAV_PMODE_COUNT] = {
+	"none", "off", "passive", "manual", "idle", "switched_off", "tracking", "hold", "fault"};
+
+const char *hav_partial_mode_name(unsigned mode)
+{
+	return mode < HAV_PMODE_COUNT ? mode_names[mode] : "?";
+}
+
+int hav_partial_mode_from_name(const char *name)
+{
+	for (int i = 0; name && i < HAV_PMODE_COUNT; i++)
+		if (!strcmp(name, mode_names[i]))
+			return i;
+	return -1;
+}
 
 int hav_trigger_test(enum hav_trigger rule, int f_op_valid, double span_ahv, double floor)
 {
@@ -40,9 +55,9 @@ void hav_partial_reset(hav_partial *p)
 }
 
 int hav_partial_add(hav_partial *p, const double span_ahw[3], double span_s, int triggered,
-		    unsigned flags)
+		    unsigned flags, unsigned mode)
 {
-	if (!p || !span_ahw || !isfinite(span_s) || span_s <= 0)
+	if (!p || !span_ahw || !isfinite(span_s) || span_s <= 0 || mode >= HAV_PMODE_COUNT)
 		return -EINVAL;
 	if (!triggered) {
 		p->idle_s += span_s;
@@ -64,6 +79,7 @@ int hav_partial_add(hav_partial *p, const double span_ahw[3], double span_s, int
 				p->flag_s[b] += span_s;
 		p->flags_seen |= flags & ((1u << HAV_FLAG_COUNT) - 1);
 	}
+	p->mode_s[mode] += span_s;
 	p->spans++;
 	return 0;
 }
@@ -109,6 +125,15 @@ int hav_partial_check(const hav_partial *p, double day_s)
 		if (!good_time(p->flag_s[b], p->excluded_s))
 			return -EINVAL;
 	if (p->flags_seen >> HAV_FLAG_COUNT)
+		return -EINVAL;
+	double m = 0;
+	for (int i = 0; i < HAV_PMODE_COUNT; i++) {
+		if (!good_time(p->mode_s[i], day_s))
+			return -EINVAL;
+		m += p->mode_s[i];
+	}
+	/* each span's time went to one mode and to trigger_s or excluded_s: sums rounded alike */
+	if (m > (p->trigger_s + p->excluded_s) * (1 + 1e-9) + 1e-6)
 		return -EINVAL;
 	return 0;
 }

@@ -18,6 +18,28 @@ enum hav_trigger {
 	HAV_TRIGGER_LEVEL,      /**< spans whose weighted vector r.m.s. reaches a floor */
 };
 
+/**
+ * The absorber's mode in a span, as the device's set-point names it (Setpoint.mode), for the
+ * time a partial's tool ran in each: the order is that of Partial.mode_s.
+ */
+enum hav_partial_mode {
+	HAV_PMODE_NONE = 0,     /**< "none": the stream has no absorber tuner (no body axes) */
+	HAV_PMODE_OFF,          /**< "off": the operator's mode, absorber vented */
+	HAV_PMODE_PASSIVE,      /**< "passive": held at the passive pressure */
+	HAV_PMODE_MANUAL,       /**< "manual": the operator's pressure */
+	HAV_PMODE_IDLE,         /**< "idle": adaptive, no operating frequency yet */
+	HAV_PMODE_SWITCHED_OFF, /**< "switched_off": adaptive, stiff (tuning would not pay) */
+	HAV_PMODE_TRACKING,     /**< "tracking": adaptive, following f_op */
+	HAV_PMODE_HOLD,         /**< "hold": adaptive, the pressure held (low coherence) */
+	HAV_PMODE_FAULT,        /**< "fault": the actuator watch found a fault */
+	HAV_PMODE_COUNT
+};
+
+/** The name of a mode as above, or "?" for any other value. */
+const char *hav_partial_mode_name(unsigned mode);
+/** The mode of a name as above, or -1. */
+int hav_partial_mode_from_name(const char *name);
+
 /** Partial exposure of one (device, operator, day): enough to restore it exactly. */
 typedef struct hav_partial {
 	double energy[3];          /**< integral of a_w^2 dt over included trigger time, per axis, m^2/s^3 */
@@ -30,6 +52,10 @@ typedef struct hav_partial {
 	uint32_t flags_seen;       /**< union of the flags raised in trigger time */
 	uint32_t reserved;
 	uint64_t spans;            /**< spans added */
+	/** trigger time (included and excluded) in each enum hav_partial_mode, s; their sum is
+	 *  trigger_s + excluded_s, or less for a partial restored from before they were kept
+	 *  (the last member: an older snapshot's record ends before it) */
+	double mode_s[HAV_PMODE_COUNT];
 } hav_partial;
 
 /** Summary of a partial. */
@@ -66,17 +92,18 @@ void hav_partial_reset(hav_partial *p);
  * @param span_s     its duration, s (finite, > 0; other spans are refused)
  * @param triggered  1: the tool ran (hav_trigger_test); 0: idle time, tracked only
  * @param flags      the span's validity flags (enum hav_validity_flag): 0 = included
- * @return 0, or -EINVAL (nothing added) for a bad span
+ * @param mode       the absorber's mode in the span (enum hav_partial_mode)
+ * @return 0, or -EINVAL (nothing added) for a bad span or mode
  */
 int hav_partial_add(hav_partial *p, const double span_ahw[3], double span_s, int triggered,
-		    unsigned flags);
+		    unsigned flags, unsigned mode);
 
 /** Summary: a_hw = sqrt(E_axis / T), A_i(8) = sqrt(sum E / T0) (ISO 5349-1 eq. 2). */
 void hav_partial_get(const hav_partial *p, hav_partial_result *out);
 
 /**
  * Plausibility of a partial from outside (a journal, a DDS sample): every value finite and
- * non-negative, the times within one day.
+ * non-negative, the times within one day, the modes' times within the trigger time.
  * @param day_s  the day's length, s (> 0; 86400 unless a DST day)
  * @return 0, or -EINVAL
  */

@@ -32,6 +32,18 @@ HAV_API int hav_operator_id_valid(const char *id)
 	       strcmp(id, HAV_OPERATOR_UNASSIGNED) != 0;
 }
 
+HAV_API int hav_model_valid(const char *s, size_t max)
+{
+	size_t n;
+
+	if (!s || !*s || *s == ' ')
+		return 0;
+	for (n = 0; s[n]; n++)
+		if (n >= max || !(ascii_alnum(s[n]) || strchr(" ._/+()-", s[n])))
+			return 0;
+	return s[n - 1] != ' ';
+}
+
 HAV_API int hav_topic_prefix_valid(const char *prefix)
 {
 	size_t n;

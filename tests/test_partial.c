@@ -15,7 +15,7 @@ static void add_n(hav_partial *p, double ahv_axis, double span_s, int n, int tri
 {
 	const double ahw[3] = {ahv_axis, ahv_axis, ahv_axis};
 	for (int i = 0; i < n; i++)
-		cr_assert_eq(hav_partial_add(p, ahw, span_s, trig, fl), 0);
+		cr_assert_eq(hav_partial_add(p, ahw, span_s, trig, fl, HAV_PMODE_NONE), 0);
 }
 
 Test(partial, one_tool_a8_is_ahv_times_root_of_trigger_time)
@@ -27,7 +27,7 @@ Test(partial, one_tool_a8_is_ahv_times_root_of_trigger_time)
 	hav_partial_reset(&p);
 	/* 2 h of trigger time in 0.1 s spans */
 	for (int i = 0; i < 72000; i++)
-		cr_assert_eq(hav_partial_add(&p, ahw, 0.1, 1, 0), 0);
+		cr_assert_eq(hav_partial_add(&p, ahw, 0.1, 1, 0, HAV_PMODE_NONE), 0);
 	hav_partial_get(&p, &r);
 	/* compensated sums over 72 000 terms: 1e-12 relative is generous */
 	HAV_CHECK_REL(r.ahw[0], 2.0, 1e-12);
@@ -73,9 +73,9 @@ Test(partial, span_length_does_not_matter)
 
 	hav_partial_reset(&a);
 	hav_partial_reset(&b);
-	cr_assert_eq(hav_partial_add(&a, ahw, 25.1, 1, 0), 0);
+	cr_assert_eq(hav_partial_add(&a, ahw, 25.1, 1, 0, HAV_PMODE_NONE), 0);
 	for (int i = 0; i < 251; i++)
-		cr_assert_eq(hav_partial_add(&b, ahw, 0.1, 1, 0), 0);
+		cr_assert_eq(hav_partial_add(&b, ahw, 0.1, 1, 0, HAV_PMODE_NONE), 0);
 	hav_partial_get(&a, &ra);
 	hav_partial_get(&b, &rb);
 	HAV_CHECK_REL(ra.a8, rb.a8, 1e-12);
@@ -101,18 +101,18 @@ Test(partial, bad_spans_are_refused_and_add_nothing)
 	const double ok[3] = {1, 1, 1}, nan3[3] = {NAN, 1, 1}, neg[3] = {1, -1, 1};
 
 	hav_partial_reset(&p);
-	cr_assert_eq(hav_partial_add(NULL, ok, 1, 1, 0), -EINVAL);
-	cr_assert_eq(hav_partial_add(&p, NULL, 1, 1, 0), -EINVAL);
-	cr_assert_eq(hav_partial_add(&p, ok, 0, 1, 0), -EINVAL);
-	cr_assert_eq(hav_partial_add(&p, ok, -1, 1, 0), -EINVAL);
-	cr_assert_eq(hav_partial_add(&p, ok, NAN, 1, 0), -EINVAL);
-	cr_assert_eq(hav_partial_add(&p, ok, INFINITY, 1, 0), -EINVAL);
-	cr_assert_eq(hav_partial_add(&p, nan3, 1, 1, 0), -EINVAL);
-	cr_assert_eq(hav_partial_add(&p, neg, 1, 1, 0), -EINVAL);
+	cr_assert_eq(hav_partial_add(NULL, ok, 1, 1, 0, HAV_PMODE_NONE), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, NULL, 1, 1, 0, HAV_PMODE_NONE), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, ok, 0, 1, 0, HAV_PMODE_NONE), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, ok, -1, 1, 0, HAV_PMODE_NONE), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, ok, NAN, 1, 0, HAV_PMODE_NONE), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, ok, INFINITY, 1, 0, HAV_PMODE_NONE), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, nan3, 1, 1, 0, HAV_PMODE_NONE), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, neg, 1, 1, 0, HAV_PMODE_NONE), -EINVAL);
 	cr_assert_eq(p.spans, 0u);
 	HAV_CHECK_DELTA(p.trigger_s, 0.0, 0.0);
 	/* an excluded span's values are not used, so a NaN there is no error */
-	cr_assert_eq(hav_partial_add(&p, nan3, 1, 1, HAV_FLAG_NONFINITE), 0);
+	cr_assert_eq(hav_partial_add(&p, nan3, 1, 1, HAV_FLAG_NONFINITE, HAV_PMODE_NONE), 0);
 	HAV_CHECK_DELTA(p.excluded_s, 1.0, 0.0);
 }
 

@@ -78,13 +78,13 @@ Test(sessions, spans_follow_the_holder)
 {
 	hav_sessions *s = hav_sessions_open(NULL, NULL, 0);
 	for (int i = 0; i < 100; i++)
-		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, 3.0));
+		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
 	cr_assert_eq(hav_sessions_assign(s, "d1", "bob"), 0);
 	for (int i = 0; i < 50; i++)
-		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, 3.0));
+		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
 	/* an idle span and an excluded one */
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 0, 0, 3.0));
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 2u, 3.0));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 0, 0, HAV_PMODE_TRACKING, 3.0));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 2u, HAV_PMODE_TRACKING, 3.0));
 	hav_session *a = find(s, "d1", "alice"), *b = find(s, "d1", "bob");
 	cr_assert(a && b);
 	cr_assert_eq(a->active, 0);
@@ -105,9 +105,9 @@ Test(sessions, spans_follow_the_holder)
 	/* a bad span is refused and counts nowhere */
 	const double bad[3] = {NAN, 0, 0};
 	errno = 0;
-	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261223, bad, 0.1, 1, 0, 3.0));
+	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261223, bad, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
 	cr_assert_eq(errno, EINVAL);
-	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261399, ahw, 0.1, 1, 0, 3.0));
+	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261399, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
 	cr_assert_float_eq(b->p.trigger_s, 5.0, 1e-9);
 	hav_sessions_close(s);
 }
@@ -116,9 +116,9 @@ Test(sessions, spans_follow_the_holder)
 Test(sessions, prune_and_reset)
 {
 	hav_sessions *s = hav_sessions_open(NULL, NULL, 0);
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261222, ahw, 1, 1, 0, 3));
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, 3));
-	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, 3));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261222, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3));
+	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3));
 	cr_assert_eq(hav_sessions_prune(s, 20261223), 1);
 	cr_assert_eq(hav_sessions_count(s), 2u);
 	cr_assert_eq(hav_sessions_reset(s, "d2", 20261223), 1);
@@ -136,11 +136,11 @@ Test(sessions, restore_exactly)
 	cr_assert_str_eq(warn, "");
 	for (int i = 0; i < 1000; i++)
 		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1 + 1e-4 * i, 1,
-					   i % 7 == 0 ? 1u : 0u, 3.0));
+					   i % 7 == 0 ? 1u : 0u, HAV_PMODE_TRACKING, 3.0));
 	cr_assert_eq(hav_sessions_assign(s, "d9", "carol"), 0);
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	hav_partial saved = find(s, "d1", "alice")->p;
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 5, 1, 0, 3.0)); /* lost */
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 5, 1, 0, HAV_PMODE_TRACKING, 3.0)); /* lost */
 	hav_sessions_close(s);
 
 	s = hav_sessions_open(dir, warn, sizeof warn);
@@ -190,7 +190,7 @@ Test(sessions, hostile_files_refused)
 	char warn[256], good[8192], bad[8192];
 	size_t n = sizeof good;
 	hav_sessions *s = hav_sessions_open(dir, warn, sizeof warn);
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, 3.0));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3.0));
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	hav_sessions_close(s);
 	read_file(good, &n);
@@ -246,7 +246,7 @@ Test(sessions, hostile_files_refused)
 	cr_assert(strstr(warn, "sessions.state: a symbolic link, not a regular file"), "%s", warn);
 	cr_assert_eq(hav_sessions_count(s), 0u);
 	/* and a flush replaces the link, never writes through it */
-	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, 3.0));
+	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3.0));
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	struct stat st;
 	cr_assert_eq(lstat(path, &st), 0);

@@ -75,9 +75,17 @@ HAV_API size_t hav_device_id_escape(char *out, size_t outlen, const char *id, si
  */
 HAV_API int hav_operator_id_valid(const char *id);
 
-/** Size of a buffer that holds the escape of any HAV_SHM_DEVICE_MAX-byte field, NUL
- *  included (a byte takes at most 4 characters). */
-#define HAV_DEVICE_ID_ESCAPED_SIZE (4 * (HAV_DEVICE_ID_MAX + 1) + 1)
+/** The rule of a model name (a tool's, a sensor's), for error messages. */
+#define HAV_MODEL_RULE "chars of [A-Za-z0-9 ._/+()-], not starting or ending with a space"
+
+/**
+ * Whether s is a model name: 1..max characters of [A-Za-z0-9 ._/+()-] (a space inside, none
+ * first or last): nothing that could forge a log line, a CSV field or a JSON string.
+ * @param s    NUL-terminated string, or NULL (not valid)
+ * @param max  longest accepted, characters
+ * @return 1 when valid, else 0
+ */
+HAV_API int hav_model_valid(const char *s, size_t max);
 
 /**
  * Write id as printable ASCII for a message or a log line, so that a hostile id (an invalid

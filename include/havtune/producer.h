@@ -94,6 +94,27 @@ HAV_API hav_producer *hav_producer_attach_cal(const hav_producer_config *c,
 					      const hav_producer_calibration *cal, char *err,
 					      size_t errlen);
 
+/** The handle sensor of the stream, for the exposure records (ISO 5349-2 §6.1: the
+ *  transducer, its sensitivity and how it is mounted). */
+typedef struct hav_producer_instrument {
+	const char *sensor_model;  /**< NULL or "": unknown; else HAV_MODEL_RULE, 1..31 chars */
+	double sensitivity_mv[3];  /**< per handle axis x, y, z, mV per m/s^2; 0 unknown, else
+				    *   HAV_SHM_SENSITIVITY_MIN..HAV_SHM_SENSITIVITY_MAX */
+	unsigned mounting;         /**< enum hav_shm_mounting */
+} hav_producer_instrument;
+
+/**
+ * As hav_producer_attach_cal, with the handle sensor: havd publishes it with the stream's
+ * partials and havfleet keeps it in the exposure records (havfleet(8) REPORT).
+ * @param ins  NULL: unknown; else checked by hav_shm_instrument_check (EINVAL with err
+ *             naming the field)
+ */
+HAV_API hav_producer *hav_producer_attach_instr(const hav_producer_config *c,
+						const char *operator_id,
+						const hav_producer_calibration *cal,
+						const hav_producer_instrument *ins, char *err,
+						size_t errlen);
+
 /**
  * Publish n frames; never blocks.
  * @param frames  n frames of HAV_SHM_SLOTS (6) floats, m/s^2

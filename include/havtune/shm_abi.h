@@ -72,6 +72,23 @@
 #define HAV_SHM_CALIB_DEV_MAX 1000.0f
 #define HAV_SHM_CALIB_AHEAD_S 86400     /**< a check may lie this far after havd's clock, s */
 #define HAV_SHM_SOCKET_NAME "producer.sock"
+/** header_size of the first version of the header (up to calib_deviation_pct): havd takes it
+ *  too, with the instrument unknown */
+#define HAV_SHM_HEADER_SIZE_V1 200u
+#define HAV_SHM_SENSOR_MODEL_MAX 32     /**< sensor model bytes including the NUL */
+#define HAV_SHM_SENSITIVITY_MIN 1.0e-3f /**< accepted sensitivities, mV per m/s^2 (or 0) */
+#define HAV_SHM_SENSITIVITY_MAX 1.0e5f
+
+/** How the handle's sensor is fixed (ISO 5349-2 §6.1, Annex D): header field mounting. */
+enum hav_shm_mounting {
+	HAV_SHM_MOUNT_UNKNOWN = 0,  /**< "unknown": not said */
+	HAV_SHM_MOUNT_ADAPTOR,      /**< "adaptor": held between hand and handle (ISO 5349-2 D.3) */
+	HAV_SHM_MOUNT_CLAMP,        /**< "clamp": a clamp or band on the handle */
+	HAV_SHM_MOUNT_STUD,         /**< "stud": screwed to a stud in the handle */
+	HAV_SHM_MOUNT_ADHESIVE,     /**< "adhesive": cemented or glued */
+	HAV_SHM_MOUNT_MAGNET,       /**< "magnet": a magnetic base */
+	HAV_SHM_MOUNTINGS
+};
 
 /** Slots of a frame's a[] and bits of the header's present mask (bit i = slot i). */
 enum hav_shm_slot {
@@ -133,6 +150,17 @@ typedef struct hav_shm_header {
 	/** that check's level deviation from the reference, %, finite, -100..1000; 0 when
 	 *  calib_time_s is 0 */
 	float calib_deviation_pct;
+	/* --- the instrument (added after HAV_SHM_HEADER_SIZE_V1; a header of that size has
+	 *     none: havd takes these fields as unknown) --- */
+	/** the handle sensor's model as the producer knows it (its configuration): "" unknown,
+	 *  else NUL-terminated, HAV_MODEL_RULE (havtune/ids.h) within 31 characters */
+	char sensor_model[HAV_SHM_SENSOR_MODEL_MAX];
+	/** the handle sensor's sensitivity per handle axis x, y, z, mV per m/s^2: 0 unknown
+	 *  (a digital sensor has none), else finite, HAV_SHM_SENSITIVITY_MIN..MAX */
+	float sensitivity_mv[3];
+	/** how the handle sensor is mounted: enum hav_shm_mounting */
+	uint32_t mounting;
+	uint8_t reserved1[8];    /**< 0 */
 } hav_shm_header;
 
 /** Written only by the producer. */
@@ -163,7 +191,11 @@ _Static_assert(sizeof(hav_shm_header) <= HAV_SHM_PROD_OFFSET, "header ABI");
 _Static_assert(offsetof(hav_shm_header, operator_id) == 144, "header ABI: operator_id");
 _Static_assert(offsetof(hav_shm_header, calib_time_s) == 192, "header ABI: calib_time_s");
 _Static_assert(offsetof(hav_shm_header, calib_deviation_pct) == 196, "header ABI: calib_deviation_pct");
-_Static_assert(sizeof(hav_shm_header) == 200, "header ABI: the size older producers write");
+_Static_assert(offsetof(hav_shm_header, sensor_model) == HAV_SHM_HEADER_SIZE_V1,
+	       "header ABI: the instrument follows the first version's header");
+_Static_assert(offsetof(hav_shm_header, sensitivity_mv) == 232, "header ABI: sensitivity_mv");
+_Static_assert(offsetof(hav_shm_header, mounting) == 244, "header ABI: mounting");
+_Static_assert(sizeof(hav_shm_header) == HAV_SHM_PROD_OFFSET, "header ABI: 256 bytes");
 _Static_assert(sizeof(hav_shm_prod) == HAV_SHM_CACHELINE, "prod line");
 _Static_assert(sizeof(hav_shm_cons) == HAV_SHM_CACHELINE, "cons line");
 
@@ -214,5 +246,26 @@ HAV_API int hav_shm_stream_check(const char *device_id, double fs_hz, double ran
  */
 HAV_API int hav_shm_calib_check(uint32_t time_s, float deviation_pct, int64_t now_s, char *err,
 				size_t errlen);
+
+/**
+ * The ABI's rule for the instrument fields of the header, for both sides as above.
+ * @param model           the sensor_model field: NUL-terminated within cap bytes, "" or
+ *                        HAV_MODEL_RULE within HAV_SHM_SENSOR_MODEL_MAX - 1 characters
+ * @param cap             bytes of model that may be read (the field's size)
+ * @param sensitivity_mv  three sensitivities, mV per m/s^2: each 0 or finite within
+ *                        HAV_SHM_SENSITIVITY_MIN..HAV_SHM_SENSITIVITY_MAX
+ * @param mounting        enum hav_shm_mounting, below HAV_SHM_MOUNTINGS
+ * @param err             receives "sensor_model: ..." (or the field at fault) on failure
+ * @return 0, or -EINVAL
+ */
+HAV_API int hav_shm_instrument_check(const char *model, size_t cap, const float sensitivity_mv[3],
+				     uint32_t mounting, char *err, size_t errlen);
+
+/** "unknown", "adaptor", "clamp", "stud", "adhesive", "magnet" (enum hav_shm_mounting), or
+ *  NULL for any other value. */
+HAV_API const char *hav_shm_mounting_name(uint32_t mounting);
+
+/** The mounting of a name as above, or -1. */
+HAV_API int hav_shm_mounting_from_name(const char *name);
 
 #endif
