@@ -18,6 +18,7 @@
 #include "havtune/ids.h"
 #include "havtune/topics.h"
 #include "json.h"
+#include "partial.h"
 #include "validity.h"
 
 static void usage(FILE *f)
@@ -242,6 +243,17 @@ static void print_partial(hav_json *j, const havtune_Partial *x, int json)
 	hav_json_num(j, "declared_a8", x->declared_a8);
 	hav_json_int(j, "calibration_time_s", (long long)x->calibration_time_s);
 	hav_json_num(j, "calibration_deviation_pct", x->calibration_deviation_pct);
+	hav_json_str(j, "tool_model", x->tool_model);
+	hav_json_str(j, "sensor_model", x->sensor_model);
+	axes_json(j, "sensitivity_mv", &x->sensitivity_mv);
+	hav_json_str(j, "mounting", x->mounting);
+	/* by name, as flag_s (a mode of a later havd by its number) */
+	hav_json_obj(j, "mode_s");
+	for (uint32_t m = 0; m < x->mode_s._length && x->mode_s._buffer; m++) {
+		char name[24];
+		hav_json_num(j, hav_partial_mode_label(m, name), x->mode_s._buffer[m]);
+	}
+	hav_json_end(j);
 }
 
 static void print_operator(hav_json *j, const havtune_Operator *x, int json)

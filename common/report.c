@@ -16,6 +16,7 @@
 
 #include "day.h"
 #include "exposure.h"
+#include "partial.h"
 #include "report.h"
 #include "validity.h"
 
@@ -382,13 +383,13 @@ static void tools(struct page *pg, const hav_records_day *d)
 static void declared(struct page *pg, const hav_records_day *d)
 {
 	static const struct col c[] = {
-		{"tool", 0.2, 0}, {"declared a_hv", 0.16, 1}, {"trigger time", 0.14, 1},
-		{"estimate A_i(8)", 0.16, 1}, {"measured A_i(8)", 0.16, 1},
-		{"ratio", 0.18, 1}};
-	char b[6][96];
+		{"tool", 0.14, 0}, {"model", 0.22, 0}, {"declared a_hv", 0.13, 1},
+		{"trigger time", 0.11, 1}, {"estimate A_i(8)", 0.13, 1},
+		{"measured A_i(8)", 0.13, 1}, {"ratio", 0.14, 1}};
+	char b[7][96];
 	int any = 0;
 
-	heading(pg, "Declared emission beside the measurement");
+	heading(pg, "The tools: model, declared emission beside the measurement");
 	line(pg, GREY, 0, "What a tag-based system reports: the manufacturer's declared a_hv "
 	     "over the same trigger time (A = a_hv,decl sqrt(T / 8 h)); ratio = measured / "
 	     "estimate.");
@@ -397,17 +398,19 @@ static void declared(struct page *pg, const hav_records_day *d)
 		const hav_records_partial *p = &d->tools[i].p;
 		double ratio = isfinite(p->declared_a8) && p->declared_a8 > 0
 			? p->a8 / p->declared_a8 : NAN;
-		const char *cell[6] = {p->device_id, num(b[1], 96, p->declared_ahv, 2),
-			duration(b[2], 96, p->trigger_s), num(b[3], 96, p->declared_a8, 2),
-			num(b[4], 96, p->a8, 2), num(b[5], 96, ratio, 2)};
+		const char *cell[7] = {p->device_id,
+			p->tool_model[0] ? p->tool_model : "not configured",
+			num(b[2], 96, p->declared_ahv, 2), duration(b[3], 96, p->trigger_s),
+			num(b[4], 96, p->declared_a8, 2), num(b[5], 96, p->a8, 2),
+			num(b[6], 96, ratio, 2)};
 		if (!isfinite(p->declared_ahv))
-			cell[1] = "not configured";
+			cell[2] = "not configured";
 		any |= isfinite(p->declared_ahv);
-		table_row(pg, c, 6, cell, 0);
+		table_row(pg, c, 7, cell, 0);
 	}
 	if (!any && d->n_tools)
 		line(pg, GREY, 0, "No declared value is configured for these tools (havd.conf(5) "
-		     "[operators] declared).");
+		     "[operators] declared; the models: [operators] models).");
 }
 
 static void quality(struct page *pg, const hav_records_day *d)
@@ -446,7 +449,7 @@ static void quality(struct page *pg, const hav_records_day *d)
 			else
 				snprintf(name, sizeof name, "bit %u", k);
 			off += (size_t)snprintf(flags + off, sizeof flags - off, "%s%s %s",
-						off ? ", " : "", name,
+						off ? ", " : "", hav_partial_mode_label(k, name),
 						timed ? duration(t, sizeof t, p->flag_s[k])
 						      : "(time not recorded)");
 		}
@@ -455,34 +458,101 @@ static void quality(struct page *pg, const hav_records_day *d)
 	}
 }
 
+/* A tool's handle sensitivities x / y / z, mV per m/s^2, or "not recorded". */
+static const char *sensitivity_text(char *buf, size_t cap, const double mv[3])
+{
+	char x[24], y[24], z[24];
+
+	if (!isfinite(mv[0]) && !isfinite(mv[1]) && !isfinite(mv[2]))
+		return "not recorded";
+	snprintf(buf, cap, "%s / %s / %s", num(x, sizeof x, mv[0], 3), num(y, sizeof y, mv[1], 3),
+		 num(z, sizeof z, mv[2], 3));
+	return buf;
+}
+
+static const char *mounting_text(const char *m)
+{
+	return !m[0] ? "not recorded" : !strcmp(m, "unknown") ? "not stated" : m;
+}
+
 static void instruments(struct page *pg, const hav_records_day *d)
 {
+	static const struct col ch[] = {
+		{"tool", 0.16, 0}, {"measured by (havd)", 0.18, 0}, {"handle sensor", 0.26, 0},
+		{"sensitivity x / y / z (mV per m/s\xc2\xb2)", 0.28, 1}, {"mounting", 0.12, 0}};
 	static const struct col c[] = {
-		{"tool", 0.18, 0}, {"measured by (havd)", 0.2, 0}, {"last calibration check", 0.24, 0},
-		{"deviation", 0.12, 1}, {"age at the day's end", 0.26, 1}};
+		{"tool", 0.18, 0}, {"last calibration check", 0.32, 0},
+		{"deviation", 0.2, 1}, {"age at the day's end", 0.3, 1}};
 	char b[5][96];
 	time_t midnight;
 
 	heading(pg, "Instruments and their calibration checks");
-	hav_day_parse(d->day, &midnight);
-	table_head(pg, c, 5);
+	table_head(pg, ch, 5);
 	for (size_t i = 0; i < d->n_tools; i++) {
 		const hav_records_partial *p = &d->tools[i].p;
 		const char *cell[5] = {p->device_id, p->daemon_id[0] ? p->daemon_id : "\xe2\x80\x94",
-			"none on record", num(b[3], 96, NAN, 0), num(b[4], 96, NAN, 0)};
+			p->sensor_model[0] ? p->sensor_model : "not recorded",
+			sensitivity_text(b[3], 96, p->sensitivity_mv), mounting_text(p->mounting)};
+		table_row(pg, ch, 5, cell, 0);
+	}
+	line(pg, GREY, 0, "The sensor, its sensitivity and its mounting as the acquisition said "
+	     "when the stream attached (ISO 5349-2 \xc2\xa7" "6.1).");
+	advance(pg, LINE * 0.4);
+	hav_day_parse(d->day, &midnight);
+	table_head(pg, c, 4);
+	for (size_t i = 0; i < d->n_tools; i++) {
+		const hav_records_partial *p = &d->tools[i].p;
+		const char *cell[4] = {p->device_id, "none on record", num(b[2], 96, NAN, 0),
+			num(b[3], 96, NAN, 0)};
 		if (p->calib_time_s > 0) {
 			double age_d = ((double)midnight + 86400.0 - (double)p->calib_time_s) / 86400.0;
-			hav_utc_string(p->calib_time_s, b[2], 96);
-			cell[2] = b[2];
+			hav_utc_string(p->calib_time_s, b[1], 96);
+			cell[1] = b[1];
 			if (isfinite(p->calib_deviation_pct))
-				snprintf(b[3], 96, "%+.2f %%", p->calib_deviation_pct);
-			snprintf(b[4], 96, age_d < 0 ? "after the day" : "%.1f days", age_d);
-			cell[4] = b[4];
+				snprintf(b[2], 96, "%+.2f %%", p->calib_deviation_pct);
+			snprintf(b[3], 96, age_d < 0 ? "after the day" : "%.1f days", age_d);
+			cell[3] = b[3];
 		}
-		table_row(pg, c, 5, cell, 0);
+		table_row(pg, c, 4, cell, 0);
 	}
 	line(pg, GREY, 0, "A check is the reference vibration (e.g. 10 m/s\xc2\xb2 at 159.2 Hz) "
 	     "measured through the whole chain; deviation = measured / reference - 1.");
+}
+
+/* The absorber's modes over each tool's trigger time: each mode with time, its share. */
+static void modes(struct page *pg, const hav_records_day *d)
+{
+	char text[600], t[32];
+
+	heading(pg, "The absorber's modes during the trigger time");
+	for (size_t i = 0; i < d->n_tools; i++) {
+		const hav_records_partial *p = &d->tools[i].p;
+		double total = 0, held = p->trigger_s + p->excluded_s;
+		size_t off = 0;
+		text[0] = 0;
+		for (unsigned k = 0; k < p->n_modes && off < sizeof text; k++) {
+			char name[24];
+			if (!(p->mode_s[k] > 0))
+				continue;
+			total += p->mode_s[k];
+			off += (size_t)snprintf(text + off, sizeof text - off, "%s%s %s (%.0f %%)",
+						off ? ", " : "", hav_partial_mode_label(k, name),
+						duration(t, sizeof t, p->mode_s[k]),
+						held > 0 ? 100.0 * p->mode_s[k] / held : 0.0);
+		}
+		if (!p->n_modes)
+			line(pg, GREY, 0, "%s: not recorded (a record from before the modes were kept)",
+			     p->device_id);
+		else
+			line(pg, INK, 0, "%s: %s", p->device_id, text[0] ? text : "no trigger time");
+		/* time the record gives no mode for (a partial carried over from an older havd) */
+		if (p->n_modes && held - total > 1.0)
+			line(pg, AMBER, 0, "%s: %s of the trigger time has no mode on record.",
+			     p->device_id, duration(t, sizeof t, held - total));
+	}
+	line(pg, GREY, 0, "none: no absorber tuner on the stream; off, passive, manual: the "
+	     "operator's modes; idle, switched_off (held stiff), tracking, hold: the adaptive "
+	     "tuner's states; fault: the actuator watch found a fault (havd(8)).");
 }
 
 static void seals(struct page *pg, const hav_records_day *d)
@@ -544,6 +614,7 @@ static void render_day(struct page *pg, const hav_records_day *d, double y0)
 	declared(pg, d);
 	quality(pg, d);
 	instruments(pg, d);
+	modes(pg, d);
 	seals(pg, d);
 }
 

@@ -81,10 +81,28 @@ static int cfg_check_detune(const char *key, const char *v, char *err, size_t er
 	return -EINVAL;
 }
 
-int hav_config_declared(const char *list, const char *device_id, double *ahv, char *err,
-			size_t errlen)
+/* A value of a "DEVICE=VALUE, ..." list, parsed into out: 0, or -EINVAL with why. */
+typedef int (*cfg_entry_parse)(const char *v, void *out, char *why, size_t whylen);
+
+/* Trim the spaces and tabs around s, in place. */
+static char *cfg_trim(char *s)
 {
-	char buf[256], dummy[8];
+	char *e = s + strlen(s);
+
+	while (*s == ' ' || *s == '\t')
+		s++;
+	while (e > s && (e[-1] == ' ' || e[-1] == '\t'))
+		*--e = 0;
+	return s;
+}
+
+/* Walk a "DEVICE=VALUE, ..." list (entries split at any of seps, key names it in messages):
+ * every entry checked, the first of device_id parsed into out. 1 found, 0 not, -EINVAL. */
+static int cfg_list_find(const char *key, const char *what, const char *list, const char *seps,
+			 cfg_entry_parse parse, const char *device_id, void *out, char *err,
+			 size_t errlen)
+{
+	char buf[256], dummy[8], why[96];
 	int found = 0, n = 0;
 
 	if (!err) {
@@ -92,36 +110,78 @@ int hav_config_declared(const char *list, const char *device_id, double *ahv, ch
 		errlen = sizeof dummy;
 	}
 	if ((size_t)snprintf(buf, sizeof buf, "%s", list ? list : "") >= sizeof buf) {
-		snprintf(err, errlen, "declared: longer than %zu characters", sizeof buf - 1);
+		snprintf(err, errlen, "%s: longer than %zu characters", key, sizeof buf - 1);
 		return -EINVAL;
 	}
-	for (char *save = NULL, *tok = strtok_r(buf, ", \t", &save); tok;
-	     tok = strtok_r(NULL, ", \t", &save), n++) {
-		char *eq = strchr(tok, '='), *end;
+	for (char *save = NULL, *tok = strtok_r(buf, seps, &save); tok;
+	     tok = strtok_r(NULL, seps, &save), n++) {
+		char *eq = strchr(tok = cfg_trim(tok), '=');
 		if (!eq) {
-			snprintf(err, errlen, "declared: entry %d \"%.40s\" is not DEVICE=AHV", n + 1,
-				 tok);
+			snprintf(err, errlen, "%s: entry %d \"%.40s\" is not DEVICE=%s", key, n + 1,
+				 tok, what);
 			return -EINVAL;
 		}
 		*eq = 0;
-		if (!hav_device_id_valid(tok)) {
-			snprintf(err, errlen, "declared: entry %d: \"%.40s\" is not " HAV_DEVICE_ID_RULE,
-				 n + 1, tok);
+		char *dev = cfg_trim(tok), *v = cfg_trim(eq + 1);
+		if (!hav_device_id_valid(dev)) {
+			snprintf(err, errlen, "%s: entry %d: \"%.40s\" is not " HAV_DEVICE_ID_RULE,
+				 key, n + 1, dev);
 			return -EINVAL;
 		}
-		errno = 0;
-		double v = strtod(eq + 1, &end);
-		if (end == eq + 1 || *end || errno || !isfinite(v) || v < 0 || v > 1000) {
-			snprintf(err, errlen, "declared: entry %d: \"%.40s\" is not a value 0 to 1000 "
-				 "m/s^2", n + 1, eq + 1);
+		/* parsed into a scratch value unless it is the one looked for */
+		union { double d; char s[HAV_CONFIG_MODEL_MAX + 1]; } scratch;
+		int mine = device_id && !strcmp(dev, device_id) && !found;
+		if (parse(v, mine ? out : &scratch, why, sizeof why) < 0) {
+			snprintf(err, errlen, "%s: entry %d: \"%.40s\" is not %s", key, n + 1, v, why);
 			return -EINVAL;
 		}
-		if (device_id && !strcmp(tok, device_id) && !found) {
-			*ahv = v;
-			found = 1;
-		}
+		found |= mine;
 	}
 	return found;
+}
+
+static int cfg_parse_ahv(const char *v, void *out, char *why, size_t whylen)
+{
+	char *end;
+
+	errno = 0;
+	double a = strtod(v, &end);
+	if (end == v || *end || errno || !isfinite(a) || a < 0 || a > 1000) {
+		snprintf(why, whylen, "a value 0 to 1000 m/s^2");
+		return -EINVAL;
+	}
+	*(double *)out = a;
+	return 0;
+}
+
+static int cfg_parse_model(const char *v, void *out, char *why, size_t whylen)
+{
+	if (!hav_model_valid(v, HAV_CONFIG_MODEL_MAX)) {
+		snprintf(why, whylen, "1..%d %s", HAV_CONFIG_MODEL_MAX, HAV_MODEL_RULE);
+		return -EINVAL;
+	}
+	snprintf((char *)out, HAV_CONFIG_MODEL_MAX + 1, "%s", v);
+	return 0;
+}
+
+int hav_config_declared(const char *list, const char *device_id, double *ahv, char *err,
+			size_t errlen)
+{
+	return cfg_list_find("declared", "AHV", list, ", \t", cfg_parse_ahv, device_id, ahv, err,
+			     errlen);
+}
+
+int hav_config_model(const char *list, const char *device_id, char model[HAV_CONFIG_MODEL_MAX + 1],
+		     char *err, size_t errlen)
+{
+	return cfg_list_find("models", "MODEL", list, ",", cfg_parse_model, device_id, model, err,
+			     errlen);
+}
+
+static int cfg_check_models(const char *key, const char *v, char *err, size_t errlen)
+{
+	(void)key;
+	return hav_config_model(v, NULL, NULL, err, errlen) < 0 ? -EINVAL : 0;
 }
 
 static int cfg_check_declared(const char *key, const char *v, char *err, size_t errlen)
@@ -229,6 +289,11 @@ static const hav_config_key cfg_keys[] = {
 	 .flags = HAV_CONF_RELOAD | HAV_CONF_EMPTY_OK,
 	 .doc = "declared vibration emissions of the tools (the manufacturer's a_hv), published "
 		"with each partial exposure"},
+	{"operators", "models", HAV_CONF_STRING, HAV_FIELD(models), .hi = 255,
+	 .check = cfg_check_models, .rule = "DEVICE=MODEL, ... (MODEL 1..63 chars of "
+	 "[A-Za-z0-9 ._/+()-])", .def = "", .flags = HAV_CONF_RELOAD | HAV_CONF_EMPTY_OK,
+	 .doc = "the tools' models (maker and type), published with each partial exposure and "
+		"kept in the exposure records"},
 	{"status", "interval_s", HAV_CONF_NUMBER, HAV_FIELD(status_interval_s), 0.1, 10,
 	 .def = "1", .flags = HAV_CONF_RELOAD, .doc = "status publication period, s"},
 	{"test", "hooks", HAV_CONF_BOOL, HAV_FIELD(test_hooks), .def = "false",

@@ -56,6 +56,7 @@ typedef struct hav_config {
 	int trigger;             /**< R: enum hav_trigger: when a tool counts as running */
 	double trigger_floor;    /**< R: level trigger: a span's weighted a_hv floor, m/s^2 */
 	char declared[256];      /**< R: "DEVICE=AHV, ..." declared emissions, m/s^2 ("" none) */
+	char models[256];        /**< R: "DEVICE=MODEL, ..." the tools' models ("" none) */
 	/* [status] */
 	double status_interval_s;/**< R: status publication interval, s, 0.1..10 */
 	/* [test] */
@@ -171,6 +172,21 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
  */
 int hav_config_declared(const char *list, const char *device_id, double *ahv, char *err,
 			size_t errlen);
+
+/** Longest tool model, characters (Partial.tool_model's bound). */
+#define HAV_CONFIG_MODEL_MAX 63
+
+/**
+ * A device's model from a [operators] models list.
+ * @param list       "DEVICE=MODEL[, DEVICE=MODEL ...]" (MODEL: hav_model_valid, 1..63 chars;
+ *                   spaces around an entry, its device and its model are trimmed), or ""
+ * @param device_id  the device looked up (NULL: only check the list)
+ * @param model      receives the model when found (may be NULL when device_id is)
+ * @param err        receives "models: problem" when the list is bad (may be NULL)
+ * @return 1 found, 0 not in the list, -EINVAL bad list
+ */
+int hav_config_model(const char *list, const char *device_id, char model[HAV_CONFIG_MODEL_MAX + 1],
+		     char *err, size_t errlen);
 
 /** Copy the reloadable settings (marked R) from src into dst. */
 void hav_config_apply_reloadable(hav_config *dst, const hav_config *src);

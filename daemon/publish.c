@@ -50,6 +50,10 @@ struct pub_dev {
 	/* the last field calibration check its latest stream reported (0 / NaN: none) */
 	int64_t calib_time_s;
 	double calib_deviation_pct;
+	/* the handle sensor its latest stream named (shm_abi.h: "" / 0 / unknown) */
+	char sensor_model[HAV_SHM_SENSOR_MODEL_MAX];
+	float sensitivity_mv[3];
+	uint32_t mounting;
 	/* its learned state: the latest blob and the one in the file */
 	unsigned char tpend[HAV_TUNER_STATE_SIZE], twritten[HAV_TUNER_STATE_SIZE];
 	int tpend_ok, twritten_ok;
@@ -283,9 +287,30 @@ static void pub_state_put(hav_publisher *p, struct pub_dev *d)
 	d->sv_refused = rc < 0;
 }
 
-/* A session's key and values as a Partial sample (flag_s points into the caller's fs). */
+/* What a Partial sample's sequences point into (the caller's). */
+struct pub_partial_seqs {
+	double flag_s[HAV_FLAG_COUNT];
+	double mode_s[HAV_PMODE_COUNT];
+};
+
+/* A sequence of n doubles over buf, held by the caller. */
+static void pub_seq(dds_sequence_double *q, double *buf, uint32_t n)
+{
+	q->_buffer = buf;
+	q->_length = n;
+	q->_maximum = n;
+	q->_release = false;
+}
+
+/* A sensitivity as published: NaN when the producer gave none (0). */
+static double pub_sensitivity(float mv)
+{
+	return mv > 0 ? (double)mv : NAN;
+}
+
+/* A session's key and values as a Partial sample (its sequences point into the caller's q). */
 static void pub_partial_sample(const hav_publisher *p, const hav_session *ss, havtune_Partial *x,
-			       double fs[HAV_FLAG_COUNT])
+			       struct pub_partial_seqs *q)
 {
 	hav_partial_result pr;
 	double declared;
@@ -307,11 +332,10 @@ static void pub_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 	x->excluded_s = pr.excluded_s;
 	x->idle_s = ss->p.idle_s;
 	x->flags_seen = ss->p.flags_seen;
-	memcpy(fs, ss->p.flag_s, HAV_FLAG_COUNT * sizeof fs[0]);
-	x->flag_s._buffer = fs;
-	x->flag_s._length = HAV_FLAG_COUNT;
-	x->flag_s._maximum = HAV_FLAG_COUNT;
-	x->flag_s._release = false;
+	memcpy(q->flag_s, ss->p.flag_s, sizeof q->flag_s);
+	pub_seq(&x->flag_s, q->flag_s, HAV_FLAG_COUNT);
+	memcpy(q->mode_s, ss->p.mode_s, sizeof q->mode_s);
+	pub_seq(&x->mode_s, q->mode_s, HAV_PMODE_COUNT);
 	x->run_ahv = ss->active ? ss->run_ahv : 0.0;
 	x->active = ss->active != 0;
 	if (hav_config_declared(p->cfg.declared, ss->device_id, &declared, NULL, 0) == 1) {
@@ -326,6 +350,15 @@ static void pub_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 	const struct pub_dev *d = pub_dev_find(p, ss->device_id);
 	x->calibration_time_s = d ? d->calib_time_s : 0;
 	x->calibration_deviation_pct = d ? d->calib_deviation_pct : NAN;
+	/* the rest of the chain alike; the tool's model from the configuration */
+	snprintf(x->sensor_model, sizeof x->sensor_model, "%s", d ? d->sensor_model : "");
+	x->sensitivity_mv.x = d ? pub_sensitivity(d->sensitivity_mv[0]) : NAN;
+	x->sensitivity_mv.y = d ? pub_sensitivity(d->sensitivity_mv[1]) : NAN;
+	x->sensitivity_mv.z = d ? pub_sensitivity(d->sensitivity_mv[2]) : NAN;
+	const char *mount = hav_shm_mounting_name(d ? d->mounting : HAV_SHM_MOUNT_UNKNOWN);
+	snprintf(x->mounting, sizeof x->mounting, "%s", mount ? mount : "unknown");
+	if (hav_config_model(p->cfg.models, ss->device_id, x->tool_model, NULL, 0) != 1)
+		x->tool_model[0] = 0;
 }
 
 /* Save the sessions; a failure is logged when it starts and when it ends, not every flush
@@ -346,13 +379,13 @@ static void pub_sessions_flush_logged(hav_publisher *p)
 static void pub_partials(hav_publisher *p, uint64_t now, int force)
 {
 	havtune_Partial x;
-	double fs[HAV_FLAG_COUNT];
+	struct pub_partial_seqs q;
 
 	for (size_t i = 0; i < hav_sessions_count(p->sess); i++) {
 		hav_session *ss = hav_sessions_at(p->sess, i);
 		if (!ss->dirty || (!force && now - ss->t_pub_ns < UINT64_C(1000000000)))
 			continue;
-		pub_partial_sample(p, ss, &x, fs);
+		pub_partial_sample(p, ss, &x, &q);
 		dds_return_t wrc = dds_write(p->wr[HAV_T_PARTIAL], &x);
 		if (wrc < 0) {
 			hav_warn("partial of %s/%s: %s", ss->device_id, ss->operator_id,
@@ -369,14 +402,14 @@ static void pub_partials(hav_publisher *p, uint64_t now, int force)
 static void pub_rollover_partials(hav_publisher *p)
 {
 	havtune_Partial x;
-	double fs[HAV_FLAG_COUNT];
+	struct pub_partial_seqs q;
 
 	pub_partials(p, pub_mono(), 1);
 	for (size_t i = 0; i < hav_sessions_count(p->sess); i++) {
 		hav_session *ss = hav_sessions_at(p->sess, i);
 		if (ss->day == p->today)
 			continue;
-		pub_partial_sample(p, ss, &x, fs);
+		pub_partial_sample(p, ss, &x, &q);
 		dds_return_t rc = dds_unregister_instance(p->wr[HAV_T_PARTIAL], &x);
 		if (rc < 0 && rc != DDS_RETCODE_PRECONDITION_NOT_MET)
 			hav_warn("partial of %s/%s: unregister: %s", ss->device_id,
@@ -811,6 +844,9 @@ static void pub_drain(hav_publisher *p)
 			d->is_sim = r.is_sim ? (isfinite(r.f_op_true_hz) ? 2 : 1) : 0;
 			d->calib_time_s = r.calib_time_s;
 			d->calib_deviation_pct = r.calib_deviation_pct;
+			memcpy(d->sensor_model, r.sensor_model, sizeof d->sensor_model);
+			memcpy(d->sensitivity_mv, r.sensitivity_mv, sizeof d->sensitivity_mv);
+			d->mounting = r.mounting;
 			d->f_op_hz = r.f_op_hz;
 			d->f_op_true_hz = r.f_op_true_hz;
 			if (r.n_bands)

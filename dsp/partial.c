@@ -2,6 +2,7 @@
 // Partial exposure per (device, operator, day) and the daily exposure of a person (partial.h).
 #include <errno.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "compsum.h"
@@ -15,6 +16,15 @@ static const char *const mode_names[HAV_PMODE_COUNT] = {
 const char *hav_partial_mode_name(unsigned mode)
 {
 	return mode < HAV_PMODE_COUNT ? mode_names[mode] : "?";
+}
+
+const char *hav_partial_mode_label(unsigned mode, char buf[24])
+{
+	if (mode < HAV_PMODE_COUNT)
+		snprintf(buf, 24, "%s", mode_names[mode]);
+	else
+		snprintf(buf, 24, "mode_%u", mode);
+	return buf;
 }
 
 int hav_partial_mode_from_name(const char *name)

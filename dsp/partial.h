@@ -39,6 +39,9 @@ enum hav_partial_mode {
 const char *hav_partial_mode_name(unsigned mode);
 /** The mode of a name as above, or -1. */
 int hav_partial_mode_from_name(const char *name);
+/** A mode's name as above, or "mode_N" for a number this build does not know (a later
+ *  havd's), into buf. @return buf */
+const char *hav_partial_mode_label(unsigned mode, char buf[24]);
 
 /** Partial exposure of one (device, operator, day): enough to restore it exactly. */
 typedef struct hav_partial {

@@ -140,6 +140,7 @@ static const struct { const char *section, *key, *value; } every_key[] = {
 	{"absorber", "detune", "0.9"},        {"absorber", "save_interval_s", "30"},
 	{"operators", "trigger", "fop"},      {"operators", "trigger_floor", "2.5"},
 	{"operators", "declared", "rig3-drill1=12.5, sim-0=7"},
+	{"operators", "models", "rig3-drill1=Atlas Copco RH 572E, sim-0=twin (sim)"},
 	{"status", "interval_s", "2"},        {"test", "hooks", "true"},
 	{"test", "build_delay_ms", "150"},
 };
@@ -203,6 +204,7 @@ Test(config, every_key_loads)
 	cr_assert_eq(c.trigger, HAV_TRIGGER_FOP);
 	HAV_CHECK_DELTA(c.trigger_floor, 2.5, 0);
 	cr_assert_str_eq(c.declared, "rig3-drill1=12.5, sim-0=7");
+	cr_assert_str_eq(c.models, "rig3-drill1=Atlas Copco RH 572E, sim-0=twin (sim)");
 	HAV_CHECK_DELTA(c.status_interval_s, 2, 0);
 	cr_assert_eq(c.test_hooks, 1);
 	HAV_CHECK_DELTA(c.test_build_delay_ms, 150, 0);
@@ -324,6 +326,12 @@ static const struct { const char *section, *key, *value; char kind; const char *
 	{"operators", "declared", "rig3=nan", 'R',
 	 "declared: entry 1: \"nan\" is not a value 0 to 1000 m/s^2"},
 	{"operators", "declared", "@256", 'R', "declared: \"aaaa"},
+	{"operators", "models", "rig3", 'M', "models: entry 1 \"rig3\" is not DEVICE=MODEL"},
+	{"operators", "models", "a=X 1, bad/id=Y", 'M',
+	 "models: entry 2: \"bad/id\" is not 1..63 chars of [A-Za-z0-9._-]"},
+	{"operators", "models", "a=", 'M', "models: entry 1: \"\" is not 1..63 chars of"},
+	{"operators", "models", "a=X\"Y", 'M', "models: entry 1: \"X\"Y\" is not 1..63 chars of"},
+	{"operators", "models", "a=1;DROP", 'M', "models: entry 1: \"1;DROP\" is not"},
 	{"status", "interval_s", "x", 'M', "interval_s: \"x\" is not a number (expected 0.1 to 10)"},
 	{"status", "interval_s", "11", 'R', "interval_s: 11 is out of range (expected 0.1 to 10)"},
 	{"test", "hooks", "maybe", 'M', "hooks: \"maybe\" is not a boolean (expected true or false)"},
@@ -648,4 +656,30 @@ Test(config, man_page_shows_every_key_as_the_table)
 	hav_config_default(&c);
 	cr_assert_eq(hav_config_load(&c, p, err, sizeof err), 0, "the EXAMPLE: %s", err);
 	unlink(p);
+}
+
+/* A device's model from the list: spaces around entries trimmed, inside kept; the first entry
+ * of a device wins; a model over 63 characters is refused; a lookup of a bad list fails. */
+Test(config, model_lookup)
+{
+	char m[HAV_CONFIG_MODEL_MAX + 1] = "untouched", err[160], long_list[200];
+
+	cr_assert_eq(hav_config_model(" d1 = Atlas Copco RH 572E ,d2=Hilti TE 1000-AVR, d1=X", "d1",
+				      m, err, sizeof err), 1);
+	cr_assert_str_eq(m, "Atlas Copco RH 572E");
+	cr_assert_eq(hav_config_model("d1=A, d2=Hilti TE 1000-AVR", "d2", m, err, sizeof err), 1);
+	cr_assert_str_eq(m, "Hilti TE 1000-AVR");
+	snprintf(m, sizeof m, "untouched");
+	cr_assert_eq(hav_config_model("d1=A", "d3", m, err, sizeof err), 0);
+	cr_assert_str_eq(m, "untouched");
+	cr_assert_eq(hav_config_model("", "d3", m, err, sizeof err), 0);
+	snprintf(long_list, sizeof long_list, "d1=%064d", 7);
+	cr_assert_eq(hav_config_model(long_list, "d1", m, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "models: entry 1:"), "%s", err);
+	snprintf(long_list, sizeof long_list, "d1=%063d", 7);
+	cr_assert_eq(hav_config_model(long_list, "d1", m, err, sizeof err), 1);
+	cr_assert_eq(strlen(m), 63u);
+	/* a newline or a tab inside a model would forge a log line or a CSV row */
+	cr_assert_eq(hav_config_model("d1=A\nB", "d1", m, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_config_model("d1=A\tB", "d1", m, err, sizeof err), -EINVAL);
 }

@@ -205,3 +205,79 @@ Test(partial, trigger_rules)
 	cr_assert_eq(hav_trigger_from_name("Level"), -1);
 	cr_assert_eq(hav_trigger_from_name(NULL), -1);
 }
+
+Test(partial, trigger_time_goes_to_the_span_mode_and_idle_time_to_none)
+{
+	hav_partial p;
+	const double ahw[3] = {1, 2, 2}, nan3[3] = {NAN, 1, 1};
+
+	hav_partial_reset(&p);
+	/* 30 s switched off (stiff), 60 s tracking of which 5 s excluded, 10 s idle held */
+	for (int i = 0; i < 300; i++)
+		cr_assert_eq(hav_partial_add(&p, ahw, 0.1, 1, 0, HAV_PMODE_SWITCHED_OFF), 0);
+	for (int i = 0; i < 550; i++)
+		cr_assert_eq(hav_partial_add(&p, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING), 0);
+	for (int i = 0; i < 50; i++)
+		cr_assert_eq(hav_partial_add(&p, nan3, 0.1, 1, HAV_FLAG_NONFINITE,
+					     HAV_PMODE_TRACKING), 0);
+	for (int i = 0; i < 100; i++)
+		cr_assert_eq(hav_partial_add(&p, ahw, 0.1, 0, 0, HAV_PMODE_HOLD), 0);
+	HAV_CHECK_REL(p.mode_s[HAV_PMODE_SWITCHED_OFF], 30.0, 1e-12);
+	HAV_CHECK_REL(p.mode_s[HAV_PMODE_TRACKING], 60.0, 1e-12);
+	/* idle (not triggered) time is no mode's: the modes split the trigger time */
+	HAV_CHECK_DELTA(p.mode_s[HAV_PMODE_HOLD], 0.0, 0.0);
+	HAV_CHECK_REL(p.idle_s, 10.0, 1e-12);
+	double sum = 0;
+	for (int m = 0; m < HAV_PMODE_COUNT; m++)
+		sum += p.mode_s[m];
+	HAV_CHECK_REL(sum, p.trigger_s + p.excluded_s, 1e-12);
+	cr_assert_eq(hav_partial_check(&p, 86400), 0);
+	/* a mode that does not exist adds nothing */
+	cr_assert_eq(hav_partial_add(&p, ahw, 0.1, 1, 0, HAV_PMODE_COUNT), -EINVAL);
+	HAV_CHECK_REL(sum, p.trigger_s + p.excluded_s, 1e-12);
+}
+
+Test(partial, check_refuses_mode_times_beyond_the_trigger_time)
+{
+	hav_partial p;
+	const double ahw[3] = {1, 1, 1};
+
+	hav_partial_reset(&p);
+	add_n(&p, 1.0, 1.0, 100, 1, 0);
+	cr_assert_eq(hav_partial_check(&p, 86400), 0);
+	/* a partial of an older snapshot has no mode times: less than the trigger time is fine */
+	memset(p.mode_s, 0, sizeof p.mode_s);
+	cr_assert_eq(hav_partial_check(&p, 86400), 0);
+	/* more is not (a forged file), nor NaN, negative or a day's worth */
+	p.mode_s[HAV_PMODE_TRACKING] = 100.5;
+	cr_assert_eq(hav_partial_check(&p, 86400), -EINVAL);
+	p.mode_s[HAV_PMODE_TRACKING] = NAN;
+	cr_assert_eq(hav_partial_check(&p, 86400), -EINVAL);
+	p.mode_s[HAV_PMODE_TRACKING] = -1;
+	cr_assert_eq(hav_partial_check(&p, 86400), -EINVAL);
+	p.mode_s[HAV_PMODE_TRACKING] = 60;
+	p.mode_s[HAV_PMODE_HOLD] = 41;
+	cr_assert_eq(hav_partial_check(&p, 86400), -EINVAL);
+	cr_assert_eq(hav_partial_add(&p, ahw, 1.0, 1, 0, HAV_PMODE_HOLD), 0);
+	cr_assert_eq(hav_partial_check(&p, 86400), 0);
+}
+
+Test(partial, mode_names_round_trip)
+{
+	for (unsigned m = 0; m < HAV_PMODE_COUNT; m++)
+		cr_assert_eq(hav_partial_mode_from_name(hav_partial_mode_name(m)), (int)m);
+	cr_assert_str_eq(hav_partial_mode_name(HAV_PMODE_SWITCHED_OFF), "switched_off");
+	cr_assert_str_eq(hav_partial_mode_name(HAV_PMODE_COUNT), "?");
+	cr_assert_eq(hav_partial_mode_from_name("?"), -1);
+	cr_assert_eq(hav_partial_mode_from_name(NULL), -1);
+	cr_assert_eq(hav_partial_mode_from_name("Tracking"), -1);
+}
+
+Test(partial, a_mode_this_build_does_not_know_is_labelled_by_number)
+{
+	char b[24];
+
+	cr_assert_str_eq(hav_partial_mode_label(HAV_PMODE_TRACKING, b), "tracking");
+	cr_assert_str_eq(hav_partial_mode_label(HAV_PMODE_COUNT, b), "mode_9");
+	cr_assert_str_eq(hav_partial_mode_label(4000000000u, b), "mode_4000000000");
+}

@@ -15,6 +15,7 @@
 
 #include "day.h"
 #include "exposure.h"
+#include "partial.h"
 #include "records.h"
 #include "report.h"
 #include "validity.h"
@@ -76,6 +77,16 @@ static hav_records_partial part(const char *dev, const char *op, const char *day
 	p.declared_a8 = hav_a8(8.0, t);
 	p.calib_time_s = 1765951200;  /* 2025-12-17T06:00:00Z */
 	p.calib_deviation_pct = -1.25;
+	snprintf(p.tool_model, sizeof p.tool_model, "RH 572E");
+	snprintf(p.sensor_model, sizeof p.sensor_model, "356A02");
+	p.sensitivity_mv[0] = 1.04;
+	p.sensitivity_mv[1] = 1.021;
+	p.sensitivity_mv[2] = 0.987;
+	snprintf(p.mounting, sizeof p.mounting, "adaptor");
+	/* the trigger time (and the excluded 12 s): 10 min stiff at the start, the rest tracked */
+	p.n_modes = HAV_PMODE_COUNT;
+	p.mode_s[HAV_PMODE_SWITCHED_OFF] = 600;
+	p.mode_s[HAV_PMODE_TRACKING] = t - 600 + 12;
 	return p;
 }
 
@@ -95,6 +106,13 @@ static hav_records *store(const char *name)
 	ps[1].declared_a8 = NAN;
 	ps[1].calib_time_s = 0;
 	ps[1].calib_deviation_pct = NAN;
+	/* breaker-b: nothing known of the tool's model, the sensor or the modes */
+	ps[1].tool_model[0] = ps[1].sensor_model[0] = ps[1].mounting[0] = 0;
+	for (int k = 0; k < 3; k++)
+		ps[1].sensitivity_mv[k] = NAN;
+	ps[1].n_modes = 0;
+	/* op-1's second day: 100 s of the trigger time without a mode (an older havd's share) */
+	ps[2].mode_s[HAV_PMODE_TRACKING] -= 100;
 	for (size_t i = 0; i < sizeof ps / sizeof *ps; i++)
 		cr_assert_eq(hav_records_put(r, &ps[i]), 0);
 	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
@@ -258,6 +276,15 @@ Test(report, the_pdf_says_what_the_store_holds)
 	has(t, when);
 	has(t, "-1.25 %");
 	has(t, "none on record");
+	/* the tool's model, the sensor chain, the absorber's modes; breaker-b has none */
+	has(t, "RH 572E");
+	has(t, "356A02");
+	has(t, "1.040 / 1.021 / 0.987");
+	has(t, "adaptor");
+	has(t, "switched_off 0:10:00 (11 %)");  /* of 1:30:12 */
+	has(t, "tracking 1:20:12 (89 %)");
+	has(t, "breaker-b: not recorded (a record from before the modes were kept)");
+	cr_assert_null(strstr(t, "has no mode on record"), "every second of drill-a has a mode");
 	snprintf(seal, sizeof seal, "seal %lld unsigned", (long long)d->seal.seq);
 	has(t, seal);
 	snprintf(seal, sizeof seal, "%02x%02x%02x%02x", d->seal.seal[0], d->seal.seal[1],
@@ -429,6 +456,21 @@ Test(report, what_is_not_recorded_is_said)
 	has(t, "bit 8 (time not recorded)");
 	has(t, "7 raised");
 	has(t, "(no such time)");  /* a calibration time no calendar holds */
+	free(t);
+	hav_records_close(r);
+}
+
+/* Trigger time the record gives no mode for is named, with how long it is. */
+Test(report, time_without_a_mode_is_named)
+{
+	hav_records *r = store("m.db");
+	char *t;
+
+	cr_assert_eq(hav_report_write(r, "m.db", "op-1", "2026-12-18", "2026-12-18", NULL,
+				      at("m.pdf"), err, sizeof err), 0, "%s", err);
+	t = pdf_text(at("m.pdf"));
+	has(t, "drill-a: 0:01:40 of the trigger time has no mode on record.");
+	has(t, "switched_off 0:10:00");
 	free(t);
 	hav_records_close(r);
 }

@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -258,5 +259,70 @@ Test(sessions, hostile_files_refused)
 	cr_assert_eq(read(fd, again, m), (ssize_t)n);
 	close(fd);
 	cr_assert_eq(memcmp(again, good, n), 0, "the link's target is untouched");
+	hav_sessions_close(s);
+}
+
+/* A version-1 file (written before the partials kept their modes' times: records 72 bytes
+ * shorter, the partial's mode_s missing) is read, its partials whole and their modes zero;
+ * the next flush writes version 2. A version-1 header over version-2 records is refused. */
+Test(sessions, version_1_file_is_read)
+{
+	char warn[256], v2[8192], v1[8192];
+	size_t n = sizeof v2;
+	const size_t head = 32, tail = HAV_PMODE_COUNT * sizeof(double);
+	hav_sessions *s = hav_sessions_open(dir, warn, sizeof warn);
+	for (int i = 0; i < 100; i++)
+		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0,
+					   HAV_PMODE_TRACKING, 3.0));
+	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 2, 1, 0, HAV_PMODE_HOLD, 3.0));
+	cr_assert_eq(hav_sessions_assign(s, "d9", "carol"), 0);
+	hav_partial a = find(s, "d1", "alice")->p, b = find(s, "d2", "bob")->p;
+	cr_assert_eq(hav_sessions_flush(s), 0);
+	hav_sessions_close(s);
+	read_file(v2, &n);
+	uint32_t rsize, nrec, nhold;
+	memcpy(&nrec, v2 + 12, 4);
+	memcpy(&nhold, v2 + 16, 4);
+	memcpy(&rsize, v2 + 20, 4);
+	cr_assert_eq(nrec, 2u);
+	cr_assert_eq(nhold, 1u);
+	/* version 1: each record without the partial's last member, the holders as they are */
+	size_t o = head;
+	memcpy(v1, v2, head);
+	for (uint32_t i = 0; i < nrec; i++, o += rsize - tail)
+		memcpy(v1 + o, v2 + head + i * rsize, rsize - tail);
+	memcpy(v1 + o, v2 + head + nrec * rsize, n - head - nrec * rsize);
+	size_t n1 = o + (n - head - nrec * rsize);
+	uint32_t one = 1, r1 = rsize - (uint32_t)tail, crc = hav_crc32(v1 + head, n1 - head);
+	memcpy(v1 + 8, &one, 4);
+	memcpy(v1 + 20, &r1, 4);
+	memcpy(v1 + 24, &crc, 4);
+	write_file("sessions.state", v1, n1);
+
+	s = hav_sessions_open(dir, warn, sizeof warn);
+	cr_assert_str_eq(warn, "");
+	cr_assert_eq(hav_sessions_count(s), 2u);
+	hav_partial ra = find(s, "d1", "alice")->p, rb = find(s, "d2", "bob")->p;
+	cr_assert_eq(memcmp(&ra, &a, offsetof(hav_partial, mode_s)), 0, "the partial whole");
+	cr_assert_eq(memcmp(&rb, &b, offsetof(hav_partial, mode_s)), 0);
+	for (int m = 0; m < HAV_PMODE_COUNT; m++)
+		cr_assert(ra.mode_s[m] == 0 && rb.mode_s[m] == 0, "no mode times in version 1");
+	cr_assert_str_eq(hav_sessions_holder(s, "d9", NULL), "carol");
+	/* a span now counts in its mode; the next snapshot is version 2 */
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_HOLD, 3.0));
+	cr_assert_eq(hav_sessions_flush(s), 0);
+	hav_sessions_close(s);
+	n = sizeof v2;
+	read_file(v2, &n);
+	uint32_t ver;
+	memcpy(&ver, v2 + 8, 4);
+	cr_assert_eq(ver, 2u);
+
+	/* version 1 claimed over records of version 2's size: refused, set aside */
+	memcpy(v2 + 8, &one, 4);
+	write_file("sessions.state", v2, n);
+	s = hav_sessions_open(dir, warn, sizeof warn);
+	cr_assert(strstr(warn, "bad magic, version or record size"), "%s", warn);
+	cr_assert_eq(hav_sessions_count(s), 0u);
 	hav_sessions_close(s);
 }

@@ -85,6 +85,16 @@ static void to_partial(const havtune_Partial *s, uint64_t ts, hav_fleet_partial 
 	p->calib_deviation_pct = s->calibration_time_s ? s->calibration_deviation_pct : 0;
 }
 
+/* A sample's sequence into dst, at most max entries: the entries copied. */
+static unsigned copy_seq(double *dst, unsigned max, const dds_sequence_double *q)
+{
+	unsigned n = q->_buffer ? (q->_length < max ? q->_length : max) : 0;
+
+	if (n)
+		memcpy(dst, q->_buffer, n * sizeof *dst);
+	return n;
+}
+
 /* The store's copy of a sample: every field of the partial but its live ones. */
 static void to_record(const havtune_Partial *s, hav_records_partial *r)
 {
@@ -104,15 +114,19 @@ static void to_record(const havtune_Partial *s, hav_records_partial *r)
 	r->excluded_s = s->excluded_s;
 	r->idle_s = s->idle_s;
 	r->flags_seen = s->flags_seen;
-	if (s->flag_s._buffer) {
-		r->n_flags = s->flag_s._length < HAV_RECORDS_FLAGS ? s->flag_s._length
-								    : HAV_RECORDS_FLAGS;
-		memcpy(r->flag_s, s->flag_s._buffer, r->n_flags * sizeof *r->flag_s);
-	}
+	r->n_flags = copy_seq(r->flag_s, HAV_RECORDS_FLAGS, &s->flag_s);
 	r->declared_ahv = s->declared_ahv;
 	r->declared_a8 = s->declared_a8;
 	r->calib_time_s = s->calibration_time_s;
 	r->calib_deviation_pct = s->calibration_time_s ? s->calibration_deviation_pct : NAN;
+	/* a sample of an older havd has none of these: "", NaN (0 read as none), no modes */
+	COPY(r->tool_model, s->tool_model);
+	COPY(r->sensor_model, s->sensor_model);
+	r->sensitivity_mv[0] = s->sensitivity_mv.x > 0 ? s->sensitivity_mv.x : NAN;
+	r->sensitivity_mv[1] = s->sensitivity_mv.y > 0 ? s->sensitivity_mv.y : NAN;
+	r->sensitivity_mv[2] = s->sensitivity_mv.z > 0 ? s->sensitivity_mv.z : NAN;
+	COPY(r->mounting, s->mounting);
+	r->n_modes = copy_seq(r->mode_s, HAV_RECORDS_MODES, &s->mode_s);
 }
 
 static void to_alert(const havtune_Alert *s, hav_fleet_alert *a)
