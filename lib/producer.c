@@ -168,6 +168,36 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 				      const hav_producer_calibration *cal, char *err,
 				      size_t errlen)
 {
+	return hav_producer_attach_instr(c, operator_id, cal, NULL, err, errlen);
+}
+
+/* The instrument as the header carries it, checked by the ABI's rule (err names the field;
+ * a model too long for the field fails it too). A sensitivity beyond float's range (or
+ * non-finite) becomes NaN, which the rule refuses, rather than being cast. */
+static int instrument_fill(const hav_producer_instrument *ins, char model[HAV_SHM_SENSOR_MODEL_MAX],
+			   float sens[3], uint32_t *mounting, char *err, size_t errlen)
+{
+	const char *m = ins->sensor_model ? ins->sensor_model : "";
+	int e;
+
+	for (int i = 0; i < 3; i++)
+		sens[i] = isfinite(ins->sensitivity_mv[i]) && fabs(ins->sensitivity_mv[i]) <= 1e30
+				  ? (float)ins->sensitivity_mv[i] : NAN;
+	*mounting = ins->mounting;
+	if ((e = hav_shm_instrument_check(m, strlen(m) + 1, sens, *mounting, err, errlen)) < 0)
+		return e;
+	memcpy(model, m, strlen(m) + 1);
+	return 0;
+}
+
+hav_producer *hav_producer_attach_instr(const hav_producer_config *c, const char *operator_id,
+					const hav_producer_calibration *cal,
+					const hav_producer_instrument *ins, char *err,
+					size_t errlen)
+{
+	char model[HAV_SHM_SENSOR_MODEL_MAX] = "";
+	float sens[3] = {0.0f, 0.0f, 0.0f};
+	uint32_t mounting = HAV_SHM_MOUNT_UNKNOWN;
 	uint32_t cal_t = 0;
 	float cal_dev = 0.0f;
 	hav_producer *p = NULL;
@@ -207,6 +237,8 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		if ((e = hav_shm_calib_check(cal_t, cal_dev, (int64_t)time(NULL), err, errlen)) < 0)
 			goto fail;
 	}
+	if (ins && (e = instrument_fill(ins, model, sens, &mounting, err, errlen)) < 0)
+		goto fail;
 	cap = c->capacity ? c->capacity : default_capacity(c->fs_hz);
 	size = HAV_SHM_RING_OFFSET + (size_t)cap * sizeof(hav_shm_frame);
 	p = calloc(1, sizeof *p);
@@ -254,6 +286,10 @@ hav_producer *hav_producer_attach_cal(const hav_producer_config *c, const char *
 		snprintf(p->hdr->operator_id, sizeof p->hdr->operator_id, "%s", operator_id);
 	p->hdr->calib_time_s = cal_t;
 	p->hdr->calib_deviation_pct = cal_dev;
+	/* the memfd starts zeroed: reserved1 stays 0 */
+	memcpy(p->hdr->sensor_model, model, sizeof p->hdr->sensor_model);
+	memcpy(p->hdr->sensitivity_mv, sens, sizeof p->hdr->sensitivity_mv);
+	p->hdr->mounting = mounting;
 	/* Sealed so that havd's mapping can never be truncated under it (SIGBUS). */
 	if (fcntl(memfd, F_ADD_SEALS, F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL) < 0) {
 		e = -errno;

@@ -44,9 +44,12 @@ unset HAVPKI_TEMPLATES
 
 # Only the public API leaves the shared library.
 syms=$(nm -D --defined-only "$D/usr/local/lib/libhavtune.so.0" | awk '$2 ~ /[TDBR]/ {sub(/@.*/, "", $3); print $3}')
-bad=$(grep -v -E '^(hav_(producer|topic)_[a-z_]+|hav_device_id_(valid|escape)|hav_operator_id_valid|hav_topic_prefix_valid|hav_shm_(stream|calib)_check|havtune_[A-Za-z]+_desc)$' <<<"$syms" || true)
+bad=$(grep -v -E '^(hav_(producer|topic)_[a-z_]+|hav_device_id_(valid|escape)|hav_operator_id_valid|hav_model_valid|hav_topic_prefix_valid|hav_shm_(stream|calib|instrument)_check|hav_shm_mounting_(name|from_name)|havtune_[A-Za-z]+_desc)$' <<<"$syms" || true)
 [ -z "$bad" ] || fail "exported beyond the public API: $bad"
-grep -qx hav_producer_attach <<<"$syms" || fail "hav_producer_attach not exported"
+for f in hav_producer_attach hav_producer_attach_instr hav_model_valid hav_shm_instrument_check \
+	hav_shm_mounting_name hav_shm_mounting_from_name; do
+	grep -qx "$f" <<<"$syms" || fail "$f not exported"
+done
 readelf -d "$D/usr/local/lib/libhavtune.so.0" | grep -q 'SONAME.*libhavtune.so.0' || fail "SONAME"
 
 # The examples, from a copy outside the tree, seeing nothing of the tree: only the DESTDIR.
