@@ -124,6 +124,15 @@ static int eng_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipelin
 	/* the stream's as its producer reported it at attach; the simulation has none */
 	r->calib_time_s = sl->is_sim ? 0 : sl->s.g.calib_time_s;
 	r->calib_deviation_pct = sl->is_sim ? NAN : sl->s.g.calib_deviation_pct;
+	if (sl->is_sim) {
+		memset(r->sensor_model, 0, sizeof r->sensor_model);
+		memset(r->sensitivity_mv, 0, sizeof r->sensitivity_mv);
+		r->mounting = HAV_SHM_MOUNT_UNKNOWN;
+	} else {
+		memcpy(r->sensor_model, sl->s.g.sensor_model, sizeof r->sensor_model);
+		memcpy(r->sensitivity_mv, sl->s.g.sensitivity_mv, sizeof r->sensitivity_mv);
+		r->mounting = sl->s.g.mounting;
+	}
 	r->slot = idx;
 	r->is_sim = (uint32_t)sl->is_sim;
 	r->gen = atomic_load_explicit(&sl->gen, memory_order_relaxed);

@@ -124,6 +124,9 @@ typedef struct hav_result {
 	char operator_id[64];     /**< the slot's producer-named operator ("" none) */
 	int64_t calib_time_s;     /**< the stream's last calibration check, Unix s (0: none) */
 	double calib_deviation_pct; /**< its level deviation, % (NaN: none) */
+	char sensor_model[HAV_SHM_SENSOR_MODEL_MAX]; /**< the stream's handle sensor ("" unknown) */
+	float sensitivity_mv[3];  /**< its sensitivity per handle axis, mV per m/s^2 (0 unknown) */
+	uint32_t mounting;        /**< how it is mounted, enum hav_shm_mounting */
 	uint32_t slot;
 	uint32_t is_sim;
 	uint64_t gen;

@@ -553,10 +553,19 @@ static void build_next(struct havd *d)
 		snprintf(cal, sizeof cal, ", calibration checked %s (deviation %.2f %%)", when,
 			 s.g.calib_deviation_pct);
 	}
+	/* the model was checked at attach (HAV_MODEL_RULE): it cannot forge the line */
+	char sensor[160] = "";
+	if (s.g.sensor_model[0] || s.g.mounting != HAV_SHM_MOUNT_UNKNOWN ||
+	    s.g.sensitivity_mv[0] != 0.0f || s.g.sensitivity_mv[1] != 0.0f ||
+	    s.g.sensitivity_mv[2] != 0.0f)
+		snprintf(sensor, sizeof sensor, ", sensor %s (%g/%g/%g mV per m/s^2, mounting %s)",
+			 s.g.sensor_model[0] ? s.g.sensor_model : "unknown",
+			 (double)s.g.sensitivity_mv[0], (double)s.g.sensitivity_mv[1],
+			 (double)s.g.sensitivity_mv[2], hav_shm_mounting_name(s.g.mounting));
 	hav_notice("producer pid %d uid %u attached: device %s, %g Hz, range %g m/s^2, "
-		   "slots 0x%x, ring %u frames%s%s%s", (int)s.g.pid, (unsigned)s.g.uid,
+		   "slots 0x%x, ring %u frames%s%s%s%s", (int)s.g.pid, (unsigned)s.g.uid,
 		   s.g.device_id, s.g.fs_hz, s.g.range, s.g.present, s.g.capacity,
-		   s.g.operator_id[0] ? ", operator " : "", s.g.operator_id, cal);
+		   s.g.operator_id[0] ? ", operator " : "", s.g.operator_id, cal, sensor);
 }
 
 /* Try the hello of waiting connection i (never blocks): 1 when it left the lobby (attached

@@ -90,8 +90,8 @@ static int geom_check(const hav_shm_header *h, size_t size, char *err, size_t er
 		snprintf(err, errlen, "header: version %u is not %u", h->version, HAV_SHM_VERSION);
 		return -EINVAL;
 	}
-	if (h->header_size != sizeof(hav_shm_header) || h->frame_size != sizeof(hav_shm_frame) ||
-	    h->ring_offset != HAV_SHM_RING_OFFSET) {
+	if ((h->header_size != sizeof(hav_shm_header) && h->header_size != HAV_SHM_HEADER_SIZE_V1) ||
+	    h->frame_size != sizeof(hav_shm_frame) || h->ring_offset != HAV_SHM_RING_OFFSET) {
 		snprintf(err, errlen, "header: sizes or offsets do not match this ABI");
 		return -EINVAL;
 	}
@@ -114,6 +114,13 @@ static int geom_check(const hav_shm_header *h, size_t size, char *err, size_t er
 	}
 	if (hav_shm_calib_check(h->calib_time_s, h->calib_deviation_pct, (int64_t)time(NULL), why,
 				sizeof why) < 0) {
+		snprintf(err, errlen, "header: %s", why);
+		return -EINVAL;
+	}
+	/* a first-version header has no instrument: hav_ingest_attach left it zero (unknown) */
+	if (h->header_size == sizeof(hav_shm_header) &&
+	    hav_shm_instrument_check(h->sensor_model, sizeof h->sensor_model, h->sensitivity_mv,
+				     h->mounting, why, sizeof why) < 0) {
 		snprintf(err, errlen, "header: %s", why);
 		return -EINVAL;
 	}
@@ -285,14 +292,23 @@ int hav_ingest_attach(int conn, hav_ingest_stream *s, char *err, size_t errlen)
 		goto fail_fd;
 	}
 	close(memfd); /* unchecked: the mapping holds the memory; the fd adds nothing */
-	/* Copy first, then validate the copy: the producer may rewrite the header at any time. */
-	memcpy(&copy, map, sizeof copy);
+	/* Copy first, then validate the copy: the producer may rewrite the header at any time.
+	 * Only the bytes its header_size claims: a first-version producer's memory after them
+	 * is not a header (the instrument stays unknown, whatever lies there). */
+	memset(&copy, 0, sizeof copy);
+	memcpy(&copy, map, HAV_SHM_HEADER_SIZE_V1);
+	if (copy.header_size == sizeof copy)
+		memcpy((char *)&copy + HAV_SHM_HEADER_SIZE_V1, (const char *)map +
+		       HAV_SHM_HEADER_SIZE_V1, sizeof copy - HAV_SHM_HEADER_SIZE_V1);
 	if ((e = geom_check(&copy, (size_t)st.st_size, err, errlen)) < 0)
 		goto fail_map;
 	memcpy(s->g.device_id, copy.device_id, sizeof s->g.device_id);
 	memcpy(s->g.operator_id, copy.operator_id, sizeof s->g.operator_id);
 	s->g.calib_time_s = copy.calib_time_s;
 	s->g.calib_deviation_pct = copy.calib_time_s ? (double)copy.calib_deviation_pct : NAN;
+	memcpy(s->g.sensor_model, copy.sensor_model, sizeof s->g.sensor_model);
+	memcpy(s->g.sensitivity_mv, copy.sensitivity_mv, sizeof s->g.sensitivity_mv);
+	s->g.mounting = copy.mounting;
 	s->g.fs_hz = copy.fs_hz;
 	s->g.range = copy.range;
 	s->g.present = copy.present;

@@ -32,6 +32,10 @@ typedef struct hav_ingest_geom {
 	char operator_id[HAV_SHM_OPERATOR_MAX]; /**< "" none, else hav_operator_id_valid */
 	int64_t calib_time_s;       /**< last field calibration check, Unix time, s; 0 none */
 	double calib_deviation_pct; /**< its level deviation, %; NaN when none */
+	/* the handle sensor (a first-version header, HAV_SHM_HEADER_SIZE_V1: "", 0, unknown) */
+	char sensor_model[HAV_SHM_SENSOR_MODEL_MAX]; /**< "" unknown, else hav_model_valid */
+	float sensitivity_mv[3];    /**< per handle axis x, y, z, mV per m/s^2; 0 unknown */
+	uint32_t mounting;          /**< enum hav_shm_mounting */
 	double fs_hz;        /**< Hz */
 	double range;        /**< m/s^2, 0 unknown */
 	unsigned present;    /**< slot mask */
