@@ -825,3 +825,59 @@ Test(engine, rt_step_allocates_nothing)
 	free(r.mem);
 	hav_engine_destroy(e);
 }
+
+/* The stream's instrument (its geometry, from the header at attach) rides on every result
+ * for the publisher, as the calibration does; a simulated occupant of the same slot has none
+ * ("", 0, unknown), not the last stream's. */
+Test(engine, results_carry_the_streams_instrument)
+{
+	hav_engine *e = hav_engine_create(1.0);
+	hav_slot *sl = &e->slot[4];
+	hav_pipeline_config pc;
+	hav_result res;
+	struct ring r;
+	int n = 0;
+
+	cr_assert(e);
+	ring_open(&r, &sl->s, 4096);
+	snprintf(sl->s.g.sensor_model, sizeof sl->s.g.sensor_model, "PCB 356A45");
+	sl->s.g.sensitivity_mv[0] = 10.2f;
+	sl->s.g.sensitivity_mv[1] = 10.4f;
+	sl->s.g.sensitivity_mv[2] = 0.0f;
+	sl->s.g.mounting = HAV_SHM_MOUNT_ADAPTOR;
+	sl->is_sim = 0;
+	snprintf(sl->device_id, sizeof sl->device_id, "dev-I");
+	hav_pipeline_config_default(&pc, FS);
+	sl->pl = hav_pipeline_create(&pc);
+	cr_assert(sl->pl);
+	atomic_store(&sl->gen, 41);
+	atomic_store(&sl->state, HAV_SLOT_READY);
+	rt_activate(sl);
+	ring_write(&r, 300, mono_ns() - SEC, 1000000);
+	hav_engine_run_slot(e, sl, 4, mono_ns());
+	while (hav_engine_pop(e, &res)) {
+		cr_assert_str_eq(res.sensor_model, "PCB 356A45");
+		cr_assert_eq(res.sensitivity_mv[0], 10.2f);
+		cr_assert_eq(res.sensitivity_mv[1], 10.4f);
+		cr_assert_eq(res.sensitivity_mv[2], 0.0f);
+		cr_assert_eq(res.mounting, (uint32_t)HAV_SHM_MOUNT_ADAPTOR);
+		n++;
+	}
+	cr_assert_gt(n, 0);
+	release(sl);
+	free(r.mem);
+	/* the slot's stream geometry is left as it was: the twin must not report it */
+	occupy_sim(sl, "dev-S", 42, 0);
+	rt_activate(sl);
+	hav_engine_run_slot(e, sl, 4, T0 + SEC);
+	n = 0;
+	while (hav_engine_pop(e, &res)) {
+		cr_assert_str_eq(res.sensor_model, "");
+		cr_assert_eq(res.sensitivity_mv[0], 0.0f);
+		cr_assert_eq(res.mounting, (uint32_t)HAV_SHM_MOUNT_UNKNOWN);
+		n++;
+	}
+	cr_assert_gt(n, 0);
+	release(sl);
+	hav_engine_destroy(e);
+}

@@ -780,3 +780,191 @@ Test(shm, producer_carries_the_calibration)
 	hav_producer_detach(p);
 	server_stop(&sv);
 }
+
+/* The ABI's instrument rule (lib/shm.c), for both sides: unknown, the edges, hostile values,
+ * each field named. */
+Test(shm, instrument_check_rules)
+{
+	const float none[3] = {0.0f, 0.0f, 0.0f}, edges[3] = {HAV_SHM_SENSITIVITY_MIN, 10.0f,
+								 HAV_SHM_SENSITIVITY_MAX};
+	char model[HAV_SHM_SENSOR_MODEL_MAX], err[200];
+	struct { const char *model; const char *why; } bad_models[] = {
+		{" PCB", "a leading space"}, {"PCB ", "a trailing space"},
+		{"PCB\n356", "a newline"}, {"PCB\x1b[1m", "an escape"}, {"PCB\"x", "a quote"},
+		{"a,b", "a comma"}, {"caf\xc3\xa9", "non-ASCII"},
+		{"0123456789012345678901234567890x", "32 characters"},
+	};
+
+	cr_assert_eq(hav_shm_instrument_check("", 1, none, HAV_SHM_MOUNT_UNKNOWN, err, sizeof err), 0);
+	cr_assert_eq(hav_shm_instrument_check("PCB 356A45 (ICP)/x+y_z.1-2", 64, edges,
+					      HAV_SHM_MOUNTINGS - 1, err, sizeof err), 0, "%s", err);
+	memset(model, 'A', sizeof model);
+	model[sizeof model - 1] = 0; /* 31 characters: the most */
+	cr_assert_eq(hav_shm_instrument_check(model, sizeof model, none, 0, err, sizeof err), 0);
+	/* unterminated within the field: refused without reading past it */
+	memset(model, 'A', sizeof model);
+	cr_assert_eq(hav_shm_instrument_check(model, sizeof model, none, 0, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "sensor_model") && strstr(err, "NUL"), "%s", err);
+	for (size_t i = 0; i < sizeof bad_models / sizeof bad_models[0]; i++) {
+		cr_assert_eq(hav_shm_instrument_check(bad_models[i].model, 40, none, 0, err,
+						      sizeof err), -EINVAL, "%s", bad_models[i].why);
+		/* one line, the hostile bytes escaped */
+		cr_assert(strncmp(err, "sensor_model: ", 14) == 0 && !strchr(err, '\n') &&
+			  !strchr(err, 0x1b) && !strchr(err, '\xc3'), "%s: %s", bad_models[i].why, err);
+	}
+	cr_assert(strstr(err, "is not 1 to 31 chars of"), "%s", err);
+	float s[3] = {0.0f, 0.0f, 0.0f};
+	const float bad_s[] = {NAN, INFINITY, -INFINITY, -1.0f, HAV_SHM_SENSITIVITY_MIN / 2,
+			       HAV_SHM_SENSITIVITY_MAX * 1.01f, 1e30f};
+	for (size_t i = 0; i < sizeof bad_s / sizeof bad_s[0]; i++)
+		for (int ax = 0; ax < 3; ax++) {
+			char want[24];
+			memset(s, 0, sizeof s);
+			s[ax] = bad_s[i];
+			cr_assert_eq(hav_shm_instrument_check("", 1, s, 0, err, sizeof err), -EINVAL,
+				     "%g on axis %d", (double)bad_s[i], ax);
+			snprintf(want, sizeof want, "sensitivity_mv %c:", "xyz"[ax]);
+			cr_assert(strstr(err, want), "%s", err);
+		}
+	cr_assert_eq(hav_shm_instrument_check("", 1, none, HAV_SHM_MOUNTINGS, err, sizeof err),
+		     -EINVAL);
+	cr_assert(strstr(err, "mounting: 6"), "%s", err);
+	cr_assert_eq(hav_shm_instrument_check("", 1, none, 0xffffffffu, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "mounting: 4294967295"), "%s", err);
+	cr_assert_eq(hav_shm_instrument_check(NULL, 1, none, 0, err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_shm_instrument_check("", 1, NULL, 0, err, sizeof err), -EINVAL);
+}
+
+Test(shm, mounting_names_round_trip)
+{
+	const char *names[] = {"unknown", "adaptor", "clamp", "stud", "adhesive", "magnet"};
+
+	cr_assert_eq(sizeof names / sizeof names[0], (size_t)HAV_SHM_MOUNTINGS);
+	for (uint32_t m = 0; m < HAV_SHM_MOUNTINGS; m++) {
+		cr_assert_str_eq(hav_shm_mounting_name(m), names[m]);
+		cr_assert_eq(hav_shm_mounting_from_name(names[m]), (int)m);
+	}
+	cr_assert_null(hav_shm_mounting_name(HAV_SHM_MOUNTINGS));
+	cr_assert_null(hav_shm_mounting_name(0xffffffffu));
+	cr_assert_eq(hav_shm_mounting_from_name("Stud"), -1);
+	cr_assert_eq(hav_shm_mounting_from_name("stud "), -1);
+	cr_assert_eq(hav_shm_mounting_from_name(""), -1);
+	cr_assert_eq(hav_shm_mounting_from_name(NULL), -1);
+}
+
+/* A first-version producer (header_size 200) still attaches, its instrument unknown however
+ * the memory after its header reads; a full header's instrument is checked (refused with the
+ * field named) and a good one reaches the stream's geometry. */
+Test(shm, header_instrument_and_the_first_version)
+{
+	size_t size = HAV_SHM_RING_OFFSET + 256 * sizeof(hav_shm_frame);
+	struct { uint32_t hsize; const char *model; size_t mlen; float sens; uint32_t mount;
+		 int expect; const char *field; } cases[] = {
+		/* v1: bytes 200..255 are not its header (here: what would be refused) */
+		{HAV_SHM_HEADER_SIZE_V1, "AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA", 32, NAN, 0xffffffffu, 0, NULL},
+		{HAV_SHM_HEADER_SIZE_V1, "", 0, 0.0f, 0, 0, NULL},
+		{sizeof(hav_shm_header), "AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA", 32, 0.0f, 0, -EINVAL,
+		 "sensor_model"},
+		{sizeof(hav_shm_header), "PCB\r\n", 5, 0.0f, 0, -EINVAL, "sensor_model"},
+		{sizeof(hav_shm_header), "PCB", 3, NAN, 0, -EINVAL, "sensitivity_mv x"},
+		{sizeof(hav_shm_header), "PCB", 3, -2.0f, 0, -EINVAL, "sensitivity_mv x"},
+		{sizeof(hav_shm_header), "PCB", 3, 10.0f, HAV_SHM_MOUNTINGS, -EINVAL, "mounting"},
+		{sizeof(hav_shm_header), "PCB", 3, 10.0f, 0xffffffffu, -EINVAL, "mounting"},
+		{204, "", 0, 0.0f, 0, -EINVAL, "sizes"},
+		{sizeof(hav_shm_header), "PCB 356A45", 10, 10.2f, HAV_SHM_MOUNT_STUD, 0, NULL},
+	};
+
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		struct server sv;
+		hav_shm_reply rep;
+		int fd = make_memfd(size, 0, 1, 256);
+		hav_shm_header *h = mmap(NULL, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+		cr_assert(h != MAP_FAILED);
+		h->header_size = cases[i].hsize;
+		memcpy(h->sensor_model, cases[i].model, cases[i].mlen);
+		h->sensitivity_mv[0] = cases[i].sens;
+		h->mounting = cases[i].mount;
+		munmap(h, size);
+		cr_assert_eq(fcntl(fd, F_ADD_SEALS, F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL), 0);
+		server_start(&sv);
+		memset(&rep, 0, sizeof rep);
+		int rc = raw_hello(sv.path, fd, size, &rep);
+		pthread_join(sv.th, NULL);
+		cr_assert_eq(rc, cases[i].expect, "case %zu: %d (%s)", i, rc, rep.message);
+		if (cases[i].field) {
+			cr_assert(strstr(rep.message, cases[i].field), "case %zu: %s", i, rep.message);
+		} else if (cases[i].hsize == HAV_SHM_HEADER_SIZE_V1) {
+			cr_assert_str_eq(sv.s.g.sensor_model, "", "case %zu", i);
+			for (int ax = 0; ax < 3; ax++)
+				cr_assert_eq(sv.s.g.sensitivity_mv[ax], 0.0f, "case %zu", i);
+			cr_assert_eq(sv.s.g.mounting, (uint32_t)HAV_SHM_MOUNT_UNKNOWN);
+			cr_assert_str_eq(sv.s.g.device_id, "raw");
+		} else {
+			cr_assert_str_eq(sv.s.g.sensor_model, "PCB 356A45");
+			cr_assert_eq(sv.s.g.sensitivity_mv[0], 10.2f);
+			cr_assert_eq(sv.s.g.sensitivity_mv[1], 0.0f);
+			cr_assert_eq(sv.s.g.mounting, (uint32_t)HAV_SHM_MOUNT_STUD);
+		}
+		close(fd);
+		server_stop(&sv);
+	}
+}
+
+/* The producer library checks the instrument before it connects, writes the full header and
+ * carries a good instrument; attach_cal (no instrument) sends it unknown. */
+Test(shm, producer_carries_the_instrument)
+{
+	hav_producer_config c;
+	hav_producer_instrument ins = {.sensor_model = "PCB 356A45", .sensitivity_mv = {10.2, 10.4,
+			     1e40}, .mounting = HAV_SHM_MOUNT_ADHESIVE};
+	hav_producer_calibration cal = {.time_s = 1797494400, .deviation_pct = -1.5};
+	struct server sv;
+	char err[256];
+	hav_producer *p;
+	size_t size;
+
+	hav_producer_config_default(&c, "ins-1", 10000.0);
+	c.socket_path = "/nonexistent/producer.sock"; /* refused before any connection */
+	cr_assert_null(hav_producer_attach_instr(&c, NULL, NULL, &ins, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "sensitivity_mv z"), "%s", err);
+	ins.sensitivity_mv[2] = 10.0;
+	ins.sensor_model = "a model name longer than 31 chars";
+	cr_assert_null(hav_producer_attach_instr(&c, NULL, NULL, &ins, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "sensor_model"), "%s", err);
+	ins.sensor_model = "PCB 356A45";
+	ins.mounting = 99;
+	cr_assert_null(hav_producer_attach_instr(&c, NULL, NULL, &ins, err, sizeof err));
+	cr_assert(strstr(err, "mounting"), "%s", err);
+	ins.mounting = HAV_SHM_MOUNT_ADHESIVE;
+
+	server_start(&sv);
+	c.socket_path = sv.path;
+	p = hav_producer_attach_instr(&c, "op-1", &cal, &ins, err, sizeof err);
+	pthread_join(sv.th, NULL);
+	cr_assert_not_null(p, "%s", err);
+	const hav_shm_header *h = hav_producer_shm(p, &size);
+	cr_assert_eq(h->header_size, 256u);
+	for (size_t k = 0; k < sizeof h->reserved1; k++)
+		cr_assert_eq(h->reserved1[k], 0);
+	cr_assert_str_eq(sv.s.g.sensor_model, "PCB 356A45");
+	cr_assert_eq(sv.s.g.sensitivity_mv[0], 10.2f);
+	cr_assert_eq(sv.s.g.sensitivity_mv[1], 10.4f);
+	cr_assert_eq(sv.s.g.sensitivity_mv[2], 10.0f);
+	cr_assert_eq(sv.s.g.mounting, (uint32_t)HAV_SHM_MOUNT_ADHESIVE);
+	cr_assert_eq(sv.s.g.calib_time_s, 1797494400);
+	cr_assert_str_eq(sv.s.g.operator_id, "op-1");
+	hav_producer_detach(p);
+	server_stop(&sv);
+
+	server_start(&sv);
+	p = hav_producer_attach_cal(&c, NULL, NULL, err, sizeof err);
+	pthread_join(sv.th, NULL);
+	cr_assert_not_null(p, "%s", err);
+	cr_assert_str_eq(sv.s.g.sensor_model, "");
+	cr_assert_eq(sv.s.g.sensitivity_mv[0], 0.0f);
+	cr_assert_eq(sv.s.g.mounting, (uint32_t)HAV_SHM_MOUNT_UNKNOWN);
+	hav_producer_detach(p);
+	server_stop(&sv);
+}
