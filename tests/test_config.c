@@ -92,7 +92,7 @@ Test(config, every_default_passes_its_key)
 	unsetenv("HAV_RUNTIME_DIR");
 	unsetenv("HAV_TOPIC_PREFIX");
 	hav_config_default(&d);
-	cr_assert_eq(n, 34u, "a new key: add it to every test of this file");
+	cr_assert_eq(n, 35u, "a new key: add it to every test of this file");
 	for (size_t i = 0; i < n; i++) {
 		cr_assert(hav_config_key_find(k[i].section, k[i].name) == &k[i],
 			  "[%s] %s is in the table twice", k[i].section, k[i].name);
@@ -332,6 +332,7 @@ static const struct { const char *section, *key, *value; char kind; const char *
 	{"operators", "models", "a=", 'M', "models: entry 1: \"\" is not 1..63 chars of"},
 	{"operators", "models", "a=X\"Y", 'M', "models: entry 1: \"X\"Y\" is not 1..63 chars of"},
 	{"operators", "models", "a=1;DROP", 'M', "models: entry 1: \"1;DROP\" is not"},
+	{"operators", "models", "@256", 'R', "models: \"aaaa"},
 	{"status", "interval_s", "x", 'M', "interval_s: \"x\" is not a number (expected 0.1 to 10)"},
 	{"status", "interval_s", "11", 'R', "interval_s: 11 is out of range (expected 0.1 to 10)"},
 	{"test", "hooks", "maybe", 'M', "hooks: \"maybe\" is not a boolean (expected true or false)"},
@@ -446,7 +447,7 @@ Test(config, reload_copies_the_marked_keys)
 {
 	static const char *const reload[] = {"log_level", "flush_interval_s", "rollover",
 					     "amplitude", "f_op_hz", "save_interval_s", "interval_s",
-					     "trigger", "trigger_floor", "declared"};
+					     "trigger", "trigger_floor", "declared", "models"};
 	size_t n;
 	const hav_config_key *k = hav_config_keys(&n);
 	hav_config a, b;

@@ -258,6 +258,9 @@ Test(partial, check_refuses_mode_times_beyond_the_trigger_time)
 	p.mode_s[HAV_PMODE_TRACKING] = 60;
 	p.mode_s[HAV_PMODE_HOLD] = 41;
 	cr_assert_eq(hav_partial_check(&p, 86400), -EINVAL);
+	/* at the trigger time again, then a span in its mode keeps them equal */
+	p.mode_s[HAV_PMODE_HOLD] = 40;
+	cr_assert_eq(hav_partial_check(&p, 86400), 0);
 	cr_assert_eq(hav_partial_add(&p, ahw, 1.0, 1, 0, HAV_PMODE_HOLD), 0);
 	cr_assert_eq(hav_partial_check(&p, 86400), 0);
 }
