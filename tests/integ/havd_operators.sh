@@ -27,13 +27,15 @@ expect2 "assign no operator" "expected DEVICE OPERATOR" "$CTL" assign rig-3
 expect2 "release extra" "expected DEVICE" "$CTL" release rig-3 bob
 expect2 "bad declared" "declared: entry 1" "$HAV_BIN/havd" --check-config \
 	--config <(printf '[operators]\ndeclared = rig-3\n')
+expect2 "bad model" "models: entry 1: \"A|B\" is not 1..63 chars of" "$HAV_BIN/havd" \
+	--check-config --config <(printf '[operators]\nmodels = rig-3=A|B\n')
 
 "$HAV_BIN/havsim" run --scenario steady --seed 4 --duration 8 --out "$T/a.wav" >/dev/null
 "$HAV_BIN/havsim" run --scenario steady --seed 5 --duration 6 --out "$T/b.wav" >/dev/null
 off_a=$("$R" --json "$T/a.wav") || fail "offline a"
 off_b=$("$R" --json "$T/b.wav") || fail "offline b"
 
-printf '[daemon]\nsim = off\n[operators]\ntrigger = always\ndeclared = rig-3=10\n' >"$T/havd.conf"
+printf '[daemon]\nsim = off\n[operators]\ntrigger = always\ndeclared = rig-3=10\nmodels = rig-3 = Atlas Copco RH 572E, rig-4=TE 1000 (AVR)\n' >"$T/havd.conf"
 start_havd --config "$T/havd.conf"
 printf '[dds]\ntopic_prefix = ops_\n' >"$T/fleet.conf"
 "$HAV_BIN/havfleet" --config "$T/fleet.conf" --duration 120 2>"$T/fleet.log" &
@@ -76,10 +78,27 @@ close_to "$(jget "$pa" 'o["declared_ahv"]')" 10 0 || fail "declared_ahv"
 close_to "$(jget "$pa" 'o["declared_a8"]')" "$("$PYTHON" -c 'print(10*(8/28800)**0.5)')" 1e-8 ||
 	fail "declared_a8"
 [ "$(jget "$pa" 'o["active"]')" = False ] || fail "rig-3 still active after its stream ended"
+# the tool's model from [operators] models; the stream named no sensor (havreplay); the
+# trigger time split over the absorber's modes (the recording has body axes: the tuner ran)
+[ "$(jget "$pa" 'o["tool_model"]')" = "Atlas Copco RH 572E" ] || fail "rig-3 tool_model"
+[ "$(jget "$pa" 'o["sensor_model"]')" = "" ] || fail "rig-3 sensor_model"
+[ "$(jget "$pa" 'o["mounting"]')" = unknown ] || fail "rig-3 mounting"
+[ "$(jget "$pa" 'o["sensitivity_mv"]["x"]')" = None ] || fail "rig-3 sensitivity"
+"$PYTHON" - "$pa" <<'PY' || fail "rig-3 mode_s: $pa"
+import json, sys
+o = json.loads(sys.argv[1]); m = o["mode_s"]
+assert list(m) == ["none", "off", "passive", "manual", "idle", "switched_off", "tracking",
+                   "hold", "fault"], m
+assert abs(sum(m.values()) - (o["trigger_time_s"] + o["excluded_s"])) < 1e-9, m
+assert m["none"] == 0 and m["switched_off"] + m["tracking"] + m["hold"] + m["idle"] > 0, m
+print("rig-3 modes:", {k: v for k, v in m.items() if v})
+PY
 pb=$(partial rig-4 alice)
 close_to "$(jget "$pb" 'o["ahv"]')" "$(jget "$off_b" 'o["ahv"]')" 1e-6 || fail "rig-4 ahv"
 [ "$(jget "$(partial rig-7 unassigned)" 'o["operator_id"]')" = unassigned ] || fail "rig-7"
 [ "$(jget "$(partial rig-5 bob)" 'o["declared_ahv"]')" = None ] || fail "undeclared not null"
+[ "$(jget "$pb" 'o["tool_model"]')" = "TE 1000 (AVR)" ] || fail "rig-4 tool_model"
+[ "$(jget "$(partial rig-5 bob)" 'o["tool_model"]')" = "" ] || fail "rig-5 has no model"
 
 # alice's day: sqrt(A_3(8)^2 + A_4(8)^2), points add; bob's from rig-5 alone
 want=$("$PYTHON" -c 'import json,sys,math
