@@ -12,6 +12,8 @@
 //          mutations reach the stream rules and the ring), and the hello's magic and type
 //   bit 3  fix the hello's size to the memfd's
 //   bit 4  number the ring frames (seq = index) and set write_idx to the frames given
+//   bit 5  with bit 2: a first-version header (header_size HAV_SHM_HEADER_SIZE_V1), whose
+//          memory after byte 200 (the instrument's place) havd must not take
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -43,7 +45,7 @@ static int fz_memfd(const uint8_t *d, size_t n, unsigned mode, size_t *size)
 		memcpy(&h, buf, sizeof h);
 		h.magic = HAV_SHM_MAGIC;
 		h.version = HAV_SHM_VERSION;
-		h.header_size = sizeof(hav_shm_header);
+		h.header_size = mode & 32 ? HAV_SHM_HEADER_SIZE_V1 : sizeof(hav_shm_header);
 		h.frame_size = sizeof(hav_shm_frame);
 		h.ring_offset = HAV_SHM_RING_OFFSET;
 		h.total_size = sz;
@@ -128,6 +130,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	FZ_ASSERT(s.mask + 1 >= HAV_SHM_CAP_MIN && ((s.mask + 1) & s.mask) == 0, "mask %#x",
 		  s.mask);
 	FZ_ASSERT(s.g.fs_hz >= HAV_SHM_FS_MIN && s.g.fs_hz <= HAV_SHM_FS_MAX, "fs %g", s.g.fs_hz);
+	{
+		/* the instrument taken is the ABI's, and none at all from a first-version header */
+		const hav_shm_header *mh = s.map;
+		char why[200];
+		FZ_ASSERT(hav_shm_instrument_check(s.g.sensor_model, sizeof s.g.sensor_model,
+						   s.g.sensitivity_mv, s.g.mounting, why,
+						   sizeof why) == 0, "instrument taken: %s", why);
+		if (mh->header_size == HAV_SHM_HEADER_SIZE_V1)
+			FZ_ASSERT(!s.g.sensor_model[0] && !s.g.mounting && s.g.sensitivity_mv[0] == 0.0f &&
+				  s.g.sensitivity_mv[1] == 0.0f && s.g.sensitivity_mv[2] == 0.0f,
+				  "an instrument from a first-version header");
+	}
 	for (int k = 0; k < 8; k++) {
 		ssize_t n = hav_ingest_read_p(&s, out, pres, 1024, 0);
 		if (n <= 0)
