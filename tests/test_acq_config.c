@@ -180,3 +180,92 @@ Test(acq_config, every_key_in_the_manual)
 			  name, item);
 	}
 }
+
+/* [sensor] model and mounting reach the stream's instrument; the sensitivity per handle axis
+ * is the [alsa] sensitivity of the channel mapped to it, V -> mV per m/s^2 */
+Test(acq_config, sensor_keys_and_the_instrument)
+{
+	hav_producer_instrument ins;
+	acq_config c;
+	char err[300];
+
+	write_conf("[device]\nid = drill-7\nchannels = z,-,x,y\n"
+		   "[alsa]\nfull_scale_v = 10\nsensitivity = 0.00103,0.005,0.00104,0.00102\n"
+		   "[sensor]\nmodel = PCB 356A45 (ICP)\nmounting = adaptor\n");
+	cr_assert_eq(load(&c, err, sizeof err, 3, "--config", conf), 0, "%s", err);
+	cr_assert_str_eq(c.sensor_model, "PCB 356A45 (ICP)");
+	cr_assert_eq(c.mounting, (uint32_t)HAV_SHM_MOUNT_ADAPTOR);
+	acq_config_instrument(&c, c.map, c.nmap, &ins);
+	cr_assert_str_eq(ins.sensor_model, "PCB 356A45 (ICP)");
+	cr_assert_eq(ins.mounting, (unsigned)HAV_SHM_MOUNT_ADAPTOR);
+	HAV_CHECK_REL(ins.sensitivity_mv[0], 1.04, 1e-12);
+	HAV_CHECK_REL(ins.sensitivity_mv[1], 1.02, 1e-12);
+	HAV_CHECK_REL(ins.sensitivity_mv[2], 1.03, 1e-12);
+	/* the option wins; one sensitivity for all; an axis without a channel has none */
+	write_conf("[device]\nid = drill-7\nchannels = x,y\n[alsa]\nfull_scale_v = 10\n"
+		   "sensitivity = 0.01\n[sensor]\nmounting = stud\n");
+	cr_assert_eq(load(&c, err, sizeof err, 5, "--config", conf, "--mounting", "magnet"), 0,
+		     "%s", err);
+	cr_assert_eq(c.mounting, (uint32_t)HAV_SHM_MOUNT_MAGNET);
+	cr_assert_str_eq(c.sensor_model, "");
+	acq_config_instrument(&c, c.map, c.nmap, &ins);
+	HAV_CHECK_REL(ins.sensitivity_mv[0], 10.0, 1e-12);
+	HAV_CHECK_REL(ins.sensitivity_mv[1], 10.0, 1e-12);
+	cr_assert_eq(ins.sensitivity_mv[2], 0.0);
+	/* by --scale: no sensitivity given, none reported; the default mounting is unknown */
+	cr_assert_eq(load(&c, err, sizeof err, 5, "--device-id", "a", "--scale", "50"), 0, "%s",
+		     err);
+	cr_assert_eq(c.mounting, (uint32_t)HAV_SHM_MOUNT_UNKNOWN);
+	int map3[3] = {HAV_CH_X, HAV_CH_Y, HAV_CH_Z};
+	acq_config_instrument(&c, map3, 3, &ins);
+	cr_assert(ins.sensitivity_mv[0] == 0.0 && ins.sensitivity_mv[1] == 0.0 &&
+		  ins.sensitivity_mv[2] == 0.0);
+	/* IIO: a digital sensor, no sensitivity, whatever [alsa] says */
+	cr_assert_eq(load(&c, err, sizeof err, 11, "--backend", "iio", "--iio", "adxl355",
+			  "--device-id", "g-2", "--sensor-model", "ADXL355", "--mounting", "clamp"),
+		     0, "%s", err);
+	c.nsens = 1;
+	c.sens[0] = 0.01;
+	acq_config_instrument(&c, map3, 3, &ins);
+	cr_assert_str_eq(ins.sensor_model, "ADXL355");
+	cr_assert_eq(ins.mounting, (unsigned)HAV_SHM_MOUNT_CLAMP);
+	cr_assert(ins.sensitivity_mv[0] == 0.0 && ins.sensitivity_mv[2] == 0.0);
+}
+
+/* hostile [sensor] values are refused with file, line and key, in one line */
+Test(acq_config, sensor_keys_malformed)
+{
+	/* (the file's values are trimmed: the spaces are tried as options below) */
+	const char *models[] = {"PCB\"1", "PCB;rm", "PCB\x1b[1m", "caf\xc3\xa9",
+				"0123456789012345678901234567890x"};
+	char text[200];
+
+	for (size_t i = 0; i < sizeof models / sizeof models[0]; i++) {
+		acq_config c;
+		char err[300];
+		snprintf(text, sizeof text, "[device]\nid = a\n[alsa]\nscale = 1\n[sensor]\n"
+			 "model = %s\n", models[i]);
+		write_conf(text);
+		cr_assert_eq(load(&c, err, sizeof err, 3, "--config", conf), -EINVAL, "%s", models[i]);
+		cr_assert(strstr(err, "a.conf:6: [sensor] model: "), "%s: %s", models[i], err);
+		cr_assert(!strchr(err, '\n') && !strchr(err, 0x1b) && !strchr(err, '\xc3'), "%s", err);
+	}
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n[sensor]\nmounting = glue\n",
+	    "a.conf:6: [sensor] mounting: \"glue\" is unknown (expected unknown, adaptor, clamp, "
+	    "stud, adhesive, magnet)", 0, NULL, NULL);
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n[sensor]\nmounting = 3\n",
+	    "a.conf:6: [sensor] mounting", 0, NULL, NULL);
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n", "--mounting: \"Stud\" is unknown", 2,
+	    "--mounting", "Stud");
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n", "--sensor-model: \"a\\tb\"", 2,
+	    "--sensor-model", "a\tb");
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n", "--sensor-model: \" PCB\" is not", 2,
+	    "--sensor-model", " PCB");
+	bad("[device]\nid = a\n[alsa]\nscale = 1\n", "--sensor-model: \"PCB \" is not", 2,
+	    "--sensor-model", "PCB ");
+	/* a sensitivity beyond what havd records (the ABI's 1e-3 to 1e5 mV per m/s^2) */
+	bad("[device]\nid = a\n[alsa]\nfull_scale_v = 1\nsensitivity = 0.0000005\n",
+	    "a.conf:5: [alsa] sensitivity", 0, NULL, NULL);
+	bad("[device]\nid = a\n[alsa]\nfull_scale_v = 1\nsensitivity = 1,200\n",
+	    "a.conf:5: [alsa] sensitivity", 0, NULL, NULL);
+}

@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <getopt.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -118,9 +119,41 @@ static int acq_parse_list(const char *v, double lo, double hi, double *out, int 
 	return 0;
 }
 
+/* V per m/s^2: what the ABI's sensitivity_mv takes (HAV_SHM_SENSITIVITY_MIN..MAX mV), so
+ * that every accepted value reaches havd */
 static int acq_check_sensitivity(acq_config *c, const char *v, char *why, size_t whylen)
 {
-	return acq_parse_list(v, 1e-9, 1e3, c->sens, &c->nsens, why, whylen);
+	return acq_parse_list(v, 1e-6, 100.0, c->sens, &c->nsens, why, whylen);
+}
+
+static int acq_check_model(acq_config *c, const char *v, char *why, size_t whylen)
+{
+	char esc[HAV_DEVICE_ID_ESCAPED_SIZE];
+
+	(void)c;
+	if (!*v || hav_model_valid(v, HAV_SHM_SENSOR_MODEL_MAX - 1))
+		return 0;
+	/* a length, not an error: the message stays one line of printable ASCII */
+	(void)hav_device_id_escape(esc, sizeof esc, v, SIZE_MAX);
+	snprintf(why, whylen, "\"%s\" is not 1 to %d " HAV_MODEL_RULE, esc,
+		 HAV_SHM_SENSOR_MODEL_MAX - 1);
+	return -EINVAL;
+}
+
+static int acq_check_mounting(acq_config *c, const char *v, char *why, size_t whylen)
+{
+	int m = hav_shm_mounting_from_name(v);
+	char list[120] = "";
+
+	if (m >= 0) {
+		c->mounting = (uint32_t)m;
+		return 0;
+	}
+	for (uint32_t i = 0; i < HAV_SHM_MOUNTINGS; i++)
+		snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", i ? ", " : "",
+			 hav_shm_mounting_name(i));
+	snprintf(why, whylen, "\"%s\" is unknown (expected %s)", v, list);
+	return -EINVAL;
 }
 
 static int acq_check_factor(acq_config *c, const char *v, char *why, size_t whylen)
@@ -195,6 +228,11 @@ static const acq_key acq_keys[] = {
 	 .doc = "enable the timestamp channel (when the device has one) and time by it"},
 	{"iio", "buffer_s", NULL, ACQ_K_NUM, ACQ_F(iio_buffer_s), 0.01, 10, .def = "0.5",
 	 .doc = "the kernel buffer (buffer/length), s of scans"},
+	{"sensor", "model", "sensor-model", ACQ_K_STR, ACQ_F(sensor_model), .check = acq_check_model,
+	 .def = "", .arg = "MODEL", .doc = "the handle sensor's model, for havd's exposure records"},
+	{"sensor", "mounting", "mounting", ACQ_K_STR, ACQ_F(mounting_name),
+	 .check = acq_check_mounting, .def = "unknown", .arg = "HOW",
+	 .doc = "how the handle sensor is fixed: unknown, adaptor, clamp, stud, adhesive, magnet"},
 	{"calibration", "factor", NULL, ACQ_K_STR, ACQ_F(factor), .check = acq_check_factor,
 	 .def = "", .doc = "calibration factor per capture channel, 0.1 to 10 (one value: all)"},
 	{"calibration", "axis", "axis", ACQ_K_STR, ACQ_F(axis), .check = acq_check_axis,
@@ -433,6 +471,20 @@ double acq_config_factor(const acq_config *c, int ch)
 	if (c->ncalib == 1)
 		return c->calib[0];
 	return ch >= 0 && ch < c->ncalib ? c->calib[ch] : 1.0;
+}
+
+void acq_config_instrument(const acq_config *c, const int *map, int nch,
+			   hav_producer_instrument *ins)
+{
+	memset(ins, 0, sizeof *ins);
+	ins->sensor_model = c->sensor_model;
+	ins->mounting = c->mounting;
+	if (c->backend != ACQ_BACKEND_ALSA || c->nsens == 0)
+		return;
+	for (int ch = 0; ch < nch; ch++)
+		if (map[ch] >= HAV_CH_X && map[ch] <= HAV_CH_Z &&
+		    (c->nsens == 1 || ch < c->nsens))
+			ins->sensitivity_mv[map[ch]] = 1e3 * c->sens[c->nsens == 1 ? 0 : ch];
 }
 
 int acq_config_finish(acq_config *c, char *err, size_t errlen)

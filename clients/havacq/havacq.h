@@ -50,6 +50,9 @@ typedef struct acq_config {
 	char trigger[64];        /**< written to trigger/current_trigger when set */
 	int timestamp;           /**< enable the timestamp channel when the device has one */
 	double iio_buffer_s;     /**< buffer/length, s of scans */
+	/* [sensor] the handle sensor, sent to havd with the stream (hav_producer_attach_instr) */
+	char sensor_model[HAV_SHM_SENSOR_MODEL_MAX]; /**< "" unknown, else HAV_MODEL_RULE */
+	char mounting_name[16];  /**< a hav_shm_mounting_name */
 	/* [calibration] */
 	char factor[256];        /**< calibration factor per capture channel (one value: all) */
 	double ref_hz, ref_level, seconds, tolerance_pct, freq_tolerance_pct;
@@ -66,6 +69,7 @@ typedef struct acq_config {
 	double calib[ACQ_CH_MAX];
 	int ncalib;
 	int axis_slot;           /**< slot of --axis */
+	uint32_t mounting;       /**< enum hav_shm_mounting of mounting_name */
 } acq_config;
 
 /**
@@ -84,6 +88,14 @@ int acq_config_key(size_t i, const char **section, const char **name, const char
 		   const char **def);
 /** Calibration factor of capture channel ch (1 when not configured). */
 double acq_config_factor(const acq_config *c, int ch);
+/**
+ * The handle sensor as havacq reports it to havd: [sensor] model and mounting, and per handle
+ * axis the [alsa] sensitivity of the capture channel mapped to it, in mV per m/s^2 (0: no
+ * channel, no sensitivity given, or IIO: a digital sensor has none).
+ * @param map  slot per capture channel (nch of them), as the stream maps them
+ */
+void acq_config_instrument(const acq_config *c, const int *map, int nch,
+			   hav_producer_instrument *ins);
 /** Name of a slot of the map: "x".."body_z", "pressure", "-". */
 const char *acq_slot_name(int slot);
 

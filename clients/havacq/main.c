@@ -61,6 +61,7 @@ typedef struct acq_run {
 	uint64_t next_attach, next_open, next_report;
 	int attach_failing, open_failing, ready;
 	int calib_warned;      /* the calibration record's problem was said (once per problem) */
+	hav_producer_instrument ins; /* the handle sensor, with the stream's map */
 	double fs_hz;
 } acq_run;
 
@@ -111,6 +112,7 @@ static int acq_map_setup(acq_run *r, char *err, size_t errlen)
 		}
 	if (r->pc.range > HAV_SHM_RANGE_MAX)
 		r->pc.range = 0.0; /* beyond what the ABI declares: unknown */
+	acq_config_instrument(c, r->map, r->nch, &r->ins);
 	return 0;
 }
 
@@ -173,14 +175,16 @@ static int acq_attach(acq_run *r)
 	} else {
 		r->calib_warned = 0;
 	}
-	r->p = hav_producer_attach_cal(&r->pc, r->c->operator_id, &cal, err, sizeof err);
+	r->p = hav_producer_attach_instr(&r->pc, r->c->operator_id, &cal, &r->ins, err,
+					 sizeof err);
 	if (!r->p && errno == EINVAL && cal.time_s) {
 		/* the record passed our reading but not the ABI's rule (a deviation beyond it,
 		 * a time ahead of this clock): the same as an untrusted record */
 		acq_log(ACQ_LOG_WARN, "calibration record refused: %s: the stream goes out with no "
 			"check on record", err);
 		memset(&cal, 0, sizeof cal);
-		r->p = hav_producer_attach_cal(&r->pc, r->c->operator_id, &cal, err, sizeof err);
+		r->p = hav_producer_attach_instr(&r->pc, r->c->operator_id, &cal, &r->ins, err,
+						 sizeof err);
 	}
 	if (!r->p) {
 		if (errno == EINVAL) {
@@ -205,8 +209,12 @@ static int acq_attach(acq_run *r)
 		snprintf(calt, sizeof calt, "calibration checked %s, deviation %+.2f %%", when,
 			 cal.deviation_pct);
 	}
-	acq_log(ACQ_LOG_NOTICE, "attached to havd at %s%s (%s; %s)", r->sock,
-		r->attach_failing ? " after retrying" : "", r->src->desc, calt);
+	char sens[96] = "";
+	if (r->c->sensor_model[0] || r->c->mounting != HAV_SHM_MOUNT_UNKNOWN)
+		snprintf(sens, sizeof sens, "; sensor %s, mounting %s",
+			 r->c->sensor_model[0] ? r->c->sensor_model : "unknown", r->c->mounting_name);
+	acq_log(ACQ_LOG_NOTICE, "attached to havd at %s%s (%s; %s%s)", r->sock,
+		r->attach_failing ? " after retrying" : "", r->src->desc, calt, sens);
 	r->attach_failing = 0;
 	if (!r->ready) {
 		sd_notify(0, "READY=1");
