@@ -84,6 +84,36 @@ done
 close_to "$(jget "$live" 'o["exposure_time_s"]')" "$(jget "$offline" 'o["included_s"]')" 1e-9 ||
 	fail "counted time: havd $(jget "$live" 'o["exposure_time_s"]') s, havreplay $(jget "$offline" 'o["included_s"]') s"
 
+# the handle sensor from [sensor] and the [alsa] sensitivities (V per m/s^2) of the channels
+# mapped to x, y, z reaches havd's attach line, in mV per m/s^2 (x,z,y: y's is the third)
+cat >"$T/sensor.conf" <<EOF
+[device]
+id = acq-n
+channels = x,z,y
+[alsa]
+pcm = vib
+full_scale_v = 0.5
+sensitivity = 0.0102, 0.0098, 0.01
+[sensor]
+model = PCB 356A45
+mounting = adaptor
+EOF
+"$A" --config "$T/sensor.conf" >/dev/null 2>"$T/n.log" &
+NP=$!
+for _ in $(seq 40); do grep -q 'attached: device acq-n' "$T/havd.log" && break; sleep 0.1; done
+kill -TERM "$NP"
+wait "$NP" || fail "havacq exited $? on SIGTERM: $(cat "$T/n.log")"
+grep -q 'attached: device acq-n, .*, sensor PCB 356A45 (10.2/10/9.8 mV per m/s^2, mounting adaptor)' \
+	"$T/havd.log" || fail "havd's attach line names no sensor: $(grep 'device acq-n' "$T/havd.log")"
+grep -q 'sensor PCB 356A45, mounting adaptor' "$T/n.log" || fail "havacq's attach line: $(cat "$T/n.log")"
+# a hostile [sensor] model: exit 2, one line naming the file, the line and the key
+printf '[device]\nid = acq-n\n[alsa]\nscale = 50\n[sensor]\nmodel = x"; rm -rf\n' >"$T/bads.conf"
+set +e
+"$A" --config "$T/bads.conf" >/dev/null 2>"$T/bads.log"; rc=$?
+set -e
+[ "$rc" = 2 ] && [ "$(wc -l <"$T/bads.log")" = 1 ] &&
+	grep -q 'bads.conf:6: \[sensor\] model: ' "$T/bads.log" || fail "bad model: exit $rc: $(cat "$T/bads.log")"
+
 # an xrun: the reader stopped for 1.5 s, three times the 0.5 s buffer
 "$A" --device-id acq-x --pcm vib --scale 50 --json >"$T/x.json" 2>"$T/x.log" &
 XP=$!

@@ -58,7 +58,7 @@ start_havd
 
 # 1. adxl372-like: be:s12/16>>4, 0.958 m/s^2 per LSB, timestamp channel, 1600 Hz
 $FX make "$T/sys" "$T/dev" --timestamp --fs 1600 --scale 0.958
-run_case be 3 -- --operator badge-0042
+run_case be 3 -- --operator badge-0042 --sensor-model "ADXL372 (eval)" --mounting stud
 o=$(cat "$T/be.json")
 [ "$(jget "$o" 'o["frames"]')" = 4800 ] || fail "be: not every scan read"
 [ "$(jget "$o" 'o["overruns"]')$(jget "$o" 'o["dropped"]')" = 00 ] || fail "be: overruns or drops"
@@ -70,6 +70,10 @@ same_dose be 1600 1961
 # the operator named with --operator holds the tool in havd (its partial)
 p=$("$HAV_BIN/havctl" echo partial --device be --json --timeout 2 | tail -n 1)
 [ "$(jget "$p" 'o["operator_id"]')" = badge-0042 ] || fail "be: --operator not in havd's partial: $p"
+# the sensor reaches havd's attach line; a digital sensor has no sensitivity (0: unknown)
+grep -q 'attached: device be, .*, sensor ADXL372 (eval) (0/0/0 mV per m/s^2, mounting stud)' \
+	"$T/havd.log" || fail "be: havd's attach line names no sensor: $(grep 'device be' "$T/havd.log")"
+grep -q 'sensor ADXL372 (eval), mounting stud' "$T/be.log" || fail "be: $(cat "$T/be.log")"
 
 # 2. adxl355-like: le:s20/32>>4 with an offset, no timestamp, y disabled, 4000 Hz
 rm -rf "$T/sys" "$T/dev"
