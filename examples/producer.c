@@ -36,7 +36,12 @@ int main(int argc, char **argv)
 	}
 	hav_producer_config_default(&c, device, FS_HZ);
 	c.range = 2000.0; /* the sensor's full scale, m/s^2: enables havd's overload check */
-	if (!(p = hav_producer_attach(&c, err, sizeof err))) {
+	/* the handle sensor, for the exposure records (optional: hav_producer_attach has none);
+	 * sensitivities from its calibration sheet, mV per m/s^2, 0 where not known */
+	hav_producer_instrument ins = {.sensor_model = "PCB 356A45",
+				       .sensitivity_mv = {10.2, 10.4, 10.1},
+				       .mounting = HAV_SHM_MOUNT_ADAPTOR};
+	if (!(p = hav_producer_attach_instr(&c, NULL, NULL, &ins, err, sizeof err))) {
 		fprintf(stderr, "producer: %s\n", err);
 		return 1;
 	}
