@@ -87,6 +87,9 @@ close_to "$9" 2.0 1e-9 || fail "exposure_time_s $9, expected the 2.0 s sent"
 want=$(PYTHONPATH=tests/support "$PYTHON" -c 'from ref_ahw import H; print(10 / 2**0.5 * abs(H(31.5)))')
 close_to "$3" "$want" 0.005 || fail "ahv $3 is not the weighted sine's $want"
 grep -q "(ex-dev) detached after 20000 frames" "$T/havd.log" || fail "havd did not log the detach"
+# the example names its sensor through the installed library (hav_producer_attach_instr)
+grep -q 'attached: device ex-dev, .*, sensor PCB 356A45 (10.2/10.4/10.1 mV per m/s^2, mounting adaptor)' \
+	"$T/havd.log" || fail "havd's attach line names no sensor: $(grep 'device ex-dev' "$T/havd.log")"
 stop_havd
 make --no-print-directory -s uninstall BUILD="$BUILD" DESTDIR="$D" PREFIX=/usr/local
 left=$(find "$D" -type f -o -type l)
