@@ -368,6 +368,22 @@ static void ring_open(struct ring *r, hav_ingest_stream *s, uint32_t cap)
 	s->mask = cap - 1;
 }
 
+/* main + RT: a stream occupant without a tuner over a new ring of 4096 frames, ACTIVE */
+static void occupy_stream(hav_slot *sl, struct ring *r, const char *id, uint64_t gen)
+{
+	hav_pipeline_config pc;
+
+	ring_open(r, &sl->s, 4096);
+	sl->is_sim = 0;
+	snprintf(sl->device_id, sizeof sl->device_id, "%s", id);
+	hav_pipeline_config_default(&pc, FS);
+	sl->pl = hav_pipeline_create(&pc);
+	cr_assert(sl->pl);
+	atomic_store(&sl->gen, gen);
+	atomic_store(&sl->state, HAV_SLOT_READY);
+	rt_activate(sl);
+}
+
 /* the producer: n frames of a 80-Hz sine stamped t0 + k * step (ns) */
 static void ring_write(struct ring *r, uint64_t n, uint64_t t0, int64_t step)
 {
@@ -742,7 +758,6 @@ Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
 {
 	hav_engine *e = hav_engine_create(1.0);
 	hav_slot *sl = &e->slot[2];
-	hav_pipeline_config pc;
 	hav_result res;
 	struct ring r;
 	uint64_t t0 = mono_ns(), last_t = 0, n = 0;
@@ -750,15 +765,7 @@ Test(engine, backwards_time_faults_the_stream_and_keeps_its_dose)
 
 	memset(&st, 0, sizeof st); /* read only after a result set it (n == 13 below) */
 
-	ring_open(&r, &sl->s, 4096);
-	sl->is_sim = 0;
-	snprintf(sl->device_id, sizeof sl->device_id, "dev-T");
-	hav_pipeline_config_default(&pc, FS);
-	sl->pl = hav_pipeline_create(&pc);
-	cr_assert(sl->pl);
-	atomic_store(&sl->gen, 31);
-	atomic_store(&sl->state, HAV_SLOT_READY);
-	rt_activate(sl);
+	occupy_stream(sl, &r, "dev-T", 31);
 	ring_write(&r, 1000, t0 - 2 * SEC, 1000000); /* 1 s of good frames */
 	hav_engine_run_slot(e, sl, 2, mono_ns());
 	cr_assert_eq(atomic_load(&sl->state), HAV_SLOT_ACTIVE);
@@ -833,26 +840,18 @@ Test(engine, results_carry_the_streams_instrument)
 {
 	hav_engine *e = hav_engine_create(1.0);
 	hav_slot *sl = &e->slot[4];
-	hav_pipeline_config pc;
 	hav_result res;
 	struct ring r;
 	int n = 0;
 
 	cr_assert(e);
-	ring_open(&r, &sl->s, 4096);
+	occupy_stream(sl, &r, "dev-I", 41);
+	/* as hav_ingest_attach copies it from the header */
 	snprintf(sl->s.g.sensor_model, sizeof sl->s.g.sensor_model, "PCB 356A45");
 	sl->s.g.sensitivity_mv[0] = 10.2f;
 	sl->s.g.sensitivity_mv[1] = 10.4f;
 	sl->s.g.sensitivity_mv[2] = 0.0f;
 	sl->s.g.mounting = HAV_SHM_MOUNT_ADAPTOR;
-	sl->is_sim = 0;
-	snprintf(sl->device_id, sizeof sl->device_id, "dev-I");
-	hav_pipeline_config_default(&pc, FS);
-	sl->pl = hav_pipeline_create(&pc);
-	cr_assert(sl->pl);
-	atomic_store(&sl->gen, 41);
-	atomic_store(&sl->state, HAV_SLOT_READY);
-	rt_activate(sl);
 	ring_write(&r, 300, mono_ns() - SEC, 1000000);
 	hav_engine_run_slot(e, sl, 4, mono_ns());
 	while (hav_engine_pop(e, &res)) {

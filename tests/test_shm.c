@@ -390,6 +390,19 @@ static int make_memfd(size_t size, int seal, uint32_t magic_ok, uint32_t cap)
 	return fd;
 }
 
+/* A raw producer's hello with memfd fd (of size bytes) to a fresh server, answered: the
+ * reply's status (sv is to be stopped by the caller). */
+static int hello_to_server(struct server *sv, int fd, size_t size, hav_shm_reply *rep)
+{
+	int rc;
+
+	server_start(sv);
+	memset(rep, 0, sizeof *rep);
+	rc = raw_hello(sv->path, fd, size, rep);
+	pthread_join(sv->th, NULL);
+	return rc;
+}
+
 Test(shm, hostile_hellos_are_refused)
 {
 	size_t size = HAV_SHM_RING_OFFSET + 256 * sizeof(hav_shm_frame);
@@ -407,10 +420,7 @@ Test(shm, hostile_hellos_are_refused)
 		hav_shm_reply rep;
 		int fd = cases[i].fd ? make_memfd(size, cases[i].seal, (uint32_t)cases[i].magic,
 						  cases[i].cap) : -1;
-		server_start(&sv);
-		memset(&rep, 0, sizeof rep);
-		int rc = raw_hello(sv.path, fd, size, &rep);
-		pthread_join(sv.th, NULL);
+		int rc = hello_to_server(&sv, fd, size, &rep);
 		cr_assert_eq(rc, cases[i].expect, "case %zu: %d (%s)", i, rc, rep.message);
 		if (fd >= 0)
 			close(fd);
@@ -730,10 +740,7 @@ Test(shm, hostile_calibration_in_the_header_is_refused)
 		h->calib_time_s = cases[i].t;
 		h->calib_deviation_pct = cases[i].dev;
 		munmap(h, size);
-		server_start(&sv);
-		memset(&rep, 0, sizeof rep);
-		int rc = raw_hello(sv.path, fd, size, &rep);
-		pthread_join(sv.th, NULL);
+		int rc = hello_to_server(&sv, fd, size, &rep);
 		cr_assert_eq(rc, cases[i].expect, "case %zu: %d (%s)", i, rc, rep.message);
 		if (cases[i].field)
 			cr_assert(strstr(rep.message, cases[i].field), "case %zu: %s", i, rep.message);
@@ -877,7 +884,7 @@ Test(shm, header_instrument_and_the_first_version)
 	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
 		struct server sv;
 		hav_shm_reply rep;
-		int fd = make_memfd(size, 0, 1, 256);
+		int fd = make_memfd(size, 1, 1, 256); /* sealed: still writable */
 		hav_shm_header *h = mmap(NULL, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
 		cr_assert(h != MAP_FAILED);
 		h->header_size = cases[i].hsize;
@@ -885,11 +892,7 @@ Test(shm, header_instrument_and_the_first_version)
 		h->sensitivity_mv[0] = cases[i].sens;
 		h->mounting = cases[i].mount;
 		munmap(h, size);
-		cr_assert_eq(fcntl(fd, F_ADD_SEALS, F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL), 0);
-		server_start(&sv);
-		memset(&rep, 0, sizeof rep);
-		int rc = raw_hello(sv.path, fd, size, &rep);
-		pthread_join(sv.th, NULL);
+		int rc = hello_to_server(&sv, fd, size, &rep);
 		cr_assert_eq(rc, cases[i].expect, "case %zu: %d (%s)", i, rc, rep.message);
 		if (cases[i].field) {
 			cr_assert(strstr(rep.message, cases[i].field), "case %zu: %s", i, rep.message);
