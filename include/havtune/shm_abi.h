@@ -127,7 +127,9 @@ typedef struct hav_shm_frame {
 typedef struct hav_shm_header {
 	uint64_t magic;          /**< HAV_SHM_MAGIC */
 	uint32_t version;        /**< HAV_SHM_VERSION */
-	uint32_t header_size;    /**< sizeof(hav_shm_header) */
+	/** sizeof(hav_shm_header) (256); havd also takes HAV_SHM_HEADER_SIZE_V1 from an older
+	 *  producer, copying only those bytes (the instrument below then unknown) */
+	uint32_t header_size;
 	uint32_t frame_size;     /**< sizeof(hav_shm_frame) */
 	uint32_t capacity;       /**< frames in the ring, power of two, CAP_MIN..CAP_MAX */
 	uint64_t ring_offset;    /**< HAV_SHM_RING_OFFSET */
