@@ -88,26 +88,6 @@ HAV_API int hav_operator_id_valid(const char *id);
 HAV_API int hav_model_valid(const char *s, size_t max);
 
 /**
- * Write id as printable ASCII for a message or a log line, so that a hostile id (an invalid
- * one from a command line, a DDS command or a producer's hello) can neither forge a line nor
- * hide what it was. Bytes 0x20..0x7e are copied, but for the backslash and the double quote,
- * which get a backslash before them; newline, carriage return and tab become the two
- * characters \n, \r and \t; any other byte (control, DEL, non-ASCII: the UTF-8 of e-acute is
- * \xc3\xa9) becomes \xHH. A valid device id is written unchanged. Meant for every name of the
- * contract a message quotes (a topic prefix too). When the escape does not fit, out ends with
- * "..." after the last whole escaped byte that fits.
- * @param out     receives the escape, NUL-terminated whenever outlen > 0; may be NULL when
- *                outlen is 0 (to measure)
- * @param outlen  size of out, bytes, 0..SIZE_MAX; HAV_DEVICE_ID_ESCAPED_SIZE holds the escape
- *                of any ABI-sized field
- * @param id      the bytes to escape: up to the first NUL or idlen bytes, whichever comes
- *                first (a fixed-size field need not be terminated); NULL is written (null)
- * @param idlen   most bytes of id read, 0..SIZE_MAX (SIZE_MAX for a NUL-terminated string)
- * @return the length of the whole escape, without the NUL: >= outlen when out was cut
- */
-HAV_API size_t hav_device_id_escape(char *out, size_t outlen, const char *id, size_t idlen);
-
-/**
  * Whether prefix is a valid topic prefix.
  * @param prefix  NUL-terminated string, or NULL (not valid); "" is valid
  * @return 1 when prefix is HAV_TOPIC_PREFIX_RULE, else 0

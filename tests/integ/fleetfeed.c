@@ -10,6 +10,7 @@
 #include <dds/dds.h>
 
 #include "exposure.h"
+#include "partial.h"
 #include "havtune/havtune.h"
 #include "havtune/topics.h"
 
@@ -83,7 +84,7 @@ static int pub(dds_entity_t pp, double linger)
 
 	while (fgets(line, sizeof line, stdin)) {
 		havtune_Partial s;
-		double flag_s[8] = {0}, ahv, t, excl = 0, ovl = 0, run = -1, sl;
+		double flag_s[8] = {0}, mode_s[HAV_PMODE_COUNT] = {0}, ahv, t, excl = 0, ovl = 0, run = -1, sl;
 		int active = 1;
 		char dev[64], op[64], day[32];
 
@@ -114,6 +115,17 @@ static int pub(dds_entity_t pp, double linger)
 		s.run_ahv = run >= 0 ? run : ahv;
 		s.active = active != 0;
 		s.declared_ahv = s.declared_a8 = NAN;
+		/* the instrument chain and the modes a stream from havacq would bring: the whole
+		 * trigger time tracked */
+		snprintf(s.tool_model, sizeof s.tool_model, "RH 572E");
+		snprintf(s.sensor_model, sizeof s.sensor_model, "356A02");
+		s.sensitivity_mv.x = 1.04;
+		s.sensitivity_mv.y = 1.021;
+		s.sensitivity_mv.z = 0.987;
+		snprintf(s.mounting, sizeof s.mounting, "adaptor");
+		mode_s[HAV_PMODE_TRACKING] = t + excl;
+		s.mode_s._length = s.mode_s._maximum = HAV_PMODE_COUNT;
+		s.mode_s._buffer = mode_s;
 		if (dds_write(wr, &s) < 0) {
 			fprintf(stderr, "fleetfeed: write failed\n");
 			return 1;
