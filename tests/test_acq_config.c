@@ -269,3 +269,19 @@ Test(acq_config, sensor_keys_malformed)
 	bad("[device]\nid = a\n[alsa]\nfull_scale_v = 1\nsensitivity = 1,200\n",
 	    "a.conf:5: [alsa] sensitivity", 0, NULL, NULL);
 }
+
+/* The shipped example configurations load as they are (the package installs them). */
+Test(acq_config, the_example_files_load)
+{
+	static const char *const files[] = {"systemd/havacq-alsa.conf", "systemd/havacq-iio.conf"};
+	acq_config c;
+	char err[300], path[256];
+
+	for (size_t i = 0; i < sizeof files / sizeof *files; i++) {
+		/* the tests run from the source tree */
+		snprintf(path, sizeof path, "%s", files[i]);
+		cr_assert_eq(load(&c, err, sizeof err, 3, "--config", path), 0, "%s: %s", path, err);
+		cr_assert(c.sensor_model[0], "%s names its sensor", path);
+		cr_assert_neq(c.mounting, (uint32_t)HAV_SHM_MOUNT_UNKNOWN, "%s", path);
+	}
+}
