@@ -52,6 +52,17 @@ struct hav_records {
 	"declared_ahv, declared_a8, ratio, calib_time_s, calib_deviation_pct"
 #define DEV_NCOLS 22
 #define DEV_CONTENT 4   /* columns from daemon_id on: what a partial sets */
+/* Schema 3 (migration 2 -> 3) added these after sig: the row's canonical encoding version
+ * (DEV_ENC1: the 22 columns above, what every row sealed before schema 3 has; DEV_ENC2: those,
+ * then these 8), the tool and the instrument chain, the time per absorber mode. */
+#define DEV_COLS3 "encoding, tool_model, sensor_model, sensitivity_x, sensitivity_y, " \
+	"sensitivity_z, mounting, mode_s"
+#define DEV_NCOLS3 8
+#define DEV_ALL DEV_COLS ", " DEV_COLS3
+#define DEV_NALL (DEV_NCOLS + DEV_NCOLS3)
+#define DEV_ENC DEV_NCOLS   /* the encoding column's place in DEV_ALL */
+#define DEV_ENC1 1
+#define DEV_ENC2 2
 #define OP_COLS "day, operator_id, amendment, a8, points, status, tools"
 #define OP_NCOLS 7
 #define OP_CONTENT 3
@@ -280,8 +291,28 @@ static int migrate_1_2(sqlite3 *db)
 		    " seal BLOB NOT NULL, sig BLOB, export TEXT NOT NULL, made TEXT NOT NULL);");
 }
 
+/* Version 3: the tool's model, the handle sensor (model, sensitivity per axis, mounting) and
+ * the trigger time per absorber mode, and each row's canonical encoding version. The rows
+ * there are get encoding 1 (the column's default: no row is rewritten), so a sealed row
+ * keeps the bytes its seal was made of; a live row is sealed later, with encoding 2, which
+ * covers the new columns (NULL in it: not recorded). */
+static int migrate_2_3(sqlite3 *db)
+{
+	return exec(db, "ALTER TABLE device_day ADD COLUMN encoding INTEGER NOT NULL DEFAULT 1;"
+		    "ALTER TABLE device_day ADD COLUMN tool_model TEXT;"
+		    "ALTER TABLE device_day ADD COLUMN sensor_model TEXT;"
+		    "ALTER TABLE device_day ADD COLUMN sensitivity_x REAL;"
+		    "ALTER TABLE device_day ADD COLUMN sensitivity_y REAL;"
+		    "ALTER TABLE device_day ADD COLUMN sensitivity_z REAL;"
+		    "ALTER TABLE device_day ADD COLUMN mounting TEXT;"
+		    "ALTER TABLE device_day ADD COLUMN mode_s BLOB;"
+		    "UPDATE device_day SET encoding = 2 WHERE seal_seq IS NULL;");
+}
+
 /* migrations[n] takes a store from version n to n + 1 */
-static int (*const migrations[])(sqlite3 *) = {migrate_0_1, migrate_1_2};
+static int (*const migrations[])(sqlite3 *) = {migrate_0_1, migrate_1_2, migrate_2_3};
+_Static_assert(sizeof migrations / sizeof *migrations == HAV_RECORDS_SCHEMA,
+	       "one migration per schema version");
 
 static int migrate(hav_records *r, char *err, size_t errlen)
 {
@@ -559,16 +590,37 @@ static void enc_column(struct enc *e, sqlite3_stmt *st, int i)
 	}
 }
 
-static size_t flag_blob(const hav_records_partial *p, uint8_t out[HAV_RECORDS_FLAGS * 8])
+/* Seconds as stored in flag_s and mode_s: IEEE-754 binary64, big-endian, 8 bytes each. */
+#define TIMES_MAX (HAV_RECORDS_FLAGS > HAV_RECORDS_MODES ? HAV_RECORDS_FLAGS : HAV_RECORDS_MODES)
+static size_t times_blob(const double *v, unsigned n, uint8_t out[TIMES_MAX * 8])
 {
-	struct enc e = {out, HAV_RECORDS_FLAGS * 8, 0};
+	struct enc e = {out, TIMES_MAX * 8, 0};
 
-	for (unsigned i = 0; i < p->n_flags && i < HAV_RECORDS_FLAGS; i++) {
+	for (unsigned i = 0; i < n && i < TIMES_MAX; i++) {
 		uint64_t u;
-		memcpy(&u, &p->flag_s[i], sizeof u);
+		memcpy(&u, &v[i], sizeof u);
 		enc_be(&e, u, 8);
 	}
 	return e.len;
+}
+
+/* The times of a blob as times_blob made it into v (at most cap); their number. */
+static unsigned times_of(const uint8_t *b, int len, double *v, unsigned cap)
+{
+	unsigned n = 0;
+
+	for (int k = 0; b && k + 8 <= len && n < cap; k += 8) {
+		uint64_t u = 0;
+		for (int j = 0; j < 8; j++)
+			u = u << 8 | b[k + j];
+		memcpy(&v[n++], &u, sizeof u);
+	}
+	return n;
+}
+
+static size_t flag_blob(const hav_records_partial *p, uint8_t out[TIMES_MAX * 8])
+{
+	return times_blob(p->flag_s, p->n_flags, out);
 }
 
 static double ratio_of(const hav_records_partial *p)
@@ -579,7 +631,7 @@ static double ratio_of(const hav_records_partial *p)
 /* A partial's device-row content (the columns from daemon_id on), as stored. */
 static void enc_partial_content(struct enc *e, const hav_records_partial *p)
 {
-	uint8_t fb[HAV_RECORDS_FLAGS * 8];
+	uint8_t fb[TIMES_MAX * 8];
 	size_t fl = flag_blob(p, fb);
 
 	enc_text(e, p->daemon_id);
@@ -601,6 +653,33 @@ static void enc_partial_content(struct enc *e, const hav_records_partial *p)
 	enc_double(e, p->calib_deviation_pct);
 }
 
+/* A text of schema 3 as stored: "" (none, unknown, not recorded) is NULL. */
+static void enc_text_or_null(struct enc *e, const char *s)
+{
+	if (*s)
+		enc_text(e, s);
+	else
+		enc_null(e);
+}
+
+/* A partial's schema-3 columns (DEV_COLS3 but encoding), as stored: "", NaN and no modes are
+ * NULL, as in a row of encoding 1, so that a partial that brings none of them is the same as
+ * such a row (a restart makes no amendment of a day sealed before the migration). */
+static void enc_partial_3(struct enc *e, const hav_records_partial *p)
+{
+	uint8_t mb[TIMES_MAX * 8];
+
+	enc_text_or_null(e, p->tool_model);
+	enc_text_or_null(e, p->sensor_model);
+	for (int i = 0; i < 3; i++)
+		enc_double(e, p->sensitivity_mv[i]);
+	enc_text_or_null(e, p->mounting);
+	if (p->n_modes)
+		enc_lv(e, "B", mb, times_blob(p->mode_s, p->n_modes, mb));
+	else
+		enc_null(e);
+}
+
 /* --- put and flush --- */
 
 static int finite_nonneg(double v)
@@ -620,9 +699,47 @@ static int word_ok(const char *s, size_t cap)
 	return 1;
 }
 
+/* enum hav_shm_mounting's names (include/havtune/shm_abi.h), as a partial carries them */
+static const char *const mountings[] = {"unknown", "adaptor", "clamp", "stud", "adhesive",
+					"magnet"};
+
+/* "" (none) or a model name of at most cap - 1 characters (hav_model_valid) */
+static int model_ok(const char *s, size_t cap)
+{
+	return memchr(s, 0, cap) && (!*s || hav_model_valid(s, cap - 1));
+}
+
+/* The schema-3 fields, as an attacker would try them: text that could forge a CSV field or a
+ * log line, a sensitivity no sensor has (NaN unknown; else the shm header's: 0, a digital
+ * sensor's none, or HAV_SHM_SENSITIVITY_MIN..MAX), more time in the modes than the trigger
+ * time (hav_partial_check's rule, with its rounding allowance: each span's time went to one
+ * mode and to trigger_s or excluded_s). */
+static int partial_3_ok(const hav_records_partial *p)
+{
+	int mount = !p->mounting[0];
+	double m = 0;
+
+	if (!model_ok(p->tool_model, sizeof p->tool_model) ||
+	    !model_ok(p->sensor_model, sizeof p->sensor_model) ||
+	    !memchr(p->mounting, 0, sizeof p->mounting) || p->n_modes > HAV_RECORDS_MODES)
+		return 0;
+	for (size_t i = 0; i < sizeof mountings / sizeof *mountings && !mount; i++)
+		mount = !strcmp(p->mounting, mountings[i]);
+	for (int i = 0; i < 3; i++)
+		if (!isnan(p->sensitivity_mv[i]) && p->sensitivity_mv[i] != 0 &&
+		    !(p->sensitivity_mv[i] >= 1e-3 && p->sensitivity_mv[i] <= 1e5))
+			return 0;
+	for (unsigned i = 0; i < p->n_modes; i++) {
+		if (!finite_nonneg(p->mode_s[i]))
+			return 0;
+		m += p->mode_s[i];
+	}
+	return mount && m <= (p->trigger_s + p->excluded_s) * (1 + 1e-9) + 1e-6;
+}
+
 static int partial_ok(const hav_records_partial *p)
 {
-	if (!memchr(p->device_id, 0, sizeof p->device_id) ||
+	if (!partial_3_ok(p) ||!memchr(p->device_id, 0, sizeof p->device_id) ||
 	    !memchr(p->operator_id, 0, sizeof p->operator_id) ||
 	    !memchr(p->daemon_id, 0, sizeof p->daemon_id) || !hav_device_id_valid(p->device_id) ||
 	    (strcmp(p->operator_id, HAV_OPERATOR_UNASSIGNED) &&
@@ -765,11 +882,20 @@ static void bind_double(sqlite3_stmt *st, int i, double v)
 		sqlite3_bind_double(st, i, v);
 }
 
-/* Bind a partial's content to parameters ?5.. ?22 (the columns from daemon_id on). */
+static void bind_text_or_null(sqlite3_stmt *st, int i, const char *s)
+{
+	if (*s)
+		sqlite3_bind_text(st, i, s, -1, SQLITE_TRANSIENT);
+	else
+		sqlite3_bind_null(st, i);
+}
+
+/* Bind a partial's content to parameters ?5.. ?30 (the columns from daemon_id on, DEV_ALL):
+ * written from schema 3 on, so of encoding 2. */
 static void bind_partial(sqlite3_stmt *st, const hav_records_partial *p)
 {
-	uint8_t fb[HAV_RECORDS_FLAGS * 8];
-	size_t fl = flag_blob(p, fb);
+	uint8_t fb[TIMES_MAX * 8], mb[TIMES_MAX * 8];
+	size_t fl = flag_blob(p, fb), ml = times_blob(p->mode_s, p->n_modes, mb);
 
 	sqlite3_bind_text(st, 5, p->daemon_id, -1, SQLITE_TRANSIENT);
 	sqlite3_bind_text(st, 6, p->trigger, -1, SQLITE_TRANSIENT);
@@ -788,6 +914,16 @@ static void bind_partial(sqlite3_stmt *st, const hav_records_partial *p)
 	bind_double(st, 20, ratio_of(p));
 	sqlite3_bind_int64(st, 21, p->calib_time_s);
 	bind_double(st, 22, p->calib_deviation_pct);
+	sqlite3_bind_int(st, 23, DEV_ENC2);
+	bind_text_or_null(st, 24, p->tool_model);
+	bind_text_or_null(st, 25, p->sensor_model);
+	for (int i = 0; i < 3; i++)
+		bind_double(st, 26 + i, p->sensitivity_mv[i]);
+	bind_text_or_null(st, 29, p->mounting);
+	if (ml)
+		sqlite3_bind_blob(st, 30, mb, (int)ml, SQLITE_TRANSIENT);
+	else
+		sqlite3_bind_null(st, 30);
 }
 
 struct stmts {
@@ -810,17 +946,19 @@ static int stmts_prepare(hav_records *r, struct stmts *s)
 	int rc;
 
 	memset(s, 0, sizeof *s);
-	if ((rc = prep(r, &s->dev_get, "SELECT id, amendment, seal_seq, " DEV_COLS " FROM device_day "
+	if ((rc = prep(r, &s->dev_get, "SELECT id, amendment, seal_seq, " DEV_ALL " FROM device_day "
 		       "WHERE day = ?1 AND operator_id = ?2 AND device_id = ?3 "
 		       "ORDER BY amendment DESC LIMIT 1")) < 0 ||
-	    (rc = prep(r, &s->dev_ins, "INSERT INTO device_day (" DEV_COLS ") VALUES (?1, ?2, ?3, ?4, "
+	    (rc = prep(r, &s->dev_ins, "INSERT INTO device_day (" DEV_ALL ") VALUES (?1, ?2, ?3, ?4, "
 		       "?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, "
-		       "?21, ?22)")) < 0 ||
+		       "?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30)")) < 0 ||
 	    (rc = prep(r, &s->dev_upd, "UPDATE device_day SET daemon_id = ?5, trigger = ?6, "
 		       "ahw_x = ?7, ahw_y = ?8, ahw_z = ?9, ahv = ?10, trigger_s = ?11, a8 = ?12, "
 		       "points = ?13, excluded_s = ?14, idle_s = ?15, flags_seen = ?16, "
 		       "flag_s = ?17, declared_ahv = ?18, declared_a8 = ?19, ratio = ?20, "
-		       "calib_time_s = ?21, calib_deviation_pct = ?22 "
+		       "calib_time_s = ?21, calib_deviation_pct = ?22, encoding = ?23, "
+		       "tool_model = ?24, sensor_model = ?25, sensitivity_x = ?26, "
+		       "sensitivity_y = ?27, sensitivity_z = ?28, mounting = ?29, mode_s = ?30 "
 		       "WHERE id = ?1 AND seal_seq IS NULL")) < 0 ||
 	    /* each tool's latest amendment, in device order: every instance sums alike */
 	    (rc = prep(r, &s->op_parts, "SELECT a8, points FROM device_day d WHERE day = ?1 AND "
@@ -857,7 +995,7 @@ static int step_done(sqlite3_stmt *st)
 /* One partial into device_day: 1 written, 0 unchanged, <0 error. */
 static int write_partial(hav_records *r, struct stmts *s, const hav_records_partial *p)
 {
-	uint8_t a[1024], b[1024];
+	uint8_t a[2048], b[2048];
 	struct enc ea = {a, sizeof a, 0}, eb = {b, sizeof b, 0};
 	int64_t id = 0, amend = -1;
 	int sealed = 0, rc, same = 0;
@@ -871,8 +1009,12 @@ static int write_partial(hav_records *r, struct stmts *s, const hav_records_part
 		id = sqlite3_column_int64(s->dev_get, 0);
 		amend = sqlite3_column_int64(s->dev_get, 1);
 		sealed = sqlite3_column_type(s->dev_get, 2) != SQLITE_NULL;
+		/* the content, not the encoding version: a row of encoding 1 (its schema-3
+		 * columns NULL) is the same as a partial that brings none of them */
 		enc_row_cols(&ea, s->dev_get, 3, DEV_CONTENT, DEV_NCOLS);
+		enc_row_cols(&ea, s->dev_get, 3, DEV_ENC + 1, DEV_NALL);
 		enc_partial_content(&eb, p);
+		enc_partial_3(&eb, p);
 		same = ea.len == eb.len && ea.len <= sizeof a && !memcmp(a, b, ea.len);
 	}
 	sqlite3_reset(s->dev_get);
@@ -1011,16 +1153,32 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 
 static const char *const tables[2] = {"device_day", "operator_day"};
 
-/* The canonical encoding of row id of table t (0 device_day, 1 operator_day). */
+/* A device row's encoding version (its encoding column at i): DEV_ENC1 or DEV_ENC2; -EBADMSG
+ * for a row of encoding 1 with values in its schema-3 columns (which its seal does not
+ * cover: they were added after it); -EPROTO for any other version (an INTEGER 1 or 2 only). */
+static int dev_encoding(sqlite3_stmt *st, int i)
+{
+	int64_t v = sqlite3_column_type(st, i) == SQLITE_INTEGER ? sqlite3_column_int64(st, i) : 0;
+
+	if (v == DEV_ENC1)
+		for (int k = i + 1; k < i + DEV_NCOLS3; k++)
+			if (sqlite3_column_type(st, k) != SQLITE_NULL)
+				return -EBADMSG;
+	return v == DEV_ENC1 || v == DEV_ENC2 ? (int)v : -EPROTO;
+}
+
+/* The canonical encoding of row id of table t (0 device_day, 1 operator_day): docs/records.md,
+ * operator_day's and device_day's encoding 1 (table, seal number, DEV_COLS) and device_day's
+ * encoding 2 (encoding 1, then DEV_COLS3 from its version on). */
 static long encode_row(hav_records *r, int t, int64_t id, uint8_t *buf, size_t cap)
 {
-	char sql[320];
+	char sql[400];
 	sqlite3_stmt *st;
 	struct enc e = {buf, cap, 0};
 	int rc;
 
 	snprintf(sql, sizeof sql, "SELECT seal_seq, %s FROM %s WHERE id = ?1",
-		 t ? OP_COLS : DEV_COLS, tables[t]);
+		 t ? OP_COLS : DEV_ALL, tables[t]);
 	if ((rc = prep(r, &st, sql)) < 0)
 		return rc;
 	sqlite3_bind_int64(st, 1, id);
@@ -1029,11 +1187,12 @@ static long encode_row(hav_records *r, int t, int64_t id, uint8_t *buf, size_t c
 		sqlite3_finalize(st);
 		return rc == SQLITE_DONE ? -ENOENT : sqlite_rc(rc);
 	}
+	rc = t ? DEV_ENC1 : dev_encoding(st, 1 + DEV_ENC);
 	enc_text(&e, tables[t]);
 	enc_column(&e, st, 0);
-	enc_row_cols(&e, st, 1, 0, t ? OP_NCOLS : DEV_NCOLS);
+	enc_row_cols(&e, st, 1, 0, t ? OP_NCOLS : rc == DEV_ENC2 ? DEV_NALL : DEV_NCOLS);
 	sqlite3_finalize(st);
-	return (long)e.len;
+	return rc < 0 ? rc : (long)e.len;
 }
 
 long hav_records_canonical(hav_records *r, const char *table, int64_t seal_seq, uint8_t *buf,
@@ -1374,6 +1533,11 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		if (sqlite3_column_type(st, 2) != SQLITE_INTEGER || seq != want)
 			why = seq < want ? "seal number repeated or out of order"
 					 : "seal number out of order: a sealed record before it is missing";
+		else if (len == -EBADMSG)
+			why = "it has values in columns its encoding 1 does not seal (schema 3's, "
+			      "added after it was sealed)";
+		else if (len == -EPROTO)
+			why = "its encoding version is neither 1 nor 2 (altered)";
 		else if (len < 0 || (size_t)len > sizeof buf ||
 			 seal_hash(prev, buf, (size_t)len, seal) < 0 ||
 			 sqlite3_column_bytes(st, 3) != SEAL_LEN ||
@@ -1469,7 +1633,7 @@ static int copy_rows(hav_records *r, int64_t from, int64_t upto)
 		char sql[1400];
 		/* the columns named: a later migration's added column must not shift them */
 		const char *cols = t ? "id, " OP_COLS ", seal_seq, seal, sig"
-				     : "id, " DEV_COLS ", seal_seq, seal, sig";
+				     : "id, " DEV_ALL ", seal_seq, seal, sig";
 		snprintf(sql, sizeof sql, "INSERT INTO x.%s (%s) SELECT %s FROM main.%s WHERE "
 			 "seal_seq BETWEEN ?1 AND ?2 ORDER BY seal_seq", tables[t], cols, cols,
 			 tables[t]);
@@ -1677,6 +1841,14 @@ static void col_text(sqlite3_stmt *st, int i, char *out, size_t cap)
 	snprintf(out, cap, "%s", t ? (const char *)t : "");
 }
 
+/* A times column (flag_s, mode_s) into v, at most cap. */
+static unsigned col_times(sqlite3_stmt *st, int i, double *v, unsigned cap)
+{
+	const uint8_t *b = sqlite3_column_blob(st, i);  /* first: then its size (SQLite's rule) */
+
+	return times_of(b, sqlite3_column_bytes(st, i), v, cap);
+}
+
 /* seal_seq, seal, sig at columns i, i + 1, i + 2 */
 static void col_seal(sqlite3_stmt *st, int i, hav_records_sealinfo *s)
 {
@@ -1708,12 +1880,10 @@ int hav_records_oldest_sealed(hav_records *r, char day[32], char *err, size_t er
 	return day[0] != 0;
 }
 
-/* A device row (DEV_COLS, then seal_seq, seal, sig) into a tool. */
+/* A device row (DEV_ALL, then seal_seq, seal, sig) into a tool. */
 static void read_tool(sqlite3_stmt *st, struct hav_records_tool *t)
 {
 	hav_records_partial *p = &t->p;
-	const uint8_t *fb = sqlite3_column_blob(st, 16);
-	int fl = sqlite3_column_bytes(st, 16);
 
 	memset(t, 0, sizeof *t);
 	col_text(st, 0, p->day, sizeof p->day);
@@ -1731,18 +1901,25 @@ static void read_tool(sqlite3_stmt *st, struct hav_records_tool *t)
 	p->excluded_s = col_double(st, 13);
 	p->idle_s = col_double(st, 14);
 	p->flags_seen = (uint32_t)sqlite3_column_int64(st, 15);
-	for (int k = 0; fb && k + 8 <= fl && p->n_flags < HAV_RECORDS_FLAGS; k += 8) {
-		uint64_t u = 0;
-		for (int j = 0; j < 8; j++)
-			u = u << 8 | fb[k + j];
-		memcpy(&p->flag_s[p->n_flags++], &u, sizeof u);
-	}
+	p->n_flags = col_times(st, 16, p->flag_s, HAV_RECORDS_FLAGS);
 	p->declared_ahv = col_double(st, 17);
 	p->declared_a8 = col_double(st, 18);
 	/* 19: ratio, made from a8 and declared_a8 again by whoever shows it */
 	p->calib_time_s = sqlite3_column_int64(st, 20);
 	p->calib_deviation_pct = col_double(st, 21);
-	col_seal(st, DEV_NCOLS, &t->seal);
+	for (int i = 0; i < 3; i++)
+		p->sensitivity_mv[i] = NAN;
+	/* schema 3's columns: what encoding 2 seals; a row of encoding 1 has none recorded (and
+	 * values there, which its seal does not cover, are not shown as the record) */
+	if (dev_encoding(st, DEV_ENC) == DEV_ENC2) {
+		col_text(st, DEV_ENC + 1, p->tool_model, sizeof p->tool_model);
+		col_text(st, DEV_ENC + 2, p->sensor_model, sizeof p->sensor_model);
+		for (int i = 0; i < 3; i++)
+			p->sensitivity_mv[i] = col_double(st, DEV_ENC + 3 + i);
+		col_text(st, DEV_ENC + 6, p->mounting, sizeof p->mounting);
+		p->n_modes = col_times(st, DEV_ENC + 7, p->mode_s, HAV_RECORDS_MODES);
+	}
+	col_seal(st, DEV_NALL, &t->seal);
 }
 
 int hav_records_day_load(hav_records *r, const char *operator_id, const char *day,
@@ -1781,7 +1958,7 @@ int hav_records_day_load(hav_records *r, const char *operator_id, const char *da
 		return 0;
 	}
 	/* each tool's latest amendment, in device order (as the day row was made) */
-	rc = prep(r, &st, "SELECT " DEV_COLS ", seal_seq, seal, sig FROM device_day AS a WHERE "
+	rc = prep(r, &st, "SELECT " DEV_ALL ", seal_seq, seal, sig FROM device_day AS a WHERE "
 		  "day = ?1 AND operator_id = ?2 AND amendment = (SELECT max(amendment) FROM "
 		  "device_day AS b WHERE b.day = a.day AND b.operator_id = a.operator_id AND "
 		  "b.device_id = a.device_id) ORDER BY device_id");
@@ -1816,11 +1993,34 @@ int hav_records_day_load(hav_records *r, const char *operator_id, const char *da
 
 /* --- history --- */
 
-static const char *const hist_fields[] = {
-	"day", "operator_id", "device_id", "amendment", "daemon_id", "trigger", "ahw_x", "ahw_y",
-	"ahw_z", "ahv", "trigger_s", "a8", "points", "excluded_s", "idle_s", "flags_seen", "flag_s",
-	"declared_ahv", "declared_a8", "ratio", "calib_time_s", "calib_deviation_pct", "seal_seq",
-	"seal"};
+/* What history selects: DEV_ALL, then these (the seal, as hex) */
+#define HIST_COLS DEV_ALL ", seal_seq, seal"
+#define HIST_SEAL DEV_NALL
+
+enum { HIST_VALUE, HIST_TIMES, HIST_TRIPLE };
+
+/* The fields in their order (docs/records.md): the columns of encoding 1 and the seal, then
+ * schema 3's (only a row of encoding 2 has them: another one prints them as not recorded). */
+static const struct hist_field {
+	const char *name;
+	int col;                  /* its first column among HIST_COLS */
+	int kind;                 /* HIST_TIMES: a times blob; HIST_TRIPLE: three REAL columns */
+	int enc2;                 /* schema 3's */
+} hist_fields[] = {
+	{"day", 0, HIST_VALUE, 0}, {"operator_id", 1, HIST_VALUE, 0},
+	{"device_id", 2, HIST_VALUE, 0}, {"amendment", 3, HIST_VALUE, 0},
+	{"daemon_id", 4, HIST_VALUE, 0}, {"trigger", 5, HIST_VALUE, 0},
+	{"ahw_x", 6, HIST_VALUE, 0}, {"ahw_y", 7, HIST_VALUE, 0}, {"ahw_z", 8, HIST_VALUE, 0},
+	{"ahv", 9, HIST_VALUE, 0}, {"trigger_s", 10, HIST_VALUE, 0}, {"a8", 11, HIST_VALUE, 0},
+	{"points", 12, HIST_VALUE, 0}, {"excluded_s", 13, HIST_VALUE, 0},
+	{"idle_s", 14, HIST_VALUE, 0}, {"flags_seen", 15, HIST_VALUE, 0},
+	{"flag_s", 16, HIST_TIMES, 0}, {"declared_ahv", 17, HIST_VALUE, 0},
+	{"declared_a8", 18, HIST_VALUE, 0}, {"ratio", 19, HIST_VALUE, 0},
+	{"calib_time_s", 20, HIST_VALUE, 0}, {"calib_deviation_pct", 21, HIST_VALUE, 0},
+	{"seal_seq", HIST_SEAL, HIST_VALUE, 0}, {"seal", HIST_SEAL + 1, HIST_VALUE, 0},
+	{"tool_model", DEV_ENC + 1, HIST_VALUE, 1}, {"sensor_model", DEV_ENC + 2, HIST_VALUE, 1},
+	{"sensitivity_mv", DEV_ENC + 3, HIST_TRIPLE, 1}, {"mounting", DEV_ENC + 6, HIST_VALUE, 1},
+	{"mode_s", DEV_ENC + 7, HIST_TIMES, 1}};
 #define HIST_N (int)(sizeof hist_fields / sizeof *hist_fields)
 
 static void json_string(FILE *out, const unsigned char *s)
@@ -1861,37 +2061,51 @@ static void csv_string(FILE *out, const unsigned char *s)
 		fputc('"', out);
 }
 
-static void print_value(FILE *out, sqlite3_stmt *st, int i, int format)
+/* a JSON array, or ;-separated in CSV */
+static void print_list(FILE *out, const double *v, int n, int format)
 {
-	const char *name = hist_fields[i];
+	int json = format == HAV_RECORDS_JSON;
 
-	switch (sqlite3_column_type(st, i)) {
+	fputs(json ? "[" : "", out);
+	for (int k = 0; k < n; k++) {
+		fputs(k ? (json ? "," : ";") : "", out);
+		if (isnan(v[k]))
+			fputs(json ? "null" : "", out);
+		else
+			fprintf(out, "%.17g", v[k]);
+	}
+	fputs(json ? "]" : "", out);
+}
+
+/* One field of the current row; enc2: the row is of encoding 2 (it has schema 3's fields). */
+static void print_value(FILE *out, sqlite3_stmt *st, const struct hist_field *f, int format,
+			int enc2)
+{
+	double v[TIMES_MAX];
+	int i = f->col;
+
+	if (f->kind == HIST_TRIPLE) {
+		for (int k = 0; k < 3; k++)
+			v[k] = enc2 ? col_double(st, i + k) : NAN;
+		print_list(out, v, 3, format);
+		return;
+	}
+	switch (f->enc2 && !enc2 ? SQLITE_NULL : sqlite3_column_type(st, i)) {
 	case SQLITE_NULL: fputs(format == HAV_RECORDS_JSON ? "null" : "", out); break;
 	case SQLITE_INTEGER: fprintf(out, "%lld", (long long)sqlite3_column_int64(st, i)); break;
 	case SQLITE_FLOAT: fprintf(out, "%.17g", sqlite3_column_double(st, i)); break;
-	case SQLITE_BLOB: {
-		const uint8_t *b = sqlite3_column_blob(st, i);
-		int n = sqlite3_column_bytes(st, i);
-		if (!strcmp(name, "flag_s")) {
-			fputs(format == HAV_RECORDS_JSON ? "[" : "", out);
-			for (int k = 0; k + 8 <= n; k += 8) {
-				uint64_t u = 0;
-				double d;
-				for (int j = 0; j < 8; j++)
-					u = u << 8 | b[k + j];
-				memcpy(&d, &u, sizeof d);
-				fprintf(out, "%s%.17g", k ? (format == HAV_RECORDS_JSON ? "," : ";") : "",
-					d);
-			}
-			fputs(format == HAV_RECORDS_JSON ? "]" : "", out);
+	case SQLITE_BLOB:
+		if (f->kind == HIST_TIMES) {
+			print_list(out, v, (int)col_times(st, i, v, TIMES_MAX), format);
 		} else {
+			const uint8_t *b = sqlite3_column_blob(st, i);
+			int n = sqlite3_column_bytes(st, i);
 			fputs(format == HAV_RECORDS_JSON ? "\"" : "", out);
 			for (int k = 0; k < n; k++)
 				fprintf(out, "%02x", b[k]);
 			fputs(format == HAV_RECORDS_JSON ? "\"" : "", out);
 		}
 		break;
-	}
 	default:
 		if (format == HAV_RECORDS_JSON)
 			json_string(out, sqlite3_column_text(st, i));
@@ -1911,10 +2125,10 @@ long hav_records_history(hav_records *r, const char *operator_id, const char *de
 	if (!r || !out || (!operator_id == !device_id))
 		return -EINVAL;
 	rc = prep(r, &st, operator_id
-		  ? "SELECT " DEV_COLS ", seal_seq, seal FROM device_day WHERE operator_id = ?1 AND "
+		  ? "SELECT " HIST_COLS " FROM device_day WHERE operator_id = ?1 AND "
 		    "(?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) "
 		    "ORDER BY day, operator_id, device_id, amendment"
-		  : "SELECT " DEV_COLS ", seal_seq, seal FROM device_day WHERE device_id = ?1 AND "
+		  : "SELECT " HIST_COLS " FROM device_day WHERE device_id = ?1 AND "
 		    "(?2 IS NULL OR day >= ?2) AND (?3 IS NULL OR day <= ?3) "
 		    "ORDER BY day, operator_id, device_id, amendment");
 	if (rc < 0)
@@ -1926,14 +2140,15 @@ long hav_records_history(hav_records *r, const char *operator_id, const char *de
 		sqlite3_bind_text(st, 3, to, -1, SQLITE_TRANSIENT);
 	if (format == HAV_RECORDS_CSV)
 		for (int i = 0; i < HIST_N; i++)
-			fprintf(out, "%s%s", hist_fields[i], i + 1 < HIST_N ? "," : "\n");
+			fprintf(out, "%s%s", hist_fields[i].name, i + 1 < HIST_N ? "," : "\n");
 	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		int enc2 = dev_encoding(st, DEV_ENC) == DEV_ENC2;
 		if (format == HAV_RECORDS_JSON)
 			fputc('{', out);
 		for (int i = 0; i < HIST_N; i++) {
 			if (format == HAV_RECORDS_JSON)
-				fprintf(out, "\"%s\":", hist_fields[i]);
-			print_value(out, st, i, format);
+				fprintf(out, "\"%s\":", hist_fields[i].name);
+			print_value(out, st, &hist_fields[i], format, enc2);
 			fputs(i + 1 < HIST_N ? "," : format == HAV_RECORDS_JSON ? "}\n" : "\n", out);
 		}
 		n++;

@@ -35,7 +35,8 @@ typedef struct hav_records_partial {
 	/* schema 3: the tool and the instrument chain, the absorber's modes */
 	char tool_model[64];      /**< the tool's model (havd.conf [operators] models); "" none */
 	char sensor_model[32];    /**< the handle sensor's model as its producer said; "" unknown */
-	double sensitivity_mv[3]; /**< its sensitivity per handle axis, mV per m/s^2; NaN unknown */
+	double sensitivity_mv[3]; /**< its sensitivity per handle axis, mV per m/s^2, 1e-3..1e5;
+				   *   0: none (a digital sensor, as the shm header says); NaN unknown */
 	char mounting[16];        /**< unknown | adaptor | clamp | stud | adhesive | magnet; ""
 				   *   not recorded (a row of an older schema) */
 	unsigned n_modes;         /**< entries of mode_s, 0..HAV_RECORDS_MODES */
@@ -228,9 +229,12 @@ int hav_records_day_load(hav_records *r, const char *operator_id, const char *da
 			 hav_records_day *d, char *err, size_t errlen);
 
 /**
- * The canonical encoding of a row (what a seal hashes; docs/records.md). Exposed for tests.
+ * The canonical encoding of a row (what a seal hashes; docs/records.md): a device row by its
+ * encoding version (column encoding: 1, sealed before schema 3, or 2). Exposed for tests.
  * @return bytes written to buf (at most cap), or the bytes needed when larger than cap, or
- *         -ENOENT (no such row), -EINVAL (table not device_day or operator_day)
+ *         -ENOENT (no such row), -EINVAL (table not device_day or operator_day), -EBADMSG (a
+ *         row of encoding 1 with values in schema 3's columns, which it does not cover),
+ *         -EPROTO (an encoding version other than 1 or 2)
  */
 long hav_records_canonical(hav_records *r, const char *table, int64_t seal_seq, uint8_t *buf,
 			   size_t cap);

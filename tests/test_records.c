@@ -654,35 +654,103 @@ static const char v1_schema[] =
 	"CREATE INDEX device_day_device ON device_day (device_id, day);"
 	"INSERT INTO schema VALUES (1, '2026-12-20T10:00:00Z'); PRAGMA user_version = 1;";
 
+/* Version 2 as it shipped: version 1 and the checkpoint of retention. */
+static const char v2_schema[] =
+	"CREATE TABLE checkpoint (seal_seq INTEGER NOT NULL UNIQUE, seal BLOB NOT NULL, sig BLOB, "
+	"export TEXT NOT NULL, made TEXT NOT NULL);"
+	"INSERT INTO schema VALUES (2, '2026-12-21T10:00:00Z'); PRAGMA user_version = 2;";
+
+/* The columns a store of version 1 or 2 has (what its rows are copied by). */
+#define OLD_DEV "id, day, operator_id, device_id, amendment, daemon_id, trigger, ahw_x, ahw_y, " \
+	"ahw_z, ahv, trigger_s, a8, points, excluded_s, idle_s, flags_seen, flag_s, declared_ahv, " \
+	"declared_a8, ratio, calib_time_s, calib_deviation_pct, seal_seq, seal, sig"
+#define OLD_OP "id, day, operator_id, amendment, a8, points, status, tools, seal_seq, seal, sig"
+
+/* A sealed store as version 1 or 2 left it: a file made by that version's own DDL, holding the
+ * rows sealed_store makes, each sealed with encoding 1 (what the code of those versions sealed:
+ * this program seals a row of encoding 1 alike, and the Python verifier of docs/records.md
+ * checks them on its own), and one live row. */
+static void old_store(const char *name, int version)
+{
+	char tmp[64], s[1024];
+	hav_records *r;
+	size_t n;
+
+	snprintf(tmp, sizeof tmp, "%s.new", name);
+	r = open_new(tmp);
+	feed(r);
+	hav_records_close(r);
+	sql(tmp, "UPDATE device_day SET encoding = 1, tool_model = NULL, sensor_model = NULL, "
+	    "sensitivity_x = NULL, sensitivity_y = NULL, sensitivity_z = NULL, mounting = NULL, "
+	    "mode_s = NULL");
+	r = hav_records_open(at(tmp), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_seal(r, NULL, "2026-12-19", &n, err, sizeof err), 0, "%s", err);
+	hav_records_partial live = part("drill-d", "op-2", "2026-12-19", 3.0, 600);
+	put_flush(r, &live, NULL);
+	hav_records_close(r);
+	sql(tmp, "UPDATE device_day SET encoding = 1, sensitivity_x = NULL, sensitivity_y = NULL, "
+	    "sensitivity_z = NULL WHERE seal_seq IS NULL");
+	sql(name, v1_schema);
+	if (version >= 2)
+		sql(name, v2_schema);
+	snprintf(s, sizeof s, "ATTACH '%s' AS t; INSERT INTO device_day (" OLD_DEV ") SELECT "
+		 OLD_DEV " FROM t.device_day; INSERT INTO operator_day (" OLD_OP ") SELECT " OLD_OP
+		 " FROM t.operator_day", at(tmp));
+	sql(name, s);
+	cr_assert_eq(q(name, "PRAGMA user_version"), version);
+	cr_assert_eq(q(name, "SELECT count(*) FROM device_day WHERE seal_seq IS NOT NULL") +
+		     q(name, "SELECT count(*) FROM operator_day WHERE seal_seq IS NOT NULL"), 7);
+}
+
+/* docs/records.md's verifier (Python's standard library only) on a file: its one line. */
+static const char *doc_verifier(const char *name)
+{
+	static char line[256];
+	char cmd[1024];
+	FILE *f;
+
+	snprintf(cmd, sizeof cmd, "sed -n '/^```python$/,/^```$/p' docs/records.md | sed '1d;$d' "
+		 ">%s", at("verify-chain.py"));
+	cr_assert_eq(system(cmd), 0, "docs/records.md (run from the project root)");
+	snprintf(cmd, sizeof cmd, "python3 %s %s 2>&1", at("verify-chain.py"), at(name));
+	cr_assert_not_null(f = popen(cmd, "r"));
+	if (!fgets(line, sizeof line, f))
+		line[0] = 0;
+	line[strcspn(line, "\n")] = 0;
+	pclose(f);
+	return line;
+}
+
 Test(records, migrates_a_version_1_store_keeping_its_chain)
 {
-	/* a sealed store made today, taken back to version 1 (what 1 -> 2 added removed) */
-	sealed_store("v1.db", NULL);
+	old_store("v1.db", 1);
 	char *before = dump("v1.db");
-	sql("v1.db", "DROP TABLE checkpoint; DELETE FROM schema WHERE version = 2; "
-	    "PRAGMA user_version = 1");
-	/* the same as a file made by version 1's own DDL */
+	/* a file made by version 1's own DDL, empty */
 	sql("v1-fresh.db", v1_schema);
 	hav_records *r = hav_records_open(at("v1-fresh.db"), 0, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
-	cr_assert_eq(hav_records_version(r), 2);
+	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
 	hav_records_close(r);
-	cr_assert_eq(q("v1-fresh.db", "SELECT count(*) FROM schema"), 2);
+	cr_assert_eq(q("v1-fresh.db", "SELECT count(*) FROM schema"), HAV_RECORDS_SCHEMA);
 	/* read only, a version-1 file is refused, not migrated */
 	r = hav_records_open(at("v1.db"), HAV_RECORDS_READONLY, err, sizeof err);
 	cr_assert_null(r);
 	cr_assert(strstr(err, "schema version 1: opened read only"), "%s", err);
+	cr_assert_str_eq(doc_verifier("v1.db"), "7 rows verified");
 	r = hav_records_open(at("v1.db"), 0, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
-	cr_assert_eq(hav_records_version(r), 2);
+	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
 	hav_records_close(r);
-	cr_assert_eq(q("v1.db", "SELECT max(version) FROM schema"), 2);
+	cr_assert_eq(q("v1.db", "SELECT max(version) FROM schema"), HAV_RECORDS_SCHEMA);
 	cr_assert_eq(q("v1.db", "SELECT count(*) FROM checkpoint"), 0);
 	char *after = dump("v1.db");
 	cr_assert_str_eq(before, after, "the migration changed a row");
 	free(before);
 	free(after);
 	verify_good("v1.db", NULL, 7);
+	cr_assert_str_eq(doc_verifier("v1.db"), "7 rows verified");
 }
 
 static void prune_ok(const char *name, const char *before, const char *export, int64_t first,
