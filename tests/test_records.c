@@ -912,3 +912,406 @@ Test(records, csv_history_keeps_formulas_text)
 	free(buf);
 	hav_records_close(r);
 }
+
+/* --- schema 3: the tool, the instrument chain, the absorber's modes --- */
+
+/* A partial with every schema-3 field: the tool's and the sensor's models, the sensitivities,
+ * the mounting, the time per absorber mode (dsp/partial.h: tracking 90 %, hold the rest and
+ * the excluded time). */
+static hav_records_partial part3(const char *dev, const char *op, const char *day, double ahv,
+				 double t)
+{
+	hav_records_partial p = part(dev, op, day, ahv, t);
+	snprintf(p.tool_model, sizeof p.tool_model, "TE 3000-AVR");
+	snprintf(p.sensor_model, sizeof p.sensor_model, "PCB 356A01 (x/y/z)");
+	p.sensitivity_mv[0] = 1.02;
+	p.sensitivity_mv[1] = 0.98;
+	p.sensitivity_mv[2] = NAN;   /* unknown */
+	snprintf(p.mounting, sizeof p.mounting, "adaptor");
+	p.n_modes = 9;
+	p.mode_s[6] = 0.9 * t;
+	p.mode_s[7] = t - p.mode_s[6] + p.excluded_s;
+	return p;
+}
+
+/* 12-17's drill-a (op-1, seal 1) and drill-b (op-2, seal 2) and their days (3, 4), sealed */
+static void sealed_store3(const char *name)
+{
+	hav_records *r = open_new(name);
+	hav_records_partial a = part3("drill-a", "op-1", "2026-12-17", 4.0, 3600),
+			    b = part3("drill-b", "op-2", "2026-12-17", 3.0, 1800);
+	size_t n;
+	put_flush(r, &a, NULL);
+	put_flush(r, &b, NULL);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 4);
+	hav_records_close(r);
+}
+
+/* history of one person (or device, op NULL) into a string (free it) */
+static char *history(const char *name, const char *op, const char *dev, int format)
+{
+	hav_records *r = hav_records_open(at(name), HAV_RECORDS_READONLY, err, sizeof err);
+	char *buf = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&buf, &len);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_geq(hav_records_history(r, op, dev, NULL, NULL, format, f, err, sizeof err), 1,
+		      "%s", err);
+	fclose(f);
+	hav_records_close(r);
+	return buf;
+}
+
+static void same_double(double a, double b, const char *what)
+{
+	cr_assert(isnan(a) ? isnan(b) : !memcmp(&a, &b, sizeof a), "%s: %.17g, not %.17g", what,
+		  b, a);
+}
+
+Test(records, migrates_a_version_2_store_and_its_old_rows_are_not_recorded)
+{
+	old_store("v2.db", 2);
+	char *before = dump("v2.db");
+	cr_assert_str_eq(doc_verifier("v2.db"), "7 rows verified");
+	hav_records *r = hav_records_open(at("v2.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_version(r), 3);
+	hav_records_close(r);
+	cr_assert_eq(q("v2.db", "SELECT count(*) FROM schema"), 3);
+	char *after = dump("v2.db");
+	cr_assert_str_eq(before, after, "the migration changed a row");
+	free(before);
+	free(after);
+	verify_good("v2.db", NULL, 7);
+	cr_assert_str_eq(doc_verifier("v2.db"), "7 rows verified");
+	/* the sealed rows keep encoding 1; the live one is sealed later, with encoding 2 */
+	cr_assert_eq(q("v2.db", "SELECT count(*) FROM device_day WHERE encoding = 1 AND seal_seq "
+		       "IS NOT NULL"), 4);
+	cr_assert_eq(q("v2.db", "SELECT count(*) FROM device_day WHERE encoding = 2 AND seal_seq "
+		       "IS NULL"), 1);
+
+	/* read back: the new fields not recorded */
+	hav_records_day d;
+	r = hav_records_open(at("v2.db"), HAV_RECORDS_READONLY, err, sizeof err);
+	cr_assert_eq(hav_records_day_load(r, "op-1", "2026-12-17", &d, err, sizeof err), 1, "%s", err);
+	hav_records_close(r);
+	cr_assert_eq(d.n_tools, 1);
+	const hav_records_partial *p = &d.tools[0].p;
+	cr_assert_str_eq(p->tool_model, "");
+	cr_assert_str_eq(p->sensor_model, "");
+	cr_assert_str_eq(p->mounting, "");
+	cr_assert(isnan(p->sensitivity_mv[0]) && isnan(p->sensitivity_mv[1]) &&
+		  isnan(p->sensitivity_mv[2]));
+	cr_assert_eq(p->n_modes, 0);
+	cr_assert_eq(p->n_flags, 2);
+	same_double(p->flag_s[1], 1.5, "flag_s[1]");
+	same_double(p->a8, hav_a8(4.0, 3600), "a8");
+	char *js = history("v2.db", "op-1", NULL, HAV_RECORDS_JSON);
+	cr_assert(strstr(js, "\"tool_model\":null,\"sensor_model\":null,\"sensitivity_mv\":"
+			 "[null,null,null],\"mounting\":null,\"mode_s\":null}\n"), "%s", js);
+	free(js);
+
+	/* a restart's final partial of a sealed day, with none of the new fields: no amendment;
+	 * with them, an amendment (of encoding 2) */
+	r = hav_records_open(at("v2.db"), 0, err, sizeof err);
+	hav_records_partial same = part("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	size_t n;
+	for (int i = 0; i < 3; i++)
+		same.sensitivity_mv[i] = NAN;
+	put_flush(r, &same, &n);
+	cr_assert_eq(n, 0);
+	hav_records_partial more = part3("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	put_flush(r, &more, &n);
+	cr_assert_eq(n, 1, "the tool's row amended, the person's day the same");
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 1);
+	hav_records_partial next = part3("drill-a", "op-1", "2026-12-20", 4.0, 1200);
+	put_flush(r, &next, &n);
+	cr_assert_eq(hav_records_seal(r, "2026-12-20", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 2);
+	hav_records_close(r);
+	verify_good("v2.db", NULL, 10);
+	cr_assert_str_eq(doc_verifier("v2.db"), "10 rows verified");
+
+	/* an export of a migrated store: rows of both encodings (seals 1..8: 12-17's amendment is
+	 * seal 8, of encoding 2), and both files verify and link */
+	prune_ok("v2.db", "2026-12-19", "v2-export.db", 1, 8);
+	cr_assert_eq(q("v2-export.db", "SELECT count(*) FROM device_day WHERE encoding = 1"), 4);
+	cr_assert_eq(q("v2-export.db", "SELECT count(*) FROM device_day WHERE encoding = 2"), 1);
+	hav_records_verdict e = verdict_of("v2-export.db", NULL), m = verdict_of("v2.db", NULL);
+	cr_assert_eq(e.rows, 8);
+	cr_assert_eq(m.first, 9);
+	cr_assert_eq(m.last, 10);
+	cr_assert_eq(memcmp(e.head, m.start, 32), 0, "the export's last seal is the store's start");
+	cr_assert_str_eq(doc_verifier("v2-export.db"), "8 rows verified");
+	cr_assert_str_eq(doc_verifier("v2.db"), "2 rows verified (after seal 8)");
+}
+
+Test(records, schema_3_fields_round_trip)
+{
+	hav_records *r = open_new("r3.db");
+	hav_records_partial p = part3("drill-a", "op-1", "2026-12-17", 4.0, 3600), c;
+	size_t n;
+
+	put_flush(r, &p, &n);
+	cr_assert_eq(n, 2);
+	put_flush(r, &p, &n);
+	cr_assert_eq(n, 0, "the same partial again");
+	/* each new field is part of the row: a change of one updates the live row */
+	for (int k = 0; k < 7; k++) {
+		c = p;
+		switch (k) {
+		case 0: snprintf(c.tool_model, sizeof c.tool_model, "TE 3000-AVX"); break;
+		case 1: c.sensor_model[0] = 0; break;
+		case 2: c.sensitivity_mv[0] = 1.0200000000000002; break;
+		case 3: c.sensitivity_mv[2] = 1.01; break;
+		case 4: snprintf(c.mounting, sizeof c.mounting, "clamp"); break;
+		case 5: c.mode_s[6] -= 1; break;
+		default: c.n_modes = 8; break;
+		}
+		put_flush(r, &c, &n);
+		cr_assert_eq(n, 1, "change %d: %zu rows written", k, n);
+		put_flush(r, &p, &n);
+		cr_assert_eq(n, 1, "change %d back", k);
+	}
+	cr_assert_eq(q("r3.db", "SELECT count(*) FROM device_day"), 1);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	/* sealed: a change of a new field is an amendment, the same partial nothing */
+	put_flush(r, &p, &n);
+	cr_assert_eq(n, 0);
+	hav_records_partial late = p;
+	snprintf(late.mounting, sizeof late.mounting, "stud");
+	put_flush(r, &late, &n);
+	cr_assert_eq(n, 1);
+	cr_assert_eq(q("r3.db", "SELECT count(*) FROM device_day WHERE amendment = 1 AND "
+		       "mounting = 'stud' AND encoding = 2"), 1);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	hav_records_close(r);
+	verify_good("r3.db", NULL, 3);
+	cr_assert_str_eq(doc_verifier("r3.db"), "3 rows verified");
+
+	/* day_load: the latest amendment, every field as put, bit for bit */
+	hav_records_day d;
+	r = hav_records_open(at("r3.db"), HAV_RECORDS_READONLY, err, sizeof err);
+	cr_assert_eq(hav_records_day_load(r, "op-1", "2026-12-17", &d, err, sizeof err), 1, "%s", err);
+	hav_records_close(r);
+	const hav_records_partial *g = &d.tools[0].p;
+	cr_assert_eq(d.tools[0].amendment, 1);
+	cr_assert_str_eq(g->tool_model, "TE 3000-AVR");
+	cr_assert_str_eq(g->sensor_model, "PCB 356A01 (x/y/z)");
+	cr_assert_str_eq(g->mounting, "stud");
+	for (int i = 0; i < 3; i++)
+		same_double(g->sensitivity_mv[i], p.sensitivity_mv[i], "sensitivity");
+	cr_assert_eq(g->n_modes, 9);
+	for (unsigned i = 0; i < 9; i++)
+		same_double(g->mode_s[i], p.mode_s[i], "mode_s");
+
+	/* history: the new fields after the seal, in the same order in JSON and CSV */
+	char want[400], *js = history("r3.db", "op-1", NULL, HAV_RECORDS_JSON);
+	snprintf(want, sizeof want, "\"tool_model\":\"TE 3000-AVR\",\"sensor_model\":\"PCB 356A01 "
+		 "(x/y/z)\",\"sensitivity_mv\":[1.02,0.97999999999999998,null],\"mounting\":\"stud\","
+		 "\"mode_s\":[0,0,0,0,0,0,%.17g,%.17g,0]}\n", p.mode_s[6], p.mode_s[7]);
+	cr_assert(strstr(js, want), "%s\nlacks %s", js, want);
+	cr_assert(strstr(js, "\"seal\":\""), "%s", js);
+	free(js);
+	char *csv = history("r3.db", NULL, "drill-a", HAV_RECORDS_CSV);
+	static const char header[] = "day,operator_id,device_id,amendment,daemon_id,trigger,ahw_x,"
+		"ahw_y,ahw_z,ahv,trigger_s,a8,points,excluded_s,idle_s,flags_seen,flag_s,declared_ahv,"
+		"declared_a8,ratio,calib_time_s,calib_deviation_pct,seal_seq,seal,tool_model,"
+		"sensor_model,sensitivity_mv,mounting,mode_s\n";
+	cr_assert(!strncmp(csv, header, sizeof header - 1), "%s", csv);
+	snprintf(want, sizeof want, ",TE 3000-AVR,PCB 356A01 (x/y/z),1.02;0.97999999999999998;,stud,"
+		 "0;0;0;0;0;0;%.17g;%.17g;0\n", p.mode_s[6], p.mode_s[7]);
+	cr_assert(strstr(csv, want), "%s\nlacks %s", csv, want);
+	free(csv);
+}
+
+Test(records, the_encoding_2_bytes_are_the_documented_ones)
+{
+	hav_records *r = open_new("e2.db");
+	/* docs/records.md's example */
+	hav_records_partial p = part("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	snprintf(p.tool_model, sizeof p.tool_model, "TE 3000-AVR");
+	p.sensitivity_mv[0] = 1.02;
+	p.sensitivity_mv[1] = 0.98;
+	p.sensitivity_mv[2] = 1.01;
+	snprintf(p.mounting, sizeof p.mounting, "adaptor");
+	p.n_modes = 1;
+	p.mode_s[0] = 3;
+	static const uint8_t tail[] =
+		"I\0\0\0\0\0\0\0\x02" "T\0\0\0\x0bTE 3000-AVR" "N"
+		"D\x3f\xf0\x51\xeb\x85\x1e\xb8\x52" "D\x3f\xef\x5c\x28\xf5\xc2\x8f\x5c"
+		"D\x3f\xf0\x28\xf5\xc2\x8f\x5c\x29" "T\0\0\0\x07" "adaptor"
+		"B\0\0\0\x08\x40\x08\0\0\0\0\0\0";
+	uint8_t v1[2048], v2[2048];
+	size_t n;
+	long l1, l2;
+
+	put_flush(r, &p, NULL);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	l2 = hav_records_canonical(r, "device_day", 1, v2, sizeof v2);
+	hav_records_close(r);
+	cr_assert_gt(l2, (long)sizeof tail);
+	cr_assert_eq(memcmp(v2 + l2 - (long)(sizeof tail - 1), tail, sizeof tail - 1), 0,
+		     "encoding 2 does not end with the documented bytes");
+	/* encoding 1 of the same row is its encoding 2 up to the version */
+	sql("e2.db", "UPDATE device_day SET encoding = 1, tool_model = NULL, sensitivity_x = NULL, "
+	    "sensitivity_y = NULL, sensitivity_z = NULL, mounting = NULL, mode_s = NULL");
+	r = hav_records_open(at("e2.db"), 0, err, sizeof err);
+	l1 = hav_records_canonical(r, "device_day", 1, v1, sizeof v1);
+	hav_records_close(r);
+	cr_assert_eq(l1, l2 - (long)(sizeof tail - 1));
+	cr_assert_eq(memcmp(v1, v2, (size_t)l1), 0);
+	/* and verify says so: the downgrade broke the seal */
+	verify_bad("e2.db", NULL, "(seal 1)", "does not match");
+}
+
+Test(records, schema_3_columns_are_sealed)
+{
+	/* each new column of a sealed row of encoding 2, changed by SQL */
+	static const char *const edits[] = {
+		"tool_model = 'TE 3000-AVX'", "tool_model = NULL", "sensor_model = 'PCB 356A02'",
+		"sensitivity_x = 1.03", "sensitivity_y = NULL", "sensitivity_z = 1.0",
+		"mounting = 'magnet'", "mode_s = substr(mode_s, 1, 64)", "mode_s = NULL",
+		"encoding = 3"};
+	char name[32], s[160];
+
+	for (size_t i = 0; i < sizeof edits / sizeof *edits; i++) {
+		snprintf(name, sizeof name, "c%zu.db", i);
+		sealed_store3(name);
+		verify_good(name, NULL, 4);
+		snprintf(s, sizeof s, "UPDATE device_day SET %s WHERE seal_seq = 1", edits[i]);
+		sql(name, s);
+		verify_bad(name, NULL, "device_day day 2026-12-17 operator op-1 device drill-a "
+			   "amendment 0 (seal 1)", i + 1 < sizeof edits / sizeof *edits
+			   ? "does not match" : "encoding version is neither 1 nor 2");
+		cr_assert(!strncmp(doc_verifier(name), "bad record: device_day day 2026-12-17 "
+				   "operator op-1 (seal 1)", 40), "%s: %s", edits[i], doc_verifier(name));
+	}
+	/* a downgrade to encoding 1, its values left (not covered) or removed (the seal broken) */
+	sealed_store3("d1.db");
+	sql("d1.db", "UPDATE device_day SET encoding = 1 WHERE seal_seq = 2");
+	verify_bad("d1.db", NULL, "operator op-2 device drill-b amendment 0 (seal 2)",
+		   "values in columns its encoding 1 does not seal");
+	sql("d1.db", "UPDATE device_day SET tool_model = NULL, sensor_model = NULL, sensitivity_x = "
+	    "NULL, sensitivity_y = NULL, sensitivity_z = NULL, mounting = NULL, mode_s = NULL "
+	    "WHERE seal_seq = 2");
+	verify_bad("d1.db", NULL, "(seal 2)", "does not match");
+	cr_assert(strstr(doc_verifier("d1.db"), "bad record"), "%s", doc_verifier("d1.db"));
+}
+
+Test(records, an_old_rows_new_columns_are_not_its_record)
+{
+	old_store("o2.db", 2);
+	hav_records *r = hav_records_open(at("o2.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	hav_records_close(r);
+	/* a sensor model given to a row sealed before the migration: its seal still holds (it
+	 * does not cover the column), so verify names the row for the value itself */
+	sql("o2.db", "UPDATE device_day SET sensor_model = 'PCB 356A01' WHERE seal_seq = 1");
+	verify_bad("o2.db", NULL, "device_day day 2026-12-17 operator op-1 device drill-a amendment "
+		   "0 (seal 1)", "values in columns its encoding 1 does not seal");
+	cr_assert(strstr(doc_verifier("o2.db"), "bad record"), "%s", doc_verifier("o2.db"));
+	/* and it is not read as the record */
+	hav_records_day d;
+	r = hav_records_open(at("o2.db"), HAV_RECORDS_READONLY, err, sizeof err);
+	cr_assert_eq(hav_records_day_load(r, "op-1", "2026-12-17", &d, err, sizeof err), 1, "%s", err);
+	hav_records_close(r);
+	cr_assert_str_eq(d.tools[0].p.sensor_model, "");
+	char *js = history("o2.db", NULL, "drill-a", HAV_RECORDS_JSON);
+	cr_assert_null(strstr(js, "PCB"), "%s", js);
+	free(js);
+	/* an upgrade of an old row to encoding 2: its seal breaks */
+	sql("o2.db", "UPDATE device_day SET sensor_model = NULL, encoding = 2 WHERE seal_seq = 1");
+	verify_bad("o2.db", NULL, "(seal 1)", "does not match");
+}
+
+Test(records, refuses_hostile_schema_3_fields)
+{
+	hav_records *r = open_new("h3.db");
+	hav_records_partial p = part3("drill-a", "op-1", "2026-12-17", 4.0, 3600), b;
+	static const char *const bad_models[] = {"TE 3000\nAVR", "TE \"3000\"", " TE", "TE ",
+						 "=HYPERLINK(1)", "TE;3000", "TE\x1b[2J"};
+
+	cr_assert_eq(hav_records_put(r, &p), 0);
+	for (size_t i = 0; i < sizeof bad_models / sizeof *bad_models; i++) {
+		b = p;
+		snprintf(b.tool_model, sizeof b.tool_model, "%s", bad_models[i]);
+		cr_assert_eq(hav_records_put(r, &b), -EINVAL, "tool model %zu", i);
+		b = p;
+		snprintf(b.sensor_model, sizeof b.sensor_model, "%s", bad_models[i]);
+		cr_assert_eq(hav_records_put(r, &b), -EINVAL, "sensor model %zu", i);
+	}
+	/* 70 characters do not fit: the array full, no NUL in it; the longest that do, accepted */
+	b = p;
+	memset(b.tool_model, 'A', sizeof b.tool_model);
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b.tool_model[sizeof b.tool_model - 1] = 0;
+	cr_assert_eq(hav_records_put(r, &b), 0, "63 characters");
+	b = p;
+	memset(b.sensor_model, 'A', sizeof b.sensor_model);
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b.sensor_model[sizeof b.sensor_model - 1] = 0;
+	cr_assert_eq(hav_records_put(r, &b), 0, "31 characters");
+	/* mountings: the six names or none */
+	static const char *const mounts[] = {"", "unknown", "adaptor", "clamp", "stud", "adhesive",
+					     "magnet"};
+	for (size_t i = 0; i < sizeof mounts / sizeof *mounts; i++) {
+		b = p;
+		snprintf(b.mounting, sizeof b.mounting, "%s", mounts[i]);
+		cr_assert_eq(hav_records_put(r, &b), 0, "%s", mounts[i]);
+	}
+	b = p;
+	snprintf(b.mounting, sizeof b.mounting, "bogus");
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	snprintf(b.mounting, sizeof b.mounting, "Stud");
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	memset(b.mounting, 'a', sizeof b.mounting);
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	/* sensitivities: NaN unknown, 0 none, 1e-3..1e5 */
+	static const double good_s[] = {NAN, 0, 1e-3, 1e5, 10.2};
+	static const double bad_s[] = {-1, 1e9, 9e-4, 1.0000001e5, INFINITY, -INFINITY, -1e-3};
+	for (size_t i = 0; i < sizeof good_s / sizeof *good_s; i++) {
+		b = p;
+		b.sensitivity_mv[i % 3] = good_s[i];
+		cr_assert_eq(hav_records_put(r, &b), 0, "sensitivity %g", good_s[i]);
+	}
+	for (size_t i = 0; i < sizeof bad_s / sizeof *bad_s; i++) {
+		b = p;
+		b.sensitivity_mv[i % 3] = bad_s[i];
+		cr_assert_eq(hav_records_put(r, &b), -EINVAL, "sensitivity %g", bad_s[i]);
+	}
+	/* modes: at most 16, finite, >= 0, no more in all than the trigger and excluded time */
+	b = p;
+	b.n_modes = 17;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b.n_modes = 16;
+	cr_assert_eq(hav_records_put(r, &b), 0);
+	b = p;
+	b.mode_s[0] = 1;  /* 1 s more than trigger_s + excluded_s */
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL, "a mode_s sum above the trigger time");
+	b = p;
+	b.mode_s[7] = 0;
+	b.mode_s[0] = p.trigger_s + p.excluded_s - b.mode_s[6];  /* all of it: accepted */
+	cr_assert_eq(hav_records_put(r, &b), 0);
+	b = p;
+	b.mode_s[1] = -1;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = p;
+	b.mode_s[0] = NAN;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	hav_records_close(r);
+}
+
+Test(records, csv_history_keeps_the_new_text_fields_text)
+{
+	sealed_store3("f3.db");
+	/* what an edited store may hold where a model and a mounting belong */
+	sql("f3.db", "UPDATE device_day SET tool_model = '=HYPERLINK(\"x\")', sensor_model = '-2+3', "
+	    "mounting = '@SUM(A1)' WHERE device_id = 'drill-a'");
+	char *csv = history("f3.db", "op-1", NULL, HAV_RECORDS_CSV);
+	cr_assert(strstr(csv, ",\"'=HYPERLINK(\"\"x\"\")\",'-2+3,1.02;0.97999999999999998;,"
+			 "'@SUM(A1),0;"), "%s", csv);
+	free(csv);
+}
