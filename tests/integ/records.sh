@@ -189,7 +189,7 @@ openssl pkeyutl -verify -pubin -inkey "$T/site.pub" -rawin -in "$T/seal.bin" -si
 # a newer schema: refused by every command, one line naming the file
 cp "$T/a.db" "$T/new.db"
 "$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.execute("PRAGMA user_version = 9"); d.commit()' "$T/new.db"
-expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 2" verify --db "$T/new.db"
+expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 3" verify --db "$T/new.db"
 expect 2 "seal: a newer schema" "new.db: schema version 9 is newer" seal --db "$T/new.db"
 conf n "$T/new.db"
 expect 2 "havfleet: a newer schema" "new.db: schema version 9 is newer" --config "$T/n.conf" --duration 1
