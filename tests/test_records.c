@@ -723,10 +723,30 @@ static const char *doc_verifier(const char *name)
 	return line;
 }
 
+/* An old store (old_store) opened to write: migrated to this schema, one row in `schema` per
+ * version, every row and the chain as they were, verified here and by docs/records.md. */
+static void migrate_keeping(const char *name)
+{
+	char *before = dump(name), *after;
+	hav_records *r;
+
+	cr_assert_str_eq(doc_verifier(name), "7 rows verified");
+	r = hav_records_open(at(name), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
+	hav_records_close(r);
+	cr_assert_eq(q(name, "SELECT count(*) FROM schema"), HAV_RECORDS_SCHEMA);
+	after = dump(name);
+	cr_assert_str_eq(before, after, "the migration changed a row");
+	free(before);
+	free(after);
+	verify_good(name, NULL, 7);
+	cr_assert_str_eq(doc_verifier(name), "7 rows verified");
+}
+
 Test(records, migrates_a_version_1_store_keeping_its_chain)
 {
 	old_store("v1.db", 1);
-	char *before = dump("v1.db");
 	/* a file made by version 1's own DDL, empty */
 	sql("v1-fresh.db", v1_schema);
 	hav_records *r = hav_records_open(at("v1-fresh.db"), 0, err, sizeof err);
@@ -738,19 +758,9 @@ Test(records, migrates_a_version_1_store_keeping_its_chain)
 	r = hav_records_open(at("v1.db"), HAV_RECORDS_READONLY, err, sizeof err);
 	cr_assert_null(r);
 	cr_assert(strstr(err, "schema version 1: opened read only"), "%s", err);
-	cr_assert_str_eq(doc_verifier("v1.db"), "7 rows verified");
-	r = hav_records_open(at("v1.db"), 0, err, sizeof err);
-	cr_assert_not_null(r, "%s", err);
-	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
-	hav_records_close(r);
+	migrate_keeping("v1.db");
 	cr_assert_eq(q("v1.db", "SELECT max(version) FROM schema"), HAV_RECORDS_SCHEMA);
 	cr_assert_eq(q("v1.db", "SELECT count(*) FROM checkpoint"), 0);
-	char *after = dump("v1.db");
-	cr_assert_str_eq(before, after, "the migration changed a row");
-	free(before);
-	free(after);
-	verify_good("v1.db", NULL, 7);
-	cr_assert_str_eq(doc_verifier("v1.db"), "7 rows verified");
 }
 
 static void prune_ok(const char *name, const char *before, const char *export, int64_t first,
@@ -972,19 +982,8 @@ static void same_double(double a, double b, const char *what)
 Test(records, migrates_a_version_2_store_and_its_old_rows_are_not_recorded)
 {
 	old_store("v2.db", 2);
-	char *before = dump("v2.db");
-	cr_assert_str_eq(doc_verifier("v2.db"), "7 rows verified");
-	hav_records *r = hav_records_open(at("v2.db"), 0, err, sizeof err);
-	cr_assert_not_null(r, "%s", err);
-	cr_assert_eq(hav_records_version(r), 3);
-	hav_records_close(r);
-	cr_assert_eq(q("v2.db", "SELECT count(*) FROM schema"), 3);
-	char *after = dump("v2.db");
-	cr_assert_str_eq(before, after, "the migration changed a row");
-	free(before);
-	free(after);
-	verify_good("v2.db", NULL, 7);
-	cr_assert_str_eq(doc_verifier("v2.db"), "7 rows verified");
+	migrate_keeping("v2.db");
+	hav_records *r;
 	/* the sealed rows keep encoding 1; the live one is sealed later, with encoding 2 */
 	cr_assert_eq(q("v2.db", "SELECT count(*) FROM device_day WHERE encoding = 1 AND seal_seq "
 		       "IS NOT NULL"), 4);
