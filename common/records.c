@@ -293,7 +293,7 @@ static int migrate_1_2(sqlite3 *db)
 
 /* Version 3: the tool's model, the handle sensor (model, sensitivity per axis, mounting) and
  * the trigger time per absorber mode, and each row's canonical encoding version. The rows
- * there are get encoding 1 (the column's default: no row is rewritten), so a sealed row
+ * already there get encoding 1 (the column's default: no row is rewritten), so a sealed row
  * keeps the bytes its seal was made of; a live row is sealed later, with encoding 2, which
  * covers the new columns (NULL in it: not recorded). */
 static int migrate_2_3(sqlite3 *db)

@@ -635,7 +635,7 @@ Test(records, a_long_outage_keeps_the_latest_of_each_key)
 	cr_assert_eq(q("long.db", "SELECT sum(trigger_s) FROM device_day"), 59998 + 59999 + 60000);
 }
 
-/* --- schema 1 -> 2 and retention --- */
+/* --- schemas 1 and 2 migrated, retention --- */
 
 /* Version 1 as it shipped (frozen here: a migration test needs the old file, not today's). */
 static const char v1_schema[] =

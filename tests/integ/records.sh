@@ -94,7 +94,7 @@ sleep 4
 kill -TERM "$FA" "$FB"
 wait "$FA" || fail "havfleet A exit $?"
 wait "$FB" || fail "havfleet B exit $?"
-grep -q "record store $T/a.db (schema 2), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
+grep -q "record store $T/a.db (schema 3), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
 
 rows() { # rows DB: every row but the rowid, one per line
 	"$PYTHON" - "$1" <<'PY'
