@@ -1057,6 +1057,10 @@ Test(records, schema_3_fields_round_trip)
 	cr_assert_eq(n, 2);
 	put_flush(r, &p, &n);
 	cr_assert_eq(n, 0, "the same partial again");
+	/* NaN is NULL, as in the other REAL columns; the 9 mode times 72 bytes, as flag_s */
+	cr_assert_eq(q("r3.db", "SELECT count(*) FROM device_day WHERE sensitivity_z IS NULL AND "
+		       "sensitivity_y = 0.98 AND length(mode_s) = 72 AND typeof(mode_s) = 'blob' "
+		       "AND encoding = 2"), 1);
 	/* each new field is part of the row: a change of one updates the live row */
 	for (int k = 0; k < 7; k++) {
 		c = p;
