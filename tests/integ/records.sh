@@ -94,7 +94,7 @@ sleep 4
 kill -TERM "$FA" "$FB"
 wait "$FA" || fail "havfleet A exit $?"
 wait "$FB" || fail "havfleet B exit $?"
-grep -q "record store $T/a.db (schema 2), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
+grep -q "record store $T/a.db (schema 3), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
 
 rows() { # rows DB: every row but the rowid, one per line
 	"$PYTHON" - "$1" <<'PY'
@@ -189,7 +189,7 @@ openssl pkeyutl -verify -pubin -inkey "$T/site.pub" -rawin -in "$T/seal.bin" -si
 # a newer schema: refused by every command, one line naming the file
 cp "$T/a.db" "$T/new.db"
 "$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.execute("PRAGMA user_version = 9"); d.commit()' "$T/new.db"
-expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 2" verify --db "$T/new.db"
+expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 3" verify --db "$T/new.db"
 expect 2 "seal: a newer schema" "new.db: schema version 9 is newer" seal --db "$T/new.db"
 conf n "$T/new.db"
 expect 2 "havfleet: a newer schema" "new.db: schema version 9 is newer" --config "$T/n.conf" --duration 1
