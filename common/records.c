@@ -16,6 +16,7 @@
 #include <sqlite3.h>
 
 #include <havtune/ids.h>
+#include <havtune/shm_abi.h>
 
 #include "day.h"
 #include "exposure.h"
@@ -699,10 +700,6 @@ static int word_ok(const char *s, size_t cap)
 	return 1;
 }
 
-/* enum hav_shm_mounting's names (include/havtune/shm_abi.h), as a partial carries them */
-static const char *const mountings[] = {"unknown", "adaptor", "clamp", "stud", "adhesive",
-					"magnet"};
-
 /* "" (none) or a model name of at most cap - 1 characters (hav_model_valid) */
 static int model_ok(const char *s, size_t cap)
 {
@@ -716,15 +713,14 @@ static int model_ok(const char *s, size_t cap)
  * mode and to trigger_s or excluded_s). */
 static int partial_3_ok(const hav_records_partial *p)
 {
-	int mount = !p->mounting[0];
 	double m = 0;
 
 	if (!model_ok(p->tool_model, sizeof p->tool_model) ||
 	    !model_ok(p->sensor_model, sizeof p->sensor_model) ||
 	    !memchr(p->mounting, 0, sizeof p->mounting) || p->n_modes > HAV_RECORDS_MODES)
 		return 0;
-	for (size_t i = 0; i < sizeof mountings / sizeof *mountings && !mount; i++)
-		mount = !strcmp(p->mounting, mountings[i]);
+	/* "" not recorded, else a name of enum hav_shm_mounting */
+	int mount = !p->mounting[0] || hav_shm_mounting_from_name(p->mounting) >= 0;
 	for (int i = 0; i < 3; i++)
 		if (!isnan(p->sensitivity_mv[i]) && p->sensitivity_mv[i] != 0 &&
 		    !(p->sensitivity_mv[i] >= 1e-3 && p->sensitivity_mv[i] <= 1e5))

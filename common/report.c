@@ -449,7 +449,7 @@ static void quality(struct page *pg, const hav_records_day *d)
 			else
 				snprintf(name, sizeof name, "bit %u", k);
 			off += (size_t)snprintf(flags + off, sizeof flags - off, "%s%s %s",
-						off ? ", " : "", hav_partial_mode_label(k, name),
+						off ? ", " : "", name,
 						timed ? duration(t, sizeof t, p->flag_s[k])
 						      : "(time not recorded)");
 		}
@@ -463,10 +463,12 @@ static const char *sensitivity_text(char *buf, size_t cap, const double mv[3])
 {
 	char x[24], y[24], z[24];
 
-	if (!isfinite(mv[0]) && !isfinite(mv[1]) && !isfinite(mv[2]))
+	/* NaN (unknown) and 0 (a digital sensor: none) alike */
+	if (!(mv[0] > 0) && !(mv[1] > 0) && !(mv[2] > 0))
 		return "not recorded";
-	snprintf(buf, cap, "%s / %s / %s", num(x, sizeof x, mv[0], 3), num(y, sizeof y, mv[1], 3),
-		 num(z, sizeof z, mv[2], 3));
+	snprintf(buf, cap, "%s / %s / %s", num(x, sizeof x, mv[0] > 0 ? mv[0] : NAN, 3),
+		 num(y, sizeof y, mv[1] > 0 ? mv[1] : NAN, 3),
+		 num(z, sizeof z, mv[2] > 0 ? mv[2] : NAN, 3));
 	return buf;
 }
 
