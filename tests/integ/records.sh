@@ -124,6 +124,16 @@ assert abs(ops["op-1"][0] - want) <= 1e-12 * want and ops["op-1"][2:] == ("above
 assert abs(ops["op-1"][1] - 100 * (want / 2.5) ** 2) <= 1e-9 * ops["op-1"][1], ops
 assert abs(ops["op-2"][0] - a8(3, 1200)) <= 1e-12 and ops["op-2"][2:] == ("below_eav", 1), ops
 assert db.execute("SELECT count(*) FROM device_day WHERE seal_seq IS NOT NULL").fetchone()[0] == 0
+# the instrument chain and the modes each partial brought (fleetfeed: all its trigger time
+# tracked), in encoding 2: the rows' seals will cover them
+import struct
+for (enc, tm, sm, sx, sy, sz, mnt, ms, t, ex) in db.execute(
+        "SELECT encoding, tool_model, sensor_model, sensitivity_x, sensitivity_y, sensitivity_z,"
+        " mounting, mode_s, trigger_s, excluded_s FROM device_day"):
+    assert (enc, tm, sm, mnt) == (2, "RH 572E", "356A02", "adaptor"), (enc, tm, sm, mnt)
+    assert (sx, sy, sz) == (1.04, 1.021, 0.987), (sx, sy, sz)
+    modes = struct.unpack(">%dd" % (len(ms) // 8), ms)
+    assert len(modes) == 9 and modes[6] == t + ex and sum(modes) == modes[6], modes
 print("rows:", len(dev), "device rows,", len(ops), "people's days; op-1 A(8)", round(want, 6))
 PY
 
@@ -226,14 +236,19 @@ a8, pts, am, seq, seal = db.execute("SELECT a8, points, amendment, seal_seq, hex
     "WHERE operator_id = 'op-2' AND day = '2026-12-17' ORDER BY amendment DESC LIMIT 1").fetchone()
 has(f"A(8) = {a8:.2f} m/s²"); has(f"{pts:.0f} points"); has(f"seal {seq} signed")
 has(seal.lower()); has(f"person's day (amendment {am})")
-for dev, ahv, x, y, z, t, ai8, daemon in db.execute("SELECT device_id, ahv, ahw_x, ahw_y, ahw_z, trigger_s, "
-        "a8, daemon_id FROM device_day AS a WHERE operator_id = 'op-2' AND day = '2026-12-17' AND amendment = "
+def hms(t): return f"{int(t) // 3600}:{int(t) // 60 % 60:02d}:{int(t) % 60:02d}"
+for dev, ahv, x, y, z, t, ai8, daemon, tm, sm, sx, sy, sz, mnt, ex in db.execute("SELECT device_id, ahv, "
+        "ahw_x, ahw_y, ahw_z, trigger_s, a8, daemon_id, tool_model, sensor_model, sensitivity_x, "
+        "sensitivity_y, sensitivity_z, mounting, excluded_s FROM device_day AS a WHERE operator_id = 'op-2' AND "
+        "day = '2026-12-17' AND amendment = "
         "(SELECT max(amendment) FROM device_day AS b WHERE b.device_id = a.device_id AND b.day = a.day "
         "AND b.operator_id = a.operator_id)"):
     for v in (ahv, x, y, z, ai8):
         has(f"{v:.2f}")
-    has(dev); has(daemon)
-    has(f"{int(t) // 3600}:{int(t) // 60 % 60:02d}:{int(t) % 60:02d}")
+    has(dev); has(daemon); has(hms(t))
+    # the tool's model, the sensor chain, the modes (all tracked)
+    has(tm); has(sm); has(f"{sx:.3f} / {sy:.3f} / {sz:.3f}"); has(mnt)
+    has(f"{dev}: tracking {hms(t + ex)} (100 %)")
 has("late rows arrived after this day was sealed")
 has("the store's chain holds (seals 1..8), every signature by the site's key")
 print("report: A(8)", round(a8, 3), "seal", seq, "- every value found in the PDF's text")
@@ -341,7 +356,7 @@ if [ "$(id -u)" = 0 ] && unshare -m true 2>/dev/null; then
 	FLEET=$FLEET FF=$FF T=$T PYTHON=$PYTHON unshare -m bash -c '
 		set -eu
 		mount --make-rprivate / 2>/dev/null || true
-		mount -t tmpfs -o size=256k tmpfs "$T/small"
+		mount -t tmpfs -o size=1m tmpfs "$T/small"
 		"$FLEET" --config "$T/s.conf" --duration 25 2>"$T/fs.log" &
 		F=$!
 		sleep 1
