@@ -155,11 +155,13 @@ grep -q 'deviation +12.00 % .*: FAIL' "$T/c12.out" || fail "+12 %: $(cat "$T/c12
 # one is on record, so no "calibration_missing". Then a record that cannot be trusted (a
 # line of another device appended): one warning, the stream goes out with no check, and
 # havfleet raises calibration_missing for that device.
-printf '[fleet]\ncalibration_max_age_h = 24\n' >"$T/fleet.conf"
+printf '[fleet]\ncalibration_max_age_h = 24\n[store]\nenabled = true\npath = %s\n' "$T/rec.db" \
+	>"$T/fleet.conf"
 "$HAV_BIN/havfleet" --config "$T/fleet.conf" --duration 90 2>"$T/fleet.log" &
 FP=$!
 t_check=$(jget "$(tail -n 1 "$T/cal/calibration-acq-c.jsonl")" 'o["unix_s"]')
-"$A" --device-id acq-c --pcm vib --scale 50 --state-dir "$T/cal" >/dev/null 2>"$T/cs.log" &
+"$A" --device-id acq-c --pcm vib --scale 50 --state-dir "$T/cal" --sensor-model "PCB 356A45" \
+	--mounting stud >/dev/null 2>"$T/cs.log" &
 CP=$!
 x=$("$HAV_BIN/havctl" echo exposure --device acq-c --json --count 1 --timeout 10) ||
 	fail "no exposure of acq-c: $(cat "$T/cs.log")"
@@ -185,6 +187,8 @@ grep -q '"alert_id":"calibration_missing/acq-c/' "$T/alerts.json" &&
 	fail "calibration_missing although a check is on record"
 p=$("$HAV_BIN/havctl" echo partial --device acq-c --json --timeout 2 | tail -n 1)
 [ "$(jget "$p" 'o["calibration_time_s"]')" = "$t_check" ] || fail "partial: calibration_time_s: $p"
+[ "$(jget "$p" 'o["sensor_model"]')" = "PCB 356A45" ] || fail "partial: sensor_model: $p"
+[ "$(jget "$p" 'o["mounting"]')" = stud ] || fail "partial: mounting: $p"
 kill -TERM "$CP"
 wait "$CP" || fail "havacq exited $? on SIGTERM: $(cat "$T/cs.log")"
 cp "$T/cal/calibration-acq-c.jsonl" "$T/cal/calibration-acq-d.jsonl"
@@ -198,6 +202,15 @@ kill -TERM "$CP"
 wait "$CP" || fail "havacq exited $? on SIGTERM: $(cat "$T/cd.log")"
 kill "$FP" 2>/dev/null || true
 wait "$FP" 2>/dev/null || true
+# the whole chain in havfleet's record: ALSA -> havacq -> shared memory -> havd -> DDS -> the
+# store: the sensor and its mounting (--scale: no sensitivity), the calibration check
+h=$("$HAV_BIN/havfleet" history --device acq-c --json --db "$T/rec.db" | tail -n 1) ||
+	fail "history of acq-c"
+echo "record: $h"
+[ "$(jget "$h" 'o["sensor_model"]')" = "PCB 356A45" ] || fail "record: sensor_model: $h"
+[ "$(jget "$h" 'o["mounting"]')" = stud ] || fail "record: mounting: $h"
+[ "$(jget "$h" 'o["sensitivity_mv"]')" = "[None, None, None]" ] || fail "record: sensitivity: $h"
+[ "$(jget "$h" 'o["calib_time_s"]')" = "$t_check" ] || fail "record: calibration: $h"
 
 # havd restarted under a streaming havacq: the frames meanwhile are counted as lost, havacq
 # reattaches by itself (one line each), marks the next frame GAP, and drains on SIGTERM
