@@ -33,6 +33,9 @@
 #define AMBER 0x9a5b00
 #define GREEN 0x1b6e20
 
+/* columns of a table's struct col array */
+#define NCOLS(c) (sizeof (c) / sizeof *(c))
+
 /* --- the page: a cursor that breaks to a new page (PDF) or grows (SVG) --- */
 
 struct page {
@@ -363,7 +366,7 @@ static void tools(struct page *pg, const hav_records_day *d)
 	char b[10][96];
 
 	heading(pg, "Tools and their partial exposures (m/s\xc2\xb2, h:mm:ss)");
-	table_head(pg, c, 10);
+	table_head(pg, c, NCOLS(c));
 	for (size_t i = 0; i < d->n_tools; i++) {
 		const hav_records_partial *p = &d->tools[i].p;
 		const char *cell[10] = {p->device_id, p->daemon_id[0] ? p->daemon_id : "\xe2\x80\x94",
@@ -371,7 +374,7 @@ static void tools(struct page *pg, const hav_records_day *d)
 			num(b[4], 96, p->ahw[2], 2), num(b[5], 96, p->ahv, 2),
 			duration(b[6], 96, p->trigger_s), trigger_text(p->trigger),
 			num(b[8], 96, p->a8, 2), num(b[9], 96, p->points, 0)};
-		table_row(pg, c, 10, cell, 0);
+		table_row(pg, c, NCOLS(c), cell, 0);
 	}
 	if (d->n_more)
 		line(pg, RED, 0, "%zu more tools on record are not shown (a report shows %d).",
@@ -383,9 +386,9 @@ static void tools(struct page *pg, const hav_records_day *d)
 static void declared(struct page *pg, const hav_records_day *d)
 {
 	static const struct col c[] = {
-		{"tool", 0.14, 0}, {"model", 0.22, 0}, {"declared a_hv", 0.13, 1},
-		{"trigger time", 0.11, 1}, {"estimate A_i(8)", 0.13, 1},
-		{"measured A_i(8)", 0.13, 1}, {"ratio", 0.14, 1}};
+		{"tool", 0.1, 0}, {"model", 0.19, 0}, {"declared a_hv", 0.15, 1},
+		{"trigger time", 0.13, 1}, {"estimate A_i(8)", 0.16, 1},
+		{"measured A_i(8)", 0.16, 1}, {"ratio", 0.11, 1}};
 	char b[7][96];
 	int any = 0;
 
@@ -393,7 +396,7 @@ static void declared(struct page *pg, const hav_records_day *d)
 	line(pg, GREY, 0, "What a tag-based system reports: the manufacturer's declared a_hv "
 	     "over the same trigger time (A = a_hv,decl sqrt(T / 8 h)); ratio = measured / "
 	     "estimate.");
-	table_head(pg, c, 6);
+	table_head(pg, c, NCOLS(c));
 	for (size_t i = 0; i < d->n_tools; i++) {
 		const hav_records_partial *p = &d->tools[i].p;
 		double ratio = isfinite(p->declared_a8) && p->declared_a8 > 0
@@ -406,7 +409,7 @@ static void declared(struct page *pg, const hav_records_day *d)
 		if (!isfinite(p->declared_ahv))
 			cell[2] = "not configured";
 		any |= isfinite(p->declared_ahv);
-		table_row(pg, c, 7, cell, 0);
+		table_row(pg, c, NCOLS(c), cell, 0);
 	}
 	if (!any && d->n_tools)
 		line(pg, GREY, 0, "No declared value is configured for these tools (havd.conf(5) "
@@ -423,7 +426,7 @@ static void quality(struct page *pg, const hav_records_day *d)
 	heading(pg, "Measurement quality");
 	line(pg, GREY, 0, "Excluded: trigger time left out of the exposure because the signal was "
 	     "not valid (overload, clipping, non-finite, DC shift, settling).");
-	table_head(pg, c, 4);
+	table_head(pg, c, NCOLS(c));
 	for (size_t i = 0; i < d->n_tools; i++) {
 		const hav_records_partial *p = &d->tools[i].p;
 		unsigned n = 0;
@@ -432,7 +435,7 @@ static void quality(struct page *pg, const hav_records_day *d)
 		snprintf(b[3], 96, n ? "%u raised (below)" : "none", n);
 		const char *cell[4] = {p->device_id, duration(b[1], 96, p->excluded_s),
 			duration(b[2], 96, p->idle_s), b[3]};
-		table_row(pg, c, 4, cell, 0);
+		table_row(pg, c, NCOLS(c), cell, 0);
 	}
 	/* each tool's flags in full, wrapped: every flag raised, its time where one is stored */
 	for (size_t i = 0; i < d->n_tools; i++) {
@@ -480,8 +483,8 @@ static const char *mounting_text(const char *m)
 static void instruments(struct page *pg, const hav_records_day *d)
 {
 	static const struct col ch[] = {
-		{"tool", 0.16, 0}, {"measured by (havd)", 0.18, 0}, {"handle sensor", 0.26, 0},
-		{"sensitivity x / y / z (mV per m/s\xc2\xb2)", 0.28, 1}, {"mounting", 0.12, 0}};
+		{"tool", 0.14, 0}, {"host (havd)", 0.16, 0}, {"handle sensor", 0.22, 0},
+		{"sensitivity x / y / z (mV per m/s\xc2\xb2)", 0.34, 1}, {"mounting", 0.14, 1}};
 	static const struct col c[] = {
 		{"tool", 0.18, 0}, {"last calibration check", 0.32, 0},
 		{"deviation", 0.2, 1}, {"age at the day's end", 0.3, 1}};
@@ -489,19 +492,19 @@ static void instruments(struct page *pg, const hav_records_day *d)
 	time_t midnight;
 
 	heading(pg, "Instruments and their calibration checks");
-	table_head(pg, ch, 5);
+	table_head(pg, ch, NCOLS(ch));
 	for (size_t i = 0; i < d->n_tools; i++) {
 		const hav_records_partial *p = &d->tools[i].p;
 		const char *cell[5] = {p->device_id, p->daemon_id[0] ? p->daemon_id : "\xe2\x80\x94",
 			p->sensor_model[0] ? p->sensor_model : "not recorded",
 			sensitivity_text(b[3], 96, p->sensitivity_mv), mounting_text(p->mounting)};
-		table_row(pg, ch, 5, cell, 0);
+		table_row(pg, ch, NCOLS(ch), cell, 0);
 	}
 	line(pg, GREY, 0, "The sensor, its sensitivity and its mounting as the acquisition said "
 	     "when the stream attached (ISO 5349-2 \xc2\xa7" "6.1).");
 	advance(pg, LINE * 0.4);
 	hav_day_parse(d->day, &midnight);
-	table_head(pg, c, 4);
+	table_head(pg, c, NCOLS(c));
 	for (size_t i = 0; i < d->n_tools; i++) {
 		const hav_records_partial *p = &d->tools[i].p;
 		const char *cell[4] = {p->device_id, "none on record", num(b[2], 96, NAN, 0),
@@ -515,7 +518,7 @@ static void instruments(struct page *pg, const hav_records_day *d)
 			snprintf(b[3], 96, age_d < 0 ? "after the day" : "%.1f days", age_d);
 			cell[3] = b[3];
 		}
-		table_row(pg, c, 4, cell, 0);
+		table_row(pg, c, NCOLS(c), cell, 0);
 	}
 	line(pg, GREY, 0, "A check is the reference vibration (e.g. 10 m/s\xc2\xb2 at 159.2 Hz) "
 	     "measured through the whole chain; deviation = measured / reference - 1.");

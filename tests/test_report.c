@@ -276,6 +276,12 @@ Test(report, the_pdf_says_what_the_store_holds)
 	has(t, when);
 	has(t, "-1.25 %");
 	has(t, "none on record");
+	/* every column's title drawn (a table once drew one fewer than it had) */
+	const char *hl = strstr(t, "estimate A_i(8)"), *eol = hl ? strchr(hl, '\n') : NULL;
+	cr_assert(hl && eol, "no declared table");
+	cr_assert(memmem(hl, (size_t)(eol - hl), "ratio", 5), "the ratio column has no title");
+	has(t, "sensitivity x / y / z (mV per m/s\xc2\xb2)");
+	has(t, "mounting");
 	/* the tool's model, the sensor chain, the absorber's modes; breaker-b has none */
 	has(t, "RH 572E");
 	has(t, "356A02");
