@@ -47,13 +47,6 @@ struct pub_dev {
 	char last_pub_mode[16];
 	uint64_t learned;
 	uint64_t tracked_gen;  /* slot generation whose first TRACKING was logged */
-	/* the last field calibration check its latest stream reported (0 / NaN: none) */
-	int64_t calib_time_s;
-	double calib_deviation_pct;
-	/* the handle sensor its latest stream named (shm_abi.h: "" / 0 / unknown) */
-	char sensor_model[HAV_SHM_SENSOR_MODEL_MAX];
-	float sensitivity_mv[3];
-	uint32_t mounting;
 	/* its learned state: the latest blob and the one in the file */
 	unsigned char tpend[HAV_TUNER_STATE_SIZE], twritten[HAV_TUNER_STATE_SIZE];
 	int tpend_ok, twritten_ok;
@@ -124,7 +117,6 @@ static struct pub_dev *pub_dev_get(hav_publisher *p, const char *id)
 	d->t_mag = d->t_phase = d->t_coh = NAN;
 	d->sp_f_op_hz = NAN;
 	d->last_pub_pa = NAN;
-	d->calib_deviation_pct = NAN;
 	snprintf(d->mode, sizeof d->mode, "%s", p->cfg.mode);
 	d->pressure_pa = p->cfg.pressure_pa;
 	d->dirty = 1;
@@ -345,17 +337,17 @@ static void pub_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 		x->declared_ahv = NAN;
 		x->declared_a8 = NAN;
 	}
-	/* the instrument's check, as the device's latest stream reported it (none for a
-	 * device not seen since havd started: havfleet keeps the day's latest) */
-	const struct pub_dev *d = pub_dev_find(p, ss->device_id);
-	x->calibration_time_s = d ? d->calib_time_s : 0;
-	x->calibration_deviation_pct = d ? d->calib_deviation_pct : NAN;
-	/* the rest of the chain alike; the tool's model from the configuration */
-	snprintf(x->sensor_model, sizeof x->sensor_model, "%s", d ? d->sensor_model : "");
-	x->sensitivity_mv.x = d ? pub_sensitivity(d->sensitivity_mv[0]) : NAN;
-	x->sensitivity_mv.y = d ? pub_sensitivity(d->sensitivity_mv[1]) : NAN;
-	x->sensitivity_mv.z = d ? pub_sensitivity(d->sensitivity_mv[2]) : NAN;
-	const char *mount = hav_shm_mounting_name(d ? d->mounting : HAV_SHM_MOUNT_UNKNOWN);
+	/* the instrument chain of the stream that measured it, its calibration check included
+	 * (kept with the partial: a restarted havd publishes it before the tool streams again);
+	 * the tool's model from the configuration */
+	const hav_session_instr *c = &ss->instr;
+	x->calibration_time_s = c->calib_time_s;
+	x->calibration_deviation_pct = c->calib_time_s ? c->calib_deviation_pct : NAN;
+	snprintf(x->sensor_model, sizeof x->sensor_model, "%s", c->sensor_model);
+	x->sensitivity_mv.x = pub_sensitivity(c->sensitivity_mv[0]);
+	x->sensitivity_mv.y = pub_sensitivity(c->sensitivity_mv[1]);
+	x->sensitivity_mv.z = pub_sensitivity(c->sensitivity_mv[2]);
+	const char *mount = hav_shm_mounting_name(c->mounting);
 	snprintf(x->mounting, sizeof x->mounting, "%s", mount ? mount : "unknown");
 	if (hav_config_model(p->cfg.models, ss->device_id, x->tool_model, NULL, 0) != 1)
 		x->tool_model[0] = 0;
@@ -830,23 +822,23 @@ static void pub_drain(hav_publisher *p)
 		 * pub_sp_mode is a partial mode) */
 		int pmode = r.has_tuner ? hav_partial_mode_from_name(pub_sp_mode(r.abs_mode, r.sp.mode))
 					: HAV_PMODE_NONE;
+		hav_session_instr chain = {.calib_time_s = r.calib_time_s,
+					   .calib_deviation_pct = r.calib_deviation_pct,
+					   .mounting = r.mounting};
+		memcpy(chain.sensor_model, r.sensor_model, sizeof chain.sensor_model);
+		memcpy(chain.sensitivity_mv, r.sensitivity_mv, sizeof chain.sensitivity_mv);
 		if (r.b.span_s > 0 &&
 		    !hav_sessions_add(p->sess, r.device_id, r.operator_id, p->today, r.b.span_ahw,
 				      r.b.span_s,
 				      hav_trigger_test((enum hav_trigger)p->cfg.trigger, r.b.f_op_valid,
 						       r.b.span_ahv, p->cfg.trigger_floor),
 				      r.b.flags, pmode < 0 ? HAV_PMODE_NONE : (unsigned)pmode,
-				      r.b.exposure.run_ahv))
+				      r.b.exposure.run_ahv, &chain))
 			pub_sessions_warn(r.device_id, errno);
 		if (r.n_bands)
 			pub_bands(p, &r);
 		if ((d = pub_dev_get(p, r.device_id))) {
 			d->is_sim = r.is_sim ? (isfinite(r.f_op_true_hz) ? 2 : 1) : 0;
-			d->calib_time_s = r.calib_time_s;
-			d->calib_deviation_pct = r.calib_deviation_pct;
-			memcpy(d->sensor_model, r.sensor_model, sizeof d->sensor_model);
-			memcpy(d->sensitivity_mv, r.sensitivity_mv, sizeof d->sensitivity_mv);
-			d->mounting = r.mounting;
 			d->f_op_hz = r.f_op_hz;
 			d->f_op_true_hz = r.f_op_true_hz;
 			if (r.n_bands)

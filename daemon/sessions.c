@@ -20,8 +20,9 @@
 #define FILE_NAME "sessions.state"
 #define FILE_MAGIC "HAVSES01"
 #define FILE_VERSION 2u
-/* Version 1's records end before the partial's mode_s (its last member): read as a prefix,
- * the modes' times zero (not kept then). */
+/* Version 1's records end before the partial's mode_s (its last member, followed by the
+ * record's instrument chain): read as a prefix, the modes' times zero and the chain none
+ * (neither was kept then). */
 #define V1_RECORD_SIZE (offsetof(struct file_rec, p) + offsetof(hav_partial, mode_s))
 
 struct holder {
@@ -47,6 +48,7 @@ struct file_rec {
 	uint32_t active;
 	double run_ahv;
 	hav_partial p;
+	hav_session_instr instr;
 };
 
 struct hav_sessions {
@@ -62,6 +64,25 @@ struct hav_sessions {
 static int terminated(const char *f, size_t n)
 {
 	return memchr(f, 0, n) != NULL;
+}
+
+/* A chain as the shm ABI's rules have it (an older file's zeros: none); a check's deviation
+ * is NaN exactly when there is none. */
+static int instr_ok(hav_session_instr *c)
+{
+	char why[8];
+
+	if (!c->calib_time_s && c->calib_deviation_pct == 0)
+		c->calib_deviation_pct = NAN; /* version 1's zeros: none */
+	if (c->calib_time_s < 0 || c->calib_time_s > (int64_t)UINT32_MAX ||
+	    (c->calib_time_s == 0) != isnan(c->calib_deviation_pct))
+		return 0;
+	/* the check's time is not compared with the clock: the file was written before now */
+	return hav_shm_calib_check((uint32_t)c->calib_time_s,
+				   c->calib_time_s ? (float)c->calib_deviation_pct : 0.0f,
+				   INT64_MAX - HAV_SHM_CALIB_AHEAD_S, why, sizeof why) == 0 &&
+	       hav_shm_instrument_check(c->sensor_model, sizeof c->sensor_model, c->sensitivity_mv,
+					c->mounting, why, sizeof why) == 0;
 }
 
 static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
@@ -118,7 +139,7 @@ static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
 		    !hav_device_id_valid(r.device_id) ||
 		    !(hav_operator_id_valid(r.operator_id) || !strcmp(r.operator_id, HAV_OPERATOR_UNASSIGNED)) ||
 		    !hav_journal_day_valid(r.day) || r.active > 1 || !isfinite(r.run_ahv) || r.run_ahv < 0 ||
-		    hav_partial_check(&r.p, 86400.0 + 3600.0) < 0) {
+		    hav_partial_check(&r.p, 86400.0 + 3600.0) < 0 || !instr_ok(&r.instr)) {
 			snprintf(warn, warnlen, "record %u is not plausible", (unsigned)i + 1);
 			goto out;
 		}
@@ -129,6 +150,7 @@ static int load(hav_sessions *s, int fd, char *warn, size_t warnlen)
 		e->p = r.p;
 		e->run_ahv = r.run_ahv;
 		e->active = (int)r.active;
+		e->instr = r.instr;
 		e->dirty = 1; /* published again after a restart */
 	}
 	for (uint32_t i = 0; i < h.n_holders; i++, q += sizeof(struct holder)) {
@@ -251,7 +273,8 @@ const char *hav_sessions_holder(const hav_sessions *s, const char *device_id,
 
 hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char *producer_op,
 			      int32_t day, const double span_ahw[3], double span_s, int triggered,
-			      unsigned flags, unsigned mode, double run_ahv)
+			      unsigned flags, unsigned mode, double run_ahv,
+			      const hav_session_instr *instr)
 {
 	if (!s || !device_id || !hav_device_id_valid(device_id) || !hav_journal_day_valid(day)) {
 		errno = EINVAL;
@@ -280,12 +303,15 @@ hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char
 		snprintf(e->device_id, sizeof e->device_id, "%s", device_id);
 		snprintf(e->operator_id, sizeof e->operator_id, "%s", op);
 		e->day = day;
+		e->instr.calib_deviation_pct = NAN;
 	}
 	if (hav_partial_add(&e->p, span_ahw, span_s, triggered, flags, mode) < 0) {
 		errno = EINVAL;
 		return NULL;
 	}
 	e->run_ahv = isfinite(run_ahv) && run_ahv >= 0 ? run_ahv : 0.0;
+	if (instr)
+		e->instr = *instr;
 	e->active = 1;
 	e->dirty = 1;
 	s->changed = 1;
@@ -380,6 +406,7 @@ int hav_sessions_flush(hav_sessions *s)
 		r.active = s->s[i].active ? 1u : 0u;
 		r.run_ahv = s->s[i].run_ahv;
 		r.p = s->s[i].p;
+		r.instr = s->s[i].instr;
 		memcpy(q, &r, sizeof r);
 	}
 	memcpy(q, s->h, s->nh * sizeof(struct holder));

@@ -24,6 +24,7 @@
 #include <stdint.h>
 
 #include <havtune/ids.h>
+#include <havtune/shm_abi.h>
 
 #include "partial.h"
 
@@ -31,6 +32,17 @@
 #define HAV_SESSIONS_MAX 512
 /** Most command assignments held. */
 #define HAV_SESSIONS_HOLDERS 128
+
+/** The instrument chain of the stream whose spans a partial holds (shm_abi.h's header: its
+ *  calibration check and handle sensor), kept with the partial so that a restarted havd
+ *  publishes it before the tool streams again. */
+typedef struct hav_session_instr {
+	int64_t calib_time_s;      /**< Unix s; 0: no check on record */
+	double calib_deviation_pct; /**< %; NaN when calib_time_s is 0 */
+	char sensor_model[HAV_SHM_SENSOR_MODEL_MAX]; /**< "" unknown */
+	float sensitivity_mv[3];   /**< mV per m/s^2 per handle axis; 0 unknown */
+	uint32_t mounting;         /**< enum hav_shm_mounting */
+} hav_session_instr;
 
 /** One (device, operator, day) partial. */
 typedef struct hav_session {
@@ -40,6 +52,7 @@ typedef struct hav_session {
 	hav_partial p;
 	double run_ahv;           /**< running a_hv of the device at its last span, m/s^2 */
 	int active;               /**< the operator holds the device now */
+	hav_session_instr instr;  /**< the chain of its latest span (none: all zero, NaN) */
 	int dirty;                /**< changed since it was last published (the caller clears it) */
 	uint64_t t_pub_ns;        /**< the caller's: when it was last published */
 } hav_session;
@@ -87,11 +100,13 @@ const char *hav_sessions_holder(const hav_sessions *s, const char *device_id,
  * @param flags        the span's validity flags (0: included)
  * @param mode         the absorber's mode in the span (enum hav_partial_mode)
  * @param run_ahv      the device's running a_hv now, m/s^2
+ * @param instr        the instrument chain of the span's stream (copied), or NULL: unchanged
  * @return the session the span went to, or NULL (-EINVAL span, table full: errno set)
  */
 hav_session *hav_sessions_add(hav_sessions *s, const char *device_id, const char *producer_op,
 			      int32_t day, const double span_ahw[3], double span_s, int triggered,
-			      unsigned flags, unsigned mode, double run_ahv);
+			      unsigned flags, unsigned mode, double run_ahv,
+			      const hav_session_instr *instr);
 
 /** Sessions now held, and the i-th of them (0..count-1; NULL beyond). */
 size_t hav_sessions_count(const hav_sessions *s);

@@ -79,13 +79,13 @@ Test(sessions, spans_follow_the_holder)
 {
 	hav_sessions *s = hav_sessions_open(NULL, NULL, 0);
 	for (int i = 0; i < 100; i++)
-		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
+		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
 	cr_assert_eq(hav_sessions_assign(s, "d1", "bob"), 0);
 	for (int i = 0; i < 50; i++)
-		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
+		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
 	/* an idle span and an excluded one */
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 0, 0, HAV_PMODE_TRACKING, 3.0));
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 2u, HAV_PMODE_TRACKING, 3.0));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 0, 0, HAV_PMODE_TRACKING, 3.0, NULL));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 2u, HAV_PMODE_TRACKING, 3.0, NULL));
 	hav_session *a = find(s, "d1", "alice"), *b = find(s, "d1", "bob");
 	cr_assert(a && b);
 	cr_assert_eq(a->active, 0);
@@ -106,9 +106,9 @@ Test(sessions, spans_follow_the_holder)
 	/* a bad span is refused and counts nowhere */
 	const double bad[3] = {NAN, 0, 0};
 	errno = 0;
-	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261223, bad, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
+	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261223, bad, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
 	cr_assert_eq(errno, EINVAL);
-	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261399, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0));
+	cr_assert_null(hav_sessions_add(s, "d1", NULL, 20261399, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
 	cr_assert_float_eq(b->p.trigger_s, 5.0, 1e-9);
 	hav_sessions_close(s);
 }
@@ -117,9 +117,9 @@ Test(sessions, spans_follow_the_holder)
 Test(sessions, prune_and_reset)
 {
 	hav_sessions *s = hav_sessions_open(NULL, NULL, 0);
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261222, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3));
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3));
-	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261222, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3, NULL));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3, NULL));
+	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3, NULL));
 	cr_assert_eq(hav_sessions_prune(s, 20261223), 1);
 	cr_assert_eq(hav_sessions_count(s), 2u);
 	cr_assert_eq(hav_sessions_reset(s, "d2", 20261223), 1);
@@ -137,11 +137,19 @@ Test(sessions, restore_exactly)
 	cr_assert_str_eq(warn, "");
 	for (int i = 0; i < 1000; i++)
 		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1 + 1e-4 * i, 1,
-					   i % 7 == 0 ? 1u : 0u, HAV_PMODE_TRACKING, 3.0));
+					   i % 7 == 0 ? 1u : 0u, HAV_PMODE_TRACKING, 3.0, NULL));
+	const hav_session_instr chain = {.calib_time_s = 1798000000, .calib_deviation_pct = -2.5,
+					 .sensor_model = "PCB 356A45", .sensitivity_mv = {1.04f, 1.02f, 0.98f},
+					 .mounting = HAV_SHM_MOUNT_ADAPTOR};
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_HOLD, 3.0,
+				   &chain));
+	/* NULL: the chain stays what it was */
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_HOLD, 3.0,
+				   NULL));
 	cr_assert_eq(hav_sessions_assign(s, "d9", "carol"), 0);
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	hav_partial saved = find(s, "d1", "alice")->p;
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 5, 1, 0, HAV_PMODE_TRACKING, 3.0)); /* lost */
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 5, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL)); /* lost */
 	hav_sessions_close(s);
 
 	s = hav_sessions_open(dir, warn, sizeof warn);
@@ -149,6 +157,7 @@ Test(sessions, restore_exactly)
 	hav_session *e = find(s, "d1", "alice");
 	cr_assert(e);
 	cr_assert_eq(memcmp(&e->p, &saved, sizeof saved), 0, "bit-exact restore");
+	cr_assert_eq(memcmp(&e->instr, &chain, sizeof chain), 0, "the instrument chain restored");
 	cr_assert_eq(e->dirty, 1, "published again after a restart");
 	cr_assert_str_eq(hav_sessions_holder(s, "d9", "dave"), "carol");
 	hav_sessions_close(s);
@@ -191,7 +200,7 @@ Test(sessions, hostile_files_refused)
 	char warn[256], good[8192], bad[8192];
 	size_t n = sizeof good;
 	hav_sessions *s = hav_sessions_open(dir, warn, sizeof warn);
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3.0));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	hav_sessions_close(s);
 	read_file(good, &n);
@@ -228,6 +237,31 @@ Test(sessions, hostile_files_refused)
 	cr_assert_eq(hav_sessions_count(s), 0u);
 	hav_sessions_close(s);
 
+	/* the record's instrument chain (its last bytes) forged, CRC recomputed: a sensor model
+	 * that would forge a log line, a NaN sensitivity, a deviation without a check */
+	uint32_t rsize;
+	memcpy(&rsize, good + 20, 4);
+	const size_t ci = 32 + rsize - sizeof(hav_session_instr);
+	for (int k = 0; k < 3; k++) {
+		memcpy(bad, good, n);
+		hav_session_instr c;
+		memcpy(&c, bad + ci, sizeof c);
+		if (k == 0)
+			snprintf(c.sensor_model, sizeof c.sensor_model, "x\nhavd: forged");
+		else if (k == 1)
+			c.sensitivity_mv[1] = NAN;
+		else
+			c.calib_deviation_pct = 3.0; /* calib_time_s 0 */
+		memcpy(bad + ci, &c, sizeof c);
+		crc = hav_crc32(bad + 32, n - 32);
+		memcpy(bad + 8 + 4 * 4, &crc, sizeof crc);
+		write_file("sessions.state", bad, n);
+		s = hav_sessions_open(dir, warn, sizeof warn);
+		cr_assert(strstr(warn, "record 1 is not plausible"), "chain %d: %s", k, warn);
+		cr_assert_eq(hav_sessions_count(s), 0u);
+		hav_sessions_close(s);
+	}
+
 	/* a FIFO planted in its place: not opened for long, refused, the daemon not hung */
 	char path[128];
 	snprintf(path, sizeof path, "%s/sessions.state", dir);
@@ -247,7 +281,7 @@ Test(sessions, hostile_files_refused)
 	cr_assert(strstr(warn, "sessions.state: a symbolic link, not a regular file"), "%s", warn);
 	cr_assert_eq(hav_sessions_count(s), 0u);
 	/* and a flush replaces the link, never writes through it */
-	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3.0));
+	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	struct stat st;
 	cr_assert_eq(lstat(path, &st), 0);
@@ -269,12 +303,16 @@ Test(sessions, version_1_file_is_read)
 {
 	char warn[256], v2[8192], v1[8192];
 	size_t n = sizeof v2;
-	const size_t head = 32, tail = HAV_PMODE_COUNT * sizeof(double);
+	/* version 1 ends before mode_s and the record's instrument chain */
+	const size_t head = 32, tail = HAV_PMODE_COUNT * sizeof(double) + sizeof(hav_session_instr);
+	const hav_session_instr chain = {.calib_time_s = 1798000000, .calib_deviation_pct = 1.5,
+					 .sensor_model = "PCB 356A45", .sensitivity_mv = {1, 1, 1},
+					 .mounting = HAV_SHM_MOUNT_STUD};
 	hav_sessions *s = hav_sessions_open(dir, warn, sizeof warn);
 	for (int i = 0; i < 100; i++)
 		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0,
-					   HAV_PMODE_TRACKING, 3.0));
-	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 2, 1, 0, HAV_PMODE_HOLD, 3.0));
+					   HAV_PMODE_TRACKING, 3.0, &chain));
+	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 2, 1, 0, HAV_PMODE_HOLD, 3.0, NULL));
 	cr_assert_eq(hav_sessions_assign(s, "d9", "carol"), 0);
 	hav_partial a = find(s, "d1", "alice")->p, b = find(s, "d2", "bob")->p;
 	cr_assert_eq(hav_sessions_flush(s), 0);
@@ -307,9 +345,12 @@ Test(sessions, version_1_file_is_read)
 	cr_assert_eq(memcmp(&rb, &b, offsetof(hav_partial, mode_s)), 0);
 	for (int m = 0; m < HAV_PMODE_COUNT; m++)
 		cr_assert(ra.mode_s[m] == 0 && rb.mode_s[m] == 0, "no mode times in version 1");
+	const hav_session_instr *ci = &find(s, "d1", "alice")->instr;
+	cr_assert(ci->calib_time_s == 0 && isnan(ci->calib_deviation_pct) && !ci->sensor_model[0] &&
+		  ci->mounting == 0, "no instrument chain in version 1");
 	cr_assert_str_eq(hav_sessions_holder(s, "d9", NULL), "carol");
 	/* a span now counts in its mode; the next snapshot is version 2 */
-	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_HOLD, 3.0));
+	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 1, 1, 0, HAV_PMODE_HOLD, 3.0, NULL));
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	hav_sessions_close(s);
 	n = sizeof v2;

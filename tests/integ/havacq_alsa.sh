@@ -211,6 +211,15 @@ echo "record: $h"
 [ "$(jget "$h" 'o["mounting"]')" = stud ] || fail "record: mounting: $h"
 [ "$(jget "$h" 'o["sensitivity_mv"]')" = "[None, None, None]" ] || fail "record: sensitivity: $h"
 [ "$(jget "$h" 'o["calib_time_s"]')" = "$t_check" ] || fail "record: calibration: $h"
+# havd killed and restarted with no stream: the partial comes back from sessions.state with
+# the chain that measured it (not "none until the tool streams again")
+kill -9 "$DPID"
+wait "$DPID" 2>/dev/null || true
+start_havd
+p=$("$HAV_BIN/havctl" echo partial --device acq-c --json --timeout 5 | tail -n 1)
+[ "$(jget "$p" 'o["sensor_model"]')" = "PCB 356A45" ] && [ "$(jget "$p" 'o["mounting"]')" = stud ] &&
+	[ "$(jget "$p" 'o["calibration_time_s"]')" = "$t_check" ] ||
+	fail "after a restart the partial lost its instrument chain: $p"
 
 # havd restarted under a streaming havacq: the frames meanwhile are counted as lost, havacq
 # reattaches by itself (one line each), marks the next frame GAP, and drains on SIGTERM
