@@ -806,13 +806,16 @@ Test(web_history, json_and_csv_of_a_store, .init = conf_setup, .fini = conf_tear
 			      "\"elv\":5,\"days\":[{\"day\":\"2026-12-18\",\"a8\":4,\"points\":256,"
 			      "\"status\":\"above_eav\",\"amendment\":0,\"sealed\":false,"
 			      "\"seal_seq\":null,\"tools_total\":1,\"tools\":[{\"device\":\"drill-a\","
+			      "\"model\":\"\",\"sensor\":\"\","
 			      "\"ahv\":8,\"trigger_time_s\":7200,\"a8\":4,\"points\":256,"
 			      "\"amendment\":0,\"sealed\":false}]},{\"day\":\"2026-12-17\","
 			      "\"a8\":2.23606798,"), "%s", buf);
 	cr_assert(strstr(buf, "\"status\":\"below_eav\",\"amendment\":1,\"sealed\":false,"
 			      "\"seal_seq\":null,\"tools_total\":2,\"tools\":[{\"device\":\"drill-a\","
+			      "\"model\":\"\",\"sensor\":\"\","
 			      "\"ahv\":4,\"trigger_time_s\":3600,\"a8\":1.41421356,\"points\":32,"
-			      "\"amendment\":0,\"sealed\":true},{\"device\":\"drill-b\",\"ahv\":6,"
+			      "\"amendment\":0,\"sealed\":true},{\"device\":\"drill-b\","
+			      "\"model\":\"\",\"sensor\":\"\",\"ahv\":6,"
 			      "\"trigger_time_s\":2400,"), "%s", buf);
 	cr_assert(strstr(buf, "\"amendment\":1,\"sealed\":false}]}],\"not_shown\":0,\"max\":366}\n"),
 		  "%s", buf);

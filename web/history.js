@@ -26,7 +26,8 @@
 	}
 	function tools(d) {
 		const ul = el('ul', 'tools-list');
-		d.tools.forEach((t) => ul.appendChild(el('li', '', t.device + ': ' + fmt(t.ahv, 2) +
+		d.tools.forEach((t) => ul.appendChild(el('li', '', t.device +
+			(t.model ? ' (' + t.model + ')' : '') + ': ' + fmt(t.ahv, 2) +
 			' m/s², ' + dur(t.trigger_time_s) + ', ' + fmt(t.a8, 3) +
 			(t.amendment ? ' (amendment ' + t.amendment + ')' : ''))));
 		if (d.tools_total > d.tools.length)

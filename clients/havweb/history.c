@@ -88,6 +88,8 @@ static void tool_json(hav_json *j, const struct hav_records_tool *t)
 {
 	hav_json_obj(j, NULL);
 	hav_json_str(j, "device", t->p.device_id);
+	hav_json_str(j, "model", t->p.tool_model);
+	hav_json_str(j, "sensor", t->p.sensor_model);
 	hav_json_num(j, "ahv", t->p.ahv);
 	hav_json_num(j, "trigger_time_s", t->p.trigger_s);
 	hav_json_num(j, "a8", t->p.a8);

@@ -366,7 +366,8 @@ try:
               "%s: A(8) %s, the store's %.6f" % (day, cell, a8))
         check(rec == ("sealed (#%d)" % seq if seq else "live"), "%s: %s" % (day, rec))
     tools = rows[0].find_element(By.CSS_SELECTOR, "td.c-tools").text
-    check("drill-x" in tools and "rig-1" in tools, "today's tools: " + tools.replace("\n", "; "))
+    check("drill-x" in tools and "rig-1" in tools and "(RH 572E)" in tools,
+          "today's tools, with their model: " + tools.replace("\n", "; "))
     csv_a = d.find_element(By.ID, "csv")
     check(csv_a.is_displayed() and csv_a.get_attribute("href").endswith("/api/history.csv?operator=alice"),
           "a CSV download of the same query")

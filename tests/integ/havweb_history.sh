@@ -101,7 +101,8 @@ def want_days(op, lo="0000", hi="9999"):
             "operator_day WHERE day = o.day AND operator_id = o.operator_id) ORDER BY day DESC",
             (op, lo, hi)):
         tools = db.execute(
-            "SELECT device_id, ahv, trigger_s, a8, points, amendment, seal_seq FROM device_day d "
+            "SELECT device_id, ahv, trigger_s, a8, points, amendment, seal_seq, "
+            "coalesce(tool_model, ''), coalesce(sensor_model, '') FROM device_day d "
             "WHERE day = ? AND operator_id = ? AND amendment = (SELECT max(amendment) FROM "
             "device_day WHERE day = d.day AND operator_id = d.operator_id AND device_id = "
             "d.device_id) ORDER BY device_id", (day, op)).fetchall()
@@ -117,10 +118,11 @@ def same(doc, want):
               "%s: A(8) %.6f points %.1f %s amendment %d %s, as the database" %
               (day, d["a8"], d["points"], st, am, "sealed #%s" % seq if seq else "live"))
         check(d["tools_total"] == len(tools) and len(d["tools"]) == len(tools), day + ": the tools")
-        for t, (dev, ahv, trig, ta8, tpts, tam, tseq) in zip(d["tools"], tools):
+        for t, (dev, ahv, trig, ta8, tpts, tam, tseq, tm, sm) in zip(d["tools"], tools):
             check(t["device"] == dev and close(t["ahv"], ahv) and close(t["trigger_time_s"], trig)
                   and close(t["a8"], ta8) and close(t["points"], tpts) and t["amendment"] == tam
-                  and t["sealed"] == (tseq is not None),
+                  and t["sealed"] == (tseq is not None) and t["model"] == tm and t["sensor"] == sm
+                  and tm != "",
                   "%s %s: a_hv %.3f, %.0f s, A_i(8) %.6f, amendment %d" % (day, dev, ahv, trig, ta8, tam))
 
 st, h, body = get("/api/history?operator=alice")
@@ -154,7 +156,7 @@ cd = h["Content-Disposition"]
 check(cd == 'attachment; filename="havtune-history-alice_first_last.csv"', "its file name: " + cd)
 ref = list(csv.reader(open(fleet_csv)))
 got = list(csv.reader(io.StringIO(body)))
-check(got[0] == ref[0] and got[0][:3] == ["day", "operator_id", "device_id"] and len(got[0]) == 24,
+check(got[0] == ref[0] and got[0][:3] == ["day", "operator_id", "device_id"] and len(got[0]) == 29,
       "the header is havfleet history --csv's (%d columns)" % len(got[0]))
 check(len(got) == len(ref) == 6, "%d rows, as havfleet's" % (len(got) - 1))
 check(got == ref, "the rows are havfleet history --csv's, field for field")
