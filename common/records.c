@@ -412,6 +412,35 @@ static void remove_store_files(const char *path)
 	}
 }
 
+/* An older store opened read only (an export made before an upgrade, an auditor's copy): its
+ * pages copied into memory and migrated there, the file untouched, so that verify, history
+ * and the report read every schema alike. 0 or -errno (err says why). */
+static int migrate_copy(hav_records *r, char *err, size_t errlen)
+{
+	sqlite3 *mem = NULL;
+	sqlite3_backup *b;
+	int rc = sqlite3_open_v2(":memory:", &mem, SQLITE_OPEN_READWRITE, NULL);
+
+	if (rc == SQLITE_OK && (b = sqlite3_backup_init(mem, "main", r->db, "main"))) {
+		rc = sqlite3_backup_step(b, -1);
+		rc = sqlite3_backup_finish(b) == SQLITE_OK && rc == SQLITE_DONE ? SQLITE_OK : rc;
+	} else if (rc == SQLITE_OK) {
+		rc = sqlite3_errcode(mem);
+	}
+	if (rc != SQLITE_OK) {
+		rc = say(err, errlen, sqlite_rc(rc) ? sqlite_rc(rc) : -EIO, "%s: cannot read it into "
+			 "memory to migrate it (schema version %d, opened read only): %s", r->path,
+			 r->version, mem ? emsg(mem) : "no memory");
+		sqlite3_close(mem);
+		return rc;
+	}
+	sqlite3_close(r->db);
+	r->db = mem;
+	(void)sqlite3_db_config(r->db, SQLITE_DBCONFIG_DEFENSIVE, 1, NULL);
+	(void)sqlite3_db_config(r->db, SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, NULL);
+	return migrate(r, err, errlen);
+}
+
 hav_records *hav_records_open(const char *path, int flags, char *err, size_t errlen)
 {
 	hav_records *r;
@@ -462,11 +491,9 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 	if ((rc = check_store(r, err, errlen)) < 0)
 		goto fail;
 	if (flags & HAV_RECORDS_READONLY) {
-		if (r->version == HAV_RECORDS_SCHEMA)
+		if (r->version == HAV_RECORDS_SCHEMA ||
+		    (rc = migrate_copy(r, err, errlen)) == 0)
 			return r;
-		rc = say(err, errlen, -EINVAL, "%s: schema version %d: opened read only, it is not "
-			 "migrated to %d (havfleet migrates it when it opens it to write)", path,
-			 r->version, HAV_RECORDS_SCHEMA);
 		goto fail;
 	}
 	if ((rc = exec(r->db, "PRAGMA journal_mode = WAL")) < 0 ||
@@ -706,36 +733,44 @@ static int model_ok(const char *s, size_t cap)
 	return memchr(s, 0, cap) && (!*s || hav_model_valid(s, cap - 1));
 }
 
-/* The schema-3 fields, as an attacker would try them: text that could forge a CSV field or a
- * log line, a sensitivity no sensor has (NaN unknown; else the shm header's: 0, a digital
- * sensor's none, or HAV_SHM_SENSITIVITY_MIN..MAX), more time in the modes than the trigger
- * time (hav_partial_check's rule, with its rounding allowance: each span's time went to one
- * mode and to trigger_s or excluded_s). */
-static int partial_3_ok(const hav_records_partial *p)
+/* The schema-3 fields describe the measurement; they are not the dose. A value that breaks
+ * their rules (text that could forge a CSV field or a log line, a sensitivity no sensor has,
+ * more time in the modes than the trigger time, a mounting a later havd may name) is kept as
+ * not recorded, never a reason to refuse the partial: its dose is recorded whatever they say.
+ * What means "none" is kept one way (stored NULL: "", NaN, no modes; the mounting "unknown"
+ * too), so that a partial that brings none of them is the same as a row sealed before
+ * schema 3 and makes no amendment of it. */
+static void clean_3(hav_records_partial *p)
 {
-	double m = 0;
+	double m = 0, limit = (p->trigger_s + p->excluded_s) * (1 + 1e-9) + 1e-6;
+	int bad = p->n_modes > HAV_RECORDS_MODES, any = 0;
 
-	if (!model_ok(p->tool_model, sizeof p->tool_model) ||
-	    !model_ok(p->sensor_model, sizeof p->sensor_model) ||
-	    !memchr(p->mounting, 0, sizeof p->mounting) || p->n_modes > HAV_RECORDS_MODES)
-		return 0;
-	/* "" not recorded, else a name of enum hav_shm_mounting */
-	int mount = !p->mounting[0] || hav_shm_mounting_from_name(p->mounting) >= 0;
+	if (!model_ok(p->tool_model, sizeof p->tool_model))
+		p->tool_model[0] = 0;
+	if (!model_ok(p->sensor_model, sizeof p->sensor_model))
+		p->sensor_model[0] = 0;
+	if (!memchr(p->mounting, 0, sizeof p->mounting) ||
+	    hav_shm_mounting_from_name(p->mounting) <= HAV_SHM_MOUNT_UNKNOWN)
+		p->mounting[0] = 0;
 	for (int i = 0; i < 3; i++)
-		if (!isnan(p->sensitivity_mv[i]) && p->sensitivity_mv[i] != 0 &&
-		    !(p->sensitivity_mv[i] >= 1e-3 && p->sensitivity_mv[i] <= 1e5))
-			return 0;
-	for (unsigned i = 0; i < p->n_modes; i++) {
-		if (!finite_nonneg(p->mode_s[i]))
-			return 0;
+		if (!(p->sensitivity_mv[i] >= 1e-3 && p->sensitivity_mv[i] <= 1e5))
+			p->sensitivity_mv[i] = NAN;
+	/* each span's time went to one mode and to trigger_s or excluded_s: hav_partial_check's
+	 * rule, with its rounding allowance */
+	for (unsigned i = 0; i < p->n_modes && !bad; i++) {
+		bad = !finite_nonneg(p->mode_s[i]);
 		m += p->mode_s[i];
+		any |= p->mode_s[i] > 0;
 	}
-	return mount && m <= (p->trigger_s + p->excluded_s) * (1 + 1e-9) + 1e-6;
+	if (bad || !any || !(m <= limit)) {
+		p->n_modes = 0;
+		memset(p->mode_s, 0, sizeof p->mode_s);
+	}
 }
 
 static int partial_ok(const hav_records_partial *p)
 {
-	if (!partial_3_ok(p) ||!memchr(p->device_id, 0, sizeof p->device_id) ||
+	if (!memchr(p->device_id, 0, sizeof p->device_id) ||
 	    !memchr(p->operator_id, 0, sizeof p->operator_id) ||
 	    !memchr(p->daemon_id, 0, sizeof p->daemon_id) || !hav_device_id_valid(p->device_id) ||
 	    (strcmp(p->operator_id, HAV_OPERATOR_UNASSIGNED) &&
@@ -812,6 +847,8 @@ int hav_records_put(hav_records *r, const hav_records_partial *p)
 {
 	if (!r || !p || !partial_ok(p))
 		return -EINVAL;
+	hav_records_partial kept = *p;
+	clean_3(&kept);
 	/* a long outage (a full disk): the buffer keeps the latest state of each key */
 	if (r->n_pend >= PENDING_MAX && compact(r) < 0)
 		return -ENOMEM;
@@ -826,7 +863,7 @@ int hav_records_put(hav_records *r, const hav_records_partial *p)
 		r->pend = n;
 		r->cap_pend = c;
 	}
-	r->pend[r->n_pend++] = *p;
+	r->pend[r->n_pend++] = kept;
 	return 0;
 }
 
@@ -1907,7 +1944,7 @@ static void read_tool(sqlite3_stmt *st, struct hav_records_tool *t)
 		p->sensitivity_mv[i] = NAN;
 	/* schema 3's columns: what encoding 2 seals; a row of encoding 1 has none recorded (and
 	 * values there, which its seal does not cover, are not shown as the record) */
-	if (dev_encoding(st, DEV_ENC) == DEV_ENC2) {
+	if ((t->schema3 = dev_encoding(st, DEV_ENC) == DEV_ENC2)) {
 		col_text(st, DEV_ENC + 1, p->tool_model, sizeof p->tool_model);
 		col_text(st, DEV_ENC + 2, p->sensor_model, sizeof p->sensor_model);
 		for (int i = 0; i < 3; i++)

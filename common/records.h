@@ -37,8 +37,8 @@ typedef struct hav_records_partial {
 	char sensor_model[32];    /**< the handle sensor's model as its producer said; "" unknown */
 	double sensitivity_mv[3]; /**< its sensitivity per handle axis, mV per m/s^2, 1e-3..1e5;
 				   *   0: none (a digital sensor, as the shm header says); NaN unknown */
-	char mounting[16];        /**< unknown | adaptor | clamp | stud | adhesive | magnet; ""
-				   *   not recorded (a row of an older schema) */
+	char mounting[16];        /**< adaptor | clamp | stud | adhesive | magnet; "" not
+				   *   recorded or not said (put keeps "unknown" as "") */
 	unsigned n_modes;         /**< entries of mode_s, 0..HAV_RECORDS_MODES */
 	double mode_s[HAV_RECORDS_MODES]; /**< trigger time in absorber mode i, s (Partial.mode_s:
 				   *   the order of dsp/partial.h enum hav_partial_mode) */
@@ -50,7 +50,8 @@ typedef struct hav_records hav_records;
 enum {
 	HAV_RECORDS_CREATE = 1,   /**< make the file (and its schema) when it does not exist */
 	HAV_RECORDS_READONLY = 2, /**< read only (verify, history): the file is not changed, not
-				   *   even its journal mode; an older schema is refused, not migrated */
+				   *   even its journal mode; a file of an older schema is read into
+				   *   memory and migrated there */
 };
 
 /**
@@ -82,7 +83,9 @@ int hav_records_set_key(hav_records *r, const char *pem_path, char *err, size_t 
 
 /**
  * Take a partial (state, not events): buffered until hav_records_flush. Checks ids, day and
- * numbers as havfleet's join does. While writes fail (a full disk) the buffer grows to 50 000
+ * numbers as havfleet's join does; the schema-3 fields (the tool's model, the sensor chain, the
+ * modes) describe the measurement, and one that breaks its rules is kept as not recorded, the
+ * partial taken all the same (docs/records.md). While writes fail (a full disk) the buffer grows to 50 000
  * partials, then keeps only the latest partial of each key.
  * @return 0, -EINVAL (bad values), -ENOMEM (no memory, or 50 000 different keys waiting)
  */
@@ -208,6 +211,9 @@ typedef struct hav_records_day {
 	struct hav_records_tool {
 		hav_records_partial p;  /**< NULL columns read back as NaN (numbers) or "" */
 		int amendment;
+		int schema3;            /**< 1: the row holds schema 3's fields (encoding 2); 0:
+					 *   sealed before them (its tool model, sensor chain and
+					 *   modes not recorded) */
 		hav_records_sealinfo seal;
 	} tools[HAV_RECORDS_DAY_TOOLS];
 } hav_records_day;

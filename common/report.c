@@ -402,7 +402,8 @@ static void declared(struct page *pg, const hav_records_day *d)
 		double ratio = isfinite(p->declared_a8) && p->declared_a8 > 0
 			? p->a8 / p->declared_a8 : NAN;
 		const char *cell[7] = {p->device_id,
-			p->tool_model[0] ? p->tool_model : "not configured",
+			p->tool_model[0] ? p->tool_model
+			: d->tools[i].schema3 ? "not configured" : "not recorded",
 			num(b[2], 96, p->declared_ahv, 2), duration(b[3], 96, p->trigger_s),
 			num(b[4], 96, p->declared_a8, 2), num(b[5], 96, p->a8, 2),
 			num(b[6], 96, ratio, 2)};
@@ -477,7 +478,7 @@ static const char *sensitivity_text(char *buf, size_t cap, const double mv[3])
 
 static const char *mounting_text(const char *m)
 {
-	return !m[0] ? "not recorded" : !strcmp(m, "unknown") ? "not stated" : m;
+	return m[0] ? m : "not recorded";
 }
 
 static void instruments(struct page *pg, const hav_records_day *d)
@@ -545,13 +546,14 @@ static void modes(struct page *pg, const hav_records_day *d)
 						duration(t, sizeof t, p->mode_s[k]),
 						held > 0 ? 100.0 * p->mode_s[k] / held : 0.0);
 		}
-		if (!p->n_modes)
-			line(pg, GREY, 0, "%s: not recorded (a record from before the modes were kept)",
-			     p->device_id);
+		if (!p->n_modes || !(total > 0))
+			line(pg, GREY, 0, "%s: %s", p->device_id, !(held > 0) ? "no trigger time"
+			     : d->tools[i].schema3 ? "no mode on record (from an older havd)"
+			     : "not recorded (a record from before the modes were kept)");
 		else
-			line(pg, INK, 0, "%s: %s", p->device_id, text[0] ? text : "no trigger time");
+			line(pg, INK, 0, "%s: %s", p->device_id, text);
 		/* time the record gives no mode for (a partial carried over from an older havd) */
-		if (p->n_modes && held - total > 1.0)
+		if (total > 0 && held - total > 1.0)
 			line(pg, AMBER, 0, "%s: %s of the trigger time has no mode on record.",
 			     p->device_id, duration(t, sizeof t, held - total));
 	}

@@ -212,6 +212,14 @@ Test(acq_config, sensor_keys_and_the_instrument)
 	HAV_CHECK_REL(ins.sensitivity_mv[0], 10.0, 1e-12);
 	HAV_CHECK_REL(ins.sensitivity_mv[1], 10.0, 1e-12);
 	cr_assert_eq(ins.sensitivity_mv[2], 0.0);
+	/* a sensitivity given but --scale used for the measurement: none reported (it played
+	 * no part in it) */
+	write_conf("[device]\nid = drill-7\nchannels = x,y,z\n[alsa]\nfull_scale_v = 10\n"
+		   "sensitivity = 0.001\n");
+	cr_assert_eq(load(&c, err, sizeof err, 5, "--config", conf, "--scale", "500"), 0, "%s", err);
+	acq_config_instrument(&c, c.map, c.nmap, &ins);
+	cr_assert(ins.sensitivity_mv[0] == 0.0 && ins.sensitivity_mv[1] == 0.0 &&
+		  ins.sensitivity_mv[2] == 0.0, "a sensitivity --scale overrode");
 	/* by --scale: no sensitivity given, none reported; the default mounting is unknown */
 	cr_assert_eq(load(&c, err, sizeof err, 5, "--device-id", "a", "--scale", "50"), 0, "%s",
 		     err);

@@ -232,9 +232,10 @@ Test(partial, trigger_time_goes_to_the_span_mode_and_idle_time_to_none)
 		sum += p.mode_s[m];
 	HAV_CHECK_REL(sum, p.trigger_s + p.excluded_s, 1e-12);
 	cr_assert_eq(hav_partial_check(&p, 86400), 0);
-	/* a mode that does not exist adds nothing */
+	/* a mode that does not exist adds nothing, to the modes or to the times */
+	const hav_partial before = p;
 	cr_assert_eq(hav_partial_add(&p, ahw, 0.1, 1, 0, HAV_PMODE_COUNT), -EINVAL);
-	HAV_CHECK_REL(sum, p.trigger_s + p.excluded_s, 1e-12);
+	cr_assert_eq(memcmp(&p, &before, sizeof p), 0, "a refused span changed the partial");
 }
 
 Test(partial, check_refuses_mode_times_beyond_the_trigger_time)

@@ -754,10 +754,29 @@ Test(records, migrates_a_version_1_store_keeping_its_chain)
 	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
 	hav_records_close(r);
 	cr_assert_eq(q("v1-fresh.db", "SELECT count(*) FROM schema"), HAV_RECORDS_SCHEMA);
-	/* read only, a version-1 file is refused, not migrated */
+	/* read only (an auditor's verify of an old export): migrated in memory, the file not
+	 * changed, its chain verified */
+	struct stat st0, st1;
+	cr_assert_eq(stat(at("v1.db"), &st0), 0);
 	r = hav_records_open(at("v1.db"), HAV_RECORDS_READONLY, err, sizeof err);
-	cr_assert_null(r);
-	cr_assert(strstr(err, "schema version 1: opened read only"), "%s", err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
+	hav_records_verdict v;
+	cr_assert_eq(hav_records_verify(r, NULL, &v, err, sizeof err), 0, "%s %s", v.bad, err);
+	cr_assert_eq(v.rows, 7u);
+	hav_records_close(r);
+	cr_assert_eq(stat(at("v1.db"), &st1), 0);
+	cr_assert(st0.st_size == st1.st_size && st0.st_mtim.tv_sec == st1.st_mtim.tv_sec &&
+		  st0.st_mtim.tv_nsec == st1.st_mtim.tv_nsec, "the file changed");
+	cr_assert_eq(q("v1.db", "PRAGMA user_version"), 1, "the file was migrated");
+	/* and an old file edited is named as such through the copy */
+	old_store("v1t.db", 1);
+	sql("v1t.db", "UPDATE device_day SET a8 = a8 * 0.5 WHERE seal_seq = 2");
+	r = hav_records_open(at("v1t.db"), HAV_RECORDS_READONLY, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_verify(r, NULL, &v, err, sizeof err), 1, "%s", err);
+	cr_assert(strstr(v.bad, "(seal 2)"), "%s", v.bad);
+	hav_records_close(r);
 	migrate_keeping("v1.db");
 	cr_assert_eq(q("v1.db", "SELECT max(version) FROM schema"), HAV_RECORDS_SCHEMA);
 	cr_assert_eq(q("v1.db", "SELECT count(*) FROM checkpoint"), 0);
@@ -1230,80 +1249,116 @@ Test(records, an_old_rows_new_columns_are_not_its_record)
 	verify_bad("o2.db", NULL, "(seal 1)", "does not match");
 }
 
-Test(records, refuses_hostile_schema_3_fields)
+/* in as one put, back as the store holds it (the live row of its key) */
+static hav_records_partial stored_back(hav_records *r, const hav_records_partial *in)
+{
+	hav_records_day *d = calloc(1, sizeof *d);
+	hav_records_partial out;
+
+	cr_assert_eq(hav_records_put(r, in), 0, "the dose is recorded whatever the chain says");
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_day_load(r, in->operator_id, in->day, d, err, sizeof err), 1,
+		     "%s", err);
+	cr_assert_eq(d->n_tools, 1u);
+	out = d->tools[0].p;
+	free(d);
+	return out;
+}
+
+/* The schema-3 fields describe the measurement: a hostile or unknown value in one of them is
+ * kept as not recorded, and the partial's dose is recorded all the same. */
+Test(records, hostile_schema_3_fields_are_kept_as_not_recorded)
 {
 	hav_records *r = open_new("h3.db");
-	hav_records_partial p = part3("drill-a", "op-1", "2026-12-17", 4.0, 3600), b;
+	hav_records_partial p = part3("drill-a", "op-1", "2026-12-17", 4.0, 3600), b, k;
 	static const char *const bad_models[] = {"TE 3000\nAVR", "TE \"3000\"", " TE", "TE ",
 						 "=HYPERLINK(1)", "TE;3000", "TE\x1b[2J"};
 
-	cr_assert_eq(hav_records_put(r, &p), 0);
+	k = stored_back(r, &p);
+	cr_assert_str_eq(k.tool_model, p.tool_model);
+	cr_assert_str_eq(k.sensor_model, p.sensor_model);
 	for (size_t i = 0; i < sizeof bad_models / sizeof *bad_models; i++) {
 		b = p;
 		snprintf(b.tool_model, sizeof b.tool_model, "%s", bad_models[i]);
-		cr_assert_eq(hav_records_put(r, &b), -EINVAL, "tool model %zu", i);
+		k = stored_back(r, &b);
+		cr_assert_str_eq(k.tool_model, "", "tool model %zu", i);
+		cr_assert_str_eq(k.sensor_model, p.sensor_model, "the other fields kept");
+		cr_assert(k.a8 == p.a8, "the dose kept");
 		b = p;
 		snprintf(b.sensor_model, sizeof b.sensor_model, "%s", bad_models[i]);
-		cr_assert_eq(hav_records_put(r, &b), -EINVAL, "sensor model %zu", i);
+		k = stored_back(r, &b);
+		cr_assert_str_eq(k.sensor_model, "", "sensor model %zu", i);
+		cr_assert_str_eq(k.tool_model, p.tool_model);
 	}
-	/* 70 characters do not fit: the array full, no NUL in it; the longest that do, accepted */
+	/* too long for the array (no NUL in it): not recorded; the longest that fit, kept */
 	b = p;
 	memset(b.tool_model, 'A', sizeof b.tool_model);
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	cr_assert_str_eq(stored_back(r, &b).tool_model, "");
 	b.tool_model[sizeof b.tool_model - 1] = 0;
-	cr_assert_eq(hav_records_put(r, &b), 0, "63 characters");
+	cr_assert_eq(strlen(stored_back(r, &b).tool_model), 63u, "63 characters");
 	b = p;
 	memset(b.sensor_model, 'A', sizeof b.sensor_model);
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	cr_assert_str_eq(stored_back(r, &b).sensor_model, "");
 	b.sensor_model[sizeof b.sensor_model - 1] = 0;
-	cr_assert_eq(hav_records_put(r, &b), 0, "31 characters");
-	/* mountings: the six names or none */
-	static const char *const mounts[] = {"", "unknown", "adaptor", "clamp", "stud", "adhesive",
-					     "magnet"};
+	cr_assert_eq(strlen(stored_back(r, &b).sensor_model), 31u, "31 characters");
+	/* mountings: the five that say how, kept; "unknown" is none, as are names no havd has */
+	static const char *const mounts[] = {"adaptor", "clamp", "stud", "adhesive", "magnet"};
 	for (size_t i = 0; i < sizeof mounts / sizeof *mounts; i++) {
 		b = p;
 		snprintf(b.mounting, sizeof b.mounting, "%s", mounts[i]);
-		cr_assert_eq(hav_records_put(r, &b), 0, "%s", mounts[i]);
+		cr_assert_str_eq(stored_back(r, &b).mounting, mounts[i]);
+	}
+	static const char *const no_mounts[] = {"", "unknown", "bogus", "Stud", "handle"};
+	for (size_t i = 0; i < sizeof no_mounts / sizeof *no_mounts; i++) {
+		b = p;
+		snprintf(b.mounting, sizeof b.mounting, "%s", no_mounts[i]);
+		cr_assert_str_eq(stored_back(r, &b).mounting, "", "%s", no_mounts[i]);
 	}
 	b = p;
-	snprintf(b.mounting, sizeof b.mounting, "bogus");
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
-	snprintf(b.mounting, sizeof b.mounting, "Stud");
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
 	memset(b.mounting, 'a', sizeof b.mounting);
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
-	/* sensitivities: NaN unknown, 0 none, 1e-3..1e5 */
-	static const double good_s[] = {NAN, 0, 1e-3, 1e5, 10.2};
-	static const double bad_s[] = {-1, 1e9, 9e-4, 1.0000001e5, INFINITY, -INFINITY, -1e-3};
+	cr_assert_str_eq(stored_back(r, &b).mounting, "");
+	/* sensitivities: 1e-3..1e5 kept; NaN, 0 and anything else unknown */
+	static const double good_s[] = {1e-3, 1e5, 10.2};
+	static const double bad_s[] = {NAN, 0, -1, 1e9, 9e-4, 1.0000001e5, INFINITY, -INFINITY};
 	for (size_t i = 0; i < sizeof good_s / sizeof *good_s; i++) {
 		b = p;
 		b.sensitivity_mv[i % 3] = good_s[i];
-		cr_assert_eq(hav_records_put(r, &b), 0, "sensitivity %g", good_s[i]);
+		cr_assert(stored_back(r, &b).sensitivity_mv[i % 3] == good_s[i], "%g", good_s[i]);
 	}
 	for (size_t i = 0; i < sizeof bad_s / sizeof *bad_s; i++) {
 		b = p;
 		b.sensitivity_mv[i % 3] = bad_s[i];
-		cr_assert_eq(hav_records_put(r, &b), -EINVAL, "sensitivity %g", bad_s[i]);
+		k = stored_back(r, &b);
+		cr_assert(isnan(k.sensitivity_mv[i % 3]), "sensitivity %g", bad_s[i]);
+		/* the others as they were (the third is unknown in part3) */
+		double o = p.sensitivity_mv[(i + 1) % 3], ko = k.sensitivity_mv[(i + 1) % 3];
+		cr_assert(ko == o || (isnan(ko) && isnan(o)));
 	}
-	/* modes: at most 16, finite, >= 0, no more in all than the trigger and excluded time */
+	/* modes: at most 16, finite, >= 0, no more in all than the trigger and excluded time;
+	 * else none recorded (not a partial set of them) */
 	b = p;
-	b.n_modes = 17;
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
 	b.n_modes = 16;
-	cr_assert_eq(hav_records_put(r, &b), 0);
+	cr_assert_eq(stored_back(r, &b).n_modes, 16u);
+	b.n_modes = 17;
+	cr_assert_eq(stored_back(r, &b).n_modes, 0u);
 	b = p;
 	b.mode_s[0] = 1;  /* 1 s more than trigger_s + excluded_s */
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL, "a mode_s sum above the trigger time");
+	cr_assert_eq(stored_back(r, &b).n_modes, 0u, "a mode_s sum above the trigger time");
 	b = p;
 	b.mode_s[7] = 0;
-	b.mode_s[0] = p.trigger_s + p.excluded_s - b.mode_s[6];  /* all of it: accepted */
-	cr_assert_eq(hav_records_put(r, &b), 0);
+	b.mode_s[0] = p.trigger_s + p.excluded_s - b.mode_s[6];  /* all of it: kept */
+	k = stored_back(r, &b);
+	cr_assert_eq(k.n_modes, p.n_modes);
+	cr_assert(k.mode_s[0] == b.mode_s[0]);
 	b = p;
 	b.mode_s[1] = -1;
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	cr_assert_eq(stored_back(r, &b).n_modes, 0u);
 	b = p;
 	b.mode_s[0] = NAN;
-	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	cr_assert_eq(stored_back(r, &b).n_modes, 0u);
+	b = p;
+	memset(b.mode_s, 0, sizeof b.mode_s);  /* all zero: as none (a partial of an older havd) */
+	cr_assert_eq(stored_back(r, &b).n_modes, 0u);
 	hav_records_close(r);
 }
 
@@ -1317,4 +1372,32 @@ Test(records, csv_history_keeps_the_new_text_fields_text)
 	cr_assert(strstr(csv, ",\"'=HYPERLINK(\"\"x\"\")\",'-2+3,1.02;0.97999999999999998;,"
 			 "'@SUM(A1),0;"), "%s", csv);
 	free(csv);
+}
+
+/* A day sealed before schema 3, and the same partial again from a havd of this version after
+ * a restart: it brings "none" its own way (mounting "unknown", nine modes all zero, NaN
+ * sensitivities, no models). That is the sealed row's content: no late amendment. A partial
+ * that does bring a chain is one. */
+Test(records, a_new_havds_none_is_no_amendment_of_an_old_sealed_day)
+{
+	old_store("am.db", 2);
+	hav_records *r = hav_records_open(at("am.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	const long rows = q("am.db", "SELECT count(*) FROM device_day");
+	hav_records_partial a = part("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	snprintf(a.mounting, sizeof a.mounting, "unknown");
+	a.n_modes = 9;
+	memset(a.mode_s, 0, sizeof a.mode_s);
+	for (int i = 0; i < 3; i++)
+		a.sensitivity_mv[i] = NAN;
+	a.tool_model[0] = a.sensor_model[0] = 0;
+	put_flush(r, &a, NULL);
+	cr_assert_eq(q("am.db", "SELECT count(*) FROM device_day"), rows, "an amendment of nothing");
+	snprintf(a.mounting, sizeof a.mounting, "stud");
+	put_flush(r, &a, NULL);
+	cr_assert_eq(q("am.db", "SELECT count(*) FROM device_day WHERE day = '2026-12-17' AND "
+		       "device_id = 'drill-a' AND amendment = 1 AND mounting = 'stud' AND "
+		       "encoding = 2"), 1, "a chain it did not have is a late amendment");
+	hav_records_close(r);
+	verify_good("am.db", NULL, 7);
 }

@@ -289,7 +289,7 @@ Test(report, the_pdf_says_what_the_store_holds)
 	has(t, "adaptor");
 	has(t, "switched_off 0:10:00 (11 %)");  /* of 1:30:12 */
 	has(t, "tracking 1:20:12 (89 %)");
-	has(t, "breaker-b: not recorded (a record from before the modes were kept)");
+	has(t, "breaker-b: no mode on record (from an older havd)");
 	cr_assert_null(strstr(t, "has no mode on record"), "every second of drill-a has a mode");
 	snprintf(seal, sizeof seal, "seal %lld unsigned", (long long)d->seal.seq);
 	has(t, seal);
@@ -445,7 +445,12 @@ Test(report, what_is_not_recorded_is_said)
 	cr_assert_eq(sqlite3_open(at("n.db"), &db), SQLITE_OK);
 	cr_assert_eq(sqlite3_exec(db, "UPDATE operator_day SET a8 = NULL WHERE operator_id = 'op-2'; "
 				  "UPDATE device_day SET flags_seen = 63 | 256, flag_s = NULL, "
-				  "calib_time_s = 9000000000000000000 WHERE operator_id = 'op-2'",
+				  "calib_time_s = 9000000000000000000 WHERE operator_id = 'op-2'; "
+				  /* a row as sealed before schema 3 */
+				  "UPDATE device_day SET encoding = 1, tool_model = NULL, "
+				  "sensor_model = NULL, sensitivity_x = NULL, sensitivity_y = NULL, "
+				  "sensitivity_z = NULL, mounting = NULL, mode_s = NULL "
+				  "WHERE operator_id = 'op-2'",
 				  NULL, NULL, NULL), SQLITE_OK, "%s",
 		     sqlite3_errmsg(db));
 	sqlite3_close(db);
@@ -462,6 +467,11 @@ Test(report, what_is_not_recorded_is_said)
 	has(t, "bit 8 (time not recorded)");
 	has(t, "7 raised");
 	has(t, "(no such time)");  /* a calibration time no calendar holds */
+	/* a row from before schema 3: its model, sensor chain and modes not recorded (not "not
+	 * configured": nobody can tell now) */
+	has(t, "drill-a: not recorded (a record from before the modes were kept)");
+	cr_assert_null(strstr(t, "not configured"), "an old row's model called not configured");
+	has(t, "not recorded");
 	free(t);
 	hav_records_close(r);
 }

@@ -479,7 +479,8 @@ void acq_config_instrument(const acq_config *c, const int *map, int nch,
 	memset(ins, 0, sizeof *ins);
 	ins->sensor_model = c->sensor_model;
 	ins->mounting = c->mounting;
-	if (c->backend != ACQ_BACKEND_ALSA || c->nsens == 0)
+	/* only a sensitivity the measurement used (--scale wins over it: acq_alsa_gain) */
+	if (c->backend != ACQ_BACKEND_ALSA || c->nsens == 0 || c->scale > 0)
 		return;
 	for (int ch = 0; ch < nch; ch++)
 		if (map[ch] >= HAV_CH_X && map[ch] <= HAV_CH_Z &&
