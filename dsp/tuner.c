@@ -44,6 +44,9 @@ struct hav_tuner {
 	 * descend) */
 	int slewing, descending;
 	double desc_to; /* the descent's target, Pa (the last finite feed-forward) */
+	/* the last block the tuned command moved, s, and the direction it moved in (-1, 0, 1) */
+	double moved_t;
+	int moved_dir;
 	/* frequency */
 	double f_last, age_prev, since_est;
 	double lvl, slope, innov, fast_left; /* alpha-beta filter of f_op */
@@ -109,6 +112,8 @@ void hav_tuner_params_default(hav_tuner_params *p, const hav_plant_params *plant
 	p->rate_pa_s = 5000.0;
 	p->deadband_pa = 2.0;
 	p->deadband_lf = 0.015;
+	p->deadband_hold_s = 1.0;
+	p->deadband_far = 1.75;
 	p->band_slow_hz = 0.15;
 	p->band_fast_hz = 0.6;
 	p->maneuver = 0.025;
@@ -175,6 +180,8 @@ int hav_tuner_params_check(const hav_tuner_params *p, char *err, size_t errlen)
 		{ "rate_pa_s", p->rate_pa_s, 1e-6, 1e9 },
 		{ "deadband_pa", p->deadband_pa, 0.0, 1e4 },
 		{ "deadband_lf", p->deadband_lf, 0.0, 0.2 },
+		{ "deadband_hold_s", p->deadband_hold_s, 0.0, 10.0 },
+		{ "deadband_far", p->deadband_far, 1.0, 100.0 },
 		{ "band_slow_hz", p->band_slow_hz, 1e-3, 10.0 },
 		{ "band_fast_hz", p->band_fast_hz, p->band_slow_hz, 10.0 },
 		{ "maneuver", p->maneuver, 0.0, 0.5 },
@@ -292,6 +299,8 @@ void hav_tuner_reset(hav_tuner *t)
 	t->p_cmd = t->p_eff = fmin(t->p.actuator.off, t->p.actuator.p_max);
 	t->slewing = t->descending = 0;
 	t->desc_to = t->p_cmd;
+	t->moved_t = -INFINITY;
+	t->moved_dir = 0;
 	t->f_last = t->lvl = NAN;
 	t->age_prev = 0.0;
 	t->slope = t->innov = t->fast_left = 0.0;
@@ -865,15 +874,28 @@ static void learn_trim(hav_tuner *t, const hav_tuner_input *in, const struct san
  * frequency) off the target's and by deadband_pa at least; then it goes all the way to the
  * target, rate-limited (a slew, once begun, goes on until it arrives). Near the least |T| the
  * penalty is quadratic in the f_I error (1.5 %: hundredths of a dB), the wear linear in the
- * moves (bench/bench_tuner.sh prints the trade-off). */
+ * moves (bench/bench_tuner.sh prints the trade-off). A move that continues the last one's
+ * direction within deadband_hold_s waits unless it is deadband_far bands off: where the map
+ * learns its way along a curve whose slope it has wrong (each move lands where the map says
+ * the target is, the measurement there moves the map on by a dead band), or follows a drift,
+ * the valve makes one whole move a second instead of a staircase of dead-band steps; a
+ * reversal is not held (holding it would only lengthen a hunt's half-period), nor a large
+ * error (a step of f_op), nor anything while f_op manoeuvres (the f_op filter's fast band:
+ * then the moves follow f_op, and holding them costs penalty, not wear). */
 static double command_tuned(hav_tuner *t, double p_ff, double dt)
 {
 	const hav_tuner_params *p = &t->p;
 	double d = p_ff - t->p_cmd, lim = p->rate_pa_s * dt;
 	double e_lf = fabs(map_l_at(t, p_ff) - map_l_at(t, t->p_cmd));
+	int dir = (d > 0.0) - (d < 0.0);
 
 	if (!t->slewing && (fabs(d) < p->deadband_pa || e_lf < p->deadband_lf))
 		return t->p_cmd;
+	if (!t->slewing && dir == t->moved_dir && t->t_s - t->moved_t < p->deadband_hold_s &&
+	    e_lf < p->deadband_far * p->deadband_lf && !(t->fast_left > 0.0))
+		return t->p_cmd;
+	t->moved_t = t->t_s;
+	t->moved_dir = dir;
 	t->slewing = fabs(d) > lim;
 	return t->p_cmd + clampd(d, -lim, lim);
 }
@@ -937,8 +959,10 @@ static double command(hav_tuner *t, int mode, int on_before, int fv, double p_ff
 	cmd = clampd(cmd, p->actuator.p_min, p->actuator.p_max);
 	if (!mode_is_on(mode) || !on_before)
 		t->slewing = 0;
-	if (!mode_is_on(mode))
+	if (!mode_is_on(mode)) {
 		t->descending = 0;
+		t->moved_dir = 0;
+	}
 	return cmd;
 }
 

@@ -173,6 +173,10 @@ typedef struct hav_tuner_params {
 	double deadband_lf;      /**< ... nor those that move the map's f_I by less than this, log
 				  *   frequency, 0..0.2 (0.015: valve wear, docs/tuner.md); neither
 				  *   band applies to a switch-on, a mode change or a slew under way */
+	double deadband_hold_s;  /**< after a move, a further one in the same direction waits
+				  *   this long since the command last moved unless the map puts it
+				  *   deadband_far dead bands off, s, 0..10 (1; 0: no wait) */
+	double deadband_far;     /**< ... multiple of deadband_lf that is not held, >= 1 (1.75) */
 	double band_slow_hz;     /**< band of the f_op filter at steady state, Hz, 0.001..10 (0.15) */
 	double band_fast_hz;     /**< band while f_op manoeuvres, Hz, band_slow_hz..10 (0.6) */
 	double maneuver;         /**< mean relative innovation that selects the fast band, 0..0.5

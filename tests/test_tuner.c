@@ -46,6 +46,22 @@ static hav_tuner *make(void)
 	return t;
 }
 
+/* make() with the valve-wear dead band and its hold */
+static hav_tuner *make_band(double band_lf, double hold_s)
+{
+	hav_plant_params pl;
+	hav_actuator_params ac;
+	nominal(&pl, &ac);
+	hav_tuner_params p;
+	hav_tuner_params_default(&p, &pl, &ac);
+	p.detune = 1.0;
+	p.deadband_lf = band_lf;
+	p.deadband_hold_s = hold_s;
+	hav_tuner *t = hav_tuner_create(&p);
+	cr_assert_not_null(t);
+	return t;
+}
+
 /* A "true" plant the tuner is not told: stiffness, knee and softening depth scaled. The
  * effective pressure follows the command with the true lag; T is the plant's own at f. */
 typedef struct truth {
@@ -138,7 +154,8 @@ Test(tuner, bad_arguments)
 		{ &p.rate_pa_s, 0.0, "rate_pa_s" },     { &p.p_safe_pa, 1e9, "p_safe_pa" },
 		{ &p.f_max_hz, 10.0, "f_max_hz" },      { &p.learn_gain, -0.1, "learn_gain" },
 		{ &p.band_fast_hz, 0.01, "band_fast_hz" }, { &p.deadband_lf, 0.3, "deadband_lf" },
-		{ &p.deadband_lf, -0.01, "deadband_lf" },
+		{ &p.deadband_lf, -0.01, "deadband_lf" }, { &p.deadband_hold_s, -1.0, "deadband_hold_s" },
+		{ &p.deadband_far, 0.5, "deadband_far" },
 	};
 	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
 		hav_tuner_params q = p;
@@ -847,15 +864,7 @@ Test(tuner, no_limit_cycle)
  * the target (the slew, once begun, is not cut short at the band's edge). */
 static int band_case(double band, double f1, double *p_end, double *fi_err)
 {
-	hav_plant_params pl;
-	hav_actuator_params ac;
-	nominal(&pl, &ac);
-	hav_tuner_params p;
-	hav_tuner_params_default(&p, &pl, &ac);
-	p.detune = 1.0;
-	p.deadband_lf = band;
-	hav_tuner *t = hav_tuner_create(&p);
-	cr_assert_not_null(t);
+	hav_tuner *t = make_band(band, 1.0);
 	truth tr;
 	truth_init(&tr, 1.0, 1.0, 1.0);
 	hav_tuner_setpoint sp;
@@ -886,6 +895,49 @@ Test(tuner, valve_dead_band)
 	cr_assert(n > 0, "a 5 %% move must be followed");
 	/* the target itself moves while the map learns: the band plus 0.005 of learning */
 	cr_assert(err < 0.015 + 0.005, "5 %% move: f_I error %g after 3 s", err);
+}
+
+/* Moves of the valve (a move: a run of blocks whose command changes) while f_op rises 2 %/s
+ * for 5 s from 33 Hz, slower than the hold lets through (deadband_far bands a second) and
+ * faster than the dead band (a band in 0.75 s). *fi_err: the largest |ln(map f_I at the
+ * command / target)| once moving (from 1 s). */
+static int hold_case(double hold_s, double *fi_err)
+{
+	hav_tuner *t = make_band(0.015, hold_s);
+	truth tr;
+	truth_init(&tr, 1.0, 1.0, 1.0);
+	hav_tuner_setpoint sp;
+	run(t, &tr, 33.0, 0.95, 10.0, &sp);
+	cr_assert_eq(sp.mode, HAV_TUNER_TRACKING);
+	int moves = 0, moving = 0;
+	double prev = sp.pressure_pa;
+	*fi_err = 0.0;
+	for (int i = 0; i < 500; i++) {
+		step(t, &tr, 33.0 * exp(0.02 * i * DT), 0.95, &sp);
+		int now = sp.pressure_pa != prev;
+		moves += now && !moving;
+		moving = now;
+		prev = sp.pressure_pa;
+		if (i >= 100)
+			*fi_err = fmax(*fi_err, fabs(log(hav_tuner_map_f_i(t, sp.pressure_pa) /
+							 sp.target_f_i_hz)));
+	}
+	hav_tuner_destroy(t);
+	return moves;
+}
+
+/* deadband_hold_s: same-direction dead-band moves come at most one a second (the staircase
+ * of seed 11's steady run in docs/tuner.md), the f_I error within deadband_far bands plus
+ * what the map learns meanwhile; without the hold (0) they come every dead band */
+Test(tuner, valve_hold)
+{
+	double err0, err1;
+	int n0 = hold_case(0.0, &err0), n1 = hold_case(1.0, &err1);
+	cr_log_info("valve_hold: %d moves in 5 s without the hold (f_I error %.4f), %d with 1 s "
+		    "(%.4f)", n0, err0, n1, err1);
+	cr_assert(n1 < n0, "hold: %d moves, none: %d", n1, n0);
+	cr_assert(n1 <= 6, "%d moves in 5 s with a 1-s hold", n1);
+	cr_assert(err1 < 1.75 * 0.015 + 0.005, "f_I error %g with the hold", err1);
 }
 
 /* gamma^2 < 0.8: map and trim frozen (HOLD), even when the estimate claims a gross detuning;

@@ -36,9 +36,9 @@
 extern const char *sim_usage_plant;
 /* --detune: the adaptive tuner's target f_I / f_op, 0 = auto (an option of run and score) */
 extern double sim_detune;
-/* --valve-band: the adaptive tuner's dead band in log frequency (valve wear), < 0 = its
- * default (an option of run and score) */
-extern double sim_valve_band;
+/* --valve-band: the adaptive tuner's dead band in log frequency (valve wear), --valve-hold:
+ * its hold for a same-way move, s; < 0 = the tuner's default (options of run and score) */
+extern double sim_valve_band, sim_valve_hold;
 /* "havsim: MSG" on stderr; HAV_EXIT_USAGE */
 int sim_bad(const char *msg);
 int sim_positive(const char *v, const char *what, double *out, char *err);
@@ -54,7 +54,7 @@ enum sim_opt_code {
 	OPT_TARGET_HZ, OPT_K_MIN, OPT_K_MAX, OPT_MAX_HOUSING_DIAMETER, OPT_MIN_HOUSING_DIAMETER,
 	OPT_MIN_PORT_DIAMETER, OPT_MIN_PORT_LENGTH, OPT_MAX_PORT_LENGTH, OPT_FLUIDS,
 	/* run and score */
-	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_VALVE_BAND, OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
+	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_VALVE_BAND, OPT_VALVE_HOLD, OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
 	OPT_FS, OPT_DRIFT, OPT_SCENARIOS, OPT_DURATION_SCALE,
 	/* the plant (sweep and design) */
 	OPT_PORT_DIAMETER, OPT_HOUSING_DIAMETER, OPT_PORT_LENGTH, OPT_DENSITY, OPT_VISCOSITY,
@@ -77,7 +77,8 @@ enum sim_opt_code {
 	SIM_LONGOPT("type", OPT_TYPE), SIM_LONGOPT("fluid", OPT_FLUID)
 #define SIM_COMMON_LONGOPTS                                                                    \
 	SIM_LONGOPT("seed", OPT_SEED), SIM_LONGOPT("perturb", OPT_PERTURB),                   \
-	SIM_LONGOPT("detune", OPT_DETUNE), SIM_LONGOPT("valve-band", OPT_VALVE_BAND)
+	SIM_LONGOPT("detune", OPT_DETUNE), SIM_LONGOPT("valve-band", OPT_VALVE_BAND),          \
+	SIM_LONGOPT("valve-hold", OPT_VALVE_HOLD)
 #define SIM_HELP_LONGOPTS                                                                      \
 	{ "help", no_argument, NULL, 'h' }, { "json", no_argument, NULL, OPT_JSON }
 

@@ -243,6 +243,8 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 	tp.detune = sim_detune;
 	if (sim_valve_band >= 0.0)
 		tp.deadband_lf = sim_valve_band;
+	if (sim_valve_hold >= 0.0)
+		tp.deadband_hold_s = sim_valve_hold;
 	ad->tr = hav_tracker_create(&tc);
 	ad->x = hav_xfer_create(&xc);
 	ad->tu = hav_tuner_create(&tp);

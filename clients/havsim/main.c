@@ -71,9 +71,10 @@ int sim_nonneg(const char *v, const char *what, double *out, char *err)
 
 double sim_detune = 0.0;
 double sim_valve_band = -1.0;
+double sim_valve_hold = -1.0;
 
-/* The options `run` and `score` share: --seed N, --perturb X, --detune X and --valve-band X
- * (the adaptive tuner's, globals). 1 when code was one, 0 when not, -1 with err. */
+/* The options `run` and `score` share: --seed N, --perturb X, --detune X, --valve-band X and
+ * --valve-hold S (the adaptive tuner's, globals). 1 when code was one, 0 when not, -1 with err. */
 int sim_common_opt(int code, const char *v, long *seed, double *perturb, char *err)
 {
 	switch (code) {
@@ -89,6 +90,9 @@ int sim_common_opt(int code, const char *v, long *seed, double *perturb, char *e
 		return hav_cli_double(v, "--detune", 0.8, 1.1, &sim_detune, err, ERRLEN) ? -1 : 1;
 	case OPT_VALVE_BAND:
 		return hav_cli_double(v, "--valve-band", 0.0, 0.2, &sim_valve_band, err, ERRLEN) ? -1
+														  : 1;
+	case OPT_VALVE_HOLD:
+		return hav_cli_double(v, "--valve-hold", 0.0, 10.0, &sim_valve_hold, err, ERRLEN) ? -1
 														  : 1;
 	default:
 		return 0;

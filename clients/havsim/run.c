@@ -32,6 +32,7 @@ static const char *usage_run =
 	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto (the\n"
 	"                         least |T(f_op)|) [auto]\n"
 	"  --valve-band X         the adaptive tuner's dead band in log frequency, 0..0.2 [0.015]\n"
+	"  --valve-hold S         ... and its hold for a same-way move after one, s, 0..10 [1]\n"
 	"  --json                 print a JSON summary (with \"score\": the figures of havsim\n"
 	"                         score for this run)\n";
 

@@ -17,6 +17,8 @@ static const char *usage_score =
 	"                         least |T(f_op)| (f_I ~0.76-0.91 f_op) [auto]\n"
 	"  --valve-band X         the adaptive tuner's dead band: the command moves when the map\n"
 	"                         puts it more than X (log frequency, 0..0.2) off target [0.015]\n"
+	"  --valve-hold S         after a move, a further one the same way waits S s (0..10) unless\n"
+	"                         1.75 bands off or while f_op manoeuvres [1]\n"
 	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
 	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
 	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
@@ -309,6 +311,8 @@ int cmd_score(int argc, char **argv)
 		hav_json_num(&j, "detune", sim_detune);
 		if (sim_valve_band >= 0.0)
 			hav_json_num(&j, "valve_band", sim_valve_band);
+		if (sim_valve_hold >= 0.0)
+			hav_json_num(&j, "valve_hold", sim_valve_hold);
 		if (seed >= 0)
 			hav_json_int(&j, "seed", seed);
 		hav_json_obj(&j, "scenarios");
