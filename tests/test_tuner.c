@@ -28,25 +28,8 @@ static void nominal(hav_plant_params *pl, hav_actuator_params *ac)
 	hav_actuator_params_default(ac);
 }
 
-/* The mechanism tests pin detune = 1 (the undamped f_I on f_op, which the plant model gives
- * in closed form); least_t_detune tests the default, the least |T(f_op)|. They pin
- * deadband_lf = 0 too, so that their tolerances (0.5 % in f_I) measure the learning, not the
- * valve-wear dead band (up to 1.5 % by design); valve_dead_band tests the default band. */
-static hav_tuner *make(void)
-{
-	hav_plant_params pl;
-	hav_actuator_params ac;
-	nominal(&pl, &ac);
-	hav_tuner_params p;
-	hav_tuner_params_default(&p, &pl, &ac);
-	p.detune = 1.0;
-	p.deadband_lf = 0.0;
-	hav_tuner *t = hav_tuner_create(&p);
-	cr_assert_not_null(t);
-	return t;
-}
-
-/* make() with the valve-wear dead band and its hold */
+/* A tuner on the nominal plant with detune = 1, the valve-wear dead band band_lf (log
+ * frequency) and its hold hold_s (s) */
 static hav_tuner *make_band(double band_lf, double hold_s)
 {
 	hav_plant_params pl;
@@ -60,6 +43,16 @@ static hav_tuner *make_band(double band_lf, double hold_s)
 	hav_tuner *t = hav_tuner_create(&p);
 	cr_assert_not_null(t);
 	return t;
+}
+
+/* The mechanism tests pin detune = 1 (the undamped f_I on f_op, which the plant model gives
+ * in closed form); least_t_detune tests the default, the least |T(f_op)|. They pin
+ * deadband_lf = 0 too, so that their tolerances (0.5 % in f_I) measure the learning, not the
+ * valve-wear dead band (up to 1.5 % by design); valve_dead_band tests the default band,
+ * valve_hold its hold. */
+static hav_tuner *make(void)
+{
+	return make_band(0.0, 1.0);
 }
 
 /* A "true" plant the tuner is not told: stiffness, knee and softening depth scaled. The
