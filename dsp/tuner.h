@@ -79,8 +79,8 @@
  * is FAULT: the safe pressure, until the flags have been clear for fault_clear_s; so is an
  * actuator that does not follow its commands (the measured pressure outside what any lag from
  * half to twice the nominal one makes of them, act_fault_*), latched until hav_tuner_reset or
- * an operator's hav_tuner_override. Rate limit
- * and dead band on the command in TRACKING/HOLD; every output is finite and within
+ * an operator's hav_tuner_override. Rate limit, dead band and the dead band's hold of a
+ * same-way move (valve wear) on the command in TRACKING/HOLD; every output is finite and within
  * [p_min, p_max] whatever the inputs (non-finite or contradictory inputs count as invalid).
  */
 
@@ -175,7 +175,8 @@ typedef struct hav_tuner_params {
 				  *   band applies to a switch-on, a mode change or a slew under way */
 	double deadband_hold_s;  /**< after a move, a further one in the same direction waits
 				  *   this long since the command last moved unless the map puts it
-				  *   deadband_far dead bands off, s, 0..10 (1; 0: no wait) */
+				  *   deadband_far dead bands off or f_op manoeuvres, s, 0..10 (1; 0:
+				  *   no wait) */
 	double deadband_far;     /**< ... multiple of deadband_lf that is not held, >= 1 (1.75) */
 	double band_slow_hz;     /**< band of the f_op filter at steady state, Hz, 0.001..10 (0.15) */
 	double band_fast_hz;     /**< band while f_op manoeuvres, Hz, band_slow_hz..10 (0.6) */
