@@ -204,6 +204,8 @@ TEST_LIBS := $(LIBHAVD) $(PROG_LIBS)
 ACQ_TEST_OBJ := $(patsubst %.c,$(BUILD)/obj/%.o,$(filter-out clients/havacq/main.c \
 	clients/havacq/alsa.c,$(wildcard clients/havacq/*.c)))
 $(filter $(BUILD)/tests/test_acq_%,$(TESTS)): $(ACQ_TEST_OBJ)
+# havsim's scoring figures in test_simmetrics.
+$(BUILD)/tests/test_simmetrics: $(BUILD)/obj/clients/havsim/metrics.o
 # havweb's configuration, user file, model and history (not its main and its HTTP side) in
 # test_web.
 $(BUILD)/tests/test_web: $(BUILD)/obj/clients/havweb/config.o $(BUILD)/obj/clients/havweb/dds.o \

@@ -31,8 +31,12 @@ double sim_pass_window(const struct sim_result *r, size_t i)
  * moves following a drift, each counted as a valve action) has no median ripple; a command
  * that goes back and forth (hunting, jitter) has. The line fit, the figure before the valve's
  * dead band, also counts a staircase's steps: informational (ripple_line_pa).
+ * Returns 1 when the whole centred second lies in the steady part: within 0.5 s of its ends
+ * the window is cut to one side, its median is no longer the centre of a monotone sequence,
+ * and a one-way move would read as ripple; the figure takes those blocks only when a steady
+ * part is shorter than a second.
  */
-static void ripple_at(const struct sim_result *r, size_t i, double *lin, double *med)
+static int ripple_at(const struct sim_result *r, size_t i, double *lin, double *med)
 {
 	enum { HALF = 50 };
 	const struct blockrec *b = &r->b[i];
@@ -55,6 +59,7 @@ static void ripple_at(const struct sim_result *r, size_t i, double *lin, double 
 	qsort(v, nv, sizeof v[0], cmp_d);
 	double m = nv % 2 ? v[nv / 2] : 0.5 * (v[nv / 2 - 1] + v[nv / 2]);
 	*med = b->cmd - m;
+	return nv == 2 * HALF + 1;
 }
 
 /* events: times at which settling restarts (run start, steps, sweep segments) */
@@ -67,8 +72,9 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 	size_t nact_ss = 0, nss = 0;
 	m->t_pass_max_db = m->t_pass_floor_db = NAN;
 	m->lag_floor_db = m->plan_db = NAN;
-	double sum = 0.0, rip = 0.0, rip_line = 0.0;
-	size_t nrip = 0;
+	/* [0] blocks whose centred second is whole, [1] every steady block */
+	double sum = 0.0, rip[2] = {0.0, 0.0}, rip_line[2] = {0.0, 0.0};
+	size_t nrip[2] = {0, 0};
 	for (size_t i = 0; i < r->n; i++) {
 		const struct blockrec *b = &r->b[i];
 		if (!b->scored)
@@ -107,10 +113,12 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 		}
 		if (b->steady) {
 			double lin, med;
-			ripple_at(r, i, &lin, &med);
-			rip_line += lin * lin;
-			rip += med * med;
-			nrip++;
+			int whole = ripple_at(r, i, &lin, &med);
+			for (int k = whole ? 0 : 1; k < 2; k++) {
+				rip_line[k] += lin * lin;
+				rip[k] += med * med;
+				nrip[k]++;
+			}
 		}
 	}
 	/* what the hand sees while the drill passes f_MT: weighted handle over weighted body in
@@ -129,8 +137,9 @@ void sim_metrics_compute(const struct sim_result *r, const double *ev, int nev,
 		m->pen_p95 = pen[(size_t)floor(0.95 * (double)(np - 1))];
 	}
 	free(pen);
-	m->ripple = nrip ? sqrt(rip / (double)nrip) : NAN;
-	m->ripple_line = nrip ? sqrt(rip_line / (double)nrip) : NAN;
+	int all = nrip[0] == 0;  /* no steady part a second long: its cut windows */
+	m->ripple = nrip[all] ? sqrt(rip[all] / (double)nrip[all]) : NAN;
+	m->ripple_line = nrip[all] ? sqrt(rip_line[all] / (double)nrip[all]) : NAN;
 	m->vapm = nscored ? (double)nact / ((double)nscored * BLOCK_S / 60.0) : NAN;
 	m->vapm_ss = nss ? (double)nact_ss / ((double)nss * BLOCK_S / 60.0) : NAN;
 	m->ahw = r->wh_n > 0.0 ? sqrt(r->wh_ss / r->wh_n) : NAN;
