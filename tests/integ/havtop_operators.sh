@@ -44,20 +44,24 @@ wait_for() { # wait_for REGEX [S]: until the pane matches, or fail showing it
 	fail "pane never showed /$1/:
 $(pane)"
 }
-# ops_a8 NAME: the person's A(8) as havctl operators --json shows it, to the 3 decimals
-# havtop draws, once it is above MIN (m/s^2)
+# ops_a8 NAME MIN T: the person's A(8) as havctl operators --json shows it, to the 3 decimals
+# havtop draws, once it is above MIN (m/s^2) and their tools' trigger time adds up to T s (the
+# final partials: one published mid-stream shows an A(8) the view then moves on from)
 ops_a8() {
 	local line
 	for _ in $(seq 40); do
 		line=$("$CTL" operators --json --timeout 1 | grep "\"operator_id\": *\"$1\"") || true
 		if [ -n "$line" ] && "$PYTHON" -c 'import json,sys
-sys.exit(0 if json.loads(sys.argv[1])["a8"] > float(sys.argv[2]) else 1)' "$line" "$2"; then
+o = json.loads(sys.argv[1])
+t = sum(x["trigger_time_s"] for x in o["tools"])
+sys.exit(0 if o["a8"] > float(sys.argv[2]) and t >= float(sys.argv[3]) - 1e-6 else 1)' \
+			"$line" "$2" "$3"; then
 			echo "$line"
 			return 0
 		fi
 		sleep 0.25
 	done
-	fail "havctl operators never showed $1 above $2: $("$CTL" operators --timeout 1)"
+	fail "havctl operators never showed $1 above $2 over $3 s: $("$CTL" operators --timeout 1)"
 }
 
 # --operators: the view from the start, empty until havfleet publishes
@@ -68,7 +72,7 @@ wait_for "no operator's exposure yet"
 # alice on rig-3 (8 s of the steady drill): her row, the A(8) havctl shows, the tool
 "$HAV_BIN/havreplay" --to-daemon --device-id rig-3 --operator alice --speed 0 "$T/a.wav" \
 	>/dev/null 2>"$T/stream.log" || fail "stream: $(cat "$T/stream.log")"
-line=$(ops_a8 alice 0)
+line=$(ops_a8 alice 0 8)  # trigger always: the whole recording
 echo "havctl: $line"
 day=$(jget "$line" 'o["day"]')
 want=$(jget "$line" '"%.3f" % o["a8"]')
@@ -83,7 +87,7 @@ grep -q "! ALERT" <<<"$p" && fail "an alert below the EAV"
 # partials of a second tool (8 m/s^2 for 2 h: A_i(8) 4 m/s^2) push alice over the EAV:
 # her row follows havctl, the EAV reached, and an alert line for her under it
 echo "drill-x alice $day 8.0 7200 0 0 1" | "$FF" pub 60 2>"$T/pub.log" &
-line=$(ops_a8 alice 2.5)
+line=$(ops_a8 alice 2.5 7208)
 echo "havctl: $line"
 want=$(jget "$line" '"%.3f" % o["a8"]')
 pts=$(jget "$line" '"%.0f" % o["points"]')
