@@ -119,12 +119,13 @@ static void to_record(const havtune_Partial *s, hav_records_partial *r)
 	r->declared_a8 = s->declared_a8;
 	r->calib_time_s = s->calibration_time_s;
 	r->calib_deviation_pct = s->calibration_time_s ? s->calibration_deviation_pct : NAN;
-	/* a sample of an older havd has none of these: "", NaN (0 read as none), no modes */
+	/* a sample of an older havd has none of these ("", 0, no modes): hav_records_put keeps
+	 * what breaks their rules, 0 among it, as not recorded */
 	COPY(r->tool_model, s->tool_model);
 	COPY(r->sensor_model, s->sensor_model);
-	r->sensitivity_mv[0] = s->sensitivity_mv.x > 0 ? s->sensitivity_mv.x : NAN;
-	r->sensitivity_mv[1] = s->sensitivity_mv.y > 0 ? s->sensitivity_mv.y : NAN;
-	r->sensitivity_mv[2] = s->sensitivity_mv.z > 0 ? s->sensitivity_mv.z : NAN;
+	r->sensitivity_mv[0] = s->sensitivity_mv.x;
+	r->sensitivity_mv[1] = s->sensitivity_mv.y;
+	r->sensitivity_mv[2] = s->sensitivity_mv.z;
 	COPY(r->mounting, s->mounting);
 	r->n_modes = copy_seq(r->mode_s, HAV_RECORDS_MODES, &s->mode_s);
 }
