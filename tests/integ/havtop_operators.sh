@@ -139,6 +139,8 @@ wait_for "^>alice " 5
 HOSTILE=$!
 wait_for '^ ev\\x1b\[2Jil\\n\\x0 +1\.061 ' 10
 wait_for '^   ! ALERT eav \(warning\) line one\\nFORGED ROW\\x1b\[H  \[eav/ev\\x1b\[2Jil\\n\\x07\\xc3\\xa9/' 5
+# the rogue writer's flood comes after its row: every one of its alerts in before the look
+wait_for '^   ! \.\.\. 6 more active alerts$' 10
 p=$(pane)
 echo "$p"
 head -n 1 <<<"$p" | grep -q "^havtop  operators  2 people  day $day " || fail "header: $(head -n 1 <<<"$p")"
