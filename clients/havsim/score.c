@@ -12,6 +12,8 @@ static const char *usage_score =
 	"  --perturb X            true-vs-nominal spread of the twin (seeded) [0.2]\n"
 	"  --seed N               seed of the drill, the twin and the perturbation [each\n"
 	"                         scenario's own]\n"
+	"  --noise-seed N         seed of the drill's jitter and the twin's noise alone: the same\n"
+	"                         true plant (drawn from --seed) under another draw [--seed]\n"
 	"  --duration-scale X     scale every duration (0.1..10) [1]\n"
 	"  --detune X|auto        the adaptive tuner's target f_I / f_op, 0.8..1.1, or auto: the\n"
 	"                         least |T(f_op)| (f_I ~0.76-0.91 f_op) [auto]\n"
@@ -56,6 +58,9 @@ static const char *usage_score =
 	"blocks).\n";
 
 /* ---- score ------------------------------------------------------------------------------ */
+
+/* --noise-seed: the drill's and the twin's noise seed apart from the plant's draw (-1: none) */
+static long noise_seed = -1;
 
 /* The standard scenarios and how the score runs them (see usage_score). */
 static const struct {
@@ -108,6 +113,8 @@ static int score_sweep(const hav_scenario *s0, enum tuner tuner, double perturb,
 		s.seed = s0->seed + (uint64_t)k;
 		s.drill.seed = s.seed;
 		s.twin.seed = s.seed;
+		if (noise_seed >= 0)
+			s.drill.seed = s.twin.seed = (uint64_t)noise_seed + (uint64_t)k;
 		s.pressure_pa = NAN;
 		struct truth tr;
 		if (sim_truth_make(&s, &tr, 0.0, 0.0) != 0) {
@@ -185,6 +192,10 @@ static int score_one(const char *argv0, int si, enum tuner tuner, double fs, dou
 	s.perturb = perturb;
 	s.pressure_pa = NAN;
 	hav_scenario_set_rate(&s, fs, seed >= 0 ? (uint64_t)seed : s.seed);
+	if (noise_seed >= 0) { /* hav_scenario_set_rate's derivation, from the noise seed */
+		s.drill.seed = (uint64_t)noise_seed;
+		s.twin.seed = (uint64_t)noise_seed ^ 0x5e45u;
+	}
 	if (!strcmp(score_set[si].name, "sweep-25-60"))
 		return score_sweep(&s, tuner, perturb, m, err);
 	struct truth tr;
@@ -256,7 +267,7 @@ int cmd_score(int argc, char **argv)
 	static const struct option opts[] = {
 		SIM_HELP_LONGOPTS, SIM_COMMON_LONGOPTS, SIM_LONGOPT("scenarios", OPT_SCENARIOS),
 		SIM_LONGOPT("fs", OPT_FS), SIM_LONGOPT("duration-scale", OPT_DURATION_SCALE),
-		{ 0 },
+		SIM_LONGOPT("noise-seed", OPT_NOISE_SEED), { 0 },
 	};
 	const char *v;
 	for (int c; (c = sim_getopt(argc, argv, opts, "score", &v, err)) != -1;) {
@@ -274,6 +285,9 @@ int cmd_score(int argc, char **argv)
 			only = v;
 		} else if (c == OPT_FS) {
 			if (hav_cli_double(v, "--fs", 2000.0, 50000.0, &fs, err, ERRLEN))
+				return sim_bad(err);
+		} else if (c == OPT_NOISE_SEED) {
+			if (hav_cli_long(v, "--noise-seed", 0, 0x7fffffffL, &noise_seed, err, ERRLEN))
 				return sim_bad(err);
 		} else if (c == OPT_DURATION_SCALE) {
 			if (hav_cli_double(v, "--duration-scale", 0.1, 10.0, &dscale, err, ERRLEN))
@@ -316,6 +330,8 @@ int cmd_score(int argc, char **argv)
 			hav_json_num(&j, "valve_hold", sim_valve_hold);
 		if (seed >= 0)
 			hav_json_int(&j, "seed", seed);
+		if (noise_seed >= 0)
+			hav_json_int(&j, "noise_seed", noise_seed);
 		hav_json_obj(&j, "scenarios");
 	} else {
 		printf("%-12s %-9s %9s %9s %8s %8s %8s %8s %8s %9s %6s\n", "scenario", "tuner",

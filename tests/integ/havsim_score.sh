@@ -12,6 +12,23 @@ expect_rc 2 score --valve-band -0.01
 expect_rc 2 run --scenario steady --out "$tmp/x.csv" --valve-band many
 grep -q -- "--valve-band" "$tmp/stderr" && ok "bad --valve-band named" || fail "valve-band message: $(cat "$tmp/stderr")"
 expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner magic
+expect_rc 2 score --noise-seed -1
+grep -q -- "--noise-seed" "$tmp/stderr" && ok "bad --noise-seed named" || fail "noise-seed message: $(cat "$tmp/stderr")"
+
+# --noise-seed: the plant from --seed, the noise from --noise-seed (its default: --seed's)
+for a in "4" "4 --noise-seed 4" "4 --noise-seed 5" "5"; do
+	# shellcheck disable=SC2086 # the words are the options
+	"$SIM" score --json --scenarios steady --fs 5000 --duration-scale 0.2 --seed $a \
+		>"$tmp/ns-${a// /_}.json" || fail "score --seed $a"
+done
+"$PY" -c 'import json,sys
+r=[json.load(open(f)) for f in sys.argv[1:]]
+a=[x["scenarios"]["steady"]["adaptive"]["ahw"] for x in r]
+sys.exit(0 if a[0] == a[1] and r[1]["noise_seed"] == 4 and "noise_seed" not in r[0]
+	 and len({a[1], a[2], a[3]}) == 3 else 1)' "$tmp/ns-4.json" "$tmp/ns-4_--noise-seed_4.json" \
+	"$tmp/ns-4_--noise-seed_5.json" "$tmp/ns-5.json" \
+	&& ok "--noise-seed: its default is --seed's; another draws other noise on the plant" \
+	|| fail "--noise-seed"
 
 # reduced set: steady (with the +-7 % stiffness drift) and the two frequency steps
 start=$(date +%s)
