@@ -45,6 +45,9 @@ struct hav_records {
 	size_t n_pend, cap_pend;
 	struct dirty *dirty;
 	size_t n_dirty, cap_dirty;
+	size_t closed;          /* partials dropped at a flush: their day lies before the store's
+				 * closed boundary (the last prune's) */
+	char closed_last[160];  /* the last of them, DAY/OPERATOR/DEVICE */
 };
 
 /* The sealed columns of each table, in the order of the canonical encoding (records.md). */
@@ -310,8 +313,25 @@ static int migrate_2_3(sqlite3 *db)
 		    "UPDATE device_day SET encoding = 2 WHERE seal_seq IS NULL;");
 }
 
+/* Version 4: the closed boundary. A prune moves the days before its `--before` day to an
+ * export; a late partial of such a day must not make a new row for it here (amendment 0 of a
+ * day the export holds, and the person's day recomputed from that one tool), so each
+ * checkpoint keeps that day (`closed_before`) and a flush refuses partials of the days before
+ * the latest. A checkpoint made before version 4 did not keep it: the latest one gets the day
+ * of the first row sealed after it (at or after the true boundary, so every pruned day is
+ * closed; a day between the two is closed too), or, with none, the day the prune ran. */
+static int migrate_3_4(sqlite3 *db)
+{
+	return exec(db, "ALTER TABLE checkpoint ADD COLUMN closed_before TEXT;"
+		    "UPDATE checkpoint SET closed_before = COALESCE((SELECT min(day) FROM ("
+		    "SELECT day FROM device_day WHERE seal_seq = checkpoint.seal_seq + 1 UNION ALL "
+		    "SELECT day FROM operator_day WHERE seal_seq = checkpoint.seal_seq + 1)), "
+		    "substr(made, 1, 10)) WHERE seal_seq = (SELECT max(seal_seq) FROM checkpoint);");
+}
+
 /* migrations[n] takes a store from version n to n + 1 */
-static int (*const migrations[])(sqlite3 *) = {migrate_0_1, migrate_1_2, migrate_2_3};
+static int (*const migrations[])(sqlite3 *) = {migrate_0_1, migrate_1_2, migrate_2_3,
+					       migrate_3_4};
 _Static_assert(sizeof migrations / sizeof *migrations == HAV_RECORDS_SCHEMA,
 	       "one migration per schema version");
 
@@ -357,6 +377,32 @@ static int int_query(sqlite3 *db, const char *sql, long long *out)
 	return rc == SQLITE_ROW ? 0 : rc == SQLITE_DONE ? -ENOENT : sqlite_rc(rc);
 }
 
+/* Every column this program reads, in each table of a store of version v, is there: a file
+ * with the right names but other columns is not a havfleet store (exit 2), not an SQL error
+ * in the middle of a verify or a report. Prepared only, never stepped. */
+static int columns_ok(hav_records *r, int v, char *err, size_t errlen)
+{
+	const char *const cols[4][2] = {
+		{"schema", "version, migrated"},
+		{"device_day", v >= 3 ? "id, " DEV_ALL ", seal_seq, seal, sig"
+				      : "id, " DEV_COLS ", seal_seq, seal, sig"},
+		{"operator_day", "id, " OP_COLS ", seal_seq, seal, sig"},
+		{"checkpoint", v >= 4 ? "seal_seq, seal, sig, export, made, closed_before"
+				      : "seal_seq, seal, sig, export, made"},
+	};
+
+	for (int t = 0; t < (v >= 2 ? 4 : 3); t++) {
+		char sql[1600];
+		sqlite3_stmt *st;
+		snprintf(sql, sizeof sql, "SELECT %s FROM %s LIMIT 0", cols[t][1], cols[t][0]);
+		if (sqlite3_prepare_v2(r->db, sql, -1, &st, NULL) != SQLITE_OK)
+			return say(err, errlen, -EINVAL, "%s: not a havfleet store (%s: %s)", r->path,
+				   cols[t][0], emsg(r->db));
+		sqlite3_finalize(st);
+	}
+	return 0;
+}
+
 static int check_store(hav_records *r, char *err, size_t errlen)
 {
 	long long v = 0, n = 0;
@@ -393,6 +439,8 @@ static int check_store(hav_records *r, char *err, size_t errlen)
 		      int_query(r->db, "SELECT max(version) FROM schema", &n) < 0 || n != v))
 		return say(err, errlen, -EINVAL, "%s: not a havfleet store (its tables or schema "
 			   "version are missing)", r->path);
+	if (v > 0 && (rc = columns_ok(r, (int)v, err, errlen)) < 0)
+		return rc;
 	r->version = (int)v;
 	return 0;
 }
@@ -491,6 +539,13 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 	if ((rc = check_store(r, err, errlen)) < 0)
 		goto fail;
 	if (flags & HAV_RECORDS_READONLY) {
+		/* nothing to read: an empty file is where a store could be made, not a store (a
+		 * store truncated or replaced must not verify as one that is merely empty) */
+		if (r->version == 0) {
+			rc = say(err, errlen, -EINVAL, "%s: not a havfleet store (an empty file, no "
+				 "schema)", path);
+			goto fail;
+		}
 		if (r->version == HAV_RECORDS_SCHEMA ||
 		    (rc = migrate_copy(r, err, errlen)) == 0)
 			return r;
@@ -653,7 +708,9 @@ static size_t flag_blob(const hav_records_partial *p, uint8_t out[TIMES_MAX * 8]
 
 static double ratio_of(const hav_records_partial *p)
 {
-	return isfinite(p->declared_a8) && p->declared_a8 > 0 ? p->a8 / p->declared_a8 : NAN;
+	double q = isfinite(p->declared_a8) && p->declared_a8 > 0 ? p->a8 / p->declared_a8 : NAN;
+
+	return isfinite(q) ? q : NAN; /* a declared A(8) of 1e-310: not a ratio (+inf) */
 }
 
 /* A partial's device-row content (the columns from daemon_id on), as stored. */
@@ -1135,6 +1192,26 @@ static int write_operator(struct stmts *s, const char *op, const char *day)
 	return rc < 0 ? rc : 1;
 }
 
+/* The store's closed boundary: the latest prune's day, before which every day is closed (its
+ * rows may be in an export); "" when nothing was ever pruned. 0 or a negative errno. */
+static int closed_boundary(hav_records *r, char out[32])
+{
+	sqlite3_stmt *st;
+	int rc = prep(r, &st, "SELECT max(closed_before) FROM checkpoint");
+
+	out[0] = 0;
+	if (rc < 0)
+		return rc;
+	rc = sqlite3_step(st);
+	if (rc == SQLITE_ROW && sqlite3_column_type(st, 0) == SQLITE_TEXT &&
+	    hav_records_day_valid((const char *)sqlite3_column_text(st, 0)))
+		snprintf(out, 32, "%s", (const char *)sqlite3_column_text(st, 0));
+	else if (rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL)
+		rc = SQLITE_CORRUPT; /* a boundary that is not a day: a hostile or broken file */
+	sqlite3_finalize(st);
+	return rc == SQLITE_ROW ? 0 : sqlite_rc(rc);
+}
+
 int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t errlen)
 {
 	struct stmts s;
@@ -1158,8 +1235,24 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 		return rc;
 	}
 	r->n_dirty = 0;
+	/* read in the transaction: a prune by another process (havfleet prune) moves it */
+	char closed[32] = "";
+	if ((rc = closed_boundary(r, closed)) < 0) {
+		say(err, errlen, rc, "%s: the checkpoint is unreadable: %s", r->path, emsg(r->db));
+		stmts_free(&s);
+		(void)exec(r->db, "ROLLBACK");
+		return rc;
+	}
+	size_t closed_now = 0;
 	for (size_t i = 0; i < r->n_pend && rc >= 0; i++) {
-		rc = write_partial(r, &s, &r->pend[i]);
+		const hav_records_partial *p = &r->pend[i];
+		if (closed[0] && strcmp(p->day, closed) < 0) {
+			snprintf(r->closed_last, sizeof r->closed_last, "%s/%s/%s", p->day,
+				 p->operator_id, p->device_id);
+			closed_now++;
+			continue;
+		}
+		rc = write_partial(r, &s, p);
 		n += rc > 0;
 	}
 	for (size_t i = 0; i < r->n_dirty && rc >= 0; i++) {
@@ -1177,9 +1270,17 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	}
 	stmts_free(&s);
 	r->n_pend = 0;
+	r->closed += closed_now;
 	if (rows_written)
 		*rows_written = n;
 	return 0;
+}
+
+size_t hav_records_closed_refused(const hav_records *r, char *last, size_t lastlen)
+{
+	if (last && lastlen)
+		snprintf(last, lastlen, "%s", r && r->closed ? r->closed_last : "");
+	return r ? r->closed : 0;
 }
 
 /* --- sealing --- */
@@ -1678,15 +1779,17 @@ static int copy_rows(hav_records *r, int64_t from, int64_t upto)
 		sqlite3_finalize(st);
 	}
 	if (rc == 0)
-		rc = exec(r->db, "INSERT INTO x.checkpoint (seal_seq, seal, sig, export, made) "
-			  "SELECT seal_seq, seal, sig, export, made FROM main.checkpoint "
-			  "WHERE seal_seq = (SELECT max(seal_seq) FROM main.checkpoint)");
+		rc = exec(r->db, "INSERT INTO x.checkpoint (seal_seq, seal, sig, export, made, "
+			  "closed_before) SELECT seal_seq, seal, sig, export, made, closed_before "
+			  "FROM main.checkpoint WHERE seal_seq = (SELECT max(seal_seq) FROM "
+			  "main.checkpoint)");
 	return rc;
 }
 
 /* Record the checkpoint (the row at seal `upto`: its seal, and with the key the checkpoint's
  * own signature) and delete the rows exported, from..upto. */
-static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *export_path)
+static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *before,
+		    const char *export_path)
 {
 	sqlite3_stmt *st;
 	char made[HAV_UTC_SIZE];
@@ -1699,8 +1802,8 @@ static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *expo
 	if (r->key && ((rc = checkpoint_digest(upto, seal, digest)) < 0 ||
 		       (rc = sign_seal(r->key, digest, sig)) < 0))
 		return rc;
-	rc = prep(r, &st, "INSERT INTO checkpoint (seal_seq, seal, sig, export, made) "
-		  "VALUES (?1, ?2, ?3, ?4, ?5)");
+	rc = prep(r, &st, "INSERT INTO checkpoint (seal_seq, seal, sig, export, made, "
+		  "closed_before) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
 	if (rc < 0)
 		return rc;
 	sqlite3_bind_int64(st, 1, upto);
@@ -1711,6 +1814,7 @@ static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *expo
 		sqlite3_bind_null(st, 3);
 	sqlite3_bind_text(st, 4, export_path, -1, SQLITE_TRANSIENT);
 	sqlite3_bind_text(st, 5, made, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 6, before, -1, SQLITE_TRANSIENT);
 	rc = step_done(st);
 	sqlite3_finalize(st);
 	for (int t = 0; t < 2 && rc == 0; t++) {
@@ -1809,7 +1913,7 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 	/* 3. only then: the checkpoint and the rows' removal, one transaction, synchronous */
 	(void)exec(r->db, "PRAGMA synchronous = FULL");
 	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) == 0) {
-		rc = cut_rows(r, start + 1, upto, export_path);
+		rc = cut_rows(r, start + 1, upto, before, export_path);
 		rc = rc ? rc : exec(r->db, "COMMIT");
 		if (rc) {
 			say(err, errlen, rc, "%s: pruning failed (the export %s is whole): %s",
@@ -2094,6 +2198,16 @@ static void csv_string(FILE *out, const unsigned char *s)
 		fputc('"', out);
 }
 
+/* a number; one that is not finite (NaN, or an infinity a hostile store holds) is JSON's
+ * null, an empty CSV field: JSON has no inf */
+static void print_number(FILE *out, double v, int format)
+{
+	if (isfinite(v))
+		fprintf(out, "%.17g", v);
+	else
+		fputs(format == HAV_RECORDS_JSON ? "null" : "", out);
+}
+
 /* a JSON array, or ;-separated in CSV */
 static void print_list(FILE *out, const double *v, int n, int format)
 {
@@ -2102,10 +2216,7 @@ static void print_list(FILE *out, const double *v, int n, int format)
 	fputs(json ? "[" : "", out);
 	for (int k = 0; k < n; k++) {
 		fputs(k ? (json ? "," : ";") : "", out);
-		if (isnan(v[k]))
-			fputs(json ? "null" : "", out);
-		else
-			fprintf(out, "%.17g", v[k]);
+		print_number(out, v[k], format);
 	}
 	fputs(json ? "]" : "", out);
 }
@@ -2126,7 +2237,7 @@ static void print_value(FILE *out, sqlite3_stmt *st, const struct hist_field *f,
 	switch (f->enc2 && !enc2 ? SQLITE_NULL : sqlite3_column_type(st, i)) {
 	case SQLITE_NULL: fputs(format == HAV_RECORDS_JSON ? "null" : "", out); break;
 	case SQLITE_INTEGER: fprintf(out, "%lld", (long long)sqlite3_column_int64(st, i)); break;
-	case SQLITE_FLOAT: fprintf(out, "%.17g", sqlite3_column_double(st, i)); break;
+	case SQLITE_FLOAT: print_number(out, sqlite3_column_double(st, i), format); break;
 	case SQLITE_BLOB:
 		if (f->kind == HIST_TIMES) {
 			print_list(out, v, (int)col_times(st, i, v, TIMES_MAX), format);

@@ -11,7 +11,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#define HAV_RECORDS_SCHEMA 3     /**< the schema version this program writes (user_version) */
+#define HAV_RECORDS_SCHEMA 4     /**< the schema version this program writes (user_version) */
 #define HAV_RECORDS_FLAGS  16    /**< flag_s entries kept (Partial.flag_s bound) */
 #define HAV_RECORDS_MODES  16    /**< mode_s entries kept (Partial.mode_s bound) */
 
@@ -95,12 +95,24 @@ int hav_records_put(hav_records *r, const hav_records_partial *p);
  * Write the buffered partials in one transaction: each device row is inserted, or updated
  * when it differs (an identical partial changes nothing); a partial of a sealed row that
  * differs becomes the next amendment row; each person's day touched is recomputed from its
- * device rows (latest amendment each) the same way. On failure (a full disk, I/O) nothing of
- * the batch is written and it stays buffered for the next call.
+ * device rows (latest amendment each) the same way. A partial of a day before the store's
+ * closed boundary (the latest prune's day) is dropped and counted
+ * (hav_records_closed_refused). On failure (a full disk, I/O) nothing of the batch is written
+ * and it stays buffered for the next call.
  * @param rows_written  rows inserted or changed (may be NULL)
  * @return 0, -ENOSPC (disk or database full), -EBUSY (locked too long), -EIO; err says what
  */
 int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t errlen);
+
+/**
+ * Partials a flush refused since the store was opened because their day lies before the
+ * store's closed boundary, the `--before` day of its latest prune (docs/records.md): that day
+ * may be in an export, and a row made here would be a second amendment 0 of it, its person's
+ * day recomputed from this one tool. Refused partials are dropped, not kept for the next flush.
+ * @param last  receives the last one's DAY/OPERATOR/DEVICE ("" when none; may be NULL)
+ * @return how many
+ */
+size_t hav_records_closed_refused(const hav_records *r, char *last, size_t lastlen);
 
 /**
  * Limit the database to this many pages (PRAGMA max_page_count): a quota, and how the tests

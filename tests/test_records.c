@@ -211,6 +211,35 @@ Test(records, refuses_a_newer_schema_and_other_files)
 	sql("trig.db", "CREATE TRIGGER t AFTER INSERT ON device_day BEGIN DELETE FROM device_day; END");
 	cr_assert_null(hav_records_open(at("trig.db"), 0, err, sizeof err));
 	cr_assert(strstr(err, "views or triggers"), "%s", err);
+
+	/* the right tables and version, other columns: refused at open (exit 2 in havfleet),
+	 * not an SQL error in the middle of a verify, a history or a report */
+	sql("cols.db", "CREATE TABLE schema (version, migrated); INSERT INTO schema VALUES (4, 'x');"
+	    "CREATE TABLE device_day (x); CREATE TABLE operator_day (y); CREATE TABLE checkpoint "
+	    "(z); PRAGMA user_version = 4");
+	for (int ro = 0; ro < 2; ro++) {
+		errno = 0;
+		cr_assert_null(hav_records_open(at("cols.db"), ro ? HAV_RECORDS_READONLY : 0, err,
+						sizeof err));
+		cr_assert_eq(errno, EINVAL);
+		cr_assert(strstr(err, "not a havfleet store (device_day: no such column"), "%s", err);
+	}
+	r = open_new("cols2.db");
+	hav_records_close(r);
+	sql("cols2.db", "ALTER TABLE checkpoint DROP COLUMN closed_before");
+	cr_assert_null(hav_records_open(at("cols2.db"), HAV_RECORDS_READONLY, err, sizeof err));
+	cr_assert(strstr(err, "(checkpoint: no such column: closed_before)"), "%s", err);
+
+	/* an empty file read (verify, history, report): not a store that is merely empty; opened
+	 * to write it becomes one */
+	fclose(fopen(at("zero.db"), "w"));
+	errno = 0;
+	cr_assert_null(hav_records_open(at("zero.db"), HAV_RECORDS_READONLY, err, sizeof err));
+	cr_assert_eq(errno, EINVAL);
+	cr_assert(strstr(err, "zero.db: not a havfleet store (an empty file"), "%s", err);
+	r = hav_records_open(at("zero.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	hav_records_close(r);
 }
 
 Test(records, refuses_links_and_fifos)
@@ -881,14 +910,112 @@ Test(records, pruning_moves_a_prefix_of_the_chain_and_the_files_link_up)
 	cr_assert_eq(memcmp(m2.start, e2.head, 32), 0);
 	r = hav_records_open(at("p.db"), 0, err, sizeof err);
 	cr_assert_eq(hav_records_set_key(r, at("site.pem"), err, sizeof err), 0, "%s", err);
-	hav_records_partial next = part("drill-a", "op-1", "2026-12-20", 4.0, 600);
+	hav_records_partial next = part("drill-a", "op-1", "2026-12-31", 4.0, 600);
 	put_flush(r, &next, &n);
-	cr_assert_eq(hav_records_seal(r, "2026-12-20", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_seal(r, "2026-12-31", NULL, &n, err, sizeof err), 0, "%s", err);
 	hav_records_close(r);
 	hav_records_verdict m3 = verdict_of("p.db", "site.pub");
 	cr_assert_eq(m3.first, 10);
 	cr_assert_eq(m3.last, 11);
 	free(first4);
+}
+
+/* After a prune, the days before its --before day are closed: a late partial of one (a host
+ * back from a long outage) is refused at the flush, not made a second amendment 0 of a day the
+ * export holds with the person's day recomputed from that one tool; the day itself and later
+ * ones are taken as ever. */
+Test(records, a_late_partial_of_a_pruned_day_is_refused)
+{
+	hav_records *r = open_new("lp.db");
+	hav_records_partial a = part("drill-a", "op-1", "2026-12-01", 4.0, 3600),
+			    b = part("grinder-b", "op-1", "2026-12-01", 5.0, 3600),
+			    c = part("drill-a", "op-1", "2026-12-10", 3.0, 1800);
+	size_t n;
+	char last[160];
+	cr_assert_eq(hav_records_put(r, &a), 0);
+	cr_assert_eq(hav_records_put(r, &b), 0);
+	put_flush(r, &c, NULL);
+	cr_assert_eq(hav_records_seal(r, NULL, "2026-12-20", &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_closed_refused(r, last, sizeof last), 0);
+	cr_assert_str_eq(last, "");
+	hav_records_close(r);
+	prune_ok("lp.db", "2026-12-05", "lp-export.db", 1, 3);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM checkpoint WHERE closed_before = '2026-12-05'"),
+		     1);
+	cr_assert_eq(q("lp-export.db", "SELECT count(*) FROM checkpoint"), 0,
+		     "the export holds the checkpoint its chain started from: none here");
+	char *export_before = dump("lp-export.db");
+
+	r = hav_records_open(at("lp.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	hav_records_partial late = part("drill-a", "op-1", "2026-12-01", 4.1, 3700),
+			    gap = part("drill-a", "op-1", "2026-12-04", 2.0, 600),
+			    after = part("drill-a", "op-1", "2026-12-05", 2.0, 600);
+	cr_assert_eq(hav_records_put(r, &late), 0, "taken: the boundary is read at the flush");
+	cr_assert_eq(hav_records_put(r, &gap), 0);
+	cr_assert_eq(hav_records_put(r, &after), 0);
+	cr_assert_eq(hav_records_flush(r, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 2, "the boundary's own day: its row and its person's day");
+	cr_assert_eq(hav_records_pending(r), 0, "refused partials are dropped, not retried");
+	cr_assert_eq(hav_records_closed_refused(r, last, sizeof last), 2);
+	cr_assert_str_eq(last, "2026-12-04/op-1/drill-a");
+	hav_records_close(r);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM device_day WHERE day < '2026-12-05'"), 0);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM operator_day WHERE day < '2026-12-05'"), 0);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM device_day WHERE day = '2026-12-05'"), 1);
+	char *export_after = dump("lp-export.db");
+	cr_assert_str_eq(export_before, export_after, "the export changed");
+	free(export_before);
+	free(export_after);
+	verify_good("lp.db", NULL, 2);
+
+	/* a second, earlier prune (a late amendment of an old day) does not reopen the days
+	 * between: the latest boundary of all counts */
+	sql("lp.db", "INSERT INTO checkpoint (seal_seq, seal, export, made, closed_before) SELECT "
+	    "seal_seq + 100, seal, 'x', made, '2026-11-01' FROM checkpoint");
+	r = hav_records_open(at("lp.db"), 0, err, sizeof err);
+	cr_assert_eq(hav_records_put(r, &gap), 0);
+	cr_assert_eq(hav_records_flush(r, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_closed_refused(r, NULL, 0), 1);
+	hav_records_close(r);
+	/* a boundary that is not a day: the flush fails, the batch kept */
+	sql("lp.db", "UPDATE checkpoint SET closed_before = 'x' WHERE seal_seq > 100");
+	r = hav_records_open(at("lp.db"), 0, err, sizeof err);
+	cr_assert_eq(hav_records_put(r, &after), 0);
+	cr_assert_lt(hav_records_flush(r, &n, err, sizeof err), 0);
+	cr_assert(strstr(err, "the checkpoint is unreadable"), "%s", err);
+	cr_assert_eq(hav_records_pending(r), 1);
+	sql("lp.db", "DELETE FROM checkpoint WHERE seal_seq > 100");
+	hav_records_close(r);
+}
+
+/* A store pruned under schema 3 kept no boundary: its latest checkpoint gets the day of the
+ * first row sealed after it (every pruned day lies before it). */
+Test(records, a_schema_3_checkpoint_gets_a_boundary)
+{
+	hav_records *r = open_new("m3.db");
+	hav_records_partial a = part("drill-a", "op-1", "2026-12-01", 4.0, 3600),
+			    c = part("drill-a", "op-1", "2026-12-10", 3.0, 1800);
+	size_t n;
+	put_flush(r, &a, NULL);
+	put_flush(r, &c, NULL);
+	cr_assert_eq(hav_records_seal(r, NULL, "2026-12-20", &n, err, sizeof err), 0, "%s", err);
+	hav_records_close(r);
+	prune_ok("m3.db", "2026-12-05", "m3-export.db", 1, 2);
+	/* what schema 3 left: no column, version 3 */
+	sql("m3.db", "ALTER TABLE checkpoint DROP COLUMN closed_before; DELETE FROM schema WHERE "
+	    "version = 4; PRAGMA user_version = 3");
+	r = hav_records_open(at("m3.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
+	hav_records_partial late = part("drill-a", "op-1", "2026-12-01", 4.1, 3700);
+	cr_assert_eq(hav_records_put(r, &late), 0);
+	cr_assert_eq(hav_records_flush(r, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_closed_refused(r, NULL, 0), 1);
+	hav_records_close(r);
+	cr_assert_eq(q("m3.db", "SELECT count(*) FROM checkpoint WHERE closed_before = '2026-12-10'"),
+		     1);
+	verify_good("m3.db", NULL, 2);
 }
 
 Test(records, a_forged_checkpoint_is_named)
@@ -900,8 +1027,8 @@ Test(records, a_forged_checkpoint_is_named)
 	/* the attack on a signed store without the key: rows removed from the front and a
 	 * checkpoint made of the last removed row's own seal and signature */
 	sealed_store("c2.db", "site.pem");
-	sql("c2.db", "INSERT INTO checkpoint SELECT seal_seq, seal, sig, 'x', 'y' FROM operator_day "
-	    "WHERE seal_seq = 4; DELETE FROM device_day WHERE seal_seq <= 4; "
+	sql("c2.db", "INSERT INTO checkpoint SELECT seal_seq, seal, sig, 'x', 'y', NULL FROM "
+	    "operator_day WHERE seal_seq = 4; DELETE FROM device_day WHERE seal_seq <= 4; "
 	    "DELETE FROM operator_day WHERE seal_seq <= 4");
 	verify_bad("c2.db", "site.pub", "checkpoint (seal 4", "signature is not by the site's key");
 	/* rows pruned from the front of a copy and a checkpoint of the pruner's own making */
@@ -912,6 +1039,41 @@ Test(records, a_forged_checkpoint_is_named)
 	/* the checkpoint removed: the chain does not start at 1 */
 	sql("c.db", "DELETE FROM checkpoint");
 	verify_bad("c.db", NULL, "(seal 5)", "a sealed record before it is missing");
+}
+
+/* A declared A(8) of 1e-310 (any DDS writer may send one) makes no infinite ratio, and a REAL
+ * that is not finite in an edited store is JSON's null, an empty CSV field: JSON has no inf. */
+Test(records, no_infinite_number_in_the_history)
+{
+	hav_records *r = open_new("inf.db");
+	hav_records_partial p = part("drill-a", "op-1", "2026-12-17", 4.0, 3600);
+	p.declared_a8 = 1e-310;
+	put_flush(r, &p, NULL);
+	hav_records_close(r);
+	cr_assert_eq(q("inf.db", "SELECT ratio IS NULL FROM device_day"), 1);
+	sql("inf.db", "UPDATE device_day SET ahv = 9e999, idle_s = -9e999");
+	for (int fmt = 0; fmt < 2; fmt++) {
+		char *buf = NULL;
+		size_t len = 0;
+		FILE *f = open_memstream(&buf, &len);
+		r = hav_records_open(at("inf.db"), HAV_RECORDS_READONLY, err, sizeof err);
+		cr_assert_not_null(r, "%s", err);
+		cr_assert_eq(hav_records_history(r, "op-1", NULL, NULL, NULL,
+						 fmt ? HAV_RECORDS_CSV : HAV_RECORDS_JSON, f, err,
+						 sizeof err), 1);
+		hav_records_close(r);
+		fclose(f);
+		cr_assert_null(strstr(buf, "inf"), "%s", buf);
+		if (!fmt) {
+			cr_assert(strstr(buf, "\"ahv\":null") && strstr(buf, "\"ratio\":null"), "%s",
+				  buf);
+			char cmd[4200];
+			snprintf(cmd, sizeof cmd, "python3 -c 'import json,sys; json.loads(sys.argv[1])' "
+				 "'%s'", buf);
+			cr_assert_eq(system(cmd), 0, "not JSON: %s", buf);
+		}
+		free(buf);
+	}
 }
 
 Test(records, csv_history_keeps_formulas_text)

@@ -35,6 +35,7 @@ struct fleet_dds {
 	hav_records *rec;             /* the record store, or NULL */
 	int rec_failing;              /* its writes fail now (logged once per episode) */
 	unsigned long rec_refused;
+	size_t rec_closed;            /* partials of closed days the store refused, logged */
 	char newest_day[32];          /* the latest day of a partial stored */
 	char sealed_before[32];       /* days before this one are sealed by this run */
 	char pruned_before[32];       /* and pruned (retention) */
@@ -493,6 +494,15 @@ static void store_flush(struct fleet_dds *d, int force)
 	if (d->rec_failing)
 		fleet_log("record store written again (%zu rows)", n);
 	d->rec_failing = 0;
+	char last[160];
+	size_t closed = hav_records_closed_refused(d->rec, last, sizeof last);
+	if (closed > d->rec_closed) {
+		fleet_log("ALERT record store: %zu partial%s of closed days not stored (%zu so far, "
+			  "the last %s): the days before the last prune's boundary are in its "
+			  "export", closed - d->rec_closed, closed - d->rec_closed > 1 ? "s" : "",
+			  closed, last);
+		d->rec_closed = closed;
+	}
 	if (!d->newest_day[0])
 		return;
 	fleet_day_minus(d->newest_day, d->keep_days, before, sizeof before);

@@ -94,7 +94,7 @@ sleep 4
 kill -TERM "$FA" "$FB"
 wait "$FA" || fail "havfleet A exit $?"
 wait "$FB" || fail "havfleet B exit $?"
-grep -q "record store $T/a.db (schema 3), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
+grep -q "record store $T/a.db (schema 4), seals signed" "$T/fa.log" || fail "A: $(cat "$T/fa.log")"
 
 rows() { # rows DB: every row but the rowid, one per line
 	"$PYTHON" - "$1" <<'PY'
@@ -199,7 +199,7 @@ openssl pkeyutl -verify -pubin -inkey "$T/site.pub" -rawin -in "$T/seal.bin" -si
 # a newer schema: refused by every command, one line naming the file
 cp "$T/a.db" "$T/new.db"
 "$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.execute("PRAGMA user_version = 9"); d.commit()' "$T/new.db"
-expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 3" verify --db "$T/new.db"
+expect 2 "verify: a newer schema" "new.db: schema version 9 is newer than this havfleet's 4" verify --db "$T/new.db"
 expect 2 "seal: a newer schema" "new.db: schema version 9 is newer" seal --db "$T/new.db"
 conf n "$T/new.db"
 expect 2 "havfleet: a newer schema" "new.db: schema version 9 is newer" --config "$T/n.conf" --duration 1
@@ -499,4 +499,27 @@ assert old and max(old) < "2026-10-04", old
 assert min(days(live)) >= "2026-10-04", days(live)
 print("retention: exports hold", old, "- the store", days(live))
 PY
+# a late partial of a pruned day (a host back after the prune): not stored, one ALERT line;
+# the store and the exports as they were
+"$PYTHON" -c 'import sqlite3,sys; sqlite3.connect(sys.argv[1]).execute(f"VACUUM INTO {sys.argv[2]!r}")' \
+	"$T/r.db" "$T/r-before.db"
+rows "$T/r-before.db" >"$T/r-before.rows"
+"$FLEET" --config "$T/r.conf" --duration 30 2>"$T/fl.log" &
+FL=$!
+echo "drill-a op-1 2026-10-02 4.5 2400 0 0 1" | "$FF" pub 30 2>"$T/publ.log" &
+PUBL=$!
+for _ in $(seq 200); do
+	grep -q "ALERT record store: 1 partial of closed days not stored" "$T/fl.log" && break
+	sleep 0.1
+done
+kill -TERM "$FL"
+wait "$FL" || fail "havfleet with a late partial: exit $?"
+kill "$PUBL" 2>/dev/null || true
+wait 2>/dev/null || true
+grep -q "ALERT record store: 1 partial of closed days not stored (1 so far, the last 2026-10-02/op-1/drill-a): the days before the last prune's boundary are in its export" "$T/fl.log" ||
+	fail "a late partial of a pruned day: $(grep 'record store' "$T/fl.log")"
+rows "$T/r.db" >"$T/r-after.rows"
+cmp -s "$T/r-before.rows" "$T/r-after.rows" || fail "a late partial of a pruned day changed the store"
+verify_linked "after a late partial" "$T/exports" "$T/r.db"
+echo "retention: $(grep -o 'ALERT record store: 1 partial of closed days.*' "$T/fl.log")"
 echo "records: ok"
