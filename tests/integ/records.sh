@@ -49,6 +49,13 @@ conf b "$T/b.db" "$T/site.pem"
 expect 2 "verify: no file" "nope.db: no such file" verify --db "$T/nope.db"
 printf 'not a database, not at all %.0s' $(seq 200) >"$T/junk.db"
 expect 2 "verify: not a store" "junk.db: not a havfleet store" verify --db "$T/junk.db"
+: >"$T/zero.db"
+expect 2 "verify: an empty file" "zero.db: not a havfleet store (an empty file" verify --db "$T/zero.db"
+"$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.executescript("CREATE TABLE schema (version, migrated); INSERT INTO schema VALUES (4, 0); CREATE TABLE device_day (x); CREATE TABLE operator_day (y); CREATE TABLE checkpoint (z); PRAGMA user_version = 4")' "$T/cols.db"
+for c in verify "history --operator op-1" "report --operator op-1 --day 2026-12-17 --out $T/cols.pdf"; do
+	# shellcheck disable=SC2086 # the words are the command's
+	expect 2 "$c: other columns" "cols.db: not a havfleet store (device_day: no such column" $c --db "$T/cols.db"
+done
 mkfifo "$T/fifo.db"
 expect 2 "verify: a FIFO" "fifo.db: a FIFO, not a regular file" verify --db "$T/fifo.db"
 expect 2 "bad option" "bogus" verify --bogus
