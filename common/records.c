@@ -48,6 +48,7 @@ struct hav_records {
 	size_t closed;          /* partials dropped at a flush: their day lies before the store's
 				 * closed boundary (the last prune's) */
 	char closed_last[160];  /* the last of them, DAY/OPERATOR/DEVICE */
+	sqlite3_stmt *enc_st[2]; /* encode_row's query of each table, prepared at its first use */
 };
 
 /* The sealed columns of each table, in the order of the canonical encoding (records.md). */
@@ -572,6 +573,8 @@ void hav_records_close(hav_records *r)
 		return;
 	if (r->n_pend)
 		(void)hav_records_flush(r, NULL, NULL, 0);
+	for (int t = 0; t < 2; t++)
+		sqlite3_finalize(r->enc_st[t]);
 	sqlite3_close(r->db);
 	EVP_PKEY_free(r->key);
 	free(r->pend);
@@ -1307,25 +1310,28 @@ static int dev_encoding(sqlite3_stmt *st, int i)
 static long encode_row(hav_records *r, int t, int64_t id, uint8_t *buf, size_t cap)
 {
 	char sql[400];
-	sqlite3_stmt *st;
 	struct enc e = {buf, cap, 0};
 	int rc;
 
-	snprintf(sql, sizeof sql, "SELECT seal_seq, %s FROM %s WHERE id = ?1",
-		 t ? OP_COLS : DEV_ALL, tables[t]);
-	if ((rc = prep(r, &st, sql)) < 0)
-		return rc;
+	/* prepared once per handle: a verify encodes every sealed row of the store */
+	if (!r->enc_st[t]) {
+		snprintf(sql, sizeof sql, "SELECT seal_seq, %s FROM %s WHERE id = ?1",
+			 t ? OP_COLS : DEV_ALL, tables[t]);
+		if ((rc = prep(r, &r->enc_st[t], sql)) < 0)
+			return rc;
+	}
+	sqlite3_stmt *st = r->enc_st[t];
 	sqlite3_bind_int64(st, 1, id);
 	rc = sqlite3_step(st);
 	if (rc != SQLITE_ROW) {
-		sqlite3_finalize(st);
+		sqlite3_reset(st);
 		return rc == SQLITE_DONE ? -ENOENT : sqlite_rc(rc);
 	}
 	rc = t ? DEV_ENC1 : dev_encoding(st, 1 + DEV_ENC);
 	enc_text(&e, tables[t]);
 	enc_column(&e, st, 0);
 	enc_row_cols(&e, st, 1, 0, t ? OP_NCOLS : rc == DEV_ENC2 ? DEV_NALL : DEV_NCOLS);
-	sqlite3_finalize(st);
+	sqlite3_reset(st);
 	return rc < 0 ? rc : (long)e.len;
 }
 

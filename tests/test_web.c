@@ -877,8 +877,94 @@ Test(web_history, json_and_csv_of_a_store, .init = conf_setup, .fini = conf_tear
 	cr_assert_eq(hav_records_days(r, "alice", NULL, NULL, NULL, 1, err, sizeof err), -EINVAL);
 	cr_assert_eq(hav_records_days(NULL, "alice", NULL, NULL, NULL, 0, err, sizeof err), -EINVAL);
 	cr_assert_eq(hav_records_days(r, "alice", NULL, NULL, NULL, 0, err, sizeof err), 2);
+	/* a CSV of more days than the page shows: refused, the range to narrow named */
+	for (unsigned k = 0; k <= WEB_HISTORY_DAYS; k++) {
+		char day[32];
+		time_t t = 1735689600 + (time_t)k * 86400; /* 2025-01-01 on */
+		struct tm tm;
+		gmtime_r(&t, &tm);
+		strftime(day, sizeof day, "%Y-%m-%d", &tm);
+		cr_assert_eq(part(r, "drill-d", "dora", day, 3.0, 600), 0);
+	}
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_csv(h, "dora", NULL, NULL, f, err, sizeof err), -EINVAL);
+	fclose(f);
+	cr_assert(strstr(err, "a CSV here is at most 366 days (367 asked)"), "%s", err);
+	cr_assert_eq(len, 0, "%s", buf);
+	free(buf);
+	f = open_memstream(&buf, &len);
+	cr_assert_eq(web_history_csv(h, "dora", "2025-01-02", NULL, f, err, sizeof err), 0, "%s",
+		     err);
+	fclose(f);
+	free(buf);
 	hav_records_close(r);
 	web_history_destroy(h);
+}
+
+/* One report at a time, on a connection of its own: another asked meanwhile is -EBUSY at once
+ * (a 503 with Retry-After), and the history's JSON and CSV are answered meanwhile. */
+struct pdf_loop {
+	web_history *h;
+	volatile int stop;
+	int drawn;
+};
+
+static void *pdf_loop(void *arg)
+{
+	struct pdf_loop *l = arg;
+	char err[400];
+
+	while (!l->stop) {
+		char *pdf = NULL;
+		size_t n = 0;
+		if (web_history_pdf(l->h, "alice", NULL, NULL, &pdf, &n, err, sizeof err) == 0)
+			l->drawn++;
+		free(pdf);
+	}
+	return NULL;
+}
+
+Test(web_history, one_report_at_a_time, .init = conf_setup, .fini = conf_teardown)
+{
+	char db[160], err[400], *buf = NULL, *pdf = NULL;
+	size_t len = 0, pdf_len = 0;
+	int busy = 0, answered = 0;
+
+	snprintf(db, sizeof db, "%s/records.db", dir);
+	hav_records *r = hav_records_open(db, HAV_RECORDS_CREATE, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(part(r, "drill-a", "alice", "2026-12-17", 4.0, 3600), 0);
+	cr_assert_eq(hav_records_flush(r, NULL, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, NULL, err, sizeof err), 0, "%s", err);
+	hav_records_close(r);
+	struct pdf_loop l = {.h = web_history_create(db)};
+	pthread_t th;
+	cr_assert_eq(pthread_create(&th, NULL, pdf_loop, &l), 0);
+	for (int i = 0; i < 100000 && !(busy && answered >= 3); i++) {
+		int rc = web_history_pdf(l.h, "alice", NULL, NULL, &pdf, &pdf_len, err, sizeof err);
+		free(pdf);
+		pdf = NULL;
+		if (rc == -EBUSY) {
+			busy++;
+			cr_assert(strstr(err, "a report is being drawn"), "%s", err);
+			FILE *f = open_memstream(&buf, &len);
+			cr_assert_eq(web_history_json(l.h, "alice", NULL, NULL, f, err, sizeof err), 0,
+				     "%s", err);
+			fclose(f);
+			answered += strstr(buf, "\"day\":\"2026-12-17\"") != NULL;
+			free(buf);
+			buf = NULL;
+		} else {
+			cr_assert_eq(rc, 0, "%s", err);
+		}
+	}
+	l.stop = 1;
+	pthread_join(th, NULL);
+	cr_assert(busy > 0 && answered >= 3, "busy %d, answered %d, drawn %d", busy, answered,
+		  l.drawn);
+	cr_assert_gt(l.drawn, 0);
+	web_history_destroy(l.h);
 }
 
 /* ---- Host (DNS rebinding) */

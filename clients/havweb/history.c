@@ -16,9 +16,14 @@
 #include "report.h"
 
 struct web_history {
-	pthread_mutex_t mu; /* the store's one connection: records.c is used from one thread */
+	pthread_mutex_t mu;  /* the history's connection: records.c is used from one thread */
 	char path[PATH_MAX];
-	hav_records *r;     /* opened at the first request, again after a failure */
+	hav_records *r;      /* opened at the first request, again after a failure */
+	/* the reports' own connection and mutex: a report verifies the whole store (seconds on
+	 * a store of years), so it never holds the history's mutex, and one is drawn at a time
+	 * (another asked meanwhile is told to come back: web_history_pdf's -EBUSY) */
+	pthread_mutex_t rmu;
+	hav_records *rr;
 };
 
 web_history *web_history_create(const char *path)
@@ -28,6 +33,7 @@ web_history *web_history_create(const char *path)
 	if (!h)
 		return NULL;
 	pthread_mutex_init(&h->mu, NULL);
+	pthread_mutex_init(&h->rmu, NULL);
 	snprintf(h->path, sizeof h->path, "%s", path ? path : "");
 	return h;
 }
@@ -37,7 +43,9 @@ void web_history_destroy(web_history *h)
 	if (!h)
 		return;
 	hav_records_close(h->r);
+	hav_records_close(h->rr);
 	pthread_mutex_destroy(&h->mu);
+	pthread_mutex_destroy(&h->rmu);
 	free(h);
 }
 
@@ -59,29 +67,39 @@ int web_history_args(const char *op, const char *from, const char *to, char *err
 	return 0;
 }
 
-/* The store, opened when it is not; h->mu held. A store havfleet has not made yet is -ENOENT
- * now and may be there at the next request. */
-static int store(web_history *h, char *err, size_t errlen)
+/* A connection to the store (*r: h->r under h->mu, h->rr under h->rmu), opened when it is
+ * not. A store havfleet has not made yet is -ENOENT now and may be there at the next request. */
+static int store_of(const web_history *h, hav_records **r, char *err, size_t errlen)
 {
-	if (h->r)
+	if (*r)
 		return 0;
 	if (!*h->path) {
 		snprintf(err, errlen, "no record store: [store] path = none");
 		return -ENOENT;
 	}
-	h->r = hav_records_open(h->path, HAV_RECORDS_READONLY, err, errlen);
-	if (!h->r)
+	*r = hav_records_open(h->path, HAV_RECORDS_READONLY, err, errlen);
+	if (!*r)
 		return errno == ENOENT ? -ENOENT : -EIO;
 	return 0;
 }
 
+static int store(web_history *h, char *err, size_t errlen)
+{
+	return store_of(h, &h->r, err, errlen);
+}
+
 /* After a failed query the connection is closed: the next request opens the file anew (one
  * replaced under havweb, say). */
+static int failed_of(hav_records **r, int rc)
+{
+	hav_records_close(*r);
+	*r = NULL;
+	return rc == -ENOENT ? -EIO : rc;
+}
+
 static int failed(web_history *h, int rc)
 {
-	hav_records_close(h->r);
-	h->r = NULL;
-	return rc == -ENOENT ? -EIO : rc;
+	return failed_of(&h->r, rc);
 }
 
 static void tool_json(hav_json *j, const struct hav_records_tool *t)
@@ -190,9 +208,18 @@ int web_history_csv(web_history *h, const char *op, const char *from, const char
 	int rc;
 
 	/* the rows straight from havfleet history's writer (hav_records_history), whose CSV
-	 * leads every formula-like text field by a ' */
+	 * leads every formula-like text field by a ' ; at most WEB_HISTORY_DAYS days, as the
+	 * JSON shows: the file is made in memory under the mutex */
 	pthread_mutex_lock(&h->mu);
 	if ((rc = store(h, err, errlen)) == 0 &&
+	    (n = hav_records_days(h->r, op, from, to, NULL, 0, err, errlen)) > WEB_HISTORY_DAYS) {
+		snprintf(err, errlen, "a CSV here is at most %d days (%ld asked): narrow the range "
+			 "(from, to), or use havfleet history --csv", WEB_HISTORY_DAYS, n);
+		rc = -EINVAL;
+	} else if (rc == 0 && n < 0) {
+		rc = failed(h, (int)n);
+	}
+	if (rc == 0 &&
 	    (n = hav_records_history(h->r, op, NULL, from, to, HAV_RECORDS_CSV, out, err, errlen)) < 0)
 		rc = failed(h, (int)n);
 	pthread_mutex_unlock(&h->mu);
@@ -219,24 +246,29 @@ int web_history_pdf(web_history *h, const char *op, const char *from, const char
 		return -EIO;
 	}
 	close(fd);  /* unchecked: nothing written through it; hav_report_write opens it again */
-	pthread_mutex_lock(&h->mu);
-	rc = store(h, err, errlen);
-	/* a web report is at most WEB_REPORT_DAYS pages: it is drawn under the store's mutex, and
-	 * anyone who reads the history may ask for one (havfleet report makes longer ones) */
-	if (rc == 0 && (n = hav_records_days(h->r, op, from, to, NULL, 0, err, errlen)) >
+	/* one report at a time, on its own connection (struct web_history) */
+	if (pthread_mutex_trylock(&h->rmu) != 0) {
+		unlink(path);  /* unchecked: our own empty temporary file */
+		snprintf(err, errlen, "a report is being drawn: ask again in a moment");
+		return -EBUSY;
+	}
+	rc = store_of(h, &h->rr, err, errlen);
+	/* a web report is at most WEB_REPORT_DAYS pages: anyone who reads the history may ask
+	 * for one (havfleet report makes longer ones) */
+	if (rc == 0 && (n = hav_records_days(h->rr, op, from, to, NULL, 0, err, errlen)) >
 			       WEB_REPORT_DAYS) {
 		snprintf(err, errlen, "a report here is at most %d days (%ld asked): narrow the "
 			 "range, or use havfleet report", WEB_REPORT_DAYS, n);
 		rc = -EINVAL;
 	} else if (rc == 0 && n < 0) {
-		rc = failed(h, (int)n);
+		rc = failed_of(&h->rr, (int)n);
 	}
 	if (rc == 0) {
-		rc = hav_report_write(h->r, h->path, op, from, to, NULL, path, err, errlen);
+		rc = hav_report_write(h->rr, h->path, op, from, to, NULL, path, err, errlen);
 		if (rc < 0 && rc != -ENOENT && rc != -EINVAL)
-			rc = failed(h, rc);
+			rc = failed_of(&h->rr, rc);
 	}
-	pthread_mutex_unlock(&h->mu);
+	pthread_mutex_unlock(&h->rmu);
 	if (rc == 0 && (!(f = fopen(path, "rb")) || fstat(fileno(f), &st) < 0 ||
 			!(*buf = malloc((size_t)st.st_size + 1)) ||
 			fread(*buf, 1, (size_t)st.st_size, f) != (size_t)st.st_size)) {

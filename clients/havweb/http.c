@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include <pthread.h>
+#include <poll.h>
 #include <time.h>
 
 #include <microhttpd.h>
@@ -28,6 +29,12 @@
 #define SSE_KEEPALIVE_MS 10000
 #define MAX_CONNECTIONS 64
 #define MAX_CONNECTIONS_PER_IP 32
+/* Event streams (one per open page, each holding a connection and its thread while it
+ * lasts): at most MAX_STREAMS in all, so that MAX_CONNECTIONS - MAX_STREAMS connections are
+ * always there for requests, and STREAMS_PER_CLIENT per client (an IPv4 address, an IPv6
+ * /64: one host holds many addresses of its /64) */
+#define MAX_STREAMS 48
+#define STREAMS_PER_CLIENT 8
 
 /* Sessions held at once (the oldest goes when a login needs room), the body of a POST, the
  * time a failed login costs, the cookie's name. */
@@ -60,6 +67,12 @@ struct web_http {
 	pthread_mutex_t mu;               /* the sessions */
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
+	pthread_mutex_t smu;              /* the event streams open: */
+	int nstreams;
+	struct stream_client {
+		unsigned char key[9];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
+		int n;
+	} sc[MAX_STREAMS];                /* n > 0: a client with streams open */
 };
 
 /* A POST's body, gathered over the calls of the handler. */
@@ -123,6 +136,9 @@ static enum MHD_Result send_buf(struct MHD_Connection *c, unsigned status, const
 	headers(r, type, api);
 	if (status == MHD_HTTP_METHOD_NOT_ALLOWED)
 		MHD_add_response_header(r, "Allow", "GET, HEAD");
+	/* every 503 here is a moment's (a report being drawn, a store being replaced) */
+	if (status == MHD_HTTP_SERVICE_UNAVAILABLE)
+		MHD_add_response_header(r, "Retry-After", "2");
 
 	rc = MHD_queue_response(c, status, r);
 	MHD_destroy_response(r);
@@ -188,7 +204,14 @@ static enum MHD_Result send_json(struct web_http *h, struct MHD_Connection *c, e
 
 /* ---- Server-Sent Events ---------------------------------------------------------------- */
 
+static enum MHD_Result send_err(struct MHD_Connection *c, unsigned status, const char *msg);
+#define STR_(x) #x
+#define STR(x) STR_(x)
+
 struct sse {
+	struct web_http *h;
+	int slot;             /* its client's entry in h->sc */
+	int fd;               /* the connection's socket (watched for the client's end), or -1 */
 	web_model *m;
 	uint64_t seq;
 	int hello;
@@ -196,6 +219,30 @@ struct sse {
 	char ev[WEB_EVENT_MAX];
 	char out[WEB_EVENT_MAX + 64];
 };
+
+/* The client closed its end (an EventSource sends nothing after its request: a FIN is a page
+ * closed): its slot is given back within a second, not at the second failed keep-alive. */
+static int client_gone(int fd)
+{
+	struct pollfd p = {.fd = fd, .events = POLLRDHUP};
+
+	return fd >= 0 && poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR));
+}
+
+/* The next event within SSE_KEEPALIVE_MS (1), none (0: a keep-alive is due), or the end
+ * (< 0: havweb stopping, the client gone); waited for a second at a time. */
+static int next_event(struct sse *s)
+{
+	for (int left = SSE_KEEPALIVE_MS; left > 0; left -= 1000) {
+		int rc = web_model_next_event(s->m, &s->seq, s->ev, sizeof s->ev,
+					      left < 1000 ? left : 1000);
+		if (rc != 0)
+			return rc;
+		if (client_gone(s->fd))
+			return -EPIPE;
+	}
+	return 0;
+}
 
 /* Called by the connection's own thread: blocks until an event, a keep-alive or the end. */
 static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
@@ -211,8 +258,7 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 			n = snprintf(s->out, sizeof s->out, "retry: 1000\n: havweb events\n\n");
 			s->hello = 1;
 			s->seq = web_model_event_seq(s->m); /* the events from now on */
-		} else if ((rc = web_model_next_event(s->m, &s->seq, s->ev, sizeof s->ev,
-						      SSE_KEEPALIVE_MS)) < 0) {
+		} else if ((rc = next_event(s)) < 0) {
 			return MHD_CONTENT_READER_END_OF_STREAM;
 		} else if (rc == 0) {
 			n = snprintf(s->out, sizeof s->out, ": keep-alive\n\n");
@@ -228,20 +274,101 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 	return (ssize_t)k;
 }
 
+/* A connection's client as the stream limit counts it (struct stream_client's key). */
+static void client_key(struct MHD_Connection *c, unsigned char key[9])
+{
+	const union MHD_ConnectionInfo *ci =
+		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+	const struct sockaddr *sa = ci ? ci->client_addr : NULL;
+
+	memset(key, 0, 9);
+	if (sa && sa->sa_family == AF_INET) {
+		key[0] = 4;
+		memcpy(key + 1, &((const struct sockaddr_in *)(const void *)sa)->sin_addr, 4);
+	} else if (sa && sa->sa_family == AF_INET6) {
+		const unsigned char *a =
+			((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr.s6_addr;
+		static const unsigned char v4mapped[12] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xff, 0xff};
+		if (!memcmp(a, v4mapped, 12)) { /* ::ffff:a.b.c.d is that IPv4 client */
+			key[0] = 4;
+			memcpy(key + 1, a + 12, 4);
+		} else {
+			key[0] = 6;
+			memcpy(key + 1, a, 8);
+		}
+	}
+}
+
+/* A stream slot for this client: its entry in h->sc, or -1 when the limits are reached. */
+static int stream_take(struct web_http *h, struct MHD_Connection *c)
+{
+	unsigned char key[9];
+	int slot = -1, free_slot = -1;
+
+	client_key(c, key);
+	pthread_mutex_lock(&h->smu);
+	for (int i = 0; i < MAX_STREAMS && slot < 0; i++) {
+		if (h->sc[i].n > 0 && !memcmp(h->sc[i].key, key, sizeof key))
+			slot = i;
+		else if (h->sc[i].n == 0 && free_slot < 0)
+			free_slot = i;
+	}
+	if (h->nstreams >= MAX_STREAMS || (slot >= 0 && h->sc[slot].n >= STREAMS_PER_CLIENT)) {
+		slot = -1;
+	} else {
+		if (slot < 0 && (slot = free_slot) >= 0)
+			memcpy(h->sc[slot].key, key, sizeof key);
+		if (slot >= 0) {
+			h->sc[slot].n++;
+			h->nstreams++;
+		}
+	}
+	pthread_mutex_unlock(&h->smu);
+	return slot;
+}
+
+static void stream_give(struct web_http *h, int slot)
+{
+	pthread_mutex_lock(&h->smu);
+	h->sc[slot].n--;
+	h->nstreams--;
+	pthread_mutex_unlock(&h->smu);
+}
+
+/* The response's end (the client gone, havweb stopping): its slot back. */
+static void sse_free(void *cls)
+{
+	struct sse *s = cls;
+
+	stream_give(s->h, s->slot);
+	free(s);
+}
+
 static enum MHD_Result send_events(struct web_http *h, struct MHD_Connection *c, int head)
 {
 	struct MHD_Response *r;
 	enum MHD_Result rc;
 	struct sse *s;
+	int slot;
 
 	if (head)
 		return send_buf(c, MHD_HTTP_OK, "text/event-stream", 1, (char *)"", 0, 0);
-	if (!(s = calloc(1, sizeof *s)))
+	if ((slot = stream_take(h, c)) < 0)
+		return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, "too many event streams open (at "
+				"most " STR(MAX_STREAMS) ", " STR(STREAMS_PER_CLIENT) " per client)");
+	if (!(s = calloc(1, sizeof *s))) {
+		stream_give(h, slot);
 		return MHD_NO;
+	}
+	s->h = h;
+	s->slot = slot;
 	s->m = h->m;
-	r = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 4096, sse_read, s, free);
+	const union MHD_ConnectionInfo *ci =
+		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+	s->fd = ci ? ci->connect_fd : -1;
+	r = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 4096, sse_read, s, sse_free);
 	if (!r) {
-		free(s);
+		sse_free(s);
 		return MHD_NO;
 	}
 	headers(r, "text/event-stream", 1);
@@ -747,7 +874,8 @@ static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 		if (rc < 0) {
 			free(buf);
 			return rc == -ENOMEM ? MHD_NO
-					     : send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, err);
+			       : send_err(c, rc == -EINVAL ? MHD_HTTP_BAD_REQUEST
+					     : MHD_HTTP_SERVICE_UNAVAILABLE, err);
 		}
 	}
 	if (kind == HIST_JSON)
@@ -911,6 +1039,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->idle_s = session_minutes * 60.0;
 	h->tls = cert_pem && key_pem;
 	pthread_mutex_init(&h->mu, NULL);
+	pthread_mutex_init(&h->smu, NULL);
 	snprintf(h->assets, sizeof h->assets, "%s", assets);
 	snprintf(h->names, sizeof h->names, "%s", server_names ? server_names : "");
 	h->nsess = max_sessions > 0 ? max_sessions : WEB_SESSIONS_DEFAULT;
@@ -938,8 +1067,8 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->d = MHD_start_daemon(flags, port, NULL, NULL, handle, h, MHD_OPTION_EXTERNAL_LOGGER,
 				mhd_log, NULL, MHD_OPTION_SOCK_ADDR, ss,
 				MHD_OPTION_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS,
-				/* one client cannot take every connection (each page holds an
-				 * event stream): the others still get theirs */
+				/* one client cannot take every connection: the others still get
+				 * theirs (event streams are limited apart: MAX_STREAMS) */
 				MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS_PER_IP,
 				MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_NOTIFY_COMPLETED,
 				req_done, NULL,
@@ -949,6 +1078,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	if (!h->d) {
 		web_log("cannot listen on port %u: %s", port, errno ? strerror(errno) : "refused");
 		pthread_mutex_destroy(&h->mu);
+		pthread_mutex_destroy(&h->smu);
 		free(h->s);
 		free(h);
 		return NULL;
@@ -970,6 +1100,7 @@ void web_http_stop(web_http *h)
 	MHD_stop_daemon(h->d);
 	sodium_memzero(h->s, (size_t)h->nsess * sizeof *h->s); /* the sessions' tokens */
 	pthread_mutex_destroy(&h->mu);
+	pthread_mutex_destroy(&h->smu);
 	free(h->s);
 	free(h);
 }

@@ -100,6 +100,68 @@ ok = first and first[0] < 1 and ka and 9.5 <= ka[0] <= 11.5 and not any(l.starts
 sys.exit(0 if ok else 1)
 PY
 KA=$!
+# event streams are limited (8 a client, an IPv4 address or an IPv6 /64; 48 in all), so that
+# clients with two addresses cannot take every connection: the other requests are answered
+"$WEB" --listen 127.0.0.1:0 --prefix streams_ --duration 40 2>"$T/streams.log" &
+SPID=$!
+sport=$(havweb_port "$T/streams.log" "$SPID")
+"$PYTHON" - "$sport" >"$T/streams.out" 2>&1 <<'PY' &
+import http.client, json, sys, time
+port = int(sys.argv[1])
+def stream(src):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=15, source_address=(src, 0))
+    c.request("GET", "/api/events")
+    r = c.getresponse()
+    if r.status == 200:
+        r.readline()  # "retry: 1000": the stream is open
+    return c, r
+def check(ok, what):
+    print(("ok: " if ok else "FAIL: ") + what)
+    if not ok:
+        sys.exit(1)
+held = []
+for k in range(8):
+    c, r = stream("127.0.0.2")
+    check(r.status == 200, "stream %d of 127.0.0.2 opens" % (k + 1))
+    held.append((c, r))
+c, r = stream("127.0.0.2")
+body = r.read().decode()
+check(r.status == 503 and r.getheader("Retry-After") == "2" and
+      json.loads(body)["error"] == "too many event streams open (at most 48, 8 per client)",
+      "the 9th of one client: 503, Retry-After 2 (%d %s)" % (r.status, body.strip()))
+c.close()
+for a in range(3, 8):
+    for k in range(8):
+        c, r = stream("127.0.0.%d" % a)
+        check(r.status == 200, "stream %d of 127.0.0.%d opens" % (k + 1, a))
+        held.append((c, r))
+c, r = stream("127.0.0.8")
+check(r.status == 503, "the 49th stream, of a new client: 503")
+c.close()
+c = http.client.HTTPConnection("127.0.0.1", port, timeout=5, source_address=("127.0.0.9", 0))
+c.request("GET", "/api/devices")
+r = c.getresponse()
+check(r.status == 200, "with 48 streams open, a request is answered (%d)" % r.status)
+r.read()
+# one stream closed by its client: its slot is free once havweb sees it gone (it looks each
+# second; a failed keep-alive write alone would take 10 to 20 s)
+c, r = held.pop()
+r.close()
+c.close()
+t0 = time.monotonic()
+while True:
+    c, r = stream("127.0.0.8")
+    if r.status == 200:
+        break
+    r.close()
+    c.close()
+    if time.monotonic() - t0 > 9:
+        check(False, "a closed stream's slot comes back within 9 s")
+    time.sleep(0.5)
+print("48 streams held, 8 a client; the 9th of a client and the 49th refused with 503; "
+      "a closed one's slot back after %.1f s" % (time.monotonic() - t0))
+PY
+STREAMS=$!
 live=$("$CTL" echo exposure --device rig-1 --json --count 1 --timeout 5) || fail "havctl: no exposure"
 echo "havctl: $live"
 a8=$(jget "$live" 'o["a8"]')
@@ -260,6 +322,10 @@ printable(data, "/api/device of the hostile device")
 PY
 
 wait "$KA" || fail "the quiet stream's keep-alive: $(cat "$T/ka.out")"
+wait "$STREAMS" || fail "the event streams' limits: $(cat "$T/streams.out")"
+echo "ok: event streams: $(tail -1 "$T/streams.out")"
+kill -TERM "$SPID"
+wait "$SPID" || fail "the streams' havweb did not exit 0"
 echo "ok: a quiet event stream opens at once and keeps alive after 10 s: $(cat "$T/ka.out")"
 kill -TERM "$QPID"
 wait "$QPID" || fail "the quiet havweb did not exit 0"
