@@ -152,6 +152,7 @@ static int eng_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipelin
 		hav_tuner_state_save(sl->tuner, r->tstate, sizeof r->tstate);
 	}
 	hav_exposure_save(hav_pipeline_exposure(sl->pl), &r->st);
+	r->fs_hz = hav_pipeline_config_get(sl->pl)->fs_hz;
 	r->flags_seen = hav_pipeline_flags_seen(sl->pl);
 	r->t_last_ns = t_last_ns;
 	r->t_done_ns = now;

@@ -132,6 +132,7 @@ typedef struct hav_result {
 	uint64_t gen;
 	hav_pipeline_block b;
 	hav_exposure_state st;
+	double fs_hz;             /**< the stream's rate, Hz: st's counts are at it */
 	unsigned flags_seen;
 	uint64_t t_last_ns;       /**< t_ns of the span's last sample (producer clock) */
 	uint64_t t_done_ns;       /**< CLOCK_MONOTONIC when the span was processed */

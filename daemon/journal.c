@@ -39,6 +39,7 @@ struct entry {
 	char device_id[64];
 	int32_t day;
 	hav_exposure_state st;
+	double fs_hz; /* the rate of st's counts, Hz (0: not known) */
 	int dirty;    /* changed since it was last written */
 	int pending;  /* written by the flush under way, not synced yet */
 	int put;      /* put since open: newer than any record a later read of the file finds */
@@ -264,11 +265,15 @@ static int implausible(const hav_journal_rec *r, int64_t now_s, hav_exposure *sc
 	if (r->day > today)
 		return say(why, n, "%s: day %ld is in the future (today is %ld)", id, (long)r->day,
 			   (long)today);
-	if (st->n_included > JOURNAL_MAX_SAMPLES ||
-	    st->n_excluded > JOURNAL_MAX_SAMPLES - st->n_included)
+	double fs = r->version >= 2 ? (double)r->fs_hz : 0.0;
+	if (!(fs == 0.0 || (fs >= HAV_SHM_FS_MIN && fs <= HAV_SHM_FS_MAX)))
+		return say(why, n, "%s: a rate of %g Hz, no stream's", id, fs);
+	uint64_t most = fs > 0.0 ? (uint64_t)(HAV_JOURNAL_DAY_S * fs) : JOURNAL_MAX_SAMPLES;
+	if (st->n_included > most || st->n_excluded > most - st->n_included)
 		return say(why, n, "%s: %llu + %llu samples counted, more than %.0f s hold at %.0f Hz",
 			   id, (unsigned long long)st->n_included,
-			   (unsigned long long)st->n_excluded, HAV_JOURNAL_DAY_S, HAV_SHM_FS_MAX);
+			   (unsigned long long)st->n_excluded, HAV_JOURNAL_DAY_S,
+			   fs > 0.0 ? fs : HAV_SHM_FS_MAX);
 	for (int a = 0; a < 3; a++) {
 		double s = st->sum_sq[a], c = st->sum_sq_c[a];
 		if (!(isfinite(s) && s >= 0.0 && isfinite(c) && fabs(c) <= s))
@@ -279,7 +284,13 @@ static int implausible(const hav_journal_rec *r, int64_t now_s, hav_exposure *sc
 				   "of %g m/s^2 hold", id, axis[a], s,
 				   (unsigned long long)st->n_included, JOURNAL_AW_MAX);
 	}
-	if (hav_exposure_load(scratch, st) < 0 ||
+	/* the running r.m.s. as bounded as the energy: a mean square of 1e308 would overflow
+	 * the next running value, and every record written after it would be refused */
+	int run_ok = 1;
+	for (int a = 0; a < 3; a++)
+		run_ok &= st->run_ms[a] <= JOURNAL_AW_MAX * JOURNAL_AW_MAX &&
+			  st->run_acc[a] <= (double)st->run_fill * JOURNAL_AW_MAX * JOURNAL_AW_MAX;
+	if (hav_exposure_load(scratch, st) < 0 || !run_ok ||
 	    !(st->run_ahv_max <= JOURNAL_AW_MAX * sqrt(3.0)))
 		return say(why, n, "%s: running r.m.s. state not finite, negative or out of range",
 			   id);
@@ -311,11 +322,12 @@ struct scan {
 	int64_t bad_at;  /* start of the damaged stretch being crossed, -1: none */
 };
 
-/* A record is framed when its magic, version, size and CRC hold. */
+/* A record is framed when its magic, version (1 or 2: the same layout, 1 without a rate),
+ * size and CRC hold. */
 static int framed(const unsigned char *p, hav_journal_rec *r)
 {
 	memcpy(r, p, REC);
-	return r->magic == HAV_JOURNAL_MAGIC && r->version == HAV_JOURNAL_VERSION &&
+	return r->magic == HAV_JOURNAL_MAGIC && (r->version == 1 || r->version == 2) &&
 	       r->state_size == sizeof r->st &&
 	       r->crc == hav_crc32(p, offsetof(hav_journal_rec, crc));
 }
@@ -365,6 +377,7 @@ static void take(struct scan *c, const hav_journal_rec *r, uint64_t off)
 	}
 	e->day = r->day;
 	e->st = r->st;
+	e->fs_hz = r->version >= 2 ? (double)r->fs_hz : 0.0;
 	s->records++;
 }
 
@@ -505,6 +518,7 @@ static void fill(hav_journal *j, hav_journal_rec *r, const struct entry *e)
 	r->state_size = sizeof r->st;
 	memcpy(r->device_id, e->device_id, sizeof r->device_id);
 	r->st = e->st;
+	r->fs_hz = (float)e->fs_hz;
 	r->crc = hav_crc32(r, offsetof(hav_journal_rec, crc));
 }
 
@@ -918,8 +932,33 @@ int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, doub
 
 	if (!(isfinite(fs_hz) && fs_hz > 0.0))
 		return -EINVAL;
-	if ((rc = hav_journal_lookup(j, device_id, day, out)) < 0)
+	if (!j || !device_id || !out)
+		return -EINVAL;
+	double from = 0.0;
+	struct entry *e;
+	rc = -ENOENT;
+	pthread_mutex_lock(&j->lock);
+	if ((e = find(j, device_id)) && e->day == day) {
+		*out = e->st;
+		from = e->fs_hz;
+		rc = 0;
+	}
+	pthread_mutex_unlock(&j->lock);
+	if (rc < 0)
 		return rc;
+	if (from > 0.0 && from != fs_hz) {
+		/* the same time and energy at the new rate: n samples of a mean square m at fs
+		 * are n fs'/fs samples of it at fs' */
+		double k = fs_hz / from;
+		out->n_included = (uint64_t)llround((double)out->n_included * k);
+		out->n_excluded = (uint64_t)llround((double)out->n_excluded * k);
+		for (int a = 0; a < 3; a++) {
+			out->sum_sq[a] *= k;
+			out->sum_sq_c[a] *= k;
+			out->run_acc[a] = 0.0; /* the sub-block is of samples at the old rate */
+		}
+		out->run_fill = 0;
+	}
 	double t = ((double)out->n_included + (double)out->n_excluded) / fs_hz;
 	if (t > HAV_JOURNAL_DAY_S)
 		return say(why, whylen, "%.0f s counted at %g Hz, more than a dose day holds "
@@ -928,12 +967,13 @@ int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, doub
 }
 
 int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
-		    const hav_exposure_state *st)
+		    const hav_exposure_state *st, double fs_hz)
 {
 	struct entry *e;
 	int rc = 0;
 
-	if (!j || !hav_device_id_valid(device_id) || !st)
+	if (!j || !hav_device_id_valid(device_id) || !st ||
+	    !(fs_hz == 0.0 || (fs_hz >= HAV_SHM_FS_MIN && fs_hz <= HAV_SHM_FS_MAX)))
 		return -EINVAL;
 	pthread_mutex_lock(&j->lock);
 	e = find(j, device_id);
@@ -951,9 +991,10 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 		rc = -ENOSPC;
 		goto out;
 	}
-	if (e->day != day || memcmp(&e->st, st, sizeof *st)) {
+	if (e->day != day || memcmp(&e->st, st, sizeof *st) || e->fs_hz != fs_hz) {
 		e->day = day;
 		e->st = *st;
+		e->fs_hz = fs_hz;
 		e->dirty = 1;
 	}
 	e->put = 1;

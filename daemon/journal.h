@@ -45,12 +45,13 @@ typedef struct hav_journal_rec {
 	uint32_t state_size;      /**< sizeof(hav_exposure_state) */
 	char device_id[64];       /**< NUL-terminated, hav_device_id_valid */
 	hav_exposure_state st;    /**< the accumulator (hav_exposure_save) */
-	uint32_t reserved;        /**< 0 */
+	float fs_hz;              /**< the rate its counts are at, Hz (version 2; 0 in a record
+				   *   of version 1, whose rate is not known) */
 	uint32_t crc;             /**< CRC-32 of every byte before it */
 } hav_journal_rec;
 
 #define HAV_JOURNAL_MAGIC   0x4a564148u /**< "HAVJ" in the file (little-endian) */
-#define HAV_JOURNAL_VERSION 1u
+#define HAV_JOURNAL_VERSION 2u /**< written; version 1 (no rate) is read too */
 
 /** Devices the in-memory table holds at first; it grows, doubling, up to the cap. */
 #define HAV_JOURNAL_DEVICES 128
@@ -151,8 +152,10 @@ void hav_journal_health_get(hav_journal *j, hav_journal_health *out);
 /**
  * Why a record with a valid CRC cannot be true: the device id is not valid, the day is not a
  * calendar date from 2000 on or lies after the local date of now_s, more samples are counted
- * than HAV_JOURNAL_DAY_S holds at HAV_SHM_FS_MAX, an energy sum is not finite, negative, or
- * more than its samples could hold at HAV_SHM_ABS_MAX, the running r.m.s. state is out of range.
+ * than HAV_JOURNAL_DAY_S holds at HAV_SHM_FS_MAX (at the record's own rate, when it has one),
+ * the rate is not 0 or a rate a stream may have, an energy sum is not finite, negative, or
+ * more than its samples could hold at HAV_SHM_ABS_MAX, the running r.m.s. state is out of range
+ * (a running mean square above what that level gives, a sub-block sum above its samples').
  * @return 0 when plausible, -ERANGE with why set
  */
 int hav_journal_implausible(const hav_journal_rec *r, int64_t now_s, char *why, size_t whylen);
@@ -166,8 +169,11 @@ int hav_journal_lookup(hav_journal *j, const char *device_id, int32_t day,
 		       hav_exposure_state *out);
 
 /**
- * Today's dose of a device for a stream at fs_hz: hav_journal_lookup, and the counts must fit
- * in HAV_JOURNAL_DAY_S at that rate.
+ * Today's dose of a device for a stream at fs_hz: hav_journal_lookup, its counts rescaled from
+ * the rate they were taken at to fs_hz (the tool's next stream may come at another rate, or
+ * after havd's simulation: the dose's time and energy are what is kept, not the counts; the
+ * current running-r.m.s. sub-block starts anew); a record without a rate (version 1) is read
+ * at fs_hz. The counts must then fit in HAV_JOURNAL_DAY_S.
  * @param fs_hz  the stream's sample rate, Hz (> 0)
  * @param why    the reason when implausible (may be NULL)
  * @return 0, -ENOENT, -ERANGE (implausible at this rate: start from zero), -EINVAL
@@ -176,7 +182,8 @@ int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, doub
 			hav_exposure_state *out, char *why, size_t whylen);
 
 /**
- * Record a device's dose (in memory until the next flush). A dose of nothing (no sample
+ * Record a device's dose, its counts at fs_hz (in memory until the next flush; 0: a reset,
+ * or a rate not known). A dose of nothing (no sample
  * counted or excluded) for a device the journal has no entry for takes no entry. When the
  * table is full, an entry of an earlier day, or of a device without a dose, that is already on
  * disk makes room; else the table grows up to HAV_JOURNAL_DEVICES_MAX.
@@ -186,7 +193,7 @@ int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, doub
  *         HAV_JOURNAL_ALERT_FULL until a flush with no refusal), -EINVAL
  */
 int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
-		    const hav_exposure_state *st);
+		    const hav_exposure_state *st, double fs_hz);
 
 /**
  * Append the changed devices and fdatasync; compacts when the file passes 4 MiB; retries a

@@ -541,7 +541,7 @@ static void pub_journal_zero(hav_publisher *p, const char *id)
 	int rc;
 
 	memset(&zero, 0, sizeof zero);
-	if ((rc = hav_journal_put(p->j, id, p->today, &zero)) < 0)
+	if ((rc = hav_journal_put(p->j, id, p->today, &zero, 0.0)) < 0)
 		hav_err("dose reset for %s not journaled: %s (the dose before the reset is what "
 			"a restart restores)", id, rc == -ENOSPC ? "the journal's table is full"
 								 : strerror(-rc));
@@ -817,7 +817,7 @@ static void pub_drain(hav_publisher *p)
 		pub_exposure(p, &r);
 		/* unchecked: -ENOSPC is the journal's to log and raise (HAV_JOURNAL_ALERT_FULL),
 		 * and the id was checked at the attach (no -EINVAL) */
-		hav_journal_put(p->j, r.device_id, p->today, &r.st);
+		hav_journal_put(p->j, r.device_id, p->today, &r.st, r.fs_hz);
 		/* the absorber's mode of the span as its set-point names it (every name of
 		 * pub_sp_mode is a partial mode) */
 		int pmode = r.has_tuner ? hav_partial_mode_from_name(pub_sp_mode(r.abs_mode, r.sp.mode))

@@ -86,12 +86,12 @@ Test(journal, restore_after_reopen_latest_wins)
 
 	cr_assert(j, "%s", err);
 	cr_assert_eq(hav_journal_lookup(j, "a", today, &got), -ENOENT);
-	cr_assert_eq(hav_journal_put(j, "a", today, &s), 0);
+	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
 	cr_assert_eq(hav_journal_flush(j), 0);
 	s = state_of(2.0);
-	hav_journal_put(j, "a", today, &s);
+	hav_journal_put(j, "a", today, &s, 0.0);
 	s = state_of(5.0);
-	hav_journal_put(j, "b", today, &s);
+	hav_journal_put(j, "b", today, &s, 0.0);
 	cr_assert_eq(hav_journal_flush(j), 0);
 	/* no close: a kill -9 after the flush */
 	hav_journal *k = hav_journal_open(dir, err, sizeof err);
@@ -113,10 +113,10 @@ Test(journal, torn_tail_is_dropped_with_the_previous_record_kept)
 	hav_journal *j = hav_journal_open(dir, err, sizeof err);
 	off_t full;
 
-	hav_journal_put(j, "a", today, &s);
+	hav_journal_put(j, "a", today, &s, 0.0);
 	hav_journal_flush(j);
 	s = state_of(3.0);
-	hav_journal_put(j, "a", today, &s);
+	hav_journal_put(j, "a", today, &s, 0.0);
 	hav_journal_flush(j);
 	hav_journal_close(j);
 	full = journal_size();
@@ -143,12 +143,12 @@ Test(journal, corrupt_record_is_never_trusted)
 	hav_journal *j = hav_journal_open(dir, err, sizeof err);
 	off_t one;
 
-	hav_journal_put(j, "a", today, &s);
+	hav_journal_put(j, "a", today, &s, 0.0);
 	hav_journal_close(j);
 	one = journal_size();
 	j = hav_journal_open(dir, err, sizeof err);
 	s = state_of(9.0);
-	hav_journal_put(j, "a", today, &s);
+	hav_journal_put(j, "a", today, &s, 0.0);
 	hav_journal_flush(j); /* second record appended */
 	cr_assert_eq(journal_size(), 2 * one);
 	snprintf(p, sizeof p, "%s/dose.journal", dir);
@@ -183,12 +183,12 @@ Test(journal, bad_arguments)
 
 	memset(longid, 'a', sizeof longid - 1);
 	longid[sizeof longid - 1] = 0;
-	cr_assert_eq(hav_journal_put(j, "", 1, &s), -EINVAL);
-	cr_assert_eq(hav_journal_put(j, longid, 1, &s), -EINVAL);
-	cr_assert_eq(hav_journal_put(j, "a", 1, NULL), -EINVAL);
+	cr_assert_eq(hav_journal_put(j, "", 1, &s, 0.0), -EINVAL);
+	cr_assert_eq(hav_journal_put(j, longid, 1, &s, 0.0), -EINVAL);
+	cr_assert_eq(hav_journal_put(j, "a", 1, NULL, 0.0), -EINVAL);
 	cr_assert_eq(hav_journal_lookup(NULL, "a", 1, &s), -EINVAL);
 	cr_assert_eq(hav_journal_flush(NULL), -EINVAL);
-	cr_assert_eq(hav_journal_put(j, "a\nb", 1, &s), -EINVAL, "not a device id");
+	cr_assert_eq(hav_journal_put(j, "a\nb", 1, &s, 0.0), -EINVAL, "not a device id");
 	cr_assert_eq(hav_journal_restore(j, "a", 1, 0.0, &s, NULL, 0), -EINVAL);
 	cr_assert_eq(hav_journal_restore(j, "a", 1, NAN, &s, NULL, 0), -EINVAL);
 	cr_assert_null(hav_journal_open(NULL, err, sizeof err));
@@ -585,6 +585,97 @@ Test(journal, implausible_records_with_a_valid_crc_are_refused)
 	hav_journal_close(j);
 }
 
+/* The dose keeps its time and energy when the tool's next stream comes at another rate (or
+ * after havd's simulation): the counts are rescaled, through a restart too; a record of
+ * version 1 (no rate) is read at the stream's rate, as it always was. */
+Test(journal, a_dose_restored_at_another_rate_keeps_its_time_and_energy)
+{
+	char err[256], why[200];
+	hav_exposure_state s, got;
+	memset(&s, 0, sizeof s);
+	s.n_included = 120000; /* 6 s at 20 kHz */
+	s.n_excluded = 20000;  /* 1 s */
+	for (int a = 0; a < 3; a++) {
+		s.sum_sq[a] = 4.0 * 120000 * (a + 1); /* mean squares 4, 8, 12 */
+		s.run_ms[a] = 4.0;
+		s.run_acc[a] = 3.0;
+	}
+	s.run_fill = 3;
+	s.run_ahv_max = 5.0;
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	cr_assert_eq(hav_journal_put(j, "drill-a", today, &s, 20000.0), 0);
+	cr_assert_eq(hav_journal_put(j, "drill-b", today, &s, 500.0), -EINVAL, "no stream's rate");
+	cr_assert_eq(hav_journal_flush(j), 0);
+	hav_journal_close(j);
+	j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	for (int k = 0; k < 3; k++) {
+		double fs = k == 0 ? 20000.0 : k == 1 ? 2000.0 : 51200.0;
+		cr_assert_eq(hav_journal_restore(j, "drill-a", today, fs, &got, why, sizeof why), 0,
+			     "%s", why);
+		HAV_CHECK_DELTA((double)got.n_included / fs, 6.0, 1e-4);
+		HAV_CHECK_DELTA((double)got.n_excluded / fs, 1.0, 1e-4);
+		for (int a = 0; a < 3; a++) {
+			HAV_CHECK_DELTA(got.sum_sq[a] / fs, 4.0 * 6.0 * (a + 1), 1e-9 * (a + 1));
+			HAV_CHECK_DELTA(got.run_ms[a], 4.0, 0);
+			HAV_CHECK_DELTA(got.run_acc[a], k ? 0.0 : 3.0, 0);
+		}
+		cr_assert_eq(got.run_fill, k ? 0u : 3u, "the old rate's sub-block starts anew");
+		HAV_CHECK_DELTA(got.run_ahv_max, 5.0, 0);
+	}
+	hav_journal_close(j);
+
+	/* a record of version 1: its counts read at the stream's rate */
+	hav_journal_rec r = rec_of("old", today, &s, 1);
+	r.version = 1;
+	r.fs_hz = 0.0f;
+	r.crc = hav_crc32(&r, offsetof(hav_journal_rec, crc));
+	hav_journal_scan sc;
+	j = hav_journal_recover_buf(&r, sizeof r, (int64_t)time(NULL), &sc);
+	cr_assert(j);
+	cr_assert_eq(sc.records, 1u);
+	cr_assert_eq(hav_journal_restore(j, "old", today, 10000.0, &got, why, sizeof why), 0);
+	cr_assert_eq(got.n_included, 120000u);
+	hav_journal_close(j);
+	/* a rate no stream has, in a record of version 2: refused as implausible */
+	r = rec_of("odd", today, &s, 2);
+	r.fs_hz = 1e9f;
+	r.crc = hav_crc32(&r, offsetof(hav_journal_rec, crc));
+	cr_assert_eq(hav_journal_implausible(&r, (int64_t)time(NULL), why, sizeof why), -ERANGE);
+	cr_expect(strstr(why, "a rate of 1e+09 Hz"), "%s", why);
+	/* counts that are more than a day at the record's own rate */
+	r = rec_of("long", today, &s, 3);
+	r.fs_hz = 1000.0f;
+	r.st.n_included = 100000000; /* 1e5 s at 1 kHz */
+	r.crc = hav_crc32(&r, offsetof(hav_journal_rec, crc));
+	cr_assert_eq(hav_journal_implausible(&r, (int64_t)time(NULL), why, sizeof why), -ERANGE);
+	cr_expect(strstr(why, "at 1000 Hz"), "%s", why);
+}
+
+/* A running mean square of 1e308 with a valid CRC (each value finite): refused, or its next
+ * running value overflows and every record havd writes after it is refused at the next start,
+ * the dose streamed meanwhile lost with them. */
+Test(journal, a_running_state_out_of_range_is_refused)
+{
+	hav_exposure_state s = state_of(2.0);
+	char why[200];
+	for (int k = 0; k < 2; k++) {
+		hav_exposure_state t = s;
+		if (k)
+			t.run_acc[1] = 1e308; /* the sub-block holds run_fill = 0 samples */
+		else
+			t.run_ms[0] = 1e308;
+		hav_journal_rec r = rec_of("run", today, &t, 1);
+		cr_assert_eq(hav_journal_implausible(&r, (int64_t)time(NULL), why, sizeof why),
+			     -ERANGE);
+		cr_expect(strstr(why, "running r.m.s. state"), "%s", why);
+	}
+	hav_journal_rec r = rec_of("run", today, &s, 1);
+	cr_assert_eq(hav_journal_implausible(&r, (int64_t)time(NULL), why, sizeof why), 0, "%s",
+		     why);
+}
+
 Test(journal, resets_of_unknown_devices_take_no_room)
 {
 	char err[600], id[32];
@@ -597,11 +688,11 @@ Test(journal, resets_of_unknown_devices_take_no_room)
 	/* the 140 resets for bogus ids, and many more */
 	for (int i = 0; i < 5000; i++) {
 		snprintf(id, sizeof id, "bogus-%d", i);
-		cr_assert_eq(hav_journal_put(j, id, today, &zero), 0);
+		cr_assert_eq(hav_journal_put(j, id, today, &zero, 0.0), 0);
 	}
 	hav_journal_health_get(j, &h);
 	cr_expect_eq(h.devices, 0u, "no entry for a reset of an unknown device");
-	cr_assert_eq(hav_journal_put(j, "real", today, &s), 0);
+	cr_assert_eq(hav_journal_put(j, "real", today, &s, 0.0), 0);
 	cr_assert_eq(hav_journal_flush(j), 0);
 	cr_expect_eq(journal_size(), (off_t)REC_SIZE, "only the real device is written");
 	hav_journal_close(j);
@@ -610,7 +701,7 @@ Test(journal, resets_of_unknown_devices_take_no_room)
 	cr_assert_eq(hav_journal_lookup(j, "real", today, &got), 0, "its dose survived");
 	cr_expect_eq(got.n_included, 3000u);
 	/* a known device's reset is recorded: zeroed, not forgotten */
-	cr_assert_eq(hav_journal_put(j, "real", today, &zero), 0);
+	cr_assert_eq(hav_journal_put(j, "real", today, &zero, 0.0), 0);
 	cr_assert_eq(hav_journal_lookup(j, "real", today, &got), 0);
 	cr_expect_eq(got.n_included, 0u);
 	hav_journal_close(j);
@@ -626,15 +717,15 @@ Test(journal, a_full_table_is_reported_and_costs_no_device_already_in_it)
 	cr_assert(j, "%s", err);
 	for (int i = 0; i < HAV_JOURNAL_DEVICES_MAX; i++) {
 		snprintf(id, sizeof id, "dev-%d", i);
-		cr_assert_eq(hav_journal_put(j, id, today, &s), 0, "%s", id);
+		cr_assert_eq(hav_journal_put(j, id, today, &s, 0.0), 0, "%s", id);
 	}
-	cr_assert_eq(hav_journal_put(j, "one-too-many", today, &s), -ENOSPC);
+	cr_assert_eq(hav_journal_put(j, "one-too-many", today, &s, 0.0), -ENOSPC);
 	hav_journal_health_get(j, &h);
 	cr_expect(h.alerts & HAV_JOURNAL_ALERT_FULL);
 	cr_expect(strstr(h.text, "table full"), "%s", h.text);
 	cr_expect(strstr(h.text, "one-too-many"), "%s", h.text);
 	s = state_of(7.0);
-	cr_assert_eq(hav_journal_put(j, "dev-17", today, &s), 0, "a device in the table goes on");
+	cr_assert_eq(hav_journal_put(j, "dev-17", today, &s, 0.0), 0, "a device in the table goes on");
 	cr_assert_eq(hav_journal_flush(j), 0);
 	cr_assert_eq(hav_journal_flush(j), 0); /* a flush with no refusal since the last */
 	hav_journal_health_get(j, &h);
@@ -657,7 +748,7 @@ Test(journal, an_append_cut_short_is_undone_and_retried)
 
 	hav_journal *j = hav_journal_open(dir, err, sizeof err);
 	cr_assert(j, "%s", err);
-	cr_assert_eq(hav_journal_put(j, "a", today, &s), 0);
+	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
 	cr_assert_eq(hav_journal_flush(j), 0);
 	cr_assert_eq(journal_size(), (off_t)REC_SIZE);
 	/* the file may grow by 100 bytes only: the next append is torn (a short write, then
@@ -668,9 +759,9 @@ Test(journal, an_append_cut_short_is_undone_and_retried)
 	lim.rlim_cur = REC_SIZE + 100;
 	cr_assert_eq(setrlimit(RLIMIT_FSIZE, &lim), 0);
 	s = state_of(2.0);
-	hav_journal_put(j, "a", today, &s);
+	hav_journal_put(j, "a", today, &s, 0.0);
 	s = state_of(4.0);
-	hav_journal_put(j, "b", today, &s);
+	hav_journal_put(j, "b", today, &s, 0.0);
 	cr_assert_eq(hav_journal_flush(j), -EFBIG);
 	cr_expect_eq(journal_size(), (off_t)REC_SIZE, "the torn bytes are gone");
 	hav_journal_health_get(j, &h);
@@ -682,7 +773,7 @@ Test(journal, an_append_cut_short_is_undone_and_retried)
 	/* space again: the next flush writes what was pending, aligned */
 	cr_assert_eq(setrlimit(RLIMIT_FSIZE, &old), 0);
 	s = state_of(5.0);
-	hav_journal_put(j, "c", today, &s);
+	hav_journal_put(j, "c", today, &s, 0.0);
 	cr_assert_eq(hav_journal_flush(j), 0);
 	hav_journal_health_get(j, &h);
 	cr_expect_eq(h.alerts & HAV_JOURNAL_ALERT_WRITE, 0u, "cleared");
@@ -728,7 +819,7 @@ Test(journal, an_unwritable_state_dir_keeps_the_dose_in_memory_until_it_works)
 	cr_expect(h.alerts & HAV_JOURNAL_ALERT_DIR);
 	cr_expect_eq(h.writable, 0);
 	cr_expect(strstr(h.text, "in memory only"), "%s", h.text);
-	cr_assert_eq(hav_journal_put(j, "m", today, &s), 0);
+	cr_assert_eq(hav_journal_put(j, "m", today, &s, 0.0), 0);
 	cr_assert_lt(hav_journal_flush(j), 0);
 	cr_assert_eq(hav_journal_lookup(j, "m", today, &got), 0);
 	usleep((useconds_t)(HAV_JOURNAL_RETRY_S * 1000000 + 200000));
@@ -856,9 +947,9 @@ Test(journal, resets_before_the_file_is_read_give_way_to_a_dose)
 	cr_assert(j, "%s", err);
 	for (int i = 0; i < HAV_JOURNAL_DEVICES_MAX + 100; i++) {
 		snprintf(id, sizeof id, "bogus-%d", i);
-		(void)hav_journal_put(j, id, today, &zero);
+		(void)hav_journal_put(j, id, today, &zero, 0.0);
 	}
-	cr_assert_eq(hav_journal_put(j, "real", today, &s), 0, "a dose is never refused for a reset");
+	cr_assert_eq(hav_journal_put(j, "real", today, &s, 0.0), 0, "a dose is never refused for a reset");
 	cr_assert_eq(hav_journal_lookup(j, "real", today, &got), 0);
 	cr_expect_eq(got.n_included, 2000u);
 	hav_journal_close(j);

@@ -189,6 +189,14 @@ Test(partial, check_refuses_what_a_day_cannot_hold)
 	q = p; q.excluded_s = NAN;       cr_assert_eq(hav_partial_check(&q, 86400), -EINVAL);
 	q = p; q.flag_s[2] = 11;         cr_assert_eq(hav_partial_check(&q, 86400), -EINVAL);
 	q = p; q.flags_seen = 1u << 7;   cr_assert_eq(hav_partial_check(&q, 86400), -EINVAL);
+	/* each finite, their sum infinite: an A(8) of inf once published (a forged state file) */
+	q = p; q.energy[0] = 1e308; q.energy_c[0] = 1e308;
+	cr_assert_eq(hav_partial_check(&q, 86400), -EINVAL);
+	/* more energy than the trigger time holds at 4e6 m/s^2 (100 s here) */
+	q = p; q.energy[1] = 100.0 * 4.0e6 * 4.0e6 * 1.01;
+	cr_assert_eq(hav_partial_check(&q, 86400), -EINVAL);
+	q = p; q.energy[1] = 100.0 * 4.0e6 * 4.0e6 * 0.99;
+	cr_assert_eq(hav_partial_check(&q, 86400), 0, "the largest a trigger time holds");
 }
 
 Test(partial, trigger_rules)

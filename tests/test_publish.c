@@ -540,7 +540,7 @@ Test(publish, reset_command_names_the_occupant_and_zeroes_the_journal)
 	/* dev-gone streamed earlier today and has a dose in the journal, but no stream now */
 	memset(&st, 0, sizeof st);
 	st.n_included = 1000;
-	cr_assert_eq(hav_journal_put(f.j, "dev-gone", today, &st), 0);
+	cr_assert_eq(hav_journal_put(f.j, "dev-gone", today, &st, 0.0), 0);
 	command("dev-r", havtune_CMD_RESET_EXPOSURE, NULL, 0);
 	command("dev-gone", havtune_CMD_RESET_EXPOSURE, NULL, 0);
 	/* #12.4: resets of ids the journal never saw take no room in its table */
@@ -551,7 +551,7 @@ Test(publish, reset_command_names_the_occupant_and_zeroes_the_journal)
 	}
 	/* commands are taken in order: once dev-last is zeroed, the bogus ones were handled */
 	st.n_included = 1000;
-	cr_assert_eq(hav_journal_put(f.j, "dev-last", today, &st), 0);
+	cr_assert_eq(hav_journal_put(f.j, "dev-last", today, &st, 0.0), 0);
 	command("dev-last", havtune_CMD_RESET_EXPOSURE, NULL, 0);
 	for (int i = 0; i < 500; i++) {
 		if (hav_journal_lookup(f.j, "dev-last", today, &st) == 0 && st.n_included == 0)

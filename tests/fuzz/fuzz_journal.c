@@ -48,7 +48,7 @@ static void fz_write_seeds(const char *dir)
 		snprintf(id, sizeof id, "dev-%d", d);
 		for (int k = 0; k < 3; k++) {
 			hav_exposure_state s = fz_state(d + 0.25 * k);
-			FZ_ASSERT(!hav_journal_put(j, id, FZ_DAY - (d == 4), &s), "put");
+			FZ_ASSERT(!hav_journal_put(j, id, FZ_DAY - (d == 4), &s, 0.0), "put");
 			FZ_ASSERT(!hav_journal_flush(j), "flush");
 		}
 	}
@@ -111,7 +111,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		int rc = hav_journal_lookup(j, ids[i], FZ_DAY, &got);
 		FZ_ASSERT(rc == 0 || rc == -ENOENT || rc == -EINVAL, "lookup %s: %d", ids[i], rc);
 	}
-	int rc = hav_journal_put(j, "fz-new", FZ_DAY, &put);
+	int rc = hav_journal_put(j, "fz-new", FZ_DAY, &put, 0.0);
 	FZ_ASSERT(rc == 0 || rc == -ENOSPC, "put: %d", rc);
 	FZ_ASSERT(hav_journal_flush(j) == 0, "flush");
 	hav_journal_close(j);
