@@ -651,15 +651,23 @@ static void pub_take_assignment(hav_publisher *p, const havtune_Command *cmd)
 	(void)hav_device_id_escape(by, sizeof by, cmd->sender, sizeof cmd->sender);
 	/* the ids were checked by hav_command_check; the sessions check the operator again */
 	if (cmd->kind == havtune_CMD_ASSIGN) {
-		rc = hav_sessions_assign(p->sess, cmd->device_id, cmd->operator_id);
+		char gone[64], gone_e[HAV_DEVICE_ID_ESCAPED_SIZE];
+		rc = hav_sessions_assign(p->sess, cmd->device_id, cmd->operator_id, gone,
+					 sizeof gone);
 		if (rc == -EINVAL)
 			hav_warn("command: assign %s to \"%s\" (from \"%s\"): not "
 				 HAV_OPERATOR_ID_RULE " (ignored)", dev, op, by);
 		else if (rc < 0)
 			hav_warn("command: assign %s to %s (from \"%s\"): %s (ignored)", dev, op, by,
-				 strerror(-rc));
+				 rc == -ENOSPC ? "the table of assignments is full of measured "
+						 "devices" : strerror(-rc));
 		else
 			hav_notice("device %s assigned to operator %s (from \"%s\")", dev, op, by);
+		if (rc == 0 && gone[0]) {
+			(void)hav_device_id_escape(gone_e, sizeof gone_e, gone, sizeof gone);
+			hav_warn("command: the assignment of %s (never measured here) dropped to make "
+				 "room for %s's", gone_e, dev);
+		}
 		return;
 	}
 	rc = hav_sessions_release(p->sess, cmd->device_id);

@@ -233,15 +233,47 @@ static struct holder *holder_find(const hav_sessions *s, const char *device_id)
 	return NULL;
 }
 
-int hav_sessions_assign(hav_sessions *s, const char *device_id, const char *operator_id)
+/* The oldest assignment (the table is in the order they were made) of a device that has no
+ * session here: one never measured in the days kept. -1 when there is none. */
+static long holder_unmeasured(const hav_sessions *s)
 {
+	for (size_t i = 0; i < s->nh; i++) {
+		size_t k = 0;
+		while (k < s->n && strcmp(s->s[k].device_id, s->h[i].device_id))
+			k++;
+		if (k == s->n)
+			return (long)i;
+	}
+	return -1;
+}
+
+static void holder_drop(hav_sessions *s, size_t i)
+{
+	memmove(&s->h[i], &s->h[i + 1], (s->nh - i - 1) * sizeof s->h[0]);
+	s->nh--;
+}
+
+int hav_sessions_assign(hav_sessions *s, const char *device_id, const char *operator_id,
+			char *dropped, size_t droppedlen)
+{
+	if (dropped && droppedlen)
+		dropped[0] = 0;
 	if (!s || !device_id || !operator_id || !hav_device_id_valid(device_id) ||
 	    !hav_operator_id_valid(operator_id))
 		return -EINVAL;
 	struct holder *h = holder_find(s, device_id);
 	if (!h) {
-		if (s->nh == HAV_SESSIONS_HOLDERS)
+		/* full: the oldest assignment of a device never measured gives way (a flood of
+		 * assignments of made-up devices, from anyone on an unsecured domain, must not
+		 * lock out the tools that stream), never a device with a session */
+		long old = s->nh == HAV_SESSIONS_HOLDERS ? holder_unmeasured(s) : -1;
+		if (s->nh == HAV_SESSIONS_HOLDERS && old < 0)
 			return -ENOSPC;
+		if (old >= 0) {
+			if (dropped && droppedlen)
+				snprintf(dropped, droppedlen, "%s", s->h[old].device_id);
+			holder_drop(s, (size_t)old);
+		}
 		h = &s->h[s->nh++];
 		snprintf(h->device_id, sizeof h->device_id, "%s", device_id);
 	}
@@ -255,7 +287,7 @@ int hav_sessions_release(hav_sessions *s, const char *device_id)
 	struct holder *h = s && device_id ? holder_find(s, device_id) : NULL;
 	if (!h)
 		return -ENOENT;
-	*h = s->h[--s->nh];
+	holder_drop(s, (size_t)(h - s->h)); /* the rest keep their order: oldest first */
 	s->changed = 1;
 	return 0;
 }

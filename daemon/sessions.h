@@ -72,11 +72,16 @@ void hav_sessions_close(hav_sessions *s);
 
 /**
  * Assign a device to an operator by command (overrides the producer's operator until release).
+ * With HAV_SESSIONS_HOLDERS assignments held, the oldest of a device without a session in the
+ * table (never measured in the days kept) gives way; a table full of devices with sessions
+ * refuses.
  * @param device_id  a valid device id (havtune/ids.h)
  * @param operator_id a valid id of the same syntax, not "unassigned"
- * @return 0, -EINVAL (bad id), -ENOSPC (too many assignments)
+ * @param dropped    receives the device whose assignment gave way ("" none; may be NULL)
+ * @return 0, -EINVAL (bad id), -ENOSPC (too many assignments of measured devices)
  */
-int hav_sessions_assign(hav_sessions *s, const char *device_id, const char *operator_id);
+int hav_sessions_assign(hav_sessions *s, const char *device_id, const char *operator_id,
+			char *dropped, size_t droppedlen);
 
 /** End a command assignment: the producer's operator (or nobody) holds it again. 0 or -ENOENT. */
 int hav_sessions_release(hav_sessions *s, const char *device_id);

@@ -52,7 +52,7 @@ Test(sessions, holder_precedence)
 	cr_assert_str_eq(hav_sessions_holder(s, "d1", NULL), "unassigned");
 	cr_assert_str_eq(hav_sessions_holder(s, "d1", ""), "unassigned");
 	cr_assert_str_eq(hav_sessions_holder(s, "d1", "alice"), "alice");
-	cr_assert_eq(hav_sessions_assign(s, "d1", "bob"), 0);
+	cr_assert_eq(hav_sessions_assign(s, "d1", "bob", NULL, 0), 0);
 	cr_assert_str_eq(hav_sessions_holder(s, "d1", "alice"), "bob");
 	cr_assert_str_eq(hav_sessions_holder(s, "d2", "alice"), "alice");
 	cr_assert_eq(hav_sessions_release(s, "d1"), 0);
@@ -61,15 +61,39 @@ Test(sessions, holder_precedence)
 	/* a producer naming the reserved id or a bad one holds nothing */
 	cr_assert_str_eq(hav_sessions_holder(s, "d1", "unassigned"), "unassigned");
 	cr_assert_str_eq(hav_sessions_holder(s, "d1", "a b"), "unassigned");
-	cr_assert_eq(hav_sessions_assign(s, "d1", "unassigned"), -EINVAL);
-	cr_assert_eq(hav_sessions_assign(s, "d1", "x\ny"), -EINVAL);
-	cr_assert_eq(hav_sessions_assign(s, "*", "bob"), -EINVAL);
-	for (int i = 0; i < HAV_SESSIONS_HOLDERS; i++) {
+	cr_assert_eq(hav_sessions_assign(s, "d1", "unassigned", NULL, 0), -EINVAL);
+	cr_assert_eq(hav_sessions_assign(s, "d1", "x\ny", NULL, 0), -EINVAL);
+	cr_assert_eq(hav_sessions_assign(s, "*", "bob", NULL, 0), -EINVAL);
+	/* a full table: the oldest assignment of a device never measured gives way (a flood
+	 * of made-up devices must not lock the tools out), one with a session never */
+	cr_assert_not_null(hav_sessions_add(s, "t0", NULL, 20261224, ahw, 1.0, 1, 0, 0, 0.0, NULL));
+	cr_assert_eq(hav_sessions_assign(s, "t0", "bob", NULL, 0), 0);
+	for (int i = 1; i < HAV_SESSIONS_HOLDERS; i++) {
 		char d[16];
 		snprintf(d, sizeof d, "t%d", i);
-		cr_assert_eq(hav_sessions_assign(s, d, "bob"), 0);
+		cr_assert_eq(hav_sessions_assign(s, d, "bob", NULL, 0), 0);
 	}
-	cr_assert_eq(hav_sessions_assign(s, "one-more", "bob"), -ENOSPC);
+	char gone[64];
+	cr_assert_eq(hav_sessions_assign(s, "one-more", "bob", gone, sizeof gone), 0);
+	cr_assert_str_eq(gone, "t1", "the oldest never measured: not t0, which streamed");
+	cr_assert_str_eq(hav_sessions_holder(s, "t0", NULL), "bob");
+	cr_assert_str_eq(hav_sessions_holder(s, "t1", NULL), "unassigned");
+	cr_assert_str_eq(hav_sessions_holder(s, "one-more", NULL), "bob");
+	cr_assert_eq(hav_sessions_release(s, "t5"), 0);
+	cr_assert_eq(hav_sessions_assign(s, "t5", "carol", gone, sizeof gone), 0);
+	cr_assert_str_eq(gone, "", "room after a release: nothing dropped");
+	cr_assert_eq(hav_sessions_assign(s, "again", "bob", gone, sizeof gone), 0);
+	cr_assert_str_eq(gone, "t2", "the order kept across a release");
+	hav_sessions_close(s);
+	/* every device measured: refused */
+	s = hav_sessions_open(NULL, NULL, 0);
+	for (int i = 0; i < HAV_SESSIONS_HOLDERS; i++) {
+		char d[16];
+		snprintf(d, sizeof d, "m%d", i);
+		cr_assert_not_null(hav_sessions_add(s, d, NULL, 20261224, ahw, 1.0, 1, 0, 0, 0.0, NULL));
+		cr_assert_eq(hav_sessions_assign(s, d, "bob", NULL, 0), 0);
+	}
+	cr_assert_eq(hav_sessions_assign(s, "one-more", "bob", gone, sizeof gone), -ENOSPC);
 	hav_sessions_close(s);
 }
 
@@ -80,7 +104,7 @@ Test(sessions, spans_follow_the_holder)
 	hav_sessions *s = hav_sessions_open(NULL, NULL, 0);
 	for (int i = 0; i < 100; i++)
 		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
-	cr_assert_eq(hav_sessions_assign(s, "d1", "bob"), 0);
+	cr_assert_eq(hav_sessions_assign(s, "d1", "bob", NULL, 0), 0);
 	for (int i = 0; i < 50; i++)
 		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL));
 	/* an idle span and an excluded one */
@@ -146,7 +170,7 @@ Test(sessions, restore_exactly)
 	/* NULL: the chain stays what it was */
 	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0, HAV_PMODE_HOLD, 3.0,
 				   NULL));
-	cr_assert_eq(hav_sessions_assign(s, "d9", "carol"), 0);
+	cr_assert_eq(hav_sessions_assign(s, "d9", "carol", NULL, 0), 0);
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	hav_partial saved = find(s, "d1", "alice")->p;
 	cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 5, 1, 0, HAV_PMODE_TRACKING, 3.0, NULL)); /* lost */
@@ -313,7 +337,7 @@ Test(sessions, version_1_file_is_read)
 		cr_assert(hav_sessions_add(s, "d1", "alice", 20261223, ahw, 0.1, 1, 0,
 					   HAV_PMODE_TRACKING, 3.0, &chain));
 	cr_assert(hav_sessions_add(s, "d2", "bob", 20261223, ahw, 2, 1, 0, HAV_PMODE_HOLD, 3.0, NULL));
-	cr_assert_eq(hav_sessions_assign(s, "d9", "carol"), 0);
+	cr_assert_eq(hav_sessions_assign(s, "d9", "carol", NULL, 0), 0);
 	hav_partial a = find(s, "d1", "alice")->p, b = find(s, "d2", "bob")->p;
 	cr_assert_eq(hav_sessions_flush(s), 0);
 	hav_sessions_close(s);
