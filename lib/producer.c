@@ -98,22 +98,31 @@ static int connect_daemon(const char *path, double timeout_s, char *err, size_t 
 	memset(&sa, 0, sizeof sa);
 	sa.sun_family = AF_UNIX;
 	memcpy(sa.sun_path, path, strlen(path) + 1);
-	if (connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
-		int e = errno;
-		snprintf(err, errlen, "%s: %s (is havd running?)", path, strerror(e));
-		close(fd); /* unchecked: a socket that never connected */
-		return -e;
-	}
 	tv.tv_sec = (time_t)timeout_s;
 	tv.tv_usec = (suseconds_t)((timeout_s - (double)tv.tv_sec) * 1e6);
-	/* without the timeouts a havd that never answers would hang the hello */
+	if (!tv.tv_sec && !tv.tv_usec)
+		tv.tv_usec = 1; /* a zero timeval is no timeout at all, not the shortest one */
+	/* Before connect(2): an AF_UNIX connect to a listener whose backlog is full (a havd that
+	 * stopped accepting) waits for as long as SO_SNDTIMEO allows, forever without it, and
+	 * then fails with EAGAIN; a non-blocking connect would not help, it fails at once. The
+	 * receive timeout bounds the wait for havd's answer to the hello. */
 	if (setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv) < 0 ||
 	    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv) < 0) {
 		int e = errno;
 		snprintf(err, errlen, "%s: socket timeout of %g s: %s", path, timeout_s,
 			 strerror(e));
-		close(fd); /* unchecked: as above */
+		close(fd); /* unchecked: a socket that never connected */
 		return -e;
+	}
+	if (connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
+		int e = errno;
+		if (e == EAGAIN)
+			snprintf(err, errlen, "%s: connect timed out after %g s (havd accepts no "
+				 "connection: its backlog is full)", path, timeout_s);
+		else
+			snprintf(err, errlen, "%s: %s (is havd running?)", path, strerror(e));
+		close(fd); /* unchecked: as above */
+		return e == EAGAIN ? -ETIMEDOUT : -e;
 	}
 	return fd;
 }

@@ -656,6 +656,47 @@ Test(shm, producer_config_bad_arguments)
 	cr_assert(hav_device_id_valid("drill-7.site_A"));
 }
 
+/* A havd that stopped accepting: a listener (listen(0), never accepting) whose backlog one
+ * connection already fills. The attach used to block in connect(2) for as long as it was let,
+ * its timeout set only once connected (found by a review). */
+Test(shm, attach_to_a_full_backlog_times_out)
+{
+	/* a hang is a failure (SIGALRM), in seconds not at the binary's limit: not Criterion's
+	 * .timeout, whose request boxfort leaks (LeakSanitizer in make asan, tests/run.sh) */
+	alarm(10);
+	struct sockaddr_un sa = {.sun_family = AF_UNIX};
+	char dir[64] = "/tmp/havshm.XXXXXX", err[256];
+	hav_producer_config c;
+	hav_producer *p;
+	uint64_t t0, ms;
+	int lfd, filler;
+
+	cr_assert(mkdtemp(dir));
+	snprintf(sa.sun_path, sizeof sa.sun_path, "%s/producer.sock", dir);
+	lfd = socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+	cr_assert(lfd >= 0);
+	cr_assert_eq(bind(lfd, (struct sockaddr *)&sa, sizeof sa), 0, "%s", strerror(errno));
+	cr_assert_eq(listen(lfd, 0), 0);
+	filler = socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+	cr_assert(filler >= 0);
+	cr_assert_eq(connect(filler, (struct sockaddr *)&sa, sizeof sa), 0, "%s", strerror(errno));
+	hav_producer_config_default(&c, "full-1", 10000.0);
+	c.socket_path = sa.sun_path;
+	c.timeout_s = 0.3;
+	t0 = mono_ms();
+	p = hav_producer_attach(&c, err, sizeof err);
+	ms = mono_ms() - t0;
+	cr_assert_null(p, "attached to a listener that never accepts");
+	cr_assert_eq(errno, ETIMEDOUT, "%s", strerror(errno));
+	cr_assert(ms >= 250 && ms < 1500, "the attach took %llu ms for a timeout of 300 ms",
+		  (unsigned long long)ms);
+	cr_assert(strstr(err, sa.sun_path) && strstr(err, "timed out after 0.3 s"), "%s", err);
+	close(filler);
+	close(lfd);
+	unlink(sa.sun_path);
+	rmdir(dir);
+}
+
 /* The ABI's stream rules (lib/shm.c), one place for both sides: every edge and field named. */
 Test(shm, stream_check_rules)
 {
