@@ -144,10 +144,17 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n);
 void hav_config_default(hav_config *c);
 
 /**
- * Read an INI file over c (keys not in the file keep their value).
+ * Read an INI file over c (keys not in the file keep their value); c is unchanged on failure.
+ * The file is opened as a state file (statefile.h): only a regular file, never a FIFO or a
+ * device waited on, never a symbolic link followed, so that a SIGHUP reload cannot hold
+ * havd's main loop. A NUL byte and a continuation line (an indented line after a key, which
+ * libinih's INI_ALLOW_MULTILINE would read as that key's value again) are refused.
  * @param path  file name
- * @param err   receives "FILE:LINE: key: problem (expected ...)" on failure
- * @return 0, -EINVAL (bad content: exit 2), -errno (cannot read: also exit 2 with err set)
+ * @param err   receives "FILE:LINE: key: problem (expected ...)", "FILE:LINE: a continuation
+ *              line ...", "FILE:LINE: a NUL byte ...", "FILE: a FIFO, not a regular file",
+ *              "FILE:LINE: cannot read: ..." on failure
+ * @return 0, -EINVAL (bad content, or not a regular file: exit 2), -errno (cannot open or
+ *         read: also exit 2 with err set)
  */
 int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen);
 

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <criterion/criterion.h>
@@ -419,6 +420,105 @@ Test(config, errors_name_file_line_and_key)
 	hav_config_default(&c);
 	cr_assert(hav_config_load(&c, "/nonexistent.conf", err, sizeof err) < 0);
 	cr_assert(strstr(err, "/nonexistent.conf"), "%s", err);
+}
+
+/* Files that are not configuration files, refused with one line naming them (found by a
+ * review: a directory was "configuration ok", a FIFO hung the load, and so havd's start or
+ * its main loop on SIGHUP). */
+Test(config, only_a_regular_file_loads)
+{
+	/* a hang is a failure (SIGALRM), in seconds not at the binary's limit: not Criterion's
+	 * .timeout, whose request boxfort leaks (LeakSanitizer in make asan, tests/run.sh) */
+	alarm(10);
+	char dir[64] = "/tmp/havconfdir.XXXXXX", fifo[96], link[96], err[256], want[160];
+	const char *good = write_file("[daemon]\nlog_level = debug\n");
+	const struct { const char *path, *expect; } cases[] = {
+		{dir, ": a directory, not a regular file"},
+		{fifo, ": a FIFO, not a regular file"},
+		{link, ": a symbolic link, not a regular file"},
+		{"/dev/null", ": a character device, not a regular file"},
+		/* a regular file whose read(2) fails (EIO at offset 0): an error, not an empty file */
+		{"/proc/self/mem", ":1: cannot read: "},
+	};
+
+	cr_assert(mkdtemp(dir));
+	snprintf(fifo, sizeof fifo, "%s/fifo.conf", dir);
+	snprintf(link, sizeof link, "%s/link.conf", dir);
+	cr_assert_eq(mkfifo(fifo, 0600), 0);
+	cr_assert_eq(symlink(good, link), 0);
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		hav_config c;
+		hav_config_default(&c);
+		hav_config c0 = c;
+		cr_assert(hav_config_load(&c, cases[i].path, err, sizeof err) < 0, "%s loaded",
+			  cases[i].path);
+		snprintf(want, sizeof want, "%s%s", cases[i].path, cases[i].expect);
+		cr_assert(!strncmp(err, want, strlen(want)), "got \"%s\", want \"%s...\"", err, want);
+		cr_assert_eq(memcmp(&c, &c0, sizeof c), 0, "a failed load changes nothing");
+	}
+	unlink(fifo);
+	unlink(link);
+	rmdir(dir);
+	unlink(good);
+}
+
+/* Text that libinih would read otherwise than it is written, refused at its line. */
+Test(config, nul_bytes_and_continuation_lines_are_refused)
+{
+	/* the text and its length: a NUL of it is written too */
+#define TEXT(t) t, sizeof t - 1
+	static const struct { const char *text; size_t len; const char *expect; } cases[] = {
+		/* fgets and inih saw "adaptive" and dropped the rest */
+		{TEXT("[absorber]\nmode = adaptive\0junk\n"), ":2: a NUL byte in the line"},
+		{TEXT("[daemon]\n\0\n"), ":2: a NUL byte in the line"},
+		/* inih's multiline mode made the value "def" */
+		{TEXT("[daemon]\ndevice_id = abc\n  def\n"), ":3: a continuation line"},
+		{TEXT("[daemon]\nlog_level = info\n\t[absorber]\nmode = off\n"),
+		 ":3: a continuation line"},
+		{TEXT("[daemon]\nlog_level = info\n; c\n\n    sim = off\n"), ":5: a continuation line"},
+		/* the first problem is reported, not a later one */
+		{TEXT("[daemon]\nthis line is not ini\n  x\n"), ":2: syntax"},
+		{TEXT("[daemon]\ncolour = red\n  x\n"), ":2: colour: unknown key"},
+		{TEXT("[daemon]\nthis line is not ini\ncolour = red\n"), ":2: syntax"},
+	};
+#undef TEXT
+	char err[256], want[300];
+
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		char path[64] = "/tmp/havconf.XXXXXX";
+		size_t len = cases[i].len;
+		int fd = mkstemp(path);
+		hav_config c;
+
+		cr_assert(fd >= 0);
+		cr_assert_eq(write(fd, cases[i].text, len), (ssize_t)len);
+		close(fd);
+		hav_config_default(&c);
+		hav_config c0 = c;
+		cr_assert_eq(hav_config_load(&c, path, err, sizeof err), -EINVAL, "case %zu", i);
+		snprintf(want, sizeof want, "%s%s", path, cases[i].expect);
+		cr_assert(!strncmp(err, want, strlen(want)), "case %zu: got \"%s\", want \"%s...\"", i,
+			  err, want);
+		cr_assert_eq(memcmp(&c, &c0, sizeof c), 0, "a failed load changes nothing");
+		unlink(path);
+	}
+}
+
+/* What inih reads as written stays accepted: an indented key right after its [section] (no
+ * key to continue), indented comments, blank lines of spaces, CRLF line ends. */
+Test(config, indentation_that_continues_nothing_loads)
+{
+	hav_config c;
+	char err[256];
+	const char *p = write_file("  [daemon]\n  log_level = debug\n  ; a comment\n   \n"
+				   "[absorber]\n\tmode = manual\r\n# x\n\t# y\n[sim]\r\namplitude = 7\r\n");
+
+	hav_config_default(&c);
+	cr_assert_eq(hav_config_load(&c, p, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(c.log_level, HAV_LOG_DEBUG);
+	cr_assert_str_eq(c.mode, "manual");
+	HAV_CHECK_DELTA(c.sim_amplitude, 7, 0);
+	unlink(p);
 }
 
 Test(config, reloadable_subset)

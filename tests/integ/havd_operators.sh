@@ -25,10 +25,13 @@ expect2 "assign bad operator" 'OPERATOR "x\\ny"' "$CTL" assign rig-3 $'x\ny'
 expect2 "assign bad device" 'DEVICE "r/3"' "$CTL" assign r/3 alice
 expect2 "assign no operator" "expected DEVICE OPERATOR" "$CTL" assign rig-3
 expect2 "release extra" "expected DEVICE" "$CTL" release rig-3 bob
+# files, not <(...): havd reads a regular file only (a pipe is refused, havd_config.sh)
+printf '[operators]\ndeclared = rig-3\n' >"$T/declared.conf"
 expect2 "bad declared" "declared: entry 1" "$HAV_BIN/havd" --check-config \
-	--config <(printf '[operators]\ndeclared = rig-3\n')
+	--config "$T/declared.conf"
+printf '[operators]\nmodels = rig-3=A|B\n' >"$T/models.conf"
 expect2 "bad model" "models: entry 1: \"A|B\" is not 1..63 chars of" "$HAV_BIN/havd" \
-	--check-config --config <(printf '[operators]\nmodels = rig-3=A|B\n')
+	--check-config --config "$T/models.conf"
 
 "$HAV_BIN/havsim" run --scenario steady --seed 4 --duration 8 --out "$T/a.wav" >/dev/null
 "$HAV_BIN/havsim" run --scenario steady --seed 5 --duration 6 --out "$T/b.wav" >/dev/null
