@@ -1,78 +1,150 @@
 // SPDX-License-Identifier: MIT
 // INI files with line numbers (inifile.h).
+#include <ctype.h>
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <ini.h>
 
+#include "cli.h"
 #include "inifile.h"
+#include "statefile.h"
+
+/* Refuse a line libinih would misread: NULL ends its reading there (the line never reaches
+ * it: a continuation's text must not become a value). */
+static char *refuse(hav_ini_lines *l, const char *why)
+{
+	snprintf(l->why, sizeof l->why, "%s", why);
+	l->failed = l->line;
+	return NULL;
+}
+
+char *hav_ini_read(char *str, int num, void *stream)
+{
+	hav_ini_lines *l = stream;
+	ssize_t n;
+	size_t len;
+	const char *t;
+
+	if (l->failed)
+		return NULL; /* the first problem is the one reported: nothing after it is read */
+	errno = 0;
+	if ((n = getline(&l->buf, &l->cap, l->f)) < 0) {
+		/* not the end of the file: a read error, or no memory for the line */
+		if (!feof(l->f))
+			l->read_errno = errno ? errno : EIO;
+		return NULL;
+	}
+	l->line++;
+	len = (size_t)n;
+	if (memchr(l->buf, '\0', len))
+		return refuse(l, "a NUL byte in the line (not a text file?)");
+	if (len && l->buf[len - 1] == '\n')
+		len--;
+	if (len > (size_t)num - 2) {
+		char why[64];
+		snprintf(why, sizeof why, "line longer than %d characters", num - 2);
+		return refuse(l, why);
+	}
+	for (t = l->buf; isspace((unsigned char)*t); t++)
+		;
+	if (*t && !strchr(";#", *t)) {
+		if (t > l->buf && l->key_seen)
+			return refuse(l, "a continuation line (indented, after a key): not supported, "
+					 "write the value on the key's line");
+		if (*t == '[' && strchr(t, ']'))
+			l->key_seen = 0;
+		else if (strpbrk(t, "=:"))
+			l->key_seen = 1;
+	}
+	memcpy(str, l->buf, len);
+	str[len] = '\0';
+	return str;
+}
+
+FILE *hav_ini_open(const char *path, char *err, size_t errlen)
+{
+	int fd = hav_conffile_open(path, err, errlen);
+	FILE *f;
+
+	if (fd < 0) {
+		if (fd != -EINVAL) /* -EINVAL: err names the kind of file it is */
+			snprintf(err, errlen, "%s: cannot open: %s", path, strerror(-fd));
+		errno = -fd;
+		return NULL;
+	}
+	if (!(f = fdopen(fd, "r"))) {
+		int e = errno;
+		snprintf(err, errlen, "%s: cannot open: %s", path, strerror(e));
+		close(fd); /* unchecked: nothing was read */
+		errno = e;
+	}
+	return f;
+}
+
+int hav_ini_verdict(const hav_ini_lines *l, int rc, const char *path, char *err,
+		    size_t errlen)
+{
+	if (l->read_errno) {
+		snprintf(err, errlen, "%s:%d: cannot read: %s", path, l->line + 1,
+			 strerror(l->read_errno));
+		return -l->read_errno;
+	}
+	/* libinih's syntax error is the first problem when it comes before the reader's or the
+	 * key's (which stop the reading at their line) */
+	if (rc > 0 && (!l->failed || rc < l->failed)) {
+		snprintf(err, errlen, "%s:%d: not an INI line (expected [section] or key = value)",
+			 path, rc);
+		return -EINVAL;
+	}
+	if (l->failed) {
+		/* the problem may quote the file's text: a CR or another control character of
+		 * it is shown as \\xNN, not sent to the terminal or the journal (tests/fuzz) */
+		char q[4 * sizeof l->why];
+		snprintf(err, errlen, "%s:%d: %s", path, l->failed, hav_cli_quote(l->why, q, sizeof q));
+		return -EINVAL;
+	}
+	if (rc != 0) {
+		/* -1 (no file) and -2 (no memory) of libinih; the file was opened before */
+		snprintf(err, errlen, "%s: cannot parse (libinih error %d)", path, rc);
+		return -EINVAL;
+	}
+	return 0;
+}
 
 struct ctx {
-	FILE *f;
+	hav_ini_lines l;
 	const char *path;
-	int line;    /* counted by the reader: Debian's libinih handler gets no line number */
 	hav_ini_key_fn fn;
 	void *user;
-	char *err;
-	size_t errlen;
-	int bad;
 };
-
-static char *reader(char *str, int num, void *stream)
-{
-	struct ctx *x = stream;
-	char *r = fgets(str, num, x->f);
-	size_t len = r ? strlen(r) : 0;
-
-	if (r)
-		x->line++;
-	/* libinih reads the rest of a longer line as a line of its own (the value cut, the rest a
-	 * syntax error on a line that is not there): refuse the line instead, as havd.conf does */
-	if (len + 1 == (size_t)num && r[len - 1] != '\n' && !feof(x->f) && !x->bad) {
-		snprintf(x->err, x->errlen, "%s:%d: line longer than %d characters", x->path,
-			 x->line, num - 2);
-		x->bad = 1;
-	}
-	return r;
-}
 
 static int on_key(void *user, const char *section, const char *name, const char *value)
 {
 	struct ctx *x = user;
-	char why[600];
 
-	if (x->bad)
+	if (x->l.failed)
 		return 1; /* the first problem is the one reported */
-	if (x->fn(x->user, section, name, value, x->line, why, sizeof why) < 0) {
-		snprintf(x->err, x->errlen, "%s:%d: %s", x->path, x->line, why);
-		x->bad = 1;
-	}
+	if (x->fn(x->user, section, name, value, x->l.line, x->l.why, sizeof x->l.why) < 0)
+		x->l.failed = x->l.line;
 	return 1;
 }
 
 int hav_ini_parse_file(const char *path, hav_ini_key_fn fn, void *user, char *err,
 		       size_t errlen)
 {
-	struct ctx x = { NULL, path, 0, fn, user, err, errlen, 0 };
+	struct ctx x = { .path = path, .fn = fn, .user = user };
 	int rc;
 
-	if (!(x.f = fopen(path, "r"))) {
-		snprintf(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+	if (!(x.l.f = hav_ini_open(path, err, errlen)))
 		return -EINVAL;
-	}
-	rc = ini_parse_stream(reader, &x, on_key, &x);
-	fclose(x.f); /* unchecked: read only */
-	if (x.bad)
+	rc = ini_parse_stream(hav_ini_read, &x.l, on_key, &x);
+	free(x.l.buf);
+	fclose(x.l.f); /* unchecked: read only */
+	if ((rc = hav_ini_verdict(&x.l, rc, path, err, errlen)) < 0)
 		return -EINVAL;
-	if (rc > 0) {
-		snprintf(err, errlen, "%s:%d: not an INI line (expected [section] or key = value)",
-			 path, rc);
-		return -EINVAL;
-	}
-	if (rc < 0) {
-		snprintf(err, errlen, "%s: cannot read", path);
-		return -EINVAL;
-	}
 	return 0;
 }

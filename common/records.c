@@ -21,6 +21,7 @@
 #include "day.h"
 #include "exposure.h"
 #include "records.h"
+#include "statefile.h"
 
 #ifndef HAV_RECORDS_PENDING_MAX
 #define HAV_RECORDS_PENDING_MAX 50000
@@ -163,21 +164,6 @@ int hav_records_day_valid(const char *s)
 
 /* --- hostile files --- */
 
-static const char *kind_of(mode_t m)
-{
-	if (S_ISDIR(m))
-		return "a directory";
-	if (S_ISLNK(m))
-		return "a symbolic link";
-	if (S_ISFIFO(m))
-		return "a FIFO";
-	if (S_ISSOCK(m))
-		return "a socket";
-	if (S_ISCHR(m) || S_ISBLK(m))
-		return "a device";
-	return "of an unknown file type";
-}
-
 /* 0: no such file; 1: a regular file; -EINVAL: something else (err names it). */
 static int regular_or_absent(const char *path, char *err, size_t errlen)
 {
@@ -187,7 +173,7 @@ static int regular_or_absent(const char *path, char *err, size_t errlen)
 		return errno == ENOENT ? 0 : say(err, errlen, -errno, "%s: %s", path, strerror(errno));
 	if (!S_ISREG(st.st_mode))
 		return say(err, errlen, -EINVAL, "%s: %s, not a regular file", path,
-			   kind_of(st.st_mode));
+			   hav_statefile_kind(st.st_mode));
 	return 1;
 }
 

@@ -1,15 +1,12 @@
 // SPDX-License-Identifier: MIT
 // havd configuration (see config.h).
-#include <ctype.h>
 #include <errno.h>
-#include <fcntl.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include <sys/un.h>
 
@@ -21,7 +18,7 @@
 #include "config.h"
 #include "partial.h"
 #include "log.h"
-#include "statefile.h"
+#include "inifile.h"
 
 static const char *const cfg_mode_names[] = {"off", "passive", "adaptive", "manual"};
 
@@ -584,83 +581,17 @@ void hav_config_default(hav_config *c)
 
 struct cfg_ini_ctx {
 	hav_config *c;
-	FILE *f;
-	char *buf;      /* getline's: the whole line, NUL bytes and all, before inih sees it */
-	size_t cap;
-	int line;
-	int failed;
-	int read_errno; /* of a failed read: the file ends there but is no good */
-	int key_seen;   /* a key since the last [section]: inih's prev_name (below) */
-	char msg[256];
+	hav_ini_lines l; /* the shared reader (inifile.h): NUL bytes, long and continuation lines */
 };
-
-/* Refuse a line inih would misread: x->failed is set, and NULL ends inih's reading there (the
- * line never reaches it: a continuation's text must not become a value). */
-static char *cfg_ini_refuse(struct cfg_ini_ctx *x, const char *why)
-{
-	snprintf(x->msg, sizeof x->msg, "%s", why);
-	x->failed = x->line;
-	return NULL;
-}
-
-static char *cfg_ini_reader(char *str, int num, void *stream)
-{
-	struct cfg_ini_ctx *x = stream;
-	ssize_t n;
-	size_t len;
-	const char *t;
-
-	if (x->failed)
-		return NULL; /* the first problem is the one reported: nothing after it is read */
-	errno = 0;
-	if ((n = getline(&x->buf, &x->cap, x->f)) < 0) {
-		/* not the end of the file: a read error, or no memory for the line */
-		if (!feof(x->f))
-			x->read_errno = errno ? errno : EIO;
-		return NULL;
-	}
-	x->line++;
-	len = (size_t)n;
-	/* fgets (and inih) would see the text up to the NUL as the line: "adaptive<NUL>junk" */
-	if (memchr(x->buf, '\0', len))
-		return cfg_ini_refuse(x, "a NUL byte in the line (not a text file?)");
-	if (len && x->buf[len - 1] == '\n')
-		len--;
-	/* libinih reads the rest of a longer line as a line of its own: refuse it instead */
-	if (len > (size_t)num - 2) {
-		char why[64];
-		snprintf(why, sizeof why, "line longer than %d characters", num - 2);
-		return cfg_ini_refuse(x, why);
-	}
-	/* Debian's libinih is built with INI_ALLOW_MULTILINE: an indented line after a key is
-	 * that key's value again ("device_id = abc" then "  def" makes it "def"), whatever it
-	 * holds, "[section]" or "key = value" too. It cannot be turned off in a prebuilt
-	 * library: the reader follows inih's rule (a non-blank line that is not a comment and
-	 * starts with white space, after a key of the same section) and refuses the line. */
-	for (t = x->buf; isspace((unsigned char)*t); t++)
-		;
-	if (*t && !strchr(";#", *t)) {
-		if (t > x->buf && x->key_seen)
-			return cfg_ini_refuse(x, "a continuation line (indented, after a key): not "
-						 "supported, write the value on the key's line");
-		if (*t == '[' && strchr(t, ']'))
-			x->key_seen = 0;
-		else if (strpbrk(t, "=:"))
-			x->key_seen = 1;
-	}
-	memcpy(str, x->buf, len);
-	str[len] = '\0';
-	return str;
-}
 
 static int cfg_ini_handler(void *user, const char *section, const char *name, const char *value)
 {
 	struct cfg_ini_ctx *x = user;
 
-	if (x->failed)
+	if (x->l.failed)
 		return 1;
-	if (hav_config_set(x->c, section, name, value, x->msg, sizeof x->msg) < 0)
-		x->failed = x->line;
+	if (hav_config_set(x->c, section, name, value, x->l.why, sizeof x->l.why) < 0)
+		x->l.failed = x->l.line;
 	return 1;
 }
 
@@ -668,46 +599,19 @@ int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 {
 	struct cfg_ini_ctx x = {.c = c};
 	hav_config work = *c;
-	int rc, fd;
+	int rc;
 
 	x.c = &work;
-	/* As a state file (statefile.h): a directory read as an empty file was "configuration
-	 * ok", and the open(2) of a FIFO blocked havd's start, or its main loop on SIGHUP. A
-	 * symbolic link is refused too: name the file itself. */
-	if ((fd = hav_statefile_open(path, O_RDONLY, err, errlen)) < 0)
-		return fd;
-	if (!(x.f = fdopen(fd, "r"))) {
-		rc = -errno;
-		snprintf(err, errlen, "%s: %s", path, strerror(errno));
-		close(fd); /* unchecked: nothing was read */
+	/* a regular file or a link to one (hav_conffile_open): a directory read as an empty
+	 * file was "configuration ok", and the open(2) of a FIFO blocked havd's start, or its
+	 * main loop on SIGHUP */
+	if (!(x.l.f = hav_ini_open(path, err, errlen)))
+		return errno == ENOENT ? -ENOENT : -EINVAL;
+	rc = ini_parse_stream(hav_ini_read, &x.l, cfg_ini_handler, &x);
+	free(x.l.buf);
+	fclose(x.l.f); /* unchecked: read only */
+	if ((rc = hav_ini_verdict(&x.l, rc, path, err, errlen)) < 0)
 		return rc;
-	}
-	rc = ini_parse_stream(cfg_ini_reader, &x, cfg_ini_handler, &x);
-	free(x.buf);
-	fclose(x.f); /* unchecked: read only */
-	if (x.read_errno) {
-		snprintf(err, errlen, "%s:%d: cannot read: %s", path, x.line + 1,
-			 strerror(x.read_errno));
-		return -x.read_errno;
-	}
-	/* inih's syntax error is the first problem when it comes before the reader's or the
-	 * handler's (which stop the reading at their line) */
-	if (rc > 0 && (!x.failed || rc < x.failed)) {
-		snprintf(err, errlen, "%s:%d: syntax: not a [section] or key = value line", path, rc);
-		return -EINVAL;
-	}
-	if (x.failed) {
-		/* the message quotes the file's text: a CR or another control character of it is
-		 * shown as \xNN, not sent to the terminal or the journal (tests/fuzz) */
-		char q[4 * sizeof x.msg];
-		snprintf(err, errlen, "%s:%d: %s", path, x.failed, hav_cli_quote(x.msg, q, sizeof q));
-		return -EINVAL;
-	}
-	if (rc != 0) {
-		/* -1 (no file) and -2 (no memory) of inih; the file was opened above */
-		snprintf(err, errlen, "%s: cannot parse (inih error %d)", path, rc);
-		return -EINVAL;
-	}
 	*c = work;
 	return 0;
 }

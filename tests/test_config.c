@@ -396,7 +396,7 @@ Test(config, errors_name_file_line_and_key)
 		{"[rt]\nperiod_ms = 2\n[sim]\nperiod_ms = 2\n",
 		 ":4: period_ms: unknown key in section [sim]"},
 		{"device_id = x\n", ":1: device_id: unknown key in section []"},
-		{"[daemon]\nthis line is not ini\n", ":2: syntax"},
+		{"[daemon]\nthis line is not ini\n", ":2: not an INI line"},
 		{"[sim]\nscenario = \n", ":2: scenario: \"\" must be"},
 		/* a CR of the file is shown, not sent to the terminal (found by tests/fuzz) */
 		{"[daemon]\ndevice_id = a\rb\n", ":2: device_id: \"a\\rb\" is not"},
@@ -430,12 +430,14 @@ Test(config, only_a_regular_file_loads)
 	/* a hang is a failure (SIGALRM), in seconds not at the binary's limit: not Criterion's
 	 * .timeout, whose request boxfort leaks (LeakSanitizer in make asan, tests/run.sh) */
 	alarm(10);
-	char dir[64] = "/tmp/havconfdir.XXXXXX", fifo[96], link[96], err[256], want[160];
+	char dir[64] = "/tmp/havconfdir.XXXXXX", fifo[96], link[96], flink[96], err[256];
+	char want[160];
 	const char *good = write_file("[daemon]\nlog_level = debug\n");
 	const struct { const char *path, *expect; } cases[] = {
 		{dir, ": a directory, not a regular file"},
 		{fifo, ": a FIFO, not a regular file"},
-		{link, ": a symbolic link, not a regular file"},
+		/* a link is followed (configuration under /etc often is one), to what it names */
+		{flink, ": a FIFO, not a regular file"},
 		{"/dev/null", ": a character device, not a regular file"},
 		/* a regular file whose read(2) fails (EIO at offset 0): an error, not an empty file */
 		{"/proc/self/mem", ":1: cannot read: "},
@@ -444,8 +446,10 @@ Test(config, only_a_regular_file_loads)
 	cr_assert(mkdtemp(dir));
 	snprintf(fifo, sizeof fifo, "%s/fifo.conf", dir);
 	snprintf(link, sizeof link, "%s/link.conf", dir);
+	snprintf(flink, sizeof flink, "%s/flink.conf", dir);
 	cr_assert_eq(mkfifo(fifo, 0600), 0);
 	cr_assert_eq(symlink(good, link), 0);
+	cr_assert_eq(symlink(fifo, flink), 0);
 	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
 		hav_config c;
 		hav_config_default(&c);
@@ -456,8 +460,13 @@ Test(config, only_a_regular_file_loads)
 		cr_assert(!strncmp(err, want, strlen(want)), "got \"%s\", want \"%s...\"", err, want);
 		cr_assert_eq(memcmp(&c, &c0, sizeof c), 0, "a failed load changes nothing");
 	}
+	hav_config c;
+	hav_config_default(&c);
+	cr_assert_eq(hav_config_load(&c, link, err, sizeof err), 0, "a link to a file: %s", err);
+	cr_assert_eq(c.log_level, HAV_LOG_DEBUG);
 	unlink(fifo);
 	unlink(link);
+	unlink(flink);
 	rmdir(dir);
 	unlink(good);
 }
@@ -477,9 +486,9 @@ Test(config, nul_bytes_and_continuation_lines_are_refused)
 		 ":3: a continuation line"},
 		{TEXT("[daemon]\nlog_level = info\n; c\n\n    sim = off\n"), ":5: a continuation line"},
 		/* the first problem is reported, not a later one */
-		{TEXT("[daemon]\nthis line is not ini\n  x\n"), ":2: syntax"},
+		{TEXT("[daemon]\nthis line is not ini\n  x\n"), ":2: not an INI line"},
 		{TEXT("[daemon]\ncolour = red\n  x\n"), ":2: colour: unknown key"},
-		{TEXT("[daemon]\nthis line is not ini\ncolour = red\n"), ":2: syntax"},
+		{TEXT("[daemon]\nthis line is not ini\ncolour = red\n"), ":2: not an INI line"},
 	};
 #undef TEXT
 	char err[256], want[300];

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # havd.conf that is no configuration file (found by a review): a directory, a FIFO, a device,
-# a symbolic link, a NUL byte, a continuation line each exit 2 with one line naming the file
+# a link to a FIFO, a NUL byte, a continuation line each exit 2 with one line naming the file
+# (a link to a regular file is followed)
 # (a directory was "configuration ok", a FIFO hung); on SIGHUP the same is one logged line and
 # the running configuration kept, a FIFO never waited on (it would freeze the main loop).
 . "$(dirname "$0")/havd_common.bash"
@@ -25,7 +26,9 @@ expect2 "FIFO" "$T/fifo.conf: a FIFO, not a regular file" "$T/fifo.conf"
 expect2 "device" "/dev/null: a character device, not a regular file" /dev/null
 printf '[daemon]\nsim = off\n' >"$T/good.conf"
 ln -s "$T/good.conf" "$T/link.conf"
-expect2 "symbolic link" "$T/link.conf: a symbolic link, not a regular file" "$T/link.conf"
+"$HAV_BIN/havd" --config "$T/link.conf" --check-config >/dev/null 2>&1 || fail "a link to a good file"
+ln -s "$T/fifo.conf" "$T/flink.conf"
+expect2 "a link to a FIFO" "$T/flink.conf: a FIFO, not a regular file" "$T/flink.conf"
 printf '[absorber]\nmode = adaptive\0junk\n' >"$T/nul.conf"
 expect2 "NUL byte" "$T/nul.conf:2: a NUL byte in the line" "$T/nul.conf"
 printf '[daemon]\ndevice_id = abc\n  def\n' >"$T/cont.conf"

@@ -56,19 +56,21 @@ static int statefile_say(char *err, size_t errlen, const char *path, int rc, con
 	return rc;
 }
 
-int hav_statefile_open(const char *path, int flags, char *err, size_t errlen)
+/* A regular file opened (follow: through a symbolic link to one, as a configuration file is
+ * opened; else a link is refused, as a state file is). */
+static int open_regular(const char *path, int flags, int follow, char *err, size_t errlen)
 {
 	struct stat st;
 	int fd, fl;
 
 	if (!path || (flags & O_CREAT))
 		return statefile_say(err, errlen, path ? path : "(null)", -EINVAL, NULL);
-	/* lstat first: a device or a FIFO is refused before open(2) could block or act on it */
-	if (lstat(path, &st) < 0)
+	/* (l)stat first: a device or a FIFO is refused before open(2) could block or act on it */
+	if ((follow ? stat(path, &st) : lstat(path, &st)) < 0)
 		return statefile_say(err, errlen, path, -errno, NULL);
 	if (!S_ISREG(st.st_mode))
 		return statefile_say(err, errlen, path, -EINVAL, hav_statefile_kind(st.st_mode));
-	fd = open(path, flags | O_NOFOLLOW | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+	fd = open(path, flags | (follow ? 0 : O_NOFOLLOW) | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
 	if (fd < 0) {
 		int rc = -errno;
 		/* swapped for a link or a socket between the lstat and the open */
@@ -95,6 +97,16 @@ int hav_statefile_open(const char *path, int flags, char *err, size_t errlen)
 		return statefile_say(err, errlen, path, rc, NULL);
 	}
 	return fd;
+}
+
+int hav_statefile_open(const char *path, int flags, char *err, size_t errlen)
+{
+	return open_regular(path, flags, 0, err, errlen);
+}
+
+int hav_conffile_open(const char *path, char *err, size_t errlen)
+{
+	return open_regular(path, O_RDONLY, 1, err, errlen);
 }
 
 int hav_statefile_create(const char *path, int flags, mode_t mode, char *err, size_t errlen)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Opening the files of havd's state and runtime directories: regular files only, never a link
-// followed, never a FIFO or a device waited on.
+// Opening the files of havd's state and runtime directories, and the programs' configuration
+// files: regular files only, never a FIFO or a device waited on (state files: never a link
+// followed either).
 #ifndef HAV_STATEFILE_H
 #define HAV_STATEFILE_H
 
@@ -43,6 +44,18 @@ int hav_statefile_create(const char *path, int flags, mode_t mode, char *err, si
  * @return 0 or -errno of the failing write
  */
 int hav_statefile_write_all(int fd, const void *p, size_t n);
+
+/**
+ * Open a configuration file to read: a regular file, or a symbolic link to one (configuration
+ * under /etc is often a link, made by an administrator or a configuration tool: followed, not
+ * refused as a state file's would be). A directory (read as an empty file it was "configuration
+ * ok"), a FIFO (whose open(2) blocked a start, or a reload on SIGHUP), a socket or a device is
+ * refused before it is opened, and again on the descriptor (a swap between the two).
+ * @param err  one-line reason on failure, naming the path: "PATH: a FIFO, not a regular file"
+ * @return a descriptor (O_RDONLY | O_CLOEXEC, in blocking mode); -ENOENT; -EINVAL when it is no
+ *         regular file; -errno of the failing call otherwise
+ */
+int hav_conffile_open(const char *path, char *err, size_t errlen);
 
 /** The kind of a file in words for a message ("a FIFO", "a directory", "a symbolic link"...). */
 const char *hav_statefile_kind(mode_t mode);

@@ -1,0 +1,133 @@
+// SPDX-License-Identifier: MIT
+// Tests of common/inifile: the loader of havacq.conf, havfleet.conf, havweb.conf and
+// havvalve.conf (and the line reader havd.conf shares) refuses, with one line naming the file
+// and line, what is no configuration file and what libinih would read otherwise than written.
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <criterion/criterion.h>
+
+#include "inifile.h"
+
+static char dir[64];
+
+static void setup(void)
+{
+	snprintf(dir, sizeof dir, "/tmp/havini.XXXXXX");
+	cr_assert(mkdtemp(dir));
+}
+
+static void teardown(void)
+{
+	char cmd[128];
+	snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+	cr_assert_eq(system(cmd), 0);
+}
+
+static const char *file(const char *name, const char *text, size_t len)
+{
+	static char path[8][128];
+	static int k;
+	char *p = path[k++ % 8];
+	snprintf(p, 128, "%s/%s", dir, name);
+	FILE *f = fopen(p, "w");
+	cr_assert_not_null(f);
+	cr_assert_eq(fwrite(text, 1, len, f), len);
+	fclose(f);
+	return p;
+}
+
+struct seen {
+	int n;
+	char last[128];
+};
+
+static int on_key(void *user, const char *section, const char *name, const char *value,
+		  int line, char *err, size_t errlen)
+{
+	struct seen *s = user;
+	(void)line;
+	s->n++;
+	snprintf(s->last, sizeof s->last, "[%s] %s = %s", section, name, value);
+	if (!strcmp(name, "bad")) {
+		snprintf(err, errlen, "[%s] bad: refused", section);
+		return -1;
+	}
+	return 0;
+}
+
+#define TEXT(t) t, sizeof t - 1
+
+Test(inifile, what_libinih_would_misread_is_refused_at_its_line, .init = setup,
+     .fini = teardown)
+{
+	static const struct { const char *text; size_t len; const char *expect; } cases[] = {
+		{TEXT("[a]\nkey = adaptive\0junk\n"), ":2: a NUL byte in the line"},
+		{TEXT("[a]\nkey = abc\n  def\n"), ":3: a continuation line"},
+		{TEXT("[a]\nkey = abc\n\t[b]\n"), ":3: a continuation line"},
+		{TEXT("[a]\nnot a line\nbad = 1\n"), ":2: not an INI line"},
+		{TEXT("[a]\nx = 1\nbad = 1\n  more\n"), ":3: [a] bad: refused"},
+	};
+	char err[700], want[200];
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		const char *p = file("c.conf", cases[i].text, cases[i].len);
+		struct seen s = {0};
+		cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL,
+			     "case %zu loaded", i);
+		snprintf(want, sizeof want, "%s%s", p, cases[i].expect);
+		cr_assert(!strncmp(err, want, strlen(want)), "case %zu: \"%s\", want \"%s...\"", i,
+			  err, want);
+		cr_assert_null(strchr(err, '\n'));
+	}
+	/* a long line */
+	char longl[5000];
+	memset(longl, 'x', sizeof longl);
+	memcpy(longl, "[a]\nk = ", 8);
+	longl[sizeof longl - 1] = '\n';
+	const char *p = file("long.conf", longl, sizeof longl);
+	cr_assert_eq(hav_ini_parse_file(p, on_key, &(struct seen){0}, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, ":2: line longer than"), "%s", err);
+	/* what still loads: indented comments and blank lines, an indented first key of a
+	 * section */
+	struct seen s = {0};
+	p = file("ok.conf", TEXT("[a]\n  ; a comment\n\n  k = 1\nj = 2\n   # another\n"));
+	cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(s.n, 2);
+	cr_assert_str_eq(s.last, "[a] j = 2");
+}
+
+Test(inifile, only_a_regular_file_or_a_link_to_one, .init = setup, .fini = teardown)
+{
+	char fifo[96], link[96], flink[96], sub[96], err[700];
+	const char *good = file("good.conf", TEXT("[a]\nk = v\n"));
+	snprintf(fifo, sizeof fifo, "%s/fifo.conf", dir);
+	snprintf(link, sizeof link, "%s/link.conf", dir);
+	snprintf(flink, sizeof flink, "%s/flink.conf", dir);
+	snprintf(sub, sizeof sub, "%s/sub.conf", dir);
+	cr_assert_eq(mkfifo(fifo, 0600), 0);
+	cr_assert_eq(symlink(good, link), 0);
+	cr_assert_eq(symlink(fifo, flink), 0);
+	cr_assert_eq(mkdir(sub, 0700), 0);
+	alarm(10); /* a FIFO waited on is a failure, not a hang */
+	const struct { const char *path, *expect; } bad[] = {
+		{fifo, ": a FIFO, not a regular file"},
+		{flink, ": a FIFO, not a regular file"},
+		{sub, ": a directory, not a regular file"},
+		{"/dev/null", ": a character device, not a regular file"},
+	};
+	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+		char want[200];
+		cr_assert_eq(hav_ini_parse_file(bad[i].path, on_key, &(struct seen){0}, err,
+						sizeof err), -EINVAL, "%s loaded", bad[i].path);
+		snprintf(want, sizeof want, "%s%s", bad[i].path, bad[i].expect);
+		cr_assert_str_eq(err, want);
+	}
+	struct seen s = {0};
+	cr_assert_eq(hav_ini_parse_file(link, on_key, &s, err, sizeof err), 0, "%s", err);
+	cr_assert_str_eq(s.last, "[a] k = v");
+	alarm(0);
+}
