@@ -38,6 +38,22 @@ verify_linked() { # verify_linked WHAT DIR STORE: every export of DIR, oldest fi
 		echo "$what: $(basename "$f"): $(tr '\n' ' ' <"$T/vr.out")"
 	done
 }
+fleet_until() { # fleet_until WHAT CONF LOG PATTERN < FEED: a havfleet on CONF (its log LOG)
+	# fed FEED's lines by fleetfeed, until LOG holds PATTERN (20 s at most); both stopped
+	local what=$1 conf=$2 log=$3 pat=$4 fp pp
+	"$FLEET" --config "$conf" --duration 30 2>"$log" &
+	fp=$!
+	"$FF" pub 30 <&0 2>"$log.pub" &
+	pp=$!
+	for _ in $(seq 200); do
+		grep -q -- "$pat" "$log" && break
+		sleep 0.1
+	done
+	kill -TERM "$fp"
+	wait "$fp" || fail "$what: havfleet exit $?"
+	kill "$pp" 2>/dev/null || true
+	wait "$pp" 2>/dev/null || true
+}
 openssl genpkey -algorithm ed25519 -out "$T/site.pem" 2>/dev/null
 openssl pkey -in "$T/site.pem" -pubout -out "$T/site.pub"
 openssl genpkey -algorithm ed25519 -out "$T/other.pem" 2>/dev/null
@@ -446,21 +462,10 @@ wait 2>/dev/null || true
 mkdir -p "$T/kexports"
 conf kr "$T/kr.db" "$T/site.pem"
 printf 'retention_days = 1\nexport_dir = %s\n' "$T/kexports" >>"$T/kr.conf"
-"$FLEET" --config "$T/kr.conf" --duration 30 2>"$T/fkr.log" &
-FKR=$!
 for d in $(seq -w 1 20); do
 	echo "drill-a op-1 2026-09-$d 4.0 600 0 0 1"
 	echo "drill-b op-2 2026-09-$d 3.0 300 0 0 1"
-done | "$FF" pub 30 2>"$T/pubkr.log" &
-PUBKR=$!
-for _ in $(seq 200); do
-	grep -q "days before 2026-09-19) moved to" "$T/fkr.log" && break
-	sleep 0.1
-done
-kill -TERM "$FKR"
-wait "$FKR" || fail "havfleet on the backlog: exit $?"
-kill "$PUBKR" 2>/dev/null || true
-wait 2>/dev/null || true
+done | fleet_until "havfleet on the backlog" "$T/kr.conf" "$T/fkr.log" "days before 2026-09-19) moved to"
 grep "moved to" "$T/fkr.log" || fail "no retention of the backlog: $(grep 'record store' "$T/fkr.log")"
 steps=$(grep -c "moved to" "$T/fkr.log")
 grep -q "days before 2026-09-08) moved to" "$T/fkr.log" &&
@@ -473,8 +478,6 @@ echo "retention of a backlog: $steps exports, a week each at most, all verified 
 mkdir -p "$T/exports"
 conf r "$T/r.db" "$T/site.pem"
 printf 'retention_days = 2\nexport_dir = %s\n' "$T/exports" >>"$T/r.conf"
-"$FLEET" --config "$T/r.conf" --duration 30 2>"$T/fr.log" &
-FR=$!
 {
 	for d in 01 02 03 04 05 06; do
 		echo "drill-a op-1 2026-10-$d 4.0 1800 0 0 1"
@@ -482,16 +485,7 @@ FR=$!
 		echo "sleep 1.3"
 	done
 	echo "sleep 30"
-} | "$FF" pub 30 2>"$T/pubr.log" &
-PUBR=$!
-for _ in $(seq 200); do
-	grep -q "days before 2026-10-04) moved to" "$T/fr.log" && break
-	sleep 0.1
-done
-kill -TERM "$FR"
-wait "$FR" || fail "havfleet with retention: exit $?"
-kill "$PUBR" 2>/dev/null || true
-wait 2>/dev/null || true
+} | fleet_until "havfleet with retention" "$T/r.conf" "$T/fr.log" "days before 2026-10-04) moved to"
 grep -q "days before 2026-10-04) moved to $T/exports/records-before-2026-10-04-at-" "$T/fr.log" ||
 	fail "no retention at the rollover: $(grep 'record store' "$T/fr.log")"
 # every file verifies with the site's key, and each export ends where the next file starts
@@ -511,18 +505,8 @@ PY
 "$PYTHON" -c 'import sqlite3,sys; sqlite3.connect(sys.argv[1]).execute(f"VACUUM INTO {sys.argv[2]!r}")' \
 	"$T/r.db" "$T/r-before.db"
 rows "$T/r-before.db" >"$T/r-before.rows"
-"$FLEET" --config "$T/r.conf" --duration 30 2>"$T/fl.log" &
-FL=$!
-echo "drill-a op-1 2026-10-02 4.5 2400 0 0 1" | "$FF" pub 30 2>"$T/publ.log" &
-PUBL=$!
-for _ in $(seq 200); do
-	grep -q "ALERT record store: 1 partial of closed days not stored" "$T/fl.log" && break
-	sleep 0.1
-done
-kill -TERM "$FL"
-wait "$FL" || fail "havfleet with a late partial: exit $?"
-kill "$PUBL" 2>/dev/null || true
-wait 2>/dev/null || true
+echo "drill-a op-1 2026-10-02 4.5 2400 0 0 1" | fleet_until "havfleet with a late partial" \
+	"$T/r.conf" "$T/fl.log" "ALERT record store: 1 partial of closed days not stored"
 grep -q "ALERT record store: 1 partial of closed days not stored (1 so far, the last 2026-10-02/op-1/drill-a): the days before the last prune's boundary are in its export" "$T/fl.log" ||
 	fail "a late partial of a pruned day: $(grep 'record store' "$T/fl.log")"
 rows "$T/r.db" >"$T/r-after.rows"
