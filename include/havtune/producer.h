@@ -38,7 +38,7 @@ typedef struct hav_producer_config {
 	unsigned present;        /**< mask of slots carried (bit = enum hav_shm_slot), 1..0x3f */
 	int channel_map[HAV_SHM_SLOTS]; /**< sensor channel per slot, -1 absent (information for havd) */
 	uint32_t capacity;       /**< ring frames, power of two; 0 = about 2 s of frames */
-	double timeout_s;        /**< how long attach waits for havd's answer, s, > 0 */
+	double timeout_s;        /**< how long attach waits to connect and for havd's answer, s, > 0 */
 } hav_producer_config;
 
 /**
