@@ -19,11 +19,22 @@
 #include "cli.h"
 #include "havvalve.h"
 
-static volatile sig_atomic_t valve_stop_sig;
+static volatile sig_atomic_t valve_stop_sig, valve_hup;
 
+/* HUP is havd's reload; havvalve has nothing to reload, and a reload must not move the valve:
+ * it stays and says so. Any other signal we catch ends it through the safe state. */
 static void valve_on_signal(int sig)
 {
-	valve_stop_sig = sig;
+	if (sig == SIGHUP)
+		valve_hup = 1;
+	else
+		valve_stop_sig = sig;
+}
+
+static const char *valve_stop_name(int sig)
+{
+	return sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : sig == SIGQUIT ? "SIGQUIT"
+	       : "error";
 }
 
 static void usage(FILE *f)
@@ -232,6 +243,12 @@ static int valve_loop(struct valve_run *r, dds_entity_t pp, dds_entity_t rd)
 	if (sd_watchdog_enabled(0, &wd_usec) <= 0)
 		wd_usec = 0;
 	while (!rc && !valve_stop_sig) {
+		if (valve_hup) {
+			valve_hup = 0;
+			valve_log(VALVE_NOTICE, "%s: SIGHUP ignored: nothing to reload (a restart "
+				  "reads the configuration); the output stays as it is",
+				  r->c->device_id);
+		}
 		/* 50 ms: the timeout's resolution and the latency of SIGTERM */
 		if ((wrc = dds_waitset_wait(ws, NULL, 0, DDS_MSECS(50))) < 0) {
 			valve_log(VALVE_ERR, "DDS waitset: %s", dds_strretcode(wrc));
@@ -273,10 +290,19 @@ int main(int argc, char **argv)
 	 * dds/secure/roles: it reads set-points only): one line and exit 2 when bad */
 	if (hav_dds_security_check("havvalve") < 0)
 		return HAV_EXIT_USAGE;
+	/* every signal whose default would end us with the valve where it is, or whose death
+	 * systemd counts as clean (HUP, PIPE) and so would not restart us; the results are not
+	 * checked: sigaction cannot fail for these signals and a valid handler */
 	memset(&sa, 0, sizeof sa);
 	sa.sa_handler = valve_on_signal;
 	sigaction(SIGTERM, &sa, NULL);
 	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGQUIT, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
+	/* a reader of stderr gone (a closed pipe, journald restarted): the log line is lost, the
+	 * valve is not */
+	sa.sa_handler = SIG_IGN;
+	sigaction(SIGPIPE, &sa, NULL);
 	r.c = &c;
 	valve_follow_init(&r.f, &c);
 	if (!(r.out = valve_output_open(&c, err, sizeof err))) {
@@ -301,9 +327,9 @@ int main(int argc, char **argv)
 		rc = -1;
 	} else {
 		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %.4g %s, raw %lld (%s)",
-			  c.device_id, valve_stop_sig == SIGINT ? "SIGINT" : valve_stop_sig ?
-			  "SIGTERM" : "error", valve_state_name(&r.f, st, sizeof st), r.f.level,
-			  valve_output_unit(r.out), raw, valve_output_name(r.out));
+			  c.device_id, valve_stop_name(valve_stop_sig),
+			  valve_state_name(&r.f, st, sizeof st), r.f.level, valve_output_unit(r.out),
+			  raw, valve_output_name(r.out));
 	}
 	dds_delete(pp); /* unchecked: at exit, after the safe state was written */
 	valve_output_close(r.out);

@@ -3,7 +3,8 @@
 # havvalve through fixture sysfs trees (--sysfs-root, the test seam): an IIO DAC fed by a real
 # DDS publisher (tests/integ/setpub.c: out-of-range, non-finite and stale set-points) and a
 # PWM channel fed by a real havd --sim. Set-points become the right raw values; clamped or
-# ignored with one log line; the timeout safes the valve; SIGTERM leaves the safe state;
+# ignored with one log line; the timeout safes the valve; SIGTERM and SIGQUIT leave the safe
+# state, SIGHUP leaves it following with one line, a closed stderr does not kill it;
 # bad configuration exits 2 naming the file, line and key.
 . "$(dirname "$0")/havd_common.bash"
 V="$HAV_BIN/havvalve"
@@ -150,6 +151,52 @@ wait "$PPID_" || true
 n=$(grep -cE "rig-1: (safe|following|exit)" "$T/valve.log")
 [ "$n" = 5 ] || vfail "$n transition lines, expected 5"
 echo "iio: raw $(raw_of 1000) at 1000 Pa, $(raw_of 45000) clamped, safe $safe after $ms ms"
+
+# --- signals: HUP (havd's reload) leaves the valve following, with one line; QUIT ends it as
+# TERM does (a death by HUP or QUIT left the valve at its set-point, and systemd counts one by
+# HUP as clean: no restart)
+: >"$T/valve.log"
+HAV_SYSFS_ROOT=$R "$V" --config "$T/iio.conf" --device-id rig-3 2>>"$T/valve.log" &
+VPID=$!
+echo 0 >"$D/out_voltage1_raw"
+wait_value "$D/out_voltage1_raw" "$safe" || vfail "rig-3: not safe at start"
+rm -f "$T/pub"; mkfifo "$T/pub"
+"$PUB" rig-3 <"$T/pub" &
+PPID_=$!
+exec 3>"$T/pub"
+echo wait >&3
+echo "1000 tracking" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 1000)" || vfail "rig-3: 1000 Pa: raw $(cat "$D/out_voltage1_raw")"
+kill -HUP "$VPID"
+sleep 0.3 # well within the 2-s timeout of the 1000 Pa
+kill -0 "$VPID" 2>/dev/null || vfail "SIGHUP ended havvalve"
+[ "$(cat "$D/out_voltage1_raw")" = "$(raw_of 1000)" ] || vfail "SIGHUP moved the output"
+[ "$(grep -c "rig-3: SIGHUP ignored: nothing to reload" "$T/valve.log")" = 1 ] || vfail "not one SIGHUP line"
+# (bash starts a background job with QUIT ignored: havvalve's handler must replace that)
+kill -QUIT "$VPID"
+for _ in $(seq 100); do kill -0 "$VPID" 2>/dev/null || break; sleep 0.02; done
+kill -0 "$VPID" 2>/dev/null && vfail "still running 2 s after SIGQUIT"
+rc=0; wait "$VPID" || rc=$?
+VPID=""
+[ "$rc" = 0 ] || vfail "exit $rc on SIGQUIT"
+[ "$(cat "$D/out_voltage1_raw")" = "$safe" ] || vfail "SIGQUIT did not leave the safe state"
+logged "rig-3: exit (SIGQUIT): left safe (stiff 40000 Pa)"
+exec 3>&-
+wait "$PPID_" || true
+# stderr a pipe whose reader went (journald restarted): the lines are lost, not the valve
+rm -f "$T/errpipe"; mkfifo "$T/errpipe"
+echo 0 >"$D/out_voltage1_raw"
+HAV_SYSFS_ROOT=$R "$V" --config "$T/iio.conf" --device-id rig-4 2>"$T/errpipe" &
+VPID=$!
+exec 4<"$T/errpipe"
+exec 4<&-
+wait_value "$D/out_voltage1_raw" "$safe" || vfail "rig-4: not safe at start"
+sleep 0.2
+kill -TERM "$VPID" 2>/dev/null || true
+rc=0; wait "$VPID" || rc=$?
+VPID=""
+[ "$rc" = 0 ] || fail "exit $rc with stderr a closed pipe (SIGPIPE)"
+echo "signals: HUP kept 1000 Pa with one line; QUIT and TERM on a closed pipe left the safe state"
 
 # --- PWM with a table map and the vent safe state, following a real havd --sim
 R=$T/sys-pwm

@@ -2,8 +2,9 @@
 # SPDX-License-Identifier: MIT
 # havvalve under systemd's protocol: the example config checks; a notify-socket harness sees
 # READY=1 only after the valve is in the safe state, WATCHDOG=1 pings, STOPPING=1 at SIGTERM;
-# the template unit havvalve@.service verifies clean, with an exposure level <= 2.5
-# (systemd-analyze; that part is skipped where it is not installed).
+# the template unit havvalve@.service restarts every end but a stop and a bad configuration,
+# and verifies clean, with an exposure level <= 2.5 (systemd-analyze; that part is skipped
+# where it is not installed).
 . "$(dirname "$0")/havd_common.bash"
 V="$HAV_BIN/havvalve"
 "$V" --config systemd/havvalve.conf --check-config >/dev/null || fail "example config"
@@ -46,6 +47,11 @@ rc=0; wait "$VPID" || rc=$?
 sleep 0.2
 grep -q "STOPPING=1" "$T/notes" || fail "no STOPPING=1"
 echo "notify: READY=1 in the safe state, $n watchdog pings in 2 s, STOPPING=1"
+
+# a valve driver not running leaves the regulator at its last value: every end but a stop is
+# restarted (a clean exit too), a bad configuration (exit 2) is not
+grep -qx "Restart=always" systemd/havvalve@.service || fail "the unit is not Restart=always"
+grep -qx "RestartPreventExitStatus=2" systemd/havvalve@.service || fail "the unit restarts exit 2"
 
 command -v systemd-analyze >/dev/null || { echo "SKIP: systemd-analyze is not installed"; exit 77; }
 sed "s|/usr/local/bin/havvalve|$V|" systemd/havvalve@.service >"$T/havvalve@rig-1.service"
