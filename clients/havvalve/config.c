@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -100,15 +101,18 @@ static const char *valve_choice_list(const valve_choice *ch, char *buf, size_t n
 static int valve_key_set(valve_config *c, const valve_key *k, const char *v, char *err,
 			 size_t errlen)
 {
-	char *field = (char *)c + k->off, why[200], list[128];
+	char *field = (char *)c + k->off, why[200], list[128], q[80];
 	double d;
 	long l;
 
+	/* the value as a message quotes it: a newline in a file's value or an option must not
+	 * forge a line of the journal */
+	(void)hav_device_id_escape(q, sizeof q, v, SIZE_MAX); /* a cut one ends in "..." */
 	switch (k->type) {
 	case V_STRING:
 		if (strlen(v) < (size_t)k->lo || strlen(v) > (size_t)k->hi) {
 			snprintf(err, errlen, "[%s] %s: \"%s\": expected %g..%g characters",
-				 k->section, k->name, v, k->lo, k->hi);
+				 k->section, k->name, q, k->lo, k->hi);
 			return -EINVAL;
 		}
 		snprintf(field, k->size, "%s", v);
@@ -135,7 +139,7 @@ static int valve_key_set(valve_config *c, const valve_key *k, const char *v, cha
 				*(int *)(void *)field = ch->value;
 				return 0;
 			}
-		snprintf(why, sizeof why, "%s: \"%s\" is unknown (expected %s)", k->name, v,
+		snprintf(why, sizeof why, "%s: \"%s\" is unknown (expected %s)", k->name, q,
 			 valve_choice_list(k->choices, list, sizeof list));
 		break;
 	case V_BOOL:
@@ -147,7 +151,7 @@ static int valve_key_set(valve_config *c, const valve_key *k, const char *v, cha
 			*(int *)(void *)field = 0;
 			return 0;
 		}
-		snprintf(why, sizeof why, "%s: \"%s\" is not a boolean (true or false)", k->name, v);
+		snprintf(why, sizeof why, "%s: \"%s\" is not a boolean (true or false)", k->name, q);
 		break;
 	}
 	snprintf(err, errlen, "[%s] %s", k->section, why);
@@ -202,12 +206,19 @@ int valve_config_file(valve_config *c, const char *path, char *err, size_t errle
 	return hav_ini_parse_file(path, valve_ini_key, c, err, errlen) < 0 ? -EINVAL : 0;
 }
 
+/* The first 20 bytes of a table's text at a bad point, escaped. */
+static const char *valve_quote20(const char *s, char *buf, size_t n)
+{
+	(void)hav_device_id_escape(buf, n, s, 20); /* 20 bytes fit in 84 */
+	return buf;
+}
+
 /* "P:OUT, P:OUT, ..." (commas or blanks between the points). */
 static int valve_table_parse(const char *s, double *p, double *out, int *n, char *err,
 			     size_t errlen)
 {
 	const char *q = s;
-	char *end;
+	char *end, e[84];
 
 	*n = 0;
 	for (;;) {
@@ -222,13 +233,15 @@ static int valve_table_parse(const char *s, double *p, double *out, int *n, char
 		errno = 0;
 		p[*n] = strtod(q, &end);
 		if (end == q || *end != ':' || errno) {
-			snprintf(err, errlen, "table: point %d: \"%.20s\" is not PA:OUTPUT", *n + 1, q);
+			snprintf(err, errlen, "table: point %d: \"%s\" is not PA:OUTPUT", *n + 1,
+				 valve_quote20(q, e, sizeof e));
 			return -EINVAL;
 		}
 		q = end + 1;
 		out[*n] = strtod(q, &end);
 		if (end == q || errno || (*end && *end != ',' && *end != ' ' && *end != '\t')) {
-			snprintf(err, errlen, "table: point %d: \"%.20s\" is not a number", *n + 1, q);
+			snprintf(err, errlen, "table: point %d: \"%s\" is not a number", *n + 1,
+				 valve_quote20(q, e, sizeof e));
 			return -EINVAL;
 		}
 		q = end;
@@ -236,19 +249,38 @@ static int valve_table_parse(const char *s, double *p, double *out, int *n, char
 	}
 }
 
+static int valve_has_control(const char *s)
+{
+	for (; *s; s++)
+		if ((unsigned char)*s < 0x20 || *s == 0x7f)
+			return 1;
+	return 0;
+}
+
 int valve_config_finish(valve_config *c, const char *where, char *err, size_t errlen)
 {
-	char why[300];
+	char why[300], q[120];
 	int rc;
 
+	/* every value quoted escaped: --device-id and the file are another's text */
 	if (!hav_device_id_valid(c->device_id)) {
-		snprintf(why, sizeof why, "[valve] device_id: \"%s\" is not " HAV_DEVICE_ID_RULE,
-			 c->device_id);
+		(void)hav_device_id_escape(q, sizeof q, c->device_id, SIZE_MAX);
+		snprintf(why, sizeof why, "[valve] device_id: \"%s\" is not " HAV_DEVICE_ID_RULE, q);
 		goto bad;
 	}
 	if (!hav_topic_prefix_valid(c->topic_prefix)) {
+		(void)hav_device_id_escape(q, sizeof q, c->topic_prefix, SIZE_MAX);
 		snprintf(why, sizeof why, "[dds] topic_prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE,
-			 c->topic_prefix);
+			 q);
+		goto bad;
+	}
+	/* the paths made of these are quoted in every output error: no control byte in them */
+	if (valve_has_control(c->sysfs_root) || valve_has_control(c->iio_device)) {
+		int root = valve_has_control(c->sysfs_root);
+		(void)hav_device_id_escape(q, sizeof q, root ? c->sysfs_root : c->iio_device,
+					   SIZE_MAX);
+		snprintf(why, sizeof why, "[output] %s: \"%s\" holds a control character",
+			 root ? "sysfs_root" : "iio_device", q);
 		goto bad;
 	}
 	if (c->p_min_pa >= c->p_max_pa) {

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // havvalve: the set-point -> output state machine and its safety rules (see havvalve.h).
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -95,7 +96,11 @@ int valve_follow_sample(valve_follow *f, double p_pa, const char *mode, double a
 	if (f->state != VALVE_FOLLOWING) {
 		f->state = VALVE_FOLLOWING;
 		f->level = level;
-		snprintf(f->why, sizeof f->why, "set-point received (mode %s)", mode);
+		/* any DDS writer on the domain chooses the mode: escaped, or a newline in it would
+		 * forge a line of the journal, "<0>" and all */
+		char m[64];
+		(void)hav_device_id_escape(m, sizeof m, mode, SIZE_MAX); /* a cut one ends in ... */
+		snprintf(f->why, sizeof f->why, "set-point received (mode %s)", m);
 		return VALVE_TRANSITION;
 	}
 	if (level == f->level)

@@ -5,6 +5,7 @@
 #include <getopt.h>
 #include <math.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -66,7 +67,7 @@ static int valve_setup(int argc, char **argv, valve_config *c, int *check_only)
 {
 	const char *cfg = NULL, *dev = NULL, *root = NULL;
 	long domain = -2;
-	char err[600];
+	char err[600], q[80]; /* q: an argument quoted escaped (it goes to the journal) */
 
 	static const struct option opts[] = {
 		{"help", no_argument, NULL, 'h'}, {"config", required_argument, NULL, 'c'},
@@ -90,13 +91,15 @@ static int valve_setup(int argc, char **argv, valve_config *c, int *check_only)
 			break;
 		case 'k': *check_only = 1; break;
 		default:
+			(void)hav_device_id_escape(q, sizeof q, argv[optind - 1], SIZE_MAX);
 			fprintf(stderr, "havvalve: %s: unknown option or missing value (see --help)\n",
-				argv[optind - 1]);
+				q);
 			return HAV_EXIT_USAGE;
 		}
 	}
 	if (optind < argc) {
-		fprintf(stderr, "havvalve: %s: unexpected argument (see --help)\n", argv[optind]);
+		(void)hav_device_id_escape(q, sizeof q, argv[optind], SIZE_MAX);
+		fprintf(stderr, "havvalve: %s: unexpected argument (see --help)\n", q);
 		return HAV_EXIT_USAGE;
 	}
 	if (valve_config_defaults(c, err, sizeof err) < 0 ||

@@ -10,6 +10,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -48,7 +49,7 @@ static int valve_read_text(const char *path, char *buf, size_t n)
 /* A number from a sysfs attribute; -ENOENT when it is not there. */
 static int valve_read_number(const char *path, double *v, char *err, size_t errlen)
 {
-	char buf[64], *end;
+	char buf[64], q[80], *end;
 	int rc = valve_read_text(path, buf, sizeof buf);
 
 	if (rc < 0)
@@ -56,7 +57,9 @@ static int valve_read_number(const char *path, double *v, char *err, size_t errl
 	errno = 0;
 	*v = strtod(buf, &end);
 	if (end == buf || *end || errno || !isfinite(*v)) {
-		snprintf(err, errlen, "%s: \"%s\" is not a number", path, buf);
+		/* a driver's text, escaped: it goes to the journal */
+		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX);
+		snprintf(err, errlen, "%s: \"%s\" is not a number", path, q);
 		return -EINVAL;
 	}
 	return 0;

@@ -41,6 +41,14 @@ printf '[map]\nkind = table\ntable = 0:0, 500:1, 400:2\n' | bad_config "[map] ta
 printf '[map]\nkind = table\ntable = 0:0 500\n' | bad_config "[map] table: point 2"
 printf '[output]\nbackend = pwm\n[map]\noutput_max = 10\n' | bad_config "a PWM output is a duty fraction"
 printf 'this is not ini\n' | bad_config "bad.conf:1: not an INI line"
+# another's text is quoted escaped: a control byte of a value, a newline of an option
+printf '[output]\nbackend = x\033y\n' | bad_config '[output] backend: "x\x1by" is unknown'
+printf '[output]\nsysfs_root = /tmp/\033x\n' | bad_config '[output] sysfs_root: "/tmp/\x1bx" holds a control'
+set +e
+"$V" --device-id $'a\n<0>havvalve: forged' --check-config 2>"$T/err"; rc=$?
+set -e
+[ "$rc" = 2 ] && [ "$(wc -l <"$T/err")" = 1 ] && grep -qF 'device_id: "a\n<0>havvalve: forged" is not' "$T/err" ||
+	fail "--device-id with a newline: exit $rc: $(cat "$T/err")"
 
 # --- IIO: a 12-bit DAC found by name, per-channel scale and offset over the shared scale
 R=$T/sys-iio
@@ -165,8 +173,13 @@ rm -f "$T/pub"; mkfifo "$T/pub"
 PPID_=$!
 exec 3>"$T/pub"
 echo wait >&3
-echo "1000 tracking" >&3
+# a hostile mode (any DDS writer on the domain chooses it): a newline, a line of journald's
+# emergency priority after it, ESC; 15 bytes, string<15>
+echo '1000 t\n<0>havvalve:\x1b' >&3
 wait_value "$D/out_voltage1_raw" "$(raw_of 1000)" || vfail "rig-3: 1000 Pa: raw $(cat "$D/out_voltage1_raw")"
+[ "$(grep -cF 'rig-3: following: set-point received (mode t\n<0>havvalve:\x1b): 1000 Pa' "$T/valve.log")" = 1 ] ||
+	vfail "the hostile mode is not one escaped line"
+! grep -qv '^<[3-7]>havvalve: rig-3: ' "$T/valve.log" || vfail "a line not havvalve's own: $(grep -v '^<[3-7]>havvalve: rig-3: ' "$T/valve.log")"
 kill -HUP "$VPID"
 sleep 0.3 # well within the 2-s timeout of the 1000 Pa
 kill -0 "$VPID" 2>/dev/null || vfail "SIGHUP ended havvalve"

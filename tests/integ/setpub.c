@@ -5,7 +5,8 @@
 //
 //   setpub DEVICE   then lines on standard input:
 //     wait              wait (up to 10 s) until a reader has matched
-//     P [MODE]          write a set-point of P Pa (a number, nan or inf), mode MODE (tracking)
+//     P [MODE]          write a set-point of P Pa (a number, nan or inf), mode MODE (tracking;
+//                       \n, \t, \\ and \xHH in it stand for their bytes: a hostile mode)
 //     age S P [MODE]    the same with a source timestamp S seconds in the past
 //     sleep S           sleep S seconds
 //   EOF: the writer is deleted (the reader sees it go) and setpub exits 0.
@@ -32,10 +33,31 @@ static int wait_matched(dds_entity_t wr)
 	return -1;
 }
 
+/* MODE's escapes into out (cut to n - 1 bytes, as the IDL's string<15> is). */
+static void unescape(char *out, size_t n, const char *s)
+{
+	size_t k = 0;
+
+	for (; *s && k + 1 < n; s++) {
+		unsigned v;
+		int used = 0;
+		if (*s != '\\' || !s[1]) {
+			out[k++] = *s;
+		} else if (s[1] == 'x' && sscanf(s + 2, "%2x%n", &v, &used) == 1) {
+			out[k++] = (char)v;
+			s += 1 + used;
+		} else {
+			s++;
+			out[k++] = *s == 'n' ? '\n' : *s == 't' ? '\t' : *s;
+		}
+	}
+	out[k] = '\0';
+}
+
 int main(int argc, char **argv)
 {
 	const char *prefix = getenv("HAV_TOPIC_PREFIX");
-	char line[256], mode[16];
+	char line[256], mode[64];
 	dds_entity_t pp, tp, wr;
 	dds_qos_t *q;
 
@@ -78,12 +100,12 @@ int main(int argc, char **argv)
 			continue;
 		}
 		dds_time_t ts = dds_time();
-		if (sscanf(line, "age %lf %lf %15s", &s, &p, mode) >= 2)
+		if (sscanf(line, "age %lf %lf %63s", &s, &p, mode) >= 2)
 			ts -= (dds_time_t)(s * 1e9);
-		else if ((n = sscanf(line, "%lf %15s", &p, mode)) < 1)
+		else if ((n = sscanf(line, "%lf %63s", &p, mode)) < 1)
 			continue;
 		sp.pressure_pa = p;
-		snprintf(sp.mode, sizeof sp.mode, "%s", mode);
+		unescape(sp.mode, sizeof sp.mode, mode);
 		sp.target_f_i_hz = NAN;
 		sp.f_op_hz = NAN;
 		sp.transmissibility = NAN;
