@@ -118,6 +118,21 @@ long hav_valvemap_iio_raw(double volts, double scale_mv, double offset, long raw
 	return (long)r;
 }
 
+double hav_valvemap_iio_volts(long raw, double scale_mv, double offset)
+{
+	return ((double)raw + offset) * scale_mv * 1e-3;
+}
+
+void hav_valvemap_range(const hav_valvemap *m, double *lo, double *hi)
+{
+	*lo = *hi = hav_valvemap_output(m, m->p_min_pa);
+	for (int i = -1; i < m->n; i++) {
+		double o = hav_valvemap_output(m, i < 0 ? m->p_max_pa : m->p[i]);
+		*lo = o < *lo ? o : *lo;
+		*hi = o > *hi ? o : *hi;
+	}
+}
+
 long long hav_valvemap_pwm_duty(double frac, long long period_ns)
 {
 	if (period_ns <= 0 || !(frac > 0.0))

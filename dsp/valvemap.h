@@ -65,6 +65,20 @@ double hav_valvemap_output(const hav_valvemap *m, double p_pa);
 long hav_valvemap_iio_raw(double volts, double scale_mv, double offset, long raw_min,
 			  long raw_max);
 /**
+ * The output an IIO DAC code gives, the inverse of hav_valvemap_iio_raw within the codes.
+ * @param raw       the code
+ * @param scale_mv  the channel's _scale, mV per step, > 0
+ * @param offset    the channel's _offset, steps
+ * @return volts ((raw + offset) x scale / 1000)
+ */
+double hav_valvemap_iio_volts(long raw, double scale_mv, double offset);
+/**
+ * The lowest and highest output the map gives for any pressure (its outputs at p_min, p_max
+ * and its points, clamped: a piecewise linear map has its extremes there).
+ * @param lo, hi  receive them, lo <= hi
+ */
+void hav_valvemap_range(const hav_valvemap *m, double *lo, double *hi);
+/**
  * The duty cycle of a PWM channel for a duty fraction, rounded and clamped to [0, period].
  * @param frac       0..1 (clamped; NAN gives 0)
  * @param period_ns  > 0

@@ -97,6 +97,52 @@ Test(valvemap, iio_raw)
 	cr_assert_eq(hav_valvemap_iio_raw(1.0, 1.2, INFINITY, 7, 4095), 7);
 }
 
+Test(valvemap, iio_volts_inverts_raw)
+{
+	/* (raw + offset) x scale: 4095 codes of 1.220703125 mV are 4.999 V, not 5 */
+	HAV_CHECK_DELTA(hav_valvemap_iio_volts(4095, 1.220703125, 0), 4.998779296875, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_iio_volts(0, 1.220703125, 8), 0.009765625, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_iio_volts(2040, 1.220703125, 8), 2.5, 1e-12);
+	/* within the codes, a level comes back within half a code (0.6104 mV) */
+	for (double v = 0.0; v <= 4.99; v += 0.0137) {
+		long r = hav_valvemap_iio_raw(v, 1.220703125, 8, 0, 4095);
+		if (r > 0)
+			HAV_CHECK_DELTA(hav_valvemap_iio_volts(r, 1.220703125, 8), v, 0.6104e-3);
+	}
+	/* beyond them it does not: 8.889 V on a 5-V DAC is 4095 codes, 4.999 V (the review's
+	 * stiff state that was not one) */
+	long r = hav_valvemap_iio_raw(40000.0 * 10 / 45000, 1.220703125, 0, 0, 4095);
+	cr_assert_eq(r, 4095);
+	cr_assert(hav_valvemap_iio_volts(r, 1.220703125, 0) < 5.0);
+}
+
+Test(valvemap, range)
+{
+	hav_valvemap m;
+	double lo, hi;
+	/* the default map: 0..10 V over 0..45 kPa */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000, 0, 0, 10, err, sizeof err), 0);
+	hav_valvemap_range(&m, &lo, &hi);
+	HAV_CHECK_DELTA(lo, 0.0, 1e-12);
+	HAV_CHECK_DELTA(hi, 10.0, 1e-12);
+	/* limits the map never reaches are not its range: 0..4.5 V within 0..10 */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 1e-4, 0, 0, 10, err, sizeof err), 0);
+	hav_valvemap_range(&m, &lo, &hi);
+	HAV_CHECK_DELTA(lo, 0.0, 1e-12);
+	HAV_CHECK_DELTA(hi, 4.5, 1e-12);
+	/* a falling map, and the output limits binding */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 1000, -0.01, 9, 1, 8, err, sizeof err), 0);
+	hav_valvemap_range(&m, &lo, &hi);
+	HAV_CHECK_DELTA(lo, 1.0, 1e-12);
+	HAV_CHECK_DELTA(hi, 8.0, 1e-12);
+	/* a table whose extreme is an inner point */
+	const double p[] = {0, 500, 1000}, o[] = {1, 3, 2};
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, 3, 0, 5, err, sizeof err), 0);
+	hav_valvemap_range(&m, &lo, &hi);
+	HAV_CHECK_DELTA(lo, 1.0, 1e-12);
+	HAV_CHECK_DELTA(hi, 3.0, 1e-12);
+}
+
 Test(valvemap, pwm_duty)
 {
 	cr_assert_eq(hav_valvemap_pwm_duty(0.15, 100000), 15000);

@@ -262,6 +262,7 @@ int valve_config_finish(valve_config *c, const char *where, char *err, size_t er
 	char why[300], q[120];
 	int rc;
 
+	snprintf(c->where, sizeof c->where, "%s", where);
 	/* every value quoted escaped: --device-id and the file are another's text */
 	if (!hav_device_id_valid(c->device_id)) {
 		(void)hav_device_id_escape(q, sizeof q, c->device_id, SIZE_MAX);

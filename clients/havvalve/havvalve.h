@@ -36,6 +36,7 @@ typedef struct valve_config {
 	char table[1024];        /**< "P:OUT, P:OUT, ..." */
 	double vent_output;      /**< output of the vent state (V or duty fraction) */
 	hav_valvemap map;        /**< built by valve_config_finish */
+	char where[256];         /**< the configuration's name (its file) for messages */
 } valve_config;
 
 /** Built-in defaults, then the environment ($HAV_CONFIG's [dds], $HAV_TOPIC_PREFIX,
@@ -72,6 +73,21 @@ typedef struct valve_output valve_output;
 valve_output *valve_output_open(const valve_config *c, char *err, size_t errlen);
 /** The raw value (IIO code or PWM duty, ns) an output level gives. */
 long long valve_output_raw(const valve_output *o, double level);
+/**
+ * Whether the levels the configuration can ask for are codes of the channel (IIO: raw_min..
+ * raw_max with its _scale and _offset; a PWM duty fraction always is). The safe level must be:
+ * a safe state the DAC clamps is not safe.
+ * @param safe_level  the safe state's output level (V or duty)
+ * @return 0; 1 with a warning in err (part of the map's range is clamped to the nearest
+ *         code); -EINVAL with the refusal in err (the safe level is not a code), each naming
+ *         the configuration, its keys and the numbers
+ */
+int valve_output_check(const valve_output *o, const valve_config *c, double safe_level,
+		       char *err, size_t errlen);
+/** The output level a raw value gives (IIO: volts of the code; PWM: duty fraction). */
+double valve_output_level(const valve_output *o, long long raw);
+/** One raw step as an output level (V per code, or 1 / period). */
+double valve_output_step(const valve_output *o);
 /** Write a raw value when it differs from the last one written (PWM: enabled after the first
  *  write). @return 0, or -errno with the file named in err */
 int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen);

@@ -167,10 +167,25 @@ struct valve_run {
 	int writer_alive;
 };
 
+/* The level a raw value applies, "4.999 V", and the one asked for when the code was clamped
+ * ("4.999 V (8.889 V asked: beyond the codes)"): the log says what the regulator gets. */
+static const char *valve_level_text(const valve_output *o, double level, long long raw,
+				    char *buf, size_t n)
+{
+	double got = valve_output_level(o, raw);
+	const char *u = valve_output_unit(o);
+
+	if (fabs(got - level) > 0.5 * valve_output_step(o) * (1.0 + 1e-9))
+		snprintf(buf, n, "%.4g %s (%.4g %s asked: beyond the codes)", got, u, level, u);
+	else
+		snprintf(buf, n, "%.4g %s", got, u);
+	return buf;
+}
+
 /* Write the follow state's level; one log line for a transition. 0, or -1 (logged). */
 static int valve_apply(struct valve_run *r, int what)
 {
-	char err[1400], st[64], p[32];
+	char err[1400], st[64], p[32], lv[80];
 	long long raw = valve_output_raw(r->out, r->f.level);
 
 	if (what == VALVE_SAME)
@@ -184,9 +199,10 @@ static int valve_apply(struct valve_run *r, int what)
 	else
 		snprintf(p, sizeof p, "vent");
 	if (what == VALVE_TRANSITION)
-		valve_log(VALVE_NOTICE, "%s: %s: %s: %s -> %.4g %s, raw %lld (%s)", r->c->device_id,
-			  valve_state_name(&r->f, st, sizeof st), r->f.why, p, r->f.level,
-			  valve_output_unit(r->out), raw, valve_output_name(r->out));
+		valve_log(VALVE_NOTICE, "%s: %s: %s: %s -> %s, raw %lld (%s)", r->c->device_id,
+			  valve_state_name(&r->f, st, sizeof st), r->f.why, p,
+			  valve_level_text(r->out, r->f.level, raw, lv, sizeof lv), raw,
+			  valve_output_name(r->out));
 	else
 		valve_log(VALVE_DEBUG, "%s: %s -> raw %lld", r->c->device_id, p, raw);
 	return 0;
@@ -279,7 +295,7 @@ int main(int argc, char **argv)
 	valve_config c;
 	struct valve_run r = {0};
 	struct sigaction sa;
-	char err[1400], st[64];
+	char err[1400], st[64], lv[80];
 	int check_only = 0, rc;
 	dds_entity_t pp = 0, rd;
 
@@ -312,6 +328,15 @@ int main(int argc, char **argv)
 		valve_log(VALVE_ERR, "output: %s", err);
 		return HAV_EXIT_FAIL;
 	}
+	/* before anything is written: a safe level the DAC would clamp is a configuration that
+	 * cannot be made safe, refused as one (exit 2); the output keeps what it had */
+	if ((rc = valve_output_check(r.out, &c, r.f.level, err, sizeof err)) < 0) {
+		valve_log(VALVE_ERR, "%s: %s", c.device_id, err);
+		valve_output_close(r.out);
+		return HAV_EXIT_USAGE;
+	}
+	if (rc > 0)
+		valve_log(VALVE_WARN, "%s: %s", c.device_id, err);
 	/* the safe state first, before anything is known */
 	if (valve_apply(&r, VALVE_TRANSITION) < 0 || (rd = valve_reader(&c, &pp)) < 0) {
 		if (pp > 0)
@@ -329,10 +354,11 @@ int main(int argc, char **argv)
 		valve_log(VALVE_ERR, "exit: %s", err);
 		rc = -1;
 	} else {
-		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %.4g %s, raw %lld (%s)",
+		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %s, raw %lld (%s)",
 			  c.device_id, valve_stop_name(valve_stop_sig),
-			  valve_state_name(&r.f, st, sizeof st), r.f.level, valve_output_unit(r.out),
-			  raw, valve_output_name(r.out));
+			  valve_state_name(&r.f, st, sizeof st),
+			  valve_level_text(r.out, r.f.level, raw, lv, sizeof lv), raw,
+			  valve_output_name(r.out));
 	}
 	dds_delete(pp); /* unchecked: at exit, after the safe state was written */
 	valve_output_close(r.out);

@@ -231,6 +231,61 @@ long long valve_output_raw(const valve_output *o, double level)
 	return hav_valvemap_pwm_duty(level, o->period_ns);
 }
 
+double valve_output_level(const valve_output *o, long long raw)
+{
+	if (o->backend == VALVE_IIO)
+		return hav_valvemap_iio_volts((long)raw, o->scale_mv, o->offset);
+	return (double)raw / (double)o->period_ns;
+}
+
+double valve_output_step(const valve_output *o)
+{
+	return o->backend == VALVE_IIO ? o->scale_mv * 1e-3 : 1.0 / (double)o->period_ns;
+}
+
+/* Whether a level is off its code by more than the rounding's half a step: clamped. */
+static int valve_beyond(const valve_output *o, double level)
+{
+	double got = valve_output_level(o, valve_output_raw(o, level));
+
+	return fabs(got - level) > 0.5 * valve_output_step(o) * (1.0 + 1e-9);
+}
+
+int valve_output_check(const valve_output *o, const valve_config *c, double safe_level,
+		       char *err, size_t errlen)
+{
+	double lo, hi, v_min, v_max;
+	char codes[400];
+
+	/* a duty fraction within 0..1 (valve_config_finish) is always a duty cycle */
+	if (o->backend != VALVE_IIO)
+		return 0;
+	v_min = hav_valvemap_iio_volts(o->raw_min, o->scale_mv, o->offset);
+	v_max = hav_valvemap_iio_volts(o->raw_max, o->scale_mv, o->offset);
+	snprintf(codes, sizeof codes, "[output] raw_min..raw_max %ld..%ld of %s (%.4g..%.4g V at "
+		 "%g mV per code, offset %g)", o->raw_min, o->raw_max, o->name, v_min, v_max,
+		 o->scale_mv, o->offset);
+	if (valve_beyond(o, safe_level)) {
+		if (c->safe == VALVE_SAFE_STIFF)
+			snprintf(err, errlen, "%s: [valve] safe_pressure_pa %g Pa is %.4g V on the map, "
+				 "beyond %s: the stiff state would get %.4g V", c->where,
+				 c->safe_pressure_pa, safe_level, codes,
+				 valve_output_level(o, valve_output_raw(o, safe_level)));
+		else
+			snprintf(err, errlen, "%s: [map] vent_output %.4g V is beyond %s: the vent state "
+				 "would get %.4g V", c->where, safe_level, codes,
+				 valve_output_level(o, valve_output_raw(o, safe_level)));
+		return -EINVAL;
+	}
+	hav_valvemap_range(&c->map, &lo, &hi);
+	if (valve_beyond(o, lo) || valve_beyond(o, hi)) {
+		snprintf(err, errlen, "%s: [map] the map's outputs %.4g..%.4g V reach beyond %s: a "
+			 "level beyond is clamped to the nearest code", c->where, lo, hi, codes);
+		return 1;
+	}
+	return 0;
+}
+
 int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 {
 	char path[1200];

@@ -4,7 +4,9 @@
 # DDS publisher (tests/integ/setpub.c: out-of-range, non-finite and stale set-points) and a
 # PWM channel fed by a real havd --sim. Set-points become the right raw values; clamped or
 # ignored with one log line; the timeout safes the valve; SIGTERM and SIGQUIT leave the safe
-# state, SIGHUP leaves it following with one line, a closed stderr does not kill it;
+# state, SIGHUP leaves it following with one line, a closed stderr does not kill it; a hostile
+# mode is one escaped line; a safe level beyond the DAC's codes is refused, a map beyond them
+# warned, the log gives the voltage of the code written;
 # bad configuration exits 2 naming the file, line and key.
 . "$(dirname "$0")/havd_common.bash"
 V="$HAV_BIN/havvalve"
@@ -106,6 +108,8 @@ VPID=$!
 safe=$(raw_of 40000)
 wait_value "$D/out_voltage1_raw" "$safe" || vfail "not safe at start: $(cat "$D/out_voltage1_raw") != $safe"
 logged "rig-1: safe (stiff 40000 Pa): start: no set-point yet"
+# offset 8: code 0 is 9.8 mV, so the map's 0 V is out of reach (0..88 Pa give 88 Pa): warned
+logged "rig-1: $T/iio.conf: [map] the map's outputs 0..5 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device3/out_voltage1_raw (0.009766..5.009 V at 1.2207 mV per code, offset 8)"
 [ "$(cat "$D/out_voltage1_powerdown")" = 0 ] || vfail "powerdown not cleared"
 mkfifo "$T/pub"
 "$PUB" rig-1 <"$T/pub" &
@@ -152,7 +156,8 @@ rc=0; wait "$VPID" || rc=$?
 VPID=""
 [ "$rc" = 0 ] || vfail "exit $rc on SIGTERM"
 [ "$(cat "$D/out_voltage1_raw")" = "$safe" ] || vfail "SIGTERM did not leave the safe state"
-logged "rig-1: exit (SIGTERM): left safe (stiff 40000 Pa) -> 4.444 V, raw $safe"
+# the voltage of the code written, (3633 + 8) x 1.220703125 mV, not the 4.444 V asked for
+logged "rig-1: exit (SIGTERM): left safe (stiff 40000 Pa) -> 4.445 V, raw $safe"
 exec 3>&-
 wait "$PPID_" || true
 # one line per transition: start, following, safe, following, exit (+ the writer-gone notice)
@@ -210,6 +215,56 @@ rc=0; wait "$VPID" || rc=$?
 VPID=""
 [ "$rc" = 0 ] || fail "exit $rc with stderr a closed pipe (SIGPIPE)"
 echo "signals: HUP kept 1000 Pa with one line; QUIT and TERM on a closed pipe left the safe state"
+
+# --- the DAC's codes: a 12-bit DAC of 1.220703125 mV per code is 0..4.999 V; the default map is
+# 0..10 V, so its stiff 40000 Pa (8.889 V) would be 4095 codes, 4.999 V, about 22.5 kPa: refused
+# (exit 2, one line, nothing written); a map beyond the codes with a safe level within them is
+# warned, and the log says the voltage the code applies
+R2=$T/sys-dac
+D2=$R2/sys/bus/iio/devices/iio:device0
+mkdir -p "$D2"
+echo 1234 >"$D2/out_voltage0_raw"
+echo 1.220703125 >"$D2/out_voltage0_scale"
+dac_refused() { # EXPECTED-MESSAGE, config text on stdin
+	cat >"$T/dac.conf"
+	set +e
+	timeout 10 "$V" --config "$T/dac.conf" --sysfs-root "$R2" 2>"$T/err"; local rc=$?
+	set -e
+	[ "$rc" = 2 ] || fail "DAC beyond its codes (want '$1'): exit $rc: $(cat "$T/err")"
+	grep -qF -- "$1" "$T/err" || fail "DAC: want '$1', got: $(cat "$T/err")"
+	[ "$(wc -l <"$T/err")" = 1 ] || fail "more than one line: $(cat "$T/err")"
+	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "a refused configuration wrote the output"
+}
+printf '[valve]\ndevice_id = rig-5\n' |
+	dac_refused "rig-5: $T/dac.conf: [valve] safe_pressure_pa 40000 Pa is 8.889 V on the map, beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): the stiff state would get 4.999 V"
+printf '[valve]\ndevice_id = rig-5\nsafe_state = vent\n[map]\nvent_output = 7\n' |
+	dac_refused "rig-5: $T/dac.conf: [map] vent_output 7 V is beyond [output] raw_min..raw_max 0..4095"
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 40000\n[output]\nraw_max = 1000\n[map]\noutput_max = 5\ngain = 0.000111111111111\n' |
+	dac_refused "[valve] safe_pressure_pa 40000 Pa is 4.444 V on the map, beyond [output] raw_min..raw_max 0..1000"
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n' >"$T/dac.conf"
+: >"$T/valve.log"
+"$V" --config "$T/dac.conf" --sysfs-root "$R2" 2>>"$T/valve.log" &
+VPID=$!
+# 20000 Pa: 4.444 V, code 3641, 4.445 V
+wait_value "$D2/out_voltage0_raw" 3641 || vfail "rig-5: not safe at start: $(cat "$D2/out_voltage0_raw")"
+logged "rig-5: $T/dac.conf: [map] the map's outputs 0..10 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): a level beyond is clamped to the nearest code"
+logged "rig-5: safe (stiff 20000 Pa): start: no set-point yet: 20000 Pa -> 4.445 V, raw 3641"
+rm -f "$T/pub"; mkfifo "$T/pub"
+"$PUB" rig-5 <"$T/pub" &
+PPID_=$!
+exec 3>"$T/pub"
+echo wait >&3
+echo "30000 tracking" >&3
+wait_value "$D2/out_voltage0_raw" 4095 || vfail "30000 Pa: raw $(cat "$D2/out_voltage0_raw") != 4095"
+logged "rig-5: following: set-point received (mode tracking): 30000 Pa -> 4.999 V (6.667 V asked: beyond the codes), raw 4095"
+kill -TERM "$VPID"
+rc=0; wait "$VPID" || rc=$?
+VPID=""
+[ "$rc" = 0 ] || vfail "rig-5: exit $rc on SIGTERM"
+logged "rig-5: exit (SIGTERM): left safe (stiff 20000 Pa) -> 4.445 V, raw 3641"
+exec 3>&-
+wait "$PPID_" || true
+echo "dac: a stiff state beyond the codes refused, a map beyond them warned, 4.999 V logged for 6.667 V"
 
 # --- PWM with a table map and the vent safe state, following a real havd --sim
 R=$T/sys-pwm
