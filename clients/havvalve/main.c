@@ -5,6 +5,7 @@
 #include <getopt.h>
 #include <math.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,11 +20,22 @@
 #include "cli.h"
 #include "havvalve.h"
 
-static volatile sig_atomic_t valve_stop_sig;
+static volatile sig_atomic_t valve_stop_sig, valve_hup;
 
+/* HUP is havd's reload; havvalve has nothing to reload, and a reload must not move the valve:
+ * it stays and says so. Any other signal we catch ends it through the safe state. */
 static void valve_on_signal(int sig)
 {
-	valve_stop_sig = sig;
+	if (sig == SIGHUP)
+		valve_hup = 1;
+	else
+		valve_stop_sig = sig;
+}
+
+static const char *valve_stop_name(int sig)
+{
+	return sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : sig == SIGQUIT ? "SIGQUIT"
+	       : "error";
 }
 
 static void usage(FILE *f)
@@ -55,7 +67,7 @@ static int valve_setup(int argc, char **argv, valve_config *c, int *check_only)
 {
 	const char *cfg = NULL, *dev = NULL, *root = NULL;
 	long domain = -2;
-	char err[600];
+	char err[600], q[80]; /* q: an argument quoted escaped (it goes to the journal) */
 
 	static const struct option opts[] = {
 		{"help", no_argument, NULL, 'h'}, {"config", required_argument, NULL, 'c'},
@@ -79,13 +91,15 @@ static int valve_setup(int argc, char **argv, valve_config *c, int *check_only)
 			break;
 		case 'k': *check_only = 1; break;
 		default:
+			(void)hav_device_id_escape(q, sizeof q, argv[optind - 1], SIZE_MAX);
 			fprintf(stderr, "havvalve: %s: unknown option or missing value (see --help)\n",
-				argv[optind - 1]);
+				q);
 			return HAV_EXIT_USAGE;
 		}
 	}
 	if (optind < argc) {
-		fprintf(stderr, "havvalve: %s: unexpected argument (see --help)\n", argv[optind]);
+		(void)hav_device_id_escape(q, sizeof q, argv[optind], SIZE_MAX);
+		fprintf(stderr, "havvalve: %s: unexpected argument (see --help)\n", q);
 		return HAV_EXIT_USAGE;
 	}
 	if (valve_config_defaults(c, err, sizeof err) < 0 ||
@@ -153,10 +167,25 @@ struct valve_run {
 	int writer_alive;
 };
 
+/* The level a raw value applies, "4.999 V", and the one asked for when the code was clamped
+ * ("4.999 V (8.889 V asked: beyond the codes)"): the log says what the regulator gets. */
+static const char *valve_level_text(const valve_output *o, double level, long long raw,
+				    char *buf, size_t n)
+{
+	double got = valve_output_level(o, raw);
+	const char *u = valve_output_unit(o);
+
+	if (fabs(got - level) > 0.5 * valve_output_step(o) * (1.0 + 1e-9))
+		snprintf(buf, n, "%.4g %s (%.4g %s asked: beyond the codes)", got, u, level, u);
+	else
+		snprintf(buf, n, "%.4g %s", got, u);
+	return buf;
+}
+
 /* Write the follow state's level; one log line for a transition. 0, or -1 (logged). */
 static int valve_apply(struct valve_run *r, int what)
 {
-	char err[1400], st[64], p[32];
+	char err[1400], st[64], p[32], lv[80];
 	long long raw = valve_output_raw(r->out, r->f.level);
 
 	if (what == VALVE_SAME)
@@ -170,9 +199,10 @@ static int valve_apply(struct valve_run *r, int what)
 	else
 		snprintf(p, sizeof p, "vent");
 	if (what == VALVE_TRANSITION)
-		valve_log(VALVE_NOTICE, "%s: %s: %s: %s -> %.4g %s, raw %lld (%s)", r->c->device_id,
-			  valve_state_name(&r->f, st, sizeof st), r->f.why, p, r->f.level,
-			  valve_output_unit(r->out), raw, valve_output_name(r->out));
+		valve_log(VALVE_NOTICE, "%s: %s: %s: %s -> %s, raw %lld (%s)", r->c->device_id,
+			  valve_state_name(&r->f, st, sizeof st), r->f.why, p,
+			  valve_level_text(r->out, r->f.level, raw, lv, sizeof lv), raw,
+			  valve_output_name(r->out));
 	else
 		valve_log(VALVE_DEBUG, "%s: %s -> raw %lld", r->c->device_id, p, raw);
 	return 0;
@@ -232,6 +262,12 @@ static int valve_loop(struct valve_run *r, dds_entity_t pp, dds_entity_t rd)
 	if (sd_watchdog_enabled(0, &wd_usec) <= 0)
 		wd_usec = 0;
 	while (!rc && !valve_stop_sig) {
+		if (valve_hup) {
+			valve_hup = 0;
+			valve_log(VALVE_NOTICE, "%s: SIGHUP ignored: nothing to reload (a restart "
+				  "reads the configuration); the output stays as it is",
+				  r->c->device_id);
+		}
 		/* 50 ms: the timeout's resolution and the latency of SIGTERM */
 		if ((wrc = dds_waitset_wait(ws, NULL, 0, DDS_MSECS(50))) < 0) {
 			valve_log(VALVE_ERR, "DDS waitset: %s", dds_strretcode(wrc));
@@ -259,7 +295,7 @@ int main(int argc, char **argv)
 	valve_config c;
 	struct valve_run r = {0};
 	struct sigaction sa;
-	char err[1400], st[64];
+	char err[1400], st[64], lv[80];
 	int check_only = 0, rc;
 	dds_entity_t pp = 0, rd;
 
@@ -273,16 +309,34 @@ int main(int argc, char **argv)
 	 * dds/secure/roles: it reads set-points only): one line and exit 2 when bad */
 	if (hav_dds_security_check("havvalve") < 0)
 		return HAV_EXIT_USAGE;
+	/* every signal whose default would end us with the valve where it is, or whose death
+	 * systemd counts as clean (HUP, PIPE) and so would not restart us; the results are not
+	 * checked: sigaction cannot fail for these signals and a valid handler */
 	memset(&sa, 0, sizeof sa);
 	sa.sa_handler = valve_on_signal;
 	sigaction(SIGTERM, &sa, NULL);
 	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGQUIT, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
+	/* a reader of stderr gone (a closed pipe, journald restarted): the log line is lost, the
+	 * valve is not */
+	sa.sa_handler = SIG_IGN;
+	sigaction(SIGPIPE, &sa, NULL);
 	r.c = &c;
 	valve_follow_init(&r.f, &c);
 	if (!(r.out = valve_output_open(&c, err, sizeof err))) {
 		valve_log(VALVE_ERR, "output: %s", err);
 		return HAV_EXIT_FAIL;
 	}
+	/* before anything is written: a safe level the DAC would clamp is a configuration that
+	 * cannot be made safe, refused as one (exit 2); the output keeps what it had */
+	if ((rc = valve_output_check(r.out, &c, r.f.level, err, sizeof err)) < 0) {
+		valve_log(VALVE_ERR, "%s: %s", c.device_id, err);
+		valve_output_close(r.out);
+		return HAV_EXIT_USAGE;
+	}
+	if (rc > 0)
+		valve_log(VALVE_WARN, "%s: %s", c.device_id, err);
 	/* the safe state first, before anything is known */
 	if (valve_apply(&r, VALVE_TRANSITION) < 0 || (rd = valve_reader(&c, &pp)) < 0) {
 		if (pp > 0)
@@ -300,10 +354,11 @@ int main(int argc, char **argv)
 		valve_log(VALVE_ERR, "exit: %s", err);
 		rc = -1;
 	} else {
-		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %.4g %s, raw %lld (%s)",
-			  c.device_id, valve_stop_sig == SIGINT ? "SIGINT" : valve_stop_sig ?
-			  "SIGTERM" : "error", valve_state_name(&r.f, st, sizeof st), r.f.level,
-			  valve_output_unit(r.out), raw, valve_output_name(r.out));
+		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %s, raw %lld (%s)",
+			  c.device_id, valve_stop_name(valve_stop_sig),
+			  valve_state_name(&r.f, st, sizeof st),
+			  valve_level_text(r.out, r.f.level, raw, lv, sizeof lv), raw,
+			  valve_output_name(r.out));
 	}
 	dds_delete(pp); /* unchecked: at exit, after the safe state was written */
 	valve_output_close(r.out);
