@@ -20,6 +20,7 @@
 
 #include "day.h"
 #include "exposure.h"
+#include "cli.h"
 #include "records.h"
 #include "statefile.h"
 
@@ -300,20 +301,24 @@ static int migrate_2_3(sqlite3 *db)
 		    "UPDATE device_day SET encoding = 2 WHERE seal_seq IS NULL;");
 }
 
-/* Version 4: the closed boundary. A prune moves the days before its `--before` day to an
- * export; a late partial of such a day must not make a new row for it here (amendment 0 of a
- * day the export holds, and the person's day recomputed from that one tool), so each
- * checkpoint keeps that day (`closed_before`) and a flush refuses partials of the days before
- * the latest. A checkpoint made before version 4 did not keep it: the latest one gets the day
- * of the first row sealed after it (at or after the true boundary, so every pruned day is
- * closed; a day between the two is closed too), or, with none, the day the prune ran. */
+/* Version 4: closed days. A prune moves the sealed prefix of the chain to an export; a late
+ * partial of a day whose rows went must not make a new row of it here (a second amendment 0 of a
+ * day the export holds, and the person's day recomputed from that one tool), so the store keeps
+ * the days each prune moved (`closed_day`, one row a day, signed with the checkpoint: its digest
+ * 2 covers them) and a flush refuses partials of those days; a day whose rows all stayed (live,
+ * or a later amendment) is not closed. A checkpoint made before version 4 did not keep its
+ * days: the latest one gets, unsigned (its `digest` stays 1), the interval of the days before the
+ * earliest day still in the store (every day it moved is among them; a day of no rows there is
+ * closed too), or none when the store holds no row. */
 static int migrate_3_4(sqlite3 *db)
 {
-	return exec(db, "ALTER TABLE checkpoint ADD COLUMN closed_before TEXT;"
-		    "UPDATE checkpoint SET closed_before = COALESCE((SELECT min(day) FROM ("
-		    "SELECT day FROM device_day WHERE seal_seq = checkpoint.seal_seq + 1 UNION ALL "
-		    "SELECT day FROM operator_day WHERE seal_seq = checkpoint.seal_seq + 1)), "
-		    "substr(made, 1, 10)) WHERE seal_seq = (SELECT max(seal_seq) FROM checkpoint);");
+	return exec(db, "ALTER TABLE checkpoint ADD COLUMN digest INTEGER NOT NULL DEFAULT 1;"
+		    "CREATE TABLE closed_day (seal_seq INTEGER NOT NULL, from_day TEXT NOT NULL,"
+		    " to_day TEXT NOT NULL);"
+		    "INSERT INTO closed_day SELECT c.seal_seq, '1970-01-01', date(m.d, '-1 day') "
+		    "FROM (SELECT max(seal_seq) AS seal_seq FROM checkpoint) AS c, (SELECT min(day) "
+		    "AS d FROM (SELECT day FROM device_day UNION ALL SELECT day FROM operator_day)) "
+		    "AS m WHERE c.seal_seq IS NOT NULL AND m.d IS NOT NULL;");
 }
 
 /* migrations[n] takes a store from version n to n + 1 */
@@ -369,16 +374,17 @@ static int int_query(sqlite3 *db, const char *sql, long long *out)
  * in the middle of a verify or a report. Prepared only, never stepped. */
 static int columns_ok(hav_records *r, int v, char *err, size_t errlen)
 {
-	const char *const cols[4][2] = {
+	const char *const cols[5][2] = {
 		{"schema", "version, migrated"},
 		{"device_day", v >= 3 ? "id, " DEV_ALL ", seal_seq, seal, sig"
 				      : "id, " DEV_COLS ", seal_seq, seal, sig"},
 		{"operator_day", "id, " OP_COLS ", seal_seq, seal, sig"},
-		{"checkpoint", v >= 4 ? "seal_seq, seal, sig, export, made, closed_before"
+		{"checkpoint", v >= 4 ? "seal_seq, seal, sig, export, made, digest"
 				      : "seal_seq, seal, sig, export, made"},
+		{"closed_day", "seal_seq, from_day, to_day"},
 	};
 
-	for (int t = 0; t < (v >= 2 ? 4 : 3); t++) {
+	for (int t = 0; t < (v >= 4 ? 5 : v >= 2 ? 4 : 3); t++) {
 		char sql[1600];
 		sqlite3_stmt *st;
 		snprintf(sql, sizeof sql, "SELECT %s FROM %s LIMIT 0", cols[t][1], cols[t][0]);
@@ -414,8 +420,8 @@ static int check_store(hav_records *r, char *err, size_t errlen)
 	/* the three tables as tables (not views: a hostile file's view could be a query that
 	 * never ends), and nothing that runs code on a read or write (a trigger) */
 	if (v > 0 && (int_query(r->db, "SELECT count(*) FROM sqlite_master WHERE type = 'table' "
-				"AND name IN ('schema', 'device_day', 'operator_day', 'checkpoint')",
-				&n) < 0 || n != 3 + (v >= 2) ||
+				"AND name IN ('schema', 'device_day', 'operator_day', 'checkpoint', "
+				"'closed_day')", &n) < 0 || n != 3 + (v >= 2) + (v >= 4) ||
 		      int_query(r->db, "SELECT count(*) FROM sqlite_master WHERE type IN ('view', "
 				"'trigger')", &n) < 0 || n != 0))
 		return say(err, errlen, -EINVAL, "%s: not a havfleet store (its tables are not "
@@ -1181,26 +1187,6 @@ static int write_operator(struct stmts *s, const char *op, const char *day)
 	return rc < 0 ? rc : 1;
 }
 
-/* The store's closed boundary: the latest prune's day, before which every day is closed (its
- * rows may be in an export); "" when nothing was ever pruned. 0 or a negative errno. */
-static int closed_boundary(hav_records *r, char out[32])
-{
-	sqlite3_stmt *st;
-	int rc = prep(r, &st, "SELECT max(closed_before) FROM checkpoint");
-
-	out[0] = 0;
-	if (rc < 0)
-		return rc;
-	rc = sqlite3_step(st);
-	if (rc == SQLITE_ROW && sqlite3_column_type(st, 0) == SQLITE_TEXT &&
-	    hav_records_day_valid((const char *)sqlite3_column_text(st, 0)))
-		snprintf(out, 32, "%s", (const char *)sqlite3_column_text(st, 0));
-	else if (rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL)
-		rc = SQLITE_CORRUPT; /* a boundary that is not a day: a hostile or broken file */
-	sqlite3_finalize(st);
-	return rc == SQLITE_ROW ? 0 : sqlite_rc(rc);
-}
-
 int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t errlen)
 {
 	struct stmts s;
@@ -1224,10 +1210,13 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 		return rc;
 	}
 	r->n_dirty = 0;
-	/* read in the transaction: a prune by another process (havfleet prune) moves it */
-	char closed[32] = "";
-	if ((rc = closed_boundary(r, closed)) < 0) {
-		say(err, errlen, rc, "%s: the checkpoint is unreadable: %s", r->path, emsg(r->db));
+	/* the closed days, read in the transaction: a prune by another process (havfleet
+	 * prune) adds to them */
+	sqlite3_stmt *closed = NULL;
+	if ((rc = prep(r, &closed, "SELECT 1 FROM closed_day WHERE ?1 BETWEEN from_day AND "
+		       "to_day LIMIT 1")) < 0) {
+		say(err, errlen, rc, "%s: the closed days are unreadable: %s", r->path,
+		    emsg(r->db));
 		stmts_free(&s);
 		(void)exec(r->db, "ROLLBACK");
 		return rc;
@@ -1235,15 +1224,20 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	size_t closed_now = 0;
 	for (size_t i = 0; i < r->n_pend && rc >= 0; i++) {
 		const hav_records_partial *p = &r->pend[i];
-		if (closed[0] && strcmp(p->day, closed) < 0) {
+		sqlite3_bind_text(closed, 1, p->day, -1, SQLITE_TRANSIENT);
+		rc = sqlite3_step(closed);
+		sqlite3_reset(closed);
+		if (rc == SQLITE_ROW) {
 			snprintf(r->closed_last, sizeof r->closed_last, "%s/%s/%s", p->day,
 				 p->operator_id, p->device_id);
 			closed_now++;
+			rc = 0;
 			continue;
 		}
-		rc = write_partial(r, &s, p);
+		rc = rc == SQLITE_DONE ? write_partial(r, &s, p) : sqlite_rc(rc);
 		n += rc > 0;
 	}
+	sqlite3_finalize(closed);
 	for (size_t i = 0; i < r->n_dirty && rc >= 0; i++) {
 		rc = write_operator(&s, r->dirty[i].op, r->dirty[i].day);
 		n += rc > 0;
@@ -1393,6 +1387,50 @@ static int checkpoint_digest(int64_t seq, const uint8_t seal[SEAL_LEN], uint8_t 
 		? 0 : -EIO;
 }
 
+/* A checkpoint's digest 2: SHA-256 of the label `havtune records checkpoint 2` with its NUL,
+ * the seal number (8 bytes, big-endian), the seal, then the days it closed (closed_day rows of
+ * that seal number, each one day: from_day = to_day, a valid day), ascending, 10 bytes each. A
+ * row that is not one valid day is -EBADMSG (a forged or broken closed day). */
+static int checkpoint_digest2(hav_records *r, const char *db, int64_t seq,
+			      const uint8_t seal[SEAL_LEN], uint8_t out[SEAL_LEN])
+{
+	static const char label[] = "havtune records checkpoint 2";
+	uint8_t be[8];
+	char sql[160];
+	sqlite3_stmt *st;
+	unsigned int len = 0;
+	EVP_MD_CTX *c = EVP_MD_CTX_new();
+	int rc, ok;
+
+	for (int i = 0; i < 8; i++)
+		be[i] = (uint8_t)((uint64_t)seq >> (56 - 8 * i));
+	ok = c && EVP_DigestInit_ex(c, EVP_sha256(), NULL) &&
+	     EVP_DigestUpdate(c, label, sizeof label) && EVP_DigestUpdate(c, be, 8) &&
+	     EVP_DigestUpdate(c, seal, SEAL_LEN);
+	snprintf(sql, sizeof sql, "SELECT from_day, to_day FROM %s.closed_day WHERE seal_seq = ?1 "
+		 "ORDER BY from_day", db);
+	if (!ok || (rc = prep(r, &st, sql)) < 0) {
+		EVP_MD_CTX_free(c);
+		return ok ? rc : -EIO;
+	}
+	sqlite3_bind_int64(st, 1, seq);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW && ok) {
+		const char *f = (const char *)sqlite3_column_text(st, 0);
+		const char *t = (const char *)sqlite3_column_text(st, 1);
+		if (!f || !t || strcmp(f, t) || !hav_records_day_valid(f)) {
+			rc = SQLITE_MISMATCH;
+			break;
+		}
+		ok = EVP_DigestUpdate(c, f, 10);
+	}
+	sqlite3_finalize(st);
+	ok = ok && rc == SQLITE_DONE && EVP_DigestFinal_ex(c, out, &len) && len == SEAL_LEN;
+	EVP_MD_CTX_free(c);
+	if (rc == SQLITE_MISMATCH)
+		return -EBADMSG;
+	return ok ? 0 : rc != SQLITE_DONE ? sqlite_rc(rc) : -EIO;
+}
+
 /* Where the store's chain starts: after its latest checkpoint (seal 0, 32 zero bytes, when
  * nothing was ever pruned); sig receives the checkpoint's signature when it has one. */
 static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN],
@@ -1424,6 +1462,82 @@ static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN],
 	sqlite3_finalize(st);
 	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
 }
+
+/* The checkpoints and their closed days (what a flush refuses: an edit there would silence
+ * recording, not change a record): each closed day a valid day (or interval) of a checkpoint
+ * there; each checkpoint's digest 1 or 2, a digest-2 checkpoint's days one day each; with the
+ * site's key the chain's start signed (as ever), and every signed digest-2 checkpoint's
+ * signature over its days good. 0, or 1 with v->bad naming the first problem. */
+static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
+			      hav_records_verdict *v)
+{
+	sqlite3_stmt *st;
+	int rc = prep(r, &st, "SELECT d.seal_seq, d.from_day, d.to_day, c.seal_seq FROM closed_day "
+		      "AS d LEFT JOIN checkpoint AS c ON c.seal_seq = d.seal_seq ORDER BY "
+		      "d.seal_seq, d.from_day");
+	if (rc < 0)
+		return say(v->bad, sizeof v->bad, 1, "%s: the closed days are unreadable (%s)",
+			   r->path, emsg(r->db));
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		const char *f = (const char *)sqlite3_column_text(st, 1);
+		const char *t = (const char *)sqlite3_column_text(st, 2);
+		long long seq = sqlite3_column_int64(st, 0);
+		char qf[64], qt[64];
+		if (sqlite3_column_type(st, 3) == SQLITE_NULL || !f || !t ||
+		    !hav_records_day_valid(f) || !hav_records_day_valid(t) || strcmp(f, t) > 0) {
+			const char *why = sqlite3_column_type(st, 3) == SQLITE_NULL
+					  ? "of no checkpoint" : "not a day";
+			(void)hav_cli_quote(f ? f : "", qf, sizeof qf);
+			(void)hav_cli_quote(t ? t : "", qt, sizeof qt);
+			sqlite3_finalize(st);
+			return say(v->bad, sizeof v->bad, 1, "%s: closed day %s..%s (seal %lld): %s",
+				   r->path, qf, qt, seq, why);
+		}
+	}
+	sqlite3_finalize(st);
+	if (rc != SQLITE_DONE)
+		return say(v->bad, sizeof v->bad, 1, "%s: the closed days are unreadable (%s)",
+			   r->path, emsg(r->db));
+	if ((rc = prep(r, &st, "SELECT seal_seq, seal, sig, digest FROM checkpoint ORDER BY "
+		       "seal_seq")) < 0)
+		return say(v->bad, sizeof v->bad, 1, "%s: the checkpoint is unreadable (%s)",
+			   r->path, emsg(r->db));
+	int bad = 0;
+	while (!bad && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+		int64_t seq = sqlite3_column_int64(st, 0);
+		int64_t dv = sqlite3_column_int64(st, 3);
+		int has_sig = sqlite3_column_bytes(st, 2) == SIG_LEN;
+		uint8_t seal[SEAL_LEN], cd[SEAL_LEN];
+		const char *why = NULL;
+		int drc = 0;
+		if (sqlite3_column_bytes(st, 1) != SEAL_LEN || (dv != 1 && dv != 2)) {
+			why = "not a checkpoint (its seal or digest version)";
+		} else {
+			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
+			drc = dv == 2 ? checkpoint_digest2(r, "main", seq, seal, cd)
+				      : checkpoint_digest(seq, seal, cd);
+			if (drc == -EBADMSG)
+				why = "its closed days are not one day each";
+			else if (drc < 0)
+				why = "its digest cannot be made";
+			/* the chain's start must be signed in a signed store (as ever); a later
+			 * checkpoint's signature, when it has one, must hold over its days */
+			else if (pub && (seq == start || has_sig) &&
+				 (!has_sig ||
+				  !check_sig(pub, cd, sqlite3_column_blob(st, 2), SIG_LEN)))
+				why = has_sig ? "its signature is not by the site's key" : "not signed";
+		}
+		if (why)
+			bad = say(v->bad, sizeof v->bad, 1, "%s: checkpoint (seal %lld%s): %s", r->path,
+				  (long long)seq, seq == start ? ", the chain's start" : "", why);
+	}
+	sqlite3_finalize(st);
+	if (!bad && rc != SQLITE_DONE)
+		bad = say(v->bad, sizeof v->bad, 1, "%s: the checkpoint is unreadable (%s)", r->path,
+			  emsg(r->db));
+	return bad;
+}
+
 
 /* The seal of the row numbered seq (either table); -ENOENT when there is none. */
 static int seal_of(hav_records *r, int64_t seq, uint8_t seal[SEAL_LEN])
@@ -1634,13 +1748,9 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		memcpy(v->start, prev, SEAL_LEN);
 		memcpy(v->head, prev, SEAL_LEN);
 		want = start + 1;
-		uint8_t cd[SEAL_LEN];
-		if (start > 0 && pub && (!has_sig || checkpoint_digest(start, prev, cd) < 0 ||
-					 !check_sig(pub, cd, sig, SIG_LEN))) {
+		(void)has_sig;
+		if (verify_checkpoints(r, pub, start, v)) {
 			EVP_PKEY_free(pub);
-			(void)say(v->bad, sizeof v->bad, 1, "%s: checkpoint (seal %lld, the chain's "
-				  "start): %s", r->path, (long long)start,
-				  has_sig ? "its signature is not by the site's key" : "not signed");
 			return 1;
 		}
 	}
@@ -1772,16 +1882,17 @@ static int copy_rows(hav_records *r, int64_t from, int64_t upto)
 	}
 	if (rc == 0)
 		rc = exec(r->db, "INSERT INTO x.checkpoint (seal_seq, seal, sig, export, made, "
-			  "closed_before) SELECT seal_seq, seal, sig, export, made, closed_before "
-			  "FROM main.checkpoint WHERE seal_seq = (SELECT max(seal_seq) FROM "
-			  "main.checkpoint)");
+			  "digest) SELECT seal_seq, seal, sig, export, made, digest FROM "
+			  "main.checkpoint WHERE seal_seq = (SELECT max(seal_seq) FROM "
+			  "main.checkpoint);"
+			  "INSERT INTO x.closed_day SELECT * FROM main.closed_day WHERE seal_seq = "
+			  "(SELECT max(seal_seq) FROM main.checkpoint)");
 	return rc;
 }
 
 /* Record the checkpoint (the row at seal `upto`: its seal, and with the key the checkpoint's
  * own signature) and delete the rows exported, from..upto. */
-static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *before,
-		    const char *export_path)
+static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *export_path)
 {
 	sqlite3_stmt *st;
 	char made[HAV_UTC_SIZE];
@@ -1791,11 +1902,23 @@ static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *befo
 	hav_utc_string((int64_t)time(NULL), made, sizeof made);
 	if ((rc = seal_of(r, upto, seal)) < 0)
 		return rc;
-	if (r->key && ((rc = checkpoint_digest(upto, seal, digest)) < 0 ||
+	/* the days whose rows move (each once): closed from now on, and signed with the
+	 * checkpoint (its digest 2) */
+	if ((rc = prep(r, &st, "INSERT INTO closed_day SELECT ?2, day, day FROM (SELECT day FROM "
+		       "device_day WHERE seal_seq BETWEEN ?1 AND ?2 UNION SELECT day FROM "
+		       "operator_day WHERE seal_seq BETWEEN ?1 AND ?2)")) < 0)
+		return rc;
+	sqlite3_bind_int64(st, 1, from);
+	sqlite3_bind_int64(st, 2, upto);
+	rc = step_done(st);
+	sqlite3_finalize(st);
+	if (rc < 0)
+		return rc;
+	if (r->key && ((rc = checkpoint_digest2(r, "main", upto, seal, digest)) < 0 ||
 		       (rc = sign_seal(r->key, digest, sig)) < 0))
 		return rc;
-	rc = prep(r, &st, "INSERT INTO checkpoint (seal_seq, seal, sig, export, made, "
-		  "closed_before) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
+	rc = prep(r, &st, "INSERT INTO checkpoint (seal_seq, seal, sig, export, made, digest) "
+		  "VALUES (?1, ?2, ?3, ?4, ?5, 2)");
 	if (rc < 0)
 		return rc;
 	sqlite3_bind_int64(st, 1, upto);
@@ -1806,7 +1929,6 @@ static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *befo
 		sqlite3_bind_null(st, 3);
 	sqlite3_bind_text(st, 4, export_path, -1, SQLITE_TRANSIENT);
 	sqlite3_bind_text(st, 5, made, -1, SQLITE_TRANSIENT);
-	sqlite3_bind_text(st, 6, before, -1, SQLITE_TRANSIENT);
 	rc = step_done(st);
 	sqlite3_finalize(st);
 	for (int t = 0; t < 2 && rc == 0; t++) {
@@ -1905,7 +2027,7 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 	/* 3. only then: the checkpoint and the rows' removal, one transaction, synchronous */
 	(void)exec(r->db, "PRAGMA synchronous = FULL");
 	if ((rc = exec(r->db, "BEGIN IMMEDIATE")) == 0) {
-		rc = cut_rows(r, start + 1, upto, before, export_path);
+		rc = cut_rows(r, start + 1, upto, export_path);
 		rc = rc ? rc : exec(r->db, "COMMIT");
 		if (rc) {
 			say(err, errlen, rc, "%s: pruning failed (the export %s is whole): %s",

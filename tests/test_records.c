@@ -216,7 +216,7 @@ Test(records, refuses_a_newer_schema_and_other_files)
 	 * not an SQL error in the middle of a verify, a history or a report */
 	sql("cols.db", "CREATE TABLE schema (version, migrated); INSERT INTO schema VALUES (4, 'x');"
 	    "CREATE TABLE device_day (x); CREATE TABLE operator_day (y); CREATE TABLE checkpoint "
-	    "(z); PRAGMA user_version = 4");
+	    "(z); CREATE TABLE closed_day (w); PRAGMA user_version = 4");
 	for (int ro = 0; ro < 2; ro++) {
 		errno = 0;
 		cr_assert_null(hav_records_open(at("cols.db"), ro ? HAV_RECORDS_READONLY : 0, err,
@@ -226,9 +226,9 @@ Test(records, refuses_a_newer_schema_and_other_files)
 	}
 	r = open_new("cols2.db");
 	hav_records_close(r);
-	sql("cols2.db", "ALTER TABLE checkpoint DROP COLUMN closed_before");
+	sql("cols2.db", "ALTER TABLE closed_day DROP COLUMN to_day");
 	cr_assert_null(hav_records_open(at("cols2.db"), HAV_RECORDS_READONLY, err, sizeof err));
-	cr_assert(strstr(err, "(checkpoint: no such column: closed_before)"), "%s", err);
+	cr_assert(strstr(err, "(closed_day: no such column: to_day)"), "%s", err);
 
 	/* an empty file read (verify, history, report): not a store that is merely empty; opened
 	 * to write it becomes one */
@@ -920,29 +920,34 @@ Test(records, pruning_moves_a_prefix_of_the_chain_and_the_files_link_up)
 	free(first4);
 }
 
-/* After a prune, the days before its --before day are closed: a late partial of one (a host
- * back from a long outage) is refused at the flush, not made a second amendment 0 of a day the
- * export holds with the person's day recomputed from that one tool; the day itself and later
- * ones are taken as ever. */
+/* After a prune, the days whose rows it moved are closed: a late partial of one (a host back
+ * from a long outage) is refused at the flush, not made a second amendment 0 of a day the export
+ * holds with the person's day recomputed from that one tool; a day whose rows did not move (a
+ * live one, one of no rows) is taken as ever, whatever --before said. */
 Test(records, a_late_partial_of_a_pruned_day_is_refused)
 {
 	hav_records *r = open_new("lp.db");
 	hav_records_partial a = part("drill-a", "op-1", "2026-12-01", 4.0, 3600),
 			    b = part("grinder-b", "op-1", "2026-12-01", 5.0, 3600),
-			    c = part("drill-a", "op-1", "2026-12-10", 3.0, 1800);
+			    c = part("drill-a", "op-1", "2026-12-10", 3.0, 1800),
+			    d = part("drill-a", "op-2", "2026-12-03", 3.0, 1800);
 	size_t n;
 	char last[160];
 	cr_assert_eq(hav_records_put(r, &a), 0);
 	cr_assert_eq(hav_records_put(r, &b), 0);
 	put_flush(r, &c, NULL);
 	cr_assert_eq(hav_records_seal(r, NULL, "2026-12-20", &n, err, sizeof err), 0, "%s", err);
+	put_flush(r, &d, NULL); /* 12-03: live (unsealed), it stays */
 	cr_assert_eq(hav_records_closed_refused(r, last, sizeof last), 0);
 	cr_assert_str_eq(last, "");
 	hav_records_close(r);
 	prune_ok("lp.db", "2026-12-05", "lp-export.db", 1, 3);
-	cr_assert_eq(q("lp.db", "SELECT count(*) FROM checkpoint WHERE closed_before = '2026-12-05'"),
-		     1);
-	cr_assert_eq(q("lp-export.db", "SELECT count(*) FROM checkpoint"), 0,
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM closed_day"), 1);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM closed_day WHERE seal_seq = 3 AND from_day = "
+		       "'2026-12-01' AND to_day = '2026-12-01'"), 1);
+	cr_assert_eq(q("lp.db", "SELECT digest FROM checkpoint"), 2);
+	cr_assert_eq(q("lp-export.db", "SELECT count(*) FROM checkpoint") +
+		     q("lp-export.db", "SELECT count(*) FROM closed_day"), 0,
 		     "the export holds the checkpoint its chain started from: none here");
 	char *export_before = dump("lp-export.db");
 
@@ -950,48 +955,72 @@ Test(records, a_late_partial_of_a_pruned_day_is_refused)
 	cr_assert_not_null(r, "%s", err);
 	hav_records_partial late = part("drill-a", "op-1", "2026-12-01", 4.1, 3700),
 			    gap = part("drill-a", "op-1", "2026-12-04", 2.0, 600),
-			    after = part("drill-a", "op-1", "2026-12-05", 2.0, 600);
-	cr_assert_eq(hav_records_put(r, &late), 0, "taken: the boundary is read at the flush");
+			    live = part("drill-a", "op-2", "2026-12-03", 3.0, 2400);
+	cr_assert_eq(hav_records_put(r, &late), 0, "taken: the closed days are read at the flush");
 	cr_assert_eq(hav_records_put(r, &gap), 0);
-	cr_assert_eq(hav_records_put(r, &after), 0);
+	cr_assert_eq(hav_records_put(r, &live), 0);
 	cr_assert_eq(hav_records_flush(r, &n, err, sizeof err), 0, "%s", err);
-	cr_assert_eq(n, 2, "the boundary's own day: its row and its person's day");
+	cr_assert_eq(n, 4, "12-04 new (its row, its person's day), 12-03 updated (the same)");
 	cr_assert_eq(hav_records_pending(r), 0, "refused partials are dropped, not retried");
-	cr_assert_eq(hav_records_closed_refused(r, last, sizeof last), 2);
-	cr_assert_str_eq(last, "2026-12-04/op-1/drill-a");
+	cr_assert_eq(hav_records_closed_refused(r, last, sizeof last), 1);
+	cr_assert_str_eq(last, "2026-12-01/op-1/drill-a");
 	hav_records_close(r);
-	cr_assert_eq(q("lp.db", "SELECT count(*) FROM device_day WHERE day < '2026-12-05'"), 0);
-	cr_assert_eq(q("lp.db", "SELECT count(*) FROM operator_day WHERE day < '2026-12-05'"), 0);
-	cr_assert_eq(q("lp.db", "SELECT count(*) FROM device_day WHERE day = '2026-12-05'"), 1);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM device_day WHERE day = '2026-12-01'"), 0);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM operator_day WHERE day = '2026-12-01'"), 0);
+	cr_assert_eq(q("lp.db", "SELECT count(*) FROM device_day WHERE day = '2026-12-04'"), 1);
+	cr_assert_eq(q("lp.db", "SELECT trigger_s FROM device_day WHERE day = '2026-12-03'"), 2400);
 	char *export_after = dump("lp-export.db");
 	cr_assert_str_eq(export_before, export_after, "the export changed");
 	free(export_before);
 	free(export_after);
 	verify_good("lp.db", NULL, 2);
 
-	/* a second, earlier prune (a late amendment of an old day) does not reopen the days
-	 * between: the latest boundary of all counts */
-	sql("lp.db", "INSERT INTO checkpoint (seal_seq, seal, export, made, closed_before) SELECT "
-	    "seal_seq + 100, seal, 'x', made, '2026-11-01' FROM checkpoint");
-	r = hav_records_open(at("lp.db"), 0, err, sizeof err);
-	cr_assert_eq(hav_records_put(r, &gap), 0);
-	cr_assert_eq(hav_records_flush(r, &n, err, sizeof err), 0, "%s", err);
-	cr_assert_eq(hav_records_closed_refused(r, NULL, 0), 1);
-	hav_records_close(r);
-	/* a boundary that is not a day: the flush fails, the batch kept */
-	sql("lp.db", "UPDATE checkpoint SET closed_before = 'x' WHERE seal_seq > 100");
-	r = hav_records_open(at("lp.db"), 0, err, sizeof err);
-	cr_assert_eq(hav_records_put(r, &after), 0);
-	cr_assert_lt(hav_records_flush(r, &n, err, sizeof err), 0);
-	cr_assert(strstr(err, "the checkpoint is unreadable"), "%s", err);
-	cr_assert_eq(hav_records_pending(r), 1);
-	sql("lp.db", "DELETE FROM checkpoint WHERE seal_seq > 100");
-	hav_records_close(r);
+	/* a closed day an edit added: the flush obeys the file, verify names the edit */
+	sql("lp.db", "INSERT INTO closed_day VALUES (999, '2026-12-07', '2026-12-07')");
+	verify_bad("lp.db", NULL, "closed day 2026-12-07..2026-12-07 (seal 999)",
+		   "of no checkpoint");
+	sql("lp.db", "UPDATE closed_day SET seal_seq = 3, from_day = 'x' WHERE seal_seq = 999");
+	verify_bad("lp.db", NULL, "closed day x..2026-12-07 (seal 3)", "not a day");
+	sql("lp.db", "UPDATE closed_day SET from_day = '2026-12-06' WHERE from_day = 'x'");
+	verify_bad("lp.db", NULL, "checkpoint (seal 3, the chain's start)",
+		   "its closed days are not one day each");
+	sql("lp.db", "DELETE FROM closed_day WHERE from_day = '2026-12-06'");
+	verify_good("lp.db", NULL, 2);
 }
 
-/* A store pruned under schema 3 kept no boundary: its latest checkpoint gets the day of the
- * first row sealed after it (every pruned day lies before it). */
-Test(records, a_schema_3_checkpoint_gets_a_boundary)
+/* With the site's key the closed days are signed with their checkpoint: a day added, removed or
+ * moved is named by verify --key (it would silence the recording of a day, or reopen one). */
+Test(records, the_closed_days_are_signed)
+{
+	keygen("site.pem", "site.pub");
+	sealed_store("cs.db", "site.pem");
+	prune_ok("cs.db", "2026-12-18", "cs-export.db", 1, 4);
+	verify_good("cs.db", "site.pub", 3);
+	cr_assert_eq(q("cs.db", "SELECT count(*) FROM closed_day WHERE from_day = '2026-12-17'"), 1);
+	const char *edits[] = {
+		"INSERT INTO closed_day VALUES (4, '2026-12-19', '2026-12-19')",
+		"DELETE FROM closed_day",
+		"UPDATE closed_day SET from_day = '2026-12-16', to_day = '2026-12-16'",
+		"UPDATE checkpoint SET digest = 1",
+	};
+	for (size_t i = 0; i < sizeof edits / sizeof *edits; i++) {
+		char copy[64], into[400];
+		snprintf(copy, sizeof copy, "cs-%zu.db", i);
+		snprintf(into, sizeof into, "VACUUM INTO '%s'", at(copy));
+		sql("cs.db", into);
+		sql(copy, edits[i]);
+		verify_bad(copy, "site.pub", "checkpoint (seal 4, the chain's start)",
+			   "its signature is not by the site's key");
+	}
+	/* the export of a later prune holds that checkpoint and its days: it verifies too */
+	prune_ok("cs.db", "2026-12-31", "cs-export-2.db", 5, 7);
+	verify_good("cs-export-2.db", "site.pub", 3);
+	cr_assert_eq(q("cs-export-2.db", "SELECT count(*) FROM closed_day"), 1);
+}
+
+/* A store pruned under schema 3 kept no closed days: its latest checkpoint gets, unsigned, the
+ * interval before the earliest day still in the store (every day it moved lies in it). */
+Test(records, a_schema_3_checkpoint_gets_its_closed_days)
 {
 	hav_records *r = open_new("m3.db");
 	hav_records_partial a = part("drill-a", "op-1", "2026-12-01", 4.0, 3600),
@@ -1002,19 +1031,23 @@ Test(records, a_schema_3_checkpoint_gets_a_boundary)
 	cr_assert_eq(hav_records_seal(r, NULL, "2026-12-20", &n, err, sizeof err), 0, "%s", err);
 	hav_records_close(r);
 	prune_ok("m3.db", "2026-12-05", "m3-export.db", 1, 2);
-	/* what schema 3 left: no column, version 3 */
-	sql("m3.db", "ALTER TABLE checkpoint DROP COLUMN closed_before; DELETE FROM schema WHERE "
-	    "version = 4; PRAGMA user_version = 3");
+	/* what schema 3 left: no closed days, no digest column, version 3 */
+	sql("m3.db", "DROP TABLE closed_day; ALTER TABLE checkpoint DROP COLUMN digest; DELETE FROM "
+	    "schema WHERE version = 4; PRAGMA user_version = 3");
 	r = hav_records_open(at("m3.db"), 0, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
 	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
-	hav_records_partial late = part("drill-a", "op-1", "2026-12-01", 4.1, 3700);
+	hav_records_partial late = part("drill-a", "op-1", "2026-12-01", 4.1, 3700),
+			    next = part("drill-a", "op-1", "2026-12-10", 3.0, 2400);
 	cr_assert_eq(hav_records_put(r, &late), 0);
+	cr_assert_eq(hav_records_put(r, &next), 0);
 	cr_assert_eq(hav_records_flush(r, &n, err, sizeof err), 0, "%s", err);
 	cr_assert_eq(hav_records_closed_refused(r, NULL, 0), 1);
+	cr_assert_eq(n, 2, "12-10, the earliest day still there, is open: an amendment");
 	hav_records_close(r);
-	cr_assert_eq(q("m3.db", "SELECT count(*) FROM checkpoint WHERE closed_before = '2026-12-10'"),
-		     1);
+	cr_assert_eq(q("m3.db", "SELECT count(*) FROM closed_day WHERE seal_seq = 2 AND from_day = "
+		       "'1970-01-01' AND to_day = '2026-12-09'"), 1);
+	cr_assert_eq(q("m3.db", "SELECT digest FROM checkpoint"), 1);
 	verify_good("m3.db", NULL, 2);
 }
 
@@ -1027,7 +1060,7 @@ Test(records, a_forged_checkpoint_is_named)
 	/* the attack on a signed store without the key: rows removed from the front and a
 	 * checkpoint made of the last removed row's own seal and signature */
 	sealed_store("c2.db", "site.pem");
-	sql("c2.db", "INSERT INTO checkpoint SELECT seal_seq, seal, sig, 'x', 'y', NULL FROM "
+	sql("c2.db", "INSERT INTO checkpoint SELECT seal_seq, seal, sig, 'x', 'y', 1 FROM "
 	    "operator_day WHERE seal_seq = 4; DELETE FROM device_day WHERE seal_seq <= 4; "
 	    "DELETE FROM operator_day WHERE seal_seq <= 4");
 	verify_bad("c2.db", "site.pub", "checkpoint (seal 4", "signature is not by the site's key");
@@ -1036,8 +1069,11 @@ Test(records, a_forged_checkpoint_is_named)
 	verify_bad("c.db", "site.pub", "checkpoint (seal 4", "signature is not by the site's key");
 	/* without the key: the chain does not follow from it */
 	verify_bad("c.db", NULL, "(seal 5)", "does not match");
-	/* the checkpoint removed: the chain does not start at 1 */
+	/* the checkpoint removed: its closed days belong to none; they too: the chain does not
+	 * start at 1 */
 	sql("c.db", "DELETE FROM checkpoint");
+	verify_bad("c.db", NULL, "closed day 2026-12-17..2026-12-17 (seal 4)", "of no checkpoint");
+	sql("c.db", "DELETE FROM closed_day");
 	verify_bad("c.db", NULL, "(seal 5)", "a sealed record before it is missing");
 }
 

@@ -498,8 +498,8 @@ static void store_flush(struct fleet_dds *d, int force)
 	size_t closed = hav_records_closed_refused(d->rec, last, sizeof last);
 	if (closed > d->rec_closed) {
 		fleet_log("ALERT record store: %zu partial%s of closed days not stored (%zu so far, "
-			  "the last %s): the days before the last prune's boundary are in its "
-			  "export", closed - d->rec_closed, closed - d->rec_closed > 1 ? "s" : "",
+			  "the last %s): a prune moved those days' rows to an export",
+			  closed - d->rec_closed, closed - d->rec_closed > 1 ? "s" : "",
 			  closed, last);
 		d->rec_closed = closed;
 	}

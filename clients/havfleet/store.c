@@ -356,6 +356,10 @@ int fleet_cmd_prune(int argc, char **argv)
 	if (c.export && !*c.export)
 		return bad(&c, "--export: %s is not a file name", c.export);
 	hav_day_local(time(NULL), today, sizeof today);
+	/* a day of the future is a slip of the keyboard (a year too far): it would move every
+	 * sealed day, closing them all to their late partials */
+	if (c.before && strcmp(c.before, today) > 0)
+		return bad(&c, "--before: %s is after today", c.before);
 	if (c.before)
 		snprintf(before, sizeof before, "%s", c.before);
 	else

@@ -67,7 +67,7 @@ printf 'not a database, not at all %.0s' $(seq 200) >"$T/junk.db"
 expect 2 "verify: not a store" "junk.db: not a havfleet store" verify --db "$T/junk.db"
 : >"$T/zero.db"
 expect 2 "verify: an empty file" "zero.db: not a havfleet store (an empty file" verify --db "$T/zero.db"
-"$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.executescript("CREATE TABLE schema (version, migrated); INSERT INTO schema VALUES (4, 0); CREATE TABLE device_day (x); CREATE TABLE operator_day (y); CREATE TABLE checkpoint (z); PRAGMA user_version = 4")' "$T/cols.db"
+"$PYTHON" -c 'import sqlite3,sys; d=sqlite3.connect(sys.argv[1]); d.executescript("CREATE TABLE schema (version, migrated); INSERT INTO schema VALUES (4, 0); CREATE TABLE device_day (x); CREATE TABLE operator_day (y); CREATE TABLE checkpoint (z); CREATE TABLE closed_day (w); PRAGMA user_version = 4")' "$T/cols.db"
 for c in verify "history --operator op-1" "report --operator op-1 --day 2026-12-17 --out $T/cols.pdf"; do
 	# shellcheck disable=SC2086 # the words are the command's
 	expect 2 "$c: other columns" "cols.db: not a havfleet store (device_day: no such column" $c --db "$T/cols.db"
@@ -291,6 +291,7 @@ expect 2 "report: to before day" "is before --day" report --operator op-2 --day 
 	"$T/a.db" "$T/p.db"
 expect 2 "prune: keep everything" "retention_days is 0" prune --db "$T/p.db"
 expect 2 "prune: a bad day" "--before" prune --before 2026-1-1 --db "$T/p.db"
+expect 2 "prune: a day to come" "--before: 2999-01-01 is after today" prune --before 2999-01-01 --db "$T/p.db"
 expect 2 "prune: a signed store without the key" "pruning needs the site's signing key" \
 	prune --before 2026-12-18 --export "$T/nokey.db" --db "$T/p.db"
 [ ! -e "$T/nokey.db" ] || fail "prune without the key made an export"
@@ -507,7 +508,7 @@ PY
 rows "$T/r-before.db" >"$T/r-before.rows"
 echo "drill-a op-1 2026-10-02 4.5 2400 0 0 1" | fleet_until "havfleet with a late partial" \
 	"$T/r.conf" "$T/fl.log" "ALERT record store: 1 partial of closed days not stored"
-grep -q "ALERT record store: 1 partial of closed days not stored (1 so far, the last 2026-10-02/op-1/drill-a): the days before the last prune's boundary are in its export" "$T/fl.log" ||
+grep -q "ALERT record store: 1 partial of closed days not stored (1 so far, the last 2026-10-02/op-1/drill-a): a prune moved those days' rows to an export" "$T/fl.log" ||
 	fail "a late partial of a pruned day: $(grep 'record store' "$T/fl.log")"
 rows "$T/r.db" >"$T/r-after.rows"
 cmp -s "$T/r-before.rows" "$T/r-after.rows" || fail "a late partial of a pruned day changed the store"
