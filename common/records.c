@@ -51,6 +51,7 @@ struct hav_records {
 				 * closed boundary (the last prune's) */
 	char closed_last[160];  /* the last of them, DAY/OPERATOR/DEVICE */
 	sqlite3_stmt *enc_st[2]; /* encode_row's query of each table, prepared at its first use */
+	int copy;                /* an older store read into memory (migrate_copy): a snapshot */
 };
 
 /* The sealed columns of each table, in the order of the canonical encoding (records.md). */
@@ -477,6 +478,7 @@ static int migrate_copy(hav_records *r, char *err, size_t errlen)
 	}
 	sqlite3_close(r->db);
 	r->db = mem;
+	r->copy = 1;
 	(void)sqlite3_db_config(r->db, SQLITE_DBCONFIG_DEFENSIVE, 1, NULL);
 	(void)sqlite3_db_config(r->db, SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, NULL);
 	return migrate(r, err, errlen);
@@ -572,6 +574,11 @@ void hav_records_close(hav_records *r)
 	free(r->pend);
 	free(r->dirty);
 	free(r);
+}
+
+int hav_records_is_copy(const hav_records *r)
+{
+	return r && r->copy;
 }
 
 int hav_records_version(const hav_records *r)

@@ -71,6 +71,13 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 /** Write what is buffered (one try), then close. NULL-safe. */
 void hav_records_close(hav_records *r);
 
+/**
+ * 1 when the store was of an older schema and opened read only: it was read into memory and
+ * migrated there (the file untouched), so it is a snapshot of the file at the open; a reader
+ * that keeps a store open (havweb) opens such a one anew for each request.
+ */
+int hav_records_is_copy(const hav_records *r);
+
 /** The schema version of an open store (HAV_RECORDS_SCHEMA once open). */
 int hav_records_version(const hav_records *r);
 

@@ -946,7 +946,8 @@ int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, doub
 	pthread_mutex_unlock(&j->lock);
 	if (rc < 0)
 		return rc;
-	if (from > 0.0 && from != fs_hz) {
+	/* the rate comes back as a float: one it cannot hold exactly (10000/3 Hz) is the same */
+	if (from > 0.0 && fabs(from - fs_hz) > 1e-6 * fs_hz) {
 		/* the same time and energy at the new rate: n samples of a mean square m at fs
 		 * are n fs'/fs samples of it at fs' */
 		double k = fs_hz / from;

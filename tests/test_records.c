@@ -781,6 +781,7 @@ Test(records, migrates_a_version_1_store_keeping_its_chain)
 	hav_records *r = hav_records_open(at("v1-fresh.db"), 0, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
 	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
+	cr_assert_eq(hav_records_is_copy(r), 0, "opened to write: migrated in the file");
 	hav_records_close(r);
 	cr_assert_eq(q("v1-fresh.db", "SELECT count(*) FROM schema"), HAV_RECORDS_SCHEMA);
 	/* read only (an auditor's verify of an old export): migrated in memory, the file not
@@ -790,6 +791,7 @@ Test(records, migrates_a_version_1_store_keeping_its_chain)
 	r = hav_records_open(at("v1.db"), HAV_RECORDS_READONLY, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
 	cr_assert_eq(hav_records_version(r), HAV_RECORDS_SCHEMA);
+	cr_assert_eq(hav_records_is_copy(r), 1, "a snapshot in memory");
 	hav_records_verdict v;
 	cr_assert_eq(hav_records_verify(r, NULL, &v, err, sizeof err), 0, "%s %s", v.bad, err);
 	cr_assert_eq(v.rows, 7u);

@@ -902,8 +902,10 @@ Test(web_history, json_and_csv_of_a_store, .init = conf_setup, .fini = conf_tear
 	web_history_destroy(h);
 }
 
-/* One report at a time, on a connection of its own: another asked meanwhile is -EBUSY at once
- * (a 503 with Retry-After), and the history's JSON and CSV are answered meanwhile. */
+/* One report at a time: another asked meanwhile is -EBUSY at once (a 503 with Retry-After),
+ * and the history's JSON, on the history's own connection, is answered while reports are drawn
+ * (that it does not wait for one is the code's structure, two mutexes: this test does not time
+ * it). */
 struct pdf_loop {
 	web_history *h;
 	volatile int stop;

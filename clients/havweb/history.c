@@ -102,6 +102,17 @@ static int failed(web_history *h, int rc)
 	return failed_of(&h->r, rc);
 }
 
+/* At a request's end: a store of an older schema was read into memory to be migrated there (the
+ * file untouched): a snapshot, not kept for the next request, which reads the file again (once
+ * havfleet has migrated it, a connection to the file that is kept) */
+static void request_done(hav_records **r)
+{
+	if (hav_records_is_copy(*r)) {
+		hav_records_close(*r);
+		*r = NULL;
+	}
+}
+
 static void tool_json(hav_json *j, const struct hav_records_tool *t)
 {
 	hav_json_obj(j, NULL);
@@ -195,6 +206,7 @@ int web_history_json(web_history *h, const char *op, const char *from, const cha
 	hav_json_int(&j, "max", WEB_HISTORY_DAYS);
 	hav_json_end(&j);
 out:
+	request_done(&h->r);
 	pthread_mutex_unlock(&h->mu);
 	free(d);
 	free(list);
@@ -222,6 +234,7 @@ int web_history_csv(web_history *h, const char *op, const char *from, const char
 	if (rc == 0 &&
 	    (n = hav_records_history(h->r, op, NULL, from, to, HAV_RECORDS_CSV, out, err, errlen)) < 0)
 		rc = failed(h, (int)n);
+	request_done(&h->r);
 	pthread_mutex_unlock(&h->mu);
 	return rc;
 }
@@ -268,6 +281,7 @@ int web_history_pdf(web_history *h, const char *op, const char *from, const char
 		if (rc < 0 && rc != -ENOENT && rc != -EINVAL)
 			rc = failed_of(&h->rr, rc);
 	}
+	request_done(&h->rr);
 	pthread_mutex_unlock(&h->rmu);
 	if (rc == 0 && (!(f = fopen(path, "rb")) || fstat(fileno(f), &st) < 0 ||
 			!(*buf = malloc((size_t)st.st_size + 1)) ||
