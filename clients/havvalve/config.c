@@ -101,7 +101,7 @@ static const char *valve_choice_list(const valve_choice *ch, char *buf, size_t n
 static int valve_key_set(valve_config *c, const valve_key *k, const char *v, char *err,
 			 size_t errlen)
 {
-	char *field = (char *)c + k->off, why[200], list[128], q[80];
+	char *field = (char *)c + k->off, why[400], list[128], q[80];
 	double d;
 	long l;
 
