@@ -47,8 +47,8 @@ struct hav_records {
 	size_t n_pend, cap_pend;
 	struct dirty *dirty;
 	size_t n_dirty, cap_dirty;
-	size_t closed;          /* partials dropped at a flush: their day lies before the store's
-				 * closed boundary (the last prune's) */
+	size_t closed;          /* partials dropped at a flush: their day is closed (a prune moved
+				 * its rows: closed_day) */
 	char closed_last[160];  /* the last of them, DAY/OPERATOR/DEVICE */
 	sqlite3_stmt *enc_st[2]; /* encode_row's query of each table, prepared at its first use */
 	int copy;                /* an older store read into memory (migrate_copy): a snapshot */

@@ -102,9 +102,8 @@ int hav_records_put(hav_records *r, const hav_records_partial *p);
  * Write the buffered partials in one transaction: each device row is inserted, or updated
  * when it differs (an identical partial changes nothing); a partial of a sealed row that
  * differs becomes the next amendment row; each person's day touched is recomputed from its
- * device rows (latest amendment each) the same way. A partial of a day before the store's
- * closed boundary (the latest prune's day) is dropped and counted
- * (hav_records_closed_refused). On failure (a full disk, I/O) nothing of the batch is written
+ * device rows (latest amendment each) the same way. A partial of a closed day (one whose rows
+ * a prune moved to an export) is dropped and counted (hav_records_closed_refused). On failure (a full disk, I/O) nothing of the batch is written
  * and it stays buffered for the next call.
  * @param rows_written  rows inserted or changed (may be NULL)
  * @return 0, -ENOSPC (disk or database full), -EBUSY (locked too long), -EIO; err says what
@@ -112,10 +111,10 @@ int hav_records_put(hav_records *r, const hav_records_partial *p);
 int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t errlen);
 
 /**
- * Partials a flush refused since the store was opened because their day lies before the
- * store's closed boundary, the `--before` day of its latest prune (docs/records.md): that day
- * may be in an export, and a row made here would be a second amendment 0 of it, its person's
- * day recomputed from this one tool. Refused partials are dropped, not kept for the next flush.
+ * Partials a flush refused since the store was opened because their day is closed: a prune
+ * moved its rows to an export (docs/records.md, closed_day), and a row made here would be a
+ * second amendment 0 of it, its person's day recomputed from this one tool. Refused partials
+ * are dropped, not kept for the next flush.
  * @param last  receives the last one's DAY/OPERATOR/DEVICE ("" when none; may be NULL)
  * @return how many
  */
