@@ -1379,58 +1379,45 @@ static int check_sig(EVP_PKEY *k, const uint8_t seal[SEAL_LEN], const void *sig,
 }
 
 /* What a checkpoint's signature signs: SHA-256 of a label of its own (so that no seal's
- * signature, which is over a seal, can stand for one), the seal number and the seal. */
-static int checkpoint_digest(int64_t seq, const uint8_t seal[SEAL_LEN], uint8_t out[SEAL_LEN])
+ * signature can pass for it), `havtune records checkpoint N` with its NUL, N its digest version,
+ * the seal number (8 bytes, big-endian) and the seal; digest 2 then the days it closed
+ * (closed_day rows of that seal number, each one day: from_day = to_day, a valid day),
+ * ascending, 10 bytes each. A row that is not one valid day is -EBADMSG (a forged or broken
+ * closed day). */
+static int checkpoint_digest(hav_records *r, int version, int64_t seq,
+			     const uint8_t seal[SEAL_LEN], uint8_t out[SEAL_LEN])
 {
-	static const char label[] = "havtune records checkpoint 1";
-	uint8_t msg[sizeof label + 8 + SEAL_LEN];
-	unsigned int len = 0;
-
-	memcpy(msg, label, sizeof label);  /* with its NUL */
-	for (int i = 0; i < 8; i++)
-		msg[sizeof label + (size_t)i] = (uint8_t)((uint64_t)seq >> (56 - 8 * i));
-	memcpy(msg + sizeof label + 8, seal, SEAL_LEN);
-	return EVP_Digest(msg, sizeof msg, out, &len, EVP_sha256(), NULL) && len == SEAL_LEN
-		? 0 : -EIO;
-}
-
-/* A checkpoint's digest 2: SHA-256 of the label `havtune records checkpoint 2` with its NUL,
- * the seal number (8 bytes, big-endian), the seal, then the days it closed (closed_day rows of
- * that seal number, each one day: from_day = to_day, a valid day), ascending, 10 bytes each. A
- * row that is not one valid day is -EBADMSG (a forged or broken closed day). */
-static int checkpoint_digest2(hav_records *r, const char *db, int64_t seq,
-			      const uint8_t seal[SEAL_LEN], uint8_t out[SEAL_LEN])
-{
-	static const char label[] = "havtune records checkpoint 2";
+	static const char *const label[2] = {"havtune records checkpoint 1",
+					      "havtune records checkpoint 2"};
 	uint8_t be[8];
-	char sql[160];
 	sqlite3_stmt *st;
 	unsigned int len = 0;
 	EVP_MD_CTX *c = EVP_MD_CTX_new();
-	int rc, ok;
+	int rc = SQLITE_DONE, ok;
 
 	for (int i = 0; i < 8; i++)
 		be[i] = (uint8_t)((uint64_t)seq >> (56 - 8 * i));
 	ok = c && EVP_DigestInit_ex(c, EVP_sha256(), NULL) &&
-	     EVP_DigestUpdate(c, label, sizeof label) && EVP_DigestUpdate(c, be, 8) &&
-	     EVP_DigestUpdate(c, seal, SEAL_LEN);
-	snprintf(sql, sizeof sql, "SELECT from_day, to_day FROM %s.closed_day WHERE seal_seq = ?1 "
-		 "ORDER BY from_day", db);
-	if (!ok || (rc = prep(r, &st, sql)) < 0) {
-		EVP_MD_CTX_free(c);
-		return ok ? rc : -EIO;
-	}
-	sqlite3_bind_int64(st, 1, seq);
-	while ((rc = sqlite3_step(st)) == SQLITE_ROW && ok) {
-		const char *f = (const char *)sqlite3_column_text(st, 0);
-		const char *t = (const char *)sqlite3_column_text(st, 1);
-		if (!f || !t || strcmp(f, t) || !hav_records_day_valid(f)) {
-			rc = SQLITE_MISMATCH;
-			break;
+	     EVP_DigestUpdate(c, label[version == 2], strlen(label[version == 2]) + 1) &&
+	     EVP_DigestUpdate(c, be, 8) && EVP_DigestUpdate(c, seal, SEAL_LEN);
+	if (ok && version == 2) {
+		if ((rc = prep(r, &st, "SELECT from_day, to_day FROM closed_day WHERE seal_seq = ?1 "
+			       "ORDER BY from_day")) < 0) {
+			EVP_MD_CTX_free(c);
+			return rc;
 		}
-		ok = EVP_DigestUpdate(c, f, 10);
+		sqlite3_bind_int64(st, 1, seq);
+		while ((rc = sqlite3_step(st)) == SQLITE_ROW && ok) {
+			const char *f = (const char *)sqlite3_column_text(st, 0);
+			const char *t = (const char *)sqlite3_column_text(st, 1);
+			if (!f || !t || strcmp(f, t) || !hav_records_day_valid(f)) {
+				rc = SQLITE_MISMATCH;
+				break;
+			}
+			ok = EVP_DigestUpdate(c, f, 10);
+		}
+		sqlite3_finalize(st);
 	}
-	sqlite3_finalize(st);
 	ok = ok && rc == SQLITE_DONE && EVP_DigestFinal_ex(c, out, &len) && len == SEAL_LEN;
 	EVP_MD_CTX_free(c);
 	if (rc == SQLITE_MISMATCH)
@@ -1439,19 +1426,15 @@ static int checkpoint_digest2(hav_records *r, const char *db, int64_t seq,
 }
 
 /* Where the store's chain starts: after its latest checkpoint (seal 0, 32 zero bytes, when
- * nothing was ever pruned); sig receives the checkpoint's signature when it has one. */
-static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN],
-		       uint8_t sig[SIG_LEN], int *has_sig)
+ * nothing was ever pruned); its signature is verify_checkpoints' to check. */
+static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN])
 {
 	sqlite3_stmt *st;
 	int rc;
 
 	*seq = 0;
 	memset(seal, 0, SEAL_LEN);
-	if (has_sig)
-		*has_sig = 0;
-	rc = prep(r, &st, "SELECT seal_seq, seal, sig FROM checkpoint ORDER BY seal_seq DESC "
-		  "LIMIT 1");
+	rc = prep(r, &st, "SELECT seal_seq, seal FROM checkpoint ORDER BY seal_seq DESC LIMIT 1");
 	if (rc < 0)
 		return rc;
 	rc = sqlite3_step(st);
@@ -1461,10 +1444,6 @@ static int chain_start(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN],
 			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
 		else
 			rc = SQLITE_CORRUPT;
-		if (has_sig && sqlite3_column_bytes(st, 2) == SIG_LEN) {
-			memcpy(sig, sqlite3_column_blob(st, 2), SIG_LEN);
-			*has_sig = 1;
-		}
 	}
 	sqlite3_finalize(st);
 	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
@@ -1521,8 +1500,7 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 			why = "not a checkpoint (its seal or digest version)";
 		} else {
 			memcpy(seal, sqlite3_column_blob(st, 1), SEAL_LEN);
-			drc = dv == 2 ? checkpoint_digest2(r, "main", seq, seal, cd)
-				      : checkpoint_digest(seq, seal, cd);
+			drc = checkpoint_digest(r, (int)dv, seq, seal, cd);
 			if (drc == -EBADMSG)
 				why = "its closed days are not one day each";
 			else if (drc < 0)
@@ -1575,7 +1553,7 @@ static int last_seq(hav_records *r, long long *last)
 static int chain_head(hav_records *r, int64_t *seq, uint8_t seal[SEAL_LEN])
 {
 	long long last = 0;
-	int rc = chain_start(r, seq, seal, NULL, NULL);
+	int rc = chain_start(r, seq, seal);
 
 	if (rc < 0 || (rc = last_seq(r, &last)) < 0 || last <= *seq)
 		return rc;
@@ -1741,10 +1719,8 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 	/* the chain starts after the store's checkpoint (what was pruned is in its export),
 	 * whose signature is checked like a row's */
 	{
-		uint8_t sig[SIG_LEN];
-		int has_sig;
 		int64_t start;
-		if ((rc = chain_start(r, &start, prev, sig, &has_sig)) < 0) {
+		if ((rc = chain_start(r, &start, prev)) < 0) {
 			EVP_PKEY_free(pub);
 			(void)say(v->bad, sizeof v->bad, 1, "%s: the checkpoint is unreadable (%s)",
 				  r->path, emsg(r->db));
@@ -1755,7 +1731,6 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 		memcpy(v->start, prev, SEAL_LEN);
 		memcpy(v->head, prev, SEAL_LEN);
 		want = start + 1;
-		(void)has_sig;
 		if (verify_checkpoints(r, pub, start, v)) {
 			EVP_PKEY_free(pub);
 			return 1;
@@ -1921,7 +1896,7 @@ static int cut_rows(hav_records *r, int64_t from, int64_t upto, const char *expo
 	sqlite3_finalize(st);
 	if (rc < 0)
 		return rc;
-	if (r->key && ((rc = checkpoint_digest2(r, "main", upto, seal, digest)) < 0 ||
+	if (r->key && ((rc = checkpoint_digest(r, 2, upto, seal, digest)) < 0 ||
 		       (rc = sign_seal(r->key, digest, sig)) < 0))
 		return rc;
 	rc = prep(r, &st, "INSERT INTO checkpoint (seal_seq, seal, sig, export, made, digest) "
@@ -1969,7 +1944,7 @@ int hav_records_prune(hav_records *r, const char *before, const char *export_pat
 			   "needed");
 	if ((rc = hav_records_flush(r, NULL, err, errlen)) < 0)
 		return rc;
-	if ((rc = chain_start(r, &start, start_seal, NULL, NULL)) < 0 ||
+	if ((rc = chain_start(r, &start, start_seal)) < 0 ||
 	    (rc = prune_upto(r, before, start, &upto)) < 0)
 		return say(err, errlen, rc, "%s: %s", r->path, emsg(r->db));
 	if (!upto)
