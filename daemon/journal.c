@@ -29,9 +29,8 @@ _Static_assert(sizeof(hav_journal_rec) == 232, "the record layout is the file fo
 #define JOURNAL_RETRY_NS ((uint64_t)HAV_JOURNAL_RETRY_S * UINT64_C(1000000000))
 /* Most samples one dose day can count: HAV_JOURNAL_DAY_S at the highest accepted rate. */
 #define JOURNAL_MAX_SAMPLES ((uint64_t)(HAV_JOURNAL_DAY_S * HAV_SHM_FS_MAX))
-/* Largest weighted sample for the energy bound: HAV_SHM_ABS_MAX through Wh, whose gain stays
- * below 1.1 and whose overshoot on a full-scale step is far below a factor of 4. */
-#define JOURNAL_AW_MAX  (4.0 * (double)HAV_SHM_ABS_MAX)
+/* the weighted acceleration bound (exposure.h) is 4 x the ABI's largest sample */
+_Static_assert((long)HAV_AW_MAX == 4L * (long)HAV_SHM_ABS_MAX, "HAV_AW_MAX follows the ABI");
 
 enum { ALERT_FULL, ALERT_WRITE, ALERT_DIR, ALERT_DAMAGED, ALERT_COUNT };
 
@@ -248,6 +247,12 @@ static size_t with_dose(const hav_journal *j)
 
 /* ---- plausibility ------------------------------------------------------------------------ */
 
+/* The rate of a dose's counts: 0 (not known: a reset, a version-1 record) or a stream's. */
+static int rate_ok(double fs_hz)
+{
+	return fs_hz == 0.0 || (fs_hz >= HAV_SHM_FS_MIN && fs_hz <= HAV_SHM_FS_MAX);
+}
+
 static int implausible(const hav_journal_rec *r, int64_t now_s, hav_exposure *scratch,
 		       char *why, size_t n)
 {
@@ -266,7 +271,7 @@ static int implausible(const hav_journal_rec *r, int64_t now_s, hav_exposure *sc
 		return say(why, n, "%s: day %ld is in the future (today is %ld)", id, (long)r->day,
 			   (long)today);
 	double fs = r->version >= 2 ? (double)r->fs_hz : 0.0;
-	if (!(fs == 0.0 || (fs >= HAV_SHM_FS_MIN && fs <= HAV_SHM_FS_MAX)))
+	if (!rate_ok(fs))
 		return say(why, n, "%s: a rate of %g Hz, no stream's", id, fs);
 	uint64_t most = fs > 0.0 ? (uint64_t)(HAV_JOURNAL_DAY_S * fs) : JOURNAL_MAX_SAMPLES;
 	if (st->n_included > most || st->n_excluded > most - st->n_included)
@@ -279,19 +284,19 @@ static int implausible(const hav_journal_rec *r, int64_t now_s, hav_exposure *sc
 		if (!(isfinite(s) && s >= 0.0 && isfinite(c) && fabs(c) <= s))
 			return say(why, n, "%s: energy sum of axis %c is %g (compensation %g), not a "
 				   "finite non-negative sum", id, axis[a], s, c);
-		if (s > (double)st->n_included * JOURNAL_AW_MAX * JOURNAL_AW_MAX)
+		if (s > (double)st->n_included * HAV_AW_MAX * HAV_AW_MAX)
 			return say(why, n, "%s: energy sum of axis %c is %g, more than %llu samples "
 				   "of %g m/s^2 hold", id, axis[a], s,
-				   (unsigned long long)st->n_included, JOURNAL_AW_MAX);
+				   (unsigned long long)st->n_included, HAV_AW_MAX);
 	}
 	/* the running r.m.s. as bounded as the energy: a mean square of 1e308 would overflow
 	 * the next running value, and every record written after it would be refused */
 	int run_ok = 1;
 	for (int a = 0; a < 3; a++)
-		run_ok &= st->run_ms[a] <= JOURNAL_AW_MAX * JOURNAL_AW_MAX &&
-			  st->run_acc[a] <= (double)st->run_fill * JOURNAL_AW_MAX * JOURNAL_AW_MAX;
+		run_ok &= st->run_ms[a] <= HAV_AW_MAX * HAV_AW_MAX &&
+			  st->run_acc[a] <= (double)st->run_fill * HAV_AW_MAX * HAV_AW_MAX;
 	if (hav_exposure_load(scratch, st) < 0 || !run_ok ||
-	    !(st->run_ahv_max <= JOURNAL_AW_MAX * sqrt(3.0)))
+	    !(st->run_ahv_max <= HAV_AW_MAX * sqrt(3.0)))
 		return say(why, n, "%s: running r.m.s. state not finite, negative or out of range",
 			   id);
 	return 0;
@@ -907,8 +912,9 @@ void hav_journal_health_get(hav_journal *j, hav_journal_health *out)
 	pthread_mutex_unlock(&j->lock);
 }
 
-int hav_journal_lookup(hav_journal *j, const char *device_id, int32_t day,
-		       hav_exposure_state *out)
+/* A device's dose of a day and the rate of its counts (fs_hz may be NULL). */
+static int lookup(hav_journal *j, const char *device_id, int32_t day, hav_exposure_state *out,
+		  double *fs_hz)
 {
 	struct entry *e;
 	int rc = -ENOENT;
@@ -919,10 +925,18 @@ int hav_journal_lookup(hav_journal *j, const char *device_id, int32_t day,
 	e = find(j, device_id);
 	if (e && e->day == day) {
 		*out = e->st;
+		if (fs_hz)
+			*fs_hz = e->fs_hz;
 		rc = 0;
 	}
 	pthread_mutex_unlock(&j->lock);
 	return rc;
+}
+
+int hav_journal_lookup(hav_journal *j, const char *device_id, int32_t day,
+		       hav_exposure_state *out)
+{
+	return lookup(j, device_id, day, out, NULL);
 }
 
 int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, double fs_hz,
@@ -930,21 +944,11 @@ int hav_journal_restore(hav_journal *j, const char *device_id, int32_t day, doub
 {
 	int rc;
 
+	double from = 0.0;
+
 	if (!(isfinite(fs_hz) && fs_hz > 0.0))
 		return -EINVAL;
-	if (!j || !device_id || !out)
-		return -EINVAL;
-	double from = 0.0;
-	struct entry *e;
-	rc = -ENOENT;
-	pthread_mutex_lock(&j->lock);
-	if ((e = find(j, device_id)) && e->day == day) {
-		*out = e->st;
-		from = e->fs_hz;
-		rc = 0;
-	}
-	pthread_mutex_unlock(&j->lock);
-	if (rc < 0)
+	if ((rc = lookup(j, device_id, day, out, &from)) < 0)
 		return rc;
 	/* the rate comes back as a float: one it cannot hold exactly (10000/3 Hz) is the same */
 	if (from > 0.0 && fabs(from - fs_hz) > 1e-6 * fs_hz) {
@@ -973,8 +977,7 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 	struct entry *e;
 	int rc = 0;
 
-	if (!j || !hav_device_id_valid(device_id) || !st ||
-	    !(fs_hz == 0.0 || (fs_hz >= HAV_SHM_FS_MIN && fs_hz <= HAV_SHM_FS_MAX)))
+	if (!j || !hav_device_id_valid(device_id) || !st || !rate_ok(fs_hz))
 		return -EINVAL;
 	pthread_mutex_lock(&j->lock);
 	e = find(j, device_id);

@@ -9,6 +9,11 @@
 #define HAV_T0_S   28800.0 /**< reference duration T0 = 8 h (ISO 5349-1 §5.2), s */
 #define HAV_EAV    2.5     /**< exposure action value, A(8) m/s^2 (Directive 2002/44/EC) */
 #define HAV_ELV    5.0     /**< exposure limit value, A(8) m/s^2 (Directive 2002/44/EC) */
+/** Largest weighted acceleration a plausible dose holds, m/s^2: the shared memory's largest
+ * sample (HAV_SHM_ABS_MAX, 1e6) through Wh, whose gain stays below 1.1 and whose overshoot on a
+ * full-scale step is far below a factor of 4 (the bound of the dose journal, of a partial from
+ * outside). */
+#define HAV_AW_MAX 4.0e6
 
 /** Where a daily exposure stands against the Directive's values. */
 enum hav_exposure_status { HAV_BELOW_EAV = 0, HAV_ABOVE_EAV = 1, HAV_ABOVE_ELV = 2 };

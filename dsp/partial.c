@@ -112,10 +112,6 @@ void hav_partial_get(const hav_partial *p, hav_partial_result *out)
 	out->points = hav_points(out->a8);
 }
 
-/* Largest weighted acceleration, m/s^2: the shared memory's largest sample (HAV_SHM_ABS_MAX,
- * 1e6) through Wh, with the margin the dose journal's bound takes (4x). */
-#define PARTIAL_AW_MAX 4.0e6
-
 static int good_time(double t, double day_s)
 {
 	return isfinite(t) && t >= 0 && t <= day_s;
@@ -130,7 +126,7 @@ int hav_partial_check(const hav_partial *p, double day_s)
 		/* each term finite is not enough: two of 1e308 make an infinite A(8); and no
 		 * energy beyond what the trigger time holds at the largest weighted level */
 		if (!isfinite(p->energy[a]) || !isfinite(p->energy_c[a]) || !isfinite(ea) ||
-		    ea < 0 || !(ea <= (p->trigger_s + 1e-6) * PARTIAL_AW_MAX * PARTIAL_AW_MAX))
+		    ea < 0 || !(ea <= (p->trigger_s + 1e-6) * HAV_AW_MAX * HAV_AW_MAX))
 			return -EINVAL;
 	}
 	if (!isfinite(p->trigger_c) || fabs(p->trigger_c) > 1e-6 * (p->trigger_s + 1) ||
