@@ -13,18 +13,31 @@
 #include "inifile.h"
 #include "statefile.h"
 
+/* The line reader given to ini_parse_stream (see inifile.h for what it refuses). */
+struct ini_lines {
+	FILE *f;
+	char *buf;      /* getline's: the whole line, NUL bytes and all */
+	size_t cap;
+	int line;       /* lines read */
+	int failed;     /* the line of the first problem, 0 none (the key function's too): nothing
+			 * after it is read */
+	int read_errno; /* a read failed: the file ends there but is no good */
+	int key_seen;   /* a key since the last [section] (libinih's prev_name) */
+	char why[600];  /* the problem at line failed */
+};
+
 /* Refuse a line libinih would misread: NULL ends its reading there (the line never reaches
  * it: a continuation's text must not become a value). */
-static char *refuse(hav_ini_lines *l, const char *why)
+static char *refuse(struct ini_lines *l, const char *why)
 {
 	snprintf(l->why, sizeof l->why, "%s", why);
 	l->failed = l->line;
 	return NULL;
 }
 
-char *hav_ini_read(char *str, int num, void *stream)
+static char *ini_read(char *str, int num, void *stream)
 {
-	hav_ini_lines *l = stream;
+	struct ini_lines *l = stream;
 	ssize_t n;
 	size_t len;
 	const char *t;
@@ -65,7 +78,7 @@ char *hav_ini_read(char *str, int num, void *stream)
 	return str;
 }
 
-FILE *hav_ini_open(const char *path, char *err, size_t errlen)
+static FILE *ini_open(const char *path, char *err, size_t errlen)
 {
 	int fd = hav_conffile_open(path, err, errlen);
 	FILE *f;
@@ -85,8 +98,8 @@ FILE *hav_ini_open(const char *path, char *err, size_t errlen)
 	return f;
 }
 
-int hav_ini_verdict(const hav_ini_lines *l, int rc, const char *path, char *err,
-		    size_t errlen)
+static int ini_verdict(const struct ini_lines *l, int rc, const char *path, char *err,
+		       size_t errlen)
 {
 	if (l->read_errno) {
 		snprintf(err, errlen, "%s:%d: cannot read: %s", path, l->line + 1,
@@ -116,7 +129,7 @@ int hav_ini_verdict(const hav_ini_lines *l, int rc, const char *path, char *err,
 }
 
 struct ctx {
-	hav_ini_lines l;
+	struct ini_lines l;
 	const char *path;
 	hav_ini_key_fn fn;
 	void *user;
@@ -139,12 +152,12 @@ int hav_ini_parse_file(const char *path, hav_ini_key_fn fn, void *user, char *er
 	struct ctx x = { .path = path, .fn = fn, .user = user };
 	int rc;
 
-	if (!(x.l.f = hav_ini_open(path, err, errlen)))
+	if (!(x.l.f = ini_open(path, err, errlen)))
 		return -EINVAL;
-	rc = ini_parse_stream(hav_ini_read, &x.l, on_key, &x);
+	rc = ini_parse_stream(ini_read, &x.l, on_key, &x);
 	free(x.l.buf);
 	fclose(x.l.f); /* unchecked: read only */
-	if ((rc = hav_ini_verdict(&x.l, rc, path, err, errlen)) < 0)
+	if ((rc = ini_verdict(&x.l, rc, path, err, errlen)) < 0)
 		return -EINVAL;
 	return 0;
 }

@@ -10,7 +10,6 @@
 
 #include <sys/un.h>
 
-#include <ini.h>
 #include <havtune/ids.h>
 #include <havtune/shm_abi.h>
 
@@ -579,39 +578,22 @@ void hav_config_default(hav_config *c)
 	}
 }
 
-struct cfg_ini_ctx {
-	hav_config *c;
-	hav_ini_lines l; /* the shared reader (inifile.h): NUL bytes, long and continuation lines */
-};
-
-static int cfg_ini_handler(void *user, const char *section, const char *name, const char *value)
+/* One key of the file, for hav_ini_parse_file (which puts "PATH:LINE: " before err). */
+static int cfg_ini_key(void *user, const char *section, const char *name, const char *value,
+		       int line, char *err, size_t errlen)
 {
-	struct cfg_ini_ctx *x = user;
-
-	if (x->l.failed)
-		return 1;
-	if (hav_config_set(x->c, section, name, value, x->l.why, sizeof x->l.why) < 0)
-		x->l.failed = x->l.line;
-	return 1;
+	(void)line;
+	return hav_config_set(user, section, name, value, err, errlen) < 0 ? -1 : 0;
 }
 
 int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen)
 {
-	struct cfg_ini_ctx x = {.c = c};
 	hav_config work = *c;
-	int rc;
 
-	x.c = &work;
-	/* a regular file or a link to one (hav_conffile_open): a directory read as an empty
-	 * file was "configuration ok", and the open(2) of a FIFO blocked havd's start, or its
-	 * main loop on SIGHUP */
-	if (!(x.l.f = hav_ini_open(path, err, errlen)))
-		return errno == ENOENT ? -ENOENT : -EINVAL;
-	rc = ini_parse_stream(hav_ini_read, &x.l, cfg_ini_handler, &x);
-	free(x.l.buf);
-	fclose(x.l.f); /* unchecked: read only */
-	if ((rc = hav_ini_verdict(&x.l, rc, path, err, errlen)) < 0)
-		return rc;
+	/* the clients' reader (inifile.h): a regular file or a link to one, NUL bytes, long
+	 * and continuation lines refused at their line */
+	if (hav_ini_parse_file(path, cfg_ini_key, &work, err, errlen) < 0)
+		return -EINVAL;
 	*c = work;
 	return 0;
 }

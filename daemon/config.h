@@ -145,16 +145,15 @@ void hav_config_default(hav_config *c);
 
 /**
  * Read an INI file over c (keys not in the file keep their value); c is unchanged on failure.
- * The file is opened as a state file (statefile.h): only a regular file, never a FIFO or a
- * device waited on, never a symbolic link followed, so that a SIGHUP reload cannot hold
- * havd's main loop. A NUL byte and a continuation line (an indented line after a key, which
- * libinih's INI_ALLOW_MULTILINE would read as that key's value again) are refused.
+ * Read as every client's file is (hav_ini_parse_file, inifile.h): a regular file or a link to
+ * one, never a FIFO or a device waited on, so that a SIGHUP reload cannot hold havd's main
+ * loop; a NUL byte and a continuation line (an indented line after a key, which libinih's
+ * INI_ALLOW_MULTILINE would read as that key's value again) are refused.
  * @param path  file name
  * @param err   receives "FILE:LINE: key: problem (expected ...)", "FILE:LINE: a continuation
  *              line ...", "FILE:LINE: a NUL byte ...", "FILE: a FIFO, not a regular file",
  *              "FILE:LINE: cannot read: ..." on failure
- * @return 0, -EINVAL (bad content, or not a regular file: exit 2), -errno (cannot open or
- *         read: also exit 2 with err set)
+ * @return 0, or -EINVAL (bad content, not a regular file, cannot open or read: exit 2)
  */
 int hav_config_load(hav_config *c, const char *path, char *err, size_t errlen);
 
