@@ -251,20 +251,21 @@ int web_history_pdf(web_history *h, const char *op, const char *from, const char
 
 	*buf = NULL;
 	*len = 0;
+	/* one report at a time, on its own connection (struct web_history): another asked
+	 * meanwhile is told so at once, before anything is made for it */
+	if (pthread_mutex_trylock(&h->rmu) != 0) {
+		snprintf(err, errlen, "a report is being drawn: ask again in a moment");
+		return -EBUSY;
+	}
 	/* the report is drawn into a file of its own (cairo's PDF surface writes a stream),
 	 * read back and removed */
 	snprintf(path, sizeof path, "%s/havweb-report-XXXXXX.pdf", tmp && *tmp ? tmp : "/tmp");
 	if ((fd = mkstemps(path, 4)) < 0) {
 		snprintf(err, errlen, "report: a temporary file: %s", strerror(errno));
+		pthread_mutex_unlock(&h->rmu);
 		return -EIO;
 	}
 	close(fd);  /* unchecked: nothing written through it; hav_report_write opens it again */
-	/* one report at a time, on its own connection (struct web_history) */
-	if (pthread_mutex_trylock(&h->rmu) != 0) {
-		unlink(path);  /* unchecked: our own empty temporary file */
-		snprintf(err, errlen, "a report is being drawn: ask again in a moment");
-		return -EBUSY;
-	}
 	rc = store_of(h, &h->rr, err, errlen);
 	/* a web report is at most WEB_REPORT_DAYS pages: anyone who reads the history may ask
 	 * for one (havfleet report makes longer ones) */

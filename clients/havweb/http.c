@@ -68,7 +68,6 @@ struct web_http {
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
 	pthread_mutex_t smu;              /* the event streams open: */
-	int nstreams;
 	struct stream_client {
 		unsigned char key[9];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
 		int n;
@@ -303,25 +302,24 @@ static void client_key(struct MHD_Connection *c, unsigned char key[9])
 static int stream_take(struct web_http *h, struct MHD_Connection *c)
 {
 	unsigned char key[9];
-	int slot = -1, free_slot = -1;
+	int slot = -1, free_slot = -1, n_open = 0;
 
 	client_key(c, key);
 	pthread_mutex_lock(&h->smu);
-	for (int i = 0; i < MAX_STREAMS && slot < 0; i++) {
+	for (int i = 0; i < MAX_STREAMS; i++) {
+		n_open += h->sc[i].n;
 		if (h->sc[i].n > 0 && !memcmp(h->sc[i].key, key, sizeof key))
 			slot = i;
 		else if (h->sc[i].n == 0 && free_slot < 0)
 			free_slot = i;
 	}
-	if (h->nstreams >= MAX_STREAMS || (slot >= 0 && h->sc[slot].n >= STREAMS_PER_CLIENT)) {
+	if (n_open >= MAX_STREAMS || (slot >= 0 && h->sc[slot].n >= STREAMS_PER_CLIENT)) {
 		slot = -1;
 	} else {
 		if (slot < 0 && (slot = free_slot) >= 0)
 			memcpy(h->sc[slot].key, key, sizeof key);
-		if (slot >= 0) {
+		if (slot >= 0)
 			h->sc[slot].n++;
-			h->nstreams++;
-		}
 	}
 	pthread_mutex_unlock(&h->smu);
 	return slot;
@@ -331,7 +329,6 @@ static void stream_give(struct web_http *h, int slot)
 {
 	pthread_mutex_lock(&h->smu);
 	h->sc[slot].n--;
-	h->nstreams--;
 	pthread_mutex_unlock(&h->smu);
 }
 
