@@ -86,8 +86,9 @@ int valve_output_check(const valve_output *o, const valve_config *c, double safe
 		       char *err, size_t errlen);
 /** The output level a raw value gives (IIO: volts of the code; PWM: duty fraction). */
 double valve_output_level(const valve_output *o, long long raw);
-/** One raw step as an output level (V per code, or 1 / period). */
-double valve_output_step(const valve_output *o);
+/** Whether a level is off the code it is written as by more than the rounding's half a step:
+ * beyond the codes, clamped. */
+int valve_output_clamped(const valve_output *o, double level);
 /** Write a raw value when it differs from the last one written (PWM: enabled after the first
  *  write). @return 0, or -errno with the file named in err */
 int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen);

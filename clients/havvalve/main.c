@@ -175,7 +175,7 @@ static const char *valve_level_text(const valve_output *o, double level, long lo
 	double got = valve_output_level(o, raw);
 	const char *u = valve_output_unit(o);
 
-	if (fabs(got - level) > 0.5 * valve_output_step(o) * (1.0 + 1e-9))
+	if (valve_output_clamped(o, level))
 		snprintf(buf, n, "%.4g %s (%.4g %s asked: beyond the codes)", got, u, level, u);
 	else
 		snprintf(buf, n, "%.4g %s", got, u);

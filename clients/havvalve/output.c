@@ -238,17 +238,17 @@ double valve_output_level(const valve_output *o, long long raw)
 	return (double)raw / (double)o->period_ns;
 }
 
-double valve_output_step(const valve_output *o)
+/* One raw step as an output level (V per code, or 1 / period). */
+static double output_step(const valve_output *o)
 {
 	return o->backend == VALVE_IIO ? o->scale_mv * 1e-3 : 1.0 / (double)o->period_ns;
 }
 
-/* Whether a level is off its code by more than the rounding's half a step: clamped. */
-static int valve_beyond(const valve_output *o, double level)
+int valve_output_clamped(const valve_output *o, double level)
 {
 	double got = valve_output_level(o, valve_output_raw(o, level));
 
-	return fabs(got - level) > 0.5 * valve_output_step(o) * (1.0 + 1e-9);
+	return fabs(got - level) > 0.5 * output_step(o) * (1.0 + 1e-9);
 }
 
 int valve_output_check(const valve_output *o, const valve_config *c, double safe_level,
@@ -265,7 +265,7 @@ int valve_output_check(const valve_output *o, const valve_config *c, double safe
 	snprintf(codes, sizeof codes, "[output] raw_min..raw_max %ld..%ld of %s (%.4g..%.4g V at "
 		 "%g mV per code, offset %g)", o->raw_min, o->raw_max, o->name, v_min, v_max,
 		 o->scale_mv, o->offset);
-	if (valve_beyond(o, safe_level)) {
+	if (valve_output_clamped(o, safe_level)) {
 		if (c->safe == VALVE_SAFE_STIFF)
 			snprintf(err, errlen, "%s: [valve] safe_pressure_pa %g Pa is %.4g V on the map, "
 				 "beyond %s: the stiff state would get %.4g V", c->where,
@@ -278,7 +278,7 @@ int valve_output_check(const valve_output *o, const valve_config *c, double safe
 		return -EINVAL;
 	}
 	hav_valvemap_range(&c->map, &lo, &hi);
-	if (valve_beyond(o, lo) || valve_beyond(o, hi)) {
+	if (valve_output_clamped(o, lo) || valve_output_clamped(o, hi)) {
 		snprintf(err, errlen, "%s: [map] the map's outputs %.4g..%.4g V reach beyond %s: a "
 			 "level beyond is clamped to the nearest code", c->where, lo, hi, codes);
 		return 1;
