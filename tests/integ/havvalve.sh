@@ -103,6 +103,15 @@ wait_value() {
 	return 1
 }
 logged() { grep -qF -- "$1" "$T/valve.log" || vfail "no log line '$1'"; }
+# publisher DEVICE: setpub for DEVICE (PPID_) reading the set-points written to fd 3, started
+publisher() {
+	rm -f "$T/pub"
+	mkfifo "$T/pub"
+	"$PUB" "$1" <"$T/pub" &
+	PPID_=$!
+	exec 3>"$T/pub"
+	echo wait >&3
+}
 HAV_SYSFS_ROOT=$R "$V" --config "$T/iio.conf" 2>>"$T/valve.log" &
 VPID=$!
 safe=$(raw_of 40000)
@@ -111,11 +120,7 @@ logged "rig-1: safe (stiff 40000 Pa): start: no set-point yet"
 # offset 8: code 0 is 9.8 mV, so the map's 0 V is out of reach (0..88 Pa give 88 Pa): warned
 logged "rig-1: $T/iio.conf: [map] the map's outputs 0..5 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device3/out_voltage1_raw (0.009766..5.009 V at 1.2207 mV per code, offset 8)"
 [ "$(cat "$D/out_voltage1_powerdown")" = 0 ] || vfail "powerdown not cleared"
-mkfifo "$T/pub"
-"$PUB" rig-1 <"$T/pub" &
-PPID_=$!
-exec 3>"$T/pub"
-echo wait >&3
+publisher rig-1
 echo "1000 tracking" >&3
 wait_value "$D/out_voltage1_raw" "$(raw_of 1000)" || vfail "1000 Pa: raw $(cat "$D/out_voltage1_raw") != $(raw_of 1000)"
 logged "rig-1: following: set-point received (mode tracking): 1000 Pa"
@@ -173,11 +178,7 @@ HAV_SYSFS_ROOT=$R "$V" --config "$T/iio.conf" --device-id rig-3 2>>"$T/valve.log
 VPID=$!
 echo 0 >"$D/out_voltage1_raw"
 wait_value "$D/out_voltage1_raw" "$safe" || vfail "rig-3: not safe at start"
-rm -f "$T/pub"; mkfifo "$T/pub"
-"$PUB" rig-3 <"$T/pub" &
-PPID_=$!
-exec 3>"$T/pub"
-echo wait >&3
+publisher rig-3
 # a hostile mode (any DDS writer on the domain chooses it): a newline, a line of journald's
 # emergency priority after it, ESC; 15 bytes, string<15>
 echo '1000 t\n<0>havvalve:\x1b' >&3
@@ -249,11 +250,7 @@ VPID=$!
 wait_value "$D2/out_voltage0_raw" 3641 || vfail "rig-5: not safe at start: $(cat "$D2/out_voltage0_raw")"
 logged "rig-5: $T/dac.conf: [map] the map's outputs 0..10 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): a level beyond is clamped to the nearest code"
 logged "rig-5: safe (stiff 20000 Pa): start: no set-point yet: 20000 Pa -> 4.445 V, raw 3641"
-rm -f "$T/pub"; mkfifo "$T/pub"
-"$PUB" rig-5 <"$T/pub" &
-PPID_=$!
-exec 3>"$T/pub"
-echo wait >&3
+publisher rig-5
 echo "30000 tracking" >&3
 wait_value "$D2/out_voltage0_raw" 4095 || vfail "30000 Pa: raw $(cat "$D2/out_voltage0_raw") != 4095"
 logged "rig-5: following: set-point received (mode tracking): 30000 Pa -> 4.999 V (6.667 V asked: beyond the codes), raw 4095"
