@@ -32,10 +32,27 @@ static void valve_on_signal(int sig)
 		valve_stop_sig = sig;
 }
 
-static const char *valve_stop_name(int sig)
+/* the signals sent from outside whose default action ends the process with the valve where it
+ * was (or, SIGHUP, one systemd counts as a clean end and would not restart): the handler takes
+ * them all, so only SIGKILL and a crash (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT: no safe way
+ * to go on) end it elsewhere; the real-time signals are taken below */
+static const int valve_stop_signals[] = { SIGTERM, SIGINT,   SIGQUIT, SIGHUP,  SIGUSR1, SIGUSR2,
+					  SIGALRM, SIGVTALRM, SIGPROF, SIGXCPU, SIGXFSZ, SIGIO,
+					  SIGPWR,  SIGSTKFLT, SIGSYS };
+
+/* "SIGTERM", "SIGRTMIN+3"; "error" when no signal ended the loop */
+static const char *valve_stop_name(int sig, char *buf, size_t len)
 {
-	return sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : sig == SIGQUIT ? "SIGQUIT"
-	       : "error";
+	const char *ab = sig > 0 ? sigabbrev_np(sig) : NULL;
+	if (!sig)
+		return "error";
+	if (ab)
+		snprintf(buf, len, "SIG%s", ab);
+	else if (sig >= SIGRTMIN && sig <= SIGRTMAX)
+		snprintf(buf, len, "SIGRTMIN+%d", sig - SIGRTMIN);
+	else
+		snprintf(buf, len, "signal %d", sig);
+	return buf;
 }
 
 static void usage(FILE *f)
@@ -295,7 +312,7 @@ int main(int argc, char **argv)
 	valve_config c;
 	struct valve_run r = {0};
 	struct sigaction sa;
-	char err[1400], st[64], lv[80];
+	char err[1400], st[64], lv[80], sn[24];
 	int check_only = 0, rc;
 	dds_entity_t pp = 0, rd;
 
@@ -311,13 +328,14 @@ int main(int argc, char **argv)
 		return HAV_EXIT_USAGE;
 	/* every signal whose default would end us with the valve where it is, or whose death
 	 * systemd counts as clean (HUP, PIPE) and so would not restart us; the results are not
-	 * checked: sigaction cannot fail for these signals and a valid handler */
+	 * checked: sigaction cannot fail for these signals and a valid handler (Cyclone's
+	 * threads block none of them: whichever thread takes one, the flag is the loop's) */
 	memset(&sa, 0, sizeof sa);
 	sa.sa_handler = valve_on_signal;
-	sigaction(SIGTERM, &sa, NULL);
-	sigaction(SIGINT, &sa, NULL);
-	sigaction(SIGQUIT, &sa, NULL);
-	sigaction(SIGHUP, &sa, NULL);
+	for (size_t i = 0; i < sizeof valve_stop_signals / sizeof *valve_stop_signals; i++)
+		sigaction(valve_stop_signals[i], &sa, NULL);
+	for (int sig = SIGRTMIN; sig <= SIGRTMAX; sig++)
+		sigaction(sig, &sa, NULL);
 	/* a reader of stderr gone (a closed pipe, journald restarted): the log line is lost, the
 	 * valve is not */
 	sa.sa_handler = SIG_IGN;
@@ -355,7 +373,7 @@ int main(int argc, char **argv)
 		rc = -1;
 	} else {
 		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %s, raw %lld (%s)",
-			  c.device_id, valve_stop_name(valve_stop_sig),
+			  c.device_id, valve_stop_name(valve_stop_sig, sn, sizeof sn),
 			  valve_state_name(&r.f, st, sizeof st),
 			  valve_level_text(r.out, r.f.level, raw, lv, sizeof lv), raw,
 			  valve_output_name(r.out));

@@ -3,7 +3,7 @@
 # havvalve through fixture sysfs trees (--sysfs-root, the test seam): an IIO DAC fed by a real
 # DDS publisher (tests/integ/setpub.c: out-of-range, non-finite and stale set-points) and a
 # PWM channel fed by a real havd --sim. Set-points become the right raw values; clamped or
-# ignored with one log line; the timeout safes the valve; SIGTERM and SIGQUIT leave the safe
+# ignored with one log line; the timeout safes the valve; SIGTERM, SIGQUIT, SIGUSR1 and a real-time signal leave the safe
 # state, SIGHUP leaves it following with one line, a closed stderr does not kill it; a hostile
 # mode is one escaped line; a safe level beyond the DAC's codes is refused, a map beyond them
 # warned, the log gives the voltage of the code written;
@@ -254,14 +254,16 @@ publisher rig-5
 echo "30000 tracking" >&3
 wait_value "$D2/out_voltage0_raw" 4095 || vfail "30000 Pa: raw $(cat "$D2/out_voltage0_raw") != 4095"
 logged "rig-5: following: set-point received (mode tracking): 30000 Pa -> 4.999 V (6.667 V asked: beyond the codes), raw 4095"
-kill -TERM "$VPID"
+# SIGUSR1 (whose default ends a process where it is) ends it through the safe state too
+kill -USR1 "$VPID"
 rc=0; wait "$VPID" || rc=$?
 VPID=""
-[ "$rc" = 0 ] || vfail "rig-5: exit $rc on SIGTERM"
-logged "rig-5: exit (SIGTERM): left safe (stiff 20000 Pa) -> 4.445 V, raw 3641"
+[ "$rc" = 0 ] || vfail "rig-5: exit $rc on SIGUSR1"
+[ "$(cat "$D2/out_voltage0_raw")" = 3641 ] || vfail "rig-5: SIGUSR1 did not leave the safe state"
+logged "rig-5: exit (SIGUSR1): left safe (stiff 20000 Pa) -> 4.445 V, raw 3641"
 exec 3>&-
 wait "$PPID_" || true
-echo "dac: a stiff state beyond the codes refused, a map beyond them warned, 4.999 V logged for 6.667 V"
+echo "dac: a stiff state beyond the codes refused, a map beyond them warned, 4.999 V logged for 6.667 V; SIGUSR1 left the safe state"
 
 # --- PWM with a table map and the vent safe state, following a real havd --sim
 R=$T/sys-pwm
@@ -304,11 +306,12 @@ logged "rig-2: following: set-point received (mode "
 stop_havd
 wait_value "$P/duty_cycle" 5000 2000 || vfail "not vented after havd stopped"
 logged "rig-2: safe (vent): no valid set-point for"
-kill -TERM "$VPID"
+# a real-time signal (default: the end, where the valve is): the safe state, exit 0
+kill -s RTMIN+2 "$VPID"
 rc=0; wait "$VPID" || rc=$?
 VPID=""
-[ "$rc" = 0 ] || vfail "exit $rc on SIGTERM"
-[ "$(cat "$P/duty_cycle")" = 5000 ] && [ "$(cat "$P/enable")" = 1 ] || vfail "SIGTERM did not leave the vent state"
-logged "rig-2: exit (SIGTERM): left safe (vent) -> 0.05 duty, raw 5000 (pwmchip0/pwm1)"
-echo "pwm: duty 15000 ns at 340 Pa, 55000 at 22840 Pa, vent 5000 after havd stopped"
+[ "$rc" = 0 ] || vfail "exit $rc on SIGRTMIN+2"
+[ "$(cat "$P/duty_cycle")" = 5000 ] && [ "$(cat "$P/enable")" = 1 ] || vfail "SIGRTMIN+2 did not leave the vent state"
+logged "rig-2: exit (SIGRTMIN+2): left safe (vent) -> 0.05 duty, raw 5000 (pwmchip0/pwm1)"
+echo "pwm: duty 15000 ns at 340 Pa, 55000 at 22840 Pa, vent 5000 after havd stopped; SIGRTMIN+2 kept it"
 echo "havvalve: ok"
