@@ -40,12 +40,21 @@ struct entry {
 	hav_exposure_state st;
 	double fs_hz; /* the rate of st's counts, Hz (0: not known) */
 	int dirty;    /* changed since it was last written */
-	int pending;  /* written by the flush under way, not synced yet */
+	int pending;  /* written by the flush under way, not synced yet: the slot is not reused */
+	uint64_t gen; /* the journal's change count at its last change (unique to it) */
 	int put;      /* put since open: newer than any record a later read of the file finds */
 };
 
+/* Two locks: `lock` guards the table (entries, seq, gen, the conditions, refused, writable) and
+ * is never held across a system call that waits for the disk, so a put, a lookup or the
+ * health wait only for memory; `io` serialises the flushes and owns the file (fd, size and the
+ * retry and error state): a flush takes io, then lock briefly to copy the records it writes and
+ * again to mark them written. Order: io before lock. */
 struct hav_journal {
 	pthread_mutex_t lock;
+	pthread_mutex_t io;
+	uint64_t gen;        /* changes so far (lock) */
+	int writable;        /* fd >= 0, for the health (lock) */
 	char dir[272];
 	char path[300];
 	int fd;              /* append descriptor; -1 while no journal file is in use */
@@ -164,6 +173,21 @@ static void alert_clear(hav_journal *j, int a, const char *text)
 	j->why[a][0] = 0;
 	if (j->backed)
 		hav_notice("dose journal: %s", text);
+}
+
+/* The same from the flush, which holds io but not the table's lock. */
+static void alert_raise_io(hav_journal *j, int a, int log_level, const char *text)
+{
+	pthread_mutex_lock(&j->lock);
+	alert_raise(j, a, log_level, text);
+	pthread_mutex_unlock(&j->lock);
+}
+
+static void alert_clear_io(hav_journal *j, int a, const char *text)
+{
+	pthread_mutex_lock(&j->lock);
+	alert_clear(j, a, text);
+	pthread_mutex_unlock(&j->lock);
 }
 
 /* ---- the table --------------------------------------------------------------------------- */
@@ -527,35 +551,86 @@ static void fill(hav_journal *j, hav_journal_rec *r, const struct entry *e)
 	r->crc = hav_crc32(r, offsetof(hav_journal_rec, crc));
 }
 
+/* The records a flush writes, copied under the table's lock so that the disk is waited for
+ * without it: gen[i] is entry i's change count at the copy (every entry's, written or not),
+ * and every entry written is marked pending (its slot is not reused meanwhile; the entries
+ * keep their indices, as only a flush, which holds io, purges). */
+struct snap {
+	hav_journal_rec *r;
+	size_t nrec;
+	uint64_t *gen;
+	size_t nent;
+};
+
+/* all: every entry with a dose of a day still kept (compaction); else the changed ones */
+static int snap_take(hav_journal *j, int all, int32_t oldest, struct snap *sn)
+{
+	memset(sn, 0, sizeof *sn);
+	pthread_mutex_lock(&j->lock);
+	size_t n = j->n ? j->n : 1;
+	sn->r = malloc(n * REC);
+	sn->gen = malloc(n * sizeof *sn->gen);
+	if (!sn->r || !sn->gen) {
+		pthread_mutex_unlock(&j->lock);
+		free(sn->r);
+		free(sn->gen);
+		return -ENOMEM;
+	}
+	for (size_t i = 0; i < j->n; i++) {
+		struct entry *e = &j->e[i];
+		sn->gen[i] = e->gen;
+		if (all ? no_dose(&e->st) || e->day < oldest : !e->dirty)
+			continue;
+		fill(j, &sn->r[sn->nrec++], e);
+		e->pending = 1;
+	}
+	sn->nent = j->n;
+	pthread_mutex_unlock(&j->lock);
+	return 0;
+}
+
+/* Under the table's lock, after the copy's write: when it is on disk (ok), an entry not
+ * changed since the copy is written (one not copied had nothing to write: not changed, or,
+ * at a compaction, nothing the new file needs); an entry changed meanwhile stays changed. */
+static void snap_mark(hav_journal *j, const struct snap *sn, int ok)
+{
+	for (size_t i = 0; i < sn->nent; i++) {
+		struct entry *e = &j->e[i];
+		if (ok && e->gen == sn->gen[i])
+			e->dirty = 0;
+		e->pending = 0;
+	}
+}
+
+static void snap_done(hav_journal *j, struct snap *sn, int ok)
+{
+	pthread_mutex_lock(&j->lock);
+	snap_mark(j, sn, ok);
+	pthread_mutex_unlock(&j->lock);
+	free(sn->r);
+	free(sn->gen);
+}
+
 /* Rewrite the journal as one record per device with a dose: a new file (tmp, fsync, rename,
- * directory fsync) that becomes the append descriptor. */
+ * directory fsync) that becomes the append descriptor. io held. */
 static int compact(hav_journal *j)
 {
 	char tmp[320];
-	hav_journal_rec r[JOURNAL_BATCH];
 	int32_t oldest = oldest_day((int64_t)time(NULL));
-	size_t k = 0, kept = 0;
-	int fd, dfd, rc = 0;
+	struct snap sn;
+	int fd, dfd, rc;
 
+	if ((rc = snap_take(j, 1, oldest, &sn)) < 0)
+		return rc;
 	snprintf(tmp, sizeof tmp, "%s.tmp", j->path);
 	fd = hav_statefile_create(tmp, O_WRONLY | O_APPEND, 0640, NULL, 0);
 	if (fd == -ENOENT && mkdir(j->dir, 0750) == 0)
 		fd = hav_statefile_create(tmp, O_WRONLY | O_APPEND, 0640, NULL, 0);
-	if (fd < 0)
+	if (fd < 0) {
+		snap_done(j, &sn, 0);
 		return fd;
-	for (size_t i = 0; i < j->n && !rc; i++) {
-		const struct entry *e = &j->e[i];
-		if (no_dose(&e->st) || e->day < oldest)
-			continue;
-		fill(j, &r[k++], e);
-		kept++;
-		if (k == JOURNAL_BATCH) {
-			rc = hav_statefile_write_all(fd, r, k * REC);
-			k = 0;
-		}
 	}
-	if (!rc && k)
-		rc = hav_statefile_write_all(fd, r, k * REC);
+	rc = hav_statefile_write_all(fd, sn.r, sn.nrec * REC);
 	if (!rc && fsync(fd) < 0)
 		rc = -errno;
 	if (!rc && rename(tmp, j->path) < 0)
@@ -564,6 +639,7 @@ static int compact(hav_journal *j)
 		close(fd); /* unchecked: failed already; the copy is discarded */
 		/* the old journal is untouched; the partial copy goes (ENOENT is fine too) */
 		(void)unlink(tmp);
+		snap_done(j, &sn, 0);
 		return rc;
 	}
 	/* unchecked: without the directory's fsync a power loss leaves the old journal or the
@@ -576,10 +652,14 @@ static int compact(hav_journal *j)
 	if (j->fd >= 0)
 		close(j->fd);
 	j->fd = fd;
-	j->size = (uint64_t)kept * REC;
-	for (size_t i = 0; i < j->n; i++)
-		j->e[i].dirty = 0;
+	j->size = (uint64_t)sn.nrec * REC;
+	pthread_mutex_lock(&j->lock);
+	j->writable = 1;
+	snap_mark(j, &sn, 1);
 	purge(j, oldest);
+	pthread_mutex_unlock(&j->lock);
+	free(sn.r);
+	free(sn.gen);
 	return 0;
 }
 
@@ -633,7 +713,7 @@ static int load(hav_journal *j, char *err, size_t errlen)
 	return 0;
 }
 
-/* The state directory or the journal cannot be used: the dose stays in memory. */
+/* The state directory or the journal cannot be used: the dose stays in memory. io held. */
 static void dir_failed(hav_journal *j, int rc, const char *what)
 {
 	char text[512];
@@ -642,17 +722,24 @@ static void dir_failed(hav_journal *j, int rc, const char *what)
 	/* the condition first: the status carries the first 127 characters */
 	snprintf(text, sizeof text, "dose kept in memory only, retried every %d s: %s",
 		 HAV_JOURNAL_RETRY_S, what);
-	alert_raise(j, ALERT_DIR, HAV_LOG_ERR, text);
+	alert_raise_io(j, ALERT_DIR, HAV_LOG_ERR, text);
 }
 
-/* Bring a journal that could not be opened into use: read it if that never worked, compact. */
+/* Bring a journal that could not be opened into use: read it if that never worked, compact.
+ * io held; the read holds the table's lock too (it fills the table: a journal that could not
+ * be read at start, retried every HAV_JOURNAL_RETRY_S). */
 static void reopen(hav_journal *j, uint64_t now)
 {
 	char err[400], what[460];
 	int rc = 0;
 
 	j->retry_ns = now + JOURNAL_RETRY_NS;
-	if (!j->loaded && (rc = load(j, err, sizeof err)) < 0) {
+	if (!j->loaded) {
+		pthread_mutex_lock(&j->lock);
+		rc = load(j, err, sizeof err);
+		pthread_mutex_unlock(&j->lock);
+	}
+	if (rc < 0) {
 		snprintf(what, sizeof what, "%s (not read)", err);
 		dir_failed(j, rc, what);
 		return;
@@ -663,11 +750,13 @@ static void reopen(hav_journal *j, uint64_t now)
 		return;
 	}
 	j->open_err = 0;
+	pthread_mutex_lock(&j->lock);
 	snprintf(what, sizeof what, "%s is written again (%zu devices)", j->path, j->n);
 	alert_clear(j, ALERT_DIR, what);
+	pthread_mutex_unlock(&j->lock);
 }
 
-/* Undo a failed append: truncate back to the last good length. */
+/* Undo a failed append: truncate back to the last good length. io held. */
 static void append_failed(hav_journal *j, uint64_t good, int rc, size_t nrec)
 {
 	char text[512];
@@ -680,7 +769,7 @@ static void append_failed(hav_journal *j, uint64_t good, int rc, size_t nrec)
 	snprintf(text, sizeof text, "append failed and undone, dose kept in memory, retried at "
 		 "every flush: %s: %s (%zu records; back to %llu bytes)", j->path, strerror(-rc),
 		 nrec, (unsigned long long)good);
-	alert_raise(j, ALERT_WRITE, HAV_LOG_ERR, text);
+	alert_raise_io(j, ALERT_WRITE, HAV_LOG_ERR, text);
 }
 
 static void write_ok(hav_journal *j, int *err, const char *what)
@@ -691,40 +780,28 @@ static void write_ok(hav_journal *j, int *err, const char *what)
 	if (j->append_err || j->compact_err)
 		return;
 	snprintf(text, sizeof text, "%s: %s", j->path, what);
-	alert_clear(j, ALERT_WRITE, text);
+	alert_clear_io(j, ALERT_WRITE, text);
 }
 
 /* Append a record of every changed device, fdatasync; on any failure nothing stays half
- * written and the devices stay changed. */
+ * written and the devices stay changed. io held; the table's lock only to copy and to mark. */
 static int append_dirty(hav_journal *j)
 {
-	hav_journal_rec r[JOURNAL_BATCH];
 	uint64_t good = j->size;
-	size_t k = 0, nrec = 0;
-	int rc = 0;
+	struct snap sn;
+	int rc;
 
-	for (size_t i = 0; i < j->n && !rc; i++) {
-		if (!j->e[i].dirty)
-			continue;
-		fill(j, &r[k++], &j->e[i]);
-		j->e[i].pending = 1;
-		nrec++;
-		if (k == JOURNAL_BATCH) {
-			rc = hav_statefile_write_all(j->fd, r, k * REC);
-			k = 0;
-		}
-	}
-	if (!nrec)
+	if ((rc = snap_take(j, 0, 0, &sn)) < 0)
+		return rc;
+	size_t nrec = sn.nrec;
+	if (!nrec) {
+		snap_done(j, &sn, 0);
 		return 0;
-	if (!rc && k)
-		rc = hav_statefile_write_all(j->fd, r, k * REC);
+	}
+	rc = hav_statefile_write_all(j->fd, sn.r, nrec * REC);
 	if (!rc && fdatasync(j->fd) < 0)
 		rc = -errno;
-	for (size_t i = 0; i < j->n; i++) {
-		if (j->e[i].pending && !rc)
-			j->e[i].dirty = 0;
-		j->e[i].pending = 0;
-	}
+	snap_done(j, &sn, !rc);
 	if (rc) {
 		append_failed(j, good, rc, nrec);
 		return rc;
@@ -757,7 +834,9 @@ static hav_journal *journal_new(int backed)
 	j->cap = HAV_JOURNAL_DEVICES;
 	j->fd = -1;
 	j->backed = backed;
-	pthread_mutex_init(&j->lock, NULL); /* unchecked: with default attributes it cannot fail */
+	/* unchecked: with default attributes they cannot fail */
+	pthread_mutex_init(&j->lock, NULL);
+	pthread_mutex_init(&j->io, NULL);
 	return j;
 }
 
@@ -768,6 +847,7 @@ static void journal_free(hav_journal *j)
 	if (j->fd >= 0)
 		close(j->fd);
 	pthread_mutex_destroy(&j->lock);
+	pthread_mutex_destroy(&j->io);
 	hav_exposure_destroy(j->scratch);
 	free(j->e);
 	free(j);
@@ -908,7 +988,7 @@ void hav_journal_health_get(hav_journal *j, hav_journal_health *out)
 			break;
 		}
 	out->devices = j->n;
-	out->writable = j->fd >= 0;
+	out->writable = j->writable;
 	pthread_mutex_unlock(&j->lock);
 }
 
@@ -1000,6 +1080,7 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 		e->st = *st;
 		e->fs_hz = fs_hz;
 		e->dirty = 1;
+		e->gen = ++j->gen;
 	}
 	e->put = 1;
 out:
@@ -1014,7 +1095,7 @@ int hav_journal_flush(hav_journal *j)
 
 	if (!j)
 		return -EINVAL;
-	pthread_mutex_lock(&j->lock);
+	pthread_mutex_lock(&j->io);
 	if (!j->backed)
 		goto out;
 	if (j->fd < 0 && now >= j->retry_ns)
@@ -1032,16 +1113,18 @@ int hav_journal_flush(hav_journal *j)
 			snprintf(text, sizeof text, "cannot compact, appends go on, retried every "
 				 "%d s: %s: %s (%llu bytes)", HAV_JOURNAL_RETRY_S, j->path,
 				 strerror(-rc), (unsigned long long)j->size);
-			alert_raise(j, ALERT_WRITE, HAV_LOG_ERR, text);
+			alert_raise_io(j, ALERT_WRITE, HAV_LOG_ERR, text);
 		} else if (j->compact_err) {
 			write_ok(j, &j->compact_err, "compacted again");
 		}
 	}
+	pthread_mutex_lock(&j->lock);
 	if (!j->refused)
 		alert_clear(j, ALERT_FULL, "room again for every device's dose");
 	j->refused = 0;
-out:
 	pthread_mutex_unlock(&j->lock);
+out:
+	pthread_mutex_unlock(&j->io);
 	return rc;
 }
 
@@ -1052,9 +1135,9 @@ int hav_journal_close(hav_journal *j)
 	if (!j)
 		return 0;
 	if (j->backed) {
-		pthread_mutex_lock(&j->lock);
+		pthread_mutex_lock(&j->io);
 		j->retry_ns = 0; /* one more attempt at a journal that could not be opened */
-		pthread_mutex_unlock(&j->lock);
+		pthread_mutex_unlock(&j->io);
 		rc = hav_journal_flush(j);
 		if (rc < 0) {
 			size_t n = 0;

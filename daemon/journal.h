@@ -7,7 +7,10 @@
  * $HAV_STATE_DIR/dose.journal holds fixed-size records (hav_journal_rec below). hav_journal_put
  * only updates an in-memory table; hav_journal_flush appends one record per changed device and
  * fdatasync()s, which the daemon calls at least once a second (so SIGKILL or power loss loses at
- * most that). Thread safe (one mutex); never call from the RT thread.
+ * most that). Thread safe; never call from the RT thread. A flush waits for the disk without
+ * the table's lock: puts, lookups and the health go on meanwhile (only a journal that could
+ * not be read at start, while a retry reads it, holds them), and what is put during a flush is
+ * written by the next one; flushes run one at a time.
  *
  * Recovery (at open): the file is scanned record by record; where a record fails its magic,
  * version or CRC the scan resynchronises on the next magic that starts a valid record, so one
@@ -197,7 +200,8 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 
 /**
  * Append the changed devices and fdatasync; compacts when the file passes 4 MiB; retries a
- * journal that could not be opened (every HAV_JOURNAL_RETRY_S). Failures are logged by the
+ * journal that could not be opened (every HAV_JOURNAL_RETRY_S). Waits for the disk, so havd
+ * calls it from its store thread (store.h), never the publisher's. Failures are logged by the
  * journal itself, once per condition.
  * @return 0 or -errno of the failing call (the dose stays in memory, to be written next time)
  */

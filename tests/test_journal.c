@@ -8,6 +8,7 @@
 #include <fcntl.h>
 #include <ftw.h>
 #include <math.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,6 +16,7 @@
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <sys/un.h>
 #include <time.h>
 #include <unistd.h>
@@ -72,6 +74,25 @@ static off_t journal_size(void)
 }
 
 TestSuite(journal, .init = setup, .fini = teardown);
+
+/* The disk's wait, under the test's control: this file's fdatasync is the one the journal (in
+ * libhavd.a) calls; while disk_stall is set it says it is waiting and waits to be let go. */
+static pthread_mutex_t disk_mx = PTHREAD_MUTEX_INITIALIZER;
+static pthread_cond_t disk_cv = PTHREAD_COND_INITIALIZER;
+static int disk_stall, disk_waiting;
+
+int fdatasync(int fd)
+{
+	pthread_mutex_lock(&disk_mx);
+	while (disk_stall) {
+		disk_waiting = 1;
+		pthread_cond_broadcast(&disk_cv);
+		pthread_cond_wait(&disk_cv, &disk_mx);
+	}
+	disk_waiting = 0;
+	pthread_mutex_unlock(&disk_mx);
+	return (int)syscall(SYS_fdatasync, fd);
+}
 
 Test(journal, crc32_check_value)
 {
@@ -736,6 +757,70 @@ Test(journal, a_full_table_is_reported_and_costs_no_device_already_in_it)
 	cr_assert_eq(hav_journal_lookup(j, "dev-17", today, &got), 0);
 	cr_expect_eq(got.n_included, 7000u);
 	cr_assert_eq(hav_journal_lookup(j, "dev-4095", today, &got), 0);
+	hav_journal_close(j);
+}
+
+static void *flush_main(void *j)
+{
+	return (void *)(intptr_t)hav_journal_flush(j);
+}
+
+/* A flush waiting for the disk holds the file, not the table: havd's publisher puts every
+ * span's dose and reads the health for the status while the flush thread syncs. If a put, a
+ * lookup or the health waited for the stalled flush, this test would hang (the timeout fails
+ * it); a change put meanwhile stays to be written by the next flush. */
+Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health, .timeout = 20)
+{
+	char err[256];
+	hav_exposure_state s = state_of(1.0), got;
+	hav_journal_health h;
+	pthread_t th;
+	void *ret;
+
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
+	cr_assert_eq(hav_journal_flush(j), 0);
+	s = state_of(2.0);
+	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
+	pthread_mutex_lock(&disk_mx);
+	disk_stall = 1;
+	pthread_mutex_unlock(&disk_mx);
+	cr_assert_eq(pthread_create(&th, NULL, flush_main, j), 0);
+	pthread_mutex_lock(&disk_mx);
+	while (!disk_waiting)
+		pthread_cond_wait(&disk_cv, &disk_mx);
+	pthread_mutex_unlock(&disk_mx);
+	/* the flush has written a's second state and waits in fdatasync */
+	s = state_of(3.0);
+	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
+	s = state_of(4.0);
+	cr_assert_eq(hav_journal_put(j, "b", today, &s, 0.0), 0, "a new device meanwhile");
+	cr_assert_eq(hav_journal_lookup(j, "a", today, &got), 0);
+	cr_expect_eq(got.n_included, 3000u, "the latest put");
+	hav_journal_health_get(j, &h);
+	cr_expect(h.writable);
+	cr_expect_eq(h.devices, 2u);
+	pthread_mutex_lock(&disk_mx);
+	cr_assert(disk_waiting, "all of it done while the flush still waits");
+	disk_stall = 0;
+	pthread_cond_broadcast(&disk_cv);
+	pthread_mutex_unlock(&disk_mx);
+	cr_assert_eq(pthread_join(th, &ret), 0);
+	cr_assert_eq((intptr_t)ret, 0);
+	cr_expect_eq(journal_size(), (off_t)(2 * REC_SIZE), "the stalled flush wrote a's second state");
+	/* what was put during it is still to be written: the next flush does */
+	cr_assert_eq(hav_journal_flush(j), 0);
+	cr_expect_eq(journal_size(), (off_t)(4 * REC_SIZE));
+	cr_assert_eq(hav_journal_flush(j), 0);
+	cr_expect_eq(journal_size(), (off_t)(4 * REC_SIZE), "nothing left to write");
+	hav_journal *k = hav_journal_open(dir, err, sizeof err);
+	cr_assert(k, "%s", err);
+	cr_assert_eq(hav_journal_lookup(k, "a", today, &got), 0);
+	cr_expect_eq(got.n_included, 3000u);
+	cr_assert_eq(hav_journal_lookup(k, "b", today, &got), 0);
+	cr_expect_eq(got.n_included, 4000u);
+	hav_journal_close(k);
 	hav_journal_close(j);
 }
 
