@@ -19,6 +19,7 @@
 #include "roles.h"
 #include "sessions.h"
 #include "state.h"
+#include "store.h"
 #include "havtune/ids.h"
 #include "havtune/topics.h"
 #include "tunerstate.h"
@@ -47,11 +48,10 @@ struct pub_dev {
 	char last_pub_mode[16];
 	uint64_t learned;
 	uint64_t tracked_gen;  /* slot generation whose first TRACKING was logged */
-	/* its learned state: the latest blob and the one in the file */
-	unsigned char tpend[HAV_TUNER_STATE_SIZE], twritten[HAV_TUNER_STATE_SIZE];
-	int tpend_ok, twritten_ok;
+	/* its learned state: the latest blob and the one last handed to the store thread */
+	unsigned char tpend[HAV_TUNER_STATE_SIZE], tposted[HAV_TUNER_STATE_SIZE];
+	int tpend_ok, tposted_ok;
 	uint64_t t_saved_ns;
-	int tsave_failed;      /* the last write of its tuner state failed (logged once) */
 };
 
 struct hav_publisher {
@@ -65,7 +65,7 @@ struct hav_publisher {
 	dds_entity_t cmd_rd;
 	hav_state *state;
 	hav_sessions *sess;        /* who holds each device, partials per (device, operator, day) */
-	int sess_rc;               /* the last flush's result (a change is logged) */
+	hav_store *store;          /* the disk's writer: journal, sessions.state, tuner states */
 	pthread_t th;
 	_Atomic int stop;
 	_Atomic int ready;
@@ -73,7 +73,6 @@ struct hav_publisher {
 	uint64_t t_start_ns;
 	int32_t today;
 	uint32_t alerts_sent;  /* state_alerts of the last status published */
-	char tuner_alert[128]; /* the latest failed tuner-state write, while any fails */
 	/* the actuators' command range, Pa: [0] stream devices, [1] the simulation */
 	double p_lo[2], p_hi[2];
 	size_t ndev;
@@ -355,16 +354,16 @@ static void pub_partial_sample(const hav_publisher *p, const hav_session *ss, ha
 
 /* Save the sessions; a failure is logged when it starts and when it ends, not every flush
  * (the table stays in memory and the next flush tries again). */
-static void pub_sessions_flush_logged(hav_publisher *p)
+/* The flush interval's writing, on the store thread: the journal's flush, and the sessions
+ * snapshot when it changed (its image made here, in memory). */
+static void pub_store_kick(hav_publisher *p)
 {
-	int rc = hav_sessions_flush(p->sess);
+	void *img = NULL;
+	size_t len = 0;
 
-	if (rc < 0 && rc != p->sess_rc)
-		hav_err("operator sessions: %s: %s (kept in memory, retried at each flush)",
-			"sessions.state", strerror(-rc));
-	else if (rc == 0 && p->sess_rc < 0)
-		hav_notice("operator sessions: sessions.state written again");
-	p->sess_rc = rc;
+	/* unchecked: -ENOMEM leaves the table changed, for the next kick */
+	(void)hav_sessions_image(p->sess, &img, &len);
+	hav_store_kick(p->store, hav_sessions_path(p->sess), img, len);
 }
 
 /* Changed partials, each at most once a second (the dose's own pace is the exposure topic). */
@@ -469,13 +468,12 @@ static void pub_slow(hav_publisher *p, struct pub_dev *d)
 static void pub_status_state(hav_publisher *p, uint32_t *alerts, char *text, size_t n)
 {
 	hav_journal_health h;
-	int tuner = 0;
+	char tuner_text[128] = "";
 
 	hav_journal_health_get(p->j, &h);
-	for (size_t i = 0; i < p->ndev && !tuner; i++)
-		tuner = p->dev[i].tsave_failed;
+	int tuner = hav_store_tuner_alert(p->store, tuner_text, sizeof tuner_text);
 	*alerts = h.alerts | (tuner ? HAV_STATUS_ALERT_TUNER : 0u);
-	snprintf(text, n, "%s", h.text[0] ? h.text : tuner ? p->tuner_alert : "");
+	snprintf(text, n, "%s", h.text[0] ? h.text : tuner_text);
 }
 
 static void pub_status(hav_publisher *p)
@@ -602,40 +600,26 @@ static const char *pub_sp_mode(int abs_mode, int tuner_mode)
 	return hav_config_mode_name(abs_mode);
 }
 
-/* Write a device's learned tuner state when it changed, at most every save_interval_s
- * (force: at detach and at exit). */
+/* Hand a device's learned tuner state to the store thread when it changed, at most every
+ * save_interval_s (force: at detach and at exit); the store writes it and retries a failed
+ * write itself. */
 static void pub_save_tuner(hav_publisher *p, struct pub_dev *d, int force)
 {
 	uint64_t now = pub_mono();
-	char err[600];
-	int rc;
 
-	if (!d->tpend_ok || (d->twritten_ok && !memcmp(d->tpend, d->twritten, sizeof d->tpend)))
+	if (!d->tpend_ok || (d->tposted_ok && !memcmp(d->tpend, d->tposted, sizeof d->tpend)))
 		return;
 	if (!force && d->t_saved_ns &&
 	    (double)(now - d->t_saved_ns) * 1e-9 < p->cfg.save_interval_s)
 		return;
 	d->t_saved_ns = now;
-	rc = hav_tstate_write(p->cfg.state_dir, d->id, d->tpend, sizeof d->tpend, err, sizeof err);
-	if (rc < 0) {
-		/* logged when it starts failing, raised on the status while it fails */
-		if (!d->tsave_failed)
-			hav_warn("tuner state of %s not saved: %s (retried every %g s)", d->id, err,
-				 p->cfg.save_interval_s);
-		d->tsave_failed = 1;
-		char text[704];
-		snprintf(text, sizeof text, "tuner state of %s not saved: %s", d->id, err);
-		text[sizeof p->tuner_alert - 1] = 0; /* the status carries the start of it */
-		memcpy(p->tuner_alert, text, sizeof p->tuner_alert);
+	if (hav_store_tuner(p->store, d->id, d->tpend, sizeof d->tpend, p->cfg.save_interval_s) <
+	    0) {
+		hav_warn("tuner state of %s not saved: out of memory", d->id);
 		return;
 	}
-	if (d->tsave_failed)
-		hav_notice("tuner state of %s saved again", d->id);
-	d->tsave_failed = 0;
-	memcpy(d->twritten, d->tpend, sizeof d->twritten);
-	d->twritten_ok = 1;
-	hav_debug("tuner state of %s saved (%llu measurements learned)", d->id,
-		  (unsigned long long)d->learned);
+	memcpy(d->tposted, d->tpend, sizeof d->tposted);
+	d->tposted_ok = 1;
 }
 
 /* CMD_ASSIGN / CMD_RELEASE (passed hav_command_check): who holds a device from now. */
@@ -968,10 +952,7 @@ static void *pub_main(void *arg)
 		}
 		if ((double)(now - last_flush) * 1e-9 >= p->cfg.flush_interval_s) {
 			last_flush = now;
-			/* unchecked: the journal logs its conditions once and raises them on the
-			 * status; the dose stays in memory to be written by a later flush */
-			(void)hav_journal_flush(p->j);
-			pub_sessions_flush_logged(p);
+			pub_store_kick(p);
 		}
 		if (p->cfg.live && now - last_live >= UINT64_C(1000000000)) {
 			last_live = now;
@@ -991,9 +972,9 @@ static void *pub_main(void *arg)
 	pub_partials(p, pub_mono(), 1);
 	for (size_t i = 0; i < p->ndev; i++)
 		pub_save_tuner(p, &p->dev[i], 1);
-	/* unchecked: as above; hav_journal_close makes the last attempt and says what is lost */
-	(void)hav_journal_flush(p->j);
-	pub_sessions_flush_logged(p);
+	/* written by the store's last round (hav_publisher_stop); hav_journal_close makes the
+	 * journal's last attempt and says what is lost */
+	pub_store_kick(p);
 	return NULL;
 }
 
@@ -1006,6 +987,8 @@ int hav_publisher_start(hav_publisher *p)
 	/* Just below the RT thread when permitted: a prompt hand-off to DDS keeps the
 	 * sample-to-subscriber latency down; DDS calls stay off the RT thread itself. */
 	/* unchecked: as in hav_engine_start (values checked by the config) */
+	if (!(p->store = hav_store_start(p->j, p->cfg.state_dir)))
+		return -errno;
 	pthread_attr_init(&attr);
 	if (sp.sched_priority > 0) {
 		pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
@@ -1018,6 +1001,10 @@ int hav_publisher_start(hav_publisher *p)
 		rc = pthread_create(&p->th, &attr, pub_main, p);
 	}
 	pthread_attr_destroy(&attr);
+	if (rc) {
+		hav_store_stop(p->store);
+		p->store = NULL;
+	}
 	return -rc;
 }
 
@@ -1030,6 +1017,10 @@ void hav_publisher_stop(hav_publisher *p)
 {
 	atomic_store_explicit(&p->stop, 1, memory_order_release);
 	pthread_join(p->th, NULL); /* fails only for a thread never started or detached */
+	/* what the publisher handed over last (the exit's tuner states and sessions image)
+	 * written, the journal flushed */
+	hav_store_stop(p->store);
+	p->store = NULL;
 }
 
 uint64_t hav_publisher_consumed(const hav_publisher *p)

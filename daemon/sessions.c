@@ -417,8 +417,12 @@ int hav_sessions_reset(hav_sessions *s, const char *pattern, int32_t today)
 }
 
 
-int hav_sessions_flush(hav_sessions *s)
+int hav_sessions_image(hav_sessions *s, void **image, size_t *len)
 {
+	if (!image || !len)
+		return -EINVAL;
+	*image = NULL;
+	*len = 0;
 	if (!s || !s->path[0] || !s->changed)
 		return 0;
 	size_t body = s->n * sizeof(struct file_rec) + s->nh * sizeof(struct holder);
@@ -444,30 +448,43 @@ int hav_sessions_flush(hav_sessions *s)
 	memcpy(q, s->h, s->nh * sizeof(struct holder));
 	h.crc = hav_crc32(buf + sizeof h, body);
 	memcpy(buf, &h, sizeof h);
+	s->changed = 0;
+	*image = buf;
+	*len = sizeof h + body;
+	return 0;
+}
 
+const char *hav_sessions_path(const hav_sessions *s)
+{
+	return s && s->path[0] ? s->path : NULL;
+}
+
+int hav_sessions_write(const char *path, const void *image, size_t len)
+{
+	if (!path || !*path || !image || len < sizeof(struct file_head))
+		return -EINVAL;
 	char tmp[520];
-	snprintf(tmp, sizeof tmp, "%s.tmp", s->path);
-	int rc = 0;
+	if ((size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp)
+		return -ENAMETOOLONG;
 	/* a leftover (or something planted) is replaced, never written through */
 	char why[600];
 	int fd = hav_statefile_create(tmp, O_WRONLY, 0640, why, sizeof why);
-	if (fd < 0) {
-		rc = fd;
-		goto out;
-	}
-	if ((rc = hav_statefile_write_all(fd, buf, sizeof h + body)) == 0 && fsync(fd) < 0)
+	if (fd < 0)
+		return fd;
+	int rc = hav_statefile_write_all(fd, image, len);
+	if (!rc && fsync(fd) < 0)
 		rc = -errno;
 	if (close(fd) < 0 && !rc)
 		rc = -errno;
-	if (!rc && rename(tmp, s->path) < 0)
+	if (!rc && rename(tmp, path) < 0)
 		rc = -errno;
 	if (rc) {
 		(void)unlink(tmp); /* the previous snapshot stays in place */
-		goto out;
+		return rc;
 	}
 	/* the rename is durable once the directory is */
 	char dir[512];
-	snprintf(dir, sizeof dir, "%s", s->path);
+	snprintf(dir, sizeof dir, "%s", path);
 	char *slash = strrchr(dir, '/');
 	if (slash)
 		*slash = 0;
@@ -477,9 +494,19 @@ int hav_sessions_flush(hav_sessions *s)
 			rc = -errno;
 		close(dfd); /* unchecked: a directory opened to be synced */
 	}
-	if (!rc)
-		s->changed = 0;
-out:
-	free(buf);
+	return rc;
+}
+
+int hav_sessions_flush(hav_sessions *s)
+{
+	void *image;
+	size_t len;
+	int rc = hav_sessions_image(s, &image, &len);
+
+	if (rc < 0 || !image)
+		return rc;
+	if ((rc = hav_sessions_write(s->path, image, len)) < 0)
+		s->changed = 1; /* the next flush tries again */
+	free(image);
 	return rc;
 }

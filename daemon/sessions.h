@@ -12,8 +12,9 @@
  *
  * The table is saved to $HAV_STATE_DIR/sessions.state (a snapshot: header with magic, version,
  * count and CRC-32, then fixed-size records; written to a temporary file, fsync'd, renamed over,
- * directory fsync'd) by hav_sessions_flush, which the publisher calls with the dose journal's
- * flush, so a SIGKILL loses at most that interval. At open the file is trusted only when it is
+ * directory fsync'd) by hav_sessions_flush, or by havd's store thread from the image the
+ * publisher makes at each of the dose journal's flushes (store.h), so a SIGKILL loses at most
+ * that interval. At open the file is trusted only when it is
  * a regular file (not followed through a symbolic link), of a plausible size, with the right
  * magic, version and CRC, and every record passes the id rules and hav_partial_check; anything
  * else is set aside as sessions.state.bad with a warning and the table starts empty (the
@@ -136,9 +137,29 @@ int hav_sessions_prune(hav_sessions *s, int32_t today);
 int hav_sessions_reset(hav_sessions *s, const char *pattern, int32_t today);
 
 /**
- * Write the snapshot when anything changed since the last flush (no-op for a memory table).
+ * Write the snapshot when anything changed since the last flush (no-op for a memory table):
+ * hav_sessions_image, then hav_sessions_write, on the caller's thread.
  * @return 0 or -errno (the table is kept; the next flush tries again)
  */
 int hav_sessions_flush(hav_sessions *s);
+
+/**
+ * The snapshot as the file holds it, when anything changed since the last image (memory only:
+ * havd's publisher makes it and hands it to its store thread, store.h, which writes it).
+ * The table counts as unchanged afterwards: whoever writes the image keeps it until written.
+ * @param image  malloc'd, the caller's; NULL when unchanged or a memory table
+ * @return 0, -ENOMEM, -EINVAL
+ */
+int hav_sessions_image(hav_sessions *s, void **image, size_t *len);
+
+/** The file's path; NULL for a memory table. */
+const char *hav_sessions_path(const hav_sessions *s);
+
+/**
+ * Write an image to path: a temporary file (anything in its place replaced, never written
+ * through), fsync, rename over, directory fsync. Waits for the disk; any thread.
+ * @return 0 or -errno (the file as it was stays)
+ */
+int hav_sessions_write(const char *path, const void *image, size_t len);
 
 #endif
