@@ -1,0 +1,243 @@
+// SPDX-License-Identifier: MIT
+// Tests of havd's store thread (daemon/store.h): what is handed to it reaches the disk (the
+// journal, sessions.state, tuner states); handing things over never waits for a disk that is
+// stalled; a tuner state that cannot be written is raised, retried and cleared; a stop writes
+// what was handed over last.
+#define _XOPEN_SOURCE 700 /* nftw */
+#include <errno.h>
+#include <ftw.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <criterion/criterion.h>
+
+#include "journal.h"
+#include "sessions.h"
+#include "store.h"
+#include "tunerstate.h"
+
+static char dir[64];
+static int32_t today;
+
+static void setup(void)
+{
+	snprintf(dir, sizeof dir, "/tmp/havstore.XXXXXX");
+	cr_assert(mkdtemp(dir));
+	today = hav_journal_day((int64_t)time(NULL), 0);
+}
+
+static int rm_one(const char *path, const struct stat *st, int flag, struct FTW *ftw)
+{
+	(void)st;
+	(void)flag;
+	(void)ftw;
+	return remove(path) < 0 ? 0 : 0; /* best effort: a leftover in /tmp fails no test */
+}
+
+static void teardown(void)
+{
+	chmod(dir, 0700);
+	nftw(dir, rm_one, 16, FTW_DEPTH | FTW_PHYS);
+}
+
+TestSuite(store, .init = setup, .fini = teardown);
+
+/* The disk, under the test's control: this file's fdatasync and fsync are the ones the journal,
+ * the sessions and the tuner states call; while disk_stall is set they say they are waiting
+ * and wait to be let go. */
+static pthread_mutex_t disk_mx = PTHREAD_MUTEX_INITIALIZER;
+static pthread_cond_t disk_cv = PTHREAD_COND_INITIALIZER;
+static int disk_stall, disk_waiting;
+
+static void disk_wait(void)
+{
+	pthread_mutex_lock(&disk_mx);
+	while (disk_stall) {
+		disk_waiting = 1;
+		pthread_cond_broadcast(&disk_cv);
+		pthread_cond_wait(&disk_cv, &disk_mx);
+	}
+	disk_waiting = 0;
+	pthread_mutex_unlock(&disk_mx);
+}
+
+int fdatasync(int fd)
+{
+	disk_wait();
+	return (int)syscall(SYS_fdatasync, fd);
+}
+
+int fsync(int fd)
+{
+	disk_wait();
+	return (int)syscall(SYS_fsync, fd);
+}
+
+static void stall(int on)
+{
+	pthread_mutex_lock(&disk_mx);
+	disk_stall = on;
+	pthread_cond_broadcast(&disk_cv);
+	pthread_mutex_unlock(&disk_mx);
+}
+
+static void until_waiting(void)
+{
+	pthread_mutex_lock(&disk_mx);
+	while (!disk_waiting)
+		pthread_cond_wait(&disk_cv, &disk_mx);
+	pthread_mutex_unlock(&disk_mx);
+}
+
+static hav_exposure_state dose(double v)
+{
+	hav_exposure_state s;
+	memset(&s, 0, sizeof s);
+	for (int i = 0; i < 3; i++)
+		s.sum_sq[i] = v * (i + 1);
+	s.n_included = (uint64_t)(v * 1000);
+	return s;
+}
+
+static int exists(const char *name)
+{
+	char p[160];
+	snprintf(p, sizeof p, "%s/%s", dir, name);
+	return access(p, F_OK) == 0;
+}
+
+/* The store's work lands: the journal flushed at a kick, the sessions image, a tuner state. A
+ * real journal and a real sessions table in one state directory, read back after the stop. */
+Test(store, what_is_handed_over_is_written, .timeout = 20)
+{
+	char err[256], warn[256] = "";
+	unsigned char blob[40], back[64];
+	size_t len = 0;
+	hav_exposure_state s = dose(2.0), got;
+
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	hav_sessions *ss = hav_sessions_open(dir, warn, sizeof warn);
+	cr_assert(ss);
+	hav_store *st = hav_store_start(j, dir);
+	cr_assert(st);
+	cr_assert_eq(hav_journal_put(j, "d1", today, &s, 0.0), 0);
+	cr_assert_eq(hav_sessions_assign(ss, "d1", "alice", NULL, 0), 0);
+	void *img;
+	size_t ilen;
+	cr_assert_eq(hav_sessions_image(ss, &img, &ilen), 0);
+	cr_assert(img, "the table changed");
+	void *again;
+	size_t alen;
+	cr_assert_eq(hav_sessions_image(ss, &again, &alen), 0);
+	cr_assert_null(again, "unchanged since the image: nothing");
+	hav_store_kick(st, hav_sessions_path(ss), img, ilen);
+	memset(blob, 0x5a, sizeof blob);
+	cr_assert_eq(hav_store_tuner(st, "d1", blob, sizeof blob, 5.0), 0);
+	cr_assert_eq(hav_store_tuner(st, "bad id!", blob, sizeof blob, 5.0), -EINVAL);
+	cr_assert_eq(hav_store_tuner(st, "d1", blob, 0, 5.0), -EINVAL);
+	hav_store_stop(st);
+	cr_assert(exists("sessions.state"));
+	cr_assert_not(exists("sessions.state.tmp"));
+	cr_assert_eq(hav_tstate_read(dir, "d1", back, sizeof back, &len, err, sizeof err), 0, "%s",
+		     err);
+	cr_assert_eq(len, sizeof blob);
+	cr_assert_eq(memcmp(back, blob, len), 0);
+	hav_sessions_close(ss);
+	/* no close of the journal: the store's flush alone put it on disk (a kill -9 now) */
+	hav_journal *k = hav_journal_open(dir, err, sizeof err);
+	cr_assert(k, "%s", err);
+	cr_assert_eq(hav_journal_lookup(k, "d1", today, &got), 0);
+	cr_assert_eq(got.n_included, 2000u);
+	hav_journal_close(k);
+	hav_journal_close(j);
+	ss = hav_sessions_open(dir, warn, sizeof warn);
+	cr_assert_str_eq(warn, "");
+	cr_assert_str_eq(hav_sessions_holder(ss, "d1", NULL), "alice");
+	hav_sessions_close(ss);
+}
+
+/* While the store waits for a stalled disk, everything the publisher does with it returns:
+ * kicks, tuner states, the alert, the journal's put. If any of them waited, the test would
+ * hang and the timeout would fail it. What was handed over during the stall is written. */
+Test(store, handing_over_never_waits_for_a_stalled_disk, .timeout = 20)
+{
+	char err[256];
+	unsigned char blob[32], back[64];
+	size_t len = 0;
+	hav_exposure_state s = dose(1.0), got;
+
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	hav_store *st = hav_store_start(j, dir);
+	cr_assert(st);
+	cr_assert_eq(hav_journal_put(j, "d1", today, &s, 0.0), 0);
+	stall(1);
+	hav_store_kick(st, NULL, NULL, 0);
+	until_waiting(); /* the journal's fdatasync */
+	for (int i = 0; i < 100; i++) {
+		s = dose(2.0 + i);
+		cr_assert_eq(hav_journal_put(j, "d2", today, &s, 0.0), 0);
+		hav_store_kick(st, NULL, NULL, 0);
+		memset(blob, i, sizeof blob);
+		cr_assert_eq(hav_store_tuner(st, "d2", blob, sizeof blob, 5.0), 0);
+		cr_assert_eq(hav_store_tuner_alert(st, NULL, 0), 0);
+	}
+	pthread_mutex_lock(&disk_mx);
+	cr_assert(disk_waiting, "all of it done while the disk was stalled");
+	pthread_mutex_unlock(&disk_mx);
+	stall(0);
+	hav_store_stop(st);
+	cr_assert_eq(hav_tstate_read(dir, "d2", back, sizeof back, &len, err, sizeof err), 0, "%s",
+		     err);
+	cr_assert_eq(back[0], 99, "the newest state handed over");
+	hav_journal *k = hav_journal_open(dir, err, sizeof err);
+	cr_assert(k, "%s", err);
+	cr_assert_eq(hav_journal_lookup(k, "d2", today, &got), 0);
+	cr_assert_eq(got.n_included, 101000u, "the latest put, written by the stop's flush");
+	hav_journal_close(k);
+	hav_journal_close(j);
+}
+
+/* A tuner state that cannot be written (its directory is a regular file: ENOTDIR, as root
+ * too): raised with its reason, retried at the kicks after its retry time, cleared once it is
+ * written. */
+Test(store, a_tuner_state_that_cannot_be_written_is_raised_retried_and_cleared, .timeout = 20)
+{
+	char err[256], text[128] = "", sub[96];
+	unsigned char blob[16], back[64];
+	size_t len = 0;
+
+	memset(blob, 7, sizeof blob);
+	/* the store's directory is a regular file for now: every write fails (ENOTDIR) */
+	snprintf(sub, sizeof sub, "%s/blocker", dir);
+	FILE *f = fopen(sub, "w");
+	cr_assert(f);
+	fclose(f);
+	hav_store *st = hav_store_start(NULL, sub);
+	cr_assert(st);
+	cr_assert_eq(hav_store_tuner(st, "d3", blob, sizeof blob, 0.05), 0);
+	for (int i = 0; i < 2000 && !hav_store_tuner_alert(st, NULL, 0); i++)
+		usleep(5000);
+	cr_assert_eq(hav_store_tuner_alert(st, text, sizeof text), 1);
+	cr_expect(strstr(text, "tuner state of d3 not saved: ") && strstr(text, "blocker"), "%s",
+		  text);
+	/* the way made free: a directory where the file was */
+	cr_assert_eq(unlink(sub), 0);
+	cr_assert_eq(mkdir(sub, 0700), 0);
+	for (int i = 0; i < 2000 && hav_store_tuner_alert(st, NULL, 0); i++) {
+		hav_store_kick(st, NULL, NULL, 0); /* the publisher's flush interval */
+		usleep(5000);
+	}
+	cr_assert_eq(hav_store_tuner_alert(st, NULL, 0), 0, "cleared once written");
+	hav_store_stop(st);
+	cr_assert_eq(hav_tstate_read(sub, "d3", back, sizeof back, &len, err, sizeof err), 0, "%s",
+		     err);
+	cr_assert_eq(len, sizeof blob);
+}
