@@ -36,9 +36,13 @@ static void valve_on_signal(int sig)
  * was (or, SIGHUP, one systemd counts as a clean end and would not restart): the handler takes
  * them all, so only SIGKILL and a crash (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT: no safe way
  * to go on) end it elsewhere; the real-time signals are taken below */
-static const int valve_stop_signals[] = { SIGTERM, SIGINT,   SIGQUIT, SIGHUP,  SIGUSR1, SIGUSR2,
-					  SIGALRM, SIGVTALRM, SIGPROF, SIGXCPU, SIGXFSZ, SIGIO,
-					  SIGPWR,  SIGSTKFLT, SIGSYS };
+static const int valve_stop_signals[] = {
+	SIGTERM, SIGINT,  SIGQUIT, SIGHUP,  SIGUSR1, SIGUSR2, SIGALRM, SIGVTALRM,
+	SIGPROF, SIGXCPU, SIGXFSZ, SIGIO,   SIGPWR,  SIGSYS,
+#ifdef SIGSTKFLT /* not on every architecture */
+	SIGSTKFLT,
+#endif
+};
 
 /* "SIGTERM", "SIGRTMIN+3"; "error" when no signal ended the loop */
 static const char *valve_stop_name(int sig, char *buf, size_t len)
