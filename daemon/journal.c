@@ -147,8 +147,8 @@ static int no_dose(const hav_exposure_state *st)
 
 /* ---- conditions ------------------------------------------------------------------------ */
 
-/* Raise a condition (logged when it starts, or when its reason changes) with its text. */
-static void alert_raise(hav_journal *j, int a, int log_level, const char *text)
+/* Set a condition with its text: 1 when it is new or its reason changed (to be logged). */
+static int alert_set(hav_journal *j, int a, const char *text)
 {
 	uint32_t bit = 1u << a;
 	char cut[sizeof j->why[0]];
@@ -159,35 +159,53 @@ static void alert_raise(hav_journal *j, int a, int log_level, const char *text)
 	changed = !(j->alerts & bit) || strcmp(j->why[a], cut);
 	memcpy(j->why[a], cut, sizeof cut);
 	j->alerts |= bit;
-	if (changed && j->backed && a != ALERT_DAMAGED)
-		hav_log(log_level, "dose journal: %s", text);
+	return changed;
 }
 
-static void alert_clear(hav_journal *j, int a, const char *text)
+/* Clear a condition: 1 when it was set (to be logged). */
+static int alert_unset(hav_journal *j, int a)
 {
 	uint32_t bit = 1u << a;
 
 	if (!(j->alerts & bit))
-		return;
+		return 0;
 	j->alerts &= ~bit;
 	j->why[a][0] = 0;
-	if (j->backed)
-		hav_notice("dose journal: %s", text);
+	return 1;
 }
 
-/* The same from the flush, which holds io but not the table's lock. */
+static void alert_log(const hav_journal *j, int a, int log_level, const char *text)
+{
+	if (j->backed && a != ALERT_DAMAGED)
+		hav_log(log_level, "dose journal: %s", text);
+}
+
+/* Raise a condition (logged when it starts, or when its reason changes) with its text. The
+ * table's lock held. */
+static void alert_raise(hav_journal *j, int a, int log_level, const char *text)
+{
+	if (alert_set(j, a, text))
+		alert_log(j, a, log_level, text);
+}
+
+/* The same from the flush, which holds io but not the table's lock: the lock only for the
+ * condition's state, the log line after it (a slow log is not the publisher's wait). */
 static void alert_raise_io(hav_journal *j, int a, int log_level, const char *text)
 {
 	pthread_mutex_lock(&j->lock);
-	alert_raise(j, a, log_level, text);
+	int changed = alert_set(j, a, text);
 	pthread_mutex_unlock(&j->lock);
+	if (changed)
+		alert_log(j, a, log_level, text);
 }
 
 static void alert_clear_io(hav_journal *j, int a, const char *text)
 {
 	pthread_mutex_lock(&j->lock);
-	alert_clear(j, a, text);
+	int was = alert_unset(j, a);
 	pthread_mutex_unlock(&j->lock);
+	if (was && j->backed)
+		hav_notice("dose journal: %s", text);
 }
 
 /* ---- the table --------------------------------------------------------------------------- */
@@ -536,12 +554,12 @@ int hav_journal_scan_line(const hav_journal_scan *s, const char *path, char *buf
 
 /* ---- file ---------------------------------------------------------------------------------- */
 
-static void fill(hav_journal *j, hav_journal_rec *r, const struct entry *e)
+static void fill(hav_journal_rec *r, const struct entry *e, uint64_t seq)
 {
 	memset(r, 0, sizeof *r);
 	r->magic = HAV_JOURNAL_MAGIC;
 	r->version = HAV_JOURNAL_VERSION;
-	r->seq = ++j->seq;
+	r->seq = seq;
 	r->wall_s = (int64_t)time(NULL);
 	r->day = e->day;
 	r->state_size = sizeof r->st;
@@ -551,16 +569,27 @@ static void fill(hav_journal *j, hav_journal_rec *r, const struct entry *e)
 	r->crc = hav_crc32(r, offsetof(hav_journal_rec, crc));
 }
 
-/* The records a flush writes, copied under the table's lock so that the disk is waited for
- * without it: gen[i] is entry i's change count at the copy (every entry's, written or not),
- * and every entry written is marked pending (its slot is not reused meanwhile; the entries
- * keep their indices, as only a flush, which holds io, purges). */
+/* The records a flush writes: the entries copied under the table's lock (memory only; the
+ * records and their CRCs are made after it), so that the disk is waited for without it. gen[i]
+ * is entry i's change count at the copy (every entry's, written or not), and every entry
+ * copied is marked pending (its slot is not reused meanwhile; the entries keep their indices,
+ * as only a flush, which holds io, purges). */
 struct snap {
+	struct entry *ent; /* the entries to write, as they were */
+	uint64_t *seq;     /* their records' sequence numbers */
 	hav_journal_rec *r;
 	size_t nrec;
 	uint64_t *gen;
 	size_t nent;
 };
+
+static void snap_free(struct snap *sn)
+{
+	free(sn->ent);
+	free(sn->seq);
+	free(sn->r);
+	free(sn->gen);
+}
 
 /* all: every entry with a dose of a day still kept (compaction); else the changed ones */
 static int snap_take(hav_journal *j, int all, int32_t oldest, struct snap *sn)
@@ -568,12 +597,13 @@ static int snap_take(hav_journal *j, int all, int32_t oldest, struct snap *sn)
 	memset(sn, 0, sizeof *sn);
 	pthread_mutex_lock(&j->lock);
 	size_t n = j->n ? j->n : 1;
+	sn->ent = malloc(n * sizeof *sn->ent);
+	sn->seq = malloc(n * sizeof *sn->seq);
 	sn->r = malloc(n * REC);
 	sn->gen = malloc(n * sizeof *sn->gen);
-	if (!sn->r || !sn->gen) {
+	if (!sn->ent || !sn->seq || !sn->r || !sn->gen) {
 		pthread_mutex_unlock(&j->lock);
-		free(sn->r);
-		free(sn->gen);
+		snap_free(sn);
 		return -ENOMEM;
 	}
 	for (size_t i = 0; i < j->n; i++) {
@@ -581,11 +611,14 @@ static int snap_take(hav_journal *j, int all, int32_t oldest, struct snap *sn)
 		sn->gen[i] = e->gen;
 		if (all ? no_dose(&e->st) || e->day < oldest : !e->dirty)
 			continue;
-		fill(j, &sn->r[sn->nrec++], e);
+		sn->ent[sn->nrec] = *e;
+		sn->seq[sn->nrec++] = ++j->seq;
 		e->pending = 1;
 	}
 	sn->nent = j->n;
 	pthread_mutex_unlock(&j->lock);
+	for (size_t k = 0; k < sn->nrec; k++)
+		fill(&sn->r[k], &sn->ent[k], sn->seq[k]);
 	return 0;
 }
 
@@ -607,8 +640,7 @@ static void snap_done(hav_journal *j, struct snap *sn, int ok)
 	pthread_mutex_lock(&j->lock);
 	snap_mark(j, sn, ok);
 	pthread_mutex_unlock(&j->lock);
-	free(sn->r);
-	free(sn->gen);
+	snap_free(sn);
 }
 
 /* Rewrite the journal as one record per device with a dose: a new file (tmp, fsync, rename,
@@ -658,8 +690,7 @@ static int compact(hav_journal *j)
 	snap_mark(j, &sn, 1);
 	purge(j, oldest);
 	pthread_mutex_unlock(&j->lock);
-	free(sn.r);
-	free(sn.gen);
+	snap_free(&sn);
 	return 0;
 }
 
@@ -725,21 +756,64 @@ static void dir_failed(hav_journal *j, int rc, const char *what)
 	alert_raise_io(j, ALERT_DIR, HAV_LOG_ERR, text);
 }
 
+static hav_journal *journal_new(int backed);
+static void journal_free(hav_journal *j);
+
+/* Read the journal that could not be read at start into a table of its own, without the
+ * table's lock (it waits for the disk), then merge it under the lock: a dose put since open
+ * wins over the file's, as at open. io held. */
+static int reload(hav_journal *j, char *err, size_t errlen)
+{
+	hav_journal *img = journal_new(0);
+	int rc;
+
+	if (!img) {
+		snprintf(err, errlen, "%s: %s", j->path, strerror(ENOMEM));
+		return -ENOMEM;
+	}
+	memcpy(img->dir, j->dir, sizeof img->dir);
+	memcpy(img->path, j->path, sizeof img->path);
+	if ((rc = load(img, err, errlen)) < 0) {
+		journal_free(img);
+		return rc;
+	}
+	int32_t oldest = oldest_day((int64_t)time(NULL));
+	pthread_mutex_lock(&j->lock);
+	for (size_t i = 0; i < img->n; i++) {
+		const struct entry *f = &img->e[i];
+		struct entry *e = find(j, f->device_id);
+		if (e) /* put since open: newer than the file */
+			continue;
+		if (!(e = claim(j, f->device_id, oldest, &f->st))) {
+			img->scan.overflow++;
+			continue;
+		}
+		e->day = f->day;
+		e->st = f->st;
+		e->fs_hz = f->fs_hz;
+	}
+	if (img->seq > j->seq)
+		j->seq = img->seq;
+	j->scan = img->scan;
+	j->loaded = 1;
+	/* the damage was logged by the read itself (a warning with its details) */
+	if (img->alerts & (1u << ALERT_DAMAGED))
+		(void)alert_set(j, ALERT_DAMAGED, img->why[ALERT_DAMAGED]);
+	pthread_mutex_unlock(&j->lock);
+	journal_free(img);
+	return 0;
+}
+
 /* Bring a journal that could not be opened into use: read it if that never worked, compact.
- * io held; the read holds the table's lock too (it fills the table: a journal that could not
- * be read at start, retried every HAV_JOURNAL_RETRY_S). */
+ * io held. */
 static void reopen(hav_journal *j, uint64_t now)
 {
 	char err[400], what[460];
+	size_t n;
 	int rc = 0;
 
 	j->retry_ns = now + JOURNAL_RETRY_NS;
-	if (!j->loaded) {
-		pthread_mutex_lock(&j->lock);
-		rc = load(j, err, sizeof err);
-		pthread_mutex_unlock(&j->lock);
-	}
-	if (rc < 0) {
+	if (!j->loaded && (rc = reload(j, err, sizeof err)) < 0) {
 		snprintf(what, sizeof what, "%s (not read)", err);
 		dir_failed(j, rc, what);
 		return;
@@ -751,9 +825,10 @@ static void reopen(hav_journal *j, uint64_t now)
 	}
 	j->open_err = 0;
 	pthread_mutex_lock(&j->lock);
-	snprintf(what, sizeof what, "%s is written again (%zu devices)", j->path, j->n);
-	alert_clear(j, ALERT_DIR, what);
+	n = j->n;
 	pthread_mutex_unlock(&j->lock);
+	snprintf(what, sizeof what, "%s is written again (%zu devices)", j->path, n);
+	alert_clear_io(j, ALERT_DIR, what);
 }
 
 /* Undo a failed append: truncate back to the last good length. io held. */
@@ -791,8 +866,10 @@ static int append_dirty(hav_journal *j)
 	struct snap sn;
 	int rc;
 
-	if ((rc = snap_take(j, 0, 0, &sn)) < 0)
+	if ((rc = snap_take(j, 0, 0, &sn)) < 0) {
+		append_failed(j, good, rc, 0); /* nothing written: raised, retried at every flush */
 		return rc;
+	}
 	size_t nrec = sn.nrec;
 	if (!nrec) {
 		snap_done(j, &sn, 0);
@@ -834,8 +911,13 @@ static hav_journal *journal_new(int backed)
 	j->cap = HAV_JOURNAL_DEVICES;
 	j->fd = -1;
 	j->backed = backed;
-	/* unchecked: with default attributes they cannot fail */
-	pthread_mutex_init(&j->lock, NULL);
+	/* the table's lock inherits the priority of who waits for it (havd's publisher, SCHED_FIFO,
+	 * waits on the store thread's copy); unchecked: these attributes cannot fail on Linux */
+	pthread_mutexattr_t pi;
+	pthread_mutexattr_init(&pi);
+	pthread_mutexattr_setprotocol(&pi, PTHREAD_PRIO_INHERIT);
+	pthread_mutex_init(&j->lock, &pi);
+	pthread_mutexattr_destroy(&pi);
 	pthread_mutex_init(&j->io, NULL);
 	return j;
 }
@@ -1119,10 +1201,11 @@ int hav_journal_flush(hav_journal *j)
 		}
 	}
 	pthread_mutex_lock(&j->lock);
-	if (!j->refused)
-		alert_clear(j, ALERT_FULL, "room again for every device's dose");
+	int room = !j->refused && alert_unset(j, ALERT_FULL);
 	j->refused = 0;
 	pthread_mutex_unlock(&j->lock);
+	if (room)
+		hav_notice("dose journal: room again for every device's dose");
 out:
 	pthread_mutex_unlock(&j->io);
 	return rc;

@@ -75,23 +75,60 @@ static off_t journal_size(void)
 
 TestSuite(journal, .init = setup, .fini = teardown);
 
-/* The disk's wait, under the test's control: this file's fdatasync is the one the journal (in
- * libhavd.a) calls; while disk_stall is set it says it is waiting and waits to be let go. */
+/* The disk's wait, under the test's control: this file's fdatasync and fsync are the ones the
+ * journal (in libhavd.a) calls (an append syncs with fdatasync, a compaction with fsync); while
+ * disk_stall has the call's bit they say they are waiting and wait to be let go. */
+enum { STALL_FDATASYNC = 1, STALL_FSYNC = 2 };
 static pthread_mutex_t disk_mx = PTHREAD_MUTEX_INITIALIZER;
 static pthread_cond_t disk_cv = PTHREAD_COND_INITIALIZER;
 static int disk_stall, disk_waiting;
 
-int fdatasync(int fd)
+static void disk_wait(int bit)
 {
 	pthread_mutex_lock(&disk_mx);
-	while (disk_stall) {
+	while (disk_stall & bit) {
 		disk_waiting = 1;
 		pthread_cond_broadcast(&disk_cv);
 		pthread_cond_wait(&disk_cv, &disk_mx);
 	}
 	disk_waiting = 0;
 	pthread_mutex_unlock(&disk_mx);
+}
+
+int fdatasync(int fd)
+{
+	disk_wait(STALL_FDATASYNC);
 	return (int)syscall(SYS_fdatasync, fd);
+}
+
+int fsync(int fd)
+{
+	disk_wait(STALL_FSYNC);
+	return (int)syscall(SYS_fsync, fd);
+}
+
+static void disk_set(int stall)
+{
+	pthread_mutex_lock(&disk_mx);
+	disk_stall = stall;
+	pthread_cond_broadcast(&disk_cv);
+	pthread_mutex_unlock(&disk_mx);
+}
+
+static void disk_until_waiting(void)
+{
+	pthread_mutex_lock(&disk_mx);
+	while (!disk_waiting)
+		pthread_cond_wait(&disk_cv, &disk_mx);
+	pthread_mutex_unlock(&disk_mx);
+}
+
+static int disk_still_waiting(void)
+{
+	pthread_mutex_lock(&disk_mx);
+	int w = disk_waiting;
+	pthread_mutex_unlock(&disk_mx);
+	return w;
 }
 
 Test(journal, crc32_check_value)
@@ -769,8 +806,11 @@ static void *flush_main(void *j)
  * span's dose and reads the health for the status while the flush thread syncs. If a put, a
  * lookup or the health waited for the stalled flush, this test would hang (the timeout fails
  * it); a change put meanwhile stays to be written by the next flush. */
-Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health, .timeout = 20)
+Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health)
 {
+	/* a hang is a failure (SIGALRM), not Criterion's .timeout (boxfort leaks its request:
+	 * LeakSanitizer in make asan) */
+	alarm(20);
 	char err[256];
 	hav_exposure_state s = state_of(1.0), got;
 	hav_journal_health h;
@@ -783,14 +823,9 @@ Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health, .time
 	cr_assert_eq(hav_journal_flush(j), 0);
 	s = state_of(2.0);
 	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
-	pthread_mutex_lock(&disk_mx);
-	disk_stall = 1;
-	pthread_mutex_unlock(&disk_mx);
+	disk_set(STALL_FDATASYNC);
 	cr_assert_eq(pthread_create(&th, NULL, flush_main, j), 0);
-	pthread_mutex_lock(&disk_mx);
-	while (!disk_waiting)
-		pthread_cond_wait(&disk_cv, &disk_mx);
-	pthread_mutex_unlock(&disk_mx);
+	disk_until_waiting();
 	/* the flush has written a's second state and waits in fdatasync */
 	s = state_of(3.0);
 	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
@@ -801,11 +836,8 @@ Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health, .time
 	hav_journal_health_get(j, &h);
 	cr_expect(h.writable);
 	cr_expect_eq(h.devices, 2u);
-	pthread_mutex_lock(&disk_mx);
-	cr_assert(disk_waiting, "all of it done while the flush still waits");
-	disk_stall = 0;
-	pthread_cond_broadcast(&disk_cv);
-	pthread_mutex_unlock(&disk_mx);
+	cr_assert(disk_still_waiting(), "all of it done while the flush still waits");
+	disk_set(0);
 	cr_assert_eq(pthread_join(th, &ret), 0);
 	cr_assert_eq((intptr_t)ret, 0);
 	cr_expect_eq(journal_size(), (off_t)(2 * REC_SIZE), "the stalled flush wrote a's second state");
@@ -820,6 +852,73 @@ Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health, .time
 	cr_expect_eq(got.n_included, 3000u);
 	cr_assert_eq(hav_journal_lookup(k, "b", today, &got), 0);
 	cr_expect_eq(got.n_included, 4000u);
+	hav_journal_close(k);
+	hav_journal_close(j);
+}
+
+/* The same through a compaction (the file past 4 MiB: every device rewritten, fsync, rename):
+ * 2048 devices fill the table to its grown size, the compaction's fsync stalls, and meanwhile
+ * a device in it changes, a new one makes the table grow (realloc), the doses are looked up and
+ * the health read. The compacted file holds the doses as copied; the next flush appends the two
+ * changes; a reopen finds every dose's latest value. */
+Test(journal, a_compaction_waiting_for_the_disk_blocks_no_put_and_loses_no_change)
+{
+	alarm(30); /* a hang is a failure, as above */
+	char err[256], id[32];
+	hav_exposure_state s, got;
+	hav_journal_health h;
+	pthread_t th;
+	void *ret;
+	enum { N = 2048, ROUNDS = 9 };
+
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	/* 8 flushes of every device: 8 x 2048 records, 3.8 MB; the 9th passes 4 MiB */
+	for (int r = 1; r < ROUNDS; r++) {
+		for (int d = 0; d < N; d++) {
+			snprintf(id, sizeof id, "d%d", d);
+			s = state_of(r + d * 1e-3);
+			cr_assert_eq(hav_journal_put(j, id, today, &s, 0.0), 0);
+		}
+		cr_assert_eq(hav_journal_flush(j), 0);
+	}
+	cr_assert_eq(journal_size(), (off_t)((ROUNDS - 1) * N * REC_SIZE), "no compaction yet");
+	/* a flush compacts no sooner than HAV_JOURNAL_RETRY_S after the open (which compacted) */
+	usleep((HAV_JOURNAL_RETRY_S * 1000 + 100) * 1000);
+	for (int d = 0; d < N; d++) {
+		snprintf(id, sizeof id, "d%d", d);
+		s = state_of(ROUNDS + d * 1e-3);
+		cr_assert_eq(hav_journal_put(j, id, today, &s, 0.0), 0);
+	}
+	disk_set(STALL_FSYNC);
+	cr_assert_eq(pthread_create(&th, NULL, flush_main, j), 0);
+	disk_until_waiting(); /* appended (fdatasync), compacting: the new file's fsync */
+	s = state_of(100.0);
+	cr_assert_eq(hav_journal_put(j, "d5", today, &s, 0.0), 0, "a device being compacted");
+	s = state_of(200.0);
+	cr_assert_eq(hav_journal_put(j, "new-1", today, &s, 0.0), 0, "a new one: the table grows");
+	cr_assert_eq(hav_journal_lookup(j, "d5", today, &got), 0);
+	cr_expect_eq(got.n_included, 100000u);
+	hav_journal_health_get(j, &h);
+	cr_expect_eq(h.devices, (size_t)N + 1);
+	cr_assert(disk_still_waiting(), "all of it done while the compaction still waits");
+	disk_set(0);
+	cr_assert_eq(pthread_join(th, &ret), 0);
+	cr_assert_eq((intptr_t)ret, 0);
+	cr_expect_eq(journal_size(), (off_t)(N * REC_SIZE), "compacted: one record a device");
+	cr_assert_eq(hav_journal_flush(j), 0);
+	cr_expect_eq(journal_size(), (off_t)((N + 2) * REC_SIZE), "the two changes appended");
+	hav_journal *k = hav_journal_open(dir, err, sizeof err);
+	cr_assert(k, "%s", err);
+	cr_expect_eq(hav_journal_dropped_bytes(k), 0u);
+	for (int d = 0; d < N; d++) {
+		snprintf(id, sizeof id, "d%d", d);
+		cr_assert_eq(hav_journal_lookup(k, id, today, &got), 0, "%s", id);
+		cr_assert_eq(got.n_included, d == 5 ? 100000u : (uint64_t)((ROUNDS + d * 1e-3) * 1000),
+			     "%s", id);
+	}
+	cr_assert_eq(hav_journal_lookup(k, "new-1", today, &got), 0);
+	cr_expect_eq(got.n_included, 200000u);
 	hav_journal_close(k);
 	hav_journal_close(j);
 }

@@ -114,8 +114,11 @@ static int exists(const char *name)
 
 /* The store's work lands: the journal flushed at a kick, the sessions image, a tuner state. A
  * real journal and a real sessions table in one state directory, read back after the stop. */
-Test(store, what_is_handed_over_is_written, .timeout = 20)
+Test(store, what_is_handed_over_is_written)
 {
+	/* a hang is a failure (SIGALRM), not Criterion's .timeout (boxfort leaks its request:
+	 * LeakSanitizer in make asan) */
+	alarm(20);
 	char err[256], warn[256] = "";
 	unsigned char blob[40], back[64];
 	size_t len = 0;
@@ -166,8 +169,11 @@ Test(store, what_is_handed_over_is_written, .timeout = 20)
 /* While the store waits for a stalled disk, everything the publisher does with it returns:
  * kicks, tuner states, the alert, the journal's put. If any of them waited, the test would
  * hang and the timeout would fail it. What was handed over during the stall is written. */
-Test(store, handing_over_never_waits_for_a_stalled_disk, .timeout = 20)
+Test(store, handing_over_never_waits_for_a_stalled_disk)
 {
+	/* a hang is a failure (SIGALRM), not Criterion's .timeout (boxfort leaks its request:
+	 * LeakSanitizer in make asan) */
+	alarm(20);
 	char err[256];
 	unsigned char blob[32], back[64];
 	size_t len = 0;
@@ -208,8 +214,11 @@ Test(store, handing_over_never_waits_for_a_stalled_disk, .timeout = 20)
 /* A tuner state that cannot be written (its directory is a regular file: ENOTDIR, as root
  * too): raised with its reason, retried at the kicks after its retry time, cleared once it is
  * written. */
-Test(store, a_tuner_state_that_cannot_be_written_is_raised_retried_and_cleared, .timeout = 20)
+Test(store, a_tuner_state_that_cannot_be_written_is_raised_retried_and_cleared)
 {
+	/* a hang is a failure (SIGALRM), not Criterion's .timeout (boxfort leaks its request:
+	 * LeakSanitizer in make asan) */
+	alarm(20);
 	char err[256], text[128] = "", sub[96];
 	unsigned char blob[16], back[64];
 	size_t len = 0;
