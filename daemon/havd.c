@@ -281,8 +281,11 @@ static void slot_tuner(struct havd *d, hav_slot *sl, const hav_twin_params *nomi
 	atomic_store(&sl->ovr_mode, hav_config_mode_parse(d->cfg.mode));
 	atomic_store(&sl->ovr_pa, d->cfg.pressure_pa);
 	atomic_store(&sl->ovr_seq, 1);
-	rc = hav_tstate_read(d->cfg.state_dir, sl->device_id, blob, sizeof blob, &len, err,
-			     sizeof err);
+	/* a state the store has not written yet (a detach just before) is newer than the file */
+	rc = hav_publisher_tuner_state(d->pub, sl->device_id, blob, sizeof blob, &len);
+	if (rc != 0)
+		rc = hav_tstate_read(d->cfg.state_dir, sl->device_id, blob, sizeof blob, &len, err,
+				     sizeof err);
 	if (rc == -ENOENT) {
 		hav_info("%s: no learned tuner state yet: the nominal map", sl->device_id);
 		return;

@@ -52,6 +52,7 @@ struct pub_dev {
 	unsigned char tpend[HAV_TUNER_STATE_SIZE], tposted[HAV_TUNER_STATE_SIZE];
 	int tpend_ok, tposted_ok;
 	uint64_t t_saved_ns;
+	int tpost_err;         /* the store refused its state (logged once) */
 };
 
 struct hav_publisher {
@@ -613,11 +614,16 @@ static void pub_save_tuner(hav_publisher *p, struct pub_dev *d, int force)
 	    (double)(now - d->t_saved_ns) * 1e-9 < p->cfg.save_interval_s)
 		return;
 	d->t_saved_ns = now;
-	if (hav_store_tuner(p->store, d->id, d->tpend, sizeof d->tpend, p->cfg.save_interval_s) <
-	    0) {
-		hav_warn("tuner state of %s not saved: out of memory", d->id);
+	int rc = hav_store_tuner(p->store, d->id, d->tpend, sizeof d->tpend,
+				 p->cfg.save_interval_s);
+	if (rc < 0) {
+		if (rc != d->tpost_err)
+			hav_warn("tuner state of %s not saved: %s (the store's table: retried every "
+				 "%g s)", d->id, strerror(-rc), p->cfg.save_interval_s);
+		d->tpost_err = rc;
 		return;
 	}
+	d->tpost_err = 0;
 	memcpy(d->tposted, d->tpend, sizeof d->tposted);
 	d->tposted_ok = 1;
 }
@@ -984,11 +990,11 @@ int hav_publisher_start(hav_publisher *p)
 	struct sched_param sp = {.sched_priority = p->cfg.rt_priority - 1};
 	int rc;
 
+	if (!(p->store = hav_store_start(p->j, p->cfg.state_dir)))
+		return -errno;
 	/* Just below the RT thread when permitted: a prompt hand-off to DDS keeps the
 	 * sample-to-subscriber latency down; DDS calls stay off the RT thread itself. */
 	/* unchecked: as in hav_engine_start (values checked by the config) */
-	if (!(p->store = hav_store_start(p->j, p->cfg.state_dir)))
-		return -errno;
 	pthread_attr_init(&attr);
 	if (sp.sched_priority > 0) {
 		pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
@@ -1021,6 +1027,12 @@ void hav_publisher_stop(hav_publisher *p)
 	 * written, the journal flushed */
 	hav_store_stop(p->store);
 	p->store = NULL;
+}
+
+int hav_publisher_tuner_state(hav_publisher *p, const char *device_id, void *blob, size_t cap,
+			      size_t *len)
+{
+	return p ? hav_store_tuner_peek(p->store, device_id, blob, cap, len) : -ENOENT;
 }
 
 uint64_t hav_publisher_consumed(const hav_publisher *p)

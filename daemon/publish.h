@@ -66,6 +66,13 @@ void hav_publisher_stop(hav_publisher *p);
 /** Delete the DDS entities and free (NULL-safe). */
 void hav_publisher_destroy(hav_publisher *p);
 
+/**
+ * A device's newest learned tuner state handed to the store thread and not yet in its file
+ * (hav_store_tuner_peek): 0 with the blob, -ENOENT when the file is the newest.
+ */
+int hav_publisher_tuner_state(hav_publisher *p, const char *device_id, void *blob, size_t cap,
+			      size_t *len);
+
 /** Results taken from the engine so far (to wait for a slot's last results). */
 uint64_t hav_publisher_consumed(const hav_publisher *p);
 

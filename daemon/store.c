@@ -15,13 +15,16 @@
 #include "store.h"
 #include "tunerstate.h"
 
-#define STORE_TUNERS_MAX 4096 /* devices whose tuner state the store keeps track of */
+/* entries of tuner states at once: each is freed for another device once its state is
+ * written, so only the devices whose state waits or fails hold one */
+#define STORE_TUNERS_MAX 4096
 
 struct store_tuner {
 	char id[64];
 	unsigned char blob[HAV_TSTATE_MAX_BLOB];
 	size_t len;
 	int queued;       /* a state waits to be written */
+	int writing;      /* the store thread is writing it (the entry is not reused) */
 	int failed;       /* its latest write failed (logged when it started) */
 	uint64_t due_ns;  /* a failed one: not tried again before */
 	double retry_s;
@@ -82,12 +85,13 @@ static void store_sessions(hav_store *st)
 	memcpy(path, st->sess_path, sizeof path);
 	pthread_mutex_unlock(&st->lock);
 	int rc = hav_sessions_write(path, img, len);
-	pthread_mutex_lock(&st->lock);
+	/* logged before the lock is taken again: a slow log is no wait of the publisher's */
 	if (rc < 0 && rc != st->sess_rc)
 		hav_err("operator sessions: %s: %s (kept in memory, retried at each flush)", path,
 			strerror(-rc));
 	else if (rc == 0 && st->sess_rc < 0)
 		hav_notice("operator sessions: %s written again", path);
+	pthread_mutex_lock(&st->lock);
 	st->sess_rc = rc;
 	if (rc < 0 && !st->sess_img) {
 		st->sess_img = img; /* the next kick tries again, unless a newer image comes */
@@ -97,31 +101,40 @@ static void store_sessions(hav_store *st)
 	}
 }
 
-/* One device's tuner state, with the lock held; written without it. */
+/* One device's tuner state, with the lock held; written (and logged) without it. */
 static void store_tuner_write(hav_store *st, size_t i)
 {
 	unsigned char *blob = st->wbuf;
 	char id[64], err[600];
 	struct store_tuner *t = &st->tu[i];
 	size_t len = t->len;
+	int was_failed = t->failed;
+	double retry_s = t->retry_s;
 
 	memcpy(id, t->id, sizeof id);
 	memcpy(blob, t->blob, len);
 	t->queued = 0;
+	t->writing = 1;
 	pthread_mutex_unlock(&st->lock);
 	int rc = hav_tstate_write(st->state_dir, id, blob, len, err, sizeof err);
+	if (rc < 0 && !was_failed)
+		hav_warn("tuner state of %s not saved: %s (retried every %g s)", id, err, retry_s);
+	else if (rc == 0 && was_failed)
+		hav_notice("tuner state of %s saved again", id);
+	else if (rc == 0)
+		hav_debug("tuner state of %s saved", id);
 	pthread_mutex_lock(&st->lock);
-	t = &st->tu[i]; /* the table may have grown meanwhile; entries keep their index */
+	t = &st->tu[i]; /* the table may have grown meanwhile; an entry keeps its index */
+	t->writing = 0;
 	if (rc < 0) {
-		if (!t->failed)
-			hav_warn("tuner state of %s not saved: %s (retried every %g s)", id, err,
-				 t->retry_s);
 		t->failed = 1;
-		t->due_ns = store_mono() + (uint64_t)(t->retry_s * 1e9);
 		if (!t->queued) {
-			t->queued = 1; /* tried again when due, unless a newer state comes first */
+			/* tried again when due, unless a newer state comes first (that one at the
+			 * next kick) */
+			t->queued = 1;
 			t->len = len;
 			memcpy(t->blob, blob, len);
+			t->due_ns = store_mono() + (uint64_t)(t->retry_s * 1e9);
 		}
 		char text[704];
 		snprintf(text, sizeof text, "tuner state of %s not saved: %s", id, err);
@@ -129,19 +142,20 @@ static void store_tuner_write(hav_store *st, size_t i)
 		memcpy(st->tuner_alert, text, sizeof st->tuner_alert);
 		return;
 	}
-	if (t->failed)
-		hav_notice("tuner state of %s saved again", id);
 	t->failed = 0;
-	hav_debug("tuner state of %s saved", id);
 }
 
-/* One round, with the lock held (released while the disk is waited for). */
+/* One round, with the lock held (released while the disk is waited for): the tuner states
+ * first (a device that attaches again reads its file), then the journal and the sessions. */
 static void store_round(hav_store *st, int stop)
 {
 	int kicked = st->kicked;
 	uint64_t now = store_mono();
 
 	st->kicked = 0;
+	for (size_t i = 0; i < st->ntu; i++)
+		if (store_tuner_ready(&st->tu[i], now, stop) && (kicked || stop || !st->tu[i].failed))
+			store_tuner_write(st, i);
 	if (kicked || stop) {
 		pthread_mutex_unlock(&st->lock);
 		/* unchecked: the journal logs its conditions once and raises them on the status;
@@ -150,9 +164,6 @@ static void store_round(hav_store *st, int stop)
 		pthread_mutex_lock(&st->lock);
 		store_sessions(st);
 	}
-	for (size_t i = 0; i < st->ntu; i++)
-		if (store_tuner_ready(&st->tu[i], now, stop) && (kicked || stop || !st->tu[i].failed))
-			store_tuner_write(st, i);
 }
 
 static void *store_main(void *arg)
@@ -183,8 +194,13 @@ hav_store *hav_store_start(hav_journal *j, const char *state_dir)
 	}
 	st->j = j;
 	snprintf(st->state_dir, sizeof st->state_dir, "%s", state_dir ? state_dir : "");
-	/* unchecked: with default attributes they cannot fail */
-	pthread_mutex_init(&st->lock, NULL);
+	/* the lock inherits the priority of who waits for it (the publisher, SCHED_FIFO, waits
+	 * on the store thread's short holds); unchecked: these attributes cannot fail on Linux */
+	pthread_mutexattr_t pi;
+	pthread_mutexattr_init(&pi);
+	pthread_mutexattr_setprotocol(&pi, PTHREAD_PRIO_INHERIT);
+	pthread_mutex_init(&st->lock, &pi);
+	pthread_mutexattr_destroy(&pi);
 	pthread_cond_init(&st->cv, NULL);
 	/* default attributes: normal priority, whatever the publisher's */
 	if ((rc = pthread_create(&st->th, NULL, store_main, st)) != 0) {
@@ -229,11 +245,21 @@ int hav_store_tuner(hav_store *st, const char *device_id, const void *blob, size
 	for (size_t i = 0; i < st->ntu && !t; i++)
 		if (!strcmp(st->tu[i].id, device_id))
 			t = &st->tu[i];
+	/* else an entry whose state is written (not waiting, being written or failing) */
+	for (size_t i = 0; i < st->ntu && !t; i++)
+		if (!st->tu[i].queued && !st->tu[i].writing && !st->tu[i].failed) {
+			t = &st->tu[i];
+			memset(t, 0, sizeof *t);
+			snprintf(t->id, sizeof t->id, "%s", device_id);
+		}
 	if (!t) {
 		if (st->ntu == st->cap) {
 			size_t cap = st->cap ? 2 * st->cap : 16;
-			struct store_tuner *nt = cap <= STORE_TUNERS_MAX
-							 ? realloc(st->tu, cap * sizeof *nt) : NULL;
+			if (cap > STORE_TUNERS_MAX) {
+				pthread_mutex_unlock(&st->lock);
+				return -ENOSPC;
+			}
+			struct store_tuner *nt = realloc(st->tu, cap * sizeof *nt);
 			if (!nt) {
 				pthread_mutex_unlock(&st->lock);
 				return -ENOMEM;
@@ -248,11 +274,36 @@ int hav_store_tuner(hav_store *st, const char *device_id, const void *blob, size
 	memcpy(t->blob, blob, len);
 	t->len = len;
 	t->queued = 1;
-	t->due_ns = 0; /* a newer state: at once, or, while the device's fail, at the next kick */
+	/* a newer state goes at once, or, while the device's writes fail, at the next kick */
 	t->retry_s = retry_s > 0.0 ? retry_s : 1.0;
 	pthread_cond_signal(&st->cv);
 	pthread_mutex_unlock(&st->lock);
 	return 0;
+}
+
+int hav_store_tuner_peek(hav_store *st, const char *device_id, void *blob, size_t cap,
+			 size_t *len)
+{
+	int rc = -ENOENT;
+
+	if (!st || !device_id || !blob || !len)
+		return -EINVAL;
+	pthread_mutex_lock(&st->lock);
+	for (size_t i = 0; i < st->ntu; i++) {
+		const struct store_tuner *t = &st->tu[i];
+		if ((t->queued || t->writing) && !strcmp(t->id, device_id)) {
+			if (t->len > cap) {
+				rc = -ENOSPC;
+				break;
+			}
+			memcpy(blob, t->blob, t->len);
+			*len = t->len;
+			rc = 0;
+			break;
+		}
+	}
+	pthread_mutex_unlock(&st->lock);
+	return rc;
 }
 
 int hav_store_tuner_alert(hav_store *st, char *text, size_t n)

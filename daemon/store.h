@@ -15,13 +15,15 @@
  *   lets the publisher go on putting doses meanwhile, journal.h) and the newest sessions image
  *   (hav_sessions_image), which replaces one not yet written; an image that fails to be
  *   written is kept and tried again at the next kick, unless a newer one came.
- * - hav_store_tuner: a device's learned state, the newest replacing one not yet written; a
- *   write that fails is tried again retry_s later (at the first kick after), until it works or
- *   a newer state comes. Failures are logged when they start and when they end, and raised
+ * - hav_store_tuner: a device's learned state, the newest replacing one not yet written, written
+ *   at once (before the round's journal flush); a write that fails is tried again retry_s later
+ *   (at the first kick after), until it works or a newer state comes. Until it is written, a
+ *   device that attaches again starts from it (hav_store_tuner_peek), not from its file. Failures are logged when they start and when they end, and raised
  *   for the status (hav_store_tuner_alert).
  *
  * hav_store_stop writes everything posted before it (the journal flushed once more) and ends
- * the thread. Never call from the RT thread.
+ * the thread. The store's lock inherits priority (the publisher runs SCHED_FIFO), and nothing
+ * is logged or waited for while it is held. Never call from the RT thread.
  */
 
 #include <stddef.h>
@@ -47,10 +49,19 @@ void hav_store_kick(hav_store *st, const char *path, void *image, size_t len);
 /**
  * Write a device's learned tuner state (the blob is copied). Does not wait.
  * @param retry_s  after a failed write, try again this much later
- * @return 0, -EINVAL (bad id or length), -ENOMEM
+ * @return 0, -EINVAL (bad id or length), -ENOSPC (4096 devices' states waiting
+ *         or failing at once), -ENOMEM
  */
 int hav_store_tuner(hav_store *st, const char *device_id, const void *blob, size_t len,
 		    double retry_s);
+
+/**
+ * The newest tuner state handed over for a device and not yet written (waiting, being written
+ * or failing): what a device that attaches again must start from rather than its file.
+ * @return 0 with the blob, -ENOENT (its file is the newest), -ENOSPC (cap too small), -EINVAL
+ */
+int hav_store_tuner_peek(hav_store *st, const char *device_id, void *blob, size_t cap,
+			 size_t *len);
 
 /**
  * While any device's tuner state fails to be written: 1, with the latest failure's text

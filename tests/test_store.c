@@ -5,6 +5,7 @@
 // what was handed over last.
 #define _XOPEN_SOURCE 700 /* nftw */
 #include <errno.h>
+#include <fcntl.h>
 #include <ftw.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -77,6 +78,39 @@ int fsync(int fd)
 {
 	disk_wait();
 	return (int)syscall(SYS_fsync, fd);
+}
+
+/* unlink, counted for the names that end in count_suffix: hav_statefile_create unlinks the
+ * temporary name first, so this counts the store's attempts at one file */
+static pthread_mutex_t count_mx = PTHREAD_MUTEX_INITIALIZER;
+static char count_suffix[64];
+static int count_n;
+
+int unlink(const char *path)
+{
+	size_t n = strlen(path), k;
+	pthread_mutex_lock(&count_mx);
+	k = strlen(count_suffix);
+	if (k && n >= k && !strcmp(path + n - k, count_suffix))
+		count_n++;
+	pthread_mutex_unlock(&count_mx);
+	return unlinkat(AT_FDCWD, path, 0);
+}
+
+static int counted(void)
+{
+	pthread_mutex_lock(&count_mx);
+	int n = count_n;
+	pthread_mutex_unlock(&count_mx);
+	return n;
+}
+
+static void count_calls(const char *suffix)
+{
+	pthread_mutex_lock(&count_mx);
+	snprintf(count_suffix, sizeof count_suffix, "%s", suffix);
+	count_n = 0;
+	pthread_mutex_unlock(&count_mx);
 }
 
 static void stall(int on)
@@ -229,14 +263,27 @@ Test(store, a_tuner_state_that_cannot_be_written_is_raised_retried_and_cleared)
 	FILE *f = fopen(sub, "w");
 	cr_assert(f);
 	fclose(f);
+	count_calls("/.tuner-d3.state.tmp");
 	hav_store *st = hav_store_start(NULL, sub);
 	cr_assert(st);
-	cr_assert_eq(hav_store_tuner(st, "d3", blob, sizeof blob, 0.05), 0);
+	cr_assert_eq(hav_store_tuner(st, "d3", blob, sizeof blob, 0.2), 0);
 	for (int i = 0; i < 2000 && !hav_store_tuner_alert(st, NULL, 0); i++)
 		usleep(5000);
 	cr_assert_eq(hav_store_tuner_alert(st, text, sizeof text), 1);
 	cr_expect(strstr(text, "tuner state of d3 not saved: ") && strstr(text, "blocker"), "%s",
 		  text);
+	/* a second of kicks every 5 ms: tried again every 0.2 s, not at every kick (at most
+	 * 1 + 1/0.2 attempts whatever the pace of the kicks) nor in a loop */
+	struct timespec t0, t1;
+	clock_gettime(CLOCK_MONOTONIC, &t0);
+	do {
+		hav_store_kick(st, NULL, NULL, 0);
+		usleep(5000);
+		clock_gettime(CLOCK_MONOTONIC, &t1);
+	} while ((double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec) < 1.0);
+	int tries = counted();
+	cr_expect(tries >= 2 && tries <= 7, "%d attempts in the second", tries);
+	cr_expect_eq(hav_store_tuner_alert(st, NULL, 0), 1, "still failing");
 	/* the way made free: a directory where the file was */
 	cr_assert_eq(unlink(sub), 0);
 	cr_assert_eq(mkdir(sub, 0700), 0);
@@ -249,4 +296,101 @@ Test(store, a_tuner_state_that_cannot_be_written_is_raised_retried_and_cleared)
 	cr_assert_eq(hav_tstate_read(sub, "d3", back, sizeof back, &len, err, sizeof err), 0, "%s",
 		     err);
 	cr_assert_eq(len, sizeof blob);
+}
+
+/* Until it is written, the newest state handed over is what a device attaching again starts
+ * from (hav_store_tuner_peek): while its write waits for the disk, and a newer one handed over
+ * meanwhile; once written, the file. */
+Test(store, a_state_not_yet_written_is_peeked)
+{
+	alarm(20);
+	unsigned char a[24], b[24], got[64];
+	size_t len = 0;
+	char err[256];
+
+	memset(a, 0xa, sizeof a);
+	memset(b, 0xb, sizeof b);
+	hav_store *st = hav_store_start(NULL, dir);
+	cr_assert(st);
+	cr_assert_eq(hav_store_tuner_peek(st, "d4", got, sizeof got, &len), -ENOENT);
+	stall(1);
+	cr_assert_eq(hav_store_tuner(st, "d4", a, sizeof a, 5.0), 0);
+	until_waiting(); /* its write, in fsync */
+	cr_assert_eq(hav_store_tuner_peek(st, "d4", got, sizeof got, &len), 0, "being written");
+	cr_assert_eq(len, sizeof a);
+	cr_assert_eq(got[0], 0xa);
+	cr_assert_eq(hav_store_tuner_peek(st, "d4", got, 4, &len), -ENOSPC);
+	cr_assert_eq(hav_store_tuner(st, "d4", b, sizeof b, 5.0), 0);
+	cr_assert_eq(hav_store_tuner_peek(st, "d4", got, sizeof got, &len), 0);
+	cr_assert_eq(got[0], 0xb, "the newer one");
+	stall(0);
+	int i;
+	for (i = 0; i < 2000 && hav_store_tuner_peek(st, "d4", got, sizeof got, &len) == 0; i++)
+		usleep(5000);
+	cr_assert_lt(i, 2000, "written");
+	cr_assert_eq(hav_tstate_read(dir, "d4", got, sizeof got, &len, err, sizeof err), 0, "%s",
+		     err);
+	cr_assert_eq(got[0], 0xb);
+	hav_store_stop(st);
+}
+
+static const char *holder_in_file(void)
+{
+	static char who[64];
+	char warn[256] = "";
+	hav_sessions *ss = hav_sessions_open(dir, warn, sizeof warn);
+	snprintf(who, sizeof who, "%s", ss ? hav_sessions_holder(ss, "d1", NULL) : "?");
+	hav_sessions_close(ss);
+	return who;
+}
+
+/* A sessions image that cannot be written (a directory in the way of the temporary name) is
+ * kept and written at the next kick once it can be; a newer image handed over meanwhile
+ * replaces the kept one. */
+Test(store, a_sessions_image_that_fails_is_kept_until_written_or_replaced)
+{
+	alarm(30);
+	char warn[256] = "", tmp[128];
+	void *img;
+	size_t len;
+
+	hav_sessions *ss = hav_sessions_open(dir, warn, sizeof warn);
+	cr_assert(ss);
+	snprintf(tmp, sizeof tmp, "%s.tmp", hav_sessions_path(ss));
+	hav_store *st = hav_store_start(NULL, dir);
+	cr_assert(st);
+	count_calls("/sessions.state.tmp");
+	cr_assert_eq(mkdir(tmp, 0700), 0);
+	cr_assert_eq(hav_sessions_assign(ss, "d1", "alice", NULL, 0), 0);
+	cr_assert_eq(hav_sessions_image(ss, &img, &len), 0);
+	hav_store_kick(st, hav_sessions_path(ss), img, len);
+	for (int i = 0; i < 2000 && counted() < 1; i++)
+		usleep(5000);
+	cr_assert_geq(counted(), 1, "tried");
+	cr_assert_not(exists("sessions.state"), "not written");
+	cr_assert_eq(rmdir(tmp), 0);
+	hav_store_kick(st, NULL, NULL, 0); /* no new image: the kept one */
+	for (int i = 0; i < 2000 && !exists("sessions.state"); i++)
+		usleep(5000);
+	cr_assert_str_eq(holder_in_file(), "alice");
+	/* in the way again: bob's image fails, carol's replaces it, and is written */
+	cr_assert_eq(mkdir(tmp, 0700), 0);
+	count_calls("/sessions.state.tmp");
+	cr_assert_eq(hav_sessions_assign(ss, "d1", "bob", NULL, 0), 0);
+	cr_assert_eq(hav_sessions_image(ss, &img, &len), 0);
+	hav_store_kick(st, hav_sessions_path(ss), img, len);
+	for (int i = 0; i < 2000 && counted() < 1; i++)
+		usleep(5000);
+	cr_assert_eq(hav_sessions_assign(ss, "d1", "carol", NULL, 0), 0);
+	cr_assert_eq(hav_sessions_image(ss, &img, &len), 0);
+	hav_store_kick(st, hav_sessions_path(ss), img, len);
+	cr_assert_eq(rmdir(tmp), 0);
+	hav_store_kick(st, NULL, NULL, 0);
+	int i;
+	for (i = 0; i < 2000 && strcmp(holder_in_file(), "carol"); i++)
+		usleep(5000);
+	cr_assert_lt(i, 2000, "carol's image written: %s", holder_in_file());
+	hav_store_stop(st);
+	cr_assert_str_eq(holder_in_file(), "carol", "and not bob's after it");
+	hav_sessions_close(ss);
 }
