@@ -136,7 +136,8 @@ hav_journal *hav_journal_recover_buf(const void *buf, size_t len, int64_t now_s,
 hav_journal *hav_journal_recover_file(const char *path, int64_t now_s, hav_journal_scan *scan,
 				      char *err, size_t errlen);
 
-/** What the recovery at open found (zeroes for a fresh journal). */
+/** What the recovery at open found (zeroes for a fresh journal). Unlocked: call it before
+ * anything else flushes (a flush's retried read writes it), as the tests do. */
 void hav_journal_scan_get(const hav_journal *j, hav_journal_scan *out);
 
 /**
@@ -146,7 +147,8 @@ void hav_journal_scan_get(const hav_journal *j, hav_journal_scan *out);
  */
 int hav_journal_scan_line(const hav_journal_scan *s, const char *path, char *buf, size_t n);
 
-/** Bytes of torn or corrupt data skipped at open (0 when the file was clean). */
+/** Bytes of torn or corrupt data skipped at open (0 when the file was clean). Unlocked, as
+ * hav_journal_scan_get. */
 uint64_t hav_journal_dropped_bytes(const hav_journal *j);
 
 /** The conditions now raised (alerts 0 and text "" for NULL). */

@@ -27,7 +27,9 @@ struct store_tuner {
 	int writing;      /* the store thread is writing it (the entry is not reused) */
 	int failed;       /* its latest write failed (logged when it started) */
 	uint64_t due_ns;  /* a failed one: not tried again before */
+	uint64_t failed_ns; /* when its latest write failed */
 	double retry_s;
+	char why[128];    /* the latest failure's text, for the status */
 };
 
 struct hav_store {
@@ -44,7 +46,6 @@ struct hav_store {
 	int sess_rc; /* the latest write's result (a change is logged) */
 	struct store_tuner *tu;
 	size_t ntu, cap;
-	char tuner_alert[128]; /* the latest failure's text, while any fails */
 	unsigned char wbuf[HAV_TSTATE_MAX_BLOB]; /* the state being written, the thread's own */
 };
 
@@ -136,10 +137,11 @@ static void store_tuner_write(hav_store *st, size_t i)
 			memcpy(t->blob, blob, len);
 			t->due_ns = store_mono() + (uint64_t)(t->retry_s * 1e9);
 		}
+		t->failed_ns = store_mono();
 		char text[704];
 		snprintf(text, sizeof text, "tuner state of %s not saved: %s", id, err);
-		text[sizeof st->tuner_alert - 1] = 0; /* the status carries the start of it */
-		memcpy(st->tuner_alert, text, sizeof st->tuner_alert);
+		text[sizeof t->why - 1] = 0; /* the status carries the start of it */
+		memcpy(t->why, text, sizeof t->why);
 		return;
 	}
 	t->failed = 0;
@@ -308,17 +310,18 @@ int hav_store_tuner_peek(hav_store *st, const char *device_id, void *blob, size_
 
 int hav_store_tuner_alert(hav_store *st, char *text, size_t n)
 {
-	int failing = 0;
+	const struct store_tuner *latest = NULL;
 
 	if (!st)
 		return 0;
 	pthread_mutex_lock(&st->lock);
-	for (size_t i = 0; i < st->ntu && !failing; i++)
-		failing = st->tu[i].failed;
-	if (failing && text && n)
-		snprintf(text, n, "%s", st->tuner_alert);
+	for (size_t i = 0; i < st->ntu; i++)
+		if (st->tu[i].failed && (!latest || st->tu[i].failed_ns > latest->failed_ns))
+			latest = &st->tu[i];
+	if (latest && text && n)
+		snprintf(text, n, "%s", latest->why);
 	pthread_mutex_unlock(&st->lock);
-	return failing;
+	return latest != NULL;
 }
 
 void hav_store_stop(hav_store *st)

@@ -64,8 +64,8 @@ int hav_store_tuner_peek(hav_store *st, const char *device_id, void *blob, size_
 			 size_t *len);
 
 /**
- * While any device's tuner state fails to be written: 1, with the latest failure's text
- * ("tuner state of DEV not saved: PATH: REASON", cut to n); else 0.
+ * While any device's tuner state fails to be written: 1, with the latest failure's text of a
+ * device still failing ("tuner state of DEV not saved: PATH: REASON", cut to n); else 0.
  */
 int hav_store_tuner_alert(hav_store *st, char *text, size_t n);
 
