@@ -3,10 +3,8 @@
 // recovery, implausible records, a full table, failed appends, a state directory that cannot
 // be written, non-regular files) and of the tuner state files beside it (round trip, torn,
 // corrupt, other version/device/absorber, non-regular files).
-#define _XOPEN_SOURCE 700 /* nftw */
 #include <errno.h>
 #include <fcntl.h>
-#include <ftw.h>
 #include <math.h>
 #include <pthread.h>
 #include <signal.h>
@@ -16,7 +14,6 @@
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/syscall.h>
 #include <sys/un.h>
 #include <time.h>
 #include <unistd.h>
@@ -24,6 +21,8 @@
 #include <criterion/criterion.h>
 
 #include "support/check.h"
+#include "support/diskstall.h"
+#include "support/rmtree.h"
 #include "crc32.h"
 #include "journal.h"
 #include "tunerstate.h"
@@ -42,17 +41,9 @@ static void setup(void)
 	today = hav_journal_day((int64_t)time(NULL), 0);
 }
 
-static int rm_one(const char *path, const struct stat *st, int flag, struct FTW *ftw)
-{
-	(void)st;
-	(void)flag;
-	(void)ftw;
-	return remove(path) < 0 ? 0 : 0; /* best effort: a leftover in /tmp fails no test */
-}
-
 static void teardown(void)
 {
-	nftw(dir, rm_one, 16, FTW_DEPTH | FTW_PHYS);
+	hav_test_rmtree(dir);
 }
 
 static hav_exposure_state state_of(double v)
@@ -75,61 +66,6 @@ static off_t journal_size(void)
 
 TestSuite(journal, .init = setup, .fini = teardown);
 
-/* The disk's wait, under the test's control: this file's fdatasync and fsync are the ones the
- * journal (in libhavd.a) calls (an append syncs with fdatasync, a compaction with fsync); while
- * disk_stall has the call's bit they say they are waiting and wait to be let go. */
-enum { STALL_FDATASYNC = 1, STALL_FSYNC = 2 };
-static pthread_mutex_t disk_mx = PTHREAD_MUTEX_INITIALIZER;
-static pthread_cond_t disk_cv = PTHREAD_COND_INITIALIZER;
-static int disk_stall, disk_waiting;
-
-static void disk_wait(int bit)
-{
-	pthread_mutex_lock(&disk_mx);
-	while (disk_stall & bit) {
-		disk_waiting = 1;
-		pthread_cond_broadcast(&disk_cv);
-		pthread_cond_wait(&disk_cv, &disk_mx);
-	}
-	disk_waiting = 0;
-	pthread_mutex_unlock(&disk_mx);
-}
-
-int fdatasync(int fd)
-{
-	disk_wait(STALL_FDATASYNC);
-	return (int)syscall(SYS_fdatasync, fd);
-}
-
-int fsync(int fd)
-{
-	disk_wait(STALL_FSYNC);
-	return (int)syscall(SYS_fsync, fd);
-}
-
-static void disk_set(int stall)
-{
-	pthread_mutex_lock(&disk_mx);
-	disk_stall = stall;
-	pthread_cond_broadcast(&disk_cv);
-	pthread_mutex_unlock(&disk_mx);
-}
-
-static void disk_until_waiting(void)
-{
-	pthread_mutex_lock(&disk_mx);
-	while (!disk_waiting)
-		pthread_cond_wait(&disk_cv, &disk_mx);
-	pthread_mutex_unlock(&disk_mx);
-}
-
-static int disk_still_waiting(void)
-{
-	pthread_mutex_lock(&disk_mx);
-	int w = disk_waiting;
-	pthread_mutex_unlock(&disk_mx);
-	return w;
-}
 
 Test(journal, crc32_check_value)
 {
@@ -823,9 +759,9 @@ Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health)
 	cr_assert_eq(hav_journal_flush(j), 0);
 	s = state_of(2.0);
 	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
-	disk_set(STALL_FDATASYNC);
+	hav_test_disk_stall(HAV_TEST_STALL_FDATASYNC);
 	cr_assert_eq(pthread_create(&th, NULL, flush_main, j), 0);
-	disk_until_waiting();
+	hav_test_disk_until_waiting();
 	/* the flush has written a's second state and waits in fdatasync */
 	s = state_of(3.0);
 	cr_assert_eq(hav_journal_put(j, "a", today, &s, 0.0), 0);
@@ -836,8 +772,8 @@ Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health)
 	hav_journal_health_get(j, &h);
 	cr_expect(h.writable);
 	cr_expect_eq(h.devices, 2u);
-	cr_assert(disk_still_waiting(), "all of it done while the flush still waits");
-	disk_set(0);
+	cr_assert(hav_test_disk_waiting(), "all of it done while the flush still waits");
+	hav_test_disk_stall(0);
 	cr_assert_eq(pthread_join(th, &ret), 0);
 	cr_assert_eq((intptr_t)ret, 0);
 	cr_expect_eq(journal_size(), (off_t)(2 * REC_SIZE), "the stalled flush wrote a's second state");
@@ -890,9 +826,9 @@ Test(journal, a_compaction_waiting_for_the_disk_blocks_no_put_and_loses_no_chang
 		s = state_of(ROUNDS + d * 1e-3);
 		cr_assert_eq(hav_journal_put(j, id, today, &s, 0.0), 0);
 	}
-	disk_set(STALL_FSYNC);
+	hav_test_disk_stall(HAV_TEST_STALL_FSYNC);
 	cr_assert_eq(pthread_create(&th, NULL, flush_main, j), 0);
-	disk_until_waiting(); /* appended (fdatasync), compacting: the new file's fsync */
+	hav_test_disk_until_waiting(); /* appended (fdatasync), compacting: the new file's fsync */
 	s = state_of(100.0);
 	cr_assert_eq(hav_journal_put(j, "d5", today, &s, 0.0), 0, "a device being compacted");
 	s = state_of(200.0);
@@ -901,8 +837,8 @@ Test(journal, a_compaction_waiting_for_the_disk_blocks_no_put_and_loses_no_chang
 	cr_expect_eq(got.n_included, 100000u);
 	hav_journal_health_get(j, &h);
 	cr_expect_eq(h.devices, (size_t)N + 1);
-	cr_assert(disk_still_waiting(), "all of it done while the compaction still waits");
-	disk_set(0);
+	cr_assert(hav_test_disk_waiting(), "all of it done while the compaction still waits");
+	hav_test_disk_stall(0);
 	cr_assert_eq(pthread_join(th, &ret), 0);
 	cr_assert_eq((intptr_t)ret, 0);
 	cr_expect_eq(journal_size(), (off_t)(N * REC_SIZE), "compacted: one record a device");

@@ -3,21 +3,20 @@
 // journal, sessions.state, tuner states); handing things over never waits for a disk that is
 // stalled; a tuner state that cannot be written is raised, retried and cleared; a stop writes
 // what was handed over last.
-#define _XOPEN_SOURCE 700 /* nftw */
 #include <errno.h>
 #include <fcntl.h>
-#include <ftw.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <criterion/criterion.h>
 
+#include "support/diskstall.h"
+#include "support/rmtree.h"
 #include "journal.h"
 #include "sessions.h"
 #include "store.h"
@@ -33,52 +32,12 @@ static void setup(void)
 	today = hav_journal_day((int64_t)time(NULL), 0);
 }
 
-static int rm_one(const char *path, const struct stat *st, int flag, struct FTW *ftw)
-{
-	(void)st;
-	(void)flag;
-	(void)ftw;
-	return remove(path) < 0 ? 0 : 0; /* best effort: a leftover in /tmp fails no test */
-}
-
 static void teardown(void)
 {
-	chmod(dir, 0700);
-	nftw(dir, rm_one, 16, FTW_DEPTH | FTW_PHYS);
+	hav_test_rmtree(dir);
 }
 
 TestSuite(store, .init = setup, .fini = teardown);
-
-/* The disk, under the test's control: this file's fdatasync and fsync are the ones the journal,
- * the sessions and the tuner states call; while disk_stall is set they say they are waiting
- * and wait to be let go. */
-static pthread_mutex_t disk_mx = PTHREAD_MUTEX_INITIALIZER;
-static pthread_cond_t disk_cv = PTHREAD_COND_INITIALIZER;
-static int disk_stall, disk_waiting;
-
-static void disk_wait(void)
-{
-	pthread_mutex_lock(&disk_mx);
-	while (disk_stall) {
-		disk_waiting = 1;
-		pthread_cond_broadcast(&disk_cv);
-		pthread_cond_wait(&disk_cv, &disk_mx);
-	}
-	disk_waiting = 0;
-	pthread_mutex_unlock(&disk_mx);
-}
-
-int fdatasync(int fd)
-{
-	disk_wait();
-	return (int)syscall(SYS_fdatasync, fd);
-}
-
-int fsync(int fd)
-{
-	disk_wait();
-	return (int)syscall(SYS_fsync, fd);
-}
 
 /* unlink, counted for the names that end in count_suffix: hav_statefile_create unlinks the
  * temporary name first, so this counts the store's attempts at one file */
@@ -111,22 +70,6 @@ static void count_calls(const char *suffix)
 	snprintf(count_suffix, sizeof count_suffix, "%s", suffix);
 	count_n = 0;
 	pthread_mutex_unlock(&count_mx);
-}
-
-static void stall(int on)
-{
-	pthread_mutex_lock(&disk_mx);
-	disk_stall = on;
-	pthread_cond_broadcast(&disk_cv);
-	pthread_mutex_unlock(&disk_mx);
-}
-
-static void until_waiting(void)
-{
-	pthread_mutex_lock(&disk_mx);
-	while (!disk_waiting)
-		pthread_cond_wait(&disk_cv, &disk_mx);
-	pthread_mutex_unlock(&disk_mx);
 }
 
 static hav_exposure_state dose(double v)
@@ -218,9 +161,9 @@ Test(store, handing_over_never_waits_for_a_stalled_disk)
 	hav_store *st = hav_store_start(j, dir);
 	cr_assert(st);
 	cr_assert_eq(hav_journal_put(j, "d1", today, &s, 0.0), 0);
-	stall(1);
+	hav_test_disk_stall(HAV_TEST_STALL_FDATASYNC | HAV_TEST_STALL_FSYNC);
 	hav_store_kick(st, NULL, NULL, 0);
-	until_waiting(); /* the journal's fdatasync */
+	hav_test_disk_until_waiting(); /* the journal's fdatasync */
 	for (int i = 0; i < 100; i++) {
 		s = dose(2.0 + i);
 		cr_assert_eq(hav_journal_put(j, "d2", today, &s, 0.0), 0);
@@ -229,10 +172,8 @@ Test(store, handing_over_never_waits_for_a_stalled_disk)
 		cr_assert_eq(hav_store_tuner(st, "d2", blob, sizeof blob, 5.0), 0);
 		cr_assert_eq(hav_store_tuner_alert(st, NULL, 0), 0);
 	}
-	pthread_mutex_lock(&disk_mx);
-	cr_assert(disk_waiting, "all of it done while the disk was stalled");
-	pthread_mutex_unlock(&disk_mx);
-	stall(0);
+	cr_assert(hav_test_disk_waiting(), "all of it done while the disk was stalled");
+	hav_test_disk_stall(0);
 	hav_store_stop(st);
 	cr_assert_eq(hav_tstate_read(dir, "d2", back, sizeof back, &len, err, sizeof err), 0, "%s",
 		     err);
@@ -313,9 +254,9 @@ Test(store, a_state_not_yet_written_is_peeked)
 	hav_store *st = hav_store_start(NULL, dir);
 	cr_assert(st);
 	cr_assert_eq(hav_store_tuner_peek(st, "d4", got, sizeof got, &len), -ENOENT);
-	stall(1);
+	hav_test_disk_stall(HAV_TEST_STALL_FDATASYNC | HAV_TEST_STALL_FSYNC);
 	cr_assert_eq(hav_store_tuner(st, "d4", a, sizeof a, 5.0), 0);
-	until_waiting(); /* its write, in fsync */
+	hav_test_disk_until_waiting(); /* its write, in fsync */
 	cr_assert_eq(hav_store_tuner_peek(st, "d4", got, sizeof got, &len), 0, "being written");
 	cr_assert_eq(len, sizeof a);
 	cr_assert_eq(got[0], 0xa);
@@ -323,7 +264,7 @@ Test(store, a_state_not_yet_written_is_peeked)
 	cr_assert_eq(hav_store_tuner(st, "d4", b, sizeof b, 5.0), 0);
 	cr_assert_eq(hav_store_tuner_peek(st, "d4", got, sizeof got, &len), 0);
 	cr_assert_eq(got[0], 0xb, "the newer one");
-	stall(0);
+	hav_test_disk_stall(0);
 	int i;
 	for (i = 0; i < 2000 && hav_store_tuner_peek(st, "d4", got, sizeof got, &len) == 0; i++)
 		usleep(5000);
