@@ -778,28 +778,57 @@ static int reload(hav_journal *j, char *err, size_t errlen)
 		return rc;
 	}
 	int32_t oldest = oldest_day((int64_t)time(NULL));
+	uint32_t left = 0;
+	char text[420], line[900], note[400] = "";
 	pthread_mutex_lock(&j->lock);
+	/* Everything in the table was put since open. The resets among it were kept for the
+	 * devices the unread file might know: those it does not know hold nothing to write (they
+	 * go, making room for its doses); the others, and every dose, are marked so that no dose
+	 * of the file takes their place (claim's last resort gives a reset up to a dose) */
+	for (size_t i = 0; i < j->n; i++) {
+		struct entry *e = &j->e[i];
+		if (no_dose(&e->st) && !find(img, e->device_id))
+			e->dirty = 0;
+		else
+			e->pending = 1; /* no flush's copy is under way: io is held */
+	}
+	(void)purge(j, oldest);
 	for (size_t i = 0; i < img->n; i++) {
 		const struct entry *f = &img->e[i];
 		struct entry *e = find(j, f->device_id);
 		if (e) /* put since open: newer than the file */
 			continue;
 		if (!(e = claim(j, f->device_id, oldest, &f->st))) {
-			img->scan.overflow++;
+			left++;
 			continue;
 		}
 		e->day = f->day;
 		e->st = f->st;
 		e->fs_hz = f->fs_hz;
 	}
+	for (size_t i = 0; i < j->n; i++)
+		j->e[i].pending = 0;
 	if (img->seq > j->seq)
 		j->seq = img->seq;
+	img->scan.overflow += left;
 	j->scan = img->scan;
 	j->loaded = 1;
 	/* the damage was logged by the read itself (a warning with its details) */
 	if (img->alerts & (1u << ALERT_DAMAGED))
 		(void)alert_set(j, ALERT_DAMAGED, img->why[ALERT_DAMAGED]);
+	if (left) {
+		/* the doses the table has no room for are lost at the compaction: as damage */
+		snprintf(text, sizeof text, "%u devices' doses of the file left out at its late "
+			 "read (the %d-device table is full): %s", left, HAV_JOURNAL_DEVICES_MAX,
+			 j->path);
+		(void)alert_set(j, ALERT_DAMAGED, text);
+		hav_journal_scan_line(&j->scan, j->path, line, sizeof line);
+	}
 	pthread_mutex_unlock(&j->lock);
+	if (left) {
+		keep_damaged(j, note, sizeof note); /* before the compaction rewrites the file */
+		hav_warn("dose journal: %s%s", line, note);
+	}
 	journal_free(img);
 	return 0;
 }

@@ -26,7 +26,10 @@
  * failed fdatasync) is undone by truncating the file back to its last good length, the devices
  * stay to be written and every flush tries again; a state directory that cannot be written
  * (or a journal that cannot be read) leaves the journal in memory, retried every
- * HAV_JOURNAL_RETRY_S. Each condition is logged once when it starts and once when it ends, and
+ * HAV_JOURNAL_RETRY_S. A journal read late is read into a table of its own and merged: what
+ * was put since open wins (a reset too), a reset of a device the file does not know goes, and
+ * a dose of the file the table has no room for is raised as damage (the file kept as
+ * dose.journal.damaged). Each condition is logged once when it starts and once when it ends, and
  * is raised in hav_journal_health for the status topic. Anything but a regular file at the
  * journal's path (FIFO, socket, device, directory, symbolic link) is refused at open.
  */

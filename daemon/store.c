@@ -277,6 +277,8 @@ int hav_store_tuner(hav_store *st, const char *device_id, const void *blob, size
 	t->len = len;
 	t->queued = 1;
 	/* a newer state goes at once, or, while the device's writes fail, at the next kick */
+	if (t->failed)
+		t->due_ns = 0;
 	t->retry_s = retry_s > 0.0 ? retry_s : 1.0;
 	pthread_cond_signal(&st->cv);
 	pthread_mutex_unlock(&st->lock);

@@ -1074,3 +1074,116 @@ Test(journal, resets_before_the_file_is_read_give_way_to_a_dose)
 	cr_expect_eq(got.n_included, 2000u);
 	hav_journal_close(j);
 }
+
+/* A journal that cannot be read at open (here: no descriptor left, RLIMIT_NOFILE 0) is read
+ * at a later flush's retry into a table of its own and merged: what was put since open wins
+ * (a reset too), the file's other doses come in, and a reset of a device the file does not
+ * know goes. */
+static hav_journal *open_unread(char *err, size_t n)
+{
+	struct rlimit old, none = {0, 0};
+	cr_assert_eq(getrlimit(RLIMIT_NOFILE, &old), 0);
+	none.rlim_max = old.rlim_max;
+	cr_assert_eq(setrlimit(RLIMIT_NOFILE, &none), 0);
+	hav_journal *j = hav_journal_open(dir, err, n);
+	cr_assert_eq(setrlimit(RLIMIT_NOFILE, &old), 0);
+	cr_assert(j, "%s", err);
+	hav_journal_health h;
+	hav_journal_health_get(j, &h);
+	cr_assert(h.alerts & HAV_JOURNAL_ALERT_DIR, "not read: %s", h.text);
+	return j;
+}
+
+static void file_of(const char *const *ids, const double *v, int n)
+{
+	char err[256];
+	hav_journal *j = hav_journal_open(dir, err, sizeof err);
+	cr_assert(j, "%s", err);
+	for (int i = 0; i < n; i++) {
+		hav_exposure_state s = state_of(v[i]);
+		cr_assert_eq(hav_journal_put(j, ids[i], today, &s, 0.0), 0);
+	}
+	cr_assert_eq(hav_journal_close(j), 0);
+}
+
+static void retry_flush(hav_journal *j)
+{
+	usleep((HAV_JOURNAL_RETRY_S * 1000 + 100) * 1000);
+	cr_assert_eq(hav_journal_flush(j), 0);
+	hav_journal_health h;
+	hav_journal_health_get(j, &h);
+	cr_assert_eq(h.alerts & HAV_JOURNAL_ALERT_DIR, 0u, "read and written: %s", h.text);
+}
+
+Test(journal, a_journal_read_late_is_merged_with_what_was_put_meanwhile)
+{
+	alarm(30);
+	char err[256], id[32];
+	/* x last: the merge meets y and z first, whose room must not be x's reset */
+	static const char *const ids[] = {"y", "z", "x"};
+	static const double v[] = {5.0, 3.0, 9.0};
+	hav_exposure_state zero, s, got;
+
+	file_of(ids, v, 3);
+	hav_journal *j = open_unread(err, sizeof err);
+	memset(&zero, 0, sizeof zero);
+	/* the table full of resets (x's among them) before the file is read: they are kept for
+	 * the devices it may know, and a dose of the file must not push x's reset out */
+	cr_assert_eq(hav_journal_put(j, "x", today, &zero, 0.0), 0);
+	for (int i = 0; i < HAV_JOURNAL_DEVICES_MAX - 2; i++) {
+		snprintf(id, sizeof id, "bogus-%d", i);
+		cr_assert_eq(hav_journal_put(j, id, today, &zero, 0.0), 0);
+	}
+	s = state_of(7.0);
+	cr_assert_eq(hav_journal_put(j, "w", today, &s, 0.0), 0);
+	retry_flush(j);
+	int rc = hav_journal_lookup(j, "x", today, &got);
+	cr_expect(rc == -ENOENT || (rc == 0 && got.n_included == 0),
+		  "x's reset since open wins over the file's 9000 (%d, %llu)", rc,
+		  (unsigned long long)got.n_included);
+	cr_assert_eq(hav_journal_lookup(j, "y", today, &got), 0, "the file's dose merged");
+	cr_expect_eq(got.n_included, 5000u);
+	cr_assert_eq(hav_journal_lookup(j, "z", today, &got), 0);
+	cr_expect_eq(got.n_included, 3000u);
+	cr_assert_eq(hav_journal_lookup(j, "bogus-1", today, &got), -ENOENT,
+		     "a reset of a device the file does not know: gone");
+	hav_journal *k = hav_journal_open(dir, err, sizeof err);
+	cr_assert(k, "%s", err);
+	cr_expect_eq(hav_journal_lookup(k, "x", today, &got), -ENOENT, "no dose of x in the file");
+	cr_assert_eq(hav_journal_lookup(k, "y", today, &got), 0);
+	cr_expect_eq(got.n_included, 5000u);
+	cr_assert_eq(hav_journal_lookup(k, "w", today, &got), 0);
+	cr_expect_eq(got.n_included, 7000u);
+	hav_journal_close(k);
+	hav_journal_close(j);
+}
+
+/* The table full of doses put since open when the file is read late: the file's doses it has
+ * no room for are lost at the compaction, so they are raised as damage, logged, and the file
+ * as read is kept as dose.journal.damaged. */
+Test(journal, a_late_read_beyond_the_table_is_raised_and_kept)
+{
+	alarm(30);
+	char err[256], id[32], kept[128];
+	static const char *const ids[] = {"f1", "f2"};
+	static const double v[] = {4.0, 6.0};
+	hav_exposure_state s;
+	hav_journal_health h;
+	struct stat sb;
+
+	file_of(ids, v, 2);
+	hav_journal *j = open_unread(err, sizeof err);
+	for (int i = 0; i < HAV_JOURNAL_DEVICES_MAX; i++) {
+		snprintf(id, sizeof id, "p-%d", i);
+		s = state_of(1.0 + i * 1e-3);
+		cr_assert_eq(hav_journal_put(j, id, today, &s, 0.0), 0);
+	}
+	retry_flush(j);
+	hav_journal_health_get(j, &h);
+	cr_assert(h.alerts & HAV_JOURNAL_ALERT_DAMAGED, "raised");
+	cr_expect(strstr(h.text, "2 devices' doses of the file left out"), "%s", h.text);
+	snprintf(kept, sizeof kept, "%s/dose.journal.damaged", dir);
+	cr_assert_eq(stat(kept, &sb), 0, "the file as read is kept");
+	cr_expect_eq(sb.st_size, (off_t)(2 * REC_SIZE));
+	hav_journal_close(j);
+}

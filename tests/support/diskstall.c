@@ -9,17 +9,18 @@
 
 static pthread_mutex_t mx = PTHREAD_MUTEX_INITIALIZER;
 static pthread_cond_t cv = PTHREAD_COND_INITIALIZER;
-static int stall, waiting;
+static int stall, waiting; /* waiting: the calls in a stall now */
 
 static void disk_wait(int bit)
 {
 	pthread_mutex_lock(&mx);
-	while (stall & bit) {
-		waiting = 1;
+	if (stall & bit) {
+		waiting++;
 		pthread_cond_broadcast(&cv);
-		pthread_cond_wait(&cv, &mx);
+		while (stall & bit)
+			pthread_cond_wait(&cv, &mx);
+		waiting--;
 	}
-	waiting = 0;
 	pthread_mutex_unlock(&mx);
 }
 
@@ -54,7 +55,7 @@ void hav_test_disk_until_waiting(void)
 int hav_test_disk_waiting(void)
 {
 	pthread_mutex_lock(&mx);
-	int w = waiting;
+	int w = waiting > 0;
 	pthread_mutex_unlock(&mx);
 	return w;
 }
