@@ -57,18 +57,18 @@ static uint64_t store_mono(void)
 	return (uint64_t)ts.tv_sec * UINT64_C(1000000000) + (uint64_t)ts.tv_nsec;
 }
 
-/* a tuner state to write now: queued, and not a failed one before its retry time (any at stop) */
-static int store_tuner_ready(const struct store_tuner *t, uint64_t now, int stop)
+/* a tuner state to write in this round: queued; a failing one only at a kick after its retry
+ * time, or at the stop */
+static int store_tuner_due(const struct store_tuner *t, uint64_t now, int kicked, int stop)
 {
-	return t->queued && (stop || !t->failed || now >= t->due_ns);
+	return t->queued && (!t->failed || stop || (kicked && now >= t->due_ns));
 }
 
+/* a state to write without waiting for a kick */
 static int store_tuner_work(const hav_store *st)
 {
-	uint64_t now = store_mono();
-
 	for (size_t i = 0; i < st->ntu; i++)
-		if (store_tuner_ready(&st->tu[i], now, 0) && !st->tu[i].failed)
+		if (store_tuner_due(&st->tu[i], 0, 0, 0))
 			return 1;
 	return 0;
 }
@@ -156,7 +156,7 @@ static void store_round(hav_store *st, int stop)
 
 	st->kicked = 0;
 	for (size_t i = 0; i < st->ntu; i++)
-		if (store_tuner_ready(&st->tu[i], now, stop) && (kicked || stop || !st->tu[i].failed))
+		if (store_tuner_due(&st->tu[i], now, kicked, stop))
 			store_tuner_write(st, i);
 	if (kicked || stop) {
 		pthread_mutex_unlock(&st->lock);
