@@ -733,6 +733,13 @@ Test(journal, a_full_table_is_reported_and_costs_no_device_already_in_it)
 	hav_journal_close(j);
 }
 
+/* a device's samples of today in the journal; UINT64_MAX when it has no entry */
+static uint64_t samples_of(hav_journal *j, const char *id)
+{
+	hav_exposure_state got;
+	return hav_journal_lookup(j, id, today, &got) == 0 ? got.n_included : UINT64_MAX;
+}
+
 static void *flush_main(void *j)
 {
 	return (void *)(intptr_t)hav_journal_flush(j);
@@ -784,10 +791,8 @@ Test(journal, a_flush_waiting_for_the_disk_blocks_no_put_lookup_or_health)
 	cr_expect_eq(journal_size(), (off_t)(4 * REC_SIZE), "nothing left to write");
 	hav_journal *k = hav_journal_open(dir, err, sizeof err);
 	cr_assert(k, "%s", err);
-	cr_assert_eq(hav_journal_lookup(k, "a", today, &got), 0);
-	cr_expect_eq(got.n_included, 3000u);
-	cr_assert_eq(hav_journal_lookup(k, "b", today, &got), 0);
-	cr_expect_eq(got.n_included, 4000u);
+	cr_expect_eq(samples_of(k, "a"), 3000u);
+	cr_expect_eq(samples_of(k, "b"), 4000u);
 	hav_journal_close(k);
 	hav_journal_close(j);
 }
@@ -849,12 +854,10 @@ Test(journal, a_compaction_waiting_for_the_disk_blocks_no_put_and_loses_no_chang
 	cr_expect_eq(hav_journal_dropped_bytes(k), 0u);
 	for (int d = 0; d < N; d++) {
 		snprintf(id, sizeof id, "d%d", d);
-		cr_assert_eq(hav_journal_lookup(k, id, today, &got), 0, "%s", id);
-		cr_assert_eq(got.n_included, d == 5 ? 100000u : (uint64_t)((ROUNDS + d * 1e-3) * 1000),
-			     "%s", id);
+		cr_assert_eq(samples_of(k, id),
+			     d == 5 ? 100000u : (uint64_t)((ROUNDS + d * 1e-3) * 1000), "%s", id);
 	}
-	cr_assert_eq(hav_journal_lookup(k, "new-1", today, &got), 0);
-	cr_expect_eq(got.n_included, 200000u);
+	cr_expect_eq(samples_of(k, "new-1"), 200000u);
 	hav_journal_close(k);
 	hav_journal_close(j);
 }
@@ -1141,19 +1144,15 @@ Test(journal, a_journal_read_late_is_merged_with_what_was_put_meanwhile)
 	cr_expect(rc == -ENOENT || (rc == 0 && got.n_included == 0),
 		  "x's reset since open wins over the file's 9000 (%d, %llu)", rc,
 		  (unsigned long long)got.n_included);
-	cr_assert_eq(hav_journal_lookup(j, "y", today, &got), 0, "the file's dose merged");
-	cr_expect_eq(got.n_included, 5000u);
-	cr_assert_eq(hav_journal_lookup(j, "z", today, &got), 0);
-	cr_expect_eq(got.n_included, 3000u);
+	cr_expect_eq(samples_of(j, "y"), 5000u, "the file's dose merged");
+	cr_expect_eq(samples_of(j, "z"), 3000u);
 	cr_assert_eq(hav_journal_lookup(j, "bogus-1", today, &got), -ENOENT,
 		     "a reset of a device the file does not know: gone");
 	hav_journal *k = hav_journal_open(dir, err, sizeof err);
 	cr_assert(k, "%s", err);
 	cr_expect_eq(hav_journal_lookup(k, "x", today, &got), -ENOENT, "no dose of x in the file");
-	cr_assert_eq(hav_journal_lookup(k, "y", today, &got), 0);
-	cr_expect_eq(got.n_included, 5000u);
-	cr_assert_eq(hav_journal_lookup(k, "w", today, &got), 0);
-	cr_expect_eq(got.n_included, 7000u);
+	cr_expect_eq(samples_of(k, "y"), 5000u);
+	cr_expect_eq(samples_of(k, "w"), 7000u);
 	hav_journal_close(k);
 	hav_journal_close(j);
 }
