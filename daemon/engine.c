@@ -147,7 +147,6 @@ static int eng_push(hav_engine *e, hav_slot *sl, uint32_t idx, const hav_pipelin
 		r->abs_mode = sl->abs_mode;
 		r->sp = sl->tsp;
 		hav_tuner_stats_get(sl->tuner, &ts);
-		r->learned = ts.learned;
 		r->switch_ons = ts.switch_ons;
 		hav_tuner_state_save(sl->tuner, r->tstate, sizeof r->tstate);
 	}

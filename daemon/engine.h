@@ -142,7 +142,6 @@ typedef struct hav_result {
 	uint32_t has_tuner;       /**< the fields below are set */
 	int abs_mode;             /**< enum hav_abs_mode in force */
 	hav_tuner_setpoint sp;    /**< the tuner's set-point after this span */
-	uint64_t learned;         /**< measurements learned into the tuner's map */
 	uint64_t switch_ons;
 	unsigned char tstate[HAV_TUNER_STATE_SIZE]; /**< hav_tuner_state_save of now */
 	uint32_t n_bands;         /**< one-third-octave bands below (0: none this span) */

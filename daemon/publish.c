@@ -46,7 +46,6 @@ struct pub_dev {
 	int has_tuner;
 	double confidence, sp_f_op_hz, last_pub_pa;
 	char last_pub_mode[16];
-	uint64_t learned;
 	uint64_t tracked_gen;  /* slot generation whose first TRACKING was logged */
 	/* its learned state: the latest blob and the one last handed to the store thread */
 	unsigned char tpend[HAV_TUNER_STATE_SIZE], tposted[HAV_TUNER_STATE_SIZE];
@@ -806,7 +805,6 @@ static void pub_drain(hav_publisher *p)
 			if ((d = pub_dev_get(p, r.device_id)) && r.has_tuner) {
 				memcpy(d->tpend, r.tstate, sizeof d->tpend);
 				d->tpend_ok = 1;
-				d->learned = r.learned;
 				pub_save_tuner(p, d, 1);
 			}
 			atomic_fetch_add_explicit(&p->consumed, 1, memory_order_release);
@@ -852,7 +850,6 @@ static void pub_drain(hav_publisher *p)
 				d->f_i_hz = r.sp.target_f_i_hz;
 				d->sp_f_op_hz = r.sp.f_op_hz;
 				d->confidence = r.sp.confidence;
-				d->learned = r.learned;
 				d->sv.target_f_i_hz = r.sp.target_f_i_hz;
 				d->sv.confidence = r.sp.confidence;
 				if (r.sp.mode == HAV_TUNER_TRACKING && d->tracked_gen != r.gen) {
