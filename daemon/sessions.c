@@ -467,8 +467,7 @@ int hav_sessions_write(const char *path, const void *image, size_t len)
 	if ((size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp)
 		return -ENAMETOOLONG;
 	/* a leftover (or something planted) is replaced, never written through */
-	char why[600];
-	int fd = hav_statefile_create(tmp, O_WRONLY, 0640, why, sizeof why);
+	int fd = hav_statefile_create(tmp, O_WRONLY, 0640, NULL, 0);
 	if (fd < 0)
 		return fd;
 	int rc = hav_statefile_write_all(fd, image, len);
