@@ -33,8 +33,9 @@ WARN   = -std=c11 -Wall -Wextra -Wconversion -Wshadow -Wstrict-prototypes -Wmiss
 ifneq ($(CI),)
 WARN  += -Werror
 endif
-# libcrypto: common/ddssec.c, the DDS Security pre-flight check every DDS program runs.
-PKGS        = fftw3 sndfile inih cairo libcrypto
+# libcrypto: common/ddssec.c, the DDS Security pre-flight check every DDS program runs; zlib:
+# dsp/crc32.c, the CRC-32 of the persisted records and state blobs.
+PKGS        = fftw3 sndfile inih cairo libcrypto zlib
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 DDS_CFLAGS := $(shell pkg-config --cflags CycloneDDS 2>/dev/null)

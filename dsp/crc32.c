@@ -2,16 +2,20 @@
 // CRC-32 (IEEE 802.3, reflected, the zlib one) of the persisted records and state blobs.
 #include "crc32.h"
 
+#include <limits.h>
+#include <zlib.h>
+
 uint32_t hav_crc32(const void *p, size_t n)
 {
-	const unsigned char *b = p;
-	uint32_t c = 0xffffffffu;
+	const Bytef *b = p;
+	uLong c = crc32(0L, Z_NULL, 0);
 
-	/* bitwise: the records are small and written at most once a second */
-	for (size_t i = 0; i < n; i++) {
-		c ^= b[i];
-		for (int k = 0; k < 8; k++)
-			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+	/* zlib's (table-driven, several bytes a step); its length is a uInt */
+	while (n > 0) {
+		uInt k = n > UINT_MAX ? UINT_MAX : (uInt)n;
+		c = crc32(c, b, k);
+		b += k;
+		n -= k;
 	}
-	return ~c;
+	return (uint32_t)c;
 }

@@ -70,6 +70,41 @@ TestSuite(journal, .init = setup, .fini = teardown);
 Test(journal, crc32_check_value)
 {
 	cr_assert_eq(hav_crc32("123456789", 9), 0xcbf43926u);
+	cr_assert_eq(hav_crc32("", 0), 0u);
+}
+
+/* the bitwise definition (reflected, polynomial 0xedb88320) against the library's, on every
+ * length and alignment up to a few table steps and on a record-sized and a large buffer */
+static uint32_t crc32_bitwise(const unsigned char *b, size_t n)
+{
+	uint32_t c = 0xffffffffu;
+	for (size_t i = 0; i < n; i++) {
+		c ^= b[i];
+		for (int k = 0; k < 8; k++)
+			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+	}
+	return ~c;
+}
+
+Test(journal, crc32_matches_the_bitwise_definition)
+{
+	enum { N = 1 << 20 };
+	unsigned char *b = malloc(N);
+	cr_assert_not_null(b);
+	uint64_t x = 0x9e3779b97f4a7c15u;
+	for (size_t i = 0; i < N; i++) {
+		x ^= x << 13;
+		x ^= x >> 7;
+		x ^= x << 17;
+		b[i] = (unsigned char)x;
+	}
+	for (size_t off = 0; off < 8; off++)
+		for (size_t n = 0; n <= 80; n++)
+			cr_assert_eq(hav_crc32(b + off, n), crc32_bitwise(b + off, n), "off %zu n %zu",
+				     off, n);
+	cr_assert_eq(hav_crc32(b, 4096), crc32_bitwise(b, 4096));
+	cr_assert_eq(hav_crc32(b, N), crc32_bitwise(b, N));
+	free(b);
 }
 
 Test(journal, restore_after_reopen_latest_wins)
