@@ -181,7 +181,7 @@ static void alert_log(const hav_journal *j, int a, int log_level, const char *te
 }
 
 /* Raise a condition (logged when it starts, or when its reason changes) with its text. The
- * table's lock held. */
+ * table's lock held: only where nothing else waits for it (the open). */
 static void alert_raise(hav_journal *j, int a, int log_level, const char *text)
 {
 	if (alert_set(j, a, text))
@@ -1166,7 +1166,8 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 		    const hav_exposure_state *st, double fs_hz)
 {
 	struct entry *e;
-	int rc = 0;
+	char text[256];
+	int rc = 0, full_raised = 0;
 
 	if (!j || !hav_device_id_valid(device_id) || !st || !rate_ok(fs_hz))
 		return -EINVAL;
@@ -1177,12 +1178,12 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 	if (!e && no_dose(st) && j->loaded)
 		goto out;
 	if (!e && !(e = claim(j, device_id, day, st))) {
-		char text[256];
 		j->refused++;
-		snprintf(text, sizeof text, "table full: %d devices with a dose today; the dose of "
-			 "%s is not journaled", HAV_JOURNAL_DEVICES_MAX, device_id);
-		if (!(j->alerts & (1u << ALERT_FULL)))
-			alert_raise(j, ALERT_FULL, HAV_LOG_ERR, text);
+		if (!(j->alerts & (1u << ALERT_FULL))) {
+			snprintf(text, sizeof text, "table full: %d devices with a dose today; the "
+				 "dose of %s is not journaled", HAV_JOURNAL_DEVICES_MAX, device_id);
+			full_raised = alert_set(j, ALERT_FULL, text);
+		}
 		rc = -ENOSPC;
 		goto out;
 	}
@@ -1196,6 +1197,8 @@ int hav_journal_put(hav_journal *j, const char *device_id, int32_t day,
 	e->put = 1;
 out:
 	pthread_mutex_unlock(&j->lock);
+	if (full_raised) /* logged after the lock: the publisher's own thread, a slow log */
+		alert_log(j, ALERT_FULL, HAV_LOG_ERR, text);
 	return rc;
 }
 
