@@ -72,7 +72,7 @@ static void usage(FILE *f)
 		"  --dds-domain N   0..232 ([dds] domain)\n"
 		"  --sysfs-root DIR the directory standing for / ([output] sysfs_root,\n"
 		"                   $HAV_SYSFS_ROOT): a fixture tree in tests\n"
-		"  --check-config   check the configuration, print the map, exit\n");
+		"  --check-config   check the configuration (and an IIO DAC's codes), print the map, exit\n");
 }
 
 static double valve_mono(void)
@@ -153,6 +153,40 @@ static void valve_print_map(const valve_config *c)
 	       m->out_max, c->backend == VALVE_IIO ? "V, IIO DAC" : "duty, PWM");
 	for (int i = 0; i < m->n; i++)
 		printf("  %10.1f Pa -> %.6g\n", m->p[i], hav_valvemap_output(m, m->p[i]));
+}
+
+/* --check-config's look at the output: an IIO DAC found is read (nothing is written: its
+ * scale and offset) and its codes checked against the safe level and the map as at start
+ * (exit 2 when the safe level is beyond them, a warning line when the map is); a DAC not
+ * found is said and not held against the configuration (it may be checked off the rig). A PWM
+ * channel is not opened: opening exports it and writes its period. */
+static int valve_check_output(const valve_config *c)
+{
+	valve_follow f;
+	valve_output *o;
+	char err[1400];
+	int rc;
+
+	if (c->backend != VALVE_IIO) {
+		printf("output: pwmchip%ld/pwm%ld not opened (opening exports it and writes the "
+		       "period)\n", c->pwm_chip, c->pwm_channel);
+		return HAV_EXIT_OK;
+	}
+	if (!(o = valve_output_open(c, err, sizeof err))) {
+		printf("output: not checked: %s\n", err);
+		return HAV_EXIT_OK;
+	}
+	valve_follow_init(&f, c);
+	rc = valve_output_check(o, c, f.level, err, sizeof err);
+	if (rc < 0)
+		fprintf(stderr, "havvalve: %s: %s\n", c->device_id, err);
+	else if (rc > 0)
+		printf("output: warning: %s: %s\n", c->device_id, err);
+	else
+		printf("output: %s: the safe level and the map's outputs are codes of it\n",
+		       valve_output_name(o));
+	valve_output_close(o);
+	return rc < 0 ? HAV_EXIT_USAGE : HAV_EXIT_OK;
 }
 
 /* The DDS reader of the set-point topic, with the contract's QoS; -1 on failure (logged). */
@@ -324,7 +358,7 @@ int main(int argc, char **argv)
 		return rc;
 	if (check_only) {
 		valve_print_map(&c);
-		return HAV_EXIT_OK;
+		return valve_check_output(&c);
 	}
 	/* a secured domain's files checked before anything starts (the valve role of
 	 * dds/secure/roles: it reads set-points only): one line and exit 2 when bad */

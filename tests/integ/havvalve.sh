@@ -235,7 +235,32 @@ dac_refused() { # EXPECTED-MESSAGE, config text on stdin
 	grep -qF -- "$1" "$T/err" || fail "DAC: want '$1', got: $(cat "$T/err")"
 	[ "$(wc -l <"$T/err")" = 1 ] || fail "more than one line: $(cat "$T/err")"
 	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "a refused configuration wrote the output"
+	# --check-config reads the DAC and refuses the same, with the same line
+	set +e
+	"$V" --config "$T/dac.conf" --sysfs-root "$R2" --check-config >"$T/out" 2>"$T/err"; rc=$?
+	set -e
+	[ "$rc" = 2 ] && [ "$(wc -l <"$T/err")" = 1 ] && grep -qF -- "$1" "$T/err" ||
+		fail "--check-config of a DAC beyond its codes (want '$1'): exit $rc: $(cat "$T/err")"
+	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "--check-config wrote the output"
 }
+# --check-config on a DAC whose codes hold the safe level: said so; the map beyond them: warned;
+# no DAC: not checked (exit 0: a configuration may be checked off the rig); nothing written
+check_output() { # EXPECTED-LINE, config text on stdin
+	cat >"$T/dac.conf"
+	"$V" --config "$T/dac.conf" --sysfs-root "$R2" --check-config >"$T/out" 2>"$T/err" ||
+		fail "--check-config (want '$1'): exit $?: $(cat "$T/err")"
+	grep -qxF -- "$1" "$T/out" || fail "--check-config: want '$1', got: $(cat "$T/out")"
+	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "--check-config wrote the output"
+}
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\noutput_max = 4.9\ngain = 0.000111111111111\n' |
+	check_output "output: iio:device0/out_voltage0_raw: the safe level and the map's outputs are codes of it"
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n' |
+	check_output "output: warning: rig-5: $T/dac.conf: [map] the map's outputs 0..10 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): a level beyond is clamped to the nearest code"
+printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = nosuchdac\n' |
+	check_output "output: not checked: $R2/sys/bus/iio/devices: no IIO device named \"nosuchdac\""
+printf '[output]\nbackend = pwm\npwm_chip = 2\n[map]\noutput_max = 1\n' |
+	check_output "output: pwmchip2/pwm0 not opened (opening exports it and writes the period)"
+
 printf '[valve]\ndevice_id = rig-5\n' |
 	dac_refused "rig-5: $T/dac.conf: [valve] safe_pressure_pa 40000 Pa is 8.889 V on the map, beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): the stiff state would get 4.999 V"
 printf '[valve]\ndevice_id = rig-5\nsafe_state = vent\n[map]\nvent_output = 7\n' |
