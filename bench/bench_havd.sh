@@ -3,6 +3,13 @@
 # havd end to end: latency (sample written -> exposure sample received by a DDS subscriber)
 # against a ddsperf ping-pong on the same loopback configuration measured in this run; CPU per
 # 10 kHz six-channel stream; RSS. Exit 1 when a target is badly missed.
+# The subscriber is the measuring instrument and runs at SCHED_FIFO 1 where chrt may, as in
+# bench_ingest.sh (HAV_BENCH_SUB_RT=0: normal priority). Traced on 2026-12-24 with it at normal
+# priority: the 8 streams' last spans, which end together, arrived 3-4 ms late (the p99 of the
+# run's ~950 samples is its 10th worst, so those 8 decided it), all of it after havd's
+# dds_write (sample -> publication 0.1-0.3 ms, each write <= 40 us) while the 8 producer
+# processes exit on the same 2 cores. Each latency is printed split at the sample's source
+# timestamp (havd's dds_write, havctl echo --stamp's src_mono_ns).
 set -u
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build}
@@ -18,6 +25,10 @@ trap '[ -n "$DPID" ] && kill -9 $DPID 2>/dev/null; jobs -p | xargs -r kill -9 2>
 NPROD=${HAV_BENCH_PRODUCERS:-8}
 SECS=${HAV_BENCH_SECONDS:-12}
 SPAN=0.1
+SUB_RT=""
+if [ "${HAV_BENCH_SUB_RT:-1}" != 0 ] && chrt -f 1 true 2>/dev/null; then
+	SUB_RT="chrt -f 1"
+fi
 
 # 1. DDS baseline: ddsperf ping-pong at 100 Hz on the same configuration.
 if command -v ddsperf >/dev/null; then
@@ -44,7 +55,8 @@ c0=$(cpu); sleep 3; c1=$(cpu)
 idle=$("$PYTHON" -c "print(($c1 - $c0) / $hz / 3 * 100)")
 
 # 3. NPROD producers at 10 kHz x 6 channels, paced; a subscriber stamps every exposure sample.
-"$HAV_BIN/havctl" echo exposure --json --stamp --timeout $((SECS + 4)) >"$T/rx.jsonl" 2>"$T/rx.err" &
+echo "subscriber: $([ -n "$SUB_RT" ] && echo "SCHED_FIFO 1 (chrt)" || echo "normal priority")"
+$SUB_RT "$HAV_BIN/havctl" echo exposure --json --stamp --timeout $((SECS + 4)) >"$T/rx.jsonl" 2>"$T/rx.err" &
 sub=$!
 sleep 1
 for i in $(seq "$NPROD"); do
@@ -66,7 +78,7 @@ done
 import json, math, sys
 rx, c2, c3, hz, win, idle, nprod, rss, span, b50, b99, drops = sys.argv[1:]
 c2, c3, hz, win, idle, nprod, span = float(c2), float(c3), float(hz), float(win), float(idle), int(nprod), float(span)
-lat, worst = [], []
+lat, worst, own, dlv = [], [], [], []
 for line in open(rx):
     try:
         o = json.loads(line)
@@ -74,16 +86,21 @@ for line in open(rx):
         continue
     if o["device_id"].startswith("bench-") and o["sample_t_ns"] > 0 and o["span_index"] > 0:
         lat.append((o["rx_mono_ns"] - o["sample_t_ns"]) / 1e3)
-        worst.append((lat[-1], o["device_id"], o["span_index"]))
+        own.append((o["src_mono_ns"] - o["sample_t_ns"]) / 1e3)
+        dlv.append((o["rx_mono_ns"] - o["src_mono_ns"]) / 1e3)
+        worst.append((lat[-1], o["device_id"], o["span_index"], own[-1], dlv[-1]))
 worst.sort(reverse=True)
 lat.sort()
-def pct(q):
-    return lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] if lat else float("nan")
+own.sort()
+dlv.sort()
+def pct(q, v=lat):
+    return v[min(len(v) - 1, int(math.ceil(q * len(v))) - 1)] if v else float("nan")
 p50, p99, mx = pct(0.5), pct(0.99), (lat[-1] if lat else float("nan"))
 busy = (c3 - c2) / hz / win * 100
 per = (busy - idle) / nprod
 print("end-to-end latency, last sample of a span -> exposure received (%d samples, %d streams):" % (len(lat), nprod))
-print("  p50 %.0f us  p99 %.0f us  max %.0f us; worst: %s" % (p50, p99, mx, ", ".join("%.0f us (%s span %d)" % w for w in worst[:3])))
+print("  p50 %.0f us  p99 %.0f us  max %.0f us; worst (havd's + the delivery): %s" % (p50, p99, mx, ", ".join("%.0f us (%s span %d: %.0f + %.0f)" % w for w in worst[:3])))
+print("  of which sample -> havd's publication p50 %.0f us  p99 %.0f us; publication -> receipt p50 %.0f us  p99 %.0f us" % (pct(0.5, own), pct(0.99, own), pct(0.5, dlv), pct(0.99, dlv)))
 print("  from the span's first sample: p99 %.1f ms (target <= block %.0f ms + 1 ms)" % (span * 1e3 + p99 / 1e3, span * 1e3))
 try:
     print("  vs ddsperf ping-pong: p50 x%.1f  p99 x%.1f" % (p50 / float(b50), p99 / float(b99)))

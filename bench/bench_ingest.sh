@@ -109,7 +109,7 @@ PY
 }
 
 # the machine's load: on a shared host the figures say as much about it as about havd
-echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) CPUs; subscriber: ${SUB_RT:+SCHED_FIFO 1 (chrt)}${SUB_RT:-normal priority}"
+echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) CPUs; subscriber: $([ -n "$SUB_RT" ] && echo "SCHED_FIFO 1 (chrt)" || echo "normal priority")"
 for n in $RUNS; do
 	echo "run: $n producer(s), $SECS s each" >&2
 	run "$n" >>"$T/runs.jsonl"
