@@ -21,6 +21,7 @@
 #include <criterion/criterion.h>
 
 #include "support/check.h"
+#include "support/crc32ref.h"
 #include "support/diskstall.h"
 #include "support/rmtree.h"
 #include "crc32.h"
@@ -73,18 +74,8 @@ Test(journal, crc32_check_value)
 	cr_assert_eq(hav_crc32("", 0), 0u);
 }
 
-/* the bitwise definition (reflected, polynomial 0xedb88320) against the library's, on every
- * length and alignment up to a few table steps and on a record-sized and a large buffer */
-static uint32_t crc32_bitwise(const unsigned char *b, size_t n)
-{
-	uint32_t c = 0xffffffffu;
-	for (size_t i = 0; i < n; i++) {
-		c ^= b[i];
-		for (int k = 0; k < 8; k++)
-			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
-	}
-	return ~c;
-}
+/* the bitwise definition against the library's, on every length and alignment up to a few
+ * table steps and on a record-sized and a large buffer */
 
 Test(journal, crc32_matches_the_bitwise_definition)
 {
@@ -100,10 +91,10 @@ Test(journal, crc32_matches_the_bitwise_definition)
 	}
 	for (size_t off = 0; off < 8; off++)
 		for (size_t n = 0; n <= 80; n++)
-			cr_assert_eq(hav_crc32(b + off, n), crc32_bitwise(b + off, n), "off %zu n %zu",
+			cr_assert_eq(hav_crc32(b + off, n), hav_test_crc32_ref(b + off, n), "off %zu n %zu",
 				     off, n);
-	cr_assert_eq(hav_crc32(b, 4096), crc32_bitwise(b, 4096));
-	cr_assert_eq(hav_crc32(b, N), crc32_bitwise(b, N));
+	cr_assert_eq(hav_crc32(b, 4096), hav_test_crc32_ref(b, 4096));
+	cr_assert_eq(hav_crc32(b, N), hav_test_crc32_ref(b, N));
 	free(b);
 }
 

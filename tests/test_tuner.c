@@ -12,6 +12,7 @@
 #include "actuator.h"
 #include "support/alloc_count.h"
 #include "support/check.h"
+#include "support/crc32ref.h"
 #include "plant.h"
 #include "tuner.h"
 #include "tuner_supervisor.h"
@@ -1208,21 +1209,10 @@ Test(tuner, state_blob)
 	hav_tuner_destroy(t);
 }
 
-/* CRC-32 (IEEE, reflected) as the blob uses, to forge blobs with a valid checksum */
-static uint32_t crc32_ref(const unsigned char *b, size_t n)
-{
-	uint32_t c = 0xffffffffu;
-	for (size_t i = 0; i < n; i++) {
-		c ^= b[i];
-		for (int k = 0; k < 8; k++)
-			c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
-	}
-	return ~c;
-}
 
 static void recrc(unsigned char *b)
 {
-	uint32_t c = crc32_ref(b, HAV_TUNER_STATE_SIZE - 4);
+	uint32_t c = hav_test_crc32_ref(b, HAV_TUNER_STATE_SIZE - 4);
 	for (unsigned i = 0; i < 4; i++)
 		b[HAV_TUNER_STATE_SIZE - 4 + i] = (unsigned char)(c >> (8 * i));
 }
