@@ -76,7 +76,6 @@ Test(journal, crc32_check_value)
 
 /* the bitwise definition against the library's, on every length and alignment up to a few
  * table steps and on a record-sized and a large buffer */
-
 Test(journal, crc32_matches_the_bitwise_definition)
 {
 	enum { N = 1 << 20 };
@@ -91,8 +90,8 @@ Test(journal, crc32_matches_the_bitwise_definition)
 	}
 	for (size_t off = 0; off < 8; off++)
 		for (size_t n = 0; n <= 80; n++)
-			cr_assert_eq(hav_crc32(b + off, n), hav_test_crc32_ref(b + off, n), "off %zu n %zu",
-				     off, n);
+			cr_assert_eq(hav_crc32(b + off, n), hav_test_crc32_ref(b + off, n),
+				     "off %zu n %zu", off, n);
 	cr_assert_eq(hav_crc32(b, 4096), hav_test_crc32_ref(b, 4096));
 	cr_assert_eq(hav_crc32(b, N), hav_test_crc32_ref(b, N));
 	free(b);

@@ -1209,7 +1209,6 @@ Test(tuner, state_blob)
 	hav_tuner_destroy(t);
 }
 
-
 static void recrc(unsigned char *b)
 {
 	uint32_t c = hav_test_crc32_ref(b, HAV_TUNER_STATE_SIZE - 4);

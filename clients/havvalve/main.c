@@ -72,7 +72,8 @@ static void usage(FILE *f)
 		"  --dds-domain N   0..232 ([dds] domain)\n"
 		"  --sysfs-root DIR the directory standing for / ([output] sysfs_root,\n"
 		"                   $HAV_SYSFS_ROOT): a fixture tree in tests\n"
-		"  --check-config   check the configuration (and an IIO DAC's codes), print the map, exit\n");
+		"  --check-config   check the configuration and an IIO DAC's codes, print the map,\n"
+		"                   exit\n");
 }
 
 static double valve_mono(void)
@@ -157,9 +158,11 @@ static void valve_print_map(const valve_config *c)
 
 /* --check-config's look at the output: an IIO DAC found is read (nothing is written: its
  * scale and offset) and its codes checked against the safe level and the map as at start
- * (exit 2 when the safe level is beyond them, a warning line when the map is); a DAC not
- * found is said and not held against the configuration (it may be checked off the rig). A PWM
- * channel is not opened: opening exports it and writes its period. */
+ * (exit 2 when the safe level is beyond them, a warning line when the map is); one that is
+ * there but cannot be read is the error it is at start (exit 1); a raw file this user may not
+ * write is a warning (the service's user may); a DAC not there is said and not held against
+ * the configuration (it may be checked off the rig). A PWM channel is not opened: opening
+ * exports it and writes its period. */
 static int valve_check_output(const valve_config *c)
 {
 	valve_follow f;
@@ -172,9 +175,13 @@ static int valve_check_output(const valve_config *c)
 		       "period)\n", c->pwm_chip, c->pwm_channel);
 		return HAV_EXIT_OK;
 	}
-	if (!(o = valve_output_open(c, err, sizeof err))) {
-		printf("output: not checked: %s\n", err);
-		return HAV_EXIT_OK;
+	if (!(o = valve_output_open(c, 1, &rc, err, sizeof err))) {
+		if (rc == -ENODEV) {
+			printf("output: not checked: %s\n", err);
+			return HAV_EXIT_OK;
+		}
+		fprintf(stderr, "havvalve: %s: output: %s\n", c->device_id, err);
+		return HAV_EXIT_FAIL;
 	}
 	valve_follow_init(&f, c);
 	rc = valve_output_check(o, c, f.level, err, sizeof err);
@@ -185,6 +192,10 @@ static int valve_check_output(const valve_config *c)
 	else
 		printf("output: %s: the safe level and the map's outputs are codes of it\n",
 		       valve_output_name(o));
+	if (rc >= 0 && !valve_output_writable(o))
+		printf("output: warning: %s: %s: not writable by this user (%s): the service's "
+		       "user must be able to write it\n", c->device_id, valve_output_raw_file(o),
+		       strerror(errno));
 	valve_output_close(o);
 	return rc < 0 ? HAV_EXIT_USAGE : HAV_EXIT_OK;
 }
@@ -380,7 +391,7 @@ int main(int argc, char **argv)
 	sigaction(SIGPIPE, &sa, NULL);
 	r.c = &c;
 	valve_follow_init(&r.f, &c);
-	if (!(r.out = valve_output_open(&c, err, sizeof err))) {
+	if (!(r.out = valve_output_open(&c, 0, &rc, err, sizeof err))) {
 		valve_log(VALVE_ERR, "output: %s", err);
 		return HAV_EXIT_FAIL;
 	}

@@ -134,16 +134,19 @@ static int valve_iio_attr(valve_output *o, long ch, const char *attr, double *v,
 	return valve_read_number(path, v, err, errlen);
 }
 
-static int valve_open_iio(valve_output *o, const valve_config *c, char *err, size_t errlen)
+static int valve_open_iio(valve_output *o, const valve_config *c, int read_only, char *err,
+			  size_t errlen)
 {
 	int rc;
 
 	if (valve_iio_find(c, o->dir, sizeof o->dir, err, errlen) < 0)
-		return -ENOENT;
+		return -ENODEV;
 	snprintf(o->raw_file, sizeof o->raw_file, "%s/out_voltage%ld_raw", o->dir, c->iio_channel);
-	if (access(o->raw_file, W_OK) < 0) {
-		snprintf(err, errlen, "%s: %s", o->raw_file, strerror(errno));
-		return -errno;
+	if (access(o->raw_file, read_only ? F_OK : W_OK) < 0) {
+		rc = -errno;
+		snprintf(err, errlen, "%s: %s", o->raw_file, strerror(-rc));
+		/* a device directory that is not there (iio:deviceN given): no such device */
+		return rc == -ENOENT && access(o->dir, F_OK) < 0 ? -ENODEV : rc;
 	}
 	if ((rc = valve_iio_attr(o, c->iio_channel, "scale", &o->scale_mv, err, errlen)) < 0) {
 		if (rc == -ENOENT)
@@ -203,25 +206,43 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, char *err, siz
 	return 0;
 }
 
-valve_output *valve_output_open(const valve_config *c, char *err, size_t errlen)
+valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, char *err,
+				size_t errlen)
 {
 	valve_output *o = calloc(1, sizeof *o);
-	int rc;
 
+	*rc = 0;
 	if (!o) {
 		snprintf(err, errlen, "out of memory");
+		*rc = -ENOMEM;
 		return NULL;
 	}
 	o->backend = c->backend;
 	o->raw_min = c->raw_min;
 	o->raw_max = c->raw_max;
-	rc = c->backend == VALVE_IIO ? valve_open_iio(o, c, err, errlen)
-				     : valve_open_pwm(o, c, err, errlen);
-	if (rc < 0) {
+	if (c->backend == VALVE_IIO)
+		*rc = valve_open_iio(o, c, read_only, err, errlen);
+	else if (read_only)
+		*rc = -EPERM; /* opening a PWM channel exports it and writes its period */
+	else
+		*rc = valve_open_pwm(o, c, err, errlen);
+	if (*rc < 0) {
+		if (*rc == -EPERM && c->backend != VALVE_IIO)
+			snprintf(err, errlen, "a PWM channel is not opened read-only");
 		free(o);
 		return NULL;
 	}
 	return o;
+}
+
+int valve_output_writable(const valve_output *o)
+{
+	return access(o->raw_file, W_OK) == 0;
+}
+
+const char *valve_output_raw_file(const valve_output *o)
+{
+	return o->raw_file;
 }
 
 long long valve_output_raw(const valve_output *o, double level)

@@ -6,7 +6,9 @@
 # ignored with one log line; the timeout safes the valve; SIGTERM, SIGQUIT, SIGUSR1 and a real-time signal leave the safe
 # state, SIGHUP leaves it following with one line, a closed stderr does not kill it; a hostile
 # mode is one escaped line; a safe level beyond the DAC's codes is refused, a map beyond them
-# warned, the log gives the voltage of the code written;
+# warned, the log gives the voltage of the code written; --check-config reads the DAC and says
+# the same without writing (a DAC not there: not checked; one that cannot be read: exit 1; a raw
+# file nobody may write: warned);
 # bad configuration exits 2 naming the file, line and key.
 . "$(dirname "$0")/havd_common.bash"
 V="$HAV_BIN/havvalve"
@@ -236,20 +238,28 @@ dac_refused() { # EXPECTED-MESSAGE, config text on stdin
 	[ "$(wc -l <"$T/err")" = 1 ] || fail "more than one line: $(cat "$T/err")"
 	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "a refused configuration wrote the output"
 	# --check-config reads the DAC and refuses the same, with the same line
+	check_refused 2 "$1"
+}
+# check_refused STATUS EXPECTED-MESSAGE: --check-config of $T/dac.conf on the DAC fixture exits
+# STATUS with that one line on stderr and writes nothing
+check_refused() {
 	set +e
-	"$V" --config "$T/dac.conf" --sysfs-root "$R2" --check-config >"$T/out" 2>"$T/err"; rc=$?
+	timeout 10 "$V" --config "$T/dac.conf" --sysfs-root "$R2" --check-config >"$T/out" 2>"$T/err"
+	rc=$?
 	set -e
-	[ "$rc" = 2 ] && [ "$(wc -l <"$T/err")" = 1 ] && grep -qF -- "$1" "$T/err" ||
-		fail "--check-config of a DAC beyond its codes (want '$1'): exit $rc: $(cat "$T/err")"
+	[ "$rc" = "$1" ] && [ "$(wc -l <"$T/err")" = 1 ] && grep -qF -- "$2" "$T/err" ||
+		fail "--check-config (want exit $1, '$2'): exit $rc: $(cat "$T/err")"
 	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "--check-config wrote the output"
 }
 # --check-config on a DAC whose codes hold the safe level: said so; the map beyond them: warned;
-# no DAC: not checked (exit 0: a configuration may be checked off the rig); nothing written
+# no DAC: not checked (exit 0: a configuration may be checked off the rig); nothing written,
+# nothing on stderr
 check_output() { # EXPECTED-LINE, config text on stdin
 	cat >"$T/dac.conf"
-	"$V" --config "$T/dac.conf" --sysfs-root "$R2" --check-config >"$T/out" 2>"$T/err" ||
+	timeout 10 "$V" --config "$T/dac.conf" --sysfs-root "$R2" --check-config >"$T/out" 2>"$T/err" ||
 		fail "--check-config (want '$1'): exit $?: $(cat "$T/err")"
 	grep -qxF -- "$1" "$T/out" || fail "--check-config: want '$1', got: $(cat "$T/out")"
+	[ ! -s "$T/err" ] || fail "--check-config (want '$1'): stderr: $(cat "$T/err")"
 	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "--check-config wrote the output"
 }
 printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\noutput_max = 4.9\ngain = 0.000111111111111\n' |
@@ -260,6 +270,29 @@ printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = nosuchdac\n' |
 	check_output "output: not checked: $R2/sys/bus/iio/devices: no IIO device named \"nosuchdac\""
 printf '[output]\nbackend = pwm\npwm_chip = 2\n[map]\noutput_max = 1\n' |
 	check_output "output: pwmchip2/pwm0 not opened (opening exports it and writes the period)"
+# a DAC that is there but cannot be read is the start's error (exit 1), not "not checked": a
+# scale that is no number, a channel it does not have
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n' >"$T/dac.conf"
+echo abc >"$D2/out_voltage0_scale"
+check_refused 1 "havvalve: rig-5: output: $D2/out_voltage0_scale: \"abc\" is not a number"
+echo 1.220703125 >"$D2/out_voltage0_scale"
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[output]\niio_channel = 3\n' >"$T/dac.conf"
+check_refused 1 "havvalve: rig-5: output: $D2/out_voltage3_raw: No such file or directory"
+# a raw file this user may not write: warned, exit 0 (the service's user may); as nobody
+if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
+	chmod o+x "$T"
+	chmod -R a+rX "$R2"
+	printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\noutput_max = 4.9\ngain = 0.000111111111111\n' >"$T/dac.conf"
+	chmod a+r "$T/dac.conf"
+	timeout 10 setpriv --reuid=65534 --regid=65534 --clear-groups "$V" --config "$T/dac.conf" \
+		--sysfs-root "$R2" --check-config >"$T/out" 2>"$T/err" ||
+		fail "--check-config as nobody: exit $?: $(cat "$T/err")"
+	grep -qxF "output: warning: rig-5: $D2/out_voltage0_raw: not writable by this user (Permission denied): the service's user must be able to write it" "$T/out" ||
+		fail "--check-config as nobody: no warning: $(cat "$T/out") $(cat "$T/err")"
+	grep -qF "output: iio:device0/out_voltage0_raw: the safe level" "$T/out" ||
+		fail "--check-config as nobody: the DAC not checked: $(cat "$T/out")"
+	chmod o-x "$T"
+fi
 
 printf '[valve]\ndevice_id = rig-5\n' |
 	dac_refused "rig-5: $T/dac.conf: [valve] safe_pressure_pa 40000 Pa is 8.889 V on the map, beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): the stiff state would get 4.999 V"
