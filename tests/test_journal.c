@@ -738,7 +738,16 @@ Test(journal, a_full_table_is_reported_and_costs_no_device_already_in_it)
 		snprintf(id, sizeof id, "dev-%d", i);
 		cr_assert_eq(hav_journal_put(j, id, today, &s, 0.0), 0, "%s", id);
 	}
+	/* the log (havd's stderr) caught in a file: the refusal is one line however often it
+	 * repeats, and its end one more */
+	char logp[300], logb[2048] = "";
+	snprintf(logp, sizeof logp, "%s/log", dir);
+	int lfd = open(logp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600), saved = dup(2);
+	cr_assert(lfd >= 0 && saved >= 0);
+	fflush(stderr);
+	cr_assert_eq(dup2(lfd, 2), 2);
 	cr_assert_eq(hav_journal_put(j, "one-too-many", today, &s, 0.0), -ENOSPC);
+	cr_assert_eq(hav_journal_put(j, "two-too-many", today, &s, 0.0), -ENOSPC);
 	hav_journal_health_get(j, &h);
 	cr_expect(h.alerts & HAV_JOURNAL_ALERT_FULL);
 	cr_expect(strstr(h.text, "table full"), "%s", h.text);
@@ -747,6 +756,23 @@ Test(journal, a_full_table_is_reported_and_costs_no_device_already_in_it)
 	cr_assert_eq(hav_journal_put(j, "dev-17", today, &s, 0.0), 0, "a device in the table goes on");
 	cr_assert_eq(hav_journal_flush(j), 0);
 	cr_assert_eq(hav_journal_flush(j), 0); /* a flush with no refusal since the last */
+	fflush(stderr);
+	cr_assert_eq(dup2(saved, 2), 2);
+	close(saved);
+	close(lfd);
+	FILE *lf = fopen(logp, "re");
+	cr_assert(lf);
+	size_t got_n = fread(logb, 1, sizeof logb - 1, lf);
+	fclose(lf);
+	logb[got_n] = 0;
+	static const char line[] = "dose journal: table full: 4096 devices with a dose today; "
+				   "the dose of one-too-many is not journaled\n";
+	const char *full = strstr(logb, line);
+	cr_expect(full, "log: %s", logb);
+	cr_expect(!full || !strstr(full + sizeof line - 1, "table full"), "logged more than once: %s",
+		  logb);
+	cr_expect(!strstr(logb, "two-too-many"), "log: %s", logb);
+	cr_expect(strstr(logb, "dose journal: room again for every device's dose"), "log: %s", logb);
 	hav_journal_health_get(j, &h);
 	cr_expect_eq(h.alerts & HAV_JOURNAL_ALERT_FULL, 0u, "cleared when nothing is refused");
 	hav_journal_close(j);
