@@ -69,12 +69,14 @@ void valve_log_write(int level, const char *fmt, ...) __attribute__((format(prin
 /* --- output: the regulator's sysfs interface --- */
 typedef struct valve_output valve_output;
 /** Open the backend (IIO: read _scale/_offset; PWM: export, period) and write nothing yet.
- *  @param read_only  IIO only (a PWM channel is -EPERM): the raw file need not be writable
+ *  @param read_only  the raw file need not be writable (IIO); a PWM channel is not opened
+ *                    so (its opening writes): -EPERM
  *  @param rc  0, or the negative errno: -ENODEV when the IIO device is not there
  *  @return the output, or NULL with the reason in err */
 valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, char *err,
 				size_t errlen);
-/** Whether this process may write the output's raw file (IIO code, PWM duty_cycle). */
+/** 0 when this process may write the output's raw file (IIO code, PWM duty_cycle), else the
+ *  negative errno. */
 int valve_output_writable(const valve_output *o);
 /** The path of the output's raw file. */
 const char *valve_output_raw_file(const valve_output *o);

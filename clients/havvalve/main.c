@@ -168,16 +168,11 @@ static int valve_check_output(const valve_config *c)
 	valve_follow f;
 	valve_output *o;
 	char err[1400];
-	int rc;
+	int rc, w;
 
-	if (c->backend != VALVE_IIO) {
-		printf("output: pwmchip%ld/pwm%ld not opened (opening exports it and writes the "
-		       "period)\n", c->pwm_chip, c->pwm_channel);
-		return HAV_EXIT_OK;
-	}
 	if (!(o = valve_output_open(c, 1, &rc, err, sizeof err))) {
-		if (rc == -ENODEV) {
-			printf("output: not checked: %s\n", err);
+		if (rc == -EPERM || rc == -ENODEV) { /* PWM; no such DAC */
+			printf("output: %s%s\n", rc == -ENODEV ? "not checked: " : "", err);
 			return HAV_EXIT_OK;
 		}
 		fprintf(stderr, "havvalve: %s: output: %s\n", c->device_id, err);
@@ -192,10 +187,10 @@ static int valve_check_output(const valve_config *c)
 	else
 		printf("output: %s: the safe level and the map's outputs are codes of it\n",
 		       valve_output_name(o));
-	if (rc >= 0 && !valve_output_writable(o))
+	if (rc >= 0 && (w = valve_output_writable(o)) < 0)
 		printf("output: warning: %s: %s: not writable by this user (%s): the service's "
 		       "user must be able to write it\n", c->device_id, valve_output_raw_file(o),
-		       strerror(errno));
+		       strerror(-w));
 	valve_output_close(o);
 	return rc < 0 ? HAV_EXIT_USAGE : HAV_EXIT_OK;
 }

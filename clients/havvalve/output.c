@@ -99,6 +99,10 @@ static int valve_iio_find(const valve_config *c, char *dir, size_t n, char *err,
 	snprintf(base, sizeof base, "%s/sys/bus/iio/devices", c->sysfs_root);
 	if (!strncmp(c->iio_device, "iio:device", 10)) {
 		snprintf(dir, n, "%s/%s", base, c->iio_device);
+		if (access(dir, F_OK) < 0) {
+			snprintf(err, errlen, "%s: %s", dir, strerror(errno));
+			return -ENOENT;
+		}
 		return 0;
 	}
 	if (!(d = opendir(base))) {
@@ -143,10 +147,8 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 		return -ENODEV;
 	snprintf(o->raw_file, sizeof o->raw_file, "%s/out_voltage%ld_raw", o->dir, c->iio_channel);
 	if (access(o->raw_file, read_only ? F_OK : W_OK) < 0) {
-		rc = -errno;
-		snprintf(err, errlen, "%s: %s", o->raw_file, strerror(-rc));
-		/* a device directory that is not there (iio:deviceN given): no such device */
-		return rc == -ENOENT && access(o->dir, F_OK) < 0 ? -ENODEV : rc;
+		snprintf(err, errlen, "%s: %s", o->raw_file, strerror(errno));
+		return -errno;
 	}
 	if ((rc = valve_iio_attr(o, c->iio_channel, "scale", &o->scale_mv, err, errlen)) < 0) {
 		if (rc == -ENOENT)
@@ -220,15 +222,16 @@ valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, c
 	o->backend = c->backend;
 	o->raw_min = c->raw_min;
 	o->raw_max = c->raw_max;
-	if (c->backend == VALVE_IIO)
+	if (c->backend == VALVE_IIO) {
 		*rc = valve_open_iio(o, c, read_only, err, errlen);
-	else if (read_only)
-		*rc = -EPERM; /* opening a PWM channel exports it and writes its period */
-	else
+	} else if (read_only) {
+		snprintf(err, errlen, "pwmchip%ld/pwm%ld not opened (opening exports it and writes "
+			 "the period)", c->pwm_chip, c->pwm_channel);
+		*rc = -EPERM;
+	} else {
 		*rc = valve_open_pwm(o, c, err, errlen);
+	}
 	if (*rc < 0) {
-		if (*rc == -EPERM && c->backend != VALVE_IIO)
-			snprintf(err, errlen, "a PWM channel is not opened read-only");
 		free(o);
 		return NULL;
 	}
@@ -237,7 +240,7 @@ valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, c
 
 int valve_output_writable(const valve_output *o)
 {
-	return access(o->raw_file, W_OK) == 0;
+	return access(o->raw_file, W_OK) < 0 ? -errno : 0;
 }
 
 const char *valve_output_raw_file(const valve_output *o)

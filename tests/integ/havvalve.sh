@@ -268,6 +268,8 @@ printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n' |
 	check_output "output: warning: rig-5: $T/dac.conf: [map] the map's outputs 0..10 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): a level beyond is clamped to the nearest code"
 printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = nosuchdac\n' |
 	check_output "output: not checked: $R2/sys/bus/iio/devices: no IIO device named \"nosuchdac\""
+printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = iio:device7\n' |
+	check_output "output: not checked: $R2/sys/bus/iio/devices/iio:device7: No such file or directory"
 printf '[output]\nbackend = pwm\npwm_chip = 2\n[map]\noutput_max = 1\n' |
 	check_output "output: pwmchip2/pwm0 not opened (opening exports it and writes the period)"
 # a DAC that is there but cannot be read is the start's error (exit 1), not "not checked": a
