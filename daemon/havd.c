@@ -262,10 +262,9 @@ static void slot_tuner(struct havd *d, hav_slot *sl, const hav_twin_params *nomi
 		return;
 	}
 	{
-		/* the pipeline's estimator has the default configuration: ask one for its delay */
+		/* ask an estimator of the pipeline's configuration for its delay */
 		hav_xfer_config xc;
-		hav_xfer_config_default(&xc, fs);
-		xc.stride = HAV_CH_COUNT;
+		hav_pipeline_xfer_config(&xc, fs);
 		hav_xfer *x = hav_xfer_create(&xc);
 		sl->xfer_delay_s = x ? hav_xfer_delay_s(x) : 0.25;
 		hav_xfer_destroy(x);

@@ -39,6 +39,13 @@ void hav_pipeline_config_default(hav_pipeline_config *c, double fs_hz)
 	c->span_s = 0.1;
 }
 
+void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz)
+{
+	hav_xfer_config_default(xc, fs_hz);
+	xc->stride = HAV_CH_COUNT;
+	xc->retune = 0.12;
+}
+
 hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 {
 	hav_pipeline *p;
@@ -95,8 +102,7 @@ hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 			goto fail;
 		if (c->present & HAV_MASK_BODY) {
 			hav_xfer_config xc;
-			hav_xfer_config_default(&xc, c->fs_hz);
-			xc.stride = HAV_CH_COUNT;
+			hav_pipeline_xfer_config(&xc, c->fs_hz);
 			p->xf = hav_xfer_create(&xc);
 			p->body_valid = hav_validity_create(c->fs_hz, HAV_CH_COUNT, c->range);
 			if (!p->xf || !p->body_valid)

@@ -52,6 +52,15 @@ typedef struct hav_pipeline_block {
 
 typedef struct hav_pipeline hav_pipeline;
 
+/**
+ * The settings of the pipeline's transmissibility estimator, the tuner's input (havsim's
+ * closed loop takes the same): the estimator's defaults, interleaved frames, and a restart
+ * only on a jump of f_op over 12 %. With the estimator's own 5 % a +-10 % wander at 5 Hz/s
+ * restarts the averages every ~0.3 s and leaves the estimate invalid a third of the time;
+ * the tuner pairs each estimate with a steady span of f_op itself.
+ */
+void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz);
+
 /** Design every stage (allocates); NULL + errno EINVAL (bad config) or ENOMEM. */
 hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c);
 /** The configuration in force. */

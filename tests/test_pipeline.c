@@ -335,3 +335,52 @@ Test(pipeline, restart_xfer_forgets_and_reacquires)
 	hav_pipeline_destroy(p);
 	free(fr);
 }
+
+/* The tuner's input through a drill wandering +-10 % with a 4 s period (up to 5.2 Hz/s at
+ * 33 Hz, wander-fast's): the transmissibility stays valid and reads the handle's gain. With
+ * the estimator's own default (a restart on every 5 % of f_op) it was valid in 161 of the 180
+ * spans scored here, with the pipeline's 178. */
+Test(pipeline, transmissibility_stays_valid_through_a_fast_wander)
+{
+	const double fs = 10000;
+	const size_t n = 200000;
+	hav_drill_profile dp;
+	hav_drill_profile_default(&dp, fs, 21);
+	dp.f_op_hz = 33.0;
+	dp.wander = 0.10;
+	dp.wander_period_s = 4.0;
+	hav_drill *d = hav_drill_create(&dp);
+	cr_assert_not_null(d);
+	double *acc = malloc(3 * n * sizeof *acc);
+	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
+	cr_assert(acc && fr);
+	hav_drill_execute(d, acc, NULL, NULL, n);
+	for (size_t i = 0; i < n; i++)
+		for (int a = 0; a < 3; a++) {
+			fr[i * HAV_CH_COUNT + 3 + (size_t)a] = (float)acc[3 * i + (size_t)a];
+			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(0.4 * acc[3 * i + (size_t)a]);
+		}
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, fs);
+	c.track = 1;
+	hav_pipeline *p = hav_pipeline_create(&c);
+	cr_assert_not_null(p);
+	static hav_pipeline_block b[200];
+	cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 200), 200u);
+	int spans = 0, valid = 0;
+	double worst = 0.0;
+	for (int k = 20; k < 200; k++) { /* from 2 s: the tracker's first lock and settling */
+		spans++;
+		if (!b[k].xfer.valid)
+			continue;
+		valid++;
+		worst = fmax(worst, fabs(b[k].xfer.mag / 0.4 - 1.0));
+	}
+	cr_log_info("valid in %d of %d spans, worst |H| error %.4f", valid, spans, worst);
+	cr_expect_geq(valid, spans * 95 / 100, "valid in %d of %d spans", valid, spans);
+	cr_expect_leq(worst, 0.02, "|H| of a valid span off by %.4f", worst);
+	hav_pipeline_destroy(p);
+	hav_drill_destroy(d);
+	free(acc);
+	free(fr);
+}

@@ -17,6 +17,7 @@
 #include "drill.h"
 #include "json.h"
 #include "plot.h"
+#include "pipeline.h"
 #include "plant.h"
 #include "recording.h"
 #include "scenario.h"

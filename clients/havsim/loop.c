@@ -230,14 +230,10 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 	hav_tracker_config tc;
 	hav_tracker_config_default(&tc, s->fs_hz);
 	tc.stride = HAV_CH_COUNT;
+	/* havd's estimator; the fundamental only (each harmonic's estimate is its own) */
 	hav_xfer_config xc;
-	hav_xfer_config_default(&xc, s->fs_hz);
-	xc.stride = HAV_CH_COUNT;
+	hav_pipeline_xfer_config(&xc, s->fs_hz);
 	xc.n_harm = 1;
-	/* restart the averages only on a real step: with the default 5 % a +-10 % wander at
-	 * 5 Hz/s restarts them every ~0.3 s and the estimate is invalid (HOLD) a third of the
-	 * time; the tuner pairs estimates with a steady span itself */
-	xc.retune = 0.12;
 	hav_tuner_params tp;
 	hav_tuner_params_default(&tp, &s->twin.plant, &s->twin.actuator);
 	tp.detune = sim_detune;
