@@ -31,6 +31,18 @@ static hav_pipeline *make(double fs, unsigned present, double range)
 	return p;
 }
 
+/* a pipeline of every channel that tracks f_op (and draws the spectrum when asked) */
+static hav_pipeline *make_tracking(double fs, int spectrum)
+{
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, fs);
+	c.spectrum = spectrum;
+	c.track = 1;
+	hav_pipeline *p = hav_pipeline_create(&c);
+	cr_assert_not_null(p);
+	return p;
+}
+
 Test(pipeline, check_value_through_the_chain)
 {
 	const double fs = 10000;
@@ -266,21 +278,8 @@ Test(pipeline, tracks_the_body_and_bands_carry_the_weighted_energy)
 	hav_drill_profile_default(&dp, fs, 12);
 	dp.f_op_hz = 41.0;
 	dp.jitter = 0;
-	hav_drill *d = hav_drill_create(&dp);
-	double *acc = malloc(3 * n * sizeof *acc), *fs_true = malloc(n * sizeof *fs_true);
-	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
-	hav_drill_execute(d, acc, NULL, fs_true, n);
-	for (size_t i = 0; i < n; i++)
-		for (int a = 0; a < 3; a++) {
-			fr[i * HAV_CH_COUNT + 3 + (size_t)a] = (float)acc[3 * i + (size_t)a];
-			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(0.4 * acc[3 * i + (size_t)a]);
-		}
-	hav_pipeline_config c;
-	hav_pipeline_config_default(&c, fs);
-	c.spectrum = 1;
-	c.track = 1;
-	hav_pipeline *p = hav_pipeline_create(&c);
-	cr_assert_not_null(p);
+	float *fr = hav_test_profile_frames(&dp, n, 0.4, 1.0);
+	hav_pipeline *p = make_tracking(fs, 1);
 	cr_assert_eq(hav_pipeline_track_channel(p), HAV_CH_BODY_Z);
 	static hav_pipeline_block b[100];
 	cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 100), 100u);
@@ -305,9 +304,6 @@ Test(pipeline, tracks_the_body_and_bands_carry_the_weighted_energy)
 	/* the drill's weighted energy below 5.6 Hz and above 1.4 kHz is small: 3 % states it */
 	HAV_CHECK_REL(sqrt(e), r.ahv, 0.03);
 	hav_pipeline_destroy(p);
-	hav_drill_destroy(d);
-	free(acc);
-	free(fs_true);
 	free(fr);
 }
 
@@ -316,10 +312,7 @@ Test(pipeline, restart_xfer_forgets_and_reacquires)
 	const double fs = 10000;
 	const size_t n = 40000;
 	float *fr = drill_frames(fs, n, 14);
-	hav_pipeline_config c;
-	hav_pipeline_config_default(&c, fs);
-	c.track = 1;
-	hav_pipeline *p = hav_pipeline_create(&c);
+	hav_pipeline *p = make_tracking(fs, 0);
 	static hav_pipeline_block b[40];
 	hav_pipeline_execute(p, fr, n, b, 40);
 	cr_assert(b[39].xfer.valid, "valid before the restart");
@@ -349,22 +342,8 @@ Test(pipeline, transmissibility_stays_valid_through_a_fast_wander)
 	dp.f_op_hz = 33.0;
 	dp.wander = 0.10;
 	dp.wander_period_s = 4.0;
-	hav_drill *d = hav_drill_create(&dp);
-	cr_assert_not_null(d);
-	double *acc = malloc(3 * n * sizeof *acc);
-	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
-	cr_assert(acc && fr);
-	hav_drill_execute(d, acc, NULL, NULL, n);
-	for (size_t i = 0; i < n; i++)
-		for (int a = 0; a < 3; a++) {
-			fr[i * HAV_CH_COUNT + 3 + (size_t)a] = (float)acc[3 * i + (size_t)a];
-			fr[i * HAV_CH_COUNT + (size_t)a] = (float)(0.4 * acc[3 * i + (size_t)a]);
-		}
-	hav_pipeline_config c;
-	hav_pipeline_config_default(&c, fs);
-	c.track = 1;
-	hav_pipeline *p = hav_pipeline_create(&c);
-	cr_assert_not_null(p);
+	float *fr = hav_test_profile_frames(&dp, n, 0.4, 1.0);
+	hav_pipeline *p = make_tracking(fs, 0);
 	static hav_pipeline_block b[200];
 	cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 200), 200u);
 	int spans = 0, valid = 0;
@@ -380,7 +359,5 @@ Test(pipeline, transmissibility_stays_valid_through_a_fast_wander)
 	cr_expect_geq(valid, spans * 95 / 100, "valid in %d of %d spans", valid, spans);
 	cr_expect_leq(worst, 0.02, "|H| of a valid span off by %.4f", worst);
 	hav_pipeline_destroy(p);
-	hav_drill_destroy(d);
-	free(acc);
 	free(fr);
 }

@@ -11,7 +11,13 @@ float *hav_test_drill_frames(double fs_hz, size_t n, uint64_t seed, double handl
 {
 	hav_drill_profile p;
 	hav_drill_profile_default(&p, fs_hz, seed);
-	hav_drill *d = hav_drill_create(&p);
+	return hav_test_profile_frames(&p, n, handle_gain, body_gain);
+}
+
+float *hav_test_profile_frames(const hav_drill_profile *p, size_t n, double handle_gain,
+			       double body_gain)
+{
+	hav_drill *d = hav_drill_create(p);
 	double *acc = malloc(3 * n * sizeof *acc);
 	float *fr = calloc(n * HAV_CH_COUNT, sizeof *fr);
 	if (!d || !acc || !fr)
