@@ -5,8 +5,11 @@
 # BENCH_TUNER_SEEDS (default 1..32), one line per seed with the targets of
 # bench/tuner_targets.py met / infeasible / missed and the missed ones named; exits 1 when
 # any seed misses a feasible target badly (past its looser limit; every miss is named, the
-# bad ones marked BADLY). About 7 s a seed on one core; BENCH_TUNER_ARGS adds
-# havsim score options.
+# bad ones marked BADLY). Twice: the adaptive tuner once per 10-ms block (havsim's own loop),
+# and as havd runs it, through havd's pipeline once per 0.1-s span (--tuner-span 0.1, havd's
+# default [pipeline] span_s); BENCH_TUNER_SPANS lists the --tuner-span values (0: per block).
+# About 7 s a seed and pass on one core, BENCH_JOBS (2) seeds at a time; BENCH_TUNER_ARGS
+# adds havsim score options.
 set -u
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build}
@@ -18,19 +21,35 @@ trap 'rm -rf "$T"' EXIT
 # shellcheck disable=SC2206
 extra=(${BENCH_TUNER_ARGS:-})
 seeds=${BENCH_TUNER_SEEDS:-$(seq 1 32)}
+spans=${BENCH_TUNER_SPANS:-0 0.1}
+jobs=${BENCH_JOBS:-2}
+export SIM T
 
-t0=$EPOCHREALTIME
-rc=0 n=0 bad=""
-"$PY" bench/tuner_targets.py --line-header
-for s in $seeds; do
-	n=$((n + 1))
-	if ! "$SIM" score --json --seed "$s" "${extra[@]}" >"$T/s.json"; then
-		echo "bench_tuner_seeds: havsim score --seed $s failed"
-		rc=1 bad="$bad $s"
-		continue
+rc=0
+for span in $spans; do
+	if [ "$span" = 0 ]; then
+		echo "== the adaptive tuner once per 10-ms block (havsim's loop)"
+	else
+		echo "== the adaptive tuner as havd runs it: havd's pipeline, once per $span-s span (--tuner-span $span)"
 	fi
-	"$PY" bench/tuner_targets.py --line "$s" "$T/s.json" || { rc=1; bad="$bad $s"; }
+	t0=$EPOCHREALTIME
+	# each seed's score into its own file, $jobs at a time; a failed run leaves a .fail
+	for s in $seeds; do echo "$s"; done |
+		xargs -P "$jobs" -I{} sh -c '"$SIM" score --json --seed {} --tuner-span "$0" "$@" \
+			>"$T/{}.json" || : >"$T/{}.fail"' "$span" "${extra[@]}"
+	n=0 bad=""
+	"$PY" bench/tuner_targets.py --line-header
+	for s in $seeds; do
+		n=$((n + 1))
+		if [ -e "$T/$s.fail" ]; then
+			echo "bench_tuner_seeds: havsim score --seed $s --tuner-span $span failed"
+			rc=1 bad="$bad $s"
+			continue
+		fi
+		"$PY" bench/tuner_targets.py --line "$s" "$T/$s.json" || { rc=1; bad="$bad $s"; }
+	done
+	rm -f "$T"/*.json "$T"/*.fail
+	echo "$n seeds in $(awk -v a="$t0" -v z="$EPOCHREALTIME" 'BEGIN { printf "%.0f", z - a }') s ($jobs at a time): $( [ -z "$bad" ] && echo "no feasible target badly missed on any seed (the misses are named above)" || echo "seeds with a bad miss:$bad")"
 done
 echo "(ahw/orc: worst a_hw / the oracle's over the scenarios, <= 1.05; su_pass: start-up Wh ratio / the oracle's, <= 1.1; su_lag: the same / the lag-aware oracle's, <= 1.05; lagfl_dB: the lag-aware floor of the switch-on peak; v/min_ss: steady, second half, <= 60; wf_v/min: wander-fast, <= 600)"
-echo "$n seeds in $(awk -v a="$t0" -v z="$EPOCHREALTIME" 'BEGIN { printf "%.0f", z - a }') s: $( [ -z "$bad" ] && echo "no feasible target badly missed on any seed (the misses are named above)" || echo "seeds with a bad miss:$bad")"
 exit $rc

@@ -276,11 +276,6 @@ static void eng_apply_mode(hav_slot *sl)
 		eng_override(sl, m, pa);
 }
 
-/* Sensor faults for the tuner: flags that make the span's samples untrustworthy (an underload
- * is a stopped drill and the guard a settling filter: neither is a fault). */
-#define HAV_TUNE_FAULT_FLAGS \
-	(HAV_FLAG_NONFINITE | HAV_FLAG_OVERLOAD | HAV_FLAG_CLIPPING | HAV_FLAG_DC_SHIFT)
-
 /* One span through the tuner (dsp/tuner.h "Use"): the pipeline's tracker and transmissibility
  * at f_op, the twin's effective pressure (its pressure sensor), or for a stream the last
  * pressure its producer measured in the span (measured_pa; NaN: none, the tuner models it). */
@@ -289,26 +284,12 @@ static void eng_tune(hav_slot *sl, const hav_pipeline_block *b, double measured_
 	hav_tuner_input in;
 
 	eng_apply_mode(sl);
-	if (b->n_track)
-		sl->t_center_s = b->track[b->n_track - 1].t_center_s;
-	memset(&in, 0, sizeof in);
-	in.dt_s = b->span_s;
-	in.f_op_hz = b->f_op_valid ? b->f_op_hz : NAN;
-	in.f_valid = b->f_op_valid;
-	in.f_age_s = b->t_end_s - sl->t_center_s;
-	in.t_f_hz = b->xfer.f_hz;
-	in.t_re = b->xfer.re;
-	in.t_im = b->xfer.im;
-	in.t_coh = b->xfer.coh;
-	in.t_valid = b->xfer.valid;
-	in.t_delay_s = sl->xfer_delay_s;
-	in.pressure_pa = measured_pa;
 	if (sl->twin) {
 		hav_twin_state ts;
 		hav_twin_state_get(hav_twin_source_twin(sl->twin), &ts);
-		in.pressure_pa = ts.pressure_pa;
+		measured_pa = ts.pressure_pa;
 	}
-	in.faults = (b->flags & HAV_TUNE_FAULT_FLAGS) ? HAV_TUNER_FAULT_SENSOR : 0u;
+	hav_pipeline_tuner_input(b, &sl->t_center_s, sl->xfer_delay_s, measured_pa, &in);
 	hav_tuner_execute(sl->tuner, &in, &sl->tsp);
 	/* The absorber changed state (switch-on): the transmissibility averages still hold the
 	 * old plant and would keep the coherence low for a second; restart them. */

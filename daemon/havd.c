@@ -242,7 +242,7 @@ static unsigned count_producers(const struct havd *d)
 /* The tuner of a slot from its nominal absorber, with the learned state of the device loaded
  * when the file passes every check (otherwise ignored with a warning, never trusted). */
 static void slot_tuner(struct havd *d, hav_slot *sl, const hav_twin_params *nominal,
-		       double fs, unsigned present)
+		       unsigned present)
 {
 	hav_tuner_params tp;
 	unsigned char blob[HAV_TUNER_STATE_SIZE];
@@ -261,14 +261,7 @@ static void slot_tuner(struct havd *d, hav_slot *sl, const hav_twin_params *nomi
 		hav_warn("%s: no tuner (%s)", sl->device_id, sl->tuner ? strerror(errno) : err);
 		return;
 	}
-	{
-		/* ask an estimator of the pipeline's configuration for its delay */
-		hav_xfer_config xc;
-		hav_pipeline_xfer_config(&xc, fs);
-		hav_xfer *x = hav_xfer_create(&xc);
-		sl->xfer_delay_s = x ? hav_xfer_delay_s(x) : 0.25;
-		hav_xfer_destroy(x);
-	}
+	sl->xfer_delay_s = hav_pipeline_xfer_delay_s(sl->pl);
 	sl->t_center_s = 0.0;
 	sl->restarts = 0;
 	memset(&sl->tsp, 0, sizeof sl->tsp);
@@ -367,7 +360,7 @@ static int slot_prepare(struct havd *d, hav_slot *sl, double fs, double range,
 		}
 	}
 	slot_restore(d, sl, fs);
-	slot_tuner(d, sl, nominal, fs, present);
+	slot_tuner(d, sl, nominal, present);
 	atomic_store(&sl->frames, 0);
 	/* sl->bad is not cleared: the status's bad_frames is their sum over the slots and must
 	 * not go down when a slot is reused */

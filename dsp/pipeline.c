@@ -46,6 +46,26 @@ void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz)
 	xc->retune = 0.12;
 }
 
+void hav_pipeline_tuner_input(const hav_pipeline_block *b, double *t_center_s, double t_delay_s,
+			      double pressure_pa, hav_tuner_input *in)
+{
+	if (b->n_track)
+		*t_center_s = b->track[b->n_track - 1].t_center_s;
+	memset(in, 0, sizeof *in);
+	in->dt_s = b->span_s;
+	in->f_op_hz = b->f_op_valid ? b->f_op_hz : NAN;
+	in->f_valid = b->f_op_valid;
+	in->f_age_s = b->t_end_s - *t_center_s;
+	in->t_f_hz = b->xfer.f_hz;
+	in->t_re = b->xfer.re;
+	in->t_im = b->xfer.im;
+	in->t_coh = b->xfer.coh;
+	in->t_valid = b->xfer.valid;
+	in->t_delay_s = t_delay_s;
+	in->pressure_pa = pressure_pa;
+	in->faults = (b->flags & HAV_PIPELINE_TUNER_FAULT_FLAGS) ? HAV_TUNER_FAULT_SENSOR : 0u;
+}
+
 hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 {
 	hav_pipeline *p;
@@ -254,6 +274,11 @@ size_t hav_pipeline_flush(hav_pipeline *p, hav_pipeline_block *out)
 	process_span(p, p->fill, out);
 	p->fill = 0;
 	return out ? 1 : 0;
+}
+
+double hav_pipeline_xfer_delay_s(const hav_pipeline *p)
+{
+	return p && p->xf ? hav_xfer_delay_s(p->xf) : NAN;
 }
 
 void hav_pipeline_restart_xfer(hav_pipeline *p)

@@ -11,6 +11,7 @@
 #include "frame.h"
 #include "spectrum.h"
 #include "tracker.h"
+#include "tuner.h"
 #include "validity.h"
 #include "xfer.h"
 
@@ -61,6 +62,25 @@ typedef struct hav_pipeline hav_pipeline;
  */
 void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz);
 
+/** The span flags that are a sensor fault to the tuner: nonfinite, overload, clipping and
+ *  dc_shift (underload is a stopped drill, the guard a settling filter: neither). */
+#define HAV_PIPELINE_TUNER_FAULT_FLAGS \
+	(HAV_FLAG_NONFINITE | HAV_FLAG_OVERLOAD | HAV_FLAG_CLIPPING | HAV_FLAG_DC_SHIFT)
+
+/**
+ * The tuner's input of one span (dsp/tuner.h "Use"), as havd runs it once per span and
+ * havsim's closed loop at havd's cadence: dt the span, f_op and its validity of the span's
+ * end, its age from the last tracker estimate's window centre, the transmissibility at f_op,
+ * the estimator's delay, the measured pressure, a sensor fault while the span carries
+ * HAV_PIPELINE_TUNER_FAULT_FLAGS.
+ * @param t_center_s   in/out: stream time of the last tracker estimate (0 at the start;
+ *                     a span without a tracker update keeps it)
+ * @param t_delay_s    the estimator's delay (hav_xfer_delay_s of hav_pipeline_xfer_config)
+ * @param pressure_pa  measured effective pressure, Pa, or NaN (the tuner then models it)
+ */
+void hav_pipeline_tuner_input(const hav_pipeline_block *b, double *t_center_s, double t_delay_s,
+			      double pressure_pa, hav_tuner_input *in);
+
 /** Design every stage (allocates); NULL + errno EINVAL (bad config) or ENOMEM. */
 hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c);
 /** The configuration in force. */
@@ -82,6 +102,9 @@ size_t hav_pipeline_flush(hav_pipeline *p, hav_pipeline_block *out);
 /** Restart the transmissibility averages (e.g. when the absorber switches state, so that
  *  the estimate forgets the old plant); real-time safe; no-op without config.track. */
 void hav_pipeline_restart_xfer(hav_pipeline *p);
+/** The time its transmissibility estimate refers to before a span's end (hav_xfer_delay_s),
+ *  s; NaN without one (no config.track or no body channel). */
+double hav_pipeline_xfer_delay_s(const hav_pipeline *p);
 /** The spectrum (config.spectrum), or NULL: read it only between execute calls. */
 const hav_spectrum *hav_pipeline_spectrum(const hav_pipeline *p);
 /** Slot of the channel the tracker follows (body z, else the handle's), or -1 without it. */

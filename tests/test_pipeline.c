@@ -361,3 +361,50 @@ Test(pipeline, transmissibility_stays_valid_through_a_fast_wander)
 	hav_pipeline_destroy(p);
 	free(fr);
 }
+
+/* The tuner's input of a span: the span's f_op, the age from the last tracker estimate (kept
+ * over a span without one), the transmissibility, and a sensor fault only for the flags that
+ * make samples untrustworthy (an underload is a stopped drill, the guard a settling filter). */
+Test(pipeline, tuner_input_of_a_span)
+{
+	static hav_pipeline_block b;
+	memset(&b, 0, sizeof b);
+	b.span_s = 0.1;
+	b.t_end_s = 5.0;
+	b.f_op_valid = 1;
+	b.f_op_hz = 33.0;
+	b.n_track = 2;
+	b.track[0].t_center_s = 4.80;
+	b.track[1].t_center_s = 4.85;
+	b.xfer = (hav_xfer_point){ .f_hz = 33.0, .re = 0.3, .im = -0.2, .coh = 0.9, .valid = 1 };
+	double tc = 0.0;
+	hav_tuner_input in;
+	hav_pipeline_tuner_input(&b, &tc, 0.23, 420.0, &in);
+	HAV_CHECK_DELTA(tc, 4.85, 1e-12);
+	HAV_CHECK_DELTA(in.dt_s, 0.1, 1e-12);
+	HAV_CHECK_DELTA(in.f_op_hz, 33.0, 1e-12);
+	cr_assert_eq(in.f_valid, 1);
+	HAV_CHECK_DELTA(in.f_age_s, 0.15, 1e-12);
+	cr_assert(in.t_re == 0.3 && in.t_im == -0.2 && in.t_coh == 0.9 && in.t_valid == 1 &&
+		  in.t_f_hz == 33.0);
+	HAV_CHECK_DELTA(in.t_delay_s, 0.23, 1e-12);
+	HAV_CHECK_DELTA(in.pressure_pa, 420.0, 1e-12);
+	cr_assert_eq(in.faults, 0u);
+	/* the next span: no tracker update, f_op lost, underload and the guard: no fault */
+	b.t_end_s = 5.1;
+	b.n_track = 0;
+	b.f_op_valid = 0;
+	b.flags = HAV_FLAG_UNDERLOAD | HAV_FLAG_GUARD;
+	hav_pipeline_tuner_input(&b, &tc, 0.23, NAN, &in);
+	HAV_CHECK_DELTA(tc, 4.85, 1e-12);
+	HAV_CHECK_DELTA(in.f_age_s, 0.25, 1e-12);
+	cr_assert(isnan(in.f_op_hz) && !in.f_valid && isnan(in.pressure_pa));
+	cr_assert_eq(in.faults, 0u);
+	const unsigned faulty[] = { HAV_FLAG_NONFINITE, HAV_FLAG_OVERLOAD, HAV_FLAG_CLIPPING,
+				    HAV_FLAG_DC_SHIFT };
+	for (size_t k = 0; k < sizeof faulty / sizeof *faulty; k++) {
+		b.flags = faulty[k] | HAV_FLAG_UNDERLOAD;
+		hav_pipeline_tuner_input(&b, &tc, 0.23, NAN, &in);
+		cr_assert_eq(in.faults, (uint32_t)HAV_TUNER_FAULT_SENSOR, "flag 0x%x", faulty[k]);
+	}
+}

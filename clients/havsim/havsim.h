@@ -40,6 +40,10 @@ extern double sim_detune;
 /* --valve-band: the adaptive tuner's dead band in log frequency (valve wear), --valve-hold:
  * its hold for a same-way move, s; < 0 = the tuner's default (options of run and score) */
 extern double sim_valve_band, sim_valve_hold;
+/* --tuner-span: > 0 runs the adaptive tuner as havd does, through havd's pipeline once per
+ * span of this many s (havd's [pipeline] span_s); 0 = once per block (options of run and
+ * score) */
+extern double sim_tuner_span;
 /* "havsim: MSG" on stderr; HAV_EXIT_USAGE */
 int sim_bad(const char *msg);
 int sim_positive(const char *v, const char *what, double *out, char *err);
@@ -55,7 +59,8 @@ enum sim_opt_code {
 	OPT_TARGET_HZ, OPT_K_MIN, OPT_K_MAX, OPT_MAX_HOUSING_DIAMETER, OPT_MIN_HOUSING_DIAMETER,
 	OPT_MIN_PORT_DIAMETER, OPT_MIN_PORT_LENGTH, OPT_MAX_PORT_LENGTH, OPT_FLUIDS,
 	/* run and score */
-	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_VALVE_BAND, OPT_VALVE_HOLD, OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
+	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_VALVE_BAND, OPT_VALVE_HOLD, OPT_TUNER_SPAN,
+	OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
 	OPT_FS, OPT_DRIFT, OPT_SCENARIOS, OPT_DURATION_SCALE, OPT_NOISE_SEED,
 	/* the plant (sweep and design) */
 	OPT_PORT_DIAMETER, OPT_HOUSING_DIAMETER, OPT_PORT_LENGTH, OPT_DENSITY, OPT_VISCOSITY,
@@ -79,7 +84,7 @@ enum sim_opt_code {
 #define SIM_COMMON_LONGOPTS                                                                    \
 	SIM_LONGOPT("seed", OPT_SEED), SIM_LONGOPT("perturb", OPT_PERTURB),                   \
 	SIM_LONGOPT("detune", OPT_DETUNE), SIM_LONGOPT("valve-band", OPT_VALVE_BAND),          \
-	SIM_LONGOPT("valve-hold", OPT_VALVE_HOLD)
+	SIM_LONGOPT("valve-hold", OPT_VALVE_HOLD), SIM_LONGOPT("tuner-span", OPT_TUNER_SPAN)
 #define SIM_HELP_LONGOPTS                                                                      \
 	{ "help", no_argument, NULL, 'h' }, { "json", no_argument, NULL, OPT_JSON }
 

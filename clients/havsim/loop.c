@@ -151,10 +151,15 @@ static double tuner_planned(void *ctx, const hav_twin_out *prev, size_t nprev, d
 }
 
 /* The adaptive tuner in closed loop: the real tracker and transmissibility estimator fed from
- * the twin's sensed body and handle working axes, then dsp/tuner. */
+ * the twin's sensed body and handle working axes, then dsp/tuner, once per block; or, with
+ * --tuner-span, as havd runs it: the twin's six channels through havd's pipeline and the
+ * tuner once per completed span (dsp/pipeline.h hav_pipeline_tuner_input). */
 struct adaptive {
 	hav_tracker *tr;
 	hav_xfer *x;
+	hav_pipeline *pl;         /* --tuner-span: havd's cadence (then no tr, x) */
+	hav_pipeline_block pb[4]; /* the spans one block completes (>= 0.01-s spans: <= 2) */
+	double t_center, delay;   /* hav_pipeline_tuner_input's state, the estimator's delay */
 	hav_tuner *tu;
 	const hav_twin *twin;
 	float *frames;
@@ -166,11 +171,39 @@ struct adaptive {
 	double coh, tmag; /* last coherence and |T|, for the trace */
 };
 
+/* havd's cadence: the block through the pipeline, the tuner on each span it completes, the
+ * pressure its sensor reads at the block's end (havd: the chunk's); the last set-point holds
+ * between spans */
+static double tuner_spans(struct adaptive *ad, const hav_twin_out *prev, size_t nprev)
+{
+	if (!prev || !nprev)
+		return ad->sp.pressure_pa;
+	size_t n = nprev < ad->cap ? nprev : ad->cap;
+	for (size_t i = 0; i < n; i++)
+		memcpy(ad->frames + HAV_CH_COUNT * i, prev[i].accel, sizeof prev[i].accel);
+	size_t nb = hav_pipeline_execute(ad->pl, ad->frames, n, ad->pb,
+					 sizeof ad->pb / sizeof *ad->pb);
+	hav_twin_state st;
+	hav_twin_state_get(ad->twin, &st);
+	for (size_t k = 0; k < nb; k++) {
+		hav_tuner_input in;
+		hav_pipeline_tuner_input(&ad->pb[k], &ad->t_center, ad->delay, st.pressure_pa, &in);
+		hav_tuner_execute(ad->tu, &in, &ad->sp);
+		if (ad->sp.restart_estimate)
+			hav_pipeline_restart_xfer(ad->pl);
+		ad->coh = ad->pb[k].xfer.coh;
+		ad->tmag = ad->pb[k].xfer.valid ? ad->pb[k].xfer.mag : NAN;
+	}
+	return ad->sp.pressure_pa;
+}
+
 static double tuner_adaptive(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
 			     double t_s, double f_true_hz)
 {
 	(void)f_true_hz;
 	struct adaptive *ad = ctx;
+	if (ad->pl)
+		return tuner_spans(ad, prev, nprev);
 	if (prev && nprev) {
 		size_t n = nprev < ad->cap ? nprev : ad->cap;
 		for (size_t i = 0; i < n; i++)
@@ -215,6 +248,7 @@ static double tuner_adaptive(void *ctx, const hav_twin_out *prev, size_t nprev, 
 static void adaptive_free(struct adaptive *ad)
 {
 	hav_tuner_destroy(ad->tu);
+	hav_pipeline_destroy(ad->pl);
 	hav_xfer_destroy(ad->x);
 	hav_tracker_destroy(ad->tr);
 	free(ad->frames);
@@ -241,9 +275,26 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 		tp.deadband_lf = sim_valve_band;
 	if (sim_valve_hold >= 0.0)
 		tp.deadband_hold_s = sim_valve_hold;
+	ad->tu = hav_tuner_create(&tp);
+	/* havd's set-point before its first span: the nominal switch-off pressure */
+	ad->sp.pressure_pa = tp.actuator.off;
+	if (sim_tuner_span > 0.0) {
+		/* havd's pipeline: every channel, range unknown (the twin's sensor does not
+		 * clip), tracking; the tuner's input from its spans */
+		hav_pipeline_config pc;
+		hav_pipeline_config_default(&pc, s->fs_hz);
+		pc.span_s = sim_tuner_span;
+		pc.track = 1;
+		ad->pl = hav_pipeline_create(&pc);
+		ad->delay = hav_pipeline_xfer_delay_s(ad->pl);
+		if (!ad->frames || !ad->pl || !ad->tu) {
+			adaptive_free(ad);
+			return -1;
+		}
+		return 0;
+	}
 	ad->tr = hav_tracker_create(&tc);
 	ad->x = hav_xfer_create(&xc);
-	ad->tu = hav_tuner_create(&tp);
 	if (!ad->frames || !ad->tr || !ad->x || !ad->tu) {
 		adaptive_free(ad);
 		return -1;

@@ -72,9 +72,11 @@ int sim_nonneg(const char *v, const char *what, double *out, char *err)
 double sim_detune = 0.0;
 double sim_valve_band = -1.0;
 double sim_valve_hold = -1.0;
+double sim_tuner_span = 0.0;
 
-/* The options `run` and `score` share: --seed N, --perturb X, --detune X, --valve-band X and
- * --valve-hold S (the adaptive tuner's, globals). 1 when code was one, 0 when not, -1 with err. */
+/* The options `run` and `score` share: --seed N, --perturb X, --detune X, --valve-band X,
+ * --valve-hold S and --tuner-span S (the adaptive tuner's, globals). 1 when code was one, 0
+ * when not, -1 with err. */
 int sim_common_opt(int code, const char *v, long *seed, double *perturb, char *err)
 {
 	switch (code) {
@@ -94,6 +96,14 @@ int sim_common_opt(int code, const char *v, long *seed, double *perturb, char *e
 	case OPT_VALVE_HOLD:
 		return hav_cli_double(v, "--valve-hold", 0.0, 10.0, &sim_valve_hold, err, ERRLEN) ? -1
 														  : 1;
+	case OPT_TUNER_SPAN:
+		if (hav_cli_double(v, "--tuner-span", 0.0, 1.0, &sim_tuner_span, err, ERRLEN))
+			return -1;
+		if (sim_tuner_span > 0.0 && sim_tuner_span < 0.01) {
+			snprintf(err, ERRLEN, "--tuner-span: %s is neither 0 nor 0.01..1 s", v);
+			return -1;
+		}
+		return 1;
 	default:
 		return 0;
 	}

@@ -33,6 +33,9 @@ static const char *usage_run =
 	"                         least |T(f_op)|) [auto]\n"
 	"  --valve-band X         the adaptive tuner's dead band in log frequency, 0..0.2 [0.015]\n"
 	"  --valve-hold S         ... and its hold for a same-way move after one, s, 0..10 [1]\n"
+	"  --tuner-span S         run the adaptive tuner as havd does: through havd's pipeline,\n"
+	"                         once per span of S s (0.01..1; havd's span_s is 0.1); 0: once\n"
+	"                         per 10-ms block, its own tracker and estimator [0]\n"
 	"  --json                 print a JSON summary (with \"score\": the figures of havsim\n"
 	"                         score for this run)\n";
 

@@ -21,6 +21,9 @@ static const char *usage_score =
 	"                         puts it more than X (log frequency, 0..0.2) off target [0.015]\n"
 	"  --valve-hold S         after a move, a further one the same way waits S s (0..10) unless\n"
 	"                         1.75 bands off or while f_op manoeuvres [1]\n"
+	"  --tuner-span S         score the adaptive tuner as havd runs it: through havd's\n"
+	"                         pipeline, once per span of S s (0.01..1; havd's span_s is 0.1);\n"
+	"                         0: once per 10-ms block, its own tracker and estimator [0]\n"
 	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
 	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
 	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
@@ -328,6 +331,8 @@ int cmd_score(int argc, char **argv)
 			hav_json_num(&j, "valve_band", sim_valve_band);
 		if (sim_valve_hold >= 0.0)
 			hav_json_num(&j, "valve_hold", sim_valve_hold);
+		if (sim_tuner_span > 0.0)
+			hav_json_num(&j, "tuner_span", sim_tuner_span);
 		if (seed >= 0)
 			hav_json_int(&j, "seed", seed);
 		if (noise_seed >= 0)

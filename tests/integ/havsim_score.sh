@@ -14,6 +14,9 @@ grep -q -- "--valve-band" "$tmp/stderr" && ok "bad --valve-band named" || fail "
 expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner magic
 expect_rc 2 score --noise-seed -1
 grep -q -- "--noise-seed" "$tmp/stderr" && ok "bad --noise-seed named" || fail "noise-seed message: $(cat "$tmp/stderr")"
+expect_rc 2 score --tuner-span 0.005
+expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner-span 2
+grep -q -- "--tuner-span" "$tmp/stderr" && ok "bad --tuner-span named" || fail "tuner-span message: $(cat "$tmp/stderr")"
 
 # --noise-seed: the plant from --seed, the noise from --noise-seed (its default: --seed's)
 for a in "4" "4 --noise-seed 4" "4 --noise-seed 5" "5"; do
@@ -97,6 +100,24 @@ printf '[scenario]\nname = stuck\n[run]\nduration = 12\n[drill]\nf_op = 33\njitt
 	--json >"$tmp/out.json" || fail "run stuck"
 check_json "stuck valve: FAULT after the step, for the rest of the run" "0.15 < d['score']['fault_frac'] < 0.35"
 "$PY" -c 'import csv,sys; r=list(csv.reader(open(sys.argv[1]))); p=float(r[-1][3]); sys.exit(0 if abs(p - float(r[701][3])) < 1e-6 else 1)' "$tmp/s.wav.fop.csv" && ok "stuck valve: the effective pressure froze" || fail "stuck valve pressure"
+
+# --tuner-span: the adaptive tuner as havd runs it, through havd's pipeline once per 0.1-s
+# span: it still settles after the steps, and its command (the trace's 5th column; the dead
+# band off, so that it moves often) changes only in the block after a span's end (t = k 0.1 s)
+"$SIM" score --json --scenarios step --fs 5000 --duration-scale 0.5 --tuner-span 0.1 \
+	>"$tmp/out.json" || fail "score --tuner-span 0.1"
+check_json "--tuner-span 0.1: in the JSON; the step settled below 1 dB within 0.5 s" "d['tuner_span'] == 0.1 and d['scenarios']['step']['adaptive']['settle_1db_s'] < 0.5"
+rm -f "$tmp/trace.csv"
+HAVSIM_TRACE="$tmp/trace.csv" "$SIM" score --json --scenarios step --fs 5000 \
+	--duration-scale 0.5 --tuner-span 0.1 --valve-band 0 >/dev/null || fail "score --tuner-span 0.1 --valve-band 0"
+"$PY" -c 'import csv,sys
+r=[x for x in csv.reader(open(sys.argv[1])) if x and x[0][0] in "0123456789"]
+t=[float(x[0]) for x in r]; c=[float(x[4]) for x in r]
+ch=[t[i] for i in range(1, len(r)) if c[i] != c[i - 1]]
+off=[x for x in ch if abs(x / 0.1 - round(x / 0.1)) > 1e-6]
+print("--tuner-span 0.1: %d command changes in %d blocks, %d off a span end%s" % (len(ch), len(r), len(off), (" (first at %.3f s)" % off[0]) if off else ""))
+sys.exit(0 if len(ch) > 50 and not off else 1)' "$tmp/trace.csv" \
+	&& ok "--tuner-span 0.1: the command moves only at the spans' ends" || fail "--tuner-span command cadence"
 
 echo "havsim score integration: $fails failure(s)"
 [ "$fails" -eq 0 ]
