@@ -23,6 +23,7 @@ extra=(${BENCH_TUNER_ARGS:-})
 seeds=${BENCH_TUNER_SEEDS:-$(seq 1 32)}
 spans=${BENCH_TUNER_SPANS:-0 0.1}
 jobs=${BENCH_JOBS:-2}
+case $jobs in [1-9] | [1-9][0-9]) ;; *) echo "bench_tuner_seeds: BENCH_JOBS=$jobs: not 1 to 99"; exit 1 ;; esac
 export SIM T
 
 rc=0
@@ -35,8 +36,9 @@ for span in $spans; do
 	t0=$EPOCHREALTIME
 	# each seed's score into its own file, $jobs at a time; a failed run leaves a .fail
 	for s in $seeds; do echo "$s"; done |
-		xargs -P "$jobs" -I{} sh -c '"$SIM" score --json --seed {} --tuner-span "$0" "$@" \
-			>"$T/{}.json" || : >"$T/{}.fail"' "$span" "${extra[@]}"
+		xargs -P "$jobs" -I{} sh -c 's=$1 sp=$2; shift 2
+			"$SIM" score --json --seed "$s" --tuner-span "$sp" "$@" >"$T/$s.json" ||
+				: >"$T/$s.fail"' sh {} "$span" "${extra[@]}"
 	n=0 bad=""
 	"$PY" bench/tuner_targets.py --line-header
 	for s in $seeds; do

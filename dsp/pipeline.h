@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// The measurement pipeline shared by havd and havreplay: validate -> Wh -> exposure (-> spectrum,
-// tracker, transmissibility as they land), processed in fixed spans, real-time safe.
+// The measurement pipeline shared by havd and havreplay (and havsim's tuner at havd's cadence):
+// validate -> Wh -> exposure (-> spectrum, tracker, transmissibility as they land), processed
+// in fixed spans, real-time safe.
 #ifndef HAV_PIPELINE_H
 #define HAV_PIPELINE_H
 
@@ -57,8 +58,11 @@ typedef struct hav_pipeline hav_pipeline;
  * The settings of the pipeline's transmissibility estimator, the tuner's input (havsim's
  * closed loop takes the same): the estimator's defaults, interleaved frames, and a restart
  * only on a jump of f_op over 12 %. With the estimator's own 5 % a +-10 % wander at 5 Hz/s
- * restarts the averages every ~0.3 s and leaves the estimate invalid a third of the time;
- * the tuner pairs each estimate with a steady span of f_op itself.
+ * restarts the averages every ~0.3 s (valid in 161 of 180 spans of such a wander at 33 Hz,
+ * against 178: tests/test_pipeline.c); the tuner pairs each estimate with a steady span of
+ * f_op itself.
+ * @param xc     receives the settings
+ * @param fs_hz  the pipeline's sample rate, Hz
  */
 void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz);
 
@@ -72,11 +76,13 @@ void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz);
  * havsim's closed loop at havd's cadence: dt the span, f_op and its validity of the span's
  * end, its age from the last tracker estimate's window centre, the transmissibility at f_op,
  * the estimator's delay, the measured pressure, a sensor fault while the span carries
- * HAV_PIPELINE_TUNER_FAULT_FLAGS.
+ * HAV_PIPELINE_TUNER_FAULT_FLAGS. Real-time safe (no allocation, no I/O).
+ * @param b            a span the pipeline reported (config.track)
  * @param t_center_s   in/out: stream time of the last tracker estimate (0 at the start;
  *                     a span without a tracker update keeps it)
- * @param t_delay_s    the estimator's delay (hav_xfer_delay_s of hav_pipeline_xfer_config)
+ * @param t_delay_s    the estimator's delay (hav_pipeline_xfer_delay_s)
  * @param pressure_pa  measured effective pressure, Pa, or NaN (the tuner then models it)
+ * @param in           receives the input (every field set)
  */
 void hav_pipeline_tuner_input(const hav_pipeline_block *b, double *t_center_s, double t_delay_s,
 			      double pressure_pa, hav_tuner_input *in);

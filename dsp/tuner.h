@@ -85,7 +85,9 @@
  */
 
 /*
- * Use (havd's RT thread, havsim's closed loop; one call per block, e.g. 10 ms):
+ * Use (havsim's closed loop, one call per 10-ms block; havd's RT thread and havsim
+ * --tuner-span, one per pipeline span: hav_pipeline_tuner_input fills the input from the
+ * span, and hav_pipeline_restart_xfer is the restart):
  *   create: hav_tuner_params_default(&p, &nominal_plant, &nominal_actuator) (the config's or
  *           the scenario's nominal twin), hav_tuner_create(&p); then hav_tuner_state_load()
  *           of the persisted blob (-ESTALE: made for another absorber; start nominal).

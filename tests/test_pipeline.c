@@ -353,7 +353,9 @@ Test(pipeline, transmissibility_stays_valid_through_a_fast_wander)
 		if (!b[k].xfer.valid)
 			continue;
 		valid++;
-		worst = fmax(worst, fabs(b[k].xfer.mag / 0.4 - 1.0));
+		double e = fabs(b[k].xfer.mag / 0.4 - 1.0);
+		if (isnan(e) || e > worst) /* a NaN is the worst, and stays */
+			worst = e;
 	}
 	cr_log_info("valid in %d of %d spans, worst |H| error %.4f", valid, spans, worst);
 	cr_expect_geq(valid, spans * 95 / 100, "valid in %d of %d spans", valid, spans);
@@ -407,4 +409,32 @@ Test(pipeline, tuner_input_of_a_span)
 		hav_pipeline_tuner_input(&b, &tc, 0.23, NAN, &in);
 		cr_assert_eq(in.faults, (uint32_t)HAV_TUNER_FAULT_SENSOR, "flag 0x%x", faulty[k]);
 	}
+}
+
+/* The estimator's delay: the one its settings give (what the tuner is told), NaN without an
+ * estimator (no tracking, no body channel) or a pipeline. */
+Test(pipeline, xfer_delay_of_its_estimator)
+{
+	hav_xfer_config xc;
+	hav_pipeline_xfer_config(&xc, 10000);
+	hav_xfer *x = hav_xfer_create(&xc);
+	cr_assert_not_null(x);
+	hav_pipeline *p = make_tracking(10000, 0);
+	double d = hav_pipeline_xfer_delay_s(p);
+	HAV_CHECK_DELTA(d, hav_xfer_delay_s(x), 1e-12);
+	cr_assert(d > 0.2 && d < 0.26, "%.4f s (the 5 Hz low-pass and the 0.1 s averages)", d);
+	hav_pipeline_destroy(p);
+	hav_xfer_destroy(x);
+	cr_assert(isnan(hav_pipeline_xfer_delay_s(NULL)));
+	p = make(10000, (1u << HAV_CH_COUNT) - 1, 0); /* no tracking */
+	cr_assert(isnan(hav_pipeline_xfer_delay_s(p)));
+	hav_pipeline_destroy(p);
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, 10000);
+	c.track = 1;
+	c.present = HAV_MASK_HANDLE; /* tracks the handle, no transmissibility */
+	p = hav_pipeline_create(&c);
+	cr_assert_not_null(p);
+	cr_assert(isnan(hav_pipeline_xfer_delay_s(p)));
+	hav_pipeline_destroy(p);
 }

@@ -158,7 +158,8 @@ struct adaptive {
 	hav_tracker *tr;
 	hav_xfer *x;
 	hav_pipeline *pl;         /* --tuner-span: havd's cadence (then no tr, x) */
-	hav_pipeline_block pb[4]; /* the spans one block completes (>= 0.01-s spans: <= 2) */
+	hav_pipeline_block pb[2]; /* the spans one block completes (spans >= a block: <= 1) */
+	int spans;                /* spans the tuner has run on */
 	double t_center, delay;   /* hav_pipeline_tuner_input's state, the estimator's delay */
 	hav_tuner *tu;
 	const hav_twin *twin;
@@ -173,11 +174,12 @@ struct adaptive {
 
 /* havd's cadence: the block through the pipeline, the tuner on each span it completes, the
  * pressure its sensor reads at the block's end (havd: the chunk's); the last set-point holds
- * between spans */
+ * between spans, and before the first the twin keeps its own command (havd commands its twin
+ * only from a span) */
 static double tuner_spans(struct adaptive *ad, const hav_twin_out *prev, size_t nprev)
 {
 	if (!prev || !nprev)
-		return ad->sp.pressure_pa;
+		return ad->spans ? ad->sp.pressure_pa : NAN;
 	size_t n = nprev < ad->cap ? nprev : ad->cap;
 	for (size_t i = 0; i < n; i++)
 		memcpy(ad->frames + HAV_CH_COUNT * i, prev[i].accel, sizeof prev[i].accel);
@@ -193,8 +195,9 @@ static double tuner_spans(struct adaptive *ad, const hav_twin_out *prev, size_t 
 			hav_pipeline_restart_xfer(ad->pl);
 		ad->coh = ad->pb[k].xfer.coh;
 		ad->tmag = ad->pb[k].xfer.valid ? ad->pb[k].xfer.mag : NAN;
+		ad->spans++;
 	}
-	return ad->sp.pressure_pa;
+	return ad->spans ? ad->sp.pressure_pa : NAN;
 }
 
 static double tuner_adaptive(void *ctx, const hav_twin_out *prev, size_t nprev, double fs_hz,
@@ -276,8 +279,9 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 	if (sim_valve_hold >= 0.0)
 		tp.deadband_hold_s = sim_valve_hold;
 	ad->tu = hav_tuner_create(&tp);
-	/* havd's set-point before its first span: the nominal switch-off pressure */
+	/* the set-point before the first call (as havd's before its first span) */
 	ad->sp.pressure_pa = tp.actuator.off;
+	ad->sp.f_op_hz = ad->sp.target_f_i_hz = NAN;
 	if (sim_tuner_span > 0.0) {
 		/* havd's pipeline: every channel, range unknown (the twin's sensor does not
 		 * clip), tracking; the tuner's input from its spans */

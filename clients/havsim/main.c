@@ -97,10 +97,11 @@ int sim_common_opt(int code, const char *v, long *seed, double *perturb, char *e
 		return hav_cli_double(v, "--valve-hold", 0.0, 10.0, &sim_valve_hold, err, ERRLEN) ? -1
 														  : 1;
 	case OPT_TUNER_SPAN:
-		if (hav_cli_double(v, "--tuner-span", 0.0, 1.0, &sim_tuner_span, err, ERRLEN))
+		if (hav_cli_double(v, "--tuner-span", -INFINITY, INFINITY, &sim_tuner_span, err,
+				   ERRLEN))
 			return -1;
-		if (sim_tuner_span > 0.0 && sim_tuner_span < 0.01) {
-			snprintf(err, ERRLEN, "--tuner-span: %s is neither 0 nor 0.01..1 s", v);
+		if (!(sim_tuner_span == 0.0 || (sim_tuner_span >= 0.01 && sim_tuner_span <= 1.0))) {
+			snprintf(err, ERRLEN, "--tuner-span: %s is neither 0 nor 0.01 to 1 s", v);
 			return -1;
 		}
 		return 1;

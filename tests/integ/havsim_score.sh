@@ -14,9 +14,12 @@ grep -q -- "--valve-band" "$tmp/stderr" && ok "bad --valve-band named" || fail "
 expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner magic
 expect_rc 2 score --noise-seed -1
 grep -q -- "--noise-seed" "$tmp/stderr" && ok "bad --noise-seed named" || fail "noise-seed message: $(cat "$tmp/stderr")"
+for v in 0.005 2; do
+	expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner-span $v
+	grep -q -- "--tuner-span: $v is neither 0 nor 0.01 to 1 s" "$tmp/stderr" \
+		&& ok "bad --tuner-span $v named" || fail "tuner-span message: $(cat "$tmp/stderr")"
+done
 expect_rc 2 score --tuner-span 0.005
-expect_rc 2 run --scenario steady --out "$tmp/x.csv" --tuner-span 2
-grep -q -- "--tuner-span" "$tmp/stderr" && ok "bad --tuner-span named" || fail "tuner-span message: $(cat "$tmp/stderr")"
 
 # --noise-seed: the plant from --seed, the noise from --noise-seed (its default: --seed's)
 for a in "4" "4 --noise-seed 4" "4 --noise-seed 5" "5"; do
