@@ -61,7 +61,7 @@ enum sim_opt_code {
 	/* run and score */
 	OPT_SEED, OPT_PERTURB, OPT_DETUNE, OPT_VALVE_BAND, OPT_VALVE_HOLD, OPT_TUNER_SPAN,
 	OPT_SCENARIO, OPT_OUT, OPT_TUNER, OPT_DURATION,
-	OPT_FS, OPT_DRIFT, OPT_SCENARIOS, OPT_DURATION_SCALE, OPT_NOISE_SEED,
+	OPT_FS, OPT_DRIFT, OPT_SCENARIOS, OPT_DURATION_SCALE, OPT_NOISE_SEED, OPT_WARM,
 	/* the plant (sweep and design) */
 	OPT_PORT_DIAMETER, OPT_HOUSING_DIAMETER, OPT_PORT_LENGTH, OPT_DENSITY, OPT_VISCOSITY,
 	OPT_HANDLE_MASS, OPT_HAND_MASS, OPT_DIAPHRAGM_STIFFNESS, OPT_STIFFNESS_SLOPE,
@@ -117,11 +117,21 @@ extern const char *const sim_tuner_name[TUNER_N];
 
 
 /* The truth a scorer (and the oracle) may know: the true twin and the stiffness drift. */
+/* The adaptive tuner's learned state carried from one run to the next, as havd saves it at a
+ * producer's detach and loads it at the next attach (hav_tuner_state_save / _load). */
+struct sim_tuner_state {
+	unsigned char blob[HAV_TUNER_STATE_SIZE];
+	int have; /* blob holds a saved state */
+};
+
 struct truth {
 	hav_twin_params tp;
 	hav_plant_masses m;
 	double drift, drift_period_s; /* relative stiffness drift amplitude, period */
 	const struct sim_plan *plan;  /* the planned tuner's commands (plan.c), or NULL */
+	/* the adaptive tuner starts from state->blob when state->have and leaves its state there
+	 * at the end of a run (a warm start, havsim score --warm); NULL: nominal, nothing kept */
+	struct sim_tuner_state *state;
 };
 
 /* One block of a run, for the scorer. */

@@ -352,6 +352,9 @@ int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner
 		if (adaptive_init(&ad, s, twin) != 0)
 			goto done;
 		have_ad = 1;
+		if (tr->state && tr->state->have &&
+		    hav_tuner_state_load(ad.tu, tr->state->blob, sizeof tr->state->blob) < 0)
+			goto done;
 		tun = (run_tuner){ &ad, tuner_adaptive };
 	} else if (tuner == TUNER_ORACLE) {
 		tun = (run_tuner){ &orc, tuner_oracle };
@@ -465,6 +468,9 @@ int sim_simulate(const hav_scenario *s, const struct truth *tr, enum tuner tuner
 	}
 	if (res)
 		hav_twin_state_get(twin, &res->last);
+	if (have_ad && tr->state)
+		tr->state->have = hav_tuner_state_save(ad.tu, tr->state->blob,
+						       sizeof tr->state->blob) > 0;
 	rc = 0;
 done:
 	if (trace)

@@ -24,6 +24,11 @@ static const char *usage_score =
 	"  --tuner-span S         score the adaptive tuner as havd runs it: through havd's\n"
 	"                         pipeline, once per span of S s (0.01..1; havd's span_s is 0.1);\n"
 	"                         0: once per 10-ms block, its own tracker and estimator [0]\n"
+	"  --warm                 score the adaptive tuner on a warm start: it first runs each\n"
+	"                         scenario once, unscored, on the same plant under another draw\n"
+	"                         of the jitter and noise, and the scored run starts from the\n"
+	"                         state it left (havd saves it at a detach and loads it at the\n"
+	"                         next attach); sweep-25-60's absorbers are designed anew: cold\n"
 	"Runs (seconds at the scale 1): steady 20 (true stiffness drifting +-7 % over the run),\n"
 	"step 30, wander-slow 30 (one period), wander-fast 20, startup 25, sweep-25-60 8 x 6\n"
 	"(one absorber from `havsim design` per drill frequency, its target in the middle of the\n"
@@ -64,6 +69,8 @@ static const char *usage_score =
 
 /* --noise-seed: the drill's and the twin's noise seed apart from the plant's draw (-1: none) */
 static long noise_seed = -1;
+/* --warm: the adaptive tuner scored from the state an earlier session of it left */
+static int warm;
 
 /* The standard scenarios and how the score runs them (see usage_score). */
 static const struct {
@@ -226,8 +233,26 @@ static int score_one(const char *argv0, int si, enum tuner tuner, double fs, dou
 		}
 		tr.plan = &plan;
 	}
+	struct sim_tuner_state ts = { .have = 0 };
+	if (warm && tuner == TUNER_ADAPTIVE) {
+		/* the earlier session: the same scenario and plant under another draw of the drill's
+		 * jitter and the twin's noise, unscored; the scored run starts from its state */
+		hav_scenario w = s;
+		w.drill.seed ^= 0x3c3c3c3cu;
+		w.twin.seed ^= 0x3c3c3c3cu;
+		tr.state = &ts;
+		int wrc = sim_simulate(&w, &tr, tuner, p_set, 0.0, score_set[si].score_from_s, &res,
+				       NULL, NULL);
+		free(res.b);
+		res = (struct sim_result){ 0 };
+		if (wrc != 0 || !ts.have) {
+			snprintf(err, ERRLEN, "%s: the warm-up session failed", score_set[si].name);
+			return -1;
+		}
+	}
 	int simrc = sim_simulate(&s, &tr, tuner, p_set, 0.0, score_set[si].score_from_s, &res,
 				 NULL, NULL);
+	tr.state = NULL;
 	double lag_floor = plan.floor_db, plan_db = plan.plan_db;
 	sim_plan_free(&plan);
 	tr.plan = NULL;
@@ -270,7 +295,8 @@ int cmd_score(int argc, char **argv)
 	static const struct option opts[] = {
 		SIM_HELP_LONGOPTS, SIM_COMMON_LONGOPTS, SIM_LONGOPT("scenarios", OPT_SCENARIOS),
 		SIM_LONGOPT("fs", OPT_FS), SIM_LONGOPT("duration-scale", OPT_DURATION_SCALE),
-		SIM_LONGOPT("noise-seed", OPT_NOISE_SEED), { 0 },
+		SIM_LONGOPT("noise-seed", OPT_NOISE_SEED), { "warm", no_argument, NULL, OPT_WARM },
+		{ 0 },
 	};
 	const char *v;
 	for (int c; (c = sim_getopt(argc, argv, opts, "score", &v, err)) != -1;) {
@@ -289,6 +315,8 @@ int cmd_score(int argc, char **argv)
 		} else if (c == OPT_FS) {
 			if (hav_cli_double(v, "--fs", 2000.0, 50000.0, &fs, err, ERRLEN))
 				return sim_bad(err);
+		} else if (c == OPT_WARM) {
+			warm = 1;
 		} else if (c == OPT_NOISE_SEED) {
 			if (hav_cli_long(v, "--noise-seed", 0, 0x7fffffffL, &noise_seed, err, ERRLEN))
 				return sim_bad(err);
@@ -333,6 +361,8 @@ int cmd_score(int argc, char **argv)
 			hav_json_num(&j, "valve_hold", sim_valve_hold);
 		if (sim_tuner_span > 0.0)
 			hav_json_num(&j, "tuner_span", sim_tuner_span);
+		if (warm)
+			hav_json_int(&j, "warm", 1);
 		if (seed >= 0)
 			hav_json_int(&j, "seed", seed);
 		if (noise_seed >= 0)

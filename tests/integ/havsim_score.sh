@@ -122,5 +122,22 @@ print("--tuner-span 0.1: %d command changes in %d blocks, %d off a span end%s" %
 sys.exit(0 if len(ch) > 50 and not off else 1)' "$tmp/trace.csv" \
 	&& ok "--tuner-span 0.1: the command moves only at the spans' ends" || fail "--tuner-span command cadence"
 
+# --warm: the adaptive tuner starts from the state a first, unscored session on the same
+# plant left (as havd loads it at an attach): a learned map, so a lower mean penalty on steady
+# and step; every other tuner's figures are the cold run's to the digit
+"$SIM" score --json --scenarios steady,step --fs 5000 --duration-scale 0.5 >"$tmp/cold.json" \
+	|| fail "score cold"
+"$SIM" score --json --scenarios steady,step --fs 5000 --duration-scale 0.5 --warm \
+	>"$tmp/warm.json" || fail "score --warm"
+"$PY" -c 'import json,sys; c=json.load(open(sys.argv[1])); w=json.load(open(sys.argv[2]))
+S=("steady","step")
+p=[(c["scenarios"][s]["adaptive"]["penalty_db_mean"], w["scenarios"][s]["adaptive"]["penalty_db_mean"]) for s in S]
+print("adaptive mean penalty cold / warm: " + ", ".join("%s %.4f / %.4f dB" % (s, a, b) for s, (a, b) in zip(S, p)))
+same=all(c["scenarios"][s][t] == w["scenarios"][s][t] for s in S for t in c["scenarios"][s] if t != "adaptive")
+sys.exit(0 if w.get("warm") == 1 and "warm" not in c and same and all(b < a for a, b in p) else 1)' \
+	"$tmp/cold.json" "$tmp/warm.json" \
+	&& ok "--warm: the adaptive tuner from a learned state, the other tuners unchanged" \
+	|| fail "--warm"
+
 echo "havsim score integration: $fails failure(s)"
 [ "$fails" -eq 0 ]
