@@ -22,6 +22,7 @@
 #define LF_FLOOR      (1.0 * G)   /* LF r.m.s. floor for the energy criterion, m/s^2 */
 #define LF_RATIO      2.0         /* "far above" the broadband vibration */
 #define SUB_HZ        100.0       /* sub-block rate of the DC analysis */
+#define PRIME_S       0.1         /* data the DC baseline starts from, s (3 cycles at 33 Hz) */
 #define UNDER_DB      80.0        /* underload: AC peak this far below full scale */
 #define CLIP_FRACTION 0.99        /* a plateau at the channel's extreme: the rail */
 #define CLIP_QUANTA   16.0        /* ... and this many quantisation steps up */
@@ -48,8 +49,10 @@ struct chan {
 	double lp03;          /* 1-pole LP at 0.3 Hz */
 	double lf_ms;         /* mean square of the 0.3-5 Hz band */
 	double ac_ms;         /* mean square of the broadband vibration, per span */
+	double prime_sum, prime_sum2; /* the data before the baseline starts (PRIME_S) */
+	long prime_n;
 	int primed;           /* baseline started */
-	int judged;           /* DC shift judged from the second span on */
+	int judged;           /* DC shift judged from the span after that on */
 };
 
 struct hav_validity {
@@ -57,6 +60,7 @@ struct hav_validity {
 	int nch;
 	double range;
 	long sub_len;
+	long prime_len;       /* PRIME_S of samples */
 	long clip_run, clip_long;
 	long guard_len, guard_left;
 	double a_base, a_lp5, a_lp03, a_lf, a_ac_per_s;
@@ -82,6 +86,7 @@ hav_validity *hav_validity_create(double fs_hz, int nch, double range)
 	v->nch = nch;
 	v->range = range;
 	v->sub_len = lround(fs_hz / SUB_HZ);
+	v->prime_len = lround(fs_hz * PRIME_S);
 	sub_fs = fs_hz / (double)v->sub_len;
 	/* Plateaus: 3 equal samples (0.3 ms above 10 kHz) suffice where the data are fine-grained
 	 * (float), since a continuous signal never repeats exactly; coarse (integer) data must
@@ -318,20 +323,29 @@ static unsigned judge(hav_validity *v, struct chan *c, const struct stats *o, co
 		if (p > 0 && p >= CLIP_FRACTION * c->peak && p >= CLIP_QUANTA * q)
 			f |= HAV_FLAG_CLIPPING;
 	}
-	if (!c->primed) {
-		/* Start the baseline at the first span's mean: a DC-coupled sensor's gravity is
-		 * not a transient, and a whole span averages the percussion out (3 cycles at
-		 * 33 Hz leave < 6 m/s^2 of a 50 m/s^2 fundamental; a 10 ms mean would not). */
-		c->base = c->lp5a = c->lp5b = c->lp03 = mean;
-		c->lf_ms = 0;
-		c->ac_ms = 0;
-		c->primed = 1;
-	}
-	double var = fmax(o->sum2 / (double)n - mean * mean, 0);
-	double a_ac = -expm1(-(double)n / v->fs * v->a_ac_per_s);
-	c->ac_ms = c->ac_ms > 0 ? c->ac_ms + a_ac * (var - c->ac_ms) : var;
 	*under = v->range > 0 &&
 		 fmax(o->hi - mean, mean - o->lo) < v->range * pow(10, -UNDER_DB / 20);
+	double var = fmax(o->sum2 / (double)n - mean * mean, 0);
+	if (!c->primed) {
+		/* Start the baseline at the mean of the first PRIME_S of data (the first span when
+		 * it is longer): a DC-coupled sensor's gravity is not a transient, and 3 cycles at
+		 * 33 Hz average the percussion out (< 6 m/s^2 left of a 50 m/s^2 fundamental); a
+		 * 10-ms span's mean would not, so shorter spans are gathered until then, and the
+		 * DC shift is not judged before. */
+		c->prime_sum += o->sum;
+		c->prime_sum2 += o->sum2;
+		c->prime_n += (long)n;
+		if (c->prime_n < v->prime_len)
+			return f;
+		double m0 = c->prime_sum / (double)c->prime_n;
+		c->base = c->lp5a = c->lp5b = c->lp03 = m0;
+		c->lf_ms = 0;
+		c->ac_ms = fmax(c->prime_sum2 / (double)c->prime_n - m0 * m0, 0);
+		c->primed = 1;
+	} else {
+		double a_ac = -expm1(-(double)n / v->fs * v->a_ac_per_s);
+		c->ac_ms = c->ac_ms > 0 ? c->ac_ms + a_ac * (var - c->ac_ms) : var;
+	}
 	if (c->judged && (fabs(c->base) > DC_LIMIT ||
 			  (c->lf_ms > LF_FLOOR * LF_FLOOR &&
 			   c->lf_ms > LF_RATIO * LF_RATIO * c->ac_ms)))

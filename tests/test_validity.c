@@ -31,18 +31,23 @@ static float peak_of(const float *fr, size_t n)
 	return pk;
 }
 
-/* Run every span; flags[k] of span k. Returns the union. */
-static unsigned run(hav_validity *v, float *fr, size_t n, unsigned *flags)
+/* Run every span of `span` frames; flags[k] of span k. Returns the union. */
+static unsigned run_spans(hav_validity *v, float *fr, size_t n, size_t span, unsigned *flags)
 {
 	unsigned all = 0;
-	for (size_t k = 0; k * SPAN < n; k++) {
-		unsigned f = hav_validity_execute(v, fr + k * SPAN * HAV_CH_COUNT, SPAN,
+	for (size_t k = 0; k * span < n; k++) {
+		unsigned f = hav_validity_execute(v, fr + k * span * HAV_CH_COUNT, span,
 						  HAV_MASK_HANDLE);
 		if (flags)
 			flags[k] = f;
 		all |= f;
 	}
 	return all;
+}
+
+static unsigned run(hav_validity *v, float *fr, size_t n, unsigned *flags)
+{
+	return run_spans(v, fr, n, SPAN, flags);
 }
 
 Test(validity, clean_drill_signal_raises_nothing)
@@ -204,6 +209,34 @@ Test(validity, dc_shift_after_impact_is_flagged)
 	for (int k = 31; k < 50; k++)
 		cr_assert(flags[k] & HAV_FLAG_DC_SHIFT, "span %d (%.1f s) during the shift: %#x", k,
 			  k * 0.1, flags[k]);
+	hav_validity_destroy(v);
+	free(fr);
+}
+
+/* 10-ms spans (havd's shortest [pipeline] span_s), a drill at full amplitude from the first
+ * sample: a span holds a third of a 33-Hz cycle, whose mean is no baseline; the baseline starts
+ * from the first 0.1 s, so nothing is flagged, and the impact's shift still is. */
+Test(validity, short_spans_from_a_running_drill)
+{
+	size_t n = 80000, span = 100;
+	float *fr = drill_frames(n, 1.0, 6);
+	static unsigned flags[800];
+	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+	unsigned all = run_spans(v, fr, n, span, flags);
+	int first = -1;
+	for (int k = 0; k < 800 && first < 0; k++)
+		if (flags[k])
+			first = k;
+	cr_assert_eq(all, 0u, "flagged %#x, first in span %d (%.2f s)", all, first, first * 0.01);
+	for (size_t i = 30000; i < n; i++)
+		fr[i * HAV_CH_COUNT + 2] += (float)(60.0 * exp(-((double)i / FS - 3.0) / 2.0));
+	hav_validity_reset(v);
+	run_spans(v, fr, n, span, flags);
+	for (int k = 0; k < 300; k++)
+		cr_assert_eq(flags[k], 0u, "span %d before the shift flagged %#x", k, flags[k]);
+	for (int k = 310; k < 500; k++)
+		cr_assert(flags[k] & HAV_FLAG_DC_SHIFT, "span %d (%.2f s) during the shift: %#x", k,
+			  k * 0.01, flags[k]);
 	hav_validity_destroy(v);
 	free(fr);
 }
