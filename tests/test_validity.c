@@ -195,20 +195,33 @@ Test(validity, underload_far_below_full_scale)
 }
 
 /* A post-impact piezo baseline offset: 60 m/s^2 decaying with tau 2 s from t = 3 s on z. */
+static void impact_shift(float *fr, size_t n)
+{
+	for (size_t i = 30000; i < n; i++)
+		fr[i * HAV_CH_COUNT + 2] += (float)(60.0 * exp(-((double)i / FS - 3.0) / 2.0));
+}
+
+/* flags[k] of spans of span_s s over impact_shift: none before 3 s, dc_shift from 3.1 to 5 s */
+static void expect_impact_flags(const unsigned *flags, double span_s)
+{
+	int n3 = (int)lround(3.0 / span_s), n31 = (int)lround(3.1 / span_s);
+	int n5 = (int)lround(5.0 / span_s);
+	for (int k = 0; k < n3; k++)
+		cr_assert_eq(flags[k], 0u, "span %d before the shift flagged %#x", k, flags[k]);
+	for (int k = n31; k < n5; k++)
+		cr_assert(flags[k] & HAV_FLAG_DC_SHIFT, "span %d (%.2f s) during the shift: %#x", k,
+			  k * span_s, flags[k]);
+}
+
 Test(validity, dc_shift_after_impact_is_flagged)
 {
 	size_t n = 80000;
 	float *fr = drill_frames(n, 1.0, 6);
 	unsigned flags[80];
-	for (size_t i = 30000; i < n; i++)
-		fr[i * HAV_CH_COUNT + 2] += (float)(60.0 * exp(-((double)i / FS - 3.0) / 2.0));
+	impact_shift(fr, n);
 	hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
 	run(v, fr, n, flags);
-	for (int k = 0; k < 30; k++)
-		cr_assert_eq(flags[k], 0u, "span %d before the shift flagged %#x", k, flags[k]);
-	for (int k = 31; k < 50; k++)
-		cr_assert(flags[k] & HAV_FLAG_DC_SHIFT, "span %d (%.1f s) during the shift: %#x", k,
-			  k * 0.1, flags[k]);
+	expect_impact_flags(flags, 0.1);
 	hav_validity_destroy(v);
 	free(fr);
 }
@@ -228,15 +241,10 @@ Test(validity, short_spans_from_a_running_drill)
 		if (flags[k])
 			first = k;
 	cr_assert_eq(all, 0u, "flagged %#x, first in span %d (%.2f s)", all, first, first * 0.01);
-	for (size_t i = 30000; i < n; i++)
-		fr[i * HAV_CH_COUNT + 2] += (float)(60.0 * exp(-((double)i / FS - 3.0) / 2.0));
+	impact_shift(fr, n);
 	hav_validity_reset(v);
 	run_spans(v, fr, n, span, flags);
-	for (int k = 0; k < 300; k++)
-		cr_assert_eq(flags[k], 0u, "span %d before the shift flagged %#x", k, flags[k]);
-	for (int k = 310; k < 500; k++)
-		cr_assert(flags[k] & HAV_FLAG_DC_SHIFT, "span %d (%.2f s) during the shift: %#x", k,
-			  k * 0.01, flags[k]);
+	expect_impact_flags(flags, 0.01);
 	hav_validity_destroy(v);
 	free(fr);
 }
