@@ -325,7 +325,6 @@ static unsigned judge(hav_validity *v, struct chan *c, const struct stats *o, co
 	}
 	*under = v->range > 0 &&
 		 fmax(o->hi - mean, mean - o->lo) < v->range * pow(10, -UNDER_DB / 20);
-	double var = fmax(o->sum2 / (double)n - mean * mean, 0);
 	if (!c->primed) {
 		/* Start the baseline at the mean of the first PRIME_S of data (the first span when
 		 * it is longer): a DC-coupled sensor's gravity is not a transient, and 3 cycles at
@@ -344,6 +343,7 @@ static unsigned judge(hav_validity *v, struct chan *c, const struct stats *o, co
 		c->primed = 1;
 	} else {
 		double a_ac = -expm1(-(double)n / v->fs * v->a_ac_per_s);
+		double var = fmax(o->sum2 / (double)n - mean * mean, 0);
 		c->ac_ms = c->ac_ms > 0 ? c->ac_ms + a_ac * (var - c->ac_ms) : var;
 	}
 	if (c->judged && (fabs(c->base) > DC_LIMIT ||

@@ -264,13 +264,6 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 	ad->axis = s->twin.working_axis;
 	ad->cap = (size_t)ceil(s->fs_hz * BLOCK_S) + 1;
 	ad->frames = malloc(HAV_CH_COUNT * ad->cap * sizeof *ad->frames);
-	hav_tracker_config tc;
-	hav_tracker_config_default(&tc, s->fs_hz);
-	tc.stride = HAV_CH_COUNT;
-	/* havd's estimator; the fundamental only (each harmonic's estimate is its own) */
-	hav_xfer_config xc;
-	hav_pipeline_xfer_config(&xc, s->fs_hz);
-	xc.n_harm = 1;
 	hav_tuner_params tp;
 	hav_tuner_params_default(&tp, &s->twin.plant, &s->twin.actuator);
 	tp.detune = sim_detune;
@@ -290,16 +283,19 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 		pc.span_s = sim_tuner_span;
 		pc.track = 1;
 		ad->pl = hav_pipeline_create(&pc);
-		ad->delay = hav_pipeline_xfer_delay_s(ad->pl);
-		if (!ad->frames || !ad->pl || !ad->tu) {
-			adaptive_free(ad);
-			return -1;
-		}
-		return 0;
+		ad->delay = hav_pipeline_xfer_delay_s(ad->pl); /* NaN without one */
+	} else {
+		hav_tracker_config tc;
+		hav_tracker_config_default(&tc, s->fs_hz);
+		tc.stride = HAV_CH_COUNT;
+		/* havd's estimator; the fundamental only (each harmonic's estimate is its own) */
+		hav_xfer_config xc;
+		hav_pipeline_xfer_config(&xc, s->fs_hz);
+		xc.n_harm = 1;
+		ad->tr = hav_tracker_create(&tc);
+		ad->x = hav_xfer_create(&xc);
 	}
-	ad->tr = hav_tracker_create(&tc);
-	ad->x = hav_xfer_create(&xc);
-	if (!ad->frames || !ad->tr || !ad->x || !ad->tu) {
+	if (!ad->frames || !ad->tu || (sim_tuner_span > 0.0 ? !ad->pl : !ad->tr || !ad->x)) {
 		adaptive_free(ad);
 		return -1;
 	}
