@@ -37,6 +37,7 @@ void hav_pipeline_config_default(hav_pipeline_config *c, double fs_hz)
 	c->fs_hz = fs_hz;
 	c->present = (1u << HAV_CH_COUNT) - 1;
 	c->span_s = 0.1;
+	c->working_axis = 2;
 }
 
 void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz)
@@ -72,7 +73,8 @@ hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 
 	if (!c || !isfinite(c->fs_hz) || c->fs_hz < HAV_WH_FS_MIN || !isfinite(c->range) ||
 	    c->range < 0 || !(c->present & HAV_MASK_HANDLE) ||
-	    (c->present & ~((1u << HAV_CH_COUNT) - 1)) || !(c->span_s >= 0.01 && c->span_s <= 1)) {
+	    (c->present & ~((1u << HAV_CH_COUNT) - 1)) || !(c->span_s >= 0.01 && c->span_s <= 1) ||
+	    c->working_axis < 0 || c->working_axis > 2) {
 		errno = EINVAL;
 		return NULL;
 	}
@@ -105,9 +107,13 @@ hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 	}
 	if (c->track) {
 		/* PHYSICS.md §5: the drill body's working axis carries the percussion cleanly;
-		 * without a body sensor, the handle's. */
-		static const int pref[] = { HAV_CH_BODY_Z, HAV_CH_BODY_X, HAV_CH_BODY_Y,
-					    HAV_CH_Z, HAV_CH_X, HAV_CH_Y };
+		 * without a body sensor, the handle's; an absent axis gives way to the next one
+		 * (z, x, y for the working axis z) */
+		int pref[6];
+		for (int i = 0; i < 3; i++) {
+			pref[i] = HAV_CH_BODY_X + (c->working_axis + i) % 3;
+			pref[3 + i] = HAV_CH_X + (c->working_axis + i) % 3;
+		}
 		for (int i = 0; i < 6 && p->trk_ch < 0; i++)
 			if (c->present & (1u << pref[i]))
 				p->trk_ch = pref[i];

@@ -29,10 +29,15 @@ typedef struct hav_pipeline_config {
 	double spectrum_tau_s; /**< 0: average over the whole stream (replay); > 0: exponential
 				    with this time constant, s (a live view) */
 	int track;         /**< 1: operating-frequency tracker and body->handle transmissibility */
+	int working_axis;  /**< 0..2: x, y, z, the axis through the absorber (the percussion's):
+			    *   the tracker follows the body's (the handle's without a body sensor),
+			    *   the transmissibility is its body->handle; an absent axis gives way
+			    *   to the next (2) */
 	const char *wisdom_path; /**< FFTW wisdom file for the planners, or NULL */
 } hav_pipeline_config;
 
-/** Defaults: span 0.1 s, all six channels, range unknown, no spectrum, no tracking. */
+/** Defaults: span 0.1 s, all six channels, range unknown, no spectrum, no tracking, working
+ * axis z. */
 void hav_pipeline_config_default(hav_pipeline_config *c, double fs_hz);
 
 /** What one processed span yields (a cumulative snapshot plus the span's own facts). */

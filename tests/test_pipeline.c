@@ -31,6 +31,16 @@ static hav_pipeline *make(double fs, unsigned present, double range)
 	return p;
 }
 
+/* a drill at a fixed f_op without cycle jitter on the body, handle_gain of it on the handle */
+static float *unjittered_frames(double fs, size_t n, double f_op, double handle_gain)
+{
+	hav_drill_profile dp;
+	hav_drill_profile_default(&dp, fs, 12);
+	dp.f_op_hz = f_op;
+	dp.jitter = 0;
+	return hav_test_profile_frames(&dp, n, handle_gain, 1.0);
+}
+
 /* a pipeline of every channel that tracks f_op (and draws the spectrum when asked) */
 static hav_pipeline *make_tracking(double fs, int spectrum)
 {
@@ -264,6 +274,14 @@ Test(pipeline, bad_config)
 	cr_assert_null(hav_pipeline_create(&c));
 	c.range = NAN;
 	cr_assert_null(hav_pipeline_create(&c));
+	hav_pipeline_config_default(&c, 10000);
+	c.track = 1;
+	c.working_axis = 3;
+	errno = 0;
+	cr_assert_null(hav_pipeline_create(&c), "working axis 3");
+	cr_assert_eq(errno, EINVAL);
+	c.working_axis = -1;
+	cr_assert_null(hav_pipeline_create(&c), "working axis -1");
 	hav_pipeline_destroy(NULL);
 }
 
@@ -274,11 +292,7 @@ Test(pipeline, tracks_the_body_and_bands_carry_the_weighted_energy)
 	 * reads the scale. */
 	const double fs = 10000;
 	const size_t n = 100000;
-	hav_drill_profile dp;
-	hav_drill_profile_default(&dp, fs, 12);
-	dp.f_op_hz = 41.0;
-	dp.jitter = 0;
-	float *fr = hav_test_profile_frames(&dp, n, 0.4, 1.0);
+	float *fr = unjittered_frames(fs, n, 41.0, 0.4);
 	hav_pipeline *p = make_tracking(fs, 1);
 	cr_assert_eq(hav_pipeline_track_channel(p), HAV_CH_BODY_Z);
 	static hav_pipeline_block b[100];
@@ -303,6 +317,68 @@ Test(pipeline, tracks_the_body_and_bands_carry_the_weighted_energy)
 	hav_exposure_get(hav_pipeline_exposure(p), &r);
 	/* the drill's weighted energy below 5.6 Hz and above 1.4 kHz is small: 3 % states it */
 	HAV_CHECK_REL(sqrt(e), r.ahv, 0.03);
+	hav_pipeline_destroy(p);
+	free(fr);
+}
+
+/* The working axis (the absorber's) chooses the tracked channel and the transmissibility's: a
+ * drill mounted with its percussion along x (the default profile's z content on x, and back),
+ * the handle 0.4 of the body on x and 0.9 on y and z. With working axis x the tracker follows
+ * body x and H1 reads 0.4; with the default z it follows body z and reads z's 0.9; y, body y.
+ * Without a body x the tracker falls back to the next axis (y), the response stays the
+ * handle's x. */
+Test(pipeline, working_axis_chooses_the_channels)
+{
+	const double fs = 10000;
+	const size_t n = 60000;
+	float *fr = unjittered_frames(fs, n, 37.0, 1.0);
+	for (size_t i = 0; i < n; i++) {
+		float *f = fr + i * HAV_CH_COUNT, x = f[HAV_CH_BODY_X];
+		f[HAV_CH_BODY_X] = f[HAV_CH_BODY_Z];
+		f[HAV_CH_BODY_Z] = x;
+		f[HAV_CH_X] = 0.4f * f[HAV_CH_BODY_X];
+		f[HAV_CH_Y] = 0.9f * f[HAV_CH_BODY_Y];
+		f[HAV_CH_Z] = 0.9f * f[HAV_CH_BODY_Z];
+	}
+	static const struct {
+		int axis;
+		unsigned present;
+		int track_ch;
+		double mag;
+	} cases[] = {
+		{ 0, 0x3f, HAV_CH_BODY_X, 0.4 },
+		{ 2, 0x3f, HAV_CH_BODY_Z, 0.9 },
+		{ 1, 0x3f, HAV_CH_BODY_Y, 0.9 },
+	};
+	static hav_pipeline_block b[60];
+	for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+		hav_pipeline_config c;
+		hav_pipeline_config_default(&c, fs);
+		c.track = 1;
+		c.present = cases[k].present;
+		c.working_axis = cases[k].axis;
+		hav_pipeline *p = hav_pipeline_create(&c);
+		cr_assert_not_null(p);
+		cr_assert_eq(hav_pipeline_track_channel(p), cases[k].track_ch, "axis %d",
+			     cases[k].axis);
+		cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 60), 60u);
+		if (cases[k].axis == 0) {
+			cr_assert(b[59].f_op_valid, "f_op from body x");
+			HAV_CHECK_DELTA(b[59].f_op_hz, 37.0, 0.05);
+		}
+		cr_assert(b[59].xfer.valid, "axis %d: T valid", cases[k].axis);
+		HAV_CHECK_REL(b[59].xfer.mag, cases[k].mag, 0.02);
+		hav_pipeline_destroy(p);
+	}
+	/* without body x: the tracker on body y (the next), the response on handle x */
+	hav_pipeline_config c;
+	hav_pipeline_config_default(&c, fs);
+	c.track = 1;
+	c.working_axis = 0;
+	c.present = 0x3f & ~(1u << HAV_CH_BODY_X);
+	hav_pipeline *p = hav_pipeline_create(&c);
+	cr_assert_not_null(p);
+	cr_assert_eq(hav_pipeline_track_channel(p), HAV_CH_BODY_Y);
 	hav_pipeline_destroy(p);
 	free(fr);
 }

@@ -282,6 +282,7 @@ static int adaptive_init(struct adaptive *ad, const hav_scenario *s, const hav_t
 		hav_pipeline_config_default(&pc, s->fs_hz);
 		pc.span_s = sim_tuner_span;
 		pc.track = 1;
+		pc.working_axis = ad->axis;
 		ad->pl = hav_pipeline_create(&pc);
 		ad->delay = hav_pipeline_xfer_delay_s(ad->pl); /* NaN without one */
 	} else {

@@ -4,7 +4,8 @@
 # idle/switched_off (stiff), then TRACKING with the measured |T(f_op)| in the notch (< 0.6, and
 # about the rigid handle's 1, < 1.05, if switched on while collaring); manual commands; the
 # learned state
-# is saved at SIGTERM, loaded at the next start, and a torn or corrupt state file is ignored.
+# is saved at SIGTERM, loaded at the next start, and a torn or corrupt state file is ignored;
+# the [absorber] plant's working axis chooses the channels tracked.
 . "$(dirname "$0")/havd_common.bash"
 
 mono() { "$PYTHON" -c 'import time; print(time.monotonic_ns())'; }
@@ -171,6 +172,41 @@ sleep 0.5
 [ -s "$HAV_STATE_DIR/tuner-rig-1.state" ] || fail "no state file for the stream after its detach"
 stop_havd
 grep -q "rig-1: no learned tuner state yet" "$T/havd.log" || fail "stream tuner not made"
+
+# the absorber's working axis ([twin] working_axis of the [absorber] plant) is the axis havd
+# tracks and reads T on: a drill mounted along x with nothing on z is tracked with
+# working_axis = x, and not with the default z
+sed -e 's/^name = steady/name = steady-x/' -e 's/^jitter = 0.02/jitter = 0.02\naxis_gain = 1,0.3,0/' \
+	scenarios/steady.ini >"$T/steady-x.ini"
+printf '[twin]\nworking_axis = x\n' >>"$T/steady-x.ini"
+sed -e '/^working_axis/d' "$T/steady-x.ini" >"$T/steady-xz.ini"
+"$HAV_BIN/havsim" run --scenario "$T/steady-x.ini" --duration 5 --tuner stiff --out "$T/rec-x.wav" \
+	>/dev/null || fail "havsim run (x)"
+for axis in x z; do
+	plant="$T/steady-x.ini"
+	[ "$axis" = z ] && plant="$T/steady-xz.ini"
+	printf '[daemon]\ndevice_id = tunedrill\nsim = off\n[absorber]\nplant = %s\n' "$plant" \
+		>"$T/axis.conf"
+	: >"$T/havd.log"
+	start_havd --config "$T/axis.conf"
+	"$FEED" --device rig-x --file "$T/rec-x.wav" --seconds 5 >"$T/feed.json" 2>&1 &
+	FP=$!
+	modes=""
+	for _ in $(seq 25); do
+		sp=$("$HAV_BIN/havctl" echo setpoint --device rig-x --json --count 1 --timeout 1 \
+			2>/dev/null) || true
+		[ -n "$sp" ] && modes="$modes $(jget "$sp" 'o["mode"]')"
+		sleep 0.2
+	done
+	wait "$FP" || fail "havfeed ($axis): $(cat "$T/feed.json")"
+	stop_havd
+	echo "working axis $axis: modes$modes"
+	case "$axis:$modes" in
+	x:*tracking*) ;;
+	x:*) fail "working axis x: never tracking:$modes" ;;
+	z:*tracking* | z:*hold*) fail "working axis z tracked a drill with nothing on z:$modes" ;;
+	esac
+done
 
 # an unknown scenario is a configuration error (exit 2, naming the key)
 printf '[sim]\nscenario = no-such-scenario\n' >"$T/bad.conf"
