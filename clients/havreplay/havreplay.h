@@ -23,6 +23,7 @@ struct rp_options {
 	double exposure_s;       /* --exposure-time, s; < 0 = the recording's duration */
 	double span_s;           /* --span, s */
 	int json, bands, track;  /* --json, --bands, --track */
+	int working_axis;        /* --working-axis: 0..2 (x, y, z); -1: not given (z) */
 	const char *wisdom;      /* --wisdom FILE, or NULL */
 	const char *plot;        /* --plot OUT.svg|png, or NULL */
 	/* --to-daemon */

@@ -98,6 +98,8 @@ static hav_pipeline *pipeline_for(const struct rp_options *o, const hav_recordin
 	pc.span_s = o->span_s;
 	pc.spectrum = o->bands || o->plot;
 	pc.track = o->track || o->plot;
+	if (o->working_axis >= 0)
+		pc.working_axis = o->working_axis;
 	pc.wisdom_path = o->wisdom;
 	pc.present = 0;
 	for (int c = 0; c < HAV_CH_COUNT; c++)

@@ -29,8 +29,10 @@ static void usage(FILE *f)
 	      "                       (default: the recording's duration)\n"
 	      "  --span S             processing block and validity granularity, s (default 0.1)\n"
 	      "  --bands              one-third-octave band r.m.s. (unweighted and Wh), 6.3-1250 Hz\n"
-	      "  --track              operating-frequency track (body z, else handle z) and the\n"
-	      "                       body->handle transmissibility at f_op\n"
+	      "  --track              operating-frequency track (body z, else handle z; see\n"
+	      "                       --working-axis) and the body->handle transmissibility at f_op\n"
+	      "  --working-axis A     x, y or z: the absorber's axis, which the track follows (its\n"
+	      "                       body channel, else the handle's) and T is read on (default z)\n"
 	      "  --wisdom FILE        FFTW wisdom file (read, planned with FFTW_MEASURE, saved)\n"
 	      "  --plot OUT.svg|png   draw the bands, a_hv over time against EAV/ELV, the f_op track\n"
 	      "  --json               print one JSON object instead of the summary\n"
@@ -70,6 +72,17 @@ static int take(struct rp_options *o, int opt, char *err, size_t errlen)
 	case 'j': o->json = 1; return 0;
 	case 'B': o->bands = 1; return 0;
 	case 'T': o->track = 1; return 0;
+	case 'A': {
+		for (int a = 0; a < 3; a++)
+			if (optarg[0] == "xyz"[a] && !optarg[1]) {
+				o->working_axis = a;
+				return 0;
+			}
+		char q[64];
+		snprintf(err, errlen, "--working-axis: \"%s\" is not x, y or z",
+			 hav_cli_quote(optarg, q, sizeof q));
+		return -EINVAL;
+	}
 	case 'W': o->wisdom = optarg; return 0;
 	case 'P': o->plot = optarg; return hav_plot_check_path(optarg, err, errlen);
 	case 'D': o->to_daemon = 1; o->socket = optarg; return 0;
@@ -95,6 +108,7 @@ int rp_parse(int argc, char **argv, struct rp_options *o)
 		{ "json", no_argument, NULL, 'j' },
 		{ "bands", no_argument, NULL, 'B' },
 		{ "track", no_argument, NULL, 'T' },
+		{ "working-axis", required_argument, NULL, 'A' },
 		{ "wisdom", required_argument, NULL, 'W' },
 		{ "plot", required_argument, NULL, 'P' },
 		{ "to-daemon", optional_argument, NULL, 'D' },
@@ -112,6 +126,7 @@ int rp_parse(int argc, char **argv, struct rp_options *o)
 	o->exposure_s = -1;
 	o->span_s = 0.1;
 	o->speed = 1.0;
+	o->working_axis = -1;
 	/* getopt prints its own line for an unknown option or a missing value, then the usage */
 	while ((opt = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
 		if (opt == 'h') {
@@ -139,6 +154,12 @@ int rp_parse(int argc, char **argv, struct rp_options *o)
 	if (!o->to_daemon && (o->loop || o->device || o->operator_id)) {
 		fprintf(stderr, "havreplay: --%s needs --to-daemon\n",
 			o->loop ? "loop" : o->device ? "device-id" : "operator");
+		return HAV_EXIT_USAGE;
+	}
+	if (o->working_axis >= 0 && (o->to_daemon || !(o->track || o->plot))) {
+		fprintf(stderr, "havreplay: --working-axis %s\n", o->to_daemon
+			? "is not for --to-daemon (havd takes it from its [absorber] plant)"
+			: "needs --track or --plot");
 		return HAV_EXIT_USAGE;
 	}
 	if (o->operator_id && !hav_operator_id_valid(o->operator_id)) {

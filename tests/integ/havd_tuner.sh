@@ -176,14 +176,11 @@ grep -q "rig-1: no learned tuner state yet" "$T/havd.log" || fail "stream tuner 
 # the absorber's working axis ([twin] working_axis of the [absorber] plant) is the axis havd
 # tracks and reads T on: a drill mounted along x with nothing on z is tracked with
 # working_axis = x, and not with the default z
-sed -e 's/^name = steady/name = steady-x/' -e 's/^jitter = 0.02/jitter = 0.02\naxis_gain = 1,0.3,0/' \
-	scenarios/steady.ini >"$T/steady-x.ini"
-printf '[twin]\nworking_axis = x\n' >>"$T/steady-x.ini"
-sed -e '/^working_axis/d' "$T/steady-x.ini" >"$T/steady-xz.ini"
-"$HAV_BIN/havsim" run --scenario "$T/steady-x.ini" --duration 5 --tuner stiff --out "$T/rec-x.wav" \
-	>/dev/null || fail "havsim run (x)"
+sed -e '/^working_axis/d' tests/support/steady-x.ini >"$T/steady-xz.ini"
+"$HAV_BIN/havsim" run --scenario tests/support/steady-x.ini --duration 5 --tuner stiff \
+	--out "$T/rec-x.wav" >/dev/null || fail "havsim run (x)"
 for axis in x z; do
-	plant="$T/steady-x.ini"
+	plant="$PWD/tests/support/steady-x.ini"
 	[ "$axis" = z ] && plant="$T/steady-xz.ini"
 	printf '[daemon]\ndevice_id = tunedrill\nsim = off\n[absorber]\nplant = %s\n' "$plant" \
 		>"$T/axis.conf"

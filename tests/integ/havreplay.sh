@@ -169,6 +169,23 @@ PYEOF
 [ ! -s "$T/tone.err" ] || fail "--plot of a steady tone said: $(cat "$T/tone.err")"
 head -c 8 "$T/tone.png" | od -An -c | grep -q "P   N   G" || fail "tone.png is not a PNG"
 
+# --working-axis: a drill mounted along x with nothing on z (tests/support/steady-x.ini) is
+# tracked on body x and its T read there; by default (z) nothing is found
+"$HAV_BIN/havsim" run --scenario tests/support/steady-x.ini --duration 3 --tuner stiff \
+	--out "$T/x.wav" > /dev/null
+"$R" --json --track "$T/x.wav" > "$T/xz.json"
+"$R" --json --track --working-axis x "$T/x.wav" > "$T/xx.json"
+$PY - "$T/xz.json" "$T/xx.json" <<'PYEOF' || fail "--working-axis"
+import json, sys
+z, x = (json.load(open(f)) for f in sys.argv[1:3])
+assert z["track_axis"] == "body_z" and z["f_op_hz"] is None, z["track_axis"]
+assert not z["transmissibility"]["valid"], z["transmissibility"]
+assert x["track_axis"] == "body_x" and abs(x["f_op_hz"] - 33) < 0.5, (x["track_axis"], x["f_op_hz"])
+assert x["transmissibility"]["valid"], x["transmissibility"]
+print("working axis x: f_op %.2f Hz on body_x, |T| %.3f; z: no f_op" %
+      (x["f_op_hz"], x["transmissibility"]["mag"]))
+PYEOF
+
 # 8. bad input: exit 2, one line on stderr naming the place, nothing on stdout
 bad() { # expected-stderr-regex file [options...]
 	local want=$1; shift
@@ -219,5 +236,9 @@ bad "expected one FILE"
 bad "x.pdf: unknown extension" --plot "$T/x.pdf" "$T/rec.wav"
 bad '^havreplay: --exposure-time: "0s" is not a positive duration' --exposure-time 0s "$T/rec.wav"
 bad "expected one FILE" "$T/rec.wav" "$T/rec.csv"
+bad '^havreplay: --working-axis: "w" is not x, y or z$' --track --working-axis w "$T/rec.wav"
+bad '^havreplay: --working-axis needs --track or --plot$' --working-axis x "$T/rec.wav"
+bad '^havreplay: --working-axis: "z\\x0ax" is not x, y or z$' --track --working-axis "$(printf 'z\nx')" "$T/rec.wav"
+bad 'is not for --to-daemon' --to-daemon --working-axis x "$T/rec.wav"
 "$R" --help | grep -q -- "--exposure-time" || fail "--help"
 echo "havreplay integration: ok"
