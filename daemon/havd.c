@@ -333,7 +333,7 @@ static int slot_prepare(struct havd *d, hav_slot *sl, double fs, double range,
 	pc.present = present;
 	pc.span_s = d->cfg.span_s;
 	pc.track = 1;          /* f_op and body->handle transmissibility */
-	pc.working_axis = nominal ? nominal->working_axis : 2; /* the plant's, as the tuner's */
+	pc.working_axis = nominal->working_axis; /* the absorber's, as the tuner's */
 	pc.spectrum = 0;       /* the engine runs the spectrum off the span path (engine.h) */
 	sl->pl = hav_pipeline_create(&pc);
 	if (!sl->pl)

@@ -23,7 +23,8 @@ struct hav_pipeline {
 	hav_tracker *trk;
 	hav_xfer *xf;
 	int trk_ch;                /* slot the tracker follows */
-	int resp_ch;               /* handle slot of the transmissibility (working axis) */
+	int ref_ch, resp_ch;       /* body and handle slots of the transmissibility (the working
+				    * axis's), -1 without one */
 	hav_tracker_estimate last;
 	uint64_t index;
 	uint64_t frames_done;
@@ -95,7 +96,7 @@ hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 	p->exp = hav_exposure_create(c->fs_hz);
 	if (!p->valid || !p->exp)
 		goto nomem;
-	p->trk_ch = p->resp_ch = -1;
+	p->trk_ch = p->ref_ch = p->resp_ch = -1;
 	if (c->spectrum) {
 		hav_spectrum_config sc;
 		hav_spectrum_config_default(&sc, c->fs_hz, 3);
@@ -106,32 +107,33 @@ hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
 			goto fail;
 	}
 	if (c->track) {
-		/* PHYSICS.md §5: the drill body's working axis carries the percussion cleanly;
-		 * without a body sensor, the handle's; an absent axis gives way to the next one
-		 * (z, x, y for the working axis z) */
-		int pref[6];
-		for (int i = 0; i < 3; i++) {
-			pref[i] = HAV_CH_BODY_X + (c->working_axis + i) % 3;
-			pref[3 + i] = HAV_CH_X + (c->working_axis + i) % 3;
+		/* PHYSICS.md §5: the drill body's working axis carries the percussion cleanly. The
+		 * tracker takes the first present of the body's working axis, its other axes, then
+		 * the handle's in the same order; the transmissibility is the absorber's, the
+		 * working axis's body -> handle, and only when both are present. */
+		for (int i = 0; i < 6 && p->trk_ch < 0; i++) {
+			int ch = (i < 3 ? HAV_CH_BODY_X : HAV_CH_X) + (c->working_axis + i) % 3;
+			if (c->present & (1u << ch))
+				p->trk_ch = ch;
 		}
-		for (int i = 0; i < 6 && p->trk_ch < 0; i++)
-			if (c->present & (1u << pref[i]))
-				p->trk_ch = pref[i];
-		for (int i = 3; i < 6 && p->resp_ch < 0; i++)
-			if (c->present & (1u << pref[i]))
-				p->resp_ch = pref[i];
+		int ref = HAV_CH_BODY_X + c->working_axis, resp = HAV_CH_X + c->working_axis;
+		if ((c->present & (1u << ref)) && (c->present & (1u << resp))) {
+			p->ref_ch = ref;
+			p->resp_ch = resp;
+		}
 		hav_tracker_config tc;
 		hav_tracker_config_default(&tc, c->fs_hz);
 		tc.stride = HAV_CH_COUNT;
 		tc.wisdom_path = c->wisdom_path;
 		if (!(p->trk = hav_tracker_create(&tc)))
 			goto fail;
-		if (c->present & HAV_MASK_BODY) {
+		if ((c->present & HAV_MASK_BODY) &&
+		    !(p->body_valid = hav_validity_create(c->fs_hz, HAV_CH_COUNT, c->range)))
+			goto fail;
+		if (p->resp_ch >= 0) {
 			hav_xfer_config xc;
 			hav_pipeline_xfer_config(&xc, c->fs_hz);
-			p->xf = hav_xfer_create(&xc);
-			p->body_valid = hav_validity_create(c->fs_hz, HAV_CH_COUNT, c->range);
-			if (!p->xf || !p->body_valid)
+			if (!(p->xf = hav_xfer_create(&xc)))
 				goto fail;
 		}
 		hav_tracker_last(p->trk, &p->last);
@@ -220,7 +222,7 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 			/* follow the tracker; a body fault or a lost lock freezes the averages */
 			hav_xfer_set_frequency(p->xf, p->last.valid && !(bflags & ~(unsigned)HAV_FLAG_GUARD)
 							      ? p->last.f_hz : NAN);
-			hav_xfer_execute(p->xf, p->span + p->trk_ch, p->span + p->resp_ch, n);
+			hav_xfer_execute(p->xf, p->span + p->ref_ch, p->span + p->resp_ch, n);
 		}
 	}
 
@@ -301,6 +303,11 @@ const hav_spectrum *hav_pipeline_spectrum(const hav_pipeline *p)
 int hav_pipeline_track_channel(const hav_pipeline *p)
 {
 	return p->trk ? p->trk_ch : -1;
+}
+
+int hav_pipeline_xfer_channel(const hav_pipeline *p)
+{
+	return p->xf ? p->resp_ch : -1;
 }
 
 hav_exposure *hav_pipeline_exposure(hav_pipeline *p)

@@ -30,9 +30,9 @@ typedef struct hav_pipeline_config {
 				    with this time constant, s (a live view) */
 	int track;         /**< 1: operating-frequency tracker and body->handle transmissibility */
 	int working_axis;  /**< 0..2: x, y, z, the axis through the absorber (the percussion's):
-			    *   the tracker follows the body's (the handle's without a body sensor),
-			    *   the transmissibility is its body->handle; an absent axis gives way
-			    *   to the next (2) */
+			    *   the tracker follows the body's (an absent axis gives way to the
+			    *   next, then to the handle's), the transmissibility is its
+			    *   body->handle, none when either is absent (2) */
 	const char *wisdom_path; /**< FFTW wisdom file for the planners, or NULL */
 } hav_pipeline_config;
 
@@ -118,8 +118,12 @@ void hav_pipeline_restart_xfer(hav_pipeline *p);
 double hav_pipeline_xfer_delay_s(const hav_pipeline *p);
 /** The spectrum (config.spectrum), or NULL: read it only between execute calls. */
 const hav_spectrum *hav_pipeline_spectrum(const hav_pipeline *p);
-/** Slot of the channel the tracker follows (body z, else the handle's), or -1 without it. */
+/** Slot of the channel the tracker follows (the body's working axis, else the body's next
+ *  present axis, else the handle's in the same order), or -1 without a tracker. */
 int hav_pipeline_track_channel(const hav_pipeline *p);
+/** Handle slot of the transmissibility (the working axis's; its body slot is the same axis's),
+ *  or -1 without one (no tracking, or either end of the working axis absent). */
+int hav_pipeline_xfer_channel(const hav_pipeline *p);
 /** The exposure accumulator (to save and restore the dose). */
 hav_exposure *hav_pipeline_exposure(hav_pipeline *p);
 /** Time each validity flag was raised so far, s, indexed by flag bit. */

@@ -281,7 +281,9 @@ Test(pipeline, bad_config)
 	cr_assert_null(hav_pipeline_create(&c), "working axis 3");
 	cr_assert_eq(errno, EINVAL);
 	c.working_axis = -1;
+	errno = 0;
 	cr_assert_null(hav_pipeline_create(&c), "working axis -1");
+	cr_assert_eq(errno, EINVAL);
 	hav_pipeline_destroy(NULL);
 }
 
@@ -323,63 +325,59 @@ Test(pipeline, tracks_the_body_and_bands_carry_the_weighted_energy)
 
 /* The working axis (the absorber's) chooses the tracked channel and the transmissibility's: a
  * drill mounted with its percussion along x (the default profile's z content on x, and back),
- * the handle 0.4 of the body on x and 0.9 on y and z. With working axis x the tracker follows
- * body x and H1 reads 0.4; with the default z it follows body z and reads z's 0.9; y, body y.
- * Without a body x the tracker falls back to the next axis (y), the response stays the
- * handle's x. */
+ * the handle 0.4, 0.6 and 0.9 of the body on x, y and z. Each working axis tracks its body
+ * channel and H1 reads its own gain; without the body's working axis the tracker takes the
+ * next one, and without either end of the working axis there is no transmissibility (not
+ * another axis's: T across two axes is no absorber's). */
 Test(pipeline, working_axis_chooses_the_channels)
 {
 	const double fs = 10000;
 	const size_t n = 60000;
+	static const float gain[3] = { 0.4f, 0.6f, 0.9f };
 	float *fr = unjittered_frames(fs, n, 37.0, 1.0);
 	for (size_t i = 0; i < n; i++) {
 		float *f = fr + i * HAV_CH_COUNT, x = f[HAV_CH_BODY_X];
 		f[HAV_CH_BODY_X] = f[HAV_CH_BODY_Z];
 		f[HAV_CH_BODY_Z] = x;
-		f[HAV_CH_X] = 0.4f * f[HAV_CH_BODY_X];
-		f[HAV_CH_Y] = 0.9f * f[HAV_CH_BODY_Y];
-		f[HAV_CH_Z] = 0.9f * f[HAV_CH_BODY_Z];
+		for (int a = 0; a < 3; a++)
+			f[HAV_CH_X + a] = gain[a] * f[HAV_CH_BODY_X + a];
 	}
 	static const struct {
 		int axis;
-		unsigned present;
-		int track_ch;
-		double mag;
+		unsigned absent; /* channels left out */
+		int track_ch, xfer_ch;
 	} cases[] = {
-		{ 0, 0x3f, HAV_CH_BODY_X, 0.4 },
-		{ 2, 0x3f, HAV_CH_BODY_Z, 0.9 },
-		{ 1, 0x3f, HAV_CH_BODY_Y, 0.9 },
+		{ 0, 0, HAV_CH_BODY_X, HAV_CH_X },
+		{ 1, 0, HAV_CH_BODY_Y, HAV_CH_Y },
+		{ 2, 0, HAV_CH_BODY_Z, HAV_CH_Z },
+		{ 0, 1u << HAV_CH_BODY_X, HAV_CH_BODY_Y, -1 }, /* body x absent */
+		{ 0, 1u << HAV_CH_X, HAV_CH_BODY_X, -1 },      /* handle x absent */
+		{ 2, HAV_MASK_BODY, HAV_CH_Z, -1 },            /* no body: the handle's z */
 	};
 	static hav_pipeline_block b[60];
 	for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
 		hav_pipeline_config c;
 		hav_pipeline_config_default(&c, fs);
 		c.track = 1;
-		c.present = cases[k].present;
+		c.present &= ~cases[k].absent;
 		c.working_axis = cases[k].axis;
 		hav_pipeline *p = hav_pipeline_create(&c);
 		cr_assert_not_null(p);
-		cr_assert_eq(hav_pipeline_track_channel(p), cases[k].track_ch, "axis %d",
-			     cases[k].axis);
+		cr_assert_eq(hav_pipeline_track_channel(p), cases[k].track_ch, "case %zu", k);
+		cr_assert_eq(hav_pipeline_xfer_channel(p), cases[k].xfer_ch, "case %zu", k);
 		cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 60), 60u);
-		if (cases[k].axis == 0) {
+		if (cases[k].xfer_ch >= 0) {
+			cr_assert(b[59].xfer.valid, "case %zu: T valid", k);
+			HAV_CHECK_REL(b[59].xfer.mag, gain[cases[k].axis], 0.02);
+		} else {
+			cr_assert(!b[59].xfer.valid, "case %zu: no T across two axes", k);
+		}
+		if (cases[k].axis == 0 && !cases[k].absent) {
 			cr_assert(b[59].f_op_valid, "f_op from body x");
 			HAV_CHECK_DELTA(b[59].f_op_hz, 37.0, 0.05);
 		}
-		cr_assert(b[59].xfer.valid, "axis %d: T valid", cases[k].axis);
-		HAV_CHECK_REL(b[59].xfer.mag, cases[k].mag, 0.02);
 		hav_pipeline_destroy(p);
 	}
-	/* without body x: the tracker on body y (the next), the response on handle x */
-	hav_pipeline_config c;
-	hav_pipeline_config_default(&c, fs);
-	c.track = 1;
-	c.working_axis = 0;
-	c.present = 0x3f & ~(1u << HAV_CH_BODY_X);
-	hav_pipeline *p = hav_pipeline_create(&c);
-	cr_assert_not_null(p);
-	cr_assert_eq(hav_pipeline_track_channel(p), HAV_CH_BODY_Y);
-	hav_pipeline_destroy(p);
 	free(fr);
 }
 

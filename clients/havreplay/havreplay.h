@@ -70,6 +70,7 @@ struct rp_report {
 	hav_pipeline_block last;        /* the final block: transmissibility at the end */
 	int tracking;
 	const char *track_axis;
+	const char *xfer_axis;          /* the handle channel of the transmissibility, or "-" */
 	/* --plot: running a_hv per span (columns: t_end_s, run_ahv) */
 	hav_series run;
 };

@@ -195,6 +195,8 @@ static int conclude(const struct rp_options *o, hav_pipeline *pl, struct rp_repo
 	if (o->track) {
 		int ch = hav_pipeline_track_channel(pl);
 		r->track_axis = ch >= 0 ? hav_channel_name(ch) : "-";
+		ch = hav_pipeline_xfer_channel(pl);
+		r->xfer_axis = ch >= 0 ? hav_channel_name(ch) : "-";
 	}
 	hav_exposure_get(hav_pipeline_exposure(pl), &r->ex);
 	r->a8 = hav_a8(r->ex.ahv, r->exposure_s);

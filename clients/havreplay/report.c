@@ -89,6 +89,7 @@ static void json_track(hav_json *j, const struct rp_report *r)
 	hav_json_num(j, "phase_deg", x->phase_deg);
 	hav_json_num(j, "coherence", x->coh);
 	hav_json_bool(j, "valid", x->valid);
+	hav_json_str(j, "axis", r->xfer_axis);
 	hav_json_end(j);
 }
 
@@ -157,8 +158,9 @@ static void summary_track(const struct rp_report *r)
 	else
 		printf("  f_op           none found (%zu updates, %s)\n", r->n_track, r->track_axis);
 	if (r->last.xfer.valid)
-		printf("  |T| at f_op    %.3f, %.1f deg, coherence %.2f (body -> handle z)\n",
-		       r->last.xfer.mag, r->last.xfer.phase_deg, r->last.xfer.coh);
+		printf("  |T| at f_op    %.3f, %.1f deg, coherence %.2f (body_%s -> handle %s)\n",
+		       r->last.xfer.mag, r->last.xfer.phase_deg, r->last.xfer.coh, r->xfer_axis,
+		       r->xfer_axis);
 }
 
 int rp_print_summary(const struct rp_report *r)

@@ -198,10 +198,17 @@ for axis in x z; do
 	wait "$FP" || fail "havfeed ($axis): $(cat "$T/feed.json")"
 	stop_havd
 	echo "working axis $axis: modes$modes"
+	[ -n "$modes" ] || fail "working axis $axis: no set-point"
 	case "$axis:$modes" in
 	x:*tracking*) ;;
 	x:*) fail "working axis x: never tracking:$modes" ;;
-	z:*tracking* | z:*hold*) fail "working axis z tracked a drill with nothing on z:$modes" ;;
+	z:*)
+		for m in $modes; do
+			case $m in idle | switched_off) ;;
+			*) fail "working axis z: $m with nothing on z:$modes" ;;
+			esac
+		done
+		;;
 	esac
 done
 

@@ -175,13 +175,19 @@ head -c 8 "$T/tone.png" | od -An -c | grep -q "P   N   G" || fail "tone.png is n
 	--out "$T/x.wav" > /dev/null
 "$R" --json --track "$T/x.wav" > "$T/xz.json"
 "$R" --json --track --working-axis x "$T/x.wav" > "$T/xx.json"
-$PY - "$T/xz.json" "$T/xx.json" <<'PYEOF' || fail "--working-axis"
+# without body x: tracked on body y, and no T (not body y -> handle x)
+"$R" --json --track --working-axis x --channels x,y,z,-,body_y,body_z "$T/x.wav" > "$T/xy.json"
+"$R" --track --working-axis x "$T/x.wav" | grep -q "(body_x -> handle x)" ||
+	fail "the summary does not name the axis of T"
+$PY - "$T/xz.json" "$T/xx.json" "$T/xy.json" <<'PYEOF' || fail "--working-axis"
 import json, sys
-z, x = (json.load(open(f)) for f in sys.argv[1:3])
+z, x, y = (json.load(open(f)) for f in sys.argv[1:4])
 assert z["track_axis"] == "body_z" and z["f_op_hz"] is None, z["track_axis"]
 assert not z["transmissibility"]["valid"], z["transmissibility"]
 assert x["track_axis"] == "body_x" and abs(x["f_op_hz"] - 33) < 0.5, (x["track_axis"], x["f_op_hz"])
-assert x["transmissibility"]["valid"], x["transmissibility"]
+assert x["transmissibility"]["valid"] and x["transmissibility"]["axis"] == "x", x["transmissibility"]
+assert y["track_axis"] == "body_y" and abs(y["f_op_hz"] - 33) < 0.5, (y["track_axis"], y["f_op_hz"])
+assert not y["transmissibility"]["valid"] and y["transmissibility"]["axis"] == "-", y["transmissibility"]
 print("working axis x: f_op %.2f Hz on body_x, |T| %.3f; z: no f_op" %
       (x["f_op_hz"], x["transmissibility"]["mag"]))
 PYEOF
