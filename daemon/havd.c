@@ -255,6 +255,12 @@ static void slot_tuner(struct havd *d, hav_slot *sl, const hav_twin_params *nomi
 		hav_notice("%s: no body channels: no transmissibility, no tuner", sl->device_id);
 		return;
 	}
+	if (hav_pipeline_xfer_channel(sl->pl) < 0) {
+		hav_notice("%s: no body_%c or no handle %c (the absorber's working axis): no "
+			   "transmissibility, no tuner", sl->device_id, "xyz"[nominal->working_axis],
+			   "xyz"[nominal->working_axis]);
+		return;
+	}
 	hav_tuner_params_default(&tp, &nominal->plant, &nominal->actuator);
 	tp.detune = d->cfg.detune;
 	if (hav_tuner_params_check(&tp, err, sizeof err) < 0 || !(sl->tuner = hav_tuner_create(&tp))) {

@@ -211,6 +211,19 @@ for axis in x z; do
 		;;
 	esac
 done
+# without body x (the absorber's axis) the device has no transmissibility and gets no tuner
+# (not one reading T across two axes); its dose still counts
+printf '[daemon]\ndevice_id = tunedrill\nsim = off\n[absorber]\nplant = %s\n' \
+	"$PWD/tests/support/steady-x.ini" >"$T/axis.conf"
+: >"$T/havd.log"
+start_havd --config "$T/axis.conf"
+"$FEED" --device rig-y --file "$T/rec-x.wav" --channels x,y,z,-,body_y,body_z --seconds 5 \
+	>"$T/feed.json" 2>&1 || fail "havfeed (no body x): $(cat "$T/feed.json")"
+"$HAV_BIN/havctl" echo setpoint --device rig-y --json --count 1 --timeout 1 >"$T/sp-y.json" 2>/dev/null || true
+grep -q "rig-y: no body_x or no handle x (the absorber's working axis): no transmissibility, no tuner" \
+	"$T/havd.log" || fail "no 'no tuner' line for a device without body x: $(grep rig-y "$T/havd.log")"
+grep -Eq '"mode":"(tracking|hold)"' "$T/sp-y.json" && fail "a tuner without body x: $(cat "$T/sp-y.json")"
+stop_havd
 
 # an unknown scenario is a configuration error (exit 2, naming the key)
 printf '[sim]\nscenario = no-such-scenario\n' >"$T/bad.conf"
