@@ -85,9 +85,10 @@ static void json_track(hav_json *j, const struct rp_report *r)
 	hav_json_end(j);
 	hav_json_obj(j, "transmissibility");
 	hav_json_num(j, "f_hz", x->f_hz);
-	hav_json_num(j, "mag", x->mag);
-	hav_json_num(j, "phase_deg", x->phase_deg);
-	hav_json_num(j, "coherence", x->coh);
+	/* null when not valid, as f_hz: a 0 would read as perfect isolation */
+	hav_json_num(j, "mag", x->valid ? x->mag : NAN);
+	hav_json_num(j, "phase_deg", x->valid ? x->phase_deg : NAN);
+	hav_json_num(j, "coherence", x->valid ? x->coh : NAN);
 	hav_json_bool(j, "valid", x->valid);
 	hav_json_str(j, "axis", r->xfer_axis);
 	hav_json_end(j);

@@ -188,6 +188,8 @@ assert x["track_axis"] == "body_x" and abs(x["f_op_hz"] - 33) < 0.5, (x["track_a
 assert x["transmissibility"]["valid"] and x["transmissibility"]["axis"] == "x", x["transmissibility"]
 assert y["track_axis"] == "body_y" and abs(y["f_op_hz"] - 33) < 0.5, (y["track_axis"], y["f_op_hz"])
 assert not y["transmissibility"]["valid"] and y["transmissibility"]["axis"] == "-", y["transmissibility"]
+assert all(y["transmissibility"][k] is None for k in ("f_hz", "mag", "phase_deg", "coherence")), \
+    y["transmissibility"]
 print("working axis x: f_op %.2f Hz on body_x, |T| %.3f; z: no f_op" %
       (x["f_op_hz"], x["transmissibility"]["mag"]))
 PYEOF
