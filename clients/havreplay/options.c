@@ -73,11 +73,11 @@ static int take(struct rp_options *o, int opt, char *err, size_t errlen)
 	case 'B': o->bands = 1; return 0;
 	case 'T': o->track = 1; return 0;
 	case 'A': {
-		for (int a = 0; a < 3; a++)
-			if (optarg[0] == "xyz"[a] && !optarg[1]) {
-				o->working_axis = a;
-				return 0;
-			}
+		int ch = hav_channel_from_name(optarg); /* a handle axis names the working one */
+		if (ch >= HAV_CH_X && ch <= HAV_CH_Z) {
+			o->working_axis = ch - HAV_CH_X;
+			return 0;
+		}
 		char q[64];
 		snprintf(err, errlen, "--working-axis: \"%s\" is not x, y or z",
 			 hav_cli_quote(optarg, q, sizeof q));
