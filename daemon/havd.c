@@ -24,6 +24,7 @@
 #include "journal.h"
 #include "log.h"
 #include "publish.h"
+#include "recording.h"
 #include "scenario.h"
 #include "tunerstate.h"
 
@@ -251,14 +252,15 @@ static void slot_tuner(struct havd *d, hav_slot *sl, const hav_twin_params *nomi
 	int rc;
 
 	sl->tuner = NULL;
-	if (!(present & HAV_MASK_BODY)) {
-		hav_notice("%s: no body channels: no transmissibility, no tuner", sl->device_id);
-		return;
-	}
 	if (hav_pipeline_xfer_channel(sl->pl) < 0) {
-		hav_notice("%s: no body_%c or no handle %c (the absorber's working axis): no "
-			   "transmissibility, no tuner", sl->device_id, "xyz"[nominal->working_axis],
-			   "xyz"[nominal->working_axis]);
+		int wa = nominal->working_axis;
+		if (!(present & HAV_MASK_BODY))
+			hav_notice("%s: no body channels: no transmissibility, no tuner",
+				   sl->device_id);
+		else
+			hav_notice("%s: no %s or no handle %s (the absorber's working axis): no "
+				   "transmissibility, no tuner", sl->device_id,
+				   hav_channel_name(HAV_CH_BODY_X + wa), hav_channel_name(HAV_CH_X + wa));
 		return;
 	}
 	hav_tuner_params_default(&tp, &nominal->plant, &nominal->actuator);
