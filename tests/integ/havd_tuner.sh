@@ -175,18 +175,21 @@ grep -q "rig-1: no learned tuner state yet" "$T/havd.log" || fail "stream tuner 
 
 # the absorber's working axis ([twin] working_axis of the [absorber] plant) is the axis havd
 # tracks and reads T on: a drill mounted along x with nothing on z is tracked with
-# working_axis = x, and not with the default z
+# working_axis = x, and never switched on with the default z; a stream without body x (the
+# absorber's axis) has no transmissibility and its device no tuner (not one reading T across
+# two axes, which would switch on open-loop and hold)
 sed -e '/^working_axis/d' tests/support/steady-x.ini >"$T/steady-xz.ini"
 "$HAV_BIN/havsim" run --scenario tests/support/steady-x.ini --duration 5 --tuner stiff \
 	--out "$T/rec-x.wav" >/dev/null || fail "havsim run (x)"
-for axis in x z; do
-	plant="$PWD/tests/support/steady-x.ini"
+for axis in x z no-body-x; do
+	plant="$PWD/tests/support/steady-x.ini" chans=()
 	[ "$axis" = z ] && plant="$T/steady-xz.ini"
+	[ "$axis" = no-body-x ] && chans=(--channels x,y,z,-,body_y,body_z)
 	printf '[daemon]\ndevice_id = tunedrill\nsim = off\n[absorber]\nplant = %s\n' "$plant" \
 		>"$T/axis.conf"
 	: >"$T/havd.log"
 	start_havd --config "$T/axis.conf"
-	"$FEED" --device rig-x --file "$T/rec-x.wav" --seconds 5 >"$T/feed.json" 2>&1 &
+	"$FEED" --device rig-x --file "$T/rec-x.wav" "${chans[@]}" --seconds 5 >"$T/feed.json" 2>&1 &
 	FP=$!
 	modes=""
 	for _ in $(seq 25); do
@@ -198,32 +201,26 @@ for axis in x z; do
 	wait "$FP" || fail "havfeed ($axis): $(cat "$T/feed.json")"
 	stop_havd
 	echo "working axis $axis: modes$modes"
-	[ -n "$modes" ] || fail "working axis $axis: no set-point"
+	# z: the tuner never on; no-body-x: no tuner, the absorber's configured mode throughout
+	ok_modes="idle switched_off"
+	[ "$axis" = no-body-x ] && ok_modes=adaptive
 	case "$axis:$modes" in
 	x:*tracking*) ;;
 	x:*) fail "working axis x: never tracking:$modes" ;;
-	z:*)
+	*)
 		for m in $modes; do
-			case $m in idle | switched_off) ;;
-			*) fail "working axis z: $m with nothing on z:$modes" ;;
+			case " $ok_modes " in *" $m "*) ;;
+			*) fail "$axis: $m (expected only $ok_modes):$modes" ;;
 			esac
 		done
 		;;
 	esac
+	[ -n "$modes" ] || fail "working axis $axis: no set-point"
+	if [ "$axis" = no-body-x ]; then
+		grep -q "rig-x: no body_x or no handle x (the absorber's working axis): no transmissibility, no tuner" \
+			"$T/havd.log" || fail "no 'no tuner' line without body x: $(grep rig-x "$T/havd.log")"
+	fi
 done
-# without body x (the absorber's axis) the device has no transmissibility and gets no tuner
-# (not one reading T across two axes); its dose still counts
-printf '[daemon]\ndevice_id = tunedrill\nsim = off\n[absorber]\nplant = %s\n' \
-	"$PWD/tests/support/steady-x.ini" >"$T/axis.conf"
-: >"$T/havd.log"
-start_havd --config "$T/axis.conf"
-"$FEED" --device rig-y --file "$T/rec-x.wav" --channels x,y,z,-,body_y,body_z --seconds 5 \
-	>"$T/feed.json" 2>&1 || fail "havfeed (no body x): $(cat "$T/feed.json")"
-"$HAV_BIN/havctl" echo setpoint --device rig-y --json --count 1 --timeout 1 >"$T/sp-y.json" 2>/dev/null || true
-grep -q "rig-y: no body_x or no handle x (the absorber's working axis): no transmissibility, no tuner" \
-	"$T/havd.log" || fail "no 'no tuner' line for a device without body x: $(grep rig-y "$T/havd.log")"
-grep -Eq '"mode":"(tracking|hold)"' "$T/sp-y.json" && fail "a tuner without body x: $(cat "$T/sp-y.json")"
-stop_havd
 
 # an unknown scenario is a configuration error (exit 2, naming the key)
 printf '[sim]\nscenario = no-such-scenario\n' >"$T/bad.conf"
