@@ -116,7 +116,6 @@ extern const char *const sim_tuner_name[TUNER_N];
 #define SCORE_STEADY_FROM_S 1.0
 
 
-/* The truth a scorer (and the oracle) may know: the true twin and the stiffness drift. */
 /* The adaptive tuner's learned state carried from one run to the next, as havd saves it at a
  * producer's detach and loads it at the next attach (hav_tuner_state_save / _load). */
 struct sim_tuner_state {
@@ -124,6 +123,7 @@ struct sim_tuner_state {
 	int have; /* blob holds a saved state */
 };
 
+/* The truth a scorer (and the oracle) may know: the true twin and the stiffness drift. */
 struct truth {
 	hav_twin_params tp;
 	hav_plant_masses m;
