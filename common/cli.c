@@ -88,16 +88,74 @@ bad:
 	return -EINVAL;
 }
 
+int hav_utf8_char_len(const char *s)
+{
+	const unsigned char *u = (const unsigned char *)s;
+	int len = u[0] < 0x80 ? 1 : (u[0] & 0xe0) == 0xc0 && u[0] >= 0xc2 ? 2
+		: (u[0] & 0xf0) == 0xe0 ? 3 : (u[0] & 0xf8) == 0xf0 && u[0] <= 0xf4 ? 4 : 0;
+
+	if (!u[0])
+		return 0;
+	for (int k = 1; k < len; k++)
+		if ((u[k] & 0xc0) != 0x80)
+			return 0;
+	/* overlong 3- and 4-byte forms, UTF-16 surrogates and code points past U+10FFFF */
+	if (len == 3 && ((u[0] == 0xe0 && u[1] < 0xa0) || (u[0] == 0xed && u[1] >= 0xa0)))
+		return 0;
+	if (len == 4 && ((u[0] == 0xf0 && u[1] < 0x90) || (u[0] == 0xf4 && u[1] >= 0x90)))
+		return 0;
+	return len;
+}
+
+/* One character of s as hav_cli_quote shows it: its length in s (*len) and in the
+ * quotation; *esc when it is shown as \\xNN per byte */
+static size_t quoted_char(const char *s, int *len, int *esc)
+{
+	const unsigned char *u = (const unsigned char *)s;
+
+	*len = hav_utf8_char_len(s);
+	/* C0 and C1 controls and DEL (the C1 CSI, U+009B, opens an escape sequence on some
+	 * terminals as ESC [ does), and a byte that is not part of a character */
+	*esc = *len == 0 || (*len == 1 && (u[0] < 0x20 || u[0] == 0x7f)) ||
+	       (*len == 2 && u[0] == 0xc2 && u[1] < 0xa0) ||
+	       /* the line and paragraph separators and the bidirectional embeddings,
+		* overrides and isolates (U+2028-202E, U+2066-2069): they break a line or
+		* reorder what a terminal shows of it */
+	       (*len == 3 && u[0] == 0xe2 &&
+		((u[1] == 0x80 && u[2] >= 0xa8 && u[2] <= 0xae) ||
+		 (u[1] == 0x81 && u[2] >= 0xa6 && u[2] <= 0xa9)));
+	if (!*len)
+		*len = 1;
+	return *esc ? 4 * (size_t)*len : (size_t)*len;
+}
+
 const char *hav_cli_quote(const char *s, char *buf, size_t n)
 {
-	size_t k = 0;
+	static const char cut[] = "...";
+	size_t k = 0, total = 0;
+	int len, esc;
 
-	for (; s && *s && k + 5 < n; s++) {
-		unsigned char ch = (unsigned char)*s;
-		if (ch < 0x20 || ch == 0x7f)
-			k += (size_t)snprintf(buf + k, n - k, "\\x%02x", ch);
-		else
-			buf[k++] = (char)ch;
+	if (!n)
+		return buf;
+	for (const char *p = s; p && *p; p += len)
+		total += quoted_char(p, &len, &esc);
+	for (; s && *s; s += len) {
+		size_t need = quoted_char(s, &len, &esc);
+		/* all of it if it fits, else what fits before the marker of the cut */
+		if (total + 1 > n && k + need + sizeof cut > n) {
+			if (k + sizeof cut <= n)
+				memcpy(buf + k, cut, sizeof cut);
+			else
+				buf[k] = 0;
+			return buf;
+		}
+		if (esc)
+			for (int i = 0; i < len; i++)
+				k += (size_t)snprintf(buf + k, n - k, "\\x%02x", (unsigned char)s[i]);
+		else {
+			memcpy(buf + k, s, (size_t)len);
+			k += (size_t)len;
+		}
 	}
 	buf[k] = 0;
 	return buf;

@@ -26,14 +26,25 @@ int hav_cli_long(const char *s, const char *what, long lo, long hi, long *out, c
 int hav_cli_duration(const char *s, const char *what, double *out_s, char *err, size_t errlen);
 
 /**
- * Input text as a one-line message may quote it: a control character (a CR would send a
- * terminal's cursor back over the line, a LF forge a line of its own) becomes \xNN, and a long
- * text is cut to what fits.
+ * Input text as a one-line message may quote it. Valid UTF-8 stays as it is; a C0 or C1
+ * control character or DEL (a CR would send a terminal's cursor back over the line, a LF
+ * forge a line of its own, U+009B open an escape sequence), a line separator or a
+ * bidirectional override (U+2028-202E, U+2066-2069), and a byte that is not part of a UTF-8
+ * character become \xNN per byte. A text that does not fit is cut between characters and
+ * ends in "...".
  * @param s    NUL-terminated text (NULL gives "")
  * @param buf  receives the quoted text, always NUL-terminated
- * @param n    size of buf, >= 6
+ * @param n    size of buf, >= 4
  * @return buf
  */
 const char *hav_cli_quote(const char *s, char *buf, size_t n);
+
+/**
+ * The length of the UTF-8 character that s starts with: 1 to 4, or 0 at the NUL and for a
+ * byte that does not start a valid character (a stray continuation byte, an overlong form, a
+ * UTF-16 surrogate, a code point past U+10FFFF, a sequence cut short). Reads no further than
+ * a NUL.
+ */
+int hav_utf8_char_len(const char *s);
 
 #endif

@@ -14,6 +14,7 @@
 #include <cairo-svg.h>
 #include <cairo.h>
 
+#include "cli.h"
 #include "day.h"
 #include "exposure.h"
 #include "partial.h"
@@ -77,16 +78,7 @@ static void printable(char *out, size_t cap, const char *s)
 	size_t o = 0;
 
 	while (*u && o + 5 < cap) {
-		int len = *u < 0x80 ? 1 : (*u & 0xe0) == 0xc0 && *u >= 0xc2 ? 2
-			: (*u & 0xf0) == 0xe0 ? 3 : (*u & 0xf8) == 0xf0 && *u <= 0xf4 ? 4 : 0;
-		int ok = len > 0;
-		for (int k = 1; ok && k < len; k++)
-			ok = (u[k] & 0xc0) == 0x80;
-		/* overlong 3-byte forms and UTF-16 surrogates are not characters */
-		if (ok && len == 3)
-			ok = !(u[0] == 0xe0 && u[1] < 0xa0) && !(u[0] == 0xed && u[1] >= 0xa0);
-		if (ok && len == 4)
-			ok = !(u[0] == 0xf0 && u[1] < 0x90) && !(u[0] == 0xf4 && u[1] >= 0x90);
+		int len = hav_utf8_char_len((const char *)u), ok = len > 0;
 		if (!ok || (len == 1 && (*u < 0x20 || *u == 0x7f))) {
 			out[o++] = '?';
 			u++;

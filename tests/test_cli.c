@@ -75,13 +75,51 @@ Test(cli, quote_shows_control_characters_and_cuts)
 	cr_assert_str_eq(hav_cli_quote("plain", q, sizeof q), "plain");
 	cr_assert_str_eq(hav_cli_quote("a\rb\nc\x7f", big, sizeof big), "a\\x0db\\x0ac\\x7f");
 	cr_assert_str_eq(hav_cli_quote(NULL, q, sizeof q), "");
-	/* cut to fit, never in the middle of an escape, always terminated */
-	cr_assert_str_eq(hav_cli_quote("0123456789abcdefghij", q, sizeof q), "0123456789a");
-	cr_assert_str_eq(hav_cli_quote("\t\t\t\t", q, sizeof q), "\\x09\\x09\\x09");
+	/* all of it when it fits exactly; else cut between characters, with a marker */
+	cr_assert_str_eq(hav_cli_quote("0123456789abcde", q, sizeof q), "0123456789abcde");
+	cr_assert_str_eq(hav_cli_quote("0123456789abcdef", q, sizeof q), "0123456789ab...");
+	cr_assert_str_eq(hav_cli_quote("\t\t\t\t", q, sizeof q), "\\x09\\x09\\x09...");
 	cr_assert_str_eq(hav_cli_quote("\t", q, 6), "\\x09");
-	cr_assert_str_eq(hav_cli_quote("\t\t", q, 6), "\\x09");
-	/* bytes of UTF-8 are left as they are: only control characters break a line */
+	cr_assert_str_eq(hav_cli_quote("\t\t", q, 6), "...");
+	cr_assert_str_eq(hav_cli_quote("ab", q, 2), "");
+	/* a UTF-8 character is never cut in two: e-acute's two bytes or none */
+	cr_assert_str_eq(hav_cli_quote("0123456789a\xc3\xa9xyz", q, sizeof q), "0123456789a...");
+	cr_assert_str_eq(hav_cli_quote("0123456789\xc3\xa9wxyz", q, sizeof q),
+			 "0123456789\xc3\xa9...");
+	/* UTF-8 is left as it is: only what breaks or rewrites a line is escaped */
 	cr_assert_str_eq(hav_cli_quote("m/s\xc2\xb2", q, sizeof q), "m/s\xc2\xb2");
+	cr_assert_str_eq(hav_cli_quote("\xe2\x82\xac\xf0\x9f\x94\xa7", q, sizeof q),
+			 "\xe2\x82\xac\xf0\x9f\x94\xa7");
+	/* the C1 CSI, raw (not UTF-8) and as U+009B; a stray continuation byte; a sequence
+	 * cut short by the end; an overlong slash; a surrogate; a right-to-left override */
+	cr_assert_str_eq(hav_cli_quote("a\x9b" "31m", big, sizeof big), "a\\x9b31m");
+	cr_assert_str_eq(hav_cli_quote("a\xc2\x9b" "31m", big, sizeof big), "a\\xc2\\x9b31m");
+	cr_assert_str_eq(hav_cli_quote("\x80z", big, sizeof big), "\\x80z");
+	cr_assert_str_eq(hav_cli_quote("z\xe2\x82", big, sizeof big), "z\\xe2\\x82");
+	cr_assert_str_eq(hav_cli_quote("\xc0\xaf", big, sizeof big), "\\xc0\\xaf");
+	cr_assert_str_eq(hav_cli_quote("\xed\xa0\x80", big, sizeof big), "\\xed\\xa0\\x80");
+	cr_assert_str_eq(hav_cli_quote("id\xe2\x80\xaegnp.exe", big, sizeof big),
+			 "id\\xe2\\x80\\xaegnp.exe");
+	cr_assert_str_eq(hav_cli_quote("a\xe2\x80\xa8z", big, sizeof big), "a\\xe2\\x80\\xa8z");
+}
+
+Test(cli, utf8_char_len)
+{
+	cr_assert_eq(hav_utf8_char_len(""), 0);
+	cr_assert_eq(hav_utf8_char_len("a"), 1);
+	cr_assert_eq(hav_utf8_char_len("\xc3\xa9"), 2);
+	cr_assert_eq(hav_utf8_char_len("\xe2\x82\xac"), 3);
+	cr_assert_eq(hav_utf8_char_len("\xf0\x9f\x94\xa7"), 4);
+	cr_assert_eq(hav_utf8_char_len("\xf4\x8f\xbf\xbf"), 4); /* U+10FFFF */
+	cr_assert_eq(hav_utf8_char_len("\xf4\x90\x80\x80"), 0); /* past it */
+	cr_assert_eq(hav_utf8_char_len("\xf5\x80\x80\x80"), 0);
+	cr_assert_eq(hav_utf8_char_len("\xc1\xbf"), 0);	 /* overlong */
+	cr_assert_eq(hav_utf8_char_len("\xe0\x9f\xbf"), 0); /* overlong */
+	cr_assert_eq(hav_utf8_char_len("\xf0\x8f\xbf\xbf"), 0);
+	cr_assert_eq(hav_utf8_char_len("\xed\xbf\xbf"), 0); /* surrogate */
+	cr_assert_eq(hav_utf8_char_len("\xbf"), 0);
+	cr_assert_eq(hav_utf8_char_len("\xe2\x82"), 0); /* cut short by the NUL */
+	cr_assert_eq(hav_utf8_char_len("\xe2" "a" "\x82"), 0);
 }
 
 Test(json, writes_valid_nested_json)
