@@ -34,6 +34,13 @@ int hav_channel_from_name(const char *name)
 	return -1;
 }
 
+int hav_axis_from_name(const char *name)
+{
+	int ch = hav_channel_from_name(name); /* the handle's slots are named by the axis alone */
+
+	return ch >= HAV_CH_X && ch <= HAV_CH_Z ? ch - HAV_CH_X : -1;
+}
+
 int hav_channel_map_parse(const char *list, int *map, int max, char *err, size_t errlen)
 {
 	return hav_channel_map_parse_p(list, map, max, 0, err, errlen);

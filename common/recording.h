@@ -13,6 +13,11 @@
 const char *hav_channel_name(int ch);
 /** Slot of a channel name, or -1 when the name is unknown. */
 int hav_channel_from_name(const char *name);
+/**
+ * An axis named "x", "y" or "z" (a scenario's [twin] working_axis, havreplay --working-axis)
+ * as 0, 1 or 2; -1 for anything else.
+ */
+int hav_axis_from_name(const char *name);
 /** Parse a --channels list such as "x,y,z,body_x" into map[0..n-1]; "-" or "skip" skips a
  *  file channel (slot -1). Returns the count, or -EINVAL with a reason in err. */
 int hav_channel_map_parse(const char *list, int *map, int max, char *err, size_t errlen);

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "recording.h"
 
 #ifndef HAV_DATADIR
 #define HAV_DATADIR "/usr/local/share/havtune"
@@ -308,14 +309,10 @@ static int handler(void *user, const char *sec, const char *key, const char *v)
 		return num(c, key, v, &s->twin.plant.stiffness);
 	}
 	if (!strcmp(sec, "twin") && !strcmp(key, "working_axis")) {
-		if (!strcmp(v, "x"))
-			s->twin.working_axis = 0;
-		else if (!strcmp(v, "y"))
-			s->twin.working_axis = 1;
-		else if (!strcmp(v, "z"))
-			s->twin.working_axis = 2;
-		else
+		int axis = hav_axis_from_name(v);
+		if (axis < 0)
 			return problem(c, key, "expected x, y or z");
+		s->twin.working_axis = axis;
 		return 1;
 	}
 	char w[96];

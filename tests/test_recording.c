@@ -77,6 +77,15 @@ Test(recording, channel_names_and_maps)
 	cr_assert_str_eq(hav_channel_name(HAV_CH_BODY_Z), "body_z");
 	cr_assert_eq(hav_channel_from_name("body_y"), HAV_CH_BODY_Y);
 	cr_assert_eq(hav_channel_from_name("w"), -1);
+	/* an axis is a handle channel's name: body_x, an upper case or a padded name is not */
+	cr_assert_eq(hav_axis_from_name("x"), 0);
+	cr_assert_eq(hav_axis_from_name("y"), 1);
+	cr_assert_eq(hav_axis_from_name("z"), 2);
+	cr_assert_eq(hav_axis_from_name("body_x"), -1);
+	cr_assert_eq(hav_axis_from_name("pressure"), -1);
+	cr_assert_eq(hav_axis_from_name("X"), -1);
+	cr_assert_eq(hav_axis_from_name("z "), -1);
+	cr_assert_eq(hav_axis_from_name(""), -1);
 	cr_assert_eq(hav_channel_map_parse("z,-,x", map, 8, err, sizeof err), 3);
 	cr_assert(map[0] == HAV_CH_Z && map[1] == -1 && map[2] == HAV_CH_X);
 	cr_assert_eq(hav_channel_map_parse("x,x", map, 8, err, sizeof err), -EINVAL);

@@ -73,11 +73,9 @@ static int take(struct rp_options *o, int opt, char *err, size_t errlen)
 	case 'B': o->bands = 1; return 0;
 	case 'T': o->track = 1; return 0;
 	case 'A': {
-		int ch = hav_channel_from_name(optarg); /* a handle axis names the working one */
-		if (ch >= HAV_CH_X && ch <= HAV_CH_Z) {
-			o->working_axis = ch - HAV_CH_X;
+		o->working_axis = hav_axis_from_name(optarg);
+		if (o->working_axis >= 0)
 			return 0;
-		}
 		char q[64];
 		snprintf(err, errlen, "--working-axis: \"%s\" is not x, y or z",
 			 hav_cli_quote(optarg, q, sizeof q));
