@@ -211,17 +211,20 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 		hav_spectrum_execute(p->spec, p->span, n);
 	size_t nt = 0;
 	if (p->trk) {
-		unsigned bflags = p->body_valid ? hav_validity_execute(p->body_valid, p->span, n,
-								       p->cfg.present & HAV_MASK_BODY)
-						: 0;
+		if (p->body_valid)
+			(void)hav_validity_execute(p->body_valid, p->span, n,
+						   p->cfg.present & HAV_MASK_BODY);
 		hav_tracker_estimate *te = out ? out->track : NULL;
 		nt = hav_tracker_execute(p->trk, p->span + p->trk_ch, n, te,
 					 out ? HAV_PIPELINE_MAX_TRACK : 0);
 		hav_tracker_last(p->trk, &p->last);
 		if (p->xf) {
-			/* follow the tracker; a body fault or a lost lock freezes the averages */
-			hav_xfer_set_frequency(p->xf, p->last.valid && !(bflags & ~(unsigned)HAV_FLAG_GUARD)
-							      ? p->last.f_hz : NAN);
+			/* follow the tracker; a fault of the working axis's body or handle channel
+			 * (not of another axis: a broken body y must not stop the tuner on z) or a
+			 * lost lock freezes the averages */
+			unsigned xflags = hav_validity_channel_flags(p->body_valid, p->ref_ch) |
+					  hav_validity_channel_flags(p->valid, p->resp_ch);
+			hav_xfer_set_frequency(p->xf, p->last.valid && !xflags ? p->last.f_hz : NAN);
 			hav_xfer_execute(p->xf, p->span + p->ref_ch, p->span + p->resp_ch, n);
 		}
 	}

@@ -52,7 +52,9 @@ typedef struct hav_pipeline_block {
 	/* with config.track: */
 	double f_op_hz;            /**< latest operating frequency, Hz; NaN when not valid */
 	int f_op_valid;            /**< 1 when f_op_hz is a confirmed detection */
-	hav_xfer_point xfer;       /**< body->handle transmissibility at f_op (working axis) */
+	hav_xfer_point xfer;       /**< body->handle transmissibility at f_op (working axis);
+				    *   its averages freeze over a span with a fault of that
+				    *   axis's body or handle channel, not another's */
 	size_t n_track;            /**< tracker updates made during this span */
 	hav_tracker_estimate track[HAV_PIPELINE_MAX_TRACK]; /**< those updates, oldest first */
 } hav_pipeline_block;

@@ -53,6 +53,7 @@ struct chan {
 	long prime_n;
 	int primed;           /* baseline started */
 	int judged;           /* DC shift judged from the span after that on */
+	unsigned flags;       /* the last span's faults of this channel (0 when not active) */
 };
 
 struct hav_validity {
@@ -369,18 +370,24 @@ unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned
 		done3 = scan3(v, frames, (size_t)nc, n, o) == 0;
 	for (int k = 0; k < nc; k++) {
 		int under;
+		v->ch[k].flags = 0;
 		if (!(active & (1u << k)))
 			continue;
 		if (!done3)
 			scan_channel(v, &v->ch[k], frames + k, (size_t)nc, n, &o[k]);
-		flags |= judge(v, &v->ch[k], &o[k], frames + k, (size_t)nc, n, &under);
+		v->ch[k].flags = judge(v, &v->ch[k], &o[k], frames + k, (size_t)nc, n, &under);
+		flags |= v->ch[k].flags;
 		n_active++;
 		n_under += under;
 	}
 	/* Underload voids the span only when every axis is below resolution: a quiet axis beside
 	 * loud ones adds nothing measurable to a_hv. */
-	if (n_active && n_under == n_active)
+	if (n_active && n_under == n_active) {
 		flags |= HAV_FLAG_UNDERLOAD;
+		for (int k = 0; k < nc; k++)
+			if (active & (1u << k))
+				v->ch[k].flags |= HAV_FLAG_UNDERLOAD;
+	}
 	if (flags) {
 		v->guard_left = v->guard_len;
 	} else if (v->guard_left > 0) {
@@ -388,6 +395,11 @@ unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned
 		v->guard_left -= (long)n;
 	}
 	return flags;
+}
+
+unsigned hav_validity_channel_flags(const hav_validity *v, int ch)
+{
+	return v && ch >= 0 && ch < v->nch ? v->ch[ch].flags : 0;
 }
 
 void hav_validity_destroy(hav_validity *v)

@@ -50,6 +50,13 @@ void hav_validity_reset(hav_validity *v);
  *         invalid one, excluded while the weighting settles
  */
 unsigned hav_validity_execute(hav_validity *v, float *frames, size_t n, unsigned active);
+/**
+ * The faults of one channel in the last span hav_validity_execute examined: its own
+ * non-finite, overload, clipping and DC-shift flags, and HAV_FLAG_UNDERLOAD when the whole
+ * span was underloaded; never HAV_FLAG_GUARD (the guard is the span's, after a fault of any
+ * channel). 0 for a channel that was not active, out of range, or before any span.
+ */
+unsigned hav_validity_channel_flags(const hav_validity *v, int ch);
 void hav_validity_destroy(hav_validity *v);
 
 #endif

@@ -381,6 +381,42 @@ Test(pipeline, working_axis_chooses_the_channels)
 	free(fr);
 }
 
+/* The transmissibility freezes on a fault of the working axis's body or handle channel only:
+ * a sensor axis broken for good (a non-finite sample in every span) on another axis leaves
+ * the tuner its T (before, a fault of any body channel froze it: a broken body y stopped
+ * the tuner on z). */
+Test(pipeline, a_fault_of_another_axis_leaves_the_transmissibility)
+{
+	const double fs = 10000;
+	const size_t n = 40000;
+	static const struct {
+		int ch;    /* the channel with a NaN in every span, -1: none */
+		int valid; /* T valid at the end */
+	} cases[] = {
+		{ -1, 1 }, { HAV_CH_BODY_Y, 1 }, { HAV_CH_BODY_X, 1 }, { HAV_CH_X, 1 },
+		{ HAV_CH_BODY_Z, 0 }, { HAV_CH_Z, 0 },
+	};
+	static hav_pipeline_block b[40];
+	for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+		float *fr = unjittered_frames(fs, n, 33.0, 0.4);
+		if (cases[k].ch >= 0)
+			for (size_t i = 500; i < n; i += 1000)
+				fr[i * HAV_CH_COUNT + (size_t)cases[k].ch] = NAN;
+		hav_pipeline *p = make_tracking(fs, 0);
+		cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 40), 40u);
+		cr_assert(b[39].f_op_valid || cases[k].ch == HAV_CH_BODY_Z, "case %zu: f_op", k);
+		cr_assert_eq(b[39].xfer.valid, cases[k].valid, "case %zu (channel %d): T valid %d",
+			     k, cases[k].ch, b[39].xfer.valid);
+		if (cases[k].valid)
+			HAV_CHECK_REL(b[39].xfer.mag, 0.4, 0.02);
+		if (cases[k].ch >= 0)
+			cr_assert(b[39].flags & HAV_FLAG_NONFINITE || cases[k].ch >= HAV_CH_BODY_X,
+				  "case %zu: a handle fault is the dose's too", k);
+		hav_pipeline_destroy(p);
+		free(fr);
+	}
+}
+
 Test(pipeline, restart_xfer_forgets_and_reacquires)
 {
 	const double fs = 10000;

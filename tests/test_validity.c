@@ -80,6 +80,43 @@ Test(validity, nonfinite_flagged_sanitised_and_guarded)
 	free(fr);
 }
 
+/* Each channel's own faults of the last span, on the vector path (the handle's x, y, z) and
+ * the generic one (the body's): the channel that carried the NaN, no other; never the guard. */
+Test(validity, channel_flags_name_the_faulty_channel)
+{
+	size_t n = 30000;
+	float *fr = hav_test_drill_frames(FS, n, 2, 1.0, 1.0);
+	fr[12345 * HAV_CH_COUNT + HAV_CH_Z] = NAN;
+	fr[12345 * HAV_CH_COUNT + HAV_CH_BODY_Y] = INFINITY;
+	static const unsigned masks[] = { HAV_MASK_HANDLE, HAV_MASK_BODY };
+	for (int m = 0; m < 2; m++) {
+		float *cp = malloc(n * HAV_CH_COUNT * sizeof *cp);
+		cr_assert_not_null(cp);
+		memcpy(cp, fr, n * HAV_CH_COUNT * sizeof *cp);
+		hav_validity *v = hav_validity_create(FS, HAV_CH_COUNT, 0);
+		cr_assert_eq(hav_validity_channel_flags(v, HAV_CH_Z), 0u, "before any span");
+		int bad = m == 0 ? HAV_CH_Z : HAV_CH_BODY_Y;
+		for (size_t k = 0; k < n / SPAN; k++) {
+			unsigned f = hav_validity_execute(v, cp + k * SPAN * HAV_CH_COUNT, SPAN,
+							  masks[m]);
+			for (int c = 0; c < HAV_CH_COUNT; c++) {
+				unsigned want = k == 12 && c == bad ? HAV_FLAG_NONFINITE : 0;
+				cr_assert_eq(hav_validity_channel_flags(v, c), want,
+					     "mask %d span %zu channel %d: %#x", m, k, c,
+					     hav_validity_channel_flags(v, c));
+			}
+			cr_assert_eq(f, k == 12 ? HAV_FLAG_NONFINITE
+				     : k == 13 || k == 14 ? HAV_FLAG_GUARD : 0u, "span %zu", k);
+		}
+		cr_assert_eq(hav_validity_channel_flags(v, -1), 0u);
+		cr_assert_eq(hav_validity_channel_flags(v, HAV_CH_COUNT), 0u);
+		hav_validity_destroy(v);
+		free(cp);
+	}
+	cr_assert_eq(hav_validity_channel_flags(NULL, 0), 0u);
+	free(fr);
+}
+
 /* The plausibility bound (issue 12, defect 10): beyond HAV_VALIDITY_ABS_MAX a sample is
  * treated as a NaN, on the vector path (handle x,y,z) and the generic one (a body channel). */
 Test(validity, beyond_the_plausibility_bound_is_nonfinite)
