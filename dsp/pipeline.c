@@ -65,7 +65,7 @@ void hav_pipeline_tuner_input(const hav_pipeline_block *b, double *t_center_s, d
 	in->t_valid = b->xfer.valid;
 	in->t_delay_s = t_delay_s;
 	in->pressure_pa = pressure_pa;
-	in->faults = (b->flags & HAV_PIPELINE_TUNER_FAULT_FLAGS) ? HAV_TUNER_FAULT_SENSOR : 0u;
+	in->faults = (b->tuner_flags & HAV_PIPELINE_TUNER_FAULT_FLAGS) ? HAV_TUNER_FAULT_SENSOR : 0u;
 }
 
 hav_pipeline *hav_pipeline_create(const hav_pipeline_config *c)
@@ -184,6 +184,15 @@ void hav_pipeline_reset(hav_pipeline *p)
 	p->flags_seen = 0;
 }
 
+/* The faults of one channel in the span just examined (the body's by the body's validity
+ * stage, the handle's by the dose's); 0 for none (-1) */
+static unsigned channel_faults(const hav_pipeline *p, int ch)
+{
+	if (ch < 0)
+		return 0;
+	return hav_validity_channel_flags(ch >= HAV_CH_BODY_X ? p->body_valid : p->valid, ch);
+}
+
 static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 {
 	const double fs = p->cfg.fs_hz;
@@ -210,6 +219,7 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 	if (p->spec)
 		hav_spectrum_execute(p->spec, p->span, n);
 	size_t nt = 0;
+	unsigned tflags = 0; /* the faults of the channels the tracker and T read */
 	if (p->trk) {
 		if (p->body_valid)
 			(void)hav_validity_execute(p->body_valid, p->span, n,
@@ -218,13 +228,13 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 		nt = hav_tracker_execute(p->trk, p->span + p->trk_ch, n, te,
 					 out ? HAV_PIPELINE_MAX_TRACK : 0);
 		hav_tracker_last(p->trk, &p->last);
+		tflags = channel_faults(p, p->trk_ch) | channel_faults(p, p->ref_ch) |
+			 channel_faults(p, p->resp_ch);
 		if (p->xf) {
 			/* follow the tracker; a fault of the working axis's body or handle channel
 			 * (not of another axis: a broken body y must not stop the tuner on z) or a
 			 * lost lock freezes the averages */
-			unsigned xflags = hav_validity_channel_flags(p->body_valid, p->ref_ch) |
-					  hav_validity_channel_flags(p->valid, p->resp_ch);
-			hav_xfer_set_frequency(p->xf, p->last.valid && !xflags ? p->last.f_hz : NAN);
+			hav_xfer_set_frequency(p->xf, p->last.valid && !tflags ? p->last.f_hz : NAN);
 			hav_xfer_execute(p->xf, p->span + p->ref_ch, p->span + p->resp_ch, n);
 		}
 	}
@@ -240,6 +250,7 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 		out->t_end_s = (double)p->frames_done / fs;
 		out->span_s = span_s;
 		out->flags = flags;
+		out->tuner_flags = tflags;
 		for (int a = 0; a < 3; a++)
 			out->span_ahw[a] = sqrt(ms[a] / (double)n);
 		out->span_ahv = sqrt((ms[0] + ms[1] + ms[2]) / (double)n);

@@ -52,9 +52,11 @@ typedef struct hav_pipeline_block {
 	/* with config.track: */
 	double f_op_hz;            /**< latest operating frequency, Hz; NaN when not valid */
 	int f_op_valid;            /**< 1 when f_op_hz is a confirmed detection */
+	unsigned tuner_flags;      /**< the span's faults (enum hav_validity_flag, never the
+				    *   guard) of the channels the tracker and the
+				    *   transmissibility read, hav_validity_channel_flags */
 	hav_xfer_point xfer;       /**< body->handle transmissibility at f_op (working axis);
-				    *   its averages freeze over a span with a fault of that
-				    *   axis's body or handle channel, not another's */
+				    *   its averages freeze over a span with tuner_flags */
 	size_t n_track;            /**< tracker updates made during this span */
 	hav_tracker_estimate track[HAV_PIPELINE_MAX_TRACK]; /**< those updates, oldest first */
 } hav_pipeline_block;
@@ -73,8 +75,10 @@ typedef struct hav_pipeline hav_pipeline;
  */
 void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz);
 
-/** The span flags that are a sensor fault to the tuner: nonfinite, overload, clipping and
- *  dc_shift (underload is a stopped drill, the guard a settling filter: neither). */
+/** The flags of the tracker's and the transmissibility's channels (a span's tuner_flags)
+ *  that are a sensor fault to the tuner: nonfinite, overload, clipping and dc_shift
+ *  (underload is a stopped drill: not one). A fault of another channel is the dose's, not
+ *  the tuner's: a handle y broken for good leaves the tuner on z running. */
 #define HAV_PIPELINE_TUNER_FAULT_FLAGS \
 	(HAV_FLAG_NONFINITE | HAV_FLAG_OVERLOAD | HAV_FLAG_CLIPPING | HAV_FLAG_DC_SHIFT)
 
@@ -82,8 +86,8 @@ void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz);
  * The tuner's input of one span (dsp/tuner.h "Use"), as havd runs it once per span and
  * havsim's closed loop at havd's cadence: dt the span, f_op and its validity of the span's
  * end, its age from the last tracker estimate's window centre, the transmissibility at f_op,
- * the estimator's delay, the measured pressure, a sensor fault while the span carries
- * HAV_PIPELINE_TUNER_FAULT_FLAGS. Real-time safe (no allocation, no I/O).
+ * the estimator's delay, the measured pressure, a sensor fault while the span's tuner_flags
+ * carry HAV_PIPELINE_TUNER_FAULT_FLAGS. Real-time safe (no allocation, no I/O).
  * @param b            a span the pipeline reported (config.track)
  * @param t_center_s   in/out: stream time of the last tracker estimate (0 at the start;
  *                     a span without a tracker update keeps it)

@@ -381,10 +381,11 @@ Test(pipeline, working_axis_chooses_the_channels)
 	free(fr);
 }
 
-/* The transmissibility freezes on a fault of the working axis's body or handle channel only:
- * a sensor axis broken for good (a non-finite sample in every span) on another axis leaves
- * the tuner its T (before, a fault of any body channel froze it: a broken body y stopped
- * the tuner on z). */
+/* The transmissibility freezes, and the tuner sees a sensor fault, on a fault of the working
+ * axis's body or handle channel only: a sensor axis broken for good (a non-finite sample in
+ * every span) on another axis leaves the tuner its T and no fault (before, a fault of any
+ * body channel froze T, a broken body y stopping the tuner on z, while a fault of any handle
+ * channel was the tuner's fault, and one of the body's working axis not). */
 Test(pipeline, a_fault_of_another_axis_leaves_the_transmissibility)
 {
 	const double fs = 10000;
@@ -407,6 +408,9 @@ Test(pipeline, a_fault_of_another_axis_leaves_the_transmissibility)
 		cr_assert(b[39].f_op_valid || cases[k].ch == HAV_CH_BODY_Z, "case %zu: f_op", k);
 		cr_assert_eq(b[39].xfer.valid, cases[k].valid, "case %zu (channel %d): T valid %d",
 			     k, cases[k].ch, b[39].xfer.valid);
+		/* the tuner's fault: the same channels' (a NaN in every span) */
+		cr_assert_eq(b[39].tuner_flags, cases[k].valid ? 0u : (unsigned)HAV_FLAG_NONFINITE,
+			     "case %zu: tuner_flags %#x", k, b[39].tuner_flags);
 		if (cases[k].valid)
 			HAV_CHECK_REL(b[39].xfer.mag, 0.4, 0.02);
 		if (cases[k].ch >= 0)
@@ -507,6 +511,7 @@ Test(pipeline, tuner_input_of_a_span)
 	b.n_track = 0;
 	b.f_op_valid = 0;
 	b.flags = HAV_FLAG_UNDERLOAD | HAV_FLAG_GUARD;
+	b.tuner_flags = HAV_FLAG_UNDERLOAD;
 	hav_pipeline_tuner_input(&b, &tc, 0.23, NAN, &in);
 	HAV_CHECK_DELTA(tc, 4.85, 1e-12);
 	HAV_CHECK_DELTA(in.f_age_s, 0.25, 1e-12);
@@ -515,9 +520,15 @@ Test(pipeline, tuner_input_of_a_span)
 	const unsigned faulty[] = { HAV_FLAG_NONFINITE, HAV_FLAG_OVERLOAD, HAV_FLAG_CLIPPING,
 				    HAV_FLAG_DC_SHIFT };
 	for (size_t k = 0; k < sizeof faulty / sizeof *faulty; k++) {
-		b.flags = faulty[k] | HAV_FLAG_UNDERLOAD;
+		b.tuner_flags = faulty[k] | HAV_FLAG_UNDERLOAD;
+		b.flags = 0;
 		hav_pipeline_tuner_input(&b, &tc, 0.23, NAN, &in);
 		cr_assert_eq(in.faults, (uint32_t)HAV_TUNER_FAULT_SENSOR, "flag 0x%x", faulty[k]);
+		/* a fault of another channel is the dose's, not the tuner's */
+		b.tuner_flags = 0;
+		b.flags = faulty[k];
+		hav_pipeline_tuner_input(&b, &tc, 0.23, NAN, &in);
+		cr_assert_eq(in.faults, 0u, "flag 0x%x of another channel", faulty[k]);
 	}
 }
 

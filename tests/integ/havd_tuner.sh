@@ -181,13 +181,22 @@ grep -q "rig-1: no learned tuner state yet" "$T/havd.log" || fail "stream tuner 
 sed -e '/^working_axis/d' tests/support/steady-x.ini >"$T/steady-xz.ini"
 "$HAV_BIN/havsim" run --scenario tests/support/steady-x.ini --duration 5 --tuner stiff \
 	--out "$T/rec-x.wav" >/dev/null || fail "havsim run (x)"
-for axis in x z no-body-x; do
+# A sensor axis broken for good (every sample NaN) is the tuner's fault only on the working
+# axis's body or handle channel: with the handle's y broken the tuner on x still tracks (the
+# dose leaves those spans out); with the body's x broken it is `fault` throughout (before,
+# any handle channel's fault was the tuner's and the body's working axis's not)
+for axis in x z no-body-x broken-y broken-body-x; do
 	plant="$PWD/tests/support/steady-x.ini" chans=()
 	[ "$axis" = z ] && plant="$T/steady-xz.ini"
 	[ "$axis" = no-body-x ] && chans=(--channels x,y,z,-,body_y,body_z)
+	[ "$axis" = broken-y ] && chans=(--broken y)
+	[ "$axis" = broken-body-x ] && chans=(--broken body_x)
 	printf '[daemon]\ndevice_id = tunedrill\nsim = off\n[absorber]\nplant = %s\n' "$plant" \
 		>"$T/axis.conf"
 	: >"$T/havd.log"
+	# each case from the nominal map: the recording does not follow the commands (its
+	# absorber stays stiff), so what an earlier case learned of it would keep this one off
+	rm -f "$HAV_STATE_DIR/tuner-rig-x.state"
 	start_havd --config "$T/axis.conf"
 	"$FEED" --device rig-x --file "$T/rec-x.wav" "${chans[@]}" --seconds 5 >"$T/feed.json" 2>&1 &
 	FP=$!
@@ -201,12 +210,14 @@ for axis in x z no-body-x; do
 	wait "$FP" || fail "havfeed ($axis): $(cat "$T/feed.json")"
 	stop_havd
 	echo "working axis $axis: modes$modes"
-	# z: the tuner never on; no-body-x: no tuner, the absorber's configured mode throughout
+	# z: the tuner never on; no-body-x: no tuner, the absorber's configured mode throughout;
+	# broken-body-x: the sensor fault throughout
 	ok_modes="idle switched_off"
 	[ "$axis" = no-body-x ] && ok_modes=adaptive
+	[ "$axis" = broken-body-x ] && ok_modes=fault
 	case "$axis:$modes" in
-	x:*tracking*) ;;
-	x:*) fail "working axis x: never tracking:$modes" ;;
+	x:*tracking* | broken-y:*tracking*) ;;
+	x:* | broken-y:*) fail "$axis: never tracking:$modes" ;;
 	*)
 		for m in $modes; do
 			case " $ok_modes " in *" $m "*) ;;

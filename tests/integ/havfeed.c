@@ -30,6 +30,8 @@ static void usage(FILE *f)
 		"                    (HAV_SHM_FRAME_PRESSURE; any finite number, so that havd's check\n"
 		"                    of it can be tested too; default: no pressure)\n"
 		"  --chunk N         frames per write (default fs/1000)\n"
+		"  --broken CH       every sample of channel CH (x ... body_z) is NaN: an axis\n"
+		"                    broken for good\n"
 		"  --socket PATH     producer socket (default $HAV_RUNTIME_DIR/producer.sock)\n"
 		"  --expect          print the expected a_hv of the sine (analog Wh) and exit\n"
 		"  --garbage KIND    break the protocol after --garbage-after S: index (wild write\n"
@@ -62,12 +64,12 @@ int main(int argc, char **argv)
 	double fs = 10000, seconds = 5, speed = 1, amp = 10, f = 80, range = 0, crash = -1, hold = 0;
 	double garbage_after = 0.5, pressure = NAN;
 	long chunk = 0;
-	int expect = 0;
+	int expect = 0, broken = -1;
 	char err[512];
 	hav_recording *rec = NULL;
 
 	enum { OPT_EXPECT = 0x100, OPT_DEVICE, OPT_SOCKET, OPT_FILE, OPT_CHANNELS, OPT_GARBAGE,
-	       OPT_CHUNK, OPT_SINE, OPT_NUM /* the numbers of nums[] follow */ };
+	       OPT_CHUNK, OPT_SINE, OPT_BROKEN, OPT_NUM /* the numbers of nums[] follow */ };
 	const struct {
 		const char *name;
 		double lo, hi, *dst;
@@ -78,7 +80,7 @@ int main(int argc, char **argv)
 		{ "crash-after", 0, 86400, &crash },          { "hold", 0, 86400, &hold },
 	};
 	enum { NNUM = sizeof nums / sizeof nums[0] };
-	struct option opts[9 + NNUM] = {
+	struct option opts[10 + NNUM + 1] = { /* and the zeros that end it */
 		{ "help", no_argument, NULL, 'h' },
 		{ "expect", no_argument, NULL, OPT_EXPECT },
 		{ "device", required_argument, NULL, OPT_DEVICE },
@@ -88,9 +90,10 @@ int main(int argc, char **argv)
 		{ "garbage", required_argument, NULL, OPT_GARBAGE },
 		{ "chunk", required_argument, NULL, OPT_CHUNK },
 		{ "sine", required_argument, NULL, OPT_SINE },
+		{ "broken", required_argument, NULL, OPT_BROKEN },
 	};
 	for (int k = 0; k < NNUM; k++)
-		opts[9 + k] = (struct option){ nums[k].name, required_argument, NULL, OPT_NUM + k };
+		opts[10 + k] = (struct option){ nums[k].name, required_argument, NULL, OPT_NUM + k };
 	opterr = 0; /* the messages below name the argument */
 	for (int o, at = optind; (o = getopt_long(argc, argv, "+:", opts, NULL)) != -1 ||
 				 optind < argc;
@@ -119,6 +122,11 @@ int main(int argc, char **argv)
 			    strcmp(v, "future")) {
 				fprintf(stderr, "havfeed: --garbage: \"%s\" is not index, seq, time "
 						"or future\n", v);
+				return 2;
+			}
+		} else if (o == OPT_BROKEN) {
+			if ((broken = hav_channel_from_name(v)) < 0) {
+				fprintf(stderr, "havfeed: --broken: \"%s\" is not a channel\n", v);
 				return 2;
 			}
 		} else if (o == OPT_CHUNK) {
@@ -213,6 +221,9 @@ int main(int argc, char **argv)
 				fr[5] = (float)(1.5 * s);
 			}
 		}
+		if (broken >= 0)
+			for (size_t k = 0; k < n; k++)
+				buf[6 * k + (size_t)broken] = NAN;
 		if (speed > 0) {
 			double due = t0 + (double)(sent + n) * dt / speed, w = due - now_s();
 			if (w > 0)
