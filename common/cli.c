@@ -107,23 +107,43 @@ int hav_utf8_char_len(const char *s)
 	return len;
 }
 
+/* The code point of a valid UTF-8 character of len bytes */
+static unsigned code_point(const unsigned char *u, int len)
+{
+	static const unsigned lead_mask[5] = { 0, 0x7f, 0x1f, 0x0f, 0x07 };
+	unsigned cp = u[0] & lead_mask[len];
+
+	for (int k = 1; k < len; k++)
+		cp = cp << 6 | (u[k] & 0x3fu);
+	return cp;
+}
+
+int hav_cli_quote_escapes(unsigned cp)
+{
+	/* the C0 and C1 controls and DEL (U+009B, the C1 CSI, opens an escape sequence on some
+	 * terminals as ESC [ does); the Arabic letter mark, the zero-width characters and the
+	 * left-to-right and right-to-left marks, the line and paragraph separators, the
+	 * bidirectional embeddings, overrides and isolates, and the zero-width no-break space:
+	 * they break a line, hide in it, or reorder what a terminal shows of it */
+	static const unsigned range[][2] = {
+		{ 0x00, 0x1f },	    { 0x7f, 0x9f },	{ 0x061c, 0x061c }, { 0x200b, 0x200f },
+		{ 0x2028, 0x202e }, { 0x2066, 0x2069 }, { 0xfeff, 0xfeff },
+	};
+	for (size_t i = 0; i < sizeof range / sizeof range[0]; i++)
+		if (cp >= range[i][0] && cp <= range[i][1])
+			return 1;
+	return 0;
+}
+
 /* One character of s as hav_cli_quote shows it: its length in s (*len) and in the
- * quotation; *esc when it is shown as \\xNN per byte */
+ * quotation; *esc when it is shown as \\xNN per byte (also a byte that is not part of a
+ * character) */
 static size_t quoted_char(const char *s, int *len, int *esc)
 {
 	const unsigned char *u = (const unsigned char *)s;
 
 	*len = hav_utf8_char_len(s);
-	/* C0 and C1 controls and DEL (the C1 CSI, U+009B, opens an escape sequence on some
-	 * terminals as ESC [ does), and a byte that is not part of a character */
-	*esc = *len == 0 || (*len == 1 && (u[0] < 0x20 || u[0] == 0x7f)) ||
-	       (*len == 2 && u[0] == 0xc2 && u[1] < 0xa0) ||
-	       /* the line and paragraph separators and the bidirectional embeddings,
-		* overrides and isolates (U+2028-202E, U+2066-2069): they break a line or
-		* reorder what a terminal shows of it */
-	       (*len == 3 && u[0] == 0xe2 &&
-		((u[1] == 0x80 && u[2] >= 0xa8 && u[2] <= 0xae) ||
-		 (u[1] == 0x81 && u[2] >= 0xa6 && u[2] <= 0xa9)));
+	*esc = *len == 0 || hav_cli_quote_escapes(code_point(u, *len));
 	if (!*len)
 		*len = 1;
 	return *esc ? 4 * (size_t)*len : (size_t)*len;

@@ -26,12 +26,11 @@ int hav_cli_long(const char *s, const char *what, long lo, long hi, long *out, c
 int hav_cli_duration(const char *s, const char *what, double *out_s, char *err, size_t errlen);
 
 /**
- * Input text as a one-line message may quote it. Valid UTF-8 stays as it is; a C0 or C1
- * control character or DEL (a CR would send a terminal's cursor back over the line, a LF
- * forge a line of its own, U+009B open an escape sequence), a line separator or a
- * bidirectional override (U+2028-202E, U+2066-2069), and a byte that is not part of a UTF-8
- * character become \xNN per byte. A text that does not fit is cut between characters and
- * ends in "...".
+ * Input text as a one-line message may quote it. Valid UTF-8 stays as it is; a character
+ * hav_cli_quote_escapes names (a CR would send a terminal's cursor back over the line, a LF
+ * forge a line of its own, U+009B open an escape sequence, U+202E reverse what follows) and a
+ * byte that is not part of a UTF-8 character become \xNN per byte. A text that does not fit
+ * is cut between characters and ends in "...".
  * @param s    NUL-terminated text (NULL gives "")
  * @param buf  receives the quoted text, always NUL-terminated
  * @param n    size of buf, >= 4
@@ -46,5 +45,14 @@ const char *hav_cli_quote(const char *s, char *buf, size_t n);
  * a NUL.
  */
 int hav_utf8_char_len(const char *s);
+
+/**
+ * 1 when hav_cli_quote shows code point cp escaped: the C0 and C1 controls and DEL
+ * (U+0000-001F, U+007F-009F), the Arabic letter mark U+061C, the zero-width characters and
+ * the directional marks U+200B-200F, the line and paragraph separators and the
+ * bidirectional embeddings and overrides U+2028-202E, the isolates U+2066-2069 and the
+ * zero-width no-break space U+FEFF; else 0.
+ */
+int hav_cli_quote_escapes(unsigned cp);
 
 #endif

@@ -52,11 +52,14 @@ typedef struct hav_pipeline_block {
 	/* with config.track: */
 	double f_op_hz;            /**< latest operating frequency, Hz; NaN when not valid */
 	int f_op_valid;            /**< 1 when f_op_hz is a confirmed detection */
-	unsigned tuner_flags;      /**< the span's faults (enum hav_validity_flag, never the
+	unsigned tuner_flags;      /**< the span's flags (enum hav_validity_flag, never the
 				    *   guard) of the channels the tracker and the
 				    *   transmissibility read, hav_validity_channel_flags */
 	hav_xfer_point xfer;       /**< body->handle transmissibility at f_op (working axis);
-				    *   its averages freeze over a span with tuner_flags */
+				    *   its averages freeze over a span with any tuner_flags,
+				    *   an underload too (a handle below the range's
+				    *   resolution carries no measurable T: a dead sensor
+				    *   would read as perfect isolation) */
 	size_t n_track;            /**< tracker updates made during this span */
 	hav_tracker_estimate track[HAV_PIPELINE_MAX_TRACK]; /**< those updates, oldest first */
 } hav_pipeline_block;
@@ -77,8 +80,9 @@ void hav_pipeline_xfer_config(hav_xfer_config *xc, double fs_hz);
 
 /** The flags of the tracker's and the transmissibility's channels (a span's tuner_flags)
  *  that are a sensor fault to the tuner: nonfinite, overload, clipping and dc_shift
- *  (underload is a stopped drill: not one). A fault of another channel is the dose's, not
- *  the tuner's: a handle y broken for good leaves the tuner on z running. */
+ *  (underload is a stopped drill: not one). A fault of another handle channel is the
+ *  dose's, not the tuner's (a handle y broken for good leaves the tuner on z running); one
+ *  of another body channel is neither's. */
 #define HAV_PIPELINE_TUNER_FAULT_FLAGS \
 	(HAV_FLAG_NONFINITE | HAV_FLAG_OVERLOAD | HAV_FLAG_CLIPPING | HAV_FLAG_DC_SHIFT)
 

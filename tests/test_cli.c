@@ -101,6 +101,26 @@ Test(cli, quote_shows_control_characters_and_cuts)
 	cr_assert_str_eq(hav_cli_quote("id\xe2\x80\xaegnp.exe", big, sizeof big),
 			 "id\\xe2\\x80\\xaegnp.exe");
 	cr_assert_str_eq(hav_cli_quote("a\xe2\x80\xa8z", big, sizeof big), "a\\xe2\\x80\\xa8z");
+	/* the ranges' edges, escaped inside and kept just outside */
+	static const struct {
+		const char *in, *out;
+	} edge[] = {
+		{ "\xc2\x9f", "\\xc2\\x9f" },	     { "\xc2\xa0", "\xc2\xa0" },
+		{ "\x1f", "\\x1f" },		     { " ", " " },
+		{ "~", "~" },			     { "\xd8\x9c", "\\xd8\\x9c" },
+		{ "\xd8\x9b", "\xd8\x9b" },	     { "\xe2\x80\x8a", "\xe2\x80\x8a" },
+		{ "\xe2\x80\x8b", "\\xe2\\x80\\x8b" }, { "\xe2\x80\x8f", "\\xe2\\x80\\x8f" },
+		{ "\xe2\x80\x90", "\xe2\x80\x90" }, { "\xe2\x80\xa7", "\xe2\x80\xa7" },
+		{ "\xe2\x80\xae", "\\xe2\\x80\\xae" }, { "\xe2\x80\xaf", "\xe2\x80\xaf" },
+		{ "\xe2\x81\xa5", "\xe2\x81\xa5" }, { "\xe2\x81\xa6", "\\xe2\\x81\\xa6" },
+		{ "\xe2\x81\xa9", "\\xe2\\x81\\xa9" }, { "\xe2\x81\xaa", "\xe2\x81\xaa" },
+		{ "\xef\xbb\xbf", "\\xef\\xbb\\xbf" }, { "\xef\xbb\xbe", "\xef\xbb\xbe" },
+	};
+	for (size_t k = 0; k < sizeof edge / sizeof edge[0]; k++)
+		cr_assert_str_eq(hav_cli_quote(edge[k].in, big, sizeof big), edge[k].out, "edge %zu",
+				 k);
+	cr_assert(hav_cli_quote_escapes(0x9b) && hav_cli_quote_escapes(0x202e));
+	cr_assert(!hav_cli_quote_escapes(0xe9) && !hav_cli_quote_escapes(0x10ffff));
 }
 
 Test(cli, utf8_char_len)

@@ -421,6 +421,43 @@ Test(pipeline, a_fault_of_another_axis_leaves_the_transmissibility)
 	}
 }
 
+/* A handle below the declared range's resolution on every axis (an underload: a dead or
+ * unplugged handle sensor beside a running drill) carries no measurable T: the averages
+ * freeze instead of reading it as perfect isolation, and the tuner sees no sensor fault
+ * (an underload is not one). The same stream with the handle at its level: valid. */
+Test(pipeline, an_underloaded_handle_freezes_the_transmissibility)
+{
+	const double fs = 10000;
+	const size_t n = 40000;
+	static hav_pipeline_block b[40];
+	for (int quiet = 0; quiet < 2; quiet++) {
+		float *fr = unjittered_frames(fs, n, 33.0, quiet ? 1e-5 : 0.4);
+		float peak = 0;
+		for (size_t i = 0; i < n * HAV_CH_COUNT; i++)
+			peak = fmaxf(peak, fabsf(fr[i]));
+		hav_pipeline_config c;
+		hav_pipeline_config_default(&c, fs);
+		c.track = 1;
+		c.range = 2.0 * peak; /* the body well within it; 1e-5 of it 100 dB below */
+		hav_pipeline *p = hav_pipeline_create(&c);
+		cr_assert_not_null(p);
+		cr_assert_eq(hav_pipeline_execute(p, fr, n, b, 40), 40u);
+		cr_assert(b[39].f_op_valid, "quiet %d: the body tracked", quiet);
+		cr_assert_eq(b[39].tuner_flags, quiet ? (unsigned)HAV_FLAG_UNDERLOAD : 0u,
+			     "quiet %d: tuner_flags %#x", quiet, b[39].tuner_flags);
+		cr_assert_eq(b[39].xfer.valid, !quiet, "quiet %d: T valid %d", quiet,
+			     b[39].xfer.valid);
+		if (!quiet)
+			HAV_CHECK_REL(b[39].xfer.mag, 0.4, 0.02);
+		hav_tuner_input in;
+		double tc = 0;
+		hav_pipeline_tuner_input(&b[39], &tc, 0.23, NAN, &in);
+		cr_assert_eq(in.faults, 0u, "quiet %d: an underload is no sensor fault", quiet);
+		hav_pipeline_destroy(p);
+		free(fr);
+	}
+}
+
 Test(pipeline, restart_xfer_forgets_and_reacquires)
 {
 	const double fs = 10000;

@@ -62,6 +62,33 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
 	/* an embedded NUL ends the argument as exec would: the rules see the string before it */
 	size_t len = strlen(arg);
+
+	/* the quotation of hostile text: valid UTF-8 with nothing hav_cli_quote_escapes names,
+	 * the whole quotation when it fits, else a prefix of it cut between characters and
+	 * marked "..." */
+	static char whole[4 * sizeof arg], part[40];
+	hav_cli_quote(arg, whole, sizeof whole);
+	for (size_t cap = 4; cap <= sizeof part; cap += 9) {
+		hav_cli_quote(arg, part, cap);
+		size_t pl = strnlen(part, cap);
+		FZ_ASSERT(pl < cap, "not terminated within %zu", cap);
+		for (size_t i = 0; i < pl;) {
+			int cl = hav_utf8_char_len(part + i);
+			FZ_ASSERT(cl > 0, "invalid UTF-8 at %zu of \"%s\"", i, part);
+			const unsigned char *u = (const unsigned char *)part + i;
+			unsigned cp = cl == 1 ? u[0] : u[0] & (0x7fu >> cl);
+			for (int k = 1; k < cl; k++)
+				cp = cp << 6 | (u[k] & 0x3fu);
+			FZ_ASSERT(!hav_cli_quote_escapes(cp), "U+%04X left in \"%s\"", cp, part);
+			i += (size_t)cl;
+		}
+		if (strlen(whole) < cap) {
+			FZ_ASSERT(!strcmp(part, whole), "cut though it fits in %zu", cap);
+		} else {
+			FZ_ASSERT(pl >= 3 && !strcmp(part + pl - 3, "..."), "cut unmarked: %s", part);
+			FZ_ASSERT(!strncmp(part, whole, pl - 3), "not a prefix: %s", part);
+		}
+	}
 	if (hav_device_id_valid(arg)) {
 		FZ_ASSERT(len >= 1 && len <= HAV_DEVICE_ID_MAX, "id of %zu bytes", len);
 		for (size_t i = 0; i < len; i++)

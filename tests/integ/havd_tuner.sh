@@ -200,13 +200,21 @@ for axis in x z no-body-x broken-y broken-body-x; do
 	start_havd --config "$T/axis.conf"
 	"$FEED" --device rig-x --file "$T/rec-x.wav" "${chans[@]}" --seconds 5 >"$T/feed.json" 2>&1 &
 	FP=$!
-	modes=""
-	for _ in $(seq 25); do
+	modes="" ex=""
+	for i in $(seq 25); do
 		sp=$("$HAV_BIN/havctl" echo setpoint --device rig-x --json --count 1 --timeout 1 \
 			2>/dev/null) || true
 		[ -n "$sp" ] && modes="$modes $(jget "$sp" 'o["mode"]')"
+		# the dose's side of a broken handle axis, while it streams
+		[ "$i" = 15 ] && ex=$("$HAV_BIN/havctl" echo exposure --device rig-x --json --count 1 \
+			--timeout 2 2>/dev/null)
 		sleep 0.2
 	done
+	if [ "$axis" = broken-y ]; then
+		"$PYTHON" -c 'import json,sys; o = json.loads(sys.argv[1])
+sys.exit(0 if "nonfinite" in o["flags"] and o["excluded_s"] >= 1.0 else 1)' "$ex" ||
+			fail "broken-y: the spans not left out of the dose: $ex"
+	fi
 	wait "$FP" || fail "havfeed ($axis): $(cat "$T/feed.json")"
 	stop_havd
 	echo "working axis $axis: modes$modes"
