@@ -37,6 +37,24 @@ static int on_key(void *user, const char *section, const char *name, const char 
 	return 0;
 }
 
+int hav_client_topic_prefix_env(char prefix[HAV_TOPIC_PREFIX_MAX + 1], char *err, size_t errlen)
+{
+	const char *e = getenv("HAV_TOPIC_PREFIX");
+	char q[200];
+
+	if (!e || !*e)
+		return 0;
+	/* a bad one is an error, not a fall-back to the default: a test (or a second site)
+	 * would land on the production topics */
+	if (!hav_topic_prefix_valid(e)) {
+		snprintf(err, errlen, "$HAV_TOPIC_PREFIX: \"%s\" is not " HAV_TOPIC_PREFIX_RULE,
+			 hav_cli_quote(e, q, sizeof q));
+		return -EINVAL;
+	}
+	snprintf(prefix, HAV_TOPIC_PREFIX_MAX + 1, "%s", e);
+	return 1;
+}
+
 int hav_client_config_load(hav_client_config *c, char *err, size_t errlen)
 {
 	const char *e;
@@ -47,8 +65,8 @@ int hav_client_config_load(hav_client_config *c, char *err, size_t errlen)
 	snprintf(c->runtime_dir, sizeof c->runtime_dir, "/run/havd");
 	if ((e = getenv("HAV_RUNTIME_DIR")) && *e)
 		snprintf(c->runtime_dir, sizeof c->runtime_dir, "%s", e);
-	if ((e = getenv("HAV_TOPIC_PREFIX")) && *e && hav_topic_prefix_valid(e))
-		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", e);
+	if (hav_client_topic_prefix_env(c->topic_prefix, err, errlen) < 0)
+		return -EINVAL;
 	if (!(e = getenv("HAV_CONFIG")) || !*e)
 		return 0;
 	return hav_ini_parse_file(e, on_key, c, err, errlen) < 0 ? -EINVAL : 0;

@@ -19,9 +19,17 @@ typedef struct hav_client_config {
  * $HAV_TOPIC_PREFIX), then the file $HAV_CONFIG when set ([dds] domain, [dds] topic_prefix,
  * [daemon] runtime_dir; other keys are havd's and ignored here). Command-line options of
  * the client apply after this.
- * @param err  receives "FILE:LINE: key: problem" or "FILE: cannot open" on failure
- * @return 0, or -EINVAL (bad file or value; exit 2)
+ * @param err  receives "FILE:LINE: key: problem", "FILE: cannot open" or "$HAV_TOPIC_PREFIX:
+ *             ... is not ..." on failure
+ * @return 0, or -EINVAL (bad file or value, a $HAV_TOPIC_PREFIX that is not a prefix; exit 2)
  */
 int hav_client_config_load(hav_client_config *c, char *err, size_t errlen);
+
+/**
+ * $HAV_TOPIC_PREFIX into prefix when it is set (and not empty): every client's one reading.
+ * @return 1 (copied), 0 (not set: prefix untouched), or -EINVAL with "$HAV_TOPIC_PREFIX:
+ *         "..." is not ..." in err when it is not a topic prefix (never a fall-back)
+ */
+int hav_client_topic_prefix_env(char prefix[HAV_TOPIC_PREFIX_MAX + 1], char *err, size_t errlen);
 
 #endif

@@ -161,12 +161,13 @@ static int parse_args(struct havd *d, int argc, char **argv, int *check_only)
 		case 'h': usage(stdout); exit(HAV_EXIT_OK);
 		default:
 			fprintf(stderr, "havd: %s: unknown option or missing value (see --help)\n",
-				argv[optind - 1]);
+				hav_cli_quote(argv[optind - 1], err, sizeof err));
 			return -EINVAL;
 		}
 	}
 	if (optind < argc) {
-		fprintf(stderr, "havd: %s: unexpected argument (see --help)\n", argv[optind]);
+		fprintf(stderr, "havd: %s: unexpected argument (see --help)\n",
+			hav_cli_quote(argv[optind], err, sizeof err));
 		return -EINVAL;
 	}
 	hav_config_default(&d->cfg);

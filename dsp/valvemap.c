@@ -82,24 +82,45 @@ double hav_valvemap_clamp(const hav_valvemap *m, double p_pa)
 	return p_pa < m->p_min_pa ? m->p_min_pa : p_pa > m->p_max_pa ? m->p_max_pa : p_pa;
 }
 
-double hav_valvemap_output(const hav_valvemap *m, double p_pa)
+double hav_valvemap_unclamped(const hav_valvemap *m, double p_pa)
 {
-	double p = hav_valvemap_clamp(m, p_pa), o;
+	double p = hav_valvemap_clamp(m, p_pa);
 	int i = 1;
 
 	if (!isfinite(p))
 		return NAN;
-	if (p <= m->p[0]) {
-		o = m->out[0];
-	} else if (p >= m->p[m->n - 1]) {
-		o = m->out[m->n - 1];
-	} else {
-		while (p > m->p[i])
-			i++;
-		double u = (p - m->p[i - 1]) / (m->p[i] - m->p[i - 1]);
-		o = m->out[i - 1] + u * (m->out[i] - m->out[i - 1]);
-	}
+	if (p <= m->p[0])
+		return m->out[0];
+	if (p >= m->p[m->n - 1])
+		return m->out[m->n - 1];
+	while (p > m->p[i])
+		i++;
+	double u = (p - m->p[i - 1]) / (m->p[i] - m->p[i - 1]);
+	return m->out[i - 1] + u * (m->out[i] - m->out[i - 1]);
+}
+
+double hav_valvemap_output(const hav_valvemap *m, double p_pa)
+{
+	double o = hav_valvemap_unclamped(m, p_pa);
+
+	if (!isfinite(o))
+		return NAN;
 	return o < m->out_min ? m->out_min : o > m->out_max ? m->out_max : o;
+}
+
+int hav_valvemap_saturates(const hav_valvemap *m, double *p_at)
+{
+	/* a piecewise linear map has its extremes at p_min, p_max and its points */
+	for (int i = -2; i < m->n; i++) {
+		double p = i == -2 ? m->p_min_pa : i == -1 ? m->p_max_pa : m->p[i];
+		double o = hav_valvemap_unclamped(m, p);
+		if (o < m->out_min || o > m->out_max) {
+			if (p_at)
+				*p_at = hav_valvemap_clamp(m, p);
+			return 1;
+		}
+	}
+	return 0;
 }
 
 long hav_valvemap_iio_raw(double volts, double scale_mv, double offset, long raw_min,
@@ -109,8 +130,9 @@ long hav_valvemap_iio_raw(double volts, double scale_mv, double offset, long raw
 
 	if (!isfinite(volts) || !(scale_mv > 0.0) || !isfinite(offset))
 		return raw_min;
-	/* Documentation/ABI/testing/sysfs-bus-iio: value in mV = (raw + offset) * scale */
-	r = nearbyint(volts * 1000.0 / scale_mv - offset);
+	/* Documentation/ABI/testing/sysfs-bus-iio: value in mV = (raw + offset) * scale; the
+	 * nearest code, halves away from zero as round() */
+	r = round(volts * 1000.0 / scale_mv - offset);
 	if (r <= (double)raw_min)
 		return raw_min;
 	if (r >= (double)raw_max)
@@ -139,5 +161,5 @@ long long hav_valvemap_pwm_duty(double frac, long long period_ns)
 		return 0;
 	if (frac >= 1.0)
 		return period_ns;
-	return (long long)nearbyint(frac * (double)period_ns);
+	return (long long)round(frac * (double)period_ns);
 }

@@ -55,6 +55,18 @@ double hav_valvemap_clamp(const hav_valvemap *m, double p_pa);
  */
 double hav_valvemap_output(const hav_valvemap *m, double p_pa);
 /**
+ * The map's output for a pressure before the output limits: clamped to [p_min, p_max],
+ * mapped. @return it, or NAN for a non-finite p_pa
+ */
+double hav_valvemap_unclamped(const hav_valvemap *m, double p_pa);
+/**
+ * Whether the output limits cut the map somewhere within [p_min, p_max] (a set-point there
+ * gets the limit, not its pressure's output).
+ * @param p_at  receives a pressure where they do (may be NULL)
+ * @return 1 or 0
+ */
+int hav_valvemap_saturates(const hav_valvemap *m, double *p_at);
+/**
  * The raw value of an IIO DAC channel for an output in volts (IIO ABI: millivolts =
  * (raw + offset) x scale), rounded and clamped to [raw_min, raw_max].
  * @param volts     finite (NAN gives raw_min)

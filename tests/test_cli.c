@@ -10,6 +10,7 @@
 
 #include "support/check.h"
 #include "cli.h"
+#include "clientcfg.h"
 #include "json.h"
 
 Test(cli, numbers)
@@ -188,4 +189,23 @@ Test(series, grows_and_keeps_every_row)
 	hav_series_init(&s, 99);
 	cr_assert_eq(s.ncol, HAV_SERIES_MAX_COLS, "clamped");
 	hav_series_free(NULL);
+}
+
+/* What a client takes of havd's settings: a $HAV_TOPIC_PREFIX that is not a prefix is an
+ * error naming it, never a silent fall-back to the default prefix (the production topics) */
+Test(clientcfg, a_bad_topic_prefix_in_the_environment_is_an_error)
+{
+	hav_client_config c;
+	char err[256];
+	unsetenv("HAV_CONFIG");
+	setenv("HAV_TOPIC_PREFIX", "site2_", 1);
+	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), 0);
+	cr_assert_str_eq(c.topic_prefix, "site2_");
+	setenv("HAV_TOPIC_PREFIX", "bad-prefix\x1b[2J", 1);
+	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "$HAV_TOPIC_PREFIX: \"bad-prefix\\x1b[2J\" is not"), "%s", err);
+	cr_assert(!strchr(err, '\n') && !strchr(err, '\x1b'), "%s", err);
+	unsetenv("HAV_TOPIC_PREFIX");
+	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), 0);
+	cr_assert_str_eq(c.topic_prefix, HAV_TOPIC_PREFIX_DEFAULT);
 }

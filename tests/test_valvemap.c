@@ -176,3 +176,38 @@ Test(valvemap, bad_arguments)
 					sizeof err), -EINVAL);
 	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, NULL, o, 2, 0, 5, err, sizeof err), -EINVAL);
 }
+
+/* Before the output limits: what havvalve checks the stiff state against (a safe pressure
+ * whose output the limits cut is another pressure), and where the limits cut the map. */
+Test(valvemap, unclamped_and_saturation)
+{
+	hav_valvemap m;
+
+	/* 10 V at 45 kPa, limited to 0..5 V: cut from 22.5 kPa on */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000, 0, 0, 5, err, sizeof err), 0);
+	HAV_CHECK_DELTA(hav_valvemap_unclamped(&m, 40000), 8.888889, 1e-6);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 40000), 5.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_unclamped(&m, 60000), 10.0, 1e-12); /* the pressure clamps */
+	cr_assert(isnan(hav_valvemap_unclamped(&m, NAN)));
+	double at = 0;
+	cr_assert_eq(hav_valvemap_saturates(&m, &at), 1);
+	HAV_CHECK_DELTA(at, 45000, 1e-9);
+	/* within the limits everywhere: no cut */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000, 0, 0, 10, err, sizeof err), 0);
+	cr_assert_eq(hav_valvemap_saturates(&m, NULL), 0);
+	/* a table cut at an inner point only (it goes up and back down) */
+	const double p[] = {0, 500, 1000}, o[] = {1, 6, 2};
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, 3, 0, 5, err, sizeof err), 0);
+	cr_assert_eq(hav_valvemap_saturates(&m, &at), 1);
+	HAV_CHECK_DELTA(at, 500, 1e-9);
+	HAV_CHECK_DELTA(hav_valvemap_unclamped(&m, 250), 3.5, 1e-12);
+}
+
+/* The nearest code or duty, halves away from zero (round, as havvalve(8) says), not to even */
+Test(valvemap, rounding_halves_away_from_zero)
+{
+	/* 2.5 codes of 1 mV: 3, where nearbyint's to-even gave 2 */
+	cr_assert_eq(hav_valvemap_iio_raw(0.0025, 1.0, 0, 0, 4095), 3);
+	cr_assert_eq(hav_valvemap_iio_raw(0.0035, 1.0, 0, 0, 4095), 4);
+	cr_assert_eq(hav_valvemap_pwm_duty(0.25, 10), 3);
+}

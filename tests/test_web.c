@@ -248,7 +248,7 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	size_t len = 0;
 
 	unsetenv("HAV_TOPIC_PREFIX");
-	web_opts_default(&o);
+	cr_assert_eq(web_opts_default(&o, err, sizeof err), 0);
 	cr_assert_str_eq(o.listen, "127.0.0.1:8470");
 	cr_assert_eq(o.dds_domain, -1);
 	cr_assert_str_eq(o.prefix, "havtune_");
@@ -277,7 +277,7 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	cr_assert_eq(o.dds_domain, -1);
 	cr_assert_float_eq(o.session_minutes, 5.0, 1e-12);
 	/* another host with TLS and users; the keys in any order */
-	web_opts_default(&o);
+	cr_assert_eq(web_opts_default(&o, err, sizeof err), 0);
 	write_conf("[http]\nlisten = 10.0.0.1:8470\nusers = /etc/havtune/web.users\n"
 		   "tls_cert = /c.pem\ntls_key = /k.pem\nsession_minutes = 0.5\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
@@ -320,7 +320,7 @@ Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = c
 	char err[400], want[300];
 
 	for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
-		web_opts_default(&o);
+		cr_assert_eq(web_opts_default(&o, err, sizeof err), 0);
 		write_conf(cases[i].text);
 		cr_assert_eq(web_config_load(&o, conf, err, sizeof err), -EINVAL, "case %zu", i);
 		snprintf(want, sizeof want, "%s%s", conf, cases[i].want);
@@ -336,7 +336,7 @@ Test(web_config, assets_must_hold_the_index, .init = conf_setup, .fini = conf_te
 	web_opts o;
 	char err[400], p[200];
 
-	web_opts_default(&o);
+	cr_assert_eq(web_opts_default(&o, err, sizeof err), 0);
 	snprintf(o.assets, sizeof o.assets, "%s", dir);
 	cr_assert_eq(web_assets_check(&o, err, sizeof err), -ENOENT);
 	cr_assert(strstr(err, "no index.html"), "%s", err);

@@ -389,10 +389,10 @@ static int acq_getopt(int argc, char **argv, const struct option *o)
 	return getopt_long(argc, argv, "", o, NULL);
 }
 
-/* The option as the user wrote it, for messages ("--ratez"). */
-static const char *acq_bad_option(int argc, char **argv)
+/* The option as the user wrote it, for messages ("--ratez"), quoted (hav_cli_quote) into q. */
+static const char *acq_bad_option(int argc, char **argv, char *q, size_t n)
 {
-	return optind - 1 < argc && optind >= 1 ? argv[optind - 1] : "?";
+	return hav_cli_quote(optind - 1 < argc && optind >= 1 ? argv[optind - 1] : "?", q, n);
 }
 
 int acq_config_load(acq_config *c, int argc, char **argv, char *err, size_t errlen)
@@ -430,7 +430,8 @@ int acq_config_load(acq_config *c, int argc, char **argv, char *err, size_t errl
 	optind = 0;
 	while ((ch = acq_getopt(argc, argv, o)) != -1) {
 		if (ch == '?' || ch == ':') {
-			snprintf(err, errlen, "%s: %s (see --help)", acq_bad_option(argc, argv),
+			char q[160];
+			snprintf(err, errlen, "%s: %s (see --help)", acq_bad_option(argc, argv, q, sizeof q),
 				 optopt ? "needs a value" : "unknown option");
 			return -EINVAL;
 		}
@@ -447,8 +448,9 @@ int acq_config_load(acq_config *c, int argc, char **argv, char *err, size_t errl
 		}
 	}
 	if (optind < argc) {
+		char q[160];
 		snprintf(err, errlen, "%s: unexpected argument (havacq takes options only)",
-			 argv[optind]);
+			 hav_cli_quote(argv[optind], q, sizeof q));
 		return -EINVAL;
 	}
 	return 0;

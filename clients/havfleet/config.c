@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "clientcfg.h"
 #include "havfleet.h"
 #include "inifile.h"
 
@@ -104,16 +105,14 @@ const char *fleet_store_path(const fleet_opts *o, char *buf, size_t len)
 	return buf;
 }
 
-void fleet_opts_default(fleet_opts *o)
+int fleet_opts_default(fleet_opts *o, char *err, size_t errlen)
 {
-	const char *e = getenv("HAV_TOPIC_PREFIX");
-
 	memset(o, 0, sizeof *o);
 	hav_fleet_config_default(&o->fleet);
 	o->dds_domain = -1;
 	o->store_enabled = -1;
-	snprintf(o->prefix, sizeof o->prefix, "%s",
-		 e && hav_topic_prefix_valid(e) ? e : HAV_TOPIC_PREFIX_DEFAULT);
+	snprintf(o->prefix, sizeof o->prefix, "%s", HAV_TOPIC_PREFIX_DEFAULT);
+	return hav_client_topic_prefix_env(o->prefix, err, errlen) < 0 ? -EINVAL : 0;
 }
 
 static int set_key(void *user, const char *section, const char *name, const char *value,

@@ -27,8 +27,9 @@ typedef struct fleet_opts {
 	char export_dir[512];      /**< [store] export_dir, "" = the store's own directory */
 } fleet_opts;
 
-/** Defaults, then $HAV_TOPIC_PREFIX. */
-void fleet_opts_default(fleet_opts *o);
+/** Defaults, then $HAV_TOPIC_PREFIX (hav_client_topic_prefix_env).
+ *  @return 0, or -EINVAL with the message in err (a $HAV_TOPIC_PREFIX that is not one) */
+int fleet_opts_default(fleet_opts *o, char *err, size_t errlen);
 /** Apply a config file; 0, or -EINVAL with "FILE:LINE: key: problem" in err (exit 2). */
 int fleet_config_load(fleet_opts *o, const char *path, char *err, size_t errlen);
 /** Every key of the config file with its value in o, one "section.key = value" per line. */

@@ -57,7 +57,7 @@ int main(int argc, char **argv)
 	const char *cfg = getenv("HAV_FLEET_CONFIG"), *prefix = NULL, *domain = NULL,
 		   *duration = NULL;
 	fleet_opts o;
-	char err[400];
+	char err[400], q[160]; /* q: an argument quoted (hav_cli_quote) */
 	int c, check = 0, rc;
 	char store[600];
 	hav_records *rec = NULL;
@@ -83,23 +83,24 @@ int main(int argc, char **argv)
 		case 'h': usage(stdout); return HAV_EXIT_OK;
 		default:
 			fprintf(stderr, "havfleet: %s: unknown option or missing value (see --help)\n",
-				argv[optind - 1]);
+				hav_cli_quote(argv[optind - 1], q, sizeof q));
 			return HAV_EXIT_USAGE;
 		}
 	}
 	if (optind < argc) {
-		fprintf(stderr, "havfleet: unexpected argument \"%s\" (see --help)\n", argv[optind]);
+		fprintf(stderr, "havfleet: unexpected argument \"%s\" (see --help)\n",
+			hav_cli_quote(argv[optind], q, sizeof q));
 		return HAV_EXIT_USAGE;
 	}
-	fleet_opts_default(&o);
-	if (cfg && *cfg && fleet_config_load(&o, cfg, err, sizeof err) < 0) {
+	if (fleet_opts_default(&o, err, sizeof err) < 0 ||
+	    (cfg && *cfg && fleet_config_load(&o, cfg, err, sizeof err) < 0)) {
 		fprintf(stderr, "havfleet: %s\n", err);
 		return HAV_EXIT_USAGE;
 	}
 	if (prefix) {
 		if (!hav_topic_prefix_valid(prefix)) {
-			fprintf(stderr, "havfleet: --prefix: \"%.40s\" is not " HAV_TOPIC_PREFIX_RULE "\n",
-				prefix);
+			fprintf(stderr, "havfleet: --prefix: \"%s\" is not " HAV_TOPIC_PREFIX_RULE "\n",
+				hav_cli_quote(prefix, q, sizeof q));
 			return HAV_EXIT_USAGE;
 		}
 		snprintf(o.prefix, sizeof o.prefix, "%s", prefix);

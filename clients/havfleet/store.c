@@ -78,8 +78,8 @@ static int parse(struct cmd *c, int argc, char **argv, const char *allowed)
 	}
 	if (optind < argc)
 		return bad(c, "unexpected argument %s", argv[optind]);
-	fleet_opts_default(&c->o);
-	if (c->config && *c->config && fleet_config_load(&c->o, c->config, err, sizeof err) < 0) {
+	if (fleet_opts_default(&c->o, err, sizeof err) < 0 ||
+	    (c->config && *c->config && fleet_config_load(&c->o, c->config, err, sizeof err) < 0)) {
 		fprintf(stderr, "havfleet %s: %s\n", c->name, err);
 		return HAV_EXIT_USAGE;
 	}

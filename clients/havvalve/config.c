@@ -305,6 +305,11 @@ int valve_config_finish(valve_config *c, const char *where, char *err, size_t er
 			 "duty fraction within 0..1", c->out_min, c->out_max);
 		goto bad;
 	}
+	if (!(c->out_min < c->out_max)) {
+		snprintf(why, sizeof why, "[map] output_min %g is not below output_max %g",
+			 c->out_min, c->out_max);
+		goto bad;
+	}
 	if (c->vent_output < c->out_min || c->vent_output > c->out_max) {
 		snprintf(why, sizeof why, "[map] vent_output %g is outside output_min..output_max "
 			 "(%g..%g)", c->vent_output, c->out_min, c->out_max);
@@ -327,6 +332,15 @@ int valve_config_finish(valve_config *c, const char *where, char *err, size_t er
 			snprintf(why, sizeof why, "[map] %s", w2);
 			goto bad;
 		}
+	}
+	/* the stiff state must be its pressure's output: one the output limits cut is not it */
+	double safe_out = hav_valvemap_unclamped(&c->map, c->safe_pressure_pa);
+	if (c->safe == VALVE_SAFE_STIFF && (safe_out < c->out_min || safe_out > c->out_max)) {
+		snprintf(why, sizeof why, "[valve] safe_pressure_pa %g Pa is %g on the map, beyond "
+			 "[map] output_min..output_max %g..%g: the stiff state would get %g, another "
+			 "pressure", c->safe_pressure_pa, safe_out, c->out_min, c->out_max,
+			 hav_valvemap_output(&c->map, c->safe_pressure_pa));
+		goto bad;
 	}
 	return 0;
 bad:

@@ -51,16 +51,27 @@ int valve_follow_safe(valve_follow *f, const char *why)
 	return VALVE_TRANSITION;
 }
 
-/* A sample that cannot be followed: one log line at the first of a run, the count at its end
- * (a publisher gone wrong must not flood the journal). */
+/* A sample that cannot be followed: one log line for each kind at its first in a run, the
+ * count at the run's end (a publisher gone wrong, alternating kinds too, must not flood the
+ * journal). */
 static void valve_ignore(valve_follow *f, int kind, const char *what)
 {
 	f->ignored++;
 	f->n_ignored_total++;
-	if (f->ignored == 1 || kind != f->ignore_kind)
+	if (!(f->ignore_kinds & (1u << kind)))
 		valve_log(VALVE_WARN, "%s: set-point ignored: %s; the output stays as it is",
 			  f->c->device_id, what);
-	f->ignore_kind = kind;
+	f->ignore_kinds |= 1u << kind;
+}
+
+/* The end of a run of ignored samples: its count, when more than its first was ignored. */
+static void valve_ignored_end(valve_follow *f, const char *how)
+{
+	if (f->ignored > 1)
+		valve_log(VALVE_WARN, "%s: %lu set-points in a row were ignored%s", f->c->device_id,
+			  f->ignored, how);
+	f->ignored = 0;
+	f->ignore_kinds = 0;
 }
 
 int valve_follow_sample(valve_follow *f, double p_pa, const char *mode, double age_s,
@@ -80,11 +91,17 @@ int valve_follow_sample(valve_follow *f, double p_pa, const char *mode, double a
 		valve_ignore(f, 2, what);
 		return VALVE_SAME;
 	}
-	if (f->ignored > 1)
-		valve_log(VALVE_WARN, "%s: %lu set-points in a row were ignored", c->device_id,
-			  f->ignored);
-	f->ignored = 0;
-	f->t_valid = now_s;
+	/* a writer's clock that far ahead would make every sample fresh, the stale check off */
+	if (c->check_age && isfinite(age_s) && age_s < -c->timeout_s) {
+		snprintf(what, sizeof what, "written %.1f s in the future (its writer's clock is "
+			 "ahead; timeout %g s)", -age_s, c->timeout_s);
+		valve_ignore(f, 3, what);
+		return VALVE_SAME;
+	}
+	valve_ignored_end(f, "");
+	/* the timeout runs from the sample's writing, not its arrival: a command 1.9 s old
+	 * holds the valve for 0.1 s more of a 2-s timeout, not 2 s */
+	f->t_valid = c->check_age && isfinite(age_s) && age_s > 0 ? now_s - age_s : now_s;
 	f->n_valid++;
 	double q = hav_valvemap_clamp(&c->map, p_pa), level = hav_valvemap_output(&c->map, q);
 	/* one line when clamping starts or moves to the other limit, not one per sample */
@@ -117,5 +134,6 @@ int valve_follow_tick(valve_follow *f, double now_s)
 		return VALVE_SAME;
 	snprintf(why, sizeof why, "no valid set-point for %.1f s (timeout %g s)", now_s - f->t_valid,
 		 f->c->timeout_s);
+	valve_ignored_end(f, " meanwhile");
 	return valve_follow_safe(f, why);
 }

@@ -68,19 +68,24 @@ void valve_log_write(int level, const char *fmt, ...) __attribute__((format(prin
 
 /* --- output: the regulator's sysfs interface --- */
 typedef struct valve_output valve_output;
-/** Open the backend (IIO: read _scale/_offset; PWM: export, period) and write nothing yet.
+/** Open the backend (IIO: read _scale/_offset, refuse a DAC powered down that this user
+ *  cannot power up, or a name two devices have; PWM: export, polarity normal, period) and
+ *  write no level yet but, where a PWM channel's new period is shorter than its duty in
+ *  force, the safe level's duty first.
+ *  @param safe_level  the safe state's output level (V or duty)
  *  @param read_only  the raw file need not be writable (IIO); a PWM channel is not opened
  *                    so (its opening writes): -EPERM
  *  @param rc  0, or the negative errno: -ENODEV when the IIO device is not there
  *  @return the output, or NULL with the reason in err */
-valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, char *err,
-				size_t errlen);
+valve_output *valve_output_open(const valve_config *c, double safe_level, int read_only, int *rc,
+				char *err, size_t errlen);
 /** 0 when this process may write the output's raw file (IIO code, PWM duty_cycle), else the
  *  negative errno. */
 int valve_output_writable(const valve_output *o);
 /** The path of the output's raw file. */
 const char *valve_output_raw_file(const valve_output *o);
-/** The raw value (IIO code or PWM duty, ns) an output level gives. */
+/** The raw value (IIO code or PWM duty, ns) an output level gives: the nearest, or the
+ *  nearest within the map's output limits when that lies half a step past one. */
 long long valve_output_raw(const valve_output *o, double level);
 /**
  * Whether the levels the configuration can ask for are codes of the channel (IIO: raw_min..
@@ -117,8 +122,9 @@ typedef struct valve_follow {
 	double pressure_pa;  /**< the pressure applied (clamped); NAN in the vent state */
 	double level;        /**< the output level applied (V or duty) */
 	int clamped;         /**< the last valid set-point was clamped */
-	unsigned long ignored; /**< non-finite or stale set-points ignored in a row */
-	int ignore_kind;     /**< what the last one was: 1 non-finite, 2 stale */
+	unsigned long ignored; /**< non-finite, stale or future set-points ignored in a row */
+	unsigned ignore_kinds; /**< the kinds logged in this run: bit 1 non-finite, 2 stale,
+				*   3 written in the future */
 	unsigned long n_valid, n_ignored_total;
 	char why[160];       /**< the reason of the last transition, for its log line */
 } valve_follow;
@@ -132,7 +138,8 @@ void valve_follow_init(valve_follow *f, const valve_config *c);
  * One set-point sample.
  * @param p_pa   its pressure_pa (anything: non-finite is ignored with a log line)
  * @param mode   its mode string (for the log)
- * @param age_s  now - its source timestamp, s (NAN: unknown)
+ * @param age_s  now - its source timestamp, s (NAN: unknown); with check_age, beyond
+ *               timeout_s either way it is ignored, and the timeout runs from its writing
  * @param now_s  monotonic time, s
  * @return VALVE_SAME, VALVE_MOVED or VALVE_TRANSITION
  */

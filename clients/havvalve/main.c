@@ -35,10 +35,13 @@ static void valve_on_signal(int sig)
 /* the signals sent from outside whose default action ends the process with the valve where it
  * was (or, SIGHUP, one systemd counts as a clean end and would not restart): the handler takes
  * them all, so only SIGKILL and a crash (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT: no safe way
- * to go on) end it elsewhere; the real-time signals are taken below */
+ * to go on) end it elsewhere; the real-time signals are taken below. The terminal's stop
+ * signals (SIGTSTP, SIGTTIN, SIGTTOU) are ignored: stopped, havvalve could not time out;
+ * SIGSTOP cannot be, and leaves the valve where it is until SIGCONT (or, under systemd, the
+ * watchdog) */
 static const int valve_stop_signals[] = {
 	SIGTERM, SIGINT,  SIGQUIT, SIGHUP,  SIGUSR1, SIGUSR2, SIGALRM, SIGVTALRM,
-	SIGPROF, SIGXCPU, SIGXFSZ, SIGIO,   SIGPWR,  SIGSYS,
+	SIGPROF, SIGXCPU, SIGXFSZ, SIGIO,   SIGPWR,  SIGSYS,  SIGTRAP,
 #ifdef SIGSTKFLT /* not on every architecture */
 	SIGSTKFLT,
 #endif
@@ -170,7 +173,8 @@ static int valve_check_output(const valve_config *c)
 	char err[1400];
 	int rc, w;
 
-	if (!(o = valve_output_open(c, 1, &rc, err, sizeof err))) {
+	valve_follow_init(&f, c);
+	if (!(o = valve_output_open(c, f.level, 1, &rc, err, sizeof err))) {
 		if (rc == -EPERM || rc == -ENODEV) { /* PWM; no such DAC */
 			printf("output: %s%s\n", rc == -ENODEV ? "not checked: " : "", err);
 			return HAV_EXIT_OK;
@@ -178,7 +182,6 @@ static int valve_check_output(const valve_config *c)
 		fprintf(stderr, "havvalve: %s: output: %s\n", c->device_id, err);
 		return HAV_EXIT_FAIL;
 	}
-	valve_follow_init(&f, c);
 	rc = valve_output_check(o, c, f.level, err, sizeof err);
 	if (rc < 0)
 		fprintf(stderr, "havvalve: %s: %s\n", c->device_id, err);
@@ -226,6 +229,7 @@ struct valve_run {
 	valve_follow f;
 	valve_output *out;
 	int writer_alive;
+	double t_gone_said; /* when "writer gone" was last said (NAN: never) */
 };
 
 /* The level a raw value applies, "4.999 V", and the one asked for when the code was clamped
@@ -276,17 +280,24 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 	dds_sample_info_t si[16];
 	int n;
 
-	while ((n = dds_take(rd, buf, si, 16, 16)) > 0) {
+	/* at most 64 takes a wake-up (1024 samples): a writer flooding the topic must not keep
+	 * the loop from its timeout, its signals and the watchdog */
+	for (int takes = 0; takes < 64 && (n = dds_take(rd, buf, si, 16, 16)) > 0; takes++) {
 		for (int i = 0; i < n; i++) {
 			const havtune_Setpoint *s = buf[i];
 			if (strcmp(s->device_id, r->c->device_id))
 				continue;
 			if (!si[i].valid_data) {
-				/* the writer went (havd stopped or unreachable); the timeout decides */
-				if (r->writer_alive)
+				/* the writer went (havd stopped or unreachable); the timeout decides.
+				 * Said at most once a minute: a writer that writes and disposes in
+				 * turn must not flood the journal */
+				double now = valve_mono();
+				if (r->writer_alive && !(now - r->t_gone_said < 60.0)) {
 					valve_log(VALVE_NOTICE, "%s: set-point writer gone; safe state "
 						  "after %g s without a set-point", r->c->device_id,
 						  r->c->timeout_s);
+					r->t_gone_said = now;
+				}
 				r->writer_alive = 0;
 				continue;
 			}
@@ -384,9 +395,13 @@ int main(int argc, char **argv)
 	 * valve is not */
 	sa.sa_handler = SIG_IGN;
 	sigaction(SIGPIPE, &sa, NULL);
+	sigaction(SIGTSTP, &sa, NULL);
+	sigaction(SIGTTIN, &sa, NULL);
+	sigaction(SIGTTOU, &sa, NULL);
 	r.c = &c;
+	r.t_gone_said = NAN;
 	valve_follow_init(&r.f, &c);
-	if (!(r.out = valve_output_open(&c, 0, &rc, err, sizeof err))) {
+	if (!(r.out = valve_output_open(&c, r.f.level, 0, &rc, err, sizeof err))) {
 		valve_log(VALVE_ERR, "output: %s", err);
 		return HAV_EXIT_FAIL;
 	}

@@ -26,6 +26,7 @@ struct valve_output {
 	char name[128];
 	double scale_mv, offset;
 	long raw_min, raw_max, period_ns;
+	double out_min, out_max; /* the map's output limits: a code never rounds past them */
 	long long last;      /* last raw value written */
 	int written, enabled;
 	char powerdown[1100]; /* IIO: out_voltageM_powerdown when the device has one */
@@ -67,12 +68,24 @@ static int valve_read_number(const char *path, double *v, char *err, size_t errl
 
 static int valve_write_text(const char *path, const char *text, char *err, size_t errlen)
 {
-	/* O_TRUNC: a fixture tree's regular files, too, hold only the last value */
-	int fd = open(path, O_WRONLY | O_TRUNC | O_CLOEXEC), rc = 0;
+	/* O_TRUNC: a fixture tree's regular files, too, hold only the last value; O_NOFOLLOW: a
+	 * sysfs attribute is never a symbolic link, and one put in its place must not have its
+	 * target truncated and written */
+	int fd = open(path, O_WRONLY | O_TRUNC | O_CLOEXEC | O_NOFOLLOW), rc = 0;
 	size_t n = strlen(text);
+	ssize_t w;
 
-	if (fd < 0 || write(fd, text, n) != (ssize_t)n)
+	if (fd < 0) {
 		rc = -errno;
+	} else {
+		/* an attribute takes its value in one write: a short one is a failed one */
+		while ((w = write(fd, text, n)) < 0 && errno == EINTR)
+			;
+		if (w < 0)
+			rc = -errno;
+		else if ((size_t)w != n)
+			rc = -EIO;
+	}
 	if (fd >= 0 && close(fd) < 0 && !rc)
 		rc = -errno;
 	if (rc < 0)
@@ -109,17 +122,29 @@ static int valve_iio_find(const valve_config *c, char *dir, size_t n, char *err,
 		snprintf(err, errlen, "%s: %s", base, strerror(errno));
 		return -ENOENT;
 	}
+	/* every device of that name: with two (two DACs of one kind) the name does not say
+	 * which valve is meant, and readdir's order is no answer */
+	char first[256] = "", second[256] = "";
 	while ((e = readdir(d))) {
 		if (strncmp(e->d_name, "iio:device", 10))
 			continue;
 		snprintf(path, sizeof path, "%s/%s/name", base, e->d_name);
-		if (valve_read_text(path, name, sizeof name) == 0 && !strcmp(name, c->iio_device)) {
-			snprintf(dir, n, "%s/%s", base, e->d_name);
-			closedir(d);
-			return 0;
-		}
+		if (valve_read_text(path, name, sizeof name) == 0 && !strcmp(name, c->iio_device))
+			snprintf(first[0] ? second : first, sizeof first, "%s", e->d_name);
+		if (second[0])
+			break;
 	}
 	closedir(d);
+	if (second[0]) {
+		snprintf(err, errlen, "%s: more than one IIO device named \"%s\" (%s, %s): name the "
+			 "one with [output] iio_device = iio:deviceN", base, c->iio_device, first,
+			 second);
+		return -EINVAL;
+	}
+	if (first[0]) {
+		snprintf(dir, n, "%s/%s", base, first);
+		return 0;
+	}
 	snprintf(err, errlen, "%s: no IIO device named \"%s\"", base, c->iio_device);
 	return -ENOENT;
 }
@@ -165,19 +190,34 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 		o->offset = 0.0; /* most DACs have no offset attribute: 0 */
 	else if (rc < 0)
 		return rc;
+	/* a DAC powered down holds its output off whatever code is written: one havvalve cannot
+	 * power up is a valve it cannot drive (a powered-up one it may leave alone) */
 	snprintf(o->powerdown, sizeof o->powerdown, "%s/out_voltage%ld_powerdown", o->dir,
 		 c->iio_channel);
-	if (access(o->powerdown, W_OK) < 0)
+	if (access(o->powerdown, F_OK) < 0) {
 		o->powerdown[0] = '\0';
+	} else if (access(o->powerdown, W_OK) < 0) {
+		double pd = 1.0;
+		char why[600];
+		int e = errno;
+		if (valve_read_number(o->powerdown, &pd, why, sizeof why) < 0 || pd != 0.0) {
+			snprintf(err, errlen, "%s: %s and not writable by this user (%s): the DAC's "
+				 "output would stay off", o->powerdown,
+				 pd != 0.0 ? "powered down" : "unreadable", strerror(e));
+			return -EACCES;
+		}
+		o->powerdown[0] = '\0'; /* powered up, and stays so */
+	}
 	snprintf(o->name, sizeof o->name, "%s/out_voltage%ld_raw", strrchr(o->dir, '/') + 1,
 		 c->iio_channel);
 	return 0;
 }
 
-static int valve_open_pwm(valve_output *o, const valve_config *c, char *err, size_t errlen)
+static int valve_open_pwm(valve_output *o, const valve_config *c, double safe_level, char *err,
+			  size_t errlen)
 {
-	char chip[300], path[1200];
-	double duty = 0.0;
+	char chip[300], path[1200], pol[32];
+	double duty = 0.0, period = 0.0;
 	int rc;
 
 	snprintf(chip, sizeof chip, "%s/sys/class/pwm/pwmchip%ld", c->sysfs_root, c->pwm_chip);
@@ -196,11 +236,32 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, char *err, siz
 		}
 	}
 	snprintf(o->raw_file, sizeof o->raw_file, "%s/duty_cycle", o->dir);
+	/* an inversed channel would invert every level, the safe one too: normal, which the
+	 * kernel changes only on a disabled channel (the first write enables it again) */
+	snprintf(path, sizeof path, "%s/polarity", o->dir);
+	if (valve_read_text(path, pol, sizeof pol) == 0 && strcmp(pol, "normal")) {
+		char en[1200];
+		snprintf(en, sizeof en, "%s/enable", o->dir);
+		if ((rc = valve_write_text(en, "0\n", err, errlen)) < 0 ||
+		    (rc = valve_write_text(path, "normal\n", err, errlen)) < 0)
+			return rc;
+		char q[64];
+		(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX); /* a driver's text */
+		valve_log(VALVE_NOTICE, "pwmchip%ld/pwm%ld: polarity was \"%s\": set to normal",
+			  c->pwm_chip, c->pwm_channel, q);
+	}
+	/* the new period without passing through another level: the kernel refuses a period
+	 * below the duty cycle in force, so the duty goes first to the safe duty of whichever
+	 * period is the shorter, then the period, then (the first apply) the safe duty */
 	snprintf(path, sizeof path, "%s/period", o->dir);
-	/* the kernel refuses a period below the duty cycle in force: shorten the duty first */
-	if (valve_read_number(o->raw_file, &duty, err, errlen) == 0 && duty > (double)c->period_ns &&
-	    (rc = valve_write_ll(o->raw_file, 0, err, errlen)) < 0)
-		return rc;
+	if (valve_read_number(o->raw_file, &duty, err, errlen) == 0 &&
+	    valve_read_number(path, &period, err, errlen) == 0 && period > 0 &&
+	    duty > (double)c->period_ns) {
+		long long p_short = period < (double)c->period_ns ? (long long)period : c->period_ns;
+		if ((rc = valve_write_ll(o->raw_file, hav_valvemap_pwm_duty(safe_level, p_short),
+					 err, errlen)) < 0)
+			return rc;
+	}
 	if ((rc = valve_write_ll(path, c->period_ns, err, errlen)) < 0)
 		return rc;
 	o->period_ns = c->period_ns;
@@ -208,8 +269,8 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, char *err, siz
 	return 0;
 }
 
-valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, char *err,
-				size_t errlen)
+valve_output *valve_output_open(const valve_config *c, double safe_level, int read_only, int *rc,
+				char *err, size_t errlen)
 {
 	valve_output *o = calloc(1, sizeof *o);
 
@@ -222,6 +283,8 @@ valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, c
 	o->backend = c->backend;
 	o->raw_min = c->raw_min;
 	o->raw_max = c->raw_max;
+	o->out_min = c->out_min;
+	o->out_max = c->out_max;
 	if (c->backend == VALVE_IIO) {
 		*rc = valve_open_iio(o, c, read_only, err, errlen);
 	} else if (read_only) {
@@ -229,7 +292,7 @@ valve_output *valve_output_open(const valve_config *c, int read_only, int *rc, c
 			 "the period)", c->pwm_chip, c->pwm_channel);
 		*rc = -EPERM;
 	} else {
-		*rc = valve_open_pwm(o, c, err, errlen);
+		*rc = valve_open_pwm(o, c, safe_level, err, errlen);
 	}
 	if (*rc < 0) {
 		free(o);
@@ -250,9 +313,20 @@ const char *valve_output_raw_file(const valve_output *o)
 
 long long valve_output_raw(const valve_output *o, double level)
 {
+	long long raw;
+
 	if (o->backend == VALVE_IIO)
-		return hav_valvemap_iio_raw(level, o->scale_mv, o->offset, o->raw_min, o->raw_max);
-	return hav_valvemap_pwm_duty(level, o->period_ns);
+		raw = hav_valvemap_iio_raw(level, o->scale_mv, o->offset, o->raw_min, o->raw_max);
+	else
+		raw = hav_valvemap_pwm_duty(level, o->period_ns);
+	/* the nearest code may lie half a step past an output limit: the one inside it */
+	long long lo = o->backend == VALVE_IIO ? o->raw_min : 0;
+	long long hi = o->backend == VALVE_IIO ? o->raw_max : o->period_ns;
+	if (raw > lo && valve_output_level(o, raw) > o->out_max)
+		raw--;
+	else if (raw < hi && valve_output_level(o, raw) < o->out_min)
+		raw++;
+	return raw;
 }
 
 double valve_output_level(const valve_output *o, long long raw)

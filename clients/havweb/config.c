@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "clientcfg.h"
 #include "havweb.h"
 #include "inifile.h"
 
@@ -41,18 +42,16 @@ static const struct key keys[] = {
 	{"store", "path", K_STORE},
 };
 
-void web_opts_default(web_opts *o)
+int web_opts_default(web_opts *o, char *err, size_t errlen)
 {
-	const char *e = getenv("HAV_TOPIC_PREFIX");
-
 	memset(o, 0, sizeof *o);
 	snprintf(o->listen, sizeof o->listen, "%s", WEB_LISTEN_DEFAULT);
 	o->dds_domain = -1;
 	o->session_minutes = WEB_SESSION_MINUTES_DEFAULT;
 	o->max_sessions = WEB_SESSIONS_DEFAULT;
 	snprintf(o->store, sizeof o->store, "%s", WEB_STORE_DEFAULT);
-	snprintf(o->prefix, sizeof o->prefix, "%s",
-		 e && hav_topic_prefix_valid(e) ? e : HAV_TOPIC_PREFIX_DEFAULT);
+	snprintf(o->prefix, sizeof o->prefix, "%s", HAV_TOPIC_PREFIX_DEFAULT);
+	return hav_client_topic_prefix_env(o->prefix, err, errlen) < 0 ? -EINVAL : 0;
 }
 
 void web_config_print(const web_opts *o, FILE *out)

@@ -67,8 +67,9 @@ int web_host_ok(const char *host, const char *names);
 
 /** Whether another host than loopback may be served: TLS and a user file configured. */
 int web_remote_ok(const web_opts *o);
-/** Defaults, then $HAV_TOPIC_PREFIX. */
-void web_opts_default(web_opts *o);
+/** Defaults, then $HAV_TOPIC_PREFIX (hav_client_topic_prefix_env).
+ *  @return 0, or -EINVAL with the message in err (a $HAV_TOPIC_PREFIX that is not one) */
+int web_opts_default(web_opts *o, char *err, size_t errlen);
 /**
  * Apply a config file ([http] listen, assets, users, session_minutes, tls_cert, tls_key;
  * [dds] domain, topic_prefix; [store] path); a listen address of another host than loopback is refused

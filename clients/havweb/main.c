@@ -232,8 +232,8 @@ int main(int argc, char **argv)
 			hav_cli_quote(argv[optind], q, sizeof q));
 		return HAV_EXIT_USAGE;
 	}
-	web_opts_default(&o);
-	if (cfg && *cfg && web_config_load(&o, cfg, err, sizeof err) < 0) {
+	if (web_opts_default(&o, err, sizeof err) < 0 ||
+	    (cfg && *cfg && web_config_load(&o, cfg, err, sizeof err) < 0)) {
 		fprintf(stderr, "havweb: %s\n", err);
 		return HAV_EXIT_USAGE;
 	}

@@ -45,6 +45,16 @@ printf '[map]\nkind = table\ntable = 0:0, 500:1, 400:2\n' | bad_config "[map] ta
 printf '[map]\nkind = table\ntable = 0:0 500\n' | bad_config "[map] table: point 2"
 printf '[output]\nbackend = pwm\n[map]\noutput_max = 10\n' | bad_config "a PWM output is a duty fraction"
 printf 'this is not ini\n' | bad_config "bad.conf:1: not an INI line"
+# the stiff state's output cut by the output limits is another pressure: refused
+printf '[valve]\nsafe_pressure_pa = 40000\n[map]\noutput_max = 5\n' |
+	bad_config "[valve] safe_pressure_pa 40000 Pa is 8.88889 on the map, beyond [map] output_min..output_max 0..5: the stiff state would get 5, another pressure"
+printf '[map]\noutput_min = 5\noutput_max = 1\n' | bad_config "[map] output_min 5 is not below output_max 1"
+# a topic prefix from the environment that is not one: an error, not the production topics
+set +e
+HAV_TOPIC_PREFIX='bad-prefix' "$V" --check-config >/dev/null 2>"$T/err"; rc=$?
+set -e
+[ "$rc" = 2 ] && grep -qF '$HAV_TOPIC_PREFIX: "bad-prefix" is not' "$T/err" ||
+	fail "a bad \$HAV_TOPIC_PREFIX: exit $rc: $(cat "$T/err")"
 # another's text is quoted escaped: a control byte of a value, a newline of an option
 printf '[output]\nbackend = x\033y\n' | bad_config '[output] backend: "x\x1by" is unknown'
 printf '[output]\nsysfs_root = /tmp/\033x\n' | bad_config '[output] sysfs_root: "/tmp/\x1bx" holds a control'
@@ -219,6 +229,62 @@ VPID=""
 [ "$rc" = 0 ] || fail "exit $rc with stderr a closed pipe (SIGPIPE)"
 echo "signals: HUP kept 1000 Pa with one line; QUIT and TERM on a closed pipe left the safe state"
 
+# --- the age of a set-point and a flood of bad ones: the timeout runs from a sample's
+# writing (one 1.5 s old safes the valve 0.5 s after it, of a 2-s timeout); one stamped an
+# hour ahead is ignored (it would make every sample fresh); alternating kinds of bad samples
+# are one line a kind, the count at the run's end; SIGTSTP does not stop havvalve (it could
+# not time out), SIGTRAP ends it through the safe state
+: >"$T/valve.log"
+echo 0 >"$D/out_voltage1_raw"
+HAV_SYSFS_ROOT=$R "$V" --config "$T/iio.conf" --device-id rig-6 2>>"$T/valve.log" &
+VPID=$!
+wait_value "$D/out_voltage1_raw" "$safe" || vfail "rig-6: not safe at start"
+publisher rig-6
+echo "age -3600 3000" >&3
+sleep 0.4
+[ "$(cat "$D/out_voltage1_raw")" = "$safe" ] || vfail "rig-6: a set-point from the future was followed"
+logged "rig-6: set-point ignored: written 3600.0 s in the future (its writer's clock is ahead; timeout 2 s)"
+t_sent=$(date +%s%N)
+echo "age 1.5 1000" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 1000)" || vfail "rig-6: a 1.5-s old set-point not followed"
+wait_value "$D/out_voltage1_raw" "$safe" 1500 || vfail "rig-6: not safe after the old set-point's timeout"
+ms=$((($(date +%s%N) - t_sent) / 1000000))
+[ "$ms" -le 1300 ] || vfail "rig-6: safe $ms ms after a 1.5-s old set-point (timeout 2 s: expected ~500)"
+kill -TSTP "$VPID"
+echo "2000" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 2000)" || vfail "rig-6: SIGTSTP stopped it"
+for _ in 1 2 3 4 5 6; do
+	echo "nan" >&3; sleep 0.05
+	echo "age 30 3000" >&3; sleep 0.05
+done
+echo "2500" >&3
+wait_value "$D/out_voltage1_raw" "$(raw_of 2500)" || vfail "rig-6: not following after the bad ones"
+[ "$(grep -c "rig-6: set-point ignored: pressure nan" "$T/valve.log")" = 1 ] &&
+	[ "$(grep -c "rig-6: set-point ignored: stale" "$T/valve.log")" = 1 ] ||
+	vfail "rig-6: not one line a kind"
+logged "rig-6: 12 set-points in a row were ignored"
+kill -TRAP "$VPID"
+rc=0; wait "$VPID" || rc=$?
+VPID=""
+[ "$rc" = 0 ] || vfail "rig-6: exit $rc on SIGTRAP"
+[ "$(cat "$D/out_voltage1_raw")" = "$safe" ] || vfail "rig-6: SIGTRAP did not leave the safe state"
+logged "rig-6: exit (SIGTRAP): left safe (stiff 40000 Pa)"
+exec 3>&-
+wait "$PPID_" || true
+echo "age: safe ${ms} ms after a 1.5-s old set-point; the future ignored; a flood one line a kind; TSTP ignored, TRAP safe"
+
+# --- a DAC name two devices have: refused (exit 1, both named), nothing written
+mkdir -p "$R/sys/bus/iio/devices/iio:device5"
+echo dac5686 >"$R/sys/bus/iio/devices/iio:device5/name"
+echo 77 >"$D/out_voltage1_raw"
+set +e
+HAV_SYSFS_ROOT=$R timeout 10 "$V" --config "$T/iio.conf" 2>"$T/err"; rc=$?
+set -e
+[ "$rc" = 1 ] && grep -qF 'more than one IIO device named "dac5686"' "$T/err" ||
+	fail "two DACs of one name: exit $rc: $(cat "$T/err")"
+[ "$(cat "$D/out_voltage1_raw")" = 77 ] || fail "two DACs of one name: the output written"
+rm -r "$R/sys/bus/iio/devices/iio:device5"
+
 # --- the DAC's codes: a 12-bit DAC of 1.220703125 mV per code is 0..4.999 V; the default map is
 # 0..10 V, so its stiff 40000 Pa (8.889 V) would be 4095 codes, 4.999 V, about 22.5 kPa: refused
 # (exit 2, one line, nothing written); a map beyond the codes with a safe level within them is
@@ -270,7 +336,7 @@ printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = nosuchdac\n' |
 	check_output "output: not checked: $R2/sys/bus/iio/devices: no IIO device named \"nosuchdac\""
 printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = iio:device7\n' |
 	check_output "output: not checked: $R2/sys/bus/iio/devices/iio:device7: No such file or directory"
-printf '[output]\nbackend = pwm\npwm_chip = 2\n[map]\noutput_max = 1\n' |
+printf '[output]\nbackend = pwm\npwm_chip = 2\n[map]\noutput_max = 1\ngain = 0.0000222222222\n' |
 	check_output "output: pwmchip2/pwm0 not opened (opening exports it and writes the period)"
 # a DAC that is there but cannot be read is the start's error (exit 1), not "not checked": a
 # scale that is no number, a channel it does not have
@@ -293,6 +359,19 @@ if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
 		fail "--check-config as nobody: no warning: $(cat "$T/out") $(cat "$T/err")"
 	grep -qF "output: iio:device0/out_voltage0_raw: the safe level" "$T/out" ||
 		fail "--check-config as nobody: the DAC not checked: $(cat "$T/out")"
+	# a DAC powered down that this user cannot power up: refused (exit 1), nothing written
+	echo 1 >"$D2/out_voltage0_powerdown"
+	chmod 644 "$D2/out_voltage0_powerdown"
+	chmod 666 "$D2/out_voltage0_raw"
+	set +e
+	timeout 10 setpriv --reuid=65534 --regid=65534 --clear-groups "$V" --config "$T/dac.conf" \
+		--sysfs-root "$R2" 2>"$T/err"; rc=$?
+	set -e
+	[ "$rc" = 1 ] && grep -qF "$D2/out_voltage0_powerdown: powered down and not writable by this user (Permission denied): the DAC's output would stay off" "$T/err" ||
+		fail "a powered-down DAC as nobody: exit $rc: $(cat "$T/err")"
+	[ "$(cat "$D2/out_voltage0_raw")" = 1234 ] || fail "a powered-down DAC: the output written"
+	rm "$D2/out_voltage0_powerdown"
+	chmod 644 "$D2/out_voltage0_raw"
 	chmod o-x "$T"
 fi
 
@@ -330,7 +409,9 @@ R=$T/sys-pwm
 P=$R/sys/class/pwm/pwmchip0/pwm1
 mkdir -p "$P"
 echo 0 >"$R/sys/class/pwm/pwmchip0/export"
-echo 0 >"$P/period"; echo 0 >"$P/duty_cycle"; echo 0 >"$P/enable"
+# left by another user: a long period, 80 % duty, enabled and inversed
+echo 1000000 >"$P/period"; echo 800000 >"$P/duty_cycle"; echo 1 >"$P/enable"
+echo inversed >"$P/polarity"
 cat >"$T/pwm.conf" <<CONF
 [valve]
 device_id = rig-2
@@ -353,6 +434,8 @@ CONF
 VPID=$!
 wait_value "$P/duty_cycle" 5000 || vfail "not vented at start: $(cat "$P/duty_cycle")"
 [ "$(cat "$P/period")" = 100000 ] && [ "$(cat "$P/enable")" = 1 ] || vfail "period/enable"
+[ "$(cat "$P/polarity")" = normal ] || vfail "polarity left $(cat "$P/polarity")"
+logged "pwmchip0/pwm1: polarity was \"inversed\": set to normal"
 start_havd --sim --device-id rig-2
 out=$("$HAV_BIN/havctl" --device rig-2 set mode manual) || vfail "set mode manual: $out"
 out=$("$HAV_BIN/havctl" --device rig-2 set pressure 340) || vfail "set pressure: $out"
