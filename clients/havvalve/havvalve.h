@@ -106,6 +106,11 @@ int valve_output_clamped(const valve_output *o, double level);
 /** Write a raw value when it differs from the last one written (PWM: enabled after the first
  *  write). @return 0, or -errno with the file named in err */
 int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen);
+/** Read the raw file back and write the last value again when it holds another (a DAC
+ *  reset, a write from outside): the output is the state machine's, not whoever wrote last.
+ *  @param found  receives what was there (-1: not a number) when it differed
+ *  @return 0 (as written, or nothing written yet), 1 (written again), or -errno (err) */
+int valve_output_refresh(valve_output *o, long long *found, char *err, size_t errlen);
 /** "out_voltage0_raw of iio:device0" or "pwmchip0/pwm1" */
 const char *valve_output_name(const valve_output *o);
 /** The unit of an output level: "V" or "duty". */

@@ -230,6 +230,8 @@ struct valve_run {
 	valve_output *out;
 	int writer_alive;
 	double t_gone_said; /* when "writer gone" was last said (NAN: never) */
+	double t_readback;  /* when the raw file was last read back */
+	double t_overwritten_said; /* when a value written from outside was last said (NAN) */
 };
 
 /* The level a raw value applies, "4.999 V", and the one asked for when the code was clamped
@@ -318,6 +320,32 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 	return 0;
 }
 
+/* Once a second, the raw file read back: a value another hand wrote (or a DAC reset) is
+ * written over with the state machine's, with a warning at most once a minute. 0, or -1
+ * (logged) when the file can no longer be read or written. */
+static int valve_check_written(struct valve_run *r)
+{
+	double now = valve_mono();
+	long long found = -1;
+	char err[1400];
+	int rc;
+
+	if (now - r->t_readback < 1.0)
+		return 0;
+	r->t_readback = now;
+	if ((rc = valve_output_refresh(r->out, &found, err, sizeof err)) < 0) {
+		valve_log(VALVE_ERR, "%s", err);
+		return -1;
+	}
+	if (rc > 0 && !(now - r->t_overwritten_said < 60.0)) {
+		valve_log(VALVE_WARN, "%s: %s held %lld, not the %lld written: written again",
+			  r->c->device_id, valve_output_raw_file(r->out), found,
+			  valve_output_raw(r->out, r->f.level));
+		r->t_overwritten_said = now;
+	}
+	return 0;
+}
+
 static int valve_loop(struct valve_run *r, dds_entity_t pp, dds_entity_t rd)
 {
 	dds_entity_t ws = dds_create_waitset(pp), cond = dds_create_readcondition(rd, DDS_ANY_STATE);
@@ -347,7 +375,8 @@ static int valve_loop(struct valve_run *r, dds_entity_t pp, dds_entity_t rd)
 			break;
 		}
 		if (valve_take(r, rd) < 0 ||
-		    valve_apply(r, valve_follow_tick(&r->f, valve_mono())) < 0) {
+		    valve_apply(r, valve_follow_tick(&r->f, valve_mono())) < 0 ||
+		    valve_check_written(r) < 0) {
 			rc = -1;
 			break;
 		}
@@ -399,7 +428,7 @@ int main(int argc, char **argv)
 	sigaction(SIGTTIN, &sa, NULL);
 	sigaction(SIGTTOU, &sa, NULL);
 	r.c = &c;
-	r.t_gone_said = NAN;
+	r.t_gone_said = r.t_overwritten_said = NAN;
 	valve_follow_init(&r.f, &c);
 	if (!(r.out = valve_output_open(&c, r.f.level, 0, &rc, err, sizeof err))) {
 		valve_log(VALVE_ERR, "output: %s", err);

@@ -408,6 +408,29 @@ int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 	return 0;
 }
 
+int valve_output_refresh(valve_output *o, long long *found, char *err, size_t errlen)
+{
+	char buf[64], *end;
+	long long v;
+	int rc;
+
+	if (!o->written)
+		return 0;
+	if ((rc = valve_read_text(o->raw_file, buf, sizeof buf)) < 0) {
+		snprintf(err, errlen, "%s: cannot read back: %s", o->raw_file, strerror(-rc));
+		return rc;
+	}
+	errno = 0;
+	v = strtoll(buf, &end, 10);
+	if (end != buf && !*end && !errno && v == o->last)
+		return 0;
+	*found = end != buf && !*end && !errno ? v : -1;
+	o->written = 0; /* written again whatever the last value was */
+	if ((rc = valve_output_write(o, o->last, err, errlen)) < 0)
+		return rc;
+	return 1;
+}
+
 const char *valve_output_name(const valve_output *o)
 {
 	return o->name;

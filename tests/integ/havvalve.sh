@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT
 # havvalve through fixture sysfs trees (--sysfs-root, the test seam): an IIO DAC fed by a real
 # DDS publisher (tests/integ/setpub.c: out-of-range, non-finite and stale set-points) and a
-# PWM channel fed by a real havd --sim. Set-points become the right raw values; clamped or
+# PWM channel fed by a real havd --sim. Set-points become the right raw values (a value written
+# from outside is written over); clamped or
 # ignored with one log line; the timeout safes the valve; SIGTERM, SIGQUIT, SIGUSR1 and a real-time signal leave the safe
 # state, SIGHUP leaves it following with one line, a closed stderr does not kill it; a hostile
 # mode is one escaped line; a safe level beyond the DAC's codes is refused, a map beyond them
@@ -167,6 +168,10 @@ logged "rig-1: safe (stiff 40000 Pa): no valid set-point for 2.0 s (timeout 2 s)
 echo "1500" >&3
 wait_value "$D/out_voltage1_raw" "$(raw_of 1500)" || vfail "not following again"
 [ "$(grep -c "following: set-point received" "$T/valve.log")" = 2 ] || vfail "no second following line"
+# another hand writes the DAC (or it resets): written over within a second or so, one warning
+echo 999 >"$D/out_voltage1_raw"
+wait_value "$D/out_voltage1_raw" "$(raw_of 1500)" 2500 || vfail "an outside write not undone"
+logged "rig-1: $D/out_voltage1_raw held 999, not the $(raw_of 1500) written: written again"
 # SIGTERM while following: the safe state, exit 0
 kill -TERM "$VPID"
 rc=0; wait "$VPID" || rc=$?
