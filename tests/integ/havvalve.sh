@@ -116,6 +116,15 @@ wait_value() {
 	return 1
 }
 logged() { grep -qF -- "$1" "$T/valve.log" || vfail "no log line '$1'"; }
+# stop_safe SIG FILE VALUE: SIG ends havvalve ($VPID) with exit 0 and FILE holding VALUE
+stop_safe() {
+	kill -s "$1" "$VPID"
+	local rc=0
+	wait "$VPID" || rc=$?
+	VPID=""
+	[ "$rc" = 0 ] || vfail "exit $rc on SIG$1"
+	[ "$(cat "$2")" = "$3" ] || vfail "SIG$1 did not leave the safe state: $(cat "$2") != $3"
+}
 # publisher DEVICE: setpub for DEVICE (PPID_) reading the set-points written to fd 3, started
 publisher() {
 	rm -f "$T/pub"
@@ -173,11 +182,7 @@ echo 999 >"$D/out_voltage1_raw"
 wait_value "$D/out_voltage1_raw" "$(raw_of 1500)" 2500 || vfail "an outside write not undone"
 logged "rig-1: $D/out_voltage1_raw held 999, not the $(raw_of 1500) written: written again"
 # SIGTERM while following: the safe state, exit 0
-kill -TERM "$VPID"
-rc=0; wait "$VPID" || rc=$?
-VPID=""
-[ "$rc" = 0 ] || vfail "exit $rc on SIGTERM"
-[ "$(cat "$D/out_voltage1_raw")" = "$safe" ] || vfail "SIGTERM did not leave the safe state"
+stop_safe TERM "$D/out_voltage1_raw" "$safe"
 # the voltage of the code written, (3633 + 8) x 1.220703125 mV, not the 4.444 V asked for
 logged "rig-1: exit (SIGTERM): left safe (stiff 40000 Pa) -> 4.445 V, raw $safe"
 exec 3>&-
@@ -268,11 +273,7 @@ wait_value "$D/out_voltage1_raw" "$(raw_of 2500)" || vfail "rig-6: not following
 	[ "$(grep -c "rig-6: set-point ignored: stale" "$T/valve.log")" = 1 ] ||
 	vfail "rig-6: not one line a kind"
 logged "rig-6: 12 set-points in a row were ignored"
-kill -TRAP "$VPID"
-rc=0; wait "$VPID" || rc=$?
-VPID=""
-[ "$rc" = 0 ] || vfail "rig-6: exit $rc on SIGTRAP"
-[ "$(cat "$D/out_voltage1_raw")" = "$safe" ] || vfail "rig-6: SIGTRAP did not leave the safe state"
+stop_safe TRAP "$D/out_voltage1_raw" "$safe"
 logged "rig-6: exit (SIGTRAP): left safe (stiff 40000 Pa)"
 exec 3>&-
 wait "$PPID_" || true
@@ -399,11 +400,7 @@ echo "30000 tracking" >&3
 wait_value "$D2/out_voltage0_raw" 4095 || vfail "30000 Pa: raw $(cat "$D2/out_voltage0_raw") != 4095"
 logged "rig-5: following: set-point received (mode tracking): 30000 Pa -> 4.999 V (6.667 V asked: beyond the codes), raw 4095"
 # SIGUSR1 (whose default ends a process where it is) ends it through the safe state too
-kill -USR1 "$VPID"
-rc=0; wait "$VPID" || rc=$?
-VPID=""
-[ "$rc" = 0 ] || vfail "rig-5: exit $rc on SIGUSR1"
-[ "$(cat "$D2/out_voltage0_raw")" = 3641 ] || vfail "rig-5: SIGUSR1 did not leave the safe state"
+stop_safe USR1 "$D2/out_voltage0_raw" 3641
 logged "rig-5: exit (SIGUSR1): left safe (stiff 20000 Pa) -> 4.445 V, raw 3641"
 exec 3>&-
 wait "$PPID_" || true
@@ -455,11 +452,8 @@ stop_havd
 wait_value "$P/duty_cycle" 5000 2000 || vfail "not vented after havd stopped"
 logged "rig-2: safe (vent): no valid set-point for"
 # a real-time signal (default: the end, where the valve is): the safe state, exit 0
-kill -s RTMIN+2 "$VPID"
-rc=0; wait "$VPID" || rc=$?
-VPID=""
-[ "$rc" = 0 ] || vfail "exit $rc on SIGRTMIN+2"
-[ "$(cat "$P/duty_cycle")" = 5000 ] && [ "$(cat "$P/enable")" = 1 ] || vfail "SIGRTMIN+2 did not leave the vent state"
+stop_safe RTMIN+2 "$P/duty_cycle" 5000
+[ "$(cat "$P/enable")" = 1 ] || vfail "SIGRTMIN+2 left the channel disabled"
 logged "rig-2: exit (SIGRTMIN+2): left safe (vent) -> 0.05 duty, raw 5000 (pwmchip0/pwm1)"
 echo "pwm: duty 15000 ns at 340 Pa, 55000 at 22840 Pa, vent 5000 after havd stopped; SIGRTMIN+2 kept it"
 echo "havvalve: ok"
