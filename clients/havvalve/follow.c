@@ -99,9 +99,10 @@ int valve_follow_sample(valve_follow *f, double p_pa, const char *mode, double a
 		return VALVE_SAME;
 	}
 	valve_ignored_end(f, "");
-	/* the timeout runs from the sample's writing, not its arrival: a command 1.9 s old
-	 * holds the valve for 0.1 s more of a 2-s timeout, not 2 s */
-	f->t_valid = c->check_age && isfinite(age_s) && age_s > 0 ? now_s - age_s : now_s;
+	/* the timeout runs from the arrival (a sample accepted is at most timeout_s old then):
+	 * from its writing, a writer's clock a little behind would make every sample expire
+	 * before the next, a second later, and the valve chatter */
+	f->t_valid = now_s;
 	f->n_valid++;
 	double q = hav_valvemap_clamp(&c->map, p_pa), level = hav_valvemap_output(&c->map, q);
 	/* one line when clamping starts or moves to the other limit, not one per sample */

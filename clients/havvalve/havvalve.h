@@ -69,9 +69,10 @@ void valve_log_write(int level, const char *fmt, ...) __attribute__((format(prin
 /* --- output: the regulator's sysfs interface --- */
 typedef struct valve_output valve_output;
 /** Open the backend (IIO: read _scale/_offset, refuse a DAC powered down that this user
- *  cannot power up, or a name two devices have; PWM: export, polarity normal, period) and
- *  write no level yet but, where a PWM channel's new period is shorter than its duty in
- *  force, the safe level's duty first.
+ *  cannot power up (read_only: a warning, valve_output_warning), or a name two devices
+ *  have; PWM: export, polarity normal, period) and
+ *  write no level yet but, where a PWM channel's period changes, the safe fraction of the
+ *  shorter period first.
  *  @param safe_level  the safe state's output level (V or duty)
  *  @param read_only  the raw file need not be writable (IIO); a PWM channel is not opened
  *                    so (its opening writes): -EPERM
@@ -84,8 +85,7 @@ valve_output *valve_output_open(const valve_config *c, double safe_level, int re
 int valve_output_writable(const valve_output *o);
 /** The path of the output's raw file. */
 const char *valve_output_raw_file(const valve_output *o);
-/** The raw value (IIO code or PWM duty, ns) an output level gives: the nearest, or the
- *  nearest within the map's output limits when that lies half a step past one. */
+/** The raw value (IIO code or PWM duty, ns) an output level gives: the nearest. */
 long long valve_output_raw(const valve_output *o, double level);
 /**
  * Whether the levels the configuration can ask for are codes of the channel (IIO: raw_min..
@@ -106,11 +106,20 @@ int valve_output_clamped(const valve_output *o, double level);
 /** Write a raw value when it differs from the last one written (PWM: enabled after the first
  *  write). @return 0, or -errno with the file named in err */
 int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen);
-/** Read the raw file back and write the last value again when it holds another (a DAC
- *  reset, a write from outside): the output is the state machine's, not whoever wrote last.
- *  @param found  receives what was there (-1: not a number) when it differed
- *  @return 0 (as written, or nothing written yet), 1 (written again), or -errno (err) */
-int valve_output_refresh(valve_output *o, long long *found, char *err, size_t errlen);
+/** Read the raw file back (and an IIO powerdown, a PWM enable) and write the last value
+ *  again, enabled, when it holds another (a write from outside; a reset the driver reports):
+ *  the output is the state machine's, not whoever wrote last.
+ *  @param found  receives what was there ("PATH held ...") when it differed
+ *  @return 0 (as written, or nothing written yet), 1 (written again), VALVE_REFRESH_UNREAD
+ *          (the file could not be read back: err; nothing written), or -errno of the
+ *          write (err) */
+int valve_output_refresh(valve_output *o, char *found, size_t n, char *err, size_t errlen);
+#define VALVE_REFRESH_UNREAD 2
+/** The next write writes whatever the last was (the exit's safe state, always written). */
+void valve_output_unwritten(valve_output *o);
+/** What the read-only open of --check-config found wrong but did not refuse (a powerdown
+ *  this user cannot clear), or NULL. */
+const char *valve_output_warning(const valve_output *o);
 /** "out_voltage0_raw of iio:device0" or "pwmchip0/pwm1" */
 const char *valve_output_name(const valve_output *o);
 /** The unit of an output level: "V" or "duty". */
@@ -144,7 +153,7 @@ void valve_follow_init(valve_follow *f, const valve_config *c);
  * @param p_pa   its pressure_pa (anything: non-finite is ignored with a log line)
  * @param mode   its mode string (for the log)
  * @param age_s  now - its source timestamp, s (NAN: unknown); with check_age, beyond
- *               timeout_s either way it is ignored, and the timeout runs from its writing
+ *               timeout_s either way (stale, or from the future) it is ignored
  * @param now_s  monotonic time, s
  * @return VALVE_SAME, VALVE_MOVED or VALVE_TRANSITION
  */

@@ -145,6 +145,20 @@ bad:
 	return HAV_EXIT_USAGE;
 }
 
+/* Where the output limits cut the map within the actuator's limits: one warning (a set-point
+ * there gets the limit, not its pressure's output), in buf; NULL when they do not. */
+static const char *valve_map_cut(const valve_config *c, char *buf, size_t n)
+{
+	double at;
+
+	if (!hav_valvemap_saturates(&c->map, &at))
+		return NULL;
+	snprintf(buf, n, "%s: [map] output_min..output_max %g..%g cut the map (at %g Pa its output "
+		 "is %g): a set-point there gets the limit", c->where, c->out_min, c->out_max, at,
+		 hav_valvemap_unclamped(&c->map, at));
+	return buf;
+}
+
 static void valve_print_map(const valve_config *c)
 {
 	const hav_valvemap *m = &c->map;
@@ -157,6 +171,9 @@ static void valve_print_map(const valve_config *c)
 	       m->out_max, c->backend == VALVE_IIO ? "V, IIO DAC" : "duty, PWM");
 	for (int i = 0; i < m->n; i++)
 		printf("  %10.1f Pa -> %.6g\n", m->p[i], hav_valvemap_output(m, m->p[i]));
+	char cut[600];
+	if (valve_map_cut(c, cut, sizeof cut))
+		printf("map: warning: %s: %s\n", c->device_id, cut);
 }
 
 /* --check-config's look at the output: an IIO DAC found is read (nothing is written: its
@@ -182,6 +199,8 @@ static int valve_check_output(const valve_config *c)
 		fprintf(stderr, "havvalve: %s: output: %s\n", c->device_id, err);
 		return HAV_EXIT_FAIL;
 	}
+	if (valve_output_warning(o))
+		printf("output: warning: %s: %s\n", c->device_id, valve_output_warning(o));
 	rc = valve_output_check(o, c, f.level, err, sizeof err);
 	if (rc < 0)
 		fprintf(stderr, "havvalve: %s: %s\n", c->device_id, err);
@@ -232,6 +251,7 @@ struct valve_run {
 	double t_gone_said; /* when "writer gone" was last said (NAN: never) */
 	double t_readback;  /* when the raw file was last read back */
 	double t_overwritten_said; /* when a value written from outside was last said (NAN) */
+	double t_unread_said; /* when a failed read-back was last said (NAN) */
 };
 
 /* The level a raw value applies, "4.999 V", and the one asked for when the code was clamped
@@ -326,21 +346,28 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 static int valve_check_written(struct valve_run *r)
 {
 	double now = valve_mono();
-	long long found = -1;
-	char err[1400];
+	char err[1400], found[1300];
 	int rc;
 
 	if (now - r->t_readback < 1.0)
 		return 0;
 	r->t_readback = now;
-	if ((rc = valve_output_refresh(r->out, &found, err, sizeof err)) < 0) {
+	/* a write that fails ends it (through the safe state); a read that fails is said, at
+	 * most once a minute, and the output left as written (a bus's passing error must not
+	 * restart the service, a raw file this user may write but not read is no fault) */
+	if ((rc = valve_output_refresh(r->out, found, sizeof found, err, sizeof err)) < 0) {
 		valve_log(VALVE_ERR, "%s", err);
 		return -1;
 	}
-	if (rc > 0 && !(now - r->t_overwritten_said < 60.0)) {
-		valve_log(VALVE_WARN, "%s: %s held %lld, not the %lld written: written again",
-			  r->c->device_id, valve_output_raw_file(r->out), found,
-			  valve_output_raw(r->out, r->f.level));
+	if (rc == VALVE_REFRESH_UNREAD) {
+		if (!(now - r->t_unread_said < 60.0)) {
+			valve_log(VALVE_WARN, "%s: %s; the output is left as written",
+				  r->c->device_id, err);
+			r->t_unread_said = now;
+		}
+	} else if (rc > 0 && !(now - r->t_overwritten_said < 60.0)) {
+		valve_log(VALVE_WARN, "%s: %s, not the %lld written: written again", r->c->device_id,
+			  found, valve_output_raw(r->out, r->f.level));
 		r->t_overwritten_said = now;
 	}
 	return 0;
@@ -428,7 +455,7 @@ int main(int argc, char **argv)
 	sigaction(SIGTTIN, &sa, NULL);
 	sigaction(SIGTTOU, &sa, NULL);
 	r.c = &c;
-	r.t_gone_said = r.t_overwritten_said = NAN;
+	r.t_gone_said = r.t_overwritten_said = r.t_unread_said = NAN;
 	valve_follow_init(&r.f, &c);
 	if (!(r.out = valve_output_open(&c, r.f.level, 0, &rc, err, sizeof err))) {
 		valve_log(VALVE_ERR, "output: %s", err);
@@ -443,6 +470,8 @@ int main(int argc, char **argv)
 	}
 	if (rc > 0)
 		valve_log(VALVE_WARN, "%s: %s", c.device_id, err);
+	if (valve_map_cut(&c, err, sizeof err))
+		valve_log(VALVE_WARN, "%s: %s", c.device_id, err);
 	/* the safe state first, before anything is known */
 	if (valve_apply(&r, VALVE_TRANSITION) < 0 || (rd = valve_reader(&c, &pp)) < 0) {
 		if (pp > 0)
@@ -456,6 +485,7 @@ int main(int argc, char **argv)
 	sd_notify(0, "STOPPING=1");
 	valve_follow_safe(&r.f, "exit");
 	long long raw = valve_output_raw(r.out, r.f.level);
+	valve_output_unwritten(r.out); /* written even when it was already: a hand may have since */
 	if (valve_output_write(r.out, raw, err, sizeof err) < 0) {
 		valve_log(VALVE_ERR, "exit: %s", err);
 		rc = -1;

@@ -26,10 +26,10 @@ struct valve_output {
 	char name[128];
 	double scale_mv, offset;
 	long raw_min, raw_max, period_ns;
-	double out_min, out_max; /* the map's output limits: a code never rounds past them */
 	long long last;      /* last raw value written */
 	int written, enabled;
 	char powerdown[1100]; /* IIO: out_voltageM_powerdown when the device has one */
+	char warning[1300];   /* what --check-config's open found wrong but not fatal, or "" */
 };
 
 static int valve_read_text(const char *path, char *buf, size_t n)
@@ -136,9 +136,11 @@ static int valve_iio_find(const valve_config *c, char *dir, size_t n, char *err,
 	}
 	closedir(d);
 	if (second[0]) {
+		char q1[HAV_DEVICE_ID_ESCAPED_SIZE], q2[HAV_DEVICE_ID_ESCAPED_SIZE];
+		(void)hav_device_id_escape(q1, sizeof q1, first, SIZE_MAX); /* a tree's names */
+		(void)hav_device_id_escape(q2, sizeof q2, second, SIZE_MAX);
 		snprintf(err, errlen, "%s: more than one IIO device named \"%s\" (%s, %s): name the "
-			 "one with [output] iio_device = iio:deviceN", base, c->iio_device, first,
-			 second);
+			 "one with [output] iio_device = iio:deviceN", base, c->iio_device, q1, q2);
 		return -EINVAL;
 	}
 	if (first[0]) {
@@ -168,8 +170,8 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 {
 	int rc;
 
-	if (valve_iio_find(c, o->dir, sizeof o->dir, err, errlen) < 0)
-		return -ENODEV;
+	if ((rc = valve_iio_find(c, o->dir, sizeof o->dir, err, errlen)) < 0)
+		return rc == -ENOENT ? -ENODEV : rc;
 	snprintf(o->raw_file, sizeof o->raw_file, "%s/out_voltage%ld_raw", o->dir, c->iio_channel);
 	if (access(o->raw_file, read_only ? F_OK : W_OK) < 0) {
 		snprintf(err, errlen, "%s: %s", o->raw_file, strerror(errno));
@@ -201,12 +203,16 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 		char why[600];
 		int e = errno;
 		if (valve_read_number(o->powerdown, &pd, why, sizeof why) < 0 || pd != 0.0) {
-			snprintf(err, errlen, "%s: %s and not writable by this user (%s): the DAC's "
-				 "output would stay off", o->powerdown,
-				 pd != 0.0 ? "powered down" : "unreadable", strerror(e));
-			return -EACCES;
+			/* --check-config may run as another user than the service's: said, not
+			 * held against the configuration (as a raw file it may not write) */
+			snprintf(read_only ? o->warning : err, read_only ? sizeof o->warning : errlen,
+				 "%s: %s and not writable by this user (%s): the DAC's output would "
+				 "stay off", o->powerdown, pd != 0.0 ? "powered down" : "unreadable",
+				 strerror(e));
+			if (!read_only)
+				return -EACCES;
 		}
-		o->powerdown[0] = '\0'; /* powered up, and stays so */
+		o->powerdown[0] = '\0'; /* powered up, and stays so (or only checked) */
 	}
 	snprintf(o->name, sizeof o->name, "%s/out_voltage%ld_raw", strrchr(o->dir, '/') + 1,
 		 c->iio_channel);
@@ -242,21 +248,29 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, double safe_le
 	if (valve_read_text(path, pol, sizeof pol) == 0 && strcmp(pol, "normal")) {
 		char en[1200];
 		snprintf(en, sizeof en, "%s/enable", o->dir);
-		if ((rc = valve_write_text(en, "0\n", err, errlen)) < 0 ||
-		    (rc = valve_write_text(path, "normal\n", err, errlen)) < 0)
+		if ((rc = valve_write_text(en, "0\n", err, errlen)) < 0)
 			return rc;
+		if ((rc = valve_write_text(path, "normal\n", err, errlen)) < 0) {
+			/* as it was (inversed, enabled): not left disabled, whose level is the
+			 * driver's (unchecked: failing already, the error is the polarity's) */
+			char e2[64];
+			(void)valve_write_text(en, "1\n", e2, sizeof e2);
+			return rc;
+		}
 		char q[64];
 		(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX); /* a driver's text */
 		valve_log(VALVE_NOTICE, "pwmchip%ld/pwm%ld: polarity was \"%s\": set to normal",
 			  c->pwm_chip, c->pwm_channel, q);
 	}
-	/* the new period without passing through another level: the kernel refuses a period
-	 * below the duty cycle in force, so the duty goes first to the safe duty of whichever
-	 * period is the shorter, then the period, then (the first apply) the safe duty */
+	/* a new period without a level above the safe one in between: the duty in force
+	 * would be another fraction of the new period (and the kernel refuses a period below
+	 * the duty), so the duty goes first to the safe fraction of the shorter period (a
+	 * fraction of either at most the safe one), then the period, then (the first apply)
+	 * the safe duty */
 	snprintf(path, sizeof path, "%s/period", o->dir);
 	if (valve_read_number(o->raw_file, &duty, err, errlen) == 0 &&
 	    valve_read_number(path, &period, err, errlen) == 0 && period > 0 &&
-	    duty > (double)c->period_ns) {
+	    period != (double)c->period_ns) {
 		long long p_short = period < (double)c->period_ns ? (long long)period : c->period_ns;
 		if ((rc = valve_write_ll(o->raw_file, hav_valvemap_pwm_duty(safe_level, p_short),
 					 err, errlen)) < 0)
@@ -283,8 +297,6 @@ valve_output *valve_output_open(const valve_config *c, double safe_level, int re
 	o->backend = c->backend;
 	o->raw_min = c->raw_min;
 	o->raw_max = c->raw_max;
-	o->out_min = c->out_min;
-	o->out_max = c->out_max;
 	if (c->backend == VALVE_IIO) {
 		*rc = valve_open_iio(o, c, read_only, err, errlen);
 	} else if (read_only) {
@@ -313,20 +325,9 @@ const char *valve_output_raw_file(const valve_output *o)
 
 long long valve_output_raw(const valve_output *o, double level)
 {
-	long long raw;
-
 	if (o->backend == VALVE_IIO)
-		raw = hav_valvemap_iio_raw(level, o->scale_mv, o->offset, o->raw_min, o->raw_max);
-	else
-		raw = hav_valvemap_pwm_duty(level, o->period_ns);
-	/* the nearest code may lie half a step past an output limit: the one inside it */
-	long long lo = o->backend == VALVE_IIO ? o->raw_min : 0;
-	long long hi = o->backend == VALVE_IIO ? o->raw_max : o->period_ns;
-	if (raw > lo && valve_output_level(o, raw) > o->out_max)
-		raw--;
-	else if (raw < hi && valve_output_level(o, raw) < o->out_min)
-		raw++;
-	return raw;
+		return hav_valvemap_iio_raw(level, o->scale_mv, o->offset, o->raw_min, o->raw_max);
+	return hav_valvemap_pwm_duty(level, o->period_ns);
 }
 
 double valve_output_level(const valve_output *o, long long raw)
@@ -408,9 +409,14 @@ int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 	return 0;
 }
 
-int valve_output_refresh(valve_output *o, long long *found, char *err, size_t errlen)
+void valve_output_unwritten(valve_output *o)
 {
-	char buf[64], *end;
+	o->written = 0;
+}
+
+int valve_output_refresh(valve_output *o, char *found, size_t n, char *err, size_t errlen)
+{
+	char buf[64], path[1200], *end;
 	long long v;
 	int rc;
 
@@ -418,17 +424,37 @@ int valve_output_refresh(valve_output *o, long long *found, char *err, size_t er
 		return 0;
 	if ((rc = valve_read_text(o->raw_file, buf, sizeof buf)) < 0) {
 		snprintf(err, errlen, "%s: cannot read back: %s", o->raw_file, strerror(-rc));
-		return rc;
+		return VALVE_REFRESH_UNREAD;
 	}
 	errno = 0;
 	v = strtoll(buf, &end, 10);
-	if (end != buf && !*end && !errno && v == o->last)
-		return 0;
-	*found = end != buf && !*end && !errno ? v : -1;
-	o->written = 0; /* written again whatever the last value was */
+	if (end == buf || *end || errno || v != o->last) {
+		char q[80];
+		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX); /* a driver's text */
+		snprintf(found, n, "%s held \"%s\"", o->raw_file, q);
+	} else {
+		/* the level may be there but the output off: powered down, disabled */
+		double on = 1.0;
+		if (o->backend == VALVE_IIO && o->powerdown[0] &&
+		    valve_read_number(o->powerdown, &on, err, errlen) == 0 && on != 0.0)
+			snprintf(found, n, "%s held 1 (powered down)", o->powerdown);
+		else if (o->backend == VALVE_PWM &&
+			 (snprintf(path, sizeof path, "%s/enable", o->dir),
+			  valve_read_number(path, &on, err, errlen) == 0) && on == 0.0)
+			snprintf(found, n, "%s held 0 (disabled)", path);
+		else
+			return 0;
+	}
+	o->written = 0; /* written again whatever the last value was, and enabled */
+	o->enabled = 0;
 	if ((rc = valve_output_write(o, o->last, err, errlen)) < 0)
 		return rc;
 	return 1;
+}
+
+const char *valve_output_warning(const valve_output *o)
+{
+	return o->warning[0] ? o->warning : NULL;
 }
 
 const char *valve_output_name(const valve_output *o)
