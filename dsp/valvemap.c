@@ -110,11 +110,13 @@ double hav_valvemap_output(const hav_valvemap *m, double p_pa)
 
 int hav_valvemap_saturates(const hav_valvemap *m, double *p_at)
 {
-	/* a piecewise linear map has its extremes at p_min, p_max and its points */
+	/* a piecewise linear map has its extremes at p_min, p_max and its points; one that
+	 * meets a limit but for rounding (10 V at 45 kPa of 10/45000 V/Pa) is not cut */
+	double tol = 1e-9 * (m->out_max - m->out_min);
 	for (int i = -2; i < m->n; i++) {
 		double p = i == -2 ? m->p_min_pa : i == -1 ? m->p_max_pa : m->p[i];
 		double o = hav_valvemap_unclamped(m, p);
-		if (o < m->out_min || o > m->out_max) {
+		if (o < m->out_min - tol || o > m->out_max + tol) {
 			if (p_at)
 				*p_at = hav_valvemap_clamp(m, p);
 			return 1;

@@ -61,7 +61,7 @@ double hav_valvemap_output(const hav_valvemap *m, double p_pa);
 double hav_valvemap_unclamped(const hav_valvemap *m, double p_pa);
 /**
  * Whether the output limits cut the map somewhere within [p_min, p_max] (a set-point there
- * gets the limit, not its pressure's output).
+ * gets the limit, not its pressure's output), by more than 1e-9 of the output range.
  * @param p_at  receives a pressure where they do (may be NULL)
  * @return 1 or 0
  */

@@ -192,6 +192,10 @@ Test(valvemap, unclamped_and_saturation)
 	double at = 0;
 	cr_assert_eq(hav_valvemap_saturates(&m, &at), 1);
 	HAV_CHECK_DELTA(at, 45000, 1e-9);
+	/* a limit met but for rounding is not cut: 10/45000 V/Pa at 45 kPa, limit 10 V */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000 * (1 + 1e-15), 0, 0, 10, err,
+					 sizeof err), 0);
+	cr_assert_eq(hav_valvemap_saturates(&m, NULL), 0);
 	/* within the limits everywhere: no cut */
 	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000, 0, 0, 10, err, sizeof err), 0);
 	cr_assert_eq(hav_valvemap_saturates(&m, NULL), 0);

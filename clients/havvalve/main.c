@@ -352,9 +352,9 @@ static int valve_check_written(struct valve_run *r)
 	if (now - r->t_readback < 1.0)
 		return 0;
 	r->t_readback = now;
-	/* a write that fails ends it (through the safe state); a read that fails is said, at
-	 * most once a minute, and the output left as written (a bus's passing error must not
-	 * restart the service, a raw file this user may write but not read is no fault) */
+	/* a write that fails, or a device gone, ends it (through the safe state); a read that
+	 * fails otherwise is said, at most once a minute, and the output left as written (a
+	 * bus's passing error must not restart the service) */
 	if ((rc = valve_output_refresh(r->out, found, sizeof found, err, sizeof err)) < 0) {
 		valve_log(VALVE_ERR, "%s", err);
 		return -1;

@@ -30,6 +30,7 @@ struct valve_output {
 	int written, enabled;
 	char powerdown[1100]; /* IIO: out_voltageM_powerdown when the device has one */
 	char warning[1300];   /* what --check-config's open found wrong but not fatal, or "" */
+	double safe_level;    /* PWM: the safe state's duty fraction, for a period change */
 };
 
 static int valve_read_text(const char *path, char *buf, size_t n)
@@ -113,14 +114,16 @@ static int valve_iio_find(const valve_config *c, char *dir, size_t n, char *err,
 	if (!strncmp(c->iio_device, "iio:device", 10)) {
 		snprintf(dir, n, "%s/%s", base, c->iio_device);
 		if (access(dir, F_OK) < 0) {
-			snprintf(err, errlen, "%s: %s", dir, strerror(errno));
-			return -ENOENT;
+			int en = errno; /* ENOENT: not there; another: there but not to be read */
+			snprintf(err, errlen, "%s: %s", dir, strerror(en));
+			return -en;
 		}
 		return 0;
 	}
 	if (!(d = opendir(base))) {
-		snprintf(err, errlen, "%s: %s", base, strerror(errno));
-		return -ENOENT;
+		int en = errno;
+		snprintf(err, errlen, "%s: %s", base, strerror(en));
+		return -en;
 	}
 	/* every device of that name: with two (two DACs of one kind) the name does not say
 	 * which valve is meant, and readdir's order is no answer */
@@ -201,13 +204,13 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 	} else if (access(o->powerdown, W_OK) < 0) {
 		double pd = 1.0;
 		char why[600];
-		int e = errno;
-		if (valve_read_number(o->powerdown, &pd, why, sizeof why) < 0 || pd != 0.0) {
+		int e = errno, rd = valve_read_number(o->powerdown, &pd, why, sizeof why);
+		if (rd < 0 || pd != 0.0) {
 			/* --check-config may run as another user than the service's: said, not
 			 * held against the configuration (as a raw file it may not write) */
 			snprintf(read_only ? o->warning : err, read_only ? sizeof o->warning : errlen,
 				 "%s: %s and not writable by this user (%s): the DAC's output would "
-				 "stay off", o->powerdown, pd != 0.0 ? "powered down" : "unreadable",
+				 "stay off", o->powerdown, rd < 0 ? "unreadable" : "powered down",
 				 strerror(e));
 			if (!read_only)
 				return -EACCES;
@@ -219,11 +222,63 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 	return 0;
 }
 
+/* A PWM channel's polarity normal and its period o->period_ns, as opening it and a read-back
+ * that finds them changed make them; writes no level but the safe one. 0, 1 (something was
+ * changed), or -errno with the file in err. */
+static int valve_pwm_prepare(valve_output *o, char *err, size_t errlen)
+{
+	char path[1200], en[1200], pol[32], q[64];
+	double period = 0.0, was_on = 0.0;
+	int rc, changed = 0;
+
+	/* an inversed channel would invert every level, the safe one too: normal, which the
+	 * kernel changes only on a disabled channel (the next write enables it again) */
+	snprintf(path, sizeof path, "%s/polarity", o->dir);
+	snprintf(en, sizeof en, "%s/enable", o->dir);
+	if (valve_read_text(path, pol, sizeof pol) == 0 && strcmp(pol, "normal")) {
+		/* what enable held, to put back if the polarity cannot be set (unread: off) */
+		if (valve_read_number(en, &was_on, err, errlen) < 0)
+			was_on = 0.0;
+		if ((rc = valve_write_text(en, "0\n", err, errlen)) < 0)
+			return rc;
+		o->enabled = 0;
+		if ((rc = valve_write_text(path, "normal\n", err, errlen)) < 0) {
+			/* as it was: not left disabled, whose level is the driver's, nor enabled
+			 * when it was not (unchecked: failing already, the error is the polarity's) */
+			char e2[64];
+			if (was_on != 0.0)
+				(void)valve_write_text(en, "1\n", e2, sizeof e2);
+			return rc;
+		}
+		(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX); /* a driver's text */
+		valve_log(VALVE_NOTICE, "%s: polarity was \"%s\": set to normal", o->name, q);
+		changed = 1;
+	}
+	/* a new period without a level above the safe one in between (for a regulator whose
+	 * output falls with pressure, below: more pressure, briefly): the duty in force would be
+	 * another fraction of the new period (and the kernel refuses a period below the duty),
+	 * so the duty goes first to the safe fraction of the shorter period (a fraction of
+	 * either at most the safe one), then the period, then (the next write) the safe duty or
+	 * the level in force. A period that cannot be read gets the pre-write too. */
+	snprintf(path, sizeof path, "%s/period", o->dir);
+	if (valve_read_number(path, &period, err, errlen) < 0 || !(period > 0))
+		period = 1.0; /* the shortest: the pre-write is 0 or 1 ns */
+	if (period != (double)o->period_ns) {
+		long long p_short = period < (double)o->period_ns ? (long long)period : o->period_ns;
+		if ((rc = valve_write_ll(o->raw_file, hav_valvemap_pwm_duty(o->safe_level, p_short),
+					 err, errlen)) < 0 ||
+		    (rc = valve_write_ll(path, o->period_ns, err, errlen)) < 0)
+			return rc;
+		o->written = 0; /* the level is written again */
+		changed = 1;
+	}
+	return changed;
+}
+
 static int valve_open_pwm(valve_output *o, const valve_config *c, double safe_level, char *err,
 			  size_t errlen)
 {
-	char chip[300], path[1200], pol[32];
-	double duty = 0.0, period = 0.0;
+	char chip[300], path[1200];
 	int rc;
 
 	snprintf(chip, sizeof chip, "%s/sys/class/pwm/pwmchip%ld", c->sysfs_root, c->pwm_chip);
@@ -242,45 +297,11 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, double safe_le
 		}
 	}
 	snprintf(o->raw_file, sizeof o->raw_file, "%s/duty_cycle", o->dir);
-	/* an inversed channel would invert every level, the safe one too: normal, which the
-	 * kernel changes only on a disabled channel (the first write enables it again) */
-	snprintf(path, sizeof path, "%s/polarity", o->dir);
-	if (valve_read_text(path, pol, sizeof pol) == 0 && strcmp(pol, "normal")) {
-		char en[1200];
-		snprintf(en, sizeof en, "%s/enable", o->dir);
-		if ((rc = valve_write_text(en, "0\n", err, errlen)) < 0)
-			return rc;
-		if ((rc = valve_write_text(path, "normal\n", err, errlen)) < 0) {
-			/* as it was (inversed, enabled): not left disabled, whose level is the
-			 * driver's (unchecked: failing already, the error is the polarity's) */
-			char e2[64];
-			(void)valve_write_text(en, "1\n", e2, sizeof e2);
-			return rc;
-		}
-		char q[64];
-		(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX); /* a driver's text */
-		valve_log(VALVE_NOTICE, "pwmchip%ld/pwm%ld: polarity was \"%s\": set to normal",
-			  c->pwm_chip, c->pwm_channel, q);
-	}
-	/* a new period without a level above the safe one in between: the duty in force
-	 * would be another fraction of the new period (and the kernel refuses a period below
-	 * the duty), so the duty goes first to the safe fraction of the shorter period (a
-	 * fraction of either at most the safe one), then the period, then (the first apply)
-	 * the safe duty */
-	snprintf(path, sizeof path, "%s/period", o->dir);
-	if (valve_read_number(o->raw_file, &duty, err, errlen) == 0 &&
-	    valve_read_number(path, &period, err, errlen) == 0 && period > 0 &&
-	    period != (double)c->period_ns) {
-		long long p_short = period < (double)c->period_ns ? (long long)period : c->period_ns;
-		if ((rc = valve_write_ll(o->raw_file, hav_valvemap_pwm_duty(safe_level, p_short),
-					 err, errlen)) < 0)
-			return rc;
-	}
-	if ((rc = valve_write_ll(path, c->period_ns, err, errlen)) < 0)
-		return rc;
 	o->period_ns = c->period_ns;
+	o->safe_level = safe_level;
 	snprintf(o->name, sizeof o->name, "pwmchip%ld/pwm%ld", c->pwm_chip, c->pwm_channel);
-	return 0;
+	rc = valve_pwm_prepare(o, err, errlen);
+	return rc < 0 ? rc : 0;
 }
 
 valve_output *valve_output_open(const valve_config *c, double safe_level, int read_only, int *rc,
@@ -412,41 +433,73 @@ int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 void valve_output_unwritten(valve_output *o)
 {
 	o->written = 0;
+	o->enabled = 0; /* and enabled (powered up) again */
+}
+
+/* A read-back's failure: the device gone (unbound, unexported) is the end; another (a bus's
+ * passing error, a file this user may write but not read) a warning. */
+static int valve_readback_failed(const char *path, int rc, char *err, size_t errlen)
+{
+	snprintf(err, errlen, "%s: cannot read back: %s", path, strerror(-rc));
+	return rc == -ENOENT || rc == -ENODEV || rc == -ENXIO ? rc : VALVE_REFRESH_UNREAD;
 }
 
 int valve_output_refresh(valve_output *o, char *found, size_t n, char *err, size_t errlen)
 {
-	char buf[64], path[1200], *end;
+	char buf[64], path[1200], q[80], *end;
 	long long v;
 	int rc;
 
 	if (!o->written)
 		return 0;
-	if ((rc = valve_read_text(o->raw_file, buf, sizeof buf)) < 0) {
-		snprintf(err, errlen, "%s: cannot read back: %s", o->raw_file, strerror(-rc));
-		return VALVE_REFRESH_UNREAD;
-	}
+	if ((rc = valve_read_text(o->raw_file, buf, sizeof buf)) < 0)
+		return valve_readback_failed(o->raw_file, rc, err, errlen);
 	errno = 0;
 	v = strtoll(buf, &end, 10);
 	if (end == buf || *end || errno || v != o->last) {
-		char q[80];
 		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX); /* a driver's text */
 		snprintf(found, n, "%s held \"%s\"", o->raw_file, q);
-	} else {
-		/* the level may be there but the output off: powered down, disabled */
-		double on = 1.0;
-		if (o->backend == VALVE_IIO && o->powerdown[0] &&
-		    valve_read_number(o->powerdown, &on, err, errlen) == 0 && on != 0.0)
-			snprintf(found, n, "%s held 1 (powered down)", o->powerdown);
-		else if (o->backend == VALVE_PWM &&
-			 (snprintf(path, sizeof path, "%s/enable", o->dir),
-			  valve_read_number(path, &on, err, errlen) == 0) && on == 0.0)
-			snprintf(found, n, "%s held 0 (disabled)", path);
-		else
+	} else if (o->backend == VALVE_IIO && o->powerdown[0]) {
+		/* the level may be there but the output off: powered down */
+		if ((rc = valve_read_text(o->powerdown, buf, sizeof buf)) < 0)
+			return valve_readback_failed(o->powerdown, rc, err, errlen);
+		if (!strcmp(buf, "0"))
 			return 0;
+		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX);
+		snprintf(found, n, "%s held \"%s\" (powered down)", o->powerdown, q);
+	} else if (o->backend == VALVE_PWM) {
+		/* disabled, inversed, another period (a hand that set the polarity had to disable
+		 * the channel: enabled again as it is, it would drive every level inverted) */
+		char pol[32];
+		snprintf(path, sizeof path, "%s/enable", o->dir);
+		if ((rc = valve_read_text(path, buf, sizeof buf)) < 0)
+			return valve_readback_failed(path, rc, err, errlen);
+		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX);
+		snprintf(found, n, "%s held \"%s\"", path, q);
+		if (!strcmp(buf, "1")) {
+			snprintf(path, sizeof path, "%s/polarity", o->dir);
+			if (valve_read_text(path, pol, sizeof pol) == 0 && strcmp(pol, "normal")) {
+				(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX);
+				snprintf(found, n, "%s held \"%s\"", path, q);
+			} else {
+				snprintf(path, sizeof path, "%s/period", o->dir);
+				if ((rc = valve_read_text(path, buf, sizeof buf)) < 0)
+					return valve_readback_failed(path, rc, err, errlen);
+				errno = 0;
+				v = strtoll(buf, &end, 10);
+				if (end != buf && !*end && !errno && v == o->period_ns)
+					return 0;
+				(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX);
+				snprintf(found, n, "%s held \"%s\"", path, q);
+			}
+		}
+		if ((rc = valve_pwm_prepare(o, err, errlen)) < 0)
+			return rc;
+	} else {
+		return 0;
 	}
-	o->written = 0; /* written again whatever the last value was, and enabled */
-	o->enabled = 0;
+	/* written again whatever the last value was, and enabled (powered up) */
+	valve_output_unwritten(o);
 	if ((rc = valve_output_write(o, o->last, err, errlen)) < 0)
 		return rc;
 	return 1;

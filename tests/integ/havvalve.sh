@@ -115,7 +115,14 @@ wait_value() {
 	done
 	return 1
 }
-logged() { grep -qF -- "$1" "$T/valve.log" || vfail "no log line '$1'"; }
+# logged LINE: havvalve logged it, within 2 s (it writes the output before the line)
+logged() {
+	for _ in $(seq 100); do
+		grep -qF -- "$1" "$T/valve.log" && return 0
+		sleep 0.02
+	done
+	vfail "no log line '$1'"
+}
 # stop_safe SIG FILE VALUE: SIG ends havvalve ($VPID) with exit 0 and FILE holding VALUE
 stop_safe() {
 	kill -s "$1" "$VPID"
@@ -274,8 +281,20 @@ n_old=$(grep -c "rig-6: set-point ignored: stale" "$T/valve.log")
 grep -qE "rig-6: [0-9]+ set-points in a row were ignored" "$T/valve.log" || vfail "rig-6: no count"
 # safe after the timeout, then a hand writes the DAC: the exit writes the safe state over it
 wait_value "$D/out_voltage1_raw" "$safe" 3000 || vfail "rig-6: not safe after the timeout"
+# powered down from outside: powered up again, one warning
+echo 1 >"$T/pd.tmp" && mv "$T/pd.tmp" "$D/out_voltage1_powerdown"
+wait_value "$D/out_voltage1_powerdown" 0 2500 || vfail "a DAC powered down from outside left so"
+logged "rig-6: $D/out_voltage1_powerdown held \"1\" (powered down), not the $safe written: written again"
+# a raw file that cannot be read back (a directory here): a warning, havvalve goes on
+mv "$D/out_voltage1_raw" "$T/raw.aside" && mkdir "$D/out_voltage1_raw"
+logged "rig-6: $D/out_voltage1_raw: cannot read back: "
+kill -0 "$VPID" || vfail "a read-back that failed ended havvalve"
+rmdir "$D/out_voltage1_raw" && mv "$T/raw.aside" "$D/out_voltage1_raw"
 echo 5 >"$T/raw.tmp" && mv "$T/raw.tmp" "$D/out_voltage1_raw"
 stop_safe TRAP "$D/out_voltage1_raw" "$safe"
+# (a read-back between the two, 1 s apart, would have written it over first: then this run
+# did not test the exit's own write)
+grep -qF 'held "5"' "$T/valve.log" && echo "note: the read-back came before SIGTRAP this time"
 logged "rig-6: exit (SIGTRAP): left safe (stiff 40000 Pa)"
 exec 3>&-
 wait "$PPID_" || true
@@ -343,6 +362,8 @@ check_output() { # EXPECTED-LINE, config text on stdin
 }
 printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\noutput_max = 4.9\ngain = 0.000111111111111\n' |
 	check_output "output: iio:device0/out_voltage0_raw: the safe level and the map's outputs are codes of it"
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\noutput_max = 4.9\ngain = 0.000111111111111\n' |
+	check_output "map: warning: rig-5: $T/dac.conf: [map] output_min..output_max 0..4.9 cut the map (at 45000 Pa its output is 5): a set-point there gets the limit"
 printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n' |
 	check_output "output: warning: rig-5: $T/dac.conf: [map] the map's outputs 0..10 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): a level beyond is clamped to the nearest code"
 printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = nosuchdac\n' |
@@ -462,7 +483,13 @@ wait_value "$P/duty_cycle" 55000 3000 || vfail "22840 Pa: duty $(cat "$P/duty_cy
 # the channel disabled from outside: enabled again at the next read-back, one warning
 echo 0 >"$T/en.tmp" && mv "$T/en.tmp" "$P/enable"
 wait_value "$P/enable" 1 2500 || vfail "a channel disabled from outside left disabled"
-logged "rig-2: $P/enable held 0 (disabled), not the 55000 written: written again"
+logged "rig-2: $P/enable held \"0\", not the 55000 written: written again"
+# inversed from outside (enabled: a hand that disabled it for that and enabled it again):
+# normal again, the level written again and enabled
+echo inversed >"$T/pol.tmp" && mv "$T/pol.tmp" "$P/polarity"
+wait_value "$P/polarity" normal 2500 || vfail "a channel inversed from outside left so"
+wait_value "$P/enable" 1 1000 && [ "$(cat "$P/duty_cycle")" = 55000 ] ||
+	vfail "inversed from outside: enable $(cat "$P/enable"), duty $(cat "$P/duty_cycle")"
 logged "rig-2: following: set-point received (mode "
 # havd gone: vented after the 1-s timeout
 stop_havd
@@ -478,14 +505,27 @@ logged "rig-2: exit (SIGRTMIN+2): left safe (vent) -> 0.05 duty, raw 5000 (pwmch
 P3=$R/sys/class/pwm/pwmchip0/pwm3
 mkdir -p "$P3"
 echo 1000000 >"$T/period-elsewhere"; ln -s "$T/period-elsewhere" "$P3/period"
-echo 800000 >"$P3/duty_cycle"; echo 1 >"$P3/enable"
-sed -e 's/^pwm_channel = 1/pwm_channel = 3/' "$T/pwm.conf" >"$T/pwm3.conf"
-set +e
-timeout 10 "$V" --config "$T/pwm3.conf" --sysfs-root "$R" 2>"$T/err"; rc=$?
-set -e
-[ "$rc" = 1 ] && grep -qF "$P3/period: cannot write \"100000\": Too many levels of symbolic links" "$T/err" ||
-	fail "a period link: exit $rc: $(cat "$T/err")"
+# 8 % of the old period, 80 % of the new one: below the new period, so only a pre-write on
+# every period change puts the safe duty first
+echo 80000 >"$P3/duty_cycle"; echo 1 >"$P3/enable"
+# pwm_fails CHANNEL EXPECTED: havvalve on pwm.conf's channel CHANNEL exits 1 with that line
+pwm_fails() {
+	sed -e "s/^pwm_channel = 1/pwm_channel = $1/" "$T/pwm.conf" >"$T/pwm$1.conf"
+	set +e
+	timeout 10 "$V" --config "$T/pwm$1.conf" --sysfs-root "$R" 2>"$T/err"
+	local rc=$?
+	set -e
+	[ "$rc" = 1 ] && grep -qF "$2" "$T/err" || fail "pwm$1 (want '$2'): exit $rc: $(cat "$T/err")"
+}
+pwm_fails 3 "$P3/period: cannot write \"100000\": Too many levels of symbolic links"
 [ "$(cat "$P3/duty_cycle")" = 5000 ] || fail "the duty before the period: $(cat "$P3/duty_cycle"), not the safe 5000"
 [ "$(cat "$T/period-elsewhere")" = 1000000 ] || fail "a symbolic link's target written"
+# the polarity that cannot be set (a link here too): the channel put back as it was, disabled
+P4=$R/sys/class/pwm/pwmchip0/pwm4
+mkdir -p "$P4"
+echo inversed >"$T/polarity-elsewhere"; ln -s "$T/polarity-elsewhere" "$P4/polarity"
+echo 100000 >"$P4/period"; echo 0 >"$P4/duty_cycle"; echo 0 >"$P4/enable"
+pwm_fails 4 "$P4/polarity: cannot write \"normal\""
+[ "$(cat "$P4/enable")" = 0 ] || fail "a polarity that cannot be set: the disabled channel enabled"
 echo "pwm: duty 15000 ns at 340 Pa, 55000 at 22840 Pa, vent 5000 after havd stopped; SIGRTMIN+2 kept it; the safe duty before a new period"
 echo "havvalve: ok"
