@@ -106,17 +106,22 @@ int valve_output_clamped(const valve_output *o, double level);
 /** Write a raw value when it differs from the last one written (PWM: enabled after the first
  *  write). @return 0, or -errno with the file named in err */
 int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen);
-/** Read the raw file back (and an IIO powerdown, a PWM enable) and write the last value
- *  again, enabled, when it holds another (a write from outside; a reset the driver reports):
- *  the output is the state machine's, not whoever wrote last.
- *  @param found  receives what was there ("PATH held ...") when it differed
- *  @return 0 (as written, or nothing written yet), 1 (written again), VALVE_REFRESH_UNREAD
- *          (the file could not be read back: err; nothing written), or -errno of the
- *          write (err) */
+/** Read the raw file back (an IIO channel's powerdown; a PWM channel's enable, period and
+ *  polarity) and, when something holds another value than havvalve's (a write from outside;
+ *  a reset the driver reports), make it right: for PWM the polarity normal and the period
+ *  through the safe fraction, then the last value written again and enabled: the output is
+ *  the state machine's, not whoever wrote last.
+ *  @param found  receives what was there ("PATH held "..."") when it differed
+ *  @return 0 (as written, or nothing written yet), 1 (made right), VALVE_REFRESH_UNREAD
+ *          (an attribute could not be read back: err; nothing written), or -errno (err):
+ *          the device gone (no such file or device) or a write that failed */
 int valve_output_refresh(valve_output *o, char *found, size_t n, char *err, size_t errlen);
 #define VALVE_REFRESH_UNREAD 2
-/** The next write writes whatever the last was (the exit's safe state, always written). */
+/** The next write writes whatever the last was, and enables (powers up) the output. */
 void valve_output_unwritten(valve_output *o);
+/** Write raw whatever was written before, enabled, a PWM channel's polarity and period made
+ *  right first (the exit's safe state). @return 0, or -errno with the file in err */
+int valve_output_reassert(valve_output *o, long long raw, char *err, size_t errlen);
 /** What the read-only open of --check-config found wrong but did not refuse (a powerdown
  *  this user cannot clear), or NULL. */
 const char *valve_output_warning(const valve_output *o);

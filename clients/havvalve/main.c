@@ -278,7 +278,7 @@ static int valve_apply(struct valve_run *r, int what)
 	if (what == VALVE_SAME)
 		return 0;
 	if (valve_output_write(r->out, raw, err, sizeof err) < 0) {
-		valve_log(VALVE_ERR, "%s", err);
+		valve_log(VALVE_ERR, "%s: %s", r->c->device_id, err);
 		return -1;
 	}
 	if (isfinite(r->f.pressure_pa))
@@ -356,7 +356,7 @@ static int valve_check_written(struct valve_run *r)
 	 * fails otherwise is said, at most once a minute, and the output left as written (a
 	 * bus's passing error must not restart the service) */
 	if ((rc = valve_output_refresh(r->out, found, sizeof found, err, sizeof err)) < 0) {
-		valve_log(VALVE_ERR, "%s", err);
+		valve_log(VALVE_ERR, "%s: %s", r->c->device_id, err);
 		return -1;
 	}
 	if (rc == VALVE_REFRESH_UNREAD) {
@@ -485,9 +485,11 @@ int main(int argc, char **argv)
 	sd_notify(0, "STOPPING=1");
 	valve_follow_safe(&r.f, "exit");
 	long long raw = valve_output_raw(r.out, r.f.level);
-	valve_output_unwritten(r.out); /* written even when it was already: a hand may have since */
-	if (valve_output_write(r.out, raw, err, sizeof err) < 0) {
-		valve_log(VALVE_ERR, "exit: %s", err);
+	/* written even when it was already (a hand may have since), a PWM channel's polarity
+	 * and period made right first */
+	if (valve_output_reassert(r.out, raw, err, sizeof err) < 0) {
+		valve_log(VALVE_ERR, "%s: exit (%s): the safe state could not be written: %s",
+			  c.device_id, valve_stop_name(valve_stop_sig, sn, sizeof sn), err);
 		rc = -1;
 	} else {
 		valve_log(VALVE_NOTICE, "%s: exit (%s): left %s -> %s, raw %lld (%s)",

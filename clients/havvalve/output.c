@@ -44,7 +44,11 @@ static int valve_read_text(const char *path, char *buf, size_t n)
 		return -EIO;
 	}
 	fclose(f);
-	buf[strcspn(buf, "\n")] = '\0';
+	/* the attribute's value: its line without the newline and trailing blanks */
+	size_t len = strcspn(buf, "\n");
+	while (len > 0 && (buf[len - 1] == ' ' || buf[len - 1] == '\t' || buf[len - 1] == '\r'))
+		len--;
+	buf[len] = '\0';
 	return 0;
 }
 
@@ -222,57 +226,65 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 	return 0;
 }
 
-/* A PWM channel's polarity normal and its period o->period_ns, as opening it and a read-back
- * that finds them changed make them; writes no level but the safe one. 0, 1 (something was
- * changed), or -errno with the file in err. */
-static int valve_pwm_prepare(valve_output *o, char *err, size_t errlen)
+/* A PWM channel's polarity normal and its period o->period_ns, as opening it, a read-back that
+ * finds something changed and the exit make them; writes no level but the safe fraction.
+ * @param period  the period read back, ns (0: read it here; unreadable: the pre-write too)
+ * @param quiet   no notice line for a polarity set (the read-back says what it found)
+ * 0, 1 (something was changed: the level is to be written again, enabled), or -errno with
+ * the file in err (the channel enabled or disabled again as enable read before) */
+static int valve_pwm_prepare(valve_output *o, double period, int quiet, char *err, size_t errlen)
 {
-	char path[1200], en[1200], pol[32], q[64];
-	double period = 0.0, was_on = 0.0;
-	int rc, changed = 0;
+	char path[1200], en[1200], pol[32], q[64], e2[64];
+	double was_on = 1.0;
+	int rc, changed = 0, disabled = 0;
 
+	snprintf(en, sizeof en, "%s/enable", o->dir);
 	/* an inversed channel would invert every level, the safe one too: normal, which the
 	 * kernel changes only on a disabled channel (the next write enables it again) */
 	snprintf(path, sizeof path, "%s/polarity", o->dir);
-	snprintf(en, sizeof en, "%s/enable", o->dir);
 	if (valve_read_text(path, pol, sizeof pol) == 0 && strcmp(pol, "normal")) {
-		/* what enable held, to put back if the polarity cannot be set (unread: off) */
+		/* what enable held, to put back if what follows fails (unread: on, as a channel
+		 * havvalve drives is; its level is then the safe fraction or the polarity's) */
 		if (valve_read_number(en, &was_on, err, errlen) < 0)
-			was_on = 0.0;
+			was_on = 1.0;
 		if ((rc = valve_write_text(en, "0\n", err, errlen)) < 0)
 			return rc;
+		disabled = 1;
 		o->enabled = 0;
-		if ((rc = valve_write_text(path, "normal\n", err, errlen)) < 0) {
-			/* as it was: not left disabled, whose level is the driver's, nor enabled
-			 * when it was not (unchecked: failing already, the error is the polarity's) */
-			char e2[64];
-			if (was_on != 0.0)
-				(void)valve_write_text(en, "1\n", e2, sizeof e2);
-			return rc;
+		if ((rc = valve_write_text(path, "normal\n", err, errlen)) < 0)
+			goto restore;
+		if (!quiet) {
+			(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX); /* a driver's text */
+			valve_log(VALVE_NOTICE, "%s: polarity was \"%s\": set to normal", o->name, q);
 		}
-		(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX); /* a driver's text */
-		valve_log(VALVE_NOTICE, "%s: polarity was \"%s\": set to normal", o->name, q);
 		changed = 1;
 	}
 	/* a new period without a level above the safe one in between (for a regulator whose
 	 * output falls with pressure, below: more pressure, briefly): the duty in force would be
 	 * another fraction of the new period (and the kernel refuses a period below the duty),
 	 * so the duty goes first to the safe fraction of the shorter period (a fraction of
-	 * either at most the safe one), then the period, then (the next write) the safe duty or
-	 * the level in force. A period that cannot be read gets the pre-write too. */
+	 * either at most the safe one), then the period, then (the next write) the level. A
+	 * period that cannot be read gets the pre-write too (as the shortest: 0 or 1 ns). */
 	snprintf(path, sizeof path, "%s/period", o->dir);
-	if (valve_read_number(path, &period, err, errlen) < 0 || !(period > 0))
-		period = 1.0; /* the shortest: the pre-write is 0 or 1 ns */
+	if (!(period > 0) && (valve_read_number(path, &period, err, errlen) < 0 || !(period > 0)))
+		period = 1.0;
 	if (period != (double)o->period_ns) {
 		long long p_short = period < (double)o->period_ns ? (long long)period : o->period_ns;
 		if ((rc = valve_write_ll(o->raw_file, hav_valvemap_pwm_duty(o->safe_level, p_short),
 					 err, errlen)) < 0 ||
 		    (rc = valve_write_ll(path, o->period_ns, err, errlen)) < 0)
-			return rc;
-		o->written = 0; /* the level is written again */
+			goto restore;
 		changed = 1;
 	}
+	if (changed)
+		o->written = 0;
 	return changed;
+restore:
+	/* not left disabled where it was on (its level is the driver's), nor enabled where it
+	 * was off (unchecked: failing already, the error is the one in err) */
+	if (disabled && was_on != 0.0)
+		(void)valve_write_text(en, "1\n", e2, sizeof e2);
+	return rc;
 }
 
 static int valve_open_pwm(valve_output *o, const valve_config *c, double safe_level, char *err,
@@ -300,7 +312,7 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, double safe_le
 	o->period_ns = c->period_ns;
 	o->safe_level = safe_level;
 	snprintf(o->name, sizeof o->name, "pwmchip%ld/pwm%ld", c->pwm_chip, c->pwm_channel);
-	rc = valve_pwm_prepare(o, err, errlen);
+	rc = valve_pwm_prepare(o, 0.0, 0, err, errlen);
 	return rc < 0 ? rc : 0;
 }
 
@@ -444,61 +456,91 @@ static int valve_readback_failed(const char *path, int rc, char *err, size_t err
 	return rc == -ENOENT || rc == -ENODEV || rc == -ENXIO ? rc : VALVE_REFRESH_UNREAD;
 }
 
+int valve_output_reassert(valve_output *o, long long raw, char *err, size_t errlen)
+{
+	int rc;
+
+	if (o->backend == VALVE_PWM && (rc = valve_pwm_prepare(o, 0.0, 1, err, errlen)) < 0)
+		return rc;
+	valve_output_unwritten(o);
+	return valve_output_write(o, raw, err, errlen);
+}
+
+/* "PATH held "TEXT"" into found, the text escaped (a driver's) */
+static void valve_held(char *found, size_t n, const char *path, const char *text, const char *why)
+{
+	char q[80];
+
+	(void)hav_device_id_escape(q, sizeof q, text, SIZE_MAX);
+	snprintf(found, n, "%s held \"%s\"%s", path, q, why);
+}
+
+/* A number of an attribute's text, exactly (-1 when it is not one) */
+static long long valve_ll(const char *text)
+{
+	char *end;
+	long long v;
+
+	errno = 0;
+	v = strtoll(text, &end, 10);
+	return end != text && !*end && !errno && v >= 0 ? v : -1;
+}
+
 int valve_output_refresh(valve_output *o, char *found, size_t n, char *err, size_t errlen)
 {
-	char buf[64], path[1200], q[80], *end;
-	long long v;
+	char buf[64], path[1200];
+	double period = 0.0;
 	int rc;
 
 	if (!o->written)
 		return 0;
 	if ((rc = valve_read_text(o->raw_file, buf, sizeof buf)) < 0)
 		return valve_readback_failed(o->raw_file, rc, err, errlen);
-	errno = 0;
-	v = strtoll(buf, &end, 10);
-	if (end == buf || *end || errno || v != o->last) {
-		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX); /* a driver's text */
-		snprintf(found, n, "%s held \"%s\"", o->raw_file, q);
-	} else if (o->backend == VALVE_IIO && o->powerdown[0]) {
+	if (valve_ll(buf) != o->last) {
+		valve_held(found, n, o->raw_file, buf, "");
+	} else if (o->backend == VALVE_IIO) {
 		/* the level may be there but the output off: powered down */
+		if (!o->powerdown[0])
+			return 0;
 		if ((rc = valve_read_text(o->powerdown, buf, sizeof buf)) < 0)
 			return valve_readback_failed(o->powerdown, rc, err, errlen);
 		if (!strcmp(buf, "0"))
 			return 0;
-		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX);
-		snprintf(found, n, "%s held \"%s\" (powered down)", o->powerdown, q);
-	} else if (o->backend == VALVE_PWM) {
-		/* disabled, inversed, another period (a hand that set the polarity had to disable
-		 * the channel: enabled again as it is, it would drive every level inverted) */
+		valve_held(found, n, o->powerdown, buf, " (powered down)");
+	} else {
+		/* disabled, another period, inversed (a hand that set the polarity had to
+		 * disable the channel: enabled again as it is, it would drive every level
+		 * inverted) */
 		char pol[32];
 		snprintf(path, sizeof path, "%s/enable", o->dir);
 		if ((rc = valve_read_text(path, buf, sizeof buf)) < 0)
 			return valve_readback_failed(path, rc, err, errlen);
-		(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX);
-		snprintf(found, n, "%s held \"%s\"", path, q);
-		if (!strcmp(buf, "1")) {
-			snprintf(path, sizeof path, "%s/polarity", o->dir);
-			if (valve_read_text(path, pol, sizeof pol) == 0 && strcmp(pol, "normal")) {
-				(void)hav_device_id_escape(q, sizeof q, pol, SIZE_MAX);
-				snprintf(found, n, "%s held \"%s\"", path, q);
+		if (strcmp(buf, "1")) {
+			valve_held(found, n, path, buf, "");
+		} else {
+			snprintf(path, sizeof path, "%s/period", o->dir);
+			if ((rc = valve_read_text(path, buf, sizeof buf)) < 0)
+				return valve_readback_failed(path, rc, err, errlen);
+			period = (double)valve_ll(buf);
+			if (valve_ll(buf) != o->period_ns) {
+				valve_held(found, n, path, buf, "");
 			} else {
-				snprintf(path, sizeof path, "%s/period", o->dir);
-				if ((rc = valve_read_text(path, buf, sizeof buf)) < 0)
-					return valve_readback_failed(path, rc, err, errlen);
-				errno = 0;
-				v = strtoll(buf, &end, 10);
-				if (end != buf && !*end && !errno && v == o->period_ns)
+				snprintf(path, sizeof path, "%s/polarity", o->dir);
+				/* (no polarity attribute: a channel that has only normal) */
+				if ((rc = valve_read_text(path, pol, sizeof pol)) == -ENOENT)
 					return 0;
-				(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX);
-				snprintf(found, n, "%s held \"%s\"", path, q);
+				if (rc < 0)
+					return valve_readback_failed(path, rc, err, errlen);
+				if (!strcmp(pol, "normal"))
+					return 0;
+				valve_held(found, n, path, pol, "");
 			}
 		}
-		if ((rc = valve_pwm_prepare(o, err, errlen)) < 0)
-			return rc;
-	} else {
-		return 0;
 	}
-	/* written again whatever the last value was, and enabled (powered up) */
+	/* whatever tripped: for PWM the polarity and the period first (a duty written into
+	 * another period is another level), then the level written again, enabled */
+	if (o->backend == VALVE_PWM && (rc = valve_pwm_prepare(o, period, 1, err, errlen)) < 0)
+		return rc;
 	valve_output_unwritten(o);
 	if ((rc = valve_output_write(o, o->last, err, errlen)) < 0)
 		return rc;

@@ -317,6 +317,22 @@ set -e
 	fail "two DACs of one name, --check-config: exit $rc: $(cat "$T/err")"
 rm -r "$R/sys/bus/iio/devices/iio:device5"
 
+# --- the device gone (its raw file no more: unbound): the end, exit 1, the safe state's
+# write said to have failed, not a warning a minute with nothing driven
+: >"$T/valve.log"
+HAV_SYSFS_ROOT=$R "$V" --config "$T/iio.conf" --device-id rig-7 2>>"$T/valve.log" &
+VPID=$!
+wait_value "$D/out_voltage1_raw" "$safe" || vfail "rig-7: not safe at start"
+rm "$D/out_voltage1_raw"
+for _ in $(seq 150); do kill -0 "$VPID" 2>/dev/null || break; sleep 0.02; done
+kill -0 "$VPID" 2>/dev/null && vfail "rig-7: still running 3 s after its DAC went"
+rc=0; wait "$VPID" || rc=$?
+VPID=""
+[ "$rc" = 1 ] || vfail "rig-7: exit $rc with its DAC gone"
+logged "rig-7: $D/out_voltage1_raw: cannot read back: No such file or directory"
+logged "rig-7: exit (error): the safe state could not be written: $D/out_voltage1_raw: cannot write"
+echo 0 >"$D/out_voltage1_raw"
+
 # --- the DAC's codes: a 12-bit DAC of 1.220703125 mV per code is 0..4.999 V; the default map is
 # 0..10 V, so its stiff 40000 Pa (8.889 V) would be 4095 codes, 4.999 V, about 22.5 kPa: refused
 # (exit 2, one line, nothing written); a map beyond the codes with a safe level within them is
@@ -488,8 +504,12 @@ logged "rig-2: $P/enable held \"0\", not the 55000 written: written again"
 # normal again, the level written again and enabled
 echo inversed >"$T/pol.tmp" && mv "$T/pol.tmp" "$P/polarity"
 wait_value "$P/polarity" normal 2500 || vfail "a channel inversed from outside left so"
-wait_value "$P/enable" 1 1000 && [ "$(cat "$P/duty_cycle")" = 55000 ] ||
-	vfail "inversed from outside: enable $(cat "$P/enable"), duty $(cat "$P/duty_cycle")"
+wait_value "$P/enable" 1 1000 || vfail "inversed from outside: left disabled"
+# another period from outside: the period back through the safe fraction, the level again
+echo 200000 >"$T/per.tmp" && mv "$T/per.tmp" "$P/period"
+wait_value "$P/period" 100000 2500 || vfail "a period changed from outside left so"
+wait_value "$P/duty_cycle" 55000 1000 && [ "$(cat "$P/enable")" = 1 ] ||
+	vfail "after a period from outside: duty $(cat "$P/duty_cycle"), enable $(cat "$P/enable")"
 logged "rig-2: following: set-point received (mode "
 # havd gone: vented after the 1-s timeout
 stop_havd
@@ -527,5 +547,12 @@ echo inversed >"$T/polarity-elsewhere"; ln -s "$T/polarity-elsewhere" "$P4/polar
 echo 100000 >"$P4/period"; echo 0 >"$P4/duty_cycle"; echo 0 >"$P4/enable"
 pwm_fails 4 "$P4/polarity: cannot write \"normal\""
 [ "$(cat "$P4/enable")" = 0 ] || fail "a polarity that cannot be set: the disabled channel enabled"
+# ... and an enabled one enabled again (not left at the driver's level of a disabled one)
+P5=$R/sys/class/pwm/pwmchip0/pwm5
+mkdir -p "$P5"
+ln -s "$T/polarity-elsewhere" "$P5/polarity"
+echo 100000 >"$P5/period"; echo 30000 >"$P5/duty_cycle"; echo 1 >"$P5/enable"
+pwm_fails 5 "$P5/polarity: cannot write \"normal\""
+[ "$(cat "$P5/enable")" = 1 ] || fail "a polarity that cannot be set: the enabled channel left disabled"
 echo "pwm: duty 15000 ns at 340 Pa, 55000 at 22840 Pa, vent 5000 after havd stopped; SIGRTMIN+2 kept it; the safe duty before a new period"
 echo "havvalve: ok"
