@@ -31,6 +31,7 @@ struct valve_output {
 	char powerdown[1100]; /* IIO: out_voltageM_powerdown when the device has one */
 	char warning[1300];   /* what --check-config's open found wrong but not fatal, or "" */
 	double safe_level;    /* PWM: the safe state's duty fraction, for a period change */
+	int reenable;         /* PWM: disabled by havvalve (for the polarity) where it was on */
 };
 
 static int valve_read_text(const char *path, char *buf, size_t n)
@@ -264,18 +265,21 @@ static int valve_pwm_prepare(valve_output *o, double period, int quiet, char *er
 	 * another fraction of the new period (and the kernel refuses a period below the duty),
 	 * so the duty goes first to the safe fraction of the shorter period (a fraction of
 	 * either at most the safe one), then the period, then (the next write) the level. A
-	 * period that cannot be read gets the pre-write too (as the shortest: 0 or 1 ns). */
+	 * period of 0 (a channel just exported: its duty is 0 too, and the kernel refuses any
+	 * duty while the period is 0) or one that cannot be read gets the period alone. */
 	snprintf(path, sizeof path, "%s/period", o->dir);
-	if (!(period > 0) && (valve_read_number(path, &period, err, errlen) < 0 || !(period > 0)))
-		period = 1.0;
+	if (!(period > 0) && valve_read_number(path, &period, err, errlen) < 0)
+		period = 0.0;
 	if (period != (double)o->period_ns) {
 		long long p_short = period < (double)o->period_ns ? (long long)period : o->period_ns;
-		if ((rc = valve_write_ll(o->raw_file, hav_valvemap_pwm_duty(o->safe_level, p_short),
-					 err, errlen)) < 0 ||
+		if ((period > 0 &&
+		     (rc = valve_write_ll(o->raw_file, hav_valvemap_pwm_duty(o->safe_level, p_short),
+					  err, errlen)) < 0) ||
 		    (rc = valve_write_ll(path, o->period_ns, err, errlen)) < 0)
 			goto restore;
 		changed = 1;
 	}
+	o->reenable = disabled && was_on != 0.0;
 	if (changed)
 		o->written = 0;
 	return changed;
@@ -425,8 +429,16 @@ int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 
 	if (o->written && raw == o->last)
 		return 0;
-	if ((rc = valve_write_ll(o->raw_file, raw, err, errlen)) < 0)
+	if ((rc = valve_write_ll(o->raw_file, raw, err, errlen)) < 0) {
+		/* a channel havvalve disabled (for its polarity) where it was on is not left off
+		 * (unchecked: failing already, the error is the duty's) */
+		if (o->backend == VALVE_PWM && !o->enabled && o->reenable) {
+			char e2[64];
+			snprintf(path, sizeof path, "%s/enable", o->dir);
+			(void)valve_write_text(path, "1\n", e2, sizeof e2);
+		}
 		return rc;
+	}
 	o->last = raw;
 	o->written = 1;
 	if (o->backend == VALVE_IIO && o->powerdown[0] && !o->enabled) {
@@ -438,6 +450,7 @@ int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 		if ((rc = valve_write_text(path, "1\n", err, errlen)) < 0)
 			return rc;
 		o->enabled = 1;
+		o->reenable = 0;
 	}
 	return 0;
 }

@@ -554,5 +554,21 @@ ln -s "$T/polarity-elsewhere" "$P5/polarity"
 echo 100000 >"$P5/period"; echo 30000 >"$P5/duty_cycle"; echo 1 >"$P5/enable"
 pwm_fails 5 "$P5/polarity: cannot write \"normal\""
 [ "$(cat "$P5/enable")" = 1 ] || fail "a polarity that cannot be set: the enabled channel left disabled"
+# a duty that cannot be written (a link) after the polarity was set: the channel havvalve
+# disabled for it enabled again
+P7=$R/sys/class/pwm/pwmchip0/pwm7
+mkdir -p "$P7"
+echo inversed >"$P7/polarity"; echo 100000 >"$P7/period"; echo 1 >"$P7/enable"
+echo 30000 >"$T/duty-elsewhere"; ln -s "$T/duty-elsewhere" "$P7/duty_cycle"
+pwm_fails 7 "$P7/duty_cycle: cannot write"
+[ "$(cat "$P7/enable")" = 1 ] && [ "$(cat "$P7/polarity")" = normal ] ||
+	fail "a duty that cannot be written: enable $(cat "$P7/enable"), polarity $(cat "$P7/polarity")"
+# a channel just exported (period 0: the kernel refuses any duty then) gets its period first,
+# no duty before it (the duty a link here, so that a duty written first would fail first)
+P6=$R/sys/class/pwm/pwmchip0/pwm6
+mkdir -p "$P6"
+echo 0 >"$P6/period"; echo 0 >"$P6/enable"; ln -s "$T/duty-elsewhere" "$P6/duty_cycle"
+pwm_fails 6 "$P6/duty_cycle: cannot write"
+[ "$(cat "$P6/period")" = 100000 ] || fail "a period of 0: a duty written before the period"
 echo "pwm: duty 15000 ns at 340 Pa, 55000 at 22840 Pa, vent 5000 after havd stopped; SIGRTMIN+2 kept it; the safe duty before a new period"
 echo "havvalve: ok"
