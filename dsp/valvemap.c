@@ -108,20 +108,30 @@ double hav_valvemap_output(const hav_valvemap *m, double p_pa)
 	return o < m->out_min ? m->out_min : o > m->out_max ? m->out_max : o;
 }
 
+/* The pressures where a piecewise linear map has its extremes: p_min, p_max and its points
+ * (i = 0 .. n + 1) */
+static double extreme_p(const hav_valvemap *m, int i)
+{
+	return i == 0 ? m->p_min_pa : i == 1 ? m->p_max_pa : m->p[i - 2];
+}
+
+int hav_valvemap_cuts(const hav_valvemap *m, double p_pa)
+{
+	/* a map that meets a limit but for rounding (10 V at 45 kPa of 10/45000 V/Pa) is not
+	 * cut there */
+	double o = hav_valvemap_unclamped(m, p_pa), tol = 1e-9 * (m->out_max - m->out_min);
+
+	return o < m->out_min - tol || o > m->out_max + tol;
+}
+
 int hav_valvemap_saturates(const hav_valvemap *m, double *p_at)
 {
-	/* a piecewise linear map has its extremes at p_min, p_max and its points; one that
-	 * meets a limit but for rounding (10 V at 45 kPa of 10/45000 V/Pa) is not cut */
-	double tol = 1e-9 * (m->out_max - m->out_min);
-	for (int i = -2; i < m->n; i++) {
-		double p = i == -2 ? m->p_min_pa : i == -1 ? m->p_max_pa : m->p[i];
-		double o = hav_valvemap_unclamped(m, p);
-		if (o < m->out_min - tol || o > m->out_max + tol) {
+	for (int i = 0; i < m->n + 2; i++)
+		if (hav_valvemap_cuts(m, extreme_p(m, i))) {
 			if (p_at)
-				*p_at = hav_valvemap_clamp(m, p);
+				*p_at = hav_valvemap_clamp(m, extreme_p(m, i));
 			return 1;
 		}
-	}
 	return 0;
 }
 
@@ -150,8 +160,8 @@ double hav_valvemap_iio_volts(long raw, double scale_mv, double offset)
 void hav_valvemap_range(const hav_valvemap *m, double *lo, double *hi)
 {
 	*lo = *hi = hav_valvemap_output(m, m->p_min_pa);
-	for (int i = -1; i < m->n; i++) {
-		double o = hav_valvemap_output(m, i < 0 ? m->p_max_pa : m->p[i]);
+	for (int i = 1; i < m->n + 2; i++) {
+		double o = hav_valvemap_output(m, extreme_p(m, i));
 		*lo = o < *lo ? o : *lo;
 		*hi = o > *hi ? o : *hi;
 	}

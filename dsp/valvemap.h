@@ -60,6 +60,11 @@ double hav_valvemap_output(const hav_valvemap *m, double p_pa);
  */
 double hav_valvemap_unclamped(const hav_valvemap *m, double p_pa);
 /**
+ * Whether the output limits cut the map at p_pa (its unclamped output beyond them by more
+ * than 1e-9 of the output range): the output there is the limit, not the pressure's.
+ */
+int hav_valvemap_cuts(const hav_valvemap *m, double p_pa);
+/**
  * Whether the output limits cut the map somewhere within [p_min, p_max] (a set-point there
  * gets the limit, not its pressure's output), by more than 1e-9 of the output range.
  * @param p_at  receives a pressure where they do (may be NULL)

@@ -189,6 +189,7 @@ Test(valvemap, unclamped_and_saturation)
 	HAV_CHECK_DELTA(hav_valvemap_output(&m, 40000), 5.0, 1e-12);
 	HAV_CHECK_DELTA(hav_valvemap_unclamped(&m, 60000), 10.0, 1e-12); /* the pressure clamps */
 	cr_assert(isnan(hav_valvemap_unclamped(&m, NAN)));
+	cr_assert(hav_valvemap_cuts(&m, 40000) && !hav_valvemap_cuts(&m, 20000));
 	double at = 0;
 	cr_assert_eq(hav_valvemap_saturates(&m, &at), 1);
 	HAV_CHECK_DELTA(at, 45000, 1e-9);

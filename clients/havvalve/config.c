@@ -334,13 +334,11 @@ int valve_config_finish(valve_config *c, const char *where, char *err, size_t er
 		}
 	}
 	/* the stiff state must be its pressure's output: one the output limits cut is not it */
-	double safe_out = hav_valvemap_unclamped(&c->map, c->safe_pressure_pa);
-	double tol = 1e-9 * (c->out_max - c->out_min); /* a limit met but for rounding */
-	if (c->safe == VALVE_SAFE_STIFF &&
-	    (safe_out < c->out_min - tol || safe_out > c->out_max + tol)) {
+	if (c->safe == VALVE_SAFE_STIFF && hav_valvemap_cuts(&c->map, c->safe_pressure_pa)) {
 		snprintf(why, sizeof why, "[valve] safe_pressure_pa %g Pa is %g on the map, beyond "
 			 "[map] output_min..output_max %g..%g: the stiff state would get %g, another "
-			 "pressure", c->safe_pressure_pa, safe_out, c->out_min, c->out_max,
+			 "pressure", c->safe_pressure_pa,
+			 hav_valvemap_unclamped(&c->map, c->safe_pressure_pa), c->out_min, c->out_max,
 			 hav_valvemap_output(&c->map, c->safe_pressure_pa));
 		goto bad;
 	}
