@@ -227,16 +227,24 @@ static int valve_open_iio(valve_output *o, const valve_config *c, int read_only,
 	return 0;
 }
 
+/* Write "0\n" or "1\n" to a PWM channel's enable. */
+static int valve_pwm_enable(const valve_output *o, int on, char *err, size_t errlen)
+{
+	char path[1200];
+
+	snprintf(path, sizeof path, "%s/enable", o->dir);
+	return valve_write_text(path, on ? "1\n" : "0\n", err, errlen);
+}
+
 /* A PWM channel's polarity normal and its period o->period_ns, as opening it, a read-back that
  * finds something changed and the exit make them; writes no level but the safe fraction.
- * @param period  the period read back, ns (0: read it here; unreadable: the pre-write too)
  * @param quiet   no notice line for a polarity set (the read-back says what it found)
  * 0, 1 (something was changed: the level is to be written again, enabled), or -errno with
  * the file in err (the channel enabled or disabled again as enable read before) */
-static int valve_pwm_prepare(valve_output *o, double period, int quiet, char *err, size_t errlen)
+static int valve_pwm_prepare(valve_output *o, int quiet, char *err, size_t errlen)
 {
 	char path[1200], en[1200], pol[32], q[64], e2[64];
-	double was_on = 1.0;
+	double was_on = 1.0, period = 0.0;
 	int rc, changed = 0, disabled = 0;
 
 	snprintf(en, sizeof en, "%s/enable", o->dir);
@@ -248,7 +256,7 @@ static int valve_pwm_prepare(valve_output *o, double period, int quiet, char *er
 		 * havvalve drives is; its level is then the safe fraction or the polarity's) */
 		if (valve_read_number(en, &was_on, err, errlen) < 0)
 			was_on = 1.0;
-		if ((rc = valve_write_text(en, "0\n", err, errlen)) < 0)
+		if ((rc = valve_pwm_enable(o, 0, err, errlen)) < 0)
 			return rc;
 		disabled = 1;
 		o->enabled = 0;
@@ -268,7 +276,7 @@ static int valve_pwm_prepare(valve_output *o, double period, int quiet, char *er
 	 * period of 0 (a channel just exported: its duty is 0 too, and the kernel refuses any
 	 * duty while the period is 0) or one that cannot be read gets the period alone. */
 	snprintf(path, sizeof path, "%s/period", o->dir);
-	if (!(period > 0) && valve_read_number(path, &period, err, errlen) < 0)
+	if (valve_read_number(path, &period, err, errlen) < 0)
 		period = 0.0;
 	if (period != (double)o->period_ns) {
 		long long p_short = period < (double)o->period_ns ? (long long)period : o->period_ns;
@@ -287,7 +295,7 @@ restore:
 	/* not left disabled where it was on (its level is the driver's), nor enabled where it
 	 * was off (unchecked: failing already, the error is the one in err) */
 	if (disabled && was_on != 0.0)
-		(void)valve_write_text(en, "1\n", e2, sizeof e2);
+		(void)valve_pwm_enable(o, 1, e2, sizeof e2);
 	return rc;
 }
 
@@ -316,7 +324,7 @@ static int valve_open_pwm(valve_output *o, const valve_config *c, double safe_le
 	o->period_ns = c->period_ns;
 	o->safe_level = safe_level;
 	snprintf(o->name, sizeof o->name, "pwmchip%ld/pwm%ld", c->pwm_chip, c->pwm_channel);
-	rc = valve_pwm_prepare(o, 0.0, 0, err, errlen);
+	rc = valve_pwm_prepare(o, 0, err, errlen);
 	return rc < 0 ? rc : 0;
 }
 
@@ -424,7 +432,6 @@ int valve_output_check(const valve_output *o, const valve_config *c, double safe
 
 int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 {
-	char path[1200];
 	int rc;
 
 	if (o->written && raw == o->last)
@@ -434,8 +441,7 @@ int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 		 * (unchecked: failing already, the error is the duty's) */
 		if (o->backend == VALVE_PWM && !o->enabled && o->reenable) {
 			char e2[64];
-			snprintf(path, sizeof path, "%s/enable", o->dir);
-			(void)valve_write_text(path, "1\n", e2, sizeof e2);
+			(void)valve_pwm_enable(o, 1, e2, sizeof e2);
 		}
 		return rc;
 	}
@@ -446,8 +452,7 @@ int valve_output_write(valve_output *o, long long raw, char *err, size_t errlen)
 			return rc;
 		o->enabled = 1;
 	} else if (o->backend == VALVE_PWM && !o->enabled) {
-		snprintf(path, sizeof path, "%s/enable", o->dir);
-		if ((rc = valve_write_text(path, "1\n", err, errlen)) < 0)
+		if ((rc = valve_pwm_enable(o, 1, err, errlen)) < 0)
 			return rc;
 		o->enabled = 1;
 		o->reenable = 0;
@@ -473,89 +478,66 @@ int valve_output_reassert(valve_output *o, long long raw, char *err, size_t errl
 {
 	int rc;
 
-	if (o->backend == VALVE_PWM && (rc = valve_pwm_prepare(o, 0.0, 1, err, errlen)) < 0)
+	if (o->backend == VALVE_PWM && (rc = valve_pwm_prepare(o, 1, err, errlen)) < 0)
 		return rc;
 	valve_output_unwritten(o);
 	return valve_output_write(o, raw, err, errlen);
 }
 
-/* "PATH held "TEXT"" into found, the text escaped (a driver's) */
-static void valve_held(char *found, size_t n, const char *path, const char *text, const char *why)
-{
-	char q[80];
-
-	(void)hav_device_id_escape(q, sizeof q, text, SIZE_MAX);
-	snprintf(found, n, "%s held \"%s\"%s", path, q, why);
-}
-
-/* A number of an attribute's text, exactly (-1 when it is not one) */
-static long long valve_ll(const char *text)
-{
-	char *end;
-	long long v;
-
-	errno = 0;
-	v = strtoll(text, &end, 10);
-	return end != text && !*end && !errno && v >= 0 ? v : -1;
-}
-
 int valve_output_refresh(valve_output *o, char *found, size_t n, char *err, size_t errlen)
 {
-	char buf[64], path[1200];
-	double period = 0.0;
-	int rc;
+	/* what the attributes must read back: the level written, and the output on (an IIO
+	 * powerdown 0; a PWM channel enabled, its period, its polarity normal: a hand that set
+	 * the polarity had to disable it, and enabled again as it is, it would drive every
+	 * level inverted); a missing optional one (a channel without polarity) holds what it
+	 * must */
+	struct {
+		char path[1200], want[24];
+		int optional;
+		const char *what; /* said after what it held */
+	} a[4];
+	char buf[64], q[80];
+	int k = 0, rc;
 
 	if (!o->written)
 		return 0;
-	if ((rc = valve_read_text(o->raw_file, buf, sizeof buf)) < 0)
-		return valve_readback_failed(o->raw_file, rc, err, errlen);
-	if (valve_ll(buf) != o->last) {
-		valve_held(found, n, o->raw_file, buf, "");
-	} else if (o->backend == VALVE_IIO) {
-		/* the level may be there but the output off: powered down */
-		if (!o->powerdown[0])
-			return 0;
-		if ((rc = valve_read_text(o->powerdown, buf, sizeof buf)) < 0)
-			return valve_readback_failed(o->powerdown, rc, err, errlen);
-		if (!strcmp(buf, "0"))
-			return 0;
-		valve_held(found, n, o->powerdown, buf, " (powered down)");
-	} else {
-		/* disabled, another period, inversed (a hand that set the polarity had to
-		 * disable the channel: enabled again as it is, it would drive every level
-		 * inverted) */
-		char pol[32];
-		snprintf(path, sizeof path, "%s/enable", o->dir);
-		if ((rc = valve_read_text(path, buf, sizeof buf)) < 0)
-			return valve_readback_failed(path, rc, err, errlen);
-		if (strcmp(buf, "1")) {
-			valve_held(found, n, path, buf, "");
-		} else {
-			snprintf(path, sizeof path, "%s/period", o->dir);
-			if ((rc = valve_read_text(path, buf, sizeof buf)) < 0)
-				return valve_readback_failed(path, rc, err, errlen);
-			period = (double)valve_ll(buf);
-			if (valve_ll(buf) != o->period_ns) {
-				valve_held(found, n, path, buf, "");
-			} else {
-				snprintf(path, sizeof path, "%s/polarity", o->dir);
-				/* (no polarity attribute: a channel that has only normal) */
-				if ((rc = valve_read_text(path, pol, sizeof pol)) == -ENOENT)
-					return 0;
-				if (rc < 0)
-					return valve_readback_failed(path, rc, err, errlen);
-				if (!strcmp(pol, "normal"))
-					return 0;
-				valve_held(found, n, path, pol, "");
-			}
+	snprintf(a[k].path, sizeof a[k].path, "%s", o->raw_file);
+	snprintf(a[k].want, sizeof a[k].want, "%lld", o->last);
+	a[k].optional = 0;
+	a[k++].what = "";
+	if (o->backend == VALVE_IIO && o->powerdown[0]) {
+		snprintf(a[k].path, sizeof a[k].path, "%s", o->powerdown);
+		snprintf(a[k].want, sizeof a[k].want, "0");
+		a[k].optional = 0;
+		a[k++].what = " (powered down)";
+	} else if (o->backend == VALVE_PWM) {
+		static const char *const attr[3] = { "enable", "period", "polarity" };
+		for (int i = 0; i < 3; i++, k++) {
+			snprintf(a[k].path, sizeof a[k].path, "%s/%s", o->dir, attr[i]);
+			if (i == 1)
+				snprintf(a[k].want, sizeof a[k].want, "%ld", o->period_ns);
+			else
+				snprintf(a[k].want, sizeof a[k].want, "%s", i ? "normal" : "1");
+			a[k].optional = i == 2;
+			a[k].what = "";
 		}
 	}
+	int i;
+	for (i = 0; i < k; i++) {
+		if ((rc = valve_read_text(a[i].path, buf, sizeof buf)) == -ENOENT && a[i].optional)
+			continue;
+		if (rc < 0)
+			return valve_readback_failed(a[i].path, rc, err, errlen);
+		if (strcmp(buf, a[i].want))
+			break;
+	}
+	if (i == k)
+		return 0;
+	(void)hav_device_id_escape(q, sizeof q, buf, SIZE_MAX); /* a driver's text */
+	snprintf(found, n, "%s held \"%s\"%s", a[i].path, q, a[i].what);
 	/* whatever tripped: for PWM the polarity and the period first (a duty written into
 	 * another period is another level), then the level written again, enabled */
-	if (o->backend == VALVE_PWM && (rc = valve_pwm_prepare(o, period, 1, err, errlen)) < 0)
-		return rc;
-	valve_output_unwritten(o);
-	if ((rc = valve_output_write(o, o->last, err, errlen)) < 0)
+	if ((rc = valve_output_reassert(o, o->last, err, errlen)) < 0)
 		return rc;
 	return 1;
 }
