@@ -243,6 +243,16 @@ static dds_entity_t valve_reader(const valve_config *c, dds_entity_t *pp)
 	return rd;
 }
 
+/* Whether a line said at *t_said (NAN: never) may be said again at now: at most once a minute
+ * (a writer or a hand that keeps doing it must not flood the journal); if so, now is kept. */
+static int valve_once_a_minute(double *t_said, double now)
+{
+	if (now - *t_said < 60.0)
+		return 0;
+	*t_said = now;
+	return 1;
+}
+
 struct valve_run {
 	const valve_config *c;
 	valve_follow f;
@@ -313,13 +323,10 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 				/* the writer went (havd stopped or unreachable); the timeout decides.
 				 * Said at most once a minute: a writer that writes and disposes in
 				 * turn must not flood the journal */
-				double now = valve_mono();
-				if (r->writer_alive && !(now - r->t_gone_said < 60.0)) {
+				if (r->writer_alive && valve_once_a_minute(&r->t_gone_said, valve_mono()))
 					valve_log(VALVE_NOTICE, "%s: set-point writer gone; safe state "
 						  "after %g s without a set-point", r->c->device_id,
 						  r->c->timeout_s);
-					r->t_gone_said = now;
-				}
 				r->writer_alive = 0;
 				continue;
 			}
@@ -340,9 +347,9 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 	return 0;
 }
 
-/* Once a second, the raw file read back: a value another hand wrote (or a DAC reset) is
- * written over with the state machine's, with a warning at most once a minute. 0, or -1
- * (logged) when the file can no longer be read or written. */
+/* Once a second, the output read back (valve_output_refresh): what another hand changed is
+ * made right, with a warning at most once a minute; a read that fails is a warning as
+ * often. 0, or -1 (logged) when the device is gone or a write failed. */
 static int valve_check_written(struct valve_run *r)
 {
 	double now = valve_mono();
@@ -360,15 +367,12 @@ static int valve_check_written(struct valve_run *r)
 		return -1;
 	}
 	if (rc == VALVE_REFRESH_UNREAD) {
-		if (!(now - r->t_unread_said < 60.0)) {
+		if (valve_once_a_minute(&r->t_unread_said, now))
 			valve_log(VALVE_WARN, "%s: %s; the output is left as written",
 				  r->c->device_id, err);
-			r->t_unread_said = now;
-		}
-	} else if (rc > 0 && !(now - r->t_overwritten_said < 60.0)) {
+	} else if (rc > 0 && valve_once_a_minute(&r->t_overwritten_said, now)) {
 		valve_log(VALVE_WARN, "%s: %s, not the %lld written: written again", r->c->device_id,
 			  found, valve_output_raw(r->out, r->f.level));
-		r->t_overwritten_said = now;
 	}
 	return 0;
 }
