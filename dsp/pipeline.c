@@ -228,8 +228,8 @@ static void process_span(hav_pipeline *p, size_t n, hav_pipeline_block *out)
 		nt = hav_tracker_execute(p->trk, p->span + p->trk_ch, n, te,
 					 out ? HAV_PIPELINE_MAX_TRACK : 0);
 		hav_tracker_last(p->trk, &p->last);
-		tflags = channel_faults(p, p->trk_ch) | channel_faults(p, p->ref_ch) |
-			 channel_faults(p, p->resp_ch);
+		/* (T's body channel, when there is a T, is the tracker's: the working axis's) */
+		tflags = channel_faults(p, p->trk_ch) | channel_faults(p, p->resp_ch);
 		if (p->xf) {
 			/* follow the tracker; a fault of the working axis's body or handle channel
 			 * (not of another axis: a broken body y must not stop the tuner on z) or a
