@@ -78,8 +78,8 @@ static void printable(char *out, size_t cap, const char *s)
 	size_t o = 0;
 
 	while (*u && o + 5 < cap) {
-		int len = hav_utf8_char_len((const char *)u), ok = len > 0;
-		if (!ok || (len == 1 && (*u < 0x20 || *u == 0x7f))) {
+		int len = hav_utf8_char_len((const char *)u);
+		if (!len || (len == 1 && (*u < 0x20 || *u == 0x7f))) {
 			out[o++] = '?';
 			u++;
 			continue;
