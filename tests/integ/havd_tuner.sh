@@ -211,9 +211,13 @@ for axis in x z no-body-x broken-y broken-body-x; do
 		sleep 0.2
 	done
 	if [ "$axis" = broken-y ]; then
+		# every span left out: the dose's time is what havd restored at its start, no more
+		restored=$(sed -n 's/.*rig-x: restored today.s dose (\([0-9.]*\) s counted).*/\1/p' \
+			"$T/havd.log")
 		"$PYTHON" -c 'import json,sys; o = json.loads(sys.argv[1])
-sys.exit(0 if "nonfinite" in o["flags"] and o["excluded_s"] >= 1.0 else 1)' "$ex" ||
-			fail "broken-y: the spans not left out of the dose: $ex"
+sys.exit(0 if "nonfinite" in o["flags"] and o["excluded_s"] >= 1.0 and
+         abs(o["exposure_time_s"] - float(sys.argv[2])) < 0.05 else 1)' "$ex" "${restored:-nan}" ||
+			fail "broken-y: the spans not left out of the dose (restored ${restored:-?} s): $ex"
 	fi
 	wait "$FP" || fail "havfeed ($axis): $(cat "$T/feed.json")"
 	stop_havd
