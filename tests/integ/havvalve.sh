@@ -287,7 +287,11 @@ wait_value "$D/out_voltage1_powerdown" 0 2500 || vfail "a DAC powered down from 
 logged "rig-6: $D/out_voltage1_powerdown held \"1\" (powered down), not the $safe written: written again"
 # a raw file that cannot be read back (a directory here): a warning, havvalve goes on
 mv "$D/out_voltage1_raw" "$T/raw.aside" && mkdir "$D/out_voltage1_raw"
-logged "rig-6: $D/out_voltage1_raw: cannot read back: "
+# (the warning's words: the fatal path's line names the file too)
+logged "; the output is left as written"
+grep -q "rig-6: $D/out_voltage1_raw: cannot read back: .*; the output is left as written" \
+	"$T/valve.log" || vfail "the failed read-back not a warning"
+sleep 1.2 # a read-back more: still a warning a minute, still running
 kill -0 "$VPID" || vfail "a read-back that failed ended havvalve"
 rmdir "$D/out_voltage1_raw" && mv "$T/raw.aside" "$D/out_voltage1_raw"
 echo 5 >"$T/raw.tmp" && mv "$T/raw.tmp" "$D/out_voltage1_raw"
