@@ -413,9 +413,10 @@ Test(pipeline, a_fault_of_another_axis_leaves_the_transmissibility)
 			     "case %zu: tuner_flags %#x", k, b[39].tuner_flags);
 		if (cases[k].valid)
 			HAV_CHECK_REL(b[39].xfer.mag, 0.4, 0.02);
-		if (cases[k].ch >= 0)
-			cr_assert(b[39].flags & HAV_FLAG_NONFINITE || cases[k].ch >= HAV_CH_BODY_X,
-				  "case %zu: a handle fault is the dose's too", k);
+		/* a handle channel's fault is the dose's too; a body channel's is not */
+		cr_assert_eq(!!(b[39].flags & HAV_FLAG_NONFINITE),
+			     cases[k].ch >= 0 && cases[k].ch < HAV_CH_BODY_X,
+			     "case %zu: the dose's flags %#x", k, b[39].flags);
 		hav_pipeline_destroy(p);
 		free(fr);
 	}
