@@ -80,7 +80,7 @@ int main(int argc, char **argv)
 		{ "crash-after", 0, 86400, &crash },          { "hold", 0, 86400, &hold },
 	};
 	enum { NNUM = sizeof nums / sizeof nums[0] };
-	struct option opts[10 + NNUM + 1] = { /* and the zeros that end it */
+	static const struct option fixed[] = {
 		{ "help", no_argument, NULL, 'h' },
 		{ "expect", no_argument, NULL, OPT_EXPECT },
 		{ "device", required_argument, NULL, OPT_DEVICE },
@@ -92,8 +92,12 @@ int main(int argc, char **argv)
 		{ "sine", required_argument, NULL, OPT_SINE },
 		{ "broken", required_argument, NULL, OPT_BROKEN },
 	};
+	enum { NFIXED = sizeof fixed / sizeof fixed[0] };
+	struct option opts[NFIXED + NNUM + 1]; /* and the zeros that end it */
+	memset(opts, 0, sizeof opts);
+	memcpy(opts, fixed, sizeof fixed);
 	for (int k = 0; k < NNUM; k++)
-		opts[10 + k] = (struct option){ nums[k].name, required_argument, NULL, OPT_NUM + k };
+		opts[NFIXED + k] = (struct option){ nums[k].name, required_argument, NULL, OPT_NUM + k };
 	opterr = 0; /* the messages below name the argument */
 	for (int o, at = optind; (o = getopt_long(argc, argv, "+:", opts, NULL)) != -1 ||
 				 optind < argc;
@@ -126,7 +130,8 @@ int main(int argc, char **argv)
 			}
 		} else if (o == OPT_BROKEN) {
 			if ((broken = hav_channel_from_name(v)) < 0) {
-				fprintf(stderr, "havfeed: --broken: \"%s\" is not a channel\n", v);
+				fprintf(stderr, "havfeed: --broken: \"%s\" is not a channel\n",
+					hav_cli_quote(v, err, sizeof err));
 				return 2;
 			}
 		} else if (o == OPT_CHUNK) {
