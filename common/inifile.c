@@ -2,6 +2,7 @@
 // INI files with line numbers (inifile.h).
 #include <ctype.h>
 #include <errno.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -128,8 +129,79 @@ static int ini_verdict(const struct ini_lines *l, int rc, const char *path, char
 	return 0;
 }
 
+/* The keys given so far, "SECTION\nNAME" in an open-addressed table with the line of each:
+ * a key given twice is refused at its second line (last-wins let a second safe_pressure_pa
+ * further down a file override the one a reader checked). */
+struct ini_seen {
+	char **key;
+	int *line;
+	size_t cap, n;
+};
+
+static uint64_t seen_hash(const char *s)
+{
+	uint64_t h = 1469598103934665603ull; /* FNV-1a */
+
+	for (; *s; s++)
+		h = (h ^ (unsigned char)*s) * 1099511628211ull;
+	return h;
+}
+
+/* The line of an earlier key of the same section and name, 0 when it is new (and now held),
+ * -ENOMEM */
+static int seen_add(struct ini_seen *t, const char *section, const char *name, int line)
+{
+	size_t i, len = strlen(section) + strlen(name) + 2;
+	char *k;
+
+	if (2 * (t->n + 1) > t->cap) {
+		size_t cap = t->cap ? 2 * t->cap : 64;
+		char **key = calloc(cap, sizeof *key);
+		int *ln = calloc(cap, sizeof *ln);
+		if (!key || !ln) {
+			free(key);
+			free(ln);
+			return -ENOMEM;
+		}
+		for (i = 0; i < t->cap; i++)
+			if (t->key[i]) {
+				size_t j = seen_hash(t->key[i]) & (cap - 1);
+				while (key[j])
+					j = (j + 1) & (cap - 1);
+				key[j] = t->key[i];
+				ln[j] = t->line[i];
+			}
+		free(t->key);
+		free(t->line);
+		t->key = key;
+		t->line = ln;
+		t->cap = cap;
+	}
+	if (!(k = malloc(len)))
+		return -ENOMEM;
+	snprintf(k, len, "%s\n%s", section, name);
+	for (i = seen_hash(k) & (t->cap - 1); t->key[i]; i = (i + 1) & (t->cap - 1))
+		if (!strcmp(t->key[i], k)) {
+			free(k);
+			return t->line[i];
+		}
+	t->key[i] = k;
+	t->line[i] = line;
+	t->n++;
+	return 0;
+}
+
+static void seen_free(struct ini_seen *t)
+{
+	for (size_t i = 0; i < t->cap; i++)
+		free(t->key[i]);
+	free(t->key);
+	free(t->line);
+}
+
 struct ctx {
 	struct ini_lines l;
+	struct ini_seen seen;
 	const char *path;
 	hav_ini_key_fn fn;
 	void *user;
@@ -139,8 +211,25 @@ static int on_key(void *user, const char *section, const char *name, const char 
 {
 	struct ctx *x = user;
 
+	int first;
+
 	if (x->l.failed)
 		return 1; /* the first problem is the one reported */
+	if (!name)
+		return 1; /* a new section (a libinih built to report them): not a key */
+	if ((first = seen_add(&x->seen, section, name, x->l.line)) != 0) {
+		/* the file's text in why is quoted by ini_verdict */
+		if (first < 0)
+			snprintf(x->l.why, sizeof x->l.why, "no memory for the keys read");
+		else if (*section)
+			snprintf(x->l.why, sizeof x->l.why, "[%s] %s: given again (first at line %d): "
+				 "a key is given once", section, name, first);
+		else
+			snprintf(x->l.why, sizeof x->l.why, "%s: given again (first at line %d): a "
+				 "key is given once", name, first);
+		x->l.failed = x->l.line;
+		return 1;
+	}
 	if (x->fn(x->user, section, name, value, x->l.line, x->l.why, sizeof x->l.why) < 0)
 		x->l.failed = x->l.line;
 	return 1;
@@ -153,8 +242,9 @@ int hav_ini_parse_file(const char *path, hav_ini_key_fn fn, void *user, char *er
 	int rc;
 
 	if (!(x.l.f = ini_open(path, err, errlen)))
-		return -EINVAL;
+		return errno == ENOENT || errno == EACCES ? -ENOENT : -EINVAL;
 	rc = ini_parse_stream(ini_read, &x.l, on_key, &x);
+	seen_free(&x.seen);
 	free(x.l.buf);
 	fclose(x.l.f); /* unchecked: read only */
 	if ((rc = ini_verdict(&x.l, rc, path, err, errlen)) < 0)

@@ -13,7 +13,7 @@ typedef int (*hav_ini_key_fn)(void *user, const char *section, const char *name,
 			      const char *value, int line, char *err, size_t errlen);
 
 /**
- * Parse an INI file: havd.conf and every client's configuration. The file must be a regular
+ * Parse an INI file: havd.conf, every client's configuration and the scenarios. The file must be a regular
  * file or a link to one (hav_conffile_open: a directory read as an empty file was
  * "configuration ok", a FIFO hung a start or a SIGHUP); what libinih would read otherwise than
  * written is refused at its line: a NUL byte (fgets, and libinih, saw "adaptive<NUL>junk" as
@@ -27,7 +27,11 @@ typedef int (*hav_ini_key_fn)(void *user, const char *section, const char *name,
  * @param err   receives "PATH: cannot open: ...", "PATH: a FIFO, not a regular file",
  *              "PATH:LINE: not an INI line (expected ...)", the reader's problem (a NUL
  *              byte, a long or a continuation line) or fn's, prefixed by "PATH:LINE: "
- * @return 0, or -EINVAL (bad file; exit 2)
+ * A key given twice (in one section, opened once or again) is refused at its second line,
+ * "[SECTION] KEY: given again (first at line N)": last-wins let a later line override the
+ * one a reader had checked.
+ * @return 0, -ENOENT (missing or not readable: "PATH: cannot open: ..."), or -EINVAL (bad
+ *         file; both exit 2)
  */
 int hav_ini_parse_file(const char *path, hav_ini_key_fn fn, void *user, char *err,
 		       size_t errlen);

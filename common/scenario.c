@@ -3,7 +3,6 @@
 #include "scenario.h"
 
 #include <errno.h>
-#include <ini.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -14,6 +13,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "inifile.h"
 #include "recording.h"
 
 #ifndef HAV_DATADIR
@@ -321,27 +321,30 @@ static int handler(void *user, const char *sec, const char *key, const char *v)
 	return problem(c, key, w);
 }
 
+/* One key for hav_ini_parse_file, which puts "PATH:LINE: " before err. */
+static int scenario_key(void *user, const char *sec, const char *key, const char *v, int line,
+			char *err, size_t errlen)
+{
+	struct ctx *c = user;
+
+	(void)line;
+	if (handler(c, sec, key, v))
+		return 0;
+	snprintf(err, errlen, "%s", c->msg);
+	return -1;
+}
+
 int hav_scenario_load(const char *path, hav_scenario *s, char *err, size_t errlen)
 {
-	FILE *f = fopen(path, "r");
-	if (!f) {
-		snprintf(err, errlen, "%s: cannot open (%s)", path, strerror(errno));
-		return -ENOENT;
-	}
 	const char *base = strrchr(path, '/');
 	base = base ? base + 1 : path;
 	snprintf(s->name, sizeof s->name, "%.*s", (int)strcspn(base, "."), base);
 	struct ctx c = { .s = s };
-	int line = ini_parse_file(f, handler, &c);
-	(void)fclose(f); /* read only: nothing is lost if closing fails */
-	if (line != 0) {
-		if (c.bad)
-			snprintf(err, errlen, "%s:%d: %s", path, line, c.msg);
-		else
-			snprintf(err, errlen, "%s:%d: syntax error (expected [section] or key = value)",
-				 path, line);
-		return -EINVAL;
-	}
+	/* the reader every configuration has: a regular file, no NUL byte, continuation or long
+	 * line, no key given twice */
+	int rc = hav_ini_parse_file(path, scenario_key, &c, err, errlen);
+	if (rc < 0)
+		return rc == -ENOENT ? -ENOENT : -EINVAL;
 	/* the drill's own noise would be filtered by the plant: the twin's sensor adds it */
 	s->drill.noise_rms = 0.0;
 	hav_scenario_set_rate(s, s->fs_hz, s->seed);

@@ -53,7 +53,9 @@ typedef struct hav_scenario {
 void hav_scenario_default(hav_scenario *s);
 /**
  * Load a scenario file over the defaults.
- * @param err  "FILE:LINE: key: problem" for bad content, "FILE: cannot open (...)" otherwise
+ * Read as every configuration is (inifile.h: a regular file; a NUL byte, a continuation or
+ * long line, or a key given twice refused at its line).
+ * @param err  "FILE:LINE: key: problem" for bad content, "FILE: cannot open: ..." otherwise
  * @return 0, -EINVAL (bad content: exit 2), or -ENOENT (missing or unreadable)
  */
 int hav_scenario_load(const char *path, hav_scenario *s, char *err, size_t errlen);

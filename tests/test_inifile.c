@@ -131,3 +131,51 @@ Test(inifile, only_a_regular_file_or_a_link_to_one, .init = setup, .fini = teard
 	cr_assert_str_eq(s.last, "[a] k = v");
 	alarm(0);
 }
+
+Test(inifile, a_key_given_twice_is_refused_at_its_second_line, .init = setup, .fini = teardown)
+{
+	/* keys: how many reached the key function (none after the second) */
+	static const struct { const char *text; size_t len; const char *expect; int keys; }
+	cases[] = {
+		{TEXT("[valve]\nsafe_pressure_pa = 40000\np_max_pa = 45000\nsafe_pressure_pa = 0\n"),
+		 ":4: [valve] safe_pressure_pa: given again (first at line 2): a key is given once",
+		 2},
+		/* a section opened again is the same section */
+		{TEXT("[a]\nk = 1\n[b]\nk = 2\n[a]\nk = 3\n"),
+		 ":6: [a] k: given again (first at line 2)", 2},
+		/* a key outside any section is not one of a section's */
+		{TEXT("top = 1\n[x]\ny = 1\ntop = 2\ntop = 3\n"), ":5: [x] top: given again "
+		 "(first at line 4)", 3},
+		{TEXT("top = 1\ntop = 2\n"), ":2: top: given again (first at line 1)", 1},
+	};
+	char err[700], want[200];
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		const char *p = file("d.conf", cases[i].text, cases[i].len);
+		struct seen s = {0};
+		cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL,
+			     "case %zu loaded", i);
+		snprintf(want, sizeof want, "%s%s", p, cases[i].expect);
+		cr_assert(!strncmp(err, want, strlen(want)), "case %zu: \"%s\", want \"%s...\"", i,
+			  err, want);
+		cr_assert_eq(s.n, cases[i].keys, "case %zu: %d keys", i, s.n);
+	}
+	/* the same name in other sections, and 5000 distinct keys (the table grows), load */
+	size_t cap = 5000 * 24 + 64, used = 0;
+	char *big = malloc(cap);
+	cr_assert_not_null(big);
+	used += (size_t)snprintf(big + used, cap - used, "[a]\nk = 1\n[b]\nk = 1\n[c]\n");
+	for (int i = 0; i < 5000; i++)
+		used += (size_t)snprintf(big + used, cap - used, "key%d = %d\n", i, i);
+	const char *p = file("big.conf", big, used);
+	struct seen s = {0};
+	cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(s.n, 5002);
+	/* and the last of them again is refused at its line */
+	used += (size_t)snprintf(big + used, cap - used, "key4999 = again\n");
+	p = file("big2.conf", big, used);
+	s = (struct seen){0};
+	cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL);
+	snprintf(want, sizeof want, "%s:5006: [c] key4999: given again (first at line 5005)", p);
+	cr_assert(!strncmp(err, want, strlen(want)), "\"%s\"", err);
+	free(big);
+}

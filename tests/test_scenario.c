@@ -83,13 +83,18 @@ static void expect_error(const char *text, const char *needle)
 
 Test(scenario, malformed_files)
 {
-	expect_error("[drill]\nf_op = 33\nf_op = 3x3\n", "3: f_op: \"3x3\" is not a number");
+	expect_error("[drill]\nramp = 3\nf_op = 3x3\n", "3: f_op: \"3x3\" is not a number");
 	expect_error("[drill]\nbogus = 1\n", "2: bogus: unknown key in [drill]");
 	expect_error("[plant]\nfluid = beer\n", "2: fluid: unknown fluid");
 	expect_error("[plant]\ntype = C\n", "2: type: expected A or B");
 	expect_error("[drill]\nsteps = 10-1.1\n", "2: steps: expected t_s:ratio");
 	expect_error("[run]\nduration = -5\n", "2: duration:");
-	expect_error("[drill]\njust a line\n", "2: syntax error");
+	expect_error("[drill]\njust a line\n", "2: not an INI line");
+	/* a key given twice: the second would have won over the first a reader checked */
+	expect_error("[drill]\nf_op = 33\nramp = 3\nf_op = 60\n",
+		     "4: [drill] f_op: given again (first at line 2)");
+	/* what libinih would misread (inifile.h), as in every configuration */
+	expect_error("[drill]\nf_op = 33\n  60\n", "3: a continuation line");
 	expect_error("[twin]\nworking_axis = w\n", "2: working_axis: expected x, y or z");
 	/* values that parse but the models reject: one line naming the field */
 	expect_error("[plant]\nport_diameter = 0.2\n", " port_diameter:");
@@ -100,19 +105,23 @@ Test(scenario, malformed_files)
 	expect_error("[drill]\nf_op = 3\r3\n", "2: f_op: \"3\\x0d3\" is not a number");
 }
 
-/* A list longer than a line the INI reader takes (200 characters in Debian's libinih) or than
- * the parser's copy is refused at its line and key, never read cut as a shorter list. */
+/* A list longer than a line the INI reader takes (200 characters in Debian's libinih) is
+ * refused at its line by the reader, never read cut as a shorter list; one that fits a line
+ * but holds more values than the drill takes, at its key. */
 Test(scenario, long_lists_refused)
 {
 	char text[600] = "[drill]\nharmonics = ", steps[600] = "[drill]\nsteps = ";
 	for (int i = 0; i < 130; i++)
 		strcat(text, i ? ",1" : "1");
 	strcat(text, "\n");
-	expect_error(text, "2: harmonics: ");
+	expect_error(text, "2: line longer than");
 	for (int i = 0; i < 40; i++)
 		strcat(steps, i ? ",  10:1.0" : "10:1.0");
 	strcat(steps, "\n");
-	expect_error(steps, "2: steps: ");
+	expect_error(steps, "2: line longer than");
+	expect_error("[drill]\nharmonics = 1,1,1,1,1,1,1,1,1,1,1,1,1\n",
+		     "2: harmonics: more than 12 values");
+	expect_error("[drill]\nsteps = 1:1,2:1,3:1,4:1,5:1,6:1,7:1,8:1,9:1\n", "2: steps: ");
 }
 
 Test(scenario, missing_and_resolution)
