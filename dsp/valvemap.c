@@ -64,6 +64,21 @@ int hav_valvemap_table(hav_valvemap *m, double p_min_pa, double p_max_pa, const 
 			return -EINVAL;
 		}
 	}
+	/* a regulator's output follows its pressure one way (flat stretches allowed: a dead
+	 * zone); a table that turns back is a typo that would send two pressures one output */
+	for (int i = 1, way = 0, since = 1; i < n; i++) {
+		int w = (out[i] > out[i - 1]) - (out[i] < out[i - 1]);
+		if (w && way && w != way) {
+			snprintf(err, errlen, "table: point %d: output %g turns back (the outputs %s "
+				 "from point %d to %d): a regulator's output goes one way with its "
+				 "pressure", i + 1, out[i], way > 0 ? "rise" : "fall", since, i);
+			return -EINVAL;
+		}
+		if (w && !way) {
+			way = w;
+			since = i;
+		}
+	}
 	memset(m, 0, sizeof *m);
 	m->p_min_pa = p_min_pa;
 	m->p_max_pa = p_max_pa;
@@ -79,7 +94,15 @@ double hav_valvemap_clamp(const hav_valvemap *m, double p_pa)
 {
 	if (!isfinite(p_pa))
 		return NAN;
-	return p_pa < m->p_min_pa ? m->p_min_pa : p_pa > m->p_max_pa ? m->p_max_pa : p_pa;
+	/* + 0.0: a set-point of -0 is 0 Pa, not "-0 Pa" in a log line */
+	return p_pa < m->p_min_pa ? m->p_min_pa : p_pa > m->p_max_pa ? m->p_max_pa : p_pa + 0.0;
+}
+
+int hav_valvemap_holds(const hav_valvemap *m, double p_pa)
+{
+	double p = hav_valvemap_clamp(m, p_pa);
+
+	return isfinite(p) && (p < m->p[0] || p > m->p[m->n - 1]);
 }
 
 double hav_valvemap_unclamped(const hav_valvemap *m, double p_pa)
@@ -108,13 +131,6 @@ double hav_valvemap_output(const hav_valvemap *m, double p_pa)
 	return o < m->out_min ? m->out_min : o > m->out_max ? m->out_max : o;
 }
 
-/* The pressures where a piecewise linear map has its extremes: p_min, p_max and its points
- * (i = 0 .. n + 1) */
-static double extreme_p(const hav_valvemap *m, int i)
-{
-	return i == 0 ? m->p_min_pa : i == 1 ? m->p_max_pa : m->p[i - 2];
-}
-
 int hav_valvemap_cuts(const hav_valvemap *m, double p_pa)
 {
 	/* a map that meets a limit but for rounding (10 V at 45 kPa of 10/45000 V/Pa) is not
@@ -124,12 +140,15 @@ int hav_valvemap_cuts(const hav_valvemap *m, double p_pa)
 	return o < m->out_min - tol || o > m->out_max + tol;
 }
 
+/* The map goes one way (hav_valvemap_table): its extremes are at the actuator's limits. */
 int hav_valvemap_saturates(const hav_valvemap *m, double *p_at)
 {
-	for (int i = 0; i < m->n + 2; i++)
-		if (hav_valvemap_cuts(m, extreme_p(m, i))) {
+	const double ends[2] = {m->p_min_pa, m->p_max_pa};
+
+	for (int i = 0; i < 2; i++)
+		if (hav_valvemap_cuts(m, ends[i])) {
 			if (p_at)
-				*p_at = hav_valvemap_clamp(m, extreme_p(m, i));
+				*p_at = ends[i];
 			return 1;
 		}
 	return 0;
@@ -159,12 +178,11 @@ double hav_valvemap_iio_volts(long raw, double scale_mv, double offset)
 
 void hav_valvemap_range(const hav_valvemap *m, double *lo, double *hi)
 {
-	*lo = *hi = hav_valvemap_output(m, m->p_min_pa);
-	for (int i = 1; i < m->n + 2; i++) {
-		double o = hav_valvemap_output(m, extreme_p(m, i));
-		*lo = o < *lo ? o : *lo;
-		*hi = o > *hi ? o : *hi;
-	}
+	double a = hav_valvemap_output(m, m->p_min_pa), b = hav_valvemap_output(m, m->p_max_pa);
+
+	/* one way: the extremes are at the actuator's limits */
+	*lo = a < b ? a : b;
+	*hi = a < b ? b : a;
 }
 
 long long hav_valvemap_pwm_duty(double frac, long long period_ns)

@@ -10,8 +10,8 @@
 #define HAV_VALVEMAP_MAX_POINTS 32
 
 /*
- * The map is piecewise linear through n points (p[i], out[i]), p strictly increasing; a linear
- * map is its two points at the actuator's limits. A pressure is first clamped to the
+ * The map is piecewise linear through n points (p[i], out[i]), p strictly increasing, out going
+ * one way (rising or falling); a linear map is its two points at the actuator's limits. A pressure is first clamped to the
  * actuator's [p_min, p_max], then mapped (a table clamps to its end points outside its range),
  * then clamped to [out_min, out_max]: whatever arrives, the output stays within both limits.
  * The output unit is the backend's: volts for an IIO DAC, the duty fraction 0..1 for PWM.
@@ -37,7 +37,8 @@ int hav_valvemap_linear(hav_valvemap *m, double p_min_pa, double p_max_pa, doubl
 /**
  * A table map through n points.
  * @param p    Pa, finite, strictly increasing
- * @param out  the outputs there, finite
+ * @param out  the outputs there, finite, going one way (rising or falling; equal neighbours,
+ *             a dead zone, allowed): one that turns back is refused
  * @param n    2..HAV_VALVEMAP_MAX_POINTS
  * @return 0, or -EINVAL with the point named in err
  */
@@ -65,8 +66,15 @@ double hav_valvemap_unclamped(const hav_valvemap *m, double p_pa);
  */
 int hav_valvemap_cuts(const hav_valvemap *m, double p_pa);
 /**
+ * Whether a pressure, clamped to [p_min, p_max], lies beyond the table's first or last point
+ * (a table narrower than the actuator's limits): its output is that end point's, another
+ * pressure's. Never for a linear map (its points are the limits).
+ */
+int hav_valvemap_holds(const hav_valvemap *m, double p_pa);
+/**
  * Whether the output limits cut the map somewhere within [p_min, p_max] (a set-point there
- * gets the limit, not its pressure's output), by more than 1e-9 of the output range.
+ * gets the limit, not its pressure's output), by more than 1e-9 of the output range: at
+ * p_min or p_max, where a map that goes one way has its extremes.
  * @param p_at  receives a pressure where they do (may be NULL)
  * @return 1 or 0
  */
@@ -90,8 +98,8 @@ long hav_valvemap_iio_raw(double volts, double scale_mv, double offset, long raw
  */
 double hav_valvemap_iio_volts(long raw, double scale_mv, double offset);
 /**
- * The lowest and highest output the map gives for any pressure (its outputs at p_min, p_max
- * and its points, clamped: a piecewise linear map has its extremes there).
+ * The lowest and highest output the map gives for any pressure (its outputs at p_min and
+ * p_max, clamped: a map that goes one way has its extremes there).
  * @param lo, hi  receive them, lo <= hi
  */
 void hav_valvemap_range(const hav_valvemap *m, double *lo, double *hi);

@@ -2,6 +2,7 @@
 // Tests of havvalve's pressure -> output map: linear with limits, table, IIO raw, PWM duty.
 #include <errno.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include <criterion/criterion.h>
@@ -135,12 +136,45 @@ Test(valvemap, range)
 	hav_valvemap_range(&m, &lo, &hi);
 	HAV_CHECK_DELTA(lo, 1.0, 1e-12);
 	HAV_CHECK_DELTA(hi, 8.0, 1e-12);
-	/* a table whose extreme is an inner point */
-	const double p[] = {0, 500, 1000}, o[] = {1, 3, 2};
-	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, 3, 0, 5, err, sizeof err), 0);
+	/* a falling table with a dead zone, narrower than the limits (held at its ends) */
+	const double p[] = {100, 500, 800, 900}, o[] = {3, 2, 2, 1.5};
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, 4, 0, 5, err, sizeof err), 0, "%s", err);
 	hav_valvemap_range(&m, &lo, &hi);
-	HAV_CHECK_DELTA(lo, 1.0, 1e-12);
+	HAV_CHECK_DELTA(lo, 1.5, 1e-12);
 	HAV_CHECK_DELTA(hi, 3.0, 1e-12);
+	/* where the held ends are */
+	cr_assert(hav_valvemap_holds(&m, 50) && hav_valvemap_holds(&m, 950) &&
+		  hav_valvemap_holds(&m, -1e9) && hav_valvemap_holds(&m, 1e9));
+	cr_assert(!hav_valvemap_holds(&m, 100) && !hav_valvemap_holds(&m, 900) &&
+		  !hav_valvemap_holds(&m, 600) && !hav_valvemap_holds(&m, NAN));
+	/* a linear map holds nowhere */
+	cr_assert_eq(hav_valvemap_linear(&m, 0, 1000, 0.001, 0, 0, 5, err, sizeof err), 0);
+	cr_assert(!hav_valvemap_holds(&m, 0) && !hav_valvemap_holds(&m, 1000) &&
+		  !hav_valvemap_holds(&m, 2000));
+}
+
+/* A regulator's output goes one way with its pressure: a table that turns back (a typo that
+ * sends two pressures one output) is refused naming the point; a flat stretch is not. */
+Test(valvemap, a_table_that_turns_back_is_refused)
+{
+	hav_valvemap m;
+	static const struct { double p[4], o[4]; int n, point; } cases[] = {
+		{{0, 500, 1000}, {1, 3, 2}, 3, 3},         /* up, then down */
+		{{0, 500, 1000}, {1, 6, 2}, 3, 3},
+		{{0, 500, 700, 1000}, {4, 2, 2, 3}, 4, 4}, /* down, flat, up */
+		{{0, 500, 700, 1000}, {2, 2, 3, 2.5}, 4, 4},
+	};
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		char want[32];
+		cr_assert_eq(hav_valvemap_table(&m, 0, 1000, cases[i].p, cases[i].o, cases[i].n, 0,
+						5, err, sizeof err), -EINVAL, "case %zu", i);
+		snprintf(want, sizeof want, "table: point %d: output ", cases[i].point);
+		cr_assert(strstr(err, want) == err && strstr(err, "turns back"), "case %zu: %s", i,
+			  err);
+	}
+	cr_assert(strstr(err, "(the outputs rise from point 2 to 3)"), "%s", err);
+	const double fp[] = {0, 500, 1000}, fo[] = {2, 2, 2};
+	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, fp, fo, 3, 0, 5, err, sizeof err), 0);
 }
 
 Test(valvemap, pwm_duty)
@@ -200,12 +234,22 @@ Test(valvemap, unclamped_and_saturation)
 	/* within the limits everywhere: no cut */
 	cr_assert_eq(hav_valvemap_linear(&m, 0, 45000, 10.0 / 45000, 0, 0, 10, err, sizeof err), 0);
 	cr_assert_eq(hav_valvemap_saturates(&m, NULL), 0);
-	/* a table cut at an inner point only (it goes up and back down) */
-	const double p[] = {0, 500, 1000}, o[] = {1, 6, 2};
+	/* a falling table cut at its low end only */
+	const double p[] = {0, 500, 1000}, o[] = {6, 4, 2};
 	cr_assert_eq(hav_valvemap_table(&m, 0, 1000, p, o, 3, 0, 5, err, sizeof err), 0);
 	cr_assert_eq(hav_valvemap_saturates(&m, &at), 1);
-	HAV_CHECK_DELTA(at, 500, 1e-9);
-	HAV_CHECK_DELTA(hav_valvemap_unclamped(&m, 250), 3.5, 1e-12);
+	HAV_CHECK_DELTA(at, 0, 1e-9);
+	HAV_CHECK_DELTA(hav_valvemap_unclamped(&m, 250), 5.0, 1e-12);
+	HAV_CHECK_DELTA(hav_valvemap_output(&m, 100), 5.0, 1e-12);
+}
+
+/* A set-point of -0 is 0 Pa (a log line printed "-0 Pa") */
+Test(valvemap, minus_zero_is_zero)
+{
+	hav_valvemap m;
+
+	cr_assert_eq(hav_valvemap_linear(&m, -10, 1000, 0.001, 1, 0, 5, err, sizeof err), 0);
+	cr_assert(!signbit(hav_valvemap_clamp(&m, -0.0)));
 }
 
 /* The nearest code or duty, halves away from zero (round, as havvalve(8) says), not to even */

@@ -315,6 +315,12 @@ int valve_config_finish(valve_config *c, const char *where, char *err, size_t er
 			 "(%g..%g)", c->vent_output, c->out_min, c->out_max);
 		goto bad;
 	}
+	if (!c->map_table && c->table[strspn(c->table, " \t,")]) {
+		/* a table written and kind left linear ran the default line, not the table */
+		snprintf(why, sizeof why, "[map] table: given with kind = linear (set kind = table "
+			 "to use it, or empty it)");
+		goto bad;
+	}
 	if (c->map_table) {
 		double p[HAV_VALVEMAP_MAX_POINTS], out[HAV_VALVEMAP_MAX_POINTS];
 		int n;
@@ -340,6 +346,14 @@ int valve_config_finish(valve_config *c, const char *where, char *err, size_t er
 			 "pressure", c->safe_pressure_pa,
 			 hav_valvemap_unclamped(&c->map, c->safe_pressure_pa), c->out_min, c->out_max,
 			 hav_valvemap_output(&c->map, c->safe_pressure_pa));
+		goto bad;
+	}
+	/* nor may a table's end hold it: the stiff state would get the end point's output */
+	if (c->safe == VALVE_SAFE_STIFF && hav_valvemap_holds(&c->map, c->safe_pressure_pa)) {
+		snprintf(why, sizeof why, "[valve] safe_pressure_pa %g Pa lies beyond [map] table's "
+			 "points %g..%g Pa: the stiff state would get the output of %g Pa, another "
+			 "pressure", c->safe_pressure_pa, c->map.p[0], c->map.p[c->map.n - 1],
+			 c->safe_pressure_pa < c->map.p[0] ? c->map.p[0] : c->map.p[c->map.n - 1]);
 		goto bad;
 	}
 	return 0;

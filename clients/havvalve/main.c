@@ -145,18 +145,28 @@ bad:
 	return HAV_EXIT_USAGE;
 }
 
-/* Where the output limits cut the map within the actuator's limits: one warning (a set-point
- * there gets the limit, not its pressure's output), in buf; NULL when they do not. */
-static const char *valve_map_cut(const valve_config *c, char *buf, size_t n)
+/* Where the map does not give a set-point its pressure's output within the actuator's
+ * limits: the output limits cut it (a set-point there gets the limit), or a table narrower
+ * than p_min_pa..p_max_pa holds its end; one warning line each, in buf (which == 0 the cut,
+ * 1 the table's ends); NULL when there is none. */
+static const char *valve_map_warning(const valve_config *c, int which, char *buf, size_t n)
 {
+	const hav_valvemap *m = &c->map;
 	double at;
 
-	if (!hav_valvemap_saturates(&c->map, &at))
-		return NULL;
-	snprintf(buf, n, "%s: [map] output_min..output_max %g..%g cut the map (at %g Pa its output "
-		 "is %g): a set-point there gets the limit", c->where, c->out_min, c->out_max, at,
-		 hav_valvemap_unclamped(&c->map, at));
-	return buf;
+	if (which == 0 && hav_valvemap_saturates(m, &at)) {
+		snprintf(buf, n, "%s: [map] output_min..output_max %g..%g cut the map (at %g Pa its "
+			 "output is %g): a set-point there gets the limit", c->where, c->out_min,
+			 c->out_max, at, hav_valvemap_unclamped(m, at));
+		return buf;
+	}
+	if (which == 1 && (hav_valvemap_holds(m, c->p_min_pa) || hav_valvemap_holds(m, c->p_max_pa))) {
+		snprintf(buf, n, "%s: [map] table's points %g..%g Pa do not span p_min_pa..p_max_pa "
+			 "%g..%g: a set-point beyond them gets the output of the nearer end",
+			 c->where, m->p[0], m->p[m->n - 1], c->p_min_pa, c->p_max_pa);
+		return buf;
+	}
+	return NULL;
 }
 
 static void valve_print_map(const valve_config *c)
@@ -172,8 +182,9 @@ static void valve_print_map(const valve_config *c)
 	for (int i = 0; i < m->n; i++)
 		printf("  %10.1f Pa -> %.6g\n", m->p[i], hav_valvemap_output(m, m->p[i]));
 	char cut[600];
-	if (valve_map_cut(c, cut, sizeof cut))
-		printf("map: warning: %s: %s\n", c->device_id, cut);
+	for (int w = 0; w < 2; w++)
+		if (valve_map_warning(c, w, cut, sizeof cut))
+			printf("map: warning: %s: %s\n", c->device_id, cut);
 }
 
 /* --check-config's look at the output: an IIO DAC found is read (nothing is written: its
@@ -474,8 +485,9 @@ int main(int argc, char **argv)
 	}
 	if (rc > 0)
 		valve_log(VALVE_WARN, "%s: %s", c.device_id, err);
-	if (valve_map_cut(&c, err, sizeof err))
-		valve_log(VALVE_WARN, "%s: %s", c.device_id, err);
+	for (int w = 0; w < 2; w++)
+		if (valve_map_warning(&c, w, err, sizeof err))
+			valve_log(VALVE_WARN, "%s: %s", c.device_id, err);
 	/* the safe state first, before anything is known */
 	if (valve_apply(&r, VALVE_TRANSITION) < 0 || (rd = valve_reader(&c, &pp)) < 0) {
 		if (pp > 0)

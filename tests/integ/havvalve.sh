@@ -50,6 +50,17 @@ printf 'this is not ini\n' | bad_config "bad.conf:1: not an INI line"
 printf '[valve]\nsafe_pressure_pa = 40000\n[map]\noutput_max = 5\n' |
 	bad_config "[valve] safe_pressure_pa 40000 Pa is 8.88889 on the map, beyond [map] output_min..output_max 0..5: the stiff state would get 5, another pressure"
 printf '[map]\noutput_min = 5\noutput_max = 1\n' | bad_config "[map] output_min 5 is not below output_max 1"
+# a key given twice: the second would have overridden the safe pressure a reader checked
+printf '[valve]\nsafe_pressure_pa = 40000\np_max_pa = 45000\nsafe_pressure_pa = 0\n' |
+	bad_config "bad.conf:4: [valve] safe_pressure_pa: given again (first at line 2)"
+# a table written with kind left linear ran the default line
+printf '[map]\ntable = 0:0, 45000:5\n' | bad_config "[map] table: given with kind = linear"
+# a table that turns back sends two pressures one output
+printf '[map]\nkind = table\ntable = 0:0, 680:3, 20000:2, 45000:9\n' |
+	bad_config "[map] table: point 3: output 2 turns back (the outputs rise from point 1 to 2)"
+# the stiff state beyond a table's last point would get that point's output
+printf '[map]\nkind = table\ntable = 0:0, 680:0.3, 30000:6\n' |
+	bad_config "[valve] safe_pressure_pa 40000 Pa lies beyond [map] table's points 0..30000 Pa: the stiff state would get the output of 30000 Pa"
 # a topic prefix from the environment that is not one: an error, not the production topics
 set +e
 HAV_TOPIC_PREFIX='bad-prefix' "$V" --check-config >/dev/null 2>"$T/err"; rc=$?
@@ -384,6 +395,8 @@ printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\noutput_max 
 	check_output "output: iio:device0/out_voltage0_raw: the safe level and the map's outputs are codes of it"
 printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\noutput_max = 4.9\ngain = 0.000111111111111\n' |
 	check_output "map: warning: rig-5: $T/dac.conf: [map] output_min..output_max 0..4.9 cut the map (at 45000 Pa its output is 5): a set-point there gets the limit"
+printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n[map]\nkind = table\ntable = 500:0.1, 30000:4\n' |
+	check_output "map: warning: rig-5: $T/dac.conf: [map] table's points 500..30000 Pa do not span p_min_pa..p_max_pa 0..45000: a set-point beyond them gets the output of the nearer end"
 printf '[valve]\ndevice_id = rig-5\nsafe_pressure_pa = 20000\n' |
 	check_output "output: warning: rig-5: $T/dac.conf: [map] the map's outputs 0..10 V reach beyond [output] raw_min..raw_max 0..4095 of iio:device0/out_voltage0_raw (0..4.999 V at 1.2207 mV per code, offset 0): a level beyond is clamped to the nearest code"
 printf '[valve]\ndevice_id = rig-5\n[output]\niio_device = nosuchdac\n' |
