@@ -57,7 +57,10 @@ static int cfg_check_topic_prefix(const char *key, const char *v, char *err, siz
 {
 	if (hav_topic_prefix_valid(v))
 		return 0;
-	snprintf(err, errlen, "%s: \"%s\" is not " HAV_TOPIC_PREFIX_RULE, key, v);
+	char q[160];
+
+	snprintf(err, errlen, "%s: \"%s\" is not " HAV_TOPIC_PREFIX_RULE, key,
+		 hav_cli_quote(v, q, sizeof q));
 	return -EINVAL;
 }
 
@@ -383,11 +386,14 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n)
 }
 
 /* --- reading one value of each type into its field --- */
+/* A value in a message is quoted (hav_cli_quote): an option or the environment may hold
+ * control bytes, and a long one is cut marked. */
 
 /* A number (INT, UINT: a decimal integer) in k's range; the messages say the range. */
 static int cfg_read_number(const hav_config_key *k, const char *v, double *out, char *err,
 			   size_t errlen)
 {
+	char q[160];
 	const int integer = k->type != HAV_CONF_NUMBER;
 	char *end;
 	double d;
@@ -395,13 +401,13 @@ static int cfg_read_number(const hav_config_key *k, const char *v, double *out, 
 	errno = 0;
 	d = integer ? (double)strtol(v, &end, 10) : strtod(v, &end);
 	if (!*v || *end || errno || !isfinite(d)) {
-		snprintf(err, errlen, "%s: \"%s\" is not %s (expected %.15g to %.15g)", k->name, v,
+		snprintf(err, errlen, "%s: \"%s\" is not %s (expected %.15g to %.15g)", k->name, hav_cli_quote(v, q, sizeof q),
 			 integer ? "an integer" : "a number", k->lo, k->hi);
 		return -EINVAL;
 	}
 	if (d < k->lo || d > k->hi) {
 		snprintf(err, errlen, "%s: %s is out of range (expected %.15g to %.15g)", k->name,
-			 v, k->lo, k->hi);
+			 hav_cli_quote(v, q, sizeof q), k->lo, k->hi);
 		return -EINVAL;
 	}
 	*out = d;
@@ -411,12 +417,13 @@ static int cfg_read_number(const hav_config_key *k, const char *v, double *out, 
 static int cfg_read_u64(const hav_config_key *k, const char *v, unsigned long long *out,
 			char *err, size_t errlen)
 {
+	char q[160];
 	char *end;
 
 	errno = 0;
 	*out = strtoull(v, &end, 10);
 	if (*v < '0' || *v > '9' || *end || errno) {
-		snprintf(err, errlen, "%s: \"%s\" is not an unsigned integer", k->name, v);
+		snprintf(err, errlen, "%s: \"%s\" is not an unsigned integer", k->name, hav_cli_quote(v, q, sizeof q));
 		return -EINVAL;
 	}
 	return 0;
@@ -425,6 +432,7 @@ static int cfg_read_u64(const hav_config_key *k, const char *v, unsigned long lo
 static int cfg_read_bool(const hav_config_key *k, const char *v, int *out, char *err,
 			 size_t errlen)
 {
+	char q[160];
 	static const char *const yes[] = {"true", "yes", "on", "1"};
 	static const char *const no[] = {"false", "no", "off", "0"};
 
@@ -433,13 +441,14 @@ static int cfg_read_bool(const hav_config_key *k, const char *v, int *out, char 
 			*out = !strcmp(v, yes[i]);
 			return 0;
 		}
-	snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", k->name, v);
+	snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", k->name, hav_cli_quote(v, q, sizeof q));
 	return -EINVAL;
 }
 
 static int cfg_read_choice(const hav_config_key *k, const char *v, int *out, char *err,
 			   size_t errlen)
 {
+	char q[160];
 	char list[128];
 
 	for (const hav_config_choice *c = k->choices; c->name; c++)
@@ -447,7 +456,7 @@ static int cfg_read_choice(const hav_config_key *k, const char *v, int *out, cha
 			*out = c->value;
 			return 0;
 		}
-	snprintf(err, errlen, "%s: \"%s\" is unknown (expected %s)", k->name, v,
+	snprintf(err, errlen, "%s: \"%s\" is unknown (expected %s)", k->name, hav_cli_quote(v, q, sizeof q),
 		 hav_config_key_form(k, list, sizeof list));
 	return -EINVAL;
 }
@@ -455,11 +464,12 @@ static int cfg_read_choice(const hav_config_key *k, const char *v, int *out, cha
 static int cfg_read_octal(const hav_config_key *k, const char *v, unsigned *out, char *err,
 			  size_t errlen)
 {
+	char q[160];
 	char *end;
 	long m = strtol(v, &end, 8);
 
 	if (*v < '0' || *v > '7' || *end || (double)m < k->lo || (double)m > k->hi) {
-		snprintf(err, errlen, "%s: \"%s\" is not an octal mode %04o..%04o", k->name, v,
+		snprintf(err, errlen, "%s: \"%s\" is not an octal mode %04o..%04o", k->name, hav_cli_quote(v, q, sizeof q),
 			 (unsigned)k->lo, (unsigned)k->hi);
 		return -EINVAL;
 	}
@@ -471,6 +481,7 @@ static int cfg_read_octal(const hav_config_key *k, const char *v, unsigned *out,
 static int cfg_read_clock(const hav_config_key *k, const char *v, int *out, char *err,
 			  size_t errlen)
 {
+	char q[160];
 	size_t nh = strspn(v, "0123456789");
 	int h = nh ? atoi(v) : -1, m = -1;
 
@@ -478,7 +489,7 @@ static int cfg_read_clock(const hav_config_key *k, const char *v, int *out, char
 	    !v[nh + 3])
 		m = atoi(v + nh + 1);
 	if (h < 0 || h > 23 || m < 0 || m > 59) {
-		snprintf(err, errlen, "%s: \"%s\" is not a local time HH:MM", k->name, v);
+		snprintf(err, errlen, "%s: \"%s\" is not a local time HH:MM", k->name, hav_cli_quote(v, q, sizeof q));
 		return -EINVAL;
 	}
 	*out = h * 60 + m;
@@ -488,10 +499,11 @@ static int cfg_read_clock(const hav_config_key *k, const char *v, int *out, char
 static int cfg_read_string(const hav_config_key *k, const char *v, char *dst, char *err,
 			   size_t errlen)
 {
+	char q[160];
 	size_t len = strlen(v), lo = k->flags & HAV_CONF_EMPTY_OK ? 0 : 1;
 
 	if (len < lo || (double)len > k->hi || len >= k->size) {
-		snprintf(err, errlen, "%s: \"%s\" must be %zu..%g characters", k->name, v, lo, k->hi);
+		snprintf(err, errlen, "%s: \"%s\" must be %zu..%g characters", k->name, hav_cli_quote(v, q, sizeof q), lo, k->hi);
 		return -EINVAL;
 	}
 	memcpy(dst, v, len + 1);
@@ -576,6 +588,23 @@ void hav_config_default(hav_config *c)
 		    cfg_set_key(c, k, e, err, sizeof err) < 0)
 			hav_warn("%s ignored: %s", k->env, err);
 	}
+}
+
+int hav_config_env_check(char *err, size_t errlen)
+{
+	hav_config c;
+	char why[400];
+	const char *e;
+
+	for (size_t i = 0; i < HAV_NKEYS; i++) {
+		const hav_config_key *k = &cfg_keys[i];
+		if (k->env && (e = getenv(k->env)) && *e &&
+		    cfg_set_key(&c, k, e, why, sizeof why) < 0) {
+			snprintf(err, errlen, "$%s: %s", k->env, why);
+			return -EINVAL;
+		}
+	}
+	return 0;
 }
 
 /* One key of the file, for hav_ini_parse_file (which puts "PATH:LINE: " before err). */

@@ -142,6 +142,14 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n);
  *  table (HAV_STATE_DIR, HAV_RUNTIME_DIR, HAV_TOPIC_PREFIX); a variable whose value the key
  *  refuses is ignored with a warning. */
 void hav_config_default(hav_config *c);
+/**
+ * Whether every environment variable of the table that is set holds a value its key takes:
+ * havd refuses to start on one that does not (a refused $HAV_STATE_DIR or $HAV_TOPIC_PREFIX
+ * would put a test's or a second site's havd on the production state or topics).
+ * @param err  "$HAV_TOPIC_PREFIX: topic_prefix: \"...\" is not ..."
+ * @return 0, or -EINVAL (exit 2)
+ */
+int hav_config_env_check(char *err, size_t errlen);
 
 /**
  * Read an INI file over c (keys not in the file keep their value); c is unchanged on failure.

@@ -170,6 +170,10 @@ static int parse_args(struct havd *d, int argc, char **argv, int *check_only)
 			hav_cli_quote(argv[optind], err, sizeof err));
 		return -EINVAL;
 	}
+	if (hav_config_env_check(err, sizeof err) < 0) {
+		fprintf(stderr, "havd: %s\n", err);
+		return -EINVAL;
+	}
 	hav_config_default(&d->cfg);
 	if (d->config_path && hav_config_load(&d->cfg, d->config_path, err, sizeof err) < 0) {
 		fprintf(stderr, "havd: %s\n", err);

@@ -73,6 +73,16 @@ Test(config, defaults_and_environment)
 	setenv("HAV_TOPIC_PREFIX", "no spaces", 1);
 	hav_config_default(&c);
 	cr_assert_str_eq(c.topic_prefix, "havtune_", "a refused variable is ignored");
+	/* ... and havd refuses to start on it (hav_config_env_check): named, quoted */
+	char err[512];
+	cr_assert_eq(hav_config_env_check(err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "$HAV_TOPIC_PREFIX: topic_prefix: \"no spaces\" is not ") == err,
+		  "%s", err);
+	setenv("HAV_TOPIC_PREFIX", "a\033[2J", 1);
+	cr_assert_eq(hav_config_env_check(err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "\"a\\x1b[2J\""), "%s", err);
+	setenv("HAV_TOPIC_PREFIX", "site2_", 1);
+	cr_assert_eq(hav_config_env_check(err, sizeof err), 0, "%s", err);
 	unsetenv("HAV_STATE_DIR");
 	unsetenv("HAV_RUNTIME_DIR");
 	unsetenv("HAV_TOPIC_PREFIX");
@@ -792,4 +802,31 @@ Test(config, model_lookup)
 	/* a newline or a tab inside a model would forge a log line or a CSV row */
 	cr_assert_eq(hav_config_model("d1=A\nB", "d1", m, err, sizeof err), -EINVAL);
 	cr_assert_eq(hav_config_model("d1=A\tB", "d1", m, err, sizeof err), -EINVAL);
+}
+
+/* A value set the command line's way (--state-dir, --dds-domain) or from the environment is
+ * quoted in its message: a control byte is shown, a long value cut marked. */
+Test(config, a_refused_value_is_quoted)
+{
+	static const struct { const char *section, *key, *value, *expect; } cases[] = {
+		{"dds", "domain", "1\r2", "domain: \"1\\x0d2\" is not an integer"},
+		{"daemon", "log_level", "x\033[2J", "log_level: \"x\\x1b[2J\" is unknown"},
+		{"rt", "lock_memory", "\xc2\x9b", "lock_memory: \"\\xc2\\x9b\" is not a boolean"},
+		{"dose", "rollover", "7:00\n", "rollover: \"7:00\\x0a\" is not a local time"},
+	};
+	char err[512];
+	hav_config c;
+
+	hav_config_default(&c);
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+		cr_assert_eq(hav_config_set(&c, cases[i].section, cases[i].key, cases[i].value, err,
+					    sizeof err), -EINVAL, "case %zu", i);
+		cr_assert(strstr(err, cases[i].expect) == err, "case %zu: \"%s\"", i, err);
+	}
+	char longv[400];
+	memset(longv, 'a', sizeof longv - 1);
+	longv[sizeof longv - 1] = '\0';
+	cr_assert_eq(hav_config_set(&c, "daemon", "state_dir", longv, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "...\" must be 1..255 characters"), "%s", err);
+	cr_assert_lt(strlen(err), 250);
 }

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # havd.conf that is no configuration file (found by a review): a directory, a FIFO, a device,
-# a link to a FIFO, a NUL byte, a continuation line each exit 2 with one line naming the file
-# (a link to a regular file is followed)
+# a link to a FIFO, a NUL byte, a continuation line, a key given twice each exit 2 with one
+# line naming the file (a link to a regular file is followed), and so does a refused
+# $HAV_TOPIC_PREFIX or $HAV_STATE_DIR
 # (a directory was "configuration ok", a FIFO hung); on SIGHUP the same is one logged line and
 # the running configuration kept, a FIFO never waited on (it would freeze the main loop).
 . "$(dirname "$0")/havd_common.bash"
@@ -34,6 +35,13 @@ expect2 "NUL byte" "$T/nul.conf:2: a NUL byte in the line" "$T/nul.conf"
 printf '[daemon]\ndevice_id = abc\n  def\n' >"$T/cont.conf"
 expect2 "continuation" "$T/cont.conf:3: a continuation line" "$T/cont.conf"
 "$HAV_BIN/havd" --config "$T/good.conf" --check-config >/dev/null || fail "good.conf refused"
+# a key given twice: the second would have overridden the first a reader checked
+printf '[daemon]\nsim = off\n[absorber]\nmode = adaptive\n[daemon]\nsim = force\n' >"$T/twice.conf"
+expect2 "a key given twice" "$T/twice.conf:6: [daemon] sim: given again (first at line 2)" "$T/twice.conf"
+# an environment variable havd's key refuses: an error, not the default (the production
+# topics, /var/lib/havd's dose)
+HAV_TOPIC_PREFIX='bad-prefix' expect2 "a bad \$HAV_TOPIC_PREFIX" '$HAV_TOPIC_PREFIX: topic_prefix: "bad-prefix" is not' "$T/good.conf"
+HAV_STATE_DIR="$(printf '/x%.0s' $(seq 300))" expect2 "a bad \$HAV_STATE_DIR" '$HAV_STATE_DIR: state_dir: ' "$T/good.conf"
 
 # --- SIGHUP: a bad file is one line, the running configuration kept, the main loop not held
 printf '[daemon]\nsim = off\nlog_level = info\n' >"$T/havd.conf"
