@@ -321,7 +321,7 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 {
 	void *buf[16] = {NULL};
 	dds_sample_info_t si[16];
-	int n;
+	int n = 0;
 
 	/* at most 64 takes a wake-up (1024 samples): a writer flooding the topic must not keep
 	 * the loop from its timeout, its signals and the watchdog */
@@ -354,6 +354,12 @@ static int valve_take(struct valve_run *r, dds_entity_t rd)
 		dds_return_loan(rd, buf, n);
 		if (n < 16)
 			break;
+	}
+	/* a take that fails leaves the reader's condition raised: the waitset would wake at once
+	 * for ever, no set-point followed, nothing said. The end, through the safe state */
+	if (n < 0) {
+		valve_log(VALVE_ERR, "%s: DDS take: %s", r->c->device_id, dds_strretcode(n));
+		return -1;
 	}
 	return 0;
 }
