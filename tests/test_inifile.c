@@ -62,6 +62,24 @@ static int on_key(void *user, const char *section, const char *name, const char 
 
 #define TEXT(t) t, sizeof t - 1
 
+/* The file of text is refused with an error starting "PATH" + expect, one line; keys >= 0:
+ * that many keys reached the key function (none after the problem). */
+static void expect_refused(size_t i, const char *text, size_t len, const char *expect, int keys)
+{
+	const char *p = file("c.conf", text, len);
+	char err[700], want[200];
+	struct seen s = {0};
+
+	cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL, "case %zu loaded",
+		     i);
+	snprintf(want, sizeof want, "%s%s", p, expect);
+	cr_assert(!strncmp(err, want, strlen(want)), "case %zu: \"%s\", want \"%s...\"", i, err,
+		  want);
+	cr_assert_null(strchr(err, '\n'));
+	if (keys >= 0)
+		cr_assert_eq(s.n, keys, "case %zu: %d keys", i, s.n);
+}
+
 Test(inifile, what_libinih_would_misread_is_refused_at_its_line, .init = setup,
      .fini = teardown)
 {
@@ -72,17 +90,9 @@ Test(inifile, what_libinih_would_misread_is_refused_at_its_line, .init = setup,
 		{TEXT("[a]\nnot a line\nbad = 1\n"), ":2: not an INI line"},
 		{TEXT("[a]\nx = 1\nbad = 1\n  more\n"), ":3: [a] bad: refused"},
 	};
-	char err[700], want[200];
-	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-		const char *p = file("c.conf", cases[i].text, cases[i].len);
-		struct seen s = {0};
-		cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL,
-			     "case %zu loaded", i);
-		snprintf(want, sizeof want, "%s%s", p, cases[i].expect);
-		cr_assert(!strncmp(err, want, strlen(want)), "case %zu: \"%s\", want \"%s...\"", i,
-			  err, want);
-		cr_assert_null(strchr(err, '\n'));
-	}
+	char err[700];
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
+		expect_refused(i, cases[i].text, cases[i].len, cases[i].expect, -1);
 	/* a long line */
 	char longl[5000];
 	memset(longl, 'x', sizeof longl);
@@ -149,16 +159,8 @@ Test(inifile, a_key_given_twice_is_refused_at_its_second_line, .init = setup, .f
 		{TEXT("top = 1\ntop = 2\n"), ":2: top: given again (first at line 1)", 1},
 	};
 	char err[700], want[200];
-	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-		const char *p = file("d.conf", cases[i].text, cases[i].len);
-		struct seen s = {0};
-		cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL,
-			     "case %zu loaded", i);
-		snprintf(want, sizeof want, "%s%s", p, cases[i].expect);
-		cr_assert(!strncmp(err, want, strlen(want)), "case %zu: \"%s\", want \"%s...\"", i,
-			  err, want);
-		cr_assert_eq(s.n, cases[i].keys, "case %zu: %d keys", i, s.n);
-	}
+	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
+		expect_refused(i, cases[i].text, cases[i].len, cases[i].expect, cases[i].keys);
 	/* the same name in other sections, and 5000 distinct keys (the table grows), load */
 	size_t cap = 5000 * 24 + 64, used = 0;
 	char *big = malloc(cap);
