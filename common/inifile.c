@@ -210,7 +210,6 @@ struct ctx {
 static int on_key(void *user, const char *section, const char *name, const char *value)
 {
 	struct ctx *x = user;
-
 	int first;
 
 	if (x->l.failed)

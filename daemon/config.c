@@ -401,7 +401,8 @@ static int cfg_read_number(const hav_config_key *k, const char *v, double *out, 
 	errno = 0;
 	d = integer ? (double)strtol(v, &end, 10) : strtod(v, &end);
 	if (!*v || *end || errno || !isfinite(d)) {
-		snprintf(err, errlen, "%s: \"%s\" is not %s (expected %.15g to %.15g)", k->name, hav_cli_quote(v, q, sizeof q),
+		snprintf(err, errlen, "%s: \"%s\" is not %s (expected %.15g to %.15g)", k->name,
+			 hav_cli_quote(v, q, sizeof q),
 			 integer ? "an integer" : "a number", k->lo, k->hi);
 		return -EINVAL;
 	}
@@ -423,7 +424,8 @@ static int cfg_read_u64(const hav_config_key *k, const char *v, unsigned long lo
 	errno = 0;
 	*out = strtoull(v, &end, 10);
 	if (*v < '0' || *v > '9' || *end || errno) {
-		snprintf(err, errlen, "%s: \"%s\" is not an unsigned integer", k->name, hav_cli_quote(v, q, sizeof q));
+		snprintf(err, errlen, "%s: \"%s\" is not an unsigned integer", k->name,
+			 hav_cli_quote(v, q, sizeof q));
 		return -EINVAL;
 	}
 	return 0;
@@ -441,7 +443,8 @@ static int cfg_read_bool(const hav_config_key *k, const char *v, int *out, char 
 			*out = !strcmp(v, yes[i]);
 			return 0;
 		}
-	snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", k->name, hav_cli_quote(v, q, sizeof q));
+	snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", k->name,
+		 hav_cli_quote(v, q, sizeof q));
 	return -EINVAL;
 }
 
@@ -456,7 +459,8 @@ static int cfg_read_choice(const hav_config_key *k, const char *v, int *out, cha
 			*out = c->value;
 			return 0;
 		}
-	snprintf(err, errlen, "%s: \"%s\" is unknown (expected %s)", k->name, hav_cli_quote(v, q, sizeof q),
+	snprintf(err, errlen, "%s: \"%s\" is unknown (expected %s)", k->name,
+		 hav_cli_quote(v, q, sizeof q),
 		 hav_config_key_form(k, list, sizeof list));
 	return -EINVAL;
 }
@@ -469,7 +473,8 @@ static int cfg_read_octal(const hav_config_key *k, const char *v, unsigned *out,
 	long m = strtol(v, &end, 8);
 
 	if (*v < '0' || *v > '7' || *end || (double)m < k->lo || (double)m > k->hi) {
-		snprintf(err, errlen, "%s: \"%s\" is not an octal mode %04o..%04o", k->name, hav_cli_quote(v, q, sizeof q),
+		snprintf(err, errlen, "%s: \"%s\" is not an octal mode %04o..%04o", k->name,
+			 hav_cli_quote(v, q, sizeof q),
 			 (unsigned)k->lo, (unsigned)k->hi);
 		return -EINVAL;
 	}
@@ -489,7 +494,8 @@ static int cfg_read_clock(const hav_config_key *k, const char *v, int *out, char
 	    !v[nh + 3])
 		m = atoi(v + nh + 1);
 	if (h < 0 || h > 23 || m < 0 || m > 59) {
-		snprintf(err, errlen, "%s: \"%s\" is not a local time HH:MM", k->name, hav_cli_quote(v, q, sizeof q));
+		snprintf(err, errlen, "%s: \"%s\" is not a local time HH:MM", k->name,
+			 hav_cli_quote(v, q, sizeof q));
 		return -EINVAL;
 	}
 	*out = h * 60 + m;
@@ -503,7 +509,8 @@ static int cfg_read_string(const hav_config_key *k, const char *v, char *dst, ch
 	size_t len = strlen(v), lo = k->flags & HAV_CONF_EMPTY_OK ? 0 : 1;
 
 	if (len < lo || (double)len > k->hi || len >= k->size) {
-		snprintf(err, errlen, "%s: \"%s\" must be %zu..%g characters", k->name, hav_cli_quote(v, q, sizeof q), lo, k->hi);
+		snprintf(err, errlen, "%s: \"%s\" must be %zu..%g characters", k->name,
+			 hav_cli_quote(v, q, sizeof q), lo, k->hi);
 		return -EINVAL;
 	}
 	memcpy(dst, v, len + 1);
@@ -570,7 +577,12 @@ int hav_config_set(hav_config *c, const char *section, const char *key, const ch
 		snprintf(err, errlen, "%s: unknown key in section [%s]", key, section);
 		return -EINVAL;
 	}
-	return cfg_set_key(c, k, value, err, errlen);
+	int rc = cfg_set_key(c, k, value, err, errlen);
+
+	/* the file or an option set the key of a refused environment variable: not used */
+	if (!rc && c->env_refused[0] && c->env_refused_key == k - cfg_keys)
+		c->env_refused[0] = '\0';
+	return rc;
 }
 
 void hav_config_default(hav_config *c)
@@ -585,26 +597,19 @@ void hav_config_default(hav_config *c)
 		if (*k->def)
 			cfg_set_key(c, k, k->def, err, sizeof err);
 		if (k->env && (e = getenv(k->env)) && *e &&
-		    cfg_set_key(c, k, e, err, sizeof err) < 0)
-			hav_warn("%s ignored: %s", k->env, err);
+		    cfg_set_key(c, k, e, err, sizeof err) < 0 && !c->env_refused[0]) {
+			snprintf(c->env_refused, sizeof c->env_refused, "$%s: %s", k->env, err);
+			c->env_refused_key = (int)i;
+		}
 	}
 }
 
-int hav_config_env_check(char *err, size_t errlen)
+int hav_config_env_check(const hav_config *c, char *err, size_t errlen)
 {
-	hav_config c;
-	char why[400];
-	const char *e;
-
-	for (size_t i = 0; i < HAV_NKEYS; i++) {
-		const hav_config_key *k = &cfg_keys[i];
-		if (k->env && (e = getenv(k->env)) && *e &&
-		    cfg_set_key(&c, k, e, why, sizeof why) < 0) {
-			snprintf(err, errlen, "$%s: %s", k->env, why);
-			return -EINVAL;
-		}
-	}
-	return 0;
+	if (!c->env_refused[0])
+		return 0;
+	snprintf(err, errlen, "%s", c->env_refused);
+	return -EINVAL;
 }
 
 /* One key of the file, for hav_ini_parse_file (which puts "PATH:LINE: " before err). */

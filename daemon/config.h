@@ -64,6 +64,10 @@ typedef struct hav_config {
 	double test_build_delay_ms; /**< added to each stream's pipeline build, ms (tests only) */
 	/* command line only */
 	int live;                /**< --live: one line per device per second on stdout */
+	/* the first environment variable its key refused ("$HAV_TOPIC_PREFIX: ..."), "" none;
+	 * cleared when the file or an option sets that key (hav_config_env_check) */
+	char env_refused[320];
+	int env_refused_key;     /**< its key's index in the table */
 } hav_config;
 
 /** What a key's value is (how the text of the file is read into its field). */
@@ -140,16 +144,17 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n);
 
 /** Every key's default (the table's), then over them the environment variables of the
  *  table (HAV_STATE_DIR, HAV_RUNTIME_DIR, HAV_TOPIC_PREFIX); a variable whose value the key
- *  refuses is ignored with a warning. */
+ *  refuses leaves the default and is noted in env_refused (hav_config_env_check). */
 void hav_config_default(hav_config *c);
 /**
- * Whether every environment variable of the table that is set holds a value its key takes:
- * havd refuses to start on one that does not (a refused $HAV_STATE_DIR or $HAV_TOPIC_PREFIX
- * would put a test's or a second site's havd on the production state or topics).
+ * Whether an environment variable the configuration would use holds a value its key refuses
+ * (one the file or an option overrides is not used): havd refuses to start on it, as every
+ * client does, where the default would put a test's or a second site's havd on the
+ * production state or topics.
  * @param err  "$HAV_TOPIC_PREFIX: topic_prefix: \"...\" is not ..."
  * @return 0, or -EINVAL (exit 2)
  */
-int hav_config_env_check(char *err, size_t errlen);
+int hav_config_env_check(const hav_config *c, char *err, size_t errlen);
 
 /**
  * Read an INI file over c (keys not in the file keep their value); c is unchanged on failure.

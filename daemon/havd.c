@@ -170,10 +170,6 @@ static int parse_args(struct havd *d, int argc, char **argv, int *check_only)
 			hav_cli_quote(argv[optind], err, sizeof err));
 		return -EINVAL;
 	}
-	if (hav_config_env_check(err, sizeof err) < 0) {
-		fprintf(stderr, "havd: %s\n", err);
-		return -EINVAL;
-	}
 	hav_config_default(&d->cfg);
 	if (d->config_path && hav_config_load(&d->cfg, d->config_path, err, sizeof err) < 0) {
 		fprintf(stderr, "havd: %s\n", err);
@@ -193,6 +189,11 @@ static int parse_args(struct havd *d, int argc, char **argv, int *check_only)
 			fprintf(stderr, "havd: %s: %s\n", ovr[i].opt, why ? why + 2 : err);
 			return -EINVAL;
 		}
+	/* after the file and the options: a variable they override is not used */
+	if (hav_config_env_check(&d->cfg, err, sizeof err) < 0) {
+		fprintf(stderr, "havd: %s\n", err);
+		return -EINVAL;
+	}
 	if (sim)
 		d->cfg.sim = HAV_SIM_FORCE;
 	d->cfg.live = live;

@@ -94,8 +94,8 @@ double hav_valvemap_clamp(const hav_valvemap *m, double p_pa)
 {
 	if (!isfinite(p_pa))
 		return NAN;
-	/* + 0.0: a set-point of -0 is 0 Pa, not "-0 Pa" in a log line */
-	return p_pa < m->p_min_pa ? m->p_min_pa : p_pa > m->p_max_pa ? m->p_max_pa : p_pa + 0.0;
+	/* + 0.0: a set-point (or a p_min_pa) of -0 is 0 Pa */
+	return (p_pa < m->p_min_pa ? m->p_min_pa : p_pa > m->p_max_pa ? m->p_max_pa : p_pa) + 0.0;
 }
 
 int hav_valvemap_holds(const hav_valvemap *m, double p_pa)

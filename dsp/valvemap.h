@@ -10,10 +10,11 @@
 #define HAV_VALVEMAP_MAX_POINTS 32
 
 /*
- * The map is piecewise linear through n points (p[i], out[i]), p strictly increasing, out going
- * one way (rising or falling); a linear map is its two points at the actuator's limits. A pressure is first clamped to the
- * actuator's [p_min, p_max], then mapped (a table clamps to its end points outside its range),
- * then clamped to [out_min, out_max]: whatever arrives, the output stays within both limits.
+ * The map is piecewise linear through n points (p[i], out[i]), p strictly increasing, out
+ * going one way (rising or falling); a linear map is its two points at the actuator's limits.
+ * A pressure is first clamped to the actuator's [p_min, p_max], then mapped (a table clamps
+ * to its end points outside its range), then clamped to [out_min, out_max]: whatever
+ * arrives, the output stays within both limits.
  * The output unit is the backend's: volts for an IIO DAC, the duty fraction 0..1 for PWM.
  */
 typedef struct hav_valvemap {

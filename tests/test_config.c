@@ -75,14 +75,21 @@ Test(config, defaults_and_environment)
 	cr_assert_str_eq(c.topic_prefix, "havtune_", "a refused variable is ignored");
 	/* ... and havd refuses to start on it (hav_config_env_check): named, quoted */
 	char err[512];
-	cr_assert_eq(hav_config_env_check(err, sizeof err), -EINVAL);
+	cr_assert_eq(hav_config_env_check(&c, err, sizeof err), -EINVAL);
 	cr_assert(strstr(err, "$HAV_TOPIC_PREFIX: topic_prefix: \"no spaces\" is not ") == err,
 		  "%s", err);
+	/* unless the file or an option sets the key: then it is not used */
+	cr_assert_eq(hav_config_set(&c, "dds", "topic_prefix", "site3_", err, sizeof err), 0);
+	cr_assert_eq(hav_config_env_check(&c, err, sizeof err), 0, "%s", err);
+	/* another key set leaves it refused */
 	setenv("HAV_TOPIC_PREFIX", "a\033[2J", 1);
-	cr_assert_eq(hav_config_env_check(err, sizeof err), -EINVAL);
+	hav_config_default(&c);
+	cr_assert_eq(hav_config_set(&c, "daemon", "state_dir", "/tmp/x", err, sizeof err), 0);
+	cr_assert_eq(hav_config_env_check(&c, err, sizeof err), -EINVAL);
 	cr_assert(strstr(err, "\"a\\x1b[2J\""), "%s", err);
 	setenv("HAV_TOPIC_PREFIX", "site2_", 1);
-	cr_assert_eq(hav_config_env_check(err, sizeof err), 0, "%s", err);
+	hav_config_default(&c);
+	cr_assert_eq(hav_config_env_check(&c, err, sizeof err), 0, "%s", err);
 	unsetenv("HAV_STATE_DIR");
 	unsetenv("HAV_RUNTIME_DIR");
 	unsetenv("HAV_TOPIC_PREFIX");

@@ -157,6 +157,9 @@ Test(inifile, a_key_given_twice_is_refused_at_its_second_line, .init = setup, .f
 		{TEXT("top = 1\n[x]\ny = 1\ntop = 2\ntop = 3\n"), ":5: [x] top: given again "
 		 "(first at line 4)", 3},
 		{TEXT("top = 1\ntop = 2\n"), ":2: top: given again (first at line 1)", 1},
+		/* nothing after the second is read */
+		{TEXT("[a]\nk = 1\nk = 2\nj = 3\nbad = 4\n"), ":3: [a] k: given again (first at "
+		 "line 2)", 1},
 	};
 	char err[700], want[200];
 	for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
@@ -172,12 +175,20 @@ Test(inifile, a_key_given_twice_is_refused_at_its_second_line, .init = setup, .f
 	struct seen s = {0};
 	cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), 0, "%s", err);
 	cr_assert_eq(s.n, 5002);
-	/* and the last of them again is refused at its line */
-	used += (size_t)snprintf(big + used, cap - used, "key4999 = again\n");
-	p = file("big2.conf", big, used);
-	s = (struct seen){0};
-	cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL);
-	snprintf(want, sizeof want, "%s:5006: [c] key4999: given again (first at line 5005)", p);
-	cr_assert(!strncmp(err, want, strlen(want)), "\"%s\"", err);
+	/* and after the table grew, a key held before it grew and the last one, each again,
+	 * are refused at their line */
+	static const struct { const char *line, *expect; } again[] = {
+		{"key4999 = again\n", ":5006: [c] key4999: given again (first at line 5005)"},
+		{"key0 = again\n", ":5006: [c] key0: given again (first at line 6)"},
+		{"[a]\nk = again\n", ":5007: [a] k: given again (first at line 2)"},
+	};
+	for (size_t i = 0; i < sizeof again / sizeof again[0]; i++) {
+		size_t u = used + (size_t)snprintf(big + used, cap - used, "%s", again[i].line);
+		p = file("big2.conf", big, u);
+		s = (struct seen){0};
+		cr_assert_eq(hav_ini_parse_file(p, on_key, &s, err, sizeof err), -EINVAL);
+		snprintf(want, sizeof want, "%s%s", p, again[i].expect);
+		cr_assert(!strncmp(err, want, strlen(want)), "\"%s\", want \"%s\"", err, want);
+	}
 	free(big);
 }

@@ -250,6 +250,9 @@ Test(valvemap, minus_zero_is_zero)
 
 	cr_assert_eq(hav_valvemap_linear(&m, -10, 1000, 0.001, 1, 0, 5, err, sizeof err), 0);
 	cr_assert(!signbit(hav_valvemap_clamp(&m, -0.0)));
+	/* a p_min_pa of -0 too */
+	cr_assert_eq(hav_valvemap_linear(&m, -0.0, 1000, 0.001, 1, 0, 5, err, sizeof err), 0);
+	cr_assert(!signbit(hav_valvemap_clamp(&m, -5.0)));
 }
 
 /* The nearest code or duty, halves away from zero (round, as havvalve(8) says), not to even */

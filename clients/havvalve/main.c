@@ -302,8 +302,8 @@ static int valve_apply(struct valve_run *r, int what)
 		valve_log(VALVE_ERR, "%s: %s", r->c->device_id, err);
 		return -1;
 	}
-	if (isfinite(r->f.pressure_pa))
-		snprintf(p, sizeof p, "%.0f Pa", r->f.pressure_pa);
+	if (isfinite(r->f.pressure_pa)) /* + 0.0: -0.3 Pa (p_min_pa < 0) is "0 Pa", not "-0" */
+		snprintf(p, sizeof p, "%.0f Pa", round(r->f.pressure_pa) + 0.0);
 	else
 		snprintf(p, sizeof p, "vent");
 	if (what == VALVE_TRANSITION)

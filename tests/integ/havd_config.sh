@@ -42,6 +42,12 @@ expect2 "a key given twice" "$T/twice.conf:6: [daemon] sim: given again (first a
 # topics, /var/lib/havd's dose)
 HAV_TOPIC_PREFIX='bad-prefix' expect2 "a bad \$HAV_TOPIC_PREFIX" '$HAV_TOPIC_PREFIX: topic_prefix: "bad-prefix" is not' "$T/good.conf"
 HAV_STATE_DIR="$(printf '/x%.0s' $(seq 300))" expect2 "a bad \$HAV_STATE_DIR" '$HAV_STATE_DIR: state_dir: ' "$T/good.conf"
+# ... but one the file or an option overrides is not used: no error (the precedence)
+printf '[daemon]\nsim = off\n[dds]\ntopic_prefix = site2_\n' >"$T/prefix.conf"
+HAV_TOPIC_PREFIX='bad-prefix' "$HAV_BIN/havd" --config "$T/prefix.conf" --check-config >/dev/null ||
+	fail "a bad \$HAV_TOPIC_PREFIX the file overrides refused"
+HAV_STATE_DIR="$(printf '/x%.0s' $(seq 300))" "$HAV_BIN/havd" --config "$T/good.conf" --state-dir "$T" \
+	--check-config >/dev/null || fail "a bad \$HAV_STATE_DIR --state-dir overrides refused"
 
 # --- SIGHUP: a bad file is one line, the running configuration kept, the main loop not held
 printf '[daemon]\nsim = off\nlog_level = info\n' >"$T/havd.conf"
