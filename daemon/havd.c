@@ -125,7 +125,8 @@ static void usage(FILE *f)
 		"  --live             one line per device per second on stdout (make run)\n"
 		"  --check-config     validate the configuration and exit\n"
 		"  --help             this text\n"
-		"Environment: HAV_CONFIG, HAV_STATE_DIR, HAV_RUNTIME_DIR, CYCLONEDDS_URI.\n"
+		"Environment: HAV_CONFIG, HAV_STATE_DIR, HAV_RUNTIME_DIR, HAV_TOPIC_PREFIX,\n"
+		"HAV_SCENARIO_DIR, CYCLONEDDS_URI.\n"
 		"Signals: TERM/INT stop (dose flushed), HUP reloads log level, dose and sim settings.\n");
 }
 
