@@ -12,6 +12,22 @@
 #include "inifile.h"
 
 /* One key of havd's file: the three a client takes, the rest are havd's own. */
+/* A runtime directory whole or not at all: one cut would name another directory (havd's
+ * [daemon] runtime_dir takes 1..255 characters). */
+static int runtime_dir_set(char dst[256], const char *v, const char *what, char *err,
+			   size_t errlen)
+{
+	char q[200];
+
+	if (!*v || strlen(v) > 255) {
+		snprintf(err, errlen, "%s: \"%s\" must be 1..255 characters", what,
+			 hav_cli_quote(v, q, sizeof q));
+		return -EINVAL;
+	}
+	memcpy(dst, v, strlen(v) + 1);
+	return 0;
+}
+
 static int on_key(void *user, const char *section, const char *name, const char *value,
 		  int line, char *err, size_t errlen)
 {
@@ -32,7 +48,9 @@ static int on_key(void *user, const char *section, const char *name, const char 
 		}
 		snprintf(c->topic_prefix, sizeof c->topic_prefix, "%s", value);
 	} else if (!strcmp(section, "daemon") && !strcmp(name, "runtime_dir")) {
-		snprintf(c->runtime_dir, sizeof c->runtime_dir, "%s", value);
+		if (runtime_dir_set(c->runtime_dir, value, "runtime_dir", err, errlen) < 0)
+			return -1;
+		c->env_runtime_bad = 0; /* the file's overrides the environment's */
 	}
 	return 0;
 }
@@ -57,17 +75,23 @@ int hav_client_topic_prefix_env(char prefix[HAV_TOPIC_PREFIX_MAX + 1], char *err
 
 int hav_client_config_load(hav_client_config *c, char *err, size_t errlen)
 {
+	char env_err[300];
 	const char *e;
 
 	memset(c, 0, sizeof *c);
 	c->dds_domain = -1;
 	snprintf(c->topic_prefix, sizeof c->topic_prefix, HAV_TOPIC_PREFIX_DEFAULT);
 	snprintf(c->runtime_dir, sizeof c->runtime_dir, "/run/havd");
-	if ((e = getenv("HAV_RUNTIME_DIR")) && *e)
-		snprintf(c->runtime_dir, sizeof c->runtime_dir, "%s", e);
+	if ((e = getenv("HAV_RUNTIME_DIR")) && *e &&
+	    runtime_dir_set(c->runtime_dir, e, "$HAV_RUNTIME_DIR", env_err, sizeof env_err) < 0)
+		c->env_runtime_bad = 1; /* an error unless $HAV_CONFIG's file sets it */
 	if (hav_client_topic_prefix_env(c->topic_prefix, err, errlen) < 0)
 		return -EINVAL;
-	if (!(e = getenv("HAV_CONFIG")) || !*e)
-		return 0;
-	return hav_ini_parse_file(e, on_key, c, err, errlen) < 0 ? -EINVAL : 0;
+	if ((e = getenv("HAV_CONFIG")) && *e && hav_ini_parse_file(e, on_key, c, err, errlen) < 0)
+		return -EINVAL;
+	if (c->env_runtime_bad) {
+		snprintf(err, errlen, "%s", env_err);
+		return -EINVAL;
+	}
+	return 0;
 }

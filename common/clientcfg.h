@@ -12,6 +12,7 @@ typedef struct hav_client_config {
 	long dds_domain;         /**< DDS domain 0..232, or -1 for Cyclone's default */
 	char topic_prefix[HAV_TOPIC_PREFIX_MAX + 1]; /**< topic name prefix (havtune/ids.h) */
 	char runtime_dir[256];   /**< havd's runtime directory (the producer socket's) */
+	int env_runtime_bad;     /**< $HAV_RUNTIME_DIR refused and not (yet) overridden */
 } hav_client_config;
 
 /**
@@ -19,9 +20,12 @@ typedef struct hav_client_config {
  * $HAV_TOPIC_PREFIX), then the file $HAV_CONFIG when set ([dds] domain, [dds] topic_prefix,
  * [daemon] runtime_dir; other keys are havd's and ignored here). Command-line options of
  * the client apply after this.
- * @param err  receives "FILE:LINE: key: problem", "FILE: cannot open" or "$HAV_TOPIC_PREFIX:
- *             ... is not ..." on failure
- * @return 0, or -EINVAL (bad file or value, a $HAV_TOPIC_PREFIX that is not a prefix; exit 2)
+ * A runtime directory is taken whole (1..255 characters) or refused, never cut: a
+ * $HAV_RUNTIME_DIR the file does not override, or the file's [daemon] runtime_dir.
+ * @param err  receives "FILE:LINE: key: problem", "FILE: cannot open", "$HAV_TOPIC_PREFIX:
+ *             ... is not ..." or "$HAV_RUNTIME_DIR: ... must be 1..255 characters"
+ * @return 0, or -EINVAL (bad file or value, a $HAV_TOPIC_PREFIX that is not a prefix, a
+ *         runtime directory too long; exit 2)
  */
 int hav_client_config_load(hav_client_config *c, char *err, size_t errlen);
 

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <criterion/criterion.h>
 
@@ -208,4 +209,45 @@ Test(clientcfg, a_bad_topic_prefix_in_the_environment_is_an_error)
 	unsetenv("HAV_TOPIC_PREFIX");
 	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), 0);
 	cr_assert_str_eq(c.topic_prefix, HAV_TOPIC_PREFIX_DEFAULT);
+}
+
+/* A runtime directory is taken whole or refused: one cut at the buffer would name another
+ * directory. A $HAV_RUNTIME_DIR the $HAV_CONFIG file overrides is not used. */
+Test(clientcfg, a_runtime_dir_too_long_is_refused_not_cut)
+{
+	hav_client_config c;
+	char err[512], longv[400], path[] = "/tmp/havclientcfg.XXXXXX";
+	memset(longv, 'r', sizeof longv - 1);
+	longv[0] = '/';
+	longv[sizeof longv - 1] = '\0';
+	unsetenv("HAV_CONFIG");
+	unsetenv("HAV_TOPIC_PREFIX");
+	setenv("HAV_RUNTIME_DIR", longv, 1);
+	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), -EINVAL);
+	cr_assert(strstr(err, "$HAV_RUNTIME_DIR: \"/rrr") == err &&
+		  strstr(err, "...\" must be 1..255 characters"), "%s", err);
+	/* the file's [daemon] runtime_dir overrides it */
+	int fd = mkstemp(path);
+	cr_assert(fd >= 0);
+	FILE *f = fdopen(fd, "w");
+	fputs("[daemon]\nruntime_dir = /tmp/rt\n", f);
+	fclose(f);
+	setenv("HAV_CONFIG", path, 1);
+	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), 0, "%s", err);
+	cr_assert_str_eq(c.runtime_dir, "/tmp/rt");
+	/* and an empty one in the file is refused at its line (a line cannot hold 256) */
+	f = fopen(path, "w");
+	fputs("[daemon]\nruntime_dir =\n", f);
+	fclose(f);
+	unsetenv("HAV_RUNTIME_DIR");
+	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), -EINVAL);
+	char want[128];
+	snprintf(want, sizeof want, "%s:2: runtime_dir: \"\" must be 1..255 characters", path);
+	cr_assert_str_eq(err, want);
+	unlink(path);
+	unsetenv("HAV_CONFIG");
+	setenv("HAV_RUNTIME_DIR", "/tmp/x", 1);
+	cr_assert_eq(hav_client_config_load(&c, err, sizeof err), 0, "%s", err);
+	cr_assert_str_eq(c.runtime_dir, "/tmp/x");
+	unsetenv("HAV_RUNTIME_DIR");
 }
