@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <criterion/criterion.h>
@@ -131,6 +132,18 @@ Test(scenario, missing_and_resolution)
 	hav_scenario_default(&s);
 	cr_assert_eq(hav_scenario_load("/nonexistent/x.ini", &s, err, sizeof err), -ENOENT);
 	cr_assert(strstr(err, "/nonexistent/x.ini: cannot open"), "%s", err);
+	/* a FIFO is refused at once, never waited on (fopen on one hung havsim) */
+	char fifo[] = "/tmp/hav_scn_fifo_XXXXXX";
+	cr_assert_not_null(mkdtemp(fifo));
+	char fpath[64];
+	snprintf(fpath, sizeof fpath, "%s/s.ini", fifo);
+	cr_assert_eq(mkfifo(fpath, 0600), 0);
+	alarm(10);
+	cr_assert_eq(hav_scenario_load(fpath, &s, err, sizeof err), -EINVAL);
+	alarm(0);
+	cr_assert(strstr(err, ": a FIFO, not a regular file"), "%s", err);
+	unlink(fpath);
+	rmdir(fifo);
 	cr_assert_eq(hav_scenario_resolve("no-such-scenario", NULL, path, sizeof path), -ENOENT);
 	cr_assert_eq(hav_scenario_resolve("", NULL, path, sizeof path), -ENOENT);
 	cr_assert_eq(hav_scenario_resolve(NULL, NULL, path, sizeof path), -ENOENT);
