@@ -254,9 +254,10 @@ static int partial_ok(const hav_fleet_partial *p)
 		return 0;
 	if (hav_day_parse(p->day, &t) < 0)
 		return 0;
-	return nonneg(p->ahv) && nonneg(p->trigger_s) && nonneg(p->a8) && nonneg(p->points) &&
+	/* its A(8) and points as its a_hv and time give them: a forged A(8) lowered a dose */
+	return hav_exposure_consistent(p->ahv, p->trigger_s, p->a8, p->points) &&
 	       nonneg(p->excluded_s) && nonneg(p->overload_s) && nonneg(p->run_ahv) &&
-	       p->trigger_s <= 86400 * 1.05 && p->excluded_s <= 86400 * 1.05 &&
+	       p->run_ahv <= HAV_EXPOSURE_AHV_MAX && p->excluded_s <= 86400 * 1.05 &&
 	       p->overload_s <= p->excluded_s * (1 + 1e-9) + 1e-9 &&
 	       (p->active == 0 || p->active == 1) && p->calib_time_s >= 0 &&
 	       p->calib_time_s <= (int64_t)UINT32_MAX &&
@@ -752,7 +753,21 @@ static int alert_ok(const hav_fleet_alert *a)
 		return 0;
 	if (a->operator_id[0] ? !hav_device_id_valid(a->operator_id) : !hav_device_id_valid(a->device_id))
 		return 0;
-	return 1;
+	/* what this instance would raise itself (alert_fill): a threshold alert is a person's
+	 * (never cleared, its value the A(8) that reached the threshold), the others a tool's,
+	 * and the id is kind/subject/day. A forged "elv ... cleared", or an id of one kind
+	 * carrying another, held ahead of a person's crossing, kept the real alert from ever
+	 * being raised (an audit) and was republished as this instance's own */
+	int person = !strcmp(a->kind, "approaching_eav") || !strcmp(a->kind, "eav") ||
+		     !strcmp(a->kind, "elv");
+	char id[sizeof a->alert_id];
+	if (person != (a->operator_id[0] != 0) || (person && a->device_id[0]) ||
+	    (person && (a->state == HAV_ALERT_CLEARED || !(a->value >= a->threshold) ||
+			!(a->threshold > 0))))
+		return 0;
+	snprintf(id, sizeof id, "%s/%s/%s", a->kind, person ? a->operator_id : a->device_id,
+		 a->day);
+	return !strcmp(id, a->alert_id);
 }
 
 int hav_fleet_adopt(hav_fleet *f, const hav_fleet_alert *a)

@@ -838,15 +838,20 @@ static int partial_ok(const hav_records_partial *p)
 	    !memchr(p->day, 0, sizeof p->day) || !hav_records_day_valid(p->day) ||
 	    !word_ok(p->trigger, sizeof p->trigger) || p->n_flags > HAV_RECORDS_FLAGS)
 		return 0;
-	for (int i = 0; i < 3; i++)
+	double s2 = 0;
+	for (int i = 0; i < 3; i++) {
 		if (!finite_nonneg(p->ahw[i]))
 			return 0;
+		s2 += p->ahw[i] * p->ahw[i];
+	}
 	for (unsigned i = 0; i < p->n_flags; i++)
 		if (!finite_nonneg(p->flag_s[i]))
 			return 0;
-	return finite_nonneg(p->ahv) && finite_nonneg(p->trigger_s) && finite_nonneg(p->a8) &&
-	       finite_nonneg(p->points) && finite_nonneg(p->excluded_s) &&
-	       finite_nonneg(p->idle_s) && p->trigger_s <= 86400 * 1.05 &&
+	/* the day's figures as ISO 5349-1 computes them from one another (a_hv the root sum of
+	 * its axes'): a forged A(8) would be recorded, and sealed, against its own a_hv */
+	return hav_exposure_consistent(p->ahv, p->trigger_s, p->a8, p->points) &&
+	       fabs(sqrt(s2) - p->ahv) <= 1e-6 * p->ahv + 1e-9 && finite_nonneg(p->excluded_s) &&
+	       finite_nonneg(p->idle_s) &&
 	       (isnan(p->declared_ahv) || finite_nonneg(p->declared_ahv)) &&
 	       (isnan(p->declared_a8) || finite_nonneg(p->declared_a8)) && p->calib_time_s >= 0 &&
 	       (isnan(p->calib_deviation_pct) || isfinite(p->calib_deviation_pct));

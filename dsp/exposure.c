@@ -189,6 +189,20 @@ double hav_points(double a8)
 	return 100.0 * (a8 / HAV_EAV) * (a8 / HAV_EAV);
 }
 
+static int close_to(double v, double want)
+{
+	return fabs(v - want) <= 1e-6 * fabs(want) + 1e-9;
+}
+
+int hav_exposure_consistent(double ahv, double trigger_s, double a8, double points)
+{
+	if (!(isfinite(ahv) && ahv >= 0 && ahv <= HAV_EXPOSURE_AHV_MAX) ||
+	    !(isfinite(trigger_s) && trigger_s >= 0 && trigger_s <= 86400 * 1.05) ||
+	    !(isfinite(a8) && a8 >= 0) || !(isfinite(points) && points >= 0))
+		return 0;
+	return close_to(a8, hav_a8(ahv, trigger_s)) && close_to(points, hav_points(a8));
+}
+
 double hav_time_to_limit(double ahv, double limit)
 {
 	return ahv > 0 ? HAV_T0_S * (limit / ahv) * (limit / ahv) : INFINITY;

@@ -77,6 +77,19 @@ double hav_a8_combine(const double *ahv, const double *t_s, size_t n);
 double hav_a8_from_energy(double energy);
 /** HSE exposure points 100 (A(8)/2.5)^2. */
 double hav_points(double a8);
+/** Largest a_hv a day's figures may hold: sqrt(3) x the validity stage's bound on a sample
+ *  (HAV_VALIDITY_ABS_MAX, 1e6 m/s^2), the Wh weighting's gain being at most 1, rounded up. */
+#define HAV_EXPOSURE_AHV_MAX 2.0e6
+/**
+ * Whether a day's figures agree as ISO 5349-1 computes them: A(8) = a_hv sqrt(T/T0) (eq. 2)
+ * and points = 100 (A(8)/2.5)^2, each to 1e-6 of its value (1e-9 absolute), a_hv within
+ * 0..HAV_EXPOSURE_AHV_MAX and T within 0..1.05 days, all finite. What havd publishes always
+ * agrees (dsp/partial: both from the same energy); a received day that does not (a forged or
+ * corrupt partial whose A(8) would lower or raise a person's dose against its own a_hv and
+ * time) is refused by havfleet and the record store.
+ * @return 1 or 0
+ */
+int hav_exposure_consistent(double ahv, double trigger_s, double a8, double points);
 /** Time for a_hv to reach a daily A(8) limit (EAV or ELV): T0 (limit/ahv)^2, s; inf if 0. */
 double hav_time_to_limit(double ahv, double limit);
 /** ISO 5349-1 Annex C: years to 10 % finger blanching Dy = 31.8 A(8)^-1.06; inf if 0. */

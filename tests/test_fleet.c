@@ -40,6 +40,14 @@ static hav_fleet_partial part(const char *dev, const char *op, const char *day, 
 	return p;
 }
 
+/* p's trigger time moved on, its A(8) and points with it (a partial as havd publishes it) */
+static void retime(hav_fleet_partial *p, double t)
+{
+	p->trigger_s = t;
+	p->a8 = hav_a8(p->ahv, t);
+	p->points = hav_points(p->a8);
+}
+
 static int drain_alerts(hav_fleet *f, hav_fleet_alert *out, int max)
 {
 	int n = 0;
@@ -160,17 +168,17 @@ Test(fleet, device_alerts_raise_and_clear_with_hysteresis)
 	p.excluded_s = 10; /* 1/5 excluded, but only 50 s of trigger time: too early to say */
 	cr_assert_eq(hav_fleet_put(f, &p), 1);
 	cr_assert_eq(drain_alerts(f, al, 4), 0);
-	p.trigger_s = 55; p.ts_ns = 2;
+	retime(&p, 55); p.ts_ns = 2;
 	cr_assert_eq(hav_fleet_put(f, &p), 1);
 	cr_assert_eq(drain_alerts(f, al, 4), 1);
 	cr_assert_str_eq(al[0].alert_id, "excluded_time/d1/2026-12-17");
 	HAV_CHECK_REL(al[0].value, 10.0 / 65.0, 1e-12);
 	/* 9 % is below 10 % but above 8 %: stays raised */
-	p.trigger_s = 101; p.ts_ns = 3;
+	retime(&p, 101); p.ts_ns = 3;
 	cr_assert_eq(hav_fleet_put(f, &p), 1);
 	cr_assert_eq(drain_alerts(f, al, 4), 0);
 	/* 5 %: cleared */
-	p.trigger_s = 190; p.ts_ns = 4;
+	retime(&p, 190); p.ts_ns = 4;
 	cr_assert_eq(hav_fleet_put(f, &p), 1);
 	cr_assert_eq(drain_alerts(f, al, 4), 1);
 	cr_assert_eq(al[0].state, HAV_ALERT_CLEARED);
@@ -258,7 +266,7 @@ Test(fleet, a_missing_or_stale_calibration_check_raises_where_one_is_required)
 	cr_assert_eq(al[0].state, HAV_ALERT_CLEARED);
 	/* the same check 25 h later, the tool used again: stale, raised again */
 	p.ts_ns = AT_H(24.5);
-	p.trigger_s = 6;
+	retime(&p, 6);
 	cr_assert_eq(hav_fleet_put(f, &p), 1);
 	cr_assert_eq(drain_alerts(f, al, 4), 1);
 	cr_assert_eq(al[0].state, HAV_ALERT_RAISED);
@@ -417,6 +425,18 @@ Test(fleet, hostile_partials_are_refused)
 	p = ok; p.a8 = -1;                          cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.points = INFINITY;                cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.trigger_s = 1e12;                 cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	/* figures that do not agree (ISO 5349-1 eq. 2, the points) or beyond a sensor's: a
+	 * forged A(8) lowered a person's dose against its own a_hv and time (an audit) */
+	p = ok; p.a8 = 0.1;                         cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.a8 *= 1.00001; p.points = hav_points(p.a8);
+	cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.points *= 0.5;                    cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.trigger_s = 6000;                 cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.ahv = 1e200; retime(&p, p.trigger_s);
+	cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.run_ahv = 1e300;                  cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
+	p = ok; p.a8 *= 1.0000001; p.points = hav_points(p.a8); /* rounding: within 1e-6 */
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
 	p = ok; p.overload_s = 5; p.excluded_s = 1; cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.active = 2;                       cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
 	p = ok; p.calib_time_s = -1;                cr_assert_eq(hav_fleet_put(f, &p), -EINVAL);
@@ -499,4 +519,50 @@ Test(fleet, old_days_are_forgotten)
 	cr_assert_eq(hav_fleet_operator_get(f, "op-1", "2026-12-15", &o), 0);
 	HAV_CHECK_REL(o.a8, hav_a8(1.0, 120), 1e-12);
 	hav_fleet_destroy(f);
+}
+
+/* Alerts another instance would not have raised are not adopted (an audit): a threshold
+ * alert cleared, an id of one kind carrying another, a person's alert naming a tool, one
+ * whose value is below its threshold. Held ahead of the crossing, each kept the real alert
+ * from being raised and was republished as this instance's own. */
+Test(fleet, forged_alerts_are_not_adopted)
+{
+	hav_fleet *a = mk(), *b = mk();
+	hav_fleet_alert al[8], x, y;
+	hav_fleet_partial p = part("d1", "op-2", "2026-12-17", 10.0, 14400, 5);
+
+	/* real ones, from an instance that saw the crossing */
+	cr_assert_eq(hav_fleet_put(a, &p), 1);
+	cr_assert_eq(drain_alerts(a, al, 8), 3);
+	cr_assert_str_eq(al[2].alert_id, "elv/op-2/2026-12-17");
+	x = al[2];
+	x.state = HAV_ALERT_CLEARED;
+	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "a threshold alert is never cleared");
+	x = al[0];
+	snprintf(x.kind, sizeof x.kind, "fault");
+	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "the id is not the kind's");
+	x = al[1];
+	snprintf(x.device_id, sizeof x.device_id, "d1");
+	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "a person's alert names no tool");
+	x = al[1];
+	x.value = x.threshold * 0.5;
+	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "raised below its threshold");
+	x = al[1];
+	snprintf(x.alert_id, sizeof x.alert_id, "eav/op-3/2026-12-17");
+	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "the id names another person");
+	/* a tool's alert under a person's id */
+	cr_assert_eq(hav_fleet_fault(a, "d1", "2026-12-17", 1, 10), 0);
+	cr_assert_eq(drain_alerts(a, &y, 1), 1);
+	x = y;
+	snprintf(x.operator_id, sizeof x.operator_id, "op-2");
+	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "a tool's alert names no person");
+	/* nothing forged was held: b raises its own on the crossing, and adopts the real ones */
+	cr_assert_eq(hav_fleet_put(b, &p), 1);
+	cr_assert_eq(drain_alerts(b, al + 3, 5), 3);
+	cr_assert_eq(al[5].state, HAV_ALERT_RAISED);
+	cr_assert_str_eq(al[5].alert_id, "elv/op-2/2026-12-17");
+	cr_assert_geq(hav_fleet_adopt(b, &y), 0);
+	cr_assert_geq(hav_fleet_adopt(b, &al[1]), 0);
+	hav_fleet_destroy(a);
+	hav_fleet_destroy(b);
 }

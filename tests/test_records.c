@@ -339,6 +339,20 @@ Test(records, refuses_implausible_partials)
 	b = p;
 	snprintf(b.trigger, sizeof b.trigger, "L\x1b[2J");
 	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	/* figures that do not agree with one another: an A(8) against its a_hv and time (an
+	 * audit lowered a sealed day's so), points against the A(8), a_hv against its axes,
+	 * and values beyond a sensor's */
+	b = p;
+	b.a8 = 0.1;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = p;
+	b.points = hav_points(b.a8) * 2;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = p;
+	b.ahw[2] *= 0.5;
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
+	b = part("drill-a", "op-1", "2026-12-17", 1e200, 100);
+	cr_assert_eq(hav_records_put(r, &b), -EINVAL);
 	cr_assert_eq(hav_records_pending(r), 0);
 	hav_records_close(r);
 }
