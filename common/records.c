@@ -42,6 +42,7 @@ struct hav_records {
 	sqlite3 *db;
 	char path[512];
 	int version;
+	int was_empty;          /* an existing empty file made into a store at this open */
 	EVP_PKEY *key;
 	hav_records_partial *pend;
 	size_t n_pend, cap_pend;
@@ -546,6 +547,9 @@ hav_records *hav_records_open(const char *path, int flags, char *err, size_t err
 			return r;
 		goto fail;
 	}
+	/* an existing file without a schema becomes a store, but says so (hav_records_was_empty):
+	 * a store truncated to nothing was made anew at start, every record gone unsaid */
+	r->was_empty = exists && r->version == 0;
 	if ((rc = exec(r->db, "PRAGMA journal_mode = WAL")) < 0 ||
 	    (rc = exec(r->db, "PRAGMA synchronous = NORMAL")) < 0) {
 		rc = say(err, errlen, rc, "%s: %s", path, emsg(r->db));
@@ -584,6 +588,11 @@ int hav_records_is_copy(const hav_records *r)
 int hav_records_version(const hav_records *r)
 {
 	return r ? r->version : -EINVAL;
+}
+
+int hav_records_was_empty(const hav_records *r)
+{
+	return r && r->was_empty;
 }
 
 int hav_records_set_key(hav_records *r, const char *pem_path, char *err, size_t errlen)

@@ -81,6 +81,10 @@ int hav_records_is_copy(const hav_records *r);
 /** The schema version of an open store (HAV_RECORDS_SCHEMA once open). */
 int hav_records_version(const hav_records *r);
 
+/** 1 when this open found the file there but empty (no schema) and made a store of it: a
+ *  store truncated to nothing is made anew, so havfleet says so as an ALERT line. */
+int hav_records_was_empty(const hav_records *r);
+
 /**
  * Load the site's Ed25519 private key (PEM, PKCS#8) that signs every seal from now on. The
  * file must be a regular file, not a link, of at most 64 KiB.

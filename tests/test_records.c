@@ -239,6 +239,15 @@ Test(records, refuses_a_newer_schema_and_other_files)
 	cr_assert(strstr(err, "zero.db: not a havfleet store (an empty file"), "%s", err);
 	r = hav_records_open(at("zero.db"), 0, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_was_empty(r), 1, "said: a store truncated is made anew");
+	hav_records_close(r);
+	r = hav_records_open(at("zero.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_was_empty(r), 0, "a store now");
+	hav_records_close(r);
+	r = hav_records_open(at("fresh.db"), HAV_RECORDS_CREATE, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_was_empty(r), 0, "a file made is not one found empty");
 	hav_records_close(r);
 }
 

@@ -133,6 +133,11 @@ int main(int argc, char **argv)
 		}
 		fleet_log("record store %s (schema %d)%s", store, hav_records_version(rec),
 			  o.signing_key[0] ? ", seals signed" : "");
+		/* made from a file that was there, empty: a store truncated, its records gone */
+		if (hav_records_was_empty(rec))
+			fleet_log("ALERT record store %s: the file was there but empty, made a new "
+				  "store (a store truncated or replaced? its records are not in it)",
+				  store);
 	} else {
 		fleet_log("no record store ([store] enabled = %s, no state directory)",
 			  o.store_enabled ? "auto" : "false");

@@ -89,6 +89,12 @@ conf l "$T/link.db"
 expect 2 "a link as the store" "link.db: a symbolic link" --config "$T/l.conf" --duration 1
 printf '[store]\nenabled = true\npath = %s\nsigning_key = %s\n' "$T/k.db" "$T/site.pub" >"$T/k.conf"
 expect 2 "a public key to sign with" "site.pub: not a PEM private" --config "$T/k.conf" --duration 1
+# an empty file where the store is (a store truncated): made a store, with an ALERT line
+: >"$T/trunc.db"
+conf t "$T/trunc.db"
+"$FLEET" --config "$T/t.conf" --duration 1 2>"$T/ft.log" || fail "a truncated store: $(cat "$T/ft.log")"
+grep -qF "ALERT record store $T/trunc.db: the file was there but empty, made a new store" "$T/ft.log" ||
+	fail "a truncated store made anew without an ALERT: $(cat "$T/ft.log")"
 
 # --- two instances, one killed and restarted; the same rows ---
 "$FLEET" --config "$T/a.conf" --duration 30 2>"$T/fa.log" &
