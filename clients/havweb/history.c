@@ -78,8 +78,13 @@ static int store_of(const web_history *h, hav_records **r, char *err, size_t err
 		return -ENOENT;
 	}
 	*r = hav_records_open(h->path, HAV_RECORDS_READONLY, err, errlen);
-	if (!*r)
-		return errno == ENOENT ? -ENOENT : -EIO;
+	if (!*r) {
+		if (errno != ENOENT)
+			return -EIO; /* its words (the path) for the log: do_history */
+		/* not the store's path: anyone reads the history (an audit) */
+		snprintf(err, errlen, "no record store yet (havfleet has not made it)");
+		return -ENOENT;
+	}
 	return 0;
 }
 

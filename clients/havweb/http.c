@@ -18,6 +18,7 @@
 
 #include <pthread.h>
 #include <poll.h>
+#include <stdatomic.h>
 #include <time.h>
 
 #include <microhttpd.h>
@@ -841,6 +842,19 @@ static const char *day_arg(struct MHD_Connection *c, const char *name)
 
 enum hist_kind { HIST_JSON, HIST_CSV, HIST_PDF };
 
+/* A store that cannot be read: its path and SQLite's words go to the log (at most once a
+ * minute: anyone may ask), the client gets a fixed line (an audit: they named the file). */
+static enum MHD_Result history_unavailable(struct MHD_Connection *c, const char *err)
+{
+	static _Atomic long said = -60;
+	long now = (long)time(NULL), was = atomic_load(&said);
+
+	if (now - was >= 60 && atomic_compare_exchange_strong(&said, &was, now))
+		web_log("history: %s", err);
+	return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
+			"the record store cannot be read now (havweb's log says why)");
+}
+
 /* GET /api/history, /api/history.csv and /api/history.pdf ?operator=ID&from=DAY&to=DAY. */
 static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 				  enum hist_kind kind)
@@ -857,6 +871,8 @@ static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 	if (kind == HIST_PDF) {
 		/* havfleet report's assessment of the days (common/report.h), one page a day */
 		rc = web_history_pdf(h->hist, op, from, to, &buf, &len, err, sizeof err);
+		if (rc < 0 && rc != -ENOENT && rc != -EINVAL && rc != -EBUSY)
+			return history_unavailable(c, err);
 		if (rc < 0)
 			return send_err(c, rc == -ENOENT ? MHD_HTTP_NOT_FOUND
 				       : rc == -EINVAL ? MHD_HTTP_BAD_REQUEST
@@ -871,8 +887,9 @@ static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 		if (rc < 0) {
 			free(buf);
 			return rc == -ENOMEM ? MHD_NO
-			       : send_err(c, rc == -EINVAL ? MHD_HTTP_BAD_REQUEST
-					     : MHD_HTTP_SERVICE_UNAVAILABLE, err);
+			       : rc == -EINVAL ? send_err(c, MHD_HTTP_BAD_REQUEST, err)
+			       : rc == -ENOENT ? send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE, err)
+			       : history_unavailable(c, err);
 		}
 	}
 	if (kind == HIST_JSON)
@@ -892,6 +909,18 @@ static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 	mr = MHD_queue_response(c, MHD_HTTP_OK, r);
 	MHD_destroy_response(r);
 	return mr;
+}
+
+/* HEAD /api/history.pdf: what a GET would refuse as a bad request is refused (it said 200 to
+ * any arguments); nothing is drawn. */
+static enum MHD_Result head_history_pdf(struct MHD_Connection *c)
+{
+	const char *op = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "operator");
+	char err[400];
+
+	if (web_history_args(op, day_arg(c, "from"), day_arg(c, "to"), err, sizeof err) < 0)
+		return send_err(c, MHD_HTTP_BAD_REQUEST, err);
+	return send_text(c, MHD_HTTP_OK, "");
 }
 
 /* ---- routing --------------------------------------------------------------------------- */
@@ -1011,8 +1040,9 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	if (!strcmp(url, "/api/history.csv"))
 		return do_history(h, c, HIST_CSV);
 	if (!strcmp(url, "/api/history.pdf"))
-		/* a HEAD of the report draws nothing: 200, without the report's own headers */
-		return head ? send_text(c, MHD_HTTP_OK, "") : do_history(h, c, HIST_PDF);
+		/* a HEAD of the report draws nothing: its arguments checked as a GET's (400), then
+		 * 200 without the report's own headers */
+		return head ? head_history_pdf(c) : do_history(h, c, HIST_PDF);
 	return send_text(c, MHD_HTTP_NOT_FOUND, "not found\n");
 }
 

@@ -195,11 +195,22 @@ for day, a8 in db.execute("SELECT day, a8 FROM operator_day o WHERE operator_id 
                           "o.operator_id)"):
     check(day in text and ("A(8) = %.2f" % a8) in text, "the report: %s A(8) %.2f" % (day, a8))
 check(text.count("\f") >= 2, "a page a day")
+# a HEAD of the report: its arguments checked as a GET's, nothing drawn
+def head(path):
+    try:
+        r = urllib.request.urlopen(urllib.request.Request(BASE + path, method="HEAD"), timeout=30)
+        return r.status
+    except urllib.error.HTTPError as e:
+        return e.code
+check(head("/api/history.pdf?operator=../../x") == 400, "HEAD of a report of a bad operator: 400")
+check(head("/api/history.pdf?operator=alice&from=2026-13-01") == 400, "HEAD, a bad day: 400")
+check(head("/api/history.pdf?operator=alice") == 200, "HEAD of a report: 200")
 st, h, body = get("/api/history.pdf?operator=carol")
 check(st == 404 and "no day of operator carol" in json.loads(body)["error"], "nobody's days: 404 " + body.strip())
 # --- no store ---
 st, h, body = get("/api/history?operator=alice", "http://127.0.0.1:%s" % port2)
-check(st == 503 and "no such file" in json.loads(body)["error"], "no file yet: 503 " + body.strip())
+check(st == 503 and json.loads(body)["error"] == "no record store yet (havfleet has not made it)",
+      "no file yet: 503, the store's path not told " + body.strip())
 st, h, body = get("/api/history.csv?operator=alice", "http://127.0.0.1:%s" % port3)
 check(st == 503 and "none" in json.loads(body)["error"], "[store] path = none: 503 " + body.strip())
 # --- reading is open, writing is not ---
@@ -274,6 +285,9 @@ PY
 			echo "ok: havweb as another user in the group reads the store (read-only WAL): $(head -c 80 "$T/ph-$who.json")"
 		else
 			[ "$code" = 503 ] || fail "havweb outside the group: $code $(cat "$T/ph-$who.json")"
+			# the store's path to the log, not to the client
+			! grep -qF "$P/records.db" "$T/ph-$who.json" && grep -qF "history: $P/records.db" "$T/pweb-$who.log" ||
+				fail "the store's path: told the client or not logged: $(cat "$T/ph-$who.json" "$T/pweb-$who.log")"
 			echo "ok: havweb outside the group is refused: $code $(cat "$T/ph-$who.json")"
 		fi
 	done
