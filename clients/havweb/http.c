@@ -42,6 +42,9 @@
 #define SESSIONS_PER_USER 8
 #define MAX_BODY 4096
 #define LOGIN_FAIL_DELAY_S 1
+/* Names whose failed logins are counted, and the longest wait after them, s */
+#define LOGIN_FAIL_NAMES 256
+#define LOGIN_FAIL_MAX_WAIT_S 300
 #define COOKIE "havweb_session"
 #define TOKEN_BYTES 32
 /* How long /api/ack waits for havfleet's Alert sample that says "acknowledged". */
@@ -68,6 +71,12 @@ struct web_http {
 	pthread_mutex_t mu;               /* the sessions */
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
+	struct login_fails {              /* failed logins by name (under mu): login_throttled */
+		char name[WEB_USER_NAME_MAX + 1];
+		int fails;                /* in a row */
+		int busy;                 /* a request checks its password now */
+		double until;             /* CLOCK_MONOTONIC s: no password checked before */
+	} lf[LOGIN_FAIL_NAMES];
 	pthread_mutex_t smu;              /* the event streams open: */
 	struct stream_client {
 		unsigned char key[9];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
@@ -585,6 +594,65 @@ static enum MHD_Result send_cookie(struct web_http *h, struct MHD_Connection *c,
 	return rc;
 }
 
+/* Failed logins of a name in a row make it wait 1, 2, 4 ... up to 300 s before its password is
+ * checked again, and one name's password is checked by one request at a time (an audit: the
+ * second a failure costs was per connection, so parallel guesses ran at the hash's speed, ~8
+ * a second). Unknown names count the same (nothing tells them apart); a name quiet for an
+ * hour is forgotten; the table keeps the 256 most recent. login_begin: 0 (go on, the name
+ * claimed) or the seconds to wait; login_end: the claim released, a failure counted, a
+ * success forgetting the name. Under h->mu. */
+static struct login_fails *login_entry(struct web_http *h, const char *name)
+{
+	struct login_fails *e = NULL, *old = NULL;
+	double now = mono_s();
+
+	for (int i = 0; i < LOGIN_FAIL_NAMES; i++) {
+		struct login_fails *x = &h->lf[i];
+		if (x->name[0] && !x->busy && x->until + 3600 < now)
+			x->name[0] = '\0';
+		if (x->name[0] && !strcmp(x->name, name))
+			return x;
+		if (!e && !x->name[0])
+			e = x;
+		if (!x->busy && (!old || x->until < old->until))
+			old = x;
+	}
+	if (!(e = e ? e : old))
+		return NULL; /* 256 logins of 256 names at once */
+	memset(e, 0, sizeof *e);
+	snprintf(e->name, sizeof e->name, "%s", name);
+	return e;
+}
+
+static double login_begin(struct web_http *h, const char *name)
+{
+	double wait = 1;
+
+	pthread_mutex_lock(&h->mu);
+	struct login_fails *e = login_entry(h, name);
+	if (e && !e->busy && (wait = e->until - mono_s()) <= 0) {
+		e->busy = 1;
+		wait = 0;
+	}
+	pthread_mutex_unlock(&h->mu);
+	return wait > 0 ? wait : e ? 0 : 1;
+}
+
+static void login_end(struct web_http *h, const char *name, int ok)
+{
+	pthread_mutex_lock(&h->mu);
+	struct login_fails *e = login_entry(h, name);
+	if (e && ok) {
+		memset(e, 0, sizeof *e);
+	} else if (e) {
+		double wait = e->fails < 9 ? (double)(1 << e->fails) : LOGIN_FAIL_MAX_WAIT_S;
+		e->busy = 0;
+		e->fails++;
+		e->until = mono_s() + (wait < LOGIN_FAIL_MAX_WAIT_S ? wait : LOGIN_FAIL_MAX_WAIT_S);
+	}
+	pthread_mutex_unlock(&h->mu);
+}
+
 static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, const char *body)
 {
 	char user[WEB_USER_NAME_MAX + 2], pw[WEB_PASSWORD_MAX + 2], ip[INET6_ADDRSTRLEN],
@@ -601,8 +669,17 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 		return send_err(c, MHD_HTTP_BAD_REQUEST, fu != 1 ? "user: expected a name"
 							       : "password: expected one");
 	}
+	double wait = login_begin(h, user);
+	if (wait > 0) {
+		char why[160];
+		sodium_memzero(pw, sizeof pw);
+		snprintf(why, sizeof why, "too many failed logins of this name: try again in %.0f s",
+			 wait + 0.5);
+		return send_err(c, MHD_HTTP_TOO_MANY_REQUESTS, why);
+	}
 	role = web_users_check(h->users, user, pw);
 	sodium_memzero(pw, sizeof pw);
+	login_end(h, user, role != 0);
 	if (!role) {
 		(void)hav_device_id_escape(q, sizeof q, user, SIZE_MAX);
 		web_log("login refused for \"%s\" from %s", q, peer(c, ip, sizeof ip));

@@ -119,6 +119,7 @@ done
 [ -n "$alert" ] || fail "no raised EAV alert of alice: $(cat "$T/alerts.json") $(tail -5 "$T/fleet.log")"
 echo "alice's EAV alert: $alert"
 
+printf 'tim-pass\n' | "$WEB" passwd --users "$U" tim viewer >/dev/null || fail "passwd tim"
 printf '[http]\nusers = %s\nmax_sessions = 16\n' "$U" >"$T/web.conf"
 "$WEB" --config "$T/web.conf" --listen 127.0.0.1:0 --duration 80 2>"$T/web.log" &
 port=$(havweb_port "$T/web.log" "" http 127.0.0.1)
@@ -194,6 +195,29 @@ check(st == 401 and dt >= 0.9, "a wrong password is 401 after %.2f s" % dt)
 check(not anon.jar, "no cookie after a failed login")
 st, _, _ = anon.login("nobody", "guess-Xq7")
 check(st == 401, "an unknown user is 401")
+
+# guesses in parallel against one name wait for one another: after a failure the name waits
+# 1, 2, 4 ... s before its password is checked again (429), an unknown name the same; the
+# right password is refused within the wait and taken after it
+import concurrent.futures
+t0 = time.monotonic()
+with concurrent.futures.ThreadPoolExecutor(12) as ex:
+    codes = list(ex.map(lambda i: Client(base).login("tim", "guess-%d" % i)[0], range(12)))
+check(codes.count(401) <= 3 and codes.count(429) >= 9 and set(codes) <= {401, 429},
+      "12 guesses of tim at once: %d checked, the others 429 (%.1f s)" % (codes.count(401),
+                                                                         time.monotonic() - t0))
+time.sleep(1.2)
+st, _, _ = Client(base).login("tim", "guess-again")  # the second failure: 2 s, 1 s of it slept
+check(st == 401, "a guess after the wait is checked: %d" % st)
+st, _, d = Client(base).login("tim", "tim-pass")
+check(st == 429 and "too many failed logins of this name: try again in" in d["error"],
+      "the right password within the wait: 429 (%r)" % d)
+with concurrent.futures.ThreadPoolExecutor(6) as ex:
+    codes = list(ex.map(lambda i: Client(base).login("nobody-%d" % (i % 2), "g%d" % i)[0], range(6)))
+check(codes.count(429) >= 2 and codes.count(401) <= 4, "an unknown name waits the same: %r" % codes)
+time.sleep(1.5)
+st, _, d = Client(base).login("tim", "tim-pass")
+check(st == 200 and d["user"] == "tim", "the right password after the wait (%d %r)" % (st, d))
 
 # a login forged from another site's page (its Origin) is refused, the right one is not
 st, _, d = anon.req("POST", "/login", {"user": "vic", "password": "vic-pass"},
