@@ -584,7 +584,14 @@ static int store(hav_fleet *f, const hav_fleet_partial *p, int *op, int *dv)
 	make_key(key, p->device_id, p->operator_id, p->day);
 	i = map_find(f, &f->m_parts, M_PART, key);
 	if (i >= 0) {
-		int changed = !same_partial(&f->parts[i].p, p);
+		const hav_fleet_partial *h = &f->parts[i].p;
+		/* a partial is cumulative: its trigger time and A(8) never go back. One below
+		 * the held (forged, replayed, a daemon that lost its state) would erase a
+		 * person's measured dose (an audit) */
+		if (p->trigger_s < h->trigger_s * (1 - 1e-9) - 1e-9 ||
+		    p->a8 < h->a8 * (1 - 1e-9) - 1e-12)
+			return -ESTALE;
+		int changed = !same_partial(h, p);
 		f->parts[i].p = *p;
 		*op = f->parts[i].op;
 		*dv = f->parts[i].dev;

@@ -101,9 +101,11 @@ void hav_fleet_destroy(hav_fleet *f);
  * threshold and device alerts evaluated. The tool's calibration check is the newest any of
  * its partials of the day has carried (a partial without one, as after a havd restart,
  * does not forget it).
+ * A partial is cumulative: one whose trigger time or A(8) is below the held one's is refused
+ * (forged, replayed, or a daemon that lost its state: it would erase a measured dose).
  * @return 1 stored (changed), 0 the same as held, -EINVAL (bad values: ids, day, numbers),
- *         -ENOSPC (max_partials, or a person with HAV_FLEET_TOOLS tools, or a tool with
- *         HAV_FLEET_HOLDERS people that day), -ENOMEM
+ *         -ESTALE (below the held one), -ENOSPC (max_partials, or a person with
+ *         HAV_FLEET_TOOLS tools, or a tool with HAV_FLEET_HOLDERS people that day), -ENOMEM
  */
 int hav_fleet_put(hav_fleet *f, const hav_fleet_partial *p);
 

@@ -51,6 +51,8 @@ struct hav_records {
 	size_t closed;          /* partials dropped at a flush: their day is closed (a prune moved
 				 * its rows: closed_day) */
 	char closed_last[160];  /* the last of them, DAY/OPERATOR/DEVICE */
+	size_t lower;           /* partials dropped at a flush: below the row they would replace */
+	char lower_last[160];   /* the last of them, DAY/OPERATOR/DEVICE */
 	sqlite3_stmt *enc_st[2]; /* encode_row's query of each table, prepared at its first use */
 	int copy;                /* an older store read into memory (migrate_copy): a snapshot */
 };
@@ -1104,7 +1106,7 @@ static int write_partial(hav_records *r, struct stmts *s, const hav_records_part
 	uint8_t a[2048], b[2048];
 	struct enc ea = {a, sizeof a, 0}, eb = {b, sizeof b, 0};
 	int64_t id = 0, amend = -1;
-	int sealed = 0, rc, same = 0;
+	int sealed = 0, rc, same = 0, lower = 0;
 	sqlite3_stmt *ins = s->dev_ins;
 
 	sqlite3_bind_text(s->dev_get, 1, p->day, -1, SQLITE_TRANSIENT);
@@ -1122,12 +1124,21 @@ static int write_partial(hav_records *r, struct stmts *s, const hav_records_part
 		enc_partial_content(&eb, p);
 		enc_partial_3(&eb, p);
 		same = ea.len == eb.len && ea.len <= sizeof a && !memcmp(a, b, ea.len);
+		/* a partial is cumulative: its trigger time and A(8) (its energy) never go back.
+		 * One below the row (a forged or replayed sample, a daemon that lost its state)
+		 * would erase a person's measured dose, in place or, of a sealed day, as its next
+		 * amendment (an audit) */
+		double t = sqlite3_column_double(s->dev_get, 3 + 10), a8 = sqlite3_column_double(
+			s->dev_get, 3 + 11);
+		lower = p->trigger_s < t * (1 - 1e-9) - 1e-9 || p->a8 < a8 * (1 - 1e-9) - 1e-12;
 	}
 	sqlite3_reset(s->dev_get);
 	if (rc != SQLITE_ROW && rc != SQLITE_DONE)
 		return sqlite_rc(rc);
 	if (same)
 		return 0;
+	if (lower)
+		return 2;
 	if (amend >= 0 && !sealed) {
 		bind_partial(s->dev_upd, p);
 		sqlite3_bind_int64(s->dev_upd, 1, id);
@@ -1242,7 +1253,7 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 		(void)exec(r->db, "ROLLBACK");
 		return rc;
 	}
-	size_t closed_now = 0;
+	size_t closed_now = 0, lower_now = 0;
 	for (size_t i = 0; i < r->n_pend && rc >= 0; i++) {
 		const hav_records_partial *p = &r->pend[i];
 		sqlite3_bind_text(closed, 1, p->day, -1, SQLITE_TRANSIENT);
@@ -1256,6 +1267,13 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 			continue;
 		}
 		rc = rc == SQLITE_DONE ? write_partial(r, &s, p) : sqlite_rc(rc);
+		if (rc == 2) {
+			snprintf(r->lower_last, sizeof r->lower_last, "%s/%s/%s", p->day,
+				 p->operator_id, p->device_id);
+			lower_now++;
+			rc = 0;
+			continue;
+		}
 		n += rc > 0;
 	}
 	sqlite3_finalize(closed);
@@ -1275,6 +1293,7 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	stmts_free(&s);
 	r->n_pend = 0;
 	r->closed += closed_now;
+	r->lower += lower_now;
 	if (rows_written)
 		*rows_written = n;
 	return 0;
@@ -1285,6 +1304,13 @@ size_t hav_records_closed_refused(const hav_records *r, char *last, size_t lastl
 	if (last && lastlen)
 		snprintf(last, lastlen, "%s", r && r->closed ? r->closed_last : "");
 	return r ? r->closed : 0;
+}
+
+size_t hav_records_lower_refused(const hav_records *r, char *last, size_t lastlen)
+{
+	if (last && lastlen)
+		snprintf(last, lastlen, "%s", r && r->lower ? r->lower_last : "");
+	return r ? r->lower : 0;
 }
 
 /* --- sealing --- */

@@ -107,8 +107,9 @@ int hav_records_put(hav_records *r, const hav_records_partial *p);
  * when it differs (an identical partial changes nothing); a partial of a sealed row that
  * differs becomes the next amendment row; each person's day touched is recomputed from its
  * device rows (latest amendment each) the same way. A partial of a closed day (one whose rows
- * a prune moved to an export) is dropped and counted (hav_records_closed_refused). On failure (a full disk, I/O) nothing of the batch is written
- * and it stays buffered for the next call.
+ * a prune moved to an export) is dropped and counted (hav_records_closed_refused), and so is
+ * one below its row (hav_records_lower_refused). On failure (a full disk, I/O) nothing of the
+ * batch is written and it stays buffered for the next call.
  * @param rows_written  rows inserted or changed (may be NULL)
  * @return 0, -ENOSPC (disk or database full), -EBUSY (locked too long), -EIO; err says what
  */
@@ -123,6 +124,18 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
  * @return how many
  */
 size_t hav_records_closed_refused(const hav_records *r, char *last, size_t lastlen);
+
+/**
+ * Partials a flush refused since the store was opened because they are below the row they
+ * would replace (the latest amendment of their day, person and tool): a trigger time or an
+ * A(8) lower than the row's. A partial is cumulative, so such a one is forged, replayed, or
+ * from a daemon that lost its state: it would erase a measured dose (in place, or of a sealed
+ * day as its next amendment). Dropped, not kept for the next flush; a later partial above the
+ * row is written as ever.
+ * @param last  receives the last one's DAY/OPERATOR/DEVICE ("" when none; may be NULL)
+ * @return how many
+ */
+size_t hav_records_lower_refused(const hav_records *r, char *last, size_t lastlen);
 
 /**
  * Limit the database to this many pages (PRAGMA max_page_count): a quota, and how the tests

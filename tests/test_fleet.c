@@ -566,3 +566,27 @@ Test(fleet, forged_alerts_are_not_adopted)
 	hav_fleet_destroy(a);
 	hav_fleet_destroy(b);
 }
+
+/* A partial is cumulative: one below the held (a lower trigger time, or a lower A(8) for the
+ * same time) is refused, the dose kept (an audit: a forged one erased it) */
+Test(fleet, a_partial_below_the_held_is_refused)
+{
+	hav_fleet *f = mk();
+	hav_fleet_partial p = part("d1", "op-1", "2026-12-17", 6.0, 14400, 1), x;
+	hav_fleet_operator o;
+
+	cr_assert_eq(hav_fleet_put(f, &p), 1);
+	x = part("d1", "op-1", "2026-12-17", 6.0, 600, 2);
+	cr_assert_eq(hav_fleet_put(f, &x), -ESTALE);
+	x = part("d1", "op-1", "2026-12-17", 0.1, 14400, 3);
+	cr_assert_eq(hav_fleet_put(f, &x), -ESTALE);
+	cr_assert_eq(hav_fleet_operator_get(f, "op-1", "2026-12-17", &o), 0);
+	HAV_CHECK_REL(o.a8, hav_a8(6.0, 14400), 1e-12);
+	/* the same again, or more: taken */
+	cr_assert_eq(hav_fleet_put(f, &p), 0);
+	x = part("d1", "op-1", "2026-12-17", 5.9, 15000, 4);
+	cr_assert_eq(hav_fleet_put(f, &x), 1);
+	x.active = 0; /* the same time and dose, the tool put down: taken */
+	cr_assert_eq(hav_fleet_put(f, &x), 1);
+	hav_fleet_destroy(f);
+}

@@ -1624,3 +1624,38 @@ Test(records, a_new_havds_none_is_no_amendment_of_an_old_sealed_day)
 	hav_records_close(r);
 	verify_good("am.db", NULL, 7);
 }
+
+/* A partial is cumulative: one below its row (a lower trigger time, or a lower A(8) for the
+ * same time) is dropped and counted, the row kept, live or sealed (an audit: a forged one
+ * rewrote a live row in place, and became a sealed day's next amendment); one above is
+ * written as ever. */
+Test(records, a_partial_below_its_row_is_refused)
+{
+	hav_records *r = open_new("low.db");
+	hav_records_partial p = part("drill-a", "op-1", "2026-12-17", 6.0, 14400);
+	hav_records_partial low = part("drill-a", "op-1", "2026-12-17", 6.0, 600);
+	hav_records_partial weak = part("drill-a", "op-1", "2026-12-17", 0.1, 14400);
+	char last[160];
+	size_t n;
+
+	put_flush(r, &p, NULL);
+	put_flush(r, &low, &n);
+	cr_assert_eq(n, 0, "nothing written");
+	put_flush(r, &weak, &n);
+	cr_assert_eq(n, 0);
+	cr_assert_eq(hav_records_lower_refused(r, last, sizeof last), 2);
+	cr_assert_str_eq(last, "2026-12-17/op-1/drill-a");
+	cr_assert_eq(q("low.db", "SELECT count(*) FROM device_day WHERE trigger_s = 14400 AND "
+		       "ahv = 6"), 1, "the row kept");
+	/* sealed: no amendment below it */
+	cr_assert_eq(hav_records_seal(r, "2026-12-17", NULL, &n, err, sizeof err), 0, "%s", err);
+	put_flush(r, &low, &n);
+	cr_assert_eq(n, 0);
+	cr_assert_eq(q("low.db", "SELECT count(*) FROM device_day"), 1, "no amendment");
+	cr_assert_eq(hav_records_lower_refused(r, NULL, 0), 3);
+	/* above it: the next amendment, as ever */
+	hav_records_partial more = part("drill-a", "op-1", "2026-12-17", 6.0, 15000);
+	put_flush(r, &more, &n);
+	cr_assert_eq(q("low.db", "SELECT max(amendment) FROM device_day"), 1);
+	hav_records_close(r);
+}

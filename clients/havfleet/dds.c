@@ -32,10 +32,12 @@ struct fleet_dds {
 	hav_fleet *f;
 	unsigned long refused, full;  /* samples refused as implausible; partials with no room */
 	unsigned long future;         /* partials of a day after tomorrow, refused */
+	unsigned long stale;          /* partials below the one held, refused */
 	hav_records *rec;             /* the record store, or NULL */
 	int rec_failing;              /* its writes fail now (logged once per episode) */
 	unsigned long rec_refused;
 	size_t rec_closed;            /* partials of closed days the store refused, logged */
+	size_t rec_lower;             /* partials below the stored row it refused, logged */
 	char newest_day[32];          /* the latest day of a partial stored */
 	char sealed_before[32];       /* days before this one are sealed by this run */
 	char pruned_before[32];       /* and pruned (retention) */
@@ -246,7 +248,12 @@ static void take_partials(struct fleet_dds *d)
 				continue;
 			}
 			rc = hav_fleet_put(d->f, &p);
-			if (rc != -EINVAL && d->rec) {
+			if (rc == -ESTALE && d->stale++ % 1000 == 0)
+				fleet_log("ALERT partial %.63s/%.63s/%.31s refused: its trigger time "
+					  "or A(8) is below the one held (%lu so far): a partial never "
+					  "goes back (forged, replayed, or its havd lost its state)",
+					  p.device_id, p.operator_id, p.day, d->stale);
+			if (rc != -EINVAL && rc != -ESTALE && d->rec) {
 				to_record(buf[i], &rec);
 				if (hav_records_put(d->rec, &rec) < 0) {
 					if (d->rec_refused++ % 1000 == 0)
@@ -502,6 +509,14 @@ static void store_flush(struct fleet_dds *d, int force)
 			  closed - d->rec_closed, closed - d->rec_closed > 1 ? "s" : "",
 			  closed, last);
 		d->rec_closed = closed;
+	}
+	size_t lower = hav_records_lower_refused(d->rec, last, sizeof last);
+	if (lower > d->rec_lower) {
+		fleet_log("ALERT record store: %zu partial%s below the stored row not stored (%zu so "
+			  "far, the last %s): a partial never goes back (forged, replayed, or its "
+			  "havd lost its state)", lower - d->rec_lower, lower - d->rec_lower > 1 ?
+			  "s" : "", lower, last);
+		d->rec_lower = lower;
 	}
 	if (!d->newest_day[0])
 		return;

@@ -58,6 +58,12 @@ sleep 1
 	echo "sleep 0.3"
 	echo "drill-a op-1 2026-12-17 4.0 7200 0 0 0"
 	echo "drill-a op-2 2026-12-17 3.0 1200 0 0 1"
+	# below the held one (a partial never goes back: forged, replayed): refused, an ALERT
+	# line; the latest sample is the right one again for the instances that join later
+	echo "sleep 0.3"
+	echo "drill-a op-2 2026-12-17 3.0 300 0 0 1"
+	echo "sleep 0.3"
+	echo "drill-a op-2 2026-12-17 3.0 1200 0 0 1"
 	echo "drill-b unassigned 2026-12-17 5.0 600 0 0 0"
 	# a day far in the future (a wrong clock, a forged sample): refused, one line
 	echo "drill-z op-9 2099-01-01 4.0 600 0 0 1"
@@ -87,6 +93,8 @@ wait 2>/dev/null || true
 grep -q "partial drill-z/op-9/2099-01-01 refused: its day is after tomorrow" "$T/fleetA.log" ||
 	fail "a partial of 2099 was not refused: $(cat "$T/fleetA.log")"
 grep -q '"operator_id": *"op-9"' "$T/ops.json" && fail "a partial of 2099 made a person's day"
+grep -q "ALERT partial drill-a/op-2/2026-12-17 refused: its trigger time or A(8) is below the one held" \
+	"$T/fleetA.log" || fail "a partial below the held one was not refused: $(cat "$T/fleetA.log")"
 
 "$PYTHON" - "$T/ops.json" "$T/alerts.json" <<'PY' || fail "the join (logs: $(tail -n 5 "$T"/fleet*.log))"
 import json, math, sys
