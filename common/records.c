@@ -1564,6 +1564,66 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 }
 
 
+/* Each person's day (its latest amendment) as the store makes it from its tools (write_operator:
+ * ISO 5349-1 eq. 3 over each tool's latest amendment, in device order; the points summed, the
+ * tools counted): a row written into the file by another hand is sealed and signed with the
+ * rest at the next seal, so the chain alone cannot tell an A(8) that is not its tools' (an
+ * audit). 0, or 1 with v->bad naming the first such day. */
+static int verify_days(hav_records *r, hav_records_verdict *v)
+{
+	sqlite3_stmt *ops, *tl;
+	int rc = prep(r, &ops, "SELECT day, operator_id, amendment, a8, points, tools FROM "
+		      "operator_day o WHERE amendment = (SELECT max(amendment) FROM operator_day p "
+		      "WHERE p.day = o.day AND p.operator_id = o.operator_id) ORDER BY day, "
+		      "operator_id"), bad = 0;
+
+	if (rc < 0)
+		return say(v->bad, sizeof v->bad, 1, "%s: the people's days are unreadable (%s)",
+			   r->path, emsg(r->db));
+	if ((rc = prep(r, &tl, "SELECT a8, points FROM device_day d WHERE day = ?1 AND "
+		       "operator_id = ?2 AND amendment = (SELECT max(amendment) FROM device_day e "
+		       "WHERE e.day = d.day AND e.operator_id = d.operator_id AND "
+		       "e.device_id = d.device_id) ORDER BY device_id")) < 0) {
+		sqlite3_finalize(ops);
+		return say(v->bad, sizeof v->bad, 1, "%s: the tools' days are unreadable (%s)",
+			   r->path, emsg(r->db));
+	}
+	while (!bad && (rc = sqlite3_step(ops)) == SQLITE_ROW) {
+		const char *day = (const char *)sqlite3_column_text(ops, 0);
+		const char *op = (const char *)sqlite3_column_text(ops, 1);
+		double a8 = sqlite3_column_double(ops, 3), points = sqlite3_column_double(ops, 4);
+		long long tools = sqlite3_column_int64(ops, 5), n = 0;
+		double sq = 0, pts = 0;
+		char qd[64], qo[160];
+		sqlite3_bind_text(tl, 1, day ? day : "", -1, SQLITE_TRANSIENT);
+		sqlite3_bind_text(tl, 2, op ? op : "", -1, SQLITE_TRANSIENT);
+		while ((rc = sqlite3_step(tl)) == SQLITE_ROW) {
+			double t = sqlite3_column_double(tl, 0);
+			sq += t * t;
+			pts += sqlite3_column_double(tl, 1);
+			n++;
+		}
+		sqlite3_reset(tl);
+		if (rc != SQLITE_DONE)
+			break;
+		double want = sqrt(sq);
+		if (fabs(a8 - want) > 1e-9 * want + 1e-12 || fabs(points - pts) > 1e-9 * pts + 1e-9 ||
+		    tools != n)
+			bad = say(v->bad, sizeof v->bad, 1, "%s: operator_day day %s operator %s "
+				  "amendment %lld: A(8) %.6g, points %.6g, %lld tools, where its tools' "
+				  "rows give %.6g, %.6g, %lld (ISO 5349-1 eq. 3): a row not made by the "
+				  "store", r->path, hav_cli_quote(day ? day : "", qd, sizeof qd),
+				  hav_cli_quote(op ? op : "", qo, sizeof qo),
+				  (long long)sqlite3_column_int64(ops, 2), a8, points, tools, want, pts, n);
+	}
+	sqlite3_finalize(tl);
+	sqlite3_finalize(ops);
+	if (!bad && rc != SQLITE_DONE)
+		bad = say(v->bad, sizeof v->bad, 1, "%s: the people's days are unreadable (%s)",
+			  r->path, emsg(r->db));
+	return bad;
+}
+
 /* The seal of the row numbered seq (either table); -ENOENT when there is none. */
 static int seal_of(hav_records *r, int64_t seq, uint8_t seal[SEAL_LEN])
 {
@@ -1838,7 +1898,7 @@ int hav_records_verify(hav_records *r, const char *pub_pem, hav_records_verdict 
 			 emsg(r->db));
 		return 1;
 	}
-	if (bad)
+	if (bad || verify_days(r, v))
 		return 1;
 	if (int_query(r->db, "SELECT count(DISTINCT day) FROM (SELECT day FROM device_day WHERE "
 		      "seal_seq IS NOT NULL UNION ALL SELECT day FROM operator_day WHERE seal_seq "

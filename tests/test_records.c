@@ -1659,3 +1659,36 @@ Test(records, a_partial_below_its_row_is_refused)
 	cr_assert_eq(q("low.db", "SELECT max(amendment) FROM device_day"), 1);
 	hav_records_close(r);
 }
+
+/* A person's day written into the file by another hand (no key needed for a live row) is
+ * sealed and signed with the rest at the next seal: the chain holds, so verify checks that
+ * each person's latest day is its tools' (ISO 5349-1 eq. 3), and names the one that is not
+ * (an audit: a report read A(8) 0.50 over tools of 4.24 and 1.06). */
+Test(records, a_persons_day_not_made_from_its_tools_fails_verify)
+{
+	size_t n;
+
+	keygen("site.pem", "site.pub");
+	sealed_store("forged.db", "site.pem");
+	verify_good("forged.db", "site.pub", 7);
+	sql("forged.db", "INSERT INTO operator_day (day, operator_id, amendment, a8, points, "
+	    "status, tools) VALUES ('2026-12-17', 'op-1', 1, 0.5, 4, 'below_eav', 1)");
+	hav_records *r = hav_records_open(at("forged.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_set_key(r, at("site.pem"), err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_seal(r, NULL, "2026-12-19", &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 1, "the forged row sealed and signed");
+	hav_records_close(r);
+	verify_bad("forged.db", "site.pub", "operator_day day 2026-12-17 operator op-1 amendment 1: "
+		   "A(8) 0.5", "where its tools' rows give");
+	/* and a tool's row added the same way: its person's day is no longer its tools' */
+	sealed_store("forged2.db", "site.pem");
+	sql("forged2.db", "INSERT INTO device_day (day, operator_id, device_id, amendment, "
+	    "daemon_id, trigger, ahw_x, ahw_y, ahw_z, ahv, trigger_s, a8, points, excluded_s, "
+	    "idle_s, flags_seen, flag_s, encoding) SELECT day, operator_id, 'drill-q', 0, daemon_id, "
+	    "trigger, ahw_x, ahw_y, ahw_z, ahv, trigger_s, a8, points, excluded_s, idle_s, "
+	    "flags_seen, flag_s, encoding FROM device_day WHERE device_id = 'drill-a' AND day = "
+	    "'2026-12-18'");
+	verify_bad("forged2.db", "site.pub", "operator_day day 2026-12-18 operator op-1",
+		   ", 2 (ISO 5349-1 eq. 3)");
+}
