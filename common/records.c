@@ -1498,21 +1498,45 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 			      hav_records_verdict *v)
 {
 	sqlite3_stmt *st;
-	int rc = prep(r, &st, "SELECT d.seal_seq, d.from_day, d.to_day, c.seal_seq FROM closed_day "
-		      "AS d LEFT JOIN checkpoint AS c ON c.seal_seq = d.seal_seq ORDER BY "
-		      "d.seal_seq, d.from_day");
+	char now[HAV_UTC_SIZE], v4[HAV_DAY_SIZE] = "";
+	sqlite3_stmt *m;
+	/* what a prune can have closed: for a checkpoint of version 4 on, days up to the (UTC)
+	 * day it was made (--before is at most the local today), made not after today; the one
+	 * interval a migration to version 4 gave a checkpoint before it, days up to that
+	 * migration. A forged closed
+	 * day (1970..9999, today) silenced the recording of every partial of those days and
+	 * verified (an audit) */
+	hav_utc_string((int64_t)time(NULL) + 86400, now, sizeof now); /* a clock a day ahead */
+	now[10] = '\0';
+	if (prep(r, &m, "SELECT substr(migrated, 1, 10) FROM schema WHERE version = 4") == 0) {
+		if (sqlite3_step(m) == SQLITE_ROW && sqlite3_column_text(m, 0))
+			snprintf(v4, sizeof v4, "%s", (const char *)sqlite3_column_text(m, 0));
+		sqlite3_finalize(m);
+	}
+	int rc = prep(r, &st, "SELECT d.seal_seq, d.from_day, d.to_day, c.seal_seq, c.digest, "
+		      "substr(c.made, 1, 10) FROM closed_day AS d LEFT JOIN checkpoint AS c ON "
+		      "c.seal_seq = d.seal_seq ORDER BY d.seal_seq, d.from_day");
 	if (rc < 0)
 		return say(v->bad, sizeof v->bad, 1, "%s: the closed days are unreadable (%s)",
 			   r->path, emsg(r->db));
 	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
 		const char *f = (const char *)sqlite3_column_text(st, 1);
 		const char *t = (const char *)sqlite3_column_text(st, 2);
-		long long seq = sqlite3_column_int64(st, 0);
-		char qf[64], qt[64];
-		if (sqlite3_column_type(st, 3) == SQLITE_NULL || !f || !t ||
-		    !hav_records_day_valid(f) || !hav_records_day_valid(t) || strcmp(f, t) > 0) {
-			const char *why = sqlite3_column_type(st, 3) == SQLITE_NULL
-					  ? "of no checkpoint" : "not a day";
+		const char *made = (const char *)sqlite3_column_text(st, 5);
+		long long seq = sqlite3_column_int64(st, 0), dv = sqlite3_column_int64(st, 4);
+		char qf[64], qt[64], why[160] = "";
+		if (sqlite3_column_type(st, 3) == SQLITE_NULL)
+			snprintf(why, sizeof why, "of no checkpoint");
+		else if (!f || !t || !hav_records_day_valid(f) || !hav_records_day_valid(t) ||
+			 strcmp(f, t) > 0)
+			snprintf(why, sizeof why, "not a day");
+		else if (dv >= 2 && (!made || strcmp(t, made) > 0 || strcmp(made, now) > 0))
+			snprintf(why, sizeof why, "after the day its checkpoint was made (%.10s), or "
+				 "made after today: a prune closes past days only", made ? made : "");
+		else if (dv == 1 && (!*v4 || strcmp(t, v4) > 0))
+			snprintf(why, sizeof why, "after the migration to version 4 (%s): only that "
+				 "migration gave a checkpoint days", *v4 ? v4 : "none");
+		if (*why) {
 			(void)hav_cli_quote(f ? f : "", qf, sizeof qf);
 			(void)hav_cli_quote(t ? t : "", qt, sizeof qt);
 			sqlite3_finalize(st);

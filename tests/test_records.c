@@ -1692,3 +1692,28 @@ Test(records, a_persons_day_not_made_from_its_tools_fails_verify)
 	verify_bad("forged2.db", "site.pub", "operator_day day 2026-12-18 operator op-1",
 		   ", 2 (ISO 5349-1 eq. 3)");
 }
+
+/* A checkpoint written into the file by another hand, with closed days a prune could not have
+ * closed: an interval of a version-1 checkpoint beyond the migration to version 4, a day of a
+ * version-2 checkpoint after the day it was made. Each silenced the recording of those days
+ * (a flush refuses their partials) and verified, even with the key (an audit). */
+Test(records, a_forged_closed_day_fails_verify)
+{
+	keygen("site.pem", "site.pub");
+	sealed_store("cp.db", "site.pem");
+	prune_ok("cp.db", "2026-12-18", "cp-export.db", 1, 4);
+	verdict_of("cp.db", "site.pub");
+	char into[400];
+	snprintf(into, sizeof into, "VACUUM INTO '%s'", at("cp2.db"));
+	sql("cp.db", into);
+	sql("cp.db", "INSERT INTO checkpoint VALUES (1, zeroblob(32), NULL, 'x', "
+	    "'2026-12-01T00:00:00Z', 1); INSERT INTO closed_day VALUES (1, '1970-01-01', "
+	    "'9999-12-31')");
+	verify_bad("cp.db", "site.pub", "closed day 1970-01-01..9999-12-31 (seal 1): after the "
+		   "migration to version 4", "only that migration gave a checkpoint days");
+	sql("cp2.db", "INSERT INTO checkpoint VALUES (2, zeroblob(32), NULL, 'x', "
+	    "'2026-12-01T00:00:00Z', 2); INSERT INTO closed_day VALUES (2, '2026-12-25', "
+	    "'2026-12-25')");
+	verify_bad("cp2.db", "site.pub", "closed day 2026-12-25..2026-12-25 (seal 2): after the day "
+		   "its checkpoint was made (2026-12-01)", "a prune closes past days only");
+}
