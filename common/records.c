@@ -1243,10 +1243,14 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	}
 	r->n_dirty = 0;
 	/* the closed days, read in the transaction: a prune by another process (havfleet
-	 * prune) adds to them */
+	 * prune) adds to them. Only what a prune or the migration could have closed
+	 * (verify_checkpoints' bounds): a forged checkpoint closing the days to come must not
+	 * silence their recording */
 	sqlite3_stmt *closed = NULL;
-	if ((rc = prep(r, &closed, "SELECT 1 FROM closed_day WHERE ?1 BETWEEN from_day AND "
-		       "to_day LIMIT 1")) < 0) {
+	if ((rc = prep(r, &closed, "SELECT 1 FROM closed_day AS d JOIN checkpoint AS c ON "
+		       "c.seal_seq = d.seal_seq WHERE ?1 BETWEEN d.from_day AND d.to_day AND ?1 <= "
+		       "CASE WHEN c.digest >= 2 THEN substr(c.made, 1, 10) ELSE (SELECT "
+		       "substr(migrated, 1, 10) FROM schema WHERE version = 4) END LIMIT 1")) < 0) {
 		say(err, errlen, rc, "%s: the closed days are unreadable: %s", r->path,
 		    emsg(r->db));
 		stmts_free(&s);

@@ -1716,4 +1716,13 @@ Test(records, a_forged_closed_day_fails_verify)
 	    "'2026-12-25')");
 	verify_bad("cp2.db", "site.pub", "closed day 2026-12-25..2026-12-25 (seal 2): after the day "
 		   "its checkpoint was made (2026-12-01)", "a prune closes past days only");
+	/* nor does a flush honour such a day: its partials are stored */
+	hav_records *r = hav_records_open(at("cp2.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	hav_records_partial p = part("drill-a", "op-1", "2026-12-25", 4.0, 600);
+	size_t n;
+	put_flush(r, &p, &n);
+	cr_assert_eq(hav_records_closed_refused(r, NULL, 0), 0);
+	cr_assert_eq(n, 2, "the tool's row and the person's day");
+	hav_records_close(r);
 }
