@@ -41,6 +41,10 @@
  * time a failed login costs, the cookie's name. */
 #define SESSIONS_PER_USER 8
 #define MAX_BODY 4096
+/* A connection must send a whole request's headers within this of its start or of its last
+ * answer (conn_watch): MHD's timeout starts again at every byte, so a byte every few seconds
+ * held a connection for ever (an audit: two addresses' 64 took the server) */
+#define HEADER_DEADLINE_S 10.0
 #define LOGIN_FAIL_DELAY_S 1
 /* Names whose failed logins are counted, and the longest wait after them, s */
 #define LOGIN_FAIL_NAMES 256
@@ -77,6 +81,15 @@ struct web_http {
 		int busy;                 /* a request checks its password now */
 		double until;             /* CLOCK_MONOTONIC s: no password checked before */
 	} lf[LOGIN_FAIL_NAMES];
+	pthread_mutex_t cwmu;             /* the connections, for the header deadline: */
+	struct conn_watch {
+		int used, fd, cut;
+		double waiting;           /* mono s since it waits for a request's headers; 0: not */
+	} cw[MAX_CONNECTIONS];
+	pthread_t sweeper;
+	int sweeping;                     /* the sweeper runs (1), is told to stop (0) */
+	unsigned long cut_total;          /* connections cut at the deadline */
+	double cut_said;                  /* mono s of the last line about them */
 	pthread_mutex_t smu;              /* the event streams open: */
 	struct stream_client {
 		unsigned char key[9];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
@@ -896,10 +909,13 @@ static enum MHD_Result send_405(struct MHD_Connection *c, const char *allow, con
 	return rc;
 }
 
+static void watch_set(struct web_http *h, struct MHD_Connection *c, int waiting);
+
 static void req_done(void *cls, struct MHD_Connection *c, void **con_cls,
 		     enum MHD_RequestTerminationCode toe)
 {
-	(void)cls, (void)c, (void)toe;
+	(void)toe;
+	watch_set(cls, c, 1); /* a keep-alive connection waits for the next request's headers */
 	if (*con_cls) {
 		sodium_memzero(*con_cls, sizeof(struct req));
 		free(*con_cls);
@@ -1069,6 +1085,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	int head = !strcmp(method, MHD_HTTP_METHOD_HEAD);
 
 	(void)version;
+	watch_set(h, c, 0); /* a whole request's headers: the deadline is met */
 	/* DNS rebinding: a page of another site whose name now points here is refused before
 	 * anything is read or done (no page, no data, no action) */
 	if (!web_host_ok(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host"), h->names))
@@ -1123,6 +1140,88 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	return send_text(c, MHD_HTTP_NOT_FOUND, "not found\n");
 }
 
+/* ---- the header deadline ----------------------------------------------------------------- */
+
+static struct conn_watch *watch_of(struct MHD_Connection *c)
+{
+	const union MHD_ConnectionInfo *ci =
+		MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+	return ci ? ci->socket_context : NULL;
+}
+
+/* A request's headers came (the handler runs), or its answer went (waiting for the next) */
+static void watch_set(struct web_http *h, struct MHD_Connection *c, int waiting)
+{
+	struct conn_watch *w = watch_of(c);
+
+	if (!w)
+		return;
+	pthread_mutex_lock(&h->cwmu);
+	w->waiting = waiting ? mono_s() : 0;
+	pthread_mutex_unlock(&h->cwmu);
+}
+
+/* libmicrohttpd calls CLOSED before it closes the socket: a slot's fd, under cwmu, is the
+ * connection's own */
+static void conn_notify(void *cls, struct MHD_Connection *c, void **socket_context,
+			enum MHD_ConnectionNotificationCode toe)
+{
+	struct web_http *h = cls;
+	const union MHD_ConnectionInfo *ci;
+
+	pthread_mutex_lock(&h->cwmu);
+	if (toe == MHD_CONNECTION_NOTIFY_STARTED) {
+		ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+		for (int i = 0; ci && i < MAX_CONNECTIONS; i++)
+			if (!h->cw[i].used) {
+				h->cw[i] = (struct conn_watch){1, ci->connect_fd, 0, mono_s()};
+				*socket_context = &h->cw[i];
+				break;
+			}
+	} else if (*socket_context) {
+		((struct conn_watch *)*socket_context)->used = 0;
+		*socket_context = NULL;
+	}
+	pthread_mutex_unlock(&h->cwmu);
+}
+
+/* Twice a second: a connection waiting for a request's headers past the deadline is shut
+ * down (its thread then reads the end and closes it); one line a minute says how many. */
+static void *sweep(void *arg)
+{
+	struct web_http *h = arg;
+	struct timespec ts = {0, 500000000};
+
+	for (;;) {
+		nanosleep(&ts, NULL); /* EINTR: a shorter wait */
+		pthread_mutex_lock(&h->cwmu);
+		if (!h->sweeping) {
+			pthread_mutex_unlock(&h->cwmu);
+			return NULL;
+		}
+		double now = mono_s();
+		unsigned long n = 0;
+		for (int i = 0; i < MAX_CONNECTIONS; i++) {
+			struct conn_watch *w = &h->cw[i];
+			if (w->used && !w->cut && w->waiting > 0 &&
+			    now - w->waiting > HEADER_DEADLINE_S) {
+				(void)shutdown(w->fd, SHUT_RDWR); /* gone already: nothing to cut */
+				w->cut = 1;
+				n++;
+			}
+		}
+		h->cut_total += n;
+		int say = n && now - h->cut_said >= 60;
+		if (say)
+			h->cut_said = now;
+		unsigned long total = h->cut_total;
+		pthread_mutex_unlock(&h->cwmu);
+		if (say)
+			web_log("closed %lu connection%s that sent no whole request within %.0f s "
+				"(%lu so far)", n, n > 1 ? "s" : "", HEADER_DEADLINE_S, total);
+	}
+}
+
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
 			 const web_users *users, double session_minutes, const char *cert_pem,
 			 const char *key_pem, web_history *hist, const char *server_names,
@@ -1144,6 +1243,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->tls = cert_pem && key_pem;
 	pthread_mutex_init(&h->mu, NULL);
 	pthread_mutex_init(&h->smu, NULL);
+	pthread_mutex_init(&h->cwmu, NULL);
 	snprintf(h->assets, sizeof h->assets, "%s", assets);
 	snprintf(h->names, sizeof h->names, "%s", server_names ? server_names : "");
 	h->nsess = max_sessions > 0 ? max_sessions : WEB_SESSIONS_DEFAULT;
@@ -1175,14 +1275,22 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 				 * theirs (event streams are limited apart: MAX_STREAMS) */
 				MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS_PER_IP,
 				MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_NOTIFY_COMPLETED,
-				req_done, NULL,
+				req_done, h, MHD_OPTION_NOTIFY_CONNECTION, conn_notify, h,
 				/* the last options: with no TLS, the list ends at the first */
 				h->tls ? MHD_OPTION_HTTPS_MEM_CERT : MHD_OPTION_END, cert_pem,
 				MHD_OPTION_HTTPS_MEM_KEY, key_pem, MHD_OPTION_END);
+	h->sweeping = 1;
+	if (h->d && pthread_create(&h->sweeper, NULL, sweep, h) != 0) {
+		web_log("cannot start the header deadline's thread");
+		MHD_stop_daemon(h->d);
+		h->d = NULL;
+		errno = EAGAIN;
+	}
 	if (!h->d) {
 		web_log("cannot listen on port %u: %s", port, errno ? strerror(errno) : "refused");
 		pthread_mutex_destroy(&h->mu);
 		pthread_mutex_destroy(&h->smu);
+		pthread_mutex_destroy(&h->cwmu);
 		free(h->s);
 		free(h);
 		return NULL;
@@ -1201,10 +1309,15 @@ void web_http_stop(web_http *h)
 {
 	if (!h)
 		return;
+	pthread_mutex_lock(&h->cwmu);
+	h->sweeping = 0;
+	pthread_mutex_unlock(&h->cwmu);
+	pthread_join(h->sweeper, NULL);
 	MHD_stop_daemon(h->d);
 	sodium_memzero(h->s, (size_t)h->nsess * sizeof *h->s); /* the sessions' tokens */
 	pthread_mutex_destroy(&h->mu);
 	pthread_mutex_destroy(&h->smu);
+	pthread_mutex_destroy(&h->cwmu);
 	free(h->s);
 	free(h);
 }
