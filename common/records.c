@@ -1250,7 +1250,8 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	if ((rc = prep(r, &closed, "SELECT 1 FROM closed_day AS d JOIN checkpoint AS c ON "
 		       "c.seal_seq = d.seal_seq WHERE ?1 BETWEEN d.from_day AND d.to_day AND ?1 <= "
 		       "CASE WHEN c.digest >= 2 THEN substr(c.made, 1, 10) ELSE (SELECT "
-		       "substr(migrated, 1, 10) FROM schema WHERE version = 4) END LIMIT 1")) < 0) {
+		       "date(substr(migrated, 1, 10), '+1 day') FROM schema WHERE version = 4) "
+		       "END LIMIT 1")) < 0) {
 		say(err, errlen, rc, "%s: the closed days are unreadable: %s", r->path,
 		    emsg(r->db));
 		stmts_free(&s);
@@ -1506,13 +1507,16 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 	sqlite3_stmt *m;
 	/* what a prune can have closed: for a checkpoint of version 4 on, days up to the (UTC)
 	 * day it was made (--before is at most the local today), made not after today; the one
-	 * interval a migration to version 4 gave a checkpoint before it, days up to that
-	 * migration. A forged closed
+	 * interval a migration to version 4 gave a checkpoint before it, days up to the day after
+	 * that migration. A forged closed
 	 * day (1970..9999, today) silenced the recording of every partial of those days and
 	 * verified (an audit) */
 	hav_utc_string((int64_t)time(NULL) + 86400, now, sizeof now); /* a clock a day ahead */
 	now[10] = '\0';
-	if (prep(r, &m, "SELECT substr(migrated, 1, 10) FROM schema WHERE version = 4") == 0) {
+	/* the day after: migrate_3_4's interval ends the day before the earliest day left, which
+	 * may be a local tomorrow (a zone ahead of UTC) */
+	if (prep(r, &m, "SELECT date(substr(migrated, 1, 10), '+1 day') FROM schema WHERE "
+		 "version = 4") == 0) {
 		if (sqlite3_step(m) == SQLITE_ROW && sqlite3_column_text(m, 0))
 			snprintf(v4, sizeof v4, "%s", (const char *)sqlite3_column_text(m, 0));
 		sqlite3_finalize(m);
@@ -1538,8 +1542,8 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 			snprintf(why, sizeof why, "after the day its checkpoint was made (%.10s), or "
 				 "made after today: a prune closes past days only", made ? made : "");
 		else if (dv == 1 && (!*v4 || strcmp(t, v4) > 0))
-			snprintf(why, sizeof why, "after the migration to version 4 (%s): only that "
-				 "migration gave a checkpoint days", *v4 ? v4 : "none");
+			snprintf(why, sizeof why, "past %s, the day after the migration to version "
+				 "4: only that migration gave a checkpoint days", *v4 ? v4 : "(none)");
 		if (*why) {
 			(void)hav_cli_quote(f ? f : "", qf, sizeof qf);
 			(void)hav_cli_quote(t ? t : "", qt, sizeof qt);
@@ -1600,10 +1604,13 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 static int verify_days(hav_records *r, hav_records_verdict *v)
 {
 	sqlite3_stmt *ops, *tl;
+	/* not a closed day: a prune moved some of its rows (its tools' amendment 0, say, while
+	 * a later amendment sealed after a newer day stays), so its tools are in the export */
 	int rc = prep(r, &ops, "SELECT day, operator_id, amendment, a8, points, tools FROM "
 		      "operator_day o WHERE amendment = (SELECT max(amendment) FROM operator_day p "
-		      "WHERE p.day = o.day AND p.operator_id = o.operator_id) ORDER BY day, "
-		      "operator_id"), bad = 0;
+		      "WHERE p.day = o.day AND p.operator_id = o.operator_id) AND NOT EXISTS "
+		      "(SELECT 1 FROM closed_day c WHERE o.day BETWEEN c.from_day AND c.to_day) "
+		      "ORDER BY day, operator_id"), bad = 0;
 
 	if (rc < 0)
 		return say(v->bad, sizeof v->bad, 1, "%s: the people's days are unreadable (%s)",

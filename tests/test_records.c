@@ -1709,8 +1709,9 @@ Test(records, a_forged_closed_day_fails_verify)
 	sql("cp.db", "INSERT INTO checkpoint VALUES (1, zeroblob(32), NULL, 'x', "
 	    "'2026-12-01T00:00:00Z', 1); INSERT INTO closed_day VALUES (1, '1970-01-01', "
 	    "'9999-12-31')");
-	verify_bad("cp.db", "site.pub", "closed day 1970-01-01..9999-12-31 (seal 1): after the "
-		   "migration to version 4", "only that migration gave a checkpoint days");
+	verify_bad("cp.db", "site.pub", "closed day 1970-01-01..9999-12-31 (seal 1): past ",
+		   ", the day after the migration to version 4: only that migration gave a "
+		   "checkpoint days");
 	sql("cp2.db", "INSERT INTO checkpoint VALUES (2, zeroblob(32), NULL, 'x', "
 	    "'2026-12-01T00:00:00Z', 2); INSERT INTO closed_day VALUES (2, '2026-12-25', "
 	    "'2026-12-25')");
@@ -1725,4 +1726,41 @@ Test(records, a_forged_closed_day_fails_verify)
 	cr_assert_eq(hav_records_closed_refused(r, NULL, 0), 0);
 	cr_assert_eq(n, 2, "the tool's row and the person's day");
 	hav_records_close(r);
+}
+
+/* A person's day whose tools a prune split (amendment 0 of one tool exported, a later
+ * amendment of another sealed after a newer day left) is not checked against the rows left:
+ * its tools are in the export. verify called such a store "a row not made by the store", and
+ * every later prune failed on it (a review). */
+Test(records, a_day_split_by_a_prune_verifies_and_retention_goes_on)
+{
+	hav_records *r = open_new("split.db");
+	hav_records_partial a = part("drill-a", "op-1", "2026-10-01", 4.0, 3600);
+	hav_records_partial b = part("drill-b", "op-1", "2026-10-01", 3.0, 1800);
+	hav_records_partial c = part("drill-a", "op-1", "2026-10-02", 2.0, 600);
+	hav_records_partial late = part("drill-a", "op-1", "2026-10-01", 4.0, 4000);
+	hav_records_pruned p;
+	size_t n;
+
+	put_flush(r, &a, NULL);
+	put_flush(r, &b, NULL);
+	cr_assert_eq(hav_records_seal(r, "2026-10-01", NULL, &n, err, sizeof err), 0, "%s", err);
+	put_flush(r, &c, NULL);
+	cr_assert_eq(hav_records_seal(r, "2026-10-02", NULL, &n, err, sizeof err), 0, "%s", err);
+	put_flush(r, &late, NULL);
+	cr_assert_eq(hav_records_seal(r, "2026-10-01", NULL, &n, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(n, 2, "the late tool row and the person's day, sealed after 10-02");
+	hav_records_close(r);
+	verify_good("split.db", NULL, 7);
+	prune_ok("split.db", "2026-10-02", "split-1.db", 1, 3);
+	verdict_of("split.db", NULL);
+	verdict_of("split-1.db", NULL);
+	/* and retention goes on past it */
+	r = hav_records_open(at("split.db"), 0, err, sizeof err);
+	cr_assert_not_null(r, "%s", err);
+	cr_assert_eq(hav_records_prune(r, "2026-10-04", at("split-2.db"), &p, err, sizeof err), 0,
+		     "%s", err);
+	cr_assert_eq(p.rows, 4);
+	hav_records_close(r);
+	verdict_of("split-2.db", NULL);
 }

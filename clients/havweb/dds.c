@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <time.h>
 
 #include <dds/dds.h>
@@ -103,13 +104,20 @@ struct web_model {
 
 void web_log(const char *fmt, ...)
 {
+	char line[1200];
 	va_list ap;
+	int n;
 
-	fputs("havweb: ", stderr);
+	/* the line whole in one write: the connections' threads log at once, and three writes
+	 * of stderr (unbuffered) interleaved, a line without its "havweb: " */
+	n = snprintf(line, sizeof line, "havweb: ");
 	va_start(ap, fmt);
-	vfprintf(stderr, fmt, ap);
+	n += vsnprintf(line + n, sizeof line - (size_t)n, fmt, ap);
 	va_end(ap);
-	fputc('\n', stderr);
+	if (n > (int)sizeof line - 2)
+		n = (int)sizeof line - 2;
+	line[n++] = '\n';
+	(void)!write(STDERR_FILENO, line, (size_t)n); /* a lost log line is nothing to act on */
 }
 
 static double mono_s(void)

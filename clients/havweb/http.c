@@ -47,7 +47,7 @@
 #define HEADER_DEADLINE_S 10.0
 #define LOGIN_FAIL_DELAY_S 1
 /* Names whose failed logins are counted, and the longest wait after them, s */
-#define LOGIN_FAIL_NAMES 256
+#define LOGIN_FAIL_NAMES 1024
 #define LOGIN_FAIL_MAX_WAIT_S 300
 #define COOKIE "havweb_session"
 #define TOKEN_BYTES 32
@@ -76,7 +76,7 @@ struct web_http {
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
 	struct login_fails {              /* failed logins by name (under mu): login_throttled */
-		char name[WEB_USER_NAME_MAX + 1];
+		char name[WEB_USER_NAME_MAX + 2]; /* a valid name (do_login), "" a free entry */
 		int fails;                /* in a row */
 		int busy;                 /* a request checks its password now */
 		double until;             /* CLOCK_MONOTONIC s: no password checked before */
@@ -611,7 +611,7 @@ static enum MHD_Result send_cookie(struct web_http *h, struct MHD_Connection *c,
  * checked again, and one name's password is checked by one request at a time (an audit: the
  * second a failure costs was per connection, so parallel guesses ran at the hash's speed, ~8
  * a second). Unknown names count the same (nothing tells them apart); a name quiet for an
- * hour is forgotten; the table keeps the 256 most recent. login_begin: 0 (go on, the name
+ * hour is forgotten; the table keeps 1024, the one waiting least evicted. login_begin: 0 (go on, the name
  * claimed) or the seconds to wait; login_end: the claim released, a failure counted, a
  * success forgetting the name. Under h->mu. */
 static struct login_fails *login_entry(struct web_http *h, const char *name)
@@ -681,6 +681,12 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 		sodium_memzero(pw, sizeof pw);
 		return send_err(c, MHD_HTTP_BAD_REQUEST, fu != 1 ? "user: expected a name"
 							       : "password: expected one");
+	}
+	/* a name no user can have is no login (and not counted: a name longer than the table's
+	 * would never be found again, its claim held for ever; "" marks a free entry) */
+	if (!web_user_name_valid(user)) {
+		sodium_memzero(pw, sizeof pw);
+		return send_err(c, MHD_HTTP_BAD_REQUEST, "user: not a user name");
 	}
 	double wait = login_begin(h, user);
 	if (wait > 0) {
@@ -1068,6 +1074,7 @@ static enum MHD_Result handle_post(struct web_http *h, struct MHD_Connection *c,
 		return MHD_YES;
 	}
 	r->body[r->len] = 0;
+	watch_set(h, c, 0); /* the whole request, its body too: the deadline is met */
 	if (!origin_ok(h, c))
 		return send_err(c, MHD_HTTP_FORBIDDEN, "a request from another site's page");
 	if (!strcmp(url, "/login"))
@@ -1085,7 +1092,6 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	int head = !strcmp(method, MHD_HTTP_METHOD_HEAD);
 
 	(void)version;
-	watch_set(h, c, 0); /* a whole request's headers: the deadline is met */
 	/* DNS rebinding: a page of another site whose name now points here is refused before
 	 * anything is read or done (no page, no data, no action) */
 	if (!web_host_ok(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host"), h->names))
@@ -1093,6 +1099,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 				"or [http] server_names)");
 	if (!strcmp(method, MHD_HTTP_METHOD_POST))
 		return handle_post(h, c, url, upload, upload_size, con_cls);
+	watch_set(h, c, 0); /* a whole request (no body): the deadline is met */
 	if (!head && strcmp(method, MHD_HTTP_METHOD_GET))
 		return send_text(c, MHD_HTTP_METHOD_NOT_ALLOWED,
 				 "method not allowed: GET and HEAD (POST for an action)\n");

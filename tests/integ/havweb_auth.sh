@@ -215,6 +215,16 @@ check(st == 429 and "too many failed logins of this name: try again in" in d["er
 with concurrent.futures.ThreadPoolExecutor(6) as ex:
     codes = list(ex.map(lambda i: Client(base).login("nobody-%d" % (i % 2), "g%d" % i)[0], range(6)))
 check(codes.count(429) >= 2 and codes.count(401) <= 4, "an unknown name waits the same: %r" % codes)
+# names no user can have are no logins and not counted: 300 of 48 characters (one more than
+# a name may have: each took an entry it never gave back, and 256 of them blocked every
+# login) and an empty one
+for i in range(300):
+    st, _, d = Client(base).login("n%047d" % i, "x")
+    if st != 400:
+        break
+check(st == 400 and "not a user name" in d["error"], "a 48-character name: 400 (%d %r)" % (st, d))
+st, _, d = Client(base).login("", "x")
+check(st == 400, "an empty name: 400 (%d)" % st)
 time.sleep(1.5)
 st, _, d = Client(base).login("tim", "tim-pass")
 check(st == 200 and d["user"] == "tim", "the right password after the wait (%d %r)" % (st, d))

@@ -5,8 +5,9 @@
 # fill every connection; libmicrohttpd's idle timeout starts again at every byte, so they held
 # it for ever. Now a connection that has sent no whole request within 10 s of its start (or of
 # its last answer) is cut: every slow one ends within ~11 s, one line says so, and an ordinary
-# request is answered again while the slow senders still try; a slow client whose headers
-# are whole within the deadline is answered.
+# request is answered again while the slow senders still try; the same with whole headers
+# and a body a byte a second (the deadline is the whole request's); a slow client whose
+# headers are whole within the deadline is answered.
 PYTHON=/usr/bin/python3
 . "$(dirname "$0")/havd_common.bash"
 export HAV_TOPIC_PREFIX=webs_
@@ -73,6 +74,33 @@ check(8.5 <= min(ended.values()) and late <= 13.5,
       "cut 10 s after their start: %.1f..%.1f s" % (min(ended.values()), late))
 st = ordinary(5)
 check(st == 200, "an ordinary request answered again: %s" % st)
+# the same with whole headers and a body sent a byte a second: the deadline is the whole
+# request's (a review: the headers alone met it, and the body held the connection)
+socks = []
+for src in ("127.0.0.2", "127.0.0.3"):
+    for _ in range(32):
+        s = socket.socket()
+        s.bind((src, 0))
+        s.connect(("127.0.0.1", port))
+        s.sendall(b"POST /logout HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+                  b"application/x-www-form-urlencoded\r\nContent-Length: 4000\r\n\r\n")
+        socks.append(s)
+req = b"a" * 4000
+ended = {}
+t0 = time.monotonic()
+threads = [threading.Thread(target=slow, args=(i, s), daemon=True) for i, s in enumerate(socks)]
+for t in threads:
+    t.start()
+time.sleep(1.0)
+st = ordinary(2)
+check(st != 200, "64 slow bodies hold every connection: %s" % st)
+for t in threads:
+    t.join(20)
+check(len(ended) == 64 and max(ended.values()) <= 13.5,
+      "every slow body's connection cut at the deadline (%d of 64, by %.1f s)"
+      % (len(ended), max(ended.values()) if ended else -1))
+st = ordinary(5)
+check(st == 200, "an ordinary request answered again: %s" % st)
 # a slow client whose headers are whole within the deadline is answered, not cut
 s = socket.create_connection(("127.0.0.1", port))
 for part in (b"GET /api/session HTTP/1.1\r\n", b"Host: 127.0.0.1\r\n", b"\r\n"):
@@ -83,8 +111,7 @@ data = s.recv(4096)
 check(data.startswith(b"HTTP/1.1 200"), "headers whole after 6 s: answered (%r)" % data[:20])
 s.close()
 PY
-grep -qF "havweb: closed 64 connections that sent no whole request within 10 s" "$T/web.log" ||
-	grep -qE "havweb: closed [0-9]+ connections? that sent no whole request within 10 s" "$T/web.log" ||
+grep -qE "^havweb: closed [0-9]+ connections? that sent no whole request within 10 s" "$T/web.log" ||
 	fail "no line about the connections cut: $(cat "$T/web.log")"
 kill -TERM "$WPID"
 wait "$WPID" || fail "havweb exit $?"
