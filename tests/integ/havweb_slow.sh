@@ -34,68 +34,57 @@ def ordinary(timeout):
             return r.status
     except Exception as e:
         return repr(e)
-socks = []
-for src in ("127.0.0.2", "127.0.0.3"):
-    for _ in range(32):
-        s = socket.socket()
-        s.bind((src, 0))
-        s.connect(("127.0.0.1", port))
-        socks.append(s)
-req = b"GET /api/session HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + b"a" * 200
-ended = {}
-t0 = time.monotonic()
-def slow(i, s):
-    for k in range(len(req)):
-        try:
-            s.send(req[k:k + 1])
-        except OSError:
-            break
-        s.settimeout(2.0)
-        try:
-            if s.recv(1024) == b"":
+def flood(head, rest):
+    """64 connections (32 from each of two addresses) send head, then rest a byte every 2 s
+    until the server ends them; an ordinary request tried a second in; the seconds each
+    lasted"""
+    socks, ended = [], {}
+    for src in ("127.0.0.2", "127.0.0.3"):
+        for _ in range(32):
+            s = socket.socket()
+            s.bind((src, 0))
+            s.connect(("127.0.0.1", port))
+            s.sendall(head)
+            socks.append(s)
+    t0 = time.monotonic()
+    def slow(i, s):
+        for k in range(len(rest)):
+            try:
+                s.send(rest[k:k + 1])
+            except OSError:
                 break
-        except socket.timeout:
-            continue
-        except OSError:
-            break
-    ended[i] = time.monotonic() - t0
-threads = [threading.Thread(target=slow, args=(i, s), daemon=True) for i, s in enumerate(socks)]
-for t in threads:
-    t.start()
-time.sleep(1.0)
-st = ordinary(2)
-print("while the 64 hold every connection, an ordinary request:", st)
-check(st != 200, "the slow senders hold every connection (the attack is real here)")
-for t in threads:
-    t.join(20)
+            s.settimeout(2.0)
+            try:
+                if s.recv(1024) == b"":
+                    break
+            except socket.timeout:
+                continue
+            except OSError:
+                break
+        ended[i] = time.monotonic() - t0
+    threads = [threading.Thread(target=slow, args=(i, s), daemon=True)
+               for i, s in enumerate(socks)]
+    for t in threads:
+        t.start()
+    time.sleep(1.0)
+    during = ordinary(2)
+    for t in threads:
+        t.join(20)
+    return during, ended
+during, ended = flood(b"", b"GET /api/session HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + b"a" * 200)
+print("while the 64 hold every connection, an ordinary request:", during)
+check(during != 200, "the slow senders hold every connection (the attack is real here)")
 check(len(ended) == 64, "every slow sender's connection ended (%d of 64)" % len(ended))
-late = max(ended.values())
-check(8.5 <= min(ended.values()) and late <= 13.5,
-      "cut 10 s after their start: %.1f..%.1f s" % (min(ended.values()), late))
+check(8.5 <= min(ended.values()) and max(ended.values()) <= 13.5,
+      "cut 10 s after their start: %.1f..%.1f s" % (min(ended.values()), max(ended.values())))
 st = ordinary(5)
 check(st == 200, "an ordinary request answered again: %s" % st)
-# the same with whole headers and a body sent a byte a second: the deadline is the whole
+# the same with whole headers and a body sent a byte every 2 s: the deadline is the whole
 # request's (a review: the headers alone met it, and the body held the connection)
-socks = []
-for src in ("127.0.0.2", "127.0.0.3"):
-    for _ in range(32):
-        s = socket.socket()
-        s.bind((src, 0))
-        s.connect(("127.0.0.1", port))
-        s.sendall(b"POST /logout HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
-                  b"application/x-www-form-urlencoded\r\nContent-Length: 4000\r\n\r\n")
-        socks.append(s)
-req = b"a" * 4000
-ended = {}
-t0 = time.monotonic()
-threads = [threading.Thread(target=slow, args=(i, s), daemon=True) for i, s in enumerate(socks)]
-for t in threads:
-    t.start()
-time.sleep(1.0)
-st = ordinary(2)
-check(st != 200, "64 slow bodies hold every connection: %s" % st)
-for t in threads:
-    t.join(20)
+during, ended = flood(b"POST /logout HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+                      b"application/x-www-form-urlencoded\r\nContent-Length: 4000\r\n\r\n",
+                      b"a" * 4000)
+check(during != 200, "64 slow bodies hold every connection: %s" % during)
 check(len(ended) == 64 and max(ended.values()) <= 13.5,
       "every slow body's connection cut at the deadline (%d of 64, by %.1f s)"
       % (len(ended), max(ended.values()) if ended else -1))
