@@ -1249,9 +1249,10 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	sqlite3_stmt *closed = NULL;
 	if ((rc = prep(r, &closed, "SELECT 1 FROM closed_day AS d JOIN checkpoint AS c ON "
 		       "c.seal_seq = d.seal_seq WHERE ?1 BETWEEN d.from_day AND d.to_day AND ?1 <= "
-		       "CASE WHEN c.digest >= 2 THEN substr(c.made, 1, 10) ELSE (SELECT "
-		       "date(substr(migrated, 1, 10), '+1 day') FROM schema WHERE version = 4) "
-		       "END LIMIT 1")) < 0) {
+		       "CASE WHEN c.digest >= 2 THEN min(substr(c.made, 1, 10), date('now', "
+		       "'+1 day')) ELSE (SELECT "
+		       "min(date(substr(migrated, 1, 10), '+1 day'), date('now', '+1 day')) FROM "
+		       "schema WHERE version = 4) END LIMIT 1")) < 0) {
 		say(err, errlen, rc, "%s: the closed days are unreadable: %s", r->path,
 		    emsg(r->db));
 		stmts_free(&s);
@@ -1515,8 +1516,9 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 	now[10] = '\0';
 	/* the day after: migrate_3_4's interval ends the day before the earliest day left, which
 	 * may be a local tomorrow (a zone ahead of UTC) */
-	if (prep(r, &m, "SELECT date(substr(migrated, 1, 10), '+1 day') FROM schema WHERE "
-		 "version = 4") == 0) {
+	/* (and not after tomorrow: `migrated` is not signed) */
+	if (prep(r, &m, "SELECT min(date(substr(migrated, 1, 10), '+1 day'), date('now', "
+		 "'+1 day')) FROM schema WHERE version = 4") == 0) {
 		if (sqlite3_step(m) == SQLITE_ROW && sqlite3_column_text(m, 0))
 			snprintf(v4, sizeof v4, "%s", (const char *)sqlite3_column_text(m, 0));
 		sqlite3_finalize(m);
@@ -1601,25 +1603,101 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
  * tools counted): a row written into the file by another hand is sealed and signed with the
  * rest at the next seal, so the chain alone cannot tell an A(8) that is not its tools' (an
  * audit). 0, or 1 with v->bad naming the first such day. */
+struct day_span {
+	char from[HAV_DAY_SIZE], to[HAV_DAY_SIZE];
+};
+
+static int span_cmp(const void *a, const void *b)
+{
+	return strcmp(((const struct day_span *)a)->from, ((const struct day_span *)b)->from);
+}
+
+/* The days a prune split may have left in the store without all their tools: those closed by
+ * the chain's start or by a checkpoint with a signature (verify_checkpoints has checked both
+ * with the key), never by an unsigned one below the start, which anyone can write (a review:
+ * such a checkpoint made verify_days skip a forged person's day). Sorted by from, with to
+ * made the running maximum, so that a day is in their union when the last span starting at
+ * or before it reaches it. *n spans in *out (free it); 0 or -ENOMEM / an SQLite error. */
+static int trusted_closed(hav_records *r, struct day_span **out, size_t *n)
+{
+	sqlite3_stmt *st;
+	size_t cap = 0;
+	int rc = prep(r, &st, "SELECT c.from_day, c.to_day FROM closed_day AS c JOIN checkpoint "
+		      "AS k ON k.seal_seq = c.seal_seq WHERE k.seal_seq = (SELECT max(seal_seq) "
+		      "FROM checkpoint) OR length(k.sig) = ?1");
+
+	*out = NULL;
+	*n = 0;
+	if (rc < 0)
+		return rc;
+	sqlite3_bind_int(st, 1, SIG_LEN);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		const char *f = (const char *)sqlite3_column_text(st, 0);
+		const char *t = (const char *)sqlite3_column_text(st, 1);
+		if (!f || !t)
+			continue; /* verify_checkpoints named it already */
+		if (*n == cap) {
+			struct day_span *g = realloc(*out, (cap = cap ? 2 * cap : 64) * sizeof **out);
+			if (!g) {
+				sqlite3_finalize(st);
+				return -ENOMEM;
+			}
+			*out = g;
+		}
+		snprintf((*out)[*n].from, HAV_DAY_SIZE, "%s", f);
+		snprintf((*out)[*n].to, HAV_DAY_SIZE, "%s", t);
+		(*n)++;
+	}
+	sqlite3_finalize(st);
+	if (rc != SQLITE_DONE)
+		return sqlite_rc(rc);
+	if (*n)
+		qsort(*out, *n, sizeof **out, span_cmp);
+	for (size_t i = 1; i < *n; i++)
+		if (strcmp((*out)[i].to, (*out)[i - 1].to) < 0)
+			memcpy((*out)[i].to, (*out)[i - 1].to, HAV_DAY_SIZE);
+	return 0;
+}
+
+static int day_in(const struct day_span *sp, size_t n, const char *day)
+{
+	size_t lo = 0, hi = n; /* the first span starting after day */
+
+	while (lo < hi) {
+		size_t mid = lo + (hi - lo) / 2;
+		if (strcmp(sp[mid].from, day) <= 0)
+			lo = mid + 1;
+		else
+			hi = mid;
+	}
+	return lo > 0 && strcmp(sp[lo - 1].to, day) >= 0;
+}
+
 static int verify_days(hav_records *r, hav_records_verdict *v)
 {
 	sqlite3_stmt *ops, *tl;
-	/* not a closed day: a prune moved some of its rows (its tools' amendment 0, say, while
-	 * a later amendment sealed after a newer day stays), so its tools are in the export */
-	int rc = prep(r, &ops, "SELECT day, operator_id, amendment, a8, points, tools FROM "
-		      "operator_day o WHERE amendment = (SELECT max(amendment) FROM operator_day p "
-		      "WHERE p.day = o.day AND p.operator_id = o.operator_id) AND NOT EXISTS "
-		      "(SELECT 1 FROM closed_day c WHERE o.day BETWEEN c.from_day AND c.to_day) "
-		      "ORDER BY day, operator_id"), bad = 0;
+	struct day_span *sp;
+	size_t nsp;
+	int rc = trusted_closed(r, &sp, &nsp), bad = 0;
 
 	if (rc < 0)
+		return say(v->bad, sizeof v->bad, 1, "%s: the closed days are unreadable (%s)",
+			   r->path, rc == -ENOMEM ? "out of memory" : emsg(r->db));
+	rc = prep(r, &ops, "SELECT day, operator_id, amendment, a8, points, tools FROM "
+		  "operator_day o WHERE amendment = (SELECT max(amendment) FROM operator_day p "
+		  "WHERE p.day = o.day AND p.operator_id = o.operator_id) ORDER BY day, "
+		  "operator_id");
+	if (rc < 0) {
+		free(sp);
 		return say(v->bad, sizeof v->bad, 1, "%s: the people's days are unreadable (%s)",
 			   r->path, emsg(r->db));
+	}
 	if ((rc = prep(r, &tl, "SELECT a8, points FROM device_day d WHERE day = ?1 AND "
 		       "operator_id = ?2 AND amendment = (SELECT max(amendment) FROM device_day e "
 		       "WHERE e.day = d.day AND e.operator_id = d.operator_id AND "
 		       "e.device_id = d.device_id) ORDER BY device_id")) < 0) {
 		sqlite3_finalize(ops);
+		free(sp);
 		return say(v->bad, sizeof v->bad, 1, "%s: the tools' days are unreadable (%s)",
 			   r->path, emsg(r->db));
 	}
@@ -1630,6 +1708,10 @@ static int verify_days(hav_records *r, hav_records_verdict *v)
 		long long tools = sqlite3_column_int64(ops, 5), n = 0;
 		double sq = 0, pts = 0;
 		char qd[64], qo[160];
+		/* a day a prune split: its tools are in the export (a tool's amendment 0 moved, a
+		 * later amendment of another, sealed after a newer day, left) */
+		if (day && day_in(sp, nsp, day))
+			continue;
 		sqlite3_bind_text(tl, 1, day ? day : "", -1, SQLITE_TRANSIENT);
 		sqlite3_bind_text(tl, 2, op ? op : "", -1, SQLITE_TRANSIENT);
 		while ((rc = sqlite3_step(tl)) == SQLITE_ROW) {
@@ -1653,6 +1735,7 @@ static int verify_days(hav_records *r, hav_records_verdict *v)
 	}
 	sqlite3_finalize(tl);
 	sqlite3_finalize(ops);
+	free(sp);
 	if (!bad && rc != SQLITE_DONE)
 		bad = say(v->bad, sizeof v->bad, 1, "%s: the people's days are unreadable (%s)",
 			  r->path, emsg(r->db));

@@ -1717,6 +1717,25 @@ Test(records, a_forged_closed_day_fails_verify)
 	    "'2026-12-25')");
 	verify_bad("cp2.db", "site.pub", "closed day 2026-12-25..2026-12-25 (seal 2): after the day "
 		   "its checkpoint was made (2026-12-01)", "a prune closes past days only");
+	/* a day closed by an unsigned checkpoint below the start, which anyone can write, does
+	 * not excuse a person's day from its tools (a review: the forged day verified) */
+	snprintf(into, sizeof into, "VACUUM INTO '%s'", at("cp3.db"));
+	sql("cp.db", "DELETE FROM closed_day WHERE seal_seq = 1; DELETE FROM checkpoint WHERE "
+	    "seal_seq = 1");
+	sql("cp.db", into);
+	sql("cp3.db", "INSERT INTO checkpoint VALUES (1, zeroblob(32), NULL, 'x', "
+	    "'2026-12-20T00:00:00Z', 2); INSERT INTO closed_day VALUES (1, '2026-12-18', "
+	    "'2026-12-18'); INSERT INTO operator_day (day, operator_id, amendment, a8, points, "
+	    "status, tools) VALUES ('2026-12-18', 'op-1', 1, 0.5, 4, 'below_eav', 1)");
+	hav_records *k = hav_records_open(at("cp3.db"), 0, err, sizeof err);
+	size_t sealed;
+	cr_assert_not_null(k, "%s", err);
+	cr_assert_eq(hav_records_set_key(k, at("site.pem"), err, sizeof err), 0, "%s", err);
+	cr_assert_eq(hav_records_seal(k, NULL, "2026-12-19", &sealed, err, sizeof err), 0, "%s",
+		     err);
+	hav_records_close(k);
+	verify_bad("cp3.db", "site.pub", "operator_day day 2026-12-18 operator op-1 amendment 1",
+		   "a row not made by the store");
 	/* nor does a flush honour such a day: its partials are stored */
 	hav_records *r = hav_records_open(at("cp2.db"), 0, err, sizeof err);
 	cr_assert_not_null(r, "%s", err);

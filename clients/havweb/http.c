@@ -631,7 +631,7 @@ static struct login_fails *login_entry(struct web_http *h, const char *name)
 			old = x;
 	}
 	if (!(e = e ? e : old))
-		return NULL; /* 256 logins of 256 names at once */
+		return NULL; /* 1024 logins of 1024 names at once */
 	memset(e, 0, sizeof *e);
 	snprintf(e->name, sizeof e->name, "%s", name);
 	return e;
