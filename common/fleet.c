@@ -588,8 +588,7 @@ static int store(hav_fleet *f, const hav_fleet_partial *p, int *op, int *dv)
 		/* a partial is cumulative: its trigger time and A(8) never go back. One below
 		 * the held (forged, replayed, a daemon that lost its state) would erase a
 		 * person's measured dose (an audit) */
-		if (p->trigger_s < h->trigger_s * (1 - 1e-9) - 1e-9 ||
-		    p->a8 < h->a8 * (1 - 1e-9) - 1e-12)
+		if (hav_exposure_goes_back(p->trigger_s, p->a8, h->trigger_s, h->a8))
 			return -ESTALE;
 		int changed = !same_partial(h, p);
 		f->parts[i].p = *p;

@@ -63,6 +63,8 @@ struct hav_records {
 	"declared_ahv, declared_a8, ratio, calib_time_s, calib_deviation_pct"
 #define DEV_NCOLS 22
 #define DEV_CONTENT 4   /* columns from daemon_id on: what a partial sets */
+#define DEV_TRIGGER_S 10 /* trigger_s's place in DEV_COLS */
+#define DEV_A8 11        /* a8's */
 /* Schema 3 (migration 2 -> 3) added these after sig: the row's canonical encoding version
  * (DEV_ENC1: the 22 columns above, what every row sealed before schema 3 has; DEV_ENC2: those,
  * then these 8), the tool and the instrument chain, the time per absorber mode. */
@@ -77,6 +79,21 @@ struct hav_records {
 #define OP_COLS "day, operator_id, amendment, a8, points, status, tools"
 #define OP_NCOLS 7
 #define OP_CONTENT 3
+/* The last day a closed_day row of checkpoint c can close: a checkpoint of version 4 on, the
+ * (UTC) day it was made (a prune's --before is at most the local today); the one interval the
+ * migration to version 4 gave a checkpoint before it, the day after that migration (it ends
+ * the day before the earliest day left, which may be a local tomorrow); neither past tomorrow
+ * (`made` and `migrated` are not signed). verify_checkpoints refuses a day past it, a flush
+ * honours none: a forged checkpoint closing 1970..9999 silenced all recording (an audit) */
+#define CLOSED_BOUND(c)                                                                   \
+	"CASE WHEN " c ".digest >= 2 THEN min(substr(" c ".made, 1, 10), date('now', "    \
+	"'+1 day')) ELSE (SELECT min(date(substr(migrated, 1, 10), '+1 day'), date('now', " \
+	"'+1 day')) FROM schema WHERE version = 4) END"
+/* A person's day's tools: each tool's latest amendment, in device order (person_day) */
+#define TOOLS_OF_DAY                                                                    \
+	"SELECT a8, points FROM device_day d WHERE day = ?1 AND operator_id = ?2 AND "  \
+	"amendment = (SELECT max(amendment) FROM device_day e WHERE e.day = d.day AND " \
+	"e.operator_id = d.operator_id AND e.device_id = d.device_id) ORDER BY device_id"
 
 static int say(char *err, size_t errlen, int rc, const char *fmt, ...)
 	__attribute__((format(printf, 4, 5)));
@@ -1069,10 +1086,7 @@ static int stmts_prepare(hav_records *r, struct stmts *s)
 		       "sensitivity_y = ?27, sensitivity_z = ?28, mounting = ?29, mode_s = ?30 "
 		       "WHERE id = ?1 AND seal_seq IS NULL")) < 0 ||
 	    /* each tool's latest amendment, in device order: every instance sums alike */
-	    (rc = prep(r, &s->op_parts, "SELECT a8, points FROM device_day d WHERE day = ?1 AND "
-		       "operator_id = ?2 AND amendment = (SELECT max(amendment) FROM device_day e "
-		       "WHERE e.day = d.day AND e.operator_id = d.operator_id AND "
-		       "e.device_id = d.device_id) ORDER BY device_id")) < 0 ||
+	    (rc = prep(r, &s->op_parts, TOOLS_OF_DAY)) < 0 ||
 	    (rc = prep(r, &s->op_get, "SELECT id, amendment, seal_seq, " OP_COLS " FROM "
 		       "operator_day WHERE day = ?1 AND operator_id = ?2 "
 		       "ORDER BY amendment DESC LIMIT 1")) < 0 ||
@@ -1128,9 +1142,9 @@ static int write_partial(hav_records *r, struct stmts *s, const hav_records_part
 		 * One below the row (a forged or replayed sample, a daemon that lost its state)
 		 * would erase a person's measured dose, in place or, of a sealed day, as its next
 		 * amendment (an audit) */
-		double t = sqlite3_column_double(s->dev_get, 3 + 10), a8 = sqlite3_column_double(
-			s->dev_get, 3 + 11);
-		lower = p->trigger_s < t * (1 - 1e-9) - 1e-9 || p->a8 < a8 * (1 - 1e-9) - 1e-12;
+		lower = hav_exposure_goes_back(p->trigger_s, p->a8,
+					       sqlite3_column_double(s->dev_get, 3 + DEV_TRIGGER_S),
+					       sqlite3_column_double(s->dev_get, 3 + DEV_A8));
 	}
 	sqlite3_reset(s->dev_get);
 	if (rc != SQLITE_ROW && rc != SQLITE_DONE)
@@ -1161,28 +1175,43 @@ static int write_partial(hav_records *r, struct stmts *s, const hav_records_part
 }
 
 /* A person's day recomputed from its device rows: 1 written, 0 unchanged, <0 error. */
+/* A person's day as the store makes it from its tools' rows (each tool's latest amendment, in
+ * device order: TOOLS_OF_DAY prepared in st): A(8) by ISO 5349-1 eq. 3, the points summed, the
+ * tools counted. write_operator writes it, verify_days checks the file's against it. SQLite's
+ * result code (SQLITE_DONE when read) */
+static int person_day(sqlite3_stmt *st, const char *day, const char *op, double *a8,
+		      double *points, int64_t *tools)
+{
+	double sq = 0;
+	int rc;
+
+	*points = 0;
+	*tools = 0;
+	sqlite3_bind_text(st, 1, day, -1, SQLITE_TRANSIENT);
+	sqlite3_bind_text(st, 2, op, -1, SQLITE_TRANSIENT);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		double v = sqlite3_column_double(st, 0);
+		sq += v * v; /* ISO 5349-1 eq. 3 */
+		*points += sqlite3_column_double(st, 1);
+		(*tools)++;
+	}
+	sqlite3_reset(st);
+	*a8 = sqrt(sq);
+	return rc;
+}
+
 static int write_operator(struct stmts *s, const char *op, const char *day)
 {
-	double sq = 0, points = 0, a8;
-	int64_t tools = 0, id = 0, amend = -1;
+	double points, a8;
+	int64_t tools, id = 0, amend = -1;
 	int rc, sealed = 0, same = 0;
 	const char *status;
 	uint8_t a[256], b[256];
 	struct enc ea = {a, sizeof a, 0}, eb = {b, sizeof b, 0};
 	sqlite3_stmt *st;
 
-	sqlite3_bind_text(s->op_parts, 1, day, -1, SQLITE_TRANSIENT);
-	sqlite3_bind_text(s->op_parts, 2, op, -1, SQLITE_TRANSIENT);
-	while ((rc = sqlite3_step(s->op_parts)) == SQLITE_ROW) {
-		double v = sqlite3_column_double(s->op_parts, 0);
-		sq += v * v; /* ISO 5349-1 eq. 3 */
-		points += sqlite3_column_double(s->op_parts, 1);
-		tools++;
-	}
-	sqlite3_reset(s->op_parts);
-	if (rc != SQLITE_DONE)
+	if ((rc = person_day(s->op_parts, day, op, &a8, &points, &tools)) != SQLITE_DONE)
 		return sqlite_rc(rc);
-	a8 = sqrt(sq);
 	status = hav_exposure_status_name(hav_exposure_status_of(a8));
 
 	sqlite3_bind_text(s->op_get, 1, day, -1, SQLITE_TRANSIENT);
@@ -1243,16 +1272,11 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 	}
 	r->n_dirty = 0;
 	/* the closed days, read in the transaction: a prune by another process (havfleet
-	 * prune) adds to them. Only what a prune or the migration could have closed
-	 * (verify_checkpoints' bounds): a forged checkpoint closing the days to come must not
-	 * silence their recording */
+	 * prune) adds to them; only those within CLOSED_BOUND */
 	sqlite3_stmt *closed = NULL;
 	if ((rc = prep(r, &closed, "SELECT 1 FROM closed_day AS d JOIN checkpoint AS c ON "
 		       "c.seal_seq = d.seal_seq WHERE ?1 BETWEEN d.from_day AND d.to_day AND ?1 <= "
-		       "CASE WHEN c.digest >= 2 THEN min(substr(c.made, 1, 10), date('now', "
-		       "'+1 day')) ELSE (SELECT "
-		       "min(date(substr(migrated, 1, 10), '+1 day'), date('now', '+1 day')) FROM "
-		       "schema WHERE version = 4) END LIMIT 1")) < 0) {
+		       CLOSED_BOUND("c") " LIMIT 1")) < 0) {
 		say(err, errlen, rc, "%s: the closed days are unreadable: %s", r->path,
 		    emsg(r->db));
 		stmts_free(&s);
@@ -1504,27 +1528,11 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 			      hav_records_verdict *v)
 {
 	sqlite3_stmt *st;
-	char now[HAV_UTC_SIZE], v4[HAV_DAY_SIZE] = "";
-	sqlite3_stmt *m;
-	/* what a prune can have closed: for a checkpoint of version 4 on, days up to the (UTC)
-	 * day it was made (--before is at most the local today), made not after today; the one
-	 * interval a migration to version 4 gave a checkpoint before it, days up to the day after
-	 * that migration. A forged closed
-	 * day (1970..9999, today) silenced the recording of every partial of those days and
-	 * verified (an audit) */
-	hav_utc_string((int64_t)time(NULL) + 86400, now, sizeof now); /* a clock a day ahead */
-	now[10] = '\0';
-	/* the day after: migrate_3_4's interval ends the day before the earliest day left, which
-	 * may be a local tomorrow (a zone ahead of UTC) */
-	/* (and not after tomorrow: `migrated` is not signed) */
-	if (prep(r, &m, "SELECT min(date(substr(migrated, 1, 10), '+1 day'), date('now', "
-		 "'+1 day')) FROM schema WHERE version = 4") == 0) {
-		if (sqlite3_step(m) == SQLITE_ROW && sqlite3_column_text(m, 0))
-			snprintf(v4, sizeof v4, "%s", (const char *)sqlite3_column_text(m, 0));
-		sqlite3_finalize(m);
-	}
+	/* what a prune or the migration could have closed (CLOSED_BOUND), and a checkpoint made
+	 * after tomorrow */
 	int rc = prep(r, &st, "SELECT d.seal_seq, d.from_day, d.to_day, c.seal_seq, c.digest, "
-		      "substr(c.made, 1, 10) FROM closed_day AS d LEFT JOIN checkpoint AS c ON "
+		      "substr(c.made, 1, 10), " CLOSED_BOUND("c") ", substr(c.made, 1, 10) > "
+		      "date('now', '+1 day') FROM closed_day AS d LEFT JOIN checkpoint AS c ON "
 		      "c.seal_seq = d.seal_seq ORDER BY d.seal_seq, d.from_day");
 	if (rc < 0)
 		return say(v->bad, sizeof v->bad, 1, "%s: the closed days are unreadable (%s)",
@@ -1533,6 +1541,8 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 		const char *f = (const char *)sqlite3_column_text(st, 1);
 		const char *t = (const char *)sqlite3_column_text(st, 2);
 		const char *made = (const char *)sqlite3_column_text(st, 5);
+		const char *bound = (const char *)sqlite3_column_text(st, 6);
+		int beyond = !bound || (t && strcmp(t, bound) > 0) || sqlite3_column_int(st, 7);
 		long long seq = sqlite3_column_int64(st, 0), dv = sqlite3_column_int64(st, 4);
 		char qf[64], qt[64], why[160] = "";
 		if (sqlite3_column_type(st, 3) == SQLITE_NULL)
@@ -1540,12 +1550,13 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 		else if (!f || !t || !hav_records_day_valid(f) || !hav_records_day_valid(t) ||
 			 strcmp(f, t) > 0)
 			snprintf(why, sizeof why, "not a day");
-		else if (dv >= 2 && (!made || strcmp(t, made) > 0 || strcmp(made, now) > 0))
+		else if (dv >= 2 && beyond)
 			snprintf(why, sizeof why, "after the day its checkpoint was made (%.10s), or "
 				 "made after today: a prune closes past days only", made ? made : "");
-		else if (dv == 1 && (!*v4 || strcmp(t, v4) > 0))
+		else if (dv == 1 && beyond)
 			snprintf(why, sizeof why, "past %s, the day after the migration to version "
-				 "4: only that migration gave a checkpoint days", *v4 ? v4 : "(none)");
+				 "4: only that migration gave a checkpoint days", bound ? bound :
+				 "(none)");
 		if (*why) {
 			(void)hav_cli_quote(f ? f : "", qf, sizeof qf);
 			(void)hav_cli_quote(t ? t : "", qt, sizeof qt);
@@ -1598,11 +1609,6 @@ static int verify_checkpoints(hav_records *r, EVP_PKEY *pub, int64_t start,
 }
 
 
-/* Each person's day (its latest amendment) as the store makes it from its tools (write_operator:
- * ISO 5349-1 eq. 3 over each tool's latest amendment, in device order; the points summed, the
- * tools counted): a row written into the file by another hand is sealed and signed with the
- * rest at the next seal, so the chain alone cannot tell an A(8) that is not its tools' (an
- * audit). 0, or 1 with v->bad naming the first such day. */
 struct day_span {
 	char from[HAV_DAY_SIZE], to[HAV_DAY_SIZE];
 };
@@ -1673,6 +1679,10 @@ static int day_in(const struct day_span *sp, size_t n, const char *day)
 	return lo > 0 && strcmp(sp[lo - 1].to, day) >= 0;
 }
 
+/* Each person's day (its latest amendment) as the store makes it from its tools (person_day):
+ * a row written into the file by another hand is sealed and signed with the rest at the next
+ * seal, so the chain alone cannot tell an A(8) that is not its tools' (an audit). 0, or 1
+ * with v->bad naming the first such day. */
 static int verify_days(hav_records *r, hav_records_verdict *v)
 {
 	sqlite3_stmt *ops, *tl;
@@ -1692,10 +1702,7 @@ static int verify_days(hav_records *r, hav_records_verdict *v)
 		return say(v->bad, sizeof v->bad, 1, "%s: the people's days are unreadable (%s)",
 			   r->path, emsg(r->db));
 	}
-	if ((rc = prep(r, &tl, "SELECT a8, points FROM device_day d WHERE day = ?1 AND "
-		       "operator_id = ?2 AND amendment = (SELECT max(amendment) FROM device_day e "
-		       "WHERE e.day = d.day AND e.operator_id = d.operator_id AND "
-		       "e.device_id = d.device_id) ORDER BY device_id")) < 0) {
+	if ((rc = prep(r, &tl, TOOLS_OF_DAY)) < 0) {
 		sqlite3_finalize(ops);
 		free(sp);
 		return say(v->bad, sizeof v->bad, 1, "%s: the tools' days are unreadable (%s)",
@@ -1705,25 +1712,17 @@ static int verify_days(hav_records *r, hav_records_verdict *v)
 		const char *day = (const char *)sqlite3_column_text(ops, 0);
 		const char *op = (const char *)sqlite3_column_text(ops, 1);
 		double a8 = sqlite3_column_double(ops, 3), points = sqlite3_column_double(ops, 4);
-		long long tools = sqlite3_column_int64(ops, 5), n = 0;
-		double sq = 0, pts = 0;
+		long long tools = sqlite3_column_int64(ops, 5);
+		int64_t n;
+		double want, pts;
 		char qd[64], qo[160];
 		/* a day a prune split: its tools are in the export (a tool's amendment 0 moved, a
 		 * later amendment of another, sealed after a newer day, left) */
 		if (day && day_in(sp, nsp, day))
 			continue;
-		sqlite3_bind_text(tl, 1, day ? day : "", -1, SQLITE_TRANSIENT);
-		sqlite3_bind_text(tl, 2, op ? op : "", -1, SQLITE_TRANSIENT);
-		while ((rc = sqlite3_step(tl)) == SQLITE_ROW) {
-			double t = sqlite3_column_double(tl, 0);
-			sq += t * t;
-			pts += sqlite3_column_double(tl, 1);
-			n++;
-		}
-		sqlite3_reset(tl);
-		if (rc != SQLITE_DONE)
+		if ((rc = person_day(tl, day ? day : "", op ? op : "", &want, &pts, &n)) !=
+		    SQLITE_DONE)
 			break;
-		double want = sqrt(sq);
 		if (fabs(a8 - want) > 1e-9 * want + 1e-12 || fabs(points - pts) > 1e-9 * pts + 1e-9 ||
 		    tools != n)
 			bad = say(v->bad, sizeof v->bad, 1, "%s: operator_day day %s operator %s "
@@ -1731,7 +1730,8 @@ static int verify_days(hav_records *r, hav_records_verdict *v)
 				  "rows give %.6g, %.6g, %lld (ISO 5349-1 eq. 3): a row not made by the "
 				  "store", r->path, hav_cli_quote(day ? day : "", qd, sizeof qd),
 				  hav_cli_quote(op ? op : "", qo, sizeof qo),
-				  (long long)sqlite3_column_int64(ops, 2), a8, points, tools, want, pts, n);
+				  (long long)sqlite3_column_int64(ops, 2), a8, points, tools, want, pts,
+				  (long long)n);
 	}
 	sqlite3_finalize(tl);
 	sqlite3_finalize(ops);

@@ -203,6 +203,11 @@ int hav_exposure_consistent(double ahv, double trigger_s, double a8, double poin
 	return close_to(a8, hav_a8(ahv, trigger_s)) && close_to(points, hav_points(a8));
 }
 
+int hav_exposure_goes_back(double trigger_s, double a8, double held_trigger_s, double held_a8)
+{
+	return trigger_s < held_trigger_s * (1 - 1e-9) - 1e-9 || a8 < held_a8 * (1 - 1e-9) - 1e-12;
+}
+
 double hav_time_to_limit(double ahv, double limit)
 {
 	return ahv > 0 ? HAV_T0_S * (limit / ahv) * (limit / ahv) : INFINITY;

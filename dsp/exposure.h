@@ -90,6 +90,14 @@ double hav_points(double a8);
  * @return 1 or 0
  */
 int hav_exposure_consistent(double ahv, double trigger_s, double a8, double points);
+/**
+ * Whether a day's cumulative figures went back: a trigger time or an A(8) (its energy) below
+ * the ones held, beyond rounding (1e-9). A partial of a tool's day only grows; one that goes
+ * back is forged, replayed, or from a daemon that lost its state (havfleet and the record
+ * store refuse it: it would erase a measured dose).
+ * @return 1 or 0
+ */
+int hav_exposure_goes_back(double trigger_s, double a8, double held_trigger_s, double held_a8);
 /** Time for a_hv to reach a daily A(8) limit (EAV or ELV): T0 (limit/ahv)^2, s; inf if 0. */
 double hav_time_to_limit(double ahv, double limit);
 /** ISO 5349-1 Annex C: years to 10 % finger blanching Dy = 31.8 A(8)^-1.06; inf if 0. */
