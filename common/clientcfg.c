@@ -11,7 +11,6 @@
 #include "clientcfg.h"
 #include "inifile.h"
 
-/* One key of havd's file: the three a client takes, the rest are havd's own. */
 /* A runtime directory whole or not at all: one cut would name another directory (havd's
  * [daemon] runtime_dir takes 1..255 characters). */
 static int runtime_dir_set(char dst[256], const char *v, const char *what, char *err,
@@ -28,6 +27,7 @@ static int runtime_dir_set(char dst[256], const char *v, const char *what, char 
 	return 0;
 }
 
+/* One key of havd's file: the three a client takes, the rest are havd's own. */
 static int on_key(void *user, const char *section, const char *name, const char *value,
 		  int line, char *err, size_t errlen)
 {

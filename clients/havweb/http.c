@@ -16,6 +16,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <math.h>
 #include <pthread.h>
 #include <poll.h>
 #include <stdatomic.h>
@@ -41,9 +42,9 @@
  * time a failed login costs, the cookie's name. */
 #define SESSIONS_PER_USER 8
 #define MAX_BODY 4096
-/* A connection must send a whole request's headers within this of its start or of its last
- * answer (conn_watch): MHD's timeout starts again at every byte, so a byte every few seconds
- * held a connection for ever (an audit: two addresses' 64 took the server) */
+/* A connection must send a whole request (headers and body) within this of its start or of its
+ * last answer (conn_watch): MHD's timeout starts again at every byte, so a byte every few
+ * seconds held a connection for ever (an audit: two addresses' 64 took the server) */
 #define HEADER_DEADLINE_S 10.0
 #define LOGIN_FAIL_DELAY_S 1
 /* Names whose failed logins are counted, and the longest wait after them, s */
@@ -75,7 +76,7 @@ struct web_http {
 	pthread_mutex_t mu;               /* the sessions */
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
-	struct login_fails {              /* failed logins by name (under mu): login_throttled */
+	struct login_fails {              /* failed logins by name (under mu): login_begin */
 		char name[WEB_USER_NAME_MAX + 2]; /* a valid name (do_login), "" a free entry */
 		int fails;                /* in a row */
 		int busy;                 /* a request checks its password now */
@@ -84,12 +85,12 @@ struct web_http {
 	pthread_mutex_t cwmu;             /* the connections, for the header deadline: */
 	struct conn_watch {
 		int used, fd, cut;
-		double waiting;           /* mono s since it waits for a request's headers; 0: not */
+		double waiting;           /* mono s since it waits for a whole request; 0: not */
 	} cw[MAX_CONNECTIONS];
 	pthread_t sweeper;
 	int sweeping;                     /* the sweeper runs (1), is told to stop (0) */
 	unsigned long cut_total;          /* connections cut at the deadline */
-	double cut_said;                  /* mono s of the last line about them */
+	_Atomic long cut_said;            /* time(NULL) of the last line about them */
 	pthread_mutex_t smu;              /* the event streams open: */
 	struct stream_client {
 		unsigned char key[9];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
@@ -611,9 +612,8 @@ static enum MHD_Result send_cookie(struct web_http *h, struct MHD_Connection *c,
  * checked again, and one name's password is checked by one request at a time (an audit: the
  * second a failure costs was per connection, so parallel guesses ran at the hash's speed, ~8
  * a second). Unknown names count the same (nothing tells them apart); a name quiet for an
- * hour is forgotten; the table keeps 1024, the one waiting least evicted. login_begin: 0 (go on, the name
- * claimed) or the seconds to wait; login_end: the claim released, a failure counted, a
- * success forgetting the name. Under h->mu. */
+ * hour is forgotten; the table keeps 1024, the one waiting least evicted (a claimed one never:
+ * its pointer is held from login_begin to login_end). Under h->mu. */
 static struct login_fails *login_entry(struct web_http *h, const char *name)
 {
 	struct login_fails *e = NULL, *old = NULL;
@@ -637,31 +637,28 @@ static struct login_fails *login_entry(struct web_http *h, const char *name)
 	return e;
 }
 
-static double login_begin(struct web_http *h, const char *name)
+/* The name's entry, claimed for this request's check (NULL: *wait s to wait first) */
+static struct login_fails *login_begin(struct web_http *h, const char *name, double *wait)
 {
-	double wait = 1;
-
 	pthread_mutex_lock(&h->mu);
 	struct login_fails *e = login_entry(h, name);
-	if (e && !e->busy && (wait = e->until - mono_s()) <= 0) {
+	*wait = !e || e->busy ? 1 : e->until - mono_s();
+	if (*wait <= 0)
 		e->busy = 1;
-		wait = 0;
-	}
 	pthread_mutex_unlock(&h->mu);
-	return wait > 0 ? wait : e ? 0 : 1;
+	return *wait <= 0 ? e : NULL;
 }
 
-static void login_end(struct web_http *h, const char *name, int ok)
+/* The claim released: a success forgets the name, a failure doubles its wait */
+static void login_end(struct web_http *h, struct login_fails *e, int ok)
 {
 	pthread_mutex_lock(&h->mu);
-	struct login_fails *e = login_entry(h, name);
-	if (e && ok) {
+	if (ok) {
 		memset(e, 0, sizeof *e);
-	} else if (e) {
-		double wait = e->fails < 9 ? (double)(1 << e->fails) : LOGIN_FAIL_MAX_WAIT_S;
+	} else {
 		e->busy = 0;
+		e->until = mono_s() + fmin(ldexp(1.0, e->fails), LOGIN_FAIL_MAX_WAIT_S);
 		e->fails++;
-		e->until = mono_s() + (wait < LOGIN_FAIL_MAX_WAIT_S ? wait : LOGIN_FAIL_MAX_WAIT_S);
 	}
 	pthread_mutex_unlock(&h->mu);
 }
@@ -688,8 +685,9 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 		sodium_memzero(pw, sizeof pw);
 		return send_err(c, MHD_HTTP_BAD_REQUEST, "user: not a user name");
 	}
-	double wait = login_begin(h, user);
-	if (wait > 0) {
+	double wait;
+	struct login_fails *claim = login_begin(h, user, &wait);
+	if (!claim) {
 		char why[160];
 		sodium_memzero(pw, sizeof pw);
 		snprintf(why, sizeof why, "too many failed logins of this name: try again in %.0f s",
@@ -698,7 +696,7 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 	}
 	role = web_users_check(h->users, user, pw);
 	sodium_memzero(pw, sizeof pw);
-	login_end(h, user, role != 0);
+	login_end(h, claim, role != 0);
 	if (!role) {
 		(void)hav_device_id_escape(q, sizeof q, user, SIZE_MAX);
 		web_log("login refused for \"%s\" from %s", q, peer(c, ip, sizeof ip));
@@ -921,7 +919,7 @@ static void req_done(void *cls, struct MHD_Connection *c, void **con_cls,
 		     enum MHD_RequestTerminationCode toe)
 {
 	(void)toe;
-	watch_set(cls, c, 1); /* a keep-alive connection waits for the next request's headers */
+	watch_set(cls, c, 1); /* a keep-alive connection waits for the next request */
 	if (*con_cls) {
 		sodium_memzero(*con_cls, sizeof(struct req));
 		free(*con_cls);
@@ -941,14 +939,22 @@ static const char *day_arg(struct MHD_Connection *c, const char *name)
 
 enum hist_kind { HIST_JSON, HIST_CSV, HIST_PDF };
 
+/* Whether a line rate-limited by *said (the time it was last said, s) may be said now: at most
+ * once a minute, whichever thread asks first */
+static int once_a_minute(_Atomic long *said)
+{
+	long now = (long)time(NULL), was = atomic_load(said);
+
+	return now - was >= 60 && atomic_compare_exchange_strong(said, &was, now);
+}
+
 /* A store that cannot be read: its path and SQLite's words go to the log (at most once a
  * minute: anyone may ask), the client gets a fixed line (an audit: they named the file). */
 static enum MHD_Result history_unavailable(struct MHD_Connection *c, const char *err)
 {
 	static _Atomic long said = -60;
-	long now = (long)time(NULL), was = atomic_load(&said);
 
-	if (now - was >= 60 && atomic_compare_exchange_strong(&said, &was, now))
+	if (once_a_minute(&said))
 		web_log("history: %s", err);
 	return send_err(c, MHD_HTTP_SERVICE_UNAVAILABLE,
 			"the record store cannot be read now (havweb's log says why)");
@@ -1156,7 +1162,7 @@ static struct conn_watch *watch_of(struct MHD_Connection *c)
 	return ci ? ci->socket_context : NULL;
 }
 
-/* A request's headers came (the handler runs), or its answer went (waiting for the next) */
+/* A request came whole (0), or its answer went (1: waiting for the next) */
 static void watch_set(struct web_http *h, struct MHD_Connection *c, int waiting)
 {
 	struct conn_watch *w = watch_of(c);
@@ -1192,8 +1198,8 @@ static void conn_notify(void *cls, struct MHD_Connection *c, void **socket_conte
 	pthread_mutex_unlock(&h->cwmu);
 }
 
-/* Twice a second: a connection waiting for a request's headers past the deadline is shut
- * down (its thread then reads the end and closes it); one line a minute says how many. */
+/* Twice a second: a connection waiting for a whole request past the deadline is shut down
+ * (its thread then reads the end and closes it); one line a minute says how many. */
 static void *sweep(void *arg)
 {
 	struct web_http *h = arg;
@@ -1218,12 +1224,9 @@ static void *sweep(void *arg)
 			}
 		}
 		h->cut_total += n;
-		int say = n && now - h->cut_said >= 60;
-		if (say)
-			h->cut_said = now;
 		unsigned long total = h->cut_total;
 		pthread_mutex_unlock(&h->cwmu);
-		if (say)
+		if (n && once_a_minute(&h->cut_said))
 			web_log("closed %lu connection%s that sent no whole request within %.0f s "
 				"(%lu so far)", n, n > 1 ? "s" : "", HEADER_DEADLINE_S, total);
 	}
