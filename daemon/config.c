@@ -386,14 +386,14 @@ const char *hav_config_key_form(const hav_config_key *k, char *buf, size_t n)
 }
 
 /* --- reading one value of each type into its field --- */
-/* A value in a message is quoted (hav_cli_quote): an option or the environment may hold
- * control bytes, and a long one is cut marked. */
+/* Each takes the value v and qv, v quoted for its messages (hav_cli_quote, once in
+ * cfg_read_value: an option or the environment may hold control bytes, a long one is cut
+ * marked). */
 
 /* A number (INT, UINT: a decimal integer) in k's range; the messages say the range. */
-static int cfg_read_number(const hav_config_key *k, const char *v, double *out, char *err,
-			   size_t errlen)
+static int cfg_read_number(const hav_config_key *k, const char *v, const char *qv, double *out,
+			   char *err, size_t errlen)
 {
-	char q[160];
 	const int integer = k->type != HAV_CONF_NUMBER;
 	char *end;
 	double d;
@@ -401,40 +401,36 @@ static int cfg_read_number(const hav_config_key *k, const char *v, double *out, 
 	errno = 0;
 	d = integer ? (double)strtol(v, &end, 10) : strtod(v, &end);
 	if (!*v || *end || errno || !isfinite(d)) {
-		snprintf(err, errlen, "%s: \"%s\" is not %s (expected %.15g to %.15g)", k->name,
-			 hav_cli_quote(v, q, sizeof q),
+		snprintf(err, errlen, "%s: \"%s\" is not %s (expected %.15g to %.15g)", k->name, qv,
 			 integer ? "an integer" : "a number", k->lo, k->hi);
 		return -EINVAL;
 	}
 	if (d < k->lo || d > k->hi) {
 		snprintf(err, errlen, "%s: %s is out of range (expected %.15g to %.15g)", k->name,
-			 hav_cli_quote(v, q, sizeof q), k->lo, k->hi);
+			 qv, k->lo, k->hi);
 		return -EINVAL;
 	}
 	*out = d;
 	return 0;
 }
 
-static int cfg_read_u64(const hav_config_key *k, const char *v, unsigned long long *out,
-			char *err, size_t errlen)
+static int cfg_read_u64(const hav_config_key *k, const char *v, const char *qv,
+			unsigned long long *out, char *err, size_t errlen)
 {
-	char q[160];
 	char *end;
 
 	errno = 0;
 	*out = strtoull(v, &end, 10);
 	if (*v < '0' || *v > '9' || *end || errno) {
-		snprintf(err, errlen, "%s: \"%s\" is not an unsigned integer", k->name,
-			 hav_cli_quote(v, q, sizeof q));
+		snprintf(err, errlen, "%s: \"%s\" is not an unsigned integer", k->name, qv);
 		return -EINVAL;
 	}
 	return 0;
 }
 
-static int cfg_read_bool(const hav_config_key *k, const char *v, int *out, char *err,
-			 size_t errlen)
+static int cfg_read_bool(const hav_config_key *k, const char *v, const char *qv, int *out,
+			 char *err, size_t errlen)
 {
-	char q[160];
 	static const char *const yes[] = {"true", "yes", "on", "1"};
 	static const char *const no[] = {"false", "no", "off", "0"};
 
@@ -443,15 +439,13 @@ static int cfg_read_bool(const hav_config_key *k, const char *v, int *out, char 
 			*out = !strcmp(v, yes[i]);
 			return 0;
 		}
-	snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", k->name,
-		 hav_cli_quote(v, q, sizeof q));
+	snprintf(err, errlen, "%s: \"%s\" is not a boolean (expected true or false)", k->name, qv);
 	return -EINVAL;
 }
 
-static int cfg_read_choice(const hav_config_key *k, const char *v, int *out, char *err,
-			   size_t errlen)
+static int cfg_read_choice(const hav_config_key *k, const char *v, const char *qv, int *out,
+			   char *err, size_t errlen)
 {
-	char q[160];
 	char list[128];
 
 	for (const hav_config_choice *c = k->choices; c->name; c++)
@@ -459,22 +453,19 @@ static int cfg_read_choice(const hav_config_key *k, const char *v, int *out, cha
 			*out = c->value;
 			return 0;
 		}
-	snprintf(err, errlen, "%s: \"%s\" is unknown (expected %s)", k->name,
-		 hav_cli_quote(v, q, sizeof q),
+	snprintf(err, errlen, "%s: \"%s\" is unknown (expected %s)", k->name, qv,
 		 hav_config_key_form(k, list, sizeof list));
 	return -EINVAL;
 }
 
-static int cfg_read_octal(const hav_config_key *k, const char *v, unsigned *out, char *err,
-			  size_t errlen)
+static int cfg_read_octal(const hav_config_key *k, const char *v, const char *qv, unsigned *out,
+			  char *err, size_t errlen)
 {
-	char q[160];
 	char *end;
 	long m = strtol(v, &end, 8);
 
 	if (*v < '0' || *v > '7' || *end || (double)m < k->lo || (double)m > k->hi) {
-		snprintf(err, errlen, "%s: \"%s\" is not an octal mode %04o..%04o", k->name,
-			 hav_cli_quote(v, q, sizeof q),
+		snprintf(err, errlen, "%s: \"%s\" is not an octal mode %04o..%04o", k->name, qv,
 			 (unsigned)k->lo, (unsigned)k->hi);
 		return -EINVAL;
 	}
@@ -483,10 +474,9 @@ static int cfg_read_octal(const hav_config_key *k, const char *v, unsigned *out,
 }
 
 /* H:MM or HH:MM, digits only */
-static int cfg_read_clock(const hav_config_key *k, const char *v, int *out, char *err,
-			  size_t errlen)
+static int cfg_read_clock(const hav_config_key *k, const char *v, const char *qv, int *out,
+			  char *err, size_t errlen)
 {
-	char q[160];
 	size_t nh = strspn(v, "0123456789");
 	int h = nh ? atoi(v) : -1, m = -1;
 
@@ -494,23 +484,21 @@ static int cfg_read_clock(const hav_config_key *k, const char *v, int *out, char
 	    !v[nh + 3])
 		m = atoi(v + nh + 1);
 	if (h < 0 || h > 23 || m < 0 || m > 59) {
-		snprintf(err, errlen, "%s: \"%s\" is not a local time HH:MM", k->name,
-			 hav_cli_quote(v, q, sizeof q));
+		snprintf(err, errlen, "%s: \"%s\" is not a local time HH:MM", k->name, qv);
 		return -EINVAL;
 	}
 	*out = h * 60 + m;
 	return 0;
 }
 
-static int cfg_read_string(const hav_config_key *k, const char *v, char *dst, char *err,
-			   size_t errlen)
+static int cfg_read_string(const hav_config_key *k, const char *v, const char *qv, char *dst,
+			   char *err, size_t errlen)
 {
-	char q[160];
 	size_t len = strlen(v), lo = k->flags & HAV_CONF_EMPTY_OK ? 0 : 1;
 
 	if (len < lo || (double)len > k->hi || len >= k->size) {
 		snprintf(err, errlen, "%s: \"%s\" must be %zu..%g characters", k->name,
-			 hav_cli_quote(v, q, sizeof q), lo, k->hi);
+			 qv, lo, k->hi);
 		return -EINVAL;
 	}
 	memcpy(dst, v, len + 1);
@@ -521,22 +509,24 @@ static int cfg_read_string(const hav_config_key *k, const char *v, char *dst, ch
 static int cfg_read_value(const hav_config_key *k, const char *v, void *field, char *err,
 			  size_t errlen)
 {
+	char q[160];
+	const char *qv = hav_cli_quote(v, q, sizeof q);
 	double d = 0;
 	int rc;
 
 	switch (k->type) {
-	case HAV_CONF_STRING: return cfg_read_string(k, v, field, err, errlen);
-	case HAV_CONF_U64: return cfg_read_u64(k, v, field, err, errlen);
-	case HAV_CONF_BOOL: return cfg_read_bool(k, v, field, err, errlen);
-	case HAV_CONF_CHOICE: return cfg_read_choice(k, v, field, err, errlen);
-	case HAV_CONF_OCTAL: return cfg_read_octal(k, v, field, err, errlen);
-	case HAV_CONF_CLOCK: return cfg_read_clock(k, v, field, err, errlen);
+	case HAV_CONF_STRING: return cfg_read_string(k, v, qv, field, err, errlen);
+	case HAV_CONF_U64: return cfg_read_u64(k, v, qv, field, err, errlen);
+	case HAV_CONF_BOOL: return cfg_read_bool(k, v, qv, field, err, errlen);
+	case HAV_CONF_CHOICE: return cfg_read_choice(k, v, qv, field, err, errlen);
+	case HAV_CONF_OCTAL: return cfg_read_octal(k, v, qv, field, err, errlen);
+	case HAV_CONF_CLOCK: return cfg_read_clock(k, v, qv, field, err, errlen);
 	case HAV_CONF_NUMBER:
 	case HAV_CONF_INT:
 	case HAV_CONF_UINT:
 		if (k->word && !strcmp(v, k->word))
 			d = k->word_value;
-		else if ((rc = cfg_read_number(k, v, &d, err, errlen)) < 0)
+		else if ((rc = cfg_read_number(k, v, qv, &d, err, errlen)) < 0)
 			return rc;
 		if (k->type == HAV_CONF_NUMBER)
 			*(double *)field = d;
