@@ -540,6 +540,12 @@ Test(fleet, forged_alerts_are_not_adopted)
 	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "a threshold alert is never cleared");
 	x = al[0];
 	snprintf(x.kind, sizeof x.kind, "fault");
+	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "a tool's kind naming a person");
+	/* the id alone wrong: an eav alert, everything of an elv one's but its id (its value
+	 * 7.07 reaches the elv's threshold, a person's kind, no tool) */
+	x = al[1];
+	snprintf(x.kind, sizeof x.kind, "elv");
+	cr_assert(x.value >= x.threshold && x.operator_id[0] && !x.device_id[0]);
 	cr_assert_eq(hav_fleet_adopt(b, &x), -EINVAL, "the id is not the kind's");
 	x = al[1];
 	snprintf(x.device_id, sizeof x.device_id, "d1");

@@ -203,7 +203,8 @@ import concurrent.futures
 t0 = time.monotonic()
 with concurrent.futures.ThreadPoolExecutor(12) as ex:
     codes = list(ex.map(lambda i: Client(base).login("tim", "guess-%d" % i)[0], range(12)))
-check(codes.count(401) <= 3 and codes.count(429) >= 9 and set(codes) <= {401, 429},
+# one checked (a straggler arriving after the first failure's 1-s wait may be the second)
+check(1 <= codes.count(401) <= 2 and set(codes) <= {401, 429},
       "12 guesses of tim at once: %d checked, the others 429 (%.1f s)" % (codes.count(401),
                                                                          time.monotonic() - t0))
 time.sleep(1.2)

@@ -85,9 +85,9 @@ during, ended = flood(b"POST /logout HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type
                       b"application/x-www-form-urlencoded\r\nContent-Length: 4000\r\n\r\n",
                       b"a" * 4000)
 check(during != 200, "64 slow bodies hold every connection: %s" % during)
-check(len(ended) == 64 and max(ended.values()) <= 13.5,
-      "every slow body's connection cut at the deadline (%d of 64, by %.1f s)"
-      % (len(ended), max(ended.values()) if ended else -1))
+check(len(ended) == 64 and 8.5 <= min(ended.values()) and max(ended.values()) <= 13.5,
+      "every slow body's connection cut at the deadline (%d of 64, %.1f..%.1f s)"
+      % (len(ended), min(ended.values()) if ended else -1, max(ended.values()) if ended else -1))
 st = ordinary(5)
 check(st == 200, "an ordinary request answered again: %s" % st)
 # a slow client whose headers are whole within the deadline is answered, not cut
