@@ -265,7 +265,8 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	web_config_print(&o, f);
 	fclose(f);
 	cr_assert_str_eq(buf, "http.listen = [::1]:9000\nhttp.assets = /srv/web\n"
-			      "http.users = none\nhttp.session_minutes = 30\nhttp.max_sessions = 128\n"
+			      "http.users = none\nhttp.session_minutes = 30\nhttp.session_max_hours = 12\n"
+			      "http.max_sessions = 128\n"
 			      "http.tls_cert = none\nhttp.tls_key = none\n"
 			      "http.server_names = havweb.site.example\n"
 			      "dds.domain = 12\ndds.topic_prefix = site2_\nstore.path = none\n");
@@ -279,12 +280,14 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	/* another host with TLS and users; the keys in any order */
 	cr_assert_eq(web_opts_default(&o, err, sizeof err), 0);
 	write_conf("[http]\nlisten = 10.0.0.1:8470\nusers = /etc/havtune/web.users\n"
-		   "tls_cert = /c.pem\ntls_key = /k.pem\nsession_minutes = 0.5\n");
+		   "tls_cert = /c.pem\ntls_key = /k.pem\nsession_minutes = 0.5\n"
+		   "session_max_hours = 0.25\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
 	cr_assert_str_eq(o.users, "/etc/havtune/web.users");
 	cr_assert_str_eq(o.tls_cert, "/c.pem");
 	cr_assert_str_eq(o.tls_key, "/k.pem");
 	cr_assert_float_eq(o.session_minutes, 0.5, 1e-12);
+	cr_assert_float_eq(o.session_max_hours, 0.25, 1e-12);
 	cr_assert(web_remote_ok(&o));
 	write_conf("[store]\npath = /srv/records.db\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
@@ -304,6 +307,8 @@ Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = c
 		{"[http]\nusers = /u\nlisten = 10.0.0.1:8470\n",
 		 ":3: listen: \"10.0.0.1:8470\" is not a loopback"},
 		{"[http]\nsession_minutes = 0\n", ":2: session_minutes: "},
+		{"[http]\nsession_max_hours = 0\n", ":2: session_max_hours: "},
+		{"[http]\nsession_max_hours = 169\n", ":2: session_max_hours: "},
 		{"[http]\nusers =\n", ":2: users: expected a file"},
 		{"[store]\npath =\n", ":2: path: expected a file or none"},
 		{"[store]\nfile = /x\n", ":2: [store] file: unknown key"},

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // havweb's configuration: one table of keys ([http] listen, assets, users, session_minutes,
-// tls_cert, tls_key; [dds] domain, topic_prefix; [store] path), the loopback rule of the listen address (another
+// session_max_hours, tls_cert, tls_key; [dds] domain, topic_prefix; [store] path), the loopback rule of the listen address (another
 // address only with TLS and a user file), and where the pages are.
 #include <arpa/inet.h>
 #include <strings.h>
@@ -20,8 +20,8 @@
 #define HAV_DATADIR "/usr/local/share/havtune"
 #endif
 
-enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_CERT, K_KEY, K_DOMAIN, K_PREFIX, K_STORE,
-	    K_NAMES, K_NSESS };
+enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_SESSION_MAX, K_CERT, K_KEY, K_DOMAIN,
+	    K_PREFIX, K_STORE, K_NAMES, K_NSESS };
 
 struct key {
 	const char *section, *name;
@@ -33,6 +33,7 @@ static const struct key keys[] = {
 	{"http", "assets", K_ASSETS},
 	{"http", "users", K_USERS},
 	{"http", "session_minutes", K_SESSION},
+	{"http", "session_max_hours", K_SESSION_MAX},
 	{"http", "max_sessions", K_NSESS},
 	{"http", "tls_cert", K_CERT},
 	{"http", "tls_key", K_KEY},
@@ -48,6 +49,7 @@ int web_opts_default(web_opts *o, char *err, size_t errlen)
 	snprintf(o->listen, sizeof o->listen, "%s", WEB_LISTEN_DEFAULT);
 	o->dds_domain = -1;
 	o->session_minutes = WEB_SESSION_MINUTES_DEFAULT;
+	o->session_max_hours = WEB_SESSION_MAX_HOURS_DEFAULT;
 	o->max_sessions = WEB_SESSIONS_DEFAULT;
 	snprintf(o->store, sizeof o->store, "%s", WEB_STORE_DEFAULT);
 	snprintf(o->prefix, sizeof o->prefix, "%s", HAV_TOPIC_PREFIX_DEFAULT);
@@ -64,6 +66,7 @@ void web_config_print(const web_opts *o, FILE *out)
 		case K_ASSETS: fprintf(out, "%s\n", o->assets); break;
 		case K_USERS: fprintf(out, "%s\n", *o->users ? o->users : "none"); break;
 		case K_SESSION: fprintf(out, "%g\n", o->session_minutes); break;
+		case K_SESSION_MAX: fprintf(out, "%g\n", o->session_max_hours); break;
 		case K_NSESS: fprintf(out, "%ld\n", o->max_sessions); break;
 		case K_CERT: fprintf(out, "%s\n", *o->tls_cert ? o->tls_cert : "none"); break;
 		case K_KEY: fprintf(out, "%s\n", *o->tls_key ? o->tls_key : "none"); break;
@@ -180,6 +183,9 @@ static int set_key(void *user, const char *section, const char *name, const char
 					   errlen) < 0)
 				return -1;
 			return 0;
+		case K_SESSION_MAX:
+			return hav_cli_double(value, name, 0.001, 168, &o->session_max_hours, err,
+					      errlen) < 0 ? -1 : 0;
 		case K_NSESS:
 			return hav_cli_long(value, name, 8, 4096, &o->max_sessions, err, errlen) < 0
 				? -1 : 0;

@@ -40,6 +40,7 @@ typedef struct web_opts {
 	double duration_s;          /**< stop after this long (tests), 0: run until a signal */
 	char users[PATH_MAX];       /**< the user file ([http] users), "": nobody logs in */
 	double session_minutes;     /**< idle time after which a session ends, 0.01..1440 */
+	double session_max_hours;   /**< a session's whole lifetime, however busy, 0.001..168 */
 	char tls_cert[PATH_MAX];    /**< PEM certificate (chain) for https, "": plain http */
 	char tls_key[PATH_MAX];     /**< its PEM private key */
 	char store[PATH_MAX];       /**< havfleet's record store ([store] path), "": none */
@@ -56,6 +57,9 @@ typedef struct web_opts {
 
 /** Default idle expiry of a session, minutes. */
 #define WEB_SESSION_MINUTES_DEFAULT 30
+
+/** Default lifetime of a session however busy it is, hours (a shift: then log in again). */
+#define WEB_SESSION_MAX_HOURS_DEFAULT 12
 
 /**
  * Whether a request's Host header names this server: an IPv4 or [IPv6] address, localhost,
@@ -261,18 +265,16 @@ typedef struct web_http web_http;
  * @param ss      the address
  * @param assets  folder of the pages
  * @param m       the model the API reads and the commands go through
+ * @param o       the sessions' idle time and lifetime, server_names (web_host_ok) and
+ *                max_sessions (logged-in sessions held at once)
  * @param users   who may log in (NULL or none: read-only for everyone)
- * @param session_minutes  a session's idle expiry
  * @param cert_pem, key_pem  PEM texts for https (both), or NULL for plain http
  * @param hist    the record store's history (the history views answer 503 without a store)
- * @param server_names  the names besides addresses and localhost it answers to (web_host_ok)
- * @param max_sessions  logged-in sessions held at once ([http] max_sessions)
  * @return the server, or NULL after one log line
  */
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
-			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem, web_history *hist, const char *server_names,
-			 int max_sessions);
+			 const web_opts *o, const web_users *users, const char *cert_pem,
+			 const char *key_pem, web_history *hist);
 /** The port it listens on (the one chosen when asked for 0). */
 unsigned web_http_port(const web_http *h);
 /** Stop serving (the SSE streams end first: web_dds_stop before) and free (NULL-safe). */

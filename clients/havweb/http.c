@@ -50,6 +50,12 @@
 /* Names whose failed logins are counted, and the longest wait after them, s */
 #define LOGIN_FAIL_NAMES 1024
 #define LOGIN_FAIL_MAX_WAIT_S 300
+/* GnuTLS's cipher suites: TLS 1.3 and 1.2 only, forward-secret key exchange (ECDHE) and
+ * authenticated encryption (AES-GCM, ChaCha20-Poly1305) only: none of TLS 1.2's CBC suites
+ * with SHA-1 MACs, plain-RSA key exchange or TLS 1.0/1.1 that GnuTLS's NORMAL still offers. */
+#define TLS_PRIORITIES "NORMAL:-VERS-ALL:+VERS-TLS1.3:+VERS-TLS1.2:-CIPHER-ALL:+AES-256-GCM:" \
+		       "+AES-128-GCM:+CHACHA20-POLY1305:-MAC-ALL:+AEAD:-KX-ALL:+ECDHE-ECDSA:+ECDHE-RSA:" \
+		       "%SERVER_PRECEDENCE"
 #define COOKIE "havweb_session"
 #define TOKEN_BYTES 32
 /* How long /api/ack waits for havfleet's Alert sample that says "acknowledged". */
@@ -58,6 +64,7 @@
 struct session {
 	int used, role;
 	double last;                      /* CLOCK_MONOTONIC of its last request */
+	double born;                      /* CLOCK_MONOTONIC of its login */
 	char token[2 * TOKEN_BYTES + 1];  /* the cookie's value, hex */
 	char csrf[2 * TOKEN_BYTES + 1];   /* the header's or form field's value, hex */
 	char user[WEB_USER_NAME_MAX + 1];
@@ -68,7 +75,8 @@ struct web_http {
 	web_model *m;
 	web_history *hist;
 	const web_users *users;
-	double idle_s;
+	double idle_s;                    /* a session ends this long idle ([http] session_minutes) */
+	double life_s;                    /* or this long after its login (session_max_hours) */
 	int tls;
 	char assets[PATH_MAX];
 	char names[256];                  /* [http] server_names (web_host_ok) */
@@ -130,8 +138,9 @@ static const struct {
 	{"/history", "history.html"},
 };
 
-/* The headers of every response; an API response is never cached. */
-static void headers(struct MHD_Response *r, const char *type, int api)
+/* The headers of every response; an API response is never cached; over TLS the browser is
+ * told to come back by https only (a year, RFC 6797), so no later visit starts in clear. */
+static void headers(struct MHD_Connection *c, struct MHD_Response *r, const char *type, int api)
 {
 	MHD_add_response_header(r, "Content-Security-Policy",
 				"default-src 'self'; script-src 'self'; style-src 'self'; "
@@ -142,6 +151,8 @@ static void headers(struct MHD_Response *r, const char *type, int api)
 	MHD_add_response_header(r, "Content-Type", type);
 	if (api)
 		MHD_add_response_header(r, "Cache-Control", "no-store");
+	if (MHD_get_connection_info(c, MHD_CONNECTION_INFO_PROTOCOL))
+		MHD_add_response_header(r, "Strict-Transport-Security", "max-age=31536000");
 }
 
 static enum MHD_Result send_buf(struct MHD_Connection *c, unsigned status, const char *type,
@@ -156,7 +167,7 @@ static enum MHD_Result send_buf(struct MHD_Connection *c, unsigned status, const
 			free(body);
 		return MHD_NO;
 	}
-	headers(r, type, api);
+	headers(c, r, type, api);
 	if (status == MHD_HTTP_METHOD_NOT_ALLOWED)
 		MHD_add_response_header(r, "Allow", "GET, HEAD");
 	/* every 503 here is a moment's (a report being drawn, a store being replaced) */
@@ -195,7 +206,7 @@ static enum MHD_Result send_file(struct web_http *h, struct MHD_Connection *c, c
 		close(fd);
 		return MHD_NO;
 	}
-	headers(r, type, 0);
+	headers(c, r, type, 0);
 	rc = MHD_queue_response(c, MHD_HTTP_OK, r);
 	MHD_destroy_response(r);
 	return rc;
@@ -392,7 +403,7 @@ static enum MHD_Result send_events(struct web_http *h, struct MHD_Connection *c,
 		sse_free(s);
 		return MHD_NO;
 	}
-	headers(r, "text/event-stream", 1);
+	headers(c, r, "text/event-stream", 1);
 	rc = MHD_queue_response(c, MHD_HTTP_OK, r);
 	MHD_destroy_response(r);
 	return rc;
@@ -450,6 +461,12 @@ static const char *peer(struct MHD_Connection *c, char *buf, size_t n)
 	return buf;
 }
 
+/* A session past its idle time or its lifetime (under mu). */
+static int session_over(const struct web_http *h, const struct session *s, double now)
+{
+	return now - s->last > h->idle_s || now - s->born > h->life_s;
+}
+
 /* The request's session (a copy), refreshed; 0 when none or expired (then forgotten). */
 static int session_of(struct web_http *h, struct MHD_Connection *c, struct session *out)
 {
@@ -465,7 +482,7 @@ static int session_of(struct web_http *h, struct MHD_Connection *c, struct sessi
 		struct session *s = &h->s[i];
 		if (!s->used)
 			continue;
-		if (now - s->last > h->idle_s) {
+		if (session_over(h, s, now)) {
 			sodium_memzero(s, sizeof *s);
 			continue;
 		}
@@ -490,7 +507,7 @@ static int session_new(struct web_http *h, const char *user, int role, struct se
 
 	pthread_mutex_lock(&h->mu);
 	for (int i = 0; i < h->nsess && k < 0; i++)
-		if (!h->s[i].used || now - h->s[i].last > h->idle_s)
+		if (!h->s[i].used || session_over(h, &h->s[i], now))
 			k = i;
 	for (int i = 0; i < h->nsess && k < 0; i++)
 		if (!strcmp(h->s[i].user, user)) {
@@ -511,7 +528,7 @@ static int session_new(struct web_http *h, const char *user, int role, struct se
 	memset(s, 0, sizeof *s);
 	s->used = 1;
 	s->role = role;
-	s->last = now;
+	s->last = s->born = now;
 	random_hex(s->token);
 	random_hex(s->csrf);
 	snprintf(s->user, sizeof s->user, "%.*s", WEB_USER_NAME_MAX, user);
@@ -599,7 +616,7 @@ static enum MHD_Result send_cookie(struct web_http *h, struct MHD_Connection *c,
 		free(body);
 		return MHD_NO;
 	}
-	headers(r, "application/json", 1);
+	headers(c, r, "application/json", 1);
 	snprintf(ck, sizeof ck, COOKIE "=%s; Path=/; HttpOnly; SameSite=Strict%s%s", token,
 		 h->tls ? "; Secure" : "", *token ? "" : "; Max-Age=0");
 	MHD_add_response_header(r, "Set-Cookie", ck);
@@ -735,8 +752,9 @@ static enum MHD_Result do_session(struct web_http *h, struct MHD_Connection *c)
 
 	if (session_of(h, c, &s))
 		r = asprintf(&b, "{\"user\":\"%s\",\"role\":\"%s\",\"csrf\":\"%s\","
-			     "\"idle_expiry_s\":%.0f,\"logins\":true}\n", s.user,
-			     web_role_name(s.role), s.csrf, h->idle_s);
+			     "\"idle_expiry_s\":%.0f,\"ends_in_s\":%.0f,\"logins\":true}\n", s.user,
+			     web_role_name(s.role), s.csrf, h->idle_s,
+			     fmax(0, h->life_s - (mono_s() - s.born)));
 	else
 		r = asprintf(&b, "{\"user\":null,\"role\":\"anonymous\",\"logins\":%s}\n",
 			     h->users && h->users->n ? "true" : "false");
@@ -906,7 +924,7 @@ static enum MHD_Result send_405(struct MHD_Connection *c, const char *allow, con
 
 	if (!r)
 		return MHD_NO;
-	headers(r, "text/plain; charset=utf-8", 0);
+	headers(c, r, "text/plain; charset=utf-8", 0);
 	MHD_add_response_header(r, "Allow", allow);
 	rc = MHD_queue_response(c, MHD_HTTP_METHOD_NOT_ALLOWED, r);
 	MHD_destroy_response(r);
@@ -1005,7 +1023,7 @@ static enum MHD_Result do_history(struct web_http *h, struct MHD_Connection *c,
 		free(buf);
 		return MHD_NO;
 	}
-	headers(r, kind == HIST_PDF ? "application/pdf" : "text/csv; charset=utf-8", 1);
+	headers(c, r, kind == HIST_PDF ? "application/pdf" : "text/csv; charset=utf-8", 1);
 	/* the id and the days are of [A-Za-z0-9._-]: nothing to quote in the name */
 	snprintf(cd, sizeof cd, "attachment; filename=\"havtune-%s-%s_%s_%s.%s\"",
 		 kind == HIST_PDF ? "report" : "history", op, from ? from : "first",
@@ -1233,9 +1251,8 @@ static void *sweep(void *arg)
 }
 
 web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
-			 const web_users *users, double session_minutes, const char *cert_pem,
-			 const char *key_pem, web_history *hist, const char *server_names,
-			 int max_sessions)
+			 const web_opts *o, const web_users *users, const char *cert_pem,
+			 const char *key_pem, web_history *hist)
 {
 	web_http *h = calloc(1, sizeof *h);
 	unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
@@ -1249,14 +1266,15 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->m = m;
 	h->hist = hist;
 	h->users = users;
-	h->idle_s = session_minutes * 60.0;
+	h->idle_s = o->session_minutes * 60.0;
+	h->life_s = o->session_max_hours * 3600.0;
 	h->tls = cert_pem && key_pem;
 	pthread_mutex_init(&h->mu, NULL);
 	pthread_mutex_init(&h->smu, NULL);
 	pthread_mutex_init(&h->cwmu, NULL);
 	snprintf(h->assets, sizeof h->assets, "%s", assets);
-	snprintf(h->names, sizeof h->names, "%s", server_names ? server_names : "");
-	h->nsess = max_sessions > 0 ? max_sessions : WEB_SESSIONS_DEFAULT;
+	snprintf(h->names, sizeof h->names, "%s", o->server_names);
+	h->nsess = o->max_sessions > 0 ? (int)o->max_sessions : WEB_SESSIONS_DEFAULT;
 	if (!(h->s = calloc((size_t)h->nsess, sizeof *h->s))) {
 		web_log("no memory for %d sessions", h->nsess);
 		free(h);
@@ -1288,7 +1306,8 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 				req_done, h, MHD_OPTION_NOTIFY_CONNECTION, conn_notify, h,
 				/* the last options: with no TLS, the list ends at the first */
 				h->tls ? MHD_OPTION_HTTPS_MEM_CERT : MHD_OPTION_END, cert_pem,
-				MHD_OPTION_HTTPS_MEM_KEY, key_pem, MHD_OPTION_END);
+				MHD_OPTION_HTTPS_MEM_KEY, key_pem, MHD_OPTION_HTTPS_PRIORITIES,
+				TLS_PRIORITIES, MHD_OPTION_END);
 	h->sweeping = 1;
 	if (h->d && pthread_create(&h->sweeper, NULL, sweep, h) != 0) {
 		web_log("cannot start the header deadline's thread");

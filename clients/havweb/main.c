@@ -66,8 +66,10 @@ static void url_of(const struct sockaddr_storage *ss, const char *scheme, unsign
 	}
 }
 
-/* A PEM file whole (the TLS certificate or key), NUL-terminated; NULL with one line in err. */
-static char *read_pem(const char *path, const char *what, char *err, size_t errlen)
+/* A PEM file whole (the TLS certificate or key), NUL-terminated; NULL with one line in err.
+ * secret: a private key, which no one but its owner may read or write (group and others'
+ * bits clear), as havd's DDS Security key. */
+static char *read_pem(const char *path, const char *what, int secret, char *err, size_t errlen)
 {
 	struct stat st;
 	char *buf;
@@ -78,6 +80,13 @@ static char *read_pem(const char *path, const char *what, char *err, size_t errl
 			 fd < 0 ? strerror(errno) : "not a regular file of at most 1 MiB");
 		if (fd >= 0)
 			close(fd);
+		return NULL;
+	}
+	if (secret && (st.st_mode & 077)) {
+		snprintf(err, errlen, "%s %.200s: the private key is open to others (mode %04o; "
+			 "chmod 600 it, or give it through systemd's LoadCredential=)", what, path,
+			 (unsigned)(st.st_mode & 07777));
+		close(fd);
 		return NULL;
 	}
 	if (!(buf = calloc(1, (size_t)st.st_size + 1))) {
@@ -159,8 +168,7 @@ static int run(const web_opts *o, const struct sockaddr_storage *ss, const web_u
 		web_history_destroy(hist);
 		return 1;
 	}
-	if (!(h = web_http_start(ss, o->assets, m, users, o->session_minutes, cert, key, hist,
-				 o->server_names, (int)o->max_sessions))) {
+	if (!(h = web_http_start(ss, o->assets, m, o, users, cert, key, hist))) {
 		web_dds_stop(m);
 		web_model_destroy(m);
 		web_history_destroy(hist);
@@ -284,8 +292,8 @@ int main(int argc, char **argv)
 		fprintf(stderr, "havweb: users %s\n", err);
 		return HAV_EXIT_USAGE;
 	}
-	if (*o.tls_cert && (!(cert = read_pem(o.tls_cert, "tls_cert", err, sizeof err)) ||
-			    !(key = read_pem(o.tls_key, "tls_key", err, sizeof err)))) {
+	if (*o.tls_cert && (!(cert = read_pem(o.tls_cert, "tls_cert", 0, err, sizeof err)) ||
+			    !(key = read_pem(o.tls_key, "tls_key", 1, err, sizeof err)))) {
 		fprintf(stderr, "havweb: %s\n", err);
 		free(cert);
 		web_users_free(&users);

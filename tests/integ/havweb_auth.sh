@@ -7,8 +7,9 @@
 # havfleet confirms (its state and ack_by in the answer), and havfleet's alert (read from
 # DDS with havctl) turns acknowledged by that user; a wrong password is 401 after a delay
 # and logged without the password; a bad alert id or device is 400 naming the field; over
-# https (a test CA, 127.0.0.2) the same works, the cookie is Secure, and an idle session
-# expires (403).
+# https (a test CA, 127.0.0.2) the same works, the cookie is Secure, Strict-Transport-Security
+# is sent, only TLS 1.3 and 1.2's AEAD suites are offered, an idle session expires (403) and a
+# busy one ends at its lifetime; a TLS key others may read exits 2.
 PYTHON=/usr/bin/python3
 . "$(dirname "$0")/havd_common.bash"
 export HAV_TOPIC_PREFIX=weba_
@@ -92,6 +93,12 @@ openssl x509 -req -in "$T/srv.csr" -CA "$T/ca.pem" -CAkey "$T/ca.key" -CAcreates
 printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = /nonexistent.key\n' "$U" "$T/srv.pem" \
 	>"$T/nokey.conf"
 expect2 "a missing TLS key" "^havweb: tls_key /nonexistent\.key: No such file" --config "$T/nokey.conf"
+cp "$T/srv.key" "$T/open.key" && chmod 0640 "$T/open.key"
+printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = %s\n' "$U" "$T/srv.pem" "$T/open.key" \
+	>"$T/openkey.conf"
+expect2 "a TLS key its group may read" \
+	"^havweb: tls_key $T/open\.key: the private key is open to others \(mode 0640; chmod 600" \
+	--config "$T/openkey.conf"
 
 # --- havd, havfleet and alice's day over the EAV: an EAV alert ---
 "$HAV_BIN/havsim" run --scenario steady --seed 4 --duration 4 --out "$T/a.wav" >/dev/null
@@ -123,12 +130,23 @@ printf 'tim-pass\n' | "$WEB" passwd --users "$U" tim viewer >/dev/null || fail "
 printf '[http]\nusers = %s\nmax_sessions = 16\n' "$U" >"$T/web.conf"
 "$WEB" --config "$T/web.conf" --listen 127.0.0.1:0 --duration 80 2>"$T/web.log" &
 port=$(havweb_port "$T/web.log" "" http 127.0.0.1)
-# https on 127.0.0.2 (loopback, but the TLS path), sessions idle out after 3 s
-printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = %s\nsession_minutes = 0.05\nlisten = 127.0.0.2:0\n' \
+# https on 127.0.0.2 (loopback, but the TLS path), sessions idle out after 3 s and end 9 s
+# after their login however busy
+printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = %s\nsession_minutes = 0.05\nsession_max_hours = 0.0025\nlisten = 127.0.0.2:0\n' \
 	"$U" "$T/srv.pem" "$T/srv.key" >"$T/tls.conf"
 "$WEB" --config "$T/tls.conf" --duration 80 2>"$T/tls.log" &
 tport=$(havweb_port "$T/tls.log" "" https 127.0.0.2)
 echo "havweb on http $port, https $tport"
+# the cipher suites: TLS 1.2 with AEAD and ECDHE only (no CBC with SHA-1 MACs), TLS 1.3; no 1.1
+tls_try() { echo | timeout 10 openssl s_client -connect "127.0.0.2:$tport" -CAfile "$T/ca.pem" "$@" 2>&1; }
+for c in ECDHE-ECDSA-AES128-SHA ECDHE-ECDSA-AES256-SHA ECDHE-ECDSA-AES128-SHA256; do
+	tls_try -tls1_2 -cipher "$c" | grep -q "Cipher is (NONE)" || fail "TLS 1.2 $c accepted"
+done
+tls_try -tls1_1 | grep -q "Cipher is (NONE)" || fail "TLS 1.1 accepted"
+tls_try -tls1_2 -cipher ECDHE-ECDSA-AES128-GCM-SHA256 | grep -q "Cipher is ECDHE-ECDSA-AES128-GCM-SHA256" ||
+	fail "TLS 1.2 with AES-128-GCM refused: $(tls_try -tls1_2 -cipher ECDHE-ECDSA-AES128-GCM-SHA256 | tail -3)"
+tls_try -tls1_3 | grep -q "New, TLSv1.3, Cipher is TLS_AES_256_GCM_SHA384" || fail "TLS 1.3 not AES-256-GCM first"
+echo "ok: TLS 1.3 and 1.2 with AEAD only (CBC suites and TLS 1.1 refused)"
 
 "$PYTHON" - "$port" "$tport" "$T/ca.pem" "$alert" "$CTL" <<'PY' || fail "the HTTP checks failed (log: $(tail -5 "$T/web.log"))"
 import http.cookiejar, json, ssl, subprocess, sys, time, urllib.error, urllib.parse, urllib.request
@@ -341,8 +359,11 @@ check(closed and time.monotonic() - t0 < 5,
 ctx = ssl.create_default_context(cafile=ca)
 tb = "https://127.0.0.2:%d" % tport
 t = Client(tb, ctx)
-st, _, d = t.req("GET", "/api/session")
+st, h, d = t.req("GET", "/api/session")
 check(st == 200 and d["role"] == "anonymous", "https: /api/session")
+check(h["Strict-Transport-Security"] == "max-age=31536000", "https: Strict-Transport-Security")
+st, h, d = anon.req("GET", "/api/session")
+check("Strict-Transport-Security" not in h, "http: no Strict-Transport-Security")
 st, h, d = t.login("sup", "sup-pass")
 check(st == 200 and "Secure" in h["Set-Cookie"], "https: login, the cookie is Secure")
 csrf = d["csrf"]
@@ -353,6 +374,21 @@ st, _, d = t.req("POST", "/api/ack", {"alert_id": alert}, {"X-CSRF-Token": csrf}
 check(st in (401, 403), "https: an idle session expired after 3 s: %d" % st)
 st, _, d = t.req("GET", "/api/session")
 check(d["user"] is None, "https: the expired session is anonymous")
+# a busy session still ends session_max_hours (9 s) after its login
+st, _, d = t.login("sup", "sup-pass")
+t0 = time.monotonic()
+st, _, d = t.req("GET", "/api/session")
+check(d["user"] == "sup" and 7 <= d["ends_in_s"] <= 9, "https: a new session ends in %r s" % d.get("ends_in_s"))
+last_in = None
+while time.monotonic() - t0 < 12:
+    time.sleep(1)
+    st, _, d = t.req("GET", "/api/session")
+    if d["user"] is None:
+        break
+    last_in = time.monotonic() - t0
+check(d["user"] is None and last_in is not None and 7 <= last_in <= 9.5,
+      "https: a session used every second (idle 3 s) ended at its lifetime: last in at %s s"
+      % last_in)
 try:
     urllib.request.urlopen("https://127.0.0.2:%d/" % tport, timeout=5)
     check(False, "https without the CA accepted")
