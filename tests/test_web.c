@@ -241,6 +241,92 @@ static void write_conf(const char *text)
 	fclose(f);
 }
 
+/* A failed login (claimed, then refused) of name at now; the claim or -1. */
+static int fail_login(web_logins *l, const char *name, double now)
+{
+	double wait;
+	int k = web_logins_begin(l, name, now, &wait);
+
+	if (k >= 0)
+		web_logins_end(l, k, 0, now);
+	return k;
+}
+
+Test(web_logins, waits_double_one_check_at_a_time_and_churn_evicts_no_name_under_attack)
+{
+	web_logins *l = web_logins_create();
+	double wait, t = 1000;
+
+	cr_assert_not_null(l);
+	/* failures in a row: 1, 2, 4 ... s, at most WEB_LOGIN_MAX_WAIT_S */
+	for (int i = 0; i < 12; i++) {
+		cr_assert_geq(fail_login(l, "tim", t), 0, "failure %d checked", i);
+		double want = fmin(ldexp(1.0, i), WEB_LOGIN_MAX_WAIT_S);
+		cr_assert_lt(web_logins_begin(l, "tim", t + want - 0.01, &wait), 0);
+		cr_assert_float_eq(wait, 0.01, 1e-9, "failure %d: wait %g, not %g", i, wait, want);
+		t += want;
+	}
+	/* one check at a time: a second claim of a claimed name waits */
+	int k = web_logins_begin(l, "tim", t, &wait);
+	cr_assert_geq(k, 0);
+	cr_assert_lt(web_logins_begin(l, "tim", t, &wait), 0);
+	cr_assert_float_eq(wait, 1.0, 1e-12);
+	/* a success forgets the name */
+	web_logins_end(l, k, 1, t);
+	cr_assert_geq(fail_login(l, "tim", t), 0, "checked at once after a success");
+	cr_assert_lt(web_logins_begin(l, "tim", t + 0.5, &wait), 0, "its first failure again: 1 s");
+	for (int i = 0; i < 4; i++) { /* tim: 5 failures, waits 1 .. 16 s */
+		t += 20;
+		cr_assert_geq(fail_login(l, "tim", t), 0);
+	}
+	/* an attacker waits out tim's 16 s, then fails with 4 x WEB_LOGIN_NAMES other names once
+	 * each: an entry waiting least (tim's, whose wait is over) is not the one to go; tim's five
+	 * failures in a row outrank each of theirs, so its next failure waits 32 s, not 1 */
+	char name[32];
+	t += 17;
+	for (int i = 0; i < 4 * WEB_LOGIN_NAMES; i++) {
+		snprintf(name, sizeof name, "churn-%d", i);
+		cr_assert_geq(fail_login(l, name, t), 0, "%s", name);
+	}
+	cr_assert_geq(fail_login(l, "tim", t), 0);
+	cr_assert_lt(web_logins_begin(l, "tim", t + 31.9, &wait), 0, "tim's count evicted");
+	cr_assert_float_eq(wait, 0.1, 1e-9);
+	/* only by failing each of the other 1023 entries' names as often as tim (6 times, which
+	 * takes their waits: 63 s), then one more name: then tim's goes (the earlier wait) */
+	for (int r = 0; r < 6; r++)
+		for (int i = 0; i < WEB_LOGIN_NAMES - 1; i++) {
+			snprintf(name, sizeof name, "many-%d", i);
+			cr_assert_geq(fail_login(l, name, t + 100 + 40 * r), 0, "%s round %d", name, r);
+		}
+	cr_assert_geq(fail_login(l, "one-more", t + 400), 0);
+	cr_assert_geq(fail_login(l, "tim", t + 401), 0);
+	cr_assert_geq(web_logins_begin(l, "tim", t + 402.5, &wait), 0,
+		      "tim's count gone once 1023 names failed as often: its wait 1 s again");
+	/* a name quiet for an hour after its wait is forgotten */
+	web_logins_destroy(l);
+	l = web_logins_create();
+	cr_assert_geq(fail_login(l, "sup", 0), 0);
+	cr_assert_geq(fail_login(l, "sup", 1), 0);
+	cr_assert_lt(web_logins_begin(l, "sup", 2.5, &wait), 0);
+	k = web_logins_begin(l, "sup", 3 + 3600 + 1, &wait);
+	cr_assert_geq(k, 0);
+	web_logins_end(l, k, 0, 3605);
+	cr_assert_lt(web_logins_begin(l, "sup", 3605.5, &wait), 0);
+	cr_assert_float_eq(wait, 0.5, 1e-9, "counted from 0 again: a 1-s wait");
+	/* every entry claimed at once: no claim, a second's wait */
+	web_logins_destroy(l);
+	l = web_logins_create();
+	for (int i = 0; i < WEB_LOGIN_NAMES; i++) {
+		snprintf(name, sizeof name, "busy-%d", i);
+		cr_assert_geq(web_logins_begin(l, name, 0, &wait), 0);
+	}
+	cr_assert_lt(web_logins_begin(l, "one-more", 0, &wait), 0);
+	cr_assert_float_eq(wait, 1.0, 1e-12);
+	web_logins_end(l, -1, 0, 0); /* no claim: nothing */
+	web_logins_end(l, WEB_LOGIN_NAMES, 0, 0);
+	web_logins_destroy(l);
+}
+
 Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardown)
 {
 	web_opts o;

@@ -138,6 +138,32 @@ void web_users_free(web_users *u);
  * @return the user's role, or 0 (WEB_ROLE_ANONYMOUS) when they do not match
  */
 int web_users_check(const web_users *u, const char *name, const char *password);
+
+/*
+ * Failed logins by name: failures in a row make a name wait 1, 2, 4 ... up to
+ * WEB_LOGIN_MAX_WAIT_S before its password is checked again, and one request at a time checks
+ * a name's password (an audit: parallel guesses ran at the hash's speed). Unknown names count
+ * the same (nothing tells them apart); a name quiet for an hour is forgotten; WEB_LOGIN_NAMES
+ * are held, a new one taking the place of the one with the fewest failures. Thread-safe.
+ */
+#define WEB_LOGIN_NAMES 1024
+#define WEB_LOGIN_MAX_WAIT_S 300
+
+typedef struct web_logins web_logins;
+
+/** An empty table; NULL without memory. */
+web_logins *web_logins_create(void);
+/** Free (NULL-safe). */
+void web_logins_destroy(web_logins *l);
+/**
+ * Claim the check of a valid name's password at now (s, a monotonic clock).
+ * @param wait  receives the seconds to wait first when it may not be checked now
+ * @return the claim (>= 0) for web_logins_end, or -1
+ */
+int web_logins_begin(web_logins *l, const char *name, double now, double *wait);
+/** Release a claim: a success (ok) forgets the name, a failure doubles its wait from now. */
+void web_logins_end(web_logins *l, int claim, int ok, double now);
+
 /**
  * Add or replace NAME's line (havweb passwd): temp file FILE.tmp (0600), fsync, rename.
  * @return 1 replaced, 0 added, or -errno with one line in err

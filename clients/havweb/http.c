@@ -47,9 +47,6 @@
  * seconds held a connection for ever (an audit: two addresses' 64 took the server) */
 #define HEADER_DEADLINE_S 10.0
 #define LOGIN_FAIL_DELAY_S 1
-/* Names whose failed logins are counted, and the longest wait after them, s */
-#define LOGIN_FAIL_NAMES 1024
-#define LOGIN_FAIL_MAX_WAIT_S 300
 /* GnuTLS's cipher suites: TLS 1.3 and 1.2 only, forward-secret key exchange (ECDHE) and
  * authenticated encryption (AES-GCM, ChaCha20-Poly1305) only: none of TLS 1.2's CBC suites
  * with SHA-1 MACs, plain-RSA key exchange or TLS 1.0/1.1 that GnuTLS's NORMAL still offers. */
@@ -84,12 +81,7 @@ struct web_http {
 	pthread_mutex_t mu;               /* the sessions */
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
-	struct login_fails {              /* failed logins by name (under mu): login_begin */
-		char name[WEB_USER_NAME_MAX + 2]; /* a valid name (do_login), "" a free entry */
-		int fails;                /* in a row */
-		int busy;                 /* a request checks its password now */
-		double until;             /* CLOCK_MONOTONIC s: no password checked before */
-	} lf[LOGIN_FAIL_NAMES];
+	web_logins *logins;               /* failed logins by name (do_login) */
 	pthread_mutex_t cwmu;             /* the connections, for the header deadline: */
 	struct conn_watch {
 		int used, fd, cut;
@@ -625,61 +617,6 @@ static enum MHD_Result send_cookie(struct web_http *h, struct MHD_Connection *c,
 	return rc;
 }
 
-/* Failed logins of a name in a row make it wait 1, 2, 4 ... up to 300 s before its password is
- * checked again, and one name's password is checked by one request at a time (an audit: the
- * second a failure costs was per connection, so parallel guesses ran at the hash's speed, ~8
- * a second). Unknown names count the same (nothing tells them apart); a name quiet for an
- * hour is forgotten; the table keeps 1024, the one waiting least evicted (a claimed one never:
- * its pointer is held from login_begin to login_end). Under h->mu. */
-static struct login_fails *login_entry(struct web_http *h, const char *name)
-{
-	struct login_fails *e = NULL, *old = NULL;
-	double now = mono_s();
-
-	for (int i = 0; i < LOGIN_FAIL_NAMES; i++) {
-		struct login_fails *x = &h->lf[i];
-		if (x->name[0] && !x->busy && x->until + 3600 < now)
-			x->name[0] = '\0';
-		if (x->name[0] && !strcmp(x->name, name))
-			return x;
-		if (!e && !x->name[0])
-			e = x;
-		if (!x->busy && (!old || x->until < old->until))
-			old = x;
-	}
-	if (!(e = e ? e : old))
-		return NULL; /* 1024 logins of 1024 names at once */
-	memset(e, 0, sizeof *e);
-	snprintf(e->name, sizeof e->name, "%s", name);
-	return e;
-}
-
-/* The name's entry, claimed for this request's check (NULL: *wait s to wait first) */
-static struct login_fails *login_begin(struct web_http *h, const char *name, double *wait)
-{
-	pthread_mutex_lock(&h->mu);
-	struct login_fails *e = login_entry(h, name);
-	*wait = !e || e->busy ? 1 : e->until - mono_s();
-	if (*wait <= 0)
-		e->busy = 1;
-	pthread_mutex_unlock(&h->mu);
-	return *wait <= 0 ? e : NULL;
-}
-
-/* The claim released: a success forgets the name, a failure doubles its wait */
-static void login_end(struct web_http *h, struct login_fails *e, int ok)
-{
-	pthread_mutex_lock(&h->mu);
-	if (ok) {
-		memset(e, 0, sizeof *e);
-	} else {
-		e->busy = 0;
-		e->until = mono_s() + fmin(ldexp(1.0, e->fails), LOGIN_FAIL_MAX_WAIT_S);
-		e->fails++;
-	}
-	pthread_mutex_unlock(&h->mu);
-}
-
 static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, const char *body)
 {
 	char user[WEB_USER_NAME_MAX + 2], pw[WEB_PASSWORD_MAX + 2], ip[INET6_ADDRSTRLEN],
@@ -703,8 +640,8 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 		return send_err(c, MHD_HTTP_BAD_REQUEST, "user: not a user name");
 	}
 	double wait;
-	struct login_fails *claim = login_begin(h, user, &wait);
-	if (!claim) {
+	int claim = web_logins_begin(h->logins, user, mono_s(), &wait);
+	if (claim < 0) {
 		char why[160];
 		sodium_memzero(pw, sizeof pw);
 		snprintf(why, sizeof why, "too many failed logins of this name: try again in %.0f s",
@@ -713,7 +650,7 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 	}
 	role = web_users_check(h->users, user, pw);
 	sodium_memzero(pw, sizeof pw);
-	login_end(h, claim, role != 0);
+	web_logins_end(h->logins, claim, role != 0, mono_s());
 	if (!role) {
 		(void)hav_device_id_escape(q, sizeof q, user, SIZE_MAX);
 		web_log("login refused for \"%s\" from %s", q, peer(c, ip, sizeof ip));
@@ -1275,14 +1212,17 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	snprintf(h->assets, sizeof h->assets, "%s", assets);
 	snprintf(h->names, sizeof h->names, "%s", o->server_names);
 	h->nsess = o->max_sessions > 0 ? (int)o->max_sessions : WEB_SESSIONS_DEFAULT;
-	if (!(h->s = calloc((size_t)h->nsess, sizeof *h->s))) {
+	if (!(h->s = calloc((size_t)h->nsess, sizeof *h->s)) ||
+	    !(h->logins = web_logins_create())) {
 		web_log("no memory for %d sessions", h->nsess);
+		free(h->s);
 		free(h);
 		return NULL;
 	}
 	if (h->tls) {
 		if (MHD_is_feature_supported(MHD_FEATURE_TLS) != MHD_YES) {
 			web_log("this libmicrohttpd has no TLS (GnuTLS)");
+			web_logins_destroy(h->logins);
 			free(h->s);
 			free(h);
 			return NULL;
@@ -1320,6 +1260,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 		pthread_mutex_destroy(&h->mu);
 		pthread_mutex_destroy(&h->smu);
 		pthread_mutex_destroy(&h->cwmu);
+		web_logins_destroy(h->logins);
 		free(h->s);
 		free(h);
 		return NULL;
@@ -1347,6 +1288,7 @@ void web_http_stop(web_http *h)
 	pthread_mutex_destroy(&h->mu);
 	pthread_mutex_destroy(&h->smu);
 	pthread_mutex_destroy(&h->cwmu);
+	web_logins_destroy(h->logins);
 	free(h->s);
 	free(h);
 }

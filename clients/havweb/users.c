@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: MIT
 // havweb's user file ([http] users): one "NAME ROLE HASH" line per user, HASH libsodium's
 // crypto_pwhash_str (argon2id); read like a state file (a regular file, never a link followed,
-// writable by its owner only), written by `havweb passwd` atomically (temp file, fsync, rename).
+// writable by its owner only), written by `havweb passwd` atomically (temp file, fsync, rename);
+// the failed logins by name that make a name wait before its password is checked again.
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -299,4 +301,87 @@ int web_users_passwd(const char *path, const char *name, const char *role, const
 		close(dfd);
 	}
 	return replaced;
+}
+
+/* ---- Failed logins by name */
+
+struct web_logins {
+	pthread_mutex_t mu;
+	struct login_fails {
+		char name[WEB_USER_NAME_MAX + 2]; /* a valid name (web_user_name_valid), "" free */
+		int fails;                        /* in a row */
+		int busy;                         /* a request checks its password now */
+		double until;                     /* no password checked before (the caller's clock) */
+	} e[WEB_LOGIN_NAMES];
+};
+
+web_logins *web_logins_create(void)
+{
+	web_logins *l = calloc(1, sizeof *l);
+
+	if (l)
+		pthread_mutex_init(&l->mu, NULL);
+	return l;
+}
+
+void web_logins_destroy(web_logins *l)
+{
+	if (!l)
+		return;
+	pthread_mutex_destroy(&l->mu);
+	free(l);
+}
+
+/* The name's entry, or a new one: a free entry, one quiet for an hour, else the entry with
+ * the fewest failures (then the earliest end of its wait) that no request holds. So churning
+ * other names evicts a name only after as many failures of each of 1024 names as it has: no
+ * faster than guessing it directly. -1: every entry is claimed. Under mu. */
+static int login_entry(web_logins *l, const char *name, double now)
+{
+	int k = -1, old = -1;
+
+	for (int i = 0; i < WEB_LOGIN_NAMES; i++) {
+		struct login_fails *x = &l->e[i];
+		if (x->name[0] && !x->busy && x->until + 3600 < now)
+			x->name[0] = '\0';
+		if (x->name[0] && !strcmp(x->name, name))
+			return i;
+		if (k < 0 && !x->name[0])
+			k = i;
+		if (!x->busy && (old < 0 || x->fails < l->e[old].fails ||
+				 (x->fails == l->e[old].fails && x->until < l->e[old].until)))
+			old = i;
+	}
+	if ((k = k >= 0 ? k : old) < 0)
+		return -1;
+	memset(&l->e[k], 0, sizeof l->e[k]);
+	snprintf(l->e[k].name, sizeof l->e[k].name, "%s", name);
+	return k;
+}
+
+int web_logins_begin(web_logins *l, const char *name, double now, double *wait)
+{
+	pthread_mutex_lock(&l->mu);
+	int k = login_entry(l, name, now);
+	*wait = k < 0 || l->e[k].busy ? 1 : l->e[k].until - now;
+	if (*wait <= 0)
+		l->e[k].busy = 1;
+	pthread_mutex_unlock(&l->mu);
+	return *wait <= 0 ? k : -1;
+}
+
+void web_logins_end(web_logins *l, int claim, int ok, double now)
+{
+	if (claim < 0 || claim >= WEB_LOGIN_NAMES)
+		return;
+	pthread_mutex_lock(&l->mu);
+	struct login_fails *e = &l->e[claim];
+	if (ok) {
+		memset(e, 0, sizeof *e);
+	} else {
+		e->busy = 0;
+		e->until = now + fmin(ldexp(1.0, e->fails), WEB_LOGIN_MAX_WAIT_S);
+		e->fails++;
+	}
+	pthread_mutex_unlock(&l->mu);
 }
