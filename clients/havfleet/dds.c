@@ -427,6 +427,17 @@ static double mono_s(void)
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
+/* The day the seal's and the retention's horizons count from: the newest day stored, but not
+ * past today by this host's clock. A partial may be dated tomorrow (a tool in a zone ahead),
+ * and one forged so would otherwise seal and prune every day one day early. */
+static void horizon_day(const struct fleet_dds *d, char *out, size_t n)
+{
+	char today[sizeof d->newest_day];
+
+	hav_day_local(time(NULL), today, sizeof today);
+	snprintf(out, n, "%s", strcmp(d->newest_day, today) > 0 ? today : d->newest_day);
+}
+
 /* Retention ([store] retention_days > 0): after the rollover's seal, the sealed days older
  * than that move to export stores (hav_records_prune), RETAIN_STEP_DAYS days at a wake-up at
  * most, so that enabling it on a store of years does not hold the join for the whole move;
@@ -434,14 +445,15 @@ static double mono_s(void)
 #define RETAIN_STEP_DAYS 7
 static void store_retain(struct fleet_dds *d)
 {
-	char target[32], oldest[32], step[32], used[700], err[900];
+	char newest[32], target[32], oldest[32], step[32], used[700], err[900];
 	const char *before;
 	hav_records_pruned p;
 	int rc;
 
 	if (!d->o->retention_days || !d->newest_day[0])
 		return;
-	fleet_day_minus(d->newest_day, d->o->retention_days, target, sizeof target);
+	horizon_day(d, newest, sizeof newest);
+	fleet_day_minus(newest, d->o->retention_days, target, sizeof target);
 	if (!target[0] || strcmp(target, d->pruned_before) <= 0)
 		return;
 	if ((rc = hav_records_oldest_sealed(d->rec, oldest, err, sizeof err)) <= 0) {
@@ -477,8 +489,8 @@ static void store_retain(struct fleet_dds *d)
 /* Write what the store has buffered, at most once a STORE_INTERVAL_S (each key's many
  * partials of the interval become one write; a kill -9 loses the interval, which the
  * partials' transient-local state brings back at the restart) or when forced; at a day's
- * rollover seal the days the join forgets
- * (more than keep_days before the newest): no partial of theirs is published any more. A
+ * rollover seal the days the join forgets (more than keep_days before the newest, not past
+ * today: horizon_day): no partial of theirs is published any more. A
  * failing write (a full disk) is logged when it starts and when it ends; nothing is lost
  * meanwhile, the batch waits in memory. */
 static void store_flush(struct fleet_dds *d, int force)
@@ -520,7 +532,9 @@ static void store_flush(struct fleet_dds *d, int force)
 	}
 	if (!d->newest_day[0])
 		return;
-	fleet_day_minus(d->newest_day, d->keep_days, before, sizeof before);
+	char newest[32];
+	horizon_day(d, newest, sizeof newest);
+	fleet_day_minus(newest, d->keep_days, before, sizeof before);
 	if (before[0] && strcmp(before, d->sealed_before) > 0) {
 		rc = hav_records_seal(d->rec, NULL, before, &n, err, sizeof err);
 		if (rc < 0) {

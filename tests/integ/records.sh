@@ -520,4 +520,34 @@ rows "$T/r.db" >"$T/r-after.rows"
 cmp -s "$T/r-before.rows" "$T/r-after.rows" || fail "a late partial of a pruned day changed the store"
 verify_linked "after a late partial" "$T/exports" "$T/r.db"
 echo "retention: $(grep -o 'ALERT record store: 1 partial of closed days.*' "$T/fl.log")"
+# --- the seal's horizon is not past today: a partial dated tomorrow (allowed: a tool in a zone
+# ahead; or forged) does not seal yesterday; the day before yesterday is sealed (keep_days 1) ---
+conf h "$T/h.db" "$T/site.pem"
+d2=$(date -d '-2 days' +%F) d1=$(date -d '-1 day' +%F) d0=$(date +%F) dt=$(date -d '+1 day' +%F)
+{
+	echo "drill-h op-1 $d2 4.0 600 0 0 0"
+	echo "drill-h op-1 $d1 4.0 600 0 0 0"
+	echo "drill-h op-1 $d0 4.0 600 0 0 1"
+	echo "sleep 0.5"
+	echo "drill-f op-2 $dt 4.0 600 0 0 1"
+	echo "sleep 30"
+} | "$FF" pub 30 2>"$T/fh.pub" &
+pp=$!
+# long enough for flushes (every second) after the partial of tomorrow: what it would seal
+"$FLEET" --config "$T/h.conf" --duration 6 2>"$T/fh.log" || fail "havfleet with a partial of tomorrow: exit $?"
+kill "$pp" 2>/dev/null || true
+wait "$pp" 2>/dev/null || true
+"$PYTHON" - "$T/h.db" "$d2" "$d1" "$d0" "$dt" <<'PY' || fail "a partial of tomorrow moved the seal: $(grep 'record store' "$T/fh.log")"
+import sqlite3, sys
+db, d2, d1, d0, dt = sys.argv[1:]
+rows = dict(((d, o), s) for d, o, s in sqlite3.connect(db).execute(
+    "SELECT day, device_id, seal_seq FROM device_day"))
+assert set(rows) == {(d2, "drill-h"), (d1, "drill-h"), (d0, "drill-h"), (dt, "drill-f")}, rows
+assert rows[(d2, "drill-h")] is not None, ("the day before yesterday not sealed", rows)
+assert all(rows[k] is None for k in rows if k[0] != d2), ("sealed past the horizon", rows)
+print("horizon: the day before yesterday sealed, yesterday, today and tomorrow not:", rows)
+PY
+grep -q "record store: 2 rows of the days before $d1 sealed" "$T/fh.log" &&
+	! grep -q "days before $d0 sealed" "$T/fh.log" ||
+	fail "the seal's lines: $(grep 'record store' "$T/fh.log")"
 echo "records: ok"
