@@ -30,7 +30,8 @@
 
 #define SSE_KEEPALIVE_MS 10000
 #define MAX_CONNECTIONS 64
-#define MAX_CONNECTIONS_PER_IP 32
+/* Connections of one client (addr_key: an IPv4 address, an IPv6 /64) at once */
+#define MAX_CONNECTIONS_PER_CLIENT 32
 /* Event streams (one per open page, each holding a connection and its thread while it
  * lasts): at most MAX_STREAMS in all, so that MAX_CONNECTIONS - MAX_STREAMS connections are
  * always there for requests, and STREAMS_PER_CLIENT per client (an IPv4 address, an IPv6
@@ -86,7 +87,10 @@ struct web_http {
 	struct conn_watch {
 		int used, fd, cut;
 		double waiting;           /* mono s since it waits for a whole request; 0: not */
+		unsigned char key[9];     /* its client (addr_key), for the per-client limit */
 	} cw[MAX_CONNECTIONS];
+	unsigned long refused_total;      /* connections refused over the per-client limit */
+	_Atomic long refused_said;        /* time(NULL) of the last line about them */
 	pthread_t sweeper;
 	int sweeping;                     /* the sweeper runs (1), is told to stop (0) */
 	unsigned long cut_total;          /* connections cut at the deadline */
@@ -300,13 +304,11 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 	return (ssize_t)k;
 }
 
-/* A connection's client as the stream limit counts it (struct stream_client's key). */
-static void client_key(struct MHD_Connection *c, unsigned char key[9])
+/* A client as the connection and stream limits count it: an IPv4 address (a v4-mapped IPv6
+ * one too) or an IPv6 /64 (one host holds many addresses of its /64): family, then 4 or 8
+ * bytes. */
+static void addr_key(const struct sockaddr *sa, unsigned char key[9])
 {
-	const union MHD_ConnectionInfo *ci =
-		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
-	const struct sockaddr *sa = ci ? ci->client_addr : NULL;
-
 	memset(key, 0, 9);
 	if (sa && sa->sa_family == AF_INET) {
 		key[0] = 4;
@@ -323,6 +325,14 @@ static void client_key(struct MHD_Connection *c, unsigned char key[9])
 			memcpy(key + 1, a, 8);
 		}
 	}
+}
+
+static void client_key(struct MHD_Connection *c, unsigned char key[9])
+{
+	const union MHD_ConnectionInfo *ci =
+		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+
+	addr_key(ci ? ci->client_addr : NULL, key);
 }
 
 /* A stream slot for this client: its entry in h->sc, or -1 when the limits are reached. */
@@ -1142,7 +1152,8 @@ static void conn_notify(void *cls, struct MHD_Connection *c, void **socket_conte
 		ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
 		for (int i = 0; ci && i < MAX_CONNECTIONS; i++)
 			if (!h->cw[i].used) {
-				h->cw[i] = (struct conn_watch){1, ci->connect_fd, 0, mono_s()};
+				h->cw[i] = (struct conn_watch){1, ci->connect_fd, 0, mono_s(), {0}};
+				client_key(c, h->cw[i].key);
 				*socket_context = &h->cw[i];
 				break;
 			}
@@ -1151,6 +1162,39 @@ static void conn_notify(void *cls, struct MHD_Connection *c, void **socket_conte
 		*socket_context = NULL;
 	}
 	pthread_mutex_unlock(&h->cwmu);
+}
+
+/* libmicrohttpd's accept policy: a client (an IPv4 address, an IPv6 /64: libmicrohttpd's own
+ * limit counts whole addresses, and an IPv6 host has a /64 of them) holding
+ * MAX_CONNECTIONS_PER_CLIENT connections gets no more; one line a minute says how many. */
+static enum MHD_Result conn_accept(void *cls, const struct sockaddr *addr, socklen_t len)
+{
+	struct web_http *h = cls;
+	unsigned char key[9];
+	int n = 0;
+
+	(void)len;
+	addr_key(addr, key);
+	pthread_mutex_lock(&h->cwmu);
+	for (int i = 0; i < MAX_CONNECTIONS; i++)
+		n += h->cw[i].used && !memcmp(h->cw[i].key, key, sizeof key);
+	unsigned long total = n >= MAX_CONNECTIONS_PER_CLIENT ? ++h->refused_total : 0;
+	pthread_mutex_unlock(&h->cwmu);
+	if (!total)
+		return MHD_YES;
+	if (once_a_minute(&h->refused_said)) {
+		char a[INET6_ADDRSTRLEN] = "?";
+		if (addr->sa_family == AF_INET6)
+			inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)addr)->sin6_addr,
+				  a, sizeof a);
+		else if (addr->sa_family == AF_INET)
+			inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)addr)->sin_addr,
+				  a, sizeof a);
+		web_log("refused a connection from %s: its client (%s) holds %d already (%lu "
+			"refused so far)", a, key[0] == 6 ? "an IPv6 /64" : "an address",
+			MAX_CONNECTIONS_PER_CLIENT, total);
+	}
+	return MHD_NO;
 }
 
 /* Twice a second: a connection waiting for a whole request past the deadline is shut down
@@ -1236,12 +1280,11 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 		port = ntohs(((const struct sockaddr_in *)ss)->sin_port);
 	}
 	/* the logger first: libmicrohttpd's own would print the messages of the options before */
-	h->d = MHD_start_daemon(flags, port, NULL, NULL, handle, h, MHD_OPTION_EXTERNAL_LOGGER,
+	/* one client cannot take every connection: the others still get theirs (conn_accept;
+	 * event streams are limited apart: MAX_STREAMS) */
+	h->d = MHD_start_daemon(flags, port, conn_accept, h, handle, h, MHD_OPTION_EXTERNAL_LOGGER,
 				mhd_log, NULL, MHD_OPTION_SOCK_ADDR, ss,
 				MHD_OPTION_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS,
-				/* one client cannot take every connection: the others still get
-				 * theirs (event streams are limited apart: MAX_STREAMS) */
-				MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)MAX_CONNECTIONS_PER_IP,
 				MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_NOTIFY_COMPLETED,
 				req_done, h, MHD_OPTION_NOTIFY_CONNECTION, conn_notify, h,
 				/* the last options: with no TLS, the list ends at the first */
