@@ -35,9 +35,18 @@ Test(web_listen, loopback_accepted)
 	struct sockaddr_storage ss;
 	char err[300];
 
-	for (size_t i = 0; i < sizeof ok / sizeof *ok; i++)
+	for (size_t i = 0; i < sizeof ok / sizeof *ok; i++) {
 		cr_assert_eq(web_listen_parse(ok[i], "--listen", 0, &ss, err, sizeof err), 0,
 			     "%s: %s", ok[i], err);
+		cr_assert(web_addr_loopback(&ss), "%s is loopback", ok[i]);
+	}
+	/* another host (with TLS and users): not loopback, so [http] read = auto is logged_in */
+	const char *remote[] = {"10.0.0.1:8470", "128.0.0.1:1", "[::2]:1", "[::ffff:127.0.0.1]:1"};
+	for (size_t i = 0; i < sizeof remote / sizeof *remote; i++) {
+		cr_assert_eq(web_listen_parse(remote[i], "--listen", 1, &ss, err, sizeof err), 0,
+			     "%s: %s", remote[i], err);
+		cr_assert(!web_addr_loopback(&ss), "%s is not loopback", remote[i]);
+	}
 	cr_assert_eq(web_listen_parse("127.0.0.2:8471", "x", 0, &ss, err, sizeof err), 0);
 	cr_assert_eq(ss.ss_family, AF_INET);
 	cr_assert_eq(ntohs(((struct sockaddr_in *)&ss)->sin_port), 8471);
@@ -354,7 +363,7 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 			      "http.users = none\nhttp.session_minutes = 30\nhttp.session_max_hours = 12\n"
 			      "http.max_sessions = 128\n"
 			      "http.tls_cert = none\nhttp.tls_key = none\n"
-			      "http.server_names = havweb.site.example\n"
+			      "http.server_names = havweb.site.example\nhttp.read = auto\n"
 			      "dds.domain = 12\ndds.topic_prefix = site2_\nstore.path = none\n");
 	cr_assert_str_eq(o.server_names, "havweb.site.example");
 	free(buf);
@@ -375,6 +384,13 @@ Test(web_config, defaults_and_every_key, .init = conf_setup, .fini = conf_teardo
 	cr_assert_float_eq(o.session_minutes, 0.5, 1e-12);
 	cr_assert_float_eq(o.session_max_hours, 0.25, 1e-12);
 	cr_assert(web_remote_ok(&o));
+	cr_assert_eq(o.read, WEB_READ_AUTO);
+	write_conf("[http]\nread = logged_in\n");
+	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(o.read, WEB_READ_LOGGED_IN);
+	write_conf("[http]\nread = anyone\n");
+	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
+	cr_assert_eq(o.read, WEB_READ_ANYONE);
 	write_conf("[store]\npath = /srv/records.db\n");
 	cr_assert_eq(web_config_load(&o, conf, err, sizeof err), 0, "%s", err);
 	cr_assert_str_eq(o.store, "/srv/records.db");
@@ -394,6 +410,7 @@ Test(web_config, malformed_named_by_file_and_line, .init = conf_setup, .fini = c
 		 ":3: listen: \"10.0.0.1:8470\" is not a loopback"},
 		{"[http]\nsession_minutes = 0\n", ":2: session_minutes: "},
 		{"[http]\nsession_max_hours = 0\n", ":2: session_max_hours: "},
+		{"[http]\nread = everyone\n", ":2: read: expected auto, anyone or logged_in"},
 		{"[http]\nsession_max_hours = 169\n", ":2: session_max_hours: "},
 		{"[http]\nusers =\n", ":2: users: expected a file"},
 		{"[store]\npath =\n", ":2: path: expected a file or none"},

@@ -51,9 +51,18 @@ const HAV = (() => {
 		return Math.round(s / 60) + ' min';
 	}
 
+	/** A 401 of the API: this havweb lets only logged-in users read ([http] read), and the
+	 *  session ended: to the login page. */
+	function toLogin(r) {
+		if (r.status === 401)
+			location.href = '/login';
+		return r.status === 401;
+	}
+
 	/** GET a JSON document of the API. */
 	async function getJSON(url) {
 		const r = await fetch(url, { cache: 'no-store', credentials: 'same-origin' });
+		toLogin(r);
 		if (!r.ok)
 			throw new Error(url + ': HTTP ' + r.status);
 		return r.json();
@@ -94,6 +103,9 @@ const HAV = (() => {
 				if (es.readyState === EventSource.CLOSED && !retry) {
 					es.close();
 					retry = setTimeout(connect, 1000);
+					/* refused (401: the session ended where only users read)? */
+					fetch('/api/events', { method: 'HEAD', credentials: 'same-origin' })
+						.then(toLogin, () => false);
 				}
 			};
 		}
@@ -239,5 +251,5 @@ const HAV = (() => {
 		}
 	}
 
-	return { el, setText, fmt, dur, age, getJSON, live, Table, fullNote };
+	return { el, setText, fmt, dur, age, toLogin, getJSON, live, Table, fullNote };
 })();

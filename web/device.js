@@ -232,6 +232,7 @@
 		fetching = true;
 		try {
 			const r = await fetch('/api/device?id=' + encodeURIComponent(id), { cache: 'no-store' });
+			HAV.toLogin(r);
 			const missing = document.getElementById('missing');
 			if (r.status === 404) {
 				missing.hidden = false;

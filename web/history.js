@@ -64,6 +64,8 @@
 	async function show(q) {
 		setText(status, 'Loading the days of ' + q.get('operator') + '…');
 		const r = await fetch('/api/history?' + q, { cache: 'no-store', credentials: 'same-origin' });
+		if (HAV.toLogin(r))
+			return;
 		const doc = await r.json().catch(() => ({}));
 		if (!r.ok) {
 			setText(status, 'No history: ' + (doc.error || 'HTTP ' + r.status) + '.');

@@ -12,6 +12,10 @@
 		const r = await fetch('/api/session', { credentials: 'same-origin' });
 		const s = await r.json();
 		out.hidden = !s.user;
+		if (s.read === 'logged_in')
+			document.getElementById('who-reads').textContent =
+				'Log in to read: this havweb shows people\'s exposure to its users only; ' +
+				'a supervisor also acknowledges alerts.';
 		who.textContent = s.user ? 'Logged in as ' + s.user + ' (' + s.role + ').'
 			: s.logins ? 'Not logged in.' : 'Logins are off: havweb has no user file.';
 		return s;

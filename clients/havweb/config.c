@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // havweb's configuration: one table of keys ([http] listen, assets, users, session_minutes,
-// session_max_hours, tls_cert, tls_key; [dds] domain, topic_prefix; [store] path), the loopback rule of the listen address (another
+// session_max_hours, tls_cert, tls_key, server_names, max_sessions, read; [dds] domain, topic_prefix; [store] path), the loopback rule of the listen address (another
 // address only with TLS and a user file), and where the pages are.
 #include <arpa/inet.h>
 #include <strings.h>
@@ -21,7 +21,9 @@
 #endif
 
 enum kind { K_LISTEN, K_ASSETS, K_USERS, K_SESSION, K_SESSION_MAX, K_CERT, K_KEY, K_DOMAIN,
-	    K_PREFIX, K_STORE, K_NAMES, K_NSESS };
+	    K_PREFIX, K_STORE, K_NAMES, K_NSESS, K_READ };
+
+static const char *const read_names[] = {"auto", "anyone", "logged_in"}; /* enum web_read */
 
 struct key {
 	const char *section, *name;
@@ -38,6 +40,7 @@ static const struct key keys[] = {
 	{"http", "tls_cert", K_CERT},
 	{"http", "tls_key", K_KEY},
 	{"http", "server_names", K_NAMES},
+	{"http", "read", K_READ},
 	{"dds", "domain", K_DOMAIN},
 	{"dds", "topic_prefix", K_PREFIX},
 	{"store", "path", K_STORE},
@@ -79,8 +82,18 @@ void web_config_print(const web_opts *o, FILE *out)
 		case K_PREFIX: fprintf(out, "%s\n", o->prefix); break;
 		case K_STORE: fprintf(out, "%s\n", *o->store ? o->store : "none"); break;
 		case K_NAMES: fprintf(out, "%s\n", *o->server_names ? o->server_names : "none"); break;
+		case K_READ: fprintf(out, "%s\n", read_names[o->read]); break;
 		}
 	}
+}
+
+int web_addr_loopback(const struct sockaddr_storage *ss)
+{
+	if (ss->ss_family == AF_INET)
+		return (ntohl(((const struct sockaddr_in *)(const void *)ss)->sin_addr.s_addr) >> 24) ==
+		       127;
+	return ss->ss_family == AF_INET6 &&
+	       IN6_IS_ADDR_LOOPBACK(&((const struct sockaddr_in6 *)(const void *)ss)->sin6_addr);
 }
 
 int web_listen_parse(const char *s, const char *what, int remote_ok, struct sockaddr_storage *ss,
@@ -122,17 +135,13 @@ int web_listen_parse(const char *s, const char *what, int remote_ok, struct sock
 	if (inet_pton(AF_INET, host, &v4->sin_addr) == 1) {
 		v4->sin_family = AF_INET;
 		v4->sin_port = htons((uint16_t)p);
-		if ((ntohl(v4->sin_addr.s_addr) >> 24) == 127)
-			return 0;
 	} else if (inet_pton(AF_INET6, host, &v6->sin6_addr) == 1) {
 		v6->sin6_family = AF_INET6;
 		v6->sin6_port = htons((uint16_t)p);
-		if (IN6_IS_ADDR_LOOPBACK(&v6->sin6_addr))
-			return 0;
 	} else {
 		goto form;
 	}
-	if (remote_ok)
+	if (web_addr_loopback(ss) || remote_ok)
 		return 0;
 	snprintf(err, errlen, "%s: \"%s\" is not a loopback address: havweb serves other hosts "
 		 "only with TLS and a user file ([http] tls_cert, tls_key and users)", what, q);
@@ -186,6 +195,14 @@ static int set_key(void *user, const char *section, const char *name, const char
 		case K_SESSION_MAX:
 			return hav_cli_double(value, name, 0.001, 168, &o->session_max_hours, err,
 					      errlen) < 0 ? -1 : 0;
+		case K_READ:
+			for (int r = 0; r < (int)(sizeof read_names / sizeof *read_names); r++)
+				if (!strcmp(value, read_names[r])) {
+					o->read = (enum web_read)r;
+					return 0;
+				}
+			snprintf(err, errlen, "read: expected auto, anyone or logged_in");
+			return -1;
 		case K_NSESS:
 			return hav_cli_long(value, name, 8, 4096, &o->max_sessions, err, errlen) < 0
 				? -1 : 0;

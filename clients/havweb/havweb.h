@@ -31,6 +31,10 @@
 #define WEB_TOOLS 64
 #define WEB_BANDS 64
 
+/** Who reads the pages' data ([http] read): auto is anyone on a loopback address, only a
+ *  logged-in user on another (the data is people's exposure: personal). */
+enum web_read { WEB_READ_AUTO, WEB_READ_ANYONE, WEB_READ_LOGGED_IN };
+
 /** Everything havweb is configured with (the config file, then the command line). */
 typedef struct web_opts {
 	char listen[80];            /**< "ADDR:PORT" or "[ADDR]:PORT", a loopback address */
@@ -47,6 +51,7 @@ typedef struct web_opts {
 	char server_names[256];     /**< [http] server_names: host names it answers to, "" none */
 	long max_sessions;          /**< [http] max_sessions: sessions held at once, 8..4096 */
 	int listen_line;            /**< the config line of listen (0: the default or none) */
+	enum web_read read;         /**< [http] read (WEB_READ_AUTO) */
 } web_opts;
 
 /** Default [store] path: the file havfleet's unit writes (StateDirectory=havfleet). */
@@ -69,6 +74,8 @@ typedef struct web_opts {
  */
 int web_host_ok(const char *host, const char *names);
 
+/** Whether an address is a loopback one (127.0.0.0/8, ::1). */
+int web_addr_loopback(const struct sockaddr_storage *ss);
 /** Whether another host than loopback may be served: TLS and a user file configured. */
 int web_remote_ok(const web_opts *o);
 /** Defaults, then $HAV_TOPIC_PREFIX (hav_client_topic_prefix_env).
@@ -291,8 +298,9 @@ typedef struct web_http web_http;
  * @param ss      the address
  * @param assets  folder of the pages
  * @param m       the model the API reads and the commands go through
- * @param o       the sessions' idle time and lifetime, server_names (web_host_ok) and
- *                max_sessions (logged-in sessions held at once)
+ * @param o       the sessions' idle time and lifetime, server_names (web_host_ok),
+ *                max_sessions (logged-in sessions held at once) and read (WEB_READ_AUTO,
+ *                which main resolves by the address, counts as logged_in)
  * @param users   who may log in (NULL or none: read-only for everyone)
  * @param cert_pem, key_pem  PEM texts for https (both), or NULL for plain http
  * @param hist    the record store's history (the history views answer 503 without a store)

@@ -76,6 +76,7 @@ struct web_http {
 	double idle_s;                    /* a session ends this long idle ([http] session_minutes) */
 	double life_s;                    /* or this long after its login (session_max_hours) */
 	int tls;
+	int read_login;                   /* only a logged-in user reads the data ([http] read) */
 	char assets[PATH_MAX];
 	char names[256];                  /* [http] server_names (web_host_ok) */
 	unsigned port;
@@ -248,7 +249,11 @@ struct sse {
 	size_t len, off;
 	char ev[WEB_EVENT_MAX];
 	char out[WEB_EVENT_MAX + 64];
+	char token[2 * TOKEN_BYTES + 1]; /* [http] read = logged_in: the session it lives in */
 };
+
+static int session_alive(struct web_http *h, const char *token);
+static int session_of(struct web_http *h, struct MHD_Connection *c, struct session *out);
 
 /* The client closed its end (an EventSource sends nothing after its request: a FIN is a page
  * closed): its slot is given back within a second, not at the second failed keep-alive. */
@@ -264,6 +269,9 @@ static int client_gone(int fd)
 static int next_event(struct sse *s)
 {
 	for (int left = SSE_KEEPALIVE_MS; left > 0; left -= 1000) {
+		/* where only users read, a stream ends with its session (logout, expiry) */
+		if (s->token[0] && !session_alive(s->h, s->token))
+			return -EACCES;
 		int rc = web_model_next_event(s->m, &s->seq, s->ev, sizeof s->ev,
 					      left < 1000 ? left : 1000);
 		if (rc != 0)
@@ -397,6 +405,9 @@ static enum MHD_Result send_events(struct web_http *h, struct MHD_Connection *c,
 	s->h = h;
 	s->slot = slot;
 	s->m = h->m;
+	struct session who;
+	if (h->read_login && session_of(h, c, &who)) /* read_refused let only a session here */
+		memcpy(s->token, who.token, sizeof s->token);
 	const union MHD_ConnectionInfo *ci =
 		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
 	s->fd = ci ? ci->connect_fd : -1;
@@ -496,6 +507,21 @@ static int session_of(struct web_http *h, struct MHD_Connection *c, struct sessi
 	}
 	pthread_mutex_unlock(&h->mu);
 	return found;
+}
+
+/* Whether the session of a token is still there (not refreshed: an event stream is not the
+ * user's activity). */
+static int session_alive(struct web_http *h, const char *token)
+{
+	double now = mono_s();
+	int alive = 0;
+
+	pthread_mutex_lock(&h->mu);
+	for (int i = 0; i < h->nsess && !alive; i++)
+		alive = h->s[i].used && !session_over(h, &h->s[i], now) &&
+			sodium_memcmp(h->s[i].token, token, 2 * TOKEN_BYTES) == 0;
+	pthread_mutex_unlock(&h->mu);
+	return alive;
 }
 
 /* A new session for user: a free or expired slot; else, when the user already holds
@@ -693,18 +719,19 @@ static int csrf_ok(struct MHD_Connection *c, const struct session *s, const char
 
 static enum MHD_Result do_session(struct web_http *h, struct MHD_Connection *c)
 {
+	const char *read = h->read_login ? "logged_in" : "anyone";
 	struct session s;
 	char *b = NULL;
 	int r;
 
 	if (session_of(h, c, &s))
 		r = asprintf(&b, "{\"user\":\"%s\",\"role\":\"%s\",\"csrf\":\"%s\","
-			     "\"idle_expiry_s\":%.0f,\"ends_in_s\":%.0f,\"logins\":true}\n", s.user,
-			     web_role_name(s.role), s.csrf, h->idle_s,
-			     fmax(0, h->life_s - (mono_s() - s.born)));
+			     "\"idle_expiry_s\":%.0f,\"ends_in_s\":%.0f,\"logins\":true,"
+			     "\"read\":\"%s\"}\n", s.user, web_role_name(s.role), s.csrf, h->idle_s,
+			     fmax(0, h->life_s - (mono_s() - s.born)), read);
 	else
-		r = asprintf(&b, "{\"user\":null,\"role\":\"anonymous\",\"logins\":%s}\n",
-			     h->users && h->users->n ? "true" : "false");
+		r = asprintf(&b, "{\"user\":null,\"role\":\"anonymous\",\"logins\":%s,"
+			     "\"read\":\"%s\"}\n", h->users && h->users->n ? "true" : "false", read);
 	if (r < 0)
 		return MHD_NO;
 	return send_buf(c, MHD_HTTP_OK, "application/json", 1, b, strlen(b), 1);
@@ -863,7 +890,9 @@ static enum MHD_Result do_action(struct web_http *h, struct MHD_Connection *c,
 	return send_buf(c, MHD_HTTP_OK, "application/json", 1, b, strlen(b), 1);
 }
 
-static enum MHD_Result send_405(struct MHD_Connection *c, const char *allow, const char *text)
+/* A plain text answer with one header more (a 405's Allow, a 303's Location). */
+static enum MHD_Result send_text_with(struct MHD_Connection *c, unsigned status,
+				      const char *name, const char *value, const char *text)
 {
 	struct MHD_Response *r = MHD_create_response_from_buffer(strlen(text), (void *)text,
 								 MHD_RESPMEM_PERSISTENT);
@@ -872,10 +901,35 @@ static enum MHD_Result send_405(struct MHD_Connection *c, const char *allow, con
 	if (!r)
 		return MHD_NO;
 	headers(c, r, "text/plain; charset=utf-8", 0);
-	MHD_add_response_header(r, "Allow", allow);
-	rc = MHD_queue_response(c, MHD_HTTP_METHOD_NOT_ALLOWED, r);
+	MHD_add_response_header(r, name, value);
+	rc = MHD_queue_response(c, status, r);
 	MHD_destroy_response(r);
 	return rc;
+}
+
+static enum MHD_Result send_405(struct MHD_Connection *c, const char *allow, const char *text)
+{
+	return send_text_with(c, MHD_HTTP_METHOD_NOT_ALLOWED, "Allow", allow, text);
+}
+
+/* [http] read = logged_in: a request of an anonymous client for the data: a page goes to
+ * the login (303), the API is 401; the login page, its files and /api/session are served.
+ * 0: it may read. */
+static int read_refused(struct web_http *h, struct MHD_Connection *c, const char *url,
+			enum MHD_Result *rc)
+{
+	struct session s;
+
+	if (!h->read_login || !strncmp(url, "/static/", 8) || !strcmp(url, "/login") ||
+	    session_of(h, c, &s))
+		return 0;
+	if (strncmp(url, "/api/", 5)) {
+		*rc = send_text_with(c, MHD_HTTP_SEE_OTHER, "Location", "/login",
+				     "log in to read: /login\n");
+		return 1;
+	}
+	*rc = send_err(c, MHD_HTTP_UNAUTHORIZED, "log in to read ([http] read = logged_in)");
+	return 1;
 }
 
 static void watch_set(struct web_http *h, struct MHD_Connection *c, int waiting);
@@ -1081,6 +1135,9 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 		return send_405(c, "POST", "method not allowed: an action is a POST\n");
 	if (!strcmp(url, "/api/session"))
 		return do_session(h, c);
+	enum MHD_Result rc;
+	if (read_refused(h, c, url, &rc))
+		return rc;
 	for (size_t i = 0; i < sizeof pages / sizeof *pages; i++)
 		if (!strcmp(url, pages[i].path))
 			return send_file(h, c, pages[i].file, "text/html; charset=utf-8");
@@ -1249,6 +1306,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	h->users = users;
 	h->idle_s = o->session_minutes * 60.0;
 	h->life_s = o->session_max_hours * 3600.0;
+	h->read_login = o->read != WEB_READ_ANYONE; /* auto resolved by main: logged_in here */
 	h->tls = cert_pem && key_pem;
 	pthread_mutex_init(&h->mu, NULL);
 	pthread_mutex_init(&h->smu, NULL);

@@ -175,8 +175,9 @@ static int run(const web_opts *o, const struct sockaddr_storage *ss, const web_u
 		return 1;
 	}
 	url_of(ss, cert ? "https" : "http", web_http_port(h), url, sizeof url);
-	web_log("serving %s (pages from %s, topics %s*; %s; history from %s)", url, o->assets,
+	web_log("serving %s (pages from %s, topics %s*; %s; %s; history from %s)", url, o->assets,
 		o->prefix, users && users->n ? "logins from the user file" : "read-only, no logins",
+		o->read == WEB_READ_LOGGED_IN ? "read by logged-in users only" : "read by anyone",
 		*o->store ? o->store : "no record store");
 	sd_notify(0, "READY=1");
 	clock_gettime(CLOCK_MONOTONIC, &t0);
@@ -280,6 +281,13 @@ int main(int argc, char **argv)
 	}
 	if (!*o.tls_cert != !*o.tls_key) {
 		fprintf(stderr, "havweb: [http] tls_cert and tls_key: both or neither\n");
+		return HAV_EXIT_USAGE;
+	}
+	if (o.read == WEB_READ_AUTO) /* anyone on loopback, logged-in users on another host */
+		o.read = web_addr_loopback(&ss) ? WEB_READ_ANYONE : WEB_READ_LOGGED_IN;
+	if (o.read == WEB_READ_LOGGED_IN && !*o.users) {
+		fprintf(stderr, "havweb: [http] read = logged_in: no one could read without a user "
+			"file ([http] users)\n");
 		return HAV_EXIT_USAGE;
 	}
 	if (sodium_init() < 0) {

@@ -395,6 +395,78 @@ try:
 except urllib.error.URLError as e:
     check("CERTIFICATE_VERIFY_FAILED" in str(e), "https without the test CA fails verification")
 PY
+# --- [http] read = logged_in (the default on another host than loopback): an anonymous client
+# reads nothing; a page goes to the login, the API is 401, a stream ends with its session ---
+printf '[http]\nread = logged_in\n' >"$T/ro-nousers.conf"
+expect2 "read = logged_in without users" "^havweb: \[http\] read = logged_in: no one could read without a user file" \
+	--config "$T/ro-nousers.conf"
+printf '[http]\nusers = %s\ntls_cert = %s\ntls_key = %s\nlisten = 10.1.2.3:8470\n' "$U" "$T/srv.pem" \
+	"$T/srv.key" >"$T/remote.conf"
+"$WEB" --config "$T/remote.conf" --check >"$T/remote.out" 2>&1 || fail "--check: $(cat "$T/remote.out")"
+grep -qx "http.read = logged_in" "$T/remote.out" || fail "another host is not read = logged_in: $(cat "$T/remote.out")"
+"$WEB" --config "$T/tls.conf" --check | grep -qx "http.read = anyone" || fail "loopback is not read = anyone"
+printf '[http]\nusers = %s\nread = logged_in\nsession_minutes = 0.05\n' "$U" >"$T/ro.conf"
+"$WEB" --config "$T/ro.conf" --listen 127.0.0.1:0 --duration 60 2>"$T/ro.log" &
+rport=$(havweb_port "$T/ro.log" "" http 127.0.0.1)
+grep -q "read by logged-in users only" "$T/ro.log" || fail "the serving line: $(cat "$T/ro.log")"
+"$PYTHON" - "$rport" <<'PY' || fail "read = logged_in (log: $(tail -5 "$T/ro.log"))"
+import http.client, http.cookiejar, json, sys, time, urllib.error, urllib.parse, urllib.request
+port = int(sys.argv[1])
+base = "http://127.0.0.1:%d" % port
+def check(cond, what):
+    if not cond:
+        print("FAIL:", what)
+        sys.exit(1)
+    print("ok:", what)
+def get(path, cookie=None, method="GET"):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    c.request(method, path, headers={"Cookie": cookie} if cookie else {})
+    r = c.getresponse()
+    return r.status, r.getheader("Location"), r.read()
+for path in ("/api/devices", "/api/operators", "/api/alerts", "/api/device?id=rig-1",
+             "/api/history?operator=alice", "/api/history.csv?operator=alice",
+             "/api/history.pdf?operator=alice", "/api/events"):
+    st, _, body = get(path)
+    check(st == 401 and json.loads(body)["error"] == "log in to read ([http] read = logged_in)",
+          "anonymous %s: 401 (%d %r)" % (path, st, body[:60]))
+st, _, _ = get("/api/events", method="HEAD")
+check(st == 401, "anonymous HEAD /api/events: 401")
+for path in ("/", "/operators", "/alerts", "/device?id=rig-1", "/history"):
+    st, loc, _ = get(path)
+    check(st == 303 and loc == "/login", "anonymous %s: 303 to /login (%d %r)" % (path, st, loc))
+for path in ("/login", "/static/app.js", "/static/login.js", "/static/app.css"):
+    st, _, _ = get(path)
+    check(st == 200, "anonymous %s: 200 (the login needs it)" % path)
+st, _, body = get("/api/session")
+d = json.loads(body)
+check(st == 200 and d["user"] is None and d["read"] == "logged_in", "/api/session: %r" % d)
+# tim (a viewer) logs in: he reads
+c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+c.request("POST", "/login", urllib.parse.urlencode({"user": "tim", "password": "tim-pass"}),
+          {"Content-Type": "application/x-www-form-urlencoded"})
+r = c.getresponse()
+r.read()
+check(r.status == 200, "tim logs in (%d)" % r.status)
+cookie = r.getheader("Set-Cookie").split(";")[0]
+st, _, body = get("/api/devices", cookie)
+check(st == 200 and "devices" in json.loads(body), "tim reads /api/devices")
+st, _, _ = get("/", cookie)
+check(st == 200, "tim gets the fleet page")
+# his event stream lives in his session: it ends when the session idles out (3 s)
+sc = http.client.HTTPConnection("127.0.0.1", port, timeout=20)
+sc.request("GET", "/api/events", headers={"Cookie": cookie})
+sr = sc.getresponse()
+check(sr.status == 200 and sr.readline().startswith(b"retry:"), "tim's event stream opens")
+t0 = time.monotonic()
+while sr.readline():
+    if time.monotonic() - t0 > 15:
+        break
+dt = time.monotonic() - t0
+check(2.5 <= dt <= 6, "the stream ended with the session, idle 3 s, after %.1f s" % dt)
+st, _, _ = get("/api/devices", cookie)
+check(st == 401, "the ended session reads nothing: %d" % st)
+PY
+
 grep -q "login refused for \"sup\" from 127.0.0.1" "$T/web.log" || fail "no line of the failed login"
 grep -q "guess-Xq7" "$T/web.log" "$T/tls.log" && fail "a password in the log"
 grep -q "login sup (supervisor) from 127.0.0.1" "$T/web.log" || fail "no line of the login"

@@ -398,6 +398,61 @@ try:
     d.save_screenshot(os.path.join(SHOTS, "history-phone.png"))
     drain_console(d)
 
+    # --- [http] read = logged_in: the pages go to the login, the data comes after it, and an
+    # open page whose session ends goes back to the login by itself ---
+    import socket
+    sk = socket.socket()
+    sk.bind(("127.0.0.1", 0))
+    port2 = sk.getsockname()[1]
+    sk.close()
+    conf2 = os.path.join(a.tmp, "web-ro.conf")
+    with open(a.config) as f, open(conf2, "w") as g:
+        g.write(f.read() + "[http]\nread = logged_in\n")
+    log2 = os.path.join(a.tmp, "web-ro.log")
+    web2 = subprocess.Popen([a.havweb, "--config", conf2, "--listen", "127.0.0.1:%d" % port2,
+                             "--duration", "60"], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=open(log2, "w"))
+    try:
+        check(wait(lambda: "read by logged-in users only" in open(log2).read(), 5),
+              "a havweb with read = logged_in: " + open(log2).read().strip())
+        B2 = "http://127.0.0.1:%d" % port2
+        d.get(B2 + "/")
+        check(wait(lambda: d.current_url == B2 + "/login", 5),
+              "the fleet page of an anonymous browser goes to the login (%s)" % d.current_url)
+        check(wait(lambda: d.find_element(By.ID, "who-reads").text.startswith("Log in to read"), 5),
+              "the login page says why: " + d.find_element(By.ID, "who-reads").text)
+        name, pw = a.viewer.split(":", 1)
+        d.find_element(By.ID, "user").send_keys(name)
+        d.find_element(By.ID, "password").send_keys(pw)
+        d.find_element(By.ID, "submit").click()
+        check(wait(lambda: d.current_url == B2 + "/alerts", 10), "logged in: the alerts page")
+        check(wait(lambda: ("as " + name) in d.find_element(By.ID, "session").text, 5),
+              "the alerts page says who: " + d.find_element(By.ID, "session").text)
+        d.get(B2 + "/")
+        txt = wait(lambda: d.find_element(By.CSS_SELECTOR, cell_css).text not in ("", "–") and
+                   d.find_element(By.CSS_SELECTOR, cell_css).text, 10)
+        check(txt, "and the fleet page: rig-1's A(8) %r" % txt)
+        # the session ends under the open page (a logout from the page's console): its event
+        # stream ends, and the page goes to the login
+        st = d.execute_async_script("""
+const done = arguments[arguments.length - 1];
+fetch('/api/session').then((r) => r.json()).then((s) => fetch('/logout', {method: 'POST',
+    headers: {'X-CSRF-Token': s.csrf || ''}})).then((r) => done(r.status), (e) => done(String(e)));
+""")
+        check(st == 200, "logged out under the open fleet page (%r)" % st)
+        t0 = time.monotonic()
+        check(wait(lambda: d.current_url == B2 + "/login", 8),
+              "the open page went to the login by itself (%.1f s)" % (time.monotonic() - t0))
+        d.save_screenshot(os.path.join(SHOTS, "login-to-read.png"))
+        d.get(B2 + "/operators")
+        check(wait(lambda: d.current_url == B2 + "/login", 5), "the operators page too")
+    finally:
+        web2.terminate()
+        web2.wait()
+    # its 401s and the stream it ended are expected
+    drain_console(d)
+    console[:] = [e for e in console if ":%d/" % port2 not in e["message"]]
+
     # --- no CSP violation, no script error (refused connections while havweb was down are
     # the kill's, expected) ---
     # (nor the viewer's forged ack, refused on purpose)
