@@ -20,6 +20,9 @@
 #include "../clients/havweb/havweb.h"
 #include "records.h"
 
+/* every entry of the login table held: the victim and the names of one client, then decoys */
+#define WEB_LOGINS_TEST_FILL (WEB_LOGIN_NAMES - WEB_LOGIN_PER_CLIENT + 1)
+
 /* ---- the listen address ---------------------------------------------------------------- */
 
 static int parse(const char *s, char *err, size_t n)
@@ -250,18 +253,31 @@ static void write_conf(const char *text)
 	fclose(f);
 }
 
-/* A failed login (claimed, then refused) of name at now; the claim or -1. */
-static int fail_login(web_logins *l, const char *name, double now)
+/* Client i as the login table counts it (an IPv4 address 10.0.x.y). */
+static const unsigned char *client(int i)
+{
+	static unsigned char k[WEB_CLIENT_KEY_SIZE];
+
+	memset(k, 0, sizeof k);
+	k[0] = 4;
+	k[1] = 10;
+	k[3] = (unsigned char)(i >> 8);
+	k[4] = (unsigned char)i;
+	return k;
+}
+
+/* A failed login (claimed, then refused) of name from client cl at now; the claim or < 0. */
+static int fail_login(web_logins *l, const char *name, int cl, double now)
 {
 	double wait;
-	int k = web_logins_begin(l, name, now, &wait);
+	int k = web_logins_begin(l, name, client(cl), now, &wait);
 
 	if (k >= 0)
 		web_logins_end(l, k, 0, now);
 	return k;
 }
 
-Test(web_logins, waits_double_one_check_at_a_time_and_churn_evicts_no_name_under_attack)
+Test(web_logins, waits_double_one_check_at_a_time_a_success_forgets)
 {
 	web_logins *l = web_logins_create();
 	double wait, t = 1000;
@@ -269,70 +285,78 @@ Test(web_logins, waits_double_one_check_at_a_time_and_churn_evicts_no_name_under
 	cr_assert_not_null(l);
 	/* failures in a row: 1, 2, 4 ... s, at most WEB_LOGIN_MAX_WAIT_S */
 	for (int i = 0; i < 12; i++) {
-		cr_assert_geq(fail_login(l, "tim", t), 0, "failure %d checked", i);
+		cr_assert_geq(fail_login(l, "tim", 0, t), 0, "failure %d checked", i);
 		double want = fmin(ldexp(1.0, i), WEB_LOGIN_MAX_WAIT_S);
-		cr_assert_lt(web_logins_begin(l, "tim", t + want - 0.01, &wait), 0);
+		cr_assert_eq(web_logins_begin(l, "tim", client(1), t + want - 0.01, &wait),
+			     WEB_LOGIN_WAIT, "from any client");
 		cr_assert_float_eq(wait, 0.01, 1e-9, "failure %d: wait %g, not %g", i, wait, want);
 		t += want;
 	}
 	/* one check at a time: a second claim of a claimed name waits */
-	int k = web_logins_begin(l, "tim", t, &wait);
+	int k = web_logins_begin(l, "tim", client(0), t, &wait);
 	cr_assert_geq(k, 0);
-	cr_assert_lt(web_logins_begin(l, "tim", t, &wait), 0);
+	cr_assert_eq(web_logins_begin(l, "tim", client(2), t, &wait), WEB_LOGIN_WAIT);
 	cr_assert_float_eq(wait, 1.0, 1e-12);
 	/* a success forgets the name */
 	web_logins_end(l, k, 1, t);
-	cr_assert_geq(fail_login(l, "tim", t), 0, "checked at once after a success");
-	cr_assert_lt(web_logins_begin(l, "tim", t + 0.5, &wait), 0, "its first failure again: 1 s");
-	for (int i = 0; i < 4; i++) { /* tim: 5 failures, waits 1 .. 16 s */
-		t += 20;
-		cr_assert_geq(fail_login(l, "tim", t), 0);
-	}
-	/* an attacker waits out tim's 16 s, then fails with 4 x WEB_LOGIN_NAMES other names once
-	 * each: an entry waiting least (tim's, whose wait is over) is not the one to go; tim's five
-	 * failures in a row outrank each of theirs, so its next failure waits 32 s, not 1 */
-	char name[32];
-	t += 17;
-	for (int i = 0; i < 4 * WEB_LOGIN_NAMES; i++) {
-		snprintf(name, sizeof name, "churn-%d", i);
-		cr_assert_geq(fail_login(l, name, t), 0, "%s", name);
-	}
-	cr_assert_geq(fail_login(l, "tim", t), 0);
-	cr_assert_lt(web_logins_begin(l, "tim", t + 31.9, &wait), 0, "tim's count evicted");
-	cr_assert_float_eq(wait, 0.1, 1e-9);
-	/* only by failing each of the other 1023 entries' names as often as tim (6 times, which
-	 * takes their waits: 63 s), then one more name: then tim's goes (the earlier wait) */
-	for (int r = 0; r < 6; r++)
-		for (int i = 0; i < WEB_LOGIN_NAMES - 1; i++) {
-			snprintf(name, sizeof name, "many-%d", i);
-			cr_assert_geq(fail_login(l, name, t + 100 + 40 * r), 0, "%s round %d", name, r);
-		}
-	cr_assert_geq(fail_login(l, "one-more", t + 400), 0);
-	cr_assert_geq(fail_login(l, "tim", t + 401), 0);
-	cr_assert_geq(web_logins_begin(l, "tim", t + 402.5, &wait), 0,
-		      "tim's count gone once 1023 names failed as often: its wait 1 s again");
+	cr_assert_geq(fail_login(l, "tim", 0, t), 0, "checked at once after a success");
+	cr_assert_eq(web_logins_begin(l, "tim", client(0), t + 0.5, &wait), WEB_LOGIN_WAIT,
+		     "its first failure again: 1 s");
 	/* a name quiet for an hour after its wait is forgotten */
-	web_logins_destroy(l);
-	l = web_logins_create();
-	cr_assert_geq(fail_login(l, "sup", 0), 0);
-	cr_assert_geq(fail_login(l, "sup", 1), 0);
-	cr_assert_lt(web_logins_begin(l, "sup", 2.5, &wait), 0);
-	k = web_logins_begin(l, "sup", 3 + 3600 + 1, &wait);
+	cr_assert_geq(fail_login(l, "sup", 0, 0), 0);
+	cr_assert_geq(fail_login(l, "sup", 0, 1), 0);
+	cr_assert_eq(web_logins_begin(l, "sup", client(0), 2.5, &wait), WEB_LOGIN_WAIT);
+	k = web_logins_begin(l, "sup", client(0), 3 + WEB_LOGIN_FORGET_S + 1, &wait);
 	cr_assert_geq(k, 0);
 	web_logins_end(l, k, 0, 3605);
-	cr_assert_lt(web_logins_begin(l, "sup", 3605.5, &wait), 0);
+	cr_assert_eq(web_logins_begin(l, "sup", client(0), 3605.5, &wait), WEB_LOGIN_WAIT);
 	cr_assert_float_eq(wait, 0.5, 1e-9, "counted from 0 again: a 1-s wait");
-	/* every entry claimed at once: no claim, a second's wait */
-	web_logins_destroy(l);
-	l = web_logins_create();
-	for (int i = 0; i < WEB_LOGIN_NAMES; i++) {
-		snprintf(name, sizeof name, "busy-%d", i);
-		cr_assert_geq(web_logins_begin(l, name, 0, &wait), 0);
-	}
-	cr_assert_lt(web_logins_begin(l, "one-more", 0, &wait), 0);
-	cr_assert_float_eq(wait, 1.0, 1e-12);
 	web_logins_end(l, -1, 0, 0); /* no claim: nothing */
 	web_logins_end(l, WEB_LOGIN_NAMES, 0, 0);
+	web_logins_destroy(l);
+}
+
+Test(web_logins, no_name_is_pushed_out_and_each_client_fills_a_little)
+{
+	web_logins *l = web_logins_create();
+	double wait, t = 100;
+	char name[32];
+
+	/* the victim fails twice: 2 s to wait */
+	cr_assert_geq(fail_login(l, "sup", 0, t), 0);
+	cr_assert_geq(fail_login(l, "sup", 0, t + 1), 0);
+	/* a client may first fail WEB_LOGIN_PER_CLIENT names that are held, no more */
+	for (int i = 1; i < WEB_LOGIN_PER_CLIENT; i++) {
+		snprintf(name, sizeof name, "c0-%d", i);
+		cr_assert_geq(fail_login(l, name, 0, t + 2), 0, "%s", name);
+	}
+	cr_assert_eq(fail_login(l, "c0-more", 0, t + 2), WEB_LOGIN_CLIENT_FULL);
+	cr_assert_geq(fail_login(l, "c1-first", 1, t + 2), 0, "another client is not held back");
+	/* a review's attack: the table filled with names failing twice (from many clients), then
+	 * the victim and one more name alternated, each to push the other out: the victim's
+	 * count stays, and the other name is refused while the table is full */
+	for (int i = 2; i < WEB_LOGINS_TEST_FILL; i++) {
+		snprintf(name, sizeof name, "decoy-%d", i);
+		int cl = 2 + i / WEB_LOGIN_PER_CLIENT;
+		cr_assert_geq(fail_login(l, name, cl, t + 3), 0, "%s", name);
+		cr_assert_geq(fail_login(l, name, cl, t + 5), 0, "%s again", name);
+	}
+	int refused = 0, checked = 0;
+	for (int r = 0; r < 100; r++) {
+		double now = t + 10 + r;
+		int a = fail_login(l, "helper", 5000, now);
+		refused += a == WEB_LOGIN_TABLE_FULL;
+		checked += fail_login(l, "sup", 5000, now) >= 0;
+	}
+	cr_assert_eq(refused, 100, "the full table took the helper %d times", 100 - refused);
+	cr_assert_leq(checked, 6, "the victim's guesses checked: %d in 100 s (1, 2, 4, ... s waits)",
+		      checked);
+	cr_assert_eq(web_logins_begin(l, "new-name", client(5001), t + 200, &wait),
+		     WEB_LOGIN_TABLE_FULL);
+	cr_assert_gt(wait, WEB_LOGIN_FORGET_S - 200, "until the first entry is forgotten: %g", wait);
+	/* an hour after their waits the entries go, and new names are taken again */
+	cr_assert_geq(web_logins_begin(l, "new-name", client(5001), t + 2 * WEB_LOGIN_FORGET_S, &wait),
+		      0);
 	web_logins_destroy(l);
 }
 

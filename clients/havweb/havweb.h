@@ -150,11 +150,26 @@ int web_users_check(const web_users *u, const char *name, const char *password);
  * Failed logins by name: failures in a row make a name wait 1, 2, 4 ... up to
  * WEB_LOGIN_MAX_WAIT_S before its password is checked again, and one request at a time checks
  * a name's password (an audit: parallel guesses ran at the hash's speed). Unknown names count
- * the same (nothing tells them apart); a name quiet for an hour is forgotten; WEB_LOGIN_NAMES
- * are held, a new one taking the place of the one with the fewest failures. Thread-safe.
+ * the same (nothing tells them apart); a success forgets a name, and so does an hour without a
+ * try after its wait. A name's count is never pushed out by others': WEB_LOGIN_NAMES names are
+ * held, at most WEB_LOGIN_PER_CLIENT of them first failed by one client (an IPv4 address, an
+ * IPv6 /64); a new name beyond either limit is refused until an entry is forgotten.
+ * Thread-safe.
  */
-#define WEB_LOGIN_NAMES 1024
+#define WEB_LOGIN_NAMES 4096
+#define WEB_LOGIN_PER_CLIENT 64
 #define WEB_LOGIN_MAX_WAIT_S 300
+#define WEB_LOGIN_FORGET_S 3600
+/** A client as the limits count it: family (4 or 6), then 4 bytes of an IPv4 address or the
+ *  8 of an IPv6 /64; all zero: unknown. */
+#define WEB_CLIENT_KEY_SIZE 9
+
+/** web_logins_begin: no claim; *wait s until the name's wait ends (or its check does) */
+#define WEB_LOGIN_WAIT (-1)
+/** ... this client first failed WEB_LOGIN_PER_CLIENT names that are still held */
+#define WEB_LOGIN_CLIENT_FULL (-2)
+/** ... every entry is held (WEB_LOGIN_NAMES names failing within the hour) */
+#define WEB_LOGIN_TABLE_FULL (-3)
 
 typedef struct web_logins web_logins;
 
@@ -164,10 +179,13 @@ web_logins *web_logins_create(void);
 void web_logins_destroy(web_logins *l);
 /**
  * Claim the check of a valid name's password at now (s, a monotonic clock).
- * @param wait  receives the seconds to wait first when it may not be checked now
- * @return the claim (>= 0) for web_logins_end, or -1
+ * @param client  the requesting client (WEB_CLIENT_KEY_SIZE bytes)
+ * @param wait    receives the seconds to wait first when it may not be checked now
+ * @return the claim (>= 0) for web_logins_end, or WEB_LOGIN_WAIT, WEB_LOGIN_CLIENT_FULL or
+ *         WEB_LOGIN_TABLE_FULL
  */
-int web_logins_begin(web_logins *l, const char *name, double now, double *wait);
+int web_logins_begin(web_logins *l, const char *name, const unsigned char *client, double now,
+		     double *wait);
 /** Release a claim: a success (ok) forgets the name, a failure doubles its wait from now. */
 void web_logins_end(web_logins *l, int claim, int ok, double now);
 

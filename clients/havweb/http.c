@@ -48,12 +48,18 @@
  * seconds held a connection for ever (an audit: two addresses' 64 took the server) */
 #define HEADER_DEADLINE_S 10.0
 #define LOGIN_FAIL_DELAY_S 1
-/* GnuTLS's cipher suites: TLS 1.3 and 1.2 only, forward-secret key exchange (ECDHE) and
- * authenticated encryption (AES-GCM, ChaCha20-Poly1305) only: none of TLS 1.2's CBC suites
- * with SHA-1 MACs, plain-RSA key exchange or TLS 1.0/1.1 that GnuTLS's NORMAL still offers. */
+/* GnuTLS's cipher suites: TLS 1.3 and 1.2 only, forward-secret key exchange over elliptic
+ * curves (ECDHE; no finite-field DH groups, which TLS 1.3 still offered) and authenticated
+ * encryption (AES-GCM, ChaCha20-Poly1305) only, no SHA-1 signature: none of TLS 1.2's CBC
+ * suites with SHA-1 MACs, plain-RSA key exchange or TLS 1.0/1.1 that GnuTLS's NORMAL still
+ * offers (an audit; a review found the groups and the SHA-1 signatures). */
 #define TLS_PRIORITIES "NORMAL:-VERS-ALL:+VERS-TLS1.3:+VERS-TLS1.2:-CIPHER-ALL:+AES-256-GCM:" \
 		       "+AES-128-GCM:+CHACHA20-POLY1305:-MAC-ALL:+AEAD:-KX-ALL:+ECDHE-ECDSA:+ECDHE-RSA:" \
-		       "%SERVER_PRECEDENCE"
+		       "-GROUP-ALL:+GROUP-X25519:+GROUP-SECP256R1:+GROUP-SECP384R1:" \
+		       "+GROUP-SECP521R1:+GROUP-X448:-SIGN-RSA-SHA1:-SIGN-ECDSA-SHA1:" \
+		       "-SIGN-DSA-SHA1:%SERVER_PRECEDENCE"
+/* The 401 of an anonymous read where only users read */
+#define READ_REFUSED "log in to read ([http] read = logged_in)"
 #define COOKIE "havweb_session"
 #define TOKEN_BYTES 32
 /* How long /api/ack waits for havfleet's Alert sample that says "acknowledged". */
@@ -84,11 +90,12 @@ struct web_http {
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
 	web_logins *logins;               /* failed logins by name (do_login) */
+	_Atomic long logins_said;         /* time(NULL) of the last line of a full table */
 	pthread_mutex_t cwmu;             /* the connections, for the header deadline: */
 	struct conn_watch {
 		int used, fd, cut;
 		double waiting;           /* mono s since it waits for a whole request; 0: not */
-		unsigned char key[9];     /* its client (addr_key), for the per-client limit */
+		unsigned char key[WEB_CLIENT_KEY_SIZE];     /* its client (addr_key), for the per-client limit */
 	} cw[MAX_CONNECTIONS];
 	unsigned long refused_total;      /* connections refused over the per-client limit */
 	_Atomic long refused_said;        /* time(NULL) of the last line about them */
@@ -98,7 +105,7 @@ struct web_http {
 	_Atomic long cut_said;            /* time(NULL) of the last line about them */
 	pthread_mutex_t smu;              /* the event streams open: */
 	struct stream_client {
-		unsigned char key[9];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
+		unsigned char key[WEB_CLIENT_KEY_SIZE];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
 		int n;
 	} sc[MAX_STREAMS];                /* n > 0: a client with streams open */
 };
@@ -253,6 +260,7 @@ struct sse {
 };
 
 static int session_alive(struct web_http *h, const char *token);
+static int once_a_minute(_Atomic long *said);
 static int session_of(struct web_http *h, struct MHD_Connection *c, struct session *out);
 
 /* The client closed its end (an EventSource sends nothing after its request: a FIN is a page
@@ -315,9 +323,9 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 /* A client as the connection and stream limits count it: an IPv4 address (a v4-mapped IPv6
  * one too) or an IPv6 /64 (one host holds many addresses of its /64): family, then 4 or 8
  * bytes. */
-static void addr_key(const struct sockaddr *sa, unsigned char key[9])
+static void addr_key(const struct sockaddr *sa, unsigned char key[WEB_CLIENT_KEY_SIZE])
 {
-	memset(key, 0, 9);
+	memset(key, 0, WEB_CLIENT_KEY_SIZE);
 	if (sa && sa->sa_family == AF_INET) {
 		key[0] = 4;
 		memcpy(key + 1, &((const struct sockaddr_in *)(const void *)sa)->sin_addr, 4);
@@ -335,7 +343,7 @@ static void addr_key(const struct sockaddr *sa, unsigned char key[9])
 	}
 }
 
-static void client_key(struct MHD_Connection *c, unsigned char key[9])
+static void client_key(struct MHD_Connection *c, unsigned char key[WEB_CLIENT_KEY_SIZE])
 {
 	const union MHD_ConnectionInfo *ci =
 		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
@@ -346,7 +354,7 @@ static void client_key(struct MHD_Connection *c, unsigned char key[9])
 /* A stream slot for this client: its entry in h->sc, or -1 when the limits are reached. */
 static int stream_take(struct web_http *h, struct MHD_Connection *c)
 {
-	unsigned char key[9];
+	unsigned char key[WEB_CLIENT_KEY_SIZE];
 	int slot = -1, free_slot = -1, n_open = 0;
 
 	client_key(c, key);
@@ -406,8 +414,13 @@ static enum MHD_Result send_events(struct web_http *h, struct MHD_Connection *c,
 	s->slot = slot;
 	s->m = h->m;
 	struct session who;
-	if (h->read_login && session_of(h, c, &who)) /* read_refused let only a session here */
+	if (h->read_login) { /* read_refused let only a session here; one that ended since is none */
+		if (!session_of(h, c, &who)) {
+			sse_free(s);
+			return send_err(c, MHD_HTTP_UNAUTHORIZED, READ_REFUSED);
+		}
 		memcpy(s->token, who.token, sizeof s->token);
+	}
 	const union MHD_ConnectionInfo *ci =
 		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
 	s->fd = ci ? ci->connect_fd : -1;
@@ -676,12 +689,19 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 		return send_err(c, MHD_HTTP_BAD_REQUEST, "user: not a user name");
 	}
 	double wait;
-	int claim = web_logins_begin(h->logins, user, mono_s(), &wait);
+	unsigned char who[WEB_CLIENT_KEY_SIZE];
+	client_key(c, who);
+	int claim = web_logins_begin(h->logins, user, who, mono_s(), &wait);
 	if (claim < 0) {
 		char why[160];
 		sodium_memzero(pw, sizeof pw);
-		snprintf(why, sizeof why, "too many failed logins of this name: try again in %.0f s",
-			 wait + 0.5);
+		snprintf(why, sizeof why, "too many failed logins of %s: try again in %.0f s",
+			 claim == WEB_LOGIN_WAIT ? "this name"
+			 : claim == WEB_LOGIN_CLIENT_FULL ? "other names from this client"
+							  : "other names", wait + 0.5);
+		if (claim == WEB_LOGIN_TABLE_FULL && once_a_minute(&h->logins_said))
+			web_log("ALERT logins of new names refused: " STR(WEB_LOGIN_NAMES) " names "
+				"failed within the hour (guessing from many clients?)");
 		return send_err(c, MHD_HTTP_TOO_MANY_REQUESTS, why);
 	}
 	role = web_users_check(h->users, user, pw);
@@ -928,7 +948,7 @@ static int read_refused(struct web_http *h, struct MHD_Connection *c, const char
 				     "log in to read: /login\n");
 		return 1;
 	}
-	*rc = send_err(c, MHD_HTTP_UNAUTHORIZED, "log in to read ([http] read = logged_in)");
+	*rc = send_err(c, MHD_HTTP_UNAUTHORIZED, READ_REFUSED);
 	return 1;
 }
 
@@ -1227,7 +1247,7 @@ static void conn_notify(void *cls, struct MHD_Connection *c, void **socket_conte
 static enum MHD_Result conn_accept(void *cls, const struct sockaddr *addr, socklen_t len)
 {
 	struct web_http *h = cls;
-	unsigned char key[9];
+	unsigned char key[WEB_CLIENT_KEY_SIZE];
 	int n = 0;
 
 	(void)len;

@@ -309,6 +309,7 @@ struct web_logins {
 	pthread_mutex_t mu;
 	struct login_fails {
 		char name[WEB_USER_NAME_MAX + 2]; /* a valid name (web_user_name_valid), "" free */
+		unsigned char client[WEB_CLIENT_KEY_SIZE]; /* who failed it first */
 		int fails;                        /* in a row */
 		int busy;                         /* a request checks its password now */
 		double until;                     /* no password checked before (the caller's clock) */
@@ -332,42 +333,69 @@ void web_logins_destroy(web_logins *l)
 	free(l);
 }
 
-/* The name's entry, or a new one: a free entry, one quiet for an hour, else the entry with
- * the fewest failures (then the earliest end of its wait) that no request holds. So churning
- * other names evicts a name only after as many failures of each of 1024 names as it has: no
- * faster than guessing it directly. -1: every entry is claimed. Under mu. */
-static int login_entry(web_logins *l, const char *name, double now)
+/* Whether an entry is alive: claimed, or within an hour after its wait ended. */
+static int login_alive(const struct login_fails *x, double now)
 {
-	int k = -1, old = -1;
+	return x->name[0] && (x->busy || x->until + WEB_LOGIN_FORGET_S >= now);
+}
+
+/* The name's entry or a new one (>= 0), or WEB_LOGIN_CLIENT_FULL / WEB_LOGIN_TABLE_FULL with
+ * *wait the seconds until one of the entries in the way is forgotten. A live entry is never
+ * taken for another name: the table's and each client's limits bound what an attacker can
+ * push in, where any rule of eviction let a name be pushed out (a review: with 1023 names
+ * failing twice, alternating the victim and one more name evicted each by the other, and the
+ * victim was guessed without a wait). Under mu. */
+static int login_entry(web_logins *l, const char *name, const unsigned char *client,
+		       double now, double *wait)
+{
+	int k = -1, mine = 0;
+	double soonest_all = INFINITY, soonest_mine = INFINITY;
 
 	for (int i = 0; i < WEB_LOGIN_NAMES; i++) {
 		struct login_fails *x = &l->e[i];
-		if (x->name[0] && !x->busy && x->until + 3600 < now)
-			x->name[0] = '\0';
+		if (x->name[0] && !login_alive(x, now))
+			memset(x, 0, sizeof *x);
 		if (x->name[0] && !strcmp(x->name, name))
 			return i;
-		if (k < 0 && !x->name[0])
-			k = i;
-		if (!x->busy && (old < 0 || x->fails < l->e[old].fails ||
-				 (x->fails == l->e[old].fails && x->until < l->e[old].until)))
-			old = i;
+		if (!x->name[0]) {
+			if (k < 0)
+				k = i;
+			continue;
+		}
+		double end = x->busy ? now + 1 : x->until + WEB_LOGIN_FORGET_S;
+		soonest_all = fmin(soonest_all, end);
+		if (!memcmp(x->client, client, WEB_CLIENT_KEY_SIZE)) {
+			mine++;
+			soonest_mine = fmin(soonest_mine, end);
+		}
 	}
-	if ((k = k >= 0 ? k : old) < 0)
-		return -1;
-	memset(&l->e[k], 0, sizeof l->e[k]);
+	if (mine >= WEB_LOGIN_PER_CLIENT) {
+		*wait = soonest_mine - now;
+		return WEB_LOGIN_CLIENT_FULL;
+	}
+	if (k < 0) {
+		*wait = soonest_all - now;
+		return WEB_LOGIN_TABLE_FULL;
+	}
 	snprintf(l->e[k].name, sizeof l->e[k].name, "%s", name);
+	memcpy(l->e[k].client, client, WEB_CLIENT_KEY_SIZE);
 	return k;
 }
 
-int web_logins_begin(web_logins *l, const char *name, double now, double *wait)
+int web_logins_begin(web_logins *l, const char *name, const unsigned char *client, double now,
+		     double *wait)
 {
 	pthread_mutex_lock(&l->mu);
-	int k = login_entry(l, name, now);
-	*wait = k < 0 || l->e[k].busy ? 1 : l->e[k].until - now;
-	if (*wait <= 0)
-		l->e[k].busy = 1;
+	int k = login_entry(l, name, client, now, wait);
+	if (k >= 0) {
+		*wait = l->e[k].busy ? 1 : l->e[k].until - now;
+		if (*wait <= 0)
+			l->e[k].busy = 1;
+		else
+			k = WEB_LOGIN_WAIT;
+	}
 	pthread_mutex_unlock(&l->mu);
-	return *wait <= 0 ? k : -1;
+	return k;
 }
 
 void web_logins_end(web_logins *l, int claim, int ok, double now)

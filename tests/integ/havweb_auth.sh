@@ -142,11 +142,28 @@ tls_try() { echo | timeout 10 openssl s_client -connect "127.0.0.2:$tport" -CAfi
 for c in ECDHE-ECDSA-AES128-SHA ECDHE-ECDSA-AES256-SHA ECDHE-ECDSA-AES128-SHA256; do
 	tls_try -tls1_2 -cipher "$c" | grep -q "Cipher is (NONE)" || fail "TLS 1.2 $c accepted"
 done
-tls_try -tls1_1 | grep -q "Cipher is (NONE)" || fail "TLS 1.1 accepted"
+# (OpenSSL's own default level refuses TLS 1.1 too: lowered, so that only havweb can refuse)
+tls_try -tls1_1 -cipher 'DEFAULT:@SECLEVEL=0' | grep -q "Cipher is (NONE)" || fail "TLS 1.1 accepted"
+tls_try -tls1_3 -groups ffdhe2048 | grep -q "Cipher is (NONE)" || fail "TLS 1.3 with a finite-field DH group accepted"
+tls_try -tls1_3 -groups X25519 | grep -q "Server Temp Key: X25519" || fail "TLS 1.3 over X25519 refused"
 tls_try -tls1_2 -cipher ECDHE-ECDSA-AES128-GCM-SHA256 | grep -q "Cipher is ECDHE-ECDSA-AES128-GCM-SHA256" ||
 	fail "TLS 1.2 with AES-128-GCM refused: $(tls_try -tls1_2 -cipher ECDHE-ECDSA-AES128-GCM-SHA256 | tail -3)"
 tls_try -tls1_3 | grep -q "New, TLSv1.3, Cipher is TLS_AES_256_GCM_SHA384" || fail "TLS 1.3 not AES-256-GCM first"
-echo "ok: TLS 1.3 and 1.2 with AEAD only (CBC suites and TLS 1.1 refused)"
+# an RSA certificate: ECDHE-RSA served, a SHA-1 signature refused
+openssl req -x509 -newkey rsa:2048 -nodes -keyout "$T/rsa.key" -out "$T/rsa.pem" -days 2 \
+	-subj "/CN=127.0.0.3" 2>>"$T/ssl.log" || fail "openssl rsa"
+printf '[http]\ntls_cert = %s\ntls_key = %s\nlisten = 127.0.0.3:0\n' "$T/rsa.pem" "$T/rsa.key" >"$T/rsa.conf"
+"$WEB" --config "$T/rsa.conf" --duration 20 2>"$T/rsa.log" &
+RSA=$!
+rport=$(havweb_port "$T/rsa.log" "$RSA" https 127.0.0.3)
+rsa_try() { echo | timeout 10 openssl s_client -connect "127.0.0.3:$rport" "$@" 2>&1; }
+rsa_try -tls1_2 -cipher ECDHE-RSA-AES128-GCM-SHA256 | grep -q "Cipher is ECDHE-RSA-AES128-GCM-SHA256" ||
+	fail "TLS 1.2 ECDHE-RSA refused with an RSA certificate"
+rsa_try -tls1_2 -sigalgs RSA+SHA1 -cipher 'ECDHE-RSA-AES128-GCM-SHA256:@SECLEVEL=0' |
+	grep -q "Cipher is (NONE)" || fail "a SHA-1 signature accepted"
+kill -TERM "$RSA"
+wait "$RSA" || fail "havweb (RSA) exit $?"
+echo "ok: TLS 1.3 and 1.2 with ECDHE and AEAD only (CBC suites, FFDHE groups, SHA-1 signatures and TLS 1.1 refused)"
 
 "$PYTHON" - "$port" "$tport" "$T/ca.pem" "$alert" "$CTL" <<'PY' || fail "the HTTP checks failed (log: $(tail -5 "$T/web.log"))"
 import http.cookiejar, json, ssl, subprocess, sys, time, urllib.error, urllib.parse, urllib.request
@@ -381,13 +398,13 @@ st, _, d = t.req("GET", "/api/session")
 check(d["user"] == "sup" and 7 <= d["ends_in_s"] <= 9, "https: a new session ends in %r s" % d.get("ends_in_s"))
 last_in = None
 while time.monotonic() - t0 < 12:
-    time.sleep(1)
+    time.sleep(0.5)
     st, _, d = t.req("GET", "/api/session")
     if d["user"] is None:
         break
     last_in = time.monotonic() - t0
 check(d["user"] is None and last_in is not None and 7 <= last_in <= 9.5,
-      "https: a session used every second (idle 3 s) ended at its lifetime: last in at %s s"
+      "https: a session used every 0.5 s (idle 3 s) ended at its lifetime: last in at %s s"
       % last_in)
 try:
     urllib.request.urlopen("https://127.0.0.2:%d/" % tport, timeout=5)

@@ -400,21 +400,18 @@ try:
 
     # --- [http] read = logged_in: the pages go to the login, the data comes after it, and an
     # open page whose session ends goes back to the login by itself ---
-    import socket
-    sk = socket.socket()
-    sk.bind(("127.0.0.1", 0))
-    port2 = sk.getsockname()[1]
-    sk.close()
+    import re
     conf2 = os.path.join(a.tmp, "web-ro.conf")
     with open(a.config) as f, open(conf2, "w") as g:
         g.write(f.read() + "[http]\nread = logged_in\n")
     log2 = os.path.join(a.tmp, "web-ro.log")
-    web2 = subprocess.Popen([a.havweb, "--config", conf2, "--listen", "127.0.0.1:%d" % port2,
+    web2 = subprocess.Popen([a.havweb, "--config", conf2, "--listen", "127.0.0.1:0",
                              "--duration", "60"], stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=open(log2, "w"))
     try:
         check(wait(lambda: "read by logged-in users only" in open(log2).read(), 5),
               "a havweb with read = logged_in: " + open(log2).read().strip())
+        port2 = int(re.search(r"serving http://127\.0\.0\.1:(\d+)/", open(log2).read()).group(1))
         B2 = "http://127.0.0.1:%d" % port2
         d.get(B2 + "/")
         check(wait(lambda: d.current_url == B2 + "/login", 5),

@@ -30,16 +30,24 @@ for i in range(40):
     s.bind((srcs[i % len(srcs)], 0))
     s.connect((addr, port))
     socks.append(s)
-time.sleep(1.0)
-closed = 0
-for s in socks:
-    s.settimeout(0.05)
-    try:
-        closed += s.recv(1) == b""
-    except socket.timeout:
-        pass
-    except OSError:
-        closed += 1
+def closed_now():
+    n = 0
+    for s in socks:
+        s.settimeout(0.01)
+        try:
+            n += s.recv(1) == b""
+        except socket.timeout:
+            pass
+        except OSError:
+            n += 1
+    return n
+# every connection accepted (held or closed) by then: until 8 are closed, at most 5 s (a
+# loaded machine), and still 8 half a second later
+t0 = time.monotonic()
+while closed_now() < 8 and time.monotonic() - t0 < 5:
+    time.sleep(0.2)
+time.sleep(0.5)
+closed = closed_now()
 held = len(socks) - closed
 class Conn(http.client.HTTPConnection):
     def connect(self):

@@ -537,7 +537,8 @@ pp=$!
 "$FLEET" --config "$T/h.conf" --duration 6 2>"$T/fh.log" || fail "havfleet with a partial of tomorrow: exit $?"
 kill "$pp" 2>/dev/null || true
 wait "$pp" 2>/dev/null || true
-"$PYTHON" - "$T/h.db" "$d2" "$d1" "$d0" "$dt" <<'PY' || fail "a partial of tomorrow moved the seal: $(grep 'record store' "$T/fh.log")"
+[ "$(date +%F)" = "$d0" ] || { echo "SKIP: the horizon check: midnight passed during it"; d0=; }
+[ -z "$d0" ] || "$PYTHON" - "$T/h.db" "$d2" "$d1" "$d0" "$dt" <<'PY' || fail "a partial of tomorrow moved the seal: $(grep 'record store' "$T/fh.log")"
 import sqlite3, sys
 db, d2, d1, d0, dt = sys.argv[1:]
 rows = dict(((d, o), s) for d, o, s in sqlite3.connect(db).execute(
@@ -547,7 +548,7 @@ assert rows[(d2, "drill-h")] is not None, ("the day before yesterday not sealed"
 assert all(rows[k] is None for k in rows if k[0] != d2), ("sealed past the horizon", rows)
 print("horizon: the day before yesterday sealed, yesterday, today and tomorrow not:", rows)
 PY
-grep -q "record store: 2 rows of the days before $d1 sealed" "$T/fh.log" &&
-	! grep -q "days before $d0 sealed" "$T/fh.log" ||
+[ -z "$d0" ] || { grep -q "record store: 2 rows of the days before $d1 sealed" "$T/fh.log" &&
+	! grep -q "days before $d0 sealed" "$T/fh.log"; } ||
 	fail "the seal's lines: $(grep 'record store' "$T/fh.log")"
 echo "records: ok"
