@@ -253,28 +253,49 @@ static void write_conf(const char *text)
 	fclose(f);
 }
 
-/* Client i as the login table counts it (an IPv4 address 10.0.x.y). */
-static const unsigned char *client(int i)
+/* A client as the login table counts it: the IPv4 address 10.N.N.host, N = net (a /24 of
+ * its own for each net); net < 0: the IPv6 /64 2001:db8:0:sub::/64, sub = host (one /48). */
+static const unsigned char *client_of(int net, int host)
 {
 	static unsigned char k[WEB_CLIENT_KEY_SIZE];
 
 	memset(k, 0, sizeof k);
+	if (net < 0) {
+		static const unsigned char p[6] = {0x20, 0x01, 0x0d, 0xb8, 0, 0};
+		k[0] = 6;
+		memcpy(k + 1, p, sizeof p);
+		k[7] = (unsigned char)(host >> 8);
+		k[8] = (unsigned char)host;
+		return k;
+	}
 	k[0] = 4;
 	k[1] = 10;
-	k[3] = (unsigned char)(i >> 8);
-	k[4] = (unsigned char)i;
+	k[2] = (unsigned char)(net >> 8);
+	k[3] = (unsigned char)net;
+	k[4] = (unsigned char)host;
 	return k;
 }
 
-/* A failed login (claimed, then refused) of name from client cl at now; the claim or < 0. */
-static int fail_login(web_logins *l, const char *name, int cl, double now)
+/* Client i: an address of a /24 of its own. */
+static const unsigned char *client(int i)
+{
+	return client_of(i, 1);
+}
+
+/* A failed login (claimed, then refused) of name from a client at now; the claim or < 0. */
+static int fail_from(web_logins *l, const char *name, const unsigned char *who, double now)
 {
 	double wait;
-	int k = web_logins_begin(l, name, client(cl), now, &wait);
+	int k = web_logins_begin(l, name, who, now, &wait);
 
 	if (k >= 0)
 		web_logins_end(l, k, 0, now);
 	return k;
+}
+
+static int fail_login(web_logins *l, const char *name, int cl, double now)
+{
+	return fail_from(l, name, client(cl), now);
 }
 
 Test(web_logins, waits_double_one_check_at_a_time_a_success_forgets)
@@ -329,9 +350,11 @@ Test(web_logins, no_name_is_pushed_out_and_each_client_fills_a_little)
 	for (int i = 1; i < WEB_LOGIN_PER_CLIENT; i++) {
 		snprintf(name, sizeof name, "c0-%d", i);
 		cr_assert_geq(fail_login(l, name, 0, t + 2), 0, "%s", name);
+		cr_assert_geq(fail_login(l, name, 0, t + 4), 0, "%s again", name);
 	}
-	cr_assert_eq(fail_login(l, "c0-more", 0, t + 2), WEB_LOGIN_CLIENT_FULL);
+	cr_assert_eq(fail_login(l, "c0-more", 0, t + 4), WEB_LOGIN_CLIENT_FULL);
 	cr_assert_geq(fail_login(l, "c1-first", 1, t + 2), 0, "another client is not held back");
+	cr_assert_geq(fail_login(l, "c1-first", 1, t + 4), 0);
 	/* a review's attack: the table filled with names failing twice (from many clients), then
 	 * the victim and one more name alternated, each to push the other out: the victim's
 	 * count stays, and the other name is refused while the table is full */
@@ -348,6 +371,9 @@ Test(web_logins, no_name_is_pushed_out_and_each_client_fills_a_little)
 		refused += a == WEB_LOGIN_TABLE_FULL;
 		checked += fail_login(l, "sup", 5000, now) >= 0;
 	}
+	/* (every other entry has failed twice, as the victim: a rule that evicted the fewest
+	 * failures, or the least waiting, would have given the victim's entry to the helper
+	 * and back, and checked it each time: 100) */
 	cr_assert_eq(refused, 100, "the full table took the helper %d times", 100 - refused);
 	cr_assert_leq(checked, 6, "the victim's guesses checked: %d in 100 s (1, 2, 4, ... s waits)",
 		      checked);
@@ -357,6 +383,34 @@ Test(web_logins, no_name_is_pushed_out_and_each_client_fills_a_little)
 	/* an hour after their waits the entries go, and new names are taken again */
 	cr_assert_geq(web_logins_begin(l, "new-name", client(5001), t + 2 * WEB_LOGIN_FORGET_S, &wait),
 		      0);
+	web_logins_destroy(l);
+}
+
+Test(web_logins, each_network_fills_a_little)
+{
+	web_logins *l = web_logins_create();
+	char name[32];
+
+	/* an IPv4 /24: 256 names over 4 addresses, then no more from a 5th of it */
+	for (int h = 1; h <= 4; h++)
+		for (int i = 0; i < WEB_LOGIN_PER_CLIENT; i++) {
+			snprintf(name, sizeof name, "v4-%d-%d", h, i);
+			cr_assert_geq(fail_from(l, name, client_of(7, h), 10), 0, "%s", name);
+		}
+	cr_assert_eq(fail_from(l, "v4-5", client_of(7, 5), 10), WEB_LOGIN_CLIENT_FULL);
+	cr_assert_geq(fail_from(l, "v4-other", client_of(8, 5), 10), 0, "another /24");
+	/* an IPv6 /48: 256 names over 4 of its /64s, then no more from a 5th (a review filled
+	 * the table from the 64 /64s of one /58) */
+	for (int sub = 0; sub < 4; sub++)
+		for (int i = 0; i < WEB_LOGIN_PER_CLIENT; i++) {
+			snprintf(name, sizeof name, "v6-%d-%d", sub, i);
+			cr_assert_geq(fail_from(l, name, client_of(-1, sub), 10), 0, "%s", name);
+		}
+	cr_assert_eq(fail_from(l, "v6-more", client_of(-1, 0x3f), 10), WEB_LOGIN_CLIENT_FULL);
+	cr_assert_eq(fail_from(l, "v6-more", client_of(-1, 0xff00), 10), WEB_LOGIN_CLIENT_FULL,
+		     "a /64 anywhere in the /48");
+	/* a name held already is checked from anywhere: the limits are for new names */
+	cr_assert_geq(fail_from(l, "v6-0-0", client_of(-1, 9), 20), 0);
 	web_logins_destroy(l);
 }
 

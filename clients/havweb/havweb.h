@@ -153,11 +153,12 @@ int web_users_check(const web_users *u, const char *name, const char *password);
  * the same (nothing tells them apart); a success forgets a name, and so does an hour without a
  * try after its wait. A name's count is never pushed out by others': WEB_LOGIN_NAMES names are
  * held, at most WEB_LOGIN_PER_CLIENT of them first failed by one client (an IPv4 address, an
- * IPv6 /64); a new name beyond either limit is refused until an entry is forgotten.
- * Thread-safe.
+ * IPv6 /64) and WEB_LOGIN_PER_NETWORK by one network (an IPv4 /24, an IPv6 /48); a new name
+ * beyond a limit is refused until an entry is forgotten. Thread-safe.
  */
 #define WEB_LOGIN_NAMES 4096
 #define WEB_LOGIN_PER_CLIENT 64
+#define WEB_LOGIN_PER_NETWORK 256
 #define WEB_LOGIN_MAX_WAIT_S 300
 #define WEB_LOGIN_FORGET_S 3600
 /** A client as the limits count it: family (4 or 6), then 4 bytes of an IPv4 address or the
@@ -166,7 +167,8 @@ int web_users_check(const web_users *u, const char *name, const char *password);
 
 /** web_logins_begin: no claim; *wait s until the name's wait ends (or its check does) */
 #define WEB_LOGIN_WAIT (-1)
-/** ... this client first failed WEB_LOGIN_PER_CLIENT names that are still held */
+/** ... this client (or its network) first failed WEB_LOGIN_PER_CLIENT (PER_NETWORK) names
+ *  that are still held */
 #define WEB_LOGIN_CLIENT_FULL (-2)
 /** ... every entry is held (WEB_LOGIN_NAMES names failing within the hour) */
 #define WEB_LOGIN_TABLE_FULL (-3)

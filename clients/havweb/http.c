@@ -697,11 +697,14 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 		sodium_memzero(pw, sizeof pw);
 		snprintf(why, sizeof why, "too many failed logins of %s: try again in %.0f s",
 			 claim == WEB_LOGIN_WAIT ? "this name"
-			 : claim == WEB_LOGIN_CLIENT_FULL ? "other names from this client"
+			 : claim == WEB_LOGIN_CLIENT_FULL ? "other names from this client or its network"
 							  : "other names", wait + 0.5);
 		if (claim == WEB_LOGIN_TABLE_FULL && once_a_minute(&h->logins_said))
 			web_log("ALERT logins of new names refused: " STR(WEB_LOGIN_NAMES) " names "
-				"failed within the hour (guessing from many clients?)");
+				"failed within the hour (guessing from many networks?)");
+		if (claim == WEB_LOGIN_CLIENT_FULL && once_a_minute(&h->logins_said))
+			web_log("logins of new names from %s refused: its client or network failed "
+				"too many names within the hour", peer(c, ip, sizeof ip));
 		return send_err(c, MHD_HTTP_TOO_MANY_REQUESTS, why);
 	}
 	role = web_users_check(h->users, user, pw);

@@ -333,6 +333,13 @@ void web_logins_destroy(web_logins *l)
 	free(l);
 }
 
+/* Whether two clients are of one network: an IPv4 /24, an IPv6 /48 (a site's allocation,
+ * which holds 65536 /64s: a review filled the table from one /58). */
+static int same_network(const unsigned char *a, const unsigned char *b)
+{
+	return a[0] == b[0] && !memcmp(a + 1, b + 1, a[0] == 6 ? 6 : 3);
+}
+
 /* Whether an entry is alive: claimed, or within an hour after its wait ended. */
 static int login_alive(const struct login_fails *x, double now)
 {
@@ -341,15 +348,15 @@ static int login_alive(const struct login_fails *x, double now)
 
 /* The name's entry or a new one (>= 0), or WEB_LOGIN_CLIENT_FULL / WEB_LOGIN_TABLE_FULL with
  * *wait the seconds until one of the entries in the way is forgotten. A live entry is never
- * taken for another name: the table's and each client's limits bound what an attacker can
- * push in, where any rule of eviction let a name be pushed out (a review: with 1023 names
+ * taken for another name: the table's, each client's and each network's limits bound what an
+ * attacker can push in, where any rule of eviction let a name be pushed out (a review: with 1023 names
  * failing twice, alternating the victim and one more name evicted each by the other, and the
  * victim was guessed without a wait). Under mu. */
 static int login_entry(web_logins *l, const char *name, const unsigned char *client,
 		       double now, double *wait)
 {
-	int k = -1, mine = 0;
-	double soonest_all = INFINITY, soonest_mine = INFINITY;
+	int k = -1, mine = 0, near = 0;
+	double soonest_all = INFINITY, soonest_mine = INFINITY, soonest_near = INFINITY;
 
 	for (int i = 0; i < WEB_LOGIN_NAMES; i++) {
 		struct login_fails *x = &l->e[i];
@@ -364,13 +371,21 @@ static int login_entry(web_logins *l, const char *name, const unsigned char *cli
 		}
 		double end = x->busy ? now + 1 : x->until + WEB_LOGIN_FORGET_S;
 		soonest_all = fmin(soonest_all, end);
-		if (!memcmp(x->client, client, WEB_CLIENT_KEY_SIZE)) {
-			mine++;
-			soonest_mine = fmin(soonest_mine, end);
+		if (same_network(x->client, client)) {
+			near++;
+			soonest_near = fmin(soonest_near, end);
+			if (!memcmp(x->client, client, WEB_CLIENT_KEY_SIZE)) {
+				mine++;
+				soonest_mine = fmin(soonest_mine, end);
+			}
 		}
 	}
 	if (mine >= WEB_LOGIN_PER_CLIENT) {
 		*wait = soonest_mine - now;
+		return WEB_LOGIN_CLIENT_FULL;
+	}
+	if (near >= WEB_LOGIN_PER_NETWORK) {
+		*wait = soonest_near - now;
 		return WEB_LOGIN_CLIENT_FULL;
 	}
 	if (k < 0) {

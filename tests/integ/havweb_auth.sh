@@ -142,8 +142,6 @@ tls_try() { echo | timeout 10 openssl s_client -connect "127.0.0.2:$tport" -CAfi
 for c in ECDHE-ECDSA-AES128-SHA ECDHE-ECDSA-AES256-SHA ECDHE-ECDSA-AES128-SHA256; do
 	tls_try -tls1_2 -cipher "$c" | grep -q "Cipher is (NONE)" || fail "TLS 1.2 $c accepted"
 done
-# (OpenSSL's own default level refuses TLS 1.1 too: lowered, so that only havweb can refuse)
-tls_try -tls1_1 -cipher 'DEFAULT:@SECLEVEL=0' | grep -q "Cipher is (NONE)" || fail "TLS 1.1 accepted"
 tls_try -tls1_3 -groups ffdhe2048 | grep -q "Cipher is (NONE)" || fail "TLS 1.3 with a finite-field DH group accepted"
 tls_try -tls1_3 -groups X25519 | grep -q "Server Temp Key: X25519" || fail "TLS 1.3 over X25519 refused"
 tls_try -tls1_2 -cipher ECDHE-ECDSA-AES128-GCM-SHA256 | grep -q "Cipher is ECDHE-ECDSA-AES128-GCM-SHA256" ||
@@ -161,6 +159,11 @@ rsa_try -tls1_2 -cipher ECDHE-RSA-AES128-GCM-SHA256 | grep -q "Cipher is ECDHE-R
 	fail "TLS 1.2 ECDHE-RSA refused with an RSA certificate"
 rsa_try -tls1_2 -sigalgs RSA+SHA1 -cipher 'ECDHE-RSA-AES128-GCM-SHA256:@SECLEVEL=0' |
 	grep -q "Cipher is (NONE)" || fail "a SHA-1 signature accepted"
+# TLS 1.1 and 1.0 (with an RSA certificate, which they can use, unlike Ed25519; and OpenSSL's
+# own default level lowered, which refuses them too: so that only havweb can refuse)
+for v in -tls1_1 -tls1; do
+	rsa_try "$v" -cipher 'DEFAULT:@SECLEVEL=0' | grep -q "Cipher is (NONE)" || fail "TLS $v accepted"
+done
 kill -TERM "$RSA"
 wait "$RSA" || fail "havweb (RSA) exit $?"
 echo "ok: TLS 1.3 and 1.2 with ECDHE and AEAD only (CBC suites, FFDHE groups, SHA-1 signatures and TLS 1.1 refused)"
