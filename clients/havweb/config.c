@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // havweb's configuration: one table of keys ([http] listen, assets, users, session_minutes,
-// session_max_hours, tls_cert, tls_key, server_names, max_sessions, read; [dds] domain, topic_prefix; [store] path), the loopback rule of the listen address (another
-// address only with TLS and a user file), and where the pages are.
+// session_max_hours, tls_cert, tls_key, server_names, max_sessions, read; [dds] domain,
+// topic_prefix; [store] path), the loopback rule of the listen address (another address only
+// with TLS and a user file), and where the pages are.
 #include <arpa/inet.h>
 #include <strings.h>
 #include <errno.h>

@@ -316,9 +316,9 @@ typedef struct web_http web_http;
 /**
  * Start serving on the address (loopback, checked by web_listen_parse).
  * @param ss      the address
- * @param assets  folder of the pages
  * @param m       the model the API reads and the commands go through
- * @param o       the sessions' idle time and lifetime, server_names (web_host_ok),
+ * @param o       the folder of the pages (assets), the sessions' idle time and lifetime,
+ *                server_names (web_host_ok),
  *                max_sessions (logged-in sessions held at once) and read (WEB_READ_AUTO,
  *                which main resolves by the address, counts as logged_in)
  * @param users   who may log in (NULL or none: read-only for everyone)
@@ -326,9 +326,9 @@ typedef struct web_http web_http;
  * @param hist    the record store's history (the history views answer 503 without a store)
  * @return the server, or NULL after one log line
  */
-web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
-			 const web_opts *o, const web_users *users, const char *cert_pem,
-			 const char *key_pem, web_history *hist);
+web_http *web_http_start(const struct sockaddr_storage *ss, web_model *m, const web_opts *o,
+			 const web_users *users, const char *cert_pem, const char *key_pem,
+			 web_history *hist);
 /** The port it listens on (the one chosen when asked for 0). */
 unsigned web_http_port(const web_http *h);
 /** Stop serving (the SSE streams end first: web_dds_stop before) and free (NULL-safe). */

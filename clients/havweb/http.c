@@ -90,12 +90,13 @@ struct web_http {
 	struct session *s;                /* nsess of them ([http] max_sessions) */
 	int nsess;
 	web_logins *logins;               /* failed logins by name (do_login) */
-	_Atomic long logins_said;         /* time(NULL) of the last line of a full table */
+	_Atomic long full_said;           /* time(NULL) of the last line of a full login table */
+	_Atomic long client_said;         /* ... of a client's or network's new names refused */
 	pthread_mutex_t cwmu;             /* the connections, for the header deadline: */
 	struct conn_watch {
 		int used, fd, cut;
 		double waiting;           /* mono s since it waits for a whole request; 0: not */
-		unsigned char key[WEB_CLIENT_KEY_SIZE];     /* its client (addr_key), for the per-client limit */
+		unsigned char key[WEB_CLIENT_KEY_SIZE]; /* its client (addr_key) */
 	} cw[MAX_CONNECTIONS];
 	unsigned long refused_total;      /* connections refused over the per-client limit */
 	_Atomic long refused_said;        /* time(NULL) of the last line about them */
@@ -105,7 +106,7 @@ struct web_http {
 	_Atomic long cut_said;            /* time(NULL) of the last line about them */
 	pthread_mutex_t smu;              /* the event streams open: */
 	struct stream_client {
-		unsigned char key[WEB_CLIENT_KEY_SIZE];     /* family, then 4 (IPv4) or 8 (IPv6 /64) bytes */
+		unsigned char key[WEB_CLIENT_KEY_SIZE]; /* its client (addr_key) */
 		int n;
 	} sc[MAX_STREAMS];                /* n > 0: a client with streams open */
 };
@@ -469,22 +470,26 @@ static void random_hex(char *out)
 	sodium_memzero(b, sizeof b);
 }
 
+/* An address for a log line ("?" when none or of another family). */
+static const char *addr_text(const struct sockaddr *sa, char *buf, size_t n)
+{
+	snprintf(buf, n, "?");
+	if (sa && sa->sa_family == AF_INET6)
+		inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr, buf,
+			  (socklen_t)n);
+	else if (sa && sa->sa_family == AF_INET)
+		inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)sa)->sin_addr, buf,
+			  (socklen_t)n);
+	return buf;
+}
+
 /* The peer's address for a log line. */
 static const char *peer(struct MHD_Connection *c, char *buf, size_t n)
 {
 	const union MHD_ConnectionInfo *ci =
 		MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
 
-	snprintf(buf, n, "?");
-	if (!ci || !ci->client_addr)
-		return buf;
-	if (ci->client_addr->sa_family == AF_INET6)
-		inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)ci->client_addr)->sin6_addr, buf,
-			  (socklen_t)n);
-	else if (ci->client_addr->sa_family == AF_INET)
-		inet_ntop(AF_INET, &((const struct sockaddr_in *)ci->client_addr)->sin_addr, buf,
-			  (socklen_t)n);
-	return buf;
+	return addr_text(ci ? ci->client_addr : NULL, buf, n);
 }
 
 /* A session past its idle time or its lifetime (under mu). */
@@ -699,10 +704,10 @@ static enum MHD_Result do_login(struct web_http *h, struct MHD_Connection *c, co
 			 claim == WEB_LOGIN_WAIT ? "this name"
 			 : claim == WEB_LOGIN_CLIENT_FULL ? "other names from this client or its network"
 							  : "other names", wait + 0.5);
-		if (claim == WEB_LOGIN_TABLE_FULL && once_a_minute(&h->logins_said))
+		if (claim == WEB_LOGIN_TABLE_FULL && once_a_minute(&h->full_said))
 			web_log("ALERT logins of new names refused: " STR(WEB_LOGIN_NAMES) " names "
 				"failed within the hour (guessing from many networks?)");
-		if (claim == WEB_LOGIN_CLIENT_FULL && once_a_minute(&h->logins_said))
+		if (claim == WEB_LOGIN_CLIENT_FULL && once_a_minute(&h->client_said))
 			web_log("logins of new names from %s refused: its client or network failed "
 				"too many names within the hour", peer(c, ip, sizeof ip));
 		return send_err(c, MHD_HTTP_TOO_MANY_REQUESTS, why);
@@ -1263,16 +1268,10 @@ static enum MHD_Result conn_accept(void *cls, const struct sockaddr *addr, sockl
 	if (!total)
 		return MHD_YES;
 	if (once_a_minute(&h->refused_said)) {
-		char a[INET6_ADDRSTRLEN] = "?";
-		if (addr->sa_family == AF_INET6)
-			inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)addr)->sin6_addr,
-				  a, sizeof a);
-		else if (addr->sa_family == AF_INET)
-			inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)addr)->sin_addr,
-				  a, sizeof a);
+		char a[INET6_ADDRSTRLEN];
 		web_log("refused a connection from %s: its client (%s) holds %d already (%lu "
-			"refused so far)", a, key[0] == 6 ? "an IPv6 /64" : "an address",
-			MAX_CONNECTIONS_PER_CLIENT, total);
+			"refused so far)", addr_text(addr, a, sizeof a),
+			key[0] == 6 ? "an IPv6 /64" : "an address", MAX_CONNECTIONS_PER_CLIENT, total);
 	}
 	return MHD_NO;
 }
@@ -1311,9 +1310,20 @@ static void *sweep(void *arg)
 	}
 }
 
-web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, web_model *m,
-			 const web_opts *o, const web_users *users, const char *cert_pem,
-			 const char *key_pem, web_history *hist)
+/* What web_http_start made before the daemon, freed (the failures' way out and the stop's). */
+static void http_free(web_http *h)
+{
+	pthread_mutex_destroy(&h->mu);
+	pthread_mutex_destroy(&h->smu);
+	pthread_mutex_destroy(&h->cwmu);
+	web_logins_destroy(h->logins);
+	free(h->s);
+	free(h);
+}
+
+web_http *web_http_start(const struct sockaddr_storage *ss, web_model *m, const web_opts *o,
+			 const web_users *users, const char *cert_pem, const char *key_pem,
+			 web_history *hist)
 {
 	web_http *h = calloc(1, sizeof *h);
 	unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
@@ -1334,22 +1344,19 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	pthread_mutex_init(&h->mu, NULL);
 	pthread_mutex_init(&h->smu, NULL);
 	pthread_mutex_init(&h->cwmu, NULL);
-	snprintf(h->assets, sizeof h->assets, "%s", assets);
+	snprintf(h->assets, sizeof h->assets, "%s", o->assets);
 	snprintf(h->names, sizeof h->names, "%s", o->server_names);
 	h->nsess = o->max_sessions > 0 ? (int)o->max_sessions : WEB_SESSIONS_DEFAULT;
 	if (!(h->s = calloc((size_t)h->nsess, sizeof *h->s)) ||
 	    !(h->logins = web_logins_create())) {
 		web_log("no memory for %d sessions", h->nsess);
-		free(h->s);
-		free(h);
+		http_free(h);
 		return NULL;
 	}
 	if (h->tls) {
 		if (MHD_is_feature_supported(MHD_FEATURE_TLS) != MHD_YES) {
 			web_log("this libmicrohttpd has no TLS (GnuTLS)");
-			web_logins_destroy(h->logins);
-			free(h->s);
-			free(h);
+			http_free(h);
 			return NULL;
 		}
 		flags |= MHD_USE_TLS;
@@ -1381,12 +1388,7 @@ web_http *web_http_start(const struct sockaddr_storage *ss, const char *assets, 
 	}
 	if (!h->d) {
 		web_log("cannot listen on port %u: %s", port, errno ? strerror(errno) : "refused");
-		pthread_mutex_destroy(&h->mu);
-		pthread_mutex_destroy(&h->smu);
-		pthread_mutex_destroy(&h->cwmu);
-		web_logins_destroy(h->logins);
-		free(h->s);
-		free(h);
+		http_free(h);
 		return NULL;
 	}
 	const union MHD_DaemonInfo *di = MHD_get_daemon_info(h->d, MHD_DAEMON_INFO_BIND_PORT);
@@ -1409,10 +1411,5 @@ void web_http_stop(web_http *h)
 	pthread_join(h->sweeper, NULL);
 	MHD_stop_daemon(h->d);
 	sodium_memzero(h->s, (size_t)h->nsess * sizeof *h->s); /* the sessions' tokens */
-	pthread_mutex_destroy(&h->mu);
-	pthread_mutex_destroy(&h->smu);
-	pthread_mutex_destroy(&h->cwmu);
-	web_logins_destroy(h->logins);
-	free(h->s);
-	free(h);
+	http_free(h);
 }

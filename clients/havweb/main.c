@@ -168,7 +168,7 @@ static int run(const web_opts *o, const struct sockaddr_storage *ss, const web_u
 		web_history_destroy(hist);
 		return 1;
 	}
-	if (!(h = web_http_start(ss, o->assets, m, o, users, cert, key, hist))) {
+	if (!(h = web_http_start(ss, m, o, users, cert, key, hist))) {
 		web_dds_stop(m);
 		web_model_destroy(m);
 		web_history_destroy(hist);
