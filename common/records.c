@@ -1114,7 +1114,10 @@ static int step_done(sqlite3_stmt *st)
 	return rc == SQLITE_DONE ? 0 : sqlite_rc(rc);
 }
 
-/* One partial into device_day: 1 written, 0 unchanged, <0 error. */
+/* write_partial: the partial is below the row it would replace (hav_exposure_goes_back) */
+#define WRITE_LOWER 2
+
+/* One partial into device_day: 1 written, 0 unchanged, WRITE_LOWER refused, <0 error. */
 static int write_partial(hav_records *r, struct stmts *s, const hav_records_partial *p)
 {
 	uint8_t a[2048], b[2048];
@@ -1152,7 +1155,7 @@ static int write_partial(hav_records *r, struct stmts *s, const hav_records_part
 	if (same)
 		return 0;
 	if (lower)
-		return 2;
+		return WRITE_LOWER;
 	if (amend >= 0 && !sealed) {
 		bind_partial(s->dev_upd, p);
 		sqlite3_bind_int64(s->dev_upd, 1, id);
@@ -1174,7 +1177,6 @@ static int write_partial(hav_records *r, struct stmts *s, const hav_records_part
 	return 1;
 }
 
-/* A person's day recomputed from its device rows: 1 written, 0 unchanged, <0 error. */
 /* A person's day as the store makes it from its tools' rows (each tool's latest amendment, in
  * device order: TOOLS_OF_DAY prepared in st): A(8) by ISO 5349-1 eq. 3, the points summed, the
  * tools counted. write_operator writes it, verify_days checks the file's against it. SQLite's
@@ -1200,6 +1202,7 @@ static int person_day(sqlite3_stmt *st, const char *day, const char *op, double 
 	return rc;
 }
 
+/* A person's day recomputed from its device rows: 1 written, 0 unchanged, <0 error. */
 static int write_operator(struct stmts *s, const char *op, const char *day)
 {
 	double points, a8;
@@ -1297,7 +1300,7 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 			continue;
 		}
 		rc = rc == SQLITE_DONE ? write_partial(r, &s, p) : sqlite_rc(rc);
-		if (rc == 2) {
+		if (rc == WRITE_LOWER) {
 			snprintf(r->lower_last, sizeof r->lower_last, "%s/%s/%s", p->day,
 				 p->operator_id, p->device_id);
 			lower_now++;

@@ -439,20 +439,20 @@ static void horizon_day(const struct fleet_dds *d, char *out, size_t n)
 }
 
 /* Retention ([store] retention_days > 0): after the rollover's seal, the sealed days older
- * than that move to export stores (hav_records_prune), RETAIN_STEP_DAYS days at a wake-up at
- * most, so that enabling it on a store of years does not hold the join for the whole move;
- * a failure is one ALERT line and is tried again at the next day. */
+ * than that before newest (horizon_day's) move to export stores (hav_records_prune),
+ * RETAIN_STEP_DAYS days at a wake-up at most, so that enabling it on a store of years does
+ * not hold the join for the whole move; a failure is one ALERT line and is tried again at
+ * the next day. */
 #define RETAIN_STEP_DAYS 7
-static void store_retain(struct fleet_dds *d)
+static void store_retain(struct fleet_dds *d, const char *newest)
 {
-	char newest[32], target[32], oldest[32], step[32], used[700], err[900];
+	char target[32], oldest[32], step[32], used[700], err[900];
 	const char *before;
 	hav_records_pruned p;
 	int rc;
 
-	if (!d->o->retention_days || !d->newest_day[0])
+	if (!d->o->retention_days)
 		return;
-	horizon_day(d, newest, sizeof newest);
 	fleet_day_minus(newest, d->o->retention_days, target, sizeof target);
 	if (!target[0] || strcmp(target, d->pruned_before) <= 0)
 		return;
@@ -545,7 +545,7 @@ static void store_flush(struct fleet_dds *d, int force)
 		if (n)
 			fleet_log("record store: %zu rows of the days before %s sealed", n, before);
 	}
-	store_retain(d);
+	store_retain(d, newest);
 }
 
 int fleet_run(const fleet_opts *o, hav_records *rec, volatile sig_atomic_t *stop)

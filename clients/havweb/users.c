@@ -340,18 +340,13 @@ static int same_network(const unsigned char *a, const unsigned char *b)
 	return a[0] == b[0] && !memcmp(a + 1, b + 1, a[0] == 6 ? 6 : 3);
 }
 
-/* Whether an entry is alive: claimed, or within an hour after its wait ended. */
-static int login_alive(const struct login_fails *x, double now)
-{
-	return x->name[0] && (x->busy || x->until + WEB_LOGIN_FORGET_S >= now);
-}
-
 /* The name's entry or a new one (>= 0), or WEB_LOGIN_CLIENT_FULL / WEB_LOGIN_TABLE_FULL with
- * *wait the seconds until one of the entries in the way is forgotten. A live entry is never
- * taken for another name: the table's, each client's and each network's limits bound what an
- * attacker can push in, where any rule of eviction let a name be pushed out (a review: with 1023 names
- * failing twice, alternating the victim and one more name evicted each by the other, and the
- * victim was guessed without a wait). Under mu. */
+ * *wait the seconds until one of the entries in the way is forgotten. A live entry (claimed,
+ * or within WEB_LOGIN_FORGET_S after its wait) is never taken for another name: the table's,
+ * each client's and each network's limits bound what an attacker can push in, where any rule
+ * of eviction let a name be pushed out (a review: with 1023 names failing twice, alternating
+ * the victim and one more name evicted each by the other, and the victim was guessed without
+ * a wait). Under mu. */
 static int login_entry(web_logins *l, const char *name, const unsigned char *client,
 		       double now, double *wait)
 {
@@ -360,8 +355,8 @@ static int login_entry(web_logins *l, const char *name, const unsigned char *cli
 
 	for (int i = 0; i < WEB_LOGIN_NAMES; i++) {
 		struct login_fails *x = &l->e[i];
-		if (x->name[0] && !login_alive(x, now))
-			memset(x, 0, sizeof *x);
+		if (x->name[0] && !x->busy && x->until + WEB_LOGIN_FORGET_S < now)
+			memset(x, 0, sizeof *x); /* forgotten */
 		if (x->name[0] && !strcmp(x->name, name))
 			return i;
 		if (!x->name[0]) {
