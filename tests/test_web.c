@@ -375,11 +375,14 @@ Test(web_logins, no_name_is_pushed_out_and_each_client_fills_a_little)
 	 * failures, or the least waiting, would have given the victim's entry to the helper
 	 * and back, and checked it each time: 100) */
 	cr_assert_eq(refused, 100, "the full table took the helper %d times", 100 - refused);
-	cr_assert_leq(checked, 6, "the victim's guesses checked: %d in 100 s (1, 2, 4, ... s waits)",
-		      checked);
+	/* waits of 4, 8, 16, 32 s from t + 10: checked at t + 10, 14, 22, 38, 70 */
+	cr_assert_eq(checked, 5, "the victim's guesses checked: %d in 100 s (1, 2, 4, ... s waits)",
+		     checked);
 	cr_assert_eq(web_logins_begin(l, "new-name", client(5001), t + 200, &wait),
 		     WEB_LOGIN_TABLE_FULL);
-	cr_assert_gt(wait, WEB_LOGIN_FORGET_S - 200, "until the first entry is forgotten: %g", wait);
+	/* the first entries to go: c0's and c1-first's, their 2-s waits from t + 4 ended at t + 6 */
+	cr_assert_float_eq(wait, 6 + WEB_LOGIN_FORGET_S - 200, 1e-9,
+			   "until the first entry is forgotten: %g", wait);
 	/* an hour after their waits the entries go, and new names are taken again */
 	cr_assert_geq(web_logins_begin(l, "new-name", client(5001), t + 2 * WEB_LOGIN_FORGET_S, &wait),
 		      0);

@@ -398,7 +398,7 @@ check(d["user"] is None, "https: the expired session is anonymous")
 st, _, d = t.login("sup", "sup-pass")
 t0 = time.monotonic()
 st, _, d = t.req("GET", "/api/session")
-check(d["user"] == "sup" and 7 <= d["ends_in_s"] <= 9, "https: a new session ends in %r s" % d.get("ends_in_s"))
+check(d["user"] == "sup" and 8 <= d["ends_in_s"] <= 9, "https: a new session ends in %r s" % d.get("ends_in_s"))
 last_in = None
 while time.monotonic() - t0 < 12:
     time.sleep(0.5)
@@ -406,7 +406,8 @@ while time.monotonic() - t0 < 12:
     if d["user"] is None:
         break
     last_in = time.monotonic() - t0
-check(d["user"] is None and last_in is not None and 7 <= last_in <= 9.5,
+# (its login came before t0: nothing is in after 9 s; a request every ~0.5 s is in after 8)
+check(d["user"] is None and last_in is not None and 8 <= last_in <= 9,
       "https: a session used every 0.5 s (idle 3 s) ended at its lifetime: last in at %s s"
       % last_in)
 try:
@@ -482,7 +483,8 @@ while sr.readline():
     if time.monotonic() - t0 > 15:
         break
 dt = time.monotonic() - t0
-check(2.5 <= dt <= 6, "the stream ended with the session, idle 3 s, after %.1f s" % dt)
+# (idle from the stream's own request; havweb looks each second)
+check(2.9 <= dt <= 4.5, "the stream ended with the session, idle 3 s, after %.1f s" % dt)
 st, _, _ = get("/api/devices", cookie)
 check(st == 401, "the ended session reads nothing: %d" % st)
 PY
