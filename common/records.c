@@ -38,6 +38,9 @@ struct dirty {
 	char op[64], day[32];
 };
 
+/* A refused partial's DAY/OPERATOR/DEVICE, as hav_records_*_refused give it */
+#define LAST_KEY_SIZE 160
+
 struct hav_records {
 	sqlite3 *db;
 	char path[512];
@@ -50,9 +53,9 @@ struct hav_records {
 	size_t n_dirty, cap_dirty;
 	size_t closed;          /* partials dropped at a flush: their day is closed (a prune moved
 				 * its rows: closed_day) */
-	char closed_last[160];  /* the last of them, DAY/OPERATOR/DEVICE */
+	char closed_last[LAST_KEY_SIZE]; /* the last of them, DAY/OPERATOR/DEVICE */
 	size_t lower;           /* partials dropped at a flush: below the row they would replace */
-	char lower_last[160];   /* the last of them, DAY/OPERATOR/DEVICE */
+	char lower_last[LAST_KEY_SIZE];  /* the last of them, DAY/OPERATOR/DEVICE */
 	sqlite3_stmt *enc_st[2]; /* encode_row's query of each table, prepared at its first use */
 	int copy;                /* an older store read into memory (migrate_copy): a snapshot */
 };
@@ -1117,6 +1120,15 @@ static int step_done(sqlite3_stmt *st)
 /* write_partial: the partial is below the row it would replace (hav_exposure_goes_back) */
 #define WRITE_LOWER 2
 
+/* A partial a flush does not store, counted and named (DAY/OPERATOR/DEVICE) in last, a
+ * hav_records_*_refused buffer; 0 for the flush to go on. */
+static int refused(const hav_records_partial *p, char last[LAST_KEY_SIZE], size_t *count)
+{
+	snprintf(last, LAST_KEY_SIZE, "%s/%s/%s", p->day, p->operator_id, p->device_id);
+	(*count)++;
+	return 0;
+}
+
 /* One partial into device_day: 1 written, 0 unchanged, WRITE_LOWER refused, <0 error. */
 static int write_partial(hav_records *r, struct stmts *s, const hav_records_partial *p)
 {
@@ -1293,18 +1305,12 @@ int hav_records_flush(hav_records *r, size_t *rows_written, char *err, size_t er
 		rc = sqlite3_step(closed);
 		sqlite3_reset(closed);
 		if (rc == SQLITE_ROW) {
-			snprintf(r->closed_last, sizeof r->closed_last, "%s/%s/%s", p->day,
-				 p->operator_id, p->device_id);
-			closed_now++;
-			rc = 0;
+			rc = refused(p, r->closed_last, &closed_now);
 			continue;
 		}
 		rc = rc == SQLITE_DONE ? write_partial(r, &s, p) : sqlite_rc(rc);
 		if (rc == WRITE_LOWER) {
-			snprintf(r->lower_last, sizeof r->lower_last, "%s/%s/%s", p->day,
-				 p->operator_id, p->device_id);
-			lower_now++;
-			rc = 0;
+			rc = refused(p, r->lower_last, &lower_now);
 			continue;
 		}
 		n += rc > 0;
